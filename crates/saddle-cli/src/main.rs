@@ -1,0 +1,4 @@
+//! `saddle`: the command line, a thin layer over `saddle-lab`.
+fn main() {
+    println!("saddle");
+}

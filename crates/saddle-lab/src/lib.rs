@@ -1,0 +1,5 @@
+//! # saddle-lab
+//!
+//! The std laboratory above the `no_std` core: solvers that need dense linear algebra
+//! (Riccati, H-infinity, offline policy iteration), problem files, the benchmark suite,
+//! simulations, baselines, metrics, logs and figures.

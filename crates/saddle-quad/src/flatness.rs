@@ -1,0 +1,1 @@
+//! TODO(flatness): filled by the plant and reference work (issue 2).

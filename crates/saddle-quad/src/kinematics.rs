@@ -1,0 +1,1 @@
+//! TODO(kinematics): filled by the plant and reference work (issue 2).

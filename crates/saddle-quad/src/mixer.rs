@@ -1,0 +1,1 @@
+//! TODO(mixer): filled by the plant and reference work (issue 2).

@@ -1,0 +1,1 @@
+//! Flat reference trajectories (issue 2, item 7).
