@@ -1,11 +1,76 @@
 //! Critic activation functions `φ(x)` with analytic Jacobians (eqs 26-27).
 //!
 //! The critic is linear in its weights, `V(x) = Wᵀ φ(x)` (eq. 30), so everything the learner
-//! needs from a basis is `φ(x)` and its Jacobian `∇φ(x)` (`L x n`).
+//! needs from a basis is `φ(x)` and its Jacobian `∇φ(x)` (`L x n`), and in the inner loop only
+//! two products with it:
+//! - the critic gradient `∇V(x) = ∇φ(x)ᵀ W` (length `n`, eq. 27) for the policies (20)-(21);
+//! - the regressor `ρ = ∇φ(x) ẋ` (length `L`, eq. 32) for the critic law (35).
+//!
+//! [`Basis::jacobian_tr_mul`] and [`Basis::jacobian_mul`] compute these. Their default
+//! implementations form the Jacobian in a caller-owned scratch buffer of
+//! [`Basis::scratch_len`] entries (no allocation); the polynomial bases override them with
+//! `O(L)` sparse versions that need no scratch.
+//!
+//! Bases: [`QuadraticBasis`] (all `xᵢxⱼ`, `i <= j`, the LQR-exact critic) and
+//! [`MonomialBasis`] (arbitrary polynomial terms).
+
+mod monomial;
+mod quadratic;
+
+pub use monomial::MonomialBasis;
+pub use quadratic::QuadraticBasis;
 
 use crate::math::Real;
 
+/// Misuse of a basis constructor or of a weight conversion.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum BasisError {
+    /// A matrix or vector has the wrong size.
+    #[error("{what} has size {got}, expected {expected}")]
+    Dimension {
+        /// Which argument.
+        what: &'static str,
+        /// Its size.
+        got: usize,
+        /// The expected size.
+        expected: usize,
+    },
+    /// The state dimension is zero.
+    #[error("state dimension n must be > 0")]
+    ZeroDim,
+    /// No terms were given.
+    #[error("a basis needs at least one term")]
+    NoTerms,
+    /// Term `term` has an exponent vector of the wrong length.
+    #[error("term {term} has {got} exponents, expected n = {expected}")]
+    ExponentLength {
+        /// Term index.
+        term: usize,
+        /// Its length.
+        got: usize,
+        /// The state dimension.
+        expected: usize,
+    },
+    /// Term `term` is the constant `1` (all exponents zero): its gradient is zero, so it
+    /// carries no information for the critic law and makes the regressor rank-deficient.
+    #[error("term {term} is constant (all exponents zero)")]
+    ConstantTerm {
+        /// Term index.
+        term: usize,
+    },
+    /// Two terms have the same exponents (a rank-deficient basis).
+    #[error("terms {first} and {second} have identical exponents")]
+    DuplicateTerm {
+        /// First occurrence.
+        first: usize,
+        /// Duplicate.
+        second: usize,
+    },
+}
+
 /// A basis of `len()` scalar functions of an `dim()`-dimensional state.
+///
+/// All slices are caller-owned; no method allocates.
 pub trait Basis {
     /// State dimension `n`.
     fn dim(&self) -> usize;
@@ -21,4 +86,37 @@ pub trait Basis {
     fn jacobian(&self, x: &[Real], jac: &mut [Real]);
     /// Human-readable name of term `i` (e.g. `"x1*x2"`), written to `out`.
     fn write_name(&self, i: usize, out: &mut dyn core::fmt::Write) -> core::fmt::Result;
+
+    /// Scratch length (in `Real`s) that [`jacobian_tr_mul`](Basis::jacobian_tr_mul) and
+    /// [`jacobian_mul`](Basis::jacobian_mul) need; `L * n` for the defaults, 0 when overridden.
+    fn scratch_len(&self) -> usize {
+        self.len() * self.dim()
+    }
+
+    /// Writes `out = ∇φ(x)ᵀ w` (length `n`): the critic gradient `∇V` for weights `w` (eq. 27).
+    ///
+    /// `scratch` must hold at least [`scratch_len`](Basis::scratch_len) entries.
+    fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], scratch: &mut [Real]) {
+        let (l, n) = (self.len(), self.dim());
+        let jac = &mut scratch[..l * n];
+        self.jacobian(x, jac);
+        out[..n].fill(0.0);
+        for (row, &wi) in jac.chunks_exact(n).zip(&w[..l]) {
+            for (o, &d) in out.iter_mut().zip(row) {
+                *o += wi * d;
+            }
+        }
+    }
+
+    /// Writes `out = ∇φ(x) v` (length `L`): with `v = ẋ` this is the regressor `ρ` (eq. 32).
+    ///
+    /// `scratch` must hold at least [`scratch_len`](Basis::scratch_len) entries.
+    fn jacobian_mul(&self, x: &[Real], v: &[Real], out: &mut [Real], scratch: &mut [Real]) {
+        let (l, n) = (self.len(), self.dim());
+        let jac = &mut scratch[..l * n];
+        self.jacobian(x, jac);
+        for (o, row) in out[..l].iter_mut().zip(jac.chunks_exact(n)) {
+            *o = row.iter().zip(&v[..n]).map(|(d, vi)| d * vi).sum();
+        }
+    }
 }
