@@ -6,8 +6,10 @@
 //!
 //! The right-hand side is a closure `f(t, y, dy)` writing `dy = y'(t)`.
 
+mod dopri5;
 mod rk4;
 
+pub use dopri5::{Dopri5, Dopri5Report, Dopri5Settings, Dopri5Stats, Dopri5Status, SettingsError};
 pub use rk4::Rk4;
 
 use crate::math::{DVector, Real, SVector};
@@ -26,6 +28,31 @@ pub trait OdeState: Clone {
     }
     /// Component `i`.
     fn get(&self, i: usize) -> Real;
+
+    /// Weighted RMS norm of `self` (an error estimate) with per-component scale
+    /// `atol + rtol · max(|aᵢ|, |bᵢ|)`: `sqrt(1/n Σ (selfᵢ / scaleᵢ)²)`
+    /// (Hairer, Nørsett & Wanner, *Solving ODEs I*, eq. II.4.11). 0 for an empty state.
+    ///
+    /// The provided implementation reads components through [`get`](OdeState::get);
+    /// override it for speed if `get` is not cheap.
+    fn scaled_rms_norm(&self, a: &Self, b: &Self, atol: Real, rtol: Real) -> Real {
+        let n = self.len();
+        if n == 0 {
+            return 0.0;
+        }
+        let mut sum = 0.0;
+        for i in 0..n {
+            let scale = atol + rtol * a.get(i).abs().max(b.get(i).abs());
+            let e = self.get(i) / scale;
+            sum += e * e;
+        }
+        libm::sqrt(sum / n as Real)
+    }
+
+    /// True when every component is finite (no NaN or infinity).
+    fn all_finite(&self) -> bool {
+        (0..self.len()).all(|i| self.get(i).is_finite())
+    }
 }
 
 impl<const N: usize> OdeState for SVector<Real, N> {
