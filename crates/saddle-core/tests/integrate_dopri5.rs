@@ -277,3 +277,37 @@ fn dopri5_settings_validation() {
     };
     assert_eq!(s.validate().unwrap_err().field, "max_steps");
 }
+
+proptest::proptest! {
+    /// Linear systems y' = A y with random A: the solution is exp(A) y0 at t = 1, summed here
+    /// as the Taylor series Σ Aᵏ y0 / k! (60 terms: with ‖A‖ <= 3 the tail is below 1e-40 and
+    /// the rounding of the sum below 1e-13 relative). On [0, 1] with entries
+    /// of A in [-1, 1] the flow grows at most e³ ≈ 20, which bounds how the local errors
+    /// (<= tol each, scaled by 1 + |y|) can amplify: 50·tol·max(1, |y(1)|) is the bound.
+    #[test]
+    fn dopri5_linear_systems_match_matrix_exponential(
+        a in proptest::collection::vec(-1.0..1.0f64, 9),
+        y0 in proptest::collection::vec(-1.0..1.0f64, 3),
+    ) {
+        let a = nalgebra::Matrix3::from_row_slice(&a);
+        let y0 = SVector::<Real, 3>::from_column_slice(&y0);
+        let mut exact = y0;
+        let mut term = y0;
+        for k in 1..60 {
+            term = a * term / k as Real;
+            exact += term;
+        }
+        let tol = 1e-10;
+        let mut y = y0;
+        let mut dp = Dopri5::new(&y, Dopri5Settings::with_tolerances(tol, tol)).unwrap();
+        let rep = dp.integrate(
+            |_t, y: &SVector<Real, 3>, dy: &mut SVector<Real, 3>| *dy = a * y,
+            0.0,
+            &mut y,
+            1.0,
+        );
+        proptest::prop_assert!(rep.is_success());
+        let err = (y - exact).amax();
+        proptest::prop_assert!(err <= 50.0 * tol * exact.amax().max(1.0), "error {err:e}");
+    }
+}

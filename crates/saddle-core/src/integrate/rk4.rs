@@ -47,4 +47,20 @@ impl<S: OdeState> Rk4<S> {
         y.axpy(2.0 * sixth, &self.k3);
         y.axpy(sixth, &self.k4);
     }
+
+    /// Advances `y` from `t0` to `t1` in `steps` equal steps (`steps = 0` leaves `y`
+    /// unchanged): the zero-order-hold plant step of a fixed-rate control loop.
+    pub fn integrate<F>(&mut self, mut f: F, t0: Real, y: &mut S, t1: Real, steps: usize)
+    where
+        F: FnMut(Real, &S, &mut S),
+    {
+        if steps == 0 {
+            return;
+        }
+        let h = (t1 - t0) / steps as Real;
+        for i in 0..steps {
+            // t from the index, not by accumulation, so rounding does not drift.
+            self.step(&mut f, t0 + i as Real * h, y, h);
+        }
+    }
 }
