@@ -254,6 +254,25 @@ fn log_cost_shape(z: Real) -> Real {
 ///
 /// Construction validates `R` (square, finite, symmetric, positive definite, diagonal across
 /// bounded channels) and stores `R⁻¹`, so the evaluation methods never allocate.
+///
+/// ```
+/// use saddle_core::saturation::{SaturatedCost, Saturation};
+///
+/// // Two channels: |u1| < 2, u2 unbounded; R = diag(1, 3).
+/// let sat = Saturation::new(&[2.0, f64::INFINITY]).unwrap();
+/// let cost = SaturatedCost::diagonal(sat, &[1.0, 3.0]).unwrap();
+/// // Near zero R_s is the quadratic uᵀRu (plus r u⁴ / (6 ū²) on bounded channels).
+/// let small = cost.cost(&[1e-3, 1e-3]);
+/// assert!((small - 4e-6 - 1e-12 / 24.0).abs() < 1e-18);
+/// // The greedy policy (20) respects the bound however large gᵀ∇V is.
+/// let mut u = [0.0; 2];
+/// cost.greedy(&[1e6, 6.0], &mut u);
+/// // (tanh rounds to 1 for arguments above ~19, so u1 lands exactly on the bound.)
+/// assert!(u[0] >= -2.0 && u[0] < -1.999);
+/// // ... where R_s is still finite: 2 ln 2 · r ū² on that channel.
+/// assert!(cost.cost(&u).is_finite());
+/// assert!((u[1] + 1.0).abs() < 1e-15); // -½ · 6 / 3
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct SaturatedCost {
     sat: Saturation,
@@ -333,7 +352,9 @@ impl SaturatedCost {
     /// `R_s(u)` of eq. (16); `+inf` when some bounded `|uᵢ| > ūᵢ` (outside the domain).
     ///
     /// At `|uᵢ| = ūᵢ` the integral is finite, `2 ln 2 · rᵢ ūᵢ²`, and that value is returned;
-    /// the gradient is infinite there. NaN input propagates.
+    /// the gradient is infinite there. This matters in practice: `ū tanh(v/ū)` rounds to
+    /// exactly `±ū` once `|v| > ~19 ū`, so a saturated policy does produce boundary values,
+    /// and the running cost (14) must stay finite for them. NaN input propagates.
     pub fn cost(&self, u: &[Real]) -> Real {
         let m = self.len();
         let mut total = 0.0;

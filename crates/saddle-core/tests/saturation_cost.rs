@@ -235,6 +235,11 @@ fn boundary_and_outside_of_domain() {
         })
     );
     assert!(s.inverse(&[Real::NAN], &mut g).is_err());
+    // A hard-saturated greedy input rounds onto the bound; its cost stays finite.
+    let mut u = [0.0];
+    c.greedy(&[1e9], &mut u);
+    assert_eq!(u[0], -2.0);
+    assert!((c.cost(&u) - edge).abs() <= 1e-15 * edge);
     // The series/closed-form switch at |z| = 1/4 is seamless (both are accurate there).
     let lo = c.cost(&[0.5 * (1.0 - 1e-15)]);
     let hi = c.cost(&[0.5]);

@@ -70,7 +70,9 @@ pub enum BasisError {
 
 /// A basis of `len()` scalar functions of an `dim()`-dimensional state.
 ///
-/// All slices are caller-owned; no method allocates.
+/// All slices are caller-owned and no method allocates. Slices shorter than the lengths
+/// stated (`n`, `L`, `L * n`, [`scratch_len`](Basis::scratch_len)) are a programming error
+/// and panic, like out-of-range indexing; longer ones are fine (only the prefix is used).
 pub trait Basis {
     /// State dimension `n`.
     fn dim(&self) -> usize;

@@ -14,6 +14,21 @@ use crate::math::{DMatrix, DVector, Real};
 /// [`p_from_weights`](QuadraticBasis::p_from_weights).
 ///
 /// Every method is `O(L)`; the Jacobian products never form the `L x n` matrix.
+///
+/// ```
+/// use saddle_core::basis::{Basis, QuadraticBasis};
+/// use saddle_core::math::DMatrix;
+///
+/// let b = QuadraticBasis::new(2); // x1², x1x2, x2²
+/// let p = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 3.0]);
+/// let w = b.weights_from_p(&p).unwrap();
+/// assert_eq!(w.as_slice(), &[1.0, 4.0, 3.0]); // P_11, 2 P_12, P_22
+///
+/// // ∇V(x) = ∇φ(x)ᵀ W = 2 P x, without forming ∇φ.
+/// let mut grad = [0.0; 2];
+/// b.jacobian_tr_mul(&[1.0, -1.0], w.as_slice(), &mut grad, &mut []);
+/// assert_eq!(grad, [-2.0, -2.0]);
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct QuadraticBasis {
     n: usize,

@@ -222,6 +222,17 @@ impl Dopri5Report {
 }
 
 /// Adaptive Dormand-Prince 5(4) integrator with its buffers owned once.
+///
+/// ```
+/// use saddle_core::integrate::{Dopri5, Dopri5Settings, Dopri5Status};
+///
+/// // y' = -y from y(0) = 1: y(2) = e⁻².
+/// let mut y = [1.0];
+/// let mut dp = Dopri5::new(&y, Dopri5Settings::with_tolerances(1e-10, 1e-12)).unwrap();
+/// let report = dp.integrate(|_t, y: &[f64; 1], dy: &mut [f64; 1]| dy[0] = -y[0], 0.0, &mut y, 2.0);
+/// assert_eq!(report.status, Dopri5Status::Success);
+/// assert!((y[0] - (-2.0f64).exp()).abs() < 1e-10);
+/// ```
 #[derive(Clone, Debug)]
 pub struct Dopri5<S> {
     settings: Dopri5Settings,
