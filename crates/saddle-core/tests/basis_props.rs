@@ -227,6 +227,22 @@ fn quadratic_layout_is_pinned() {
 }
 
 #[test]
+fn references_and_boxes_keep_the_fast_paths() {
+    let q = QuadraticBasis::new(4);
+    let boxed: Box<dyn Basis> = Box::new(q);
+    let by_ref = &q;
+    assert_eq!((boxed.scratch_len(), by_ref.scratch_len()), (0, 0));
+    assert_eq!((boxed.len(), boxed.dim()), (10, 4));
+    let x = [1.0, 2.0, 3.0, 4.0];
+    let w = [1.0; 10];
+    let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
+    boxed.jacobian_tr_mul(&x, &w, &mut a, &mut []);
+    q.jacobian_tr_mul(&x, &w, &mut b, &mut []);
+    assert_eq!(a, b);
+    assert_eq!(name(&boxed, 9), "x4^2");
+}
+
+#[test]
 fn weight_convention_is_pinned() {
     // DESIGN.md §2: weight of x_i² is P_ii, of x_i x_j (i < j) is 2 P_ij.
     let b = QuadraticBasis::new(2);

@@ -126,6 +126,14 @@ fn dopri5_work_accounting() {
     let exact = libm::exp(libm::sin(5.0));
     assert!((yw[0] - exact).abs() < 1e-7 && (yc[0] - exact).abs() < 1e-7);
 
+    // After reset, a warm-started integrator selects its first step afresh again.
+    dw.reset();
+    let rep = dw.integrate(exp_sin, 5.0, &mut yw, 5.05);
+    assert_eq!(
+        rep.stats.fevals,
+        2 + 6 * (rep.stats.accepted + rep.stats.rejected)
+    );
+
     // Empty interval: nothing evaluated.
     let rep = dc.integrate(exp_sin, 1.0, &mut yc, 1.0);
     assert_eq!((rep.status, rep.stats.fevals), (Dopri5Status::Success, 0));

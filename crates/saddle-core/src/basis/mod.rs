@@ -122,3 +122,38 @@ pub trait Basis {
         }
     }
 }
+
+/// Forwards every method, including the overridable products, so that a fast basis behind a
+/// reference keeps its `O(L)` paths.
+macro_rules! forward_basis {
+    ($($ty:ty),*) => {$(
+        impl<B: Basis + ?Sized> Basis for $ty {
+            fn dim(&self) -> usize {
+                (**self).dim()
+            }
+            fn len(&self) -> usize {
+                (**self).len()
+            }
+            fn eval(&self, x: &[Real], phi: &mut [Real]) {
+                (**self).eval(x, phi)
+            }
+            fn jacobian(&self, x: &[Real], jac: &mut [Real]) {
+                (**self).jacobian(x, jac)
+            }
+            fn write_name(&self, i: usize, out: &mut dyn core::fmt::Write) -> core::fmt::Result {
+                (**self).write_name(i, out)
+            }
+            fn scratch_len(&self) -> usize {
+                (**self).scratch_len()
+            }
+            fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], scratch: &mut [Real]) {
+                (**self).jacobian_tr_mul(x, w, out, scratch)
+            }
+            fn jacobian_mul(&self, x: &[Real], v: &[Real], out: &mut [Real], scratch: &mut [Real]) {
+                (**self).jacobian_mul(x, v, out, scratch)
+            }
+        }
+    )*};
+}
+
+forward_basis!(&B, alloc::boxed::Box<B>);

@@ -275,6 +275,12 @@ impl<S: OdeState> Dopri5<S> {
         &self.settings
     }
 
+    /// Forgets the step proposed by the previous call, so the next call with
+    /// `warm_start` selects its first step afresh (e.g. after a state reset).
+    pub fn reset(&mut self) {
+        self.h_next = 0.0;
+    }
+
     /// Initial step size (Hairer, Nørsett & Wanner I, §II.4, "starting step size"): balance
     /// `h^5 · max(‖y'‖, ‖y''‖) = 0.01` using one explicit Euler step to estimate `y''`.
     /// `self.k1` must hold `f(t0, y)`. Costs one evaluation.
