@@ -198,6 +198,23 @@ fn dopri5_statuses_instead_of_panics() {
     );
 }
 
+#[cfg(feature = "serde")]
+#[test]
+fn dopri5_settings_from_toml() {
+    let s: Dopri5Settings = toml::from_str("rtol = 1e-8\nbeta = 0.0\n").unwrap();
+    assert_eq!(
+        s,
+        Dopri5Settings {
+            rtol: 1e-8,
+            beta: 0.0,
+            ..Default::default()
+        }
+    );
+    assert!(toml::from_str::<Dopri5Settings>("rtoll = 1e-8").is_err());
+    let bad: Dopri5Settings = toml::from_str("atol = -1.0").unwrap();
+    assert_eq!(bad.validate().unwrap_err().field, "atol");
+}
+
 #[test]
 fn dopri5_settings_validation() {
     assert!(Dopri5Settings::default().validate().is_ok());

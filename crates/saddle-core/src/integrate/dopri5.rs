@@ -13,9 +13,10 @@
 //! ```
 //!
 //! A step is accepted when `err <= 1`. After a rejection the next step may not grow, and a
-//! rejected step is retried with the plain (I-controller) factor `safety · err^(-1/5)`.
+//! rejected step is retried with the plain (I-controller) factor `safety · err^(-α)`, at
+//! least `fac_min`.
 //!
-//! Allocation: all eleven stage and work buffers are cloned from a template at
+//! Allocation: all ten stage and work buffers are cloned from a template at
 //! construction; [`Dopri5::integrate`] never allocates.
 
 use super::OdeState;
@@ -73,7 +74,14 @@ pub struct SettingsError {
 /// Tolerances and step-control parameters of [`Dopri5`].
 ///
 /// Defaults follow Hairer's `dopri5.f` with its PI controller switched on (`beta = 0.04`).
+/// With the `serde` feature, missing fields take their defaults and unknown fields are
+/// rejected; call [`validate`](Dopri5Settings::validate) after deserialising.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct Dopri5Settings {
     /// Relative tolerance (default `1e-6`). Finite, `> 0`; below about `1e-14` rounding
     /// dominates the error estimate and the step size may collapse.
