@@ -125,6 +125,37 @@ proptest! {
         }
     }
 
+    /// Random monomial bases (n <= 4, exponents <= 3, duplicates and constants dropped):
+    /// Jacobian == central differences and fast products == defaults. Total degree <= 12
+    /// and |x| <= 1.5 give |φ'''| <= 12·11·10·1.5⁹ ~ 5e4 and |φ| <= 1.5¹² ~ 130; with
+    /// h = 1e-6 the truncation (h²/6)|φ'''| is <= 1e-8 and the rounding eps·|φ|/h <= 3e-8.
+    /// Tolerance 1e-6 absolute.
+    #[test]
+    fn random_monomial_bases(
+        n in 1usize..5,
+        raw in proptest::collection::vec(proptest::collection::vec(0u32..4, 4), 1..12),
+        x in proptest::collection::vec(-1.5..1.5f64, 4),
+        w in proptest::collection::vec(-2.0..2.0f64, 12),
+    ) {
+        let mut exps: Vec<Vec<u32>> = Vec::new();
+        for e in raw {
+            let e = e[..n].to_vec();
+            if e.iter().any(|&k| k > 0) && !exps.contains(&e) {
+                exps.push(e);
+            }
+        }
+        prop_assume!(!exps.is_empty());
+        let b = MonomialBasis::new(n, exps, None).unwrap();
+        let x = &x[..n];
+        let mut jac = vec![0.0; b.len() * n];
+        b.jacobian(x, &mut jac);
+        let fd = fd_jacobian(&b, x, 1e-6);
+        for (a, f) in jac.iter().zip(&fd) {
+            prop_assert!((a - f).abs() <= 1e-6, "{a} vs {f}");
+        }
+        check_products(&b, x, &w[..b.len()], x)?;
+    }
+
     /// The O(L) products ∇φᵀw and ∇φv equal the Jacobian-forming defaults.
     #[test]
     fn fast_products_match_defaults(

@@ -117,6 +117,17 @@ proptest! {
         prop_assert!((v[0] - w * ubar).abs() <= 1e-12 * ubar.max((w * ubar).abs()));
     }
 
+    /// d sat/dv = 1 - tanh²(v/ū) against central differences. With h = 1e-6 ū the
+    /// truncation (h²/6)|sat'''| <= (h²/6)·2/ū² ~ 3e-13 and the rounding eps·ū/h ~ 2e-10,
+    /// so 1e-8 absolute.
+    #[test]
+    fn sat_slope_matches_finite_differences(ubar in 0.1..10.0f64, z in -5.0..5.0f64) {
+        let s = Saturation::new(&[ubar]).unwrap();
+        let (v, h) = (z * ubar, 1e-6 * ubar);
+        let fd = (s.sat_channel(0, v + h) - s.sat_channel(0, v - h)) / (2.0 * h);
+        prop_assert!((fd - s.sat_derivative_channel(0, v)).abs() <= 1e-8);
+    }
+
     /// ∂R_s/∂u = 2 R sat⁻¹(u) against central differences on a mixed problem: two bounded
     /// channels and two unbounded channels coupled through R. Step h = 1e-6 (bounds >= 0.5):
     /// truncation (h²/6) R_s''' <= 1e-12·r/(ū(1-|z|)³) and rounding eps·R_s/h ~ 1e-9, so
