@@ -1,1 +1,145 @@
-//! TODO(mixer): filled by the plant and reference work (issue 2).
+//! The rotor mixer of eq. (8): rotor thrusts `T1..T4` to the wrench `u = [T, τ_φ, τ_θ, τ_ψ]`,
+//! its exact inverse, and per-rotor thrust limits `[0, T_max]`.
+//!
+//! ```text
+//!   T   =      T1 +    T2 +    T3 +    T4
+//!   τ_φ = l (-T1 +    T2 +    T3 -    T4)
+//!   τ_θ = l (-T1 -    T2 +    T3 +    T4)        (eq. 8)
+//!   τ_ψ = C_M (-T1 +  T2 -    T3 +    T4)
+//! ```
+//!
+//! Geometry implied by the signs (body x forward, y right, z down; thrust along `-z`, so rotor
+//! `i` at `(x_i, y_i)` produces `τ = (-y_i T_i, x_i T_i, ·)`): rotor 1 rear-right `(-l, +l)`,
+//! rotor 2 rear-left `(-l, -l)`, rotor 3 front-left `(+l, -l)`, rotor 4 front-right `(+l, +l)`.
+//! The yaw signs say rotors 1 and 3 push the body with `-C_M T_i e3`, i.e. they spin about
+//! `+e3` (clockwise seen from above); rotors 2 and 4 spin about `-e3`. The gyroscopic torque of
+//! [`crate::dynamics`] uses the same spin directions.
+//!
+//! The four sign rows are mutually orthogonal (a Hadamard matrix), so the inverse is the
+//! transpose scaled by 1/4 and costs a handful of flops.
+
+use saddle_core::math::Vector4;
+
+use crate::vehicle::Vehicle;
+
+/// Rows 2-4 of eq. (8) as signs: roll, pitch, yaw.
+pub const ROLL_SIGNS: [f64; 4] = [-1.0, 1.0, 1.0, -1.0];
+/// Pitch row signs of eq. (8).
+pub const PITCH_SIGNS: [f64; 4] = [-1.0, -1.0, 1.0, 1.0];
+/// Yaw row signs of eq. (8); also the rotor spin directions about body `+z` (`+1`: spins
+/// about `+e3`).
+pub const YAW_SIGNS: [f64; 4] = [-1.0, 1.0, -1.0, 1.0];
+/// Spin direction of each rotor about body `+e3`, consistent with [`YAW_SIGNS`]: a rotor
+/// spinning about `+e3` feels a drag torque along `-e3`.
+pub const SPIN: [f64; 4] = [1.0, -1.0, 1.0, -1.0];
+
+/// The mixer of eq. (8) for one vehicle: moment arm, moment constant and thrust limit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mixer {
+    /// Moment arm `l` [m].
+    pub arm: f64,
+    /// Moment constant `C_M` [m].
+    pub moment_coeff: f64,
+    /// Per-rotor thrust limit `T_max` [N].
+    pub max_thrust: f64,
+}
+
+/// Which per-rotor thrust limits bound after clamping.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RotorClamp {
+    /// Rotor `i` was asked for negative thrust and clamped to 0.
+    pub at_zero: [bool; 4],
+    /// Rotor `i` was asked for more than `T_max` and clamped to it.
+    pub at_max: [bool; 4],
+}
+
+impl RotorClamp {
+    /// True when any limit bound.
+    #[inline]
+    pub fn any(&self) -> bool {
+        self.at_zero.iter().chain(self.at_max.iter()).any(|&b| b)
+    }
+
+    /// Number of rotors whose thrust was clamped.
+    #[inline]
+    pub fn count(&self) -> usize {
+        (0..4)
+            .filter(|&i| self.at_zero[i] || self.at_max[i])
+            .count()
+    }
+
+    /// Union of two reports (a limit bound in either).
+    #[inline]
+    pub fn merge(&self, other: &RotorClamp) -> RotorClamp {
+        let mut out = *self;
+        for i in 0..4 {
+            out.at_zero[i] |= other.at_zero[i];
+            out.at_max[i] |= other.at_max[i];
+        }
+        out
+    }
+}
+
+impl Mixer {
+    /// The mixer of `vehicle`: `l = L/√2`, `C_M`, `T_max = k_f ω_max²`.
+    pub fn new(vehicle: &Vehicle) -> Self {
+        Self {
+            arm: vehicle.moment_arm(),
+            moment_coeff: vehicle.moment_coeff,
+            max_thrust: vehicle.max_rotor_thrust(),
+        }
+    }
+
+    /// Rotor thrusts to the wrench `[T, τ_φ, τ_θ, τ_ψ]`, eq. (8).
+    ///
+    /// Sums are paired, `(T1 + T2) + (T3 + T4)`, so four equal thrusts `a` give exactly `4a`
+    /// and zero torques: hover is an exact equilibrium in floating point.
+    #[inline]
+    pub fn wrench(&self, thrusts: &Vector4<f64>) -> Vector4<f64> {
+        let t = thrusts;
+        Vector4::new(
+            (t[0] + t[1]) + (t[2] + t[3]),
+            self.arm * ((t[1] - t[0]) + (t[2] - t[3])),
+            self.arm * ((t[2] - t[0]) + (t[3] - t[1])),
+            self.moment_coeff * ((t[1] - t[0]) + (t[3] - t[2])),
+        )
+    }
+
+    /// The exact inverse of [`Mixer::wrench`]: rotor thrusts producing `wrench`, no limits.
+    #[inline]
+    pub fn thrusts(&self, wrench: &Vector4<f64>) -> Vector4<f64> {
+        let t = wrench[0];
+        let r = wrench[1] / self.arm;
+        let p = wrench[2] / self.arm;
+        let y = wrench[3] / self.moment_coeff;
+        let mut out = Vector4::zeros();
+        for i in 0..4 {
+            out[i] = 0.25 * (t + ROLL_SIGNS[i] * r + PITCH_SIGNS[i] * p + YAW_SIGNS[i] * y);
+        }
+        out
+    }
+
+    /// Clamps rotor thrusts to `[0, T_max]` in place and reports which limits bound.
+    #[inline]
+    pub fn clamp(&self, thrusts: &mut Vector4<f64>) -> RotorClamp {
+        let mut rep = RotorClamp::default();
+        for i in 0..4 {
+            if thrusts[i] < 0.0 {
+                thrusts[i] = 0.0;
+                rep.at_zero[i] = true;
+            } else if thrusts[i] > self.max_thrust {
+                thrusts[i] = self.max_thrust;
+                rep.at_max[i] = true;
+            }
+        }
+        rep
+    }
+
+    /// Commanded wrench -> inverse mixer -> clamp: the rotor thrusts actually requested.
+    #[inline]
+    pub fn allocate(&self, wrench: &Vector4<f64>) -> (Vector4<f64>, RotorClamp) {
+        let mut t = self.thrusts(wrench);
+        let rep = self.clamp(&mut t);
+        (t, rep)
+    }
+}

@@ -1,1 +1,0 @@
-//! TODO(dynamics): filled by the plant and reference work (issue 2).
