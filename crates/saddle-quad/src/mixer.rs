@@ -36,11 +36,11 @@ pub const SPIN: [f64; 4] = [1.0, -1.0, 1.0, -1.0];
 /// The mixer of eq. (8) for one vehicle: moment arm, moment constant and thrust limit.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Mixer {
-    /// Moment arm `l` [m].
+    /// Moment arm `l` (m).
     pub arm: f64,
-    /// Moment constant `C_M` [m].
+    /// Moment constant `C_M` (m).
     pub moment_coeff: f64,
-    /// Per-rotor thrust limit `T_max` [N].
+    /// Per-rotor thrust limit `T_max` (N).
     pub max_thrust: f64,
 }
 

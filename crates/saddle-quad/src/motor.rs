@@ -11,11 +11,11 @@ use crate::vehicle::Vehicle;
 /// Thrust and speed model of the four identical motors.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Motors {
-    /// Thrust coefficient `k_f` [N/(rad/s)²].
+    /// Thrust coefficient `k_f` (N/(rad/s)²).
     pub thrust_coeff: f64,
-    /// Time constant `τ_m` [s].
+    /// Time constant `τ_m` (s).
     pub time_constant: f64,
-    /// Maximum rotor speed `ω_max` [rad/s].
+    /// Maximum rotor speed `ω_max` (rad/s).
     pub max_speed: f64,
 }
 

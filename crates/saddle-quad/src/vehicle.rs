@@ -19,13 +19,13 @@
     serde(deny_unknown_fields)
 )]
 pub struct Drag {
-    /// `D1`, linear translational drag [N/(m/s)].
+    /// `D1`, linear translational drag (N/(m/s)).
     pub linear: [f64; 3],
-    /// `D1q`, quadratic translational drag [N/(m/s)²].
+    /// `D1q`, quadratic translational drag (N/(m/s)²).
     pub quadratic: [f64; 3],
-    /// `D2`, linear rotational drag [N m/(rad/s)].
+    /// `D2`, linear rotational drag (N m/(rad/s)).
     pub angular_linear: [f64; 3],
-    /// `D2q`, quadratic rotational drag [N m/(rad/s)²].
+    /// `D2q`, quadratic rotational drag (N m/(rad/s)²).
     pub angular_quadratic: [f64; 3],
 }
 
@@ -47,25 +47,25 @@ impl Drag {
     serde(deny_unknown_fields)
 )]
 pub struct Vehicle {
-    /// Mass `m` [kg].
+    /// Mass `m` (kg).
     pub mass: f64,
-    /// Diagonal of the inertia matrix `𝕀` about the centre of mass, body frame [kg m²].
+    /// Diagonal of the inertia matrix `𝕀` about the centre of mass, body frame (kg m²).
     pub inertia: [f64; 3],
-    /// Arm length `L`, centre of mass to rotor hub [m]; the mixer's moment arm is `L/√2`.
+    /// Arm length `L`, centre of mass to rotor hub (m); the mixer's moment arm is `L/√2`.
     pub arm: f64,
-    /// Thrust coefficient `k_f`: rotor thrust `T_i = k_f ω_i²` [N/(rad/s)²].
+    /// Thrust coefficient `k_f`: rotor thrust `T_i = k_f ω_i²` (N/(rad/s)²).
     pub thrust_coeff: f64,
-    /// Moment constant `C_M` of eq. (8): rotor drag torque over rotor thrust [m].
+    /// Moment constant `C_M` of eq. (8): rotor drag torque over rotor thrust (m).
     pub moment_coeff: f64,
-    /// First-order motor time constant `τ_m` [s] (rotor speed lag).
+    /// First-order motor time constant `τ_m` (s) (rotor speed lag).
     pub motor_time_constant: f64,
-    /// Maximum rotor speed `ω_max` [rad/s]; the minimum is 0.
+    /// Maximum rotor speed `ω_max` (rad/s); the minimum is 0.
     pub max_rotor_speed: f64,
-    /// Rotor (propeller + motor bell) inertia about its axis `J_r` [kg m²], gyroscopic torque.
+    /// Rotor (propeller + motor bell) inertia about its axis `J_r` (kg m²), gyroscopic torque.
     pub rotor_inertia: f64,
     /// Drag coefficients of `N1`, `N2`.
     pub drag: Drag,
-    /// Gravitational acceleration `ḡ` [m/s²] (the paper's 9.81).
+    /// Gravitational acceleration `ḡ` (m/s²) (the paper's 9.81).
     pub gravity: f64,
 }
 
@@ -122,7 +122,7 @@ impl Vehicle {
     /// k_m 7.8e-10 N m/(rad/s)² (so C_M = k_m/k_η ≈ 0.0339 m), τ_m 0.072 s, ω_max 2500 rad/s.
     ///
     /// Drag: RotorPy's rotor drag `k_d = 1.02506e-6` and induced inflow `k_z = 7.553e-7`
-    /// [N/(m/s)/(rad/s)] summed over four rotors at hover speed (≈ 1788.6 rad/s) give
+    /// (N/(m/s)/(rad/s)) summed over four rotors at hover speed (≈ 1788.6 rad/s) give
     /// `D1 = diag(4 k_d ω_h, 4 k_d ω_h, 4 k_z ω_h)`; RotorPy's parasitic drag is 0, so
     /// `D1q = 0`. Assumptions: `D2 = 𝕀 / 10 s`, `D2q = 0`, `J_r = 4e-8` kg m² (a 0.2 g,
     /// 23 mm-radius propeller plus the coreless motor's rotor).
@@ -204,13 +204,13 @@ impl Vehicle {
         self.arm * core::f64::consts::FRAC_1_SQRT_2
     }
 
-    /// Maximum rotor thrust `T_max = k_f ω_max²` [N].
+    /// Maximum rotor thrust `T_max = k_f ω_max²` (N).
     #[inline]
     pub fn max_rotor_thrust(&self) -> f64 {
         self.thrust_coeff * self.max_rotor_speed * self.max_rotor_speed
     }
 
-    /// Hover thrust `m ḡ` [N].
+    /// Hover thrust `m ḡ` (N).
     #[inline]
     pub fn hover_thrust(&self) -> f64 {
         self.mass * self.gravity

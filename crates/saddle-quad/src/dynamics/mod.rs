@@ -60,7 +60,7 @@ pub struct PlantConfig {
     /// Norm bound `δ_M` applied to each of `δ1`, `δ2` (a larger one is scaled down to it);
     /// `None` leaves them as given.
     pub disturbance_bound: Option<f64>,
-    /// Largest `|θ|` [rad] the step accepts before the Euler singularity at 90°.
+    /// Largest `|θ|` (rad) the step accepts before the Euler singularity at 90°.
     pub pitch_limit: f64,
 }
 
@@ -114,7 +114,7 @@ impl PlantConfig {
     }
 }
 
-/// Disturbances of eqs (6)-(7): `δ1` an inertial acceleration [m/s²], `δ2` a body torque [N m].
+/// Disturbances of eqs (6)-(7): `δ1` an inertial acceleration (m/s²), `δ2` a body torque (N m).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Disturbance {
     /// `δ1`, added to `v'`.
@@ -150,9 +150,9 @@ impl Disturbance {
 /// of the motors after the inverse mixer and the limits.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Actuation {
-    /// Commanded rotor thrusts after clamping [N].
+    /// Commanded rotor thrusts after clamping (N).
     pub thrust_cmd: Vector4<f64>,
-    /// Rotor speeds that produce them [rad/s] (the motor-lag set points).
+    /// Rotor speeds that produce them (rad/s) (the motor-lag set points).
     pub speed_cmd: Vector4<f64>,
     /// `ω1 - ω2 + ω3 - ω4` of the commanded speeds (gyroscopic torque without lag).
     pub spin_sum: f64,
@@ -181,9 +181,9 @@ pub enum PlantError {
     /// (`cos θ = 0`). The state is left unchanged.
     #[error("pitch |theta| = {theta} rad exceeds the limit {limit} rad (Euler kinematics are singular at pi/2)")]
     NearSingularity {
-        /// The pitch angle that was refused [rad].
+        /// The pitch angle that was refused (rad).
         theta: f64,
-        /// The configured limit [rad].
+        /// The configured limit (rad).
         limit: f64,
     },
     /// A state, input or disturbance entry is NaN or infinite.
