@@ -88,7 +88,7 @@ impl Vehicle {
     /// 0.12905 m, k_f 8.54858e-6 N/(rad/s)², C_M 0.016 m, τ_m 0.0125 s, ω_max 1475 rad/s.
     ///
     /// Drag: BebopS's rotor drag coefficient 8.06428e-5 N/(m/s)/(rad/s) acts perpendicular to
-    /// the rotor axes; summed over four rotors at hover speed (≈ 378.8 rad/s) it gives
+    /// the rotor axes; summed over four rotors at hover speed (≈ 378.7 rad/s) it gives
     /// `D1 = diag(0.1222, 0.1222, 0)` N/(m/s) (0 along the rotor axis, as in RotorS).
     /// Assumptions (not in BebopS): quadratic drag `D1q = diag(0.005, 0.005, 0.01)` N/(m/s)²,
     /// the RotorPy Hummingbird's parasitic drag (a vehicle of the same mass); rotational drag
