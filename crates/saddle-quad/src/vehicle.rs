@@ -12,11 +12,12 @@
 /// `N2(Ω) = -(D2 Ω + D2q |Ω|∘Ω)` (eq. 7); diagonal matrices stored as their diagonals.
 ///
 /// Translational drag acts on the inertial velocity (the paper's `N1(v)` depends on `v` only).
+/// In a vehicle file an omitted coefficient group is zero.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(
     feature = "serde",
     derive(serde::Serialize, serde::Deserialize),
-    serde(deny_unknown_fields)
+    serde(deny_unknown_fields, default)
 )]
 pub struct Drag {
     /// `D1`, linear translational drag (N/(m/s)).
@@ -27,6 +28,13 @@ pub struct Drag {
     pub angular_linear: [f64; 3],
     /// `D2q`, quadratic rotational drag (N m/(rad/s)²).
     pub angular_quadratic: [f64; 3],
+}
+
+impl Default for Drag {
+    /// No drag.
+    fn default() -> Self {
+        Self::ZERO
+    }
 }
 
 impl Drag {
@@ -63,9 +71,11 @@ pub struct Vehicle {
     pub max_rotor_speed: f64,
     /// Rotor (propeller + motor bell) inertia about its axis `J_r` (kg m²), gyroscopic torque.
     pub rotor_inertia: f64,
-    /// Drag coefficients of `N1`, `N2`.
+    /// Drag coefficients of `N1`, `N2` (zero when omitted from a vehicle file).
+    #[cfg_attr(feature = "serde", serde(default))]
     pub drag: Drag,
-    /// Gravitational acceleration `ḡ` (m/s²) (the paper's 9.81).
+    /// Gravitational acceleration `ḡ` (m/s²); the paper's 9.81 when omitted from a file.
+    #[cfg_attr(feature = "serde", serde(default = "paper_gravity"))]
     pub gravity: f64,
 }
 
@@ -74,6 +84,12 @@ impl Default for Vehicle {
     fn default() -> Self {
         Self::bebop2()
     }
+}
+
+/// The paper's `ḡ = 9.81` m/s² (Section II).
+#[cfg(feature = "serde")]
+fn paper_gravity() -> f64 {
+    9.81
 }
 
 /// Hover rotor speed `sqrt(m g / (4 k_f))`, used to turn per-rotor drag coefficients into the

@@ -337,6 +337,7 @@ impl Plant {
     }
 
     /// The derivative given a precomputed command path and an already clipped disturbance.
+    #[inline]
     fn derivative_actuated(
         &self,
         s: &PlantState,
@@ -356,6 +357,7 @@ impl Plant {
 
     /// Rigid-body derivative `[X'; V']` for the actual wrench and `spin = ω1 - ω2 + ω3 - ω4`
     /// (eqs 1, 3, 6, 7).
+    #[inline]
     pub fn rigid_body(
         &self,
         s: &RigidState,
