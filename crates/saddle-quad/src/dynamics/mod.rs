@@ -23,6 +23,7 @@
 //! - bounded disturbances `δ1` (acceleration) and `δ2` (torque), optionally clipped to
 //!   `‖δ_i‖ <= δ_M`.
 
+mod affine;
 mod jacobian;
 pub mod state;
 
@@ -236,6 +237,12 @@ impl Plant {
         })
     }
 
+    /// The Bebop 2 with the default switches.
+    pub fn bebop2() -> Self {
+        Self::new(Vehicle::bebop2(), PlantConfig::default())
+            .expect("the Bebop 2 preset and the default config are valid")
+    }
+
     /// The vehicle.
     pub fn vehicle(&self) -> &Vehicle {
         &self.vehicle
@@ -329,7 +336,8 @@ impl Plant {
     pub fn actual_wrench(&self, s: &PlantState, act: &Actuation) -> (Vector4<f64>, f64) {
         if self.config.motor_lag {
             let w = state::rotor_speeds(s).map(|w| w.clamp(0.0, self.motors.max_speed));
-            let thrusts = self.motors.thrusts(&w);
+            let kf = self.motors.thrust_coeff;
+            let thrusts = w.map(|wi| kf * wi * wi);
             (self.mixer.wrench(&thrusts), spin_sum(&w))
         } else {
             (self.mixer.wrench(&act.thrust_cmd), act.spin_sum)
