@@ -22,6 +22,25 @@
 //!   (the rotor-acceleration reaction `-h'` is neglected, as in the paper);
 //! - bounded disturbances `δ1` (acceleration) and `δ2` (torque), optionally clipped to
 //!   `‖δ_i‖ <= δ_M`.
+//!
+//! ```
+//! use saddle_core::integrate::Rk4;
+//! use saddle_core::math::{Vector3, Vector4};
+//! use saddle_quad::dynamics::{state, Disturbance, Plant};
+//!
+//! let plant = Plant::bebop2();
+//! let mut s = plant.hover_state(&Vector3::new(0.0, 0.0, -24.0), 0.0);
+//! let mut rk4 = Rk4::new(&s);
+//! // 10 % more thrust than hover for 0.1 s: the vehicle climbs (z decreases in NED).
+//! let u = plant.hover_input() * 1.1;
+//! for k in 0..100 {
+//!     let info = plant
+//!         .step_rk4(&mut rk4, k as f64 * 1e-3, &mut s, &u, &Disturbance::none(), 1e-3)
+//!         .unwrap();
+//!     assert!(!info.actuation.clamp.any());
+//! }
+//! assert!(state::position(&s)[2] < -24.0);
+//! ```
 
 mod affine;
 mod jacobian;
