@@ -19,13 +19,13 @@
 //! - gyroscopic torque `G_a = -J_r Ω × e3 (ω1 - ω2 + ω3 - ω4)`: rotors 1 and 3 spin about
 //!   `+e3` (the `-C_M` entries of eq. 8 are their reaction torques), so the rotors' angular
 //!   momentum is `J_r (ω1 - ω2 + ω3 - ω4) e3` and Euler's equation with it adds `-Ω × h`
-//!   (the rotor-acceleration reaction `-h'` is neglected, as in the paper);
+//!   (the reaction `-h'` of accelerating rotors is neglected: the paper leaves `G_a` open);
 //! - bounded disturbances `δ1` (acceleration) and `δ2` (torque), optionally clipped to
 //!   `‖δ_i‖ <= δ_M`.
 //!
 //! ```
 //! use saddle_core::integrate::Rk4;
-//! use saddle_core::math::{Vector3, Vector4};
+//! use saddle_core::math::Vector3;
 //! use saddle_quad::dynamics::{state, Disturbance, Plant};
 //!
 //! let plant = Plant::bebop2();
@@ -466,7 +466,6 @@ impl Plant {
     ///
     /// Refuses (state unchanged) a non-finite input, a bad `h`, a start or end state with
     /// `|θ|` beyond [`PlantConfig::pitch_limit`], or a non-finite result.
-    #[allow(clippy::too_many_arguments)]
     pub fn step_rk4(
         &self,
         rk4: &mut Rk4<PlantState>,
