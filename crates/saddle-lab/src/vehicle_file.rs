@@ -219,6 +219,19 @@ mod tests {
         }
     }
 
+    /// `Vehicle`'s own serde derive (used to write vehicles into run summaries) round-trips
+    /// through a `[vehicle]` table exactly.
+    #[test]
+    fn serialized_vehicles_read_back_exactly() {
+        for name in Vehicle::PRESETS {
+            let v = Vehicle::preset(name).unwrap();
+            let mut doc = toml::Table::new();
+            doc.insert("vehicle".into(), toml::Value::try_from(v).unwrap());
+            let text = toml::to_string(&doc).unwrap();
+            assert_eq!(parse_vehicle(&text).unwrap(), v, "{text}");
+        }
+    }
+
     #[test]
     fn preset_with_overrides_merges_nested_tables() {
         let v = parse_vehicle(
