@@ -1,0 +1,35 @@
+//! A fixed point: the trim condition around which the hover linearisation is taken.
+
+use super::error::{finite, finite3};
+use super::{FlatOutput, FlatReference, ReferenceError};
+use saddle_core::math::{Real, Vector3};
+
+/// Hold `position` with heading `yaw`; every derivative is zero.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Hover {
+    /// Position (m, NED).
+    pub position: Vector3<Real>,
+    /// Heading (rad).
+    pub yaw: Real,
+}
+
+impl Hover {
+    /// A validated hover point.
+    pub fn new(position: Vector3<Real>, yaw: Real) -> Result<Self, ReferenceError> {
+        let h = Self { position, yaw };
+        h.validate()?;
+        Ok(h)
+    }
+
+    /// Checks that every field is finite.
+    pub fn validate(&self) -> Result<(), ReferenceError> {
+        finite3(["position.x", "position.y", "position.z"], &self.position)?;
+        finite("yaw", self.yaw)
+    }
+}
+
+impl FlatReference for Hover {
+    fn flat(&self, _t: Real) -> FlatOutput {
+        FlatOutput::at_rest(self.position, self.yaw)
+    }
+}

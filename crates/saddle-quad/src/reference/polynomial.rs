@@ -1,0 +1,338 @@
+//! Minimum-snap / minimum-jerk piecewise polynomial through waypoints, at rest at both ends.
+//!
+//! For each flat output `y ∈ {x, y, z, ψ}` independently, the trajectory minimises
+//! `∫ (y^(k))² dt` (`k = 4` snap, `k = 3` jerk) over all `H^k` functions that pass through the
+//! waypoints at their times and have derivatives `1 .. k-1` zero at the first and last one.
+//! The minimiser is the interpolating spline of degree `2k - 1` that is `C^(2k-2)` at every
+//! interior knot (the Euler-Lagrange equation `y^(2k) = 0` on each segment, with the natural
+//! conditions at the free interior derivatives; de Boor, *A Practical Guide to Splines*,
+//! ch. XIII). So minimum snap is a degree-7 spline, `C^6` at the knots; minimum jerk a
+//! degree-5 spline, `C^4`. The 2k coefficients of each segment are found by one dense LU
+//! solve at construction (all four outputs share the matrix); evaluation is allocation-free.
+//!
+//! Outside `[t_first, t_last]` the trajectory holds the end waypoint at rest.
+
+use super::error::finite;
+use super::{FlatOutput, FlatReference, ReferenceError};
+use alloc::vec::Vec;
+use saddle_core::math::{DMatrix, Real, Vector3};
+
+/// Largest number of coefficients per segment (degree 7).
+const MAX_COEFFS: usize = 8;
+/// Flat outputs interpolated: x, y, z, ψ.
+const AXES: usize = 4;
+
+/// A waypoint: where to be, facing where, and when.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Waypoint {
+    /// Time (s); strictly increasing along the list.
+    pub time: Real,
+    /// Position (m, NED).
+    pub position: Vector3<Real>,
+    /// Heading (rad), interpolated as given (not wrapped: unwrap the list yourself).
+    pub yaw: Real,
+}
+
+impl Waypoint {
+    /// A waypoint.
+    pub fn new(time: Real, position: Vector3<Real>, yaw: Real) -> Self {
+        Self {
+            time,
+            position,
+            yaw,
+        }
+    }
+}
+
+/// Which derivative's energy the polynomial minimises.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Smoothness {
+    /// Minimise `∫ snap²`: degree 7, `C^6` at interior knots, velocity, acceleration and
+    /// jerk zero at both ends.
+    #[default]
+    MinimumSnap,
+    /// Minimise `∫ jerk²`: degree 5, `C^4` at interior knots, velocity and acceleration zero
+    /// at both ends (the snap jumps at the ends then).
+    MinimumJerk,
+}
+
+impl Smoothness {
+    /// The derivative `k` whose square is integrated (4 for snap, 3 for jerk).
+    pub const fn minimised_derivative(self) -> usize {
+        match self {
+            Smoothness::MinimumSnap => 4,
+            Smoothness::MinimumJerk => 3,
+        }
+    }
+
+    /// Polynomial degree `2k - 1` of each segment.
+    pub const fn degree(self) -> usize {
+        2 * self.minimised_derivative() - 1
+    }
+
+    /// Highest derivative continuous at interior knots, `2k - 2`.
+    pub const fn continuity(self) -> usize {
+        2 * self.minimised_derivative() - 2
+    }
+}
+
+/// A minimum-snap or minimum-jerk trajectory through waypoints (see the module docs).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PolynomialTrajectory {
+    smoothness: Smoothness,
+    /// Knot times `t_0 < ... < t_n`.
+    times: Vec<Real>,
+    /// Per segment, per axis (x, y, z, ψ): coefficients `c_j` of `Σ c_j τ^j`, with the local
+    /// time `τ = (t - t_i) / (t_{i+1} - t_i) ∈ [0, 1]` (unused high coefficients are zero).
+    coeffs: Vec<[[Real; MAX_COEFFS]; AXES]>,
+}
+
+/// Falling factorial `j (j-1) ... (j-r+1)` = `j! / (j-r)!` (1 for `r = 0`, 0 for `r > j`).
+#[inline]
+fn falling(j: usize, r: usize) -> Real {
+    if r > j {
+        return 0.0;
+    }
+    let mut p = 1.0;
+    for m in 0..r {
+        p *= (j - m) as Real;
+    }
+    p
+}
+
+impl PolynomialTrajectory {
+    /// Builds the trajectory through `waypoints` (at least 2, strictly increasing times,
+    /// finite values). Allocates; solves one `2kn x 2kn` dense system for `n` segments.
+    pub fn new(waypoints: &[Waypoint], smoothness: Smoothness) -> Result<Self, ReferenceError> {
+        validate_waypoints(waypoints)?;
+        let k = smoothness.minimised_derivative();
+        let nc = 2 * k;
+        let n = waypoints.len() - 1;
+        let size = nc * n;
+        let h: Vec<Real> = waypoints
+            .windows(2)
+            .map(|w| w[1].time - w[0].time)
+            .collect();
+
+        let mut a = DMatrix::<Real>::zeros(size, size);
+        let mut b = DMatrix::<Real>::zeros(size, AXES);
+        let values = |w: &Waypoint| [w.position.x, w.position.y, w.position.z, w.yaw];
+        let mut row = 0;
+        // Interpolation: each segment starts and ends at its waypoints.
+        for i in 0..n {
+            a[(row, i * nc)] = 1.0;
+            for (ax, v) in values(&waypoints[i]).iter().enumerate() {
+                b[(row, ax)] = *v;
+            }
+            row += 1;
+            for j in 0..nc {
+                a[(row, i * nc + j)] = 1.0;
+            }
+            for (ax, v) in values(&waypoints[i + 1]).iter().enumerate() {
+                b[(row, ax)] = *v;
+            }
+            row += 1;
+        }
+        // Continuity of derivatives 1 .. 2k-2 at interior knots. In local time,
+        // y_i^(r)(1) / h_{i-1}^r = y_{i}^(r)(0) / h_i^r; multiplied through by h_{i-1}^r.
+        for i in 1..n {
+            let ratio = h[i - 1] / h[i];
+            for r in 1..=smoothness.continuity() {
+                for j in r..nc {
+                    a[(row, (i - 1) * nc + j)] = falling(j, r);
+                }
+                a[(row, i * nc + r)] -= falling(r, r) * libm::pow(ratio, r as Real);
+                normalise_row(&mut a, row);
+                row += 1;
+            }
+        }
+        // Rest at both ends: derivatives 1 .. k-1 vanish (the scale 1/h^r drops out).
+        for r in 1..k {
+            a[(row, r)] = falling(r, r);
+            row += 1;
+            for j in r..nc {
+                a[(row, (n - 1) * nc + j)] = falling(j, r);
+            }
+            row += 1;
+        }
+        debug_assert_eq!(row, size);
+
+        let singular = || {
+            let shortest = h.iter().copied().fold(Real::INFINITY, Real::min);
+            let longest = h.iter().copied().fold(0.0, Real::max);
+            ReferenceError::SingularKnots { shortest, longest }
+        };
+        let x = a.clone().lu().solve(&b).ok_or_else(singular)?;
+        // A numerically singular LU can still return garbage: check the residual against
+        // the data scale (1e-9 relative: a well-posed system of this size solves to ~1e-13).
+        let residual = (&a * &x - &b).amax();
+        if !x.iter().all(|v| v.is_finite()) || residual > 1e-9 * (1.0 + b.amax()) {
+            return Err(singular());
+        }
+
+        let mut coeffs = Vec::with_capacity(n);
+        for i in 0..n {
+            let mut seg = [[0.0; MAX_COEFFS]; AXES];
+            for (ax, c) in seg.iter_mut().enumerate() {
+                for (j, cj) in c.iter_mut().take(nc).enumerate() {
+                    *cj = x[(i * nc + j, ax)];
+                }
+            }
+            coeffs.push(seg);
+        }
+        Ok(Self {
+            smoothness,
+            times: waypoints.iter().map(|w| w.time).collect(),
+            coeffs,
+        })
+    }
+
+    /// The smoothness this trajectory was built with.
+    pub fn smoothness(&self) -> Smoothness {
+        self.smoothness
+    }
+
+    /// Knot (waypoint) times.
+    pub fn knot_times(&self) -> &[Real] {
+        &self.times
+    }
+
+    /// Number of polynomial segments (waypoints - 1).
+    pub fn segments(&self) -> usize {
+        self.coeffs.len()
+    }
+
+    /// Time of the first waypoint.
+    pub fn start_time(&self) -> Real {
+        self.times[0]
+    }
+
+    /// Time of the last waypoint.
+    pub fn end_time(&self) -> Real {
+        self.times[self.times.len() - 1]
+    }
+
+    /// Segment index and its duration for `t` in `[t_0, t_n]` (the right one at a knot).
+    #[inline]
+    fn locate(&self, t: Real) -> (usize, Real) {
+        let n = self.coeffs.len();
+        let i = self.times[1..n].partition_point(|&tk| tk <= t);
+        (i, self.times[i + 1] - self.times[i])
+    }
+
+    /// Derivative `order` (0 = value) of output `axis` (0 = x, 1 = y, 2 = z, 3 = ψ) at `t`,
+    /// for any order (zero beyond the degree). Outside the time span: the end value at rest.
+    pub fn derivative(&self, axis: usize, order: usize, t: Real) -> Real {
+        let axis = axis.min(AXES - 1);
+        let n = self.coeffs.len();
+        let nc = 2 * self.smoothness.minimised_derivative();
+        let (seg, tau) = if t < self.times[0] || t > self.times[n] {
+            if order > 0 {
+                return 0.0;
+            }
+            if t < self.times[0] {
+                (0, 0.0)
+            } else {
+                (n - 1, 1.0)
+            }
+        } else {
+            let (i, h) = self.locate(t);
+            (i, (t - self.times[i]) / h)
+        };
+        let h = self.times[seg + 1] - self.times[seg];
+        eval_local(&self.coeffs[seg][axis], nc, order, tau) / libm::pow(h, order as Real)
+    }
+}
+
+/// Derivative `order` with respect to the local time `τ` of `Σ_{j<nc} c_j τ^j`, by Horner.
+#[inline]
+fn eval_local(c: &[Real; MAX_COEFFS], nc: usize, order: usize, tau: Real) -> Real {
+    if order >= nc {
+        return 0.0;
+    }
+    let mut acc = 0.0;
+    for j in (order..nc).rev() {
+        acc = acc * tau + falling(j, order) * c[j];
+    }
+    acc
+}
+
+/// Scales a row to unit max-norm (its right-hand side is zero), for conditioning.
+fn normalise_row(a: &mut DMatrix<Real>, row: usize) {
+    let m = a.row(row).amax();
+    if m > 0.0 {
+        a.row_mut(row).scale_mut(1.0 / m);
+    }
+}
+
+fn validate_waypoints(waypoints: &[Waypoint]) -> Result<(), ReferenceError> {
+    if waypoints.len() < 2 {
+        return Err(ReferenceError::TooFewWaypoints {
+            count: waypoints.len(),
+        });
+    }
+    const FIELDS: [&str; 5] = ["time", "position.x", "position.y", "position.z", "yaw"];
+    for (index, w) in waypoints.iter().enumerate() {
+        let vals = [w.time, w.position.x, w.position.y, w.position.z, w.yaw];
+        for (field, value) in FIELDS.iter().zip(vals) {
+            if finite(field, value).is_err() {
+                return Err(ReferenceError::NonFiniteWaypoint {
+                    index,
+                    field,
+                    value,
+                });
+            }
+        }
+        if index > 0 {
+            let previous = waypoints[index - 1].time;
+            if w.time <= previous {
+                return Err(ReferenceError::NonIncreasingTime {
+                    index,
+                    time: w.time,
+                    previous,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+impl FlatReference for PolynomialTrajectory {
+    fn flat(&self, t: Real) -> FlatOutput {
+        let n = self.coeffs.len();
+        if t < self.times[0] || t > self.times[n] {
+            let (seg, tau) = if t < self.times[0] {
+                (0, 0.0)
+            } else {
+                (n - 1, 1.0)
+            };
+            let nc = 2 * self.smoothness.minimised_derivative();
+            let c = &self.coeffs[seg];
+            let p = |ax: usize| eval_local(&c[ax], nc, 0, tau);
+            return FlatOutput::at_rest(Vector3::new(p(0), p(1), p(2)), p(3));
+        }
+        let (seg, h) = self.locate(t);
+        let tau = (t - self.times[seg]) / h;
+        let nc = 2 * self.smoothness.minimised_derivative();
+        let c = &self.coeffs[seg];
+        let mut d = [[0.0; AXES]; 5];
+        let mut scale = 1.0;
+        for (order, row) in d.iter_mut().enumerate() {
+            for (ax, v) in row.iter_mut().enumerate() {
+                *v = eval_local(&c[ax], nc, order, tau) * scale;
+            }
+            scale /= h;
+        }
+        let v3 = |r: &[Real; AXES]| Vector3::new(r[0], r[1], r[2]);
+        FlatOutput {
+            position: v3(&d[0]),
+            velocity: v3(&d[1]),
+            acceleration: v3(&d[2]),
+            jerk: v3(&d[3]),
+            snap: v3(&d[4]),
+            yaw: d[0][3],
+            yaw_rate: d[1][3],
+            yaw_acceleration: d[2][3],
+        }
+    }
+}
