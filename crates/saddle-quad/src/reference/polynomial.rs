@@ -240,7 +240,26 @@ impl PolynomialTrajectory {
             (i, (t - self.times[i]) / h)
         };
         let h = self.times[seg + 1] - self.times[seg];
-        eval_local(&self.coeffs[seg][axis], nc, order, tau) / libm::pow(h, order as Real)
+        eval_local(&self.coeffs[seg][axis], nc, order, tau) * inv_pow(h, order)
+    }
+}
+
+impl PolynomialTrajectory {
+    /// Derivative `order` of output `axis` on segment `segment` at local time
+    /// `tau ∈ [0, 1]` (0 = the segment's first knot, 1 = its last), or `None` for a segment or
+    /// axis out of range. Evaluates one polynomial piece exactly, so one-sided limits at a
+    /// knot (`tau = 1` of the left piece, `tau = 0` of the right) can be compared.
+    pub fn segment_derivative(
+        &self,
+        segment: usize,
+        axis: usize,
+        order: usize,
+        tau: Real,
+    ) -> Option<Real> {
+        let c = self.coeffs.get(segment)?.get(axis)?;
+        let h = self.times[segment + 1] - self.times[segment];
+        let nc = 2 * self.smoothness.minimised_derivative();
+        Some(eval_local(c, nc, order, tau) * inv_pow(h, order))
     }
 }
 
@@ -255,6 +274,17 @@ fn eval_local(c: &[Real; MAX_COEFFS], nc: usize, order: usize, tau: Real) -> Rea
         acc = acc * tau + falling(j, order) * c[j];
     }
     acc
+}
+
+/// `h^-r`, the chain-rule factor from local time `τ = (t - t_i) / h` to `t`.
+#[inline]
+fn inv_pow(h: Real, r: usize) -> Real {
+    let inv = 1.0 / h;
+    let mut p = 1.0;
+    for _ in 0..r {
+        p *= inv;
+    }
+    p
 }
 
 /// Scales a row to unit max-norm (its right-hand side is zero), for conditioning.
@@ -316,12 +346,11 @@ impl FlatReference for PolynomialTrajectory {
         let nc = 2 * self.smoothness.minimised_derivative();
         let c = &self.coeffs[seg];
         let mut d = [[0.0; AXES]; 5];
-        let mut scale = 1.0;
         for (order, row) in d.iter_mut().enumerate() {
+            let scale = inv_pow(h, order);
             for (ax, v) in row.iter_mut().enumerate() {
                 *v = eval_local(&c[ax], nc, order, tau) * scale;
             }
-            scale /= h;
         }
         let v3 = |r: &[Real; AXES]| Vector3::new(r[0], r[1], r[2]);
         FlatOutput {
