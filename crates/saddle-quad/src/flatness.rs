@@ -20,6 +20,7 @@
 //! `acos(b3 · e3)` beyond the caller's limit (DESIGN.md section 3: 40° by default).
 
 use crate::reference::{FlatOutput, FlatReference};
+use crate::vehicle::Vehicle;
 use saddle_core::math::{Matrix3, Real, SVector, Vector3, Vector4};
 
 /// Default tilt limit: 40° (DESIGN.md section 3).
@@ -116,6 +117,13 @@ impl FlatnessParams {
         })
     }
 
+    /// The parameters of `vehicle` (mass, diagonal inertia, gravity), validated, with the
+    /// tilt limit `max_tilt` (rad).
+    pub fn from_vehicle(vehicle: &Vehicle, max_tilt: Real) -> Result<Self, FlatnessError> {
+        let inertia = Matrix3::from_diagonal(&Vector3::from(vehicle.inertia));
+        Self::new(vehicle.mass, &inertia, vehicle.gravity, max_tilt)
+    }
+
     /// Mass (kg).
     pub fn mass(&self) -> Real {
         self.mass
@@ -165,24 +173,6 @@ impl Desired {
     pub fn body_angular_acceleration(&self) -> Vector3<Real> {
         self.xdot.fixed_rows::<3>(9).into_owned()
     }
-}
-
-/// ZYX rotation `R = R_z(ψ) R_y(θ) R_x(φ)` of eq. (5), body to inertial.
-pub fn rotation_zyx(psi: Real, theta: Real, phi: Real) -> Matrix3<Real> {
-    let (sps, cps) = (libm::sin(psi), libm::cos(psi));
-    let (sth, cth) = (libm::sin(theta), libm::cos(theta));
-    let (sph, cph) = (libm::sin(phi), libm::cos(phi));
-    Matrix3::new(
-        cth * cps,
-        sph * sth * cps - cph * sps,
-        cph * sth * cps + sph * sps,
-        cth * sps,
-        sph * sth * sps + cph * cps,
-        cph * sth * sps - sph * cps,
-        -sth,
-        sph * cth,
-        cph * cth,
-    )
 }
 
 /// `R_z(ψ)ᵀ v` given `(sin ψ, cos ψ)`.
@@ -313,7 +303,7 @@ pub fn desired(flat: &FlatOutput, params: &FlatnessParams) -> Result<Desired, Fl
         x,
         xdot,
         u: Vector4::new(thrust, torque.x, torque.y, torque.z),
-        rotation: rotation_zyx(psi, theta, phi),
+        rotation: crate::kinematics::rotation(&Vector3::new(psi, theta, phi)),
     })
 }
 

@@ -7,8 +7,9 @@ use nalgebra::{Matrix3, Vector1, Vector3};
 use proptest::prelude::*;
 use reference_util::{assert_fd, fd_with_bound, FdEstimate};
 use saddle_quad::flatness::{
-    desired, rotation_zyx, FeedForward, FlatnessError, FlatnessParams, DEFAULT_MAX_TILT,
+    desired, FeedForward, FlatnessError, FlatnessParams, DEFAULT_MAX_TILT,
 };
+use saddle_quad::kinematics::rotation;
 use saddle_quad::reference::{
     Circle, FigureEight, FlatOutput, FlatReference, Helix, Hover, PolynomialTrajectory, Smoothness,
     Waypoint, YawProfile,
@@ -90,7 +91,7 @@ fn check_flatness(r: &impl FlatReference, p: &FlatnessParams, t: f64, h: f64, co
     // R is orthonormal and is eq. (5) of the reported angles: 1e-14.
     let rot = d.rotation;
     assert!((rot.transpose() * rot - Matrix3::identity()).amax() < 1e-14);
-    assert!((rot - rotation_zyx(psi, theta, phi)).amax() == 0.0);
+    assert!((rot - rotation(&Vector3::new(psi, theta, phi))).amax() == 0.0);
     // Thrust vector: T R e3 = m (g e3 - a), eq. (6) with v' = a. Relative 1e-14 of m(g + |a|).
     let f = Vector3::new(0.0, 0.0, G) - flat.acceleration;
     let thrust_vec = rot.column(2) * d.u[0];
@@ -175,7 +176,7 @@ fn hover_needs_weight_and_no_torque() {
     assert_eq!(d.xdot, nalgebra::SVector::<f64, 12>::zeros());
     // T = m g exactly (|(0, 0, g)| is exact), torques zero.
     assert_eq!(d.u, nalgebra::Vector4::new(0.5 * G, 0.0, 0.0, 0.0));
-    assert!((d.rotation - rotation_zyx(0.7, 0.0, 0.0)).amax() == 0.0);
+    assert!((d.rotation - rotation(&Vector3::new(0.7, 0.0, 0.0))).amax() == 0.0);
 }
 
 #[test]
@@ -395,6 +396,20 @@ fn bad_parameters_are_named() {
     let p = FlatnessParams::new(1.0, &i, G, 0.5).unwrap();
     assert_eq!((p.mass(), p.gravity(), p.max_tilt()), (1.0, G, 0.5));
     assert_eq!(p.inertia(), &i);
+    // From a vehicle preset: mass, diagonal inertia and gravity carried over.
+    let v = saddle_quad::vehicle::Vehicle::bebop2();
+    let p = FlatnessParams::from_vehicle(&v, DEFAULT_MAX_TILT).unwrap();
+    assert_eq!((p.mass(), p.gravity()), (v.mass, v.gravity));
+    assert_eq!(
+        p.inertia(),
+        &Matrix3::from_diagonal(&Vector3::from(v.inertia))
+    );
+    let mut broken = v;
+    broken.mass = -1.0;
+    assert_eq!(
+        field(FlatnessParams::from_vehicle(&broken, DEFAULT_MAX_TILT)),
+        "mass"
+    );
 }
 
 proptest! {
