@@ -19,6 +19,7 @@
 //! angles are singular at `θ = ±90°`; both are rejected as typed errors, as is a tilt
 //! `acos(b3 · e3)` beyond the caller's limit (DESIGN.md section 3: 40° by default).
 
+use crate::kinematics::EulerTrig;
 use crate::reference::{FlatOutput, FlatReference};
 use crate::vehicle::Vehicle;
 use saddle_core::math::{Matrix3, Real, SVector, Vector3, Vector4};
@@ -240,7 +241,7 @@ pub fn desired(flat: &FlatOutput, params: &FlatnessParams) -> Result<Desired, Fl
 
     // Yaw-frame thrust vector w = R_z(ψ)ᵀ f and its first two derivatives.
     let (psi, psi1, psi2) = (flat.yaw, flat.yaw_rate, flat.yaw_acceleration);
-    let (sps, cps) = (libm::sin(psi), libm::cos(psi));
+    let (sps, cps) = libm::sincos(psi);
     let w = unyaw(sps, cps, &f);
     let u1 = unyaw(sps, cps, &f1);
     let u2 = unyaw(sps, cps, &f2);
@@ -269,8 +270,8 @@ pub fn desired(flat: &FlatOutput, params: &FlatnessParams) -> Result<Desired, Fl
     let phi2 = (ph_num1 * n2 - ph_num * n2_1) / (n2 * n2);
 
     // Body rates from Euler rates (inverse of the Euler-rate kinematics), and their rates.
-    let (sth, cth) = (libm::sin(theta), libm::cos(theta));
-    let (sph, cph) = (libm::sin(phi), libm::cos(phi));
+    let (sth, cth) = libm::sincos(theta);
+    let (sph, cph) = libm::sincos(phi);
     let omega = Vector3::new(
         phi1 - sth * psi1,
         cph * theta1 + sph * cth * psi1,
@@ -303,7 +304,15 @@ pub fn desired(flat: &FlatOutput, params: &FlatnessParams) -> Result<Desired, Fl
         x,
         xdot,
         u: Vector4::new(thrust, torque.x, torque.y, torque.z),
-        rotation: crate::kinematics::rotation(&Vector3::new(psi, theta, phi)),
+        rotation: EulerTrig {
+            spsi: sps,
+            cpsi: cps,
+            sth,
+            cth,
+            sphi: sph,
+            cphi: cph,
+        }
+        .rotation(),
     })
 }
 

@@ -88,10 +88,11 @@ fn check_flatness(r: &impl FlatReference, p: &FlatnessParams, t: f64, h: f64, co
     let omega = d.body_rates();
 
     // Exact identities (no truncation): a handful of roundings of O(1) quantities.
-    // R is orthonormal and is eq. (5) of the reported angles: 1e-14.
+    // R is orthonormal and is eq. (5) of the reported angles (the kinematics module's):
+    // 1e-14, a few roundings of products of O(1) sines and cosines.
     let rot = d.rotation;
     assert!((rot.transpose() * rot - Matrix3::identity()).amax() < 1e-14);
-    assert!((rot - rotation(&Vector3::new(psi, theta, phi))).amax() == 0.0);
+    assert!((rot - rotation(&Vector3::new(psi, theta, phi))).amax() < 1e-15);
     // Thrust vector: T R e3 = m (g e3 - a), eq. (6) with v' = a. Relative 1e-14 of m(g + |a|).
     let f = Vector3::new(0.0, 0.0, G) - flat.acceleration;
     let thrust_vec = rot.column(2) * d.u[0];
@@ -176,7 +177,7 @@ fn hover_needs_weight_and_no_torque() {
     assert_eq!(d.xdot, nalgebra::SVector::<f64, 12>::zeros());
     // T = m g exactly (|(0, 0, g)| is exact), torques zero.
     assert_eq!(d.u, nalgebra::Vector4::new(0.5 * G, 0.0, 0.0, 0.0));
-    assert!((d.rotation - rotation(&Vector3::new(0.7, 0.0, 0.0))).amax() == 0.0);
+    assert!((d.rotation - rotation(&Vector3::new(0.7, 0.0, 0.0))).amax() < 1e-16);
 }
 
 #[test]

@@ -88,16 +88,38 @@ pub struct PolynomialTrajectory {
 }
 
 /// Falling factorial `j (j-1) ... (j-r+1)` = `j! / (j-r)!` (1 for `r = 0`, 0 for `r > j`).
-#[inline]
-fn falling(j: usize, r: usize) -> Real {
+const fn falling_const(j: usize, r: usize) -> Real {
     if r > j {
         return 0.0;
     }
     let mut p = 1.0;
-    for m in 0..r {
+    let mut m = 0;
+    while m < r {
         p *= (j - m) as Real;
+        m += 1;
     }
     p
+}
+
+/// `FALLING[r][j] = j! / (j-r)!`, the factor of `c_j τ^(j-r)` in the r-th derivative.
+const FALLING: [[Real; MAX_COEFFS]; MAX_COEFFS] = {
+    let mut t = [[0.0; MAX_COEFFS]; MAX_COEFFS];
+    let mut r = 0;
+    while r < MAX_COEFFS {
+        let mut j = 0;
+        while j < MAX_COEFFS {
+            t[r][j] = falling_const(j, r);
+            j += 1;
+        }
+        r += 1;
+    }
+    t
+};
+
+/// Falling factorial `j! / (j-r)!` for `j, r < 8` (table lookup).
+#[inline]
+fn falling(j: usize, r: usize) -> Real {
+    FALLING[r][j]
 }
 
 impl PolynomialTrajectory {
@@ -269,9 +291,10 @@ fn eval_local(c: &[Real; MAX_COEFFS], nc: usize, order: usize, tau: Real) -> Rea
     if order >= nc {
         return 0.0;
     }
+    let f = &FALLING[order];
     let mut acc = 0.0;
     for j in (order..nc).rev() {
-        acc = acc * tau + falling(j, order) * c[j];
+        acc = acc * tau + f[j] * c[j];
     }
     acc
 }
