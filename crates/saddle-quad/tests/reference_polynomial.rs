@@ -443,6 +443,73 @@ fn rejects_bad_waypoints_naming_the_problem() {
     ));
 }
 
+/// Waypoints with segment durations log-uniform in `[lo, hi]` (deterministic LCG).
+fn uneven_waypoints(n: usize, lo: f64, hi: f64) -> Vec<Waypoint> {
+    let mut t = 0.0;
+    let mut x: u64 = 12345;
+    (0..n)
+        .map(|i| {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let u = (x >> 11) as f64 / (1u64 << 53) as f64;
+            let w = wp(t, 5.0 * (i as f64).sin(), 3.0 * u, -1.0, 0.1 * i as f64);
+            t += lo * (hi / lo).powf(u);
+            w
+        })
+        .collect()
+}
+
+#[test]
+fn uneven_segments_meet_the_waypoints_or_fail_typed() {
+    // Very uneven durations make the exact minimum-snap coefficients explode (like the
+    // duration ratio to the 6th power); the constructor must then refuse with SingularKnots
+    // rather than return a trajectory that misses its waypoints. Either way, whatever it
+    // returns meets the waypoints to 1e-8 of the data scale (its acceptance test).
+    let mut refused = 0;
+    for (n, lo, hi) in [
+        (30, 0.1, 10.0),
+        (30, 0.03, 30.0),
+        (30, 0.01, 100.0),
+        (10, 1e-4, 1e4),
+    ] {
+        let w = uneven_waypoints(n, lo, hi);
+        let scale = w
+            .iter()
+            .flat_map(|w| (0..4).map(move |a| value(w, a).abs()))
+            .fold(0.0, f64::max);
+        for smooth in BOTH {
+            match PolynomialTrajectory::new(&w, smooth) {
+                Ok(p) => {
+                    for wi in &w {
+                        for axis in 0..4 {
+                            let err = (p.derivative(axis, 0, wi.time) - value(wi, axis)).abs();
+                            assert!(
+                                err <= 1e-8 * (1.0 + scale),
+                                "{smooth:?} [{lo}, {hi}]: {err:e}"
+                            );
+                        }
+                    }
+                }
+                Err(ReferenceError::SingularKnots { shortest, longest }) => {
+                    assert!(
+                        longest / shortest > 1e3,
+                        "refused a ratio of {}",
+                        longest / shortest
+                    );
+                    refused += 1;
+                }
+                Err(e) => panic!("unexpected {e}"),
+            }
+        }
+    }
+    // Ratios up to ~1e3 are accepted for both smoothness orders (the 0.1..10 and 0.03..30
+    // lists), and the extreme 1e4..1e7 ones refused (at least the minimum-snap ones).
+    assert!((2..=6).contains(&refused), "refused {refused}");
+    let ok = uneven_waypoints(30, 0.03, 30.0);
+    assert!(PolynomialTrajectory::new(&ok, Smoothness::MinimumSnap).is_ok());
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
 

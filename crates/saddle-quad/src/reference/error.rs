@@ -47,8 +47,9 @@ pub enum ReferenceError {
         /// The offending value.
         value: Real,
     },
-    /// The knot conditions could not be solved (segments so short or so uneven that the
-    /// linear system is numerically singular).
+    /// The knot conditions could not be solved accurately: segment durations so uneven
+    /// (ratios of ~1e3 to 1e4 and beyond for minimum snap) that the linear system is
+    /// numerically singular and the waypoints would be missed.
     #[error("the polynomial's knot conditions are numerically singular (segment durations from {shortest} s to {longest} s)")]
     SingularKnots {
         /// Shortest segment duration (s).

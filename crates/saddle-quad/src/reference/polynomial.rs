@@ -11,6 +11,12 @@
 //! solve at construction (all four outputs share the matrix); evaluation is allocation-free.
 //!
 //! Outside `[t_first, t_last]` the trajectory holds the end waypoint at rest.
+//!
+//! Conditioning: the exact minimum-snap coefficients grow like the ratio of adjacent segment
+//! durations to the 6th power. Ratios up to ~1e3 build fine; beyond, construction returns
+//! [`ReferenceError::SingularKnots`] rather than a trajectory that misses its waypoints
+//! (accepted only with a backward error below 1e-10 and the waypoints met to 1e-8 of the data
+//! scale). Dense LU: cost `O((2kn)³)`, about 1.3 ms for 20 minimum-snap segments.
 
 use super::error::finite;
 use super::{FlatOutput, FlatReference, ReferenceError};
@@ -185,10 +191,23 @@ impl PolynomialTrajectory {
             ReferenceError::SingularKnots { shortest, longest }
         };
         let x = a.clone().lu().solve(&b).ok_or_else(singular)?;
-        // A numerically singular LU can still return garbage: check the residual against
-        // the data scale (1e-9 relative: a well-posed system of this size solves to ~1e-13).
-        let residual = (&a * &x - &b).amax();
-        if !x.iter().all(|v| v.is_finite()) || residual > 1e-9 * (1.0 + b.amax()) {
+        // A numerically singular LU can still return garbage: accept the solve only if its
+        // normwise backward error |A x - b| / (|A| |x| + |b|) (infinity norms) is at the
+        // level of a backward-stable LU (~n ε, 1e-13 for 50 segments); 1e-10 leaves margin.
+        // Besides, the waypoints must be met in data units (rows 0 .. 2n are the
+        // interpolation conditions): 1e-8 of the data scale. A small backward error alone
+        // does not ensure it when the coefficients are huge: segment durations differing by
+        // ~1e4 make the exact minimum-snap coefficients grow like that ratio to the 6th power.
+        let r = &a * &x - &b;
+        let a_norm = (0..size)
+            .map(|i| a.row(i).iter().map(|v| v.abs()).sum::<Real>())
+            .fold(0.0, Real::max);
+        let backward = r.amax() / (a_norm * x.amax() + b.amax()).max(Real::MIN_POSITIVE);
+        let interpolation = r.rows(0, 2 * n).amax();
+        if !x.iter().all(|v| v.is_finite())
+            || backward > 1e-10
+            || interpolation > 1e-8 * (1.0 + b.amax())
+        {
             return Err(singular());
         }
 
