@@ -56,6 +56,48 @@ fn fly(reference: &impl FlatReference, vehicle: Vehicle, h: f64, t_end: f64) -> 
 }
 
 #[test]
+fn desired_derivative_is_the_plants_right_hand_side() {
+    // Eq. (11): V_d' = f(V_d) + g(V_d) u_d, with X_d' the kinematics: the plant's rigid model
+    // evaluated at (x_d, u_d) reproduces xdot_d, with no integration involved. An algebraic
+    // identity up to rounding: per block, 1e-13 of (1 + the block's magnitude) covers the
+    // cancellation g - T/m in v' (terms ~10 m/s²) and the division by the inertia in Ω'.
+    let mut f8 = FigureEight::new(Vector3::new(0.0, 0.0, -5.0), 4.0, 2.0, 0.9, 0.2).unwrap();
+    f8.yaw.rate = -0.4;
+    let w = [
+        Waypoint::new(0.0, Vector3::new(0.0, 0.0, -2.0), 0.0),
+        Waypoint::new(2.0, Vector3::new(3.0, 1.0, -3.5), 0.6),
+        Waypoint::new(4.5, Vector3::new(4.0, 4.0, -3.0), 1.4),
+    ];
+    let snap = PolynomialTrajectory::new(&w, Smoothness::MinimumSnap).unwrap();
+    let refs: [&dyn FlatReference; 3] = [&Circle::paper(), &f8, &snap];
+    for vehicle in [
+        Vehicle::bebop2(),
+        Vehicle::hummingbird(),
+        Vehicle::crazyflie(),
+    ] {
+        let plant = Plant::new(vehicle, PlantConfig::ideal()).unwrap();
+        let params = FlatnessParams::from_vehicle(&vehicle, DEFAULT_MAX_TILT).unwrap();
+        for r in refs {
+            let ff = FeedForward::new(r, params);
+            for i in 0..40 {
+                let t = 0.11 * i as f64;
+                let d = ff.desired(t).unwrap();
+                let rhs = plant.rigid_model(&d.x, &d.u, &Disturbance::none());
+                for block in 0..4 {
+                    let got = rhs.fixed_rows::<3>(3 * block);
+                    let want = d.xdot.fixed_rows::<3>(3 * block);
+                    let tol = 1e-13 * (1.0 + want.amax() + 9.81);
+                    assert!(
+                        (got - want).amax() <= tol,
+                        "block {block} at t = {t}: plant {got} vs flatness {want}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
 fn paper_circle_is_flown_open_loop_within_a_micrometre() {
     // The acceptance figure: 1e-6 m over 60 s at h = 1 ms (measured: ~2e-12 m). Why it is
     // achievable: the exact solution of the plant driven by u_d is the reference itself, so
