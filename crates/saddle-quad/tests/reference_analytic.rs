@@ -7,7 +7,7 @@ use nalgebra::{Vector1, Vector3};
 use proptest::prelude::*;
 use reference_util::{assert_fd, fd_with_bound};
 use saddle_quad::reference::{
-    Circle, FigureEight, FlatReference, Helix, Hover, ReferenceError, YawProfile,
+    AnyReference, Circle, FigureEight, FlatReference, Helix, Hover, ReferenceError, YawProfile,
 };
 use std::f64::consts::{FRAC_PI_8, PI};
 
@@ -208,6 +208,20 @@ fn references_work_through_trait_objects() {
     }
     let by_ref: &dyn FlatReference = &Circle::paper();
     assert_eq!(by_ref.flat(2.0), Circle::paper().flat(2.0));
+    // The run-time enum forwards exactly.
+    let helix = Helix::new(Circle::paper(), 0.1).unwrap();
+    let any: Vec<AnyReference> = vec![
+        Circle::paper().into(),
+        Hover::default().into(),
+        helix.into(),
+        FigureEight::new(Vector3::zeros(), 1.0, 1.0, 1.0, 0.0)
+            .unwrap()
+            .into(),
+    ];
+    assert_eq!(any[0].flat(3.0), Circle::paper().flat(3.0));
+    assert_eq!(any[2].flat(3.0), helix.flat(3.0));
+    assert!(matches!(any[1], AnyReference::Hover(_)));
+    assert!(matches!(any[3], AnyReference::FigureEight(_)));
 }
 
 proptest! {

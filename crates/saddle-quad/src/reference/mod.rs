@@ -12,7 +12,8 @@
 //! - [`FigureEight`]: a lemniscate of Gerono;
 //! - [`Helix`]: a circle with a constant vertical speed;
 //! - [`PolynomialTrajectory`]: minimum-snap (degree 7) or minimum-jerk (degree 5) piecewise
-//!   polynomial through user waypoints, at rest at both ends.
+//!   polynomial through user waypoints, at rest at both ends;
+//! - [`AnyReference`]: any of these, chosen at run time, without boxing.
 //!
 //! Every `flat` evaluation is allocation-free; only [`PolynomialTrajectory::new`] allocates.
 //!
@@ -127,6 +128,52 @@ impl<T: FlatReference + ?Sized> FlatReference for &T {
 impl<T: FlatReference + ?Sized> FlatReference for Box<T> {
     fn flat(&self, t: Real) -> FlatOutput {
         (**self).flat(t)
+    }
+}
+
+/// Any of the provided references, for static dispatch where the kind is chosen at run time
+/// (a scenario file): `Clone`, no boxing, and [`FlatReference`] forwards to the variant.
+#[derive(Clone, Debug, PartialEq)]
+pub enum AnyReference {
+    /// A horizontal circle.
+    Circle(Circle),
+    /// A fixed point.
+    Hover(Hover),
+    /// A lemniscate of Gerono.
+    FigureEight(FigureEight),
+    /// A climbing circle.
+    Helix(Helix),
+    /// A minimum-snap / minimum-jerk polynomial through waypoints.
+    Polynomial(PolynomialTrajectory),
+}
+
+impl FlatReference for AnyReference {
+    #[inline]
+    fn flat(&self, t: Real) -> FlatOutput {
+        match self {
+            AnyReference::Circle(r) => r.flat(t),
+            AnyReference::Hover(r) => r.flat(t),
+            AnyReference::FigureEight(r) => r.flat(t),
+            AnyReference::Helix(r) => r.flat(t),
+            AnyReference::Polynomial(r) => r.flat(t),
+        }
+    }
+}
+
+macro_rules! any_from {
+    ($($variant:ident),*) => {$(
+        impl From<$variant> for AnyReference {
+            fn from(r: $variant) -> Self {
+                AnyReference::$variant(r)
+            }
+        }
+    )*};
+}
+any_from!(Circle, Hover, FigureEight, Helix);
+
+impl From<PolynomialTrajectory> for AnyReference {
+    fn from(r: PolynomialTrajectory) -> Self {
+        AnyReference::Polynomial(r)
     }
 }
 
