@@ -1,27 +1,32 @@
 //! Differential flatness: from flat outputs `(ξ_d, ψ_d)` and their derivatives to the desired
 //! state `[X_d; V_d]`, its time derivative, and the feed-forward input `u_d` of eq. (11).
 //!
-//! With drag and disturbances off, eqs (6)-(7) read `m v' = m g e3 - T R e3` and
-//! `I Ω' = -Ω x IΩ + τ`. A desired acceleration `a = ξ_d''` therefore fixes the thrust vector
-//! `T R e3 = m (g e3 - a)`:
+//! With disturbances and gyroscopic torque off, eqs (6)-(7) read
+//! `v' = g e3 - (T/m) R e3 + N1(v)` and `I Ω' = -Ω x IΩ + τ + N2(Ω)`, with the drag terms
+//! `N1(v) = -(D1 v + D1q |v|∘v)/m`, `N2(Ω) = -(D2 Ω + D2q |Ω|∘Ω)` (zero unless set with
+//! [`FlatnessParams::with_drag`]). A desired motion therefore fixes the thrust vector
+//! `T R e3 = m f` with the specific thrust `f = g e3 - a + N1(v)` (`v = ξ_d'`, `a = ξ_d''`):
 //!
-//! - thrust `T_d = m |g e3 - a|` and body z axis `b3 = R_d e3 = (g e3 - a) / |g e3 - a|`;
-//! - with `ψ_d` given, the ZYX angles (eq. 5) follow from `w = R_z(ψ)ᵀ (g e3 - a)`
-//!   `= |g e3 - a| [cφ sθ, -sφ, cφ cθ]`: `θ_d = atan2(w_x, w_z)`,
+//! - thrust `T_d = m |f|` and body z axis `b3 = R_d e3 = f / |f|`;
+//! - with `ψ_d` given, the ZYX angles (eq. 5) follow from `w = R_z(ψ)ᵀ f`
+//!   `= |f| [cφ sθ, -sφ, cφ cθ]`: `θ_d = atan2(w_x, w_z)`,
 //!   `φ_d = atan2(-w_y, sqrt(w_x² + w_z²))`;
-//! - their rates and accelerations come from differentiating `w` (jerk, then snap, and
-//!   `ψ', ψ''`), and the body rates from the inverse Euler-rate map
+//! - their rates and accelerations come from differentiating `w` (`f' = -jerk + N1'`,
+//!   `f'' = -snap + N1''`, and `ψ', ψ''`), and the body rates from the inverse Euler-rate map
 //!   `p = φ' - sθ ψ'`, `q = cφ θ' + sφ cθ ψ'`, `r = -sφ θ' + cφ cθ ψ'`, differentiated once
 //!   more for `Ω_d'`;
-//! - torques `τ_d = I Ω_d' + Ω_d x I Ω_d` (eq. 7 solved for τ).
+//! - torques `τ_d = I Ω_d' + Ω_d x I Ω_d - N2(Ω_d)` (eq. 7 solved for τ).
 //!
-//! The result is singular when the thrust vanishes (free fall, `a = g e3`) and the Euler
+//! The gyroscopic torque `G_a` of the rotors is not compensated (it depends on the rotor
+//! speeds, i.e. on the mixer and motor model, and is small).
+//!
+//! The result is singular when the thrust vanishes (free fall, `f = 0`) and the Euler
 //! angles are singular at `θ = ±90°`; both are rejected as typed errors, as is a tilt
 //! `acos(b3 · e3)` beyond the caller's limit (DESIGN.md section 3: 40° by default).
 
 use crate::kinematics::EulerTrig;
 use crate::reference::{FlatOutput, FlatReference};
-use crate::vehicle::Vehicle;
+use crate::vehicle::{Drag, Vehicle};
 use saddle_core::math::{Matrix3, Real, SVector, Vector3, Vector4};
 
 /// Default tilt limit: 40° (DESIGN.md section 3).
@@ -46,10 +51,11 @@ pub enum FlatnessError {
         /// Which field.
         field: &'static str,
     },
-    /// The required thrust vector `g e3 - a` vanishes (free fall): attitude undefined.
-    #[error("degenerate thrust direction: |g e3 - a| = {specific_force} m/s² (free fall)")]
+    /// The required specific thrust `f = g e3 - a + N1(v)` vanishes (free fall): attitude
+    /// undefined.
+    #[error("degenerate thrust direction: |g e3 - a + N1(v)| = {specific_force} m/s² (free fall)")]
     DegenerateThrust {
-        /// `|g e3 - a|` (m/s²).
+        /// `|f|` (m/s²).
         specific_force: Real,
     },
     /// The required tilt exceeds the limit.
@@ -70,6 +76,7 @@ pub struct FlatnessParams {
     gravity: Real,
     cos_max_tilt: Real,
     max_tilt: Real,
+    drag: Drag,
 }
 
 impl FlatnessParams {
@@ -115,11 +122,86 @@ impl FlatnessParams {
             gravity,
             cos_max_tilt: libm::cos(max_tilt),
             max_tilt,
+            drag: Drag::ZERO,
+        })
+    }
+
+    /// The same parameters with the drag terms `N1`, `N2` of eqs (6)-(7) compensated (the
+    /// plant's model, [`crate::vehicle::Drag`]); every coefficient must be finite and `>= 0`.
+    pub fn with_drag(mut self, drag: &Drag) -> Result<Self, FlatnessError> {
+        let groups = [
+            ("drag.linear", drag.linear),
+            ("drag.quadratic", drag.quadratic),
+            ("drag.angular_linear", drag.angular_linear),
+            ("drag.angular_quadratic", drag.angular_quadratic),
+        ];
+        for (field, values) in groups {
+            if let Some(v) = values.iter().find(|v| !v.is_finite() || **v < 0.0) {
+                return Err(FlatnessError::InvalidParameter {
+                    field,
+                    value: *v,
+                    reason: "drag coefficients must be finite and >= 0",
+                });
+            }
+        }
+        self.drag = *drag;
+        Ok(self)
+    }
+
+    /// Drag coefficients compensated ([`Drag::ZERO`] unless set by
+    /// [`with_drag`](Self::with_drag)).
+    pub fn drag(&self) -> &Drag {
+        &self.drag
+    }
+
+    /// `N1(v)` of eq. (6) and its first two time derivatives along a motion with velocity
+    /// `v`, acceleration `a` and jerk `j`: per axis `N1 = -(d v + q |v| v)/m`,
+    /// `N1' = -(d a + 2 q |v| a)/m`, `N1'' = -(d j + 2 q (sgn(v) a² + |v| j))/m`.
+    ///
+    /// Quadratic drag is only C^1 in `v`: `N1''`, hence `Ω_d'` and `τ_d`, jump where a
+    /// velocity component changes sign, and a fixed-step integrator loses an order at each
+    /// such instant (see the open-loop flight tests).
+    fn translational_drag(
+        &self,
+        v: &Vector3<Real>,
+        a: &Vector3<Real>,
+        j: &Vector3<Real>,
+    ) -> (Vector3<Real>, Vector3<Real>, Vector3<Real>) {
+        let inv_m = 1.0 / self.mass;
+        let mut n = Vector3::zeros();
+        let mut n1 = Vector3::zeros();
+        let mut n2 = Vector3::zeros();
+        for i in 0..3 {
+            let (d, q) = (self.drag.linear[i], self.drag.quadratic[i]);
+            let av = v[i].abs();
+            // d²/dt² |v| v jumps where v changes sign; at v = 0 take the forward-time
+            // one-sided value (v moves to the side of a), so a flight that starts there
+            // integrates the right branch.
+            let sgn = if v[i] > 0.0 || (v[i] == 0.0 && a[i] > 0.0) {
+                1.0
+            } else if v[i] < 0.0 || (v[i] == 0.0 && a[i] < 0.0) {
+                -1.0
+            } else {
+                0.0
+            };
+            n[i] = -(d * v[i] + q * av * v[i]) * inv_m;
+            n1[i] = -(d * a[i] + 2.0 * q * av * a[i]) * inv_m;
+            n2[i] = -(d * j[i] + 2.0 * q * (sgn * a[i] * a[i] + av * j[i])) * inv_m;
+        }
+        (n, n1, n2)
+    }
+
+    /// `N2(Ω) = -(D2 Ω + D2q |Ω|∘Ω)` of eq. (7).
+    fn rotational_drag(&self, w: &Vector3<Real>) -> Vector3<Real> {
+        Vector3::from_fn(|i, _| {
+            -(self.drag.angular_linear[i] * w[i]
+                + self.drag.angular_quadratic[i] * w[i].abs() * w[i])
         })
     }
 
     /// The parameters of `vehicle` (mass, diagonal inertia, gravity), validated, with the
-    /// tilt limit `max_tilt` (rad).
+    /// tilt limit `max_tilt` (rad). Drag is not included: add it with
+    /// [`with_drag`](Self::with_drag)`(&vehicle.drag)` when the plant runs with drag on.
     pub fn from_vehicle(vehicle: &Vehicle, max_tilt: Real) -> Result<Self, FlatnessError> {
         let inertia = Matrix3::from_diagonal(&Vector3::from(vehicle.inertia));
         Self::new(vehicle.mass, &inertia, vehicle.gravity, max_tilt)
@@ -220,12 +302,15 @@ fn check_finite(flat: &FlatOutput) -> Result<(), FlatnessError> {
 pub fn desired(flat: &FlatOutput, params: &FlatnessParams) -> Result<Desired, FlatnessError> {
     check_finite(flat)?;
     let g = params.gravity;
-    // Specific thrust vector f = g e3 - a and its derivatives f' = -jerk, f'' = -snap.
-    let f = Vector3::new(0.0, 0.0, g) - flat.acceleration;
-    let f1 = -flat.jerk;
-    let f2 = -flat.snap;
+    // Specific thrust vector f = g e3 - a + N1(v) and its derivatives
+    // f' = -jerk + N1', f'' = -snap + N1''.
+    let (n1, n1_1, n1_2) =
+        params.translational_drag(&flat.velocity, &flat.acceleration, &flat.jerk);
+    let f = Vector3::new(0.0, 0.0, g) - flat.acceleration + n1;
+    let f1 = n1_1 - flat.jerk;
+    let f2 = n1_2 - flat.snap;
     let fnorm = f.norm();
-    let scale = g + flat.acceleration.norm();
+    let scale = g + flat.acceleration.norm() + n1.norm();
     if fnorm <= 1e-9 * scale || fnorm == 0.0 {
         return Err(FlatnessError::DegenerateThrust {
             specific_force: fnorm,
@@ -288,7 +373,8 @@ pub fn desired(flat: &FlatOutput, params: &FlatnessParams) -> Result<Desired, Fl
     );
 
     let inertia = &params.inertia;
-    let torque = inertia * omega1 + omega.cross(&(inertia * omega));
+    let torque =
+        inertia * omega1 + omega.cross(&(inertia * omega)) - params.rotational_drag(&omega);
     let thrust = params.mass * fnorm;
 
     let p = &flat.position;

@@ -14,6 +14,7 @@ use saddle_quad::reference::{
     Circle, FigureEight, FlatOutput, FlatReference, Helix, Hover, PolynomialTrajectory, Smoothness,
     Waypoint, YawProfile,
 };
+use saddle_quad::vehicle::Drag;
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_8, PI};
 
 const G: f64 = 9.81;
@@ -61,6 +62,43 @@ fn euler_rates(theta: f64, phi: f64, w: &Vector3<f64>) -> Vector3<f64> {
     )
 }
 
+/// `N1(v) = -(D1 v + D1q |v|∘v)/m` of eq. (6) and its rate `-(D1 a + 2 D1q |v|∘a)/m`.
+fn drag_accel(
+    p: &FlatnessParams,
+    v: &Vector3<f64>,
+    a: &Vector3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let d = p.drag();
+    let n = Vector3::from_fn(|i, _| -(d.linear[i] * v[i] + d.quadratic[i] * v[i].abs() * v[i]));
+    let nd =
+        Vector3::from_fn(|i, _| -(d.linear[i] * a[i] + 2.0 * d.quadratic[i] * v[i].abs() * a[i]));
+    (n / p.mass(), nd / p.mass())
+}
+
+/// A heavily damped vehicle (about 5x the Bebop 2's drag, all four terms), so that drag
+/// compensation is visible in every output.
+fn draggy_vehicle() -> FlatnessParams {
+    let drag = Drag {
+        linear: [0.6, 0.6, 0.3],
+        quadratic: [0.05, 0.05, 0.1],
+        angular_linear: [4e-3, 4e-3, 8e-3],
+        angular_quadratic: [1e-3, 1e-3, 2e-3],
+    };
+    skewed_vehicle().with_drag(&drag).unwrap()
+}
+
+/// Quadratic drag is only C^1 in v (N1'' jumps where a velocity component changes sign): an
+/// FD stencil of half-width 4h must not straddle such a point.
+fn assert_no_velocity_sign_change(r: &impl FlatReference, t: f64, h: f64) {
+    let (lo, hi) = (r.flat(t - 4.0 * h).velocity, r.flat(t + 4.0 * h).velocity);
+    for i in 0..3 {
+        assert!(
+            lo[i] * hi[i] > 0.0 || (lo[i] == 0.0 && hi[i] == 0.0),
+            "pick another t than {t}"
+        );
+    }
+}
+
 /// `Rᵀ Ṙ` with its FD bound propagated: `|(Rᵀ ΔṘ)_ik| <= Σ_j |R_ji| B_jk <= Σ_j B_jk`.
 fn body_rate_matrix(r: &Matrix3<f64>, rdot: &FdEstimate<3, 3>) -> (Matrix3<f64>, Matrix3<f64>) {
     let m = r.transpose() * rdot.value;
@@ -93,17 +131,24 @@ fn check_flatness(r: &impl FlatReference, p: &FlatnessParams, t: f64, h: f64, co
     let rot = d.rotation;
     assert!((rot.transpose() * rot - Matrix3::identity()).amax() < 1e-14);
     assert!((rot - rotation(&Vector3::new(psi, theta, phi))).amax() < 1e-15);
-    // Thrust vector: T R e3 = m (g e3 - a), eq. (6) with v' = a. Relative 1e-14 of m(g + |a|).
-    let f = Vector3::new(0.0, 0.0, G) - flat.acceleration;
+    // Thrust vector: T R e3 = m f, f = g e3 - a + N1(v), eq. (6) with v' = a. Relative 1e-14
+    // of m (g + |a| + |N1|).
+    let (n1, n1_rate) = drag_accel(p, &flat.velocity, &flat.acceleration);
+    let f = Vector3::new(0.0, 0.0, G) - flat.acceleration + n1;
     let thrust_vec = rot.column(2) * d.u[0];
-    let scale = p.mass() * (G + flat.acceleration.norm());
+    let scale = p.mass() * (G + flat.acceleration.norm() + n1.norm());
     assert!((thrust_vec - f * p.mass()).amax() <= 1e-14 * scale);
-    // Torque balance of eq. (7) with Ω' = xdot[9..12]: τ = I Ω' + Ω x I Ω. Relative 1e-14.
+    // Torque balance of eq. (7) with Ω' = xdot[9..12]: τ = I Ω' + Ω x I Ω - N2(Ω).
+    // Relative 1e-14 of the terms' magnitude.
     let inertia = p.inertia();
     let wdot = d.body_angular_acceleration();
-    let tau = inertia * wdot + omega.cross(&(inertia * omega));
-    let tscale = (inertia * wdot).amax() + (omega.cross(&(inertia * omega))).amax() + 1e-300;
-    assert!((tau - d.u.fixed_rows::<3>(1)).amax() <= 1e-14 * tscale);
+    let dr = p.drag();
+    let n2 = Vector3::from_fn(|i, _| {
+        -(dr.angular_linear[i] * omega[i] + dr.angular_quadratic[i] * omega[i].abs() * omega[i])
+    });
+    let tau = inertia * wdot + omega.cross(&(inertia * omega)) - n2;
+    let tscale = (inertia * wdot).amax() + (omega.cross(&(inertia * omega))).amax() + n2.amax();
+    assert!((tau - d.u.fixed_rows::<3>(1)).amax() <= 1e-14 * (tscale + 1e-300));
     // xdot's kinematic rows: ξ' = v, v' = a, exactly as given.
     assert_eq!(d.xdot.fixed_rows::<3>(0), d.x.fixed_rows::<3>(6));
     assert_eq!(d.xdot.fixed_rows::<3>(6).into_owned(), flat.acceleration);
@@ -158,7 +203,7 @@ fn check_flatness(r: &impl FlatReference, p: &FlatnessParams, t: f64, h: f64, co
     // Thrust rate: d/dt (m |f|) = m (f · f') / |f|, a consequence worth pinning (the
     // motor-lag model downstream differentiates T).
     let thrust_at = |s: f64| Vector1::new(ff.desired(s).unwrap().u[0]);
-    let tdot = Vector1::new(p.mass() * f.dot(&(-flat.jerk)) / f.norm());
+    let tdot = Vector1::new(p.mass() * f.dot(&(n1_rate - flat.jerk)) / f.norm());
     let est = fd_with_bound(&thrust_at, t, h, c, p.mass() * G);
     assert_fd("thrust rate", t, &tdot, &est);
 }
@@ -265,6 +310,36 @@ fn aggressive_figure_eight_derivatives() {
         check_flatness(&f8, &bebop(), t, 1e-3, 1.0 + 2.0 * 0.9 * t);
         check_flatness(&f8, &skewed_vehicle(), t, 1e-3, 1.0 + 2.0 * 0.9 * t);
     }
+}
+
+#[test]
+fn drag_compensated_derivatives() {
+    // The same identities with N1, N2 compensated; times chosen off the velocity sign
+    // changes (quadratic drag is C^1 there).
+    let p = draggy_vehicle();
+    let mut f8 = FigureEight::new(Vector3::new(0.0, 0.0, -5.0), 4.0, 2.0, 0.9, 0.2).unwrap();
+    f8.yaw.rate = 0.35;
+    for t in [0.8, 2.9, 4.4, 6.0] {
+        assert_no_velocity_sign_change(&f8, t, 1e-3);
+        check_flatness(&f8, &p, t, 1e-3, 1.0 + 2.0 * 0.9 * t);
+    }
+    let helix = Helix::new(Circle::paper(), -0.3).unwrap();
+    for t in [3.0, 20.0, 40.0] {
+        assert_no_velocity_sign_change(&helix, t, 1e-2);
+        check_flatness(&helix, &p, t, 1e-2, 1.0 + 0.1 * t);
+    }
+    // Drag changes the answer: a steady 1 m/s northward cruise needs a forward tilt
+    // atan(D1 v / (m g)) (linear + quadratic drag), nose down.
+    let cruise = ConstAccel {
+        a: Vector3::zeros(),
+        yaw: 0.0,
+    };
+    let mut f = cruise.flat(0.0);
+    f.velocity = Vector3::new(1.0, 0.0, 0.0);
+    let d = desired(&f, &p).unwrap();
+    let drag_force = 0.6 + 0.05;
+    assert!((d.x[4] - (-drag_force / (1.2 * G)).atan()).abs() < 1e-14);
+    assert!((d.u[0] - (drag_force * drag_force + (1.2 * G).powi(2)).sqrt()).abs() < 1e-13);
 }
 
 #[test]
@@ -397,6 +472,10 @@ fn bad_parameters_are_named() {
     let p = FlatnessParams::new(1.0, &i, G, 0.5).unwrap();
     assert_eq!((p.mass(), p.gravity(), p.max_tilt()), (1.0, G, 0.5));
     assert_eq!(p.inertia(), &i);
+    let mut bad_drag = Drag::ZERO;
+    bad_drag.angular_quadratic[1] = -1.0;
+    assert_eq!(field(p.with_drag(&bad_drag)), "drag.angular_quadratic");
+    assert_eq!(p.drag(), &Drag::ZERO);
     // From a vehicle preset: mass, diagonal inertia and gravity carried over.
     let v = saddle_quad::vehicle::Vehicle::bebop2();
     let p = FlatnessParams::from_vehicle(&v, DEFAULT_MAX_TILT).unwrap();
@@ -428,7 +507,9 @@ proptest! {
         eight in any::<bool>(),
     ) {
         let yaw = YawProfile { initial: yaw0, rate: yaw_rate };
-        let p = skewed_vehicle();
+        // Linear drag only: smooth in v, so any t is fine for the FD stencils.
+        let linear = Drag { linear: [0.5, 0.4, 0.2], angular_linear: [3e-3, 2e-3, 5e-3], ..Drag::ZERO };
+        let p = if eight { skewed_vehicle().with_drag(&linear).unwrap() } else { skewed_vehicle() };
         let h = 1e-3 / omega.abs().max(0.1);
         let cond = 1.0 + 2.0 * (omega * t).abs();
         if eight {

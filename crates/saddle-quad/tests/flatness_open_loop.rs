@@ -24,11 +24,44 @@ struct Deviation {
     body_rate: f64,
 }
 
+/// The ideal plant plus linear and quadratic drag (N1, N2 of eqs 6-7).
+fn with_drag() -> PlantConfig {
+    PlantConfig {
+        linear_drag: true,
+        quadratic_drag: true,
+        ..PlantConfig::ideal()
+    }
+}
+
 /// Flies `u_d(t)` open loop through the ideal plant of `vehicle` from the reference's own
 /// initial state `[X_d(0); V_d(0)]` with RK4 at step `h` until `t_end`.
 fn fly(reference: &impl FlatReference, vehicle: Vehicle, h: f64, t_end: f64) -> Deviation {
-    let plant = Plant::new(vehicle, PlantConfig::ideal()).unwrap();
-    let params = FlatnessParams::from_vehicle(&vehicle, DEFAULT_MAX_TILT).unwrap();
+    fly_with(reference, vehicle, PlantConfig::ideal(), h, t_end)
+}
+
+/// As [`fly`], through a plant with `config`; the feed-forward compensates drag when the
+/// plant has it.
+fn fly_with(
+    reference: &impl FlatReference,
+    vehicle: Vehicle,
+    config: PlantConfig,
+    h: f64,
+    t_end: f64,
+) -> Deviation {
+    let plant = Plant::new(vehicle, config).unwrap();
+    let mut params = FlatnessParams::from_vehicle(&vehicle, DEFAULT_MAX_TILT).unwrap();
+    if config.linear_drag || config.quadratic_drag {
+        let mut drag = vehicle.drag;
+        if !config.linear_drag {
+            drag.linear = [0.0; 3];
+            drag.angular_linear = [0.0; 3];
+        }
+        if !config.quadratic_drag {
+            drag.quadratic = [0.0; 3];
+            drag.angular_quadratic = [0.0; 3];
+        }
+        params = params.with_drag(&drag).unwrap();
+    }
     let ff = FeedForward::new(reference, params);
     let none = Disturbance::none();
     let mut y: RigidState = ff.desired(0.0).unwrap().x;
@@ -53,6 +86,34 @@ fn fly(reference: &impl FlatReference, vehicle: Vehicle, h: f64, t_end: f64) -> 
         dev.body_rate = dev.body_rate.max(e.fixed_rows::<3>(9).amax());
     }
     dev
+}
+
+/// The final position error of a flight through `config` fed the drag-free u_d.
+fn fly_uncompensated(
+    reference: &impl FlatReference,
+    vehicle: Vehicle,
+    config: PlantConfig,
+    h: f64,
+    t_end: f64,
+) -> f64 {
+    let plant = Plant::new(vehicle, config).unwrap();
+    let ff = FeedForward::new(
+        reference,
+        FlatnessParams::from_vehicle(&vehicle, DEFAULT_MAX_TILT).unwrap(),
+    );
+    let none = Disturbance::none();
+    let mut y: RigidState = ff.desired(0.0).unwrap().x;
+    let mut rk4 = Rk4::new(&y);
+    let steps = (t_end / h).round() as usize;
+    for k in 0..steps {
+        rk4.step(
+            |s, ys, dys| *dys = plant.rigid_model(ys, &ff.desired(s).unwrap().u, &none),
+            k as f64 * h,
+            &mut y,
+            h,
+        );
+    }
+    (y - ff.desired(t_end).unwrap().x).fixed_rows::<3>(0).norm()
 }
 
 #[test]
@@ -108,6 +169,48 @@ fn paper_circle_is_flown_open_loop_within_a_micrometre() {
     let dev = fly(&Circle::paper(), Vehicle::bebop2(), 1e-3, 60.0);
     println!("paper circle, Bebop 2, 60 s, h = 1 ms: {dev:?}");
     assert!(dev.position <= 1e-6, "{dev:?}");
+}
+
+#[test]
+fn paper_circle_with_linear_drag_is_flown_open_loop_when_compensated() {
+    // The Bebop 2 with its linear drag on (N1 = -D1 v / m, N2 = -D2 Ω): the drag-compensated
+    // u_d keeps it on the circle within 1e-6 m over 60 s at h = 1 ms (measured: ~1e-12 m),
+    // for the same reasons as without drag (the drag is smooth in v). Without the
+    // compensation the same flight drifts off by metres (measured: ~10 m): the compensation
+    // is doing the work.
+    let linear = PlantConfig {
+        linear_drag: true,
+        ..PlantConfig::ideal()
+    };
+    let dev = fly_with(&Circle::paper(), Vehicle::bebop2(), linear, 1e-3, 60.0);
+    println!("paper circle, linear drag, compensated: {dev:?}");
+    assert!(dev.position <= 1e-6, "{dev:?}");
+    let off = fly_uncompensated(&Circle::paper(), Vehicle::bebop2(), linear, 1e-3, 60.0);
+    println!("paper circle, linear drag, uncompensated: {off} m");
+    assert!(off > 1.0, "{off}");
+}
+
+#[test]
+fn quadratic_drag_costs_an_order_at_velocity_sign_changes() {
+    // Quadratic drag q |v| v is only C^1 in v, so the compensated torque jumps where a
+    // velocity component changes sign; a fixed-step RK4 step that straddles such an instant
+    // makes an O(h) error there. On the paper's circle v_x = 0 at t = 0 (a step boundary,
+    // where the map takes the forward one-sided value: exact) and v_y = 0 first at
+    // t = 5π ≈ 15.7 s (inside a step). Hence: within 1e-6 m over the first 10 s (measured
+    // ~1e-13 m), and over 60 s a first-order error (halving h roughly halves it: accept a
+    // ratio in 1.5..3.5; an h⁴ error would give ~16) below 1e-4 m at h = 1 ms (measured
+    // ~2e-5 m). That is the model's non-smoothness, not the map's: the exact identity
+    // `desired_derivative_is_the_plants_right_hand_side` holds with quadratic drag on.
+    let first = fly_with(&Circle::paper(), Vehicle::bebop2(), with_drag(), 1e-3, 10.0);
+    assert!(first.position <= 1e-6, "{first:?}");
+    let coarse = fly_with(&Circle::paper(), Vehicle::bebop2(), with_drag(), 2e-3, 60.0);
+    let fine = fly_with(&Circle::paper(), Vehicle::bebop2(), with_drag(), 1e-3, 60.0);
+    let ratio = coarse.position / fine.position;
+    println!(
+        "quadratic drag: 10 s {first:?}; 60 s coarse {coarse:?}, fine {fine:?}, ratio {ratio}"
+    );
+    assert!(ratio > 1.5 && ratio < 3.5, "ratio {ratio}");
+    assert!(fine.position <= 1e-4, "{fine:?}");
 }
 
 #[test]
