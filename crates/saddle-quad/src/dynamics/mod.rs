@@ -19,10 +19,30 @@
 //! - gyroscopic torque `G_a = -J_r Ω × e3 (ω1 - ω2 + ω3 - ω4)`: rotors 1 and 3 spin about
 //!   `+e3` (the `-C_M` entries of eq. 8 are their reaction torques), so the rotors' angular
 //!   momentum is `J_r (ω1 - ω2 + ω3 - ω4) e3` and Euler's equation with it adds `-Ω × h`
-//!   (the rotor-acceleration reaction `-h'` is neglected, as in the paper);
+//!   (the reaction `-h'` of accelerating rotors is neglected: the paper leaves `G_a` open);
 //! - bounded disturbances `δ1` (acceleration) and `δ2` (torque), optionally clipped to
 //!   `‖δ_i‖ <= δ_M`.
+//!
+//! ```
+//! use saddle_core::integrate::Rk4;
+//! use saddle_core::math::Vector3;
+//! use saddle_quad::dynamics::{state, Disturbance, Plant};
+//!
+//! let plant = Plant::bebop2();
+//! let mut s = plant.hover_state(&Vector3::new(0.0, 0.0, -24.0), 0.0);
+//! let mut rk4 = Rk4::new(&s);
+//! // 10 % more thrust than hover for 0.1 s: the vehicle climbs (z decreases in NED).
+//! let u = plant.hover_input() * 1.1;
+//! for k in 0..100 {
+//!     let info = plant
+//!         .step_rk4(&mut rk4, k as f64 * 1e-3, &mut s, &u, &Disturbance::none(), 1e-3)
+//!         .unwrap();
+//!     assert!(!info.actuation.clamp.any());
+//! }
+//! assert!(state::position(&s)[2] < -24.0);
+//! ```
 
+mod affine;
 mod jacobian;
 pub mod state;
 
@@ -236,6 +256,12 @@ impl Plant {
         })
     }
 
+    /// The Bebop 2 with the default switches.
+    pub fn bebop2() -> Self {
+        Self::new(Vehicle::bebop2(), PlantConfig::default())
+            .expect("the Bebop 2 preset and the default config are valid")
+    }
+
     /// The vehicle.
     pub fn vehicle(&self) -> &Vehicle {
         &self.vehicle
@@ -329,7 +355,8 @@ impl Plant {
     pub fn actual_wrench(&self, s: &PlantState, act: &Actuation) -> (Vector4<f64>, f64) {
         if self.config.motor_lag {
             let w = state::rotor_speeds(s).map(|w| w.clamp(0.0, self.motors.max_speed));
-            let thrusts = self.motors.thrusts(&w);
+            let kf = self.motors.thrust_coeff;
+            let thrusts = w.map(|wi| kf * wi * wi);
             (self.mixer.wrench(&thrusts), spin_sum(&w))
         } else {
             (self.mixer.wrench(&act.thrust_cmd), act.spin_sum)
@@ -337,6 +364,7 @@ impl Plant {
     }
 
     /// The derivative given a precomputed command path and an already clipped disturbance.
+    #[inline]
     fn derivative_actuated(
         &self,
         s: &PlantState,
@@ -356,6 +384,7 @@ impl Plant {
 
     /// Rigid-body derivative `[X'; V']` for the actual wrench and `spin = ω1 - ω2 + ω3 - ω4`
     /// (eqs 1, 3, 6, 7).
+    #[inline]
     pub fn rigid_body(
         &self,
         s: &RigidState,
@@ -437,7 +466,6 @@ impl Plant {
     ///
     /// Refuses (state unchanged) a non-finite input, a bad `h`, a start or end state with
     /// `|θ|` beyond [`PlantConfig::pitch_limit`], or a non-finite result.
-    #[allow(clippy::too_many_arguments)]
     pub fn step_rk4(
         &self,
         rk4: &mut Rk4<PlantState>,
