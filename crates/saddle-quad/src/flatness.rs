@@ -20,6 +20,27 @@
 //! The gyroscopic torque `G_a` of the rotors is not compensated (it depends on the rotor
 //! speeds, i.e. on the mixer and motor model, and is small).
 //!
+//! # Example: the feed-forward on the paper's circle
+//!
+//! ```
+//! use saddle_quad::flatness::{FeedForward, FlatnessParams, DEFAULT_MAX_TILT};
+//! use saddle_quad::reference::Circle;
+//! use saddle_quad::vehicle::Vehicle;
+//!
+//! let bebop = Vehicle::bebop2();
+//! let params = FlatnessParams::from_vehicle(&bebop, DEFAULT_MAX_TILT)?;
+//! let ff = FeedForward::new(Circle::paper(), params);
+//! let d = ff.desired(0.0)?;
+//! // Thrust m sqrt(g² + (r ω²)²): the weight plus the centripetal force of 0.05 m/s².
+//! let expected = 0.5 * (9.81f64 * 9.81 + 0.05 * 0.05).sqrt();
+//! assert!((d.u[0] - expected).abs() < 1e-12);
+//! // X_d = [x, y, z, ψ, θ, φ] starts at (5, 0, -24), tilted atan(0.05 / g) ≈ 0.29° inward.
+//! assert_eq!(d.x[0], 5.0);
+//! let tilt = d.rotation[(2, 2)].acos();
+//! assert!((tilt - (0.05f64 / 9.81).atan()).abs() < 1e-12);
+//! # Ok::<(), saddle_quad::flatness::FlatnessError>(())
+//! ```
+//!
 //! The result is singular when the thrust vanishes (free fall, `f = 0`) and the Euler
 //! angles are singular at `θ = ±90°`; both are rejected as typed errors, as is a tilt
 //! `acos(b3 · e3)` beyond the caller's limit (DESIGN.md section 3: 40° by default).
