@@ -1,0 +1,224 @@
+//! Riccati, Lyapunov and γ* solvers against independently known answers (DESIGN.md §5).
+
+use nalgebra::{DMatrix, DVector};
+use saddle_lab::riccati::{
+    care, gamma_star, gare, is_hurwitz, lyapunov, riccati_residual, sign::matrix_sign,
+};
+
+/// Row-major matrix literal.
+fn mat(r: usize, c: usize, v: &[f64]) -> DMatrix<f64> {
+    DMatrix::from_row_slice(r, c, v)
+}
+
+fn vl_a() -> DMatrix<f64> {
+    mat(
+        3,
+        3,
+        &[
+            -1.01887, 0.90506, -0.00215, 0.82225, -1.07741, -0.17555, 0.0, 0.0, -1.0,
+        ],
+    )
+}
+
+fn max_abs_diff(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
+    (a - b).amax()
+}
+
+/// Problem 1 (Vamvoudakis-Lewis 2010). The reference is printed with 6 decimals, so it is
+/// exact to ±5e-7; 1e-6 is the tightest tolerance that reference supports.
+#[test]
+fn care_problem_1_matches_published_p() {
+    let b = mat(3, 1, &[0.0, 0.0, 1.0]);
+    let sol = care(&vl_a(), &b, &DMatrix::identity(3, 3), &mat(1, 1, &[1.0])).unwrap();
+    let p_ref = mat(
+        3,
+        3,
+        &[
+            1.424522, 1.168193, -0.135232, 1.168193, 1.434940, -0.150103, -0.135232, -0.150103,
+            0.432928,
+        ],
+    );
+    assert!(max_abs_diff(&sol.p, &p_ref) <= 1e-6, "P = {}", sol.p);
+    // Backward error at rounding level: a few hundred ulps at most for a 3x3 problem.
+    assert!(sol.relative_residual < 1e-13, "{}", sol.relative_residual);
+    assert!(is_hurwitz(&sol.closed_loop));
+    assert!(sol.closed_loop_eigenvalues.iter().all(|l| l.re < 0.0));
+    // K = R⁻¹B'P is the last row of P here.
+    assert!(max_abs_diff(&sol.k, &sol.p.rows(2, 1).into_owned()) < 1e-15);
+}
+
+/// Problem 4 (MATLAB `care` documentation). The published P has 4 decimals, so it is checked
+/// to 5e-5; the 1e-6 (in fact 1e-10) check is against the exact solution obtained by
+/// eliminating p11 and p22 analytically and solving the remaining scalar equation for p12 by
+/// bisection to 1e-15.
+#[test]
+fn care_problem_4_matches_matlab_and_closed_form() {
+    let a = mat(2, 2, &[-3.0, 2.0, 1.0, 1.0]);
+    let b = mat(2, 1, &[0.0, 1.0]);
+    let c = mat(1, 2, &[1.0, -1.0]);
+    let q = c.transpose() * &c;
+    let sol = care(&a, &b, &q, &mat(1, 1, &[3.0])).unwrap();
+    let p_matlab = mat(2, 2, &[0.5895, 1.8216, 1.8216, 8.8188]);
+    assert!(max_abs_diff(&sol.p, &p_matlab) <= 5e-5, "P = {}", sol.p);
+
+    // (2,2): p22²/3 - 2 p22 - 4 p12 - 1 = 0  ->  p22 = 3 + sqrt(12 + 12 p12)   (p22 > 0)
+    // (1,1): -6 p11 + 2 p12 - p12²/3 + 1 = 0 ->  p11 = (2 p12 - p12²/3 + 1) / 6
+    // (1,2): 2 p11 - 2 p12 + p22 - p12 p22 / 3 - 1 = 0     (solve for p12)
+    let p22 = |p12: f64| 3.0 + (12.0 + 12.0 * p12).sqrt();
+    let p11 = |p12: f64| (2.0 * p12 - p12 * p12 / 3.0 + 1.0) / 6.0;
+    let f = |p12: f64| 2.0 * p11(p12) - 2.0 * p12 + p22(p12) - p12 * p22(p12) / 3.0 - 1.0;
+    let (mut lo, mut hi) = (1.0, 3.0);
+    assert!(f(lo) * f(hi) < 0.0);
+    while hi - lo > 1e-15 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) * f(lo) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let x = 0.5 * (lo + hi);
+    let p_exact = mat(2, 2, &[p11(x), x, x, p22(x)]);
+    // Conditioning of this 2x2 problem is O(10), so 1e-10 leaves four orders of margin
+    // over rounding while being far inside the brief's 1e-6.
+    assert!(
+        max_abs_diff(&sol.p, &p_exact) <= 1e-10,
+        "{} vs {}",
+        sol.p,
+        p_exact
+    );
+}
+
+/// Problem 2 (Vamvoudakis-Lewis 2012), γ = 5; reference to 6 decimals -> 1e-6.
+#[test]
+fn gare_problem_2_matches_published_p() {
+    let b = mat(3, 1, &[0.0, 0.0, 1.0]);
+    let d = mat(3, 1, &[1.0, 0.0, 0.0]);
+    let sol = gare(
+        &vl_a(),
+        &b,
+        &d,
+        &DMatrix::identity(3, 3),
+        &mat(1, 1, &[1.0]),
+        5.0,
+    )
+    .unwrap();
+    let p_ref = mat(
+        3,
+        3,
+        &[
+            1.657267, 1.395437, -0.166065, 1.395437, 1.657339, -0.180362, -0.166065, -0.180362,
+            0.437060,
+        ],
+    );
+    assert!(max_abs_diff(&sol.p, &p_ref) <= 1e-6, "P = {}", sol.p);
+    assert!(sol.relative_residual < 1e-13, "{}", sol.relative_residual);
+    assert!(is_hurwitz(&sol.closed_loop));
+    // L = γ⁻² D'P is the first row of P over 25.
+    let l_ref = sol.p.rows(0, 1) / 25.0;
+    assert!(max_abs_diff(&sol.l, &l_ref.into_owned()) < 1e-15);
+}
+
+/// γ* of problem 2: the reference 3.464686 has 6 decimals (±5e-7) and the bisection stops at
+/// a bracket of 1e-7 relative (3.5e-7), so 1e-5 holds with more than a decade to spare.
+#[test]
+fn gamma_star_problem_2() {
+    let b = mat(3, 1, &[0.0, 0.0, 1.0]);
+    let d = mat(3, 1, &[1.0, 0.0, 0.0]);
+    let q = DMatrix::identity(3, 3);
+    let r = mat(1, 1, &[1.0]);
+    let g = gamma_star(&vl_a(), &b, &d, &q, &r).unwrap();
+    assert!((g.gamma - 3.464686).abs() <= 1e-5, "γ* = {}", g.gamma);
+    assert!(g.gamma - g.lower <= 1e-7 * g.gamma);
+    assert!(g.iterations > 10 && g.iterations < 60, "{}", g.iterations);
+    // Feasible just above, infeasible just below (1e-4 relative, far outside the bracket).
+    assert!(gare(&vl_a(), &b, &d, &q, &r, g.gamma * (1.0 + 1e-4)).is_ok());
+    assert!(gare(&vl_a(), &b, &d, &q, &r, g.gamma * (1.0 - 1e-4)).is_err());
+}
+
+/// No adversary: γ* = 0 and the CARE solution comes back.
+#[test]
+fn gamma_star_without_adversary_is_zero() {
+    let b = mat(3, 1, &[0.0, 0.0, 1.0]);
+    let d = DMatrix::zeros(3, 1);
+    let g = gamma_star(
+        &vl_a(),
+        &b,
+        &d,
+        &DMatrix::identity(3, 3),
+        &mat(1, 1, &[1.0]),
+    )
+    .unwrap();
+    assert_eq!(g.gamma, 0.0);
+    assert!((g.solution.p[(0, 0)] - 1.424522).abs() <= 1e-6);
+}
+
+/// Lyapunov with diagonal A has the closed form X_ij = -Q_ij / (a_i + a_j).
+#[test]
+fn lyapunov_diagonal_closed_form() {
+    let a = DMatrix::from_diagonal(&DVector::from_vec(vec![-1.0, -2.0, -0.5]));
+    let q = mat(3, 3, &[2.0, 1.0, 0.3, 1.0, 3.0, -0.2, 0.3, -0.2, 1.0]);
+    let x = lyapunov(&a, &q).unwrap();
+    for i in 0..3 {
+        for j in 0..3 {
+            let exact = -q[(i, j)] / (a[(i, i)] + a[(j, j)]);
+            // Exact arithmetic up to a few roundings per entry.
+            assert!((x[(i, j)] - exact).abs() <= 1e-14, "({i},{j})");
+        }
+    }
+}
+
+/// Lyapunov on a non-normal A: the residual is at rounding level.
+#[test]
+fn lyapunov_residual_non_normal() {
+    let a = mat(3, 3, &[-1.0, 50.0, 0.0, 0.0, -2.0, 30.0, 0.0, 0.0, -0.3]);
+    let q = DMatrix::identity(3, 3);
+    let x = lyapunov(&a, &q).unwrap();
+    let r = a.transpose() * &x + &x * &a + &q;
+    let scale = 2.0 * (&x * &a).norm() + q.norm();
+    assert!(r.norm() / scale < 1e-13, "{}", r.norm() / scale);
+    assert!(
+        x.clone().cholesky().is_some(),
+        "X must be positive definite"
+    );
+}
+
+/// Sign of V diag(λ) V⁻¹ is V diag(sign Re λ) V⁻¹.
+#[test]
+fn matrix_sign_of_diagonalisable_matrix() {
+    let v = mat(
+        4,
+        4,
+        &[
+            1.0, 2.0, 0.0, 1.0, 0.0, 1.0, 3.0, 0.0, 1.0, 0.0, 1.0, 2.0, 0.0, 1.0, 1.0, 1.0,
+        ],
+    );
+    let vinv = v.clone().try_inverse().unwrap();
+    let lam = DMatrix::from_diagonal(&DVector::from_vec(vec![-3.0, -0.01, 0.2, 40.0]));
+    let sgn = DMatrix::from_diagonal(&DVector::from_vec(vec![-1.0, -1.0, 1.0, 1.0]));
+    let z = &v * lam * &vinv;
+    let exact = &v * sgn * &vinv;
+    let s = matrix_sign(&z, 1e-12, 100).unwrap();
+    assert!(s.converged);
+    // κ(V) ~ 20 and eigenvalues spread over 4 decades: 1e-11 allows κ² eps-level error.
+    assert!((&s.sign - &exact).amax() <= 1e-11, "{}", s.sign);
+    assert!(s.iterations <= 15, "{}", s.iterations);
+}
+
+/// The residual helper is zero at an exact solution: scalar CARE 2ap - p²/r·b² + q = 0.
+#[test]
+fn scalar_care_closed_form() {
+    let (a, b, q, r) = (0.7_f64, 2.0_f64, 3.0_f64, 0.5_f64);
+    // p = r (a + sqrt(a² + b² q / r)) / b²
+    let p = r * (a + (a * a + b * b * q / r).sqrt()) / (b * b);
+    let sol = care(
+        &mat(1, 1, &[a]),
+        &mat(1, 1, &[b]),
+        &mat(1, 1, &[q]),
+        &mat(1, 1, &[r]),
+    )
+    .unwrap();
+    assert!((sol.p[(0, 0)] - p).abs() <= 1e-14 * p);
+    let s = mat(1, 1, &[b * b / r]);
+    assert!(riccati_residual(&mat(1, 1, &[a]), &s, &mat(1, 1, &[q]), &sol.p) < 1e-15);
+}
