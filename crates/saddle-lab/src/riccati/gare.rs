@@ -37,7 +37,7 @@ pub fn riccati_residual(
 /// Solves `A'P + PA + Q - PSP = 0` for the stabilizing `P ⪰ 0` (`A - SP` Hurwitz).
 ///
 /// `S` and `Q` must be symmetric and `Q ⪰ 0`. The returned solution has empty gains `k`
-/// and `l` (there is no `B`, `D` here); [`gare`](super::gare) and [`care`](super::care) fill
+/// and `l` (there is no `B`, `D` here); [`gare`](fn@super::gare) and [`care`](fn@super::care) fill
 /// them in.
 pub fn solve_riccati(
     a: &DMatrix<f64>,

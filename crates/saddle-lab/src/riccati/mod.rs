@@ -18,8 +18,8 @@
 //! then symmetrised and polished by Newton's method on the Riccati residual (Kleinman's
 //! iteration for the CARE; each step a Lyapunov solve with the closed loop `A - SP`).
 //!
-//! Modules: [`lyapunov`] (Lyapunov equation), [`sign`] (matrix sign function), [`spectrum`]
-//! (eigenvalues, Hurwitz test), [`care`]/[`gare`] (the two Riccati equations), [`gamma`]
+//! Modules: [`lyapunov`](mod@lyapunov) (Lyapunov equation), [`sign`] (matrix sign function), [`spectrum`]
+//! (eigenvalues, Hurwitz test), [`care`](mod@care)/[`gare`](mod@gare) (the two Riccati equations), [`gamma`]
 //! (the optimal attenuation level γ* by bisection).
 
 pub mod care;
