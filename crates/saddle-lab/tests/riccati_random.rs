@@ -10,18 +10,19 @@ fn random_matrix(rng: &mut ChaCha8Rng, r: usize, c: usize, scale: f64) -> DMatri
     DMatrix::from_fn(r, c, |_, _| scale * rng.random_range(-1.0..1.0))
 }
 
+/// `(A, B, D, Q, R)`.
+type Game = (
+    DMatrix<f64>,
+    DMatrix<f64>,
+    DMatrix<f64>,
+    DMatrix<f64>,
+    DMatrix<f64>,
+);
+
 /// A random game: A with entries in [-1.5, 1.5] (usually some unstable modes), B and D dense
 /// (so (A, B) is controllable with probability one), Q = M'M + 0.1 I (positive definite, so
 /// detectable), R = N'N + 0.5 I.
-fn random_game(
-    rng: &mut ChaCha8Rng,
-) -> (
-    DMatrix<f64>,
-    DMatrix<f64>,
-    DMatrix<f64>,
-    DMatrix<f64>,
-    DMatrix<f64>,
-) {
+fn random_game(rng: &mut ChaCha8Rng) -> Game {
     let n = rng.random_range(1..=8usize);
     let m = rng.random_range(1..=n);
     let p = rng.random_range(1..=n);

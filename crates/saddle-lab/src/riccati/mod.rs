@@ -28,7 +28,7 @@ pub mod gare;
 pub mod lyapunov;
 pub mod sign;
 pub mod spectrum;
-mod validate;
+pub(crate) mod validate;
 
 use nalgebra::{Complex, DMatrix};
 

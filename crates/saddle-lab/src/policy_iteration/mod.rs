@@ -1,0 +1,101 @@
+//! Offline nested policy iteration for the zero-sum game, Algorithm 1 (eqs 23-25).
+//!
+//! ```text
+//!   u_o⁽⁰⁾ stabilizing
+//!   for j = 0, 1, ...                         outer loop: operator (minimiser)
+//!       u_a⁽⁰⁾ = 0
+//!       for i = 0, 1, ...                     inner loop: adversary (maximiser)
+//!           solve eq. (23) for C_j⁽ⁱ⁾:  0 = Q + ∇Cᵀ(f + g u_o⁽ʲ⁾ + k u_a⁽ⁱ⁾) + R_s(u_o⁽ʲ⁾) - γ²|u_a⁽ⁱ⁾|²
+//!           u_a⁽ⁱ⁺¹⁾ = (1/2γ²) kᵀ ∇C_j⁽ⁱ⁾                                    eq. (24)
+//!       C_{j+1} = C_j⁽ⁱ⁾ on inner convergence
+//!       u_o⁽ʲ⁺¹⁾ = -sat(½ R⁻¹ gᵀ ∇C_{j+1})                                eq. (25)
+//!   stop when the value changes by at most ε₀ between outer iterations
+//! ```
+//!
+//! [`linear`]: the LQ case, where each evaluation (23) is a Lyapunov equation and the
+//! iteration converges to the GARE solution. [`nonlinear`]: the value approximated by a
+//! critic basis, each evaluation a least-squares fit of (23) over sampled states.
+//!
+//! Not converging is a numerical outcome reported as a [`PiStatus`], not an error; errors
+//! are bad input and an initial policy that is not stabilizing.
+
+pub mod linear;
+pub mod nonlinear;
+
+pub use linear::{linear_policy_iteration, LinearPiOptions, LinearPiResult};
+pub use nonlinear::{
+    nonlinear_policy_iteration, InitialPolicy, NonlinearPiOptions, NonlinearPiProblem,
+    NonlinearPiResult, Samples, StabilityCheck,
+};
+
+use crate::riccati::InputError;
+
+/// How a policy iteration ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PiStatus {
+    /// The outer change fell to the tolerance ε₀.
+    Converged,
+    /// The outer (or an inner) iteration cap was hit; the result is the last iterate.
+    MaxIterations {
+        /// Last outer change of the value (max-abs over `P` entries or weights).
+        last_change: f64,
+    },
+    /// A policy evaluated along the way was not stabilizing (γ too small for this start,
+    /// or a poor basis), so its value (23) is meaningless; the result is the last good
+    /// iterate.
+    LostStability {
+        /// Outer iteration `j` at which it happened.
+        outer: usize,
+        /// Inner iteration `i` at which it happened.
+        inner: usize,
+        /// Diagnostic: for the linear PI the closed-loop spectral abscissa; for the nonlinear
+        /// PI the smallest value `C(x)/|x|²` over the samples (not positive).
+        diagnostic: f64,
+    },
+}
+
+/// Misuse of a policy iteration, or an initial policy that does not stabilize.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PiError {
+    /// Bad input (dimensions, options, `R`, γ, ...).
+    #[error(transparent)]
+    Input(#[from] InputError),
+    /// The initial operator gain `K₀` does not stabilize: `A - B K₀` is not Hurwitz.
+    #[error("initial gain K0 is not stabilizing: A - B K0 has spectral abscissa {spectral_abscissa:e} >= 0")]
+    InitialGainNotStabilizing {
+        /// Largest real part of the eigenvalues of `A - B K₀` (NaN if not computable).
+        spectral_abscissa: f64,
+    },
+    /// The initial policy does not stabilize: a closed-loop trajectory from a sample did not
+    /// decay (see [`StabilityCheck`]).
+    #[error("initial policy is not stabilizing: from sample {sample} the state norm went from {initial_norm:e} to {final_norm:e} over the check horizon")]
+    InitialPolicyNotStabilizing {
+        /// Index of the sample whose trajectory failed.
+        sample: usize,
+        /// `|x(0)|`.
+        initial_norm: f64,
+        /// `|x(T)|` (infinite or NaN if the trajectory blew up).
+        final_norm: f64,
+    },
+    /// The initial policy leaves the saturation box, where `R_s` (eq. 16) is infinite.
+    #[error("initial policy gives u[{channel}] = {value} at sample {sample}, outside the saturation bound")]
+    InitialPolicyOutOfBounds {
+        /// Sample index.
+        sample: usize,
+        /// Channel.
+        channel: usize,
+        /// The offending input.
+        value: f64,
+    },
+    /// The least-squares policy evaluation is rank-deficient: too few or poorly spread
+    /// samples for the basis, or basis terms that the dynamics cannot distinguish.
+    #[error("policy evaluation least squares is rank-deficient (reciprocal condition {rcond:e}, {samples} samples, {terms} basis terms)")]
+    RankDeficient {
+        /// Smallest over largest singular value of the regression matrix.
+        rcond: f64,
+        /// Number of samples.
+        samples: usize,
+        /// Number of basis terms.
+        terms: usize,
+    },
+}

@@ -1,0 +1,616 @@
+//! Algorithm 1 for a nonlinear control-affine game (eq. 13) with the value approximated by a
+//! critic basis, `C(x) ≈ Wᵀφ(x)` (eq. 26).
+//!
+//! Each policy evaluation (23) is linear in `W`: at a state `x`,
+//!
+//! ```text
+//!   Wᵀ ∇φ(x) (f + g u_o + k u_a) = -(Q(x) + R_s(u_o) - γ² |u_a|²)
+//! ```
+//!
+//! so stacking the equation over sampled states (seeded uniform samples in a box, or a user
+//! grid) gives a least-squares problem, solved by SVD with a rank check. The operator policy
+//! is the saturated greedy policy (25) of the previous outer critic, the adversary the greedy
+//! policy (24) of the previous inner critic, starting from `u_a = 0`.
+//!
+//! **Stabilizing start (checked two ways).** Before iterating, the closed loop
+//! `x' = f + g u_o⁽⁰⁾(x)` is integrated (RK4) from a subset of the samples over a horizon;
+//! every trajectory must shrink by the factor [`StabilityCheck::max_ratio`], else
+//! [`PiError::InitialPolicyNotStabilizing`]. This is the direct test of the property
+//! Algorithm 1 needs; it is a finite-horizon check on the samples, not a proof. During the
+//! iteration, each evaluated value must be positive on the samples (`C(x) > 0` for `x ≠ 0`,
+//! true for the value of any stabilizing policy when `Q > 0`); a violation ends the run with
+//! [`PiStatus::LostStability`] and the last good weights.
+
+use nalgebra::{DMatrix, DVector};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use saddle_core::basis::Basis;
+use saddle_core::integrate::Rk4;
+use saddle_core::saturation::SaturatedCost;
+use saddle_core::system::DynSystem;
+
+use super::{PiError, PiStatus};
+use crate::riccati::validate::check_tolerance;
+use crate::riccati::InputError;
+
+/// The game to solve: system (eq. 13), critic basis, state cost `Q(x)`, input cost `R_s`
+/// (eq. 16, with its saturation) and attenuation γ.
+#[derive(Clone, Copy)]
+pub struct NonlinearPiProblem<'a> {
+    /// The control-affine system `x' = f + g u + k d` (column-major `g`, `k`).
+    pub system: &'a dyn DynSystem,
+    /// Critic basis `φ` (dimension `n` of the system).
+    pub basis: &'a dyn Basis,
+    /// State cost `Q(x) >= 0`.
+    pub q: &'a dyn Fn(&[f64]) -> f64,
+    /// Input cost `R_s` and saturation of the operator (`m` channels).
+    pub cost: &'a SaturatedCost,
+    /// Attenuation level γ (unused when the system has no adversary, `p = 0`).
+    pub gamma: f64,
+}
+
+/// The stabilizing operator policy `u_o⁽⁰⁾` that starts Algorithm 1.
+#[derive(Clone, Copy)]
+pub enum InitialPolicy<'a> {
+    /// The greedy policy (25) of these critic weights (length `L`).
+    Weights(&'a [f64]),
+    /// Any state feedback `u = π(x)`, written into the `m`-slice; it must respect the
+    /// saturation bounds (where `R_s` is finite).
+    Feedback(&'a dyn Fn(&[f64], &mut [f64])),
+}
+
+/// Where the Bellman equation (23) is enforced.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Samples {
+    /// `count` states uniform in the box `[lower, upper]` from `ChaCha8Rng::seed_from_u64(seed)`.
+    Box {
+        /// Lower corner (length `n`).
+        lower: Vec<f64>,
+        /// Upper corner (length `n`).
+        upper: Vec<f64>,
+        /// Number of samples (at least the basis length `L`).
+        count: usize,
+        /// RNG seed.
+        seed: u64,
+    },
+    /// User-given states, each of length `n`.
+    Points(Vec<Vec<f64>>),
+}
+
+/// Finite-horizon check that the initial policy stabilizes (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StabilityCheck {
+    /// Simulated time (default 20).
+    pub horizon: f64,
+    /// RK4 step (default 0.01).
+    pub step: f64,
+    /// Required `|x(T)| / |x(0)|` at most this (default 0.5).
+    pub max_ratio: f64,
+    /// Trajectories simulated, from the first samples (default 32).
+    pub max_trajectories: usize,
+}
+
+impl Default for StabilityCheck {
+    fn default() -> Self {
+        Self {
+            horizon: 20.0,
+            step: 0.01,
+            max_ratio: 0.5,
+            max_trajectories: 32,
+        }
+    }
+}
+
+/// Tuning of [`nonlinear_policy_iteration`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NonlinearPiOptions {
+    /// ε₀: stop when `max |W_{j+1} - W_j| <= tolerance` between outer iterations (default
+    /// `1e-10`).
+    pub tolerance: f64,
+    /// The inner loop stops when `max |W⁽ⁱ⁾ - W⁽ⁱ⁻¹⁾| <= inner_tolerance` (default `1e-11`).
+    pub inner_tolerance: f64,
+    /// Cap on outer iterations (default 50).
+    pub max_outer: usize,
+    /// Cap on inner iterations per outer one (default 100).
+    pub max_inner: usize,
+    /// The initial-policy check; `None` skips it (the caller vouches for the policy).
+    pub stability_check: Option<StabilityCheck>,
+    /// Least squares with reciprocal condition below this are rejected (default `1e-12`).
+    pub min_rcond: f64,
+}
+
+impl Default for NonlinearPiOptions {
+    fn default() -> Self {
+        Self {
+            tolerance: 1e-10,
+            inner_tolerance: 1e-11,
+            max_outer: 50,
+            max_inner: 100,
+            stability_check: Some(StabilityCheck::default()),
+            min_rcond: 1e-12,
+        }
+    }
+}
+
+/// Result of the nonlinear policy iteration.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NonlinearPiResult {
+    /// Final critic weights `W` (`C(x) = Wᵀφ(x)`).
+    pub weights: Vec<f64>,
+    /// How the iteration ended.
+    pub status: PiStatus,
+    /// Outer iterations run.
+    pub outer_iterations: usize,
+    /// Inner iterations in each outer iteration.
+    pub inner_iterations: Vec<usize>,
+    /// Outer changes `max |W_{j+1} - W_j|`.
+    pub changes: Vec<f64>,
+    /// RMS over the samples of the residual of eq. (23) in the last evaluation (the
+    /// approximation error of the basis for that policy pair).
+    pub bellman_rms: f64,
+    /// Number of samples used.
+    pub samples: usize,
+}
+
+/// Per-sample system data, evaluated once (the policies change, the system does not).
+struct SampleData {
+    n: usize,
+    m: usize,
+    p: usize,
+    x: Vec<f64>,
+    f: Vec<f64>,
+    g: Vec<f64>,
+    k: Vec<f64>,
+    q: Vec<f64>,
+}
+
+impl SampleData {
+    fn count(&self) -> usize {
+        self.q.len()
+    }
+    fn x(&self, s: usize) -> &[f64] {
+        &self.x[s * self.n..(s + 1) * self.n]
+    }
+    fn f(&self, s: usize) -> &[f64] {
+        &self.f[s * self.n..(s + 1) * self.n]
+    }
+    fn g(&self, s: usize) -> &[f64] {
+        &self.g[s * self.n * self.m..(s + 1) * self.n * self.m]
+    }
+    fn k(&self, s: usize) -> &[f64] {
+        &self.k[s * self.n * self.p..(s + 1) * self.n * self.p]
+    }
+}
+
+/// `out = Mᵀ v` for a column-major `n x c` matrix `M`.
+fn mat_tr_vec(mat: &[f64], n: usize, v: &[f64], out: &mut [f64]) {
+    for (c, o) in out.iter_mut().enumerate() {
+        *o = mat[c * n..(c + 1) * n]
+            .iter()
+            .zip(v)
+            .map(|(a, b)| a * b)
+            .sum();
+    }
+}
+
+/// `out += M u` for a column-major `n x c` matrix `M`.
+fn mat_vec_add(mat: &[f64], n: usize, u: &[f64], out: &mut [f64]) {
+    for (c, &uc) in u.iter().enumerate() {
+        for (o, a) in out.iter_mut().zip(&mat[c * n..(c + 1) * n]) {
+            *o += a * uc;
+        }
+    }
+}
+
+fn dimension(matrix: &'static str, rows: usize, expected: usize) -> InputError {
+    InputError::Dimension {
+        matrix,
+        expected_rows: expected,
+        expected_cols: 1,
+        rows,
+        cols: 1,
+    }
+}
+
+fn build_samples(
+    prob: &NonlinearPiProblem<'_>,
+    samples: &Samples,
+) -> Result<SampleData, InputError> {
+    let sys = prob.system;
+    let (n, m, p) = (sys.n(), sys.m(), sys.p());
+    let points: Vec<Vec<f64>> = match samples {
+        Samples::Box {
+            lower,
+            upper,
+            count,
+            seed,
+        } => {
+            if lower.len() != n {
+                return Err(dimension("samples.lower", lower.len(), n));
+            }
+            if upper.len() != n {
+                return Err(dimension("samples.upper", upper.len(), n));
+            }
+            if lower
+                .iter()
+                .zip(upper)
+                .any(|(l, u)| !(l.is_finite() && u.is_finite() && l < u))
+            {
+                return Err(InputError::InvalidOption {
+                    name: "samples",
+                    problem: "box corners must be finite with lower < upper in every coordinate",
+                });
+            }
+            let mut rng = ChaCha8Rng::seed_from_u64(*seed);
+            (0..*count)
+                .map(|_| {
+                    lower
+                        .iter()
+                        .zip(upper)
+                        .map(|(l, u)| rng.random_range(*l..*u))
+                        .collect()
+                })
+                .collect()
+        }
+        Samples::Points(pts) => {
+            for pt in pts {
+                if pt.len() != n {
+                    return Err(dimension("samples.points[i]", pt.len(), n));
+                }
+                if pt.iter().any(|v| !v.is_finite()) {
+                    return Err(InputError::InvalidOption {
+                        name: "samples.points",
+                        problem: "every coordinate must be finite",
+                    });
+                }
+            }
+            pts.clone()
+        }
+    };
+    if points.len() < prob.basis.len() {
+        return Err(InputError::InvalidOption {
+            name: "samples",
+            problem: "need at least as many samples as basis terms",
+        });
+    }
+    let count = points.len();
+    let mut data = SampleData {
+        n,
+        m,
+        p,
+        x: Vec::with_capacity(count * n),
+        f: vec![0.0; count * n],
+        g: vec![0.0; count * n * m],
+        k: vec![0.0; count * n * p],
+        q: Vec::with_capacity(count),
+    };
+    for (s, pt) in points.iter().enumerate() {
+        data.x.extend_from_slice(pt);
+        sys.eval(
+            pt,
+            &mut data.f[s * n..(s + 1) * n],
+            &mut data.g[s * n * m..(s + 1) * n * m],
+            &mut data.k[s * n * p..(s + 1) * n * p],
+        );
+        data.q.push((prob.q)(pt));
+    }
+    Ok(data)
+}
+
+fn validate(
+    prob: &NonlinearPiProblem<'_>,
+    initial: &InitialPolicy<'_>,
+    opts: &NonlinearPiOptions,
+) -> Result<(), InputError> {
+    let sys = prob.system;
+    let (n, m, p) = (sys.n(), sys.m(), sys.p());
+    if prob.basis.dim() != n {
+        return Err(dimension("basis (state dimension)", prob.basis.dim(), n));
+    }
+    if prob.basis.is_empty() {
+        return Err(InputError::InvalidOption {
+            name: "basis",
+            problem: "has no terms",
+        });
+    }
+    if prob.cost.len() != m {
+        return Err(dimension("cost (input channels)", prob.cost.len(), m));
+    }
+    if p > 0 && !(prob.gamma.is_finite() && prob.gamma > 0.0) {
+        return Err(InputError::InvalidGamma { gamma: prob.gamma });
+    }
+    if let InitialPolicy::Weights(w) = initial {
+        if w.len() != prob.basis.len() {
+            return Err(dimension("initial weights", w.len(), prob.basis.len()));
+        }
+    }
+    check_tolerance("tolerance", opts.tolerance)?;
+    check_tolerance("inner_tolerance", opts.inner_tolerance)?;
+    check_tolerance("min_rcond", opts.min_rcond)?;
+    if opts.max_outer == 0 || opts.max_inner == 0 {
+        return Err(InputError::InvalidOption {
+            name: "max_outer/max_inner",
+            problem: "must be at least 1",
+        });
+    }
+    if let Some(c) = &opts.stability_check {
+        check_tolerance("stability_check.horizon", c.horizon)?;
+        check_tolerance("stability_check.step", c.step)?;
+        check_tolerance("stability_check.max_ratio", c.max_ratio)?;
+    }
+    Ok(())
+}
+
+/// Evaluates an operator policy at `x`: the greedy policy (25) of critic weights `w`, or
+/// the user feedback. `grad` (length `n`), `gtv` (length `m`), `scratch` are workspace.
+struct OperatorPolicy<'a> {
+    basis: &'a dyn Basis,
+    cost: &'a SaturatedCost,
+    n: usize,
+}
+
+impl OperatorPolicy<'_> {
+    #[allow(clippy::too_many_arguments)]
+    fn eval(
+        &self,
+        policy: &InitialPolicy<'_>,
+        x: &[f64],
+        g: &[f64],
+        u: &mut [f64],
+        grad: &mut [f64],
+        gtv: &mut [f64],
+        scratch: &mut [f64],
+    ) {
+        match policy {
+            InitialPolicy::Weights(w) => {
+                self.basis.jacobian_tr_mul(x, w, grad, scratch);
+                mat_tr_vec(g, self.n, grad, gtv);
+                self.cost.greedy(gtv, u);
+            }
+            InitialPolicy::Feedback(fb) => fb(x, u),
+        }
+    }
+}
+
+/// Runs Algorithm 1 on a nonlinear game with a basis critic (see the module docs).
+pub fn nonlinear_policy_iteration(
+    prob: &NonlinearPiProblem<'_>,
+    initial: InitialPolicy<'_>,
+    samples: &Samples,
+    opts: &NonlinearPiOptions,
+) -> Result<NonlinearPiResult, PiError> {
+    validate(prob, &initial, opts)?;
+    let data = build_samples(prob, samples)?;
+    let (n, m, p) = (data.n, data.m, data.p);
+    let l_len = prob.basis.len();
+    let ns = data.count();
+    let g2 = if p > 0 { prob.gamma * prob.gamma } else { 1.0 };
+    let op = OperatorPolicy {
+        basis: prob.basis,
+        cost: prob.cost,
+        n,
+    };
+    let mut grad = vec![0.0; n];
+    let mut gtv = vec![0.0; m];
+    let mut scratch = vec![0.0; prob.basis.scratch_len()];
+    let mut u = vec![0.0; m];
+    let mut ua = vec![0.0; p];
+
+    // The initial policy must respect the saturation box on every sample.
+    for s in 0..ns {
+        op.eval(
+            &initial,
+            data.x(s),
+            data.g(s),
+            &mut u,
+            &mut grad,
+            &mut gtv,
+            &mut scratch,
+        );
+        if let Some((channel, &value)) = u
+            .iter()
+            .enumerate()
+            .find(|(c, v)| !v.is_finite() || v.abs() >= prob.cost.saturation().bounds()[*c])
+        {
+            return Err(PiError::InitialPolicyOutOfBounds {
+                sample: s,
+                channel,
+                value,
+            });
+        }
+    }
+    if let Some(check) = &opts.stability_check {
+        check_initial_stability(prob, &op, &initial, &data, check)?;
+    }
+
+    let mut w_outer: Option<Vec<f64>> = match initial {
+        InitialPolicy::Weights(w) => Some(w.to_vec()),
+        InitialPolicy::Feedback(_) => None,
+    };
+    let mut last_good = w_outer.clone();
+    let mut inner_iterations = Vec::new();
+    let mut changes = Vec::new();
+    let mut bellman_rms = f64::NAN;
+    let mut status = PiStatus::MaxIterations {
+        last_change: f64::INFINITY,
+    };
+    let mut phi_mat = DMatrix::<f64>::zeros(ns, l_len);
+    let mut rhs = DVector::<f64>::zeros(ns);
+    let mut xdot = vec![0.0; n];
+    let mut row = vec![0.0; l_len];
+    let mut phi = vec![0.0; l_len];
+
+    'outer: for j in 0..opts.max_outer {
+        let policy_w = w_outer.clone();
+        let policy = match &policy_w {
+            Some(w) => InitialPolicy::Weights(w),
+            None => initial,
+        };
+        let mut w_inner: Option<Vec<f64>> = None;
+        let mut inner = 0;
+        for i in 0..opts.max_inner {
+            inner = i + 1;
+            for s in 0..ns {
+                let x = data.x(s);
+                op.eval(
+                    &policy,
+                    x,
+                    data.g(s),
+                    &mut u,
+                    &mut grad,
+                    &mut gtv,
+                    &mut scratch,
+                );
+                // eq. (24) from the previous inner critic; u_a⁽⁰⁾ = 0.
+                match &w_inner {
+                    Some(w) if p > 0 => {
+                        prob.basis.jacobian_tr_mul(x, w, &mut grad, &mut scratch);
+                        mat_tr_vec(data.k(s), n, &grad, &mut ua);
+                        ua.iter_mut().for_each(|v| *v /= 2.0 * g2);
+                    }
+                    _ => ua.fill(0.0),
+                }
+                xdot.copy_from_slice(data.f(s));
+                mat_vec_add(data.g(s), n, &u, &mut xdot);
+                mat_vec_add(data.k(s), n, &ua, &mut xdot);
+                prob.basis.jacobian_mul(x, &xdot, &mut row, &mut scratch);
+                for (c, v) in row.iter().enumerate() {
+                    phi_mat[(s, c)] = *v;
+                }
+                let ua2: f64 = ua.iter().map(|v| v * v).sum();
+                rhs[s] = -(data.q[s] + prob.cost.cost(&u) - g2 * ua2);
+            }
+            let svd = phi_mat.clone().svd(true, true);
+            let smax = svd.singular_values.max();
+            let smin = svd.singular_values.min();
+            let rcond = if smax > 0.0 { smin / smax } else { 0.0 };
+            if rcond.is_nan() || rcond < opts.min_rcond {
+                return Err(PiError::RankDeficient {
+                    rcond,
+                    samples: ns,
+                    terms: l_len,
+                });
+            }
+            let w = svd.solve(&rhs, 0.0).map_err(|_| PiError::RankDeficient {
+                rcond,
+                samples: ns,
+                terms: l_len,
+            })?;
+            let resid = &phi_mat * &w - &rhs;
+            bellman_rms = (resid.norm_squared() / ns as f64).sqrt();
+            let w: Vec<f64> = w.iter().copied().collect();
+            // The value of a stabilizing policy pair is positive away from the origin.
+            let mut min_ratio = f64::INFINITY;
+            for s in 0..ns {
+                let x = data.x(s);
+                let x2: f64 = x.iter().map(|v| v * v).sum();
+                if x2 > 0.0 {
+                    prob.basis.eval(x, &mut phi);
+                    let c: f64 = phi.iter().zip(&w).map(|(a, b)| a * b).sum();
+                    min_ratio = min_ratio.min(c / x2);
+                }
+            }
+            if min_ratio.is_nan() || min_ratio <= 0.0 {
+                status = PiStatus::LostStability {
+                    outer: j,
+                    inner: i,
+                    diagnostic: min_ratio,
+                };
+                inner_iterations.push(inner);
+                break 'outer;
+            }
+            let change = w_inner
+                .as_ref()
+                .map_or(f64::INFINITY, |prev| max_abs_diff(&w, prev));
+            w_inner = Some(w);
+            if p == 0 || change <= opts.inner_tolerance {
+                break;
+            }
+        }
+        inner_iterations.push(inner);
+        let wj = w_inner.expect("inner loop runs at least once");
+        let change = w_outer
+            .as_ref()
+            .map_or(f64::INFINITY, |prev| max_abs_diff(&wj, prev));
+        changes.push(change);
+        last_good = Some(wj.clone());
+        w_outer = Some(wj); // eq. (25): the next operator is greedy for this critic
+        if change <= opts.tolerance {
+            status = PiStatus::Converged;
+            break;
+        }
+        status = PiStatus::MaxIterations {
+            last_change: change,
+        };
+    }
+    Ok(NonlinearPiResult {
+        weights: last_good.unwrap_or_else(|| vec![f64::NAN; l_len]),
+        status,
+        outer_iterations: inner_iterations.len(),
+        inner_iterations,
+        changes,
+        bellman_rms,
+        samples: ns,
+    })
+}
+
+fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Integrates `x' = f + g u_o⁽⁰⁾(x)` (no adversary) from the first samples and requires each
+/// trajectory to shrink by `max_ratio` within the horizon.
+fn check_initial_stability(
+    prob: &NonlinearPiProblem<'_>,
+    op: &OperatorPolicy<'_>,
+    initial: &InitialPolicy<'_>,
+    data: &SampleData,
+    check: &StabilityCheck,
+) -> Result<(), PiError> {
+    let (n, m, p) = (data.n, data.m, data.p);
+    let sys = prob.system;
+    let steps = (check.horizon / check.step).ceil() as usize;
+    let mut f = vec![0.0; n];
+    let mut g = vec![0.0; n * m];
+    let mut k = vec![0.0; n * p];
+    let mut u = vec![0.0; m];
+    let mut grad = vec![0.0; n];
+    let mut gtv = vec![0.0; m];
+    let mut scratch = vec![0.0; prob.basis.scratch_len()];
+    let template = DVector::<f64>::zeros(n);
+    let mut rk4 = Rk4::new(&template);
+    for s in 0..data.count().min(check.max_trajectories) {
+        let x0 = data.x(s);
+        let n0 = x0.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if n0 == 0.0 {
+            continue;
+        }
+        let mut y = DVector::from_column_slice(x0);
+        let mut rhs = |_t: f64, y: &DVector<f64>, dy: &mut DVector<f64>| {
+            let x = y.as_slice();
+            sys.eval(x, &mut f, &mut g, &mut k);
+            op.eval(initial, x, &g, &mut u, &mut grad, &mut gtv, &mut scratch);
+            dy.as_mut_slice().copy_from_slice(&f);
+            mat_vec_add(&g, n, &u, dy.as_mut_slice());
+        };
+        let mut final_norm = n0;
+        for step in 0..steps {
+            rk4.step(&mut rhs, step as f64 * check.step, &mut y, check.step);
+            final_norm = y.norm();
+            if !final_norm.is_finite() || final_norm > 1e6 * n0 {
+                break;
+            }
+        }
+        if final_norm.is_nan() || final_norm > check.max_ratio * n0 {
+            return Err(PiError::InitialPolicyNotStabilizing {
+                sample: s,
+                initial_norm: n0,
+                final_norm,
+            });
+        }
+    }
+    Ok(())
+}
