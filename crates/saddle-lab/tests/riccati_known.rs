@@ -222,3 +222,51 @@ fn scalar_care_closed_form() {
     let s = mat(1, 1, &[b * b / r]);
     assert!(riccati_residual(&mat(1, 1, &[a]), &s, &mat(1, 1, &[q]), &sol.p) < 1e-15);
 }
+
+/// Regression (found by `riccati_props`): nalgebra's Schur QR cycles forever on this 6x6
+/// Hamiltonian for every tolerance and iteration cap; `eigenvalues` must recover through
+/// its perturbed retry and the GARE must solve. Checks: Hamiltonian eigenvalues come in
+/// `±λ` pairs (1e-12 absolute on |λ| ~ 1-2.5, rounding of the retry shift), trace 0.
+#[test]
+fn regression_schur_cycle_on_hamiltonian() {
+    let a = DMatrix::from_vec(
+        3,
+        3,
+        vec![
+            -0.945360339332774,
+            0.761576074098815,
+            -0.2868401817243081,
+            0.7339375459560323,
+            0.6200107708771393,
+            0.0,
+            0.0,
+            0.18928858031548704,
+            0.6518776573781162,
+        ],
+    );
+    let b = mat(3, 1, &[0.3, -0.5, 1.0]);
+    let d = mat(3, 1, &[1.0, 0.2, 0.0]);
+    let alpha = 0.4573411334250354;
+    let gamma = 20.0 * f64::sqrt(alpha);
+    let s = &b * b.transpose() / alpha - &d * d.transpose() / (gamma * gamma);
+    let q = DMatrix::<f64>::identity(3, 3) * alpha;
+    let mut h = DMatrix::<f64>::zeros(6, 6);
+    h.view_mut((0, 0), (3, 3)).copy_from(&a);
+    h.view_mut((0, 3), (3, 3)).copy_from(&(-&s));
+    h.view_mut((3, 0), (3, 3)).copy_from(&(-&q));
+    h.view_mut((3, 3), (3, 3)).copy_from(&(-a.transpose()));
+    assert!(nalgebra::Schur::try_new(h.clone(), f64::EPSILON, 10_000).is_none());
+    let ev = saddle_lab::riccati::eigenvalues(&h).expect("retry must succeed");
+    assert_eq!(ev.len(), 6);
+    let trace: f64 = ev.iter().map(|l| l.re).sum();
+    assert!(trace.abs() < 1e-12, "{trace}");
+    for l in &ev {
+        let mirrored = ev
+            .iter()
+            .map(|m| ((m.re + l.re).powi(2) + (m.im - l.im).powi(2)).sqrt())
+            .fold(f64::INFINITY, f64::min);
+        assert!(mirrored < 1e-12, "no -conj partner for {l}");
+    }
+    let sol = gare(&a, &b, &d, &q, &(DMatrix::identity(1, 1) * alpha), gamma).unwrap();
+    assert!(sol.relative_residual < 1e-12);
+}
