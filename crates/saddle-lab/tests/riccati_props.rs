@@ -55,7 +55,7 @@ proptest! {
 
     /// Similarity: for x = T z the game (T⁻¹AT, T⁻¹B, T⁻¹D, T'QT, R) has P_z = T'PT, and the
     /// scaling law P(αQ, αR, γ) = α P(Q, R, γ/√α). γ = 3 γ_bound keeps both problems well
-    /// inside the feasible range, where P is well-conditioned: 1e-8 relative.
+    /// inside the feasible range; with ‖P‖ < 1e3 the conditioning allows 1e-8 relative.
     #[test]
     fn gare_similarity_and_scaling(a in square(3), t0 in square(3), alpha in 0.2..5.0f64) {
         let n = 3;
@@ -70,6 +70,9 @@ proptest! {
         prop_assume!(base.is_ok());
         let base = base.unwrap();
         let scale = base.p.amax();
+        // Nearly uncontrollable draws give huge, ill-conditioned P (error ~ κ eps ‖P‖²);
+        // the invariants are checked where the problem is well-posed.
+        prop_assume!(scale < 1e3);
         let z = gare(&(&tinv * &a * &t), &(&tinv * &b), &(&tinv * &d), &(t.transpose() * &q * &t), &r, gamma).unwrap();
         let pz = t.transpose() * &base.p * &t;
         prop_assert!((&z.p - &pz).amax() < 1e-8 * pz.amax(), "similarity {:e}", (&z.p - &pz).amax() / pz.amax());

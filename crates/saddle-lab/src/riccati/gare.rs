@@ -120,7 +120,11 @@ pub fn solve_riccati(
     };
     p = (&p + p.transpose()) * 0.5;
 
-    // Newton polishing: (A - SP_k)' P_{k+1} + P_{k+1} (A - SP_k) + Q + P_k S P_k = 0.
+    // Newton polishing in defect-correction form: with R(P) = A'P + PA + Q - PSP,
+    // (A - SP_k)' Δ + Δ (A - SP_k) + R(P_k) = 0, P_{k+1} = P_k + Δ. Mathematically the same
+    // step as Kleinman's (A - SP_k)'P_{k+1} + P_{k+1}(A - SP_k) + Q + P_k S P_k = 0, but the
+    // Lyapunov solve's relative error now hits the small correction Δ rather than all of P,
+    // so the residual goes down to rounding level even for ill-conditioned closed loops.
     let mut res = riccati_residual(a, &s, &q, &p);
     let mut newton_steps = 0;
     for _ in 0..opts.max_newton_steps {
@@ -128,10 +132,13 @@ pub fn solve_riccati(
             break;
         }
         let acl = a - &s * &p;
-        let rhs = &q + &p * &s * &p;
-        let Ok(next) = lyapunov(&acl, &rhs) else {
+        let pa = &p * a;
+        let defect = pa.transpose() + &pa + &q - &p * &s * &p;
+        let Ok(delta) = lyapunov(&acl, &defect) else {
             break;
         };
+        let next = &p + delta;
+        let next = (&next + next.transpose()) * 0.5;
         let next_res = riccati_residual(a, &s, &q, &next);
         if next_res.is_nan() || next_res >= res {
             break;
