@@ -41,6 +41,13 @@ fn care_problem_1_matches_published_p() {
     assert!(max_abs_diff(&sol.p, &p_ref) <= 1e-6, "P = {}", sol.p);
     // Backward error at rounding level: a few hundred ulps at most for a 3x3 problem.
     assert!(sol.relative_residual < 1e-13, "{}", sol.relative_residual);
+    println!(
+        "problem 1: |P - P_ref| = {:e}, residual {:e}, sign its {}, Newton {}",
+        max_abs_diff(&sol.p, &p_ref),
+        sol.relative_residual,
+        sol.sign_iterations,
+        sol.newton_steps
+    );
     assert!(is_hurwitz(&sol.closed_loop));
     assert!(sol.closed_loop_eigenvalues.iter().all(|l| l.re < 0.0));
     // K = R⁻¹B'P is the last row of P here.
@@ -87,6 +94,10 @@ fn care_problem_4_matches_matlab_and_closed_form() {
         sol.p,
         p_exact
     );
+    println!(
+        "problem 4: |P - P_exact| = {:e}",
+        max_abs_diff(&sol.p, &p_exact)
+    );
 }
 
 /// Problem 2 (Vamvoudakis-Lewis 2012), γ = 5; reference to 6 decimals -> 1e-6.
@@ -114,6 +125,11 @@ fn gare_problem_2_matches_published_p() {
     assert!(max_abs_diff(&sol.p, &p_ref) <= 1e-6, "P = {}", sol.p);
     assert!(sol.relative_residual < 1e-13, "{}", sol.relative_residual);
     assert!(is_hurwitz(&sol.closed_loop));
+    println!(
+        "problem 2: |P - P_ref| = {:e}, residual {:e}",
+        max_abs_diff(&sol.p, &p_ref),
+        sol.relative_residual
+    );
     // L = γ⁻² D'P is the first row of P over 25.
     let l_ref = sol.p.rows(0, 1) / 25.0;
     assert!(max_abs_diff(&sol.l, &l_ref.into_owned()) < 1e-15);
@@ -131,6 +147,10 @@ fn gamma_star_problem_2() {
     assert!((g.gamma - 3.464686).abs() <= 1e-5, "γ* = {}", g.gamma);
     assert!(g.gamma - g.lower <= 1e-7 * g.gamma);
     assert!(g.iterations > 10 && g.iterations < 60, "{}", g.iterations);
+    println!(
+        "problem 2: γ* = {:.9} (bracket [{:.9}, {:.9}]), {} bisection steps, {} GARE solves",
+        g.gamma, g.lower, g.gamma, g.iterations, g.evaluations
+    );
     // Feasible just above, infeasible just below (1e-4 relative, far outside the bracket).
     assert!(gare(&vl_a(), &b, &d, &q, &r, g.gamma * (1.0 + 1e-4)).is_ok());
     assert!(gare(&vl_a(), &b, &d, &q, &r, g.gamma * (1.0 - 1e-4)).is_err());

@@ -16,6 +16,38 @@
 //! iteration converges to the GARE solution. [`nonlinear`]: the value approximated by a
 //! critic basis, each evaluation a least-squares fit of (23) over sampled states.
 //!
+//! ```
+//! use saddle_core::basis::QuadraticBasis;
+//! use saddle_core::saturation::{SaturatedCost, Saturation};
+//! use saddle_core::system::DynSystem;
+//! use saddle_lab::policy_iteration::*;
+//!
+//! /// DESIGN.md §5 problem 3: V* = 0.5 x1² + x2².
+//! struct Vl2010;
+//! impl DynSystem for Vl2010 {
+//!     fn n(&self) -> usize { 2 }
+//!     fn m(&self) -> usize { 1 }
+//!     fn p(&self) -> usize { 0 }
+//!     fn eval(&self, x: &[f64], f: &mut [f64], g: &mut [f64], _k: &mut [f64]) {
+//!         let c = (2.0 * x[0]).cos() + 2.0;
+//!         f[0] = -x[0] + x[1];
+//!         f[1] = -0.5 * x[0] - 0.5 * x[1] * (1.0 - c * c);
+//!         g[0] = 0.0;
+//!         g[1] = c;
+//!     }
+//! }
+//! let basis = QuadraticBasis::new(2);
+//! let cost = SaturatedCost::diagonal(Saturation::unbounded(1), &[1.0]).unwrap();
+//! let q = |x: &[f64]| x[0] * x[0] + x[1] * x[1];
+//! let prob = NonlinearPiProblem { system: &Vl2010, basis: &basis, q: &q, cost: &cost, gamma: 0.0 };
+//! let samples = Samples::Box { lower: vec![-1.0; 2], upper: vec![1.0; 2], count: 100, seed: 0 };
+//! let res = nonlinear_policy_iteration(
+//!     &prob, InitialPolicy::Weights(&[0.0, 0.0, 1.5]), &samples, &NonlinearPiOptions::default())?;
+//! assert_eq!(res.status, PiStatus::Converged);
+//! assert!((res.weights[0] - 0.5).abs() < 1e-8 && (res.weights[2] - 1.0).abs() < 1e-8);
+//! # Ok::<(), PiError>(())
+//! ```
+//!
 //! Not converging is a numerical outcome reported as a [`PiStatus`], not an error; errors
 //! are bad input and an initial policy that is not stabilizing.
 

@@ -18,6 +18,25 @@
 //! then symmetrised and polished by Newton's method on the Riccati residual (Kleinman's
 //! iteration for the CARE; each step a Lyapunov solve with the closed loop `A - SP`).
 //!
+//! ```
+//! use nalgebra::DMatrix;
+//! use saddle_lab::riccati::{gamma_star, gare};
+//!
+//! // DESIGN.md §5 problem 2 (Vamvoudakis-Lewis 2012).
+//! let a = DMatrix::from_row_slice(3, 3, &[-1.01887, 0.90506, -0.00215,
+//!                                          0.82225, -1.07741, -0.17555,
+//!                                          0.0, 0.0, -1.0]);
+//! let b = DMatrix::from_row_slice(3, 1, &[0.0, 0.0, 1.0]);
+//! let d = DMatrix::from_row_slice(3, 1, &[1.0, 0.0, 0.0]);
+//! let (q, r) = (DMatrix::identity(3, 3), DMatrix::identity(1, 1));
+//! let sol = gare(&a, &b, &d, &q, &r, 5.0)?;
+//! assert!((sol.p[(0, 0)] - 1.657267).abs() < 1e-6);
+//! assert!(sol.relative_residual < 1e-12);
+//! let gs = gamma_star(&a, &b, &d, &q, &r)?;
+//! assert!((gs.gamma - 3.464686).abs() < 1e-5);
+//! # Ok::<(), saddle_lab::riccati::RiccatiError>(())
+//! ```
+//!
 //! Modules: [`lyapunov`](mod@lyapunov) (Lyapunov equation), [`sign`] (matrix sign function), [`spectrum`]
 //! (eigenvalues, Hurwitz test), [`care`](mod@care)/[`gare`](mod@gare) (the two Riccati equations), [`gamma`]
 //! (the optimal attenuation level γ* by bisection).
