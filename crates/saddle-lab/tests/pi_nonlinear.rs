@@ -185,6 +185,86 @@ fn nonlinear_pi_with_adversary_matches_gare_weights() {
     );
 }
 
+/// A nonlinear game with a nonlinear adversary map and a known HJI solution, built by the
+/// converse method of Vamvoudakis-Lewis (2012): with
+/// `f = [-x1 + x2, -x1³ - x2/2 + c²x2/4 - s²x2/(4γ²)]`, `g = [0, c]`, `k = [0, s]`,
+/// `c = cos 2x1 + 2`, `s = sin 4x1² + 2`, `Q = x1⁴ + x2²/2`, `R = 1`, `γ = 8`, the HJI
+/// equation (22) is solved by `V* = x1⁴/4 + x2²/2` (substitute: every term cancels), with
+/// `u* = -c x2/2`, `d* = s x2/(2γ²)`; `V̇* = -x1⁴ - x2²(1/2 + c²/4 - s²/(4γ²)) < 0` under them.
+struct Vl2012Game;
+
+impl DynSystem for Vl2012Game {
+    fn n(&self) -> usize {
+        2
+    }
+    fn m(&self) -> usize {
+        1
+    }
+    fn p(&self) -> usize {
+        1
+    }
+    fn eval(&self, x: &[f64], f: &mut [f64], g: &mut [f64], k: &mut [f64]) {
+        let c = (2.0 * x[0]).cos() + 2.0;
+        let s = (4.0 * x[0] * x[0]).sin() + 2.0;
+        let g2 = 64.0;
+        f[0] = -x[0] + x[1];
+        f[1] = -x[0].powi(3) - 0.5 * x[1] + 0.25 * c * c * x[1] - 0.25 * s * s * x[1] / g2;
+        g[0] = 0.0;
+        g[1] = c;
+        k[0] = 0.0;
+        k[1] = s;
+    }
+}
+
+/// Nested PI (both loops active) on that game with all even monomials of degree 2 and 4:
+/// W must come out as V*'s [0, 0, 1/2, 1/4, 0, 0, 0, 0]. The basis is exact, so W* is a
+/// fixed point; 1e-7 allows the eight-term least squares' conditioning (~1e4 on [-1, 1]²)
+/// times the stopping change.
+#[test]
+fn nonlinear_game_with_known_hji_solution() {
+    let exps = vec![
+        vec![2, 0],
+        vec![1, 1],
+        vec![0, 2],
+        vec![4, 0],
+        vec![2, 2],
+        vec![0, 4],
+        vec![3, 1],
+        vec![1, 3],
+    ];
+    let basis = MonomialBasis::new(2, exps, None).unwrap();
+    let cost = SaturatedCost::diagonal(Saturation::unbounded(1), &[1.0]).unwrap();
+    let q = |x: &[f64]| x[0].powi(4) + 0.5 * x[1] * x[1];
+    let prob = NonlinearPiProblem {
+        system: &Vl2012Game,
+        basis: &basis,
+        q: &q,
+        cost: &cost,
+        gamma: 8.0,
+    };
+    let mut w0 = vec![0.0; 8];
+    w0[2] = 1.0; // u0 = -c x2: stabilizing (the open loop is unstable at the origin)
+    let res = nonlinear_policy_iteration(
+        &prob,
+        InitialPolicy::Weights(&w0),
+        &unit_box(2, 300, 5),
+        &NonlinearPiOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(res.status, PiStatus::Converged, "{:?}", res.status);
+    let w_star = [0.0, 0.0, 0.5, 0.25, 0.0, 0.0, 0.0, 0.0];
+    let err = max_abs_diff(&res.weights, &w_star);
+    assert!(err <= 1e-7, "W = {:?}", res.weights);
+    assert!(
+        res.inner_iterations.iter().any(|&i| i > 1),
+        "adversary loop must iterate"
+    );
+    println!(
+        "VL2012-type game: |W - W*| = {err:e}, outer {}, inner {:?}",
+        res.outer_iterations, res.inner_iterations
+    );
+}
+
 /// A very loose bound (ū = 1000, inputs |u| <= ~5 on the box) makes tanh and R_s quadratic
 /// to relative 1e-5 (R_s = u²(1 + z²/6 + ...), z = u/ū), so W* must be recovered to 1e-4.
 #[test]
