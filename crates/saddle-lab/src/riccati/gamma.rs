@@ -5,6 +5,11 @@
 //! bisection on "[`gare_with`] succeeds": first a bracket by doubling/halving from
 //! [`GammaOptions::initial_gamma`], then halving the bracket until its width is at most
 //! `relative_tolerance * γ_hi`. The reported γ* is the feasible end of the bracket.
+//!
+//! "Feasible" is what [`gare_with`] accepts, including its residual acceptance level
+//! ([`RiccatiOptions::max_relative_residual`]); on a badly conditioned problem where the
+//! solution just above γ* cannot be computed to that level, γ* comes out slightly high (the
+//! conservative side). On the benchmark problems the bracket is the only error.
 
 use nalgebra::DMatrix;
 
