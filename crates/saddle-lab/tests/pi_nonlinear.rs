@@ -94,6 +94,43 @@ fn problem_3_reaches_known_weights_from_every_start() {
     println!("problem 3: worst |W - W*| over 4 starts x 5 seeds = {worst:e}");
 }
 
+/// A user grid instead of random samples (11 x 11 on [-1, 1]², origin included: its row
+/// of eq. (23) is identically zero and harmless) gives the same W*.
+#[test]
+fn problem_3_on_a_grid() {
+    let grid = Samples::grid(&[-1.0, -1.0], &[1.0, 1.0], 11).unwrap();
+    let Samples::Points(pts) = &grid else {
+        panic!("grid gives points")
+    };
+    assert_eq!(pts.len(), 121);
+    assert!(pts.iter().any(|p| p[0] == -1.0 && p[1] == 1.0));
+    let basis = QuadraticBasis::new(2);
+    let cost = SaturatedCost::diagonal(Saturation::unbounded(1), &[1.0]).unwrap();
+    let prob = NonlinearPiProblem {
+        system: &Vl2010,
+        basis: &basis,
+        q: &q_identity,
+        cost: &cost,
+        gamma: 0.0,
+    };
+    let res = nonlinear_policy_iteration(
+        &prob,
+        InitialPolicy::Weights(&[0.0, 0.0, 1.5]),
+        &grid,
+        &NonlinearPiOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(res.status, PiStatus::Converged);
+    // Same justification as the random-sample test.
+    assert!(
+        max_abs_diff(&res.weights, &[0.5, 0.0, 1.0]) <= 1e-8,
+        "{:?}",
+        res.weights
+    );
+    assert!(Samples::grid(&[0.0], &[1.0, 2.0], 3).is_none());
+    assert!(Samples::grid(&[0.0; 12], &[1.0; 12], 10).is_none());
+}
+
 /// A state-feedback start (u = -3 x2) and a richer basis with quartic terms: the extra
 /// weights must come out zero.
 #[test]

@@ -77,6 +77,37 @@ pub enum Samples {
     Points(Vec<Vec<f64>>),
 }
 
+impl Samples {
+    /// A full tensor grid with `per_axis` points per coordinate from `lower` to `upper`
+    /// (inclusive), as [`Samples::Points`]: `per_axis^n` states. Returns `None` when the
+    /// corners differ in length, `per_axis < 2`, or the grid would exceed 10⁶ points.
+    pub fn grid(lower: &[f64], upper: &[f64], per_axis: usize) -> Option<Samples> {
+        let n = lower.len();
+        if upper.len() != n || per_axis < 2 {
+            return None;
+        }
+        let total = (0..n).try_fold(1usize, |acc, _| acc.checked_mul(per_axis))?;
+        if total > 1_000_000 {
+            return None;
+        }
+        let step = |i: usize, k: usize| {
+            lower[i] + (upper[i] - lower[i]) * k as f64 / (per_axis - 1) as f64
+        };
+        let points = (0..total)
+            .map(|mut idx| {
+                (0..n)
+                    .map(|i| {
+                        let k = idx % per_axis;
+                        idx /= per_axis;
+                        step(i, k)
+                    })
+                    .collect()
+            })
+            .collect();
+        Some(Samples::Points(points))
+    }
+}
+
 /// Finite-horizon check that the initial policy stabilizes (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StabilityCheck {
