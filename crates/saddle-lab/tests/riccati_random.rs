@@ -89,3 +89,53 @@ fn gare_random_systems() {
     }
     println!("GARE worst relative residual over 50 systems x 2 gammas: {worst:e}");
 }
+
+/// Stabilizable but not controllable: an uncontrollable Hurwitz block hidden by a random
+/// similarity T, `A = T [[A11, A12], [0, A22]] T⁻¹`, `B = T [B1; 0]`. The Hamiltonian then
+/// has the uncontrollable eigenvalues ±λ(A22) too, and the solution must still be
+/// stabilizing with rounding-level residual (same 1e-9 bound as above).
+#[test]
+fn care_and_gare_stabilizable_uncontrollable() {
+    let mut worst: f64 = 0.0;
+    for seed in 200..230 {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let n1 = rng.random_range(1..=4usize);
+        let n2 = rng.random_range(1..=3usize);
+        let n = n1 + n2;
+        let m = rng.random_range(1..=n1);
+        let mut a = random_matrix(&mut rng, n, n, 1.5);
+        // Uncontrollable block: lower-left zero, A22 shifted to be Hurwitz.
+        for i in n1..n {
+            for j in 0..n1 {
+                a[(i, j)] = 0.0;
+            }
+        }
+        let a22 = a.view((n1, n1), (n2, n2)).into_owned();
+        let shift = saddle_lab::riccati::spectral_abscissa(&a22).unwrap() + 0.3;
+        for i in n1..n {
+            a[(i, i)] -= shift;
+        }
+        let mut b = random_matrix(&mut rng, n, m, 1.0);
+        for i in n1..n {
+            for j in 0..m {
+                b[(i, j)] = 0.0;
+            }
+        }
+        let t = random_matrix(&mut rng, n, n, 0.3) + DMatrix::identity(n, n);
+        let tinv = t.clone().try_inverse().unwrap();
+        let a = &t * a * &tinv;
+        let b = &t * b;
+        let d = random_matrix(&mut rng, n, 1, 0.5);
+        let q = DMatrix::identity(n, n);
+        let r = DMatrix::identity(m, m);
+        let sol = care(&a, &b, &q, &r).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        check(&sol, "CARE (uncontrollable)", seed);
+        worst = worst.max(sol.relative_residual);
+        let gs = gamma_star(&a, &b, &d, &q, &r).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        let sol = gare(&a, &b, &d, &q, &r, 1.5 * gs.gamma.max(1e-3))
+            .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        check(&sol, "GARE (uncontrollable)", seed);
+        worst = worst.max(sol.relative_residual);
+    }
+    println!("stabilizable/uncontrollable worst relative residual over 30 x 2: {worst:e}");
+}
