@@ -147,3 +147,30 @@ fn linear_pi_bad_k0_shape() {
     .unwrap_err();
     assert!(err.to_string().contains("K0"), "{err}");
 }
+
+/// An inner cap of one iteration on a game: the adversary loop cannot converge, and the run
+/// must say so (MaxIterations) instead of reporting convergence of a half-evaluated saddle.
+#[test]
+fn linear_pi_capped_inner_loop_is_not_converged() {
+    let (a, b, d) = vl();
+    let opts = LinearPiOptions {
+        max_inner: 1,
+        ..LinearPiOptions::default()
+    };
+    let pi = linear_policy_iteration(
+        &a,
+        &b,
+        &d,
+        &DMatrix::identity(3, 3),
+        &mat(1, 1, &[1.0]),
+        5.0,
+        &DMatrix::zeros(1, 3),
+        &opts,
+    )
+    .unwrap();
+    assert!(
+        matches!(pi.status, PiStatus::MaxIterations { .. }),
+        "{:?}",
+        pi.status
+    );
+}

@@ -120,6 +120,7 @@ pub fn linear_policy_iteration(
         l.fill(0.0);
         let mut p_inner: Option<DMatrix<f64>> = None;
         let mut inner = 0;
+        let mut inner_change = f64::INFINITY;
         for i in 0..opts.max_inner {
             inner = i + 1;
             let acl = a - b * &k + d * &l;
@@ -152,10 +153,13 @@ pub fn linear_policy_iteration(
                 .map_or(f64::INFINITY, |prev| (&pi - prev).amax());
             p_last = pi.clone();
             p_inner = Some(pi);
+            inner_change = change;
             if p == 0 || change <= opts.inner_tolerance {
                 break;
             }
         }
+        // A capped inner loop: its value is not the evaluated saddle for this operator.
+        let inner_capped = p > 0 && inner_change > opts.inner_tolerance;
         inner_iterations.push(inner);
         let pj = p_inner.expect("inner loop runs at least once");
         k = &rinv_bt * &pj; // eq. (25), unsaturated
@@ -165,7 +169,13 @@ pub fn linear_policy_iteration(
         changes.push(change);
         p_outer = Some(pj);
         if change <= opts.tolerance {
-            status = PiStatus::Converged;
+            status = if inner_capped {
+                PiStatus::MaxIterations {
+                    last_change: inner_change,
+                }
+            } else {
+                PiStatus::Converged
+            };
             break;
         }
         status = PiStatus::MaxIterations {

@@ -67,9 +67,11 @@ use crate::riccati::InputError;
 pub enum PiStatus {
     /// The outer change fell to the tolerance ε₀.
     Converged,
-    /// The outer (or an inner) iteration cap was hit; the result is the last iterate.
+    /// The outer iteration cap was hit, or the outer loop met ε₀ while the last inner
+    /// (adversary) loop was stopped by its cap; the result is the last iterate.
     MaxIterations {
-        /// Last outer change of the value (max-abs over `P` entries or weights).
+        /// Last change of the value (max-abs over `P` entries or weights): the outer change,
+        /// or the last inner change when the inner loop was capped.
         last_change: f64,
     },
     /// A policy evaluated along the way was not stabilizing (γ too small for this start,

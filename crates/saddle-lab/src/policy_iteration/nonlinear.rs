@@ -479,6 +479,7 @@ pub fn nonlinear_policy_iteration(
         };
         let mut w_inner: Option<Vec<f64>> = None;
         let mut inner = 0;
+        let mut inner_change = f64::INFINITY;
         for i in 0..opts.max_inner {
             inner = i + 1;
             for s in 0..ns {
@@ -554,10 +555,13 @@ pub fn nonlinear_policy_iteration(
                 .as_ref()
                 .map_or(f64::INFINITY, |prev| max_abs_diff(&w, prev));
             w_inner = Some(w);
+            inner_change = change;
             if p == 0 || change <= opts.inner_tolerance {
                 break;
             }
         }
+        // A capped inner loop: its value is not the evaluated saddle for this operator.
+        let inner_capped = p > 0 && inner_change > opts.inner_tolerance;
         inner_iterations.push(inner);
         let wj = w_inner.expect("inner loop runs at least once");
         let change = w_outer
@@ -567,7 +571,13 @@ pub fn nonlinear_policy_iteration(
         last_good = Some(wj.clone());
         w_outer = Some(wj); // eq. (25): the next operator is greedy for this critic
         if change <= opts.tolerance {
-            status = PiStatus::Converged;
+            status = if inner_capped {
+                PiStatus::MaxIterations {
+                    last_change: inner_change,
+                }
+            } else {
+                PiStatus::Converged
+            };
             break;
         }
         status = PiStatus::MaxIterations {
