@@ -62,10 +62,12 @@ pub fn solve_riccati(
     h.view_mut((n, 0), (n, n)).copy_from(&(-&q));
     h.view_mut((n, n), (n, n)).copy_from(&(-a.transpose()));
     let h_norm = norm1(&h);
+    // Early, explicit diagnosis of the imaginary-axis case. If the eigenvalues cannot be
+    // computed (NaN), the sign iteration and the closed-loop test below still catch it.
     let min_re = if n == 0 {
         f64::INFINITY
     } else {
-        min_abs_real_part(&h).ok_or(RiccatiError::EigenvalueFailure)?
+        min_abs_real_part(&h).unwrap_or(f64::NAN)
     };
     if min_re <= opts.imaginary_axis_tolerance * h_norm {
         return Err(RiccatiError::ImaginaryAxisEigenvalues {

@@ -73,7 +73,7 @@ pub enum RiccatiError {
         /// `‖H‖₁`, the scale `min_abs_real` is judged against.
         norm: f64,
     },
-    /// The eigenvalues of the Hamiltonian (or closed loop) could not be computed.
+    /// The eigenvalues of the closed loop could not be computed.
     #[error("eigenvalue computation did not converge")]
     EigenvalueFailure,
     /// The sign iteration did not converge (eigenvalues too close to the imaginary axis).
@@ -193,6 +193,6 @@ pub struct RiccatiSolution {
     /// Newton polishing steps accepted.
     pub newton_steps: usize,
     /// Smallest `|Re λ|` of the Hamiltonian's eigenvalues (distance of the problem from
-    /// having no stabilizing solution, in absolute terms).
+    /// having no stabilizing solution, in absolute terms); NaN if they were not computable.
     pub hamiltonian_min_abs_real: f64,
 }
