@@ -3,7 +3,7 @@
 use nalgebra::DMatrix;
 use proptest::prelude::*;
 use saddle_lab::riccati::{
-    gare, lyapunov, sign::matrix_sign, spectral_abscissa, spectrum::eigenvalues,
+    gare, lyapunov, lyapunov_kronecker, sign::matrix_sign, spectral_abscissa, spectrum::eigenvalues,
 };
 
 /// A `n x n` matrix with entries in [-1, 1].
@@ -51,6 +51,22 @@ proptest! {
         prop_assert!(r.norm() / scale < 1e-11, "residual {:e}", r.norm() / scale);
         let lmin = x.symmetric_eigenvalues().min();
         prop_assert!(lmin > -1e-10 * x.amax().max(1.0), "λmin(X) = {lmin:e}");
+    }
+
+    /// Bartels-Stewart (Schur, 1x1/2x2 blocks) agrees with the Kronecker-form oracle on any
+    /// A whose Lyapunov operator is well conditioned (|λi + λj| > 0.05 for all pairs) and any,
+    /// even nonsymmetric, Q. 1e-9 relative: both are backward stable, the operator's
+    /// condition is at most ~1e2·‖A‖/0.05.
+    #[test]
+    fn bartels_stewart_matches_kronecker(
+        (a, c) in (1usize..=6).prop_flat_map(|n| (square(n), square(n)))
+    ) {
+        let ev = eigenvalues(&a).unwrap();
+        prop_assume!(ev.iter().all(|l| ev.iter().all(|m| (l + m).norm() > 0.05)));
+        let x = lyapunov(&a, &c).unwrap();
+        let xk = lyapunov_kronecker(&a, &c).unwrap();
+        let scale = xk.amax().max(1e-300);
+        prop_assert!((&x - &xk).amax() <= 1e-9 * scale, "diff {:e}", (&x - &xk).amax() / scale);
     }
 
     /// Similarity: for x = T z the game (T⁻¹AT, T⁻¹B, T⁻¹D, T'QT, R) has P_z = T'PT, and the

@@ -54,7 +54,7 @@ use nalgebra::{Complex, DMatrix};
 pub use care::{care, care_with};
 pub use gamma::{gamma_star, gamma_star_with, GammaOptions, GammaStar};
 pub use gare::{gare, gare_with, riccati_residual, solve_riccati};
-pub use lyapunov::{lyapunov, LyapunovError};
+pub use lyapunov::{lyapunov, lyapunov_kronecker, LyapunovError};
 pub use spectrum::{eigenvalues, is_hurwitz, spectral_abscissa};
 pub use validate::InputError;
 
