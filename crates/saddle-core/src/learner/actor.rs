@@ -1,0 +1,156 @@
+//! Operator and adversary: the greedy pair (20)-(21) of a weight vector, the paper's
+//! linear-in-features actors (39)/(45) with tuning laws (41)/(47), and the
+//! gradient-structured actors that reuse the critic's Jacobian with their own weights.
+
+use super::config::ActorKind;
+use super::problem::{Layout, PointScratch, Problem};
+use crate::math::Real;
+
+/// `∇V = ∇φᵀ w` (length `n`) from the row-major `L x n` Jacobian.
+#[inline]
+pub(crate) fn grad_v(jac: &[Real], n: usize, w: &[Real], grad: &mut [Real]) {
+    grad[..n].iter_mut().for_each(|g| *g = 0.0);
+    for (i, wi) in w.iter().enumerate() {
+        let row = &jac[i * n..(i + 1) * n];
+        for (g, j) in grad[..n].iter_mut().zip(row) {
+            *g += wi * j;
+        }
+    }
+}
+
+/// `out = Mᵀ v` for a column-major `n x cols` matrix `M` (the `gᵀ∇V`, `kᵀ∇V` of (20)-(21)).
+#[inline]
+pub(crate) fn tr_mul(mat: &[Real], n: usize, cols: usize, v: &[Real], out: &mut [Real]) {
+    for (a, o) in out[..cols].iter_mut().enumerate() {
+        *o = mat[a * n..(a + 1) * n].iter().zip(v).map(|(m, x)| m * x).sum();
+    }
+}
+
+/// The greedy pair (20)-(21) of critic-like weights: `u = -sat(½R⁻¹gᵀ∇φᵀw_u)`,
+/// `d = (1/2γ²) kᵀ∇φᵀw_d`. Needs `sc.g`, `sc.k`, `sc.jac` evaluated at the point.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn greedy(
+    pb: &Problem<'_>,
+    lay: &Layout,
+    sc: &mut PointScratch,
+    w_u: &[Real],
+    w_d: &[Real],
+    u: &mut [Real],
+    d: &mut [Real],
+) {
+    let (n, m, p) = (lay.n, lay.m, lay.p);
+    grad_v(&sc.jac, n, w_u, &mut sc.grad);
+    tr_mul(&sc.g, n, m, &sc.grad, &mut sc.c);
+    pb.input_cost.greedy(&sc.c[..m], u);
+    if p > 0 {
+        if !core::ptr::eq(w_u, w_d) {
+            grad_v(&sc.jac, n, w_d, &mut sc.grad);
+        }
+        tr_mul(&sc.k, n, p, &sc.grad, &mut sc.c);
+        let kg = pb.adversary_gain();
+        for (di, ci) in d.iter_mut().zip(&sc.c[..p]) {
+            *di = kg * ci;
+        }
+    }
+}
+
+/// The paper's actors (39)/(45): `u_a = Σ_i W[i, a] x_i` with `W` column-major `n x m`.
+#[inline]
+pub(crate) fn linear(w: &[Real], x: &[Real], out: &mut [Real]) {
+    let n = x.len();
+    for (a, o) in out.iter_mut().enumerate() {
+        *o = w[a * n..(a + 1) * n].iter().zip(x).map(|(wi, xi)| wi * xi).sum();
+    }
+}
+
+/// The policies in force at `x` (before exploration and robustifying terms), read from the
+/// augmented state `y`. Needs `sc.g`, `sc.k`, `sc.jac` at `x`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn policy(
+    kind: ActorKind,
+    pb: &Problem<'_>,
+    lay: &Layout,
+    y: &[Real],
+    x: &[Real],
+    sc: &mut PointScratch,
+    u: &mut [Real],
+    d: &mut [Real],
+) {
+    let wc = &y[lay.wc()..lay.wc() + lay.l];
+    match kind {
+        ActorKind::Greedy => greedy(pb, lay, sc, wc, wc, u, d),
+        ActorKind::GradientStructured => {
+            let wu = &y[lay.wu()..lay.wu() + lay.nu];
+            let wd = &y[lay.wd()..lay.wd() + lay.nd];
+            greedy(pb, lay, sc, wu, wd, u, d);
+        }
+        ActorKind::Paper => {
+            linear(&y[lay.wu()..lay.wu() + lay.nu], x, u);
+            pb.input_cost.make_admissible(u);
+            linear(&y[lay.wd()..lay.wd() + lay.nd], x, d);
+        }
+    }
+}
+
+/// Number of operator and adversary actor weights for a kind.
+pub(crate) fn actor_sizes(kind: ActorKind, n: usize, m: usize, p: usize, l: usize) -> (usize, usize) {
+    match kind {
+        ActorKind::Greedy => (0, 0),
+        ActorKind::GradientStructured => (l, if p > 0 { l } else { 0 }),
+        ActorKind::Paper => (n * m, n * p),
+    }
+}
+
+/// Actor weight rates at `x` with the current critic `W_c`, written into `dy`.
+///
+/// - Paper (41): `Ẇ_uo = -α_uo Φ (Ŵ_uoᵀΦ + sat(½R⁻¹gᵀ∇φᵀW_c))ᵀ`, `Φ = x`;
+///   (47): `Ẇ_ua = -α_ua Φ (Ŵ_uaᵀΦ - (1/2γ²)kᵀ∇φᵀW_c)ᵀ` (the printed `W̃_c` read as `Ŵ_c`).
+/// - Gradient-structured: `Ẇ_u = -α_uo (W_u - W_c)`, `Ẇ_d = -α_ua (W_d - W_c)`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn actor_rates(
+    kind: ActorKind,
+    alpha_uo: Real,
+    alpha_ua: Real,
+    pb: &Problem<'_>,
+    lay: &Layout,
+    y: &[Real],
+    x: &[Real],
+    sc: &mut PointScratch,
+    dy: &mut [Real],
+) {
+    let (n, l) = (lay.n, lay.l);
+    match kind {
+        ActorKind::Greedy => {}
+        ActorKind::GradientStructured => {
+            let wc = &y[lay.wc()..lay.wc() + l];
+            for i in 0..lay.nu {
+                dy[lay.wu() + i] = -alpha_uo * (y[lay.wu() + i] - wc[i]);
+            }
+            for i in 0..lay.nd {
+                dy[lay.wd() + i] = -alpha_ua * (y[lay.wd() + i] - wc[i]);
+            }
+        }
+        ActorKind::Paper => {
+            let wc = &y[lay.wc()..lay.wc() + l];
+            // Targets u* and d* of the current critic, into sc.u / sc.d.
+            let (mut u_t, mut d_t) = (core::mem::take(&mut sc.u), core::mem::take(&mut sc.d));
+            greedy(pb, lay, sc, wc, wc, &mut u_t, &mut d_t);
+            for a in 0..lay.m {
+                let wa = &y[lay.wu() + a * n..lay.wu() + (a + 1) * n];
+                let e = wa.iter().zip(x).map(|(w, xi)| w * xi).sum::<Real>() - u_t[a];
+                for i in 0..n {
+                    dy[lay.wu() + a * n + i] = -alpha_uo * x[i] * e;
+                }
+            }
+            for b in 0..lay.p {
+                let wb = &y[lay.wd() + b * n..lay.wd() + (b + 1) * n];
+                let e = wb.iter().zip(x).map(|(w, xi)| w * xi).sum::<Real>() - d_t[b];
+                for i in 0..n {
+                    dy[lay.wd() + b * n + i] = -alpha_ua * x[i] * e;
+                }
+            }
+            sc.u = u_t;
+            sc.d = d_t;
+        }
+    }
+}

@@ -1,0 +1,408 @@
+//! Learner configuration: every part of Algorithm 2 is selectable, with documented defaults
+//! and one validation pass that names the offending field.
+
+use alloc::vec::Vec;
+
+use crate::math::Real;
+
+/// How the critic weights `W_c` are tuned.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CriticLaw {
+    /// The paper's normalised gradient law (35) over the current point and the stack:
+    /// `Ẇ = -α Σ ρ_i (ρ_iᵀW + r_i) / (1 + ρ_iᵀρ_i)²`.
+    Gradient,
+    /// Least squares on the same weighted Bellman residuals,
+    /// `W_ls = argmin Σ (ρ_iᵀW + r_i)² / (1 + ρ_iᵀρ_i)²`, applied as the relaxation flow
+    /// `Ẇ = α (W_ls - W)`; `W_ls` is recomputed every `period` seconds. With re-evaluated
+    /// replay and greedy actors this is a damped continuous policy iteration (Algorithm 1 with
+    /// simultaneous operator/adversary updates, i.e. Newton's method on the HJI equation).
+    LeastSquares {
+        /// Seconds between two recomputations of `W_ls` (> 0).
+        period: Real,
+    },
+    /// Value-iteration flow: `Ẇ = α argmin_δ Σ (φ(x_i)ᵀδ - e_H,i(W))²` with `e_H,i` the
+    /// Hamiltonian (eq. 31) at the stack points under the current policies, i.e. the
+    /// Galerkin projection of the forward Riccati/HJI equation `V̇ = H(x, ∇V)`. From any
+    /// positive semi-definite start it needs no stabilising initial policy (unlike
+    /// policy iteration), at the price of a slower, linear rate.
+    ValueIteration,
+}
+
+/// Which data the stack replays.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Replay {
+    /// Eq. (35) literally: `ρ_i` and `r_i` stored when admitted, under the policy then in
+    /// force. The stack sums `Σ w ρρᵀ`, `Σ w ρ r` are precomputed when the stack changes.
+    Recorded,
+    /// Store `x_i`; recompute `ρ_i`, `r_i` with the current policies at every update
+    /// (model-based Bellman-error extrapolation).
+    Reevaluated,
+}
+
+/// Operator and adversary approximators.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ActorKind {
+    /// Eqs (39)/(45) tuned by (41)/(47): linear in the features `Φ_u(x) = x`, the distinct
+    /// entries of a quadratic critic's Jacobian, so `W_uo` is `n x m` and `W_ua` is `n x p`.
+    Paper,
+    /// `u = -sat(½ R⁻¹ gᵀ ∇φᵀ W_u)`, `d = (1/2γ²) kᵀ ∇φᵀ W_d` with the actors' own
+    /// `L`-vectors, tuned toward the critic: `Ẇ_u = -α_uo (W_u - W_c)`, `Ẇ_d = -α_ua (W_d - W_c)`.
+    GradientStructured,
+    /// Eqs (20)-(21) evaluated on the critic weights directly (no actor state).
+    Greedy,
+}
+
+/// The robustifying terms (51)-(52): `u_o -= eᵀe/(A + eᵀe) B 1_m`, `u_a -= eᵀe/(A + eᵀe) D 1_p`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Robustify {
+    /// `A > 0`.
+    pub a: Real,
+    /// `B >= 0` (operator bias gain).
+    pub b: Real,
+    /// `D >= 0` (adversary bias gain).
+    pub d: Real,
+}
+
+/// Probing signal: a sum of seeded sinusoids added to the operator on `[0, until)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Exploration {
+    /// Peak amplitude per operator channel (the sum of `terms` sinusoids is scaled so that
+    /// its magnitude never exceeds it). Zero disables exploration.
+    pub amplitude: Real,
+    /// Number of sinusoids per channel (>= 1).
+    pub terms: usize,
+    /// Frequencies are drawn uniformly in `[freq_min, freq_max]` rad/s.
+    pub freq_min: Real,
+    /// Upper frequency bound, rad/s.
+    pub freq_max: Real,
+    /// End of the exploration window, s.
+    pub until: Real,
+}
+
+/// Initial weights.
+#[derive(Clone, Debug, PartialEq)]
+pub enum InitialWeights {
+    /// The paper: every weight (critic and actors) drawn from `U[0, 1]`, seeded.
+    Uniform01,
+    /// Caller-provided critic weights `W0` (e.g. from a Riccati solution with a tenfold `R`,
+    /// or without the adversary), each multiplied by `1 + perturbation * U[-1, 1]`.
+    /// Actors start from the policies that `W0` implies.
+    WarmStart {
+        /// Critic weights (length `L`).
+        w0: Vec<Real>,
+        /// Relative perturbation magnitude (>= 0).
+        perturbation: Real,
+    },
+}
+
+/// Off-trajectory samples: seeded states uniform in a box around the origin, offered to the
+/// stack at start (model-based; they make the stack full rank without persistent excitation).
+#[derive(Clone, Debug, PartialEq)]
+pub struct OffTrajectory {
+    /// Number of states drawn.
+    pub count: usize,
+    /// Box half-widths: one value for every state, or one per state.
+    pub half_width: Vec<Real>,
+}
+
+/// The history stack (Algorithm 2 lines 8-11, Chowdhary-Johnson replacement).
+#[derive(Clone, Debug, PartialEq)]
+pub struct StackConfig {
+    /// Maximum number of stored points (>= 1).
+    pub capacity: usize,
+    /// Seconds between two offers of the current point to the stack (> 0).
+    pub period: Real,
+    /// A point raises the rank when the part of its regressor orthogonal to the stored ones
+    /// exceeds `rank_tol` times its norm (in `(0, 1)`).
+    pub rank_tol: Real,
+    /// Optional off-trajectory samples.
+    pub off_trajectory: Option<OffTrajectory>,
+}
+
+/// When a finished run counts as converged, and when a running one has diverged.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Criteria {
+    /// Length of the final window over which the weights must have settled, s.
+    pub window: Real,
+    /// Converged needs `‖W(T) - W(T - window)‖ <= settle_tol ‖W(T)‖`.
+    pub settle_tol: Real,
+    /// Converged needs the RMS normalised HJI residual over the stack <= `residual_tol`.
+    pub residual_tol: Real,
+    /// Diverged when any state exceeds this magnitude.
+    pub state_limit: Real,
+    /// Diverged when any weight exceeds this magnitude.
+    pub weight_limit: Real,
+}
+
+/// Fixed-step integration of the augmented state `[x; W_c; W_u; W_d]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunConfig {
+    /// RK4 step, s (> 0).
+    pub step: Real,
+    /// Simulated duration, s (> 0).
+    pub duration: Real,
+}
+
+/// Everything the learner needs besides the problem itself.
+///
+/// The default (see [`LearnerConfig::default`]) is value-iteration critic flow over a
+/// re-evaluated stack filled with off-trajectory samples and greedy actors: the combination
+/// measured to converge on every benchmark problem from `U[0,1]` starts (module docs).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LearnerConfig {
+    /// Critic tuning law.
+    pub critic: CriticLaw,
+    /// Replay mode of the stack.
+    pub replay: Replay,
+    /// Operator and adversary approximators.
+    pub actor: ActorKind,
+    /// Critic gain `α` (> 0).
+    pub alpha: Real,
+    /// Operator actor gain `α_uo` (> 0).
+    pub alpha_uo: Real,
+    /// Adversary actor gain `α_ua` (> 0).
+    pub alpha_ua: Real,
+    /// Robustifying terms (51)-(52), off when `None`.
+    pub robustify: Option<Robustify>,
+    /// Probing signal.
+    pub exploration: Exploration,
+    /// Initial weights.
+    pub init: InitialWeights,
+    /// History stack.
+    pub stack: StackConfig,
+    /// Convergence and divergence criteria.
+    pub criteria: Criteria,
+    /// Integration step and duration.
+    pub run: RunConfig,
+    /// Seed of every random draw (initial weights, exploration, off-trajectory samples).
+    pub seed: u64,
+}
+
+impl Default for LearnerConfig {
+    /// The measured-convergent default:
+    /// - `ValueIteration` critic, `α = 2`: needs no stabilising initial policy, so `U[0,1]`
+    ///   starts work even on open-loop unstable plants (problem 4), where policy iteration
+    ///   from a non-stabilising start converges to a non-stabilising Riccati root;
+    /// - `Reevaluated` replay: recorded data converges to the value of the recording policy,
+    ///   not to the saddle point (DESIGN.md §4);
+    /// - `Greedy` actors: the policies are exactly (20)-(21) of the current critic;
+    /// - 40 off-trajectory samples in the box `|x_i| <= 1`: full rank without excitation;
+    /// - exploration amplitude 0.1 for 5 s, stack capacity 60 sampled every 0.1 s.
+    fn default() -> Self {
+        Self {
+            critic: CriticLaw::ValueIteration,
+            replay: Replay::Reevaluated,
+            actor: ActorKind::Greedy,
+            alpha: 2.0,
+            alpha_uo: 2.0,
+            alpha_ua: 2.0,
+            robustify: None,
+            exploration: Exploration {
+                amplitude: 0.1,
+                terms: 4,
+                freq_min: 0.5,
+                freq_max: 10.0,
+                until: 5.0,
+            },
+            init: InitialWeights::Uniform01,
+            stack: StackConfig {
+                capacity: 60,
+                period: 0.1,
+                rank_tol: 1e-6,
+                off_trajectory: Some(OffTrajectory {
+                    count: 40,
+                    half_width: alloc::vec![1.0],
+                }),
+            },
+            criteria: Criteria {
+                window: 1.0,
+                settle_tol: 1e-5,
+                residual_tol: 1e-5,
+                state_limit: 1e6,
+                weight_limit: 1e8,
+            },
+            run: RunConfig {
+                step: 5e-3,
+                duration: 15.0,
+            },
+            seed: 0,
+        }
+    }
+}
+
+impl LearnerConfig {
+    /// The paper-literal configuration of Section VI: gradient law (35), recorded replay,
+    /// paper actors (41)/(47), `U[0,1]` weights, `α = 10`, `α_uo = α_ua = 2`, stack filled
+    /// along the trajectory only, exploration for the first 10 s.
+    pub fn paper() -> Self {
+        let mut c = Self {
+            critic: CriticLaw::Gradient,
+            replay: Replay::Recorded,
+            actor: ActorKind::Paper,
+            alpha: 10.0,
+            alpha_uo: 2.0,
+            alpha_ua: 2.0,
+            init: InitialWeights::Uniform01,
+            ..Self::default()
+        };
+        c.stack.off_trajectory = None;
+        c.exploration.until = 10.0;
+        c
+    }
+
+    /// Checks every field; the error names the field and the problem.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let pos = |field: &'static str, v: Real| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(ConfigError::NotPositive { field, value: v })
+            }
+        };
+        let nonneg = |field: &'static str, v: Real| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(ConfigError::Negative { field, value: v })
+            }
+        };
+        if let CriticLaw::LeastSquares { period } = self.critic {
+            pos("critic.period", period)?;
+        }
+        pos("alpha", self.alpha)?;
+        pos("alpha_uo", self.alpha_uo)?;
+        pos("alpha_ua", self.alpha_ua)?;
+        if let Some(r) = &self.robustify {
+            pos("robustify.a", r.a)?;
+            nonneg("robustify.b", r.b)?;
+            nonneg("robustify.d", r.d)?;
+        }
+        let e = &self.exploration;
+        nonneg("exploration.amplitude", e.amplitude)?;
+        if e.terms == 0 {
+            return Err(ConfigError::Zero {
+                field: "exploration.terms",
+            });
+        }
+        nonneg("exploration.freq_min", e.freq_min)?;
+        nonneg("exploration.freq_max", e.freq_max)?;
+        if e.freq_max < e.freq_min {
+            return Err(ConfigError::Order {
+                field: "exploration.freq_max",
+                lower: e.freq_min,
+                value: e.freq_max,
+            });
+        }
+        nonneg("exploration.until", e.until)?;
+        if let InitialWeights::WarmStart { w0, perturbation } = &self.init {
+            nonneg("init.perturbation", *perturbation)?;
+            if let Some(i) = w0.iter().position(|w| !w.is_finite()) {
+                return Err(ConfigError::NonFinite {
+                    field: "init.w0",
+                    index: i,
+                });
+            }
+        }
+        let s = &self.stack;
+        if s.capacity == 0 {
+            return Err(ConfigError::Zero {
+                field: "stack.capacity",
+            });
+        }
+        pos("stack.period", s.period)?;
+        if !(s.rank_tol > 0.0 && s.rank_tol < 1.0) {
+            return Err(ConfigError::OutOfRange {
+                field: "stack.rank_tol",
+                value: s.rank_tol,
+            });
+        }
+        if let Some(o) = &s.off_trajectory {
+            if o.half_width.is_empty() {
+                return Err(ConfigError::Zero {
+                    field: "stack.off_trajectory.half_width",
+                });
+            }
+            for &w in &o.half_width {
+                nonneg("stack.off_trajectory.half_width", w)?;
+            }
+        }
+        let c = &self.criteria;
+        pos("criteria.window", c.window)?;
+        pos("criteria.settle_tol", c.settle_tol)?;
+        pos("criteria.residual_tol", c.residual_tol)?;
+        pos("criteria.state_limit", c.state_limit)?;
+        pos("criteria.weight_limit", c.weight_limit)?;
+        pos("run.step", self.run.step)?;
+        pos("run.duration", self.run.duration)?;
+        Ok(())
+    }
+}
+
+/// A configuration or problem field that cannot be used.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// A field that must be finite and positive is not.
+    #[error("`{field}` must be finite and > 0, got {value}")]
+    NotPositive {
+        /// Field name.
+        field: &'static str,
+        /// Offending value.
+        value: Real,
+    },
+    /// A field that must be finite and non-negative is not.
+    #[error("`{field}` must be finite and >= 0, got {value}")]
+    Negative {
+        /// Field name.
+        field: &'static str,
+        /// Offending value.
+        value: Real,
+    },
+    /// A count that must be at least one is zero (or a list is empty).
+    #[error("`{field}` must be at least 1")]
+    Zero {
+        /// Field name.
+        field: &'static str,
+    },
+    /// A value outside its open interval.
+    #[error("`{field}` out of range, got {value}")]
+    OutOfRange {
+        /// Field name.
+        field: &'static str,
+        /// Offending value.
+        value: Real,
+    },
+    /// An upper bound below its lower bound.
+    #[error("`{field}` = {value} is below its lower bound {lower}")]
+    Order {
+        /// Field name.
+        field: &'static str,
+        /// The lower bound.
+        lower: Real,
+        /// Offending value.
+        value: Real,
+    },
+    /// A non-finite entry in a vector.
+    #[error("`{field}[{index}]` is not finite")]
+    NonFinite {
+        /// Field name.
+        field: &'static str,
+        /// Entry index.
+        index: usize,
+    },
+    /// Two dimensions that must agree do not.
+    #[error("`{field}` has dimension {got}, expected {expected}")]
+    Dimension {
+        /// Field name.
+        field: &'static str,
+        /// Expected dimension.
+        expected: usize,
+        /// Actual dimension.
+        got: usize,
+    },
+    /// A matrix that must be symmetric positive definite is not.
+    #[error("`{field}` must be symmetric positive definite")]
+    NotPositiveDefinite {
+        /// Field name.
+        field: &'static str,
+    },
+}

@@ -1,0 +1,705 @@
+//! The online learner: the derivative of the augmented state `[x; W_c; W_u; W_d]`
+//! (Algorithm 2 lines 3-7), the stack bookkeeping (lines 8-11), and the [`OnlineRun`]
+//! driver that integrates it with RK4 and reports a status.
+
+use alloc::vec;
+use alloc::vec::Vec;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::actor::{actor_rates, actor_sizes, greedy, policy};
+use super::config::{ConfigError, CriticLaw, InitialWeights, LearnerConfig, Replay};
+use super::critic::{bellman_point, eval_point, weight, StackSums};
+use super::exploration::Probe;
+use super::linalg::{FactorInfo, SpdSolver};
+use super::problem::{Layout, PointScratch, Problem};
+use super::robust;
+use super::stack::{Admission, HistoryStack};
+use crate::integrate::Rk4;
+use crate::math::{DMatrix, DVector, Real};
+
+/// Relative ridge of the least-squares and value-iteration solves (on the unit-diagonal
+/// equilibrated Gram): far below any weight accuracy we test (1e-3 .. 1e-2), large enough to
+/// make a rank-deficient Gram factorable.
+const RIDGE_REL: Real = 1e-12;
+
+/// The online zero-sum-game learner for one problem and configuration.
+///
+/// All buffers are sized in [`OnlineLearner::new`]; [`OnlineLearner::derivative`],
+/// [`OnlineLearner::sample`] and [`OnlineLearner::update_targets`] never allocate.
+pub struct OnlineLearner<'a> {
+    pb: Problem<'a>,
+    cfg: LearnerConfig,
+    lay: Layout,
+    stack: HistoryStack,
+    sums: StackSums,
+    stack_changed: bool,
+    probe: Probe,
+    sc: PointScratch,
+    sp: PointScratch,
+    rows: DMatrix<Real>,
+    rhs: DVector<Real>,
+    gram: DMatrix<Real>,
+    bvec: DVector<Real>,
+    solver: SpdSolver,
+    w_ls: Vec<Real>,
+    vi_rhs: Vec<Real>,
+    ui: Vec<Real>,
+    di: Vec<Real>,
+    ua: Vec<Real>,
+    da: Vec<Real>,
+    xbuf: Vec<Real>,
+    rng: ChaCha8Rng,
+    factor_info: FactorInfo,
+}
+
+impl<'a> OnlineLearner<'a> {
+    /// Validates the problem and configuration and sizes every buffer.
+    pub fn new(pb: Problem<'a>, cfg: LearnerConfig) -> Result<Self, ConfigError> {
+        pb.validate()?;
+        cfg.validate()?;
+        let (n, m, p, l) = (pb.system.n(), pb.system.m(), pb.system.p(), pb.basis.len());
+        if let InitialWeights::WarmStart { w0, .. } = &cfg.init {
+            if w0.len() != l {
+                return Err(ConfigError::Dimension {
+                    field: "init.w0",
+                    expected: l,
+                    got: w0.len(),
+                });
+            }
+        }
+        if let Some(o) = &cfg.stack.off_trajectory {
+            if o.half_width.len() != 1 && o.half_width.len() != n {
+                return Err(ConfigError::Dimension {
+                    field: "stack.off_trajectory.half_width",
+                    expected: n,
+                    got: o.half_width.len(),
+                });
+            }
+        }
+        let (nu, nd) = actor_sizes(cfg.actor, n, m, p, l);
+        let lay = Layout { n, m, p, l, nu, nd };
+        let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+        let probe = Probe::new(&cfg.exploration, m, &mut rng);
+        let cap = cfg.stack.capacity;
+        Ok(Self {
+            stack: HistoryStack::new(n, l, cap, cfg.stack.rank_tol),
+            sums: StackSums::new(l),
+            stack_changed: true,
+            probe,
+            sc: PointScratch::new(n, m, p, l),
+            sp: PointScratch::new(n, m, p, l),
+            rows: DMatrix::zeros(cap + 1, l),
+            rhs: DVector::zeros(cap + 1),
+            gram: DMatrix::zeros(l, l),
+            bvec: DVector::zeros(l),
+            solver: SpdSolver::new(l, RIDGE_REL),
+            w_ls: vec![0.0; l],
+            vi_rhs: vec![0.0; l],
+            ui: vec![0.0; m],
+            di: vec![0.0; p],
+            ua: vec![0.0; m],
+            da: vec![0.0; p],
+            xbuf: vec![0.0; n],
+            rng,
+            factor_info: FactorInfo {
+                ridge: 0.0,
+                null_columns: 0,
+            },
+            pb,
+            cfg,
+            lay,
+        })
+    }
+
+    /// Layout of the augmented state.
+    pub fn layout(&self) -> Layout {
+        self.lay
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &LearnerConfig {
+        &self.cfg
+    }
+
+    /// The history stack.
+    pub fn stack(&self) -> &HistoryStack {
+        &self.stack
+    }
+
+    /// Draws the initial weights (seeded), offers the off-trajectory samples to the stack
+    /// and returns the augmented initial state `[x0; W_c; W_u; W_d]`.
+    pub fn initial_state(&mut self, x0: &[Real]) -> Result<DVector<Real>, ConfigError> {
+        let lay = self.lay;
+        if x0.len() != lay.n {
+            return Err(ConfigError::Dimension {
+                field: "x0",
+                expected: lay.n,
+                got: x0.len(),
+            });
+        }
+        if let Some(i) = x0.iter().position(|v| !v.is_finite()) {
+            return Err(ConfigError::NonFinite { field: "x0", index: i });
+        }
+        let mut y = DVector::zeros(lay.len());
+        y.as_mut_slice()[..lay.n].copy_from_slice(x0);
+        match self.cfg.init.clone() {
+            InitialWeights::Uniform01 => {
+                for v in y.as_mut_slice()[lay.n..].iter_mut() {
+                    *v = self.rng.random_range(0.0..1.0);
+                }
+            }
+            InitialWeights::WarmStart { w0, perturbation } => {
+                for (i, w) in w0.iter().enumerate() {
+                    let e: Real = self.rng.random_range(-1.0..1.0);
+                    y[lay.wc() + i] = w * (1.0 + perturbation * e);
+                }
+                self.warm_actors(y.as_mut_slice());
+            }
+        }
+        self.stack.clear();
+        if let Some(o) = self.cfg.stack.off_trajectory.clone() {
+            let mut x = vec![0.0; lay.n];
+            for _ in 0..o.count {
+                for (j, xj) in x.iter_mut().enumerate() {
+                    let hw = o.half_width[if o.half_width.len() == 1 { 0 } else { j }];
+                    *xj = hw * self.rng.random_range(-1.0..1.0);
+                }
+                self.offer(None, y.as_slice(), &x);
+            }
+        }
+        self.refresh_stack_data();
+        if matches!(self.cfg.critic, CriticLaw::LeastSquares { .. }) {
+            self.update_targets(0.0, y.as_slice());
+        }
+        Ok(y)
+    }
+
+    /// Actors implied by the critic part of `y`: the same weights for gradient-structured
+    /// actors; for the paper's linear actors the Jacobian at the origin of the greedy pair
+    /// (20)-(21) (exact for linear systems with a quadratic critic), by central differences.
+    fn warm_actors(&mut self, y: &mut [Real]) {
+        let lay = self.lay;
+        let (n, l) = (lay.n, lay.l);
+        match self.cfg.actor {
+            super::config::ActorKind::Greedy => {}
+            super::config::ActorKind::GradientStructured => {
+                for i in 0..lay.nu {
+                    y[lay.wu() + i] = y[lay.wc() + i];
+                }
+                for i in 0..lay.nd {
+                    y[lay.wd() + i] = y[lay.wc() + i];
+                }
+            }
+            super::config::ActorKind::Paper => {
+                let wc: Vec<Real> = y[lay.wc()..lay.wc() + l].to_vec();
+                let s = 1e-4;
+                let mut x = vec![0.0; n];
+                let (mut up, mut dp) = (vec![0.0; lay.m], vec![0.0; lay.p]);
+                let (mut um, mut dm) = (vec![0.0; lay.m], vec![0.0; lay.p]);
+                for i in 0..n {
+                    x.iter_mut().for_each(|v| *v = 0.0);
+                    x[i] = s;
+                    eval_point(&self.pb, &x, &mut self.sp);
+                    greedy(&self.pb, &lay, &mut self.sp, &wc, &wc, &mut up, &mut dp);
+                    x[i] = -s;
+                    eval_point(&self.pb, &x, &mut self.sp);
+                    greedy(&self.pb, &lay, &mut self.sp, &wc, &wc, &mut um, &mut dm);
+                    for a in 0..lay.m {
+                        y[lay.wu() + a * n + i] = (up[a] - um[a]) / (2.0 * s);
+                    }
+                    for b in 0..lay.p {
+                        y[lay.wd() + b * n + i] = (dp[b] - dm[b]) / (2.0 * s);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Evaluates at `x` the inputs applied to the plant into `self.ua`, `self.da`: the
+    /// policies, plus the probe when `t` is given, minus the robustifying terms (51)-(52),
+    /// projected onto the admissible set. Leaves `f, g, k, ∇φ` at `x` in `self.sc`.
+    fn applied(&mut self, t: Option<Real>, y: &[Real], x: &[Real]) {
+        eval_point(&self.pb, x, &mut self.sc);
+        policy(
+            self.cfg.actor,
+            &self.pb,
+            &self.lay,
+            y,
+            x,
+            &mut self.sc,
+            &mut self.ua,
+            &mut self.da,
+        );
+        if let Some(t) = t {
+            self.probe.add(t, &mut self.ua);
+        }
+        if let Some(r) = &self.cfg.robustify {
+            robust::apply(r, x, &mut self.ua, &mut self.da);
+        }
+        self.pb.input_cost.make_admissible(&mut self.ua);
+    }
+
+    /// The inputs `(u, d)` applied at time `t` in augmented state `y` (policy + probe -
+    /// robustifying terms): what a closed-loop simulation feeds the plant.
+    pub fn inputs(&mut self, t: Real, y: &[Real], u: &mut [Real], d: &mut [Real]) {
+        let x = &y[..self.lay.n];
+        self.applied(Some(t), y, x);
+        u[..self.lay.m].copy_from_slice(&self.ua);
+        d[..self.lay.p].copy_from_slice(&self.da);
+    }
+
+    /// Policy inputs (no probe, no robustifying terms) at stack-like point `x` into
+    /// `self.ui`, `self.di`, and its Bellman data into `self.sp`; returns `r`.
+    fn reevaluate(&mut self, y: &[Real], x: &[Real]) -> Real {
+        eval_point(&self.pb, x, &mut self.sp);
+        policy(
+            self.cfg.actor,
+            &self.pb,
+            &self.lay,
+            y,
+            x,
+            &mut self.sp,
+            &mut self.ui,
+            &mut self.di,
+        );
+        bellman_point(&self.pb, &self.lay, x, &self.ui, &self.di, &mut self.sp)
+    }
+
+    /// Offers a point to the stack. `t = Some(..)`: the current point with the applied
+    /// inputs; `None`: an off-trajectory point with the policy inputs.
+    fn offer(&mut self, t: Option<Real>, y: &[Real], x: &[Real]) -> Admission {
+        let r = if t.is_some() {
+            self.applied(t, y, x);
+            let (ua, da) = (core::mem::take(&mut self.ua), core::mem::take(&mut self.da));
+            let r = bellman_point(&self.pb, &self.lay, x, &ua, &da, &mut self.sc);
+            self.ua = ua;
+            self.da = da;
+            r
+        } else {
+            let r = self.reevaluate(y, x);
+            core::mem::swap(&mut self.sc, &mut self.sp);
+            r
+        };
+        // Selection vector: φ(x) for value iteration, else the normalised regressor.
+        if matches!(self.cfg.critic, CriticLaw::ValueIteration) {
+            self.pb.basis.eval(x, &mut self.sc.phi);
+        } else {
+            let s = 1.0 + self.sc.rho.iter().map(|v| v * v).sum::<Real>();
+            for (ph, rh) in self.sc.phi.iter_mut().zip(&self.sc.rho) {
+                *ph = rh / s;
+            }
+        }
+        let adm = self.stack.offer(x, &self.sc.rho, r, &self.sc.phi);
+        if adm != Admission::Rejected {
+            self.stack_changed = true;
+        }
+        adm
+    }
+
+    /// Offers the current point (Algorithm 2 lines 8-11); call every stack period.
+    pub fn sample(&mut self, t: Real, y: &[Real]) -> Admission {
+        let n = self.lay.n;
+        let adm = self.offer(Some(t), y, &y[..n]);
+        self.refresh_stack_data();
+        adm
+    }
+
+    /// Recomputes what depends only on the stored data after the stack changed: the
+    /// recorded sums of law (35) and the factored `Σ φφᵀ` of value iteration.
+    fn refresh_stack_data(&mut self) {
+        if !self.stack_changed {
+            return;
+        }
+        self.stack_changed = false;
+        if self.cfg.replay == Replay::Recorded {
+            let st = &self.stack;
+            self.sums
+                .rebuild((0..st.len()).map(|i| (st.rho(i), st.r(i))));
+        }
+        if matches!(self.cfg.critic, CriticLaw::ValueIteration) {
+            self.factor_info = self.solver.factor(self.stack.gram());
+        }
+    }
+
+    /// Recomputes the least-squares target `W_ls` of [`CriticLaw::LeastSquares`] from the
+    /// stack and the current point at time `t`; call every LS period (no-op for other laws).
+    ///
+    /// The Gram matrix `Σ w ρρᵀ` is formed by one matrix product of the weighted-regressor
+    /// matrix and solved by equilibrated Cholesky with a ridge safeguard ([`SpdSolver`]).
+    pub fn update_targets(&mut self, t: Real, y: &[Real]) {
+        if !matches!(self.cfg.critic, CriticLaw::LeastSquares { .. }) {
+            return;
+        }
+        let (n, l) = (self.lay.n, self.lay.l);
+        let cap = self.stack.capacity();
+        for i in 0..self.stack.len() {
+            let (sw, r) = match self.cfg.replay {
+                Replay::Recorded => {
+                    self.sp.rho.copy_from_slice(self.stack.rho(i));
+                    (libm::sqrt(weight(&self.sp.rho)), self.stack.r(i))
+                }
+                Replay::Reevaluated => {
+                    self.xbuf.copy_from_slice(self.stack.x(i));
+                    let x = core::mem::take(&mut self.xbuf);
+                    let r = self.reevaluate(y, &x[..n]);
+                    self.xbuf = x;
+                    (libm::sqrt(weight(&self.sp.rho)), r)
+                }
+            };
+            for a in 0..l {
+                self.rows[(i, a)] = sw * self.sp.rho[a];
+            }
+            self.rhs[i] = -sw * r;
+        }
+        for i in self.stack.len()..cap {
+            for a in 0..l {
+                self.rows[(i, a)] = 0.0;
+            }
+            self.rhs[i] = 0.0;
+        }
+        // The current point (eq. 34's first term), with the inputs actually applied.
+        let x = &y[..n];
+        self.applied(Some(t), y, x);
+        let (ua, da) = (core::mem::take(&mut self.ua), core::mem::take(&mut self.da));
+        let r = bellman_point(&self.pb, &self.lay, x, &ua, &da, &mut self.sc);
+        self.ua = ua;
+        self.da = da;
+        let sw = libm::sqrt(weight(&self.sc.rho));
+        for a in 0..l {
+            self.rows[(cap, a)] = sw * self.sc.rho[a];
+        }
+        self.rhs[cap] = -sw * r;
+        self.rows.tr_mul_to(&self.rows, &mut self.gram);
+        self.rows.tr_mul_to(&self.rhs, &mut self.bvec);
+        // Column-major symmetric = row-major symmetric.
+        self.factor_info = self.solver.factor(self.gram.as_slice());
+        self.w_ls.copy_from_slice(self.bvec.as_slice());
+        self.solver.solve(&mut self.w_ls);
+    }
+
+    /// The least-squares target `W_ls` currently in force.
+    pub fn ls_target(&self) -> &[Real] {
+        &self.w_ls
+    }
+
+    /// Writes `dy = d/dt [x; W_c; W_u; W_d]` at time `t` (plant eq. 13 under the applied
+    /// inputs, critic law, actor laws (41)/(47) or their substitutes).
+    pub fn derivative(&mut self, t: Real, y: &[Real], dy: &mut [Real]) {
+        let lay = self.lay;
+        let (n, l) = (lay.n, lay.l);
+        let x = &y[..n];
+        self.applied(Some(t), y, x);
+        let (ua, da) = (core::mem::take(&mut self.ua), core::mem::take(&mut self.da));
+        let r = bellman_point(&self.pb, &lay, x, &ua, &da, &mut self.sc);
+        self.ua = ua;
+        self.da = da;
+        dy[..n].copy_from_slice(&self.sc.xdot);
+        let wc = &y[lay.wc()..lay.wc() + l];
+        let alpha = self.cfg.alpha;
+        match self.cfg.critic {
+            CriticLaw::Gradient => {
+                let dwc = &mut dy[lay.wc()..lay.wc() + l];
+                match self.cfg.replay {
+                    Replay::Recorded => self.sums.gradient_rate(alpha, wc, dwc),
+                    Replay::Reevaluated => {
+                        dwc.iter_mut().for_each(|v| *v = 0.0);
+                        for i in 0..self.stack.len() {
+                            self.xbuf.copy_from_slice(self.stack.x(i));
+                            let xi = core::mem::take(&mut self.xbuf);
+                            let ri = self.reevaluate(y, &xi[..n]);
+                            self.xbuf = xi;
+                            add_gradient_term(alpha, &self.sp.rho, wc, ri, dwc);
+                        }
+                    }
+                }
+                // Current-data term of (35).
+                add_gradient_term(alpha, &self.sc.rho, wc, r, dwc);
+            }
+            CriticLaw::LeastSquares { .. } => {
+                for i in 0..l {
+                    dy[lay.wc() + i] = alpha * (self.w_ls[i] - wc[i]);
+                }
+            }
+            CriticLaw::ValueIteration => {
+                self.vi_rhs.iter_mut().for_each(|v| *v = 0.0);
+                for i in 0..self.stack.len() {
+                    let e = match self.cfg.replay {
+                        Replay::Recorded => {
+                            let rho = self.stack.rho(i);
+                            dot(rho, wc) + self.stack.r(i)
+                        }
+                        Replay::Reevaluated => {
+                            self.xbuf.copy_from_slice(self.stack.x(i));
+                            let xi = core::mem::take(&mut self.xbuf);
+                            let ri = self.reevaluate(y, &xi[..n]);
+                            self.xbuf = xi;
+                            dot(&self.sp.rho, wc) + ri
+                        }
+                    };
+                    for (v, ph) in self.vi_rhs.iter_mut().zip(self.stack.psi(i)) {
+                        *v += ph * e;
+                    }
+                }
+                self.solver.solve(&mut self.vi_rhs);
+                for i in 0..l {
+                    dy[lay.wc() + i] = alpha * self.vi_rhs[i];
+                }
+            }
+        }
+        let x = &y[..n];
+        actor_rates(
+            self.cfg.actor,
+            self.cfg.alpha_uo,
+            self.cfg.alpha_ua,
+            &self.pb,
+            &lay,
+            y,
+            x,
+            &mut self.sc,
+            dy,
+        );
+    }
+
+    /// RMS over the stack of the normalised HJI residual `e_H / (1 + ρᵀρ)` of the greedy
+    /// pair (20)-(21) of the critic in `y` (eq. 22 evaluated model-based): zero exactly at a
+    /// saddle-point critic that the basis represents.
+    pub fn hji_residual(&mut self, y: &[Real]) -> Real {
+        let lay = self.lay;
+        let (n, l) = (lay.n, lay.l);
+        let k = self.stack.len();
+        if k == 0 {
+            return Real::NAN;
+        }
+        let wc = &y[lay.wc()..lay.wc() + l];
+        let mut s = 0.0;
+        for i in 0..k {
+            self.xbuf.copy_from_slice(self.stack.x(i));
+            let xi = core::mem::take(&mut self.xbuf);
+            eval_point(&self.pb, &xi[..n], &mut self.sp);
+            greedy(&self.pb, &lay, &mut self.sp, wc, wc, &mut self.ui, &mut self.di);
+            let r = bellman_point(&self.pb, &lay, &xi[..n], &self.ui, &self.di, &mut self.sp);
+            self.xbuf = xi;
+            let e = dot(&self.sp.rho, wc) + r;
+            let nr = 1.0 + self.sp.rho.iter().map(|v| v * v).sum::<Real>();
+            s += (e / nr) * (e / nr);
+        }
+        libm::sqrt(s / k as Real)
+    }
+
+    /// Ridge used by the last least-squares / value-iteration factorisation.
+    pub fn factor_info(&self) -> FactorInfo {
+        self.factor_info
+    }
+}
+
+#[inline]
+fn dot(a: &[Real], b: &[Real]) -> Real {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// `dwc -= α ρ (ρᵀW + r) / (1 + ρᵀρ)²`: one term of law (35).
+#[inline]
+fn add_gradient_term(alpha: Real, rho: &[Real], wc: &[Real], r: Real, dwc: &mut [Real]) {
+    let e = dot(rho, wc) + r;
+    let s = alpha * weight(rho) * e;
+    for (d, rh) in dwc.iter_mut().zip(rho) {
+        *d -= s * rh;
+    }
+}
+
+/// Why a run was stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DivergenceReason {
+    /// A state or weight became NaN or infinite.
+    NonFinite,
+    /// A state exceeded `criteria.state_limit`.
+    StateRunaway,
+    /// A weight exceeded `criteria.weight_limit`.
+    WeightRunaway,
+}
+
+/// Numerical outcome of a run (a status, never a panic).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RunStatus {
+    /// Weights settled and the HJI residual is below tolerance.
+    Converged,
+    /// Stopped at time `t`.
+    Diverged {
+        /// Time of detection, s.
+        t: Real,
+        /// What ran away.
+        reason: DivergenceReason,
+    },
+    /// Ran to the end without meeting the convergence criteria.
+    NotConverged,
+}
+
+/// Diagnostics at the end of a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Diagnostics {
+    /// Final time, s.
+    pub t_end: Real,
+    /// RMS normalised HJI residual over the stack ([`OnlineLearner::hji_residual`]).
+    pub hji_residual: Real,
+    /// `‖W(T) - W(T - window)‖ / ‖W(T)‖`.
+    pub weight_change: Real,
+    /// Points in the stack.
+    pub stack_len: usize,
+    /// Rank of the stack's selection vectors.
+    pub stack_rank: usize,
+    /// Smallest singular value of the stack matrix.
+    pub sigma_min: Real,
+    /// Condition number `σ_max / σ_min` of the stack matrix.
+    pub condition: Real,
+    /// Ridge of the last least-squares / value-iteration factorisation.
+    pub ridge: Real,
+}
+
+/// Result of [`OnlineRun::run`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunReport {
+    /// Outcome.
+    pub status: RunStatus,
+    /// Initial critic weights (as drawn).
+    pub initial_critic: Vec<Real>,
+    /// Final critic weights `W_c`.
+    pub critic: Vec<Real>,
+    /// Final operator actor weights (empty for greedy actors).
+    pub operator: Vec<Real>,
+    /// Final adversary actor weights (empty for greedy actors or `p = 0`).
+    pub adversary: Vec<Real>,
+    /// Final state.
+    pub state: Vec<Real>,
+    /// Diagnostics.
+    pub diagnostics: Diagnostics,
+}
+
+/// Integrates the augmented state with fixed-step RK4 over `cfg.run.duration`, sampling the
+/// stack every `cfg.stack.period` and recomputing LS targets every LS period.
+pub struct OnlineRun<'a> {
+    learner: OnlineLearner<'a>,
+    y: DVector<Real>,
+    rk4: Rk4<DVector<Real>>,
+    initial_critic: Vec<Real>,
+}
+
+impl<'a> OnlineRun<'a> {
+    /// Builds the learner, draws the initial weights and fills the off-trajectory stack.
+    pub fn new(pb: Problem<'a>, cfg: LearnerConfig, x0: &[Real]) -> Result<Self, ConfigError> {
+        let mut learner = OnlineLearner::new(pb, cfg)?;
+        let y = learner.initial_state(x0)?;
+        let lay = learner.layout();
+        let initial_critic = y.as_slice()[lay.wc()..lay.wc() + lay.l].to_vec();
+        Ok(Self {
+            rk4: Rk4::new(&y),
+            learner,
+            y,
+            initial_critic,
+        })
+    }
+
+    /// The learner (e.g. to inspect the stack).
+    pub fn learner(&self) -> &OnlineLearner<'a> {
+        &self.learner
+    }
+
+    /// Runs to the end (or to divergence) and reports.
+    pub fn run(mut self) -> RunReport {
+        let cfg = self.learner.config().clone();
+        let lay = self.learner.layout();
+        let h = cfg.run.step;
+        let steps = libm::ceil(cfg.run.duration / h - 1e-9) as usize;
+        let ls_period = match cfg.critic {
+            CriticLaw::LeastSquares { period } => Some(period),
+            _ => None,
+        };
+        let window_start = cfg.run.duration - cfg.criteria.window;
+        let mut w_window: Option<Vec<Real>> = None;
+        let (mut next_sample, mut next_ls) = (0.0, 0.0);
+        let eps = 1e-9 * h;
+        let mut status = RunStatus::NotConverged;
+        let mut t = 0.0;
+        for k in 0..steps {
+            t = k as Real * h;
+            if w_window.is_none() && t >= window_start - eps {
+                w_window = Some(self.y.as_slice()[lay.wc()..lay.wc() + lay.l].to_vec());
+            }
+            if t >= next_sample - eps {
+                self.learner.sample(t, self.y.as_slice());
+                next_sample += cfg.stack.period;
+            }
+            if let Some(p) = ls_period {
+                if t >= next_ls - eps {
+                    self.learner.update_targets(t, self.y.as_slice());
+                    next_ls += p;
+                }
+            }
+            let learner = &mut self.learner;
+            self.rk4.step(
+                |tt, yy: &DVector<Real>, dy: &mut DVector<Real>| {
+                    learner.derivative(tt, yy.as_slice(), dy.as_mut_slice())
+                },
+                t,
+                &mut self.y,
+                h,
+            );
+            t = (k + 1) as Real * h;
+            if let Some(reason) = runaway(self.y.as_slice(), lay.n, &cfg) {
+                status = RunStatus::Diverged { t, reason };
+                break;
+            }
+        }
+        let y = self.y.as_slice();
+        let critic = y[lay.wc()..lay.wc() + lay.l].to_vec();
+        let hji = self.learner.hji_residual(y);
+        let weight_change = match &w_window {
+            Some(w0) => {
+                let d: Real = w0.iter().zip(&critic).map(|(a, b)| (a - b) * (a - b)).sum();
+                let nw: Real = critic.iter().map(|v| v * v).sum();
+                libm::sqrt(d / nw)
+            }
+            None => Real::INFINITY,
+        };
+        if status == RunStatus::NotConverged
+            && weight_change <= cfg.criteria.settle_tol
+            && hji <= cfg.criteria.residual_tol
+        {
+            status = RunStatus::Converged;
+        }
+        let st = self.learner.stack();
+        let diagnostics = Diagnostics {
+            t_end: t,
+            hji_residual: hji,
+            weight_change,
+            stack_len: st.len(),
+            stack_rank: st.rank(),
+            sigma_min: st.sigma_min(),
+            condition: st.sigma_max() / st.sigma_min(),
+            ridge: self.learner.factor_info().ridge,
+        };
+        RunReport {
+            status,
+            initial_critic: self.initial_critic,
+            critic,
+            operator: y[lay.wu()..lay.wu() + lay.nu].to_vec(),
+            adversary: y[lay.wd()..lay.wd() + lay.nd].to_vec(),
+            state: y[..lay.n].to_vec(),
+            diagnostics,
+        }
+    }
+}
+
+fn runaway(y: &[Real], n: usize, cfg: &LearnerConfig) -> Option<DivergenceReason> {
+    if y.iter().any(|v| !v.is_finite()) {
+        return Some(DivergenceReason::NonFinite);
+    }
+    if y[..n].iter().any(|v| v.abs() > cfg.criteria.state_limit) {
+        return Some(DivergenceReason::StateRunaway);
+    }
+    if y[n..].iter().any(|v| v.abs() > cfg.criteria.weight_limit) {
+        return Some(DivergenceReason::WeightRunaway);
+    }
+    None
+}

@@ -1,0 +1,269 @@
+//! The game the learner solves: system (eq. 13), critic basis (eq. 30), utility (eq. 14).
+
+use alloc::vec;
+use alloc::vec::Vec;
+
+use super::config::ConfigError;
+use super::linalg;
+use crate::basis::Basis;
+use crate::math::{DMatrix, Real};
+use crate::system::DynSystem;
+
+/// The state part `Q(x)` of the utility (eq. 14).
+pub trait StateCost {
+    /// `Q(x) >= 0`.
+    fn q(&self, x: &[Real]) -> Real;
+}
+
+impl<F: Fn(&[Real]) -> Real> StateCost for F {
+    fn q(&self, x: &[Real]) -> Real {
+        self(x)
+    }
+}
+
+/// `Q(x) = xᵀ Q x` with a symmetric matrix `Q`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct QuadraticState(pub DMatrix<Real>);
+
+impl StateCost for QuadraticState {
+    fn q(&self, x: &[Real]) -> Real {
+        let q = &self.0;
+        let n = q.nrows();
+        let mut s = 0.0;
+        for j in 0..n {
+            let mut c = 0.0;
+            for i in 0..n {
+                c += q[(i, j)] * x[i];
+            }
+            s += c * x[j];
+        }
+        s
+    }
+}
+
+/// The operator's input cost `R_s(u)` (eq. 16) and its greedy policy (eq. 20).
+///
+/// `greedy` returns the minimiser of `R_s(u) + cᵀu` for `c = gᵀ ∇V`, i.e.
+/// `u = -sat(½ R⁻¹ c)` (identity `sat` for the unconstrained quadratic cost).
+pub trait InputCost {
+    /// Number of operator inputs `m`.
+    fn m(&self) -> usize;
+    /// `u = argmin_u R_s(u) + cᵀu` (eq. 20 with `c = gᵀ∇V`).
+    fn greedy(&self, c: &[Real], u: &mut [Real]);
+    /// `R_s(u)` (eq. 16); only called on admissible inputs.
+    fn cost(&self, u: &[Real]) -> Real;
+    /// Projects an input onto the admissible set (inside the saturation bounds).
+    fn make_admissible(&self, _u: &mut [Real]) {}
+}
+
+/// Unconstrained quadratic input cost `R_s(u) = uᵀ R u`, greedy `u = -½ R⁻¹ c`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct QuadraticInput {
+    r: DMatrix<Real>,
+    r_inv: DMatrix<Real>,
+}
+
+impl QuadraticInput {
+    /// Validates `R` (square, symmetric positive definite) and stores `R⁻¹`.
+    pub fn new(r: DMatrix<Real>) -> Result<Self, ConfigError> {
+        let m = r.nrows();
+        if r.ncols() != m {
+            return Err(ConfigError::Dimension {
+                field: "R (columns)",
+                expected: m,
+                got: r.ncols(),
+            });
+        }
+        let sym = (0..m).all(|i| {
+            (0..m).all(|j| {
+                (r[(i, j)] - r[(j, i)]).abs() <= 1e-12 * (r[(i, j)].abs() + r[(j, i)].abs())
+            })
+        });
+        let mut chol = r.as_slice().to_vec();
+        let mut r_inv = DMatrix::zeros(m, m);
+        if !sym || !linalg::cholesky_in_place(&mut chol, m) {
+            return Err(ConfigError::NotPositiveDefinite { field: "R" });
+        }
+        let mut col = vec![0.0; m];
+        for j in 0..m {
+            col.iter_mut().for_each(|c| *c = 0.0);
+            col[j] = 1.0;
+            linalg::cholesky_solve(&chol, m, &mut col);
+            for i in 0..m {
+                r_inv[(i, j)] = col[i];
+            }
+        }
+        Ok(Self { r, r_inv })
+    }
+
+    /// A scalar `R = r I_m`.
+    pub fn scalar(m: usize, r: Real) -> Result<Self, ConfigError> {
+        Self::new(DMatrix::from_diagonal_element(m, m, r))
+    }
+}
+
+impl InputCost for QuadraticInput {
+    fn m(&self) -> usize {
+        self.r.nrows()
+    }
+    fn greedy(&self, c: &[Real], u: &mut [Real]) {
+        let m = self.m();
+        for i in 0..m {
+            let mut s = 0.0;
+            for j in 0..m {
+                s += self.r_inv[(i, j)] * c[j];
+            }
+            u[i] = -0.5 * s;
+        }
+    }
+    fn cost(&self, u: &[Real]) -> Real {
+        let m = self.m();
+        let mut s = 0.0;
+        for j in 0..m {
+            let mut c = 0.0;
+            for i in 0..m {
+                c += self.r[(i, j)] * u[i];
+            }
+            s += c * u[j];
+        }
+        s
+    }
+}
+
+/// The game: `x' = f + g u + k d`, `r = Q(x) + R_s(u) - γ²|d|²`, critic `V = Wᵀφ(x)`.
+#[derive(Clone, Copy)]
+pub struct Problem<'a> {
+    /// The control-affine system (eq. 13).
+    pub system: &'a dyn DynSystem,
+    /// Critic activation functions (eq. 26).
+    pub basis: &'a dyn Basis,
+    /// `Q(x)`.
+    pub state_cost: &'a dyn StateCost,
+    /// `R_s(u)` and the greedy operator.
+    pub input_cost: &'a dyn InputCost,
+    /// Attenuation level `γ` (only used when the system has adversary inputs).
+    pub gamma: Real,
+}
+
+impl Problem<'_> {
+    /// Checks that the dimensions agree and `γ` is usable.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let n = self.system.n();
+        if self.basis.dim() != n {
+            return Err(ConfigError::Dimension {
+                field: "basis.dim",
+                expected: n,
+                got: self.basis.dim(),
+            });
+        }
+        if self.basis.is_empty() {
+            return Err(ConfigError::Zero { field: "basis.len" });
+        }
+        if self.input_cost.m() != self.system.m() {
+            return Err(ConfigError::Dimension {
+                field: "input_cost.m",
+                expected: self.system.m(),
+                got: self.input_cost.m(),
+            });
+        }
+        if self.system.p() > 0 && !(self.gamma.is_finite() && self.gamma > 0.0) {
+            return Err(ConfigError::NotPositive {
+                field: "gamma",
+                value: self.gamma,
+            });
+        }
+        Ok(())
+    }
+
+    /// `1/(2γ²)` of eq. (21), zero for a single-player problem.
+    pub(crate) fn adversary_gain(&self) -> Real {
+        if self.system.p() == 0 {
+            0.0
+        } else {
+            0.5 / (self.gamma * self.gamma)
+        }
+    }
+
+    /// `γ²`, zero for a single-player problem.
+    pub(crate) fn gamma2(&self) -> Real {
+        if self.system.p() == 0 {
+            0.0
+        } else {
+            self.gamma * self.gamma
+        }
+    }
+}
+
+/// Dimensions of the augmented state `[x; W_c; W_u; W_d]`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Layout {
+    /// States `n`.
+    pub n: usize,
+    /// Operator inputs `m`.
+    pub m: usize,
+    /// Adversary inputs `p`.
+    pub p: usize,
+    /// Critic weights `L`.
+    pub l: usize,
+    /// Operator actor weights.
+    pub nu: usize,
+    /// Adversary actor weights.
+    pub nd: usize,
+}
+
+impl Layout {
+    /// Total length of the augmented state.
+    pub fn len(&self) -> usize {
+        self.n + self.l + self.nu + self.nd
+    }
+    /// Never empty for a validated problem.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Offset of `W_c`.
+    pub fn wc(&self) -> usize {
+        self.n
+    }
+    /// Offset of `W_u`.
+    pub fn wu(&self) -> usize {
+        self.n + self.l
+    }
+    /// Offset of `W_d`.
+    pub fn wd(&self) -> usize {
+        self.n + self.l + self.nu
+    }
+}
+
+/// Scratch for one evaluation at one state (allocated once).
+#[derive(Clone, Debug)]
+pub(crate) struct PointScratch {
+    pub f: Vec<Real>,
+    pub g: Vec<Real>,
+    pub k: Vec<Real>,
+    pub jac: Vec<Real>,
+    pub grad: Vec<Real>,
+    pub c: Vec<Real>,
+    pub u: Vec<Real>,
+    pub d: Vec<Real>,
+    pub xdot: Vec<Real>,
+    pub rho: Vec<Real>,
+    pub phi: Vec<Real>,
+}
+
+impl PointScratch {
+    pub fn new(n: usize, m: usize, p: usize, l: usize) -> Self {
+        Self {
+            f: vec![0.0; n],
+            g: vec![0.0; n * m],
+            k: vec![0.0; n * p],
+            jac: vec![0.0; l * n],
+            grad: vec![0.0; n],
+            c: vec![0.0; m.max(p)],
+            u: vec![0.0; m],
+            d: vec![0.0; p],
+            xdot: vec![0.0; n],
+            rho: vec![0.0; l],
+            phi: vec![0.0; l],
+        }
+    }
+}
