@@ -6,18 +6,6 @@ use super::config::ActorKind;
 use super::problem::{Layout, PointScratch, Problem};
 use crate::math::Real;
 
-/// `∇V = ∇φᵀ w` (length `n`) from the row-major `L x n` Jacobian.
-#[inline]
-pub(crate) fn grad_v(jac: &[Real], n: usize, w: &[Real], grad: &mut [Real]) {
-    grad[..n].iter_mut().for_each(|g| *g = 0.0);
-    for (i, wi) in w.iter().enumerate() {
-        let row = &jac[i * n..(i + 1) * n];
-        for (g, j) in grad[..n].iter_mut().zip(row) {
-            *g += wi * j;
-        }
-    }
-}
-
 /// `out = Mᵀ v` for a column-major `n x cols` matrix `M` (the `gᵀ∇V`, `kᵀ∇V` of (20)-(21)).
 #[inline]
 pub(crate) fn tr_mul(mat: &[Real], n: usize, cols: usize, v: &[Real], out: &mut [Real]) {
@@ -27,11 +15,12 @@ pub(crate) fn tr_mul(mat: &[Real], n: usize, cols: usize, v: &[Real], out: &mut 
 }
 
 /// The greedy pair (20)-(21) of critic-like weights: `u = -sat(½R⁻¹gᵀ∇φᵀw_u)`,
-/// `d = (1/2γ²) kᵀ∇φᵀw_d`. Needs `sc.g`, `sc.k`, `sc.jac` evaluated at the point.
+/// `d = (1/2γ²) kᵀ∇φᵀw_d`. Needs `sc.g`, `sc.k` evaluated at `x`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn greedy(
     pb: &Problem<'_>,
     lay: &Layout,
+    x: &[Real],
     sc: &mut PointScratch,
     w_u: &[Real],
     w_d: &[Real],
@@ -39,12 +28,12 @@ pub(crate) fn greedy(
     d: &mut [Real],
 ) {
     let (n, m, p) = (lay.n, lay.m, lay.p);
-    grad_v(&sc.jac, n, w_u, &mut sc.grad);
+    pb.basis.jacobian_tr_mul(x, w_u, &mut sc.grad, &mut sc.jac);
     tr_mul(&sc.g, n, m, &sc.grad, &mut sc.c);
     pb.input_cost.greedy(&sc.c[..m], u);
     if p > 0 {
         if !core::ptr::eq(w_u, w_d) {
-            grad_v(&sc.jac, n, w_d, &mut sc.grad);
+            pb.basis.jacobian_tr_mul(x, w_d, &mut sc.grad, &mut sc.jac);
         }
         tr_mul(&sc.k, n, p, &sc.grad, &mut sc.c);
         let kg = pb.adversary_gain();
@@ -64,7 +53,7 @@ pub(crate) fn linear(w: &[Real], x: &[Real], out: &mut [Real]) {
 }
 
 /// The policies in force at `x` (before exploration and robustifying terms), read from the
-/// augmented state `y`. Needs `sc.g`, `sc.k`, `sc.jac` at `x`.
+/// augmented state `y`. Needs `sc.g`, `sc.k` at `x`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn policy(
     kind: ActorKind,
@@ -78,11 +67,11 @@ pub(crate) fn policy(
 ) {
     let wc = &y[lay.wc()..lay.wc() + lay.l];
     match kind {
-        ActorKind::Greedy => greedy(pb, lay, sc, wc, wc, u, d),
+        ActorKind::Greedy => greedy(pb, lay, x, sc, wc, wc, u, d),
         ActorKind::GradientStructured => {
             let wu = &y[lay.wu()..lay.wu() + lay.nu];
             let wd = &y[lay.wd()..lay.wd() + lay.nd];
-            greedy(pb, lay, sc, wu, wd, u, d);
+            greedy(pb, lay, x, sc, wu, wd, u, d);
         }
         ActorKind::Paper => {
             linear(&y[lay.wu()..lay.wu() + lay.nu], x, u);
@@ -134,7 +123,7 @@ pub(crate) fn actor_rates(
             let wc = &y[lay.wc()..lay.wc() + l];
             // Targets u* and d* of the current critic, into sc.u / sc.d.
             let (mut u_t, mut d_t) = (core::mem::take(&mut sc.u), core::mem::take(&mut sc.d));
-            greedy(pb, lay, sc, wc, wc, &mut u_t, &mut d_t);
+            greedy(pb, lay, x, sc, wc, wc, &mut u_t, &mut d_t);
             for a in 0..lay.m {
                 let wa = &y[lay.wu() + a * n..lay.wu() + (a + 1) * n];
                 let e = wa.iter().zip(x).map(|(w, xi)| w * xi).sum::<Real>() - u_t[a];

@@ -7,14 +7,13 @@ use alloc::vec::Vec;
 use super::problem::{Layout, PointScratch, Problem};
 use crate::math::Real;
 
-/// Evaluates `f, g, k` and `∇φ` at `x` into the scratch.
+/// Evaluates `f, g, k` at `x` into the scratch.
 #[inline]
 pub(crate) fn eval_point(pb: &Problem<'_>, x: &[Real], sc: &mut PointScratch) {
     pb.system.eval(x, &mut sc.f, &mut sc.g, &mut sc.k);
-    pb.basis.jacobian(x, &mut sc.jac);
 }
 
-/// With `f, g, k, ∇φ` evaluated at `x` and inputs `u`, `d`: writes `ẋ = f + g u + k d` to
+/// With `f, g, k` evaluated at `x` and inputs `u`, `d`: writes `ẋ = f + g u + k d` to
 /// `sc.xdot`, `ρ = ∇φ ẋ` to `sc.rho` and returns `r = Q(x) + R_s(u) - γ²|d|²` (eq. 14).
 #[inline]
 pub(crate) fn bellman_point(
@@ -25,7 +24,7 @@ pub(crate) fn bellman_point(
     d: &[Real],
     sc: &mut PointScratch,
 ) -> Real {
-    let (n, m, p, l) = (lay.n, lay.m, lay.p, lay.l);
+    let (n, m, p) = (lay.n, lay.m, lay.p);
     sc.xdot.copy_from_slice(&sc.f[..n]);
     for a in 0..m {
         let col = &sc.g[a * n..(a + 1) * n];
@@ -39,10 +38,7 @@ pub(crate) fn bellman_point(
             *xd += ki * d[b];
         }
     }
-    for i in 0..l {
-        let row = &sc.jac[i * n..(i + 1) * n];
-        sc.rho[i] = row.iter().zip(&sc.xdot).map(|(a, b)| a * b).sum();
-    }
+    pb.basis.jacobian_mul(x, &sc.xdot, &mut sc.rho, &mut sc.jac);
     let d2: Real = d.iter().map(|v| v * v).sum();
     pb.state_cost.q(x) + pb.input_cost.cost(u) - pb.gamma2() * d2
 }

@@ -88,8 +88,8 @@ impl<'a> OnlineLearner<'a> {
             sums: StackSums::new(l),
             stack_changed: true,
             probe,
-            sc: PointScratch::new(n, m, p, l),
-            sp: PointScratch::new(n, m, p, l),
+            sc: PointScratch::new(n, m, p, l, pb.basis.scratch_len()),
+            sp: PointScratch::new(n, m, p, l, pb.basis.scratch_len()),
             rows: DMatrix::zeros(cap + 1, l),
             rhs: DVector::zeros(cap + 1),
             gram: DMatrix::zeros(l, l),
@@ -202,10 +202,10 @@ impl<'a> OnlineLearner<'a> {
                     x.iter_mut().for_each(|v| *v = 0.0);
                     x[i] = s;
                     eval_point(&self.pb, &x, &mut self.sp);
-                    greedy(&self.pb, &lay, &mut self.sp, &wc, &wc, &mut up, &mut dp);
+                    greedy(&self.pb, &lay, &x, &mut self.sp, &wc, &wc, &mut up, &mut dp);
                     x[i] = -s;
                     eval_point(&self.pb, &x, &mut self.sp);
-                    greedy(&self.pb, &lay, &mut self.sp, &wc, &wc, &mut um, &mut dm);
+                    greedy(&self.pb, &lay, &x, &mut self.sp, &wc, &wc, &mut um, &mut dm);
                     for a in 0..lay.m {
                         y[lay.wu() + a * n + i] = (up[a] - um[a]) / (2.0 * s);
                     }
@@ -219,7 +219,7 @@ impl<'a> OnlineLearner<'a> {
 
     /// Evaluates at `x` the inputs applied to the plant into `self.ua`, `self.da`: the
     /// policies, plus the probe when `t` is given, minus the robustifying terms (51)-(52),
-    /// projected onto the admissible set. Leaves `f, g, k, ∇φ` at `x` in `self.sc`.
+    /// projected onto the admissible set. Leaves `f, g, k` at `x` in `self.sc`.
     fn applied(&mut self, t: Option<Real>, y: &[Real], x: &[Real]) {
         eval_point(&self.pb, x, &mut self.sc);
         policy(
@@ -478,7 +478,16 @@ impl<'a> OnlineLearner<'a> {
             self.xbuf.copy_from_slice(self.stack.x(i));
             let xi = core::mem::take(&mut self.xbuf);
             eval_point(&self.pb, &xi[..n], &mut self.sp);
-            greedy(&self.pb, &lay, &mut self.sp, wc, wc, &mut self.ui, &mut self.di);
+            greedy(
+                &self.pb,
+                &lay,
+                &xi[..n],
+                &mut self.sp,
+                wc,
+                wc,
+                &mut self.ui,
+                &mut self.di,
+            );
             let r = bellman_point(&self.pb, &lay, &xi[..n], &self.ui, &self.di, &mut self.sp);
             self.xbuf = xi;
             let e = dot(&self.sp.rho, wc) + r;

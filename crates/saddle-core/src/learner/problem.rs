@@ -56,6 +56,24 @@ pub trait InputCost {
     fn make_admissible(&self, _u: &mut [Real]) {}
 }
 
+impl InputCost for crate::saturation::SaturatedCost {
+    fn m(&self) -> usize {
+        self.len()
+    }
+    fn greedy(&self, c: &[Real], u: &mut [Real]) {
+        crate::saturation::SaturatedCost::greedy(self, c, u);
+    }
+    fn cost(&self, u: &[Real]) -> Real {
+        crate::saturation::SaturatedCost::cost(self, u)
+    }
+    /// Clips bounded channels to `[-ū, ū]`, where `R_s` is still finite.
+    fn make_admissible(&self, u: &mut [Real]) {
+        for (ui, ub) in u.iter_mut().zip(self.saturation().bounds()) {
+            *ui = ui.clamp(-ub, *ub);
+        }
+    }
+}
+
 /// Unconstrained quadratic input cost `R_s(u) = uᵀ R u`, greedy `u = -½ R⁻¹ c`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct QuadraticInput {
@@ -251,12 +269,12 @@ pub(crate) struct PointScratch {
 }
 
 impl PointScratch {
-    pub fn new(n: usize, m: usize, p: usize, l: usize) -> Self {
+    pub fn new(n: usize, m: usize, p: usize, l: usize, scratch: usize) -> Self {
         Self {
             f: vec![0.0; n],
             g: vec![0.0; n * m],
             k: vec![0.0; n * p],
-            jac: vec![0.0; l * n],
+            jac: vec![0.0; scratch],
             grad: vec![0.0; n],
             c: vec![0.0; m.max(p)],
             u: vec![0.0; m],

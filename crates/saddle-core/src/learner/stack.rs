@@ -135,9 +135,8 @@ impl HistoryStack {
     pub fn offer(&mut self, x: &[Real], rho: &[Real], r: Real, psi: &[Real]) -> Admission {
         let l = self.l;
         let norm2: Real = psi.iter().map(|p| p * p).sum();
-        if !(norm2 > 0.0 && norm2.is_finite() && r.is_finite())
-            || !x.iter().chain(rho).all(|v| v.is_finite())
-        {
+        let finite = r.is_finite() && x.iter().chain(rho).all(|v| v.is_finite());
+        if !(norm2 > 0.0 && norm2.is_finite() && finite) {
             return Admission::Rejected;
         }
         if self.len < self.cap {
