@@ -1,9 +1,14 @@
 //! The learner on the benchmark problems with known answers (DESIGN.md §5).
 
-use saddle_core::basis::{Basis, QuadraticBasis};
+//!
+//! Every run draws its own initial weights, exploration and off-trajectory samples from its
+//! seed; none starts at the answer. Initial and final errors are printed (`--nocapture`)
+//! because the report quotes them.
+
+use saddle_core::basis::QuadraticBasis;
 use saddle_core::learner::{
-    CriticLaw, InputCost, LearnerConfig, OnlineRun, Problem, QuadraticInput, QuadraticState,
-    Replay, RunReport, RunStatus, StateCost,
+    CriticLaw, InitialWeights, InputCost, LearnerConfig, OnlineRun, Problem, QuadraticInput,
+    QuadraticState, Replay, RunReport, RunStatus, StateCost,
 };
 use saddle_core::math::{DMatrix, Real};
 use saddle_core::system::{DynSystem, LinearSystem};
@@ -54,6 +59,37 @@ impl DynSystem for Nonlinear {
     }
 }
 
+fn b_vl() -> DMatrix<Real> {
+    DMatrix::from_column_slice(3, 1, &[0.0, 0.0, 1.0])
+}
+
+/// Kleinman iteration for the CARE `AᵀP + PA + Q - P B R⁻¹ Bᵀ P = 0` (scalar `R`), each
+/// Lyapunov equation solved through its Kronecker form. Only used to build warm starts.
+fn kleinman(
+    a: &DMatrix<Real>,
+    b: &DMatrix<Real>,
+    q: &DMatrix<Real>,
+    r: Real,
+    k0: &DMatrix<Real>,
+) -> DMatrix<Real> {
+    let n = a.nrows();
+    let id = DMatrix::<Real>::identity(n, n);
+    let mut k = k0.clone();
+    let mut p = DMatrix::zeros(n, n);
+    for _ in 0..30 {
+        let ak = a - b * &k;
+        let rhs = -(q + k.transpose() * &k * r);
+        let lyap = id.kronecker(&ak.transpose()) + ak.transpose().kronecker(&id);
+        let vec_p = lyap
+            .lu()
+            .solve(&DMatrix::from_column_slice(n * n, 1, rhs.as_slice()));
+        p = DMatrix::from_column_slice(n, n, vec_p.unwrap().as_slice());
+        p = (&p + p.transpose()) * 0.5;
+        k = b.transpose() * &p / r;
+    }
+    p
+}
+
 struct Bench {
     name: &'static str,
     system: Box<dyn DynSystem>,
@@ -63,6 +99,14 @@ struct Bench {
     gamma: Real,
     w_star: Vec<Real>,
     x0: Vec<Real>,
+    /// Linear data `(A, B, Q, R)` for the warm-start Riccati solve, if linear.
+    linear: Option<(
+        DMatrix<Real>,
+        DMatrix<Real>,
+        DMatrix<Real>,
+        Real,
+        DMatrix<Real>,
+    )>,
 }
 
 impl Bench {
@@ -76,7 +120,11 @@ impl Bench {
         }
     }
     fn rel_err(&self, w: &[Real]) -> Real {
-        let d: Real = w.iter().zip(&self.w_star).map(|(a, b)| (a - b).powi(2)).sum();
+        let d: Real = w
+            .iter()
+            .zip(&self.w_star)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum();
         let n: Real = self.w_star.iter().map(|b| b * b).sum();
         (d / n).sqrt()
     }
@@ -85,7 +133,8 @@ impl Bench {
 fn benches() -> Vec<Bench> {
     let b3 = QuadraticBasis::new(3);
     let b2 = QuadraticBasis::new(2);
-    let w = |b: &QuadraticBasis, p: DMatrix<Real>| b.weights_from_p(&p).unwrap().as_slice().to_vec();
+    let w =
+        |b: &QuadraticBasis, p: DMatrix<Real>| b.weights_from_p(&p).unwrap().as_slice().to_vec();
     vec![
         Bench {
             name: "1 linear single player",
@@ -100,9 +149,19 @@ fn benches() -> Vec<Bench> {
             gamma: 1.0,
             w_star: w(
                 &b3,
-                sym(3, &[1.424522, 1.168193, -0.135232, 1.434940, -0.150103, 0.432928]),
+                sym(
+                    3,
+                    &[1.424522, 1.168193, -0.135232, 1.434940, -0.150103, 0.432928],
+                ),
             ),
             x0: vec![1.0, 1.0, 1.0],
+            linear: Some((
+                vl_a(),
+                b_vl(),
+                DMatrix::identity(3, 3),
+                1.0,
+                DMatrix::zeros(1, 3),
+            )),
         },
         Bench {
             name: "2 linear zero-sum",
@@ -117,9 +176,20 @@ fn benches() -> Vec<Bench> {
             gamma: 5.0,
             w_star: w(
                 &b3,
-                sym(3, &[1.657267, 1.395437, -0.166065, 1.657339, -0.180362, 0.437060]),
+                sym(
+                    3,
+                    &[1.657267, 1.395437, -0.166065, 1.657339, -0.180362, 0.437060],
+                ),
             ),
             x0: vec![1.0, 1.0, 1.0],
+            // Warm start without the adversary (the single-player CARE), as the brief suggests.
+            linear: Some((
+                vl_a(),
+                b_vl(),
+                DMatrix::identity(3, 3),
+                1.0,
+                DMatrix::zeros(1, 3),
+            )),
         },
         Bench {
             name: "3 nonlinear",
@@ -130,6 +200,7 @@ fn benches() -> Vec<Bench> {
             gamma: 1.0,
             w_star: vec![0.5, 0.0, 1.0],
             x0: vec![1.0, 1.0],
+            linear: None,
         },
         Bench {
             name: "4 MATLAB care",
@@ -148,6 +219,14 @@ fn benches() -> Vec<Bench> {
             gamma: 1.0,
             w_star: w(&b2, sym(2, &[0.5895, 1.8216, 8.8188])),
             x0: vec![1.0, 1.0],
+            // A is unstable: Kleinman needs a stabilising K0 (A - B K0 has trace -7, det 10).
+            linear: Some((
+                DMatrix::from_row_slice(2, 2, &[-3.0, 2.0, 1.0, 1.0]),
+                DMatrix::from_column_slice(2, 1, &[0.0, 1.0]),
+                DMatrix::from_row_slice(2, 2, &[1.0, -1.0, -1.0, 1.0]),
+                3.0,
+                DMatrix::from_row_slice(1, 2, &[0.0, 5.0]),
+            )),
         },
     ]
 }
@@ -156,37 +235,189 @@ fn run(b: &Bench, cfg: LearnerConfig) -> RunReport {
     OnlineRun::new(b.problem(), cfg, &b.x0).unwrap().run()
 }
 
+/// Runs `cfg` on 20 seeds; returns (initial errors, final errors, reports).
+fn sweep(b: &Bench, cfg: &LearnerConfig) -> (Vec<Real>, Vec<Real>, Vec<RunReport>) {
+    let (mut e0, mut e1, mut reps) = (vec![], vec![], vec![]);
+    for seed in 0..20 {
+        let mut c = cfg.clone();
+        c.seed = seed;
+        let rep = run(b, c);
+        e0.push(b.rel_err(&rep.initial_critic));
+        e1.push(b.rel_err(&rep.critic));
+        reps.push(rep);
+    }
+    (e0, e1, reps)
+}
+
+fn summary(label: &str, b: &Bench, e0: &[Real], e1: &[Real], reps: &[RunReport]) -> usize {
+    let max = |v: &[Real]| {
+        v.iter().cloned().fold(
+            0.0,
+            |a: Real, x| if x.is_nan() { Real::INFINITY } else { a.max(x) },
+        )
+    };
+    let min = |v: &[Real]| v.iter().cloned().fold(Real::INFINITY, Real::min);
+    let within = e1.iter().filter(|e| **e <= 1e-2).count();
+    let conv = reps
+        .iter()
+        .filter(|r| r.status == RunStatus::Converged)
+        .count();
+    let div = reps
+        .iter()
+        .filter(|r| matches!(r.status, RunStatus::Diverged { .. }))
+        .count();
+    eprintln!(
+        "[{label}] problem {}: {within}/20 within 1 %; initial error {:.2e}..{:.2e}; final error max {:.2e}; status Converged {conv}, Diverged {div}, NotConverged {}",
+        b.name,
+        min(e0),
+        max(e0),
+        max(e1),
+        20 - conv - div
+    );
+    within
+}
+
+/// The default must reach 1 % on all 20 seeds (the acceptance test of the learner).
+fn default_on(index: usize) -> Vec<RunReport> {
+    let b = &benches()[index];
+    let (e0, e1, reps) = sweep(b, &LearnerConfig::default());
+    summary("default", b, &e0, &e1, &reps);
+    for (seed, (&e, rep)) in e1.iter().zip(&reps).enumerate() {
+        assert!(
+            e0[seed] > 0.05,
+            "seed {seed} starts near the answer ({})",
+            e0[seed]
+        );
+        // The requirement: relative weight error within 1 %.
+        assert!(
+            e <= 1e-2,
+            "{}: seed {seed} error {e:.3e}, {:?}",
+            b.name,
+            rep.status
+        );
+        assert!(!matches!(rep.status, RunStatus::Diverged { .. }));
+    }
+    reps
+}
+
 #[test]
-fn explore_configs() {
-    let bs = benches();
-    let mut cfgs: Vec<(&str, LearnerConfig)> = vec![("default", LearnerConfig::default())];
-    let mut ls = LearnerConfig::default();
-    ls.critic = CriticLaw::LeastSquares { period: 0.05 };
-    cfgs.push(("ls-pi", ls));
-    cfgs.push(("paper", LearnerConfig::paper()));
-    let mut rec = LearnerConfig::default();
-    rec.replay = Replay::Recorded;
-    cfgs.push(("vi-recorded", rec));
-    for b in &bs {
-        for (name, c) in &cfgs {
-            let mut worst: Real = 0.0;
-            let mut ok = 0;
-            for seed in 0..20 {
-                let mut c = c.clone();
-                c.seed = seed;
-                let rep = run(b, c);
-                let e = b.rel_err(&rep.critic);
-                worst = worst.max(if e.is_finite() { e } else { Real::INFINITY });
-                if e < 1e-2 {
-                    ok += 1;
-                }
-                if seed == 0 {
-                    eprintln!("{} {name}: status {:?} err {e:.2e} init {:.2e} diag {:?}", b.name, rep.status, b.rel_err(&rep.initial_critic), rep.diagnostics);
-                }
+fn default_problem1_linear_single_player() {
+    for rep in default_on(0) {
+        assert_eq!(rep.status, RunStatus::Converged, "{:?}", rep.diagnostics);
+    }
+}
+
+#[test]
+fn default_problem2_linear_zero_sum() {
+    for rep in default_on(1) {
+        assert_eq!(rep.status, RunStatus::Converged, "{:?}", rep.diagnostics);
+    }
+}
+
+#[test]
+fn default_problem3_nonlinear() {
+    for rep in default_on(2) {
+        // The basis contains V* exactly: the HJI residual vanishes to rounding.
+        assert!(
+            rep.diagnostics.hji_residual < 1e-10,
+            "{:?}",
+            rep.diagnostics
+        );
+        assert_eq!(rep.status, RunStatus::Converged);
+    }
+}
+
+#[test]
+fn default_problem4_matlab_care() {
+    let b = &benches()[3];
+    let (a, bb, q, r, _) = b.linear.clone().unwrap();
+    for rep in default_on(3) {
+        // P is published to 4 digits only: a 1e-3 relative check against it, and the CARE
+        // residual of the learned P, which does not depend on the published digits.
+        assert!(b.rel_err(&rep.critic) < 1e-3);
+        let p = b.basis.p_from_weights(&rep.critic).unwrap();
+        let res = a.transpose() * &p + &p * &a + &q - &p * &bb * bb.transpose() * &p / r;
+        // Converged runs settle to ~1e-6 relative; the residual scales with ‖P‖ ≈ 9.
+        assert!(res.norm() < 1e-4, "CARE residual {:.2e}", res.norm());
+    }
+}
+
+/// The paper-literal configuration on the same problems: outcomes are measured and printed;
+/// the test only requires a status (no panic), and that a Diverged status is honest.
+#[test]
+fn paper_literal_reports_a_status() {
+    for b in &benches() {
+        let (e0, e1, reps) = sweep(b, &LearnerConfig::paper());
+        summary("paper", b, &e0, &e1, &reps);
+        for rep in &reps {
+            if let RunStatus::Diverged { t, .. } = rep.status {
+                assert!(t > 0.0 && t <= 15.0 + 1e-9);
             }
-            eprintln!("{} {name}: {ok}/20 within 1 %, worst {worst:.2e}", b.name);
         }
     }
-    let _ = RunStatus::Converged;
-    let _ = bs[0].basis.len();
+}
+
+/// Policy iteration (least squares, re-evaluated, greedy) from U[0,1] and value iteration
+/// over recorded data: measured, for the choice of the default (module docs of `learner`).
+#[test]
+fn alternatives_are_measured() {
+    let mut ls = LearnerConfig::default();
+    ls.critic = CriticLaw::LeastSquares { period: 0.05 };
+    let mut rec = LearnerConfig::default();
+    rec.replay = Replay::Recorded;
+    for b in &benches() {
+        for (label, cfg) in [("ls-pi U01", &ls), ("vi recorded", &rec)] {
+            let (e0, e1, reps) = sweep(b, cfg);
+            summary(label, b, &e0, &e1, &reps);
+        }
+    }
+}
+
+/// Least squares (policy iteration) from warm starts: the CARE with a tenfold `R` (problems
+/// 1, 4) or without the adversary (problem 2), each weight perturbed by up to 20 %.
+#[test]
+fn least_squares_converges_from_warm_starts() {
+    for b in benches().iter().filter(|b| b.linear.is_some()) {
+        let (a, bb, q, r, k0) = b.linear.clone().unwrap();
+        let r_ws = if b.name.starts_with('2') { r } else { 10.0 * r };
+        let p0 = kleinman(&a, &bb, &q, r_ws, &k0);
+        let w0 = b.basis.weights_from_p(&p0).unwrap().as_slice().to_vec();
+        let mut cfg = LearnerConfig::default();
+        cfg.critic = CriticLaw::LeastSquares { period: 0.05 };
+        cfg.init = InitialWeights::WarmStart {
+            w0,
+            perturbation: 0.2,
+        };
+        cfg.run.duration = 8.0;
+        let (e0, e1, reps) = sweep(b, &cfg);
+        let within = summary("ls-pi warm", b, &e0, &e1, &reps);
+        assert_eq!(within, 20, "{}", b.name);
+        // Newton's method: converged to the rounding of the solve, far below 1 %.
+        assert!(e1.iter().all(|e| *e < 1e-5), "{e1:?}");
+    }
+}
+
+/// Starting exactly at the answer with greedy actors, the learner must stay there.
+#[test]
+fn start_at_answer_stays() {
+    for b in &benches()[..3] {
+        for critic in [
+            CriticLaw::ValueIteration,
+            CriticLaw::LeastSquares { period: 0.05 },
+        ] {
+            let mut cfg = LearnerConfig::default();
+            cfg.critic = critic.clone();
+            cfg.init = InitialWeights::WarmStart {
+                w0: b.w_star.clone(),
+                perturbation: 0.0,
+            };
+            cfg.run.duration = 3.0;
+            let rep = run(b, cfg);
+            let e = b.rel_err(&rep.critic);
+            // Problem 3's W* is exact: drift only at rounding level. Problems 1-2 publish P to
+            // 6 digits, so the true answer is up to ~1e-6 away and the learner may move there.
+            let tol = if b.name.starts_with('3') { 1e-12 } else { 5e-6 };
+            assert!(e < tol, "{} {critic:?}: moved {e:.2e}", b.name);
+        }
+    }
 }

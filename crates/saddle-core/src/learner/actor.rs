@@ -10,7 +10,11 @@ use crate::math::Real;
 #[inline]
 pub(crate) fn tr_mul(mat: &[Real], n: usize, cols: usize, v: &[Real], out: &mut [Real]) {
     for (a, o) in out[..cols].iter_mut().enumerate() {
-        *o = mat[a * n..(a + 1) * n].iter().zip(v).map(|(m, x)| m * x).sum();
+        *o = mat[a * n..(a + 1) * n]
+            .iter()
+            .zip(v)
+            .map(|(m, x)| m * x)
+            .sum();
     }
 }
 
@@ -48,7 +52,11 @@ pub(crate) fn greedy(
 pub(crate) fn linear(w: &[Real], x: &[Real], out: &mut [Real]) {
     let n = x.len();
     for (a, o) in out.iter_mut().enumerate() {
-        *o = w[a * n..(a + 1) * n].iter().zip(x).map(|(wi, xi)| wi * xi).sum();
+        *o = w[a * n..(a + 1) * n]
+            .iter()
+            .zip(x)
+            .map(|(wi, xi)| wi * xi)
+            .sum();
     }
 }
 
@@ -82,7 +90,13 @@ pub(crate) fn policy(
 }
 
 /// Number of operator and adversary actor weights for a kind.
-pub(crate) fn actor_sizes(kind: ActorKind, n: usize, m: usize, p: usize, l: usize) -> (usize, usize) {
+pub(crate) fn actor_sizes(
+    kind: ActorKind,
+    n: usize,
+    m: usize,
+    p: usize,
+    l: usize,
+) -> (usize, usize) {
     match kind {
         ActorKind::Greedy => (0, 0),
         ActorKind::GradientStructured => (l, if p > 0 { l } else { 0 }),

@@ -180,7 +180,7 @@ pub struct LearnerConfig {
 
 impl Default for LearnerConfig {
     /// The measured-convergent default:
-    /// - `ValueIteration` critic, `α = 2`: needs no stabilising initial policy, so `U[0,1]`
+    /// - `ValueIteration` critic, `α = 5`: needs no stabilising initial policy, so `U[0,1]`
     ///   starts work even on open-loop unstable plants (problem 4), where policy iteration
     ///   from a non-stabilising start converges to a non-stabilising Riccati root;
     /// - `Reevaluated` replay: recorded data converges to the value of the recording policy,
@@ -193,7 +193,7 @@ impl Default for LearnerConfig {
             critic: CriticLaw::ValueIteration,
             replay: Replay::Reevaluated,
             actor: ActorKind::Greedy,
-            alpha: 2.0,
+            alpha: 5.0,
             alpha_uo: 2.0,
             alpha_ua: 2.0,
             robustify: None,

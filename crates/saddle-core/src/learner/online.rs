@@ -140,7 +140,10 @@ impl<'a> OnlineLearner<'a> {
             });
         }
         if let Some(i) = x0.iter().position(|v| !v.is_finite()) {
-            return Err(ConfigError::NonFinite { field: "x0", index: i });
+            return Err(ConfigError::NonFinite {
+                field: "x0",
+                index: i,
+            });
         }
         let mut y = DVector::zeros(lay.len());
         y.as_mut_slice()[..lay.n].copy_from_slice(x0);
@@ -267,9 +270,15 @@ impl<'a> OnlineLearner<'a> {
         bellman_point(&self.pb, &self.lay, x, &self.ui, &self.di, &mut self.sp)
     }
 
-    /// Offers a point to the stack. `t = Some(..)`: the current point with the applied
-    /// inputs; `None`: an off-trajectory point with the policy inputs.
+    /// Offers a point to the stack. `t = Some(..)` with recorded replay: the current point
+    /// with the applied inputs; otherwise the point with the policy inputs.
     fn offer(&mut self, t: Option<Real>, y: &[Real], x: &[Real]) -> Admission {
+        // Re-evaluated replay stores states only; its data are always the policy's.
+        let t = if self.cfg.replay == Replay::Reevaluated {
+            None
+        } else {
+            t
+        };
         let r = if t.is_some() {
             self.applied(t, y, x);
             let (ua, da) = (core::mem::take(&mut self.ua), core::mem::take(&mut self.da));
@@ -359,14 +368,11 @@ impl<'a> OnlineLearner<'a> {
             }
             self.rhs[i] = 0.0;
         }
-        // The current point (eq. 34's first term), with the inputs actually applied.
+        // The current point (eq. 34's first term): with the inputs actually applied for
+        // recorded replay; under the policy for re-evaluated replay, whose Bellman equation
+        // the probe would otherwise bias.
         let x = &y[..n];
-        self.applied(Some(t), y, x);
-        let (ua, da) = (core::mem::take(&mut self.ua), core::mem::take(&mut self.da));
-        let r = bellman_point(&self.pb, &self.lay, x, &ua, &da, &mut self.sc);
-        self.ua = ua;
-        self.da = da;
-        let sw = libm::sqrt(weight(&self.sc.rho));
+        let (sw, r) = self.current_point(t, y, x);
         for a in 0..l {
             self.rows[(cap, a)] = sw * self.sc.rho[a];
         }
@@ -377,6 +383,27 @@ impl<'a> OnlineLearner<'a> {
         self.factor_info = self.solver.factor(self.gram.as_slice());
         self.w_ls.copy_from_slice(self.bvec.as_slice());
         self.solver.solve(&mut self.w_ls);
+    }
+
+    /// Bellman data of the current point into `self.sc.rho` (see [`Self::update_targets`]);
+    /// returns `(sqrt(weight), r)`.
+    fn current_point(&mut self, t: Real, y: &[Real], x: &[Real]) -> (Real, Real) {
+        let r = match self.cfg.replay {
+            Replay::Recorded => {
+                self.applied(Some(t), y, x);
+                let (ua, da) = (core::mem::take(&mut self.ua), core::mem::take(&mut self.da));
+                let r = bellman_point(&self.pb, &self.lay, x, &ua, &da, &mut self.sc);
+                self.ua = ua;
+                self.da = da;
+                r
+            }
+            Replay::Reevaluated => {
+                let r = self.reevaluate(y, x);
+                self.sc.rho.copy_from_slice(&self.sp.rho);
+                r
+            }
+        };
+        (libm::sqrt(weight(&self.sc.rho)), r)
     }
 
     /// The least-squares target `W_ls` currently in force.
@@ -414,8 +441,14 @@ impl<'a> OnlineLearner<'a> {
                         }
                     }
                 }
-                // Current-data term of (35).
-                add_gradient_term(alpha, &self.sc.rho, wc, r, dwc);
+                // Current-data term of (35) (under the policy for re-evaluated replay).
+                match self.cfg.replay {
+                    Replay::Recorded => add_gradient_term(alpha, &self.sc.rho, wc, r, dwc),
+                    Replay::Reevaluated => {
+                        let rp = self.reevaluate(y, x);
+                        add_gradient_term(alpha, &self.sp.rho, wc, rp, dwc);
+                    }
+                }
             }
             CriticLaw::LeastSquares { .. } => {
                 for i in 0..l {

@@ -24,7 +24,11 @@ mod tests {
 
     #[test]
     fn bias_matches_printed_formula() {
-        let cfg = Robustify { a: 2.0, b: 0.5, d: 0.25 };
+        let cfg = Robustify {
+            a: 2.0,
+            b: 0.5,
+            d: 0.25,
+        };
         let x = [1.0, 1.0]; // eᵀe = 2, factor = 2/4
         let (mut u, mut d) = ([1.0, -1.0], [0.0]);
         apply(&cfg, &x, &mut u, &mut d);

@@ -194,7 +194,10 @@ impl HistoryStack {
     pub fn reselect(&mut self, mut psi_of: impl FnMut(usize, &[Real], &mut [Real])) {
         let (n, l) = (self.n, self.l);
         for i in 0..self.len {
-            let (xs, ps) = (&self.x[i * n..(i + 1) * n], &mut self.psi[i * l..(i + 1) * l]);
+            let (xs, ps) = (
+                &self.x[i * n..(i + 1) * n],
+                &mut self.psi[i * l..(i + 1) * l],
+            );
             psi_of(i, xs, ps);
         }
         self.gram.iter_mut().for_each(|g| *g = 0.0);
@@ -293,14 +296,26 @@ mod tests {
     fn admits_only_while_rank_grows_then_fills() {
         let mut s = HistoryStack::new(1, 2, 4, 1e-6);
         let x = [0.0];
-        assert_eq!(s.offer(&x, &[1.0, 0.0], 0.0, &[1.0, 0.0]), Admission::Added(0));
+        assert_eq!(
+            s.offer(&x, &[1.0, 0.0], 0.0, &[1.0, 0.0]),
+            Admission::Added(0)
+        );
         // Parallel: does not raise the rank, rank not complete -> rejected.
-        assert_eq!(s.offer(&x, &[2.0, 0.0], 0.0, &[2.0, 0.0]), Admission::Rejected);
+        assert_eq!(
+            s.offer(&x, &[2.0, 0.0], 0.0, &[2.0, 0.0]),
+            Admission::Rejected
+        );
         assert_eq!(s.rank(), 1);
-        assert_eq!(s.offer(&x, &[1.0, 1.0], 0.0, &[1.0, 1.0]), Admission::Added(1));
+        assert_eq!(
+            s.offer(&x, &[1.0, 1.0], 0.0, &[1.0, 1.0]),
+            Admission::Added(1)
+        );
         assert_eq!(s.rank(), 2);
         // Complete rank: anything fills the remaining slots.
-        assert_eq!(s.offer(&x, &[2.0, 0.0], 0.0, &[2.0, 0.0]), Admission::Added(2));
+        assert_eq!(
+            s.offer(&x, &[2.0, 0.0], 0.0, &[2.0, 0.0]),
+            Admission::Added(2)
+        );
         assert_eq!(s.len(), 3);
     }
 }
