@@ -1,0 +1,493 @@
+//! The learner's parts against independent answers: the stack rules, the tuning laws
+//! against finite differences and closed forms, configuration errors, saturated inputs.
+
+use proptest::prelude::*;
+use saddle_core::basis::QuadraticBasis;
+use saddle_core::learner::critic::StackSums;
+use saddle_core::learner::{
+    ActorKind, Admission, ConfigError, CriticLaw, HistoryStack, InitialWeights, LearnerConfig,
+    OnlineLearner, OnlineRun, Problem, QuadraticInput, QuadraticState, Replay, Robustify,
+    RunStatus,
+};
+use saddle_core::math::{DMatrix, Real};
+use saddle_core::saturation::{SaturatedCost, Saturation};
+use saddle_core::system::{DynSystem, LinearSystem};
+
+fn zero_sum() -> LinearSystem {
+    LinearSystem {
+        a: DMatrix::from_row_slice(
+            3,
+            3,
+            &[
+                -1.01887, 0.90506, -0.00215, 0.82225, -1.07741, -0.17555, 0.0, 0.0, -1.0,
+            ],
+        ),
+        b: DMatrix::from_column_slice(3, 1, &[0.0, 0.0, 1.0]),
+        d: DMatrix::from_column_slice(3, 1, &[1.0, 0.0, 0.0]),
+    }
+}
+
+const GAMMA: Real = 5.0;
+
+/// `vec(X)` solving `Aᵀ X + X A + C = 0` (Kronecker form; small n only).
+fn lyapunov(a: &DMatrix<Real>, c: &DMatrix<Real>) -> DMatrix<Real> {
+    let n = a.nrows();
+    let id = DMatrix::<Real>::identity(n, n);
+    let op = id.kronecker(&a.transpose()) + a.transpose().kronecker(&id);
+    let v = op
+        .lu()
+        .solve(&DMatrix::from_column_slice(n * n, 1, (-c).as_slice()))
+        .unwrap();
+    let x = DMatrix::from_column_slice(n, n, v.as_slice());
+    (&x + x.transpose()) * 0.5
+}
+
+fn quiet(mut cfg: LearnerConfig) -> LearnerConfig {
+    cfg.exploration.amplitude = 0.0;
+    cfg
+}
+
+fn rel(a: &[Real], b: &[Real]) -> Real {
+    let d: Real = a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum();
+    let n: Real = b.iter().map(|y| y * y).sum();
+    (d / n).sqrt()
+}
+
+/// Value iteration with greedy actors on a linear game is the forward game Riccati flow:
+/// `Ẇ = α w(AᵀP + PA + Q - P B R⁻¹ Bᵀ P + γ⁻² P D Dᵀ P)`, exactly (quadratic basis).
+#[test]
+fn value_iteration_rate_is_the_riccati_flow() {
+    let sys = zero_sum();
+    let basis = QuadraticBasis::new(3);
+    let q = QuadraticState(DMatrix::identity(3, 3));
+    let r = QuadraticInput::scalar(1, 1.0).unwrap();
+    let pb = Problem {
+        system: &sys,
+        basis: &basis,
+        state_cost: &q,
+        input_cost: &r,
+        gamma: GAMMA,
+    };
+    let cfg = quiet(LearnerConfig::default());
+    let alpha = cfg.alpha;
+    let mut l = OnlineLearner::new(pb, cfg).unwrap();
+    let y = l.initial_state(&[0.3, -0.2, 0.1]).unwrap();
+    let lay = l.layout();
+    let mut dy = y.clone();
+    l.derivative(0.0, y.as_slice(), dy.as_mut_slice());
+    let w = &y.as_slice()[lay.wc()..lay.wc() + lay.l];
+    let p = basis.p_from_weights(w).unwrap();
+    let (a, b, d) = (&sys.a, &sys.b, &sys.d);
+    let ric = a.transpose() * &p + &p * a + DMatrix::identity(3, 3) - &p * b * b.transpose() * &p
+        + &p * d * d.transpose() * &p / (GAMMA * GAMMA);
+    let want = basis.weights_from_p(&(ric * alpha)).unwrap();
+    let got = &dy.as_slice()[lay.wc()..lay.wc() + lay.l];
+    // Exact Galerkin projection solved by an equilibrated Cholesky of a Gram with condition
+    // ~20 (diagnostics): rounding-level agreement.
+    assert!(rel(got, want.as_slice()) < 1e-11, "{got:?} vs {want:?}");
+}
+
+/// The least-squares target with re-evaluated replay and greedy actors is the value of the
+/// current greedy pair: the Lyapunov solution `A_cᵀX + XA_c + Q + KᵀRK - γ² LᵀL = 0`
+/// (one policy-iteration step, Algorithm 1).
+#[test]
+fn least_squares_target_is_policy_evaluation() {
+    let sys = zero_sum();
+    let basis = QuadraticBasis::new(3);
+    let q = QuadraticState(DMatrix::identity(3, 3));
+    let r = QuadraticInput::scalar(1, 1.0).unwrap();
+    let pb = Problem {
+        system: &sys,
+        basis: &basis,
+        state_cost: &q,
+        input_cost: &r,
+        gamma: GAMMA,
+    };
+    let mut cfg = quiet(LearnerConfig::default());
+    cfg.critic = CriticLaw::LeastSquares { period: 0.1 };
+    let mut l = OnlineLearner::new(pb, cfg).unwrap();
+    let y = l.initial_state(&[0.3, -0.2, 0.1]).unwrap();
+    l.update_targets(0.0, y.as_slice());
+    let lay = l.layout();
+    let p = basis
+        .p_from_weights(&y.as_slice()[lay.wc()..lay.wc() + lay.l])
+        .unwrap();
+    let k = sys.b.transpose() * &p; // R = 1: u = -K x
+    let lg = sys.d.transpose() * &p / (GAMMA * GAMMA); // d = L x
+    let ac = &sys.a - &sys.b * &k + &sys.d * &lg;
+    let c = DMatrix::identity(3, 3) + k.transpose() * &k - lg.transpose() * &lg * (GAMMA * GAMMA);
+    let x = lyapunov(&ac, &c);
+    let want = basis.weights_from_p(&x).unwrap();
+    // Exact data, well-conditioned LS: rounding-level agreement.
+    assert!(rel(l.ls_target(), want.as_slice()) < 1e-10);
+}
+
+/// Law (35) over recorded data is `-α ∂E/∂W` of eq. (34): central differences of the
+/// quadratic `E` are exact up to rounding.
+#[test]
+fn gradient_law_matches_finite_differences() {
+    let l = 4;
+    let mut sums = StackSums::new(l);
+    let data: Vec<(Vec<Real>, Real)> = (0..7)
+        .map(|i| {
+            let s = i as Real;
+            (
+                vec![
+                    (s * 0.7).sin(),
+                    (s * 1.3).cos(),
+                    0.5 * s - 1.0,
+                    (s * 0.2).sin() * 3.0,
+                ],
+                s.cos(),
+            )
+        })
+        .collect();
+    sums.rebuild(data.iter().map(|(r, u)| (r.as_slice(), *u)));
+    let energy = |w: &[Real]| -> Real {
+        data.iter()
+            .map(|(rho, r)| {
+                let n = 1.0 + rho.iter().map(|v| v * v).sum::<Real>();
+                let e = rho.iter().zip(w).map(|(a, b)| a * b).sum::<Real>() + r;
+                0.5 * e * e / (n * n)
+            })
+            .sum()
+    };
+    let w = [0.3, -1.1, 0.7, 2.0];
+    let mut rate = [0.0; 4];
+    sums.gradient_rate(1.0, &w, &mut rate);
+    let h = 1e-5;
+    for i in 0..l {
+        let (mut wp, mut wm) = (w, w);
+        wp[i] += h;
+        wm[i] -= h;
+        let fd = -(energy(&wp) - energy(&wm)) / (2.0 * h);
+        // E is quadratic: the central difference is exact but for rounding ~ eps |E| / h.
+        assert!((fd - rate[i]).abs() < 1e-9, "{i}: {fd} vs {}", rate[i]);
+    }
+}
+
+/// Paper actor laws (41)/(47) are `-α ∂E_u/∂W_u` with `E_u = ½|W_uᵀx - u*(x)|²`.
+#[test]
+fn paper_actor_laws_match_finite_differences() {
+    let sys = zero_sum();
+    let basis = QuadraticBasis::new(3);
+    let q = QuadraticState(DMatrix::identity(3, 3));
+    let r = QuadraticInput::scalar(1, 1.0).unwrap();
+    let pb = Problem {
+        system: &sys,
+        basis: &basis,
+        state_cost: &q,
+        input_cost: &r,
+        gamma: GAMMA,
+    };
+    let cfg = quiet(LearnerConfig::paper());
+    let (auo, aua) = (cfg.alpha_uo, cfg.alpha_ua);
+    let mut l = OnlineLearner::new(pb, cfg).unwrap();
+    let x = [0.4, -0.7, 0.2];
+    let y = l.initial_state(&x).unwrap();
+    let lay = l.layout();
+    let mut dy = y.clone();
+    l.derivative(0.0, y.as_slice(), dy.as_mut_slice());
+    let ys = y.as_slice();
+    let p = basis
+        .p_from_weights(&ys[lay.wc()..lay.wc() + lay.l])
+        .unwrap();
+    let xv = DMatrix::from_column_slice(3, 1, &x);
+    let grad_v = &p * &xv * 2.0;
+    let u_star = -(sys.b.transpose() * &grad_v)[0] * 0.5;
+    let d_star = (sys.d.transpose() * &grad_v)[0] / (2.0 * GAMMA * GAMMA);
+    let e_u = |w: &[Real], target: Real| -> Real {
+        let o: Real = w.iter().zip(&x).map(|(a, b)| a * b).sum();
+        0.5 * (o - target).powi(2)
+    };
+    let h = 1e-6;
+    for (off, alpha, target) in [(lay.wu(), auo, u_star), (lay.wd(), aua, d_star)] {
+        let w: Vec<Real> = ys[off..off + 3].to_vec();
+        for i in 0..3 {
+            let (mut wp, mut wm) = (w.clone(), w.clone());
+            wp[i] += h;
+            wm[i] -= h;
+            let fd = -alpha * (e_u(&wp, target) - e_u(&wm, target)) / (2.0 * h);
+            // Quadratic E_u: central difference exact to rounding.
+            assert!((fd - dy[off + i]).abs() < 1e-8, "{fd} vs {}", dy[off + i]);
+        }
+    }
+}
+
+#[test]
+fn stack_admits_by_rank_then_replaces() {
+    let mut s = HistoryStack::new(1, 3, 3, 1e-6);
+    let x = [0.0];
+    assert_eq!(
+        s.offer(&x, &[0.0; 3], 0.0, &[1.0, 0.0, 0.0]),
+        Admission::Added(0)
+    );
+    // In the span: rejected while the rank is incomplete.
+    assert_eq!(
+        s.offer(&x, &[0.0; 3], 0.0, &[-3.0, 0.0, 0.0]),
+        Admission::Rejected
+    );
+    assert_eq!(
+        s.offer(&x, &[0.0; 3], 0.0, &[1.0, 1e-9, 0.0]),
+        Admission::Rejected
+    );
+    assert_eq!(
+        s.offer(&x, &[0.0; 3], 0.0, &[1.0, 1.0, 0.0]),
+        Admission::Added(1)
+    );
+    assert_eq!(
+        s.offer(&x, &[0.0; 3], 0.0, &[0.0, 1.0, 1.0]),
+        Admission::Added(2)
+    );
+    assert_eq!(s.rank(), 3);
+    let before = s.sigma_min();
+    // Full: a point that cannot raise σ_min is rejected ...
+    assert_eq!(
+        s.offer(&x, &[0.0; 3], 0.0, &[1e-3, 0.0, 0.0]),
+        Admission::Rejected
+    );
+    // ... one along the weakest direction replaces a point and raises it.
+    assert!(matches!(
+        s.offer(&x, &[0.0; 3], 0.0, &[0.0, 0.0, 2.0]),
+        Admission::Replaced(_)
+    ));
+    assert!(s.sigma_min() > before);
+    // Non-finite data never enters.
+    assert_eq!(
+        s.offer(&[Real::NAN], &[0.0; 3], 0.0, &[1.0, 2.0, 3.0]),
+        Admission::Rejected
+    );
+}
+
+proptest! {
+    /// Against an independent SVD: σ_min of the stored stack matrix never decreases once
+    /// the stack is full, and the reported σ_min and rank are the SVD's.
+    #[test]
+    fn stack_sigma_min_never_decreases(seed in 0u64..1000, cap in 3usize..8) {
+        let l = 3;
+        let mut s = HistoryStack::new(1, l, cap, 1e-6);
+        let mut v = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let mut next = || {
+            v = v.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((v >> 11) as Real / (1u64 << 53) as Real) * 2.0 - 1.0
+        };
+        let mut prev = 0.0;
+        for _ in 0..40 {
+            let psi = [next(), next(), 0.3 * next()];
+            let full = s.len() == cap;
+            s.offer(&[0.0], &psi, 0.0, &psi);
+            let m = DMatrix::from_fn(s.len(), l, |i, j| s.psi(i)[j]);
+            let sv = m.clone().svd(false, false).singular_values;
+            let smin = if s.len() >= l { sv.min() } else { 0.0 };
+            // Eigenvalues of the Gram to ~1e-15 ‖G‖; square roots amplify near zero.
+            prop_assert!((s.sigma_min() - smin).abs() < 1e-7 * (1.0 + sv.max()));
+            prop_assert_eq!(s.rank(), m.rank(1e-9));
+            if full {
+                prop_assert!(s.sigma_min() >= prev * (1.0 - 1e-12));
+            }
+            prev = s.sigma_min();
+        }
+    }
+}
+
+#[test]
+fn config_errors_name_the_field() {
+    let mut c = LearnerConfig::default();
+    c.alpha = -1.0;
+    assert_eq!(
+        c.validate(),
+        Err(ConfigError::NotPositive {
+            field: "alpha",
+            value: -1.0
+        })
+    );
+    let mut c = LearnerConfig::default();
+    c.exploration.freq_max = 0.1;
+    assert!(matches!(
+        c.validate(),
+        Err(ConfigError::Order {
+            field: "exploration.freq_max",
+            ..
+        })
+    ));
+    let mut c = LearnerConfig::default();
+    c.stack.capacity = 0;
+    assert_eq!(
+        c.validate(),
+        Err(ConfigError::Zero {
+            field: "stack.capacity"
+        })
+    );
+    let mut c = LearnerConfig::default();
+    c.critic = CriticLaw::LeastSquares { period: Real::NAN };
+    assert!(matches!(
+        c.validate(),
+        Err(ConfigError::NotPositive {
+            field: "critic.period",
+            ..
+        })
+    ));
+    let mut c = LearnerConfig::default();
+    c.stack.rank_tol = 1.0;
+    assert!(matches!(
+        c.validate(),
+        Err(ConfigError::OutOfRange {
+            field: "stack.rank_tol",
+            ..
+        })
+    ));
+    assert!(LearnerConfig::default().validate().is_ok());
+    assert!(LearnerConfig::paper().validate().is_ok());
+
+    let sys = zero_sum();
+    let basis = QuadraticBasis::new(2);
+    let q = QuadraticState(DMatrix::identity(3, 3));
+    let r = QuadraticInput::scalar(1, 1.0).unwrap();
+    let pb = Problem {
+        system: &sys,
+        basis: &basis,
+        state_cost: &q,
+        input_cost: &r,
+        gamma: GAMMA,
+    };
+    assert!(matches!(
+        OnlineLearner::new(pb, LearnerConfig::default()).err(),
+        Some(ConfigError::Dimension {
+            field: "basis.dim",
+            expected: 3,
+            got: 2
+        })
+    ));
+    let basis = QuadraticBasis::new(3);
+    let pb = Problem {
+        basis: &basis,
+        gamma: 0.0,
+        ..pb
+    };
+    assert!(matches!(
+        OnlineLearner::new(pb, LearnerConfig::default()).err(),
+        Some(ConfigError::NotPositive { field: "gamma", .. })
+    ));
+    let pb = Problem { gamma: GAMMA, ..pb };
+    let mut c = LearnerConfig::default();
+    c.init = InitialWeights::WarmStart {
+        w0: vec![1.0; 5],
+        perturbation: 0.1,
+    };
+    assert!(matches!(
+        OnlineLearner::new(pb, c).err(),
+        Some(ConfigError::Dimension {
+            field: "init.w0",
+            expected: 6,
+            got: 5
+        })
+    ));
+    let mut l = OnlineLearner::new(pb, LearnerConfig::default()).unwrap();
+    assert!(matches!(
+        l.initial_state(&[1.0]),
+        Err(ConfigError::Dimension { field: "x0", .. })
+    ));
+    assert!(matches!(
+        QuadraticInput::new(DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0])),
+        Err(ConfigError::NotPositiveDefinite { field: "R" })
+    ));
+}
+
+/// Problem 3 with a saturated operator: the applied input respects the bound, every
+/// configuration returns a status, and with an inactive bound the default still finds W*.
+#[test]
+fn saturated_operator_runs_and_respects_bounds() {
+    struct Nl;
+    impl DynSystem for Nl {
+        fn n(&self) -> usize {
+            2
+        }
+        fn m(&self) -> usize {
+            1
+        }
+        fn p(&self) -> usize {
+            0
+        }
+        fn eval(&self, x: &[Real], f: &mut [Real], g: &mut [Real], _k: &mut [Real]) {
+            let c = (2.0 * x[0]).cos() + 2.0;
+            f[0] = -x[0] + x[1];
+            f[1] = -0.5 * x[0] - 0.5 * x[1] * (1.0 - c * c);
+            g[0] = 0.0;
+            g[1] = c;
+        }
+    }
+    let basis = QuadraticBasis::new(2);
+    let q = |x: &[Real]| x[0] * x[0] + x[1] * x[1];
+    for (ubar, expect_answer) in [(0.5, false), (1e4, true)] {
+        let cost = SaturatedCost::diagonal(Saturation::new(&[ubar]).unwrap(), &[1.0]).unwrap();
+        let pb = Problem {
+            system: &Nl,
+            basis: &basis,
+            state_cost: &q,
+            input_cost: &cost,
+            gamma: 1.0,
+        };
+        let mut paper = LearnerConfig::paper();
+        paper.robustify = Some(Robustify {
+            a: 1.0,
+            b: 0.1,
+            d: 0.1,
+        });
+        for cfg in [LearnerConfig::default(), paper] {
+            let mut l = OnlineLearner::new(pb, cfg.clone()).unwrap();
+            let y = l.initial_state(&[2.0, -2.0]).unwrap();
+            let (mut u, mut d) = ([0.0], [0.0; 0]);
+            for t in [0.0, 0.3, 1.7] {
+                l.inputs(t, y.as_slice(), &mut u, &mut d);
+                assert!(u[0].abs() <= ubar, "{u:?}");
+            }
+            let rep = OnlineRun::new(pb, cfg.clone(), &[1.0, 1.0]).unwrap().run();
+            if expect_answer && cfg.critic == CriticLaw::ValueIteration {
+                assert_eq!(rep.status, RunStatus::Converged);
+                // tanh saturation with ū = 1e4 deviates from linear by ~(u/ū)² ~ 1e-8.
+                assert!(
+                    rel(&rep.critic, &[0.5, 0.0, 1.0]) < 1e-6,
+                    "{:?}",
+                    rep.critic
+                );
+            }
+        }
+    }
+}
+
+/// Recorded replay with least squares converges to the value of the recording policy,
+/// not to the saddle point (DESIGN.md §4): measured and printed, with the status required.
+#[test]
+fn recorded_replay_is_measured() {
+    let sys = zero_sum();
+    let basis = QuadraticBasis::new(3);
+    let q = QuadraticState(DMatrix::identity(3, 3));
+    let r = QuadraticInput::scalar(1, 1.0).unwrap();
+    let pb = Problem {
+        system: &sys,
+        basis: &basis,
+        state_cost: &q,
+        input_cost: &r,
+        gamma: GAMMA,
+    };
+    let mut cfg = LearnerConfig::default();
+    cfg.critic = CriticLaw::LeastSquares { period: 0.05 };
+    cfg.replay = Replay::Recorded;
+    cfg.actor = ActorKind::Greedy;
+    let rep = OnlineRun::new(pb, cfg, &[1.0, 1.0, 1.0]).unwrap().run();
+    let p = DMatrix::from_row_slice(
+        3,
+        3,
+        &[
+            1.657267, 1.395437, -0.166065, 1.395437, 1.657339, -0.180362, -0.166065, -0.180362,
+            0.437060,
+        ],
+    );
+    let w_star = basis.weights_from_p(&p).unwrap();
+    eprintln!(
+        "[ls recorded] zero-sum: status {:?}, error {:.2e}",
+        rep.status,
+        rel(&rep.critic, w_star.as_slice())
+    );
+    assert!(!rep.critic.is_empty());
+}
