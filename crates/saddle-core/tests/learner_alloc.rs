@@ -1,0 +1,76 @@
+//! The update step never allocates: derivative, stack sampling (admission and
+//! replacement) and least-squares target updates, counted by a global allocator.
+
+use std::alloc::System;
+
+use saddle_core::basis::QuadraticBasis;
+use saddle_core::learner::{
+    ActorKind, CriticLaw, LearnerConfig, OnlineLearner, Problem, QuadraticInput, QuadraticState,
+    Replay,
+};
+use saddle_core::math::DMatrix;
+use saddle_core::system::LinearSystem;
+use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
+
+#[global_allocator]
+static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
+
+#[test]
+fn update_step_does_not_allocate() {
+    let sys = LinearSystem {
+        a: DMatrix::from_row_slice(
+            3,
+            3,
+            &[-1.01887, 0.90506, -0.00215, 0.82225, -1.07741, -0.17555, 0.0, 0.0, -1.0],
+        ),
+        b: DMatrix::from_column_slice(3, 1, &[0.0, 0.0, 1.0]),
+        d: DMatrix::from_column_slice(3, 1, &[1.0, 0.0, 0.0]),
+    };
+    let basis = QuadraticBasis::new(3);
+    let q = QuadraticState(DMatrix::identity(3, 3));
+    let r = QuadraticInput::scalar(1, 1.0).unwrap();
+    let pb = Problem {
+        system: &sys,
+        basis: &basis,
+        state_cost: &q,
+        input_cost: &r,
+        gamma: 5.0,
+    };
+    let laws = [
+        CriticLaw::ValueIteration,
+        CriticLaw::LeastSquares { period: 0.1 },
+        CriticLaw::Gradient,
+    ];
+    for critic in laws {
+        for replay in [Replay::Recorded, Replay::Reevaluated] {
+            for actor in [ActorKind::Paper, ActorKind::GradientStructured, ActorKind::Greedy] {
+                let mut cfg = LearnerConfig::default();
+                cfg.critic = critic.clone();
+                cfg.replay = replay;
+                cfg.actor = actor;
+                // Small capacity so the loop below also exercises replacement.
+                cfg.stack.capacity = 8;
+                let mut l = OnlineLearner::new(pb, cfg).unwrap();
+                let mut y = l.initial_state(&[1.0, -1.0, 0.5]).unwrap();
+                let mut dy = y.clone();
+                let region = Region::new(GLOBAL);
+                for k in 0..50 {
+                    let t = k as f64 * 0.01;
+                    l.sample(t, y.as_slice());
+                    l.update_targets(t, y.as_slice());
+                    l.derivative(t, y.as_slice(), dy.as_mut_slice());
+                    y.axpy(0.01, &dy, 1.0);
+                    // Move the state around so new points are offered.
+                    y[0] = (t * 7.0).sin();
+                    y[1] = (t * 3.0).cos();
+                }
+                let change = region.change();
+                assert_eq!(
+                    change.allocations + change.reallocations,
+                    0,
+                    "{critic:?} {replay:?} {actor:?} allocated"
+                );
+            }
+        }
+    }
+}
