@@ -1,1 +1,113 @@
-fn main() {}
+//! Learner update costs on a quadrotor-sized problem: 12 states, 78-term quadratic critic,
+//! 200-point stack, 4 operator and 4 adversary inputs.
+//!
+//! - `recorded_gradient_update`: one derivative of the augmented state under the paper's law
+//!   (35) with recorded replay (plant, policy, current-data term, stack mat-vec);
+//! - `recorded_stack_term`: the stack part of (35) alone, `-α (G W + b)`;
+//! - `reevaluated_ls_update`: re-evaluate the 200 points under the current policies, form the
+//!   Gram matrix and solve (one [`OnlineLearner::update_targets`]);
+//! - `dense_gemm_256`: a 256 x 256 nalgebra product, the machine's dense FLOP rate.
+//!
+//! Run: `cargo bench -p saddle-core --bench learner_update`.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use saddle_core::basis::QuadraticBasis;
+use saddle_core::learner::critic::StackSums;
+use saddle_core::learner::{
+    ActorKind, CriticLaw, LearnerConfig, OffTrajectory, OnlineLearner, Problem, QuadraticInput,
+    QuadraticState, Replay,
+};
+use saddle_core::math::{DMatrix, Real};
+use saddle_core::system::LinearSystem;
+use std::hint::black_box;
+
+const N: usize = 12;
+const M: usize = 4;
+const STACK: usize = 200;
+
+fn system() -> LinearSystem {
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    let mut u = |s: Real| s * rng.random_range(-1.0..1.0);
+    let a = DMatrix::from_fn(N, N, |i, j| if i == j { -2.0 } else { 0.0 } + u(0.3));
+    let b = DMatrix::from_fn(N, M, |_, _| u(1.0));
+    let d = DMatrix::from_fn(N, M, |_, _| u(1.0));
+    LinearSystem { a, b, d }
+}
+
+fn config(critic: CriticLaw, replay: Replay) -> LearnerConfig {
+    let mut cfg = LearnerConfig {
+        critic,
+        replay,
+        actor: ActorKind::Greedy,
+        ..LearnerConfig::default()
+    };
+    cfg.stack.capacity = STACK;
+    cfg.stack.off_trajectory = Some(OffTrajectory {
+        count: STACK + 20,
+        half_width: vec![0.5],
+    });
+    cfg
+}
+
+fn benches(c: &mut Criterion) {
+    let sys = system();
+    let basis = QuadraticBasis::new(N);
+    let q = QuadraticState(DMatrix::identity(N, N));
+    let r = QuadraticInput::scalar(M, 1.0).unwrap();
+    let pb = Problem {
+        system: &sys,
+        basis: &basis,
+        state_cost: &q,
+        input_cost: &r,
+        gamma: 5.0,
+    };
+    let x0 = [0.1; N];
+
+    let mut rec = OnlineLearner::new(pb, config(CriticLaw::Gradient, Replay::Recorded)).unwrap();
+    let y = rec.initial_state(&x0).unwrap();
+    assert_eq!(
+        rec.stack().len(),
+        STACK,
+        "stack must be full for the benchmark"
+    );
+    let mut dy = y.clone();
+    c.bench_function("recorded_gradient_update", |bch| {
+        bch.iter(|| rec.derivative(black_box(0.5), black_box(y.as_slice()), dy.as_mut_slice()))
+    });
+
+    let l = 78;
+    let mut sums = StackSums::new(l);
+    let st = rec.stack();
+    sums.rebuild((0..st.len()).map(|i| (st.rho(i), st.r(i))));
+    let w = &y.as_slice()[N..N + l];
+    let mut out = vec![0.0; l];
+    c.bench_function("recorded_stack_term", |bch| {
+        bch.iter(|| sums.gradient_rate(10.0, black_box(w), &mut out))
+    });
+
+    let mut ls = OnlineLearner::new(
+        pb,
+        config(
+            CriticLaw::LeastSquares { period: 0.05 },
+            Replay::Reevaluated,
+        ),
+    )
+    .unwrap();
+    let y = ls.initial_state(&x0).unwrap();
+    assert_eq!(ls.stack().len(), STACK);
+    c.bench_function("reevaluated_ls_update", |bch| {
+        bch.iter(|| ls.update_targets(black_box(0.5), black_box(y.as_slice())))
+    });
+
+    let a = DMatrix::<Real>::from_fn(256, 256, |i, j| ((i * 7 + j * 3) % 11) as Real - 5.0);
+    let b = DMatrix::<Real>::from_fn(256, 256, |i, j| ((i * 5 + j) % 13) as Real - 6.0);
+    let mut cm = DMatrix::<Real>::zeros(256, 256);
+    c.bench_function("dense_gemm_256", |bch| {
+        bch.iter(|| cm.gemm(1.0, black_box(&a), black_box(&b), 0.0))
+    });
+}
+
+criterion_group!(learner_update, benches);
+criterion_main!(learner_update);

@@ -1,5 +1,8 @@
 //! The learner on the benchmark problems with known answers (DESIGN.md §5).
 
+// Tests read best as "the default, with this one change".
+#![allow(clippy::field_reassign_with_default)]
+
 //!
 //! Every run draws its own initial weights, exploration and off-trajectory samples from its
 //! seed; none starts at the answer. Initial and final errors are printed (`--nocapture`)
@@ -90,6 +93,15 @@ fn kleinman(
     p
 }
 
+/// `(A, B, Q, R, K0)`: linear data for the warm-start Riccati solve (stabilising `K0`).
+type LinearData = (
+    DMatrix<Real>,
+    DMatrix<Real>,
+    DMatrix<Real>,
+    Real,
+    DMatrix<Real>,
+);
+
 struct Bench {
     name: &'static str,
     system: Box<dyn DynSystem>,
@@ -100,13 +112,7 @@ struct Bench {
     w_star: Vec<Real>,
     x0: Vec<Real>,
     /// Linear data `(A, B, Q, R)` for the warm-start Riccati solve, if linear.
-    linear: Option<(
-        DMatrix<Real>,
-        DMatrix<Real>,
-        DMatrix<Real>,
-        Real,
-        DMatrix<Real>,
-    )>,
+    linear: Option<LinearData>,
 }
 
 impl Bench {

@@ -1,6 +1,9 @@
 //! The learner's parts against independent answers: the stack rules, the tuning laws
 //! against finite differences and closed forms, configuration errors, saturated inputs.
 
+// Tests read best as "the default, with this one change".
+#![allow(clippy::field_reassign_with_default)]
+
 use proptest::prelude::*;
 use saddle_core::basis::QuadraticBasis;
 use saddle_core::learner::critic::StackSums;

@@ -91,15 +91,27 @@ impl StackSums {
 
     /// `out = -α (G w + b)`: the stack part of law (35) for recorded replay.
     ///
-    /// Written as a sum of scaled rows (`G` is symmetric) so that the inner loop is an axpy
-    /// the compiler vectorises; a dot-product form would serialise on the float reduction.
+    /// Written as sums of scaled rows (`G` is symmetric), four rows per pass over `out`, so
+    /// the inner loop is a vectorised multiply-add with a quarter of the loads and stores of
+    /// `out`; a dot-product form would serialise on the float reduction.
     #[inline]
     pub fn gradient_rate(&self, alpha: Real, w: &[Real], out: &mut [Real]) {
         let l = self.l;
         let out = &mut out[..l];
+        let w = &w[..l];
         out.copy_from_slice(&self.b);
-        for (b, wb) in w[..l].iter().enumerate() {
-            let row = &self.gram[b * l..(b + 1) * l];
+        let mut rows = self.gram.chunks_exact(4 * l);
+        let mut wq = w.chunks_exact(4);
+        for (block, wb) in (&mut rows).zip(&mut wq) {
+            let (r0, rest) = block.split_at(l);
+            let (r1, rest) = rest.split_at(l);
+            let (r2, r3) = rest.split_at(l);
+            let (w0, w1, w2, w3) = (wb[0], wb[1], wb[2], wb[3]);
+            for ((((o, a0), a1), a2), a3) in out.iter_mut().zip(r0).zip(r1).zip(r2).zip(r3) {
+                *o += a0 * w0 + a1 * w1 + a2 * w2 + a3 * w3;
+            }
+        }
+        for (row, wb) in rows.remainder().chunks_exact(l).zip(wq.remainder()) {
             for (o, g) in out.iter_mut().zip(row) {
                 *o += g * wb;
             }
