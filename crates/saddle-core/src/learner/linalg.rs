@@ -50,6 +50,49 @@ pub fn cholesky_solve(l: &[Real], n: usize, b: &mut [Real]) {
     }
 }
 
+/// `G = Σ_i v_i v_iᵀ` over the `k` rows of the row-major `k x l` matrix `rows` (a symmetric
+/// rank-k update, "syrk"), written in full to `g` (row-major `l x l`).
+///
+/// Only the upper triangle is computed (half the flops of a general product), four rows per
+/// pass so each pass over `G` does four multiply-adds per load and store of `G`; the
+/// lower triangle is mirrored at the end.
+pub fn gram_of_rows(rows: &[Real], k: usize, l: usize, g: &mut [Real]) {
+    let g = &mut g[..l * l];
+    g.fill(0.0);
+    let mut blocks = rows[..k * l].chunks_exact(4 * l);
+    for blk in &mut blocks {
+        let (v0, rest) = blk.split_at(l);
+        let (v1, rest) = rest.split_at(l);
+        let (v2, v3) = rest.split_at(l);
+        for a in 0..l {
+            let (c0, c1, c2, c3) = (v0[a], v1[a], v2[a], v3[a]);
+            let row = &mut g[a * l + a..(a + 1) * l];
+            let it = row
+                .iter_mut()
+                .zip(&v0[a..])
+                .zip(&v1[a..])
+                .zip(&v2[a..])
+                .zip(&v3[a..]);
+            for ((((gg, x0), x1), x2), x3) in it {
+                *gg += c0 * x0 + c1 * x1 + c2 * x2 + c3 * x3;
+            }
+        }
+    }
+    for v in blocks.remainder().chunks_exact(l) {
+        for a in 0..l {
+            let c = v[a];
+            for (gg, x) in g[a * l + a..(a + 1) * l].iter_mut().zip(&v[a..]) {
+                *gg += c * x;
+            }
+        }
+    }
+    for a in 0..l {
+        for b in 0..a {
+            g[a * l + b] = g[b * l + a];
+        }
+    }
+}
+
 /// Outcome of [`SpdSolver::factor`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FactorInfo {
@@ -219,6 +262,23 @@ pub fn symmetric_eigenvalues(a: &mut [Real], n: usize, eig: &mut [Real]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn gram_of_rows_matches_naive_product() {
+        // 7 rows: one 4-row block plus a 3-row remainder.
+        let (k, l) = (7, 5);
+        let rows: alloc::vec::Vec<Real> =
+            (0..k * l).map(|i| ((i * 37 % 11) as Real) - 5.0).collect();
+        let mut g = [0.0; 25];
+        gram_of_rows(&rows, k, l, &mut g);
+        for a in 0..l {
+            for b in 0..l {
+                let want: Real = (0..k).map(|i| rows[i * l + a] * rows[i * l + b]).sum();
+                // Small integers: exact in floating point.
+                assert_eq!(g[a * l + b], want);
+            }
+        }
+    }
 
     #[test]
     fn jacobi_matches_known_spectrum() {

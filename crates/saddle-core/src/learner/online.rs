@@ -12,12 +12,12 @@ use super::actor::{actor_rates, actor_sizes, greedy, policy};
 use super::config::{ConfigError, CriticLaw, InitialWeights, LearnerConfig, Replay};
 use super::critic::{bellman_point, eval_point, weight, StackSums};
 use super::exploration::Probe;
-use super::linalg::{FactorInfo, SpdSolver};
+use super::linalg::{gram_of_rows, FactorInfo, SpdSolver};
 use super::problem::{Layout, PointScratch, Problem};
 use super::robust;
 use super::stack::{Admission, HistoryStack};
 use crate::integrate::Rk4;
-use crate::math::{DMatrix, DVector, Real};
+use crate::math::{DVector, Real};
 
 /// Relative ridge of the least-squares and value-iteration solves (on the unit-diagonal
 /// equilibrated Gram): far below any weight accuracy we test (1e-3 .. 1e-2), large enough to
@@ -38,10 +38,10 @@ pub struct OnlineLearner<'a> {
     probe: Probe,
     sc: PointScratch,
     sp: PointScratch,
-    rows: DMatrix<Real>,
-    rhs: DVector<Real>,
-    gram: DMatrix<Real>,
-    bvec: DVector<Real>,
+    /// Weighted regressors `√w_i ρ_iᵀ`, row-major `(capacity + 1) x L`.
+    rows: Vec<Real>,
+    rhs: Vec<Real>,
+    gram: Vec<Real>,
     solver: SpdSolver,
     w_ls: Vec<Real>,
     vi_rhs: Vec<Real>,
@@ -90,10 +90,9 @@ impl<'a> OnlineLearner<'a> {
             probe,
             sc: PointScratch::new(n, m, p, l, pb.basis.scratch_len()),
             sp: PointScratch::new(n, m, p, l, pb.basis.scratch_len()),
-            rows: DMatrix::zeros(cap + 1, l),
-            rhs: DVector::zeros(cap + 1),
-            gram: DMatrix::zeros(l, l),
-            bvec: DVector::zeros(l),
+            rows: vec![0.0; (cap + 1) * l],
+            rhs: vec![0.0; cap + 1],
+            gram: vec![0.0; l * l],
             solver: SpdSolver::new(l, RIDGE_REL),
             w_ls: vec![0.0; l],
             vi_rhs: vec![0.0; l],
@@ -335,15 +334,17 @@ impl<'a> OnlineLearner<'a> {
     /// Recomputes the least-squares target `W_ls` of [`CriticLaw::LeastSquares`] from the
     /// stack and the current point at time `t`; call every LS period (no-op for other laws).
     ///
-    /// The Gram matrix `Σ w ρρᵀ` is formed by one matrix product of the weighted-regressor
-    /// matrix and solved by equilibrated Cholesky with a ridge safeguard ([`SpdSolver`]).
+    /// The Gram matrix `Σ w ρρᵀ` is formed by a symmetric rank-k update of the
+    /// weighted-regressor matrix ([`gram_of_rows`]) and solved by equilibrated Cholesky with a
+    /// ridge safeguard ([`SpdSolver`]); nalgebra's QR of the 201 x 78 matrix would cost
+    /// about twice the flops, unblocked.
     pub fn update_targets(&mut self, t: Real, y: &[Real]) {
         if !matches!(self.cfg.critic, CriticLaw::LeastSquares { .. }) {
             return;
         }
         let (n, l) = (self.lay.n, self.lay.l);
-        let cap = self.stack.capacity();
-        for i in 0..self.stack.len() {
+        let k = self.stack.len();
+        for i in 0..k {
             let (sw, r) = match self.cfg.replay {
                 Replay::Recorded => {
                     self.sp.rho.copy_from_slice(self.stack.rho(i));
@@ -357,31 +358,29 @@ impl<'a> OnlineLearner<'a> {
                     (libm::sqrt(weight(&self.sp.rho)), r)
                 }
             };
-            for a in 0..l {
-                self.rows[(i, a)] = sw * self.sp.rho[a];
+            for (o, rho) in self.rows[i * l..(i + 1) * l].iter_mut().zip(&self.sp.rho) {
+                *o = sw * rho;
             }
             self.rhs[i] = -sw * r;
-        }
-        for i in self.stack.len()..cap {
-            for a in 0..l {
-                self.rows[(i, a)] = 0.0;
-            }
-            self.rhs[i] = 0.0;
         }
         // The current point (eq. 34's first term): with the inputs actually applied for
         // recorded replay; under the policy for re-evaluated replay, whose Bellman equation
         // the probe would otherwise bias.
         let x = &y[..n];
         let (sw, r) = self.current_point(t, y, x);
-        for a in 0..l {
-            self.rows[(cap, a)] = sw * self.sc.rho[a];
+        for (o, rho) in self.rows[k * l..(k + 1) * l].iter_mut().zip(&self.sc.rho) {
+            *o = sw * rho;
         }
-        self.rhs[cap] = -sw * r;
-        self.rows.tr_mul_to(&self.rows, &mut self.gram);
-        self.rows.tr_mul_to(&self.rhs, &mut self.bvec);
-        // Column-major symmetric = row-major symmetric.
-        self.factor_info = self.solver.factor(self.gram.as_slice());
-        self.w_ls.copy_from_slice(self.bvec.as_slice());
+        self.rhs[k] = -sw * r;
+        gram_of_rows(&self.rows, k + 1, l, &mut self.gram);
+        self.w_ls.fill(0.0);
+        for i in 0..=k {
+            let c = self.rhs[i];
+            for (b, v) in self.w_ls.iter_mut().zip(&self.rows[i * l..(i + 1) * l]) {
+                *b += c * v;
+            }
+        }
+        self.factor_info = self.solver.factor(&self.gram);
         self.solver.solve(&mut self.w_ls);
     }
 
