@@ -6,6 +6,8 @@
 //! - `recorded_stack_term`: the stack part of (35) alone, `-α (G W + b)`;
 //! - `reevaluated_ls_update`: re-evaluate the 200 points under the current policies, form the
 //!   Gram matrix and solve (one [`OnlineLearner::update_targets`]);
+//! - `reevaluated_vi_derivative`: one derivative under the default value-iteration law
+//!   (re-evaluates the 200 points, one solve with the cached factor);
 //! - `dense_gemm_256`: a 256 x 256 nalgebra product, the machine's dense FLOP rate.
 //!
 //! Run: `cargo bench -p saddle-core --bench learner_update`.
@@ -99,6 +101,14 @@ fn benches(c: &mut Criterion) {
     assert_eq!(ls.stack().len(), STACK);
     c.bench_function("reevaluated_ls_update", |bch| {
         bch.iter(|| ls.update_targets(black_box(0.5), black_box(y.as_slice())))
+    });
+
+    let mut vi =
+        OnlineLearner::new(pb, config(CriticLaw::ValueIteration, Replay::Reevaluated)).unwrap();
+    let y = vi.initial_state(&x0).unwrap();
+    let mut dy = y.clone();
+    c.bench_function("reevaluated_vi_derivative", |bch| {
+        bch.iter(|| vi.derivative(black_box(0.5), black_box(y.as_slice()), dy.as_mut_slice()))
     });
 
     let a = DMatrix::<Real>::from_fn(256, 256, |i, j| ((i * 7 + j * 3) % 11) as Real - 5.0);

@@ -129,7 +129,8 @@ fn least_squares_target_is_policy_evaluation() {
 /// quadratic `E` are exact up to rounding.
 #[test]
 fn gradient_law_matches_finite_differences() {
-    let l = 4;
+    // L = 6: one 4-row block of the blocked mat-vec plus a 2-row remainder.
+    let l = 6;
     let mut sums = StackSums::new(l);
     let data: Vec<(Vec<Real>, Real)> = (0..7)
         .map(|i| {
@@ -140,6 +141,8 @@ fn gradient_law_matches_finite_differences() {
                     (s * 1.3).cos(),
                     0.5 * s - 1.0,
                     (s * 0.2).sin() * 3.0,
+                    (s * 2.1).cos() - 0.2,
+                    0.1 * s * s,
                 ],
                 s.cos(),
             )
@@ -155,8 +158,8 @@ fn gradient_law_matches_finite_differences() {
             })
             .sum()
     };
-    let w = [0.3, -1.1, 0.7, 2.0];
-    let mut rate = [0.0; 4];
+    let w = [0.3, -1.1, 0.7, 2.0, -0.4, 0.9];
+    let mut rate = [0.0; 6];
     sums.gradient_rate(1.0, &w, &mut rate);
     let h = 1e-5;
     for i in 0..l {
@@ -493,4 +496,31 @@ fn recorded_replay_is_measured() {
         rel(&rep.critic, w_star.as_slice())
     );
     assert!(!rep.critic.is_empty());
+}
+
+/// A scenario file can set any part of the configuration; the rest keeps the defaults, and
+/// unknown fields are errors.
+#[cfg(feature = "serde")]
+#[test]
+fn config_reads_from_toml_with_defaults() {
+    let text = r#"
+        critic = { least_squares = { period = 0.02 } }
+        actor = "gradient_structured"
+        alpha = 3.0
+        [stack]
+        capacity = 100
+        [init.warm_start]
+        w0 = [1.0, 0.0, 2.0]
+        perturbation = 0.1
+    "#;
+    let c: LearnerConfig = toml::from_str(text).unwrap();
+    assert_eq!(c.critic, CriticLaw::LeastSquares { period: 0.02 });
+    assert_eq!(c.actor, ActorKind::GradientStructured);
+    assert_eq!(c.stack.capacity, 100);
+    assert_eq!(c.stack.period, LearnerConfig::default().stack.period);
+    assert_eq!(c.replay, Replay::Reevaluated);
+    assert!(matches!(c.init, InitialWeights::WarmStart { .. }));
+    assert!(toml::from_str::<LearnerConfig>("alpah = 1.0").is_err());
+    let back: LearnerConfig = toml::from_str(&toml::to_string(&c).unwrap()).unwrap();
+    assert_eq!(back, c);
 }

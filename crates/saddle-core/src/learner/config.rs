@@ -7,6 +7,11 @@ use crate::math::Real;
 
 /// How the critic weights `W_c` are tuned.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(rename_all = "snake_case", deny_unknown_fields)
+)]
 pub enum CriticLaw {
     /// The paper's normalised gradient law (35) over the current point and the stack:
     /// `Ẇ = -α Σ ρ_i (ρ_iᵀW + r_i) / (1 + ρ_iᵀρ_i)²`.
@@ -30,6 +35,11 @@ pub enum CriticLaw {
 
 /// Which data the stack replays.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(rename_all = "snake_case", deny_unknown_fields)
+)]
 pub enum Replay {
     /// Eq. (35) literally: `ρ_i` and `r_i` stored when admitted, under the policy then in
     /// force. The stack sums `Σ w ρρᵀ`, `Σ w ρ r` are precomputed when the stack changes.
@@ -41,6 +51,11 @@ pub enum Replay {
 
 /// Operator and adversary approximators.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(rename_all = "snake_case", deny_unknown_fields)
+)]
 pub enum ActorKind {
     /// Eqs (39)/(45) tuned by (41)/(47): linear in the features `Φ_u(x) = x`, the distinct
     /// entries of a quadratic critic's Jacobian, so `W_uo` is `n x m` and `W_ua` is `n x p`.
@@ -54,6 +69,8 @@ pub enum ActorKind {
 
 /// The robustifying terms (51)-(52): `u_o -= eᵀe/(A + eᵀe) B 1_m`, `u_a -= eᵀe/(A + eᵀe) D 1_p`.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct Robustify {
     /// `A > 0`.
     pub a: Real,
@@ -65,6 +82,8 @@ pub struct Robustify {
 
 /// Probing signal: a sum of seeded sinusoids added to the operator on `[0, until)`.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct Exploration {
     /// Peak amplitude per operator channel (the sum of `terms` sinusoids is scaled so that
     /// its magnitude never exceeds it). Zero disables exploration.
@@ -81,6 +100,11 @@ pub struct Exploration {
 
 /// Initial weights.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(rename_all = "snake_case", deny_unknown_fields)
+)]
 pub enum InitialWeights {
     /// The paper: every weight (critic and actors) drawn from `U[0, 1]`, seeded.
     Uniform01,
@@ -98,6 +122,8 @@ pub enum InitialWeights {
 /// Off-trajectory samples: seeded states uniform in a box around the origin, offered to the
 /// stack at start (model-based; they make the stack full rank without persistent excitation).
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct OffTrajectory {
     /// Number of states drawn.
     pub count: usize,
@@ -107,6 +133,8 @@ pub struct OffTrajectory {
 
 /// The history stack (Algorithm 2 lines 8-11, Chowdhary-Johnson replacement).
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct StackConfig {
     /// Maximum number of stored points (>= 1).
     pub capacity: usize,
@@ -121,6 +149,8 @@ pub struct StackConfig {
 
 /// When a finished run counts as converged, and when a running one has diverged.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct Criteria {
     /// Length of the final window over which the weights must have settled, s.
     pub window: Real,
@@ -136,6 +166,8 @@ pub struct Criteria {
 
 /// Fixed-step integration of the augmented state `[x; W_c; W_u; W_d]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct RunConfig {
     /// RK4 step, s (> 0).
     pub step: Real,
@@ -149,6 +181,8 @@ pub struct RunConfig {
 /// re-evaluated stack filled with off-trajectory samples and greedy actors: the combination
 /// measured to converge on every benchmark problem from `U[0,1]` starts (module docs).
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct LearnerConfig {
     /// Critic tuning law.
     pub critic: CriticLaw,
@@ -178,6 +212,59 @@ pub struct LearnerConfig {
     pub seed: u64,
 }
 
+impl Default for Exploration {
+    /// Amplitude 0.1 for 5 s, 4 sinusoids per channel in 0.5-10 rad/s.
+    fn default() -> Self {
+        Self {
+            amplitude: 0.1,
+            terms: 4,
+            freq_min: 0.5,
+            freq_max: 10.0,
+            until: 5.0,
+        }
+    }
+}
+
+impl Default for StackConfig {
+    /// Capacity 60, sampled every 0.1 s, rank tolerance 1e-6, 40 off-trajectory samples in
+    /// the box `|x_i| <= 1`.
+    fn default() -> Self {
+        Self {
+            capacity: 60,
+            period: 0.1,
+            rank_tol: 1e-6,
+            off_trajectory: Some(OffTrajectory {
+                count: 40,
+                half_width: alloc::vec![1.0],
+            }),
+        }
+    }
+}
+
+impl Default for Criteria {
+    /// Settled to 1e-5 over the last second, HJI residual 1e-5; runaway at 1e6 (states) and
+    /// 1e8 (weights).
+    fn default() -> Self {
+        Self {
+            window: 1.0,
+            settle_tol: 1e-5,
+            residual_tol: 1e-5,
+            state_limit: 1e6,
+            weight_limit: 1e8,
+        }
+    }
+}
+
+impl Default for RunConfig {
+    /// `h = 5 ms` (RK4), 15 s.
+    fn default() -> Self {
+        Self {
+            step: 5e-3,
+            duration: 15.0,
+        }
+    }
+}
+
 impl Default for LearnerConfig {
     /// The measured-convergent default:
     /// - `ValueIteration` critic, `α = 5`: needs no stabilising initial policy, so `U[0,1]`
@@ -197,34 +284,11 @@ impl Default for LearnerConfig {
             alpha_uo: 2.0,
             alpha_ua: 2.0,
             robustify: None,
-            exploration: Exploration {
-                amplitude: 0.1,
-                terms: 4,
-                freq_min: 0.5,
-                freq_max: 10.0,
-                until: 5.0,
-            },
+            exploration: Exploration::default(),
             init: InitialWeights::Uniform01,
-            stack: StackConfig {
-                capacity: 60,
-                period: 0.1,
-                rank_tol: 1e-6,
-                off_trajectory: Some(OffTrajectory {
-                    count: 40,
-                    half_width: alloc::vec![1.0],
-                }),
-            },
-            criteria: Criteria {
-                window: 1.0,
-                settle_tol: 1e-5,
-                residual_tol: 1e-5,
-                state_limit: 1e6,
-                weight_limit: 1e8,
-            },
-            run: RunConfig {
-                step: 5e-3,
-                duration: 15.0,
-            },
+            stack: StackConfig::default(),
+            criteria: Criteria::default(),
+            run: RunConfig::default(),
             seed: 0,
         }
     }

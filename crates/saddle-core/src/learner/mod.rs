@@ -29,6 +29,36 @@
 //!   side; value iteration (the projected forward Riccati/HJI flow `V̇ = H(x, ∇V)`)
 //!   converges from positive semi-definite starts without one.
 //!
+//! # Example
+//! Learn the game Riccati solution of a scalar game `ẋ = x + u + d` online:
+//! ```
+//! use saddle_core::basis::QuadraticBasis;
+//! use saddle_core::learner::{
+//!     LearnerConfig, OnlineRun, Problem, QuadraticInput, QuadraticState, RunStatus,
+//! };
+//! use saddle_core::math::DMatrix;
+//! use saddle_core::system::LinearSystem;
+//!
+//! let one = DMatrix::from_element(1, 1, 1.0);
+//! let sys = LinearSystem { a: one.clone(), b: one.clone(), d: one.clone() };
+//! let basis = QuadraticBasis::new(1);
+//! let (q, r) = (QuadraticState(one), QuadraticInput::scalar(1, 1.0).unwrap());
+//! let gamma = 2.0;
+//! let pb = Problem { system: &sys, basis: &basis, state_cost: &q, input_cost: &r, gamma };
+//! let report = OnlineRun::new(pb, LearnerConfig::default(), &[1.0]).unwrap().run();
+//! // GARE 2p + 1 - p²(1 - 1/γ²) = 0  =>  p = (1 + sqrt(1 + (1 - 1/γ²))) / (1 - 1/γ²).
+//! let s = 1.0 - 1.0 / (gamma * gamma);
+//! let p = (1.0 + (1.0 + s).sqrt()) / s;
+//! assert_eq!(report.status, RunStatus::Converged);
+//! assert!((report.critic[0] - p).abs() < 1e-6 * p);
+//! ```
+//!
+//! To integrate the augmented state yourself (e.g. inside a vehicle simulation), build an
+//! [`OnlineLearner`], take [`OnlineLearner::initial_state`], and per step call
+//! [`OnlineLearner::sample`] every stack period, [`OnlineLearner::update_targets`] every
+//! LS period, and integrate [`OnlineLearner::derivative`]; [`OnlineLearner::inputs`] gives
+//! the inputs applied to the plant.
+//!
 //! Allocation: [`OnlineLearner::new`] and [`OnlineLearner::initial_state`] size every buffer;
 //! the derivative, the stack sampling and the target updates never allocate.
 
