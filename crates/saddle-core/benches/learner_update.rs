@@ -45,9 +45,9 @@ fn config(critic: CriticLaw, replay: Replay) -> LearnerConfig {
         actor: ActorKind::Greedy,
         ..LearnerConfig::default()
     };
-    cfg.stack.capacity = STACK;
+    cfg.stack.capacity = Some(STACK);
     cfg.stack.off_trajectory = Some(OffTrajectory {
-        count: STACK + 20,
+        count: Some(STACK + 20),
         half_width: vec![0.5],
     });
     cfg

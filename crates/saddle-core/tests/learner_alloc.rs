@@ -58,7 +58,7 @@ fn update_step_does_not_allocate() {
                 cfg.replay = replay;
                 cfg.actor = actor;
                 // Small capacity so the loop below also exercises replacement.
-                cfg.stack.capacity = 8;
+                cfg.stack.capacity = Some(8);
                 let mut l = OnlineLearner::new(pb, cfg).unwrap();
                 let mut y = l.initial_state(&[1.0, -1.0, 0.5]).unwrap();
                 let mut dy = y.clone();

@@ -427,3 +427,65 @@ fn start_at_answer_stays() {
         }
     }
 }
+
+/// Quadrotor scale: a seeded 12-state game with 4 + 4 inputs and the 78-term quadratic
+/// critic. No published answer: the learned `P` is checked against the game Riccati equation
+/// itself (residual), for positive definiteness and for a stable closed loop.
+#[test]
+fn default_scales_to_twelve_states() {
+    use rand::{RngExt, SeedableRng};
+    let (n, m) = (12, 4);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
+    let mut u = |s: Real| s * rng.random_range(-1.0..1.0);
+    let a = DMatrix::from_fn(n, n, |i, j| if i == j { -2.0 } else { 0.0 } + u(0.3));
+    let b = DMatrix::from_fn(n, m, |_, _| u(1.0));
+    let d = DMatrix::from_fn(n, m, |_, _| u(1.0));
+    let sys = LinearSystem {
+        a: a.clone(),
+        b: b.clone(),
+        d: d.clone(),
+    };
+    let basis = QuadraticBasis::new(n);
+    let q = QuadraticState(DMatrix::identity(n, n));
+    let r = QuadraticInput::scalar(m, 1.0).unwrap();
+    let gamma = 5.0;
+    let pb = Problem {
+        system: &sys,
+        basis: &basis,
+        state_cost: &q,
+        input_cost: &r,
+        gamma,
+    };
+    let mut cfg = LearnerConfig::default();
+    cfg.run.step = 1e-2;
+    cfg.run.duration = 10.0;
+    cfg.stack.off_trajectory.as_mut().unwrap().half_width = vec![0.5];
+    let rep = OnlineRun::new(pb, cfg, &[0.1; 12]).unwrap().run();
+    let p = basis.p_from_weights(&rep.critic).unwrap();
+    let s = &b * b.transpose() - &d * d.transpose() / (gamma * gamma);
+    let res = a.transpose() * &p + &p * &a + DMatrix::identity(n, n) - &p * &s * &p;
+    eprintln!(
+        "[default] 12-state game: status {:?}, GARE residual {:.2e} (‖P‖ {:.2e}), {:?}",
+        rep.status,
+        res.norm(),
+        p.norm(),
+        rep.diagnostics
+    );
+    assert_eq!(rep.status, RunStatus::Converged);
+    // Converged to the settle tolerance 1e-5: the residual is ~1e-5 ‖P‖-relative or better.
+    assert!(res.norm() < 1e-4 * p.norm());
+    assert!(p.clone().cholesky().is_some(), "P not positive definite");
+    // Stable closed loop: A_clᵀ X + X A_cl = -I has a positive definite solution.
+    let acl = &a - &s * &p;
+    let id = DMatrix::<Real>::identity(n, n);
+    let op = id.kronecker(&acl.transpose()) + acl.transpose().kronecker(&id);
+    let v = op
+        .lu()
+        .solve(&DMatrix::from_column_slice(n * n, 1, (-&id).as_slice()))
+        .unwrap();
+    let x = DMatrix::from_column_slice(n, n, v.as_slice());
+    assert!(
+        ((&x + x.transpose()) * 0.5).cholesky().is_some(),
+        "closed loop not stable"
+    );
+}

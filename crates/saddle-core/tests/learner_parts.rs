@@ -267,11 +267,13 @@ fn stack_admits_by_rank_then_replaces() {
 
 proptest! {
     /// Against an independent SVD: σ_min of the stored stack matrix never decreases once
-    /// the stack is full, and the reported σ_min and rank are the SVD's.
+    /// the stack is full (exact scan and screened replacement), and the reported σ_min and
+    /// rank are the SVD's.
     #[test]
-    fn stack_sigma_min_never_decreases(seed in 0u64..1000, cap in 3usize..8) {
+    fn stack_sigma_min_never_decreases(seed in 0u64..1000, cap in 3usize..8, screened: bool) {
         let l = 3;
-        let mut s = HistoryStack::new(1, l, cap, 1e-6);
+        let limit = if screened { 0 } else { usize::MAX };
+        let mut s = HistoryStack::new(1, l, cap, 1e-6).with_exact_scan_limit(limit);
         let mut v = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         let mut next = || {
             v = v.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
@@ -317,7 +319,7 @@ fn config_errors_name_the_field() {
         })
     ));
     let mut c = LearnerConfig::default();
-    c.stack.capacity = 0;
+    c.stack.capacity = Some(0);
     assert_eq!(
         c.validate(),
         Err(ConfigError::Zero {
@@ -516,7 +518,7 @@ fn config_reads_from_toml_with_defaults() {
     let c: LearnerConfig = toml::from_str(text).unwrap();
     assert_eq!(c.critic, CriticLaw::LeastSquares { period: 0.02 });
     assert_eq!(c.actor, ActorKind::GradientStructured);
-    assert_eq!(c.stack.capacity, 100);
+    assert_eq!(c.stack.capacity, Some(100));
     assert_eq!(c.stack.period, LearnerConfig::default().stack.period);
     assert_eq!(c.replay, Replay::Reevaluated);
     assert!(matches!(c.init, InitialWeights::WarmStart { .. }));

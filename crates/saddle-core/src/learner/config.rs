@@ -125,8 +125,9 @@ pub enum InitialWeights {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct OffTrajectory {
-    /// Number of states drawn.
-    pub count: usize,
+    /// Number of states drawn; `None`: `max(40, 2L)` (the value-iteration Gram needs at
+    /// least `L` independent points).
+    pub count: Option<usize>,
     /// Box half-widths: one value for every state, or one per state.
     pub half_width: Vec<Real>,
 }
@@ -136,8 +137,8 @@ pub struct OffTrajectory {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct StackConfig {
-    /// Maximum number of stored points (>= 1).
-    pub capacity: usize,
+    /// Maximum number of stored points (>= 1); `None`: `max(60, 3L)`.
+    pub capacity: Option<usize>,
     /// Seconds between two offers of the current point to the stack (> 0).
     pub period: Real,
     /// A point raises the rank when the part of its regressor orthogonal to the stored ones
@@ -226,15 +227,15 @@ impl Default for Exploration {
 }
 
 impl Default for StackConfig {
-    /// Capacity 60, sampled every 0.1 s, rank tolerance 1e-6, 40 off-trajectory samples in
-    /// the box `|x_i| <= 1`.
+    /// Capacity `max(60, 3L)`, sampled every 0.1 s, rank tolerance 1e-6, `max(40, 2L)`
+    /// off-trajectory samples in the box `|x_i| <= 1`.
     fn default() -> Self {
         Self {
-            capacity: 60,
+            capacity: None,
             period: 0.1,
             rank_tol: 1e-6,
             off_trajectory: Some(OffTrajectory {
-                count: 40,
+                count: None,
                 half_width: alloc::vec![1.0],
             }),
         }
@@ -273,8 +274,9 @@ impl Default for LearnerConfig {
     /// - `Reevaluated` replay: recorded data converges to the value of the recording policy,
     ///   not to the saddle point (DESIGN.md §4);
     /// - `Greedy` actors: the policies are exactly (20)-(21) of the current critic;
-    /// - 40 off-trajectory samples in the box `|x_i| <= 1`: full rank without excitation;
-    /// - exploration amplitude 0.1 for 5 s, stack capacity 60 sampled every 0.1 s.
+    /// - `max(40, 2L)` off-trajectory samples in the box `|x_i| <= 1`: full rank without
+    ///   excitation;
+    /// - exploration amplitude 0.1 for 5 s, stack capacity `max(60, 3L)` sampled every 0.1 s.
     fn default() -> Self {
         Self {
             critic: CriticLaw::ValueIteration,
@@ -368,7 +370,7 @@ impl LearnerConfig {
             }
         }
         let s = &self.stack;
-        if s.capacity == 0 {
+        if s.capacity == Some(0) {
             return Err(ConfigError::Zero {
                 field: "stack.capacity",
             });

@@ -206,6 +206,49 @@ impl SpdSolver {
 /// destroying `a`; written to `eig` in ascending order. Accurate to a few ulps of `‖A‖`,
 /// which is what the stack's smallest-singular-value comparisons need.
 pub fn symmetric_eigenvalues(a: &mut [Real], n: usize, eig: &mut [Real]) {
+    jacobi(a, n, None);
+    for i in 0..n {
+        eig[i] = a[i * n + i];
+    }
+    // Insertion sort: n is small and this must not allocate.
+    for i in 1..n {
+        let mut j = i;
+        while j > 0 && eig[j - 1] > eig[j] {
+            eig.swap(j - 1, j);
+            j -= 1;
+        }
+    }
+}
+
+/// Smallest eigenvalue of a symmetric `n x n` row-major matrix and a unit eigenvector for it
+/// (written to `v`), by Jacobi rotations accumulated in `work` (`n x n`); destroys `a`.
+pub fn symmetric_min_eigenpair(
+    a: &mut [Real],
+    n: usize,
+    v: &mut [Real],
+    work: &mut [Real],
+) -> Real {
+    let q = &mut work[..n * n];
+    q.fill(0.0);
+    for i in 0..n {
+        q[i * n + i] = 1.0;
+    }
+    jacobi(a, n, Some(q));
+    let mut k = 0;
+    for i in 1..n {
+        if a[i * n + i] < a[k * n + k] {
+            k = i;
+        }
+    }
+    for i in 0..n {
+        v[i] = q[i * n + k];
+    }
+    a[k * n + k]
+}
+
+/// Cyclic Jacobi sweeps until the off-diagonal mass is negligible; with `q`, accumulates
+/// the rotations so that the columns of `q` are the eigenvectors.
+fn jacobi(a: &mut [Real], n: usize, mut q: Option<&mut [Real]>) {
     for _sweep in 0..60 {
         let mut off = 0.0;
         let mut diag = 0.0;
@@ -219,42 +262,38 @@ pub fn symmetric_eigenvalues(a: &mut [Real], n: usize, eig: &mut [Real]) {
             break;
         }
         for p in 0..n {
-            for q in p + 1..n {
-                let apq = a[p * n + q];
+            for r in p + 1..n {
+                let apq = a[p * n + r];
                 if apq == 0.0 {
                     continue;
                 }
                 let app = a[p * n + p];
-                let aqq = a[q * n + q];
+                let aqq = a[r * n + r];
                 let theta = (aqq - app) / (2.0 * apq);
                 let t = theta.signum() / (theta.abs() + libm::sqrt(theta * theta + 1.0));
-                let t = if theta == 0.0 { 1.0 } else { t };
                 let c = 1.0 / libm::sqrt(t * t + 1.0);
                 let s = t * c;
                 for k in 0..n {
                     let akp = a[k * n + p];
-                    let akq = a[k * n + q];
+                    let akq = a[k * n + r];
                     a[k * n + p] = c * akp - s * akq;
-                    a[k * n + q] = s * akp + c * akq;
+                    a[k * n + r] = s * akp + c * akq;
                 }
                 for k in 0..n {
                     let apk = a[p * n + k];
-                    let aqk = a[q * n + k];
+                    let aqk = a[r * n + k];
                     a[p * n + k] = c * apk - s * aqk;
-                    a[q * n + k] = s * apk + c * aqk;
+                    a[r * n + k] = s * apk + c * aqk;
+                }
+                if let Some(q) = q.as_deref_mut() {
+                    for k in 0..n {
+                        let qkp = q[k * n + p];
+                        let qkq = q[k * n + r];
+                        q[k * n + p] = c * qkp - s * qkq;
+                        q[k * n + r] = s * qkp + c * qkq;
+                    }
                 }
             }
-        }
-    }
-    for i in 0..n {
-        eig[i] = a[i * n + i];
-    }
-    // Insertion sort: n is small and this must not allocate.
-    for i in 1..n {
-        let mut j = i;
-        while j > 0 && eig[j - 1] > eig[j] {
-            eig.swap(j - 1, j);
-            j -= 1;
         }
     }
 }
@@ -290,6 +329,25 @@ mod tests {
         // Jacobi is backward stable: errors of a few ulps of ‖A‖ ≈ 3.4.
         for (got, want) in e.iter().zip([2.0 - s, 2.0, 2.0 + s]) {
             assert!((got - want).abs() < 1e-14, "{got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn min_eigenpair_satisfies_the_eigen_equation() {
+        let m = [4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 1.0];
+        let (mut a, mut v, mut w) = (m, [0.0; 3], [0.0; 9]);
+        let lam = symmetric_min_eigenpair(&mut a, 3, &mut v, &mut w);
+        let (mut b, mut e) = (m, [0.0; 3]);
+        symmetric_eigenvalues(&mut b, 3, &mut e);
+        // Same rotations, same rounding: equal to a few ulps of ‖A‖ ≈ 5.
+        assert!((lam - e[0]).abs() < 1e-14);
+        for i in 0..3 {
+            let mv: Real = (0..3).map(|j| m[i * 3 + j] * v[j]).sum();
+            assert!(
+                (mv - lam * v[i]).abs() < 1e-13,
+                "residual {}",
+                mv - lam * v[i]
+            );
         }
     }
 

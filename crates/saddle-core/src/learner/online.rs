@@ -82,7 +82,7 @@ impl<'a> OnlineLearner<'a> {
         let lay = Layout { n, m, p, l, nu, nd };
         let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
         let probe = Probe::new(&cfg.exploration, m, &mut rng);
-        let cap = cfg.stack.capacity;
+        let cap = cfg.stack.capacity.unwrap_or((3 * l).max(60));
         Ok(Self {
             stack: HistoryStack::new(n, l, cap, cfg.stack.rank_tol),
             sums: StackSums::new(l),
@@ -163,7 +163,8 @@ impl<'a> OnlineLearner<'a> {
         self.stack.clear();
         if let Some(o) = self.cfg.stack.off_trajectory.clone() {
             let mut x = vec![0.0; lay.n];
-            for _ in 0..o.count {
+            let count = o.count.unwrap_or((2 * lay.l).max(40));
+            for _ in 0..count {
                 for (j, xj) in x.iter_mut().enumerate() {
                     let hw = o.half_width[if o.half_width.len() == 1 { 0 } else { j }];
                     *xj = hw * self.rng.random_range(-1.0..1.0);

@@ -11,12 +11,23 @@
 //! - When full: the new point replaces the stored point whose removal maximises the smallest
 //!   eigenvalue of `Σ ψψᵀ` (i.e. the smallest singular value of the stack matrix), and only if
 //!   that raises it; so the smallest singular value never decreases.
+//!
+//! The exact Chowdhary-Johnson scan costs one `L x L` eigenvalue problem per stored point
+//! (`O(k L³)` per offer): fine for small critics, about a second per offer for the
+//! quadrotor's `L = 78`, `k = 234`. Above [`EXACT_SCAN_LIMIT`] (`k·L`) the candidate is
+//! instead screened by first-order perturbation along the weakest direction `v₁` of the Gram
+//! (`λ₁' ≈ λ₁ + (v₁ᵀψ)² - (v₁ᵀψ_j)²`: replace the point contributing least to `v₁`) and the
+//! replacement is kept only if an exact eigenvalue check confirms that `λ₁` rises. The
+//! invariant (σ_min never decreases) holds in both modes.
 
 use alloc::vec;
 use alloc::vec::Vec;
 
-use super::linalg::symmetric_eigenvalues;
+use super::linalg::{symmetric_eigenvalues, symmetric_min_eigenpair};
 use crate::math::Real;
+
+/// Above this `capacity · L`, replacement candidates are screened instead of scanned.
+pub const EXACT_SCAN_LIMIT: usize = 2000;
 
 /// What happened to an offered point.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -37,6 +48,7 @@ pub struct HistoryStack {
     cap: usize,
     len: usize,
     rank_tol: Real,
+    exact_scan_limit: usize,
     x: Vec<Real>,
     rho: Vec<Real>,
     r: Vec<Real>,
@@ -49,6 +61,7 @@ pub struct HistoryStack {
     lambda_min: Real,
     lambda_max: Real,
     work: Vec<Real>,
+    work2: Vec<Real>,
     eig: Vec<Real>,
     resid: Vec<Real>,
 }
@@ -62,6 +75,7 @@ impl HistoryStack {
             cap: capacity,
             len: 0,
             rank_tol,
+            exact_scan_limit: EXACT_SCAN_LIMIT,
             x: vec![0.0; capacity * n],
             rho: vec![0.0; capacity * l],
             r: vec![0.0; capacity],
@@ -72,9 +86,17 @@ impl HistoryStack {
             lambda_min: 0.0,
             lambda_max: 0.0,
             work: vec![0.0; l * l],
+            work2: vec![0.0; l * l],
             eig: vec![0.0; l],
             resid: vec![0.0; l],
         }
+    }
+
+    /// Sets the `capacity · L` above which replacement candidates are screened rather than
+    /// scanned (default [`EXACT_SCAN_LIMIT`]; 0 always screens, `usize::MAX` always scans).
+    pub fn with_exact_scan_limit(mut self, limit: usize) -> Self {
+        self.exact_scan_limit = limit;
+        self
     }
 
     /// Number of stored points.
@@ -157,19 +179,37 @@ impl HistoryStack {
         // Full: Chowdhary-Johnson replacement.
         let mut best = self.lambda_min;
         let mut best_slot = None;
-        for j in 0..self.len {
-            for a in 0..l {
-                let pj = self.psi[j * l + a];
-                for b in 0..l {
-                    self.work[a * l + b] =
-                        self.gram[a * l + b] - pj * self.psi[j * l + b] + psi[a] * psi[b];
+        if self.cap * l <= self.exact_scan_limit {
+            for j in 0..self.len {
+                let lam = self.lambda_min_replacing(j, psi);
+                // Strict improvement beyond rounding of the eigenvalue computation.
+                if lam > best * (1.0 + 1e-12) + 1e-300 {
+                    best = lam;
+                    best_slot = Some(j);
                 }
             }
-            symmetric_eigenvalues(&mut self.work, l, &mut self.eig);
-            // Strict improvement beyond rounding of the eigenvalue computation.
-            if self.eig[0] > best * (1.0 + 1e-12) + 1e-300 {
-                best = self.eig[0];
-                best_slot = Some(j);
+        } else {
+            self.work.copy_from_slice(&self.gram);
+            symmetric_min_eigenpair(&mut self.work, l, &mut self.resid, &mut self.work2);
+            let v1 = &self.resid;
+            let gain: Real = psi.iter().zip(v1).map(|(a, b)| a * b).sum::<Real>().powi(2);
+            let (mut j_min, mut c_min) = (0, Real::INFINITY);
+            for j in 0..self.len {
+                let c: Real = self.psi[j * l..(j + 1) * l]
+                    .iter()
+                    .zip(v1)
+                    .map(|(a, b)| a * b)
+                    .sum::<Real>()
+                    .powi(2);
+                if c < c_min {
+                    (j_min, c_min) = (j, c);
+                }
+            }
+            if gain > c_min {
+                let lam = self.lambda_min_replacing(j_min, psi);
+                if lam > best * (1.0 + 1e-12) + 1e-300 {
+                    best_slot = Some(j_min);
+                }
             }
         }
         match best_slot {
@@ -210,6 +250,20 @@ impl HistoryStack {
         }
         self.rebuild_basis();
         self.refresh_spectrum();
+    }
+
+    /// Exact `λ_min(G - ψ_jψ_jᵀ + ψψᵀ)`.
+    fn lambda_min_replacing(&mut self, j: usize, psi: &[Real]) -> Real {
+        let l = self.l;
+        for a in 0..l {
+            let pj = self.psi[j * l + a];
+            for b in 0..l {
+                self.work[a * l + b] =
+                    self.gram[a * l + b] - pj * self.psi[j * l + b] + psi[a] * psi[b];
+            }
+        }
+        symmetric_eigenvalues(&mut self.work, l, &mut self.eig);
+        self.eig[0]
     }
 
     fn store(&mut self, slot: usize, x: &[Real], rho: &[Real], r: Real, psi: &[Real]) {
