@@ -16,18 +16,32 @@
 //!   samples.
 //!
 //! # The default, and why
-//! [`LearnerConfig::default`] is: value-iteration critic flow, re-evaluated replay, greedy
-//! actors, off-trajectory samples, `U[0,1]` initial weights. Reasons (measured in
-//! `tests/learner_benchmarks.rs`):
-//! - the paper's gradient law is a gradient flow on a Gram matrix whose condition number
-//!   reaches 1e7-1e15 on realistic stacks (DESIGN.md §4): it cannot converge in bounded
-//!   time while staying stable under RK4;
+//! [`LearnerConfig::default`] is: value-iteration critic flow (`α = 5`), re-evaluated
+//! replay, greedy actors, off-trajectory samples, `U[0,1]` initial weights. Measured over 20
+//! seeds on each benchmark problem of DESIGN.md §5 (`tests/learner_benchmarks.rs`,
+//! `tests/learner_ablation.rs`; "k/20" = runs within 1 % relative weight error):
+//!
+//! | configuration                                 | P1    | P2    | P3    | P4    |
+//! |-----------------------------------------------|-------|-------|-------|-------|
+//! | default                                       | 20/20 | 20/20 | 20/20 | 20/20 |
+//! | paper-literal ([`LearnerConfig::paper`])      | 0/20  | 0/20  | 0/20  | 0/20  |
+//! | least squares (policy iteration), `U[0,1]`    | 20/20 | 20/20 | 15/20 | 0/20  |
+//! | gradient law (35) on the default's data       | 20/20 | 20/20 | 13/20 | 0/20  |
+//! | default, recorded replay                      | 0/20  | 0/20  | 0/20  | 0/20  |
+//! | default, paper actors (41)/(47)               | 2/20  | 0/20  | 0/20  | 0/20  |
+//! | default, trajectory data only                 | 20/20 | 19/20 | 19/20 | 20/20 |
+//!
+//! Why:
 //! - recorded replay converges to the value of the recording policy, not to the saddle;
-//! - least squares with re-evaluated replay is Newton's method on the HJI equation, fast
-//!   near the answer but it needs a stabilising initial policy: from a non-stabilising one
-//!   (every `U[0,1]` start of benchmark problem 4) it follows the Riccati root on the wrong
-//!   side; value iteration (the projected forward Riccati/HJI flow `V̇ = H(x, ∇V)`)
-//!   converges from positive semi-definite starts without one.
+//! - least squares with re-evaluated replay (and law (35) on the same data, whose fixed
+//!   point is the same) is Newton's method on the HJI equation: fast near the answer but it
+//!   needs a stabilising initial policy; from a non-stabilising one (every `U[0,1]` start of
+//!   problem 4) it follows the Riccati root on the wrong side. Value iteration, the
+//!   projected forward Riccati/HJI flow `V̇ = H(x, ∇V)`, needs no stabilising start;
+//! - the paper's actors are tuned at the current state only (no replay), so they lag the
+//!   critic and destabilise it; greedy actors are (20)-(21) of the critic exactly;
+//! - off-trajectory samples make the stack full rank from the start; with trajectory data
+//!   only, one seed in twenty diverged on problems 2 and 3.
 //!
 //! # Example
 //! Learn the game Riccati solution of a scalar game `ẋ = x + u + d` online:
