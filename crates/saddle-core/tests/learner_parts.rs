@@ -258,6 +258,21 @@ fn stack_admits_by_rank_then_replaces() {
         Admission::Replaced(_)
     ));
     assert!(s.sigma_min() > before);
+    // Algorithm 2 as printed: stop at full rank, never replace.
+    let mut p = HistoryStack::new(1, 2, 5, 1e-6).with_rules(false, false);
+    assert_eq!(
+        p.offer(&x, &[0.0; 2], 0.0, &[1.0, 0.0]),
+        Admission::Added(0)
+    );
+    assert_eq!(
+        p.offer(&x, &[0.0; 2], 0.0, &[1.0, 1.0]),
+        Admission::Added(1)
+    );
+    assert_eq!(
+        p.offer(&x, &[0.0; 2], 0.0, &[0.0, 5.0]),
+        Admission::Rejected
+    );
+    assert_eq!(p.len(), 2);
     // Non-finite data never enters.
     assert_eq!(
         s.offer(&[Real::NAN], &[0.0; 3], 0.0, &[1.0, 2.0, 3.0]),

@@ -146,6 +146,12 @@ pub struct StackConfig {
     pub rank_tol: Real,
     /// Optional off-trajectory samples.
     pub off_trajectory: Option<OffTrajectory>,
+    /// Once the rank is complete, keep admitting points until the stack is full (more data
+    /// averages the approximation error). Algorithm 2 as printed stops at full rank: `false`.
+    pub fill_after_full_rank: bool,
+    /// When full, replace points to raise the smallest singular value (Chowdhary-Johnson).
+    /// Algorithm 2 as printed never replaces: `false`.
+    pub replace_when_full: bool,
 }
 
 /// When a finished run counts as converged, and when a running one has diverged.
@@ -238,6 +244,8 @@ impl Default for StackConfig {
                 count: None,
                 half_width: alloc::vec![1.0],
             }),
+            fill_after_full_rank: true,
+            replace_when_full: true,
         }
     }
 }
@@ -298,8 +306,9 @@ impl Default for LearnerConfig {
 
 impl LearnerConfig {
     /// The paper-literal configuration of Section VI: gradient law (35), recorded replay,
-    /// paper actors (41)/(47), `U[0,1]` weights, `α = 10`, `α_uo = α_ua = 2`, stack filled
-    /// along the trajectory only, exploration for the first 10 s.
+    /// paper actors (41)/(47), `U[0,1]` weights, `α = 10`, `α_uo = α_ua = 2`, a stack of the
+    /// first `L` rank-raising trajectory points (Algorithm 2 lines 8-11: no filling beyond
+    /// full rank, no replacement), exploration for the first 10 s.
     pub fn paper() -> Self {
         let mut c = Self {
             critic: CriticLaw::Gradient,
@@ -312,6 +321,8 @@ impl LearnerConfig {
             ..Self::default()
         };
         c.stack.off_trajectory = None;
+        c.stack.fill_after_full_rank = false;
+        c.stack.replace_when_full = false;
         c.exploration.until = 10.0;
         c
     }

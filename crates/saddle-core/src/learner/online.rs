@@ -84,7 +84,8 @@ impl<'a> OnlineLearner<'a> {
         let probe = Probe::new(&cfg.exploration, m, &mut rng);
         let cap = cfg.stack.capacity.unwrap_or((3 * l).max(60));
         Ok(Self {
-            stack: HistoryStack::new(n, l, cap, cfg.stack.rank_tol),
+            stack: HistoryStack::new(n, l, cap, cfg.stack.rank_tol)
+                .with_rules(cfg.stack.fill_after_full_rank, cfg.stack.replace_when_full),
             sums: StackSums::new(l),
             stack_changed: true,
             probe,

@@ -49,6 +49,8 @@ pub struct HistoryStack {
     len: usize,
     rank_tol: Real,
     exact_scan_limit: usize,
+    fill: bool,
+    replace: bool,
     x: Vec<Real>,
     rho: Vec<Real>,
     r: Vec<Real>,
@@ -76,6 +78,8 @@ impl HistoryStack {
             len: 0,
             rank_tol,
             exact_scan_limit: EXACT_SCAN_LIMIT,
+            fill: true,
+            replace: true,
             x: vec![0.0; capacity * n],
             rho: vec![0.0; capacity * l],
             r: vec![0.0; capacity],
@@ -96,6 +100,14 @@ impl HistoryStack {
     /// scanned (default [`EXACT_SCAN_LIMIT`]; 0 always screens, `usize::MAX` always scans).
     pub fn with_exact_scan_limit(mut self, limit: usize) -> Self {
         self.exact_scan_limit = limit;
+        self
+    }
+
+    /// Switches the admission rules of Algorithm 2 as printed: no filling beyond full rank
+    /// (`fill = false`), no replacement (`replace = false`). Both default to `true`.
+    pub fn with_rules(mut self, fill: bool, replace: bool) -> Self {
+        self.fill = fill;
+        self.replace = replace;
         self
     }
 
@@ -163,7 +175,7 @@ impl HistoryStack {
         }
         if self.len < self.cap {
             let raises = self.orthogonal_residual(psi) > self.rank_tol * libm::sqrt(norm2);
-            if raises || self.rank == l {
+            if raises || (self.fill && self.rank == l) {
                 let slot = self.len;
                 self.store(slot, x, rho, r, psi);
                 self.len += 1;
@@ -174,6 +186,9 @@ impl HistoryStack {
                 self.refresh_spectrum();
                 return Admission::Added(slot);
             }
+            return Admission::Rejected;
+        }
+        if !self.replace {
             return Admission::Rejected;
         }
         // Full: Chowdhary-Johnson replacement.
