@@ -11,6 +11,13 @@
 //! - `dense_gemm_256`: a 256 x 256 nalgebra product, the machine's dense FLOP rate.
 //!
 //! Run: `cargo bench -p saddle-core --bench learner_update`.
+//!
+//! Floating-point operation count of one `reevaluated_ls_update` (k = 201 rows incl. the
+//! current point, L = 78, n = 12, m = p = 4), the floor it is compared with at the gemm rate:
+//! re-evaluation ≈ 1.8 kflop per point (A x, ∇V = ∇φᵀW, gᵀ∇V, kᵀ∇V, ẋ, ρ = ∇φẋ, Q(x),
+//! weights) → 0.37 Mflop; Gram upper triangle k L(L+1) = 1.24 Mflop; right-hand side 2kL =
+//! 0.03 Mflop; Cholesky L³/3 = 0.16 Mflop; equilibration and solves 0.04 Mflop: ≈ 1.84 Mflop.
+//! A 256³ gemm is 2·256³ = 33.6 Mflop.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use rand::{RngExt, SeedableRng};

@@ -497,7 +497,18 @@ fn recorded_replay_is_measured() {
     cfg.critic = CriticLaw::LeastSquares { period: 0.05 };
     cfg.replay = Replay::Recorded;
     cfg.actor = ActorKind::Greedy;
-    let rep = OnlineRun::new(pb, cfg, &[1.0, 1.0, 1.0]).unwrap().run();
+    let mut observed = 0;
+    let rep = OnlineRun::new(pb, cfg.clone(), &[1.0, 1.0, 1.0])
+        .unwrap()
+        .run_observed(|_, y| {
+            assert_eq!(y.len(), 3 + 6);
+            observed += 1;
+        });
+    // One call at t = 0 and one per step.
+    assert_eq!(
+        observed,
+        1 + (cfg.run.duration / cfg.run.step).round() as usize
+    );
     let p = DMatrix::from_row_slice(
         3,
         3,

@@ -649,7 +649,13 @@ impl<'a> OnlineRun<'a> {
     }
 
     /// Runs to the end (or to divergence) and reports.
-    pub fn run(mut self) -> RunReport {
+    pub fn run(self) -> RunReport {
+        self.run_observed(|_, _| {})
+    }
+
+    /// As [`OnlineRun::run`], calling `observe(t, y)` with the augmented state after every
+    /// step (and once at `t = 0`): the hook for logs and metrics.
+    pub fn run_observed(mut self, mut observe: impl FnMut(Real, &[Real])) -> RunReport {
         let cfg = self.learner.config().clone();
         let lay = self.learner.layout();
         let h = cfg.run.step;
@@ -664,6 +670,7 @@ impl<'a> OnlineRun<'a> {
         let eps = 1e-9 * h;
         let mut status = RunStatus::NotConverged;
         let mut t = 0.0;
+        observe(0.0, self.y.as_slice());
         for k in 0..steps {
             t = k as Real * h;
             if w_window.is_none() && t >= window_start - eps {
@@ -689,6 +696,7 @@ impl<'a> OnlineRun<'a> {
                 h,
             );
             t = (k + 1) as Real * h;
+            observe(t, self.y.as_slice());
             if let Some(reason) = runaway(self.y.as_slice(), lay.n, &cfg) {
                 status = RunStatus::Diverged { t, reason };
                 break;
