@@ -63,3 +63,77 @@ fn value_iteration_trajectory_data_only() {
     c.exploration.until = 10.0;
     measure("vi trajectory data only", c);
 }
+
+/// The quadrotor's hover linearization (DESIGN.md §4: 1 kg, J = diag(0.0082, 0.0082,
+/// 0.0149), 12 states, k = g, γ = 4): stiff, with closed-loop modes near -1/J scale. The
+/// value-iteration flow's fastest rate is about α · 2|λ_fast(A_cl)|, so RK4 at h = 5 ms needs
+/// a small α, and `U[0,1]` weights give torque gains ~ 1/J that make the very first RK4 step
+/// unstable. Measured: the default (`U[0,1]`, α = 5), and a zero start (`P0 = 0`, the
+/// forward Riccati flow's classical start) with α = 1.
+#[test]
+fn quadrotor_hover_is_measured() {
+    use saddle_core::basis::QuadraticBasis;
+    use saddle_core::learner::{OnlineRun, Problem, QuadraticInput, QuadraticState};
+    use saddle_core::math::{DMatrix, Real};
+    use saddle_core::system::LinearSystem;
+    let (g0, m, jx, jy, jz) = (9.81, 1.0, 0.0082, 0.0082, 0.0149);
+    // x = [x y z ψ θ φ | vx vy vz p q r], u = [T τφ τθ τψ] (deviations from hover).
+    let mut a = DMatrix::<Real>::zeros(12, 12);
+    for i in 0..6 {
+        a[(i, 6 + i)] = 1.0;
+    }
+    // Kinematics: ψ' = r, θ' = q, φ' = p (small angles); the block above maps index i to
+    // 6 + i, so fix the angle rows: ψ (3) <- r (11), θ (4) <- q (10), φ (5) <- p (9).
+    for (row, col) in [(3, 9), (4, 10), (5, 11)] {
+        a[(row, col)] = 0.0;
+    }
+    a[(3, 11)] = 1.0;
+    a[(4, 10)] = 1.0;
+    a[(5, 9)] = 1.0;
+    a[(6, 4)] = -g0; // vx' = -g θ (NED, small angles)
+    a[(7, 5)] = g0; // vy' = g φ
+    let mut b = DMatrix::<Real>::zeros(12, 4);
+    b[(8, 0)] = -1.0 / m;
+    b[(9, 1)] = 1.0 / jx;
+    b[(10, 2)] = 1.0 / jy;
+    b[(11, 3)] = 1.0 / jz;
+    let sys = LinearSystem {
+        a: a.clone(),
+        b: b.clone(),
+        d: b.clone(),
+    };
+    let basis = QuadraticBasis::new(12);
+    let q = QuadraticState(DMatrix::identity(12, 12));
+    let r = QuadraticInput::scalar(4, 1.0).unwrap();
+    let gamma = 4.0;
+    let pb = Problem {
+        system: &sys,
+        basis: &basis,
+        state_cost: &q,
+        input_cost: &r,
+        gamma,
+    };
+    for (alpha, zero_start) in [(5.0, false), (1.0, true)] {
+        let mut cfg = LearnerConfig::default();
+        cfg.alpha = alpha;
+        if zero_start {
+            cfg.init = saddle_core::learner::InitialWeights::WarmStart {
+                w0: vec![0.0; 78],
+                perturbation: 0.0,
+            };
+        }
+        cfg.run.duration = 20.0;
+        cfg.stack.off_trajectory.as_mut().unwrap().half_width = vec![0.05];
+        let rep = OnlineRun::new(pb, cfg, &[0.1; 12]).unwrap().run();
+        let p = basis.p_from_weights(&rep.critic).unwrap();
+        let s = &b * b.transpose() * (1.0 - 1.0 / (gamma * gamma));
+        let res = a.transpose() * &p + &p * &a + DMatrix::identity(12, 12) - &p * &s * &p;
+        eprintln!(
+            "[quad hover] alpha {alpha}, zero start {zero_start}: status {:?}, GARE residual {:.2e}, ‖P‖ {:.2e}, HJI residual {:.2e}",
+            rep.status,
+            res.norm(),
+            p.norm(),
+            rep.diagnostics.hji_residual
+        );
+    }
+}

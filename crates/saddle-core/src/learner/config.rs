@@ -197,7 +197,8 @@ pub struct LearnerConfig {
     pub replay: Replay,
     /// Operator and adversary approximators.
     pub actor: ActorKind,
-    /// Critic gain `α` (> 0).
+    /// Critic gain `α` (> 0). For value iteration, RK4 stability needs
+    /// `2 α h |λ_fast(A_cl)| < 2.78` (module docs, "Stiff plants").
     pub alpha: Real,
     /// Operator actor gain `α_uo` (> 0).
     pub alpha_uo: Real,

@@ -43,6 +43,15 @@
 //! - off-trajectory samples make the stack full rank from the start; with trajectory data
 //!   only, one seed in twenty diverged on problems 2 and 3.
 //!
+//! # Stiff plants (the quadrotor)
+//! The value-iteration flow linearises to `δṖ = α (A_clᵀ δP + δP A_cl)`: its fastest rate is
+//! `2α |λ_fast(A_cl)|`, so RK4 with step `h` needs `2α h |λ_fast| < 2.78`. On the quadrotor
+//! hover linearization (`1/J ≈ 122`, `h = 5 ms`) `U[0,1]` weights give torque gains ~ `1/J`
+//! and the first step diverges; a zero start (`WarmStart` with `W0 = 0`, the classical start
+//! of the forward Riccati flow) with `α = 1` converges to the game Riccati solution
+//! (residual 2e-13, `tests/learner_ablation.rs`). The least-squares law relaxes at rate `α`
+//! whatever the plant, and is the fast choice from a stabilising warm start.
+//!
 //! # Example
 //! Learn the game Riccati solution of a scalar game `ẋ = x + u + d` online:
 //! ```
