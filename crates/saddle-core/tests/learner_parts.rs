@@ -552,3 +552,76 @@ fn config_reads_from_toml_with_defaults() {
     let back: LearnerConfig = toml::from_str(&toml::to_string(&c).unwrap()).unwrap();
     assert_eq!(back, c);
 }
+
+/// One problem shared by parallel runs: the learner can move to another thread.
+#[test]
+fn learner_is_send() {
+    fn assert_send<T: Send>(_: &T) {}
+    let sys = zero_sum();
+    let basis = QuadraticBasis::new(3);
+    let q = QuadraticState(DMatrix::identity(3, 3));
+    let r = QuadraticInput::scalar(1, 1.0).unwrap();
+    let pb = Problem {
+        system: &sys,
+        basis: &basis,
+        state_cost: &q,
+        input_cost: &r,
+        gamma: GAMMA,
+    };
+    let l = OnlineLearner::new(pb, LearnerConfig::default()).unwrap();
+    assert_send(&l);
+    let reports: Vec<_> = std::thread::scope(|s| {
+        let hs: Vec<_> = (0..2)
+            .map(|seed| {
+                s.spawn(move || {
+                    let mut c = LearnerConfig::default();
+                    c.seed = seed;
+                    c.run.duration = 0.5;
+                    OnlineRun::new(pb, c, &[1.0, 0.0, 0.0]).unwrap().run()
+                })
+            })
+            .collect();
+        hs.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    assert_ne!(
+        reports[0].initial_critic, reports[1].initial_critic,
+        "seeds differ"
+    );
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+    /// No panic on user input: any finite initial state, gain, step and law returns either a
+    /// typed error or a status.
+    #[test]
+    fn any_input_gives_error_or_status(
+        x0 in proptest::collection::vec(-1e4f64..1e4, 3),
+        alpha in -1.0f64..1e4,
+        step in 1e-4f64..0.2,
+        law in 0usize..3,
+        seed in 0u64..100,
+    ) {
+        let sys = zero_sum();
+        let basis = QuadraticBasis::new(3);
+        let q = QuadraticState(DMatrix::identity(3, 3));
+        let r = QuadraticInput::scalar(1, 1.0).unwrap();
+        let pb = Problem { system: &sys, basis: &basis, state_cost: &q, input_cost: &r, gamma: GAMMA };
+        let mut c = if law == 2 { LearnerConfig::paper() } else { LearnerConfig::default() };
+        if law == 1 {
+            c.critic = CriticLaw::LeastSquares { period: 0.05 };
+        }
+        c.alpha = alpha;
+        c.run.step = step;
+        c.run.duration = 0.5;
+        c.seed = seed;
+        match OnlineRun::new(pb, c, &x0) {
+            Err(e) => prop_assert!(alpha <= 0.0, "unexpected error {e}"),
+            Ok(run) => {
+                let rep = run.run();
+                if rep.status == RunStatus::Converged {
+                    prop_assert!(rep.critic.iter().all(|w| w.is_finite()));
+                }
+            }
+        }
+    }
+}

@@ -149,16 +149,19 @@ impl InputCost for QuadraticInput {
 }
 
 /// The game: `x' = f + g u + k d`, `r = Q(x) + R_s(u) - γ²|d|²`, critic `V = Wᵀφ(x)`.
+///
+/// The parts are `Sync` so that one problem can be shared by parallel runs (one learner per
+/// thread; [`OnlineLearner`](super::OnlineLearner) is then `Send`).
 #[derive(Clone, Copy)]
 pub struct Problem<'a> {
     /// The control-affine system (eq. 13).
-    pub system: &'a dyn DynSystem,
+    pub system: &'a (dyn DynSystem + Sync),
     /// Critic activation functions (eq. 26).
-    pub basis: &'a dyn Basis,
+    pub basis: &'a (dyn Basis + Sync),
     /// `Q(x)`.
-    pub state_cost: &'a dyn StateCost,
+    pub state_cost: &'a (dyn StateCost + Sync),
     /// `R_s(u)` and the greedy operator.
-    pub input_cost: &'a dyn InputCost,
+    pub input_cost: &'a (dyn InputCost + Sync),
     /// Attenuation level `γ` (only used when the system has adversary inputs).
     pub gamma: Real,
 }

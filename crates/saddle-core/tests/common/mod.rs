@@ -3,8 +3,8 @@
 
 use saddle_core::basis::QuadraticBasis;
 use saddle_core::learner::{
-    InputCost, LearnerConfig, OnlineRun, Problem, QuadraticInput, QuadraticState, RunReport,
-    RunStatus, StateCost,
+    LearnerConfig, OnlineRun, Problem, QuadraticInput, QuadraticState, RunReport, RunStatus,
+    StateCost,
 };
 use saddle_core::math::{DMatrix, Real};
 use saddle_core::system::{DynSystem, LinearSystem};
@@ -97,9 +97,9 @@ pub type LinearData = (
 
 pub struct Bench {
     pub name: &'static str,
-    pub system: Box<dyn DynSystem>,
+    pub system: Box<dyn DynSystem + Sync>,
     pub basis: QuadraticBasis,
-    pub q: Box<dyn StateCost>,
+    pub q: Box<dyn StateCost + Sync>,
     pub r: QuadraticInput,
     pub gamma: Real,
     pub w_star: Vec<Real>,
@@ -114,7 +114,7 @@ impl Bench {
             system: self.system.as_ref(),
             basis: &self.basis,
             state_cost: self.q.as_ref(),
-            input_cost: &self.r as &dyn InputCost,
+            input_cost: &self.r,
             gamma: self.gamma,
         }
     }
