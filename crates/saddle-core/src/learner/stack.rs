@@ -207,15 +207,16 @@ impl HistoryStack {
             self.work.copy_from_slice(&self.gram);
             symmetric_min_eigenpair(&mut self.work, l, &mut self.resid, &mut self.work2);
             let v1 = &self.resid;
-            let gain: Real = psi.iter().zip(v1).map(|(a, b)| a * b).sum::<Real>().powi(2);
+            let proj: Real = psi.iter().zip(v1).map(|(a, b)| a * b).sum();
+            let gain = proj * proj;
             let (mut j_min, mut c_min) = (0, Real::INFINITY);
             for j in 0..self.len {
-                let c: Real = self.psi[j * l..(j + 1) * l]
+                let pj: Real = self.psi[j * l..(j + 1) * l]
                     .iter()
                     .zip(v1)
                     .map(|(a, b)| a * b)
-                    .sum::<Real>()
-                    .powi(2);
+                    .sum();
+                let c = pj * pj;
                 if c < c_min {
                     (j_min, c_min) = (j, c);
                 }
