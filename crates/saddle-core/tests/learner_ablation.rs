@@ -1,6 +1,7 @@
 //! Alternatives to the default on the benchmark problems, measured for the choice of the
-//! default (module docs of `saddle_core::learner`): each prints its outcome over 20 seeds
-//! (`--nocapture`); the tests only require a status, never convergence.
+//! default (module docs of `saddle_core::learner`): each prints its outcome over 10 seeds of
+//! 10 s (`--nocapture`; half the default's acceptance sweep, to keep CI short); the tests
+//! only require a status, never convergence.
 
 // Tests read best as "the default, with this one change".
 #![allow(clippy::field_reassign_with_default)]
@@ -10,9 +11,10 @@ mod common;
 use common::*;
 use saddle_core::learner::{ActorKind, CriticLaw, LearnerConfig, Replay, RunStatus};
 
-fn measure(label: &str, cfg: LearnerConfig) {
+fn measure(label: &str, mut cfg: LearnerConfig) {
+    cfg.run.duration = 10.0;
     for b in &benches() {
-        let (e0, e1, reps) = sweep(b, &cfg);
+        let (e0, e1, reps) = sweep_n(b, &cfg, 10);
         summary(label, b, &e0, &e1, &reps);
         for rep in &reps {
             if let RunStatus::Diverged { t, .. } = rep.status {

@@ -17,19 +17,19 @@
 //!
 //! # The default, and why
 //! [`LearnerConfig::default`] is: value-iteration critic flow (`α = 5`), re-evaluated
-//! replay, greedy actors, off-trajectory samples, `U[0,1]` initial weights. Measured over 20
-//! seeds on each benchmark problem of DESIGN.md §5 (`tests/learner_benchmarks.rs`,
-//! `tests/learner_ablation.rs`; "k/20" = runs within 1 % relative weight error):
+//! replay, greedy actors, off-trajectory samples, `U[0,1]` initial weights. Measured on the
+//! benchmark problems of DESIGN.md §5 (runs within 1 % relative weight error, over 20 seeds
+//! of 15 s in `tests/learner_benchmarks.rs`, 10 seeds of 10 s in `tests/learner_ablation.rs`):
 //!
 //! | configuration                                 | P1    | P2    | P3    | P4    |
 //! |-----------------------------------------------|-------|-------|-------|-------|
 //! | default                                       | 20/20 | 20/20 | 20/20 | 20/20 |
 //! | paper-literal ([`LearnerConfig::paper`])      | 0/20  | 0/20  | 0/20  | 0/20  |
-//! | least squares (policy iteration), `U[0,1]`    | 20/20 | 20/20 | 15/20 | 0/20  |
-//! | gradient law (35) on the default's data       | 20/20 | 20/20 | 13/20 | 0/20  |
-//! | default, recorded replay                      | 0/20  | 0/20  | 0/20  | 0/20  |
-//! | default, paper actors (41)/(47)               | 2/20  | 0/20  | 0/20  | 0/20  |
-//! | default, trajectory data only                 | 20/20 | 19/20 | 19/20 | 20/20 |
+//! | least squares (policy iteration), `U[0,1]`    | 10/10 | 10/10 | 8/10  | 0/10  |
+//! | gradient law (35) on the default's data       | 10/10 | 10/10 | 7/10  | 0/10  |
+//! | default, recorded replay                      | 0/10  | 0/10  | 0/10  | 0/10  |
+//! | default, paper actors (41)/(47)               | 2/10  | 0/10  | 0/10  | 0/10  |
+//! | default, trajectory data only                 | 10/10 | 9/10  | 9/10  | 10/10 |
 //!
 //! Why:
 //! - recorded replay converges to the value of the recording policy, not to the saddle;
@@ -41,7 +41,7 @@
 //! - the paper's actors are tuned at the current state only (no replay), so they lag the
 //!   critic and destabilise it; greedy actors are (20)-(21) of the critic exactly;
 //! - off-trajectory samples make the stack full rank from the start; with trajectory data
-//!   only, one seed in twenty diverged on problems 2 and 3.
+//!   only, one seed in ten diverged on problems 2 and 3.
 //!
 //! # Stiff plants (the quadrotor)
 //! The value-iteration flow linearises to `δṖ = α (A_clᵀ δP + δP A_cl)`: its fastest rate is

@@ -236,8 +236,17 @@ pub fn run(b: &Bench, cfg: LearnerConfig) -> RunReport {
 
 /// Runs `cfg` on 20 seeds; returns (initial errors, final errors, reports).
 pub fn sweep(b: &Bench, cfg: &LearnerConfig) -> (Vec<Real>, Vec<Real>, Vec<RunReport>) {
+    sweep_n(b, cfg, 20)
+}
+
+/// Runs `cfg` on seeds `0..seeds`.
+pub fn sweep_n(
+    b: &Bench,
+    cfg: &LearnerConfig,
+    seeds: u64,
+) -> (Vec<Real>, Vec<Real>, Vec<RunReport>) {
     let (mut e0, mut e1, mut reps) = (vec![], vec![], vec![]);
-    for seed in 0..20 {
+    for seed in 0..seeds {
         let mut c = cfg.clone();
         c.seed = seed;
         let rep = run(b, c);
@@ -266,12 +275,13 @@ pub fn summary(label: &str, b: &Bench, e0: &[Real], e1: &[Real], reps: &[RunRepo
         .filter(|r| matches!(r.status, RunStatus::Diverged { .. }))
         .count();
     eprintln!(
-        "[{label}] problem {}: {within}/20 within 1 %; initial error {:.2e}..{:.2e}; final error max {:.2e}; status Converged {conv}, Diverged {div}, NotConverged {}",
+        "[{label}] problem {}: {within}/{} within 1 %; initial error {:.2e}..{:.2e}; final error max {:.2e}; status Converged {conv}, Diverged {div}, NotConverged {}",
         b.name,
+        reps.len(),
         min(e0),
         max(e0),
         max(e1),
-        20 - conv - div
+        reps.len() - conv - div
     );
     within
 }
