@@ -4,6 +4,7 @@
 //! (Riccati, H-infinity, offline policy iteration), problem files, the benchmark suite,
 //! simulations, baselines, metrics, logs and figures.
 
+pub mod baselines;
 pub mod policy_iteration;
 pub mod riccati;
 pub mod vehicle_file;

@@ -3,4 +3,7 @@
 //! compared with (saturated LQR / H∞ state feedback, the SE(3) geometric controller of Lee,
 //! Leok and McClamroch (2010), cascaded PID), all `no_std` and allocation-free per step.
 
+pub mod linear;
+pub mod pid;
+pub mod se3;
 pub mod shaping;

@@ -121,6 +121,21 @@ impl TiltLimit {
     }
 }
 
+/// Pitch and roll `(θ, φ)` whose body z axis is along the specific thrust `t` (NED, `t_z > 0`)
+/// at heading `psi`: `w = R_z(ψ)ᵀ t`, `θ = atan2(w_x, w_z)`, `φ = atan2(-w_y, √(w_x² + w_z²))`
+/// (the flatness map of eq. 11 / [`crate::flatness`]): the attitude SE(3) and PID command.
+#[inline]
+pub fn attitude_from_thrust(t: &Vector3<f64>, psi: f64) -> (f64, f64) {
+    let (s, c) = libm::sincos(psi);
+    let wx = c * t.x + s * t.y;
+    let wy = -s * t.x + c * t.y;
+    let wz = t.z;
+    (
+        libm::atan2(wx, wz),
+        libm::atan2(-wy, libm::sqrt(wx * wx + wz * wz)),
+    )
+}
+
 /// Scales the 2-vector `(a, b)` down to Euclidean norm `max` if it is longer; returns whether
 /// it did.
 #[inline]

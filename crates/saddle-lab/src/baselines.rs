@@ -1,0 +1,252 @@
+//! The baseline controllers of issue 5 (item 3), built for a plant: saturated LQR and H∞
+//! state feedback from the hover linearization, the SE(3) geometric controller and a
+//! cascaded PID (the controllers themselves are `no_std`, in
+//! [`saddle_quad::controllers`]).
+//!
+//! The linear gains need dense Riccati solves, hence live here: the hover linearization
+//! `(A, B)` of the plant's rigid-body model at the mission heading ([`Plant::hover_linearization`],
+//! drag and gyroscopic terms included when on), then
+//! - LQR: `K = R⁻¹ Bᵀ P`, `P` the CARE solution (eq. 22 with one player);
+//! - H∞: `K = R⁻¹ Bᵀ P`, `P` the GARE solution at `γ` with the actuator-matched adversary
+//!   `D = B` (DESIGN.md §3), the unsaturated saddle-point operator of eq. (20).
+//!
+//! ```no_run
+//! use saddle_lab::baselines::{build, BaselineKind, GainOptions};
+//! use saddle_quad::dynamics::Plant;
+//!
+//! let plant = Plant::bebop2();
+//! let opts = GainOptions::paper();
+//! let lqr = build(BaselineKind::Lqr, &plant, &opts)?;
+//! # Ok::<(), saddle_lab::baselines::BaselineError>(())
+//! ```
+
+use nalgebra::{DMatrix, SMatrix};
+use saddle_quad::control::{ControlInput, ControlOutput, Controller};
+use saddle_quad::controllers::linear::{LinearConfig, LinearFeedback};
+use saddle_quad::controllers::pid::{PidController, PidGains};
+use saddle_quad::controllers::se3::{Se3Controller, Se3Gains};
+use saddle_quad::controllers::shaping::ShapingError;
+use saddle_quad::dynamics::Plant;
+
+use crate::riccati::{self, RiccatiError, RiccatiSolution};
+
+/// Why a baseline could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum BaselineError {
+    /// The Riccati equation of the gain has no (computable) stabilizing solution.
+    #[error("{which} gain: {source}")]
+    Riccati {
+        /// `"lqr"` or `"hinf"`.
+        which: &'static str,
+        /// The solver's error.
+        #[source]
+        source: RiccatiError,
+    },
+    /// A controller parameter is invalid.
+    #[error(transparent)]
+    Parameter(#[from] ShapingError),
+    /// An option is invalid.
+    #[error("option `{field}` {problem}")]
+    Option {
+        /// Field name.
+        field: &'static str,
+        /// What is wrong.
+        problem: &'static str,
+    },
+}
+
+/// The four baselines.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum BaselineKind {
+    /// Saturated LQR state feedback.
+    Lqr,
+    /// Saturated H∞ state feedback.
+    Hinf,
+    /// SE(3) geometric controller (Lee, Leok and McClamroch 2010).
+    Se3,
+    /// Cascaded PID.
+    Pid,
+}
+
+impl BaselineKind {
+    /// All four, in report order.
+    pub const ALL: [BaselineKind; 4] = [Self::Lqr, Self::Hinf, Self::Se3, Self::Pid];
+
+    /// Short name (`"lqr"`, `"hinf"`, `"se3"`, `"pid"`), also the controller's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Lqr => "lqr",
+            Self::Hinf => "hinf",
+            Self::Se3 => "se3",
+            Self::Pid => "pid",
+        }
+    }
+
+    /// Parses a short name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+}
+
+/// Weights and linearization point of the linear gains.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GainOptions {
+    /// State weight `Q` (12x12).
+    pub q: DMatrix<f64>,
+    /// Input weight `R` (4x4).
+    pub r: DMatrix<f64>,
+    /// Attenuation level `γ` of the H∞ gain.
+    pub gamma: f64,
+    /// Heading `ψ` of the hover linearization (rad): the mission's `ψ_d`.
+    pub yaw: f64,
+}
+
+impl GainOptions {
+    /// The paper's Section VI: `Q = I12`, `R = I4`, `γ = 4`, `ψ = π/8`.
+    pub fn paper() -> Self {
+        Self {
+            q: DMatrix::identity(12, 12),
+            r: DMatrix::identity(4, 4),
+            gamma: 4.0,
+            yaw: core::f64::consts::FRAC_PI_8,
+        }
+    }
+
+    fn validate(&self) -> Result<(), BaselineError> {
+        if self.q.shape() != (12, 12) {
+            return Err(BaselineError::Option {
+                field: "q",
+                problem: "must be 12x12",
+            });
+        }
+        if self.r.shape() != (4, 4) {
+            return Err(BaselineError::Option {
+                field: "r",
+                problem: "must be 4x4",
+            });
+        }
+        if !self.yaw.is_finite() {
+            return Err(BaselineError::Option {
+                field: "yaw",
+                problem: "must be finite",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The hover linearization `(A, B)` of `plant` at heading `yaw`, as dense matrices.
+pub fn hover_ab(plant: &Plant, yaw: f64) -> (DMatrix<f64>, DMatrix<f64>) {
+    let j = plant.hover_linearization(yaw);
+    (
+        DMatrix::from_column_slice(12, 12, j.a.as_slice()),
+        DMatrix::from_column_slice(12, 4, j.b.as_slice()),
+    )
+}
+
+fn to_gain(sol: &RiccatiSolution) -> SMatrix<f64, 4, 12> {
+    SMatrix::<f64, 4, 12>::from_fn(|i, j| sol.k[(i, j)])
+}
+
+/// The CARE solution of the hover linearization (LQR).
+pub fn lqr_solution(plant: &Plant, opts: &GainOptions) -> Result<RiccatiSolution, BaselineError> {
+    opts.validate()?;
+    let (a, b) = hover_ab(plant, opts.yaw);
+    riccati::care(&a, &b, &opts.q, &opts.r).map_err(|source| BaselineError::Riccati {
+        which: "lqr",
+        source,
+    })
+}
+
+/// The GARE solution of the hover linearization with `D = B` at `opts.gamma` (H∞).
+pub fn hinf_solution(plant: &Plant, opts: &GainOptions) -> Result<RiccatiSolution, BaselineError> {
+    opts.validate()?;
+    let (a, b) = hover_ab(plant, opts.yaw);
+    riccati::gare(&a, &b, &b, &opts.q, &opts.r, opts.gamma).map_err(|source| {
+        BaselineError::Riccati {
+            which: "hinf",
+            source,
+        }
+    })
+}
+
+/// LQR gain `K = R⁻¹ Bᵀ P` (4x12, `u_o = -K e`).
+pub fn lqr_gain(plant: &Plant, opts: &GainOptions) -> Result<SMatrix<f64, 4, 12>, BaselineError> {
+    Ok(to_gain(&lqr_solution(plant, opts)?))
+}
+
+/// H∞ gain `K = R⁻¹ Bᵀ P` of the GARE with `D = B` (4x12).
+pub fn hinf_gain(plant: &Plant, opts: &GainOptions) -> Result<SMatrix<f64, 4, 12>, BaselineError> {
+    Ok(to_gain(&hinf_solution(plant, opts)?))
+}
+
+/// A saturated linear state-feedback baseline with the default [`LinearConfig`].
+pub fn linear(
+    kind: BaselineKind,
+    plant: &Plant,
+    opts: &GainOptions,
+) -> Result<LinearFeedback, BaselineError> {
+    let config = LinearConfig::for_vehicle(plant.vehicle());
+    let (name, k) = match kind {
+        BaselineKind::Lqr => ("lqr", lqr_gain(plant, opts)?),
+        BaselineKind::Hinf => ("hinf", hinf_gain(plant, opts)?),
+        _ => {
+            return Err(BaselineError::Option {
+                field: "kind",
+                problem: "must be lqr or hinf for a linear baseline",
+            })
+        }
+    };
+    Ok(LinearFeedback::new(name, k, &config)?)
+}
+
+/// Any baseline, by kind, with its default settings for `plant`'s vehicle.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Baseline {
+    /// LQR or H∞.
+    Linear(LinearFeedback),
+    /// SE(3).
+    Se3(Se3Controller),
+    /// Cascaded PID.
+    Pid(PidController),
+}
+
+/// Builds the baseline `kind` for `plant` (the linear gains from `opts`).
+pub fn build(
+    kind: BaselineKind,
+    plant: &Plant,
+    opts: &GainOptions,
+) -> Result<Baseline, BaselineError> {
+    let v = plant.vehicle();
+    Ok(match kind {
+        BaselineKind::Lqr | BaselineKind::Hinf => Baseline::Linear(linear(kind, plant, opts)?),
+        BaselineKind::Se3 => Baseline::Se3(Se3Controller::new(v, Se3Gains::for_vehicle(v))?),
+        BaselineKind::Pid => Baseline::Pid(PidController::new(v, PidGains::for_vehicle(v))?),
+    })
+}
+
+impl Controller for Baseline {
+    fn name(&self) -> &str {
+        match self {
+            Baseline::Linear(c) => c.name(),
+            Baseline::Se3(c) => c.name(),
+            Baseline::Pid(c) => c.name(),
+        }
+    }
+
+    fn reset(&mut self) {
+        match self {
+            Baseline::Linear(c) => c.reset(),
+            Baseline::Se3(c) => c.reset(),
+            Baseline::Pid(c) => c.reset(),
+        }
+    }
+
+    fn control(&mut self, input: &ControlInput<'_>) -> ControlOutput {
+        match self {
+            Baseline::Linear(c) => c.control(input),
+            Baseline::Se3(c) => c.control(input),
+            Baseline::Pid(c) => c.control(input),
+        }
+    }
+}

@@ -1,0 +1,227 @@
+//! The geometric tracking controller on SE(3) of Lee, Leok and McClamroch (2010), "Geometric
+//! tracking control of a quadrotor UAV on SE(3)", CDC 2010, in our conventions.
+//!
+//! Their model is ours: inertial `e3` points down, thrust acts along `-R e3`, `R` maps body to
+//! inertial (eq. 5), `m v' = m ḡ e3 - f R e3` (eq. 6 without drag). Their laws (eqs 15-16 of
+//! Lee et al.), with `e_x = ξ - ξ_d`, `e_v = v - v_d`:
+//!
+//! ```text
+//!   A    = -k_x e_x - k_v e_v - m t_d            (t_d = ḡ e3 - a_d + N1(v_d) = T_d R_d e3 / m)
+//!   b3_d = -A / |A|,   f = -A · R e3
+//!   R_d  = [b1_d, b2_d, b3_d] with b1_d × b2_d = b3_d and heading ψ_d (Lee et al.: b2_d ∥ b3_d × b1_c,
+//!          b1_c = [cos ψ_d, sin ψ_d, 0]; ours: ZYX heading, see attitude_from_thrust_direction)
+//!   e_R  = ½ (R_dᵀ R - Rᵀ R_d)^∨,   e_Ω = Ω - Rᵀ R_d Ω_d
+//!   M    = -k_R e_R - k_Ω e_Ω + Ω × 𝕀Ω - 𝕀 (Ω̂ Rᵀ R_d Ω_d - Rᵀ R_d Ω_d') - N2(Ω)
+//! ```
+//!
+//! Lee et al. write `m ḡ e3 - m ẍ_d` where we use the feed-forward thrust vector `T_d R_d e3` of
+//! eq. (11), which is the same plus the drag `N1(v_d)` our plant has; likewise `-N2(Ω)` cancels
+//! the rotational drag of eq. (7). `Ω_d, Ω_d'` are the flat reference's (eq. 11); Lee et al.
+//! differentiate the commanded `R_d` instead, which differs only while the feedback moves `b3_d`
+//! (a transient effect; the reference attitude rates of the paper's circle are ~0.01 rad/s).
+//!
+//! Additions for the tilt limit (DESIGN.md §3, not in Lee et al.): `-A/m` is capped (36° by
+//! default, a margin under the 40° limit for the attitude loop's overshoot) from
+//! `e3` with vertical priority ([`TiltLimit::limit_thrust_vector`]) before `b3_d` and `f` are
+//! taken from it, and `f` is clamped to `[0, f_max]` (default `2 m ḡ`, the bound the linear
+//! baselines use) so that the rotors keep differential authority for the torques.
+
+use super::shaping::{attitude_from_thrust, ShapingError, TiltLimit};
+use crate::control::{ControlInput, ControlOutput, Controller};
+use crate::dynamics::state;
+use crate::kinematics::{rotation, skew};
+use crate::vehicle::Vehicle;
+use nalgebra::{Matrix3, Vector3, Vector4};
+
+/// Gains and limits of the SE(3) controller.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Se3Gains {
+    /// Position gain `k_x` (N/m).
+    pub k_x: f64,
+    /// Velocity gain `k_v` (N s/m).
+    pub k_v: f64,
+    /// Attitude gain `k_R` (N m).
+    pub k_r: f64,
+    /// Angular-rate gain `k_Ω` (N m s).
+    pub k_omega: f64,
+    /// Largest collective thrust (N).
+    pub max_thrust: f64,
+    /// Tilt limit on `b3_d`.
+    pub tilt: TiltLimit,
+}
+
+impl Se3Gains {
+    /// Gains for `vehicle` from closed-loop frequencies: translational `ω_x = 2 rad/s`,
+    /// `ζ_x = 0.8` (`k_x = m ω_x²`, `k_v = 2 ζ_x ω_x m`), rotational `ω_R = 20 rad/s`,
+    /// `ζ_R = 0.8` on the roll/pitch inertia (`k_R = 𝕀_xx ω_R²`, `k_Ω = 2 ζ_R ω_R 𝕀_xx`);
+    /// `f_max = 2 m ḡ`; `b3_d` capped at 36°, 10 % inside the 40° limit, because the attitude
+    /// loop overshoots a step of `b3_d` (41.5° from a 40° cap on the 25 m step).
+    /// Bebop 2: `k_x = 2.0`, `k_v = 1.6`, `k_R = 1.556`,
+    /// `k_Ω = 0.1245`. The attitude loop is 10x faster than the position loop (the time-scale
+    /// separation Lee et al.'s proof relies on) and its 20 rad/s is 0.04 rad per 2 ms control
+    /// period, well inside the sampled-data margin. (Lee et al. used `k_x = 16`, `k_v = 5.6`,
+    /// `k_R = 8.81`, `k_Ω = 2.54` for a 4.34 kg vehicle with `𝕀_xx = 0.082`: `ω_x ≈ 1.9`,
+    /// `ω_R ≈ 10`.)
+    pub fn for_vehicle(vehicle: &Vehicle) -> Self {
+        let m = vehicle.mass;
+        let jxx = vehicle.inertia[0];
+        let (wx, zx, wr, zr) = (2.0, 0.8, 20.0, 0.8);
+        Self {
+            k_x: m * wx * wx,
+            k_v: 2.0 * zx * wx * m,
+            k_r: jxx * wr * wr,
+            k_omega: 2.0 * zr * wr * jxx,
+            max_thrust: 2.0 * vehicle.hover_thrust(),
+            tilt: TiltLimit::new(0.9 * crate::flatness::DEFAULT_MAX_TILT)
+                .expect("36° is a valid limit"),
+        }
+    }
+
+    /// Checks every gain and the thrust bound are finite and positive.
+    pub fn validate(&self) -> Result<(), ShapingError> {
+        let fields = [
+            ("k_x", self.k_x),
+            ("k_v", self.k_v),
+            ("k_r", self.k_r),
+            ("k_omega", self.k_omega),
+            ("max_thrust", self.max_thrust),
+        ];
+        for (field, v) in fields {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ShapingError::InvalidParameter {
+                    field,
+                    value: v,
+                    reason: "must be finite and positive",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// `vee` of a skew-symmetric matrix: `sk(a)^∨ = a`.
+#[inline]
+fn vee(m: &Matrix3<f64>) -> Vector3<f64> {
+    Vector3::new(m[(2, 1)], m[(0, 2)], m[(1, 0)])
+}
+
+/// The commanded attitude for body z axis along `t` (NED, `t_z > 0`) and ZYX heading `psi`:
+/// `R_d = R(ψ, θ, φ)` (eq. 5) with `(θ, φ)` from [`attitude_from_thrust`], so `R_d e3 = t/|t|`.
+///
+/// Lee et al. instead take `b2_d ∥ b3_d × b1_c` with `b1_c = [cos ψ, sin ψ, 0]`; that frame's
+/// ZYX yaw differs from `ψ` by a term of order `θ φ`, so on a tilted reference it would fight the
+/// reference heading. With the ZYX construction the controller returns exactly `u_d` on the
+/// reference (tested).
+#[inline]
+pub fn attitude_from_thrust_direction(t: &Vector3<f64>, psi: f64) -> Matrix3<f64> {
+    let (theta, phi) = attitude_from_thrust(t, psi);
+    rotation(&Vector3::new(psi, theta, phi))
+}
+
+/// Diagnostics of the last control period.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Se3Diagnostics {
+    /// The tilt cap bound `b3_d`.
+    pub tilt_limited: bool,
+    /// The thrust was clamped to `[0, f_max]`.
+    pub thrust_limited: bool,
+    /// Attitude error `e_R`.
+    pub e_r: Vector3<f64>,
+}
+
+/// The SE(3) geometric tracking controller.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Se3Controller {
+    gains: Se3Gains,
+    mass: f64,
+    inertia: Vector3<f64>,
+    angular_drag: Vector3<f64>,
+    angular_drag_quadratic: Vector3<f64>,
+    last: Se3Diagnostics,
+}
+
+impl Se3Controller {
+    /// The controller for `vehicle` (mass, inertia, rotational drag) with `gains`.
+    pub fn new(vehicle: &Vehicle, gains: Se3Gains) -> Result<Self, ShapingError> {
+        gains.validate()?;
+        Ok(Self {
+            gains,
+            mass: vehicle.mass,
+            inertia: Vector3::from(vehicle.inertia),
+            angular_drag: Vector3::from(vehicle.drag.angular_linear),
+            angular_drag_quadratic: Vector3::from(vehicle.drag.angular_quadratic),
+            last: Se3Diagnostics::default(),
+        })
+    }
+
+    /// The gains.
+    pub fn gains(&self) -> &Se3Gains {
+        &self.gains
+    }
+
+    /// Diagnostics of the last call.
+    pub fn diagnostics(&self) -> &Se3Diagnostics {
+        &self.last
+    }
+}
+
+impl Controller for Se3Controller {
+    fn name(&self) -> &str {
+        "se3"
+    }
+
+    fn reset(&mut self) {
+        self.last = Se3Diagnostics::default();
+    }
+
+    fn control(&mut self, input: &ControlInput<'_>) -> ControlOutput {
+        let g = &self.gains;
+        let s = input.measured;
+        let d = input.desired;
+        let ex = state::position(s) - state::position(&d.x);
+        let ev = state::velocity(s) - state::velocity(&d.x);
+        // m t_d = T_d R_d e3 (eq. 11); -A / m is the specific thrust the position loop asks for.
+        let m_t_d = d.rotation.column(2) * d.u[0];
+        let want = (ex * g.k_x + ev * g.k_v + m_t_d) / self.mass;
+        let (t_cmd, tilt_limited) = g.tilt.limit_thrust_vector(&want);
+        let r = rotation(&state::euler(s));
+        let b3 = r.column(2).into_owned();
+        let f_raw = self.mass * t_cmd.dot(&b3);
+        let f = f_raw.clamp(0.0, g.max_thrust);
+        let thrust_limited = f != f_raw;
+
+        let psi_d = d.x[state::PSI];
+        // No thrust asked for (t_z <= 0): keep the vehicle level at the reference heading.
+        let r_d = if t_cmd.z > 0.0 {
+            attitude_from_thrust_direction(&t_cmd, psi_d)
+        } else {
+            rotation(&Vector3::new(psi_d, 0.0, 0.0))
+        };
+        let e_r = vee(&(r_d.transpose() * r - r.transpose() * r_d)) * 0.5;
+        let om = state::body_rates(s);
+        let rt_rd = r.transpose() * r_d;
+        let om_d = rt_rd * d.body_rates();
+        let om_d_dot = rt_rd * d.body_angular_acceleration();
+        let e_om = om - om_d;
+        let j = &self.inertia;
+        let j_om = om.component_mul(j);
+        let drag = Vector3::from_fn(|i, _| {
+            -(self.angular_drag[i] * om[i] + self.angular_drag_quadratic[i] * om[i].abs() * om[i])
+        });
+        let m = -e_r * g.k_r - e_om * g.k_omega + om.cross(&j_om)
+            - (skew(&om) * om_d - om_d_dot).component_mul(j)
+            - drag;
+        self.last = Se3Diagnostics {
+            tilt_limited,
+            thrust_limited,
+            e_r,
+        };
+        let u = Vector4::new(f, m[0], m[1], m[2]);
+        ControlOutput {
+            u,
+            u_o: u - d.u,
+            adversary: None,
+            value: None,
+        }
+    }
+}
