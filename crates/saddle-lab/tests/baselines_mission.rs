@@ -27,6 +27,8 @@ struct Flight {
     max_tilt: f64,
     /// Position error at the end (m).
     final_error: f64,
+    /// The plant refused a step (e.g. near the Euler singularity): the flight ended there.
+    failed: Option<String>,
 }
 
 fn fly<R: FlatReference>(
@@ -48,8 +50,9 @@ fn fly<R: FlatReference>(
     let tail_from = t_end - window;
     let (mut sum2, mut n, mut max_tail, mut max_tilt) = (0.0, 0usize, 0.0f64, 0.0f64);
     let mut final_error = f64::NAN;
+    let mut failed = None;
     ctrl.reset();
-    for k in 0..steps {
+    'flight: for k in 0..steps {
         let t = k as f64 * DT;
         let desired = ff.desired(t).unwrap();
         let measured = state::rigid(&s);
@@ -67,16 +70,18 @@ fn fly<R: FlatReference>(
             desired: &desired,
         });
         for j in 0..2 {
-            plant
-                .step_rk4(
-                    &mut rk4,
-                    t + j as f64 * H,
-                    &mut s,
-                    &out.u,
-                    &Disturbance::none(),
-                    H,
-                )
-                .unwrap_or_else(|e| panic!("{} at t = {t}: {e}", ctrl.name()));
+            let step = plant.step_rk4(
+                &mut rk4,
+                t + j as f64 * H,
+                &mut s,
+                &out.u,
+                &Disturbance::none(),
+                H,
+            );
+            if let Err(e) = step {
+                failed = Some(format!("{} at t = {t}: {e}", ctrl.name()));
+                break 'flight;
+            }
             max_tilt = max_tilt.max(state_tilt(&state::rigid(&s)));
         }
     }
@@ -85,6 +90,7 @@ fn fly<R: FlatReference>(
         max_tail,
         max_tilt,
         final_error,
+        failed,
     }
 }
 
@@ -121,6 +127,7 @@ fn every_baseline_stabilises_hover_from_a_small_offset() {
     for kind in BaselineKind::ALL {
         let mut c = build(kind, &p, &opts).unwrap();
         let f = fly(&mut c, &p, reference, start, 40.0, 5.0);
+        assert!(f.failed.is_none(), "{:?}", f.failed);
         println!(
             "{}: hover final error {:.2e} m, max tilt {:.2} deg",
             kind.name(),
@@ -145,6 +152,7 @@ fn a_25_m_step_stays_within_the_tilt_limit() {
     for kind in BaselineKind::ALL {
         let mut c = build(kind, &p, &opts).unwrap();
         let f = fly(&mut c, &p, reference, start, 40.0, 5.0);
+        assert!(f.failed.is_none(), "{:?}", f.failed);
         println!(
             "{}: 25 m step max tilt {:.2} deg, error after 40 s {:.2e} m",
             kind.name(),
@@ -169,6 +177,7 @@ fn every_baseline_tracks_the_paper_circle() {
     for kind in BaselineKind::ALL {
         let mut c = build(kind, &p, &opts).unwrap();
         let f = fly(&mut c, &p, Circle::paper(), start, 90.0, 30.0);
+        assert!(f.failed.is_none(), "{:?}", f.failed);
         println!(
             "{}: circle 90 s: RMS position error over the last 30 s {:.3e} m (max {:.3e}), max tilt {:.2} deg",
             kind.name(),
@@ -187,4 +196,38 @@ fn every_baseline_tracks_the_paper_circle() {
         // circle (0.5 m/s); a wrong sign or frame anywhere gives metres. 1 mm separates them.
         assert!(f.rms_tail < 1e-3, "{}: {}", kind.name(), f.rms_tail);
     }
+}
+
+/// The guard alone (no error bounds) on the 25 m step: the raw LQR gain asks for far more
+/// than 40° (measured without the guard), the guard keeps the flight inside the limit.
+#[test]
+fn the_tilt_guard_alone_bounds_a_25_m_step() {
+    use saddle_lab::baselines::lqr_gain;
+    use saddle_quad::controllers::linear::{LinearConfig, LinearFeedback};
+    use saddle_quad::controllers::shaping::ErrorBounds;
+    let p = plant();
+    let k = lqr_gain(&p, &GainOptions::paper()).unwrap();
+    let reference =
+        Hover::new(Vector3::new(25.0, 0.0, -24.0), core::f64::consts::FRAC_PI_8).unwrap();
+    let start = p.hover_state(&Vector3::zeros(), 0.0);
+    let mut cfg = LinearConfig::for_vehicle(p.vehicle());
+    cfg.error_bounds = ErrorBounds::NONE;
+    let mut guarded = LinearFeedback::new("lqr-guard-only", k, &cfg).unwrap();
+    let g = fly(&mut guarded, &p, reference, start, 40.0, 5.0);
+    assert!(g.failed.is_none(), "{:?}", g.failed);
+    cfg.guard = None;
+    let mut raw = LinearFeedback::new("lqr-raw", k, &cfg).unwrap();
+    let r = fly(&mut raw, &p, reference, start, 40.0, 5.0);
+    println!(
+        "25 m step, LQR without error bounds: max tilt {:.2} deg with the guard, {:.2} deg without",
+        g.max_tilt.to_degrees(),
+        r.max_tilt.to_degrees()
+    );
+    // Without the guard the flight tips over (or the plant refuses the attitude).
+    assert!(
+        r.failed.is_some() || r.max_tilt > DEFAULT_MAX_TILT,
+        "the test must need the guard"
+    );
+    assert!(g.max_tilt <= DEFAULT_MAX_TILT, "{}", g.max_tilt);
+    assert!(g.final_error < 0.05, "{}", g.final_error);
 }

@@ -53,11 +53,12 @@ pub struct Se3Gains {
 impl Se3Gains {
     /// Gains for `vehicle` from closed-loop frequencies: translational `ω_x = 2 rad/s`,
     /// `ζ_x = 0.8` (`k_x = m ω_x²`, `k_v = 2 ζ_x ω_x m`), rotational `ω_R = 20 rad/s`,
-    /// `ζ_R = 0.8` on the roll/pitch inertia (`k_R = 𝕀_xx ω_R²`, `k_Ω = 2 ζ_R ω_R 𝕀_xx`);
+    /// `ζ_R = 1` on the roll/pitch inertia (`k_R = 𝕀_xx ω_R²`, `k_Ω = 2 ζ_R ω_R 𝕀_xx`);
     /// `f_max = 2 m ḡ`; `b3_d` capped at 36°, 10 % inside the 40° limit, because the attitude
-    /// loop overshoots a step of `b3_d` (41.5° from a 40° cap on the 25 m step).
+    /// loop overshoots a moving `b3_d` (measured: 37.0° on the paper's start with the 36° cap; with
+    /// `ζ_R = 0.8` and a 40° cap, 41.5° on a 25 m step).
     /// Bebop 2: `k_x = 2.0`, `k_v = 1.6`, `k_R = 1.556`,
-    /// `k_Ω = 0.1245`. The attitude loop is 10x faster than the position loop (the time-scale
+    /// `k_Ω = 0.1556`. The attitude loop is 10x faster than the position loop (the time-scale
     /// separation Lee et al.'s proof relies on) and its 20 rad/s is 0.04 rad per 2 ms control
     /// period, well inside the sampled-data margin. (Lee et al. used `k_x = 16`, `k_v = 5.6`,
     /// `k_R = 8.81`, `k_Ω = 2.54` for a 4.34 kg vehicle with `𝕀_xx = 0.082`: `ω_x ≈ 1.9`,
@@ -65,7 +66,7 @@ impl Se3Gains {
     pub fn for_vehicle(vehicle: &Vehicle) -> Self {
         let m = vehicle.mass;
         let jxx = vehicle.inertia[0];
-        let (wx, zx, wr, zr) = (2.0, 0.8, 20.0, 0.8);
+        let (wx, zx, wr, zr) = (2.0, 0.8, 20.0, 1.0);
         Self {
             k_x: m * wx * wx,
             k_v: 2.0 * zx * wx * m,
