@@ -39,6 +39,26 @@ fn fly<R: FlatReference>(
     t_end: f64,
     window: f64,
 ) -> Flight {
+    fly_disturbed(
+        ctrl,
+        plant,
+        reference,
+        start,
+        t_end,
+        window,
+        &Disturbance::none(),
+    )
+}
+
+fn fly_disturbed<R: FlatReference>(
+    ctrl: &mut dyn Controller,
+    plant: &Plant,
+    reference: R,
+    start: PlantState,
+    t_end: f64,
+    window: f64,
+    dist: &Disturbance,
+) -> Flight {
     let params = FlatnessParams::from_vehicle(plant.vehicle(), DEFAULT_MAX_TILT)
         .unwrap()
         .with_drag(&plant.vehicle().drag)
@@ -70,14 +90,7 @@ fn fly<R: FlatReference>(
             desired: &desired,
         });
         for j in 0..2 {
-            let step = plant.step_rk4(
-                &mut rk4,
-                t + j as f64 * H,
-                &mut s,
-                &out.u,
-                &Disturbance::none(),
-                H,
-            );
+            let step = plant.step_rk4(&mut rk4, t + j as f64 * H, &mut s, &out.u, dist, H);
             if let Err(e) = step {
                 failed = Some(format!("{} at t = {t}: {e}", ctrl.name()));
                 break 'flight;
@@ -230,4 +243,39 @@ fn the_tilt_guard_alone_bounds_a_25_m_step() {
     );
     assert!(g.max_tilt <= DEFAULT_MAX_TILT, "{}", g.max_tilt);
     assert!(g.final_error < 0.05, "{}", g.final_error);
+}
+
+/// A constant force disturbance (0.5 m/s² horizontally, 0.2 m/s² down, always on) on the
+/// paper's circle: the state-feedback and SE(3) laws have no integral action and keep a steady
+/// offset (DESIGN.md §4 saw ~0.39 m with a prototype), the PID's integrator removes it.
+#[test]
+fn constant_disturbance_offsets_all_but_the_pid() {
+    let p = plant();
+    let opts = GainOptions::paper();
+    let start = p.hover_state(&Vector3::zeros(), 0.0);
+    let dist = Disturbance {
+        accel: Vector3::new(0.4, -0.3, 0.2),
+        torque: Vector3::zeros(),
+    };
+    let mut rms = Vec::new();
+    for kind in BaselineKind::ALL {
+        let mut c = build(kind, &p, &opts).unwrap();
+        let f = fly_disturbed(&mut c, &p, Circle::paper(), start, 90.0, 30.0, &dist);
+        assert!(f.failed.is_none(), "{:?}", f.failed);
+        println!(
+            "{}: circle with constant disturbance: RMS last 30 s {:.3e} m, max tilt {:.2} deg",
+            kind.name(),
+            f.rms_tail,
+            f.max_tilt.to_degrees()
+        );
+        assert!(f.max_tilt <= DEFAULT_MAX_TILT, "{}", kind.name());
+        rms.push(f.rms_tail);
+    }
+    // A proportional law leaves e_ss = |δ| / k_p-ish: centimetres to decimetres here; the
+    // PID's integral (time constant ~k_p/k_i ≈ 8 s) has converged to well below 1 cm by 60 s.
+    let pid = rms[3];
+    assert!(pid < 1e-2, "pid {pid}");
+    for (kind, r) in BaselineKind::ALL.iter().zip(&rms).take(3) {
+        assert!(*r > 10.0 * pid, "{}: {r} vs pid {pid}", kind.name());
+    }
 }
