@@ -179,3 +179,55 @@ impl Controller for LinearFeedback {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The Bebop 2 numbers quoted in [`default_bounds`]' docs (to their 3-4 digits).
+    #[test]
+    fn default_bounds_of_the_bebop() {
+        let b = default_bounds(&Vehicle::bebop2());
+        let quoted = [4.905, 0.224, 0.224, 0.039];
+        for i in 0..4 {
+            assert!((b[i] - quoted[i]).abs() < 5e-4, "{b}");
+        }
+    }
+
+    #[test]
+    fn saturations_are_odd_bounded_and_near_identity_at_zero() {
+        for sat in [Saturation::Tanh, Saturation::Clamp] {
+            for v in [-10.0, -0.3, 0.0, 1e-3, 0.3, 10.0] {
+                let y = sat.apply(v, 0.5);
+                assert!(y.abs() <= 0.5);
+                assert_eq!(sat.apply(-v, 0.5), -y);
+            }
+            // Slope 1 at the origin: ū tanh(v/ū) = v - v³/(3ū²) + …, so v = 1e-3 with ū = 0.5
+            // deviates by 1.33e-9; a slope other than 1 would deviate by ~1e-3.
+            assert!((sat.apply(1e-3, 0.5) - 1e-3).abs() < 2e-9);
+        }
+    }
+
+    #[test]
+    fn bad_gain_or_bounds_are_typed_errors() {
+        let v = Vehicle::bebop2();
+        let mut k = SMatrix::<f64, 4, 12>::zeros();
+        // Singular torque-by-angle block with the guard on.
+        assert!(LinearFeedback::new("x", k, &LinearConfig::for_vehicle(&v)).is_err());
+        k[(1, 5)] = 1.0;
+        k[(2, 4)] = 1.0;
+        k[(3, 3)] = 1.0;
+        assert!(LinearFeedback::new("x", k, &LinearConfig::for_vehicle(&v)).is_ok());
+        let mut cfg = LinearConfig::for_vehicle(&v);
+        cfg.bounds[2] = 0.0;
+        assert!(matches!(
+            LinearFeedback::new("x", k, &cfg),
+            Err(ShapingError::InvalidParameter {
+                field: "bounds",
+                ..
+            })
+        ));
+        k[(0, 0)] = f64::NAN;
+        assert!(LinearFeedback::new("x", k, &LinearConfig::for_vehicle(&v)).is_err());
+    }
+}

@@ -315,3 +315,33 @@ impl Controller for PidController {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn integrator_freezes_only_when_growing_and_clamps() {
+        let mut x = 0.5;
+        integrate(&mut x, 1.0, 0.1, true, 1.0);
+        assert_eq!(x, 0.5); // frozen: growing step refused
+        integrate(&mut x, -1.0, 0.1, true, 1.0);
+        assert!((x - 0.4).abs() < 1e-15); // frozen but shrinking: allowed
+        integrate(&mut x, 100.0, 0.1, false, 1.0);
+        assert_eq!(x, 1.0); // clamped
+    }
+
+    #[test]
+    fn bebop_gains_are_valid_and_bad_ones_rejected() {
+        let v = Vehicle::bebop2();
+        let g = PidGains::for_vehicle(&v);
+        assert!(g.validate().is_ok());
+        assert!((g.k_p[0] - 2.25).abs() < 1e-12 && (g.k_d[0] - 2.7).abs() < 1e-12);
+        let mut bad = g;
+        bad.k_rate[1] = f64::INFINITY;
+        assert!(PidController::new(&v, bad).is_err());
+        let mut bad = g;
+        bad.max_rate = 0.0;
+        assert!(PidController::new(&v, bad).is_err());
+    }
+}

@@ -226,3 +226,32 @@ impl Controller for Se3Controller {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The Bebop 2 gains quoted in [`Se3Gains::for_vehicle`]'s docs.
+    #[test]
+    fn bebop_gains_match_their_docs() {
+        let g = Se3Gains::for_vehicle(&Vehicle::bebop2());
+        for (got, quoted) in [
+            (g.k_x, 2.0),
+            (g.k_v, 1.6),
+            (g.k_r, 1.556),
+            (g.k_omega, 0.1556),
+        ] {
+            assert!((got - quoted).abs() < 5e-4, "{got} vs {quoted}");
+        }
+        assert!((g.max_thrust - 9.81).abs() < 1e-12);
+        let mut bad = g;
+        bad.k_r = -1.0;
+        assert!(Se3Controller::new(&Vehicle::bebop2(), bad).is_err());
+    }
+
+    #[test]
+    fn vee_inverts_skew() {
+        let a = Vector3::new(0.3, -1.2, 2.5);
+        assert_eq!(vee(&skew(&a)), a);
+    }
+}
