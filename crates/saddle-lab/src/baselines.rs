@@ -250,3 +250,55 @@ impl Controller for Baseline {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip() {
+        for k in BaselineKind::ALL {
+            assert_eq!(BaselineKind::from_name(k.name()), Some(k));
+        }
+        assert_eq!(BaselineKind::from_name("mpc"), None);
+    }
+
+    #[test]
+    fn bad_options_are_typed_errors() {
+        let p = Plant::bebop2();
+        let mut o = GainOptions::paper();
+        o.q = DMatrix::identity(6, 6);
+        assert!(matches!(
+            lqr_gain(&p, &o),
+            Err(BaselineError::Option { field: "q", .. })
+        ));
+        let mut o = GainOptions::paper();
+        o.gamma = -1.0;
+        assert!(matches!(
+            hinf_gain(&p, &o),
+            Err(BaselineError::Riccati { which: "hinf", .. })
+        ));
+        assert!(linear(BaselineKind::Pid, &p, &GainOptions::paper()).is_err());
+    }
+
+    /// With the matched adversary γ* = √r = 1 on the drag-free hover model (riccati_hover
+    /// test); the Bebop's drag moves it little: 0.9 has no H∞ gain, 1.1 has one.
+    #[test]
+    fn hinf_below_gamma_star_is_refused() {
+        let p = Plant::bebop2();
+        let mut o = GainOptions::paper();
+        o.gamma = 0.9;
+        assert!(hinf_gain(&p, &o).is_err());
+        o.gamma = 1.1;
+        assert!(hinf_gain(&p, &o).is_ok());
+    }
+
+    #[test]
+    fn builds_every_kind_with_its_name() {
+        let p = Plant::bebop2();
+        for k in BaselineKind::ALL {
+            let c = build(k, &p, &GainOptions::paper()).unwrap();
+            assert_eq!(c.name(), k.name());
+        }
+    }
+}
