@@ -279,3 +279,40 @@ fn constant_disturbance_offsets_all_but_the_pid() {
         assert!(*r > 10.0 * pid, "{}: {r} vs pid {pid}", kind.name());
     }
 }
+
+/// The same circle with the motor lag on (τ_m = 12.5 ms, a first-order lag the gains were not
+/// designed for): every baseline still flies it within the tilt limit; the lag costs accuracy
+/// only through the transient from the paper's start.
+#[test]
+fn every_baseline_tolerates_the_motor_lag() {
+    use saddle_quad::dynamics::PlantConfig;
+    let p = Plant::new(
+        saddle_quad::vehicle::Vehicle::bebop2(),
+        PlantConfig {
+            motor_lag: true,
+            ..PlantConfig::default()
+        },
+    )
+    .unwrap();
+    let opts = GainOptions::paper();
+    let start = p.hover_state(&Vector3::zeros(), 0.0);
+    for kind in BaselineKind::ALL {
+        let mut c = build(kind, &p, &opts).unwrap();
+        let f = fly(&mut c, &p, Circle::paper(), start, 90.0, 30.0);
+        assert!(f.failed.is_none(), "{:?}", f.failed);
+        println!(
+            "{}: circle with motor lag: RMS last 30 s {:.3e} m, max tilt {:.2} deg",
+            kind.name(),
+            f.rms_tail,
+            f.max_tilt.to_degrees()
+        );
+        assert!(
+            f.max_tilt <= DEFAULT_MAX_TILT,
+            "{}: {}",
+            kind.name(),
+            f.max_tilt
+        );
+        // Same reasoning as the lag-free circle: sub-millimetre once the transient is over.
+        assert!(f.rms_tail < 1e-3, "{}: {}", kind.name(), f.rms_tail);
+    }
+}
