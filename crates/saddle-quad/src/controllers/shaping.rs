@@ -16,7 +16,9 @@
 //!   then a final guard ([`TiltGuard`]) computes the attitude the commanded torques drive
 //!   towards, `e_ang* = -K_τa⁻¹ K_τT e_T` (torque rows `τ`, angle columns `a`, translational
 //!   columns `T`, at zero rate error), and scales the horizontal errors down until that target
-//!   attitude `X_d,ang + e_ang*` is within the limit.
+//!   attitude `X_d,ang + e_ang*` is within the limit. A nonlinear actor (the learned
+//!   controller's tanh policy) can use the same rule with the `K` of its linearization at
+//!   `e = 0` (e.g. the hover GARE gain) as the guard's model.
 //!
 //! Tilt of a ZYX attitude `(ψ, θ, φ)` (eq. 5): `acos(R₃₃) = acos(cos θ cos φ)`, independent of
 //! yaw. Everything here is allocation-free except the construction of a [`TiltGuard`] (a 3x3
