@@ -1,0 +1,114 @@
+//! Adversaries and perturbations of a run (issue 5 item 2, issue 3 item 6).
+//!
+//! Everything that acts on a run besides the controller, each a [`PerturbConfig`] option:
+//!
+//! - the **adversary** `u_a` of the game (eq. 13), in the channels of an [`AdversaryMap`]:
+//!   the controller's own learned worst case (eqs 45, 52), the fixed worst case of the hover
+//!   GARE `u_a = γ⁻² kᵀ P e` (eq. 21 with `C = eᵀPe`), or none ([`adversary`]);
+//! - **exogenous signals** added to `u_a` in the same channels: sinusoids, steps, a decaying
+//!   sinusoid (finite energy, for the attenuation test), band-limited noise ([`signals`]);
+//!   `u_a` is then clipped to [`PerturbConfig::max_norm`];
+//! - **Dryden turbulence** gusts acting as forces through the vehicle's drag ([`dryden`]);
+//! - **measurement attacks** on what the controller sees: noise per state group, bias,
+//!   spoofing ramps, dropouts that hold the last value ([`measurement`]);
+//! - **faults**: a rotor losing part of its thrust, a stuck rotor, a sensor dropout window
+//!   ([`faults`]).
+//!
+//! All randomness comes from ChaCha8 streams seeded by the run's seed, one stream per source
+//! (so switching one source on does not change another's samples).
+
+pub mod adversary;
+pub mod dryden;
+pub mod faults;
+pub mod measurement;
+pub mod signals;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::sim::config::SimError;
+
+pub use adversary::{AdversaryKind, AdversaryMap, AdversaryVector};
+pub use dryden::{DrydenConfig, Turbulence};
+pub use faults::Fault;
+pub use measurement::{GroupLevels, MeasurementConfig, Ramp, Window};
+pub use signals::Signal;
+
+/// The perturbations of one run. Default: no adversary, no signals, no gusts, no attacks,
+/// no faults (a nominal flight).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PerturbConfig {
+    /// Where `u_a` enters the plant. Default actuator-matched (`k = g`, DESIGN.md §3).
+    pub map: AdversaryMap,
+    /// The game adversary. Default none.
+    pub adversary: AdversaryKind,
+    /// Exogenous signals added to `u_a`. Default none.
+    pub signals: Vec<Signal>,
+    /// Overall bound on `‖u_a‖` (adversary plus signals); a larger one is scaled down to it.
+    /// Default `None` (unbounded).
+    pub max_norm: Option<f64>,
+    /// Dryden turbulence. Default none.
+    pub gust: Option<DrydenConfig>,
+    /// Attacks on the measured state. Default none.
+    pub measurement: MeasurementConfig,
+    /// Faults. Default none.
+    pub faults: Vec<Fault>,
+}
+
+impl PerturbConfig {
+    /// Checks every field against the run's `duration` (s).
+    pub fn validate(&self, duration: f64) -> Result<(), SimError> {
+        let ch = self.map.channels();
+        self.adversary.validate("perturb.adversary", self.map)?;
+        for (i, s) in self.signals.iter().enumerate() {
+            s.validate(&format!("perturb.signals[{i}]"), ch)?;
+        }
+        if let Some(b) = self.max_norm {
+            crate::sim::config::positive("perturb.max_norm", b)?;
+        }
+        if let Some(g) = &self.gust {
+            g.validate("perturb.gust")?;
+        }
+        self.measurement.validate("perturb.measurement")?;
+        for (i, f) in self.faults.iter().enumerate() {
+            f.validate(&format!("perturb.faults[{i}]"), duration)?;
+        }
+        Ok(())
+    }
+
+    /// True when the controller may see something other than the true state.
+    pub fn attacks_measurement(&self) -> bool {
+        self.measurement.is_active()
+            || self
+                .faults
+                .iter()
+                .any(|f| matches!(f, Fault::SensorDropout { .. }))
+    }
+}
+
+/// Stream numbers of the run's ChaCha8 generators, one per source.
+pub(crate) mod stream {
+    /// Band-limited noise signal `i` uses `SIGNAL + i`.
+    pub const SIGNAL: u64 = 1;
+    /// Dryden gusts.
+    pub const GUST: u64 = 1 << 32;
+    /// Measurement noise and random dropouts.
+    pub const MEASUREMENT: u64 = 2 << 32;
+}
+
+/// A ChaCha8 generator for `seed` on stream `stream`.
+pub(crate) fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    r.set_stream(stream);
+    r
+}
+
+/// One standard normal sample (Box-Muller, one of the pair; `1 - U` keeps the log finite).
+#[inline]
+pub(crate) fn normal(rng: &mut ChaCha8Rng) -> f64 {
+    let u1: f64 = 1.0 - rng.random::<f64>();
+    let u2: f64 = rng.random::<f64>();
+    libm::sqrt(-2.0 * libm::log(u1)) * libm::cos(core::f64::consts::TAU * u2)
+}

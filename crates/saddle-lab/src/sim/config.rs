@@ -1,0 +1,344 @@
+//! [`SimConfig`]: everything about one run that is not the vehicle, the reference or the
+//! controller (those are objects handed to [`crate::sim::Sim::new`] and
+//! [`crate::sim::Sim::run`]). Serde with `deny_unknown_fields`; every default is documented on
+//! its field and [`SimConfig::validate`] names the field at fault.
+
+use serde::{Deserialize, Serialize};
+
+use crate::perturb::PerturbConfig;
+
+/// Why a configuration or a setup cannot be run (misuse, never a numerical outcome).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// A configuration field is out of range.
+    #[error("sim config field `{field}`: {problem}")]
+    Config {
+        /// Dotted path of the field (e.g. `perturb.signals[2].frequency_hz`).
+        field: String,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// The plant could not be built or refuses the initial state.
+    #[error("plant: {0}")]
+    Plant(#[from] saddle_quad::dynamics::PlantError),
+    /// The reference is infeasible (tilt limit, free fall) somewhere in `[0, duration]`.
+    #[error("reference infeasible at t = {t} s: {source}")]
+    Reference {
+        /// First infeasible time on the control grid.
+        t: f64,
+        /// Why.
+        #[source]
+        source: saddle_quad::flatness::FlatnessError,
+    },
+}
+
+impl SimError {
+    /// A [`SimError::Config`] for `field`.
+    pub fn config(field: impl Into<String>, problem: impl Into<String>) -> Self {
+        SimError::Config {
+            field: field.into(),
+            problem: problem.into(),
+        }
+    }
+}
+
+/// Checks `x` is finite and `> 0`.
+pub(crate) fn positive(field: &str, x: f64) -> Result<(), SimError> {
+    if x.is_finite() && x > 0.0 {
+        Ok(())
+    } else {
+        Err(SimError::config(
+            field,
+            format!("must be finite and > 0 (got {x})"),
+        ))
+    }
+}
+
+/// Checks `x` is finite and `>= 0`.
+pub(crate) fn non_negative(field: &str, x: f64) -> Result<(), SimError> {
+    if x.is_finite() && x >= 0.0 {
+        Ok(())
+    } else {
+        Err(SimError::config(
+            field,
+            format!("must be finite and >= 0 (got {x})"),
+        ))
+    }
+}
+
+/// Checks `x` is `> 0` (`+inf` allowed: a bound that is off).
+pub(crate) fn bound(field: &str, x: f64) -> Result<(), SimError> {
+    if x > 0.0 {
+        Ok(())
+    } else {
+        Err(SimError::config(
+            field,
+            format!("must be > 0, or inf to switch it off (got {x})"),
+        ))
+    }
+}
+
+/// Checks every entry is finite.
+pub(crate) fn finite_all(field: &str, xs: &[f64]) -> Result<(), SimError> {
+    match xs.iter().position(|x| !x.is_finite()) {
+        None => Ok(()),
+        Some(i) => Err(SimError::config(
+            format!("{field}[{i}]"),
+            format!("must be finite (got {})", xs[i]),
+        )),
+    }
+}
+
+/// The initial rigid state. Rotor speeds start at the hover command (the motor lag, if on, is
+/// in equilibrium for hover). Default: the paper's start, at the origin, level, at rest.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitialState {
+    /// Position `ξ(0)` (m, NED). Default `[0, 0, 0]`.
+    pub position: [f64; 3],
+    /// Euler angles `[ψ, θ, φ]` (rad, paper order). Default `[0, 0, 0]`.
+    pub euler: [f64; 3],
+    /// Inertial velocity (m/s). Default 0.
+    pub velocity: [f64; 3],
+    /// Body rates `Ω` (rad/s). Default 0.
+    pub body_rates: [f64; 3],
+}
+
+impl Default for InitialState {
+    fn default() -> Self {
+        Self {
+            position: [0.0; 3],
+            euler: [0.0; 3],
+            velocity: [0.0; 3],
+            body_rates: [0.0; 3],
+        }
+    }
+}
+
+/// Runaway bounds: crossing any of them stops the run as [`crate::sim::SimStatus::Diverged`].
+/// Each is `> 0`; `inf` switches a check off. Non-finite states and commands, and the plant's
+/// pitch singularity guard ([`saddle_quad::dynamics::PlantConfig::pitch_limit`]), always stop
+/// the run.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DivergenceBounds {
+    /// Largest position error `‖ξ - ξ_d‖` (m). Default 100 m (twenty circle radii).
+    pub position_error: f64,
+    /// Largest speed `‖v‖` (m/s). Default 50 m/s (far above any Bebop 2 flight).
+    pub speed: f64,
+    /// Largest body rate `‖Ω‖∞` (rad/s). Default 35 rad/s (2000 °/s, a common gyro range).
+    pub body_rate: f64,
+    /// Largest tilt `acos(cos θ cos φ)` (rad). Default 80° (a vehicle past it is falling; the
+    /// 40° mission limit is a metric, not a stop).
+    pub tilt: f64,
+}
+
+impl Default for DivergenceBounds {
+    fn default() -> Self {
+        Self {
+            position_error: 100.0,
+            speed: 50.0,
+            body_rate: 35.0,
+            tilt: 80.0_f64.to_radians(),
+        }
+    }
+}
+
+impl DivergenceBounds {
+    /// Every bound `> 0` (`inf` allowed).
+    pub fn validate(&self) -> Result<(), SimError> {
+        bound("divergence.position_error", self.position_error)?;
+        bound("divergence.speed", self.speed)?;
+        bound("divergence.body_rate", self.body_rate)?;
+        bound("divergence.tilt", self.tilt)
+    }
+}
+
+/// What the log records and how often.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LogConfig {
+    /// Sample rate (Hz), at least 100 and such that the control period divides the sample
+    /// interval. Default 100 Hz (issue 5: logs at 100 Hz or more).
+    pub rate_hz: f64,
+    /// Record the measured (possibly attacked) state the controller saw. Default `None`: only
+    /// when a measurement attack or a sensor dropout is configured.
+    pub measured: Option<bool>,
+}
+
+impl Default for LogConfig {
+    fn default() -> Self {
+        Self {
+            rate_hz: 100.0,
+            measured: None,
+        }
+    }
+}
+
+/// The game's cost for the metrics: `Q(e) = eᵀ diag(q) e`, `R_s(u_o)` of eq. (16) with
+/// `R = diag(r)` and bounds `ubar` (or the quadratic `u_oᵀ R u_o` without bounds), and γ.
+/// These are the sim's own bookkeeping, the same for every controller.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CostConfig {
+    /// Diagonal of `Q` (12). Default ones (`Q = I12`, Section VI).
+    pub q: [f64; 12],
+    /// Diagonal of `R` (4). Default ones (`R = I4`).
+    pub r: [f64; 4],
+    /// Saturation bounds `ū` of `u_o` in `R_s` (eq. 16). Default `None` (quadratic cost).
+    /// With bounds, a deviation at or beyond a bound costs `R_s` at the bound or `+inf`:
+    /// set them to the controller's own bounds.
+    pub ubar: Option<[f64; 4]>,
+    /// Attenuation level γ of the L2-gain inequality (eq. 62). Default 4 (Section VI).
+    pub gamma: f64,
+}
+
+impl Default for CostConfig {
+    fn default() -> Self {
+        Self {
+            q: [1.0; 12],
+            r: [1.0; 4],
+            ubar: None,
+            gamma: 4.0,
+        }
+    }
+}
+
+impl CostConfig {
+    /// `q >= 0`, `r > 0`, `ubar > 0` (inf allowed), `γ > 0`.
+    pub fn validate(&self) -> Result<(), SimError> {
+        for (i, &q) in self.q.iter().enumerate() {
+            non_negative(&format!("cost.q[{i}]"), q)?;
+        }
+        for (i, &r) in self.r.iter().enumerate() {
+            positive(&format!("cost.r[{i}]"), r)?;
+        }
+        if let Some(ub) = &self.ubar {
+            for (i, &b) in ub.iter().enumerate() {
+                bound(&format!("cost.ubar[{i}]"), b)?;
+            }
+        }
+        positive("cost.gamma", self.gamma)
+    }
+}
+
+/// One run's settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    /// Simulated time (s). Default 100 s (a circle and a half of the paper's mission; the
+    /// metrics window is the last 30 s).
+    pub duration: f64,
+    /// Control period (s): the controller runs once per period and its command is held
+    /// (zero-order hold). Default 2 ms: the rate loop's closed-loop modes sit near
+    /// `-1/J ≈ -120 s⁻¹` on a 0.5 kg vehicle (DESIGN.md §4), so 500 Hz samples them four times
+    /// per time constant, as flight controllers do (400-1000 Hz rate loops).
+    pub control_period: f64,
+    /// Plant RK4 step (s), dividing the control period. Default 1 ms: RK4 is stable for
+    /// `h |λ| < 2.78`, i.e. `h < 23 ms` at `λ ≈ -120`, and the 12.5 ms motor lag of the Bebop 2
+    /// is resolved with 12 steps per time constant (error ~(h/τ)⁴ ≈ 4e-5 per step).
+    pub plant_step: f64,
+    /// Seed of the run's ChaCha8 streams (noise, gusts, attacks). Default 0.
+    pub seed: u64,
+    /// Initial state. Default the origin at rest.
+    pub initial: InitialState,
+    /// Runaway bounds.
+    pub divergence: DivergenceBounds,
+    /// Log rate and columns.
+    pub log: LogConfig,
+    /// Cost weights and γ for the metrics.
+    pub cost: CostConfig,
+    /// Window (s) at the end of the run for the RMS and max position error. Default 30 s.
+    pub metrics_window: f64,
+    /// Adversary, exogenous signals, gusts, measurement attacks and faults.
+    pub perturb: PerturbConfig,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            duration: 100.0,
+            control_period: 2e-3,
+            plant_step: 1e-3,
+            seed: 0,
+            initial: InitialState::default(),
+            divergence: DivergenceBounds::default(),
+            log: LogConfig::default(),
+            cost: CostConfig::default(),
+            metrics_window: 30.0,
+            perturb: PerturbConfig::default(),
+        }
+    }
+}
+
+/// `n` with `n * small == big` to within 1e-9 relative, or `None`.
+pub(crate) fn divides(big: f64, small: f64) -> Option<usize> {
+    let n = (big / small).round();
+    if n >= 1.0 && ((n * small - big).abs() <= 1e-9 * big) {
+        Some(n as usize)
+    } else {
+        None
+    }
+}
+
+impl SimConfig {
+    /// Checks every field; the error names the first field at fault.
+    pub fn validate(&self) -> Result<(), SimError> {
+        positive("duration", self.duration)?;
+        positive("control_period", self.control_period)?;
+        positive("plant_step", self.plant_step)?;
+        if self.control_period > self.duration {
+            return Err(SimError::config(
+                "control_period",
+                "must not exceed the duration",
+            ));
+        }
+        if divides(self.control_period, self.plant_step).is_none() {
+            return Err(SimError::config(
+                "plant_step",
+                format!(
+                    "must divide the control period {} s (got {} s)",
+                    self.control_period, self.plant_step
+                ),
+            ));
+        }
+        finite_all("initial.position", &self.initial.position)?;
+        finite_all("initial.euler", &self.initial.euler)?;
+        finite_all("initial.velocity", &self.initial.velocity)?;
+        finite_all("initial.body_rates", &self.initial.body_rates)?;
+        self.divergence.validate()?;
+        if !(self.log.rate_hz.is_finite() && self.log.rate_hz >= 100.0) {
+            return Err(SimError::config(
+                "log.rate_hz",
+                format!("must be finite and >= 100 Hz (got {})", self.log.rate_hz),
+            ));
+        }
+        if divides(1.0 / self.log.rate_hz, self.control_period).is_none() {
+            return Err(SimError::config(
+                "log.rate_hz",
+                format!(
+                    "the sample interval 1/{} s must be a whole number of control periods ({} s)",
+                    self.log.rate_hz, self.control_period
+                ),
+            ));
+        }
+        self.cost.validate()?;
+        positive("metrics_window", self.metrics_window)?;
+        self.perturb.validate(self.duration)
+    }
+
+    /// Number of control periods in the run.
+    pub fn periods(&self) -> usize {
+        (self.duration / self.control_period).round() as usize
+    }
+
+    /// RK4 steps per control period.
+    pub fn substeps(&self) -> usize {
+        divides(self.control_period, self.plant_step).unwrap_or(1)
+    }
+
+    /// Control periods per log sample.
+    pub fn log_decimation(&self) -> usize {
+        divides(1.0 / self.log.rate_hz, self.control_period).unwrap_or(1)
+    }
+}

@@ -1,0 +1,117 @@
+//! Metrics of a run (issue 5 items 5, 6): position error over a final window, tilt, the
+//! attenuation ratio of eq. (62) and the L2-gain slack, and timing.
+//!
+//! - `rms_position_error_m`, `max_position_error_m`: of `‖ξ - ξ_d‖` over the logged samples in
+//!   the last `window` seconds of the run (the whole run if shorter);
+//! - `max_tilt_deg`: over every control period;
+//! - `attenuation_ratio = ∫ (Q(e) + R_s(u_o)) / ∫ ‖u_a‖²` (eq. 62 reads
+//!   `∫ Q + R_s <= γ² ∫ ‖u_a‖²` from `e(0) = 0`), `None` without adversary energy;
+//! - `l2_gain_slack = γ² ∫ ‖u_a‖² + V̂(e(0)) - ∫ (Q + R_s)` (the inequality with its
+//!   initial-state term, eq. 60), which must stay `>= 0`; `None` when the controller reports
+//!   no value;
+//! - `sim_time_s`, `wall_time_s`, `real_time_factor = sim / wall`.
+
+use serde::{Deserialize, Serialize};
+
+use super::log::Log;
+use super::SimResult;
+
+/// The metrics of one run (the per-run fields of `summary.json`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Metrics {
+    /// The run was stopped by a divergence check.
+    pub diverged: bool,
+    /// RMS position error over the window (m).
+    pub rms_position_error_m: f64,
+    /// Largest position error over the window (m).
+    pub max_position_error_m: f64,
+    /// The window actually used (s).
+    pub window_s: f64,
+    /// Largest tilt over the run (deg).
+    pub max_tilt_deg: f64,
+    /// `∫ Q(e) + R_s(u_o) dt`.
+    pub cost_integral: f64,
+    /// `∫ ‖u_a‖² dt`.
+    pub ua_energy: f64,
+    /// `cost_integral / ua_energy`.
+    pub attenuation_ratio: Option<f64>,
+    /// γ used for the slack.
+    pub gamma: f64,
+    /// `γ² ua_energy + V̂(e(0)) - cost_integral`.
+    pub l2_gain_slack: Option<f64>,
+    /// Simulated time (s).
+    pub sim_time_s: f64,
+    /// Wall time of the loop (s).
+    pub wall_time_s: f64,
+    /// `sim_time_s / wall_time_s`.
+    pub real_time_factor: f64,
+}
+
+/// `(rms, max, window used)` of the position error over the samples with
+/// `t >= t_end - window`; NaNs for an empty log.
+pub fn position_error(log: &Log, window: f64) -> (f64, f64, f64) {
+    let Some(last) = log.rows.last() else {
+        return (f64::NAN, f64::NAN, 0.0);
+    };
+    let t0 = last.t - window;
+    let mut n = 0usize;
+    let mut sum = 0.0;
+    let mut max = 0.0_f64;
+    let mut first = last.t;
+    for r in log.rows.iter().filter(|r| r.t >= t0 - 1e-9) {
+        let e2 = r.error[0] * r.error[0] + r.error[1] * r.error[1] + r.error[2] * r.error[2];
+        sum += e2;
+        max = max.max(e2.sqrt());
+        n += 1;
+        first = first.min(r.t);
+    }
+    ((sum / n as f64).sqrt(), max, last.t - first)
+}
+
+/// `cost / energy`, `None` when `energy` is not positive.
+pub fn attenuation_ratio(cost: f64, energy: f64) -> Option<f64> {
+    (energy > 0.0).then(|| cost / energy)
+}
+
+/// `γ² energy + v0 - cost`.
+pub fn l2_gain_slack(gamma: f64, energy: f64, v0: f64, cost: f64) -> f64 {
+    gamma * gamma * energy + v0 - cost
+}
+
+/// The running attenuation ratio `(t, ∫₀ᵗ Q + R_s / ∫₀ᵗ ‖u_a‖²)` at every sample with some
+/// adversary energy (Fig. 14).
+pub fn running_attenuation(log: &Log) -> Vec<(f64, f64)> {
+    log.rows
+        .iter()
+        .filter_map(|r| attenuation_ratio(r.cost_integral, r.ua_energy).map(|a| (r.t, a)))
+        .collect()
+}
+
+impl Metrics {
+    /// The metrics of `result` over the last `window` seconds with attenuation level `gamma`.
+    pub fn of(result: &SimResult, window: f64, gamma: f64) -> Self {
+        let st = &result.stats;
+        let (rms, max, w) = position_error(&result.log, window);
+        Self {
+            diverged: result.status.diverged(),
+            rms_position_error_m: rms,
+            max_position_error_m: max,
+            window_s: w,
+            max_tilt_deg: st.max_tilt.to_degrees(),
+            cost_integral: st.cost_integral,
+            ua_energy: st.ua_energy,
+            attenuation_ratio: attenuation_ratio(st.cost_integral, st.ua_energy),
+            gamma,
+            l2_gain_slack: st
+                .initial_value
+                .map(|v0| l2_gain_slack(gamma, st.ua_energy, v0, st.cost_integral)),
+            sim_time_s: st.sim_time,
+            wall_time_s: st.wall_time,
+            real_time_factor: if st.wall_time > 0.0 {
+                st.sim_time / st.wall_time
+            } else {
+                f64::INFINITY
+            },
+        }
+    }
+}

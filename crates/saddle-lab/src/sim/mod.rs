@@ -1,0 +1,212 @@
+//! The one simulation loop (issue 5 items 2, 5, 6; issue 3 item 5): a plant, a flat
+//! reference with its feed-forward, one [`Controller`], an adversary and perturbations, at a
+//! fixed control period with the plant integrated by RK4 inside each period under a
+//! zero-order hold. It serves every controller, learned or baseline.
+//!
+//! ```text
+//! for each control period [t_k, t_k + Δ):
+//!   X_d, V_d, u_d      <- FeedForward::desired(t_k)                     (eq. 11)
+//!   e                  <- [X - X_d; V - V_d] of the true state           (eq. 12)
+//!   stop if diverged   (non-finite, position error, speed, rate, tilt)
+//!   y                  <- measurement attacks / dropouts of the true state
+//!   u, û_a, V̂          <- controller.control(t_k, Δ, y, desired)
+//!   u_a                <- adversary (learned û_a / GARE γ⁻² kᵀPe / none) + signals, clipped
+//!   command, δ         <- u_a through the adversary map; Dryden wind through drag; faults
+//!   plant              <- Δ/h RK4 steps of h, command and δ held
+//!   ∫ Q(e) + R_s(u_o), ∫ ‖u_a‖²  (Q by the trapezoid rule, u_o and u_a exact under the hold)
+//! ```
+//!
+//! Deterministic: no wall clock or thread enters the numbers, randomness comes from ChaCha8
+//! streams of [`SimConfig::seed`]; the same plant, reference, controller, configuration and
+//! seed give bit-identical logs. A run never panics on a numerical outcome: divergence is
+//! [`SimStatus::Diverged`] with the time, the check and the state, and everything logged up
+//! to it is kept (and flushed by the observers).
+//!
+//! The controller is not reset by the loop (a frozen learned controller can be flown again
+//! from where it stopped); call [`Controller::reset`] before a fresh run.
+//!
+//! ```
+//! use saddle_lab::sim::{Sim, SimConfig, SimStatus};
+//! use saddle_quad::control::{ControlInput, ControlOutput, Controller};
+//! use saddle_quad::dynamics::Plant;
+//! use saddle_quad::flatness::{FeedForward, FlatnessParams, DEFAULT_MAX_TILT};
+//! use saddle_quad::reference::Hover;
+//!
+//! /// Feed-forward only.
+//! struct Open;
+//! impl Controller for Open {
+//!     fn name(&self) -> &str { "open" }
+//!     fn reset(&mut self) {}
+//!     fn control(&mut self, input: &ControlInput<'_>) -> ControlOutput {
+//!         ControlOutput { u: input.desired.u, ..Default::default() }
+//!     }
+//! }
+//!
+//! let plant = Plant::bebop2();
+//! let params = FlatnessParams::from_vehicle(plant.vehicle(), DEFAULT_MAX_TILT).unwrap();
+//! let ff = FeedForward::new(Hover::new([0.0, 0.0, 0.0].into(), 0.0).unwrap(), params);
+//! let config = SimConfig { duration: 1.0, ..SimConfig::default() };
+//! let sim = Sim::new(plant, ff, config).unwrap();
+//! let result = sim.run(&mut Open);
+//! assert_eq!(result.status, SimStatus::Completed);
+//! assert_eq!(result.log.rows.len(), 101); // 100 Hz, both ends
+//! ```
+
+pub mod config;
+pub mod divergence;
+pub mod log;
+pub mod metrics;
+mod run;
+
+use serde::{Deserialize, Serialize};
+
+use saddle_quad::control::Controller;
+use saddle_quad::dynamics::Plant;
+use saddle_quad::flatness::FeedForward;
+use saddle_quad::reference::FlatReference;
+
+pub use config::{CostConfig, DivergenceBounds, InitialState, LogConfig, SimConfig, SimError};
+pub use divergence::DivergenceCheck;
+pub use log::{CsvWriter, Log, LogRow, Observer};
+pub use metrics::Metrics;
+
+/// How a run ended.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum SimStatus {
+    /// The run reached its duration.
+    Completed,
+    /// A divergence check stopped the run.
+    Diverged {
+        /// Time of detection (s).
+        t: f64,
+        /// Which check fired.
+        check: DivergenceCheck,
+        /// The 16-state plant vector `[X; V; ω]` at `t` (the last finite state for a refused
+        /// step).
+        state: [f64; 16],
+    },
+}
+
+impl SimStatus {
+    /// True for [`SimStatus::Diverged`].
+    pub fn diverged(&self) -> bool {
+        matches!(self, SimStatus::Diverged { .. })
+    }
+}
+
+/// Counters and integrals of a run, over every control period (not only the logged ones).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunStats {
+    /// Control periods flown.
+    pub periods: usize,
+    /// Simulated time reached (s).
+    pub sim_time: f64,
+    /// Wall-clock time of the loop (s); the only non-deterministic number.
+    pub wall_time: f64,
+    /// Largest tilt over every control period (rad).
+    pub max_tilt: f64,
+    /// `∫ Q(e) + R_s(u_o) dt` over the run.
+    pub cost_integral: f64,
+    /// `∫ ‖u_a‖² dt` over the run.
+    pub ua_energy: f64,
+    /// The controller's `V̂(e(0))`, if it reports a value.
+    pub initial_value: Option<f64>,
+    /// Periods in which a learned adversary was asked for and the controller had none.
+    pub missing_learned_adversary: usize,
+    /// Periods in which the measurement was dropped (held).
+    pub dropped_measurements: usize,
+    /// Periods in which a rotor limit bound (after faults).
+    pub rotor_clamped_periods: usize,
+}
+
+/// The outcome of one run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimResult {
+    /// Controller name.
+    pub controller: String,
+    /// How the run ended.
+    pub status: SimStatus,
+    /// The samples.
+    pub log: Log,
+    /// Counters and integrals.
+    pub stats: RunStats,
+    /// The first I/O error of the observer, if any (the run carried on without it).
+    pub observer_error: Option<String>,
+}
+
+impl SimResult {
+    /// The metrics of this run over the last `window` seconds, with attenuation level `gamma`.
+    pub fn metrics(&self, window: f64, gamma: f64) -> Metrics {
+        metrics::Metrics::of(self, window, gamma)
+    }
+}
+
+/// A configured simulation: plant, reference and settings, validated once; run it with any
+/// number of controllers.
+#[derive(Clone, Debug)]
+pub struct Sim<R> {
+    plant: Plant,
+    reference: FeedForward<R>,
+    config: SimConfig,
+}
+
+impl<R: FlatReference> Sim<R> {
+    /// Validates `config`, checks that the reference is feasible (tilt limit, thrust) at every
+    /// control instant of the run, and that the initial state is acceptable to the plant.
+    pub fn new(
+        plant: Plant,
+        reference: FeedForward<R>,
+        config: SimConfig,
+    ) -> Result<Self, SimError> {
+        config.validate()?;
+        if let Some((t, source)) =
+            reference.first_infeasible(0.0, config.duration, config.control_period)
+        {
+            return Err(SimError::Reference { t, source });
+        }
+        let theta = config.initial.euler[1];
+        let limit = plant.config().pitch_limit;
+        if theta.abs() > limit {
+            return Err(SimError::config(
+                "initial.euler[1]",
+                format!("pitch {theta} rad is beyond the plant's pitch limit {limit} rad"),
+            ));
+        }
+        Ok(Self {
+            plant,
+            reference,
+            config,
+        })
+    }
+
+    /// The plant.
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
+    /// The reference with its feed-forward.
+    pub fn reference(&self) -> &FeedForward<R> {
+        &self.reference
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &SimConfig {
+        &self.config
+    }
+
+    /// Flies `controller` once and returns the log in memory.
+    pub fn run(&self, controller: &mut dyn Controller) -> SimResult {
+        run::run(self, controller, None)
+    }
+
+    /// Flies `controller` once, handing every sample to `observer` as well (e.g. a
+    /// [`CsvWriter`]); the observer's `end` is called also after a divergence.
+    pub fn run_observed(
+        &self,
+        controller: &mut dyn Controller,
+        observer: &mut dyn Observer,
+    ) -> SimResult {
+        run::run(self, controller, Some(observer))
+    }
+}
