@@ -22,13 +22,15 @@
 //!
 //! Axes: `u` along +x (north, the mean-wind direction), `v` along +y, `w` along +z (down).
 //! The wind `W = mean_wind + gust` acts through the drag of eq. (6) on the air-relative
-//! velocity: `δ1 += N1(v - W) - N1(v)` with the vehicle's drag coefficients (whether or not the
-//! plant's drag switches are on), held over each control period.
+//! velocity: `δ1 += N1(v - W) - N1(v)` with the plant's drag terms (so the total drag is
+//! `N1(v - W)`; with drag switched off in the plant the wind has no effect), held over each
+//! control period.
 
 use nalgebra::{Matrix2, Vector2, Vector3};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use saddle_quad::dynamics::Plant;
 use saddle_quad::vehicle::Vehicle;
 
 use crate::sim::config::{finite_all, positive, SimError};
@@ -251,14 +253,21 @@ impl DrydenGust {
     }
 }
 
-/// `δ1` of wind `wind` on a vehicle moving at `v`: `N1(v - W) - N1(v)` with
-/// `N1(v) = -(D1 v + D1q |v|∘v)/m` (eq. 6).
+/// `δ1` of wind `wind` on `plant` moving at `v`: `N1(v - W) - N1(v)` with
+/// `N1(v) = -(D1 v + D1q |v|∘v)/m` (eq. 6), each drag term as switched in the plant.
 #[inline]
-pub fn wind_acceleration(vehicle: &Vehicle, v: &Vector3<f64>, wind: &Vector3<f64>) -> Vector3<f64> {
+pub fn wind_acceleration(plant: &Plant, v: &Vector3<f64>, wind: &Vector3<f64>) -> Vector3<f64> {
+    let veh: &Vehicle = plant.vehicle();
+    let lin = if plant.config().linear_drag { 1.0 } else { 0.0 };
+    let quad = if plant.config().quadratic_drag {
+        1.0
+    } else {
+        0.0
+    };
     let n1 = |x: &Vector3<f64>| {
         Vector3::from_fn(|i, _| {
-            -(vehicle.drag.linear[i] * x[i] + vehicle.drag.quadratic[i] * x[i].abs() * x[i])
-                / vehicle.mass
+            -(lin * veh.drag.linear[i] * x[i] + quad * veh.drag.quadratic[i] * x[i].abs() * x[i])
+                / veh.mass
         })
     };
     n1(&(v - wind)) - n1(v)

@@ -33,7 +33,7 @@ pub use adversary::{AdversaryKind, AdversaryMap, AdversaryVector};
 pub use dryden::{DrydenConfig, Turbulence};
 pub use faults::Fault;
 pub use measurement::{GroupLevels, MeasurementConfig, Ramp, Window};
-pub use signals::Signal;
+pub use signals::{Signal, SignalGenerator};
 
 /// The perturbations of one run. Default: no adversary, no signals, no gusts, no attacks,
 /// no faults (a nominal flight).
@@ -89,7 +89,7 @@ impl PerturbConfig {
 }
 
 /// Stream numbers of the run's ChaCha8 generators, one per source.
-pub(crate) mod stream {
+pub mod stream {
     /// Band-limited noise signal `i` uses `SIGNAL + i`.
     pub const SIGNAL: u64 = 1;
     /// Dryden gusts.
@@ -98,8 +98,8 @@ pub(crate) mod stream {
     pub const MEASUREMENT: u64 = 2 << 32;
 }
 
-/// A ChaCha8 generator for `seed` on stream `stream`.
-pub(crate) fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
+/// The ChaCha8 generator of a run with `seed` for the source on `stream` (see [`stream`]).
+pub fn stream_rng(seed: u64, stream: u64) -> ChaCha8Rng {
     let mut r = ChaCha8Rng::seed_from_u64(seed);
     r.set_stream(stream);
     r

@@ -227,3 +227,21 @@ impl SignalRun {
         }
     }
 }
+
+/// A signal's generator outside the loop (figures, tests): the same samples the loop applies
+/// for the same signal, period and generator.
+#[derive(Clone, Debug)]
+pub struct SignalGenerator(SignalRun);
+
+impl SignalGenerator {
+    /// The generator of `signal` (valid) held over periods of `dt` seconds, with its own
+    /// generator `rng` (the loop uses `perturb::stream_rng(seed, SIGNAL_STREAM + i)`).
+    pub fn new(signal: &Signal, dt: f64, rng: ChaCha8Rng) -> Self {
+        Self(SignalRun::new(signal, dt, rng))
+    }
+
+    /// The value over the period starting at `t` (call once per period, in order).
+    pub fn sample(&mut self, t: f64) -> AdversaryVector {
+        self.0.sample(t)
+    }
+}

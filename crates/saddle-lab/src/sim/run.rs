@@ -20,7 +20,7 @@ use crate::perturb::dryden::{wind_acceleration, DrydenGust};
 use crate::perturb::faults::{Fault, RotorFaults};
 use crate::perturb::measurement::{MeasurementAttack, Window};
 use crate::perturb::signals::SignalRun;
-use crate::perturb::{rng, stream, AdversaryVector};
+use crate::perturb::{stream, stream_rng as rng, AdversaryVector};
 
 /// The observer, switched off after its first error.
 struct Obs<'a> {
@@ -259,7 +259,7 @@ pub(super) fn run<R: FlatReference>(
         let (u_cmd, mut dist) = map.apply(&ua, &out.u, mass);
         if let Some(g) = gust.as_mut() {
             let wind = g.mean_wind() + g.sample();
-            dist.accel += wind_acceleration(plant.vehicle(), &state::velocity(&rigid), &wind);
+            dist.accel += wind_acceleration(plant, &state::velocity(&rigid), &wind);
         }
         let u_cmd = if faults.is_empty() {
             u_cmd

@@ -113,7 +113,12 @@ pub fn params(plant: &Plant) -> FlatnessParams {
 
 /// Bebop 2 (default switches) holding the origin.
 pub fn hover_sim(config: SimConfig) -> Sim<AnyReference> {
-    let plant = Plant::bebop2();
+    hover_sim_with(PlantConfig::default(), config)
+}
+
+/// Bebop 2 with `plant_config` holding the origin.
+pub fn hover_sim_with(plant_config: PlantConfig, config: SimConfig) -> Sim<AnyReference> {
+    let plant = Plant::new(Vehicle::bebop2(), plant_config).unwrap();
     let ff = FeedForward::new(
         AnyReference::from(Hover::new(Vector3::zeros(), 0.0).unwrap()),
         params(&plant),
@@ -126,4 +131,26 @@ pub fn circle_sim(plant_config: PlantConfig, config: SimConfig) -> Sim<AnyRefere
     let plant = Plant::new(Vehicle::bebop2(), plant_config).unwrap();
     let ff = FeedForward::new(AnyReference::from(Circle::paper()), params(&plant));
     Sim::new(plant, ff, config).unwrap()
+}
+
+/// Feed-forward plus a fixed learned-adversary report.
+pub struct WithAdversary(pub Vector4<f64>);
+
+impl Controller for WithAdversary {
+    fn name(&self) -> &str {
+        "with_adversary"
+    }
+    fn reset(&mut self) {}
+    fn control(&mut self, input: &ControlInput<'_>) -> ControlOutput {
+        ControlOutput {
+            u: input.desired.u,
+            adversary: Some(self.0),
+            ..Default::default()
+        }
+    }
+}
+
+/// Euclidean norm of the first three entries.
+pub fn norm3(v: &[f64]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
