@@ -238,18 +238,41 @@ impl<W: Write> Observer for CsvWriter<W> {
 
     fn sample(&mut self, row: &LogRow) -> io::Result<()> {
         self.start()?;
-        let vals = flatten(row, self.with_measured);
-        let value_idx = 1 + 12 * 3 + 4 * 3 + 6 + 4 + 1;
-        for (i, v) in vals.iter().enumerate() {
-            if i > 0 {
-                self.out.write_all(b",")?;
+        // Field by field, without building the row in a Vec: the observer runs in the loop.
+        let o = &mut self.out;
+        write!(o, "{}", row.t)?;
+        let blocks: [&[f64]; 8] = [
+            &row.state,
+            &row.desired,
+            &row.error,
+            &row.u,
+            &row.u_d,
+            &row.u_o,
+            &row.u_a,
+            &row.thrusts,
+        ];
+        for b in blocks {
+            for v in b {
+                write!(o, ",{v}")?;
             }
-            if i == value_idx && row.value.is_none() {
-                continue;
-            }
-            write!(self.out, "{v}")?;
         }
-        self.out.write_all(b"\n")
+        write!(o, ",{}", row.tilt.to_degrees())?;
+        match row.value {
+            Some(v) => write!(o, ",{v}")?,
+            None => o.write_all(b",")?,
+        }
+        write!(o, ",{},{}", row.cost_integral, row.ua_energy)?;
+        if self.with_measured {
+            match &row.measured {
+                Some(m) => {
+                    for v in m {
+                        write!(o, ",{v}")?;
+                    }
+                }
+                None => o.write_all(",NaN".repeat(12).as_bytes())?,
+            }
+        }
+        o.write_all(b"\n")
     }
 
     fn end(&mut self, _status: &SimStatus) -> io::Result<()> {
