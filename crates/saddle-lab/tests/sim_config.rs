@@ -214,3 +214,19 @@ fn validate_names_the_field() {
         assert!(msg.contains(field), "case {i}: {msg}");
     }
 }
+
+#[test]
+fn worst_case_gare_from_a_matrix_is_validated() {
+    let p = nalgebra::DMatrix::<f64>::identity(12, 12);
+    let k = AdversaryKind::worst_case_gare(&p, 4.0).unwrap();
+    assert_eq!(
+        k.p_matrix().unwrap().0,
+        nalgebra::SMatrix::<f64, 12, 12>::identity()
+    );
+    let bad = nalgebra::DMatrix::<f64>::identity(3, 3);
+    let err = AdversaryKind::worst_case_gare(&bad, 4.0)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("adversary.p"), "{err}");
+    assert!(AdversaryKind::worst_case_gare(&p, 0.0).is_err());
+}

@@ -174,6 +174,10 @@ fn free_fall_diverges_on_speed_and_keeps_the_partial_log() {
     // The CSV on disk holds the same rows (flushed at the divergence).
     let text = std::fs::read_to_string(&path).unwrap();
     assert_eq!(text.lines().count(), n + 1);
+    // Writing the kept log afterwards gives the same file.
+    let again = dir.join("again.csv");
+    r.write_csv(&again).unwrap();
+    assert_eq!(std::fs::read_to_string(&again).unwrap(), text);
     std::fs::remove_dir_all(&dir).ok();
     let m = r.metrics(30.0, 4.0);
     assert!(m.diverged);

@@ -143,6 +143,19 @@ impl AdversaryKind {
         Ok(())
     }
 
+    /// The GARE worst case from a solved `P` (e.g. `saddle_lab::riccati` on
+    /// [`Plant::hover_linearization`] with `D` = [`AdversaryMap::hover_k`]), validated.
+    pub fn worst_case_gare(p: &nalgebra::DMatrix<f64>, gamma: f64) -> Result<Self, SimError> {
+        let kind = AdversaryKind::WorstCaseGare {
+            p: (0..p.nrows())
+                .map(|i| (0..p.ncols()).map(|j| p[(i, j)]).collect())
+                .collect(),
+            gamma,
+        };
+        kind.validate("adversary", AdversaryMap::Actuator)?;
+        Ok(kind)
+    }
+
     /// `P` as a matrix, if this is [`WorstCaseGare`](Self::WorstCaseGare).
     pub fn p_matrix(&self) -> Option<(SMatrix<f64, 12, 12>, f64)> {
         match self {

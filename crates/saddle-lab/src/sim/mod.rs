@@ -136,6 +136,16 @@ pub struct SimResult {
 }
 
 impl SimResult {
+    /// Writes the log as CSV to `path` (e.g. `<out>/logs/<run>.csv`), creating directories.
+    pub fn write_csv(&self, path: impl AsRef<std::path::Path>) -> std::io::Result<()> {
+        let mut w = CsvWriter::create(path)?;
+        w.begin(self.log.with_measured)?;
+        for r in &self.log.rows {
+            w.sample(r)?;
+        }
+        w.end(&self.status)
+    }
+
     /// The metrics of this run over the last `window` seconds, with attenuation level `gamma`.
     pub fn metrics(&self, window: f64, gamma: f64) -> Metrics {
         metrics::Metrics::of(self, window, gamma)
