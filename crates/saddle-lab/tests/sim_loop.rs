@@ -67,15 +67,17 @@ fn feed_forward_alone_tracks_the_circle_from_the_reference() {
     let plant = Plant::new(Vehicle::bebop2(), PlantConfig::ideal()).unwrap();
     let params = FlatnessParams::from_vehicle(plant.vehicle(), DEFAULT_MAX_TILT).unwrap();
     let ff = FeedForward::new(AnyReference::from(Circle::paper()), params);
-    let d0 = ff.desired(0.0).unwrap();
     let mut sim_cfg = short(5.0);
-    sim_cfg.initial.position = [d0.x[0], d0.x[1], d0.x[2]];
-    sim_cfg.initial.euler = [d0.x[3], d0.x[4], d0.x[5]];
-    sim_cfg.initial.velocity = [d0.x[6], d0.x[7], d0.x[8]];
-    sim_cfg.initial.body_rates = [d0.x[9], d0.x[10], d0.x[11]];
+    sim_cfg.initial.on_reference = true;
+    let d0 = ff.desired(0.0).unwrap();
     let sim = saddle_lab::sim::Sim::new(plant, ff, sim_cfg).unwrap();
     let r = sim.run(&mut Open);
     assert_eq!(r.status, SimStatus::Completed);
+    assert_eq!(
+        r.log.rows[0].state.to_vec(),
+        d0.x.as_slice().to_vec(),
+        "e(0) = 0 exactly"
+    );
     let max_err = r
         .log
         .rows

@@ -91,9 +91,15 @@ pub(crate) fn finite_all(field: &str, xs: &[f64]) -> Result<(), SimError> {
 
 /// The initial rigid state. Rotor speeds start at the hover command (the motor lag, if on, is
 /// in equilibrium for hover). Default: the paper's start, at the origin, level, at rest.
+///
+/// With `on_reference = true` the fields are offsets from the reference's desired state at
+/// `t = 0` instead (all zero: `e(0) = 0`, the start of the attenuation test, issue 5 item 6).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct InitialState {
+    /// Start on the reference, the fields below being offsets from `[X_d(0); V_d(0)]`.
+    /// Default false.
+    pub on_reference: bool,
     /// Position `ξ(0)` (m, NED). Default `[0, 0, 0]`.
     pub position: [f64; 3],
     /// Euler angles `[ψ, θ, φ]` (rad, paper order). Default `[0, 0, 0]`.
@@ -107,6 +113,7 @@ pub struct InitialState {
 impl Default for InitialState {
     fn default() -> Self {
         Self {
+            on_reference: false,
             position: [0.0; 3],
             euler: [0.0; 3],
             velocity: [0.0; 3],

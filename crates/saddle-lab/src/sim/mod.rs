@@ -175,19 +175,20 @@ impl<R: FlatReference> Sim<R> {
         {
             return Err(SimError::Reference { t, source });
         }
-        let theta = config.initial.euler[1];
-        let limit = plant.config().pitch_limit;
-        if theta.abs() > limit {
-            return Err(SimError::config(
-                "initial.euler[1]",
-                format!("pitch {theta} rad is beyond the plant's pitch limit {limit} rad"),
-            ));
-        }
-        Ok(Self {
+        let sim = Self {
             plant,
             reference,
             config,
-        })
+        };
+        let theta = run::initial_state(&sim)[saddle_quad::dynamics::state::THETA];
+        let limit = sim.plant.config().pitch_limit;
+        if theta.abs() > limit {
+            return Err(SimError::config(
+                "initial.euler[1]",
+                format!("initial pitch {theta} rad is beyond the plant's pitch limit {limit} rad"),
+            ));
+        }
+        Ok(sim)
     }
 
     /// The plant.

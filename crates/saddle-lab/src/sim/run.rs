@@ -60,17 +60,25 @@ fn error(rigid: &RigidState, desired: &Desired) -> RigidState {
     e
 }
 
-fn initial_state<R: FlatReference>(sim: &Sim<R>) -> PlantState {
+/// The initial plant state: `[X; V]` from the configuration (absolute, or offsets from the
+/// reference at 0), rotors at the hover command. The reference is feasible at 0 (checked by
+/// `Sim::new`).
+pub(super) fn initial_state<R: FlatReference>(sim: &Sim<R>) -> PlantState {
     let ini = &sim.config.initial;
-    let mut s = sim
-        .plant
-        .hover_state(&Vector3::from(ini.position), ini.euler[0]);
+    let mut rigid = RigidState::zeros();
     for i in 0..3 {
-        s[state::EULER + i] = ini.euler[i];
-        s[state::VEL + i] = ini.velocity[i];
-        s[state::OMEGA + i] = ini.body_rates[i];
+        rigid[state::POS + i] = ini.position[i];
+        rigid[state::EULER + i] = ini.euler[i];
+        rigid[state::VEL + i] = ini.velocity[i];
+        rigid[state::OMEGA + i] = ini.body_rates[i];
     }
-    s
+    if ini.on_reference {
+        if let Ok(d) = sim.reference.desired(0.0) {
+            rigid += d.x;
+        }
+    }
+    let hover = sim.plant.hover_state(&Vector3::zeros(), 0.0);
+    state::plant_state(&rigid, &state::rotor_speeds(&hover))
 }
 
 pub(super) fn run<R: FlatReference>(
