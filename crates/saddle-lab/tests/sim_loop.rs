@@ -222,3 +222,31 @@ fn nan_command_and_pitch_singularity_are_diverged_statuses() {
         other => panic!("expected a pitch singularity, got {other:?}"),
     }
 }
+
+#[test]
+fn pd_returns_to_hover_with_motor_lag_and_two_observers_see_the_same_rows() {
+    // Same as the offset test with the 12.5 ms motor lag on: the lag is 4x faster than the
+    // attitude loop (20 rad/s), so the PD still settles; same 1e-3 m bound at 10 s.
+    let mut cfg = short(10.0);
+    cfg.initial.position = [1.0, -0.5, 0.3];
+    let plant_config = PlantConfig {
+        motor_lag: true,
+        ..PlantConfig::default()
+    };
+    let sim = common::hover_sim_with(plant_config, cfg);
+    let mut pd = Pd::for_vehicle(sim.plant().vehicle());
+    let mut a = CsvWriter::new(Vec::new(), false);
+    let mut b = CsvWriter::new(Vec::new(), false);
+    let r = sim.run_observed(&mut pd, &mut saddle_lab::sim::Fanout(vec![&mut a, &mut b]));
+    assert_eq!(r.status, SimStatus::Completed);
+    let last = r.log.rows.last().unwrap();
+    let err = common::norm3(&last.error);
+    assert!(err < 1e-3, "final error {err}");
+    // With the lag the logged thrusts are the rotors' (k_f ω²), not the command's: they
+    // differ from the command's thrusts early in the transient.
+    let mixer = *sim.plant().mixer();
+    let row = &r.log.rows[1];
+    let cmd = mixer.thrusts(&nalgebra::Vector4::from(row.u));
+    assert!((0..4).any(|i| (cmd[i] - row.thrusts[i]).abs() > 1e-6));
+    assert_eq!(a.into_inner().unwrap(), b.into_inner().unwrap());
+}

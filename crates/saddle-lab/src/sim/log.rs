@@ -279,3 +279,19 @@ impl<W: Write> Observer for CsvWriter<W> {
         self.out.flush()
     }
 }
+
+/// Several observers as one (e.g. a CSV writer and a progress bar); each sees every call in
+/// order, and the first error stops the fan-out (reported like any observer error).
+pub struct Fanout<'a>(pub Vec<&'a mut dyn Observer>);
+
+impl Observer for Fanout<'_> {
+    fn begin(&mut self, with_measured: bool) -> io::Result<()> {
+        self.0.iter_mut().try_for_each(|o| o.begin(with_measured))
+    }
+    fn sample(&mut self, row: &LogRow) -> io::Result<()> {
+        self.0.iter_mut().try_for_each(|o| o.sample(row))
+    }
+    fn end(&mut self, status: &SimStatus) -> io::Result<()> {
+        self.0.iter_mut().try_for_each(|o| o.end(status))
+    }
+}

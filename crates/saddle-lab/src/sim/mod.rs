@@ -67,7 +67,7 @@ use saddle_quad::reference::FlatReference;
 
 pub use config::{CostConfig, DivergenceBounds, InitialState, LogConfig, SimConfig, SimError};
 pub use divergence::DivergenceCheck;
-pub use log::{CsvWriter, Log, LogRow, Observer};
+pub use log::{CsvWriter, Fanout, Log, LogRow, Observer};
 pub use metrics::Metrics;
 
 /// How a run ended.
