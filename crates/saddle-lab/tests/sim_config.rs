@@ -230,3 +230,13 @@ fn worst_case_gare_from_a_matrix_is_validated() {
     assert!(err.contains("adversary.p"), "{err}");
     assert!(AdversaryKind::worst_case_gare(&p, 0.0).is_err());
 }
+
+#[test]
+fn a_sim_can_be_shared_across_threads() {
+    // Sweeps run one Sim per scenario on rayon's pool and send results back.
+    fn send_sync<T: Send + Sync>() {}
+    fn send<T: Send>() {}
+    send_sync::<saddle_lab::sim::Sim<saddle_quad::reference::AnyReference>>();
+    send_sync::<SimConfig>();
+    send::<saddle_lab::sim::SimResult>();
+}
