@@ -5,6 +5,8 @@
 //! simulations, baselines, metrics, logs and figures.
 
 pub mod baselines;
+pub mod perturb;
 pub mod policy_iteration;
 pub mod riccati;
+pub mod sim;
 pub mod vehicle_file;
