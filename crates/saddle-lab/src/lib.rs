@@ -5,5 +5,6 @@
 //! simulations, baselines, metrics, logs and figures.
 
 pub mod policy_iteration;
+pub mod quad_game;
 pub mod riccati;
 pub mod vehicle_file;

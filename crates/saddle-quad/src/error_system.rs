@@ -1,1 +1,181 @@
-//! TODO(error_system): filled by the plant and reference work (issue 2).
+//! The 12-state tracking-error game of eq. (13), built from the plant's rigid model.
+//!
+//! With the flat desired state `s_d`, its derivative `ṡ_d` and the feed-forward `u_d`
+//! (eq. 11, [`Desired`]) set once per control period, the tracking error `e = s - s_d`
+//! (eq. 12) obeys, for the operator's deviation `u_o = u - u_d` and an adversary `u_a`,
+//!
+//! ```text
+//!   ė = f(e) + g(e) u_o + k(e) u_a,
+//!   f(e) = F(s_d + e, u_d) - ṡ_d,      g(e) = ∂F/∂u (s_d + e, u_d)
+//! ```
+//!
+//! with `F` the 12-state rigid model ([`Plant::rigid_model`]: gravity, Euler kinematics,
+//! drag and gyroscopic torque as configured; ideal actuators). `f(0) = 0` because the
+//! feed-forward is flat ([`crate::flatness`]); `g` is exact for the wrench terms and the
+//! first-order (in `u_o`) form of the gyroscopic torque, which is not affine in `u`.
+//!
+//! The adversary input map `k(e)` is not given by the paper (DESIGN.md §3); two readings:
+//! - [`AdversaryMap::Matched`] (the default): `k = g`, 4 channels (the adversary acts on the
+//!   wrench, like an actuator attack; the paper's `W_ua` has 4 columns);
+//! - [`AdversaryMap::ForceTorque`]: a force (N, inertial) and a torque (N m, body),
+//!   `k = [0; 0; I₃/m; 𝕀⁻¹]` in row blocks `[ξ; η; v; Ω]`, 6 channels.
+//!
+//! [`TrackingError`] implements [`ControlAffine<12, 4, 4>`] (matched) and
+//! [`ControlAffine<12, 4, 6>`] (force/torque), so `AsDyn::<_, 12, 4, P>` hands either to the
+//! learner as a `DynSystem`. The desired state sits in a [`Cell`]: the learner holds a shared
+//! reference to the system for its whole life while the controller moves the reference point
+//! every period.
+
+use core::cell::Cell;
+
+use saddle_core::math::{SMatrix, SVector, Vector4};
+use saddle_core::system::ControlAffine;
+
+use crate::dynamics::state::{self, RigidState};
+use crate::dynamics::{Disturbance, Plant};
+use crate::flatness::Desired;
+
+/// How the adversary enters the error dynamics (DESIGN.md §3).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "snake_case")
+)]
+pub enum AdversaryMap {
+    /// `k = g`: 4 channels on the wrench `[T, τ_φ, τ_θ, τ_ψ]`.
+    #[default]
+    Matched,
+    /// `k = [0; 0; I₃/m; 𝕀⁻¹]`: an inertial force (N) and a body torque (N m), 6 channels.
+    ForceTorque,
+}
+
+impl AdversaryMap {
+    /// Number of adversary channels `p`.
+    pub fn channels(self) -> usize {
+        match self {
+            AdversaryMap::Matched => 4,
+            AdversaryMap::ForceTorque => 6,
+        }
+    }
+
+    /// The plant disturbance that a force/torque adversary input `[F; τ]` produces
+    /// (`δ1 = F/m`, `δ2 = τ`), for a simulation that applies it through `k`.
+    pub fn force_torque_disturbance(plant: &Plant, d: &SVector<f64, 6>) -> Disturbance {
+        let inv_m = 1.0 / plant.vehicle().mass;
+        Disturbance {
+            accel: d.fixed_rows::<3>(0) * inv_m,
+            torque: d.fixed_rows::<3>(3).into_owned(),
+        }
+    }
+}
+
+/// The reference point of the error system: `s_d`, `ṡ_d`, `u_d`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Point {
+    s: RigidState,
+    sdot: RigidState,
+    u: Vector4<f64>,
+}
+
+/// The tracking-error game system of eq. (13) for one plant (see the module docs).
+#[derive(Clone, Debug)]
+pub struct TrackingError {
+    plant: Plant,
+    point: Cell<Point>,
+}
+
+impl TrackingError {
+    /// The error system of `plant`, initially about hover at the origin with yaw 0 (call
+    /// [`TrackingError::set_desired`] before use).
+    pub fn new(plant: Plant) -> Self {
+        let s = RigidState::zeros();
+        Self {
+            point: Cell::new(Point {
+                s,
+                sdot: RigidState::zeros(),
+                u: plant.hover_input(),
+            }),
+            plant,
+        }
+    }
+
+    /// The plant whose rigid model defines `F`.
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
+    /// Moves the reference point to `desired` (once per control period). Takes `&self`:
+    /// the learner keeps borrowing the system meanwhile.
+    pub fn set_desired(&self, desired: &Desired) {
+        self.point.set(Point {
+            s: desired.x,
+            sdot: desired.xdot,
+            u: desired.u,
+        });
+    }
+
+    /// The current reference point `(s_d, ṡ_d, u_d)`.
+    pub fn reference(&self) -> (RigidState, RigidState, Vector4<f64>) {
+        let p = self.point.get();
+        (p.s, p.sdot, p.u)
+    }
+
+    /// The actual state `s_d + e`.
+    #[inline]
+    pub fn state_of(&self, e: &RigidState) -> RigidState {
+        self.point.get().s + e
+    }
+
+    /// Drift `f(e) = F(s_d + e, u_d) - ṡ_d`.
+    pub fn drift(&self, e: &RigidState) -> RigidState {
+        let p = self.point.get();
+        self.plant
+            .rigid_model(&(p.s + e), &p.u, &Disturbance::none())
+            - p.sdot
+    }
+
+    /// Operator input map `g(e) = ∂F/∂u (s_d + e, u_d)` (12 x 4).
+    pub fn input_map(&self, e: &RigidState) -> SMatrix<f64, 12, 4> {
+        let p = self.point.get();
+        self.plant.rigid_jacobians(&(p.s + e), &p.u).b
+    }
+
+    /// Force/torque adversary map `[0; 0; I₃/m; 𝕀⁻¹]` (12 x 6), constant.
+    pub fn force_torque_map(&self) -> SMatrix<f64, 12, 6> {
+        let mut k = SMatrix::<f64, 12, 6>::zeros();
+        let inv_m = 1.0 / self.plant.vehicle().mass;
+        let inv_i = self.plant.inverse_inertia();
+        for i in 0..3 {
+            k[(state::VEL + i, i)] = inv_m;
+            k[(state::OMEGA + i, 3 + i)] = inv_i[i];
+        }
+        k
+    }
+}
+
+impl ControlAffine<12, 4, 4> for TrackingError {
+    fn f(&self, x: &SVector<f64, 12>) -> SVector<f64, 12> {
+        self.drift(x)
+    }
+    fn g(&self, x: &SVector<f64, 12>) -> SMatrix<f64, 12, 4> {
+        self.input_map(x)
+    }
+    /// Actuator-matched adversary: `k = g`.
+    fn k(&self, x: &SVector<f64, 12>) -> SMatrix<f64, 12, 4> {
+        self.input_map(x)
+    }
+}
+
+impl ControlAffine<12, 4, 6> for TrackingError {
+    fn f(&self, x: &SVector<f64, 12>) -> SVector<f64, 12> {
+        self.drift(x)
+    }
+    fn g(&self, x: &SVector<f64, 12>) -> SMatrix<f64, 12, 4> {
+        self.input_map(x)
+    }
+    /// Force/torque adversary: `k = [0; 0; I₃/m; 𝕀⁻¹]`.
+    fn k(&self, _x: &SVector<f64, 12>) -> SMatrix<f64, 12, 6> {
+        self.force_torque_map()
+    }
+}

@@ -1,0 +1,220 @@
+//! The quadrotor's hover-linearization game: the known answer the learned controller is
+//! measured against.
+//!
+//! At hover with yaw `ψ_d` the tracking-error game (eq. 13,
+//! [`saddle_quad::error_system`]) linearizes to `ė = A e + B u_o + D u_a` with `A`, `B` from
+//! [`Plant::hover_linearization`] and `D` per [`AdversaryMap`] (`D = B` matched, or
+//! `[0; 0; I₃/m; 𝕀⁻¹]` force/torque). With `Q = I₁₂`, `R = I₄`, `γ = 4` (Section VI) its
+//! value is `V = eᵀPe` with `P` the stabilizing GARE solution, and the 78 critic weights of
+//! the quadratic basis are [`QuadraticBasis::weights_from_p`]`(P)` (DESIGN.md §2).
+//!
+//! The paper's circle is slow (0.05 m/s² centripetal, 0.29° tilt), so the game about any
+//! point of it is within a fraction of a percent of the hover game; the learned critic's
+//! relative error against [`HoverGame::critic`] is the convergence measure.
+//!
+//! Warm starts ([`WarmStart`]) are deliberately *not* the answer: the CARE solution with `R`
+//! scaled tenfold (a more timid controller), or the CARE without adversary (the LQR value,
+//! which ignores the attack). Both are stabilizing, so policy iteration can start from them.
+
+use nalgebra::{DMatrix, DVector};
+use saddle_core::basis::QuadraticBasis;
+use saddle_quad::dynamics::Plant;
+use saddle_quad::error_system::{AdversaryMap, TrackingError};
+
+use crate::riccati::{self, RiccatiError, RiccatiSolution};
+
+/// Why the hover game could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum QuadGameError {
+    /// A weight or level is unusable.
+    #[error("`{field}` must be finite and > 0, got {value}")]
+    NotPositive {
+        /// Field name.
+        field: &'static str,
+        /// Offending value.
+        value: f64,
+    },
+    /// A Riccati equation has no stabilizing solution (e.g. γ below γ*).
+    #[error("{what}: {source}")]
+    Riccati {
+        /// Which equation.
+        what: &'static str,
+        /// The solver's reason.
+        source: RiccatiError,
+    },
+}
+
+/// Settings of the hover game (Section VI defaults).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GameSettings {
+    /// Desired yaw `ψ_d` of the linearization point (rad); the paper's `π/8`.
+    pub yaw: f64,
+    /// Adversary input map.
+    pub adversary: AdversaryMap,
+    /// Attenuation level `γ`.
+    pub gamma: f64,
+    /// `Q = q I₁₂`.
+    pub q: f64,
+    /// `R = r I₄`.
+    pub r: f64,
+}
+
+impl Default for GameSettings {
+    /// `ψ_d = π/8`, matched adversary, `γ = 4`, `Q = I₁₂`, `R = I₄`.
+    fn default() -> Self {
+        Self {
+            yaw: core::f64::consts::FRAC_PI_8,
+            adversary: AdversaryMap::Matched,
+            gamma: 4.0,
+            q: 1.0,
+            r: 1.0,
+        }
+    }
+}
+
+/// A stabilizing start for the learner that is not the answer.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum WarmStart {
+    /// CARE solution with `R` scaled by the factor (e.g. 10): a timid LQR.
+    CareScaledR(f64),
+    /// CARE solution without the adversary (`D = 0`): the LQR value.
+    CareNoAdversary,
+}
+
+/// The hover game and its solution.
+#[derive(Clone, Debug)]
+pub struct HoverGame {
+    /// Settings used.
+    pub settings: GameSettings,
+    /// `A = ∂f/∂e` at hover (12 x 12).
+    pub a: DMatrix<f64>,
+    /// `B = ∂f/∂u` at hover (12 x 4).
+    pub b: DMatrix<f64>,
+    /// `D` per adversary map (12 x 4 or 12 x 6).
+    pub d: DMatrix<f64>,
+    /// `Q = q I₁₂`.
+    pub q: DMatrix<f64>,
+    /// `R = r I₄`.
+    pub r: DMatrix<f64>,
+    /// The GARE solution at `γ` (`P`, gains, closed loop, residual).
+    pub solution: RiccatiSolution,
+    /// The optimal attenuation level γ* (smallest γ with a stabilizing `P ⪰ 0`).
+    pub gamma_star: f64,
+    /// The critic weights of `P` in the 78-term quadratic basis.
+    pub critic: DVector<f64>,
+}
+
+fn positive(field: &'static str, value: f64) -> Result<(), QuadGameError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(QuadGameError::NotPositive { field, value })
+    }
+}
+
+/// `(A, B, D)` of the hover linearization of `plant`'s error system at yaw `yaw`.
+pub fn hover_matrices(
+    plant: &Plant,
+    yaw: f64,
+    adversary: AdversaryMap,
+) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+    let jac = plant.hover_linearization(yaw);
+    let a = DMatrix::from_column_slice(12, 12, jac.a.as_slice());
+    let b = DMatrix::from_column_slice(12, 4, jac.b.as_slice());
+    let d = match adversary {
+        AdversaryMap::Matched => b.clone(),
+        AdversaryMap::ForceTorque => {
+            let k = TrackingError::new(*plant).force_torque_map();
+            DMatrix::from_column_slice(12, 6, k.as_slice())
+        }
+    };
+    (a, b, d)
+}
+
+impl HoverGame {
+    /// Linearizes, solves the GARE at `settings.gamma` and finds γ*.
+    pub fn new(plant: &Plant, settings: GameSettings) -> Result<Self, QuadGameError> {
+        positive("gamma", settings.gamma)?;
+        positive("q", settings.q)?;
+        positive("r", settings.r)?;
+        if !settings.yaw.is_finite() {
+            return Err(QuadGameError::NotPositive {
+                field: "yaw (finite)",
+                value: settings.yaw,
+            });
+        }
+        let (a, b, d) = hover_matrices(plant, settings.yaw, settings.adversary);
+        let q = DMatrix::identity(12, 12) * settings.q;
+        let r = DMatrix::identity(4, 4) * settings.r;
+        let solution = riccati::gare(&a, &b, &d, &q, &r, settings.gamma).map_err(|source| {
+            QuadGameError::Riccati {
+                what: "GARE at gamma",
+                source,
+            }
+        })?;
+        let gamma_star = riccati::gamma_star(&a, &b, &d, &q, &r)
+            .map_err(|source| QuadGameError::Riccati {
+                what: "gamma* bisection",
+                source,
+            })?
+            .gamma;
+        let critic = weights(&solution.p);
+        Ok(Self {
+            settings,
+            a,
+            b,
+            d,
+            q,
+            r,
+            solution,
+            gamma_star,
+            critic,
+        })
+    }
+
+    /// The Section VI game (Bebop 2 or any plant): `ψ_d = π/8`, matched, `γ = 4`, `Q = I`,
+    /// `R = I`.
+    pub fn paper(plant: &Plant) -> Result<Self, QuadGameError> {
+        Self::new(plant, GameSettings::default())
+    }
+
+    /// `P` of the GARE.
+    pub fn p(&self) -> &DMatrix<f64> {
+        &self.solution.p
+    }
+
+    /// Warm-start critic weights (see [`WarmStart`]); errors if the factor is not positive.
+    pub fn warm_start(&self, kind: WarmStart) -> Result<DVector<f64>, QuadGameError> {
+        let sol = match kind {
+            WarmStart::CareScaledR(f) => {
+                positive("warm start R factor", f)?;
+                riccati::care(&self.a, &self.b, &self.q, &(&self.r * f))
+            }
+            WarmStart::CareNoAdversary => riccati::care(&self.a, &self.b, &self.q, &self.r),
+        }
+        .map_err(|source| QuadGameError::Riccati {
+            what: "warm-start CARE",
+            source,
+        })?;
+        Ok(weights(&sol.p))
+    }
+
+    /// Relative error `‖W - W*‖ / ‖W*‖` of critic weights against the GARE weights.
+    pub fn critic_rel_error(&self, w: &[f64]) -> f64 {
+        rel_error(w, self.critic.as_slice())
+    }
+}
+
+/// The 78 quadratic-basis weights of a symmetric `P` (DESIGN.md §2).
+pub fn weights(p: &DMatrix<f64>) -> DVector<f64> {
+    QuadraticBasis::new(p.nrows())
+        .weights_from_p(p)
+        .expect("P is square by construction")
+}
+
+/// `‖w - w_ref‖₂ / ‖w_ref‖₂`.
+pub fn rel_error(w: &[f64], w_ref: &[f64]) -> f64 {
+    let d: f64 = w.iter().zip(w_ref).map(|(a, b)| (a - b) * (a - b)).sum();
+    let n: f64 = w_ref.iter().map(|b| b * b).sum();
+    (d / n).sqrt()
+}
