@@ -218,3 +218,223 @@ pub fn rel_error(w: &[f64], w_ref: &[f64]) -> f64 {
     let n: f64 = w_ref.iter().map(|b| b * b).sum();
     (d / n).sqrt()
 }
+
+// ---------------------------------------------------------------------------------------
+// A minimal closed loop for the learned controller (the full simulation loop lives in the
+// `sim` module): the 16-state plant integrated by RK4 inside each control period, command
+// held over the period, the controller's adversary model applied through `k`.
+
+use saddle_core::integrate::Rk4;
+use saddle_core::math::{SVector, Vector3};
+use saddle_quad::control::{ControlInput, Controller};
+use saddle_quad::controllers::learned::{LearnedController, LearningStatus, StackDiagnostics};
+use saddle_quad::dynamics::{state, Disturbance, PlantError};
+use saddle_quad::flatness::{FeedForward, FlatnessError};
+use saddle_quad::reference::FlatReference;
+
+/// Settings of [`fly_mission`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MissionSettings {
+    /// Flight time, s.
+    pub duration: f64,
+    /// Control period, s (the command is held over it).
+    pub control_period: f64,
+    /// Plant RK4 steps per control period.
+    pub plant_substeps: usize,
+    /// Apply the controller's adversary model to the plant (the adversary acting
+    /// throughout, Section VI).
+    pub apply_adversary: bool,
+    /// RMS position error is measured over the last `rms_window` seconds.
+    pub rms_window: f64,
+    /// Freeze learning at this time (None: learn throughout).
+    pub freeze_at: Option<f64>,
+    /// Start position (NED, m); the paper starts at the origin, at rest, level, yaw 0.
+    pub start: [f64; 3],
+}
+
+impl Default for MissionSettings {
+    /// 60 s, control at 500 Hz (2 ms), plant step 1 ms, adversary applied, RMS over the last
+    /// 30 s, learning throughout, start at the origin.
+    fn default() -> Self {
+        Self {
+            duration: 60.0,
+            control_period: 2e-3,
+            plant_substeps: 2,
+            apply_adversary: true,
+            rms_window: 30.0,
+            freeze_at: None,
+            start: [0.0; 3],
+        }
+    }
+}
+
+/// How a mission ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MissionStatus {
+    /// Flew the whole duration.
+    Completed,
+    /// The plant refused a step (e.g. pitch beyond the Euler-singularity guard, non-finite
+    /// state): the vehicle is lost at `t`.
+    PlantFailure {
+        /// Time, s.
+        t: f64,
+        /// The plant's reason.
+        error: PlantError,
+    },
+    /// The reference became infeasible at `t`.
+    ReferenceFailure {
+        /// Time, s.
+        t: f64,
+        /// The flatness map's reason.
+        error: FlatnessError,
+    },
+    /// The position error exceeded 1 km (runaway) at `t`.
+    Runaway {
+        /// Time, s.
+        t: f64,
+    },
+}
+
+/// What a mission measured.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MissionReport {
+    /// Outcome.
+    pub status: MissionStatus,
+    /// Time reached, s.
+    pub t_end: f64,
+    /// Largest `|θ|` over the flight, degrees.
+    pub max_pitch_deg: f64,
+    /// Largest `|φ|` over the flight, degrees.
+    pub max_roll_deg: f64,
+    /// RMS of `|ξ - ξ_d|` over the last [`MissionSettings::rms_window`] seconds, m.
+    pub rms_position_error: f64,
+    /// `|ξ - ξ_d|` at the end, m.
+    pub final_position_error: f64,
+    /// Critic relative error against the GARE weights at the start.
+    pub critic_rel_error_vs_gare_initial: f64,
+    /// ... at the end.
+    pub critic_rel_error_vs_gare_final: f64,
+    /// `(t, critic relative error)` once per second.
+    pub critic_trace: Vec<(f64, f64)>,
+    /// Stack diagnostics at the end.
+    pub stack: StackDiagnostics,
+    /// Learning status at the end.
+    pub learning: LearningStatus,
+    /// Largest `|u_o|` per channel, `[N, N m, N m, N m]`.
+    pub max_abs_uo: [f64; 4],
+    /// Mean wall-clock time of one `control` call, µs (dev or release, as built).
+    pub mean_control_us: f64,
+}
+
+/// Flies `ctl` along `ff` from rest at `settings.start` and measures (see [`MissionReport`]).
+pub fn fly_mission<R: FlatReference>(
+    plant: &Plant,
+    ff: &FeedForward<R>,
+    ctl: &mut LearnedController<'_>,
+    game: &HoverGame,
+    settings: &MissionSettings,
+) -> MissionReport {
+    let dt = settings.control_period;
+    let sub = settings.plant_substeps.max(1);
+    let h = dt / sub as f64;
+    let steps = (settings.duration / dt).round() as usize;
+    let mut s = plant.hover_state(&Vector3::from(settings.start), 0.0);
+    let mut rk4 = Rk4::new(&s);
+    let initial = game.critic_rel_error(ctl.initial_weights());
+    let mut report = MissionReport {
+        status: MissionStatus::Completed,
+        t_end: 0.0,
+        max_pitch_deg: 0.0,
+        max_roll_deg: 0.0,
+        rms_position_error: f64::NAN,
+        final_position_error: f64::NAN,
+        critic_rel_error_vs_gare_initial: initial,
+        critic_rel_error_vs_gare_final: initial,
+        critic_trace: vec![(0.0, initial)],
+        stack: ctl.stack_diagnostics(),
+        learning: ctl.status(),
+        max_abs_uo: [0.0; 4],
+        mean_control_us: 0.0,
+    };
+    let window_start = settings.duration - settings.rms_window;
+    let (mut sq, mut count) = (0.0, 0usize);
+    let mut control_time = std::time::Duration::ZERO;
+    let per_second = (1.0 / dt).round() as usize;
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        if settings.freeze_at.is_some_and(|tf| t >= tf) {
+            ctl.freeze();
+        }
+        let d = match ff.desired(t) {
+            Ok(d) => d,
+            Err(error) => {
+                report.status = MissionStatus::ReferenceFailure { t, error };
+                break;
+            }
+        };
+        let rigid = state::rigid(&s);
+        let pos_err = (state::position(&rigid) - d.x.fixed_rows::<3>(0)).norm();
+        if t >= window_start {
+            sq += pos_err * pos_err;
+            count += 1;
+        }
+        report.final_position_error = pos_err;
+        if pos_err > 1e3 {
+            report.status = MissionStatus::Runaway { t };
+            break;
+        }
+        let clock = std::time::Instant::now();
+        let out = ctl.control(&ControlInput {
+            t,
+            dt,
+            measured: &rigid,
+            desired: &d,
+        });
+        control_time += clock.elapsed();
+        for (m, v) in report.max_abs_uo.iter_mut().zip(out.u_o.iter()) {
+            *m = m.max(v.abs());
+        }
+        let mut cmd = out.u;
+        let mut dist = Disturbance::none();
+        if settings.apply_adversary {
+            match (out.adversary, ctl.last_adversary().len()) {
+                (Some(a), _) => cmd += a,
+                (None, 6) => {
+                    let a = SVector::<f64, 6>::from_column_slice(ctl.last_adversary());
+                    if a.iter().all(|v| v.is_finite()) {
+                        dist = AdversaryMap::force_torque_disturbance(plant, &a);
+                    }
+                }
+                _ => {}
+            }
+        }
+        for j in 0..sub {
+            if let Err(error) = plant.step_rk4(&mut rk4, t + j as f64 * h, &mut s, &cmd, &dist, h) {
+                report.status = MissionStatus::PlantFailure { t, error };
+                break;
+            }
+        }
+        report.t_end = t + dt;
+        report.max_pitch_deg = report.max_pitch_deg.max(s[state::THETA].abs().to_degrees());
+        report.max_roll_deg = report.max_roll_deg.max(s[state::PHI].abs().to_degrees());
+        if (k + 1) % per_second == 0 {
+            report
+                .critic_trace
+                .push((t + dt, game.critic_rel_error(ctl.weights())));
+        }
+        if report.status != MissionStatus::Completed {
+            break;
+        }
+    }
+    report.rms_position_error = if count > 0 {
+        (sq / count as f64).sqrt()
+    } else {
+        f64::NAN
+    };
+    report.critic_rel_error_vs_gare_final = game.critic_rel_error(ctl.weights());
+    report.stack = ctl.stack_diagnostics();
+    report.learning = ctl.status();
+    let calls = (report.t_end / dt).round().max(1.0);
+    report.mean_control_us = control_time.as_secs_f64() * 1e6 / calls;
+    report
+}

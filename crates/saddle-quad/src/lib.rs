@@ -16,6 +16,7 @@ extern crate alloc;
 extern crate std;
 
 pub mod control;
+pub mod controllers;
 pub mod dynamics;
 pub mod error_system;
 pub mod flatness;

@@ -2,3 +2,5 @@
 //! controller (Algorithm 2 on the tracking-error game, eq. 13) and the baselines it is
 //! compared with (saturated LQR / H∞ state feedback, the SE(3) geometric controller of Lee,
 //! Leok and McClamroch (2010), cascaded PID), all `no_std` and allocation-free per step.
+
+pub mod learned;

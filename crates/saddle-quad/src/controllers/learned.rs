@@ -1,0 +1,583 @@
+//! The learned zero-sum-game controller: Algorithm 2 (saddle-core's online learner) on the
+//! tracking-error game of eq. (13), flying the vehicle while it learns.
+//!
+//! Each [`Controller::control`] call (one control period `dt`):
+//! 1. moves the error system's reference point to the current desired state (eq. 11);
+//! 2. forms the error `e = s - s_d` (eq. 12) and the *game state* fed to the learner, the
+//!    error clipped per component to [`LearnedSettings::error_clip`] (the tilt-limit
+//!    mechanism, below);
+//! 3. offers the game state to the history stack every `stack.period` (only while it lies
+//!    inside [`LearnedSettings::sample_box`]), recomputes the least-squares target every LS
+//!    period (Algorithm 2 lines 8-11);
+//! 4. evaluates the operator `u_o` (eq. 20 / 39, plus the probing signal during the
+//!    exploration window) and the adversary model `u_a` (eq. 21 / 45);
+//! 5. advances the weights over the period by one RK4 step of the learner's augmented ODE;
+//! 6. returns `u = u_d + u_o` with `u_a` in [`ControlOutput::adversary`] (matched map; the
+//!    simulation applies it through `k`) and the value estimate `V̂ = Wᵀφ(e)` (eq. 30).
+//!
+//! # Tilt limit
+//! The learned policy is (near) linear in the game state, so a large position error (the
+//! mission starts 5 m beside and 24 m below the circle) would command a large tilt. The
+//! error fed to the policy is therefore clipped per component: the horizontal position
+//! error to ±[`LearnedSettings::error_clip`] (default 1 m) and the horizontal velocity error
+//! to ±1.5 m/s, which bounds the attitude the policy asks for; the vertical channel does not
+//! tilt the vehicle and gets a wide clip (5 m, 3 m/s) so the climb is fast. Angles and rates
+//! are not clipped (the inner loop must see them). The clip is a reference governor: inside
+//! the box the controller is exactly the learned one. Measured: the maximum `|θ|, |φ|` on
+//! the paper's mission is reported by `saddle-lab`'s `quad_game` mission tests.
+//!
+//! # Default configuration, and why
+//! [`LearnedSettings::policy_iteration`]: least-squares critic (Newton/policy iteration on
+//! the HJI equation, relaxed at `α`), re-evaluated replay, greedy actors, off-trajectory
+//! samples in a small box, from a stabilizing warm start that is *not* the answer (e.g. the
+//! CARE solution with `R` ×10). The value-iteration default of the learner needs no
+//! stabilizing start, but on this plant it is too stiff for an explicit integrator: the
+//! torque-to-rate gain `1/J ≈ 257` puts the Riccati flow's eigenvalues near `α · 2 · 257`,
+//! and from `U[0,1]` the quadratic term `P S P` (`S_rr ≈ 257²`) is stiffer still. Policy
+//! iteration moves the stiffness into a linear solve. See `saddle-lab::quad_game` for the
+//! measured figures. [`LearnedSettings::paper`] is the paper-literal configuration.
+//!
+//! The controller borrows a [`LearnedGame`] (the error system, basis and costs) for its whole
+//! life because the learner holds references to them; the game's reference point is moved
+//! through a `Cell`.
+
+use alloc::vec;
+use alloc::vec::Vec;
+
+use nalgebra::Vector4;
+use saddle_core::basis::{Basis, QuadraticBasis};
+use saddle_core::integrate::Rk4;
+use saddle_core::learner::{
+    ActorKind, ConfigError, CriticLaw, Exploration, InitialWeights, LearnerConfig, OffTrajectory,
+    OnlineLearner, Problem, QuadraticState, Replay, StackConfig,
+};
+use saddle_core::math::{DMatrix, DVector, Real};
+use saddle_core::saturation::{SaturatedCost, Saturation, SaturationError};
+use saddle_core::system::{AsDyn, DynSystem};
+
+use crate::control::{ControlInput, ControlOutput, Controller};
+use crate::dynamics::Plant;
+use crate::error_system::{AdversaryMap, TrackingError};
+
+/// Number of critic weights of the full quadratic basis on 12 states.
+pub const CRITIC_LEN: usize = 78;
+
+/// Why a learned controller could not be built.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum LearnedError {
+    /// The learner configuration is unusable (the field is named).
+    #[error("learner configuration: {0}")]
+    Config(#[from] ConfigError),
+    /// The input saturation / cost is unusable.
+    #[error("input cost: {0}")]
+    Saturation(#[from] SaturationError),
+    /// A controller setting is unusable.
+    #[error("`{field}` {problem}")]
+    Setting {
+        /// Field name.
+        field: &'static str,
+        /// What is wrong.
+        problem: &'static str,
+    },
+}
+
+/// Settings of the learned controller.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LearnedSettings {
+    /// The online learner's configuration (critic law, replay, actors, gains, exploration,
+    /// initial weights, stack, seed). `run` and `criteria.window/settle_tol/residual_tol` are
+    /// unused here (the controller is driven by the simulation); `criteria.weight_limit`
+    /// is the runaway threshold.
+    pub learner: LearnerConfig,
+    /// Adversary input map (matched by default).
+    pub adversary: AdversaryMap,
+    /// Attenuation level `γ` (Section VI: 4).
+    pub gamma: Real,
+    /// `Q = q I₁₂` (Section VI: 1).
+    pub q: Real,
+    /// `R = diag(r)` (Section VI: I₄).
+    pub r: [Real; 4],
+    /// Operator bounds `ū` on `u_o` (tanh saturation of eq. 16 with `R_s`); `INFINITY` is
+    /// unbounded (quadratic `uᵀRu`, the GARE's cost). Default: all unbounded.
+    pub input_bound: [Real; 4],
+    /// Per-component bound of the error fed to the learner (the tilt-limit mechanism, module
+    /// docs); `INFINITY` disables a component's clip.
+    pub error_clip: [Real; 12],
+    /// Trajectory points are offered to the stack only while every `|e_i| <= sample_box[i]`
+    /// (where the quadratic critic is an accurate model); `INFINITY` offers everything.
+    pub sample_box: [Real; 12],
+}
+
+/// The half-widths of the off-trajectory box (DESIGN.md §4: about
+/// `0.05 x [1 m, 0.3 rad, 1 m/s, 1 rad/s]`, small enough that the quadratic basis fits the
+/// nonlinear error system and saturation is inactive).
+pub const SAMPLE_BOX: [Real; 12] = [
+    0.05, 0.05, 0.05, 0.015, 0.015, 0.015, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05,
+];
+
+/// Default error clip: horizontal position 1 m, vertical 5 m, horizontal velocity 1.5 m/s,
+/// vertical 3 m/s; angles and rates unclipped.
+pub const ERROR_CLIP: [Real; 12] = [
+    1.0,
+    1.0,
+    5.0,
+    Real::INFINITY,
+    Real::INFINITY,
+    Real::INFINITY,
+    1.5,
+    1.5,
+    3.0,
+    Real::INFINITY,
+    Real::INFINITY,
+    Real::INFINITY,
+];
+
+impl LearnedSettings {
+    /// The measured-convergent configuration (module docs) from critic weights `w0` (78;
+    /// e.g. the CARE solution with `R` ×10 from `saddle-lab::quad_game`), perturbed by
+    /// `perturbation · U[-1, 1]` relative:
+    /// - `LeastSquares { period: 0.1 s }`, `α = 10` (the paper's critic gain): each LS target
+    ///   is a Newton step on the HJI equation; relaxing at `α = 10` over 0.1 s moves 63 % of
+    ///   the way, a damped Newton iteration that converges in a few seconds;
+    /// - re-evaluated replay, greedy actors (the learner's measured default choices);
+    /// - stack capacity 234 (3L) sampled every 0.1 s, 156 off-trajectory samples (2L) in
+    ///   [`SAMPLE_BOX`], trajectory points offered only inside that box;
+    /// - exploration: amplitude 0.02 (N, N m) per channel for the first 10 s (Section VI),
+    ///   4 sinusoids in 0.5-10 rad/s: about a degree of attitude excitation;
+    /// - `γ = 4`, `Q = I₁₂`, `R = I₄`, unbounded operator, [`ERROR_CLIP`].
+    pub fn policy_iteration(w0: Vec<Real>, perturbation: Real) -> Self {
+        let learner = LearnerConfig {
+            critic: CriticLaw::LeastSquares { period: 0.1 },
+            replay: Replay::Reevaluated,
+            actor: ActorKind::Greedy,
+            alpha: 10.0,
+            alpha_uo: 2.0,
+            alpha_ua: 2.0,
+            robustify: None,
+            exploration: Exploration {
+                amplitude: 0.02,
+                terms: 4,
+                freq_min: 0.5,
+                freq_max: 10.0,
+                until: 10.0,
+            },
+            init: InitialWeights::WarmStart { w0, perturbation },
+            stack: StackConfig {
+                capacity: None,
+                period: 0.1,
+                rank_tol: 1e-6,
+                off_trajectory: Some(OffTrajectory {
+                    count: None,
+                    half_width: SAMPLE_BOX.to_vec(),
+                }),
+                fill_after_full_rank: true,
+                replace_when_full: true,
+            },
+            seed: 0,
+            ..LearnerConfig::default()
+        };
+        Self {
+            learner,
+            adversary: AdversaryMap::Matched,
+            gamma: 4.0,
+            q: 1.0,
+            r: [1.0; 4],
+            input_bound: [Real::INFINITY; 4],
+            error_clip: ERROR_CLIP,
+            sample_box: SAMPLE_BOX,
+        }
+    }
+
+    /// The paper-literal configuration (Section VI): laws (35)/(41)/(47) as printed
+    /// ([`LearnerConfig::paper`]: gradient critic, recorded replay, linear actors, `U[0,1]`
+    /// weights, `α = 10`, `α_uo = α_ua = 2`, a stack of the first `L` rank-raising trajectory
+    /// points, exploration for 10 s), `γ = 4`, `Q = I`, `R = I`. The error clip is kept (it
+    /// is a property of the mission, not of the learning law); trajectory points are offered
+    /// wherever they are (the paper has no sample box). Exploration amplitude as in
+    /// [`Self::policy_iteration`].
+    pub fn paper() -> Self {
+        let mut learner = LearnerConfig::paper();
+        learner.exploration.amplitude = 0.02;
+        Self {
+            learner,
+            adversary: AdversaryMap::Matched,
+            gamma: 4.0,
+            q: 1.0,
+            r: [1.0; 4],
+            input_bound: [Real::INFINITY; 4],
+            error_clip: ERROR_CLIP,
+            sample_box: [Real::INFINITY; 12],
+        }
+    }
+
+    /// Checks the controller's own fields (the learner checks its configuration).
+    pub fn validate(&self) -> Result<(), LearnedError> {
+        let bad = |field, problem| Err(LearnedError::Setting { field, problem });
+        if !(self.gamma.is_finite() && self.gamma > 0.0) {
+            return bad("gamma", "must be finite and > 0");
+        }
+        if !(self.q.is_finite() && self.q > 0.0) {
+            return bad("q", "must be finite and > 0");
+        }
+        if !self.r.iter().all(|r| r.is_finite() && *r > 0.0) {
+            return bad("r", "every entry must be finite and > 0");
+        }
+        if !self.error_clip.iter().all(|c| *c > 0.0) {
+            return bad("error_clip", "every entry must be > 0 (INFINITY: no clip)");
+        }
+        if !self.sample_box.iter().all(|c| *c > 0.0) {
+            return bad("sample_box", "every entry must be > 0 (INFINITY: no box)");
+        }
+        Ok(())
+    }
+}
+
+/// The error system with its adversary map, as the learner's `DynSystem`.
+#[derive(Clone, Debug)]
+enum GameSystem {
+    Matched(AsDyn<TrackingError, 12, 4, 4>),
+    ForceTorque(AsDyn<TrackingError, 12, 4, 6>),
+}
+
+/// What the learner borrows: the error system, the 78-term quadratic basis, `Q(e) = q eᵀe`
+/// and `R_s` (eq. 16). Build it once, then [`LearnedController::new`] on a reference to it.
+#[derive(Clone, Debug)]
+pub struct LearnedGame {
+    system: GameSystem,
+    basis: QuadraticBasis,
+    q: QuadraticState,
+    cost: SaturatedCost,
+    gamma: Real,
+}
+
+impl LearnedGame {
+    /// The game of `plant` with the settings' adversary map, `γ`, `Q`, `R` and bounds.
+    pub fn new(plant: Plant, settings: &LearnedSettings) -> Result<Self, LearnedError> {
+        settings.validate()?;
+        let sys = TrackingError::new(plant);
+        let system = match settings.adversary {
+            AdversaryMap::Matched => GameSystem::Matched(AsDyn(sys)),
+            AdversaryMap::ForceTorque => GameSystem::ForceTorque(AsDyn(sys)),
+        };
+        let sat = Saturation::new(&settings.input_bound)?;
+        let cost = SaturatedCost::diagonal(sat, &settings.r)?;
+        Ok(Self {
+            system,
+            basis: QuadraticBasis::new(12),
+            q: QuadraticState(DMatrix::identity(12, 12) * settings.q),
+            cost,
+            gamma: settings.gamma,
+        })
+    }
+
+    /// The tracking-error system.
+    pub fn error_system(&self) -> &TrackingError {
+        match &self.system {
+            GameSystem::Matched(s) => &s.0,
+            GameSystem::ForceTorque(s) => &s.0,
+        }
+    }
+
+    /// The critic basis.
+    pub fn basis(&self) -> &QuadraticBasis {
+        &self.basis
+    }
+
+    /// Number of adversary channels.
+    pub fn adversary_channels(&self) -> usize {
+        self.dyn_system().p()
+    }
+
+    fn dyn_system(&self) -> &dyn DynSystem {
+        match &self.system {
+            GameSystem::Matched(s) => s,
+            GameSystem::ForceTorque(s) => s,
+        }
+    }
+
+    /// The learner's problem view.
+    pub fn problem(&self) -> Problem<'_> {
+        Problem {
+            system: self.dyn_system(),
+            basis: &self.basis,
+            state_cost: &self.q,
+            input_cost: &self.cost,
+            gamma: self.gamma,
+        }
+    }
+}
+
+/// Where the learning is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LearningStatus {
+    /// Weights adapt every period.
+    Learning,
+    /// [`LearnedController::freeze`] was called: the policy uses fixed weights.
+    Frozen,
+    /// A weight became non-finite or exceeded `criteria.weight_limit` at time `t`; the
+    /// weights were restored to their last finite values and frozen.
+    Diverged {
+        /// Time of detection, s.
+        t: Real,
+    },
+}
+
+/// History-stack diagnostics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StackDiagnostics {
+    /// Stored points.
+    pub len: usize,
+    /// Capacity.
+    pub capacity: usize,
+    /// Rank of the selection vectors.
+    pub rank: usize,
+    /// Smallest singular value of the stack matrix.
+    pub sigma_min: Real,
+    /// `σ_max / σ_min`.
+    pub condition: Real,
+    /// Trajectory points admitted (added or replacing) so far.
+    pub trajectory_admitted: usize,
+    /// Trajectory points offered so far.
+    pub trajectory_offered: usize,
+}
+
+/// The learned zero-sum-game controller (module docs).
+pub struct LearnedController<'a> {
+    game: &'a LearnedGame,
+    settings: LearnedSettings,
+    learner: OnlineLearner<'a>,
+    y: DVector<Real>,
+    y_prev: DVector<Real>,
+    y0: DVector<Real>,
+    rk4: Rk4<DVector<Real>>,
+    phi: Vec<Real>,
+    ua: Vec<Real>,
+    uo: [Real; 4],
+    status: LearningStatus,
+    next_sample: Real,
+    next_ls: Real,
+    ls_period: Option<Real>,
+    offered: usize,
+    admitted: usize,
+}
+
+impl<'a> LearnedController<'a> {
+    /// Builds the learner on `game`, draws the initial weights (seeded) and fills the
+    /// off-trajectory stack. Allocates; [`Controller::control`] does not.
+    pub fn new(game: &'a LearnedGame, settings: LearnedSettings) -> Result<Self, LearnedError> {
+        settings.validate()?;
+        let mut learner = OnlineLearner::new(game.problem(), settings.learner.clone())?;
+        let y = learner.initial_state(&[0.0; 12])?;
+        let ls_period = match settings.learner.critic {
+            CriticLaw::LeastSquares { period } => Some(period),
+            _ => None,
+        };
+        let p = game.adversary_channels();
+        Ok(Self {
+            game,
+            rk4: Rk4::new(&y),
+            y_prev: y.clone(),
+            y0: y.clone(),
+            y,
+            learner,
+            phi: vec![0.0; CRITIC_LEN],
+            ua: vec![0.0; p],
+            uo: [0.0; 4],
+            status: LearningStatus::Learning,
+            next_sample: 0.0,
+            next_ls: 0.0,
+            ls_period,
+            offered: 0,
+            admitted: 0,
+            settings,
+        })
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &LearnedSettings {
+        &self.settings
+    }
+
+    /// Current critic weights `W_c` (78, quadratic basis, DESIGN.md §2).
+    pub fn weights(&self) -> &[Real] {
+        let lay = self.learner.layout();
+        &self.y.as_slice()[lay.wc()..lay.wc() + lay.l]
+    }
+
+    /// Critic weights as drawn at construction.
+    pub fn initial_weights(&self) -> &[Real] {
+        let lay = self.learner.layout();
+        &self.y0.as_slice()[lay.wc()..lay.wc() + lay.l]
+    }
+
+    /// Operator and adversary actor weights (empty for greedy actors).
+    pub fn actor_weights(&self) -> (&[Real], &[Real]) {
+        let lay = self.learner.layout();
+        let y = self.y.as_slice();
+        (
+            &y[lay.wu()..lay.wu() + lay.nu],
+            &y[lay.wd()..lay.wd() + lay.nd],
+        )
+    }
+
+    /// The adversary model of the last period (4 or 6 channels; the 6-channel force/torque
+    /// input is not in [`ControlOutput::adversary`], which has 4).
+    pub fn last_adversary(&self) -> &[Real] {
+        &self.ua
+    }
+
+    /// Stops learning: weights, stack and targets stay as they are, exploration stops.
+    pub fn freeze(&mut self) {
+        if self.status == LearningStatus::Learning {
+            self.status = LearningStatus::Frozen;
+        }
+    }
+
+    /// Learning status.
+    pub fn status(&self) -> LearningStatus {
+        self.status
+    }
+
+    /// The underlying learner (stack, layout, LS target, factor diagnostics).
+    pub fn learner(&self) -> &OnlineLearner<'a> {
+        &self.learner
+    }
+
+    /// History-stack diagnostics.
+    pub fn stack_diagnostics(&self) -> StackDiagnostics {
+        let st = self.learner.stack();
+        StackDiagnostics {
+            len: st.len(),
+            capacity: st.capacity(),
+            rank: st.rank(),
+            sigma_min: st.sigma_min(),
+            condition: st.sigma_max() / st.sigma_min(),
+            trajectory_admitted: self.admitted,
+            trajectory_offered: self.offered,
+        }
+    }
+
+    /// RMS normalised HJI residual of the current critic over the stack (allocation-free).
+    pub fn hji_residual(&mut self) -> Real {
+        self.learner.hji_residual(self.y.as_slice())
+    }
+
+    /// `V̂(e) = Wᵀφ(e)` of the current critic at game state `e` (the clipped error).
+    fn value(&mut self) -> Real {
+        let lay = self.learner.layout();
+        let (x, w) = self.y.as_slice().split_at(lay.n);
+        self.game.basis().eval(x, &mut self.phi);
+        w[..lay.l].iter().zip(&self.phi).map(|(a, b)| a * b).sum()
+    }
+
+    fn inside_sample_box(&self) -> bool {
+        self.y.as_slice()[..12]
+            .iter()
+            .zip(&self.settings.sample_box)
+            .all(|(e, b)| e.abs() <= *b)
+    }
+
+    fn weights_ok(&self) -> bool {
+        let lim = self.settings.learner.criteria.weight_limit;
+        self.y.as_slice()[12..]
+            .iter()
+            .all(|w| w.is_finite() && w.abs() <= lim)
+    }
+}
+
+impl Controller for LearnedController<'_> {
+    fn name(&self) -> &str {
+        "learned"
+    }
+
+    /// Rebuilds the learner with the same configuration and seed: the same initial weights
+    /// and off-trajectory stack as at construction (allocates; not a hot path).
+    fn reset(&mut self) {
+        if let Ok(mut learner) =
+            OnlineLearner::new(self.game.problem(), self.settings.learner.clone())
+        {
+            if let Ok(y) = learner.initial_state(&[0.0; 12]) {
+                self.learner = learner;
+                self.y.copy_from(&y);
+                self.y_prev.copy_from(&y);
+            }
+        }
+        self.status = LearningStatus::Learning;
+        self.next_sample = 0.0;
+        self.next_ls = 0.0;
+        self.offered = 0;
+        self.admitted = 0;
+        self.ua.iter_mut().for_each(|v| *v = 0.0);
+    }
+
+    fn control(&mut self, input: &ControlInput<'_>) -> ControlOutput {
+        let (t, dt) = (input.t, input.dt);
+        self.game.error_system().set_desired(input.desired);
+        let e = input.error();
+        for i in 0..12 {
+            let c = self.settings.error_clip[i];
+            let v = if e[i].is_finite() { e[i] } else { 0.0 };
+            self.y[i] = v.clamp(-c, c);
+        }
+        let learning = self.status == LearningStatus::Learning;
+        let eps = 1e-9 * dt.max(1e-12);
+        if learning {
+            if t >= self.next_sample - eps {
+                if self.inside_sample_box() {
+                    self.offered += 1;
+                    let adm = self.learner.sample(t, self.y.as_slice());
+                    if adm != saddle_core::learner::Admission::Rejected {
+                        self.admitted += 1;
+                    }
+                }
+                while self.next_sample <= t + eps {
+                    self.next_sample += self.settings.learner.stack.period;
+                }
+            }
+            if let Some(p) = self.ls_period {
+                if t >= self.next_ls - eps {
+                    self.learner.update_targets(t, self.y.as_slice());
+                    while self.next_ls <= t + eps {
+                        self.next_ls += p;
+                    }
+                }
+            }
+        }
+        // Probe only while learning (t = ∞ switches it off).
+        let t_probe = if learning { t } else { Real::INFINITY };
+        self.learner
+            .inputs(t_probe, self.y.as_slice(), &mut self.uo, &mut self.ua);
+        let value = self.value();
+        if learning && dt > 0.0 && dt.is_finite() {
+            self.y_prev.copy_from(&self.y);
+            let learner = &mut self.learner;
+            self.rk4.step(
+                |tt, yy: &DVector<Real>, dy: &mut DVector<Real>| {
+                    learner.derivative(tt, yy.as_slice(), dy.as_mut_slice())
+                },
+                t,
+                &mut self.y,
+                dt,
+            );
+            if !self.weights_ok() {
+                self.y.copy_from(&self.y_prev);
+                self.status = LearningStatus::Diverged { t };
+            }
+        }
+        let mut u_o = Vector4::from_column_slice(&self.uo);
+        if !u_o.iter().all(|v| v.is_finite()) {
+            u_o = Vector4::zeros();
+        }
+        let adversary = if self.ua.len() == 4 && self.ua.iter().all(|v| v.is_finite()) {
+            Some(Vector4::from_column_slice(&self.ua))
+        } else {
+            None
+        };
+        ControlOutput {
+            u: input.desired.u + u_o,
+            u_o,
+            adversary,
+            value: value.is_finite().then_some(value),
+        }
+    }
+}
