@@ -119,6 +119,25 @@ pub fn hover_matrices(
     adversary: AdversaryMap,
 ) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
     let jac = plant.hover_linearization(yaw);
+    matrices_of(plant, &jac, adversary)
+}
+
+/// `(A, B, D)` of the error system linearized at an arbitrary reference point `(s_d, u_d)`
+/// (e.g. a point of the circle, to separate the circle's effect from learning error).
+pub fn point_matrices(
+    plant: &Plant,
+    s_d: &saddle_quad::dynamics::RigidState,
+    u_d: &saddle_core::math::Vector4<f64>,
+    adversary: AdversaryMap,
+) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+    matrices_of(plant, &plant.rigid_jacobians(s_d, u_d), adversary)
+}
+
+fn matrices_of(
+    plant: &Plant,
+    jac: &saddle_quad::dynamics::RigidJacobians,
+    adversary: AdversaryMap,
+) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
     let a = DMatrix::from_column_slice(12, 12, jac.a.as_slice());
     let b = DMatrix::from_column_slice(12, 4, jac.b.as_slice());
     let d = match adversary {
@@ -132,8 +151,31 @@ pub fn hover_matrices(
 }
 
 impl HoverGame {
-    /// Linearizes, solves the GARE at `settings.gamma` and finds γ*.
+    /// Linearizes at hover (yaw `settings.yaw`), solves the GARE at `settings.gamma` and
+    /// finds γ*.
     pub fn new(plant: &Plant, settings: GameSettings) -> Result<Self, QuadGameError> {
+        let (a, b, d) = hover_matrices(plant, settings.yaw, settings.adversary);
+        Self::from_matrices(a, b, d, settings)
+    }
+
+    /// The same game linearized at the reference point `(s_d, u_d)` instead of hover
+    /// (`settings.yaw` is then unused).
+    pub fn at_point(
+        plant: &Plant,
+        s_d: &saddle_quad::dynamics::RigidState,
+        u_d: &saddle_core::math::Vector4<f64>,
+        settings: GameSettings,
+    ) -> Result<Self, QuadGameError> {
+        let (a, b, d) = point_matrices(plant, s_d, u_d, settings.adversary);
+        Self::from_matrices(a, b, d, settings)
+    }
+
+    fn from_matrices(
+        a: DMatrix<f64>,
+        b: DMatrix<f64>,
+        d: DMatrix<f64>,
+        settings: GameSettings,
+    ) -> Result<Self, QuadGameError> {
         positive("gamma", settings.gamma)?;
         positive("q", settings.q)?;
         positive("r", settings.r)?;
@@ -143,7 +185,6 @@ impl HoverGame {
                 value: settings.yaw,
             });
         }
-        let (a, b, d) = hover_matrices(plant, settings.yaw, settings.adversary);
         let q = DMatrix::identity(12, 12) * settings.q;
         let r = DMatrix::identity(4, 4) * settings.r;
         let solution = riccati::gare(&a, &b, &d, &q, &r, settings.gamma).map_err(|source| {

@@ -22,8 +22,16 @@ fn mission(settings: LearnedSettings, mission: MissionSettings) -> MissionReport
     let lg = LearnedGame::new(plant, &settings).unwrap();
     let mut ctl = LearnedController::new(&lg, settings).unwrap();
     let rep = fly_mission(&plant, &ff, &mut ctl, &game, &mission);
+    // The game linearized where the vehicle ended (a point of the circle): the learner
+    // learns the game about the current reference point, which differs from hover by ~1.5 %.
+    let d = ff.desired(rep.t_end).unwrap();
+    let here = HoverGame::at_point(&plant, &d.x, &d.u, Default::default()).unwrap();
     eprintln!(
-        "status {:?} t_end {:.2} s, max |θ| {:.2}°, max |φ| {:.2}°, RMS pos err (last {} s) {:.4} m, final {:.4} m",
+        "critic rel err vs the GARE linearized at the final reference point: {:.3e}",
+        here.critic_rel_error(ctl.weights())
+    );
+    eprintln!(
+        "status {:?} t_end {:.2} s, max |θ| {:.2}°, max |φ| {:.2}°, RMS pos err (last {} s) {:.3e} m, final {:.3e} m",
         rep.status, rep.t_end, rep.max_pitch_deg, rep.max_roll_deg, mission.rms_window,
         rep.rms_position_error, rep.final_position_error
     );
@@ -67,4 +75,89 @@ fn short_mission_learns_and_respects_tilt() {
     assert_eq!(rep.status, saddle_lab::quad_game::MissionStatus::Completed);
     assert!(rep.max_pitch_deg < 40.0 && rep.max_roll_deg < 40.0);
     assert!(rep.critic_rel_error_vs_gare_final < 0.05);
+}
+
+/// The 60 s measurement (Section VI): the default learned controller does not diverge, never
+/// exceeds 40° tilt, and ends with its critic within 5 % of the hover GARE weights. The RMS
+/// position error over the last 30 s is printed (the report quotes it).
+#[test]
+#[ignore = "60 s mission, ~20 s in the dev profile; run with --ignored --nocapture"]
+fn full_mission_sixty_seconds() {
+    let settings = LearnedSettings::policy_iteration(warm(), 0.0);
+    let rep = mission(settings, MissionSettings::default());
+    assert_eq!(rep.status, saddle_lab::quad_game::MissionStatus::Completed);
+    assert!(rep.max_pitch_deg < 40.0 && rep.max_roll_deg < 40.0);
+    assert!(rep.critic_rel_error_vs_gare_final < 0.05);
+}
+
+/// Learning, then frozen at 20 s: the frozen policy keeps flying (attenuation experiments
+/// freeze the weights) and the weights stop moving.
+#[test]
+#[ignore = "40 s mission; run with --ignored --nocapture"]
+fn frozen_after_twenty_seconds() {
+    let settings = LearnedSettings::policy_iteration(warm(), 0.0);
+    let rep = mission(
+        settings,
+        MissionSettings {
+            duration: 40.0,
+            rms_window: 20.0,
+            freeze_at: Some(20.0),
+            ..MissionSettings::default()
+        },
+    );
+    assert_eq!(rep.status, saddle_lab::quad_game::MissionStatus::Completed);
+    let after: Vec<f64> = rep
+        .critic_trace
+        .iter()
+        .filter(|(t, _)| *t > 20.5)
+        .map(|(_, e)| *e)
+        .collect();
+    assert!(
+        after.windows(2).all(|w| w[0] == w[1]),
+        "weights moved after freeze"
+    );
+}
+
+/// The paper-literal configuration (laws (35)/(41)/(47), recorded replay, U[0,1] weights,
+/// α = 10): reported, not asserted to succeed (DESIGN.md §4 predicts divergence).
+#[test]
+#[ignore = "reports what the paper-literal configuration does; run with --ignored --nocapture"]
+fn paper_literal_configuration() {
+    let rep = mission(
+        LearnedSettings::paper(),
+        MissionSettings {
+            duration: 20.0,
+            rms_window: 5.0,
+            ..MissionSettings::default()
+        },
+    );
+    eprintln!("paper-literal: {:?}", rep.status);
+}
+
+/// The force/torque adversary map (6 channels) on the same mission.
+#[test]
+#[ignore = "20 s mission; run with --ignored --nocapture"]
+fn force_torque_adversary_mission() {
+    let plant = Plant::bebop2();
+    let game = HoverGame::new(
+        &plant,
+        saddle_lab::quad_game::GameSettings {
+            adversary: saddle_quad::error_system::AdversaryMap::ForceTorque,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let w0 = game.warm_start(WarmStart::CareScaledR(10.0)).unwrap();
+    let mut settings = LearnedSettings::policy_iteration(w0.as_slice().to_vec(), 0.0);
+    settings.adversary = saddle_quad::error_system::AdversaryMap::ForceTorque;
+    let rep = mission(
+        settings,
+        MissionSettings {
+            duration: 20.0,
+            rms_window: 5.0,
+            ..MissionSettings::default()
+        },
+    );
+    assert_eq!(rep.status, saddle_lab::quad_game::MissionStatus::Completed);
+    assert!(rep.max_pitch_deg < 40.0 && rep.max_roll_deg < 40.0);
 }

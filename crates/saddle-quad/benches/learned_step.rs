@@ -1,0 +1,89 @@
+//! One `LearnedController::control` call on the paper's circle (default policy-iteration
+//! configuration, 78-term critic, 234-point stack), in three flavours:
+//! - `steady`: a period with neither stack admission nor LS update (most periods: at 500 Hz
+//!   control, 0.1 s stack and LS periods, 49 of 50 calls);
+//! - `with_ls_update`: a period that also recomputes the least-squares target;
+//! - `frozen`: the policy alone (learning stopped).
+//!
+//! Run with `cargo bench -p saddle-quad --bench learned_step`.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use saddle_core::learner::InitialWeights;
+use saddle_quad::control::{ControlInput, Controller};
+use saddle_quad::controllers::learned::{LearnedController, LearnedGame, LearnedSettings};
+use saddle_quad::dynamics::Plant;
+use saddle_quad::flatness::{FeedForward, FlatnessParams, DEFAULT_MAX_TILT};
+use saddle_quad::reference::Circle;
+
+fn bench(c: &mut Criterion) {
+    let plant = Plant::bebop2();
+    let v = *plant.vehicle();
+    let ff = FeedForward::new(
+        Circle::paper(),
+        FlatnessParams::from_vehicle(&v, DEFAULT_MAX_TILT)
+            .unwrap()
+            .with_drag(&v.drag)
+            .unwrap(),
+    );
+    let mut settings = LearnedSettings::policy_iteration(vec![0.0; 78], 0.0);
+    settings.learner.init = InitialWeights::Uniform01;
+    let game = LearnedGame::new(plant, &settings).unwrap();
+    let d = ff.desired(3.0).unwrap();
+    let mut s = d.x;
+    s[0] += 0.02;
+    s[4] += 0.005;
+    let dt = 2e-3;
+
+    let mut group = c.benchmark_group("learned_control");
+    let mut ctl = LearnedController::new(&game, settings.clone()).unwrap();
+    // Past t = 0 so the first call's admission and LS update are done; then every call in
+    // the loop runs at the same t (no admission / LS update is due within the period).
+    let _ = ctl.control(&ControlInput {
+        t: 0.0,
+        dt,
+        measured: &s,
+        desired: &d,
+    });
+    group.bench_function("steady", |b| {
+        b.iter(|| {
+            black_box(ctl.control(&ControlInput {
+                t: 0.05,
+                dt,
+                measured: black_box(&s),
+                desired: &d,
+            }))
+        })
+    });
+    let mut ctl = LearnedController::new(&game, settings.clone()).unwrap();
+    let mut t = 0.0;
+    group.bench_function("with_ls_update", |b| {
+        b.iter(|| {
+            // Each call is 0.1 s later: an LS update and a stack offer are due every call.
+            t += 0.1;
+            black_box(ctl.control(&ControlInput {
+                t,
+                dt,
+                measured: black_box(&s),
+                desired: &d,
+            }))
+        })
+    });
+    let mut ctl = LearnedController::new(&game, settings).unwrap();
+    ctl.freeze();
+    group.bench_function("frozen", |b| {
+        b.iter(|| {
+            black_box(ctl.control(&ControlInput {
+                t: 1.0,
+                dt,
+                measured: black_box(&s),
+                desired: &d,
+            }))
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,68 @@
+//! `LearnedController::control` never touches the heap: a counting global allocator sees
+//! zero allocations over many periods that include stack admissions and replacements,
+//! least-squares target updates, exploration, and the frozen policy; for the default
+//! (policy-iteration) and the paper-literal configurations.
+//!
+//! This binary holds a single test so no other test allocates concurrently. The initial
+//! weights here are U[0,1] (the warm start needs a Riccati solver, in saddle-lab):
+//! allocation does not depend on convergence.
+
+use saddle_core::learner::InitialWeights;
+use saddle_quad::control::{ControlInput, Controller};
+use saddle_quad::controllers::learned::{LearnedController, LearnedGame, LearnedSettings};
+use saddle_quad::dynamics::{state, Plant};
+use saddle_quad::flatness::{FeedForward, FlatnessParams, DEFAULT_MAX_TILT};
+use saddle_quad::reference::Circle;
+use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
+use std::alloc::System;
+
+#[global_allocator]
+static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
+
+#[test]
+fn control_does_not_allocate() {
+    let plant = Plant::bebop2();
+    let v = *plant.vehicle();
+    let ff = FeedForward::new(
+        Circle::paper(),
+        FlatnessParams::from_vehicle(&v, DEFAULT_MAX_TILT)
+            .unwrap()
+            .with_drag(&v.drag)
+            .unwrap(),
+    );
+    let mut pi = LearnedSettings::policy_iteration(vec![0.0; 78], 0.0);
+    pi.learner.init = InitialWeights::Uniform01;
+    // A small stack so replacement is exercised, and every trajectory point offered.
+    pi.learner.stack.capacity = Some(90);
+    pi.learner.stack.off_trajectory.as_mut().unwrap().count = Some(85);
+    pi.sample_box = [f64::INFINITY; 12];
+    for settings in [pi, LearnedSettings::paper()] {
+        let game = LearnedGame::new(plant, &settings).unwrap();
+        let mut ctl = LearnedController::new(&game, settings).unwrap();
+        let dt = 2e-3;
+        let region = Region::new(GLOBAL);
+        for k in 0..400 {
+            let t = k as f64 * 0.05;
+            let d = ff.desired(t).unwrap();
+            // A measured state wandering around the reference.
+            let mut s = d.x;
+            for i in 0..12 {
+                s[i] += 0.02 * ((i as f64 + 1.0) * 0.7 * t).sin();
+            }
+            s[state::PSI] += 0.01;
+            if k == 300 {
+                ctl.freeze();
+            }
+            let out = ctl.control(&ControlInput {
+                t,
+                dt,
+                measured: &s,
+                desired: &d,
+            });
+            std::hint::black_box(out);
+        }
+        let change = region.change();
+        assert_eq!(change.allocations + change.reallocations, 0);
+        assert!(ctl.stack_diagnostics().trajectory_offered > 0);
+    }
+}
