@@ -39,7 +39,7 @@
 //!
 //! The controller borrows a [`LearnedGame`] (the error system, basis and costs) for its whole
 //! life because the learner holds references to them; the game's reference point is moved
-//! through a `Cell`.
+//! through interior mutability (relaxed atomics, [`crate::error_system`]).
 
 use alloc::vec;
 use alloc::vec::Vec;
@@ -288,7 +288,7 @@ impl LearnedGame {
         self.dyn_system().p()
     }
 
-    fn dyn_system(&self) -> &dyn DynSystem {
+    fn dyn_system(&self) -> &(dyn DynSystem + Sync) {
         match &self.system {
             GameSystem::Matched(s) => s,
             GameSystem::ForceTorque(s) => s,
