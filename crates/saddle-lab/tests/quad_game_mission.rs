@@ -161,3 +161,75 @@ fn force_torque_adversary_mission() {
     assert_eq!(rep.status, saddle_lab::quad_game::MissionStatus::Completed);
     assert!(rep.max_pitch_deg < 40.0 && rep.max_roll_deg < 40.0);
 }
+
+/// Value iteration from a zero critic (no warm start): reported with its figures.
+#[test]
+#[ignore = "20 s mission with value iteration (slow in the dev profile); run with --ignored --nocapture"]
+fn value_iteration_from_zero() {
+    let rep = mission(
+        LearnedSettings::value_iteration(),
+        MissionSettings {
+            duration: 20.0,
+            rms_window: 5.0,
+            ..MissionSettings::default()
+        },
+    );
+    eprintln!("value iteration from zero: {:?}", rep.status);
+}
+
+/// `reset` returns to the construction state (same seed: same initial weights and stack),
+/// and bad settings are typed errors naming the field.
+#[test]
+fn reset_and_bad_settings() {
+    use saddle_quad::control::{ControlInput, Controller};
+    let plant = Plant::bebop2();
+    let v = *plant.vehicle();
+    let params = FlatnessParams::from_vehicle(&v, DEFAULT_MAX_TILT)
+        .unwrap()
+        .with_drag(&v.drag)
+        .unwrap();
+    let ff = FeedForward::new(Circle::paper(), params);
+    let settings = LearnedSettings::policy_iteration(warm(), 0.1);
+    let lg = LearnedGame::new(plant, &settings).unwrap();
+    let mut ctl = LearnedController::new(&lg, settings.clone()).unwrap();
+    let w0 = ctl.initial_weights().to_vec();
+    let stack0 = ctl.stack_diagnostics();
+    let s = saddle_quad::dynamics::state::rigid(&plant.hover_state(&Default::default(), 0.0));
+    for k in 0..100 {
+        let t = k as f64 * 2e-3;
+        let d = ff.desired(t).unwrap();
+        let out = ctl.control(&ControlInput {
+            t,
+            dt: 2e-3,
+            measured: &s,
+            desired: &d,
+        });
+        assert!(out.u.iter().all(|x| x.is_finite()));
+        assert!(out.adversary.is_some() && out.value.is_some());
+        // u = u_d + u_o: one rounding of the addition (1e-12 relative to |u| <= ~20).
+        assert!((out.u - d.u - out.u_o).amax() < 1e-12 * out.u.amax().max(1.0));
+    }
+    assert_ne!(ctl.weights(), &w0[..], "weights did not move");
+    ctl.reset();
+    assert_eq!(ctl.weights(), &w0[..]);
+    // Same points; σ_min differs slightly because the selection vectors ρ/(1+ρᵀρ) are
+    // evaluated at the reference point in force (hover at construction, the circle now).
+    let st = ctl.stack_diagnostics();
+    assert_eq!(
+        (st.len, st.rank, st.trajectory_offered),
+        (stack0.len, stack0.rank, 0)
+    );
+
+    let mut bad = settings.clone();
+    bad.gamma = 0.0;
+    assert!(matches!(
+        LearnedGame::new(plant, &bad),
+        Err(saddle_quad::controllers::learned::LearnedError::Setting { field: "gamma", .. })
+    ));
+    let mut bad = settings;
+    bad.learner.alpha = -1.0;
+    assert!(matches!(
+        LearnedController::new(&lg, bad),
+        Err(saddle_quad::controllers::learned::LearnedError::Config(_))
+    ));
+}

@@ -188,6 +188,19 @@ impl LearnedSettings {
         }
     }
 
+    /// Value iteration from a zero critic (the classical start; no stabilizing policy
+    /// needed): [`Self::policy_iteration`] with `CriticLaw::ValueIteration`, `α = 1`, `W0 = 0`.
+    /// `α = 1` keeps the RK4 step of the weights (one control period, 2 ms) stable: the
+    /// Riccati flow's fastest eigenvalue is `2α|λ_fast(A_cl)| ≈ 2 · 257` s⁻¹, and
+    /// `2 ms · 514 ≈ 1.0 < 2.78`. Slower (a linear rate) and costlier per period than
+    /// policy iteration (every stack point is re-evaluated at every RK4 stage).
+    pub fn value_iteration() -> Self {
+        let mut s = Self::policy_iteration(vec![0.0; CRITIC_LEN], 0.0);
+        s.learner.critic = CriticLaw::ValueIteration;
+        s.learner.alpha = 1.0;
+        s
+    }
+
     /// The paper-literal configuration (Section VI): laws (35)/(41)/(47) as printed
     /// ([`LearnerConfig::paper`]: gradient critic, recorded replay, linear actors, `U[0,1]`
     /// weights, `α = 10`, `α_uo = α_ua = 2`, a stack of the first `L` rank-raising trajectory
