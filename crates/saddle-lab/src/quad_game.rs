@@ -291,6 +291,9 @@ pub struct MissionSettings {
     pub freeze_at: Option<f64>,
     /// Start position (NED, m); the paper starts at the origin, at rest, level, yaw 0.
     pub start: [f64; 3],
+    /// An exogenous disturbance `δ` (eqs 6-7) added throughout, on top of the controller's
+    /// adversary model (which vanishes at `e = 0`); none by default.
+    pub external: Disturbance,
 }
 
 impl Default for MissionSettings {
@@ -305,6 +308,7 @@ impl Default for MissionSettings {
             rms_window: 30.0,
             freeze_at: None,
             start: [0.0; 3],
+            external: Disturbance::none(),
         }
     }
 }
@@ -436,14 +440,16 @@ pub fn fly_mission<R: FlatReference>(
             *m = m.max(v.abs());
         }
         let mut cmd = out.u;
-        let mut dist = Disturbance::none();
+        let mut dist = settings.external;
         if settings.apply_adversary {
             match (out.adversary, ctl.last_adversary().len()) {
                 (Some(a), _) => cmd += a,
                 (None, 6) => {
                     let a = SVector::<f64, 6>::from_column_slice(ctl.last_adversary());
                     if a.iter().all(|v| v.is_finite()) {
-                        dist = AdversaryMap::force_torque_disturbance(plant, &a);
+                        let adv = AdversaryMap::force_torque_disturbance(plant, &a);
+                        dist.accel += adv.accel;
+                        dist.torque += adv.torque;
                     }
                 }
                 _ => {}

@@ -233,3 +233,27 @@ fn reset_and_bad_settings() {
         Err(saddle_quad::controllers::learned::LearnedError::Config(_))
     ));
 }
+
+/// The 60 s mission with an exogenous constant disturbance on top of the learned adversary
+/// (a 0.3 m/s² push north-east and 1e-3 N m roll/pitch torques): the learned adversary alone
+/// vanishes at `e = 0`, so without it the tracking error converges to rounding. No integral
+/// action: a steady offset remains (DESIGN.md §4), measured here.
+#[test]
+#[ignore = "60 s mission; run with --ignored --nocapture"]
+fn sixty_seconds_with_constant_disturbance() {
+    use saddle_core::math::Vector3;
+    let settings = LearnedSettings::policy_iteration(warm(), 0.0);
+    let rep = mission(
+        settings,
+        MissionSettings {
+            external: saddle_quad::dynamics::Disturbance {
+                accel: Vector3::new(0.3, 0.3, 0.0),
+                torque: Vector3::new(1e-3, 1e-3, 0.0),
+            },
+            ..MissionSettings::default()
+        },
+    );
+    assert_eq!(rep.status, saddle_lab::quad_game::MissionStatus::Completed);
+    assert!(rep.max_pitch_deg < 40.0 && rep.max_roll_deg < 40.0);
+    assert!(rep.critic_rel_error_vs_gare_final < 0.05);
+}

@@ -2,7 +2,10 @@
 //! configuration, 78-term critic, 234-point stack), in three flavours:
 //! - `steady`: a period with neither stack admission nor LS update (most periods: at 500 Hz
 //!   control, 0.1 s stack and LS periods, 49 of 50 calls);
-//! - `with_ls_update`: a period that also recomputes the least-squares target;
+//! - `with_ls_update`: a period that also recomputes the least-squares target (234 stack
+//!   points re-evaluated, 235 x 78 Gram, Cholesky), no stack offer;
+//! - `with_ls_update_and_offer`: both the LS update and a stack offer of the current point
+//!   into the full stack (Chowdhary-Johnson screening: 78 x 78 eigenproblems);
 //! - `frozen`: the policy alone (learning stopped).
 //!
 //! Run with `cargo bench -p saddle-quad --bench learned_step`.
@@ -56,9 +59,25 @@ fn bench(c: &mut Criterion) {
             }))
         })
     });
-    let mut ctl = LearnedController::new(&game, settings.clone()).unwrap();
+    let mut quiet = settings.clone();
+    // A box no state is inside: no trajectory point is offered to the stack.
+    quiet.sample_box = [1e-300; 12];
+    let mut ctl = LearnedController::new(&game, quiet).unwrap();
     let mut t = 0.0;
     group.bench_function("with_ls_update", |b| {
+        b.iter(|| {
+            t += 0.1;
+            black_box(ctl.control(&ControlInput {
+                t,
+                dt,
+                measured: black_box(&s),
+                desired: &d,
+            }))
+        })
+    });
+    let mut ctl = LearnedController::new(&game, settings.clone()).unwrap();
+    let mut t = 0.0;
+    group.bench_function("with_ls_update_and_offer", |b| {
         b.iter(|| {
             // Each call is 0.1 s later: an LS update and a stack offer are due every call.
             t += 0.1;

@@ -23,8 +23,8 @@
 //! to ±1.5 m/s, which bounds the attitude the policy asks for; the vertical channel does not
 //! tilt the vehicle and gets a wide clip (5 m, 3 m/s) so the climb is fast. Angles and rates
 //! are not clipped (the inner loop must see them). The clip is a reference governor: inside
-//! the box the controller is exactly the learned one. Measured: the maximum `|θ|, |φ|` on
-//! the paper's mission is reported by `saddle-lab`'s `quad_game` mission tests.
+//! the box the controller is exactly the learned one. Measured on the paper's mission
+//! (`saddle-lab/tests/quad_game_mission.rs`): max `|θ|` 7.5°, max `|φ|` 3.6° (limit 40°).
 //!
 //! # Default configuration, and why
 //! [`LearnedSettings::policy_iteration`]: least-squares critic (Newton/policy iteration on
@@ -34,8 +34,20 @@
 //! stabilizing start, but on this plant it is too stiff for an explicit integrator: the
 //! torque-to-rate gain `1/J ≈ 257` puts the Riccati flow's eigenvalues near `α · 2 · 257`,
 //! and from `U[0,1]` the quadratic term `P S P` (`S_rr ≈ 257²`) is stiffer still. Policy
-//! iteration moves the stiffness into a linear solve. See `saddle-lab::quad_game` for the
-//! measured figures. [`LearnedSettings::paper`] is the paper-literal configuration.
+//! iteration moves the stiffness into a linear solve. Measured on the 60 s mission: critic
+//! relative error against the hover GARE 0.35 at the start, 2.2 % after 1 s, 2.3 % at 60 s
+//! (the circle's own game is 1.5 % from hover, and the quadratic fit over the sample box
+//! costs another ~1.6 %, `quad_game_learner_hover.rs`). [`LearnedSettings::value_iteration`]
+//! (zero start, `α = 1`) also converges (2.7 % at 20 s). [`LearnedSettings::paper`] is the
+//! paper-literal configuration; its weights run away in the first period.
+//!
+//! # Rates
+//! Control at 500 Hz (the period is the caller's `dt`; the rate loop's closed-loop pole is
+//! near `-257 s⁻¹`, so a held command needs `dt < 2/257`: 100 Hz is unstable), weights
+//! advanced by one RK4 step per period, stack offers and LS targets every 0.1 s. Cost per
+//! call (release, `benches/learned_step.rs`, shared 2-core machine): 12-29 µs steady, 1.3 µs
+//! frozen, 0.53 ms with an LS update, about 20 ms with an LS update and an offer into a full
+//! stack (Chowdhary-Johnson screening) (for hard real time set `stack.replace_when_full = false`).
 //!
 //! The controller borrows a [`LearnedGame`] (the error system, basis and costs) for its whole
 //! life because the learner holds references to them; the game's reference point is moved
