@@ -257,3 +257,20 @@ fn sixty_seconds_with_constant_disturbance() {
     assert!(rep.max_pitch_deg < 40.0 && rep.max_roll_deg < 40.0);
     assert!(rep.critic_rel_error_vs_gare_final < 0.05);
 }
+
+/// Policy iteration from U[0,1] weights (not stabilizing): reported, not asserted.
+#[test]
+#[ignore = "reports policy iteration from U[0,1]; run with --ignored --nocapture"]
+fn policy_iteration_from_uniform() {
+    let mut settings = LearnedSettings::policy_iteration(warm(), 0.0);
+    settings.learner.init = saddle_core::learner::InitialWeights::Uniform01;
+    let rep = mission(
+        settings,
+        MissionSettings {
+            duration: 20.0,
+            rms_window: 5.0,
+            ..MissionSettings::default()
+        },
+    );
+    eprintln!("policy iteration from U[0,1]: {:?}", rep.status);
+}
