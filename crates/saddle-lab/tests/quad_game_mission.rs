@@ -274,3 +274,28 @@ fn policy_iteration_from_uniform() {
     );
     eprintln!("policy iteration from U[0,1]: {:?}", rep.status);
 }
+
+/// The tilt bound comes from the error clip, not from a gentle start: 36 m from the
+/// circle's start (30 m south, 20 m west) the clipped controller stays far below 40°,
+/// while the same controller without the clip tilts past 40° (or loses the vehicle).
+#[test]
+fn tilt_bound_is_the_error_clip() {
+    let far = MissionSettings {
+        duration: 6.0,
+        rms_window: 1.0,
+        start: [-25.0, -20.0, 0.0],
+        ..MissionSettings::default()
+    };
+    let clipped = mission(LearnedSettings::policy_iteration(warm(), 0.0), far);
+    assert_eq!(clipped.status, saddle_lab::quad_game::MissionStatus::Completed);
+    assert!(clipped.max_pitch_deg < 40.0 && clipped.max_roll_deg < 40.0);
+    let mut free = LearnedSettings::policy_iteration(warm(), 0.0);
+    free.error_clip = [f64::INFINITY; 12];
+    let unclipped = mission(free, far);
+    assert!(
+        unclipped.max_pitch_deg > 40.0
+            || unclipped.max_roll_deg > 40.0
+            || unclipped.status != saddle_lab::quad_game::MissionStatus::Completed,
+        "without the clip the tilt stayed below 40°: the test does not show the mechanism"
+    );
+}

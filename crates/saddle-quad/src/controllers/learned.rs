@@ -24,7 +24,8 @@
 //! tilt the vehicle and gets a wide clip (5 m, 3 m/s) so the climb is fast. Angles and rates
 //! are not clipped (the inner loop must see them). The clip is a reference governor: inside
 //! the box the controller is exactly the learned one. Measured on the paper's mission
-//! (`saddle-lab/tests/quad_game_mission.rs`): max `|θ|` 7.5°, max `|φ|` 3.6° (limit 40°).
+//! (`saddle-lab/tests/quad_game_mission.rs`): max `|θ|` 7.5°, max `|φ|` 3.6° (limit 40°);
+//! starting 32 m away 9.4°, while without the clip the same controller flips the vehicle.
 //!
 //! # Default configuration, and why
 //! [`LearnedSettings::policy_iteration`]: least-squares critic (Newton/policy iteration on
