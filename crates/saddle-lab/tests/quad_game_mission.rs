@@ -287,7 +287,10 @@ fn tilt_bound_is_the_error_clip() {
         ..MissionSettings::default()
     };
     let clipped = mission(LearnedSettings::policy_iteration(warm(), 0.0), far);
-    assert_eq!(clipped.status, saddle_lab::quad_game::MissionStatus::Completed);
+    assert_eq!(
+        clipped.status,
+        saddle_lab::quad_game::MissionStatus::Completed
+    );
     assert!(clipped.max_pitch_deg < 40.0 && clipped.max_roll_deg < 40.0);
     let mut free = LearnedSettings::policy_iteration(warm(), 0.0);
     free.error_clip = [f64::INFINITY; 12];
