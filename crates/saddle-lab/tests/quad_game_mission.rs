@@ -18,14 +18,18 @@ fn mission(settings: LearnedSettings, mission: MissionSettings) -> MissionReport
         .with_drag(&v.drag)
         .unwrap();
     let ff = FeedForward::new(Circle::paper(), params);
-    let game = HoverGame::paper(&plant).unwrap();
+    let gs = saddle_lab::quad_game::GameSettings {
+        adversary: settings.adversary,
+        ..Default::default()
+    };
+    let game = HoverGame::new(&plant, gs).unwrap();
     let lg = LearnedGame::new(plant, &settings).unwrap();
     let mut ctl = LearnedController::new(&lg, settings).unwrap();
     let rep = fly_mission(&plant, &ff, &mut ctl, &game, &mission);
     // The game linearized where the vehicle ended (a point of the circle): the learner
     // learns the game about the current reference point, which differs from hover by ~1.5 %.
     let d = ff.desired(rep.t_end).unwrap();
-    let here = HoverGame::at_point(&plant, &d.x, &d.u, Default::default()).unwrap();
+    let here = HoverGame::at_point(&plant, &d.x, &d.u, gs).unwrap();
     eprintln!(
         "critic rel err vs the GARE linearized at the final reference point: {:.3e}",
         here.critic_rel_error(ctl.weights())
@@ -160,6 +164,7 @@ fn force_torque_adversary_mission() {
     );
     assert_eq!(rep.status, saddle_lab::quad_game::MissionStatus::Completed);
     assert!(rep.max_pitch_deg < 40.0 && rep.max_roll_deg < 40.0);
+    assert!(rep.critic_rel_error_vs_gare_final < 0.05);
 }
 
 /// Value iteration from a zero critic (no warm start): reported with its figures.
