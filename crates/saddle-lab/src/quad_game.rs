@@ -34,6 +34,14 @@ pub enum QuadGameError {
         /// Offending value.
         value: f64,
     },
+    /// A value that must be finite is not.
+    #[error("`{field}` must be finite, got {value}")]
+    NonFinite {
+        /// Field name.
+        field: &'static str,
+        /// Offending value.
+        value: f64,
+    },
     /// A Riccati equation has no stabilizing solution (e.g. γ below γ*).
     #[error("{what}: {source}")]
     Riccati {
@@ -180,8 +188,8 @@ impl HoverGame {
         positive("q", settings.q)?;
         positive("r", settings.r)?;
         if !settings.yaw.is_finite() {
-            return Err(QuadGameError::NotPositive {
-                field: "yaw (finite)",
+            return Err(QuadGameError::NonFinite {
+                field: "yaw",
                 value: settings.yaw,
             });
         }
@@ -372,13 +380,30 @@ pub struct MissionReport {
 }
 
 /// Flies `ctl` along `ff` from rest at `settings.start` and measures (see [`MissionReport`]).
+/// Errors only on unusable settings (non-positive duration, period or window, zero
+/// substeps, non-finite start); numerical outcomes are in [`MissionReport::status`].
 pub fn fly_mission<R: FlatReference>(
     plant: &Plant,
     ff: &FeedForward<R>,
     ctl: &mut LearnedController<'_>,
     game: &HoverGame,
     settings: &MissionSettings,
-) -> MissionReport {
+) -> Result<MissionReport, QuadGameError> {
+    positive("duration", settings.duration)?;
+    positive("control_period", settings.control_period)?;
+    positive("rms_window", settings.rms_window)?;
+    if settings.plant_substeps == 0 {
+        return Err(QuadGameError::NotPositive {
+            field: "plant_substeps",
+            value: 0.0,
+        });
+    }
+    if let Some(v) = settings.start.iter().find(|v| !v.is_finite()) {
+        return Err(QuadGameError::NonFinite {
+            field: "start",
+            value: *v,
+        });
+    }
     let dt = settings.control_period;
     let sub = settings.plant_substeps.max(1);
     let h = dt / sub as f64;
@@ -404,7 +429,7 @@ pub fn fly_mission<R: FlatReference>(
     let window_start = settings.duration - settings.rms_window;
     let (mut sq, mut count) = (0.0, 0usize);
     let mut control_time = std::time::Duration::ZERO;
-    let per_second = (1.0 / dt).round() as usize;
+    let per_second = ((1.0 / dt).round() as usize).max(1);
     for k in 0..steps {
         let t = k as f64 * dt;
         if settings.freeze_at.is_some_and(|tf| t >= tf) {
@@ -483,5 +508,5 @@ pub fn fly_mission<R: FlatReference>(
     report.learning = ctl.status();
     let calls = (report.t_end / dt).round().max(1.0);
     report.mean_control_us = control_time.as_secs_f64() * 1e6 / calls;
-    report
+    Ok(report)
 }

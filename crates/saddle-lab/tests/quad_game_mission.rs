@@ -25,7 +25,7 @@ fn mission(settings: LearnedSettings, mission: MissionSettings) -> MissionReport
     let game = HoverGame::new(&plant, gs).unwrap();
     let lg = LearnedGame::new(plant, &settings).unwrap();
     let mut ctl = LearnedController::new(&lg, settings).unwrap();
-    let rep = fly_mission(&plant, &ff, &mut ctl, &game, &mission);
+    let rep = fly_mission(&plant, &ff, &mut ctl, &game, &mission).unwrap();
     // The game linearized where the vehicle ended (a point of the circle): the learner
     // learns the game about the current reference point, which differs from hover by ~1.5 %.
     let d = ff.desired(rep.t_end).unwrap();
@@ -224,6 +224,19 @@ fn reset_and_bad_settings() {
         (st.len, st.rank, st.trajectory_offered),
         (stack0.len, stack0.rank, 0)
     );
+
+    let game = HoverGame::paper(&plant).unwrap();
+    let bad_mission = MissionSettings {
+        control_period: 0.0,
+        ..MissionSettings::default()
+    };
+    assert!(matches!(
+        fly_mission(&plant, &ff, &mut ctl, &game, &bad_mission),
+        Err(saddle_lab::quad_game::QuadGameError::NotPositive {
+            field: "control_period",
+            ..
+        })
+    ));
 
     let mut bad = settings.clone();
     bad.gamma = 0.0;
