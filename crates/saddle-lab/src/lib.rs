@@ -7,6 +7,7 @@
 pub mod baselines;
 pub mod perturb;
 pub mod policy_iteration;
+pub mod quad_game;
 pub mod riccati;
 pub mod sim;
 pub mod vehicle_file;
