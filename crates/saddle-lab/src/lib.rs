@@ -5,3 +5,4 @@
 //! simulations, baselines, metrics, logs and figures.
 
 pub mod expr;
+pub mod problem;

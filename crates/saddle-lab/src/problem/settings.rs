@@ -1,0 +1,215 @@
+//! Optional tables: `[online]` (learner settings), `[pi]` (policy iteration settings) and
+//! `[answer]` (an independently known solution, used by the suite).
+//!
+//! Every setting is optional; an absent one means "the solver's documented default", so
+//! defaults live in one place (the solvers), not in every file.
+
+use super::error::{FieldError, Reason};
+use super::matrix;
+use super::schema::{RawAnswer, RawOnline, RawPi};
+use nalgebra::{DMatrix, DVector};
+
+/// `[online]`: settings of an online learning run.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct OnlineSettings {
+    /// Simulated duration (s).
+    pub duration: Option<f64>,
+    /// Integration step `h` (s).
+    pub step: Option<f64>,
+    /// Critic learning rate `α` (eq. 35).
+    pub alpha: Option<f64>,
+    /// History-stack capacity.
+    pub stack_capacity: Option<usize>,
+    /// Exploration window `[0, explore_time)` (s).
+    pub explore_time: Option<f64>,
+    /// Exploration amplitude.
+    pub explore_amplitude: Option<f64>,
+    /// Half-widths (one per state) of the box of off-trajectory stack samples.
+    pub sample_box: Option<Vec<f64>>,
+    /// Warm-start critic weights (one per basis term); not the answer.
+    pub initial_weights: Option<DVector<f64>>,
+    /// Relative size of the seeded random perturbation of the initial weights.
+    pub perturbation: Option<f64>,
+}
+
+/// `[pi]`: settings of offline policy iteration.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PiSettings {
+    /// Number of sampled states for each least-squares policy evaluation.
+    pub samples: Option<usize>,
+    /// Half-widths (one per state) of the sampling box.
+    pub sample_box: Option<Vec<f64>>,
+    /// Iteration limit.
+    pub max_iterations: Option<usize>,
+    /// Convergence tolerance `ε0` on the change of the value.
+    pub tolerance: Option<f64>,
+    /// Initial (stabilizing) critic weights for nonlinear PI.
+    pub initial_weights: Option<DVector<f64>>,
+    /// Initial stabilizing gain `K0` (`m x n`) for linear PI.
+    pub initial_gain: Option<DMatrix<f64>>,
+}
+
+/// `[answer]`: a solution known independently of this code.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Answer {
+    /// Critic weights in the problem's basis.
+    pub weights: DVector<f64>,
+    /// `P` of `V = xᵀPx` (linear problems).
+    pub p: Option<DMatrix<f64>>,
+    /// `γ*`, the smallest attenuation with a stabilizing solution (linear zero-sum).
+    pub gamma_star: Option<f64>,
+    /// Where the answer comes from.
+    pub source: Option<String>,
+}
+
+fn pos_opt(field: &str, v: Option<f64>) -> Result<Option<f64>, FieldError> {
+    v.map(|v| matrix::positive(field, v)).transpose()
+}
+
+fn count_opt(field: &str, v: Option<usize>) -> Result<Option<usize>, FieldError> {
+    match v {
+        Some(0) => Err(FieldError::new(field, Reason::NotPositive(0.0))),
+        v => Ok(v),
+    }
+}
+
+fn box_opt(field: &str, v: &Option<Vec<f64>>, n: usize) -> Result<Option<Vec<f64>>, FieldError> {
+    let Some(v) = v else { return Ok(None) };
+    matrix::vector(field, v, n, "one half-width per state")?;
+    for (i, &x) in v.iter().enumerate() {
+        matrix::positive(&format!("{field}[{i}]"), x)?;
+    }
+    Ok(Some(v.clone()))
+}
+
+pub(super) fn online(raw: &RawOnline, n: usize, l: usize) -> Result<OnlineSettings, FieldError> {
+    let s = OnlineSettings {
+        duration: pos_opt("online.duration", raw.duration)?,
+        step: pos_opt("online.step", raw.step)?,
+        alpha: pos_opt("online.alpha", raw.alpha)?,
+        stack_capacity: count_opt("online.stack_capacity", raw.stack_capacity)?,
+        explore_time: match raw.explore_time {
+            Some(t) if !(t >= 0.0 && t.is_finite()) => {
+                return Err(FieldError::new(
+                    "online.explore_time",
+                    Reason::Invalid(format!("must be finite and >= 0, got {t}")),
+                ))
+            }
+            t => t,
+        },
+        explore_amplitude: match raw.explore_amplitude {
+            Some(a) if !(a >= 0.0 && a.is_finite()) => {
+                return Err(FieldError::new(
+                    "online.explore_amplitude",
+                    Reason::Invalid(format!("must be finite and >= 0, got {a}")),
+                ))
+            }
+            a => a,
+        },
+        sample_box: box_opt("online.sample_box", &raw.sample_box, n)?,
+        initial_weights: raw
+            .initial_weights
+            .as_ref()
+            .map(|w| matrix::vector("online.initial_weights", w, l, "one per basis term"))
+            .transpose()?,
+        perturbation: match raw.perturbation {
+            Some(a) if !(a >= 0.0 && a.is_finite()) => {
+                return Err(FieldError::new(
+                    "online.perturbation",
+                    Reason::Invalid(format!("must be finite and >= 0, got {a}")),
+                ))
+            }
+            a => a,
+        },
+    };
+    if let (Some(d), Some(h)) = (s.duration, s.step) {
+        if h > d {
+            return Err(FieldError::new(
+                "online.step",
+                Reason::Invalid(format!("step {h} is longer than the duration {d}")),
+            ));
+        }
+    }
+    Ok(s)
+}
+
+pub(super) fn pi(raw: &RawPi, n: usize, m: usize, l: usize) -> Result<PiSettings, FieldError> {
+    Ok(PiSettings {
+        samples: count_opt("pi.samples", raw.samples)?,
+        sample_box: box_opt("pi.sample_box", &raw.sample_box, n)?,
+        max_iterations: count_opt("pi.max_iterations", raw.max_iterations)?,
+        tolerance: pos_opt("pi.tolerance", raw.tolerance)?,
+        initial_weights: raw
+            .initial_weights
+            .as_ref()
+            .map(|w| matrix::vector("pi.initial_weights", w, l, "one per basis term"))
+            .transpose()?,
+        initial_gain: raw
+            .initial_gain
+            .as_ref()
+            .map(|rows| {
+                let k = matrix::from_rows("pi.initial_gain", rows)?;
+                matrix::shape("pi.initial_gain", &k, m, Some(n), "K0 is m x n")?;
+                Ok(k)
+            })
+            .transpose()?,
+    })
+}
+
+/// Validates `[answer]`; `n` states, `l` basis terms, `linear` allows `P`.
+pub(super) fn answer(
+    raw: &RawAnswer,
+    n: usize,
+    l: usize,
+    linear: bool,
+) -> Result<Answer, FieldError> {
+    let p = match &raw.P {
+        Some(_) if !linear => {
+            return Err(FieldError::new(
+                "answer.P",
+                Reason::NotApplicable {
+                    kind: "nonlinear",
+                    hint: "; give answer.weights in the problem's basis",
+                },
+            ))
+        }
+        Some(rows) => {
+            let p = matrix::from_rows("answer.P", rows)?;
+            matrix::shape("answer.P", &p, n, Some(n), "P is n x n")?;
+            matrix::positive_semidefinite("answer.P", &p)?;
+            Some(p)
+        }
+        None => None,
+    };
+    let weights = match (&raw.weights, &p) {
+        (Some(w), _) => {
+            let w = matrix::vector("answer.weights", w, l, "one per basis term")?;
+            if let Some(p) = &p {
+                let from_p = super::linear::weights_from_p(p);
+                let diff = (&w - &from_p).amax();
+                if diff > 1e-9 * from_p.amax().max(1.0) {
+                    return Err(FieldError::new(
+                        "answer.weights",
+                        Reason::Invalid(format!(
+                            "disagree with answer.P (largest difference {diff:.3e}; weight of x_i^2 is P_ii, of x_i*x_j is 2 P_ij)"
+                        )),
+                    ));
+                }
+            }
+            w
+        }
+        (None, Some(p)) => super::linear::weights_from_p(p),
+        (None, None) => {
+            return Err(FieldError::new(
+                "answer",
+                Reason::Missing("key: answer.weights or answer.P"),
+            ))
+        }
+    };
+    Ok(Answer {
+        weights,
+        p,
+        gamma_star: pos_opt("answer.gamma_star", raw.gamma_star)?,
+        source: raw.source.clone(),
+    })
+}

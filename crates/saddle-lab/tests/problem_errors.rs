@@ -1,0 +1,394 @@
+//! Every class of bad input is a typed error naming the file, the field and the reason.
+
+use saddle_lab::problem::{Problem, ProblemError, Reason};
+
+const LINEAR: &str = r#"
+[problem]
+kind = "linear"
+A = [[-1.0, 0.5], [0.0, -2.0]]
+B = [[0.0], [1.0]]
+D = [[1.0], [0.0]]
+Q = [[1.0, 0.0], [0.0, 1.0]]
+R = [[1.0]]
+gamma = 5.0
+"#;
+
+const NONLINEAR: &str = r#"
+[problem]
+kind = "nonlinear"
+states = ["x1", "x2"]
+f = ["-x1 + x2", "-0.5*x1 - 0.5*x2*(1 - (cos(2*x1) + 2)^2)"]
+g = [["0"], ["cos(2*x1) + 2"]]
+k = [["0"], ["sin(4*x1) + 2"]]
+Q = "x1^2 + x2^2"
+R = [[1.0]]
+gamma = 4.0
+bounds = [1.0]
+basis = ["x1^2", "x1*x2", "x2^2"]
+x0 = [1.0, -1.0]
+"#;
+
+/// Replaces the line starting with `key =` (or appends `line` when `key` is absent).
+fn edit(base: &str, key: &str, line: &str) -> String {
+    let prefix = format!("{key} =");
+    let mut found = false;
+    let mut out: Vec<String> = base
+        .lines()
+        .filter_map(|l| {
+            if l.starts_with(&prefix) {
+                found = true;
+                (!line.is_empty()).then(|| line.to_string())
+            } else {
+                Some(l.to_string())
+            }
+        })
+        .collect();
+    if !found {
+        out.push(line.to_string());
+    }
+    out.join("\n")
+}
+
+fn fails(text: &str) -> ProblemError {
+    match Problem::from_toml(text, "test.toml") {
+        Ok(_) => panic!("accepted:\n{text}"),
+        Err(e) => {
+            let msg = e.to_string();
+            assert!(msg.starts_with("test.toml: "), "no file in `{msg}`");
+            e
+        }
+    }
+}
+
+/// Asserts the error is about `field` and its message names it.
+fn field_error(text: &str, field: &str) -> Reason {
+    let e = fails(text);
+    assert_eq!(e.field(), Some(field), "{e}");
+    assert!(e.to_string().contains(&format!("`{field}`")), "{e}");
+    e.reason().unwrap().clone()
+}
+
+#[test]
+fn the_examples_are_valid() {
+    for t in [LINEAR, NONLINEAR] {
+        Problem::from_toml(t, "test.toml").unwrap_or_else(|e| panic!("{e}"));
+    }
+}
+
+#[test]
+fn unknown_keys_are_named() {
+    for (base, table) in [(LINEAR, "[problem]"), (NONLINEAR, "[problem]")] {
+        let e = fails(&base.replace(table, &format!("{table}\nfrobnicate = 1")));
+        assert!(matches!(e, ProblemError::Syntax { .. }));
+        assert!(e.to_string().contains("frobnicate"), "{e}");
+    }
+    let e = fails(&format!("{LINEAR}\n[online]\nstepsize = 0.1\n"));
+    assert!(e.to_string().contains("stepsize"), "{e}");
+    let e = fails(&format!("{LINEAR}\n[extra]\na = 1\n"));
+    assert!(e.to_string().contains("extra"), "{e}");
+}
+
+#[test]
+fn syntax_errors_have_a_line() {
+    let e = fails("[problem\nkind = 1");
+    assert!(matches!(e, ProblemError::Syntax { .. }));
+    assert!(e.to_string().contains("line 1"), "{e}");
+}
+
+#[test]
+fn kind_is_required_and_known() {
+    assert!(matches!(
+        field_error(&edit(LINEAR, "kind", ""), "problem.kind"),
+        Reason::Missing(_)
+    ));
+    assert!(matches!(
+        field_error(&edit(LINEAR, "kind", "kind = \"bilinear\""), "problem.kind"),
+        Reason::UnknownKind(_)
+    ));
+}
+
+#[test]
+fn dimensions() {
+    let dim = |text: String, field: &str| {
+        assert!(
+            matches!(field_error(&text, field), Reason::Dimension(_)),
+            "{field}"
+        );
+    };
+    dim(
+        edit(LINEAR, "A", "A = [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]"),
+        "problem.A",
+    );
+    dim(edit(LINEAR, "A", "A = [[1.0, 2.0], [4.0]]"), "problem.A");
+    dim(edit(LINEAR, "A", "A = []"), "problem.A");
+    dim(edit(LINEAR, "B", "B = [[0.0], [1.0], [2.0]]"), "problem.B");
+    dim(edit(LINEAR, "D", "D = [[0.0]]"), "problem.D");
+    dim(edit(LINEAR, "Q", "Q = [[1.0]]"), "problem.Q");
+    dim(
+        edit(LINEAR, "R", "R = [[1.0, 0.0], [0.0, 1.0]]"),
+        "problem.R",
+    );
+    dim(edit(LINEAR, "x0", "x0 = [1.0]"), "problem.x0");
+    dim(edit(LINEAR, "states", "states = [\"a\"]"), "problem.states");
+    dim(edit(NONLINEAR, "f", "f = [\"x1\"]"), "problem.f");
+    dim(edit(NONLINEAR, "g", "g = [[\"0\"]]"), "problem.g");
+    dim(
+        edit(NONLINEAR, "g", "g = [[\"0\"], [\"1\", \"2\"]]"),
+        "problem.g",
+    );
+    dim(
+        edit(NONLINEAR, "k", "k = [[\"0\"], [\"1\"], [\"2\"]]"),
+        "problem.k",
+    );
+    dim(
+        edit(NONLINEAR, "bounds", "bounds = [1.0, 2.0]"),
+        "problem.bounds",
+    );
+    dim(edit(NONLINEAR, "basis", "basis = []"), "problem.basis");
+    dim(edit(NONLINEAR, "Q", "Q = [[1.0]]"), "problem.Q");
+    dim(edit(NONLINEAR, "x0", "x0 = [1.0, 2.0, 3.0]"), "problem.x0");
+    dim(format!("{LINEAR}\n[answer]\nP = [[1.0]]\n"), "answer.P");
+    dim(
+        format!("{NONLINEAR}\n[answer]\nweights = [1.0]\n"),
+        "answer.weights",
+    );
+    dim(
+        format!("{NONLINEAR}\n[online]\nsample_box = [1.0]\n"),
+        "online.sample_box",
+    );
+    dim(
+        format!("{LINEAR}\n[pi]\ninitial_gain = [[1.0]]\n"),
+        "pi.initial_gain",
+    );
+}
+
+#[test]
+fn definiteness_and_symmetry() {
+    assert!(matches!(
+        field_error(
+            &edit(LINEAR, "Q", "Q = [[1.0, 0.5], [0.0, 1.0]]"),
+            "problem.Q"
+        ),
+        Reason::NotSymmetric(_)
+    ));
+    assert!(matches!(
+        field_error(
+            &edit(LINEAR, "Q", "Q = [[1.0, 0.0], [0.0, -1.0]]"),
+            "problem.Q"
+        ),
+        Reason::NotPositiveSemidefinite(_)
+    ));
+    // Q >= 0 suffices (a singular Q is allowed), R must be > 0.
+    Problem::from_toml(&edit(LINEAR, "Q", "Q = [[1.0, 0.0], [0.0, 0.0]]"), "t").unwrap();
+    assert!(matches!(
+        field_error(&edit(LINEAR, "R", "R = [[0.0]]"), "problem.R"),
+        Reason::NotPositiveDefinite(_)
+    ));
+    assert!(matches!(
+        field_error(&edit(NONLINEAR, "Q", "Q = \"x1^2 - x2^2\""), "problem.Q"),
+        Reason::NotPositiveSemidefinite(_)
+    ));
+    // Saturated channels need a diagonal R (eq. 16).
+    let two = edit(
+        &edit(
+            &edit(NONLINEAR, "g", "g = [[\"0\", \"1\"], [\"1\", \"0\"]]"),
+            "R",
+            "R = [[2.0, 0.5], [0.5, 2.0]]",
+        ),
+        "bounds",
+        "bounds = [1.0, 1.0]",
+    );
+    assert!(matches!(
+        field_error(&two, "problem.R"),
+        Reason::NotDiagonal(_)
+    ));
+    Problem::from_toml(&edit(&two, "bounds", ""), "t").unwrap();
+}
+
+#[test]
+fn gamma_and_bounds() {
+    let pos = |text: String, field: &str| {
+        assert!(
+            matches!(field_error(&text, field), Reason::NotPositive(_)),
+            "{field}"
+        );
+    };
+    pos(edit(LINEAR, "gamma", "gamma = 0.0"), "problem.gamma");
+    pos(edit(LINEAR, "gamma", "gamma = -5.0"), "problem.gamma");
+    pos(
+        edit(NONLINEAR, "bounds", "bounds = [0.0]"),
+        "problem.bounds[0]",
+    );
+    assert!(matches!(
+        field_error(&edit(LINEAR, "gamma", ""), "problem.gamma"),
+        Reason::Missing(_)
+    ));
+    assert!(matches!(
+        field_error(&edit(NONLINEAR, "gamma", ""), "problem.gamma"),
+        Reason::Missing(_)
+    ));
+    assert!(matches!(
+        field_error(&edit(LINEAR, "D", ""), "problem.gamma"),
+        Reason::Invalid(_)
+    ));
+}
+
+#[test]
+fn non_finite_entries() {
+    let nf = |text: String, field: &str| {
+        assert!(
+            matches!(field_error(&text, field), Reason::NotFinite(_)),
+            "{field}"
+        );
+    };
+    nf(
+        edit(LINEAR, "A", "A = [[nan, 0.5], [0.0, -2.0]]"),
+        "problem.A",
+    );
+    nf(
+        edit(LINEAR, "Q", "Q = [[inf, 0.0], [0.0, 1.0]]"),
+        "problem.Q",
+    );
+    nf(edit(LINEAR, "x0", "x0 = [1.0, -inf]"), "problem.x0");
+    nf(edit(LINEAR, "gamma", "gamma = nan"), "problem.gamma");
+    nf(
+        edit(NONLINEAR, "bounds", "bounds = [inf]"),
+        "problem.bounds[0]",
+    );
+    nf(
+        edit(NONLINEAR, "basis", "basis = [\"x1^2\", \"ln(x1)\"]"),
+        "problem.basis[1]",
+    );
+}
+
+#[test]
+fn expressions_that_do_not_parse_name_entry_and_column() {
+    let expr = |text: String, field: &str, col: &str| {
+        let e = fails(&text);
+        assert_eq!(e.field(), Some(field), "{e}");
+        assert!(matches!(e.reason(), Some(Reason::Expression { .. })), "{e}");
+        assert!(e.to_string().contains(col), "{e}");
+    };
+    expr(
+        edit(NONLINEAR, "f", "f = [\"-x1 + \", \"x2\"]"),
+        "problem.f[0]",
+        "column 7",
+    );
+    expr(
+        edit(NONLINEAR, "f", "f = [\"x1\", \"x2 + y\"]"),
+        "problem.f[1]",
+        "unknown variable `y`",
+    );
+    expr(
+        edit(NONLINEAR, "g", "g = [[\"0\"], [\"cosine(x1)\"]]"),
+        "problem.g[1][0]",
+        "unknown function `cosine`",
+    );
+    expr(
+        edit(NONLINEAR, "k", "k = [[\"0\"], [\"(x1\"]]"),
+        "problem.k[1][0]",
+        "column 4",
+    );
+    expr(
+        edit(NONLINEAR, "Q", "Q = \"x1^2 + x3^2\""),
+        "problem.Q",
+        "`x3`",
+    );
+    expr(
+        edit(NONLINEAR, "basis", "basis = [\"x1^2\", \"x1*z\"]"),
+        "problem.basis[1]",
+        "`z`",
+    );
+}
+
+#[test]
+fn names_and_applicability() {
+    let bad = |text: String, field: &str| {
+        assert!(
+            matches!(field_error(&text, field), Reason::BadName(_)),
+            "{field}"
+        );
+    };
+    bad(
+        edit(NONLINEAR, "states", "states = [\"x1\", \"x1\"]"),
+        "problem.states[1]",
+    );
+    bad(
+        edit(NONLINEAR, "states", "states = [\"x1\", \"sin\"]"),
+        "problem.states[1]",
+    );
+    bad(
+        edit(NONLINEAR, "states", "states = [\"x1\", \"2x\"]"),
+        "problem.states[1]",
+    );
+    let na = |text: String, field: &str| {
+        assert!(
+            matches!(field_error(&text, field), Reason::NotApplicable { .. }),
+            "{field}"
+        );
+    };
+    na(edit(LINEAR, "f", "f = [\"x1\", \"x2\"]"), "problem.f");
+    na(edit(LINEAR, "bounds", "bounds = [1.0]"), "problem.bounds");
+    na(edit(NONLINEAR, "A", "A = [[1.0]]"), "problem.A");
+    na(
+        format!("{NONLINEAR}\n[answer]\nP = [[1.0, 0.0], [0.0, 1.0]]\n"),
+        "answer.P",
+    );
+    let missing = |text: String, field: &str| {
+        assert!(
+            matches!(field_error(&text, field), Reason::Missing(_)),
+            "{field}"
+        );
+    };
+    missing(edit(LINEAR, "B", ""), "problem.B");
+    missing(edit(NONLINEAR, "states", ""), "problem.states");
+    missing(edit(NONLINEAR, "basis", ""), "problem.basis");
+    missing(format!("{LINEAR}\n[answer]\nsource = \"x\"\n"), "answer");
+}
+
+#[test]
+fn dependent_basis_and_inconsistent_answer() {
+    assert!(matches!(
+        field_error(
+            &edit(
+                NONLINEAR,
+                "basis",
+                "basis = [\"x1^2\", \"x1*x2\", \"2*x1^2\"]"
+            ),
+            "problem.basis"
+        ),
+        Reason::Dependent(_)
+    ));
+    let text =
+        format!("{LINEAR}\n[answer]\nP = [[1.0, 0.5], [0.5, 1.0]]\nweights = [1.0, 0.5, 1.0]\n");
+    assert!(matches!(
+        field_error(&text, "answer.weights"),
+        Reason::Invalid(_)
+    ));
+    let ok =
+        format!("{LINEAR}\n[answer]\nP = [[1.0, 0.5], [0.5, 1.0]]\nweights = [1.0, 1.0, 1.0]\n");
+    Problem::from_toml(&ok, "t").unwrap();
+}
+
+#[test]
+fn settings_are_checked() {
+    let e = field_error(&format!("{LINEAR}\n[online]\nstep = -0.1\n"), "online.step");
+    assert!(matches!(e, Reason::NotPositive(_)));
+    let e = field_error(
+        &format!("{LINEAR}\n[online]\nduration = 1.0\nstep = 2.0\n"),
+        "online.step",
+    );
+    assert!(matches!(e, Reason::Invalid(_)));
+    let e = field_error(
+        &format!("{LINEAR}\n[pi]\nmax_iterations = 0\n"),
+        "pi.max_iterations",
+    );
+    assert!(matches!(e, Reason::NotPositive(_)));
+}
+
+#[test]
+fn missing_file_is_an_io_error() {
+    let e = Problem::from_file("/nonexistent/p.toml").unwrap_err();
+    assert!(matches!(e, ProblemError::Io { .. }));
+    assert!(e.to_string().contains("/nonexistent/p.toml"));
+}
