@@ -18,7 +18,7 @@
 //! use saddle_lab::expr::Expr;
 //! let e = Expr::parse("-0.5*x2*(1 - (cos(2*x1) + 2)^2)", &["x1", "x2"]).unwrap();
 //! let d = e.diff(1); // ∂/∂x2
-//! let x = [0.3, -1.2];
+//! let x = [0.3f64, -1.2];
 //! let c = (2.0 * x[0]).cos() + 2.0;
 //! assert!((e.eval(&x) - (-0.5 * x[1] * (1.0 - c * c))).abs() < 1e-15);
 //! assert!((d.eval(&x) - (-0.5 * (1.0 - c * c))).abs() < 1e-15);
