@@ -6,3 +6,4 @@
 
 pub mod expr;
 pub mod problem;
+pub mod riccati;
