@@ -7,3 +7,5 @@
 pub mod expr;
 pub mod problem;
 pub mod riccati;
+pub mod solve;
+pub mod suite;

@@ -5,6 +5,7 @@ use super::matrix;
 use super::schema::RawProblem;
 use crate::expr::ExprBasis;
 use nalgebra::{DMatrix, DVector};
+use saddle_core::basis::QuadraticBasis;
 use saddle_core::system::LinearSystem;
 
 /// A validated linear (zero-sum or single-player) problem.
@@ -35,8 +36,14 @@ impl LinearProblem {
         quadratic_names(&self.states)
     }
 
-    /// The quadratic critic basis over the states, as expressions (exact Jacobians).
-    pub fn basis(&self) -> ExprBasis {
+    /// The quadratic critic basis (saddle-core's, with O(L) Jacobian products); its term
+    /// order is that of [`LinearProblem::basis_names`].
+    pub fn basis(&self) -> QuadraticBasis {
+        QuadraticBasis::new(self.n())
+    }
+
+    /// The same basis written as expressions (a cross-check of [`LinearProblem::basis`]).
+    pub fn expr_basis(&self) -> ExprBasis {
         let vars: Vec<&str> = self.states.iter().map(String::as_str).collect();
         ExprBasis::parse(&self.basis_names(), &vars)
             .unwrap_or_else(|(i, e)| unreachable!("generated basis term {i} must parse: {e}"))

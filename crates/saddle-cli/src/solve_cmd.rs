@@ -1,0 +1,80 @@
+//! `saddle solve FILE --method M [--seed S] [--json]`.
+
+use crate::Failure;
+use anyhow::anyhow;
+use saddle_lab::problem::Problem;
+use saddle_lab::solve::{solve, Method, Solution, SolveOptions};
+use std::path::PathBuf;
+
+/// Arguments of `saddle solve`.
+#[derive(Debug, clap::Args)]
+pub struct SolveArgs {
+    /// Problem file (TOML).
+    file: PathBuf,
+    /// riccati | pi | online | online-paper
+    #[arg(long, short, value_parser = parse_method)]
+    method: Method,
+    /// Seed of the online methods.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Print one JSON object instead of a summary.
+    #[arg(long)]
+    json: bool,
+}
+
+fn parse_method(s: &str) -> Result<Method, String> {
+    s.parse()
+}
+
+pub fn run(args: &SolveArgs) -> Result<(), Failure> {
+    let problem = Problem::from_file(&args.file).map_err(|e| Failure::Input(e.into()))?;
+    let sol = solve(&problem, args.method, &SolveOptions { seed: args.seed }).map_err(|e| {
+        if e.is_input_error() {
+            Failure::Input(e.into())
+        } else {
+            Failure::Runtime(e.into())
+        }
+    })?;
+    if args.json {
+        let text = serde_json::to_string_pretty(&sol)
+            .map_err(|e| Failure::Runtime(anyhow!("cannot write JSON: {e}")))?;
+        println!("{text}");
+    } else {
+        print!("{}", summary(&sol));
+    }
+    Ok(())
+}
+
+fn summary(s: &Solution) -> String {
+    use std::fmt::Write;
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        "{} / {}: {} ({:.3} s)",
+        s.problem, s.method, s.status, s.wall_time_s
+    );
+    if let Some(seed) = s.seed {
+        let _ = writeln!(o, "  seed {seed}");
+    }
+    let _ = writeln!(
+        o,
+        "  residual {:.3e}, HJI residual {:.3e}",
+        s.residual, s.hji_residual
+    );
+    if let Some(e) = s.rel_error {
+        let _ = write!(o, "  relative weight error vs answer {e:.3e}");
+        if let Some(e0) = s.initial_rel_error {
+            let _ = write!(o, " (initial {e0:.3e})");
+        }
+        let _ = writeln!(o);
+    }
+    if let Some(g) = s.gamma_star {
+        let _ = writeln!(o, "  gamma* = {g:.6}");
+    }
+    let width = s.basis.iter().map(String::len).max().unwrap_or(0);
+    let _ = writeln!(o, "  weights:");
+    for (name, w) in s.basis.iter().zip(&s.weights) {
+        let _ = writeln!(o, "    {name:<width$}  {w:>12.6}");
+    }
+    o
+}

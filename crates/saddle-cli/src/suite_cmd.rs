@@ -1,0 +1,98 @@
+//! `saddle suite [--json] [--seeds N] [--method M]...`.
+
+use crate::Failure;
+use anyhow::anyhow;
+use saddle_lab::solve::Method;
+use saddle_lab::suite::{builtin_problems, run_suite, SuiteOptions, SuiteRow};
+
+/// Arguments of `saddle suite`.
+#[derive(Debug, clap::Args)]
+pub struct SuiteArgs {
+    /// Seeds per online method.
+    #[arg(long, default_value_t = 20)]
+    seeds: u64,
+    /// Restrict to these methods (repeatable); default all.
+    #[arg(long = "method", value_parser = |s: &str| s.parse::<Method>())]
+    methods: Vec<Method>,
+    /// Restrict to problems whose name contains this text (repeatable).
+    #[arg(long = "problem")]
+    problems: Vec<String>,
+    /// Success threshold on the relative weight error.
+    #[arg(long, default_value_t = 0.01)]
+    tolerance: f64,
+    /// Print a JSON list of rows instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: &SuiteArgs) -> Result<(), Failure> {
+    if args.seeds == 0 {
+        return Err(Failure::Input(anyhow!("--seeds must be at least 1")));
+    }
+    if !(args.tolerance > 0.0 && args.tolerance.is_finite()) {
+        return Err(Failure::Input(anyhow!(
+            "--tolerance must be a positive number"
+        )));
+    }
+    let mut problems = builtin_problems();
+    if !args.problems.is_empty() {
+        problems.retain(|p| args.problems.iter().any(|s| p.name.contains(s.as_str())));
+        if problems.is_empty() {
+            return Err(Failure::Input(anyhow!(
+                "no built-in problem matches {:?}",
+                args.problems
+            )));
+        }
+    }
+    let opts = SuiteOptions {
+        seeds: args.seeds,
+        methods: if args.methods.is_empty() {
+            Method::ALL.to_vec()
+        } else {
+            args.methods.clone()
+        },
+        tolerance: args.tolerance,
+    };
+    let rows = run_suite(&problems, &opts);
+    if args.json {
+        let text = serde_json::to_string_pretty(&rows)
+            .map_err(|e| Failure::Runtime(anyhow!("cannot write JSON: {e}")))?;
+        println!("{text}");
+    } else {
+        print!("{}", table(&rows, args.tolerance));
+    }
+    Ok(())
+}
+
+fn fmt_opt(v: Option<f64>) -> String {
+    v.map_or_else(|| "-".into(), |v| format!("{v:.2e}"))
+}
+
+fn table(rows: &[SuiteRow], tol: f64) -> String {
+    use std::fmt::Write;
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        "{:<28} {:<13} {:>5} {:>8} {:>10} {:>10} {:>10} {:>9}",
+        "problem", "method", "runs", "success", "max err", "median", "max init", "time s"
+    );
+    for r in rows {
+        let _ = writeln!(
+            o,
+            "{:<28} {:<13} {:>5} {:>7.0}% {:>10} {:>10} {:>10} {:>9.3}",
+            r.problem,
+            r.method.name(),
+            r.seeds,
+            100.0 * r.success_rate,
+            fmt_opt(r.max_rel_error),
+            fmt_opt(r.median_rel_error),
+            fmt_opt(r.max_initial_rel_error),
+            r.wall_time_s
+        );
+        for e in &r.errors {
+            let _ = writeln!(o, "    {e}");
+        }
+    }
+    let _ = writeln!(o, "success = converged and relative weight error <= {tol}");
+    o
+}

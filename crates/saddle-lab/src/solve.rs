@@ -1,0 +1,421 @@
+//! `saddle solve`: one problem, one method, one JSON-serialisable [`Solution`].
+//!
+//! Methods: `riccati` (CARE/GARE, linear problems), `pi` (offline policy iteration,
+//! Algorithm 1), `online` (the online learner with its default configuration) and
+//! `online-paper` (the paper-literal configuration). Every solution carries the same
+//! independent check, [`hji_residual`], computed here from the problem's own expressions,
+//! whatever the method.
+
+use crate::problem::{Problem, ProblemKind};
+use nalgebra::{DMatrix, DVector};
+use rand::{RngExt, SeedableRng};
+use saddle_core::saturation::{SaturatedCost, Saturation};
+use serde::Serialize;
+use std::time::Instant;
+
+/// A solution method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Riccati equation (CARE without adversary, GARE with one): linear problems only.
+    Riccati,
+    /// Offline nested policy iteration (Algorithm 1).
+    Pi,
+    /// The online learner, default configuration.
+    Online,
+    /// The online learner, the paper's laws as printed.
+    OnlinePaper,
+}
+
+impl Method {
+    /// Every method, in suite order.
+    pub const ALL: [Method; 4] = [
+        Method::Riccati,
+        Method::Pi,
+        Method::Online,
+        Method::OnlinePaper,
+    ];
+
+    /// The name used on the command line and in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Riccati => "riccati",
+            Self::Pi => "pi",
+            Self::Online => "online",
+            Self::OnlinePaper => "online-paper",
+        }
+    }
+
+    /// True for the seeded (online) methods.
+    pub fn is_seeded(self) -> bool {
+        matches!(self, Self::Online | Self::OnlinePaper)
+    }
+
+    /// Why this method does not apply to `problem`, if it does not.
+    pub fn not_applicable(self, problem: &Problem) -> Option<&'static str> {
+        match (self, &problem.kind) {
+            (Self::Riccati, ProblemKind::Nonlinear(_)) => {
+                Some("the Riccati equation solves linear problems only; use --method pi or online")
+            }
+            _ => None,
+        }
+    }
+}
+
+impl core::fmt::Display for Method {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl core::str::FromStr for Method {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| {
+                format!("unknown method `{s}` (expected riccati, pi, online or online-paper)")
+            })
+    }
+}
+
+/// Options of one solve.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SolveOptions {
+    /// Seed of the online methods (initial weights, exploration, samples).
+    pub seed: u64,
+}
+
+impl Default for SolveOptions {
+    fn default() -> Self {
+        Self { seed: 0 }
+    }
+}
+
+/// The result of one solve.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Solution {
+    /// Problem name.
+    pub problem: String,
+    /// Method used.
+    pub method: Method,
+    /// Names of the critic basis terms.
+    pub basis: Vec<String>,
+    /// Critic weights, one per basis term.
+    pub weights: Vec<f64>,
+    /// `P` of `V = xᵀPx` (linear problems), rows.
+    #[serde(rename = "P")]
+    pub p: Option<Vec<Vec<f64>>>,
+    /// `γ*` (linear zero-sum problems).
+    pub gamma_star: Option<f64>,
+    /// The method's own residual: relative Riccati residual (riccati), last value change
+    /// (pi), final HJI residual on the stack (online).
+    pub residual: f64,
+    /// [`hji_residual`] of the returned weights, the same check for every method.
+    pub hji_residual: f64,
+    /// Whether the method reports convergence.
+    pub converged: bool,
+    /// Status text (`converged`, `not converged: ...`, `diverged at t = ...: ...`).
+    pub status: String,
+    /// Iterations (riccati: Newton steps; pi: outer iterations), when meaningful.
+    pub iterations: Option<usize>,
+    /// Seed (online methods).
+    pub seed: Option<u64>,
+    /// Initial critic weights (online methods).
+    pub initial_weights: Option<Vec<f64>>,
+    /// `‖W - W*‖ / ‖W*‖` against the file's `[answer]`, when it has one.
+    pub rel_error: Option<f64>,
+    /// Same for the initial weights (online methods).
+    pub initial_rel_error: Option<f64>,
+    /// Wall-clock time of the solve (s).
+    pub wall_time_s: f64,
+}
+
+/// Why a solve could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum SolveError {
+    /// The method does not apply to the problem (a usage error).
+    #[error("method `{method}` does not apply to problem `{problem}`: {reason}")]
+    NotApplicable {
+        /// Method.
+        method: Method,
+        /// Problem name.
+        problem: String,
+        /// Why.
+        reason: &'static str,
+    },
+    /// The method is not part of this build.
+    #[error("method `{method}` is not available in this build: {what}")]
+    NotAvailable {
+        /// Method.
+        method: Method,
+        /// What is missing.
+        what: &'static str,
+    },
+    /// The problem's settings are unusable by the method (a usage error).
+    #[error("method `{method}`: {message}")]
+    BadSettings {
+        /// Method.
+        method: Method,
+        /// What is wrong.
+        message: String,
+    },
+    /// The solver failed (no stabilizing solution, ...): a run-time failure.
+    #[error("method `{method}` failed: {message}")]
+    Failed {
+        /// Method.
+        method: Method,
+        /// The solver's error.
+        message: String,
+    },
+}
+
+impl SolveError {
+    /// True for errors caused by the input (exit code 2), false for run-time failures.
+    pub fn is_input_error(&self) -> bool {
+        matches!(
+            self,
+            Self::NotApplicable { .. } | Self::NotAvailable { .. } | Self::BadSettings { .. }
+        )
+    }
+}
+
+/// Relative error `‖w - w*‖ / ‖w*‖` (absolute when `w* = 0`).
+pub fn rel_error(w: &[f64], answer: &DVector<f64>) -> f64 {
+    let diff: f64 = w
+        .iter()
+        .zip(answer.iter())
+        .map(|(a, b)| (a - b) * (a - b))
+        .sum::<f64>()
+        .sqrt();
+    let norm = answer.norm();
+    if norm > 0.0 {
+        diff / norm
+    } else {
+        diff
+    }
+}
+
+/// The problem's input cost `R_s` (eq. 16), quadratic on unbounded channels.
+pub fn input_cost(
+    problem: &Problem,
+) -> Result<SaturatedCost, saddle_core::saturation::SaturationError> {
+    let sat = match problem.bounds() {
+        Some(b) => Saturation::new(b)?,
+        None => Saturation::unbounded(problem.m()),
+    };
+    let r = problem.r();
+    SaturatedCost::new(sat, (r + r.transpose()) * 0.5)
+}
+
+/// Number of sample states of [`hji_residual`].
+pub const HJI_SAMPLES: usize = 256;
+
+/// Half-widths of the box in which [`hji_residual`] samples: `[pi] sample_box`, else
+/// `[online] sample_box`, else `max(1, |x0|_∞)` in every direction.
+pub fn check_box(problem: &Problem) -> Vec<f64> {
+    problem
+        .pi
+        .sample_box
+        .clone()
+        .or_else(|| problem.online.sample_box.clone())
+        .unwrap_or_else(|| {
+            let s = problem.x0().map_or(1.0, |x| x.amax().max(1.0));
+            vec![s; problem.n()]
+        })
+}
+
+/// Normalised HJI residual of the critic `V = Wᵀφ` with its greedy players (eqs 20-22):
+///
+/// ```text
+///   H(x) = Q(x) + R_s(u) + ∇V(x)ᵀ (f + g u + k d) - γ² |d|²,
+///   u = -sat(½ R⁻¹ gᵀ ∇V),  d = (1/2γ²) kᵀ ∇V
+/// ```
+///
+/// returned as `sqrt(Σ H(x_i)²) / sqrt(Σ Q(x_i)²)` over [`HJI_SAMPLES`] seeded states in
+/// [`check_box`]: 0 for the exact value, scale-free, and independent of how `W` was found.
+/// NaN when `Q` vanishes on every sample.
+pub fn hji_residual(problem: &Problem, w: &[f64]) -> f64 {
+    let Ok(cost) = input_cost(problem) else {
+        return f64::NAN;
+    };
+    let (n, m, p) = (problem.n(), problem.m(), problem.p());
+    let basis = problem.basis();
+    let l = basis.len();
+    let half = check_box(problem);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x41_5e5);
+    let (mut f, mut g, mut k) = (vec![0.0; n], vec![0.0; n * m], vec![0.0; n * p]);
+    let mut jac = vec![0.0; l * n];
+    let (mut grad, mut gtv, mut u, mut d) =
+        (vec![0.0; n], vec![0.0; m], vec![0.0; m], vec![0.0; p]);
+    let gamma = problem.gamma().unwrap_or(f64::INFINITY);
+    let (mut sum_h, mut sum_q) = (0.0, 0.0);
+    for _ in 0..HJI_SAMPLES {
+        let x: Vec<f64> = half.iter().map(|&h| rng.random_range(-h..=h)).collect();
+        problem.system().eval(&x, &mut f, &mut g, &mut k);
+        basis.jacobian(&x, &mut jac);
+        for (j, gj) in grad.iter_mut().enumerate() {
+            *gj = (0..l).map(|i| w[i] * jac[i * n + j]).sum();
+        }
+        for c in 0..m {
+            gtv[c] = (0..n).map(|i| g[i + n * c] * grad[i]).sum();
+        }
+        cost.greedy(&gtv, &mut u);
+        for c in 0..p {
+            d[c] = (0..n).map(|i| k[i + n * c] * grad[i]).sum::<f64>() / (2.0 * gamma * gamma);
+        }
+        let q = problem.state_cost(&x);
+        let mut h = q + cost.cost(&u) - gamma * gamma * d.iter().map(|v| v * v).sum::<f64>();
+        if p == 0 {
+            // γ = ∞ would give ∞ · 0 above.
+            h = q + cost.cost(&u);
+        }
+        for i in 0..n {
+            let mut xdot = f[i];
+            for c in 0..m {
+                xdot += g[i + n * c] * u[c];
+            }
+            for c in 0..p {
+                xdot += k[i + n * c] * d[c];
+            }
+            h += grad[i] * xdot;
+        }
+        sum_h += h * h;
+        sum_q += q * q;
+    }
+    (sum_h / sum_q).sqrt()
+}
+
+fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
+        .collect()
+}
+
+/// Solves `problem` with `method`.
+pub fn solve(
+    problem: &Problem,
+    method: Method,
+    opts: &SolveOptions,
+) -> Result<Solution, SolveError> {
+    if let Some(reason) = method.not_applicable(problem) {
+        return Err(SolveError::NotApplicable {
+            method,
+            problem: problem.name.clone(),
+            reason,
+        });
+    }
+    let start = Instant::now();
+    let raw = match method {
+        Method::Riccati => riccati(problem)?,
+        Method::Pi => pi(problem)?,
+        Method::Online | Method::OnlinePaper => online(problem, method, opts.seed)?,
+    };
+    let wall_time_s = start.elapsed().as_secs_f64();
+    let answer = problem.answer.as_ref().map(|a| &a.weights);
+    let gamma_star = match (&problem.kind, raw.gamma_star) {
+        (_, Some(g)) => Some(g),
+        (ProblemKind::Linear(lp), None) if lp.gamma.is_some() && method != Method::Riccati => {
+            linear_gamma_star(problem).ok()
+        }
+        _ => None,
+    };
+    Ok(Solution {
+        problem: problem.name.clone(),
+        method,
+        basis: problem.basis_names(),
+        hji_residual: hji_residual(problem, &raw.weights),
+        rel_error: answer.map(|a| rel_error(&raw.weights, a)),
+        initial_rel_error: answer
+            .zip(raw.initial_weights.as_ref())
+            .map(|(a, w0)| rel_error(w0, a)),
+        p: match &problem.kind {
+            ProblemKind::Linear(lp) => Some(rows(&crate::problem::linear::p_from_weights(
+                lp.n(),
+                &DVector::from_column_slice(&raw.weights),
+            ))),
+            ProblemKind::Nonlinear(_) => None,
+        },
+        weights: raw.weights,
+        gamma_star,
+        residual: raw.residual,
+        converged: raw.converged,
+        status: raw.status,
+        iterations: raw.iterations,
+        seed: method.is_seeded().then_some(opts.seed),
+        initial_weights: raw.initial_weights,
+        wall_time_s,
+    })
+}
+
+/// What a method hands back before the common fields are filled in.
+struct Raw {
+    weights: Vec<f64>,
+    residual: f64,
+    converged: bool,
+    status: String,
+    iterations: Option<usize>,
+    gamma_star: Option<f64>,
+    initial_weights: Option<Vec<f64>>,
+}
+
+fn linear_gamma_star(problem: &Problem) -> Result<f64, SolveError> {
+    let ProblemKind::Linear(lp) = &problem.kind else {
+        unreachable!("checked by the caller")
+    };
+    let s = &lp.system;
+    crate::riccati::gamma_star(&s.a, &s.b, &s.d, &lp.q, &lp.r)
+        .map(|g| g.gamma)
+        .map_err(|e| SolveError::Failed {
+            method: Method::Riccati,
+            message: format!("gamma*: {e}"),
+        })
+}
+
+fn riccati(problem: &Problem) -> Result<Raw, SolveError> {
+    let ProblemKind::Linear(lp) = &problem.kind else {
+        unreachable!("not_applicable rejects nonlinear problems")
+    };
+    let s = &lp.system;
+    let failed = |e: crate::riccati::RiccatiError| SolveError::Failed {
+        method: Method::Riccati,
+        message: e.to_string(),
+    };
+    let (sol, gamma_star) = match lp.gamma {
+        Some(gamma) => (
+            crate::riccati::gare(&s.a, &s.b, &s.d, &lp.q, &lp.r, gamma).map_err(failed)?,
+            Some(linear_gamma_star(problem)?),
+        ),
+        None => (
+            crate::riccati::care(&s.a, &s.b, &lp.q, &lp.r).map_err(failed)?,
+            None,
+        ),
+    };
+    Ok(Raw {
+        weights: crate::problem::linear::weights_from_p(&sol.p)
+            .iter()
+            .copied()
+            .collect(),
+        residual: sol.relative_residual,
+        converged: true,
+        status: "converged".into(),
+        iterations: Some(sol.newton_steps),
+        gamma_star,
+        initial_weights: None,
+    })
+}
+
+fn pi(_problem: &Problem) -> Result<Raw, SolveError> {
+    Err(SolveError::NotAvailable {
+        method: Method::Pi,
+        what: "offline policy iteration (saddle_lab::policy_iteration) is not merged yet",
+    })
+}
+
+fn online(_problem: &Problem, method: Method, _seed: u64) -> Result<Raw, SolveError> {
+    Err(SolveError::NotAvailable {
+        method,
+        what: "the online learner (saddle_core::learner) is not merged yet",
+    })
+}

@@ -1,0 +1,188 @@
+//! `saddle suite`: every built-in problem with a known answer, every method that applies,
+//! the online methods over many seeds, success rate and relative weight error per row.
+//!
+//! Success of one run = the method reports convergence AND `‖W - W*‖/‖W*‖ <=`
+//! [`SuiteOptions::tolerance`] (default 1 %). Seeds run in parallel (rayon); each seed's
+//! randomness comes only from its own seeded ChaCha stream, so rows are reproducible
+//! whatever the thread count.
+
+use crate::problem::Problem;
+use crate::solve::{solve, Method, Solution, SolveError, SolveOptions};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::time::Instant;
+
+/// The shipped problem files (repository folder `problems/`), embedded at compile time.
+pub const BUILTIN: [(&str, &str); 5] = [
+    (
+        "problems/vl2010_linear.toml",
+        include_str!("../../../problems/vl2010_linear.toml"),
+    ),
+    (
+        "problems/vl2012_zero_sum.toml",
+        include_str!("../../../problems/vl2012_zero_sum.toml"),
+    ),
+    (
+        "problems/vl2010_nonlinear.toml",
+        include_str!("../../../problems/vl2010_nonlinear.toml"),
+    ),
+    (
+        "problems/matlab_care.toml",
+        include_str!("../../../problems/matlab_care.toml"),
+    ),
+    (
+        "problems/vl2012_nonlinear_zero_sum.toml",
+        include_str!("../../../problems/vl2012_nonlinear_zero_sum.toml"),
+    ),
+];
+
+/// Parses the embedded problems.
+///
+/// # Panics
+/// If an embedded file is invalid: a build defect, caught by this crate's tests.
+pub fn builtin_problems() -> Vec<Problem> {
+    BUILTIN
+        .iter()
+        .map(|(file, text)| {
+            Problem::from_toml(text, file).unwrap_or_else(|e| panic!("embedded problem: {e}"))
+        })
+        .collect()
+}
+
+/// Options of a suite run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SuiteOptions {
+    /// Seeds per online method (default 20); seeds are `0..seeds`.
+    pub seeds: u64,
+    /// Methods to run (default: all); each still runs only where it applies.
+    pub methods: Vec<Method>,
+    /// Relative weight error counted as success (default 0.01).
+    pub tolerance: f64,
+}
+
+impl Default for SuiteOptions {
+    fn default() -> Self {
+        Self {
+            seeds: 20,
+            methods: Method::ALL.to_vec(),
+            tolerance: 0.01,
+        }
+    }
+}
+
+/// One problem x method row.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SuiteRow {
+    /// Problem name.
+    pub problem: String,
+    /// Method.
+    pub method: Method,
+    /// Runs made (1 for deterministic methods, the seed count for online ones; 0 when the
+    /// method could not run at all).
+    pub seeds: u64,
+    /// Successful runs.
+    pub successes: u64,
+    /// `successes / seeds` (0 when no run was made).
+    pub success_rate: f64,
+    /// Largest relative weight error over the runs (NaN-free: `null` when no run finished).
+    pub max_rel_error: Option<f64>,
+    /// Median relative weight error.
+    pub median_rel_error: Option<f64>,
+    /// Largest relative error of the initial weights (online methods).
+    pub max_initial_rel_error: Option<f64>,
+    /// Largest [`Solution::hji_residual`].
+    pub max_hji_residual: Option<f64>,
+    /// Runs that reported convergence.
+    pub converged: u64,
+    /// Wall-clock time of the row (s).
+    pub wall_time_s: f64,
+    /// Why runs failed to produce a solution (distinct messages).
+    pub errors: Vec<String>,
+}
+
+fn finite_max(v: impl Iterator<Item = f64>) -> Option<f64> {
+    v.fold(None, |acc: Option<f64>, x| {
+        // A NaN error is the worst outcome: report it as infinity (JSON has no NaN).
+        let x = if x.is_nan() { f64::INFINITY } else { x };
+        Some(acc.map_or(x, |a| a.max(x)))
+    })
+}
+
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    Some(if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    })
+}
+
+/// Runs one problem with one method over the seeds and summarises.
+pub fn run_row(problem: &Problem, method: Method, opts: &SuiteOptions) -> SuiteRow {
+    let start = Instant::now();
+    let seeds = if method.is_seeded() { opts.seeds } else { 1 };
+    let results: Vec<Result<Solution, SolveError>> = (0..seeds)
+        .into_par_iter()
+        .map(|seed| solve(problem, method, &SolveOptions { seed }))
+        .collect();
+    let mut errors: Vec<String> = Vec::new();
+    let mut sols = Vec::new();
+    let mut unavailable = false;
+    for r in results {
+        match r {
+            Ok(s) => sols.push(s),
+            Err(e) => {
+                unavailable |= matches!(e, SolveError::NotAvailable { .. });
+                let msg = e.to_string();
+                if !errors.contains(&msg) {
+                    errors.push(msg);
+                }
+            }
+        }
+    }
+    let runs = if unavailable { 0 } else { seeds };
+    let rel: Vec<f64> = sols.iter().filter_map(|s| s.rel_error).collect();
+    let successes = sols
+        .iter()
+        .filter(|s| s.converged && s.rel_error.is_some_and(|e| e <= opts.tolerance))
+        .count() as u64;
+    SuiteRow {
+        problem: problem.name.clone(),
+        method,
+        seeds: runs,
+        successes,
+        success_rate: if runs > 0 {
+            successes as f64 / runs as f64
+        } else {
+            0.0
+        },
+        max_rel_error: finite_max(rel.iter().copied()),
+        median_rel_error: median(
+            rel.iter()
+                .map(|e| if e.is_nan() { f64::INFINITY } else { *e })
+                .collect(),
+        ),
+        max_initial_rel_error: finite_max(sols.iter().filter_map(|s| s.initial_rel_error)),
+        max_hji_residual: finite_max(sols.iter().map(|s| s.hji_residual)),
+        converged: sols.iter().filter(|s| s.converged).count() as u64,
+        wall_time_s: start.elapsed().as_secs_f64(),
+        errors,
+    }
+}
+
+/// Runs every problem that has an answer with every applicable method in `opts.methods`.
+pub fn run_suite(problems: &[Problem], opts: &SuiteOptions) -> Vec<SuiteRow> {
+    let mut rows = Vec::new();
+    for p in problems.iter().filter(|p| p.answer.is_some()) {
+        for &m in &opts.methods {
+            if m.not_applicable(p).is_none() {
+                rows.push(run_row(p, m, opts));
+            }
+        }
+    }
+    rows
+}
