@@ -81,16 +81,10 @@ impl core::str::FromStr for Method {
 }
 
 /// Options of one solve.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct SolveOptions {
     /// Seed of the online methods (initial weights, exploration, samples).
     pub seed: u64,
-}
-
-impl Default for SolveOptions {
-    fn default() -> Self {
-        Self { seed: 0 }
-    }
 }
 
 /// The result of one solve.
