@@ -5,6 +5,7 @@
 //! simulations, baselines, metrics, logs and figures.
 
 pub mod expr;
+pub mod policy_iteration;
 pub mod problem;
 pub mod riccati;
 pub mod solve;
