@@ -21,7 +21,9 @@ fn update_step_does_not_allocate() {
         a: DMatrix::from_row_slice(
             3,
             3,
-            &[-1.01887, 0.90506, -0.00215, 0.82225, -1.07741, -0.17555, 0.0, 0.0, -1.0],
+            &[
+                -1.01887, 0.90506, -0.00215, 0.82225, -1.07741, -0.17555, 0.0, 0.0, -1.0,
+            ],
         ),
         b: DMatrix::from_column_slice(3, 1, &[0.0, 0.0, 1.0]),
         d: DMatrix::from_column_slice(3, 1, &[1.0, 0.0, 0.0]),
@@ -43,7 +45,11 @@ fn update_step_does_not_allocate() {
     ];
     for critic in laws {
         for replay in [Replay::Recorded, Replay::Reevaluated] {
-            for actor in [ActorKind::Paper, ActorKind::GradientStructured, ActorKind::Greedy] {
+            for actor in [
+                ActorKind::Paper,
+                ActorKind::GradientStructured,
+                ActorKind::Greedy,
+            ] {
                 let mut cfg = LearnerConfig::default();
                 cfg.critic = critic.clone();
                 cfg.replay = replay;

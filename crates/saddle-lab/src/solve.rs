@@ -9,6 +9,9 @@
 use crate::problem::{Problem, ProblemKind};
 use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
+use saddle_core::learner::{
+    InitialWeights, LearnerConfig, OnlineRun, Problem as LearnerProblem, RunStatus,
+};
 use saddle_core::saturation::{SaturatedCost, Saturation};
 use serde::Serialize;
 use std::time::Instant;
@@ -400,16 +403,233 @@ fn riccati(problem: &Problem) -> Result<Raw, SolveError> {
     })
 }
 
-fn pi(_problem: &Problem) -> Result<Raw, SolveError> {
-    Err(SolveError::NotAvailable {
-        method: Method::Pi,
-        what: "offline policy iteration (saddle_lab::policy_iteration) is not merged yet",
-    })
+fn pi_error(e: crate::policy_iteration::PiError) -> SolveError {
+    use crate::policy_iteration::PiError;
+    match e {
+        PiError::RankDeficient { .. } => SolveError::Failed {
+            method: Method::Pi,
+            message: e.to_string(),
+        },
+        // Bad options or an initial policy that does not stabilize: fix the [pi] table.
+        e => SolveError::BadSettings {
+            method: Method::Pi,
+            message: e.to_string(),
+        },
+    }
 }
 
-fn online(_problem: &Problem, method: Method, _seed: u64) -> Result<Raw, SolveError> {
-    Err(SolveError::NotAvailable {
-        method,
-        what: "the online learner (saddle_core::learner) is not merged yet",
+fn pi_status(status: &crate::policy_iteration::PiStatus) -> (bool, String) {
+    use crate::policy_iteration::PiStatus;
+    match status {
+        PiStatus::Converged => (true, "converged".into()),
+        PiStatus::MaxIterations { last_change } => (
+            false,
+            format!("not converged: iteration limit (last change {last_change:.3e})"),
+        ),
+        PiStatus::LostStability {
+            outer,
+            inner,
+            diagnostic,
+        } => (
+            false,
+            format!("lost stability at outer {outer}, inner {inner} (diagnostic {diagnostic:.3e})"),
+        ),
+    }
+}
+
+/// Default number of PI samples: 20 per basis term, at least 200.
+fn pi_samples(problem: &Problem, l: usize) -> usize {
+    problem.pi.samples.unwrap_or((20 * l).max(200))
+}
+
+fn pi(problem: &Problem) -> Result<Raw, SolveError> {
+    use crate::policy_iteration as pi;
+    match &problem.kind {
+        ProblemKind::Linear(lp) => {
+            let s = &lp.system;
+            let n = lp.n();
+            let k0 = match &problem.pi.initial_gain {
+                Some(k) => k.clone(),
+                None if crate::riccati::spectral_abscissa(&s.a).is_some_and(|a| a < 0.0) => {
+                    DMatrix::zeros(s.b.ncols(), n)
+                }
+                None => {
+                    return Err(SolveError::BadSettings {
+                        method: Method::Pi,
+                        message: "A is not Hurwitz, so K0 = 0 does not stabilize: give a stabilizing [pi] initial_gain (m x n)".into(),
+                    })
+                }
+            };
+            let mut opts = pi::LinearPiOptions::default();
+            if let Some(t) = problem.pi.tolerance {
+                opts.tolerance = t;
+            }
+            if let Some(m) = problem.pi.max_iterations {
+                opts.max_outer = m;
+            }
+            let gamma = lp.gamma.unwrap_or(1.0);
+            let res =
+                pi::linear_policy_iteration(&s.a, &s.b, &s.d, &lp.q, &lp.r, gamma, &k0, &opts)
+                    .map_err(pi_error)?;
+            let (converged, status) = pi_status(&res.status);
+            let rinv =
+                lp.r.clone()
+                    .try_inverse()
+                    .ok_or_else(|| SolveError::Failed {
+                        method: Method::Pi,
+                        message: "R is singular".into(),
+                    })?;
+            let mut sm = &s.b * rinv * s.b.transpose();
+            if let Some(g) = lp.gamma {
+                sm -= &s.d * s.d.transpose() / (g * g);
+            }
+            Ok(Raw {
+                weights: crate::problem::linear::weights_from_p(&res.p)
+                    .iter()
+                    .copied()
+                    .collect(),
+                residual: crate::riccati::riccati_residual(&s.a, &sm, &lp.q, &res.p),
+                converged,
+                status,
+                iterations: Some(res.outer_iterations),
+                gamma_star: None,
+                initial_weights: None,
+            })
+        }
+        ProblemKind::Nonlinear(np) => {
+            let cost = input_cost(problem).map_err(|e| SolveError::BadSettings {
+                method: Method::Pi,
+                message: e.to_string(),
+            })?;
+            let q = |x: &[f64]| np.q.eval(x);
+            let prob = pi::NonlinearPiProblem {
+                system: &np.system,
+                basis: &np.basis,
+                q: &q,
+                cost: &cost,
+                gamma: np.gamma.unwrap_or(1.0),
+            };
+            let zero = |_: &[f64], u: &mut [f64]| u.iter_mut().for_each(|v| *v = 0.0);
+            let initial = match &problem.pi.initial_weights {
+                Some(w) => pi::InitialPolicy::Weights(w.as_slice()),
+                None => pi::InitialPolicy::Feedback(&zero),
+            };
+            let half = check_box(problem);
+            let samples = pi::Samples::Box {
+                lower: half.iter().map(|h| -h).collect(),
+                upper: half.clone(),
+                count: pi_samples(problem, np.basis.terms().len()),
+                seed: 0,
+            };
+            let mut opts = pi::NonlinearPiOptions::default();
+            if let Some(t) = problem.pi.tolerance {
+                opts.tolerance = t;
+            }
+            if let Some(m) = problem.pi.max_iterations {
+                opts.max_outer = m;
+            }
+            let res = pi::nonlinear_policy_iteration(&prob, initial, &samples, &opts)
+                .map_err(pi_error)?;
+            let (converged, status) = pi_status(&res.status);
+            Ok(Raw {
+                weights: res.weights,
+                residual: res.bellman_rms,
+                converged,
+                status,
+                iterations: Some(res.outer_iterations),
+                gamma_star: None,
+                initial_weights: None,
+            })
+        }
+    }
+}
+
+/// The learner configuration of `method`, with the problem's `[online]` settings applied.
+///
+/// Shared by both methods: `duration`, `step`, `stack_capacity`, `explore_time`,
+/// `explore_amplitude`. Only for `online` (so `online-paper` stays the paper's laws and
+/// gains): `alpha`, `sample_box` (the off-trajectory box), `initial_weights` with
+/// `perturbation` (a warm start instead of the paper's `U[0,1]`).
+pub fn learner_config(problem: &Problem, method: Method, seed: u64) -> LearnerConfig {
+    let o = &problem.online;
+    let mut c = match method {
+        Method::OnlinePaper => LearnerConfig::paper(),
+        _ => LearnerConfig::default(),
+    };
+    c.seed = seed;
+    if let Some(d) = o.duration {
+        c.run.duration = d;
+    }
+    if let Some(h) = o.step {
+        c.run.step = h;
+    }
+    if let Some(k) = o.stack_capacity {
+        c.stack.capacity = k;
+    }
+    if let Some(t) = o.explore_time {
+        c.exploration.until = t;
+    }
+    if let Some(a) = o.explore_amplitude {
+        c.exploration.amplitude = a;
+    }
+    if method == Method::Online {
+        if let Some(a) = o.alpha {
+            c.alpha = a;
+        }
+        if let (Some(b), Some(off)) = (&o.sample_box, c.stack.off_trajectory.as_mut()) {
+            off.half_width = b.clone();
+        }
+        if let Some(w0) = &o.initial_weights {
+            c.init = InitialWeights::WarmStart {
+                w0: w0.iter().copied().collect(),
+                perturbation: o.perturbation.unwrap_or(0.1),
+            };
+        }
+    }
+    c
+}
+
+fn online(problem: &Problem, method: Method, seed: u64) -> Result<Raw, SolveError> {
+    let bad = |message: String| SolveError::BadSettings { method, message };
+    let cost = input_cost(problem).map_err(|e| bad(e.to_string()))?;
+    let basis = problem.basis();
+    let q = |x: &[f64]| problem.state_cost(x);
+    let pb = LearnerProblem {
+        system: problem.system(),
+        basis: &*basis,
+        state_cost: &q,
+        input_cost: &cost,
+        gamma: problem.gamma().unwrap_or(1.0),
+    };
+    // Without x0 the run starts at 1 in every state (off-trajectory samples do the rest).
+    let x0: Vec<f64> = problem
+        .x0()
+        .map_or_else(|| vec![1.0; problem.n()], |x| x.iter().copied().collect());
+    let cfg = learner_config(problem, method, seed);
+    let run =
+        OnlineRun::new(pb, cfg, &x0).map_err(|e| bad(format!("learner configuration: {e}")))?;
+    let report = run.run();
+    let d = &report.diagnostics;
+    let (converged, status) = match report.status {
+        RunStatus::Converged => (true, "converged".to_string()),
+        RunStatus::NotConverged => (
+            false,
+            format!(
+                "not converged: HJI residual {:.3e}, weight change {:.3e} over the last window",
+                d.hji_residual, d.weight_change
+            ),
+        ),
+        RunStatus::Diverged { t, reason } => {
+            (false, format!("diverged at t = {t:.3} s: {reason:?}"))
+        }
+    };
+    Ok(Raw {
+        weights: report.critic,
+        residual: d.hji_residual,
+        converged,
+        status,
+        iterations: None,
+        gamma_star: None,
+        initial_weights: Some(report.initial_critic),
     })
 }
