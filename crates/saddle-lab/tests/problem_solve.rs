@@ -1,0 +1,215 @@
+//! `solve` on the shipped problems: every method against the independently known answers,
+//! error classes, and the JSON shape.
+
+use saddle_lab::problem::Problem;
+use saddle_lab::solve::{hji_residual, rel_error, solve, Method, SolveError, SolveOptions};
+use saddle_lab::suite::builtin_problems;
+
+fn problem(name: &str) -> Problem {
+    builtin_problems()
+        .into_iter()
+        .find(|p| p.name == name)
+        .unwrap_or_else(|| panic!("no problem {name}"))
+}
+
+fn run(name: &str, method: Method) -> saddle_lab::solve::Solution {
+    solve(&problem(name), method, &SolveOptions { seed: 3 }).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Answers are given to 6 digits (|P| ~ 1): rounding alone leaves up to ~5e-7 relative
+/// error, so 2e-6 accepts a correct solver and rejects any real error; matlab-care has 4
+/// digits (5e-5 per entry) hence 1e-4.
+fn answer_tol(name: &str) -> f64 {
+    if name == "matlab-care" {
+        1e-4
+    } else {
+        2e-6
+    }
+}
+
+#[test]
+fn riccati_matches_the_linear_answers() {
+    for name in ["vl2010-linear", "vl2012-zero-sum", "matlab-care"] {
+        let s = run(name, Method::Riccati);
+        assert!(s.converged, "{name}");
+        assert!(
+            s.rel_error.unwrap() < answer_tol(name),
+            "{name}: {:?}",
+            s.rel_error
+        );
+        // A Riccati solution is exact up to round-off: its own residual and the independent
+        // HJI check on samples are both at the 1e-15 level; 1e-12 leaves margin.
+        assert!(
+            s.residual < 1e-12 && s.hji_residual < 1e-12,
+            "{name}: {s:?}"
+        );
+        assert!(s.p.is_some());
+    }
+    let s = run("vl2012-zero-sum", Method::Riccati);
+    // DESIGN.md §5: gamma* = 3.464686 (7 digits), bisection to 1e-7 relative.
+    assert!(
+        (s.gamma_star.unwrap() - 3.464686).abs() < 1e-5,
+        "{:?}",
+        s.gamma_star
+    );
+    assert!(run("vl2010-linear", Method::Riccati).gamma_star.is_none());
+}
+
+#[test]
+fn policy_iteration_matches_riccati_and_the_nonlinear_answer() {
+    for name in ["vl2010-linear", "vl2012-zero-sum", "matlab-care"] {
+        let pi = run(name, Method::Pi);
+        let ric = run(name, Method::Riccati);
+        assert!(pi.converged, "{name}: {}", pi.status);
+        // Newton-Kleinman converges quadratically to the same stabilizing solution: the two
+        // agree to round-off; 1e-10 relative.
+        let ans = nalgebra::DVector::from_vec(ric.weights.clone());
+        assert!(rel_error(&pi.weights, &ans) < 1e-10, "{name}");
+    }
+    let s = run("vl2010-nonlinear", Method::Pi);
+    assert!(s.converged, "{}", s.status);
+    // The basis contains V* exactly, so least-squares PI reaches it to round-off.
+    assert!(s.rel_error.unwrap() < 1e-8, "{:?}", s.rel_error);
+}
+
+#[test]
+fn online_default_converges_on_the_nonlinear_problem() {
+    let s = run("vl2010-nonlinear", Method::Online);
+    assert_eq!(s.seed, Some(3));
+    assert!(s.converged, "{}", s.status);
+    assert!(s.rel_error.unwrap() <= 0.01, "{:?}", s.rel_error);
+    // It did not start at the answer.
+    assert!(
+        s.initial_rel_error.unwrap() > 0.05,
+        "{:?}",
+        s.initial_rel_error
+    );
+}
+
+#[test]
+fn paper_literal_returns_a_status() {
+    let s = run("vl2010-linear", Method::OnlinePaper);
+    assert!(!s.status.is_empty());
+    assert_eq!(s.weights.len(), 6);
+}
+
+#[test]
+fn inapplicable_and_bad_settings_are_input_errors() {
+    let e = solve(
+        &problem("vl2010-nonlinear"),
+        Method::Riccati,
+        &SolveOptions::default(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(e, SolveError::NotApplicable { .. }) && e.is_input_error(),
+        "{e}"
+    );
+    assert!(e.to_string().contains("linear problems only"));
+
+    // matlab-care's A is unstable: PI without [pi] initial_gain cannot start.
+    let text = saddle_lab::suite::BUILTIN
+        .iter()
+        .find(|(f, _)| f.contains("matlab"))
+        .unwrap()
+        .1;
+    let cut = text.find("[pi]").unwrap();
+    let p = Problem::from_toml(&text[..cut], "m.toml").unwrap();
+    let e = solve(&p, Method::Pi, &SolveOptions::default()).unwrap_err();
+    assert!(
+        e.is_input_error() && e.to_string().contains("initial_gain"),
+        "{e}"
+    );
+    // A non-stabilizing K0 is named as such.
+    let bad = format!("{}\n[pi]\ninitial_gain = [[0.0, 0.0]]\n", &text[..cut]);
+    let p = Problem::from_toml(&bad, "m.toml").unwrap();
+    let e = solve(&p, Method::Pi, &SolveOptions::default()).unwrap_err();
+    assert!(
+        e.is_input_error() && e.to_string().contains("not stabilizing"),
+        "{e}"
+    );
+}
+
+#[test]
+fn gamma_below_gamma_star_is_a_runtime_failure() {
+    let text = saddle_lab::suite::BUILTIN
+        .iter()
+        .find(|(f, _)| f.contains("vl2012_zero_sum"))
+        .unwrap()
+        .1
+        .replace("gamma = 5.0", "gamma = 2.0");
+    let p = Problem::from_toml(&text, "z.toml").unwrap();
+    let e = solve(&p, Method::Riccati, &SolveOptions::default()).unwrap_err();
+    assert!(
+        matches!(e, SolveError::Failed { .. }) && !e.is_input_error(),
+        "{e}"
+    );
+}
+
+#[test]
+fn hji_residual_separates_right_from_wrong() {
+    for p in builtin_problems() {
+        let w = &p.answer.as_ref().unwrap().weights;
+        let exact = hji_residual(&p, w.as_slice());
+        // Linear answers carry 6 (4) printed digits: residual ~1e-6 (1e-4); the nonlinear
+        // answers are exact: round-off only.
+        assert!(exact < 1e-3, "{}: {exact}", p.name);
+        let mut wrong = w.clone();
+        wrong.iter_mut().for_each(|v| *v *= 1.1);
+        let off = hji_residual(&p, wrong.as_slice());
+        assert!(
+            off > 10.0 * exact && off > 1e-3,
+            "{}: {off} vs {exact}",
+            p.name
+        );
+    }
+}
+
+#[test]
+fn saturation_enters_the_hji_residual() {
+    // Problem 3 with a bound far above any input on the check box: the saturated greedy
+    // policy and R_s reduce to the quadratic ones up to O((u/ū)²) ~ 1e-8 relative.
+    let text = saddle_lab::suite::BUILTIN
+        .iter()
+        .find(|(f, _)| f.contains("vl2010_nonlinear"))
+        .unwrap()
+        .1;
+    let loose = Problem::from_toml(
+        &text.replace("R = [[1.0]]", "R = [[1.0]]\nbounds = [1e4]"),
+        "l",
+    )
+    .unwrap();
+    let tight = Problem::from_toml(
+        &text.replace("R = [[1.0]]", "R = [[1.0]]\nbounds = [0.5]"),
+        "t",
+    )
+    .unwrap();
+    let w = [0.5, 0.0, 1.0];
+    assert!(hji_residual(&loose, &w) < 1e-6);
+    // With a tight bound V* of the unconstrained problem no longer solves the HJI equation.
+    assert!(hji_residual(&tight, &w) > 1e-2);
+}
+
+#[test]
+fn json_has_the_documented_keys() {
+    let s = run("vl2012-zero-sum", Method::Riccati);
+    let v = serde_json::to_value(&s).unwrap();
+    for key in [
+        "method",
+        "basis",
+        "weights",
+        "P",
+        "gamma_star",
+        "residual",
+        "converged",
+        "wall_time_s",
+        "hji_residual",
+        "rel_error",
+        "status",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}: {v}");
+    }
+    assert_eq!(v["method"], "riccati");
+    assert_eq!(v["basis"][1], "x1*x2");
+    assert_eq!(v["P"].as_array().unwrap().len(), 3);
+}

@@ -1,0 +1,71 @@
+//! A short suite (2 seeds) end to end through the library API.
+
+use saddle_lab::solve::Method;
+use saddle_lab::suite::{builtin_problems, run_suite, SuiteOptions};
+
+#[test]
+fn short_suite_runs_every_applicable_method() {
+    let problems = builtin_problems();
+    let opts = SuiteOptions {
+        seeds: 2,
+        ..SuiteOptions::default()
+    };
+    let rows = run_suite(&problems, &opts);
+    // 3 linear problems x 4 methods + 2 nonlinear x 3 (no riccati).
+    assert_eq!(rows.len(), 3 * 4 + 2 * 3);
+    for r in &rows {
+        let expect = if r.method.is_seeded() { 2 } else { 1 };
+        assert_eq!(r.seeds, expect, "{} {}", r.problem, r.method);
+        assert!(r.errors.is_empty() || r.method == Method::Pi, "{r:?}");
+        assert!((0.0..=1.0).contains(&r.success_rate));
+        match r.method {
+            // Exact solvers on problems whose answers they reach: all succeed.
+            Method::Riccati => assert_eq!(r.success_rate, 1.0, "{r:?}"),
+            Method::Pi if r.problem != "vl2012-nonlinear-zero-sum" => {
+                assert_eq!(r.success_rate, 1.0, "{r:?}")
+            }
+            // The default learner is measured to converge from every seed (learner tests).
+            Method::Online => {
+                assert_eq!(r.success_rate, 1.0, "{r:?}");
+                assert!(
+                    r.max_initial_rel_error.unwrap() > 0.05,
+                    "started at the answer? {r:?}"
+                );
+            }
+            _ => {}
+        }
+        if r.success_rate == 1.0 {
+            assert!(r.max_rel_error.unwrap() <= opts.tolerance);
+        }
+    }
+    let json = serde_json::to_value(&rows).unwrap();
+    for key in [
+        "problem",
+        "method",
+        "seeds",
+        "success_rate",
+        "max_rel_error",
+        "median_rel_error",
+    ] {
+        assert!(json[0].get(key).is_some(), "missing {key}");
+    }
+}
+
+#[test]
+fn rows_are_reproducible() {
+    let p: Vec<_> = builtin_problems()
+        .into_iter()
+        .filter(|p| p.name == "matlab-care")
+        .collect();
+    let opts = SuiteOptions {
+        seeds: 3,
+        methods: vec![Method::Online, Method::OnlinePaper],
+        ..SuiteOptions::default()
+    };
+    let a = run_suite(&p, &opts);
+    let b = run_suite(&p, &opts);
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x.max_rel_error, y.max_rel_error);
+        assert_eq!(x.successes, y.successes);
+    }
+}
