@@ -1,0 +1,164 @@
+//! `saddle solve` and `saddle suite` through the binary: output shape and exit codes
+//! (0 success, 1 run-time failure, 2 usage/input error).
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn saddle(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_saddle"))
+        .args(args)
+        .output()
+        .expect("run saddle")
+}
+
+fn problem(file: &str) -> String {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../problems")
+        .join(file);
+    p.to_string_lossy().into_owned()
+}
+
+fn temp_file(name: &str, text: &str) -> String {
+    let p = std::env::temp_dir().join(format!("saddle-cli-test-{}-{name}", std::process::id()));
+    std::fs::write(&p, text).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+#[test]
+fn solve_json_is_one_object_with_the_documented_keys() {
+    let out = saddle(&[
+        "solve",
+        &problem("vl2012_zero_sum.toml"),
+        "--method",
+        "riccati",
+        "--json",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "method",
+        "basis",
+        "weights",
+        "P",
+        "gamma_star",
+        "residual",
+        "converged",
+        "wall_time_s",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(v["converged"], true);
+    // DESIGN.md §5 problem 2, P11 = 1.657267 (6 digits).
+    assert!((v["P"][0][0].as_f64().unwrap() - 1.657267).abs() < 1e-6);
+}
+
+#[test]
+fn solve_summary_is_human_readable() {
+    let out = saddle(&["solve", &problem("vl2010_nonlinear.toml"), "-m", "pi"]);
+    assert_eq!(out.status.code(), Some(0));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("vl2010-nonlinear / pi: converged"), "{text}");
+    assert!(text.contains("x1*x2"), "{text}");
+}
+
+#[test]
+fn input_errors_exit_2() {
+    // Method that does not apply.
+    let out = saddle(&[
+        "solve",
+        &problem("vl2010_nonlinear.toml"),
+        "--method",
+        "riccati",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("linear problems only"));
+    // Unknown method, missing file, invalid file.
+    assert_eq!(
+        saddle(&["solve", &problem("matlab_care.toml"), "-m", "newton"])
+            .status
+            .code(),
+        Some(2)
+    );
+    assert_eq!(
+        saddle(&["solve", "/nonexistent.toml", "-m", "pi"])
+            .status
+            .code(),
+        Some(2)
+    );
+    let bad = temp_file(
+        "bad.toml",
+        "[problem]\nkind = \"linear\"\nA = [[1.0, 2.0]]\n",
+    );
+    let out = saddle(&["solve", &bad, "-m", "riccati"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("problem.A") && err.contains("bad.toml"),
+        "{err}"
+    );
+    // Missing --method, zero seeds.
+    assert_eq!(
+        saddle(&["solve", &problem("matlab_care.toml")])
+            .status
+            .code(),
+        Some(2)
+    );
+    assert_eq!(saddle(&["suite", "--seeds", "0"]).status.code(), Some(2));
+}
+
+#[test]
+fn solver_failure_exits_1() {
+    let text = std::fs::read_to_string(problem("vl2012_zero_sum.toml"))
+        .unwrap()
+        .replace("gamma = 5.0", "gamma = 2.0");
+    let f = temp_file("low-gamma.toml", &text);
+    let out = saddle(&["solve", &f, "-m", "riccati"]);
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn suite_json_rows() {
+    let out = saddle(&[
+        "suite",
+        "--json",
+        "--seeds",
+        "2",
+        "--problem",
+        "matlab",
+        "--method",
+        "riccati",
+        "--method",
+        "online",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    for r in rows {
+        for key in [
+            "problem",
+            "method",
+            "seeds",
+            "success_rate",
+            "max_rel_error",
+        ] {
+            assert!(r.get(key).is_some(), "missing {key}");
+        }
+    }
+    assert_eq!(rows[1]["seeds"], 2);
+}
