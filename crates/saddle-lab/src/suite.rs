@@ -84,7 +84,8 @@ pub struct SuiteRow {
     pub successes: u64,
     /// `successes / seeds` (0 when no run was made).
     pub success_rate: f64,
-    /// Largest relative weight error over the runs (NaN-free: `null` when no run finished).
+    /// Largest relative weight error over the runs (`null` when no run finished or a run
+    /// ended with non-finite weights, see [`SuiteRow::non_finite`]).
     pub max_rel_error: Option<f64>,
     /// Median relative weight error.
     pub median_rel_error: Option<f64>,
@@ -94,6 +95,9 @@ pub struct SuiteRow {
     pub max_hji_residual: Option<f64>,
     /// Runs that reported convergence.
     pub converged: u64,
+    /// Runs whose final weights contain NaN or infinity (their errors count as infinite,
+    /// which JSON writes as `null` in the max/median fields).
+    pub non_finite: u64,
     /// Wall-clock time of the row (s).
     pub wall_time_s: f64,
     /// Why runs failed to produce a solution (distinct messages).
@@ -169,6 +173,10 @@ pub fn run_row(problem: &Problem, method: Method, opts: &SuiteOptions) -> SuiteR
         max_initial_rel_error: finite_max(sols.iter().filter_map(|s| s.initial_rel_error)),
         max_hji_residual: finite_max(sols.iter().map(|s| s.hji_residual)),
         converged: sols.iter().filter(|s| s.converged).count() as u64,
+        non_finite: sols
+            .iter()
+            .filter(|s| s.weights.iter().any(|w| !w.is_finite()))
+            .count() as u64,
         wall_time_s: start.elapsed().as_secs_f64(),
         errors,
     }

@@ -7,9 +7,10 @@
 //! instruction, which removes most pushes (`x1^2`, `0.5*x2`, `x1 + x2` are one or two
 //! instructions).
 
-use super::ast::{BinOp, Func, Node};
+use super::ast::{pow, BinOp, Func, Node};
 
-/// One instruction of the stack machine.
+/// One instruction of the stack machine. Operators are flattened into the opcode (one
+/// dispatch per instruction, no nested match on the operator).
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Instr {
     /// push a constant
@@ -18,12 +19,38 @@ enum Instr {
     Var(u32),
     /// top <- -top
     Neg,
-    /// pop b; top <- top op b
-    Bin(BinOp),
-    /// top <- top op c
-    BinC(BinOp, f64),
-    /// top <- top op x[i]
-    BinV(BinOp, u32),
+    /// pop b; top <- top + b
+    Add,
+    /// pop b; top <- top - b
+    Sub,
+    /// pop b; top <- top * b
+    Mul,
+    /// pop b; top <- top / b
+    Div,
+    /// pop b; top <- top ^ b
+    Pow,
+    /// top <- top + c
+    AddC(f64),
+    /// top <- top - c
+    SubC(f64),
+    /// top <- top * c
+    MulC(f64),
+    /// top <- top / c
+    DivC(f64),
+    /// top <- top ^ c (non-integer c)
+    PowC(f64),
+    /// top <- top + x[i]
+    AddV(u32),
+    /// top <- top - x[i]
+    SubV(u32),
+    /// top <- top * x[i]
+    MulV(u32),
+    /// top <- top / x[i]
+    DivV(u32),
+    /// top <- top ^ x[i]
+    PowV(u32),
+    /// top <- top^2
+    Square,
     /// top <- top^n (integer power)
     PowI(i32),
     /// top <- f(top)
@@ -49,7 +76,7 @@ impl Program {
         for ins in &code {
             match ins {
                 Instr::Const(_) | Instr::Var(_) => depth += 1,
-                Instr::Bin(_) => depth -= 1,
+                Instr::Add | Instr::Sub | Instr::Mul | Instr::Div | Instr::Pow => depth -= 1,
                 _ => {}
             }
             max = max.max(depth);
@@ -115,12 +142,37 @@ impl Program {
                     sp += 1;
                 }
                 Instr::Neg => st[sp - 1] = -st[sp - 1],
-                Instr::Bin(op) => {
+                Instr::Add => {
                     sp -= 1;
-                    st[sp - 1] = op.apply(st[sp - 1], st[sp]);
+                    st[sp - 1] += st[sp];
                 }
-                Instr::BinC(op, c) => st[sp - 1] = op.apply(st[sp - 1], c),
-                Instr::BinV(op, i) => st[sp - 1] = op.apply(st[sp - 1], x[i as usize]),
+                Instr::Sub => {
+                    sp -= 1;
+                    st[sp - 1] -= st[sp];
+                }
+                Instr::Mul => {
+                    sp -= 1;
+                    st[sp - 1] *= st[sp];
+                }
+                Instr::Div => {
+                    sp -= 1;
+                    st[sp - 1] /= st[sp];
+                }
+                Instr::Pow => {
+                    sp -= 1;
+                    st[sp - 1] = pow(st[sp - 1], st[sp]);
+                }
+                Instr::AddC(c) => st[sp - 1] += c,
+                Instr::SubC(c) => st[sp - 1] -= c,
+                Instr::MulC(c) => st[sp - 1] *= c,
+                Instr::DivC(c) => st[sp - 1] /= c,
+                Instr::PowC(c) => st[sp - 1] = st[sp - 1].powf(c),
+                Instr::AddV(i) => st[sp - 1] += x[i as usize],
+                Instr::SubV(i) => st[sp - 1] -= x[i as usize],
+                Instr::MulV(i) => st[sp - 1] *= x[i as usize],
+                Instr::DivV(i) => st[sp - 1] /= x[i as usize],
+                Instr::PowV(i) => st[sp - 1] = pow(st[sp - 1], x[i as usize]),
+                Instr::Square => st[sp - 1] *= st[sp - 1],
                 Instr::PowI(n) => st[sp - 1] = st[sp - 1].powi(n),
                 Instr::Call(f) => st[sp - 1] = f.apply(st[sp - 1]),
             }
@@ -143,18 +195,34 @@ fn emit(node: &Node, code: &mut Vec<Instr>) {
         }
         Node::Bin(op, a, b) => {
             emit(a, code);
-            match (op, &**b) {
-                // Same rule as ast::pow, decided once here.
+            let ins = match (op, &**b) {
+                // Same rule as ast::pow, decided once here; x^2 is one multiply.
+                (BinOp::Pow, Node::Const(c)) if *c == 2.0 => Instr::Square,
                 (BinOp::Pow, Node::Const(c)) if *c == c.trunc() && c.abs() <= 64.0 => {
-                    code.push(Instr::PowI(*c as i32));
+                    Instr::PowI(*c as i32)
                 }
-                (_, Node::Const(c)) => code.push(Instr::BinC(*op, *c)),
-                (_, Node::Var(i)) => code.push(Instr::BinV(*op, *i as u32)),
+                (BinOp::Add, Node::Const(c)) => Instr::AddC(*c),
+                (BinOp::Sub, Node::Const(c)) => Instr::SubC(*c),
+                (BinOp::Mul, Node::Const(c)) => Instr::MulC(*c),
+                (BinOp::Div, Node::Const(c)) => Instr::DivC(*c),
+                (BinOp::Pow, Node::Const(c)) => Instr::PowC(*c),
+                (BinOp::Add, Node::Var(i)) => Instr::AddV(*i as u32),
+                (BinOp::Sub, Node::Var(i)) => Instr::SubV(*i as u32),
+                (BinOp::Mul, Node::Var(i)) => Instr::MulV(*i as u32),
+                (BinOp::Div, Node::Var(i)) => Instr::DivV(*i as u32),
+                (BinOp::Pow, Node::Var(i)) => Instr::PowV(*i as u32),
                 _ => {
                     emit(b, code);
-                    code.push(Instr::Bin(*op));
+                    match op {
+                        BinOp::Add => Instr::Add,
+                        BinOp::Sub => Instr::Sub,
+                        BinOp::Mul => Instr::Mul,
+                        BinOp::Div => Instr::Div,
+                        BinOp::Pow => Instr::Pow,
+                    }
                 }
-            }
+            };
+            code.push(ins);
         }
     }
 }
