@@ -4,8 +4,6 @@
 //! `cargo bench -p saddle-lab --bench expr_eval`
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use saddle_core::basis::Basis;
-use saddle_core::system::DynSystem;
 use saddle_lab::suite::builtin_problems;
 use std::hint::black_box;
 
