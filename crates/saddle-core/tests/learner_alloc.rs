@@ -1,6 +1,9 @@
 //! The update step never allocates: derivative, stack sampling (admission and
 //! replacement) and least-squares target updates, counted by a global allocator.
 
+// Tests read best as "the default, with this one change".
+#![allow(clippy::field_reassign_with_default)]
+
 use std::alloc::System;
 
 use saddle_core::basis::QuadraticBasis;
