@@ -36,7 +36,7 @@ fn bench(c: &mut Criterion) {
     });
     let basis = p.basis();
     let mut jac = vec![0.0; basis.len() * 2];
-    c.bench_function("expr basis jacobian (6 terms, n = 2)", |b| {
+    c.bench_function("expr basis jacobian (8 terms, n = 2)", |b| {
         b.iter(|| {
             basis.jacobian(black_box(&x), &mut jac);
             black_box(&jac);

@@ -29,7 +29,7 @@ proptest! {
         let p5 = ps.iter().find(|p| p.name == "vl2012-nonlinear-zero-sum").unwrap();
         let (f, g, k) = eval(p5.system(), &[x1, x2]);
         let s = (4.0 * x1 * x1).sin() + 2.0;
-        let want = -x1.powi(3) - x2.powi(3) + 0.25 * x2 * c * c - 0.25 * x2 * s * s / 64.0;
+        let want = -x1.powi(3) - 0.5 * x2 + 0.25 * c * c * x2 - 0.25 * s * s * x2 / 64.0;
         prop_assert!(close(f[1], want), "{} vs {want}", f[1]);
         prop_assert!(g == vec![0.0, c] && k == vec![0.0, s]);
     }
