@@ -142,14 +142,6 @@ pub enum SolveError {
         /// Why.
         reason: &'static str,
     },
-    /// The method is not part of this build.
-    #[error("method `{method}` is not available in this build: {what}")]
-    NotAvailable {
-        /// Method.
-        method: Method,
-        /// What is missing.
-        what: &'static str,
-    },
     /// The problem's settings are unusable by the method (a usage error).
     #[error("method `{method}`: {message}")]
     BadSettings {
@@ -171,10 +163,7 @@ pub enum SolveError {
 impl SolveError {
     /// True for errors caused by the input (exit code 2), false for run-time failures.
     pub fn is_input_error(&self) -> bool {
-        matches!(
-            self,
-            Self::NotApplicable { .. } | Self::NotAvailable { .. } | Self::BadSettings { .. }
-        )
+        matches!(self, Self::NotApplicable { .. } | Self::BadSettings { .. })
     }
 }
 

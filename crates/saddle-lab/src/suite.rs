@@ -77,8 +77,8 @@ pub struct SuiteRow {
     pub problem: String,
     /// Method.
     pub method: Method,
-    /// Runs made (1 for deterministic methods, the seed count for online ones; 0 when the
-    /// method could not run at all).
+    /// Runs made (1 for deterministic methods, the seed count for online ones); a run that
+    /// ends in an error counts as a failure and its message is in [`SuiteRow::errors`].
     pub seeds: u64,
     /// Successful runs.
     pub successes: u64,
@@ -135,12 +135,10 @@ pub fn run_row(problem: &Problem, method: Method, opts: &SuiteOptions) -> SuiteR
         .collect();
     let mut errors: Vec<String> = Vec::new();
     let mut sols = Vec::new();
-    let mut unavailable = false;
     for r in results {
         match r {
             Ok(s) => sols.push(s),
             Err(e) => {
-                unavailable |= matches!(e, SolveError::NotAvailable { .. });
                 let msg = e.to_string();
                 if !errors.contains(&msg) {
                     errors.push(msg);
@@ -148,7 +146,7 @@ pub fn run_row(problem: &Problem, method: Method, opts: &SuiteOptions) -> SuiteR
             }
         }
     }
-    let runs = if unavailable { 0 } else { seeds };
+    let runs = seeds;
     let rel: Vec<f64> = sols.iter().filter_map(|s| s.rel_error).collect();
     let successes = sols
         .iter()

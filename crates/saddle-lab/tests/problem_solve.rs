@@ -213,3 +213,41 @@ fn json_has_the_documented_keys() {
     assert_eq!(v["basis"][1], "x1*x2");
     assert_eq!(v["P"].as_array().unwrap().len(), 3);
 }
+
+#[test]
+fn online_settings_map_onto_the_learner_config() {
+    use saddle_core::learner::{CriticLaw, InitialWeights};
+    use saddle_lab::solve::learner_config;
+    let text = saddle_lab::suite::BUILTIN
+        .iter()
+        .find(|(f, _)| f.contains("vl2010_nonlinear"))
+        .unwrap()
+        .1;
+    let with = format!(
+        "{text}\n[online]\nduration = 4.0\nstep = 0.01\nalpha = 3.0\nexplore_time = 1.0\ninitial_weights = [0.6, 0.1, 0.9]\nperturbation = 0.05\n"
+    );
+    let p = Problem::from_toml(&with, "o.toml").unwrap();
+    let c = learner_config(&p, Method::Online, 9);
+    assert_eq!(
+        (c.run.duration, c.run.step, c.alpha, c.seed),
+        (4.0, 0.01, 3.0, 9)
+    );
+    assert_eq!(c.exploration.until, 1.0);
+    assert_eq!(
+        c.init,
+        InitialWeights::WarmStart {
+            w0: vec![0.6, 0.1, 0.9],
+            perturbation: 0.05
+        }
+    );
+    // The paper-literal method keeps the paper's laws, gain and U[0,1] start.
+    let c = learner_config(&p, Method::OnlinePaper, 9);
+    assert_eq!(c.critic, CriticLaw::Gradient);
+    assert_eq!(c.alpha, 10.0);
+    assert_eq!(c.init, InitialWeights::Uniform01);
+    assert_eq!(c.run.duration, 4.0);
+    // A warm start near (not at) the answer converges, and reports its initial error.
+    let s = solve(&p, Method::Online, &SolveOptions { seed: 1 }).unwrap();
+    assert!(s.converged && s.rel_error.unwrap() <= 0.01, "{s:?}");
+    assert!(s.initial_rel_error.unwrap() > 0.05);
+}
