@@ -129,17 +129,29 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
 pub fn run_row(problem: &Problem, method: Method, opts: &SuiteOptions) -> SuiteRow {
     let start = Instant::now();
     let seeds = if method.is_seeded() { opts.seeds } else { 1 };
-    let results: Vec<Result<Solution, SolveError>> = (0..seeds)
+    // A panic in one run (a solver bug) is recorded as that run's error instead of taking
+    // the whole suite down: a benchmark harness must report every row.
+    let results: Vec<Result<Solution, String>> = (0..seeds)
         .into_par_iter()
-        .map(|seed| solve(problem, method, &SolveOptions { seed }))
+        .map(|seed| {
+            std::panic::catch_unwind(|| solve(problem, method, &SolveOptions { seed }))
+                .map_err(|p| {
+                    let msg = p
+                        .downcast_ref::<&str>()
+                        .map(|s| s.to_string())
+                        .or_else(|| p.downcast_ref::<String>().cloned())
+                        .unwrap_or_else(|| "unknown panic".into());
+                    format!("seed {seed}: internal error (panic): {msg}")
+                })
+                .and_then(|r| r.map_err(|e: SolveError| e.to_string()))
+        })
         .collect();
     let mut errors: Vec<String> = Vec::new();
     let mut sols = Vec::new();
     for r in results {
         match r {
             Ok(s) => sols.push(s),
-            Err(e) => {
-                let msg = e.to_string();
+            Err(msg) => {
                 if !errors.contains(&msg) {
                     errors.push(msg);
                 }
