@@ -164,3 +164,14 @@ fn derivative_simplifies_monomials() {
     let d = Expr::parse("x2^2", &V).unwrap().diff(0);
     assert!(d.is_constant() && d.eval(&[1.0, 1.0]) == 0.0);
 }
+
+#[test]
+fn repeated_subexpressions_get_registers() {
+    use saddle_lab::expr::Program;
+    let e = Expr::parse("(cos(2*x1) + 2)^2 * x2 + (cos(2*x1) + 2)", &V).unwrap();
+    let p = Program::compile(e.tree());
+    assert!(p.registers() >= 1, "{p:?}");
+    let x = [0.3, 0.8];
+    let c = (2.0f64 * 0.3).cos() + 2.0;
+    assert!((p.eval(&x) - (c * c * 0.8 + c)).abs() < 1e-15);
+}

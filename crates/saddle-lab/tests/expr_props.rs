@@ -125,6 +125,34 @@ proptest! {
         prop_assert!(same(prog.eval(&x), tree.eval(&x)));
     }
 
+    /// Several trees compiled into one program with shared subexpressions give, output by
+    /// output, exactly what the trees give (CSE keeps the order of every operation).
+    #[test]
+    fn multi_output_program_matches_trees(
+        pool in proptest::collection::vec(any_tree(), 1..4),
+        x in proptest::array::uniform3(-3.0f64..3.0),
+    ) {
+        // Force repeats: every pool tree, every pairwise product, and their sines.
+        let mut trees = pool.clone();
+        for a in &pool {
+            for b in &pool {
+                let ab = Node::Bin(BinOp::Mul, Box::new(a.clone()), Box::new(b.clone()));
+                trees.push(Node::Call(Func::Sin, Box::new(ab.clone())));
+                trees.push(ab);
+            }
+        }
+        let prog = Program::compile_many(&trees);
+        prop_assert_eq!(prog.outputs(), trees.len());
+        let mut out = vec![f64::NAN; trees.len()];
+        prog.eval_into(&x, &mut |j, v| out[j] = v);
+        for (t, o) in trees.iter().zip(&out) {
+            prop_assert!(same(*o, t.eval(&x)));
+        }
+        // The single-output path with CSE inside one tree agrees too.
+        let one = Node::Bin(BinOp::Add, Box::new(trees[0].clone()), Box::new(trees[0].clone()));
+        prop_assert!(same(Program::compile(&one).eval(&x), one.eval(&x)));
+    }
+
     /// Symbolic derivatives match central differences with Richardson extrapolation.
     #[test]
     fn derivative_matches_finite_differences(

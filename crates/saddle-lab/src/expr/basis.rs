@@ -1,6 +1,6 @@
 //! A critic basis whose terms are expressions, with symbolically differentiated Jacobians.
 
-use super::{Expr, ExprError};
+use super::{Expr, ExprError, Program};
 use saddle_core::basis::Basis;
 
 /// Basis `φ(x) = [φ_1(x), ..., φ_L(x)]` of expressions over `n` state variables (eq. 26),
@@ -11,6 +11,10 @@ pub struct ExprBasis {
     terms: Vec<Expr>,
     /// Row-major `L x n`: `jac[i * n + j] = ∂φ_i/∂x_j`.
     jac: Vec<Expr>,
+    /// The terms as one program (shared subexpressions computed once).
+    eval_program: Program,
+    /// The Jacobian entries as one program.
+    jac_program: Program,
 }
 
 impl ExprBasis {
@@ -27,11 +31,18 @@ impl ExprBasis {
 
     /// Builds the basis from parsed terms over `n` variables.
     pub fn from_exprs(n: usize, terms: Vec<Expr>) -> Self {
-        let jac = terms
+        let jac: Vec<Expr> = terms
             .iter()
             .flat_map(|t| (0..n).map(move |j| t.diff(j)))
             .collect();
-        Self { n, terms, jac }
+        let trees = |v: &[Expr]| v.iter().map(|e| e.tree().clone()).collect::<Vec<_>>();
+        Self {
+            n,
+            eval_program: Program::compile_many(&trees(&terms)),
+            jac_program: Program::compile_many(&trees(&jac)),
+            terms,
+            jac,
+        }
     }
 
     /// The terms.
@@ -53,14 +64,10 @@ impl Basis for ExprBasis {
         self.terms.len()
     }
     fn eval(&self, x: &[f64], phi: &mut [f64]) {
-        for (p, t) in phi.iter_mut().zip(&self.terms) {
-            *p = t.eval(x);
-        }
+        self.eval_program.eval_into(x, &mut |i, v| phi[i] = v);
     }
     fn jacobian(&self, x: &[f64], jac: &mut [f64]) {
-        for (o, d) in jac.iter_mut().zip(&self.jac) {
-            *o = d.eval(x);
-        }
+        self.jac_program.eval_into(x, &mut |i, v| jac[i] = v);
     }
     fn write_name(&self, i: usize, out: &mut dyn core::fmt::Write) -> core::fmt::Result {
         out.write_str(self.terms[i].source())

@@ -4,7 +4,7 @@
 use super::error::{FieldError, Reason};
 use super::matrix;
 use super::schema::{RawCost, RawProblem};
-use crate::expr::{Expr, ExprBasis};
+use crate::expr::{Expr, ExprBasis, Program};
 use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
 use saddle_core::basis::Basis;
@@ -23,6 +23,8 @@ pub struct ExprSystem {
     g: Vec<Expr>,
     /// Column-major `n x p`.
     k: Vec<Expr>,
+    /// All of `f`, `g`, `k` (in that order) as one program with shared subexpressions.
+    program: Program,
 }
 
 impl ExprSystem {
@@ -41,12 +43,21 @@ impl ExprSystem {
                 .flat_map(|j| rows.iter().map(move |r| r[j].clone()))
                 .collect::<Vec<_>>()
         };
+        let g = col_major(&g_rows, m);
+        let k = col_major(&k_rows, p);
+        let trees: Vec<_> = f
+            .iter()
+            .chain(&g)
+            .chain(&k)
+            .map(|e| e.tree().clone())
+            .collect();
         Self {
             n,
             m,
             p,
-            g: col_major(&g_rows, m),
-            k: col_major(&k_rows, p),
+            program: Program::compile_many(&trees),
+            g,
+            k,
             f,
         }
     }
@@ -68,15 +79,16 @@ impl DynSystem for ExprSystem {
         self.p
     }
     fn eval(&self, x: &[f64], f: &mut [f64], g: &mut [f64], k: &mut [f64]) {
-        for (o, e) in f.iter_mut().zip(&self.f) {
-            *o = e.eval(x);
-        }
-        for (o, e) in g.iter_mut().zip(&self.g) {
-            *o = e.eval(x);
-        }
-        for (o, e) in k.iter_mut().zip(&self.k) {
-            *o = e.eval(x);
-        }
+        let (n, ng) = (self.n, self.n * self.m);
+        self.program.eval_into(x, &mut |j, v| {
+            if j < n {
+                f[j] = v;
+            } else if j < n + ng {
+                g[j - n] = v;
+            } else {
+                k[j - n - ng] = v;
+            }
+        });
     }
 }
 
