@@ -59,6 +59,8 @@ pub struct Problem {
 }
 
 /// Linear or nonlinear.
+// Built once per file and passed by reference: the variants' size difference is irrelevant.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum ProblemKind {
     /// Matrices.
