@@ -77,6 +77,37 @@ pub enum Samples {
     Points(Vec<Vec<f64>>),
 }
 
+impl Samples {
+    /// A full tensor grid with `per_axis` points per coordinate from `lower` to `upper`
+    /// (inclusive), as [`Samples::Points`]: `per_axis^n` states. Returns `None` when the
+    /// corners differ in length, `per_axis < 2`, or the grid would exceed 10⁶ points.
+    pub fn grid(lower: &[f64], upper: &[f64], per_axis: usize) -> Option<Samples> {
+        let n = lower.len();
+        if upper.len() != n || per_axis < 2 {
+            return None;
+        }
+        let total = (0..n).try_fold(1usize, |acc, _| acc.checked_mul(per_axis))?;
+        if total > 1_000_000 {
+            return None;
+        }
+        let step = |i: usize, k: usize| {
+            lower[i] + (upper[i] - lower[i]) * k as f64 / (per_axis - 1) as f64
+        };
+        let points = (0..total)
+            .map(|mut idx| {
+                (0..n)
+                    .map(|i| {
+                        let k = idx % per_axis;
+                        idx /= per_axis;
+                        step(i, k)
+                    })
+                    .collect()
+            })
+            .collect();
+        Some(Samples::Points(points))
+    }
+}
+
 /// Finite-horizon check that the initial policy stabilizes (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StabilityCheck {
@@ -448,6 +479,7 @@ pub fn nonlinear_policy_iteration(
         };
         let mut w_inner: Option<Vec<f64>> = None;
         let mut inner = 0;
+        let mut inner_change = f64::INFINITY;
         for i in 0..opts.max_inner {
             inner = i + 1;
             for s in 0..ns {
@@ -523,10 +555,13 @@ pub fn nonlinear_policy_iteration(
                 .as_ref()
                 .map_or(f64::INFINITY, |prev| max_abs_diff(&w, prev));
             w_inner = Some(w);
+            inner_change = change;
             if p == 0 || change <= opts.inner_tolerance {
                 break;
             }
         }
+        // A capped inner loop: its value is not the evaluated saddle for this operator.
+        let inner_capped = p > 0 && inner_change > opts.inner_tolerance;
         inner_iterations.push(inner);
         let wj = w_inner.expect("inner loop runs at least once");
         let change = w_outer
@@ -536,7 +571,13 @@ pub fn nonlinear_policy_iteration(
         last_good = Some(wj.clone());
         w_outer = Some(wj); // eq. (25): the next operator is greedy for this critic
         if change <= opts.tolerance {
-            status = PiStatus::Converged;
+            status = if inner_capped {
+                PiStatus::MaxIterations {
+                    last_change: inner_change,
+                }
+            } else {
+                PiStatus::Converged
+            };
             break;
         }
         status = PiStatus::MaxIterations {

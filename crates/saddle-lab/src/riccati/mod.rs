@@ -54,7 +54,7 @@ use nalgebra::{Complex, DMatrix};
 pub use care::{care, care_with};
 pub use gamma::{gamma_star, gamma_star_with, GammaOptions, GammaStar};
 pub use gare::{gare, gare_with, riccati_residual, solve_riccati};
-pub use lyapunov::{lyapunov, LyapunovError};
+pub use lyapunov::{lyapunov, lyapunov_kronecker, LyapunovError};
 pub use spectrum::{eigenvalues, is_hurwitz, spectral_abscissa};
 pub use validate::InputError;
 
@@ -73,7 +73,7 @@ pub enum RiccatiError {
         /// `‖H‖₁`, the scale `min_abs_real` is judged against.
         norm: f64,
     },
-    /// The eigenvalues of the Hamiltonian (or closed loop) could not be computed.
+    /// The eigenvalues of the closed loop could not be computed.
     #[error("eigenvalue computation did not converge")]
     EigenvalueFailure,
     /// The sign iteration did not converge (eigenvalues too close to the imaginary axis).
@@ -193,6 +193,6 @@ pub struct RiccatiSolution {
     /// Newton polishing steps accepted.
     pub newton_steps: usize,
     /// Smallest `|Re λ|` of the Hamiltonian's eigenvalues (distance of the problem from
-    /// having no stabilizing solution, in absolute terms).
+    /// having no stabilizing solution, in absolute terms); NaN if they were not computable.
     pub hamiltonian_min_abs_real: f64,
 }
