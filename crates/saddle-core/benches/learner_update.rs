@@ -6,9 +6,18 @@
 //! - `recorded_stack_term`: the stack part of (35) alone, `-α (G W + b)`;
 //! - `reevaluated_ls_update`: re-evaluate the 200 points under the current policies, form the
 //!   Gram matrix and solve (one [`OnlineLearner::update_targets`]);
+//! - `reevaluated_vi_derivative`: one derivative under the default value-iteration law
+//!   (re-evaluates the 200 points, one solve with the cached factor);
 //! - `dense_gemm_256`: a 256 x 256 nalgebra product, the machine's dense FLOP rate.
 //!
 //! Run: `cargo bench -p saddle-core --bench learner_update`.
+//!
+//! Floating-point operation count of one `reevaluated_ls_update` (k = 201 rows incl. the
+//! current point, L = 78, n = 12, m = p = 4), the floor it is compared with at the gemm rate:
+//! re-evaluation ≈ 1.8 kflop per point (A x, ∇V = ∇φᵀW, gᵀ∇V, kᵀ∇V, ẋ, ρ = ∇φẋ, Q(x),
+//! weights) → 0.37 Mflop; Gram upper triangle k L(L+1) = 1.24 Mflop; right-hand side 2kL =
+//! 0.03 Mflop; Cholesky L³/3 = 0.16 Mflop; equilibration and solves 0.04 Mflop: ≈ 1.84 Mflop.
+//! A 256³ gemm is 2·256³ = 33.6 Mflop.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use rand::{RngExt, SeedableRng};
@@ -43,9 +52,9 @@ fn config(critic: CriticLaw, replay: Replay) -> LearnerConfig {
         actor: ActorKind::Greedy,
         ..LearnerConfig::default()
     };
-    cfg.stack.capacity = STACK;
+    cfg.stack.capacity = Some(STACK);
     cfg.stack.off_trajectory = Some(OffTrajectory {
-        count: STACK + 20,
+        count: Some(STACK + 20),
         half_width: vec![0.5],
     });
     cfg
@@ -99,6 +108,14 @@ fn benches(c: &mut Criterion) {
     assert_eq!(ls.stack().len(), STACK);
     c.bench_function("reevaluated_ls_update", |bch| {
         bch.iter(|| ls.update_targets(black_box(0.5), black_box(y.as_slice())))
+    });
+
+    let mut vi =
+        OnlineLearner::new(pb, config(CriticLaw::ValueIteration, Replay::Reevaluated)).unwrap();
+    let y = vi.initial_state(&x0).unwrap();
+    let mut dy = y.clone();
+    c.bench_function("reevaluated_vi_derivative", |bch| {
+        bch.iter(|| vi.derivative(black_box(0.5), black_box(y.as_slice()), dy.as_mut_slice()))
     });
 
     let a = DMatrix::<Real>::from_fn(256, 256, |i, j| ((i * 7 + j * 3) % 11) as Real - 5.0);

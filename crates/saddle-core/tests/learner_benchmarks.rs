@@ -1,287 +1,22 @@
 //! The learner on the benchmark problems with known answers (DESIGN.md §5).
-
-// Tests read best as "the default, with this one change".
-#![allow(clippy::field_reassign_with_default)]
-
 //!
 //! Every run draws its own initial weights, exploration and off-trajectory samples from its
 //! seed; none starts at the answer. Initial and final errors are printed (`--nocapture`)
 //! because the report quotes them.
 
+// Tests read best as "the default, with this one change".
+#![allow(clippy::field_reassign_with_default)]
+
+mod common;
+
+use common::*;
 use saddle_core::basis::QuadraticBasis;
 use saddle_core::learner::{
-    CriticLaw, InitialWeights, InputCost, LearnerConfig, OnlineRun, Problem, QuadraticInput,
-    QuadraticState, Replay, RunReport, RunStatus, StateCost,
+    CriticLaw, InitialWeights, LearnerConfig, OnlineRun, Problem, QuadraticInput, QuadraticState,
+    RunReport, RunStatus,
 };
 use saddle_core::math::{DMatrix, Real};
-use saddle_core::system::{DynSystem, LinearSystem};
-
-/// Vamvoudakis-Lewis 2010/2012 third-order plant.
-fn vl_a() -> DMatrix<Real> {
-    DMatrix::from_row_slice(
-        3,
-        3,
-        &[
-            -1.01887, 0.90506, -0.00215, 0.82225, -1.07741, -0.17555, 0.0, 0.0, -1.0,
-        ],
-    )
-}
-
-fn sym(n: usize, upper: &[Real]) -> DMatrix<Real> {
-    let mut p = DMatrix::zeros(n, n);
-    let mut k = 0;
-    for i in 0..n {
-        for j in i..n {
-            p[(i, j)] = upper[k];
-            p[(j, i)] = upper[k];
-            k += 1;
-        }
-    }
-    p
-}
-
-/// Nonlinear problem 3: `f = [-x1 + x2, -x1/2 - x2/2 (1 - (cos 2x1 + 2)²)]`, `g = [0, cos 2x1 + 2]`.
-struct Nonlinear;
-
-impl DynSystem for Nonlinear {
-    fn n(&self) -> usize {
-        2
-    }
-    fn m(&self) -> usize {
-        1
-    }
-    fn p(&self) -> usize {
-        0
-    }
-    fn eval(&self, x: &[Real], f: &mut [Real], g: &mut [Real], _k: &mut [Real]) {
-        let c = (2.0 * x[0]).cos() + 2.0;
-        f[0] = -x[0] + x[1];
-        f[1] = -0.5 * x[0] - 0.5 * x[1] * (1.0 - c * c);
-        g[0] = 0.0;
-        g[1] = c;
-    }
-}
-
-fn b_vl() -> DMatrix<Real> {
-    DMatrix::from_column_slice(3, 1, &[0.0, 0.0, 1.0])
-}
-
-/// Kleinman iteration for the CARE `AᵀP + PA + Q - P B R⁻¹ Bᵀ P = 0` (scalar `R`), each
-/// Lyapunov equation solved through its Kronecker form. Only used to build warm starts.
-fn kleinman(
-    a: &DMatrix<Real>,
-    b: &DMatrix<Real>,
-    q: &DMatrix<Real>,
-    r: Real,
-    k0: &DMatrix<Real>,
-) -> DMatrix<Real> {
-    let n = a.nrows();
-    let id = DMatrix::<Real>::identity(n, n);
-    let mut k = k0.clone();
-    let mut p = DMatrix::zeros(n, n);
-    for _ in 0..30 {
-        let ak = a - b * &k;
-        let rhs = -(q + k.transpose() * &k * r);
-        let lyap = id.kronecker(&ak.transpose()) + ak.transpose().kronecker(&id);
-        let vec_p = lyap
-            .lu()
-            .solve(&DMatrix::from_column_slice(n * n, 1, rhs.as_slice()));
-        p = DMatrix::from_column_slice(n, n, vec_p.unwrap().as_slice());
-        p = (&p + p.transpose()) * 0.5;
-        k = b.transpose() * &p / r;
-    }
-    p
-}
-
-/// `(A, B, Q, R, K0)`: linear data for the warm-start Riccati solve (stabilising `K0`).
-type LinearData = (
-    DMatrix<Real>,
-    DMatrix<Real>,
-    DMatrix<Real>,
-    Real,
-    DMatrix<Real>,
-);
-
-struct Bench {
-    name: &'static str,
-    system: Box<dyn DynSystem>,
-    basis: QuadraticBasis,
-    q: Box<dyn StateCost>,
-    r: QuadraticInput,
-    gamma: Real,
-    w_star: Vec<Real>,
-    x0: Vec<Real>,
-    /// Linear data `(A, B, Q, R)` for the warm-start Riccati solve, if linear.
-    linear: Option<LinearData>,
-}
-
-impl Bench {
-    fn problem(&self) -> Problem<'_> {
-        Problem {
-            system: self.system.as_ref(),
-            basis: &self.basis,
-            state_cost: self.q.as_ref(),
-            input_cost: &self.r as &dyn InputCost,
-            gamma: self.gamma,
-        }
-    }
-    fn rel_err(&self, w: &[Real]) -> Real {
-        let d: Real = w
-            .iter()
-            .zip(&self.w_star)
-            .map(|(a, b)| (a - b).powi(2))
-            .sum();
-        let n: Real = self.w_star.iter().map(|b| b * b).sum();
-        (d / n).sqrt()
-    }
-}
-
-fn benches() -> Vec<Bench> {
-    let b3 = QuadraticBasis::new(3);
-    let b2 = QuadraticBasis::new(2);
-    let w =
-        |b: &QuadraticBasis, p: DMatrix<Real>| b.weights_from_p(&p).unwrap().as_slice().to_vec();
-    vec![
-        Bench {
-            name: "1 linear single player",
-            system: Box::new(LinearSystem {
-                a: vl_a(),
-                b: DMatrix::from_column_slice(3, 1, &[0.0, 0.0, 1.0]),
-                d: DMatrix::zeros(3, 0),
-            }),
-            basis: b3,
-            q: Box::new(QuadraticState(DMatrix::identity(3, 3))),
-            r: QuadraticInput::scalar(1, 1.0).unwrap(),
-            gamma: 1.0,
-            w_star: w(
-                &b3,
-                sym(
-                    3,
-                    &[1.424522, 1.168193, -0.135232, 1.434940, -0.150103, 0.432928],
-                ),
-            ),
-            x0: vec![1.0, 1.0, 1.0],
-            linear: Some((
-                vl_a(),
-                b_vl(),
-                DMatrix::identity(3, 3),
-                1.0,
-                DMatrix::zeros(1, 3),
-            )),
-        },
-        Bench {
-            name: "2 linear zero-sum",
-            system: Box::new(LinearSystem {
-                a: vl_a(),
-                b: DMatrix::from_column_slice(3, 1, &[0.0, 0.0, 1.0]),
-                d: DMatrix::from_column_slice(3, 1, &[1.0, 0.0, 0.0]),
-            }),
-            basis: b3,
-            q: Box::new(QuadraticState(DMatrix::identity(3, 3))),
-            r: QuadraticInput::scalar(1, 1.0).unwrap(),
-            gamma: 5.0,
-            w_star: w(
-                &b3,
-                sym(
-                    3,
-                    &[1.657267, 1.395437, -0.166065, 1.657339, -0.180362, 0.437060],
-                ),
-            ),
-            x0: vec![1.0, 1.0, 1.0],
-            // Warm start without the adversary (the single-player CARE), as the brief suggests.
-            linear: Some((
-                vl_a(),
-                b_vl(),
-                DMatrix::identity(3, 3),
-                1.0,
-                DMatrix::zeros(1, 3),
-            )),
-        },
-        Bench {
-            name: "3 nonlinear",
-            system: Box::new(Nonlinear),
-            basis: b2,
-            q: Box::new(|x: &[Real]| x[0] * x[0] + x[1] * x[1]),
-            r: QuadraticInput::scalar(1, 1.0).unwrap(),
-            gamma: 1.0,
-            w_star: vec![0.5, 0.0, 1.0],
-            x0: vec![1.0, 1.0],
-            linear: None,
-        },
-        Bench {
-            name: "4 MATLAB care",
-            system: Box::new(LinearSystem {
-                a: DMatrix::from_row_slice(2, 2, &[-3.0, 2.0, 1.0, 1.0]),
-                b: DMatrix::from_column_slice(2, 1, &[0.0, 1.0]),
-                d: DMatrix::zeros(2, 0),
-            }),
-            basis: b2,
-            q: Box::new(QuadraticState(DMatrix::from_row_slice(
-                2,
-                2,
-                &[1.0, -1.0, -1.0, 1.0],
-            ))),
-            r: QuadraticInput::scalar(1, 3.0).unwrap(),
-            gamma: 1.0,
-            w_star: w(&b2, sym(2, &[0.5895, 1.8216, 8.8188])),
-            x0: vec![1.0, 1.0],
-            // A is unstable: Kleinman needs a stabilising K0 (A - B K0 has trace -7, det 10).
-            linear: Some((
-                DMatrix::from_row_slice(2, 2, &[-3.0, 2.0, 1.0, 1.0]),
-                DMatrix::from_column_slice(2, 1, &[0.0, 1.0]),
-                DMatrix::from_row_slice(2, 2, &[1.0, -1.0, -1.0, 1.0]),
-                3.0,
-                DMatrix::from_row_slice(1, 2, &[0.0, 5.0]),
-            )),
-        },
-    ]
-}
-
-fn run(b: &Bench, cfg: LearnerConfig) -> RunReport {
-    OnlineRun::new(b.problem(), cfg, &b.x0).unwrap().run()
-}
-
-/// Runs `cfg` on 20 seeds; returns (initial errors, final errors, reports).
-fn sweep(b: &Bench, cfg: &LearnerConfig) -> (Vec<Real>, Vec<Real>, Vec<RunReport>) {
-    let (mut e0, mut e1, mut reps) = (vec![], vec![], vec![]);
-    for seed in 0..20 {
-        let mut c = cfg.clone();
-        c.seed = seed;
-        let rep = run(b, c);
-        e0.push(b.rel_err(&rep.initial_critic));
-        e1.push(b.rel_err(&rep.critic));
-        reps.push(rep);
-    }
-    (e0, e1, reps)
-}
-
-fn summary(label: &str, b: &Bench, e0: &[Real], e1: &[Real], reps: &[RunReport]) -> usize {
-    let max = |v: &[Real]| {
-        v.iter().cloned().fold(
-            0.0,
-            |a: Real, x| if x.is_nan() { Real::INFINITY } else { a.max(x) },
-        )
-    };
-    let min = |v: &[Real]| v.iter().cloned().fold(Real::INFINITY, Real::min);
-    let within = e1.iter().filter(|e| **e <= 1e-2).count();
-    let conv = reps
-        .iter()
-        .filter(|r| r.status == RunStatus::Converged)
-        .count();
-    let div = reps
-        .iter()
-        .filter(|r| matches!(r.status, RunStatus::Diverged { .. }))
-        .count();
-    eprintln!(
-        "[{label}] problem {}: {within}/20 within 1 %; initial error {:.2e}..{:.2e}; final error max {:.2e}; status Converged {conv}, Diverged {div}, NotConverged {}",
-        b.name,
-        min(e0),
-        max(e0),
-        max(e1),
-        20 - conv - div
-    );
-    within
-}
+use saddle_core::system::LinearSystem;
 
 /// The default must reach 1 % on all 20 seeds (the acceptance test of the learner).
 fn default_on(index: usize) -> Vec<RunReport> {
@@ -363,22 +98,6 @@ fn paper_literal_reports_a_status() {
     }
 }
 
-/// Policy iteration (least squares, re-evaluated, greedy) from U[0,1] and value iteration
-/// over recorded data: measured, for the choice of the default (module docs of `learner`).
-#[test]
-fn alternatives_are_measured() {
-    let mut ls = LearnerConfig::default();
-    ls.critic = CriticLaw::LeastSquares { period: 0.05 };
-    let mut rec = LearnerConfig::default();
-    rec.replay = Replay::Recorded;
-    for b in &benches() {
-        for (label, cfg) in [("ls-pi U01", &ls), ("vi recorded", &rec)] {
-            let (e0, e1, reps) = sweep(b, cfg);
-            summary(label, b, &e0, &e1, &reps);
-        }
-    }
-}
-
 /// Least squares (policy iteration) from warm starts: the CARE with a tenfold `R` (problems
 /// 1, 4) or without the adversary (problem 2), each weight perturbed by up to 20 %.
 #[test]
@@ -426,4 +145,66 @@ fn start_at_answer_stays() {
             assert!(e < tol, "{} {critic:?}: moved {e:.2e}", b.name);
         }
     }
+}
+
+/// Quadrotor scale: a seeded 12-state game with 4 + 4 inputs and the 78-term quadratic
+/// critic. No published answer: the learned `P` is checked against the game Riccati equation
+/// itself (residual), for positive definiteness and for a stable closed loop.
+#[test]
+fn default_scales_to_twelve_states() {
+    use rand::{RngExt, SeedableRng};
+    let (n, m) = (12, 4);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
+    let mut u = |s: Real| s * rng.random_range(-1.0..1.0);
+    let a = DMatrix::from_fn(n, n, |i, j| if i == j { -2.0 } else { 0.0 } + u(0.3));
+    let b = DMatrix::from_fn(n, m, |_, _| u(1.0));
+    let d = DMatrix::from_fn(n, m, |_, _| u(1.0));
+    let sys = LinearSystem {
+        a: a.clone(),
+        b: b.clone(),
+        d: d.clone(),
+    };
+    let basis = QuadraticBasis::new(n);
+    let q = QuadraticState(DMatrix::identity(n, n));
+    let r = QuadraticInput::scalar(m, 1.0).unwrap();
+    let gamma = 5.0;
+    let pb = Problem {
+        system: &sys,
+        basis: &basis,
+        state_cost: &q,
+        input_cost: &r,
+        gamma,
+    };
+    let mut cfg = LearnerConfig::default();
+    cfg.run.step = 1e-2;
+    cfg.run.duration = 10.0;
+    cfg.stack.off_trajectory.as_mut().unwrap().half_width = vec![0.5];
+    let rep = OnlineRun::new(pb, cfg, &[0.1; 12]).unwrap().run();
+    let p = basis.p_from_weights(&rep.critic).unwrap();
+    let s = &b * b.transpose() - &d * d.transpose() / (gamma * gamma);
+    let res = a.transpose() * &p + &p * &a + DMatrix::identity(n, n) - &p * &s * &p;
+    eprintln!(
+        "[default] 12-state game: status {:?}, GARE residual {:.2e} (‖P‖ {:.2e}), {:?}",
+        rep.status,
+        res.norm(),
+        p.norm(),
+        rep.diagnostics
+    );
+    assert_eq!(rep.status, RunStatus::Converged);
+    // Converged to the settle tolerance 1e-5: the residual is ~1e-5 ‖P‖-relative or better.
+    assert!(res.norm() < 1e-4 * p.norm());
+    assert!(p.clone().cholesky().is_some(), "P not positive definite");
+    // Stable closed loop: A_clᵀ X + X A_cl = -I has a positive definite solution.
+    let acl = &a - &s * &p;
+    let id = DMatrix::<Real>::identity(n, n);
+    let op = id.kronecker(&acl.transpose()) + acl.transpose().kronecker(&id);
+    let v = op
+        .lu()
+        .solve(&DMatrix::from_column_slice(n * n, 1, (-&id).as_slice()))
+        .unwrap();
+    let x = DMatrix::from_column_slice(n, n, v.as_slice());
+    assert!(
+        ((&x + x.transpose()) * 0.5).cholesky().is_some(),
+        "closed loop not stable"
+    );
 }

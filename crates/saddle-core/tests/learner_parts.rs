@@ -129,7 +129,8 @@ fn least_squares_target_is_policy_evaluation() {
 /// quadratic `E` are exact up to rounding.
 #[test]
 fn gradient_law_matches_finite_differences() {
-    let l = 4;
+    // L = 6: one 4-row block of the blocked mat-vec plus a 2-row remainder.
+    let l = 6;
     let mut sums = StackSums::new(l);
     let data: Vec<(Vec<Real>, Real)> = (0..7)
         .map(|i| {
@@ -140,6 +141,8 @@ fn gradient_law_matches_finite_differences() {
                     (s * 1.3).cos(),
                     0.5 * s - 1.0,
                     (s * 0.2).sin() * 3.0,
+                    (s * 2.1).cos() - 0.2,
+                    0.1 * s * s,
                 ],
                 s.cos(),
             )
@@ -155,8 +158,8 @@ fn gradient_law_matches_finite_differences() {
             })
             .sum()
     };
-    let w = [0.3, -1.1, 0.7, 2.0];
-    let mut rate = [0.0; 4];
+    let w = [0.3, -1.1, 0.7, 2.0, -0.4, 0.9];
+    let mut rate = [0.0; 6];
     sums.gradient_rate(1.0, &w, &mut rate);
     let h = 1e-5;
     for i in 0..l {
@@ -255,6 +258,21 @@ fn stack_admits_by_rank_then_replaces() {
         Admission::Replaced(_)
     ));
     assert!(s.sigma_min() > before);
+    // Algorithm 2 as printed: stop at full rank, never replace.
+    let mut p = HistoryStack::new(1, 2, 5, 1e-6).with_rules(false, false);
+    assert_eq!(
+        p.offer(&x, &[0.0; 2], 0.0, &[1.0, 0.0]),
+        Admission::Added(0)
+    );
+    assert_eq!(
+        p.offer(&x, &[0.0; 2], 0.0, &[1.0, 1.0]),
+        Admission::Added(1)
+    );
+    assert_eq!(
+        p.offer(&x, &[0.0; 2], 0.0, &[0.0, 5.0]),
+        Admission::Rejected
+    );
+    assert_eq!(p.len(), 2);
     // Non-finite data never enters.
     assert_eq!(
         s.offer(&[Real::NAN], &[0.0; 3], 0.0, &[1.0, 2.0, 3.0]),
@@ -264,11 +282,13 @@ fn stack_admits_by_rank_then_replaces() {
 
 proptest! {
     /// Against an independent SVD: σ_min of the stored stack matrix never decreases once
-    /// the stack is full, and the reported σ_min and rank are the SVD's.
+    /// the stack is full (exact scan and screened replacement), and the reported σ_min and
+    /// rank are the SVD's.
     #[test]
-    fn stack_sigma_min_never_decreases(seed in 0u64..1000, cap in 3usize..8) {
+    fn stack_sigma_min_never_decreases(seed in 0u64..1000, cap in 3usize..8, screened: bool) {
         let l = 3;
-        let mut s = HistoryStack::new(1, l, cap, 1e-6);
+        let limit = if screened { 0 } else { usize::MAX };
+        let mut s = HistoryStack::new(1, l, cap, 1e-6).with_exact_scan_limit(limit);
         let mut v = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         let mut next = || {
             v = v.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
@@ -314,7 +334,7 @@ fn config_errors_name_the_field() {
         })
     ));
     let mut c = LearnerConfig::default();
-    c.stack.capacity = 0;
+    c.stack.capacity = Some(0);
     assert_eq!(
         c.validate(),
         Err(ConfigError::Zero {
@@ -477,7 +497,18 @@ fn recorded_replay_is_measured() {
     cfg.critic = CriticLaw::LeastSquares { period: 0.05 };
     cfg.replay = Replay::Recorded;
     cfg.actor = ActorKind::Greedy;
-    let rep = OnlineRun::new(pb, cfg, &[1.0, 1.0, 1.0]).unwrap().run();
+    let mut observed = 0;
+    let rep = OnlineRun::new(pb, cfg.clone(), &[1.0, 1.0, 1.0])
+        .unwrap()
+        .run_observed(|_, y| {
+            assert_eq!(y.len(), 3 + 6);
+            observed += 1;
+        });
+    // One call at t = 0 and one per step.
+    assert_eq!(
+        observed,
+        1 + (cfg.run.duration / cfg.run.step).round() as usize
+    );
     let p = DMatrix::from_row_slice(
         3,
         3,
@@ -493,4 +524,31 @@ fn recorded_replay_is_measured() {
         rel(&rep.critic, w_star.as_slice())
     );
     assert!(!rep.critic.is_empty());
+}
+
+/// A scenario file can set any part of the configuration; the rest keeps the defaults, and
+/// unknown fields are errors.
+#[cfg(feature = "serde")]
+#[test]
+fn config_reads_from_toml_with_defaults() {
+    let text = r#"
+        critic = { least_squares = { period = 0.02 } }
+        actor = "gradient_structured"
+        alpha = 3.0
+        [stack]
+        capacity = 100
+        [init.warm_start]
+        w0 = [1.0, 0.0, 2.0]
+        perturbation = 0.1
+    "#;
+    let c: LearnerConfig = toml::from_str(text).unwrap();
+    assert_eq!(c.critic, CriticLaw::LeastSquares { period: 0.02 });
+    assert_eq!(c.actor, ActorKind::GradientStructured);
+    assert_eq!(c.stack.capacity, Some(100));
+    assert_eq!(c.stack.period, LearnerConfig::default().stack.period);
+    assert_eq!(c.replay, Replay::Reevaluated);
+    assert!(matches!(c.init, InitialWeights::WarmStart { .. }));
+    assert!(toml::from_str::<LearnerConfig>("alpah = 1.0").is_err());
+    let back: LearnerConfig = toml::from_str(&toml::to_string(&c).unwrap()).unwrap();
+    assert_eq!(back, c);
 }

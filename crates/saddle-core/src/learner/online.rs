@@ -82,9 +82,10 @@ impl<'a> OnlineLearner<'a> {
         let lay = Layout { n, m, p, l, nu, nd };
         let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
         let probe = Probe::new(&cfg.exploration, m, &mut rng);
-        let cap = cfg.stack.capacity;
+        let cap = cfg.stack.capacity.unwrap_or((3 * l).max(60));
         Ok(Self {
-            stack: HistoryStack::new(n, l, cap, cfg.stack.rank_tol),
+            stack: HistoryStack::new(n, l, cap, cfg.stack.rank_tol)
+                .with_rules(cfg.stack.fill_after_full_rank, cfg.stack.replace_when_full),
             sums: StackSums::new(l),
             stack_changed: true,
             probe,
@@ -163,7 +164,8 @@ impl<'a> OnlineLearner<'a> {
         self.stack.clear();
         if let Some(o) = self.cfg.stack.off_trajectory.clone() {
             let mut x = vec![0.0; lay.n];
-            for _ in 0..o.count {
+            let count = o.count.unwrap_or((2 * lay.l).max(40));
+            for _ in 0..count {
                 for (j, xj) in x.iter_mut().enumerate() {
                     let hw = o.half_width[if o.half_width.len() == 1 { 0 } else { j }];
                     *xj = hw * self.rng.random_range(-1.0..1.0);
@@ -647,7 +649,13 @@ impl<'a> OnlineRun<'a> {
     }
 
     /// Runs to the end (or to divergence) and reports.
-    pub fn run(mut self) -> RunReport {
+    pub fn run(self) -> RunReport {
+        self.run_observed(|_, _| {})
+    }
+
+    /// As [`OnlineRun::run`], calling `observe(t, y)` with the augmented state after every
+    /// step (and once at `t = 0`): the hook for logs and metrics.
+    pub fn run_observed(mut self, mut observe: impl FnMut(Real, &[Real])) -> RunReport {
         let cfg = self.learner.config().clone();
         let lay = self.learner.layout();
         let h = cfg.run.step;
@@ -662,6 +670,7 @@ impl<'a> OnlineRun<'a> {
         let eps = 1e-9 * h;
         let mut status = RunStatus::NotConverged;
         let mut t = 0.0;
+        observe(0.0, self.y.as_slice());
         for k in 0..steps {
             t = k as Real * h;
             if w_window.is_none() && t >= window_start - eps {
@@ -687,6 +696,7 @@ impl<'a> OnlineRun<'a> {
                 h,
             );
             t = (k + 1) as Real * h;
+            observe(t, self.y.as_slice());
             if let Some(reason) = runaway(self.y.as_slice(), lay.n, &cfg) {
                 status = RunStatus::Diverged { t, reason };
                 break;
