@@ -553,7 +553,7 @@ pub fn learner_config(problem: &Problem, method: Method, seed: u64) -> LearnerCo
         c.run.step = h;
     }
     if let Some(k) = o.stack_capacity {
-        c.stack.capacity = k;
+        c.stack.capacity = Some(k);
     }
     if let Some(t) = o.explore_time {
         c.exploration.until = t;
