@@ -89,7 +89,7 @@ fn table(rows: &[SuiteRow], tol: f64) -> String {
             fmt_opt(r.max_initial_rel_error),
             r.wall_time_s
         );
-        for e in &r.errors {
+        for e in r.errors.iter().chain(&r.failures) {
             let _ = writeln!(o, "    {e}");
         }
     }

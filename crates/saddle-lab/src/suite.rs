@@ -102,6 +102,8 @@ pub struct SuiteRow {
     pub wall_time_s: f64,
     /// Why runs failed to produce a solution (distinct messages).
     pub errors: Vec<String>,
+    /// Statuses of up to three unsuccessful runs (`seed N: status`), for diagnosis.
+    pub failures: Vec<String>,
 }
 
 fn finite_max(v: impl Iterator<Item = f64>) -> Option<f64> {
@@ -189,6 +191,15 @@ pub fn run_row(problem: &Problem, method: Method, opts: &SuiteOptions) -> SuiteR
             .count() as u64,
         wall_time_s: start.elapsed().as_secs_f64(),
         errors,
+        failures: sols
+            .iter()
+            .filter(|s| !(s.converged && s.rel_error.is_some_and(|e| e <= opts.tolerance)))
+            .take(3)
+            .map(|s| match s.seed {
+                Some(seed) => format!("seed {seed}: {}", s.status),
+                None => s.status.clone(),
+            })
+            .collect(),
     }
 }
 
