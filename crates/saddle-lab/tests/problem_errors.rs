@@ -392,3 +392,46 @@ fn missing_file_is_an_io_error() {
     assert!(matches!(e, ProblemError::Io { .. }));
     assert!(e.to_string().contains("/nonexistent/p.toml"));
 }
+
+mod fuzz {
+    use super::{LINEAR, NONLINEAR};
+    use proptest::prelude::*;
+    use saddle_lab::problem::Problem;
+
+    /// Applies `edits` (position fraction, replacement) to `base`.
+    fn mutate(base: &str, edits: &[(f64, String)]) -> String {
+        let mut chars: Vec<char> = base.chars().collect();
+        for (at, rep) in edits {
+            let i = ((*at * chars.len() as f64) as usize).min(chars.len().saturating_sub(1));
+            let end = (i + 1 + rep.len() % 3).min(chars.len());
+            chars.splice(i..end, rep.chars());
+        }
+        chars.into_iter().collect()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(300))]
+
+        /// Randomly corrupted problem files are rejected or accepted, never a panic, and a
+        /// rejection names the file.
+        #[test]
+        fn corrupted_files_never_panic(
+            nonlinear in any::<bool>(),
+            edits in proptest::collection::vec(
+                (0.0f64..1.0, prop_oneof![
+                    Just(String::new()), Just("0".to_string()), Just("-".to_string()),
+                    Just("]".to_string()), Just("[".to_string()), Just("\"".to_string()),
+                    Just("x3".to_string()), Just("nan".to_string()), Just("1e400".to_string()),
+                    Just("(".to_string()), Just(",".to_string()), Just("\n".to_string()),
+                    "[a-z0-9+*/^() .,-]{1,4}",
+                ]),
+                1..4,
+            ),
+        ) {
+            let text = mutate(if nonlinear { NONLINEAR } else { LINEAR }, &edits);
+            if let Err(e) = Problem::from_toml(&text, "fuzz.toml") {
+                prop_assert!(e.to_string().starts_with("fuzz.toml: "));
+            }
+        }
+    }
+}
