@@ -1,13 +1,15 @@
 //! A small expression language for problem files: `f`, `g`, `k`, the state cost `Q` and the
 //! critic basis of a nonlinear problem are written as text over the state variables.
 //!
-//! Why our own (about 700 lines) rather than a crate: the learner evaluates `f`, `g`, `k` at
-//! every RK4 stage and every history-stack point, so evaluation must be allocation-free,
-//! `Sync` (rayon runs seeds in parallel over one problem) and fast; the critic basis needs
-//! exact Jacobians, so the language must differentiate symbolically; and error messages must
-//! carry the column of the problem. A tree is parsed ([`parser`]), simplified and
-//! differentiated symbolically ([`ast`]), then compiled to a flat stack-machine program
-//! ([`program`]) with fused constant/variable operands.
+//! Why our own (about 1,400 lines with docs) rather than an expression crate: no such crate
+//! is in the build environment's vendored set, and the requirements are specific. The learner
+//! evaluates `f`, `g`, `k` at every RK4 stage and every history-stack point, so evaluation
+//! must be allocation-free, `Sync` (rayon runs seeds in parallel over one problem) and fast;
+//! the critic basis needs exact Jacobians, so the language differentiates symbolically; and
+//! error messages carry the column of the problem. A tree is parsed ([`parser`]), simplified
+//! and differentiated symbolically ([`ast`]), then compiled to a flat stack-machine program
+//! ([`program`]) with fused constant/variable operands and, for several outputs at once
+//! (`f`, `g`, `k`; a Jacobian), common-subexpression elimination.
 //!
 //! Language: `+ - * / ^` (`**` too), unary minus, parentheses, decimal and scientific
 //! constants, the constant `pi`, and the functions
