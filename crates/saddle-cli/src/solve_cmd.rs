@@ -71,6 +71,14 @@ fn summary(s: &Solution) -> String {
     if let Some(g) = s.gamma_star {
         let _ = writeln!(o, "  gamma* = {g:.6}");
     }
+    if !s.diagnostics.is_empty() {
+        let d: Vec<String> = s
+            .diagnostics
+            .iter()
+            .map(|(k, v)| format!("{k} {v:.4e}"))
+            .collect();
+        let _ = writeln!(o, "  diagnostics: {}", d.join(", "));
+    }
     let width = s.basis.iter().map(String::len).max().unwrap_or(0);
     let _ = writeln!(o, "  weights:");
     for (name, w) in s.basis.iter().zip(&s.weights) {

@@ -14,6 +14,7 @@ use saddle_core::learner::{
 };
 use saddle_core::saturation::{SaturatedCost, Saturation};
 use serde::Serialize;
+use std::collections::BTreeMap;
 use std::time::Instant;
 
 /// A solution method.
@@ -127,6 +128,11 @@ pub struct Solution {
     pub initial_rel_error: Option<f64>,
     /// Wall-clock time of the solve (s).
     pub wall_time_s: f64,
+    /// Method-specific diagnostics (riccati: sign iterations, Hamiltonian distance from the
+    /// imaginary axis, closed-loop spectral abscissa; pi: samples, Bellman RMS; online:
+    /// final time, stack size and rank, smallest singular value and condition number of
+    /// the stack, last weight change). Non-finite values are written as `null`.
+    pub diagnostics: BTreeMap<&'static str, f64>,
 }
 
 /// Why a solve could not run.
@@ -331,12 +337,14 @@ pub fn solve(
         iterations: raw.iterations,
         seed: method.is_seeded().then_some(opts.seed),
         initial_weights: raw.initial_weights,
+        diagnostics: raw.diagnostics,
         wall_time_s,
     })
 }
 
 /// What a method hands back before the common fields are filled in.
 struct Raw {
+    diagnostics: BTreeMap<&'static str, f64>,
     weights: Vec<f64>,
     residual: f64,
     converged: bool,
@@ -378,7 +386,18 @@ fn riccati(problem: &Problem) -> Result<Raw, SolveError> {
             None,
         ),
     };
+    let abscissa = sol
+        .closed_loop_eigenvalues
+        .iter()
+        .map(|l| l.re)
+        .fold(f64::NEG_INFINITY, f64::max);
     Ok(Raw {
+        diagnostics: BTreeMap::from([
+            ("sign_iterations", sol.sign_iterations as f64),
+            ("newton_steps", sol.newton_steps as f64),
+            ("hamiltonian_min_abs_real", sol.hamiltonian_min_abs_real),
+            ("closed_loop_spectral_abscissa", abscissa),
+        ]),
         weights: crate::problem::linear::weights_from_p(&sol.p)
             .iter()
             .copied()
@@ -473,6 +492,17 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
                 sm -= &s.d * s.d.transpose() / (g * g);
             }
             Ok(Raw {
+                diagnostics: BTreeMap::from([
+                    ("outer_iterations", res.outer_iterations as f64),
+                    (
+                        "inner_iterations_total",
+                        res.inner_iterations.iter().sum::<usize>() as f64,
+                    ),
+                    (
+                        "last_change",
+                        res.changes.last().copied().unwrap_or(f64::NAN),
+                    ),
+                ]),
                 weights: crate::problem::linear::weights_from_p(&res.p)
                     .iter()
                     .copied()
@@ -521,6 +551,19 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
                 .map_err(pi_error)?;
             let (converged, status) = pi_status(&res.status);
             Ok(Raw {
+                diagnostics: BTreeMap::from([
+                    ("outer_iterations", res.outer_iterations as f64),
+                    (
+                        "inner_iterations_total",
+                        res.inner_iterations.iter().sum::<usize>() as f64,
+                    ),
+                    (
+                        "last_change",
+                        res.changes.last().copied().unwrap_or(f64::NAN),
+                    ),
+                    ("samples", res.samples as f64),
+                    ("bellman_rms", res.bellman_rms),
+                ]),
                 weights: res.weights,
                 residual: res.bellman_rms,
                 converged,
@@ -613,6 +656,16 @@ fn online(problem: &Problem, method: Method, seed: u64) -> Result<Raw, SolveErro
         }
     };
     Ok(Raw {
+        diagnostics: BTreeMap::from([
+            ("t_end", d.t_end),
+            ("stack_hji_residual", d.hji_residual),
+            ("weight_change", d.weight_change),
+            ("stack_len", d.stack_len as f64),
+            ("stack_rank", d.stack_rank as f64),
+            ("stack_sigma_min", d.sigma_min),
+            ("stack_condition", d.condition),
+            ("ridge", d.ridge),
+        ]),
         weights: report.critic,
         residual: d.hji_residual,
         converged,
