@@ -309,7 +309,7 @@ pub fn solve(
     let gamma_star = match (&problem.kind, raw.gamma_star) {
         (_, Some(g)) => Some(g),
         (ProblemKind::Linear(lp), None) if lp.gamma.is_some() && method != Method::Riccati => {
-            linear_gamma_star(problem).ok()
+            linear_gamma_star(problem)
         }
         _ => None,
     };
@@ -354,17 +354,15 @@ struct Raw {
     initial_weights: Option<Vec<f64>>,
 }
 
-fn linear_gamma_star(problem: &Problem) -> Result<f64, SolveError> {
+/// γ* of a linear zero-sum problem (`None` for other problems or when bisection fails).
+fn linear_gamma_star(problem: &Problem) -> Option<f64> {
     let ProblemKind::Linear(lp) = &problem.kind else {
-        unreachable!("checked by the caller")
+        return None;
     };
     let s = &lp.system;
     crate::riccati::gamma_star(&s.a, &s.b, &s.d, &lp.q, &lp.r)
+        .ok()
         .map(|g| g.gamma)
-        .map_err(|e| SolveError::Failed {
-            method: Method::Riccati,
-            message: format!("gamma*: {e}"),
-        })
 }
 
 fn riccati(problem: &Problem) -> Result<Raw, SolveError> {
@@ -379,7 +377,8 @@ fn riccati(problem: &Problem) -> Result<Raw, SolveError> {
     let (sol, gamma_star) = match lp.gamma {
         Some(gamma) => (
             crate::riccati::gare(&s.a, &s.b, &s.d, &lp.q, &lp.r, gamma).map_err(failed)?,
-            Some(linear_gamma_star(problem)?),
+            // γ* is extra information: a bisection failure does not void the solution.
+            linear_gamma_star(problem),
         ),
         None => (
             crate::riccati::care(&s.a, &s.b, &lp.q, &lp.r).map_err(failed)?,
