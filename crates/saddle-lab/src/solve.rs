@@ -520,9 +520,10 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
                 message: e.to_string(),
             })?;
             let q = |x: &[f64]| np.q.eval(x);
+            let basis = problem.basis();
             let prob = pi::NonlinearPiProblem {
                 system: &np.system,
-                basis: &np.basis,
+                basis: &*basis,
                 q: &q,
                 cost: &cost,
                 gamma: np.gamma.unwrap_or(1.0),

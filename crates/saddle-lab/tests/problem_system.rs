@@ -104,3 +104,61 @@ fn basis_names_follow_the_state_names() {
     let p = saddle_lab::problem::Problem::from_toml(text, "t").unwrap();
     assert_eq!(p.basis_names(), ["pos^2", "pos*vel", "vel^2"]);
 }
+
+#[test]
+fn plain_monomials_use_the_monomial_basis_with_identical_values() {
+    for p in builtin_problems() {
+        let ProblemKind::Nonlinear(np) = &p.kind else {
+            continue;
+        };
+        let mb = np
+            .monomial
+            .as_ref()
+            .unwrap_or_else(|| panic!("{}: not recognised", p.name));
+        let (n, l) = (mb.dim(), mb.len());
+        assert_eq!(l, np.basis.len());
+        for x in [[0.3, -0.7], [1.5, 0.2], [-2.0, 1.1]] {
+            let (mut a, mut b) = (vec![0.0; l], vec![0.0; l]);
+            mb.eval(&x, &mut a);
+            np.basis.eval(&x, &mut b);
+            // Integer powers by powi vs repeated products: a few ulps.
+            for (u, v) in a.iter().zip(&b) {
+                assert!(
+                    (u - v).abs() <= 1e-14 * (1.0 + v.abs()),
+                    "{}: {u} {v}",
+                    p.name
+                );
+            }
+            let (mut ja, mut jb) = (vec![0.0; l * n], vec![0.0; l * n]);
+            mb.jacobian(&x, &mut ja);
+            np.basis.jacobian(&x, &mut jb);
+            for (u, v) in ja.iter().zip(&jb) {
+                assert!(
+                    (u - v).abs() <= 1e-13 * (1.0 + v.abs()),
+                    "{}: {u} {v}",
+                    p.name
+                );
+            }
+        }
+        let mut name = String::new();
+        mb.write_name(1, &mut name).unwrap();
+        assert_eq!(name, "x1*x2");
+    }
+    // A coefficient or a function keeps the expression basis.
+    let text = saddle_lab::suite::BUILTIN
+        .iter()
+        .find(|(f, _)| f.contains("vl2010_nonlinear"))
+        .unwrap()
+        .1;
+    for basis in [
+        r#"["x1^2", "2*x1*x2", "x2^2"]"#,
+        r#"["x1^2", "x1*x2", "sin(x2)^2"]"#,
+    ] {
+        let t = text.replace(r#"["x1^2", "x1*x2", "x2^2"]"#, basis);
+        let p = saddle_lab::problem::Problem::from_toml(&t, "b").unwrap();
+        let ProblemKind::Nonlinear(np) = &p.kind else {
+            unreachable!()
+        };
+        assert!(np.monomial.is_none(), "{basis}");
+    }
+}

@@ -232,11 +232,16 @@ impl Problem {
         }
     }
 
-    /// The critic basis (the full quadratic basis for a linear problem).
+    /// The critic basis: the full quadratic basis for a linear problem; for a nonlinear one
+    /// saddle-core's monomial basis when every term is a plain monomial, else the
+    /// expression basis (same terms, same order, exact Jacobians either way).
     pub fn basis(&self) -> Box<dyn Basis + Send + Sync> {
         match &self.kind {
             ProblemKind::Linear(p) => Box::new(p.basis()),
-            ProblemKind::Nonlinear(p) => Box::new(p.basis.clone()),
+            ProblemKind::Nonlinear(p) => match &p.monomial {
+                Some(mb) => Box::new(mb.clone()),
+                None => Box::new(p.basis.clone()),
+            },
         }
     }
 }

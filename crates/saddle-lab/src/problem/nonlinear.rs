@@ -7,7 +7,7 @@ use super::schema::{RawCost, RawProblem};
 use crate::expr::{Expr, ExprBasis, Program};
 use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
-use saddle_core::basis::Basis;
+use saddle_core::basis::{Basis, MonomialBasis};
 use saddle_core::system::DynSystem;
 
 /// A control-affine system whose `f`, `g`, `k` are compiled expressions.
@@ -135,8 +135,12 @@ pub struct NonlinearProblem {
     pub gamma: Option<f64>,
     /// Saturation bounds `ū_i > 0` per operator channel (tanh saturation, eq. 16).
     pub bounds: Option<Vec<f64>>,
-    /// Critic basis (eq. 26).
+    /// Critic basis (eq. 26), as expressions.
     pub basis: ExprBasis,
+    /// The same basis as saddle-core's [`MonomialBasis`] when every term is a plain
+    /// monomial (`x1^2*x2`, no coefficient): its Jacobian products cost `O(L)` without
+    /// forming the `L x n` Jacobian, which the learner uses in its inner loop.
+    pub monomial: Option<MonomialBasis>,
     /// Start for online runs.
     pub x0: Option<DVector<f64>>,
 }
@@ -333,6 +337,11 @@ pub(super) fn validate(raw: &RawProblem) -> Result<NonlinearProblem, FieldError>
         .enumerate()
         .map(|(i, s)| parse_expr(&format!("problem.basis[{i}]"), s, &vars))
         .collect::<Result<Vec<_>, _>>()?;
+    let monomial = terms
+        .iter()
+        .map(|t| monomial_exponents(t.tree(), n))
+        .collect::<Option<Vec<_>>>()
+        .and_then(|exps| MonomialBasis::new(n, exps, Some(basis_src.clone())).ok());
     let basis = ExprBasis::from_exprs(n, terms);
     check_independent(&basis, sample_box(x0.as_ref()))?;
 
@@ -344,8 +353,37 @@ pub(super) fn validate(raw: &RawProblem) -> Result<NonlinearProblem, FieldError>
         gamma,
         bounds,
         basis,
+        monomial,
         x0,
     })
+}
+
+/// Exponents of a tree that is a product of variables and integer powers of variables.
+fn monomial_exponents(node: &crate::expr::Node, n: usize) -> Option<Vec<u32>> {
+    use crate::expr::{BinOp, Node};
+    fn walk(node: &Node, e: &mut [u32]) -> Option<()> {
+        match node {
+            Node::Var(i) => {
+                e[*i] += 1;
+                Some(())
+            }
+            Node::Bin(BinOp::Pow, a, b) => match (&**a, &**b) {
+                (Node::Var(i), Node::Const(c)) if *c >= 1.0 && *c <= 64.0 && *c == c.trunc() => {
+                    e[*i] += *c as u32;
+                    Some(())
+                }
+                _ => None,
+            },
+            Node::Bin(BinOp::Mul, a, b) => {
+                walk(a, e)?;
+                walk(b, e)
+            }
+            _ => None,
+        }
+    }
+    let mut e = vec![0; n];
+    walk(node, &mut e)?;
+    Some(e)
 }
 
 const SAMPLES: usize = 512;
