@@ -1,10 +1,8 @@
 //! The update step never allocates: derivative, stack sampling (admission and
-//! replacement) and least-squares target updates, counted by a global allocator.
+//! replacement) and least-squares target updates, counted by `allocation-counter`.
 
 // Tests read best as "the default, with this one change".
 #![allow(clippy::field_reassign_with_default)]
-
-use std::alloc::System;
 
 use saddle_core::basis::QuadraticBasis;
 use saddle_core::learner::{
@@ -13,11 +11,6 @@ use saddle_core::learner::{
 };
 use saddle_core::math::DMatrix;
 use saddle_core::system::LinearSystem;
-use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
-
-#[global_allocator]
-static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
-
 #[test]
 fn update_step_does_not_allocate() {
     let sys = LinearSystem {
@@ -62,24 +55,28 @@ fn update_step_does_not_allocate() {
                 let mut l = OnlineLearner::new(pb, cfg).unwrap();
                 let mut y = l.initial_state(&[1.0, -1.0, 0.5]).unwrap();
                 let mut dy = y.clone();
-                let region = Region::new(GLOBAL);
-                for k in 0..50 {
-                    let t = k as f64 * 0.01;
-                    l.sample(t, y.as_slice());
-                    l.update_targets(t, y.as_slice());
-                    l.derivative(t, y.as_slice(), dy.as_mut_slice());
-                    y.axpy(0.01, &dy, 1.0);
-                    // Move the state around so new points are offered.
-                    y[0] = (t * 7.0).sin();
-                    y[1] = (t * 3.0).cos();
-                }
-                let change = region.change();
+                let info = allocation_counter::measure(|| {
+                    for k in 0..50 {
+                        let t = k as f64 * 0.01;
+                        l.sample(t, y.as_slice());
+                        l.update_targets(t, y.as_slice());
+                        l.derivative(t, y.as_slice(), dy.as_mut_slice());
+                        y.axpy(0.01, &dy, 1.0);
+                        // Move the state around so new points are offered.
+                        y[0] = (t * 7.0).sin();
+                        y[1] = (t * 3.0).cos();
+                    }
+                });
                 assert_eq!(
-                    change.allocations + change.reallocations,
-                    0,
+                    info.count_total, 0,
                     "{critic:?} {replay:?} {actor:?} allocated"
                 );
             }
         }
     }
+    // The counter is live in this binary (so the zeros above mean something).
+    let probe = allocation_counter::measure(|| {
+        std::hint::black_box(vec![1.0_f64; 8]);
+    });
+    assert!(probe.count_total >= 1);
 }
