@@ -12,7 +12,7 @@ mod suite_cmd;
 
 /// Online zero-sum-game (H-infinity) learning control with saturated actuators.
 #[derive(Debug, Parser)]
-#[command(name = "saddle", version, about)]
+#[command(name = "saddle", version)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
