@@ -4,6 +4,8 @@
 //! `cargo bench -p saddle-lab --bench expr_eval`
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use saddle_core::basis::Basis;
+use saddle_lab::problem::ProblemKind;
 use saddle_lab::suite::builtin_problems;
 use std::hint::black_box;
 
@@ -34,11 +36,20 @@ fn bench(c: &mut Criterion) {
             black_box((&f, &g, &k));
         })
     });
-    let basis = p.basis();
-    let mut jac = vec![0.0; basis.len() * 2];
+    let ProblemKind::Nonlinear(np) = &p.kind else {
+        unreachable!("problem 5 is nonlinear")
+    };
+    let mut jac = vec![0.0; np.basis.len() * 2];
     c.bench_function("expr basis jacobian (8 terms, n = 2)", |b| {
         b.iter(|| {
-            basis.jacobian(black_box(&x), &mut jac);
+            np.basis.jacobian(black_box(&x), &mut jac);
+            black_box(&jac);
+        })
+    });
+    let mono = np.monomial.as_ref().unwrap();
+    c.bench_function("monomial basis jacobian (same 8 terms)", |b| {
+        b.iter(|| {
+            mono.jacobian(black_box(&x), &mut jac);
             black_box(&jac);
         })
     });
