@@ -5,9 +5,13 @@
 //! simulations, baselines, metrics, logs and figures.
 
 pub mod baselines;
+pub mod expr;
 pub mod perturb;
 pub mod policy_iteration;
+pub mod problem;
 pub mod quad_game;
 pub mod riccati;
 pub mod sim;
+pub mod solve;
+pub mod suite;
 pub mod vehicle_file;
