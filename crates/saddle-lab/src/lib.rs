@@ -4,4 +4,6 @@
 //! (Riccati, H-infinity, offline policy iteration), problem files, the benchmark suite,
 //! simulations, baselines, metrics, logs and figures.
 
+pub mod scenario;
+pub mod sweep;
 pub mod vehicle_file;

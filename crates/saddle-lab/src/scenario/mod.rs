@@ -1,0 +1,385 @@
+//! Scenario files: one TOML file fixes every setting of one experiment (issue 3).
+//!
+//! ```toml
+//! schema_version = 1          # required; this reader understands 1
+//! name = "paper-main"         # default: the file's stem
+//! seed = 0                    # default 0: every random stream of the run derives from it
+//!
+//! [vehicle]                   # saddle_lab::vehicle_file; default preset = "bebop2"
+//! [plant]                     # saddle_quad::dynamics::PlantConfig
+//! [reference]                 # kind = circle | hover | figure8 | helix | waypoints
+//! [controller]                # kind = learned | lqr | hinf | se3 | pid; gamma, q, r, ...
+//! [adversary]                 # kind = learned | worst_case_gare | exogenous | none
+//! [perturbations]             # noise, bias, spoof, gusts, faults
+//! [sim]                       # duration, control_period, step, divergence bounds
+//! [output]                    # log, log_rate
+//! [sweep]                     # seeds, grid, list (only for `saddle sweep`)
+//! ```
+//!
+//! Every key and its default is in `scenarios/defaults.toml` at the repository root (also
+//! printed by `saddle scenarios --defaults`); a test checks that file parses to exactly the
+//! defaults, so the documentation cannot drift from the code.
+//!
+//! Reading is strict: an unknown key is an error with a "did you mean" (edit distance), and
+//! every error ([`ScenarioError`]) names the file, the dotted path of the field and the
+//! reason. Values are validated once, here: γ ≤ 0, a bound ≤ 0, a negative mass, Q, R or the
+//! inertia not positive definite, a step ≤ 0, NaN or infinity are all rejected before a run
+//! starts.
+
+pub mod de;
+pub mod error;
+pub mod schema;
+
+use std::path::{Path, PathBuf};
+
+use saddle_quad::dynamics::PlantConfig;
+use saddle_quad::vehicle::Vehicle;
+
+pub use error::{ErrorKind, ScenarioError};
+pub use schema::*;
+
+use error::join;
+
+/// The schema version this reader understands.
+pub const SCHEMA_VERSION: i64 = 1;
+
+/// The keys a scenario file may hold at its top level.
+pub const TOP_LEVEL_KEYS: [&str; 13] = [
+    "schema_version",
+    "name",
+    "description",
+    "seed",
+    "vehicle",
+    "plant",
+    "reference",
+    "controller",
+    "adversary",
+    "perturbations",
+    "sim",
+    "output",
+    "sweep",
+];
+
+/// The documented defaults file (`scenarios/defaults.toml`): every key with its default.
+pub const DEFAULTS_TOML: &str = include_str!("../../../../scenarios/defaults.toml");
+
+/// One experiment, read and validated.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    /// The file it was read from, or `<string>`.
+    pub origin: String,
+    /// Run name (logs are `logs/<name>.csv`). Default: the file's stem.
+    pub name: String,
+    /// Free text. Default empty.
+    pub description: String,
+    /// Seed of every random stream of the run. Default 0.
+    pub seed: u64,
+    /// The vehicle. Default the Bebop 2 preset.
+    pub vehicle: Vehicle,
+    /// Which plant terms are on. Default [`PlantConfig::default`].
+    pub plant: PlantConfig,
+    /// The trajectory to track. Default the paper's circle.
+    pub reference: ReferenceSpec,
+    /// The controller. Default the learned one at γ = 4, Q = I₁₂, R = I₄, 40° tilt.
+    pub controller: ControllerSpec,
+    /// The adversary. Default the learned worst case, actuator-matched, throughout.
+    pub adversary: AdversarySpec,
+    /// Measurement attacks, gusts and faults. Default none.
+    pub perturbations: PerturbationSpec,
+    /// Time, steps, start state and divergence checks.
+    pub sim: SimSpec,
+    /// What the run writes.
+    pub output: OutputSpec,
+    /// The sweep, if the file has a `[sweep]` table.
+    pub sweep: Option<crate::sweep::SweepSpec>,
+    /// The document as read (the source of sweep overrides).
+    pub document: toml::Table,
+}
+
+/// Reads and validates the scenario file at `path`.
+pub fn load(path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
+    let path = path.as_ref();
+    let origin = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| ScenarioError::new(ErrorKind::Io, &origin, "", format!("cannot read: {e}")))?;
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "scenario".into());
+    parse_named(&text, &origin, &stem)
+}
+
+/// Parses and validates a scenario document, naming `origin` in errors (the name defaults to
+/// `scenario`).
+pub fn parse(text: &str, origin: &str) -> Result<Scenario, ScenarioError> {
+    parse_named(text, origin, "scenario")
+}
+
+fn parse_named(text: &str, origin: &str, default_name: &str) -> Result<Scenario, ScenarioError> {
+    let doc: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+        ScenarioError::new(
+            ErrorKind::Syntax,
+            origin,
+            "",
+            e.to_string().trim_end().to_string(),
+        )
+    })?;
+    from_table(doc, origin, default_name)
+}
+
+/// Reads and validates a parsed document (used by sweeps after applying overrides).
+pub fn from_table(
+    doc: toml::Table,
+    origin: &str,
+    default_name: &str,
+) -> Result<Scenario, ScenarioError> {
+    for key in doc.keys() {
+        if !TOP_LEVEL_KEYS.contains(&key.as_str()) {
+            let mut reason = "unknown key".to_string();
+            if let Some(s) = error::did_you_mean(key, TOP_LEVEL_KEYS) {
+                reason = format!("{reason}; did you mean `{s}`?");
+            }
+            return Err(ScenarioError::new(
+                ErrorKind::UnknownKey,
+                origin,
+                join("", key),
+                reason,
+            ));
+        }
+    }
+    let version = match doc.get("schema_version") {
+        None => {
+            return Err(ScenarioError::new(
+                ErrorKind::Missing,
+                origin,
+                "schema_version",
+                format!("missing (this reader understands {SCHEMA_VERSION})"),
+            ))
+        }
+        Some(v) => de::read::<i64>(v, "schema_version", origin)?,
+    };
+    if version != SCHEMA_VERSION {
+        return Err(ScenarioError::invalid(
+            origin,
+            "schema_version",
+            format!("unsupported version {version} (this reader understands {SCHEMA_VERSION})"),
+        ));
+    }
+    let string = |key: &str, default: &str| -> Result<String, ScenarioError> {
+        doc.get(key)
+            .map(|v| de::read::<String>(v, key, origin))
+            .unwrap_or_else(|| Ok(default.to_string()))
+    };
+    let name = string("name", default_name)?;
+    if name.is_empty()
+        || !name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+    {
+        return Err(ScenarioError::invalid(
+            origin,
+            "name",
+            format!("`{name}` must be non-empty ASCII letters, digits, `-`, `_` or `.` (it names files)"),
+        ));
+    }
+    let description = string("description", "")?;
+    let seed = doc
+        .get("seed")
+        .map(|v| de::read::<u64>(v, "seed", origin))
+        .unwrap_or(Ok(0))?;
+
+    let vehicle = read_vehicle(&doc, origin)?;
+    let plant: PlantConfig = de::read(
+        &toml::Value::Table(de::section(&doc, "plant", origin)?),
+        "plant",
+        origin,
+    )?;
+    plant.validate().map_err(|e| match e {
+        saddle_quad::dynamics::PlantError::Config { field, problem } => {
+            ScenarioError::invalid(origin, join("plant", field), problem)
+        }
+        other => ScenarioError::invalid(origin, "plant", other.to_string()),
+    })?;
+    let reference = read_reference(&de::section(&doc, "reference", origin)?, origin)?;
+    reference.validate(origin)?;
+    // Build once so construction-only checks (polynomial fits) surface as input errors.
+    reference.build(origin)?;
+    let section = |key: &str| -> Result<toml::Value, ScenarioError> {
+        Ok(toml::Value::Table(de::section(&doc, key, origin)?))
+    };
+    let controller: ControllerSpec = de::read(&section("controller")?, "controller", origin)?;
+    controller.validate(origin)?;
+    let adversary: AdversarySpec = de::read(&section("adversary")?, "adversary", origin)?;
+    adversary.validate(origin)?;
+    let perturbations: PerturbationSpec =
+        de::read(&section("perturbations")?, "perturbations", origin)?;
+    perturbations.validate(origin)?;
+    let sim: SimSpec = de::read(&section("sim")?, "sim", origin)?;
+    sim.validate(origin)?;
+    let output: OutputSpec = de::read(&section("output")?, "output", origin)?;
+    output.validate(origin)?;
+    let sweep = match doc.get("sweep") {
+        None => None,
+        Some(_) => Some(crate::sweep::SweepSpec::from_table(
+            &de::section(&doc, "sweep", origin)?,
+            origin,
+        )?),
+    };
+    Ok(Scenario {
+        origin: origin.to_string(),
+        name,
+        description,
+        seed,
+        vehicle,
+        plant,
+        reference,
+        controller,
+        adversary,
+        perturbations,
+        sim,
+        output,
+        sweep,
+        document: doc,
+    })
+}
+
+fn read_vehicle(doc: &toml::Table, origin: &str) -> Result<Vehicle, ScenarioError> {
+    use crate::vehicle_file::VehicleFileError as E;
+    let mut table = de::section(doc, "vehicle", origin)?;
+    if table.is_empty() {
+        table.insert("preset".into(), toml::Value::String("bebop2".into()));
+    }
+    crate::vehicle_file::vehicle_from_table(&table, origin).map_err(|e| match e {
+        E::Invalid { source, .. } => {
+            let field = match &source {
+                saddle_quad::vehicle::VehicleError::NotFinite { field, .. }
+                | saddle_quad::vehicle::VehicleError::NotPositive { field, .. } => {
+                    format!("vehicle.{field}")
+                }
+                #[allow(unreachable_patterns)]
+                _ => "vehicle".to_string(),
+            };
+            ScenarioError::invalid(origin, field, source.to_string())
+        }
+        E::UnknownPreset { name, .. } => ScenarioError::new(
+            ErrorKind::Type,
+            origin,
+            "vehicle.preset",
+            format!(
+                "unknown preset `{name}` (known: {}){}",
+                Vehicle::PRESETS.join(", "),
+                error::did_you_mean(&name, Vehicle::PRESETS)
+                    .map(|s| format!("; did you mean `{s}`?"))
+                    .unwrap_or_default()
+            ),
+        ),
+        E::Toml { message, .. } => {
+            // The vehicle reader's messages read "[vehicle]: unknown field `mas`, ..." or
+            // "missing field `vehicle.inertia` (...)": recover the field for the path.
+            let m = message.trim_start_matches("[vehicle]: ").to_string();
+            let (kind, field) = if let Some((_, given, _)) = error::parse_unknown(&m) {
+                (ErrorKind::UnknownKey, join("vehicle", &given))
+            } else if let Some(rest) = m.strip_prefix("missing field `") {
+                let f = rest.split('`').next().unwrap_or("vehicle").to_string();
+                (ErrorKind::Missing, f)
+            } else {
+                (ErrorKind::Type, "vehicle".to_string())
+            };
+            ScenarioError::new(kind, origin, field, error::with_suggestion(&m))
+        }
+        other => ScenarioError::invalid(origin, "vehicle", other.to_string()),
+    })
+}
+
+fn read_reference(table: &toml::Table, origin: &str) -> Result<ReferenceSpec, ScenarioError> {
+    let (kind, rest) = de::tagged(table, "reference", origin, &REFERENCE_KINDS, Some("circle"))?;
+    let p = "reference";
+    Ok(match kind {
+        "circle" => ReferenceSpec::Circle(de::read(&rest, p, origin)?),
+        "hover" => ReferenceSpec::Hover(de::read(&rest, p, origin)?),
+        "figure8" => ReferenceSpec::Figure8(de::read(&rest, p, origin)?),
+        "helix" => ReferenceSpec::Helix(de::read(&rest, p, origin)?),
+        _ => ReferenceSpec::Waypoints(de::read(&rest, p, origin)?),
+    })
+}
+
+/// Sets the value at a dotted `path` (`controller.gamma`, `perturbations.faults[0].time`) of
+/// a document, creating missing tables on the way. Errors say why the path cannot be set.
+pub fn set_path(doc: &mut toml::Table, path: &str, value: toml::Value) -> Result<(), String> {
+    let segments: Vec<&str> = path.split('.').collect();
+    if segments.iter().any(|s| s.is_empty()) {
+        return Err(format!("`{path}` is not a dotted path"));
+    }
+    let mut table = doc;
+    for (i, seg) in segments.iter().enumerate() {
+        let last = i + 1 == segments.len();
+        let (key, index) = match seg.find('[') {
+            Some(b) if seg.ends_with(']') => {
+                let idx: usize = seg[b + 1..seg.len() - 1]
+                    .parse()
+                    .map_err(|_| format!("`{seg}` has no valid index"))?;
+                (&seg[..b], Some(idx))
+            }
+            _ => (*seg, None),
+        };
+        let here = segments[..=i].join(".");
+        match index {
+            None if last => {
+                table.insert(key.to_string(), value);
+                return Ok(());
+            }
+            None => {
+                let entry = table
+                    .entry(key.to_string())
+                    .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+                table = entry
+                    .as_table_mut()
+                    .ok_or_else(|| format!("`{here}` is not a table"))?;
+            }
+            Some(idx) => {
+                let arr = table
+                    .get_mut(key)
+                    .and_then(toml::Value::as_array_mut)
+                    .ok_or_else(|| {
+                        let parent = segments[..i].join(".");
+                        format!("`{}` is not an array", join(&parent, key))
+                    })?;
+                let len = arr.len();
+                let slot = arr
+                    .get_mut(idx)
+                    .ok_or_else(|| format!("`{here}`: index {idx} out of range (length {len})"))?;
+                if last {
+                    *slot = value;
+                    return Ok(());
+                }
+                table = slot
+                    .as_table_mut()
+                    .ok_or_else(|| format!("`{here}` is not a table"))?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Where the shipped scenarios live: `$SADDLE_SCENARIOS`, else `./scenarios` if it exists,
+/// else the repository's `scenarios/` folder this binary was built from.
+pub fn shipped_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("SADDLE_SCENARIOS") {
+        return PathBuf::from(d);
+    }
+    let local = PathBuf::from("scenarios");
+    if local.is_dir() {
+        return local;
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios")
+}
+
+/// The shipped scenario files (`*.toml` in [`shipped_dir`]), sorted by name.
+pub fn shipped() -> std::io::Result<Vec<PathBuf>> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(shipped_dir())?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    Ok(files)
+}

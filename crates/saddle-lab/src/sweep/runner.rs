@@ -1,0 +1,141 @@
+//! The parallel runner: any "run one scenario → one result row" function over many runs.
+//!
+//! Runs are independent and seeded by their own scenario, so running them on a rayon pool of
+//! any size gives the same rows in the same order (results are collected by index). A run
+//! that panics becomes a `failed` row with the panic message; a diverging run is a
+//! `diverged` row. Either way the sweep carries on.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::PathBuf;
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::PlannedRun;
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RunStatus {
+    /// It ran to its end time.
+    Completed,
+    /// A divergence check fired (the diagnostic says which, when and where).
+    Diverged,
+    /// It could not run (a build error at run time, or a panic).
+    Failed,
+}
+
+impl RunStatus {
+    /// `completed`, `diverged` or `failed`, as in the results table.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            RunStatus::Completed => "completed",
+            RunStatus::Diverged => "diverged",
+            RunStatus::Failed => "failed",
+        }
+    }
+
+    /// The inverse of [`RunStatus::as_str`].
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "completed" => Some(RunStatus::Completed),
+            "diverged" => Some(RunStatus::Diverged),
+            "failed" => Some(RunStatus::Failed),
+            _ => None,
+        }
+    }
+}
+
+/// The result of one run: its status, a diagnostic, and one value per metric column
+/// (`NaN` where a metric is not available, e.g. after divergence).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunOutcome {
+    /// How it ended.
+    pub status: RunStatus,
+    /// Empty when completed; otherwise what happened (check, time, state).
+    pub diagnostic: String,
+    /// Values in the order of [`RunOne::metric_names`].
+    pub metrics: Vec<f64>,
+}
+
+/// Where a run may write its files.
+#[derive(Clone, Debug)]
+pub struct RunContext {
+    /// Folder for this run's log (`<out>/logs`), or `None` to write nothing.
+    pub log_dir: Option<PathBuf>,
+}
+
+/// One result row: the run's identity and parameters, its outcome, and its wall time (kept
+/// out of the results table so that table is byte-identical between machines).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunRecord {
+    /// Index in the full sweep.
+    pub index: usize,
+    /// Run identifier.
+    pub id: String,
+    /// Seed.
+    pub seed: u64,
+    /// Parameters (path, value).
+    pub params: Vec<(String, toml::Value)>,
+    /// The outcome.
+    pub outcome: RunOutcome,
+    /// Wall-clock time of the run (s).
+    pub wall_time_s: f64,
+}
+
+/// Runs one scenario. Implementations must be deterministic in the run's scenario (its seed
+/// included) and must not panic on any validated scenario (a panic is still caught).
+pub trait RunOne: Sync {
+    /// Names of the metric columns, in order.
+    fn metric_names(&self) -> Vec<String>;
+    /// Runs `run`, writing its log under `ctx.log_dir` if given.
+    fn run(&self, run: &PlannedRun, ctx: &RunContext) -> RunOutcome;
+}
+
+/// Runs every run on a pool of `threads` threads (0: rayon's default, one per core), calling
+/// `on_done` after each (from the worker thread, in completion order), and returns the
+/// records in index order.
+pub fn run_all<R: RunOne + ?Sized>(
+    runs: &[PlannedRun],
+    runner: &R,
+    ctx: &RunContext,
+    threads: usize,
+    on_done: &(dyn Fn(&RunRecord) + Sync),
+) -> Result<Vec<RunRecord>, rayon::ThreadPoolBuildError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    let n_metrics = runner.metric_names().len();
+    Ok(pool.install(|| {
+        runs.par_iter()
+            .with_max_len(1)
+            .map(|run| {
+                let start = Instant::now();
+                let outcome = catch_unwind(AssertUnwindSafe(|| runner.run(run, ctx)))
+                    .unwrap_or_else(|panic| {
+                        let msg = panic
+                            .downcast_ref::<&str>()
+                            .map(|s| s.to_string())
+                            .or_else(|| panic.downcast_ref::<String>().cloned())
+                            .unwrap_or_else(|| "unknown panic".into());
+                        RunOutcome {
+                            status: RunStatus::Failed,
+                            diagnostic: format!("panic: {msg}"),
+                            metrics: vec![f64::NAN; n_metrics],
+                        }
+                    });
+                let mut outcome = outcome;
+                outcome.metrics.resize(n_metrics, f64::NAN);
+                let record = RunRecord {
+                    index: run.index,
+                    id: run.id.clone(),
+                    seed: run.seed,
+                    params: run.params.clone(),
+                    outcome,
+                    wall_time_s: start.elapsed().as_secs_f64(),
+                };
+                on_done(&record);
+                record
+            })
+            .collect()
+    }))
+}

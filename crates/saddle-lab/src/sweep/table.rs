@@ -1,0 +1,310 @@
+//! The results table of a sweep and the joining of shards.
+//!
+//! A sweep (or one shard of it) writes into its output folder:
+//! - `results.csv`: one row per run, columns `index, run_id, seed, <parameter paths...>,
+//!   status, diagnostic, <metrics...>`; parameters are TOML literals (`4.0`, `"lqr"`), floats
+//!   are Rust's shortest round-trip decimals, so the file is byte-identical for the same
+//!   scenario on any machine and any thread count;
+//! - `timings.csv`: `index, run_id, wall_time_s` (machine-dependent, hence separate);
+//! - `sweep.json`: the manifest (scenario fingerprint, total runs, shard, indices held).
+//!
+//! [`merge`] joins shard folders into one folder whose `results.csv` equals the unsharded
+//! sweep's byte for byte.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::{RunRecord, Shard};
+
+/// Why a results folder could not be written or merged.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    /// Reading or writing a file failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A file's content is not what a sweep writes.
+    #[error("{path}: {reason}")]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The folders hold parts of different sweeps, or overlapping parts.
+    #[error("cannot merge: {0}")]
+    Mismatch(String),
+}
+
+/// The manifest `sweep.json` of a results folder.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    /// The scenario file the sweep was read from.
+    pub scenario: String,
+    /// [`super::fingerprint`] of its document.
+    pub fingerprint: String,
+    /// Runs in the full sweep.
+    pub total_runs: usize,
+    /// `"I/N"` for a shard, `None` for a whole or merged sweep.
+    pub shard: Option<String>,
+    /// Indices of the runs this folder holds, ascending.
+    pub indices: Vec<usize>,
+    /// Header of `results.csv`.
+    pub columns: Vec<String>,
+    /// Runs per status in this folder.
+    pub status_counts: BTreeMap<String, usize>,
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
+    move |source| SweepError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn csv_err(path: &Path) -> impl FnOnce(csv::Error) -> SweepError + '_ {
+    move |e| SweepError::Format {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    }
+}
+
+/// A float as the table writes it: shortest round-trip decimal, `NaN`, `inf`, `-inf`.
+pub fn format_float(x: f64) -> String {
+    format!("{x}")
+}
+
+/// The header of `results.csv` for the given parameter and metric columns.
+pub fn columns(params: &[String], metrics: &[String]) -> Vec<String> {
+    let mut c = vec!["index".to_string(), "run_id".into(), "seed".into()];
+    c.extend(params.iter().cloned());
+    c.push("status".into());
+    c.push("diagnostic".into());
+    c.extend(metrics.iter().cloned());
+    c
+}
+
+/// Writes `results.csv`, `timings.csv` and `sweep.json` for `records` (in index order) into
+/// `out`, creating it.
+#[allow(clippy::too_many_arguments)]
+pub fn write_outputs(
+    out: &Path,
+    scenario: &str,
+    fingerprint: &str,
+    total_runs: usize,
+    shard: Option<Shard>,
+    param_columns: &[String],
+    metric_names: &[String],
+    records: &[RunRecord],
+) -> Result<Manifest, SweepError> {
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    let header = columns(param_columns, metric_names);
+    let path = out.join("results.csv");
+    let mut w = csv::Writer::from_path(&path).map_err(csv_err(&path))?;
+    w.write_record(&header).map_err(csv_err(&path))?;
+    let mut counts = BTreeMap::new();
+    for r in records {
+        let mut row = vec![r.index.to_string(), r.id.clone(), r.seed.to_string()];
+        for c in param_columns {
+            row.push(
+                r.params
+                    .iter()
+                    .find(|(p, _)| p == c)
+                    .map(|(_, v)| v.to_string())
+                    .unwrap_or_default(),
+            );
+        }
+        row.push(r.outcome.status.as_str().into());
+        row.push(r.outcome.diagnostic.clone());
+        row.extend(r.outcome.metrics.iter().map(|x| format_float(*x)));
+        w.write_record(&row).map_err(csv_err(&path))?;
+        *counts
+            .entry(r.outcome.status.as_str().to_string())
+            .or_insert(0) += 1;
+    }
+    w.flush().map_err(io(&path))?;
+    let tpath = out.join("timings.csv");
+    let mut t = csv::Writer::from_path(&tpath).map_err(csv_err(&tpath))?;
+    t.write_record(["index", "run_id", "wall_time_s"])
+        .map_err(csv_err(&tpath))?;
+    for r in records {
+        t.write_record([
+            r.index.to_string(),
+            r.id.clone(),
+            format_float(r.wall_time_s),
+        ])
+        .map_err(csv_err(&tpath))?;
+    }
+    t.flush().map_err(io(&tpath))?;
+    let manifest = Manifest {
+        scenario: scenario.to_string(),
+        fingerprint: fingerprint.to_string(),
+        total_runs,
+        shard: shard.map(|s| s.to_string()),
+        indices: records.iter().map(|r| r.index).collect(),
+        columns: header,
+        status_counts: counts,
+    };
+    write_manifest(out, &manifest)?;
+    Ok(manifest)
+}
+
+fn write_manifest(out: &Path, m: &Manifest) -> Result<(), SweepError> {
+    let path = out.join("sweep.json");
+    let text = serde_json::to_string_pretty(m).map_err(|e| SweepError::Format {
+        path: path.clone(),
+        reason: e.to_string(),
+    })?;
+    std::fs::write(&path, text + "\n").map_err(io(&path))
+}
+
+/// Reads a folder's `sweep.json`.
+pub fn read_manifest(dir: &Path) -> Result<Manifest, SweepError> {
+    let path = dir.join("sweep.json");
+    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+    serde_json::from_str(&text).map_err(|e| SweepError::Format {
+        path,
+        reason: e.to_string(),
+    })
+}
+
+/// A CSV header and its rows, each with its run index (first column).
+type Rows = (Vec<String>, Vec<(usize, Vec<String>)>);
+
+/// Rows of a CSV file keyed by their first column (the run index), with the header.
+fn read_rows(path: &Path) -> Result<Rows, SweepError> {
+    let mut r = csv::Reader::from_path(path).map_err(csv_err(path))?;
+    let header: Vec<String> = r
+        .headers()
+        .map_err(csv_err(path))?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    let mut rows = Vec::new();
+    for rec in r.records() {
+        let rec = rec.map_err(csv_err(path))?;
+        let fields: Vec<String> = rec.iter().map(str::to_string).collect();
+        let index =
+            fields
+                .first()
+                .and_then(|s| s.parse().ok())
+                .ok_or_else(|| SweepError::Format {
+                    path: path.to_path_buf(),
+                    reason: format!("row without a run index: {fields:?}"),
+                })?;
+        rows.push((index, fields));
+    }
+    Ok((header, rows))
+}
+
+/// What [`merge`] found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MergeReport {
+    /// The merged manifest.
+    pub manifest: Manifest,
+    /// Indices of the full sweep that no folder held (an incomplete merge is written, and
+    /// these are listed so the missing shards can be rerun).
+    pub missing: Vec<usize>,
+}
+
+/// Joins the results folders `dirs` (shards of one sweep, in any order) into `out`. Refuses
+/// folders of different sweeps (fingerprint, size or columns differ) and a run held twice
+/// with different results.
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> {
+    if dirs.is_empty() {
+        return Err(SweepError::Mismatch("no folders given".into()));
+    }
+    let mut first: Option<Manifest> = None;
+    let mut results: BTreeMap<usize, Vec<String>> = BTreeMap::new();
+    let mut timings: BTreeMap<usize, Vec<String>> = BTreeMap::new();
+    for dir in dirs {
+        let m = read_manifest(dir)?;
+        if let Some(f) = &first {
+            if f.fingerprint != m.fingerprint || f.total_runs != m.total_runs {
+                return Err(SweepError::Mismatch(format!(
+                    "{} holds sweep {} ({} runs) but {} holds sweep {} ({} runs)",
+                    dirs[0].display(),
+                    f.fingerprint,
+                    f.total_runs,
+                    dir.display(),
+                    m.fingerprint,
+                    m.total_runs
+                )));
+            }
+            if f.columns != m.columns {
+                return Err(SweepError::Mismatch(format!(
+                    "{} and {} have different columns",
+                    dirs[0].display(),
+                    dir.display()
+                )));
+            }
+        }
+        let rpath = dir.join("results.csv");
+        let (header, rows) = read_rows(&rpath)?;
+        if header != m.columns {
+            return Err(SweepError::Format {
+                path: rpath,
+                reason: "header differs from sweep.json's columns".into(),
+            });
+        }
+        for (i, row) in rows {
+            if let Some(prev) = results.get(&i) {
+                if *prev != row {
+                    return Err(SweepError::Mismatch(format!(
+                        "run {i} appears twice with different results (last in {})",
+                        dir.display()
+                    )));
+                }
+            }
+            results.insert(i, row);
+        }
+        let tpath = dir.join("timings.csv");
+        if tpath.exists() {
+            for (i, row) in read_rows(&tpath)?.1 {
+                timings.insert(i, row);
+            }
+        }
+        first.get_or_insert(m);
+    }
+    let first = first.expect("dirs is non-empty");
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    let path = out.join("results.csv");
+    let mut w = csv::Writer::from_path(&path).map_err(csv_err(&path))?;
+    w.write_record(&first.columns).map_err(csv_err(&path))?;
+    let status_col = first.columns.iter().position(|c| c == "status");
+    let mut counts = BTreeMap::new();
+    for row in results.values() {
+        w.write_record(row).map_err(csv_err(&path))?;
+        if let Some(s) = status_col.and_then(|c| row.get(c)) {
+            *counts.entry(s.clone()).or_insert(0) += 1;
+        }
+    }
+    w.flush().map_err(io(&path))?;
+    let tpath = out.join("timings.csv");
+    let mut t = csv::Writer::from_path(&tpath).map_err(csv_err(&tpath))?;
+    t.write_record(["index", "run_id", "wall_time_s"])
+        .map_err(csv_err(&tpath))?;
+    for row in timings.values() {
+        t.write_record(row).map_err(csv_err(&tpath))?;
+    }
+    t.flush().map_err(io(&tpath))?;
+    let manifest = Manifest {
+        shard: None,
+        indices: results.keys().copied().collect(),
+        status_counts: counts,
+        ..first
+    };
+    write_manifest(out, &manifest)?;
+    let missing = (0..manifest.total_runs)
+        .filter(|i| !results.contains_key(i))
+        .collect();
+    Ok(MergeReport { manifest, missing })
+}

@@ -1,0 +1,323 @@
+//! Every class of bad input in a scenario file is an error naming the file, the dotted field
+//! and the reason (issue 3, item 4).
+
+use saddle_lab::scenario::{self, ErrorKind};
+
+/// `schema_version = 1` plus `body`.
+fn doc(body: &str) -> String {
+    format!("schema_version = 1\n{body}\n")
+}
+
+#[track_caller]
+fn check(body: &str, field: &str, kind: ErrorKind, reason_has: &str) {
+    let e = scenario::parse(&doc(body), "bad.toml").unwrap_err();
+    assert_eq!(e.field, field, "{body}\n=> {e}");
+    assert_eq!(e.kind, kind, "{body}\n=> {e}");
+    assert!(
+        e.reason.contains(reason_has),
+        "{body}\n=> `{e}` lacks `{reason_has}`"
+    );
+    let msg = e.to_string();
+    assert!(msg.starts_with("bad.toml: field `"), "{msg}");
+    assert!(msg.contains(field), "{msg}");
+}
+
+#[test]
+fn unknown_keys_suggest_the_nearest_name() {
+    use ErrorKind::UnknownKey as U;
+    check(
+        "[controler]\ngamma = 4.0",
+        "controler",
+        U,
+        "did you mean `controller`?",
+    );
+    check(
+        "[controller]\ngama = 4.0",
+        "controller.gama",
+        U,
+        "did you mean `gamma`?",
+    );
+    check(
+        "[sim]\ndurration = 4.0",
+        "sim.durration",
+        U,
+        "did you mean `duration`?",
+    );
+    check(
+        "[sim.divergence]\ntilt = 4.0",
+        "sim.divergence.tilt",
+        U,
+        "did you mean `tilt_deg`?",
+    );
+    check(
+        "[reference]\nradus = 4.0",
+        "reference.radus",
+        U,
+        "did you mean `radius`?",
+    );
+    check(
+        "[reference]\nkind = \"hover\"\nradius = 4.0",
+        "reference.radius",
+        U,
+        "unknown field",
+    );
+    check(
+        "[vehicle]\npreset = \"bebop2\"\nmas = 1.0",
+        "vehicle.mas",
+        U,
+        "did you mean `mass`?",
+    );
+    check(
+        "[plant]\nmotorlag = true",
+        "plant.motorlag",
+        U,
+        "did you mean `motor_lag`?",
+    );
+    check(
+        "[perturbations.noise]\npositon = 0.1",
+        "perturbations.noise.positon",
+        U,
+        "did you mean `position`?",
+    );
+    check(
+        "[sweep]\nseed = 3",
+        "sweep.seed",
+        U,
+        "did you mean `seeds`?",
+    );
+    check(
+        "[sweep.grid]\n\"controler.gamma\" = [1.0]",
+        "sweep.grid.\"controler.gamma\"",
+        U,
+        "did you mean `controller`?",
+    );
+    check(
+        "[output]\nlog_rat = 10.0",
+        "output.log_rat",
+        U,
+        "did you mean `log_rate`?",
+    );
+    check(
+        "[[perturbations.faults]]\nkind = \"rotor_loss\"\nrotr = 0\nfraction = 0.5\ntime = 1.0",
+        "perturbations.faults[0].rotr",
+        U,
+        "did you mean `rotor`?",
+    );
+}
+
+#[test]
+fn unknown_kinds_and_wrong_types_name_the_field() {
+    use ErrorKind::Type as T;
+    check(
+        "[reference]\nkind = \"cirle\"",
+        "reference.kind",
+        T,
+        "did you mean `circle`?",
+    );
+    check(
+        "[controller]\nkind = \"lqrr\"",
+        "controller.kind",
+        T,
+        "did you mean `lqr`?",
+    );
+    check(
+        "[controller]\ngamma = \"four\"",
+        "controller.gamma",
+        T,
+        "invalid type",
+    );
+    check(
+        "[vehicle]\npreset = \"bebop\"",
+        "vehicle.preset",
+        T,
+        "did you mean `bebop2`?",
+    );
+    check(
+        "[sim]\ninitial_position = [0.0, 0.0]",
+        "sim.initial_position",
+        T,
+        "",
+    );
+    check("seed = -1", "seed", T, "");
+    check("controller = 3", "controller", T, "expected a table");
+    check(
+        "[adversary]\nchannels = \"forces\"",
+        "adversary.channels",
+        T,
+        "unknown variant",
+    );
+}
+
+#[test]
+fn out_of_range_values_name_the_field() {
+    use ErrorKind::Invalid as I;
+    check(
+        "[controller]\ngamma = 0.0",
+        "controller.gamma",
+        I,
+        "positive",
+    );
+    check(
+        "[controller]\ngamma = -4.0",
+        "controller.gamma",
+        I,
+        "positive",
+    );
+    check("[controller]\ngamma = nan", "controller.gamma", I, "finite");
+    check("[controller]\ngamma = inf", "controller.gamma", I, "finite");
+    check("[adversary]\nbound = 0.0", "adversary.bound", I, "positive");
+    check(
+        "[adversary]\nbound = -1.0",
+        "adversary.bound",
+        I,
+        "positive",
+    );
+    check(
+        "[vehicle]\npreset = \"bebop2\"\nmass = -0.5",
+        "vehicle.mass",
+        I,
+        "positive",
+    );
+    check(
+        "[vehicle]\npreset = \"bebop2\"\ninertia = [0.01, -0.01, 0.02]",
+        "vehicle.inertia[1]",
+        I,
+        "positive",
+    );
+    check("[sim]\nstep = 0.0", "sim.step", I, "positive");
+    check("[sim]\nstep = -0.001", "sim.step", I, "positive");
+    check("[sim]\nstep = 0.0015", "sim.step", I, "whole steps");
+    check("[sim]\nduration = inf", "sim.duration", I, "finite");
+    check(
+        "[sim.divergence]\nposition_error = 0.0",
+        "sim.divergence.position_error",
+        I,
+        "positive",
+    );
+    check("[output]\nlog_rate = 0.0", "output.log_rate", I, "positive");
+    check("[plant]\npitch_limit = 2.0", "plant.pitch_limit", I, "pi/2");
+    check(
+        "[reference]\nradius = 0.0",
+        "reference.radius",
+        I,
+        "positive",
+    );
+    check(
+        "[reference]\ncenter = [0.0, nan, 0.0]",
+        "reference.center[1]",
+        I,
+        "finite",
+    );
+    check(
+        "[reference]\nkind = \"waypoints\"\npoints = [{ time = 0.0, position = [0.0, 0.0, 0.0] }]",
+        "reference.points",
+        I,
+        "at least 2",
+    );
+    check(
+        "[reference]\nkind = \"waypoints\"\npoints = [{ time = 1.0, position = [0.0, 0.0, 0.0] }, { time = 1.0, position = [1.0, 0.0, 0.0] }]",
+        "reference.points[1].time",
+        I,
+        "after",
+    );
+    check(
+        "[perturbations.noise]\nrate = -0.1",
+        "perturbations.noise.rate",
+        I,
+        "non-negative",
+    );
+    check(
+        "[[perturbations.faults]]\nkind = \"rotor_loss\"\nrotor = 4\nfraction = 0.5\ntime = 1.0",
+        "perturbations.faults[0].rotor",
+        I,
+        "0, 1, 2 or 3",
+    );
+    check(
+        "[[perturbations.faults]]\nkind = \"rotor_loss\"\nrotor = 0\nfraction = 1.5\ntime = 1.0",
+        "perturbations.faults[0].fraction",
+        I,
+        "at most 1",
+    );
+}
+
+#[test]
+fn weights_must_be_symmetric_positive_definite_and_sized() {
+    use ErrorKind::Invalid as I;
+    check(
+        "[controller]\nq = 0.0",
+        "controller.q",
+        I,
+        "positive definite",
+    );
+    check(
+        "[controller]\nq = -1.0",
+        "controller.q",
+        I,
+        "positive definite",
+    );
+    check(
+        "[controller]\nr = [1.0, 1.0, -1.0, 1.0]",
+        "controller.r",
+        I,
+        "positive definite",
+    );
+    check(
+        "[controller]\nr = [1.0, 1.0, 1.0]",
+        "controller.r",
+        I,
+        "4 entries",
+    );
+    check(
+        "[controller]\nr = [[1.0, 2.0, 0.0, 0.0], [2.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]",
+        "controller.r",
+        I,
+        "positive definite",
+    );
+    check(
+        "[controller]\nr = [[1.0, 0.5, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]",
+        "controller.r",
+        I,
+        "symmetric",
+    );
+    // A valid full matrix passes.
+    let ok = scenario::parse(
+        &doc("[controller]\nr = [[2.0, 0.5, 0.0, 0.0], [0.5, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]"),
+        "ok.toml",
+    );
+    assert!(ok.is_ok(), "{ok:?}");
+}
+
+#[test]
+fn missing_and_version_errors() {
+    let e = scenario::parse("name = \"x\"\n", "f.toml").unwrap_err();
+    assert_eq!(
+        (e.field.as_str(), e.kind),
+        ("schema_version", ErrorKind::Missing)
+    );
+    let e = scenario::parse("schema_version = 2\n", "f.toml").unwrap_err();
+    assert_eq!(e.field, "schema_version");
+    assert!(e.reason.contains("unsupported version 2"), "{e}");
+    let e = scenario::parse(&doc("[reference]\nkind = \"waypoints\""), "f.toml").unwrap_err();
+    assert_eq!(
+        (e.field.as_str(), e.kind),
+        ("reference.points", ErrorKind::Missing),
+        "{e}"
+    );
+    let e = scenario::parse(&doc("name = \"a b\""), "f.toml").unwrap_err();
+    assert_eq!(e.field, "name");
+}
+
+#[test]
+fn syntax_and_io_errors_name_the_file_and_line() {
+    let e = scenario::parse("schema_version = = 1\n", "s.toml").unwrap_err();
+    assert_eq!(e.kind, ErrorKind::Syntax);
+    assert!(e.to_string().starts_with("s.toml: "), "{e}");
+    assert!(e.reason.contains("line 1"), "{e}");
+    let e = scenario::load("/nonexistent/x.toml").unwrap_err();
+    assert_eq!(e.kind, ErrorKind::Io);
+    assert!(
+        e.to_string()
+            .starts_with("/nonexistent/x.toml: cannot read"),
+        "{e}"
+    );
+}
