@@ -4,6 +4,8 @@
 //! (Riccati, H-infinity, offline policy iteration), problem files, the benchmark suite,
 //! simulations, baselines, metrics, logs and figures.
 
+pub mod perturb;
 pub mod scenario;
+pub mod sim;
 pub mod sweep;
 pub mod vehicle_file;
