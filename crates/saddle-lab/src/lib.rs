@@ -4,7 +4,10 @@
 //! (Riccati, H-infinity, offline policy iteration), problem files, the benchmark suite,
 //! simulations, baselines, metrics, logs and figures.
 
+pub mod baselines;
 pub mod perturb;
+pub mod policy_iteration;
+pub mod riccati;
 pub mod scenario;
 pub mod sim;
 pub mod sweep;

@@ -2,3 +2,8 @@
 //! controller (Algorithm 2 on the tracking-error game, eq. 13) and the baselines it is
 //! compared with (saturated LQR / H∞ state feedback, the SE(3) geometric controller of Lee,
 //! Leok and McClamroch (2010), cascaded PID), all `no_std` and allocation-free per step.
+
+pub mod linear;
+pub mod pid;
+pub mod se3;
+pub mod shaping;
