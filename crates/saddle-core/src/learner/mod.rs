@@ -1,1 +1,98 @@
 //! The online zero-sum-game learner (Algorithm 2, eqs 26-55).
+//!
+//! The critic `V = W_cᵀ φ(x)` (eq. 30) is tuned on Bellman residuals
+//! `e_H = ρᵀW_c + r`, `ρ = ∇φ (f + g u + k d)`, `r = Q + R_s(u) - γ²|d|²` (eq. 31), over the
+//! current point and an experience-replay history stack (eqs 34-35); an operator and an
+//! adversary approximate (20)-(21). The augmented state `[x; W_c; W_u; W_d]` is integrated
+//! as one ODE ([`OnlineLearner::derivative`], driven by [`OnlineRun`]).
+//!
+//! Every part is selectable in [`LearnerConfig`]:
+//! - critic law: the paper's normalised gradient (35), least squares relaxed as
+//!   `Ẇ = α (W_ls - W)` (a damped continuous policy iteration), or a value-iteration flow;
+//! - replay: recorded (`ρ_i`, `r_i` frozen at admission, eq. 35 literally) or re-evaluated
+//!   (`x_i` stored; `ρ_i`, `r_i` recomputed under the current policies);
+//! - actors: the paper's (39)/(45) with (41)/(47), gradient-structured, or greedy;
+//! - robustifying terms (51)-(52), exploration, initial weights, stack and off-trajectory
+//!   samples.
+//!
+//! # The default, and why
+//! [`LearnerConfig::default`] is: value-iteration critic flow (`α = 5`), re-evaluated
+//! replay, greedy actors, off-trajectory samples, `U[0,1]` initial weights. Measured over 20
+//! seeds on each benchmark problem of DESIGN.md §5 (`tests/learner_benchmarks.rs`,
+//! `tests/learner_ablation.rs`; "k/20" = runs within 1 % relative weight error):
+//!
+//! | configuration                                 | P1    | P2    | P3    | P4    |
+//! |-----------------------------------------------|-------|-------|-------|-------|
+//! | default                                       | 20/20 | 20/20 | 20/20 | 20/20 |
+//! | paper-literal ([`LearnerConfig::paper`])      | 0/20  | 0/20  | 0/20  | 0/20  |
+//! | least squares (policy iteration), `U[0,1]`    | 20/20 | 20/20 | 15/20 | 0/20  |
+//! | gradient law (35) on the default's data       | 20/20 | 20/20 | 13/20 | 0/20  |
+//! | default, recorded replay                      | 0/20  | 0/20  | 0/20  | 0/20  |
+//! | default, paper actors (41)/(47)               | 2/20  | 0/20  | 0/20  | 0/20  |
+//! | default, trajectory data only                 | 20/20 | 19/20 | 19/20 | 20/20 |
+//!
+//! Why:
+//! - recorded replay converges to the value of the recording policy, not to the saddle;
+//! - least squares with re-evaluated replay (and law (35) on the same data, whose fixed
+//!   point is the same) is Newton's method on the HJI equation: fast near the answer but it
+//!   needs a stabilising initial policy; from a non-stabilising one (every `U[0,1]` start of
+//!   problem 4) it follows the Riccati root on the wrong side. Value iteration, the
+//!   projected forward Riccati/HJI flow `V̇ = H(x, ∇V)`, needs no stabilising start;
+//! - the paper's actors are tuned at the current state only (no replay), so they lag the
+//!   critic and destabilise it; greedy actors are (20)-(21) of the critic exactly;
+//! - off-trajectory samples make the stack full rank from the start; with trajectory data
+//!   only, one seed in twenty diverged on problems 2 and 3.
+//!
+//! # Example
+//! Learn the game Riccati solution of a scalar game `ẋ = x + u + d` online:
+//! ```
+//! use saddle_core::basis::QuadraticBasis;
+//! use saddle_core::learner::{
+//!     LearnerConfig, OnlineRun, Problem, QuadraticInput, QuadraticState, RunStatus,
+//! };
+//! use saddle_core::math::DMatrix;
+//! use saddle_core::system::LinearSystem;
+//!
+//! let one = DMatrix::from_element(1, 1, 1.0);
+//! let sys = LinearSystem { a: one.clone(), b: one.clone(), d: one.clone() };
+//! let basis = QuadraticBasis::new(1);
+//! let (q, r) = (QuadraticState(one), QuadraticInput::scalar(1, 1.0).unwrap());
+//! let gamma = 2.0;
+//! let pb = Problem { system: &sys, basis: &basis, state_cost: &q, input_cost: &r, gamma };
+//! let report = OnlineRun::new(pb, LearnerConfig::default(), &[1.0]).unwrap().run();
+//! // GARE 2p + 1 - p²(1 - 1/γ²) = 0  =>  p = (1 + sqrt(1 + (1 - 1/γ²))) / (1 - 1/γ²).
+//! let s = 1.0 - 1.0 / (gamma * gamma);
+//! let p = (1.0 + (1.0 + s).sqrt()) / s;
+//! assert_eq!(report.status, RunStatus::Converged);
+//! assert!((report.critic[0] - p).abs() < 1e-6 * p);
+//! ```
+//!
+//! To integrate the augmented state yourself (e.g. inside a vehicle simulation), build an
+//! [`OnlineLearner`], take [`OnlineLearner::initial_state`], and per step call
+//! [`OnlineLearner::sample`] every stack period, [`OnlineLearner::update_targets`] every
+//! LS period, and integrate [`OnlineLearner::derivative`]; [`OnlineLearner::inputs`] gives
+//! the inputs applied to the plant.
+//!
+//! Allocation: [`OnlineLearner::new`] and [`OnlineLearner::initial_state`] size every buffer;
+//! the derivative, the stack sampling and the target updates never allocate.
+
+// Index loops mirror the subscripts of the equations they implement.
+#![allow(clippy::needless_range_loop)]
+
+mod actor;
+pub mod config;
+pub mod critic;
+pub mod exploration;
+pub mod linalg;
+pub mod online;
+pub mod problem;
+pub mod robust;
+pub mod stack;
+
+pub use config::{
+    ActorKind, ConfigError, Criteria, CriticLaw, Exploration, InitialWeights, LearnerConfig,
+    OffTrajectory, Replay, Robustify, RunConfig, StackConfig,
+};
+pub use online::{Diagnostics, DivergenceReason, OnlineLearner, OnlineRun, RunReport, RunStatus};
+pub use problem::{InputCost, Layout, Problem, QuadraticInput, QuadraticState, StateCost};
+pub use stack::{Admission, HistoryStack};
