@@ -44,11 +44,13 @@ fn unknown_keys_suggest_the_nearest_name() {
         "did you mean `duration`?",
     );
     check(
-        "[sim.divergence]\ntilt = 4.0",
-        "sim.divergence.tilt",
+        "[sim.divergence]\ntilt_deg = 4.0",
+        "sim.divergence.tilt_deg",
         U,
-        "did you mean `tilt_deg`?",
+        "did you mean `tilt`?",
     );
+    check("[sim]\nseed = 3", "sim.seed", U, "top-level `seed`");
+    check("[sim]\nperturb = {}", "sim.perturb", U, "[adversary]");
     check(
         "[reference]\nradus = 4.0",
         "reference.radus",
@@ -74,8 +76,8 @@ fn unknown_keys_suggest_the_nearest_name() {
         "did you mean `motor_lag`?",
     );
     check(
-        "[perturbations.noise]\npositon = 0.1",
-        "perturbations.noise.positon",
+        "[perturbations.measurement.noise]\npositon = 0.1",
+        "perturbations.measurement.noise.positon",
         U,
         "did you mean `position`?",
     );
@@ -92,13 +94,13 @@ fn unknown_keys_suggest_the_nearest_name() {
         "did you mean `controller`?",
     );
     check(
-        "[output]\nlog_rat = 10.0",
-        "output.log_rat",
+        "[output]\nrate_h = 10.0",
+        "output.rate_h",
         U,
-        "did you mean `log_rate`?",
+        "did you mean `rate_hz`?",
     );
     check(
-        "[[perturbations.faults]]\nkind = \"rotor_loss\"\nrotr = 0\nfraction = 0.5\ntime = 1.0",
+        "[[perturbations.faults]]\nkind = \"rotor_loss\"\nrotr = 1\nfraction = 0.5\ntime = 1.0",
         "perturbations.faults[0].rotr",
         U,
         "did you mean `rotor`?",
@@ -133,16 +135,22 @@ fn unknown_kinds_and_wrong_types_name_the_field() {
         "did you mean `bebop2`?",
     );
     check(
-        "[sim]\ninitial_position = [0.0, 0.0]",
-        "sim.initial_position",
+        "[sim.initial]\nposition = [0.0, 0.0]",
+        "sim.initial.position",
         T,
         "",
     );
     check("seed = -1", "seed", T, "");
     check("controller = 3", "controller", T, "expected a table");
     check(
-        "[adversary]\nchannels = \"forces\"",
-        "adversary.channels",
+        "[adversary]\nmap = \"forces\"",
+        "adversary.map",
+        T,
+        "unknown variant",
+    );
+    check(
+        "[adversary]\nkind = \"gare\"",
+        "adversary.kind",
         T,
         "unknown variant",
     );
@@ -165,12 +173,17 @@ fn out_of_range_values_name_the_field() {
     );
     check("[controller]\ngamma = nan", "controller.gamma", I, "finite");
     check("[controller]\ngamma = inf", "controller.gamma", I, "finite");
-    check("[adversary]\nbound = 0.0", "adversary.bound", I, "positive");
     check(
-        "[adversary]\nbound = -1.0",
-        "adversary.bound",
+        "[adversary]\nmax_norm = 0.0",
+        "adversary.max_norm",
         I,
-        "positive",
+        "> 0",
+    );
+    check(
+        "[adversary]\nmax_norm = -1.0",
+        "adversary.max_norm",
+        I,
+        "> 0",
     );
     check(
         "[vehicle]\npreset = \"bebop2\"\nmass = -0.5",
@@ -184,17 +197,23 @@ fn out_of_range_values_name_the_field() {
         I,
         "positive",
     );
-    check("[sim]\nstep = 0.0", "sim.step", I, "positive");
-    check("[sim]\nstep = -0.001", "sim.step", I, "positive");
-    check("[sim]\nstep = 0.0015", "sim.step", I, "whole steps");
+    check("[sim]\nplant_step = 0.0", "sim.plant_step", I, "> 0");
+    check("[sim]\nplant_step = -0.001", "sim.plant_step", I, "> 0");
+    check("[sim]\nplant_step = 0.0015", "sim.plant_step", I, "divide");
+    check(
+        "[sim]\ncontrol_period = nan",
+        "sim.control_period",
+        I,
+        "finite",
+    );
     check("[sim]\nduration = inf", "sim.duration", I, "finite");
     check(
         "[sim.divergence]\nposition_error = 0.0",
         "sim.divergence.position_error",
         I,
-        "positive",
+        "> 0",
     );
-    check("[output]\nlog_rate = 0.0", "output.log_rate", I, "positive");
+    check("[output]\nrate_hz = 0.0", "output.rate_hz", I, ">= 100");
     check("[plant]\npitch_limit = 2.0", "plant.pitch_limit", I, "pi/2");
     check(
         "[reference]\nradius = 0.0",
@@ -221,22 +240,22 @@ fn out_of_range_values_name_the_field() {
         "after",
     );
     check(
-        "[perturbations.noise]\nrate = -0.1",
-        "perturbations.noise.rate",
+        "[perturbations.measurement.noise]\nbody_rates = -0.1",
+        "perturbations.measurement.noise.body_rates",
         I,
-        "non-negative",
+        "",
     );
     check(
-        "[[perturbations.faults]]\nkind = \"rotor_loss\"\nrotor = 4\nfraction = 0.5\ntime = 1.0",
+        "[[perturbations.faults]]\nkind = \"rotor_loss\"\nrotor = 5\nfraction = 0.5\ntime = 1.0",
         "perturbations.faults[0].rotor",
         I,
-        "0, 1, 2 or 3",
+        "",
     );
     check(
-        "[[perturbations.faults]]\nkind = \"rotor_loss\"\nrotor = 0\nfraction = 1.5\ntime = 1.0",
+        "[[perturbations.faults]]\nkind = \"rotor_loss\"\nrotor = 1\nfraction = 1.5\ntime = 1.0",
         "perturbations.faults[0].fraction",
         I,
-        "at most 1",
+        "",
     );
 }
 
@@ -279,12 +298,21 @@ fn weights_must_be_symmetric_positive_definite_and_sized() {
         I,
         "symmetric",
     );
-    // A valid full matrix passes.
-    let ok = scenario::parse(
-        &doc("[controller]\nr = [[2.0, 0.5, 0.0, 0.0], [0.5, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]"),
-        "ok.toml",
+    // A positive definite full matrix passes the matrix check but the simulation's cost
+    // integral takes diagonal weights, which the error says.
+    check(
+        "[controller]\nr = [[2.0, 0.5, 0.0, 0.0], [0.5, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]",
+        "controller.r",
+        I,
+        "diagonal",
     );
-    assert!(ok.is_ok(), "{ok:?}");
+    let ok = scenario::parse(
+        &doc("[controller]\nr = [[2.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]\nq = [1,1,1,1,1,1,2,2,2,2,2,2]"),
+        "ok.toml",
+    )
+    .unwrap();
+    assert_eq!(ok.sim.cost.r, [2.0, 1.0, 1.0, 1.0]);
+    assert_eq!(ok.sim.cost.q[6], 2.0);
 }
 
 #[test]

@@ -33,6 +33,9 @@ pub mod schema;
 use std::path::{Path, PathBuf};
 
 use saddle_quad::dynamics::PlantConfig;
+
+use crate::perturb::{AdversaryKind, PerturbConfig};
+use crate::sim::{CostConfig, LogConfig, SimConfig, SimError};
 use saddle_quad::vehicle::Vehicle;
 
 pub use error::{ErrorKind, ScenarioError};
@@ -86,8 +89,11 @@ pub struct Scenario {
     pub adversary: AdversarySpec,
     /// Measurement attacks, gusts and faults. Default none.
     pub perturbations: PerturbationSpec,
-    /// Time, steps, start state and divergence checks.
-    pub sim: SimSpec,
+    /// The simulation settings, assembled from `[sim]` (time, steps, start state, divergence
+    /// bounds), the top-level `seed`, the controller's cost (γ, Q, R, ū), `[output]` and the
+    /// adversary and perturbations, and validated by [`SimConfig::validate`]. A
+    /// `worst_case_gare` adversary is `None` here until the run computes its `P`.
+    pub sim: SimConfig,
     /// What the run writes.
     pub output: OutputSpec,
     /// The sweep, if the file has a `[sweep]` table.
@@ -210,14 +216,18 @@ pub fn from_table(
     let controller: ControllerSpec = de::read(&section("controller")?, "controller", origin)?;
     controller.validate(origin)?;
     let adversary: AdversarySpec = de::read(&section("adversary")?, "adversary", origin)?;
-    adversary.validate(origin)?;
     let perturbations: PerturbationSpec =
         de::read(&section("perturbations")?, "perturbations", origin)?;
-    perturbations.validate(origin)?;
-    let sim: SimSpec = de::read(&section("sim")?, "sim", origin)?;
-    sim.validate(origin)?;
     let output: OutputSpec = de::read(&section("output")?, "output", origin)?;
-    output.validate(origin)?;
+    let sim = sim_config(
+        &doc,
+        origin,
+        seed,
+        &controller,
+        &adversary,
+        &perturbations,
+        &output,
+    )?;
     let sweep = match doc.get("sweep") {
         None => None,
         Some(_) => Some(crate::sweep::SweepSpec::from_table(
@@ -241,6 +251,114 @@ pub fn from_table(
         sweep,
         document: doc,
     })
+}
+
+/// Keys of `SimConfig` that a scenario sets elsewhere, and where.
+const SIM_KEYS_ELSEWHERE: [(&str, &str); 4] = [
+    ("seed", "the top-level `seed`"),
+    ("cost", "`[controller]` (gamma, q, r, input_bound)"),
+    ("perturb", "`[adversary]` and `[perturbations]`"),
+    ("log", "`[output]`"),
+];
+
+/// Assembles and validates the simulation settings (see [`Scenario::sim`]).
+fn sim_config(
+    doc: &toml::Table,
+    origin: &str,
+    seed: u64,
+    controller: &ControllerSpec,
+    adversary: &AdversarySpec,
+    perturbations: &PerturbationSpec,
+    output: &OutputSpec,
+) -> Result<SimConfig, ScenarioError> {
+    let table = de::section(doc, "sim", origin)?;
+    for (key, home) in SIM_KEYS_ELSEWHERE {
+        if table.contains_key(key) {
+            return Err(ScenarioError::new(
+                ErrorKind::UnknownKey,
+                origin,
+                join("sim", key),
+                format!("not a [sim] key: it is set by {home}"),
+            ));
+        }
+    }
+    let mut sim: SimConfig = de::read(&toml::Value::Table(table), "sim", origin)?;
+    sim.seed = seed;
+    sim.cost = CostConfig {
+        q: diagonal::<12>(&controller.q, origin, "controller.q")?,
+        r: diagonal::<4>(&controller.r, origin, "controller.r")?,
+        ubar: controller.input_bound,
+        gamma: controller.gamma,
+    };
+    sim.log = LogConfig {
+        rate_hz: output.rate_hz,
+        measured: output.measured,
+    };
+    sim.perturb = PerturbConfig {
+        map: adversary.map,
+        adversary: match adversary.kind {
+            AdversaryChoice::Learned => AdversaryKind::Learned,
+            AdversaryChoice::None | AdversaryChoice::WorstCaseGare => AdversaryKind::None,
+        },
+        signals: adversary.signals.clone(),
+        max_norm: adversary.max_norm,
+        gust: perturbations.gust.clone(),
+        measurement: perturbations.measurement.clone(),
+        faults: perturbations.faults.clone(),
+    };
+    sim.validate().map_err(|e| sim_error(e, origin))?;
+    Ok(sim)
+}
+
+/// The diagonal of a weight the simulation's cost integral uses (it takes diagonal Q, R).
+fn diagonal<const N: usize>(
+    w: &WeightSpec,
+    origin: &str,
+    field: &str,
+) -> Result<[f64; N], ScenarioError> {
+    let m = w.matrix(N, origin, field)?;
+    let mut d = [0.0; N];
+    for i in 0..N {
+        for j in 0..N {
+            if i != j && m[(i, j)] != 0.0 {
+                return Err(ScenarioError::invalid(
+                    origin,
+                    field,
+                    "must be diagonal: the simulation's cost integral uses diagonal weights",
+                ));
+            }
+        }
+        d[i] = m[(i, i)];
+    }
+    Ok(d)
+}
+
+/// A simulation-settings error, its field renamed to where the scenario file sets it.
+pub fn sim_error(e: SimError, origin: &str) -> ScenarioError {
+    match e {
+        SimError::Config { field, problem } => {
+            const HOMES: [(&str, &str); 12] = [
+                ("perturb.adversary", "adversary"),
+                ("perturb.map", "adversary.map"),
+                ("perturb.signals", "adversary.signals"),
+                ("perturb.max_norm", "adversary.max_norm"),
+                ("perturb.measurement", "perturbations.measurement"),
+                ("perturb.gust", "perturbations.gust"),
+                ("perturb.faults", "perturbations.faults"),
+                ("cost.gamma", "controller.gamma"),
+                ("cost.q", "controller.q"),
+                ("cost.r", "controller.r"),
+                ("cost.ubar", "controller.input_bound"),
+                ("log", "output"),
+            ];
+            let renamed = HOMES
+                .iter()
+                .find_map(|(from, to)| field.strip_prefix(from).map(|rest| format!("{to}{rest}")));
+            let field = renamed.unwrap_or_else(|| format!("sim.{field}"));
+            ScenarioError::invalid(origin, field, problem)
+        }
+        other => ScenarioError::invalid(origin, "sim", other.to_string()),
+    }
 }
 
 fn read_vehicle(doc: &toml::Table, origin: &str) -> Result<Vehicle, ScenarioError> {

@@ -37,20 +37,6 @@ pub(crate) fn positive(origin: &str, field: &str, v: f64) -> Result<(), Scenario
     }
 }
 
-/// Checks that `v` is finite and `>= 0`, naming `field`.
-pub(crate) fn non_negative(origin: &str, field: &str, v: f64) -> Result<(), ScenarioError> {
-    finite(origin, field, v)?;
-    if v >= 0.0 {
-        Ok(())
-    } else {
-        Err(ScenarioError::invalid(
-            origin,
-            field,
-            format!("must be non-negative, got {v}"),
-        ))
-    }
-}
-
 fn finite_all(origin: &str, field: &str, v: &[f64]) -> Result<(), ScenarioError> {
     for (i, x) in v.iter().enumerate() {
         finite(origin, &format!("{field}[{i}]"), *x)?;
@@ -552,435 +538,72 @@ impl ControllerSpec {
 }
 
 // ---------------------------------------------------------------------------------------------
-// [adversary]
+// [adversary], [perturbations], [sim], [output]: the simulation's own types
+//
+// These sections are read straight into `saddle_lab::sim::SimConfig` and
+// `saddle_lab::perturb::PerturbConfig` (serde, unknown fields denied, validated by them), so a
+// scenario offers exactly what the loop implements; see `scenario::sim_config`.
 
-/// `[adversary]`: who attacks the plant's inputs.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct AdversarySpec {
-    /// `"learned"` (default: the controller's own worst-case model, eqs 45, 52),
-    /// `"worst_case_gare"` (`d = γ⁻² kᵀ P e` from the hover GARE, the same for every
-    /// controller), `"exogenous"` (only the `signals`) or `"none"`.
-    pub kind: AdversaryKind,
-    /// How the adversary enters: `"actuator"` (default: added to the wrench command, k = g)
-    /// or `"force_torque"` (δ1, δ2 of eqs 6-7).
-    pub channels: AdversaryChannels,
-    /// Euclidean bound on the applied adversary (`> 0`); absent: unbounded.
-    pub bound: Option<f64>,
-    /// When the adversary starts acting (s, `>= 0`). Default 0 (throughout).
-    pub start: f64,
-    /// Exogenous signals added to the adversary input (any `kind`).
-    pub signals: Vec<SignalSpec>,
-}
-
-/// The adversary kind.
+/// `[adversary] kind`: who plays the adversary of the game.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum AdversaryKind {
-    /// No adversary beyond the exogenous signals.
+pub enum AdversaryChoice {
+    /// No adversary beyond the exogenous `signals`.
     None,
-    /// The controller's learned worst-case adversary.
+    /// The controller's learned worst case (eqs 45, 52) applied to the plant; a controller
+    /// without one contributes 0 (counted in the run's statistics). The default: the paper's
+    /// "adversary acting throughout".
     #[default]
     Learned,
-    /// The hover-linearization GARE worst case at the controller's γ.
+    /// `u_a = γ⁻² kᵀ P e` with `P` the hover GARE solution at the controller's γ, Q, R: the
+    /// same adversary for every controller (for comparing baselines with the learned one).
     WorstCaseGare,
-    /// Exogenous signals only.
-    Exogenous,
 }
 
-/// The adversary's input map.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum AdversaryChannels {
-    /// Added to the wrench command (4 channels).
-    #[default]
-    Actuator,
-    /// Force and torque disturbances δ1, δ2 (6 channels).
-    ForceTorque,
+/// The `[adversary]` table.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AdversarySpec {
+    /// `"learned"` (default), `"worst_case_gare"` or `"none"`.
+    pub kind: AdversaryChoice,
+    /// Input map: `"actuator"` (default, k = g) or `"force_torque"` (δ1, δ2 of eqs 6-7).
+    pub map: crate::perturb::AdversaryMap,
+    /// Exogenous signals added to `u_a` (`saddle_lab::perturb::Signal`). Default none.
+    pub signals: Vec<crate::perturb::Signal>,
+    /// Norm bound on the applied `u_a` (`> 0`); absent: unbounded.
+    pub max_norm: Option<f64>,
 }
 
-/// One exogenous signal on every adversary channel (amplitudes per channel).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SignalSpec {
-    /// `"sinusoid"`, `"step"`, `"decaying_sinusoid"` or `"noise"`.
-    pub kind: SignalKind,
-    /// Amplitude per channel (4 or 6 entries, matching `channels`). Required.
-    pub amplitude: Vec<f64>,
-    /// Frequency (Hz, `> 0`) of sinusoids; cut-off of band-limited noise. Default 0.5.
-    #[serde(default = "default_frequency")]
-    pub frequency: f64,
-    /// Phase (rad). Default 0.
-    #[serde(default)]
-    pub phase: f64,
-    /// Start time (s, `>= 0`) of steps and decaying sinusoids. Default 0.
-    #[serde(default)]
-    pub start: f64,
-    /// Decay rate (1/s, `> 0`) of decaying sinusoids. Default 0.2.
-    #[serde(default = "default_decay")]
-    pub decay: f64,
-}
-
-fn default_frequency() -> f64 {
-    0.5
-}
-fn default_decay() -> f64 {
-    0.2
-}
-
-/// The kind of an exogenous signal.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SignalKind {
-    /// `a sin(2π f t + φ)`.
-    Sinusoid,
-    /// `a` from `start` on.
-    Step,
-    /// `a e^{-decay (t - start)} sin(2π f (t - start) + φ)` (finite energy).
-    DecayingSinusoid,
-    /// Band-limited white noise of standard deviation `a` (seeded).
-    Noise,
-}
-
-impl AdversarySpec {
-    /// Checks the bound, start and every signal.
-    pub fn validate(&self, origin: &str) -> Result<(), ScenarioError> {
-        if let Some(b) = self.bound {
-            positive(origin, "adversary.bound", b)?;
-        }
-        non_negative(origin, "adversary.start", self.start)?;
-        let n = match self.channels {
-            AdversaryChannels::Actuator => 4,
-            AdversaryChannels::ForceTorque => 6,
-        };
-        for (i, s) in self.signals.iter().enumerate() {
-            let p = format!("adversary.signals[{i}]");
-            if s.amplitude.len() != n {
-                return Err(ScenarioError::invalid(
-                    origin,
-                    join(&p, "amplitude"),
-                    format!(
-                        "needs {n} entries for channels = {:?}, got {}",
-                        self.channels,
-                        s.amplitude.len()
-                    ),
-                ));
-            }
-            finite_all(origin, &join(&p, "amplitude"), &s.amplitude)?;
-            positive(origin, &join(&p, "frequency"), s.frequency)?;
-            finite(origin, &join(&p, "phase"), s.phase)?;
-            non_negative(origin, &join(&p, "start"), s.start)?;
-            positive(origin, &join(&p, "decay"), s.decay)?;
-        }
-        Ok(())
-    }
-}
-
-impl Default for AdversarySpec {
-    fn default() -> Self {
-        Self {
-            kind: AdversaryKind::Learned,
-            channels: AdversaryChannels::Actuator,
-            bound: None,
-            start: 0.0,
-            signals: Vec::new(),
-        }
-    }
-}
-
-// ---------------------------------------------------------------------------------------------
-// [perturbations]
-
-/// `[perturbations]`: what the sensors report and what breaks. All off by default.
+/// The `[perturbations]` table: what the sensors report and what breaks. All off by default.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PerturbationSpec {
-    /// Additive Gaussian measurement noise, standard deviation per state group.
-    pub noise: NoiseSpec,
-    /// Constant measurement bias on the 12 rigid states `[X; V]` (paper order).
-    pub bias: Option<[f64; 12]>,
-    /// Spoofing ramp: from `start` (s) the measurement drifts at `rate` (per state, unit/s).
-    pub spoof: Option<SpoofSpec>,
-    /// Dryden turbulence gusts as force disturbances.
-    pub gusts: Option<GustSpec>,
-    /// Faults injected at set times.
-    pub faults: Vec<FaultSpec>,
+    /// Measurement attacks: `noise` per group, `bias`, spoofing `ramps`, `dropouts`.
+    pub measurement: crate::perturb::MeasurementConfig,
+    /// Dryden turbulence gusts; absent: calm air.
+    pub gust: Option<crate::perturb::DrydenConfig>,
+    /// Faults: `rotor_loss`, `stuck_rotor`, `sensor_dropout`.
+    pub faults: Vec<crate::perturb::Fault>,
 }
 
-/// Measurement noise standard deviations per state group (all `>= 0`, default 0).
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct NoiseSpec {
-    /// Position (m).
-    pub position: f64,
-    /// Euler angles (rad).
-    pub attitude: f64,
-    /// Inertial velocity (m/s).
-    pub velocity: f64,
-    /// Body rates (rad/s).
-    pub rate: f64,
-}
-
-/// A spoofing ramp on the measurements.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SpoofSpec {
-    /// Start (s, `>= 0`). Required.
-    pub start: f64,
-    /// Drift rate per rigid state (unit/s). Required.
-    pub rate: [f64; 12],
-}
-
-/// Dryden turbulence (MIL-HDBK-1797 forms).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct GustSpec {
-    /// Mean wind speed at the vehicle (m/s, `>= 0`). Default 5.
-    pub wind_speed: f64,
-    /// Turbulence intensity σ (m/s, `>= 0`). Default 1.
-    pub intensity: f64,
-    /// Altitude for the scale lengths (m, `> 0`). Default 24.
-    pub altitude: f64,
-}
-
-impl Default for GustSpec {
-    fn default() -> Self {
-        Self {
-            wind_speed: 5.0,
-            intensity: 1.0,
-            altitude: 24.0,
-        }
-    }
-}
-
-/// One injected fault.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum FaultSpec {
-    /// `kind = "rotor_loss"`: rotor `rotor` (0-3) keeps `1 - fraction` of its thrust from `time`.
-    RotorLoss {
-        /// Rotor index 0..=3.
-        rotor: usize,
-        /// Fraction of thrust lost, in (0, 1].
-        fraction: f64,
-        /// Onset (s, `>= 0`).
-        time: f64,
-    },
-    /// `kind = "stuck_actuator"`: rotor `rotor` freezes at its thrust at `time`.
-    StuckActuator {
-        /// Rotor index 0..=3.
-        rotor: usize,
-        /// Onset (s, `>= 0`).
-        time: f64,
-    },
-    /// `kind = "sensor_dropout"`: the controller sees the last measurement before `start` for
-    /// `duration` seconds.
-    SensorDropout {
-        /// Start (s, `>= 0`).
-        start: f64,
-        /// Length (s, `> 0`).
-        duration: f64,
-    },
-}
-
-impl PerturbationSpec {
-    /// Checks every level, time and index.
-    pub fn validate(&self, origin: &str) -> Result<(), ScenarioError> {
-        let p = "perturbations";
-        non_negative(origin, "perturbations.noise.position", self.noise.position)?;
-        non_negative(origin, "perturbations.noise.attitude", self.noise.attitude)?;
-        non_negative(origin, "perturbations.noise.velocity", self.noise.velocity)?;
-        non_negative(origin, "perturbations.noise.rate", self.noise.rate)?;
-        if let Some(b) = &self.bias {
-            finite_all(origin, "perturbations.bias", b)?;
-        }
-        if let Some(s) = &self.spoof {
-            non_negative(origin, "perturbations.spoof.start", s.start)?;
-            finite_all(origin, "perturbations.spoof.rate", &s.rate)?;
-        }
-        if let Some(g) = &self.gusts {
-            non_negative(origin, "perturbations.gusts.wind_speed", g.wind_speed)?;
-            non_negative(origin, "perturbations.gusts.intensity", g.intensity)?;
-            positive(origin, "perturbations.gusts.altitude", g.altitude)?;
-        }
-        for (i, f) in self.faults.iter().enumerate() {
-            let fp = format!("{p}.faults[{i}]");
-            let rotor = |r: usize| {
-                if r < 4 {
-                    Ok(())
-                } else {
-                    Err(ScenarioError::invalid(
-                        origin,
-                        join(&fp, "rotor"),
-                        format!("must be 0, 1, 2 or 3, got {r}"),
-                    ))
-                }
-            };
-            match f {
-                FaultSpec::RotorLoss {
-                    rotor: r,
-                    fraction,
-                    time,
-                } => {
-                    rotor(*r)?;
-                    positive(origin, &join(&fp, "fraction"), *fraction)?;
-                    if *fraction > 1.0 {
-                        return Err(ScenarioError::invalid(
-                            origin,
-                            join(&fp, "fraction"),
-                            format!("must be at most 1, got {fraction}"),
-                        ));
-                    }
-                    non_negative(origin, &join(&fp, "time"), *time)?;
-                }
-                FaultSpec::StuckActuator { rotor: r, time } => {
-                    rotor(*r)?;
-                    non_negative(origin, &join(&fp, "time"), *time)?;
-                }
-                FaultSpec::SensorDropout { start, duration } => {
-                    non_negative(origin, &join(&fp, "start"), *start)?;
-                    positive(origin, &join(&fp, "duration"), *duration)?;
-                }
-            }
-        }
-        Ok(())
-    }
-}
-
-// ---------------------------------------------------------------------------------------------
-// [sim]
-
-/// `[sim]`: time, steps, start state and divergence checks.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct SimSpec {
-    /// Simulated time (s, `> 0`). Default 60.
-    pub duration: f64,
-    /// Control period (s, `> 0`): the command is held over it. Default 0.002.
-    pub control_period: f64,
-    /// Plant integration step (s, `> 0`, at most the control period, which it must divide).
-    /// Default 0.001 (RK4 needs h ≤ 5 ms for the rate modes near -122 s⁻¹, DESIGN.md §4).
-    pub step: f64,
-    /// Plant integrator: `"rk4"` (default).
-    pub integrator: Integrator,
-    /// Start position (m, NED). Default the origin.
-    pub initial_position: [f64; 3],
-    /// Start heading (rad). Default 0.
-    pub initial_yaw: f64,
-    /// Divergence checks: the run stops with `diverged` when one fires.
-    pub divergence: DivergenceSpec,
-}
-
-/// The plant integrator.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Integrator {
-    /// Classic fixed-step Runge-Kutta 4.
-    #[default]
-    Rk4,
-}
-
-/// Runaway bounds (all `> 0`); non-finite states always count as divergence.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct DivergenceSpec {
-    /// Largest position error norm (m). Default 50.
-    pub position_error: f64,
-    /// Largest speed (m/s). Default 50.
-    pub velocity: f64,
-    /// Largest body rate norm (rad/s). Default 100.
-    pub rate: f64,
-    /// Largest tilt |φ|, |θ| (degrees, below 90). Default 80.
-    pub tilt_deg: f64,
-}
-
-impl Default for DivergenceSpec {
-    fn default() -> Self {
-        Self {
-            position_error: 50.0,
-            velocity: 50.0,
-            rate: 100.0,
-            tilt_deg: 80.0,
-        }
-    }
-}
-
-impl Default for SimSpec {
-    fn default() -> Self {
-        Self {
-            duration: 60.0,
-            control_period: 0.002,
-            step: 0.001,
-            integrator: Integrator::Rk4,
-            initial_position: [0.0; 3],
-            initial_yaw: 0.0,
-            divergence: DivergenceSpec::default(),
-        }
-    }
-}
-
-impl SimSpec {
-    /// Checks durations, steps (positive, the step dividing the period) and bounds.
-    pub fn validate(&self, origin: &str) -> Result<(), ScenarioError> {
-        positive(origin, "sim.duration", self.duration)?;
-        positive(origin, "sim.control_period", self.control_period)?;
-        positive(origin, "sim.step", self.step)?;
-        let ratio = self.control_period / self.step;
-        // The period must hold a whole number of steps; 1e-9 relative allows decimal
-        // literals such as 0.002 / 0.001 that are not exact in binary.
-        if ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-9 * ratio {
-            return Err(ScenarioError::invalid(
-                origin,
-                "sim.step",
-                format!(
-                    "must divide sim.control_period = {} into whole steps, got {}",
-                    self.control_period, self.step
-                ),
-            ));
-        }
-        finite_all(origin, "sim.initial_position", &self.initial_position)?;
-        finite(origin, "sim.initial_yaw", self.initial_yaw)?;
-        let d = &self.divergence;
-        positive(origin, "sim.divergence.position_error", d.position_error)?;
-        positive(origin, "sim.divergence.velocity", d.velocity)?;
-        positive(origin, "sim.divergence.rate", d.rate)?;
-        positive(origin, "sim.divergence.tilt_deg", d.tilt_deg)?;
-        if d.tilt_deg >= 90.0 {
-            return Err(ScenarioError::invalid(
-                origin,
-                "sim.divergence.tilt_deg",
-                format!("must be below 90, got {}", d.tilt_deg),
-            ));
-        }
-        Ok(())
-    }
-}
-
-// ---------------------------------------------------------------------------------------------
-// [output]
-
-/// `[output]`: what a run writes.
+/// The `[output]` table.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct OutputSpec {
-    /// Write the time-series log `logs/<run>.csv`. Default true.
+    /// Write the time-series log `logs/<name>.csv`. Default true.
     pub log: bool,
-    /// Log rate (Hz, `> 0`). Default 100.
-    pub log_rate: f64,
+    /// Log rate (Hz, `>= 100`, a whole number of control periods per sample). Default 100.
+    pub rate_hz: f64,
+    /// Log the measured state beside the true one; absent: when measurements are attacked.
+    pub measured: Option<bool>,
 }
 
 impl Default for OutputSpec {
     fn default() -> Self {
         Self {
             log: true,
-            log_rate: 100.0,
+            rate_hz: 100.0,
+            measured: None,
         }
-    }
-}
-
-impl OutputSpec {
-    /// Checks the rate.
-    pub fn validate(&self, origin: &str) -> Result<(), ScenarioError> {
-        positive(origin, "output.log_rate", self.log_rate)
     }
 }
