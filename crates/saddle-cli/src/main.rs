@@ -1,4 +1,60 @@
 //! `saddle`: the command line, a thin layer over `saddle-lab`.
-fn main() {
-    println!("saddle");
+//!
+//! Exit codes: 0 success (including a run that diverged: that is a result, reported in the
+//! output), 1 run-time failure (a run that could not be built or flown, an unwritable
+//! output), 2 usage or input error (bad arguments, an invalid scenario file).
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+mod run;
+mod sweep;
+
+/// Online zero-sum-game (H-infinity) learning control with saturated actuators.
+#[derive(Debug, Parser)]
+#[command(name = "saddle", version)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Fly one scenario file.
+    Run(run::RunArgs),
+    /// Fly every run of a scenario file's [sweep] (or one shard of it) in parallel.
+    Sweep(sweep::SweepArgs),
+    /// Join the results folders of a sharded sweep.
+    Merge(sweep::MergeArgs),
+    /// List the shipped scenario files (or print every key with its default).
+    Scenarios(run::ScenariosArgs),
+}
+
+/// A failure with its exit code.
+pub(crate) enum Failure {
+    /// Exit code 2.
+    Input(anyhow::Error),
+    /// Exit code 1.
+    Runtime(anyhow::Error),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(args) => run::run(&args),
+        Command::Sweep(args) => sweep::sweep(&args),
+        Command::Merge(args) => sweep::merge(&args),
+        Command::Scenarios(args) => run::scenarios(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Input(e)) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Runtime(e)) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
 }

@@ -28,6 +28,7 @@
 
 pub mod de;
 pub mod error;
+pub mod fly;
 pub mod schema;
 
 use std::path::{Path, PathBuf};

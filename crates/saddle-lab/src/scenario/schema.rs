@@ -464,8 +464,6 @@ pub struct ControllerSpec {
     /// Learner settings for `kind = "learned"` (`saddle_core::learner::LearnerConfig`
     /// fields); checked by the learned controller when it is built.
     pub learner: Option<toml::Table>,
-    /// Gains for `kind = "se3"` and `"pid"`; checked by the baseline when it is built.
-    pub gains: Option<toml::Table>,
 }
 
 /// The controller kind.
@@ -495,7 +493,6 @@ impl Default for ControllerSpec {
             tilt_limit_deg: 40.0,
             input_bound: None,
             learner: None,
-            gains: None,
         }
     }
 }
@@ -524,13 +521,6 @@ impl ControllerSpec {
                 origin,
                 "controller.learner",
                 "only for kind = \"learned\"",
-            ));
-        }
-        if self.gains.is_some() && !matches!(self.kind, ControllerKind::Se3 | ControllerKind::Pid) {
-            return Err(ScenarioError::invalid(
-                origin,
-                "controller.gains",
-                "only for kind = \"se3\" or \"pid\"",
             ));
         }
         Ok(())

@@ -24,7 +24,7 @@ pub mod runner;
 pub mod shard;
 pub mod table;
 
-pub use runner::{run_all, RunContext, RunOne, RunOutcome, RunRecord, RunStatus};
+pub use runner::{run_all, FlightRunner, RunContext, RunOne, RunOutcome, RunRecord, RunStatus};
 pub use shard::Shard;
 pub use table::{merge, read_manifest, write_outputs, Manifest, SweepError};
 

@@ -139,3 +139,37 @@ pub fn run_all<R: RunOne + ?Sized>(
             .collect()
     }))
 }
+
+/// The runner of real scenarios: flies each run with [`crate::scenario::fly::fly`], writing
+/// its log under the context's log folder. Build failures become `failed` rows.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FlightRunner;
+
+impl RunOne for FlightRunner {
+    fn metric_names(&self) -> Vec<String> {
+        crate::scenario::fly::METRIC_COLUMNS
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    }
+
+    fn run(&self, run: &PlannedRun, ctx: &RunContext) -> RunOutcome {
+        let n = crate::scenario::fly::METRIC_COLUMNS.len();
+        match crate::scenario::fly::fly(&run.scenario, ctx.log_dir.as_deref()) {
+            Ok(f) => RunOutcome {
+                status: if f.result.status.diverged() {
+                    RunStatus::Diverged
+                } else {
+                    RunStatus::Completed
+                },
+                diagnostic: f.diagnostic(),
+                metrics: f.metric_values(),
+            },
+            Err(e) => RunOutcome {
+                status: RunStatus::Failed,
+                diagnostic: e.to_string(),
+                metrics: vec![f64::NAN; n],
+            },
+        }
+    }
+}

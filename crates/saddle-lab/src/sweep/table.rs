@@ -205,6 +205,22 @@ fn read_rows(path: &Path) -> Result<Rows, SweepError> {
     Ok((header, rows))
 }
 
+/// Copies the files of `dir/logs` (each run's log) into `out/logs`.
+fn copy_logs(dir: &Path, out: &Path) -> Result<(), SweepError> {
+    let src = dir.join("logs");
+    if !src.is_dir() || dir == out {
+        return Ok(());
+    }
+    let dst = out.join("logs");
+    std::fs::create_dir_all(&dst).map_err(io(&dst))?;
+    for entry in std::fs::read_dir(&src).map_err(io(&src))? {
+        let entry = entry.map_err(io(&src))?;
+        let to = dst.join(entry.file_name());
+        std::fs::copy(entry.path(), &to).map_err(io(&to))?;
+    }
+    Ok(())
+}
+
 /// What [`merge`] found.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MergeReport {
@@ -272,6 +288,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> {
                 timings.insert(i, row);
             }
         }
+        copy_logs(dir, out)?;
         first.get_or_insert(m);
     }
     let first = first.expect("dirs is non-empty");
