@@ -22,7 +22,7 @@ struct Cli {
 enum Command {
     /// Fly one scenario file.
     Run(run::RunArgs),
-    /// Fly every run of a scenario file's [sweep] (or one shard of it) in parallel.
+    /// Fly every run of a scenario file's `[sweep]` (or one shard of it) in parallel.
     Sweep(sweep::SweepArgs),
     /// Join the results folders of a sharded sweep.
     Merge(sweep::MergeArgs),

@@ -12,7 +12,7 @@ use crate::Failure;
 /// Arguments of `saddle sweep`.
 #[derive(Debug, clap::Args)]
 pub struct SweepArgs {
-    /// The scenario file with a [sweep] table (or a shipped scenario's name).
+    /// The scenario file with a `[sweep]` table (or a shipped scenario's name).
     pub file: String,
     /// Output folder (default `./out/<name>`, or `./out/<name>/shard-I-of-N` for a shard).
     #[arg(long)]

@@ -9,10 +9,10 @@
 //! [plant]                     # saddle_quad::dynamics::PlantConfig
 //! [reference]                 # kind = circle | hover | figure8 | helix | waypoints
 //! [controller]                # kind = learned | lqr | hinf | se3 | pid; gamma, q, r, ...
-//! [adversary]                 # kind = learned | worst_case_gare | exogenous | none
-//! [perturbations]             # noise, bias, spoof, gusts, faults
-//! [sim]                       # duration, control_period, step, divergence bounds
-//! [output]                    # log, log_rate
+//! [adversary]                 # kind = learned | worst_case_gare | none; map, signals, max_norm
+//! [perturbations]             # measurement (noise, bias, ramps, dropouts), gust, faults
+//! [sim]                       # duration, control_period, plant_step, initial, divergence
+//! [output]                    # log, rate_hz, measured
 //! [sweep]                     # seeds, grid, list (only for `saddle sweep`)
 //! ```
 //!
