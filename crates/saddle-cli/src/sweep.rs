@@ -122,6 +122,12 @@ pub fn merge(args: &MergeArgs) -> Result<(), Failure> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out/merged"));
+    if let Some(d) = args.dirs.iter().find(|d| !d.join("sweep.json").is_file()) {
+        return Err(Failure::Input(anyhow!(
+            "{}: not a sweep results folder (no sweep.json)",
+            d.display()
+        )));
+    }
     let report = sweep::merge(&args.dirs, &out).map_err(|e| match e {
         sweep::SweepError::Io { .. } => Failure::Runtime(anyhow!(e)),
         other => Failure::Input(anyhow!(other)),

@@ -1,0 +1,111 @@
+//! The `run`, `sweep`, `merge` and `scenarios` commands end to end: exit codes (2 for input,
+//! 0 for results including divergence), outputs, and sharded CLI sweeps merging to the whole.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn saddle(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_saddle"))
+        .args(args)
+        .current_dir(cwd)
+        .env("SADDLE_SCENARIOS", repo().join("scenarios"))
+        .output()
+        .unwrap()
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("saddle-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn input_errors_exit_2_naming_file_and_field() {
+    let d = tmp("bad");
+    let f = d.join("bad.toml");
+    std::fs::write(&f, "schema_version = 1\n[controller]\ngamma = -4.0\n").unwrap();
+    let o = saddle(&["run", f.to_str().unwrap()], &d);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("bad.toml: field `controller.gamma`"),
+        "{}",
+        stderr(&o)
+    );
+    for args in [
+        vec!["run", "/nonexistent/x.toml"],
+        vec!["sweep", "sweep-noise", "--shard", "4/4"],
+        vec!["merge", "/nonexistent"],
+        vec!["frobnicate"],
+    ] {
+        let o = saddle(&args, &d);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+    }
+}
+
+#[test]
+fn run_writes_log_and_result_and_scenarios_lists_the_shipped_files() {
+    let d = tmp("run");
+    let o = saddle(&["run", "hover-hinf", "--out", "o"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(d.join("o/logs/hover-hinf.csv").is_file());
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("o/result.json")).unwrap()).unwrap();
+    assert_eq!(r["status"], "completed");
+    assert_eq!(r["controller"], "hinf");
+    let o = saddle(&["scenarios"], &d);
+    let out = String::from_utf8_lossy(&o.stdout);
+    for name in ["defaults", "hover-hinf", "faults", "sweep-noise"] {
+        assert!(out.contains(name), "{out}");
+    }
+    assert!(!out.contains("INVALID"), "{out}");
+    let o = saddle(&["scenarios", "--defaults"], &d);
+    let text = String::from_utf8_lossy(&o.stdout);
+    saddle_lab::scenario::parse(&text, "printed").unwrap();
+}
+
+#[test]
+fn cli_shards_merge_to_the_unsharded_sweep() {
+    let d = tmp("shards");
+    let o = saddle(&["sweep", "faults", "--out", "all", "--threads", "2"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    for i in 0..2 {
+        let shard = format!("{i}/2");
+        let out = format!("s{i}");
+        let o = saddle(
+            &[
+                "sweep",
+                "faults",
+                "--shard",
+                &shard,
+                "--out",
+                &out,
+                "--threads",
+                "1",
+            ],
+            &d,
+        );
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    }
+    let o = saddle(&["merge", "s1", "s0", "--out", "merged"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let read = |p: &str| std::fs::read(d.join(p)).unwrap();
+    assert_eq!(read("all/results.csv"), read("merged/results.csv"));
+    assert_eq!(
+        read("all/logs/faults-1.csv"),
+        read("merged/logs/faults-1.csv")
+    );
+    // An incomplete merge writes what it has and exits 2 naming the missing runs.
+    let o = saddle(&["merge", "s0", "--out", "part"], &d);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("missing (indices 1)"), "{}", stderr(&o));
+}
