@@ -349,3 +349,56 @@ fn syntax_and_io_errors_name_the_file_and_line() {
         "{e}"
     );
 }
+
+#[test]
+fn learner_settings_are_read_strictly_over_the_defaults() {
+    check(
+        "[controller.learner]\nalpah = 1.0",
+        "controller.learner.alpah",
+        ErrorKind::UnknownKey,
+        "did you mean `alpha`?",
+    );
+    check(
+        "[controller.learner]\nalpha = -1.0",
+        "controller.learner",
+        ErrorKind::Invalid,
+        "alpha",
+    );
+    check(
+        "[controller.learner.exploration]\nuntill = 3.0",
+        "controller.learner.exploration.untill",
+        ErrorKind::UnknownKey,
+        "did you mean `until`?",
+    );
+    let s = scenario::parse(
+        &doc("[controller.learner]\nalpha = 5.0\n[controller.learner.exploration]\nuntil = 3.0"),
+        "ok.toml",
+    )
+    .unwrap();
+    let base = saddle_core::learner::LearnerConfig::paper();
+    let t = s.controller.learner.as_ref().unwrap();
+    let cfg = scenario::fly::learner_config(&base, t, "ok.toml").unwrap();
+    assert_eq!(cfg.alpha, 5.0);
+    assert_eq!(cfg.exploration.until, 3.0);
+    // Everything not given is the base's, nested tables merged key by key.
+    assert_eq!(cfg.exploration.amplitude, base.exploration.amplitude);
+    assert_eq!(cfg.critic, base.critic);
+    assert_eq!(cfg.stack, base.stack);
+}
+
+/// Laying nothing over a configuration gives it back exactly, for every configuration the
+/// learned controller starts from (absent options and non-default enums included).
+#[test]
+fn empty_learner_overrides_round_trip() {
+    use saddle_quad::controllers::learned::LearnedSettings;
+    let empty = toml::Table::new();
+    for base in [
+        saddle_core::learner::LearnerConfig::default(),
+        saddle_core::learner::LearnerConfig::paper(),
+        LearnedSettings::policy_iteration(vec![0.5; 78], 0.1).learner,
+        LearnedSettings::paper().learner,
+    ] {
+        let got = scenario::fly::learner_config(&base, &empty, "x").unwrap();
+        assert_eq!(got, base);
+    }
+}

@@ -14,9 +14,26 @@ pub fn read<T: DeserializeOwned>(
     path: &str,
     origin: &str,
 ) -> Result<T, ScenarioError> {
-    serde_path_to_error::deserialize::<_, T>(value.clone()).map_err(|e| {
-        let inner_path = e.path().to_string();
-        let message = e.inner().message().to_string();
+    serde_path_to_error::deserialize::<_, T>(value.clone())
+        .map_err(|e| located(&e.path().to_string(), e.inner().message(), path, origin))
+}
+
+/// Reads a JSON `value` (found at dotted `path` of `origin`) as a `T`. JSON keeps `None` as
+/// `null`, so a configuration serialized and read back keeps its absent options (TOML has
+/// no null: an omitted option would come back as the field's default).
+pub fn read_json<T: DeserializeOwned>(
+    value: &serde_json::Value,
+    path: &str,
+    origin: &str,
+) -> Result<T, ScenarioError> {
+    serde_path_to_error::deserialize::<_, T>(value.clone())
+        .map_err(|e| located(&e.path().to_string(), &e.inner().to_string(), path, origin))
+}
+
+/// The error at `inner_path` (serde_path_to_error's form) below `path`, with `message`.
+fn located(inner_path: &str, message: &str, path: &str, origin: &str) -> ScenarioError {
+    {
+        let message = message.to_string();
         // serde_path_to_error writes `.` for "here" and `[i]` for sequence elements.
         let mut field = path.to_string();
         if inner_path != "." {
@@ -52,7 +69,7 @@ pub fn read<T: DeserializeOwned>(
             }
         }
         ScenarioError::new(kind, origin, field, with_suggestion(&message))
-    })
+    }
 }
 
 /// Splits a tagged table (`kind = "circle"` plus that kind's fields) into its kind and the

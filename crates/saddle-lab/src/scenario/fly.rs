@@ -247,19 +247,26 @@ pub fn learner_config(
     overrides: &toml::Table,
     origin: &str,
 ) -> Result<LearnerConfig, ScenarioError> {
-    let mut value = toml::Value::try_from(base).map_err(|e| {
+    let mut value = serde_json::to_value(base).map_err(|e| {
         ScenarioError::invalid(
             origin,
             "controller.learner",
             format!("cannot represent: {e}"),
         )
     })?;
-    fn lay(dst: &mut toml::Value, src: &toml::Value) {
+    let over = serde_json::to_value(overrides).map_err(|e| {
+        ScenarioError::invalid(
+            origin,
+            "controller.learner",
+            format!("cannot represent: {e}"),
+        )
+    })?;
+    fn lay(dst: &mut serde_json::Value, src: &serde_json::Value) {
         match (dst, src) {
-            (toml::Value::Table(d), toml::Value::Table(s)) => {
+            (serde_json::Value::Object(d), serde_json::Value::Object(s)) => {
                 for (k, v) in s {
                     match d.get_mut(k) {
-                        Some(dv) if dv.is_table() && v.is_table() => lay(dv, v),
+                        Some(dv) if dv.is_object() && v.is_object() => lay(dv, v),
                         _ => {
                             d.insert(k.clone(), v.clone());
                         }
@@ -269,6 +276,6 @@ pub fn learner_config(
             (d, s) => *d = s.clone(),
         }
     }
-    lay(&mut value, &toml::Value::Table(overrides.clone()));
-    de::read(&value, "controller.learner", origin)
+    lay(&mut value, &over);
+    de::read_json(&value, "controller.learner", origin)
 }

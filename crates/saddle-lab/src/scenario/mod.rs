@@ -216,6 +216,13 @@ pub fn from_table(
     };
     let controller: ControllerSpec = de::read(&section("controller")?, "controller", origin)?;
     controller.validate(origin)?;
+    if let Some(t) = &controller.learner {
+        // Key names and types now; the learned controller lays them over its own defaults
+        // when it is built (see `fly`), and the learner validates the values.
+        let cfg = fly::learner_config(&saddle_core::learner::LearnerConfig::default(), t, origin)?;
+        cfg.validate()
+            .map_err(|e| ScenarioError::invalid(origin, "controller.learner", e.to_string()))?;
+    }
     let adversary: AdversarySpec = de::read(&section("adversary")?, "adversary", origin)?;
     let perturbations: PerturbationSpec =
         de::read(&section("perturbations")?, "perturbations", origin)?;
