@@ -119,6 +119,25 @@ pub fn hover_matrices(
     adversary: AdversaryMap,
 ) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
     let jac = plant.hover_linearization(yaw);
+    matrices_of(plant, &jac, adversary)
+}
+
+/// `(A, B, D)` of the error system linearized at an arbitrary reference point `(s_d, u_d)`
+/// (e.g. a point of the circle, to separate the circle's effect from learning error).
+pub fn point_matrices(
+    plant: &Plant,
+    s_d: &saddle_quad::dynamics::RigidState,
+    u_d: &saddle_core::math::Vector4<f64>,
+    adversary: AdversaryMap,
+) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+    matrices_of(plant, &plant.rigid_jacobians(s_d, u_d), adversary)
+}
+
+fn matrices_of(
+    plant: &Plant,
+    jac: &saddle_quad::dynamics::RigidJacobians,
+    adversary: AdversaryMap,
+) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
     let a = DMatrix::from_column_slice(12, 12, jac.a.as_slice());
     let b = DMatrix::from_column_slice(12, 4, jac.b.as_slice());
     let d = match adversary {
@@ -132,8 +151,31 @@ pub fn hover_matrices(
 }
 
 impl HoverGame {
-    /// Linearizes, solves the GARE at `settings.gamma` and finds γ*.
+    /// Linearizes at hover (yaw `settings.yaw`), solves the GARE at `settings.gamma` and
+    /// finds γ*.
     pub fn new(plant: &Plant, settings: GameSettings) -> Result<Self, QuadGameError> {
+        let (a, b, d) = hover_matrices(plant, settings.yaw, settings.adversary);
+        Self::from_matrices(a, b, d, settings)
+    }
+
+    /// The same game linearized at the reference point `(s_d, u_d)` instead of hover
+    /// (`settings.yaw` is then unused).
+    pub fn at_point(
+        plant: &Plant,
+        s_d: &saddle_quad::dynamics::RigidState,
+        u_d: &saddle_core::math::Vector4<f64>,
+        settings: GameSettings,
+    ) -> Result<Self, QuadGameError> {
+        let (a, b, d) = point_matrices(plant, s_d, u_d, settings.adversary);
+        Self::from_matrices(a, b, d, settings)
+    }
+
+    fn from_matrices(
+        a: DMatrix<f64>,
+        b: DMatrix<f64>,
+        d: DMatrix<f64>,
+        settings: GameSettings,
+    ) -> Result<Self, QuadGameError> {
         positive("gamma", settings.gamma)?;
         positive("q", settings.q)?;
         positive("r", settings.r)?;
@@ -143,7 +185,6 @@ impl HoverGame {
                 value: settings.yaw,
             });
         }
-        let (a, b, d) = hover_matrices(plant, settings.yaw, settings.adversary);
         let q = DMatrix::identity(12, 12) * settings.q;
         let r = DMatrix::identity(4, 4) * settings.r;
         let solution = riccati::gare(&a, &b, &d, &q, &r, settings.gamma).map_err(|source| {
@@ -250,6 +291,9 @@ pub struct MissionSettings {
     pub freeze_at: Option<f64>,
     /// Start position (NED, m); the paper starts at the origin, at rest, level, yaw 0.
     pub start: [f64; 3],
+    /// An exogenous disturbance `δ` (eqs 6-7) added throughout, on top of the controller's
+    /// adversary model (which vanishes at `e = 0`); none by default.
+    pub external: Disturbance,
 }
 
 impl Default for MissionSettings {
@@ -264,6 +308,7 @@ impl Default for MissionSettings {
             rms_window: 30.0,
             freeze_at: None,
             start: [0.0; 3],
+            external: Disturbance::none(),
         }
     }
 }
@@ -395,14 +440,16 @@ pub fn fly_mission<R: FlatReference>(
             *m = m.max(v.abs());
         }
         let mut cmd = out.u;
-        let mut dist = Disturbance::none();
+        let mut dist = settings.external;
         if settings.apply_adversary {
             match (out.adversary, ctl.last_adversary().len()) {
                 (Some(a), _) => cmd += a,
                 (None, 6) => {
                     let a = SVector::<f64, 6>::from_column_slice(ctl.last_adversary());
                     if a.iter().all(|v| v.is_finite()) {
-                        dist = AdversaryMap::force_torque_disturbance(plant, &a);
+                        let adv = AdversaryMap::force_torque_disturbance(plant, &a);
+                        dist.accel += adv.accel;
+                        dist.torque += adv.torque;
                     }
                 }
                 _ => {}

@@ -22,11 +22,14 @@
 //!
 //! [`TrackingError`] implements [`ControlAffine<12, 4, 4>`] (matched) and
 //! [`ControlAffine<12, 4, 6>`] (force/torque), so `AsDyn::<_, 12, 4, P>` hands either to the
-//! learner as a `DynSystem`. The desired state sits in a [`Cell`]: the learner holds a shared
-//! reference to the system for its whole life while the controller moves the reference point
-//! every period.
+//! learner as a `DynSystem`. The reference point is interior-mutable: the learner holds a
+//! shared reference to the system for its whole life while the controller moves the
+//! reference point every period. It is stored as relaxed atomics (`f64` bits) so the system
+//! stays `Sync` (the learner's problems are shareable by parallel runs); a point set while
+//! another thread evaluates may be seen half-updated, so move it only between evaluations
+//! (the controller does, in [`crate::control::Controller::control`]).
 
-use core::cell::Cell;
+use core::sync::atomic::{AtomicU64, Ordering};
 
 use saddle_core::math::{SMatrix, SVector, Vector4};
 use saddle_core::system::ControlAffine;
@@ -78,11 +81,48 @@ struct Point {
     u: Vector4<f64>,
 }
 
+/// Number of reals in a [`Point`].
+const POINT_LEN: usize = 28;
+
+/// A [`Point`] in relaxed atomics (`f64` bits).
+#[derive(Debug)]
+struct AtomicPoint([AtomicU64; POINT_LEN]);
+
+impl AtomicPoint {
+    fn new(p: &Point) -> Self {
+        let a = Self(core::array::from_fn(|_| AtomicU64::new(0)));
+        a.set(p);
+        a
+    }
+
+    fn set(&self, p: &Point) {
+        let vals = p.s.iter().chain(p.sdot.iter()).chain(p.u.iter());
+        for (slot, v) in self.0.iter().zip(vals) {
+            slot.store(v.to_bits(), Ordering::Relaxed);
+        }
+    }
+
+    fn get(&self) -> Point {
+        let v = |i: usize| f64::from_bits(self.0[i].load(Ordering::Relaxed));
+        Point {
+            s: RigidState::from_fn(|i, _| v(i)),
+            sdot: RigidState::from_fn(|i, _| v(12 + i)),
+            u: Vector4::from_fn(|i, _| v(24 + i)),
+        }
+    }
+}
+
+impl Clone for AtomicPoint {
+    fn clone(&self) -> Self {
+        Self::new(&self.get())
+    }
+}
+
 /// The tracking-error game system of eq. (13) for one plant (see the module docs).
 #[derive(Clone, Debug)]
 pub struct TrackingError {
     plant: Plant,
-    point: Cell<Point>,
+    point: AtomicPoint,
 }
 
 impl TrackingError {
@@ -91,7 +131,7 @@ impl TrackingError {
     pub fn new(plant: Plant) -> Self {
         let s = RigidState::zeros();
         Self {
-            point: Cell::new(Point {
+            point: AtomicPoint::new(&Point {
                 s,
                 sdot: RigidState::zeros(),
                 u: plant.hover_input(),
@@ -108,7 +148,7 @@ impl TrackingError {
     /// Moves the reference point to `desired` (once per control period). Takes `&self`:
     /// the learner keeps borrowing the system meanwhile.
     pub fn set_desired(&self, desired: &Desired) {
-        self.point.set(Point {
+        self.point.set(&Point {
             s: desired.x,
             sdot: desired.xdot,
             u: desired.u,
