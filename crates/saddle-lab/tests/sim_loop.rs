@@ -67,15 +67,17 @@ fn feed_forward_alone_tracks_the_circle_from_the_reference() {
     let plant = Plant::new(Vehicle::bebop2(), PlantConfig::ideal()).unwrap();
     let params = FlatnessParams::from_vehicle(plant.vehicle(), DEFAULT_MAX_TILT).unwrap();
     let ff = FeedForward::new(AnyReference::from(Circle::paper()), params);
-    let d0 = ff.desired(0.0).unwrap();
     let mut sim_cfg = short(5.0);
-    sim_cfg.initial.position = [d0.x[0], d0.x[1], d0.x[2]];
-    sim_cfg.initial.euler = [d0.x[3], d0.x[4], d0.x[5]];
-    sim_cfg.initial.velocity = [d0.x[6], d0.x[7], d0.x[8]];
-    sim_cfg.initial.body_rates = [d0.x[9], d0.x[10], d0.x[11]];
+    sim_cfg.initial.on_reference = true;
+    let d0 = ff.desired(0.0).unwrap();
     let sim = saddle_lab::sim::Sim::new(plant, ff, sim_cfg).unwrap();
     let r = sim.run(&mut Open);
     assert_eq!(r.status, SimStatus::Completed);
+    assert_eq!(
+        r.log.rows[0].state.to_vec(),
+        d0.x.as_slice().to_vec(),
+        "e(0) = 0 exactly"
+    );
     let max_err = r
         .log
         .rows
@@ -174,6 +176,10 @@ fn free_fall_diverges_on_speed_and_keeps_the_partial_log() {
     // The CSV on disk holds the same rows (flushed at the divergence).
     let text = std::fs::read_to_string(&path).unwrap();
     assert_eq!(text.lines().count(), n + 1);
+    // Writing the kept log afterwards gives the same file.
+    let again = dir.join("again.csv");
+    r.write_csv(&again).unwrap();
+    assert_eq!(std::fs::read_to_string(&again).unwrap(), text);
     std::fs::remove_dir_all(&dir).ok();
     let m = r.metrics(30.0, 4.0);
     assert!(m.diverged);
@@ -215,4 +221,32 @@ fn nan_command_and_pitch_singularity_are_diverged_statuses() {
         }
         other => panic!("expected a pitch singularity, got {other:?}"),
     }
+}
+
+#[test]
+fn pd_returns_to_hover_with_motor_lag_and_two_observers_see_the_same_rows() {
+    // Same as the offset test with the 12.5 ms motor lag on: the lag is 4x faster than the
+    // attitude loop (20 rad/s), so the PD still settles; same 1e-3 m bound at 10 s.
+    let mut cfg = short(10.0);
+    cfg.initial.position = [1.0, -0.5, 0.3];
+    let plant_config = PlantConfig {
+        motor_lag: true,
+        ..PlantConfig::default()
+    };
+    let sim = common::hover_sim_with(plant_config, cfg);
+    let mut pd = Pd::for_vehicle(sim.plant().vehicle());
+    let mut a = CsvWriter::new(Vec::new(), false);
+    let mut b = CsvWriter::new(Vec::new(), false);
+    let r = sim.run_observed(&mut pd, &mut saddle_lab::sim::Fanout(vec![&mut a, &mut b]));
+    assert_eq!(r.status, SimStatus::Completed);
+    let last = r.log.rows.last().unwrap();
+    let err = common::norm3(&last.error);
+    assert!(err < 1e-3, "final error {err}");
+    // With the lag the logged thrusts are the rotors' (k_f ω²), not the command's: they
+    // differ from the command's thrusts early in the transient.
+    let mixer = *sim.plant().mixer();
+    let row = &r.log.rows[1];
+    let cmd = mixer.thrusts(&nalgebra::Vector4::from(row.u));
+    assert!((0..4).any(|i| (cmd[i] - row.thrusts[i]).abs() > 1e-6));
+    assert_eq!(a.into_inner().unwrap(), b.into_inner().unwrap());
 }

@@ -13,7 +13,7 @@
 //! | `u_T u_tau_phi u_tau_theta u_tau_psi` | controller command `u` (N, N m) |
 //! | `ud_T ... ud_tau_psi` | feed-forward `u_d` (eq. 11) |
 //! | `uo_T ... uo_tau_psi` | operator deviation `u_o = u - u_d` (eq. 13) |
-//! | `ua_1 ... ua_6` | applied adversary `u_a` in the map's channels (actuator: 1-4 = `[T, τ]`, 5-6 = 0; force/torque: `[F (N, NED); τ (N m, body)]`), signals included |
+//! | `ua_1 ... ua_6` | applied adversary `u_a` in the map's channels (actuator: 1-4 = `[T, τ]`, 5-6 = 0; force/torque: `[F (N, NED); τ (N m, body)]`), signals included, after the `max_norm` clip and before the rotor limits |
 //! | `thrust_1 ... thrust_4` | rotor thrusts at the sample (N), after limits, lag and faults |
 //! | `tilt_deg` | tilt `acos(cos θ cos φ)` (deg) |
 //! | `value` | controller's value estimate `V̂(e)` (eq. 30), empty if it has none |
@@ -238,21 +238,60 @@ impl<W: Write> Observer for CsvWriter<W> {
 
     fn sample(&mut self, row: &LogRow) -> io::Result<()> {
         self.start()?;
-        let vals = flatten(row, self.with_measured);
-        let value_idx = 1 + 12 * 3 + 4 * 3 + 6 + 4 + 1;
-        for (i, v) in vals.iter().enumerate() {
-            if i > 0 {
-                self.out.write_all(b",")?;
+        // Field by field, without building the row in a Vec: the observer runs in the loop.
+        let o = &mut self.out;
+        write!(o, "{}", row.t)?;
+        let blocks: [&[f64]; 8] = [
+            &row.state,
+            &row.desired,
+            &row.error,
+            &row.u,
+            &row.u_d,
+            &row.u_o,
+            &row.u_a,
+            &row.thrusts,
+        ];
+        for b in blocks {
+            for v in b {
+                write!(o, ",{v}")?;
             }
-            if i == value_idx && row.value.is_none() {
-                continue;
-            }
-            write!(self.out, "{v}")?;
         }
-        self.out.write_all(b"\n")
+        write!(o, ",{}", row.tilt.to_degrees())?;
+        match row.value {
+            Some(v) => write!(o, ",{v}")?,
+            None => o.write_all(b",")?,
+        }
+        write!(o, ",{},{}", row.cost_integral, row.ua_energy)?;
+        if self.with_measured {
+            match &row.measured {
+                Some(m) => {
+                    for v in m {
+                        write!(o, ",{v}")?;
+                    }
+                }
+                None => o.write_all(",NaN".repeat(12).as_bytes())?,
+            }
+        }
+        o.write_all(b"\n")
     }
 
     fn end(&mut self, _status: &SimStatus) -> io::Result<()> {
         self.out.flush()
+    }
+}
+
+/// Several observers as one (e.g. a CSV writer and a progress bar); each sees every call in
+/// order, and the first error stops the fan-out (reported like any observer error).
+pub struct Fanout<'a>(pub Vec<&'a mut dyn Observer>);
+
+impl Observer for Fanout<'_> {
+    fn begin(&mut self, with_measured: bool) -> io::Result<()> {
+        self.0.iter_mut().try_for_each(|o| o.begin(with_measured))
+    }
+    fn sample(&mut self, row: &LogRow) -> io::Result<()> {
+        self.0.iter_mut().try_for_each(|o| o.sample(row))
+    }
+    fn end(&mut self, status: &SimStatus) -> io::Result<()> {
+        self.0.iter_mut().try_for_each(|o| o.end(status))
     }
 }
