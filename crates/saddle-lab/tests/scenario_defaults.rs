@@ -38,3 +38,68 @@ fn every_shipped_scenario_parses_and_expands() {
         assert!(!runs.is_empty(), "{}", f.display());
     }
 }
+
+/// Every key the code has a default for is spelled out in `scenarios/defaults.toml` (a new
+/// field in the simulation's or the plant's settings fails this until it is documented).
+#[test]
+fn defaults_file_names_every_key() {
+    let s = scenario::parse(scenario::DEFAULTS_TOML, "defaults.toml").unwrap();
+    let doc = &s.document;
+    fn missing(
+        prefix: &str,
+        code: &toml::Value,
+        file: Option<&toml::Value>,
+        out: &mut Vec<String>,
+    ) {
+        match (code, file) {
+            (toml::Value::Table(c), Some(toml::Value::Table(f))) => {
+                for (k, v) in c {
+                    missing(&format!("{prefix}.{k}"), v, f.get(k), out);
+                }
+            }
+            (_, Some(_)) => {}
+            (_, None) => out.push(prefix.to_string()),
+        }
+    }
+    let mut out = Vec::new();
+    let mut sim = toml::Value::try_from(&s.sim).unwrap();
+    let t = sim.as_table_mut().unwrap();
+    for k in ["seed", "cost", "log", "perturb"] {
+        t.remove(k);
+    }
+    missing("sim", &sim, doc.get("sim"), &mut out);
+    missing(
+        "plant",
+        &toml::Value::try_from(s.plant).unwrap(),
+        doc.get("plant"),
+        &mut out,
+    );
+    missing(
+        "controller",
+        &toml::Value::try_from(&s.controller).unwrap(),
+        doc.get("controller"),
+        &mut out,
+    );
+    missing(
+        "adversary",
+        &toml::Value::try_from(&s.adversary).unwrap(),
+        doc.get("adversary"),
+        &mut out,
+    );
+    missing(
+        "perturbations",
+        &toml::Value::try_from(&s.perturbations).unwrap(),
+        doc.get("perturbations"),
+        &mut out,
+    );
+    missing(
+        "output",
+        &toml::Value::try_from(&s.output).unwrap(),
+        doc.get("output"),
+        &mut out,
+    );
+    assert!(
+        out.is_empty(),
+        "undocumented in scenarios/defaults.toml: {out:?}"
+    );
+}
