@@ -28,10 +28,15 @@ pub struct ScenariosArgs {
 /// A file path, or a shipped scenario's name (`paper-main` for `scenarios/paper-main.toml`).
 pub(crate) fn resolve(file: &str) -> PathBuf {
     let p = PathBuf::from(file);
-    if p.exists() || file.ends_with(".toml") || file.contains('/') {
+    if p.is_file() || file.ends_with(".toml") || file.contains('/') {
         return p;
     }
-    scenario::shipped_dir().join(format!("{file}.toml"))
+    let shipped = scenario::shipped_dir().join(format!("{file}.toml"));
+    if shipped.is_file() {
+        shipped
+    } else {
+        p
+    }
 }
 
 pub(crate) fn load(file: &str) -> Result<scenario::Scenario, Failure> {
@@ -41,6 +46,13 @@ pub(crate) fn load(file: &str) -> Result<scenario::Scenario, Failure> {
 /// `saddle run`.
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let s = load(&args.file)?;
+    if let Some(w) = &s.sweep {
+        eprintln!(
+            "note: {} has a [sweep] of {} runs; `saddle run` flies the base scenario only (use `saddle sweep`)",
+            s.origin,
+            w.len()
+        );
+    }
     let out = args
         .out
         .clone()

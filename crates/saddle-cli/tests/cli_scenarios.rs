@@ -55,6 +55,8 @@ fn input_errors_exit_2_naming_file_and_field() {
 #[test]
 fn run_writes_log_and_result_and_scenarios_lists_the_shipped_files() {
     let d = tmp("run");
+    // A folder named like a shipped scenario does not hide it.
+    std::fs::create_dir_all(d.join("hover-hinf")).unwrap();
     let o = saddle(&["run", "hover-hinf", "--out", "o"], &d);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(d.join("o/logs/hover-hinf.csv").is_file());
