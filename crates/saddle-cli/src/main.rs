@@ -1,14 +1,17 @@
 //! `saddle`: the command line, a thin layer over `saddle-lab`.
 //!
-//! Exit codes: 0 success (including a run that finished without converging: that is a
-//! result, reported in the output), 1 run-time failure (a solver error), 2 usage or input
-//! error (bad arguments, invalid problem file, method not applicable or not available).
+//! Exit codes: 0 success (including a run that finished without converging or that
+//! diverged: that is a result, reported in the output), 1 run-time failure (a solver error,
+//! a run that could not be built or flown, an unwritable output), 2 usage or input error (bad
+//! arguments, an invalid problem or scenario file, a method that does not apply).
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+mod run;
 mod solve_cmd;
 mod suite_cmd;
+mod sweep;
 
 /// Online zero-sum-game (H-infinity) learning control with saturated actuators.
 #[derive(Debug, Parser)]
@@ -24,6 +27,14 @@ enum Command {
     Solve(solve_cmd::SolveArgs),
     /// Run the benchmark suite of built-in problems with known answers.
     Suite(suite_cmd::SuiteArgs),
+    /// Fly one scenario file.
+    Run(run::RunArgs),
+    /// Fly every run of a scenario file's `[sweep]` (or one shard of it) in parallel.
+    Sweep(sweep::SweepArgs),
+    /// Join the results folders of a sharded sweep.
+    Merge(sweep::MergeArgs),
+    /// List the shipped scenario files (or print every key with its default).
+    Scenarios(run::ScenariosArgs),
 }
 
 /// A failure with its exit code.
@@ -39,6 +50,10 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Solve(args) => solve_cmd::run(&args),
         Command::Suite(args) => suite_cmd::run(&args),
+        Command::Run(args) => run::run(&args),
+        Command::Sweep(args) => sweep::sweep(&args),
+        Command::Merge(args) => sweep::merge(&args),
+        Command::Scenarios(args) => run::scenarios(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,599 @@
+//! The sections of a scenario file as typed structs, with their defaults and value checks.
+//!
+//! Every struct denies unknown fields and documents its default (the value used when the key
+//! is absent); `validate` methods return an error naming the dotted path of the first bad
+//! field. Defaults are the paper's main mission (Section VI) where the paper gives a value.
+
+use core::f64::consts::FRAC_PI_8;
+
+use serde::{Deserialize, Serialize};
+
+use super::error::{join, ScenarioError};
+
+/// Checks that `v` is finite, naming `field`.
+pub(crate) fn finite(origin: &str, field: &str, v: f64) -> Result<(), ScenarioError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(ScenarioError::invalid(
+            origin,
+            field,
+            format!("must be finite, got {v}"),
+        ))
+    }
+}
+
+/// Checks that `v` is finite and `> 0`, naming `field`.
+pub(crate) fn positive(origin: &str, field: &str, v: f64) -> Result<(), ScenarioError> {
+    finite(origin, field, v)?;
+    if v > 0.0 {
+        Ok(())
+    } else {
+        Err(ScenarioError::invalid(
+            origin,
+            field,
+            format!("must be positive, got {v}"),
+        ))
+    }
+}
+
+fn finite_all(origin: &str, field: &str, v: &[f64]) -> Result<(), ScenarioError> {
+    for (i, x) in v.iter().enumerate() {
+        finite(origin, &format!("{field}[{i}]"), *x)?;
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------------------
+// [reference]
+
+/// The reference kinds a `[reference]` table may name with `kind`.
+pub const REFERENCE_KINDS: [&str; 5] = ["circle", "hover", "figure8", "helix", "waypoints"];
+
+/// `[reference]`: the flat trajectory to track (NED, so altitude `h` is `z = -h`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ReferenceSpec {
+    /// `kind = "circle"` (the default): the paper's circle unless overridden.
+    Circle(CircleSpec),
+    /// `kind = "hover"`: a fixed point.
+    Hover(HoverSpec),
+    /// `kind = "figure8"`: a lemniscate of Gerono.
+    #[serde(rename = "figure8")]
+    Figure8(Figure8Spec),
+    /// `kind = "helix"`: a circle with a constant vertical speed.
+    Helix(HelixSpec),
+    /// `kind = "waypoints"`: a minimum-snap or minimum-jerk polynomial through waypoints.
+    Waypoints(WaypointsSpec),
+}
+
+impl Default for ReferenceSpec {
+    fn default() -> Self {
+        ReferenceSpec::Circle(CircleSpec::default())
+    }
+}
+
+/// A circle `center + radius (cos(ω t + phase), sin(ω t + phase), 0)`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CircleSpec {
+    /// Centre (m, NED). Default `[0, 0, -24]` (24 m up).
+    pub center: [f64; 3],
+    /// Radius (m), `> 0`. Default 5.
+    pub radius: f64,
+    /// Angular rate ω (rad/s). Default 0.1 (the paper's `t/10`).
+    pub angular_rate: f64,
+    /// Phase at `t = 0` (rad). Default 0.
+    pub phase: f64,
+    /// Heading at `t = 0` (rad). Default π/8.
+    pub yaw: f64,
+    /// Constant yaw rate (rad/s). Default 0.
+    pub yaw_rate: f64,
+}
+
+impl Default for CircleSpec {
+    fn default() -> Self {
+        Self {
+            center: [0.0, 0.0, -24.0],
+            radius: 5.0,
+            angular_rate: 0.1,
+            phase: 0.0,
+            yaw: FRAC_PI_8,
+            yaw_rate: 0.0,
+        }
+    }
+}
+
+/// A fixed point.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct HoverSpec {
+    /// Position (m, NED). Default `[0, 0, -24]`.
+    pub position: [f64; 3],
+    /// Heading (rad). Default π/8.
+    pub yaw: f64,
+}
+
+impl Default for HoverSpec {
+    fn default() -> Self {
+        Self {
+            position: [0.0, 0.0, -24.0],
+            yaw: FRAC_PI_8,
+        }
+    }
+}
+
+/// A lemniscate of Gerono `center + (a_x sin(ω t + φ), a_y sin(ω t + φ) cos(ω t + φ), 0)`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Figure8Spec {
+    /// Centre (m, NED). Default `[0, 0, -24]`.
+    pub center: [f64; 3],
+    /// Half-width along x (m), `> 0`. Default 5.
+    pub amplitude_x: f64,
+    /// Half-width along y (m), `> 0`. Default 5.
+    pub amplitude_y: f64,
+    /// Angular rate ω (rad/s). Default 0.1.
+    pub angular_rate: f64,
+    /// Phase at `t = 0` (rad). Default 0.
+    pub phase: f64,
+    /// Heading at `t = 0` (rad). Default π/8.
+    pub yaw: f64,
+    /// Constant yaw rate (rad/s). Default 0.
+    pub yaw_rate: f64,
+}
+
+impl Default for Figure8Spec {
+    fn default() -> Self {
+        Self {
+            center: [0.0, 0.0, -24.0],
+            amplitude_x: 5.0,
+            amplitude_y: 5.0,
+            angular_rate: 0.1,
+            phase: 0.0,
+            yaw: FRAC_PI_8,
+            yaw_rate: 0.0,
+        }
+    }
+}
+
+/// A circle climbing (or sinking) at a constant vertical speed; the circle's fields and
+/// defaults are those of `kind = "circle"`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct HelixSpec {
+    /// Centre at `t = 0` (m, NED). Default `[0, 0, -24]`.
+    pub center: [f64; 3],
+    /// Radius (m), `> 0`. Default 5.
+    pub radius: f64,
+    /// Angular rate ω (rad/s). Default 0.1.
+    pub angular_rate: f64,
+    /// Phase at `t = 0` (rad). Default 0.
+    pub phase: f64,
+    /// Heading at `t = 0` (rad). Default π/8.
+    pub yaw: f64,
+    /// Constant yaw rate (rad/s). Default 0.
+    pub yaw_rate: f64,
+    /// Vertical speed `ż` (m/s, NED: negative climbs). Default -0.1.
+    pub vertical_speed: f64,
+}
+
+impl HelixSpec {
+    fn circle(&self) -> CircleSpec {
+        CircleSpec {
+            center: self.center,
+            radius: self.radius,
+            angular_rate: self.angular_rate,
+            phase: self.phase,
+            yaw: self.yaw,
+            yaw_rate: self.yaw_rate,
+        }
+    }
+}
+
+impl Default for HelixSpec {
+    fn default() -> Self {
+        let c = CircleSpec::default();
+        Self {
+            center: c.center,
+            radius: c.radius,
+            angular_rate: c.angular_rate,
+            phase: c.phase,
+            yaw: c.yaw,
+            yaw_rate: c.yaw_rate,
+            vertical_speed: -0.1,
+        }
+    }
+}
+
+/// One waypoint of a polynomial reference.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WaypointSpec {
+    /// Time (s); strictly increasing along the list. Required.
+    pub time: f64,
+    /// Position (m, NED). Required.
+    pub position: [f64; 3],
+    /// Heading (rad). Default 0.
+    #[serde(default)]
+    pub yaw: f64,
+}
+
+/// Which derivative's energy a waypoint polynomial minimises.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SmoothnessSpec {
+    /// Minimum snap (degree 7). The default.
+    #[default]
+    Snap,
+    /// Minimum jerk (degree 5).
+    Jerk,
+}
+
+/// A polynomial through waypoints, at rest at both ends.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WaypointsSpec {
+    /// `"snap"` (default) or `"jerk"`.
+    #[serde(default)]
+    pub smoothness: SmoothnessSpec,
+    /// At least two waypoints. Required.
+    pub points: Vec<WaypointSpec>,
+}
+
+impl ReferenceSpec {
+    /// Checks every value (finite, positive sizes, at least two increasing waypoints).
+    pub fn validate(&self, origin: &str) -> Result<(), ScenarioError> {
+        let p = "reference";
+        let circle = |c: &CircleSpec| -> Result<(), ScenarioError> {
+            finite_all(origin, &join(p, "center"), &c.center)?;
+            positive(origin, &join(p, "radius"), c.radius)?;
+            finite(origin, &join(p, "angular_rate"), c.angular_rate)?;
+            finite(origin, &join(p, "phase"), c.phase)?;
+            finite(origin, &join(p, "yaw"), c.yaw)?;
+            finite(origin, &join(p, "yaw_rate"), c.yaw_rate)
+        };
+        match self {
+            ReferenceSpec::Circle(c) => circle(c),
+            ReferenceSpec::Hover(h) => {
+                finite_all(origin, &join(p, "position"), &h.position)?;
+                finite(origin, &join(p, "yaw"), h.yaw)
+            }
+            ReferenceSpec::Figure8(f) => {
+                finite_all(origin, &join(p, "center"), &f.center)?;
+                positive(origin, &join(p, "amplitude_x"), f.amplitude_x)?;
+                positive(origin, &join(p, "amplitude_y"), f.amplitude_y)?;
+                finite(origin, &join(p, "angular_rate"), f.angular_rate)?;
+                finite(origin, &join(p, "phase"), f.phase)?;
+                finite(origin, &join(p, "yaw"), f.yaw)?;
+                finite(origin, &join(p, "yaw_rate"), f.yaw_rate)
+            }
+            ReferenceSpec::Helix(h) => {
+                circle(&h.circle())?;
+                finite(origin, &join(p, "vertical_speed"), h.vertical_speed)
+            }
+            ReferenceSpec::Waypoints(w) => {
+                if w.points.len() < 2 {
+                    return Err(ScenarioError::invalid(
+                        origin,
+                        join(p, "points"),
+                        format!("needs at least 2 waypoints, got {}", w.points.len()),
+                    ));
+                }
+                for (i, pt) in w.points.iter().enumerate() {
+                    let f = format!("{p}.points[{i}]");
+                    finite(origin, &join(&f, "time"), pt.time)?;
+                    finite_all(origin, &join(&f, "position"), &pt.position)?;
+                    finite(origin, &join(&f, "yaw"), pt.yaw)?;
+                    if i > 0 && pt.time <= w.points[i - 1].time {
+                        return Err(ScenarioError::invalid(
+                            origin,
+                            join(&f, "time"),
+                            format!(
+                                "must be after the previous waypoint's time {}, got {}",
+                                w.points[i - 1].time,
+                                pt.time
+                            ),
+                        ));
+                    }
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// The reference as a `saddle_quad` trajectory (the values are assumed validated; a
+    /// construction error is still reported, naming `reference`).
+    pub fn build(
+        &self,
+        origin: &str,
+    ) -> Result<saddle_quad::reference::AnyReference, ScenarioError> {
+        use nalgebra::Vector3;
+        use saddle_quad::reference::{
+            AnyReference, Circle, FigureEight, Helix, Hover, PolynomialTrajectory, Smoothness,
+            Waypoint, YawProfile,
+        };
+        let v = |a: [f64; 3]| Vector3::new(a[0], a[1], a[2]);
+        let circle = |c: &CircleSpec| Circle {
+            center: v(c.center),
+            radius: c.radius,
+            angular_rate: c.angular_rate,
+            phase: c.phase,
+            yaw: YawProfile {
+                initial: c.yaw,
+                rate: c.yaw_rate,
+            },
+        };
+        let err = |e: saddle_quad::reference::ReferenceError| {
+            ScenarioError::invalid(origin, "reference", e.to_string())
+        };
+        let r: AnyReference = match self {
+            ReferenceSpec::Circle(c) => circle(c).into(),
+            ReferenceSpec::Hover(h) => Hover::new(v(h.position), h.yaw).map_err(err)?.into(),
+            ReferenceSpec::Figure8(f) => FigureEight {
+                center: v(f.center),
+                amplitude_x: f.amplitude_x,
+                amplitude_y: f.amplitude_y,
+                angular_rate: f.angular_rate,
+                phase: f.phase,
+                yaw: YawProfile {
+                    initial: f.yaw,
+                    rate: f.yaw_rate,
+                },
+            }
+            .into(),
+            ReferenceSpec::Helix(h) => Helix::new(circle(&h.circle()), h.vertical_speed)
+                .map_err(err)?
+                .into(),
+            ReferenceSpec::Waypoints(w) => {
+                let pts: Vec<Waypoint> = w
+                    .points
+                    .iter()
+                    .map(|p| Waypoint::new(p.time, v(p.position), p.yaw))
+                    .collect();
+                let s = match w.smoothness {
+                    SmoothnessSpec::Snap => Smoothness::MinimumSnap,
+                    SmoothnessSpec::Jerk => Smoothness::MinimumJerk,
+                };
+                PolynomialTrajectory::new(&pts, s).map_err(err)?.into()
+            }
+        };
+        Ok(r)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Weights (Q, R)
+
+/// A symmetric weight matrix written as a scalar (`s I`), a diagonal (list) or a full matrix
+/// (list of rows).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum WeightSpec {
+    /// `s I`.
+    Scalar(f64),
+    /// `diag(d)`.
+    Diagonal(Vec<f64>),
+    /// Rows of a full matrix.
+    Full(Vec<Vec<f64>>),
+}
+
+impl WeightSpec {
+    /// The matrix of size `n`, checked symmetric positive definite (Cholesky), naming `field`.
+    pub fn matrix(
+        &self,
+        n: usize,
+        origin: &str,
+        field: &str,
+    ) -> Result<nalgebra::DMatrix<f64>, ScenarioError> {
+        let m = match self {
+            WeightSpec::Scalar(s) => {
+                finite(origin, field, *s)?;
+                nalgebra::DMatrix::identity(n, n) * *s
+            }
+            WeightSpec::Diagonal(d) => {
+                if d.len() != n {
+                    return Err(ScenarioError::invalid(
+                        origin,
+                        field,
+                        format!("a diagonal needs {n} entries, got {}", d.len()),
+                    ));
+                }
+                finite_all(origin, field, d)?;
+                nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(d))
+            }
+            WeightSpec::Full(rows) => {
+                if rows.len() != n || rows.iter().any(|r| r.len() != n) {
+                    return Err(ScenarioError::invalid(
+                        origin,
+                        field,
+                        format!("a full matrix needs {n} rows of {n} entries"),
+                    ));
+                }
+                for (i, r) in rows.iter().enumerate() {
+                    finite_all(origin, &format!("{field}[{i}]"), r)?;
+                }
+                nalgebra::DMatrix::from_fn(n, n, |i, j| rows[i][j])
+            }
+        };
+        let asym = (&m - m.transpose()).abs().max();
+        // Symmetry to a relative 1e-12: the matrix is written by hand, so any asymmetry above
+        // rounding of decimal literals is a typo.
+        if asym > 1e-12 * m.abs().max().max(1.0) {
+            return Err(ScenarioError::invalid(
+                origin,
+                field,
+                format!("must be symmetric (largest |M - Mᵀ| entry {asym:e})"),
+            ));
+        }
+        if nalgebra::Cholesky::new(m.clone()).is_none() {
+            return Err(ScenarioError::invalid(
+                origin,
+                field,
+                "must be positive definite",
+            ));
+        }
+        Ok(m)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// [controller]
+
+/// The controller kinds a `[controller]` table may name with `kind`.
+pub const CONTROLLER_KINDS: [&str; 5] = ["learned", "lqr", "hinf", "se3", "pid"];
+
+/// `[controller]`: which controller flies, and its settings. The weights and the tilt limit
+/// are shared by every kind so baselines and the learned controller solve the same problem.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ControllerSpec {
+    /// `"learned"` (default), `"lqr"`, `"hinf"`, `"se3"` or `"pid"`.
+    pub kind: ControllerKind,
+    /// Attenuation level γ (learned, hinf), `> 0`. Default 4.
+    pub gamma: f64,
+    /// State weight Q (12×12): scalar, diagonal or full, positive definite. Default 1 (I₁₂).
+    pub q: WeightSpec,
+    /// Input weight R (4×4): scalar, diagonal or full, positive definite. Default 1 (I₄).
+    pub r: WeightSpec,
+    /// Largest commanded tilt |φ|, |θ| (degrees), in (0, 90). Default 40.
+    pub tilt_limit_deg: f64,
+    /// Saturation bounds ū on the deviation `u_o` per channel `[T, τ_φ, τ_θ, τ_ψ]` (N, N m),
+    /// each `> 0`; absent: derived from the vehicle's rotor limits by the controller.
+    pub input_bound: Option<[f64; 4]>,
+    /// Learner settings for `kind = "learned"` (`saddle_core::learner::LearnerConfig`
+    /// fields); checked by the learned controller when it is built.
+    pub learner: Option<toml::Table>,
+}
+
+/// The controller kind.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerKind {
+    /// The online zero-sum-game learner (the paper's method).
+    #[default]
+    Learned,
+    /// Saturated LQR from the hover linearization.
+    Lqr,
+    /// Saturated H∞ state feedback from the hover linearization (GARE at γ).
+    Hinf,
+    /// The SE(3) geometric controller of Lee, Leok and McClamroch (2010).
+    Se3,
+    /// Cascaded PID.
+    Pid,
+}
+
+impl Default for ControllerSpec {
+    fn default() -> Self {
+        Self {
+            kind: ControllerKind::Learned,
+            gamma: 4.0,
+            q: WeightSpec::Scalar(1.0),
+            r: WeightSpec::Scalar(1.0),
+            tilt_limit_deg: 40.0,
+            input_bound: None,
+            learner: None,
+        }
+    }
+}
+
+impl ControllerSpec {
+    /// Checks γ, Q, R, the tilt limit and the bounds.
+    pub fn validate(&self, origin: &str) -> Result<(), ScenarioError> {
+        positive(origin, "controller.gamma", self.gamma)?;
+        self.q.matrix(12, origin, "controller.q")?;
+        self.r.matrix(4, origin, "controller.r")?;
+        positive(origin, "controller.tilt_limit_deg", self.tilt_limit_deg)?;
+        if self.tilt_limit_deg >= 90.0 {
+            return Err(ScenarioError::invalid(
+                origin,
+                "controller.tilt_limit_deg",
+                format!("must be below 90, got {}", self.tilt_limit_deg),
+            ));
+        }
+        if let Some(b) = &self.input_bound {
+            for (i, x) in b.iter().enumerate() {
+                positive(origin, &format!("controller.input_bound[{i}]"), *x)?;
+            }
+        }
+        if self.learner.is_some() && self.kind != ControllerKind::Learned {
+            return Err(ScenarioError::invalid(
+                origin,
+                "controller.learner",
+                "only for kind = \"learned\"",
+            ));
+        }
+        Ok(())
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// [adversary], [perturbations], [sim], [output]: the simulation's own types
+//
+// These sections are read straight into `saddle_lab::sim::SimConfig` and
+// `saddle_lab::perturb::PerturbConfig` (serde, unknown fields denied, validated by them), so a
+// scenario offers exactly what the loop implements; see `scenario::sim_config`.
+
+/// `[adversary] kind`: who plays the adversary of the game.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AdversaryChoice {
+    /// No adversary beyond the exogenous `signals`.
+    None,
+    /// The controller's learned worst case (eqs 45, 52) applied to the plant; a controller
+    /// without one contributes 0 (counted in the run's statistics). The default: the paper's
+    /// "adversary acting throughout".
+    #[default]
+    Learned,
+    /// `u_a = γ⁻² kᵀ P e` with `P` the hover GARE solution at the controller's γ, Q, R: the
+    /// same adversary for every controller (for comparing baselines with the learned one).
+    WorstCaseGare,
+}
+
+/// The `[adversary]` table.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AdversarySpec {
+    /// `"learned"` (default), `"worst_case_gare"` or `"none"`.
+    pub kind: AdversaryChoice,
+    /// Input map: `"actuator"` (default, k = g) or `"force_torque"` (δ1, δ2 of eqs 6-7).
+    pub map: crate::perturb::AdversaryMap,
+    /// Exogenous signals added to `u_a` (`saddle_lab::perturb::Signal`). Default none.
+    pub signals: Vec<crate::perturb::Signal>,
+    /// Norm bound on the applied `u_a` (`> 0`); absent: unbounded.
+    pub max_norm: Option<f64>,
+}
+
+/// The `[perturbations]` table: what the sensors report and what breaks. All off by default.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PerturbationSpec {
+    /// Measurement attacks: `noise` per group, `bias`, spoofing `ramps`, `dropouts`.
+    pub measurement: crate::perturb::MeasurementConfig,
+    /// Dryden turbulence gusts; absent: calm air.
+    pub gust: Option<crate::perturb::DrydenConfig>,
+    /// Faults: `rotor_loss`, `stuck_rotor`, `sensor_dropout`.
+    pub faults: Vec<crate::perturb::Fault>,
+}
+
+/// The `[output]` table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Write the time-series log `logs/<name>.csv`. Default true.
+    pub log: bool,
+    /// Log rate (Hz, `>= 100`, a whole number of control periods per sample). Default 100.
+    pub rate_hz: f64,
+    /// Log the measured state beside the true one; absent: when measurements are attacked.
+    pub measured: Option<bool>,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        Self {
+            log: true,
+            rate_hz: 100.0,
+            measured: None,
+        }
+    }
+}
