@@ -4,4 +4,5 @@
 //! (Riccati, H-infinity, offline policy iteration), problem files, the benchmark suite,
 //! simulations, baselines, metrics, logs and figures.
 
+pub mod report;
 pub mod vehicle_file;

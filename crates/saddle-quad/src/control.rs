@@ -82,8 +82,18 @@ mod tests {
     fn wrap_angle_maps_into_half_open_interval() {
         // Exact for these inputs: fmod of multiples of 2π by 2π is computed exactly enough
         // that the results stay within a few ulps of the analytic value.
-        for (a, w) in [(0.0, 0.0), (3.0 * PI, PI), (-PI, PI), (0.5, 0.5), (-7.0, -7.0 + 2.0 * PI)] {
-            assert!((wrap_angle(a) - w).abs() < 1e-12, "{a} -> {}", wrap_angle(a));
+        for (a, w) in [
+            (0.0, 0.0),
+            (3.0 * PI, PI),
+            (-PI, PI),
+            (0.5, 0.5),
+            (-7.0, -7.0 + 2.0 * PI),
+        ] {
+            assert!(
+                (wrap_angle(a) - w).abs() < 1e-12,
+                "{a} -> {}",
+                wrap_angle(a)
+            );
         }
     }
 }

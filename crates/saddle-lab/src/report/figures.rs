@@ -1,0 +1,798 @@
+//! The paper's figures (Figs 2-14) and the baseline comparison, drawn with plotters into SVG
+//! and PNG from [`Trace`]s.
+//!
+//! Text is laid out with the DejaVu Sans font embedded in the binary (`assets/fonts/`,
+//! Bitstream Vera licence) and registered through ab_glyph: with system fonts plotters needs
+//! fontconfig, and bitmap text without a font feature panics. Long logs are decimated to at most
+//! [`MAX_POINTS`] samples per line, invisible at print size, so a figure renders in milliseconds.
+
+use crate::report::trace::{decimate, Trace};
+use crate::report::ReportError;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+/// DejaVu Sans, embedded so figures render identically without system fonts.
+static FONT: &[u8] = include_bytes!("../../../../assets/fonts/DejaVuSans.ttf");
+/// The family name figures ask for; registered once per process.
+const FAMILY: &str = "sans-serif";
+/// Most samples drawn per line.
+pub const MAX_POINTS: usize = 1500;
+
+static REGISTER: Once = Once::new();
+
+/// Registers the embedded font with plotters (idempotent, thread-safe).
+fn register_font() {
+    REGISTER.call_once(|| {
+        // The bytes are a valid TrueType file checked in with the sources; a failure here is a
+        // build defect, which the figure tests catch.
+        let _ = plotters::style::register_font(FAMILY, FontStyle::Normal, FONT);
+    });
+}
+
+type Plot = Result<(), String>;
+
+fn pe<E: std::fmt::Display>(e: E) -> String {
+    e.to_string()
+}
+
+/// A figure that can be drawn onto any plotters backend.
+trait Figure {
+    fn size(&self) -> (u32, u32);
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Plot;
+}
+
+/// Draws `fig` into `dir/stem.svg` and `dir/stem.png`, returning both paths.
+fn save<F: Figure>(fig: &F, dir: &Path, stem: &str) -> Result<Vec<PathBuf>, ReportError> {
+    register_font();
+    let svg = dir.join(format!("{stem}.svg"));
+    let png = dir.join(format!("{stem}.png"));
+    let fail = |path: &Path, reason: String| ReportError::Figure {
+        path: path.to_owned(),
+        reason,
+    };
+    {
+        let root = SVGBackend::new(&svg, fig.size()).into_drawing_area();
+        fig.draw(&root).map_err(|r| fail(&svg, r))?;
+        root.present().map_err(|e| fail(&svg, e.to_string()))?;
+    }
+    {
+        let root = BitMapBackend::new(&png, fig.size()).into_drawing_area();
+        fig.draw(&root).map_err(|r| fail(&png, r))?;
+        root.present().map_err(|e| fail(&png, e.to_string()))?;
+    }
+    Ok(vec![svg, png])
+}
+
+/// Line colours for runs beside the main one (Tableau 10).
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(23, 190, 207),
+];
+
+/// How a run is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Emphasis {
+    /// Solid, dark, on top (the paper's original run).
+    Main,
+    /// Faded colour (the paper's additional runs).
+    Faded,
+    /// Solid colour (comparisons where no run is the main one).
+    Normal,
+}
+
+/// One run in a figure.
+#[derive(Clone, Copy, Debug)]
+pub struct Run<'a> {
+    /// Its data.
+    pub trace: &'a Trace,
+    /// How it is drawn.
+    pub emphasis: Emphasis,
+}
+
+impl<'a> Run<'a> {
+    /// The main run of a figure.
+    pub fn main(trace: &'a Trace) -> Self {
+        Self {
+            trace,
+            emphasis: Emphasis::Main,
+        }
+    }
+    /// An additional, faded run.
+    pub fn faded(trace: &'a Trace) -> Self {
+        Self {
+            trace,
+            emphasis: Emphasis::Faded,
+        }
+    }
+    /// A run of equal standing.
+    pub fn normal(trace: &'a Trace) -> Self {
+        Self {
+            trace,
+            emphasis: Emphasis::Normal,
+        }
+    }
+}
+
+fn style_of(emphasis: Emphasis, index: usize) -> ShapeStyle {
+    let c = PALETTE[index % PALETTE.len()];
+    match emphasis {
+        Emphasis::Main => BLACK.stroke_width(2),
+        Emphasis::Faded => c.mix(0.45).stroke_width(1),
+        Emphasis::Normal => c.stroke_width(2),
+    }
+}
+
+/// A quantity drawn in one panel of a time-series figure.
+#[derive(Clone, Copy)]
+pub struct Channel {
+    /// Axis label, with unit.
+    pub label: &'static str,
+    /// Value at sample `k`.
+    pub value: fn(&Trace, usize) -> f64,
+    /// A reference drawn dashed for the first run (e.g. ψ_d), if any.
+    pub reference: Option<fn(&Trace, usize) -> f64>,
+}
+
+const fn ch(label: &'static str, value: fn(&Trace, usize) -> f64) -> Channel {
+    Channel {
+        label,
+        value,
+        reference: None,
+    }
+}
+
+/// Position errors `e_x, e_y, e_z` (Figs 3, 8, 11).
+pub const POSITION_ERRORS: [Channel; 3] = [
+    ch("e_x (m)", |t, k| t.error(k)[0]),
+    ch("e_y (m)", |t, k| t.error(k)[1]),
+    ch("e_z (m)", |t, k| t.error(k)[2]),
+];
+/// Velocity errors (Fig. 4).
+pub const VELOCITY_ERRORS: [Channel; 3] = [
+    ch("e_vx (m/s)", |t, k| t.error(k)[6]),
+    ch("e_vy (m/s)", |t, k| t.error(k)[7]),
+    ch("e_vz (m/s)", |t, k| t.error(k)[8]),
+];
+/// Attitude ψ, θ, φ in degrees with the desired attitude dashed (Fig. 5).
+pub const ATTITUDE: [Channel; 3] = [
+    Channel {
+        label: "ψ (deg)",
+        value: |t, k| t.x[k][3].to_degrees(),
+        reference: Some(|t, k| t.x_d[k][3].to_degrees()),
+    },
+    Channel {
+        label: "θ (deg)",
+        value: |t, k| t.x[k][4].to_degrees(),
+        reference: Some(|t, k| t.x_d[k][4].to_degrees()),
+    },
+    Channel {
+        label: "φ (deg)",
+        value: |t, k| t.x[k][5].to_degrees(),
+        reference: Some(|t, k| t.x_d[k][5].to_degrees()),
+    },
+];
+/// Operator deviations `u_o = u − u_d` (Figs 6, 9, 12).
+pub const OPERATOR: [Channel; 4] = [
+    ch("u_o,T (N)", |t, k| t.u_o[k][0]),
+    ch("u_o,τφ (N m)", |t, k| t.u_o[k][1]),
+    ch("u_o,τθ (N m)", |t, k| t.u_o[k][2]),
+    ch("u_o,τψ (N m)", |t, k| t.u_o[k][3]),
+];
+/// Adversary inputs applied to the plant (Figs 7, 10, 13).
+pub const ADVERSARY: [Channel; 4] = [
+    ch("u_a,1", |t, k| t.u_a[k][0]),
+    ch("u_a,2", |t, k| t.u_a[k][1]),
+    ch("u_a,3", |t, k| t.u_a[k][2]),
+    ch("u_a,4", |t, k| t.u_a[k][3]),
+];
+/// Position-error norm and tilt (baseline comparison).
+pub const ERROR_AND_TILT: [Channel; 2] = [
+    ch("|e_ξ| (m)", |t, k| t.position_error_norm(k)),
+    ch("tilt (deg)", |t, k| t.tilt(k).to_degrees()),
+];
+
+/// Stacked time-series panels, one per channel, every run in every panel.
+struct TimePanels<'a> {
+    title: String,
+    channels: &'a [Channel],
+    runs: &'a [Run<'a>],
+    /// Horizontal level lines drawn in every panel (label, value).
+    levels: Vec<(String, f64)>,
+}
+
+/// Finite (min, max) of `values`, widened so that the axis is never empty.
+fn padded_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+    if !lo.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let span = hi - lo;
+    let pad = if span > 1e-12 {
+        0.05 * span
+    } else {
+        lo.abs().max(1e-3) * 0.1
+    };
+    (lo - pad, hi + pad)
+}
+
+fn time_range(runs: &[Run<'_>]) -> (f64, f64) {
+    let lo = runs
+        .iter()
+        .filter_map(|r| r.trace.t.first())
+        .fold(f64::INFINITY, |a, &b| a.min(b));
+    let hi = runs
+        .iter()
+        .filter_map(|r| r.trace.t.last())
+        .fold(f64::NEG_INFINITY, |a, &b| a.max(b));
+    if lo.is_finite() && hi > lo {
+        (lo, hi)
+    } else {
+        (0.0, 1.0)
+    }
+}
+
+impl Figure for TimePanels<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1000, 130 + 190 * self.channels.len() as u32)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Plot {
+        root.fill(&WHITE).map_err(pe)?;
+        let root = root.titled(&self.title, (FAMILY, 24)).map_err(pe)?;
+        let panels = root.split_evenly((self.channels.len(), 1));
+        let (t0, t1) = time_range(self.runs);
+        let last = self.channels.len() - 1;
+        for (p, (area, chan)) in panels.iter().zip(self.channels).enumerate() {
+            let idx: Vec<Vec<usize>> = self
+                .runs
+                .iter()
+                .map(|r| decimate(r.trace.len(), MAX_POINTS))
+                .collect();
+            let values = self.runs.iter().zip(&idx).flat_map(|(r, ix)| {
+                let tr = r.trace;
+                ix.iter().map(move |&k| (chan.value)(tr, k))
+            });
+            let refs = chan.reference.into_iter().flat_map(|f| {
+                self.runs
+                    .first()
+                    .into_iter()
+                    .zip(idx.first())
+                    .flat_map(move |(r, ix)| ix.iter().map(move |&k| f(r.trace, k)))
+            });
+            let levels = self.levels.iter().map(|l| l.1);
+            let (y0, y1) = padded_range(values.chain(refs).chain(levels));
+            let mut chart = ChartBuilder::on(area)
+                .margin(8)
+                .x_label_area_size(if p == last { 40 } else { 20 })
+                .y_label_area_size(80)
+                .build_cartesian_2d(t0..t1, y0..y1)
+                .map_err(pe)?;
+            chart
+                .configure_mesh()
+                .y_desc(chan.label)
+                .x_desc(if p == last { "t (s)" } else { "" })
+                .label_style((FAMILY, 14))
+                .axis_desc_style((FAMILY, 16))
+                .light_line_style(WHITE.mix(0.0))
+                .draw()
+                .map_err(pe)?;
+            for (level, (name, v)) in self.levels.iter().enumerate() {
+                let style = PALETTE[(level + 3) % PALETTE.len()].stroke_width(2);
+                chart
+                    .draw_series(DashedLineSeries::new([(t0, *v), (t1, *v)], 8, 5, style))
+                    .map_err(pe)?
+                    .label(name.clone())
+                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+            }
+            if let (Some(f), Some(r), Some(ix)) = (chan.reference, self.runs.first(), idx.first()) {
+                let pts: Vec<(f64, f64)> =
+                    ix.iter().map(|&k| (r.trace.t[k], f(r.trace, k))).collect();
+                let style = RGBColor(200, 30, 30).stroke_width(1);
+                chart
+                    .draw_series(DashedLineSeries::new(pts, 6, 4, style))
+                    .map_err(pe)?
+                    .label("desired")
+                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+            }
+            // Faded runs first, the main run on top.
+            let mut order: Vec<usize> = (0..self.runs.len()).collect();
+            order.sort_by_key(|&i| self.runs[i].emphasis == Emphasis::Main);
+            for i in order {
+                let run = &self.runs[i];
+                let style = style_of(run.emphasis, i);
+                let pts: Vec<(f64, f64)> = idx[i]
+                    .iter()
+                    .map(|&k| (run.trace.t[k], (chan.value)(run.trace, k)))
+                    .filter(|(_, v)| v.is_finite())
+                    .collect();
+                let series = chart.draw_series(LineSeries::new(pts, style)).map_err(pe)?;
+                if p == 0 {
+                    series
+                        .label(run.trace.label.clone())
+                        .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+                }
+            }
+            if p == 0 || !self.levels.is_empty() || chan.reference.is_some() {
+                chart
+                    .configure_series_labels()
+                    .position(SeriesLabelPosition::UpperRight)
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK.mix(0.3))
+                    .label_font((FAMILY, 13))
+                    .draw()
+                    .map_err(pe)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Writes a stacked time-series figure `dir/stem.{svg,png}`.
+pub fn time_panels(
+    dir: &Path,
+    stem: &str,
+    title: &str,
+    channels: &[Channel],
+    runs: &[Run<'_>],
+) -> Result<Vec<PathBuf>, ReportError> {
+    check_runs(runs)?;
+    save(
+        &TimePanels {
+            title: title.into(),
+            channels,
+            runs,
+            levels: Vec::new(),
+        },
+        dir,
+        stem,
+    )
+}
+
+fn check_runs(runs: &[Run<'_>]) -> Result<(), ReportError> {
+    if runs.is_empty() {
+        return Err(ReportError::Trace {
+            run: String::new(),
+            reason: "a figure needs at least one run".into(),
+        });
+    }
+    for r in runs {
+        r.trace.validate()?;
+        if r.trace.is_empty() {
+            return Err(ReportError::Trace {
+                run: r.trace.name.clone(),
+                reason: "no samples".into(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Fig. 2: the 3D trajectory (height = −z, NED) with the desired circle, and its projections
+/// on the (x, y), (x, z) and (y, z) planes.
+struct Trajectory<'a> {
+    title: String,
+    runs: &'a [Run<'a>],
+}
+
+impl Figure for Trajectory<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1200, 1000)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Plot {
+        root.fill(&WHITE).map_err(pe)?;
+        let root = root.titled(&self.title, (FAMILY, 24)).map_err(pe)?;
+        let areas = root.split_evenly((2, 2));
+        let idx: Vec<Vec<usize>> = self
+            .runs
+            .iter()
+            .map(|r| decimate(r.trace.len(), MAX_POINTS))
+            .collect();
+        // Coordinates: (x, y, h) with h = −z the height above the start.
+        let actual = |i: usize| -> Vec<[f64; 3]> {
+            let tr = self.runs[i].trace;
+            idx[i]
+                .iter()
+                .map(|&k| [tr.x[k][0], tr.x[k][1], -tr.x[k][2]])
+                .collect()
+        };
+        let desired: Vec<[f64; 3]> = {
+            let tr = self.runs[0].trace;
+            idx[0]
+                .iter()
+                .map(|&k| [tr.x_d[k][0], tr.x_d[k][1], -tr.x_d[k][2]])
+                .collect()
+        };
+        let all: Vec<Vec<[f64; 3]>> = (0..self.runs.len()).map(actual).collect();
+        let axis = |a: usize| padded_range(all.iter().flatten().chain(&desired).map(|p| p[a]));
+        let (rx, ry, rh) = (axis(0), axis(1), axis(2));
+        let red = RGBColor(220, 30, 30).stroke_width(2);
+
+        // 3D view.
+        {
+            let mut chart = ChartBuilder::on(&areas[0])
+                .margin(10)
+                .caption("3D (height = −z)", (FAMILY, 16))
+                .build_cartesian_3d(rx.0..rx.1, rh.0..rh.1, ry.0..ry.1)
+                .map_err(pe)?;
+            chart.with_projection(|mut p| {
+                p.pitch = 0.45;
+                p.yaw = 0.6;
+                p.scale = 0.85;
+                p.into_matrix()
+            });
+            chart
+                .configure_axes()
+                .label_style((FAMILY, 11))
+                .light_grid_style(BLACK.mix(0.08))
+                .max_light_lines(3)
+                .draw()
+                .map_err(pe)?;
+            chart
+                .draw_series(LineSeries::new(
+                    desired.iter().map(|p| (p[0], p[2], p[1])),
+                    red,
+                ))
+                .map_err(pe)?
+                .label("desired")
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], red));
+            for (i, pts) in all.iter().enumerate() {
+                let style = style_of(self.runs[i].emphasis, i);
+                chart
+                    .draw_series(LineSeries::new(
+                        pts.iter().map(|p| (p[0], p[2], p[1])),
+                        style,
+                    ))
+                    .map_err(pe)?
+                    .label(self.runs[i].trace.label.clone())
+                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperLeft)
+                .background_style(WHITE.mix(0.8))
+                .label_font((FAMILY, 13))
+                .draw()
+                .map_err(pe)?;
+        }
+        // Projections.
+        type Plane<'s> = (usize, usize, &'s str, &'s str, (f64, f64), (f64, f64));
+        let planes: [Plane<'_>; 3] = [
+            (0, 1, "x (m)", "y (m)", rx, ry),
+            (0, 2, "x (m)", "height −z (m)", rx, rh),
+            (1, 2, "y (m)", "height −z (m)", ry, rh),
+        ];
+        for (area, (a, b, la, lb, ra, rb)) in areas[1..].iter().zip(planes) {
+            let mut chart = ChartBuilder::on(area)
+                .margin(10)
+                .x_label_area_size(40)
+                .y_label_area_size(60)
+                .build_cartesian_2d(ra.0..ra.1, rb.0..rb.1)
+                .map_err(pe)?;
+            chart
+                .configure_mesh()
+                .x_desc(la)
+                .y_desc(lb)
+                .label_style((FAMILY, 13))
+                .axis_desc_style((FAMILY, 15))
+                .light_line_style(WHITE.mix(0.0))
+                .draw()
+                .map_err(pe)?;
+            chart
+                .draw_series(LineSeries::new(desired.iter().map(|p| (p[a], p[b])), red))
+                .map_err(pe)?;
+            for (i, pts) in all.iter().enumerate() {
+                let style = style_of(self.runs[i].emphasis, i);
+                chart
+                    .draw_series(LineSeries::new(pts.iter().map(|p| (p[a], p[b])), style))
+                    .map_err(pe)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Writes Fig. 2 (`dir/stem.{svg,png}`): the first run's desired path in red, each run's path.
+pub fn trajectory(
+    dir: &Path,
+    stem: &str,
+    title: &str,
+    runs: &[Run<'_>],
+) -> Result<Vec<PathBuf>, ReportError> {
+    check_runs(runs)?;
+    save(
+        &Trajectory {
+            title: title.into(),
+            runs,
+        },
+        dir,
+        stem,
+    )
+}
+
+/// Fig. 14: running attenuation ratio `∫ Q + R_s / ∫ |u_a|²` (eq. 62) on a log axis, with the
+/// γ² level (the bound of eq. 62) and the γ level (the paper's Fig. 14 reads "below 4").
+struct Attenuation<'a> {
+    title: String,
+    runs: &'a [Run<'a>],
+    gamma: f64,
+}
+
+impl Figure for Attenuation<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1000, 520)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Plot {
+        root.fill(&WHITE).map_err(pe)?;
+        let root = root.titled(&self.title, (FAMILY, 22)).map_err(pe)?;
+        let series: Vec<Vec<(f64, f64)>> = self
+            .runs
+            .iter()
+            .map(|r| {
+                decimate(r.trace.len(), MAX_POINTS)
+                    .into_iter()
+                    .filter_map(|k| r.trace.running_attenuation(k).map(|v| (r.trace.t[k], v)))
+                    .filter(|(_, v)| v.is_finite() && *v > 0.0)
+                    .collect()
+            })
+            .collect();
+        let g2 = self.gamma * self.gamma;
+        let vals = series.iter().flatten().map(|p| p.1).chain([g2, self.gamma]);
+        let (lo, hi) = vals.fold((f64::INFINITY, 0.0_f64), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+        let (lo, hi) = (lo / 2.0, hi * 2.0);
+        let (t0, t1) = time_range(self.runs);
+        let mut chart = ChartBuilder::on(&root)
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(80)
+            .build_cartesian_2d(t0..t1, (lo..hi).log_scale())
+            .map_err(pe)?;
+        chart
+            .configure_mesh()
+            .x_desc("t (s)")
+            .y_desc("∫(Q + R_s) / ∫|u_a|²")
+            .label_style((FAMILY, 14))
+            .axis_desc_style((FAMILY, 16))
+            .light_line_style(WHITE.mix(0.0))
+            .draw()
+            .map_err(pe)?;
+        for (i, (label, v)) in [
+            (format!("γ² = {g2}"), g2),
+            (format!("γ = {}", self.gamma), self.gamma),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let style = PALETTE[3 + i].stroke_width(2);
+            chart
+                .draw_series(DashedLineSeries::new([(t0, v), (t1, v)], 8, 5, style))
+                .map_err(pe)?
+                .label(label)
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+        }
+        for (i, pts) in series.into_iter().enumerate() {
+            let style = style_of(self.runs[i].emphasis, i);
+            chart
+                .draw_series(LineSeries::new(pts, style))
+                .map_err(pe)?
+                .label(self.runs[i].trace.label.clone())
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK.mix(0.3))
+            .label_font((FAMILY, 13))
+            .draw()
+            .map_err(pe)?;
+        Ok(())
+    }
+}
+
+/// Writes Fig. 14 (`dir/stem.{svg,png}`) for the attenuation test run(s) at level `gamma`.
+pub fn attenuation(
+    dir: &Path,
+    stem: &str,
+    title: &str,
+    runs: &[Run<'_>],
+    gamma: f64,
+) -> Result<Vec<PathBuf>, ReportError> {
+    check_runs(runs)?;
+    save(
+        &Attenuation {
+            title: title.into(),
+            runs,
+            gamma,
+        },
+        dir,
+        stem,
+    )
+}
+
+/// The runs behind the paper's figures; absent studies skip their figures.
+#[derive(Clone, Debug, Default)]
+pub struct PaperFigures<'a> {
+    /// The main mission (Figs 2-7).
+    pub main: Option<&'a Trace>,
+    /// The noise runs beside the main one (Figs 8-10).
+    pub noise: Vec<&'a Trace>,
+    /// The buffer-study runs (Figs 11-13); the first is drawn solid.
+    pub buffer: Vec<&'a Trace>,
+    /// The attenuation test run(s) (Fig. 14).
+    pub attenuation: Vec<&'a Trace>,
+    /// Attenuation level γ of the game.
+    pub gamma: f64,
+    /// Controllers compared on the same mission (learned first, then the baselines).
+    pub comparison: Vec<&'a Trace>,
+}
+
+/// A written figure: its number/name stem and the files.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Written {
+    /// File stem, e.g. `fig03_position_errors`.
+    pub stem: String,
+    /// Human title (also the markdown caption).
+    pub title: String,
+    /// The SVG and PNG paths.
+    pub files: Vec<PathBuf>,
+}
+
+/// Writes every figure whose runs are present into `dir` (created if missing).
+pub fn write_paper_figures(
+    dir: &Path,
+    figs: &PaperFigures<'_>,
+) -> Result<Vec<Written>, ReportError> {
+    std::fs::create_dir_all(dir).map_err(|e| ReportError::Io {
+        path: dir.to_owned(),
+        source: e,
+    })?;
+    let mut out = Vec::new();
+    let mut put = |stem: &str, title: &str, files: Vec<PathBuf>| {
+        out.push(Written {
+            stem: stem.into(),
+            title: title.into(),
+            files,
+        });
+    };
+    if let Some(main) = figs.main {
+        let runs = [Run::main(main)];
+        let t = "Fig. 2: trajectory of the main mission (desired circle in red)";
+        put(
+            "fig02_trajectory_3d",
+            t,
+            trajectory(dir, "fig02_trajectory_3d", t, &runs)?,
+        );
+        let panels: [(&str, &str, &[Channel]); 5] = [
+            (
+                "fig03_position_errors",
+                "Fig. 3: position tracking errors",
+                &POSITION_ERRORS,
+            ),
+            (
+                "fig04_velocity_errors",
+                "Fig. 4: velocity tracking errors",
+                &VELOCITY_ERRORS,
+            ),
+            (
+                "fig05_attitude",
+                "Fig. 5: attitude (desired dashed)",
+                &ATTITUDE,
+            ),
+            (
+                "fig06_operator",
+                "Fig. 6: operator signals u_o = u − u_d",
+                &OPERATOR,
+            ),
+            (
+                "fig07_adversary",
+                "Fig. 7: adversary inputs applied to the plant",
+                &ADVERSARY,
+            ),
+        ];
+        for (stem, title, chans) in panels {
+            put(stem, title, time_panels(dir, stem, title, chans, &runs)?);
+        }
+        if !figs.noise.is_empty() {
+            let mut runs = vec![Run::main(main)];
+            runs.extend(figs.noise.iter().map(|t| Run::faded(t)));
+            let panels: [(&str, &str, &[Channel]); 3] = [
+                (
+                    "fig08_noise_position_errors",
+                    "Fig. 8: position errors, noise study",
+                    &POSITION_ERRORS,
+                ),
+                (
+                    "fig09_noise_operator",
+                    "Fig. 9: operator signals, noise study",
+                    &OPERATOR,
+                ),
+                (
+                    "fig10_noise_adversary",
+                    "Fig. 10: adversary inputs, noise study",
+                    &ADVERSARY,
+                ),
+            ];
+            for (stem, title, chans) in panels {
+                put(stem, title, time_panels(dir, stem, title, chans, &runs)?);
+            }
+        }
+    }
+    if !figs.buffer.is_empty() {
+        let runs: Vec<Run<'_>> = figs.buffer.iter().map(|t| Run::normal(t)).collect();
+        let panels: [(&str, &str, &[Channel]); 3] = [
+            (
+                "fig11_buffer_position_errors",
+                "Fig. 11: position errors, buffer study",
+                &POSITION_ERRORS,
+            ),
+            (
+                "fig12_buffer_operator",
+                "Fig. 12: operator signals, buffer study",
+                &OPERATOR,
+            ),
+            (
+                "fig13_buffer_adversary",
+                "Fig. 13: adversary inputs, buffer study",
+                &ADVERSARY,
+            ),
+        ];
+        for (stem, title, chans) in panels {
+            put(stem, title, time_panels(dir, stem, title, chans, &runs)?);
+        }
+    }
+    if !figs.attenuation.is_empty() {
+        let runs: Vec<Run<'_>> = figs.attenuation.iter().map(|t| Run::main(t)).collect();
+        let (stem, title) = (
+            "fig14_attenuation",
+            "Fig. 14: running attenuation ratio, attenuation test",
+        );
+        put(
+            stem,
+            title,
+            attenuation(dir, stem, title, &runs, figs.gamma)?,
+        );
+    }
+    if !figs.comparison.is_empty() {
+        let runs: Vec<Run<'_>> = figs.comparison.iter().map(|t| Run::normal(t)).collect();
+        let (stem, title) = (
+            "cmp01_baselines_trajectory",
+            "Controllers on the main mission: trajectories",
+        );
+        put(stem, title, trajectory(dir, stem, title, &runs)?);
+        let (stem, title) = (
+            "cmp02_baselines_error_tilt",
+            "Controllers on the main mission: position error and tilt",
+        );
+        put(
+            stem,
+            title,
+            time_panels(dir, stem, title, &ERROR_AND_TILT, &runs)?,
+        );
+        let (stem, title) = (
+            "cmp03_baselines_operator",
+            "Controllers on the main mission: operator signals",
+        );
+        put(
+            stem,
+            title,
+            time_panels(dir, stem, title, &OPERATOR, &runs)?,
+        );
+    }
+    Ok(out)
+}

@@ -1,0 +1,49 @@
+//! Outputs of the paper's experiments: figures (Figs 2-14 and the baseline comparison),
+//! `summary.json`, `report.md`, and CSV logs, all drawn from a plain data model ([`Trace`],
+//! [`RunSummary`]) so they can be tested on synthetic runs and fed from any simulation.
+
+pub mod figures;
+pub mod log_csv;
+pub mod markdown;
+pub mod summary;
+pub mod trace;
+
+pub use figures::{write_paper_figures, PaperFigures, Written};
+pub use markdown::{write_report, StudyInfo};
+pub use summary::{RunFacts, RunSummary, Settings, Summary};
+pub use trace::Trace;
+
+use std::path::PathBuf;
+
+/// Why an output could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// A file or directory could not be created or written.
+    #[error("cannot write `{path}`: {source}")]
+    Io {
+        /// The path.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A trace is inconsistent (column lengths, times).
+    #[error("run `{run}`: {reason}")]
+    Trace {
+        /// Run name.
+        run: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// plotters failed on a figure.
+    #[error("figure `{path}`: {reason}")]
+    Figure {
+        /// The file being drawn.
+        path: PathBuf,
+        /// plotters' message.
+        reason: String,
+    },
+    /// JSON serialisation failed.
+    #[error("summary.json: {0}")]
+    Json(String),
+}

@@ -1,0 +1,189 @@
+//! `summary.json`: one object per run with the metrics of issue 5 item 5, and the settings
+//! every number depends on (vehicle, bounds, tilt limit, rates).
+//!
+//! Content is deterministic apart from the wall-clock fields (`wall_time_s`,
+//! `real_time_factor`, `total_wall_time_s`): runs keep the order the studies define, floats
+//! are printed by serde_json's shortest round-trip form, and absent values are `null`.
+
+use crate::report::trace::{max_tilt_deg, position_error_stats, Trace};
+use crate::report::ReportError;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Version of the `summary.json` layout; bumped when a key changes meaning.
+pub const SUMMARY_SCHEMA_VERSION: u32 = 1;
+
+/// The metrics of one run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSummary {
+    /// Run name (also `logs/<name>.csv`).
+    pub name: String,
+    /// Study the run belongs to (`main`, `noise`, `buffer`, `paper_literal`, `baselines`,
+    /// `attenuation`).
+    pub study: String,
+    /// Controller name (`learned`, `lqr`, `hinf`, `se3`, `pid`, ...).
+    pub controller: String,
+    /// One line on what distinguishes this run.
+    pub description: String,
+    /// Whether the run stopped on a divergence check.
+    pub diverged: bool,
+    /// The divergence diagnostic (time, check, state), if it diverged.
+    pub divergence: Option<String>,
+    /// RMS of `|ξ − ξ_d|` over the last `window_s` seconds, m.
+    pub rms_position_error_m: Option<f64>,
+    /// Maximum of `|ξ − ξ_d|` over the same window, m.
+    pub max_position_error_m: Option<f64>,
+    /// Largest of |θ|, |φ| over the run, degrees.
+    pub max_tilt_deg: f64,
+    /// `∫ Q + R_s / ∫ |u_a|²` over the run (eq. 62); meaningful on the attenuation test
+    /// (e(0) = 0, frozen weights, finite-energy adversary), reported for every run that had an
+    /// adversary so the reader can see why it proves nothing under a large initial error.
+    pub attenuation_ratio: Option<f64>,
+    /// Attenuation level γ of the game the controller was designed for.
+    pub gamma: f64,
+    /// Relative distance of the final critic weights from the hover GARE weights (learned runs).
+    pub critic_rel_error_vs_gare: Option<f64>,
+    /// The same for the initial weights, so the learning shows.
+    pub critic_rel_error_vs_gare_initial: Option<f64>,
+    /// `γ² ∫|u_a|² + V̂(e(0)) − ∫ Q + R_s` (eq. 62 with its initial-state term), main run.
+    pub l2_gain_slack: Option<f64>,
+    /// Simulated time, s.
+    pub sim_time_s: f64,
+    /// Wall-clock time of the run, s (not deterministic).
+    pub wall_time_s: f64,
+    /// `sim_time_s / wall_time_s` (not deterministic).
+    pub real_time_factor: f64,
+}
+
+/// The inputs of a [`RunSummary`] that a [`Trace`] cannot supply.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunFacts {
+    /// Study key.
+    pub study: String,
+    /// Controller name.
+    pub controller: String,
+    /// One-line description.
+    pub description: String,
+    /// Divergence diagnostic, `None` if the run completed.
+    pub divergence: Option<String>,
+    /// γ of the design.
+    pub gamma: f64,
+    /// Critic error vs the GARE weights at the end (learned runs).
+    pub critic_rel_error_vs_gare: Option<f64>,
+    /// Critic error vs the GARE weights at the start (learned runs).
+    pub critic_rel_error_vs_gare_initial: Option<f64>,
+    /// The controller's value estimate `V̂(e(0))`, for the L2-gain slack (main run).
+    pub value_at_start: Option<f64>,
+    /// Wall-clock time of the run, s.
+    pub wall_time_s: f64,
+}
+
+impl RunSummary {
+    /// Computes the metrics of `trace` over a final window of `window_s` seconds.
+    pub fn from_trace(trace: &Trace, facts: RunFacts, window_s: f64) -> Self {
+        let stats = position_error_stats(trace, window_s);
+        let sim_time_s = match (trace.t.first(), trace.t.last()) {
+            (Some(a), Some(b)) => b - a,
+            _ => 0.0,
+        };
+        let cost = trace.cost.last().copied().unwrap_or(0.0);
+        let energy = trace.adversary_energy.last().copied().unwrap_or(0.0);
+        let attenuation_ratio = (energy > 0.0)
+            .then(|| cost / energy)
+            .filter(|r| r.is_finite());
+        let l2_gain_slack = facts
+            .value_at_start
+            .map(|v0| facts.gamma * facts.gamma * energy + v0 - cost)
+            .filter(|s| s.is_finite());
+        let finite = |v: Option<f64>| v.filter(|x| x.is_finite());
+        Self {
+            name: trace.name.clone(),
+            study: facts.study,
+            controller: facts.controller,
+            description: facts.description,
+            diverged: facts.divergence.is_some(),
+            divergence: facts.divergence,
+            rms_position_error_m: finite(stats.map(|s| s.rms)),
+            max_position_error_m: finite(stats.map(|s| s.max)),
+            max_tilt_deg: max_tilt_deg(trace),
+            attenuation_ratio,
+            gamma: facts.gamma,
+            critic_rel_error_vs_gare: finite(facts.critic_rel_error_vs_gare),
+            critic_rel_error_vs_gare_initial: finite(facts.critic_rel_error_vs_gare_initial),
+            l2_gain_slack,
+            sim_time_s,
+            wall_time_s: facts.wall_time_s,
+            real_time_factor: if facts.wall_time_s > 0.0 {
+                sim_time_s / facts.wall_time_s
+            } else {
+                0.0
+            },
+        }
+    }
+}
+
+/// The settings every run shares unless its description says otherwise.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Settings {
+    /// Vehicle name (e.g. `bebop2`).
+    pub vehicle: String,
+    /// Tilt limit on |θ| and |φ|, degrees.
+    pub tilt_limit_deg: f64,
+    /// Operator bounds `ū` per channel `[T (N), τ_φ, τ_θ, τ_ψ (N m)]` around `u_d` (eq. 16).
+    pub u_bar: [f64; 4],
+    /// Attenuation level γ.
+    pub gamma: f64,
+    /// Critic / actor learning rates `α, α_uo, α_ua`.
+    pub learning_rates: [f64; 3],
+    /// Exploration period at the start, s.
+    pub exploration_s: f64,
+    /// Control rate, Hz.
+    pub control_rate_hz: f64,
+    /// Plant RK4 step, s.
+    pub plant_step_s: f64,
+    /// Log rate, Hz.
+    pub log_rate_hz: f64,
+    /// Mission duration, s.
+    pub duration_s: f64,
+    /// Window of the RMS / max position error, s.
+    pub window_s: f64,
+    /// Adversary acting on the missions (one line).
+    pub adversary: String,
+    /// Reference (one line).
+    pub reference: String,
+}
+
+/// The whole `summary.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Summary {
+    /// [`SUMMARY_SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// Shared settings.
+    pub settings: Settings,
+    /// Wall-clock time of the whole command, s (not deterministic).
+    pub total_wall_time_s: f64,
+    /// Threads the studies ran on.
+    pub threads: usize,
+    /// One object per run, in study order.
+    pub runs: Vec<RunSummary>,
+}
+
+impl Summary {
+    /// Pretty JSON text.
+    pub fn to_json(&self) -> Result<String, ReportError> {
+        serde_json::to_string_pretty(self).map_err(|e| ReportError::Json(e.to_string()))
+    }
+
+    /// Writes `path` (pretty JSON, trailing newline).
+    pub fn write(&self, path: &Path) -> Result<(), ReportError> {
+        let mut text = self.to_json()?;
+        text.push('\n');
+        std::fs::write(path, text).map_err(|e| ReportError::Io {
+            path: path.to_owned(),
+            source: e,
+        })
+    }
+}

@@ -1,0 +1,148 @@
+//! Figures render from synthetic traces: every paper figure's SVG and PNG exist and are
+//! non-trivial, and bad traces are typed errors, not panics.
+
+use saddle_lab::report::figures::{time_panels, Run, POSITION_ERRORS};
+use saddle_lab::report::{write_paper_figures, PaperFigures, ReportError, Trace};
+use std::path::PathBuf;
+
+/// A synthetic run: the paper's circle (NED, 24 m up), a decaying tracking error of size
+/// `scale`, sinusoidal operator and adversary signals, running integrals by the rectangle rule.
+fn synthetic(name: &str, scale: f64, seconds: f64) -> Trace {
+    let mut tr = Trace::new(name, name);
+    let dt = 0.01;
+    let (mut cost, mut energy) = (0.0, 0.0);
+    let n = (seconds / dt) as usize;
+    for k in 0..=n {
+        let t = k as f64 * dt;
+        let mut xd = [0.0; 12];
+        xd[0] = 5.0 * (t / 10.0).cos();
+        xd[1] = 5.0 * (t / 10.0).sin();
+        xd[2] = -24.0;
+        xd[3] = std::f64::consts::PI / 8.0;
+        xd[6] = -0.5 * (t / 10.0).sin();
+        xd[7] = 0.5 * (t / 10.0).cos();
+        let decay = scale * (-t / 5.0).exp();
+        let mut x = xd;
+        x[0] -= 5.0 * decay;
+        x[2] += 24.0 * decay;
+        x[4] = 0.3 * decay * (t * 2.0).sin();
+        x[5] = -0.2 * decay * (t * 3.0).cos();
+        let uo = [decay * (t).sin(), 0.01 * decay, -0.01 * decay, 0.0];
+        let ua = [0.1 * (-t / 20.0).exp() * (t).sin(), 0.001, 0.0, -0.001];
+        let e2: f64 = (0..12).map(|i| (x[i] - xd[i]).powi(2)).sum();
+        cost += dt * (e2 + uo.iter().map(|v| v * v).sum::<f64>());
+        energy += dt * ua.iter().map(|v| v * v).sum::<f64>();
+        tr.push(t, x, xd, uo, ua, cost, energy);
+    }
+    tr
+}
+
+fn out_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("saddle_report_{name}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+#[test]
+fn every_paper_figure_renders_svg_and_png() {
+    let main = synthetic("main", 1.0, 20.0);
+    let noise: Vec<Trace> = (0..5)
+        .map(|i| synthetic(&format!("noise{i}"), 1.0 + 0.1 * i as f64, 20.0))
+        .collect();
+    let buffer: Vec<Trace> = (0..4)
+        .map(|i| synthetic(&format!("buf{i}"), 0.5 + 0.2 * i as f64, 20.0))
+        .collect();
+    let att = synthetic("att", 0.0, 20.0);
+    let dir = out_dir("all");
+    let figs = PaperFigures {
+        main: Some(&main),
+        noise: noise.iter().collect(),
+        buffer: buffer.iter().collect(),
+        attenuation: vec![&att],
+        gamma: 4.0,
+        comparison: vec![&main, &buffer[0]],
+    };
+    let written = write_paper_figures(&dir, &figs).expect("figures");
+    let stems: Vec<&str> = written.iter().map(|w| w.stem.as_str()).collect();
+    for nn in 2..=14 {
+        let prefix = format!("fig{nn:02}_");
+        assert!(
+            stems.iter().any(|s| s.starts_with(&prefix)),
+            "no figure {prefix}: {stems:?}"
+        );
+    }
+    for w in &written {
+        assert_eq!(w.files.len(), 2);
+        for f in &w.files {
+            let len = std::fs::metadata(f)
+                .unwrap_or_else(|e| panic!("{f:?}: {e}"))
+                .len();
+            // A blank 1000 px canvas is a few hundred bytes of SVG or a few kB of PNG; axes,
+            // tick labels and 2000-point lines take well over 10 kB in either format.
+            assert!(len > 10_000, "{f:?} is only {len} bytes");
+        }
+        let svg = std::fs::read_to_string(&w.files[0]).unwrap();
+        assert!(
+            svg.contains("<polyline") || svg.contains("<path"),
+            "{}: no lines",
+            w.stem
+        );
+        assert!(
+            svg.contains("t (s)") || w.stem.contains("trajectory"),
+            "{}: no axis label",
+            w.stem
+        );
+    }
+    // SADDLE_KEEP_FIGURES=1 keeps them for a look.
+    if std::env::var_os("SADDLE_KEEP_FIGURES").is_none() {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+#[test]
+fn missing_studies_skip_their_figures() {
+    let main = synthetic("main", 1.0, 5.0);
+    let dir = out_dir("main_only");
+    let figs = PaperFigures {
+        main: Some(&main),
+        gamma: 4.0,
+        ..Default::default()
+    };
+    let written = write_paper_figures(&dir, &figs).unwrap();
+    let stems: Vec<&str> = written.iter().map(|w| w.stem.as_str()).collect();
+    assert_eq!(stems.len(), 6, "{stems:?}");
+    assert!(stems.iter().all(|s| &s[3..5] <= "07"), "{stems:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn inconsistent_trace_is_a_typed_error() {
+    let mut tr = synthetic("bad", 1.0, 1.0);
+    tr.u_a.pop();
+    let dir = out_dir("bad");
+    std::fs::create_dir_all(&dir).unwrap();
+    let err = time_panels(&dir, "x", "x", &POSITION_ERRORS, &[Run::main(&tr)]).unwrap_err();
+    match err {
+        ReportError::Trace { run, reason } => {
+            assert_eq!(run, "bad");
+            assert!(reason.contains("u_a"), "{reason}");
+        }
+        other => panic!("wrong error {other}"),
+    }
+    let empty = Trace::new("empty", "empty");
+    assert!(time_panels(&dir, "y", "y", &POSITION_ERRORS, &[Run::main(&empty)]).is_err());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn diverging_values_do_not_break_a_figure() {
+    let mut tr = synthetic("nan", 1.0, 2.0);
+    let k = tr.len() / 2;
+    tr.x[k][0] = f64::NAN;
+    tr.x[k + 1][1] = f64::INFINITY;
+    let dir = out_dir("nan");
+    std::fs::create_dir_all(&dir).unwrap();
+    time_panels(&dir, "nan", "nan", &POSITION_ERRORS, &[Run::main(&tr)])
+        .expect("non-finite samples are skipped");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,0 +1,198 @@
+//! summary.json schema (keys present, types) and metrics of synthetic traces with known
+//! answers; report.md tables and embedded figures.
+
+use saddle_lab::report::markdown::render_report;
+use saddle_lab::report::summary::SUMMARY_SCHEMA_VERSION;
+use saddle_lab::report::trace::position_error_stats;
+use saddle_lab::report::{RunFacts, RunSummary, Settings, StudyInfo, Summary, Trace, Written};
+use serde_json::Value;
+
+/// A run whose position error is `a sin(ω t)` in x only, with a constant adversary `d` on
+/// channel 1 and a running cost `c t`: RMS over whole periods is a/√2, max a, attenuation
+/// ratio c/d², slack γ² d² T + V0 − c T.
+fn known(a: f64, omega: f64, c: f64, d: f64, seconds: f64) -> Trace {
+    let mut tr = Trace::new("known", "known");
+    let dt = 1e-3;
+    for k in 0..=((seconds / dt).round() as usize) {
+        let t = k as f64 * dt;
+        let xd = [0.0; 12];
+        let mut x = xd;
+        x[0] = a * (omega * t).sin();
+        x[4] = 0.1 * (omega * t).cos();
+        tr.push(t, x, xd, [0.0; 4], [d, 0.0, 0.0, 0.0], c * t, d * d * t);
+    }
+    tr
+}
+
+fn settings() -> Settings {
+    Settings {
+        vehicle: "bebop2".into(),
+        tilt_limit_deg: 40.0,
+        u_bar: [4.0, 0.3, 0.3, 0.1],
+        gamma: 4.0,
+        learning_rates: [10.0, 2.0, 2.0],
+        exploration_s: 10.0,
+        control_rate_hz: 500.0,
+        plant_step_s: 1e-3,
+        log_rate_hz: 100.0,
+        duration_s: 60.0,
+        window_s: 30.0,
+        adversary: "learned worst case".into(),
+        reference: "circle r = 5 m".into(),
+    }
+}
+
+#[test]
+fn metrics_match_known_answers() {
+    let (a, omega, c, d) = (2.0, 2.0 * std::f64::consts::PI, 3.0, 0.5);
+    let tr = known(a, omega, c, d, 40.0);
+    let stats = position_error_stats(&tr, 30.0).unwrap();
+    // Trapezoidal rule on a smooth periodic integrand over 30 whole periods with 1000 samples
+    // per period is exact to round-off (~1e-12 relative); 1e-9 leaves room for summation.
+    assert!(
+        (stats.rms - a / 2f64.sqrt()).abs() < 1e-9 * a,
+        "rms {}",
+        stats.rms
+    );
+    // The sampled max misses the peak by at most a(1 − cos(ω dt / 2)) ≈ a 5e-6.
+    assert!((stats.max - a).abs() < 1e-5, "max {}", stats.max);
+    assert!((stats.from - 10.0).abs() < 1e-9);
+    let facts = RunFacts {
+        study: "main".into(),
+        controller: "learned".into(),
+        gamma: 4.0,
+        value_at_start: Some(7.0),
+        critic_rel_error_vs_gare: Some(0.01),
+        critic_rel_error_vs_gare_initial: Some(0.9),
+        wall_time_s: 2.0,
+        ..Default::default()
+    };
+    let s = RunSummary::from_trace(&tr, facts, 30.0);
+    // Ratio of two exact linear ramps: round-off only.
+    assert!((s.attenuation_ratio.unwrap() - c / (d * d)).abs() < 1e-12);
+    let slack = 16.0 * d * d * 40.0 + 7.0 - c * 40.0;
+    assert!(
+        (s.l2_gain_slack.unwrap() - slack).abs() < 1e-9,
+        "{:?}",
+        s.l2_gain_slack
+    );
+    // max |θ| = 0.1 rad exactly at t = 0.
+    assert!((s.max_tilt_deg - 0.1f64.to_degrees()).abs() < 1e-12);
+    assert!((s.sim_time_s - 40.0).abs() < 1e-9);
+    assert!((s.real_time_factor - 20.0).abs() < 1e-9);
+    assert!(!s.diverged);
+}
+
+#[test]
+fn summary_json_has_the_issue_keys_with_their_types() {
+    let tr = known(1.0, 1.0, 1.0, 0.1, 35.0);
+    let learned = RunSummary::from_trace(
+        &tr,
+        RunFacts {
+            study: "main".into(),
+            controller: "learned".into(),
+            gamma: 4.0,
+            value_at_start: Some(1.0),
+            critic_rel_error_vs_gare: Some(0.02),
+            critic_rel_error_vs_gare_initial: Some(0.8),
+            wall_time_s: 1.0,
+            ..Default::default()
+        },
+        30.0,
+    );
+    let mut diverged = RunSummary::from_trace(
+        &tr,
+        RunFacts {
+            study: "baselines".into(),
+            controller: "pid".into(),
+            divergence: Some("t = 3 s: tilt above 80°".into()),
+            gamma: 4.0,
+            wall_time_s: 0.5,
+            ..Default::default()
+        },
+        30.0,
+    );
+    diverged.name = "pid".into();
+    let summary = Summary {
+        schema_version: SUMMARY_SCHEMA_VERSION,
+        settings: settings(),
+        total_wall_time_s: 1.5,
+        threads: 2,
+        runs: vec![learned, diverged],
+    };
+    let json: Value = serde_json::from_str(&summary.to_json().unwrap()).unwrap();
+    let runs = json["runs"].as_array().expect("runs array");
+    assert_eq!(runs.len(), 2);
+    for r in runs {
+        for key in ["name", "controller", "study"] {
+            assert!(r[key].is_string(), "{key}");
+        }
+        assert!(r["diverged"].is_boolean());
+        for key in [
+            "max_tilt_deg",
+            "gamma",
+            "sim_time_s",
+            "wall_time_s",
+            "real_time_factor",
+        ] {
+            assert!(r[key].is_f64(), "{key}: {}", r[key]);
+        }
+        for key in [
+            "rms_position_error_m",
+            "max_position_error_m",
+            "attenuation_ratio",
+            "critic_rel_error_vs_gare",
+            "critic_rel_error_vs_gare_initial",
+            "l2_gain_slack",
+        ] {
+            assert!(r[key].is_f64() || r[key].is_null(), "{key}: {}", r[key]);
+        }
+    }
+    assert_eq!(runs[1]["diverged"], Value::Bool(true));
+    assert!(runs[1]["critic_rel_error_vs_gare"].is_null());
+    assert!(runs[0]["critic_rel_error_vs_gare"].is_f64());
+    let st = &json["settings"];
+    assert_eq!(st["vehicle"], "bebop2");
+    assert_eq!(st["tilt_limit_deg"], 40.0);
+    assert_eq!(st["u_bar"].as_array().unwrap().len(), 4);
+    // Round trip through the typed form (deny_unknown_fields keeps the schema honest).
+    // (serde_json's default float parser may be 1 ulp off, so compare the exact fields.)
+    let back: Summary = serde_json::from_value(json).unwrap();
+    assert_eq!(back.settings, summary.settings);
+    assert_eq!(back.runs.len(), 2);
+    assert_eq!(back.runs[1].divergence, summary.runs[1].divergence);
+
+    let studies = [
+        StudyInfo {
+            key: "main".into(),
+            title: "Main mission".into(),
+            description: "d".into(),
+            figures: vec!["fig03_position_errors".into()],
+        },
+        StudyInfo {
+            key: "baselines".into(),
+            title: "Baselines".into(),
+            description: "b".into(),
+            figures: vec![],
+        },
+        StudyInfo {
+            key: "noise".into(),
+            title: "Noise".into(),
+            description: "n".into(),
+            figures: vec![],
+        },
+    ];
+    let figs = [Written {
+        stem: "fig03_position_errors".into(),
+        title: "Fig. 3".into(),
+        files: vec![],
+    }];
+    let md = render_report(&summary, &studies, &figs);
+    assert!(md.contains("| bebop2 |"));
+    assert!(md.contains("40°"));
+    assert!(md.contains("## Main mission") && md.contains("## Baselines"));
+    assert!(md.contains("![Fig. 3](figures/fig03_position_errors.png)"));
+    assert!(md.contains("**diverged** (t = 3 s: tilt above 80°)"));
+    assert!(md.contains("0.800 → 0.020"));
+    assert!(md.contains("_No run of this study was produced._"));
+}
