@@ -6,3 +6,4 @@
 
 pub mod report;
 pub mod vehicle_file;
+pub mod paper;

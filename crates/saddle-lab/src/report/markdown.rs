@@ -40,9 +40,10 @@ fn row(r: &RunSummary) -> String {
         (None, None) => "–".to_string(),
         (a, b) => format!("{} → {}", num(a, 3), num(b, 3)),
     };
-    let status = match &r.divergence {
-        Some(d) => format!("**diverged** ({d})"),
-        None => "completed".into(),
+    let status = match (&r.error, &r.divergence) {
+        (Some(e), _) => format!("**not flown** ({e})"),
+        (None, Some(d)) => format!("**diverged** ({d})"),
+        (None, None) => "completed".into(),
     };
     format!(
         "| `{}` | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",

@@ -30,6 +30,8 @@ pub struct RunSummary {
     pub diverged: bool,
     /// The divergence diagnostic (time, check, state), if it diverged.
     pub divergence: Option<String>,
+    /// Why the run could not be flown at all (set-up failure), if so.
+    pub error: Option<String>,
     /// RMS of `|ξ − ξ_d|` over the last `window_s` seconds, m.
     pub rms_position_error_m: Option<f64>,
     /// Maximum of `|ξ − ξ_d|` over the same window, m.
@@ -67,6 +69,8 @@ pub struct RunFacts {
     pub description: String,
     /// Divergence diagnostic, `None` if the run completed.
     pub divergence: Option<String>,
+    /// Set-up failure, `None` if the run was flown.
+    pub error: Option<String>,
     /// γ of the design.
     pub gamma: f64,
     /// Critic error vs the GARE weights at the end (learned runs).
@@ -104,6 +108,7 @@ impl RunSummary {
             description: facts.description,
             diverged: facts.divergence.is_some(),
             divergence: facts.divergence,
+            error: facts.error,
             rms_position_error_m: finite(stats.map(|s| s.rms)),
             max_position_error_m: finite(stats.map(|s| s.max)),
             max_tilt_deg: max_tilt_deg(trace),
