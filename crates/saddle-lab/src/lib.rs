@@ -4,6 +4,12 @@
 //! (Riccati, H-infinity, offline policy iteration), problem files, the benchmark suite,
 //! simulations, baselines, metrics, logs and figures.
 
-pub mod report;
-pub mod vehicle_file;
+pub mod expr;
 pub mod paper;
+pub mod policy_iteration;
+pub mod problem;
+pub mod report;
+pub mod riccati;
+pub mod solve;
+pub mod suite;
+pub mod vehicle_file;
