@@ -6,10 +6,12 @@
 
 pub mod expr;
 pub mod paper;
+pub mod perturb;
 pub mod policy_iteration;
 pub mod problem;
 pub mod report;
 pub mod riccati;
+pub mod sim;
 pub mod solve;
 pub mod suite;
 pub mod vehicle_file;
