@@ -9,6 +9,7 @@ pub mod paper;
 pub mod perturb;
 pub mod policy_iteration;
 pub mod problem;
+pub mod quad_game;
 pub mod report;
 pub mod riccati;
 pub mod sim;

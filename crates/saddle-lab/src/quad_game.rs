@@ -1,0 +1,440 @@
+//! The quadrotor's hover-linearization game: the known answer the learned controller is
+//! measured against.
+//!
+//! At hover with yaw `ψ_d` the tracking-error game (eq. 13,
+//! [`saddle_quad::error_system`]) linearizes to `ė = A e + B u_o + D u_a` with `A`, `B` from
+//! [`Plant::hover_linearization`] and `D` per [`AdversaryMap`] (`D = B` matched, or
+//! `[0; 0; I₃/m; 𝕀⁻¹]` force/torque). With `Q = I₁₂`, `R = I₄`, `γ = 4` (Section VI) its
+//! value is `V = eᵀPe` with `P` the stabilizing GARE solution, and the 78 critic weights of
+//! the quadratic basis are [`QuadraticBasis::weights_from_p`]`(P)` (DESIGN.md §2).
+//!
+//! The paper's circle is slow (0.05 m/s² centripetal, 0.29° tilt), so the game about any
+//! point of it is within a fraction of a percent of the hover game; the learned critic's
+//! relative error against [`HoverGame::critic`] is the convergence measure.
+//!
+//! Warm starts ([`WarmStart`]) are deliberately *not* the answer: the CARE solution with `R`
+//! scaled tenfold (a more timid controller), or the CARE without adversary (the LQR value,
+//! which ignores the attack). Both are stabilizing, so policy iteration can start from them.
+
+use nalgebra::{DMatrix, DVector};
+use saddle_core::basis::QuadraticBasis;
+use saddle_quad::dynamics::Plant;
+use saddle_quad::error_system::{AdversaryMap, TrackingError};
+
+use crate::riccati::{self, RiccatiError, RiccatiSolution};
+
+/// Why the hover game could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum QuadGameError {
+    /// A weight or level is unusable.
+    #[error("`{field}` must be finite and > 0, got {value}")]
+    NotPositive {
+        /// Field name.
+        field: &'static str,
+        /// Offending value.
+        value: f64,
+    },
+    /// A Riccati equation has no stabilizing solution (e.g. γ below γ*).
+    #[error("{what}: {source}")]
+    Riccati {
+        /// Which equation.
+        what: &'static str,
+        /// The solver's reason.
+        source: RiccatiError,
+    },
+}
+
+/// Settings of the hover game (Section VI defaults).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GameSettings {
+    /// Desired yaw `ψ_d` of the linearization point (rad); the paper's `π/8`.
+    pub yaw: f64,
+    /// Adversary input map.
+    pub adversary: AdversaryMap,
+    /// Attenuation level `γ`.
+    pub gamma: f64,
+    /// `Q = q I₁₂`.
+    pub q: f64,
+    /// `R = r I₄`.
+    pub r: f64,
+}
+
+impl Default for GameSettings {
+    /// `ψ_d = π/8`, matched adversary, `γ = 4`, `Q = I₁₂`, `R = I₄`.
+    fn default() -> Self {
+        Self {
+            yaw: core::f64::consts::FRAC_PI_8,
+            adversary: AdversaryMap::Matched,
+            gamma: 4.0,
+            q: 1.0,
+            r: 1.0,
+        }
+    }
+}
+
+/// A stabilizing start for the learner that is not the answer.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum WarmStart {
+    /// CARE solution with `R` scaled by the factor (e.g. 10): a timid LQR.
+    CareScaledR(f64),
+    /// CARE solution without the adversary (`D = 0`): the LQR value.
+    CareNoAdversary,
+}
+
+/// The hover game and its solution.
+#[derive(Clone, Debug)]
+pub struct HoverGame {
+    /// Settings used.
+    pub settings: GameSettings,
+    /// `A = ∂f/∂e` at hover (12 x 12).
+    pub a: DMatrix<f64>,
+    /// `B = ∂f/∂u` at hover (12 x 4).
+    pub b: DMatrix<f64>,
+    /// `D` per adversary map (12 x 4 or 12 x 6).
+    pub d: DMatrix<f64>,
+    /// `Q = q I₁₂`.
+    pub q: DMatrix<f64>,
+    /// `R = r I₄`.
+    pub r: DMatrix<f64>,
+    /// The GARE solution at `γ` (`P`, gains, closed loop, residual).
+    pub solution: RiccatiSolution,
+    /// The optimal attenuation level γ* (smallest γ with a stabilizing `P ⪰ 0`).
+    pub gamma_star: f64,
+    /// The critic weights of `P` in the 78-term quadratic basis.
+    pub critic: DVector<f64>,
+}
+
+fn positive(field: &'static str, value: f64) -> Result<(), QuadGameError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(QuadGameError::NotPositive { field, value })
+    }
+}
+
+/// `(A, B, D)` of the hover linearization of `plant`'s error system at yaw `yaw`.
+pub fn hover_matrices(
+    plant: &Plant,
+    yaw: f64,
+    adversary: AdversaryMap,
+) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+    let jac = plant.hover_linearization(yaw);
+    let a = DMatrix::from_column_slice(12, 12, jac.a.as_slice());
+    let b = DMatrix::from_column_slice(12, 4, jac.b.as_slice());
+    let d = match adversary {
+        AdversaryMap::Matched => b.clone(),
+        AdversaryMap::ForceTorque => {
+            let k = TrackingError::new(*plant).force_torque_map();
+            DMatrix::from_column_slice(12, 6, k.as_slice())
+        }
+    };
+    (a, b, d)
+}
+
+impl HoverGame {
+    /// Linearizes, solves the GARE at `settings.gamma` and finds γ*.
+    pub fn new(plant: &Plant, settings: GameSettings) -> Result<Self, QuadGameError> {
+        positive("gamma", settings.gamma)?;
+        positive("q", settings.q)?;
+        positive("r", settings.r)?;
+        if !settings.yaw.is_finite() {
+            return Err(QuadGameError::NotPositive {
+                field: "yaw (finite)",
+                value: settings.yaw,
+            });
+        }
+        let (a, b, d) = hover_matrices(plant, settings.yaw, settings.adversary);
+        let q = DMatrix::identity(12, 12) * settings.q;
+        let r = DMatrix::identity(4, 4) * settings.r;
+        let solution = riccati::gare(&a, &b, &d, &q, &r, settings.gamma).map_err(|source| {
+            QuadGameError::Riccati {
+                what: "GARE at gamma",
+                source,
+            }
+        })?;
+        let gamma_star = riccati::gamma_star(&a, &b, &d, &q, &r)
+            .map_err(|source| QuadGameError::Riccati {
+                what: "gamma* bisection",
+                source,
+            })?
+            .gamma;
+        let critic = weights(&solution.p);
+        Ok(Self {
+            settings,
+            a,
+            b,
+            d,
+            q,
+            r,
+            solution,
+            gamma_star,
+            critic,
+        })
+    }
+
+    /// The Section VI game (Bebop 2 or any plant): `ψ_d = π/8`, matched, `γ = 4`, `Q = I`,
+    /// `R = I`.
+    pub fn paper(plant: &Plant) -> Result<Self, QuadGameError> {
+        Self::new(plant, GameSettings::default())
+    }
+
+    /// `P` of the GARE.
+    pub fn p(&self) -> &DMatrix<f64> {
+        &self.solution.p
+    }
+
+    /// Warm-start critic weights (see [`WarmStart`]); errors if the factor is not positive.
+    pub fn warm_start(&self, kind: WarmStart) -> Result<DVector<f64>, QuadGameError> {
+        let sol = match kind {
+            WarmStart::CareScaledR(f) => {
+                positive("warm start R factor", f)?;
+                riccati::care(&self.a, &self.b, &self.q, &(&self.r * f))
+            }
+            WarmStart::CareNoAdversary => riccati::care(&self.a, &self.b, &self.q, &self.r),
+        }
+        .map_err(|source| QuadGameError::Riccati {
+            what: "warm-start CARE",
+            source,
+        })?;
+        Ok(weights(&sol.p))
+    }
+
+    /// Relative error `‖W - W*‖ / ‖W*‖` of critic weights against the GARE weights.
+    pub fn critic_rel_error(&self, w: &[f64]) -> f64 {
+        rel_error(w, self.critic.as_slice())
+    }
+}
+
+/// The 78 quadratic-basis weights of a symmetric `P` (DESIGN.md §2).
+pub fn weights(p: &DMatrix<f64>) -> DVector<f64> {
+    QuadraticBasis::new(p.nrows())
+        .weights_from_p(p)
+        .expect("P is square by construction")
+}
+
+/// `‖w - w_ref‖₂ / ‖w_ref‖₂`.
+pub fn rel_error(w: &[f64], w_ref: &[f64]) -> f64 {
+    let d: f64 = w.iter().zip(w_ref).map(|(a, b)| (a - b) * (a - b)).sum();
+    let n: f64 = w_ref.iter().map(|b| b * b).sum();
+    (d / n).sqrt()
+}
+
+// ---------------------------------------------------------------------------------------
+// A minimal closed loop for the learned controller (the full simulation loop lives in the
+// `sim` module): the 16-state plant integrated by RK4 inside each control period, command
+// held over the period, the controller's adversary model applied through `k`.
+
+use saddle_core::integrate::Rk4;
+use saddle_core::math::{SVector, Vector3};
+use saddle_quad::control::{ControlInput, Controller};
+use saddle_quad::controllers::learned::{LearnedController, LearningStatus, StackDiagnostics};
+use saddle_quad::dynamics::{state, Disturbance, PlantError};
+use saddle_quad::flatness::{FeedForward, FlatnessError};
+use saddle_quad::reference::FlatReference;
+
+/// Settings of [`fly_mission`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MissionSettings {
+    /// Flight time, s.
+    pub duration: f64,
+    /// Control period, s (the command is held over it).
+    pub control_period: f64,
+    /// Plant RK4 steps per control period.
+    pub plant_substeps: usize,
+    /// Apply the controller's adversary model to the plant (the adversary acting
+    /// throughout, Section VI).
+    pub apply_adversary: bool,
+    /// RMS position error is measured over the last `rms_window` seconds.
+    pub rms_window: f64,
+    /// Freeze learning at this time (None: learn throughout).
+    pub freeze_at: Option<f64>,
+    /// Start position (NED, m); the paper starts at the origin, at rest, level, yaw 0.
+    pub start: [f64; 3],
+}
+
+impl Default for MissionSettings {
+    /// 60 s, control at 500 Hz (2 ms), plant step 1 ms, adversary applied, RMS over the last
+    /// 30 s, learning throughout, start at the origin.
+    fn default() -> Self {
+        Self {
+            duration: 60.0,
+            control_period: 2e-3,
+            plant_substeps: 2,
+            apply_adversary: true,
+            rms_window: 30.0,
+            freeze_at: None,
+            start: [0.0; 3],
+        }
+    }
+}
+
+/// How a mission ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MissionStatus {
+    /// Flew the whole duration.
+    Completed,
+    /// The plant refused a step (e.g. pitch beyond the Euler-singularity guard, non-finite
+    /// state): the vehicle is lost at `t`.
+    PlantFailure {
+        /// Time, s.
+        t: f64,
+        /// The plant's reason.
+        error: PlantError,
+    },
+    /// The reference became infeasible at `t`.
+    ReferenceFailure {
+        /// Time, s.
+        t: f64,
+        /// The flatness map's reason.
+        error: FlatnessError,
+    },
+    /// The position error exceeded 1 km (runaway) at `t`.
+    Runaway {
+        /// Time, s.
+        t: f64,
+    },
+}
+
+/// What a mission measured.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MissionReport {
+    /// Outcome.
+    pub status: MissionStatus,
+    /// Time reached, s.
+    pub t_end: f64,
+    /// Largest `|θ|` over the flight, degrees.
+    pub max_pitch_deg: f64,
+    /// Largest `|φ|` over the flight, degrees.
+    pub max_roll_deg: f64,
+    /// RMS of `|ξ - ξ_d|` over the last [`MissionSettings::rms_window`] seconds, m.
+    pub rms_position_error: f64,
+    /// `|ξ - ξ_d|` at the end, m.
+    pub final_position_error: f64,
+    /// Critic relative error against the GARE weights at the start.
+    pub critic_rel_error_vs_gare_initial: f64,
+    /// ... at the end.
+    pub critic_rel_error_vs_gare_final: f64,
+    /// `(t, critic relative error)` once per second.
+    pub critic_trace: Vec<(f64, f64)>,
+    /// Stack diagnostics at the end.
+    pub stack: StackDiagnostics,
+    /// Learning status at the end.
+    pub learning: LearningStatus,
+    /// Largest `|u_o|` per channel, `[N, N m, N m, N m]`.
+    pub max_abs_uo: [f64; 4],
+    /// Mean wall-clock time of one `control` call, µs (dev or release, as built).
+    pub mean_control_us: f64,
+}
+
+/// Flies `ctl` along `ff` from rest at `settings.start` and measures (see [`MissionReport`]).
+pub fn fly_mission<R: FlatReference>(
+    plant: &Plant,
+    ff: &FeedForward<R>,
+    ctl: &mut LearnedController<'_>,
+    game: &HoverGame,
+    settings: &MissionSettings,
+) -> MissionReport {
+    let dt = settings.control_period;
+    let sub = settings.plant_substeps.max(1);
+    let h = dt / sub as f64;
+    let steps = (settings.duration / dt).round() as usize;
+    let mut s = plant.hover_state(&Vector3::from(settings.start), 0.0);
+    let mut rk4 = Rk4::new(&s);
+    let initial = game.critic_rel_error(ctl.initial_weights());
+    let mut report = MissionReport {
+        status: MissionStatus::Completed,
+        t_end: 0.0,
+        max_pitch_deg: 0.0,
+        max_roll_deg: 0.0,
+        rms_position_error: f64::NAN,
+        final_position_error: f64::NAN,
+        critic_rel_error_vs_gare_initial: initial,
+        critic_rel_error_vs_gare_final: initial,
+        critic_trace: vec![(0.0, initial)],
+        stack: ctl.stack_diagnostics(),
+        learning: ctl.status(),
+        max_abs_uo: [0.0; 4],
+        mean_control_us: 0.0,
+    };
+    let window_start = settings.duration - settings.rms_window;
+    let (mut sq, mut count) = (0.0, 0usize);
+    let mut control_time = std::time::Duration::ZERO;
+    let per_second = (1.0 / dt).round() as usize;
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        if settings.freeze_at.is_some_and(|tf| t >= tf) {
+            ctl.freeze();
+        }
+        let d = match ff.desired(t) {
+            Ok(d) => d,
+            Err(error) => {
+                report.status = MissionStatus::ReferenceFailure { t, error };
+                break;
+            }
+        };
+        let rigid = state::rigid(&s);
+        let pos_err = (state::position(&rigid) - d.x.fixed_rows::<3>(0)).norm();
+        if t >= window_start {
+            sq += pos_err * pos_err;
+            count += 1;
+        }
+        report.final_position_error = pos_err;
+        if pos_err > 1e3 {
+            report.status = MissionStatus::Runaway { t };
+            break;
+        }
+        let clock = std::time::Instant::now();
+        let out = ctl.control(&ControlInput {
+            t,
+            dt,
+            measured: &rigid,
+            desired: &d,
+        });
+        control_time += clock.elapsed();
+        for (m, v) in report.max_abs_uo.iter_mut().zip(out.u_o.iter()) {
+            *m = m.max(v.abs());
+        }
+        let mut cmd = out.u;
+        let mut dist = Disturbance::none();
+        if settings.apply_adversary {
+            match (out.adversary, ctl.last_adversary().len()) {
+                (Some(a), _) => cmd += a,
+                (None, 6) => {
+                    let a = SVector::<f64, 6>::from_column_slice(ctl.last_adversary());
+                    if a.iter().all(|v| v.is_finite()) {
+                        dist = AdversaryMap::force_torque_disturbance(plant, &a);
+                    }
+                }
+                _ => {}
+            }
+        }
+        for j in 0..sub {
+            if let Err(error) = plant.step_rk4(&mut rk4, t + j as f64 * h, &mut s, &cmd, &dist, h) {
+                report.status = MissionStatus::PlantFailure { t, error };
+                break;
+            }
+        }
+        report.t_end = t + dt;
+        report.max_pitch_deg = report.max_pitch_deg.max(s[state::THETA].abs().to_degrees());
+        report.max_roll_deg = report.max_roll_deg.max(s[state::PHI].abs().to_degrees());
+        if (k + 1) % per_second == 0 {
+            report
+                .critic_trace
+                .push((t + dt, game.critic_rel_error(ctl.weights())));
+        }
+        if report.status != MissionStatus::Completed {
+            break;
+        }
+    }
+    report.rms_position_error = if count > 0 {
+        (sq / count as f64).sqrt()
+    } else {
+        f64::NAN
+    };
+    report.critic_rel_error_vs_gare_final = game.critic_rel_error(ctl.weights());
+    report.stack = ctl.stack_diagnostics();
+    report.learning = ctl.status();
+    let calls = (report.t_end / dt).round().max(1.0);
+    report.mean_control_us = control_time.as_secs_f64() * 1e6 / calls;
+    report
+}
