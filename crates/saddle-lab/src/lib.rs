@@ -4,6 +4,7 @@
 //! (Riccati, H-infinity, offline policy iteration), problem files, the benchmark suite,
 //! simulations, baselines, metrics, logs and figures.
 
+pub mod baselines;
 pub mod expr;
 pub mod paper;
 pub mod perturb;

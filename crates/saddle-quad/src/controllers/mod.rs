@@ -4,3 +4,7 @@
 //! Leok and McClamroch (2010), cascaded PID), all `no_std` and allocation-free per step.
 
 pub mod learned;
+pub mod linear;
+pub mod pid;
+pub mod se3;
+pub mod shaping;
