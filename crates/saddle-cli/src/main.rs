@@ -7,6 +7,7 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+mod paper;
 mod solve_cmd;
 mod suite_cmd;
 
@@ -24,6 +25,8 @@ enum Command {
     Solve(solve_cmd::SolveArgs),
     /// Run the benchmark suite of built-in problems with known answers.
     Suite(suite_cmd::SuiteArgs),
+    /// Run the paper's experiments (Section VI): figures, logs, summary.json, report.md.
+    Paper(paper::PaperArgs),
 }
 
 /// A failure with its exit code.
@@ -39,6 +42,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Solve(args) => solve_cmd::run(&args),
         Command::Suite(args) => suite_cmd::run(&args),
+        Command::Paper(args) => paper::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

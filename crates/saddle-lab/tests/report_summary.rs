@@ -28,7 +28,8 @@ fn settings() -> Settings {
     Settings {
         vehicle: "bebop2".into(),
         tilt_limit_deg: 40.0,
-        u_bar: [4.0, 0.3, 0.3, 0.1],
+        u_bar: Some([4.0, 0.3, 0.3, 0.1]),
+        tilt_mechanism: "error clip".into(),
         gamma: 4.0,
         learning_rates: [10.0, 2.0, 2.0],
         exploration_s: 10.0,

@@ -22,11 +22,12 @@
 //!
 //! [`TrackingError`] implements [`ControlAffine<12, 4, 4>`] (matched) and
 //! [`ControlAffine<12, 4, 6>`] (force/torque), so `AsDyn::<_, 12, 4, P>` hands either to the
-//! learner as a `DynSystem`. The desired state sits in a [`Cell`]: the learner holds a shared
-//! reference to the system for its whole life while the controller moves the reference point
-//! every period.
+//! learner as a `DynSystem`. The desired state sits in a [`PointCell`] (interior
+//! mutability that is `Sync`, as the learner's `Problem` requires of its parts): the learner
+//! holds a shared reference to the system for its whole life while the controller moves the
+//! reference point every period.
 
-use core::cell::Cell;
+use core::sync::atomic::{AtomicU64, Ordering};
 
 use saddle_core::math::{SMatrix, SVector, Vector4};
 use saddle_core::system::ControlAffine;
@@ -78,11 +79,52 @@ struct Point {
     u: Vector4<f64>,
 }
 
+/// Number of `f64`s in a [`Point`].
+const POINT_LEN: usize = 12 + 12 + 4;
+
+/// A `Sync` cell for the reference point: its 28 numbers as `f64` bit patterns in relaxed
+/// atomics. The controller that owns the system is the only writer and reads happen on the
+/// same thread, so no ordering is needed; atomics only make the type shareable (the
+/// learner's `Problem` parts are `Sync`) without `unsafe`. Needs 64-bit atomics (every
+/// 64-bit target, and 32-bit targets with `target_has_atomic = "64"`).
+#[derive(Debug)]
+struct PointCell([AtomicU64; POINT_LEN]);
+
+impl PointCell {
+    fn new(p: Point) -> Self {
+        let c = Self(core::array::from_fn(|_| AtomicU64::new(0)));
+        c.set(p);
+        c
+    }
+
+    fn set(&self, p: Point) {
+        let vals = p.s.iter().chain(p.sdot.iter()).chain(p.u.iter());
+        for (a, v) in self.0.iter().zip(vals) {
+            a.store(v.to_bits(), Ordering::Relaxed);
+        }
+    }
+
+    fn get(&self) -> Point {
+        let v = |i: usize| f64::from_bits(self.0[i].load(Ordering::Relaxed));
+        Point {
+            s: RigidState::from_fn(|i, _| v(i)),
+            sdot: RigidState::from_fn(|i, _| v(12 + i)),
+            u: Vector4::from_fn(|i, _| v(24 + i)),
+        }
+    }
+}
+
+impl Clone for PointCell {
+    fn clone(&self) -> Self {
+        Self::new(self.get())
+    }
+}
+
 /// The tracking-error game system of eq. (13) for one plant (see the module docs).
 #[derive(Clone, Debug)]
 pub struct TrackingError {
     plant: Plant,
-    point: Cell<Point>,
+    point: PointCell,
 }
 
 impl TrackingError {
@@ -91,7 +133,7 @@ impl TrackingError {
     pub fn new(plant: Plant) -> Self {
         let s = RigidState::zeros();
         Self {
-            point: Cell::new(Point {
+            point: PointCell::new(Point {
                 s,
                 sdot: RigidState::zeros(),
                 u: plant.hover_input(),

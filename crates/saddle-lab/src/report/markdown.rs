@@ -83,11 +83,19 @@ pub fn render_report(summary: &Summary, studies: &[StudyInfo], figures: &[Writte
         "| tilt limit (\\|θ\\|, \\|φ\\|) | {}° |",
         s.tilt_limit_deg
     );
-    let _ = writeln!(
-        md,
-        "| operator bounds ū = [T, τ_φ, τ_θ, τ_ψ] around u_d | [{} N, {} N m, {} N m, {} N m] |",
-        s.u_bar[0], s.u_bar[1], s.u_bar[2], s.u_bar[3]
-    );
+    match s.u_bar {
+        Some(u) => {
+            let _ = writeln!(
+                md,
+                "| operator bounds ū = [T, τ_φ, τ_θ, τ_ψ] around u_d | [{} N, {} N m, {} N m, {} N m] |",
+                u[0], u[1], u[2], u[3]
+            );
+        }
+        None => {
+            let _ = writeln!(md, "| operator bounds ū around u_d | none (quadratic R) |");
+        }
+    }
+    let _ = writeln!(md, "| tilt-limit mechanism | {} |", s.tilt_mechanism);
     let _ = writeln!(md, "| γ | {} |", s.gamma);
     let _ = writeln!(
         md,

@@ -136,8 +136,11 @@ pub struct Settings {
     pub vehicle: String,
     /// Tilt limit on |θ| and |φ|, degrees.
     pub tilt_limit_deg: f64,
-    /// Operator bounds `ū` per channel `[T (N), τ_φ, τ_θ, τ_ψ (N m)]` around `u_d` (eq. 16).
-    pub u_bar: [f64; 4],
+    /// Operator bounds `ū` per channel `[T (N), τ_φ, τ_θ, τ_ψ (N m)]` around `u_d` (eq. 16);
+    /// `None`: unbounded (quadratic `R`), the tilt held by `tilt_mechanism`.
+    pub u_bar: Option<[f64; 4]>,
+    /// How the tilt limit is enforced.
+    pub tilt_mechanism: String,
     /// Attenuation level γ.
     pub gamma: f64,
     /// Critic / actor learning rates `α, α_uo, α_ua`.

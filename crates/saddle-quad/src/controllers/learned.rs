@@ -288,7 +288,7 @@ impl LearnedGame {
         self.dyn_system().p()
     }
 
-    fn dyn_system(&self) -> &dyn DynSystem {
+    fn dyn_system(&self) -> &(dyn DynSystem + Sync) {
         match &self.system {
             GameSystem::Matched(s) => s,
             GameSystem::ForceTorque(s) => s,

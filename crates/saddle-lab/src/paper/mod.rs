@@ -93,7 +93,12 @@ impl NoiseLevel {
     /// A level scaled from one number `s`: position and velocity `s`, angles and rates `s/5`
     /// (an IMU's attitude is far better than a GNSS position).
     pub fn scaled(s: f64) -> Self {
-        Self { position: s, angle: s / 5.0, velocity: s, rate: s / 5.0 }
+        Self {
+            position: s,
+            angle: s / 5.0,
+            velocity: s,
+            rate: s / 5.0,
+        }
     }
 }
 
@@ -174,19 +179,36 @@ impl Default for PaperConfig {
 impl PaperConfig {
     /// A short version (a few seconds of simulated time per run) for tests.
     pub fn quick(seconds: f64) -> Self {
-        Self { duration: seconds, attenuation_duration: seconds, window: seconds / 2.0, ..Self::default() }
+        Self {
+            duration: seconds,
+            attenuation_duration: seconds,
+            window: seconds / 2.0,
+            ..Self::default()
+        }
     }
 
     /// The attenuation test's adversary: a decaying sinusoid on every channel, finite energy.
     pub fn attenuation_adversary(&self) -> AdversarySpec {
-        AdversarySpec::DecayingSinusoid { amplitude: [0.5, 0.01, 0.01, 0.005], omega: 2.0, tau: 5.0 }
+        AdversarySpec::DecayingSinusoid {
+            amplitude: [0.5, 0.01, 0.01, 0.005],
+            omega: 2.0,
+            tau: 5.0,
+        }
     }
 }
 
 /// The runs of every study, in report order.
 pub fn studies(cfg: &PaperConfig) -> Vec<RunSpec> {
     let mut runs = Vec::new();
-    let mut push = |name: &str, study: &'static str, label: &str, description: &str, controller, adversary, noise, buffer, then_attenuation| {
+    let mut push = |name: &str,
+                    study: &'static str,
+                    label: &str,
+                    description: &str,
+                    controller,
+                    adversary,
+                    noise,
+                    buffer,
+                    then_attenuation| {
         let seed = cfg.seed + runs.len() as u64;
         runs.push(RunSpec {
             name: name.into(),
@@ -225,15 +247,47 @@ pub fn studies(cfg: &PaperConfig) -> Vec<RunSpec> {
     }
     for (name, buffer, d) in [
         ("buffer_none", BufferSize::None, "no recorded data"),
-        ("buffer_small", BufferSize::Small, "a quarter of the original stack"),
-        ("buffer_original", BufferSize::Original, "the original stack (same as main)"),
-        ("buffer_large", BufferSize::Large, "four times the original stack"),
+        (
+            "buffer_small",
+            BufferSize::Small,
+            "a quarter of the original stack",
+        ),
+        (
+            "buffer_original",
+            BufferSize::Original,
+            "the original stack (same as main)",
+        ),
+        (
+            "buffer_large",
+            BufferSize::Large,
+            "four times the original stack",
+        ),
     ] {
-        push(name, "buffer", name.trim_start_matches("buffer_"), d, C::Learned, A::Learned, None, buffer, false);
+        push(
+            name,
+            "buffer",
+            name.trim_start_matches("buffer_"),
+            d,
+            C::Learned,
+            A::Learned,
+            None,
+            buffer,
+            false,
+        );
     }
     push("paper_literal", "paper_literal", "paper-literal", "laws (35)/(41)/(47) as printed, recorded replay, U[0,1] initial weights, α = 10, α_uo = α_ua = 2", C::LearnedPaperLiteral, A::Learned, None, BufferSize::Original, false);
     for c in [C::Learned, C::Lqr, C::Hinf, C::Se3, C::Pid] {
-        push(&format!("cmp_{}", c.name()), "baselines", c.name(), "hover-GARE worst-case adversary γ⁻² kᵀ P e, the same for every controller", c, A::WorstCaseGare, None, BufferSize::Original, false);
+        push(
+            &format!("cmp_{}", c.name()),
+            "baselines",
+            c.name(),
+            "hover-GARE worst-case adversary γ⁻² kᵀ P e, the same for every controller",
+            c,
+            A::WorstCaseGare,
+            None,
+            BufferSize::Original,
+            false,
+        );
     }
     runs
 }
@@ -355,7 +409,10 @@ pub fn study_infos(cfg: &PaperConfig) -> Vec<StudyInfo> {
 }
 
 fn writable_dir(path: &Path) -> Result<(), PaperError> {
-    let err = |source| PaperError::Output { path: path.to_owned(), source };
+    let err = |source| PaperError::Output {
+        path: path.to_owned(),
+        source,
+    };
     std::fs::create_dir_all(path).map_err(err)?;
     let probe = path.join(".saddle-write-probe");
     std::fs::write(&probe, b"").map_err(err)?;
@@ -364,7 +421,11 @@ fn writable_dir(path: &Path) -> Result<(), PaperError> {
 
 /// Runs every study with `backend` and writes `out/{logs,figures}/`, `out/summary.json`
 /// and `out/report.md`. Diverged or failed runs are reported, not fatal.
-pub fn run_paper(cfg: &PaperConfig, backend: &dyn Backend, out: &Path) -> Result<PaperOutcome, PaperError> {
+pub fn run_paper(
+    cfg: &PaperConfig,
+    backend: &dyn Backend,
+    out: &Path,
+) -> Result<PaperOutcome, PaperError> {
     let start = Instant::now();
     let logs = out.join("logs");
     let figs_dir = out.join("figures");
@@ -396,7 +457,11 @@ pub fn run_paper(cfg: &PaperConfig, backend: &dyn Backend, out: &Path) -> Result
                 let share = wall / flown.len().max(1) as f64;
                 for (i, f) in flown.into_iter().enumerate() {
                     let attenuation = spec.then_attenuation && i == 1;
-                    let study = if attenuation { "attenuation" } else { spec.study };
+                    let study = if attenuation {
+                        "attenuation"
+                    } else {
+                        spec.study
+                    };
                     let description = if attenuation {
                         "frozen weights after the main mission, e(0) = 0, decaying sinusoid on every channel".to_string()
                     } else {
@@ -438,7 +503,13 @@ pub fn run_paper(cfg: &PaperConfig, backend: &dyn Backend, out: &Path) -> Result
     }
 
     let find = |name: &str| traces.iter().find(|t| t.0 == name).map(|t| &t.2);
-    let of_study = |study: &str| traces.iter().filter(|t| t.1 == study).map(|t| &t.2).collect::<Vec<_>>();
+    let of_study = |study: &str| {
+        traces
+            .iter()
+            .filter(|t| t.1 == study)
+            .map(|t| &t.2)
+            .collect::<Vec<_>>()
+    };
     let figs = PaperFigures {
         main: find("main"),
         noise: of_study("noise"),
@@ -456,6 +527,18 @@ pub fn run_paper(cfg: &PaperConfig, backend: &dyn Backend, out: &Path) -> Result
         runs: summaries,
     };
     summary.write(&out.join("summary.json"))?;
-    write_report(&out.join("report.md"), &summary, &study_infos(cfg), &figures)?;
-    Ok(PaperOutcome { summary, figures, out: out.to_owned() })
+    write_report(
+        &out.join("report.md"),
+        &summary,
+        &study_infos(cfg),
+        &figures,
+    )?;
+    Ok(PaperOutcome {
+        summary,
+        figures,
+        out: out.to_owned(),
+    })
 }
+
+pub mod flight;
+pub use flight::SimBackend;

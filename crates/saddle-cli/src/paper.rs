@@ -1,0 +1,87 @@
+//! `saddle paper [--out DIR]`: the paper's experiments end to end (issue 5).
+
+use crate::Failure;
+use anyhow::anyhow;
+use saddle_lab::paper::{run_paper, PaperConfig, PaperError, SimBackend};
+use std::path::PathBuf;
+
+/// Arguments of `saddle paper`.
+#[derive(Debug, clap::Args)]
+pub struct PaperArgs {
+    /// Output directory (logs/, figures/, summary.json, report.md).
+    #[arg(long, default_value = "out/paper")]
+    out: PathBuf,
+    /// Mission duration, s.
+    #[arg(long, default_value_t = 60.0)]
+    duration: f64,
+    /// Duration of the attenuation test, s.
+    #[arg(long, default_value_t = 30.0)]
+    attenuation_duration: f64,
+    /// Threads (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Base seed of the runs.
+    #[arg(long, default_value_t = 2026)]
+    seed: u64,
+}
+
+pub fn run(args: &PaperArgs) -> Result<(), Failure> {
+    for (name, v) in [
+        ("--duration", args.duration),
+        ("--attenuation-duration", args.attenuation_duration),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(Failure::Input(anyhow!(
+                "{name} must be a positive number of seconds, got {v}"
+            )));
+        }
+    }
+    let cfg = PaperConfig {
+        duration: args.duration,
+        attenuation_duration: args.attenuation_duration,
+        window: PaperConfig::default().window.min(args.duration / 2.0),
+        threads: args.threads,
+        seed: args.seed,
+        ..PaperConfig::default()
+    };
+    let backend = SimBackend::new(&cfg)
+        .map_err(|e| Failure::Runtime(anyhow!("setting up the hover game: {e}")))?;
+    let outcome = run_paper(&cfg, &backend, &args.out).map_err(|e| match e {
+        PaperError::Output { .. } => Failure::Input(anyhow!(e)),
+        other => Failure::Runtime(anyhow!(other)),
+    })?;
+    let s = &outcome.summary;
+    println!(
+        "{:<22} {:<22} {:>9} {:>9} {:>8} {:>10} {:>10}",
+        "run", "controller", "RMS (m)", "max (m)", "tilt°", "att.ratio", "status"
+    );
+    let f = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.3}"));
+    for r in &s.runs {
+        let status = if r.error.is_some() {
+            "not flown"
+        } else if r.diverged {
+            "diverged"
+        } else {
+            "ok"
+        };
+        println!(
+            "{:<22} {:<22} {:>9} {:>9} {:>8.1} {:>10} {:>10}",
+            r.name,
+            r.controller,
+            f(r.rms_position_error_m),
+            f(r.max_position_error_m),
+            r.max_tilt_deg,
+            f(r.attenuation_ratio),
+            status
+        );
+    }
+    println!(
+        "wrote {} runs, {} figures to {} in {:.1} s on {} threads",
+        s.runs.len(),
+        outcome.figures.len(),
+        outcome.out.display(),
+        s.total_wall_time_s,
+        s.threads
+    );
+    Ok(())
+}
