@@ -61,6 +61,9 @@ impl SimBackend {
         };
         c.cost.gamma = cfg.gamma;
         c.perturb.adversary = self.adversary(spec.adversary);
+        if spec.adversary == AdversarySpec::WorstCaseGare {
+            c.perturb.max_norm = Some(self.gare_adversary_bound());
+        }
         c.perturb.signals = signals(spec.adversary);
         if let Some(n) = spec.noise {
             c.perturb.measurement.noise = GroupLevels {
@@ -71,6 +74,22 @@ impl SimBackend {
             };
         }
         c
+    }
+
+    /// Bound on `‖u_a‖` for the hover-GARE adversary: its value `γ⁻² Dᵀ P e` at the corner of
+    /// the learned controller's error clip (angles and rates 0). Unbounded, `γ⁻² Dᵀ P e` on the
+    /// mission's 24 m initial error asks for several times the hover thrust and no state
+    /// feedback survives it; the learned adversary never exceeds what it computes from the
+    /// clipped error, so this bound gives every controller the adversary the learned one meets.
+    pub fn gare_adversary_bound(&self) -> f64 {
+        let e = nalgebra::DVector::from_iterator(
+            12,
+            ERROR_CLIP
+                .iter()
+                .map(|c| if c.is_finite() { *c } else { 0.0 }),
+        );
+        let g = self.game.settings.gamma;
+        (self.game.d.transpose() * self.game.p() * e / (g * g)).norm()
     }
 
     fn adversary(&self, a: AdversarySpec) -> AdversaryKind {

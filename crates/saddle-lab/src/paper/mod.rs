@@ -154,7 +154,7 @@ pub struct PaperConfig {
     pub gamma: f64,
     /// Window of the RMS / max position error, s.
     pub window: f64,
-    /// Base seed; run `i` uses `seed + i`.
+    /// Seed of every run (exploration, noise streams).
     pub seed: u64,
     /// Threads (0: rayon's default, one per core).
     pub threads: usize,
@@ -209,7 +209,9 @@ pub fn studies(cfg: &PaperConfig) -> Vec<RunSpec> {
                     noise,
                     buffer,
                     then_attenuation| {
-        let seed = cfg.seed + runs.len() as u64;
+        // One seed for every run: the learned runs differ only in what the study changes
+        // (the exploration signal is the same), and `buffer_original` repeats `main`.
+        let seed = cfg.seed;
         runs.push(RunSpec {
             name: name.into(),
             study,
@@ -281,7 +283,7 @@ pub fn studies(cfg: &PaperConfig) -> Vec<RunSpec> {
             &format!("cmp_{}", c.name()),
             "baselines",
             c.name(),
-            "hover-GARE worst-case adversary γ⁻² kᵀ P e, the same for every controller",
+            "hover-GARE worst-case adversary γ⁻² kᵀ P e, norm-bounded by its value at the learned controller's error clip, the same for every controller",
             c,
             A::WorstCaseGare,
             None,

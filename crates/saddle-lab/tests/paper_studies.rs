@@ -1,0 +1,162 @@
+//! A short version of every study (2 s of simulated time per run) end to end through the
+//! library API with the real backend, and the orchestration's handling of failed and diverged
+//! runs and of an unwritable output directory.
+
+use saddle_lab::paper::{
+    run_paper, studies, Backend, Flown, PaperConfig, PaperError, RunSpec, SimBackend,
+};
+use saddle_lab::report::{Settings, Trace};
+use std::path::{Path, PathBuf};
+
+fn out_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("saddle_paper_{name}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+#[test]
+fn every_study_runs_end_to_end_short() {
+    let cfg = PaperConfig::quick(2.0);
+    let backend = SimBackend::new(&cfg).expect("hover game");
+    let dir = out_dir("short");
+    let outcome = run_paper(&cfg, &backend, &dir).expect("paper");
+    let s = &outcome.summary;
+    for study in [
+        "main",
+        "attenuation",
+        "noise",
+        "buffer",
+        "paper_literal",
+        "baselines",
+    ] {
+        assert!(
+            s.runs.iter().any(|r| r.study == study),
+            "no run of study {study}"
+        );
+    }
+    assert_eq!(s.runs.iter().filter(|r| r.study == "noise").count(), 5);
+    assert_eq!(s.runs.iter().filter(|r| r.study == "buffer").count(), 4);
+    assert_eq!(s.runs.iter().filter(|r| r.study == "baselines").count(), 5);
+    for r in &s.runs {
+        assert!(r.error.is_none(), "{} not flown: {:?}", r.name, r.error);
+        assert!(r.sim_time_s > 0.0, "{}", r.name);
+        assert!(
+            dir.join("logs").join(format!("{}.csv", r.name)).is_file(),
+            "log of {}",
+            r.name
+        );
+        if r.controller.starts_with("learned") {
+            assert!(r.critic_rel_error_vs_gare_initial.is_some(), "{}", r.name);
+        }
+    }
+    let main = s.runs.iter().find(|r| r.name == "main").unwrap();
+    assert!(!main.diverged, "{:?}", main.divergence);
+    assert!(main.l2_gain_slack.is_some());
+    // The default learned controller starts from a warm start that is not the answer.
+    assert!(main.critic_rel_error_vs_gare_initial.unwrap() > 0.05);
+    let att = s.runs.iter().find(|r| r.study == "attenuation").unwrap();
+    assert!(att.attenuation_ratio.is_some());
+    for f in ["summary.json", "report.md"] {
+        assert!(dir.join(f).is_file(), "{f}");
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(json["runs"].as_array().unwrap().len(), s.runs.len());
+    for nn in 2..=14 {
+        let prefix = format!("fig{nn:02}_");
+        let found = std::fs::read_dir(dir.join("figures")).unwrap().any(|e| {
+            let n = e.unwrap().file_name().into_string().unwrap();
+            n.starts_with(&prefix) && n.ends_with(".png")
+        });
+        assert!(found, "figure {prefix}");
+    }
+    let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(md.contains("figures/fig02_trajectory_3d.png"));
+    assert!(md.contains("## Baselines"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A backend that fails one run, diverges another and flies the rest as a synthetic hover.
+struct Synthetic;
+
+impl Backend for Synthetic {
+    fn settings(&self, cfg: &PaperConfig) -> Settings {
+        Settings {
+            vehicle: "synthetic".into(),
+            tilt_limit_deg: 40.0,
+            u_bar: None,
+            tilt_mechanism: "none".into(),
+            gamma: cfg.gamma,
+            learning_rates: [10.0, 2.0, 2.0],
+            exploration_s: 10.0,
+            control_rate_hz: 500.0,
+            plant_step_s: 1e-3,
+            log_rate_hz: 100.0,
+            duration_s: cfg.duration,
+            window_s: cfg.window,
+            adversary: "none".into(),
+            reference: "hover".into(),
+        }
+    }
+
+    fn fly(&self, spec: &RunSpec, _cfg: &PaperConfig, _log: &Path) -> Result<Vec<Flown>, String> {
+        if spec.name == "noise3" {
+            return Err("synthetic set-up failure".into());
+        }
+        let mut tr = Trace::new(spec.name.clone(), spec.label.clone());
+        for k in 0..=100 {
+            let t = k as f64 * 0.01;
+            tr.push(t, [0.1; 12], [0.0; 12], [0.0; 4], [0.1; 4], t, 0.04 * t);
+        }
+        let flown = Flown {
+            trace: tr,
+            divergence: (spec.name == "cmp_pid").then(|| "t = 1 s: synthetic".to_string()),
+            critic_rel_error: None,
+            value_at_start: Some(0.0),
+        };
+        Ok(if spec.then_attenuation {
+            let mut att = flown.clone();
+            att.trace.name = "attenuation".into();
+            vec![flown, att]
+        } else {
+            vec![flown]
+        })
+    }
+}
+
+#[test]
+fn failed_and_diverged_runs_are_reported_not_fatal() {
+    let cfg = PaperConfig::quick(1.0);
+    let dir = out_dir("synthetic");
+    let outcome = run_paper(&cfg, &Synthetic, &dir).expect("a failed run is not fatal");
+    let runs = &outcome.summary.runs;
+    assert_eq!(
+        runs.len(),
+        studies(&cfg).len() + 1,
+        "every spec plus the attenuation test"
+    );
+    let failed = runs.iter().find(|r| r.name == "noise3").unwrap();
+    assert_eq!(failed.error.as_deref(), Some("synthetic set-up failure"));
+    assert!(!failed.diverged);
+    let pid = runs.iter().find(|r| r.name == "cmp_pid").unwrap();
+    assert!(pid.diverged && pid.error.is_none());
+    // ratio = t / (0.04 t) = 25 exactly (up to round-off).
+    let main = runs.iter().find(|r| r.name == "main").unwrap();
+    assert!((main.attenuation_ratio.unwrap() - 25.0).abs() < 1e-9);
+    let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(md.contains("**not flown** (synthetic set-up failure)"));
+    assert!(md.contains("**diverged** (t = 1 s: synthetic)"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn unwritable_output_is_a_typed_error() {
+    let dir = out_dir("file");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("not_a_dir");
+    std::fs::write(&file, b"x").unwrap();
+    let err = run_paper(&PaperConfig::quick(1.0), &Synthetic, &file.join("out")).unwrap_err();
+    assert!(matches!(err, PaperError::Output { .. }), "{err}");
+    assert!(err.to_string().contains("not_a_dir"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
