@@ -22,7 +22,7 @@
 //!
 //! [`TrackingError`] implements [`ControlAffine<12, 4, 4>`] (matched) and
 //! [`ControlAffine<12, 4, 6>`] (force/torque), so `AsDyn::<_, 12, 4, P>` hands either to the
-//! learner as a `DynSystem`. The desired state sits in a [`PointCell`] (interior
+//! learner as a `DynSystem`. The desired state sits in a `PointCell` (interior
 //! mutability that is `Sync`, as the learner's `Problem` requires of its parts): the learner
 //! holds a shared reference to the system for its whole life while the controller moves the
 //! reference point every period.

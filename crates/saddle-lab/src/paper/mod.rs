@@ -25,7 +25,7 @@ use std::time::Instant;
 pub enum ControllerKind {
     /// The learned zero-sum-game controller in its default (converging) configuration.
     Learned,
-    /// The learned controller with the laws as printed and U[0,1] initial weights.
+    /// The learned controller with the laws as printed and `U[0,1]` initial weights.
     LearnedPaperLiteral,
     /// Saturated LQR state feedback from the hover linearization.
     Lqr,
