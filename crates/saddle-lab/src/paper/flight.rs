@@ -244,6 +244,7 @@ impl Backend for SimBackend {
                 divergence: divergence(&r.status),
                 critic_rel_error: None,
                 value_at_start: r.stats.initial_value,
+                max_tilt_deg: Some(r.stats.max_tilt.to_degrees()),
             }]);
         }
         let settings = self.learned_settings(spec);
@@ -256,6 +257,7 @@ impl Backend for SimBackend {
             divergence: divergence(&r.status),
             critic_rel_error: Some((initial, self.game.critic_rel_error(ctl.weights()))),
             value_at_start: r.stats.initial_value,
+            max_tilt_deg: Some(r.stats.max_tilt.to_degrees()),
         }];
         if spec.then_attenuation {
             // Eq. (62) without its initial-state term: frozen weights, start on the reference
@@ -282,6 +284,7 @@ impl Backend for SimBackend {
                 divergence: divergence(&r.status),
                 critic_rel_error: Some((initial, frozen)),
                 value_at_start: None,
+                max_tilt_deg: Some(r.stats.max_tilt.to_degrees()),
             });
         }
         Ok(out)

@@ -305,6 +305,9 @@ pub struct Flown {
     pub critic_rel_error: Option<(f64, f64)>,
     /// `V̂(e(0))` for the L2-gain slack.
     pub value_at_start: Option<f64>,
+    /// Largest tilt over every control period, degrees, if the backend tracks it (finer than
+    /// the log rate the trace is sampled at).
+    pub max_tilt_deg: Option<f64>,
 }
 
 /// Flies runs. Implementations write `logs/<name>.csv` themselves (at the log rate, with
@@ -481,7 +484,11 @@ pub fn run_paper(
                         value_at_start: if attenuation { None } else { f.value_at_start },
                         wall_time_s: share,
                     };
-                    summaries.push(RunSummary::from_trace(&f.trace, facts, cfg.window));
+                    let mut summary = RunSummary::from_trace(&f.trace, facts, cfg.window);
+                    if let Some(tilt) = f.max_tilt_deg {
+                        summary.max_tilt_deg = summary.max_tilt_deg.max(tilt);
+                    }
+                    summaries.push(summary);
                     traces.push((f.trace.name.clone(), study, f.trace));
                 }
             }
