@@ -67,7 +67,7 @@ use saddle_quad::reference::FlatReference;
 
 pub use config::{CostConfig, DivergenceBounds, InitialState, LogConfig, SimConfig, SimError};
 pub use divergence::DivergenceCheck;
-pub use log::{CsvWriter, Log, LogRow, Observer};
+pub use log::{CsvWriter, Fanout, Log, LogRow, Observer};
 pub use metrics::Metrics;
 
 /// How a run ended.
@@ -136,6 +136,16 @@ pub struct SimResult {
 }
 
 impl SimResult {
+    /// Writes the log as CSV to `path` (e.g. `<out>/logs/<run>.csv`), creating directories.
+    pub fn write_csv(&self, path: impl AsRef<std::path::Path>) -> std::io::Result<()> {
+        let mut w = CsvWriter::create(path)?;
+        w.begin(self.log.with_measured)?;
+        for r in &self.log.rows {
+            w.sample(r)?;
+        }
+        w.end(&self.status)
+    }
+
     /// The metrics of this run over the last `window` seconds, with attenuation level `gamma`.
     pub fn metrics(&self, window: f64, gamma: f64) -> Metrics {
         metrics::Metrics::of(self, window, gamma)
@@ -165,19 +175,20 @@ impl<R: FlatReference> Sim<R> {
         {
             return Err(SimError::Reference { t, source });
         }
-        let theta = config.initial.euler[1];
-        let limit = plant.config().pitch_limit;
-        if theta.abs() > limit {
-            return Err(SimError::config(
-                "initial.euler[1]",
-                format!("pitch {theta} rad is beyond the plant's pitch limit {limit} rad"),
-            ));
-        }
-        Ok(Self {
+        let sim = Self {
             plant,
             reference,
             config,
-        })
+        };
+        let theta = run::initial_state(&sim)[saddle_quad::dynamics::state::THETA];
+        let limit = sim.plant.config().pitch_limit;
+        if theta.abs() > limit {
+            return Err(SimError::config(
+                "initial.euler[1]",
+                format!("initial pitch {theta} rad is beyond the plant's pitch limit {limit} rad"),
+            ));
+        }
+        Ok(sim)
     }
 
     /// The plant.
