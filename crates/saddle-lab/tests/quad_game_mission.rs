@@ -22,8 +22,16 @@ fn mission(settings: LearnedSettings, mission: MissionSettings) -> MissionReport
     let lg = LearnedGame::new(plant, &settings).unwrap();
     let mut ctl = LearnedController::new(&lg, settings).unwrap();
     let rep = fly_mission(&plant, &ff, &mut ctl, &game, &mission);
+    // The game linearized where the vehicle ended (a point of the circle): the learner
+    // learns the game about the current reference point, which differs from hover by ~1.5 %.
+    let d = ff.desired(rep.t_end).unwrap();
+    let here = HoverGame::at_point(&plant, &d.x, &d.u, Default::default()).unwrap();
     eprintln!(
-        "status {:?} t_end {:.2} s, max |θ| {:.2}°, max |φ| {:.2}°, RMS pos err (last {} s) {:.4} m, final {:.4} m",
+        "critic rel err vs the GARE linearized at the final reference point: {:.3e}",
+        here.critic_rel_error(ctl.weights())
+    );
+    eprintln!(
+        "status {:?} t_end {:.2} s, max |θ| {:.2}°, max |φ| {:.2}°, RMS pos err (last {} s) {:.3e} m, final {:.3e} m",
         rep.status, rep.t_end, rep.max_pitch_deg, rep.max_roll_deg, mission.rms_window,
         rep.rms_position_error, rep.final_position_error
     );
@@ -67,4 +75,230 @@ fn short_mission_learns_and_respects_tilt() {
     assert_eq!(rep.status, saddle_lab::quad_game::MissionStatus::Completed);
     assert!(rep.max_pitch_deg < 40.0 && rep.max_roll_deg < 40.0);
     assert!(rep.critic_rel_error_vs_gare_final < 0.05);
+}
+
+/// The 60 s measurement (Section VI): the default learned controller does not diverge, never
+/// exceeds 40° tilt, and ends with its critic within 5 % of the hover GARE weights. The RMS
+/// position error over the last 30 s is printed (the report quotes it).
+#[test]
+#[ignore = "60 s mission, ~20 s in the dev profile; run with --ignored --nocapture"]
+fn full_mission_sixty_seconds() {
+    let settings = LearnedSettings::policy_iteration(warm(), 0.0);
+    let rep = mission(settings, MissionSettings::default());
+    assert_eq!(rep.status, saddle_lab::quad_game::MissionStatus::Completed);
+    assert!(rep.max_pitch_deg < 40.0 && rep.max_roll_deg < 40.0);
+    assert!(rep.critic_rel_error_vs_gare_final < 0.05);
+}
+
+/// Learning, then frozen at 20 s: the frozen policy keeps flying (attenuation experiments
+/// freeze the weights) and the weights stop moving.
+#[test]
+#[ignore = "40 s mission; run with --ignored --nocapture"]
+fn frozen_after_twenty_seconds() {
+    let settings = LearnedSettings::policy_iteration(warm(), 0.0);
+    let rep = mission(
+        settings,
+        MissionSettings {
+            duration: 40.0,
+            rms_window: 20.0,
+            freeze_at: Some(20.0),
+            ..MissionSettings::default()
+        },
+    );
+    assert_eq!(rep.status, saddle_lab::quad_game::MissionStatus::Completed);
+    let after: Vec<f64> = rep
+        .critic_trace
+        .iter()
+        .filter(|(t, _)| *t > 20.5)
+        .map(|(_, e)| *e)
+        .collect();
+    assert!(
+        after.windows(2).all(|w| w[0] == w[1]),
+        "weights moved after freeze"
+    );
+}
+
+/// The paper-literal configuration (laws (35)/(41)/(47), recorded replay, U[0,1] weights,
+/// α = 10): reported, not asserted to succeed (DESIGN.md §4 predicts divergence).
+#[test]
+#[ignore = "reports what the paper-literal configuration does; run with --ignored --nocapture"]
+fn paper_literal_configuration() {
+    let rep = mission(
+        LearnedSettings::paper(),
+        MissionSettings {
+            duration: 20.0,
+            rms_window: 5.0,
+            ..MissionSettings::default()
+        },
+    );
+    eprintln!("paper-literal: {:?}", rep.status);
+}
+
+/// The force/torque adversary map (6 channels) on the same mission.
+#[test]
+#[ignore = "20 s mission; run with --ignored --nocapture"]
+fn force_torque_adversary_mission() {
+    let plant = Plant::bebop2();
+    let game = HoverGame::new(
+        &plant,
+        saddle_lab::quad_game::GameSettings {
+            adversary: saddle_quad::error_system::AdversaryMap::ForceTorque,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let w0 = game.warm_start(WarmStart::CareScaledR(10.0)).unwrap();
+    let mut settings = LearnedSettings::policy_iteration(w0.as_slice().to_vec(), 0.0);
+    settings.adversary = saddle_quad::error_system::AdversaryMap::ForceTorque;
+    let rep = mission(
+        settings,
+        MissionSettings {
+            duration: 20.0,
+            rms_window: 5.0,
+            ..MissionSettings::default()
+        },
+    );
+    assert_eq!(rep.status, saddle_lab::quad_game::MissionStatus::Completed);
+    assert!(rep.max_pitch_deg < 40.0 && rep.max_roll_deg < 40.0);
+}
+
+/// Value iteration from a zero critic (no warm start): reported with its figures.
+#[test]
+#[ignore = "20 s mission with value iteration (slow in the dev profile); run with --ignored --nocapture"]
+fn value_iteration_from_zero() {
+    let rep = mission(
+        LearnedSettings::value_iteration(),
+        MissionSettings {
+            duration: 20.0,
+            rms_window: 5.0,
+            ..MissionSettings::default()
+        },
+    );
+    eprintln!("value iteration from zero: {:?}", rep.status);
+}
+
+/// `reset` returns to the construction state (same seed: same initial weights and stack),
+/// and bad settings are typed errors naming the field.
+#[test]
+fn reset_and_bad_settings() {
+    use saddle_quad::control::{ControlInput, Controller};
+    let plant = Plant::bebop2();
+    let v = *plant.vehicle();
+    let params = FlatnessParams::from_vehicle(&v, DEFAULT_MAX_TILT)
+        .unwrap()
+        .with_drag(&v.drag)
+        .unwrap();
+    let ff = FeedForward::new(Circle::paper(), params);
+    let settings = LearnedSettings::policy_iteration(warm(), 0.1);
+    let lg = LearnedGame::new(plant, &settings).unwrap();
+    let mut ctl = LearnedController::new(&lg, settings.clone()).unwrap();
+    let w0 = ctl.initial_weights().to_vec();
+    let stack0 = ctl.stack_diagnostics();
+    let s = saddle_quad::dynamics::state::rigid(&plant.hover_state(&Default::default(), 0.0));
+    for k in 0..100 {
+        let t = k as f64 * 2e-3;
+        let d = ff.desired(t).unwrap();
+        let out = ctl.control(&ControlInput {
+            t,
+            dt: 2e-3,
+            measured: &s,
+            desired: &d,
+        });
+        assert!(out.u.iter().all(|x| x.is_finite()));
+        assert!(out.adversary.is_some() && out.value.is_some());
+        // u = u_d + u_o: one rounding of the addition (1e-12 relative to |u| <= ~20).
+        assert!((out.u - d.u - out.u_o).amax() < 1e-12 * out.u.amax().max(1.0));
+    }
+    assert_ne!(ctl.weights(), &w0[..], "weights did not move");
+    ctl.reset();
+    assert_eq!(ctl.weights(), &w0[..]);
+    // Same points; σ_min differs slightly because the selection vectors ρ/(1+ρᵀρ) are
+    // evaluated at the reference point in force (hover at construction, the circle now).
+    let st = ctl.stack_diagnostics();
+    assert_eq!(
+        (st.len, st.rank, st.trajectory_offered),
+        (stack0.len, stack0.rank, 0)
+    );
+
+    let mut bad = settings.clone();
+    bad.gamma = 0.0;
+    assert!(matches!(
+        LearnedGame::new(plant, &bad),
+        Err(saddle_quad::controllers::learned::LearnedError::Setting { field: "gamma", .. })
+    ));
+    let mut bad = settings;
+    bad.learner.alpha = -1.0;
+    assert!(matches!(
+        LearnedController::new(&lg, bad),
+        Err(saddle_quad::controllers::learned::LearnedError::Config(_))
+    ));
+}
+
+/// The 60 s mission with an exogenous constant disturbance on top of the learned adversary
+/// (a 0.3 m/s² push north-east and 1e-3 N m roll/pitch torques): the learned adversary alone
+/// vanishes at `e = 0`, so without it the tracking error converges to rounding. No integral
+/// action: a steady offset remains (DESIGN.md §4), measured here.
+#[test]
+#[ignore = "60 s mission; run with --ignored --nocapture"]
+fn sixty_seconds_with_constant_disturbance() {
+    use saddle_core::math::Vector3;
+    let settings = LearnedSettings::policy_iteration(warm(), 0.0);
+    let rep = mission(
+        settings,
+        MissionSettings {
+            external: saddle_quad::dynamics::Disturbance {
+                accel: Vector3::new(0.3, 0.3, 0.0),
+                torque: Vector3::new(1e-3, 1e-3, 0.0),
+            },
+            ..MissionSettings::default()
+        },
+    );
+    assert_eq!(rep.status, saddle_lab::quad_game::MissionStatus::Completed);
+    assert!(rep.max_pitch_deg < 40.0 && rep.max_roll_deg < 40.0);
+    assert!(rep.critic_rel_error_vs_gare_final < 0.05);
+}
+
+/// Policy iteration from U[0,1] weights (not stabilizing): reported, not asserted.
+#[test]
+#[ignore = "reports policy iteration from U[0,1]; run with --ignored --nocapture"]
+fn policy_iteration_from_uniform() {
+    let mut settings = LearnedSettings::policy_iteration(warm(), 0.0);
+    settings.learner.init = saddle_core::learner::InitialWeights::Uniform01;
+    let rep = mission(
+        settings,
+        MissionSettings {
+            duration: 20.0,
+            rms_window: 5.0,
+            ..MissionSettings::default()
+        },
+    );
+    eprintln!("policy iteration from U[0,1]: {:?}", rep.status);
+}
+
+/// The tilt bound comes from the error clip, not from a gentle start: 36 m from the
+/// circle's start (30 m south, 20 m west) the clipped controller stays far below 40°,
+/// while the same controller without the clip tilts past 40° (or loses the vehicle).
+#[test]
+fn tilt_bound_is_the_error_clip() {
+    let far = MissionSettings {
+        duration: 6.0,
+        rms_window: 1.0,
+        start: [-25.0, -20.0, 0.0],
+        ..MissionSettings::default()
+    };
+    let clipped = mission(LearnedSettings::policy_iteration(warm(), 0.0), far);
+    assert_eq!(
+        clipped.status,
+        saddle_lab::quad_game::MissionStatus::Completed
+    );
+    assert!(clipped.max_pitch_deg < 40.0 && clipped.max_roll_deg < 40.0);
+    let mut free = LearnedSettings::policy_iteration(warm(), 0.0);
+    free.error_clip = [f64::INFINITY; 12];
+    let unclipped = mission(free, far);
+    assert!(
+        unclipped.max_pitch_deg > 40.0
+            || unclipped.max_roll_deg > 40.0
+            || unclipped.status != saddle_lab::quad_game::MissionStatus::Completed,
+        "without the clip the tilt stayed below 40°: the test does not show the mechanism"
+    );
 }

@@ -22,10 +22,12 @@
 //!
 //! [`TrackingError`] implements [`ControlAffine<12, 4, 4>`] (matched) and
 //! [`ControlAffine<12, 4, 6>`] (force/torque), so `AsDyn::<_, 12, 4, P>` hands either to the
-//! learner as a `DynSystem`. The desired state sits in a `PointCell` (interior
-//! mutability that is `Sync`, as the learner's `Problem` requires of its parts): the learner
-//! holds a shared reference to the system for its whole life while the controller moves the
-//! reference point every period.
+//! learner as a `DynSystem`. The reference point is interior-mutable: the learner holds a
+//! shared reference to the system for its whole life while the controller moves the
+//! reference point every period. It is stored as relaxed atomics (`f64` bits) so the system
+//! stays `Sync` (the learner's problems are shareable by parallel runs); a point set while
+//! another thread evaluates may be seen half-updated, so move it only between evaluations
+//! (the controller does, in [`crate::control::Controller::control`]).
 
 use core::sync::atomic::{AtomicU64, Ordering};
 
@@ -79,28 +81,24 @@ struct Point {
     u: Vector4<f64>,
 }
 
-/// Number of `f64`s in a [`Point`].
-const POINT_LEN: usize = 12 + 12 + 4;
+/// Number of reals in a [`Point`].
+const POINT_LEN: usize = 28;
 
-/// A `Sync` cell for the reference point: its 28 numbers as `f64` bit patterns in relaxed
-/// atomics. The controller that owns the system is the only writer and reads happen on the
-/// same thread, so no ordering is needed; atomics only make the type shareable (the
-/// learner's `Problem` parts are `Sync`) without `unsafe`. Needs 64-bit atomics (every
-/// 64-bit target, and 32-bit targets with `target_has_atomic = "64"`).
+/// A [`Point`] in relaxed atomics (`f64` bits).
 #[derive(Debug)]
-struct PointCell([AtomicU64; POINT_LEN]);
+struct AtomicPoint([AtomicU64; POINT_LEN]);
 
-impl PointCell {
-    fn new(p: Point) -> Self {
-        let c = Self(core::array::from_fn(|_| AtomicU64::new(0)));
-        c.set(p);
-        c
+impl AtomicPoint {
+    fn new(p: &Point) -> Self {
+        let a = Self(core::array::from_fn(|_| AtomicU64::new(0)));
+        a.set(p);
+        a
     }
 
-    fn set(&self, p: Point) {
+    fn set(&self, p: &Point) {
         let vals = p.s.iter().chain(p.sdot.iter()).chain(p.u.iter());
-        for (a, v) in self.0.iter().zip(vals) {
-            a.store(v.to_bits(), Ordering::Relaxed);
+        for (slot, v) in self.0.iter().zip(vals) {
+            slot.store(v.to_bits(), Ordering::Relaxed);
         }
     }
 
@@ -114,9 +112,9 @@ impl PointCell {
     }
 }
 
-impl Clone for PointCell {
+impl Clone for AtomicPoint {
     fn clone(&self) -> Self {
-        Self::new(self.get())
+        Self::new(&self.get())
     }
 }
 
@@ -124,7 +122,7 @@ impl Clone for PointCell {
 #[derive(Clone, Debug)]
 pub struct TrackingError {
     plant: Plant,
-    point: PointCell,
+    point: AtomicPoint,
 }
 
 impl TrackingError {
@@ -133,7 +131,7 @@ impl TrackingError {
     pub fn new(plant: Plant) -> Self {
         let s = RigidState::zeros();
         Self {
-            point: PointCell::new(Point {
+            point: AtomicPoint::new(&Point {
                 s,
                 sdot: RigidState::zeros(),
                 u: plant.hover_input(),
@@ -150,7 +148,7 @@ impl TrackingError {
     /// Moves the reference point to `desired` (once per control period). Takes `&self`:
     /// the learner keeps borrowing the system meanwhile.
     pub fn set_desired(&self, desired: &Desired) {
-        self.point.set(Point {
+        self.point.set(&Point {
             s: desired.x,
             sdot: desired.xdot,
             u: desired.u,

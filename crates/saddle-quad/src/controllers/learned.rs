@@ -23,8 +23,9 @@
 //! to ±1.5 m/s, which bounds the attitude the policy asks for; the vertical channel does not
 //! tilt the vehicle and gets a wide clip (5 m, 3 m/s) so the climb is fast. Angles and rates
 //! are not clipped (the inner loop must see them). The clip is a reference governor: inside
-//! the box the controller is exactly the learned one. Measured: the maximum `|θ|, |φ|` on
-//! the paper's mission is reported by `saddle-lab`'s `quad_game` mission tests.
+//! the box the controller is exactly the learned one. Measured on the paper's mission
+//! (`saddle-lab/tests/quad_game_mission.rs`): max `|θ|` 7.5°, max `|φ|` 3.6° (limit 40°);
+//! starting 32 m away 9.4°, while without the clip the same controller flips the vehicle.
 //!
 //! # Default configuration, and why
 //! [`LearnedSettings::policy_iteration`]: least-squares critic (Newton/policy iteration on
@@ -34,12 +35,24 @@
 //! stabilizing start, but on this plant it is too stiff for an explicit integrator: the
 //! torque-to-rate gain `1/J ≈ 257` puts the Riccati flow's eigenvalues near `α · 2 · 257`,
 //! and from `U[0,1]` the quadratic term `P S P` (`S_rr ≈ 257²`) is stiffer still. Policy
-//! iteration moves the stiffness into a linear solve. See `saddle-lab::quad_game` for the
-//! measured figures. [`LearnedSettings::paper`] is the paper-literal configuration.
+//! iteration moves the stiffness into a linear solve. Measured on the 60 s mission: critic
+//! relative error against the hover GARE 0.35 at the start, 2.2 % after 1 s, 2.3 % at 60 s
+//! (the circle's own game is 1.5 % from hover, and the quadratic fit over the sample box
+//! costs another ~1.6 %, `quad_game_learner_hover.rs`). [`LearnedSettings::value_iteration`]
+//! (zero start, `α = 1`) also converges (2.7 % at 20 s). [`LearnedSettings::paper`] is the
+//! paper-literal configuration; its weights run away in the first period.
+//!
+//! # Rates
+//! Control at 500 Hz (the period is the caller's `dt`; the rate loop's closed-loop pole is
+//! near `-257 s⁻¹`, so a held command needs `dt < 2/257`: 100 Hz is unstable), weights
+//! advanced by one RK4 step per period, stack offers and LS targets every 0.1 s. Cost per
+//! call (release, `benches/learned_step.rs`, shared 2-core machine): 12-29 µs steady, 1.3 µs
+//! frozen, 0.53 ms with an LS update, about 20 ms with an LS update and an offer into a full
+//! stack (Chowdhary-Johnson screening) (for hard real time set `stack.replace_when_full = false`).
 //!
 //! The controller borrows a [`LearnedGame`] (the error system, basis and costs) for its whole
 //! life because the learner holds references to them; the game's reference point is moved
-//! through a `Cell`.
+//! through interior mutability (relaxed atomics, [`crate::error_system`]).
 
 use alloc::vec;
 use alloc::vec::Vec;
@@ -186,6 +199,19 @@ impl LearnedSettings {
             error_clip: ERROR_CLIP,
             sample_box: SAMPLE_BOX,
         }
+    }
+
+    /// Value iteration from a zero critic (the classical start; no stabilizing policy
+    /// needed): [`Self::policy_iteration`] with `CriticLaw::ValueIteration`, `α = 1`, `W0 = 0`.
+    /// `α = 1` keeps the RK4 step of the weights (one control period, 2 ms) stable: the
+    /// Riccati flow's fastest eigenvalue is `2α|λ_fast(A_cl)| ≈ 2 · 257` s⁻¹, and
+    /// `2 ms · 514 ≈ 1.0 < 2.78`. Slower (a linear rate) and costlier per period than
+    /// policy iteration (every stack point is re-evaluated at every RK4 stage).
+    pub fn value_iteration() -> Self {
+        let mut s = Self::policy_iteration(vec![0.0; CRITIC_LEN], 0.0);
+        s.learner.critic = CriticLaw::ValueIteration;
+        s.learner.alpha = 1.0;
+        s
     }
 
     /// The paper-literal configuration (Section VI): laws (35)/(41)/(47) as printed
