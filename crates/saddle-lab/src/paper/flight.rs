@@ -264,18 +264,15 @@ impl Backend for SimBackend {
             // (e(0) = 0), a finite-energy exogenous adversary only.
             ctl.freeze();
             let frozen = self.game.critic_rel_error(ctl.weights());
-            let d0 = ff.desired(0.0).map_err(|e| e.to_string())?;
-            let x = d0.x;
             let mut c = self.config(spec, cfg);
             c.duration = cfg.attenuation_duration;
             c.metrics_window = cfg.window.min(c.duration);
             c.perturb.adversary = AdversaryKind::None;
+            c.perturb.max_norm = None;
             c.perturb.signals = signals(cfg.attenuation_adversary());
             c.initial = InitialState {
-                position: [x[0], x[1], x[2]],
-                euler: [x[3], x[4], x[5]],
-                velocity: [x[6], x[7], x[8]],
-                body_rates: [x[9], x[10], x[11]],
+                on_reference: true,
+                ..InitialState::default()
             };
             let sim = Sim::new(self.plant, ff, c).map_err(|e| e.to_string())?;
             let r = self.fly_one(&sim, &mut ctl, &log_dir.join("attenuation.csv"))?;
