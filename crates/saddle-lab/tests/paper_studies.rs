@@ -113,6 +113,7 @@ impl Backend for Synthetic {
             divergence: (spec.name == "cmp_pid").then(|| "t = 1 s: synthetic".to_string()),
             critic_rel_error: None,
             value_at_start: Some(0.0),
+            gare_value_at_start: None,
             max_tilt_deg: None,
         };
         Ok(if spec.then_attenuation {

@@ -92,6 +92,12 @@ impl SimBackend {
         (self.game.d.transpose() * self.game.p() * e / (g * g)).norm()
     }
 
+    /// `e(0)ᵀ P e(0)` of the first logged error.
+    fn gare_value(&self, log: &Log) -> Option<f64> {
+        let e = nalgebra::DVector::from_row_slice(&log.rows.first()?.error);
+        Some(e.dot(&(self.game.p() * &e)))
+    }
+
     fn adversary(&self, a: AdversarySpec) -> AdversaryKind {
         match a {
             AdversarySpec::Learned => AdversaryKind::Learned,
@@ -115,19 +121,21 @@ impl SimBackend {
         };
         s.gamma = self.game.settings.gamma;
         s.learner.seed = spec.seed;
-        let original = 3 * CRITIC_LEN;
-        s.learner.stack.capacity = match spec.buffer {
-            BufferSize::Original => s.learner.stack.capacity,
-            // The learner refuses an empty stack (a least-squares critic needs data); one
-            // slot is the closest to "no data at all" that it accepts.
-            BufferSize::None => Some(1),
-            BufferSize::Small => Some(original / 4),
-            BufferSize::Large => Some(original * 4),
+        // The learner's defaults: capacity 3L = 234, off-trajectory samples 2L = 156 (L = 78).
+        // The study scales both (a larger capacity alone is never filled: trajectory points
+        // are offered only inside the sample box, near the end of the transient).
+        let (cap, off) = (3 * CRITIC_LEN, 2 * CRITIC_LEN);
+        let (capacity, count) = match spec.buffer {
+            BufferSize::Original => (None, None),
+            // The learner refuses an empty stack; one slot and no off-trajectory sample is
+            // the closest to "no data at all" that it accepts.
+            BufferSize::None => (Some(1), Some(0)),
+            BufferSize::Small => (Some(cap / 4), Some(off / 4)),
+            BufferSize::Large => (Some(cap * 4), Some(off * 4)),
         };
-        if spec.buffer == BufferSize::None {
-            if let Some(off) = s.learner.stack.off_trajectory.as_mut() {
-                off.count = Some(0);
-            }
+        s.learner.stack.capacity = capacity.or(s.learner.stack.capacity);
+        if let (Some(o), Some(n)) = (s.learner.stack.off_trajectory.as_mut(), count) {
+            o.count = Some(n);
         }
         s
     }
@@ -244,6 +252,7 @@ impl Backend for SimBackend {
                 divergence: divergence(&r.status),
                 critic_rel_error: None,
                 value_at_start: r.stats.initial_value,
+                gare_value_at_start: self.gare_value(&r.log),
                 max_tilt_deg: Some(r.stats.max_tilt.to_degrees()),
             }]);
         }
@@ -257,6 +266,7 @@ impl Backend for SimBackend {
             divergence: divergence(&r.status),
             critic_rel_error: Some((initial, self.game.critic_rel_error(ctl.weights()))),
             value_at_start: r.stats.initial_value,
+            gare_value_at_start: self.gare_value(&r.log),
             max_tilt_deg: Some(r.stats.max_tilt.to_degrees()),
         }];
         if spec.then_attenuation {
@@ -281,6 +291,7 @@ impl Backend for SimBackend {
                 divergence: divergence(&r.status),
                 critic_rel_error: Some((initial, frozen)),
                 value_at_start: None,
+                gare_value_at_start: None,
                 max_tilt_deg: Some(r.stats.max_tilt.to_degrees()),
             });
         }

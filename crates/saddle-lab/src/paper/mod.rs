@@ -305,6 +305,8 @@ pub struct Flown {
     pub critic_rel_error: Option<(f64, f64)>,
     /// `V̂(e(0))` for the L2-gain slack.
     pub value_at_start: Option<f64>,
+    /// The hover-GARE value `e(0)ᵀ P e(0)` of the true initial error.
+    pub gare_value_at_start: Option<f64>,
     /// Largest tilt over every control period, degrees, if the backend tracks it (finer than
     /// the log rate the trace is sampled at).
     pub max_tilt_deg: Option<f64>,
@@ -482,6 +484,11 @@ pub fn run_paper(
                         critic_rel_error_vs_gare: f.critic_rel_error.map(|c| c.1),
                         critic_rel_error_vs_gare_initial: f.critic_rel_error.map(|c| c.0),
                         value_at_start: if attenuation { None } else { f.value_at_start },
+                        gare_value_at_start: if attenuation {
+                            None
+                        } else {
+                            f.gare_value_at_start
+                        },
                         wall_time_s: share,
                     };
                     let mut summary = RunSummary::from_trace(&f.trace, facts, cfg.window);

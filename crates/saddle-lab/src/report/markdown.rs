@@ -46,7 +46,7 @@ fn row(r: &RunSummary) -> String {
         (None, None) => "completed".into(),
     };
     format!(
-        "| `{}` | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+        "| `{}` | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
         r.name,
         r.controller,
         status,
@@ -56,6 +56,7 @@ fn row(r: &RunSummary) -> String {
         num(r.attenuation_ratio, 3),
         critic,
         num(r.l2_gain_slack, 2),
+        num(r.l2_gain_slack_gare_value, 2),
         num(Some(r.sim_time_s), 1),
         num(Some(r.real_time_factor), 1),
     )
@@ -119,11 +120,14 @@ pub fn render_report(summary: &Summary, studies: &[StudyInfo], figures: &[Writte
          attenuation ratio ∫(Q + R_s)/∫\\|u_a\\|² over the run (eq. 62; only the attenuation test, \
          started on the reference with frozen weights, makes it a test of the bound γ² = {}); \
          critic relative error vs the hover GARE weights, initial → final; L2-gain slack \
-         γ²∫\\|u_a\\|² + V̂(e(0)) − ∫(Q + R_s), which must be ≥ 0; simulated time (s); \
+         γ²∫\\|u_a\\|² + V(e(0)) − ∫(Q + R_s), which must be ≥ 0, with V the controller's own \
+         estimate V̂ (learned runs; the learned controller values its clipped game state, so V̂(e(0)) \
+         is far below the value of the true 24 m initial error) and with the hover-GARE value \
+         e(0)ᵀPe(0); simulated time (s); \
          real-time factor.\n",
         s.gamma * s.gamma
     );
-    let header = "| run | controller | status | RMS (m) | max (m) | tilt (°) | att. ratio | critic err | slack | sim (s) | RTF |\n|---|---|---|---|---|---|---|---|---|---|---|";
+    let header = "| run | controller | status | RMS (m) | max (m) | tilt (°) | att. ratio | critic err | slack (V̂) | slack (GARE V) | sim (s) | RTF |\n|---|---|---|---|---|---|---|---|---|---|---|---|";
     for st in studies {
         let runs: Vec<&RunSummary> = summary.runs.iter().filter(|r| r.study == st.key).collect();
         let _ = writeln!(md, "## {}\n", st.title);

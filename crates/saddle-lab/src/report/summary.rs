@@ -48,8 +48,12 @@ pub struct RunSummary {
     pub critic_rel_error_vs_gare: Option<f64>,
     /// The same for the initial weights, so the learning shows.
     pub critic_rel_error_vs_gare_initial: Option<f64>,
-    /// `γ² ∫|u_a|² + V̂(e(0)) − ∫ Q + R_s` (eq. 62 with its initial-state term), main run.
+    /// `γ² ∫|u_a|² + V̂(e(0)) − ∫ Q + R_s` (eq. 62 with its initial-state term), with the
+    /// controller's own value estimate `V̂(e(0))` (learned runs).
     pub l2_gain_slack: Option<f64>,
+    /// The same with the hover-GARE value `e(0)ᵀ P e(0)` of the true initial error in place
+    /// of `V̂(e(0))` (a controller that clips its game state values only the clipped error).
+    pub l2_gain_slack_gare_value: Option<f64>,
     /// Simulated time, s.
     pub sim_time_s: f64,
     /// Wall-clock time of the run, s (not deterministic).
@@ -79,6 +83,8 @@ pub struct RunFacts {
     pub critic_rel_error_vs_gare_initial: Option<f64>,
     /// The controller's value estimate `V̂(e(0))`, for the L2-gain slack (main run).
     pub value_at_start: Option<f64>,
+    /// The hover-GARE value `e(0)ᵀ P e(0)` of the true initial error.
+    pub gare_value_at_start: Option<f64>,
     /// Wall-clock time of the run, s.
     pub wall_time_s: f64,
 }
@@ -100,6 +106,10 @@ impl RunSummary {
             .value_at_start
             .map(|v0| facts.gamma * facts.gamma * energy + v0 - cost)
             .filter(|s| s.is_finite());
+        let l2_gain_slack_gare_value = facts
+            .gare_value_at_start
+            .map(|v0| facts.gamma * facts.gamma * energy + v0 - cost)
+            .filter(|s| s.is_finite());
         let finite = |v: Option<f64>| v.filter(|x| x.is_finite());
         Self {
             name: trace.name.clone(),
@@ -117,6 +127,7 @@ impl RunSummary {
             critic_rel_error_vs_gare: finite(facts.critic_rel_error_vs_gare),
             critic_rel_error_vs_gare_initial: finite(facts.critic_rel_error_vs_gare_initial),
             l2_gain_slack,
+            l2_gain_slack_gare_value,
             sim_time_s,
             wall_time_s: facts.wall_time_s,
             real_time_factor: if facts.wall_time_s > 0.0 {
