@@ -275,6 +275,7 @@ impl Figure for TimePanels<'_> {
             let (y0, y1) = padded_range(values.chain(refs).chain(levels));
             let mut chart = ChartBuilder::on(area)
                 .margin(8)
+                .margin_right(30)
                 .x_label_area_size(if p == last { 40 } else { 20 })
                 .y_label_area_size(80)
                 .build_cartesian_2d(t0..t1, y0..y1)
@@ -477,6 +478,7 @@ impl Figure for Trajectory<'_> {
         for (area, (a, b, la, lb, ra, rb)) in areas[1..].iter().zip(planes) {
             let mut chart = ChartBuilder::on(area)
                 .margin(10)
+                .margin_right(25)
                 .x_label_area_size(40)
                 .y_label_area_size(60)
                 .build_cartesian_2d(ra.0..ra.1, rb.0..rb.1)
@@ -558,6 +560,7 @@ impl Figure for Attenuation<'_> {
         let (t0, t1) = time_range(self.runs);
         let mut chart = ChartBuilder::on(&root)
             .margin(10)
+            .margin_right(30)
             .x_label_area_size(40)
             .y_label_area_size(80)
             .build_cartesian_2d(t0..t1, (lo..hi).log_scale())
