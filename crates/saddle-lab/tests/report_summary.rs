@@ -87,7 +87,7 @@ fn metrics_match_known_answers() {
 #[test]
 fn summary_json_has_the_issue_keys_with_their_types() {
     let tr = known(1.0, 1.0, 1.0, 0.1, 35.0);
-    let learned = RunSummary::from_trace(
+    let mut learned = RunSummary::from_trace(
         &tr,
         RunFacts {
             study: "main".into(),
@@ -101,6 +101,7 @@ fn summary_json_has_the_issue_keys_with_their_types() {
         },
         30.0,
     );
+    learned.name = "main".into();
     let mut diverged = RunSummary::from_trace(
         &tr,
         RunFacts {
@@ -196,4 +197,19 @@ fn summary_json_has_the_issue_keys_with_their_types() {
     assert!(md.contains("**diverged** (t = 3 s: tilt above 80°)"));
     assert!(md.contains("0.800 → 0.020"));
     assert!(md.contains("_No run of this study was produced._"));
+
+    // Acceptance checks come from the numbers: the critic at 2 % passes; the slack check needs
+    // both value forms (only V̂ is given here) and the absent studies are "not run".
+    let checks = saddle_lab::report::markdown::checks(&summary);
+    let find = |w: &str| checks.iter().find(|c| c.what.contains(w)).unwrap();
+    assert_eq!(find("critic within 5 %").pass, Some(true));
+    assert_eq!(
+        find("L2-gain slack").pass,
+        None,
+        "no GARE-value slack in this summary"
+    );
+    assert_eq!(find("attenuation ratio below").pass, None);
+    assert_eq!(find("H∞ baseline").pass, None);
+    assert_eq!(find("never exceeds 40").pass, Some(true));
+    assert!(md.contains("## Checks"));
 }

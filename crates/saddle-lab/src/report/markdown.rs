@@ -62,6 +62,113 @@ fn row(r: &RunSummary) -> String {
     )
 }
 
+/// One acceptance check of issue 5 ("What must show it"), evaluated on the summary.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Check {
+    /// What is checked.
+    pub what: String,
+    /// Whether it holds; `None` when the runs it needs are missing.
+    pub pass: Option<bool>,
+    /// The measured numbers behind it.
+    pub detail: String,
+}
+
+fn run<'a>(s: &'a Summary, name: &str) -> Option<&'a RunSummary> {
+    s.runs.iter().find(|r| r.name == name)
+}
+
+/// The acceptance checks of issue 5 on the default learned controller, computed from the
+/// summary (never asserted by hand).
+pub fn checks(s: &Summary) -> Vec<Check> {
+    let mut out = Vec::new();
+    let tilt = s.settings.tilt_limit_deg;
+    let learned: Vec<&RunSummary> = s
+        .runs
+        .iter()
+        .filter(|r| r.controller == "learned" && r.error.is_none())
+        .collect();
+    let paper = ["main", "noise", "buffer"];
+    let paper_runs: Vec<&&RunSummary> = learned
+        .iter()
+        .filter(|r| paper.contains(&r.study.as_str()))
+        .collect();
+    let diverged: Vec<&str> = paper_runs
+        .iter()
+        .filter(|r| r.diverged)
+        .map(|r| r.name.as_str())
+        .collect();
+    out.push(Check {
+        what: "default learned controller does not diverge in any of the paper's runs".into(),
+        pass: (!paper_runs.is_empty()).then_some(diverged.is_empty()),
+        detail: if diverged.is_empty() {
+            format!("{} runs completed", paper_runs.len())
+        } else {
+            format!("diverged: {}", diverged.join(", "))
+        },
+    });
+    let worst = learned
+        .iter()
+        .map(|r| r.max_tilt_deg)
+        .fold(f64::NAN, f64::max);
+    let over: Vec<&str> = learned
+        .iter()
+        .filter(|r| r.max_tilt_deg > tilt)
+        .map(|r| r.name.as_str())
+        .collect();
+    out.push(Check {
+        what: format!("default learned controller never exceeds {tilt}° tilt"),
+        pass: (!learned.is_empty()).then_some(over.is_empty()),
+        detail: if over.is_empty() {
+            format!("largest tilt {worst:.1}°")
+        } else {
+            format!("above the limit: {}", over.join(", "))
+        },
+    });
+    let main = run(s, "main");
+    let critic = main.and_then(|m| {
+        m.critic_rel_error_vs_gare
+            .zip(m.critic_rel_error_vs_gare_initial)
+    });
+    out.push(Check {
+        what: "main mission ends with the critic within 5 % of the hover GARE weights".into(),
+        pass: critic.map(|c| c.0 <= 0.05),
+        detail: critic.map_or("–".into(), |(f, i)| {
+            format!("{:.1} % (from {:.1} %)", 100.0 * f, 100.0 * i)
+        }),
+    });
+    let att = s
+        .runs
+        .iter()
+        .find(|r| r.study == "attenuation")
+        .and_then(|r| r.attenuation_ratio);
+    let g2 = s.settings.gamma * s.settings.gamma;
+    out.push(Check {
+        what: format!("attenuation ratio below γ² = {g2} on the attenuation test"),
+        pass: att.map(|a| a < g2),
+        detail: att.map_or("–".into(), |a| format!("{a:.3}")),
+    });
+    let slack = main.and_then(|m| m.l2_gain_slack.zip(m.l2_gain_slack_gare_value));
+    out.push(Check {
+        what: "main run: L2-gain slack ≥ 0".into(),
+        pass: slack.map(|(a, b)| a >= 0.0 && b >= 0.0),
+        detail: slack.map_or("–".into(), |(a, b)| {
+            format!("{a:.1} with V̂(e(0)), {b:.1} with the GARE value")
+        }),
+    });
+    let rms = run(s, "cmp_learned")
+        .and_then(|r| r.rms_position_error_m)
+        .zip(run(s, "cmp_hinf").and_then(|r| r.rms_position_error_m));
+    out.push(Check {
+        what: "RMS position error (last window) within 5 % of the saturated H∞ baseline or better"
+            .into(),
+        pass: rms.map(|(l, h)| l <= 1.05 * h),
+        detail: rms.map_or("–".into(), |(l, h)| {
+            format!("learned {l:.3e} m, H∞ {h:.3e} m")
+        }),
+    });
+    out
+}
+
 /// The report text. `figures` are the written figures (embedded by relative path
 /// `figures/<stem>.png`, with a link to the SVG).
 pub fn render_report(summary: &Summary, studies: &[StudyInfo], figures: &[Written]) -> String {
@@ -127,6 +234,17 @@ pub fn render_report(summary: &Summary, studies: &[StudyInfo], figures: &[Writte
          real-time factor.\n",
         s.gamma * s.gamma
     );
+    let _ = writeln!(md, "## Checks (issue 5, computed from summary.json)\n");
+    let _ = writeln!(md, "| check | result | measured |\n|---|---|---|");
+    for c in checks(summary) {
+        let result = match c.pass {
+            Some(true) => "pass",
+            Some(false) => "**FAIL**",
+            None => "not run",
+        };
+        let _ = writeln!(md, "| {} | {} | {} |", c.what, result, c.detail);
+    }
+    md.push('\n');
     let header = "| run | controller | status | RMS (m) | max (m) | tilt (°) | att. ratio | critic err | slack (V̂) | slack (GARE V) | sim (s) | RTF |\n|---|---|---|---|---|---|---|---|---|---|---|---|";
     for st in studies {
         let runs: Vec<&RunSummary> = summary.runs.iter().filter(|r| r.study == st.key).collect();
