@@ -8,6 +8,7 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+mod paper;
 mod run;
 mod solve_cmd;
 mod suite_cmd;
@@ -27,6 +28,8 @@ enum Command {
     Solve(solve_cmd::SolveArgs),
     /// Run the benchmark suite of built-in problems with known answers.
     Suite(suite_cmd::SuiteArgs),
+    /// Run the paper's experiments (Section VI): figures, logs, summary.json, report.md.
+    Paper(paper::PaperArgs),
     /// Fly one scenario file.
     Run(run::RunArgs),
     /// Fly every run of a scenario file's `[sweep]` (or one shard of it) in parallel.
@@ -50,6 +53,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Solve(args) => solve_cmd::run(&args),
         Command::Suite(args) => suite_cmd::run(&args),
+        Command::Paper(args) => paper::run(&args),
         Command::Run(args) => run::run(&args),
         Command::Sweep(args) => sweep::sweep(&args),
         Command::Merge(args) => sweep::merge(&args),

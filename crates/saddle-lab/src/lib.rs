@@ -6,10 +6,12 @@
 
 pub mod baselines;
 pub mod expr;
+pub mod paper;
 pub mod perturb;
 pub mod policy_iteration;
 pub mod problem;
 pub mod quad_game;
+pub mod report;
 pub mod riccati;
 pub mod scenario;
 pub mod sim;

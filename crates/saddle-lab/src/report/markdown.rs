@@ -1,0 +1,290 @@
+//! `report.md`: the defaults stated, a table per study, the figures embedded.
+
+use crate::report::figures::Written;
+use crate::report::summary::{RunSummary, Summary};
+use crate::report::ReportError;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// A study as the report presents it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StudyInfo {
+    /// Key matching [`RunSummary::study`].
+    pub key: String,
+    /// Section title.
+    pub title: String,
+    /// What the study does and how to read it (markdown).
+    pub description: String,
+    /// Figure stems shown under its table.
+    pub figures: Vec<String>,
+}
+
+fn num(v: Option<f64>, digits: usize) -> String {
+    match v {
+        Some(x) if x.is_finite() => {
+            if x != 0.0 && (x.abs() >= 1e5 || x.abs() < 10f64.powi(-(digits as i32))) {
+                format!("{x:.2e}")
+            } else {
+                format!("{x:.digits$}")
+            }
+        }
+        _ => "–".into(),
+    }
+}
+
+fn row(r: &RunSummary) -> String {
+    let critic = match (
+        r.critic_rel_error_vs_gare_initial,
+        r.critic_rel_error_vs_gare,
+    ) {
+        (None, None) => "–".to_string(),
+        (a, b) => format!("{} → {}", num(a, 3), num(b, 3)),
+    };
+    let status = match (&r.error, &r.divergence) {
+        (Some(e), _) => format!("**not flown** ({e})"),
+        (None, Some(d)) => format!("**diverged** ({d})"),
+        (None, None) => "completed".into(),
+    };
+    format!(
+        "| `{}` | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+        r.name,
+        r.controller,
+        status,
+        num(r.rms_position_error_m, 3),
+        num(r.max_position_error_m, 3),
+        num(Some(r.max_tilt_deg), 1),
+        num(r.attenuation_ratio, 3),
+        critic,
+        num(r.l2_gain_slack, 2),
+        num(r.l2_gain_slack_gare_value, 2),
+        num(Some(r.sim_time_s), 1),
+        num(Some(r.real_time_factor), 1),
+    )
+}
+
+/// One acceptance check of issue 5 ("What must show it"), evaluated on the summary.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Check {
+    /// What is checked.
+    pub what: String,
+    /// Whether it holds; `None` when the runs it needs are missing.
+    pub pass: Option<bool>,
+    /// The measured numbers behind it.
+    pub detail: String,
+}
+
+fn run<'a>(s: &'a Summary, name: &str) -> Option<&'a RunSummary> {
+    s.runs.iter().find(|r| r.name == name)
+}
+
+/// The acceptance checks of issue 5 on the default learned controller, computed from the
+/// summary (never asserted by hand).
+pub fn checks(s: &Summary) -> Vec<Check> {
+    let mut out = Vec::new();
+    let tilt = s.settings.tilt_limit_deg;
+    let learned: Vec<&RunSummary> = s
+        .runs
+        .iter()
+        .filter(|r| r.controller == "learned" && r.error.is_none())
+        .collect();
+    let paper = ["main", "noise", "buffer"];
+    let paper_runs: Vec<&&RunSummary> = learned
+        .iter()
+        .filter(|r| paper.contains(&r.study.as_str()))
+        .collect();
+    let diverged: Vec<&str> = paper_runs
+        .iter()
+        .filter(|r| r.diverged)
+        .map(|r| r.name.as_str())
+        .collect();
+    out.push(Check {
+        what: "default learned controller does not diverge in any of the paper's runs".into(),
+        pass: (!paper_runs.is_empty()).then_some(diverged.is_empty()),
+        detail: if diverged.is_empty() {
+            format!("{} runs completed", paper_runs.len())
+        } else {
+            format!("diverged: {}", diverged.join(", "))
+        },
+    });
+    let worst = learned
+        .iter()
+        .map(|r| r.max_tilt_deg)
+        .fold(f64::NAN, f64::max);
+    let over: Vec<&str> = learned
+        .iter()
+        .filter(|r| r.max_tilt_deg > tilt)
+        .map(|r| r.name.as_str())
+        .collect();
+    out.push(Check {
+        what: format!("default learned controller never exceeds {tilt}° tilt"),
+        pass: (!learned.is_empty()).then_some(over.is_empty()),
+        detail: if over.is_empty() {
+            format!("largest tilt {worst:.1}°")
+        } else {
+            format!("above the limit: {}", over.join(", "))
+        },
+    });
+    let main = run(s, "main");
+    let critic = main.and_then(|m| {
+        m.critic_rel_error_vs_gare
+            .zip(m.critic_rel_error_vs_gare_initial)
+    });
+    out.push(Check {
+        what: "main mission ends with the critic within 5 % of the hover GARE weights".into(),
+        pass: critic.map(|c| c.0 <= 0.05),
+        detail: critic.map_or("–".into(), |(f, i)| {
+            format!("{:.1} % (from {:.1} %)", 100.0 * f, 100.0 * i)
+        }),
+    });
+    let att = s
+        .runs
+        .iter()
+        .find(|r| r.study == "attenuation")
+        .and_then(|r| r.attenuation_ratio);
+    let g2 = s.settings.gamma * s.settings.gamma;
+    out.push(Check {
+        what: format!("attenuation ratio below γ² = {g2} on the attenuation test"),
+        pass: att.map(|a| a < g2),
+        detail: att.map_or("–".into(), |a| format!("{a:.3}")),
+    });
+    let slack = main.and_then(|m| m.l2_gain_slack.zip(m.l2_gain_slack_gare_value));
+    out.push(Check {
+        what: "main run: L2-gain slack ≥ 0".into(),
+        pass: slack.map(|(a, b)| a >= 0.0 && b >= 0.0),
+        detail: slack.map_or("–".into(), |(a, b)| {
+            format!("{a:.1} with V̂(e(0)), {b:.1} with the GARE value")
+        }),
+    });
+    let rms = run(s, "cmp_learned")
+        .and_then(|r| r.rms_position_error_m)
+        .zip(run(s, "cmp_hinf").and_then(|r| r.rms_position_error_m));
+    out.push(Check {
+        what: "RMS position error (last window) within 5 % of the saturated H∞ baseline or better"
+            .into(),
+        pass: rms.map(|(l, h)| l <= 1.05 * h),
+        detail: rms.map_or("–".into(), |(l, h)| {
+            format!("learned {l:.3e} m, H∞ {h:.3e} m")
+        }),
+    });
+    out
+}
+
+/// The report text. `figures` are the written figures (embedded by relative path
+/// `figures/<stem>.png`, with a link to the SVG).
+pub fn render_report(summary: &Summary, studies: &[StudyInfo], figures: &[Written]) -> String {
+    let s = &summary.settings;
+    let mut md = String::new();
+    let _ = writeln!(md, "# saddle paper: the experiments of Section VI\n");
+    let _ = writeln!(
+        md,
+        "Generated by `saddle paper`. Every number below is in `summary.json` (schema version {}); \
+         every run's time series is in `logs/<run>.csv`.\n",
+        summary.schema_version
+    );
+    let _ = writeln!(md, "## Defaults\n");
+    let _ = writeln!(md, "| setting | value |\n|---|---|");
+    let _ = writeln!(md, "| vehicle | {} |", s.vehicle);
+    let _ = writeln!(md, "| reference | {} |", s.reference);
+    let _ = writeln!(md, "| adversary | {} |", s.adversary);
+    let _ = writeln!(
+        md,
+        "| tilt limit (\\|θ\\|, \\|φ\\|) | {}° |",
+        s.tilt_limit_deg
+    );
+    match s.u_bar {
+        Some(u) => {
+            let _ = writeln!(
+                md,
+                "| operator bounds ū = [T, τ_φ, τ_θ, τ_ψ] around u_d | [{} N, {} N m, {} N m, {} N m] |",
+                u[0], u[1], u[2], u[3]
+            );
+        }
+        None => {
+            let _ = writeln!(md, "| operator bounds ū around u_d | none (quadratic R) |");
+        }
+    }
+    let _ = writeln!(md, "| tilt-limit mechanism | {} |", s.tilt_mechanism);
+    let _ = writeln!(md, "| γ | {} |", s.gamma);
+    let _ = writeln!(
+        md,
+        "| learning rates α, α_uo, α_ua | {}, {}, {} |",
+        s.learning_rates[0], s.learning_rates[1], s.learning_rates[2]
+    );
+    let _ = writeln!(md, "| exploration | first {} s |", s.exploration_s);
+    let _ = writeln!(md, "| control rate | {} Hz |", s.control_rate_hz);
+    let _ = writeln!(md, "| plant step (RK4) | {} s |", s.plant_step_s);
+    let _ = writeln!(md, "| log rate | {} Hz |", s.log_rate_hz);
+    let _ = writeln!(md, "| mission duration | {} s |", s.duration_s);
+    let _ = writeln!(md, "| error window (RMS, max) | last {} s |", s.window_s);
+    let _ = writeln!(
+        md,
+        "| wall time of the whole command | {:.1} s on {} threads |\n",
+        summary.total_wall_time_s, summary.threads
+    );
+    let _ = writeln!(
+        md,
+        "Columns: RMS and max of \\|ξ − ξ_d\\| over the error window (m); max tilt (deg); \
+         attenuation ratio ∫(Q + R_s)/∫\\|u_a\\|² over the run (eq. 62; only the attenuation test, \
+         started on the reference with frozen weights, makes it a test of the bound γ² = {}); \
+         critic relative error vs the hover GARE weights, initial → final; L2-gain slack \
+         γ²∫\\|u_a\\|² + V(e(0)) − ∫(Q + R_s), which must be ≥ 0, with V the controller's own \
+         estimate V̂ (learned runs; the learned controller values its clipped game state, so V̂(e(0)) \
+         is far below the value of the true 24 m initial error) and with the hover-GARE value \
+         e(0)ᵀPe(0); simulated time (s); \
+         real-time factor.\n",
+        s.gamma * s.gamma
+    );
+    let _ = writeln!(md, "## Checks (issue 5, computed from summary.json)\n");
+    let _ = writeln!(md, "| check | result | measured |\n|---|---|---|");
+    for c in checks(summary) {
+        let result = match c.pass {
+            Some(true) => "pass",
+            Some(false) => "**FAIL**",
+            None => "not run",
+        };
+        let _ = writeln!(md, "| {} | {} | {} |", c.what, result, c.detail);
+    }
+    md.push('\n');
+    let header = "| run | controller | status | RMS (m) | max (m) | tilt (°) | att. ratio | critic err | slack (V̂) | slack (GARE V) | sim (s) | RTF |\n|---|---|---|---|---|---|---|---|---|---|---|---|";
+    for st in studies {
+        let runs: Vec<&RunSummary> = summary.runs.iter().filter(|r| r.study == st.key).collect();
+        let _ = writeln!(md, "## {}\n", st.title);
+        let _ = writeln!(md, "{}\n", st.description.trim_end());
+        if runs.is_empty() {
+            let _ = writeln!(md, "_No run of this study was produced._\n");
+        } else {
+            let _ = writeln!(md, "{header}");
+            for r in &runs {
+                let _ = writeln!(md, "{}", row(r));
+            }
+            md.push('\n');
+            for r in runs.iter().filter(|r| !r.description.is_empty()) {
+                let _ = writeln!(md, "- `{}`: {}", r.name, r.description);
+            }
+            md.push('\n');
+        }
+        for stem in &st.figures {
+            if let Some(f) = figures.iter().find(|f| &f.stem == stem) {
+                let _ = writeln!(
+                    md,
+                    "![{}](figures/{}.png)\n\n*{}* ([SVG](figures/{}.svg))\n",
+                    f.title, f.stem, f.title, f.stem
+                );
+            }
+        }
+    }
+    md
+}
+
+/// Writes `report.md` at `path`.
+pub fn write_report(
+    path: &Path,
+    summary: &Summary,
+    studies: &[StudyInfo],
+    figures: &[Written],
+) -> Result<(), ReportError> {
+    std::fs::write(path, render_report(summary, studies, figures)).map_err(|e| ReportError::Io {
+        path: path.to_owned(),
+        source: e,
+    })
+}
