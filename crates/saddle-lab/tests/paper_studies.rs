@@ -115,6 +115,7 @@ impl Backend for Synthetic {
             value_at_start: Some(0.0),
             gare_value_at_start: None,
             max_tilt_deg: None,
+            policy_region: None,
         };
         Ok(if spec.then_attenuation {
             let mut att = flown.clone();

@@ -77,6 +77,22 @@ fn metrics_match_known_answers() {
         "{:?}",
         s.l2_gain_slack
     );
+    // Without a value column there is no in-region slack, even with a region.
+    assert!(s.l2_gain_slack_in_region.is_none());
+    let mut with_value = tr.clone();
+    with_value.value = vec![7.0; tr.len()];
+    let region = RunSummary::from_trace(
+        &with_value,
+        RunFacts {
+            gamma: 4.0,
+            policy_region: Some([f64::INFINITY; 12]),
+            ..Default::default()
+        },
+        30.0,
+    );
+    // An unbounded region is entered at t = 0, where V̂ = 7: the slack from e(0) again.
+    assert_eq!(region.policy_region_entry_s, Some(0.0));
+    assert!((region.l2_gain_slack_in_region.unwrap() - slack).abs() < 1e-9);
     // max |θ| = 0.1 rad exactly at t = 0.
     assert!((s.max_tilt_deg - 0.1f64.to_degrees()).abs() < 1e-12);
     assert!((s.sim_time_s - 40.0).abs() < 1e-9);
@@ -146,6 +162,10 @@ fn summary_json_has_the_issue_keys_with_their_types() {
             "critic_rel_error_vs_gare",
             "critic_rel_error_vs_gare_initial",
             "l2_gain_slack",
+            "policy_region_entry_s",
+            "l2_gain_slack_in_region",
+            "l2_gain_slack_in_region_min",
+            "l2_gain_slack_in_region_worst_start",
         ] {
             assert!(r[key].is_f64() || r[key].is_null(), "{key}: {}", r[key]);
         }

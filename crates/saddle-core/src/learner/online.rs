@@ -24,6 +24,12 @@ use crate::math::{DVector, Real};
 /// make a rank-deficient Gram factorable.
 const RIDGE_REL: Real = 1e-12;
 
+/// Largest condition number `σ_max / σ_min` of the stack matrix `[ψ_1 … ψ_k]` at which the
+/// critic counts as identified. Its Gram `Σ ψψᵀ` then has condition `κ² ≤ 1/ε` (ε the `f64`
+/// machine epsilon): beyond it the Gram is numerically singular and the least-squares /
+/// value-iteration solve returns a ridge-dominated minimum-norm fit, not an estimate.
+pub const MAX_STACK_CONDITION: Real = 6.7e7;
+
 /// The online zero-sum-game learner for one problem and configuration.
 ///
 /// All buffers are sized in [`OnlineLearner::new`]; [`OnlineLearner::derivative`],
@@ -52,6 +58,10 @@ pub struct OnlineLearner<'a> {
     xbuf: Vec<Real>,
     rng: ChaCha8Rng,
     factor_info: FactorInfo,
+    /// The critic cannot be identified from the stack (see [`OnlineLearner::critic_held`]).
+    held: bool,
+    /// Number of least-squares / value-iteration updates skipped because `held`.
+    held_updates: usize,
 }
 
 impl<'a> OnlineLearner<'a> {
@@ -107,6 +117,8 @@ impl<'a> OnlineLearner<'a> {
                 ridge: 0.0,
                 null_columns: 0,
             },
+            held: true,
+            held_updates: 0,
             pb,
             cfg,
             lay,
@@ -162,6 +174,9 @@ impl<'a> OnlineLearner<'a> {
             }
         }
         self.stack.clear();
+        self.stack_changed = true;
+        self.held = true;
+        self.held_updates = 0;
         if let Some(o) = self.cfg.stack.off_trajectory.clone() {
             let mut x = vec![0.0; lay.n];
             let count = o.count.unwrap_or((2 * lay.l).max(40));
@@ -330,7 +345,35 @@ impl<'a> OnlineLearner<'a> {
         }
         if matches!(self.cfg.critic, CriticLaw::ValueIteration) {
             self.factor_info = self.solver.factor(self.stack.gram());
+            self.held = !self.stack_identifies_critic();
+            if self.held {
+                self.held_updates += 1;
+            }
         }
+    }
+
+    /// Theorem 1 / Algorithm 2 lines 8-11: the critic is identifiable from the stack only
+    /// when its selection vectors have full rank `L` and the stack matrix is not
+    /// numerically singular (condition at most [`MAX_STACK_CONDITION`]).
+    fn stack_identifies_critic(&self) -> bool {
+        let st = &self.stack;
+        st.rank() == self.lay.l && st.sigma_max() <= MAX_STACK_CONDITION * st.sigma_min()
+    }
+
+    /// True while the least-squares / value-iteration critic holds its weights because the
+    /// stack cannot identify it (rank below `L` or condition above [`MAX_STACK_CONDITION`]):
+    /// below full rank the least-squares target is an arbitrary minimum-norm fit and the
+    /// greedy actors would follow it. A warm start thus keeps its stabilising initial
+    /// policy until the stack has `L` independent regressors. Always false for the gradient
+    /// law (35), which stays as printed.
+    pub fn critic_held(&self) -> bool {
+        self.held && !matches!(self.cfg.critic, CriticLaw::Gradient)
+    }
+
+    /// Number of least-squares target updates (or, for value iteration, stack changes)
+    /// at which the critic was held ([`OnlineLearner::critic_held`]).
+    pub fn held_updates(&self) -> usize {
+        self.held_updates
     }
 
     /// Recomputes the least-squares target `W_ls` of [`CriticLaw::LeastSquares`] from the
@@ -345,6 +388,14 @@ impl<'a> OnlineLearner<'a> {
             return;
         }
         let (n, l) = (self.lay.n, self.lay.l);
+        self.held = !self.stack_identifies_critic();
+        if self.held {
+            // Not identifiable: hold the current weights (the relaxation flow is then zero).
+            let wc = self.lay.wc();
+            self.w_ls.copy_from_slice(&y[wc..wc + l]);
+            self.held_updates += 1;
+            return;
+        }
         let k = self.stack.len();
         for i in 0..k {
             let (sw, r) = match self.cfg.replay {
@@ -450,6 +501,9 @@ impl<'a> OnlineLearner<'a> {
                         add_gradient_term(alpha, &self.sp.rho, wc, rp, dwc);
                     }
                 }
+            }
+            CriticLaw::LeastSquares { .. } | CriticLaw::ValueIteration if self.held => {
+                dy[lay.wc()..lay.wc() + l].fill(0.0);
             }
             CriticLaw::LeastSquares { .. } => {
                 for i in 0..l {
@@ -598,6 +652,10 @@ pub struct Diagnostics {
     pub condition: Real,
     /// Ridge of the last least-squares / value-iteration factorisation.
     pub ridge: Real,
+    /// The critic was held at the end ([`OnlineLearner::critic_held`]).
+    pub critic_held: bool,
+    /// Updates at which the critic was held ([`OnlineLearner::held_updates`]).
+    pub held_updates: usize,
 }
 
 /// Result of [`OnlineRun::run`].
@@ -729,6 +787,8 @@ impl<'a> OnlineRun<'a> {
             sigma_min: st.sigma_min(),
             condition: st.sigma_max() / st.sigma_min(),
             ridge: self.learner.factor_info().ridge,
+            critic_held: self.learner.critic_held(),
+            held_updates: self.learner.held_updates(),
         };
         RunReport {
             status,
@@ -753,4 +813,88 @@ fn runaway(y: &[Real], n: usize, cfg: &LearnerConfig) -> Option<DivergenceReason
         return Some(DivergenceReason::WeightRunaway);
     }
     None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::basis::QuadraticBasis;
+    use crate::learner::config::{OffTrajectory, RunConfig};
+    use crate::learner::problem::{QuadraticInput, QuadraticState};
+    use crate::math::DMatrix;
+    use crate::system::LinearSystem;
+
+    /// Least-squares policy iteration on a stable 2-state game (`L = 3`) from a warm start
+    /// that is not the answer, with the stack rules of the default.
+    fn run(critic: CriticLaw, capacity: usize, off: usize) -> (RunReport, Vec<Real>) {
+        let sys = LinearSystem {
+            a: DMatrix::from_row_slice(2, 2, &[-1.0, 1.0, 0.0, -2.0]),
+            b: DMatrix::from_column_slice(2, 1, &[0.0, 1.0]),
+            d: DMatrix::from_column_slice(2, 1, &[1.0, 0.0]),
+        };
+        let basis = QuadraticBasis::new(2);
+        let q = QuadraticState(DMatrix::identity(2, 2));
+        let r = QuadraticInput::scalar(1, 1.0).unwrap();
+        let pb = Problem {
+            system: &sys,
+            basis: &basis,
+            state_cost: &q,
+            input_cost: &r,
+            gamma: 5.0,
+        };
+        let mut cfg = LearnerConfig {
+            critic,
+            init: InitialWeights::WarmStart {
+                w0: vec![1.0, 0.0, 1.0],
+                perturbation: 0.0,
+            },
+            run: RunConfig {
+                step: 0.01,
+                duration: 1.0,
+            },
+            ..LearnerConfig::default()
+        };
+        cfg.stack.capacity = Some(capacity);
+        cfg.stack.off_trajectory = Some(OffTrajectory {
+            count: Some(off),
+            half_width: vec![1.0],
+        });
+        let run = OnlineRun::new(pb, cfg, &[1.0, -1.0]).unwrap();
+        let w0 = run.initial_critic.clone();
+        (run.run(), w0)
+    }
+
+    #[test]
+    fn rank_deficient_stack_holds_the_critic() {
+        for critic in [
+            CriticLaw::LeastSquares { period: 0.1 },
+            CriticLaw::ValueIteration,
+        ] {
+            // Two slots for L = 3: the stack can never reach full rank.
+            let (rep, w0) = run(critic.clone(), 2, 10);
+            assert!(rep.diagnostics.stack_rank < 3);
+            assert!(rep.diagnostics.critic_held, "{critic:?}");
+            assert!(rep.diagnostics.held_updates > 0);
+            // Held exactly: the critic rate is identically zero, so RK4 adds nothing.
+            assert_eq!(rep.critic, w0, "{critic:?}");
+        }
+    }
+
+    #[test]
+    fn full_rank_stack_starts_learning() {
+        for critic in [
+            CriticLaw::LeastSquares { period: 0.1 },
+            CriticLaw::ValueIteration,
+        ] {
+            // Ten off-trajectory samples in a unit box: full rank 3 from the start.
+            let (rep, w0) = run(critic.clone(), 10, 10);
+            assert_eq!(rep.diagnostics.stack_rank, 3);
+            assert!(!rep.diagnostics.critic_held, "{critic:?}");
+            assert_eq!(rep.diagnostics.held_updates, 0);
+            // The warm start (identity) is not the game's value: the weights must move by
+            // far more than rounding.
+            let d: Real = rep.critic.iter().zip(&w0).map(|(a, b)| (a - b).abs()).sum();
+            assert!(d > 1e-2, "{critic:?}: moved {d}");
+        }
+    }
 }

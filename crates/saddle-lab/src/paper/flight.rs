@@ -190,6 +190,13 @@ pub fn trace_of(log: &Log, name: &str, label: &str) -> Trace {
             r.ua_energy,
         );
     }
+    if log.rows.iter().any(|r| r.value.is_some()) {
+        tr.value = log
+            .rows
+            .iter()
+            .map(|r| r.value.unwrap_or(f64::NAN))
+            .collect();
+    }
     tr
 }
 
@@ -254,6 +261,7 @@ impl Backend for SimBackend {
                 value_at_start: r.stats.initial_value,
                 gare_value_at_start: self.gare_value(&r.log),
                 max_tilt_deg: Some(r.stats.max_tilt.to_degrees()),
+                policy_region: None,
             }]);
         }
         let settings = self.learned_settings(spec);
@@ -268,6 +276,7 @@ impl Backend for SimBackend {
             value_at_start: r.stats.initial_value,
             gare_value_at_start: self.gare_value(&r.log),
             max_tilt_deg: Some(r.stats.max_tilt.to_degrees()),
+            policy_region: Some(ctl.settings().error_clip),
         }];
         if spec.then_attenuation {
             // Eq. (62) without its initial-state term: frozen weights, start on the reference
@@ -293,6 +302,7 @@ impl Backend for SimBackend {
                 value_at_start: None,
                 gare_value_at_start: None,
                 max_tilt_deg: Some(r.stats.max_tilt.to_degrees()),
+                policy_region: Some(ctl.settings().error_clip),
             });
         }
         Ok(out)

@@ -310,6 +310,9 @@ pub struct Flown {
     /// Largest tilt over every control period, degrees, if the backend tracks it (finer than
     /// the log rate the trace is sampled at).
     pub max_tilt_deg: Option<f64>,
+    /// The error box where the controller's policy is the game's (the learned controller's
+    /// error clip), for the L2-gain check of [`crate::report::dissipation`].
+    pub policy_region: Option<[f64; 12]>,
 }
 
 /// Flies runs. Implementations write `logs/<name>.csv` themselves (at the log rate, with
@@ -489,6 +492,7 @@ pub fn run_paper(
                         } else {
                             f.gare_value_at_start
                         },
+                        policy_region: f.policy_region,
                         wall_time_s: share,
                     };
                     let mut summary = RunSummary::from_trace(&f.trace, facts, cfg.window);

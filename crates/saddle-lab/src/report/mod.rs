@@ -2,6 +2,7 @@
 //! `summary.json`, `report.md`, and CSV logs, all drawn from a plain data model ([`Trace`],
 //! [`RunSummary`]) so they can be tested on synthetic runs and fed from any simulation.
 
+pub mod dissipation;
 pub mod figures;
 pub mod log_csv;
 pub mod markdown;

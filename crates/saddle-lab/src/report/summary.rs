@@ -5,7 +5,8 @@
 //! `real_time_factor`, `total_wall_time_s`): runs keep the order the studies define, floats
 //! are printed by serde_json's shortest round-trip form, and absent values are `null`.
 
-use crate::report::trace::{max_tilt_deg, position_error_stats, Trace};
+use crate::report::dissipation::dissipation;
+use crate::report::trace::{max_tilt_deg, position_error_stats, Trace, N_STATE};
 use crate::report::ReportError;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -54,6 +55,17 @@ pub struct RunSummary {
     /// The same with the hover-GARE value `e(0)ᵀ P e(0)` of the true initial error in place
     /// of `V̂(e(0))` (a controller that clips its game state values only the clipped error).
     pub l2_gain_slack_gare_value: Option<f64>,
+    /// Entry into the controller's policy region ([`RunFacts::policy_region`]): the first
+    /// time after which the error stays inside it, s ([`crate::report::dissipation`]).
+    pub policy_region_entry_s: Option<f64>,
+    /// `V̂(e(t₀)) + γ² ∫_{t₀}^T |u_a|² − ∫_{t₀}^T Q + R_s` from the entry `t₀`: the L2-gain
+    /// inequality where the controller is the saddle-point policy of its `V̂`.
+    pub l2_gain_slack_in_region: Option<f64>,
+    /// Its running minimum over `[t₀, T]` (the inequality must stay ≥ 0).
+    pub l2_gain_slack_in_region_min: Option<f64>,
+    /// The worst slack from any start inside the region (the critic's approximation level
+    /// when the adversary is the worst case, for which the inequality is an equality).
+    pub l2_gain_slack_in_region_worst_start: Option<f64>,
     /// Simulated time, s.
     pub sim_time_s: f64,
     /// Wall-clock time of the run, s (not deterministic).
@@ -85,6 +97,10 @@ pub struct RunFacts {
     pub value_at_start: Option<f64>,
     /// The hover-GARE value `e(0)ᵀ P e(0)` of the true initial error.
     pub gare_value_at_start: Option<f64>,
+    /// Half-widths of the error box inside which the controller's policy is the saddle-point
+    /// policy of its value estimate (the learned controller: its error clip); `None` for a
+    /// controller without a value. Needs [`Trace::value`].
+    pub policy_region: Option<[f64; N_STATE]>,
     /// Wall-clock time of the run, s.
     pub wall_time_s: f64,
 }
@@ -111,6 +127,9 @@ impl RunSummary {
             .map(|v0| facts.gamma * facts.gamma * energy + v0 - cost)
             .filter(|s| s.is_finite());
         let finite = |v: Option<f64>| v.filter(|x| x.is_finite());
+        let region = facts
+            .policy_region
+            .and_then(|b| dissipation(trace, facts.gamma, &b));
         Self {
             name: trace.name.clone(),
             study: facts.study,
@@ -128,6 +147,10 @@ impl RunSummary {
             critic_rel_error_vs_gare_initial: finite(facts.critic_rel_error_vs_gare_initial),
             l2_gain_slack,
             l2_gain_slack_gare_value,
+            policy_region_entry_s: region.map(|d| d.from_s),
+            l2_gain_slack_in_region: finite(region.map(|d| d.slack)),
+            l2_gain_slack_in_region_min: finite(region.map(|d| d.min_running_slack)),
+            l2_gain_slack_in_region_worst_start: finite(region.map(|d| d.worst_start)),
             sim_time_s,
             wall_time_s: facts.wall_time_s,
             real_time_factor: if facts.wall_time_s > 0.0 {

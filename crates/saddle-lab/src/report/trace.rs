@@ -35,6 +35,10 @@ pub struct Trace {
     pub cost: Vec<f64>,
     /// Running `∫₀ᵗ |u_a|² dτ` (eq. 62, right side without γ²).
     pub adversary_energy: Vec<f64>,
+    /// The controller's value estimate `V̂` at each sample (eq. 30; `NaN` where it reported
+    /// none), or empty for a controller without one. The storage of the L2-gain inequality
+    /// ([`crate::report::dissipation`]).
+    pub value: Vec<f64>,
 }
 
 impl Trace {
@@ -90,7 +94,9 @@ impl Trace {
             ("cost", self.cost.len()),
             ("adversary_energy", self.adversary_energy.len()),
         ];
-        for (field, len) in cols {
+        // `value` is optional (empty for a controller without a value estimate).
+        let value = (!self.value.is_empty()).then_some(("value", self.value.len()));
+        for (field, len) in cols.into_iter().chain(value) {
             if len != n {
                 return Err(ReportError::Trace {
                     run: self.name.clone(),
