@@ -1,10 +1,24 @@
 //! The learner's inner-loop operations never allocate: basis evaluation and Jacobian
-//! products, the saturated cost, its gradient and the greedy policy. allocation-counter's
-//! per-thread counting allocator watches them.
+//! products, the saturated cost, its gradient and the greedy policy. A counting global
+//! allocator watches them.
 
 use saddle_core::basis::{Basis, MonomialBasis, QuadraticBasis};
 use saddle_core::math::Real;
 use saddle_core::saturation::{SaturatedCost, Saturation};
+use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
+use std::alloc::System;
+
+#[global_allocator]
+static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
+
+/// Heap allocations (and reallocations) made while `f` runs (the binary's only test runs
+/// alone, so every count is its own).
+fn allocations(f: impl FnOnce()) -> usize {
+    let region = Region::new(GLOBAL);
+    f();
+    let s = region.change();
+    s.allocations + s.reallocations
+}
 
 #[test]
 fn inner_loop_does_not_allocate() {
@@ -28,7 +42,7 @@ fn inner_loop_does_not_allocate() {
     let (mut u, mut g) = ([0.0; 4], [0.0; 4]);
 
     let mut c = 0.0;
-    let info = allocation_counter::measure(|| {
+    let info = allocations(|| {
         q.eval(&x, &mut phi);
         q.jacobian(&x, &mut jac);
         q.jacobian_tr_mul(&x, &w, &mut grad, &mut []);
@@ -61,11 +75,11 @@ fn inner_loop_does_not_allocate() {
         cost.gradient(&[0.3, -0.2, 0.1, 4.0], &mut g);
         cost.greedy(&[1.0, -3.0, 0.2, 5.0], &mut u);
     });
-    assert_eq!(info.count_total, 0, "inner loop allocated");
+    assert_eq!(info, 0, "inner loop allocated");
     assert!(c > 0.0 && u[1] < 0.5 && g[0] > 0.0);
     // The counter is live in this binary (so the zero above means something).
-    let probe = allocation_counter::measure(|| {
+    let probe = allocations(|| {
         std::hint::black_box(vec![1.0_f64; 8]);
     });
-    assert!(probe.count_total >= 1);
+    assert!(probe >= 1);
 }

@@ -1,8 +1,22 @@
 //! The integrators never allocate after construction, even for run-time sized states
-//! (`DVector`): allocation-counter's per-thread counting allocator watches the integration calls.
+//! (`DVector`): a counting global allocator watches the integration calls.
 
 use saddle_core::integrate::{Dopri5, Dopri5Settings, Rk4};
 use saddle_core::math::{DVector, Real};
+use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
+use std::alloc::System;
+
+#[global_allocator]
+static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
+
+/// Heap allocations (and reallocations) made while `f` runs (the binary's only test runs
+/// alone, so every count is its own).
+fn allocations(f: impl FnOnce()) -> usize {
+    let region = Region::new(GLOBAL);
+    f();
+    let s = region.change();
+    s.allocations + s.reallocations
+}
 
 #[test]
 fn integration_does_not_allocate() {
@@ -20,17 +34,17 @@ fn integration_does_not_allocate() {
     let mut rk = Rk4::new(&y);
 
     let mut rep = None;
-    let info = allocation_counter::measure(|| {
+    let info = allocations(|| {
         rep = Some(dp.integrate(f, 0.0, &mut y, 5.0));
         rk.integrate(f, 5.0, &mut y, 6.0, 200);
     });
     let rep = rep.unwrap();
     assert!(rep.is_success());
     assert!(rep.stats.accepted > 10);
-    assert_eq!(info.count_total, 0, "integration allocated");
+    assert_eq!(info, 0, "integration allocated");
     // The counter is live in this binary (so the zero above means something).
-    let probe = allocation_counter::measure(|| {
+    let probe = allocations(|| {
         std::hint::black_box(vec![1.0_f64; 8]);
     });
-    assert!(probe.count_total >= 1);
+    assert!(probe >= 1);
 }

@@ -11,6 +11,20 @@ use saddle_core::learner::{
 };
 use saddle_core::math::DMatrix;
 use saddle_core::system::LinearSystem;
+use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
+use std::alloc::System;
+
+#[global_allocator]
+static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
+
+/// Heap allocations (and reallocations) made while `f` runs (the binary's only test runs
+/// alone, so every count is its own).
+fn allocations(f: impl FnOnce()) -> usize {
+    let region = Region::new(GLOBAL);
+    f();
+    let s = region.change();
+    s.allocations + s.reallocations
+}
 #[test]
 fn update_step_does_not_allocate() {
     let sys = LinearSystem {
@@ -55,7 +69,7 @@ fn update_step_does_not_allocate() {
                 let mut l = OnlineLearner::new(pb, cfg).unwrap();
                 let mut y = l.initial_state(&[1.0, -1.0, 0.5]).unwrap();
                 let mut dy = y.clone();
-                let info = allocation_counter::measure(|| {
+                let info = allocations(|| {
                     for k in 0..50 {
                         let t = k as f64 * 0.01;
                         l.sample(t, y.as_slice());
@@ -67,16 +81,13 @@ fn update_step_does_not_allocate() {
                         y[1] = (t * 3.0).cos();
                     }
                 });
-                assert_eq!(
-                    info.count_total, 0,
-                    "{critic:?} {replay:?} {actor:?} allocated"
-                );
+                assert_eq!(info, 0, "{critic:?} {replay:?} {actor:?} allocated");
             }
         }
     }
     // The counter is live in this binary (so the zeros above mean something).
-    let probe = allocation_counter::measure(|| {
+    let probe = allocations(|| {
         std::hint::black_box(vec![1.0_f64; 8]);
     });
-    assert!(probe.count_total >= 1);
+    assert!(probe >= 1);
 }
