@@ -5,20 +5,8 @@
 use saddle_core::basis::{Basis, MonomialBasis, QuadraticBasis};
 use saddle_core::math::Real;
 use saddle_core::saturation::{SaturatedCost, Saturation};
-use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
-use std::alloc::System;
-
-#[global_allocator]
-static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
-
-/// Heap allocations (and reallocations) made while `f` runs (the binary's only test runs
-/// alone, so every count is its own).
-fn allocations(f: impl FnOnce()) -> usize {
-    let region = Region::new(GLOBAL);
-    f();
-    let s = region.change();
-    s.allocations + s.reallocations
-}
+mod common;
+use common::allocations;
 
 #[test]
 fn inner_loop_does_not_allocate() {
