@@ -5,8 +5,8 @@
 use saddle_core::basis::{Basis, MonomialBasis, QuadraticBasis};
 use saddle_core::math::Real;
 use saddle_core::saturation::{SaturatedCost, Saturation};
-mod common;
-use common::allocations;
+mod counting_alloc;
+use counting_alloc::allocations;
 
 #[test]
 fn inner_loop_does_not_allocate() {

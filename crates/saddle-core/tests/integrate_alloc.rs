@@ -3,8 +3,8 @@
 
 use saddle_core::integrate::{Dopri5, Dopri5Settings, Rk4};
 use saddle_core::math::{DVector, Real};
-mod common;
-use common::allocations;
+mod counting_alloc;
+use counting_alloc::allocations;
 
 #[test]
 fn integration_does_not_allocate() {

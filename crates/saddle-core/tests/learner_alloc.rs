@@ -11,8 +11,8 @@ use saddle_core::learner::{
 };
 use saddle_core::math::DMatrix;
 use saddle_core::system::LinearSystem;
-mod common;
-use common::allocations;
+mod counting_alloc;
+use counting_alloc::allocations;
 #[test]
 fn update_step_does_not_allocate() {
     let sys = LinearSystem {
