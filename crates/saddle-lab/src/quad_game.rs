@@ -15,9 +15,17 @@
 //! Warm starts ([`WarmStart`]) are deliberately *not* the answer: the CARE solution with `R`
 //! scaled tenfold (a more timid controller), or the CARE without adversary (the LQR value,
 //! which ignores the attack). Both are stabilizing, so policy iteration can start from them.
+//!
+//! With integral action ([`HoverGame::with_integral`]) the game is the hover linearization
+//! of the augmented error system ([`saddle_quad::error_system::IntegralTrackingError`]):
+//! `A_aug = [[A, 0], [C, 0]]` with `C = [I_ni 0]` (`ξ̇ = e_pos`), `B_aug = [B; 0]`,
+//! `D_aug = [D; 0]`, `Q_aug = diag(q I₁₂, q_i I_ni)`; its GARE weights (120 for `ni = 3`)
+//! are what the augmented critic is measured against, and its warm starts are formed the
+//! same way (CARE with `R` ×10 of the augmented system).
 
 use nalgebra::{DMatrix, DVector};
 use saddle_core::basis::QuadraticBasis;
+use saddle_quad::controllers::learned::IntegralAction;
 use saddle_quad::dynamics::Plant;
 use saddle_quad::error_system::{AdversaryMap, TrackingError};
 
@@ -100,7 +108,7 @@ pub struct HoverGame {
     pub b: DMatrix<f64>,
     /// `D` per adversary map (12 x 4 or 12 x 6).
     pub d: DMatrix<f64>,
-    /// `Q = q I₁₂`.
+    /// `Q = q I₁₂` (with integral action `diag(q I₁₂, q_i I_ni)`).
     pub q: DMatrix<f64>,
     /// `R = r I₄`.
     pub r: DMatrix<f64>,
@@ -108,8 +116,11 @@ pub struct HoverGame {
     pub solution: RiccatiSolution,
     /// The optimal attenuation level γ* (smallest γ with a stabilizing `P ⪰ 0`).
     pub gamma_star: f64,
-    /// The critic weights of `P` in the 78-term quadratic basis.
+    /// The critic weights of `P` in the 78-term quadratic basis (120 or 136 with integral
+    /// action).
     pub critic: DVector<f64>,
+    /// The integral action the game is augmented with (`None`: the 12-state game).
+    pub integral: Option<IntegralAction>,
 }
 
 fn positive(field: &'static str, value: f64) -> Result<(), QuadGameError> {
@@ -163,7 +174,18 @@ impl HoverGame {
     /// finds γ*.
     pub fn new(plant: &Plant, settings: GameSettings) -> Result<Self, QuadGameError> {
         let (a, b, d) = hover_matrices(plant, settings.yaw, settings.adversary);
-        Self::from_matrices(a, b, d, settings)
+        Self::from_matrices(a, b, d, settings, None)
+    }
+
+    /// The hover game augmented with integral action `ia` (module docs): 15 states (16 with
+    /// yaw), `Q = diag(q I₁₂, q_i I_ni)`; errors name `integral.q_i` if it is unusable.
+    pub fn with_integral(
+        plant: &Plant,
+        settings: GameSettings,
+        ia: &IntegralAction,
+    ) -> Result<Self, QuadGameError> {
+        let (a, b, d) = hover_matrices(plant, settings.yaw, settings.adversary);
+        Self::from_matrices(a, b, d, settings, Some(*ia))
     }
 
     /// The same game linearized at the reference point `(s_d, u_d)` instead of hover
@@ -175,7 +197,19 @@ impl HoverGame {
         settings: GameSettings,
     ) -> Result<Self, QuadGameError> {
         let (a, b, d) = point_matrices(plant, s_d, u_d, settings.adversary);
-        Self::from_matrices(a, b, d, settings)
+        Self::from_matrices(a, b, d, settings, None)
+    }
+
+    /// [`Self::at_point`] augmented with integral action `ia`.
+    pub fn at_point_with_integral(
+        plant: &Plant,
+        s_d: &saddle_quad::dynamics::RigidState,
+        u_d: &saddle_core::math::Vector4<f64>,
+        settings: GameSettings,
+        ia: &IntegralAction,
+    ) -> Result<Self, QuadGameError> {
+        let (a, b, d) = point_matrices(plant, s_d, u_d, settings.adversary);
+        Self::from_matrices(a, b, d, settings, Some(*ia))
     }
 
     fn from_matrices(
@@ -183,6 +217,7 @@ impl HoverGame {
         b: DMatrix<f64>,
         d: DMatrix<f64>,
         settings: GameSettings,
+        integral: Option<IntegralAction>,
     ) -> Result<Self, QuadGameError> {
         positive("gamma", settings.gamma)?;
         positive("q", settings.q)?;
@@ -193,7 +228,13 @@ impl HoverGame {
                 value: settings.yaw,
             });
         }
-        let q = DMatrix::identity(12, 12) * settings.q;
+        let (a, b, d, q) = match &integral {
+            None => (a, b, d, DMatrix::identity(12, 12) * settings.q),
+            Some(ia) => {
+                positive("integral.q_i", ia.q_i)?;
+                augment(&a, &b, &d, settings.q, ia)
+            }
+        };
         let r = DMatrix::identity(4, 4) * settings.r;
         let solution = riccati::gare(&a, &b, &d, &q, &r, settings.gamma).map_err(|source| {
             QuadGameError::Riccati {
@@ -218,6 +259,7 @@ impl HoverGame {
             solution,
             gamma_star,
             critic,
+            integral,
         })
     }
 
@@ -252,6 +294,33 @@ impl HoverGame {
     pub fn critic_rel_error(&self, w: &[f64]) -> f64 {
         rel_error(w, self.critic.as_slice())
     }
+}
+
+/// `(A_aug, B_aug, D_aug, Q_aug)` of the 12-state `(A, B, D)` augmented with the integral
+/// of the first `ni` error components (module docs).
+fn augment(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    d: &DMatrix<f64>,
+    q: f64,
+    ia: &IntegralAction,
+) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+    let ni = ia.states();
+    let n = 12 + ni;
+    let mut aa = DMatrix::zeros(n, n);
+    aa.view_mut((0, 0), (12, 12)).copy_from(a);
+    for j in 0..ni {
+        aa[(12 + j, j)] = 1.0;
+    }
+    let mut ba = DMatrix::zeros(n, b.ncols());
+    ba.view_mut((0, 0), (12, b.ncols())).copy_from(b);
+    let mut da = DMatrix::zeros(n, d.ncols());
+    da.view_mut((0, 0), (12, d.ncols())).copy_from(d);
+    let mut qa = DMatrix::identity(n, n) * q;
+    for j in 12..n {
+        qa[(j, j)] = ia.q_i;
+    }
+    (aa, ba, da, qa)
 }
 
 /// The 78 quadratic-basis weights of a symmetric `P` (DESIGN.md §2).
@@ -361,6 +430,8 @@ pub struct MissionReport {
     pub max_roll_deg: f64,
     /// RMS of `|ξ - ξ_d|` over the last [`MissionSettings::rms_window`] seconds, m.
     pub rms_position_error: f64,
+    /// Mean of `|ξ - ξ_d|` over the same window, m (the steady offset under a constant push).
+    pub mean_position_error: f64,
     /// `|ξ - ξ_d|` at the end, m.
     pub final_position_error: f64,
     /// Critic relative error against the GARE weights at the start.
@@ -417,6 +488,7 @@ pub fn fly_mission<R: FlatReference>(
         max_pitch_deg: 0.0,
         max_roll_deg: 0.0,
         rms_position_error: f64::NAN,
+        mean_position_error: f64::NAN,
         final_position_error: f64::NAN,
         critic_rel_error_vs_gare_initial: initial,
         critic_rel_error_vs_gare_final: initial,
@@ -427,7 +499,7 @@ pub fn fly_mission<R: FlatReference>(
         mean_control_us: 0.0,
     };
     let window_start = settings.duration - settings.rms_window;
-    let (mut sq, mut count) = (0.0, 0usize);
+    let (mut sq, mut sum, mut count) = (0.0, 0.0, 0usize);
     let mut control_time = std::time::Duration::ZERO;
     let per_second = ((1.0 / dt).round() as usize).max(1);
     for k in 0..steps {
@@ -446,6 +518,7 @@ pub fn fly_mission<R: FlatReference>(
         let pos_err = (state::position(&rigid) - d.x.fixed_rows::<3>(0)).norm();
         if t >= window_start {
             sq += pos_err * pos_err;
+            sum += pos_err;
             count += 1;
         }
         report.final_position_error = pos_err;
@@ -498,10 +571,10 @@ pub fn fly_mission<R: FlatReference>(
             break;
         }
     }
-    report.rms_position_error = if count > 0 {
-        (sq / count as f64).sqrt()
+    (report.rms_position_error, report.mean_position_error) = if count > 0 {
+        ((sq / count as f64).sqrt(), sum / count as f64)
     } else {
-        f64::NAN
+        (f64::NAN, f64::NAN)
     };
     report.critic_rel_error_vs_gare_final = game.critic_rel_error(ctl.weights());
     report.stack = ctl.stack_diagnostics();

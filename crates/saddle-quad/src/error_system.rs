@@ -28,11 +28,23 @@
 //! stays `Sync` (the learner's problems are shareable by parallel runs); a point set while
 //! another thread evaluates may be seen half-updated, so move it only between evaluations
 //! (the controller does, in [`crate::control::Controller::control`]).
+//!
+//! # Integral action (augmented error state)
+//! [`IntegralTrackingError`] appends the integral of the position error
+//! `ξ = ∫ e_pos dt` (3 states; optionally also the yaw error, a 4th) to `e`:
+//!
+//! ```text
+//!   ė_aug = [f(e); C e] + [g(e); 0] u_o + [k(e); 0] u_a,      C = [I_ni  0]
+//! ```
+//!
+//! (`ξ̇ = e_pos`, no input rows). It is a [`DynSystem`] with run-time sizes
+//! (`n = 12 + ni`, `p` per map), so one type serves both adversary maps and both choices of
+//! integrated components.
 
 use core::sync::atomic::{AtomicU64, Ordering};
 
 use saddle_core::math::{SMatrix, SVector, Vector4};
-use saddle_core::system::ControlAffine;
+use saddle_core::system::{ControlAffine, DynSystem};
 
 use crate::dynamics::state::{self, RigidState};
 use crate::dynamics::{Disturbance, Plant};
@@ -217,5 +229,88 @@ impl ControlAffine<12, 4, 6> for TrackingError {
     /// Force/torque adversary: `k = [0; 0; I₃/m; 𝕀⁻¹]`.
     fn k(&self, _x: &SVector<f64, 12>) -> SMatrix<f64, 12, 6> {
         self.force_torque_map()
+    }
+}
+
+/// The tracking-error game augmented with the integral of the position error (and
+/// optionally the yaw error): `n = 12 + ni` states, `ξ̇ = e[..ni]` (module docs).
+///
+/// The components integrated are the first `ni` of `e = [x, y, z, ψ, θ, φ, ...]` (DESIGN.md
+/// §2 order): `ni = 3` is the position, `ni = 4` adds the yaw.
+#[derive(Clone, Debug)]
+pub struct IntegralTrackingError {
+    inner: TrackingError,
+    map: AdversaryMap,
+    ni: usize,
+}
+
+impl IntegralTrackingError {
+    /// Number of integrated components without yaw (the position).
+    pub const POSITION: usize = 3;
+    /// Number of integrated components with yaw (position and yaw).
+    pub const POSITION_YAW: usize = 4;
+
+    /// The augmented game of `plant` with adversary map `map`, integrating the position
+    /// error and, if `yaw`, the yaw error.
+    pub fn new(plant: Plant, map: AdversaryMap, yaw: bool) -> Self {
+        Self {
+            inner: TrackingError::new(plant),
+            map,
+            ni: if yaw {
+                Self::POSITION_YAW
+            } else {
+                Self::POSITION
+            },
+        }
+    }
+
+    /// The underlying 12-state error system (its reference point is the one used here).
+    pub fn tracking_error(&self) -> &TrackingError {
+        &self.inner
+    }
+
+    /// Number of integral states `ni` (3 or 4).
+    pub fn integral_states(&self) -> usize {
+        self.ni
+    }
+}
+
+impl DynSystem for IntegralTrackingError {
+    fn n(&self) -> usize {
+        state::N_RIGID + self.ni
+    }
+    fn m(&self) -> usize {
+        4
+    }
+    fn p(&self) -> usize {
+        self.map.channels()
+    }
+    /// `f_aug = [f(e); e[..ni]]`, `g_aug = [g(e); 0]`, `k_aug = [k(e); 0]`, column-major with
+    /// `n = 12 + ni` rows; the 12-state part is [`TrackingError`]'s, so without the integral
+    /// rows it is bit-identical to the 12-state game.
+    fn eval(&self, x: &[f64], f: &mut [f64], g: &mut [f64], k: &mut [f64]) {
+        const N: usize = state::N_RIGID;
+        let n = N + self.ni;
+        let e = RigidState::from_column_slice(&x[..N]);
+        f[..N].copy_from_slice(self.inner.drift(&e).as_slice());
+        f[N..n].copy_from_slice(&x[..self.ni]);
+        let gm = self.inner.input_map(&e);
+        write_rows(gm.as_slice(), N, n, &mut g[..n * 4]);
+        match self.map {
+            AdversaryMap::Matched => write_rows(gm.as_slice(), N, n, &mut k[..n * 4]),
+            AdversaryMap::ForceTorque => {
+                let km = self.inner.force_torque_map();
+                write_rows(km.as_slice(), N, n, &mut k[..n * 6]);
+            }
+        }
+    }
+}
+
+/// Copies a column-major `rows x c` matrix into a column-major `n x c` one (`n >= rows`),
+/// zeroing the extra rows.
+fn write_rows(src: &[f64], rows: usize, n: usize, dst: &mut [f64]) {
+    for (dcol, scol) in dst.chunks_exact_mut(n).zip(src.chunks_exact(rows)) {
+        dcol[..rows].copy_from_slice(scol);
+        dcol[rows..].iter_mut().for_each(|v| *v = 0.0);
     }
 }

@@ -1,7 +1,8 @@
 //! `LearnedController::control` never touches the heap: a counting global allocator sees
 //! zero allocations over many periods that include stack admissions and replacements,
 //! least-squares target updates, exploration, and the frozen policy; for the default
-//! (policy-iteration) and the paper-literal configurations.
+//! (policy-iteration) and the paper-literal configurations, and the default with integral
+//! action.
 //!
 //! This binary holds a single test so no other test allocates concurrently. The initial
 //! weights here are U[0,1] (the warm start needs a Riccati solver, in saddle-lab):
@@ -9,7 +10,9 @@
 
 use saddle_core::learner::InitialWeights;
 use saddle_quad::control::{ControlInput, Controller};
-use saddle_quad::controllers::learned::{LearnedController, LearnedGame, LearnedSettings};
+use saddle_quad::controllers::learned::{
+    IntegralAction, LearnedController, LearnedGame, LearnedSettings,
+};
 use saddle_quad::dynamics::{state, Plant};
 use saddle_quad::flatness::{FeedForward, FlatnessParams, DEFAULT_MAX_TILT};
 use saddle_quad::reference::Circle;
@@ -36,12 +39,23 @@ fn control_does_not_allocate() {
     pi.learner.stack.capacity = Some(90);
     pi.learner.stack.off_trajectory.as_mut().unwrap().count = Some(85);
     pi.sample_box = [f64::INFINITY; 12];
-    for settings in [pi, LearnedSettings::paper()] {
+    // Integral action (15 states, 120 weights). ξ grows by dt·e ≈ 4e-5 m s per call here,
+    // so it stays inside its 0.05 sample box and every trajectory point is offered.
+    let mut int = LearnedSettings::policy_iteration(vec![0.0; 120], 0.0)
+        .with_integral(IntegralAction::default());
+    int.learner.init = InitialWeights::Uniform01;
+    int.learner.stack.capacity = Some(130);
+    int.learner.stack.off_trajectory.as_mut().unwrap().count = Some(125);
+    int.sample_box = [f64::INFINITY; 12];
+    // The integral variant flies fewer calls (its 120-term stack replacements are the costly
+    // part in a debug build); 120 still span stack admissions, replacements, LS updates
+    // (every 0.1 s = 2 calls here) and the frozen policy.
+    for (settings, calls) in [(pi, 400), (LearnedSettings::paper(), 400), (int, 120)] {
         let game = LearnedGame::new(plant, &settings).unwrap();
         let mut ctl = LearnedController::new(&game, settings).unwrap();
         let dt = 2e-3;
         let region = Region::new(GLOBAL);
-        for k in 0..400 {
+        for k in 0..calls {
             let t = k as f64 * 0.05;
             let d = ff.desired(t).unwrap();
             // A measured state wandering around the reference.
@@ -50,7 +64,7 @@ fn control_does_not_allocate() {
                 s[i] += 0.02 * ((i as f64 + 1.0) * 0.7 * t).sin();
             }
             s[state::PSI] += 0.01;
-            if k == 300 {
+            if k == calls * 3 / 4 {
                 ctl.freeze();
             }
             let out = ctl.control(&ControlInput {

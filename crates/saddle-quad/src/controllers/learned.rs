@@ -50,6 +50,19 @@
 //! frozen, 0.53 ms with an LS update, about 20 ms with an LS update and an offer into a full
 //! stack (Chowdhary-Johnson screening) (for hard real time set `stack.replace_when_full = false`).
 //!
+//! # Integral action (optional, [`LearnedSettings::integral`])
+//! Against a constant push the learned policy (a state feedback on `e`) keeps a steady
+//! position offset. [`IntegralAction`] augments the game state with `ξ = ∫ e_pos dt`
+//! (3 states, [`IntegralTrackingError`]: `ξ̇ = e_pos`, no input rows), a full quadratic
+//! critic on 15 states (120 weights) and `Q = diag(q I₁₂, q_i I₃)` (`q_i = 0.3`,
+//! [`IntegralAction::q_i`]); everything else is the default configuration. Measured on the
+//! paper's mission under a 0.3 m/s² push: the steady offset goes from 0.22 m to 1e-4 m. `ξ` is the controller's own state (Euler sum over control
+//! periods). Anti-windup by conditional integration plus a clamp: `ξ` integrates only while
+//! no component of the error is clipped (outside the clip the reference governor, not the
+//! learned game, is flying: the mission's 24 m climb would otherwise wind `ξ` up by tens of
+//! m s), and `|ξ_j| <= limit`. With `integral: None` the controller is bit-identical to the
+//! 12-state one.
+//!
 //! The controller borrows a [`LearnedGame`] (the error system, basis and costs) for its whole
 //! life because the learner holds references to them; the game's reference point is moved
 //! through interior mutability (relaxed atomics, [`crate::error_system`]).
@@ -70,10 +83,82 @@ use saddle_core::system::{AsDyn, DynSystem};
 
 use crate::control::{ControlInput, ControlOutput, Controller};
 use crate::dynamics::Plant;
-use crate::error_system::{AdversaryMap, TrackingError};
+use crate::error_system::{AdversaryMap, IntegralTrackingError, TrackingError};
 
 /// Number of critic weights of the full quadratic basis on 12 states.
 pub const CRITIC_LEN: usize = 78;
+
+/// Number of critic weights of the full quadratic basis on `n` states, `n (n + 1) / 2`
+/// (78 on 12, 120 on 15 with the position integral, 136 on 16 with yaw too).
+pub const fn critic_len(n: usize) -> usize {
+    n * (n + 1) / 2
+}
+
+/// Integral action for the learned controller: the integral of the position error
+/// (optionally also the yaw error) as extra game states (module docs, DESIGN.md §10).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IntegralAction {
+    /// Weight `q_i` of `ξ` in `Q = diag(q I₁₂, q_i I_ni)`. Default 0.3, a trade-off measured
+    /// on the paper's mission under a constant push (`saddle-lab/tests/integral_action.rs`,
+    /// DESIGN.md §10): a larger `q_i` raises the augmented game's proportional gains (at
+    /// `q_i = 1` a 1 m position error asks for 19° of attitude instead of 10°, and the
+    /// mission's peak pitch is 31° against 6.9° without the integral), a smaller one leaves
+    /// the `ξ` directions too weakly weighted for the learner to identify from the sample box
+    /// (`q_i = 0.03`: critic 32 % off, `ξ` at its clamp, 1.3 m offset). At 0.3: peak pitch
+    /// 12.7°, critic within 4 % of the augmented hover GARE, slowest closed-loop mode
+    /// -0.72 s⁻¹.
+    pub q_i: Real,
+    /// Also integrate the yaw error (a 16th state, 136 weights). Default `false`: the
+    /// mission's yaw is constant and neither the learned adversary at `e = 0` nor the
+    /// paper's disturbances push yaw; the offset is in position. Offered for yaw
+    /// torque disturbances.
+    pub yaw: bool,
+    /// Clamp `|ξ_j| <= limit` (m s; rad s for yaw); `INFINITY`: no clamp. Default 2 m s: on
+    /// the augmented hover game a steady 1 m/s² horizontal push needs `ξ = 1.06 m s`, so the
+    /// clamp cancels pushes up to about 1.9 m/s² (0.19 g, 11° of steady tilt, far inside the
+    /// 40° limit) while bounding what a wound-up integral can command.
+    pub limit: Real,
+    /// Half-width of the off-trajectory sample box and of the trajectory-sample gate for
+    /// `ξ` (m s). Default 0.05, the position's (DESIGN.md §4).
+    pub sample_box: Real,
+}
+
+impl Default for IntegralAction {
+    fn default() -> Self {
+        Self {
+            q_i: 0.3,
+            yaw: false,
+            limit: 2.0,
+            sample_box: 0.05,
+        }
+    }
+}
+
+impl IntegralAction {
+    /// Number of integral states (3, or 4 with yaw).
+    pub fn states(&self) -> usize {
+        if self.yaw {
+            IntegralTrackingError::POSITION_YAW
+        } else {
+            IntegralTrackingError::POSITION
+        }
+    }
+
+    /// Checks the fields (errors name `integral.<field>`).
+    pub fn validate(&self) -> Result<(), LearnedError> {
+        let bad = |field, problem| Err(LearnedError::Setting { field, problem });
+        if !(self.q_i.is_finite() && self.q_i > 0.0) {
+            return bad("integral.q_i", "must be finite and > 0");
+        }
+        if self.limit.is_nan() || self.limit <= 0.0 {
+            return bad("integral.limit", "must be > 0 (INFINITY: no clamp)");
+        }
+        if !(self.sample_box.is_finite() && self.sample_box > 0.0) {
+            return bad("integral.sample_box", "must be finite and > 0");
+        }
+        Ok(())
+    }
+}
 
 /// Why a learned controller could not be built.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -119,6 +204,11 @@ pub struct LearnedSettings {
     /// Trajectory points are offered to the stack only while every `|e_i| <= sample_box[i]`
     /// (where the quadratic critic is an accurate model); `INFINITY` offers everything.
     pub sample_box: [Real; 12],
+    /// Integral action (an augmented error state, module docs); `None` (default): the
+    /// 12-state game. With it the critic has [`critic_len`]`(12 + ni)` weights (a warm start
+    /// must have as many) and a 12-entry off-trajectory half-width is extended with
+    /// [`IntegralAction::sample_box`] ([`Self::learner_config`]).
+    pub integral: Option<IntegralAction>,
 }
 
 /// The half-widths of the off-trajectory box (DESIGN.md §4: about
@@ -198,7 +288,36 @@ impl LearnedSettings {
             input_bound: [Real::INFINITY; 4],
             error_clip: ERROR_CLIP,
             sample_box: SAMPLE_BOX,
+            integral: None,
         }
+    }
+
+    /// These settings with integral action `ia` (the critic warm start `w0` must then have
+    /// [`critic_len`]`(12 + ia.states())` weights, e.g. from `saddle-lab`'s
+    /// `HoverGame::with_integral`).
+    pub fn with_integral(mut self, ia: IntegralAction) -> Self {
+        self.integral = Some(ia);
+        self
+    }
+
+    /// Number of game states: 12, plus the integral states.
+    pub fn game_states(&self) -> usize {
+        12 + self.integral.map_or(0, |ia| ia.states())
+    }
+
+    /// The learner configuration actually used: [`Self::learner`], with a 12-entry
+    /// off-trajectory half-width extended by the integral's [`IntegralAction::sample_box`]
+    /// when integral action is on (any other length is passed through, and the learner
+    /// checks it against the state dimension).
+    pub fn learner_config(&self) -> LearnerConfig {
+        let mut cfg = self.learner.clone();
+        if let (Some(ia), Some(o)) = (self.integral, cfg.stack.off_trajectory.as_mut()) {
+            if o.half_width.len() == 12 {
+                o.half_width
+                    .extend(core::iter::repeat_n(ia.sample_box, ia.states()));
+            }
+        }
+        cfg
     }
 
     /// Value iteration from a zero critic (the classical start; no stabilizing policy
@@ -233,6 +352,7 @@ impl LearnedSettings {
             input_bound: [Real::INFINITY; 4],
             error_clip: ERROR_CLIP,
             sample_box: [Real::INFINITY; 12],
+            integral: None,
         }
     }
 
@@ -254,6 +374,9 @@ impl LearnedSettings {
         if !self.sample_box.iter().all(|c| *c > 0.0) {
             return bad("sample_box", "every entry must be > 0 (INFINITY: no box)");
         }
+        if let Some(ia) = &self.integral {
+            ia.validate()?;
+        }
         Ok(())
     }
 }
@@ -263,10 +386,13 @@ impl LearnedSettings {
 enum GameSystem {
     Matched(AsDyn<TrackingError, 12, 4, 4>),
     ForceTorque(AsDyn<TrackingError, 12, 4, 6>),
+    /// With integral action (either map).
+    Integral(IntegralTrackingError),
 }
 
 /// What the learner borrows: the error system, the 78-term quadratic basis, `Q(e) = q eᵀe`
-/// and `R_s` (eq. 16). Build it once, then [`LearnedController::new`] on a reference to it.
+/// and `R_s` (eq. 16); with integral action the 15-state augmented system, the 120-term
+/// basis and `Q = diag(q I₁₂, q_i I₃)`. Build it once, then [`LearnedController::new`] on a reference to it.
 #[derive(Clone, Debug)]
 pub struct LearnedGame {
     system: GameSystem,
@@ -280,17 +406,26 @@ impl LearnedGame {
     /// The game of `plant` with the settings' adversary map, `γ`, `Q`, `R` and bounds.
     pub fn new(plant: Plant, settings: &LearnedSettings) -> Result<Self, LearnedError> {
         settings.validate()?;
-        let sys = TrackingError::new(plant);
-        let system = match settings.adversary {
-            AdversaryMap::Matched => GameSystem::Matched(AsDyn(sys)),
-            AdversaryMap::ForceTorque => GameSystem::ForceTorque(AsDyn(sys)),
+        let system = match (settings.integral, settings.adversary) {
+            (None, AdversaryMap::Matched) => GameSystem::Matched(AsDyn(TrackingError::new(plant))),
+            (None, AdversaryMap::ForceTorque) => {
+                GameSystem::ForceTorque(AsDyn(TrackingError::new(plant)))
+            }
+            (Some(ia), map) => GameSystem::Integral(IntegralTrackingError::new(plant, map, ia.yaw)),
         };
+        let n = settings.game_states();
+        let mut q = DMatrix::identity(n, n) * settings.q;
+        if let Some(ia) = settings.integral {
+            for i in 12..n {
+                q[(i, i)] = ia.q_i;
+            }
+        }
         let sat = Saturation::new(&settings.input_bound)?;
         let cost = SaturatedCost::diagonal(sat, &settings.r)?;
         Ok(Self {
             system,
-            basis: QuadraticBasis::new(12),
-            q: QuadraticState(DMatrix::identity(12, 12) * settings.q),
+            basis: QuadraticBasis::new(n),
+            q: QuadraticState(q),
             cost,
             gamma: settings.gamma,
         })
@@ -301,12 +436,18 @@ impl LearnedGame {
         match &self.system {
             GameSystem::Matched(s) => &s.0,
             GameSystem::ForceTorque(s) => &s.0,
+            GameSystem::Integral(s) => s.tracking_error(),
         }
     }
 
     /// The critic basis.
     pub fn basis(&self) -> &QuadraticBasis {
         &self.basis
+    }
+
+    /// Number of game states (12, or 12 + the integral states).
+    pub fn states(&self) -> usize {
+        self.dyn_system().n()
     }
 
     /// Number of adversary channels.
@@ -318,6 +459,7 @@ impl LearnedGame {
         match &self.system {
             GameSystem::Matched(s) => s,
             GameSystem::ForceTorque(s) => s,
+            GameSystem::Integral(s) => s,
         }
     }
 
@@ -379,6 +521,8 @@ pub struct LearnedController<'a> {
     phi: Vec<Real>,
     ua: Vec<Real>,
     uo: [Real; 4],
+    /// `ξ`, the integral states (zero-length without integral action).
+    xi: [Real; 4],
     status: LearningStatus,
     next_sample: Real,
     next_ls: Real,
@@ -392,8 +536,16 @@ impl<'a> LearnedController<'a> {
     /// off-trajectory stack. Allocates; [`Controller::control`] does not.
     pub fn new(game: &'a LearnedGame, settings: LearnedSettings) -> Result<Self, LearnedError> {
         settings.validate()?;
-        let mut learner = OnlineLearner::new(game.problem(), settings.learner.clone())?;
-        let y = learner.initial_state(&[0.0; 12])?;
+        let n = game.states();
+        if n != settings.game_states() {
+            return Err(LearnedError::Setting {
+                field: "integral",
+                problem: "differs from the game's (build the LearnedGame from the same settings)",
+            });
+        }
+        let mut learner = OnlineLearner::new(game.problem(), settings.learner_config())?;
+        let y = learner.initial_state(&vec![0.0; n])?;
+        let l = learner.layout().l;
         let ls_period = match settings.learner.critic {
             CriticLaw::LeastSquares { period } => Some(period),
             _ => None,
@@ -406,9 +558,10 @@ impl<'a> LearnedController<'a> {
             y0: y.clone(),
             y,
             learner,
-            phi: vec![0.0; CRITIC_LEN],
+            phi: vec![0.0; l],
             ua: vec![0.0; p],
             uo: [0.0; 4],
+            xi: [0.0; 4],
             status: LearningStatus::Learning,
             next_sample: 0.0,
             next_ls: 0.0,
@@ -424,7 +577,8 @@ impl<'a> LearnedController<'a> {
         &self.settings
     }
 
-    /// Current critic weights `W_c` (78, quadratic basis, DESIGN.md §2).
+    /// Current critic weights `W_c` (78, or 120 with integral action; quadratic basis,
+    /// DESIGN.md §2).
     pub fn weights(&self) -> &[Real] {
         let lay = self.learner.layout();
         &self.y.as_slice()[lay.wc()..lay.wc() + lay.l]
@@ -444,6 +598,12 @@ impl<'a> LearnedController<'a> {
             &y[lay.wu()..lay.wu() + lay.nu],
             &y[lay.wd()..lay.wd() + lay.nd],
         )
+    }
+
+    /// The integral states `ξ` (m s; empty without integral action): what the next period
+    /// feeds the policy.
+    pub fn integral_state(&self) -> &[Real] {
+        &self.xi[..self.settings.integral.map_or(0, |ia| ia.states())]
     }
 
     /// The adversary model of the last period (4 or 6 channels; the 6-channel force/torque
@@ -497,15 +657,24 @@ impl<'a> LearnedController<'a> {
     }
 
     fn inside_sample_box(&self) -> bool {
-        self.y.as_slice()[..12]
+        let y = self.y.as_slice();
+        let e_in = y[..12]
             .iter()
             .zip(&self.settings.sample_box)
-            .all(|(e, b)| e.abs() <= *b)
+            .all(|(e, b)| e.abs() <= *b);
+        let xi_in = match self.settings.integral {
+            Some(ia) => y[12..12 + ia.states()]
+                .iter()
+                .all(|x| x.abs() <= ia.sample_box),
+            None => true,
+        };
+        e_in && xi_in
     }
 
     fn weights_ok(&self) -> bool {
         let lim = self.settings.learner.criteria.weight_limit;
-        self.y.as_slice()[12..]
+        let n = self.learner.layout().n;
+        self.y.as_slice()[n..]
             .iter()
             .all(|w| w.is_finite() && w.abs() <= lim)
     }
@@ -520,9 +689,10 @@ impl Controller for LearnedController<'_> {
     /// and off-trajectory stack as at construction (allocates; not a hot path).
     fn reset(&mut self) {
         if let Ok(mut learner) =
-            OnlineLearner::new(self.game.problem(), self.settings.learner.clone())
+            OnlineLearner::new(self.game.problem(), self.settings.learner_config())
         {
-            if let Ok(y) = learner.initial_state(&[0.0; 12]) {
+            let n = learner.layout().n;
+            if let Ok(y) = learner.initial_state(&vec![0.0; n]) {
                 self.learner = learner;
                 self.y.copy_from(&y);
                 self.y_prev.copy_from(&y);
@@ -534,16 +704,31 @@ impl Controller for LearnedController<'_> {
         self.offered = 0;
         self.admitted = 0;
         self.ua.iter_mut().for_each(|v| *v = 0.0);
+        self.xi = [0.0; 4];
     }
 
     fn control(&mut self, input: &ControlInput<'_>) -> ControlOutput {
         let (t, dt) = (input.t, input.dt);
         self.game.error_system().set_desired(input.desired);
         let e = input.error();
+        let mut clipped = false;
         for i in 0..12 {
             let c = self.settings.error_clip[i];
             let v = if e[i].is_finite() { e[i] } else { 0.0 };
             self.y[i] = v.clamp(-c, c);
+            clipped |= v.abs() > c;
+        }
+        if let Some(ia) = self.settings.integral {
+            // ξ(t) = Σ e_pos dt over the past periods (used now, then advanced), integrated
+            // only while the reference governor is inactive (no component clipped) and
+            // clamped: anti-windup (module docs).
+            let ni = ia.states();
+            self.y.as_mut_slice()[12..12 + ni].copy_from_slice(&self.xi[..ni]);
+            if !clipped && dt > 0.0 && dt.is_finite() {
+                for j in 0..ni {
+                    self.xi[j] = (self.xi[j] + dt * self.y[j]).clamp(-ia.limit, ia.limit);
+                }
+            }
         }
         let learning = self.status == LearningStatus::Learning;
         let eps = 1e-9 * dt.max(1e-12);
