@@ -336,3 +336,93 @@ fn no_integral_is_the_plain_game() {
     let ctl = LearnedController::new(&g, ft).unwrap();
     assert!(ctl.integral_state().is_empty());
 }
+
+/// The augmented system as the learner sees it (`IntegralTrackingError`'s `DynSystem`) and
+/// the augmented linearization the GARE uses agree: at a point of the circle, the central
+/// finite-difference Jacobian of `f_aug` at `e = 0` matches `A_aug` of
+/// `HoverGame::at_point_with_integral`, `g_aug = [B; 0]`, `k_aug = [B; 0]` (matched) or
+/// `[k_ft; 0]`, and the first 12 rows equal the 12-state system's bit for bit.
+#[test]
+fn augmented_system_matches_its_linearization() {
+    use saddle_core::system::{AsDyn, DynSystem};
+    use saddle_quad::error_system::{IntegralTrackingError, TrackingError};
+    let plant = Plant::bebop2();
+    let v = *plant.vehicle();
+    let params = FlatnessParams::from_vehicle(&v, DEFAULT_MAX_TILT)
+        .unwrap()
+        .with_drag(&v.drag)
+        .unwrap();
+    let ff = FeedForward::new(Circle::paper(), params);
+    let d = ff.desired(7.0).unwrap();
+    for map in [AdversaryMap::Matched, AdversaryMap::ForceTorque] {
+        let sys = IntegralTrackingError::new(plant, map, false);
+        sys.tracking_error().set_desired(&d);
+        let (n, p) = (sys.n(), sys.p());
+        assert_eq!((n, sys.m(), p), (15, 4, map.channels()));
+        let gs = GameSettings {
+            adversary: map,
+            ..GameSettings::default()
+        };
+        let lin =
+            HoverGame::at_point_with_integral(&plant, &d.x, &d.u, gs, &IntegralAction::default())
+                .unwrap();
+        let (mut f, mut g, mut k) = (vec![0.0; n], vec![0.0; n * 4], vec![0.0; n * p]);
+        let mut e = vec![0.0; n];
+        for (i, ei) in e.iter_mut().enumerate() {
+            *ei = 0.01 * (i as f64 + 1.0).sin();
+        }
+        sys.eval(&e, &mut f, &mut g, &mut k);
+        // First 12 rows: the plain system's, exactly.
+        let plain = TrackingError::new(plant);
+        plain.set_desired(&d);
+        let (mut f12, mut g12, mut k12) = (vec![0.0; 12], vec![0.0; 48], vec![0.0; 12 * p]);
+        match map {
+            AdversaryMap::Matched => {
+                AsDyn::<_, 12, 4, 4>(plain).eval(&e, &mut f12, &mut g12, &mut k12)
+            }
+            AdversaryMap::ForceTorque => {
+                AsDyn::<_, 12, 4, 6>(plain).eval(&e, &mut f12, &mut g12, &mut k12)
+            }
+        }
+        assert_eq!(&f[..12], &f12[..]);
+        assert_eq!(&f[12..], &e[..3]);
+        for j in 0..4 {
+            assert_eq!(&g[j * n..j * n + 12], &g12[j * 12..(j + 1) * 12]);
+            assert!(g[j * n + 12..(j + 1) * n].iter().all(|x| *x == 0.0));
+        }
+        for j in 0..p {
+            assert_eq!(&k[j * n..j * n + 12], &k12[j * 12..(j + 1) * 12]);
+            assert!(k[j * n + 12..(j + 1) * n].iter().all(|x| *x == 0.0));
+        }
+        // Central differences at e = 0, step 1e-6: truncation O(h²)·|f'''| ~ 1e-10 and
+        // rounding ε|f|/h ~ 1e-9 for |f| ~ 10 (gravity-sized rows), so 1e-6 absolute on
+        // entries of size up to ~300 (1/J) is a clear margin that a wrong row still fails.
+        let h = 1e-6;
+        let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+        for j in 0..n {
+            let mut x = vec![0.0; n];
+            x[j] = h;
+            sys.eval(&x, &mut fp, &mut g, &mut k);
+            x[j] = -h;
+            sys.eval(&x, &mut fm, &mut g, &mut k);
+            for i in 0..n {
+                let fd = (fp[i] - fm[i]) / (2.0 * h);
+                let err = (fd - lin.a[(i, j)]).abs();
+                assert!(
+                    err < 1e-6,
+                    "{map:?} A[{i},{j}]: fd {fd} vs {}",
+                    lin.a[(i, j)]
+                );
+            }
+        }
+        sys.eval(&vec![0.0; n], &mut f, &mut g, &mut k);
+        let bmax = lin.b.iter().map(|x| x.abs()).fold(0.0, f64::max);
+        for (i, (a, b)) in g.iter().zip(lin.b.iter()).enumerate() {
+            // g at e = 0 is the same Jacobian the linearization uses: equal to rounding.
+            assert!((a - b).abs() <= 1e-12 * bmax, "B entry {i}: {a} vs {b}");
+        }
+        for (a, b) in k.iter().zip(lin.d.iter()) {
+            assert!((a - b).abs() <= 1e-12 * bmax);
+        }
+    }
+}
