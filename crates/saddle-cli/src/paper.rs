@@ -2,27 +2,29 @@
 
 use crate::Failure;
 use anyhow::anyhow;
-use saddle_lab::paper::{run_paper, PaperConfig, PaperError, SimBackend};
+use saddle_lab::paper::{run_paper, PaperConfig, PaperError, ScenarioBackend};
 use std::path::PathBuf;
 
-/// Arguments of `saddle paper`.
+/// Arguments of `saddle paper`. Every run is a shipped scenario file (`scenarios/paper/`,
+/// embedded); these options override the files' values.
 #[derive(Debug, clap::Args)]
 pub struct PaperArgs {
     /// Output directory (logs/, figures/, summary.json, report.md).
     #[arg(long, default_value = "out/paper")]
     out: PathBuf,
-    /// Mission duration, s.
-    #[arg(long, default_value_t = 60.0)]
-    duration: f64,
-    /// Duration of the attenuation test, s.
-    #[arg(long, default_value_t = 30.0)]
-    attenuation_duration: f64,
+    /// Mission duration, s (default: the files', 60 s); the metrics window becomes
+    /// min(30 s, duration / 2).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Duration of the attenuation test, s (default: the file's, 30 s).
+    #[arg(long)]
+    attenuation_duration: Option<f64>,
     /// Threads (0: one per core).
     #[arg(long, default_value_t = 0)]
     threads: usize,
-    /// Base seed of the runs.
-    #[arg(long, default_value_t = 2026)]
-    seed: u64,
+    /// Seed of every run (default: the files', 2026).
+    #[arg(long)]
+    seed: Option<u64>,
 }
 
 pub fn run(args: &PaperArgs) -> Result<(), Failure> {
@@ -30,24 +32,22 @@ pub fn run(args: &PaperArgs) -> Result<(), Failure> {
         ("--duration", args.duration),
         ("--attenuation-duration", args.attenuation_duration),
     ] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(Failure::Input(anyhow!(
-                "{name} must be a positive number of seconds, got {v}"
-            )));
+        if let Some(v) = v {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Failure::Input(anyhow!(
+                    "{name} must be a positive number of seconds, got {v}"
+                )));
+            }
         }
     }
     let cfg = PaperConfig {
         duration: args.duration,
         attenuation_duration: args.attenuation_duration,
-        window: PaperConfig::default().window.min(args.duration / 2.0),
         threads: args.threads,
         seed: args.seed,
-        ..PaperConfig::default()
     };
-    let backend = SimBackend::new(&cfg)
-        .map_err(|e| Failure::Runtime(anyhow!("setting up the hover game: {e}")))?;
-    let outcome = run_paper(&cfg, &backend, &args.out).map_err(|e| match e {
-        PaperError::Output { .. } => Failure::Input(anyhow!(e)),
+    let outcome = run_paper(&cfg, &ScenarioBackend, &args.out).map_err(|e| match e {
+        PaperError::Output { .. } | PaperError::Scenario(_) => Failure::Input(anyhow!(e)),
         other => Failure::Runtime(anyhow!(other)),
     })?;
     let s = &outcome.summary;

@@ -15,6 +15,11 @@ pub struct RunArgs {
     /// Output folder (default `./out/<name>`): `logs/<name>.csv` and `result.json`.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Simulated time, s, instead of the file's `sim.duration` (the metrics window becomes
+    /// min(file's window, duration / 2), as `saddle paper --duration` does). A file that
+    /// continues another (`controller.after`) gets it alone; the earlier one flies as written.
+    #[arg(long)]
+    pub duration: Option<f64>,
 }
 
 /// Arguments of `saddle scenarios`.
@@ -25,10 +30,11 @@ pub struct ScenariosArgs {
     pub defaults: bool,
 }
 
-/// A file path, or a shipped scenario's name (`paper-main` for `scenarios/paper-main.toml`).
+/// A file path, or a shipped scenario's name (`hover-hinf` for `scenarios/hover-hinf.toml`,
+/// `paper/main` for `scenarios/paper/main.toml`).
 pub(crate) fn resolve(file: &str) -> PathBuf {
     let p = PathBuf::from(file);
-    if p.is_file() || file.ends_with(".toml") || file.contains('/') {
+    if p.is_file() || file.ends_with(".toml") {
         return p;
     }
     let shipped = scenario::shipped_dir().join(format!("{file}.toml"));
@@ -45,7 +51,15 @@ pub(crate) fn load(file: &str) -> Result<scenario::Scenario, Failure> {
 
 /// `saddle run`.
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
-    let s = load(&args.file)?;
+    let mut s = load(&args.file)?;
+    if let Some(d) = args.duration {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(Failure::Input(anyhow!(
+                "--duration must be a positive number of seconds, got {d}"
+            )));
+        }
+        s = s.with_duration(d).map_err(|e| Failure::Input(anyhow!(e)))?;
+    }
     if let Some(w) = &s.sweep {
         eprintln!(
             "note: {} has a [sweep] of {} runs; `saddle run` flies the base scenario only (use `saddle sweep`)",
@@ -107,18 +121,18 @@ pub fn scenarios(args: &ScenariosArgs) -> Result<(), Failure> {
         scenario::shipped().map_err(|e| Failure::Runtime(anyhow!("{}: {e}", dir.display())))?;
     println!("shipped scenarios in {}:", dir.display());
     for f in files {
-        let stem = f
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default();
+        let stem = scenario::shipped_name(&f);
         match scenario::load(&f) {
             Ok(s) => {
                 let runs = s.sweep.as_ref().map_or(1, |w| w.len());
-                let kind = if runs > 1 {
+                let mut kind = if runs > 1 {
                     format!("sweep of {runs} runs")
                 } else {
                     format!("{:?}", s.controller.kind).to_lowercase()
                 };
+                if let Some(a) = &s.controller.after {
+                    kind = format!("{kind} after {}", a.trim_end_matches(".toml"));
+                }
                 println!("  {stem:<28} {kind:<18} {}", s.description);
             }
             Err(e) => println!("  {stem:<28} INVALID: {e}"),

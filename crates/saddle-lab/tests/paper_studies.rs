@@ -1,11 +1,14 @@
 //! A short version of every study (2 s of simulated time per run) end to end through the
-//! library API with the real backend, and the orchestration's handling of failed and diverged
+//! library API with the real backend; every paper run is its shipped scenario file (the same
+//! log bytes flown alone from disk); and the orchestration's handling of failed and diverged
 //! runs and of an unwritable output directory.
 
 use saddle_lab::paper::{
-    run_paper, studies, Backend, Flown, PaperConfig, PaperError, RunSpec, SimBackend,
+    run_paper, studies, Backend, Flown, PaperConfig, PaperError, RunSpec, ScenarioBackend, RUNS,
+    SCENARIO_DIR,
 };
 use saddle_lab::report::{Settings, Trace};
+use saddle_lab::scenario;
 use std::path::{Path, PathBuf};
 
 fn out_dir(name: &str) -> PathBuf {
@@ -17,9 +20,8 @@ fn out_dir(name: &str) -> PathBuf {
 #[test]
 fn every_study_runs_end_to_end_short() {
     let cfg = PaperConfig::quick(2.0);
-    let backend = SimBackend::new(&cfg).expect("hover game");
     let dir = out_dir("short");
-    let outcome = run_paper(&cfg, &backend, &dir).expect("paper");
+    let outcome = run_paper(&cfg, &ScenarioBackend, &dir).expect("paper");
     let s = &outcome.summary;
     for study in [
         "main",
@@ -73,6 +75,117 @@ fn every_study_runs_end_to_end_short() {
     let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert!(md.contains("figures/fig02_trajectory_3d.png"));
     assert!(md.contains("## Baselines"));
+
+    // Every run that does not continue another, flown alone from its file on disk with the
+    // same duration (what `saddle run scenarios/paper/X.toml --duration 2` does), writes the
+    // paper's log byte for byte. The attenuation test continues the 60 s main mission:
+    // `attenuation_file_flown_alone_equals_the_paper_log` covers it.
+    let alone = dir.join("alone");
+    let mut compared = 0;
+    for run in &RUNS {
+        let s = scenario::load(repo().join(SCENARIO_DIR).join(run.file))
+            .unwrap()
+            .with_duration(2.0)
+            .unwrap();
+        if s.controller.after.is_some() {
+            continue;
+        }
+        let f = scenario::fly::fly(&s, Some(&alone)).unwrap_or_else(|e| panic!("{e}"));
+        let name = format!("{}.csv", s.name);
+        assert_eq!(
+            std::fs::read(f.log_path.unwrap()).unwrap(),
+            std::fs::read(dir.join("logs").join(&name)).unwrap(),
+            "{name}: the shipped file flown alone differs from the paper's run"
+        );
+        compared += 1;
+    }
+    assert_eq!(compared, RUNS.len() - 1);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// The shipped folder holds exactly the paper's runs, and the binary embeds them as they are
+/// on disk.
+#[test]
+fn paper_files_are_exactly_the_paper_runs() {
+    let dir = repo().join(SCENARIO_DIR);
+    let mut on_disk: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    on_disk.sort();
+    let mut runs: Vec<String> = RUNS.iter().map(|r| r.file.to_string()).collect();
+    runs.sort();
+    assert_eq!(on_disk, runs, "scenarios/paper/ and paper::RUNS differ");
+    for r in &RUNS {
+        assert_eq!(
+            std::fs::read_to_string(dir.join(r.file)).unwrap(),
+            r.text,
+            "{}",
+            r.file
+        );
+        let s = scenario::parse_as(r.text, r.file, r.file.trim_end_matches(".toml")).unwrap();
+        assert!(
+            s.description.contains("Fig")
+                || s.description.contains("study")
+                || s.description.contains("configuration"),
+            "{}: the description says which figure or study: {}",
+            r.file,
+            s.description
+        );
+    }
+    // 17 files, 16 leaders: the attenuation test is flown after the main run.
+    let specs = studies(&PaperConfig::default()).unwrap();
+    assert_eq!(specs.len(), RUNS.len() - 1);
+    let main = specs.iter().find(|r| r.name == "main").unwrap();
+    assert_eq!(main.chain().len(), 2);
+    assert_eq!(main.chain()[1].name, "attenuation");
+    assert_eq!(main.chain()[1].study, "attenuation");
+}
+
+/// `attenuation.toml` flown alone reads `main.toml` from disk (`controller.after`), flies it
+/// without a log, and continues: the attenuation log equals the paper's, which flies the
+/// embedded main run and then the attenuation test with the same controller.
+#[test]
+fn attenuation_file_flown_alone_equals_the_paper_log() {
+    let cfg = PaperConfig {
+        duration: Some(3.0),
+        attenuation_duration: Some(2.0),
+        ..PaperConfig::default()
+    };
+    let dir = out_dir("attenuation");
+    let specs = studies(&cfg).unwrap();
+    let main = specs.iter().find(|r| r.name == "main").unwrap();
+    let flown = ScenarioBackend.fly(main, &dir.join("paper")).unwrap();
+    assert_eq!(flown.len(), 2);
+    // The disk chain with the same durations: main.toml is read by `chain_of`, so shorten it
+    // through a copy of both files in a temporary folder.
+    let copy = dir.join("files");
+    std::fs::create_dir_all(&copy).unwrap();
+    for (f, d) in [("main.toml", 3.0), ("attenuation.toml", 2.0)] {
+        let s = scenario::load(repo().join(SCENARIO_DIR).join(f)).unwrap();
+        let mut doc = s.with_duration(d).unwrap().document;
+        doc.remove("name");
+        std::fs::write(copy.join(f), toml::to_string(&doc).unwrap()).unwrap();
+    }
+    let att = scenario::load(copy.join("attenuation.toml")).unwrap();
+    let f = scenario::fly::fly(&att, Some(&dir.join("alone"))).unwrap();
+    assert!(
+        !dir.join("alone/main.csv").exists(),
+        "the earlier run flies without a log"
+    );
+    assert_eq!(
+        std::fs::read(f.log_path.unwrap()).unwrap(),
+        std::fs::read(dir.join("paper/attenuation.csv")).unwrap()
+    );
+    // Frozen: the critic the attenuation test ends with is the one the main run ended with.
+    assert_eq!(
+        flown[0].critic_rel_error.unwrap().1,
+        flown[1].critic_rel_error.unwrap().1
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -80,26 +193,26 @@ fn every_study_runs_end_to_end_short() {
 struct Synthetic;
 
 impl Backend for Synthetic {
-    fn settings(&self, cfg: &PaperConfig) -> Settings {
+    fn settings(&self, _runs: &[RunSpec]) -> Settings {
         Settings {
             vehicle: "synthetic".into(),
             tilt_limit_deg: 40.0,
             u_bar: None,
             tilt_mechanism: "none".into(),
-            gamma: cfg.gamma,
+            gamma: 4.0,
             learning_rates: [10.0, 2.0, 2.0],
             exploration_s: 10.0,
             control_rate_hz: 500.0,
             plant_step_s: 1e-3,
             log_rate_hz: 100.0,
-            duration_s: cfg.duration,
-            window_s: cfg.window,
+            duration_s: 1.0,
+            window_s: 0.5,
             adversary: "none".into(),
             reference: "hover".into(),
         }
     }
 
-    fn fly(&self, spec: &RunSpec, _cfg: &PaperConfig, _log: &Path) -> Result<Vec<Flown>, String> {
+    fn fly(&self, spec: &RunSpec, _log: &Path) -> Result<Vec<Flown>, String> {
         if spec.name == "noise3" {
             return Err("synthetic set-up failure".into());
         }
@@ -116,13 +229,15 @@ impl Backend for Synthetic {
             gare_value_at_start: None,
             max_tilt_deg: None,
         };
-        Ok(if spec.then_attenuation {
-            let mut att = flown.clone();
-            att.trace.name = "attenuation".into();
-            vec![flown, att]
-        } else {
-            vec![flown]
-        })
+        Ok(spec
+            .chain()
+            .iter()
+            .map(|run| {
+                let mut f = flown.clone();
+                f.trace.name = run.name.clone();
+                f
+            })
+            .collect())
     }
 }
 
@@ -134,7 +249,7 @@ fn failed_and_diverged_runs_are_reported_not_fatal() {
     let runs = &outcome.summary.runs;
     assert_eq!(
         runs.len(),
-        studies(&cfg).len() + 1,
+        studies(&cfg).unwrap().len() + 1,
         "every spec plus the attenuation test"
     );
     let failed = runs.iter().find(|r| r.name == "noise3").unwrap();

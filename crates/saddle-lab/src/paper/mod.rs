@@ -1,14 +1,19 @@
 //! `saddle paper`: the experiments of the paper's Section VI (issue 5 items 3-6) as a list of
 //! runs, flown in parallel, written as logs, figures, `summary.json` and `report.md`.
 //!
-//! The studies are plain data ([`RunSpec`]): the main mission (Figs 2-7), the noise study
-//! (Figs 8-10: the main run and five measurement-noise levels, two low and three high), the
-//! buffer study (Figs 11-13: no data, a small, the original and a large history stack), the
-//! paper-literal configuration, the baselines on the same mission and adversary, and the
-//! attenuation test (Fig. 14, eq. 62: after learning, weights frozen, start on the reference,
-//! finite-energy exogenous adversary). Who flies a run is a [`Backend`]: the orchestration
-//! here knows nothing of the loop or the controllers, so it is tested with synthetic backends
-//! and serves any simulation that can fill a [`Trace`].
+//! Every run is a shipped scenario file under `scenarios/paper/` ([`RUNS`], embedded with
+//! `include_str!` so the binary works from any folder): the main mission (Figs 2-7), the
+//! noise study (Figs 8-10: the main run and five measurement-noise levels, two low and three
+//! high), the buffer study (Figs 11-13: no data, a small, the original and a large history
+//! stack), the paper-literal configuration, the baselines on the same mission and adversary,
+//! and the attenuation test (Fig. 14, eq. 62: after learning, weights frozen, start on the
+//! reference, finite-energy exogenous adversary), which continues the main run
+//! (`controller.after = "main.toml"`). The files are flown by [`crate::scenario::fly`], the
+//! path `saddle run scenarios/paper/X.toml` takes, so the paper and the files cannot drift.
+//! This module adds only the presentation: which study a file belongs to and its legend.
+//!
+//! Who flies a run is a [`Backend`]: the orchestration here knows nothing of the loop or the
+//! controllers, so it is tested with synthetic backends; [`ScenarioBackend`] is the real one.
 
 use crate::report::figures::Written;
 use crate::report::summary::SUMMARY_SCHEMA_VERSION;
@@ -16,282 +21,240 @@ use crate::report::{
     write_paper_figures, write_report, PaperFigures, ReportError, RunFacts, RunSummary, Settings,
     StudyInfo, Summary, Trace,
 };
+use crate::scenario::{self, ControllerKind, LearnedPreset, Scenario, ScenarioError};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Which controller flies a run.
+/// The folder of the paper's scenario files, relative to the repository root.
+pub const SCENARIO_DIR: &str = "scenarios/paper";
+
+/// A run's legend label.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ControllerKind {
-    /// The learned zero-sum-game controller in its default (converging) configuration.
-    Learned,
-    /// The learned controller with the laws as printed and `U[0,1]` initial weights.
-    LearnedPaperLiteral,
-    /// Saturated LQR state feedback from the hover linearization.
-    Lqr,
-    /// Saturated H∞ state feedback (GARE at γ) from the hover linearization.
-    Hinf,
-    /// The SE(3) geometric controller of Lee, Leok and McClamroch (2010).
-    Se3,
-    /// Cascaded PID.
-    Pid,
+pub enum Label {
+    /// This text.
+    Text(&'static str),
+    /// `noise σ = <position noise> m`, read from the file.
+    NoiseSigma,
 }
 
-impl ControllerKind {
-    /// Name in logs and tables.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Learned => "learned",
-            Self::LearnedPaperLiteral => "learned-paper-literal",
-            Self::Lqr => "lqr",
-            Self::Hinf => "hinf",
-            Self::Se3 => "se3",
-            Self::Pid => "pid",
+/// One shipped file of the paper and how the report presents it.
+#[derive(Clone, Copy, Debug)]
+pub struct PaperRun {
+    /// File name under [`SCENARIO_DIR`] (its stem is the run's name).
+    pub file: &'static str,
+    /// Study key (a section of `report.md`, a group of figures).
+    pub study: &'static str,
+    /// Legend label.
+    pub label: Label,
+    /// The file's text, embedded at build time.
+    pub text: &'static str,
+}
+
+macro_rules! paper_run {
+    ($file:literal, $study:literal, $label:expr) => {
+        PaperRun {
+            file: $file,
+            study: $study,
+            label: $label,
+            text: include_str!(concat!("../../../../scenarios/paper/", $file)),
         }
-    }
-
-    /// Whether the controller learns (has critic weights to compare with the GARE).
-    pub fn is_learned(self) -> bool {
-        matches!(self, Self::Learned | Self::LearnedPaperLiteral)
-    }
+    };
 }
 
-/// The adversary acting on a mission.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum AdversarySpec {
-    /// The controller's own worst-case model (eqs 45, 52), as in the paper's runs.
-    Learned,
-    /// `u_a = γ⁻² kᵀ P e` with the hover-linearization GARE `P`: the same for every
-    /// controller, so baselines and the learned controller meet the same adversary.
-    WorstCaseGare,
-    /// A finite-energy exogenous signal on every channel, `a e^{−t/τ} sin(ω t + φ_i)`
-    /// (the attenuation test).
-    DecayingSinusoid {
-        /// Amplitude per channel (wrench units: N, N m).
-        amplitude: [f64; 4],
-        /// Angular frequency, rad/s.
-        omega: f64,
-        /// Decay time constant, s.
-        tau: f64,
-    },
-}
+/// Every run of `saddle paper`, in report order. A file whose `controller.after` names
+/// another is flown right after it, with its controller (the attenuation test).
+pub const RUNS: [PaperRun; 17] = [
+    paper_run!("main.toml", "main", Label::Text("main")),
+    paper_run!(
+        "attenuation.toml",
+        "attenuation",
+        Label::Text("attenuation test")
+    ),
+    paper_run!("noise1.toml", "noise", Label::NoiseSigma),
+    paper_run!("noise2.toml", "noise", Label::NoiseSigma),
+    paper_run!("noise3.toml", "noise", Label::NoiseSigma),
+    paper_run!("noise4.toml", "noise", Label::NoiseSigma),
+    paper_run!("noise5.toml", "noise", Label::NoiseSigma),
+    paper_run!("buffer_none.toml", "buffer", Label::Text("none")),
+    paper_run!("buffer_small.toml", "buffer", Label::Text("small")),
+    paper_run!("buffer_original.toml", "buffer", Label::Text("original")),
+    paper_run!("buffer_large.toml", "buffer", Label::Text("large")),
+    paper_run!(
+        "paper_literal.toml",
+        "paper_literal",
+        Label::Text("paper-literal")
+    ),
+    paper_run!("cmp_learned.toml", "baselines", Label::Text("learned")),
+    paper_run!("cmp_lqr.toml", "baselines", Label::Text("lqr")),
+    paper_run!("cmp_hinf.toml", "baselines", Label::Text("hinf")),
+    paper_run!("cmp_se3.toml", "baselines", Label::Text("se3")),
+    paper_run!("cmp_pid.toml", "baselines", Label::Text("pid")),
+];
 
-/// Standard deviations of additive white measurement noise per state group.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct NoiseLevel {
-    /// Position, m.
-    pub position: f64,
-    /// Euler angles, rad.
-    pub angle: f64,
-    /// Inertial velocity, m/s.
-    pub velocity: f64,
-    /// Body rates, rad/s.
-    pub rate: f64,
-}
-
-impl NoiseLevel {
-    /// A level scaled from one number `s`: position and velocity `s`, angles and rates `s/5`
-    /// (an IMU's attitude is far better than a GNSS position).
-    pub fn scaled(s: f64) -> Self {
-        Self {
-            position: s,
-            angle: s / 5.0,
-            velocity: s,
-            rate: s / 5.0,
-        }
+/// The controller's name in logs and tables: the kind, `learned-paper-literal` for the
+/// paper-literal preset.
+pub fn controller_name(c: &scenario::ControllerSpec) -> String {
+    match (c.kind, c.preset) {
+        (ControllerKind::Learned, LearnedPreset::PaperLiteral) => "learned-paper-literal".into(),
+        (ControllerKind::Learned, _) => "learned".into(),
+        (ControllerKind::Lqr, _) => "lqr".into(),
+        (ControllerKind::Hinf, _) => "hinf".into(),
+        (ControllerKind::Se3, _) => "se3".into(),
+        (ControllerKind::Pid, _) => "pid".into(),
     }
 }
 
-/// Size of the learner's history stack (the paper's "buffer").
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum BufferSize {
-    /// The learner's default size.
-    Original,
-    /// No recorded data (the learner runs on the current sample only).
-    None,
-    /// A quarter of the original.
-    Small,
-    /// Four times the original.
-    Large,
-}
-
-/// One run of a study.
+/// One run of a study: a shipped file, read, with the command's overrides applied.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunSpec {
-    /// Unique name (`logs/<name>.csv`).
+    /// Unique name (`logs/<name>.csv`): the scenario's name.
     pub name: String,
     /// Study key.
     pub study: &'static str,
     /// Legend label.
     pub label: String,
-    /// One-line description for the report.
+    /// One-line description for the report: the scenario's.
     pub description: String,
-    /// Controller.
-    pub controller: ControllerKind,
-    /// Adversary.
-    pub adversary: AdversarySpec,
-    /// Measurement noise, if any.
-    pub noise: Option<NoiseLevel>,
-    /// History stack size (learned controllers).
-    pub buffer: BufferSize,
-    /// Duration, s.
-    pub duration: f64,
-    /// After the mission, freeze the weights and fly the attenuation test from `e(0) = 0`.
-    pub then_attenuation: bool,
-    /// Seed of the run's random streams.
-    pub seed: u64,
+    /// Controller name ([`controller_name`]).
+    pub controller: String,
+    /// The scenario flown.
+    pub scenario: Scenario,
+    /// The run that continues this one (its `controller.after` names this file), flown
+    /// right after it with the same controller.
+    pub then: Option<Box<RunSpec>>,
 }
 
-/// Settings of the whole command.
-#[derive(Clone, Debug, PartialEq)]
+impl RunSpec {
+    /// This run and the runs that continue it, in flight order.
+    pub fn chain(&self) -> Vec<&RunSpec> {
+        let mut v = vec![self];
+        while let Some(n) = &v.last().expect("non-empty").then {
+            v.push(n);
+        }
+        v
+    }
+
+    /// Whether this run continues another (`controller.after`).
+    pub fn continues(&self) -> bool {
+        self.scenario.controller.after.is_some()
+    }
+
+    /// γ of the design.
+    pub fn gamma(&self) -> f64 {
+        self.scenario.controller.gamma
+    }
+
+    /// Window of the RMS / max position error, s (`sim.metrics_window`).
+    pub fn window(&self) -> f64 {
+        self.scenario.sim.metrics_window
+    }
+}
+
+/// Overrides of the files' settings (the command's options); `None` keeps the file's.
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct PaperConfig {
-    /// Mission duration, s (60 s by default: six minutes of the circle would add nothing
-    /// the last 30 s window does not show).
-    pub duration: f64,
-    /// Duration of the attenuation test, s.
-    pub attenuation_duration: f64,
-    /// Attenuation level γ.
-    pub gamma: f64,
-    /// Window of the RMS / max position error, s.
-    pub window: f64,
-    /// Seed of every run (exploration, noise streams).
-    pub seed: u64,
+    /// Duration of every mission, s (the files: 60 s). The metrics window becomes
+    /// `min(file's window, duration / 2)`.
+    pub duration: Option<f64>,
+    /// Duration of the runs that continue another (the attenuation test; the file: 30 s),
+    /// with the same window rule.
+    pub attenuation_duration: Option<f64>,
+    /// Seed of every run (the files: 2026).
+    pub seed: Option<u64>,
     /// Threads (0: rayon's default, one per core).
     pub threads: usize,
-    /// The five noise levels of Figs 8-10 (two low, three high).
-    pub noise_levels: [f64; 5],
-}
-
-impl Default for PaperConfig {
-    fn default() -> Self {
-        Self {
-            duration: 60.0,
-            attenuation_duration: 30.0,
-            gamma: 4.0,
-            window: 30.0,
-            seed: 2026,
-            threads: 0,
-            noise_levels: [0.002, 0.01, 0.05, 0.1, 0.2],
-        }
-    }
 }
 
 impl PaperConfig {
     /// A short version (a few seconds of simulated time per run) for tests.
     pub fn quick(seconds: f64) -> Self {
         Self {
-            duration: seconds,
-            attenuation_duration: seconds,
-            window: seconds / 2.0,
+            duration: Some(seconds),
+            attenuation_duration: Some(seconds),
             ..Self::default()
-        }
-    }
-
-    /// The attenuation test's adversary: a decaying sinusoid on every channel, finite energy.
-    pub fn attenuation_adversary(&self) -> AdversarySpec {
-        AdversarySpec::DecayingSinusoid {
-            amplitude: [0.5, 0.01, 0.01, 0.005],
-            omega: 2.0,
-            tau: 5.0,
         }
     }
 }
 
-/// The runs of every study, in report order.
-pub fn studies(cfg: &PaperConfig) -> Vec<RunSpec> {
-    let mut runs = Vec::new();
-    let mut push = |name: &str,
-                    study: &'static str,
-                    label: &str,
-                    description: &str,
-                    controller,
-                    adversary,
-                    noise,
-                    buffer,
-                    then_attenuation| {
-        // One seed for every run: the learned runs differ only in what the study changes
-        // (the exploration signal is the same), and `buffer_original` repeats `main`.
-        let seed = cfg.seed;
-        runs.push(RunSpec {
-            name: name.into(),
-            study,
-            label: label.into(),
-            description: description.into(),
-            controller,
-            adversary,
-            noise,
-            buffer,
-            duration: cfg.duration,
-            then_attenuation,
-            seed,
-        });
+/// The origin a paper file's errors name.
+pub fn origin(file: &str) -> String {
+    format!("{SCENARIO_DIR}/{file}")
+}
+
+/// A paper file read as a scenario, with `cfg`'s overrides.
+pub fn read_run(run: &PaperRun, cfg: &PaperConfig) -> Result<Scenario, ScenarioError> {
+    let stem = run.file.trim_end_matches(".toml");
+    let mut s = scenario::parse_as(run.text, &origin(run.file), stem)?;
+    if let Some(seed) = cfg.seed {
+        let seed = i64::try_from(seed).map_err(|_| {
+            ScenarioError::invalid(&s.origin, "seed", format!("{seed} does not fit TOML"))
+        })?;
+        s = s.with_overrides(&[("seed", toml::Value::Integer(seed))])?;
+    }
+    let d = if s.controller.after.is_some() {
+        cfg.attenuation_duration
+    } else {
+        cfg.duration
     };
-    use AdversarySpec as A;
-    use ControllerKind as C;
-    push("main", "main", "main", "learned controller, learned adversary, no noise (Figs 2-7); then the attenuation test (Fig. 14)", C::Learned, A::Learned, None, BufferSize::Original, true);
-    for (i, &s) in cfg.noise_levels.iter().enumerate() {
-        let kind = if i < 2 { "low" } else { "high" };
-        let level = NoiseLevel::scaled(s);
-        push(
-            &format!("noise{}", i + 1),
-            "noise",
-            &format!("noise σ = {s} m"),
-            &format!(
-                "{kind} noise: σ = {} m, {} rad, {} m/s, {} rad/s on position, angles, velocity, rates",
-                level.position, level.angle, level.velocity, level.rate
+    match d {
+        Some(d) => s.with_duration(d),
+        None => Ok(s),
+    }
+}
+
+/// The runs of every study, in report order; a run that continues another is its `then`.
+pub fn studies(cfg: &PaperConfig) -> Result<Vec<RunSpec>, PaperError> {
+    let mut specs: Vec<(String, RunSpec)> = Vec::new();
+    for run in &RUNS {
+        let s = read_run(run, cfg)?;
+        let label = match run.label {
+            Label::Text(t) => t.to_string(),
+            Label::NoiseSigma => {
+                format!("noise σ = {} m", s.perturbations.measurement.noise.position)
+            }
+        };
+        specs.push((
+            run.file.to_string(),
+            RunSpec {
+                name: s.name.clone(),
+                study: run.study,
+                label,
+                description: s.description.clone(),
+                controller: controller_name(&s.controller),
+                scenario: s,
+                then: None,
+            },
+        ));
+    }
+    // Attach every continuation to the run it names by file name (as `saddle run` resolves
+    // `controller.after` on disk); a file continued twice or naming no run is an error.
+    let (mut followers, leaders): (Vec<_>, Vec<_>) =
+        specs.into_iter().partition(|(_, r)| r.continues());
+    fn take(file: &str, pool: &mut Vec<(String, RunSpec)>) -> Option<Box<RunSpec>> {
+        let j = pool
+            .iter()
+            .position(|(_, r)| r.scenario.controller.after.as_deref() == Some(file))?;
+        let (f, mut r) = pool.remove(j);
+        r.then = take(&f, pool);
+        Some(Box::new(r))
+    }
+    let mut out = Vec::new();
+    for (file, mut r) in leaders {
+        r.then = take(&file, &mut followers);
+        out.push(r);
+    }
+    if let Some((file, r)) = followers.first() {
+        return Err(PaperError::Scenario(ScenarioError::invalid(
+            &origin(file),
+            "controller.after",
+            format!(
+                "`{}` is not a run of the paper, or another run continues it already",
+                r.scenario.controller.after.as_deref().unwrap_or_default()
             ),
-            C::Learned,
-            A::Learned,
-            Some(level),
-            BufferSize::Original,
-            false,
-        );
+        )));
     }
-    for (name, buffer, d) in [
-        ("buffer_none", BufferSize::None, "no recorded data"),
-        (
-            "buffer_small",
-            BufferSize::Small,
-            "a quarter of the original stack",
-        ),
-        (
-            "buffer_original",
-            BufferSize::Original,
-            "the original stack (same as main)",
-        ),
-        (
-            "buffer_large",
-            BufferSize::Large,
-            "four times the original stack",
-        ),
-    ] {
-        push(
-            name,
-            "buffer",
-            name.trim_start_matches("buffer_"),
-            d,
-            C::Learned,
-            A::Learned,
-            None,
-            buffer,
-            false,
-        );
-    }
-    push("paper_literal", "paper_literal", "paper-literal", "laws (35)/(41)/(47) as printed, recorded replay, U[0,1] initial weights, α = 10, α_uo = α_ua = 2", C::LearnedPaperLiteral, A::Learned, None, BufferSize::Original, false);
-    for c in [C::Learned, C::Lqr, C::Hinf, C::Se3, C::Pid] {
-        push(
-            &format!("cmp_{}", c.name()),
-            "baselines",
-            c.name(),
-            "hover-GARE worst-case adversary γ⁻² kᵀ P e, norm-bounded by its value at the learned controller's error clip, the same for every controller",
-            c,
-            A::WorstCaseGare,
-            None,
-            BufferSize::Original,
-            false,
-        );
-    }
-    runs
+    Ok(out)
 }
 
 /// What a [`Backend`] returns for one flown mission.
@@ -316,10 +279,10 @@ pub struct Flown {
 /// their documented columns) into `log_dir`.
 pub trait Backend: Sync {
     /// The settings every run shares (vehicle, bounds, rates), for the report.
-    fn settings(&self, cfg: &PaperConfig) -> Settings;
-    /// Flies `spec`; when `spec.then_attenuation`, returns the mission and then the
-    /// attenuation test (named `attenuation`). An `Err` is a run that could not be set up.
-    fn fly(&self, spec: &RunSpec, cfg: &PaperConfig, log_dir: &Path) -> Result<Vec<Flown>, String>;
+    fn settings(&self, runs: &[RunSpec]) -> Settings;
+    /// Flies `spec` and then the runs that continue it ([`RunSpec::chain`]), one [`Flown`]
+    /// each in that order. An `Err` is a chain that could not be set up or flown.
+    fn fly(&self, spec: &RunSpec, log_dir: &Path) -> Result<Vec<Flown>, String>;
 }
 
 /// Why `saddle paper` could not write its outputs (a diverged run is not an error).
@@ -337,6 +300,9 @@ pub enum PaperError {
     /// Writing a figure, the summary or the report failed.
     #[error(transparent)]
     Report(#[from] ReportError),
+    /// A paper scenario file does not read (a defect of the build: the files are embedded).
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
     /// The thread pool could not be built.
     #[error("thread pool: {0}")]
     Threads(String),
@@ -354,7 +320,15 @@ pub struct PaperOutcome {
 }
 
 /// The studies as the report presents them.
-pub fn study_infos(cfg: &PaperConfig) -> Vec<StudyInfo> {
+pub fn study_infos(runs: &[RunSpec]) -> Vec<StudyInfo> {
+    let all: Vec<&RunSpec> = runs.iter().flat_map(|r| r.chain()).collect();
+    let gamma = all
+        .iter()
+        .find(|r| r.study == "main")
+        .map_or(f64::NAN, |r| r.gamma());
+    let attenuation = all.iter().find(|r| r.study == "attenuation");
+    let att_gamma = attenuation.map_or(f64::NAN, |r| r.gamma());
+    let att_duration = attenuation.map_or(f64::NAN, |r| r.scenario.sim.duration);
     let f = |v: &[&str]| v.iter().map(|s| s.to_string()).collect();
     vec![
         StudyInfo {
@@ -365,7 +339,7 @@ pub fn study_infos(cfg: &PaperConfig) -> Vec<StudyInfo> {
                  rest, exploration during the first 10 s, the learned adversary acting throughout, \
                  γ = {}. `l2_gain_slack` must be ≥ 0; the plain attenuation ratio of this run is \
                  reported but proves nothing (large initial error, eq. 62).",
-                cfg.gamma
+                gamma
             ),
             figures: f(&["fig02_trajectory_3d", "fig03_position_errors", "fig04_velocity_errors", "fig05_attitude", "fig06_operator", "fig07_adversary"]),
         },
@@ -376,8 +350,8 @@ pub fn study_infos(cfg: &PaperConfig) -> Vec<StudyInfo> {
                 "After the main mission the weights are frozen; the vehicle starts on the reference \
                  (e(0) = 0) and a finite-energy decaying sinusoid acts on every channel for {} s. \
                  The ratio ∫(Q + R_s)/∫|u_a|² must stay below γ² = {}.",
-                cfg.attenuation_duration,
-                cfg.gamma * cfg.gamma
+                att_duration,
+                att_gamma * att_gamma
             ),
             figures: f(&["fig14_attenuation"]),
         },
@@ -439,7 +413,7 @@ pub fn run_paper(
     for d in [out, &logs, &figs_dir] {
         writable_dir(d)?;
     }
-    let specs = studies(cfg);
+    let specs = studies(cfg)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(cfg.threads)
         .build()
@@ -450,7 +424,7 @@ pub fn run_paper(
             .par_iter()
             .map(|spec| {
                 let t0 = Instant::now();
-                let r = backend.fly(spec, cfg, &logs);
+                let r = backend.fly(spec, &logs);
                 (r, t0.elapsed().as_secs_f64())
             })
             .collect()
@@ -459,61 +433,54 @@ pub fn run_paper(
     let mut summaries = Vec::new();
     let mut traces: Vec<(String, &'static str, Trace)> = Vec::new();
     for (spec, (result, wall)) in specs.iter().zip(results) {
+        let chain = spec.chain();
+        let facts = |run: &RunSpec| RunFacts {
+            study: run.study.into(),
+            controller: run.controller.clone(),
+            description: run.description.clone(),
+            gamma: run.gamma(),
+            ..Default::default()
+        };
         match result {
             Ok(flown) => {
                 let share = wall / flown.len().max(1) as f64;
-                for (i, f) in flown.into_iter().enumerate() {
-                    let attenuation = spec.then_attenuation && i == 1;
-                    let study = if attenuation {
-                        "attenuation"
-                    } else {
-                        spec.study
-                    };
-                    let description = if attenuation {
-                        "frozen weights after the main mission, e(0) = 0, decaying sinusoid on every channel".to_string()
-                    } else {
-                        spec.description.clone()
-                    };
+                for (run, f) in chain.iter().zip(flown) {
+                    // A continuation (the attenuation test) starts on the reference with
+                    // frozen weights: eq. (62)'s initial-state term plays no part, so no slack.
+                    let continues = run.continues();
                     let facts = RunFacts {
-                        study: study.into(),
-                        controller: spec.controller.name().into(),
-                        description,
                         divergence: f.divergence.clone(),
-                        error: None,
-                        gamma: cfg.gamma,
                         critic_rel_error_vs_gare: f.critic_rel_error.map(|c| c.1),
                         critic_rel_error_vs_gare_initial: f.critic_rel_error.map(|c| c.0),
-                        value_at_start: if attenuation { None } else { f.value_at_start },
-                        gare_value_at_start: if attenuation {
+                        value_at_start: if continues { None } else { f.value_at_start },
+                        gare_value_at_start: if continues {
                             None
                         } else {
                             f.gare_value_at_start
                         },
                         wall_time_s: share,
+                        ..facts(run)
                     };
-                    let mut summary = RunSummary::from_trace(&f.trace, facts, cfg.window);
+                    let mut summary = RunSummary::from_trace(&f.trace, facts, run.window());
                     if let Some(tilt) = f.max_tilt_deg {
                         summary.max_tilt_deg = summary.max_tilt_deg.max(tilt);
                     }
                     summaries.push(summary);
-                    traces.push((f.trace.name.clone(), study, f.trace));
+                    traces.push((f.trace.name.clone(), run.study, f.trace));
                 }
             }
             Err(reason) => {
-                let s = RunSummary::from_trace(
-                    &Trace::new(spec.name.clone(), spec.label.clone()),
-                    RunFacts {
-                        study: spec.study.into(),
-                        controller: spec.controller.name().into(),
-                        description: spec.description.clone(),
-                        error: Some(reason),
-                        gamma: cfg.gamma,
-                        wall_time_s: wall,
-                        ..Default::default()
-                    },
-                    cfg.window,
-                );
-                summaries.push(s);
+                for run in &chain {
+                    summaries.push(RunSummary::from_trace(
+                        &Trace::new(run.name.clone(), run.label.clone()),
+                        RunFacts {
+                            error: Some(reason.clone()),
+                            wall_time_s: wall / chain.len() as f64,
+                            ..facts(run)
+                        },
+                        run.window(),
+                    ));
+                }
             }
         }
     }
@@ -531,13 +498,16 @@ pub fn run_paper(
         noise: of_study("noise"),
         buffer: of_study("buffer"),
         attenuation: of_study("attenuation"),
-        gamma: cfg.gamma,
+        gamma: specs
+            .iter()
+            .find(|r| r.study == "main")
+            .map_or(f64::NAN, RunSpec::gamma),
         comparison: of_study("baselines"),
     };
     let figures = write_paper_figures(&figs_dir, &figs)?;
     let summary = Summary {
         schema_version: SUMMARY_SCHEMA_VERSION,
-        settings: backend.settings(cfg),
+        settings: backend.settings(&specs),
         total_wall_time_s: start.elapsed().as_secs_f64(),
         threads,
         runs: summaries,
@@ -546,7 +516,7 @@ pub fn run_paper(
     write_report(
         &out.join("report.md"),
         &summary,
-        &study_infos(cfg),
+        &study_infos(&specs),
         &figures,
     )?;
     Ok(PaperOutcome {
@@ -557,4 +527,4 @@ pub fn run_paper(
 }
 
 pub mod flight;
-pub use flight::SimBackend;
+pub use flight::ScenarioBackend;

@@ -1,20 +1,29 @@
 //! Flying a scenario: plant, reference, controller and adversary built from the file, one run
 //! of the simulation loop ([`crate::sim`]), its log written and its metrics returned.
+//!
+//! A scenario whose `controller.after` names another file *continues* it: that file is flown
+//! first (without its log), and this one starts with the learned controller as that flight
+//! left it (weights, learner state), frozen if `controller.freeze`. The paper's attenuation
+//! test (Fig. 14, eq. 62) is such a file: the main mission, then the frozen weights from
+//! `e(0) = 0` under a finite-energy signal. [`fly_chain`] flies a whole chain, every log on.
 
 use std::path::{Path, PathBuf};
 
 use saddle_core::learner::LearnerConfig;
-use saddle_quad::controllers::learned::{LearnedController, LearnedGame, LearnedSettings};
+use saddle_quad::controllers::learned::{
+    LearnedController, LearnedGame, LearnedSettings, CRITIC_LEN, ERROR_CLIP,
+};
 use saddle_quad::dynamics::Plant;
 use saddle_quad::error_system::AdversaryMap as GameMap;
 use saddle_quad::flatness::{FeedForward, FlatnessParams};
 use saddle_quad::reference::FlatReference;
 
-use super::{de, ControllerKind, Scenario, ScenarioError};
+use super::{de, ControllerKind, LearnedPreset, NormBound, Scenario, ScenarioError};
 use crate::baselines::{self, BaselineKind, GainOptions};
 use crate::perturb::{AdversaryKind, AdversaryMap};
 use crate::quad_game::{GameSettings, HoverGame, WarmStart};
 use crate::sim::{CsvWriter, Metrics, Sim, SimResult, SimStatus};
+use saddle_quad::reference::AnyReference;
 
 /// Why a scenario could not be flown.
 #[derive(Debug, thiserror::Error)]
@@ -44,6 +53,12 @@ pub struct Flight {
     pub metrics: Metrics,
     /// The log file written, if any.
     pub log_path: Option<PathBuf>,
+    /// Learned controller: relative distance of its critic weights from the hover-GARE
+    /// weights, at construction and at the end of this flight.
+    pub critic_rel_error: Option<(f64, f64)>,
+    /// `e(0)ᵀ P e(0)` of the first logged error with the hover-GARE `P`, when the run built
+    /// the hover game (learned controller, `worst_case_gare` or an `error_clip` bound).
+    pub gare_value_at_start: Option<f64>,
 }
 
 /// The metric columns a flight reports in a sweep's results table, in order. Wall time and
@@ -101,8 +116,125 @@ fn failed(origin: &str, what: &'static str, reason: impl ToString) -> FlyError {
     }
 }
 
+/// Longest chain of `controller.after` files (a longer one is taken for a cycle).
+pub const MAX_CHAIN: usize = 8;
+
 /// Flies `s` once; writes `logs/<name>.csv` under `log_dir` when given and `output.log` is on.
+/// If `s` continues another file (`controller.after`), that chain is flown first, without
+/// logs (see the module docs).
 pub fn fly(s: &Scenario, log_dir: Option<&Path>) -> Result<Flight, FlyError> {
+    let chain = chain_of(s)?;
+    let mut flights = fly_chain(&chain, log_dir)?;
+    Ok(flights.pop().expect("a chain holds at least `s`"))
+}
+
+/// The files `s` continues (`controller.after`, each relative to the folder of the file that
+/// names it), first flown first, their logs off, then `s` itself.
+pub fn chain_of(s: &Scenario) -> Result<Vec<Scenario>, FlyError> {
+    let mut chain = vec![s.clone()];
+    loop {
+        let cur = chain.last().expect("non-empty");
+        let Some(after) = cur.controller.after.clone() else {
+            break;
+        };
+        if chain.len() > MAX_CHAIN {
+            return Err(ScenarioError::invalid(
+                &s.origin,
+                "controller.after",
+                format!("more than {MAX_CHAIN} files continue one another (a cycle?)"),
+            )
+            .into());
+        }
+        let dir = Path::new(&cur.origin).parent().unwrap_or(Path::new(""));
+        let path = dir.join(&after);
+        let mut prev = super::load(&path).map_err(|e| {
+            ScenarioError::invalid(
+                &cur.origin,
+                "controller.after",
+                format!("cannot read `{after}` ({}): {e}", path.display()),
+            )
+        })?;
+        prev.output.log = false;
+        chain.push(prev);
+    }
+    chain.reverse();
+    Ok(chain)
+}
+
+/// Checks that `next` can continue `prev`: it names a file to continue, and the controller
+/// (apart from `after` and `freeze`) and the adversary's input map are the same, since the
+/// controller object is carried over as it is.
+fn check_continues(prev: &Scenario, next: &Scenario) -> Result<(), ScenarioError> {
+    let o = next.origin.as_str();
+    if next.controller.after.is_none() {
+        return Err(ScenarioError::invalid(
+            o,
+            "controller.after",
+            format!(
+                "flown after `{}` but does not name a file to continue",
+                prev.name
+            ),
+        ));
+    }
+    let mut same = prev.controller.clone();
+    same.after.clone_from(&next.controller.after);
+    same.freeze = next.controller.freeze;
+    if same != next.controller || prev.adversary.map != next.adversary.map {
+        return Err(ScenarioError::invalid(
+            o,
+            "controller.after",
+            format!(
+                "`{}` flies a different controller: [controller] (apart from `after` and \
+                 `freeze`) and adversary.map must be the same to carry it over",
+                prev.origin
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Everything of one run but the controller object.
+struct Built {
+    plant: Plant,
+    sim: Sim<AnyReference>,
+    game: Option<HoverGame>,
+    game_map: GameMap,
+    q: nalgebra::DMatrix<f64>,
+    r: nalgebra::DMatrix<f64>,
+    yaw: f64,
+    log_path: Option<PathBuf>,
+}
+
+/// The learned controller's settings of a preset before the file's keys are laid over
+/// them; `warm` is the policy-iteration preset's warm start (`None`: zeros, for validating
+/// keys only).
+pub fn preset_settings(preset: LearnedPreset, warm: Option<Vec<f64>>) -> LearnedSettings {
+    match preset {
+        LearnedPreset::PolicyIteration => {
+            LearnedSettings::policy_iteration(warm.unwrap_or_else(|| vec![0.0; CRITIC_LEN]), 0.0)
+        }
+        LearnedPreset::PaperLiteral => LearnedSettings::paper(),
+    }
+}
+
+/// The bound `adversary.max_norm = "error_clip"` stands for: the norm of the hover-GARE worst
+/// case `γ⁻² kᵀ P e` at the corner of the learned controller's error clip (angles and rates
+/// 0). Unbounded, `γ⁻² kᵀ P e` on the mission's 24 m initial error asks for several times the
+/// hover thrust and no state feedback survives it; the learned adversary never exceeds what
+/// it computes from the clipped error, so this bound gives every controller the adversary
+/// the learned one meets (DESIGN.md §12).
+pub fn error_clip_bound(game: &HoverGame) -> f64 {
+    let e = nalgebra::DVector::from_iterator(
+        12,
+        ERROR_CLIP
+            .iter()
+            .map(|c| if c.is_finite() { *c } else { 0.0 }),
+    );
+    let g = game.settings.gamma;
+    (game.d.transpose() * game.p() * e / (g * g)).norm()
+}
+
+fn build(s: &Scenario, log_dir: Option<&Path>) -> Result<Built, FlyError> {
     let o = s.origin.as_str();
     let plant = Plant::new(s.vehicle, s.plant).map_err(|e| failed(o, "plant", e))?;
     let reference = s.reference.build(o)?;
@@ -129,45 +261,39 @@ pub fn fly(s: &Scenario, log_dir: Option<&Path>) -> Result<Flight, FlyError> {
     let c = &s.controller;
     let q = c.q.matrix(12, o, "controller.q")?;
     let r = c.r.matrix(4, o, "controller.r")?;
-    let scalar = |m: &nalgebra::DMatrix<f64>, field: &str| -> Result<f64, ScenarioError> {
-        let d = m[(0, 0)];
-        if *m == nalgebra::DMatrix::identity(m.nrows(), m.ncols()) * d {
-            Ok(d)
-        } else {
-            Err(ScenarioError::invalid(
-                o,
-                field,
-                "the learned controller and the GARE adversary take a scalar weight (s I)",
-            ))
-        }
-    };
     let game_map = match s.adversary.map {
         AdversaryMap::Actuator => GameMap::Matched,
         AdversaryMap::ForceTorque => GameMap::ForceTorque,
     };
     let needs_game = c.kind == ControllerKind::Learned
-        || s.adversary.kind == super::AdversaryChoice::WorstCaseGare;
+        || s.adversary.kind == super::AdversaryChoice::WorstCaseGare
+        || s.adversary.max_norm == Some(NormBound::ErrorClip);
     let game = if needs_game {
         let settings = GameSettings {
             yaw,
             adversary: game_map,
             gamma: c.gamma,
-            q: scalar(&q, "controller.q")?,
-            r: scalar(&r, "controller.r")?,
+            q: scalar(&q, o, "controller.q")?,
+            r: scalar(&r, o, "controller.r")?,
         };
         Some(HoverGame::new(&plant, settings).map_err(|e| failed(o, "hover game", e))?)
     } else {
         None
     };
     let mut config = s.sim.clone();
-    if s.adversary.kind == super::AdversaryChoice::WorstCaseGare {
-        let p = game.as_ref().map(|g| g.p().clone()).unwrap_or_default();
-        config.perturb.adversary = AdversaryKind::WorstCaseGare {
-            p: (0..12)
-                .map(|i| (0..12).map(|j| p[(i, j)]).collect())
-                .collect(),
-            gamma: c.gamma,
-        };
+    if let Some(g) = &game {
+        if s.adversary.kind == super::AdversaryChoice::WorstCaseGare {
+            let p = g.p();
+            config.perturb.adversary = AdversaryKind::WorstCaseGare {
+                p: (0..12)
+                    .map(|i| (0..12).map(|j| p[(i, j)]).collect())
+                    .collect(),
+                gamma: c.gamma,
+            };
+        }
+        if s.adversary.max_norm == Some(NormBound::ErrorClip) {
+            config.perturb.max_norm = Some(error_clip_bound(g));
+        }
     }
     let sim = Sim::new(plant, ff, config).map_err(|e| match e {
         crate::sim::SimError::Config { .. } => FlyError::Input(super::sim_error(e, o)),
@@ -177,66 +303,161 @@ pub fn fly(s: &Scenario, log_dir: Option<&Path>) -> Result<Flight, FlyError> {
         (Some(d), true) => Some(d.join(format!("{}.csv", s.name))),
         _ => None,
     };
-    let run = |ctl: &mut dyn saddle_quad::control::Controller| -> Result<SimResult, FlyError> {
-        Ok(match &log_path {
-            Some(p) => {
-                let mut w = CsvWriter::create(p).map_err(|e| failed(o, "log", e))?;
-                sim.run_observed(ctl, &mut w)
-            }
-            None => sim.run(ctl),
-        })
-    };
-    let result = match c.kind {
-        ControllerKind::Learned => {
-            let game = game
-                .as_ref()
-                .expect("built above for the learned controller");
-            let warm = game
-                .warm_start(WarmStart::CareScaledR(10.0))
-                .map_err(|e| failed(o, "warm start", e))?;
-            let mut settings = LearnedSettings::policy_iteration(warm.as_slice().to_vec(), 0.0);
-            settings.learner.seed = s.seed;
-            if let Some(t) = &c.learner {
-                settings.learner = learner_config(&settings.learner, t, o)?;
-            }
-            settings.adversary = game_map;
-            settings.gamma = c.gamma;
-            settings.q = scalar(&q, "controller.q")?;
-            let rd = r.diagonal();
-            settings.r = [rd[0], rd[1], rd[2], rd[3]];
-            if let Some(b) = c.input_bound {
-                settings.input_bound = b;
-            }
-            let lg =
-                LearnedGame::new(plant, &settings).map_err(|e| failed(o, "learned game", e))?;
-            let mut ctl = LearnedController::new(&lg, settings)
-                .map_err(|e| failed(o, "learned controller", e))?;
-            run(&mut ctl)?
-        }
-        kind => {
-            let bk = match kind {
-                ControllerKind::Lqr => BaselineKind::Lqr,
-                ControllerKind::Hinf => BaselineKind::Hinf,
-                ControllerKind::Se3 => BaselineKind::Se3,
-                _ => BaselineKind::Pid,
-            };
-            let opts = GainOptions {
-                q,
-                r,
-                gamma: c.gamma,
-                yaw,
-            };
-            let mut ctl =
-                baselines::build(bk, &plant, &opts).map_err(|e| failed(o, "baseline", e))?;
-            run(&mut ctl)?
-        }
-    };
-    let metrics = result.metrics(s.sim.metrics_window, c.gamma);
-    Ok(Flight {
-        result,
-        metrics,
+    Ok(Built {
+        plant,
+        sim,
+        game,
+        game_map,
+        q,
+        r,
+        yaw,
         log_path,
     })
+}
+
+/// The scalar `s` of a weight `s I` (the learned controller and the hover game take those).
+fn scalar(m: &nalgebra::DMatrix<f64>, o: &str, field: &str) -> Result<f64, ScenarioError> {
+    let d = m[(0, 0)];
+    if *m == nalgebra::DMatrix::identity(m.nrows(), m.ncols()) * d {
+        Ok(d)
+    } else {
+        Err(ScenarioError::invalid(
+            o,
+            field,
+            "the learned controller and the GARE adversary take a scalar weight (s I)",
+        ))
+    }
+}
+
+/// The learned controller's settings for `s` (preset, the file's learner keys, γ, Q, R, ū).
+fn learned_settings(s: &Scenario, b: &Built) -> Result<LearnedSettings, FlyError> {
+    let o = s.origin.as_str();
+    let c = &s.controller;
+    let game = b.game.as_ref().expect("built for the learned controller");
+    let warm = match c.preset {
+        LearnedPreset::PolicyIteration => Some(
+            game.warm_start(WarmStart::CareScaledR(10.0))
+                .map_err(|e| failed(o, "warm start", e))?
+                .as_slice()
+                .to_vec(),
+        ),
+        LearnedPreset::PaperLiteral => None,
+    };
+    let mut settings = preset_settings(c.preset, warm);
+    settings.learner.seed = s.seed;
+    if let Some(t) = &c.learner {
+        settings.learner = learner_config(&settings.learner, t, o)?;
+    }
+    settings.adversary = b.game_map;
+    settings.gamma = c.gamma;
+    settings.q = scalar(&b.q, o, "controller.q")?;
+    let rd = b.r.diagonal();
+    settings.r = [rd[0], rd[1], rd[2], rd[3]];
+    if let Some(ub) = c.input_bound {
+        settings.input_bound = ub;
+    }
+    Ok(settings)
+}
+
+/// Flies `b` with `ctl`, writing its log if asked; an unwritable log is a failure.
+fn run_one(
+    s: &Scenario,
+    b: &Built,
+    ctl: &mut dyn saddle_quad::control::Controller,
+) -> Result<SimResult, FlyError> {
+    let o = s.origin.as_str();
+    Ok(match &b.log_path {
+        Some(p) => {
+            let log = |e| failed(o, "log", format!("{}: {e}", p.display()));
+            let mut w = CsvWriter::create(p).map_err(log)?;
+            let result = b.sim.run_observed(ctl, &mut w);
+            w.flush().map_err(log)?;
+            if let Some(e) = &result.observer_error {
+                return Err(failed(o, "log", format!("{}: {e}", p.display())));
+            }
+            result
+        }
+        None => b.sim.run(ctl),
+    })
+}
+
+fn flight(s: &Scenario, b: &Built, result: SimResult, critic: Option<(f64, f64)>) -> Flight {
+    let gare_value_at_start = b.game.as_ref().and_then(|g| {
+        let e = nalgebra::DVector::from_row_slice(&result.log.rows.first()?.error);
+        Some(e.dot(&(g.p() * &e)))
+    });
+    let metrics = result.metrics(s.sim.metrics_window, s.controller.gamma);
+    Flight {
+        result,
+        metrics,
+        log_path: b.log_path.clone(),
+        critic_rel_error: critic,
+        gare_value_at_start,
+    }
+}
+
+/// Flies a chain of scenarios in order, each with its own log (as its `output.log` says);
+/// every scenario after the first continues the one before it (`controller.after`) with the
+/// same learned controller object. The files are not read: `chain` is what is flown (the
+/// paper passes its embedded files; [`fly`] reads a file's chain with [`chain_of`]).
+pub fn fly_chain(chain: &[Scenario], log_dir: Option<&Path>) -> Result<Vec<Flight>, FlyError> {
+    let Some(first) = chain.first() else {
+        return Ok(Vec::new());
+    };
+    if first.controller.after.is_some() {
+        return Err(ScenarioError::invalid(
+            &first.origin,
+            "controller.after",
+            "names a file to continue, but is flown first (read its chain with `chain_of`)",
+        )
+        .into());
+    }
+    for w in chain.windows(2) {
+        check_continues(&w[0], &w[1])?;
+    }
+    let built = chain
+        .iter()
+        .map(|s| build(s, log_dir))
+        .collect::<Result<Vec<_>, _>>()?;
+    let o = first.origin.as_str();
+    let c = &first.controller;
+    if c.kind != ControllerKind::Learned {
+        // A chain of more than one is learned throughout (`check_continues`).
+        let bk = match c.kind {
+            ControllerKind::Lqr => BaselineKind::Lqr,
+            ControllerKind::Hinf => BaselineKind::Hinf,
+            ControllerKind::Se3 => BaselineKind::Se3,
+            _ => BaselineKind::Pid,
+        };
+        let b = &built[0];
+        let opts = GainOptions {
+            q: b.q.clone(),
+            r: b.r.clone(),
+            gamma: c.gamma,
+            yaw: b.yaw,
+        };
+        let mut ctl =
+            baselines::build(bk, &b.plant, &opts).map_err(|e| failed(o, "baseline", e))?;
+        let result = run_one(first, b, &mut ctl)?;
+        return Ok(vec![flight(first, b, result, None)]);
+    }
+    let settings = learned_settings(first, &built[0])?;
+    let lg =
+        LearnedGame::new(built[0].plant, &settings).map_err(|e| failed(o, "learned game", e))?;
+    let mut ctl =
+        LearnedController::new(&lg, settings).map_err(|e| failed(o, "learned controller", e))?;
+    let mut flights = Vec::with_capacity(chain.len());
+    for (s, b) in chain.iter().zip(&built) {
+        if s.controller.freeze {
+            ctl.freeze();
+        }
+        let game = b.game.as_ref().expect("built for the learned controller");
+        let initial = game.critic_rel_error(ctl.initial_weights());
+        let result = run_one(s, b, &mut ctl)?;
+        let end = game.critic_rel_error(ctl.weights());
+        flights.push(flight(s, b, result, Some((initial, end))));
+    }
+    Ok(flights)
 }
 
 /// The learner configuration `base` with the keys of a `[controller.learner]` table laid

@@ -122,6 +122,39 @@ pub fn parse(text: &str, origin: &str) -> Result<Scenario, ScenarioError> {
     parse_named(text, origin, "scenario")
 }
 
+/// Parses and validates a scenario document, naming `origin` in errors; the name defaults to
+/// `default_name` (a file's stem, for text embedded in the binary).
+pub fn parse_as(text: &str, origin: &str, default_name: &str) -> Result<Scenario, ScenarioError> {
+    parse_named(text, origin, default_name)
+}
+
+impl Scenario {
+    /// This scenario with values set at dotted paths of its document (as a sweep's
+    /// overrides: `sim.duration`, `seed`), read and validated again.
+    pub fn with_overrides(
+        &self,
+        values: &[(&str, toml::Value)],
+    ) -> Result<Scenario, ScenarioError> {
+        let mut doc = self.document.clone();
+        for (path, value) in values {
+            set_path(&mut doc, path, value.clone())
+                .map_err(|reason| ScenarioError::invalid(&self.origin, *path, reason))?;
+        }
+        from_table(doc, &self.origin, &self.name)
+    }
+
+    /// This scenario with its duration set to `d` and its metrics window to
+    /// `min(window, d / 2)`, read and validated again (the rule of `saddle paper --duration`
+    /// and `saddle run --duration`).
+    pub fn with_duration(&self, d: f64) -> Result<Scenario, ScenarioError> {
+        let window = self.sim.metrics_window.min(d / 2.0);
+        self.with_overrides(&[
+            ("sim.duration", toml::Value::Float(d)),
+            ("sim.metrics_window", toml::Value::Float(window)),
+        ])
+    }
+}
+
 fn parse_named(text: &str, origin: &str, default_name: &str) -> Result<Scenario, ScenarioError> {
     let doc: toml::Table = text.parse().map_err(|e: toml::de::Error| {
         ScenarioError::new(
@@ -219,7 +252,8 @@ pub fn from_table(
     if let Some(t) = &controller.learner {
         // Key names and types now; the learned controller lays them over its own defaults
         // when it is built (see `fly`), and the learner validates the values.
-        let cfg = fly::learner_config(&saddle_core::learner::LearnerConfig::default(), t, origin)?;
+        let base = fly::preset_settings(controller.preset, None).learner;
+        let cfg = fly::learner_config(&base, t, origin)?;
         cfg.validate()
             .map_err(|e| ScenarioError::invalid(origin, "controller.learner", e.to_string()))?;
     }
@@ -309,7 +343,11 @@ fn sim_config(
             AdversaryChoice::None | AdversaryChoice::WorstCaseGare => AdversaryKind::None,
         },
         signals: adversary.signals.clone(),
-        max_norm: adversary.max_norm,
+        // `error_clip` is computed when the run is built (it needs the hover GARE).
+        max_norm: match adversary.max_norm {
+            Some(NormBound::Value(v)) => Some(v),
+            Some(NormBound::ErrorClip) | None => None,
+        },
         gust: perturbations.gust.clone(),
         measurement: perturbations.measurement.clone(),
         faults: perturbations.faults.clone(),
@@ -500,12 +538,38 @@ pub fn shipped_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios")
 }
 
-/// The shipped scenario files (`*.toml` in [`shipped_dir`]), sorted by name.
+/// The shipped scenario files (`*.toml` in [`shipped_dir`] and its subfolders, such as
+/// `paper/`), sorted by path.
 pub fn shipped() -> std::io::Result<Vec<PathBuf>> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(shipped_dir())?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
+    fn walk(dir: &Path, depth: usize, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
+        for e in std::fs::read_dir(dir)? {
+            let p = e?.path();
+            if p.is_dir() && depth < 4 {
+                walk(&p, depth + 1, out)?;
+            } else if p.extension().is_some_and(|x| x == "toml") {
+                out.push(p);
+            }
+        }
+        Ok(())
+    }
+    let mut files = Vec::new();
+    walk(&shipped_dir(), 0, &mut files)?;
     files.sort();
     Ok(files)
+}
+
+/// The name `saddle run` accepts for a shipped file: its path below [`shipped_dir`] without
+/// `.toml`, with `/` separators (`hover-hinf`, `paper/main`).
+pub fn shipped_name(path: &Path) -> String {
+    let rel = path.strip_prefix(shipped_dir()).unwrap_or(path);
+    let mut parts: Vec<String> = rel
+        .components()
+        .map(|c| c.as_os_str().to_string_lossy().into_owned())
+        .collect();
+    if let Some(last) = parts.last_mut() {
+        if let Some(stem) = last.strip_suffix(".toml") {
+            *last = stem.to_string();
+        }
+    }
+    parts.join("/")
 }

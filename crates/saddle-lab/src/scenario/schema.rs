@@ -462,8 +462,32 @@ pub struct ControllerSpec {
     /// each `> 0`; absent: derived from the vehicle's rotor limits by the controller.
     pub input_bound: Option<[f64; 4]>,
     /// Learner settings for `kind = "learned"` (`saddle_core::learner::LearnerConfig`
-    /// fields); checked by the learned controller when it is built.
+    /// fields), laid over the preset's; checked by the learned controller when it is built.
     pub learner: Option<toml::Table>,
+    /// The learned controller's configuration before `learner` is laid over it (`kind =
+    /// "learned"`): `"policy_iteration"` (default, converging) or `"paper_literal"`.
+    pub preset: LearnedPreset,
+    /// A scenario file (relative to this one's folder) to fly first; this run then starts
+    /// with the learned controller as that flight left it (`kind = "learned"`, the same
+    /// `[controller]` apart from `after` and `freeze`). Absent: a fresh controller.
+    pub after: Option<String>,
+    /// Freeze the learned controller's weights for this run (no learning, no exploration):
+    /// with `after`, the weights it learned; without, its initial ones. Default false.
+    pub freeze: bool,
+}
+
+/// `[controller] preset`: the learned controller's configuration (`kind = "learned"`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LearnedPreset {
+    /// Least-squares critic with re-evaluated replay and greedy actors, started from a
+    /// stabilizing warm start that is not the answer (the CARE policy with R ×10); the
+    /// default (`LearnedSettings::policy_iteration`).
+    #[default]
+    PolicyIteration,
+    /// The laws (35)/(41)/(47) as printed, recorded replay, `U[0,1]` initial weights,
+    /// α = 10, α_uo = α_ua = 2 (`LearnedSettings::paper`).
+    PaperLiteral,
 }
 
 /// The controller kind.
@@ -493,6 +517,9 @@ impl Default for ControllerSpec {
             tilt_limit_deg: 40.0,
             input_bound: None,
             learner: None,
+            preset: LearnedPreset::PolicyIteration,
+            after: None,
+            freeze: false,
         }
     }
 }
@@ -516,12 +543,32 @@ impl ControllerSpec {
                 positive(origin, &format!("controller.input_bound[{i}]"), *x)?;
             }
         }
-        if self.learner.is_some() && self.kind != ControllerKind::Learned {
-            return Err(ScenarioError::invalid(
-                origin,
-                "controller.learner",
-                "only for kind = \"learned\"",
-            ));
+        let learned_only = [
+            ("controller.learner", self.learner.is_some()),
+            (
+                "controller.preset",
+                self.preset != LearnedPreset::PolicyIteration,
+            ),
+            ("controller.after", self.after.is_some()),
+            ("controller.freeze", self.freeze),
+        ];
+        if self.kind != ControllerKind::Learned {
+            if let Some((field, _)) = learned_only.iter().find(|(_, set)| *set) {
+                return Err(ScenarioError::invalid(
+                    origin,
+                    *field,
+                    "only for kind = \"learned\"",
+                ));
+            }
+        }
+        if let Some(a) = &self.after {
+            if a.trim().is_empty() {
+                return Err(ScenarioError::invalid(
+                    origin,
+                    "controller.after",
+                    "must name a scenario file (relative to this one's folder)",
+                ));
+            }
         }
         Ok(())
     }
@@ -560,8 +607,68 @@ pub struct AdversarySpec {
     pub map: crate::perturb::AdversaryMap,
     /// Exogenous signals added to `u_a` (`saddle_lab::perturb::Signal`). Default none.
     pub signals: Vec<crate::perturb::Signal>,
-    /// Norm bound on the applied `u_a` (`> 0`); absent: unbounded.
-    pub max_norm: Option<f64>,
+    /// Norm bound on the applied `u_a`: a number `> 0`, or `"error_clip"` for the hover-GARE
+    /// worst case's norm at the corner of the learned controller's error clip
+    /// (`scenario::fly::error_clip_bound`); absent: unbounded.
+    pub max_norm: Option<NormBound>,
+}
+
+/// `[adversary] max_norm`: a number, or a bound the run computes when it is built.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum NormBound {
+    /// This bound (validated `> 0` by the loop).
+    Value(f64),
+    /// `"error_clip"`: `‖γ⁻² kᵀ P e‖` at the corner of the learned controller's error clip
+    /// (angles and rates 0), `P` the hover GARE at the controller's γ, Q, R.
+    ErrorClip,
+}
+
+impl NormBound {
+    /// The string that names [`NormBound::ErrorClip`].
+    pub const ERROR_CLIP: &'static str = "error_clip";
+}
+
+impl Serialize for NormBound {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            NormBound::Value(v) => s.serialize_f64(*v),
+            NormBound::ErrorClip => s.serialize_str(Self::ERROR_CLIP),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for NormBound {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = NormBound;
+            fn expecting(&self, f: &mut core::fmt::Formatter) -> core::fmt::Result {
+                write!(f, "a number or \"{}\"", NormBound::ERROR_CLIP)
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<NormBound, E> {
+                Ok(NormBound::Value(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<NormBound, E> {
+                Ok(NormBound::Value(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<NormBound, E> {
+                Ok(NormBound::Value(v as f64))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<NormBound, E> {
+                if v == NormBound::ERROR_CLIP {
+                    return Ok(NormBound::ErrorClip);
+                }
+                let hint = super::error::did_you_mean(v, [NormBound::ERROR_CLIP])
+                    .map(|s| format!("; did you mean `{s}`?"))
+                    .unwrap_or_default();
+                Err(E::custom(format!(
+                    "expected a number or \"{}\", found \"{v}\"{hint}",
+                    NormBound::ERROR_CLIP
+                )))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// The `[perturbations]` table: what the sensors report and what breaks. All off by default.
