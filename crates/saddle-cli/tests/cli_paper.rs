@@ -32,3 +32,39 @@ fn bad_duration_is_exit_code_2() {
     assert_eq!(o.status.code(), Some(2), "{o:?}");
     assert!(String::from_utf8_lossy(&o.stderr).contains("--duration"));
 }
+
+/// `saddle run` on the shipped main file (by name, short) writes the bytes of the paper's main
+/// run log: they are one code path. `saddle scenarios` lists every paper file.
+#[test]
+fn run_of_the_shipped_main_file_equals_the_paper_main_log() {
+    let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let dir = std::env::temp_dir().join(format!("saddle_cli_paper_main_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_saddle"))
+            .args(args)
+            .current_dir(&dir)
+            .env("SADDLE_SCENARIOS", repo.join("scenarios"))
+            .output()
+            .expect("run saddle")
+    };
+    let o = run(&["paper", "--out", "p", "--duration", "1"]);
+    assert_eq!(o.status.code(), Some(0), "{o:?}");
+    let o = run(&["run", "paper/main", "--out", "r", "--duration", "1"]);
+    assert_eq!(o.status.code(), Some(0), "{o:?}");
+    let paper = std::fs::read(dir.join("p/logs/main.csv")).unwrap();
+    assert!(!paper.is_empty());
+    assert_eq!(paper, std::fs::read(dir.join("r/logs/main.csv")).unwrap());
+    let o = run(&["scenarios"]);
+    let listing = String::from_utf8_lossy(&o.stdout);
+    for r in saddle_lab::paper::RUNS {
+        let name = format!("paper/{}", r.file.trim_end_matches(".toml"));
+        assert!(listing.contains(&name), "{name} not listed:\n{listing}");
+    }
+    assert!(listing.contains("learned after main"), "{listing}");
+    assert!(!listing.contains("INVALID"), "{listing}");
+    let o = run(&["run", "paper/main", "--duration", "0"]);
+    assert_eq!(o.status.code(), Some(2), "{o:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -402,3 +402,107 @@ fn empty_learner_overrides_round_trip() {
         assert_eq!(got, base);
     }
 }
+
+/// The keys the paper's files need (`controller.preset`, `controller.after`,
+/// `controller.freeze`, `adversary.max_norm = "error_clip"`) are read strictly too.
+#[test]
+fn paper_keys_name_the_field() {
+    check(
+        "[controller]\npreset = \"paper_litteral\"",
+        "controller.preset",
+        ErrorKind::Type,
+        "did you mean `paper_literal`?",
+    );
+    for (key, value) in [
+        ("preset", "\"paper_literal\""),
+        ("after", "\"main.toml\""),
+        ("freeze", "true"),
+    ] {
+        check(
+            &format!("[controller]\nkind = \"lqr\"\n{key} = {value}"),
+            &format!("controller.{key}"),
+            ErrorKind::Invalid,
+            "only for kind = \"learned\"",
+        );
+    }
+    check(
+        "[controller]\nafter = \" \"",
+        "controller.after",
+        ErrorKind::Invalid,
+        "must name a scenario file",
+    );
+    check(
+        "[controller]\nfreeze = \"yes\"",
+        "controller.freeze",
+        ErrorKind::Type,
+        "bool",
+    );
+    check(
+        "[adversary]\nmax_norm = \"error_clp\"",
+        "adversary.max_norm",
+        ErrorKind::Type,
+        "did you mean `error_clip`?",
+    );
+    check(
+        "[adversary]\nmax_norm = -1.0",
+        "adversary.max_norm",
+        ErrorKind::Invalid,
+        "> 0",
+    );
+    // The preset's learner is the base the file's learner keys are checked against: the
+    // paper-literal preset has no off-trajectory sampler, so a count alone is incomplete.
+    check(
+        "[controller]\npreset = \"paper_literal\"\n[controller.learner.stack.off_trajectory]\ncount = 3",
+        "controller.learner.stack.off_trajectory.half_width",
+        ErrorKind::Missing,
+        "half_width",
+    );
+    let s = scenario::parse(
+        &doc("[adversary]\nkind = \"worst_case_gare\"\nmax_norm = \"error_clip\"\n[controller.learner.stack.off_trajectory]\ncount = 3"),
+        "ok.toml",
+    )
+    .unwrap();
+    assert_eq!(s.adversary.max_norm, Some(scenario::NormBound::ErrorClip));
+    // Computed when the run is built: none in the loop's settings yet.
+    assert_eq!(s.sim.perturb.max_norm, None);
+}
+
+/// `controller.after` errors surface when the chain is read or flown, naming the field.
+#[test]
+fn continuation_errors_name_the_field() {
+    let dir = std::env::temp_dir().join(format!("saddle_after_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let write = |name: &str, body: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, doc(body)).unwrap();
+        p
+    };
+    let fly_err = |p: &std::path::Path| {
+        let s = scenario::load(p).unwrap();
+        match scenario::fly::fly(&s, None) {
+            Err(scenario::fly::FlyError::Input(e)) => e,
+            other => panic!("expected an input error, got {other:?}"),
+        }
+    };
+    let e = fly_err(&write(
+        "missing.toml",
+        "[controller]\nafter = \"nowhere.toml\"",
+    ));
+    assert_eq!(e.field, "controller.after", "{e}");
+    assert!(e.reason.contains("nowhere.toml"), "{e}");
+    write("a.toml", "[controller]\nafter = \"b.toml\"");
+    let e = fly_err(&write("b.toml", "[controller]\nafter = \"a.toml\""));
+    assert_eq!(e.field, "controller.after", "{e}");
+    assert!(e.reason.contains("cycle"), "{e}");
+    write(
+        "first.toml",
+        "[controller]\ngamma = 5.0\n[sim]\nduration = 0.1",
+    );
+    let e = fly_err(&write(
+        "second.toml",
+        "[controller]\nafter = \"first.toml\"\n[sim]\nduration = 0.1",
+    ));
+    assert_eq!(e.field, "controller.after", "{e}");
+    assert!(e.reason.contains("different controller"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
