@@ -20,11 +20,24 @@
 //! differentiate the commanded `R_d` instead, which differs only while the feedback moves `b3_d`
 //! (a transient effect; the reference attitude rates of the paper's circle are ~0.01 rad/s).
 //!
-//! Additions for the tilt limit (DESIGN.md §3, not in Lee et al.): `-A/m` is capped (36° by
-//! default, a margin under the 40° limit for the attitude loop's overshoot) from
-//! `e3` with vertical priority ([`TiltLimit::limit_thrust_vector`]) before `b3_d` and `f` are
-//! taken from it, and `f` is clamped to `[0, f_max]` (default `2 m ḡ`, the bound the linear
-//! baselines use) so that the rotors keep differential authority for the torques.
+//! Additions for the tilt limit (DESIGN.md §3, not in Lee et al.): the vertical component of
+//! `-A/m` is floored at `f_min/m`, then `-A/m` is capped (36° by default, a margin under the 40°
+//! limit) from `e3` with vertical priority ([`TiltLimit::limit_thrust_vector`]) before `b3_d`
+//! and `f` are taken from it, and `f` is clamped to `[f_min, f_max]` (`f_max = 2 m ḡ`, the bound
+//! the linear baselines use).
+//!
+//! Why the floor: rotors cannot pull, so at collective `f` the differential thrust gives at
+//! most `l f` of roll plus pitch torque (eq. 8). Without a floor a braking position loop drives
+//! `f` to 0 while `b3_d` sits on the cap: the attitude loop loses its torques exactly when the
+//! vehicle is most tilted, and at `t_z <= 0` `b3_d = -A/|A|` was replaced by a level attitude, a
+//! 36° jump of `R_d`. Under the baselines study's bounded GARE adversary (`saddle paper`,
+//! `cmp_se3`; `tests/se3_worst_case.rs` in saddle-lab) this took the vehicle to 47.7°: from the
+//! paper's start the climb is braked at 1.6-2.1 s, `f` fell from 9.8 N to 0, `b3_d` swung from
+//! 6° to the 36° cap, the adversary held ~0.13-0.19 N m against the attitude loop (an error of
+//! `τ/k_R` ≈ 0.1 rad), and with 1-2 N of collective the rotor floor clipped the restoring
+//! torques to a third of what was commanded. The floor is sized so that the loop can always
+//! produce its restoring torque at the edge of the margin on both tilt axes at once:
+//! `f_min = 2 k_R (40° - 36°) / l` ([`Se3Gains::for_vehicle`]).
 
 use super::shaping::{attitude_from_thrust, ShapingError, TiltLimit};
 use crate::control::{ControlInput, ControlOutput, Controller};
@@ -46,6 +59,10 @@ pub struct Se3Gains {
     pub k_omega: f64,
     /// Largest collective thrust (N).
     pub max_thrust: f64,
+    /// Smallest collective thrust (N), in `[0, max_thrust)`: floors both the vertical specific
+    /// thrust the position loop asks for and `f`, keeping rotor differential authority for the
+    /// torques (module docs).
+    pub min_thrust: f64,
     /// Tilt limit on `b3_d`.
     pub tilt: TiltLimit,
 }
@@ -54,11 +71,14 @@ impl Se3Gains {
     /// Gains for `vehicle` from closed-loop frequencies: translational `ω_x = 2 rad/s`,
     /// `ζ_x = 0.8` (`k_x = m ω_x²`, `k_v = 2 ζ_x ω_x m`), rotational `ω_R = 20 rad/s`,
     /// `ζ_R = 1` on the roll/pitch inertia (`k_R = 𝕀_xx ω_R²`, `k_Ω = 2 ζ_R ω_R 𝕀_xx`);
-    /// `f_max = 2 m ḡ`; `b3_d` capped at 36°, 10 % inside the 40° limit, because the attitude
-    /// loop overshoots a moving `b3_d` (measured: 37.0° on the paper's start with the 36° cap; with
-    /// `ζ_R = 0.8` and a 40° cap, 41.5° on a 25 m step).
+    /// `f_max = 2 m ḡ`; `b3_d` capped at 36°, 10 % inside the 40° limit, a margin for the
+    /// attitude loop's overshoot of a moving `b3_d` and its error under disturbance torques;
+    /// `f_min = 2 k_R (40° - 36°) / l` (moment arm `l`, eq. 8), the collective at which the
+    /// rotors still give the restoring torque `k_R · 4°` on roll and pitch at once (module docs).
+    /// Measured on the paper's start: 30.3° without adversary (37.0° without the floor), 38.6°
+    /// under the baselines study's bounded GARE adversary (47.7° without the floor).
     /// Bebop 2: `k_x = 2.0`, `k_v = 1.6`, `k_R = 1.556`,
-    /// `k_Ω = 0.1556`. The attitude loop is 10x faster than the position loop (the time-scale
+    /// `k_Ω = 0.1556`, `f_min = 2.381 N` (0.485 m ḡ). The attitude loop is 10x faster than the position loop (the time-scale
     /// separation Lee et al.'s proof relies on) and its 20 rad/s is 0.04 rad per 2 ms control
     /// period, well inside the sampled-data margin. (Lee et al. used `k_x = 16`, `k_v = 5.6`,
     /// `k_R = 8.81`, `k_Ω = 2.54` for a 4.34 kg vehicle with `𝕀_xx = 0.082`: `ω_x ≈ 1.9`,
@@ -67,14 +87,17 @@ impl Se3Gains {
         let m = vehicle.mass;
         let jxx = vehicle.inertia[0];
         let (wx, zx, wr, zr) = (2.0, 0.8, 20.0, 1.0);
+        let k_r = jxx * wr * wr;
+        let limit = crate::flatness::DEFAULT_MAX_TILT;
+        let cap = 0.9 * limit;
         Self {
             k_x: m * wx * wx,
             k_v: 2.0 * zx * wx * m,
-            k_r: jxx * wr * wr,
+            k_r,
             k_omega: 2.0 * zr * wr * jxx,
             max_thrust: 2.0 * vehicle.hover_thrust(),
-            tilt: TiltLimit::new(0.9 * crate::flatness::DEFAULT_MAX_TILT)
-                .expect("36° is a valid limit"),
+            min_thrust: 2.0 * k_r * (limit - cap) / vehicle.moment_arm(),
+            tilt: TiltLimit::new(cap).expect("36° is a valid limit"),
         }
     }
 
@@ -95,6 +118,13 @@ impl Se3Gains {
                     reason: "must be finite and positive",
                 });
             }
+        }
+        if !(self.min_thrust >= 0.0 && self.min_thrust < self.max_thrust) {
+            return Err(ShapingError::InvalidParameter {
+                field: "min_thrust",
+                value: self.min_thrust,
+                reason: "must lie in [0, max_thrust)",
+            });
         }
         Ok(())
     }
@@ -124,10 +154,14 @@ pub fn attitude_from_thrust_direction(t: &Vector3<f64>, psi: f64) -> Matrix3<f64
 pub struct Se3Diagnostics {
     /// The tilt cap bound `b3_d`.
     pub tilt_limited: bool,
-    /// The thrust was clamped to `[0, f_max]`.
+    /// The thrust was clamped to `[f_min, f_max]`.
     pub thrust_limited: bool,
     /// Attitude error `e_R`.
     pub e_r: Vector3<f64>,
+    /// Tilt of the commanded attitude `R_d` (rad).
+    pub commanded_tilt: f64,
+    /// Collective thrust before the clamp to `[f_min, f_max]` (N).
+    pub thrust_raw: f64,
 }
 
 /// The SE(3) geometric tracking controller.
@@ -183,16 +217,20 @@ impl Controller for Se3Controller {
         let ev = state::velocity(s) - state::velocity(&d.x);
         // m t_d = T_d R_d e3 (eq. 11); -A / m is the specific thrust the position loop asks for.
         let m_t_d = d.rotation.column(2) * d.u[0];
-        let want = (ex * g.k_x + ev * g.k_v + m_t_d) / self.mass;
+        let mut want = (ex * g.k_x + ev * g.k_v + m_t_d) / self.mass;
+        // The thrust floor (module docs): with `t_z >= f_min / m > 0` the capped direction is
+        // continuous and the collective keeps differential authority.
+        want.z = want.z.max(g.min_thrust / self.mass);
         let (t_cmd, tilt_limited) = g.tilt.limit_thrust_vector(&want);
         let r = rotation(&state::euler(s));
         let b3 = r.column(2).into_owned();
         let f_raw = self.mass * t_cmd.dot(&b3);
-        let f = f_raw.clamp(0.0, g.max_thrust);
+        let f = f_raw.clamp(g.min_thrust, g.max_thrust);
         let thrust_limited = f != f_raw;
 
         let psi_d = d.x[state::PSI];
-        // No thrust asked for (t_z <= 0): keep the vehicle level at the reference heading.
+        // No thrust asked for (t_z <= 0, only possible with `f_min = 0`): keep the vehicle level
+        // at the reference heading.
         let r_d = if t_cmd.z > 0.0 {
             attitude_from_thrust_direction(&t_cmd, psi_d)
         } else {
@@ -216,6 +254,8 @@ impl Controller for Se3Controller {
             tilt_limited,
             thrust_limited,
             e_r,
+            commanded_tilt: libm::acos(r_d[(2, 2)].clamp(-1.0, 1.0)),
+            thrust_raw: f_raw,
         };
         let u = Vector4::new(f, m[0], m[1], m[2]);
         ControlOutput {
@@ -244,8 +284,13 @@ mod tests {
             assert!((got - quoted).abs() < 5e-4, "{got} vs {quoted}");
         }
         assert!((g.max_thrust - 9.81).abs() < 1e-12);
+        // 2 · 1.556 · (4° = 0.069813 rad) / (0.12905 / √2 m) = 2.3809 N, quoted to 1 mN.
+        assert!((g.min_thrust - 2.381).abs() < 5e-4, "{}", g.min_thrust);
         let mut bad = g;
         bad.k_r = -1.0;
+        assert!(Se3Controller::new(&Vehicle::bebop2(), bad).is_err());
+        let mut bad = g;
+        bad.min_thrust = g.max_thrust;
         assert!(Se3Controller::new(&Vehicle::bebop2(), bad).is_err());
     }
 
