@@ -64,7 +64,7 @@ macro_rules! paper_run {
 
 /// Every run of `saddle paper`, in report order. A file whose `controller.after` names
 /// another is flown right after it, with its controller (the attenuation test).
-pub const RUNS: [PaperRun; 17] = [
+pub const RUNS: [PaperRun; 19] = [
     paper_run!("main.toml", "main", Label::Text("main")),
     paper_run!(
         "attenuation.toml",
@@ -90,6 +90,12 @@ pub const RUNS: [PaperRun; 17] = [
     paper_run!("cmp_hinf.toml", "baselines", Label::Text("hinf")),
     paper_run!("cmp_se3.toml", "baselines", Label::Text("se3")),
     paper_run!("cmp_pid.toml", "baselines", Label::Text("pid")),
+    paper_run!("push.toml", "integral", Label::Text("no integral action")),
+    paper_run!(
+        "push_integral.toml",
+        "integral",
+        Label::Text("integral action")
+    ),
 ];
 
 /// The controller's name in logs and tables: the kind, `learned-paper-literal` for the
@@ -97,6 +103,7 @@ pub const RUNS: [PaperRun; 17] = [
 pub fn controller_name(c: &scenario::ControllerSpec) -> String {
     match (c.kind, c.preset) {
         (ControllerKind::Learned, LearnedPreset::PaperLiteral) => "learned-paper-literal".into(),
+        (ControllerKind::Learned, _) if c.integral.is_some() => "learned-integral".into(),
         (ControllerKind::Learned, _) => "learned".into(),
         (ControllerKind::Lqr, _) => "lqr".into(),
         (ControllerKind::Hinf, _) => "hinf".into(),
@@ -388,6 +395,13 @@ pub fn study_infos(runs: &[RunSpec]) -> Vec<StudyInfo> {
                  same tilt limit."
                 .into(),
             figures: f(&["cmp01_baselines_trajectory", "cmp02_baselines_error_tilt", "cmp03_baselines_operator"]),
+        },
+        StudyInfo {
+            key: "integral".into(),
+            title: "Integral action under a constant push".into(),
+            description: "The main mission with a constant exogenous push on the actuator channels                  (0.3 N of thrust, 1 mN m on roll and pitch) on top of the learned adversary,                  without and with integral action (`[controller.integral]`: the position error's                  integral as three more game states, 120 critic weights, compared with the                  augmented hover GARE). The RMS over the last window is the steady offset."
+                .into(),
+            figures: Vec::new(),
         },
     ]
 }

@@ -198,6 +198,9 @@ struct Built {
     plant: Plant,
     sim: Sim<AnyReference>,
     game: Option<HoverGame>,
+    /// The learned controller's own game when it differs from `game` (integral action: the
+    /// augmented hover game, for its warm start and the critic comparison).
+    integral_game: Option<HoverGame>,
     game_map: GameMap,
     q: nalgebra::DMatrix<f64>,
     r: nalgebra::DMatrix<f64>,
@@ -276,10 +279,21 @@ fn build(s: &Scenario, log_dir: Option<&Path>) -> Result<Built, FlyError> {
             q: scalar(&q, o, "controller.q")?,
             r: scalar(&r, o, "controller.r")?,
         };
-        Some(HoverGame::new(&plant, settings).map_err(|e| failed(o, "hover game", e))?)
+        Some(settings)
     } else {
         None
     };
+    let integral_game = match (&game, &c.integral) {
+        (Some(settings), Some(i)) if c.kind == ControllerKind::Learned => Some(
+            HoverGame::with_integral(&plant, *settings, &i.action())
+                .map_err(|e| failed(o, "hover game with integral action", e))?,
+        ),
+        _ => None,
+    };
+    let game = game
+        .map(|settings| HoverGame::new(&plant, settings))
+        .transpose()
+        .map_err(|e| failed(o, "hover game", e))?;
     let mut config = s.sim.clone();
     if let Some(g) = &game {
         if s.adversary.kind == super::AdversaryChoice::WorstCaseGare {
@@ -307,12 +321,23 @@ fn build(s: &Scenario, log_dir: Option<&Path>) -> Result<Built, FlyError> {
         plant,
         sim,
         game,
+        integral_game,
         game_map,
         q,
         r,
         yaw,
         log_path,
     })
+}
+
+impl Built {
+    /// The game the learned controller's critic is compared with (and warm-started from).
+    fn learned_game(&self) -> &HoverGame {
+        self.integral_game
+            .as_ref()
+            .or(self.game.as_ref())
+            .expect("built for the learned controller")
+    }
 }
 
 /// The scalar `s` of a weight `s I` (the learned controller and the hover game take those).
@@ -333,7 +358,7 @@ fn scalar(m: &nalgebra::DMatrix<f64>, o: &str, field: &str) -> Result<f64, Scena
 fn learned_settings(s: &Scenario, b: &Built) -> Result<LearnedSettings, FlyError> {
     let o = s.origin.as_str();
     let c = &s.controller;
-    let game = b.game.as_ref().expect("built for the learned controller");
+    let game = b.learned_game();
     let warm = match c.preset {
         LearnedPreset::PolicyIteration => Some(
             game.warm_start(WarmStart::CareScaledR(10.0))
@@ -355,6 +380,9 @@ fn learned_settings(s: &Scenario, b: &Built) -> Result<LearnedSettings, FlyError
     settings.r = [rd[0], rd[1], rd[2], rd[3]];
     if let Some(ub) = c.input_bound {
         settings.input_bound = ub;
+    }
+    if let Some(i) = &c.integral {
+        settings = settings.with_integral(i.action());
     }
     Ok(settings)
 }
@@ -451,7 +479,7 @@ pub fn fly_chain(chain: &[Scenario], log_dir: Option<&Path>) -> Result<Vec<Fligh
         if s.controller.freeze {
             ctl.freeze();
         }
-        let game = b.game.as_ref().expect("built for the learned controller");
+        let game = b.learned_game();
         let initial = game.critic_rel_error(ctl.initial_weights());
         let result = run_one(s, b, &mut ctl)?;
         let end = game.critic_rel_error(ctl.weights());

@@ -474,6 +474,48 @@ pub struct ControllerSpec {
     /// Freeze the learned controller's weights for this run (no learning, no exploration):
     /// with `after`, the weights it learned; without, its initial ones. Default false.
     pub freeze: bool,
+    /// Integral action for the learned controller (the position error's integral as extra
+    /// game states, DESIGN.md §10); absent: none.
+    pub integral: Option<IntegralSpec>,
+}
+
+/// `[controller.integral]`: integral action of the learned controller
+/// (`saddle_quad::controllers::learned::IntegralAction`, whose docs give the defaults' reasons).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct IntegralSpec {
+    /// Weight `q_i` of the integral states in `Q`, `> 0`. Default 0.3.
+    pub q_i: f64,
+    /// Also integrate the yaw error. Default false.
+    pub yaw: bool,
+    /// Anti-windup clamp `|ξ_j| <= limit` (m s), `> 0`. Default 2.
+    pub limit: f64,
+    /// Half-width of the off-trajectory sample box for `ξ` (m s), `> 0`. Default 0.05.
+    pub sample_box: f64,
+}
+
+impl Default for IntegralSpec {
+    fn default() -> Self {
+        let d = saddle_quad::controllers::learned::IntegralAction::default();
+        Self {
+            q_i: d.q_i,
+            yaw: d.yaw,
+            limit: d.limit,
+            sample_box: d.sample_box,
+        }
+    }
+}
+
+impl IntegralSpec {
+    /// The controller's setting.
+    pub fn action(&self) -> saddle_quad::controllers::learned::IntegralAction {
+        saddle_quad::controllers::learned::IntegralAction {
+            q_i: self.q_i,
+            yaw: self.yaw,
+            limit: self.limit,
+            sample_box: self.sample_box,
+        }
+    }
 }
 
 /// `[controller] preset`: the learned controller's configuration (`kind = "learned"`).
@@ -520,6 +562,7 @@ impl Default for ControllerSpec {
             preset: LearnedPreset::PolicyIteration,
             after: None,
             freeze: false,
+            integral: None,
         }
     }
 }
@@ -551,6 +594,7 @@ impl ControllerSpec {
             ),
             ("controller.after", self.after.is_some()),
             ("controller.freeze", self.freeze),
+            ("controller.integral", self.integral.is_some()),
         ];
         if self.kind != ControllerKind::Learned {
             if let Some((field, _)) = learned_only.iter().find(|(_, set)| *set) {
@@ -560,6 +604,11 @@ impl ControllerSpec {
                     "only for kind = \"learned\"",
                 ));
             }
+        }
+        if let Some(i) = &self.integral {
+            positive(origin, "controller.integral.q_i", i.q_i)?;
+            positive(origin, "controller.integral.limit", i.limit)?;
+            positive(origin, "controller.integral.sample_box", i.sample_box)?;
         }
         if let Some(a) = &self.after {
             if a.trim().is_empty() {
