@@ -1,11 +1,12 @@
-//! `saddle sweep FILE [--out DIR] [--shard I/N] [--threads T]` and `saddle merge DIR...`.
+//! `saddle sweep FILE [--out DIR] [--shard I/N] [--threads T] [--format csv|parquet|both]`
+//! and `saddle merge DIR...`.
 
 use std::path::PathBuf;
 use std::sync::Mutex;
 
 use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use saddle_lab::sweep::{self, FlightRunner, RunContext, RunOne, RunStatus, Shard};
+use saddle_lab::sweep::{self, FlightRunner, RunContext, RunOne, RunStatus, Shard, TableFormat};
 
 use crate::Failure;
 
@@ -23,6 +24,31 @@ pub struct SweepArgs {
     /// Worker threads (default: one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    /// Results table: `results.csv`, `results.parquet` (needs a build with the `parquet`
+    /// feature) or both.
+    #[arg(long, value_enum, default_value_t = Format::Csv)]
+    pub format: Format,
+}
+
+/// The `--format` of `saddle sweep`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// `results.csv`.
+    Csv,
+    /// `results.parquet`.
+    Parquet,
+    /// Both.
+    Both,
+}
+
+impl From<Format> for TableFormat {
+    fn from(f: Format) -> Self {
+        match f {
+            Format::Csv => TableFormat::Csv,
+            Format::Parquet => TableFormat::Parquet,
+            Format::Both => TableFormat::Both,
+        }
+    }
 }
 
 /// Arguments of `saddle merge`.
@@ -38,6 +64,15 @@ pub struct MergeArgs {
 
 /// `saddle sweep`.
 pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
+    let format = TableFormat::from(args.format);
+    // Refused before any run flies: a night's sweep must not end in an unwritable table.
+    if format.parquet() && !sweep::PARQUET_SUPPORTED {
+        return Err(Failure::Input(anyhow!(
+            "--format {}: this binary was built without the `parquet` feature; {}",
+            if format.csv() { "both" } else { "parquet" },
+            sweep::PARQUET_BUILD_HINT
+        )));
+    }
     let s = crate::run::load(&args.file)?;
     let all = sweep::expand(&s).map_err(|e| Failure::Input(anyhow!(e)))?;
     let total = all.len();
@@ -77,15 +112,16 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     .map_err(|e| Failure::Runtime(anyhow!("thread pool: {e}")))?;
     bar.finish_and_clear();
     let spec = s.sweep.clone().unwrap_or_default();
-    let manifest = sweep::write_outputs(
+    let manifest = sweep::write_sweep_outputs(
         &out,
         &s.origin,
         &sweep::fingerprint(&s.document),
         total,
         args.shard,
-        &spec.columns(),
+        &spec,
         &runner.metric_names(),
         &records,
+        format,
     )
     .map_err(|e| Failure::Runtime(anyhow!(e)))?;
     let wall: f64 = records.iter().map(|r| r.wall_time_s).sum();
@@ -133,12 +169,16 @@ pub fn merge(args: &MergeArgs) -> Result<(), Failure> {
         other => Failure::Input(anyhow!(other)),
     })?;
     println!(
-        "merged {} of {} runs ({:?}) into {}",
+        "merged {} of {} runs ({:?}) into {} ({})",
         report.manifest.indices.len(),
         report.manifest.total_runs,
         report.manifest.status_counts,
-        out.display()
+        out.display(),
+        report.tables.join(", ")
     );
+    for note in &report.notes {
+        eprintln!("note: {note}");
+    }
     if !report.missing.is_empty() {
         let shown: Vec<String> = report
             .missing

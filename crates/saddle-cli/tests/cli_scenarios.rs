@@ -111,3 +111,39 @@ fn cli_shards_merge_to_the_unsharded_sweep() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("missing (indices 1)"), "{}", stderr(&o));
 }
+
+#[cfg(not(feature = "parquet"))]
+#[test]
+fn sweep_format_parquet_without_the_feature_is_a_usage_error() {
+    let d = tmp("noparquet");
+    for format in ["parquet", "both"] {
+        let o = saddle(&["sweep", "faults", "--format", format, "--out", "pq"], &d);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        let e = stderr(&o);
+        assert!(e.contains("built without the `parquet` feature"), "{e}");
+        assert!(e.contains("--features parquet"), "{e}");
+        assert!(!d.join("pq").exists(), "refused before any run flies");
+    }
+}
+
+#[cfg(feature = "parquet")]
+#[test]
+fn cli_parquet_shards_merge_to_the_unsharded_table() {
+    let d = tmp("parquet");
+    let o = saddle(&["sweep", "faults", "--out", "all", "--format", "both"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(d.join("all/results.csv").is_file());
+    for i in 0..2 {
+        let shard = format!("{i}/2");
+        let out = format!("s{i}");
+        let args = ["sweep", "faults", "--shard", &shard, "--out", &out];
+        let o = saddle(&[&args[..], &["--format", "parquet"]].concat(), &d);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        assert!(!d.join(&out).join("results.csv").exists());
+    }
+    let o = saddle(&["merge", "s1", "s0", "--out", "merged"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("(results.parquet)"));
+    let read = |p: &str| std::fs::read(d.join(p)).unwrap();
+    assert_eq!(read("all/results.parquet"), read("merged/results.parquet"));
+}

@@ -20,13 +20,18 @@
 //! arrays); every run's document is validated before any run starts, so a typo in a sweep is
 //! an input error naming the path, not a failure hours in.
 
+#[cfg(feature = "parquet")]
+pub mod parquet_table;
 pub mod runner;
 pub mod shard;
 pub mod table;
 
 pub use runner::{run_all, FlightRunner, RunContext, RunOne, RunOutcome, RunRecord, RunStatus};
 pub use shard::Shard;
-pub use table::{merge, read_manifest, write_outputs, Manifest, SweepError};
+pub use table::{
+    merge, param_kinds, read_manifest, write_outputs, write_sweep_outputs, Manifest, MergeReport,
+    ParamKind, SweepError, TableFormat, PARQUET_BUILD_HINT, PARQUET_SUPPORTED,
+};
 
 use crate::scenario::{self, de, error::join, ErrorKind, Scenario, ScenarioError};
 

@@ -5,18 +5,101 @@
 //!   status, diagnostic, <metrics...>`; parameters are TOML literals (`4.0`, `"lqr"`), floats
 //!   are Rust's shortest round-trip decimals, so the file is byte-identical for the same
 //!   scenario on any machine and any thread count;
+//! - `results.parquet` (cargo feature `parquet`, with [`TableFormat::Parquet`] or
+//!   [`TableFormat::Both`]): the same columns, typed (see `sweep::parquet_table`);
 //! - `timings.csv`: `index, run_id, wall_time_s` (machine-dependent, hence separate);
 //! - `sweep.json`: the manifest (scenario fingerprint, total runs, shard, indices held).
 //!
-//! [`merge`] joins shard folders into one folder whose `results.csv` equals the unsharded
-//! sweep's byte for byte.
+//! [`merge`] joins shard folders into one folder whose `results.csv` (and `results.parquet`)
+//! equals the unsharded sweep's byte for byte.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::{RunRecord, Shard};
+use super::{RunRecord, Shard, SweepSpec};
+
+/// Whether this build can write and read `results.parquet` (cargo feature `parquet`).
+pub const PARQUET_SUPPORTED: bool = cfg!(feature = "parquet");
+
+/// How to get a build that can: quoted in every error about a missing `parquet` feature.
+pub const PARQUET_BUILD_HINT: &str =
+    "rebuild with `cargo build --release -p saddle-cli --features parquet`";
+
+/// Which files hold a sweep's results table.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TableFormat {
+    /// `results.csv` only (the default: needs no optional dependency).
+    #[default]
+    Csv,
+    /// `results.parquet` only (cargo feature `parquet`).
+    Parquet,
+    /// Both files.
+    Both,
+}
+
+impl TableFormat {
+    /// Whether `results.csv` is written.
+    pub fn csv(self) -> bool {
+        matches!(self, TableFormat::Csv | TableFormat::Both)
+    }
+
+    /// Whether `results.parquet` is written.
+    pub fn parquet(self) -> bool {
+        matches!(self, TableFormat::Parquet | TableFormat::Both)
+    }
+}
+
+/// How a parameter column is typed in `results.parquet`. It is decided from every value the
+/// sweep file gives that path (grid and list), not from the runs a shard holds, so all
+/// shards of a sweep have the same schema and merge into the unsharded file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ParamKind {
+    /// Only integers and floats: `DOUBLE` (integers above 2^53 in magnitude would round).
+    Number,
+    /// Only booleans: `BOOLEAN`.
+    Bool,
+    /// Only strings: UTF-8, the string itself (the CSV cell is its TOML literal, quoted).
+    Text,
+    /// Anything else (arrays, tables, dates, or a mix of kinds): UTF-8 holding the TOML
+    /// literal, exactly the CSV cell.
+    Literal,
+}
+
+/// The [`ParamKind`] of each of `spec.columns()`, in that order.
+pub fn param_kinds(spec: &SweepSpec) -> Vec<ParamKind> {
+    spec.columns()
+        .iter()
+        .map(|c| {
+            let grid = spec
+                .grid
+                .iter()
+                .filter(|(p, _)| p == c)
+                .flat_map(|(_, v)| v);
+            let list = spec.list.iter().flatten().filter(|(p, _)| p == c);
+            kind_of(grid.chain(list.map(|(_, v)| v)))
+        })
+        .collect()
+}
+
+fn kind_of<'a>(values: impl Iterator<Item = &'a toml::Value>) -> ParamKind {
+    let mut kind = None;
+    for v in values {
+        let k = match v {
+            toml::Value::Integer(_) | toml::Value::Float(_) => ParamKind::Number,
+            toml::Value::Boolean(_) => ParamKind::Bool,
+            toml::Value::String(_) => ParamKind::Text,
+            _ => ParamKind::Literal,
+        };
+        match kind {
+            None => kind = Some(k),
+            Some(prev) if prev != k => return ParamKind::Literal,
+            Some(_) => {}
+        }
+    }
+    kind.unwrap_or(ParamKind::Literal)
+}
 
 /// Why a results folder could not be written or merged.
 #[derive(Debug, thiserror::Error)]
@@ -41,6 +124,13 @@ pub enum SweepError {
     /// The folders hold parts of different sweeps, or overlapping parts.
     #[error("cannot merge: {0}")]
     Mismatch(String),
+    /// Parquet was asked for (or is the only table there is) but this build has no Parquet
+    /// support.
+    #[error("{path}: this binary was built without the `parquet` feature; {hint}", hint = PARQUET_BUILD_HINT)]
+    NoParquet {
+        /// The Parquet file that would be written or read.
+        path: PathBuf,
+    },
 }
 
 /// The manifest `sweep.json` of a results folder.
@@ -93,7 +183,8 @@ pub fn columns(params: &[String], metrics: &[String]) -> Vec<String> {
 }
 
 /// Writes `results.csv`, `timings.csv` and `sweep.json` for `records` (in index order) into
-/// `out`, creating it.
+/// `out`, creating it. The same as [`write_sweep_outputs`] with [`TableFormat::Csv`], for
+/// callers that have the parameter columns but not the [`SweepSpec`].
 #[allow(clippy::too_many_arguments)]
 pub fn write_outputs(
     out: &Path,
@@ -105,32 +196,116 @@ pub fn write_outputs(
     metric_names: &[String],
     records: &[RunRecord],
 ) -> Result<Manifest, SweepError> {
+    // The kinds only type Parquet columns; CSV cells are TOML literals whatever the kind.
+    let kinds = vec![ParamKind::Literal; param_columns.len()];
+    write_impl(
+        out,
+        scenario,
+        fingerprint,
+        total_runs,
+        shard,
+        (param_columns, &kinds),
+        metric_names,
+        records,
+        TableFormat::Csv,
+    )
+}
+
+/// Writes the results table(s) chosen by `format`, `timings.csv` and `sweep.json` for
+/// `records` (in index order) into `out`, creating it. A table file of the format not chosen
+/// is removed if an earlier sweep left one there, so a folder never holds two tables that
+/// disagree. Asking for Parquet from a build without the `parquet` feature is
+/// [`SweepError::NoParquet`], before anything is written.
+#[allow(clippy::too_many_arguments)]
+pub fn write_sweep_outputs(
+    out: &Path,
+    scenario: &str,
+    fingerprint: &str,
+    total_runs: usize,
+    shard: Option<Shard>,
+    spec: &SweepSpec,
+    metric_names: &[String],
+    records: &[RunRecord],
+    format: TableFormat,
+) -> Result<Manifest, SweepError> {
+    write_impl(
+        out,
+        scenario,
+        fingerprint,
+        total_runs,
+        shard,
+        (&spec.columns(), &param_kinds(spec)),
+        metric_names,
+        records,
+        format,
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+fn write_impl(
+    out: &Path,
+    scenario: &str,
+    fingerprint: &str,
+    total_runs: usize,
+    shard: Option<Shard>,
+    (param_columns, param_kinds): (&[String], &[ParamKind]),
+    metric_names: &[String],
+    records: &[RunRecord],
+    format: TableFormat,
+) -> Result<Manifest, SweepError> {
+    let ppath = out.join("results.parquet");
+    if format.parquet() && !PARQUET_SUPPORTED {
+        return Err(SweepError::NoParquet { path: ppath });
+    }
     std::fs::create_dir_all(out).map_err(io(out))?;
     let header = columns(param_columns, metric_names);
     let path = out.join("results.csv");
-    let mut w = csv::Writer::from_path(&path).map_err(csv_err(&path))?;
-    w.write_record(&header).map_err(csv_err(&path))?;
+    if format.csv() {
+        let mut w = csv::Writer::from_path(&path).map_err(csv_err(&path))?;
+        w.write_record(&header).map_err(csv_err(&path))?;
+        for r in records {
+            let mut row = vec![r.index.to_string(), r.id.clone(), r.seed.to_string()];
+            for c in param_columns {
+                row.push(
+                    r.params
+                        .iter()
+                        .find(|(p, _)| p == c)
+                        .map(|(_, v)| v.to_string())
+                        .unwrap_or_default(),
+                );
+            }
+            row.push(r.outcome.status.as_str().into());
+            row.push(r.outcome.diagnostic.clone());
+            row.extend(r.outcome.metrics.iter().map(|x| format_float(*x)));
+            w.write_record(&row).map_err(csv_err(&path))?;
+        }
+        w.flush().map_err(io(&path))?;
+    } else {
+        remove_stale(&path)?;
+    }
+    if format.parquet() {
+        #[cfg(feature = "parquet")]
+        {
+            let table = super::parquet_table::table_of(
+                param_columns,
+                param_kinds,
+                metric_names,
+                records,
+                &ppath,
+            )?;
+            super::parquet_table::write_parquet(&ppath, &table)?;
+        }
+    } else {
+        remove_stale(&ppath)?;
+    }
+    // Only the Parquet writer reads the kinds.
+    let _ = param_kinds;
     let mut counts = BTreeMap::new();
     for r in records {
-        let mut row = vec![r.index.to_string(), r.id.clone(), r.seed.to_string()];
-        for c in param_columns {
-            row.push(
-                r.params
-                    .iter()
-                    .find(|(p, _)| p == c)
-                    .map(|(_, v)| v.to_string())
-                    .unwrap_or_default(),
-            );
-        }
-        row.push(r.outcome.status.as_str().into());
-        row.push(r.outcome.diagnostic.clone());
-        row.extend(r.outcome.metrics.iter().map(|x| format_float(*x)));
-        w.write_record(&row).map_err(csv_err(&path))?;
         *counts
             .entry(r.outcome.status.as_str().to_string())
             .or_insert(0) += 1;
     }
-    w.flush().map_err(io(&path))?;
     let tpath = out.join("timings.csv");
     let mut t = csv::Writer::from_path(&tpath).map_err(csv_err(&tpath))?;
     t.write_record(["index", "run_id", "wall_time_s"])
@@ -155,6 +330,14 @@ pub fn write_outputs(
     };
     write_manifest(out, &manifest)?;
     Ok(manifest)
+}
+
+/// Removes a table file an earlier sweep or merge left in a folder being rewritten.
+fn remove_stale(path: &Path) -> Result<(), SweepError> {
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(io(path)(e)),
+        _ => Ok(()),
+    }
 }
 
 fn write_manifest(out: &Path, m: &Manifest) -> Result<(), SweepError> {
@@ -229,17 +412,61 @@ pub struct MergeReport {
     /// Indices of the full sweep that no folder held (an incomplete merge is written, and
     /// these are listed so the missing shards can be rerun).
     pub missing: Vec<usize>,
+    /// The table files written: `results.csv` and/or `results.parquet`.
+    pub tables: Vec<&'static str>,
+    /// Tables present in some folders but not merged, and why.
+    pub notes: Vec<String>,
 }
+
+/// Runs held (ascending) and runs per status, of a merged table.
+type Held = (Vec<usize>, BTreeMap<String, usize>);
 
 /// Joins the results folders `dirs` (shards of one sweep, in any order) into `out`. Refuses
 /// folders of different sweeps (fingerprint, size or columns differ) and a run held twice
 /// with different results.
+///
+/// Each table format that every folder holds is merged: `results.csv` as text rows,
+/// `results.parquet` as typed rows (cargo feature `parquet`; the parts must have one schema,
+/// which [`write_sweep_outputs`] guarantees). A format only some folders hold is not merged
+/// and is named in [`MergeReport::notes`]; no format common to all is an error.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> {
     if dirs.is_empty() {
         return Err(SweepError::Mismatch("no folders given".into()));
     }
+    let count = |f: &str| dirs.iter().filter(|d| d.join(f).is_file()).count();
+    let mut notes = Vec::new();
+    let mut csv = false;
+    let mut parquet = false;
+    for (file, flag) in [("results.csv", &mut csv), ("results.parquet", &mut parquet)] {
+        let n = count(file);
+        *flag = n == dirs.len();
+        if n > 0 && n < dirs.len() {
+            notes.push(format!(
+                "{file} not merged: only {n} of {} folders hold one",
+                dirs.len()
+            ));
+        }
+    }
+    if parquet && !PARQUET_SUPPORTED {
+        if !csv {
+            return Err(SweepError::NoParquet {
+                path: dirs[0].join("results.parquet"),
+            });
+        }
+        notes.push(format!(
+            "results.parquet not merged: this binary was built without the `parquet` feature; \
+             {PARQUET_BUILD_HINT}"
+        ));
+        parquet = false;
+    }
+    if !csv && !parquet {
+        return Err(SweepError::Mismatch(
+            "the folders share no results table (every one needs a results.csv, or every one a \
+             results.parquet)"
+                .into(),
+        ));
+    }
     let mut first: Option<Manifest> = None;
-    let mut results: BTreeMap<usize, Vec<String>> = BTreeMap::new();
     let mut timings: BTreeMap<usize, Vec<String>> = BTreeMap::new();
     for dir in dirs {
         let m = read_manifest(dir)?;
@@ -263,9 +490,80 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> {
                 )));
             }
         }
+        let tpath = dir.join("timings.csv");
+        if tpath.exists() {
+            for (i, row) in read_rows(&tpath)?.1 {
+                timings.insert(i, row);
+            }
+        }
+        first.get_or_insert(m);
+    }
+    let first = first.expect("dirs is non-empty");
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    // A table of a format not merged now is stale, unless the output is one of the parts.
+    let stale_ok = !dirs.iter().any(|d| d == out);
+    let mut held: Option<Held> = None;
+    let mut tables = Vec::new();
+    if csv {
+        held = Some(merge_csv(dirs, &first.columns, out)?);
+        tables.push("results.csv");
+    } else if stale_ok {
+        remove_stale(&out.join("results.csv"))?;
+    }
+    if parquet {
+        #[cfg(feature = "parquet")]
+        {
+            let h = super::parquet_table::merge(dirs, &first.columns, out)?;
+            if let Some((indices, _)) = &held {
+                if *indices != h.0 {
+                    return Err(SweepError::Mismatch(
+                        "the folders' results.csv and results.parquet hold different runs".into(),
+                    ));
+                }
+            }
+            held.get_or_insert(h);
+            tables.push("results.parquet");
+        }
+    } else if stale_ok {
+        remove_stale(&out.join("results.parquet"))?;
+    }
+    let (indices, counts) = held.unwrap_or_default();
+    for dir in dirs {
+        copy_logs(dir, out)?;
+    }
+    let tpath = out.join("timings.csv");
+    let mut t = csv::Writer::from_path(&tpath).map_err(csv_err(&tpath))?;
+    t.write_record(["index", "run_id", "wall_time_s"])
+        .map_err(csv_err(&tpath))?;
+    for row in timings.values() {
+        t.write_record(row).map_err(csv_err(&tpath))?;
+    }
+    t.flush().map_err(io(&tpath))?;
+    let manifest = Manifest {
+        shard: None,
+        indices,
+        status_counts: counts,
+        ..first
+    };
+    write_manifest(out, &manifest)?;
+    let missing = (0..manifest.total_runs)
+        .filter(|i| manifest.indices.binary_search(i).is_err())
+        .collect();
+    Ok(MergeReport {
+        manifest,
+        missing,
+        tables,
+        notes,
+    })
+}
+
+/// Merges the folders' `results.csv` (header `columns`) into `out/results.csv`.
+fn merge_csv(dirs: &[PathBuf], columns: &[String], out: &Path) -> Result<Held, SweepError> {
+    let mut results: BTreeMap<usize, Vec<String>> = BTreeMap::new();
+    for dir in dirs {
         let rpath = dir.join("results.csv");
         let (header, rows) = read_rows(&rpath)?;
-        if header != m.columns {
+        if header != columns {
             return Err(SweepError::Format {
                 path: rpath,
                 reason: "header differs from sweep.json's columns".into(),
@@ -282,21 +580,11 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> {
             }
             results.insert(i, row);
         }
-        let tpath = dir.join("timings.csv");
-        if tpath.exists() {
-            for (i, row) in read_rows(&tpath)?.1 {
-                timings.insert(i, row);
-            }
-        }
-        copy_logs(dir, out)?;
-        first.get_or_insert(m);
     }
-    let first = first.expect("dirs is non-empty");
-    std::fs::create_dir_all(out).map_err(io(out))?;
     let path = out.join("results.csv");
     let mut w = csv::Writer::from_path(&path).map_err(csv_err(&path))?;
-    w.write_record(&first.columns).map_err(csv_err(&path))?;
-    let status_col = first.columns.iter().position(|c| c == "status");
+    w.write_record(columns).map_err(csv_err(&path))?;
+    let status_col = columns.iter().position(|c| c == "status");
     let mut counts = BTreeMap::new();
     for row in results.values() {
         w.write_record(row).map_err(csv_err(&path))?;
@@ -305,23 +593,5 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> {
         }
     }
     w.flush().map_err(io(&path))?;
-    let tpath = out.join("timings.csv");
-    let mut t = csv::Writer::from_path(&tpath).map_err(csv_err(&tpath))?;
-    t.write_record(["index", "run_id", "wall_time_s"])
-        .map_err(csv_err(&tpath))?;
-    for row in timings.values() {
-        t.write_record(row).map_err(csv_err(&tpath))?;
-    }
-    t.flush().map_err(io(&tpath))?;
-    let manifest = Manifest {
-        shard: None,
-        indices: results.keys().copied().collect(),
-        status_counts: counts,
-        ..first
-    };
-    write_manifest(out, &manifest)?;
-    let missing = (0..manifest.total_runs)
-        .filter(|i| !results.contains_key(i))
-        .collect();
-    Ok(MergeReport { manifest, missing })
+    Ok((results.keys().copied().collect(), counts))
 }
