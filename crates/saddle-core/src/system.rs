@@ -84,8 +84,14 @@ impl DynSystem for LinearSystem {
     }
     fn eval(&self, x: &[Real], f: &mut [Real], g: &mut [Real], k: &mut [Real]) {
         let n = self.n();
-        for (i, fi) in f[..n].iter_mut().enumerate() {
-            *fi = (0..n).map(|j| self.a[(i, j)] * x[j]).sum();
+        // f = A x as column axpys over the column-major storage (contiguous, no index
+        // checks); each f_i still sums over j in order, as the row-wise dot product did.
+        let f = &mut f[..n];
+        f.fill(0.0);
+        for (col, xj) in self.a.as_slice().chunks_exact(n).zip(&x[..n]) {
+            for (fi, a) in f.iter_mut().zip(col) {
+                *fi += a * xj;
+            }
         }
         g[..self.b.len()].copy_from_slice(self.b.as_slice());
         k[..self.d.len()].copy_from_slice(self.d.as_slice());

@@ -30,12 +30,14 @@ impl StateCost for QuadraticState {
         let q = &self.0;
         let n = q.nrows();
         let mut s = 0.0;
-        for j in 0..n {
+        // Column j of the column-major storage is contiguous: (Q x)_j-style sums without
+        // index checks, in the same order as before.
+        for (col, xj) in q.as_slice().chunks_exact(n).zip(&x[..n]) {
             let mut c = 0.0;
-            for i in 0..n {
-                c += q[(i, j)] * x[i];
+            for (qi, xi) in col.iter().zip(&x[..n]) {
+                c += qi * xi;
             }
-            s += c * x[j];
+            s += c * xj;
         }
         s
     }
