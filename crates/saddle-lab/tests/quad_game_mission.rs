@@ -254,8 +254,9 @@ fn reset_and_bad_settings() {
 
 /// The 60 s mission with an exogenous constant disturbance on top of the learned adversary
 /// (a 0.3 m/s² push north-east and 1e-3 N m roll/pitch torques): the learned adversary alone
-/// vanishes at `e = 0`, so without it the tracking error converges to rounding. No integral
-/// action: a steady offset remains (DESIGN.md §4), measured here.
+/// vanishes at `e = 0`, so without it the tracking error converges to rounding. The default
+/// controller has no integral action: a steady offset remains, measured here (the
+/// `integral` option removes it: `integral_action.rs`).
 #[test]
 #[ignore = "60 s mission; run with --ignored --nocapture"]
 fn sixty_seconds_with_constant_disturbance() {

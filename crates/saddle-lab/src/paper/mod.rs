@@ -6,6 +6,7 @@
 //! noise study (Figs 8-10: the main run and five measurement-noise levels, two low and three
 //! high), the buffer study (Figs 11-13: no data, a small, the original and a large history
 //! stack), the paper-literal configuration, the baselines on the same mission and adversary,
+//! the integral-action study (a constant push, without and with `[controller.integral]`),
 //! and the attenuation test (Fig. 14, eq. 62: after learning, weights frozen, start on the
 //! reference, finite-energy exogenous adversary), which continues the main run
 //! (`controller.after = "main.toml"`). The files are flown by [`crate::scenario::fly`], the
@@ -347,8 +348,11 @@ pub fn study_infos(runs: &[RunSpec]) -> Vec<StudyInfo> {
             description: format!(
                 "The paper's mission: circle of radius 5 m at 24 m, yaw π/8, start at the origin at \
                  rest, exploration during the first 10 s, the learned adversary acting throughout, \
-                 γ = {}. `l2_gain_slack` must be ≥ 0; the plain attenuation ratio of this run is \
-                 reported but proves nothing (large initial error, eq. 62).",
+                 γ = {}. The L2-gain slack must stay ≥ 0 from the entry into the error clip, where \
+                 the learned policy is the game's (`l2_gain_slack_in_region_min`; from e(0) the \
+                 quadratic V̂ does not bound the tilt-limited transfer, DESIGN.md §12); the plain \
+                 attenuation ratio of this run is reported but proves nothing (large initial \
+                 error, eq. 62).",
                 gamma
             ),
             figures: f(&["fig02_trajectory_3d", "fig03_position_errors", "fig04_velocity_errors", "fig05_attitude", "fig06_operator", "fig07_adversary"]),

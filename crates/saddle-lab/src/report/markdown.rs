@@ -261,7 +261,7 @@ pub fn render_report(summary: &Summary, studies: &[StudyInfo], figures: &[Writte
          attenuation ratio ∫(Q + R_s)/∫\\|u_a\\|² over the run (eq. 62; only the attenuation test, \
          started on the reference with frozen weights, makes it a test of the bound γ² = {}); \
          critic relative error vs the hover GARE weights, initial → final; L2-gain slack \
-         γ²∫\\|u_a\\|² + V(e(0)) − ∫(Q + R_s), which must be ≥ 0, with V the controller's own \
+         γ²∫\\|u_a\\|² + V(e(0)) − ∫(Q + R_s) from the start, with V the controller's own \
          estimate V̂ (learned runs; the learned controller values its clipped game state, so V̂(e(0)) \
          is far below the value of the true 24 m initial error) and with the hover-GARE value \
          e(0)ᵀPe(0); the running minimum of the same slack from the entry t₀ into the region \

@@ -7,8 +7,9 @@
 //! - `attenuation_ratio = ∫ (Q(e) + R_s(u_o)) / ∫ ‖u_a‖²` (eq. 62 reads
 //!   `∫ Q + R_s <= γ² ∫ ‖u_a‖²` from `e(0) = 0`), `None` without adversary energy;
 //! - `l2_gain_slack = γ² ∫ ‖u_a‖² + V̂(e(0)) - ∫ (Q + R_s)` (the inequality with its
-//!   initial-state term, eq. 60), which must stay `>= 0`; `None` when the controller reports
-//!   no value;
+//!   initial-state term, eq. 60), `>= 0` where the controller is the saddle-point policy of
+//!   its `V̂` (`crate::report::dissipation` checks it from the entry into that region);
+//!   `None` when the controller reports no value;
 //! - `sim_time_s`, `wall_time_s`, `real_time_factor = sim / wall`.
 
 use serde::{Deserialize, Serialize};
