@@ -2,7 +2,8 @@
 //! 200-point stack, 4 operator and 4 adversary inputs.
 //!
 //! - `recorded_gradient_update`: one derivative of the augmented state under the paper's law
-//!   (35) with recorded replay (plant, policy, current-data term, stack mat-vec);
+//!   (35) with recorded replay (plant, policy with the exploration probe, current-data term,
+//!   stack mat-vec), at the times an RK4 step visits;
 //! - `recorded_stack_term`: the stack part of (35) alone, `-α (G W + b)`;
 //! - `reevaluated_ls_update`: re-evaluate the 200 points under the current policies, form the
 //!   Gram matrix and solve (one [`OnlineLearner::update_targets`]);
@@ -82,8 +83,25 @@ fn benches(c: &mut Criterion) {
         "stack must be full for the benchmark"
     );
     let mut dy = y.clone();
+    // Times as an RK4 step at h = 1 ms asks for them (t, t + h/2 twice, t + h), cycling over
+    // 1 s inside the exploration window, so the probe's memo hits as often as in flight.
+    let h = 1e-3;
+    let stage = [0.0, 0.5 * h, 0.5 * h, h];
+    let mut call = 0usize;
+    let mut rk4_time = move || {
+        let t = 0.5 + ((call / 4) % 1000) as Real * h + stage[call % 4];
+        call += 1;
+        t
+    };
+    assert!(rec.config().exploration.until > 1.5, "probe must be on");
     c.bench_function("recorded_gradient_update", |bch| {
-        bch.iter(|| rec.derivative(black_box(0.5), black_box(y.as_slice()), dy.as_mut_slice()))
+        bch.iter(|| {
+            rec.derivative(
+                black_box(rk4_time()),
+                black_box(y.as_slice()),
+                dy.as_mut_slice(),
+            )
+        })
     });
 
     let l = 78;

@@ -5,7 +5,8 @@ use alloc::vec;
 use alloc::vec::Vec;
 
 use super::problem::{Layout, PointScratch, Problem};
-use crate::math::Real;
+use crate::math::{dot, Real};
+use wide::f64x2;
 
 /// Evaluates `f, g, k` at `x` into the scratch.
 #[inline]
@@ -46,44 +47,116 @@ pub(crate) fn bellman_point(
 /// The normalisation weight `1/(1 + ρᵀρ)²` of eq. (34).
 #[inline]
 pub(crate) fn weight(rho: &[Real]) -> Real {
-    let s = 1.0 + rho.iter().map(|v| v * v).sum::<Real>();
+    let s = 1.0 + dot(rho, rho);
     1.0 / (s * s)
 }
 
 /// `Σ w_i ρ_i ρ_iᵀ` and `Σ w_i ρ_i r_i` over recorded stack data: with them the stack part of
 /// law (35) is `-α (G W + b)`, one `L x L` mat-vec per update.
+///
+/// `G` is symmetric, so only its upper triangle is kept, in panels of [`BLOCK`] rows: each
+/// stored entry `G[a, c]` (`c` right of `a`'s diagonal block) serves both the row-`a` dot
+/// product and the column-`c` update, half the loads of a full mat-vec, and the 78-term
+/// panels (27 KB) stay in a 32 KB L1 cache where the full matrix (49 KB) does not. Columns
+/// are paired in [`f64x2`] lanes (SSE2 on x86-64, plain `[f64; 2]` elsewhere): every lane is
+/// the same IEEE multiply and add in the same order on every target, so results are
+/// bit-identical across platforms.
+///
+/// Panel of block `k` (rows `r0 = 4k .. r0 + 4`, indices padded to `lp`, a multiple of 4,
+/// with zeros): the 4 x 4 diagonal block as 4 columns of 2 row pairs, then for every column
+/// pair `(c, c + 1)` right of the block the 4 rows' pairs `[G[r0+j, c], G[r0+j, c+1]]`.
 #[derive(Clone, Debug)]
 pub struct StackSums {
     l: usize,
-    /// `G`, row-major `L x L` (symmetric).
-    pub gram: Vec<Real>,
-    /// `b`.
-    pub b: Vec<Real>,
+    /// `l` rounded up to a multiple of [`BLOCK`].
+    lp: usize,
+    panels: Vec<f64x2>,
+    /// `b`, padded to `lp`.
+    b: Vec<Real>,
+    /// Scratch for `gradient_rate`: the weights and the output in column pairs.
+    w2: Vec<f64x2>,
+    o2: Vec<f64x2>,
+    /// Scratch for `rebuild`: one regressor padded to `lp`.
+    rp: Vec<Real>,
+}
+
+/// Rows per panel of [`StackSums`].
+pub const BLOCK: usize = 4;
+
+/// Offset of block `k`'s panel in [`StackSums::panels`] (in `f64x2` units): the diagonal
+/// block is 8 vectors, each later column pair 4.
+fn panel_offset(lp: usize, k: usize) -> usize {
+    // Σ_{k' < k} (8 + 2 (lp - 4k' - 4)) = k (8 + 2 lp - 8) - 4 k (k - 1)
+    k * 2 * lp - 4 * k * (k.saturating_sub(1))
 }
 
 impl StackSums {
     /// Zero sums for `L` weights.
     pub fn new(l: usize) -> Self {
+        let lp = l.div_ceil(BLOCK) * BLOCK;
         Self {
             l,
-            gram: vec![0.0; l * l],
-            b: vec![0.0; l],
+            lp,
+            panels: vec![f64x2::ZERO; panel_offset(lp, lp / BLOCK)],
+            b: vec![0.0; lp],
+            w2: vec![f64x2::ZERO; lp / 2],
+            o2: vec![f64x2::ZERO; lp / 2],
+            rp: vec![0.0; lp],
         }
+    }
+
+    /// `G[a, c]` (either triangle); for tests and diagnostics, not the hot path.
+    pub fn gram(&self, a: usize, c: usize) -> Real {
+        assert!(a < self.l && c < self.l, "index out of range");
+        let (a, c) = if a <= c { (a, c) } else { (c, a) };
+        let (k, j) = (a / BLOCK, a % BLOCK);
+        let r0 = k * BLOCK;
+        let off = panel_offset(self.lp, k);
+        if c < r0 + BLOCK {
+            self.panels[off + 2 * (c - r0) + j / 2].to_array()[j % 2]
+        } else {
+            let q = (c - r0 - BLOCK) / 2;
+            self.panels[off + 8 + 4 * q + j].to_array()[(c - r0) % 2]
+        }
+    }
+
+    /// `b[a]`.
+    pub fn b(&self, a: usize) -> Real {
+        self.b[a]
     }
 
     /// Recomputes the sums from `(ρ_i, r_i)` pairs.
     pub fn rebuild<'a>(&mut self, data: impl Iterator<Item = (&'a [Real], Real)>) {
-        let l = self.l;
-        self.gram.iter_mut().for_each(|g| *g = 0.0);
-        self.b.iter_mut().for_each(|g| *g = 0.0);
+        let (l, lp) = (self.l, self.lp);
+        self.panels.fill(f64x2::ZERO);
+        self.b.fill(0.0);
+        let rp = &mut self.rp;
         for (rho, r) in data {
             let w = weight(rho);
-            for a in 0..l {
-                let wa = w * rho[a];
-                self.b[a] += wa * r;
-                let row = &mut self.gram[a * l..(a + 1) * l];
-                for (g, rb) in row.iter_mut().zip(rho) {
-                    *g += wa * rb;
+            rp[..l].copy_from_slice(&rho[..l]);
+            for (bb, ra) in self.b.iter_mut().zip(rp.iter()) {
+                *bb += w * ra * r;
+            }
+            for k in 0..lp / BLOCK {
+                let r0 = k * BLOCK;
+                let wa: [Real; BLOCK] = core::array::from_fn(|j| w * rp[r0 + j]);
+                let wa01 = f64x2::from_array([wa[0], wa[1]]);
+                let wa23 = f64x2::from_array([wa[2], wa[3]]);
+                let off = panel_offset(lp, k);
+                let (diag, rest) = self.panels[off..panel_offset(lp, k + 1)].split_at_mut(8);
+                for (c, col) in diag.chunks_exact_mut(2).enumerate() {
+                    let rc = f64x2::splat(rp[r0 + c]);
+                    col[0] += wa01 * rc;
+                    col[1] += wa23 * rc;
+                }
+                for (pair, rc) in rest
+                    .chunks_exact_mut(BLOCK)
+                    .zip(rp[r0 + BLOCK..].chunks_exact(2))
+                {
+                    let rc = f64x2::from_array([rc[0], rc[1]]);
+                    for (g, waj) in pair.iter_mut().zip(wa) {
+                        *g += f64x2::splat(waj) * rc;
+                    }
                 }
             }
         }
@@ -91,31 +164,126 @@ impl StackSums {
 
     /// `out = -α (G w + b)`: the stack part of law (35) for recorded replay.
     ///
-    /// Written as sums of scaled rows (`G` is symmetric), four rows per pass over `out`, so
-    /// the inner loop is a vectorised multiply-add with a quarter of the loads and stores of
-    /// `out`; a dot-product form would serialise on the float reduction.
+    /// One pass over the panels: for each stored pair `g_j = G[r0+j, c..c+2]` the row sums
+    /// gain `g_j w[c..c+2]` (two lanes, added at the end of the panel) and the column pair
+    /// gains `g_j w[r0+j]`.
     #[inline]
-    pub fn gradient_rate(&self, alpha: Real, w: &[Real], out: &mut [Real]) {
-        let l = self.l;
-        let out = &mut out[..l];
-        let w = &w[..l];
-        out.copy_from_slice(&self.b);
-        let mut rows = self.gram.chunks_exact(4 * l);
-        let mut wq = w.chunks_exact(4);
-        for (block, wb) in (&mut rows).zip(&mut wq) {
-            let (r0, rest) = block.split_at(l);
-            let (r1, rest) = rest.split_at(l);
-            let (r2, r3) = rest.split_at(l);
-            let (w0, w1, w2, w3) = (wb[0], wb[1], wb[2], wb[3]);
-            for ((((o, a0), a1), a2), a3) in out.iter_mut().zip(r0).zip(r1).zip(r2).zip(r3) {
-                *o += a0 * w0 + a1 * w1 + a2 * w2 + a3 * w3;
+    pub fn gradient_rate(&mut self, alpha: Real, w: &[Real], out: &mut [Real]) {
+        let (l, lp) = (self.l, self.lp);
+        // The padding lanes of `w2` are zero from construction and never written.
+        bytemuck::cast_slice_mut::<f64x2, Real>(&mut self.w2)[..l].copy_from_slice(&w[..l]);
+        bytemuck::cast_slice_mut::<f64x2, Real>(&mut self.o2).copy_from_slice(&self.b);
+        for k in 0..lp / BLOCK {
+            let r0 = k * BLOCK;
+            let wb = &bytemuck::cast_slice::<f64x2, Real>(&self.w2)[r0..r0 + BLOCK];
+            let b: [f64x2; BLOCK] = core::array::from_fn(|j| f64x2::splat(wb[j]));
+            let off = panel_offset(lp, k);
+            let (diag, rest) = self.panels[off..panel_offset(lp, k + 1)].split_at(8);
+            let mut acc = [f64x2::ZERO; BLOCK];
+            let (head, tail) = self.o2.split_at_mut(r0 / 2 + 2);
+            for ((g, wc), o) in rest
+                .chunks_exact(BLOCK)
+                .zip(&self.w2[r0 / 2 + 2..])
+                .zip(tail.iter_mut())
+            {
+                acc[0] += g[0] * *wc;
+                acc[1] += g[1] * *wc;
+                acc[2] += g[2] * *wc;
+                acc[3] += g[3] * *wc;
+                *o += (g[0] * b[0] + g[1] * b[1]) + (g[2] * b[2] + g[3] * b[3]);
+            }
+            // Diagonal block: direct contributions only (both triangles are stored).
+            let (mut d01, mut d23) = (f64x2::ZERO, f64x2::ZERO);
+            for (col, bc) in diag.chunks_exact(2).zip(b) {
+                d01 += col[0] * bc;
+                d23 += col[1] * bc;
+            }
+            let (d01, d23) = (d01.to_array(), d23.to_array());
+            let row = |j: usize, d: Real| {
+                let a = acc[j].to_array();
+                (a[0] + a[1]) + d
+            };
+            head[r0 / 2] += f64x2::from_array([row(0, d01[0]), row(1, d01[1])]);
+            head[r0 / 2 + 1] += f64x2::from_array([row(2, d23[0]), row(3, d23[1])]);
+        }
+        for (o, v) in out[..l]
+            .iter_mut()
+            .zip(bytemuck::cast_slice::<f64x2, Real>(&self.o2))
+        {
+            *o = -alpha * v;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Dense `Σ w ρρᵀ`, `Σ w ρ r` and `-α (G x + b)`, summed in the obvious order.
+    fn dense(
+        data: &[(Vec<Real>, Real)],
+        l: usize,
+        alpha: Real,
+        x: &[Real],
+    ) -> (Vec<Real>, Vec<Real>) {
+        let mut g = vec![0.0; l * l];
+        let mut b = vec![0.0; l];
+        for (rho, r) in data {
+            let w = weight(rho);
+            for a in 0..l {
+                b[a] += w * rho[a] * r;
+                for c in 0..l {
+                    g[a * l + c] += w * rho[a] * rho[c];
+                }
             }
         }
-        for (row, wb) in rows.remainder().chunks_exact(l).zip(wq.remainder()) {
-            for (o, g) in out.iter_mut().zip(row) {
-                *o += g * wb;
+        let out = (0..l)
+            .map(|a| -alpha * ((0..l).map(|c| g[a * l + c] * x[c]).sum::<Real>() + b[a]))
+            .collect();
+        (g, out)
+    }
+
+    proptest! {
+        /// The packed panels hold exactly the Gram matrix, and the mat-vec matches the dense
+        /// one to 1e-13 of the sum of magnitudes: both are O(L) sums of products of O(1)
+        /// numbers, so their rounding differs by a few ulps of that scale.
+        #[test]
+        fn packed_sums_match_the_dense_mat_vec(
+            l in 1usize..23,
+            pts in proptest::collection::vec(
+                (proptest::collection::vec(-2.0f64..2.0, 23), -3.0f64..3.0), 0..12),
+            x in proptest::collection::vec(-2.0f64..2.0, 23),
+            alpha in 0.1f64..20.0,
+        ) {
+            let data: Vec<(Vec<Real>, Real)> =
+                pts.into_iter().map(|(rho, r)| (rho[..l].to_vec(), r)).collect();
+            let mut sums = StackSums::new(l);
+            sums.rebuild(data.iter().map(|(rho, r)| (rho.as_slice(), *r)));
+            let (g, want) = dense(&data, l, alpha, &x[..l]);
+            for a in 0..l {
+                for c in 0..l {
+                    let tol = 1e-13 * (1.0 + g[a * l + c].abs());
+                    prop_assert!((sums.gram(a, c) - g[a * l + c]).abs() <= tol, "G[{a},{c}]");
+                }
+            }
+            let mut out = vec![0.0; l];
+            sums.gradient_rate(alpha, &x[..l], &mut out);
+            let scale: Real = (0..l)
+                .map(|a| (0..l).map(|c| (g[a * l + c] * x[c]).abs()).sum::<Real>() + sums.b(a).abs())
+                .fold(1.0, Real::max);
+            for a in 0..l {
+                prop_assert!((out[a] - want[a]).abs() <= 1e-13 * alpha * scale, "row {a}");
             }
         }
-        out.iter_mut().for_each(|o| *o *= -alpha);
+    }
+
+    #[test]
+    fn empty_stack_gives_zero_rate() {
+        let mut sums = StackSums::new(78);
+        sums.rebuild(core::iter::empty());
+        let mut out = vec![1.0; 78];
+        sums.gradient_rate(10.0, &[0.3; 78], &mut out);
+        assert!(out.iter().all(|v| *v == 0.0));
     }
 }

@@ -17,7 +17,7 @@ use super::problem::{Layout, PointScratch, Problem};
 use super::robust;
 use super::stack::{Admission, HistoryStack};
 use crate::integrate::Rk4;
-use crate::math::{DVector, Real};
+use crate::math::{dot, DVector, Real};
 
 /// Relative ridge of the least-squares and value-iteration solves (on the unit-diagonal
 /// equilibrated Gram): far below any weight accuracy we test (1e-3 .. 1e-2), large enough to
@@ -311,7 +311,7 @@ impl<'a> OnlineLearner<'a> {
         if matches!(self.cfg.critic, CriticLaw::ValueIteration) {
             self.pb.basis.eval(x, &mut self.sc.phi);
         } else {
-            let s = 1.0 + self.sc.rho.iter().map(|v| v * v).sum::<Real>();
+            let s = 1.0 + dot(&self.sc.rho, &self.sc.rho);
             for (ph, rh) in self.sc.phi.iter_mut().zip(&self.sc.rho) {
                 *ph = rh / s;
             }
@@ -579,7 +579,7 @@ impl<'a> OnlineLearner<'a> {
             let r = bellman_point(&self.pb, &lay, &xi[..n], &self.ui, &self.di, &mut self.sp);
             self.xbuf = xi;
             let e = dot(&self.sp.rho, wc) + r;
-            let nr = 1.0 + self.sp.rho.iter().map(|v| v * v).sum::<Real>();
+            let nr = 1.0 + dot(&self.sp.rho, &self.sp.rho);
             s += (e / nr) * (e / nr);
         }
         libm::sqrt(s / k as Real)
@@ -589,11 +589,6 @@ impl<'a> OnlineLearner<'a> {
     pub fn factor_info(&self) -> FactorInfo {
         self.factor_info
     }
-}
-
-#[inline]
-fn dot(a: &[Real], b: &[Real]) -> Real {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// `dwc -= α ρ (ρᵀW + r) / (1 + ρᵀρ)²`: one term of law (35).
