@@ -89,6 +89,13 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         "status": status,
         "diagnostic": flight.diagnostic(),
         "metrics": m,
+        "learner": flight.stack.map(|st| serde_json::json!({
+            "held_updates": st.held_updates,
+            "rejected_targets": st.rejected_targets,
+            "stack_len": st.len,
+            "stack_rank": st.rank,
+            "stack_condition": st.condition,
+        })),
         "log": flight.log_path.as_ref().map(|p| p.display().to_string()),
     });
     std::fs::create_dir_all(&out)

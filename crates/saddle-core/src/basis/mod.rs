@@ -110,6 +110,15 @@ pub trait Basis {
         }
     }
 
+    /// When `φ(x)ᵀ w = xᵀ P x` for every `x` (the basis spans exactly the quadratic forms),
+    /// writes the symmetric `P` row-major `n x n` into `p` and returns true; otherwise
+    /// returns false (the default) and leaves `p` alone. The learner uses it to test a
+    /// critic's sign everywhere, not only at sampled points.
+    fn quadratic_form(&self, w: &[Real], p: &mut [Real]) -> bool {
+        let _ = (w, p);
+        false
+    }
+
     /// Writes `out = ∇φ(x) v` (length `L`): with `v = ẋ` this is the regressor `ρ` (eq. 32).
     ///
     /// `scratch` must hold at least [`scratch_len`](Basis::scratch_len) entries.
@@ -151,6 +160,9 @@ macro_rules! forward_basis {
             }
             fn jacobian_mul(&self, x: &[Real], v: &[Real], out: &mut [Real], scratch: &mut [Real]) {
                 (**self).jacobian_mul(x, v, out, scratch)
+            }
+            fn quadratic_form(&self, w: &[Real], p: &mut [Real]) -> bool {
+                (**self).quadratic_form(w, p)
             }
         }
     )*};

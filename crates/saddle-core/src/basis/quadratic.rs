@@ -154,6 +154,22 @@ impl Basis for QuadraticBasis {
         0
     }
 
+    fn quadratic_form(&self, w: &[Real], p: &mut [Real]) -> bool {
+        // The weight convention above: P_ii = w(ii), P_ij = P_ji = w(ij) / 2.
+        let n = self.n;
+        let mut k = 0;
+        for i in 0..n {
+            p[i * n + i] = w[k];
+            k += 1;
+            for j in i + 1..n {
+                p[i * n + j] = 0.5 * w[k];
+                p[j * n + i] = 0.5 * w[k];
+                k += 1;
+            }
+        }
+        true
+    }
+
     fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], _scratch: &mut [Real]) {
         // ∂/∂x_m Σ_{i<=j} w_ij xᵢxⱼ: each term feeds w xⱼ to row i and w xᵢ to row j.
         let n = self.n;

@@ -218,6 +218,12 @@ pub struct LearnerConfig {
     pub run: RunConfig,
     /// Seed of every random draw (initial weights, exploration, off-trajectory samples).
     pub seed: u64,
+    /// Value-sign guard of the least-squares critic: a target whose value `φ(x)ᵀW` is
+    /// negative at a stack point or at the current state is rejected and the critic keeps
+    /// its weights (`OnlineLearner::rejected_targets` counts them). The game's value is
+    /// nonnegative for `Q, R >= 0`, so such a fit is no value function (DESIGN.md §4).
+    /// Default `true`; other critic laws ignore it.
+    pub reject_negative_targets: bool,
 }
 
 impl Default for Exploration {
@@ -301,6 +307,7 @@ impl Default for LearnerConfig {
             criteria: Criteria::default(),
             run: RunConfig::default(),
             seed: 0,
+            reject_negative_targets: true,
         }
     }
 }

@@ -12,10 +12,11 @@ use super::actor::{actor_rates, actor_sizes, greedy, policy};
 use super::config::{ConfigError, CriticLaw, InitialWeights, LearnerConfig, Replay};
 use super::critic::{bellman_point, eval_point, weight, StackSums};
 use super::exploration::Probe;
-use super::linalg::{gram_of_rows, FactorInfo, SpdSolver};
+use super::linalg::{cholesky_in_place, gram_of_rows, FactorInfo, SpdSolver};
 use super::problem::{Layout, PointScratch, Problem};
 use super::robust;
 use super::stack::{Admission, HistoryStack};
+use crate::basis::Basis;
 use crate::integrate::Rk4;
 use crate::math::{dot, DVector, Real};
 
@@ -29,6 +30,14 @@ const RIDGE_REL: Real = 1e-12;
 /// machine epsilon): beyond it the Gram is numerically singular and the least-squares /
 /// value-iteration solve returns a ridge-dominated minimum-norm fit, not an estimate.
 pub const MAX_STACK_CONDITION: Real = 6.7e7;
+
+/// Relative tolerance of the value-sign guard on least-squares targets
+/// ([`LearnerConfig::reject_negative_targets`]; `OnlineLearner::target_is_nonnegative`):
+/// far above rounding (about `L ε ≈ 2e-14` of the terms), far below the O(1) negativity of
+/// the fits it exists to catch (the 78-point stack's first target: `P` eigenvalues down to
+/// -12 against a largest of 10), and below the smallest eigenvalue the quadrotor's hover
+/// game has relative to its largest (0.0039 / 6.05 = 6.4e-4).
+pub const VALUE_SIGN_TOL: Real = 1e-6;
 
 /// The online zero-sum-game learner for one problem and configuration.
 ///
@@ -62,6 +71,12 @@ pub struct OnlineLearner<'a> {
     held: bool,
     /// Number of least-squares / value-iteration updates skipped because `held`.
     held_updates: usize,
+    /// Least-squares targets rejected by the value-sign guard ([`Self::rejected_targets`]).
+    rejected_targets: usize,
+    /// The last least-squares target was rejected.
+    target_rejected: bool,
+    /// `n x n` scratch for the guard's quadratic form.
+    pform: Vec<Real>,
 }
 
 impl<'a> OnlineLearner<'a> {
@@ -119,6 +134,9 @@ impl<'a> OnlineLearner<'a> {
             },
             held: true,
             held_updates: 0,
+            rejected_targets: 0,
+            target_rejected: false,
+            pform: vec![0.0; n * n],
             pb,
             cfg,
             lay,
@@ -177,6 +195,8 @@ impl<'a> OnlineLearner<'a> {
         self.stack_changed = true;
         self.held = true;
         self.held_updates = 0;
+        self.rejected_targets = 0;
+        self.target_rejected = false;
         if let Some(o) = self.cfg.stack.off_trajectory.clone() {
             let mut x = vec![0.0; lay.n];
             let count = o.count.unwrap_or((2 * lay.l).max(40));
@@ -394,6 +414,7 @@ impl<'a> OnlineLearner<'a> {
             let wc = self.lay.wc();
             self.w_ls.copy_from_slice(&y[wc..wc + l]);
             self.held_updates += 1;
+            self.target_rejected = false;
             return;
         }
         let k = self.stack.len();
@@ -435,6 +456,63 @@ impl<'a> OnlineLearner<'a> {
         }
         self.factor_info = self.solver.factor(&self.gram);
         self.solver.solve(&mut self.w_ls);
+        self.target_rejected = self.cfg.reject_negative_targets && !self.target_is_nonnegative(y);
+        if self.target_rejected {
+            let wc = self.lay.wc();
+            self.w_ls.copy_from_slice(&y[wc..wc + l]);
+            self.rejected_targets += 1;
+        }
+    }
+
+    /// The value-sign guard on a least-squares target `W_ls`: `V̂ = φᵀ W_ls` must be
+    /// nonnegative. For a quadratic basis ([`Basis::quadratic_form`]) that is checked
+    /// everywhere, as `P + δ I` positive definite (Cholesky) with `δ` = [`VALUE_SIGN_TOL`]
+    /// times the largest `|P_ii|`; for other bases at every stack point and the current
+    /// state, as `φ(x)ᵀ W_ls >= -`[`VALUE_SIGN_TOL`]` Σ |φ_j w_j|`.
+    ///
+    /// With `Q, R >= 0` the game's value is nonnegative wherever it exists (the operator's
+    /// best reply to `d = 0` already costs `>= 0`, and the adversary can only raise it), so
+    /// a negative fit is not a value function: the policy evaluation of a non-stabilising
+    /// policy (its Lyapunov solution is indefinite), or an ill-posed fit (an exactly
+    /// determined stack fits the basis's model error, DESIGN.md §4). The greedy actors of
+    /// such a fit diverge; rejected, the critic keeps its weights. Sampled points alone are
+    /// too weak for quadratics: the 78-point stack's first fit is positive at all 78 points
+    /// and the current state, with `P` eigenvalues down to -12.
+    fn target_is_nonnegative(&mut self, y: &[Real]) -> bool {
+        let n = self.lay.n;
+        if self.pb.basis.quadratic_form(&self.w_ls, &mut self.pform) {
+            let scale = (0..n)
+                .map(|i| self.pform[i * n + i].abs())
+                .fold(0.0, Real::max);
+            for i in 0..n {
+                self.pform[i * n + i] += VALUE_SIGN_TOL * scale;
+            }
+            return scale > 0.0 && cholesky_in_place(&mut self.pform, n);
+        }
+        let nonneg = |basis: &(dyn Basis + Sync), x: &[Real], phi: &mut [Real], w: &[Real]| {
+            basis.eval(x, phi);
+            let (v, mag) = phi
+                .iter()
+                .zip(w)
+                .fold((0.0, 0.0), |(v, m), (p, w)| (v + p * w, m + (p * w).abs()));
+            v >= -VALUE_SIGN_TOL * mag
+        };
+        if !nonneg(self.pb.basis, &y[..n], &mut self.sp.phi, &self.w_ls) {
+            return false;
+        }
+        (0..self.stack.len())
+            .all(|i| nonneg(self.pb.basis, self.stack.x(i), &mut self.sp.phi, &self.w_ls))
+    }
+
+    /// Least-squares targets rejected so far by the value-sign guard
+    /// ([`LearnerConfig::reject_negative_targets`]): the critic kept its weights instead.
+    pub fn rejected_targets(&self) -> usize {
+        self.rejected_targets
+    }
+
+    /// The last least-squares target was rejected by the value-sign guard.
+    pub fn target_rejected(&self) -> bool {
+        self.target_rejected
     }
 
     /// Bellman data of the current point into `self.sc.rho` (see [`Self::update_targets`]);
@@ -651,6 +729,9 @@ pub struct Diagnostics {
     pub critic_held: bool,
     /// Updates at which the critic was held ([`OnlineLearner::held_updates`]).
     pub held_updates: usize,
+    /// Least-squares targets rejected by the value-sign guard
+    /// ([`OnlineLearner::rejected_targets`]).
+    pub rejected_targets: usize,
 }
 
 /// Result of [`OnlineRun::run`].
@@ -784,6 +865,7 @@ impl<'a> OnlineRun<'a> {
             ridge: self.learner.factor_info().ridge,
             critic_held: self.learner.critic_held(),
             held_updates: self.learner.held_updates(),
+            rejected_targets: self.learner.rejected_targets(),
         };
         RunReport {
             status,
@@ -891,5 +973,65 @@ mod tests {
             let d: Real = rep.critic.iter().zip(&w0).map(|(a, b)| (a - b).abs()).sum();
             assert!(d > 1e-2, "{critic:?}: moved {d}");
         }
+    }
+
+    /// Least-squares policy iteration on the unstable scalar plant `ẋ = x + u` (`Q = R = 1`,
+    /// basis `x²`, no adversary), whose Riccati equation `2p - p² + 1 = 0` has the
+    /// stabilising root `1 + √2` and the non-stabilising `1 - √2`. Returns the final weight
+    /// and the rejected-target count.
+    fn scalar_pi(w0: Real, guard: bool) -> (Real, usize) {
+        let sys = LinearSystem {
+            a: DMatrix::from_row_slice(1, 1, &[1.0]),
+            b: DMatrix::from_row_slice(1, 1, &[1.0]),
+            d: DMatrix::zeros(1, 0),
+        };
+        let basis = QuadraticBasis::new(1);
+        let q = QuadraticState(DMatrix::identity(1, 1));
+        let r = QuadraticInput::scalar(1, 1.0).unwrap();
+        let pb = Problem {
+            system: &sys,
+            basis: &basis,
+            state_cost: &q,
+            input_cost: &r,
+            gamma: 5.0,
+        };
+        let cfg = LearnerConfig {
+            critic: CriticLaw::LeastSquares { period: 0.1 },
+            init: InitialWeights::WarmStart {
+                w0: vec![w0],
+                perturbation: 0.0,
+            },
+            run: RunConfig {
+                step: 0.01,
+                duration: 4.0,
+            },
+            reject_negative_targets: guard,
+            ..LearnerConfig::default()
+        };
+        let rep = OnlineRun::new(pb, cfg, &[0.1]).unwrap().run();
+        (rep.critic[0], rep.diagnostics.rejected_targets)
+    }
+
+    #[test]
+    fn value_sign_guard_rejects_the_evaluation_of_a_destabilising_policy() {
+        let root = 1.0 + libm::sqrt(2.0);
+        // u = 0 is not stabilising: its policy evaluation 2p + 1 = 0 gives p = -1/2, and
+        // policy iteration from there converges to the wrong root 1 - √2 (the greedy policy
+        // u = -p x of a negative p pushes the state away).
+        let (w, rejected) = scalar_pi(0.0, false);
+        assert_eq!(rejected, 0);
+        assert!((w - (1.0 - libm::sqrt(2.0))).abs() < 1e-3, "unguarded: {w}");
+        // Guarded, every such target is rejected and the critic keeps its weight exactly.
+        let (w, rejected) = scalar_pi(0.0, true);
+        assert!(rejected > 30, "{rejected}");
+        assert_eq!(w, 0.0);
+        // From a stabilising start (u = -3x, target (1 + 9)/4 = 2.5 > 0) nothing is rejected
+        // and the stabilising root is reached.
+        let (w, rejected) = scalar_pi(3.0, true);
+        assert_eq!(rejected, 0);
+        assert!(
+            (w - root).abs() < 1e-3,
+            "guarded from a stabilising start: {w}"
+        );
     }
 }

@@ -97,6 +97,7 @@ impl Backend for ScenarioBackend {
                 trace: trace_of(&f.result.log, &run.name, &run.label),
                 divergence: divergence(&f.result.status),
                 critic_rel_error: f.critic_rel_error,
+                critic_updates_skipped: f.stack.map(|s| (s.held_updates, s.rejected_targets)),
                 value_at_start: f.result.stats.initial_value,
                 gare_value_at_start: f.gare_value_at_start,
                 max_tilt_deg: Some(f.result.stats.max_tilt.to_degrees()),

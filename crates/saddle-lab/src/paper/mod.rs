@@ -274,6 +274,9 @@ pub struct Flown {
     pub divergence: Option<String>,
     /// Critic error vs the hover GARE weights at the start and the end (learned runs).
     pub critic_rel_error: Option<(f64, f64)>,
+    /// Learned runs: least-squares updates held (stack could not identify the critic) and
+    /// targets rejected by the value-sign guard, counted from the controller's start.
+    pub critic_updates_skipped: Option<(usize, usize)>,
     /// `V̂(e(0))` for the L2-gain slack.
     pub value_at_start: Option<f64>,
     /// The hover-GARE value `e(0)ᵀ P e(0)` of the true initial error.
@@ -473,6 +476,8 @@ pub fn run_paper(
                         divergence: f.divergence.clone(),
                         critic_rel_error_vs_gare: f.critic_rel_error.map(|c| c.1),
                         critic_rel_error_vs_gare_initial: f.critic_rel_error.map(|c| c.0),
+                        critic_held_updates: f.critic_updates_skipped.map(|c| c.0),
+                        critic_rejected_targets: f.critic_updates_skipped.map(|c| c.1),
                         value_at_start: if continues { None } else { f.value_at_start },
                         gare_value_at_start: if continues {
                             None

@@ -49,6 +49,12 @@ pub struct RunSummary {
     pub critic_rel_error_vs_gare: Option<f64>,
     /// The same for the initial weights, so the learning shows.
     pub critic_rel_error_vs_gare_initial: Option<f64>,
+    /// Least-squares updates at which the critic held its weights because the stack could
+    /// not identify it (learned runs; counted from the controller's start).
+    pub critic_held_updates: Option<usize>,
+    /// Least-squares targets the critic rejected because their value was negative (the
+    /// learner's value-sign guard; learned runs, counted from the controller's start).
+    pub critic_rejected_targets: Option<usize>,
     /// `γ² ∫|u_a|² + V̂(e(0)) − ∫ Q + R_s` (eq. 62 with its initial-state term), with the
     /// controller's own value estimate `V̂(e(0))` (learned runs).
     pub l2_gain_slack: Option<f64>,
@@ -93,6 +99,10 @@ pub struct RunFacts {
     pub critic_rel_error_vs_gare: Option<f64>,
     /// Critic error vs the GARE weights at the start (learned runs).
     pub critic_rel_error_vs_gare_initial: Option<f64>,
+    /// Held least-squares updates (learned runs).
+    pub critic_held_updates: Option<usize>,
+    /// Rejected least-squares targets (learned runs).
+    pub critic_rejected_targets: Option<usize>,
     /// The controller's value estimate `V̂(e(0))`, for the L2-gain slack (main run).
     pub value_at_start: Option<f64>,
     /// The hover-GARE value `e(0)ᵀ P e(0)` of the true initial error.
@@ -145,6 +155,8 @@ impl RunSummary {
             gamma: facts.gamma,
             critic_rel_error_vs_gare: finite(facts.critic_rel_error_vs_gare),
             critic_rel_error_vs_gare_initial: finite(facts.critic_rel_error_vs_gare_initial),
+            critic_held_updates: facts.critic_held_updates,
+            critic_rejected_targets: facts.critic_rejected_targets,
             l2_gain_slack,
             l2_gain_slack_gare_value,
             policy_region_entry_s: region.map(|d| d.from_s),

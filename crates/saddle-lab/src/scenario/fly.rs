@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use saddle_core::learner::LearnerConfig;
 use saddle_quad::controllers::learned::{
-    LearnedController, LearnedGame, LearnedSettings, CRITIC_LEN, ERROR_CLIP,
+    LearnedController, LearnedGame, LearnedSettings, StackDiagnostics, CRITIC_LEN, ERROR_CLIP,
 };
 use saddle_quad::dynamics::Plant;
 use saddle_quad::error_system::AdversaryMap as GameMap;
@@ -56,6 +56,9 @@ pub struct Flight {
     /// Learned controller: relative distance of its critic weights from the hover-GARE
     /// weights, at construction and at the end of this flight.
     pub critic_rel_error: Option<(f64, f64)>,
+    /// Learned controller: its history stack and critic-update counts at the end of this
+    /// flight (held updates, targets rejected by the value-sign guard).
+    pub stack: Option<StackDiagnostics>,
     /// `e(0)ᵀ P e(0)` of the first logged error with the hover-GARE `P`, when the run built
     /// the hover game (learned controller, `worst_case_gare` or an `error_clip` bound).
     pub gare_value_at_start: Option<f64>,
@@ -409,7 +412,13 @@ fn run_one(
     })
 }
 
-fn flight(s: &Scenario, b: &Built, result: SimResult, critic: Option<(f64, f64)>) -> Flight {
+fn flight(
+    s: &Scenario,
+    b: &Built,
+    result: SimResult,
+    critic: Option<(f64, f64)>,
+    stack: Option<StackDiagnostics>,
+) -> Flight {
     let gare_value_at_start = b.game.as_ref().and_then(|g| {
         let e = nalgebra::DVector::from_row_slice(&result.log.rows.first()?.error);
         Some(e.dot(&(g.p() * &e)))
@@ -420,6 +429,7 @@ fn flight(s: &Scenario, b: &Built, result: SimResult, critic: Option<(f64, f64)>
         metrics,
         log_path: b.log_path.clone(),
         critic_rel_error: critic,
+        stack,
         gare_value_at_start,
     }
 }
@@ -467,7 +477,7 @@ pub fn fly_chain(chain: &[Scenario], log_dir: Option<&Path>) -> Result<Vec<Fligh
         let mut ctl =
             baselines::build(bk, &b.plant, &opts).map_err(|e| failed(o, "baseline", e))?;
         let result = run_one(first, b, &mut ctl)?;
-        return Ok(vec![flight(first, b, result, None)]);
+        return Ok(vec![flight(first, b, result, None, None)]);
     }
     let settings = learned_settings(first, &built[0])?;
     let lg =
@@ -483,7 +493,8 @@ pub fn fly_chain(chain: &[Scenario], log_dir: Option<&Path>) -> Result<Vec<Fligh
         let initial = game.critic_rel_error(ctl.initial_weights());
         let result = run_one(s, b, &mut ctl)?;
         let end = game.critic_rel_error(ctl.weights());
-        flights.push(flight(s, b, result, Some((initial, end))));
+        let stack = ctl.stack_diagnostics();
+        flights.push(flight(s, b, result, Some((initial, end)), Some(stack)));
     }
     Ok(flights)
 }

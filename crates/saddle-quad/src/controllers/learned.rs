@@ -507,6 +507,12 @@ pub struct StackDiagnostics {
     pub trajectory_admitted: usize,
     /// Trajectory points offered so far.
     pub trajectory_offered: usize,
+    /// Least-squares updates at which the critic was held because the stack could not
+    /// identify it ([`OnlineLearner::held_updates`]).
+    pub held_updates: usize,
+    /// Least-squares targets rejected by the value-sign guard
+    /// ([`OnlineLearner::rejected_targets`]).
+    pub rejected_targets: usize,
 }
 
 /// The learned zero-sum-game controller (module docs).
@@ -640,6 +646,8 @@ impl<'a> LearnedController<'a> {
             condition: st.sigma_max() / st.sigma_min(),
             trajectory_admitted: self.admitted,
             trajectory_offered: self.offered,
+            held_updates: self.learner.held_updates(),
+            rejected_targets: self.learner.rejected_targets(),
         }
     }
 
