@@ -40,6 +40,20 @@ fn row(r: &RunSummary) -> String {
         (None, None) => "–".to_string(),
         (a, b) => format!("{} → {}", num(a, 3), num(b, 3)),
     };
+    // Least-squares updates the critic skipped (stack could not identify it; target with
+    // negative value): a critic that did not move says why here.
+    let skipped = [
+        ("held", r.critic_held_updates),
+        ("rejected", r.critic_rejected_targets),
+    ]
+    .iter()
+    .filter_map(|(what, n)| n.filter(|n| *n > 0).map(|n| format!("{what} {n}")))
+    .collect::<Vec<_>>();
+    let critic = if skipped.is_empty() {
+        critic
+    } else {
+        format!("{critic} ({})", skipped.join(", "))
+    };
     let status = match (&r.error, &r.divergence) {
         (Some(e), _) => format!("**not flown** ({e})"),
         (None, Some(d)) => format!("**diverged** ({d})"),
@@ -260,7 +274,9 @@ pub fn render_report(summary: &Summary, studies: &[StudyInfo], figures: &[Writte
         "Columns: RMS and max of \\|ξ − ξ_d\\| over the error window (m); max tilt (deg); \
          attenuation ratio ∫(Q + R_s)/∫\\|u_a\\|² over the run (eq. 62; only the attenuation test, \
          started on the reference with frozen weights, makes it a test of the bound γ² = {}); \
-         critic relative error vs the hover GARE weights, initial → final; L2-gain slack \
+         critic relative error vs the hover GARE weights, initial → final (with the \
+         least-squares updates it skipped: held while the stack could not identify the critic, \
+         rejected when the fit's value was negative; DESIGN.md §4); L2-gain slack \
          γ²∫\\|u_a\\|² + V(e(0)) − ∫(Q + R_s) from the start, with V the controller's own \
          estimate V̂ (learned runs; the learned controller values its clipped game state, so V̂(e(0)) \
          is far below the value of the true 24 m initial error) and with the hover-GARE value \
