@@ -625,3 +625,87 @@ proptest! {
         }
     }
 }
+
+/// The first least-squares target of policy iteration from the greedy policy of `P0` on a
+/// one-player linear problem (`D = 0`, `Q = I`, `R = 1`), with and without the value-sign
+/// guard; also `A_cl = A - B Bᵀ P0` and its Lyapunov solution `P` of
+/// `A_clᵀ P + P A_cl + Q + P0 B Bᵀ P0 = 0`.
+fn first_target(
+    a: &DMatrix<Real>,
+    b: &DMatrix<Real>,
+    p0: &DMatrix<Real>,
+    guard: bool,
+) -> (bool, Vec<Real>) {
+    let sys = LinearSystem {
+        a: a.clone(),
+        b: b.clone(),
+        d: DMatrix::zeros(2, 0),
+    };
+    let basis = QuadraticBasis::new(2);
+    let q = QuadraticState(DMatrix::identity(2, 2));
+    let r = QuadraticInput::scalar(1, 1.0).unwrap();
+    let pb = Problem {
+        system: &sys,
+        basis: &basis,
+        state_cost: &q,
+        input_cost: &r,
+        gamma: 5.0,
+    };
+    let mut cfg = LearnerConfig::default();
+    cfg.critic = CriticLaw::LeastSquares { period: 0.1 };
+    cfg.init = InitialWeights::WarmStart {
+        w0: basis.weights_from_p(p0).unwrap().as_slice().to_vec(),
+        perturbation: 0.0,
+    };
+    cfg.stack.capacity = Some(20);
+    cfg.reject_negative_targets = guard;
+    let mut learner = OnlineLearner::new(pb, quiet(cfg)).unwrap();
+    let y = learner.initial_state(&[0.5, -0.5]).unwrap();
+    learner.update_targets(0.0, y.as_slice());
+    (learner.target_rejected(), learner.ls_target().to_vec())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// Lyapunov's theorem decides the guard: with `Q + Kᵀ R K ≻ 0` the policy-evaluation
+    /// solution is positive definite exactly when `A_cl` is Hurwitz, so the first target is
+    /// rejected exactly for the non-stabilising policies. Unguarded, the target is that
+    /// Lyapunov solution (exact data: linear plant, quadratic basis), to 1e-8 relative
+    /// (a 3-unknown least-squares fit of noise-free data; the cases are kept away from the
+    /// stability boundary, |tr A_cl|, |det A_cl| >= 0.1, where the solution blows up).
+    #[test]
+    fn guard_rejects_exactly_the_non_stabilising_policies(
+        a in proptest::collection::vec(-2.0f64..2.0, 4),
+        b in proptest::collection::vec(-1.5f64..1.5, 2),
+        p in proptest::collection::vec(-2.0f64..2.0, 3),
+    ) {
+        let a = DMatrix::from_row_slice(2, 2, &a);
+        let b = DMatrix::from_column_slice(2, 1, &b);
+        let p0 = DMatrix::from_row_slice(2, 2, &[p[0], p[1], p[1], p[2]]);
+        let k = b.transpose() * &p0;
+        let a_cl = &a - &b * &k;
+        let (tr, det) = (a_cl.trace(), a_cl.determinant());
+        prop_assume!(tr.abs() >= 0.1 && det.abs() >= 0.1);
+        let hurwitz = tr < 0.0 && det > 0.0;
+        let p_lyap = lyapunov(&a_cl, &(DMatrix::identity(2, 2) + k.transpose() * &k));
+        let basis = QuadraticBasis::new(2);
+        let want = basis.weights_from_p(&p_lyap).unwrap();
+
+        let (rejected, unguarded) = first_target(&a, &b, &p0, false);
+        prop_assert!(!rejected);
+        prop_assert!(rel(&unguarded, want.as_slice()) < 1e-8, "{unguarded:?} vs {want}");
+        let pd = p_lyap[(0, 0)] > 0.0 && p_lyap.determinant() > 0.0;
+        prop_assert_eq!(pd, hurwitz, "Lyapunov's theorem");
+
+        let (rejected, guarded) = first_target(&a, &b, &p0, true);
+        prop_assert_eq!(rejected, !hurwitz, "A_cl = {}", a_cl);
+        if rejected {
+            // The critic keeps its weights: the target is the warm start.
+            let w0 = basis.weights_from_p(&p0).unwrap();
+            prop_assert_eq!(guarded.as_slice(), w0.as_slice());
+        } else {
+            prop_assert_eq!(guarded, unguarded);
+        }
+    }
+}
