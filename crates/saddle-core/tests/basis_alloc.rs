@@ -8,7 +8,6 @@ use saddle_core::saturation::{SaturatedCost, Saturation};
 mod counting_alloc;
 use counting_alloc::allocations;
 
-#[test]
 fn inner_loop_does_not_allocate() {
     let q = QuadraticBasis::new(12);
     let m = MonomialBasis::new(
@@ -70,4 +69,12 @@ fn inner_loop_does_not_allocate() {
         std::hint::black_box(vec![1.0_f64; 8]);
     });
     assert!(probe >= 1);
+}
+
+/// Runs without the libtest harness (`harness = false` in Cargo.toml): the harness's main
+/// thread allocates while a test starts (spawning it, recording it as running), and on a
+/// loaded machine that lands inside the process-wide count (seen once: 4 allocations).
+fn main() {
+    inner_loop_does_not_allocate();
+    println!("basis_alloc: inner_loop_does_not_allocate ok");
 }

@@ -6,7 +6,6 @@ use saddle_core::math::{DVector, Real};
 mod counting_alloc;
 use counting_alloc::allocations;
 
-#[test]
 fn integration_does_not_allocate() {
     // A 12-state linear oscillator chain, run-time sized.
     let n = 12;
@@ -35,4 +34,12 @@ fn integration_does_not_allocate() {
         std::hint::black_box(vec![1.0_f64; 8]);
     });
     assert!(probe >= 1);
+}
+
+/// Runs without the libtest harness (`harness = false` in Cargo.toml): the harness's main
+/// thread allocates while a test starts (spawning it, recording it as running), and on a
+/// loaded machine that lands inside the process-wide count (seen once: 4 allocations).
+fn main() {
+    integration_does_not_allocate();
+    println!("integrate_alloc: integration_does_not_allocate ok");
 }

@@ -13,7 +13,6 @@ use saddle_core::math::DMatrix;
 use saddle_core::system::LinearSystem;
 mod counting_alloc;
 use counting_alloc::allocations;
-#[test]
 fn update_step_does_not_allocate() {
     let sys = LinearSystem {
         a: DMatrix::from_row_slice(
@@ -78,4 +77,12 @@ fn update_step_does_not_allocate() {
         std::hint::black_box(vec![1.0_f64; 8]);
     });
     assert!(probe >= 1);
+}
+
+/// Runs without the libtest harness (`harness = false` in Cargo.toml): the harness's main
+/// thread allocates while a test starts (spawning it, recording it as running), and on a
+/// loaded machine that lands inside the process-wide count (seen once: 4 allocations).
+fn main() {
+    update_step_does_not_allocate();
+    println!("learner_alloc: update_step_does_not_allocate ok");
 }

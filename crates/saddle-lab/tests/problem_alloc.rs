@@ -12,7 +12,6 @@ use std::alloc::System;
 #[global_allocator]
 static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
-#[test]
 fn expression_system_and_basis_do_not_allocate() {
     let ps = builtin_problems();
     let p = ps
@@ -53,4 +52,12 @@ fn expression_system_and_basis_do_not_allocate() {
     let probe = Region::new(GLOBAL);
     std::hint::black_box(vec![1.0_f64; 8]);
     assert!(probe.change().allocations >= 1);
+}
+
+/// Runs without the libtest harness (`harness = false` in Cargo.toml): the harness's main
+/// thread allocates while a test starts (spawning it, recording it as running), and on a
+/// loaded machine that lands inside the process-wide count (seen once: 4 allocations).
+fn main() {
+    expression_system_and_basis_do_not_allocate();
+    println!("problem_alloc: expression_system_and_basis_do_not_allocate ok");
 }

@@ -70,7 +70,6 @@ fn allocations(duration: f64) -> usize {
     stats.allocations + stats.reallocations
 }
 
-#[test]
 fn run_allocations_do_not_grow_with_duration() {
     // The counting allocator is global and libtest's main thread may allocate at any moment
     // (a few allocations seen once in a while); the minimum over repeats excludes it.
@@ -78,4 +77,12 @@ fn run_allocations_do_not_grow_with_duration() {
     let short = min_of(0.5);
     let long = min_of(5.0);
     assert_eq!(short, long, "per-period allocations: {short} vs {long}");
+}
+
+/// Runs without the libtest harness (`harness = false` in Cargo.toml): the harness's main
+/// thread allocates while a test starts (spawning it, recording it as running), and on a
+/// loaded machine that lands inside the process-wide count (seen once: 4 allocations).
+fn main() {
+    run_allocations_do_not_grow_with_duration();
+    println!("sim_alloc: run_allocations_do_not_grow_with_duration ok");
 }

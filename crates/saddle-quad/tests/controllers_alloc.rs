@@ -19,7 +19,6 @@ use std::hint::black_box;
 #[global_allocator]
 static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
-#[test]
 fn control_does_not_allocate() {
     let v = Vehicle::bebop2();
     // Any gain with an invertible torque-by-angle block will do for the allocation check.
@@ -63,4 +62,12 @@ fn control_does_not_allocate() {
     let stats = region.change();
     assert_eq!(stats.allocations, 0, "{stats:?}");
     assert_eq!(stats.reallocations, 0, "{stats:?}");
+}
+
+/// Runs without the libtest harness (`harness = false` in Cargo.toml): the harness's main
+/// thread allocates while a test starts (spawning it, recording it as running), and on a
+/// loaded machine that lands inside the process-wide count (seen once: 4 allocations).
+fn main() {
+    control_does_not_allocate();
+    println!("controllers_alloc: control_does_not_allocate ok");
 }

@@ -22,7 +22,6 @@ use std::alloc::System;
 #[global_allocator]
 static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
-#[test]
 fn control_does_not_allocate() {
     let plant = Plant::bebop2();
     let v = *plant.vehicle();
@@ -79,4 +78,12 @@ fn control_does_not_allocate() {
         assert_eq!(change.allocations + change.reallocations, 0);
         assert!(ctl.stack_diagnostics().trajectory_offered > 0);
     }
+}
+
+/// Runs without the libtest harness (`harness = false` in Cargo.toml): the harness's main
+/// thread allocates while a test starts (spawning it, recording it as running), and on a
+/// loaded machine that lands inside the process-wide count (seen once: 4 allocations).
+fn main() {
+    control_does_not_allocate();
+    println!("error_system_learned_alloc: control_does_not_allocate ok");
 }

@@ -17,7 +17,6 @@ use std::hint::black_box;
 #[global_allocator]
 static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
-#[test]
 fn evaluation_does_not_allocate() {
     // Construction may allocate (the polynomial's LU solve): do it before the region.
     let w = [
@@ -66,4 +65,12 @@ fn evaluation_does_not_allocate() {
     assert_eq!(stats.allocations, 0, "{stats:?}");
     assert_eq!(stats.reallocations, 0, "{stats:?}");
     assert!(ok > 0 && failed > 0);
+}
+
+/// Runs without the libtest harness (`harness = false` in Cargo.toml): the harness's main
+/// thread allocates while a test starts (spawning it, recording it as running), and on a
+/// loaded machine that lands inside the process-wide count (seen once: 4 allocations).
+fn main() {
+    evaluation_does_not_allocate();
+    println!("flatness_alloc: evaluation_does_not_allocate ok");
 }

@@ -15,7 +15,6 @@ use std::hint::black_box;
 #[global_allocator]
 static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
-#[test]
 fn plant_steps_do_not_allocate() {
     let plants = [
         Plant::new(Vehicle::bebop2(), PlantConfig::default()).unwrap(),
@@ -79,4 +78,12 @@ fn plant_steps_do_not_allocate() {
     assert!(clamped > 0);
     assert!(refused > 0);
     assert!(states.iter().all(|s| s.iter().all(|x| x.is_finite())));
+}
+
+/// Runs without the libtest harness (`harness = false` in Cargo.toml): the harness's main
+/// thread allocates while a test starts (spawning it, recording it as running), and on a
+/// loaded machine that lands inside the process-wide count (seen once: 4 allocations).
+fn main() {
+    plant_steps_do_not_allocate();
+    println!("plant_alloc: plant_steps_do_not_allocate ok");
 }
