@@ -5,8 +5,10 @@
 //!
 //! Why: without its thrust floor the controller braked the climb with zero collective thrust
 //! while `b3_d` sat on its 36° cap, the adversary's torques met rotors that could not push back,
-//! and the vehicle reached 47.7° at t = 2.13 s (se3.rs module docs). The limit is a hard bound,
-//! so no tolerance: the tilt over every control period must be at most 40°.
+//! and the vehicle reached 47.7° at t = 2.13 s; with the floor alone, rotor clamping distorted
+//! the torques and it reached 38.6°; with attitude-priority allocation as well, 31.0° at
+//! t = 1.86 s (se3.rs module docs). The limit is a hard bound, so no tolerance: the tilt over
+//! every control period must be at most 40°.
 
 use saddle_lab::scenario;
 use saddle_lab::sim::SimStatus;
@@ -16,9 +18,9 @@ use std::path::Path;
 #[test]
 fn se3_respects_the_tilt_limit_under_the_bounded_worst_case_adversary() {
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper/cmp_se3.toml");
-    // The tilt peaks while the climb from the start is braked (measured: t ≈ 2.1 s, with a
-    // second, smaller swing near 3.5 s when the altitude overshoots); 10 s covers both and the
-    // settling onto the circle, and keeps the debug build fast.
+    // The tilt peaks while the climb from the start is braked (measured: t ≈ 1.9-2.1 s, with a
+    // second, smaller swing when the altitude overshoots); 10 s covers both and the settling
+    // onto the circle, and keeps the debug build fast.
     let s = scenario::load(&file).unwrap().with_duration(10.0).unwrap();
     let f = scenario::fly::fly(&s, None).unwrap_or_else(|e| panic!("{e}"));
     let r = &f.result;

@@ -142,4 +142,121 @@ impl Mixer {
         let rep = self.clamp(&mut t);
         (t, rep)
     }
+
+    /// The wrench closest to `wrench` in the order roll/pitch torque, then yaw torque, then
+    /// collective, that the rotors can produce within `[0, T_max]` (so [`Mixer::clamp`] never
+    /// binds): a controller-side allocation that moves the collective, and if that is not
+    /// enough gives up yaw, before it touches the torques that hold the attitude.
+    ///
+    /// 1. Roll and pitch alone (`τ_ψ = 0`): if their thrust spread `max - min` exceeds `T_max`
+    ///    no collective fits them, so both torques are scaled down together to spread `T_max`.
+    /// 2. The largest fraction `s` in `[0, 1]` of the yaw torque whose added spread still fits.
+    /// 3. The collective is shifted, all four rotors by the same amount, until every rotor is
+    ///    inside `[0, T_max]` (raised when a rotor would have to pull).
+    ///
+    /// Giving up yaw before collective (the other order) let the adversary's yaw torque spin
+    /// the SE(3) baseline up to 35 rad/s in the baselines study. A feasible `wrench` is
+    /// returned unchanged.
+    pub fn prioritize_attitude(&self, wrench: &Vector4<f64>) -> Vector4<f64> {
+        let tmax = self.max_thrust;
+        if self
+            .thrusts(wrench)
+            .iter()
+            .all(|&t| (0.0..=tmax).contains(&t))
+        {
+            return *wrench;
+        }
+        // 1. Roll/pitch only, scaled so that their spread fits.
+        let mut out = Vector4::new(wrench[0], wrench[1], wrench[2], 0.0);
+        let t = self.thrusts(&out);
+        let spread = t.max() - t.min();
+        if spread > tmax {
+            let k = tmax / spread;
+            out[1] *= k;
+            out[2] *= k;
+        }
+        // 2. Yaw: rotor i gets d_i = ±τ_ψ / (4 C_M); the spread of b + s d stays within T_max
+        //    while b_i - b_j + s (d_i - d_j) <= T_max for every pair with d_i > d_j.
+        let b = self.thrusts(&out);
+        let d = self.thrusts(&Vector4::new(0.0, 0.0, 0.0, wrench[3]));
+        let mut s: f64 = 1.0;
+        for i in 0..4 {
+            for j in 0..4 {
+                let dd = d[i] - d[j];
+                if dd > 0.0 {
+                    s = s.min((tmax - (b[i] - b[j])) / dd);
+                }
+            }
+        }
+        out[3] = s.clamp(0.0, 1.0) * wrench[3];
+        // 3. Shift the collective into range (the spread fits now).
+        let t = self.thrusts(&out);
+        let (lo, hi) = (t.min(), t.max());
+        if lo < 0.0 {
+            out[0] -= 4.0 * lo;
+        } else if hi > tmax {
+            out[0] -= 4.0 * (hi - tmax);
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn mixer() -> Mixer {
+        Mixer {
+            arm: 0.08,
+            moment_coeff: 0.016,
+            max_thrust: 3.0,
+        }
+    }
+
+    proptest! {
+        /// The allocation is always producible, leaves feasible wrenches alone, keeps the
+        /// roll/pitch direction (a common scale in (0, 1]), and keeps roll/pitch exactly when
+        /// their spread fits.
+        #[test]
+        fn prioritized_wrench_is_feasible_and_keeps_the_attitude_torques(
+            f in -2.0f64..16.0,
+            tr in -0.6f64..0.6,
+            tp in -0.6f64..0.6,
+            ty in -0.2f64..0.2,
+        ) {
+            let m = mixer();
+            let w = Vector4::new(f, tr, tp, ty);
+            let out = m.prioritize_attitude(&w);
+            let t = m.thrusts(&out);
+            let tol = 1e-12;
+            prop_assert!(t.iter().all(|&x| x >= -tol && x <= m.max_thrust + tol), "{t:?}");
+            if m.thrusts(&w).iter().all(|&x| (0.0..=m.max_thrust).contains(&x)) {
+                prop_assert_eq!(out, w);
+            }
+            // Roll/pitch: scaled by one factor k in (0, 1], exactly 1 when their spread fits.
+            let rp_spread = {
+                let t = m.thrusts(&Vector4::new(0.0, tr, tp, 0.0));
+                t.max() - t.min()
+            };
+            let k = if rp_spread > m.max_thrust { m.max_thrust / rp_spread } else { 1.0 };
+            prop_assert!((out[1] - k * tr).abs() <= 1e-12 && (out[2] - k * tp).abs() <= 1e-12);
+            // Yaw keeps its sign and never grows.
+            prop_assert!(out[3] * ty >= 0.0 && out[3].abs() <= ty.abs() + 1e-15);
+        }
+    }
+
+    #[test]
+    fn a_rotor_that_would_pull_raises_the_collective_and_keeps_yaw() {
+        let m = mixer();
+        // Low collective with a roll/pitch demand: rotor 1 would need negative thrust.
+        let w = Vector4::new(1.0, 0.1, 0.1, 0.02);
+        assert!(m.thrusts(&w).min() < 0.0);
+        let out = m.prioritize_attitude(&w);
+        assert_eq!((out[1], out[2]), (0.1, 0.1), "roll/pitch kept");
+        assert!(out[0] > 1.0, "collective raised: {}", out[0]);
+        let t = m.thrusts(&out);
+        assert!(t.min().abs() < 1e-12, "one rotor at zero: {t:?}");
+        assert_eq!(out[3], 0.02, "yaw kept: the spread fits");
+    }
 }

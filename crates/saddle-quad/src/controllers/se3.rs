@@ -38,11 +38,21 @@
 //! torques to a third of what was commanded. The floor is sized so that the loop can always
 //! produce its restoring torque at the edge of the margin on both tilt axes at once:
 //! `f_min = 2 k_R (40° - 36°) / l` ([`Se3Gains::for_vehicle`]).
+//!
+//! Attitude-priority allocation ([`Se3Gains::attitude_priority`], on by default): with the
+//! floor the peak was still 38.6°, because at 1.9-2.1 s the commanded wrench asked rotor 3
+//! for negative thrust and the plant's per-rotor clamp distorted the roll/pitch torques. The
+//! output is now passed through [`Mixer::prioritize_attitude`], which raises the collective
+//! (and gives up yaw only when the thrust spread cannot hold it) so that the rotors produce
+//! the roll/pitch torques exactly: 31.0° under the same adversary, 30.3° without (where it
+//! never acts). The cost is a larger altitude overshoot from the paper's start under the
+//! adversary (6.2 m to 9.9 m), since the raised collective brakes the climb less.
 
 use super::shaping::{attitude_from_thrust, ShapingError, TiltLimit};
 use crate::control::{ControlInput, ControlOutput, Controller};
 use crate::dynamics::state;
 use crate::kinematics::{rotation, skew};
+use crate::mixer::Mixer;
 use crate::vehicle::Vehicle;
 use nalgebra::{Matrix3, Vector3, Vector4};
 
@@ -65,6 +75,10 @@ pub struct Se3Gains {
     pub min_thrust: f64,
     /// Tilt limit on `b3_d`.
     pub tilt: TiltLimit,
+    /// Allocate the output wrench with attitude priority ([`Mixer::prioritize_attitude`]):
+    /// when the rotors cannot produce it, yaw torque and collective give way before the
+    /// roll/pitch torques (module docs).
+    pub attitude_priority: bool,
 }
 
 impl Se3Gains {
@@ -75,8 +89,9 @@ impl Se3Gains {
     /// attitude loop's overshoot of a moving `b3_d` and its error under disturbance torques;
     /// `f_min = 2 k_R (40° - 36°) / l` (moment arm `l`, eq. 8), the collective at which the
     /// rotors still give the restoring torque `k_R · 4°` on roll and pitch at once (module docs).
-    /// Measured on the paper's start: 30.3° without adversary (37.0° without the floor), 38.6°
-    /// under the baselines study's bounded GARE adversary (47.7° without the floor).
+    /// Attitude-priority allocation on. Measured on the paper's start: 30.3° without adversary
+    /// (37.0° without the floor), 31.0° under the baselines study's bounded GARE adversary
+    /// (38.6° without the allocation, 47.7° without the floor either).
     /// Bebop 2: `k_x = 2.0`, `k_v = 1.6`, `k_R = 1.556`,
     /// `k_Ω = 0.1556`, `f_min = 2.381 N` (0.485 m ḡ). The attitude loop is 10x faster than the position loop (the time-scale
     /// separation Lee et al.'s proof relies on) and its 20 rad/s is 0.04 rad per 2 ms control
@@ -98,6 +113,7 @@ impl Se3Gains {
             max_thrust: 2.0 * vehicle.hover_thrust(),
             min_thrust: 2.0 * k_r * (limit - cap) / vehicle.moment_arm(),
             tilt: TiltLimit::new(cap).expect("36° is a valid limit"),
+            attitude_priority: true,
         }
     }
 
@@ -172,6 +188,7 @@ pub struct Se3Controller {
     inertia: Vector3<f64>,
     angular_drag: Vector3<f64>,
     angular_drag_quadratic: Vector3<f64>,
+    mixer: Mixer,
     last: Se3Diagnostics,
 }
 
@@ -185,6 +202,7 @@ impl Se3Controller {
             inertia: Vector3::from(vehicle.inertia),
             angular_drag: Vector3::from(vehicle.drag.angular_linear),
             angular_drag_quadratic: Vector3::from(vehicle.drag.angular_quadratic),
+            mixer: Mixer::new(vehicle),
             last: Se3Diagnostics::default(),
         })
     }
@@ -257,7 +275,10 @@ impl Controller for Se3Controller {
             commanded_tilt: libm::acos(r_d[(2, 2)].clamp(-1.0, 1.0)),
             thrust_raw: f_raw,
         };
-        let u = Vector4::new(f, m[0], m[1], m[2]);
+        let mut u = Vector4::new(f, m[0], m[1], m[2]);
+        if g.attitude_priority {
+            u = self.mixer.prioritize_attitude(&u);
+        }
         ControlOutput {
             u,
             u_o: u - d.u,
