@@ -467,7 +467,7 @@ impl<'a> OnlineLearner<'a> {
     /// The value-sign guard on a least-squares target `W_ls`: `V̂ = φᵀ W_ls` must be
     /// nonnegative. For a quadratic basis ([`Basis::quadratic_form`]) that is checked
     /// everywhere, as `P + δ I` positive definite (Cholesky) with `δ` = [`VALUE_SIGN_TOL`]
-    /// times the largest `|P_ii|`; for other bases at every stack point and the current
+    /// times the largest `|P_ij|` (`P = 0` passes); for other bases at every stack point and the current
     /// state, as `φ(x)ᵀ W_ls >= -`[`VALUE_SIGN_TOL`]` Σ |φ_j w_j|`.
     ///
     /// With `Q, R >= 0` the game's value is nonnegative wherever it exists (the operator's
@@ -481,13 +481,14 @@ impl<'a> OnlineLearner<'a> {
     fn target_is_nonnegative(&mut self, y: &[Real]) -> bool {
         let n = self.lay.n;
         if self.pb.basis.quadratic_form(&self.w_ls, &mut self.pform) {
-            let scale = (0..n)
-                .map(|i| self.pform[i * n + i].abs())
-                .fold(0.0, Real::max);
+            let scale = self.pform.iter().fold(0.0, |m: Real, p| m.max(p.abs()));
+            if scale == 0.0 {
+                return true; // V̂ = 0
+            }
             for i in 0..n {
                 self.pform[i * n + i] += VALUE_SIGN_TOL * scale;
             }
-            return scale > 0.0 && cholesky_in_place(&mut self.pform, n);
+            return cholesky_in_place(&mut self.pform, n);
         }
         let nonneg = |basis: &(dyn Basis + Sync), x: &[Real], phi: &mut [Real], w: &[Real]| {
             basis.eval(x, phi);
@@ -980,13 +981,18 @@ mod tests {
     /// stabilising root `1 + √2` and the non-stabilising `1 - √2`. Returns the final weight
     /// and the rejected-target count.
     fn scalar_pi(w0: Real, guard: bool) -> (Real, usize) {
+        scalar_pi_with(1.0, 1.0, w0, guard)
+    }
+
+    /// [`scalar_pi`] for `ẋ = a x + u` with state cost `q x²`.
+    fn scalar_pi_with(a: Real, q: Real, w0: Real, guard: bool) -> (Real, usize) {
         let sys = LinearSystem {
-            a: DMatrix::from_row_slice(1, 1, &[1.0]),
+            a: DMatrix::from_row_slice(1, 1, &[a]),
             b: DMatrix::from_row_slice(1, 1, &[1.0]),
             d: DMatrix::zeros(1, 0),
         };
         let basis = QuadraticBasis::new(1);
-        let q = QuadraticState(DMatrix::identity(1, 1));
+        let q = QuadraticState(DMatrix::from_row_slice(1, 1, &[q]));
         let r = QuadraticInput::scalar(1, 1.0).unwrap();
         let pb = Problem {
             system: &sys,
@@ -1033,5 +1039,13 @@ mod tests {
             (w - root).abs() < 1e-3,
             "guarded from a stabilising start: {w}"
         );
+    }
+
+    /// A zero value is nonnegative: with no state cost and `u = 0` on a stable plant every
+    /// target is exactly `V̂ = 0`, and none is rejected.
+    #[test]
+    fn value_sign_guard_accepts_a_zero_value() {
+        let (w, rejected) = scalar_pi_with(-1.0, 0.0, 0.0, true);
+        assert_eq!((w, rejected), (0.0, 0));
     }
 }
