@@ -425,6 +425,20 @@ fn paper_keys_name_the_field() {
             "only for kind = \"learned\"",
         );
     }
+    for kind in ["learned", "lqr", "pid"] {
+        check(
+            &format!("[controller]\nkind = \"{kind}\"\nattitude_priority = false"),
+            "controller.attitude_priority",
+            ErrorKind::Invalid,
+            "only for kind = \"se3\"",
+        );
+    }
+    check(
+        "[controller]\nkind = \"se3\"\nattitude_priority = 1",
+        "controller.attitude_priority",
+        ErrorKind::Type,
+        "bool",
+    );
     check(
         "[controller]\nafter = \" \"",
         "controller.after",

@@ -13,13 +13,14 @@ use saddle_core::learner::LearnerConfig;
 use saddle_quad::controllers::learned::{
     LearnedController, LearnedGame, LearnedSettings, StackDiagnostics, CRITIC_LEN, ERROR_CLIP,
 };
+use saddle_quad::controllers::se3::{Se3Controller, Se3Gains};
 use saddle_quad::dynamics::Plant;
 use saddle_quad::error_system::AdversaryMap as GameMap;
 use saddle_quad::flatness::{FeedForward, FlatnessParams};
 use saddle_quad::reference::FlatReference;
 
 use super::{de, ControllerKind, LearnedPreset, NormBound, Scenario, ScenarioError};
-use crate::baselines::{self, BaselineKind, GainOptions};
+use crate::baselines::{self, Baseline, BaselineKind, GainOptions};
 use crate::perturb::{AdversaryKind, AdversaryMap};
 use crate::quad_game::{GameSettings, HoverGame, WarmStart};
 use crate::sim::{CsvWriter, Metrics, Sim, SimResult, SimStatus};
@@ -476,6 +477,14 @@ pub fn fly_chain(chain: &[Scenario], log_dir: Option<&Path>) -> Result<Vec<Fligh
         };
         let mut ctl =
             baselines::build(bk, &b.plant, &opts).map_err(|e| failed(o, "baseline", e))?;
+        if let (Some(on), Baseline::Se3(se3)) = (c.attitude_priority, &mut ctl) {
+            let v = b.plant.vehicle();
+            let gains = Se3Gains {
+                attitude_priority: on,
+                ..*se3.gains()
+            };
+            *se3 = Se3Controller::new(v, gains).map_err(|e| failed(o, "baseline", e))?;
+        }
         let result = run_one(first, b, &mut ctl)?;
         return Ok(vec![flight(first, b, result, None, None)]);
     }

@@ -9,6 +9,7 @@
 //! [plant]                     # saddle_quad::dynamics::PlantConfig
 //! [reference]                 # kind = circle | hover | figure8 | helix | waypoints
 //! [controller]                # kind = learned | lqr | hinf | se3 | pid; gamma, q, r, ...
+//!                             # (se3: attitude_priority = true | false)
 //! [adversary]                 # kind = learned | worst_case_gare | none; map, signals, max_norm
 //! [perturbations]             # measurement (noise, bias, ramps, dropouts), gust, faults
 //! [sim]                       # duration, control_period, plant_step, initial, divergence

@@ -477,6 +477,10 @@ pub struct ControllerSpec {
     /// Integral action for the learned controller (the position error's integral as extra
     /// game states, DESIGN.md §10); absent: none.
     pub integral: Option<IntegralSpec>,
+    /// SE(3) only: allocate its wrench with attitude priority (roll/pitch torque kept, yaw and
+    /// collective give way when the rotors cannot produce it; `Mixer::prioritize_attitude`).
+    /// Absent: the controller's default (on); `false`: the plain per-rotor clamp.
+    pub attitude_priority: Option<bool>,
 }
 
 /// `[controller.integral]`: integral action of the learned controller
@@ -563,6 +567,7 @@ impl Default for ControllerSpec {
             after: None,
             freeze: false,
             integral: None,
+            attitude_priority: None,
         }
     }
 }
@@ -604,6 +609,13 @@ impl ControllerSpec {
                     "only for kind = \"learned\"",
                 ));
             }
+        }
+        if self.kind != ControllerKind::Se3 && self.attitude_priority.is_some() {
+            return Err(ScenarioError::invalid(
+                origin,
+                "controller.attitude_priority",
+                "only for kind = \"se3\"",
+            ));
         }
         if let Some(i) = &self.integral {
             positive(origin, "controller.integral.q_i", i.q_i)?;
