@@ -25,7 +25,8 @@
 //! |-----------------------------------------------|-------|-------|-------|-------|
 //! | default                                       | 20/20 | 20/20 | 20/20 | 20/20 |
 //! | paper-literal ([`LearnerConfig::paper`])      | 0/20  | 0/20  | 0/20  | 0/20  |
-//! | least squares (policy iteration), `U[0,1]`    | 10/10 | 10/10 | 8/10  | 0/10  |
+//! | least squares (policy iteration), `U[0,1]`    | 10/10 | 10/10 | 9/10  | 0/10  |
+//! | the same without the value-sign guard         | 10/10 | 10/10 | 8/10  | 0/10  |
 //! | gradient law (35) on the default's data       | 10/10 | 10/10 | 7/10  | 0/10  |
 //! | default, recorded replay                      | 0/10  | 0/10  | 0/10  | 0/10  |
 //! | default, paper actors (41)/(47)               | 2/10  | 0/10  | 0/10  | 0/10  |
@@ -36,7 +37,11 @@
 //! - least squares with re-evaluated replay (and law (35) on the same data, whose fixed
 //!   point is the same) is Newton's method on the HJI equation: fast near the answer but it
 //!   needs a stabilising initial policy; from a non-stabilising one (every `U[0,1]` start of
-//!   problem 4) it follows the Riccati root on the wrong side. Value iteration, the
+//!   problem 4) it follows the Riccati root on the wrong side and all 10 runs diverged. The
+//!   value-sign guard ([`LearnerConfig::reject_negative_targets`]) rejects those targets
+//!   (the evaluation of a non-stabilising policy is indefinite): the 10 runs hold their
+//!   start instead (not converged, no divergence), and on problem 3 one more seed converges
+//!   (9/10 against 8/10). Value iteration, the
 //!   projected forward Riccati/HJI flow `V̇ = H(x, ∇V)`, needs no stabilising start;
 //! - the paper's actors are tuned at the current state only (no replay), so they lag the
 //!   critic and destabilise it; greedy actors are (20)-(21) of the critic exactly;
