@@ -285,7 +285,8 @@ impl Default for LearnerConfig {
     /// The measured-convergent default:
     /// - `ValueIteration` critic, `α = 5`: needs no stabilising initial policy, so `U[0,1]`
     ///   starts work even on open-loop unstable plants (problem 4), where policy iteration
-    ///   from a non-stabilising start converges to a non-stabilising Riccati root;
+    ///   from a non-stabilising start follows a non-stabilising Riccati root (with the
+    ///   value-sign guard it holds its start instead);
     /// - `Reevaluated` replay: recorded data converges to the value of the recording policy,
     ///   not to the saddle point (DESIGN.md §4);
     /// - `Greedy` actors: the policies are exactly (20)-(21) of the current critic;
