@@ -66,8 +66,10 @@ pub struct Flight {
 }
 
 /// The metric columns a flight reports in a sweep's results table, in order. Wall time and
-/// the real-time factor are machine-dependent and go to `timings.csv` instead.
-pub const METRIC_COLUMNS: [&str; 9] = [
+/// the real-time factor are machine-dependent and go to `timings.csv` instead. The last two
+/// are the learned controller's skipped least-squares updates (held while its stack could
+/// not identify the critic; rejected by the value-sign guard), `NaN` for other controllers.
+pub const METRIC_COLUMNS: [&str; 11] = [
     "rms_position_error_m",
     "max_position_error_m",
     "max_tilt_deg",
@@ -77,6 +79,8 @@ pub const METRIC_COLUMNS: [&str; 9] = [
     "l2_gain_slack",
     "sim_time_s",
     "diverged_at_s",
+    "critic_held_updates",
+    "critic_rejected_targets",
 ];
 
 impl Flight {
@@ -97,6 +101,8 @@ impl Flight {
             m.l2_gain_slack.unwrap_or(f64::NAN),
             m.sim_time_s,
             t_div,
+            self.stack.map_or(f64::NAN, |s| s.held_updates as f64),
+            self.stack.map_or(f64::NAN, |s| s.rejected_targets as f64),
         ]
     }
 
