@@ -7,6 +7,8 @@
 //! version is `#[ignore]`d: `cargo test --release -p saddle-lab --test integral_action --
 //! --ignored --nocapture`.
 
+mod common;
+
 use nalgebra::{DMatrix, DVector};
 use saddle_core::math::Vector3;
 use saddle_lab::quad_game::{
@@ -18,7 +20,7 @@ use saddle_quad::controllers::learned::{
 };
 use saddle_quad::dynamics::{state, Disturbance, Plant};
 use saddle_quad::error_system::AdversaryMap;
-use saddle_quad::flatness::{FeedForward, FlatnessParams, DEFAULT_MAX_TILT};
+use saddle_quad::flatness::FeedForward;
 use saddle_quad::reference::Circle;
 
 /// The constant push of `quad_game_mission.rs::sixty_seconds_with_constant_disturbance`:
@@ -209,12 +211,7 @@ fn integral_settings_are_validated() {
 /// `integral` or without.
 fn mission(integral: Option<IntegralAction>, duration: f64, window: f64) -> MissionReport {
     let plant = Plant::bebop2();
-    let v = *plant.vehicle();
-    let params = FlatnessParams::from_vehicle(&v, DEFAULT_MAX_TILT)
-        .unwrap()
-        .with_drag(&v.drag)
-        .unwrap();
-    let ff = FeedForward::new(Circle::paper(), params);
+    let ff = FeedForward::new(Circle::paper(), common::params(&plant));
     let gs = GameSettings::default();
     let game = match &integral {
         Some(ia) => HoverGame::with_integral(&plant, gs, ia).unwrap(),
@@ -347,12 +344,7 @@ fn augmented_system_matches_its_linearization() {
     use saddle_core::system::{AsDyn, DynSystem};
     use saddle_quad::error_system::{IntegralTrackingError, TrackingError};
     let plant = Plant::bebop2();
-    let v = *plant.vehicle();
-    let params = FlatnessParams::from_vehicle(&v, DEFAULT_MAX_TILT)
-        .unwrap()
-        .with_drag(&v.drag)
-        .unwrap();
-    let ff = FeedForward::new(Circle::paper(), params);
+    let ff = FeedForward::new(Circle::paper(), common::params(&plant));
     let d = ff.desired(7.0).unwrap();
     for map in [AdversaryMap::Matched, AdversaryMap::ForceTorque] {
         let sys = IntegralTrackingError::new(plant, map, false);

@@ -1,5 +1,6 @@
 //! The rotor mixer of eq. (8): rotor thrusts `T1..T4` to the wrench `u = [T, τ_φ, τ_θ, τ_ψ]`,
-//! its exact inverse, and per-rotor thrust limits `[0, T_max]`.
+//! its exact inverse, per-rotor thrust limits `[0, T_max]`, and a controller-side allocation
+//! that keeps a wrench within them with attitude priority ([`Mixer::prioritize_attitude`]).
 //!
 //! ```text
 //!   T   =      T1 +    T2 +    T3 +    T4
