@@ -1,13 +1,13 @@
 //! The update step never allocates: derivative, stack sampling (admission and
-//! replacement) and least-squares target updates, counted by `allocation-counter`.
+//! replacement, the stack's scan) and least-squares target updates, counted by `allocation-counter`.
 
 // Tests read best as "the default, with this one change".
 #![allow(clippy::field_reassign_with_default)]
 
 use saddle_core::basis::QuadraticBasis;
 use saddle_core::learner::{
-    ActorKind, CriticLaw, LearnerConfig, OnlineLearner, Problem, QuadraticInput, QuadraticState,
-    Replay,
+    ActorKind, Admission, CriticLaw, HistoryStack, LearnerConfig, OnlineLearner, Problem,
+    QuadraticInput, QuadraticState, Replay,
 };
 use saddle_core::math::DMatrix;
 use saddle_core::system::LinearSystem;
@@ -79,10 +79,43 @@ fn update_step_does_not_allocate() {
     assert!(probe >= 1);
 }
 
+/// Offers into a full stack (the scan, its bisection, the confirming decomposition and the
+/// commit of a replacement) and the σ queries after fills never allocate.
+fn stack_offers_do_not_allocate() {
+    let (l, cap) = (6, 9);
+    let mut s = HistoryStack::new(1, l, cap, 1e-6);
+    let mut v: u64 = 17;
+    let mut next = move || {
+        v = v
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((v >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    };
+    let mut points = vec![[0.0; 6]; 400];
+    for p in &mut points {
+        for c in p.iter_mut() {
+            *c = next();
+        }
+    }
+    let mut replaced = 0;
+    let info = allocations(|| {
+        for p in &points {
+            if let Admission::Replaced(_) = s.offer(&[0.0], p, 0.0, p) {
+                replaced += 1;
+            }
+            std::hint::black_box(s.sigma_min());
+        }
+    });
+    assert_eq!(info, 0, "stack offers allocated");
+    assert!(replaced > 0, "no replacement exercised");
+}
+
 /// Runs without the libtest harness (`harness = false` in Cargo.toml): the harness's main
 /// thread allocates while a test starts (spawning it, recording it as running), and on a
 /// loaded machine that lands inside the process-wide count (seen once: 4 allocations).
 fn main() {
     update_step_does_not_allocate();
     println!("learner_alloc: update_step_does_not_allocate ok");
+    stack_offers_do_not_allocate();
+    println!("learner_alloc: stack_offers_do_not_allocate ok");
 }

@@ -280,20 +280,38 @@ fn stack_admits_by_rank_then_replaces() {
     );
 }
 
+/// A seeded uniform draw in [-1, 1) (the tests' own LCG: no dependency on rand's streams).
+fn lcg(seed: u64) -> impl FnMut() -> Real {
+    let mut v = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    move || {
+        v = v
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((v >> 11) as Real / (1u64 << 53) as Real) * 2.0 - 1.0
+    }
+}
+
+/// `λ_min(Σ_{i≠j} ψ_iψ_iᵀ + ψψᵀ)` by nalgebra's symmetric eigen-solver.
+fn lambda_min_replacing(s: &HistoryStack, l: usize, j: usize, psi: &[Real]) -> Real {
+    let mut g = DMatrix::from_row_slice(l, l, s.gram());
+    for a in 0..l {
+        for b in 0..l {
+            g[(a, b)] += psi[a] * psi[b] - s.psi(j)[a] * s.psi(j)[b];
+        }
+    }
+    g.symmetric_eigenvalues().min()
+}
+
 proptest! {
     /// Against an independent SVD: σ_min of the stored stack matrix never decreases once
-    /// the stack is full (exact scan and screened replacement), and the reported σ_min and
-    /// rank are the SVD's.
+    /// the stack is full, and the reported σ_min and rank are the SVD's.
     #[test]
-    fn stack_sigma_min_never_decreases(seed in 0u64..1000, cap in 3usize..8, screened: bool) {
+    fn stack_sigma_min_never_decreases(seed in 0u64..1000, cap in 3usize..8) {
         let l = 3;
-        let limit = if screened { 0 } else { usize::MAX };
-        let mut s = HistoryStack::new(1, l, cap, 1e-6).with_exact_scan_limit(limit);
-        let mut v = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        let mut next = || {
-            v = v.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((v >> 11) as Real / (1u64 << 53) as Real) * 2.0 - 1.0
-        };
+        let mut s = HistoryStack::new(1, l, cap, 1e-6);
+        let mut next = lcg(seed);
         let mut prev = 0.0;
         for _ in 0..40 {
             let psi = [next(), next(), 0.3 * next()];
@@ -309,6 +327,53 @@ proptest! {
                 prop_assert!(s.sigma_min() >= prev * (1.0 - 1e-12));
             }
             prev = s.sigma_min();
+        }
+    }
+
+    /// The `O(kL)` scan against the brute-force Chowdhary-Johnson rule (one dense eigenvalue
+    /// problem per stored point): it replaces iff some replacement raises `λ_min` beyond the
+    /// resolution, and the replacement it picks is the best one to within that resolution.
+    #[test]
+    fn stack_scan_equals_the_brute_force_rule(
+        seed in 0u64..10_000,
+        l in 1usize..7,
+        extra in 0usize..6,
+        spread in 0.0f64..6.0,
+    ) {
+        let cap = l + extra;
+        let mut s = HistoryStack::new(1, l, cap, 1e-6);
+        let mut next = lcg(seed);
+        // Graded components (up to 10^spread apart) make the Gram ill conditioned, as the
+        // quadratic basis's are.
+        let scale: Vec<Real> = (0..l).map(|i| 10f64.powf(-spread * i as Real / l as Real)).collect();
+        let mut draw = || -> Vec<Real> { scale.iter().map(|c| c * next()).collect() };
+        let mut offers = 0;
+        while s.len() < cap && offers < 200 {
+            let p = draw();
+            s.offer(&[0.0], &p, 0.0, &p);
+            offers += 1;
+        }
+        prop_assume!(s.len() == cap);
+        for _ in 0..10 {
+            let psi = draw();
+            let (lo, hi) = s.eigen_extremes();
+            let delta = (1e-12 * lo.abs()).max(64.0 * Real::EPSILON * hi);
+            let brute: Vec<Real> = (0..cap).map(|j| lambda_min_replacing(&s, l, j, &psi)).collect();
+            let best = brute.iter().cloned().fold(Real::NEG_INFINITY, Real::max);
+            // Both sides carry eigenvalue errors of a few ε λ_max; decisions within 4δ of the
+            // threshold may go either way.
+            let band = 4.0 * delta;
+            match s.offer(&[0.0], &psi, 0.0, &psi) {
+                Admission::Replaced(j) => {
+                    prop_assert!(brute[j] > lo, "replaced {j}: {} <= {lo}", brute[j]);
+                    prop_assert!(brute[j] >= best - band, "picked {} of best {best}", brute[j]);
+                    prop_assert!(s.eigen_extremes().0 > lo);
+                }
+                Admission::Rejected => {
+                    prop_assert!(best <= lo + band, "missed a rise {lo} -> {best}");
+                }
+                Admission::Added(_) => prop_assert!(false, "full stack added"),
+            }
         }
     }
 }

@@ -1,9 +1,9 @@
 //! Small allocation-free dense kernels on caller-owned buffers (row-major `n x n`
-//! symmetric matrices): Cholesky, an equilibrated ridge-safeguarded SPD solve, and cyclic
-//! Jacobi eigenvalues. nalgebra's decompositions take their matrix by value, which would
-//! allocate a copy in the learner's update step.
+//! symmetric matrices): Cholesky, an equilibrated ridge-safeguarded SPD solve, and the
+//! symmetric eigen-decomposition. nalgebra's decompositions take their matrix by value,
+//! which would allocate a copy in the learner's update step.
 
-use crate::math::Real;
+use crate::math::{dot, Real};
 
 /// In-place Cholesky `A = L Lᵀ` of a symmetric matrix (lower triangle read and overwritten
 /// with `L`, the strict upper triangle zeroed). Returns false if a pivot is not positive.
@@ -202,97 +202,264 @@ impl SpdSolver {
     }
 }
 
-/// Eigenvalues of a symmetric `n x n` row-major matrix by cyclic Jacobi rotations,
-/// destroying `a`; written to `eig` in ascending order. Accurate to a few ulps of `‖A‖`,
-/// which is what the stack's smallest-singular-value comparisons need.
-pub fn symmetric_eigenvalues(a: &mut [Real], n: usize, eig: &mut [Real]) {
-    jacobi(a, n, None);
-    for i in 0..n {
-        eig[i] = a[i * n + i];
-    }
-    // Insertion sort: n is small and this must not allocate.
-    for i in 1..n {
-        let mut j = i;
-        while j > 0 && eig[j - 1] > eig[j] {
-            eig.swap(j - 1, j);
-            j -= 1;
-        }
-    }
+/// Outcome of [`symmetric_eigen`] that did not give a decomposition.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EigenFailure {
+    /// The matrix has a non-finite entry.
+    NonFinite,
+    /// The QL iteration did not converge for this eigenvalue index within
+    /// [`QL_MAX_ITERATIONS`] sweeps.
+    NotConverged(usize),
 }
 
-/// Smallest eigenvalue of a symmetric `n x n` row-major matrix and a unit eigenvector for it
-/// (written to `v`), by Jacobi rotations accumulated in `work` (`n x n`); destroys `a`.
-pub fn symmetric_min_eigenpair(
+/// Implicit-shift QL sweeps allowed per eigenvalue (two or three are typical).
+pub const QL_MAX_ITERATIONS: usize = 64;
+
+/// Eigen-decomposition `A = V Λ Vᵀ` of a symmetric `n x n` matrix: Householder reduction to
+/// tridiagonal form, then the implicit-shift QL algorithm (the EISPACK routines tred2 and
+/// tql2, Golub & Van Loan §8.3). Backward stable: the result is the exact decomposition of
+/// a matrix within a small multiple of `ε ‖A‖` of `A`.
+///
+/// `a` holds `A` (row-major, symmetric) on entry and the unit eigenvectors as its rows on
+/// exit (row `i` belongs to `values[i]`); `values` are ascending. `offdiag` (length `n`) is
+/// scratch. `O(n³)` with one pass of Householder reflections and a few QL sweeps per
+/// eigenvalue, where cyclic Jacobi needs several full sweeps of rotations.
+pub fn symmetric_eigen(
     a: &mut [Real],
     n: usize,
-    v: &mut [Real],
-    work: &mut [Real],
-) -> Real {
-    let q = &mut work[..n * n];
-    q.fill(0.0);
-    for i in 0..n {
-        q[i * n + i] = 1.0;
+    values: &mut [Real],
+    offdiag: &mut [Real],
+) -> Result<(), EigenFailure> {
+    if a[..n * n].iter().any(|v| !v.is_finite()) {
+        return Err(EigenFailure::NonFinite);
     }
-    jacobi(a, n, Some(q));
-    let mut k = 0;
-    for i in 1..n {
-        if a[i * n + i] < a[k * n + k] {
-            k = i;
-        }
+    if n == 0 {
+        return Ok(());
     }
-    for i in 0..n {
-        v[i] = q[i * n + k];
-    }
-    a[k * n + k]
+    // `v(r, c)` of the algorithm's column-major `V` is `a[c * n + r]`, so eigenvector `c` is
+    // row `c` of `a` and the rotations of the QL sweeps run along contiguous memory.
+    tridiagonalize(a, n, values, offdiag, true);
+    tridiagonal_ql(Some(a), n, values, offdiag)?;
+    sort_ascending(Some(a), n, values);
+    Ok(())
 }
 
-/// Cyclic Jacobi sweeps until the off-diagonal mass is negligible; with `q`, accumulates
-/// the rotations so that the columns of `q` are the eigenvectors.
-fn jacobi(a: &mut [Real], n: usize, mut q: Option<&mut [Real]>) {
-    for _sweep in 0..60 {
-        let mut off = 0.0;
-        let mut diag = 0.0;
-        for i in 0..n {
-            diag += a[i * n + i] * a[i * n + i];
-            for j in i + 1..n {
-                off += a[i * n + j] * a[i * n + j];
+/// The eigenvalues alone (ascending) of the symmetric matrix in `a`, which is destroyed: the
+/// reduction of [`symmetric_eigen`] without accumulating the transformation and QL sweeps
+/// without rotating vectors, about half its cost.
+pub fn symmetric_eigenvalues(
+    a: &mut [Real],
+    n: usize,
+    values: &mut [Real],
+    offdiag: &mut [Real],
+) -> Result<(), EigenFailure> {
+    if a[..n * n].iter().any(|v| !v.is_finite()) {
+        return Err(EigenFailure::NonFinite);
+    }
+    if n == 0 {
+        return Ok(());
+    }
+    tridiagonalize(a, n, values, offdiag, false);
+    tridiagonal_ql(None, n, values, offdiag)?;
+    sort_ascending(None, n, values);
+    Ok(())
+}
+
+/// Householder reduction of the symmetric matrix in `a` to tridiagonal form (diagonal in `d`,
+/// sub-diagonal in `e[1..]`), accumulating the orthogonal transformation in `a` if asked.
+fn tridiagonalize(a: &mut [Real], n: usize, d: &mut [Real], e: &mut [Real], accumulate: bool) {
+    let at = |r: usize, c: usize| c * n + r;
+    for j in 0..n {
+        d[j] = a[at(n - 1, j)];
+    }
+    for i in (1..n).rev() {
+        let scale: Real = d[..i].iter().map(|v| v.abs()).sum();
+        let mut h = 0.0;
+        if scale == 0.0 {
+            e[i] = d[i - 1];
+            for j in 0..i {
+                d[j] = a[at(i - 1, j)];
+                a[at(i, j)] = 0.0;
+                a[at(j, i)] = 0.0;
+            }
+        } else {
+            for dk in &mut d[..i] {
+                *dk /= scale;
+                h += *dk * *dk;
+            }
+            let f = d[i - 1];
+            let g = if f > 0.0 {
+                -libm::sqrt(h)
+            } else {
+                libm::sqrt(h)
+            };
+            e[i] = scale * g;
+            h -= f * g;
+            d[i - 1] = f - g;
+            e[..i].fill(0.0);
+            for j in 0..i {
+                let f = d[j];
+                a[at(j, i)] = f;
+                let col = &a[j * n..j * n + i];
+                let mut g = e[j] + col[j] * f;
+                for ((vk, dk), ek) in col[j + 1..].iter().zip(&d[j + 1..i]).zip(&mut e[j + 1..i]) {
+                    g += vk * dk;
+                    *ek += vk * f;
+                }
+                e[j] = g;
+            }
+            let mut f = 0.0;
+            for j in 0..i {
+                e[j] /= h;
+                f += e[j] * d[j];
+            }
+            let hh = f / (h + h);
+            for j in 0..i {
+                e[j] -= hh * d[j];
+            }
+            for j in 0..i {
+                let (f, g) = (d[j], e[j]);
+                let col = &mut a[j * n..j * n + i];
+                for ((vk, ek), dk) in col[j..].iter_mut().zip(&e[j..i]).zip(&d[j..i]) {
+                    *vk -= f * ek + g * dk;
+                }
+                d[j] = a[at(i - 1, j)];
+                a[at(i, j)] = 0.0;
             }
         }
-        if off <= 1e-30 * diag || off == 0.0 || !off.is_finite() {
-            break;
+        d[i] = h;
+    }
+    if !accumulate {
+        // The reduced diagonal is left on the diagonal of `a`.
+        for (i, di) in d.iter_mut().enumerate().take(n) {
+            *di = a[at(i, i)];
         }
-        for p in 0..n {
-            for r in p + 1..n {
-                let apq = a[p * n + r];
-                if apq == 0.0 {
-                    continue;
+        e[0] = 0.0;
+        return;
+    }
+    for i in 0..n - 1 {
+        a[at(n - 1, i)] = a[at(i, i)];
+        a[at(i, i)] = 1.0;
+        let h = d[i + 1];
+        let (head, next) = a.split_at_mut((i + 1) * n);
+        let next = &mut next[..i + 1];
+        if h != 0.0 {
+            for (dk, vk) in d[..i + 1].iter_mut().zip(next.iter()) {
+                *dk = vk / h;
+            }
+            for col in head.chunks_exact_mut(n) {
+                let col = &mut col[..i + 1];
+                let g = dot(next, col);
+                for (vk, dk) in col.iter_mut().zip(&d[..i + 1]) {
+                    *vk -= g * dk;
                 }
-                let app = a[p * n + p];
-                let aqq = a[r * n + r];
-                let theta = (aqq - app) / (2.0 * apq);
-                let t = theta.signum() / (theta.abs() + libm::sqrt(theta * theta + 1.0));
-                let c = 1.0 / libm::sqrt(t * t + 1.0);
-                let s = t * c;
-                for k in 0..n {
-                    let akp = a[k * n + p];
-                    let akq = a[k * n + r];
-                    a[k * n + p] = c * akp - s * akq;
-                    a[k * n + r] = s * akp + c * akq;
+            }
+        }
+        next.fill(0.0);
+    }
+    for j in 0..n {
+        d[j] = a[at(n - 1, j)];
+        a[at(n - 1, j)] = 0.0;
+    }
+    a[at(n - 1, n - 1)] = 1.0;
+    e[0] = 0.0;
+}
+
+/// Implicit-shift QL iteration on the tridiagonal matrix (`d`, `e[1..]`), applying every
+/// rotation to the eigenvector rows of `a` when given.
+fn tridiagonal_ql(
+    mut a: Option<&mut [Real]>,
+    n: usize,
+    d: &mut [Real],
+    e: &mut [Real],
+) -> Result<(), EigenFailure> {
+    for i in 1..n {
+        e[i - 1] = e[i];
+    }
+    e[n - 1] = 0.0;
+    let mut f = 0.0;
+    let mut tst1: Real = 0.0;
+    for l in 0..n {
+        tst1 = tst1.max(d[l].abs() + e[l].abs());
+        let mut m = l;
+        while m < n - 1 && e[m].abs() > Real::EPSILON * tst1 {
+            m += 1;
+        }
+        if m > l {
+            let mut iter = 0;
+            loop {
+                iter += 1;
+                if iter > QL_MAX_ITERATIONS {
+                    return Err(EigenFailure::NotConverged(l));
                 }
-                for k in 0..n {
-                    let apk = a[p * n + k];
-                    let aqk = a[r * n + k];
-                    a[p * n + k] = c * apk - s * aqk;
-                    a[r * n + k] = s * apk + c * aqk;
+                let g = d[l];
+                let mut p = (d[l + 1] - g) / (2.0 * e[l]);
+                let mut r = libm::hypot(p, 1.0);
+                if p < 0.0 {
+                    r = -r;
                 }
-                if let Some(q) = q.as_deref_mut() {
-                    for k in 0..n {
-                        let qkp = q[k * n + p];
-                        let qkq = q[k * n + r];
-                        q[k * n + p] = c * qkp - s * qkq;
-                        q[k * n + r] = s * qkp + c * qkq;
+                d[l] = e[l] / (p + r);
+                d[l + 1] = e[l] * (p + r);
+                let dl1 = d[l + 1];
+                let h = g - d[l];
+                for di in &mut d[l + 2..n] {
+                    *di -= h;
+                }
+                f += h;
+                p = d[m];
+                let (mut c, mut c2, mut c3) = (1.0, 1.0, 1.0);
+                let el1 = e[l + 1];
+                let (mut s, mut s2) = (0.0, 0.0);
+                for i in (l..m).rev() {
+                    c3 = c2;
+                    c2 = c;
+                    s2 = s;
+                    let g = c * e[i];
+                    let h = c * p;
+                    r = libm::hypot(p, e[i]);
+                    e[i + 1] = s * r;
+                    s = e[i] / r;
+                    c = p / r;
+                    p = c * d[i] - s * g;
+                    d[i + 1] = h + s * (c * g + s * d[i]);
+                    if let Some(a) = a.as_deref_mut() {
+                        let (lo, hi) = a[i * n..(i + 2) * n].split_at_mut(n);
+                        for (vi, vi1) in lo.iter_mut().zip(hi.iter_mut()) {
+                            let h = *vi1;
+                            *vi1 = s * *vi + c * h;
+                            *vi = c * *vi - s * h;
+                        }
                     }
                 }
+                p = -s * s2 * c3 * el1 * e[l] / dl1;
+                e[l] = s * p;
+                d[l] = c * p;
+                if e[l].abs() <= Real::EPSILON * tst1 {
+                    break;
+                }
+            }
+        }
+        d[l] += f;
+        e[l] = 0.0;
+    }
+    Ok(())
+}
+
+/// Selection sort of the eigenvalues, swapping the eigenvector rows along (n is small and
+/// this must not allocate).
+fn sort_ascending(mut a: Option<&mut [Real]>, n: usize, d: &mut [Real]) {
+    for i in 0..n - 1 {
+        let mut k = i;
+        for j in i + 1..n {
+            if d[j] < d[k] {
+                k = j;
+            }
+        }
+        if k != i {
+            d.swap(i, k);
+            if let Some(a) = a.as_deref_mut() {
+                let (lo, hi) = a.split_at_mut(k * n);
+                lo[i * n..(i + 1) * n].swap_with_slice(&mut hi[..n]);
             }
         }
     }
@@ -320,35 +487,66 @@ mod tests {
     }
 
     #[test]
-    fn jacobi_matches_known_spectrum() {
+    fn eigen_matches_known_spectrum() {
         // [[2,1,0],[1,2,1],[0,1,2]] has eigenvalues 2 - √2, 2, 2 + √2.
-        let mut a = [2.0, 1.0, 0.0, 1.0, 2.0, 1.0, 0.0, 1.0, 2.0];
-        let mut e = [0.0; 3];
-        symmetric_eigenvalues(&mut a, 3, &mut e);
+        let m = [2.0, 1.0, 0.0, 1.0, 2.0, 1.0, 0.0, 1.0, 2.0];
+        let (mut a, mut e, mut w) = (m, [0.0; 3], [0.0; 3]);
+        symmetric_eigen(&mut a, 3, &mut e, &mut w).unwrap();
         let s = core::f64::consts::SQRT_2;
-        // Jacobi is backward stable: errors of a few ulps of ‖A‖ ≈ 3.4.
+        // Backward stable: errors of a few ulps of ‖A‖ ≈ 3.4.
         for (got, want) in e.iter().zip([2.0 - s, 2.0, 2.0 + s]) {
             assert!((got - want).abs() < 1e-14, "{got} vs {want}");
+        }
+        // Each row is a unit eigenvector: residual ‖A v - λ v‖ at rounding level.
+        for k in 0..3 {
+            let v = &a[k * 3..k * 3 + 3];
+            for i in 0..3 {
+                let mv: Real = (0..3).map(|j| m[i * 3 + j] * v[j]).sum();
+                assert!((mv - e[k] * v[i]).abs() < 1e-14);
+            }
+            let norm: Real = v.iter().map(|x| x * x).sum();
+            assert!((norm - 1.0).abs() < 1e-14);
         }
     }
 
     #[test]
-    fn min_eigenpair_satisfies_the_eigen_equation() {
-        let m = [4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 1.0];
-        let (mut a, mut v, mut w) = (m, [0.0; 3], [0.0; 9]);
-        let lam = symmetric_min_eigenpair(&mut a, 3, &mut v, &mut w);
-        let (mut b, mut e) = (m, [0.0; 3]);
-        symmetric_eigenvalues(&mut b, 3, &mut e);
-        // Same rotations, same rounding: equal to a few ulps of ‖A‖ ≈ 5.
-        assert!((lam - e[0]).abs() < 1e-14);
-        for i in 0..3 {
-            let mv: Real = (0..3).map(|j| m[i * 3 + j] * v[j]).sum();
-            assert!(
-                (mv - lam * v[i]).abs() < 1e-13,
-                "residual {}",
-                mv - lam * v[i]
-            );
+    fn eigenvalues_alone_equal_those_of_the_decomposition() {
+        // A dense 9 x 9 symmetric matrix with integer entries.
+        let n = 9;
+        let m: alloc::vec::Vec<Real> = (0..n * n)
+            .map(|k| {
+                let (i, j) = (k / n, k % n);
+                ((i * j * 7 + i + j) % 11) as Real - 5.0
+            })
+            .collect();
+        let (mut a, mut b) = (m.clone(), m.clone());
+        let (mut e1, mut e2, mut w) = ([0.0; 9], [0.0; 9], [0.0; 9]);
+        symmetric_eigen(&mut a, n, &mut e1, &mut w).unwrap();
+        symmetric_eigenvalues(&mut b, n, &mut e2, &mut w).unwrap();
+        // Both backward stable on ‖A‖ ≈ 45: they agree to a few ulps of it.
+        for (x, y) in e1.iter().zip(&e2) {
+            assert!((x - y).abs() < 1e-12, "{x} vs {y}");
         }
+        let trace: Real = (0..n).map(|i| m[i * n + i]).sum();
+        assert!((e1.iter().sum::<Real>() - trace).abs() < 1e-12);
+    }
+
+    #[test]
+    fn eigen_handles_diagonal_repeated_and_tiny_matrices() {
+        // Already diagonal, unsorted, with a repeated eigenvalue: exact.
+        let mut a = [3.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+        let (mut e, mut w) = ([0.0; 3], [0.0; 3]);
+        symmetric_eigen(&mut a, 3, &mut e, &mut w).unwrap();
+        assert_eq!(e, [1.0, 1.0, 3.0]);
+        let mut one = [5.0];
+        let (mut e1, mut w1) = ([0.0], [0.0]);
+        symmetric_eigen(&mut one, 1, &mut e1, &mut w1).unwrap();
+        assert_eq!((e1[0], one[0]), (5.0, 1.0));
+        let mut bad = [1.0, Real::NAN, Real::NAN, 1.0];
+        assert_eq!(
+            symmetric_eigen(&mut bad, 2, &mut [0.0; 2], &mut [0.0; 2]),
+            Err(EigenFailure::NonFinite)
+        );
     }
 
     #[test]

@@ -3,31 +3,48 @@
 //! Each stored point keeps its state `x_i`, the regressor `ρ_i` and utility `r_i` recorded at
 //! admission (used by recorded replay, eq. 35) and a *selection vector* `ψ_i` on which the
 //! data-selection rules act (the normalised regressor `ρ_i / (1 + ρ_iᵀρ_i)`, whose Gram
-//! `Σ ψψᵀ` is the matrix of Theorem 1 and eq. 56, or `φ(x_i)` for value iteration).
+//! `G = Σ ψψᵀ` is the matrix of Theorem 1 and eq. 56, or `φ(x_i)` for value iteration).
 //!
 //! - While not full: a point is admitted if it raises the rank of `{ψ_i}` (its component
 //!   orthogonal to the stored ones exceeds `rank_tol` times its norm), or, once the rank is
 //!   complete, unconditionally (more data averages the approximation error).
 //! - When full: the new point replaces the stored point whose removal maximises the smallest
-//!   eigenvalue of `Σ ψψᵀ` (i.e. the smallest singular value of the stack matrix), and only if
+//!   eigenvalue of `G` (i.e. the smallest singular value of the stack matrix), and only if
 //!   that raises it; so the smallest singular value never decreases.
 //!
-//! The exact Chowdhary-Johnson scan costs one `L x L` eigenvalue problem per stored point
-//! (`O(k L³)` per offer): fine for small critics, about a second per offer for the
-//! quadrotor's `L = 78`, `k = 234`. Above [`EXACT_SCAN_LIMIT`] (`k·L`) the candidate is
-//! instead screened by first-order perturbation along the weakest direction `v₁` of the Gram
-//! (`λ₁' ≈ λ₁ + (v₁ᵀψ)² - (v₁ᵀψ_j)²`: replace the point contributing least to `v₁`) and the
-//! replacement is kept only if an exact eigenvalue check confirms that `λ₁` rises. The
-//! invariant (σ_min never decreases) holds in both modes.
+//! # The exact scan in `O(kL)` per offer
+//! Every candidate `j` of the `k` stored points is scanned exactly. With the eigen-decomposition
+//! `G = V Λ Vᵀ` kept (computed when first needed after a change), a candidate's matrix is
+//! `G_j = V (Λ + aaᵀ - b_j b_jᵀ) Vᵀ` with `a = Vᵀψ` and `b_j = Vᵀψ_j` (the stored points'
+//! coordinates are kept too): diagonal plus rank two. For a shift `μ` between `λ₁` and `λ₂`,
+//! Sylvester's law of inertia, the matrix determinant lemma and Sherman-Morrison make
+//! "`λ_min(G_j) > μ`", i.e. `G_j - μI ≻ 0`, a test of two scalars built from the sums
+//! `Σ a_i² w_i`, `Σ b_i² w_i` and `Σ a_i b_i w_i` with `w_i = 1/(λ_i - μ)`; the terms of the
+//! two eigenvalues nearest `μ` are added separately so that their poles cancel exactly
+//! rather than in rounding ([`raises_above`]). The shared `w_i` make one shift cost `2L`
+//! multiply-adds per candidate. The scan tests every candidate at `μ = λ₁ + δ` (most offers
+//! end here, rejected), then bisects `μ` over the survivors until one is left or the interval
+//! is below `δ`; the survivor is confirmed by decomposing its matrix before it is committed.
+//!
+//! Why this and not the alternatives: inverse iteration or Lanczos per candidate cost `O(L²)`
+//! each, `O(kL²)` per offer; the secular equation of the rank-two update needs a root
+//! finder per candidate; the inertia test needs neither and its answer is a yes or no that
+//! bisection refines only for the few candidates that can improve.
+//!
+//! The resolution `δ = max(10⁻¹² λ₁, 64 ε λ_max)` is the accuracy of any backward-stable
+//! eigenvalue computation on `G` (absolute, a small multiple of `ε ‖G‖`): a replacement that
+//! raises `λ₁` by less cannot be told from rounding. A committed replacement costs one
+//! `L x L` eigen-decomposition and the `k x L` coordinates (`O(kL²)`).
 
 use alloc::vec;
 use alloc::vec::Vec;
+use core::cell::RefCell;
 
-use super::linalg::{symmetric_eigenvalues, symmetric_min_eigenpair};
-use crate::math::Real;
+use super::linalg::{symmetric_eigen, symmetric_eigenvalues};
+use crate::math::{dot, Real};
 
-/// Above this `capacity · L`, replacement candidates are screened instead of scanned.
-pub const EXACT_SCAN_LIMIT: usize = 2000;
+/// Multiple of `ε λ_max` below which a rise of `λ_min` is not resolved (module docs).
+pub const EIGEN_RESOLUTION: Real = 64.0;
 
 /// What happened to an offered point.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -40,6 +57,71 @@ pub enum Admission {
     Rejected,
 }
 
+/// Eigen-decomposition of the Gram matrix, recomputed when asked for after a change: the
+/// eigenvalues alone for the diagnostics, with the vectors for a scan.
+#[derive(Clone, Debug)]
+struct Spectrum {
+    /// `values` belong to the current Gram.
+    fresh: bool,
+    /// `vectors` too.
+    vectors_fresh: bool,
+    ok: bool,
+    /// Ascending eigenvalues.
+    values: Vec<Real>,
+    /// Unit eigenvectors, one per row (`l x l`).
+    vectors: Vec<Real>,
+    offdiag: Vec<Real>,
+}
+
+impl Spectrum {
+    fn new(l: usize) -> Self {
+        Self {
+            fresh: false,
+            vectors_fresh: false,
+            ok: false,
+            values: vec![0.0; l],
+            vectors: vec![0.0; l * l],
+            offdiag: vec![0.0; l],
+        }
+    }
+
+    /// Decomposes `m` (row-major symmetric `l x l`).
+    fn decompose(&mut self, m: &[Real], l: usize) {
+        self.vectors.copy_from_slice(&m[..l * l]);
+        self.ok =
+            symmetric_eigen(&mut self.vectors, l, &mut self.values, &mut self.offdiag).is_ok();
+        self.fresh = true;
+        self.vectors_fresh = true;
+    }
+
+    /// The eigenvalues of `gram` (the vectors buffer is used as scratch).
+    fn refresh_values(&mut self, gram: &[Real], l: usize) {
+        if !self.fresh {
+            self.vectors.copy_from_slice(&gram[..l * l]);
+            self.ok =
+                symmetric_eigenvalues(&mut self.vectors, l, &mut self.values, &mut self.offdiag)
+                    .is_ok();
+            self.fresh = true;
+            self.vectors_fresh = false;
+        }
+    }
+
+    /// Values and vectors of `gram`.
+    fn refresh(&mut self, gram: &[Real], l: usize) {
+        if !(self.fresh && self.vectors_fresh) {
+            self.decompose(gram, l);
+        }
+    }
+
+    /// `(λ_min, λ_max)`; zero when the decomposition failed (non-finite Gram).
+    fn extremes(&self) -> (Real, Real) {
+        match (self.ok, self.values.first(), self.values.last()) {
+            (true, Some(lo), Some(hi)) => (*lo, *hi),
+            _ => (0.0, 0.0),
+        }
+    }
+}
+
 /// Fixed-capacity history stack; all buffers allocated at construction.
 #[derive(Clone, Debug)]
 pub struct HistoryStack {
@@ -48,7 +130,6 @@ pub struct HistoryStack {
     cap: usize,
     len: usize,
     rank_tol: Real,
-    exact_scan_limit: usize,
     fill: bool,
     replace: bool,
     x: Vec<Real>,
@@ -60,11 +141,20 @@ pub struct HistoryStack {
     rank: usize,
     /// `Σ ψψᵀ` (row-major `l x l`).
     gram: Vec<Real>,
-    lambda_min: Real,
-    lambda_max: Real,
+    /// The decomposition of `gram`; behind a cell so that `&self` queries can compute it.
+    spectrum: RefCell<Spectrum>,
+    /// A replacement's decomposition, checked before it is committed.
+    trial: Spectrum,
+    /// `b_j = Vᵀψ_j` of every stored point (row `j`), valid while `coords_fresh`.
+    coords: Vec<Real>,
+    coords_fresh: bool,
+    /// The offered point's `a = Vᵀψ`, the shift weights `w_i` and `a_i w_i`.
+    a: Vec<Real>,
+    w: Vec<Real>,
+    aw: Vec<Real>,
+    /// Candidate slots of a scan.
+    candidates: Vec<usize>,
     work: Vec<Real>,
-    work2: Vec<Real>,
-    eig: Vec<Real>,
     resid: Vec<Real>,
 }
 
@@ -77,7 +167,6 @@ impl HistoryStack {
             cap: capacity,
             len: 0,
             rank_tol,
-            exact_scan_limit: EXACT_SCAN_LIMIT,
             fill: true,
             replace: true,
             x: vec![0.0; capacity * n],
@@ -87,20 +176,17 @@ impl HistoryStack {
             basis: vec![0.0; l * l],
             rank: 0,
             gram: vec![0.0; l * l],
-            lambda_min: 0.0,
-            lambda_max: 0.0,
+            spectrum: RefCell::new(Spectrum::new(l)),
+            trial: Spectrum::new(l),
+            coords: vec![0.0; capacity * l],
+            coords_fresh: false,
+            a: vec![0.0; l],
+            w: vec![0.0; l],
+            aw: vec![0.0; l],
+            candidates: vec![0; capacity],
             work: vec![0.0; l * l],
-            work2: vec![0.0; l * l],
-            eig: vec![0.0; l],
             resid: vec![0.0; l],
         }
-    }
-
-    /// Sets the `capacity · L` above which replacement candidates are screened rather than
-    /// scanned (default [`EXACT_SCAN_LIMIT`]; 0 always screens, `usize::MAX` always scans).
-    pub fn with_exact_scan_limit(mut self, limit: usize) -> Self {
-        self.exact_scan_limit = limit;
-        self
     }
 
     /// Switches the admission rules of Algorithm 2 as printed: no filling beyond full rank
@@ -127,13 +213,20 @@ impl HistoryStack {
     pub fn rank(&self) -> usize {
         self.rank
     }
-    /// Smallest singular value of the stack matrix `[ψ_1 … ψ_k]`.
+    /// Smallest singular value of the stack matrix `[ψ_1 … ψ_k]` (decomposes the Gram if it
+    /// changed since the last query; `O(L³)` then, a read otherwise).
     pub fn sigma_min(&self) -> Real {
-        libm::sqrt(self.lambda_min.max(0.0))
+        libm::sqrt(self.eigen_extremes().0.max(0.0))
     }
-    /// Largest singular value of the stack matrix.
+    /// Largest singular value of the stack matrix (as [`sigma_min`](Self::sigma_min)).
     pub fn sigma_max(&self) -> Real {
-        libm::sqrt(self.lambda_max.max(0.0))
+        libm::sqrt(self.eigen_extremes().1.max(0.0))
+    }
+    /// Smallest and largest eigenvalue of `Σ ψψᵀ`.
+    pub fn eigen_extremes(&self) -> (Real, Real) {
+        let mut sp = self.spectrum.borrow_mut();
+        sp.refresh_values(&self.gram, self.l);
+        sp.extremes()
     }
     /// `Σ ψ_i ψ_iᵀ`, row-major `L x L`.
     pub fn gram(&self) -> &[Real] {
@@ -161,8 +254,13 @@ impl HistoryStack {
         self.len = 0;
         self.rank = 0;
         self.gram.iter_mut().for_each(|g| *g = 0.0);
-        self.lambda_min = 0.0;
-        self.lambda_max = 0.0;
+        self.gram_changed();
+    }
+
+    /// Marks the decomposition and the coordinates as stale.
+    fn gram_changed(&mut self) {
+        self.spectrum.get_mut().fresh = false;
+        self.coords_fresh = false;
     }
 
     /// Offers a point; see the module docs for the rules.
@@ -183,7 +281,7 @@ impl HistoryStack {
                     self.push_basis();
                 }
                 self.add_outer(psi, 1.0);
-                self.refresh_spectrum();
+                self.gram_changed();
                 return Admission::Added(slot);
             }
             return Admission::Rejected;
@@ -191,57 +289,146 @@ impl HistoryStack {
         if !self.replace {
             return Admission::Rejected;
         }
-        // Full: Chowdhary-Johnson replacement.
-        let mut best = self.lambda_min;
-        let mut best_slot = None;
-        if self.cap * l <= self.exact_scan_limit {
-            for j in 0..self.len {
-                let lam = self.lambda_min_replacing(j, psi);
-                // Strict improvement beyond rounding of the eigenvalue computation.
-                if lam > best * (1.0 + 1e-12) + 1e-300 {
-                    best = lam;
-                    best_slot = Some(j);
-                }
-            }
-        } else {
-            self.work.copy_from_slice(&self.gram);
-            symmetric_min_eigenpair(&mut self.work, l, &mut self.resid, &mut self.work2);
-            let v1 = &self.resid;
-            let proj: Real = psi.iter().zip(v1).map(|(a, b)| a * b).sum();
-            let gain = proj * proj;
-            let (mut j_min, mut c_min) = (0, Real::INFINITY);
-            for j in 0..self.len {
-                let pj: Real = self.psi[j * l..(j + 1) * l]
-                    .iter()
-                    .zip(v1)
-                    .map(|(a, b)| a * b)
-                    .sum();
-                let c = pj * pj;
-                if c < c_min {
-                    (j_min, c_min) = (j, c);
-                }
-            }
-            if gain > c_min {
-                let lam = self.lambda_min_replacing(j_min, psi);
-                if lam > best * (1.0 + 1e-12) + 1e-300 {
-                    best_slot = Some(j_min);
-                }
-            }
-        }
-        match best_slot {
+        match self.best_replacement(psi) {
             Some(j) => {
-                for a in 0..l {
-                    let pj = self.psi[j * l + a];
-                    for b in 0..l {
-                        self.gram[a * l + b] += psi[a] * psi[b] - pj * self.psi[j * l + b];
-                    }
-                }
-                self.store(j, x, rho, r, psi);
-                self.rebuild_basis();
-                self.refresh_spectrum();
+                self.commit_replacement(j, x, rho, r, psi);
                 Admission::Replaced(j)
             }
             None => Admission::Rejected,
+        }
+    }
+
+    /// The Chowdhary-Johnson scan (module docs): the slot whose replacement by `psi` raises
+    /// `λ_min(G)` the most, by more than the resolution, confirmed by a decomposition of the
+    /// replaced Gram (left in `self.trial` and `self.work`).
+    fn best_replacement(&mut self, psi: &[Real]) -> Option<usize> {
+        let l = self.l;
+        if l == 0 || self.len == 0 {
+            return None;
+        }
+        self.spectrum.get_mut().refresh(&self.gram, l);
+        self.refresh_coords();
+        let sp = self.spectrum.get_mut();
+        if !sp.ok {
+            return None;
+        }
+        let lam = &sp.values;
+        for (ai, v) in self.a.iter_mut().zip(sp.vectors.chunks_exact(l)) {
+            *ai = dot(v, psi);
+        }
+        let (lo, hi_all) = (lam[0], lam[l - 1]);
+        let delta = (1e-12 * lo.abs()).max(EIGEN_RESOLUTION * Real::EPSILON * hi_all);
+        // No candidate's λ_min exceeds λ₂ (interlacing) nor the Rayleigh quotient
+        // v₁ᵀG_jv₁ ≤ λ₁ + a₁².
+        let mut hi = lo + self.a[0] * self.a[0];
+        if l >= 2 {
+            hi = hi.min(lam[1]);
+        }
+        let mut mu = lo + delta;
+        if mu >= hi || mu.is_nan() {
+            return None;
+        }
+        let mut count = 0;
+        for j in 0..self.len {
+            self.candidates[count] = j;
+            count += 1;
+        }
+        count = self.survivors(mu, count);
+        if count == 0 {
+            return None;
+        }
+        let mut low = mu;
+        while count > 1 && hi - low > delta {
+            mu = 0.5 * (low + hi);
+            let kept = self.survivors(mu, count);
+            if kept > 0 {
+                count = kept;
+                low = mu;
+            } else {
+                hi = mu;
+            }
+        }
+        let j = self.candidates[0];
+        // Confirm on the replaced Gram itself.
+        let pj = &self.psi[j * l..(j + 1) * l];
+        for a in 0..l {
+            for b in 0..l {
+                self.work[a * l + b] = self.gram[a * l + b] - pj[a] * pj[b] + psi[a] * psi[b];
+            }
+        }
+        self.trial.decompose(&self.work, l);
+        (self.trial.ok && self.trial.extremes().0 > lo).then_some(j)
+    }
+
+    /// Keeps, in order, the first `count` candidates `j` with `λ_min(G_j) > mu`
+    /// (`λ₁ < mu < λ₂`); returns how many.
+    fn survivors(&mut self, mu: Real, count: usize) -> usize {
+        let l = self.l;
+        let lam = &self.spectrum.get_mut().values;
+        let mut alpha_rest = 0.0;
+        for i in 2..l {
+            let w = 1.0 / (lam[i] - mu);
+            self.w[i] = w;
+            self.aw[i] = self.a[i] * w;
+            alpha_rest += self.a[i] * self.aw[i];
+        }
+        let poles = NearestPoles {
+            tau: mu - lam[0],
+            w1: if l >= 2 { 1.0 / (lam[1] - mu) } else { 0.0 },
+            a0: self.a[0],
+            a1: if l >= 2 { self.a[1] } else { 0.0 },
+            alpha_rest,
+        };
+        let mut kept = 0;
+        for c in 0..count {
+            let j = self.candidates[c];
+            let b = &self.coords[j * l..(j + 1) * l];
+            let (beta_rest, gamma_rest) = if l > 2 {
+                weighted_sums(&b[2..], &self.w[2..l], &self.aw[2..l])
+            } else {
+                (0.0, 0.0)
+            };
+            let b1 = if l >= 2 { b[1] } else { 0.0 };
+            if raises_above(&poles, b[0], b1, beta_rest, gamma_rest) {
+                self.candidates[kept] = j;
+                kept += 1;
+            }
+        }
+        kept
+    }
+
+    /// `b_j = Vᵀψ_j` for every stored point, if the decomposition changed.
+    fn refresh_coords(&mut self) {
+        if self.coords_fresh {
+            return;
+        }
+        let l = self.l;
+        let vectors = &self.spectrum.get_mut().vectors;
+        for (b, p) in self
+            .coords
+            .chunks_exact_mut(l)
+            .zip(self.psi.chunks_exact(l))
+            .take(self.len)
+        {
+            for (bi, v) in b.iter_mut().zip(vectors.chunks_exact(l)) {
+                *bi = dot(v, p);
+            }
+        }
+        self.coords_fresh = true;
+    }
+
+    /// Stores the point in slot `j`; the replaced Gram and its decomposition are in
+    /// `self.work` and `self.trial` ([`best_replacement`](Self::best_replacement)).
+    fn commit_replacement(&mut self, j: usize, x: &[Real], rho: &[Real], r: Real, psi: &[Real]) {
+        core::mem::swap(&mut self.gram, &mut self.work);
+        core::mem::swap(self.spectrum.get_mut(), &mut self.trial);
+        self.coords_fresh = false;
+        self.store(j, x, rho, r, psi);
+        self.refresh_coords();
+        // A complete rank stays complete (λ_min rose); any orthonormal basis then spans
+        // everything, so only an incomplete one is rebuilt.
+        if self.rank < self.l {
+            self.rebuild_basis();
         }
     }
 
@@ -265,21 +452,7 @@ impl HistoryStack {
             }
         }
         self.rebuild_basis();
-        self.refresh_spectrum();
-    }
-
-    /// Exact `λ_min(G - ψ_jψ_jᵀ + ψψᵀ)`.
-    fn lambda_min_replacing(&mut self, j: usize, psi: &[Real]) -> Real {
-        let l = self.l;
-        for a in 0..l {
-            let pj = self.psi[j * l + a];
-            for b in 0..l {
-                self.work[a * l + b] =
-                    self.gram[a * l + b] - pj * self.psi[j * l + b] + psi[a] * psi[b];
-            }
-        }
-        symmetric_eigenvalues(&mut self.work, l, &mut self.eig);
-        self.eig[0]
+        self.gram_changed();
     }
 
     fn store(&mut self, slot: usize, x: &[Real], rho: &[Real], r: Real, psi: &[Real]) {
@@ -348,14 +521,53 @@ impl HistoryStack {
             }
         }
     }
+}
 
-    fn refresh_spectrum(&mut self) {
-        let l = self.l;
-        self.work.copy_from_slice(&self.gram);
-        symmetric_eigenvalues(&mut self.work, l, &mut self.eig);
-        self.lambda_min = self.eig[0];
-        self.lambda_max = self.eig[l - 1];
+/// The two eigenvalues of `G` nearest a shift `μ` (`λ₁ < μ < λ₂`) and the offered point's
+/// sums over the others, for [`raises_above`].
+struct NearestPoles {
+    /// `μ - λ₁ > 0`.
+    tau: Real,
+    /// `1 / (λ₂ - μ) > 0` (0 when `L = 1`).
+    w1: Real,
+    /// `a₁`, `a₂` of `a = Vᵀψ`.
+    a0: Real,
+    a1: Real,
+    /// `Σ_{i>2} a_i² w_i`.
+    alpha_rest: Real,
+}
+
+/// `(Σ b_i² w_i, Σ b_i a_i w_i)`.
+fn weighted_sums(b: &[Real], w: &[Real], aw: &[Real]) -> (Real, Real) {
+    let (mut beta, mut gamma) = (0.0, 0.0);
+    for ((bi, wi), awi) in b.iter().zip(w).zip(aw) {
+        beta += bi * bi * wi;
+        gamma += bi * awi;
     }
+    (beta, gamma)
+}
+
+/// Whether `Λ + aaᵀ - bbᵀ - μI` is positive definite, for `λ₁ < μ < λ₂`.
+///
+/// With `D = Λ - μI` (one negative entry, `d₁ = -τ`), `C = D + aaᵀ` is positive definite iff
+/// `1 + aᵀD⁻¹a < 0` (it has at most one negative eigenvalue and `det C = det D (1 + aᵀD⁻¹a)`),
+/// and then `C - bbᵀ` is iff `bᵀC⁻¹b < 1`, which by Sherman-Morrison is
+/// `f = (1 + α)(1 - β) + γ² < 0` with `α, β, γ = aᵀD⁻¹a, bᵀD⁻¹b, aᵀD⁻¹b`. Written as
+/// `f = 1 + α - β - (αβ - γ²)`, each pole's `1/d_i²` terms of `αβ - γ²` cancel exactly when
+/// its terms are added last; this is done for `λ₂`, then for `λ₁`, whose condition is then
+/// multiplied by `d₁ < 0`.
+fn raises_above(p: &NearestPoles, b0: Real, b1: Real, beta_rest: Real, gamma_rest: Real) -> bool {
+    let (mut al, mut be, mut ga) = (p.alpha_rest, beta_rest, gamma_rest);
+    let mut de = al * be - ga * ga;
+    let (a1, w1) = (p.a1, p.w1);
+    de += w1 * (a1 * a1 * be + b1 * b1 * al - 2.0 * a1 * b1 * ga);
+    al += a1 * a1 * w1;
+    be += b1 * b1 * w1;
+    ga += a1 * b1 * w1;
+    let (a0, tau) = (p.a0, p.tau);
+    let positive_c = a0 * a0 > tau * (1.0 + al);
+    let cross = a0 * a0 * be + b0 * b0 * al - 2.0 * a0 * b0 * ga;
+    positive_c && a0 * a0 - b0 * b0 - cross - tau * (1.0 + al - be - de) > 0.0
 }
 
 #[cfg(test)]
