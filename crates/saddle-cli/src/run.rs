@@ -3,7 +3,8 @@
 use std::path::PathBuf;
 
 use anyhow::anyhow;
-use saddle_lab::scenario::{self, fly::FlyError};
+use saddle_lab::scenario::fly::{fly_with, Flight, FlyError, FlyOptions};
+use saddle_lab::scenario::{self};
 
 use crate::Failure;
 
@@ -20,6 +21,13 @@ pub struct RunArgs {
     /// continues another (`controller.after`) gets it alone; the earlier one flies as written.
     #[arg(long)]
     pub duration: Option<f64>,
+    /// Also fly `--baseline` the same way, both timing the loop's parts, and print where the
+    /// wall time went, with the ratio of the two wall times.
+    #[arg(long)]
+    pub timing: bool,
+    /// The scenario `--timing` compares with (file or shipped name).
+    #[arg(long, default_value = "paper/cmp_lqr", requires = "timing")]
+    pub baseline: String,
 }
 
 /// Arguments of `saddle scenarios`.
@@ -49,10 +57,10 @@ pub(crate) fn load(file: &str) -> Result<scenario::Scenario, Failure> {
     scenario::load(resolve(file)).map_err(|e| Failure::Input(anyhow!(e)))
 }
 
-/// `saddle run`.
-pub fn run(args: &RunArgs) -> Result<(), Failure> {
-    let mut s = load(&args.file)?;
-    if let Some(d) = args.duration {
+/// Loads `file` with the `--duration` override.
+fn load_for_run(file: &str, duration: Option<f64>) -> Result<scenario::Scenario, Failure> {
+    let mut s = load(file)?;
+    if let Some(d) = duration {
         if !(d.is_finite() && d > 0.0) {
             return Err(Failure::Input(anyhow!(
                 "--duration must be a positive number of seconds, got {d}"
@@ -60,6 +68,24 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         }
         s = s.with_duration(d).map_err(|e| Failure::Input(anyhow!(e)))?;
     }
+    Ok(s)
+}
+
+fn fly_failure(e: FlyError) -> Failure {
+    match e {
+        FlyError::Input(e) => Failure::Input(anyhow!(e)),
+        other => Failure::Runtime(anyhow!(other)),
+    }
+}
+
+/// `saddle run`.
+pub fn run(args: &RunArgs) -> Result<(), Failure> {
+    let s = load_for_run(&args.file, args.duration)?;
+    let baseline = if args.timing {
+        Some(load_for_run(&args.baseline, args.duration)?)
+    } else {
+        None
+    };
     if let Some(w) = &s.sweep {
         eprintln!(
             "note: {} has a [sweep] of {} runs; `saddle run` flies the base scenario only (use `saddle sweep`)",
@@ -71,10 +97,10 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(&s.name));
-    let flight = scenario::fly::fly(&s, Some(&out.join("logs"))).map_err(|e| match e {
-        FlyError::Input(e) => Failure::Input(anyhow!(e)),
-        other => Failure::Runtime(anyhow!(other)),
-    })?;
+    let opts = FlyOptions {
+        timing: args.timing,
+    };
+    let flight = fly_with(&s, Some(&out.join("logs")), opts).map_err(fly_failure)?;
     let status = if flight.result.status.diverged() {
         "diverged"
     } else {
@@ -114,7 +140,61 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         println!("  {}", flight.diagnostic());
     }
     println!("  wrote {}", out.display());
+    if let Some(b) = baseline {
+        let other = fly_with(&b, Some(&out.join("logs")), opts).map_err(fly_failure)?;
+        print_timing(&[(&s.name, &flight), (&b.name, &other)]);
+    }
     Ok(())
+}
+
+/// The budget of each flight side by side, and the ratio of the first wall time to the
+/// second.
+fn print_timing(flights: &[(&str, &Flight)]) {
+    let timings: Vec<_> = flights
+        .iter()
+        .filter_map(|(name, f)| f.result.timing.as_ref().map(|t| (*name, f, t)))
+        .collect();
+    let Some((_, _, first)) = timings.first() else {
+        return;
+    };
+    println!("\nwall time by part (s, share of the loop), one thread:");
+    print!("{:<56}", "");
+    for (name, _, _) in &timings {
+        print!("{name:>24}");
+    }
+    println!();
+    for (i, (line, _)) in first.budget().iter().enumerate() {
+        print!("{line:<56}");
+        for (_, _, t) in &timings {
+            let v = t.budget()[i].1;
+            print!("{:>14.4} {:>7.1} %", v, 100.0 * v / t.total());
+        }
+        println!();
+    }
+    print!("{:<56}", "loop total");
+    for (_, _, t) in &timings {
+        print!("{:>14.4} {:>9}", t.total(), "");
+    }
+    println!();
+    print!("{:<56}", "real-time factor");
+    for (_, f, t) in &timings {
+        print!("{:>13.0}x {:>9}", f.result.stats.sim_time / t.total(), "");
+    }
+    println!();
+    print!("{:<56}", "controller calls: policy / offer / target");
+    for (_, _, t) in &timings {
+        print!(
+            "{:>24}",
+            format!(
+                "{} / {} / {}",
+                t.policy_calls, t.offer_calls, t.target_calls
+            )
+        );
+    }
+    println!();
+    if let [(a, _, ta), (b, _, tb), ..] = timings.as_slice() {
+        println!("{a} / {b} wall time: {:.2}", ta.total() / tb.total());
+    }
 }
 
 /// `saddle scenarios`.

@@ -68,3 +68,55 @@ fn run_of_the_shipped_main_file_equals_the_paper_main_log() {
     assert_eq!(o.status.code(), Some(2), "{o:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `saddle run --timing` flies the baseline too, with the same logs as plain runs, and its
+/// budget adds up: every budget line's share is printed, and the learned run's calls are
+/// split into policy periods and least-squares target periods (one every 0.1 s).
+#[test]
+fn run_timing_flies_both_and_prints_the_budget() {
+    let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let dir = std::env::temp_dir().join(format!("saddle_cli_timing_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_saddle"))
+            .args(args)
+            .current_dir(&dir)
+            .env("SADDLE_SCENARIOS", repo.join("scenarios"))
+            .output()
+            .expect("run saddle")
+    };
+    let o = run(&[
+        "run",
+        "paper/main",
+        "--out",
+        "t",
+        "--duration",
+        "1",
+        "--timing",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{o:?}");
+    let text = String::from_utf8_lossy(&o.stdout);
+    for line in [
+        "plant (RK4 steps)",
+        "controller: least-squares targets",
+        "logging",
+        "loop total",
+        "main / cmp_lqr wall time:",
+    ] {
+        assert!(text.contains(line), "{line} missing:\n{text}");
+    }
+    // 1 s at 500 Hz: 500 calls, a target update at t = 0, 0.1, ..., 0.9.
+    assert!(text.contains("490 / 0 / 10"), "{text}");
+    assert!(text.contains("500 / 0 / 0"), "{text}");
+    let o = run(&["run", "paper/cmp_lqr", "--out", "plain", "--duration", "1"]);
+    assert_eq!(o.status.code(), Some(0), "{o:?}");
+    assert_eq!(
+        std::fs::read(dir.join("t/logs/cmp_lqr.csv")).unwrap(),
+        std::fs::read(dir.join("plain/logs/cmp_lqr.csv")).unwrap()
+    );
+    // --baseline without --timing is a usage error.
+    let o = run(&["run", "paper/main", "--baseline", "paper/cmp_hinf"]);
+    assert_eq!(o.status.code(), Some(2), "{o:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

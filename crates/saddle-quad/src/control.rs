@@ -47,6 +47,17 @@ pub struct ControlOutput {
     pub value: Option<f64>,
 }
 
+/// Cumulative counts of the work a controller did beyond evaluating its policy, so that a
+/// timing report can attribute each control call's wall time (a learner's stack offers and
+/// least-squares target updates cost far more than its steady periods).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct WorkDone {
+    /// Points offered to a history stack so far.
+    pub stack_offers: usize,
+    /// Critic targets recomputed so far (least-squares policy evaluations).
+    pub target_updates: usize,
+}
+
 /// A quadrotor controller.
 pub trait Controller {
     /// Short name used in logs and reports (e.g. `"lqr"`, `"learned"`).
@@ -56,6 +67,10 @@ pub trait Controller {
     /// Computes the command for one control period. Learned controllers also advance their
     /// weights over the period here. Must not allocate.
     fn control(&mut self, input: &ControlInput<'_>) -> ControlOutput;
+    /// What the controller has done so far beyond its policy; zero for a fixed-gain one.
+    fn work_done(&self) -> WorkDone {
+        WorkDone::default()
+    }
 }
 
 /// Wraps an angle to (-π, π].

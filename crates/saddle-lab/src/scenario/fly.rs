@@ -133,8 +133,24 @@ pub const MAX_CHAIN: usize = 8;
 /// If `s` continues another file (`controller.after`), that chain is flown first, without
 /// logs (see the module docs).
 pub fn fly(s: &Scenario, log_dir: Option<&Path>) -> Result<Flight, FlyError> {
+    fly_with(s, log_dir, FlyOptions::default())
+}
+
+/// How to fly, beyond what the scenario file says.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FlyOptions {
+    /// Time the loop's parts ([`crate::sim::SimResult::timing`]).
+    pub timing: bool,
+}
+
+/// [`fly`] with options.
+pub fn fly_with(
+    s: &Scenario,
+    log_dir: Option<&Path>,
+    opts: FlyOptions,
+) -> Result<Flight, FlyError> {
     let chain = chain_of(s)?;
-    let mut flights = fly_chain(&chain, log_dir)?;
+    let mut flights = fly_chain_with(&chain, log_dir, opts)?;
     Ok(flights.pop().expect("a chain holds at least `s`"))
 }
 
@@ -446,6 +462,15 @@ fn flight(
 /// same learned controller object. The files are not read: `chain` is what is flown (the
 /// paper passes its embedded files; [`fly`] reads a file's chain with [`chain_of`]).
 pub fn fly_chain(chain: &[Scenario], log_dir: Option<&Path>) -> Result<Vec<Flight>, FlyError> {
+    fly_chain_with(chain, log_dir, FlyOptions::default())
+}
+
+/// [`fly_chain`] with options.
+pub fn fly_chain_with(
+    chain: &[Scenario],
+    log_dir: Option<&Path>,
+    opts: FlyOptions,
+) -> Result<Vec<Flight>, FlyError> {
     let Some(first) = chain.first() else {
         return Ok(Vec::new());
     };
@@ -460,10 +485,13 @@ pub fn fly_chain(chain: &[Scenario], log_dir: Option<&Path>) -> Result<Vec<Fligh
     for w in chain.windows(2) {
         check_continues(&w[0], &w[1])?;
     }
-    let built = chain
+    let mut built = chain
         .iter()
         .map(|s| build(s, log_dir))
         .collect::<Result<Vec<_>, _>>()?;
+    for b in &mut built {
+        b.sim.set_timing(opts.timing);
+    }
     let o = first.origin.as_str();
     let c = &first.controller;
     if c.kind != ControllerKind::Learned {

@@ -28,6 +28,7 @@
 use std::io::{self, Write};
 use std::path::Path;
 
+use super::float_text::write_f64;
 use super::SimStatus;
 
 /// Names of the 12 rigid-state entries, in state order.
@@ -179,7 +180,8 @@ pub trait Observer {
 }
 
 /// Streams samples as CSV (header from [`columns`]). Floats are written in Rust's shortest
-/// round-trip form, so equal runs give identical bytes; an absent `value` is an empty field.
+/// round-trip form (the bytes of `Display`, by [`super::float_text`]), so equal runs give
+/// identical bytes; an absent `value` is an empty field.
 #[derive(Debug)]
 pub struct CsvWriter<W: Write> {
     out: io::BufWriter<W>,
@@ -240,7 +242,11 @@ impl<W: Write> Observer for CsvWriter<W> {
         self.start()?;
         // Field by field, without building the row in a Vec: the observer runs in the loop.
         let o = &mut self.out;
-        write!(o, "{}", row.t)?;
+        let field = |o: &mut io::BufWriter<W>, v: f64| {
+            o.write_all(b",")?;
+            write_f64(o, v)
+        };
+        write_f64(o, row.t)?;
         let blocks: [&[f64]; 8] = [
             &row.state,
             &row.desired,
@@ -252,21 +258,22 @@ impl<W: Write> Observer for CsvWriter<W> {
             &row.thrusts,
         ];
         for b in blocks {
-            for v in b {
-                write!(o, ",{v}")?;
+            for &v in b {
+                field(o, v)?;
             }
         }
-        write!(o, ",{}", row.tilt.to_degrees())?;
+        field(o, row.tilt.to_degrees())?;
         match row.value {
-            Some(v) => write!(o, ",{v}")?,
+            Some(v) => field(o, v)?,
             None => o.write_all(b",")?,
         }
-        write!(o, ",{},{}", row.cost_integral, row.ua_energy)?;
+        field(o, row.cost_integral)?;
+        field(o, row.ua_energy)?;
         if self.with_measured {
             match &row.measured {
                 Some(m) => {
-                    for v in m {
-                        write!(o, ",{v}")?;
+                    for &v in m {
+                        field(o, v)?;
                     }
                 }
                 None => o.write_all(",NaN".repeat(12).as_bytes())?,

@@ -54,9 +54,11 @@
 
 pub mod config;
 pub mod divergence;
+pub mod float_text;
 pub mod log;
 pub mod metrics;
 mod run;
+pub mod timing;
 
 use serde::{Deserialize, Serialize};
 
@@ -69,6 +71,7 @@ pub use config::{CostConfig, DivergenceBounds, InitialState, LogConfig, SimConfi
 pub use divergence::DivergenceCheck;
 pub use log::{CsvWriter, Fanout, Log, LogRow, Observer};
 pub use metrics::Metrics;
+pub use timing::LoopTiming;
 
 /// How a run ended.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -133,6 +136,8 @@ pub struct SimResult {
     pub stats: RunStats,
     /// The first I/O error of the observer, if any (the run carried on without it).
     pub observer_error: Option<String>,
+    /// Where the wall time went, for a run asked to time itself ([`Sim::set_timing`]).
+    pub timing: Option<LoopTiming>,
 }
 
 impl SimResult {
@@ -159,6 +164,7 @@ pub struct Sim<R> {
     plant: Plant,
     reference: FeedForward<R>,
     config: SimConfig,
+    timing: bool,
 }
 
 impl<R: FlatReference> Sim<R> {
@@ -179,6 +185,7 @@ impl<R: FlatReference> Sim<R> {
             plant,
             reference,
             config,
+            timing: false,
         };
         let theta = run::initial_state(&sim)[saddle_quad::dynamics::state::THETA];
         let limit = sim.plant.config().pitch_limit;
@@ -206,9 +213,27 @@ impl<R: FlatReference> Sim<R> {
         &self.config
     }
 
+    /// Times the loop's parts in every run ([`SimResult::timing`]); off by default, when
+    /// the loop reads no clock but the total.
+    pub fn set_timing(&mut self, on: bool) {
+        self.timing = on;
+    }
+
     /// Flies `controller` once and returns the log in memory.
     pub fn run(&self, controller: &mut dyn Controller) -> SimResult {
-        run::run(self, controller, None)
+        self.run_with(controller, None)
+    }
+
+    fn run_with(
+        &self,
+        controller: &mut dyn Controller,
+        observer: Option<&mut dyn Observer>,
+    ) -> SimResult {
+        if self.timing {
+            run::run(self, controller, observer, timing::WallStopwatch::start())
+        } else {
+            run::run(self, controller, observer, timing::NoStopwatch)
+        }
     }
 
     /// Flies `controller` once, handing every sample to `observer` as well (e.g. a
@@ -218,6 +243,6 @@ impl<R: FlatReference> Sim<R> {
         controller: &mut dyn Controller,
         observer: &mut dyn Observer,
     ) -> SimResult {
-        run::run(self, controller, Some(observer))
+        self.run_with(controller, Some(observer))
     }
 }

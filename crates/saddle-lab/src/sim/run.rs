@@ -14,6 +14,7 @@ use saddle_quad::reference::FlatReference;
 
 use super::divergence::{self, DivergenceCheck};
 use super::log::{Log, LogRow, Observer};
+use super::timing::{Part, Stopwatch};
 use super::{RunStats, Sim, SimResult, SimStatus};
 use crate::perturb::adversary::AdversaryRun;
 use crate::perturb::dryden::{wind_acceleration, DrydenGust};
@@ -81,10 +82,11 @@ pub(super) fn initial_state<R: FlatReference>(sim: &Sim<R>) -> PlantState {
     state::plant_state(&rigid, &state::rotor_speeds(&hover))
 }
 
-pub(super) fn run<R: FlatReference>(
+pub(super) fn run<R: FlatReference, W: Stopwatch>(
     sim: &Sim<R>,
     controller: &mut dyn Controller,
     observer: Option<&mut dyn Observer>,
+    mut watch: W,
 ) -> SimResult {
     let wall = Instant::now();
     let cfg = &sim.config;
@@ -199,6 +201,7 @@ pub(super) fn run<R: FlatReference>(
         if tilt.is_finite() {
             stats.max_tilt = stats.max_tilt.max(tilt);
         }
+        watch.lap(Part::Reference);
         if let Some(check) = divergence::check(&cfg.divergence, &rigid, &e) {
             let r = row(t, &rigid, &desired, &e, &held, &stats, tilt);
             obs.call(|o| o.sample(&r));
@@ -228,12 +231,15 @@ pub(super) fn run<R: FlatReference>(
             }
             None => rigid,
         };
+        watch.lap(Part::Perturbation);
+        let work = controller.work_done();
         let out = controller.control(&ControlInput {
             t,
             dt,
             measured: &measured,
             desired: &desired,
         });
+        watch.lap_controller(work, controller.work_done());
         if !out.u.iter().all(|x| x.is_finite()) {
             let r = row(t, &rigid, &desired, &e, &held, &stats, tilt);
             obs.call(|o| o.sample(&r));
@@ -287,11 +293,13 @@ pub(super) fn run<R: FlatReference>(
             value: out.value,
             measured: Some(arr(&measured)),
         };
+        watch.lap(Part::Perturbation);
         if k % dec == 0 {
             let r = row(t, &rigid, &desired, &e, &held, &stats, tilt);
             obs.call(|o| o.sample(&r));
             log.rows.push(r);
         }
+        watch.lap(Part::Logging);
 
         // R_s and ‖u_a‖² are constant over the period (zero-order hold): exact.
         stats.cost_integral += dt * cost.cost(u_o.as_slice());
@@ -324,6 +332,7 @@ pub(super) fn run<R: FlatReference>(
                 break 'periods;
             }
         }
+        watch.lap(Part::Plant);
     }
 
     obs.call(|o| o.end(&status));
@@ -334,5 +343,6 @@ pub(super) fn run<R: FlatReference>(
         log,
         stats,
         observer_error: obs.error,
+        timing: watch.timing(),
     }
 }

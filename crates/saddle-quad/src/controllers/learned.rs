@@ -81,7 +81,7 @@ use saddle_core::math::{DMatrix, DVector, Real};
 use saddle_core::saturation::{SaturatedCost, Saturation, SaturationError};
 use saddle_core::system::{AsDyn, DynSystem};
 
-use crate::control::{ControlInput, ControlOutput, Controller};
+use crate::control::{ControlInput, ControlOutput, Controller, WorkDone};
 use crate::dynamics::Plant;
 use crate::error_system::{AdversaryMap, IntegralTrackingError, TrackingError};
 
@@ -535,6 +535,7 @@ pub struct LearnedController<'a> {
     ls_period: Option<Real>,
     offered: usize,
     admitted: usize,
+    target_updates: usize,
 }
 
 impl<'a> LearnedController<'a> {
@@ -574,6 +575,7 @@ impl<'a> LearnedController<'a> {
             ls_period,
             offered: 0,
             admitted: 0,
+            target_updates: 0,
             settings,
         })
     }
@@ -711,8 +713,16 @@ impl Controller for LearnedController<'_> {
         self.next_ls = 0.0;
         self.offered = 0;
         self.admitted = 0;
+        self.target_updates = 0;
         self.ua.iter_mut().for_each(|v| *v = 0.0);
         self.xi = [0.0; 4];
+    }
+
+    fn work_done(&self) -> WorkDone {
+        WorkDone {
+            stack_offers: self.offered,
+            target_updates: self.target_updates,
+        }
     }
 
     fn control(&mut self, input: &ControlInput<'_>) -> ControlOutput {
@@ -756,6 +766,7 @@ impl Controller for LearnedController<'_> {
             if let Some(p) = self.ls_period {
                 if t >= self.next_ls - eps {
                     self.learner.update_targets(t, self.y.as_slice());
+                    self.target_updates += 1;
                     while self.next_ls <= t + eps {
                         self.next_ls += p;
                     }

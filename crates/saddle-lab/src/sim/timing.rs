@@ -1,0 +1,233 @@
+//! Where a flight's wall time goes: the loop's parts timed by laps of one monotonic clock.
+//!
+//! The loop calls [`Stopwatch::lap`] after each part of a control period; the time since the
+//! previous lap is charged to that part. [`NoStopwatch`] makes every lap a no-op (the
+//! default run: no clock is read), [`WallStopwatch`] reads `Instant` once per lap (about
+//! 25 ns; six laps per period).
+//!
+//! A control call is charged by what it did, from the controller's [`WorkDone`] counts
+//! before and after it: a *policy period* (policy, learner step), a period that also offered
+//! a point to the history stack, or one that also recomputed the least-squares target (with
+//! or without an offer). The cost of an offer or a target update is reported as the extra
+//! over the mean policy period, so the budget adds up to the loop's wall time.
+
+use std::time::Instant;
+
+use saddle_quad::control::WorkDone;
+use serde::{Deserialize, Serialize};
+
+/// A part of the control period.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Part {
+    /// The reference and its feed-forward (eq. 11), the error, divergence checks, cost.
+    Reference,
+    /// The controller call.
+    Controller,
+    /// The adversary, exogenous signals, the adversary map, wind and faults, the mixer.
+    Perturbation,
+    /// Log rows and the observer (CSV writing).
+    Logging,
+    /// The plant's RK4 steps.
+    Plant,
+}
+
+/// Wall time of a flight by part (s) and the controller's calls by kind.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct LoopTiming {
+    /// Reference, feed-forward, error and checks.
+    pub reference: f64,
+    /// Controller calls that only evaluated the policy and advanced the learner.
+    pub policy: f64,
+    /// Their number.
+    pub policy_calls: usize,
+    /// Controller calls that also offered a stack point (no target update).
+    pub offer: f64,
+    /// Their number.
+    pub offer_calls: usize,
+    /// Controller calls that also recomputed the least-squares target.
+    pub target: f64,
+    /// Their number.
+    pub target_calls: usize,
+    /// Adversary, signals, map, wind, faults, mixer.
+    pub perturbation: f64,
+    /// Log rows and observer.
+    pub logging: f64,
+    /// Plant integration.
+    pub plant: f64,
+}
+
+impl LoopTiming {
+    /// The sum of the parts (s).
+    pub fn total(&self) -> f64 {
+        self.reference
+            + self.policy
+            + self.offer
+            + self.target
+            + self.perturbation
+            + self.logging
+            + self.plant
+    }
+
+    /// Mean wall time of a policy period (s); 0 with none.
+    pub fn policy_mean(&self) -> f64 {
+        if self.policy_calls == 0 {
+            0.0
+        } else {
+            self.policy / self.policy_calls as f64
+        }
+    }
+
+    /// The budget: `(line, seconds)`, adding up to [`total`](Self::total). Offers and
+    /// targets are their extra over the mean policy period; the policy line holds every
+    /// call's policy share.
+    pub fn budget(&self) -> [(&'static str, f64); 7] {
+        let mean = self.policy_mean();
+        let offer_extra = self.offer - mean * self.offer_calls as f64;
+        let target_extra = self.target - mean * self.target_calls as f64;
+        let calls = (self.policy_calls + self.offer_calls + self.target_calls) as f64;
+        [
+            ("plant (RK4 steps)", self.plant),
+            ("reference, feed-forward, error", self.reference),
+            (
+                "controller: error system, actors, learner step",
+                mean * calls,
+            ),
+            ("controller: stack offers alone (extra)", offer_extra),
+            (
+                "controller: least-squares targets, with offers (extra)",
+                target_extra,
+            ),
+            ("adversary, perturbations, mixer", self.perturbation),
+            ("logging", self.logging),
+        ]
+    }
+}
+
+/// Charges the time since the last lap to a part of the loop.
+pub(crate) trait Stopwatch {
+    /// Ends the current part.
+    fn lap(&mut self, part: Part);
+    /// Ends a controller call, charged by what it did (`before` and `after` its call).
+    fn lap_controller(&mut self, before: WorkDone, after: WorkDone);
+    /// The timing so far, if this stopwatch keeps one.
+    fn timing(&self) -> Option<LoopTiming>;
+}
+
+/// Reads no clock.
+pub(crate) struct NoStopwatch;
+
+impl Stopwatch for NoStopwatch {
+    #[inline(always)]
+    fn lap(&mut self, _: Part) {}
+    #[inline(always)]
+    fn lap_controller(&mut self, _: WorkDone, _: WorkDone) {}
+    fn timing(&self) -> Option<LoopTiming> {
+        None
+    }
+}
+
+/// Laps of `Instant`.
+pub(crate) struct WallStopwatch {
+    last: Instant,
+    timing: LoopTiming,
+}
+
+impl WallStopwatch {
+    pub(crate) fn start() -> Self {
+        Self {
+            last: Instant::now(),
+            timing: LoopTiming::default(),
+        }
+    }
+
+    fn split(&mut self) -> f64 {
+        let now = Instant::now();
+        let dt = now.duration_since(self.last).as_secs_f64();
+        self.last = now;
+        dt
+    }
+}
+
+impl Stopwatch for WallStopwatch {
+    fn lap(&mut self, part: Part) {
+        let dt = self.split();
+        let t = &mut self.timing;
+        match part {
+            Part::Reference => t.reference += dt,
+            Part::Controller => {
+                t.policy += dt;
+                t.policy_calls += 1;
+            }
+            Part::Perturbation => t.perturbation += dt,
+            Part::Logging => t.logging += dt,
+            Part::Plant => t.plant += dt,
+        }
+    }
+
+    fn lap_controller(&mut self, before: WorkDone, after: WorkDone) {
+        let dt = self.split();
+        let t = &mut self.timing;
+        if after.target_updates > before.target_updates {
+            t.target += dt;
+            t.target_calls += 1;
+        } else if after.stack_offers > before.stack_offers {
+            t.offer += dt;
+            t.offer_calls += 1;
+        } else {
+            t.policy += dt;
+            t.policy_calls += 1;
+        }
+    }
+
+    fn timing(&self) -> Option<LoopTiming> {
+        Some(self.timing.clone())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn budget_adds_up_to_the_total_and_charges_extras() {
+        let t = LoopTiming {
+            reference: 0.1,
+            policy: 2.0,
+            policy_calls: 100,
+            offer: 0.5,
+            offer_calls: 5,
+            target: 1.2,
+            target_calls: 10,
+            perturbation: 0.2,
+            logging: 0.3,
+            plant: 0.4,
+        };
+        let sum: f64 = t.budget().iter().map(|(_, s)| s).sum();
+        // Sums of a few decimals: exact to rounding.
+        assert!((sum - t.total()).abs() < 1e-12);
+        // Mean policy period 0.02 s: offers 0.5 - 5·0.02, targets 1.2 - 10·0.02.
+        assert!((t.budget()[3].1 - 0.4).abs() < 1e-12);
+        assert!((t.budget()[4].1 - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn controller_calls_are_charged_by_their_work() {
+        let mut w = WallStopwatch::start();
+        let none = WorkDone::default();
+        let offered = WorkDone {
+            stack_offers: 1,
+            target_updates: 0,
+        };
+        let both = WorkDone {
+            stack_offers: 2,
+            target_updates: 1,
+        };
+        w.lap_controller(none, none);
+        w.lap_controller(none, offered);
+        w.lap_controller(offered, both);
+        w.lap(Part::Plant);
+        let t = w.timing().unwrap();
+        assert_eq!((t.policy_calls, t.offer_calls, t.target_calls), (1, 1, 1));
+        assert!(NoStopwatch.timing().is_none());
+    }
+}
