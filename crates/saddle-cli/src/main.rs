@@ -8,6 +8,38 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+/// Writes a report to standard output; a reader that has gone away (`saddle … | head`) is not
+/// an error and the command carries on to finish its files. `println!` would panic there.
+macro_rules! out {
+    ($($arg:tt)*) => {
+        $crate::report_line(format_args!($($arg)*), false)
+    };
+}
+
+/// [`out!`] with a newline.
+macro_rules! outln {
+    () => {
+        $crate::report_line(format_args!(""), true)
+    };
+    ($($arg:tt)*) => {
+        $crate::report_line(format_args!($($arg)*), true)
+    };
+}
+
+/// The body of [`out!`] and [`outln!`]: other write errors go to standard error.
+pub(crate) fn report_line(args: std::fmt::Arguments<'_>, newline: bool) {
+    use std::io::Write;
+    let mut o = std::io::stdout().lock();
+    let r = o
+        .write_fmt(args)
+        .and_then(|_| if newline { o.write_all(b"\n") } else { Ok(()) });
+    if let Err(e) = r {
+        if e.kind() != std::io::ErrorKind::BrokenPipe {
+            eprintln!("warning: standard output: {e}");
+        }
+    }
+}
+
 mod paper;
 mod run;
 mod solve_cmd;

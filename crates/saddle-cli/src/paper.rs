@@ -51,9 +51,15 @@ pub fn run(args: &PaperArgs) -> Result<(), Failure> {
         other => Failure::Runtime(anyhow!(other)),
     })?;
     let s = &outcome.summary;
-    println!(
+    outln!(
         "{:<22} {:<22} {:>9} {:>9} {:>8} {:>10} {:>10}",
-        "run", "controller", "RMS (m)", "max (m)", "tilt°", "att.ratio", "status"
+        "run",
+        "controller",
+        "RMS (m)",
+        "max (m)",
+        "tilt°",
+        "att.ratio",
+        "status"
     );
     let f = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.3}"));
     for r in &s.runs {
@@ -64,7 +70,7 @@ pub fn run(args: &PaperArgs) -> Result<(), Failure> {
         } else {
             "ok"
         };
-        println!(
+        outln!(
             "{:<22} {:<22} {:>9} {:>9} {:>8.1} {:>10} {:>10}",
             r.name,
             r.controller,
@@ -75,7 +81,7 @@ pub fn run(args: &PaperArgs) -> Result<(), Failure> {
             status
         );
     }
-    println!(
+    outln!(
         "wrote {} runs, {} figures to {} in {:.1} s on {} threads",
         s.runs.len(),
         outcome.figures.len(),

@@ -132,14 +132,14 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
             )
         })
         .map_err(|e| Failure::Runtime(anyhow!("{}: {e}", out.display())))?;
-    println!(
+    outln!(
         "{}: {status} ({} s simulated in {:.2} s wall); RMS position error {:.4} m, max tilt {:.2} deg",
         s.name, m.sim_time_s, m.wall_time_s, m.rms_position_error_m, m.max_tilt_deg
     );
     if status == "diverged" {
-        println!("  {}", flight.diagnostic());
+        outln!("  {}", flight.diagnostic());
     }
-    println!("  wrote {}", out.display());
+    outln!("  wrote {}", out.display());
     if let Some(b) = baseline {
         let other = fly_with(&b, Some(&out.join("logs")), opts).map_err(fly_failure)?;
         print_timing(&[(&s.name, &flight), (&b.name, &other)]);
@@ -157,33 +157,33 @@ fn print_timing(flights: &[(&str, &Flight)]) {
     let Some((_, _, first)) = timings.first() else {
         return;
     };
-    println!("\nwall time by part (s, share of the loop), one thread:");
-    print!("{:<56}", "");
+    outln!("\nwall time by part (s, share of the loop), one thread:");
+    out!("{:<56}", "");
     for (name, _, _) in &timings {
-        print!("{name:>24}");
+        out!("{name:>24}");
     }
-    println!();
+    outln!();
     for (i, (line, _)) in first.budget().iter().enumerate() {
-        print!("{line:<56}");
+        out!("{line:<56}");
         for (_, _, t) in &timings {
             let v = t.budget()[i].1;
-            print!("{:>14.4} {:>7.1} %", v, 100.0 * v / t.total());
+            out!("{:>14.4} {:>7.1} %", v, 100.0 * v / t.total());
         }
-        println!();
+        outln!();
     }
-    print!("{:<56}", "loop total");
+    out!("{:<56}", "loop total");
     for (_, _, t) in &timings {
-        print!("{:>14.4} {:>9}", t.total(), "");
+        out!("{:>14.4} {:>9}", t.total(), "");
     }
-    println!();
-    print!("{:<56}", "real-time factor");
+    outln!();
+    out!("{:<56}", "real-time factor");
     for (_, f, t) in &timings {
-        print!("{:>13.0}x {:>9}", f.result.stats.sim_time / t.total(), "");
+        out!("{:>13.0}x {:>9}", f.result.stats.sim_time / t.total(), "");
     }
-    println!();
-    print!("{:<56}", "controller calls: policy / offer / target");
+    outln!();
+    out!("{:<56}", "controller calls: policy / offer / target");
     for (_, _, t) in &timings {
-        print!(
+        out!(
             "{:>24}",
             format!(
                 "{} / {} / {}",
@@ -191,22 +191,22 @@ fn print_timing(flights: &[(&str, &Flight)]) {
             )
         );
     }
-    println!();
+    outln!();
     if let [(a, _, ta), (b, _, tb), ..] = timings.as_slice() {
-        println!("{a} / {b} wall time: {:.2}", ta.total() / tb.total());
+        outln!("{a} / {b} wall time: {:.2}", ta.total() / tb.total());
     }
 }
 
 /// `saddle scenarios`.
 pub fn scenarios(args: &ScenariosArgs) -> Result<(), Failure> {
     if args.defaults {
-        print!("{}", scenario::DEFAULTS_TOML);
+        out!("{}", scenario::DEFAULTS_TOML);
         return Ok(());
     }
     let dir = scenario::shipped_dir();
     let files =
         scenario::shipped().map_err(|e| Failure::Runtime(anyhow!("{}: {e}", dir.display())))?;
-    println!("shipped scenarios in {}:", dir.display());
+    outln!("shipped scenarios in {}:", dir.display());
     for f in files {
         let stem = scenario::shipped_name(&f);
         match scenario::load(&f) {
@@ -220,9 +220,9 @@ pub fn scenarios(args: &ScenariosArgs) -> Result<(), Failure> {
                 if let Some(a) = &s.controller.after {
                     kind = format!("{kind} after {}", a.trim_end_matches(".toml"));
                 }
-                println!("  {stem:<28} {kind:<18} {}", s.description);
+                outln!("  {stem:<28} {kind:<18} {}", s.description);
             }
-            Err(e) => println!("  {stem:<28} INVALID: {e}"),
+            Err(e) => outln!("  {stem:<28} INVALID: {e}"),
         }
     }
     Ok(())

@@ -38,9 +38,9 @@ pub fn run(args: &SolveArgs) -> Result<(), Failure> {
     if args.json {
         let text = serde_json::to_string_pretty(&sol)
             .map_err(|e| Failure::Runtime(anyhow!("cannot write JSON: {e}")))?;
-        println!("{text}");
+        outln!("{text}");
     } else {
-        print!("{}", summary(&sol));
+        out!("{}", summary(&sol));
     }
     Ok(())
 }

@@ -57,9 +57,9 @@ pub fn run(args: &SuiteArgs) -> Result<(), Failure> {
     if args.json {
         let text = serde_json::to_string_pretty(&rows)
             .map_err(|e| Failure::Runtime(anyhow!("cannot write JSON: {e}")))?;
-        println!("{text}");
+        outln!("{text}");
     } else {
-        print!("{}", table(&rows, args.tolerance));
+        out!("{}", table(&rows, args.tolerance));
     }
     Ok(())
 }

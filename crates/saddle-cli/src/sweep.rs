@@ -125,7 +125,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     )
     .map_err(|e| Failure::Runtime(anyhow!(e)))?;
     let wall: f64 = records.iter().map(|r| r.wall_time_s).sum();
-    println!(
+    outln!(
         "{}: {} of {} runs{} ({:?}), {:.1} s of run time; wrote {}",
         s.name,
         records.len(),
@@ -168,7 +168,7 @@ pub fn merge(args: &MergeArgs) -> Result<(), Failure> {
         sweep::SweepError::Io { .. } => Failure::Runtime(anyhow!(e)),
         other => Failure::Input(anyhow!(other)),
     })?;
-    println!(
+    outln!(
         "merged {} of {} runs ({:?}) into {} ({})",
         report.manifest.indices.len(),
         report.manifest.total_runs,

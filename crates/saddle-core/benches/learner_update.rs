@@ -9,6 +9,8 @@
 //!   Gram matrix and solve (one [`OnlineLearner::update_targets`]);
 //! - `reevaluated_vi_derivative`: one derivative under the default value-iteration law
 //!   (re-evaluates the 200 points, one solve with the cached factor);
+//! - `ls_gram_201x78`, `ls_factor_78`: the update's Gram matrix of 201 regressors and its
+//!   equilibrated Cholesky factorisation, alone;
 //! - `dense_gemm_256`: a 256 x 256 nalgebra product, the machine's dense FLOP rate.
 //!
 //! Run: `cargo bench -p saddle-core --bench learner_update`.
@@ -25,6 +27,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use saddle_core::basis::QuadraticBasis;
 use saddle_core::learner::critic::StackSums;
+use saddle_core::learner::linalg::{gram_of_rows, SpdSolver};
 use saddle_core::learner::{
     ActorKind, CriticLaw, LearnerConfig, OffTrajectory, OnlineLearner, Problem, QuadraticInput,
     QuadraticState, Replay,
@@ -126,6 +129,24 @@ fn benches(c: &mut Criterion) {
     assert_eq!(ls.stack().len(), STACK);
     c.bench_function("reevaluated_ls_update", |bch| {
         bch.iter(|| ls.update_targets(black_box(0.5), black_box(y.as_slice())))
+    });
+
+    // The two dense parts of the least-squares update on the same stack's regressors.
+    let k = STACK + 1;
+    let st = rec.stack();
+    let rows: Vec<Real> = (0..k).flat_map(|i| st.rho(i % STACK).to_vec()).collect();
+    let mut gram = vec![0.0; l * l];
+    c.bench_function("ls_gram_201x78", |bch| {
+        bch.iter(|| gram_of_rows(black_box(&rows), k, l, &mut gram))
+    });
+    let mut solver = SpdSolver::new(l, 1e-13);
+    assert_eq!(
+        solver.factor(&gram).ridge,
+        0.0,
+        "one factorisation, no ridge retries"
+    );
+    c.bench_function("ls_factor_78", |bch| {
+        bch.iter(|| solver.factor(black_box(&gram)))
     });
 
     let mut vi =

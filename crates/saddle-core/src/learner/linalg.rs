@@ -7,26 +7,40 @@ use crate::math::{dot, Real};
 
 /// In-place Cholesky `A = L Lᵀ` of a symmetric matrix (lower triangle read and overwritten
 /// with `L`, the strict upper triangle zeroed). Returns false if a pivot is not positive.
+///
+/// Right-looking on the upper triangle (`U = Lᵀ`, whose rows are contiguous): each pivot row
+/// is scaled, then subtracted from every later row as one `axpy` over contiguous memory, the
+/// loop shape a compiler vectorises; `L` is written back as `Uᵀ` at the end.
 pub fn cholesky_in_place(a: &mut [Real], n: usize) -> bool {
-    for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
+    for i in 0..n {
+        for j in 0..i {
+            a[j * n + i] = a[i * n + j];
         }
+    }
+    for j in 0..n {
+        let (head, tail) = a.split_at_mut((j + 1) * n);
+        let row_j = &mut head[j * n..];
+        let d = row_j[j];
         if !(d > 0.0 && d.is_finite()) {
             return false;
         }
         let d = libm::sqrt(d);
-        a[j * n + j] = d;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
-            }
-            a[i * n + j] = s / d;
+        row_j[j] = d;
+        for v in &mut row_j[j + 1..] {
+            *v /= d;
         }
-        for i in 0..j {
-            a[i * n + j] = 0.0;
+        for (r, row_i) in tail.chunks_exact_mut(n).enumerate() {
+            let i = j + 1 + r;
+            let c = row_j[i];
+            for (x, u) in row_i[i..].iter_mut().zip(&row_j[i..]) {
+                *x -= c * u;
+            }
+        }
+    }
+    for i in 0..n {
+        for j in 0..i {
+            a[i * n + j] = a[j * n + i];
+            a[j * n + i] = 0.0;
         }
     }
     true
