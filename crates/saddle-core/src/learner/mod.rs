@@ -4,7 +4,7 @@
 //! `e_H = ρᵀW_c + r`, `ρ = ∇φ (f + g u + k d)`, `r = Q + R_s(u) - γ²|d|²` (eq. 31), over the
 //! current point and an experience-replay history stack (eqs 34-35); an operator and an
 //! adversary approximate (20)-(21). The augmented state `[x; W_c; W_u; W_d]` is integrated
-//! as one ODE ([`OnlineLearner::derivative`], driven by [`OnlineRun`]).
+//! as one ODE ([`OnlineLearner::derivative`]), on the schedule of [`LearnerDriver`].
 //!
 //! Every part is selectable in [`LearnerConfig`]:
 //! - critic law: the paper's normalised gradient (35), least squares relaxed as
@@ -81,11 +81,12 @@
 //! assert!((report.critic[0] - p).abs() < 1e-6 * p);
 //! ```
 //!
-//! To integrate the augmented state yourself (e.g. inside a vehicle simulation), build an
-//! [`OnlineLearner`], take [`OnlineLearner::initial_state`], and per step call
-//! [`OnlineLearner::sample`] every stack period, [`OnlineLearner::update_targets`] every
-//! LS period, and integrate [`OnlineLearner::derivative`]; [`OnlineLearner::inputs`] gives
-//! the inputs applied to the plant.
+//! To learn inside a loop of your own (a vehicle simulation, a flight computer), drive a
+//! [`LearnerDriver`]: per period write the measured state, call
+//! [`LearnerDriver::schedule`] (stack offers and least-squares targets when due), read
+//! [`LearnerDriver::inputs`] and call [`LearnerDriver::step`]. Its module docs learn a
+//! nonlinear two-state system that way; [`OnlineRun`] and the quadrotor's learned controller
+//! are written on it.
 //!
 //! Allocation: [`OnlineLearner::new`] and [`OnlineLearner::initial_state`] size every buffer;
 //! the derivative, the stack sampling and the target updates never allocate.
@@ -96,6 +97,7 @@
 mod actor;
 pub mod config;
 pub mod critic;
+pub mod driver;
 pub mod exploration;
 pub mod linalg;
 pub mod online;
@@ -107,6 +109,7 @@ pub use config::{
     ActorKind, ConfigError, Criteria, CriticLaw, Exploration, InitialWeights, LearnerConfig,
     OffTrajectory, Replay, Robustify, RunConfig, StackConfig,
 };
+pub use driver::{LearnerDriver, ScheduleCounts, Scheduled};
 pub use online::{Diagnostics, DivergenceReason, OnlineLearner, OnlineRun, RunReport, RunStatus};
 pub use problem::{InputCost, Layout, Problem, QuadraticInput, QuadraticState, StateCost};
 pub use stack::{Admission, HistoryStack};

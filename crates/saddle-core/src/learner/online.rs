@@ -11,13 +11,13 @@ use rand_chacha::ChaCha8Rng;
 use super::actor::{actor_rates, actor_sizes, greedy, policy};
 use super::config::{ConfigError, CriticLaw, InitialWeights, LearnerConfig, Replay};
 use super::critic::{bellman_point, eval_point, weight, StackSums};
+use super::driver::LearnerDriver;
 use super::exploration::Probe;
 use super::linalg::{cholesky_in_place, gram_of_rows, FactorInfo, SpdSolver};
 use super::problem::{Layout, PointScratch, Problem};
 use super::robust;
 use super::stack::{Admission, HistoryStack};
 use crate::basis::Basis;
-use crate::integrate::Rk4;
 use crate::math::{dot, DVector, Real};
 
 /// Relative ridge of the least-squares and value-iteration solves (on the unit-diagonal
@@ -151,6 +151,11 @@ impl<'a> OnlineLearner<'a> {
     /// The configuration in use.
     pub fn config(&self) -> &LearnerConfig {
         &self.cfg
+    }
+
+    /// The problem learned.
+    pub fn problem(&self) -> &Problem<'a> {
+        &self.pb
     }
 
     /// The history stack.
@@ -757,30 +762,20 @@ pub struct RunReport {
 /// Integrates the augmented state with fixed-step RK4 over `cfg.run.duration`, sampling the
 /// stack every `cfg.stack.period` and recomputing LS targets every LS period.
 pub struct OnlineRun<'a> {
-    learner: OnlineLearner<'a>,
-    y: DVector<Real>,
-    rk4: Rk4<DVector<Real>>,
-    initial_critic: Vec<Real>,
+    driver: LearnerDriver<'a>,
 }
 
 impl<'a> OnlineRun<'a> {
     /// Builds the learner, draws the initial weights and fills the off-trajectory stack.
     pub fn new(pb: Problem<'a>, cfg: LearnerConfig, x0: &[Real]) -> Result<Self, ConfigError> {
-        let mut learner = OnlineLearner::new(pb, cfg)?;
-        let y = learner.initial_state(x0)?;
-        let lay = learner.layout();
-        let initial_critic = y.as_slice()[lay.wc()..lay.wc() + lay.l].to_vec();
         Ok(Self {
-            rk4: Rk4::new(&y),
-            learner,
-            y,
-            initial_critic,
+            driver: LearnerDriver::new(pb, cfg, x0)?,
         })
     }
 
     /// The learner (e.g. to inspect the stack).
     pub fn learner(&self) -> &OnlineLearner<'a> {
-        &self.learner
+        self.driver.learner()
     }
 
     /// Runs to the end (or to divergence) and reports.
@@ -791,55 +786,34 @@ impl<'a> OnlineRun<'a> {
     /// As [`OnlineRun::run`], calling `observe(t, y)` with the augmented state after every
     /// step (and once at `t = 0`): the hook for logs and metrics.
     pub fn run_observed(mut self, mut observe: impl FnMut(Real, &[Real])) -> RunReport {
-        let cfg = self.learner.config().clone();
-        let lay = self.learner.layout();
+        let cfg = self.driver.learner().config().clone();
+        let lay = self.driver.learner().layout();
         let h = cfg.run.step;
         let steps = libm::ceil(cfg.run.duration / h - 1e-9) as usize;
-        let ls_period = match cfg.critic {
-            CriticLaw::LeastSquares { period } => Some(period),
-            _ => None,
-        };
         let window_start = cfg.run.duration - cfg.criteria.window;
         let mut w_window: Option<Vec<Real>> = None;
-        let (mut next_sample, mut next_ls) = (0.0, 0.0);
         let eps = 1e-9 * h;
         let mut status = RunStatus::NotConverged;
         let mut t = 0.0;
-        observe(0.0, self.y.as_slice());
+        observe(0.0, self.driver.state());
         for k in 0..steps {
             t = k as Real * h;
             if w_window.is_none() && t >= window_start - eps {
-                w_window = Some(self.y.as_slice()[lay.wc()..lay.wc() + lay.l].to_vec());
+                w_window = Some(self.driver.critic().to_vec());
             }
-            if t >= next_sample - eps {
-                self.learner.sample(t, self.y.as_slice());
-                next_sample += cfg.stack.period;
-            }
-            if let Some(p) = ls_period {
-                if t >= next_ls - eps {
-                    self.learner.update_targets(t, self.y.as_slice());
-                    next_ls += p;
-                }
-            }
-            let learner = &mut self.learner;
-            self.rk4.step(
-                |tt, yy: &DVector<Real>, dy: &mut DVector<Real>| {
-                    learner.derivative(tt, yy.as_slice(), dy.as_mut_slice())
-                },
-                t,
-                &mut self.y,
-                h,
-            );
+            self.driver.advance(t, h);
             t = (k + 1) as Real * h;
-            observe(t, self.y.as_slice());
-            if let Some(reason) = runaway(self.y.as_slice(), lay.n, &cfg) {
+            observe(t, self.driver.state());
+            if let Some(reason) = self.driver.runaway() {
                 status = RunStatus::Diverged { t, reason };
                 break;
             }
         }
-        let y = self.y.as_slice();
-        let critic = y[lay.wc()..lay.wc() + lay.l].to_vec();
-        let hji = self.learner.hji_residual(y);
+        let critic = self.driver.critic().to_vec();
+        let hji = {
+            let (learner, y) = self.driver.learner_and_state();
+            learner.hji_residual(y)
+        };
         let weight_change = match &w_window {
             Some(w0) => {
                 let d: Real = w0.iter().zip(&critic).map(|(a, b)| (a - b) * (a - b)).sum();
@@ -854,7 +828,9 @@ impl<'a> OnlineRun<'a> {
         {
             status = RunStatus::Converged;
         }
-        let st = self.learner.stack();
+        let learner = self.driver.learner();
+        let st = learner.stack();
+        let y = self.driver.state();
         let diagnostics = Diagnostics {
             t_end: t,
             hji_residual: hji,
@@ -863,14 +839,14 @@ impl<'a> OnlineRun<'a> {
             stack_rank: st.rank(),
             sigma_min: st.sigma_min(),
             condition: st.sigma_max() / st.sigma_min(),
-            ridge: self.learner.factor_info().ridge,
-            critic_held: self.learner.critic_held(),
-            held_updates: self.learner.held_updates(),
-            rejected_targets: self.learner.rejected_targets(),
+            ridge: learner.factor_info().ridge,
+            critic_held: learner.critic_held(),
+            held_updates: learner.held_updates(),
+            rejected_targets: learner.rejected_targets(),
         };
         RunReport {
             status,
-            initial_critic: self.initial_critic,
+            initial_critic: self.driver.initial_critic().to_vec(),
             critic,
             operator: y[lay.wu()..lay.wu() + lay.nu].to_vec(),
             adversary: y[lay.wd()..lay.wd() + lay.nd].to_vec(),
@@ -880,7 +856,7 @@ impl<'a> OnlineRun<'a> {
     }
 }
 
-fn runaway(y: &[Real], n: usize, cfg: &LearnerConfig) -> Option<DivergenceReason> {
+pub(super) fn runaway(y: &[Real], n: usize, cfg: &LearnerConfig) -> Option<DivergenceReason> {
     if y.iter().any(|v| !v.is_finite()) {
         return Some(DivergenceReason::NonFinite);
     }
@@ -938,7 +914,7 @@ mod tests {
             half_width: vec![1.0],
         });
         let run = OnlineRun::new(pb, cfg, &[1.0, -1.0]).unwrap();
-        let w0 = run.initial_critic.clone();
+        let w0 = run.driver.initial_critic().to_vec();
         (run.run(), w0)
     }
 

@@ -21,7 +21,7 @@
 //! "`λ_min(G_j) > μ`", i.e. `G_j - μI ≻ 0`, a test of two scalars built from the sums
 //! `Σ a_i² w_i`, `Σ b_i² w_i` and `Σ a_i b_i w_i` with `w_i = 1/(λ_i - μ)`; the terms of the
 //! two eigenvalues nearest `μ` are added separately so that their poles cancel exactly
-//! rather than in rounding ([`raises_above`]). The shared `w_i` make one shift cost `2L`
+//! rather than in rounding (`raises_above`). The shared `w_i` make one shift cost `2L`
 //! multiply-adds per candidate. The scan tests every candidate at `μ = λ₁ + δ` (most offers
 //! end here, rejected), then bisects `μ` over the survivors until one is left or the interval
 //! is below `δ`; the survivor is confirmed by decomposing its matrix before it is committed.
