@@ -1,9 +1,9 @@
 //! Where a flight's wall time goes: the loop's parts timed by laps of one monotonic clock.
 //!
-//! The loop calls [`Stopwatch::lap`] after each part of a control period; the time since the
-//! previous lap is charged to that part. [`NoStopwatch`] makes every lap a no-op (the
-//! default run: no clock is read), [`WallStopwatch`] reads `Instant` once per lap (about
-//! 25 ns; six laps per period).
+//! The loop calls its stopwatch's `lap` after each part of a control period; the time since
+//! the previous lap is charged to that part. In a default run every lap is a no-op and no
+//! clock is read; a timed run ([`crate::sim::Sim::set_timing`]) reads `Instant` once per lap,
+//! six times per period.
 //!
 //! A control call is charged by what it did, from the controller's [`WorkDone`] counts
 //! before and after it: a *policy period* (policy, learner step), a period that also offered
