@@ -1,4 +1,4 @@
-//! `saddle paper [--out DIR]`: the paper's experiments end to end (issue 5).
+//! `saddle paper [--out DIR]`: the paper's experiments end to end.
 
 use crate::Failure;
 use anyhow::anyhow;

@@ -85,7 +85,7 @@ impl DynSystem for LinearSystem {
     fn eval(&self, x: &[Real], f: &mut [Real], g: &mut [Real], k: &mut [Real]) {
         let n = self.n();
         // f = A x as column axpys over the column-major storage (contiguous, no index
-        // checks); each f_i still sums over j in order, as the row-wise dot product did.
+        // checks); each f_i sums over j in order, as a row-wise dot product would.
         let f = &mut f[..n];
         f.fill(0.0);
         for (col, xj) in self.a.as_slice().chunks_exact(n).zip(&x[..n]) {

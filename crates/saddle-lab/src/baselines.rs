@@ -1,4 +1,4 @@
-//! The baseline controllers of issue 5 (item 3), built for a plant: saturated LQR and H∞
+//! The baseline controllers of the comparison, built for a plant: saturated LQR and H∞
 //! state feedback from the hover linearization, the SE(3) geometric controller and a
 //! cascaded PID (the controllers themselves are `no_std`, in
 //! [`saddle_quad::controllers`]).

@@ -1,6 +1,5 @@
-//! Integral action for the learned controller (issue 5: "if a constant adversary leaves a
-//! steady offset, offer integral action (an augmented error state) and report what it
-//! changes"): the augmented hover game, and the paper's mission under a constant push with
+//! Integral action for the learned controller (an augmented error state against the steady
+//! offset a constant push leaves): the augmented hover game, and the paper's mission under a constant push with
 //! and without the integral.
 //!
 //! The mission figures (`--nocapture` prints them) are quoted in DESIGN.md §10. The 60 s
@@ -317,8 +316,8 @@ fn integral_removes_the_steady_offset_sixty_seconds() {
     compare(&without, &with, 0.1);
 }
 
-/// The 12-state controller is unchanged by the new option: `integral: None` flies the same
-/// weights as before (the regression the default figures rely on is the whole of
+/// Without the option the controller is the 12-state one: `integral: None` flies the same
+/// weights as the plain game (the regression the default figures rely on is the whole of
 /// `quad_game_mission.rs`; this pins the adversary map too).
 #[test]
 fn no_integral_is_the_plain_game() {

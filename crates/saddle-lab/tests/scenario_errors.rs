@@ -1,5 +1,5 @@
 //! Every class of bad input in a scenario file is an error naming the file, the dotted field
-//! and the reason (issue 3, item 4).
+//! and the reason.
 
 use saddle_lab::scenario::{self, ErrorKind};
 

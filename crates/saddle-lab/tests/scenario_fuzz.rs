@@ -1,5 +1,5 @@
 //! Random mutations of valid scenario files never panic the reader, and every error names
-//! the file and either a field or (for syntax errors) a line (issue 3, item 4).
+//! the file and either a field or (for syntax errors) a line.
 
 use proptest::prelude::*;
 use saddle_lab::scenario::{self, ErrorKind};

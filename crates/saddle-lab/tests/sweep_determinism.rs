@@ -1,5 +1,5 @@
 //! Sweeps are deterministic: the same scenario gives byte-identical results and logs on any
-//! number of threads, and sharded-then-merged equals unsharded (issue 3, items 2-3).
+//! number of threads, and sharded-then-merged equals unsharded.
 
 use std::path::{Path, PathBuf};
 

@@ -1,5 +1,5 @@
 //! A diverging run is a `diverged` row with its diagnostic, its partial log is kept, and the
-//! sweep finishes the other runs; a panicking runner gives a `failed` row (issue 3, item 5).
+//! sweep finishes the other runs; a panicking runner gives a `failed` row.
 
 use saddle_lab::scenario;
 use saddle_lab::sweep::{

@@ -1,4 +1,4 @@
-//! Fault injection is a scenario option (issue 3, item 6): each fault, set from a sweep's
+//! Fault injection is a scenario option: each fault, set from a sweep's
 //! list, reaches the simulation and changes the flight from its onset on. The vehicle flies
 //! a figure eight from on the reference, so its rotors and measurements keep changing (at an
 //! exact hover a rotor stuck at its hover thrust, or a held measurement, would change nothing).

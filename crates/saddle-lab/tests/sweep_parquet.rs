@@ -1,4 +1,4 @@
-//! `results.parquet` (issue 3 item 2): with the `parquet` feature the table reads back with
+//! `results.parquet`: with the `parquet` feature the table reads back with
 //! the CSV's column names and values, typed; shards merge to the unsharded file byte for byte.
 //! Without the feature, asking for Parquet is an error that says how to build with it.
 //!

@@ -51,7 +51,8 @@
 //! # Stiff plants (the quadrotor)
 //! The value-iteration flow linearises to `δṖ = α (A_clᵀ δP + δP A_cl)`: its fastest rate is
 //! `2α |λ_fast(A_cl)|`, so RK4 with step `h` needs `2α h |λ_fast| < 2.78`. On the quadrotor
-//! hover linearization (`1/J ≈ 122`, `h = 5 ms`) `U[0,1]` weights give torque gains ~ `1/J`
+//! hover linearization of DESIGN.md §4's 1 kg vehicle (`J = 0.0082 kg m²`, so `1/J ≈ 122`;
+//! the Bebop 2's is 257), `h = 5 ms`, `U[0,1]` weights give torque gains ~ `1/J`
 //! and the first step diverges; a zero start (`WarmStart` with `W0 = 0`, the classical start
 //! of the forward Riccati flow) with `α = 1` converges to the game Riccati solution
 //! (residual 2e-13, `tests/learner_ablation.rs`). The least-squares law relaxes at rate `α`

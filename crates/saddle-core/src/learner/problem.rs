@@ -31,7 +31,7 @@ impl StateCost for QuadraticState {
         let n = q.nrows();
         let mut s = 0.0;
         // Column j of the column-major storage is contiguous: (Q x)_j-style sums without
-        // index checks, in the same order as before.
+        // index checks, each summed over the rows in order.
         for (col, xj) in q.as_slice().chunks_exact(n).zip(&x[..n]) {
             let mut c = 0.0;
             for (qi, xi) in col.iter().zip(&x[..n]) {

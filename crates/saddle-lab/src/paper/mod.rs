@@ -1,4 +1,4 @@
-//! `saddle paper`: the experiments of the paper's Section VI (issue 5 items 3-6) as a list of
+//! `saddle paper`: the experiments of the paper's Section VI as a list of
 //! runs, flown in parallel, written as logs, figures, `summary.json` and `report.md`.
 //!
 //! Every run is a shipped scenario file under `scenarios/paper/` ([`RUNS`], embedded with
@@ -406,7 +406,11 @@ pub fn study_infos(runs: &[RunSpec]) -> Vec<StudyInfo> {
         StudyInfo {
             key: "integral".into(),
             title: "Integral action under a constant push".into(),
-            description: "The main mission with a constant exogenous push on the actuator channels                  (0.3 N of thrust, 1 mN m on roll and pitch) on top of the learned adversary,                  without and with integral action (`[controller.integral]`: the position error's                  integral as three more game states, 120 critic weights, compared with the                  augmented hover GARE). The RMS over the last window is the steady offset."
+            description: "The main mission with a constant exogenous push on the actuator channels \
+                 (0.3 N of thrust, 1 mN m on roll and pitch) on top of the learned adversary, \
+                 without and with integral action (`[controller.integral]`: the position error's \
+                 integral as three more game states, 120 critic weights, compared with the \
+                 augmented hover GARE). The RMS over the last window is the steady offset."
                 .into(),
             figures: Vec::new(),
         },

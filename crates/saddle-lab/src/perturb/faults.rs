@@ -1,4 +1,4 @@
-//! Fault injection (issue 3 item 6): a rotor losing part of its thrust, a stuck rotor, a
+//! Fault injection: a rotor losing part of its thrust, a stuck rotor, a
 //! sensor dropout window.
 //!
 //! Rotor faults act on the thrusts after the inverse mixer and the rotor limits of the plant

@@ -1,4 +1,4 @@
-//! Attacks on the measured state the controller sees (issue 5 item 2): additive Gaussian
+//! Attacks on the measured state the controller sees: additive Gaussian
 //! noise per state group, a constant bias, spoofing ramps, and dropouts during which the
 //! controller keeps receiving the last value it got. The plant, the metrics and the game
 //! adversary always use the true state.

@@ -1,4 +1,4 @@
-//! Adversaries and perturbations of a run (issue 5 item 2, issue 3 item 6).
+//! Adversaries and perturbations of a run.
 //!
 //! Everything that acts on a run besides the controller, each a [`PerturbConfig`] option:
 //!

@@ -31,8 +31,7 @@ pub enum Signal {
         time: f64,
     },
     /// `a e^{-λ s} sin(2π f s)`, `s = t - start >= 0`: finite energy
-    /// `a² ω² / (4 λ (λ² + ω²))` per channel (`ω = 2π f`), for the attenuation test (issue 5
-    /// item 6).
+    /// `a² ω² / (4 λ (λ² + ω²))` per channel (`ω = 2π f`), for the attenuation test.
     DecayingSinusoid {
         /// Amplitude per channel.
         amplitude: Vec<f64>,

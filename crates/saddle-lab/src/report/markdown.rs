@@ -81,7 +81,7 @@ fn row(r: &RunSummary) -> String {
     )
 }
 
-/// One acceptance check of issue 5 ("What must show it"), evaluated on the summary.
+/// One acceptance check of the paper reproduction, evaluated on the summary.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Check {
     /// What is checked.
@@ -96,7 +96,7 @@ fn run<'a>(s: &'a Summary, name: &str) -> Option<&'a RunSummary> {
     s.runs.iter().find(|r| r.name == name)
 }
 
-/// The acceptance checks of issue 5 on the default learned controller, computed from the
+/// The acceptance checks on the default learned controller, computed from the
 /// summary (never asserted by hand).
 pub fn checks(s: &Summary) -> Vec<Check> {
     let mut out = Vec::new();
@@ -286,7 +286,7 @@ pub fn render_report(summary: &Summary, studies: &[StudyInfo], figures: &[Writte
          real-time factor.\n",
         s.gamma * s.gamma
     );
-    let _ = writeln!(md, "## Checks (issue 5, computed from summary.json)\n");
+    let _ = writeln!(md, "## Checks (computed from summary.json)\n");
     let _ = writeln!(md, "| check | result | measured |\n|---|---|---|");
     for c in checks(summary) {
         let result = match c.pass {

@@ -1,4 +1,4 @@
-//! `summary.json`: one object per run with the metrics of issue 5 item 5, and the settings
+//! `summary.json`: one object per run with its metrics, and the settings
 //! every number depends on (vehicle, bounds, tilt limit, rates).
 //!
 //! Content is deterministic apart from the wall-clock fields (`wall_time_s`,

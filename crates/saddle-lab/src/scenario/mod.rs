@@ -1,4 +1,4 @@
-//! Scenario files: one TOML file fixes every setting of one experiment (issue 3).
+//! Scenario files: one TOML file fixes every setting of one experiment.
 //!
 //! ```toml
 //! schema_version = 1          # required; this reader understands 1

@@ -93,7 +93,7 @@ pub(crate) fn finite_all(field: &str, xs: &[f64]) -> Result<(), SimError> {
 /// in equilibrium for hover). Default: the paper's start, at the origin, level, at rest.
 ///
 /// With `on_reference = true` the fields are offsets from the reference's desired state at
-/// `t = 0` instead (all zero: `e(0) = 0`, the start of the attenuation test, issue 5 item 6).
+/// `t = 0` instead (all zero: `e(0) = 0`, the start of the attenuation test).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct InitialState {
@@ -166,7 +166,7 @@ impl DivergenceBounds {
 #[serde(deny_unknown_fields, default)]
 pub struct LogConfig {
     /// Sample rate (Hz), at least 100 and such that the control period divides the sample
-    /// interval. Default 100 Hz (issue 5: logs at 100 Hz or more).
+    /// interval. Default 100 Hz, a tenth of the plant step's rate and fine enough for the figures.
     pub rate_hz: f64,
     /// Record the measured (possibly attacked) state the controller saw. Default `None`: only
     /// when a measurement attack or a sensor dropout is configured.

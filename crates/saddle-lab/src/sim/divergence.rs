@@ -1,4 +1,4 @@
-//! Runaway detection (issue 3 item 5): which check stopped a run.
+//! Runaway detection: which check stopped a run.
 
 use serde::{Deserialize, Serialize};
 

@@ -1,4 +1,4 @@
-//! Metrics of a run (issue 5 items 5, 6): position error over a final window, tilt, the
+//! Metrics of a run: position error over a final window, tilt, the
 //! attenuation ratio of eq. (62) and the L2-gain slack, and timing.
 //!
 //! - `rms_position_error_m`, `max_position_error_m`: of `‖ξ - ξ_d‖` over the logged samples in

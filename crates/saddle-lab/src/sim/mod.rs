@@ -1,4 +1,4 @@
-//! The one simulation loop (issue 5 items 2, 5, 6; issue 3 item 5): a plant, a flat
+//! The one simulation loop: a plant, a flat
 //! reference with its feed-forward, one [`Controller`], an adversary and perturbations, at a
 //! fixed control period with the plant integrated by RK4 inside each period under a
 //! zero-order hold. It serves every controller, learned or baseline.

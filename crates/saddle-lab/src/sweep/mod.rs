@@ -1,4 +1,4 @@
-//! Sweeps: many runs of one scenario over a grid or list of parameters and seeds (issue 3).
+//! Sweeps: many runs of one scenario over a grid or list of parameters and seeds.
 //!
 //! A scenario file with a `[sweep]` table describes the runs:
 //!

@@ -1,4 +1,4 @@
-//! Flat reference trajectories (issue 2, item 7).
+//! Flat reference trajectories.
 //!
 //! A quadrotor is differentially flat in `(ξ, ψ)`: position and yaw with enough derivatives
 //! fix the whole desired state and the feed-forward input `u_d` of eq. (11) (see
