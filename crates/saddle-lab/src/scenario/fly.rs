@@ -457,6 +457,17 @@ fn flight(
     }
 }
 
+/// The baseline a controller kind names; `None` for the learned controller.
+fn baseline_kind(kind: ControllerKind) -> Option<BaselineKind> {
+    match kind {
+        ControllerKind::Learned => None,
+        ControllerKind::Lqr => Some(BaselineKind::Lqr),
+        ControllerKind::Hinf => Some(BaselineKind::Hinf),
+        ControllerKind::Se3 => Some(BaselineKind::Se3),
+        ControllerKind::Pid => Some(BaselineKind::Pid),
+    }
+}
+
 /// Flies a chain of scenarios in order, each with its own log (as its `output.log` says);
 /// every scenario after the first continues the one before it (`controller.after`) with the
 /// same learned controller object. The files are not read: `chain` is what is flown (the
@@ -494,14 +505,8 @@ pub fn fly_chain_with(
     }
     let o = first.origin.as_str();
     let c = &first.controller;
-    if c.kind != ControllerKind::Learned {
+    if let Some(bk) = baseline_kind(c.kind) {
         // A chain of more than one is learned throughout (`check_continues`).
-        let bk = match c.kind {
-            ControllerKind::Lqr => BaselineKind::Lqr,
-            ControllerKind::Hinf => BaselineKind::Hinf,
-            ControllerKind::Se3 => BaselineKind::Se3,
-            _ => BaselineKind::Pid,
-        };
         let b = &built[0];
         let opts = GainOptions {
             q: b.q.clone(),
