@@ -1,7 +1,9 @@
 //! Alternatives to the default on the benchmark problems, measured for the choice of the
-//! default (module docs of `saddle_core::learner`): each prints its outcome over 10 seeds of
-//! 10 s (`--nocapture`; half the default's acceptance sweep, to keep CI short); the tests
-//! only require a status, never convergence.
+//! default: each runs 10 seeds of 10 s (half the default's acceptance sweep, to keep CI
+//! short), prints its outcome (`--nocapture`) and asserts the success counts that the module
+//! docs of `saddle_core::learner` publish, to within one run per problem (the runs are
+//! seeded and bit-reproducible; the margin lets a rounding-level change of a kernel move a
+//! run that sits on the 1 % line without rewriting the table).
 
 // Tests read best as "the default, with this one change".
 #![allow(clippy::field_reassign_with_default)]
@@ -11,16 +13,23 @@ mod common;
 use common::*;
 use saddle_core::learner::{ActorKind, CriticLaw, LearnerConfig, Replay, RunStatus};
 
-fn measure(label: &str, mut cfg: LearnerConfig) {
+/// Runs `cfg` on the four benchmark problems and checks the published runs within 1 %
+/// (out of 10 per problem) to within one run.
+fn measure(label: &str, mut cfg: LearnerConfig, published: [usize; 4]) {
     cfg.run.duration = 10.0;
-    for b in &benches() {
+    for (b, want) in benches().iter().zip(published) {
         let (e0, e1, reps) = sweep_n(b, &cfg, 10);
-        summary(label, b, &e0, &e1, &reps);
+        let within = summary(label, b, &e0, &e1, &reps);
         for rep in &reps {
             if let RunStatus::Diverged { t, .. } = rep.status {
                 assert!(t > 0.0 && t <= cfg.run.duration + 1e-9);
             }
         }
+        assert!(
+            within.abs_diff(want) <= 1,
+            "[{label}] {}: {within}/10 within 1 %, the docs publish {want}/10",
+            b.name
+        );
     }
 }
 
@@ -29,7 +38,17 @@ fn measure(label: &str, mut cfg: LearnerConfig) {
 fn least_squares_from_uniform_starts() {
     let mut c = LearnerConfig::default();
     c.critic = CriticLaw::LeastSquares { period: 0.05 };
-    measure("ls-pi U01", c);
+    measure("ls-pi U01", c, [10, 10, 9, 0]);
+}
+
+/// The same without the value-sign guard: its targets from non-stabilising policies are
+/// taken, and problem 4's runs diverge instead of holding.
+#[test]
+fn least_squares_without_the_value_sign_guard() {
+    let mut c = LearnerConfig::default();
+    c.critic = CriticLaw::LeastSquares { period: 0.05 };
+    c.reject_negative_targets = false;
+    measure("ls-pi U01 unguarded", c, [10, 10, 8, 0]);
 }
 
 /// Value iteration over recorded data: converges to the recording policy's value.
@@ -37,7 +56,7 @@ fn least_squares_from_uniform_starts() {
 fn value_iteration_recorded() {
     let mut c = LearnerConfig::default();
     c.replay = Replay::Recorded;
-    measure("vi recorded", c);
+    measure("vi recorded", c, [0, 0, 0, 0]);
 }
 
 /// The paper's gradient law (35) on the default's data (re-evaluated, off-trajectory).
@@ -46,7 +65,7 @@ fn gradient_law_on_default_data() {
     let mut c = LearnerConfig::default();
     c.critic = CriticLaw::Gradient;
     c.alpha = 10.0;
-    measure("gradient(35) reevaluated+off-traj", c);
+    measure("gradient(35) reevaluated+off-traj", c, [10, 10, 7, 0]);
 }
 
 /// The default critic with the paper's actors (41)/(47).
@@ -54,7 +73,7 @@ fn gradient_law_on_default_data() {
 fn value_iteration_with_paper_actors() {
     let mut c = LearnerConfig::default();
     c.actor = ActorKind::Paper;
-    measure("vi paper actors", c);
+    measure("vi paper actors", c, [2, 0, 0, 0]);
 }
 
 /// The default critic with the paper's data: trajectory points only, 10 s exploration.
@@ -63,7 +82,7 @@ fn value_iteration_trajectory_data_only() {
     let mut c = LearnerConfig::default();
     c.stack.off_trajectory = None;
     c.exploration.until = 10.0;
-    measure("vi trajectory data only", c);
+    measure("vi trajectory data only", c, [10, 10, 10, 10]);
 }
 
 /// The quadrotor's hover linearization (DESIGN.md §4: 1 kg, J = diag(0.0082, 0.0082,
@@ -73,7 +92,7 @@ fn value_iteration_trajectory_data_only() {
 /// unstable. Measured: the default (`U[0,1]`, α = 5), and a zero start (`P0 = 0`, the
 /// forward Riccati flow's classical start) with α = 1.
 #[test]
-fn quadrotor_hover_is_measured() {
+fn quadrotor_hover_needs_a_zero_start() {
     use saddle_core::basis::QuadraticBasis;
     use saddle_core::learner::{OnlineRun, Problem, QuadraticInput, QuadraticState};
     use saddle_core::math::{DMatrix, Real};
@@ -137,5 +156,16 @@ fn quadrotor_hover_is_measured() {
             p.norm(),
             rep.diagnostics.hji_residual
         );
+        if zero_start {
+            // The module docs publish a converged run with a GARE residual of 2e-13.
+            assert_eq!(rep.status, RunStatus::Converged);
+            assert!(res.norm() < 1e-10, "GARE residual {:.2e}", res.norm());
+        } else {
+            assert!(
+                matches!(rep.status, RunStatus::Diverged { .. }),
+                "{:?}",
+                rep.status
+            );
+        }
     }
 }

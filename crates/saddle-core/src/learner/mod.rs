@@ -30,7 +30,7 @@
 //! | gradient law (35) on the default's data       | 10/10 | 10/10 | 7/10  | 0/10  |
 //! | default, recorded replay                      | 0/10  | 0/10  | 0/10  | 0/10  |
 //! | default, paper actors (41)/(47)               | 2/10  | 0/10  | 0/10  | 0/10  |
-//! | default, trajectory data only                 | 10/10 | 9/10  | 9/10  | 10/10 |
+//! | default, trajectory data only                 | 10/10 | 10/10 | 10/10 | 10/10 |
 //!
 //! Why:
 //! - recorded replay converges to the value of the recording policy, not to the saddle;
@@ -46,7 +46,8 @@
 //! - the paper's actors are tuned at the current state only (no replay), so they lag the
 //!   critic and destabilise it; greedy actors are (20)-(21) of the critic exactly;
 //! - off-trajectory samples make the stack full rank from the start; with trajectory data
-//!   only, one seed in ten diverged on problems 2 and 3.
+//!   only (and 10 s of exploration) the 10-seed runs converge as well, once the exploration
+//!   has filled the stack.
 //!
 //! # Stiff plants (the quadrotor)
 //! The value-iteration flow linearises to `δṖ = α (A_clᵀ δP + δP A_cl)`: its fastest rate is
