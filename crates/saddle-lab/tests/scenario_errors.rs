@@ -510,13 +510,36 @@ fn continuation_errors_name_the_field() {
     assert!(e.reason.contains("cycle"), "{e}");
     write(
         "first.toml",
-        "[controller]\ngamma = 5.0\n[sim]\nduration = 0.1",
+        "[controller]\ngamma = 5.0\n[sim]\nduration = 0.1\nmetrics_window = 0.1",
     );
     let e = fly_err(&write(
         "second.toml",
-        "[controller]\nafter = \"first.toml\"\n[sim]\nduration = 0.1",
+        "[controller]\nafter = \"first.toml\"\n[sim]\nduration = 0.1\nmetrics_window = 0.1",
     ));
     assert_eq!(e.field, "controller.after", "{e}");
     assert!(e.reason.contains("different controller"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A metrics window longer than the run is refused (it would average the start-up into
+/// every metric); equal to the run is the whole run.
+#[test]
+fn metrics_window_longer_than_the_run_is_an_error() {
+    check(
+        "[sim]\nduration = 8.0",
+        "sim.metrics_window",
+        ErrorKind::Invalid,
+        "longer than the run",
+    );
+    check(
+        "[sim]\nduration = 8.0\nmetrics_window = 9.0",
+        "sim.metrics_window",
+        ErrorKind::Invalid,
+        "sim.duration = 8 s",
+    );
+    assert!(scenario::parse(
+        &doc("[sim]\nduration = 8.0\nmetrics_window = 8.0"),
+        "ok.toml"
+    )
+    .is_ok());
 }

@@ -18,6 +18,7 @@ position = [0.0, 0.0, -1.0]
 kind = "hinf"
 [sim]
 duration = 1.0
+metrics_window = 0.5
 [sweep]
 seeds = [5, 6]
 grid = { "perturbations.measurement.noise.position" = [0.0, 0.01, 0.05], "adversary.kind" = ["none", "worst_case_gare"] }

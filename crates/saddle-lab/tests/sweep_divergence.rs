@@ -23,6 +23,7 @@ kind = "none"
 rotor_limits = false
 [sim]
 duration = 3.0
+metrics_window = 1.5
 [sim.divergence]
 position_error = 3.0
 [sweep]

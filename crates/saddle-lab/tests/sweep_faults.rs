@@ -18,6 +18,7 @@ kind = "hinf"
 kind = "none"
 [sim]
 duration = 4.0
+metrics_window = 2.0
 [sim.initial]
 on_reference = true
 [sweep]
@@ -64,4 +65,37 @@ fn each_fault_changes_the_flight_after_its_onset_only() {
         assert_ne!(r.outcome.metrics[cost], records[0].outcome.metrics[cost]);
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The shipped fault study measures after the faults strike (its window is the 4 s after
+/// t = 4 s), so each fault shows against the same hover without one: measured 0.22 m
+/// (rotor loss), 0.14 m (stuck rotor) and 0.019 m (dropout) against 0.018 m.
+#[test]
+fn shipped_fault_study_shows_each_fault() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/faults.toml");
+    let s = scenario::load(&path).unwrap();
+    let runs = sweep::expand(&s).unwrap();
+    let ctx = RunContext { log_dir: None };
+    let records = sweep::run_all(&runs, &FlightRunner, &ctx, 2, &|_| {}).unwrap();
+    let names = FlightRunner.metric_names();
+    let rms = names
+        .iter()
+        .position(|n| n == "rms_position_error_m")
+        .unwrap();
+    let clean_text = std::fs::read_to_string(&path)
+        .unwrap()
+        .split("[[perturbations.faults]]")
+        .next()
+        .unwrap()
+        .to_string();
+    let clean = scenario::parse(&clean_text, "faults-clean.toml").unwrap();
+    let base = scenario::fly::fly(&clean, None)
+        .unwrap()
+        .metrics
+        .rms_position_error_m;
+    let faulted: Vec<f64> = records.iter().map(|r| r.outcome.metrics[rms]).collect();
+    // Rotor loss and stuck rotor: several times the clean error; the 0.5 s dropout: above it.
+    assert!(faulted[0] > 5.0 * base, "{faulted:?} vs {base}");
+    assert!(faulted[1] > 5.0 * base, "{faulted:?} vs {base}");
+    assert!(faulted[2] > base, "{faulted:?} vs {base}");
 }

@@ -17,6 +17,7 @@ position = [0.0, 0.0, -1.0]
 kind = "none"
 [sim]
 duration = 1.0
+metrics_window = 0.5
 [sweep]
 list = [
   { "controller.kind" = "learned" },

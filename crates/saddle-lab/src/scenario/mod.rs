@@ -354,6 +354,18 @@ fn sim_config(
         faults: perturbations.faults.clone(),
     };
     sim.validate().map_err(|e| sim_error(e, origin))?;
+    if sim.metrics_window > sim.duration * (1.0 + 1e-12) {
+        // A window longer than the run averages over all of it, start-up included, and
+        // hides what happened at its end (a fault's effect, a steady offset).
+        return Err(ScenarioError::invalid(
+            origin,
+            "sim.metrics_window",
+            format!(
+                "{} s is longer than the run (sim.duration = {} s); set it to at most the duration",
+                sim.metrics_window, sim.duration
+            ),
+        ));
+    }
     Ok(sim)
 }
 
