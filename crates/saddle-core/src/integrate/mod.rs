@@ -97,14 +97,17 @@ impl<const N: usize> OdeState for [Real; N] {
     }
 }
 
+/// Through the contiguous storage: nalgebra's element iterators handle general strides and
+/// do not vectorise, which made the stage combinations of a 90-state learner step cost as
+/// much as a right-hand side.
 impl OdeState for DVector<Real> {
     #[inline]
     fn assign(&mut self, other: &Self) {
-        self.copy_from(other);
+        self.as_mut_slice().copy_from_slice(other.as_slice());
     }
     #[inline]
     fn axpy(&mut self, a: Real, x: &Self) {
-        for (s, xi) in self.iter_mut().zip(x.iter()) {
+        for (s, xi) in self.as_mut_slice().iter_mut().zip(x.as_slice()) {
             *s += a * xi;
         }
     }

@@ -25,6 +25,18 @@ pub(crate) fn bellman_point(
     d: &[Real],
     sc: &mut PointScratch,
 ) -> Real {
+    state_rate(lay, u, d, sc);
+    pb.basis.jacobian_mul(x, &sc.xdot, &mut sc.rho, &mut sc.jac);
+    let d2: Real = d.iter().map(|v| v * v).sum();
+    pb.state_cost.q(x) + pb.input_cost.cost(u) - pb.gamma2() * d2
+}
+
+/// With `f, g, k` evaluated at `x` and inputs `u`, `d`: writes the game's state rate
+/// `ẋ = f + g u + k d` (eq. 13) to `sc.xdot`. The part of [`bellman_point`] that the
+/// least-squares and value-iteration flows need at the current point: their critic rates
+/// use stored targets, not the current regressor `ρ` or utility `r`.
+#[inline]
+pub(crate) fn state_rate(lay: &Layout, u: &[Real], d: &[Real], sc: &mut PointScratch) {
     let (n, m, p) = (lay.n, lay.m, lay.p);
     sc.xdot.copy_from_slice(&sc.f[..n]);
     for a in 0..m {
@@ -39,9 +51,6 @@ pub(crate) fn bellman_point(
             *xd += ki * d[b];
         }
     }
-    pb.basis.jacobian_mul(x, &sc.xdot, &mut sc.rho, &mut sc.jac);
-    let d2: Real = d.iter().map(|v| v * v).sum();
-    pb.state_cost.q(x) + pb.input_cost.cost(u) - pb.gamma2() * d2
 }
 
 /// The normalisation weight `1/(1 + ρᵀρ)²` of eq. (34).

@@ -10,7 +10,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::actor::{actor_rates, actor_sizes, greedy, policy};
 use super::config::{ConfigError, CriticLaw, InitialWeights, LearnerConfig, Replay};
-use super::critic::{bellman_point, eval_point, weight, StackSums};
+use super::critic::{bellman_point, eval_point, state_rate, weight, StackSums};
 use super::exploration::Probe;
 use super::linalg::{cholesky_in_place, gram_of_rows, FactorInfo, SpdSolver};
 use super::problem::{Layout, PointScratch, Problem};
@@ -542,6 +542,12 @@ impl<'a> OnlineLearner<'a> {
         &self.w_ls
     }
 
+    /// True when the critic rate reads the regressor and utility of the applied inputs at
+    /// the current point: law (35) with recorded replay (its current-data term).
+    fn current_data_enters_critic(&self) -> bool {
+        matches!(self.cfg.critic, CriticLaw::Gradient) && self.cfg.replay == Replay::Recorded
+    }
+
     /// Writes `dy = d/dt [x; W_c; W_u; W_d]` at time `t` (plant eq. 13 under the applied
     /// inputs, critic law, actor laws (41)/(47) or their substitutes).
     pub fn derivative(&mut self, t: Real, y: &[Real], dy: &mut [Real]) {
@@ -550,7 +556,15 @@ impl<'a> OnlineLearner<'a> {
         let x = &y[..n];
         self.applied(Some(t), y, x);
         let (ua, da) = (core::mem::take(&mut self.ua), core::mem::take(&mut self.da));
-        let r = bellman_point(&self.pb, &lay, x, &ua, &da, &mut self.sc);
+        // The current point's regressor and utility enter only law (35) with recorded
+        // replay; the other critic laws read stored targets or re-evaluate under the policy,
+        // so they need the state rate alone (eq. 13), not `ρ = ∇φ ẋ` and `r`.
+        let r = if self.current_data_enters_critic() {
+            bellman_point(&self.pb, &lay, x, &ua, &da, &mut self.sc)
+        } else {
+            state_rate(&lay, &ua, &da, &mut self.sc);
+            Real::NAN
+        };
         self.ua = ua;
         self.da = da;
         dy[..n].copy_from_slice(&self.sc.xdot);
