@@ -22,7 +22,9 @@
 //!
 //! [`TrackingError`] implements [`ControlAffine<12, 4, 4>`] (matched) and
 //! [`ControlAffine<12, 4, 6>`] (force/torque), so `AsDyn::<_, 12, 4, P>` hands either to the
-//! learner as a `DynSystem`. The reference point is interior-mutable: the learner holds a
+//! learner as a `DynSystem`; [`TrackingGame`] is the same `DynSystem` evaluated the cheap
+//! way (one pass for `f` and `g` with only the input block of the plant Jacobian, `k = g`
+//! copied), which the learned controller uses. The reference point is interior-mutable: the learner holds a
 //! shared reference to the system for its whole life while the controller moves the
 //! reference point every period. It is stored as relaxed atomics (`f64` bits) so the system
 //! stays `Sync` (the learner's problems are shareable by parallel runs); a point set while
@@ -49,6 +51,7 @@ use saddle_core::system::{ControlAffine, DynSystem};
 use crate::dynamics::state::{self, RigidState};
 use crate::dynamics::{Disturbance, Plant};
 use crate::flatness::Desired;
+use crate::kinematics::EulerTrig;
 
 /// How the adversary enters the error dynamics (DESIGN.md §3).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -85,16 +88,39 @@ impl AdversaryMap {
     }
 }
 
-/// The reference point of the error system: `s_d`, `ṡ_d`, `u_d`.
+/// The reference point of the error system: `s_d`, `ṡ_d`, `u_d`, and the two rotor
+/// quantities of the model at `u_d` that the drift and the input map share: the spin
+/// `σ(u_d)` ([`Plant::model_spin`]) and its sensitivity `∂σ/∂u (u_d)`
+/// ([`Plant::spin_sensitivity`]). Both depend on `u_d` alone, so they are evaluated once
+/// per reference point instead of at every evaluation of `f` and `g`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Point {
     s: RigidState,
     sdot: RigidState,
     u: Vector4<f64>,
+    spin: f64,
+    dspin: Vector4<f64>,
+}
+
+impl Point {
+    fn new(plant: &Plant, s: RigidState, sdot: RigidState, u: Vector4<f64>) -> Self {
+        let dspin = if plant.config().gyroscopic {
+            plant.spin_sensitivity(&u)
+        } else {
+            Vector4::zeros()
+        };
+        Self {
+            s,
+            sdot,
+            u,
+            spin: plant.model_spin(&u),
+            dspin,
+        }
+    }
 }
 
 /// Number of reals in a [`Point`].
-const POINT_LEN: usize = 28;
+const POINT_LEN: usize = 33;
 
 /// A [`Point`] in relaxed atomics (`f64` bits).
 #[derive(Debug)]
@@ -109,6 +135,7 @@ impl AtomicPoint {
 
     fn set(&self, p: &Point) {
         let vals = p.s.iter().chain(p.sdot.iter()).chain(p.u.iter());
+        let vals = vals.chain(core::iter::once(&p.spin)).chain(p.dspin.iter());
         for (slot, v) in self.0.iter().zip(vals) {
             slot.store(v.to_bits(), Ordering::Relaxed);
         }
@@ -120,6 +147,8 @@ impl AtomicPoint {
             s: RigidState::from_fn(|i, _| v(i)),
             sdot: RigidState::from_fn(|i, _| v(12 + i)),
             u: Vector4::from_fn(|i, _| v(24 + i)),
+            spin: v(28),
+            dspin: Vector4::from_fn(|i, _| v(29 + i)),
         }
     }
 }
@@ -143,11 +172,12 @@ impl TrackingError {
     pub fn new(plant: Plant) -> Self {
         let s = RigidState::zeros();
         Self {
-            point: AtomicPoint::new(&Point {
+            point: AtomicPoint::new(&Point::new(
+                &plant,
                 s,
-                sdot: RigidState::zeros(),
-                u: plant.hover_input(),
-            }),
+                RigidState::zeros(),
+                plant.hover_input(),
+            )),
             plant,
         }
     }
@@ -160,11 +190,8 @@ impl TrackingError {
     /// Moves the reference point to `desired` (once per control period). Takes `&self`:
     /// the learner keeps borrowing the system meanwhile.
     pub fn set_desired(&self, desired: &Desired) {
-        self.point.set(&Point {
-            s: desired.x,
-            sdot: desired.xdot,
-            u: desired.u,
-        });
+        self.point
+            .set(&Point::new(&self.plant, desired.x, desired.xdot, desired.u));
     }
 
     /// The current reference point `(s_d, ṡ_d, u_d)`.
@@ -191,6 +218,26 @@ impl TrackingError {
     pub fn input_map(&self, e: &RigidState) -> SMatrix<f64, 12, 4> {
         let p = self.point.get();
         self.plant.rigid_jacobians(&(p.s + e), &p.u).b
+    }
+
+    /// `(f(e), g(e))` together, equal to ([`TrackingError::drift`],
+    /// [`TrackingError::input_map`]) but cheaper: one read of the reference point, one
+    /// evaluation of the Euler trig at `s_d + e` for both `F` and `R e3` (eq. 6), the rotor
+    /// spin of `u_d` and its sensitivity from the reference point, and only the `B` block of
+    /// the plant Jacobian ([`Plant::input_jacobian_with`]), not `A` (12 x 12) and `D`. The
+    /// learner evaluates this at every stage of every step (eq. 13).
+    pub fn drift_and_input_map(&self, e: &RigidState) -> (RigidState, SMatrix<f64, 12, 4>) {
+        let p = self.point.get();
+        let s = p.s + e;
+        let trig = EulerTrig::new(&state::euler(&s));
+        let f = self
+            .plant
+            .rigid_body_with(&trig, &s, &p.u, p.spin, &Disturbance::none())
+            - p.sdot;
+        let g = self
+            .plant
+            .input_jacobian_with(&trig, &state::body_rates(&s), &p.dspin);
+        (f, g)
     }
 
     /// Force/torque adversary map `[0; 0; I₃/m; 𝕀⁻¹]` (12 x 6), constant.
@@ -229,6 +276,76 @@ impl ControlAffine<12, 4, 6> for TrackingError {
     /// Force/torque adversary: `k = [0; 0; I₃/m; 𝕀⁻¹]`.
     fn k(&self, _x: &SVector<f64, 12>) -> SMatrix<f64, 12, 6> {
         self.force_torque_map()
+    }
+}
+
+/// The 12-state tracking-error game with its adversary map as the learner's [`DynSystem`]
+/// (`n = 12`, `m = 4`, `p` per map): `f` and `g` from
+/// [`TrackingError::drift_and_input_map`], and for the matched map `k = g` copied rather
+/// than evaluated again. Equal to `AsDyn::<TrackingError, 12, 4, P>`, which evaluates the
+/// full plant Jacobian once for `g` and once more for `k`.
+#[derive(Clone, Debug)]
+pub struct TrackingGame {
+    error: TrackingError,
+    map: AdversaryMap,
+}
+
+impl TrackingGame {
+    /// The game of `plant` with adversary map `map`.
+    pub fn new(plant: Plant, map: AdversaryMap) -> Self {
+        Self {
+            error: TrackingError::new(plant),
+            map,
+        }
+    }
+
+    /// The error system (its reference point is the one used here).
+    pub fn tracking_error(&self) -> &TrackingError {
+        &self.error
+    }
+}
+
+impl DynSystem for TrackingGame {
+    fn n(&self) -> usize {
+        state::N_RIGID
+    }
+    fn m(&self) -> usize {
+        4
+    }
+    fn p(&self) -> usize {
+        self.map.channels()
+    }
+    fn eval(&self, x: &[f64], f: &mut [f64], g: &mut [f64], k: &mut [f64]) {
+        self.error.eval_game(self.map, 0, x, f, g, k);
+    }
+}
+
+impl TrackingError {
+    /// Writes `[f(e); e[..ni]]`, `[g(e); 0]` and `[k(e); 0]` column-major with
+    /// `n = 12 + ni` rows for the adversary map `map` (`ni = 0`: the 12-state game).
+    fn eval_game(
+        &self,
+        map: AdversaryMap,
+        ni: usize,
+        x: &[f64],
+        f: &mut [f64],
+        g: &mut [f64],
+        k: &mut [f64],
+    ) {
+        const N: usize = state::N_RIGID;
+        let n = N + ni;
+        let e = RigidState::from_column_slice(&x[..N]);
+        let (fe, gm) = self.drift_and_input_map(&e);
+        f[..N].copy_from_slice(fe.as_slice());
+        f[N..n].copy_from_slice(&x[..ni]);
+        write_rows(gm.as_slice(), N, n, &mut g[..n * 4]);
+        match map {
+            AdversaryMap::Matched => write_rows(gm.as_slice(), N, n, &mut k[..n * 4]),
+            AdversaryMap::ForceTorque => {
+                let km = self.force_torque_map();
+                write_rows(km.as_slice(), N, n, &mut k[..n * 6]);
+            }
+        }
     }
 }
 
@@ -289,20 +406,7 @@ impl DynSystem for IntegralTrackingError {
     /// `n = 12 + ni` rows; the 12-state part is [`TrackingError`]'s, so without the integral
     /// rows it is bit-identical to the 12-state game.
     fn eval(&self, x: &[f64], f: &mut [f64], g: &mut [f64], k: &mut [f64]) {
-        const N: usize = state::N_RIGID;
-        let n = N + self.ni;
-        let e = RigidState::from_column_slice(&x[..N]);
-        f[..N].copy_from_slice(self.inner.drift(&e).as_slice());
-        f[N..n].copy_from_slice(&x[..self.ni]);
-        let gm = self.inner.input_map(&e);
-        write_rows(gm.as_slice(), N, n, &mut g[..n * 4]);
-        match self.map {
-            AdversaryMap::Matched => write_rows(gm.as_slice(), N, n, &mut k[..n * 4]),
-            AdversaryMap::ForceTorque => {
-                let km = self.inner.force_torque_map();
-                write_rows(km.as_slice(), N, n, &mut k[..n * 6]);
-            }
-        }
+        self.inner.eval_game(self.map, self.ni, x, f, g, k);
     }
 }
 

@@ -1,11 +1,12 @@
 //! The tracking-error game (eq. 13) against the plant's rigid model: `g` and `k` by central
 //! differences of `F(s, u, δ)`, the Jacobian of `f` against the plant's analytic `∂F/∂s`,
-//! the control-affine remainder, and `f(0) = 0` along the paper's circle (flatness).
+//! the control-affine remainder, `f(0) = 0` along the paper's circle (flatness), and the
+//! one-pass evaluation the learner uses ([`TrackingGame`]) against the separate `f`, `g`, `k`.
 
 use saddle_core::math::{SMatrix, SVector, Vector4};
 use saddle_core::system::{AsDyn, ControlAffine, DynSystem};
 use saddle_quad::dynamics::{spin_sum, Disturbance, Plant, PlantConfig, RigidState};
-use saddle_quad::error_system::{AdversaryMap, TrackingError};
+use saddle_quad::error_system::{AdversaryMap, TrackingError, TrackingGame};
 use saddle_quad::flatness::{Desired, FeedForward, FlatnessParams, DEFAULT_MAX_TILT};
 use saddle_quad::reference::Circle;
 use saddle_quad::vehicle::Vehicle;
@@ -247,4 +248,84 @@ fn drift_vanishes_on_the_circle() {
     assert!(f0.amax() < 1e-14, "{f0:?}");
     let b = plant.hover_linearization(0.0).b;
     assert_eq!(hover.input_map(&RigidState::zeros()), b);
+}
+
+/// Largest `|a - b|` over `max(max |b|, 1e-300)`, entrywise over two column-major slices.
+fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
+    let scale = b.iter().fold(1e-300, |m: f64, v| m.max(v.abs()));
+    a.iter()
+        .zip(b)
+        .fold(0.0, |m: f64, (x, y)| m.max((x - y).abs()))
+        / scale
+}
+
+/// [`TrackingGame`] (one pass: shared Euler trig, the rotor spin of `u_d` and its sensitivity
+/// cached with the reference point, only the `B` block of the plant Jacobian, `k = g`
+/// copied) against `AsDyn` over [`TrackingError`]'s `drift` / `input_map` (the full
+/// [`Plant::rigid_jacobians`]), for both adversary maps, with drag and gyroscopic torque on
+/// and off, on the circle and at a feed-forward whose roll torque switches rotors off (the
+/// `T_i <= 0` branch of `∂σ/∂u`). The two evaluate the same expressions in the same order,
+/// so they agree to rounding; tolerance 1e-12 relative to each block's largest entry.
+#[test]
+fn one_pass_game_matches_separate_evaluations() {
+    let v = Vehicle::bebop2();
+    let configs = [
+        PlantConfig::default(),
+        PlantConfig::ideal(),
+        PlantConfig {
+            quadratic_drag: false,
+            ..PlantConfig::default()
+        },
+    ];
+    let mut points: Vec<Desired> = systems().into_iter().map(|(_, _, d)| d).collect();
+    let mut rotor_off = points[1];
+    // τ_φ / l = 2 T: two rotors at T_i = -T/4 < 0.
+    rotor_off.u[1] = 2.0 * rotor_off.u[0] * Plant::bebop2().mixer().arm;
+    points.push(rotor_off);
+    let mut worst: f64 = 0.0;
+    for cfg in configs {
+        let plant = Plant::new(v, cfg).unwrap();
+        for map in [AdversaryMap::Matched, AdversaryMap::ForceTorque] {
+            let fast = TrackingGame::new(plant, map);
+            let slow = TrackingError::new(plant);
+            let p = map.channels();
+            assert_eq!((fast.n(), fast.m(), fast.p()), (12, 4, p));
+            for d in &points {
+                fast.tracking_error().set_desired(d);
+                slow.set_desired(d);
+                for k in 0..5 {
+                    let e = sample_error(k);
+                    let (mut f, mut g, mut kk) = ([0.0; 12], [0.0; 48], [0.0; 72]);
+                    let (mut f0, mut g0, mut k0) = ([0.0; 12], [0.0; 48], [0.0; 72]);
+                    fast.eval(e.as_slice(), &mut f, &mut g, &mut kk);
+                    match map {
+                        AdversaryMap::Matched => AsDyn::<_, 12, 4, 4>(slow.clone()).eval(
+                            e.as_slice(),
+                            &mut f0,
+                            &mut g0,
+                            &mut k0,
+                        ),
+                        AdversaryMap::ForceTorque => AsDyn::<_, 12, 4, 6>(slow.clone()).eval(
+                            e.as_slice(),
+                            &mut f0,
+                            &mut g0,
+                            &mut k0,
+                        ),
+                    }
+                    let errs = [
+                        rel_diff(&f, &f0),
+                        rel_diff(&g, &g0),
+                        rel_diff(&kk[..12 * p], &k0[..12 * p]),
+                    ];
+                    let err = errs.iter().fold(0.0, |m: f64, v| m.max(*v));
+                    assert!(err <= 1e-12, "{cfg:?} {map:?} k={k}: f, g, k rel {errs:?}");
+                    worst = worst.max(err);
+                    let (fe, ge) = slow.drift_and_input_map(&e);
+                    assert!(rel_diff(fe.as_slice(), f0.as_slice()) <= 1e-12);
+                    assert!(rel_diff(ge.as_slice(), &g0) <= 1e-12);
+                }
+            }
+        }
+    }
+    eprintln!("one-pass vs separate f, g, k: worst relative difference {worst:e}");
 }

@@ -79,11 +79,11 @@ use saddle_core::learner::{
 };
 use saddle_core::math::{DMatrix, DVector, Real};
 use saddle_core::saturation::{SaturatedCost, Saturation, SaturationError};
-use saddle_core::system::{AsDyn, DynSystem};
+use saddle_core::system::DynSystem;
 
 use crate::control::{ControlInput, ControlOutput, Controller};
 use crate::dynamics::Plant;
-use crate::error_system::{AdversaryMap, IntegralTrackingError, TrackingError};
+use crate::error_system::{AdversaryMap, IntegralTrackingError, TrackingError, TrackingGame};
 
 /// Number of critic weights of the full quadratic basis on 12 states.
 pub const CRITIC_LEN: usize = 78;
@@ -384,8 +384,8 @@ impl LearnedSettings {
 /// The error system with its adversary map, as the learner's `DynSystem`.
 #[derive(Clone, Debug)]
 enum GameSystem {
-    Matched(AsDyn<TrackingError, 12, 4, 4>),
-    ForceTorque(AsDyn<TrackingError, 12, 4, 6>),
+    /// The 12-state game (either map).
+    Plain(TrackingGame),
     /// With integral action (either map).
     Integral(IntegralTrackingError),
 }
@@ -407,10 +407,7 @@ impl LearnedGame {
     pub fn new(plant: Plant, settings: &LearnedSettings) -> Result<Self, LearnedError> {
         settings.validate()?;
         let system = match (settings.integral, settings.adversary) {
-            (None, AdversaryMap::Matched) => GameSystem::Matched(AsDyn(TrackingError::new(plant))),
-            (None, AdversaryMap::ForceTorque) => {
-                GameSystem::ForceTorque(AsDyn(TrackingError::new(plant)))
-            }
+            (None, map) => GameSystem::Plain(TrackingGame::new(plant, map)),
             (Some(ia), map) => GameSystem::Integral(IntegralTrackingError::new(plant, map, ia.yaw)),
         };
         let n = settings.game_states();
@@ -434,8 +431,7 @@ impl LearnedGame {
     /// The tracking-error system.
     pub fn error_system(&self) -> &TrackingError {
         match &self.system {
-            GameSystem::Matched(s) => &s.0,
-            GameSystem::ForceTorque(s) => &s.0,
+            GameSystem::Plain(s) => s.tracking_error(),
             GameSystem::Integral(s) => s.tracking_error(),
         }
     }
@@ -457,8 +453,7 @@ impl LearnedGame {
 
     fn dyn_system(&self) -> &(dyn DynSystem + Sync) {
         match &self.system {
-            GameSystem::Matched(s) => s,
-            GameSystem::ForceTorque(s) => s,
+            GameSystem::Plain(s) => s,
             GameSystem::Integral(s) => s,
         }
     }

@@ -44,7 +44,6 @@ impl Plant {
         let inertia = Matrix3::from_diagonal(&Vector3::from(veh.inertia));
 
         let mut a = SMatrix::<f64, 12, 12>::zeros();
-        let mut b = SMatrix::<f64, 12, 4>::zeros();
         let mut d = SMatrix::<f64, 12, 6>::zeros();
 
         // ξ' = v
@@ -69,39 +68,18 @@ impl Plant {
             }
             a[(VEL + i, VEL + i)] = -dd * inv_m;
         }
-        b.fixed_view_mut::<3, 1>(VEL, 0)
-            .copy_from(&(trig.body_z() * (-inv_m)));
         d.fixed_view_mut::<3, 3>(VEL, 0)
             .copy_from(&Matrix3::identity());
 
         // eq. (7), torque Jacobian then scaled by 𝕀⁻¹ row-wise.
         let i_om = inertia * om;
         let mut dtau = skew(&i_om) - skew(&om) * inertia;
-        let mut dtau_du = SMatrix::<f64, 3, 4>::zeros();
-        dtau_du[(0, 1)] = 1.0;
-        dtau_du[(1, 2)] = 1.0;
-        dtau_du[(2, 3)] = 1.0;
         if cfg.gyroscopic {
             let thrusts = self.mixer().thrusts(u);
             let speeds = thrusts.map(|t| self.rotor_speed_unbounded(t));
             let sigma = super::spin_sum(&speeds);
             let e3 = Vector3::z();
             dtau += skew(&e3) * (veh.rotor_inertia * sigma);
-            // ∂σ/∂u
-            let arm = self.mixer().arm;
-            let cm = self.mixer().moment_coeff;
-            let mut dsigma = Vector4::<f64>::zeros();
-            for i in 0..4 {
-                if thrusts[i] > 0.0 {
-                    let dw = SPIN[i] / (2.0 * libm::sqrt(veh.thrust_coeff * thrusts[i]));
-                    dsigma[0] += dw * 0.25;
-                    dsigma[1] += dw * 0.25 * ROLL_SIGNS[i] / arm;
-                    dsigma[2] += dw * 0.25 * PITCH_SIGNS[i] / arm;
-                    dsigma[3] += dw * 0.25 * YAW_SIGNS[i] / cm;
-                }
-            }
-            let g_dir = skew(&e3) * om * veh.rotor_inertia;
-            dtau_du += g_dir * dsigma.transpose();
         }
         for i in 0..3 {
             let mut dd = 0.0;
@@ -117,12 +95,71 @@ impl Plant {
             for j in 0..3 {
                 a[(OMEGA + i, OMEGA + j)] = inv_i[i] * dtau[(i, j)];
             }
+            d[(OMEGA + i, 3 + i)] = inv_i[i];
+        }
+        let dsigma = if cfg.gyroscopic {
+            self.spin_sensitivity(u)
+        } else {
+            Vector4::zeros()
+        };
+        let b = self.input_jacobian_with(&trig, &om, &dsigma);
+        RigidJacobians { a, b, d }
+    }
+
+    /// `∂σ/∂u` of [`Plant::model_spin`] at wrench `u`:
+    /// `∂σ/∂u_j = Σ_i s_i / (2 sqrt(k_f T_i)) ∂T_i/∂u_j` through the inverse mixer of eq. (8)
+    /// (0 for a rotor at `T_i <= 0`). A function of `u` alone.
+    pub fn spin_sensitivity(&self, u: &Vector4<f64>) -> Vector4<f64> {
+        let thrusts = self.mixer().thrusts(u);
+        let kf = self.vehicle().thrust_coeff;
+        let arm = self.mixer().arm;
+        let cm = self.mixer().moment_coeff;
+        let mut dsigma = Vector4::<f64>::zeros();
+        for i in 0..4 {
+            if thrusts[i] > 0.0 {
+                let dw = SPIN[i] / (2.0 * libm::sqrt(kf * thrusts[i]));
+                dsigma[0] += dw * 0.25;
+                dsigma[1] += dw * 0.25 * ROLL_SIGNS[i] / arm;
+                dsigma[2] += dw * 0.25 * PITCH_SIGNS[i] / arm;
+                dsigma[3] += dw * 0.25 * YAW_SIGNS[i] / cm;
+            }
+        }
+        dsigma
+    }
+
+    /// `B = ∂F/∂u` (12 x 4) of [`Plant::rigid_model`] at a state with Euler trig `trig` and
+    /// body rates `om`, given `dsigma = ∂σ/∂u` ([`Plant::spin_sensitivity`], read only with
+    /// the gyroscopic term): the thrust column `-R e3 / m` of eq. (6) and the torque rows
+    /// `𝕀⁻¹ (∂τ/∂u + J_r sk(e3) Ω ∂σ/∂u)` of eq. (7). The block of
+    /// [`Plant::rigid_jacobians`] without the state Jacobian `A`, for callers (the error
+    /// system's `g(e)`) that need only `B`.
+    pub fn input_jacobian_with(
+        &self,
+        trig: &EulerTrig,
+        om: &Vector3<f64>,
+        dsigma: &Vector4<f64>,
+    ) -> SMatrix<f64, 12, 4> {
+        use state::{OMEGA, VEL};
+        let veh = self.vehicle();
+        let inv_i = self.inv_inertia;
+        let inv_m = 1.0 / veh.mass;
+        let mut b = SMatrix::<f64, 12, 4>::zeros();
+        b.fixed_view_mut::<3, 1>(VEL, 0)
+            .copy_from(&(trig.body_z() * (-inv_m)));
+        let mut dtau_du = SMatrix::<f64, 3, 4>::zeros();
+        dtau_du[(0, 1)] = 1.0;
+        dtau_du[(1, 2)] = 1.0;
+        dtau_du[(2, 3)] = 1.0;
+        if self.config().gyroscopic {
+            let g_dir = skew(&Vector3::z()) * om * veh.rotor_inertia;
+            dtau_du += g_dir * dsigma.transpose();
+        }
+        for i in 0..3 {
             for j in 0..4 {
                 b[(OMEGA + i, j)] = inv_i[i] * dtau_du[(i, j)];
             }
-            d[(OMEGA + i, 3 + i)] = inv_i[i];
         }
-        RigidJacobians { a, b, d }
+        b
     }
 
     /// The hover linearization `(A, B, D)` at rest, level, yaw `yaw`, hover thrust.

@@ -392,9 +392,22 @@ impl Plant {
         spin: f64,
         dist: &Disturbance,
     ) -> RigidState {
+        self.rigid_body_with(&EulerTrig::new(&state::euler(s)), s, wrench, spin, dist)
+    }
+
+    /// [`Plant::rigid_body`] with the sines and cosines of `s`'s Euler angles given, so that
+    /// a caller that also needs `R e3` at `s` (the input Jacobian, eq. 6) evaluates them once.
+    #[inline]
+    pub fn rigid_body_with(
+        &self,
+        trig: &EulerTrig,
+        s: &RigidState,
+        wrench: &Vector4<f64>,
+        spin: f64,
+        dist: &Disturbance,
+    ) -> RigidState {
         let veh = &self.vehicle;
         let cfg = &self.config;
-        let trig = EulerTrig::new(&state::euler(s));
         let v = state::velocity(s);
         let om = state::body_rates(s);
 
@@ -452,13 +465,20 @@ impl Plant {
     /// through the inverse mixer, `ω_i = sqrt(max(T_i, 0)/k_f)`. This is the model of the
     /// hover linearization and of [`Plant::rigid_jacobians`].
     pub fn rigid_model(&self, s: &RigidState, u: &Vector4<f64>, dist: &Disturbance) -> RigidState {
-        let spin = if self.config.gyroscopic {
+        self.rigid_body(s, u, self.model_spin(u), dist)
+    }
+
+    /// `σ = ω1 - ω2 + ω3 - ω4` of the ideal actuators of [`Plant::rigid_model`] at wrench `u`
+    /// (`ω_i = sqrt(max(T_i, 0)/k_f)`); 0 without the gyroscopic term. A function of `u`
+    /// alone: for a held wrench it can be evaluated once.
+    #[inline]
+    pub fn model_spin(&self, u: &Vector4<f64>) -> f64 {
+        if self.config.gyroscopic {
             let t = self.mixer.thrusts(u);
             spin_sum(&t.map(|ti| self.rotor_speed_unbounded(ti)))
         } else {
             0.0
-        };
-        self.rigid_body(s, u, spin, dist)
+        }
     }
 
     /// One RK4 step of the 16-state plant from `t` to `t + h`, command and disturbance held
