@@ -170,24 +170,49 @@ impl Basis for QuadraticBasis {
         true
     }
 
+    /// `(∇φᵀw)_m = Σ_{i<m} w_im xᵢ + (2 w_mm x_m + Σ_{j>m} w_mj xⱼ)`: each term `w_ij xᵢxⱼ`
+    /// feeds `w_ij xⱼ` to row `i`'s running sum and `w_ij xᵢ` to component `j`.
+    ///
+    /// The greedy policies (20)-(21) evaluate this at every RK4 stage, and each row sum is a
+    /// serial chain of additions. Rows are therefore taken in pairs `(i, i + 1)`, whose two
+    /// chains are independent and advance together; every sum still adds its terms in
+    /// ascending index order (row `i` before row `i + 1` into each component), so the
+    /// result is the same as one pass over the terms.
     fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], _scratch: &mut [Real]) {
-        // ∂/∂x_m Σ_{i<=j} w_ij xᵢxⱼ: each term feeds w xⱼ to row i and w xᵢ to row j.
         let n = self.n;
-        let out = &mut out[..n];
+        let (x, out) = (&x[..n], &mut out[..n]);
+        let w = &w[..self.len()];
         out.fill(0.0);
         let mut k = 0;
-        for i in 0..n {
-            let xi = x[i];
-            // Diagonal term: 2 w xᵢ.
-            let mut acc = 2.0 * w[k] * xi;
-            k += 1;
-            for j in (i + 1)..n {
-                let wk = w[k];
-                acc += wk * x[j];
-                out[j] += wk * xi;
-                k += 1;
+        let mut i = 0;
+        while i + 1 < n {
+            let (ra, rb) = w[k..].split_at(n - i);
+            let rb = &rb[..n - i - 1];
+            let (xa, xb) = (x[i], x[i + 1]);
+            // Row i's diagonal and its (i, i+1) term, then row i+1's diagonal.
+            let mut acc_a = 2.0 * ra[0] * xa;
+            acc_a += ra[1] * xb;
+            out[i + 1] += ra[1] * xa;
+            let mut acc_b = 2.0 * rb[0] * xb;
+            for (((wa, wb), xj), oj) in ra[2..]
+                .iter()
+                .zip(&rb[1..])
+                .zip(&x[i + 2..])
+                .zip(out[i + 2..].iter_mut())
+            {
+                acc_a += wa * xj;
+                *oj += wa * xa;
+                acc_b += wb * xj;
+                *oj += wb * xb;
             }
-            out[i] += acc;
+            out[i] += acc_a;
+            out[i + 1] += acc_b;
+            k += (n - i) + (n - i - 1);
+            i += 2;
+        }
+        if i < n {
+            // Odd n: the last row is its diagonal term alone.
+            out[i] += 2.0 * w[k] * x[i];
         }
     }
 
@@ -204,6 +229,51 @@ impl Basis for QuadraticBasis {
                 *o = xi * vj + xj * vi;
             }
             k += n - i;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use alloc::vec;
+    use proptest::prelude::*;
+
+    /// `∇φᵀw` in one pass over the terms in storage order (each term `w_ij xᵢxⱼ` adds
+    /// `w_ij xⱼ` to a running row sum and `w_ij xᵢ` to component `j`): the order of
+    /// additions that [`QuadraticBasis::jacobian_tr_mul`] keeps per component.
+    fn one_pass(n: usize, x: &[Real], w: &[Real]) -> Vec<Real> {
+        let mut out = vec![0.0; n];
+        let mut k = 0;
+        for i in 0..n {
+            let mut acc = 2.0 * w[k] * x[i];
+            k += 1;
+            for j in (i + 1)..n {
+                acc += w[k] * x[j];
+                out[j] += w[k] * x[i];
+                k += 1;
+            }
+            out[i] += acc;
+        }
+        out
+    }
+
+    proptest! {
+        /// The row-paired gradient is bit-identical to the one-pass sum (the same additions
+        /// in the same order per component), for even and odd `n`.
+        #[test]
+        fn paired_gradient_is_bit_identical_to_one_pass(
+            n in 1usize..16,
+            x in proptest::collection::vec(-3.0f64..3.0, 16),
+            w in proptest::collection::vec(-5.0f64..5.0, 136),
+        ) {
+            let b = QuadraticBasis::new(n);
+            let mut out = vec![f64::NAN; n];
+            b.jacobian_tr_mul(&x[..n], &w[..b.len()], &mut out, &mut []);
+            let want = one_pass(n, &x[..n], &w[..b.len()]);
+            for m in 0..n {
+                prop_assert_eq!(out[m].to_bits(), want[m].to_bits(), "component {}", m);
+            }
         }
     }
 }

@@ -20,6 +20,14 @@ pub trait OdeState: Clone {
     fn assign(&mut self, other: &Self);
     /// `self <- self + a * x`.
     fn axpy(&mut self, a: Real, x: &Self);
+    /// `self <- y + a * x`: [`assign`](OdeState::assign) then [`axpy`](OdeState::axpy)
+    /// (the same operations), which a contiguous state does in one pass (an RK4 stage
+    /// point).
+    #[inline]
+    fn assign_axpy(&mut self, y: &Self, a: Real, x: &Self) {
+        self.assign(y);
+        self.axpy(a, x);
+    }
     /// Number of scalar components.
     fn len(&self) -> usize;
     /// True for a zero-length state.
@@ -109,6 +117,17 @@ impl OdeState for DVector<Real> {
     fn axpy(&mut self, a: Real, x: &Self) {
         for (s, xi) in self.as_mut_slice().iter_mut().zip(x.as_slice()) {
             *s += a * xi;
+        }
+    }
+    #[inline]
+    fn assign_axpy(&mut self, y: &Self, a: Real, x: &Self) {
+        let (s, y, x) = (self.as_mut_slice(), y.as_slice(), x.as_slice());
+        assert!(
+            y.len() == s.len() && x.len() == s.len(),
+            "state lengths differ"
+        );
+        for ((si, yi), xi) in s.iter_mut().zip(y).zip(x) {
+            *si = yi + a * xi;
         }
     }
     #[inline]

@@ -32,14 +32,11 @@ impl<S: OdeState> Rk4<S> {
     {
         let half = 0.5 * h;
         f(t, y, &mut self.k1);
-        self.tmp.assign(y);
-        self.tmp.axpy(half, &self.k1);
+        self.tmp.assign_axpy(y, half, &self.k1);
         f(t + half, &self.tmp, &mut self.k2);
-        self.tmp.assign(y);
-        self.tmp.axpy(half, &self.k2);
+        self.tmp.assign_axpy(y, half, &self.k2);
         f(t + half, &self.tmp, &mut self.k3);
-        self.tmp.assign(y);
-        self.tmp.axpy(h, &self.k3);
+        self.tmp.assign_axpy(y, h, &self.k3);
         f(t + h, &self.tmp, &mut self.k4);
         let sixth = h / 6.0;
         y.axpy(sixth, &self.k1);

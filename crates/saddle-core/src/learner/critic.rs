@@ -38,17 +38,17 @@ pub(crate) fn bellman_point(
 #[inline]
 pub(crate) fn state_rate(lay: &Layout, u: &[Real], d: &[Real], sc: &mut PointScratch) {
     let (n, m, p) = (lay.n, lay.m, lay.p);
-    sc.xdot.copy_from_slice(&sc.f[..n]);
-    for a in 0..m {
-        let col = &sc.g[a * n..(a + 1) * n];
-        for (xd, gi) in sc.xdot.iter_mut().zip(col) {
-            *xd += gi * u[a];
-        }
-    }
-    for b in 0..p {
-        let col = &sc.k[b * n..(b + 1) * n];
-        for (xd, ki) in sc.xdot.iter_mut().zip(col) {
-            *xd += ki * d[b];
+    let xdot = &mut sc.xdot[..n];
+    xdot.copy_from_slice(&sc.f[..n]);
+    // Column by column (contiguous in the column-major g, k): each ẋ_i adds its terms in
+    // the order g_i1 u_1, …, g_im u_m, k_i1 d_1, …, k_ip d_p.
+    let columns = sc.g[..n * m]
+        .chunks_exact(n)
+        .zip(&u[..m])
+        .chain(sc.k[..n * p].chunks_exact(n).zip(&d[..p]));
+    for (col, v) in columns {
+        for (xd, c) in xdot.iter_mut().zip(col) {
+            *xd += c * v;
         }
     }
 }
