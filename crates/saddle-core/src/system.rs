@@ -32,6 +32,12 @@ pub trait DynSystem {
     fn p(&self) -> usize;
     /// Writes `f(x)` (length `n`), `g(x)` (`n x m`) and `k(x)` (`n x p`), column-major.
     fn eval(&self, x: &[Real], f: &mut [Real], g: &mut [Real], k: &mut [Real]);
+    /// True when the adversary is matched to the operator, `k(x) = g(x)` entry for entry at
+    /// every `x` (so `p = m`): the greedy pair (20)-(21) of one weight vector then shares
+    /// `gᵀ∇V = kᵀ∇V`. The default, false, is always correct.
+    fn adversary_matched(&self) -> bool {
+        false
+    }
 }
 
 /// Adapts a [`ControlAffine`] system to the run-time [`DynSystem`] view.

@@ -134,11 +134,20 @@ impl AtomicPoint {
     }
 
     fn set(&self, p: &Point) {
-        let vals = p.s.iter().chain(p.sdot.iter()).chain(p.u.iter());
-        let vals = vals.chain(core::iter::once(&p.spin)).chain(p.dspin.iter());
-        for (slot, v) in self.0.iter().zip(vals) {
-            slot.store(v.to_bits(), Ordering::Relaxed);
-        }
+        // Through contiguous slices (nalgebra's chained element iterators do not unroll).
+        let (s, rest) = self.0.split_at(12);
+        let (sdot, rest) = rest.split_at(12);
+        let (u, rest) = rest.split_at(4);
+        let store = |slots: &[AtomicU64], vals: &[f64]| {
+            for (slot, v) in slots.iter().zip(vals) {
+                slot.store(v.to_bits(), Ordering::Relaxed);
+            }
+        };
+        store(s, p.s.as_slice());
+        store(sdot, p.sdot.as_slice());
+        store(u, p.u.as_slice());
+        store(&rest[..1], &[p.spin]);
+        store(&rest[1..], p.dspin.as_slice());
     }
 
     fn get(&self) -> Point {
@@ -318,6 +327,10 @@ impl DynSystem for TrackingGame {
     fn eval(&self, x: &[f64], f: &mut [f64], g: &mut [f64], k: &mut [f64]) {
         self.error.eval_game(self.map, 0, x, f, g, k);
     }
+    /// `k = g` for the matched map.
+    fn adversary_matched(&self) -> bool {
+        self.map == AdversaryMap::Matched
+    }
 }
 
 impl TrackingError {
@@ -337,6 +350,17 @@ impl TrackingError {
         let e = RigidState::from_column_slice(&x[..N]);
         let (fe, gm) = self.drift_and_input_map(&e);
         f[..N].copy_from_slice(fe.as_slice());
+        if ni == 0 {
+            // The 12-state game: fixed-size copies (no per-column loop).
+            g[..N * 4].copy_from_slice(gm.as_slice());
+            match map {
+                AdversaryMap::Matched => k[..N * 4].copy_from_slice(gm.as_slice()),
+                AdversaryMap::ForceTorque => {
+                    k[..N * 6].copy_from_slice(self.force_torque_map().as_slice())
+                }
+            }
+            return;
+        }
         f[N..n].copy_from_slice(&x[..ni]);
         write_rows(gm.as_slice(), N, n, &mut g[..n * 4]);
         match map {
@@ -407,6 +431,10 @@ impl DynSystem for IntegralTrackingError {
     /// rows it is bit-identical to the 12-state game.
     fn eval(&self, x: &[f64], f: &mut [f64], g: &mut [f64], k: &mut [f64]) {
         self.inner.eval_game(self.map, self.ni, x, f, g, k);
+    }
+    /// `k_aug = g_aug` for the matched map.
+    fn adversary_matched(&self) -> bool {
+        self.map == AdversaryMap::Matched
     }
 }
 

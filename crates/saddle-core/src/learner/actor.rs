@@ -19,7 +19,9 @@ pub(crate) fn tr_mul(mat: &[Real], n: usize, cols: usize, v: &[Real], out: &mut 
 }
 
 /// The greedy pair (20)-(21) of critic-like weights: `u = -sat(½R⁻¹gᵀ∇φᵀw_u)`,
-/// `d = (1/2γ²) kᵀ∇φᵀw_d`. Needs `sc.g`, `sc.k` evaluated at `x`.
+/// `d = (1/2γ²) kᵀ∇φᵀw_d`. Needs `sc.g`, `sc.k` evaluated at `x`. With one weight vector
+/// and a matched adversary ([`DynSystem::adversary_matched`](crate::system::DynSystem),
+/// `k = g`) `kᵀ∇V` is `gᵀ∇V`, already formed for `u`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn greedy(
     pb: &Problem<'_>,
@@ -36,10 +38,13 @@ pub(crate) fn greedy(
     tr_mul(&sc.g, n, m, &sc.grad, &mut sc.c);
     pb.input_cost.greedy(&sc.c[..m], u);
     if p > 0 {
-        if !core::ptr::eq(w_u, w_d) {
+        let same_weights = core::ptr::eq(w_u, w_d);
+        if !same_weights {
             pb.basis.jacobian_tr_mul(x, w_d, &mut sc.grad, &mut sc.jac);
         }
-        tr_mul(&sc.k, n, p, &sc.grad, &mut sc.c);
+        if !(same_weights && p == m && pb.system.adversary_matched()) {
+            tr_mul(&sc.k, n, p, &sc.grad, &mut sc.c);
+        }
         let kg = pb.adversary_gain();
         for (di, ci) in d.iter_mut().zip(&sc.c[..p]) {
             *di = kg * ci;

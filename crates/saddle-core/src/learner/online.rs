@@ -551,10 +551,50 @@ impl<'a> OnlineLearner<'a> {
     /// Writes `dy = d/dt [x; W_c; W_u; W_d]` at time `t` (plant eq. 13 under the applied
     /// inputs, critic law, actor laws (41)/(47) or their substitutes).
     pub fn derivative(&mut self, t: Real, y: &[Real], dy: &mut [Real]) {
+        self.applied(Some(t), y, &y[..self.lay.n]);
+        self.rates_at_applied(y, dy);
+    }
+
+    /// The applied inputs at `(t, y)` into `u`, `d` (as [`Self::inputs`]) and one RK4 step
+    /// of the augmented ODE from `t` to `t + h` in `y` (as `rk4.step` over
+    /// [`Self::derivative`]), the closed-loop period of a controller that learns while it
+    /// flies. RK4's first stage evaluates the right-hand side at the same `(t, y)` as the
+    /// inputs, so it reuses their evaluation (`f, g, k`, the policies and the probe): four
+    /// evaluations per period instead of five, with results identical to the separate calls.
+    #[allow(clippy::too_many_arguments)]
+    pub fn inputs_and_step(
+        &mut self,
+        rk4: &mut Rk4<DVector<Real>>,
+        t: Real,
+        y: &mut DVector<Real>,
+        h: Real,
+        u: &mut [Real],
+        d: &mut [Real],
+    ) {
+        self.inputs(t, y.as_slice(), u, d);
+        let mut first_stage = true;
+        rk4.step(
+            |tt, yy: &DVector<Real>, dy: &mut DVector<Real>| {
+                if first_stage {
+                    // Rk4::step evaluates (t, y) first: the point `inputs` just applied.
+                    first_stage = false;
+                    self.rates_at_applied(yy.as_slice(), dy.as_mut_slice());
+                } else {
+                    self.derivative(tt, yy.as_slice(), dy.as_mut_slice());
+                }
+            },
+            t,
+            y,
+            h,
+        );
+    }
+
+    /// [`Self::derivative`] at `y` once [`Self::applied`] has evaluated `f, g, k` (into
+    /// `self.sc`) and the applied inputs (into `self.ua`, `self.da`) at `y`'s state.
+    fn rates_at_applied(&mut self, y: &[Real], dy: &mut [Real]) {
         let lay = self.lay;
         let (n, l) = (lay.n, lay.l);
         let x = &y[..n];
-        self.applied(Some(t), y, x);
         let (ua, da) = (core::mem::take(&mut self.ua), core::mem::take(&mut self.da));
         // The current point's regressor and utility enter only law (35) with recorded
         // replay; the other critic laws read stored targets or re-evaluate under the policy,
@@ -599,8 +639,9 @@ impl<'a> OnlineLearner<'a> {
                 dy[lay.wc()..lay.wc() + l].fill(0.0);
             }
             CriticLaw::LeastSquares { .. } => {
-                for i in 0..l {
-                    dy[lay.wc() + i] = alpha * (self.w_ls[i] - wc[i]);
+                let dwc = &mut dy[lay.wc()..lay.wc() + l];
+                for ((d, target), w) in dwc.iter_mut().zip(&self.w_ls).zip(wc) {
+                    *d = alpha * (target - w);
                 }
             }
             CriticLaw::ValueIteration => {
@@ -914,7 +955,7 @@ mod tests {
     use crate::learner::config::{OffTrajectory, RunConfig};
     use crate::learner::problem::{QuadraticInput, QuadraticState};
     use crate::math::DMatrix;
-    use crate::system::LinearSystem;
+    use crate::system::{DynSystem, LinearSystem};
 
     /// Least-squares policy iteration on a stable 2-state game (`L = 3`) from a warm start
     /// that is not the answer, with the stack rules of the default.
@@ -1053,6 +1094,161 @@ mod tests {
             (w - root).abs() < 1e-3,
             "guarded from a stabilising start: {w}"
         );
+    }
+
+    /// A two-player linear game with `k = g` (`B = D`), reporting the matched adversary
+    /// when `matched` (the default `false` is always correct).
+    struct MatchedLinear {
+        sys: LinearSystem,
+        matched: bool,
+    }
+
+    impl DynSystem for MatchedLinear {
+        fn n(&self) -> usize {
+            self.sys.n()
+        }
+        fn m(&self) -> usize {
+            self.sys.m()
+        }
+        fn p(&self) -> usize {
+            self.sys.p()
+        }
+        fn eval(&self, x: &[Real], f: &mut [Real], g: &mut [Real], k: &mut [Real]) {
+            self.sys.eval(x, f, g, k);
+        }
+        fn adversary_matched(&self) -> bool {
+            self.matched
+        }
+    }
+
+    fn matched_linear(matched: bool) -> MatchedLinear {
+        let b = DMatrix::from_row_slice(3, 2, &[0.0, 1.0, 1.0, 0.0, 0.5, -1.0]);
+        MatchedLinear {
+            sys: LinearSystem {
+                a: DMatrix::from_row_slice(3, 3, &[-1.0, 1.0, 0.0, 0.0, -2.0, 1.0, 0.3, 0.0, -1.5]),
+                b: b.clone(),
+                d: b,
+            },
+            matched,
+        }
+    }
+
+    /// Least squares with exploration on (so the probe enters every stage), warm start
+    /// identity-like, 3 states.
+    fn explored_config() -> LearnerConfig {
+        LearnerConfig {
+            critic: CriticLaw::LeastSquares { period: 0.1 },
+            init: InitialWeights::WarmStart {
+                w0: vec![1.0, 0.0, 0.0, 1.0, 0.0, 1.0],
+                perturbation: 0.1,
+            },
+            exploration: super::super::config::Exploration {
+                amplitude: 0.2,
+                terms: 3,
+                freq_min: 1.0,
+                freq_max: 9.0,
+                until: 10.0,
+            },
+            ..LearnerConfig::default()
+        }
+    }
+
+    /// `inputs_and_step` (the first RK4 stage shares the inputs' evaluation) gives exactly
+    /// what `inputs` followed by `rk4.step` over `derivative` gives, with stack offers and
+    /// least-squares updates in between, for the matched shortcut on and off.
+    #[test]
+    fn inputs_and_step_is_bit_identical_to_separate_calls() {
+        for matched in [false, true] {
+            let sys = matched_linear(matched);
+            let basis = QuadraticBasis::new(3);
+            let q = QuadraticState(DMatrix::identity(3, 3));
+            let r = QuadraticInput::scalar(2, 1.0).unwrap();
+            let pb = Problem {
+                system: &sys,
+                basis: &basis,
+                state_cost: &q,
+                input_cost: &r,
+                gamma: 3.0,
+            };
+            let x0 = [0.4, -0.3, 0.2];
+            let mut a = OnlineLearner::new(pb, explored_config()).unwrap();
+            let mut b = OnlineLearner::new(pb, explored_config()).unwrap();
+            let (mut ya, mut yb) = (a.initial_state(&x0).unwrap(), b.initial_state(&x0).unwrap());
+            let (mut rka, mut rkb) = (Rk4::new(&ya), Rk4::new(&yb));
+            let w0 = ya.as_slice()[3..].to_vec();
+            let h = 0.01;
+            for step in 0..60 {
+                let t = step as Real * h;
+                if step % 10 == 0 {
+                    a.sample(t, ya.as_slice());
+                    b.sample(t, yb.as_slice());
+                    a.update_targets(t, ya.as_slice());
+                    b.update_targets(t, yb.as_slice());
+                }
+                let (mut ua, mut da) = ([0.0; 2], [0.0; 2]);
+                a.inputs(t, ya.as_slice(), &mut ua, &mut da);
+                rka.step(
+                    |tt, y: &DVector<Real>, dy: &mut DVector<Real>| {
+                        a.derivative(tt, y.as_slice(), dy.as_mut_slice())
+                    },
+                    t,
+                    &mut ya,
+                    h,
+                );
+                let (mut ub, mut db) = ([0.0; 2], [0.0; 2]);
+                b.inputs_and_step(&mut rkb, t, &mut yb, h, &mut ub, &mut db);
+                assert_eq!(
+                    ua.map(Real::to_bits),
+                    ub.map(Real::to_bits),
+                    "u at step {step}"
+                );
+                assert_eq!(
+                    da.map(Real::to_bits),
+                    db.map(Real::to_bits),
+                    "d at step {step}"
+                );
+                let bits = |y: &DVector<Real>| y.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&ya), bits(&yb), "y after step {step}");
+            }
+            // The weights moved: the comparison is not between two frozen states.
+            let moved: Real = ya.as_slice()[3..]
+                .iter()
+                .zip(&w0)
+                .map(|(a, b)| (a - b).abs())
+                .sum();
+            assert!(moved > 1e-3, "weights moved by {moved}");
+        }
+    }
+
+    /// The matched shortcut (`kᵀ∇V` taken from `gᵀ∇V`) changes no bit of the inputs or of
+    /// the learner's trajectory.
+    #[test]
+    fn matched_adversary_shortcut_is_exact() {
+        let run = |matched: bool| {
+            let sys = matched_linear(matched);
+            let basis = QuadraticBasis::new(3);
+            let q = QuadraticState(DMatrix::identity(3, 3));
+            let r = QuadraticInput::scalar(2, 1.0).unwrap();
+            let pb = Problem {
+                system: &sys,
+                basis: &basis,
+                state_cost: &q,
+                input_cost: &r,
+                gamma: 3.0,
+            };
+            let mut l = OnlineLearner::new(pb, explored_config()).unwrap();
+            let mut y = l.initial_state(&[0.4, -0.3, 0.2]).unwrap();
+            let mut rk = Rk4::new(&y);
+            let mut out = Vec::new();
+            for step in 0..30 {
+                let (mut u, mut d) = ([0.0; 2], [0.0; 2]);
+                l.inputs_and_step(&mut rk, step as Real * 0.01, &mut y, 0.01, &mut u, &mut d);
+                out.extend(u.iter().chain(&d).map(|v| v.to_bits()));
+            }
+            out.extend(y.iter().map(|v| v.to_bits()));
+            out
+        };
+        assert_eq!(run(true), run(false));
     }
 
     /// A zero value is nonnegative: with no state cost and `u = 0` on a stable plant every

@@ -677,9 +677,11 @@ impl<'a> LearnedController<'a> {
     fn weights_ok(&self) -> bool {
         let lim = self.settings.learner.criteria.weight_limit;
         let n = self.learner.layout().n;
+        // A full pass without early exit (branch-free, vectorisable): this runs every period
+        // and the weights are nearly always fine.
         self.y.as_slice()[n..]
             .iter()
-            .all(|w| w.is_finite() && w.abs() <= lim)
+            .fold(true, |ok, w| ok & (w.is_finite() & (w.abs() <= lim)))
     }
 }
 
@@ -757,26 +759,28 @@ impl Controller for LearnedController<'_> {
                 }
             }
         }
-        // Probe only while learning (t = ∞ switches it off).
-        let t_probe = if learning { t } else { Real::INFINITY };
-        self.learner
-            .inputs(t_probe, self.y.as_slice(), &mut self.uo, &mut self.ua);
         let value = self.value();
         if learning && dt > 0.0 && dt.is_finite() {
+            // The inputs at (t, y) and the weights' RK4 step over the period, sharing the
+            // first stage's evaluation.
             self.y_prev.copy_from(&self.y);
-            let learner = &mut self.learner;
-            self.rk4.step(
-                |tt, yy: &DVector<Real>, dy: &mut DVector<Real>| {
-                    learner.derivative(tt, yy.as_slice(), dy.as_mut_slice())
-                },
+            self.learner.inputs_and_step(
+                &mut self.rk4,
                 t,
                 &mut self.y,
                 dt,
+                &mut self.uo,
+                &mut self.ua,
             );
             if !self.weights_ok() {
                 self.y.copy_from(&self.y_prev);
                 self.status = LearningStatus::Diverged { t };
             }
+        } else {
+            // Probe only while learning (t = ∞ switches it off).
+            let t_probe = if learning { t } else { Real::INFINITY };
+            self.learner
+                .inputs(t_probe, self.y.as_slice(), &mut self.uo, &mut self.ua);
         }
         let mut u_o = Vector4::from_column_slice(&self.uo);
         if !u_o.iter().all(|v| v.is_finite()) {
