@@ -589,11 +589,64 @@ impl<'a> OnlineLearner<'a> {
         );
     }
 
+    /// True when the weight rates do not read the current state `x`: a least-squares or
+    /// value-iteration critic (its rate reads the stored target or the stack points) with
+    /// greedy or gradient-structured actors. Law (35) reads the current point's regressor
+    /// and utility, and the paper's actors (41)/(47) read `x` itself.
+    pub fn weight_rates_state_free(&self) -> bool {
+        matches!(
+            self.cfg.critic,
+            CriticLaw::LeastSquares { .. } | CriticLaw::ValueIteration
+        ) && matches!(
+            self.cfg.actor,
+            super::config::ActorKind::Greedy | super::config::ActorKind::GradientStructured
+        )
+    }
+
+    /// The applied inputs at `(t, y)` into `u`, `d` and one RK4 step of the weights from `t`
+    /// to `t + h`, for a controller that measures the state every period and overwrites
+    /// `y`'s state part before the next call.
+    ///
+    /// When the weight rates do not read the state ([`Self::weight_rates_state_free`], the
+    /// least-squares default) the state part is held (`dy[..n] = 0`) and only the weight
+    /// rates are evaluated at the stages: the model's prediction of `x` over the period
+    /// (eq. 13 under the policies and the probe) would only be discarded. The weights, `u`
+    /// and `d` are then exactly those of [`Self::inputs_and_step`], at the cost of one
+    /// policy evaluation instead of four. Otherwise the state is predicted along with the
+    /// weights, as [`Self::inputs_and_step`] does (its value at `t + h` is left in `y`).
+    #[allow(clippy::too_many_arguments)]
+    pub fn inputs_and_weight_step(
+        &mut self,
+        rk4: &mut Rk4<DVector<Real>>,
+        t: Real,
+        y: &mut DVector<Real>,
+        h: Real,
+        u: &mut [Real],
+        d: &mut [Real],
+    ) {
+        if !self.weight_rates_state_free() {
+            self.inputs_and_step(rk4, t, y, h, u, d);
+            return;
+        }
+        self.inputs(t, y.as_slice(), u, d);
+        let n = self.lay.n;
+        rk4.step(
+            |_, yy: &DVector<Real>, dy: &mut DVector<Real>| {
+                let dy = dy.as_mut_slice();
+                dy[..n].fill(0.0);
+                self.weight_rates(yy.as_slice(), Real::NAN, dy);
+            },
+            t,
+            y,
+            h,
+        );
+    }
+
     /// [`Self::derivative`] at `y` once [`Self::applied`] has evaluated `f, g, k` (into
     /// `self.sc`) and the applied inputs (into `self.ua`, `self.da`) at `y`'s state.
     fn rates_at_applied(&mut self, y: &[Real], dy: &mut [Real]) {
         let lay = self.lay;
-        let (n, l) = (lay.n, lay.l);
+        let n = lay.n;
         let x = &y[..n];
         let (ua, da) = (core::mem::take(&mut self.ua), core::mem::take(&mut self.da));
         // The current point's regressor and utility enter only law (35) with recorded
@@ -608,6 +661,17 @@ impl<'a> OnlineLearner<'a> {
         self.ua = ua;
         self.da = da;
         dy[..n].copy_from_slice(&self.sc.xdot);
+        self.weight_rates(y, r, dy);
+    }
+
+    /// The weight part of [`Self::derivative`] (critic law, actor laws) into
+    /// `dy[n..]`, given the current point's utility `r` (read only by law (35) with recorded
+    /// replay, [`Self::current_data_enters_critic`], which also needs `ρ` in `self.sc`;
+    /// the paper's actors need `g, k` at `y`'s state in `self.sc`).
+    fn weight_rates(&mut self, y: &[Real], r: Real, dy: &mut [Real]) {
+        let lay = self.lay;
+        let (n, l) = (lay.n, lay.l);
+        let x = &y[..n];
         let wc = &y[lay.wc()..lay.wc() + l];
         let alpha = self.cfg.alpha;
         match self.cfg.critic {
@@ -1211,6 +1275,74 @@ mod tests {
                 assert_eq!(bits(&ya), bits(&yb), "y after step {step}");
             }
             // The weights moved: the comparison is not between two frozen states.
+            let moved: Real = ya.as_slice()[3..]
+                .iter()
+                .zip(&w0)
+                .map(|(a, b)| (a - b).abs())
+                .sum();
+            assert!(moved > 1e-3, "weights moved by {moved}");
+        }
+    }
+
+    /// `inputs_and_weight_step` gives exactly the inputs and weights of `inputs_and_step`
+    /// and holds the state when the weight rates do not read it (least squares, greedy
+    /// actors); with law (35), whose rate reads the current point, it is `inputs_and_step`.
+    #[test]
+    fn weight_step_matches_the_full_step_in_inputs_and_weights() {
+        let sys = matched_linear(true);
+        let basis = QuadraticBasis::new(3);
+        let q = QuadraticState(DMatrix::identity(3, 3));
+        let r = QuadraticInput::scalar(2, 1.0).unwrap();
+        let pb = Problem {
+            system: &sys,
+            basis: &basis,
+            state_cost: &q,
+            input_cost: &r,
+            gamma: 3.0,
+        };
+        let gradient = LearnerConfig {
+            critic: CriticLaw::Gradient,
+            ..explored_config()
+        };
+        for (cfg, state_free) in [(explored_config(), true), (gradient, false)] {
+            let x0 = [0.4, -0.3, 0.2];
+            let mut a = OnlineLearner::new(pb, cfg.clone()).unwrap();
+            let mut b = OnlineLearner::new(pb, cfg).unwrap();
+            assert_eq!(b.weight_rates_state_free(), state_free);
+            let (mut ya, mut yb) = (a.initial_state(&x0).unwrap(), b.initial_state(&x0).unwrap());
+            let (mut rka, mut rkb) = (Rk4::new(&ya), Rk4::new(&yb));
+            let w0 = ya.as_slice()[3..].to_vec();
+            let bits = |v: &[Real]| v.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            let h = 0.01;
+            for step in 0..60 {
+                let t = step as Real * h;
+                // A measured state, as a controller sets it every period.
+                let x = [0.4 - 0.005 * t, -0.3 + 0.002 * step as Real, 0.2];
+                ya.as_mut_slice()[..3].copy_from_slice(&x);
+                yb.as_mut_slice()[..3].copy_from_slice(&x);
+                if step % 10 == 0 {
+                    for (l, y) in [(&mut a, &ya), (&mut b, &yb)] {
+                        l.sample(t, y.as_slice());
+                        l.update_targets(t, y.as_slice());
+                    }
+                }
+                let (mut ua, mut da) = ([0.0; 2], [0.0; 2]);
+                a.inputs_and_step(&mut rka, t, &mut ya, h, &mut ua, &mut da);
+                let (mut ub, mut db) = ([0.0; 2], [0.0; 2]);
+                b.inputs_and_weight_step(&mut rkb, t, &mut yb, h, &mut ub, &mut db);
+                assert_eq!(bits(&ua), bits(&ub), "u at step {step}");
+                assert_eq!(bits(&da), bits(&db), "d at step {step}");
+                assert_eq!(
+                    bits(&ya.as_slice()[3..]),
+                    bits(&yb.as_slice()[3..]),
+                    "W {step}"
+                );
+                if state_free {
+                    assert_eq!(bits(&yb.as_slice()[..3]), bits(&x), "state held");
+                } else {
+                    assert_eq!(bits(&ya.as_slice()[..3]), bits(&yb.as_slice()[..3]));
+                }
+            }
             let moved: Real = ya.as_slice()[3..]
                 .iter()
                 .zip(&w0)

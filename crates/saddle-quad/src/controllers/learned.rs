@@ -761,10 +761,11 @@ impl Controller for LearnedController<'_> {
         }
         let value = self.value();
         if learning && dt > 0.0 && dt.is_finite() {
-            // The inputs at (t, y) and the weights' RK4 step over the period, sharing the
-            // first stage's evaluation.
+            // The inputs at (t, y) and the weights' RK4 step over the period. The error
+            // part of y is replaced by the measurement next period, so it is only
+            // predicted over the step when the weight rates read it.
             self.y_prev.copy_from(&self.y);
-            self.learner.inputs_and_step(
+            self.learner.inputs_and_weight_step(
                 &mut self.rk4,
                 t,
                 &mut self.y,
