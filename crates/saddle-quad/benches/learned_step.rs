@@ -8,7 +8,12 @@
 //!   into the full stack (Chowdhary-Johnson screening: 78 x 78 eigenproblems);
 //! - `frozen`: the policy alone (learning stopped).
 //!
-//! Run with `cargo bench -p saddle-quad --bench learned_step`.
+//! Run with `cargo bench -p saddle-quad --bench learned_step`. Measured (release, shared
+//! 2-core machine with another build running): steady 1.5 µs, with_ls_update 0.40 ms,
+//! with_ls_update_and_offer 11.7 ms, frozen 0.79 µs. The steady call evaluates the
+//! policies, the plant model and the probe once (the inputs at `t`) and the least-squares
+//! weight flow at the four RK4 stages. `examples/learned_steady.rs` is a driver for
+//! `perf record` of the steady call.
 
 use std::hint::black_box;
 

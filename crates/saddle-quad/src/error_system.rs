@@ -24,12 +24,13 @@
 //! [`ControlAffine<12, 4, 6>`] (force/torque), so `AsDyn::<_, 12, 4, P>` hands either to the
 //! learner as a `DynSystem`; [`TrackingGame`] is the same `DynSystem` evaluated the cheap
 //! way (one pass for `f` and `g` with only the input block of the plant Jacobian, `k = g`
-//! copied), which the learned controller uses. The reference point is interior-mutable: the learner holds a
-//! shared reference to the system for its whole life while the controller moves the
-//! reference point every period. It is stored as relaxed atomics (`f64` bits) so the system
-//! stays `Sync` (the learner's problems are shareable by parallel runs); a point set while
-//! another thread evaluates may be seen half-updated, so move it only between evaluations
-//! (the controller does, in [`crate::control::Controller::control`]).
+//! copied), which the learned controller uses. The reference point is interior-mutable:
+//! the learner holds a shared reference to the system for its whole life while the
+//! controller moves the reference point every period. It is stored as relaxed atomics
+//! (`f64` bits) so the system stays `Sync` (the learner's problems are shareable by parallel
+//! runs); a point set while another thread evaluates may be seen half-updated, so move it
+//! only between evaluations (the controller does, in
+//! [`crate::control::Controller::control`]).
 //!
 //! # Integral action (augmented error state)
 //! [`IntegralTrackingError`] appends the integral of the position error
@@ -234,7 +235,9 @@ impl TrackingError {
     /// evaluation of the Euler trig at `s_d + e` for both `F` and `R e3` (eq. 6), the rotor
     /// spin of `u_d` and its sensitivity from the reference point, and only the `B` block of
     /// the plant Jacobian ([`Plant::input_jacobian_with`]), not `A` (12 x 12) and `D`. The
-    /// learner evaluates this at every stage of every step (eq. 13).
+    /// learner evaluates this wherever it evaluates the policies (eq. 13): the applied
+    /// inputs, RK4 stages that predict the state, every stack point of a least-squares
+    /// update.
     pub fn drift_and_input_map(&self, e: &RigidState) -> (RigidState, SMatrix<f64, 12, 4>) {
         let p = self.point.get();
         let s = p.s + e;

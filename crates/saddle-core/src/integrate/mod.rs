@@ -106,8 +106,8 @@ impl<const N: usize> OdeState for [Real; N] {
 }
 
 /// Through the contiguous storage: nalgebra's element iterators handle general strides and
-/// do not vectorise, which made the stage combinations of a 90-state learner step cost as
-/// much as a right-hand side.
+/// do not vectorise (on the learner's 90-entry augmented state, stage combinations through
+/// them cost about as much as a right-hand side).
 impl OdeState for DVector<Real> {
     #[inline]
     fn assign(&mut self, other: &Self) {

@@ -11,7 +11,11 @@
 //!    period (Algorithm 2 lines 8-11);
 //! 4. evaluates the operator `u_o` (eq. 20 / 39, plus the probing signal during the
 //!    exploration window) and the adversary model `u_a` (eq. 21 / 45);
-//! 5. advances the weights over the period by one RK4 step of the learner's augmented ODE;
+//! 5. advances the weights over the period by one RK4 step of the learner's augmented ODE
+//!    ([`OnlineLearner::inputs_and_weight_step`]): the error part is measured again next
+//!    period, so it is predicted over the step only when the weight rates read it (law (35),
+//!    the paper's actors); with the default least-squares critic and greedy actors it is
+//!    held and only the weight flow is evaluated at the four stages;
 //! 6. returns `u = u_d + u_o` with `u_a` in [`ControlOutput::adversary`] (matched map; the
 //!    simulation applies it through `k`) and the value estimate `V̂ = Wᵀφ(e)` (eq. 30).
 //!
@@ -46,9 +50,13 @@
 //! Control at 500 Hz (the period is the caller's `dt`; the rate loop's closed-loop pole is
 //! near `-257 s⁻¹`, so a held command needs `dt < 2/257`: 100 Hz is unstable), weights
 //! advanced by one RK4 step per period, stack offers and LS targets every 0.1 s. Cost per
-//! call (release, `benches/learned_step.rs`, shared 2-core machine): 12-29 µs steady, 1.3 µs
-//! frozen, 0.53 ms with an LS update, about 20 ms with an LS update and an offer into a full
-//! stack (Chowdhary-Johnson screening) (for hard real time set `stack.replace_when_full = false`).
+//! call (release, `benches/learned_step.rs`, shared 2-core machine with another build
+//! running): 1.5 µs steady (one evaluation of the policies, plant model and probe for the
+//! inputs, then four stages of the least-squares weight flow), 0.8 µs frozen, 0.4 ms with an
+//! LS update, about 12 ms with an LS update and an offer into a full stack
+//! (Chowdhary-Johnson screening) (for hard real time set `stack.replace_when_full = false`).
+//! A steady call with a critic law whose rate reads the state also predicts the error over
+//! the step: four more evaluations of the policies and the plant model.
 //!
 //! # Integral action (optional, [`LearnedSettings::integral`])
 //! Against a constant push the learned policy (a state feedback on `e`) keeps a steady
