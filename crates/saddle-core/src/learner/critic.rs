@@ -25,23 +25,32 @@ pub(crate) fn bellman_point(
     d: &[Real],
     sc: &mut PointScratch,
 ) -> Real {
-    let (n, m, p) = (lay.n, lay.m, lay.p);
-    sc.xdot.copy_from_slice(&sc.f[..n]);
-    for a in 0..m {
-        let col = &sc.g[a * n..(a + 1) * n];
-        for (xd, gi) in sc.xdot.iter_mut().zip(col) {
-            *xd += gi * u[a];
-        }
-    }
-    for b in 0..p {
-        let col = &sc.k[b * n..(b + 1) * n];
-        for (xd, ki) in sc.xdot.iter_mut().zip(col) {
-            *xd += ki * d[b];
-        }
-    }
+    state_rate(lay, u, d, sc);
     pb.basis.jacobian_mul(x, &sc.xdot, &mut sc.rho, &mut sc.jac);
     let d2: Real = d.iter().map(|v| v * v).sum();
     pb.state_cost.q(x) + pb.input_cost.cost(u) - pb.gamma2() * d2
+}
+
+/// With `f, g, k` evaluated at `x` and inputs `u`, `d`: writes the game's state rate
+/// `ẋ = f + g u + k d` (eq. 13) to `sc.xdot`. The part of [`bellman_point`] that the
+/// least-squares and value-iteration flows need at the current point: their critic rates
+/// use stored targets, not the current regressor `ρ` or utility `r`.
+#[inline]
+pub(crate) fn state_rate(lay: &Layout, u: &[Real], d: &[Real], sc: &mut PointScratch) {
+    let (n, m, p) = (lay.n, lay.m, lay.p);
+    let xdot = &mut sc.xdot[..n];
+    xdot.copy_from_slice(&sc.f[..n]);
+    // Column by column (contiguous in the column-major g, k): each ẋ_i adds its terms in
+    // the order g_i1 u_1, …, g_im u_m, k_i1 d_1, …, k_ip d_p.
+    let columns = sc.g[..n * m]
+        .chunks_exact(n)
+        .zip(&u[..m])
+        .chain(sc.k[..n * p].chunks_exact(n).zip(&d[..p]));
+    for (col, v) in columns {
+        for (xd, c) in xdot.iter_mut().zip(col) {
+            *xd += c * v;
+        }
+    }
 }
 
 /// The normalisation weight `1/(1 + ρᵀρ)²` of eq. (34).

@@ -11,7 +11,9 @@
 //! 3. reads the operator and adversary with [`inputs`](LearnerDriver::inputs) (eqs 20-21 /
 //!    39, 45, with the probing signal while exploring);
 //! 4. calls [`step`](LearnerDriver::step): one RK4 step of the augmented state
-//!    `[x; W_c; W_u; W_d]` (eqs 35, 41, 47), the weights' tuning laws.
+//!    `[x; W_c; W_u; W_d]` (eqs 35, 41, 47), the weights' tuning laws; a caller that measures
+//!    the state calls [`inputs_and_measured_step`](LearnerDriver::inputs_and_measured_step)
+//!    for 3 and 4 together, which predicts the state only where the weights' rates read it.
 //!
 //! [`advance`](LearnerDriver::advance) is 2 and 4 together. Due times are kept as running
 //! sums of the period and caught up when a caller's period is longer than the schedule's,
@@ -232,6 +234,17 @@ impl<'a> LearnerDriver<'a> {
             &mut self.y,
             dt,
         );
+    }
+
+    /// The inputs at `t` into `u`, `d` and one RK4 step of the weights over `[t, t + dt]`,
+    /// for a caller that measures the state and writes it into
+    /// [`state_mut`](Self::state_mut) every period: the state part is predicted over the step
+    /// only when the weight rates read it ([`OnlineLearner::inputs_and_weight_step`]).
+    /// [`undo_step`](Self::undo_step) returns to the state before it.
+    pub fn inputs_and_measured_step(&mut self, t: Real, dt: Real, u: &mut [Real], d: &mut [Real]) {
+        self.y_prev.copy_from(&self.y);
+        self.learner
+            .inputs_and_weight_step(&mut self.rk4, t, &mut self.y, dt, u, d);
     }
 
     /// [`schedule`](Self::schedule) with every due offer made, then [`step`](Self::step).

@@ -11,7 +11,11 @@
 //!    period (Algorithm 2 lines 8-11);
 //! 4. evaluates the operator `u_o` (eq. 20 / 39, plus the probing signal during the
 //!    exploration window) and the adversary model `u_a` (eq. 21 / 45);
-//! 5. advances the weights over the period by one RK4 step of the learner's augmented ODE;
+//! 5. advances the weights over the period by one RK4 step of the learner's augmented ODE
+//!    ([`OnlineLearner::inputs_and_weight_step`]): the error part is measured again next
+//!    period, so it is predicted over the step only when the weight rates read it (law (35),
+//!    the paper's actors); with the default least-squares critic and greedy actors it is
+//!    held and only the weight flow is evaluated at the four stages;
 //! 6. returns `u = u_d + u_o` with `u_a` in [`ControlOutput::adversary`] (matched map; the
 //!    simulation applies it through `k`) and the value estimate `V̂ = Wᵀφ(e)` (eq. 30).
 //!
@@ -46,9 +50,13 @@
 //! Control at 500 Hz (the period is the caller's `dt`; the rate loop's closed-loop pole is
 //! near `-257 s⁻¹`, so a held command needs `dt < 2/257`: 100 Hz is unstable), weights
 //! advanced by one RK4 step per period, stack offers and LS targets every 0.1 s. Cost per
-//! call (release, `benches/learned_step.rs`, shared 2-core machine): 12-29 µs steady, 1.3 µs
-//! frozen, 0.53 ms with an LS update, about 20 ms with an LS update and an offer into a full
-//! stack (Chowdhary-Johnson screening) (for hard real time set `stack.replace_when_full = false`).
+//! call (release, `benches/learned_step.rs`, shared 2-core machine with another build
+//! running): 1.5 µs steady (one evaluation of the policies, plant model and probe for the
+//! inputs, then four stages of the least-squares weight flow), 0.8 µs frozen, 0.4 ms with an
+//! LS update, about 12 ms with an LS update and an offer into a full stack
+//! (Chowdhary-Johnson screening) (for hard real time set `stack.replace_when_full = false`).
+//! A steady call with a critic law whose rate reads the state also predicts the error over
+//! the step: four more evaluations of the policies and the plant model.
 //!
 //! # Integral action (optional, [`LearnedSettings::integral`])
 //! Against a constant push the learned policy (a state feedback on `e`) keeps a steady
@@ -72,18 +80,17 @@ use alloc::vec::Vec;
 
 use nalgebra::Vector4;
 use saddle_core::basis::{Basis, QuadraticBasis};
-use saddle_core::integrate::Rk4;
 use saddle_core::learner::{
-    ActorKind, ConfigError, CriticLaw, Exploration, InitialWeights, LearnerConfig, OffTrajectory,
-    OnlineLearner, Problem, QuadraticState, Replay, StackConfig,
+    ActorKind, ConfigError, CriticLaw, Exploration, InitialWeights, LearnerConfig, LearnerDriver,
+    OffTrajectory, OnlineLearner, Problem, QuadraticState, Replay, StackConfig,
 };
-use saddle_core::math::{DMatrix, DVector, Real};
+use saddle_core::math::{DMatrix, Real};
 use saddle_core::saturation::{SaturatedCost, Saturation, SaturationError};
-use saddle_core::system::{AsDyn, DynSystem};
+use saddle_core::system::DynSystem;
 
 use crate::control::{ControlInput, ControlOutput, Controller, WorkDone};
 use crate::dynamics::Plant;
-use crate::error_system::{AdversaryMap, IntegralTrackingError, TrackingError};
+use crate::error_system::{AdversaryMap, IntegralTrackingError, TrackingError, TrackingGame};
 
 /// Number of critic weights of the full quadratic basis on 12 states.
 pub const CRITIC_LEN: usize = 78;
@@ -384,8 +391,8 @@ impl LearnedSettings {
 /// The error system with its adversary map, as the learner's `DynSystem`.
 #[derive(Clone, Debug)]
 enum GameSystem {
-    Matched(AsDyn<TrackingError, 12, 4, 4>),
-    ForceTorque(AsDyn<TrackingError, 12, 4, 6>),
+    /// The 12-state game (either map).
+    Plain(TrackingGame),
     /// With integral action (either map).
     Integral(IntegralTrackingError),
 }
@@ -407,10 +414,7 @@ impl LearnedGame {
     pub fn new(plant: Plant, settings: &LearnedSettings) -> Result<Self, LearnedError> {
         settings.validate()?;
         let system = match (settings.integral, settings.adversary) {
-            (None, AdversaryMap::Matched) => GameSystem::Matched(AsDyn(TrackingError::new(plant))),
-            (None, AdversaryMap::ForceTorque) => {
-                GameSystem::ForceTorque(AsDyn(TrackingError::new(plant)))
-            }
+            (None, map) => GameSystem::Plain(TrackingGame::new(plant, map)),
             (Some(ia), map) => GameSystem::Integral(IntegralTrackingError::new(plant, map, ia.yaw)),
         };
         let n = settings.game_states();
@@ -434,8 +438,7 @@ impl LearnedGame {
     /// The tracking-error system.
     pub fn error_system(&self) -> &TrackingError {
         match &self.system {
-            GameSystem::Matched(s) => &s.0,
-            GameSystem::ForceTorque(s) => &s.0,
+            GameSystem::Plain(s) => s.tracking_error(),
             GameSystem::Integral(s) => s.tracking_error(),
         }
     }
@@ -457,8 +460,7 @@ impl LearnedGame {
 
     fn dyn_system(&self) -> &(dyn DynSystem + Sync) {
         match &self.system {
-            GameSystem::Matched(s) => s,
-            GameSystem::ForceTorque(s) => s,
+            GameSystem::Plain(s) => s,
             GameSystem::Integral(s) => s,
         }
     }
@@ -519,23 +521,14 @@ pub struct StackDiagnostics {
 pub struct LearnedController<'a> {
     game: &'a LearnedGame,
     settings: LearnedSettings,
-    learner: OnlineLearner<'a>,
-    y: DVector<Real>,
-    y_prev: DVector<Real>,
-    y0: DVector<Real>,
-    rk4: Rk4<DVector<Real>>,
+    /// Algorithm 2's schedule and weight flow around the learner.
+    driver: LearnerDriver<'a>,
     phi: Vec<Real>,
     ua: Vec<Real>,
     uo: [Real; 4],
     /// `ξ`, the integral states (zero-length without integral action).
     xi: [Real; 4],
     status: LearningStatus,
-    next_sample: Real,
-    next_ls: Real,
-    ls_period: Option<Real>,
-    offered: usize,
-    admitted: usize,
-    target_updates: usize,
 }
 
 impl<'a> LearnedController<'a> {
@@ -550,32 +543,17 @@ impl<'a> LearnedController<'a> {
                 problem: "differs from the game's (build the LearnedGame from the same settings)",
             });
         }
-        let mut learner = OnlineLearner::new(game.problem(), settings.learner_config())?;
-        let y = learner.initial_state(&vec![0.0; n])?;
-        let l = learner.layout().l;
-        let ls_period = match settings.learner.critic {
-            CriticLaw::LeastSquares { period } => Some(period),
-            _ => None,
-        };
+        let driver = LearnerDriver::new(game.problem(), settings.learner_config(), &vec![0.0; n])?;
+        let l = driver.learner().layout().l;
         let p = game.adversary_channels();
         Ok(Self {
             game,
-            rk4: Rk4::new(&y),
-            y_prev: y.clone(),
-            y0: y.clone(),
-            y,
-            learner,
+            driver,
             phi: vec![0.0; l],
             ua: vec![0.0; p],
             uo: [0.0; 4],
             xi: [0.0; 4],
             status: LearningStatus::Learning,
-            next_sample: 0.0,
-            next_ls: 0.0,
-            ls_period,
-            offered: 0,
-            admitted: 0,
-            target_updates: 0,
             settings,
         })
     }
@@ -588,20 +566,18 @@ impl<'a> LearnedController<'a> {
     /// Current critic weights `W_c` (78, or 120 with integral action; quadratic basis,
     /// DESIGN.md §2).
     pub fn weights(&self) -> &[Real] {
-        let lay = self.learner.layout();
-        &self.y.as_slice()[lay.wc()..lay.wc() + lay.l]
+        self.driver.critic()
     }
 
     /// Critic weights as drawn at construction.
     pub fn initial_weights(&self) -> &[Real] {
-        let lay = self.learner.layout();
-        &self.y0.as_slice()[lay.wc()..lay.wc() + lay.l]
+        self.driver.initial_critic()
     }
 
     /// Operator and adversary actor weights (empty for greedy actors).
     pub fn actor_weights(&self) -> (&[Real], &[Real]) {
-        let lay = self.learner.layout();
-        let y = self.y.as_slice();
+        let lay = self.driver.learner().layout();
+        let y = self.driver.state();
         (
             &y[lay.wu()..lay.wu() + lay.nu],
             &y[lay.wd()..lay.wd() + lay.nd],
@@ -634,40 +610,43 @@ impl<'a> LearnedController<'a> {
 
     /// The underlying learner (stack, layout, LS target, factor diagnostics).
     pub fn learner(&self) -> &OnlineLearner<'a> {
-        &self.learner
+        self.driver.learner()
     }
 
     /// History-stack diagnostics.
     pub fn stack_diagnostics(&self) -> StackDiagnostics {
-        let st = self.learner.stack();
+        let learner = self.driver.learner();
+        let st = learner.stack();
+        let counts = self.driver.counts();
         StackDiagnostics {
             len: st.len(),
             capacity: st.capacity(),
             rank: st.rank(),
             sigma_min: st.sigma_min(),
             condition: st.sigma_max() / st.sigma_min(),
-            trajectory_admitted: self.admitted,
-            trajectory_offered: self.offered,
-            held_updates: self.learner.held_updates(),
-            rejected_targets: self.learner.rejected_targets(),
+            trajectory_admitted: counts.admitted,
+            trajectory_offered: counts.offered,
+            held_updates: learner.held_updates(),
+            rejected_targets: learner.rejected_targets(),
         }
     }
 
     /// RMS normalised HJI residual of the current critic over the stack (allocation-free).
     pub fn hji_residual(&mut self) -> Real {
-        self.learner.hji_residual(self.y.as_slice())
+        let (learner, y) = self.driver.learner_and_state();
+        learner.hji_residual(y)
     }
 
     /// `V̂(e) = Wᵀφ(e)` of the current critic at game state `e` (the clipped error).
     fn value(&mut self) -> Real {
-        let lay = self.learner.layout();
-        let (x, w) = self.y.as_slice().split_at(lay.n);
+        let lay = self.driver.learner().layout();
+        let (x, w) = self.driver.state().split_at(lay.n);
         self.game.basis().eval(x, &mut self.phi);
         w[..lay.l].iter().zip(&self.phi).map(|(a, b)| a * b).sum()
     }
 
     fn inside_sample_box(&self) -> bool {
-        let y = self.y.as_slice();
+        let y = self.driver.state();
         let e_in = y[..12]
             .iter()
             .zip(&self.settings.sample_box)
@@ -683,10 +662,12 @@ impl<'a> LearnedController<'a> {
 
     fn weights_ok(&self) -> bool {
         let lim = self.settings.learner.criteria.weight_limit;
-        let n = self.learner.layout().n;
-        self.y.as_slice()[n..]
+        let n = self.driver.learner().layout().n;
+        // A full pass without early exit (branch-free, vectorisable): this runs every period
+        // and the weights are nearly always fine.
+        self.driver.state()[n..]
             .iter()
-            .all(|w| w.is_finite() && w.abs() <= lim)
+            .fold(true, |ok, w| ok & (w.is_finite() & (w.abs() <= lim)))
     }
 }
 
@@ -698,30 +679,19 @@ impl Controller for LearnedController<'_> {
     /// Rebuilds the learner with the same configuration and seed: the same initial weights
     /// and off-trajectory stack as at construction (allocates; not a hot path).
     fn reset(&mut self) {
-        if let Ok(mut learner) =
-            OnlineLearner::new(self.game.problem(), self.settings.learner_config())
-        {
-            let n = learner.layout().n;
-            if let Ok(y) = learner.initial_state(&vec![0.0; n]) {
-                self.learner = learner;
-                self.y.copy_from(&y);
-                self.y_prev.copy_from(&y);
-            }
-        }
+        let n = self.driver.learner().layout().n;
+        // The configuration was validated at construction; rebuilding cannot fail on it.
+        let _ = self.driver.restart(&vec![0.0; n]);
         self.status = LearningStatus::Learning;
-        self.next_sample = 0.0;
-        self.next_ls = 0.0;
-        self.offered = 0;
-        self.admitted = 0;
-        self.target_updates = 0;
         self.ua.iter_mut().for_each(|v| *v = 0.0);
         self.xi = [0.0; 4];
     }
 
     fn work_done(&self) -> WorkDone {
+        let counts = self.driver.counts();
         WorkDone {
-            stack_offers: self.offered,
-            target_updates: self.target_updates,
+            stack_offers: counts.offered,
+            target_updates: counts.target_updates,
         }
     }
 
@@ -730,10 +700,11 @@ impl Controller for LearnedController<'_> {
         self.game.error_system().set_desired(input.desired);
         let e = input.error();
         let mut clipped = false;
+        let y = self.driver.state_mut();
         for i in 0..12 {
             let c = self.settings.error_clip[i];
             let v = if e[i].is_finite() { e[i] } else { 0.0 };
-            self.y[i] = v.clamp(-c, c);
+            y[i] = v.clamp(-c, c);
             clipped |= v.abs() > c;
         }
         if let Some(ia) = self.settings.integral {
@@ -741,58 +712,33 @@ impl Controller for LearnedController<'_> {
             // only while the reference governor is inactive (no component clipped) and
             // clamped: anti-windup (module docs).
             let ni = ia.states();
-            self.y.as_mut_slice()[12..12 + ni].copy_from_slice(&self.xi[..ni]);
+            y[12..12 + ni].copy_from_slice(&self.xi[..ni]);
             if !clipped && dt > 0.0 && dt.is_finite() {
                 for j in 0..ni {
-                    self.xi[j] = (self.xi[j] + dt * self.y[j]).clamp(-ia.limit, ia.limit);
+                    self.xi[j] = (self.xi[j] + dt * y[j]).clamp(-ia.limit, ia.limit);
                 }
             }
         }
         let learning = self.status == LearningStatus::Learning;
-        let eps = 1e-9 * dt.max(1e-12);
         if learning {
-            if t >= self.next_sample - eps {
-                if self.inside_sample_box() {
-                    self.offered += 1;
-                    let adm = self.learner.sample(t, self.y.as_slice());
-                    if adm != saddle_core::learner::Admission::Rejected {
-                        self.admitted += 1;
-                    }
-                }
-                while self.next_sample <= t + eps {
-                    self.next_sample += self.settings.learner.stack.period;
-                }
-            }
-            if let Some(p) = self.ls_period {
-                if t >= self.next_ls - eps {
-                    self.learner.update_targets(t, self.y.as_slice());
-                    self.target_updates += 1;
-                    while self.next_ls <= t + eps {
-                        self.next_ls += p;
-                    }
-                }
-            }
+            let offer = self.inside_sample_box();
+            self.driver.schedule(t, dt, offer);
         }
-        // Probe only while learning (t = ∞ switches it off).
-        let t_probe = if learning { t } else { Real::INFINITY };
-        self.learner
-            .inputs(t_probe, self.y.as_slice(), &mut self.uo, &mut self.ua);
         let value = self.value();
         if learning && dt > 0.0 && dt.is_finite() {
-            self.y_prev.copy_from(&self.y);
-            let learner = &mut self.learner;
-            self.rk4.step(
-                |tt, yy: &DVector<Real>, dy: &mut DVector<Real>| {
-                    learner.derivative(tt, yy.as_slice(), dy.as_mut_slice())
-                },
-                t,
-                &mut self.y,
-                dt,
-            );
+            // The inputs at (t, y) and the weights' RK4 step over the period. The error
+            // part of y is replaced by the measurement next period, so it is only
+            // predicted over the step when the weight rates read it.
+            self.driver
+                .inputs_and_measured_step(t, dt, &mut self.uo, &mut self.ua);
             if !self.weights_ok() {
-                self.y.copy_from(&self.y_prev);
+                self.driver.undo_step();
                 self.status = LearningStatus::Diverged { t };
             }
+        } else {
+            // Probe only while learning (t = ∞ switches it off).
+            let t_probe = if learning { t } else { Real::INFINITY };
+            self.driver.inputs(t_probe, &mut self.uo, &mut self.ua);
         }
         let mut u_o = Vector4::from_column_slice(&self.uo);
         if !u_o.iter().all(|v| v.is_finite()) {
