@@ -714,8 +714,8 @@ impl Controller for LearnedController<'_> {
             let ni = ia.states();
             y[12..12 + ni].copy_from_slice(&self.xi[..ni]);
             if !clipped && dt > 0.0 && dt.is_finite() {
-                for j in 0..ni {
-                    self.xi[j] = (self.xi[j] + dt * y[j]).clamp(-ia.limit, ia.limit);
+                for (xi, e) in self.xi[..ni].iter_mut().zip(&y[..ni]) {
+                    *xi = (*xi + dt * e).clamp(-ia.limit, ia.limit);
                 }
             }
         }
