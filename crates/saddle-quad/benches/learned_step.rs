@@ -4,13 +4,15 @@
 //!   control, 0.1 s stack and LS periods, 49 of 50 calls);
 //! - `with_ls_update`: a period that also recomputes the least-squares target (234 stack
 //!   points re-evaluated, 235 x 78 Gram, Cholesky), no stack offer;
-//! - `with_ls_update_and_offer`: both the LS update and a stack offer of the current point
-//!   into the full stack (Chowdhary-Johnson screening: 78 x 78 eigenproblems);
+//! - `with_ls_update_and_offer`: both the LS update and a stack offer into the full stack
+//!   (the exact Chowdhary-Johnson scan), each call at a different state of a seeded cloud
+//!   inside the sample box, so the offers are new points as in flight (the same state
+//!   offered again and again would fill the stack with copies and hold the critic);
 //! - `frozen`: the policy alone (learning stopped).
 //!
-//! Run with `cargo bench -p saddle-quad --bench learned_step`. Measured (release, shared
-//! 2-core machine with another build running): steady 1.5 µs, with_ls_update 0.40 ms,
-//! with_ls_update_and_offer 11.7 ms, frozen 0.79 µs. The steady call evaluates the
+//! Run with `cargo bench -p saddle-quad --bench learned_step`. Measured (release, 2-core
+//! machine, load about 1): steady 1.5 µs, with_ls_update 0.34 ms, frozen 0.91 µs;
+//! with_ls_update_and_offer in the README's performance section. The steady call evaluates the
 //! policies, the plant model and the probe once (the inputs at `t`) and the least-squares
 //! weight flow at the four RK4 stages. `examples/learned_steady.rs` is a driver for
 //! `perf record` of the steady call.
@@ -82,18 +84,41 @@ fn bench(c: &mut Criterion) {
     });
     let mut ctl = LearnedController::new(&game, settings.clone()).unwrap();
     let mut t = 0.0;
+    // States inside the default sample box (a few cm, cm/s and mrad around the reference),
+    // from a fixed linear congruential sequence.
+    let mut v: u64 = 7;
+    let cloud: Vec<_> = (0..256)
+        .map(|_| {
+            let mut x = d.x;
+            for i in 0..12 {
+                v = v
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let u = ((v >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0;
+                x[i] += 0.5 * settings.sample_box[i] * u;
+            }
+            x
+        })
+        .collect();
+    let mut k = 0;
     group.bench_function("with_ls_update_and_offer", |b| {
         b.iter(|| {
             // Each call is 0.1 s later: an LS update and a stack offer are due every call.
             t += 0.1;
+            k = (k + 1) % cloud.len();
             black_box(ctl.control(&ControlInput {
                 t,
                 dt,
-                measured: black_box(&s),
+                measured: black_box(&cloud[k]),
                 desired: &d,
             }))
         })
     });
+    let diag = ctl.stack_diagnostics();
+    println!(
+        "with_ls_update_and_offer: {} of {} offers admitted, {} updates held, condition {:.2e}",
+        diag.trajectory_admitted, diag.trajectory_offered, diag.held_updates, diag.condition
+    );
     let mut ctl = LearnedController::new(&game, settings).unwrap();
     ctl.freeze();
     group.bench_function("frozen", |b| {

@@ -8,7 +8,8 @@
 //!    mechanism, below);
 //! 3. offers the game state to the history stack every `stack.period` (only while it lies
 //!    inside [`LearnedSettings::sample_box`]), recomputes the least-squares target every LS
-//!    period (Algorithm 2 lines 8-11);
+//!    period (Algorithm 2 lines 8-11): saddle-core's [`LearnerDriver`] schedule, the one
+//!    every caller of the learner uses;
 //! 4. evaluates the operator `u_o` (eq. 20 / 39, plus the probing signal during the
 //!    exploration window) and the adversary model `u_a` (eq. 21 / 45);
 //! 5. advances the weights over the period by one RK4 step of the learner's augmented ODE
