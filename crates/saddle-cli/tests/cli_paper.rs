@@ -9,6 +9,25 @@ fn saddle(args: &[&str]) -> std::process::Output {
         .expect("run saddle")
 }
 
+/// An empty folder of this process under the temporary directory.
+fn fresh_dir(stem: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("{stem}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// `saddle args` run in `dir`, with the repository's shipped scenarios.
+fn saddle_in(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
+    let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    Command::new(env!("CARGO_BIN_EXE_saddle"))
+        .args(args)
+        .current_dir(dir)
+        .env("SADDLE_SCENARIOS", repo.join("scenarios"))
+        .output()
+        .expect("run saddle")
+}
+
 #[test]
 fn unwritable_out_is_exit_code_2() {
     let dir = std::env::temp_dir().join(format!("saddle_cli_paper_{}", std::process::id()));
@@ -37,18 +56,8 @@ fn bad_duration_is_exit_code_2() {
 /// run log: they are one code path. `saddle scenarios` lists every paper file.
 #[test]
 fn run_of_the_shipped_main_file_equals_the_paper_main_log() {
-    let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let dir = std::env::temp_dir().join(format!("saddle_cli_paper_main_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let run = |args: &[&str]| {
-        Command::new(env!("CARGO_BIN_EXE_saddle"))
-            .args(args)
-            .current_dir(&dir)
-            .env("SADDLE_SCENARIOS", repo.join("scenarios"))
-            .output()
-            .expect("run saddle")
-    };
+    let dir = fresh_dir("saddle_cli_paper_main");
+    let run = |args: &[&str]| saddle_in(&dir, args);
     let o = run(&["paper", "--out", "p", "--duration", "1"]);
     assert_eq!(o.status.code(), Some(0), "{o:?}");
     let o = run(&["run", "paper/main", "--out", "r", "--duration", "1"]);
@@ -74,18 +83,8 @@ fn run_of_the_shipped_main_file_equals_the_paper_main_log() {
 /// split into policy periods and least-squares target periods (one every 0.1 s).
 #[test]
 fn run_timing_flies_both_and_prints_the_budget() {
-    let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let dir = std::env::temp_dir().join(format!("saddle_cli_timing_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let run = |args: &[&str]| {
-        Command::new(env!("CARGO_BIN_EXE_saddle"))
-            .args(args)
-            .current_dir(&dir)
-            .env("SADDLE_SCENARIOS", repo.join("scenarios"))
-            .output()
-            .expect("run saddle")
-    };
+    let dir = fresh_dir("saddle_cli_timing");
+    let run = |args: &[&str]| saddle_in(&dir, args);
     let o = run(&[
         "run",
         "paper/main",

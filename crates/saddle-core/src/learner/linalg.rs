@@ -244,18 +244,7 @@ pub fn symmetric_eigen(
     values: &mut [Real],
     offdiag: &mut [Real],
 ) -> Result<(), EigenFailure> {
-    if a[..n * n].iter().any(|v| !v.is_finite()) {
-        return Err(EigenFailure::NonFinite);
-    }
-    if n == 0 {
-        return Ok(());
-    }
-    // `v(r, c)` of the algorithm's column-major `V` is `a[c * n + r]`, so eigenvector `c` is
-    // row `c` of `a` and the rotations of the QL sweeps run along contiguous memory.
-    tridiagonalize(a, n, values, offdiag, true);
-    tridiagonal_ql(Some(a), n, values, offdiag)?;
-    sort_ascending(Some(a), n, values);
-    Ok(())
+    eigen(a, n, values, offdiag, true)
 }
 
 /// The eigenvalues alone (ascending) of the symmetric matrix in `a`, which is destroyed: the
@@ -267,15 +256,29 @@ pub fn symmetric_eigenvalues(
     values: &mut [Real],
     offdiag: &mut [Real],
 ) -> Result<(), EigenFailure> {
+    eigen(a, n, values, offdiag, false)
+}
+
+fn eigen(
+    a: &mut [Real],
+    n: usize,
+    values: &mut [Real],
+    offdiag: &mut [Real],
+    vectors: bool,
+) -> Result<(), EigenFailure> {
     if a[..n * n].iter().any(|v| !v.is_finite()) {
         return Err(EigenFailure::NonFinite);
     }
     if n == 0 {
         return Ok(());
     }
-    tridiagonalize(a, n, values, offdiag, false);
-    tridiagonal_ql(None, n, values, offdiag)?;
-    sort_ascending(None, n, values);
+    // `v(r, c)` of the algorithm's column-major `V` is `a[c * n + r]`, so eigenvector `c` is
+    // row `c` of `a` and the rotations of the QL sweeps run along contiguous memory.
+    tridiagonalize(a, n, values, offdiag, vectors);
+    let vecs = if vectors { Some(&mut a[..]) } else { None };
+    tridiagonal_ql(vecs, n, values, offdiag)?;
+    let vecs = if vectors { Some(&mut a[..]) } else { None };
+    sort_ascending(vecs, n, values);
     Ok(())
 }
 
