@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::anyhow;
-use saddle_lab::scenario::fly::{fly_with, Flight, FlyError, FlyOptions};
+use saddle_lab::scenario::fly::{fly_with, Flight, FlightStatus, FlyError, FlyOptions, RunResult};
 use saddle_lab::scenario::{self};
 
 use crate::Failure;
@@ -101,43 +101,23 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         timing: args.timing,
     };
     let flight = fly_with(&s, Some(&out.join("logs")), opts).map_err(fly_failure)?;
-    let status = if flight.result.status.diverged() {
-        "diverged"
-    } else {
-        "completed"
-    };
-    let m = &flight.metrics;
-    let json = serde_json::json!({
-        "name": s.name,
-        "scenario": s.origin,
-        "controller": flight.result.controller,
-        "seed": s.seed,
-        "status": status,
-        "diagnostic": flight.diagnostic(),
-        "metrics": m,
-        "learner": flight.stack.map(|st| serde_json::json!({
-            "held_updates": st.held_updates,
-            "rejected_targets": st.rejected_targets,
-            "stack_len": st.len,
-            "stack_rank": st.rank,
-            "stack_condition": st.condition,
-        })),
-        "log": flight.log_path.as_ref().map(|p| p.display().to_string()),
-    });
+    let result = RunResult::new(&s, &flight);
+    let status = result.status;
+    let m = &result.metrics;
     std::fs::create_dir_all(&out)
-        .and_then(|_| {
-            std::fs::write(
-                out.join("result.json"),
-                serde_json::to_string_pretty(&json).unwrap_or_default() + "\n",
-            )
-        })
+        .and_then(|_| std::fs::write(out.join("result.json"), result.to_json()))
         .map_err(|e| Failure::Runtime(anyhow!("{}: {e}", out.display())))?;
     outln!(
-        "{}: {status} ({} s simulated in {:.2} s wall); RMS position error {:.4} m, max tilt {:.2} deg",
-        s.name, m.sim_time_s, m.wall_time_s, m.rms_position_error_m, m.max_tilt_deg
+        "{}: {} ({} s simulated in {:.2} s wall); RMS position error {:.4} m, max tilt {:.2} deg",
+        s.name,
+        status.as_str(),
+        m.sim_time_s,
+        m.wall_time_s,
+        m.rms_position_error_m,
+        m.max_tilt_deg
     );
-    if status == "diverged" {
-        outln!("  {}", flight.diagnostic());
+    if status == FlightStatus::Diverged {
+        outln!("  {}", result.diagnostic);
     }
     outln!("  wrote {}", out.display());
     if let Some(b) = baseline {

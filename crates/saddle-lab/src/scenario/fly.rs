@@ -118,6 +118,100 @@ impl Flight {
     }
 }
 
+/// How a flight ended, in [`RunResult::status`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FlightStatus {
+    /// Flew its whole duration.
+    Completed,
+    /// A divergence check stopped it ([`RunResult::diagnostic`] says which).
+    Diverged,
+}
+
+impl FlightStatus {
+    /// The word `saddle run` prints and result.json holds.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Completed => "completed",
+            Self::Diverged => "diverged",
+        }
+    }
+}
+
+/// The learned controller's critic updates and history stack at the end of a flight.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LearnerSummary {
+    /// Least-squares updates held because the stack could not identify the critic.
+    pub held_updates: usize,
+    /// Least-squares targets rejected by the value-sign guard.
+    pub rejected_targets: usize,
+    /// `σ_max / σ_min` of the stack matrix.
+    pub stack_condition: f64,
+    /// Points stored.
+    pub stack_len: usize,
+    /// Rank of the selection vectors.
+    pub stack_rank: usize,
+}
+
+/// One flight's result as `saddle run` writes it (`result.json`; keys in alphabetical order).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RunResult {
+    /// Controller name.
+    pub controller: String,
+    /// Empty when completed; else which check fired, when, and the state.
+    pub diagnostic: String,
+    /// The learned controller's summary (`None` for a baseline).
+    pub learner: Option<LearnerSummary>,
+    /// The log file written, if any.
+    pub log: Option<String>,
+    /// The flight's metrics.
+    pub metrics: Metrics,
+    /// Scenario name.
+    pub name: String,
+    /// The scenario file.
+    pub scenario: String,
+    /// The scenario's seed.
+    pub seed: u64,
+    /// How it ended.
+    pub status: FlightStatus,
+}
+
+impl RunResult {
+    /// The result of flying `s` as `flight`.
+    pub fn new(s: &Scenario, flight: &Flight) -> Self {
+        Self {
+            controller: flight.result.controller.clone(),
+            diagnostic: flight.diagnostic(),
+            learner: flight.stack.map(|st| LearnerSummary {
+                held_updates: st.held_updates,
+                rejected_targets: st.rejected_targets,
+                stack_condition: st.condition,
+                stack_len: st.len,
+                stack_rank: st.rank,
+            }),
+            log: flight.log_path.as_ref().map(|p| p.display().to_string()),
+            metrics: flight.metrics.clone(),
+            name: s.name.clone(),
+            scenario: s.origin.clone(),
+            seed: s.seed,
+            status: if flight.result.status.diverged() {
+                FlightStatus::Diverged
+            } else {
+                FlightStatus::Completed
+            },
+        }
+    }
+
+    /// Pretty JSON with every object's keys in alphabetical order (metrics included), and a
+    /// final newline.
+    pub fn to_json(&self) -> String {
+        serde_json::to_value(self)
+            .and_then(|v| serde_json::to_string_pretty(&v))
+            .unwrap_or_default()
+            + "\n"
+    }
+}
+
 fn failed(origin: &str, what: &'static str, reason: impl ToString) -> FlyError {
     FlyError::Failed {
         origin: origin.to_string(),
