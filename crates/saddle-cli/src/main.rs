@@ -2,8 +2,9 @@
 //!
 //! Exit codes: 0 success (including a run that finished without converging or that
 //! diverged: that is a result, reported in the output), 1 run-time failure (a solver error,
-//! a run that could not be built or flown, an unwritable output), 2 usage or input error (bad
-//! arguments, an invalid problem or scenario file, a method that does not apply).
+//! a run that could not be built or flown, an output that failed while being written), 2
+//! usage or input error (bad arguments, an invalid problem or scenario file, a method that
+//! does not apply, an `--out` folder that cannot be written, found before anything flies).
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

@@ -71,6 +71,16 @@ fn load_for_run(file: &str, duration: Option<f64>) -> Result<scenario::Scenario,
     Ok(s)
 }
 
+/// `--out` is usable, checked before anything flies (exit 2 otherwise).
+pub(crate) fn writable_out(out: &std::path::Path) -> Result<(), Failure> {
+    saddle_lab::output::ensure_writable_dir(out).map_err(|e| {
+        Failure::Input(anyhow!(
+            "--out {}: cannot write there ({e}); nothing was flown",
+            out.display()
+        ))
+    })
+}
+
 fn fly_failure(e: FlyError) -> Failure {
     match e {
         FlyError::Input(e) => Failure::Input(anyhow!(e)),
@@ -97,6 +107,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(&s.name));
+    writable_out(&out)?;
     let opts = FlyOptions {
         timing: args.timing,
     };

@@ -88,6 +88,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
             None => base,
         }
     });
+    crate::run::writable_out(&out)?;
     let ctx = RunContext {
         log_dir: Some(out.join("logs")),
     };

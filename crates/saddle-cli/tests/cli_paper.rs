@@ -136,3 +136,24 @@ fn closed_standard_output_is_not_a_panic() {
     assert!(!err.contains("panicked"), "{err}");
     assert_eq!(out.status.code(), Some(0), "{err}");
 }
+
+/// `run` and `sweep` refuse an unwritable `--out` before anything flies: exit 2, naming it.
+#[test]
+fn run_and_sweep_check_out_before_flying() {
+    let dir = fresh_dir("saddle_cli_out_check");
+    std::fs::write(dir.join("plain_file"), b"x").unwrap();
+    for args in [
+        ["run", "hover-hinf", "--out", "plain_file/o"],
+        ["sweep", "faults", "--out", "plain_file/o"],
+    ] {
+        let o = saddle_in(&dir, &args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("--out plain_file/o") && err.contains("nothing was flown"),
+            "{err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

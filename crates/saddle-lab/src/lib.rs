@@ -6,6 +6,7 @@
 
 pub mod baselines;
 pub mod expr;
+pub mod output;
 pub mod paper;
 pub mod perturb;
 pub mod policy_iteration;

@@ -422,10 +422,7 @@ fn writable_dir(path: &Path) -> Result<(), PaperError> {
         path: path.to_owned(),
         source,
     };
-    std::fs::create_dir_all(path).map_err(err)?;
-    let probe = path.join(".saddle-write-probe");
-    std::fs::write(&probe, b"").map_err(err)?;
-    std::fs::remove_file(&probe).map_err(err)
+    crate::output::ensure_writable_dir(path).map_err(err)
 }
 
 /// Runs every study with `backend` and writes `out/{logs,figures}/`, `out/summary.json`
