@@ -543,3 +543,22 @@ fn metrics_window_longer_than_the_run_is_an_error() {
     )
     .is_ok());
 }
+
+/// A name that would leave the output folder, hide a file or overflow a file name is refused,
+/// and the message does not echo a long name in full.
+#[test]
+fn names_stay_inside_the_output_folder() {
+    for bad in ["..", ".", ".hidden", "a/b", "a\\\\b"] {
+        check(
+            &format!("name = \"{bad}\""),
+            "name",
+            ErrorKind::Invalid,
+            "not starting with `.`",
+        );
+    }
+    let long = "x".repeat(300);
+    let e = scenario::parse(&doc(&format!("name = \"{long}\"")), "bad.toml").unwrap_err();
+    assert_eq!(e.field, "name");
+    assert!(e.to_string().len() < 300, "{e}");
+    assert!(scenario::parse(&doc("name = \"run.v2-b_3\""), "ok.toml").is_ok());
+}

@@ -168,6 +168,10 @@ fn parse_named(text: &str, origin: &str, default_name: &str) -> Result<Scenario,
     from_table(doc, origin, default_name)
 }
 
+/// Longest scenario `name` (a file name with a run index and an extension must fit in 255
+/// bytes).
+pub const MAX_NAME_LEN: usize = 100;
+
 /// Reads and validates a parsed document (used by sweeps after applying overrides).
 pub fn from_table(
     doc: toml::Table,
@@ -212,15 +216,24 @@ pub fn from_table(
             .unwrap_or_else(|| Ok(default.to_string()))
     };
     let name = string("name", default_name)?;
+    // It names the default output folder and the log files, which must stay inside the
+    // output folder: no separators, no leading dot (`.`, `..`, hidden files).
     if name.is_empty()
+        || name.starts_with('.')
+        || name.len() > MAX_NAME_LEN
         || !name
             .chars()
             .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
     {
+        let shown: String = name.chars().take(40).collect();
+        let more = if name.chars().count() > 40 { "…" } else { "" };
         return Err(ScenarioError::invalid(
             origin,
             "name",
-            format!("`{name}` must be non-empty ASCII letters, digits, `-`, `_` or `.` (it names files)"),
+            format!(
+                "`{shown}{more}` must be 1 to {MAX_NAME_LEN} ASCII letters, digits, `-`, `_` or `.`, \
+                 not starting with `.` (it names files inside the output folder)"
+            ),
         ));
     }
     let description = string("description", "")?;
