@@ -51,11 +51,12 @@
 //! Control at 500 Hz (the period is the caller's `dt`; the rate loop's closed-loop pole is
 //! near `-257 s⁻¹`, so a held command needs `dt < 2/257`: 100 Hz is unstable), weights
 //! advanced by one RK4 step per period, stack offers and LS targets every 0.1 s. Cost per
-//! call (release, `benches/learned_step.rs`, shared 2-core machine with another build
-//! running): 1.5 µs steady (one evaluation of the policies, plant model and probe for the
-//! inputs, then four stages of the least-squares weight flow), 0.8 µs frozen, 0.4 ms with an
-//! LS update, about 12 ms with an LS update and an offer into a full stack
-//! (Chowdhary-Johnson screening) (for hard real time set `stack.replace_when_full = false`).
+//! call (release, `benches/learned_step.rs`, 2-core machine at load about 1): 1.5 µs steady
+//! (one evaluation of the policies, plant model and probe for the inputs, then four stages
+//! of the least-squares weight flow), 0.9 µs frozen, 0.34 ms with an LS update, 0.46 ms with
+//! an LS update and an offer into the full stack (the exact Chowdhary-Johnson scan rejects
+//! an offer in about 25 µs; one that replaces a point costs 1.4-1.8 ms, for hard real time
+//! set `stack.replace_when_full = false`).
 //! A steady call with a critic law whose rate reads the state also predicts the error over
 //! the step: four more evaluations of the policies and the plant model.
 //!
