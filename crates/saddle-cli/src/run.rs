@@ -154,10 +154,11 @@ fn print_timing(flights: &[(&str, &Flight)]) {
         out!("{name:>24}");
     }
     outln!();
+    let budgets: Vec<_> = timings.iter().map(|(_, _, t)| t.budget()).collect();
     for (i, (line, _)) in first.budget().iter().enumerate() {
         out!("{line:<56}");
-        for (_, _, t) in &timings {
-            let v = t.budget()[i].1;
+        for ((_, _, t), budget) in timings.iter().zip(&budgets) {
+            let v = budget[i].1;
             out!("{:>14.4} {:>7.1} %", v, 100.0 * v / t.total());
         }
         outln!();

@@ -7,6 +7,7 @@
 use proptest::prelude::*;
 use saddle_core::basis::QuadraticBasis;
 use saddle_core::learner::critic::StackSums;
+use saddle_core::learner::stack::EIGEN_RESOLUTION;
 use saddle_core::learner::{
     ActorKind, Admission, ConfigError, CriticLaw, HistoryStack, InitialWeights, LearnerConfig,
     OnlineLearner, OnlineRun, Problem, QuadraticInput, QuadraticState, Replay, Robustify,
@@ -357,7 +358,7 @@ proptest! {
         for _ in 0..10 {
             let psi = draw();
             let (lo, hi) = s.eigen_extremes();
-            let delta = (1e-12 * lo.abs()).max(64.0 * Real::EPSILON * hi);
+            let delta = (1e-12 * lo.abs()).max(EIGEN_RESOLUTION * Real::EPSILON * hi);
             let brute: Vec<Real> = (0..cap).map(|j| lambda_min_replacing(&s, l, j, &psi)).collect();
             let best = brute.iter().cloned().fold(Real::NEG_INFINITY, Real::max);
             // Both sides carry eigenvalue errors of a few ε λ_max; decisions within 4δ of the

@@ -230,7 +230,7 @@ impl<R: FlatReference> Sim<R> {
         observer: Option<&mut dyn Observer>,
     ) -> SimResult {
         if self.timing {
-            run::run(self, controller, observer, timing::WallStopwatch::start())
+            run::run(self, controller, observer, timing::WallStopwatch::new())
         } else {
             run::run(self, controller, observer, timing::NoStopwatch)
         }

@@ -173,6 +173,7 @@ pub(super) fn run<R: FlatReference, W: Stopwatch>(
         measured: if with_measured { held.measured } else { None },
     };
 
+    watch.start();
     'periods: for k in 0..=n {
         let t = k as f64 * dt;
         let desired = match sim.reference.desired(t) {
@@ -232,14 +233,14 @@ pub(super) fn run<R: FlatReference, W: Stopwatch>(
             None => rigid,
         };
         watch.lap(Part::Perturbation);
-        let work = controller.work_done();
+        watch.before_controller(controller);
         let out = controller.control(&ControlInput {
             t,
             dt,
             measured: &measured,
             desired: &desired,
         });
-        watch.lap_controller(work, controller.work_done());
+        watch.after_controller(controller);
         if !out.u.iter().all(|x| x.is_finite()) {
             let r = row(t, &rigid, &desired, &e, &held, &stats, tilt);
             obs.call(|o| o.sample(&r));

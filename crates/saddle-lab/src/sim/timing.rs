@@ -1,8 +1,8 @@
 //! Where a flight's wall time goes: the loop's parts timed by laps of one monotonic clock.
 //!
 //! The loop calls its stopwatch's `lap` after each part of a control period; the time since
-//! the previous lap is charged to that part. In a default run every lap is a no-op and no
-//! clock is read; a timed run ([`crate::sim::Sim::set_timing`]) reads `Instant` once per lap,
+//! the previous lap is charged to that part. In a default run every lap is a no-op: no clock
+//! is read and the controller is not asked what it did; a timed run ([`crate::sim::Sim::set_timing`]) reads `Instant` once per lap,
 //! six times per period.
 //!
 //! A control call is charged by what it did, from the controller's [`WorkDone`] counts
@@ -13,7 +13,7 @@
 
 use std::time::Instant;
 
-use saddle_quad::control::WorkDone;
+use saddle_quad::control::{Controller, WorkDone};
 use serde::{Deserialize, Serialize};
 
 /// A part of the control period.
@@ -21,8 +21,6 @@ use serde::{Deserialize, Serialize};
 pub enum Part {
     /// The reference and its feed-forward (eq. 11), the error, divergence checks, cost.
     Reference,
-    /// The controller call.
-    Controller,
     /// The adversary, exogenous signals, the adversary map, wind and faults, the mixer.
     Perturbation,
     /// Log rows and the observer (CSV writing).
@@ -105,22 +103,30 @@ impl LoopTiming {
 
 /// Charges the time since the last lap to a part of the loop.
 pub(crate) trait Stopwatch {
+    /// Starts the clock (the loop's first period begins).
+    fn start(&mut self);
     /// Ends the current part.
     fn lap(&mut self, part: Part);
-    /// Ends a controller call, charged by what it did (`before` and `after` its call).
-    fn lap_controller(&mut self, before: WorkDone, after: WorkDone);
+    /// Notes what `controller` has done so far, just before its call.
+    fn before_controller(&mut self, controller: &dyn Controller);
+    /// Ends `controller`'s call, charged by what it did during it.
+    fn after_controller(&mut self, controller: &dyn Controller);
     /// The timing so far, if this stopwatch keeps one.
     fn timing(&self) -> Option<LoopTiming>;
 }
 
-/// Reads no clock.
+/// Reads no clock and asks the controller nothing.
 pub(crate) struct NoStopwatch;
 
 impl Stopwatch for NoStopwatch {
     #[inline(always)]
+    fn start(&mut self) {}
+    #[inline(always)]
     fn lap(&mut self, _: Part) {}
     #[inline(always)]
-    fn lap_controller(&mut self, _: WorkDone, _: WorkDone) {}
+    fn before_controller(&mut self, _: &dyn Controller) {}
+    #[inline(always)]
+    fn after_controller(&mut self, _: &dyn Controller) {}
     fn timing(&self) -> Option<LoopTiming> {
         None
     }
@@ -129,13 +135,15 @@ impl Stopwatch for NoStopwatch {
 /// Laps of `Instant`.
 pub(crate) struct WallStopwatch {
     last: Instant,
+    work: WorkDone,
     timing: LoopTiming,
 }
 
 impl WallStopwatch {
-    pub(crate) fn start() -> Self {
+    pub(crate) fn new() -> Self {
         Self {
             last: Instant::now(),
+            work: WorkDone::default(),
             timing: LoopTiming::default(),
         }
     }
@@ -146,25 +154,10 @@ impl WallStopwatch {
         self.last = now;
         dt
     }
-}
 
-impl Stopwatch for WallStopwatch {
-    fn lap(&mut self, part: Part) {
-        let dt = self.split();
-        let t = &mut self.timing;
-        match part {
-            Part::Reference => t.reference += dt,
-            Part::Controller => {
-                t.policy += dt;
-                t.policy_calls += 1;
-            }
-            Part::Perturbation => t.perturbation += dt,
-            Part::Logging => t.logging += dt,
-            Part::Plant => t.plant += dt,
-        }
-    }
-
-    fn lap_controller(&mut self, before: WorkDone, after: WorkDone) {
+    /// Charges the time since the last lap to a controller call that went from `before` to
+    /// `after`.
+    fn charge_controller(&mut self, before: WorkDone, after: WorkDone) {
         let dt = self.split();
         let t = &mut self.timing;
         if after.target_updates > before.target_updates {
@@ -177,6 +170,32 @@ impl Stopwatch for WallStopwatch {
             t.policy += dt;
             t.policy_calls += 1;
         }
+    }
+}
+
+impl Stopwatch for WallStopwatch {
+    fn start(&mut self) {
+        self.last = Instant::now();
+    }
+
+    fn lap(&mut self, part: Part) {
+        let dt = self.split();
+        let t = &mut self.timing;
+        match part {
+            Part::Reference => t.reference += dt,
+            Part::Perturbation => t.perturbation += dt,
+            Part::Logging => t.logging += dt,
+            Part::Plant => t.plant += dt,
+        }
+    }
+
+    fn before_controller(&mut self, controller: &dyn Controller) {
+        self.work = controller.work_done();
+    }
+
+    fn after_controller(&mut self, controller: &dyn Controller) {
+        let before = self.work;
+        self.charge_controller(before, controller.work_done());
     }
 
     fn timing(&self) -> Option<LoopTiming> {
@@ -212,7 +231,7 @@ mod tests {
 
     #[test]
     fn controller_calls_are_charged_by_their_work() {
-        let mut w = WallStopwatch::start();
+        let mut w = WallStopwatch::new();
         let none = WorkDone::default();
         let offered = WorkDone {
             stack_offers: 1,
@@ -222,9 +241,9 @@ mod tests {
             stack_offers: 2,
             target_updates: 1,
         };
-        w.lap_controller(none, none);
-        w.lap_controller(none, offered);
-        w.lap_controller(offered, both);
+        w.charge_controller(none, none);
+        w.charge_controller(none, offered);
+        w.charge_controller(offered, both);
         w.lap(Part::Plant);
         let t = w.timing().unwrap();
         assert_eq!((t.policy_calls, t.offer_calls, t.target_calls), (1, 1, 1));
