@@ -8,26 +8,25 @@
 
 mod common;
 
+use common::mission::{fly, Mission, MissionReport};
 use nalgebra::{DMatrix, DVector};
-use saddle_core::math::Vector3;
-use saddle_lab::quad_game::{
-    fly_mission, GameSettings, HoverGame, MissionReport, MissionSettings, MissionStatus, WarmStart,
-};
+use saddle_lab::perturb::ConstantDisturbance;
+use saddle_lab::quad_game::{GameSettings, HoverGame, WarmStart};
 use saddle_lab::riccati::is_hurwitz;
 use saddle_quad::controllers::learned::{
     critic_len, IntegralAction, LearnedController, LearnedError, LearnedGame, LearnedSettings,
 };
-use saddle_quad::dynamics::{state, Disturbance, Plant};
+use saddle_quad::dynamics::{state, Plant};
 use saddle_quad::error_system::AdversaryMap;
 use saddle_quad::flatness::FeedForward;
 use saddle_quad::reference::Circle;
 
 /// The constant push of `quad_game_mission.rs::sixty_seconds_with_constant_disturbance`:
 /// 0.3 m/s² north-east and 1e-3 N m roll and pitch torques, on top of the learned adversary.
-fn push() -> Disturbance {
-    Disturbance {
-        accel: Vector3::new(0.3, 0.3, 0.0),
-        torque: Vector3::new(1e-3, 1e-3, 0.0),
+fn push() -> ConstantDisturbance {
+    ConstantDisturbance {
+        accel: [0.3, 0.3, 0.0],
+        torque: [1e-3, 1e-3, 0.0],
     }
 }
 
@@ -221,19 +220,19 @@ fn mission(integral: Option<IntegralAction>, duration: f64, window: f64) -> Miss
     settings.integral = integral;
     let lg = LearnedGame::new(plant, &settings).unwrap();
     let mut ctl = LearnedController::new(&lg, settings).unwrap();
-    let rep = fly_mission(
+    let rep = fly(
         &plant,
         &ff,
         &mut ctl,
         &game,
-        &MissionSettings {
+        gs.adversary,
+        &Mission {
             duration,
             rms_window: window,
-            external: push(),
-            ..MissionSettings::default()
+            disturbance: Some(push()),
+            ..Mission::default()
         },
-    )
-    .unwrap();
+    );
     // The learner learns the game about the current reference point (a point of the circle),
     // which differs from hover by ~1.5 % (DESIGN.md §10): printed for comparison.
     let d = ff.desired(rep.t_end).unwrap();
@@ -252,9 +251,9 @@ fn mission(integral: Option<IntegralAction>, duration: f64, window: f64) -> Miss
         .map(|(t, e)| format!("{t:.0}:{e:.2e}"))
         .collect();
     eprintln!(
-        "integral {}: {:?} t_end {:.1} s; last {window} s: mean |e_pos| {:.3e} m, RMS {:.3e} m, final {:.3e} m; max |θ| {:.2}°, |φ| {:.2}°; critic rel err vs GARE {:.4} -> {:.4} ({}); ξ = {:?}; {:.0} µs/control",
+        "integral {}: {:?} t_end {:.1} s; last {window} s: mean |e_pos| {:.3e} m, RMS {:.3e} m, final {:.3e} m; max |θ| {:.2}°, |φ| {:.2}°; critic rel err vs GARE {:.4} -> {:.4} ({}); ξ = {:?}",
         if integral.is_some() { "on" } else { "off" },
-        rep.status,
+        rep.result.status,
         rep.t_end,
         rep.mean_position_error,
         rep.rms_position_error,
@@ -265,7 +264,6 @@ fn mission(integral: Option<IntegralAction>, duration: f64, window: f64) -> Miss
         rep.critic_rel_error_vs_gare_final,
         trace.join(" "),
         ctl.integral_state(),
-        rep.mean_control_us,
     );
     rep
 }
@@ -276,7 +274,7 @@ fn mission(integral: Option<IntegralAction>, duration: f64, window: f64) -> Miss
 /// `ratio` of the plain controller's.
 fn compare(without: &MissionReport, with: &MissionReport, ratio: f64) {
     for r in [without, with] {
-        assert_eq!(r.status, MissionStatus::Completed);
+        assert!(r.completed(), "{:?}", r.result.status);
         assert!(r.max_pitch_deg < 40.0 && r.max_roll_deg < 40.0);
         assert!(
             r.critic_rel_error_vs_gare_final < 0.05,

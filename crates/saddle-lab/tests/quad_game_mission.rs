@@ -1,16 +1,20 @@
-//! The learned controller flies the paper's mission (Section VI): Bebop 2, drag on, circle
-//! of radius 5 m at 24 m, start at the origin at rest, adversary model applied throughout,
-//! exploration during the first 10 s. A short flight runs in `cargo test`; the 60 s
+//! The learned controller flies the paper's mission (Section VI) through the simulation
+//! loop: Bebop 2, drag on, circle of radius 5 m at 24 m, start at the origin at rest, its
+//! adversary model applied throughout, exploration during the first 10 s. A short flight
+//! runs in `cargo test`; the 60 s
 //! measurement and the paper-literal configuration are `#[ignore]`d (run with
 //! `cargo test --release -p saddle-lab --test quad_game_mission -- --ignored --nocapture`).
 
-use saddle_lab::quad_game::{fly_mission, HoverGame, MissionReport, MissionSettings, WarmStart};
+mod common;
+
+use common::mission::{fly, Mission, MissionReport};
+use saddle_lab::quad_game::{HoverGame, WarmStart};
 use saddle_quad::controllers::learned::{LearnedController, LearnedGame, LearnedSettings};
 use saddle_quad::dynamics::Plant;
 use saddle_quad::flatness::{FeedForward, FlatnessParams, DEFAULT_MAX_TILT};
 use saddle_quad::reference::Circle;
 
-fn mission(settings: LearnedSettings, mission: MissionSettings) -> MissionReport {
+fn mission(settings: LearnedSettings, mission: Mission) -> MissionReport {
     let plant = Plant::bebop2();
     let v = *plant.vehicle();
     let params = FlatnessParams::from_vehicle(&v, DEFAULT_MAX_TILT)
@@ -25,7 +29,7 @@ fn mission(settings: LearnedSettings, mission: MissionSettings) -> MissionReport
     let game = HoverGame::new(&plant, gs).unwrap();
     let lg = LearnedGame::new(plant, &settings).unwrap();
     let mut ctl = LearnedController::new(&lg, settings).unwrap();
-    let rep = fly_mission(&plant, &ff, &mut ctl, &game, &mission).unwrap();
+    let rep = fly(&plant, &ff, &mut ctl, &game, gs.adversary, &mission);
     // The game linearized where the vehicle ended (a point of the circle): the learner
     // learns the game about the current reference point, which differs from hover by ~1.5 %.
     let d = ff.desired(rep.t_end).unwrap();
@@ -36,17 +40,16 @@ fn mission(settings: LearnedSettings, mission: MissionSettings) -> MissionReport
     );
     eprintln!(
         "status {:?} t_end {:.2} s, max |θ| {:.2}°, max |φ| {:.2}°, RMS pos err (last {} s) {:.3e} m, final {:.3e} m",
-        rep.status, rep.t_end, rep.max_pitch_deg, rep.max_roll_deg, mission.rms_window,
+        rep.result.status, rep.t_end, rep.max_pitch_deg, rep.max_roll_deg, mission.rms_window,
         rep.rms_position_error, rep.final_position_error
     );
     eprintln!(
-        "critic rel err vs GARE: initial {:.4}, final {:.3e}; learning {:?}; stack {:?}; max|u_o| {:?}; {:.1} µs/control",
+        "critic rel err vs GARE: initial {:.4}, final {:.3e}; learning {:?}; stack {:?}; max|u_o| {:?}",
         rep.critic_rel_error_vs_gare_initial,
         rep.critic_rel_error_vs_gare_final,
         rep.learning,
         rep.stack,
         rep.max_abs_uo,
-        rep.mean_control_us
     );
     let trace: Vec<String> = rep
         .critic_trace
@@ -70,13 +73,13 @@ fn short_mission_learns_and_respects_tilt() {
     let settings = LearnedSettings::policy_iteration(warm(), 0.0);
     let rep = mission(
         settings,
-        MissionSettings {
+        Mission {
             duration: 12.0,
             rms_window: 2.0,
-            ..MissionSettings::default()
+            ..Mission::default()
         },
     );
-    assert_eq!(rep.status, saddle_lab::quad_game::MissionStatus::Completed);
+    assert!(rep.completed(), "{:?}", rep.result.status);
     assert!(rep.max_pitch_deg < 40.0 && rep.max_roll_deg < 40.0);
     assert!(rep.critic_rel_error_vs_gare_final < 0.05);
 }
@@ -88,8 +91,8 @@ fn short_mission_learns_and_respects_tilt() {
 #[ignore = "60 s mission, ~20 s in the dev profile; run with --ignored --nocapture"]
 fn full_mission_sixty_seconds() {
     let settings = LearnedSettings::policy_iteration(warm(), 0.0);
-    let rep = mission(settings, MissionSettings::default());
-    assert_eq!(rep.status, saddle_lab::quad_game::MissionStatus::Completed);
+    let rep = mission(settings, Mission::default());
+    assert!(rep.completed(), "{:?}", rep.result.status);
     assert!(rep.max_pitch_deg < 40.0 && rep.max_roll_deg < 40.0);
     assert!(rep.critic_rel_error_vs_gare_final < 0.05);
 }
@@ -102,14 +105,14 @@ fn frozen_after_twenty_seconds() {
     let settings = LearnedSettings::policy_iteration(warm(), 0.0);
     let rep = mission(
         settings,
-        MissionSettings {
+        Mission {
             duration: 40.0,
             rms_window: 20.0,
             freeze_at: Some(20.0),
-            ..MissionSettings::default()
+            ..Mission::default()
         },
     );
-    assert_eq!(rep.status, saddle_lab::quad_game::MissionStatus::Completed);
+    assert!(rep.completed(), "{:?}", rep.result.status);
     let after: Vec<f64> = rep
         .critic_trace
         .iter()
@@ -129,13 +132,13 @@ fn frozen_after_twenty_seconds() {
 fn paper_literal_configuration() {
     let rep = mission(
         LearnedSettings::paper(),
-        MissionSettings {
+        Mission {
             duration: 20.0,
             rms_window: 5.0,
-            ..MissionSettings::default()
+            ..Mission::default()
         },
     );
-    eprintln!("paper-literal: {:?}", rep.status);
+    eprintln!("paper-literal: {:?}", rep.result.status);
 }
 
 /// The force/torque adversary map (6 channels) on the same mission.
@@ -156,13 +159,13 @@ fn force_torque_adversary_mission() {
     settings.adversary = saddle_quad::error_system::AdversaryMap::ForceTorque;
     let rep = mission(
         settings,
-        MissionSettings {
+        Mission {
             duration: 20.0,
             rms_window: 5.0,
-            ..MissionSettings::default()
+            ..Mission::default()
         },
     );
-    assert_eq!(rep.status, saddle_lab::quad_game::MissionStatus::Completed);
+    assert!(rep.completed(), "{:?}", rep.result.status);
     assert!(rep.max_pitch_deg < 40.0 && rep.max_roll_deg < 40.0);
     assert!(rep.critic_rel_error_vs_gare_final < 0.05);
 }
@@ -173,13 +176,13 @@ fn force_torque_adversary_mission() {
 fn value_iteration_from_zero() {
     let rep = mission(
         LearnedSettings::value_iteration(),
-        MissionSettings {
+        Mission {
             duration: 20.0,
             rms_window: 5.0,
-            ..MissionSettings::default()
+            ..Mission::default()
         },
     );
-    eprintln!("value iteration from zero: {:?}", rep.status);
+    eprintln!("value iteration from zero: {:?}", rep.result.status);
 }
 
 /// `reset` returns to the construction state (same seed: same initial weights and stack),
@@ -225,19 +228,6 @@ fn reset_and_bad_settings() {
         (stack0.len, stack0.rank, 0)
     );
 
-    let game = HoverGame::paper(&plant).unwrap();
-    let bad_mission = MissionSettings {
-        control_period: 0.0,
-        ..MissionSettings::default()
-    };
-    assert!(matches!(
-        fly_mission(&plant, &ff, &mut ctl, &game, &bad_mission),
-        Err(saddle_lab::quad_game::QuadGameError::NotPositive {
-            field: "control_period",
-            ..
-        })
-    ));
-
     let mut bad = settings.clone();
     bad.gamma = 0.0;
     assert!(matches!(
@@ -260,19 +250,18 @@ fn reset_and_bad_settings() {
 #[test]
 #[ignore = "60 s mission; run with --ignored --nocapture"]
 fn sixty_seconds_with_constant_disturbance() {
-    use saddle_core::math::Vector3;
     let settings = LearnedSettings::policy_iteration(warm(), 0.0);
     let rep = mission(
         settings,
-        MissionSettings {
-            external: saddle_quad::dynamics::Disturbance {
-                accel: Vector3::new(0.3, 0.3, 0.0),
-                torque: Vector3::new(1e-3, 1e-3, 0.0),
-            },
-            ..MissionSettings::default()
+        Mission {
+            disturbance: Some(saddle_lab::perturb::ConstantDisturbance {
+                accel: [0.3, 0.3, 0.0],
+                torque: [1e-3, 1e-3, 0.0],
+            }),
+            ..Mission::default()
         },
     );
-    assert_eq!(rep.status, saddle_lab::quad_game::MissionStatus::Completed);
+    assert!(rep.completed(), "{:?}", rep.result.status);
     assert!(rep.max_pitch_deg < 40.0 && rep.max_roll_deg < 40.0);
     assert!(rep.critic_rel_error_vs_gare_final < 0.05);
 }
@@ -285,13 +274,13 @@ fn policy_iteration_from_uniform() {
     settings.learner.init = saddle_core::learner::InitialWeights::Uniform01;
     let rep = mission(
         settings,
-        MissionSettings {
+        Mission {
             duration: 20.0,
             rms_window: 5.0,
-            ..MissionSettings::default()
+            ..Mission::default()
         },
     );
-    eprintln!("policy iteration from U[0,1]: {:?}", rep.status);
+    eprintln!("policy iteration from U[0,1]: {:?}", rep.result.status);
 }
 
 /// The tilt bound comes from the error clip, not from a gentle start: 36 m from the
@@ -299,25 +288,56 @@ fn policy_iteration_from_uniform() {
 /// while the same controller without the clip tilts past 40° (or loses the vehicle).
 #[test]
 fn tilt_bound_is_the_error_clip() {
-    let far = MissionSettings {
+    let far = Mission {
         duration: 6.0,
         rms_window: 1.0,
         start: [-25.0, -20.0, 0.0],
-        ..MissionSettings::default()
+        ..Mission::default()
     };
     let clipped = mission(LearnedSettings::policy_iteration(warm(), 0.0), far);
-    assert_eq!(
-        clipped.status,
-        saddle_lab::quad_game::MissionStatus::Completed
-    );
+    assert!(clipped.completed(), "{:?}", clipped.result.status);
     assert!(clipped.max_pitch_deg < 40.0 && clipped.max_roll_deg < 40.0);
     let mut free = LearnedSettings::policy_iteration(warm(), 0.0);
     free.error_clip = [f64::INFINITY; 12];
     let unclipped = mission(free, far);
     assert!(
-        unclipped.max_pitch_deg > 40.0
-            || unclipped.max_roll_deg > 40.0
-            || unclipped.status != saddle_lab::quad_game::MissionStatus::Completed,
+        unclipped.max_pitch_deg > 40.0 || unclipped.max_roll_deg > 40.0 || !unclipped.completed(),
         "without the clip the tilt stayed below 40°: the test does not show the mechanism"
     );
+}
+
+/// With the force/torque map the learned controller's 6-channel worst case reaches the plant
+/// through the loop: the mission helper asserts that no period missed it, and the logged
+/// `u_a` uses the force channels (which the matched map does not have) as well as the
+/// torques.
+#[test]
+fn force_torque_adversary_reaches_the_plant() {
+    let plant = Plant::bebop2();
+    let gs = saddle_lab::quad_game::GameSettings {
+        adversary: saddle_quad::error_system::AdversaryMap::ForceTorque,
+        ..Default::default()
+    };
+    let game = HoverGame::new(&plant, gs).unwrap();
+    let w0 = game.warm_start(WarmStart::CareScaledR(10.0)).unwrap();
+    let mut settings = LearnedSettings::policy_iteration(w0.as_slice().to_vec(), 0.0);
+    settings.adversary = gs.adversary;
+    let rep = mission(
+        settings,
+        Mission {
+            duration: 1.0,
+            rms_window: 1.0,
+            ..Mission::default()
+        },
+    );
+    assert!(rep.completed(), "{:?}", rep.result.status);
+    assert!(rep.result.stats.ua_energy > 0.0);
+    let peak = |j: usize| {
+        rep.result
+            .log
+            .rows
+            .iter()
+            .map(|r| r.u_a[j].abs())
+            .fold(0.0, f64::max)
+    };
+    assert!((0..3).all(|j| peak(j) > 0.0) && (3..6).any(|j| peak(j) > 0.0));
 }

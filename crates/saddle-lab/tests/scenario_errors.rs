@@ -562,3 +562,26 @@ fn names_stay_inside_the_output_folder() {
     assert!(e.to_string().len() < 300, "{e}");
     assert!(scenario::parse(&doc("name = \"run.v2-b_3\""), "ok.toml").is_ok());
 }
+
+#[test]
+fn constant_disturbance_is_checked_where_the_file_sets_it() {
+    check(
+        "[perturbations]\ndisturbance = { accel = [0.1, nan, 0.0] }",
+        "perturbations.disturbance.accel[1]",
+        ErrorKind::Invalid,
+        "finite",
+    );
+    check(
+        "[perturbations]\ndisturbance = { force = [0.1, 0.0, 0.0] }",
+        "perturbations.disturbance.force",
+        ErrorKind::UnknownKey,
+        "",
+    );
+    let s = scenario::parse(
+        &doc("[perturbations]\ndisturbance = { torque = [0.0, 1e-3, 0.0] }"),
+        "ok.toml",
+    )
+    .unwrap();
+    let d = s.sim.perturb.disturbance.unwrap();
+    assert_eq!((d.accel, d.torque), ([0.0; 3], [0.0, 1e-3, 0.0]));
+}

@@ -250,3 +250,56 @@ fn pd_returns_to_hover_with_motor_lag_and_two_observers_see_the_same_rows() {
     assert!((0..4).any(|i| (cmd[i] - row.thrusts[i]).abs() > 1e-6));
     assert_eq!(a.into_inner().unwrap(), b.into_inner().unwrap());
 }
+
+#[test]
+fn constant_disturbance_is_the_force_torque_push_outside_the_game() {
+    // The constant δ of eqs (6)-(7) and the same push as a force/torque step signal
+    // (`F = m δ1`, `τ = δ2`) drive the plant alike. The two paths form δ1 as `c` and as
+    // `(m c)/m`, which may differ by one rounding, so the trajectories agree to rounding
+    // amplified over 3 s of open-loop drift (1e-9 m is far below the push's 0.45 m); only
+    // the signal counts in ∫‖u_a‖², since the constant disturbance is not an input of the
+    // game.
+    let (accel, torque) = ([0.1, -0.05, 0.02], [1e-4, -2e-4, 5e-5]);
+    let constant = SimConfig {
+        perturb: PerturbConfig {
+            map: saddle_lab::perturb::AdversaryMap::ForceTorque,
+            disturbance: Some(saddle_lab::perturb::ConstantDisturbance { accel, torque }),
+            ..PerturbConfig::default()
+        },
+        ..short(3.0)
+    };
+    let sim = hover_sim(constant);
+    let m = sim.plant().vehicle().mass;
+    let step = SimConfig {
+        perturb: PerturbConfig {
+            map: saddle_lab::perturb::AdversaryMap::ForceTorque,
+            signals: vec![Signal::Step {
+                amplitude: vec![
+                    m * accel[0],
+                    m * accel[1],
+                    m * accel[2],
+                    torque[0],
+                    torque[1],
+                    torque[2],
+                ],
+                time: 0.0,
+            }],
+            ..PerturbConfig::default()
+        },
+        ..short(3.0)
+    };
+    let a = sim.run(&mut Open);
+    let b = hover_sim(step).run(&mut Open);
+    assert_eq!(
+        (&a.status, &b.status),
+        (&SimStatus::Completed, &SimStatus::Completed)
+    );
+    let (ea, eb) = (a.log.rows.last().unwrap(), b.log.rows.last().unwrap());
+    let moved = common::norm3(&ea.state[..3]);
+    assert!(moved > 0.3, "the push moved the vehicle {moved} m");
+    for i in 0..12 {
+        assert!((ea.state[i] - eb.state[i]).abs() < 1e-9, "state {i}");
+    }
+    assert_eq!(a.stats.ua_energy, 0.0);
+    assert!(b.stats.ua_energy > 0.0);
+}

@@ -68,6 +68,10 @@ fn perturb() -> impl Strategy<Value = (PerturbConfig, u64)> {
                         fraction: frac,
                         time: 0.1,
                     }],
+                    disturbance: gust.then_some(saddle_lab::perturb::ConstantDisturbance {
+                        accel: [0.05, 0.0, -0.02],
+                        torque: [0.0, 1e-4, 0.0],
+                    }),
                 };
                 (cfg, seed)
             },

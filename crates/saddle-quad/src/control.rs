@@ -8,7 +8,7 @@
 
 use crate::dynamics::state::RigidState;
 use crate::flatness::Desired;
-use nalgebra::Vector4;
+use nalgebra::{Vector4, Vector6};
 
 /// What a controller sees in one control period.
 #[derive(Clone, Copy, Debug)]
@@ -41,10 +41,40 @@ pub struct ControlOutput {
     /// Deviation from the feed-forward, `u_o = u - u_d` (eq. 13).
     pub u_o: Vector4<f64>,
     /// The controller's own model of the worst-case adversary input (eqs 21, 45, 52), if it
-    /// has one; the simulation may apply it to the plant (the learned adversary).
-    pub adversary: Option<Vector4<f64>>,
+    /// has one, in the channels of the game it plays; the simulation may apply it to the
+    /// plant (the learned adversary).
+    pub adversary: Option<AdversaryInput>,
     /// The controller's value estimate `V̂(e)` (eq. 30), if it has one.
     pub value: Option<f64>,
+}
+
+/// An adversary input `u_a` (eq. 13) in the channels of one adversary map `k(e)`
+/// ([`crate::error_system::AdversaryMap`]): the matched map's 4 wrench channels, or the
+/// force/torque map's 6 channels of the disturbances `δ1`, `δ2` of eqs (6)-(7).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AdversaryInput {
+    /// Actuator-matched (`k = g`): `[T_a, τ_a]` (N, N m), added to the wrench command.
+    Wrench(Vector4<f64>),
+    /// Force/torque: `[F (N, inertial); τ (N m, body)]`, entering as `δ1 = F/m`, `δ2 = τ`.
+    ForceTorque(Vector6<f64>),
+}
+
+impl AdversaryInput {
+    /// The channels as a slice (4 or 6 entries).
+    pub fn as_slice(&self) -> &[f64] {
+        match self {
+            AdversaryInput::Wrench(a) => a.as_slice(),
+            AdversaryInput::ForceTorque(a) => a.as_slice(),
+        }
+    }
+
+    /// `‖u_a‖`.
+    pub fn norm(&self) -> f64 {
+        match self {
+            AdversaryInput::Wrench(a) => a.norm(),
+            AdversaryInput::ForceTorque(a) => a.norm(),
+        }
+    }
 }
 
 /// Cumulative counts of the work a controller did beyond evaluating its policy, so that a

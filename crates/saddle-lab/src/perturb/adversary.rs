@@ -3,6 +3,7 @@
 use nalgebra::{SMatrix, SVector, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 
+use saddle_quad::control::AdversaryInput;
 use saddle_quad::dynamics::{Disturbance, Plant, RigidState};
 
 use crate::sim::config::{positive, SimError};
@@ -97,7 +98,10 @@ pub enum AdversaryKind {
     #[default]
     None,
     /// The controller's own worst-case model, `ControlOutput::adversary` (eqs 45, 52),
-    /// applied to the plant; a controller without one contributes 0 (counted in the result).
+    /// applied to the plant: a 4-channel wrench model through [`AdversaryMap::from_wrench`],
+    /// a 6-channel force/torque model as it is under [`AdversaryMap::ForceTorque`]. A
+    /// controller without one, or with one the map cannot carry, contributes 0 (counted in
+    /// the result).
     Learned,
     /// The fixed worst case of a quadratic value `eᵀPe` (the hover GARE solution):
     /// `u_a = γ⁻² kᵀ P e` (eq. 21 with `∇C = 2Pe`), `k` from [`AdversaryMap::hover_k`] and `e`
@@ -192,20 +196,25 @@ impl AdversaryRun {
     }
 
     /// `u_a` for the true error `e`; `learned` is the controller's model; `body_z` is `R e3`.
-    /// The flag is true when a learned adversary was asked for and the controller had none.
+    /// The flag is true when a learned adversary was asked for and the controller had none
+    /// that the map can carry (none at all, or a force/torque model under the actuator map,
+    /// whose four channels cannot hold an inertial force).
     #[inline]
     pub(crate) fn input(
         &self,
         map: AdversaryMap,
         e: &RigidState,
-        learned: Option<&Vector4<f64>>,
+        learned: Option<&AdversaryInput>,
         body_z: &Vector3<f64>,
     ) -> (AdversaryVector, bool) {
         match self {
             AdversaryRun::None => (AdversaryVector::zeros(), false),
-            AdversaryRun::Learned => match learned {
-                Some(a) => (map.from_wrench(a, body_z), false),
-                None => (AdversaryVector::zeros(), true),
+            AdversaryRun::Learned => match (learned, map) {
+                (Some(AdversaryInput::Wrench(a)), _) => (map.from_wrench(a, body_z), false),
+                (Some(AdversaryInput::ForceTorque(a)), AdversaryMap::ForceTorque) => (*a, false),
+                (Some(AdversaryInput::ForceTorque(_)), AdversaryMap::Actuator) | (None, _) => {
+                    (AdversaryVector::zeros(), true)
+                }
             },
             AdversaryRun::Linear(k) => (k * e, false),
         }

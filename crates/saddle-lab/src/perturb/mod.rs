@@ -12,7 +12,10 @@
 //! - **measurement attacks** on what the controller sees: noise per state group, bias,
 //!   spoofing ramps, dropouts that hold the last value ([`measurement`]);
 //! - **faults**: a rotor losing part of its thrust, a stuck rotor, a sensor dropout window
-//!   ([`faults`]).
+//!   ([`faults`]);
+//! - a **constant disturbance** `δ1`, `δ2` (eqs 6-7) acting throughout whatever the map: a
+//!   steady push that the game's adversary, which vanishes at `e = 0`, never exerts
+//!   ([`ConstantDisturbance`]).
 //!
 //! All randomness comes from ChaCha8 streams seeded by the run's seed, one stream per source
 //! (so switching one source on does not change another's samples).
@@ -55,6 +58,40 @@ pub struct PerturbConfig {
     pub measurement: MeasurementConfig,
     /// Faults. Default none.
     pub faults: Vec<Fault>,
+    /// A constant disturbance on the plant. Default none.
+    pub disturbance: Option<ConstantDisturbance>,
+}
+
+/// A constant exogenous disturbance: `δ1` (m/s², inertial) and `δ2` (N m, body) of eqs
+/// (6)-(7), added to the plant over the whole run in any adversary map.
+///
+/// It is not an input of the game: it is not part of `u_a`, so it is neither clipped by
+/// [`PerturbConfig::max_norm`] nor counted in `∫‖u_a‖²` (a constant has no finite energy
+/// over an unbounded run). What it shows is the steady offset a controller without
+/// integral action keeps.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ConstantDisturbance {
+    /// `δ1`, inertial acceleration (m/s², NED).
+    pub accel: [f64; 3],
+    /// `δ2`, body torque (N m).
+    pub torque: [f64; 3],
+}
+
+impl ConstantDisturbance {
+    /// Checks that every entry is finite.
+    pub fn validate(&self, field: &str) -> Result<(), SimError> {
+        crate::sim::config::finite_all(&format!("{field}.accel"), &self.accel)?;
+        crate::sim::config::finite_all(&format!("{field}.torque"), &self.torque)
+    }
+
+    /// As the plant's disturbance type.
+    pub fn as_disturbance(&self) -> saddle_quad::dynamics::Disturbance {
+        saddle_quad::dynamics::Disturbance {
+            accel: self.accel.into(),
+            torque: self.torque.into(),
+        }
+    }
 }
 
 impl PerturbConfig {
@@ -74,6 +111,9 @@ impl PerturbConfig {
         self.measurement.validate("perturb.measurement")?;
         for (i, f) in self.faults.iter().enumerate() {
             f.validate(&format!("perturb.faults[{i}]"), duration)?;
+        }
+        if let Some(d) = &self.disturbance {
+            d.validate("perturb.disturbance")?;
         }
         Ok(())
     }

@@ -11,7 +11,7 @@
 //! [controller]                # kind = learned | lqr | hinf | se3 | pid; gamma, q, r, ...
 //!                             # (se3: attitude_priority = true | false)
 //! [adversary]                 # kind = learned | worst_case_gare | none; map, signals, max_norm
-//! [perturbations]             # measurement (noise, bias, ramps, dropouts), gust, faults
+//! [perturbations]             # measurement (noise, bias, ramps, dropouts), gust, faults, disturbance
 //! [sim]                       # duration, control_period, plant_step, initial, divergence
 //! [output]                    # log, rate_hz, measured
 //! [sweep]                     # seeds, grid, list (only for `saddle sweep`)
@@ -365,6 +365,7 @@ fn sim_config(
         gust: perturbations.gust.clone(),
         measurement: perturbations.measurement.clone(),
         faults: perturbations.faults.clone(),
+        disturbance: perturbations.disturbance,
     };
     sim.validate().map_err(|e| sim_error(e, origin))?;
     if sim.metrics_window > sim.duration * (1.0 + 1e-12) {
@@ -409,7 +410,7 @@ fn diagonal<const N: usize>(
 pub fn sim_error(e: SimError, origin: &str) -> ScenarioError {
     match e {
         SimError::Config { field, problem } => {
-            const HOMES: [(&str, &str); 12] = [
+            const HOMES: [(&str, &str); 13] = [
                 ("perturb.adversary", "adversary"),
                 ("perturb.map", "adversary.map"),
                 ("perturb.signals", "adversary.signals"),
@@ -417,6 +418,7 @@ pub fn sim_error(e: SimError, origin: &str) -> ScenarioError {
                 ("perturb.measurement", "perturbations.measurement"),
                 ("perturb.gust", "perturbations.gust"),
                 ("perturb.faults", "perturbations.faults"),
+                ("perturb.disturbance", "perturbations.disturbance"),
                 ("cost.gamma", "controller.gamma"),
                 ("cost.q", "controller.q"),
                 ("cost.r", "controller.r"),

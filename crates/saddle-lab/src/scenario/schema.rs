@@ -742,6 +742,9 @@ pub struct PerturbationSpec {
     pub gust: Option<crate::perturb::DrydenConfig>,
     /// Faults: `rotor_loss`, `stuck_rotor`, `sensor_dropout`.
     pub faults: Vec<crate::perturb::Fault>,
+    /// A constant push `{ accel = [m/s², NED], torque = [N m, body] }` on the plant,
+    /// whatever the adversary map; absent: none.
+    pub disturbance: Option<crate::perturb::ConstantDisturbance>,
 }
 
 /// The `[output]` table.

@@ -11,7 +11,8 @@
 //!   y                  <- measurement attacks / dropouts of the true state
 //!   u, û_a, V̂          <- controller.control(t_k, Δ, y, desired)
 //!   u_a                <- adversary (learned û_a / GARE γ⁻² kᵀPe / none) + signals, clipped
-//!   command, δ         <- u_a through the adversary map; Dryden wind through drag; faults
+//!   command, δ         <- u_a through the adversary map; Dryden wind through drag; a
+//!                         constant δ; faults
 //!   plant              <- Δ/h RK4 steps of h, command and δ held
 //!   ∫ Q(e) + R_s(u_o), ∫ ‖u_a‖²  (Q by the trapezoid rule, u_o and u_a exact under the hold)
 //! ```

@@ -272,6 +272,10 @@ pub(super) fn run<R: FlatReference, W: Stopwatch>(
         }
         let ua: AdversaryVector = ua;
         let (u_cmd, mut dist) = map.apply(&ua, &out.u, mass);
+        if let Some(c) = &pcfg.disturbance {
+            dist.accel += Vector3::from(c.accel);
+            dist.torque += Vector3::from(c.torque);
+        }
         if let Some(g) = gust.as_mut() {
             let wind = g.mean_wind() + g.sample();
             dist.accel += wind_acceleration(plant, &state::velocity(&rigid), &wind);

@@ -1,6 +1,8 @@
 //! Shared test fixtures: a cascaded PD controller and set-ups.
 #![allow(dead_code)]
 
+pub mod mission;
+
 use saddle_lab::sim::{Sim, SimConfig};
 use saddle_quad::control::{ControlInput, ControlOutput, Controller};
 use saddle_quad::dynamics::{state, Plant, PlantConfig};
@@ -144,7 +146,7 @@ impl Controller for WithAdversary {
     fn control(&mut self, input: &ControlInput<'_>) -> ControlOutput {
         ControlOutput {
             u: input.desired.u,
-            adversary: Some(self.0),
+            adversary: Some(saddle_quad::control::AdversaryInput::Wrench(self.0)),
             ..Default::default()
         }
     }

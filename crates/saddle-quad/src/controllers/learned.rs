@@ -17,8 +17,9 @@
 //!    period, so it is predicted over the step only when the weight rates read it (law (35),
 //!    the paper's actors); with the default least-squares critic and greedy actors it is
 //!    held and only the weight flow is evaluated at the four stages;
-//! 6. returns `u = u_d + u_o` with `u_a` in [`ControlOutput::adversary`] (matched map; the
-//!    simulation applies it through `k`) and the value estimate `V̂ = Wᵀφ(e)` (eq. 30).
+//! 6. returns `u = u_d + u_o` with `u_a` in [`ControlOutput::adversary`] (in the channels of
+//!    the game's adversary map; the simulation applies it through `k`) and the value
+//!    estimate `V̂ = Wᵀφ(e)` (eq. 30).
 //!
 //! # Tilt limit
 //! The learned policy is (near) linear in the game state, so a large position error (the
@@ -80,7 +81,7 @@
 use alloc::vec;
 use alloc::vec::Vec;
 
-use nalgebra::Vector4;
+use nalgebra::{Vector4, Vector6};
 use saddle_core::basis::{Basis, QuadraticBasis};
 use saddle_core::learner::{
     ActorKind, ConfigError, CriticLaw, Exploration, InitialWeights, LearnerConfig, LearnerDriver,
@@ -90,7 +91,7 @@ use saddle_core::math::{DMatrix, Real};
 use saddle_core::saturation::{SaturatedCost, Saturation, SaturationError};
 use saddle_core::system::DynSystem;
 
-use crate::control::{ControlInput, ControlOutput, Controller, WorkDone};
+use crate::control::{AdversaryInput, ControlInput, ControlOutput, Controller, WorkDone};
 use crate::dynamics::Plant;
 use crate::error_system::{AdversaryMap, IntegralTrackingError, TrackingError, TrackingGame};
 
@@ -592,12 +593,6 @@ impl<'a> LearnedController<'a> {
         &self.xi[..self.settings.integral.map_or(0, |ia| ia.states())]
     }
 
-    /// The adversary model of the last period (4 or 6 channels; the 6-channel force/torque
-    /// input is not in [`ControlOutput::adversary`], which has 4).
-    pub fn last_adversary(&self) -> &[Real] {
-        &self.ua
-    }
-
     /// Stops learning: weights, stack and targets stay as they are, exploration stops.
     pub fn freeze(&mut self) {
         if self.status == LearningStatus::Learning {
@@ -746,10 +741,14 @@ impl Controller for LearnedController<'_> {
         if !u_o.iter().all(|v| v.is_finite()) {
             u_o = Vector4::zeros();
         }
-        let adversary = if self.ua.len() == 4 && self.ua.iter().all(|v| v.is_finite()) {
-            Some(Vector4::from_column_slice(&self.ua))
-        } else {
+        let adversary = if !self.ua.iter().all(|v| v.is_finite()) {
             None
+        } else if self.ua.len() == 6 {
+            Some(AdversaryInput::ForceTorque(Vector6::from_column_slice(
+                &self.ua,
+            )))
+        } else {
+            Some(AdversaryInput::Wrench(Vector4::from_column_slice(&self.ua)))
         };
         ControlOutput {
             u: input.desired.u + u_o,
