@@ -98,7 +98,7 @@ fn worst_case_gare_is_gamma_minus_two_k_transpose_p_e() {
         .map(|i| (0..12).map(|j| p[(i, j)]).collect())
         .collect();
     let gamma = 4.0;
-    for map in [AdversaryMap::Actuator, AdversaryMap::ForceTorque] {
+    for map in [AdversaryMap::Matched, AdversaryMap::ForceTorque] {
         let mut c = cfg(
             2.0,
             PerturbConfig {
@@ -129,7 +129,7 @@ fn worst_case_gare_is_gamma_minus_two_k_transpose_p_e() {
             );
         }
         assert!(r.stats.ua_energy > 0.0);
-        if map == AdversaryMap::Actuator {
+        if map == AdversaryMap::Matched {
             assert_eq!(&r.log.rows[0].u_a[4..], &[0.0, 0.0]);
         }
     }

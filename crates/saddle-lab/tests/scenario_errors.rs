@@ -585,3 +585,26 @@ fn constant_disturbance_is_checked_where_the_file_sets_it() {
     let d = s.sim.perturb.disturbance.unwrap();
     assert_eq!((d.accel, d.torque), ([0.0; 3], [0.0, 1e-3, 0.0]));
 }
+
+#[test]
+fn the_adversary_map_is_the_games_own_type() {
+    // One enum for the game's k and the loop's channels: "actuator" and its alias "matched"
+    // name the same map, and it is written back as "actuator".
+    use saddle_quad::error_system::AdversaryMap;
+    for name in ["actuator", "matched"] {
+        let s =
+            scenario::parse(&doc(&format!("[adversary]\nmap = \"{name}\"")), "ok.toml").unwrap();
+        assert_eq!(s.adversary.map, AdversaryMap::Matched);
+        assert_eq!(s.sim.perturb.map, AdversaryMap::Matched);
+    }
+    assert_eq!(
+        toml::Value::try_from(AdversaryMap::Matched).unwrap(),
+        toml::Value::String("actuator".into())
+    );
+    check(
+        "[adversary]\nmap = \"wrench\"",
+        "adversary.map",
+        ErrorKind::Type,
+        "expected one of `actuator`, `matched`, `force_torque`",
+    );
+}

@@ -30,7 +30,7 @@ fn perturb() -> impl Strategy<Value = (PerturbConfig, u64)> {
                 let map = if force_torque {
                     AdversaryMap::ForceTorque
                 } else {
-                    AdversaryMap::Actuator
+                    AdversaryMap::Matched
                 };
                 let ch = map.channels();
                 let mut p = vec![vec![0.0; 12]; 12];

@@ -46,7 +46,7 @@
 
 use core::sync::atomic::{AtomicU64, Ordering};
 
-use saddle_core::math::{SMatrix, SVector, Vector4};
+use saddle_core::math::{SMatrix, SVector, Vector3, Vector4};
 use saddle_core::system::{ControlAffine, DynSystem};
 
 use crate::dynamics::state::{self, RigidState};
@@ -54,7 +54,15 @@ use crate::dynamics::{Disturbance, Plant};
 use crate::flatness::Desired;
 use crate::kinematics::EulerTrig;
 
-/// How the adversary enters the error dynamics (DESIGN.md §3).
+/// `u_a` in the channels of an [`AdversaryMap`]: the first 4 entries for
+/// [`AdversaryMap::Matched`], all 6 for [`AdversaryMap::ForceTorque`]; unused entries are 0.
+/// One fixed size for both maps, so a simulation holds either without allocating.
+pub type AdversaryVector = SVector<f64, 6>;
+
+/// How the adversary enters the error dynamics, the map `k(e)` of eq. (13) (DESIGN.md §3).
+/// One type for the game (the learner's `k`) and for the simulation that applies `u_a` to
+/// the plant, so the two cannot disagree. In files it is `"actuator"` (or `"matched"`) and
+/// `"force_torque"`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[cfg_attr(
     feature = "serde",
@@ -62,10 +70,17 @@ use crate::kinematics::EulerTrig;
     serde(rename_all = "snake_case")
 )]
 pub enum AdversaryMap {
-    /// `k = g`: 4 channels on the wrench `[T, τ_φ, τ_θ, τ_ψ]`.
+    /// Actuator-matched, `k = g`: 4 channels on the wrench `[T, τ_φ, τ_θ, τ_ψ]` (the paper's
+    /// `W_ua` has 4 columns). A simulation adds them to the wrench command before the mixer,
+    /// so rotor limits and faults act on them too.
     #[default]
+    #[cfg_attr(feature = "serde", serde(rename = "actuator", alias = "matched"))]
     Matched,
-    /// `k = [0; 0; I₃/m; 𝕀⁻¹]`: an inertial force (N) and a body torque (N m), 6 channels.
+    /// Force/torque, `δ1`, `δ2` of eqs (6)-(7): an inertial force (N) and a body torque
+    /// (N m), 6 channels `[F; τ]` with `δ1 = F/m`, `δ2 = τ`, so `k = [0; 0; I₃/m; 𝕀⁻¹]`.
+    /// A 4-channel wrench adversary `[T_a, τ_a]` is applied as the body wrench it stands
+    /// for, `F = -T_a R e3`, `τ = τ_a` ([`Self::from_wrench`]), bypassing the mixer and the
+    /// rotor limits.
     ForceTorque,
 }
 
@@ -85,6 +100,59 @@ impl AdversaryMap {
         Disturbance {
             accel: d.fixed_rows::<3>(0) * inv_m,
             torque: d.fixed_rows::<3>(3).into_owned(),
+        }
+    }
+
+    /// `k` (12 x 6, unused columns 0) at hover of `plant` with yaw `yaw`: the hover
+    /// linearization's `B` for [`Matched`](Self::Matched), its `D diag(1/m, 1/m, 1/m, 1, 1,
+    /// 1)` for [`ForceTorque`](Self::ForceTorque) (so that `k u_a` takes `u_a` in N and N m).
+    pub fn hover_k(self, plant: &Plant, yaw: f64) -> SMatrix<f64, 12, 6> {
+        let lin = plant.hover_linearization(yaw);
+        let mut k = SMatrix::<f64, 12, 6>::zeros();
+        match self {
+            AdversaryMap::Matched => k.fixed_columns_mut::<4>(0).copy_from(&lin.b),
+            AdversaryMap::ForceTorque => {
+                let inv_m = 1.0 / plant.vehicle().mass;
+                for j in 0..6 {
+                    let s = if j < 3 { inv_m } else { 1.0 };
+                    k.set_column(j, &(lin.d.column(j) * s));
+                }
+            }
+        }
+        k
+    }
+
+    /// The channels of a 4-entry (wrench) adversary `[T_a, τ_a]` given the body z axis
+    /// `R e3` (see [`ForceTorque`](Self::ForceTorque)).
+    pub fn from_wrench(self, a: &Vector4<f64>, body_z: &Vector3<f64>) -> AdversaryVector {
+        let mut out = AdversaryVector::zeros();
+        match self {
+            AdversaryMap::Matched => out.fixed_rows_mut::<4>(0).copy_from(a),
+            AdversaryMap::ForceTorque => {
+                out.fixed_rows_mut::<3>(0).copy_from(&(body_z * -a[0]));
+                out.fixed_rows_mut::<3>(3).copy_from(&a.fixed_rows::<3>(1));
+            }
+        }
+        out
+    }
+
+    /// Applies `u_a` to the wrench command `u` of a vehicle of mass `mass`: returns the
+    /// command the mixer receives and the plant disturbance `δ`.
+    pub fn apply(
+        self,
+        ua: &AdversaryVector,
+        u: &Vector4<f64>,
+        mass: f64,
+    ) -> (Vector4<f64>, Disturbance) {
+        match self {
+            AdversaryMap::Matched => (u + ua.fixed_rows::<4>(0), Disturbance::none()),
+            AdversaryMap::ForceTorque => (
+                *u,
+                Disturbance {
+                    accel: ua.fixed_rows::<3>(0) / mass,
+                    torque: ua.fixed_rows::<3>(3).into_owned(),
+                },
+            ),
         }
     }
 }

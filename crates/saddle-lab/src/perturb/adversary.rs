@@ -1,94 +1,14 @@
 //! The game adversary `u_a` (eq. 13) and where it enters the plant.
 
-use nalgebra::{SMatrix, SVector, Vector3, Vector4};
+use nalgebra::{SMatrix, Vector3};
 use serde::{Deserialize, Serialize};
 
 use saddle_quad::control::AdversaryInput;
-use saddle_quad::dynamics::{Disturbance, Plant, RigidState};
+use saddle_quad::dynamics::{Plant, RigidState};
 
 use crate::sim::config::{positive, SimError};
 
-/// `u_a` in the channels of an [`AdversaryMap`]: the first 4 entries for
-/// [`AdversaryMap::Actuator`], all 6 for [`AdversaryMap::ForceTorque`]; unused entries are 0.
-pub type AdversaryVector = SVector<f64, 6>;
-
-/// Where the adversary enters the plant (the map `k(e)` of eq. 13; DESIGN.md §3).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum AdversaryMap {
-    /// Actuator-matched, `k = g`: 4 channels `[T, τ_φ, τ_θ, τ_ψ]` added to the wrench command
-    /// before the mixer, so rotor limits and faults act on them too.
-    #[default]
-    Actuator,
-    /// Force/torque, `δ1`, `δ2` of eqs (6)-(7): 6 channels `[F (N, inertial); τ (N m, body)]`
-    /// with `δ1 = F/m`, `δ2 = τ`, so `k = [0; diag(I/m, 𝕀⁻¹)]` in the error system. A
-    /// 4-channel learned adversary `[T_a, τ_a]` is applied as the body wrench it stands for,
-    /// `F = -T_a R e3`, `τ = τ_a`, bypassing the mixer and the rotor limits.
-    ForceTorque,
-}
-
-impl AdversaryMap {
-    /// Number of channels of `u_a`.
-    pub fn channels(&self) -> usize {
-        match self {
-            AdversaryMap::Actuator => 4,
-            AdversaryMap::ForceTorque => 6,
-        }
-    }
-
-    /// `k` (12 x 6, unused columns 0) at hover of `plant`: the hover linearization's `B` for
-    /// [`Actuator`](Self::Actuator), its `D diag(1/m, 1/m, 1/m, 1, 1, 1)` for
-    /// [`ForceTorque`](Self::ForceTorque).
-    pub fn hover_k(&self, plant: &Plant, yaw: f64) -> SMatrix<f64, 12, 6> {
-        let lin = plant.hover_linearization(yaw);
-        let mut k = SMatrix::<f64, 12, 6>::zeros();
-        match self {
-            AdversaryMap::Actuator => k.fixed_columns_mut::<4>(0).copy_from(&lin.b),
-            AdversaryMap::ForceTorque => {
-                let inv_m = 1.0 / plant.vehicle().mass;
-                for j in 0..6 {
-                    let s = if j < 3 { inv_m } else { 1.0 };
-                    k.set_column(j, &(lin.d.column(j) * s));
-                }
-            }
-        }
-        k
-    }
-
-    /// The channels of a 4-entry (learned) adversary `[T_a, τ_a]` given the body z axis
-    /// `R e3` (see [`ForceTorque`](Self::ForceTorque)).
-    pub fn from_wrench(&self, a: &Vector4<f64>, body_z: &Vector3<f64>) -> AdversaryVector {
-        let mut out = AdversaryVector::zeros();
-        match self {
-            AdversaryMap::Actuator => out.fixed_rows_mut::<4>(0).copy_from(a),
-            AdversaryMap::ForceTorque => {
-                out.fixed_rows_mut::<3>(0).copy_from(&(body_z * -a[0]));
-                out.fixed_rows_mut::<3>(3).copy_from(&a.fixed_rows::<3>(1));
-            }
-        }
-        out
-    }
-
-    /// Applies `u_a` to the command `u` and the plant disturbance: returns the wrench command
-    /// the mixer receives and `δ`.
-    pub fn apply(
-        &self,
-        ua: &AdversaryVector,
-        u: &Vector4<f64>,
-        mass: f64,
-    ) -> (Vector4<f64>, Disturbance) {
-        match self {
-            AdversaryMap::Actuator => (u + ua.fixed_rows::<4>(0), Disturbance::none()),
-            AdversaryMap::ForceTorque => (
-                *u,
-                Disturbance {
-                    accel: ua.fixed_rows::<3>(0) / mass,
-                    torque: ua.fixed_rows::<3>(3).into_owned(),
-                },
-            ),
-        }
-    }
-}
+pub use saddle_quad::error_system::{AdversaryMap, AdversaryVector};
 
 /// The adversary of the game.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -156,7 +76,7 @@ impl AdversaryKind {
                 .collect(),
             gamma,
         };
-        kind.validate("adversary", AdversaryMap::Actuator)?;
+        kind.validate("adversary", AdversaryMap::Matched)?;
         Ok(kind)
     }
 
@@ -212,7 +132,7 @@ impl AdversaryRun {
             AdversaryRun::Learned => match (learned, map) {
                 (Some(AdversaryInput::Wrench(a)), _) => (map.from_wrench(a, body_z), false),
                 (Some(AdversaryInput::ForceTorque(a)), AdversaryMap::ForceTorque) => (*a, false),
-                (Some(AdversaryInput::ForceTorque(_)), AdversaryMap::Actuator) | (None, _) => {
+                (Some(AdversaryInput::ForceTorque(_)), AdversaryMap::Matched) | (None, _) => {
                     (AdversaryVector::zeros(), true)
                 }
             },

@@ -15,7 +15,6 @@ use saddle_quad::controllers::learned::{
 };
 use saddle_quad::controllers::se3::{Se3Controller, Se3Gains};
 use saddle_quad::dynamics::Plant;
-use saddle_quad::error_system::AdversaryMap as GameMap;
 use saddle_quad::flatness::{FeedForward, FlatnessParams};
 use saddle_quad::reference::FlatReference;
 
@@ -321,7 +320,7 @@ struct Built {
     /// The learned controller's own game when it differs from `game` (integral action: the
     /// augmented hover game, for its warm start and the critic comparison).
     integral_game: Option<HoverGame>,
-    game_map: GameMap,
+    game_map: AdversaryMap,
     q: nalgebra::DMatrix<f64>,
     r: nalgebra::DMatrix<f64>,
     yaw: f64,
@@ -384,10 +383,7 @@ fn build(s: &Scenario, log_dir: Option<&Path>) -> Result<Built, FlyError> {
     let c = &s.controller;
     let q = c.q.matrix(12, o, "controller.q")?;
     let r = c.r.matrix(4, o, "controller.r")?;
-    let game_map = match s.adversary.map {
-        AdversaryMap::Actuator => GameMap::Matched,
-        AdversaryMap::ForceTorque => GameMap::ForceTorque,
-    };
+    let game_map = s.adversary.map;
     let needs_game = c.kind == ControllerKind::Learned
         || s.adversary.kind == super::AdversaryChoice::WorstCaseGare
         || s.adversary.max_norm == Some(NormBound::ErrorClip);

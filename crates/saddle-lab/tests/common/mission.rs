@@ -9,7 +9,6 @@ use saddle_lab::sim::{InitialState, Sim, SimConfig, SimResult, SimStatus};
 use saddle_quad::control::{ControlInput, ControlOutput, Controller, WorkDone};
 use saddle_quad::controllers::learned::{LearnedController, LearningStatus, StackDiagnostics};
 use saddle_quad::dynamics::{state, Plant};
-use saddle_quad::error_system::AdversaryMap as GameMap;
 use saddle_quad::flatness::FeedForward;
 use saddle_quad::reference::FlatReference;
 
@@ -127,7 +126,7 @@ pub fn fly<R: FlatReference + Clone>(
     ff: &FeedForward<R>,
     ctl: &mut LearnedController<'_>,
     game: &HoverGame,
-    map: GameMap,
+    map: AdversaryMap,
     mission: &Mission,
 ) -> MissionReport {
     let config = SimConfig {
@@ -138,10 +137,7 @@ pub fn fly<R: FlatReference + Clone>(
             ..InitialState::default()
         },
         perturb: PerturbConfig {
-            map: match map {
-                GameMap::Matched => AdversaryMap::Actuator,
-                GameMap::ForceTorque => AdversaryMap::ForceTorque,
-            },
+            map,
             adversary: AdversaryKind::Learned,
             disturbance: mission.disturbance,
             ..PerturbConfig::default()
