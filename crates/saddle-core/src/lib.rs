@@ -16,6 +16,7 @@
 //! - [`math`]: scalar and small-matrix aliases, the one place the float type is named;
 //! - [`system`]: the control-affine game system trait (eq. 13), static and runtime-sized;
 //! - [`basis`]: critic activation functions with analytic Jacobians (eqs 26-27);
+//! - [`check`]: input checks that name the field, the one error type of every validator;
 //! - [`saturation`]: tanh saturation and the non-quadratic input cost `R_s` (eq. 16);
 //! - [`integrate`]: fixed-step RK4 and adaptive Dormand-Prince 5(4), allocation-free;
 //! - [`learner`]: the online critic / operator / adversary learner (Algorithm 2, eqs 26-55).
@@ -31,6 +32,7 @@ extern crate alloc;
 extern crate std;
 
 pub mod basis;
+pub mod check;
 pub mod integrate;
 pub mod learner;
 pub mod math;

@@ -25,6 +25,7 @@
 
 use nalgebra::{DMatrix, DVector};
 use saddle_core::basis::QuadraticBasis;
+use saddle_core::check::{finite, positive, FieldError};
 use saddle_quad::controllers::learned::IntegralAction;
 use saddle_quad::dynamics::Plant;
 use saddle_quad::error_system::{AdversaryMap, TrackingError};
@@ -34,22 +35,9 @@ use crate::riccati::{self, RiccatiError, RiccatiSolution};
 /// Why the hover game could not be set up.
 #[derive(Debug, thiserror::Error)]
 pub enum QuadGameError {
-    /// A weight or level is unusable.
-    #[error("`{field}` must be finite and > 0, got {value}")]
-    NotPositive {
-        /// Field name.
-        field: &'static str,
-        /// Offending value.
-        value: f64,
-    },
-    /// A value that must be finite is not.
-    #[error("`{field}` must be finite, got {value}")]
-    NonFinite {
-        /// Field name.
-        field: &'static str,
-        /// Offending value.
-        value: f64,
-    },
+    /// A weight, level or angle is unusable.
+    #[error("hover game {0}")]
+    Field(#[from] FieldError),
     /// A Riccati equation has no stabilizing solution (e.g. γ below γ*).
     #[error("{what}: {source}")]
     Riccati {
@@ -121,14 +109,6 @@ pub struct HoverGame {
     pub critic: DVector<f64>,
     /// The integral action the game is augmented with (`None`: the 12-state game).
     pub integral: Option<IntegralAction>,
-}
-
-fn positive(field: &'static str, value: f64) -> Result<(), QuadGameError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(QuadGameError::NotPositive { field, value })
-    }
 }
 
 /// `(A, B, D)` of the hover linearization of `plant`'s error system at yaw `yaw`.
@@ -222,12 +202,7 @@ impl HoverGame {
         positive("gamma", settings.gamma)?;
         positive("q", settings.q)?;
         positive("r", settings.r)?;
-        if !settings.yaw.is_finite() {
-            return Err(QuadGameError::NonFinite {
-                field: "yaw",
-                value: settings.yaw,
-            });
-        }
+        finite("yaw", settings.yaw)?;
         let (a, b, d, q) = match &integral {
             None => (a, b, d, DMatrix::identity(12, 12) * settings.q),
             Some(ia) => {

@@ -209,7 +209,10 @@ fn definiteness_and_symmetry() {
 fn gamma_and_bounds() {
     let pos = |text: String, field: &str| {
         assert!(
-            matches!(field_error(&text, field), Reason::NotPositive(_)),
+            matches!(
+                field_error(&text, field),
+                Reason::Value(saddle_core::check::Problem::NotPositive(_))
+            ),
             "{field}"
         );
     };
@@ -237,7 +240,10 @@ fn gamma_and_bounds() {
 fn non_finite_entries() {
     let nf = |text: String, field: &str| {
         assert!(
-            matches!(field_error(&text, field), Reason::NotFinite(_)),
+            matches!(
+                field_error(&text, field),
+                Reason::NotFinite(_) | Reason::Value(saddle_core::check::Problem::NotFinite(_))
+            ),
             "{field}"
         );
     };
@@ -373,7 +379,10 @@ fn dependent_basis_and_inconsistent_answer() {
 #[test]
 fn settings_are_checked() {
     let e = field_error(&format!("{LINEAR}\n[online]\nstep = -0.1\n"), "online.step");
-    assert!(matches!(e, Reason::NotPositive(_)));
+    assert!(matches!(
+        e,
+        Reason::Value(saddle_core::check::Problem::NotPositive(_))
+    ));
     let e = field_error(
         &format!("{LINEAR}\n[online]\nduration = 1.0\nstep = 2.0\n"),
         "online.step",
@@ -383,7 +392,10 @@ fn settings_are_checked() {
         &format!("{LINEAR}\n[pi]\nmax_iterations = 0\n"),
         "pi.max_iterations",
     );
-    assert!(matches!(e, Reason::NotPositive(_)));
+    assert!(matches!(
+        e,
+        Reason::Value(saddle_core::check::Problem::NotPositive(_))
+    ));
 }
 
 #[test]

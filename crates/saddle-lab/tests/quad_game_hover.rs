@@ -4,6 +4,7 @@
 
 use nalgebra::DVector;
 use saddle_core::basis::{Basis, QuadraticBasis};
+use saddle_core::check::{FieldError, Problem};
 use saddle_lab::quad_game::{rel_error, GameSettings, HoverGame, QuadGameError, WarmStart};
 use saddle_lab::riccati::{gare, is_hurwitz};
 use saddle_quad::dynamics::Plant;
@@ -108,7 +109,8 @@ fn warm_starts_stabilize_but_are_not_the_answer() {
     }
     assert!(matches!(
         games()[0].warm_start(WarmStart::CareScaledR(0.0)),
-        Err(QuadGameError::NotPositive { .. })
+        Err(QuadGameError::Field(FieldError { ref field, problem: Problem::NotPositive(_) }))
+            if field == "warm start R factor"
     ));
 }
 
@@ -125,8 +127,19 @@ fn bad_settings_are_errors() {
     );
     assert!(matches!(
         bad,
-        Err(QuadGameError::NotPositive { field: "gamma", .. })
+        Err(QuadGameError::Field(FieldError { ref field, .. })) if field == "gamma"
     ));
+    let nan_yaw = HoverGame::new(
+        &plant,
+        GameSettings {
+            yaw: f64::NAN,
+            ..GameSettings::default()
+        },
+    );
+    assert_eq!(
+        nan_yaw.unwrap_err().to_string(),
+        "hover game field `yaw`: must be finite, got NaN"
+    );
     // Below γ*: no stabilizing solution, reported as a Riccati error.
     let g = HoverGame::paper(&plant).unwrap();
     let low = HoverGame::new(

@@ -97,7 +97,7 @@ fn unknown_keys_are_errors_naming_the_key() {
 
 fn field_of(c: &SimConfig) -> String {
     match c.validate() {
-        Err(SimError::Config { field, .. }) => field,
+        Err(SimError::Config(e)) => e.field.into_owned(),
         other => panic!("expected a config error, got {other:?}"),
     }
 }

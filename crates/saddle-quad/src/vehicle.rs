@@ -8,6 +8,8 @@
 //! Parameters not in `DESIGN.md` section 6 (rotor inertia, drag coefficients) are documented
 //! *assumptions* at each preset; change them in a vehicle TOML file when better data exist.
 
+use saddle_core::check::FieldError;
+
 /// Drag coefficients of `N1(v) = -(D1 v + D1q |v|∘v)/m` (eq. 6) and
 /// `N2(Ω) = -(D2 Ω + D2q |Ω|∘Ω)` (eq. 7); diagonal matrices stored as their diagonals.
 ///
@@ -242,6 +244,7 @@ impl Vehicle {
     /// everywhere, and enough thrust to hover. (The triangle inequality of principal moments is
     /// not checked: the published Bebop 2 and Crazyflie sets violate it by 0.3 % and 1 %.)
     pub fn validate(&self) -> Result<(), VehicleError> {
+        use saddle_core::check::{non_negative, positive};
         positive("mass", self.mass)?;
         for (name, v) in ["inertia[0]", "inertia[1]", "inertia[2]"]
             .iter()
@@ -263,8 +266,8 @@ impl Vehicle {
             ("drag.angular_quadratic", d.angular_quadratic),
         ];
         for (name, vals) in groups {
-            for v in vals {
-                non_negative(name, v)?;
+            for (i, v) in vals.into_iter().enumerate() {
+                non_negative(name, v).map_err(|e| e.renamed(alloc::format!("{name}[{i}]")))?;
             }
         }
         positive("gravity", self.gravity)?;
@@ -279,53 +282,13 @@ impl Vehicle {
     }
 }
 
-fn positive(field: &'static str, value: f64) -> Result<(), VehicleError> {
-    if !value.is_finite() {
-        Err(VehicleError::NotFinite { field, value })
-    } else if value <= 0.0 {
-        Err(VehicleError::NotPositive { field, value })
-    } else {
-        Ok(())
-    }
-}
-
-fn non_negative(field: &'static str, value: f64) -> Result<(), VehicleError> {
-    if !value.is_finite() {
-        Err(VehicleError::NotFinite { field, value })
-    } else if value < 0.0 {
-        Err(VehicleError::Negative { field, value })
-    } else {
-        Ok(())
-    }
-}
-
 /// A vehicle parameter that is physically impossible; names the field.
-#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum VehicleError {
-    /// A field is NaN or infinite.
-    #[error("vehicle field `{field}` is not finite ({value})")]
-    NotFinite {
-        /// Field name as in the TOML file.
-        field: &'static str,
-        /// The offending value.
-        value: f64,
-    },
-    /// A field that must be strictly positive is not.
-    #[error("vehicle field `{field}` must be positive, got {value}")]
-    NotPositive {
-        /// Field name as in the TOML file.
-        field: &'static str,
-        /// The offending value.
-        value: f64,
-    },
-    /// A field that must be non-negative is negative.
-    #[error("vehicle field `{field}` must be non-negative, got {value}")]
-    Negative {
-        /// Field name as in the TOML file.
-        field: &'static str,
-        /// The offending value.
-        value: f64,
-    },
+    /// A field is NaN, infinite, or out of its physical range (the path as in the TOML
+    /// file: `mass`, `inertia[1]`, `drag.quadratic[0]`).
+    #[error("vehicle {0}")]
+    Field(#[from] FieldError),
     /// Four rotors at full speed cannot lift the vehicle.
     #[error("vehicle fields `thrust_coeff`, `max_rotor_speed`, `mass`: thrust-to-weight {thrust_to_weight} <= 1, the vehicle cannot hover")]
     CannotHover {

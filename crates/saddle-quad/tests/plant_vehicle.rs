@@ -1,5 +1,6 @@
 //! Vehicle presets and validation.
 
+use saddle_core::check::{FieldError, Problem};
 use saddle_quad::vehicle::{Vehicle, VehicleError};
 
 #[test]
@@ -38,28 +39,28 @@ fn validation_names_the_field() {
     v.mass = 0.0;
     assert_eq!(
         v.validate(),
-        Err(VehicleError::NotPositive {
-            field: "mass",
-            value: 0.0
-        })
+        Err(VehicleError::Field(FieldError::new(
+            "mass",
+            Problem::NotPositive(0.0)
+        )))
     );
+    v.mass = 1e-320;
+    assert!(matches!(
+        v.validate(),
+        Err(VehicleError::Field(FieldError { ref field, problem: Problem::Subnormal(_) })) if field == "mass"
+    ));
     let mut v = base;
     v.inertia[1] = f64::NAN;
     assert!(matches!(
         v.validate(),
-        Err(VehicleError::NotFinite {
-            field: "inertia[1]",
-            ..
-        })
+        Err(VehicleError::Field(FieldError { ref field, .. })) if field == "inertia[1]"
     ));
     let mut v = base;
     v.drag.angular_quadratic[2] = -1.0;
     assert!(matches!(
         v.validate(),
-        Err(VehicleError::Negative {
-            field: "drag.angular_quadratic",
-            ..
-        })
+        Err(VehicleError::Field(FieldError { ref field, problem: Problem::Negative(_) }))
+            if field == "drag.angular_quadratic[2]"
     ));
     let mut v = base;
     v.motor_time_constant = f64::INFINITY;

@@ -136,64 +136,63 @@ fn helix_is_a_climbing_circle() {
 
 #[test]
 fn constructors_name_the_bad_field() {
+    use saddle_core::check::Problem;
+    /// The field and the kind of problem of a reference error.
+    fn field(r: Result<impl core::fmt::Debug, ReferenceError>) -> (String, &'static str) {
+        match r {
+            Err(ReferenceError::Field(e)) => (
+                e.field.to_string(),
+                match e.problem {
+                    Problem::NotFinite(_) => "finite",
+                    Problem::NotPositive(_) | Problem::Subnormal(_) => "positive",
+                    _ => "other",
+                },
+            ),
+            other => panic!("not a field error: {other:?}"),
+        }
+    }
     let c0 = Vector3::new(0.0, 0.0, -24.0);
-    assert_eq!(
-        Circle::new(c0, 0.0, 0.1, 0.0),
-        Err(ReferenceError::NotPositive {
-            field: "radius",
-            value: 0.0
-        })
-    );
-    assert!(matches!(
-        Circle::new(Vector3::new(f64::NAN, 0.0, 0.0), 1.0, 0.1, 0.0),
-        Err(ReferenceError::NonFinite {
-            field: "center.x",
-            ..
-        })
-    ));
-    assert!(matches!(
-        Circle::new(c0, 1.0, f64::INFINITY, 0.0),
-        Err(ReferenceError::NonFinite {
-            field: "angular_rate",
-            ..
-        })
-    ));
-    assert!(matches!(
-        Circle::with_period(c0, 1.0, 0.0, 0.0),
-        Err(ReferenceError::NotPositive {
-            field: "period",
-            ..
-        })
-    ));
+    let cases = [
+        (field(Circle::new(c0, 0.0, 0.1, 0.0)), "radius", "positive"),
+        (
+            field(Circle::new(Vector3::new(f64::NAN, 0.0, 0.0), 1.0, 0.1, 0.0)),
+            "center.x",
+            "finite",
+        ),
+        (
+            field(Circle::new(c0, 1.0, f64::INFINITY, 0.0)),
+            "angular_rate",
+            "finite",
+        ),
+        (
+            field(Circle::with_period(c0, 1.0, 0.0, 0.0)),
+            "period",
+            "positive",
+        ),
+        (
+            field(FigureEight::new(c0, 1.0, -1.0, 0.5, 0.0)),
+            "amplitude_y",
+            "positive",
+        ),
+        (
+            field(Helix::new(Circle::paper(), f64::NAN)),
+            "vertical_speed",
+            "finite",
+        ),
+        (field(Hover::new(c0, f64::NEG_INFINITY)), "yaw", "finite"),
+    ];
+    for ((got_field, got_kind), want_field, want_kind) in cases {
+        assert_eq!((got_field.as_str(), got_kind), (want_field, want_kind));
+    }
     let c = Circle::with_period(c0, 5.0, 20.0 * PI, FRAC_PI_8).unwrap();
     assert!((c.angular_rate - 0.1).abs() < 1e-15);
-    assert!(matches!(
-        FigureEight::new(c0, 1.0, -1.0, 0.5, 0.0),
-        Err(ReferenceError::NotPositive {
-            field: "amplitude_y",
-            ..
-        })
-    ));
-    assert!(matches!(
-        Helix::new(Circle::paper(), f64::NAN),
-        Err(ReferenceError::NonFinite {
-            field: "vertical_speed",
-            ..
-        })
-    ));
-    assert!(matches!(
-        Hover::new(c0, f64::NEG_INFINITY),
-        Err(ReferenceError::NonFinite { field: "yaw", .. })
-    ));
     let mut bad_yaw = Circle::paper();
     bad_yaw.yaw.rate = f64::NAN;
-    assert!(matches!(
-        bad_yaw.validate(),
-        Err(ReferenceError::NonFinite {
-            field: "yaw.rate",
-            ..
-        })
-    ));
+    assert_eq!(field(bad_yaw.validate()), ("yaw.rate".into(), "finite"));
+    assert_eq!(
+        Circle::new(c0, 0.0, 0.1, 0.0).unwrap_err().to_string(),
+        "reference field `radius`: must be finite and positive (> 0), got 0"
+    );
 }
 
 #[test]

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use saddle_quad::control::AdversaryInput;
 use saddle_quad::dynamics::{Plant, RigidState};
 
-use crate::sim::config::{positive, SimError};
+use saddle_core::check::{positive, FieldError};
 
 pub use saddle_quad::error_system::{AdversaryMap, AdversaryVector};
 
@@ -36,24 +36,24 @@ pub enum AdversaryKind {
 
 impl AdversaryKind {
     /// Checks `P` (12 x 12, finite, symmetric to 1e-9 relative) and γ.
-    pub fn validate(&self, field: &str, _map: AdversaryMap) -> Result<(), SimError> {
+    pub fn validate(&self, field: &str, _map: AdversaryMap) -> Result<(), FieldError> {
         if let AdversaryKind::WorstCaseGare { p, gamma } = self {
             positive(&format!("{field}.gamma"), *gamma)?;
             if p.len() != 12 || p.iter().any(|r| r.len() != 12) {
-                return Err(SimError::config(
+                return Err(FieldError::invalid(
                     format!("{field}.p"),
                     "must be 12 rows of 12 entries",
                 ));
             }
             let mut scale = 0.0_f64;
             for (i, row) in p.iter().enumerate() {
-                crate::sim::config::finite_all(&format!("{field}.p[{i}]"), row)?;
+                saddle_core::check::finite_all(&format!("{field}.p[{i}]"), row)?;
                 scale = row.iter().fold(scale, |m, x| m.max(x.abs()));
             }
             for (i, row) in p.iter().enumerate() {
                 for (j, pij) in row.iter().enumerate().take(i) {
                     if (pij - p[j][i]).abs() > 1e-9 * scale {
-                        return Err(SimError::config(
+                        return Err(FieldError::invalid(
                             format!("{field}.p[{i}][{j}]"),
                             format!(
                                 "P must be symmetric (p[{i}][{j}] = {}, p[{j}][{i}] = {})",
@@ -69,7 +69,7 @@ impl AdversaryKind {
 
     /// The GARE worst case from a solved `P` (e.g. `saddle_lab::riccati` on
     /// [`Plant::hover_linearization`] with `D` = [`AdversaryMap::hover_k`]), validated.
-    pub fn worst_case_gare(p: &nalgebra::DMatrix<f64>, gamma: f64) -> Result<Self, SimError> {
+    pub fn worst_case_gare(p: &nalgebra::DMatrix<f64>, gamma: f64) -> Result<Self, FieldError> {
         let kind = AdversaryKind::WorstCaseGare {
             p: (0..p.nrows())
                 .map(|i| (0..p.ncols()).map(|j| p[(i, j)]).collect())

@@ -33,7 +33,7 @@ use serde::{Deserialize, Serialize};
 use saddle_quad::dynamics::Plant;
 use saddle_quad::vehicle::Vehicle;
 
-use crate::sim::config::{finite_all, positive, SimError};
+use saddle_core::check::{finite_all, positive, FieldError};
 
 const FT: f64 = 0.3048;
 const KNOT: f64 = 0.514444;
@@ -100,16 +100,16 @@ impl Default for DrydenConfig {
 
 impl DrydenConfig {
     /// Checks ranges.
-    pub fn validate(&self, field: &str) -> Result<(), SimError> {
+    pub fn validate(&self, field: &str) -> Result<(), FieldError> {
         if let Some(w) = self.wind_speed_20ft {
-            crate::sim::config::non_negative(&format!("{field}.wind_speed_20ft"), w)?;
+            saddle_core::check::non_negative(&format!("{field}.wind_speed_20ft"), w)?;
         }
         positive(&format!("{field}.altitude"), self.altitude)?;
         positive(&format!("{field}.airspeed"), self.airspeed)?;
         finite_all(&format!("{field}.mean_wind"), &self.mean_wind)?;
         if let Some(s) = &self.sigma {
             for (i, x) in s.iter().enumerate() {
-                crate::sim::config::non_negative(&format!("{field}.sigma[{i}]"), *x)?;
+                saddle_core::check::non_negative(&format!("{field}.sigma[{i}]"), *x)?;
             }
         }
         if let Some(l) = &self.length {

@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use saddle_quad::dynamics::Plant;
 
 use super::Window;
-use crate::sim::config::{non_negative, SimError};
+use saddle_core::check::{non_negative, FieldError};
 
 /// One fault. Rotors are numbered 1 to 4 as in eq. (8).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -47,12 +47,12 @@ pub enum Fault {
 
 impl Fault {
     /// Checks rotor numbers, fractions and times (`time <= duration`).
-    pub fn validate(&self, field: &str, duration: f64) -> Result<(), SimError> {
+    pub fn validate(&self, field: &str, duration: f64) -> Result<(), FieldError> {
         let rotor_ok = |r: usize| {
             if (1..=4).contains(&r) {
                 Ok(())
             } else {
-                Err(SimError::config(
+                Err(FieldError::invalid(
                     format!("{field}.rotor"),
                     format!("must be 1, 2, 3 or 4 (eq. 8 numbering), got {r}"),
                 ))
@@ -61,7 +61,7 @@ impl Fault {
         let time_ok = |t: f64| {
             non_negative(&format!("{field}.time"), t)?;
             if t > duration {
-                Err(SimError::config(
+                Err(FieldError::invalid(
                     format!("{field}.time"),
                     format!("{t} s is after the end of the run ({duration} s)"),
                 ))
@@ -77,7 +77,7 @@ impl Fault {
             } => {
                 rotor_ok(rotor)?;
                 if !(0.0..=1.0).contains(&fraction) {
-                    return Err(SimError::config(
+                    return Err(FieldError::invalid(
                         format!("{field}.fraction"),
                         format!("must lie in [0, 1] (got {fraction})"),
                     ));

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use saddle_quad::dynamics::RigidState;
 
-use crate::sim::config::{finite_all, non_negative, SimError};
+use saddle_core::check::{finite_all, non_negative, FieldError};
 
 /// One level per state group of `[X; V]`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -74,10 +74,10 @@ impl Window {
     }
 
     /// Checks `0 <= start < end`, finite.
-    pub fn validate(&self, field: &str) -> Result<(), SimError> {
+    pub fn validate(&self, field: &str) -> Result<(), FieldError> {
         non_negative(&format!("{field}.start"), self.start)?;
         if !(self.end.is_finite() && self.end > self.start) {
-            return Err(SimError::config(
+            return Err(FieldError::invalid(
                 format!("{field}.end"),
                 format!(
                     "must be finite and after start = {} (got {})",
@@ -108,7 +108,7 @@ pub struct MeasurementConfig {
 
 impl MeasurementConfig {
     /// Checks ranges.
-    pub fn validate(&self, field: &str) -> Result<(), SimError> {
+    pub fn validate(&self, field: &str) -> Result<(), FieldError> {
         for (name, x) in [
             ("position", self.noise.position),
             ("attitude", self.noise.attitude),
@@ -123,7 +123,7 @@ impl MeasurementConfig {
             non_negative(&format!("{f}.start"), r.start)?;
             if let Some(e) = r.end {
                 if !(e.is_finite() && e > r.start) {
-                    return Err(SimError::config(
+                    return Err(FieldError::invalid(
                         format!("{f}.end"),
                         format!("must be finite and after start = {} (got {e})", r.start),
                     ));
@@ -136,7 +136,7 @@ impl MeasurementConfig {
         }
         let p = self.dropout_probability;
         if !(0.0..1.0).contains(&p) {
-            return Err(SimError::config(
+            return Err(FieldError::invalid(
                 format!("{field}.dropout_probability"),
                 format!("must lie in [0, 1) (got {p})"),
             ));

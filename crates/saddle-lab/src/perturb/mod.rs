@@ -30,7 +30,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::sim::config::SimError;
+use saddle_core::check::FieldError;
 
 pub use adversary::{AdversaryKind, AdversaryMap, AdversaryVector};
 pub use dryden::{DrydenConfig, Turbulence};
@@ -80,9 +80,9 @@ pub struct ConstantDisturbance {
 
 impl ConstantDisturbance {
     /// Checks that every entry is finite.
-    pub fn validate(&self, field: &str) -> Result<(), SimError> {
-        crate::sim::config::finite_all(&format!("{field}.accel"), &self.accel)?;
-        crate::sim::config::finite_all(&format!("{field}.torque"), &self.torque)
+    pub fn validate(&self, field: &str) -> Result<(), FieldError> {
+        saddle_core::check::finite_all(&format!("{field}.accel"), &self.accel)?;
+        saddle_core::check::finite_all(&format!("{field}.torque"), &self.torque)
     }
 
     /// As the plant's disturbance type.
@@ -96,14 +96,14 @@ impl ConstantDisturbance {
 
 impl PerturbConfig {
     /// Checks every field against the run's `duration` (s).
-    pub fn validate(&self, duration: f64) -> Result<(), SimError> {
+    pub fn validate(&self, duration: f64) -> Result<(), FieldError> {
         let ch = self.map.channels();
         self.adversary.validate("perturb.adversary", self.map)?;
         for (i, s) in self.signals.iter().enumerate() {
             s.validate(&format!("perturb.signals[{i}]"), ch)?;
         }
         if let Some(b) = self.max_norm {
-            crate::sim::config::positive("perturb.max_norm", b)?;
+            saddle_core::check::positive("perturb.max_norm", b)?;
         }
         if let Some(g) = &self.gust {
             g.validate("perturb.gust")?;

@@ -7,7 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::AdversaryVector;
-use crate::sim::config::{finite_all, non_negative, positive, SimError};
+use saddle_core::check::{finite_all, non_negative, positive, FieldError};
 
 /// One exogenous signal; `amplitude`/`std` lists one entry per adversary channel.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -56,11 +56,11 @@ pub enum Signal {
 
 impl Signal {
     /// Checks the lengths against `channels` and the ranges.
-    pub fn validate(&self, field: &str, channels: usize) -> Result<(), SimError> {
-        let len = |name: &str, v: &Vec<f64>| -> Result<(), SimError> {
+    pub fn validate(&self, field: &str, channels: usize) -> Result<(), FieldError> {
+        let len = |name: &str, v: &Vec<f64>| -> Result<(), FieldError> {
             let f = format!("{field}.{name}");
             if v.len() != channels {
-                return Err(SimError::config(
+                return Err(FieldError::invalid(
                     f,
                     format!(
                         "needs one entry per adversary channel ({channels}), got {}",
@@ -82,7 +82,7 @@ impl Signal {
             }
             Signal::Step { amplitude, time } => {
                 len("amplitude", amplitude)?;
-                non_negative(&format!("{field}.time"), *time)
+                non_negative(&format!("{field}.time"), *time).map(drop)
             }
             Signal::DecayingSinusoid {
                 amplitude,
@@ -93,14 +93,14 @@ impl Signal {
                 len("amplitude", amplitude)?;
                 positive(&format!("{field}.frequency_hz"), *frequency_hz)?;
                 positive(&format!("{field}.decay_rate"), *decay_rate)?;
-                non_negative(&format!("{field}.start"), *start)
+                non_negative(&format!("{field}.start"), *start).map(drop)
             }
             Signal::BandLimitedNoise { std, cutoff_hz } => {
                 len("std", std)?;
                 for (i, s) in std.iter().enumerate() {
                     non_negative(&format!("{field}.std[{i}]"), *s)?;
                 }
-                positive(&format!("{field}.cutoff_hz"), *cutoff_hz)
+                positive(&format!("{field}.cutoff_hz"), *cutoff_hz).map(drop)
             }
         }
     }

@@ -38,9 +38,9 @@ pub enum Reason {
     /// A matrix that must be diagonal is not.
     #[error("must be diagonal {0}")]
     NotDiagonal(&'static str),
-    /// A scalar that must be positive is not.
-    #[error("must be > 0, got {0}")]
-    NotPositive(f64),
+    /// A scalar fails a value check (finite, positive, non-negative).
+    #[error(transparent)]
+    Value(saddle_core::check::Problem),
     /// An expression that does not parse.
     #[error("expression `{source_text}` {error}")]
     Expression {

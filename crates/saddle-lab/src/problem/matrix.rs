@@ -121,11 +121,8 @@ pub fn positive_semidefinite(field: &str, m: &DMatrix<f64>) -> R<()> {
 
 /// Requires a finite, strictly positive scalar.
 pub fn positive(field: &str, v: f64) -> R<f64> {
-    if !v.is_finite() {
-        return Err(FieldError::new(field, Reason::NotFinite(format!("{v}"))));
-    }
-    if v <= 0.0 {
-        return Err(FieldError::new(field, Reason::NotPositive(v)));
-    }
-    Ok(v)
+    use saddle_core::check;
+    check::finite(field, v)
+        .and_then(|v| check::positive(field, v))
+        .map_err(|e| FieldError::new(field, Reason::Value(e.problem)))
 }

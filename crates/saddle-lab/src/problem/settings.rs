@@ -68,7 +68,10 @@ fn pos_opt(field: &str, v: Option<f64>) -> Result<Option<f64>, FieldError> {
 
 fn count_opt(field: &str, v: Option<usize>) -> Result<Option<usize>, FieldError> {
     match v {
-        Some(0) => Err(FieldError::new(field, Reason::NotPositive(0.0))),
+        Some(0) => Err(FieldError::new(
+            field,
+            Reason::Value(saddle_core::check::Problem::NotPositive(0.0)),
+        )),
         v => Ok(v),
     }
 }

@@ -54,6 +54,11 @@ impl ScenarioError {
     pub fn invalid(origin: &str, field: impl Into<String>, reason: impl Into<String>) -> Self {
         Self::new(ErrorKind::Invalid, origin, field, reason)
     }
+
+    /// A failed value check ([`saddle_core::check`]) in the file `origin`.
+    pub fn field(origin: &str, e: saddle_core::check::FieldError) -> Self {
+        Self::invalid(origin, e.field, e.problem.to_string())
+    }
 }
 
 impl fmt::Display for ScenarioError {

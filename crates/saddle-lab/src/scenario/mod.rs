@@ -36,6 +36,8 @@ use std::path::{Path, PathBuf};
 
 use saddle_quad::dynamics::PlantConfig;
 
+use saddle_core::check::FieldError;
+
 use crate::perturb::{AdversaryKind, PerturbConfig};
 use crate::sim::{CostConfig, LogConfig, SimConfig, SimError};
 use saddle_quad::vehicle::Vehicle;
@@ -409,7 +411,8 @@ fn diagonal<const N: usize>(
 /// A simulation-settings error, its field renamed to where the scenario file sets it.
 pub fn sim_error(e: SimError, origin: &str) -> ScenarioError {
     match e {
-        SimError::Config { field, problem } => {
+        SimError::Config(FieldError { field, problem }) => {
+            let problem = problem.to_string();
             const HOMES: [(&str, &str); 13] = [
                 ("perturb.adversary", "adversary"),
                 ("perturb.map", "adversary.map"),
@@ -443,15 +446,16 @@ fn read_vehicle(doc: &toml::Table, origin: &str) -> Result<Vehicle, ScenarioErro
     }
     crate::vehicle_file::vehicle_from_table(&table, origin).map_err(|e| match e {
         E::Invalid { source, .. } => {
-            let field = match &source {
-                saddle_quad::vehicle::VehicleError::NotFinite { field, .. }
-                | saddle_quad::vehicle::VehicleError::NotPositive { field, .. } => {
-                    format!("vehicle.{field}")
+            use saddle_quad::vehicle::VehicleError;
+            match source {
+                VehicleError::Field(e) => {
+                    let field = format!("vehicle.{}", e.field);
+                    ScenarioError::field(origin, e.renamed(field))
                 }
-                #[allow(unreachable_patterns)]
-                _ => "vehicle".to_string(),
-            };
-            ScenarioError::invalid(origin, field, source.to_string())
+                other @ VehicleError::CannotHover { .. } => {
+                    ScenarioError::invalid(origin, "vehicle", other.to_string())
+                }
+            }
         }
         E::UnknownPreset { name, .. } => ScenarioError::new(
             ErrorKind::Type,

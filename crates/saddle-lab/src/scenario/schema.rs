@@ -8,33 +8,22 @@ use core::f64::consts::FRAC_PI_8;
 
 use serde::{Deserialize, Serialize};
 
+use saddle_core::check;
+
 use super::error::{join, ScenarioError};
 
 /// Checks that `v` is finite, naming `field`.
 pub(crate) fn finite(origin: &str, field: &str, v: f64) -> Result<(), ScenarioError> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(ScenarioError::invalid(
-            origin,
-            field,
-            format!("must be finite, got {v}"),
-        ))
-    }
+    check::finite(field, v)
+        .map(drop)
+        .map_err(|e| ScenarioError::field(origin, e))
 }
 
 /// Checks that `v` is finite and `> 0`, naming `field`.
 pub(crate) fn positive(origin: &str, field: &str, v: f64) -> Result<(), ScenarioError> {
-    finite(origin, field, v)?;
-    if v > 0.0 {
-        Ok(())
-    } else {
-        Err(ScenarioError::invalid(
-            origin,
-            field,
-            format!("must be positive, got {v}"),
-        ))
-    }
+    check::positive(field, v)
+        .map(drop)
+        .map_err(|e| ScenarioError::field(origin, e))
 }
 
 fn finite_all(origin: &str, field: &str, v: &[f64]) -> Result<(), ScenarioError> {

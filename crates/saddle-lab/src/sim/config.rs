@@ -5,19 +5,17 @@
 
 use serde::{Deserialize, Serialize};
 
+use saddle_core::check::{finite_all, non_negative, positive, positive_bound as bound, FieldError};
+
 use crate::perturb::PerturbConfig;
 
 /// Why a configuration or a setup cannot be run (misuse, never a numerical outcome).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SimError {
-    /// A configuration field is out of range.
-    #[error("sim config field `{field}`: {problem}")]
-    Config {
-        /// Dotted path of the field (e.g. `perturb.signals[2].frequency_hz`).
-        field: String,
-        /// What is wrong with it.
-        problem: String,
-    },
+    /// A configuration field is out of range (its dotted path, e.g.
+    /// `perturb.signals[2].frequency_hz`, and the problem).
+    #[error("sim config {0}")]
+    Config(#[from] FieldError),
     /// The plant could not be built or refuses the initial state.
     #[error("plant: {0}")]
     Plant(#[from] saddle_quad::dynamics::PlantError),
@@ -35,57 +33,7 @@ pub enum SimError {
 impl SimError {
     /// A [`SimError::Config`] for `field`.
     pub fn config(field: impl Into<String>, problem: impl Into<String>) -> Self {
-        SimError::Config {
-            field: field.into(),
-            problem: problem.into(),
-        }
-    }
-}
-
-/// Checks `x` is finite and `> 0`.
-pub(crate) fn positive(field: &str, x: f64) -> Result<(), SimError> {
-    if x.is_finite() && x > 0.0 {
-        Ok(())
-    } else {
-        Err(SimError::config(
-            field,
-            format!("must be finite and > 0 (got {x})"),
-        ))
-    }
-}
-
-/// Checks `x` is finite and `>= 0`.
-pub(crate) fn non_negative(field: &str, x: f64) -> Result<(), SimError> {
-    if x.is_finite() && x >= 0.0 {
-        Ok(())
-    } else {
-        Err(SimError::config(
-            field,
-            format!("must be finite and >= 0 (got {x})"),
-        ))
-    }
-}
-
-/// Checks `x` is `> 0` (`+inf` allowed: a bound that is off).
-pub(crate) fn bound(field: &str, x: f64) -> Result<(), SimError> {
-    if x > 0.0 {
-        Ok(())
-    } else {
-        Err(SimError::config(
-            field,
-            format!("must be > 0, or inf to switch it off (got {x})"),
-        ))
-    }
-}
-
-/// Checks every entry is finite.
-pub(crate) fn finite_all(field: &str, xs: &[f64]) -> Result<(), SimError> {
-    match xs.iter().position(|x| !x.is_finite()) {
-        None => Ok(()),
-        Some(i) => Err(SimError::config(
-            format!("{field}[{i}]"),
-            format!("must be finite (got {})", xs[i]),
-        )),
+        SimError::Config(FieldError::invalid(field.into(), problem.into()))
     }
 }
 
@@ -157,7 +105,8 @@ impl DivergenceBounds {
         bound("divergence.position_error", self.position_error)?;
         bound("divergence.speed", self.speed)?;
         bound("divergence.body_rate", self.body_rate)?;
-        bound("divergence.tilt", self.tilt)
+        bound("divergence.tilt", self.tilt)?;
+        Ok(())
     }
 }
 
@@ -225,7 +174,8 @@ impl CostConfig {
                 bound(&format!("cost.ubar[{i}]"), b)?;
             }
         }
-        positive("cost.gamma", self.gamma)
+        positive("cost.gamma", self.gamma)?;
+        Ok(())
     }
 }
 
@@ -331,7 +281,8 @@ impl SimConfig {
         }
         self.cost.validate()?;
         positive("metrics_window", self.metrics_window)?;
-        self.perturb.validate(self.duration)
+        self.perturb.validate(self.duration)?;
+        Ok(())
     }
 
     /// Number of control periods in the run.

@@ -195,7 +195,7 @@ pub struct StepInfo {
 }
 
 /// Misuse of the plant, or a state it cannot integrate.
-#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum PlantError {
     /// `|θ|` is past the configured limit: the Euler kinematics are about to become singular
     /// (`cos θ = 0`). The state is left unchanged.

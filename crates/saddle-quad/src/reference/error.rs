@@ -1,26 +1,14 @@
 //! Typed construction errors of the references.
 
+use saddle_core::check::{self, FieldError};
 use saddle_core::math::Real;
 
 /// Why a reference could not be built from the given parameters.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ReferenceError {
-    /// A parameter is NaN or infinite.
-    #[error("{field} must be finite, got {value}")]
-    NonFinite {
-        /// Name of the parameter.
-        field: &'static str,
-        /// The offending value.
-        value: Real,
-    },
-    /// A parameter that must be strictly positive is not.
-    #[error("{field} must be positive, got {value}")]
-    NotPositive {
-        /// Name of the parameter.
-        field: &'static str,
-        /// The offending value.
-        value: Real,
-    },
+    /// A parameter is NaN or infinite, or not positive where it must be.
+    #[error("reference {0}")]
+    Field(#[from] FieldError),
     /// A polynomial trajectory needs at least two waypoints.
     #[error("a polynomial trajectory needs at least 2 waypoints, got {count}")]
     TooFewWaypoints {
@@ -59,23 +47,16 @@ pub enum ReferenceError {
     },
 }
 
-/// `Ok` if `value` is finite, else [`ReferenceError::NonFinite`] naming `field`.
+/// `Ok` if `value` is finite, else the field error naming `field`.
 pub(crate) fn finite(field: &'static str, value: Real) -> Result<(), ReferenceError> {
-    if value.is_finite() {
-        Ok(())
-    } else {
-        Err(ReferenceError::NonFinite { field, value })
-    }
+    check::finite(field, value)?;
+    Ok(())
 }
 
 /// `Ok` if `value` is finite and `> 0`.
 pub(crate) fn positive(field: &'static str, value: Real) -> Result<(), ReferenceError> {
-    finite(field, value)?;
-    if value > 0.0 {
-        Ok(())
-    } else {
-        Err(ReferenceError::NotPositive { field, value })
-    }
+    check::positive(field, value)?;
+    Ok(())
 }
 
 /// `Ok` if all three components are finite; `fields` names them.

@@ -1,0 +1,159 @@
+//! Checks of input values that name the field they fail on: the one error type that every
+//! validator of the workspace returns, wrapped by each crate's own error enum.
+//!
+//! A user who mistypes a mass, a weight or a bound in any file gets the same message shape,
+//! ``field `path`: must be finite and positive (> 0), got -1``, with the dotted path of the key. The
+//! checks copy the path only when they fail, so a passing check never allocates.
+
+use alloc::borrow::Cow;
+use alloc::string::String;
+
+use crate::math::Real;
+
+/// What is wrong with a value.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum Problem {
+    /// NaN or infinite.
+    #[error("must be finite, got {0}")]
+    NotFinite(Real),
+    /// Not strictly positive (or not finite, for a check that needs both).
+    #[error("must be finite and positive (> 0), got {0}")]
+    NotPositive(Real),
+    /// Positive but subnormal (below `f64::MIN_POSITIVE`, about 2.2e-308): no physical
+    /// quantity of a vehicle or a game is that small, and dividing by it overflows.
+    #[error("must be at least 2.2e-308 (a normal number), got {0:e}")]
+    Subnormal(Real),
+    /// Negative (or not finite).
+    #[error("must be finite and non-negative (>= 0), got {0}")]
+    Negative(Real),
+    /// A bound that may be infinite (switched off) but must be > 0.
+    #[error("must be > 0, or inf to switch it off, got {0}")]
+    NotPositiveBound(Real),
+    /// Any other requirement, in words.
+    #[error("{0}")]
+    Invalid(Cow<'static, str>),
+}
+
+/// A value that fails a check, with the dotted path of its field.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("field `{field}`: {problem}")]
+pub struct FieldError {
+    /// Dotted path of the field (`"mass"`, `"perturb.faults[0].time"`).
+    pub field: Cow<'static, str>,
+    /// What is wrong with it.
+    pub problem: Problem,
+}
+
+impl FieldError {
+    /// The error for `field` with `problem`.
+    pub fn new(field: impl Into<Cow<'static, str>>, problem: Problem) -> Self {
+        Self {
+            field: field.into(),
+            problem,
+        }
+    }
+
+    /// A requirement that is not one of the numeric checks, in words.
+    pub fn invalid(
+        field: impl Into<Cow<'static, str>>,
+        problem: impl Into<Cow<'static, str>>,
+    ) -> Self {
+        Self::new(field, Problem::Invalid(problem.into()))
+    }
+
+    /// The same error under another path (e.g. the key a file sets it by).
+    pub fn renamed(self, field: impl Into<Cow<'static, str>>) -> Self {
+        Self {
+            field: field.into(),
+            problem: self.problem,
+        }
+    }
+}
+
+/// `Ok(v)` if `v` is finite.
+pub fn finite(field: &str, v: Real) -> Result<Real, FieldError> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(FieldError::new(String::from(field), Problem::NotFinite(v)))
+    }
+}
+
+/// `Ok(v)` if `v` is finite, `> 0` and a normal number (see [`Problem::Subnormal`]).
+pub fn positive(field: &str, v: Real) -> Result<Real, FieldError> {
+    if v.is_normal() && v > 0.0 {
+        Ok(v)
+    } else if v.is_finite() && v > 0.0 {
+        Err(FieldError::new(String::from(field), Problem::Subnormal(v)))
+    } else {
+        Err(FieldError::new(
+            String::from(field),
+            Problem::NotPositive(v),
+        ))
+    }
+}
+
+/// `Ok(v)` if `v` is finite and `>= 0`.
+pub fn non_negative(field: &str, v: Real) -> Result<Real, FieldError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(FieldError::new(String::from(field), Problem::Negative(v)))
+    }
+}
+
+/// `Ok(v)` if `v > 0`, `+inf` included (a bound that is switched off); NaN fails.
+pub fn positive_bound(field: &str, v: Real) -> Result<Real, FieldError> {
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(FieldError::new(
+            String::from(field),
+            Problem::NotPositiveBound(v),
+        ))
+    }
+}
+
+/// `Ok(())` if every entry is finite; the error names the entry, `field[i]`.
+pub fn finite_all(field: &str, xs: &[Real]) -> Result<(), FieldError> {
+    match xs.iter().position(|x| !x.is_finite()) {
+        None => Ok(()),
+        Some(i) => Err(FieldError::new(
+            alloc::format!("{field}[{i}]"),
+            Problem::NotFinite(xs[i]),
+        )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_check_accepts_its_domain_and_names_the_field() {
+        assert_eq!(positive("mass", 0.5), Ok(0.5));
+        for bad in [0.0, -1.0, Real::NAN, Real::INFINITY] {
+            let e = positive("mass", bad).unwrap_err();
+            assert_eq!(e.field, "mass");
+            assert!(matches!(e.problem, Problem::NotPositive(_)));
+        }
+        let e = positive("mass", 1e-320).unwrap_err();
+        assert!(matches!(e.problem, Problem::Subnormal(_)));
+        assert_eq!(positive("mass", Real::MIN_POSITIVE), Ok(Real::MIN_POSITIVE));
+        assert_eq!(non_negative("drag", 0.0), Ok(0.0));
+        assert!(non_negative("drag", -1e-300).is_err());
+        assert!(non_negative("drag", Real::INFINITY).is_err());
+        assert_eq!(positive_bound("tilt", Real::INFINITY), Ok(Real::INFINITY));
+        assert!(positive_bound("tilt", Real::NAN).is_err());
+        assert!(positive_bound("tilt", 0.0).is_err());
+        assert_eq!(finite("yaw", -3.0), Ok(-3.0));
+        assert!(finite("yaw", Real::NAN).is_err());
+        let e = finite_all("q", &[1.0, 2.0, Real::NEG_INFINITY]).unwrap_err();
+        assert_eq!(e.field, "q[2]");
+        assert_eq!(
+            alloc::string::ToString::to_string(&e),
+            "field `q[2]`: must be finite, got -inf"
+        );
+        assert_eq!(e.renamed("controller.q[2]").field, "controller.q[2]");
+    }
+}
