@@ -9,15 +9,22 @@
 //! [`Basis::jacobian_tr_mul`] and [`Basis::jacobian_mul`] compute these. Their default
 //! implementations form the Jacobian in a caller-owned scratch buffer of
 //! [`Basis::scratch_len`] entries (no allocation); the polynomial bases override them with
-//! `O(L)` sparse versions that need no scratch.
+//! `O(L)` sparse versions that need no scratch, and the network basis with a forward and a
+//! reverse (or tangent) pass that keep the hidden activations in that scratch.
 //!
-//! Bases: [`QuadraticBasis`] (all `xᵢxⱼ`, `i <= j`, the LQR-exact critic) and
-//! [`MonomialBasis`] (arbitrary polynomial terms).
+//! Bases: [`QuadraticBasis`] (all `xᵢxⱼ`, `i <= j`, the LQR-exact critic),
+//! [`MonomialBasis`] (arbitrary polynomial terms) and [`QuadraticNetworkBasis`] (the
+//! quadratic terms plus the centred units of a frozen tanh network, for a critic valid far
+//! from the reference).
 
 mod monomial;
+mod network;
 mod quadratic;
 
 pub use monomial::MonomialBasis;
+pub use network::{
+    NetworkDims, QuadraticNetworkBasis, INIT_BIAS_HALF_WIDTH, MAX_WIDTH, QUADROTOR_INPUT_SCALES,
+};
 pub use quadratic::QuadraticBasis;
 
 use crate::math::Real;
@@ -66,6 +73,30 @@ pub enum BasisError {
         /// Duplicate.
         second: usize,
     },
+    /// A hidden layer of a network basis is empty or wider than its stack buffers.
+    #[error("hidden layer {layer} has width {got}, expected 1..={max}")]
+    HiddenWidth {
+        /// Layer number (1 or 2).
+        layer: usize,
+        /// Its width.
+        got: usize,
+        /// The largest width supported ([`MAX_WIDTH`]).
+        max: usize,
+    },
+    /// Input scale `c[index]` is not finite and positive (the network divides by it).
+    #[error("input scale c[{index}] must be finite and > 0")]
+    InputScale {
+        /// Index of the state.
+        index: usize,
+    },
+    /// A network parameter is NaN or infinite.
+    #[error("{what}[{index}] is not finite")]
+    NonFiniteParameter {
+        /// Which argument.
+        what: &'static str,
+        /// Index of the entry within it.
+        index: usize,
+    },
 }
 
 /// A basis of `len()` scalar functions of an `dim()`-dimensional state.
@@ -90,7 +121,8 @@ pub trait Basis {
     fn write_name(&self, i: usize, out: &mut dyn core::fmt::Write) -> core::fmt::Result;
 
     /// Scratch length (in `Real`s) that [`jacobian_tr_mul`](Basis::jacobian_tr_mul) and
-    /// [`jacobian_mul`](Basis::jacobian_mul) need; `L * n` for the defaults, 0 when overridden.
+    /// [`jacobian_mul`](Basis::jacobian_mul) need; `L * n` for the defaults, 0 for the
+    /// polynomial bases' overrides.
     fn scratch_len(&self) -> usize {
         self.len() * self.dim()
     }
