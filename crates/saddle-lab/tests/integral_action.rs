@@ -167,7 +167,7 @@ fn integral_settings_are_validated() {
     for (ia, name) in cases {
         let s = base.clone().with_integral(ia);
         match LearnedGame::new(plant, &s) {
-            Err(LearnedError::Setting { field, .. }) => assert_eq!(field, name),
+            Err(LearnedError::Setting(e)) => assert_eq!(e.field, name),
             other => panic!("{name}: {:?}", other.map(|_| ())),
         }
     }
@@ -176,10 +176,7 @@ fn integral_settings_are_validated() {
         .expect("the game does not check the warm start");
     assert!(matches!(
         LearnedController::new(&plain_game, s.clone()),
-        Err(LearnedError::Setting {
-            field: "integral",
-            ..
-        })
+        Err(LearnedError::Setting(ref e)) if e.field == "integral"
     ));
     // A 78-weight warm start on the 15-state game: the learner names `init.w0`.
     let game = LearnedGame::new(plant, &s).unwrap();

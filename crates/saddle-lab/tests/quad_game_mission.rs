@@ -232,7 +232,7 @@ fn reset_and_bad_settings() {
     bad.gamma = 0.0;
     assert!(matches!(
         LearnedGame::new(plant, &bad),
-        Err(saddle_quad::controllers::learned::LearnedError::Setting { field: "gamma", .. })
+        Err(saddle_quad::controllers::learned::LearnedError::Setting(ref e)) if e.field == "gamma"
     ));
     let mut bad = settings;
     bad.learner.alpha = -1.0;
@@ -340,4 +340,88 @@ fn force_torque_adversary_reaches_the_plant() {
             .fold(0.0, f64::max)
     };
     assert!((0..3).all(|j| peak(j) > 0.0) && (3..6).any(|j| peak(j) > 0.0));
+}
+
+/// The network critic (quadratic monomials plus the centred units of a seeded, frozen
+/// 12-32-32 tanh network) on the short mission, from the same warm start with the feature
+/// weights at 0: the least-squares learner fits all 110 weights over the same stack and the
+/// flight is as good as the quadratic critic's. Near the reference the value must still be
+/// the hover game's: the Hessian at `e = 0` within 5 % of the GARE's `2P`, the bound the
+/// quadratic critic meets on the same flight (`short_mission_learns_and_respects_tilt`).
+#[test]
+fn network_critic_learns_the_short_mission() {
+    use saddle_core::basis::{NetworkDims, QuadraticNetworkBasis, QUADROTOR_INPUT_SCALES};
+    use saddle_quad::controllers::learned::{CriticBasis, NetworkCritic};
+    let dims = NetworkDims {
+        n: 12,
+        h1: 32,
+        h2: 32,
+    };
+    let net = QuadraticNetworkBasis::random(dims, &QUADROTOR_INPUT_SCALES, 7).unwrap();
+    let mut w0 = warm();
+    w0.extend(std::iter::repeat_n(0.0, dims.h2));
+    let mut settings = LearnedSettings::policy_iteration(w0, 0.0);
+    settings.learner.stack.capacity = Some(3 * (78 + dims.h2));
+    settings.critic = CriticBasis::Network(NetworkCritic {
+        dims,
+        input_scales: QUADROTOR_INPUT_SCALES.to_vec(),
+        theta: net.params().to_vec(),
+    });
+    let plant = Plant::bebop2();
+    let v = *plant.vehicle();
+    let params = FlatnessParams::from_vehicle(&v, DEFAULT_MAX_TILT)
+        .unwrap()
+        .with_drag(&v.drag)
+        .unwrap();
+    let ff = FeedForward::new(Circle::paper(), params);
+    let game = HoverGame::paper(&plant).unwrap();
+    let lg = LearnedGame::new(plant, &settings).unwrap();
+    assert_eq!(saddle_core::basis::Basis::len(lg.basis()), 78 + dims.h2);
+    let mut ctl = LearnedController::new(&lg, settings).unwrap();
+    let short = Mission {
+        duration: 12.0,
+        rms_window: 2.0,
+        ..Mission::default()
+    };
+    let rep = fly(
+        &plant,
+        &ff,
+        &mut ctl,
+        &game,
+        saddle_quad::error_system::AdversaryMap::Matched,
+        &short,
+    );
+    assert!(rep.completed(), "{:?}", rep.result.status);
+    assert!(rep.max_pitch_deg < 40.0 && rep.max_roll_deg < 40.0);
+    let w = ctl.weights();
+    assert_eq!(w.len(), 78 + dims.h2);
+    let quad = game.critic_rel_error(&w[..78]);
+    // The value's Hessian at the reference, 2P + Σ w_k ∇²h̃_k(0), against the GARE's 2P.
+    let saddle_quad::controllers::learned::GameBasis::Network(b) = lg.basis() else {
+        panic!("the game was built with the network critic");
+    };
+    let mut hess = vec![0.0; 144];
+    let mut scratch = vec![0.0; b.hessian_scratch_len()];
+    b.hessian(&[0.0; 12], w, &mut hess, &mut scratch);
+    let p = game.p();
+    let (mut num, mut den) = (0.0, 0.0);
+    for i in 0..12 {
+        for j in 0..12 {
+            num += (0.5 * hess[i * 12 + j] - p[(i, j)]).powi(2);
+            den += p[(i, j)].powi(2);
+        }
+    }
+    let hess_err = (num / den).sqrt();
+    eprintln!(
+        "network critic: quadratic part {quad:.4}, Hessian at 0 {hess_err:.4} from the GARE, |w_net| = {:.3e}, RMS {:.3e} m, stack {:?}",
+        w[78..].iter().map(|x| x * x).sum::<f64>().sqrt(),
+        rep.rms_position_error,
+        rep.stack
+    );
+    assert!(rep.rms_position_error < 0.05, "{}", rep.rms_position_error);
+    assert!(rep.stack.rank == 78 + dims.h2, "{:?}", rep.stack);
+    assert!(
+        hess_err < 0.05,
+        "Hessian at the reference {hess_err} from the GARE's"
+    );
 }

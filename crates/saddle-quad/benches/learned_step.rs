@@ -8,6 +8,8 @@
 //!   (the exact Chowdhary-Johnson scan), each call at a different state of a seeded cloud
 //!   inside the sample box, so the offers are new points as in flight (the same state
 //!   offered again and again would fill the stack with copies and hold the critic);
+//! - `steady_network_critic`: the steady call with the network critic (quadratic plus a
+//!   seeded, frozen 12-32-32 tanh network's 32 units, 110 weights);
 //! - `frozen`: the policy alone (learning stopped).
 //!
 //! Run with `cargo bench -p saddle-quad --bench learned_step`. Measured (release, 2-core
@@ -20,9 +22,12 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use saddle_core::basis::{NetworkDims, QuadraticNetworkBasis, QUADROTOR_INPUT_SCALES};
 use saddle_core::learner::InitialWeights;
 use saddle_quad::control::{ControlInput, Controller};
-use saddle_quad::controllers::learned::{LearnedController, LearnedGame, LearnedSettings};
+use saddle_quad::controllers::learned::{
+    CriticBasis, LearnedController, LearnedGame, LearnedSettings, NetworkCritic,
+};
 use saddle_quad::dynamics::Plant;
 use saddle_quad::flatness::{FeedForward, FlatnessParams, DEFAULT_MAX_TILT};
 use saddle_quad::reference::Circle;
@@ -119,6 +124,40 @@ fn bench(c: &mut Criterion) {
         "with_ls_update_and_offer: {} of {} offers admitted, {} updates held, condition {:.2e}",
         diag.trajectory_admitted, diag.trajectory_offered, diag.held_updates, diag.condition
     );
+    // The same steady call with the network critic (78 quadratic weights plus the 32 units
+    // of a seeded 12-32-32 tanh network), beside the quadratic one in this process.
+    let dims = NetworkDims {
+        n: 12,
+        h1: 32,
+        h2: 32,
+    };
+    let net = QuadraticNetworkBasis::random(dims, &QUADROTOR_INPUT_SCALES, 7).unwrap();
+    let mut deep = settings.clone();
+    deep.learner.init = InitialWeights::Uniform01;
+    deep.learner.stack.capacity = Some(3 * (78 + dims.h2));
+    deep.critic = CriticBasis::Network(NetworkCritic {
+        dims,
+        input_scales: QUADROTOR_INPUT_SCALES.to_vec(),
+        theta: net.params().to_vec(),
+    });
+    let deep_game = LearnedGame::new(plant, &deep).unwrap();
+    let mut ctl = LearnedController::new(&deep_game, deep).unwrap();
+    let _ = ctl.control(&ControlInput {
+        t: 0.0,
+        dt,
+        measured: &s,
+        desired: &d,
+    });
+    group.bench_function("steady_network_critic", |b| {
+        b.iter(|| {
+            black_box(ctl.control(&ControlInput {
+                t: 0.05,
+                dt,
+                measured: black_box(&s),
+                desired: &d,
+            }))
+        })
+    });
     let mut ctl = LearnedController::new(&game, settings).unwrap();
     ctl.freeze();
     group.bench_function("frozen", |b| {

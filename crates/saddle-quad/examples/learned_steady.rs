@@ -4,7 +4,11 @@
 //!
 //! ```text
 //! cargo run --release -p saddle-quad --example learned_steady -- 100000
+//! cargo run --release -p saddle-quad --example learned_steady -- 100000 network
 //! ```
+//!
+//! With `network` the critic is the quadratic basis plus a seeded, frozen 12-32-32 tanh
+//! network (the `steady_network_critic` bench case).
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -32,6 +36,22 @@ fn main() {
     );
     let mut settings = LearnedSettings::policy_iteration(vec![0.0; 78], 0.0);
     settings.learner.init = InitialWeights::Uniform01;
+    if std::env::args().nth(2).as_deref() == Some("network") {
+        use saddle_core::basis::{NetworkDims, QuadraticNetworkBasis, QUADROTOR_INPUT_SCALES};
+        use saddle_quad::controllers::learned::{CriticBasis, NetworkCritic};
+        let dims = NetworkDims {
+            n: 12,
+            h1: 32,
+            h2: 32,
+        };
+        let net = QuadraticNetworkBasis::random(dims, &QUADROTOR_INPUT_SCALES, 7).unwrap();
+        settings.learner.stack.capacity = Some(3 * (78 + dims.h2));
+        settings.critic = CriticBasis::Network(NetworkCritic {
+            dims,
+            input_scales: QUADROTOR_INPUT_SCALES.to_vec(),
+            theta: net.params().to_vec(),
+        });
+    }
     let game = LearnedGame::new(plant, &settings).unwrap();
     let d = ff.desired(3.0).unwrap();
     let mut s = d.x;

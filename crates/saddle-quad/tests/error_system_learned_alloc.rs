@@ -1,17 +1,18 @@
 //! `LearnedController::control` never touches the heap: a counting global allocator sees
 //! zero allocations over many periods that include stack admissions and replacements,
 //! least-squares target updates, exploration, and the frozen policy; for the default
-//! (policy-iteration) and the paper-literal configurations, and the default with integral
-//! action.
+//! (policy-iteration) and the paper-literal configurations, the default with integral
+//! action, and the default with the network critic.
 //!
 //! This binary holds a single test so no other test allocates concurrently. The initial
 //! weights here are U[0,1] (the warm start needs a Riccati solver, in saddle-lab):
 //! allocation does not depend on convergence.
 
+use saddle_core::basis::{NetworkDims, QuadraticNetworkBasis, QUADROTOR_INPUT_SCALES};
 use saddle_core::learner::InitialWeights;
 use saddle_quad::control::{ControlInput, Controller};
 use saddle_quad::controllers::learned::{
-    IntegralAction, LearnedController, LearnedGame, LearnedSettings,
+    CriticBasis, IntegralAction, LearnedController, LearnedGame, LearnedSettings, NetworkCritic,
 };
 use saddle_quad::dynamics::{state, Plant};
 use saddle_quad::flatness::{FeedForward, FlatnessParams, DEFAULT_MAX_TILT};
@@ -46,10 +47,33 @@ fn control_does_not_allocate() {
     int.learner.stack.capacity = Some(130);
     int.learner.stack.off_trajectory.as_mut().unwrap().count = Some(125);
     int.sample_box = [f64::INFINITY; 12];
+    // The network critic (78 + 16 weights on a 12-16-16 network; the sizes do not change
+    // where buffers live).
+    let dims = NetworkDims {
+        n: 12,
+        h1: 16,
+        h2: 16,
+    };
+    let net = QuadraticNetworkBasis::random(dims, &QUADROTOR_INPUT_SCALES, 3).unwrap();
+    let mut deep = LearnedSettings::policy_iteration(vec![0.0; 94], 0.0);
+    deep.learner.init = InitialWeights::Uniform01;
+    deep.learner.stack.capacity = Some(105);
+    deep.learner.stack.off_trajectory.as_mut().unwrap().count = Some(100);
+    deep.sample_box = [f64::INFINITY; 12];
+    deep.critic = CriticBasis::Network(NetworkCritic {
+        dims,
+        input_scales: QUADROTOR_INPUT_SCALES.to_vec(),
+        theta: net.params().to_vec(),
+    });
     // The integral variant flies fewer calls (its 120-term stack replacements are the costly
     // part in a debug build); 120 still span stack admissions, replacements, LS updates
     // (every 0.1 s = 2 calls here) and the frozen policy.
-    for (settings, calls) in [(pi, 400), (LearnedSettings::paper(), 400), (int, 120)] {
+    for (settings, calls) in [
+        (pi, 400),
+        (LearnedSettings::paper(), 400),
+        (int, 120),
+        (deep, 120),
+    ] {
         let game = LearnedGame::new(plant, &settings).unwrap();
         let mut ctl = LearnedController::new(&game, settings).unwrap();
         let dt = 2e-3;

@@ -48,6 +48,19 @@ pub const QUADROTOR_INPUT_SCALES: [Real; 12] = [
 /// envelope, where `tanh''` is largest near `|z| ≈ 0.66`.
 pub const INIT_BIAS_HALF_WIDTH: Real = 1.0;
 
+/// The units' activation `tanh z = 1 - 2 / (e^{2z} + 1)`, through one `exp`.
+///
+/// `libm::tanh` spends most of its time in `expm1`, which it needs for full relative
+/// accuracy near `z = 0`; the features only need absolute accuracy (a unit's value is
+/// weighted and summed, and the biases put `z` at O(1)), and this form is within a few
+/// ulps of 1 absolutely everywhere, and exact at the saturation limits (`exp` overflows to
+/// `inf`, giving 1; underflows to 0, giving -1). The centring subtracts `h(0)` computed with
+/// the same function, so the features still vanish exactly at the reference.
+#[inline]
+fn activation(z: Real) -> Real {
+    1.0 - 2.0 / (libm::exp(2.0 * z) + 1.0)
+}
+
 /// Shape of the network `n -> H1 -> H2`: state dimension and hidden widths.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct NetworkDims {
@@ -389,7 +402,7 @@ impl QuadraticNetworkBasis {
             .zip(self.w2().chunks_exact(h1))
             .zip(self.b2().iter().zip(wh))
         {
-            let a = libm::tanh(dot(row, a1) + b);
+            let a = activation(dot(row, a1) + b);
             let s = 1.0 - a * a;
             *c = -2.0 * wk * a * s;
             let g = wk * s;
@@ -442,7 +455,7 @@ impl QuadraticNetworkBasis {
             .zip(self.a.chunks_exact(n))
             .zip(self.b1().iter())
         {
-            *a = libm::tanh(dot(row, x) + b);
+            *a = activation(dot(row, x) + b);
         }
     }
 }
@@ -470,7 +483,7 @@ impl Basis for QuadraticNetworkBasis {
                 .zip(self.b2())
                 .zip(self.h0.iter().zip(self.g0.chunks_exact(n))),
         ) {
-            *p = (libm::tanh(dot(row, a1) + b) - h0) - dot(g0, x);
+            *p = (activation(dot(row, a1) + b) - h0) - dot(g0, x);
         }
     }
 
@@ -485,7 +498,7 @@ impl Basis for QuadraticNetworkBasis {
         let (a1, s2) = (&mut buf1[..h1], &mut buf2[..h2]);
         self.hidden1(x, a1);
         for (s, (row, &b)) in s2.iter_mut().zip(self.w2().chunks_exact(h1).zip(self.b2())) {
-            let a = libm::tanh(dot(row, a1) + b);
+            let a = activation(dot(row, a1) + b);
             *s = 1.0 - a * a;
         }
         for a in a1.iter_mut() {
@@ -553,7 +566,7 @@ impl Basis for QuadraticNetworkBasis {
             .iter_mut()
             .zip(self.w2().chunks_exact(h1).zip(self.b2().iter().zip(wh)))
         {
-            let a = libm::tanh(dot(row, a1) + b);
+            let a = activation(dot(row, a1) + b);
             *g = wk * (1.0 - a * a);
         }
         d1.fill(0.0);
@@ -598,7 +611,7 @@ impl Basis for QuadraticNetworkBasis {
                 .zip(self.w2().chunks_exact(h1))
                 .zip(self.g0.chunks_exact(n)),
         ) {
-            let a = libm::tanh(z);
+            let a = activation(z);
             *o = (1.0 - a * a) * dot(row, t1) - dot(g0row, v);
         }
     }

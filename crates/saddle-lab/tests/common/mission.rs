@@ -56,7 +56,8 @@ pub struct MissionReport {
     pub rms_position_error: f64,
     pub mean_position_error: f64,
     pub final_position_error: f64,
-    /// Critic relative error against the game's GARE weights at the start and at the end.
+    /// Relative error of the critic's quadratic part against the game's GARE weights at the
+    /// start and at the end.
     pub critic_rel_error_vs_gare_initial: f64,
     pub critic_rel_error_vs_gare_final: f64,
     /// `(t, critic relative error)` once per second.
@@ -109,7 +110,8 @@ impl Controller for Traced<'_, '_> {
         if self.calls % self.per_second == 0 {
             self.trace.push((
                 self.calls as f64 * input.dt,
-                self.game.critic_rel_error(self.ctl.weights()),
+                self.game
+                    .critic_rel_error(&self.ctl.weights()[..self.game.critic.len()]),
             ));
         }
         out
@@ -145,7 +147,7 @@ pub fn fly<R: FlatReference + Clone>(
         ..SimConfig::default()
     };
     let sim = Sim::new(*plant, ff.clone(), config).expect("mission settings are valid");
-    let initial = game.critic_rel_error(ctl.initial_weights());
+    let initial = game.critic_rel_error(&ctl.initial_weights()[..game.critic.len()]);
     let per_second = (1.0 / sim.config().control_period).round() as usize;
     let mut traced = Traced {
         ctl,
@@ -174,7 +176,8 @@ pub fn fly<R: FlatReference + Clone>(
         mean_position_error: mean,
         final_position_error: final_err,
         critic_rel_error_vs_gare_initial: initial,
-        critic_rel_error_vs_gare_final: game.critic_rel_error(traced.ctl.weights()),
+        critic_rel_error_vs_gare_final: game
+            .critic_rel_error(&traced.ctl.weights()[..game.critic.len()]),
         critic_trace: traced.trace,
         stack: traced.ctl.stack_diagnostics(),
         learning: traced.ctl.status(),

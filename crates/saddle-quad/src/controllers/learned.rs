@@ -78,11 +78,13 @@
 //! life because the learner holds references to them; the game's reference point is moved
 //! through interior mutability (relaxed atomics, [`crate::error_system`]).
 
+use alloc::format;
 use alloc::vec;
 use alloc::vec::Vec;
 
 use nalgebra::{Vector4, Vector6};
-use saddle_core::basis::{Basis, QuadraticBasis};
+use saddle_core::basis::{Basis, BasisError, NetworkDims, QuadraticBasis, QuadraticNetworkBasis};
+use saddle_core::check::{positive, positive_bound, FieldError};
 use saddle_core::learner::{
     ActorKind, ConfigError, CriticLaw, Exploration, InitialWeights, LearnerConfig, LearnerDriver,
     OffTrajectory, OnlineLearner, Problem, QuadraticState, Replay, StackConfig,
@@ -156,16 +158,9 @@ impl IntegralAction {
 
     /// Checks the fields (errors name `integral.<field>`).
     pub fn validate(&self) -> Result<(), LearnedError> {
-        let bad = |field, problem| Err(LearnedError::Setting { field, problem });
-        if !(self.q_i.is_finite() && self.q_i > 0.0) {
-            return bad("integral.q_i", "must be finite and > 0");
-        }
-        if self.limit.is_nan() || self.limit <= 0.0 {
-            return bad("integral.limit", "must be > 0 (INFINITY: no clamp)");
-        }
-        if !(self.sample_box.is_finite() && self.sample_box > 0.0) {
-            return bad("integral.sample_box", "must be finite and > 0");
-        }
+        positive("integral.q_i", self.q_i)?;
+        positive_bound("integral.limit", self.limit)?;
+        positive("integral.sample_box", self.sample_box)?;
         Ok(())
     }
 }
@@ -179,14 +174,12 @@ pub enum LearnedError {
     /// The input saturation / cost is unusable.
     #[error("input cost: {0}")]
     Saturation(#[from] SaturationError),
-    /// A controller setting is unusable.
-    #[error("`{field}` {problem}")]
-    Setting {
-        /// Field name.
-        field: &'static str,
-        /// What is wrong.
-        problem: &'static str,
-    },
+    /// A controller setting is unusable (its field is named).
+    #[error("learned controller {0}")]
+    Setting(#[from] FieldError),
+    /// The critic basis could not be built (network sizes, parameters, input scales).
+    #[error("critic basis: {0}")]
+    Basis(#[from] BasisError),
 }
 
 /// Settings of the learned controller.
@@ -219,6 +212,34 @@ pub struct LearnedSettings {
     /// must have as many) and a 12-entry off-trajectory half-width is extended with
     /// [`IntegralAction::sample_box`] ([`Self::learner_config`]).
     pub integral: Option<IntegralAction>,
+    /// The critic's basis: the quadratic `eᵀPe` (default), or quadratic plus the features of
+    /// a frozen tanh network, valid farther from the reference ([`NetworkCritic`]).
+    pub critic: CriticBasis,
+}
+
+/// Which basis the critic `V̂ = Wᵀφ(e)` (eq. 30) uses.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum CriticBasis {
+    /// All `e_i e_j`, `i <= j` ([`QuadraticBasis`]): exact for the linearized game, accurate
+    /// only near the reference.
+    #[default]
+    Quadratic,
+    /// The quadratic monomials plus the centred units of a frozen network
+    /// ([`QuadraticNetworkBasis`]); the weights `W` (78 + `H2`) are still learned linearly,
+    /// so the stack, the hold rule and the value-sign guard apply unchanged.
+    Network(NetworkCritic),
+}
+
+/// A frozen network's shape and parameters, as a weights file stores them
+/// ([`QuadraticNetworkBasis::from_params`] gives their layout).
+#[derive(Clone, Debug, PartialEq)]
+pub struct NetworkCritic {
+    /// `n -> H1 -> H2`; `n` must be 12.
+    pub dims: NetworkDims,
+    /// The input scales `c` (the network sees `e_j / c_j`).
+    pub input_scales: Vec<Real>,
+    /// The flat parameters `θ = [W1 | b1 | W2 | b2]`.
+    pub theta: Vec<Real>,
 }
 
 /// The half-widths of the off-trajectory box (DESIGN.md §4: about
@@ -299,6 +320,7 @@ impl LearnedSettings {
             error_clip: ERROR_CLIP,
             sample_box: SAMPLE_BOX,
             integral: None,
+            critic: CriticBasis::Quadratic,
         }
     }
 
@@ -363,29 +385,44 @@ impl LearnedSettings {
             error_clip: ERROR_CLIP,
             sample_box: [Real::INFINITY; 12],
             integral: None,
+            critic: CriticBasis::Quadratic,
         }
     }
 
     /// Checks the controller's own fields (the learner checks its configuration).
     pub fn validate(&self) -> Result<(), LearnedError> {
-        let bad = |field, problem| Err(LearnedError::Setting { field, problem });
-        if !(self.gamma.is_finite() && self.gamma > 0.0) {
-            return bad("gamma", "must be finite and > 0");
+        positive("gamma", self.gamma)?;
+        positive("q", self.q)?;
+        for (i, r) in self.r.iter().enumerate() {
+            positive(&format!("r[{i}]"), *r)?;
         }
-        if !(self.q.is_finite() && self.q > 0.0) {
-            return bad("q", "must be finite and > 0");
+        for (i, c) in self.error_clip.iter().enumerate() {
+            positive_bound(&format!("error_clip[{i}]"), *c)?;
         }
-        if !self.r.iter().all(|r| r.is_finite() && *r > 0.0) {
-            return bad("r", "every entry must be finite and > 0");
-        }
-        if !self.error_clip.iter().all(|c| *c > 0.0) {
-            return bad("error_clip", "every entry must be > 0 (INFINITY: no clip)");
-        }
-        if !self.sample_box.iter().all(|c| *c > 0.0) {
-            return bad("sample_box", "every entry must be > 0 (INFINITY: no box)");
+        for (i, c) in self.sample_box.iter().enumerate() {
+            positive_bound(&format!("sample_box[{i}]"), *c)?;
         }
         if let Some(ia) = &self.integral {
             ia.validate()?;
+        }
+        if let CriticBasis::Network(net) = &self.critic {
+            if self.integral.is_some() {
+                return Err(FieldError::invalid(
+                    "critic",
+                    "the network critic is defined on the 12-state game; integral action needs the quadratic critic",
+                )
+                .into());
+            }
+            if net.dims.n != 12 {
+                return Err(FieldError::invalid(
+                    "critic.dims.n",
+                    format!(
+                        "must be 12 (the tracking error's states), got {}",
+                        net.dims.n
+                    ),
+                )
+                .into());
+            }
         }
         Ok(())
     }
@@ -400,13 +437,64 @@ enum GameSystem {
     Integral(IntegralTrackingError),
 }
 
-/// What the learner borrows: the error system, the 78-term quadratic basis, `Q(e) = q eᵀe`
-/// and `R_s` (eq. 16); with integral action the 15-state augmented system, the 120-term
-/// basis and `Q = diag(q I₁₂, q_i I₃)`. Build it once, then [`LearnedController::new`] on a reference to it.
+/// The critic basis of a game, built from [`CriticBasis`].
+#[derive(Clone, Debug)]
+pub enum GameBasis {
+    /// [`CriticBasis::Quadratic`].
+    Quadratic(QuadraticBasis),
+    /// [`CriticBasis::Network`].
+    Network(QuadraticNetworkBasis),
+}
+
+impl GameBasis {
+    fn get(&self) -> &dyn Basis {
+        match self {
+            GameBasis::Quadratic(b) => b,
+            GameBasis::Network(b) => b,
+        }
+    }
+}
+
+/// Forwards every method, the overridden products included, so each basis keeps its fast
+/// paths.
+impl Basis for GameBasis {
+    fn dim(&self) -> usize {
+        self.get().dim()
+    }
+    fn len(&self) -> usize {
+        self.get().len()
+    }
+    fn eval(&self, x: &[Real], phi: &mut [Real]) {
+        self.get().eval(x, phi)
+    }
+    fn jacobian(&self, x: &[Real], jac: &mut [Real]) {
+        self.get().jacobian(x, jac)
+    }
+    fn write_name(&self, i: usize, out: &mut dyn core::fmt::Write) -> core::fmt::Result {
+        self.get().write_name(i, out)
+    }
+    fn scratch_len(&self) -> usize {
+        self.get().scratch_len()
+    }
+    fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], scratch: &mut [Real]) {
+        self.get().jacobian_tr_mul(x, w, out, scratch)
+    }
+    fn jacobian_mul(&self, x: &[Real], v: &[Real], out: &mut [Real], scratch: &mut [Real]) {
+        self.get().jacobian_mul(x, v, out, scratch)
+    }
+    fn quadratic_form(&self, w: &[Real], p: &mut [Real]) -> bool {
+        self.get().quadratic_form(w, p)
+    }
+}
+
+/// What the learner borrows: the error system, the critic basis (the 78-term quadratic one
+/// by default), `Q(e) = q eᵀe` and `R_s` (eq. 16); with integral action the 15-state
+/// augmented system, the 120-term basis and `Q = diag(q I₁₂, q_i I₃)`. Build it once, then
+/// [`LearnedController::new`] on a reference to it.
 #[derive(Clone, Debug)]
 pub struct LearnedGame {
     system: GameSystem,
-    basis: QuadraticBasis,
+    basis: GameBasis,
     q: QuadraticState,
     cost: SaturatedCost,
     gamma: Real,
@@ -429,9 +517,16 @@ impl LearnedGame {
         }
         let sat = Saturation::new(&settings.input_bound)?;
         let cost = SaturatedCost::diagonal(sat, &settings.r)?;
+        let basis =
+            match &settings.critic {
+                CriticBasis::Quadratic => GameBasis::Quadratic(QuadraticBasis::new(n)),
+                CriticBasis::Network(net) => GameBasis::Network(
+                    QuadraticNetworkBasis::from_params(net.dims, &net.input_scales, &net.theta)?,
+                ),
+            };
         Ok(Self {
             system,
-            basis: QuadraticBasis::new(n),
+            basis,
             q: QuadraticState(q),
             cost,
             gamma: settings.gamma,
@@ -447,7 +542,7 @@ impl LearnedGame {
     }
 
     /// The critic basis.
-    pub fn basis(&self) -> &QuadraticBasis {
+    pub fn basis(&self) -> &GameBasis {
         &self.basis
     }
 
@@ -541,10 +636,11 @@ impl<'a> LearnedController<'a> {
         settings.validate()?;
         let n = game.states();
         if n != settings.game_states() {
-            return Err(LearnedError::Setting {
-                field: "integral",
-                problem: "differs from the game's (build the LearnedGame from the same settings)",
-            });
+            return Err(FieldError::invalid(
+                "integral",
+                "differs from the game's (build the LearnedGame from the same settings)",
+            )
+            .into());
         }
         let driver = LearnerDriver::new(game.problem(), settings.learner_config(), &vec![0.0; n])?;
         let l = driver.learner().layout().l;
