@@ -23,22 +23,42 @@ fn every_study_runs_end_to_end_short() {
     let dir = out_dir("short");
     let outcome = run_paper(&cfg, &ScenarioBackend, &dir).expect("paper");
     let s = &outcome.summary;
+    use saddle_lab::report::Study;
     for study in [
-        "main",
-        "attenuation",
-        "noise",
-        "buffer",
-        "paper_literal",
-        "baselines",
+        Study::Main,
+        Study::Attenuation,
+        Study::Noise,
+        Study::Buffer,
+        Study::PaperLiteral,
+        Study::Baselines,
+        Study::Integral,
     ] {
         assert!(
             s.runs.iter().any(|r| r.study == study),
             "no run of study {study}"
         );
     }
-    assert_eq!(s.runs.iter().filter(|r| r.study == "noise").count(), 5);
-    assert_eq!(s.runs.iter().filter(|r| r.study == "buffer").count(), 4);
-    assert_eq!(s.runs.iter().filter(|r| r.study == "baselines").count(), 5);
+    assert_eq!(
+        s.runs
+            .iter()
+            .filter(|r| r.study == saddle_lab::report::Study::Noise)
+            .count(),
+        5
+    );
+    assert_eq!(
+        s.runs
+            .iter()
+            .filter(|r| r.study == saddle_lab::report::Study::Buffer)
+            .count(),
+        4
+    );
+    assert_eq!(
+        s.runs
+            .iter()
+            .filter(|r| r.study == saddle_lab::report::Study::Baselines)
+            .count(),
+        5
+    );
     for r in &s.runs {
         assert!(r.error.is_none(), "{} not flown: {:?}", r.name, r.error);
         assert!(r.sim_time_s > 0.0, "{}", r.name);
@@ -56,7 +76,11 @@ fn every_study_runs_end_to_end_short() {
     assert!(main.l2_gain_slack.is_some());
     // The default learned controller starts from a warm start that is not the answer.
     assert!(main.critic_rel_error_vs_gare_initial.unwrap() > 0.05);
-    let att = s.runs.iter().find(|r| r.study == "attenuation").unwrap();
+    let att = s
+        .runs
+        .iter()
+        .find(|r| r.study == saddle_lab::report::Study::Attenuation)
+        .unwrap();
     assert!(att.attenuation_ratio.is_some());
     for f in ["summary.json", "report.md"] {
         assert!(dir.join(f).is_file(), "{f}");
@@ -143,7 +167,10 @@ fn paper_files_are_exactly_the_paper_runs() {
     let main = specs.iter().find(|r| r.name == "main").unwrap();
     assert_eq!(main.chain().len(), 2);
     assert_eq!(main.chain()[1].name, "attenuation");
-    assert_eq!(main.chain()[1].study, "attenuation");
+    assert_eq!(
+        main.chain()[1].study,
+        saddle_lab::report::Study::Attenuation
+    );
 }
 
 /// `attenuation.toml` flown alone reads `main.toml` from disk (`controller.after`), flies it

@@ -59,7 +59,7 @@ fn metrics_match_known_answers() {
     assert!((stats.max - a).abs() < 1e-5, "max {}", stats.max);
     assert!((stats.from - 10.0).abs() < 1e-9);
     let facts = RunFacts {
-        study: "main".into(),
+        study: saddle_lab::report::Study::Main,
         controller: "learned".into(),
         gamma: 4.0,
         value_at_start: Some(7.0),
@@ -106,7 +106,7 @@ fn summary_json_has_the_issue_keys_with_their_types() {
     let mut learned = RunSummary::from_trace(
         &tr,
         RunFacts {
-            study: "main".into(),
+            study: saddle_lab::report::Study::Main,
             controller: "learned".into(),
             gamma: 4.0,
             value_at_start: Some(1.0),
@@ -121,7 +121,7 @@ fn summary_json_has_the_issue_keys_with_their_types() {
     let mut diverged = RunSummary::from_trace(
         &tr,
         RunFacts {
-            study: "baselines".into(),
+            study: saddle_lab::report::Study::Baselines,
             controller: "pid".into(),
             divergence: Some("t = 3 s: tilt above 80°".into()),
             gamma: 4.0,
@@ -186,19 +186,19 @@ fn summary_json_has_the_issue_keys_with_their_types() {
 
     let studies = [
         StudyInfo {
-            key: "main".into(),
+            key: saddle_lab::report::Study::Main,
             title: "Main mission".into(),
             description: "d".into(),
             figures: vec!["fig03_position_errors".into()],
         },
         StudyInfo {
-            key: "baselines".into(),
+            key: saddle_lab::report::Study::Baselines,
             title: "Baselines".into(),
             description: "b".into(),
             figures: vec![],
         },
         StudyInfo {
-            key: "noise".into(),
+            key: saddle_lab::report::Study::Noise,
             title: "Noise".into(),
             description: "n".into(),
             figures: vec![],

@@ -3,7 +3,7 @@
 //! `saddle run scenarios/paper/<run>.toml` give the same log bytes.
 
 use super::{Backend, Flown, RunSpec};
-use crate::report::{Settings, Trace};
+use crate::report::{Settings, Study, Trace};
 use crate::scenario::fly::{self, preset_settings};
 use crate::scenario::{ControllerKind, LearnedPreset, Scenario};
 use crate::sim::{Log, SimStatus};
@@ -50,7 +50,10 @@ impl Backend for ScenarioBackend {
     /// The report's settings table, from the main run's file (the first run if there is no
     /// `main`).
     fn settings(&self, runs: &[RunSpec]) -> Settings {
-        let main = runs.iter().find(|r| r.study == "main").or(runs.first());
+        let main = runs
+            .iter()
+            .find(|r| r.study == Study::Main)
+            .or(runs.first());
         let (c, sim, output) = match main {
             Some(r) => (
                 r.scenario.controller.clone(),

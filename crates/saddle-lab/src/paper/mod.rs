@@ -16,11 +16,11 @@
 //! Who flies a run is a [`Backend`]: the orchestration here knows nothing of the loop or the
 //! controllers, so it is tested with synthetic backends; [`ScenarioBackend`] is the real one.
 
-use crate::report::figures::Written;
+use crate::report::figures::{figure_stems, Written};
 use crate::report::summary::SUMMARY_SCHEMA_VERSION;
 use crate::report::{
     write_paper_figures, write_report, PaperFigures, ReportError, RunFacts, RunSummary, Settings,
-    StudyInfo, Summary, Trace,
+    Study, StudyInfo, Summary, Trace,
 };
 use crate::scenario::{self, ControllerKind, LearnedPreset, Scenario, ScenarioError};
 use rayon::prelude::*;
@@ -44,8 +44,8 @@ pub enum Label {
 pub struct PaperRun {
     /// File name under [`SCENARIO_DIR`] (its stem is the run's name).
     pub file: &'static str,
-    /// Study key (a section of `report.md`, a group of figures).
-    pub study: &'static str,
+    /// Study (a section of `report.md`, a group of figures).
+    pub study: Study,
     /// Legend label.
     pub label: Label,
     /// The file's text, embedded at build time.
@@ -53,7 +53,7 @@ pub struct PaperRun {
 }
 
 macro_rules! paper_run {
-    ($file:literal, $study:literal, $label:expr) => {
+    ($file:literal, $study:expr, $label:expr) => {
         PaperRun {
             file: $file,
             study: $study,
@@ -66,35 +66,43 @@ macro_rules! paper_run {
 /// Every run of `saddle paper`, in report order. A file whose `controller.after` names
 /// another is flown right after it, with its controller (the attenuation test).
 pub const RUNS: [PaperRun; 19] = [
-    paper_run!("main.toml", "main", Label::Text("main")),
+    paper_run!("main.toml", Study::Main, Label::Text("main")),
     paper_run!(
         "attenuation.toml",
-        "attenuation",
+        Study::Attenuation,
         Label::Text("attenuation test")
     ),
-    paper_run!("noise1.toml", "noise", Label::NoiseSigma),
-    paper_run!("noise2.toml", "noise", Label::NoiseSigma),
-    paper_run!("noise3.toml", "noise", Label::NoiseSigma),
-    paper_run!("noise4.toml", "noise", Label::NoiseSigma),
-    paper_run!("noise5.toml", "noise", Label::NoiseSigma),
-    paper_run!("buffer_none.toml", "buffer", Label::Text("none")),
-    paper_run!("buffer_small.toml", "buffer", Label::Text("small")),
-    paper_run!("buffer_original.toml", "buffer", Label::Text("original")),
-    paper_run!("buffer_large.toml", "buffer", Label::Text("large")),
+    paper_run!("noise1.toml", Study::Noise, Label::NoiseSigma),
+    paper_run!("noise2.toml", Study::Noise, Label::NoiseSigma),
+    paper_run!("noise3.toml", Study::Noise, Label::NoiseSigma),
+    paper_run!("noise4.toml", Study::Noise, Label::NoiseSigma),
+    paper_run!("noise5.toml", Study::Noise, Label::NoiseSigma),
+    paper_run!("buffer_none.toml", Study::Buffer, Label::Text("none")),
+    paper_run!("buffer_small.toml", Study::Buffer, Label::Text("small")),
+    paper_run!(
+        "buffer_original.toml",
+        Study::Buffer,
+        Label::Text("original")
+    ),
+    paper_run!("buffer_large.toml", Study::Buffer, Label::Text("large")),
     paper_run!(
         "paper_literal.toml",
-        "paper_literal",
+        Study::PaperLiteral,
         Label::Text("paper-literal")
     ),
-    paper_run!("cmp_learned.toml", "baselines", Label::Text("learned")),
-    paper_run!("cmp_lqr.toml", "baselines", Label::Text("lqr")),
-    paper_run!("cmp_hinf.toml", "baselines", Label::Text("hinf")),
-    paper_run!("cmp_se3.toml", "baselines", Label::Text("se3")),
-    paper_run!("cmp_pid.toml", "baselines", Label::Text("pid")),
-    paper_run!("push.toml", "integral", Label::Text("no integral action")),
+    paper_run!("cmp_learned.toml", Study::Baselines, Label::Text("learned")),
+    paper_run!("cmp_lqr.toml", Study::Baselines, Label::Text("lqr")),
+    paper_run!("cmp_hinf.toml", Study::Baselines, Label::Text("hinf")),
+    paper_run!("cmp_se3.toml", Study::Baselines, Label::Text("se3")),
+    paper_run!("cmp_pid.toml", Study::Baselines, Label::Text("pid")),
+    paper_run!(
+        "push.toml",
+        Study::Integral,
+        Label::Text("no integral action")
+    ),
     paper_run!(
         "push_integral.toml",
-        "integral",
+        Study::Integral,
         Label::Text("integral action")
     ),
 ];
@@ -118,8 +126,8 @@ pub fn controller_name(c: &scenario::ControllerSpec) -> String {
 pub struct RunSpec {
     /// Unique name (`logs/<name>.csv`): the scenario's name.
     pub name: String,
-    /// Study key.
-    pub study: &'static str,
+    /// Study.
+    pub study: Study,
     /// Legend label.
     pub label: String,
     /// One-line description for the report: the scenario's.
@@ -338,15 +346,15 @@ pub fn study_infos(runs: &[RunSpec]) -> Vec<StudyInfo> {
     let all: Vec<&RunSpec> = runs.iter().flat_map(|r| r.chain()).collect();
     let gamma = all
         .iter()
-        .find(|r| r.study == "main")
+        .find(|r| r.study == Study::Main)
         .map_or(f64::NAN, |r| r.gamma());
-    let attenuation = all.iter().find(|r| r.study == "attenuation");
+    let attenuation = all.iter().find(|r| r.study == Study::Attenuation);
     let att_gamma = attenuation.map_or(f64::NAN, |r| r.gamma());
     let att_duration = attenuation.map_or(f64::NAN, |r| r.scenario.sim.duration);
     let f = |v: &[&str]| v.iter().map(|s| s.to_string()).collect();
     vec![
         StudyInfo {
-            key: "main".into(),
+            key: Study::Main,
             title: "Main mission (Figs 2-7)".into(),
             description: format!(
                 "The paper's mission: circle of radius 5 m at 24 m, yaw π/8, start at the origin at \
@@ -358,10 +366,10 @@ pub fn study_infos(runs: &[RunSpec]) -> Vec<StudyInfo> {
                  error, eq. 62).",
                 gamma
             ),
-            figures: f(&["fig02_trajectory_3d", "fig03_position_errors", "fig04_velocity_errors", "fig05_attitude", "fig06_operator", "fig07_adversary"]),
+            figures: f(figure_stems(Study::Main)),
         },
         StudyInfo {
-            key: "attenuation".into(),
+            key: Study::Attenuation,
             title: "Attenuation test (Fig. 14, eq. 62)".into(),
             description: format!(
                 "After the main mission the weights are frozen; the vehicle starts on the reference \
@@ -370,41 +378,41 @@ pub fn study_infos(runs: &[RunSpec]) -> Vec<StudyInfo> {
                 att_duration,
                 att_gamma * att_gamma
             ),
-            figures: f(&["fig14_attenuation"]),
+            figures: f(figure_stems(Study::Attenuation)),
         },
         StudyInfo {
-            key: "noise".into(),
+            key: Study::Noise,
             title: "Noise study (Figs 8-10)".into(),
             description: "The main run (solid) and five runs with white measurement noise on what \
                  the controller sees (faded): two low levels, three high."
                 .into(),
-            figures: f(&["fig08_noise_position_errors", "fig09_noise_operator", "fig10_noise_adversary"]),
+            figures: f(figure_stems(Study::Noise)),
         },
         StudyInfo {
-            key: "buffer".into(),
+            key: Study::Buffer,
             title: "Buffer study (Figs 11-13)".into(),
             description: "The history stack (the paper's experience-replay buffer) with no data, a \
                  small, the original and a large capacity."
                 .into(),
-            figures: f(&["fig11_buffer_position_errors", "fig12_buffer_operator", "fig13_buffer_adversary"]),
+            figures: f(figure_stems(Study::Buffer)),
         },
         StudyInfo {
-            key: "paper_literal".into(),
+            key: Study::PaperLiteral,
             title: "Paper-literal configuration".into(),
             description: "The laws exactly as printed, beside the default; reported whatever it does."
                 .into(),
-            figures: Vec::new(),
+            figures: f(figure_stems(Study::PaperLiteral)),
         },
         StudyInfo {
-            key: "baselines".into(),
+            key: Study::Baselines,
             title: "Baselines on the same mission and adversary".into(),
             description: "Every controller meets the same hover-GARE worst-case adversary with the \
                  same tilt limit."
                 .into(),
-            figures: f(&["cmp01_baselines_trajectory", "cmp02_baselines_error_tilt", "cmp03_baselines_operator"]),
+            figures: f(figure_stems(Study::Baselines)),
         },
         StudyInfo {
-            key: "integral".into(),
+            key: Study::Integral,
             title: "Integral action under a constant push".into(),
             description: "The main mission with a constant exogenous push on the actuator channels \
                  (0.3 N of thrust, 1 mN m on roll and pitch) on top of the learned adversary, \
@@ -412,7 +420,7 @@ pub fn study_infos(runs: &[RunSpec]) -> Vec<StudyInfo> {
                  integral as three more game states, 120 critic weights, compared with the \
                  augmented hover GARE). The RMS over the last window is the steady offset."
                 .into(),
-            figures: Vec::new(),
+            figures: f(figure_stems(Study::Integral)),
         },
     ]
 }
@@ -456,11 +464,11 @@ pub fn run_paper(
     });
 
     let mut summaries = Vec::new();
-    let mut traces: Vec<(String, &'static str, Trace)> = Vec::new();
+    let mut traces: Vec<(String, Study, Trace)> = Vec::new();
     for (spec, (result, wall)) in specs.iter().zip(results) {
         let chain = spec.chain();
         let facts = |run: &RunSpec| RunFacts {
-            study: run.study.into(),
+            study: run.study,
             controller: run.controller.clone(),
             description: run.description.clone(),
             gamma: run.gamma(),
@@ -514,7 +522,7 @@ pub fn run_paper(
     }
 
     let find = |name: &str| traces.iter().find(|t| t.0 == name).map(|t| &t.2);
-    let of_study = |study: &str| {
+    let of_study = |study: Study| {
         traces
             .iter()
             .filter(|t| t.1 == study)
@@ -523,14 +531,14 @@ pub fn run_paper(
     };
     let figs = PaperFigures {
         main: find("main"),
-        noise: of_study("noise"),
-        buffer: of_study("buffer"),
-        attenuation: of_study("attenuation"),
+        noise: of_study(Study::Noise),
+        buffer: of_study(Study::Buffer),
+        attenuation: of_study(Study::Attenuation),
         gamma: specs
             .iter()
-            .find(|r| r.study == "main")
+            .find(|r| r.study == Study::Main)
             .map_or(f64::NAN, RunSpec::gamma),
-        comparison: of_study("baselines"),
+        comparison: of_study(Study::Baselines),
     };
     let figures = write_paper_figures(&figs_dir, &figs)?;
     let summary = Summary {

@@ -7,7 +7,7 @@
 //! [`MAX_POINTS`] samples per line, invisible at print size, so a figure renders in milliseconds.
 
 use crate::report::trace::{decimate, Trace};
-use crate::report::ReportError;
+use crate::report::{ReportError, Study};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -645,6 +645,49 @@ pub struct PaperFigures<'a> {
     pub comparison: Vec<&'a Trace>,
 }
 
+/// The figure stems of each study, in the report's order: the one list that
+/// [`write_paper_figures`] writes and `report.md` shows under the study's table.
+pub const MAIN_FIGURES: [&str; 6] = [
+    "fig02_trajectory_3d",
+    "fig03_position_errors",
+    "fig04_velocity_errors",
+    "fig05_attitude",
+    "fig06_operator",
+    "fig07_adversary",
+];
+/// The noise study's figures (Figs 8-10).
+pub const NOISE_FIGURES: [&str; 3] = [
+    "fig08_noise_position_errors",
+    "fig09_noise_operator",
+    "fig10_noise_adversary",
+];
+/// The buffer study's figures (Figs 11-13).
+pub const BUFFER_FIGURES: [&str; 3] = [
+    "fig11_buffer_position_errors",
+    "fig12_buffer_operator",
+    "fig13_buffer_adversary",
+];
+/// The attenuation test's figure (Fig. 14).
+pub const ATTENUATION_FIGURES: [&str; 1] = ["fig14_attenuation"];
+/// The baseline comparison's figures.
+pub const BASELINE_FIGURES: [&str; 3] = [
+    "cmp01_baselines_trajectory",
+    "cmp02_baselines_error_tilt",
+    "cmp03_baselines_operator",
+];
+
+/// The figures of `study` (none for the studies shown as tables only).
+pub fn figure_stems(study: Study) -> &'static [&'static str] {
+    match study {
+        Study::Main => &MAIN_FIGURES,
+        Study::Noise => &NOISE_FIGURES,
+        Study::Buffer => &BUFFER_FIGURES,
+        Study::Attenuation => &ATTENUATION_FIGURES,
+        Study::Baselines => &BASELINE_FIGURES,
+        Study::PaperLiteral | Study::Integral => &[],
+    }
+}
+
 /// A written figure: its number/name stem and the files.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Written {
@@ -677,33 +720,33 @@ pub fn write_paper_figures(
         let runs = [Run::main(main)];
         let t = "Fig. 2: trajectory of the main mission (desired circle in red)";
         put(
-            "fig02_trajectory_3d",
+            MAIN_FIGURES[0],
             t,
-            trajectory(dir, "fig02_trajectory_3d", t, &runs)?,
+            trajectory(dir, MAIN_FIGURES[0], t, &runs)?,
         );
         let panels: [(&str, &str, &[Channel]); 5] = [
             (
-                "fig03_position_errors",
+                MAIN_FIGURES[1],
                 "Fig. 3: position tracking errors",
                 &POSITION_ERRORS,
             ),
             (
-                "fig04_velocity_errors",
+                MAIN_FIGURES[2],
                 "Fig. 4: velocity tracking errors",
                 &VELOCITY_ERRORS,
             ),
             (
-                "fig05_attitude",
+                MAIN_FIGURES[3],
                 "Fig. 5: attitude (desired dashed)",
                 &ATTITUDE,
             ),
             (
-                "fig06_operator",
+                MAIN_FIGURES[4],
                 "Fig. 6: operator signals u_o = u − u_d",
                 &OPERATOR,
             ),
             (
-                "fig07_adversary",
+                MAIN_FIGURES[5],
                 "Fig. 7: adversary inputs applied to the plant",
                 &ADVERSARY,
             ),
@@ -716,17 +759,17 @@ pub fn write_paper_figures(
             runs.extend(figs.noise.iter().map(|t| Run::faded(t)));
             let panels: [(&str, &str, &[Channel]); 3] = [
                 (
-                    "fig08_noise_position_errors",
+                    NOISE_FIGURES[0],
                     "Fig. 8: position errors, noise study",
                     &POSITION_ERRORS,
                 ),
                 (
-                    "fig09_noise_operator",
+                    NOISE_FIGURES[1],
                     "Fig. 9: operator signals, noise study",
                     &OPERATOR,
                 ),
                 (
-                    "fig10_noise_adversary",
+                    NOISE_FIGURES[2],
                     "Fig. 10: adversary inputs, noise study",
                     &ADVERSARY,
                 ),
@@ -740,17 +783,17 @@ pub fn write_paper_figures(
         let runs: Vec<Run<'_>> = figs.buffer.iter().map(|t| Run::normal(t)).collect();
         let panels: [(&str, &str, &[Channel]); 3] = [
             (
-                "fig11_buffer_position_errors",
+                BUFFER_FIGURES[0],
                 "Fig. 11: position errors, buffer study",
                 &POSITION_ERRORS,
             ),
             (
-                "fig12_buffer_operator",
+                BUFFER_FIGURES[1],
                 "Fig. 12: operator signals, buffer study",
                 &OPERATOR,
             ),
             (
-                "fig13_buffer_adversary",
+                BUFFER_FIGURES[2],
                 "Fig. 13: adversary inputs, buffer study",
                 &ADVERSARY,
             ),
@@ -762,7 +805,7 @@ pub fn write_paper_figures(
     if !figs.attenuation.is_empty() {
         let runs: Vec<Run<'_>> = figs.attenuation.iter().map(|t| Run::main(t)).collect();
         let (stem, title) = (
-            "fig14_attenuation",
+            ATTENUATION_FIGURES[0],
             "Fig. 14: running attenuation ratio, attenuation test",
         );
         put(
@@ -774,12 +817,12 @@ pub fn write_paper_figures(
     if !figs.comparison.is_empty() {
         let runs: Vec<Run<'_>> = figs.comparison.iter().map(|t| Run::normal(t)).collect();
         let (stem, title) = (
-            "cmp01_baselines_trajectory",
+            BASELINE_FIGURES[0],
             "Controllers on the main mission: trajectories",
         );
         put(stem, title, trajectory(dir, stem, title, &runs)?);
         let (stem, title) = (
-            "cmp02_baselines_error_tilt",
+            BASELINE_FIGURES[1],
             "Controllers on the main mission: position error and tilt",
         );
         put(
@@ -788,7 +831,7 @@ pub fn write_paper_figures(
             time_panels(dir, stem, title, &ERROR_AND_TILT, &runs)?,
         );
         let (stem, title) = (
-            "cmp03_baselines_operator",
+            BASELINE_FIGURES[2],
             "Controllers on the main mission: operator signals",
         );
         put(

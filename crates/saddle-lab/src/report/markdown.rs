@@ -2,15 +2,15 @@
 
 use crate::report::figures::Written;
 use crate::report::summary::{RunSummary, Summary};
-use crate::report::ReportError;
+use crate::report::{ReportError, Study};
 use std::fmt::Write as _;
 use std::path::Path;
 
 /// A study as the report presents it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StudyInfo {
-    /// Key matching [`RunSummary::study`].
-    pub key: String,
+    /// The study, matching [`RunSummary::study`].
+    pub key: Study,
     /// Section title.
     pub title: String,
     /// What the study does and how to read it (markdown).
@@ -106,10 +106,10 @@ pub fn checks(s: &Summary) -> Vec<Check> {
         .iter()
         .filter(|r| r.controller == "learned" && r.error.is_none())
         .collect();
-    let paper = ["main", "noise", "buffer"];
+    let paper = [Study::Main, Study::Noise, Study::Buffer];
     let paper_runs: Vec<&&RunSummary> = learned
         .iter()
-        .filter(|r| paper.contains(&r.study.as_str()))
+        .filter(|r| paper.contains(&r.study))
         .collect();
     let diverged: Vec<&str> = paper_runs
         .iter()
@@ -158,7 +158,7 @@ pub fn checks(s: &Summary) -> Vec<Check> {
     let att = s
         .runs
         .iter()
-        .find(|r| r.study == "attenuation")
+        .find(|r| r.study == Study::Attenuation)
         .and_then(|r| r.attenuation_ratio);
     let g2 = s.settings.gamma * s.settings.gamma;
     out.push(Check {
@@ -189,7 +189,7 @@ pub fn checks(s: &Summary) -> Vec<Check> {
     let att_slack = s
         .runs
         .iter()
-        .find(|r| r.study == "attenuation")
+        .find(|r| r.study == Study::Attenuation)
         .and_then(|r| r.l2_gain_slack_in_region_min.zip(r.l2_gain_slack_in_region));
     out.push(Check {
         what: "attenuation test: L2-gain slack stays ≥ 0 (e(0) = 0, not the worst-case adversary)"

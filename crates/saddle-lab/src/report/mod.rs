@@ -6,11 +6,13 @@ pub mod dissipation;
 pub mod figures;
 pub mod log_csv;
 pub mod markdown;
+pub mod study;
 pub mod summary;
 pub mod trace;
 
 pub use figures::{write_paper_figures, PaperFigures, Written};
 pub use markdown::{write_report, StudyInfo};
+pub use study::Study;
 pub use summary::{RunFacts, RunSummary, Settings, Summary};
 pub use trace::Trace;
 

@@ -9,6 +9,8 @@ use crate::report::dissipation::dissipation;
 use crate::report::trace::{max_tilt_deg, position_error_stats, Trace, N_STATE};
 use crate::report::ReportError;
 use serde::{Deserialize, Serialize};
+
+use super::Study;
 use std::path::Path;
 
 /// Version of the `summary.json` layout; bumped when a key changes meaning.
@@ -20,9 +22,8 @@ pub const SUMMARY_SCHEMA_VERSION: u32 = 1;
 pub struct RunSummary {
     /// Run name (also `logs/<name>.csv`).
     pub name: String,
-    /// Study the run belongs to (`main`, `noise`, `buffer`, `paper_literal`, `baselines`,
-    /// `attenuation`).
-    pub study: String,
+    /// Study the run belongs to.
+    pub study: Study,
     /// Controller name (`learned`, `lqr`, `hinf`, `se3`, `pid`, ...).
     pub controller: String,
     /// One line on what distinguishes this run.
@@ -83,8 +84,8 @@ pub struct RunSummary {
 /// The inputs of a [`RunSummary`] that a [`Trace`] cannot supply.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct RunFacts {
-    /// Study key.
-    pub study: String,
+    /// Study.
+    pub study: Study,
     /// Controller name.
     pub controller: String,
     /// One-line description.

@@ -33,14 +33,16 @@ pub enum FlyError {
     Input(#[from] ScenarioError),
     /// Building or running failed (exit code 1): a Riccati solve, an infeasible reference, an
     /// unwritable log.
-    #[error("{origin}: {what}: {reason}")]
+    #[error("{origin}: {what}: {source}")]
     Failed {
         /// The scenario file.
         origin: String,
         /// What was being done.
         what: &'static str,
-        /// Why it failed.
-        reason: String,
+        /// Why it failed: the typed error of the step (a `PlantError`, `QuadGameError`,
+        /// `SimError`, ...), kept as the source so a caller can inspect it.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
 }
 
@@ -64,45 +66,86 @@ pub struct Flight {
     pub gare_value_at_start: Option<f64>,
 }
 
-/// The metric columns a flight reports in a sweep's results table, in order. Wall time and
-/// the real-time factor are machine-dependent and go to `timings.csv` instead. The last two
-/// are the learned controller's skipped least-squares updates (held while its stack could
-/// not identify the critic; rejected by the value-sign guard), `NaN` for other controllers.
-pub const METRIC_COLUMNS: [&str; 11] = [
-    "rms_position_error_m",
-    "max_position_error_m",
-    "max_tilt_deg",
-    "cost_integral",
-    "ua_energy",
-    "attenuation_ratio",
-    "l2_gain_slack",
-    "sim_time_s",
-    "diverged_at_s",
-    "critic_held_updates",
-    "critic_rejected_targets",
+/// One metric column of a sweep's results table: its name and how a flight computes it
+/// (`NaN` where not defined).
+#[derive(Clone, Copy)]
+pub struct MetricColumn {
+    /// Column name.
+    pub name: &'static str,
+    /// The flight's value.
+    pub value: fn(&Flight) -> f64,
+}
+
+/// The metric columns a flight reports in a sweep's results table, in order, each name beside
+/// its value. Wall time and the real-time factor are machine-dependent and go to
+/// `timings.csv` instead. The last two are the learned controller's skipped least-squares
+/// updates (held while its stack could not identify the critic; rejected by the value-sign
+/// guard), `NaN` for other controllers.
+pub const METRICS: [MetricColumn; 11] = [
+    MetricColumn {
+        name: "rms_position_error_m",
+        value: |f| f.metrics.rms_position_error_m,
+    },
+    MetricColumn {
+        name: "max_position_error_m",
+        value: |f| f.metrics.max_position_error_m,
+    },
+    MetricColumn {
+        name: "max_tilt_deg",
+        value: |f| f.metrics.max_tilt_deg,
+    },
+    MetricColumn {
+        name: "cost_integral",
+        value: |f| f.metrics.cost_integral,
+    },
+    MetricColumn {
+        name: "ua_energy",
+        value: |f| f.metrics.ua_energy,
+    },
+    MetricColumn {
+        name: "attenuation_ratio",
+        value: |f| f.metrics.attenuation_ratio.unwrap_or(f64::NAN),
+    },
+    MetricColumn {
+        name: "l2_gain_slack",
+        value: |f| f.metrics.l2_gain_slack.unwrap_or(f64::NAN),
+    },
+    MetricColumn {
+        name: "sim_time_s",
+        value: |f| f.metrics.sim_time_s,
+    },
+    MetricColumn {
+        name: "diverged_at_s",
+        value: |f| match &f.result.status {
+            SimStatus::Diverged { t, .. } => *t,
+            SimStatus::Completed => f64::NAN,
+        },
+    },
+    MetricColumn {
+        name: "critic_held_updates",
+        value: |f| f.stack.map_or(f64::NAN, |s| s.held_updates as f64),
+    },
+    MetricColumn {
+        name: "critic_rejected_targets",
+        value: |f| f.stack.map_or(f64::NAN, |s| s.rejected_targets as f64),
+    },
 ];
+
+/// The names of [`METRICS`], in order.
+pub const METRIC_COLUMNS: [&str; METRICS.len()] = {
+    let mut names = [""; METRICS.len()];
+    let mut i = 0;
+    while i < names.len() {
+        names[i] = METRICS[i].name;
+        i += 1;
+    }
+    names
+};
 
 impl Flight {
     /// Values for [`METRIC_COLUMNS`] (`NaN` where not defined).
     pub fn metric_values(&self) -> Vec<f64> {
-        let m = &self.metrics;
-        let t_div = match &self.result.status {
-            SimStatus::Diverged { t, .. } => *t,
-            SimStatus::Completed => f64::NAN,
-        };
-        vec![
-            m.rms_position_error_m,
-            m.max_position_error_m,
-            m.max_tilt_deg,
-            m.cost_integral,
-            m.ua_energy,
-            m.attenuation_ratio.unwrap_or(f64::NAN),
-            m.l2_gain_slack.unwrap_or(f64::NAN),
-            m.sim_time_s,
-            t_div,
-            self.stack.map_or(f64::NAN, |s| s.held_updates as f64),
-            self.stack.map_or(f64::NAN, |s| s.rejected_targets as f64),
-        ]
+        METRICS.iter().map(|c| (c.value)(self)).collect()
     }
 
     /// Empty when completed; else which check fired, when, and the state.
@@ -211,11 +254,15 @@ impl RunResult {
     }
 }
 
-fn failed(origin: &str, what: &'static str, reason: impl ToString) -> FlyError {
+fn failed(
+    origin: &str,
+    what: &'static str,
+    source: impl Into<Box<dyn std::error::Error + Send + Sync>>,
+) -> FlyError {
     FlyError::Failed {
         origin: origin.to_string(),
         what,
-        reason: reason.to_string(),
+        source: source.into(),
     }
 }
 
