@@ -579,10 +579,16 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
 /// The learner configuration of `method`, with the problem's `[online]` settings applied.
 ///
 /// Shared by both methods: `duration`, `step`, `stack_capacity`, `explore_time`,
-/// `explore_amplitude`. Only for `online` (so `online-paper` stays the paper's laws and
-/// gains): `alpha`, `sample_box` (the off-trajectory box), `initial_weights` with
-/// `perturbation` (a warm start instead of the paper's `U[0,1]`).
-pub fn learner_config(problem: &Problem, method: Method, seed: u64) -> LearnerConfig {
+/// `explore_amplitude`. Only for `online`: `alpha`, `sample_box` (the off-trajectory box),
+/// `initial_weights` with `perturbation` (a warm start instead of the paper's `U[0,1]`).
+/// `online-paper` is the paper's laws, gains and start, so setting one of those four keys
+/// with it is an error that names the key ([`SolveError::BadSettings`]): a silently ignored
+/// key would make a user believe the run used it.
+pub fn learner_config(
+    problem: &Problem,
+    method: Method,
+    seed: u64,
+) -> Result<LearnerConfig, SolveError> {
     let o = &problem.online;
     let mut c = match method {
         Method::OnlinePaper => LearnerConfig::paper(),
@@ -604,6 +610,23 @@ pub fn learner_config(problem: &Problem, method: Method, seed: u64) -> LearnerCo
     if let Some(a) = o.explore_amplitude {
         c.exploration.amplitude = a;
     }
+    if method == Method::OnlinePaper {
+        let unused = [
+            ("alpha", o.alpha.is_some()),
+            ("sample_box", o.sample_box.is_some()),
+            ("initial_weights", o.initial_weights.is_some()),
+            ("perturbation", o.perturbation.is_some()),
+        ];
+        if let Some((key, _)) = unused.iter().find(|(_, set)| *set) {
+            return Err(SolveError::BadSettings {
+                method,
+                message: format!(
+                    "`online.{key}` is not used by online-paper (the paper's laws, gains and \
+                     U[0,1] start); remove it, or use --method online"
+                ),
+            });
+        }
+    }
     if method == Method::Online {
         if let Some(a) = o.alpha {
             c.alpha = a;
@@ -618,7 +641,7 @@ pub fn learner_config(problem: &Problem, method: Method, seed: u64) -> LearnerCo
             };
         }
     }
-    c
+    Ok(c)
 }
 
 fn online(problem: &Problem, method: Method, seed: u64) -> Result<Raw, SolveError> {
@@ -637,7 +660,7 @@ fn online(problem: &Problem, method: Method, seed: u64) -> Result<Raw, SolveErro
     let x0: Vec<f64> = problem
         .x0()
         .map_or_else(|| vec![1.0; problem.n()], |x| x.iter().copied().collect());
-    let cfg = learner_config(problem, method, seed);
+    let cfg = learner_config(problem, method, seed)?;
     let run =
         OnlineRun::new(pb, cfg, &x0).map_err(|e| bad(format!("learner configuration: {e}")))?;
     let report = run.run();

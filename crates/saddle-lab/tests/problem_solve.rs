@@ -227,7 +227,7 @@ fn online_settings_map_onto_the_learner_config() {
         "{text}\n[online]\nduration = 4.0\nstep = 0.01\nalpha = 3.0\nexplore_time = 1.0\ninitial_weights = [0.6, 0.1, 0.9]\nperturbation = 0.05\n"
     );
     let p = Problem::from_toml(&with, "o.toml").unwrap();
-    let c = learner_config(&p, Method::Online, 9);
+    let c = learner_config(&p, Method::Online, 9).unwrap();
     assert_eq!(
         (c.run.duration, c.run.step, c.alpha, c.seed),
         (4.0, 0.01, 3.0, 9)
@@ -240,8 +240,14 @@ fn online_settings_map_onto_the_learner_config() {
             perturbation: 0.05
         }
     );
-    // The paper-literal method keeps the paper's laws, gain and U[0,1] start.
-    let c = learner_config(&p, Method::OnlinePaper, 9);
+    // The paper-literal method keeps the paper's laws, gain and U[0,1] start: the keys it
+    // would ignore are errors naming them, the shared ones apply.
+    let e = learner_config(&p, Method::OnlinePaper, 9).unwrap_err();
+    assert!(e.is_input_error());
+    assert!(e.to_string().contains("`online.alpha`"), "{e}");
+    let shared = format!("{text}\n[online]\nduration = 4.0\nstep = 0.01\nexplore_time = 1.0\n");
+    let p_shared = Problem::from_toml(&shared, "o.toml").unwrap();
+    let c = learner_config(&p_shared, Method::OnlinePaper, 9).unwrap();
     assert_eq!(c.critic, CriticLaw::Gradient);
     assert_eq!(c.alpha, 10.0);
     assert_eq!(c.init, InitialWeights::Uniform01);
