@@ -328,14 +328,15 @@ pub fn render_report(summary: &Summary, studies: &[StudyInfo], figures: &[Writte
     md
 }
 
-/// Writes `report.md` at `path`.
+/// Writes `report.md` at `path`, atomically.
 pub fn write_report(
     path: &Path,
     summary: &Summary,
     studies: &[StudyInfo],
     figures: &[Written],
 ) -> Result<(), ReportError> {
-    std::fs::write(path, render_report(summary, studies, figures)).map_err(|e| ReportError::Io {
+    let text = render_report(summary, studies, figures);
+    crate::output::write_atomic(path, text.as_bytes()).map_err(|e| ReportError::Io {
         path: path.to_owned(),
         source: e,
     })

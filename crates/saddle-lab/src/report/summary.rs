@@ -231,11 +231,11 @@ impl Summary {
         serde_json::to_string_pretty(self).map_err(|e| ReportError::Json(e.to_string()))
     }
 
-    /// Writes `path` (pretty JSON, trailing newline).
+    /// Writes `path` (pretty JSON, trailing newline), atomically.
     pub fn write(&self, path: &Path) -> Result<(), ReportError> {
         let mut text = self.to_json()?;
         text.push('\n');
-        std::fs::write(path, text).map_err(|e| ReportError::Io {
+        crate::output::write_atomic(path, text.as_bytes()).map_err(|e| ReportError::Io {
             path: path.to_owned(),
             source: e,
         })
