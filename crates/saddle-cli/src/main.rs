@@ -4,7 +4,9 @@
 //! diverged: that is a result, reported in the output), 1 run-time failure (a solver error,
 //! a run that could not be built or flown, an output that failed while being written), 2
 //! usage or input error (bad arguments, an invalid problem or scenario file, a method that
-//! does not apply, an `--out` folder that cannot be written, found before anything flies).
+//! does not apply, an `--out` folder that cannot be written or that holds other outputs,
+//! found before anything flies), 130 a sweep stopped by Ctrl-C (its finished runs are kept
+//! and `--resume` flies the rest).
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -79,6 +81,32 @@ pub(crate) enum Failure {
     Input(anyhow::Error),
     /// Exit code 1.
     Runtime(anyhow::Error),
+    /// Exit code 130 (128 + SIGINT, the shell's code for a command stopped by Ctrl-C): the
+    /// message says what was kept and how to go on.
+    Interrupted(anyhow::Error),
+}
+
+/// Makes the first Ctrl-C stop a sweep cleanly (no run starts, the runs in flight finish, the
+/// tables are written) and a second one stop the process at once: the journal already holds
+/// every finished run, so nothing is lost but the runs in flight.
+fn cancel_on_ctrl_c() -> saddle_lab::sweep::Cancel {
+    let cancel = saddle_lab::sweep::Cancel::new();
+    let flag = cancel.clone();
+    let installed = ctrlc::set_handler(move || {
+        if flag.is_cancelled() {
+            eprintln!("\ninterrupted again: stopping now; the journal keeps every finished run");
+            std::process::exit(130);
+        }
+        flag.cancel();
+        eprintln!(
+            "\ninterrupt: no new run starts; the runs in flight finish, then the tables are \
+             written (Ctrl-C again stops at once)"
+        );
+    });
+    if let Err(e) = installed {
+        eprintln!("warning: Ctrl-C will stop the sweep at once (no handler: {e})");
+    }
+    cancel
 }
 
 fn main() -> ExitCode {
@@ -88,7 +116,7 @@ fn main() -> ExitCode {
         Command::Suite(args) => suite_cmd::run(&args),
         Command::Paper(args) => paper::run(&args),
         Command::Run(args) => run::run(&args),
-        Command::Sweep(args) => sweep::sweep(&args),
+        Command::Sweep(args) => sweep::sweep(&args, &cancel_on_ctrl_c()),
         Command::Merge(args) => sweep::merge(&args),
         Command::Scenarios(args) => run::scenarios(&args),
     };
@@ -101,6 +129,10 @@ fn main() -> ExitCode {
         Err(Failure::Runtime(e)) => {
             eprintln!("error: {e}");
             ExitCode::from(1)
+        }
+        Err(Failure::Interrupted(e)) => {
+            eprintln!("{e}");
+            ExitCode::from(130)
         }
     }
 }

@@ -109,7 +109,12 @@ fn cli_shards_merge_to_the_unsharded_sweep() {
     // An incomplete merge writes what it has and exits 2 naming the missing runs.
     let o = saddle(&["merge", "s0", "--out", "part"], &d);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("missing (indices 1)"), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("1 of 3 runs missing: 1 (faults-1)"), "{e}");
+    assert!(
+        e.contains("no folder given holds 1 of them (shard 1/2)"),
+        "{e}"
+    );
 }
 
 #[cfg(not(feature = "parquet"))]

@@ -38,17 +38,14 @@ fn run_into(
     threads: usize,
     shard: Option<Shard>,
 ) {
-    let total = sweep::expand(s).unwrap().len();
+    let info = sweep::SweepInfo::new(s, &sweep::expand(s).unwrap(), shard);
     let ctx = RunContext {
         log_dir: Some(out.join("logs")),
     };
     let records = sweep::run_all(runs, &FlightRunner, &ctx, threads, &|_| {}).unwrap();
     sweep::write_outputs(
         out,
-        &s.origin,
-        &sweep::fingerprint(&s.document),
-        total,
-        shard,
+        &info,
         &s.sweep.as_ref().unwrap().columns(),
         &FlightRunner.metric_names(),
         &records,

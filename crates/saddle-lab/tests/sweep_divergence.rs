@@ -87,10 +87,7 @@ fn a_diverging_run_keeps_its_partial_log_and_the_sweep_carries_on() {
     // The results table says so.
     let m = sweep::write_outputs(
         &dir,
-        "div.toml",
-        &sweep::fingerprint(&s.document),
-        3,
-        None,
+        &sweep::SweepInfo::new(&s, &runs, None),
         &s.sweep.as_ref().unwrap().columns(),
         &names,
         &records,

@@ -76,15 +76,12 @@ fn write(
     shard: Option<Shard>,
     format: TableFormat,
 ) -> Result<sweep::Manifest, sweep::SweepError> {
-    let total = sweep::expand(s).unwrap().len();
+    let info = sweep::SweepInfo::new(s, &sweep::expand(s).unwrap(), shard);
     let ctx = RunContext { log_dir: None };
     let records = sweep::run_all(runs, &Toy, &ctx, 1, &|_| {}).unwrap();
     sweep::write_sweep_outputs(
         out,
-        &s.origin,
-        &sweep::fingerprint(&s.document),
-        total,
-        shard,
+        &info,
         s.sweep.as_ref().unwrap(),
         &Toy.metric_names(),
         &records,

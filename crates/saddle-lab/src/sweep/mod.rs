@@ -19,18 +19,31 @@
 //! Each parameter is a dotted path into the scenario (`perturbations.faults[0].time` indexes
 //! arrays); every run's document is validated before any run starts, so a typo in a sweep is
 //! an input error naming the path, not a failure hours in.
+//!
+//! A sweep survives interruption: its manifest is written before the first run, each run is
+//! appended to a journal as it finishes ([`journal`]), and the ordered tables are written
+//! from the journal at the end, so a sweep stopped at any point resumes with the runs that
+//! are missing and ends with the tables an uninterrupted sweep writes ([`folder`] tells what
+//! an output folder holds).
 
+pub mod folder;
+pub mod journal;
 #[cfg(feature = "parquet")]
 pub mod parquet_table;
 pub mod runner;
 pub mod shard;
 pub mod table;
 
-pub use runner::{run_all, FlightRunner, RunContext, RunOne, RunOutcome, RunRecord, RunStatus};
+pub use folder::{FolderState, OUTPUT_FILES};
+pub use journal::{Entry, JournalWriter, JOURNAL_FILE};
+pub use runner::{
+    run_all, run_until, Cancel, FlightRunner, RunContext, RunOne, RunOutcome, RunRecord, RunStatus,
+};
 pub use shard::Shard;
 pub use table::{
-    merge, param_kinds, read_manifest, write_outputs, write_sweep_outputs, Manifest, MergeReport,
-    ParamKind, SweepError, TableFormat, PARQUET_BUILD_HINT, PARQUET_SUPPORTED,
+    merge, param_kinds, read_manifest, write_manifest, write_outputs, write_sweep_outputs,
+    Manifest, MergeReport, ParamKind, PartReport, SweepError, SweepInfo, TableFormat,
+    PARQUET_BUILD_HINT, PARQUET_SUPPORTED,
 };
 
 use crate::scenario::{self, de, error::join, ErrorKind, Scenario, ScenarioError};
@@ -211,7 +224,6 @@ pub fn expand(base: &Scenario) -> Result<Vec<PlannedRun>, ScenarioError> {
     };
     let seeds = spec.seeds.clone().unwrap_or_else(|| vec![base.seed]);
     let total = spec.len();
-    let width = total.saturating_sub(1).to_string().len().max(1);
     let mut runs = Vec::with_capacity(total);
     for list_entry in &lists {
         // Grid combinations in mixed radix, the last key fastest.
@@ -230,7 +242,7 @@ pub fn expand(base: &Scenario) -> Result<Vec<PlannedRun>, ScenarioError> {
             }
             for &seed in &seeds {
                 let index = runs.len();
-                let id = format!("{}-{index:0width$}", base.name);
+                let id = run_id(&base.name, index, total);
                 let mut d = doc.clone();
                 for (path, value) in &params {
                     scenario::set_path(&mut d, path, value.clone()).map_err(|reason| {
@@ -283,15 +295,61 @@ pub fn describe(params: &[(String, toml::Value)]) -> String {
         .join(", ")
 }
 
-/// A stable 64-bit fingerprint (FNV-1a) of a document's canonical TOML text, so shards of
-/// different sweeps are never merged. FNV is used for its fixed, documented output, not for
-/// security.
-pub fn fingerprint(doc: &toml::Table) -> String {
-    let text = toml::to_string(doc).unwrap_or_default();
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in text.bytes() {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0100_0000_01b3);
+/// The identifier of run `index` of a sweep of `total` runs named `name`: `<name>-<index>`,
+/// the index zero-padded to the width of the last one so that the logs sort in run order.
+pub fn run_id(name: &str, index: usize, total: usize) -> String {
+    let width = total.saturating_sub(1).to_string().len().max(1);
+    format!("{name}-{index:0width$}")
+}
+
+/// The saddle version written into manifests and fingerprints: a build of another version
+/// may fly the same file differently, so its folders are not resumed or merged with this
+/// one's.
+pub const SADDLE_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// FNV-1a, 64 bits: a fixed, documented function of the bytes (the same on every platform and
+/// release, unlike `std`'s hasher), used to tell sweeps apart, not for security.
+struct Fnv1a(u64);
+
+impl Fnv1a {
+    fn new() -> Self {
+        Fnv1a(0xcbf2_9ce4_8422_2325)
     }
-    format!("{h:016x}")
+
+    fn feed(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 ^= u64::from(b);
+            self.0 = self.0.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+
+    /// A field followed by a separator, so that moving bytes between fields changes the hash.
+    fn field(&mut self, bytes: &[u8]) {
+        self.feed(bytes);
+        self.feed(&[0]);
+    }
+}
+
+/// The fingerprint of a sweep: 16 hex digits of FNV-1a (64 bits) over the saddle version,
+/// the scenario's canonical TOML text, and every run of the full (unsharded) sweep: its
+/// index, identifier, seed and canonical validated document. Comments and layout of the file
+/// do not change it; any value that changes a run does. Every shard of one sweep has the same
+/// fingerprint; `saddle merge` and `saddle sweep --resume` refuse folders whose fingerprint
+/// differs.
+pub fn fingerprint(base: &Scenario, runs: &[PlannedRun]) -> String {
+    let mut h = Fnv1a::new();
+    h.field(b"saddle sweep fingerprint 1");
+    h.field(SADDLE_VERSION.as_bytes());
+    h.field(canonical(&base.document).as_bytes());
+    h.field(runs.len().to_string().as_bytes());
+    for r in runs {
+        h.field(format!("{}\t{}\t{}", r.index, r.id, r.seed).as_bytes());
+        h.field(canonical(&r.scenario.document).as_bytes());
+    }
+    format!("{:016x}", h.0)
+}
+
+/// A document's TOML text as the `toml` crate writes it (keys in a fixed order, no comments).
+fn canonical(doc: &toml::Table) -> String {
+    toml::to_string(doc).unwrap_or_default()
 }

@@ -246,7 +246,8 @@ fn column_values<T>(
     Ok((values, c.nullable.then_some(defs)))
 }
 
-/// Writes `table` to `path` (one row group, uncompressed; see the module docs).
+/// Writes `table` to `path` (one row group, uncompressed; see the module docs), atomically
+/// ([`crate::output::AtomicFile`]).
 pub fn write_parquet(path: &Path, table: &ParquetTable) -> Result<(), SweepError> {
     let err = pq_err(path);
     let fields = table
@@ -276,10 +277,11 @@ pub fn write_parquet(path: &Path, table: &ParquetTable) -> Result<(), SweepError
         .with_fields(fields)
         .build()
         .map_err(&err)?;
-    let file = File::create(path).map_err(|source| SweepError::Io {
+    let io = |source| SweepError::Io {
         path: path.to_path_buf(),
         source,
-    })?;
+    };
+    let file = crate::output::AtomicFile::create(path).map_err(io)?;
     let props = WriterProperties::builder().build();
     let mut writer =
         SerializedFileWriter::new(file, Arc::new(schema), Arc::new(props)).map_err(&err)?;
@@ -328,8 +330,7 @@ pub fn write_parquet(path: &Path, table: &ParquetTable) -> Result<(), SweepError
         }
         group.close().map_err(&err)?;
     }
-    writer.close().map_err(&err)?;
-    Ok(())
+    writer.into_inner().map_err(&err)?.commit().map_err(io)
 }
 
 /// Reads a results table written by [`write_parquet`] (any flat file of these four column

@@ -3,10 +3,13 @@
 //! Runs are independent and seeded by their own scenario, so running them on a rayon pool of
 //! any size gives the same rows in the same order (results are collected by index). A run
 //! that panics becomes a `failed` row with the panic message; a diverging run is a
-//! `diverged` row. Either way the sweep carries on.
+//! `diverged` row. Either way the sweep carries on. A [`Cancel`] flag stops it between runs:
+//! no run starts once it is set, and the runs in flight finish.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -91,6 +94,28 @@ pub trait RunOne: Sync {
     fn run(&self, run: &PlannedRun, ctx: &RunContext) -> RunOutcome;
 }
 
+/// A flag that stops a sweep between runs (set from a signal handler, or when the journal
+/// of finished runs cannot be written). Clones share the flag.
+#[derive(Clone, Debug, Default)]
+pub struct Cancel(Arc<AtomicBool>);
+
+impl Cancel {
+    /// A flag not set.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Sets the flag: no run starts after this; runs in flight finish.
+    pub fn cancel(&self) {
+        self.0.store(true, Ordering::SeqCst);
+    }
+
+    /// Whether [`Cancel::cancel`] was called.
+    pub fn is_cancelled(&self) -> bool {
+        self.0.load(Ordering::SeqCst)
+    }
+}
+
 /// Runs every run on a pool of `threads` threads (0: rayon's default, one per core), calling
 /// `on_done` after each (from the worker thread, in completion order), and returns the
 /// records in index order.
@@ -101,14 +126,31 @@ pub fn run_all<R: RunOne + ?Sized>(
     threads: usize,
     on_done: &(dyn Fn(&RunRecord) + Sync),
 ) -> Result<Vec<RunRecord>, rayon::ThreadPoolBuildError> {
+    run_until(runs, runner, ctx, threads, &Cancel::new(), on_done)
+}
+
+/// [`run_all`], stopping when `cancel` is set: a run checks the flag before it starts and is
+/// skipped if it is set, so the records returned (in index order) are the runs that were
+/// flown, every one to its end.
+pub fn run_until<R: RunOne + ?Sized>(
+    runs: &[PlannedRun],
+    runner: &R,
+    ctx: &RunContext,
+    threads: usize,
+    cancel: &Cancel,
+    on_done: &(dyn Fn(&RunRecord) + Sync),
+) -> Result<Vec<RunRecord>, rayon::ThreadPoolBuildError> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
     let n_metrics = runner.metric_names().len();
-    Ok(pool.install(|| {
+    let records: Vec<Option<RunRecord>> = pool.install(|| {
         runs.par_iter()
             .with_max_len(1)
             .map(|run| {
+                if cancel.is_cancelled() {
+                    return None;
+                }
                 let start = Instant::now();
                 let outcome = catch_unwind(AssertUnwindSafe(|| runner.run(run, ctx)))
                     .unwrap_or_else(|panic| {
@@ -134,10 +176,11 @@ pub fn run_all<R: RunOne + ?Sized>(
                     wall_time_s: start.elapsed().as_secs_f64(),
                 };
                 on_done(&record);
-                record
+                Some(record)
             })
             .collect()
-    }))
+    });
+    Ok(records.into_iter().flatten().collect())
 }
 
 /// The runner of real scenarios: flies each run with [`crate::scenario::fly::fly`], writing

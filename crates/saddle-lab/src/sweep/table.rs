@@ -8,9 +8,12 @@
 //! - `results.parquet` (cargo feature `parquet`, with [`TableFormat::Parquet`] or
 //!   [`TableFormat::Both`]): the same columns, typed (see `sweep::parquet_table`);
 //! - `timings.csv`: `index, run_id, wall_time_s` (machine-dependent, hence separate);
-//! - `sweep.json`: the manifest (scenario fingerprint, total runs, shard, indices held).
+//! - `sweep.json`: the manifest (sweep fingerprint, total runs, shard, table formats, indices
+//!   the tables hold), written before the first run and again with the tables;
+//! - `runs.jsonl`: the journal of finished runs ([`super::journal`]), the tables' source.
 //!
-//! [`merge`] joins shard folders into one folder whose `results.csv` (and `results.parquet`)
+//! Every file is written atomically ([`crate::output::write_atomic`]). [`merge`] joins shard
+//! folders, finished or not, into one folder whose `results.csv` (and `results.parquet`)
 //! equals the unsharded sweep's byte for byte.
 
 use std::collections::BTreeMap;
@@ -18,7 +21,9 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::{RunRecord, Shard, SweepSpec};
+use super::journal::{self, Entry};
+use super::{PlannedRun, RunRecord, Scenario, Shard, SweepSpec};
+use crate::output::{write_atomic, AtomicFile};
 
 /// Whether this build can write and read `results.parquet` (cargo feature `parquet`).
 pub const PARQUET_SUPPORTED: bool = cfg!(feature = "parquet");
@@ -48,6 +53,35 @@ impl TableFormat {
     /// Whether `results.parquet` is written.
     pub fn parquet(self) -> bool {
         matches!(self, TableFormat::Parquet | TableFormat::Both)
+    }
+
+    /// `csv`, `parquet` or `both`, as `--format` and the manifest spell it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TableFormat::Csv => "csv",
+            TableFormat::Parquet => "parquet",
+            TableFormat::Both => "both",
+        }
+    }
+
+    /// The inverse of [`TableFormat::as_str`].
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "csv" => Some(TableFormat::Csv),
+            "parquet" => Some(TableFormat::Parquet),
+            "both" => Some(TableFormat::Both),
+            _ => None,
+        }
+    }
+
+    /// The format holding the tables of `csv` and `parquet`; `None` for neither.
+    pub fn of(csv: bool, parquet: bool) -> Option<Self> {
+        match (csv, parquet) {
+            (true, true) => Some(TableFormat::Both),
+            (true, false) => Some(TableFormat::Csv),
+            (false, true) => Some(TableFormat::Parquet),
+            (false, false) => None,
+        }
     }
 }
 
@@ -133,24 +167,117 @@ pub enum SweepError {
     },
 }
 
-/// The manifest `sweep.json` of a results folder.
+/// The manifest `sweep.json` of a results folder. Written before the first run (with no
+/// indices) and rewritten with the tables, so a folder is recognisable as a sweep's, and as
+/// which sweep's, from the start.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Manifest {
     /// The scenario file the sweep was read from.
     pub scenario: String,
-    /// [`super::fingerprint`] of its document.
+    /// The scenario's name: run `i` is [`super::run_id`]`(name, i, total_runs)`.
+    pub name: String,
+    /// [`super::fingerprint`] of the sweep.
     pub fingerprint: String,
+    /// The saddle version that wrote the folder.
+    pub saddle_version: String,
     /// Runs in the full sweep.
     pub total_runs: usize,
     /// `"I/N"` for a shard, `None` for a whole or merged sweep.
     pub shard: Option<String>,
-    /// Indices of the runs this folder holds, ascending.
+    /// The tables the folder holds: `csv`, `parquet` or `both`.
+    pub format: String,
+    /// Indices of the runs the tables hold, ascending (the journal may hold more, if the
+    /// sweep was killed before it wrote them).
     pub indices: Vec<usize>,
     /// Header of `results.csv`.
     pub columns: Vec<String>,
-    /// Runs per status in this folder.
+    /// Runs per status in the tables.
     pub status_counts: BTreeMap<String, usize>,
+}
+
+impl Manifest {
+    /// The shard the folder holds (the whole sweep for `None`).
+    pub fn shard(&self) -> Result<Shard, String> {
+        match &self.shard {
+            None => Ok(Shard::ALL),
+            Some(s) => s.parse(),
+        }
+    }
+
+    /// The indices of the runs the folder is meant to hold: its shard's, ascending.
+    pub fn planned(&self) -> Vec<usize> {
+        let shard = self.shard().unwrap_or(Shard::ALL);
+        (0..self.total_runs)
+            .filter(|&i| shard.contains(i))
+            .collect()
+    }
+
+    /// The identifier of run `index`.
+    pub fn run_id(&self, index: usize) -> String {
+        super::run_id(&self.name, index, self.total_runs)
+    }
+
+    /// The parameter columns of the header (between `seed` and `status`).
+    pub fn param_columns(&self) -> &[String] {
+        let end = self
+            .columns
+            .iter()
+            .position(|c| c == "status")
+            .unwrap_or(self.columns.len());
+        self.columns.get(3..end).unwrap_or(&[])
+    }
+}
+
+/// What identifies a sweep (or one shard of it) in its manifest.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SweepInfo {
+    /// The scenario file.
+    pub scenario: String,
+    /// The scenario's name.
+    pub name: String,
+    /// [`super::fingerprint`] of the sweep.
+    pub fingerprint: String,
+    /// Runs in the full sweep.
+    pub total_runs: usize,
+    /// The shard, `None` for the whole sweep.
+    pub shard: Option<Shard>,
+}
+
+impl SweepInfo {
+    /// The sweep of `base` whose full run list is `all_runs` (as [`super::expand`] gives
+    /// it), or its shard `shard`.
+    pub fn new(base: &Scenario, all_runs: &[PlannedRun], shard: Option<Shard>) -> Self {
+        SweepInfo {
+            scenario: base.origin.clone(),
+            name: base.name.clone(),
+            fingerprint: super::fingerprint(base, all_runs),
+            total_runs: all_runs.len(),
+            shard,
+        }
+    }
+
+    /// The manifest of a folder holding `indices` in tables `format`.
+    fn manifest(
+        &self,
+        format: TableFormat,
+        columns: Vec<String>,
+        indices: Vec<usize>,
+        status_counts: BTreeMap<String, usize>,
+    ) -> Manifest {
+        Manifest {
+            scenario: self.scenario.clone(),
+            name: self.name.clone(),
+            fingerprint: self.fingerprint.clone(),
+            saddle_version: super::SADDLE_VERSION.to_string(),
+            total_runs: self.total_runs,
+            shard: self.shard.map(|s| s.to_string()),
+            format: format.as_str().to_string(),
+            indices,
+            columns,
+            status_counts,
+        }
+    }
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
@@ -182,16 +309,12 @@ pub fn columns(params: &[String], metrics: &[String]) -> Vec<String> {
     c
 }
 
-/// Writes `results.csv`, `timings.csv` and `sweep.json` for `records` (in index order) into
-/// `out`, creating it. The same as [`write_sweep_outputs`] with [`TableFormat::Csv`], for
+/// Writes `results.csv`, `timings.csv`, the journal and `sweep.json` for `records` (in index
+/// order) into `out`, creating it. The same as [`write_sweep_outputs`] with [`TableFormat::Csv`], for
 /// callers that have the parameter columns but not the [`SweepSpec`].
-#[allow(clippy::too_many_arguments)]
 pub fn write_outputs(
     out: &Path,
-    scenario: &str,
-    fingerprint: &str,
-    total_runs: usize,
-    shard: Option<Shard>,
+    info: &SweepInfo,
     param_columns: &[String],
     metric_names: &[String],
     records: &[RunRecord],
@@ -200,10 +323,7 @@ pub fn write_outputs(
     let kinds = vec![ParamKind::Literal; param_columns.len()];
     write_impl(
         out,
-        scenario,
-        fingerprint,
-        total_runs,
-        shard,
+        info,
         (param_columns, &kinds),
         metric_names,
         records,
@@ -211,18 +331,15 @@ pub fn write_outputs(
     )
 }
 
-/// Writes the results table(s) chosen by `format`, `timings.csv` and `sweep.json` for
-/// `records` (in index order) into `out`, creating it. A table file of the format not chosen
-/// is removed if an earlier sweep left one there, so a folder never holds two tables that
-/// disagree. Asking for Parquet from a build without the `parquet` feature is
-/// [`SweepError::NoParquet`], before anything is written.
-#[allow(clippy::too_many_arguments)]
+/// Writes the results table(s) chosen by `format`, `timings.csv`, the journal (rewritten in
+/// index order) and `sweep.json` for `records` (in index order) into `out`, creating it,
+/// each file atomically. A table file of
+/// the format not chosen is removed if an earlier sweep left one there, so a folder never
+/// holds two tables that disagree. Asking for Parquet from a build without the `parquet`
+/// feature is [`SweepError::NoParquet`], before anything is written.
 pub fn write_sweep_outputs(
     out: &Path,
-    scenario: &str,
-    fingerprint: &str,
-    total_runs: usize,
-    shard: Option<Shard>,
+    info: &SweepInfo,
     spec: &SweepSpec,
     metric_names: &[String],
     records: &[RunRecord],
@@ -230,10 +347,7 @@ pub fn write_sweep_outputs(
 ) -> Result<Manifest, SweepError> {
     write_impl(
         out,
-        scenario,
-        fingerprint,
-        total_runs,
-        shard,
+        info,
         (&spec.columns(), &param_kinds(spec)),
         metric_names,
         records,
@@ -241,13 +355,29 @@ pub fn write_sweep_outputs(
     )
 }
 
-#[allow(clippy::too_many_arguments)]
+/// Writes the manifest of a sweep about to start into `out` (creating it): no run held yet,
+/// so that a folder killed before its first run finishes is still known as this sweep's.
+pub fn write_manifest(
+    out: &Path,
+    info: &SweepInfo,
+    spec: &SweepSpec,
+    metric_names: &[String],
+    format: TableFormat,
+) -> Result<Manifest, SweepError> {
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    let m = info.manifest(
+        format,
+        columns(&spec.columns(), metric_names),
+        Vec::new(),
+        BTreeMap::new(),
+    );
+    store_manifest(out, &m)?;
+    Ok(m)
+}
+
 fn write_impl(
     out: &Path,
-    scenario: &str,
-    fingerprint: &str,
-    total_runs: usize,
-    shard: Option<Shard>,
+    info: &SweepInfo,
     (param_columns, param_kinds): (&[String], &[ParamKind]),
     metric_names: &[String],
     records: &[RunRecord],
@@ -260,26 +390,13 @@ fn write_impl(
     std::fs::create_dir_all(out).map_err(io(out))?;
     let header = columns(param_columns, metric_names);
     let path = out.join("results.csv");
+    let entries: Vec<Entry> = records.iter().map(Entry::of).collect();
     if format.csv() {
-        let mut w = csv::Writer::from_path(&path).map_err(csv_err(&path))?;
-        w.write_record(&header).map_err(csv_err(&path))?;
-        for r in records {
-            let mut row = vec![r.index.to_string(), r.id.clone(), r.seed.to_string()];
-            for c in param_columns {
-                row.push(
-                    r.params
-                        .iter()
-                        .find(|(p, _)| p == c)
-                        .map(|(_, v)| v.to_string())
-                        .unwrap_or_default(),
-                );
-            }
-            row.push(r.outcome.status.as_str().into());
-            row.push(r.outcome.diagnostic.clone());
-            row.extend(r.outcome.metrics.iter().map(|x| format_float(*x)));
-            w.write_record(&row).map_err(csv_err(&path))?;
-        }
-        w.flush().map_err(io(&path))?;
+        write_csv(
+            &path,
+            &header,
+            entries.iter().map(|e| e.csv_row(param_columns)),
+        )?;
     } else {
         remove_stale(&path)?;
     }
@@ -300,36 +417,57 @@ fn write_impl(
     }
     // Only the Parquet writer reads the kinds.
     let _ = param_kinds;
+    write_timings(out, &entries)?;
+    // The journal in index order: the tables' source, as it would be after a resume.
+    journal::write(out, &entries)?;
+    let manifest = info.manifest(
+        format,
+        header,
+        entries.iter().map(|e| e.index).collect(),
+        status_counts(&entries),
+    );
+    store_manifest(out, &manifest)?;
+    Ok(manifest)
+}
+
+/// Runs per status.
+fn status_counts(entries: &[Entry]) -> BTreeMap<String, usize> {
     let mut counts = BTreeMap::new();
-    for r in records {
+    for e in entries {
         *counts
-            .entry(r.outcome.status.as_str().to_string())
+            .entry(e.outcome.status.as_str().to_string())
             .or_insert(0) += 1;
     }
-    let tpath = out.join("timings.csv");
-    let mut t = csv::Writer::from_path(&tpath).map_err(csv_err(&tpath))?;
-    t.write_record(["index", "run_id", "wall_time_s"])
-        .map_err(csv_err(&tpath))?;
-    for r in records {
-        t.write_record([
-            r.index.to_string(),
-            r.id.clone(),
-            format_float(r.wall_time_s),
-        ])
-        .map_err(csv_err(&tpath))?;
+    counts
+}
+
+/// Writes a CSV file (header, rows) atomically.
+fn write_csv(
+    path: &Path,
+    header: &[String],
+    rows: impl Iterator<Item = Vec<String>>,
+) -> Result<(), SweepError> {
+    let file = AtomicFile::create(path).map_err(io(path))?;
+    let mut w = csv::Writer::from_writer(file);
+    w.write_record(header).map_err(csv_err(path))?;
+    for row in rows {
+        w.write_record(&row).map_err(csv_err(path))?;
     }
-    t.flush().map_err(io(&tpath))?;
-    let manifest = Manifest {
-        scenario: scenario.to_string(),
-        fingerprint: fingerprint.to_string(),
-        total_runs,
-        shard: shard.map(|s| s.to_string()),
-        indices: records.iter().map(|r| r.index).collect(),
-        columns: header,
-        status_counts: counts,
-    };
-    write_manifest(out, &manifest)?;
-    Ok(manifest)
+    let file = w.into_inner().map_err(|e| io(path)(e.into_error()))?;
+    file.commit().map_err(io(path))
+}
+
+/// Writes `timings.csv` for `entries` (in index order).
+fn write_timings(out: &Path, entries: &[Entry]) -> Result<(), SweepError> {
+    let header = ["index", "run_id", "wall_time_s"].map(String::from);
+    let rows = entries.iter().map(|e| {
+        vec![
+            e.index.to_string(),
+            e.id.clone(),
+            format_float(e.wall_time_s),
+        ]
+    });
+    write_csv(&out.join("timings.csv"), &header, rows)
 }
 
 /// Removes a table file an earlier sweep or merge left in a folder being rewritten.
@@ -340,13 +478,13 @@ fn remove_stale(path: &Path) -> Result<(), SweepError> {
     }
 }
 
-fn write_manifest(out: &Path, m: &Manifest) -> Result<(), SweepError> {
+fn store_manifest(out: &Path, m: &Manifest) -> Result<(), SweepError> {
     let path = out.join("sweep.json");
     let text = serde_json::to_string_pretty(m).map_err(|e| SweepError::Format {
         path: path.clone(),
         reason: e.to_string(),
     })?;
-    std::fs::write(&path, text + "\n").map_err(io(&path))
+    write_atomic(&path, (text + "\n").as_bytes()).map_err(io(&path))
 }
 
 /// Reads a folder's `sweep.json`.
@@ -355,11 +493,11 @@ pub fn read_manifest(dir: &Path) -> Result<Manifest, SweepError> {
     let text = std::fs::read_to_string(&path).map_err(io(&path))?;
     serde_json::from_str(&text).map_err(|e| SweepError::Format {
         path,
-        reason: e.to_string(),
+        reason: format!("not a manifest this saddle writes ({e})"),
     })
 }
 
-/// A CSV header and its rows, each with its run index (first column).
+/// A CSV header and its rows, each with its run index.
 type Rows = (Vec<String>, Vec<(usize, Vec<String>)>);
 
 /// Rows of a CSV file keyed by their first column (the run index), with the header.
@@ -404,42 +542,182 @@ fn copy_logs(dir: &Path, out: &Path) -> Result<(), SweepError> {
     Ok(())
 }
 
+/// What one folder given to [`merge`] held.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PartReport {
+    /// The folder.
+    pub dir: PathBuf,
+    /// The shard its sweep ran.
+    pub shard: Shard,
+    /// Runs it holds (its journal's, or its table's without a journal).
+    pub held: usize,
+    /// Runs its shard has.
+    pub planned: usize,
+    /// Whether its tables hold every run of its journal (false: the sweep was stopped before
+    /// it wrote them, e.g. killed).
+    pub tables_current: bool,
+}
+
+impl PartReport {
+    /// Whether it holds every run of its shard.
+    pub fn finished(&self) -> bool {
+        self.held == self.planned
+    }
+}
+
 /// What [`merge`] found.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MergeReport {
     /// The merged manifest.
     pub manifest: Manifest,
     /// Indices of the full sweep that no folder held (an incomplete merge is written, and
-    /// these are listed so the missing shards can be rerun).
+    /// these are listed so the missing runs can be flown).
     pub missing: Vec<usize>,
     /// The table files written: `results.csv` and/or `results.parquet`.
     pub tables: Vec<&'static str>,
     /// Tables present in some folders but not merged, and why.
     pub notes: Vec<String>,
+    /// Each folder given, in the order given.
+    pub parts: Vec<PartReport>,
 }
 
-/// Runs held (ascending) and runs per status, of a merged table.
-type Held = (Vec<usize>, BTreeMap<String, usize>);
+impl MergeReport {
+    /// The missing runs grouped by the folder whose shard should hold them (in the order the
+    /// folders were given), and the missing runs of shards no folder holds.
+    pub fn missing_by_part(&self) -> (Vec<(&PartReport, Vec<usize>)>, Vec<usize>) {
+        let mut by_part: Vec<(&PartReport, Vec<usize>)> =
+            self.parts.iter().map(|p| (p, Vec::new())).collect();
+        let mut orphans = Vec::new();
+        for &i in &self.missing {
+            match by_part.iter_mut().find(|(p, _)| p.shard.contains(i)) {
+                Some((_, v)) => v.push(i),
+                None => orphans.push(i),
+            }
+        }
+        by_part.retain(|(_, v)| !v.is_empty());
+        (by_part, orphans)
+    }
+}
 
-/// Joins the results folders `dirs` (shards of one sweep, in any order) into `out`. Refuses
-/// folders of different sweeps (fingerprint, size or columns differ) and a run held twice
-/// with different results.
+/// A folder's runs, read for [`merge`].
+struct Part {
+    manifest: Manifest,
+    format: TableFormat,
+    entries: Vec<Entry>,
+    tables_current: bool,
+}
+
+/// Reads a folder's manifest and runs: the journal's, or (a folder without a journal) its
+/// `results.csv`'s, with their wall times from `timings.csv`.
+fn read_part(dir: &Path) -> Result<Part, SweepError> {
+    let manifest = read_manifest(dir)?;
+    let format = TableFormat::parse(&manifest.format).ok_or_else(|| SweepError::Format {
+        path: dir.join("sweep.json"),
+        reason: format!("unknown table format `{}`", manifest.format),
+    })?;
+    if let Some(c) = journal::read(dir)? {
+        let tables_current = c.indices() == manifest.indices;
+        return Ok(Part {
+            manifest,
+            format,
+            entries: c.entries,
+            tables_current,
+        });
+    }
+    let rpath = dir.join("results.csv");
+    if !rpath.is_file() {
+        return Err(SweepError::Format {
+            path: dir.to_path_buf(),
+            reason: format!(
+                "no {} (the journal of finished runs) and no results.csv",
+                journal::JOURNAL_FILE
+            ),
+        });
+    }
+    let (header, rows) = read_rows(&rpath)?;
+    if header != manifest.columns {
+        return Err(SweepError::Format {
+            path: rpath,
+            reason: "header differs from sweep.json's columns".into(),
+        });
+    }
+    let tpath = dir.join("timings.csv");
+    let mut wall = BTreeMap::new();
+    if tpath.is_file() {
+        for (i, row) in read_rows(&tpath)?.1 {
+            if let Some(t) = row.get(2).and_then(|t| journal::decode_float(t)) {
+                wall.insert(i, t);
+            }
+        }
+    }
+    let entries = rows
+        .iter()
+        .map(|(i, row)| {
+            let t = wall.get(i).copied().unwrap_or(f64::NAN);
+            Entry::from_csv_row(&header, row, t, &rpath)
+        })
+        .collect::<Result<_, _>>()?;
+    Ok(Part {
+        manifest,
+        format,
+        entries,
+        tables_current: true,
+    })
+}
+
+/// Joins the results folders `dirs` (shards of one sweep, in any order, finished or not)
+/// into `out`. Refuses folders of different sweeps (fingerprint, size or columns differ)
+/// and a run held twice with different results.
 ///
-/// Each table format that every folder holds is merged: `results.csv` as text rows,
-/// `results.parquet` as typed rows (cargo feature `parquet`; the parts must have one schema,
-/// which [`write_sweep_outputs`] guarantees). A format only some folders hold is not merged
-/// and is named in [`MergeReport::notes`]; no format common to all is an error.
+/// A folder's runs are its journal's, so a folder whose sweep was stopped (even killed
+/// before it wrote its tables) contributes every run that finished; the runs no folder holds
+/// are [`MergeReport::missing`]. `out` gets the tables, `timings.csv`, the logs, a journal
+/// of the merged runs (so `saddle sweep --resume` can fly the missing ones into it) and the
+/// manifest.
+///
+/// Each table format that every folder's sweep writes is merged: `results.csv` from the
+/// runs, `results.parquet` from the folders' Parquet files (cargo feature `parquet`; the
+/// parts must have one schema, which [`write_sweep_outputs`] guarantees, and every part's
+/// table must hold its journal's runs). A format not merged is named in
+/// [`MergeReport::notes`]; no format merged is an error.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> {
     if dirs.is_empty() {
         return Err(SweepError::Mismatch("no folders given".into()));
     }
-    let count = |f: &str| dirs.iter().filter(|d| d.join(f).is_file()).count();
+    let parts = dirs
+        .iter()
+        .map(|d| read_part(d))
+        .collect::<Result<Vec<_>, _>>()?;
+    let first = &parts[0].manifest;
+    for (dir, p) in dirs.iter().zip(&parts).skip(1) {
+        let m = &p.manifest;
+        if first.fingerprint != m.fingerprint || first.total_runs != m.total_runs {
+            return Err(SweepError::Mismatch(format!(
+                "{} holds sweep {} ({} runs, saddle {}) but {} holds sweep {} ({} runs, saddle {})",
+                dirs[0].display(),
+                first.fingerprint,
+                first.total_runs,
+                first.saddle_version,
+                dir.display(),
+                m.fingerprint,
+                m.total_runs,
+                m.saddle_version
+            )));
+        }
+        if first.columns != m.columns {
+            return Err(SweepError::Mismatch(format!(
+                "{} and {} have different columns",
+                dirs[0].display(),
+                dir.display()
+            )));
+        }
+    }
     let mut notes = Vec::new();
-    let mut csv = false;
-    let mut parquet = false;
-    for (file, flag) in [("results.csv", &mut csv), ("results.parquet", &mut parquet)] {
-        let n = count(file);
-        *flag = n == dirs.len();
+    let n_csv = parts.iter().filter(|p| p.format.csv()).count();
+    let n_parquet = parts.iter().filter(|p| p.format.parquet()).count();
+    let csv = n_csv == dirs.len();
+    let mut parquet = n_parquet == dirs.len();
+    for (file, n) in [("results.csv", n_csv), ("results.parquet", n_parquet)] {
         if n > 0 && n < dirs.len() {
             notes.push(format!(
                 "{file} not merged: only {n} of {} folders hold one",
@@ -459,6 +737,20 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> {
         ));
         parquet = false;
     }
+    if parquet {
+        if let Some((dir, _)) = dirs.iter().zip(&parts).find(|(_, p)| !p.tables_current) {
+            let msg = format!(
+                "results.parquet not merged: {}'s table does not hold every finished run (the \
+                 sweep was stopped before it wrote its tables; `saddle sweep --resume` writes them)",
+                dir.display()
+            );
+            if !csv {
+                return Err(SweepError::Mismatch(msg));
+            }
+            notes.push(msg);
+            parquet = false;
+        }
+    }
     if !csv && !parquet {
         return Err(SweepError::Mismatch(
             "the folders share no results table (every one needs a results.csv, or every one a \
@@ -466,46 +758,42 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> {
                 .into(),
         ));
     }
-    let mut first: Option<Manifest> = None;
-    let mut timings: BTreeMap<usize, Vec<String>> = BTreeMap::new();
-    for dir in dirs {
-        let m = read_manifest(dir)?;
-        if let Some(f) = &first {
-            if f.fingerprint != m.fingerprint || f.total_runs != m.total_runs {
-                return Err(SweepError::Mismatch(format!(
-                    "{} holds sweep {} ({} runs) but {} holds sweep {} ({} runs)",
-                    dirs[0].display(),
-                    f.fingerprint,
-                    f.total_runs,
-                    dir.display(),
-                    m.fingerprint,
-                    m.total_runs
-                )));
+    let param_columns = first.param_columns().to_vec();
+    let mut runs: BTreeMap<usize, Entry> = BTreeMap::new();
+    for (dir, p) in dirs.iter().zip(&parts) {
+        for e in &p.entries {
+            if e.index >= first.total_runs {
+                return Err(SweepError::Format {
+                    path: dir.to_path_buf(),
+                    reason: format!(
+                        "run {} is beyond the sweep's {} runs",
+                        e.index, first.total_runs
+                    ),
+                });
             }
-            if f.columns != m.columns {
-                return Err(SweepError::Mismatch(format!(
-                    "{} and {} have different columns",
-                    dirs[0].display(),
-                    dir.display()
-                )));
+            if let Some(prev) = runs.get(&e.index) {
+                if prev.csv_row(&param_columns) != e.csv_row(&param_columns) {
+                    return Err(SweepError::Mismatch(format!(
+                        "run {} appears twice with different results (last in {})",
+                        e.index,
+                        dir.display()
+                    )));
+                }
             }
+            runs.insert(e.index, e.clone());
         }
-        let tpath = dir.join("timings.csv");
-        if tpath.exists() {
-            for (i, row) in read_rows(&tpath)?.1 {
-                timings.insert(i, row);
-            }
-        }
-        first.get_or_insert(m);
     }
-    let first = first.expect("dirs is non-empty");
+    let entries: Vec<Entry> = runs.into_values().collect();
     std::fs::create_dir_all(out).map_err(io(out))?;
     // A table of a format not merged now is stale, unless the output is one of the parts.
     let stale_ok = !dirs.iter().any(|d| d == out);
-    let mut held: Option<Held> = None;
     let mut tables = Vec::new();
     if csv {
-        held = Some(merge_csv(dirs, &first.columns, out)?);
+        write_csv(
+            &out.join("results.csv"),
+            &first.columns,
+            entries.iter().map(|e| e.csv_row(&param_columns)),
+        )?;
         tables.push("results.csv");
     } else if stale_ok {
         remove_stale(&out.join("results.csv"))?;
@@ -513,85 +801,52 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> {
     if parquet {
         #[cfg(feature = "parquet")]
         {
-            let h = super::parquet_table::merge(dirs, &first.columns, out)?;
-            if let Some((indices, _)) = &held {
-                if *indices != h.0 {
-                    return Err(SweepError::Mismatch(
-                        "the folders' results.csv and results.parquet hold different runs".into(),
-                    ));
-                }
+            let (indices, _) = super::parquet_table::merge(dirs, &first.columns, out)?;
+            if indices.len() != entries.len()
+                || indices.iter().zip(&entries).any(|(i, e)| *i != e.index)
+            {
+                return Err(SweepError::Mismatch(
+                    "the folders' journals and results.parquet hold different runs".into(),
+                ));
             }
-            held.get_or_insert(h);
             tables.push("results.parquet");
         }
     } else if stale_ok {
         remove_stale(&out.join("results.parquet"))?;
     }
-    let (indices, counts) = held.unwrap_or_default();
     for dir in dirs {
         copy_logs(dir, out)?;
     }
-    let tpath = out.join("timings.csv");
-    let mut t = csv::Writer::from_path(&tpath).map_err(csv_err(&tpath))?;
-    t.write_record(["index", "run_id", "wall_time_s"])
-        .map_err(csv_err(&tpath))?;
-    for row in timings.values() {
-        t.write_record(row).map_err(csv_err(&tpath))?;
-    }
-    t.flush().map_err(io(&tpath))?;
+    write_timings(out, &entries)?;
+    journal::write(out, &entries)?;
+    let format = TableFormat::of(csv, parquet).unwrap_or_default();
     let manifest = Manifest {
         shard: None,
-        indices,
-        status_counts: counts,
-        ..first
+        format: format.as_str().to_string(),
+        indices: entries.iter().map(|e| e.index).collect(),
+        status_counts: status_counts(&entries),
+        ..first.clone()
     };
-    write_manifest(out, &manifest)?;
+    store_manifest(out, &manifest)?;
     let missing = (0..manifest.total_runs)
         .filter(|i| manifest.indices.binary_search(i).is_err())
+        .collect();
+    let reports = dirs
+        .iter()
+        .zip(&parts)
+        .map(|(dir, p)| PartReport {
+            dir: dir.clone(),
+            shard: p.manifest.shard().unwrap_or(Shard::ALL),
+            held: p.entries.len(),
+            planned: p.manifest.planned().len(),
+            tables_current: p.tables_current,
+        })
         .collect();
     Ok(MergeReport {
         manifest,
         missing,
         tables,
         notes,
+        parts: reports,
     })
-}
-
-/// Merges the folders' `results.csv` (header `columns`) into `out/results.csv`.
-fn merge_csv(dirs: &[PathBuf], columns: &[String], out: &Path) -> Result<Held, SweepError> {
-    let mut results: BTreeMap<usize, Vec<String>> = BTreeMap::new();
-    for dir in dirs {
-        let rpath = dir.join("results.csv");
-        let (header, rows) = read_rows(&rpath)?;
-        if header != columns {
-            return Err(SweepError::Format {
-                path: rpath,
-                reason: "header differs from sweep.json's columns".into(),
-            });
-        }
-        for (i, row) in rows {
-            if let Some(prev) = results.get(&i) {
-                if *prev != row {
-                    return Err(SweepError::Mismatch(format!(
-                        "run {i} appears twice with different results (last in {})",
-                        dir.display()
-                    )));
-                }
-            }
-            results.insert(i, row);
-        }
-    }
-    let path = out.join("results.csv");
-    let mut w = csv::Writer::from_path(&path).map_err(csv_err(&path))?;
-    w.write_record(columns).map_err(csv_err(&path))?;
-    let status_col = columns.iter().position(|c| c == "status");
-    let mut counts = BTreeMap::new();
-    for row in results.values() {
-        w.write_record(row).map_err(csv_err(&path))?;
-        if let Some(s) = status_col.and_then(|c| row.get(c)) {
-            *counts.entry(s.clone()).or_insert(0) += 1;
-        }
-    }
-    w.flush().map_err(io(&path))?;
-    Ok((results.keys().copied().collect(), counts))
 }
