@@ -116,7 +116,9 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let status = result.status;
     let m = &result.metrics;
     std::fs::create_dir_all(&out)
-        .and_then(|_| std::fs::write(out.join("result.json"), result.to_json()))
+        .and_then(|_| {
+            saddle_lab::output::write_atomic(&out.join("result.json"), result.to_json().as_bytes())
+        })
         .map_err(|e| Failure::Runtime(anyhow!("{}: {e}", out.display())))?;
     outln!(
         "{}: {} ({} s simulated in {:.2} s wall); RMS position error {:.4} m, max tilt {:.2} deg",

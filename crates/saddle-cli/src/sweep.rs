@@ -77,10 +77,10 @@ pub struct MergeArgs {
 }
 
 /// Refused before any run flies: a night's sweep must not end in an unwritable table.
-fn check_format(format: TableFormat, origin: &str) -> Result<(), Failure> {
+fn check_format(format: TableFormat) -> Result<(), Failure> {
     if format.parquet() && !sweep::PARQUET_SUPPORTED {
         return Err(Failure::Input(anyhow!(
-            "{origin} {}: this binary was built without the `parquet` feature; {}",
+            "--format {}: this binary was built without the `parquet` feature; {}",
             format.as_str(),
             sweep::PARQUET_BUILD_HINT
         )));
@@ -196,7 +196,7 @@ fn decide(args: &SweepArgs, info: &SweepInfo, out: &Path) -> Result<Start, Failu
 /// flight finish and the tables of every finished run are written (exit code 130).
 pub fn sweep(args: &SweepArgs, cancel: &Cancel) -> Result<(), Failure> {
     if let Some(f) = args.format {
-        check_format(f.into(), "--format")?;
+        check_format(f.into())?;
     }
     let s = crate::run::load(&args.file)?;
     let all = sweep::expand(&s).map_err(|e| Failure::Input(anyhow!(e)))?;
@@ -230,7 +230,15 @@ pub fn sweep(args: &SweepArgs, cancel: &Cancel) -> Result<(), Failure> {
                 Some(f) => f.into(),
                 None => TableFormat::parse(&m.format).unwrap_or_default(),
             };
-            check_format(format, "the folder's sweep writes --format")?;
+            if format.parquet() && !sweep::PARQUET_SUPPORTED {
+                return Err(Failure::Input(anyhow!(
+                    "{}: its sweep writes --format {}, but this binary was built without the \
+                     `parquet` feature; {}, or give --format csv",
+                    out.display(),
+                    format.as_str(),
+                    sweep::PARQUET_BUILD_HINT
+                )));
+            }
             format
         }
     };

@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use saddle_lab::scenario;
 use saddle_lab::sweep::{
     self, folder, Cancel, JournalWriter, PlannedRun, RunContext, RunOne, RunOutcome, RunStatus,
-    SweepInfo,
+    SweepInfo, TableFormat,
 };
 
 const SWEEP: &str = r#"
@@ -77,9 +77,15 @@ fn a_cancelled_runner_starts_no_run_and_the_journal_gives_the_same_tables() {
     let ctx = RunContext { log_dir: None };
     let spec = s.sweep.clone().unwrap();
     let names = Toy.metric_names();
+    // Parquet stores the NaN's bits: the journal must keep them.
+    let format = if sweep::PARQUET_SUPPORTED {
+        TableFormat::Both
+    } else {
+        TableFormat::Csv
+    };
     let whole = tmp("whole");
     let all = sweep::run_all(&runs, &Toy, &ctx, 2, &|_| {}).unwrap();
-    sweep::write_sweep_outputs(&whole, &info, &spec, &names, &all, Default::default()).unwrap();
+    sweep::write_sweep_outputs(&whole, &info, &spec, &names, &all, format).unwrap();
 
     // Cancelled before the start: nothing flies.
     let cancel = Cancel::new();
@@ -89,7 +95,7 @@ fn a_cancelled_runner_starts_no_run_and_the_journal_gives_the_same_tables() {
 
     // Cancelled after the second run: the journal holds what flew, in whatever order.
     let part = tmp("part");
-    sweep::write_manifest(&part, &info, &spec, &names, Default::default()).unwrap();
+    sweep::write_manifest(&part, &info, &spec, &names, format).unwrap();
     let (journal, held) = JournalWriter::open(&part).unwrap();
     assert!(held.entries.is_empty());
     let cancel = Cancel::new();
@@ -124,10 +130,16 @@ fn a_cancelled_runner_starts_no_run_and_the_journal_gives_the_same_tables() {
         .filter(|r| !held.entries.iter().any(|e| e.index == r.index))
         .cloned()
         .collect();
-    records.extend(sweep::run_all(&rest, &Toy, &ctx, 2, &|r| journal.append(r).unwrap()).unwrap());
+    let more = sweep::run_all(&rest, &Toy, &ctx, 2, &|r| journal.append(r).unwrap()).unwrap();
+    records.extend(more);
     records.sort_by_key(|r| r.index);
-    sweep::write_sweep_outputs(&part, &info, &spec, &names, &records, Default::default()).unwrap();
-    for f in ["results.csv", "sweep.json"] {
+    sweep::write_sweep_outputs(&part, &info, &spec, &names, &records, format).unwrap();
+    let tables: &[&str] = if sweep::PARQUET_SUPPORTED {
+        &["results.csv", "results.parquet", "sweep.json"]
+    } else {
+        &["results.csv", "sweep.json"]
+    };
+    for f in tables {
         assert_eq!(
             std::fs::read(whole.join(f)).unwrap(),
             std::fs::read(part.join(f)).unwrap(),
@@ -142,7 +154,7 @@ fn a_cancelled_runner_starts_no_run_and_the_journal_gives_the_same_tables() {
         .all(|e| e.outcome.metrics[1].to_bits() == 0xfff8_0000_0000_0042));
     // --force's clearing leaves an empty folder.
     let removed = folder::clear(&part, Some(&info_manifest(&part))).unwrap();
-    assert_eq!(removed.len(), 4);
+    assert_eq!(removed.len(), tables.len() + 2);
     assert!(matches!(
         folder::inspect(&part).unwrap(),
         sweep::FolderState::Empty

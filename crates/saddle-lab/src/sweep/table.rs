@@ -615,6 +615,10 @@ fn read_part(dir: &Path) -> Result<Part, SweepError> {
         path: dir.join("sweep.json"),
         reason: format!("unknown table format `{}`", manifest.format),
     })?;
+    manifest.shard().map_err(|reason| SweepError::Format {
+        path: dir.join("sweep.json"),
+        reason: format!("field `shard`: {reason}"),
+    })?;
     if let Some(c) = journal::read(dir)? {
         let tables_current = c.indices() == manifest.indices;
         return Ok(Part {
