@@ -108,6 +108,15 @@ enum Start {
     Continue(Box<Manifest>),
 }
 
+/// "another sweep (...)" for a folder whose manifest is not this sweep's.
+fn another_sweep(m: &Manifest, held: usize, planned: usize, ours: &str) -> String {
+    format!(
+        "another sweep ({}, fingerprint {} from saddle {}; {held} of {planned} runs finished), \
+         not this one (fingerprint {ours})",
+        m.scenario, m.fingerprint, m.saddle_version
+    )
+}
+
 /// Decides from what `out` holds and the flags whether the sweep starts, continues or is
 /// refused (exit 2), clearing a previous sweep's outputs under `--force`.
 fn decide(args: &SweepArgs, info: &SweepInfo, out: &Path) -> Result<Start, Failure> {
@@ -161,19 +170,13 @@ fn decide(args: &SweepArgs, info: &SweepInfo, out: &Path) -> Result<Start, Failu
                 |s: Option<String>| s.map_or("the whole sweep".into(), |s| format!("shard {s}"));
             let theirs = part(manifest.shard.clone());
             let ours = part(info.shard.map(|s| s.to_string()));
-            let other =
-                if manifest.fingerprint != info.fingerprint {
-                    Some(format!(
-                    "another sweep ({}, fingerprint {} from saddle {}; {held} of {planned} runs \
-                     finished), not this one (fingerprint {})",
-                    manifest.scenario, manifest.fingerprint, manifest.saddle_version,
-                    info.fingerprint
-                ))
-                } else if theirs != ours {
-                    Some(format!("{theirs} of this sweep, not {ours}"))
-                } else {
-                    None
-                };
+            let other = if manifest.fingerprint != info.fingerprint {
+                Some(another_sweep(&manifest, held, planned, &info.fingerprint))
+            } else if theirs != ours {
+                Some(format!("{theirs} of this sweep, not {ours}"))
+            } else {
+                None
+            };
             if let Some(other) = other {
                 return Err(Failure::Input(anyhow!(
                     "{flag} {d} holds {other}; --force replaces it, or give another --out \
@@ -182,7 +185,7 @@ fn decide(args: &SweepArgs, info: &SweepInfo, out: &Path) -> Result<Start, Failu
             }
             if !args.resume && held < planned {
                 return Err(Failure::Input(anyhow!(
-                    "--out {d} holds an unfinished run of this sweep ({held} of {planned} runs \
+                    "--out {d} holds this sweep, unfinished ({held} of {planned} runs \
                      finished); --resume flies the {} missing, --force starts over",
                     planned - held
                 )));
