@@ -447,3 +447,17 @@ mod fuzz {
         }
     }
 }
+
+#[test]
+fn counts_that_would_exhaust_memory_are_refused() {
+    for (table, key) in [("online", "stack_capacity"), ("pi", "samples")] {
+        let e = field_error(
+            &format!("{LINEAR}\n[{table}]\n{key} = 1000000000000000\n"),
+            &format!("{table}.{key}"),
+        );
+        assert!(
+            matches!(&e, Reason::Invalid(m) if m.contains("above the limit")),
+            "{e:?}"
+        );
+    }
+}

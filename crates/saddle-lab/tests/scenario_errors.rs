@@ -608,3 +608,44 @@ fn the_adversary_map_is_the_games_own_type() {
         "expected one of `actuator`, `matched`, `force_torque`",
     );
 }
+
+#[test]
+fn counts_and_durations_are_bounded_at_load_time() {
+    // Each would abort (capacity overflow, out of memory) or run until killed; each is an
+    // input error naming its key and the limit instead.
+    check(
+        "[sweep]\nseeds = 9223372036854775807",
+        "sweep.seeds",
+        ErrorKind::Invalid,
+        "limit of 1000000 runs",
+    );
+    let grid: Vec<String> = (0..3000).map(|i| format!("{}.0", i + 1)).collect();
+    check(
+        &format!(
+            "[sweep]\nseeds = 1000\ngrid = {{ \"controller.gamma\" = [{}] }}",
+            grid.join(", ")
+        ),
+        "sweep",
+        ErrorKind::Invalid,
+        "limit of 1000000 runs",
+    );
+    check(
+        "[sim]\nduration = 1e308",
+        "sim.duration",
+        ErrorKind::Invalid,
+        "above the limit of 50000000",
+    );
+    let e = scenario::parse(
+        &doc("[controller.learner.stack]\ncapacity = 1000000000000000"),
+        "bad.toml",
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("stack.capacity"), "{e}");
+    assert!(e.to_string().contains("above the limit 100000"), "{e}");
+    let e = scenario::parse(
+        &doc("[controller.learner.exploration]\nterms = 1000000000000"),
+        "bad.toml",
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("exploration.terms"), "{e}");
+}

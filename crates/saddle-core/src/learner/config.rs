@@ -5,6 +5,15 @@ use alloc::vec::Vec;
 
 use crate::math::Real;
 
+/// Largest history stack (capacity or off-trajectory count) a configuration may ask for.
+/// The stack stores `L` reals per point and its replacement scan keeps an `L x L`
+/// decomposition, so 100 000 points is already gigabytes for a basis of a few hundred terms;
+/// a larger count is a typo, not a design.
+pub const MAX_STACK_POINTS: usize = 100_000;
+
+/// Largest number of probing sinusoids per channel (each is evaluated every step).
+pub const MAX_EXPLORATION_TERMS: usize = 10_000;
+
 /// How the critic weights `W_c` are tuned.
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -338,6 +347,17 @@ impl LearnerConfig {
 
     /// Checks every field; the error names the field and the problem.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        let at_most = |field: &'static str, value: usize, limit: usize| {
+            if value <= limit {
+                Ok(())
+            } else {
+                Err(ConfigError::TooLarge {
+                    field,
+                    value,
+                    limit,
+                })
+            }
+        };
         let pos = |field: &'static str, v: Real| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
@@ -370,6 +390,7 @@ impl LearnerConfig {
                 field: "exploration.terms",
             });
         }
+        at_most("exploration.terms", e.terms, MAX_EXPLORATION_TERMS)?;
         nonneg("exploration.freq_min", e.freq_min)?;
         nonneg("exploration.freq_max", e.freq_max)?;
         if e.freq_max < e.freq_min {
@@ -395,6 +416,9 @@ impl LearnerConfig {
                 field: "stack.capacity",
             });
         }
+        if let Some(c) = s.capacity {
+            at_most("stack.capacity", c, MAX_STACK_POINTS)?;
+        }
         pos("stack.period", s.period)?;
         if !(s.rank_tol > 0.0 && s.rank_tol < 1.0) {
             return Err(ConfigError::OutOfRange {
@@ -403,6 +427,9 @@ impl LearnerConfig {
             });
         }
         if let Some(o) = &s.off_trajectory {
+            if let Some(c) = o.count {
+                at_most("stack.off_trajectory.count", c, MAX_STACK_POINTS)?;
+            }
             if o.half_width.is_empty() {
                 return Err(ConfigError::Zero {
                     field: "stack.off_trajectory.half_width",
@@ -442,6 +469,17 @@ pub enum ConfigError {
         field: &'static str,
         /// Offending value.
         value: Real,
+    },
+    /// A count is above the limit this crate sizes buffers for (a typo such as `1e15`
+    /// would otherwise abort the process when the buffers are allocated).
+    #[error("`{field}` = {value} is above the limit {limit}")]
+    TooLarge {
+        /// Field name.
+        field: &'static str,
+        /// The count given.
+        value: usize,
+        /// The largest accepted.
+        limit: usize,
     },
     /// A count that must be at least one is zero (or a list is empty).
     #[error("`{field}` must be at least 1")]

@@ -109,7 +109,8 @@ pub mod stack;
 
 pub use config::{
     ActorKind, ConfigError, Criteria, CriticLaw, Exploration, InitialWeights, LearnerConfig,
-    OffTrajectory, Replay, Robustify, RunConfig, StackConfig,
+    OffTrajectory, Replay, Robustify, RunConfig, StackConfig, MAX_EXPLORATION_TERMS,
+    MAX_STACK_POINTS,
 };
 pub use driver::{LearnerDriver, ScheduleCounts, Scheduled};
 pub use online::{Diagnostics, DivergenceReason, OnlineLearner, OnlineRun, RunReport, RunStatus};

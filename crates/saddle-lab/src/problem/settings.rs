@@ -66,6 +66,21 @@ fn pos_opt(field: &str, v: Option<f64>) -> Result<Option<f64>, FieldError> {
     v.map(|v| matrix::positive(field, v)).transpose()
 }
 
+/// Most sampled states one policy evaluation may ask for: each is a row of an
+/// `samples x L` least-squares matrix, so ten million rows is already gigabytes.
+pub const MAX_PI_SAMPLES: usize = 10_000_000;
+
+/// `v` if it is at most `limit` (a count that would exhaust memory is a typo).
+fn at_most(field: &str, v: Option<usize>, limit: usize) -> Result<Option<usize>, FieldError> {
+    match v {
+        Some(n) if n > limit => Err(FieldError::new(
+            field,
+            Reason::Invalid(format!("{n} is above the limit of {limit}")),
+        )),
+        v => Ok(v),
+    }
+}
+
 fn count_opt(field: &str, v: Option<usize>) -> Result<Option<usize>, FieldError> {
     match v {
         Some(0) => Err(FieldError::new(
@@ -90,7 +105,11 @@ pub(super) fn online(raw: &RawOnline, n: usize, l: usize) -> Result<OnlineSettin
         duration: pos_opt("online.duration", raw.duration)?,
         step: pos_opt("online.step", raw.step)?,
         alpha: pos_opt("online.alpha", raw.alpha)?,
-        stack_capacity: count_opt("online.stack_capacity", raw.stack_capacity)?,
+        stack_capacity: at_most(
+            "online.stack_capacity",
+            count_opt("online.stack_capacity", raw.stack_capacity)?,
+            saddle_core::learner::MAX_STACK_POINTS,
+        )?,
         explore_time: match raw.explore_time {
             Some(t) if !(t >= 0.0 && t.is_finite()) => {
                 return Err(FieldError::new(
@@ -138,7 +157,11 @@ pub(super) fn online(raw: &RawOnline, n: usize, l: usize) -> Result<OnlineSettin
 
 pub(super) fn pi(raw: &RawPi, n: usize, m: usize, l: usize) -> Result<PiSettings, FieldError> {
     Ok(PiSettings {
-        samples: count_opt("pi.samples", raw.samples)?,
+        samples: at_most(
+            "pi.samples",
+            count_opt("pi.samples", raw.samples)?,
+            MAX_PI_SAMPLES,
+        )?,
         sample_box: box_opt("pi.sample_box", &raw.sample_box, n)?,
         max_iterations: count_opt("pi.max_iterations", raw.max_iterations)?,
         tolerance: pos_opt("pi.tolerance", raw.tolerance)?,

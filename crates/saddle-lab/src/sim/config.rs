@@ -9,6 +9,11 @@ use saddle_core::check::{finite_all, non_negative, positive, positive_bound as b
 
 use crate::perturb::PerturbConfig;
 
+/// Most control periods one run may ask for: 5e7 is 100 000 s (28 h) at the default 2 ms,
+/// and half an hour of wall time at the learned controller's speed. A duration of `1e308`
+/// would otherwise loop until killed.
+pub const MAX_PERIODS: usize = 50_000_000;
+
 /// Why a configuration or a setup cannot be run (misuse, never a numerical outcome).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SimError {
@@ -244,6 +249,17 @@ impl SimConfig {
         positive("duration", self.duration)?;
         positive("control_period", self.control_period)?;
         positive("plant_step", self.plant_step)?;
+        let periods = self.duration / self.control_period;
+        if periods > MAX_PERIODS as f64 {
+            return Err(SimError::config(
+                "duration",
+                format!(
+                    "{} s is {periods:.3e} control periods of {} s, above the limit of {MAX_PERIODS} \
+                     (a run that long is a typo; split it or lengthen the period)",
+                    self.duration, self.control_period
+                ),
+            ));
+        }
         if self.control_period > self.duration {
             return Err(SimError::config(
                 "control_period",

@@ -68,7 +68,9 @@ use saddle_quad::dynamics::Plant;
 use saddle_quad::flatness::FeedForward;
 use saddle_quad::reference::FlatReference;
 
-pub use config::{CostConfig, DivergenceBounds, InitialState, LogConfig, SimConfig, SimError};
+pub use config::{
+    CostConfig, DivergenceBounds, InitialState, LogConfig, SimConfig, SimError, MAX_PERIODS,
+};
 pub use divergence::DivergenceCheck;
 pub use log::{CsvWriter, Fanout, Log, LogRow, Observer};
 pub use metrics::Metrics;

@@ -48,6 +48,10 @@ pub use table::{
 
 use crate::scenario::{self, de, error::join, ErrorKind, Scenario, ScenarioError};
 
+/// Most runs one sweep may expand to: each run's validated document is kept in memory
+/// before any flies, so a count like `9223372036854775807` must be refused, not allocated.
+pub const MAX_RUNS: usize = 1_000_000;
+
 /// The `[sweep]` table.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SweepSpec {
@@ -94,6 +98,13 @@ impl SweepSpec {
         }
         if let Some(v) = t.get("seeds") {
             spec.seeds = Some(match v {
+                toml::Value::Integer(n) if *n as u64 > MAX_RUNS as u64 => {
+                    return Err(ScenarioError::invalid(
+                        origin,
+                        "sweep.seeds",
+                        format!("{n} seeds is above the limit of {MAX_RUNS} runs per sweep"),
+                    ))
+                }
                 toml::Value::Integer(n) if *n > 0 => (0..*n as u64).collect(),
                 toml::Value::Integer(n) => {
                     return Err(ScenarioError::invalid(
@@ -158,7 +169,30 @@ impl SweepSpec {
                 spec.list.push(entry);
             }
         }
-        Ok(spec)
+        match spec.checked_len() {
+            Some(n) if n <= MAX_RUNS => Ok(spec),
+            _ => Err(ScenarioError::invalid(
+                origin,
+                "sweep",
+                format!(
+                    "list x grid x seeds is more than the limit of {MAX_RUNS} runs per sweep \
+                     (split it into several files or use fewer values)"
+                ),
+            )),
+        }
+    }
+
+    /// The number of runs, `None` if it overflows.
+    fn checked_len(&self) -> Option<usize> {
+        let grid = self
+            .grid
+            .iter()
+            .try_fold(1usize, |acc, (_, v)| acc.checked_mul(v.len()))?;
+        self.list
+            .len()
+            .max(1)
+            .checked_mul(grid)?
+            .checked_mul(self.seeds.as_ref().map_or(1, Vec::len))
     }
 
     /// The parameter paths in column order: list paths by first appearance, then grid paths.
