@@ -8,3 +8,4 @@ pub mod linear;
 pub mod pid;
 pub mod se3;
 pub mod shaping;
+pub mod tilt_barrier;
