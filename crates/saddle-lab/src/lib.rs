@@ -5,11 +5,13 @@
 //! simulations, baselines, metrics, logs and figures.
 
 pub mod baselines;
+pub mod critic_file;
 pub mod expr;
 pub mod output;
 pub mod paper;
 pub mod perturb;
 pub mod policy_iteration;
+pub mod pretrain;
 pub mod problem;
 pub mod quad_game;
 pub mod report;

@@ -1,0 +1,396 @@
+//! Pre-trained critic weights as a versioned JSON file: the frozen network `θ` and the
+//! output weights `W` of a [`QuadraticNetworkBasis`] (the critic `V̂ = Wᵀφ`, eq. 30), with
+//! the game it solves and how it was trained.
+//!
+//! ```json
+//! {
+//!   "format": "saddle-critic",          // fixed
+//!   "version": 1,                       // this reader reads version 1 only
+//!   "basis": "quadratic_network",       // QuadraticNetworkBasis
+//!   "dims": { "n": 12, "h1": 32, "h2": 32 },
+//!   "input_scales": [ ... n ... ],      // c: the network sees e ⊘ c
+//!   "theta": [ ... ],                   // [W1 (h1 x n), b1, W2 (h2 x h1), b2], row-major
+//!   "weights": [ ... ],                 // n(n+1)/2 quadratic weights (DESIGN.md §2), then h2
+//!   "game": { "vehicle", "yaw", "gamma", "q", "r", "input_bound": [4],
+//!             "adversary": "matched", "barrier": { "form", "rho", "limit" } },
+//!   "training": { "seed", "h1", "h2", "stages", "first_fraction", "samples", "max_outer",
+//!                 "max_inner", "network_from", "envelope": {...}, "records": [ {fraction, samples, status,
+//!                 accepted, outer_iterations, last_change, bellman_rms, hji_median} ],
+//!                 "reached_fraction" }
+//! }
+//! ```
+//!
+//! Every number is written by `serde_json`'s shortest round-trip formatting; its default
+//! parser may return a neighbouring float (one ulp), so reproducibility is checked on the
+//! text. Loading checks the format tag, the version, the basis kind, every
+//! length and every value's finiteness, and each error names the key (`theta[17]`). Saving
+//! writes a temporary file in the target's folder and renames it over the target, so a reader
+//! never sees half a file.
+//!
+//! The shipped default (`crates/saddle-lab/data/critic_default.json`, [`CriticFile::shipped`])
+//! is the output of `saddle pretrain` with its default settings.
+
+use std::io::Write;
+use std::path::Path;
+
+use saddle_core::basis::{BasisError, NetworkDims, QuadraticNetworkBasis};
+use saddle_core::check::FieldError;
+
+use crate::pretrain::{Envelope, PretrainConfig, PretrainGame, PretrainResult, StageRecord};
+
+/// The `format` tag.
+pub const FORMAT: &str = "saddle-critic";
+/// The version this code writes and reads.
+pub const VERSION: u32 = 1;
+/// The only `basis` kind of version 1.
+pub const BASIS_KIND: &str = "quadratic_network";
+
+/// The shipped default file's text.
+pub const SHIPPED: &str = include_str!("../data/critic_default.json");
+
+/// Why a critic file could not be read, used or written.
+#[derive(Debug, thiserror::Error)]
+pub enum CriticFileError {
+    /// The file could not be read or written.
+    #[error("{origin}: {source}")]
+    Io {
+        /// The file.
+        origin: String,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Not JSON, or a key has the wrong type, is missing or unknown.
+    #[error("{origin}: field `{field}`: {message}")]
+    Parse {
+        /// The file, or `<string>`.
+        origin: String,
+        /// Dotted path of the key (`.` for the document).
+        field: String,
+        /// The parser's message.
+        message: String,
+    },
+    /// A key has an unusable value.
+    #[error("{origin}: {source}")]
+    Invalid {
+        /// The file, or `<string>`.
+        origin: String,
+        /// What is wrong, naming the key.
+        #[source]
+        source: FieldError,
+    },
+}
+
+/// The `dims` table.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Dims {
+    /// State dimension.
+    pub n: usize,
+    /// First hidden width.
+    pub h1: usize,
+    /// Second hidden width (network features).
+    pub h2: usize,
+}
+
+/// The barrier of the game's state cost.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BarrierRecord {
+    /// `log_flat4`: `ρ (-ln(1 - a²/k²) - a²/k²)` on roll and pitch
+    /// (`saddle_quad::controllers::tilt_barrier`).
+    pub form: String,
+    /// Weight `ρ`.
+    pub rho: f64,
+    /// Tilt limit `k` (rad).
+    pub limit: f64,
+}
+
+/// The `game` table: what the critic is a value of.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GameRecord {
+    /// The plant (`bebop2`).
+    pub vehicle: String,
+    /// Hover yaw `ψ_d` (rad).
+    pub yaw: f64,
+    /// Attenuation level γ.
+    pub gamma: f64,
+    /// `Q = q eᵀe + B(e)`.
+    pub q: f64,
+    /// `R = r I`.
+    pub r: f64,
+    /// Operator bounds `ū` of `R_s` (eq. 16).
+    pub input_bound: [f64; 4],
+    /// `matched` (`k = g`).
+    pub adversary: String,
+    /// The tilt barrier.
+    pub barrier: BarrierRecord,
+}
+
+/// The `training` table: how to reproduce the file and what each stage did.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainingRecord {
+    /// Seed.
+    pub seed: u64,
+    /// Number of stages asked for.
+    pub stages: usize,
+    /// First box as a fraction of the envelope.
+    pub first_fraction: f64,
+    /// Samples per stage.
+    pub samples: usize,
+    /// Outer iterations per stage.
+    pub max_outer: usize,
+    /// Inner iterations per outer one.
+    pub max_inner: usize,
+    /// Envelope fraction from which stages fit the network weights too.
+    pub network_from: f64,
+    /// The envelope's half-widths.
+    pub envelope: Envelope,
+    /// One record per stage run.
+    pub records: Vec<StageRecord>,
+    /// Envelope fraction of the last accepted stage.
+    pub reached_fraction: f64,
+}
+
+/// A critic file (module docs).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CriticFile {
+    /// [`FORMAT`].
+    pub format: String,
+    /// [`VERSION`].
+    pub version: u32,
+    /// [`BASIS_KIND`].
+    pub basis: String,
+    /// Network shape.
+    pub dims: Dims,
+    /// Input scales `c`.
+    pub input_scales: Vec<f64>,
+    /// Flat network parameters `θ`.
+    pub theta: Vec<f64>,
+    /// Critic weights `W`.
+    pub weights: Vec<f64>,
+    /// The game.
+    pub game: GameRecord,
+    /// The training.
+    pub training: TrainingRecord,
+}
+
+fn check_finite(key: &str, v: &[f64]) -> Result<(), FieldError> {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(FieldError::new(
+            format!("{key}[{i}]"),
+            saddle_core::check::Problem::NotFinite(v[i]),
+        )),
+        None => Ok(()),
+    }
+}
+
+fn check_len(key: &'static str, got: usize, expected: usize) -> Result<(), FieldError> {
+    if got == expected {
+        Ok(())
+    } else {
+        Err(FieldError::invalid(
+            key,
+            format!("has {got} entries, expected {expected}"),
+        ))
+    }
+}
+
+impl CriticFile {
+    /// The file of a pre-training run with configuration `cfg`.
+    pub fn from_pretrain(cfg: &PretrainConfig, res: &PretrainResult) -> Self {
+        let d = res.basis.dims();
+        let g: &PretrainGame = &cfg.game;
+        Self {
+            format: FORMAT.into(),
+            version: VERSION,
+            basis: BASIS_KIND.into(),
+            dims: Dims {
+                n: d.n,
+                h1: d.h1,
+                h2: d.h2,
+            },
+            input_scales: res.basis.input_scales().to_vec(),
+            theta: res.basis.params().to_vec(),
+            weights: res.weights.clone(),
+            game: GameRecord {
+                vehicle: "bebop2".into(),
+                yaw: g.yaw,
+                gamma: g.gamma,
+                q: g.q,
+                r: g.r,
+                input_bound: g.input_bound,
+                adversary: "matched".into(),
+                barrier: BarrierRecord {
+                    form: "log_flat4".into(),
+                    rho: g.barrier_rho,
+                    limit: g.tilt_limit,
+                },
+            },
+            training: TrainingRecord {
+                seed: cfg.seed,
+                stages: cfg.stages,
+                first_fraction: cfg.first_fraction,
+                samples: cfg.samples,
+                max_outer: cfg.max_outer,
+                max_inner: cfg.max_inner,
+                network_from: cfg.network_from,
+                envelope: cfg.envelope,
+                records: res.stages.clone(),
+                reached_fraction: res.reached_fraction,
+            },
+        }
+    }
+
+    /// Checks tag, version, kind, lengths and finiteness (module docs); errors name the key.
+    pub fn validate(&self) -> Result<(), FieldError> {
+        if self.format != FORMAT {
+            return Err(FieldError::invalid(
+                "format",
+                format!("must be \"{FORMAT}\", got \"{}\"", self.format),
+            ));
+        }
+        if self.version != VERSION {
+            return Err(FieldError::invalid(
+                "version",
+                format!("this build reads version {VERSION}, got {}", self.version),
+            ));
+        }
+        if self.basis != BASIS_KIND {
+            return Err(FieldError::invalid(
+                "basis",
+                format!("must be \"{BASIS_KIND}\", got \"{}\"", self.basis),
+            ));
+        }
+        let dims = self.network_dims();
+        for (key, v) in [
+            ("dims.n", dims.n),
+            ("dims.h1", dims.h1),
+            ("dims.h2", dims.h2),
+        ] {
+            if v == 0 || v > saddle_core::basis::MAX_WIDTH {
+                return Err(FieldError::invalid(
+                    key,
+                    format!("must be in 1..={}, got {v}", saddle_core::basis::MAX_WIDTH),
+                ));
+            }
+        }
+        check_len("input_scales", self.input_scales.len(), dims.n)?;
+        check_len("theta", self.theta.len(), dims.param_len())?;
+        check_len("weights", self.weights.len(), dims.basis_len())?;
+        check_finite("input_scales", &self.input_scales)?;
+        if let Some(i) = self.input_scales.iter().position(|c| *c <= 0.0) {
+            return Err(FieldError::new(
+                format!("input_scales[{i}]"),
+                saddle_core::check::Problem::NotPositive(self.input_scales[i]),
+            ));
+        }
+        check_finite("theta", &self.theta)?;
+        check_finite("weights", &self.weights)?;
+        let g = &self.game;
+        for (key, v) in [
+            ("game.yaw", g.yaw),
+            ("game.gamma", g.gamma),
+            ("game.q", g.q),
+            ("game.r", g.r),
+            ("game.barrier.rho", g.barrier.rho),
+            ("game.barrier.limit", g.barrier.limit),
+        ] {
+            saddle_core::check::finite(key, v)?;
+        }
+        check_finite("game.input_bound", &g.input_bound)?;
+        Ok(())
+    }
+
+    fn network_dims(&self) -> NetworkDims {
+        NetworkDims {
+            n: self.dims.n,
+            h1: self.dims.h1,
+            h2: self.dims.h2,
+        }
+    }
+
+    /// Parses and validates a file's text; `origin` names it in errors.
+    pub fn from_json(text: &str, origin: &str) -> Result<Self, CriticFileError> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let file: Self = serde_path_to_error::deserialize(de).map_err(|e| {
+            let field = e.path().to_string();
+            CriticFileError::Parse {
+                origin: origin.into(),
+                field,
+                message: e.into_inner().to_string(),
+            }
+        })?;
+        file.validate().map_err(|source| CriticFileError::Invalid {
+            origin: origin.into(),
+            source,
+        })?;
+        Ok(file)
+    }
+
+    /// Reads and validates the file at `path`.
+    pub fn load(path: &Path) -> Result<Self, CriticFileError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| CriticFileError::Io {
+            origin: origin.clone(),
+            source,
+        })?;
+        Self::from_json(&text, &origin)
+    }
+
+    /// The shipped default ([`SHIPPED`]).
+    pub fn shipped() -> Result<Self, CriticFileError> {
+        Self::from_json(SHIPPED, "critic_default.json (shipped)")
+    }
+
+    /// The file as pretty JSON text (with a final newline).
+    pub fn to_json(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).expect("plain data serializes");
+        s.push('\n');
+        s
+    }
+
+    /// Writes the file atomically: a temporary file in the same folder, then a rename.
+    pub fn save(&self, path: &Path) -> Result<(), CriticFileError> {
+        let origin = path.display().to_string();
+        let io = |source| CriticFileError::Io {
+            origin: origin.clone(),
+            source,
+        };
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => std::path::PathBuf::from("."),
+        };
+        let name = path
+            .file_name()
+            .ok_or_else(|| io(std::io::Error::other("the path names no file")))?;
+        let tmp = dir.join(format!(
+            ".{}.tmp-{}",
+            name.to_string_lossy(),
+            std::process::id()
+        ));
+        let result = (|| {
+            let mut f = std::fs::File::create(&tmp)?;
+            f.write_all(self.to_json().as_bytes())?;
+            f.sync_all()?;
+            std::fs::rename(&tmp, path)
+        })();
+        if result.is_err() {
+            let _ = std::fs::remove_file(&tmp);
+        }
+        result.map_err(io)
+    }
+
+    /// The critic basis: the frozen network of `theta` with `input_scales`.
+    pub fn basis(&self) -> Result<QuadraticNetworkBasis, BasisError> {
+        QuadraticNetworkBasis::from_params(self.network_dims(), &self.input_scales, &self.theta)
+    }
+
+    /// The critic weights `W`.
+    pub fn weights(&self) -> &[f64] {
+        &self.weights
+    }
+}

@@ -1,0 +1,234 @@
+//! Is the value the value? `V̂(e₀)` against the rollout return of the critic's own saddle
+//! pair, and the Hessian of `V̂` at the reference against the hover GARE.
+//!
+//! For a critic `V̂` the greedy operator (eq. 25) and the greedy adversary (eq. 24) define a
+//! closed loop; if `V̂` solves the HJI equation (eq. 22) on the region the loop visits, then
+//! `V̂(e₀) = ∫₀^∞ (Q + R_s(u_o) - γ²|u_a|²) dt` along it (the Bellman equation (23)
+//! integrated in time). The relative gap between the two is therefore a direct, basis-free
+//! measure of how well the critic solves the game from `e₀`.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use saddle_core::basis::{Basis, QuadraticNetworkBasis};
+use saddle_core::integrate::Rk4;
+use saddle_core::learner::StateCost;
+use saddle_core::saturation::SaturatedCost;
+use saddle_core::system::DynSystem;
+
+use super::{greedy_operator, median, stream_seed, Envelope};
+
+/// Stream tag of the held-out points (distinct from the training streams).
+const HELD_OUT_STREAM: u64 = 10_000;
+
+/// `count` held-out points uniform in the envelope (scaled by `fraction`), from the seed's
+/// held-out stream (never used for training).
+pub fn held_out_points(
+    envelope: &Envelope,
+    fraction: f64,
+    count: usize,
+    seed: u64,
+) -> Vec<[f64; 12]> {
+    let mut rng = ChaCha8Rng::seed_from_u64(stream_seed(seed, HELD_OUT_STREAM));
+    (0..count)
+        .map(|_| envelope.sample(fraction, &mut rng))
+        .collect()
+}
+
+/// Settings of the rollouts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RolloutSettings {
+    /// RK4 step (s); the rate loop's pole near -257 s⁻¹ needs it well below 2.8/257.
+    pub step: f64,
+    /// Longest simulated time (s).
+    pub horizon: f64,
+    /// Stop once the remaining value, estimated by the GARE form `eᵀPe`, is below this
+    /// fraction of the return so far (and add that estimate as the tail).
+    pub tail_tolerance: f64,
+}
+
+impl Default for RolloutSettings {
+    /// 4 ms, 60 s, `1e-6`.
+    fn default() -> Self {
+        Self {
+            step: 0.004,
+            horizon: 60.0,
+            tail_tolerance: 1e-6,
+        }
+    }
+}
+
+/// The rollout from one point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rollout {
+    /// `V̂(e₀)`.
+    pub predicted: f64,
+    /// The integrated return (`+∞` when the loop left the game's domain: a tilt at the
+    /// barrier's limit, a non-finite state, or no return to the reference in the horizon).
+    pub actual: f64,
+}
+
+impl Rollout {
+    /// `|V̂(e₀) - J| / J` (`+∞` for a diverged rollout).
+    pub fn relative_error(&self) -> f64 {
+        if self.actual.is_finite() && self.actual > 0.0 {
+            (self.predicted - self.actual).abs() / self.actual
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
+/// Median and worst relative error over the points, and how many rollouts diverged.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ValueErrors {
+    /// Median of [`Rollout::relative_error`] (diverged rollouts count as `+∞`).
+    pub median: f64,
+    /// Largest [`Rollout::relative_error`].
+    pub worst: f64,
+    /// Rollouts whose return is not finite.
+    pub diverged: usize,
+    /// Every rollout, in the order of the points.
+    pub rollouts: Vec<Rollout>,
+}
+
+/// The game a critic is rolled out in: system, state cost, `R_s`, γ, and the GARE `P`
+/// (column-major 12 x 12) for the tail estimate.
+#[derive(Clone, Copy)]
+pub struct RolloutGame<'a> {
+    /// The error system (matched adversary).
+    pub system: &'a dyn DynSystem,
+    /// `Q(e)`.
+    pub q: &'a dyn StateCost,
+    /// `R_s` and the saturation.
+    pub cost: &'a SaturatedCost,
+    /// Attenuation level γ.
+    pub gamma: f64,
+    /// The hover GARE `P` (column-major).
+    pub gare_p: &'a [f64],
+}
+
+fn quad_form(p: &[f64], e: &[f64]) -> f64 {
+    let n = e.len();
+    let mut s = 0.0;
+    for j in 0..n {
+        let col: f64 = (0..n).map(|i| p[j * n + i] * e[i]).sum();
+        s += col * e[j];
+    }
+    s
+}
+
+/// Rolls the greedy pair of `V̂ = wᵀφ` out from `e0` (module docs).
+pub fn rollout(
+    game: &RolloutGame<'_>,
+    basis: &dyn Basis,
+    w: &[f64],
+    e0: &[f64; 12],
+    settings: &RolloutSettings,
+) -> Rollout {
+    let sys = game.system;
+    let (n, m, p) = (sys.n(), sys.m(), sys.p());
+    let mut phi = vec![0.0; basis.len()];
+    basis.eval(e0, &mut phi);
+    let predicted: f64 = phi.iter().zip(w).map(|(a, b)| a * b).sum();
+    let mut f = vec![0.0; n];
+    let mut g = vec![0.0; n * m];
+    let mut k = vec![0.0; n * p];
+    let mut grad = vec![0.0; n];
+    let mut scratch = vec![0.0; basis.scratch_len()];
+    let mut u = vec![0.0; m];
+    let mut ua = vec![0.0; p];
+    let g2 = game.gamma * game.gamma;
+    let mut y = [0.0; 13];
+    y[..12].copy_from_slice(e0);
+    let mut rhs = |_t: f64, y: &[f64; 13], dy: &mut [f64; 13]| {
+        let x = &y[..12];
+        sys.eval(x, &mut f, &mut g, &mut k);
+        greedy_operator(basis, game.cost, w, x, &g, &mut grad, &mut scratch, &mut u);
+        for (c, a) in ua.iter_mut().enumerate() {
+            *a = k[c * n..(c + 1) * n]
+                .iter()
+                .zip(&grad)
+                .map(|(a, b)| a * b)
+                .sum::<f64>()
+                / (2.0 * g2);
+        }
+        dy[..12].copy_from_slice(&f);
+        for (c, uc) in u.iter().enumerate() {
+            for (o, a) in dy[..12].iter_mut().zip(&g[c * n..(c + 1) * n]) {
+                *o += a * uc;
+            }
+        }
+        for (c, uc) in ua.iter().enumerate() {
+            for (o, a) in dy[..12].iter_mut().zip(&k[c * n..(c + 1) * n]) {
+                *o += a * uc;
+            }
+        }
+        let ua2: f64 = ua.iter().map(|v| v * v).sum();
+        dy[12] = game.q.q(x) + game.cost.cost(&u) - g2 * ua2;
+    };
+    let mut rk4 = Rk4::new(&y);
+    let steps = (settings.horizon / settings.step).ceil() as usize;
+    for s in 0..steps {
+        rk4.step(&mut rhs, s as f64 * settings.step, &mut y, settings.step);
+        if !y.iter().all(|v| v.is_finite()) || y[..12].iter().map(|v| v * v).sum::<f64>() > 1e8 {
+            return Rollout {
+                predicted,
+                actual: f64::INFINITY,
+            };
+        }
+        let tail = quad_form(game.gare_p, &y[..12]);
+        if y[12] > 0.0 && tail <= settings.tail_tolerance * y[12] {
+            return Rollout {
+                predicted,
+                actual: y[12] + tail,
+            };
+        }
+    }
+    Rollout {
+        predicted,
+        actual: f64::INFINITY,
+    }
+}
+
+/// [`rollout`] from every point, summarised.
+pub fn value_errors(
+    game: &RolloutGame<'_>,
+    basis: &dyn Basis,
+    w: &[f64],
+    points: &[[f64; 12]],
+    settings: &RolloutSettings,
+    progress: &mut dyn FnMut(usize),
+) -> ValueErrors {
+    let rollouts: Vec<Rollout> = points
+        .iter()
+        .enumerate()
+        .map(|(i, e0)| {
+            let r = rollout(game, basis, w, e0, settings);
+            progress(i);
+            r
+        })
+        .collect();
+    let mut rel: Vec<f64> = rollouts.iter().map(Rollout::relative_error).collect();
+    let worst = rel.iter().copied().fold(0.0, f64::max);
+    ValueErrors {
+        median: median(&mut rel),
+        worst,
+        diverged: rollouts.iter().filter(|r| !r.actual.is_finite()).count(),
+        rollouts,
+    }
+}
+
+/// `‖∇²V̂(0) - 2P‖_F / ‖2P‖_F` for `V̂ = wᵀφ` and the GARE `P` (column-major; symmetric,
+/// so the row-major Hessian compares entry by entry).
+pub fn hessian_error(basis: &QuadraticNetworkBasis, w: &[f64], gare_p: &[f64]) -> f64 {
+    let n = basis.dims().n;
+    let mut h = vec![0.0; n * n];
+    let mut scratch = vec![0.0; basis.hessian_scratch_len()];
+    basis.hessian(&vec![0.0; n], w, &mut h, &mut scratch);
+    let (mut d, mut r) = (0.0, 0.0);
+    for (hi, pi) in h.iter().zip(gare_p) {
+        d += (hi - 2.0 * pi) * (hi - 2.0 * pi);
+        r += 4.0 * pi * pi;
+    }
+    (d / r).sqrt()
+}

@@ -1,0 +1,596 @@
+//! Offline pre-training of the deep critic over the mission envelope: Algorithm 1 (nested
+//! policy iteration, eqs 23-25, [`crate::policy_iteration::nonlinear`]) on the hover
+//! tracking-error game with the saturated input cost `R_s` (eq. 16) and the tilt barrier in
+//! `Q` ([`TiltBarrierCost`]), solved for the linear output weights of a
+//! [`QuadraticNetworkBasis`] with frozen random hidden layers.
+//!
+//! **Why grow the domain.** Each policy evaluation (23) needs a stabilizing operator, and the
+//! hover GARE policy is stabilizing only near hover (saturated linear feedback on a chain of
+//! four integrators is not globally stabilizing; from 25 m it flips the vehicle). So the
+//! samples start in a small box around `e = 0`, where the GARE policy (the start, with the
+//! network weights 0) is stabilizing and nearly optimal, and each later stage enlarges the
+//! box geometrically to the full envelope, starting its iteration from the previous stage's
+//! weights: their greedy policy has already been improved over most of the new box. A stage
+//! whose start is not stabilizing, whose least squares is rank-deficient or whose value
+//! turns non-positive on its samples ends the growth; the weights of the last accepted
+//! stage are the result and [`PretrainResult::reached_fraction`] says how far it got.
+//!
+//! **Samples.** Stage `i` draws each sample uniform in the box of a stage `j` drawn uniform
+//! in `0..=i`: a uniform 12-dimensional box puts almost all of its mass near its faces, so
+//! without the inner boxes the fit near hover (where the learner flies most of the time and
+//! where the value's Hessian must stay the GARE's) would be left to extrapolation.
+//!
+//! **Saturation.** `R_s` needs finite bounds to differ from `uᵀRu`; the learned controller
+//! flies unbounded and the paper gives only the tilt limit, so the bounds are the baselines'
+//! ([`default_bounds`]: `[m ḡ, l m ḡ/2, l m ḡ/2, C_M m ḡ/2]`, on the Bebop 2
+//! `[4.905, 0.224, 0.224, 0.039]`), which keep every rotor's thrust non-negative.
+//!
+//! Deterministic given [`PretrainConfig::seed`]: the network, the stage samples and the
+//! held-out points of [`measure`] all come from ChaCha8 generators seeded from it; the
+//! iteration is single-threaded.
+
+pub mod measure;
+
+use nalgebra::DMatrix;
+use rand::{Rng, RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use saddle_core::basis::{Basis, BasisError, NetworkDims, QuadraticBasis, QuadraticNetworkBasis};
+use saddle_core::check::FieldError;
+use saddle_core::learner::StateCost;
+use saddle_core::saturation::{SaturatedCost, Saturation, SaturationError};
+use saddle_core::system::DynSystem;
+use saddle_quad::controllers::linear::default_bounds;
+use saddle_quad::controllers::tilt_barrier::{TiltBarrierCost, TiltBarrierError};
+use saddle_quad::dynamics::Plant;
+use saddle_quad::error_system::{AdversaryMap, TrackingGame};
+use saddle_quad::flatness::{Desired, DEFAULT_MAX_TILT};
+
+use crate::policy_iteration::{
+    nonlinear_policy_iteration, InitialPolicy, NonlinearPiOptions, NonlinearPiProblem, PiError,
+    PiStatus, Samples, StabilityCheck,
+};
+use crate::quad_game::{GameSettings, HoverGame, QuadGameError};
+
+/// Why a pre-training could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum PretrainError {
+    /// A setting is out of range.
+    #[error("pretrain {0}")]
+    Field(#[from] FieldError),
+    /// The network could not be built.
+    #[error("pretrain network: {0}")]
+    Basis(#[from] BasisError),
+    /// The saturation bounds or `R` are unusable.
+    #[error("pretrain input cost: {0}")]
+    Saturation(#[from] SaturationError),
+    /// The tilt barrier's parameters are unusable.
+    #[error("pretrain barrier: {0}")]
+    Barrier(#[from] TiltBarrierError),
+    /// The hover GARE (the first stage's start) has no stabilizing solution.
+    #[error("pretrain hover game: {0}")]
+    Game(#[from] QuadGameError),
+}
+
+/// Half-widths of the mission envelope, per group of the 12-state error.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Envelope {
+    /// Position error per axis (m).
+    pub position: f64,
+    /// Yaw error (rad).
+    pub yaw: f64,
+    /// Roll and pitch error (rad); below the barrier's limit so that `Q` is finite.
+    pub tilt: f64,
+    /// Velocity error per axis (m/s).
+    pub velocity: f64,
+    /// Body-rate error per axis (rad/s).
+    pub rate: f64,
+}
+
+impl Envelope {
+    /// The mission envelope: 25 m, `π`, 90 % of the 40° tilt limit (36°, where the barrier
+    /// is finite and already 8.5), 5 m/s, 3 rad/s.
+    pub fn mission() -> Self {
+        Self {
+            position: 25.0,
+            yaw: core::f64::consts::PI,
+            tilt: 0.9 * DEFAULT_MAX_TILT,
+            velocity: 5.0,
+            rate: 3.0,
+        }
+    }
+
+    /// The 12 half-widths in the error's order `[x, y, z, ψ, θ, φ, v, Ω]`.
+    pub fn half_widths(&self) -> [f64; 12] {
+        let (p, v, w) = (self.position, self.velocity, self.rate);
+        [p, p, p, self.yaw, self.tilt, self.tilt, v, v, v, w, w, w]
+    }
+
+    /// A point uniform in the envelope scaled by `fraction`.
+    pub fn sample(&self, fraction: f64, rng: &mut ChaCha8Rng) -> [f64; 12] {
+        let hw = self.half_widths();
+        core::array::from_fn(|i| fraction * hw[i] * rng.random_range(-1.0..1.0))
+    }
+}
+
+/// The game pre-trained on: the hover tracking-error game (eq. 13) of a plant with the
+/// matched adversary.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PretrainGame {
+    /// Desired yaw `ψ_d` of the hover reference (rad); the paper's `π/8`.
+    pub yaw: f64,
+    /// Attenuation level `γ`.
+    pub gamma: f64,
+    /// `Q = q eᵀe + B(e)`.
+    pub q: f64,
+    /// `R = r I₄`.
+    pub r: f64,
+    /// Operator bounds `ū` of `R_s` (eq. 16).
+    pub input_bound: [f64; 4],
+    /// Barrier weight `ρ` ([`TiltBarrierCost`]).
+    pub barrier_rho: f64,
+    /// Tilt limit of the barrier (rad).
+    pub tilt_limit: f64,
+}
+
+impl PretrainGame {
+    /// Section VI: `ψ_d = π/8`, `γ = 4`, `q = 1`, `R = I`, the baselines' bounds of `plant`
+    /// (module docs), the barrier at 40° with [`TiltBarrierCost::DEFAULT_RHO`].
+    pub fn paper(plant: &Plant) -> Self {
+        let b = default_bounds(plant.vehicle());
+        Self {
+            yaw: core::f64::consts::FRAC_PI_8,
+            gamma: 4.0,
+            q: 1.0,
+            r: 1.0,
+            input_bound: [b[0], b[1], b[2], b[3]],
+            barrier_rho: TiltBarrierCost::DEFAULT_RHO,
+            tilt_limit: DEFAULT_MAX_TILT,
+        }
+    }
+
+    /// The state cost `Q(e)`.
+    pub fn state_cost(&self) -> Result<TiltBarrierCost, TiltBarrierError> {
+        TiltBarrierCost::new(self.q, self.barrier_rho, self.tilt_limit)
+    }
+
+    /// `R_s` with the bounds and `R = r I`.
+    pub fn input_cost(&self) -> Result<SaturatedCost, SaturationError> {
+        SaturatedCost::diagonal(Saturation::new(&self.input_bound)?, &[self.r; 4])
+    }
+
+    /// The hover game's GARE (with `Q = q I`, the barrier being flat to fourth order).
+    pub fn hover_game(&self, plant: &Plant) -> Result<HoverGame, QuadGameError> {
+        HoverGame::new(
+            plant,
+            GameSettings {
+                yaw: self.yaw,
+                adversary: AdversaryMap::Matched,
+                gamma: self.gamma,
+                q: self.q,
+                r: self.r,
+            },
+        )
+    }
+
+    /// The error system of `plant` about hover at yaw `ψ_d` at the origin, as the learner's
+    /// [`DynSystem`] with the matched adversary.
+    pub fn system(&self, plant: &Plant) -> TrackingGame {
+        let game = TrackingGame::new(*plant, AdversaryMap::Matched);
+        let mut x = nalgebra::SVector::<f64, 12>::zeros();
+        x[3] = self.yaw;
+        let (s, c) = self.yaw.sin_cos();
+        game.tracking_error().set_desired(&Desired {
+            x,
+            xdot: nalgebra::SVector::zeros(),
+            u: plant.hover_input(),
+            rotation: nalgebra::Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0),
+        });
+        game
+    }
+}
+
+/// Settings of [`pretrain`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PretrainConfig {
+    /// Seed of the network and of every sample.
+    pub seed: u64,
+    /// Width of the first hidden layer.
+    pub h1: usize,
+    /// Width of the second hidden layer (the number of network features).
+    pub h2: usize,
+    /// Network input scales `c` (the network sees `e ⊘ c`).
+    pub input_scales: [f64; 12],
+    /// Number of stages (boxes), at least 1.
+    pub stages: usize,
+    /// Size of the first box as a fraction of the envelope, in `(0, 1]`; the stages grow
+    /// geometrically from it to 1.
+    pub first_fraction: f64,
+    /// Samples per stage (at least the basis length `78 + h2`).
+    pub samples: usize,
+    /// Outer (operator) iterations per stage.
+    pub max_outer: usize,
+    /// Inner (adversary) iterations per outer one.
+    pub max_inner: usize,
+    /// Stages whose box is smaller than this fraction of the envelope fit the quadratic
+    /// terms only (network weights held at 0): there a centred feature is its second-order
+    /// Taylor term plus `O(|e ⊘ c|³)`, so it is nearly in the span of the quadratic terms and
+    /// the least squares would trade huge cancelling weights between the two.
+    pub network_from: f64,
+    /// The envelope.
+    pub envelope: Envelope,
+    /// The game.
+    pub game: PretrainGame,
+}
+
+impl PretrainConfig {
+    /// The defaults of `saddle pretrain` for `plant` (the shipped file's settings).
+    pub fn default_for(plant: &Plant) -> Self {
+        Self {
+            seed: 1,
+            h1: 32,
+            h2: 32,
+            input_scales: saddle_core::basis::QUADROTOR_INPUT_SCALES,
+            stages: 12,
+            first_fraction: 0.002,
+            samples: 400,
+            max_outer: 5,
+            max_inner: 3,
+            network_from: 0.005,
+            envelope: Envelope::mission(),
+            game: PretrainGame::paper(plant),
+        }
+    }
+
+    /// Fraction of the envelope of stage `i` (geometric from `first_fraction` to 1).
+    pub fn fraction(&self, i: usize) -> f64 {
+        if self.stages <= 1 {
+            return 1.0;
+        }
+        let t = i as f64 / (self.stages - 1) as f64;
+        self.first_fraction.powf(1.0 - t)
+    }
+
+    fn validate(&self) -> Result<(), FieldError> {
+        use saddle_core::check::positive;
+        if self.stages == 0 {
+            return Err(FieldError::invalid("stages", "must be at least 1"));
+        }
+        positive("first_fraction", self.first_fraction)?;
+        if self.first_fraction > 1.0 {
+            return Err(FieldError::invalid("first_fraction", "must be at most 1"));
+        }
+        let len = 78 + self.h2;
+        if self.samples < len {
+            return Err(FieldError::invalid(
+                "samples",
+                format!("must be at least the basis length 78 + h2 = {len}"),
+            ));
+        }
+        if self.max_outer == 0 || self.max_inner == 0 {
+            return Err(FieldError::invalid(
+                "max_outer/max_inner",
+                "must be at least 1",
+            ));
+        }
+        let e = &self.envelope;
+        for (name, v) in [
+            ("envelope.position", e.position),
+            ("envelope.yaw", e.yaw),
+            ("envelope.tilt", e.tilt),
+            ("envelope.velocity", e.velocity),
+            ("envelope.rate", e.rate),
+        ] {
+            positive(name, v)?;
+        }
+        if e.tilt >= self.game.tilt_limit {
+            return Err(FieldError::invalid(
+                "envelope.tilt",
+                "must be below the barrier's tilt limit (Q is infinite there)",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// What one stage did.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StageRecord {
+    /// Box size as a fraction of the envelope.
+    pub fraction: f64,
+    /// Samples used.
+    pub samples: usize,
+    /// `converged`, `max_iterations`, `lost_stability`, `not_stabilizing`, `rank_deficient`
+    /// or `error`.
+    pub status: String,
+    /// Whether its weights were kept (the growth stops at the first stage that is not).
+    pub accepted: bool,
+    /// Outer iterations run.
+    pub outer_iterations: usize,
+    /// Last outer change `max |W_{j+1} - W_j|` (`None` if the stage did not iterate).
+    pub last_change: Option<f64>,
+    /// RMS residual of the last policy evaluation (23) over the samples.
+    pub bellman_rms: Option<f64>,
+    /// Median over the samples of the HJI residual (eq. 22) of the result at its own greedy
+    /// pair, relative to `Q + R_s + γ²|u_a|²` (`None` when not accepted).
+    pub hji_median: Option<f64>,
+}
+
+/// The result of [`pretrain`].
+#[derive(Clone, Debug)]
+pub struct PretrainResult {
+    /// The basis (frozen network).
+    pub basis: QuadraticNetworkBasis,
+    /// Critic weights `W` (length `78 + H2`) of the last accepted stage.
+    pub weights: Vec<f64>,
+    /// One record per stage run (stages after the first rejected one are not run).
+    pub stages: Vec<StageRecord>,
+    /// Envelope fraction of the last accepted stage (0 if none was accepted).
+    pub reached_fraction: f64,
+    /// The hover GARE `P` (the start, and the Hessian target `∇²V(0) = 2P`).
+    pub gare_p: DMatrix<f64>,
+}
+
+/// The first ChaCha8 draw of each stream is derived from the seed and a stream tag, so the
+/// network, each stage's samples and the held-out points are independent streams.
+pub(crate) fn stream_seed(seed: u64, tag: u64) -> u64 {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(tag);
+    rng.next_u64()
+}
+
+/// Stream tag of the network's parameters.
+const NETWORK_STREAM: u64 = 1;
+/// Stream tag of stage `i`'s samples is `STAGE_STREAM + i`.
+const STAGE_STREAM: u64 = 100;
+
+/// Greedy operator (eq. 25) of `w` at `x` (with `g` column-major), written into `u`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn greedy_operator(
+    basis: &dyn Basis,
+    cost: &SaturatedCost,
+    w: &[f64],
+    x: &[f64],
+    g: &[f64],
+    grad: &mut [f64],
+    scratch: &mut [f64],
+    u: &mut [f64],
+) {
+    let n = x.len();
+    basis.jacobian_tr_mul(x, w, grad, scratch);
+    let mut gtv = [0.0; 4];
+    for (c, o) in gtv.iter_mut().enumerate().take(u.len()) {
+        *o = g[c * n..(c + 1) * n]
+            .iter()
+            .zip(&*grad)
+            .map(|(a, b)| a * b)
+            .sum();
+    }
+    cost.greedy(&gtv[..u.len()], u);
+}
+
+/// The HJI residual (eq. 22) of `V̂ = wᵀφ` at `x` with its greedy pair (eqs 24-25), and
+/// the scale `Q + R_s + γ²|u_a|²` it is compared with.
+pub(crate) fn hji_residual(
+    sys: &dyn DynSystem,
+    basis: &dyn Basis,
+    q: &dyn StateCost,
+    cost: &SaturatedCost,
+    gamma: f64,
+    w: &[f64],
+    x: &[f64],
+) -> (f64, f64) {
+    let (n, m, p) = (sys.n(), sys.m(), sys.p());
+    let mut f = vec![0.0; n];
+    let mut g = vec![0.0; n * m];
+    let mut k = vec![0.0; n * p];
+    sys.eval(x, &mut f, &mut g, &mut k);
+    let mut grad = vec![0.0; n];
+    let mut scratch = vec![0.0; basis.scratch_len()];
+    let mut u = vec![0.0; m];
+    greedy_operator(basis, cost, w, x, &g, &mut grad, &mut scratch, &mut u);
+    let g2 = gamma * gamma;
+    let ua: Vec<f64> = (0..p)
+        .map(|c| {
+            k[c * n..(c + 1) * n]
+                .iter()
+                .zip(&grad)
+                .map(|(a, b)| a * b)
+                .sum::<f64>()
+                / (2.0 * g2)
+        })
+        .collect();
+    let mut xdot = f.clone();
+    for (c, uc) in u.iter().enumerate() {
+        for (o, a) in xdot.iter_mut().zip(&g[c * n..(c + 1) * n]) {
+            *o += a * uc;
+        }
+    }
+    for (c, uc) in ua.iter().enumerate() {
+        for (o, a) in xdot.iter_mut().zip(&k[c * n..(c + 1) * n]) {
+            *o += a * uc;
+        }
+    }
+    let ua2: f64 = ua.iter().map(|v| v * v).sum();
+    let vdot: f64 = grad.iter().zip(&xdot).map(|(a, b)| a * b).sum();
+    let (qx, rs) = (q.q(x), cost.cost(&u));
+    (qx + vdot + rs - g2 * ua2, qx + rs + g2 * ua2)
+}
+
+pub(crate) fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let k = v.len() / 2;
+    if v.len() % 2 == 1 {
+        v[k]
+    } else {
+        0.5 * (v[k - 1] + v[k])
+    }
+}
+
+/// The basis of a configuration: `QuadraticNetworkBasis::random` on the seed's network
+/// stream.
+pub fn network_of(cfg: &PretrainConfig) -> Result<QuadraticNetworkBasis, BasisError> {
+    QuadraticNetworkBasis::random(
+        NetworkDims {
+            n: 12,
+            h1: cfg.h1,
+            h2: cfg.h2,
+        },
+        &cfg.input_scales,
+        stream_seed(cfg.seed, NETWORK_STREAM),
+    )
+}
+
+/// Runs the staged policy iteration (module docs). `progress` is called after each stage.
+pub fn pretrain(
+    plant: &Plant,
+    cfg: &PretrainConfig,
+    progress: &mut dyn FnMut(usize, &StageRecord),
+) -> Result<PretrainResult, PretrainError> {
+    cfg.validate()?;
+    let basis = network_of(cfg)?;
+    let qcost = cfg.game.state_cost()?;
+    let rcost = cfg.game.input_cost()?;
+    let hover = cfg.game.hover_game(plant)?;
+    let sys = cfg.game.system(plant);
+    let q_fn = |x: &[f64]| qcost.q(x);
+    let quad = QuadraticBasis::new(12);
+    let mut weights = vec![0.0; basis.len()];
+    weights[..78].copy_from_slice(hover.critic.as_slice());
+    let opts = NonlinearPiOptions {
+        tolerance: 1e-9,
+        inner_tolerance: 1e-10,
+        max_outer: cfg.max_outer,
+        max_inner: cfg.max_inner,
+        // The rate loop's pole near -257 s⁻¹ (DESIGN.md §10) needs an RK4 step well below
+        // 2.8/257 s; 16 trajectories keep the check to a few percent of a stage.
+        stability_check: Some(StabilityCheck {
+            horizon: 15.0,
+            step: 0.004,
+            max_ratio: 0.5,
+            max_trajectories: 16,
+        }),
+        min_rcond: 1e-13,
+    };
+    let fractions: Vec<f64> = (0..cfg.stages).map(|i| cfg.fraction(i)).collect();
+    let mut stages = Vec::new();
+    let mut reached = 0.0;
+    let bounds = rcost.saturation().bounds().to_vec();
+    for (i, &fraction) in fractions.iter().enumerate() {
+        let mut rng = ChaCha8Rng::seed_from_u64(stream_seed(cfg.seed, STAGE_STREAM + i as u64));
+        let points: Vec<Vec<f64>> = (0..cfg.samples)
+            .map(|_| {
+                let j = rng.random_range(0..=i);
+                cfg.envelope.sample(fractions[j], &mut rng).to_vec()
+            })
+            .collect();
+        let network = fraction >= cfg.network_from;
+        let stage_basis: &dyn Basis = if network { &basis } else { &quad };
+        let prob = NonlinearPiProblem {
+            system: &sys,
+            basis: stage_basis,
+            q: &q_fn,
+            cost: &rcost,
+            gamma: cfg.game.gamma,
+        };
+        // The previous greedy policy, kept strictly inside the bounds: ū tanh(v/ū) rounds to
+        // ±ū far out, which the PI's start check rejects (R_s's gradient is infinite there).
+        let w_start = weights[..stage_basis.len()].to_vec();
+        let start = |x: &[f64], u: &mut [f64]| {
+            let mut f = [0.0; 12];
+            let mut g = [0.0; 48];
+            let mut k = [0.0; 48];
+            sys.eval(x, &mut f, &mut g, &mut k);
+            let mut grad = [0.0; 12];
+            let mut scratch = vec![0.0; stage_basis.scratch_len()];
+            greedy_operator(
+                stage_basis,
+                &rcost,
+                &w_start,
+                x,
+                &g,
+                &mut grad,
+                &mut scratch,
+                u,
+            );
+            for (v, b) in u.iter_mut().zip(&bounds) {
+                *v = v.clamp(-b * (1.0 - 1e-12), b * (1.0 - 1e-12));
+            }
+        };
+        let res = nonlinear_policy_iteration(
+            &prob,
+            InitialPolicy::Feedback(&start),
+            &Samples::Points(points.clone()),
+            &opts,
+        );
+        let mut record = StageRecord {
+            fraction,
+            samples: cfg.samples,
+            status: String::new(),
+            accepted: false,
+            outer_iterations: 0,
+            last_change: None,
+            bellman_rms: None,
+            hji_median: None,
+        };
+        match res {
+            Ok(r) => {
+                record.outer_iterations = r.outer_iterations;
+                record.last_change = r.changes.last().copied().filter(|v| v.is_finite());
+                record.bellman_rms = Some(r.bellman_rms).filter(|v| v.is_finite());
+                record.status = match r.status {
+                    PiStatus::Converged => "converged",
+                    PiStatus::MaxIterations { .. } => "max_iterations",
+                    PiStatus::LostStability { .. } => "lost_stability",
+                }
+                .into();
+                let ok = !matches!(r.status, PiStatus::LostStability { .. })
+                    && r.weights.iter().all(|v| v.is_finite());
+                if ok {
+                    let mut rel: Vec<f64> = points
+                        .iter()
+                        .map(|x| {
+                            let (res, scale) = hji_residual(
+                                &sys,
+                                stage_basis,
+                                &qcost,
+                                &rcost,
+                                cfg.game.gamma,
+                                &r.weights,
+                                x,
+                            );
+                            (res / scale).abs()
+                        })
+                        .collect();
+                    record.hji_median = Some(median(&mut rel)).filter(|v| v.is_finite());
+                    record.accepted = true;
+                    weights[..r.weights.len()].copy_from_slice(&r.weights);
+                    reached = fraction;
+                }
+            }
+            Err(e) => {
+                record.status = match e {
+                    PiError::InitialPolicyNotStabilizing { .. } => "not_stabilizing",
+                    PiError::RankDeficient { .. } => "rank_deficient",
+                    _ => "error",
+                }
+                .into();
+            }
+        }
+        let accepted = record.accepted;
+        progress(i, &record);
+        stages.push(record);
+        if !accepted {
+            break;
+        }
+    }
+    Ok(PretrainResult {
+        basis,
+        weights,
+        stages,
+        reached_fraction: reached,
+        gare_p: hover.p().clone(),
+    })
+}

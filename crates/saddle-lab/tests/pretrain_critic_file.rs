@@ -1,0 +1,153 @@
+//! The critic file: the shipped default loads and validates, saves round-trip bit-exactly,
+//! bad files are errors naming the key, and the shipped file is what `saddle pretrain`
+//! produces with its documented defaults.
+
+use saddle_core::basis::Basis;
+use saddle_lab::critic_file::CriticFile;
+use saddle_lab::pretrain::measure::{held_out_points, value_errors, RolloutGame, RolloutSettings};
+use saddle_lab::pretrain::{pretrain, PretrainConfig};
+use saddle_quad::dynamics::Plant;
+
+/// The shipped file parses, validates, and builds a basis of the declared length whose value
+/// and gradient vanish at the reference (the centring holds for the stored θ).
+#[test]
+fn shipped_file_loads_and_validates() {
+    let f = CriticFile::shipped().expect("shipped file is valid");
+    let basis = f.basis().expect("basis builds");
+    assert_eq!(basis.len(), f.weights().len());
+    let mut phi = vec![1.0; basis.len()];
+    basis.eval(&[0.0; 12], &mut phi);
+    assert!(phi.iter().all(|v| *v == 0.0));
+}
+
+/// Save then load gives an equal file (the same text parses to the same floats), through the atomic
+/// temporary-and-rename path, leaving no temporary behind.
+#[test]
+fn save_load_round_trip_is_exact() {
+    let f = CriticFile::shipped().unwrap();
+    let dir = std::env::temp_dir().join(format!("saddle-critic-rt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("c.json");
+    f.save(&path).unwrap();
+    assert_eq!(CriticFile::load(&path).unwrap(), f);
+    let names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names.len(), 1, "{names:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+fn edited(edit: impl FnOnce(&mut serde_json::Value)) -> String {
+    let mut v: serde_json::Value = serde_json::from_str(saddle_lab::critic_file::SHIPPED).unwrap();
+    edit(&mut v);
+    v.to_string()
+}
+
+/// Every class of bad file is an error whose message names the key.
+#[test]
+fn bad_files_name_the_key() {
+    let cases: Vec<(String, &str)> = vec![
+        (edited(|v| v["version"] = 2.into()), "`version`"),
+        (edited(|v| v["format"] = "other".into()), "`format`"),
+        (edited(|v| v["basis"] = "quadratic".into()), "`basis`"),
+        (
+            edited(|v| {
+                v["weights"].as_array_mut().unwrap().pop();
+            }),
+            "`weights`",
+        ),
+        (
+            edited(|v| {
+                v["theta"].as_array_mut().unwrap().push(0.0.into());
+            }),
+            "`theta`",
+        ),
+        (edited(|v| v["dims"]["h2"] = 0.into()), "`dims.h2`"),
+        (
+            edited(|v| v["input_scales"][3] = (-1.0).into()),
+            "`input_scales[3]`",
+        ),
+        (edited(|v| v["game"]["gamma"] = "four".into()), "game.gamma"),
+        (
+            saddle_lab::critic_file::SHIPPED.replacen(
+                "\"weights\": [\n    ",
+                "\"weights\": [\n    1e999, ",
+                1,
+            ),
+            "weights",
+        ),
+    ];
+    for (text, key) in cases {
+        let err = CriticFile::from_json(&text, "<test>")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(key), "expected {key} in: {err}");
+    }
+}
+
+/// The shipped file equals a fresh run of the default configuration (deterministic given the
+/// seed; the training is single-threaded and every draw is seeded ChaCha8), compared as whole
+/// file texts, so θ, W and the stage records must print identically. About 2 s in the dev
+/// profile, so it is not ignored.
+#[test]
+fn shipped_file_is_the_default_run() {
+    let plant = Plant::bebop2();
+    let cfg = PretrainConfig::default_for(&plant);
+    let res = pretrain(&plant, &cfg, &mut |_, _| {}).unwrap();
+    let fresh = CriticFile::from_pretrain(&cfg, &res);
+    // Compared as text: serde_json's default parser may round a written number to a
+    // neighbouring float, so the file's text, not its parse, is what the run must reproduce.
+    if fresh.to_json() != saddle_lab::critic_file::SHIPPED {
+        let path = std::env::temp_dir().join("saddle-critic-fresh.json");
+        fresh.save(&path).unwrap();
+        panic!(
+            "the default run differs from the shipped file; it is in {}",
+            path.display()
+        );
+    }
+}
+
+/// Inside the box the pre-training reached, the critic's value at 20 held-out points agrees
+/// with the rollout return of its own greedy pair to the 10 % median the envelope target
+/// asks; the GARE critic `eᵀPe`, the exact value of the linearized game, must agree to 1 %
+/// there (the box is so small that the nonlinearity and the saturation are per-mille
+/// effects), which checks the rollout itself.
+#[test]
+fn value_matches_rollouts_inside_the_reached_box() {
+    let plant = Plant::bebop2();
+    let cfg = PretrainConfig::default_for(&plant);
+    let f = CriticFile::shipped().unwrap();
+    let basis = f.basis().unwrap();
+    let reached = f.training.reached_fraction;
+    assert!(reached > 0.0, "no stage was accepted");
+    let qcost = cfg.game.state_cost().unwrap();
+    let rcost = cfg.game.input_cost().unwrap();
+    let hover = cfg.game.hover_game(&plant).unwrap();
+    let sys = cfg.game.system(&plant);
+    let game = RolloutGame {
+        system: &sys,
+        q: &qcost,
+        cost: &rcost,
+        gamma: cfg.game.gamma,
+        gare_p: hover.p().as_slice(),
+    };
+    let points = held_out_points(&cfg.envelope, reached, 20, cfg.seed);
+    let s = RolloutSettings::default();
+    let deep = value_errors(&game, &basis, f.weights(), &points, &s, &mut |_| {});
+    assert!(deep.median <= 0.10, "pre-trained median {}", deep.median);
+    let quad = saddle_core::basis::QuadraticBasis::new(12);
+    let gare = value_errors(
+        &game,
+        &quad,
+        hover.critic.as_slice(),
+        &points,
+        &s,
+        &mut |_| {},
+    );
+    assert!(
+        gare.median <= 0.01 && gare.diverged == 0,
+        "GARE median {}",
+        gare.median
+    );
+}
