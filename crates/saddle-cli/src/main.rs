@@ -42,6 +42,7 @@ pub(crate) fn report_line(args: std::fmt::Arguments<'_>, newline: bool) {
 }
 
 mod paper;
+mod pretrain;
 mod run;
 mod solve_cmd;
 mod suite_cmd;
@@ -71,6 +72,8 @@ enum Command {
     Merge(sweep::MergeArgs),
     /// List the shipped scenario files (or print every key with its default).
     Scenarios(run::ScenariosArgs),
+    /// Pre-train the deep critic over the mission envelope and write a critic file.
+    Pretrain(pretrain::PretrainArgs),
 }
 
 /// A failure with its exit code.
@@ -91,6 +94,7 @@ fn main() -> ExitCode {
         Command::Sweep(args) => sweep::sweep(&args),
         Command::Merge(args) => sweep::merge(&args),
         Command::Scenarios(args) => run::scenarios(&args),
+        Command::Pretrain(args) => pretrain::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,256 @@
+//! `saddle pretrain`: the staged policy iteration of `saddle_lab::pretrain` over the mission
+//! envelope, written as a critic file, then checked against rollouts at held-out points.
+
+use std::path::PathBuf;
+
+use anyhow::anyhow;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use saddle_core::basis::QuadraticBasis;
+use saddle_lab::critic_file::CriticFile;
+use saddle_lab::pretrain::measure::{
+    held_out_points, hessian_error, value_errors, RolloutGame, RolloutSettings, ValueErrors,
+};
+use saddle_lab::pretrain::{pretrain, PretrainConfig};
+use saddle_quad::dynamics::Plant;
+
+use crate::Failure;
+
+/// Arguments of `saddle pretrain`.
+#[derive(Debug, clap::Args)]
+#[command(
+    long_about = "Pre-train the deep critic (quadratic terms + frozen random tanh-network \
+features) over the mission envelope by nested policy iteration (Algorithm 1) on the Bebop 2 \
+hover tracking-error game with saturated inputs (eq. 16) and the tilt barrier in Q, growing \
+the sample box from hover to the full envelope. Writes a critic file, then compares V(e0) \
+with the rollout return of the critic's own greedy pair at held-out points. The defaults \
+reproduce crates/saddle-lab/data/critic_default.json."
+)]
+pub struct PretrainArgs {
+    /// Seed of the network, the samples and the held-out points.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Width of the first hidden layer (1..=256).
+    #[arg(long, default_value_t = 32)]
+    h1: usize,
+    /// Width of the second hidden layer, the number of network features (1..=256).
+    #[arg(long, default_value_t = 32)]
+    h2: usize,
+    /// Number of stages (boxes from --first-fraction of the envelope to all of it).
+    #[arg(long, default_value_t = 12)]
+    stages: usize,
+    /// Size of the first box as a fraction of the envelope, in (0, 1].
+    #[arg(long, default_value_t = 0.002)]
+    first_fraction: f64,
+    /// Samples per stage (at least 78 + h2).
+    #[arg(long, default_value_t = 400)]
+    samples: usize,
+    /// Outer (operator) iterations per stage.
+    #[arg(long, default_value_t = 5)]
+    max_outer: usize,
+    /// Inner (adversary) iterations per outer iteration.
+    #[arg(long, default_value_t = 3)]
+    max_inner: usize,
+    /// Stages with a box below this envelope fraction fit the quadratic terms only (> 1:
+    /// never use the network).
+    #[arg(long, default_value_t = 0.005)]
+    network_from: f64,
+    /// Factor on the operator bounds [m g, l m g/2, l m g/2, C_M m g/2] of R_s (inf:
+    /// unbounded, quadratic input cost).
+    #[arg(long, default_value_t = 1.0)]
+    bound_scale: f64,
+    /// Where to write the critic file.
+    #[arg(long, default_value = "critic.json")]
+    out: PathBuf,
+    /// Held-out points for the rollout check (0 skips it).
+    #[arg(long, default_value_t = 100)]
+    check_points: usize,
+    /// Envelope fraction the held-out points are drawn from, in (0, 1].
+    #[arg(long, default_value_t = 1.0)]
+    check_fraction: f64,
+}
+
+fn bar(len: usize, what: &str) -> ProgressBar {
+    let bar = ProgressBar::with_draw_target(Some(len as u64), ProgressDrawTarget::stderr());
+    bar.set_style(
+        ProgressStyle::with_template(&format!(
+            "{{bar:40}} {{pos}}/{{len}} {what}, {{elapsed}} elapsed, ETA {{eta}} {{msg}}"
+        ))
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+fn check_args(args: &PretrainArgs) -> Result<(), Failure> {
+    let input = |m: String| Err(Failure::Input(anyhow!(m)));
+    for (flag, v) in [("--h1", args.h1), ("--h2", args.h2)] {
+        if v == 0 || v > saddle_core::basis::MAX_WIDTH {
+            return input(format!("{flag} must be in 1..=256, got {v}"));
+        }
+    }
+    if args.stages == 0 {
+        return input("--stages must be at least 1".into());
+    }
+    for (flag, v) in [
+        ("--first-fraction", args.first_fraction),
+        ("--check-fraction", args.check_fraction),
+    ] {
+        if !(v > 0.0 && v <= 1.0) {
+            return input(format!("{flag} must be in (0, 1], got {v}"));
+        }
+    }
+    if args.samples < 78 + args.h2 {
+        return input(format!(
+            "--samples must be at least the basis length 78 + h2 = {}, got {}",
+            78 + args.h2,
+            args.samples
+        ));
+    }
+    if !(args.network_from >= 0.0 && args.network_from.is_finite()) {
+        return input(format!(
+            "--network-from must be a finite fraction >= 0, got {}",
+            args.network_from
+        ));
+    }
+    if args.bound_scale.is_nan() || args.bound_scale <= 0.0 {
+        return input(format!(
+            "--bound-scale must be > 0 (inf: unbounded), got {}",
+            args.bound_scale
+        ));
+    }
+    if args.max_outer == 0 {
+        return input("--max-outer must be at least 1".into());
+    }
+    if args.max_inner == 0 {
+        return input("--max-inner must be at least 1".into());
+    }
+    match args.out.parent() {
+        Some(d) if !d.as_os_str().is_empty() && !d.is_dir() => {
+            input(format!("--out: folder {} does not exist", d.display()))
+        }
+        _ => Ok(()),
+    }
+}
+
+fn report(name: &str, e: &ValueErrors) {
+    outln!(
+        "  {name:<22} median {:.4}  worst {:.4}  diverged {}/{}",
+        e.median,
+        e.worst,
+        e.diverged,
+        e.rollouts.len()
+    );
+}
+
+pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
+    check_args(args)?;
+    let plant = Plant::bebop2();
+    let mut cfg = PretrainConfig::default_for(&plant);
+    cfg.seed = args.seed;
+    cfg.h1 = args.h1;
+    cfg.h2 = args.h2;
+    cfg.stages = args.stages;
+    cfg.first_fraction = args.first_fraction;
+    cfg.samples = args.samples;
+    cfg.max_outer = args.max_outer;
+    cfg.max_inner = args.max_inner;
+    cfg.network_from = args.network_from;
+    for b in &mut cfg.game.input_bound {
+        *b *= args.bound_scale;
+    }
+
+    let started = std::time::Instant::now();
+    let pb = bar(cfg.stages, "stages");
+    let res = pretrain(&plant, &cfg, &mut |i, r| {
+        pb.set_position(i as u64 + 1);
+        pb.set_message(format!("box {:.3}: {}", r.fraction, r.status));
+    })
+    .map_err(|e| Failure::Input(anyhow!("{e}")))?;
+    pb.finish_and_clear();
+    let train_secs = started.elapsed().as_secs_f64();
+    outln!(
+        "pretrain: 12-{}-{} network, seed {}, {} stages, {} samples each ({train_secs:.1} s)",
+        cfg.h1,
+        cfg.h2,
+        cfg.seed,
+        cfg.stages,
+        cfg.samples
+    );
+    for r in &res.stages {
+        let f = |v: Option<f64>| v.map_or_else(|| "-".into(), |v| format!("{v:.3e}"));
+        outln!(
+            "  box {:.4}  {:<15} outer {}  change {}  bellman rms {}  hji median {}{}",
+            r.fraction,
+            r.status,
+            r.outer_iterations,
+            f(r.last_change),
+            f(r.bellman_rms),
+            f(r.hji_median),
+            if r.accepted { "" } else { "  (rejected)" }
+        );
+    }
+    outln!("  reached envelope fraction {:.4}", res.reached_fraction);
+    let file = CriticFile::from_pretrain(&cfg, &res);
+    file.save(&args.out)
+        .map_err(|e| Failure::Runtime(anyhow!("{e}")))?;
+    outln!("  wrote {}", args.out.display());
+
+    let p = res.gare_p.as_slice();
+    outln!(
+        "  Hessian at 0 vs 2P (GARE): relative error {:.4}",
+        hessian_error(&res.basis, &res.weights, p)
+    );
+    if args.check_points == 0 {
+        return Ok(());
+    }
+    let qcost = cfg
+        .game
+        .state_cost()
+        .map_err(|e| Failure::Input(anyhow!("{e}")))?;
+    let rcost = cfg
+        .game
+        .input_cost()
+        .map_err(|e| Failure::Input(anyhow!("{e}")))?;
+    let sys = cfg.game.system(&plant);
+    let game = RolloutGame {
+        system: &sys,
+        q: &qcost,
+        cost: &rcost,
+        gamma: cfg.game.gamma,
+        gare_p: p,
+    };
+    let points = held_out_points(
+        &cfg.envelope,
+        args.check_fraction,
+        args.check_points,
+        cfg.seed,
+    );
+    let settings = RolloutSettings::default();
+    outln!(
+        "value check: {} held-out points, envelope fraction {}, rollouts of each critic's greedy pair",
+        points.len(),
+        args.check_fraction
+    );
+    let pb = bar(2 * points.len(), "rollouts");
+    let deep = value_errors(
+        &game,
+        &res.basis,
+        &res.weights,
+        &points,
+        &settings,
+        &mut |_| pb.inc(1),
+    );
+    let quad = QuadraticBasis::new(12);
+    let w_gare = saddle_lab::quad_game::weights(&res.gare_p);
+    let gare = value_errors(
+        &game,
+        &quad,
+        w_gare.as_slice(),
+        &points,
+        &settings,
+        &mut |_| pb.inc(1),
+    );
+    pb.finish_and_clear();
+    report("pre-trained critic", &deep);
+    report("GARE critic e'Pe", &gare);
+    Ok(())
+}
