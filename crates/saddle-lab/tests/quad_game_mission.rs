@@ -14,14 +14,33 @@ use saddle_quad::dynamics::Plant;
 use saddle_quad::flatness::{FeedForward, FlatnessParams, DEFAULT_MAX_TILT};
 use saddle_quad::reference::Circle;
 
-fn mission(settings: LearnedSettings, mission: Mission) -> MissionReport {
-    let plant = Plant::bebop2();
+/// The paper's circle with the Bebop 2's feed-forward, drag compensated.
+fn paper_feed_forward(plant: &Plant) -> FeedForward<Circle> {
     let v = *plant.vehicle();
     let params = FlatnessParams::from_vehicle(&v, DEFAULT_MAX_TILT)
         .unwrap()
         .with_drag(&v.drag)
         .unwrap();
-    let ff = FeedForward::new(Circle::paper(), params);
+    FeedForward::new(Circle::paper(), params)
+}
+
+/// The default settings on the force/torque game, warm-started from its CARE(10 R).
+fn force_torque_settings() -> LearnedSettings {
+    let map = saddle_quad::error_system::AdversaryMap::ForceTorque;
+    let gs = saddle_lab::quad_game::GameSettings {
+        adversary: map,
+        ..Default::default()
+    };
+    let game = HoverGame::new(&Plant::bebop2(), gs).unwrap();
+    let w0 = game.warm_start(WarmStart::CareScaledR(10.0)).unwrap();
+    let mut settings = LearnedSettings::policy_iteration(w0.as_slice().to_vec(), 0.0);
+    settings.adversary = map;
+    settings
+}
+
+fn mission(settings: LearnedSettings, mission: Mission) -> MissionReport {
+    let plant = Plant::bebop2();
+    let ff = paper_feed_forward(&plant);
     let gs = saddle_lab::quad_game::GameSettings {
         adversary: settings.adversary,
         ..Default::default()
@@ -145,20 +164,8 @@ fn paper_literal_configuration() {
 #[test]
 #[ignore = "20 s mission; run with --ignored --nocapture"]
 fn force_torque_adversary_mission() {
-    let plant = Plant::bebop2();
-    let game = HoverGame::new(
-        &plant,
-        saddle_lab::quad_game::GameSettings {
-            adversary: saddle_quad::error_system::AdversaryMap::ForceTorque,
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    let w0 = game.warm_start(WarmStart::CareScaledR(10.0)).unwrap();
-    let mut settings = LearnedSettings::policy_iteration(w0.as_slice().to_vec(), 0.0);
-    settings.adversary = saddle_quad::error_system::AdversaryMap::ForceTorque;
     let rep = mission(
-        settings,
+        force_torque_settings(),
         Mission {
             duration: 20.0,
             rms_window: 5.0,
@@ -191,12 +198,7 @@ fn value_iteration_from_zero() {
 fn reset_and_bad_settings() {
     use saddle_quad::control::{ControlInput, Controller};
     let plant = Plant::bebop2();
-    let v = *plant.vehicle();
-    let params = FlatnessParams::from_vehicle(&v, DEFAULT_MAX_TILT)
-        .unwrap()
-        .with_drag(&v.drag)
-        .unwrap();
-    let ff = FeedForward::new(Circle::paper(), params);
+    let ff = paper_feed_forward(&plant);
     let settings = LearnedSettings::policy_iteration(warm(), 0.1);
     let lg = LearnedGame::new(plant, &settings).unwrap();
     let mut ctl = LearnedController::new(&lg, settings.clone()).unwrap();
@@ -312,17 +314,8 @@ fn tilt_bound_is_the_error_clip() {
 /// torques.
 #[test]
 fn force_torque_adversary_reaches_the_plant() {
-    let plant = Plant::bebop2();
-    let gs = saddle_lab::quad_game::GameSettings {
-        adversary: saddle_quad::error_system::AdversaryMap::ForceTorque,
-        ..Default::default()
-    };
-    let game = HoverGame::new(&plant, gs).unwrap();
-    let w0 = game.warm_start(WarmStart::CareScaledR(10.0)).unwrap();
-    let mut settings = LearnedSettings::policy_iteration(w0.as_slice().to_vec(), 0.0);
-    settings.adversary = gs.adversary;
     let rep = mission(
-        settings,
+        force_torque_settings(),
         Mission {
             duration: 1.0,
             rms_window: 1.0,
@@ -368,12 +361,7 @@ fn network_critic_learns_the_short_mission() {
         theta: net.params().to_vec(),
     });
     let plant = Plant::bebop2();
-    let v = *plant.vehicle();
-    let params = FlatnessParams::from_vehicle(&v, DEFAULT_MAX_TILT)
-        .unwrap()
-        .with_drag(&v.drag)
-        .unwrap();
-    let ff = FeedForward::new(Circle::paper(), params);
+    let ff = paper_feed_forward(&plant);
     let game = HoverGame::paper(&plant).unwrap();
     let lg = LearnedGame::new(plant, &settings).unwrap();
     assert_eq!(saddle_core::basis::Basis::len(lg.basis()), 78 + dims.h2);
