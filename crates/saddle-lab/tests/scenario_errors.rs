@@ -649,3 +649,41 @@ fn counts_and_durations_are_bounded_at_load_time() {
     .unwrap_err();
     assert!(e.to_string().contains("exploration.terms"), "{e}");
 }
+
+#[test]
+fn events_and_bands_the_run_cannot_have_are_errors() {
+    use ErrorKind::Invalid as I;
+    // A step or a decaying sinusoid starting after the end of the run, a dropout window
+    // after it (rotor faults after the end were already errors), noise above the Nyquist
+    // frequency of the 2 ms control period, a tilt bound above π, a 1e300 m/s gust.
+    check(
+        "[sim]\nduration = 5.0\nmetrics_window = 5.0\n[adversary]\nsignals = [{ kind = \"step\", amplitude = [0.1, 0.0, 0.0, 0.0], time = 6.0 }]",
+        "adversary.signals[0].time",
+        I,
+        "not before the end of the run",
+    );
+    check(
+        "[sim]\nduration = 5.0\nmetrics_window = 5.0\n[perturbations.measurement]\ndropouts = [{ start = 7.0, end = 8.0 }]",
+        "perturbations.measurement.dropouts[0].start",
+        I,
+        "not before the end of the run",
+    );
+    check(
+        "[adversary]\nsignals = [{ kind = \"band_limited_noise\", std = [0.1, 0.0, 0.0, 0.0], cutoff_hz = 300.0 }]",
+        "adversary.signals[0].cutoff_hz",
+        I,
+        "Nyquist frequency 250 Hz",
+    );
+    check(
+        "[sim.divergence]\ntilt = 10.0",
+        "sim.divergence.tilt",
+        I,
+        "more than π",
+    );
+    check(
+        "[perturbations]\ngust = { intensity = \"light\", altitude = 24.0, airspeed = 1e300 }",
+        "perturbations.gust.airspeed",
+        I,
+        "above 200 m/s",
+    );
+}

@@ -35,6 +35,9 @@ use saddle_quad::vehicle::Vehicle;
 
 use saddle_core::check::{finite_all, positive, FieldError};
 
+/// Fastest airspeed a gust model may be asked for (m/s): ten times a quadrotor's top speed.
+pub const MAX_AIRSPEED: f64 = 200.0;
+
 const FT: f64 = 0.3048;
 const KNOT: f64 = 0.514444;
 
@@ -106,6 +109,16 @@ impl DrydenConfig {
         }
         positive(&format!("{field}.altitude"), self.altitude)?;
         positive(&format!("{field}.airspeed"), self.airspeed)?;
+        if self.airspeed > MAX_AIRSPEED {
+            return Err(FieldError::invalid(
+                format!("{field}.airspeed"),
+                format!(
+                    "{} m/s is above {MAX_AIRSPEED} m/s, beyond any multirotor (the turbulence \
+                     time scales L/V would vanish)",
+                    self.airspeed
+                ),
+            ));
+        }
         finite_all(&format!("{field}.mean_wind"), &self.mean_wind)?;
         if let Some(s) = &self.sigma {
             for (i, x) in s.iter().enumerate() {

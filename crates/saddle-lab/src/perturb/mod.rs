@@ -95,12 +95,16 @@ impl ConstantDisturbance {
 }
 
 impl PerturbConfig {
-    /// Checks every field against the run's `duration` (s).
-    pub fn validate(&self, duration: f64) -> Result<(), FieldError> {
+    /// Checks every field against the run's `duration` and `control_period` (s): events
+    /// after the end of the run, and noise above the Nyquist frequency of the control
+    /// period (where it is sampled), are errors rather than silently without effect.
+    pub fn validate(&self, duration: f64, control_period: f64) -> Result<(), FieldError> {
         let ch = self.map.channels();
         self.adversary.validate("perturb.adversary", self.map)?;
         for (i, s) in self.signals.iter().enumerate() {
-            s.validate(&format!("perturb.signals[{i}]"), ch)?;
+            let field = format!("perturb.signals[{i}]");
+            s.validate(&field, ch)?;
+            s.validate_timing(&field, duration, control_period)?;
         }
         if let Some(b) = self.max_norm {
             saddle_core::check::positive("perturb.max_norm", b)?;
@@ -109,6 +113,17 @@ impl PerturbConfig {
             g.validate("perturb.gust")?;
         }
         self.measurement.validate("perturb.measurement")?;
+        for (i, w) in self.measurement.dropouts.iter().enumerate() {
+            if w.start >= duration {
+                return Err(FieldError::invalid(
+                    format!("perturb.measurement.dropouts[{i}].start"),
+                    format!(
+                        "{} s is not before the end of the run ({duration} s)",
+                        w.start
+                    ),
+                ));
+            }
+        }
         for (i, f) in self.faults.iter().enumerate() {
             f.validate(&format!("perturb.faults[{i}]"), duration)?;
         }

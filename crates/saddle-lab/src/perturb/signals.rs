@@ -55,6 +55,45 @@ pub enum Signal {
 }
 
 impl Signal {
+    /// Checks the signal's times against a run of `duration` s and its noise cutoff against
+    /// the Nyquist frequency `1/(2Δ)` of the control period `Δ` at which it is sampled.
+    pub fn validate_timing(
+        &self,
+        field: &str,
+        duration: f64,
+        control_period: f64,
+    ) -> Result<(), FieldError> {
+        let after_end = |key: &str, t: f64| {
+            if t < duration {
+                Ok(())
+            } else {
+                Err(FieldError::invalid(
+                    format!("{field}.{key}"),
+                    format!("{t} s is not before the end of the run ({duration} s)"),
+                ))
+            }
+        };
+        match self {
+            Signal::Step { time, .. } => after_end("time", *time),
+            Signal::DecayingSinusoid { start, .. } => after_end("start", *start),
+            Signal::BandLimitedNoise { cutoff_hz, .. } => {
+                let nyquist = 0.5 / control_period;
+                if *cutoff_hz > nyquist {
+                    Err(FieldError::invalid(
+                        format!("{field}.cutoff_hz"),
+                        format!(
+                            "{cutoff_hz} Hz is above the Nyquist frequency {nyquist} Hz of the \
+                             {control_period} s control period the noise is sampled at"
+                        ),
+                    ))
+                } else {
+                    Ok(())
+                }
+            }
+            Signal::Sinusoid { .. } => Ok(()),
+        }
+    }
+
     /// Checks the lengths against `channels` and the ranges.
     pub fn validate(&self, field: &str, channels: usize) -> Result<(), FieldError> {
         let len = |name: &str, v: &Vec<f64>| -> Result<(), FieldError> {

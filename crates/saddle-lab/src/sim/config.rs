@@ -111,6 +111,18 @@ impl DivergenceBounds {
         bound("divergence.speed", self.speed)?;
         bound("divergence.body_rate", self.body_rate)?;
         bound("divergence.tilt", self.tilt)?;
+        if self.tilt.is_finite() && self.tilt > core::f64::consts::PI {
+            // A tilt (the angle of the body z axis from the vertical) is at most π: a larger
+            // bound can never fire, which is `inf` spelled by mistake (degrees for radians).
+            return Err(FieldError::invalid(
+                "divergence.tilt",
+                format!(
+                    "{} rad is more than π (tilt is in radians; inf switches the check off)",
+                    self.tilt
+                ),
+            )
+            .into());
+        }
         Ok(())
     }
 }
@@ -297,7 +309,7 @@ impl SimConfig {
         }
         self.cost.validate()?;
         positive("metrics_window", self.metrics_window)?;
-        self.perturb.validate(self.duration)?;
+        self.perturb.validate(self.duration, self.control_period)?;
         Ok(())
     }
 
