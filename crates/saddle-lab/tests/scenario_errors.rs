@@ -675,6 +675,12 @@ fn events_and_bands_the_run_cannot_have_are_errors() {
         "Nyquist frequency 250 Hz",
     );
     check(
+        "[controller]\ntilt_limit_deg = 89.9",
+        "controller.tilt_limit_deg",
+        I,
+        "not below the divergence bound",
+    );
+    check(
         "[sim.divergence]\ntilt = 10.0",
         "sim.divergence.tilt",
         I,

@@ -370,6 +370,19 @@ fn sim_config(
         disturbance: perturbations.disturbance,
     };
     sim.validate().map_err(|e| sim_error(e, origin))?;
+    if controller.tilt_limit_deg.to_radians() >= sim.divergence.tilt {
+        // The controller may then command a tilt at which the loop already declares the
+        // vehicle lost: every aggressive manoeuvre would end as a divergence.
+        return Err(ScenarioError::invalid(
+            origin,
+            "controller.tilt_limit_deg",
+            format!(
+                "{}° is not below the divergence bound sim.divergence.tilt = {:.1}°",
+                controller.tilt_limit_deg,
+                sim.divergence.tilt.to_degrees()
+            ),
+        ));
+    }
     if sim.metrics_window > sim.duration * (1.0 + 1e-12) {
         // A window longer than the run averages over all of it, start-up included, and
         // hides what happened at its end (a fault's effect, a steady offset).
