@@ -112,6 +112,28 @@ fn cancel_on_ctrl_c() -> saddle_lab::sweep::Cancel {
     cancel
 }
 
+/// Longest line of an error message that is printed whole; a longer line (an input echoed
+/// back: a megabyte-long name, value or expression) keeps its head, which names the file and
+/// the field, and says how much was cut.
+const MAX_MESSAGE_LINE: usize = 500;
+
+/// `message` with every line longer than [`MAX_MESSAGE_LINE`] characters cut to that length.
+fn abbreviated(message: &str) -> String {
+    message
+        .lines()
+        .map(|line| {
+            let n = line.chars().count();
+            if n <= MAX_MESSAGE_LINE {
+                line.to_string()
+            } else {
+                let head: String = line.chars().take(MAX_MESSAGE_LINE).collect();
+                format!("{head} … ({} more characters)", n - MAX_MESSAGE_LINE)
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -127,16 +149,36 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Input(e)) => {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", abbreviated(&e.to_string()));
             ExitCode::from(2)
         }
         Err(Failure::Runtime(e)) => {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", abbreviated(&e.to_string()));
             ExitCode::from(1)
         }
         Err(Failure::Interrupted(e)) => {
             eprintln!("{e}");
             ExitCode::from(130)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{abbreviated, MAX_MESSAGE_LINE};
+
+    #[test]
+    fn long_lines_keep_their_head_and_say_what_was_cut() {
+        let long = format!("bad.toml: field `name`: {}", "x".repeat(5_000_000));
+        let short = "second line stays";
+        let out = abbreviated(&format!("{long}\n{short}"));
+        let lines: Vec<&str> = out.lines().collect();
+        assert_eq!(lines.len(), 2);
+        assert!(lines[0].starts_with("bad.toml: field `name`: xxx"));
+        let cut = long.chars().count() - MAX_MESSAGE_LINE;
+        assert!(lines[0].ends_with(&format!("… ({cut} more characters)")));
+        assert!(lines[0].chars().count() < MAX_MESSAGE_LINE + 40);
+        assert_eq!(lines[1], short);
+        assert_eq!(abbreviated("fits"), "fits");
     }
 }

@@ -152,3 +152,26 @@ fn cli_parquet_shards_merge_to_the_unsharded_table() {
     let read = |p: &str| std::fs::read(d.join(p)).unwrap();
     assert_eq!(read("all/results.parquet"), read("merged/results.parquet"));
 }
+
+#[test]
+fn a_megabyte_input_is_not_echoed_whole() {
+    // A 1 MB unknown controller kind: the message names the file and the field and says
+    // how much of the echoed value it cut, in well under a kilobyte.
+    let d = tmp("huge");
+    let f = d.join("huge.toml");
+    let kind = "k".repeat(1 << 20);
+    std::fs::write(
+        &f,
+        format!("schema_version = 1\n[controller]\nkind = \"{kind}\"\n"),
+    )
+    .unwrap();
+    let o = saddle(&["run", f.to_str().unwrap()], &d);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.len() < 2048, "{} bytes of message", e.len());
+    assert!(
+        e.contains("huge.toml") && e.contains("controller.kind"),
+        "{e}"
+    );
+    assert!(e.contains("more characters)"), "{e}");
+}
