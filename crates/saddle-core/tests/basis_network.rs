@@ -7,6 +7,9 @@
 //! bounded from its weights (`feature_bounds`: Faà di Bruno with `sup|σ^(m)|`); rounding
 //! bounds are `(number of operations) · ε · (sum of the magnitudes of the terms)`.
 
+mod common;
+
+use common::generic::Generic;
 use proptest::prelude::*;
 use saddle_core::basis::{
     Basis, BasisError, NetworkDims, QuadraticBasis, QuadraticNetworkBasis, MAX_WIDTH,
@@ -19,28 +22,6 @@ const EPS: Real = Real::EPSILON;
 /// `sup |σ^(m)|` of `σ = tanh` for `m = 1..4`: `1`, `4/(3√3)`, `2`, and `max 8t(1-t²)(2-3t²)`
 /// over `t ∈ [0, 1)` (4.086 at `t ≈ 0.40`), each rounded up.
 const TANH_DERIVATIVE_SUP: [Real; 4] = [1.0, 0.7699, 2.0, 4.087];
-
-/// Forwards only the required methods, so the trait's default (Jacobian-forming) products
-/// are used: the reference for the overridden ones.
-struct Generic<'a>(&'a dyn Basis);
-
-impl Basis for Generic<'_> {
-    fn dim(&self) -> usize {
-        self.0.dim()
-    }
-    fn len(&self) -> usize {
-        self.0.len()
-    }
-    fn eval(&self, x: &[Real], phi: &mut [Real]) {
-        self.0.eval(x, phi)
-    }
-    fn jacobian(&self, x: &[Real], jac: &mut [Real]) {
-        self.0.jacobian(x, jac)
-    }
-    fn write_name(&self, i: usize, out: &mut dyn core::fmt::Write) -> core::fmt::Result {
-        self.0.write_name(i, out)
-    }
-}
 
 /// A random basis, a point in (slightly beyond) its input envelope `|x_j| <= 1.2 c_j`, critic
 /// weights and a tangent vector.

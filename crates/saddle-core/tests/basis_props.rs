@@ -1,31 +1,12 @@
 //! Critic bases: analytic Jacobians against finite differences, the fast Jacobian products
 //! against the generic ones, and the quadratic weight <-> P convention (DESIGN.md §2).
 
+mod common;
+
+use common::generic::Generic;
 use proptest::prelude::*;
 use saddle_core::basis::{Basis, BasisError, MonomialBasis, QuadraticBasis};
 use saddle_core::math::{DMatrix, Real};
-
-/// Forwards only the required methods, so the trait's default (Jacobian-forming) products
-/// are used: the reference for the overridden O(L) ones.
-struct Generic<'a>(&'a dyn Basis);
-
-impl Basis for Generic<'_> {
-    fn dim(&self) -> usize {
-        self.0.dim()
-    }
-    fn len(&self) -> usize {
-        self.0.len()
-    }
-    fn eval(&self, x: &[Real], phi: &mut [Real]) {
-        self.0.eval(x, phi)
-    }
-    fn jacobian(&self, x: &[Real], jac: &mut [Real]) {
-        self.0.jacobian(x, jac)
-    }
-    fn write_name(&self, i: usize, out: &mut dyn core::fmt::Write) -> core::fmt::Result {
-        self.0.write_name(i, out)
-    }
-}
 
 fn name(b: &dyn Basis, i: usize) -> String {
     let mut s = String::new();

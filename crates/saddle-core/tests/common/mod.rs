@@ -1,6 +1,8 @@
 //! Benchmark problems with known answers (DESIGN.md §5) shared by the learner tests.
 #![allow(dead_code)]
 
+pub mod generic;
+
 use saddle_core::basis::QuadraticBasis;
 use saddle_core::learner::{
     LearnerConfig, OnlineRun, Problem, QuadraticInput, QuadraticState, RunReport, RunStatus,

@@ -100,7 +100,7 @@ pub(super) fn run<R: FlatReference, W: Stopwatch>(
     let dec = cfg.log_decimation();
     let mass = plant.vehicle().mass;
 
-    // Set-up (allocates; the loop below only pushes into pre-sized logs).
+    // Set-up (allocates; the loop below only pushes into the pre-sized log).
     let ubar = cfg.cost.ubar.unwrap_or([f64::INFINITY; 4]);
     let cost =
         SaturatedCost::diagonal(Saturation::new(&ubar).expect("ubar validated"), &cfg.cost.r)
