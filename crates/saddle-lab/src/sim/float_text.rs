@@ -50,6 +50,21 @@ pub fn write_f64(out: &mut impl Write, v: f64) -> io::Result<()> {
     while nd > 0 && digits[nd - 1] == b'0' {
         nd -= 1;
     }
+    // Position of the decimal point relative to the first significant digit.
+    let int_len = point.unwrap_or(mantissa.len() as i32) - skipped + exp10;
+    // Ties: when `v` lies exactly halfway between two shortest candidates, Ryu rounds to
+    // the even last digit and `Display` to the larger magnitude. The even candidate `D` was
+    // chosen from a tie exactly when `|v|` equals `D` followed by a 5.
+    if nd > 0 && (digits[nd - 1] - b'0') % 2 == 0 {
+        let t = digits[..nd]
+            .iter()
+            .fold(0u64, |acc, &d| acc * 10 + u64::from(d - b'0'))
+            * 10
+            + 5;
+        if is_exactly(v.abs(), t, int_len - nd as i32 - 1) {
+            digits[nd - 1] += 1;
+        }
+    }
     // Laid out in one buffer and written once: the longest, f64::MAX, is 309 digits.
     let mut line = [b'0'; 344];
     let mut at = 0;
@@ -60,8 +75,6 @@ pub fn write_f64(out: &mut impl Write, v: f64) -> io::Result<()> {
     if nd == 0 {
         return out.write_all(&line[..at + 1]);
     }
-    // Position of the decimal point relative to the first significant digit.
-    let int_len = point.unwrap_or(mantissa.len() as i32) - skipped + exp10;
     let digits = &digits[..nd];
     if int_len <= 0 {
         // `0.` and -int_len zeros (the buffer's fill), then the digits.
@@ -82,6 +95,43 @@ pub fn write_f64(out: &mut impl Write, v: f64) -> io::Result<()> {
         at += 1 + frac.len();
     }
     out.write_all(&line[..at])
+}
+
+/// True when the finite, positive `v` equals `t · 10^s` exactly (`t < 10^18`).
+///
+/// Both sides are written as an odd integer times a power of two: `v = m 2^q` from its bits,
+/// and `t 10^s = t' 5^s 2^(a+s)` with `t = t' 2^a`. For `s < 0` the decimal is dyadic only
+/// when `5^-s` divides `t'`; for `s > 22`, `t' 5^s` exceeds any 53-bit odd part.
+fn is_exactly(v: f64, t: u64, s: i32) -> bool {
+    let bits = v.to_bits();
+    let (exp, frac) = ((bits >> 52) as i32, bits & ((1u64 << 52) - 1));
+    let (m, q) = if exp == 0 {
+        (frac, -1074)
+    } else {
+        (frac | (1u64 << 52), exp - 1075)
+    };
+    if m == 0 || t == 0 {
+        return false;
+    }
+    let (m, q) = (m >> m.trailing_zeros(), q + m.trailing_zeros() as i32);
+    let (t, a) = (t >> t.trailing_zeros(), t.trailing_zeros() as i32);
+    let (odd, two) = if s >= 0 {
+        if s > 22 {
+            return false;
+        }
+        (u128::from(t) * 5u128.pow(s as u32), a + s)
+    } else {
+        let k = -s;
+        if k > 27 {
+            return false;
+        }
+        let p = 5u128.pow(k as u32);
+        if u128::from(t) % p != 0 {
+            return false;
+        }
+        (u128::from(t) / p, a + s)
+    };
+    odd == u128::from(m) && two == q
 }
 
 fn parse_exponent(text: &[u8]) -> i32 {
@@ -130,6 +180,13 @@ mod tests {
             7.069363706051633e-10,
             24.0,
             -24.000000000000004,
+            // Exactly halfway between two shortest candidates (2^50 < v < 2^51, spacing
+            // 1/4): `Display` rounds the tie up, Ryu to even.
+            1635228112372595.25,
+            -1635228112372595.25,
+            1635228112372595.75,
+            // Halfway at the units place (2^53 < v, spacing 2).
+            9007199254740995.0,
         ] {
             assert_eq!(text(v), format!("{v}"), "{v:e}");
         }
