@@ -182,9 +182,9 @@ mod tests {
             -24.000000000000004,
             // Exactly halfway between two shortest candidates (2^50 < v < 2^51, spacing
             // 1/4): `Display` rounds the tie up, Ryu to even.
-            1635228112372595.25,
-            -1635228112372595.25,
-            1635228112372595.75,
+            1635228112372595.0 + 0.25,
+            -1635228112372595.0 - 0.25,
+            1635228112372595.0 + 0.75,
             // Halfway at the units place (2^53 < v, spacing 2).
             9007199254740995.0,
         ] {
