@@ -186,6 +186,24 @@ fn print_timing(flights: &[(&str, &Flight)]) {
         );
     }
     outln!();
+    out!(
+        "{:<56}",
+        "least-squares targets: factored / by CG (mean steps)"
+    );
+    for (_, f, _) in &timings {
+        let cell = f.stack.map_or_else(
+            || "-".to_string(),
+            |st| {
+                let steps = st.ls.steps as f64 / st.ls.iterative.max(1) as f64;
+                format!(
+                    "{} / {} ({steps:.1})",
+                    st.ls.factorisations, st.ls.iterative
+                )
+            },
+        );
+        out!("{cell:>24}");
+    }
+    outln!();
     if let [(a, _, ta), (b, _, tb), ..] = timings.as_slice() {
         outln!("{a} / {b} wall time: {:.2}", ta.total() / tb.total());
     }

@@ -5,8 +5,10 @@
 //!   (35) with recorded replay (plant, policy with the exploration probe, current-data term,
 //!   stack mat-vec), at the times an RK4 step visits;
 //! - `recorded_stack_term`: the stack part of (35) alone, `-α (G W + b)`;
-//! - `reevaluated_ls_update`: re-evaluate the 200 points under the current policies, form the
-//!   Gram matrix and solve (one [`OnlineLearner::update_targets`]);
+//! - `reevaluated_ls_update`: re-evaluate the 200 points under the current policies and
+//!   solve the least-squares target (one [`OnlineLearner::update_targets`]), with weights
+//!   drifting between calls as in flight, so the solver's conjugate-gradient steps and
+//!   occasional refactorisations are averaged in;
 //! - `reevaluated_vi_derivative`: one derivative under the default value-iteration law
 //!   (re-evaluates the 200 points, one solve with the cached factor);
 //! - `ls_gram_201x78`, `ls_factor_78`: the update's Gram matrix of 201 regressors and its
@@ -15,11 +17,13 @@
 //!
 //! Run: `cargo bench -p saddle-core --bench learner_update`.
 //!
-//! Floating-point operation count of one `reevaluated_ls_update` (k = 201 rows incl. the
+//! Floating-point operation count of one least-squares update (k = 201 rows incl. the
 //! current point, L = 78, n = 12, m = p = 4), the floor it is compared with at the gemm rate:
 //! re-evaluation ≈ 1.8 kflop per point (A x, ∇V = ∇φᵀW, gᵀ∇V, kᵀ∇V, ẋ, ρ = ∇φẋ, Q(x),
-//! weights) → 0.37 Mflop; Gram upper triangle k L(L+1) = 1.24 Mflop; right-hand side 2kL =
-//! 0.03 Mflop; Cholesky L³/3 = 0.16 Mflop; equilibration and solves 0.04 Mflop: ≈ 1.84 Mflop.
+//! weights) → 0.37 Mflop; then either the direct solve, Gram upper triangle k L(L+1) =
+//! 1.24 Mflop, right-hand side 2kL = 0.03 Mflop, Cholesky L³/3 = 0.16 Mflop, equilibration and
+//! solves 0.04 Mflop (≈ 1.84 Mflop in all), or a conjugate-gradient solve of `s` steps,
+//! `2 k L + 2 L²` = 43 kflop each plus one for the initial residual (≈ 0.54 Mflop at `s = 3`).
 //! A 256³ gemm is 2·256³ = 33.6 Mflop.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -32,7 +36,7 @@ use saddle_core::learner::{
     ActorKind, CriticLaw, LearnerConfig, OffTrajectory, OnlineLearner, Problem, QuadraticInput,
     QuadraticState, Replay,
 };
-use saddle_core::math::{DMatrix, Real};
+use saddle_core::math::{DMatrix, DVector, Real};
 use saddle_core::system::LinearSystem;
 use std::hint::black_box;
 
@@ -127,9 +131,34 @@ fn benches(c: &mut Criterion) {
     .unwrap();
     let y = ls.initial_state(&x0).unwrap();
     assert_eq!(ls.stack().len(), STACK);
+    // The weights drift as in flight: `W(j) = W₀ (1 + 0.05 sin(2π j / 200))`, a relative
+    // change of at most 1.6e-3 per update (the main mission's consecutive targets differ by
+    // about 1e-3), so the lagged-preconditioner solver sees its usual conjugate-gradient
+    // steps and refactorisations.
+    let drifting: Vec<DVector<Real>> = (0..200)
+        .map(|j| {
+            let mut yj = y.clone();
+            let s = 1.0 + 0.05 * (2.0 * core::f64::consts::PI * j as Real / 200.0).sin();
+            for v in &mut yj.as_mut_slice()[N..N + 78] {
+                *v *= s;
+            }
+            yj
+        })
+        .collect();
+    let mut j = 0usize;
     c.bench_function("reevaluated_ls_update", |bch| {
-        bch.iter(|| ls.update_targets(black_box(0.5), black_box(y.as_slice())))
+        bch.iter(|| {
+            j = (j + 1) % drifting.len();
+            ls.update_targets(black_box(0.5), black_box(drifting[j].as_slice()))
+        })
     });
+    let counts = ls.ls_counts();
+    println!(
+        "reevaluated_ls_update: {} factorisations, {} conjugate-gradient solves, {:.2} steps each",
+        counts.factorisations,
+        counts.iterative,
+        counts.steps as f64 / counts.iterative.max(1) as f64
+    );
 
     // The two dense parts of the least-squares update on the same stack's regressors.
     let k = STACK + 1;

@@ -38,6 +38,13 @@ pub trait DynSystem {
     fn adversary_matched(&self) -> bool {
         false
     }
+    /// True when [`DynSystem::eval`] depends on `x` alone, so its values at a state may be
+    /// reused: re-evaluated replay then computes `f, g, k` once per stored point instead of
+    /// at every update. False (the default, always correct) for systems that carry a moving
+    /// operating point, such as a tracking error about a reference that advances with time.
+    fn autonomous(&self) -> bool {
+        false
+    }
 }
 
 /// Adapts a [`ControlAffine`] system to the run-time [`DynSystem`] view.
@@ -62,6 +69,10 @@ where
         f[..N].copy_from_slice(self.0.f(&xs).as_slice());
         g[..N * M].copy_from_slice(self.0.g(&xs).as_slice());
         k[..N * P].copy_from_slice(self.0.k(&xs).as_slice());
+    }
+    /// A [`ControlAffine`] system's maps are functions of the state.
+    fn autonomous(&self) -> bool {
+        true
     }
 }
 
@@ -101,5 +112,8 @@ impl DynSystem for LinearSystem {
         }
         g[..self.b.len()].copy_from_slice(self.b.as_slice());
         k[..self.d.len()].copy_from_slice(self.d.as_slice());
+    }
+    fn autonomous(&self) -> bool {
+        true
     }
 }

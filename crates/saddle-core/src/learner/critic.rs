@@ -25,10 +25,24 @@ pub(crate) fn bellman_point(
     d: &[Real],
     sc: &mut PointScratch,
 ) -> Real {
+    bellman_point_with_q(pb, lay, x, u, d, pb.state_cost.q(x), sc)
+}
+
+/// [`bellman_point`] with `Q(x)` already known (a stored point's cached value).
+#[inline]
+pub(crate) fn bellman_point_with_q(
+    pb: &Problem<'_>,
+    lay: &Layout,
+    x: &[Real],
+    u: &[Real],
+    d: &[Real],
+    q: Real,
+    sc: &mut PointScratch,
+) -> Real {
     state_rate(lay, u, d, sc);
     pb.basis.jacobian_mul(x, &sc.xdot, &mut sc.rho, &mut sc.jac);
     let d2: Real = d.iter().map(|v| v * v).sum();
-    pb.state_cost.q(x) + pb.input_cost.cost(u) - pb.gamma2() * d2
+    q + pb.input_cost.cost(u) - pb.gamma2() * d2
 }
 
 /// With `f, g, k` evaluated at `x` and inputs `u`, `d`: writes the game's state rate

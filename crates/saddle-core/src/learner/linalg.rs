@@ -107,6 +107,15 @@ pub fn gram_of_rows(rows: &[Real], k: usize, l: usize, g: &mut [Real]) {
     }
 }
 
+/// Copies the lower triangle of the row-major `n x n` matrix `a` onto its upper triangle.
+fn mirror_lower(a: &mut [Real], n: usize) {
+    for i in 0..n {
+        for j in 0..i {
+            a[j * n + i] = a[i * n + j];
+        }
+    }
+}
+
 /// Outcome of [`SpdSolver::factor`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FactorInfo {
@@ -174,6 +183,7 @@ impl SpdSolver {
                 };
             }
             if cholesky_in_place(&mut self.factor, n) {
+                mirror_lower(&mut self.factor, n);
                 break;
             }
             ridge = if ridge == 0.0 {
@@ -199,12 +209,25 @@ impl SpdSolver {
     }
 
     /// Solves in place with the last factorisation.
+    ///
+    /// The factor holds `L` below the diagonal and `Lᵀ` above it, so both triangular
+    /// sweeps read contiguous rows and sum them with [`dot`]'s independent partial sums:
+    /// a solve is then bound by arithmetic rather than by one add latency per entry, which
+    /// matters where it preconditions every conjugate-gradient step.
     pub fn solve(&self, b: &mut [Real]) {
         let n = self.n;
         for i in 0..n {
             b[i] *= self.scale[i];
         }
-        cholesky_solve(&self.factor, n, b);
+        let f = &self.factor;
+        for i in 0..n {
+            let row = &f[i * n..i * n + i];
+            b[i] = (b[i] - dot(row, &b[..i])) / f[i * n + i];
+        }
+        for i in (0..n).rev() {
+            let row = &f[i * n + i + 1..(i + 1) * n];
+            b[i] = (b[i] - dot(row, &b[i + 1..n])) / f[i * n + i];
+        }
         for i in 0..n {
             b[i] *= self.scale[i];
         }

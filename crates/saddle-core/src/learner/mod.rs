@@ -101,8 +101,10 @@ pub mod config;
 pub mod critic;
 pub mod driver;
 pub mod exploration;
+pub mod least_squares;
 pub mod linalg;
 pub mod online;
+mod point_cache;
 pub mod problem;
 pub mod robust;
 pub mod stack;
@@ -113,6 +115,7 @@ pub use config::{
     MAX_STACK_POINTS,
 };
 pub use driver::{LearnerDriver, ScheduleCounts, Scheduled};
+pub use least_squares::LsCounts;
 pub use online::{Diagnostics, DivergenceReason, OnlineLearner, OnlineRun, RunReport, RunStatus};
 pub use problem::{InputCost, Layout, Problem, QuadraticInput, QuadraticState, StateCost};
 pub use stack::{Admission, HistoryStack};

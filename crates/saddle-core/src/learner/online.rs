@@ -10,10 +10,14 @@ use rand_chacha::ChaCha8Rng;
 
 use super::actor::{actor_rates, actor_sizes, greedy, policy};
 use super::config::{ConfigError, CriticLaw, InitialWeights, LearnerConfig, Replay};
-use super::critic::{bellman_point, eval_point, state_rate, weight, StackSums};
+use super::critic::{
+    bellman_point, bellman_point_with_q, eval_point, state_rate, weight, StackSums,
+};
 use super::driver::LearnerDriver;
 use super::exploration::Probe;
-use super::linalg::{cholesky_in_place, gram_of_rows, FactorInfo, SpdSolver};
+use super::least_squares::{LsCounts, LsSolve, SequentialLeastSquares};
+use super::linalg::{cholesky_in_place, FactorInfo, SpdSolver};
+use super::point_cache::PointCache;
 use super::problem::{Layout, PointScratch, Problem};
 use super::robust;
 use super::stack::{Admission, HistoryStack};
@@ -54,10 +58,14 @@ pub struct OnlineLearner<'a> {
     probe: Probe,
     sc: PointScratch,
     sp: PointScratch,
+    /// `f, g, k, Q` at the stored states, for re-evaluated replay.
+    cache: PointCache,
     /// Weighted regressors `√w_i ρ_iᵀ`, row-major `(capacity + 1) x L`.
     rows: Vec<Real>,
     rhs: Vec<Real>,
-    gram: Vec<Real>,
+    /// The least-squares target's solver (lagged-preconditioned conjugate gradients).
+    ls: SequentialLeastSquares,
+    /// The value-iteration law's factored `Σ φφᵀ`.
     solver: SpdSolver,
     w_ls: Vec<Real>,
     vi_rhs: Vec<Real>,
@@ -117,9 +125,19 @@ impl<'a> OnlineLearner<'a> {
             probe,
             sc: PointScratch::new(n, m, p, l, pb.basis.scratch_len()),
             sp: PointScratch::new(n, m, p, l, pb.basis.scratch_len()),
+            cache: PointCache::new(
+                if cfg.replay == Replay::Reevaluated && pb.system.autonomous() {
+                    cap
+                } else {
+                    0
+                },
+                n,
+                m,
+                p,
+            ),
             rows: vec![0.0; (cap + 1) * l],
             rhs: vec![0.0; cap + 1],
-            gram: vec![0.0; l * l],
+            ls: SequentialLeastSquares::new(l, cap + 1, RIDGE_REL),
             solver: SpdSolver::new(l, RIDGE_REL),
             w_ls: vec![0.0; l],
             vi_rhs: vec![0.0; l],
@@ -198,6 +216,8 @@ impl<'a> OnlineLearner<'a> {
             }
         }
         self.stack.clear();
+        self.ls.reset();
+        self.cache.clear();
         self.stack_changed = true;
         self.held = true;
         self.held_updates = 0;
@@ -312,6 +332,24 @@ impl<'a> OnlineLearner<'a> {
         bellman_point(&self.pb, &self.lay, x, &self.ui, &self.di, &mut self.sp)
     }
 
+    /// [`Self::reevaluate`] at the state stored in stack slot `i`, with its state-only data
+    /// from the cache.
+    fn reevaluate_stored(&mut self, y: &[Real], i: usize) -> Real {
+        let x = self.stack.x(i);
+        let q = self.cache.eval(&self.pb, i, x, &mut self.sp);
+        policy(
+            self.cfg.actor,
+            &self.pb,
+            &self.lay,
+            y,
+            x,
+            &mut self.sp,
+            &mut self.ui,
+            &mut self.di,
+        );
+        bellman_point_with_q(&self.pb, &self.lay, x, &self.ui, &self.di, q, &mut self.sp)
+    }
+
     /// Offers a point to the stack. `t = Some(..)` with recorded replay: the current point
     /// with the applied inputs; otherwise the point with the policy inputs.
     fn offer(&mut self, t: Option<Real>, y: &[Real], x: &[Real]) -> Admission {
@@ -405,10 +443,13 @@ impl<'a> OnlineLearner<'a> {
     /// Recomputes the least-squares target `W_ls` of [`CriticLaw::LeastSquares`] from the
     /// stack and the current point at time `t`; call every LS period (no-op for other laws).
     ///
-    /// The Gram matrix `Σ w ρρᵀ` is formed by a symmetric rank-k update of the
-    /// weighted-regressor matrix ([`gram_of_rows`]) and solved by equilibrated Cholesky with a
-    /// ridge safeguard ([`SpdSolver`]); nalgebra's QR of the 201 x 78 matrix would cost
-    /// about twice the flops, unblocked.
+    /// The weighted fit `min Σ w (ρᵀW + r)²` is solved by [`SequentialLeastSquares`]:
+    /// conjugate gradients on its normal equations, preconditioned by the equilibrated
+    /// Cholesky factor of the last Gram `Σ w ρρᵀ` that was formed, and started from the last
+    /// target; the Gram is formed and factored afresh (with the ridge safeguard of
+    /// [`SpdSolver`]) whenever they do not reach [`PCG_REL_TOL`](super::least_squares::PCG_REL_TOL)
+    /// within a few steps. Re-evaluated regressors drift with the weights, so consecutive
+    /// Grams differ little once the critic settles.
     pub fn update_targets(&mut self, t: Real, y: &[Real]) {
         if !matches!(self.cfg.critic, CriticLaw::LeastSquares { .. }) {
             return;
@@ -431,10 +472,7 @@ impl<'a> OnlineLearner<'a> {
                     (libm::sqrt(weight(&self.sp.rho)), self.stack.r(i))
                 }
                 Replay::Reevaluated => {
-                    self.xbuf.copy_from_slice(self.stack.x(i));
-                    let x = core::mem::take(&mut self.xbuf);
-                    let r = self.reevaluate(y, &x[..n]);
-                    self.xbuf = x;
+                    let r = self.reevaluate_stored(y, i);
                     (libm::sqrt(weight(&self.sp.rho)), r)
                 }
             };
@@ -452,16 +490,10 @@ impl<'a> OnlineLearner<'a> {
             *o = sw * rho;
         }
         self.rhs[k] = -sw * r;
-        gram_of_rows(&self.rows, k + 1, l, &mut self.gram);
-        self.w_ls.fill(0.0);
-        for i in 0..=k {
-            let c = self.rhs[i];
-            for (b, v) in self.w_ls.iter_mut().zip(&self.rows[i * l..(i + 1) * l]) {
-                *b += c * v;
-            }
+        if let LsSolve::Factored(info) = self.ls.solve(&self.rows, k + 1, &self.rhs, &mut self.w_ls)
+        {
+            self.factor_info = info;
         }
-        self.factor_info = self.solver.factor(&self.gram);
-        self.solver.solve(&mut self.w_ls);
         self.target_rejected = self.cfg.reject_negative_targets && !self.target_is_nonnegative(y);
         if self.target_rejected {
             let wc = self.lay.wc();
@@ -509,6 +541,12 @@ impl<'a> OnlineLearner<'a> {
         }
         (0..self.stack.len())
             .all(|i| nonneg(self.pb.basis, self.stack.x(i), &mut self.sp.phi, &self.w_ls))
+    }
+
+    /// How the least-squares targets so far were solved: by a fresh factorisation or by
+    /// conjugate gradients on the last one ([`SequentialLeastSquares`]).
+    pub fn ls_counts(&self) -> LsCounts {
+        self.ls.counts()
     }
 
     /// Least-squares targets rejected so far by the value-sign guard
@@ -688,10 +726,7 @@ impl<'a> OnlineLearner<'a> {
                     Replay::Reevaluated => {
                         dwc.iter_mut().for_each(|v| *v = 0.0);
                         for i in 0..self.stack.len() {
-                            self.xbuf.copy_from_slice(self.stack.x(i));
-                            let xi = core::mem::take(&mut self.xbuf);
-                            let ri = self.reevaluate(y, &xi[..n]);
-                            self.xbuf = xi;
+                            let ri = self.reevaluate_stored(y, i);
                             add_gradient_term(alpha, &self.sp.rho, wc, ri, dwc);
                         }
                     }
@@ -723,10 +758,7 @@ impl<'a> OnlineLearner<'a> {
                             dot(rho, wc) + self.stack.r(i)
                         }
                         Replay::Reevaluated => {
-                            self.xbuf.copy_from_slice(self.stack.x(i));
-                            let xi = core::mem::take(&mut self.xbuf);
-                            let ri = self.reevaluate(y, &xi[..n]);
-                            self.xbuf = xi;
+                            let ri = self.reevaluate_stored(y, i);
                             dot(&self.sp.rho, wc) + ri
                         }
                     };

@@ -6,12 +6,13 @@ use alloc::vec::Vec;
 use super::config::ConfigError;
 use super::linalg;
 use crate::basis::Basis;
-use crate::math::{DMatrix, Real};
+use crate::math::{dot, DMatrix, Real};
 use crate::system::DynSystem;
 
 /// The state part `Q(x)` of the utility (eq. 14).
 pub trait StateCost {
-    /// `Q(x) >= 0`.
+    /// `Q(x) >= 0`, a function of `x` alone (re-evaluated replay may reuse its value at a
+    /// stored state).
     fn q(&self, x: &[Real]) -> Real;
 }
 
@@ -30,14 +31,11 @@ impl StateCost for QuadraticState {
         let q = &self.0;
         let n = q.nrows();
         let mut s = 0.0;
-        // Column j of the column-major storage is contiguous: (Q x)_j-style sums without
-        // index checks, each summed over the rows in order.
+        // Column j of the column-major storage is contiguous: (Qᵀx)_j as a dot product whose
+        // independent partial sums hide the add latency (this is evaluated at every stack
+        // point of every re-evaluated update).
         for (col, xj) in q.as_slice().chunks_exact(n).zip(&x[..n]) {
-            let mut c = 0.0;
-            for (qi, xi) in col.iter().zip(&x[..n]) {
-                c += qi * xi;
-            }
-            s += c * xj;
+            s += dot(col, &x[..n]) * xj;
         }
         s
     }

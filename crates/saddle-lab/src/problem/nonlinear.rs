@@ -90,6 +90,10 @@ impl DynSystem for ExprSystem {
             }
         });
     }
+    /// The expressions read the state only.
+    fn autonomous(&self) -> bool {
+        true
+    }
 }
 
 /// The state cost `Q(x)`: a quadratic form or an expression.

@@ -193,6 +193,12 @@ pub struct LearnerSummary {
     pub stack_len: usize,
     /// Rank of the selection vectors.
     pub stack_rank: usize,
+    /// Least-squares targets solved by forming and factoring the Gram.
+    pub ls_factorisations: usize,
+    /// Least-squares targets solved by conjugate gradients on the last factorisation.
+    pub ls_iterative: usize,
+    /// Conjugate-gradient steps over those.
+    pub ls_cg_steps: usize,
 }
 
 /// One flight's result as `saddle run` writes it (`result.json`; keys in alphabetical order).
@@ -230,6 +236,9 @@ impl RunResult {
                 stack_condition: st.condition,
                 stack_len: st.len,
                 stack_rank: st.rank,
+                ls_factorisations: st.ls.factorisations,
+                ls_iterative: st.ls.iterative,
+                ls_cg_steps: st.ls.steps,
             }),
             log: flight.log_path.as_ref().map(|p| p.display().to_string()),
             metrics: flight.metrics.clone(),

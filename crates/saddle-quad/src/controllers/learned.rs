@@ -87,7 +87,7 @@ use saddle_core::basis::{Basis, BasisError, NetworkDims, QuadraticBasis, Quadrat
 use saddle_core::check::{positive, positive_bound, FieldError};
 use saddle_core::learner::{
     ActorKind, ConfigError, CriticLaw, Exploration, InitialWeights, LearnerConfig, LearnerDriver,
-    OffTrajectory, OnlineLearner, Problem, QuadraticState, Replay, StackConfig,
+    LsCounts, OffTrajectory, OnlineLearner, Problem, QuadraticState, Replay, StackConfig,
 };
 use saddle_core::math::{DMatrix, Real};
 use saddle_core::saturation::{SaturatedCost, Saturation, SaturationError};
@@ -613,6 +613,8 @@ pub struct StackDiagnostics {
     /// Least-squares targets rejected by the value-sign guard
     /// ([`OnlineLearner::rejected_targets`]).
     pub rejected_targets: usize,
+    /// How the least-squares targets were solved ([`OnlineLearner::ls_counts`]).
+    pub ls: LsCounts,
 }
 
 /// The learned zero-sum-game controller (module docs).
@@ -721,6 +723,7 @@ impl<'a> LearnedController<'a> {
             trajectory_offered: counts.offered,
             held_updates: learner.held_updates(),
             rejected_targets: learner.rejected_targets(),
+            ls: learner.ls_counts(),
         }
     }
 
