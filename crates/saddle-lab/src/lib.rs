@@ -4,6 +4,7 @@
 //! (Riccati, H-infinity, offline policy iteration), problem files, the benchmark suite,
 //! simulations, baselines, metrics, logs and figures.
 
+pub mod attack;
 pub mod baselines;
 pub mod critic_file;
 pub mod expr;
