@@ -195,7 +195,7 @@ pub fn hinf_norm(
         return Err(NormError::Shape("A, B and C must be finite".into()));
     }
     let abscissa = spectral_abscissa(a).unwrap_or(f64::NAN);
-    if !(abscissa < 0.0) {
+    if abscissa.is_nan() || abscissa >= 0.0 {
         return Err(NormError::Unstable {
             spectral_abscissa: abscissa,
         });

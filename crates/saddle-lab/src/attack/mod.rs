@@ -8,6 +8,78 @@
 //! - the **empirical gain**: `sqrt` of the largest ratio a finite search finds on the full
 //!   nonlinear loop, a lower bound on the true gain.
 
+pub mod cmaes;
 pub mod linear;
+pub mod param;
+pub mod search;
 
 pub use linear::{hinf_norm, state_feedback_loop, HinfNorm, NormError};
+
+use nalgebra::DMatrix;
+
+use crate::baselines::{hinf_solution, hover_ab, lqr_solution, GainOptions};
+use crate::scenario::fly::Prepared;
+use crate::scenario::{ControllerKind, Scenario};
+
+pub use search::{
+    attacked_scenario, evaluate, search, AttackConfig, AttackError, AttackOutcome, Evaluation,
+    LinearBound,
+};
+
+/// The linear bound of `s`'s controller as `prepared` flies it: the hover linearisation
+/// `(A, B)` at the reference's heading, `u_o = −K e` with `K` the LQR or H∞ gain, or for the
+/// learned controller `K = R⁻¹ Bᵀ P̂` of its critic `e'P̂e` (the greedy actor of eq. 20 at the
+/// saturation's unit slope), the adversary entering through `B` (actuator-matched) and
+/// `z = [Q^{1/2} e; R^{1/2} u_o]`. `None` for SE(3) and PID (no linear model here), for the
+/// force/torque map, and for a non-quadratic critic.
+pub fn linear_bound(s: &Scenario, prepared: &Prepared) -> Option<Result<HinfNorm, NormError>> {
+    if s.adversary.map != crate::perturb::AdversaryMap::Matched {
+        return None;
+    }
+    let o = s.origin.as_str();
+    let q = s.controller.q.matrix(12, o, "controller.q").ok()?;
+    let r = s.controller.r.matrix(4, o, "controller.r").ok()?;
+    let opts = GainOptions {
+        q: q.clone(),
+        r: r.clone(),
+        gamma: s.controller.gamma,
+        yaw: prepared.yaw(),
+    };
+    let plant = prepared.plant();
+    let (a, b) = hover_ab(plant, opts.yaw);
+    let k = match s.controller.kind {
+        ControllerKind::Lqr => lqr_solution(plant, &opts).ok()?.k,
+        ControllerKind::Hinf => hinf_solution(plant, &opts).ok()?.k,
+        ControllerKind::Learned => {
+            let w = prepared.critic_weights()?;
+            if w.len() != 78 {
+                return None;
+            }
+            let p = quadratic_form(w);
+            r.clone().try_inverse()? * b.transpose() * p
+        }
+        ControllerKind::Se3 | ControllerKind::Pid => return None,
+    };
+    let qd: Vec<f64> = q.diagonal().iter().copied().collect();
+    let rd: Vec<f64> = r.diagonal().iter().copied().collect();
+    let (acl, d, c) = state_feedback_loop(&a, &b, &b, &k, &qd, &rd);
+    Some(hinf_norm(&acl, &d, &c))
+}
+
+/// `P` of 78 quadratic critic weights (DESIGN.md §2: `P_ii = w`, `P_ij = P_ji = w/2`).
+pub fn quadratic_form(w: &[f64]) -> DMatrix<f64> {
+    let mut p = DMatrix::zeros(12, 12);
+    let mut k = 0;
+    for i in 0..12 {
+        for j in i..12 {
+            if i == j {
+                p[(i, i)] = w[k];
+            } else {
+                p[(i, j)] = 0.5 * w[k];
+                p[(j, i)] = 0.5 * w[k];
+            }
+            k += 1;
+        }
+    }
+    p
+}

@@ -52,6 +52,18 @@ pub enum Signal {
         /// Corner frequency `f_c = ω_c / 2π` (Hz, > 0).
         cutoff_hz: f64,
     },
+    /// A recorded signal: row `k` of `values` for `t` in `[start + k T, start + (k + 1) T)`,
+    /// 0 before and after. The attack search saves the attacks it finds in this form, so
+    /// a scenario replays them exactly (with `period` the control period, one row a period).
+    PiecewiseConstant {
+        /// Length `T` of a piece (s, > 0).
+        period: f64,
+        /// Time the first piece starts (s, >= 0). Default 0.
+        #[serde(default)]
+        start: f64,
+        /// One row per piece, one entry per adversary channel.
+        values: Vec<Vec<f64>>,
+    },
 }
 
 impl Signal {
@@ -90,6 +102,7 @@ impl Signal {
                     Ok(())
                 }
             }
+            Signal::PiecewiseConstant { start, .. } => after_end("start", *start),
             Signal::Sinusoid { .. } => Ok(()),
         }
     }
@@ -141,6 +154,18 @@ impl Signal {
                 }
                 positive(&format!("{field}.cutoff_hz"), *cutoff_hz).map(drop)
             }
+            Signal::PiecewiseConstant {
+                period,
+                start,
+                values,
+            } => {
+                positive(&format!("{field}.period"), *period)?;
+                non_negative(&format!("{field}.start"), *start)?;
+                for (k, row) in values.iter().enumerate() {
+                    len(&format!("values[{k}]"), row)?;
+                }
+                Ok(())
+            }
         }
     }
 }
@@ -167,6 +192,11 @@ pub(crate) enum SignalRun {
         w: f64,
         lambda: f64,
         start: f64,
+    },
+    Pieces {
+        period: f64,
+        start: f64,
+        values: Vec<AdversaryVector>,
     },
     Noise {
         std: AdversaryVector,
@@ -208,6 +238,15 @@ impl SignalRun {
                 lambda: *decay_rate,
                 start: *start,
             },
+            Signal::PiecewiseConstant {
+                period,
+                start,
+                values,
+            } => SignalRun::Pieces {
+                period: *period,
+                start: *start,
+                values: values.iter().map(|r| to_vector(r)).collect(),
+            },
             Signal::BandLimitedNoise { std, cutoff_hz } => {
                 let std = to_vector(std);
                 let phi = libm::exp(-tau * cutoff_hz * dt);
@@ -248,6 +287,23 @@ impl SignalRun {
                 } else {
                     AdversaryVector::zeros()
                 }
+            }
+            SignalRun::Pieces {
+                period,
+                start,
+                values,
+            } => {
+                // Sample times are k Δ computed in floating point: a relative 1e-9 keeps an
+                // instant that is a piece's start in that piece, not the one before.
+                let s = (t - *start) / *period;
+                if s < -1e-9 {
+                    return AdversaryVector::zeros();
+                }
+                let k = libm::floor(s + 1e-9) as usize;
+                values
+                    .get(k)
+                    .copied()
+                    .unwrap_or_else(AdversaryVector::zeros)
             }
             SignalRun::Noise {
                 std,

@@ -64,6 +64,8 @@ pub struct Flight {
     /// `e(0)ᵀ P e(0)` of the first logged error with the hover-GARE `P`, when the run built
     /// the hover game (learned controller, `worst_case_gare` or an `error_clip` bound).
     pub gare_value_at_start: Option<f64>,
+    /// Learned controller: its critic weights at the end of this flight.
+    pub critic_weights: Option<Vec<f64>>,
 }
 
 /// One metric column of a sweep's results table: its name and how a flight computes it
@@ -578,6 +580,7 @@ fn flight(
     result: SimResult,
     critic: Option<(f64, f64)>,
     stack: Option<StackDiagnostics>,
+    critic_weights: Option<Vec<f64>>,
 ) -> Flight {
     let gare_value_at_start = b.game.as_ref().and_then(|g| {
         let e = nalgebra::DVector::from_row_slice(&result.log.rows.first()?.error);
@@ -591,6 +594,7 @@ fn flight(
         critic_rel_error: critic,
         stack,
         gare_value_at_start,
+        critic_weights,
     }
 }
 
@@ -662,7 +666,7 @@ pub fn fly_chain_with(
             *se3 = Se3Controller::new(v, gains).map_err(|e| failed(o, "baseline", e))?;
         }
         let result = run_one(first, b, &mut ctl)?;
-        return Ok(vec![flight(first, b, result, None, None)]);
+        return Ok(vec![flight(first, b, result, None, None, None)]);
     }
     let settings = learned_settings(first, &built[0])?;
     let lg =
@@ -679,7 +683,15 @@ pub fn fly_chain_with(
         let result = run_one(s, b, &mut ctl)?;
         let end = game.critic_rel_error(ctl.weights());
         let stack = ctl.stack_diagnostics();
-        flights.push(flight(s, b, result, Some((initial, end)), Some(stack)));
+        let w = ctl.weights().to_vec();
+        flights.push(flight(
+            s,
+            b,
+            result,
+            Some((initial, end)),
+            Some(stack),
+            Some(w),
+        ));
     }
     Ok(flights)
 }
@@ -723,4 +735,152 @@ pub fn learner_config(
     }
     lay(&mut value, &over);
     de::read_json(&value, "controller.learner", origin)
+}
+
+/// The controller of a [`Prepared`] run, as it starts every flight.
+enum PreparedController {
+    /// A baseline, cloned fresh for each flight.
+    Baseline(Box<Baseline>),
+    /// The learned controller's game and its settings with the critic weights it starts from;
+    /// each flight builds it anew and freezes it.
+    Learned {
+        game: Box<LearnedGame>,
+        settings: Box<LearnedSettings>,
+    },
+}
+
+/// A scenario built once and flown many times with other exogenous signals (the attack
+/// search): plant, reference, configuration and controller as [`fly`] builds them.
+///
+/// A learned controller flies frozen. When the scenario continues another file
+/// (`controller.after`) that chain is flown first and the controller starts from the critic
+/// weights it ends with; otherwise from its initial ones. The frozen controller is rebuilt for
+/// every flight from those weights: with greedy actors (the only kind accepted here) its
+/// policy is a function of the critic weights alone, so this flies what continuing the
+/// chain's controller object would (tested against [`fly`] on the paper's attenuation file).
+pub struct Prepared {
+    built: Built,
+    controller: PreparedController,
+}
+
+impl Prepared {
+    /// Builds `s` (flying its chain first for a learned controller that continues one,
+    /// read from disk by [`chain_of`]).
+    pub fn new(s: &Scenario) -> Result<Self, FlyError> {
+        if s.controller.kind == ControllerKind::Learned && s.controller.after.is_some() {
+            let chain = chain_of(s)?;
+            return Self::with_chain(s, &chain[..chain.len() - 1]);
+        }
+        Self::with_chain(s, &[])
+    }
+
+    /// Builds `s` as the continuation of `before` (flown first, in order; empty: a fresh
+    /// controller), for chains whose files are not on disk (the paper's embedded ones).
+    pub fn with_chain(s: &Scenario, before: &[Scenario]) -> Result<Self, FlyError> {
+        let o = s.origin.as_str();
+        let built = build(s, None)?;
+        let c = &s.controller;
+        let controller = if let Some(bk) = baseline_kind(c.kind) {
+            let opts = GainOptions {
+                q: built.q.clone(),
+                r: built.r.clone(),
+                gamma: c.gamma,
+                yaw: built.yaw,
+            };
+            let mut ctl =
+                baselines::build(bk, &built.plant, &opts).map_err(|e| failed(o, "baseline", e))?;
+            if let (Some(on), Baseline::Se3(se3)) = (c.attitude_priority, &mut ctl) {
+                let v = built.plant.vehicle();
+                let gains = Se3Gains {
+                    attitude_priority: on,
+                    ..*se3.gains()
+                };
+                *se3 = Se3Controller::new(v, gains).map_err(|e| failed(o, "baseline", e))?;
+            }
+            PreparedController::Baseline(Box::new(ctl))
+        } else {
+            let mut settings = learned_settings(s, &built)?;
+            if settings.learner.actor != saddle_core::learner::ActorKind::Greedy {
+                return Err(ScenarioError::invalid(
+                    o,
+                    "controller.learner.actor",
+                    "a prepared (frozen, rebuilt) learned controller needs greedy actors: other \
+                     actors carry weights of their own",
+                )
+                .into());
+            }
+            let lg = LearnedGame::new(built.plant, &settings)
+                .map_err(|e| failed(o, "learned game", e))?;
+            let w = if let Some(last) = before.last() {
+                check_continues(last, s)?;
+                let flights = fly_chain(before, None)?;
+                flights
+                    .last()
+                    .and_then(|f| f.critic_weights.clone())
+                    .expect("a learned chain reports its weights")
+            } else {
+                LearnedController::new(&lg, settings.clone())
+                    .map_err(|e| failed(o, "learned controller", e))?
+                    .initial_weights()
+                    .to_vec()
+            };
+            settings.learner.init = saddle_core::learner::InitialWeights::WarmStart {
+                w0: w,
+                perturbation: 0.0,
+            };
+            PreparedController::Learned {
+                game: Box::new(lg),
+                settings: Box::new(settings),
+            }
+        };
+        Ok(Self { built, controller })
+    }
+
+    /// The plant.
+    pub fn plant(&self) -> &Plant {
+        &self.built.plant
+    }
+
+    /// Heading of the hover linearisation (the reference's at `t = 0`).
+    pub fn yaw(&self) -> f64 {
+        self.built.yaw
+    }
+
+    /// The learned controller's critic weights every flight starts from (`None` for a
+    /// baseline).
+    pub fn critic_weights(&self) -> Option<&[f64]> {
+        match &self.controller {
+            PreparedController::Learned { settings, .. } => match &settings.learner.init {
+                saddle_core::learner::InitialWeights::WarmStart { w0, .. } => Some(w0),
+                _ => None,
+            },
+            PreparedController::Baseline(_) => None,
+        }
+    }
+
+    /// The simulation as the scenario configures it.
+    pub fn sim(&self) -> &Sim<AnyReference> {
+        &self.built.sim
+    }
+
+    /// Flies the run once with `signals` in place of the scenario's exogenous signals.
+    pub fn fly(&self, signals: Vec<crate::perturb::Signal>) -> Result<SimResult, FlyError> {
+        let sim = self
+            .built
+            .sim
+            .with_signals(signals)
+            .map_err(|e| failed("attack", "signals", e))?;
+        Ok(match &self.controller {
+            PreparedController::Baseline(b) => {
+                let mut ctl = (**b).clone();
+                sim.run(&mut ctl)
+            }
+            PreparedController::Learned { game, settings } => {
+                let mut ctl = LearnedController::new(game, (**settings).clone())
+                    .map_err(|e| failed("attack", "learned controller", e))?;
+                ctl.freeze();
+                sim.run(&mut ctl)
+            }
+        })
+    }
 }

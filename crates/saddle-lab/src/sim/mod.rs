@@ -216,6 +216,26 @@ impl<R: FlatReference> Sim<R> {
         &self.config
     }
 
+    /// This simulation with `signals` in place of its exogenous signals (validated against
+    /// its adversary channels, duration and control period; the reference was checked once).
+    pub fn with_signals(
+        &self,
+        signals: Vec<crate::perturb::Signal>,
+    ) -> Result<Self, saddle_core::check::FieldError>
+    where
+        R: Clone,
+    {
+        let ch = self.config.perturb.map.channels();
+        for (i, s) in signals.iter().enumerate() {
+            let field = format!("perturb.signals[{i}]");
+            s.validate(&field, ch)?;
+            s.validate_timing(&field, self.config.duration, self.config.control_period)?;
+        }
+        let mut sim = self.clone();
+        sim.config.perturb.signals = signals;
+        Ok(sim)
+    }
+
     /// Times the loop's parts in every run ([`SimResult::timing`]); off by default, when
     /// the loop reads no clock but the total.
     pub fn set_timing(&mut self, on: bool) {

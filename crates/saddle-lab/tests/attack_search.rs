@@ -1,0 +1,99 @@
+//! The attack search on the paper's comparison files, short: the attack enters as a
+//! replayable signal, the learned controller flies frozen from its scenario's weights
+//! exactly as `saddle run` flies the continuation, and the search is deterministic.
+
+use saddle_lab::attack::{
+    attacked_scenario, evaluate, linear_bound, quadratic_form, search, AttackConfig,
+};
+use saddle_lab::perturb::Signal;
+use saddle_lab::scenario::{self, fly::Prepared};
+
+fn short() -> AttackConfig {
+    // A small energy keeps the loop in its linear range (at E = 1 a roll-torque burst tips the
+    // vehicle over: the nonlinear gain is then far above the linear one).
+    AttackConfig {
+        budget: 25,
+        window: 8.0,
+        tail: 4.0,
+        population: Some(6),
+        energy: 1e-3,
+        ..AttackConfig::default()
+    }
+}
+
+fn paper(file: &str) -> scenario::Scenario {
+    let path = scenario::shipped_dir().join("paper").join(file);
+    scenario::load(&path).unwrap()
+}
+
+#[test]
+fn quadratic_form_inverts_the_critic_weights() {
+    let p0 = nalgebra::DMatrix::<f64>::from_fn(12, 12, |i, j| 1.0 / (1.0 + i as f64 + j as f64));
+    let w = saddle_lab::quad_game::weights(&p0);
+    let p = quadratic_form(w.as_slice());
+    assert!((p - p0).amax() < 1e-15);
+}
+
+#[test]
+fn lqr_search_is_deterministic_and_never_worse_than_its_start() {
+    let s = paper("cmp_lqr.toml");
+    let cfg = short();
+    let a = attacked_scenario(&s, &cfg, &s.origin).unwrap();
+    let prep = Prepared::new(&a).unwrap();
+    let lin = linear_bound(&a, &prep).unwrap().unwrap();
+    assert!((lin.gain - 1.50).abs() < 0.005, "{}", lin.gain);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| search(&prep, Some(&lin), 1.0, &cfg, &|_, _| {}).unwrap())
+    };
+    let one = run(1);
+    let two = run(2);
+    assert_eq!(one, two, "independent of the thread count");
+    assert!(one.best.ratio >= one.start.ratio);
+    assert!(one.evaluations <= cfg.budget);
+    // Every attack has the budgeted energy (to the loop's summation rounding).
+    assert!(
+        (one.best.energy - cfg.energy).abs() < 1e-12,
+        "{}",
+        one.best.energy
+    );
+    // Near hover with small signals the loop is nearly linear: a finite window's gain stays
+    // below the H-infinity norm of the linearised loop (plus 2 % for the trajectory's
+    // curvature and the sampling, which the linear model leaves out).
+    assert!(
+        one.best.gain < 1.02 * lin.gain,
+        "{} vs {}",
+        one.best.gain,
+        lin.gain
+    );
+
+    // Replayed from a scenario file's signal, the best attack gives the same flight.
+    let mut replay = a.clone();
+    replay.sim.perturb.signals = vec![Signal::PiecewiseConstant {
+        period: a.sim.control_period,
+        start: 0.0,
+        values: one.best_rows.clone(),
+    }];
+    let f = scenario::fly::fly(&replay, None).unwrap();
+    assert_eq!(f.result.stats.cost_integral, one.best.cost);
+    assert_eq!(f.result.stats.ua_energy, one.best.energy);
+}
+
+#[test]
+fn frozen_learned_controller_flies_as_the_continuation_does() {
+    // The attenuation file continues main.toml frozen; Prepared rebuilds the frozen
+    // controller from main's final weights. A short main so the test is quick.
+    let main = paper("main.toml").with_duration(6.0).unwrap();
+    let att = paper("attenuation.toml").with_duration(5.0).unwrap();
+    let flights = scenario::fly::fly_chain(&[main.clone(), att.clone()], None).unwrap();
+    let direct = &flights[1].result.stats;
+    let prep = Prepared::with_chain(&att, &[main]).unwrap();
+    let again = prep.fly(att.sim.perturb.signals.clone()).unwrap();
+    assert_eq!(again.stats.cost_integral, direct.cost_integral);
+    assert_eq!(again.stats.ua_energy, direct.ua_energy);
+    let ev = evaluate(&prep, vec![vec![0.1, 0.0, 0.0, 0.0]; 100]).unwrap();
+    assert!(ev.ratio.is_finite() && ev.diverged_at_s.is_none());
+}
