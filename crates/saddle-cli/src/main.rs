@@ -43,6 +43,7 @@ pub(crate) fn report_line(args: std::fmt::Arguments<'_>, newline: bool) {
     }
 }
 
+mod attack;
 mod paper;
 mod pretrain;
 mod run;
@@ -76,6 +77,9 @@ enum Command {
     Scenarios(run::ScenariosArgs),
     /// Pre-train the deep critic over the mission envelope and write a critic file.
     Pretrain(pretrain::PretrainArgs),
+    /// Search the worst finite-energy attack on one scenario's closed loop, beside its
+    /// linear (hover) H-infinity bound; writes the attack as a replayable scenario.
+    Attack(attack::AttackArgs),
 }
 
 /// A failure with its exit code.
@@ -145,6 +149,7 @@ fn main() -> ExitCode {
         Command::Merge(args) => sweep::merge(&args),
         Command::Scenarios(args) => run::scenarios(&args),
         Command::Pretrain(args) => pretrain::run(&args),
+        Command::Attack(args) => attack::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
