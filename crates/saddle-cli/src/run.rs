@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::anyhow;
 use saddle_lab::scenario::fly::{fly_with, Flight, FlightStatus, FlyError, FlyOptions, RunResult};
 use saddle_lab::scenario::{self};
+use saddle_quad::controllers::learned::Learning;
 
 use crate::Failure;
 
@@ -120,8 +121,25 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
             saddle_lab::output::write_atomic(&out.join("result.json"), result.to_json().as_bytes())
         })
         .map_err(|e| Failure::Runtime(anyhow!("{}: {e}", out.display())))?;
+    // A learned flight that did not learn says so beside its status.
+    let learning = match flight.stack.map(|st| st.learning()) {
+        Some(Learning::NotLearned {
+            held,
+            rejected,
+            targets,
+            held_at_end,
+        }) => format!(
+            ", not learned ({held} held and {rejected} rejected of {targets} targets{})",
+            if held_at_end {
+                "; critic held at the end"
+            } else {
+                ""
+            }
+        ),
+        _ => String::new(),
+    };
     outln!(
-        "{}: {} ({} s simulated in {:.2} s wall); RMS position error {:.4} m, max tilt {:.2} deg",
+        "{}: {}{learning} ({} s simulated in {:.2} s wall); RMS position error {:.4} m, max tilt {:.2} deg",
         s.name,
         status.as_str(),
         m.sim_time_s,

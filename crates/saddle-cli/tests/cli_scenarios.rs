@@ -75,6 +75,37 @@ fn run_writes_log_and_result_and_scenarios_lists_the_shipped_files() {
     saddle_lab::scenario::parse(&text, "printed").unwrap();
 }
 
+/// A learned flight that completes without learning says so: one second at hover with a
+/// 10-slot stack, which never identifies the 78-weight critic, so every target is held.
+#[test]
+fn a_completed_flight_that_did_not_learn_says_not_learned() {
+    let d = tmp("not-learned");
+    let f = d.join("held.toml");
+    let text = "schema_version = 1\n[reference]\nkind = \"hover\"\nposition = [0.0, 0.0, -1.0]\n\
+                [adversary]\nkind = \"none\"\n[sim]\nduration = 1.0\nmetrics_window = 0.5\n\
+                [controller.learner.stack]\ncapacity = 10\n";
+    std::fs::write(&f, text).unwrap();
+    let o = saddle(&["run", f.to_str().unwrap(), "--out", "o"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("held: completed, not learned (11 held and 0 rejected of 11 targets; critic held at the end)"),
+        "{out}"
+    );
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("o/result.json")).unwrap()).unwrap();
+    assert_eq!(r["status"], "completed");
+    assert_eq!(r["learner"]["learning"], "not_learned");
+    // The default stack identifies the critic from the start: learned.
+    std::fs::write(&f, text.replace("capacity = 10", "capacity = 234")).unwrap();
+    let o = saddle(&["run", f.to_str().unwrap(), "--out", "o2"], &d);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("held: completed ("), "{out}");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("o2/result.json")).unwrap()).unwrap();
+    assert_eq!(r["learner"]["learning"], "learned");
+}
+
 #[test]
 fn cli_shards_merge_to_the_unsharded_sweep() {
     let d = tmp("shards");

@@ -253,6 +253,7 @@ impl Backend for Synthetic {
             divergence: (spec.name == "cmp_pid").then(|| "t = 1 s: synthetic".to_string()),
             critic_rel_error: None,
             critic_updates_skipped: None,
+            critic_learned: None,
             value_at_start: Some(0.0),
             gare_value_at_start: None,
             max_tilt_deg: None,

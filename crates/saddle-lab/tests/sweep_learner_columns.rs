@@ -1,5 +1,6 @@
 //! A sweep's results table says how many least-squares updates the learned controller
-//! skipped (`critic_held_updates`, `critic_rejected_targets`), and `NaN` for a baseline.
+//! skipped (`critic_held_updates`, `critic_rejected_targets`) and whether it learned
+//! (`learned`: 0 when more than half were skipped), and `NaN` for a baseline.
 
 use saddle_lab::scenario;
 use saddle_lab::sweep::{self, FlightRunner, RunContext, RunOne, RunStatus};
@@ -41,15 +42,18 @@ fn learner_columns_count_skipped_updates_and_are_nan_for_baselines() {
     let names = FlightRunner.metric_names();
     let col = |name: &str| names.iter().position(|n| n == name).unwrap();
     let (held, rejected) = (col("critic_held_updates"), col("critic_rejected_targets"));
-    let rows: Vec<(f64, f64)> = records
+    let learned = col("learned");
+    let rows: Vec<(f64, f64, f64)> = records
         .iter()
         .map(|r| {
             assert_eq!(r.outcome.status, RunStatus::Completed, "{:?}", r.outcome);
-            (r.outcome.metrics[held], r.outcome.metrics[rejected])
+            let m = &r.outcome.metrics;
+            (m[held], m[rejected], m[learned])
         })
         .collect();
-    println!("held / rejected per run: {rows:?}");
-    assert_eq!(rows[0], (0.0, 0.0));
-    assert_eq!(rows[1], (11.0, 0.0));
-    assert!(rows[2].0.is_nan() && rows[2].1.is_nan());
+    println!("held / rejected / learned per run: {rows:?}");
+    assert_eq!(rows[0], (0.0, 0.0, 1.0));
+    // Every target held, and a run that completed all the same: not learned.
+    assert_eq!(rows[1], (11.0, 0.0, 0.0));
+    assert!(rows[2].0.is_nan() && rows[2].1.is_nan() && rows[2].2.is_nan());
 }

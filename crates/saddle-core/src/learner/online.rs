@@ -82,6 +82,8 @@ pub struct OnlineLearner<'a> {
     held_updates: usize,
     /// Least-squares targets rejected by the value-sign guard ([`Self::rejected_targets`]).
     rejected_targets: usize,
+    /// Least-squares targets computed, held and rejected ones included.
+    targets: usize,
     /// The last least-squares target was rejected.
     target_rejected: bool,
     /// `n x n` scratch for the guard's quadratic form.
@@ -154,6 +156,7 @@ impl<'a> OnlineLearner<'a> {
             held: true,
             held_updates: 0,
             rejected_targets: 0,
+            targets: 0,
             target_rejected: false,
             pform: vec![0.0; n * n],
             pb,
@@ -222,6 +225,7 @@ impl<'a> OnlineLearner<'a> {
         self.held = true;
         self.held_updates = 0;
         self.rejected_targets = 0;
+        self.targets = 0;
         self.target_rejected = false;
         if let Some(o) = self.cfg.stack.off_trajectory.clone() {
             let mut x = vec![0.0; lay.n];
@@ -455,6 +459,7 @@ impl<'a> OnlineLearner<'a> {
             return;
         }
         let (n, l) = (self.lay.n, self.lay.l);
+        self.targets += 1;
         self.held = !self.stack_identifies_critic();
         if self.held {
             // Not identifiable: hold the current weights (the relaxation flow is then zero).
@@ -547,6 +552,13 @@ impl<'a> OnlineLearner<'a> {
     /// conjugate gradients on the last one ([`SequentialLeastSquares`]).
     pub fn ls_counts(&self) -> LsCounts {
         self.ls.counts()
+    }
+
+    /// Least-squares targets computed so far (since [`Self::initial_state`]), the held and
+    /// rejected ones included: the denominator of [`Self::held_updates`] and
+    /// [`Self::rejected_targets`] for the least-squares law.
+    pub fn targets(&self) -> usize {
+        self.targets
     }
 
     /// Least-squares targets rejected so far by the value-sign guard

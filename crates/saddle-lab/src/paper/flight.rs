@@ -7,7 +7,7 @@ use crate::report::{Settings, Study, Trace};
 use crate::scenario::fly::{self, preset_settings};
 use crate::scenario::{ControllerKind, LearnedPreset, Scenario};
 use crate::sim::{Log, SimStatus};
-use saddle_quad::controllers::learned::ERROR_CLIP;
+use saddle_quad::controllers::learned::{Learning, ERROR_CLIP};
 use std::path::Path;
 
 /// Flies every run as its scenario file says (see the module docs).
@@ -101,6 +101,7 @@ impl Backend for ScenarioBackend {
                 divergence: divergence(&f.result.status),
                 critic_rel_error: f.critic_rel_error,
                 critic_updates_skipped: f.stack.map(|s| (s.held_updates, s.rejected_targets)),
+                critic_learned: f.stack.map(|s| s.learning() == Learning::Learned),
                 value_at_start: f.result.stats.initial_value,
                 gare_value_at_start: f.gare_value_at_start,
                 max_tilt_deg: Some(f.result.stats.max_tilt.to_degrees()),

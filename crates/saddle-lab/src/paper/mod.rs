@@ -285,6 +285,8 @@ pub struct Flown {
     /// Learned runs: least-squares updates held (stack could not identify the critic) and
     /// targets rejected by the value-sign guard, counted from the controller's start.
     pub critic_updates_skipped: Option<(usize, usize)>,
+    /// Learned runs: whether the critic learned from its data.
+    pub critic_learned: Option<bool>,
     /// `V̂(e(0))` for the L2-gain slack.
     pub value_at_start: Option<f64>,
     /// The hover-GARE value `e(0)ᵀ P e(0)` of the true initial error.
@@ -487,6 +489,7 @@ pub fn run_paper(
                         critic_rel_error_vs_gare_initial: f.critic_rel_error.map(|c| c.0),
                         critic_held_updates: f.critic_updates_skipped.map(|c| c.0),
                         critic_rejected_targets: f.critic_updates_skipped.map(|c| c.1),
+                        critic_learned: f.critic_learned,
                         value_at_start: if continues { None } else { f.value_at_start },
                         gare_value_at_start: if continues {
                             None

@@ -57,6 +57,7 @@ fn row(r: &RunSummary) -> String {
     let status = match (&r.error, &r.divergence) {
         (Some(e), _) => format!("**not flown** ({e})"),
         (None, Some(d)) => format!("**diverged** ({d})"),
+        (None, None) if r.critic_learned == Some(false) => "completed, **not learned**".into(),
         (None, None) => "completed".into(),
     };
     let in_region = match (r.l2_gain_slack_in_region_min, r.policy_region_entry_s) {

@@ -56,6 +56,10 @@ pub struct RunSummary {
     /// Least-squares targets the critic rejected because their value was negative (the
     /// learner's value-sign guard; learned runs, counted from the controller's start).
     pub critic_rejected_targets: Option<usize>,
+    /// Whether the critic learned from its data (learned runs): false when its stack never
+    /// identified it by the end or more than half of its targets were held or rejected
+    /// (`saddle_quad::controllers::learned::Learning`).
+    pub critic_learned: Option<bool>,
     /// `γ² ∫|u_a|² + V̂(e(0)) − ∫ Q + R_s` (eq. 62 with its initial-state term), with the
     /// controller's own value estimate `V̂(e(0))` (learned runs).
     pub l2_gain_slack: Option<f64>,
@@ -104,6 +108,8 @@ pub struct RunFacts {
     pub critic_held_updates: Option<usize>,
     /// Rejected least-squares targets (learned runs).
     pub critic_rejected_targets: Option<usize>,
+    /// Whether the critic learned (learned runs).
+    pub critic_learned: Option<bool>,
     /// The controller's value estimate `V̂(e(0))`, for the L2-gain slack (main run).
     pub value_at_start: Option<f64>,
     /// The hover-GARE value `e(0)ᵀ P e(0)` of the true initial error.
@@ -158,6 +164,7 @@ impl RunSummary {
             critic_rel_error_vs_gare_initial: finite(facts.critic_rel_error_vs_gare_initial),
             critic_held_updates: facts.critic_held_updates,
             critic_rejected_targets: facts.critic_rejected_targets,
+            critic_learned: facts.critic_learned,
             l2_gain_slack,
             l2_gain_slack_gare_value,
             policy_region_entry_s: region.map(|d| d.from_s),

@@ -11,7 +11,8 @@ use std::path::{Path, PathBuf};
 
 use saddle_core::learner::LearnerConfig;
 use saddle_quad::controllers::learned::{
-    LearnedController, LearnedGame, LearnedSettings, StackDiagnostics, CRITIC_LEN, ERROR_CLIP,
+    LearnedController, LearnedGame, LearnedSettings, Learning, StackDiagnostics, CRITIC_LEN,
+    ERROR_CLIP,
 };
 use saddle_quad::controllers::se3::{Se3Controller, Se3Gains};
 use saddle_quad::dynamics::Plant;
@@ -80,10 +81,11 @@ pub struct MetricColumn {
 
 /// The metric columns a flight reports in a sweep's results table, in order, each name beside
 /// its value. Wall time and the real-time factor are machine-dependent and go to
-/// `timings.csv` instead. The last two are the learned controller's skipped least-squares
+/// `timings.csv` instead. The last three are the learned controller's skipped least-squares
 /// updates (held while its stack could not identify the critic; rejected by the value-sign
-/// guard), `NaN` for other controllers.
-pub const METRICS: [MetricColumn; 11] = [
+/// guard) and whether it learned (1, or 0 for [`Learning::NotLearned`]), `NaN` for other
+/// controllers.
+pub const METRICS: [MetricColumn; 12] = [
     MetricColumn {
         name: "rms_position_error_m",
         value: |f| f.metrics.rms_position_error_m,
@@ -130,6 +132,14 @@ pub const METRICS: [MetricColumn; 11] = [
     MetricColumn {
         name: "critic_rejected_targets",
         value: |f| f.stack.map_or(f64::NAN, |s| s.rejected_targets as f64),
+    },
+    MetricColumn {
+        name: "learned",
+        value: |f| {
+            f.stack.map_or(f64::NAN, |s| {
+                f64::from(u8::from(s.learning() == Learning::Learned))
+            })
+        },
     },
 ];
 
@@ -201,6 +211,29 @@ pub struct LearnerSummary {
     pub ls_iterative: usize,
     /// Conjugate-gradient steps over those.
     pub ls_cg_steps: usize,
+    /// `"learned"`, or `"not_learned"` when the critic did not learn from its data
+    /// ([`Learning`]: still held at the end, or more than half of its targets held or
+    /// rejected).
+    pub learning: LearningStatus,
+}
+
+/// [`Learning`] as result.json holds it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LearningStatus {
+    /// The critic learned from its data.
+    Learned,
+    /// It did not ([`Learning::NotLearned`]).
+    NotLearned,
+}
+
+impl From<Learning> for LearningStatus {
+    fn from(l: Learning) -> Self {
+        match l {
+            Learning::Learned => Self::Learned,
+            Learning::NotLearned { .. } => Self::NotLearned,
+        }
+    }
 }
 
 /// One flight's result as `saddle run` writes it (`result.json`; keys in alphabetical order).
@@ -241,6 +274,7 @@ impl RunResult {
                 ls_factorisations: st.ls.factorisations,
                 ls_iterative: st.ls.iterative,
                 ls_cg_steps: st.ls.steps,
+                learning: st.learning().into(),
             }),
             log: flight.log_path.as_ref().map(|p| p.display().to_string()),
             metrics: flight.metrics.clone(),

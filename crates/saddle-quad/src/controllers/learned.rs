@@ -590,6 +590,45 @@ pub enum LearningStatus {
     },
 }
 
+/// Fraction of a flight's least-squares targets that may be held or rejected before the
+/// flight counts as [`Learning::NotLearned`]: more than half means the critic followed its
+/// data for less than half the flight, so the weights flown are mostly the initial ones.
+pub const NOT_LEARNED_FRACTION: Real = 0.5;
+
+/// Whether the critic learned from its data during a flight (see
+/// [`StackDiagnostics::learning`]). A flight can complete without learning: the initial
+/// (warm-start) policy may fly the mission on its own, so completion says nothing of the
+/// learner.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Learning {
+    /// The critic followed its least-squares targets (or its value-iteration / gradient
+    /// flow) for most of the flight.
+    Learned,
+    /// The critic did not learn: its stack never identified it by the end, or more than
+    /// [`NOT_LEARNED_FRACTION`] of its least-squares targets were held (stack could not
+    /// identify the critic) or rejected (value-sign guard).
+    NotLearned {
+        /// Targets held.
+        held: usize,
+        /// Targets rejected.
+        rejected: usize,
+        /// Targets computed in all (0 for laws without targets).
+        targets: usize,
+        /// The critic was still held at the end of the flight.
+        held_at_end: bool,
+    },
+}
+
+impl Learning {
+    /// `"learned"` or `"not learned"`, as the reports print it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Learned => "learned",
+            Self::NotLearned { .. } => "not learned",
+        }
+    }
+}
+
 /// History-stack diagnostics.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StackDiagnostics {
@@ -615,6 +654,31 @@ pub struct StackDiagnostics {
     pub rejected_targets: usize,
     /// How the least-squares targets were solved ([`OnlineLearner::ls_counts`]).
     pub ls: LsCounts,
+    /// Least-squares targets computed, the one at construction and the held and rejected
+    /// ones included ([`OnlineLearner::targets`]; 0 for the other critic laws).
+    pub target_updates: usize,
+    /// The critic is held at the end: its stack cannot identify it
+    /// ([`OnlineLearner::critic_held`]).
+    pub critic_held: bool,
+}
+
+impl StackDiagnostics {
+    /// Whether the critic learned ([`Learning`]).
+    pub fn learning(&self) -> Learning {
+        let skipped = self.held_updates + self.rejected_targets;
+        let mostly_skipped = self.target_updates > 0
+            && skipped as Real > NOT_LEARNED_FRACTION * self.target_updates as Real;
+        if mostly_skipped || self.critic_held {
+            Learning::NotLearned {
+                held: self.held_updates,
+                rejected: self.rejected_targets,
+                targets: self.target_updates,
+                held_at_end: self.critic_held,
+            }
+        } else {
+            Learning::Learned
+        }
+    }
 }
 
 /// The learned zero-sum-game controller (module docs).
@@ -724,6 +788,8 @@ impl<'a> LearnedController<'a> {
             held_updates: learner.held_updates(),
             rejected_targets: learner.rejected_targets(),
             ls: learner.ls_counts(),
+            target_updates: learner.targets(),
+            critic_held: learner.critic_held(),
         }
     }
 
