@@ -2,15 +2,23 @@
 //!
 //! Methods: `riccati` (CARE/GARE, linear problems), `pi` (offline policy iteration,
 //! Algorithm 1), `online` (the online learner with its default configuration) and
-//! `online-paper` (the paper-literal configuration). Every solution carries the same
+//! `online-paper` (the paper-literal configuration). `online` integrates with adaptive
+//! Dormand-Prince 5(4) between the learner's schedule instants and stops at the first stack
+//! period at which the learner's convergence criteria hold ([`Stop::Converged`]);
+//! `online-paper` runs the paper's fixed-step RK4 to the horizon (its laws never meet the
+//! criteria, and their blow-ups are stiff, so an adaptive step would crawl into them).
+//! `[online] integrator = "rk4" | "dopri5"` (a `step` alone means RK4) and
+//! `stop = "converged" | "horizon"` override either default. Every solution carries the same
 //! independent check, [`hji_residual`], computed here from the problem's own expressions,
 //! whatever the method.
 
-use crate::problem::{Problem, ProblemKind};
+use crate::problem::{OnlineIntegrator, OnlineStop, Problem, ProblemKind};
 use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
+use saddle_core::learner::online::{Integration, Stop};
 use saddle_core::learner::{
-    InitialWeights, LearnerConfig, OnlineRun, Problem as LearnerProblem, RunStatus,
+    InitialWeights, InputCost, LearnerConfig, OnlineRun, Problem as LearnerProblem, QuadraticInput,
+    RunStatus,
 };
 use saddle_core::saturation::{SaturatedCost, Saturation};
 use serde::Serialize;
@@ -133,6 +141,11 @@ pub struct Solution {
     /// final time, stack size and rank, smallest singular value and condition number of
     /// the stack, last weight change). Non-finite values are written as `null`.
     pub diagnostics: BTreeMap<&'static str, f64>,
+    /// Integrator of the online methods (`dopri5` or `rk4`).
+    pub integrator: Option<&'static str>,
+    /// When the online run was set to end (`converged` or `horizon`); the time it ended is
+    /// `diagnostics.t_end`.
+    pub stop: Option<&'static str>,
 }
 
 /// Why a solve could not run.
@@ -338,6 +351,8 @@ pub fn solve(
         seed: method.is_seeded().then_some(opts.seed),
         initial_weights: raw.initial_weights,
         diagnostics: raw.diagnostics,
+        integrator: raw.integrator,
+        stop: raw.stop,
         wall_time_s,
     })
 }
@@ -352,6 +367,8 @@ struct Raw {
     iterations: Option<usize>,
     gamma_star: Option<f64>,
     initial_weights: Option<Vec<f64>>,
+    integrator: Option<&'static str>,
+    stop: Option<&'static str>,
 }
 
 /// γ* of a linear zero-sum problem (`None` for other problems or when bisection fails).
@@ -407,6 +424,8 @@ fn riccati(problem: &Problem) -> Result<Raw, SolveError> {
         iterations: Some(sol.newton_steps),
         gamma_star,
         initial_weights: None,
+        integrator: None,
+        stop: None,
     })
 }
 
@@ -512,6 +531,8 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
                 iterations: Some(res.outer_iterations),
                 gamma_star: None,
                 initial_weights: None,
+                integrator: None,
+                stop: None,
             })
         }
         ProblemKind::Nonlinear(np) => {
@@ -571,6 +592,8 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
                 iterations: Some(res.outer_iterations),
                 gamma_star: None,
                 initial_weights: None,
+                integrator: None,
+                stop: None,
             })
         }
     }
@@ -646,14 +669,24 @@ pub fn learner_config(
 
 fn online(problem: &Problem, method: Method, seed: u64) -> Result<Raw, SolveError> {
     let bad = |message: String| SolveError::BadSettings { method, message };
-    let cost = input_cost(problem).map_err(|e| bad(e.to_string()))?;
+    // Without bounds R_s(u) = uᵀRu: the quadratic cost tells the learner so
+    // (`InputCost::quadratic_inverse`), and its stack sums are then a quadratic form.
+    let cost: Box<dyn InputCost + Sync> = match problem.bounds() {
+        None => {
+            let r = problem.r();
+            Box::new(
+                QuadraticInput::new((r + r.transpose()) * 0.5).map_err(|e| bad(e.to_string()))?,
+            )
+        }
+        Some(_) => Box::new(input_cost(problem).map_err(|e| bad(e.to_string()))?),
+    };
     let basis = problem.basis();
     let q = |x: &[f64]| problem.state_cost(x);
     let pb = LearnerProblem {
         system: problem.system(),
         basis: &*basis,
         state_cost: &q,
-        input_cost: &cost,
+        input_cost: &*cost,
         gamma: problem.gamma().unwrap_or(1.0),
     };
     // Without x0 the run starts at 1 in every state (off-trajectory samples do the rest).
@@ -661,8 +694,23 @@ fn online(problem: &Problem, method: Method, seed: u64) -> Result<Raw, SolveErro
         .x0()
         .map_or_else(|| vec![1.0; problem.n()], |x| x.iter().copied().collect());
     let cfg = learner_config(problem, method, seed)?;
-    let run =
-        OnlineRun::new(pb, cfg, &x0).map_err(|e| bad(format!("learner configuration: {e}")))?;
+    let (integration, integrator) = match online_integrator(problem, method) {
+        OnlineIntegrator::Dopri5 => (Integration::adaptive(), "dopri5"),
+        OnlineIntegrator::Rk4 => (Integration::Rk4, "rk4"),
+    };
+    let default_stop = match method {
+        Method::OnlinePaper => OnlineStop::Horizon,
+        _ => OnlineStop::Converged,
+    };
+    let (stop, stop_name) = match problem.online.stop.unwrap_or(default_stop) {
+        OnlineStop::Converged => (Stop::Converged, "converged"),
+        OnlineStop::Horizon => (Stop::Horizon, "horizon"),
+    };
+    let run = OnlineRun::new(pb, cfg, &x0)
+        .map_err(|e| bad(format!("learner configuration: {e}")))?
+        .with_integration(integration)
+        .map_err(|e| bad(format!("integrator: {e}")))?
+        .with_stop(stop);
     let report = run.run();
     let d = &report.diagnostics;
     let (converged, status) = match report.status {
@@ -696,5 +744,17 @@ fn online(problem: &Problem, method: Method, seed: u64) -> Result<Raw, SolveErro
         iterations: None,
         gamma_star: None,
         initial_weights: Some(report.initial_critic),
+        integrator: Some(integrator),
+        stop: Some(stop_name),
     })
+}
+
+/// `[online] integrator`, else RK4 when the file gives a `step` or the method is
+/// `online-paper`, else Dopri5.
+pub fn online_integrator(problem: &Problem, method: Method) -> OnlineIntegrator {
+    match (problem.online.integrator, problem.online.step, method) {
+        (Some(i), _, _) => i,
+        (None, Some(_), _) | (None, None, Method::OnlinePaper) => OnlineIntegrator::Rk4,
+        (None, None, _) => OnlineIntegrator::Dopri5,
+    }
 }

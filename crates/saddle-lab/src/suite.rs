@@ -2,11 +2,14 @@
 //! the online methods over many seeds, success rate and relative weight error per row.
 //!
 //! Success of one run = the method reports convergence AND `‖W - W*‖/‖W*‖ <=`
-//! [`SuiteOptions::tolerance`] (default 1 %). Seeds run in parallel (rayon); each seed's
+//! [`SuiteOptions::tolerance`] (default 1 %). The suite measures accuracy, so an online
+//! run is the fixed-step RK4 run to its full duration unless the problem's `[online]`
+//! table says otherwise: `saddle solve` stops at convergence by default, with errors near
+//! the criteria's `1e-5` settle tolerance instead of the flow's limit. Seeds run in parallel (rayon); each seed's
 //! randomness comes only from its own seeded ChaCha stream, so rows are reproducible
 //! whatever the thread count.
 
-use crate::problem::Problem;
+use crate::problem::{OnlineIntegrator, OnlineStop, Problem};
 use crate::solve::{solve, Method, Solution, SolveError, SolveOptions};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -131,6 +134,15 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
 pub fn run_row(problem: &Problem, method: Method, opts: &SuiteOptions) -> SuiteRow {
     let start = Instant::now();
     let seeds = if method.is_seeded() { opts.seeds } else { 1 };
+    let mut to_horizon = problem.clone();
+    to_horizon.online.stop.get_or_insert(OnlineStop::Horizon);
+    if to_horizon.online.step.is_none() {
+        to_horizon
+            .online
+            .integrator
+            .get_or_insert(OnlineIntegrator::Rk4);
+    }
+    let problem = &to_horizon;
     // A panic in one run (a solver bug) is recorded as that run's error instead of taking
     // the whole suite down: a benchmark harness must report every row.
     let results: Vec<Result<Solution, String>> = (0..seeds)

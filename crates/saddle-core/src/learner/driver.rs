@@ -63,11 +63,11 @@
 use alloc::vec::Vec;
 
 use super::config::{ConfigError, CriticLaw};
-use super::online::{runaway, DivergenceReason, OnlineLearner};
+use super::online::{runaway, DivergenceReason, OnlineLearner, StackModel};
 use super::problem::Problem;
 use super::stack::Admission;
 use super::LearnerConfig;
-use crate::integrate::Rk4;
+use crate::integrate::{Dopri5, Dopri5Report, Rk4};
 use crate::math::{DVector, Real};
 
 /// What [`LearnerDriver::schedule`] did at one instant.
@@ -97,6 +97,9 @@ pub struct LearnerDriver<'a> {
     y: DVector<Real>,
     y_prev: DVector<Real>,
     rk4: Rk4<DVector<Real>>,
+    /// The stack's weight-free Bellman data, when the configuration's rates can read them
+    /// ([`StackModel`]); refreshed after every stack change.
+    model: Option<StackModel>,
     initial_critic: Vec<Real>,
     sample_period: Real,
     target_period: Option<Real>,
@@ -117,7 +120,13 @@ impl<'a> LearnerDriver<'a> {
         let mut learner = OnlineLearner::new(pb, cfg)?;
         let y = learner.initial_state(x0)?;
         let lay = learner.layout();
+        let model = learner.stack_model_applies().then(|| {
+            let mut m = learner.new_stack_model();
+            learner.refresh_stack_model(&mut m);
+            m
+        });
         Ok(Self {
+            model,
             initial_critic: y.as_slice()[lay.wc()..lay.wc() + lay.l].to_vec(),
             rk4: Rk4::new(&y),
             y_prev: y.clone(),
@@ -138,6 +147,9 @@ impl<'a> LearnerDriver<'a> {
             OnlineLearner::new(*self.learner.problem(), self.learner.config().clone())?;
         let y = learner.initial_state(x0)?;
         self.learner = learner;
+        if let Some(m) = self.model.as_mut() {
+            self.learner.refresh_stack_model(m);
+        }
         self.y.copy_from(&y);
         self.y_prev.copy_from(&y);
         self.next_sample = 0.0;
@@ -196,6 +208,9 @@ impl<'a> LearnerDriver<'a> {
                 self.counts.offered += 1;
                 if adm != Admission::Rejected {
                     self.counts.admitted += 1;
+                    if let Some(m) = self.model.as_mut() {
+                        self.learner.refresh_stack_model(m);
+                    }
                 }
                 done.offered = Some(adm);
             }
@@ -221,19 +236,47 @@ impl<'a> LearnerDriver<'a> {
         self.learner.inputs(t, self.y.as_slice(), u, d);
     }
 
+    /// The earliest time at which [`schedule`](Self::schedule) has an event due (a stack
+    /// offer or a least-squares target): the right-hand side of the augmented ODE may
+    /// change there, so an adaptive integration ends its interval at it.
+    pub fn next_due(&self) -> Real {
+        match self.target_period {
+            Some(_) => self.next_sample.min(self.next_target),
+            None => self.next_sample,
+        }
+    }
+
     /// One RK4 step of the augmented ODE over `[t, t + dt]`; [`undo_step`](Self::undo_step)
     /// returns to the state before it.
     pub fn step(&mut self, t: Real, dt: Real) {
         self.y_prev.copy_from(&self.y);
-        let learner = &mut self.learner;
+        let (learner, model) = (&mut self.learner, &mut self.model);
         self.rk4.step(
             |tt, yy: &DVector<Real>, dy: &mut DVector<Real>| {
-                learner.derivative(tt, yy.as_slice(), dy.as_mut_slice())
+                derivative(learner, model, tt, yy.as_slice(), dy.as_mut_slice())
             },
             t,
             &mut self.y,
             dt,
         );
+    }
+
+    /// Integrates the augmented ODE from `t` to `t1` with the adaptive Dormand-Prince 5(4)
+    /// pair `dp` (its settings choose the tolerances; with `warm_start` the step carries
+    /// over from the previous interval). The schedule's events are instants where the
+    /// right-hand side jumps, so `t1` should not pass [`next_due`](Self::next_due).
+    /// [`undo_step`](Self::undo_step) returns to the state at `t`.
+    pub fn integrate(&mut self, dp: &mut Dopri5<DVector<Real>>, t: Real, t1: Real) -> Dopri5Report {
+        self.y_prev.copy_from(&self.y);
+        let (learner, model) = (&mut self.learner, &mut self.model);
+        dp.integrate(
+            |tt, yy: &DVector<Real>, dy: &mut DVector<Real>| {
+                derivative(learner, model, tt, yy.as_slice(), dy.as_mut_slice())
+            },
+            t,
+            &mut self.y,
+            t1,
+        )
     }
 
     /// The inputs at `t` into `u`, `d` and one RK4 step of the weights over `[t, t + dt]`,
@@ -267,5 +310,20 @@ impl<'a> LearnerDriver<'a> {
             self.learner.layout().n,
             self.learner.config(),
         )
+    }
+}
+
+/// The augmented ODE's right-hand side: through the stack model when there is one
+/// (the same rates, [`StackModel`]), else [`OnlineLearner::derivative`].
+fn derivative(
+    learner: &mut OnlineLearner<'_>,
+    model: &mut Option<StackModel>,
+    t: Real,
+    y: &[Real],
+    dy: &mut [Real],
+) {
+    match model {
+        Some(m) => learner.derivative_with_model(m, t, y, dy),
+        None => learner.derivative(t, y, dy),
     }
 }

@@ -879,18 +879,121 @@ pub struct RunReport {
     pub diagnostics: Diagnostics,
 }
 
-/// Integrates the augmented state with fixed-step RK4 over `cfg.run.duration`, sampling the
-/// stack every `cfg.stack.period` and recomputing LS targets every LS period.
+use crate::integrate::Dopri5Settings;
+
+/// How [`OnlineRun`] integrates the augmented state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Integration {
+    /// Fixed-step RK4 with step `cfg.run.step`.
+    Rk4,
+    /// Adaptive Dormand-Prince 5(4) with these settings. Each interval between two of the
+    /// schedule's instants (stack offers, least-squares targets, the end of exploration,
+    /// the start of the final convergence window) is integrated on its own: the
+    /// right-hand side jumps at those instants (a new stack point, a new target, the probe
+    /// switched off), and a step across a jump would be rejected until it shrinks onto it.
+    Dopri5(Dopri5Settings),
+}
+
+impl Integration {
+    /// [`Integration::Dopri5`] with `rtol = 1e-6`, `atol = 1e-9` (Hairer's defaults) and
+    /// the step carried over between intervals. The tolerances bound the error of the
+    /// transient only: the weights' limit is the flow's equilibrium (eq. 31 zero over the
+    /// stack in the least-squares sense), which no integration error moves, and the
+    /// benchmark answers are reached to the same digits as with RK4 at 5 ms.
+    pub fn adaptive() -> Self {
+        Self::Dopri5(Dopri5Settings {
+            warm_start: true,
+            ..Dopri5Settings::with_tolerances(1e-10, 1e-12)
+        })
+    }
+}
+
+/// When [`OnlineRun`] ends (before the horizon only on divergence, or on convergence if
+/// asked).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stop {
+    /// Run to `cfg.run.duration`; the convergence criteria are checked at the end.
+    Horizon,
+    /// Also stop at the first stack period `t` at which the run has converged: `t` is at
+    /// least one criteria window in, the critic is not held
+    /// ([`OnlineLearner::critic_held`]), `‖W(t) - W(t - window)‖ <= settle_tol ‖W(t)‖`, and
+    /// the stack's HJI residual is at most `residual_tol` ([`Criteria`](super::Criteria)):
+    /// the test applied at the horizon, applied every `cfg.stack.period`.
+    Converged,
+}
+
+/// Integrates the augmented state over `cfg.run.duration` (fixed-step RK4 unless
+/// [`with_integration`](Self::with_integration) says otherwise), sampling the stack every
+/// `cfg.stack.period` and recomputing LS targets every LS period, on the schedule of the
+/// [`LearnerDriver`].
 pub struct OnlineRun<'a> {
     driver: LearnerDriver<'a>,
+    integration: Integration,
+    stop: Stop,
+}
+
+/// Weights at past checkpoints, for the settle test of [`Stop::Converged`].
+struct SettleHistory {
+    points: alloc::collections::VecDeque<(Real, Vec<Real>)>,
+}
+
+impl SettleHistory {
+    /// Records `w` at `t` and returns the oldest recorded weights at least `window`
+    /// before `t` (dropping older ones), if any.
+    fn push(&mut self, t: Real, w: &[Real], window: Real, eps: Real) -> Option<&[Real]> {
+        let mut v = if self.points.len() > 1 && self.points[1].0 <= t - window + eps {
+            self.points.pop_front().map(|(_, v)| v).unwrap_or_default()
+        } else {
+            Vec::new()
+        };
+        while self.points.len() > 1 && self.points[1].0 <= t - window + eps {
+            self.points.pop_front();
+        }
+        v.clear();
+        v.extend_from_slice(w);
+        self.points.push_back((t, v));
+        match self.points.front() {
+            Some((t0, w0)) if *t0 <= t - window + eps => Some(w0),
+            _ => None,
+        }
+    }
+}
+
+/// `‖w - w0‖ / ‖w‖`.
+fn relative_change(w0: &[Real], w: &[Real]) -> Real {
+    let d: Real = w0.iter().zip(w).map(|(a, b)| (a - b) * (a - b)).sum();
+    let nw: Real = w.iter().map(|v| v * v).sum();
+    libm::sqrt(d / nw)
 }
 
 impl<'a> OnlineRun<'a> {
     /// Builds the learner, draws the initial weights and fills the off-trajectory stack.
+    /// Fixed-step RK4 to the horizon; see [`with_integration`](Self::with_integration) and
+    /// [`with_stop`](Self::with_stop).
     pub fn new(pb: Problem<'a>, cfg: LearnerConfig, x0: &[Real]) -> Result<Self, ConfigError> {
         Ok(Self {
             driver: LearnerDriver::new(pb, cfg, x0)?,
+            integration: Integration::Rk4,
+            stop: Stop::Horizon,
         })
+    }
+
+    /// Chooses the integrator; an invalid [`Dopri5Settings`] is an error naming its field.
+    pub fn with_integration(
+        mut self,
+        integration: Integration,
+    ) -> Result<Self, crate::integrate::SettingsError> {
+        if let Integration::Dopri5(s) = &integration {
+            s.validate()?;
+        }
+        self.integration = integration;
+        Ok(self)
+    }
+
+    /// Chooses when the run ends.
+    pub fn with_stop(mut self, stop: Stop) -> Self {
+        self.stop = stop;
+        self
     }
 
     /// The learner (e.g. to inspect the stack).
@@ -898,49 +1001,145 @@ impl<'a> OnlineRun<'a> {
         self.driver.learner()
     }
 
-    /// Runs to the end (or to divergence) and reports.
+    /// Runs to the end (or to divergence, or to convergence with [`Stop::Converged`]) and
+    /// reports.
     pub fn run(self) -> RunReport {
         self.run_observed(|_, _| {})
     }
 
-    /// As [`OnlineRun::run`], calling `observe(t, y)` with the augmented state after every
-    /// step (and once at `t = 0`): the hook for logs and metrics.
-    pub fn run_observed(mut self, mut observe: impl FnMut(Real, &[Real])) -> RunReport {
-        let cfg = self.driver.learner().config().clone();
-        let lay = self.driver.learner().layout();
-        let h = cfg.run.step;
-        let steps = libm::ceil(cfg.run.duration / h - 1e-9) as usize;
-        let window_start = cfg.run.duration - cfg.criteria.window;
-        let mut w_window: Option<Vec<Real>> = None;
-        let eps = 1e-9 * h;
-        let mut status = RunStatus::NotConverged;
-        let mut t = 0.0;
-        observe(0.0, self.driver.state());
-        for k in 0..steps {
-            t = k as Real * h;
-            if w_window.is_none() && t >= window_start - eps {
-                w_window = Some(self.driver.critic().to_vec());
-            }
-            self.driver.advance(t, h);
-            t = (k + 1) as Real * h;
-            observe(t, self.driver.state());
-            if let Some(reason) = self.driver.runaway() {
-                status = RunStatus::Diverged { t, reason };
-                break;
-            }
+    /// The [`Stop::Converged`] test at a checkpoint `t`: `Some((weight change, HJI
+    /// residual))` when it passes.
+    fn converged_at(
+        &mut self,
+        history: &mut SettleHistory,
+        t: Real,
+        eps: Real,
+    ) -> Option<(Real, Real)> {
+        let crit = self.driver.learner().config().criteria;
+        let w0 = history.push(t, self.driver.critic(), crit.window, eps)?;
+        if self.driver.learner().critic_held() {
+            return None;
         }
-        let critic = self.driver.critic().to_vec();
+        let change = relative_change(w0, self.driver.critic());
+        if !(change <= crit.settle_tol) {
+            return None;
+        }
         let hji = {
             let (learner, y) = self.driver.learner_and_state();
             learner.hji_residual(y)
         };
-        let weight_change = match &w_window {
-            Some(w0) => {
-                let d: Real = w0.iter().zip(&critic).map(|(a, b)| (a - b) * (a - b)).sum();
-                let nw: Real = critic.iter().map(|v| v * v).sum();
-                libm::sqrt(d / nw)
+        (hji <= crit.residual_tol).then_some((change, hji))
+    }
+
+    /// As [`OnlineRun::run`], calling `observe(t, y)` with the augmented state after every
+    /// step (RK4) or interval (Dopri5), and once at `t = 0`: the hook for logs and metrics.
+    pub fn run_observed(mut self, mut observe: impl FnMut(Real, &[Real])) -> RunReport {
+        let cfg = self.driver.learner().config().clone();
+        let lay = self.driver.learner().layout();
+        let duration = cfg.run.duration;
+        let period = cfg.stack.period;
+        let window_start = duration - cfg.criteria.window;
+        let mut w_window: Option<Vec<Real>> = None;
+        let mut history = SettleHistory {
+            points: alloc::collections::VecDeque::new(),
+        };
+        let mut early: Option<(Real, Real)> = None;
+        let mut status = RunStatus::NotConverged;
+        let mut t = 0.0;
+        observe(0.0, self.driver.state());
+        match self.integration {
+            Integration::Rk4 => {
+                let h = cfg.run.step;
+                let steps = libm::ceil(duration / h - 1e-9) as usize;
+                let eps = 1e-9 * h;
+                let mut next_check = 0.0;
+                for k in 0..steps {
+                    t = k as Real * h;
+                    if w_window.is_none() && t >= window_start - eps {
+                        w_window = Some(self.driver.critic().to_vec());
+                    }
+                    if self.stop == Stop::Converged && t >= next_check - eps {
+                        while next_check <= t + eps {
+                            next_check += period;
+                        }
+                        early = self.converged_at(&mut history, t, eps);
+                        if early.is_some() {
+                            break;
+                        }
+                    }
+                    self.driver.advance(t, h);
+                    t = (k + 1) as Real * h;
+                    observe(t, self.driver.state());
+                    if let Some(reason) = self.driver.runaway() {
+                        status = RunStatus::Diverged { t, reason };
+                        break;
+                    }
+                }
             }
-            None => Real::INFINITY,
+            Integration::Dopri5(settings) => {
+                let mut dp = crate::integrate::Dopri5::new(
+                    &DVector::from_column_slice(self.driver.state()),
+                    settings,
+                )
+                .expect("settings validated by with_integration");
+                let eps = 1e-9 * period;
+                let explore_end = cfg.exploration.until;
+                let mut next_check = 0.0;
+                while t < duration - eps {
+                    if w_window.is_none() && t >= window_start - eps {
+                        w_window = Some(self.driver.critic().to_vec());
+                    }
+                    self.driver.schedule(t, period, true);
+                    if self.stop == Stop::Converged && t >= next_check - eps {
+                        while next_check <= t + eps {
+                            next_check += period;
+                        }
+                        early = self.converged_at(&mut history, t, eps);
+                        if early.is_some() {
+                            break;
+                        }
+                    }
+                    let mut t1 = self.driver.next_due().min(duration);
+                    for edge in [explore_end, window_start] {
+                        if edge > t + eps && edge < t1 {
+                            t1 = edge;
+                        }
+                    }
+                    let rep = self.driver.integrate(&mut dp, t, t1);
+                    if !rep.is_success() {
+                        // The step size collapsed or the solution overflowed: the run
+                        // blew up inside the interval.
+                        t = rep.t;
+                        let reason = self.driver.runaway().unwrap_or(DivergenceReason::NonFinite);
+                        status = RunStatus::Diverged { t, reason };
+                        break;
+                    }
+                    t = t1;
+                    observe(t, self.driver.state());
+                    if let Some(reason) = self.driver.runaway() {
+                        status = RunStatus::Diverged { t, reason };
+                        break;
+                    }
+                }
+            }
+        }
+        let critic = self.driver.critic().to_vec();
+        let (hji, weight_change) = match early {
+            Some((change, hji)) => {
+                status = RunStatus::Converged;
+                (hji, change)
+            }
+            None => {
+                let hji = {
+                    let (learner, y) = self.driver.learner_and_state();
+                    learner.hji_residual(y)
+                };
+                let change = match &w_window {
+                    Some(w0) => relative_change(w0, &critic),
+                    None => Real::INFINITY,
+                };
+                (hji, change)
+            }
         };
         if status == RunStatus::NotConverged
             && weight_change <= cfg.criteria.settle_tol
@@ -987,6 +1186,264 @@ pub(super) fn runaway(y: &[Real], n: usize, cfg: &LearnerConfig) -> Option<Diver
         return Some(DivergenceReason::WeightRunaway);
     }
     None
+}
+
+/// The weight-free parts of the re-evaluated Bellman residual at every stack point, kept
+/// between stack changes so that the value-iteration flow reads no model function at the
+/// stack points.
+///
+/// With greedy actors the residual (eq. 31) at a stored `x_i` under weights `W` is
+///
+/// ```text
+///   e_i(W) = ρ_iᵀW + r_i,  ρ_i = ∇φ(f + g u + k d),  r_i = Q + R_s(u) - γ²|d|²,
+///   u = argmin R_s(u) + c_iᵀu,  c_i = (∇φ g)ᵀW,  d = (1/2γ²)(∇φ k)ᵀW        (eqs 20-21)
+/// ```
+///
+/// so `ρ_iᵀW = a_iᵀW + c_iᵀu + c_d,iᵀd` with `a_i = ∇φ f`, and `∇φ g`, `∇φ k` the only
+/// other data of `x_i` it reads. They are `L (1 + m + p)` numbers per point, computed once
+/// when the point enters the stack; the residual is then `L (1 + m + p)` multiplies and the
+/// input cost's own greedy map and cost (any `R_s`, saturated or not), where re-evaluating
+/// `f, g, k, ∇φ` and `Q` costs tens of times more on an expression-defined problem.
+///
+/// With a quadratic input cost ([`InputCost::quadratic_inverse`](super::InputCost)),
+/// `c_iᵀu + R_s(u) = -¼ c_iᵀR⁻¹c_i` and `c_d,iᵀd - γ²|d|² = |c_d,i|²/(4γ²)`, so
+/// `e_i(W) = Q_i + a_iᵀW + WᵀM_iW` with `M_i = -¼ (∇φ g) R⁻¹ (∇φ g)ᵀ + (∇φ k)(∇φ k)ᵀ/(4γ²)`,
+/// and the flow's right-hand side `Σ ψ_i e_i(W)` is `c + A W + T(W, W)` with
+/// `c = Σ ψ_i Q_i`, `A = Σ ψ_i a_iᵀ` and `T_j = Σ ψ_ij M_i`: `L² (L + 3)/2` multiplies per
+/// evaluation whatever the stack's size, used when that is less than the per-point sum.
+///
+/// The algebra is exact: only the rounding differs from [`OnlineLearner::derivative`].
+pub(crate) struct StackModel {
+    /// States the rows were computed at, row-major `capacity x n` (a changed slot is found
+    /// by comparing bits).
+    x: Vec<Real>,
+    /// Per point, `L (1 + m + p)` numbers: `a = ∇φ f`, then `∇φ g` and `∇φ k` column by
+    /// column.
+    rows: Vec<Real>,
+    /// `Q(x_i)`.
+    q: Vec<Real>,
+    /// Valid points (the stack's length at the last refresh).
+    len: usize,
+    c: Vec<Real>,
+    u: Vec<Real>,
+    d: Vec<Real>,
+    /// The stack sums of a quadratic input cost, when they are the cheaper evaluation.
+    quad: Option<QuadraticSums>,
+}
+
+/// `c`, `A`, `T` of [`StackModel`]'s quadratic form, and `R⁻¹` (symmetrised, row-major).
+struct QuadraticSums {
+    r_inv: Vec<Real>,
+    c: Vec<Real>,
+    /// Row-major `L x L`.
+    a: Vec<Real>,
+    /// Row `j`: the upper triangle of `T_j` in pair order `(a, b)`, `a <= b`, off-diagonal
+    /// entries doubled (so that `Σ T_j[ab] W_a W_b = WᵀT_jW`).
+    t: Vec<Real>,
+    /// `W_a W_b` in pair order.
+    ww: Vec<Real>,
+    /// Scratch `M_i`, row-major `L x L`.
+    mi: Vec<Real>,
+}
+
+impl StackModel {
+    /// Floats per stored point.
+    fn stride(lay: &Layout) -> usize {
+        lay.l * (1 + lay.m + lay.p)
+    }
+}
+
+impl OnlineLearner<'_> {
+    /// True when [`StackModel`] gives this configuration's weight rates: the
+    /// value-iteration flow over a re-evaluated stack with greedy actors (the default).
+    pub(crate) fn stack_model_applies(&self) -> bool {
+        matches!(self.cfg.critic, CriticLaw::ValueIteration)
+            && self.cfg.replay == Replay::Reevaluated
+            && self.cfg.actor == super::config::ActorKind::Greedy
+    }
+
+    /// An empty model sized for this learner's stack.
+    pub(crate) fn new_stack_model(&self) -> StackModel {
+        let lay = self.lay;
+        let cap = self.stack.capacity();
+        StackModel {
+            x: vec![Real::NAN; cap * lay.n],
+            rows: vec![0.0; cap * StackModel::stride(&lay)],
+            q: vec![0.0; cap],
+            len: 0,
+            c: vec![0.0; lay.m],
+            u: vec![0.0; lay.m],
+            d: vec![0.0; lay.p],
+            quad: self.quadratic_sums(cap),
+        }
+    }
+
+    /// [`QuadraticSums`] for a quadratic input cost when their evaluation,
+    /// `L (L (L + 1)/2 + L)` multiplies, is below the per-point sum's `k L (2 + m + p)` at
+    /// full capacity `k`.
+    fn quadratic_sums(&self, cap: usize) -> Option<QuadraticSums> {
+        let lay = self.lay;
+        let (m, l) = (lay.m, lay.l);
+        let r_inv = self.pb.input_cost.quadratic_inverse()?;
+        let pairs = l * (l + 1) / 2;
+        if pairs + l > cap * (2 + m + lay.p) || r_inv.nrows() != m || r_inv.ncols() != m {
+            return None;
+        }
+        let mut sym = vec![0.0; m * m];
+        for i in 0..m {
+            for j in 0..m {
+                sym[i * m + j] = 0.5 * (r_inv[(i, j)] + r_inv[(j, i)]);
+            }
+        }
+        Some(QuadraticSums {
+            r_inv: sym,
+            c: vec![0.0; l],
+            a: vec![0.0; l * l],
+            t: vec![0.0; l * pairs],
+            ww: vec![0.0; pairs],
+            mi: vec![0.0; l * l],
+        })
+    }
+
+    /// Brings `model` up to date with the stack: recomputes the slots whose state changed
+    /// (bitwise) since the last refresh. Allocation-free.
+    pub(crate) fn refresh_stack_model(&mut self, model: &mut StackModel) {
+        let lay = self.lay;
+        let (n, m, p, l) = (lay.n, lay.m, lay.p, lay.l);
+        let stride = StackModel::stride(&lay);
+        let k = self.stack.len();
+        for i in 0..k {
+            let xi = self.stack.x(i);
+            let slot = &mut model.x[i * n..(i + 1) * n];
+            if i < model.len && slot.iter().zip(xi).all(|(a, b)| a.to_bits() == b.to_bits()) {
+                continue;
+            }
+            slot.copy_from_slice(xi);
+            eval_point(&self.pb, xi, &mut self.sp);
+            let row = &mut model.rows[i * stride..(i + 1) * stride];
+            let (a, rest) = row.split_at_mut(l);
+            self.pb
+                .basis
+                .jacobian_mul(xi, &self.sp.f, a, &mut self.sp.jac);
+            let columns = self.sp.g[..n * m]
+                .chunks_exact(n)
+                .chain(self.sp.k[..n * p].chunks_exact(n));
+            for (out, col) in rest.chunks_exact_mut(l).zip(columns) {
+                self.pb.basis.jacobian_mul(xi, col, out, &mut self.sp.jac);
+            }
+            model.q[i] = self.pb.state_cost.q(xi);
+        }
+        model.len = k;
+        if let Some(qs) = model.quad.as_mut() {
+            let kg = self.pb.adversary_gain();
+            qs.c.fill(0.0);
+            qs.a.fill(0.0);
+            qs.t.fill(0.0);
+            for i in 0..k {
+                let row = &model.rows[i * stride..(i + 1) * stride];
+                let (a, rest) = row.split_at(l);
+                let (bg, bk) = rest.split_at(l * m);
+                // M_i = -¼ B R⁻¹ Bᵀ + (kg / 2) K Kᵀ, B[a][c] = bg[c l + a].
+                for r in 0..l {
+                    for s in r..l {
+                        let mut v = 0.0;
+                        for c in 0..m {
+                            for d in 0..m {
+                                v += bg[c * l + r] * qs.r_inv[c * m + d] * bg[d * l + s];
+                            }
+                        }
+                        let mut w = 0.0;
+                        for e in 0..p {
+                            w += bk[e * l + r] * bk[e * l + s];
+                        }
+                        qs.mi[r * l + s] = -0.25 * v + 0.5 * kg * w;
+                    }
+                }
+                let pairs = l * (l + 1) / 2;
+                for (j, &psi) in self.stack.psi(i).iter().enumerate() {
+                    qs.c[j] += psi * model.q[i];
+                    for (o, av) in qs.a[j * l..(j + 1) * l].iter_mut().zip(a) {
+                        *o += psi * av;
+                    }
+                    let tj = &mut qs.t[j * pairs..(j + 1) * pairs];
+                    let mut idx = 0;
+                    for r in 0..l {
+                        for s in r..l {
+                            let f = if r == s { 1.0 } else { 2.0 };
+                            tj[idx] += psi * f * qs.mi[r * l + s];
+                            idx += 1;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// [`OnlineLearner::derivative`] with the value-iteration rate read from `model`
+    /// (refreshed since the last stack change; [`Self::stack_model_applies`] must hold).
+    pub(crate) fn derivative_with_model(
+        &mut self,
+        model: &mut StackModel,
+        t: Real,
+        y: &[Real],
+        dy: &mut [Real],
+    ) {
+        debug_assert!(self.stack_model_applies() && model.len == self.stack.len());
+        let lay = self.lay;
+        let (n, m, l) = (lay.n, lay.m, lay.l);
+        self.applied(Some(t), y, &y[..n]);
+        state_rate(&lay, &self.ua, &self.da, &mut self.sc);
+        dy[..n].copy_from_slice(&self.sc.xdot);
+        let dwc = &mut dy[lay.wc()..lay.wc() + l];
+        if self.held {
+            dwc.fill(0.0);
+            return;
+        }
+        let w = &y[lay.wc()..lay.wc() + l];
+        let stride = StackModel::stride(&lay);
+        let (kg, g2) = (self.pb.adversary_gain(), self.pb.gamma2());
+        self.vi_rhs.fill(0.0);
+        if let Some(qs) = model.quad.as_mut() {
+            let mut idx = 0;
+            for r in 0..l {
+                for s in r..l {
+                    qs.ww[idx] = w[r] * w[s];
+                    idx += 1;
+                }
+            }
+            let pairs = qs.ww.len();
+            for (j, v) in self.vi_rhs.iter_mut().enumerate() {
+                *v = qs.c[j]
+                    + dot(&qs.a[j * l..(j + 1) * l], w)
+                    + dot(&qs.t[j * pairs..(j + 1) * pairs], &qs.ww);
+            }
+        } else {
+            for i in 0..model.len {
+                let row = &model.rows[i * stride..(i + 1) * stride];
+                let (a, rest) = row.split_at(l);
+                let (bg, bk) = rest.split_at(l * m);
+                for (c, col) in model.c.iter_mut().zip(bg.chunks_exact(l)) {
+                    *c = dot(col, w);
+                }
+                self.pb.input_cost.greedy(&model.c, &mut model.u);
+                let mut e = dot(a, w) + model.q[i] + self.pb.input_cost.cost(&model.u);
+                e += dot(&model.c, &model.u);
+                for (d, col) in model.d.iter_mut().zip(bk.chunks_exact(l)) {
+                    let cd = dot(col, w);
+                    *d = kg * cd;
+                    // ρ's adversary part c_dᵀd and r's -γ²|d|².
+                    e += cd * *d - g2 * *d * *d;
+                }
+                for (v, ph) in self.vi_rhs.iter_mut().zip(self.stack.psi(i)) {
+                    *v += ph * e;
+                }
+            }
+        }
+        self.solver.solve(&mut self.vi_rhs);
+        for (d, v) in dwc.iter_mut().zip(&self.vi_rhs) {
+            *d = self.cfg.alpha * v;
+        }
+    }
 }
 
 #[cfg(test)]

@@ -56,6 +56,13 @@ pub trait InputCost {
     fn cost(&self, u: &[Real]) -> Real;
     /// Projects an input onto the admissible set (inside the saturation bounds).
     fn make_admissible(&self, _u: &mut [Real]) {}
+    /// `R⁻¹` when the cost is `R_s(u) = uᵀRu` on every channel with the greedy map
+    /// `u = -½ R⁻¹ c` (no saturation): the Bellman residual of a greedy pair is then a
+    /// quadratic form in the critic weights, which the learner's value-iteration flow sums
+    /// over its stack once per stack change. `None` (the default) for any other cost.
+    fn quadratic_inverse(&self) -> Option<&DMatrix<Real>> {
+        None
+    }
 }
 
 impl InputCost for crate::saturation::SaturatedCost {
@@ -147,6 +154,9 @@ impl InputCost for QuadraticInput {
             s += c * u[j];
         }
         s
+    }
+    fn quadratic_inverse(&self) -> Option<&DMatrix<Real>> {
+        Some(&self.r_inv)
     }
 }
 

@@ -31,7 +31,7 @@ pub mod settings;
 pub use error::{ProblemError, Reason};
 pub use linear::LinearProblem;
 pub use nonlinear::{ExprSystem, NonlinearProblem, StateCost};
-pub use settings::{Answer, OnlineSettings, PiSettings};
+pub use settings::{Answer, OnlineIntegrator, OnlineSettings, OnlineStop, PiSettings};
 
 use error::FieldError;
 use nalgebra::DVector;

@@ -90,6 +90,8 @@ pub struct RawOnline {
     pub sample_box: Option<Vec<f64>>,
     pub initial_weights: Option<Vec<f64>>,
     pub perturbation: Option<f64>,
+    pub integrator: Option<String>,
+    pub stop: Option<String>,
 }
 
 /// `[pi]`: settings of offline policy iteration.

@@ -30,6 +30,47 @@ pub struct OnlineSettings {
     pub initial_weights: Option<DVector<f64>>,
     /// Relative size of the seeded random perturbation of the initial weights.
     pub perturbation: Option<f64>,
+    /// Integrator (`"dopri5"` or `"rk4"`); absent: RK4 when `step` is given, else Dopri5.
+    pub integrator: Option<OnlineIntegrator>,
+    /// When the run ends (`"converged"` or `"horizon"`); absent: at convergence.
+    pub stop: Option<OnlineStop>,
+}
+
+/// `online.integrator`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OnlineIntegrator {
+    /// Adaptive Dormand-Prince 5(4) between the learner's schedule instants.
+    Dopri5,
+    /// Fixed-step RK4 with `online.step`.
+    Rk4,
+}
+
+/// `online.stop`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OnlineStop {
+    /// At the first stack period at which the learner's convergence criteria hold.
+    Converged,
+    /// At `online.duration` (the criteria are checked there).
+    Horizon,
+}
+
+/// One of `choices` (`(name, value)`), or an error naming the field and the choices.
+fn choice<T: Copy>(
+    field: &str,
+    v: &Option<String>,
+    choices: &[(&str, T)],
+) -> Result<Option<T>, FieldError> {
+    let Some(v) = v else { return Ok(None) };
+    match choices.iter().find(|(name, _)| name == v) {
+        Some((_, t)) => Ok(Some(*t)),
+        None => {
+            let names: Vec<String> = choices.iter().map(|(n, _)| format!("`{n}`")).collect();
+            Err(FieldError::new(
+                field,
+                Reason::Invalid(format!("`{v}` is not one of {}", names.join(", "))),
+            ))
+        }
+    }
 }
 
 /// `[pi]`: settings of offline policy iteration.
@@ -143,7 +184,32 @@ pub(super) fn online(raw: &RawOnline, n: usize, l: usize) -> Result<OnlineSettin
             }
             a => a,
         },
+        integrator: choice(
+            "online.integrator",
+            &raw.integrator,
+            &[
+                ("dopri5", OnlineIntegrator::Dopri5),
+                ("rk4", OnlineIntegrator::Rk4),
+            ],
+        )?,
+        stop: choice(
+            "online.stop",
+            &raw.stop,
+            &[
+                ("converged", OnlineStop::Converged),
+                ("horizon", OnlineStop::Horizon),
+            ],
+        )?,
     };
+    if s.integrator == Some(OnlineIntegrator::Dopri5) && s.step.is_some() {
+        return Err(FieldError::new(
+            "online.step",
+            Reason::Invalid(
+                "is the RK4 step, and online.integrator = \"dopri5\" chooses its own steps; remove one of them"
+                    .into(),
+            ),
+        ));
+    }
     if let (Some(d), Some(h)) = (s.duration, s.step) {
         if h > d {
             return Err(FieldError::new(
