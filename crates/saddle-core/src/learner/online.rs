@@ -1824,4 +1824,126 @@ mod tests {
         let (w, rejected) = scalar_pi_with(-1.0, 0.0, 0.0, true);
         assert_eq!((w, rejected), (0.0, 0));
     }
+
+    /// [`QuadraticInput`] without [`InputCost::quadratic_inverse`]: the stack model must
+    /// then take its per-point path.
+    struct OpaqueCost(QuadraticInput);
+
+    impl crate::learner::InputCost for OpaqueCost {
+        fn m(&self) -> usize {
+            self.0.m()
+        }
+        fn greedy(&self, c: &[Real], u: &mut [Real]) {
+            self.0.greedy(c, u);
+        }
+        fn cost(&self, u: &[Real]) -> Real {
+            self.0.cost(u)
+        }
+    }
+
+    /// The stack model's rates (both its quadratic form and its per-point sum) equal the
+    /// re-evaluated rates of `derivative` at random weights and states, after stack
+    /// changes. Same algebra, other summation order: the terms are O(1) to O(10) over 60
+    /// points, so rounding stays below 1e-13 of the rate's scale; 1e-11 leaves margin and
+    /// still fails on any wrong term (they are O(1)).
+    #[test]
+    fn stack_model_rates_equal_the_reevaluated_rates() {
+        use crate::learner::InputCost;
+        let sys = matched_linear(false);
+        let basis = QuadraticBasis::new(3);
+        let q = QuadraticState(DMatrix::identity(3, 3));
+        let quad = QuadraticInput::scalar(2, 1.5).unwrap();
+        let opaque = OpaqueCost(QuadraticInput::scalar(2, 1.5).unwrap());
+        for (cost, quadratic) in [
+            (&quad as &(dyn InputCost + Sync), true),
+            (&opaque as &(dyn InputCost + Sync), false),
+        ] {
+            let pb = Problem {
+                system: &sys,
+                basis: &basis,
+                state_cost: &q,
+                input_cost: cost,
+                gamma: 3.0,
+            };
+            let cfg = LearnerConfig::default();
+            let mut l = OnlineLearner::new(pb, cfg).unwrap();
+            let mut y = l.initial_state(&[0.4, -0.3, 0.2]).unwrap();
+            assert!(l.stack_model_applies());
+            let mut model = l.new_stack_model();
+            assert_eq!(model.quad.is_some(), quadratic);
+            let mut rng = ChaCha8Rng::seed_from_u64(7);
+            let (mut d_ref, mut d_mod) = (vec![0.0; y.len()], vec![0.0; y.len()]);
+            for k in 0..20 {
+                for v in y.as_mut_slice().iter_mut() {
+                    *v = rng.random_range(-1.0..1.0);
+                }
+                let t = 0.1 * k as Real;
+                l.sample(t, y.as_slice());
+                l.refresh_stack_model(&mut model);
+                l.derivative(t, y.as_slice(), &mut d_ref);
+                l.derivative_with_model(&mut model, t, y.as_slice(), &mut d_mod);
+                let scale = d_ref.iter().fold(1.0, |m: Real, v| m.max(v.abs()));
+                for (a, b) in d_ref.iter().zip(&d_mod) {
+                    assert!(
+                        (a - b).abs() <= 1e-11 * scale,
+                        "{a} vs {b} (quadratic {quadratic})"
+                    );
+                }
+                assert!(d_ref[3..].iter().any(|v| v.abs() > 1e-3), "weights move");
+            }
+        }
+    }
+
+    /// Dopri5 with the convergence stop ends before the horizon with `Converged`, at the
+    /// weights of the RK4 run to the horizon to within the settle tolerance's reach
+    /// (`1e-5` relative change over the window leaves at most about that much to go, so
+    /// `1e-4` relative), and reruns bit-identically.
+    #[test]
+    fn adaptive_run_stops_at_convergence() {
+        let sys = matched_linear(false);
+        let basis = QuadraticBasis::new(3);
+        let q = QuadraticState(DMatrix::identity(3, 3));
+        let r = QuadraticInput::scalar(2, 1.0).unwrap();
+        let pb = Problem {
+            system: &sys,
+            basis: &basis,
+            state_cost: &q,
+            input_cost: &r,
+            gamma: 3.0,
+        };
+        let x0 = [0.4, -0.3, 0.2];
+        let cfg = LearnerConfig::default();
+        let reference = OnlineRun::new(pb, cfg.clone(), &x0).unwrap().run();
+        assert_eq!(reference.status, RunStatus::Converged);
+        let fast = || {
+            OnlineRun::new(pb, cfg.clone(), &x0)
+                .unwrap()
+                .with_integration(Integration::adaptive())
+                .unwrap()
+                .with_stop(Stop::Converged)
+                .run()
+        };
+        let a = fast();
+        assert_eq!(a.status, RunStatus::Converged);
+        assert!(
+            a.diagnostics.t_end < cfg.run.duration - 1.0,
+            "{}",
+            a.diagnostics.t_end
+        );
+        assert!(a.diagnostics.weight_change <= cfg.criteria.settle_tol);
+        let err = relative_change(&reference.critic, &a.critic);
+        assert!(err < 1e-4, "{err}");
+        assert_eq!(a, fast());
+        // To the horizon, Dopri5 reaches the RK4 run's equilibrium to rounding.
+        let full = OnlineRun::new(pb, cfg.clone(), &x0)
+            .unwrap()
+            .with_integration(Integration::adaptive())
+            .unwrap()
+            .run();
+        assert!(relative_change(&reference.critic, &full.critic) < 1e-9);
+        // Invalid settings are an error naming the field.
+        let bad = Integration::Dopri5(Dopri5Settings::with_tolerances(-1.0, 1e-9));
+        let e = OnlineRun::new(pb, cfg, &x0).unwrap().with_integration(bad);
+        assert_eq!(e.err().map(|e| e.field), Some("rtol"));
+    }
 }
