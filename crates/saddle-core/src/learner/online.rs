@@ -1021,7 +1021,8 @@ impl<'a> OnlineRun<'a> {
             return None;
         }
         let change = relative_change(w0, self.driver.critic());
-        if !(change <= crit.settle_tol) {
+        // A NaN change (non-finite weights) fails the test too.
+        if change.is_nan() || change > crit.settle_tol {
             return None;
         }
         let hji = {
