@@ -376,6 +376,45 @@ fn dependent_basis_and_inconsistent_answer() {
     Problem::from_toml(&ok, "t").unwrap();
 }
 
+/// The integrator and stop keys name their choices; a fixed step with the adaptive
+/// integrator is a contradiction naming `online.step`; without either key `online` runs
+/// Dopri5, with a step alone RK4, and `online-paper` RK4.
+#[test]
+fn integrator_and_stop_keys_are_checked() {
+    use saddle_lab::problem::OnlineIntegrator;
+    use saddle_lab::solve::{online_integrator, Method};
+    for (key, value) in [("integrator", "euler"), ("stop", "never")] {
+        let field = format!("online.{key}");
+        let e = field_error(
+            &format!("{LINEAR}\n[online]\n{key} = \"{value}\"\n"),
+            &field,
+        );
+        assert!(
+            matches!(&e, Reason::Invalid(m) if m.contains(value)),
+            "{e:?}"
+        );
+    }
+    let e = field_error(
+        &format!("{LINEAR}\n[online]\nintegrator = \"dopri5\"\nstep = 0.01\n"),
+        "online.step",
+    );
+    assert!(matches!(e, Reason::Invalid(_)));
+    let plain = Problem::from_toml(LINEAR, "t").unwrap();
+    let stepped = Problem::from_toml(&format!("{LINEAR}\n[online]\nstep = 0.01\n"), "t").unwrap();
+    assert_eq!(
+        online_integrator(&plain, Method::Online),
+        OnlineIntegrator::Dopri5
+    );
+    assert_eq!(
+        online_integrator(&stepped, Method::Online),
+        OnlineIntegrator::Rk4
+    );
+    assert_eq!(
+        online_integrator(&plain, Method::OnlinePaper),
+        OnlineIntegrator::Rk4
+    );
+}
+
 #[test]
 fn settings_are_checked() {
     let e = field_error(&format!("{LINEAR}\n[online]\nstep = -0.1\n"), "online.step");

@@ -257,3 +257,31 @@ fn online_settings_map_onto_the_learner_config() {
     assert!(s.converged && s.rel_error.unwrap() <= 0.01, "{s:?}");
     assert!(s.initial_rel_error.unwrap() > 0.05);
 }
+
+/// `solve --method online` stops at convergence by default, well before the 15 s horizon,
+/// within the settle tolerance's reach of the answer (the criteria's `1e-5` relative
+/// change over a 1 s window: `1e-4` accepts that and rejects a wrong fixed point), and says
+/// how it ran; `stop = "horizon"` runs the whole duration and reaches the exact weights
+/// (`V*` is in the basis) to rounding.
+#[test]
+fn online_solve_stops_at_convergence_by_default() {
+    let s = run("vl2010-nonlinear", Method::Online);
+    assert!(s.converged, "{}", s.status);
+    assert_eq!((s.integrator, s.stop), (Some("dopri5"), Some("converged")));
+    let t_end = s.diagnostics["t_end"];
+    assert!(t_end < 10.0, "stopped at {t_end}");
+    assert!(s.rel_error.unwrap() < 1e-4, "{:?}", s.rel_error);
+    let text = saddle_lab::suite::BUILTIN
+        .iter()
+        .find(|(f, _)| f.contains("vl2010_nonlinear"))
+        .unwrap()
+        .1;
+    let p = Problem::from_toml(&format!("{text}\n[online]\nstop = \"horizon\"\n"), "h").unwrap();
+    let h = solve(&p, Method::Online, &SolveOptions { seed: 3 }).unwrap();
+    assert!(h.converged && h.diagnostics["t_end"] > 14.99);
+    assert!(h.rel_error.unwrap() < 1e-12, "{:?}", h.rel_error);
+    assert_eq!(
+        run("vl2010-nonlinear", Method::OnlinePaper).integrator,
+        Some("rk4")
+    );
+}
