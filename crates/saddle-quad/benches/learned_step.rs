@@ -3,7 +3,8 @@
 //! - `steady`: a period with neither stack admission nor LS update (most periods: at 500 Hz
 //!   control, 0.1 s stack and LS periods, 49 of 50 calls);
 //! - `with_ls_update`: a period that also recomputes the least-squares target (234 stack
-//!   points re-evaluated, 235 x 78 Gram, Cholesky), no stack offer;
+//!   points re-evaluated, the fit solved by conjugate gradients on the last Cholesky factor
+//!   or refactored), no stack offer;
 //! - `with_ls_update_and_offer`: both the LS update and a stack offer into the full stack
 //!   (the exact Chowdhary-Johnson scan), each call at a different state of a seeded cloud
 //!   inside the sample box, so the offers are new points as in flight (the same state
@@ -13,7 +14,7 @@
 //! - `frozen`: the policy alone (learning stopped).
 //!
 //! Run with `cargo bench -p saddle-quad --bench learned_step`. Measured (release, 2-core
-//! machine, load about 1): steady 1.5 µs, with_ls_update 0.34 ms, frozen 0.91 µs;
+//! machine, load about 1-2): steady 1.5 µs, with_ls_update 0.12 ms, frozen 0.91 µs;
 //! with_ls_update_and_offer in the README's performance section. The steady call evaluates the
 //! policies, the plant model and the probe once (the inputs at `t`) and the least-squares
 //! weight flow at the four RK4 stages. `examples/learned_steady.rs` is a driver for
