@@ -56,6 +56,9 @@ fn summary(s: &Solution) -> String {
     if let Some(seed) = s.seed {
         let _ = writeln!(o, "  seed {seed}");
     }
+    if let Some(from) = s.initial_policy {
+        let _ = writeln!(o, "  initial policy: {from}");
+    }
     let _ = writeln!(
         o,
         "  residual {:.3e}, HJI residual {:.3e}",

@@ -146,6 +146,10 @@ pub struct Solution {
     /// When the online run was set to end (`converged` or `horizon`); the time it ended is
     /// `diagnostics.t_end`.
     pub stop: Option<&'static str>,
+    /// Where linear policy iteration's initial gain came from: `given` (`[pi]
+    /// initial_gain`), or found and checked admissible: `zero` (the open loop), `lqr`,
+    /// `central_hinf` (`policy_iteration::admissible`).
+    pub initial_policy: Option<&'static str>,
 }
 
 /// Why a solve could not run.
@@ -353,6 +357,7 @@ pub fn solve(
         diagnostics: raw.diagnostics,
         integrator: raw.integrator,
         stop: raw.stop,
+        initial_policy: raw.initial_policy,
         wall_time_s,
     })
 }
@@ -369,6 +374,7 @@ struct Raw {
     initial_weights: Option<Vec<f64>>,
     integrator: Option<&'static str>,
     stop: Option<&'static str>,
+    initial_policy: Option<&'static str>,
 }
 
 /// γ* of a linear zero-sum problem (`None` for other problems or when bisection fails).
@@ -426,16 +432,19 @@ fn riccati(problem: &Problem) -> Result<Raw, SolveError> {
         initial_weights: None,
         integrator: None,
         stop: None,
+        initial_policy: None,
     })
 }
 
 fn pi_error(e: crate::policy_iteration::PiError) -> SolveError {
     use crate::policy_iteration::PiError;
     match e {
-        PiError::RankDeficient { .. } => SolveError::Failed {
-            method: Method::Pi,
-            message: e.to_string(),
-        },
+        PiError::RankDeficient { .. } | PiError::NoAdmissibleInitialGain { .. } => {
+            SolveError::Failed {
+                method: Method::Pi,
+                message: e.to_string(),
+            }
+        }
         // Bad options or an initial policy that does not stabilize: fix the [pi] table.
         e => SolveError::BadSettings {
             method: Method::Pi,
@@ -474,16 +483,22 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
         ProblemKind::Linear(lp) => {
             let s = &lp.system;
             let n = lp.n();
-            let k0 = match &problem.pi.initial_gain {
-                Some(k) => k.clone(),
-                None if crate::riccati::spectral_abscissa(&s.a).is_some_and(|a| a < 0.0) => {
-                    DMatrix::zeros(s.b.ncols(), n)
-                }
+            let gamma = lp.gamma.unwrap_or(1.0);
+            // Without a given gain, one that stabilizes and attenuates below γ (the inner
+            // loop's value is finite only then): the open loop, the LQR gain or a central
+            // H∞ gain, each checked (policy_iteration::admissible).
+            let d_game = if lp.gamma.is_some() {
+                s.d.clone()
+            } else {
+                DMatrix::zeros(n, 0)
+            };
+            let (k0, initial_policy) = match &problem.pi.initial_gain {
+                Some(k) => (k.clone(), "given"),
                 None => {
-                    return Err(SolveError::BadSettings {
-                        method: Method::Pi,
-                        message: "A is not Hurwitz, so K0 = 0 does not stabilize: give a stabilizing [pi] initial_gain (m x n)".into(),
-                    })
+                    let (k, from) =
+                        pi::admissible_initial_gain(&s.a, &s.b, &d_game, &lp.q, &lp.r, gamma)
+                            .map_err(pi_error)?;
+                    (k, from.as_str())
                 }
             };
             let mut opts = pi::LinearPiOptions::default();
@@ -493,7 +508,6 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
             if let Some(m) = problem.pi.max_iterations {
                 opts.max_outer = m;
             }
-            let gamma = lp.gamma.unwrap_or(1.0);
             let res =
                 pi::linear_policy_iteration(&s.a, &s.b, &s.d, &lp.q, &lp.r, gamma, &k0, &opts)
                     .map_err(pi_error)?;
@@ -533,6 +547,7 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
                 initial_weights: None,
                 integrator: None,
                 stop: None,
+                initial_policy: Some(initial_policy),
             })
         }
         ProblemKind::Nonlinear(np) => {
@@ -594,6 +609,7 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
                 initial_weights: None,
                 integrator: None,
                 stop: None,
+                initial_policy: None,
             })
         }
     }
@@ -746,6 +762,7 @@ fn online(problem: &Problem, method: Method, seed: u64) -> Result<Raw, SolveErro
         initial_weights: Some(report.initial_critic),
         integrator: Some(integrator),
         stop: Some(stop_name),
+        initial_policy: None,
     })
 }
 

@@ -107,7 +107,8 @@ fn inapplicable_and_bad_settings_are_input_errors() {
     );
     assert!(e.to_string().contains("linear problems only"));
 
-    // matlab-care's A is unstable: PI without [pi] initial_gain cannot start.
+    // matlab-care's A is unstable: PI without [pi] initial_gain starts from the LQR gain
+    // (K = 0 does not stabilize) and reaches the Riccati answer.
     let text = saddle_lab::suite::BUILTIN
         .iter()
         .find(|(f, _)| f.contains("matlab"))
@@ -115,10 +116,19 @@ fn inapplicable_and_bad_settings_are_input_errors() {
         .1;
     let cut = text.find("[pi]").unwrap();
     let p = Problem::from_toml(&text[..cut], "m.toml").unwrap();
-    let e = solve(&p, Method::Pi, &SolveOptions::default()).unwrap_err();
+    let r = solve(&p, Method::Pi, &SolveOptions::default()).unwrap();
+    let exact = solve(&p, Method::Riccati, &SolveOptions::default()).unwrap();
+    assert_eq!(r.initial_policy, Some("lqr"));
+    assert!(r.converged, "{}", r.status);
+    let err = r
+        .weights
+        .iter()
+        .zip(&exact.weights)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
     assert!(
-        e.is_input_error() && e.to_string().contains("initial_gain"),
-        "{e}"
+        err <= 1e-8 * exact.weights.iter().fold(0.0f64, |m, w| m.max(w.abs())),
+        "{err}"
     );
     // A non-stabilizing K0 is named as such.
     let bad = format!("{}\n[pi]\ninitial_gain = [[0.0, 0.0]]\n", &text[..cut]);

@@ -20,10 +20,15 @@ use crate::riccati::{lyapunov, spectral_abscissa, InputError};
 /// Tuning of [`linear_policy_iteration`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LinearPiOptions {
-    /// ε₀: stop when `max |P_{j+1} - P_j| <= tolerance` between outer iterations
-    /// (default `1e-12`, absolute: roughly rounding level for `‖P‖ ~ 1..100`).
+    /// ε₀: stop when `max |P_{j+1} - P_j| <= tolerance · max(1, max |P_{j+1}|)` between
+    /// outer iterations (default `1e-10`). Relative above `‖P‖ = 1`, so a game with a large
+    /// value is not asked for changes below its rounding level: a random 4-state game with
+    /// γ* = 36 and `max |P| = 1.4e4` has its Lyapunov solves' rounding floor at 1e-11
+    /// relative. Newton's quadratic convergence makes the loose stop cheap: the iterate after
+    /// a change of 1e-10 is at the floor.
     pub tolerance: f64,
-    /// The inner loop stops when `max |P⁽ⁱ⁾ - P⁽ⁱ⁻¹⁾| <= inner_tolerance` (default `1e-13`).
+    /// The inner loop stops when `max |P⁽ⁱ⁾ - P⁽ⁱ⁻¹⁾| <= inner_tolerance · max(1, max |P⁽ⁱ⁾|)`
+    /// (default `1e-10`, for the same reason).
     pub inner_tolerance: f64,
     /// Cap on outer iterations (default 50; Newton needs < 15).
     pub max_outer: usize,
@@ -34,8 +39,8 @@ pub struct LinearPiOptions {
 impl Default for LinearPiOptions {
     fn default() -> Self {
         Self {
-            tolerance: 1e-12,
-            inner_tolerance: 1e-13,
+            tolerance: 1e-10,
+            inner_tolerance: 1e-10,
             max_outer: 50,
             max_inner: 100,
         }
@@ -154,12 +159,12 @@ pub fn linear_policy_iteration(
             p_last = pi.clone();
             p_inner = Some(pi);
             inner_change = change;
-            if p == 0 || change <= opts.inner_tolerance {
+            if p == 0 || change <= opts.inner_tolerance * p_last.amax().max(1.0) {
                 break;
             }
         }
         // A capped inner loop: its value is not the evaluated saddle for this operator.
-        let inner_capped = p > 0 && inner_change > opts.inner_tolerance;
+        let inner_capped = p > 0 && inner_change > opts.inner_tolerance * p_last.amax().max(1.0);
         inner_iterations.push(inner);
         let pj = p_inner.expect("inner loop runs at least once");
         k = &rinv_bt * &pj; // eq. (25), unsaturated
@@ -167,8 +172,9 @@ pub fn linear_policy_iteration(
             .as_ref()
             .map_or(f64::INFINITY, |prev| (&pj - prev).amax());
         changes.push(change);
+        let scale = pj.amax().max(1.0);
         p_outer = Some(pj);
-        if change <= opts.tolerance {
+        if change <= opts.tolerance * scale {
             status = if inner_capped {
                 PiStatus::MaxIterations {
                     last_change: inner_change,

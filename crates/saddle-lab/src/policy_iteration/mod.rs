@@ -51,9 +51,11 @@
 //! Not converging is a numerical outcome reported as a [`PiStatus`], not an error; errors
 //! are bad input and an initial policy that is not stabilizing.
 
+pub mod admissible;
 pub mod linear;
 pub mod nonlinear;
 
+pub use admissible::{admissible_initial_gain, is_admissible, InitialGain};
 pub use linear::{linear_policy_iteration, LinearPiOptions, LinearPiResult};
 pub use nonlinear::{
     nonlinear_policy_iteration, InitialPolicy, NonlinearPiOptions, NonlinearPiProblem,
@@ -99,6 +101,13 @@ pub enum PiError {
     InitialGainNotStabilizing {
         /// Largest real part of the eigenvalues of `A - B K₀` (NaN if not computable).
         spectral_abscissa: f64,
+    },
+    /// No initial gain could be found that stabilizes and attenuates below γ
+    /// ([`admissible_initial_gain`]).
+    #[error("no admissible initial gain: {reason}")]
+    NoAdmissibleInitialGain {
+        /// Why (γ not above γ*, or a Riccati solver's error).
+        reason: String,
     },
     /// The initial policy does not stabilize: a closed-loop trajectory from a sample did not
     /// decay (see [`StabilityCheck`]).

@@ -1,0 +1,128 @@
+//! Algorithm 1 (linear) starts itself: on seeded random zero-sum games it never saw (n from 2
+//! to 8, open loops that are stable or not, γ from 1.2γ* to 3γ*), policy iteration from
+//! `admissible_initial_gain` converges to the GARE solution, and the admissibility test
+//! agrees with an independent frequency sweep of the closed loop's gain.
+
+use nalgebra::DMatrix;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use saddle_lab::policy_iteration::{
+    admissible_initial_gain, is_admissible, linear_policy_iteration, InitialGain, LinearPiOptions,
+    PiStatus,
+};
+use saddle_lab::riccati::{gamma_star, gare, spectral_abscissa};
+
+type Game = (
+    DMatrix<f64>,
+    DMatrix<f64>,
+    DMatrix<f64>,
+    DMatrix<f64>,
+    DMatrix<f64>,
+);
+
+fn random_matrix(rng: &mut ChaCha8Rng, r: usize, c: usize, scale: f64) -> DMatrix<f64> {
+    DMatrix::from_fn(r, c, |_, _| scale * rng.random_range(-1.0..1.0))
+}
+
+/// A with entries in [-1.5, 1.5] shifted by a random multiple of I (so some draws are stable
+/// and some are not), dense B and D, Q = M'M + 0.1 I, R = N'N + 0.5 I.
+fn random_game(rng: &mut ChaCha8Rng) -> Game {
+    let n = rng.random_range(2..=8usize);
+    let m = rng.random_range(1..=n);
+    let p = rng.random_range(1..=n);
+    let shift = rng.random_range(-3.0..0.5);
+    let a = random_matrix(rng, n, n, 1.5) + DMatrix::identity(n, n) * shift;
+    let b = random_matrix(rng, n, m, 1.0);
+    let d = random_matrix(rng, n, p, 1.0);
+    let mq = random_matrix(rng, n, n, 1.0);
+    let q = mq.transpose() * &mq + DMatrix::identity(n, n) * 0.1;
+    let nr = random_matrix(rng, m, m, 1.0);
+    let r = nr.transpose() * &nr + DMatrix::identity(m, m) * 0.5;
+    (a, b, d, q, r)
+}
+
+/// 50 of 50 converge to the GARE's P within 1e-8 relative (max entry). The GARE solution is
+/// Newton-polished to a residual near 1e-13, and PI stops at a relative change of 1e-10
+/// between outer iterations of a quadratically converging Newton iteration (the iterate is
+/// then at the Lyapunov solves' rounding floor, 1e-11 relative on the worst draw), so 1e-8
+/// leaves room for the conditioning of the draws near 1.2γ*.
+#[test]
+fn fifty_random_games_converge_from_a_found_initial_gain() {
+    let (mut unstable, mut from) = (0, [0usize; 3]);
+    for seed in 0..50u64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(1000 + seed);
+        let (a, b, d, q, r) = random_game(&mut rng);
+        let star = gamma_star(&a, &b, &d, &q, &r).expect("γ*").gamma;
+        let gamma = star * rng.random_range(1.2..3.0);
+        unstable += usize::from(spectral_abscissa(&a).is_none_or(|s| s >= 0.0));
+        let (k0, source) = admissible_initial_gain(&a, &b, &d, &q, &r, gamma)
+            .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        from[match source {
+            InitialGain::Zero => 0,
+            InitialGain::Lqr => 1,
+            InitialGain::CentralHinf { .. } => 2,
+        }] += 1;
+        let res =
+            linear_policy_iteration(&a, &b, &d, &q, &r, gamma, &k0, &LinearPiOptions::default())
+                .unwrap();
+        assert_eq!(res.status, PiStatus::Converged, "seed {seed} ({source:?})");
+        let exact = gare(&a, &b, &d, &q, &r, gamma).unwrap().p;
+        let err = (&res.p - &exact).amax() / exact.amax();
+        assert!(
+            err <= 1e-8,
+            "seed {seed} ({source:?}): relative error {err:.2e}"
+        );
+    }
+    println!("open loop unstable: {unstable}/50; initial gain zero / lqr / central: {from:?}");
+    // The draws exercise the cases the finder exists for.
+    assert!(unstable >= 10, "{unstable}");
+    assert!(from[1] > 0 && from[0] + from[1] + from[2] == 50, "{from:?}");
+}
+
+/// The bounded-real test against a frequency sweep: for `u = -Kx` with a random stabilizing
+/// `K`, `max_ω σ̄(C (jωI - A_k)⁻¹ D)` over a fine grid is a lower bound of the H∞ norm
+/// (accurate to the grid), so a γ 5 % above the sweep's peak that the test calls inadmissible,
+/// or one 5 % below that it calls admissible, would be wrong.
+#[test]
+fn admissibility_agrees_with_a_frequency_sweep() {
+    for seed in 0..20u64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let (a, b, d, q, r) = random_game(&mut rng);
+        let k = saddle_lab::riccati::care(&a, &b, &q, &r).unwrap().k;
+        let acl = &a - &b * &k;
+        let qk = &q + k.transpose() * &r * &k;
+        let c = qk.cholesky().unwrap().l().transpose();
+        let n = a.nrows();
+        let mut peak: f64 = 0.0;
+        for i in 0..=4000 {
+            let w = 10f64.powf(-3.0 + 6.0 * i as f64 / 4000.0);
+            // |C (jωI - A)⁻¹ D| from the real 2n x 2n form of the complex solve.
+            let mut big = DMatrix::<f64>::zeros(2 * n, 2 * n);
+            big.view_mut((0, 0), (n, n)).copy_from(&(-&acl));
+            big.view_mut((n, n), (n, n)).copy_from(&(-&acl));
+            for j in 0..n {
+                big[(j, n + j)] = -w;
+                big[(n + j, j)] = w;
+            }
+            let mut rhs = DMatrix::<f64>::zeros(2 * n, d.ncols());
+            rhs.view_mut((0, 0), (n, d.ncols())).copy_from(&d);
+            let x = big.lu().solve(&rhs).unwrap();
+            let (re, im) = (&c * x.rows(0, n), &c * x.rows(n, n));
+            let mut h = DMatrix::<f64>::zeros(2 * n, 2 * d.ncols());
+            h.view_mut((0, 0), (n, d.ncols())).copy_from(&re);
+            h.view_mut((n, d.ncols()), (n, d.ncols())).copy_from(&re);
+            h.view_mut((0, d.ncols()), (n, d.ncols()))
+                .copy_from(&(-&im));
+            h.view_mut((n, 0), (n, d.ncols())).copy_from(&im);
+            peak = peak.max(h.singular_values().max());
+        }
+        assert!(
+            is_admissible(&a, &b, &d, &q, &r, 1.05 * peak, &k),
+            "seed {seed}: γ 5 % above the sweep's peak {peak} called inadmissible"
+        );
+        assert!(
+            !is_admissible(&a, &b, &d, &q, &r, 0.95 * peak, &k),
+            "seed {seed}: γ 5 % below the sweep's peak {peak} called admissible"
+        );
+    }
+}
