@@ -3,7 +3,9 @@
 use crate::Failure;
 use anyhow::anyhow;
 use saddle_lab::solve::Method;
-use saddle_lab::suite::{builtin_problems, run_suite, SuiteOptions, SuiteRow};
+use saddle_lab::suite::{
+    builtin_problems, random_games, run_family_row, run_suite, SuiteOptions, SuiteRow, RANDOM_GAMES,
+};
 
 /// Arguments of `saddle suite`.
 #[derive(Debug, clap::Args)]
@@ -35,9 +37,13 @@ pub fn run(args: &SuiteArgs) -> Result<(), Failure> {
         )));
     }
     let mut problems = builtin_problems();
+    let selected = |name: &str| {
+        args.problems.is_empty() || args.problems.iter().any(|s| name.contains(s.as_str()))
+    };
+    let with_random = selected(RANDOM_GAMES);
     if !args.problems.is_empty() {
-        problems.retain(|p| args.problems.iter().any(|s| p.name.contains(s.as_str())));
-        if problems.is_empty() {
+        problems.retain(|p| selected(&p.name));
+        if problems.is_empty() && !with_random {
             return Err(Failure::Input(anyhow!(
                 "no built-in problem matches {:?}",
                 args.problems
@@ -53,7 +59,23 @@ pub fn run(args: &SuiteArgs) -> Result<(), Failure> {
         },
         tolerance: args.tolerance,
     };
-    let rows = run_suite(&problems, &opts);
+    let mut rows = run_suite(&problems, &opts);
+    if with_random {
+        // Games no shipped file describes (saddle_lab::suite::random_games), one run each:
+        // the deterministic methods always, the online ones (4-5 s for 50 games) when the
+        // row is asked for by name.
+        let games = random_games(RANDOM_GAMES_COUNT);
+        let name = format!("{RANDOM_GAMES} ({})", games.len());
+        let by_name = args
+            .problems
+            .iter()
+            .any(|s| RANDOM_GAMES.contains(s.as_str()));
+        for &m in &opts.methods {
+            if (by_name || !m.is_seeded()) && games.iter().all(|g| m.not_applicable(g).is_none()) {
+                rows.push(run_family_row(&name, &games, m, &opts));
+            }
+        }
+    }
     if args.json {
         let text = serde_json::to_string_pretty(&rows)
             .map_err(|e| Failure::Runtime(anyhow!("cannot write JSON: {e}")))?;
@@ -63,6 +85,9 @@ pub fn run(args: &SuiteArgs) -> Result<(), Failure> {
     }
     Ok(())
 }
+
+/// Random games in the suite's random-games row.
+const RANDOM_GAMES_COUNT: usize = 50;
 
 fn fmt_opt(v: Option<f64>) -> String {
     v.map_or_else(|| "-".into(), |v| format!("{v:.2e}"))

@@ -9,9 +9,17 @@
 //! randomness comes only from its own seeded ChaCha stream, so rows are reproducible
 //! whatever the thread count.
 
-use crate::problem::{OnlineIntegrator, OnlineStop, Problem};
+use crate::problem::linear::weights_from_p;
+use crate::problem::{
+    Answer, LinearProblem, OnlineIntegrator, OnlineSettings, OnlineStop, PiSettings, Problem,
+    ProblemKind,
+};
 use crate::solve::{solve, Method, Solution, SolveError, SolveOptions};
+use nalgebra::{DMatrix, DVector};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use saddle_core::system::LinearSystem;
 use serde::Serialize;
 use std::time::Instant;
 
@@ -130,10 +138,9 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
     })
 }
 
-/// Runs one problem with one method over the seeds and summarises.
-pub fn run_row(problem: &Problem, method: Method, opts: &SuiteOptions) -> SuiteRow {
-    let start = Instant::now();
-    let seeds = if method.is_seeded() { opts.seeds } else { 1 };
+/// The suite's run of `problem`: online methods run to the horizon with RK4 unless the file
+/// says otherwise (module docs).
+fn to_horizon(problem: &Problem) -> Problem {
     let mut to_horizon = problem.clone();
     to_horizon.online.stop.get_or_insert(OnlineStop::Horizon);
     if to_horizon.online.step.is_none() {
@@ -142,24 +149,61 @@ pub fn run_row(problem: &Problem, method: Method, opts: &SuiteOptions) -> SuiteR
             .integrator
             .get_or_insert(OnlineIntegrator::Rk4);
     }
-    let problem = &to_horizon;
-    // A panic in one run (a solver bug) is recorded as that run's error instead of taking
-    // the whole suite down: a benchmark harness must report every row.
+    to_horizon
+}
+
+/// One solve; a panic (a solver bug) is recorded as that run's error instead of taking the
+/// whole suite down: a benchmark harness must report every row.
+fn one_run(problem: &Problem, method: Method, seed: u64) -> Result<Solution, String> {
+    std::panic::catch_unwind(|| solve(problem, method, &SolveOptions { seed }))
+        .map_err(|p| {
+            let msg = p
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| p.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            format!("seed {seed}: internal error (panic): {msg}")
+        })
+        .and_then(|r| r.map_err(|e: SolveError| e.to_string()))
+}
+
+/// Runs one problem with one method over the seeds and summarises.
+pub fn run_row(problem: &Problem, method: Method, opts: &SuiteOptions) -> SuiteRow {
+    let start = Instant::now();
+    let seeds = if method.is_seeded() { opts.seeds } else { 1 };
+    let problem = &to_horizon(problem);
     let results: Vec<Result<Solution, String>> = (0..seeds)
         .into_par_iter()
-        .map(|seed| {
-            std::panic::catch_unwind(|| solve(problem, method, &SolveOptions { seed }))
-                .map_err(|p| {
-                    let msg = p
-                        .downcast_ref::<&str>()
-                        .map(|s| s.to_string())
-                        .or_else(|| p.downcast_ref::<String>().cloned())
-                        .unwrap_or_else(|| "unknown panic".into());
-                    format!("seed {seed}: internal error (panic): {msg}")
-                })
-                .and_then(|r| r.map_err(|e: SolveError| e.to_string()))
-        })
+        .map(|seed| one_run(problem, method, seed))
         .collect();
+    summarize(&problem.name, method, results, start, opts)
+}
+
+/// Runs `method` once on each problem of a family (seed = the problem's index), as
+/// [`run_row`] runs one seed, and summarises them as one row named `name`.
+pub fn run_family_row(
+    name: &str,
+    problems: &[Problem],
+    method: Method,
+    opts: &SuiteOptions,
+) -> SuiteRow {
+    let start = Instant::now();
+    let results: Vec<Result<Solution, String>> = problems
+        .par_iter()
+        .enumerate()
+        .map(|(i, p)| one_run(&to_horizon(p), method, i as u64))
+        .collect();
+    summarize(name, method, results, start, opts)
+}
+
+fn summarize(
+    name: &str,
+    method: Method,
+    results: Vec<Result<Solution, String>>,
+    start: Instant,
+    opts: &SuiteOptions,
+) -> SuiteRow {
+    let seeds = results.len() as u64;
     let mut errors: Vec<String> = Vec::new();
     let mut sols = Vec::new();
     for r in results {
@@ -179,7 +223,7 @@ pub fn run_row(problem: &Problem, method: Method, opts: &SuiteOptions) -> SuiteR
         .filter(|s| s.converged && s.rel_error.is_some_and(|e| e <= opts.tolerance))
         .count() as u64;
     SuiteRow {
-        problem: problem.name.clone(),
+        problem: name.to_string(),
         method,
         seeds: runs,
         successes,
@@ -226,4 +270,61 @@ pub fn run_suite(problems: &[Problem], opts: &SuiteOptions) -> Vec<SuiteRow> {
         }
     }
     rows
+}
+
+/// Name of the random-games row of the suite.
+pub const RANDOM_GAMES: &str = "random-games";
+
+/// `count` seeded random linear zero-sum games that no shipped file describes, each with its
+/// GARE solution as the answer: `n` from 2 to 8, `A` with entries in [-1.5, 1.5] shifted by a
+/// random multiple of `I` in [-3, 0.5] (so many open loops are unstable), dense `B` and `D`,
+/// `Q = MᵀM + 0.1 I`, `R = NᵀN + 0.5 I`, and `γ` drawn in `[1.2 γ*, 3 γ*]`. The answers are
+/// the Riccati solver's, so the `riccati` row checks only that it runs; the row exists for
+/// policy iteration (which must find its own admissible start) and the online methods.
+/// Draws whose γ* or GARE cannot be computed are skipped (none in the first 200).
+pub fn random_games(count: usize) -> Vec<Problem> {
+    let rm = |rng: &mut ChaCha8Rng, r: usize, c: usize, s: f64| {
+        DMatrix::from_fn(r, c, |_, _| s * rng.random_range(-1.0..1.0))
+    };
+    (0..count as u64)
+        .filter_map(|seed| {
+            let mut rng = ChaCha8Rng::seed_from_u64(1000 + seed);
+            let n = rng.random_range(2..=8usize);
+            let m = rng.random_range(1..=n);
+            let p = rng.random_range(1..=n);
+            let shift = rng.random_range(-3.0..0.5);
+            let a = rm(&mut rng, n, n, 1.5) + DMatrix::identity(n, n) * shift;
+            let b = rm(&mut rng, n, m, 1.0);
+            let d = rm(&mut rng, n, p, 1.0);
+            let mq = rm(&mut rng, n, n, 1.0);
+            let q = mq.transpose() * &mq + DMatrix::identity(n, n) * 0.1;
+            let nr = rm(&mut rng, m, m, 1.0);
+            let r = nr.transpose() * &nr + DMatrix::identity(m, m) * 0.5;
+            let star = crate::riccati::gamma_star(&a, &b, &d, &q, &r).ok()?.gamma;
+            let gamma = star * rng.random_range(1.2..3.0);
+            let sol = crate::riccati::gare(&a, &b, &d, &q, &r, gamma).ok()?;
+            let x0 = DVector::from_fn(n, |_, _| rng.random_range(-1.0..1.0));
+            Some(Problem {
+                name: format!("{RANDOM_GAMES}-{seed}"),
+                file: format!("{RANDOM_GAMES} (seed {seed})"),
+                description: None,
+                kind: ProblemKind::Linear(LinearProblem {
+                    states: (1..=n).map(|i| format!("x{i}")).collect(),
+                    system: LinearSystem { a, b, d },
+                    q,
+                    r,
+                    gamma: Some(gamma),
+                    x0: Some(x0),
+                }),
+                online: OnlineSettings::default(),
+                pi: PiSettings::default(),
+                answer: Some(Answer {
+                    weights: weights_from_p(&sol.p),
+                    p: Some(sol.p),
+                    gamma_star: Some(star),
+                    source: Some("GARE (saddle's Riccati solver)".into()),
+                }),
+            })
+        })
+        .collect()
 }

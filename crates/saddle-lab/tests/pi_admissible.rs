@@ -4,13 +4,14 @@
 //! agrees with an independent frequency sweep of the closed loop's gain.
 
 use nalgebra::DMatrix;
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use saddle_lab::policy_iteration::{
     admissible_initial_gain, is_admissible, linear_policy_iteration, InitialGain, LinearPiOptions,
     PiStatus,
 };
-use saddle_lab::riccati::{gamma_star, gare, spectral_abscissa};
+use saddle_lab::problem::ProblemKind;
+use saddle_lab::riccati::{gare, spectral_abscissa};
+use saddle_lab::solve::Method;
+use saddle_lab::suite::{random_games, run_family_row, SuiteOptions};
 
 type Game = (
     DMatrix<f64>,
@@ -18,27 +19,22 @@ type Game = (
     DMatrix<f64>,
     DMatrix<f64>,
     DMatrix<f64>,
+    f64,
 );
 
-fn random_matrix(rng: &mut ChaCha8Rng, r: usize, c: usize, scale: f64) -> DMatrix<f64> {
-    DMatrix::from_fn(r, c, |_, _| scale * rng.random_range(-1.0..1.0))
-}
-
-/// A with entries in [-1.5, 1.5] shifted by a random multiple of I (so some draws are stable
-/// and some are not), dense B and D, Q = M'M + 0.1 I, R = N'N + 0.5 I.
-fn random_game(rng: &mut ChaCha8Rng) -> Game {
-    let n = rng.random_range(2..=8usize);
-    let m = rng.random_range(1..=n);
-    let p = rng.random_range(1..=n);
-    let shift = rng.random_range(-3.0..0.5);
-    let a = random_matrix(rng, n, n, 1.5) + DMatrix::identity(n, n) * shift;
-    let b = random_matrix(rng, n, m, 1.0);
-    let d = random_matrix(rng, n, p, 1.0);
-    let mq = random_matrix(rng, n, n, 1.0);
-    let q = mq.transpose() * &mq + DMatrix::identity(n, n) * 0.1;
-    let nr = random_matrix(rng, m, m, 1.0);
-    let r = nr.transpose() * &nr + DMatrix::identity(m, m) * 0.5;
-    (a, b, d, q, r)
+/// The suite's random games (`suite::random_games`: n from 2 to 8, many open loops
+/// unstable, γ in [1.2γ*, 3γ*]) as `(A, B, D, Q, R, γ)`.
+fn games(count: usize) -> Vec<Game> {
+    random_games(count)
+        .into_iter()
+        .map(|p| match p.kind {
+            ProblemKind::Linear(lp) => {
+                let s = lp.system;
+                (s.a, s.b, s.d, lp.q, lp.r, lp.gamma.unwrap())
+            }
+            ProblemKind::Nonlinear(_) => unreachable!("random games are linear"),
+        })
+        .collect()
 }
 
 /// 50 of 50 converge to the GARE's P within 1e-8 relative (max entry). The GARE solution is
@@ -49,11 +45,9 @@ fn random_game(rng: &mut ChaCha8Rng) -> Game {
 #[test]
 fn fifty_random_games_converge_from_a_found_initial_gain() {
     let (mut unstable, mut from) = (0, [0usize; 3]);
-    for seed in 0..50u64 {
-        let mut rng = ChaCha8Rng::seed_from_u64(1000 + seed);
-        let (a, b, d, q, r) = random_game(&mut rng);
-        let star = gamma_star(&a, &b, &d, &q, &r).expect("γ*").gamma;
-        let gamma = star * rng.random_range(1.2..3.0);
+    let all = games(50);
+    assert_eq!(all.len(), 50);
+    for (seed, (a, b, d, q, r, gamma)) in all.into_iter().enumerate() {
         unstable += usize::from(spectral_abscissa(&a).is_none_or(|s| s >= 0.0));
         let (k0, source) = admissible_initial_gain(&a, &b, &d, &q, &r, gamma)
             .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
@@ -85,9 +79,7 @@ fn fifty_random_games_converge_from_a_found_initial_gain() {
 /// or one 5 % below that it calls admissible, would be wrong.
 #[test]
 fn admissibility_agrees_with_a_frequency_sweep() {
-    for seed in 0..20u64 {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let (a, b, d, q, r) = random_game(&mut rng);
+    for (seed, (a, b, d, q, r, _)) in games(20).into_iter().enumerate() {
         let k = saddle_lab::riccati::care(&a, &b, &q, &r).unwrap().k;
         let acl = &a - &b * &k;
         let qk = &q + k.transpose() * &r * &k;
@@ -125,4 +117,17 @@ fn admissibility_agrees_with_a_frequency_sweep() {
             "seed {seed}: γ 5 % below the sweep's peak {peak} called admissible"
         );
     }
+}
+
+/// The suite's random-games row for policy iteration, as `saddle suite` prints it: 50 of 50.
+#[test]
+fn the_suite_row_solves_every_random_game() {
+    let row = run_family_row(
+        "random-games",
+        &random_games(50),
+        Method::Pi,
+        &SuiteOptions::default(),
+    );
+    assert_eq!((row.seeds, row.successes), (50, 50), "{:?}", row.failures);
+    assert!(row.errors.is_empty(), "{:?}", row.errors);
 }
