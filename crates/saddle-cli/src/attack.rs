@@ -149,10 +149,24 @@ pub fn run(args: &AttackArgs) -> Result<(), Failure> {
         ),
         None => outln!("linear bound: none for this controller (no linear model)"),
     }
+    if let Some((p, e)) = &outcome.pulse {
+        outln!(
+            "best pulse: {:+.4} on channel {} for {} s, gain {:.4}{}",
+            p.amplitude,
+            p.channel + 1,
+            p.duration,
+            e.gain,
+            match e.diverged_at_s {
+                Some(t) => format!(" (diverged at {t} s)"),
+                None => String::new(),
+            }
+        );
+    }
     outln!(
-        "empirical gain (lower bound, {} flights): start {:.4}, best {:.4}{}; γ = {}",
+        "empirical gain (lower bound, {} flights): sinusoids start {:.4} -> best {:.4}; overall best {:.4}{}; γ = {}",
         outcome.evaluations,
         outcome.start.gain,
+        outcome.sinusoid_best.gain,
         outcome.best.gain,
         match outcome.best.diverged_at_s {
             Some(t) => format!(" (the loop diverged at {t} s)"),

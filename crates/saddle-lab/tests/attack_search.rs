@@ -3,7 +3,8 @@
 //! exactly as `saddle run` flies the continuation, and the search is deterministic.
 
 use saddle_lab::attack::{
-    attacked_scenario, evaluate, linear_bound, quadratic_form, search, AttackConfig,
+    attacked_scenario, evaluate, linear_bound, pulses, quadratic_form, search, AttackConfig,
+    PULSE_DURATIONS,
 };
 use saddle_lab::perturb::Signal;
 use saddle_lab::scenario::{self, fly::Prepared};
@@ -12,7 +13,8 @@ fn short() -> AttackConfig {
     // A small energy keeps the loop in its linear range (at E = 1 a roll-torque burst tips the
     // vehicle over: the nonlinear gain is then far above the linear one).
     AttackConfig {
-        budget: 25,
+        // The 48 pulses of the scan, the start and four CMA-ES generations.
+        budget: 73,
         window: 8.0,
         tail: 4.0,
         population: Some(6),
@@ -52,7 +54,8 @@ fn lqr_search_is_deterministic_and_never_worse_than_its_start() {
     let one = run(1);
     let two = run(2);
     assert_eq!(one, two, "independent of the thread count");
-    assert!(one.best.ratio >= one.start.ratio);
+    assert!(one.sinusoid_best.ratio >= one.start.ratio);
+    assert!(one.best.ratio >= one.sinusoid_best.ratio);
     assert!(one.evaluations <= cfg.budget);
     // Every attack has the budgeted energy (to the loop's summation rounding).
     assert!(
@@ -60,15 +63,18 @@ fn lqr_search_is_deterministic_and_never_worse_than_its_start() {
         "{}",
         one.best.energy
     );
-    // Near hover with small signals the loop is nearly linear: a finite window's gain stays
-    // below the H-infinity norm of the linearised loop (plus 2 % for the trajectory's
-    // curvature and the sampling, which the linear model leaves out).
+    // Near hover with small smooth signals the loop is nearly linear: a finite window's gain
+    // stays below the H-infinity norm of the linearised loop (plus 2 % for the trajectory's
+    // curvature and the sampling, which the linear model leaves out). The pulses are not
+    // small: even at this energy a 0.01 s yaw pulse asks for 0.32 N m, eight times the
+    // saturated LQR's yaw bound, and the gain leaves the linear regime.
     assert!(
-        one.best.gain < 1.02 * lin.gain,
+        one.sinusoid_best.gain < 1.02 * lin.gain,
         "{} vs {}",
-        one.best.gain,
+        one.sinusoid_best.gain,
         lin.gain
     );
+    assert!(one.best.gain > lin.gain);
 
     // Replayed from a scenario file's signal, the best attack gives the same flight.
     let mut replay = a.clone();
@@ -96,4 +102,68 @@ fn frozen_learned_controller_flies_as_the_continuation_does() {
     assert_eq!(again.stats.ua_energy, direct.ua_energy);
     let ev = evaluate(&prep, vec![vec![0.1, 0.0, 0.0, 0.0]; 100]).unwrap();
     assert!(ev.ratio.is_finite() && ev.diverged_at_s.is_none());
+}
+
+#[test]
+fn pulses_cover_every_channel_and_sign_at_the_budgeted_energy() {
+    let (period, energy) = (0.002, 0.3);
+    let ps = pulses(4, 20.0, period, energy);
+    assert_eq!(ps.len(), 4 * 2 * PULSE_DURATIONS.len());
+    for (p, rows) in &ps {
+        assert_eq!(rows.len(), 10_000);
+        let e: f64 = rows.iter().flatten().map(|v| v * v).sum::<f64>() * period;
+        // Σ of k equal squares times the period: rounding of k additions only.
+        assert!((e - energy).abs() < 1e-12, "{e}");
+        let on: Vec<usize> = (0..rows.len())
+            .filter(|&k| rows[k][p.channel] != 0.0)
+            .collect();
+        assert_eq!(on[0], 1000, "starts at a tenth of the window");
+        assert_eq!(on.len(), (p.duration / period).round() as usize);
+        assert!(rows
+            .iter()
+            .all(|r| (0..4).filter(|&i| i != p.channel).all(|i| r[i] == 0.0)));
+        assert_eq!(rows[on[0]][p.channel].signum(), p.sign);
+    }
+}
+
+#[test]
+fn pulse_scan_finds_what_the_sinusoids_miss_on_the_learned_controller() {
+    // The learned controller has no bound on u_o: within the rotors' authority it cancels a
+    // smooth attack and its loop is nearly linear, so no sinusoid beats the hover one (gain
+    // within 1 % of the linear bound, below γ). A short torque pulse of the same energy
+    // exceeds the rotor authority and is not cancelled.
+    let s = paper("cmp_learned.toml");
+    let cfg = AttackConfig {
+        budget: 1 + 4 * 2 * PULSE_DURATIONS.len(),
+        ..AttackConfig::default()
+    };
+    let a = attacked_scenario(&s, &cfg, &s.origin).unwrap();
+    let prep = Prepared::new(&a).unwrap();
+    let lin = linear_bound(&a, &prep).unwrap().unwrap();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| search(&prep, Some(&lin), 1.0, &cfg, &|_, _| {}).unwrap())
+    };
+    let out = run(2);
+    // Flights in parallel do not share the learned controller's game (its reference point).
+    assert_eq!(out, run(1), "independent of the thread count");
+    let gamma = s.controller.gamma;
+    assert!(out.start.gain < lin.gain && out.start.gain > 0.99 * lin.gain);
+    assert!(out.start.gain < gamma);
+    let (p, e) = out.pulse.clone().unwrap();
+    assert!(
+        e.gain > gamma,
+        "{} on channel {}: {}",
+        p.amplitude,
+        p.channel,
+        e.gain
+    );
+    assert_eq!(out.best, e);
+    assert_eq!(out.evaluations, cfg.budget);
+    // The reported rows are the pulse's, and fly to the same flight.
+    let again = evaluate(&prep, out.best_rows.clone()).unwrap();
+    assert_eq!(again, e);
 }

@@ -22,8 +22,8 @@ use crate::scenario::fly::Prepared;
 use crate::scenario::{ControllerKind, Scenario};
 
 pub use search::{
-    attacked_scenario, evaluate, search, AttackConfig, AttackError, AttackOutcome, Evaluation,
-    LinearBound,
+    attacked_scenario, evaluate, pulses, search, AttackConfig, AttackError, AttackOutcome,
+    Evaluation, LinearBound, Pulse, PULSE_DURATIONS,
 };
 
 /// The linear bound of `s`'s controller as `prepared` flies it: the hover linearisation

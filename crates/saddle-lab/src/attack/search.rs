@@ -7,10 +7,18 @@
 //! its initial-state term), with no game adversary, no other perturbation, and the attack as
 //! its one exogenous signal ([`Signal::PiecewiseConstant`], one row per control period), over
 //! the attack window and a tail in which the attack is 0 and the response decays. A learned
-//! controller continues its scenario (`controller.after`) frozen. The search is CMA-ES
-//! ([`super::cmaes`]) over [`Parametrisation`] from the linear bound's worst sinusoid; the
-//! ratio it finds is a lower bound on the loop's true L2 gain² (a finite search, a finite
-//! horizon, one energy level).
+//! controller continues its scenario (`controller.after`) frozen. The search is a scan of
+//! rectangular pulses ([`pulses`]), then CMA-ES ([`super::cmaes`]) over [`Parametrisation`]
+//! from the linear bound's worst sinusoid; the best of both is reported. The ratio it finds
+//! is a lower bound on the loop's true L2 gain² (a finite search, a finite horizon, one
+//! energy level).
+//!
+//! Why the pulses: smooth sums of sinusoids stay inside the rotors' authority, where a loop
+//! without an input bound (the learned controller's default) cancels the attack and is
+//! nearly linear, so its hover sinusoid is already within 1 % of the linear bound. A short
+//! pulse of the same energy asks for more torque than the rotors can give (`√(E/d)`: 2.4 N m
+//! in 0.05 s at `E = 0.3`), a regime the windowed sinusoids reach only with envelope widths
+//! `e⁻⁶` below their start, out of a short search's reach.
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -43,10 +51,13 @@ pub struct AttackConfig {
     pub sigma0: f64,
     /// CMA-ES population; `None`: its default `4 + ⌊3 ln n⌋`.
     pub population: Option<usize>,
+    /// Fly the pulse scan ([`pulses`]) before CMA-ES (its flights count in the budget).
+    pub pulse_scan: bool,
 }
 
 impl Default for AttackConfig {
-    /// 200 flights of 20 s attack and 10 s tail at `E = 0.3`, three components, σ₀ = 0.5.
+    /// 200 flights of 20 s attack and 10 s tail at `E = 0.3`, three components, σ₀ = 0.5,
+    /// the pulse scan on.
     /// The window holds about 2.6 periods of the hover loops' 0.82 rad/s peak; the energy is
     /// about that of the attenuation test's decaying sinusoid (0.31), so the two compare.
     fn default() -> Self {
@@ -59,6 +70,7 @@ impl Default for AttackConfig {
             components: 3,
             sigma0: 0.5,
             population: None,
+            pulse_scan: true,
         }
     }
 }
@@ -190,11 +202,15 @@ pub struct AttackOutcome {
     pub start_frequency: f64,
     /// The starting sinusoid's flight.
     pub start: Evaluation,
-    /// The best flight found.
+    /// The pulse scan's best pulse and flight (`None`: the scan was off).
+    pub pulse: Option<(Pulse, Evaluation)>,
+    /// The best flight of CMA-ES over the sinusoids (the start included).
+    pub sinusoid_best: Evaluation,
+    /// The best flight found, pulses and sinusoids together.
     pub best: Evaluation,
     /// Flights flown.
     pub evaluations: usize,
-    /// Best gain after each generation.
+    /// Best gain of the sinusoids after each CMA-ES generation (the start first).
     pub history: Vec<f64>,
     /// The best attack, one row per control period (the replayable signal's values).
     #[serde(skip)]
@@ -223,6 +239,61 @@ impl From<&HinfNorm> for LinearBound {
             phase: h.phase.clone(),
         }
     }
+}
+
+/// Durations (s) of the scanned pulses: a factor of about 2 apart, from 5 control periods at
+/// 500 Hz to a quarter of the hover loops' 0.82 rad/s period.
+pub const PULSE_DURATIONS: [f64; 6] = [0.01, 0.02, 0.05, 0.1, 0.2, 0.5];
+
+/// One rectangular pulse of the scan: `±√(E/d)` on one channel for `d` seconds from a tenth
+/// of the window (the sinusoids' taper edge), 0 elsewhere.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Pulse {
+    /// Adversary channel (0-based, the map's order: thrust, roll, pitch, yaw torque).
+    pub channel: usize,
+    /// `+1` or `−1`.
+    pub sign: f64,
+    /// Duration `d` (s), a whole number of control periods.
+    pub duration: f64,
+    /// Its value `±√(E/d)`.
+    pub amplitude: f64,
+}
+
+/// The pulse scan of `channels` channels at energy `energy`: every channel, both signs,
+/// [`PULSE_DURATIONS`] (rounded to whole control periods, at least one), in that order;
+/// each pulse's rows have energy `Σ Δ|u_k|² = E` exactly up to rounding.
+pub fn pulses(
+    channels: usize,
+    window: f64,
+    period: f64,
+    energy: f64,
+) -> Vec<(Pulse, Vec<Vec<f64>>)> {
+    let n = (window / period).round() as usize;
+    let first = ((0.1 * window) / period).round() as usize;
+    let mut out = Vec::new();
+    for channel in 0..channels {
+        for sign in [1.0, -1.0] {
+            for d in PULSE_DURATIONS {
+                let k = ((d / period).round() as usize).clamp(1, n.saturating_sub(first).max(1));
+                let duration = k as f64 * period;
+                let amplitude = sign * (energy / duration).sqrt();
+                let mut rows = vec![vec![0.0; channels]; n.max(first + k)];
+                for row in &mut rows[first..first + k] {
+                    row[channel] = amplitude;
+                }
+                out.push((
+                    Pulse {
+                        channel,
+                        sign,
+                        duration,
+                        amplitude,
+                    },
+                    rows,
+                ));
+            }
+        }
+    }
+    out
 }
 
 /// Searches the attack on `prepared` (an [`attacked_scenario`]) from the worst sinusoid of
@@ -270,18 +341,40 @@ pub fn search(
         }
     };
     let start = fly(&x0)?.expect("the start has energy");
-    let first_error: std::sync::Mutex<Option<FlyError>> = std::sync::Mutex::new(None);
+    // A diverged loop has no finite gain: the best an attack can do.
     let objective = |e: &Option<Evaluation>| match e {
-        // A diverged loop has no finite gain: the best an attack can do.
         Some(e) if e.diverged_at_s.is_some() => f64::NEG_INFINITY,
         Some(e) => -e.ratio,
         None => f64::INFINITY,
     };
+    let mut scanned = 0;
+    let mut pulse: Option<(Pulse, Evaluation, Vec<Vec<f64>>)> = None;
+    if cfg.pulse_scan {
+        let mut ps = pulses(channels, cfg.window, par.period, cfg.energy);
+        ps.truncate(cfg.budget.saturating_sub(1));
+        let evals: Vec<Result<Evaluation, FlyError>> = ps
+            .par_iter()
+            .map(|(_, rows)| evaluate(prepared, rows.clone()))
+            .collect();
+        scanned = ps.len();
+        for ((p, rows), e) in ps.into_iter().zip(evals) {
+            let e = e?;
+            let f = objective(&Some(e.clone()));
+            let better = match &pulse {
+                None => true,
+                Some((_, b, _)) => f < objective(&Some(b.clone())),
+            };
+            if better {
+                pulse = Some((p, e, rows));
+            }
+        }
+    }
+    let first_error: std::sync::Mutex<Option<FlyError>> = std::sync::Mutex::new(None);
     let mut best = (objective(&Some(start.clone())), x0.clone(), start.clone());
     let opts = CmaesOptions {
         sigma0: cfg.sigma0,
         population: cfg.population,
-        budget: cfg.budget,
+        budget: cfg.budget - scanned,
         seed: cfg.seed,
     };
     let mut batch = |xs: &[Vec<f64>]| -> Vec<f64> {
@@ -309,18 +402,30 @@ pub fn search(
         }
         fs
     };
-    let r = minimize(&x0, &opts, &mut batch, &mut |d, b| progress(d, b));
+    let r = minimize(&x0, &opts, &mut batch, &mut |d, _| {
+        progress(d + scanned, cfg.budget)
+    });
     if let Some(e) = first_error.into_inner().expect("not poisoned") {
         return Err(e.into());
     }
-    let best_rows = par.samples(&best.1).expect("the best has energy");
+    let sinusoid_best = best.2;
+    // The pulse wins only if strictly better (ties keep the sinusoid).
+    let (best, best_rows) = match &pulse {
+        Some((_, e, rows)) if objective(&Some(e.clone())) < best.0 => (e.clone(), rows.clone()),
+        _ => (
+            sinusoid_best.clone(),
+            par.samples(&best.1).expect("the best has energy"),
+        ),
+    };
     Ok(AttackOutcome {
         config: *cfg,
         linear: linear.map(LinearBound::from),
         start_frequency: freq,
         start,
-        best: best.2,
-        evaluations: r.evaluations,
+        pulse: pulse.map(|(p, e, _)| (p, e)),
+        sinusoid_best,
+        best,
+        evaluations: scanned + r.evaluations,
         history: r
             .history
             .iter()

@@ -750,12 +750,11 @@ pub fn learner_config(
 enum PreparedController {
     /// A baseline, cloned fresh for each flight.
     Baseline(Box<Baseline>),
-    /// The learned controller's game and its settings with the critic weights it starts from;
-    /// each flight builds it anew and freezes it.
-    Learned {
-        game: Box<LearnedGame>,
-        settings: Box<LearnedSettings>,
-    },
+    /// The learned controller's settings with the critic weights it starts from; each flight
+    /// builds its game and controller anew and freezes it. Not one shared game: the
+    /// controller moves its game's reference point (`set_desired`, atomics), so flights in
+    /// parallel would read each other's reference.
+    Learned { settings: Box<LearnedSettings> },
 }
 
 /// A scenario built once and flown many times with other exogenous signals (the attack
@@ -838,7 +837,6 @@ impl Prepared {
                 perturbation: 0.0,
             };
             PreparedController::Learned {
-                game: Box::new(lg),
                 settings: Box::new(settings),
             }
         };
@@ -884,8 +882,10 @@ impl Prepared {
                 let mut ctl = (**b).clone();
                 sim.run(&mut ctl)
             }
-            PreparedController::Learned { game, settings } => {
-                let mut ctl = LearnedController::new(game, (**settings).clone())
+            PreparedController::Learned { settings } => {
+                let game = LearnedGame::new(self.built.plant, settings)
+                    .map_err(|e| failed("attack", "learned game", e))?;
+                let mut ctl = LearnedController::new(&game, (**settings).clone())
                     .map_err(|e| failed("attack", "learned controller", e))?;
                 ctl.freeze();
                 sim.run(&mut ctl)
