@@ -25,7 +25,14 @@ pub struct PaperArgs {
     /// Seed of every run (default: the files', 2026).
     #[arg(long)]
     seed: Option<u64>,
+    /// Flights of the attack study per controller of the comparison (0: no attack study).
+    #[arg(long, default_value_t = PAPER_ATTACK_BUDGET)]
+    attack_budget: usize,
 }
+
+/// The attack study's default budget: measured to keep the whole command well under 60 s on
+/// 2 threads (README, "Reproducing the paper").
+pub const PAPER_ATTACK_BUDGET: usize = 200;
 
 pub fn run(args: &PaperArgs) -> Result<(), Failure> {
     for (name, v) in [
@@ -45,6 +52,7 @@ pub fn run(args: &PaperArgs) -> Result<(), Failure> {
         attenuation_duration: args.attenuation_duration,
         threads: args.threads,
         seed: args.seed,
+        attack_budget: (args.attack_budget > 0).then_some(args.attack_budget),
     };
     let outcome = run_paper(&cfg, &ScenarioBackend, &args.out).map_err(|e| match e {
         PaperError::Output { .. } | PaperError::Scenario(_) => Failure::Input(anyhow!(e)),

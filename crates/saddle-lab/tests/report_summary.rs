@@ -137,6 +137,7 @@ fn summary_json_has_the_issue_keys_with_their_types() {
         total_wall_time_s: 1.5,
         threads: 2,
         runs: vec![learned, diverged],
+        attack: None,
     };
     let json: Value = serde_json::from_str(&summary.to_json().unwrap()).unwrap();
     let runs = json["runs"].as_array().expect("runs array");
@@ -232,4 +233,62 @@ fn summary_json_has_the_issue_keys_with_their_types() {
     assert_eq!(find("H∞ baseline").pass, None);
     assert_eq!(find("never exceeds 40").pass, Some(true));
     assert!(md.contains("## Checks"));
+}
+
+#[test]
+fn attack_check_fails_plainly_when_the_learned_gain_exceeds_gamma() {
+    use saddle_lab::report::markdown::checks;
+    use saddle_lab::report::{AttackRow, AttackStudy};
+    let row = |gain: f64| AttackRow {
+        run: "cmp_learned".into(),
+        controller: "learned".into(),
+        gamma: 4.0,
+        linear_bound: Some(1.47),
+        linear_peak_rad_s: Some(0.82),
+        sinusoid_start_gain: 1.46,
+        sinusoid_best_gain: 1.46,
+        pulse: Some([4.0, -2.449, 0.05]),
+        pulse_gain: Some(gain),
+        gain,
+        diverged_at_s: None,
+        max_tilt_deg: 0.9,
+        flights: 189,
+        wall_time_s: 1.0,
+    };
+    let summary = |gain: f64| Summary {
+        schema_version: SUMMARY_SCHEMA_VERSION,
+        settings: settings(),
+        total_wall_time_s: 1.5,
+        threads: 2,
+        runs: vec![],
+        attack: Some(AttackStudy {
+            energy: 0.3,
+            budget: 200,
+            seed: 0,
+            window_s: 20.0,
+            tail_s: 10.0,
+            rows: vec![row(gain)],
+        }),
+    };
+    let find = |s: &Summary| {
+        checks(s)
+            .into_iter()
+            .find(|c| c.what.starts_with("attack study"))
+            .unwrap()
+    };
+    let bad = find(&summary(6.164));
+    assert_eq!(bad.pass, Some(false));
+    assert!(bad.detail.contains("claim fails"), "{}", bad.detail);
+    assert!(
+        bad.detail.contains("channel 4 for 0.05 s"),
+        "{}",
+        bad.detail
+    );
+    let good = find(&summary(3.9));
+    assert_eq!(good.pass, Some(true));
+    assert!(!good.detail.contains("fails"));
+    // The study round-trips through summary.json.
+    let s = summary(6.164);
+    let back: Summary = serde_json::from_str(&s.to_json().unwrap()).unwrap();
+    assert_eq!(back, s);
 }

@@ -180,6 +180,8 @@ pub struct PaperConfig {
     pub seed: Option<u64>,
     /// Threads (0: rayon's default, one per core).
     pub threads: usize,
+    /// Flights of the attack study per controller of the comparison (`None`: not run).
+    pub attack_budget: Option<usize>,
 }
 
 impl PaperConfig {
@@ -328,6 +330,9 @@ pub enum PaperError {
     /// The thread pool could not be built.
     #[error("thread pool: {0}")]
     Threads(String),
+    /// The attack study could not fly (building or flying an attacked scenario failed).
+    #[error("attack study: {0}")]
+    Attack(String),
 }
 
 /// What `saddle paper` produced.
@@ -540,13 +545,21 @@ pub fn run_paper(
             .map_or(f64::NAN, RunSpec::gamma),
         comparison: of_study(Study::Baselines),
     };
-    let figures = write_paper_figures(&figs_dir, &figs)?;
+    let attack = match cfg.attack_budget {
+        Some(budget) => Some(pool.install(|| attack_study(&specs, budget))?),
+        None => None,
+    };
+    let mut figures = write_paper_figures(&figs_dir, &figs)?;
+    if let Some(a) = &attack {
+        figures.push(crate::report::figures::attack_gains(&figs_dir, a)?);
+    }
     let summary = Summary {
         schema_version: SUMMARY_SCHEMA_VERSION,
         settings: backend.settings(&specs),
         total_wall_time_s: start.elapsed().as_secs_f64(),
         threads,
         runs: summaries,
+        attack,
     };
     summary.write(&out.join("summary.json"))?;
     write_report(
@@ -559,6 +572,64 @@ pub fn run_paper(
         summary,
         figures,
         out: out.to_owned(),
+    })
+}
+
+/// The attack study: [`crate::attack::search`] on every run of the comparison (the same
+/// energy, window, channels and seed for all), each from its file as the comparison flies it
+/// (the learned controller frozen at the end of its comparison flight).
+fn attack_study(
+    specs: &[RunSpec],
+    budget: usize,
+) -> Result<crate::report::AttackStudy, PaperError> {
+    use crate::attack::{attacked_scenario, linear_bound, search, AttackConfig};
+    let acfg = AttackConfig {
+        budget,
+        ..AttackConfig::default()
+    };
+    let mut rows = Vec::new();
+    for spec in specs.iter().filter(|r| r.study == Study::Baselines) {
+        let t0 = Instant::now();
+        let s = &spec.scenario;
+        let a = attacked_scenario(s, &acfg, &s.origin)?;
+        let failed = |e: crate::scenario::fly::FlyError| PaperError::Attack(e.to_string());
+        let prepared = if s.controller.kind == scenario::ControllerKind::Learned {
+            crate::scenario::fly::Prepared::with_chain(&a, std::slice::from_ref(s))
+        } else {
+            crate::scenario::fly::Prepared::new(&a)
+        }
+        .map_err(failed)?;
+        let linear = linear_bound(&a, &prepared).and_then(Result::ok);
+        // The hover loops' peak (0.82 rad/s) for a controller without a linear model.
+        let out = search(&prepared, linear.as_ref(), 0.82, &acfg, &|_, _| {})
+            .map_err(|e| PaperError::Attack(e.to_string()))?;
+        rows.push(crate::report::AttackRow {
+            run: spec.name.clone(),
+            controller: spec.controller.clone(),
+            gamma: spec.gamma(),
+            linear_bound: linear.as_ref().map(|h| h.gain),
+            linear_peak_rad_s: linear.as_ref().map(|h| h.frequency),
+            sinusoid_start_gain: out.start.gain,
+            sinusoid_best_gain: out.sinusoid_best.gain,
+            pulse: out
+                .pulse
+                .as_ref()
+                .map(|(p, _)| [(p.channel + 1) as f64, p.amplitude, p.duration]),
+            pulse_gain: out.pulse.as_ref().map(|(_, e)| e.gain),
+            gain: out.best.gain,
+            diverged_at_s: out.best.diverged_at_s,
+            max_tilt_deg: out.best.max_tilt_deg,
+            flights: out.evaluations,
+            wall_time_s: t0.elapsed().as_secs_f64(),
+        });
+    }
+    Ok(crate::report::AttackStudy {
+        energy: acfg.energy,
+        budget,
+        seed: acfg.seed,
+        window_s: acfg.window,
+        tail_s: acfg.tail,
+        rows,
     })
 }
 

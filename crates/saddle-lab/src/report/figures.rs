@@ -688,6 +688,153 @@ pub fn figure_stems(study: Study) -> &'static [&'static str] {
     }
 }
 
+/// The attack study's figure.
+pub const ATTACK_FIGURES: [&str; 1] = ["atk01_attack_gains"];
+
+/// Bars of the empirical gain per controller (diverged: drawn to the top, labelled), the
+/// linear bound as a black tick, γ dashed; log scale.
+struct AttackGains<'a> {
+    study: &'a crate::report::AttackStudy,
+}
+
+impl Figure for AttackGains<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1000, 520)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Plot {
+        root.fill(&WHITE).map_err(pe)?;
+        let title = format!(
+            "Worst attack found per controller (∫|u_a|² = {}, {} flights each)",
+            self.study.energy, self.study.budget
+        );
+        let root = root.titled(&title, (FAMILY, 22)).map_err(pe)?;
+        let rows = &self.study.rows;
+        let finite = rows
+            .iter()
+            .filter(|r| r.diverged_at_s.is_none())
+            .map(|r| r.gain)
+            .chain(rows.iter().filter_map(|r| r.linear_bound))
+            .chain(rows.iter().map(|r| r.gamma))
+            .filter(|v| v.is_finite() && *v > 0.0);
+        let (lo, hi) = finite.fold((f64::INFINITY, 0.0_f64), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+        let (lo, hi) = if lo.is_finite() {
+            (lo / 2.0, hi * 4.0)
+        } else {
+            (0.1, 10.0)
+        };
+        let n = rows.len().max(1);
+        let mut chart = ChartBuilder::on(&root)
+            .margin(10)
+            .margin_right(30)
+            .x_label_area_size(40)
+            .y_label_area_size(80)
+            .build_cartesian_2d(0.0..n as f64, (lo..hi).log_scale())
+            .map_err(pe)?;
+        let names: Vec<String> = rows.iter().map(|r| r.controller.clone()).collect();
+        chart
+            .configure_mesh()
+            .x_labels(n * 2 + 1)
+            .x_label_formatter(&|x| {
+                let i = x.floor() as usize;
+                if (x - i as f64 - 0.5).abs() < 0.26 && i < names.len() {
+                    names[i].clone()
+                } else {
+                    String::new()
+                }
+            })
+            .y_desc("empirical gain sqrt(∫(Q + R_s) / ∫|u_a|²)")
+            .label_style((FAMILY, 14))
+            .axis_desc_style((FAMILY, 16))
+            .light_line_style(WHITE.mix(0.0))
+            .draw()
+            .map_err(pe)?;
+        for (i, r) in rows.iter().enumerate() {
+            let x = i as f64;
+            let top = if r.diverged_at_s.is_some() {
+                hi
+            } else {
+                r.gain
+            };
+            let colour = PALETTE[i % PALETTE.len()];
+            chart
+                .draw_series([Rectangle::new(
+                    [(x + 0.2, lo), (x + 0.8, top)],
+                    colour.mix(0.7).filled(),
+                )])
+                .map_err(pe)?;
+            let label = match r.diverged_at_s {
+                Some(t) => format!("diverged at {t:.2} s"),
+                None => format!("{:.3}", r.gain),
+            };
+            let y = if r.diverged_at_s.is_some() {
+                hi / 1.6
+            } else {
+                r.gain * 1.15
+            };
+            chart
+                .draw_series([Text::new(label, (x + 0.22, y), (FAMILY, 14))])
+                .map_err(pe)?;
+            if let Some(b) = r.linear_bound {
+                chart
+                    .draw_series(LineSeries::new(
+                        [(x + 0.1, b), (x + 0.9, b)],
+                        BLACK.stroke_width(3),
+                    ))
+                    .map_err(pe)?;
+            }
+        }
+        let gammas: Vec<f64> = rows.iter().map(|r| r.gamma).collect();
+        if let Some(g) = gammas.first().copied().filter(|g| g.is_finite()) {
+            let style = PALETTE[3].stroke_width(2);
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(0.0, g), (n as f64, g)],
+                    8,
+                    5,
+                    style,
+                ))
+                .map_err(pe)?
+                .label(format!("γ = {g}"))
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+            chart
+                .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+                .map_err(pe)?
+                .label("linear bound (hover linearisation)")
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.stroke_width(3)));
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK.mix(0.3))
+                .label_font((FAMILY, 13))
+                .draw()
+                .map_err(pe)?;
+        }
+        Ok(())
+    }
+}
+
+/// Writes the attack study's figure into `dir`.
+pub fn attack_gains(
+    dir: &Path,
+    study: &crate::report::AttackStudy,
+) -> Result<Written, ReportError> {
+    let stem = ATTACK_FIGURES[0];
+    let files = save(&AttackGains { study }, dir, stem)?;
+    Ok(Written {
+        stem: stem.into(),
+        title: format!(
+            "Attack study: the worst attack's empirical gain per controller (bars), the linear \
+             bound (black) and γ (dashed), ∫|u_a|² = {}",
+            study.energy
+        ),
+        files,
+    })
+}
+
 /// A written figure: its number/name stem and the files.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Written {

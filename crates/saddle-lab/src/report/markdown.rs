@@ -214,7 +214,101 @@ pub fn checks(s: &Summary) -> Vec<Check> {
             format!("learned {l:.3e} m, H∞ {h:.3e} m")
         }),
     });
+    if let Some(a) = &s.attack {
+        let row = a.rows.iter().find(|r| r.controller == "learned");
+        out.push(Check {
+            what: "attack study: the learned controller's empirical gain ≤ γ (eq. 62)".into(),
+            pass: row.map(|r| r.diverged_at_s.is_none() && r.gain <= r.gamma),
+            detail: row.map_or("–".into(), |r| {
+                let verdict = if r.diverged_at_s.is_none() && r.gain <= r.gamma {
+                    String::new()
+                } else {
+                    "; the paper's claim fails on this plant, broken by ".into()
+                };
+                let attack = if verdict.is_empty() {
+                    String::new()
+                } else if r.pulse_gain == Some(r.gain) {
+                    r.pulse.map_or(String::new(), |p| {
+                        format!("a pulse of {:+.3} on channel {} for {} s", p[1], p[0], p[2])
+                    })
+                } else {
+                    "a sum of windowed sinusoids (CMA-ES)".into()
+                };
+                format!(
+                    "gain {}{} vs γ = {} (∫|u_a|² = {}, {} flights){verdict}{attack}",
+                    num(Some(r.gain), 3),
+                    r.diverged_at_s
+                        .map_or(String::new(), |t| format!(" (diverged at {t:.3} s)")),
+                    r.gamma,
+                    a.energy,
+                    r.flights
+                )
+            }),
+        });
+    }
     out
+}
+
+/// The attack study's section: the table and what each number assumes.
+fn attack_section(md: &mut String, a: &crate::report::AttackStudy, figures: &[Written]) {
+    let _ = writeln!(
+        md,
+        "## Attack study
+"
+    );
+    let _ = writeln!(
+        md,
+        "Each controller of the comparison flown from e(0) = 0 on its mission (the learned one \
+         frozen at the end of its comparison flight) with no game adversary and one attack u_a \
+         of energy ∫\\|u_a\\|² = {} in the matched channels [T, τ_φ, τ_θ, τ_ψ], counted at the \
+         command before the rotor clamp; {} s window and {} s tail; {} flights per controller \
+         (a scan of 48 rectangular pulses, then CMA-ES over three windowed sinusoids from the \
+         linear bound's worst one, seed {}). The linear bound is the H∞ norm of the loop \
+         linearised at hover (no saturation, no rotor clamp, no tilt limit); the empirical gain \
+         sqrt(∫(Q + R_s)/∫\\|u_a\\|²) is a lower bound on the true gain, from a finite search at \
+         one energy. A diverged flight has no finite gain.\n",
+        a.energy, a.window_s, a.tail_s, a.budget, a.seed
+    );
+    let _ = writeln!(
+        md,
+        "| controller | γ | linear bound (peak rad/s) | sinusoids, start → best | best pulse (channel, value, s) | empirical gain | max tilt (°) |\n|---|---|---|---|---|---|---|"
+    );
+    for r in &a.rows {
+        let lin = match (r.linear_bound, r.linear_peak_rad_s) {
+            (Some(b), Some(w)) => format!("{b:.4} ({w:.3})"),
+            _ => "– (no linear model)".into(),
+        };
+        let pulse = match (r.pulse, r.pulse_gain) {
+            (Some(p), Some(g)) => format!("{}, {:+.3}, {}: {}", p[0], p[1], p[2], num(Some(g), 3)),
+            _ => "–".into(),
+        };
+        let gain = match r.diverged_at_s {
+            Some(t) => format!("**∞** (diverged at {t:.3} s)"),
+            None => num(Some(r.gain), 3),
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} → {} | {} | {} | {} |",
+            r.controller,
+            r.gamma,
+            lin,
+            num(Some(r.sinusoid_start_gain), 3),
+            num(Some(r.sinusoid_best_gain), 3),
+            pulse,
+            gain,
+            num(Some(r.max_tilt_deg), 1)
+        );
+    }
+    md.push('\n');
+    for stem in crate::report::figures::ATTACK_FIGURES {
+        if let Some(f) = figures.iter().find(|f| f.stem == stem) {
+            let _ = writeln!(
+                md,
+                "![{}](figures/{}.png)\n\n*{}* ([SVG](figures/{}.svg))\n",
+                f.title, f.stem, f.title, f.stem
+            );
+        }
+    }
 }
 
 /// The report text. `figures` are the written figures (embedded by relative path
@@ -324,6 +418,9 @@ pub fn render_report(summary: &Summary, studies: &[StudyInfo], figures: &[Writte
                 );
             }
         }
+    }
+    if let Some(a) = &summary.attack {
+        attack_section(&mut md, a, figures);
     }
     md
 }

@@ -13,7 +13,7 @@ pub mod trace;
 pub use figures::{write_paper_figures, PaperFigures, Written};
 pub use markdown::{write_report, StudyInfo};
 pub use study::Study;
-pub use summary::{RunFacts, RunSummary, Settings, Summary};
+pub use summary::{AttackRow, AttackStudy, RunFacts, RunSummary, Settings, Summary};
 pub use trace::Trace;
 
 use std::path::PathBuf;

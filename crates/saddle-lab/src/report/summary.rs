@@ -224,6 +224,62 @@ pub struct Summary {
     pub threads: usize,
     /// One object per run, in study order.
     pub runs: Vec<RunSummary>,
+    /// The attack study (absent when it was not run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub attack: Option<AttackStudy>,
+}
+
+/// The attack study: the worst finite-energy attack found on each controller of the
+/// comparison, all at one energy, in the same channels (DESIGN.md §14).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AttackStudy {
+    /// Energy `∫|u_a|² dt` of every attack (counted at the command, before the rotor clamp).
+    pub energy: f64,
+    /// Flights per controller (pulse scan, start and CMA-ES).
+    pub budget: usize,
+    /// Seed of the CMA-ES sampling.
+    pub seed: u64,
+    /// Attack window and tail, s.
+    pub window_s: f64,
+    /// Tail after the window, s.
+    pub tail_s: f64,
+    /// One row per controller, in the comparison's order.
+    pub rows: Vec<AttackRow>,
+}
+
+/// The attack search's result on one controller.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AttackRow {
+    /// The comparison run attacked (e.g. `cmp_learned`).
+    pub run: String,
+    /// Controller name.
+    pub controller: String,
+    /// Its attenuation level γ.
+    pub gamma: f64,
+    /// H∞ norm of the hover-linearised loop (`None`: no linear model).
+    pub linear_bound: Option<f64>,
+    /// Its peak frequency, rad/s.
+    pub linear_peak_rad_s: Option<f64>,
+    /// Empirical gain of the starting sinusoid.
+    pub sinusoid_start_gain: f64,
+    /// Best empirical gain of CMA-ES over the sinusoids.
+    pub sinusoid_best_gain: f64,
+    /// Best pulse of the scan: `[channel (1-based), amplitude, duration s]`.
+    pub pulse: Option<[f64; 3]>,
+    /// The best pulse's empirical gain.
+    pub pulse_gain: Option<f64>,
+    /// `sqrt(∫(Q + R_s) / ∫|u_a|²)` of the best attack (up to a divergence if it diverged).
+    pub gain: f64,
+    /// Time the best attack's flight diverged, s (the gain is then unbounded).
+    pub diverged_at_s: Option<f64>,
+    /// Largest tilt of the best attack's flight, degrees.
+    pub max_tilt_deg: f64,
+    /// Flights flown.
+    pub flights: usize,
+    /// Wall time of the search, s (not deterministic).
+    pub wall_time_s: f64,
 }
 
 impl Summary {
