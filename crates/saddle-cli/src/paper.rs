@@ -30,9 +30,10 @@ pub struct PaperArgs {
     attack_budget: usize,
 }
 
-/// The attack study's default budget: measured to keep the whole command well under 60 s on
-/// 2 threads (README, "Reproducing the paper").
-pub const PAPER_ATTACK_BUDGET: usize = 200;
+/// The attack study's default budget: the start sinusoid, the 48-pulse scan and one CMA-ES
+/// generation (14 flights) per controller, which keeps the whole command near 10 s on 2
+/// threads (README, "Reproducing the paper"); `--attack-budget 200` searches longer (23 s).
+pub const PAPER_ATTACK_BUDGET: usize = 63;
 
 pub fn run(args: &PaperArgs) -> Result<(), Failure> {
     for (name, v) in [
