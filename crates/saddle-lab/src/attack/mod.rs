@@ -68,18 +68,5 @@ pub fn linear_bound(s: &Scenario, prepared: &Prepared) -> Option<Result<HinfNorm
 
 /// `P` of 78 quadratic critic weights (DESIGN.md §2: `P_ii = w`, `P_ij = P_ji = w/2`).
 pub fn quadratic_form(w: &[f64]) -> DMatrix<f64> {
-    let mut p = DMatrix::zeros(12, 12);
-    let mut k = 0;
-    for i in 0..12 {
-        for j in i..12 {
-            if i == j {
-                p[(i, i)] = w[k];
-            } else {
-                p[(i, j)] = 0.5 * w[k];
-                p[(j, i)] = 0.5 * w[k];
-            }
-            k += 1;
-        }
-    }
-    p
+    crate::problem::linear::p_from_weights(12, &nalgebra::DVector::from_column_slice(w))
 }
