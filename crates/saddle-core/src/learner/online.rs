@@ -451,9 +451,10 @@ impl<'a> OnlineLearner<'a> {
     /// conjugate gradients on its normal equations, preconditioned by the equilibrated
     /// Cholesky factor of the last Gram `Σ w ρρᵀ` that was formed, and started from the last
     /// target; the Gram is formed and factored afresh (with the ridge safeguard of
-    /// [`SpdSolver`]) whenever they do not reach [`PCG_REL_TOL`](super::least_squares::PCG_REL_TOL)
-    /// within a few steps. Re-evaluated regressors drift with the weights, so consecutive
-    /// Grams differ little once the critic settles.
+    /// [`SpdSolver`]) once a solve costs more than the average since the last factorisation,
+    /// or when the steps run out before [`PCG_REL_TOL`](super::least_squares::PCG_REL_TOL).
+    /// Re-evaluated regressors drift with the weights, so consecutive Grams differ little
+    /// once the critic settles.
     pub fn update_targets(&mut self, t: Real, y: &[Real]) {
         if !matches!(self.cfg.critic, CriticLaw::LeastSquares { .. }) {
             return;
