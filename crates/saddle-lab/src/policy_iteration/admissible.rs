@@ -96,7 +96,7 @@ pub fn admissible_initial_gain(
     let star = gamma_star(a, b, d, q, r).map_err(|e| PiError::NoAdmissibleInitialGain {
         reason: format!("γ* not found: {e}"),
     })?;
-    if !(gamma > star.gamma) {
+    if gamma.is_nan() || gamma <= star.gamma {
         return Err(PiError::NoAdmissibleInitialGain {
             reason: format!("γ = {gamma} is not above γ* = {:.6e}", star.gamma),
         });
