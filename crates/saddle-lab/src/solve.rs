@@ -556,18 +556,45 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
                 message: e.to_string(),
             })?;
             let q = |x: &[f64]| np.q.eval(x);
+            let gamma = np.gamma.unwrap_or(1.0);
             let basis = problem.basis();
             let prob = pi::NonlinearPiProblem {
                 system: &np.system,
                 basis: &*basis,
                 q: &q,
                 cost: &cost,
-                gamma: np.gamma.unwrap_or(1.0),
+                gamma,
             };
-            let zero = |_: &[f64], u: &mut [f64]| u.iter_mut().for_each(|v| *v = 0.0);
+            // Without initial weights: the admissible gain of the linearised game at the
+            // origin (policy_iteration::admissible), clamped inside the saturation bounds;
+            // PI's horizon test then checks it on the nonlinear system.
+            let (k0, initial_policy) = match &problem.pi.initial_weights {
+                Some(_) => (DMatrix::zeros(0, 0), "given"),
+                None => {
+                    let (a, b, d, ql) = pi::linearise(&np.system, &q);
+                    let d = if np.gamma.is_some() {
+                        d
+                    } else {
+                        DMatrix::zeros(a.nrows(), 0)
+                    };
+                    let (k, from) = pi::admissible_initial_gain(&a, &b, &d, &ql, &np.r, gamma)
+                        .map_err(pi_error)?;
+                    (k, from.as_str())
+                }
+            };
+            let bounds = np.bounds.clone();
+            let linear_feedback = |x: &[f64], u: &mut [f64]| {
+                for (i, ui) in u.iter_mut().enumerate() {
+                    let v = -(0..x.len()).map(|j| k0[(i, j)] * x[j]).sum::<f64>();
+                    *ui = match &bounds {
+                        Some(b) => v.clamp(-0.999 * b[i], 0.999 * b[i]),
+                        None => v,
+                    };
+                }
+            };
             let initial = match &problem.pi.initial_weights {
                 Some(w) => pi::InitialPolicy::Weights(w.as_slice()),
-                None => pi::InitialPolicy::Feedback(&zero),
+                None => pi::InitialPolicy::Feedback(&linear_feedback),
             };
             let half = check_box(problem);
             let samples = pi::Samples::Box {
@@ -609,7 +636,7 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
                 initial_weights: None,
                 integrator: None,
                 stop: None,
-                initial_policy: None,
+                initial_policy: Some(initial_policy),
             })
         }
     }

@@ -131,3 +131,41 @@ fn the_suite_row_solves_every_random_game() {
     assert_eq!((row.seeds, row.successes), (50, 50), "{:?}", row.failures);
     assert!(row.errors.is_empty(), "{:?}", row.errors);
 }
+
+/// Nonlinear PI starts itself on the Vamvoudakis-Lewis 2010 example, whose open loop is
+/// unstable at the origin (`A = [[-1, 1], [-1/2, 4]]`): the linearisation's LQR gain,
+/// checked on the nonlinear system by PI's horizon test, reaches the known value
+/// `V* = x1²/2 + x2²` to rounding (the shipped file gives initial weights; here they are
+/// removed).
+#[test]
+fn nonlinear_pi_starts_from_the_linearisation() {
+    let text = saddle_lab::suite::BUILTIN
+        .iter()
+        .find(|(f, _)| f.contains("vl2010_nonlinear"))
+        .unwrap()
+        .1;
+    let stripped: String = text
+        .lines()
+        .filter(|l| !l.starts_with("initial_weights"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let p = saddle_lab::problem::Problem::from_toml(&stripped, "vl2010.toml").unwrap();
+    let ProblemKind::Nonlinear(np) = &p.kind else {
+        panic!("nonlinear problem expected")
+    };
+    // The linearisation against its closed form; central differences with h = 1e-4 are
+    // exact to about 1e-8 here (module docs of policy_iteration::admissible).
+    let (a, b, d, q) = saddle_lab::policy_iteration::linearise(&np.system, &|x| np.q.eval(x));
+    let expect_a = DMatrix::from_row_slice(2, 2, &[-1.0, 1.0, -0.5, 4.0]);
+    assert!((&a - &expect_a).amax() < 1e-7, "{a}");
+    assert!(
+        (&b - DMatrix::from_column_slice(2, 1, &[0.0, 3.0])).amax() < 1e-12,
+        "{b}"
+    );
+    assert!((&q - DMatrix::<f64>::identity(2, 2)).amax() < 1e-6, "{q}");
+    assert_eq!(d.ncols(), 0);
+    let r = saddle_lab::solve::solve(&p, Method::Pi, &Default::default()).unwrap();
+    assert_eq!(r.initial_policy, Some("lqr"));
+    assert!(r.converged, "{}", r.status);
+    assert!(r.rel_error.unwrap() < 1e-8, "{:?}", r.rel_error);
+}

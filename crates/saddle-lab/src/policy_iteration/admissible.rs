@@ -115,3 +115,49 @@ pub fn admissible_initial_gain(
         })
     }
 }
+
+/// The linearisation at the origin of a nonlinear game `ẋ = f(x) + g(x)u + k(x)d` with state
+/// cost `q`: `A = ∂f/∂x(0)` and `Q = ½ ∂²q/∂x²(0)` by central differences (step `1e-4`:
+/// truncation `O(h²) ≈ 1e-8` relative, rounding `ε/h² ≈ 2e-8` for the Hessian), `B = g(0)`,
+/// `D = k(0)`. The origin must be an equilibrium (`f(0) = 0`, as the games here are posed).
+pub fn linearise(
+    system: &dyn saddle_core::system::DynSystem,
+    q: &dyn Fn(&[f64]) -> f64,
+) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+    let (n, m, p) = (system.n(), system.m(), system.p());
+    let h = 1e-4;
+    let (mut f, mut g, mut k) = (vec![0.0; n], vec![0.0; n * m], vec![0.0; n * p]);
+    let mut a = DMatrix::zeros(n, n);
+    let mut x = vec![0.0; n];
+    for j in 0..n {
+        x[j] = h;
+        system.eval(&x, &mut f, &mut g, &mut k);
+        let plus = f.clone();
+        x[j] = -h;
+        system.eval(&x, &mut f, &mut g, &mut k);
+        for i in 0..n {
+            a[(i, j)] = (plus[i] - f[i]) / (2.0 * h);
+        }
+        x[j] = 0.0;
+    }
+    system.eval(&x, &mut f, &mut g, &mut k);
+    let b = DMatrix::from_column_slice(n, m, &g);
+    let d = DMatrix::from_column_slice(n, p, &k);
+    let mut qm = DMatrix::zeros(n, n);
+    let at = |i: usize, si: f64, j: usize, sj: f64| {
+        let mut x = vec![0.0; n];
+        x[i] += si * h;
+        x[j] += sj * h;
+        q(&x)
+    };
+    for i in 0..n {
+        for j in 0..n {
+            let second = (at(i, 1.0, j, 1.0) - at(i, 1.0, j, -1.0) - at(i, -1.0, j, 1.0)
+                + at(i, -1.0, j, -1.0))
+                / (4.0 * h * h);
+            qm[(i, j)] = 0.5 * second;
+        }
+    }
+    let qm = (&qm + qm.transpose()) * 0.5;
+    (a, b, d, qm)
+}

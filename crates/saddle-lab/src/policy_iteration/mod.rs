@@ -55,7 +55,7 @@ pub mod admissible;
 pub mod linear;
 pub mod nonlinear;
 
-pub use admissible::{admissible_initial_gain, is_admissible, InitialGain};
+pub use admissible::{admissible_initial_gain, is_admissible, linearise, InitialGain};
 pub use linear::{linear_policy_iteration, LinearPiOptions, LinearPiResult};
 pub use nonlinear::{
     nonlinear_policy_iteration, InitialPolicy, NonlinearPiOptions, NonlinearPiProblem,
