@@ -62,7 +62,7 @@ pub fn run(args: &SuiteArgs) -> Result<(), Failure> {
     let mut rows = run_suite(&problems, &opts);
     if with_random {
         // Games no shipped file describes (saddle_lab::suite::random_games), one run each:
-        // the deterministic methods always, the online ones (4-5 s for 50 games) when the
+        // the deterministic methods always, the online ones (2.6 s for 50 games) when the
         // row is asked for by name.
         let games = random_games(RANDOM_GAMES_COUNT);
         let name = format!("{RANDOM_GAMES} ({})", games.len());
