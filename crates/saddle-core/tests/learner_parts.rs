@@ -497,6 +497,9 @@ fn saturated_operator_runs_and_respects_bounds() {
         fn p(&self) -> usize {
             0
         }
+        fn autonomous(&self) -> bool {
+            true
+        }
         fn eval(&self, x: &[Real], f: &mut [Real], g: &mut [Real], _k: &mut [Real]) {
             let c = (2.0 * x[0]).cos() + 2.0;
             f[0] = -x[0] + x[1];

@@ -5,7 +5,8 @@
 
 use saddle_core::basis::QuadraticBasis;
 use saddle_core::learner::{
-    CriticLaw, LearnerConfig, OnlineRun, Problem, QuadraticInput, QuadraticState, Replay, RunConfig,
+    ActorKind, CriticLaw, LearnerConfig, OnlineRun, Problem, QuadraticInput, QuadraticState,
+    Replay, RunConfig,
 };
 use saddle_core::math::{DMatrix, Real, SMatrix, SVector};
 use saddle_core::system::{AsDyn, ControlAffine, DynSystem};
@@ -51,6 +52,14 @@ impl DynSystem for Fresh<'_> {
 }
 
 fn run(system: &(dyn DynSystem + Sync), critic: &CriticLaw) -> (Vec<Real>, Vec<Real>) {
+    // Value iteration with greedy actors on an autonomous system takes the stack model
+    // instead (`f, g, k` folded into its sums); gradient-structured actors keep both runs on
+    // the per-point re-evaluation that the cache serves.
+    let actor = if matches!(critic, CriticLaw::ValueIteration) {
+        ActorKind::GradientStructured
+    } else {
+        ActorKind::Greedy
+    };
     let basis = QuadraticBasis::new(2);
     let q = QuadraticState(DMatrix::identity(2, 2));
     let r = QuadraticInput::scalar(1, 1.0).unwrap();
@@ -64,6 +73,7 @@ fn run(system: &(dyn DynSystem + Sync), critic: &CriticLaw) -> (Vec<Real>, Vec<R
     let cfg = LearnerConfig {
         critic: critic.clone(),
         replay: Replay::Reevaluated,
+        actor,
         run: RunConfig {
             step: 0.01,
             duration: 3.0,

@@ -73,7 +73,6 @@ pub struct OnlineLearner<'a> {
     di: Vec<Real>,
     ua: Vec<Real>,
     da: Vec<Real>,
-    xbuf: Vec<Real>,
     rng: ChaCha8Rng,
     factor_info: FactorInfo,
     /// The critic cannot be identified from the stack (see [`OnlineLearner::critic_held`]).
@@ -147,7 +146,6 @@ impl<'a> OnlineLearner<'a> {
             di: vec![0.0; p],
             ua: vec![0.0; m],
             da: vec![0.0; p],
-            xbuf: vec![0.0; n],
             rng,
             factor_info: FactorInfo {
                 ridge: 0.0,
@@ -804,7 +802,7 @@ impl<'a> OnlineLearner<'a> {
     /// saddle-point critic that the basis represents.
     pub fn hji_residual(&mut self, y: &[Real]) -> Real {
         let lay = self.lay;
-        let (n, l) = (lay.n, lay.l);
+        let l = lay.l;
         let k = self.stack.len();
         if k == 0 {
             return Real::NAN;
@@ -812,21 +810,19 @@ impl<'a> OnlineLearner<'a> {
         let wc = &y[lay.wc()..lay.wc() + l];
         let mut s = 0.0;
         for i in 0..k {
-            self.xbuf.copy_from_slice(self.stack.x(i));
-            let xi = core::mem::take(&mut self.xbuf);
-            eval_point(&self.pb, &xi[..n], &mut self.sp);
+            let x = self.stack.x(i);
+            let q = self.cache.eval(&self.pb, i, x, &mut self.sp);
             greedy(
                 &self.pb,
                 &lay,
-                &xi[..n],
+                x,
                 &mut self.sp,
                 wc,
                 wc,
                 &mut self.ui,
                 &mut self.di,
             );
-            let r = bellman_point(&self.pb, &lay, &xi[..n], &self.ui, &self.di, &mut self.sp);
-            self.xbuf = xi;
+            let r = bellman_point_with_q(&self.pb, &lay, x, &self.ui, &self.di, q, &mut self.sp);
             let e = dot(&self.sp.rho, wc) + r;
             let nr = 1.0 + dot(&self.sp.rho, &self.sp.rho);
             s += (e / nr) * (e / nr);
@@ -1301,11 +1297,15 @@ impl StackModel {
 
 impl OnlineLearner<'_> {
     /// True when [`StackModel`] gives this configuration's weight rates: the
-    /// value-iteration flow over a re-evaluated stack with greedy actors (the default).
+    /// value-iteration flow over a re-evaluated stack with greedy actors (the default), on
+    /// an [`autonomous`](crate::system::DynSystem::autonomous) system, since the model keeps
+    /// `∇φ f`, `∇φ g`, `∇φ k` at each stored state (a tracking error about a moving
+    /// reference changes them between updates).
     pub(crate) fn stack_model_applies(&self) -> bool {
         matches!(self.cfg.critic, CriticLaw::ValueIteration)
             && self.cfg.replay == Replay::Reevaluated
             && self.cfg.actor == super::config::ActorKind::Greedy
+            && self.pb.system.autonomous()
     }
 
     /// An empty model sized for this learner's stack.
@@ -1656,6 +1656,9 @@ mod tests {
         }
         fn p(&self) -> usize {
             self.sys.p()
+        }
+        fn autonomous(&self) -> bool {
+            true
         }
         fn eval(&self, x: &[Real], f: &mut [Real], g: &mut [Real], k: &mut [Real]) {
             self.sys.eval(x, f, g, k);

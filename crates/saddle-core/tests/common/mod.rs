@@ -48,6 +48,9 @@ impl DynSystem for Nonlinear {
     fn p(&self) -> usize {
         0
     }
+    fn autonomous(&self) -> bool {
+        true
+    }
     fn eval(&self, x: &[Real], f: &mut [Real], g: &mut [Real], _k: &mut [Real]) {
         let c = (2.0 * x[0]).cos() + 2.0;
         f[0] = -x[0] + x[1];
