@@ -27,6 +27,7 @@ use saddle_quad::controllers::pid::{PidController, PidGains};
 use saddle_quad::controllers::se3::{Se3Controller, Se3Gains};
 use saddle_quad::controllers::shaping::ShapingError;
 use saddle_quad::dynamics::Plant;
+use saddle_quad::input_scale::InputScale;
 
 use crate::riccati::{self, RiccatiError, RiccatiSolution};
 
@@ -99,6 +100,10 @@ pub struct GainOptions {
     pub gamma: f64,
     /// Heading `ψ` of the hover linearization (rad): the mission's `ψ_d`.
     pub yaw: f64,
+    /// The units of the inputs `R` weighs (`saddle_quad::input_scale`): the gains are
+    /// designed on `(A, B S)` (H∞: `D = B S` too) and applied as `u_o = -S K̃ e`, which for
+    /// LQR is the physical design with `R_SI = S⁻¹ R S⁻¹`.
+    pub input_scale: InputScale,
 }
 
 impl GainOptions {
@@ -109,6 +114,7 @@ impl GainOptions {
             r: DMatrix::identity(4, 4),
             gamma: 4.0,
             yaw: core::f64::consts::FRAC_PI_8,
+            input_scale: InputScale::SI,
         }
     }
 
@@ -131,6 +137,12 @@ impl GainOptions {
                 problem: "must be finite",
             });
         }
+        if !self.input_scale.0.iter().all(|s| s.is_normal() && *s > 0.0) {
+            return Err(BaselineError::Option {
+                field: "input_scale",
+                problem: "must be four positive normal numbers",
+            });
+        }
         Ok(())
     }
 }
@@ -144,24 +156,38 @@ pub fn hover_ab(plant: &Plant, yaw: f64) -> (DMatrix<f64>, DMatrix<f64>) {
     )
 }
 
-fn to_gain(sol: &RiccatiSolution) -> SMatrix<f64, 4, 12> {
-    SMatrix::<f64, 4, 12>::from_fn(|i, j| sol.k[(i, j)])
+/// The physical gain `S K̃` (rows scaled; exact in SI units).
+fn to_gain(sol: &RiccatiSolution, scale: &InputScale) -> SMatrix<f64, 4, 12> {
+    SMatrix::<f64, 4, 12>::from_fn(|i, j| scale.0[i] * sol.k[(i, j)])
 }
 
-/// The CARE solution of the hover linearization (LQR).
+/// `(A, B S)` of the hover linearization in the options' input units.
+fn scaled_ab(plant: &Plant, opts: &GainOptions) -> (DMatrix<f64>, DMatrix<f64>) {
+    let (a, mut b) = hover_ab(plant, opts.yaw);
+    if !opts.input_scale.is_si() {
+        for (j, s) in opts.input_scale.0.iter().enumerate() {
+            b.column_mut(j).scale_mut(*s);
+        }
+    }
+    (a, b)
+}
+
+/// The CARE solution of the hover linearization (LQR), in the options' input units (its
+/// gain `K̃` acts on `ũ = S⁻¹ u`).
 pub fn lqr_solution(plant: &Plant, opts: &GainOptions) -> Result<RiccatiSolution, BaselineError> {
     opts.validate()?;
-    let (a, b) = hover_ab(plant, opts.yaw);
+    let (a, b) = scaled_ab(plant, opts);
     riccati::care(&a, &b, &opts.q, &opts.r).map_err(|source| BaselineError::Riccati {
         which: "lqr",
         source,
     })
 }
 
-/// The GARE solution of the hover linearization with `D = B` at `opts.gamma` (H∞).
+/// The GARE solution of the hover linearization with `D = B` at `opts.gamma` (H∞), in the
+/// options' input units.
 pub fn hinf_solution(plant: &Plant, opts: &GainOptions) -> Result<RiccatiSolution, BaselineError> {
     opts.validate()?;
-    let (a, b) = hover_ab(plant, opts.yaw);
+    let (a, b) = scaled_ab(plant, opts);
     riccati::gare(&a, &b, &b, &opts.q, &opts.r, opts.gamma).map_err(|source| {
         BaselineError::Riccati {
             which: "hinf",
@@ -170,14 +196,14 @@ pub fn hinf_solution(plant: &Plant, opts: &GainOptions) -> Result<RiccatiSolutio
     })
 }
 
-/// LQR gain `K = R⁻¹ Bᵀ P` (4x12, `u_o = -K e`).
+/// LQR gain `K = S R⁻¹ (B S)ᵀ P` (4x12, `u_o = -K e`, N and N m).
 pub fn lqr_gain(plant: &Plant, opts: &GainOptions) -> Result<SMatrix<f64, 4, 12>, BaselineError> {
-    Ok(to_gain(&lqr_solution(plant, opts)?))
+    Ok(to_gain(&lqr_solution(plant, opts)?, &opts.input_scale))
 }
 
-/// H∞ gain `K = R⁻¹ Bᵀ P` of the GARE with `D = B` (4x12).
+/// H∞ gain `K = S R⁻¹ (B S)ᵀ P` of the GARE with `D = B S` (4x12, N and N m).
 pub fn hinf_gain(plant: &Plant, opts: &GainOptions) -> Result<SMatrix<f64, 4, 12>, BaselineError> {
-    Ok(to_gain(&hinf_solution(plant, opts)?))
+    Ok(to_gain(&hinf_solution(plant, opts)?, &opts.input_scale))
 }
 
 /// A saturated linear state-feedback baseline with the default [`LinearConfig`].

@@ -29,6 +29,7 @@ use saddle_core::check::{finite, positive, FieldError};
 use saddle_quad::controllers::learned::IntegralAction;
 use saddle_quad::dynamics::Plant;
 use saddle_quad::error_system::{AdversaryMap, TrackingError};
+use saddle_quad::input_scale::InputScale;
 
 use crate::riccati::{self, RiccatiError, RiccatiSolution};
 
@@ -59,12 +60,15 @@ pub struct GameSettings {
     pub gamma: f64,
     /// `Q = q I₁₂`.
     pub q: f64,
-    /// `R = r I₄`.
+    /// `R = r I₄` on the game's inputs.
     pub r: f64,
+    /// The units of the game's inputs (`saddle_quad::input_scale`): `B` becomes `B S`, and
+    /// the matched `D = B` with it.
+    pub input_scale: InputScale,
 }
 
 impl Default for GameSettings {
-    /// `ψ_d = π/8`, matched adversary, `γ = 4`, `Q = I₁₂`, `R = I₄`.
+    /// `ψ_d = π/8`, matched adversary, `γ = 4`, `Q = I₁₂`, `R = I₄`, SI inputs.
     fn default() -> Self {
         Self {
             yaw: core::f64::consts::FRAC_PI_8,
@@ -72,6 +76,7 @@ impl Default for GameSettings {
             gamma: 4.0,
             q: 1.0,
             r: 1.0,
+            input_scale: InputScale::SI,
         }
     }
 }
@@ -92,9 +97,10 @@ pub struct HoverGame {
     pub settings: GameSettings,
     /// `A = ∂f/∂e` at hover (12 x 12).
     pub a: DMatrix<f64>,
-    /// `B = ∂f/∂u` at hover (12 x 4).
+    /// `B = ∂f/∂u` at hover (12 x 4), times `S` in scaled inputs
+    /// ([`GameSettings::input_scale`]).
     pub b: DMatrix<f64>,
-    /// `D` per adversary map (12 x 4 or 12 x 6).
+    /// `D` per adversary map (12 x 4 or 12 x 6; the matched `D = B`, scaled with it).
     pub d: DMatrix<f64>,
     /// `Q = q I₁₂` (with integral action `diag(q I₁₂, q_i I_ni)`).
     pub q: DMatrix<f64>,
@@ -147,6 +153,25 @@ fn matrices_of(
         }
     };
     (a, b, d)
+}
+
+/// `(B S, D S)` for the matched map and `(B S, D)` for the force/torque map (whose channels
+/// stay in N and N m); unchanged in SI units.
+fn scale_inputs(
+    mut b: DMatrix<f64>,
+    mut d: DMatrix<f64>,
+    map: AdversaryMap,
+    scale: &InputScale,
+) -> (DMatrix<f64>, DMatrix<f64>) {
+    if !scale.is_si() {
+        for (j, s) in scale.0.iter().enumerate() {
+            b.column_mut(j).scale_mut(*s);
+            if map == AdversaryMap::Matched {
+                d.column_mut(j).scale_mut(*s);
+            }
+        }
+    }
+    (b, d)
 }
 
 impl HoverGame {
@@ -203,6 +228,8 @@ impl HoverGame {
         positive("q", settings.q)?;
         positive("r", settings.r)?;
         finite("yaw", settings.yaw)?;
+        settings.input_scale.validate("input_scale")?;
+        let (b, d) = scale_inputs(b, d, settings.adversary, &settings.input_scale);
         let (a, b, d, q) = match &integral {
             None => (a, b, d, DMatrix::identity(12, 12) * settings.q),
             Some(ia) => {

@@ -174,3 +174,46 @@ fn circle_games_are_close_to_hover() {
         assert!(err < 0.05, "{err}");
     }
 }
+
+/// The LQR gain designed in scaled inputs (`saddle_quad::input_scale`) is the physical LQR
+/// with `R_SI = S⁻¹ R S⁻¹`: the same problem written two ways, solved independently. The
+/// tolerance, 1e-8 of the largest gain, is far above the CARE solver's relative residual
+/// (about 1e-13 on the hover game) and far below any difference a wrong scaling makes
+/// (the Crazyflie's scales are 0.003-0.06).
+#[test]
+fn lqr_in_scaled_inputs_is_the_physical_lqr_with_scaled_r() {
+    use saddle_lab::baselines::{lqr_gain, GainOptions};
+    use saddle_quad::input_scale::InputScale;
+    let plant = Plant::new(
+        saddle_quad::vehicle::Vehicle::crazyflie(),
+        Default::default(),
+    )
+    .unwrap();
+    let scale = InputScale::of_vehicle(plant.vehicle());
+    let scaled = lqr_gain(
+        &plant,
+        &GainOptions {
+            input_scale: scale,
+            ..GainOptions::paper()
+        },
+    )
+    .unwrap();
+    let r_si = nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(
+        4,
+        scale.0.iter().map(|s| 1.0 / (s * s)),
+    ));
+    let physical = lqr_gain(
+        &plant,
+        &GainOptions {
+            r: r_si,
+            ..GainOptions::paper()
+        },
+    )
+    .unwrap();
+    let top = physical.amax();
+    assert!(
+        (scaled - physical).amax() <= 1e-8 * top,
+        "{}",
+        (scaled - physical).amax() / top
+    );
+}

@@ -463,6 +463,24 @@ fn paper_keys_name_the_field() {
         ErrorKind::Invalid,
         "> 0",
     );
+    check(
+        "[controller]\ninput_scale = \"vehicel\"",
+        "controller.input_scale",
+        ErrorKind::Type,
+        "did you mean `vehicle`?",
+    );
+    check(
+        "[controller]\ninput_scale = [1.0, 1.0, 1.0]",
+        "controller.input_scale",
+        ErrorKind::Type,
+        "four scales",
+    );
+    check(
+        "[controller]\ninput_scale = [1.0, -2.0, 1.0, 1.0]",
+        "controller.input_scale[1]",
+        ErrorKind::Invalid,
+        "> 0",
+    );
     // The preset's learner is the base the file's learner keys are checked against: the
     // paper-literal preset has no off-trajectory sampler, so a count alone is incomplete.
     check(

@@ -24,7 +24,8 @@
 //! [`ControlAffine<12, 4, 6>`] (force/torque), so `AsDyn::<_, 12, 4, P>` hands either to the
 //! learner as a `DynSystem`; [`TrackingGame`] is the same `DynSystem` evaluated the cheap
 //! way (one pass for `f` and `g` with only the input block of the plant Jacobian, `k = g`
-//! copied), which the learned controller uses. The reference point is interior-mutable:
+//! copied), which the learned controller uses; both take the game's input units
+//! ([`crate::input_scale`]: `g S`, matched `k = g S`). The reference point is interior-mutable:
 //! the learner holds a shared reference to the system for its whole life while the
 //! controller moves the reference point every period. It is stored as relaxed atomics
 //! (`f64` bits) so the system stays `Sync` (the learner's problems are shareable by parallel
@@ -52,6 +53,7 @@ use saddle_core::system::{ControlAffine, DynSystem};
 use crate::dynamics::state::{self, RigidState};
 use crate::dynamics::{Disturbance, Plant};
 use crate::flatness::Desired;
+use crate::input_scale::InputScale;
 use crate::kinematics::EulerTrig;
 
 /// `u_a` in the channels of an [`AdversaryMap`]: the first 4 entries for
@@ -368,6 +370,7 @@ impl ControlAffine<12, 4, 6> for TrackingError {
 pub struct TrackingGame {
     error: TrackingError,
     map: AdversaryMap,
+    scale: InputScale,
 }
 
 impl TrackingGame {
@@ -376,7 +379,15 @@ impl TrackingGame {
         Self {
             error: TrackingError::new(plant),
             map,
+            scale: InputScale::SI,
         }
+    }
+
+    /// The same game in scaled inputs `ũ = S⁻¹ u` ([`InputScale`]): `g S`, and `k = g S` for
+    /// the matched map (the force/torque map's channels stay in N and N m).
+    pub fn with_input_scale(mut self, scale: InputScale) -> Self {
+        self.scale = scale;
+        self
     }
 
     /// The error system (its reference point is the one used here).
@@ -396,7 +407,7 @@ impl DynSystem for TrackingGame {
         self.map.channels()
     }
     fn eval(&self, x: &[f64], f: &mut [f64], g: &mut [f64], k: &mut [f64]) {
-        self.error.eval_game(self.map, 0, x, f, g, k);
+        self.error.eval_game(self.map, &self.scale, 0, x, f, g, k);
     }
     /// `k = g` for the matched map.
     fn adversary_matched(&self) -> bool {
@@ -405,11 +416,14 @@ impl DynSystem for TrackingGame {
 }
 
 impl TrackingError {
-    /// Writes `[f(e); e[..ni]]`, `[g(e); 0]` and `[k(e); 0]` column-major with
-    /// `n = 12 + ni` rows for the adversary map `map` (`ni = 0`: the 12-state game).
+    /// Writes `[f(e); e[..ni]]`, `[g(e) S; 0]` and `[k(e); 0]` column-major with
+    /// `n = 12 + ni` rows for the adversary map `map` (`ni = 0`: the 12-state game; the
+    /// matched `k` is the scaled `g S`).
+    #[allow(clippy::too_many_arguments)]
     fn eval_game(
         &self,
         map: AdversaryMap,
+        scale: &InputScale,
         ni: usize,
         x: &[f64],
         f: &mut [f64],
@@ -419,7 +433,12 @@ impl TrackingError {
         const N: usize = state::N_RIGID;
         let n = N + ni;
         let e = RigidState::from_column_slice(&x[..N]);
-        let (fe, gm) = self.drift_and_input_map(&e);
+        let (fe, mut gm) = self.drift_and_input_map(&e);
+        if !scale.is_si() {
+            for (j, s) in scale.0.iter().enumerate() {
+                gm.column_mut(j).scale_mut(*s);
+            }
+        }
         f[..N].copy_from_slice(fe.as_slice());
         if ni == 0 {
             // The 12-state game: fixed-size copies (no per-column loop).
@@ -453,6 +472,7 @@ impl TrackingError {
 pub struct IntegralTrackingError {
     inner: TrackingError,
     map: AdversaryMap,
+    scale: InputScale,
     ni: usize,
 }
 
@@ -468,12 +488,19 @@ impl IntegralTrackingError {
         Self {
             inner: TrackingError::new(plant),
             map,
+            scale: InputScale::SI,
             ni: if yaw {
                 Self::POSITION_YAW
             } else {
                 Self::POSITION
             },
         }
+    }
+
+    /// The same game in scaled inputs ([`TrackingGame::with_input_scale`]).
+    pub fn with_input_scale(mut self, scale: InputScale) -> Self {
+        self.scale = scale;
+        self
     }
 
     /// The underlying 12-state error system (its reference point is the one used here).
@@ -501,7 +528,8 @@ impl DynSystem for IntegralTrackingError {
     /// `n = 12 + ni` rows; the 12-state part is [`TrackingError`]'s, so without the integral
     /// rows it is bit-identical to the 12-state game.
     fn eval(&self, x: &[f64], f: &mut [f64], g: &mut [f64], k: &mut [f64]) {
-        self.inner.eval_game(self.map, self.ni, x, f, g, k);
+        self.inner
+            .eval_game(self.map, &self.scale, self.ni, x, f, g, k);
     }
     /// `k_aug = g_aug` for the matched map.
     fn adversary_matched(&self) -> bool {

@@ -20,6 +20,7 @@ pub mod controllers;
 pub mod dynamics;
 pub mod error_system;
 pub mod flatness;
+pub mod input_scale;
 pub mod kinematics;
 pub mod mixer;
 pub mod motor;

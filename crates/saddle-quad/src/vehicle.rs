@@ -228,6 +228,21 @@ impl Vehicle {
         self.thrust_coeff * self.max_rotor_speed * self.max_rotor_speed
     }
 
+    /// The largest magnitude of each wrench channel `[T, τ_φ, τ_θ, τ_ψ]` that the rotors can
+    /// give alone, through the mixer of eq. (8) with every rotor in `[0, T_max]`: all four at
+    /// `T_max` for `T`, and two rotors at `T_max` and two at 0 for each torque, so
+    /// `[4 T_max, 2 l T_max, 2 l T_max, 2 C_M T_max]` (N, N m).
+    pub fn wrench_limits(&self) -> [f64; 4] {
+        let t = self.max_rotor_thrust();
+        let l = self.moment_arm();
+        [
+            4.0 * t,
+            2.0 * l * t,
+            2.0 * l * t,
+            2.0 * self.moment_coeff * t,
+        ]
+    }
+
     /// Hover thrust `m ḡ` (N).
     #[inline]
     pub fn hover_thrust(&self) -> f64 {

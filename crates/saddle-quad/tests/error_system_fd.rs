@@ -329,3 +329,35 @@ fn one_pass_game_matches_separate_evaluations() {
     }
     eprintln!("one-pass vs separate f, g, k: worst relative difference {worst:e}");
 }
+
+/// The game in scaled inputs is the SI game with `g S` (and the matched `k = g S`): the
+/// products by `S` are the only change, to the last bit, and the force/torque map's `k`
+/// stays in N and N m.
+#[test]
+fn scaled_inputs_multiply_the_input_columns_only() {
+    use saddle_quad::input_scale::InputScale;
+    let plant = Plant::new(Vehicle::crazyflie(), Default::default()).unwrap();
+    let scale = InputScale::of_vehicle(plant.vehicle());
+    let x = [
+        0.3, -0.2, 0.1, 0.2, -0.1, 0.15, 0.4, -0.3, 0.2, 0.5, -0.4, 0.3,
+    ];
+    for map in [AdversaryMap::Matched, AdversaryMap::ForceTorque] {
+        let p = map.channels();
+        let si = TrackingGame::new(plant, map);
+        let sc = TrackingGame::new(plant, map).with_input_scale(scale);
+        let (mut f0, mut g0, mut k0) = ([0.0; 12], [0.0; 48], vec![0.0; 12 * p]);
+        let (mut f1, mut g1, mut k1) = ([0.0; 12], [0.0; 48], vec![0.0; 12 * p]);
+        si.eval(&x, &mut f0, &mut g0, &mut k0);
+        sc.eval(&x, &mut f1, &mut g1, &mut k1);
+        assert_eq!(f0, f1);
+        for j in 0..4 {
+            for i in 0..12 {
+                assert_eq!(g1[j * 12 + i], g0[j * 12 + i] * scale.0[j]);
+            }
+        }
+        match map {
+            AdversaryMap::Matched => assert_eq!(k1[..48], g1[..]),
+            AdversaryMap::ForceTorque => assert_eq!(k0, k1),
+        }
+    }
+}

@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use saddle_quad::control::AdversaryInput;
 use saddle_quad::dynamics::{Plant, RigidState};
+use saddle_quad::input_scale::InputScale;
 
 use saddle_core::check::{positive, FieldError};
 
@@ -25,7 +26,9 @@ pub enum AdversaryKind {
     Learned,
     /// The fixed worst case of a quadratic value `eᵀPe` (the hover GARE solution):
     /// `u_a = γ⁻² kᵀ P e` (eq. 21 with `∇C = 2Pe`), `k` from [`AdversaryMap::hover_k`] and `e`
-    /// the true tracking error. The same for every controller.
+    /// the true tracking error. The same for every controller. In scaled game inputs (the
+    /// run's `cost.input_scale` `S`, actuator map) `P` is the scaled game's and the wrench
+    /// applied is `S ũ_a = S² γ⁻² kᵀ P e`.
     WorstCaseGare {
         /// `P` (12 x 12, rows), symmetric.
         p: Vec<Vec<f64>>,
@@ -103,14 +106,26 @@ pub(crate) enum AdversaryRun {
 }
 
 impl AdversaryRun {
-    pub(crate) fn new(kind: &AdversaryKind, map: AdversaryMap, plant: &Plant, yaw: f64) -> Self {
+    pub(crate) fn new(
+        kind: &AdversaryKind,
+        map: AdversaryMap,
+        plant: &Plant,
+        yaw: f64,
+        scale: &InputScale,
+    ) -> Self {
         match kind {
             AdversaryKind::None => AdversaryRun::None,
             AdversaryKind::Learned => AdversaryRun::Learned,
             AdversaryKind::WorstCaseGare { .. } => {
                 let (p, gamma) = kind.p_matrix().expect("variant checked");
                 let k = map.hover_k(plant, yaw);
-                AdversaryRun::Linear(k.transpose() * p / (gamma * gamma))
+                let mut gain = k.transpose() * p / (gamma * gamma);
+                if map == AdversaryMap::Matched && !scale.is_si() {
+                    for (j, s) in scale.0.iter().enumerate() {
+                        gain.row_mut(j).scale_mut(s * s);
+                    }
+                }
+                AdversaryRun::Linear(gain)
             }
         }
     }

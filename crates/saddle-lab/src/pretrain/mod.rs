@@ -44,6 +44,7 @@ use saddle_quad::controllers::tilt_barrier::{TiltBarrierCost, TiltBarrierError};
 use saddle_quad::dynamics::Plant;
 use saddle_quad::error_system::{AdversaryMap, TrackingGame};
 use saddle_quad::flatness::{Desired, DEFAULT_MAX_TILT};
+use saddle_quad::input_scale::InputScale;
 
 use crate::policy_iteration::{
     nonlinear_policy_iteration, InitialPolicy, NonlinearPiOptions, NonlinearPiProblem, PiError,
@@ -168,6 +169,8 @@ impl PretrainGame {
                 gamma: self.gamma,
                 q: self.q,
                 r: self.r,
+                // Pretraining states the game in SI inputs (its bounds and R are in N, N m).
+                input_scale: InputScale::SI,
             },
         )
     }

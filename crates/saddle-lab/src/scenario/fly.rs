@@ -17,6 +17,7 @@ use saddle_quad::controllers::learned::{
 use saddle_quad::controllers::se3::{Se3Controller, Se3Gains};
 use saddle_quad::dynamics::Plant;
 use saddle_quad::flatness::{FeedForward, FlatnessParams};
+use saddle_quad::input_scale::InputScale;
 use saddle_quad::reference::FlatReference;
 
 use super::{de, ControllerKind, LearnedPreset, NormBound, Scenario, ScenarioError};
@@ -413,6 +414,7 @@ struct Built {
     /// augmented hover game, for its warm start and the critic comparison).
     integral_game: Option<HoverGame>,
     game_map: AdversaryMap,
+    input_scale: InputScale,
     q: nalgebra::DMatrix<f64>,
     r: nalgebra::DMatrix<f64>,
     yaw: f64,
@@ -445,7 +447,14 @@ pub fn error_clip_bound(game: &HoverGame) -> f64 {
             .map(|c| if c.is_finite() { *c } else { 0.0 }),
     );
     let g = game.settings.gamma;
-    (game.d.transpose() * game.p() * e / (g * g)).norm()
+    let mut ua = game.d.transpose() * game.p() * e / (g * g);
+    if game.settings.adversary == AdversaryMap::Matched {
+        // The game's ũ_a to the wrench S ũ_a that the loop bounds (exact in SI units).
+        for (j, s) in game.settings.input_scale.0.iter().enumerate() {
+            ua[j] *= s;
+        }
+    }
+    ua.norm()
 }
 
 fn build(s: &Scenario, log_dir: Option<&Path>) -> Result<Built, FlyError> {
@@ -476,6 +485,7 @@ fn build(s: &Scenario, log_dir: Option<&Path>) -> Result<Built, FlyError> {
     let q = c.q.matrix(12, o, "controller.q")?;
     let r = c.r.matrix(4, o, "controller.r")?;
     let game_map = s.adversary.map;
+    let input_scale = c.input_scale.scale(&s.vehicle);
     let needs_game = c.kind == ControllerKind::Learned
         || s.adversary.kind == super::AdversaryChoice::WorstCaseGare
         || s.adversary.max_norm == Some(NormBound::ErrorClip);
@@ -486,6 +496,7 @@ fn build(s: &Scenario, log_dir: Option<&Path>) -> Result<Built, FlyError> {
             gamma: c.gamma,
             q: scalar(&q, o, "controller.q")?,
             r: scalar(&r, o, "controller.r")?,
+            input_scale,
         };
         Some(settings)
     } else {
@@ -503,6 +514,7 @@ fn build(s: &Scenario, log_dir: Option<&Path>) -> Result<Built, FlyError> {
         .transpose()
         .map_err(|e| failed(o, "hover game", e))?;
     let mut config = s.sim.clone();
+    config.cost.input_scale = input_scale.0;
     if let Some(g) = &game {
         if s.adversary.kind == super::AdversaryChoice::WorstCaseGare {
             let p = g.p();
@@ -531,6 +543,7 @@ fn build(s: &Scenario, log_dir: Option<&Path>) -> Result<Built, FlyError> {
         game,
         integral_game,
         game_map,
+        input_scale,
         q,
         r,
         yaw,
@@ -586,6 +599,7 @@ fn learned_settings(s: &Scenario, b: &Built) -> Result<LearnedSettings, FlyError
     settings.q = scalar(&b.q, o, "controller.q")?;
     let rd = b.r.diagonal();
     settings.r = [rd[0], rd[1], rd[2], rd[3]];
+    settings.input_scale = b.input_scale;
     if let Some(ub) = c.input_bound {
         settings.input_bound = ub;
     }
@@ -697,6 +711,7 @@ pub fn fly_chain_with(
             r: b.r.clone(),
             gamma: c.gamma,
             yaw: b.yaw,
+            input_scale: b.input_scale,
         };
         let mut ctl =
             baselines::build(bk, &b.plant, &opts).map_err(|e| failed(o, "baseline", e))?;
@@ -828,6 +843,7 @@ impl Prepared {
                 r: built.r.clone(),
                 gamma: c.gamma,
                 yaw: built.yaw,
+                input_scale: built.input_scale,
             };
             let mut ctl =
                 baselines::build(bk, &built.plant, &opts).map_err(|e| failed(o, "baseline", e))?;

@@ -347,6 +347,8 @@ fn sim_config(
         r: diagonal::<4>(&controller.r, origin, "controller.r")?,
         ubar: controller.input_bound,
         gamma: controller.gamma,
+        // The vehicle's input scales are set when the run is built (`fly::build`).
+        input_scale: [1.0; 4],
     };
     sim.log = LogConfig {
         rate_hz: output.rate_hz,

@@ -9,6 +9,7 @@ use core::f64::consts::FRAC_PI_8;
 use serde::{Deserialize, Serialize};
 
 use saddle_core::check;
+use saddle_quad::input_scale::InputScale;
 
 use super::error::{join, ScenarioError};
 
@@ -443,8 +444,17 @@ pub struct ControllerSpec {
     pub gamma: f64,
     /// State weight Q (12×12): scalar, diagonal or full, positive definite. Default 1 (I₁₂).
     pub q: WeightSpec,
-    /// Input weight R (4×4): scalar, diagonal or full, positive definite. Default 1 (I₄).
+    /// Input weight R (4×4) on the game's inputs (see `input_scale`): scalar, diagonal or
+    /// full, positive definite. Default 1 (I₄).
     pub r: WeightSpec,
+    /// The units of the game's inputs, `u = S ũ` for the operator and the matched adversary
+    /// (`saddle_quad::input_scale`): `"vehicle"` (default; each channel against the
+    /// vehicle's largest wrench relative to the Bebop 2's, exactly SI on the Bebop 2),
+    /// `"si"` (N and N m on every vehicle) or four positive scales. R, γ's adversary
+    /// penalty, the learned controller, the LQR and H∞ gains, the GARE adversary and the
+    /// run's cost integrals all use them.
+    #[serde(skip_serializing_if = "InputUnits::is_default")]
+    pub input_scale: InputUnits,
     /// Largest commanded tilt |φ|, |θ| (degrees), in (0, 90). Default 40.
     pub tilt_limit_deg: f64,
     /// Saturation bounds ū on the deviation `u_o` per channel `[T, τ_φ, τ_θ, τ_ψ]` (N, N m),
@@ -470,6 +480,87 @@ pub struct ControllerSpec {
     /// collective give way when the rotors cannot produce it; `Mixer::prioritize_attitude`).
     /// Absent: the controller's default (on); `false`: the plain per-rotor clamp.
     pub attitude_priority: Option<bool>,
+}
+
+/// `[controller] input_scale`: the units of the game's inputs.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum InputUnits {
+    /// `"vehicle"`: `saddle_quad::input_scale::InputScale::of_vehicle`.
+    #[default]
+    Vehicle,
+    /// `"si"`: no scaling.
+    Si,
+    /// Four scales `[s_T, s_φ, s_θ, s_ψ]`, each `> 0`.
+    Scale([f64; 4]),
+}
+
+impl InputUnits {
+    const NAMES: [&'static str; 2] = ["vehicle", "si"];
+
+    fn is_default(&self) -> bool {
+        *self == Self::Vehicle
+    }
+
+    /// The scales for `vehicle`.
+    pub fn scale(&self, vehicle: &saddle_quad::vehicle::Vehicle) -> InputScale {
+        match self {
+            Self::Vehicle => InputScale::of_vehicle(vehicle),
+            Self::Si => InputScale::SI,
+            Self::Scale(v) => InputScale(*v),
+        }
+    }
+}
+
+impl Serialize for InputUnits {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Self::Vehicle => s.serialize_str(Self::NAMES[0]),
+            Self::Si => s.serialize_str(Self::NAMES[1]),
+            Self::Scale(v) => v.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for InputUnits {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = InputUnits;
+            fn expecting(&self, f: &mut core::fmt::Formatter) -> core::fmt::Result {
+                write!(f, "\"vehicle\", \"si\" or four positive scales")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<InputUnits, E> {
+                match v {
+                    "vehicle" => Ok(InputUnits::Vehicle),
+                    "si" => Ok(InputUnits::Si),
+                    _ => {
+                        let hint = super::error::did_you_mean(v, InputUnits::NAMES)
+                            .map(|s| format!("; did you mean `{s}`?"))
+                            .unwrap_or_default();
+                        Err(E::custom(format!(
+                            "expected \"vehicle\", \"si\" or four positive scales, found \"{v}\"{hint}"
+                        )))
+                    }
+                }
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut a: A,
+            ) -> Result<InputUnits, A::Error> {
+                let mut v = [0.0; 4];
+                for (i, slot) in v.iter_mut().enumerate() {
+                    *slot = a
+                        .next_element::<f64>()?
+                        .ok_or_else(|| serde::de::Error::invalid_length(i, &"four scales"))?;
+                }
+                if a.next_element::<f64>()?.is_some() {
+                    return Err(serde::de::Error::invalid_length(5, &"four scales"));
+                }
+                Ok(InputUnits::Scale(v))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// `[controller.integral]`: integral action of the learned controller
@@ -549,6 +640,7 @@ impl Default for ControllerSpec {
             gamma: 4.0,
             q: WeightSpec::Scalar(1.0),
             r: WeightSpec::Scalar(1.0),
+            input_scale: InputUnits::Vehicle,
             tilt_limit_deg: 40.0,
             input_bound: None,
             learner: None,
@@ -578,6 +670,11 @@ impl ControllerSpec {
         if let Some(b) = &self.input_bound {
             for (i, x) in b.iter().enumerate() {
                 positive(origin, &format!("controller.input_bound[{i}]"), *x)?;
+            }
+        }
+        if let InputUnits::Scale(v) = &self.input_scale {
+            for (i, x) in v.iter().enumerate() {
+                positive(origin, &format!("controller.input_scale[{i}]"), *x)?;
             }
         }
         let learned_only = [

@@ -148,9 +148,11 @@ impl Default for LogConfig {
     }
 }
 
-/// The game's cost for the metrics: `Q(e) = eᵀ diag(q) e`, `R_s(u_o)` of eq. (16) with
-/// `R = diag(r)` and bounds `ubar` (or the quadratic `u_oᵀ R u_o` without bounds), and γ.
-/// These are the sim's own bookkeeping, the same for every controller.
+/// The game's cost for the metrics: `Q(e) = eᵀ diag(q) e`, `R_s(ũ_o)` of eq. (16) with
+/// `R = diag(r)` and bounds `ubar` (or the quadratic `ũ_oᵀ R ũ_o` without bounds), and γ,
+/// on the game's inputs `ũ = S⁻¹ u` (`saddle_quad::input_scale`; the actuator-matched
+/// adversary's energy is `|S⁻¹ u_a|²`). These are the sim's own bookkeeping, the same for
+/// every controller.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CostConfig {
@@ -164,6 +166,14 @@ pub struct CostConfig {
     pub ubar: Option<[f64; 4]>,
     /// Attenuation level γ of the L2-gain inequality (eq. 62). Default 4 (Section VI).
     pub gamma: f64,
+    /// The input scales `S` of `[T, τ_φ, τ_θ, τ_ψ]` (`ubar` stays in N and N m). Default
+    /// ones (SI).
+    #[serde(skip_serializing_if = "is_si")]
+    pub input_scale: [f64; 4],
+}
+
+fn is_si(s: &[f64; 4]) -> bool {
+    *s == [1.0; 4]
 }
 
 impl Default for CostConfig {
@@ -173,6 +183,7 @@ impl Default for CostConfig {
             r: [1.0; 4],
             ubar: None,
             gamma: 4.0,
+            input_scale: [1.0; 4],
         }
     }
 }
@@ -192,6 +203,9 @@ impl CostConfig {
             }
         }
         positive("cost.gamma", self.gamma)?;
+        for (i, &s) in self.input_scale.iter().enumerate() {
+            positive(&format!("cost.input_scale[{i}]"), s)?;
+        }
         Ok(())
     }
 }

@@ -9,6 +9,7 @@ use saddle_core::saturation::{SaturatedCost, Saturation};
 use saddle_quad::control::{wrap_angle, ControlInput, Controller};
 use saddle_quad::dynamics::{state, PlantState, RigidState};
 use saddle_quad::flatness::Desired;
+use saddle_quad::input_scale::InputScale;
 use saddle_quad::kinematics::EulerTrig;
 use saddle_quad::reference::FlatReference;
 
@@ -21,7 +22,7 @@ use crate::perturb::dryden::{wind_acceleration, DrydenGust};
 use crate::perturb::faults::{Fault, RotorFaults};
 use crate::perturb::measurement::{MeasurementAttack, Window};
 use crate::perturb::signals::SignalRun;
-use crate::perturb::{stream, stream_rng as rng, AdversaryVector};
+use crate::perturb::{stream, stream_rng as rng, AdversaryMap, AdversaryVector};
 
 /// The observer, switched off after its first error.
 struct Obs<'a> {
@@ -101,13 +102,14 @@ pub(super) fn run<R: FlatReference, W: Stopwatch>(
     let mass = plant.vehicle().mass;
 
     // Set-up (allocates; the loop below only pushes into the pre-sized log).
-    let ubar = cfg.cost.ubar.unwrap_or([f64::INFINITY; 4]);
+    let scale = InputScale(cfg.cost.input_scale);
+    let ubar = scale.from_wrench(&cfg.cost.ubar.unwrap_or([f64::INFINITY; 4]));
     let cost =
         SaturatedCost::diagonal(Saturation::new(&ubar).expect("ubar validated"), &cfg.cost.r)
             .expect("r validated");
     let q = cfg.cost.q;
     let yaw0 = sim.reference.reference().flat(0.0).yaw;
-    let adversary = AdversaryRun::new(&pcfg.adversary, map, plant, yaw0);
+    let adversary = AdversaryRun::new(&pcfg.adversary, map, plant, yaw0, &scale);
     let mut signals: Vec<SignalRun> = pcfg
         .signals
         .iter()
@@ -309,8 +311,8 @@ pub(super) fn run<R: FlatReference, W: Stopwatch>(
         watch.lap(Part::Logging);
 
         // R_s and ‖u_a‖² are constant over the period (zero-order hold): exact.
-        stats.cost_integral += dt * cost.cost(u_o.as_slice());
-        stats.ua_energy += dt * ua.norm_squared();
+        stats.cost_integral += dt * cost.cost(&scale.from_wrench(&arr(&u_o)));
+        stats.ua_energy += dt * adversary_energy(&ua, map, &scale);
         stats.periods = k + 1;
 
         for j in 0..sub {
@@ -351,5 +353,16 @@ pub(super) fn run<R: FlatReference, W: Stopwatch>(
         stats,
         observer_error: obs.error,
         timing: watch.timing(),
+    }
+}
+
+/// `|u_a|²` in the game's units: `|S⁻¹ u_a|²` on the actuator-matched map's 4 wrench
+/// channels, the plain `|u_a|²` in SI units and on the force/torque map's 6 channels (N,
+/// N m).
+fn adversary_energy(ua: &AdversaryVector, map: AdversaryMap, scale: &InputScale) -> f64 {
+    if map == AdversaryMap::Matched && !scale.is_si() {
+        (0..4).map(|j| (ua[j] / scale.0[j]).powi(2)).sum()
+    } else {
+        ua.norm_squared()
     }
 }

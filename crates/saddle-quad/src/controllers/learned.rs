@@ -19,7 +19,10 @@
 //!    held and only the weight flow is evaluated at the four stages;
 //! 6. returns `u = u_d + u_o` with `u_a` in [`ControlOutput::adversary`] (in the channels of
 //!    the game's adversary map; the simulation applies it through `k`) and the value
-//!    estimate `V̂ = Wᵀφ(e)` (eq. 30).
+//!    estimate `V̂ = Wᵀφ(e)` (eq. 30). The learner works in the game's inputs `ũ`
+//!    ([`LearnedSettings::input_scale`]); the plant gets `u_o = S ũ_o` and the matched
+//!    adversary `S ũ_a`, so one `R` and one γ mean the same on every vehicle
+//!    ([`crate::input_scale`]).
 //!
 //! # Tilt limit
 //! The learned policy is (near) linear in the game state, so a large position error (the
@@ -96,6 +99,7 @@ use saddle_core::system::DynSystem;
 use crate::control::{AdversaryInput, ControlInput, ControlOutput, Controller, WorkDone};
 use crate::dynamics::Plant;
 use crate::error_system::{AdversaryMap, IntegralTrackingError, TrackingError, TrackingGame};
+use crate::input_scale::InputScale;
 
 /// Number of critic weights of the full quadratic basis on 12 states.
 pub const CRITIC_LEN: usize = 78;
@@ -196,10 +200,14 @@ pub struct LearnedSettings {
     pub gamma: Real,
     /// `Q = q I₁₂` (Section VI: 1).
     pub q: Real,
-    /// `R = diag(r)` (Section VI: I₄).
+    /// `R = diag(r)` on the game's inputs `ũ_o` (Section VI: I₄).
     pub r: [Real; 4],
-    /// Operator bounds `ū` on `u_o` (tanh saturation of eq. 16 with `R_s`); `INFINITY` is
-    /// unbounded (quadratic `uᵀRu`, the GARE's cost). Default: all unbounded.
+    /// The units of the game's inputs, `u = S ũ` for the operator and the matched adversary
+    /// ([`InputScale`]); default [`InputScale::SI`], the paper's.
+    pub input_scale: InputScale,
+    /// Operator bounds `ū` on the physical `u_o` (N, N m; tanh saturation of eq. 16 with
+    /// `R_s`, applied to `ũ_o` as `ū / S`); `INFINITY` is unbounded (quadratic `uᵀRu`, the
+    /// GARE's cost). Default: all unbounded.
     pub input_bound: [Real; 4],
     /// Per-component bound of the error fed to the learner (the tilt-limit mechanism, module
     /// docs); `INFINITY` disables a component's clip.
@@ -316,6 +324,7 @@ impl LearnedSettings {
             gamma: 4.0,
             q: 1.0,
             r: [1.0; 4],
+            input_scale: InputScale::SI,
             input_bound: [Real::INFINITY; 4],
             error_clip: ERROR_CLIP,
             sample_box: SAMPLE_BOX,
@@ -381,6 +390,7 @@ impl LearnedSettings {
             gamma: 4.0,
             q: 1.0,
             r: [1.0; 4],
+            input_scale: InputScale::SI,
             input_bound: [Real::INFINITY; 4],
             error_clip: ERROR_CLIP,
             sample_box: [Real::INFINITY; 12],
@@ -396,6 +406,7 @@ impl LearnedSettings {
         for (i, r) in self.r.iter().enumerate() {
             positive(&format!("r[{i}]"), *r)?;
         }
+        self.input_scale.validate("input_scale")?;
         for (i, c) in self.error_clip.iter().enumerate() {
             positive_bound(&format!("error_clip[{i}]"), *c)?;
         }
@@ -498,6 +509,7 @@ pub struct LearnedGame {
     q: QuadraticState,
     cost: SaturatedCost,
     gamma: Real,
+    scale: InputScale,
 }
 
 impl LearnedGame {
@@ -505,8 +517,13 @@ impl LearnedGame {
     pub fn new(plant: Plant, settings: &LearnedSettings) -> Result<Self, LearnedError> {
         settings.validate()?;
         let system = match (settings.integral, settings.adversary) {
-            (None, map) => GameSystem::Plain(TrackingGame::new(plant, map)),
-            (Some(ia), map) => GameSystem::Integral(IntegralTrackingError::new(plant, map, ia.yaw)),
+            (None, map) => GameSystem::Plain(
+                TrackingGame::new(plant, map).with_input_scale(settings.input_scale),
+            ),
+            (Some(ia), map) => GameSystem::Integral(
+                IntegralTrackingError::new(plant, map, ia.yaw)
+                    .with_input_scale(settings.input_scale),
+            ),
         };
         let n = settings.game_states();
         let mut q = DMatrix::identity(n, n) * settings.q;
@@ -515,7 +532,7 @@ impl LearnedGame {
                 q[(i, i)] = ia.q_i;
             }
         }
-        let sat = Saturation::new(&settings.input_bound)?;
+        let sat = Saturation::new(&settings.input_scale.from_wrench(&settings.input_bound))?;
         let cost = SaturatedCost::diagonal(sat, &settings.r)?;
         let basis =
             match &settings.critic {
@@ -530,7 +547,13 @@ impl LearnedGame {
             q: QuadraticState(q),
             cost,
             gamma: settings.gamma,
+            scale: settings.input_scale,
         })
+    }
+
+    /// The units of the game's inputs ([`LearnedSettings::input_scale`]).
+    pub fn input_scale(&self) -> &InputScale {
+        &self.scale
     }
 
     /// The tracking-error system.
@@ -902,7 +925,10 @@ impl Controller for LearnedController<'_> {
             let t_probe = if learning { t } else { Real::INFINITY };
             self.driver.inputs(t_probe, &mut self.uo, &mut self.ua);
         }
-        let mut u_o = Vector4::from_column_slice(&self.uo);
+        // The learner's inputs are the game's, `ũ`; the plant takes `S ũ` (a product by
+        // exactly 1 on every channel in SI units).
+        let scale = self.game.input_scale();
+        let mut u_o = Vector4::from(scale.to_wrench(&self.uo));
         if !u_o.iter().all(|v| v.is_finite()) {
             u_o = Vector4::zeros();
         }
@@ -913,7 +939,8 @@ impl Controller for LearnedController<'_> {
                 &self.ua,
             )))
         } else {
-            Some(AdversaryInput::Wrench(Vector4::from_column_slice(&self.ua)))
+            let ua = [self.ua[0], self.ua[1], self.ua[2], self.ua[3]];
+            Some(AdversaryInput::Wrench(Vector4::from(scale.to_wrench(&ua))))
         };
         ControlOutput {
             u: input.desired.u + u_o,
