@@ -135,6 +135,18 @@ impl Vehicle {
         }
     }
 
+    /// The Bebop 2 of [`Vehicle::bebop2`] with a rotor speed limit of 600 rad/s instead of
+    /// 1475: a thrust-to-weight ratio of 2.51 (`4 k_f ω_max² / (m ḡ)`), where the BebopS set
+    /// implies 15, far above what such a vehicle has (a Bebop 2 flies at about 2). With it the
+    /// rotor limits bind in the mission's climb and under the adversary, so the saturations
+    /// the paper designs for act; everything else is the Bebop 2's.
+    pub fn bebop2_limited() -> Self {
+        Self {
+            max_rotor_speed: 600.0,
+            ..Self::bebop2()
+        }
+    }
+
     /// Bitcraze Crazyflie 2.x, parameters of RotorPy (`crazyflie_params.py`): m 0.03 kg,
     /// 𝕀 diag(1.43e-5, 1.43e-5, 2.89e-5) kg m², arm 0.043 m, k_η 2.3e-8 N/(rad/s)²,
     /// k_m 7.8e-10 N m/(rad/s)² (so C_M = k_m/k_η ≈ 0.0339 m), τ_m 0.072 s, ω_max 2500 rad/s.
@@ -203,10 +215,11 @@ impl Vehicle {
         }
     }
 
-    /// A preset by name: `"bebop2"`, `"crazyflie"` or `"hummingbird"`.
+    /// A preset by name: `"bebop2"`, `"bebop2_limited"`, `"crazyflie"` or `"hummingbird"`.
     pub fn preset(name: &str) -> Option<Self> {
         match name {
             "bebop2" => Some(Self::bebop2()),
+            "bebop2_limited" => Some(Self::bebop2_limited()),
             "crazyflie" => Some(Self::crazyflie()),
             "hummingbird" => Some(Self::hummingbird()),
             _ => None,
@@ -214,7 +227,7 @@ impl Vehicle {
     }
 
     /// Names accepted by [`Vehicle::preset`].
-    pub const PRESETS: [&'static str; 3] = ["bebop2", "crazyflie", "hummingbird"];
+    pub const PRESETS: [&'static str; 4] = ["bebop2", "bebop2_limited", "crazyflie", "hummingbird"];
 
     /// Moment arm `l` of eq. (8): `L/√2` for the X frame.
     #[inline]

@@ -65,7 +65,7 @@ macro_rules! paper_run {
 
 /// Every run of `saddle paper`, in report order. A file whose `controller.after` names
 /// another is flown right after it, with its controller (the attenuation test).
-pub const RUNS: [PaperRun; 19] = [
+pub const RUNS: [PaperRun; 39] = [
     paper_run!("main.toml", Study::Main, Label::Text("main")),
     paper_run!(
         "attenuation.toml",
@@ -104,6 +104,106 @@ pub const RUNS: [PaperRun; 19] = [
         "push_integral.toml",
         Study::Integral,
         Label::Text("integral action")
+    ),
+    paper_run!(
+        "vehicles_bebop2_learned.toml",
+        Study::Vehicles,
+        Label::Text("bebop2 · learned")
+    ),
+    paper_run!(
+        "vehicles_bebop2_lqr.toml",
+        Study::Vehicles,
+        Label::Text("bebop2 · lqr")
+    ),
+    paper_run!(
+        "vehicles_bebop2_hinf.toml",
+        Study::Vehicles,
+        Label::Text("bebop2 · hinf")
+    ),
+    paper_run!(
+        "vehicles_bebop2_se3.toml",
+        Study::Vehicles,
+        Label::Text("bebop2 · se3")
+    ),
+    paper_run!(
+        "vehicles_bebop2_pid.toml",
+        Study::Vehicles,
+        Label::Text("bebop2 · pid")
+    ),
+    paper_run!(
+        "vehicles_bebop2_limited_learned.toml",
+        Study::Vehicles,
+        Label::Text("bebop2_limited · learned")
+    ),
+    paper_run!(
+        "vehicles_bebop2_limited_lqr.toml",
+        Study::Vehicles,
+        Label::Text("bebop2_limited · lqr")
+    ),
+    paper_run!(
+        "vehicles_bebop2_limited_hinf.toml",
+        Study::Vehicles,
+        Label::Text("bebop2_limited · hinf")
+    ),
+    paper_run!(
+        "vehicles_bebop2_limited_se3.toml",
+        Study::Vehicles,
+        Label::Text("bebop2_limited · se3")
+    ),
+    paper_run!(
+        "vehicles_bebop2_limited_pid.toml",
+        Study::Vehicles,
+        Label::Text("bebop2_limited · pid")
+    ),
+    paper_run!(
+        "vehicles_crazyflie_learned.toml",
+        Study::Vehicles,
+        Label::Text("crazyflie · learned")
+    ),
+    paper_run!(
+        "vehicles_crazyflie_lqr.toml",
+        Study::Vehicles,
+        Label::Text("crazyflie · lqr")
+    ),
+    paper_run!(
+        "vehicles_crazyflie_hinf.toml",
+        Study::Vehicles,
+        Label::Text("crazyflie · hinf")
+    ),
+    paper_run!(
+        "vehicles_crazyflie_se3.toml",
+        Study::Vehicles,
+        Label::Text("crazyflie · se3")
+    ),
+    paper_run!(
+        "vehicles_crazyflie_pid.toml",
+        Study::Vehicles,
+        Label::Text("crazyflie · pid")
+    ),
+    paper_run!(
+        "vehicles_hummingbird_learned.toml",
+        Study::Vehicles,
+        Label::Text("hummingbird · learned")
+    ),
+    paper_run!(
+        "vehicles_hummingbird_lqr.toml",
+        Study::Vehicles,
+        Label::Text("hummingbird · lqr")
+    ),
+    paper_run!(
+        "vehicles_hummingbird_hinf.toml",
+        Study::Vehicles,
+        Label::Text("hummingbird · hinf")
+    ),
+    paper_run!(
+        "vehicles_hummingbird_se3.toml",
+        Study::Vehicles,
+        Label::Text("hummingbird · se3")
+    ),
+    paper_run!(
+        "vehicles_hummingbird_pid.toml",
+        Study::Vehicles,
+        Label::Text("hummingbird · pid")
     ),
 ];
 
@@ -428,6 +528,20 @@ pub fn study_infos(runs: &[RunSpec]) -> Vec<StudyInfo> {
                  augmented hover GARE). The RMS over the last window is the steady offset."
                 .into(),
             figures: f(figure_stems(Study::Integral)),
+        },
+        StudyInfo {
+            key: Study::Vehicles,
+            title: "Every controller on every vehicle, motor lag on".into(),
+            description: "The baselines study's mission and adversary on the Bebop 2, the Bebop 2 \
+                 with a rotor limit of thrust-to-weight 2.5 (`bebop2_limited`; the BebopS set's is \
+                 15, so its rotor limits never bind), the 30 g Crazyflie and the Hummingbird, with \
+                 each vehicle's first-order motor lag on. Q, R and γ weigh the game's inputs in \
+                 each vehicle's own units (`controller.input_scale = \"vehicle\"`: thrust against \
+                 the weight, torques against their range), so one R means the same on all four. \
+                 The controllers' model omits the motor lag; otherwise plant and model agree, so \
+                 the RMS errors rank tracking, not robustness to model error."
+                .into(),
+            figures: f(figure_stems(Study::Vehicles)),
         },
     ]
 }

@@ -82,6 +82,10 @@ fn row(r: &RunSummary) -> String {
     )
 }
 
+/// The vehicles study's bound on the learned controller's RMS position error over the last
+/// window (m): the tracking a user may expect of it on any shipped vehicle.
+pub const VEHICLE_RMS_M: f64 = 0.05;
+
 /// One acceptance check of the paper reproduction, evaluated on the summary.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Check {
@@ -214,6 +218,40 @@ pub fn checks(s: &Summary) -> Vec<Check> {
         detail: rms.map_or("–".into(), |(l, h)| {
             format!("learned {l:.3e} m, H∞ {h:.3e} m")
         }),
+    });
+    let vehicles: Vec<&&RunSummary> = learned
+        .iter()
+        .filter(|r| r.study == Study::Vehicles)
+        .collect();
+    let failing: Vec<&str> = vehicles
+        .iter()
+        .filter(|r| {
+            r.diverged
+                || r.max_tilt_deg > tilt
+                || !r.rms_position_error_m.is_some_and(|e| e <= VEHICLE_RMS_M)
+        })
+        .map(|r| r.name.as_str())
+        .collect();
+    out.push(Check {
+        what: format!(
+            "vehicles study: the learned controller completes on every vehicle with motor lag, \
+             within {tilt}° and {} cm RMS over the last window",
+            100.0 * VEHICLE_RMS_M
+        ),
+        pass: (!vehicles.is_empty()).then_some(failing.is_empty()),
+        detail: if failing.is_empty() {
+            let worst = vehicles
+                .iter()
+                .filter_map(|r| r.rms_position_error_m)
+                .fold(0.0, f64::max);
+            format!(
+                "{} vehicles; largest RMS {}",
+                vehicles.len(),
+                num(Some(worst), 3)
+            )
+        } else {
+            format!("failing: {}", failing.join(", "))
+        },
     });
     if let Some(a) = &s.attack {
         let row = a.rows.iter().find(|r| r.controller == "learned");

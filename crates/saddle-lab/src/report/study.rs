@@ -23,6 +23,8 @@ pub enum Study {
     Baselines,
     /// A constant push with and without integral action.
     Integral,
+    /// Every controller on every shipped vehicle, motor lag on.
+    Vehicles,
 }
 
 impl Study {
@@ -36,6 +38,7 @@ impl Study {
             Study::PaperLiteral => "paper_literal",
             Study::Baselines => "baselines",
             Study::Integral => "integral",
+            Study::Vehicles => "vehicles",
         }
     }
 }
@@ -60,6 +63,7 @@ mod tests {
             Study::PaperLiteral,
             Study::Baselines,
             Study::Integral,
+            Study::Vehicles,
         ] {
             assert_eq!(
                 serde_json::to_string(&s).unwrap(),
