@@ -79,13 +79,13 @@ fn value_iteration_rate_is_the_riccati_flow() {
     let lay = l.layout();
     let mut dy = y.clone();
     l.derivative(0.0, y.as_slice(), dy.as_mut_slice());
-    let w = &y.as_slice()[lay.wc()..lay.wc() + lay.l];
+    let w = lay.split(y.as_slice()).wc;
     let p = basis.p_from_weights(w).unwrap();
     let (a, b, d) = (&sys.a, &sys.b, &sys.d);
     let ric = a.transpose() * &p + &p * a + DMatrix::identity(3, 3) - &p * b * b.transpose() * &p
         + &p * d * d.transpose() * &p / (GAMMA * GAMMA);
     let want = basis.weights_from_p(&(ric * alpha)).unwrap();
-    let got = &dy.as_slice()[lay.wc()..lay.wc() + lay.l];
+    let got = lay.split(dy.as_slice()).wc;
     // Exact Galerkin projection solved by an equilibrated Cholesky of a Gram with condition
     // ~20 (diagnostics): rounding-level agreement.
     assert!(rel(got, want.as_slice()) < 1e-11, "{got:?} vs {want:?}");
@@ -113,9 +113,7 @@ fn least_squares_target_is_policy_evaluation() {
     let y = l.initial_state(&[0.3, -0.2, 0.1]).unwrap();
     l.update_targets(0.0, y.as_slice());
     let lay = l.layout();
-    let p = basis
-        .p_from_weights(&y.as_slice()[lay.wc()..lay.wc() + lay.l])
-        .unwrap();
+    let p = basis.p_from_weights(lay.split(y.as_slice()).wc).unwrap();
     let k = sys.b.transpose() * &p; // R = 1: u = -K x
     let lg = sys.d.transpose() * &p / (GAMMA * GAMMA); // d = L x
     let ac = &sys.a - &sys.b * &k + &sys.d * &lg;
@@ -196,9 +194,7 @@ fn paper_actor_laws_match_finite_differences() {
     let mut dy = y.clone();
     l.derivative(0.0, y.as_slice(), dy.as_mut_slice());
     let ys = y.as_slice();
-    let p = basis
-        .p_from_weights(&ys[lay.wc()..lay.wc() + lay.l])
-        .unwrap();
+    let p = basis.p_from_weights(lay.split(ys).wc).unwrap();
     let xv = DMatrix::from_column_slice(3, 1, &x);
     let grad_v = &p * &xv * 2.0;
     let u_star = -(sys.b.transpose() * &grad_v)[0] * 0.5;
@@ -208,15 +204,15 @@ fn paper_actor_laws_match_finite_differences() {
         0.5 * (o - target).powi(2)
     };
     let h = 1e-6;
-    for (off, alpha, target) in [(lay.wu(), auo, u_star), (lay.wd(), aua, d_star)] {
-        let w: Vec<Real> = ys[off..off + 3].to_vec();
+    let (s, ds) = (lay.split(ys), lay.split(dy.as_slice()));
+    for (w, dw, alpha, target) in [(s.wu, ds.wu, auo, u_star), (s.wd, ds.wd, aua, d_star)] {
         for i in 0..3 {
-            let (mut wp, mut wm) = (w.clone(), w.clone());
+            let (mut wp, mut wm) = (w.to_vec(), w.to_vec());
             wp[i] += h;
             wm[i] -= h;
             let fd = -alpha * (e_u(&wp, target) - e_u(&wm, target)) / (2.0 * h);
             // Quadratic E_u: central difference exact to rounding.
-            assert!((fd - dy[off + i]).abs() < 1e-8, "{fd} vs {}", dy[off + i]);
+            assert!((fd - dw[i]).abs() < 1e-8, "{fd} vs {}", dw[i]);
         }
     }
 }

@@ -33,18 +33,17 @@ fn fixed_point_error(box_scale: f64) -> f64 {
     let mut l = OnlineLearner::new(lg.problem(), s.learner.clone()).unwrap();
     let mut y = l.initial_state(&[0.0; 12]).unwrap();
     let lay = l.layout();
-    let initial = game.critic_rel_error(&y.as_slice()[lay.wc()..lay.wc() + lay.l]);
+    let initial = game.critic_rel_error(lay.split(y.as_slice()).wc);
     let mut prev = f64::INFINITY;
     for _ in 0..25 {
         l.update_targets(0.0, y.as_slice());
         let t = l.ls_target().to_vec();
         prev = game.critic_rel_error(&t);
-        y.as_mut_slice()[lay.wc()..lay.wc() + lay.l].copy_from_slice(&t);
+        lay.split_mut(y.as_mut_slice()).wc.copy_from_slice(&t);
     }
     // Settled: one more Newton step moves the weights by far less than the error left.
     l.update_targets(0.0, y.as_slice());
-    let step =
-        saddle_lab::quad_game::rel_error(l.ls_target(), &y.as_slice()[lay.wc()..lay.wc() + lay.l]);
+    let step = saddle_lab::quad_game::rel_error(l.ls_target(), lay.split(y.as_slice()).wc);
     eprintln!(
         "box x{box_scale}: critic rel error vs hover GARE {initial:.4} -> {prev:.3e} (last Newton step {step:.1e})"
     );

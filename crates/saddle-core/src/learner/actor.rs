@@ -3,6 +3,7 @@
 //! gradient-structured actors that reuse the critic's Jacobian with their own weights.
 
 use super::config::ActorKind;
+use super::online::{AugmentedState, AugmentedStateMut};
 use super::problem::{Layout, PointScratch, Problem};
 use crate::math::Real;
 
@@ -72,24 +73,19 @@ pub(crate) fn policy(
     kind: ActorKind,
     pb: &Problem<'_>,
     lay: &Layout,
-    y: &[Real],
+    y: AugmentedState<'_>,
     x: &[Real],
     sc: &mut PointScratch,
     u: &mut [Real],
     d: &mut [Real],
 ) {
-    let wc = &y[lay.wc()..lay.wc() + lay.l];
     match kind {
-        ActorKind::Greedy => greedy(pb, lay, x, sc, wc, wc, u, d),
-        ActorKind::GradientStructured => {
-            let wu = &y[lay.wu()..lay.wu() + lay.nu];
-            let wd = &y[lay.wd()..lay.wd() + lay.nd];
-            greedy(pb, lay, x, sc, wu, wd, u, d);
-        }
+        ActorKind::Greedy => greedy(pb, lay, x, sc, y.wc, y.wc, u, d),
+        ActorKind::GradientStructured => greedy(pb, lay, x, sc, y.wu, y.wd, u, d),
         ActorKind::Paper => {
-            linear(&y[lay.wu()..lay.wu() + lay.nu], x, u);
+            linear(y.wu, x, u);
             pb.input_cost.make_admissible(u);
-            linear(&y[lay.wd()..lay.wd() + lay.nd], x, d);
+            linear(y.wd, x, d);
         }
     }
 }
@@ -109,7 +105,8 @@ pub(crate) fn actor_sizes(
     }
 }
 
-/// Actor weight rates at `x` with the current critic `W_c`, written into `dy`.
+/// Actor weight rates at `x` with the current critic `W_c`, written into `dy.wu`, `dy.wd`;
+/// `u_t`, `d_t` (`m`, `p` long) are scratch for the paper's actors' targets.
 ///
 /// - Paper (41): `Ẇ_uo = -α_uo Φ (Ŵ_uoᵀΦ + sat(½R⁻¹gᵀ∇φᵀW_c))ᵀ`, `Φ = x`;
 ///   (47): `Ẇ_ua = -α_ua Φ (Ŵ_uaᵀΦ - (1/2γ²)kᵀ∇φᵀW_c)ᵀ` (the printed `W̃_c` read as `Ŵ_c`).
@@ -121,44 +118,40 @@ pub(crate) fn actor_rates(
     alpha_ua: Real,
     pb: &Problem<'_>,
     lay: &Layout,
-    y: &[Real],
-    x: &[Real],
+    y: AugmentedState<'_>,
     sc: &mut PointScratch,
-    dy: &mut [Real],
+    (u_t, d_t): (&mut [Real], &mut [Real]),
+    dy: AugmentedStateMut<'_>,
 ) {
-    let (n, l) = (lay.n, lay.l);
+    let n = lay.n;
+    let (wc, x) = (y.wc, y.x);
     match kind {
         ActorKind::Greedy => {}
         ActorKind::GradientStructured => {
-            let wc = &y[lay.wc()..lay.wc() + l];
             for i in 0..lay.nu {
-                dy[lay.wu() + i] = -alpha_uo * (y[lay.wu() + i] - wc[i]);
+                dy.wu[i] = -alpha_uo * (y.wu[i] - wc[i]);
             }
             for i in 0..lay.nd {
-                dy[lay.wd() + i] = -alpha_ua * (y[lay.wd() + i] - wc[i]);
+                dy.wd[i] = -alpha_ua * (y.wd[i] - wc[i]);
             }
         }
         ActorKind::Paper => {
-            let wc = &y[lay.wc()..lay.wc() + l];
-            // Targets u* and d* of the current critic, into sc.u / sc.d.
-            let (mut u_t, mut d_t) = (core::mem::take(&mut sc.u), core::mem::take(&mut sc.d));
-            greedy(pb, lay, x, sc, wc, wc, &mut u_t, &mut d_t);
+            // Targets u* and d* of the current critic.
+            greedy(pb, lay, x, sc, wc, wc, u_t, d_t);
             for a in 0..lay.m {
-                let wa = &y[lay.wu() + a * n..lay.wu() + (a + 1) * n];
+                let wa = &y.wu[a * n..(a + 1) * n];
                 let e = wa.iter().zip(x).map(|(w, xi)| w * xi).sum::<Real>() - u_t[a];
                 for i in 0..n {
-                    dy[lay.wu() + a * n + i] = -alpha_uo * x[i] * e;
+                    dy.wu[a * n + i] = -alpha_uo * x[i] * e;
                 }
             }
             for b in 0..lay.p {
-                let wb = &y[lay.wd() + b * n..lay.wd() + (b + 1) * n];
+                let wb = &y.wd[b * n..(b + 1) * n];
                 let e = wb.iter().zip(x).map(|(w, xi)| w * xi).sum::<Real>() - d_t[b];
                 for i in 0..n {
-                    dy[lay.wd() + b * n + i] = -alpha_ua * x[i] * e;
+                    dy.wd[b * n + i] = -alpha_ua * x[i] * e;
                 }
             }
-            sc.u = u_t;
-            sc.d = d_t;
         }
     }
 }

@@ -62,8 +62,8 @@
 
 use alloc::vec::Vec;
 
-use super::config::{ConfigError, CriticLaw};
-use super::online::{runaway, DivergenceReason, OnlineLearner, StackModel};
+use super::config::ConfigError;
+use super::online::{runaway, DivergenceReason, OnlineLearner};
 use super::problem::Problem;
 use super::stack::Admission;
 use super::LearnerConfig;
@@ -97,9 +97,10 @@ pub struct LearnerDriver<'a> {
     y: DVector<Real>,
     y_prev: DVector<Real>,
     rk4: Rk4<DVector<Real>>,
-    /// The stack's weight-free Bellman data, when the configuration's rates can read them
-    /// ([`StackModel`]); refreshed after every stack change.
-    model: Option<StackModel>,
+    /// The critic law keeps a model of the stack's weight-free Bellman data, and the
+    /// augmented ODE's right-hand side reads it
+    /// ([`OnlineLearner::derivative_with_model`]).
+    modelled: bool,
     initial_critic: Vec<Real>,
     sample_period: Real,
     target_period: Option<Real>,
@@ -113,21 +114,13 @@ impl<'a> LearnerDriver<'a> {
     /// stack around `x0`.
     pub fn new(pb: Problem<'a>, cfg: LearnerConfig, x0: &[Real]) -> Result<Self, ConfigError> {
         let sample_period = cfg.stack.period;
-        let target_period = match cfg.critic {
-            CriticLaw::LeastSquares { period } => Some(period),
-            _ => None,
-        };
         let mut learner = OnlineLearner::new(pb, cfg)?;
+        let target_period = learner.target_period();
         let y = learner.initial_state(x0)?;
         let lay = learner.layout();
-        let model = learner.stack_model_applies().then(|| {
-            let mut m = learner.new_stack_model();
-            learner.refresh_stack_model(&mut m);
-            m
-        });
         Ok(Self {
-            model,
-            initial_critic: y.as_slice()[lay.wc()..lay.wc() + lay.l].to_vec(),
+            modelled: learner.has_stack_model(),
+            initial_critic: lay.split(y.as_slice()).wc.to_vec(),
             rk4: Rk4::new(&y),
             y_prev: y.clone(),
             y,
@@ -147,9 +140,6 @@ impl<'a> LearnerDriver<'a> {
             OnlineLearner::new(*self.learner.problem(), self.learner.config().clone())?;
         let y = learner.initial_state(x0)?;
         self.learner = learner;
-        if let Some(m) = self.model.as_mut() {
-            self.learner.refresh_stack_model(m);
-        }
         self.y.copy_from(&y);
         self.y_prev.copy_from(&y);
         self.next_sample = 0.0;
@@ -181,8 +171,7 @@ impl<'a> LearnerDriver<'a> {
 
     /// The critic weights `W_c` now.
     pub fn critic(&self) -> &[Real] {
-        let lay = self.learner.layout();
-        &self.y.as_slice()[lay.wc()..lay.wc() + lay.l]
+        self.learner.layout().split(self.y.as_slice()).wc
     }
 
     /// The critic weights as drawn at construction.
@@ -208,9 +197,6 @@ impl<'a> LearnerDriver<'a> {
                 self.counts.offered += 1;
                 if adm != Admission::Rejected {
                     self.counts.admitted += 1;
-                    if let Some(m) = self.model.as_mut() {
-                        self.learner.refresh_stack_model(m);
-                    }
                 }
                 done.offered = Some(adm);
             }
@@ -250,10 +236,10 @@ impl<'a> LearnerDriver<'a> {
     /// returns to the state before it.
     pub fn step(&mut self, t: Real, dt: Real) {
         self.y_prev.copy_from(&self.y);
-        let (learner, model) = (&mut self.learner, &mut self.model);
+        let (learner, modelled) = (&mut self.learner, self.modelled);
         self.rk4.step(
             |tt, yy: &DVector<Real>, dy: &mut DVector<Real>| {
-                derivative(learner, model, tt, yy.as_slice(), dy.as_mut_slice())
+                derivative(learner, modelled, tt, yy.as_slice(), dy.as_mut_slice())
             },
             t,
             &mut self.y,
@@ -268,10 +254,10 @@ impl<'a> LearnerDriver<'a> {
     /// [`undo_step`](Self::undo_step) returns to the state at `t`.
     pub fn integrate(&mut self, dp: &mut Dopri5<DVector<Real>>, t: Real, t1: Real) -> Dopri5Report {
         self.y_prev.copy_from(&self.y);
-        let (learner, model) = (&mut self.learner, &mut self.model);
+        let (learner, modelled) = (&mut self.learner, self.modelled);
         dp.integrate(
             |tt, yy: &DVector<Real>, dy: &mut DVector<Real>| {
-                derivative(learner, model, tt, yy.as_slice(), dy.as_mut_slice())
+                derivative(learner, modelled, tt, yy.as_slice(), dy.as_mut_slice())
             },
             t,
             &mut self.y,
@@ -313,17 +299,18 @@ impl<'a> LearnerDriver<'a> {
     }
 }
 
-/// The augmented ODE's right-hand side: through the stack model when there is one
-/// (the same rates, [`StackModel`]), else [`OnlineLearner::derivative`].
+/// The augmented ODE's right-hand side: through the critic law's stack model when it keeps
+/// one (the same rates up to rounding), else [`OnlineLearner::derivative`].
 fn derivative(
     learner: &mut OnlineLearner<'_>,
-    model: &mut Option<StackModel>,
+    modelled: bool,
     t: Real,
     y: &[Real],
     dy: &mut [Real],
 ) {
-    match model {
-        Some(m) => learner.derivative_with_model(m, t, y, dy),
-        None => learner.derivative(t, y, dy),
+    if modelled {
+        learner.derivative_with_model(t, y, dy);
+    } else {
+        learner.derivative(t, y, dy);
     }
 }

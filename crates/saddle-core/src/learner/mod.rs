@@ -116,6 +116,9 @@ pub use config::{
 };
 pub use driver::{LearnerDriver, ScheduleCounts, Scheduled};
 pub use least_squares::LsCounts;
-pub use online::{Diagnostics, DivergenceReason, OnlineLearner, OnlineRun, RunReport, RunStatus};
+pub use online::{
+    AugmentedState, AugmentedStateMut, Diagnostics, DivergenceReason, OnlineLearner, OnlineRun,
+    RunReport, RunStatus,
+};
 pub use problem::{InputCost, Layout, Problem, QuadraticInput, QuadraticState, StateCost};
 pub use stack::{Admission, HistoryStack};

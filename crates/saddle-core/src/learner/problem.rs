@@ -225,7 +225,8 @@ impl Problem<'_> {
     }
 }
 
-/// Dimensions of the augmented state `[x; W_c; W_u; W_d]`.
+/// Dimensions of the augmented state `[x; W_c; W_u; W_d]`; [`Layout::split`] names its
+/// parts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Layout {
     /// States `n`.
@@ -251,18 +252,6 @@ impl Layout {
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
-    /// Offset of `W_c`.
-    pub fn wc(&self) -> usize {
-        self.n
-    }
-    /// Offset of `W_u`.
-    pub fn wu(&self) -> usize {
-        self.n + self.l
-    }
-    /// Offset of `W_d`.
-    pub fn wd(&self) -> usize {
-        self.n + self.l + self.nu
-    }
 }
 
 /// Scratch for one evaluation at one state (allocated once).
@@ -274,8 +263,6 @@ pub(crate) struct PointScratch {
     pub jac: Vec<Real>,
     pub grad: Vec<Real>,
     pub c: Vec<Real>,
-    pub u: Vec<Real>,
-    pub d: Vec<Real>,
     pub xdot: Vec<Real>,
     pub rho: Vec<Real>,
     pub phi: Vec<Real>,
@@ -290,8 +277,6 @@ impl PointScratch {
             jac: vec![0.0; scratch],
             grad: vec![0.0; n],
             c: vec![0.0; m.max(p)],
-            u: vec![0.0; m],
-            d: vec![0.0; p],
             xdot: vec![0.0; n],
             rho: vec![0.0; l],
             phi: vec![0.0; l],

@@ -741,12 +741,8 @@ impl<'a> LearnedController<'a> {
 
     /// Operator and adversary actor weights (empty for greedy actors).
     pub fn actor_weights(&self) -> (&[Real], &[Real]) {
-        let lay = self.driver.learner().layout();
-        let y = self.driver.state();
-        (
-            &y[lay.wu()..lay.wu() + lay.nu],
-            &y[lay.wd()..lay.wd() + lay.nd],
-        )
+        let y = self.driver.learner().layout().split(self.driver.state());
+        (y.wu, y.wd)
     }
 
     /// The integral states `ξ` (m s; empty without integral action): what the next period
@@ -801,10 +797,9 @@ impl<'a> LearnedController<'a> {
 
     /// `V̂(e) = Wᵀφ(e)` of the current critic at game state `e` (the clipped error).
     fn value(&mut self) -> Real {
-        let lay = self.driver.learner().layout();
-        let (x, w) = self.driver.state().split_at(lay.n);
-        self.game.basis().eval(x, &mut self.phi);
-        w[..lay.l].iter().zip(&self.phi).map(|(a, b)| a * b).sum()
+        let y = self.driver.learner().layout().split(self.driver.state());
+        self.game.basis().eval(y.x, &mut self.phi);
+        y.wc.iter().zip(&self.phi).map(|(a, b)| a * b).sum()
     }
 
     fn inside_sample_box(&self) -> bool {
