@@ -130,7 +130,7 @@ pub enum Stop {
     /// Also stop at the first stack period `t` at which the run has converged: `t` is at
     /// least one criteria window in, the critic is not held
     /// ([`OnlineLearner::critic_held`]), `‖W(t) - W(t - window)‖ <= settle_tol ‖W(t)‖`, and
-    /// the stack's HJI residual is at most `residual_tol` ([`Criteria`](super::Criteria)):
+    /// the stack's HJI residual is at most `residual_tol` ([`Criteria`](crate::learner::Criteria)):
     /// the test applied at the horizon, applied every `cfg.stack.period`.
     Converged,
 }
