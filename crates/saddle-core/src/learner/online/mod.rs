@@ -3,12 +3,17 @@
 //!
 //! - [`state`]: the typed split of the augmented state into its four parts;
 //! - `workspace`: every scratch buffer, lent by `&mut` to the step that needs it;
-//! - `critic_law`: one type per critic tuning law ([`CriticLaw`](super::CriticLaw)) behind one small trait;
+//! - `critic_law`: one type per critic tuning law ([`CriticLaw`](super::CriticLaw)) behind
+//!   one small trait;
 //! - `stack_model`: the value-iteration flow's stack term kept between stack changes;
 //! - [`run`]: [`OnlineRun`], the learner integrated to a horizon, and its report.
 //!
-//! [`OnlineLearner`] itself holds the game, the history stack and the generators
-//! (`Context`), the critic law chosen at construction, and the workspace.
+//! [`OnlineLearner`] itself holds the game, the history stack and the probe (`Context`),
+//! the critic law chosen at construction, and the workspace. The split is what the
+//! borrow checker needs as much as the reader: a step borrows the state it reads, the law
+//! it runs and the scratch it writes as three disjoint parts, so no buffer is ever moved
+//! out of the learner and back, and a new critic law is one more type, not one more arm in
+//! every match of the derivative.
 
 use alloc::boxed::Box;
 use alloc::vec;
@@ -380,8 +385,8 @@ impl<'a> OnlineLearner<'a> {
 
     /// Offers the current point (Algorithm 2 lines 8-11); call every stack period.
     pub fn sample(&mut self, t: Real, y: &[Real]) -> Admission {
-        let n = self.cx.lay.n;
-        let adm = self.offer(Some(t), y, &y[..n]);
+        let x = self.cx.lay.split(y).x;
+        let adm = self.offer(Some(t), y, x);
         self.refresh_stack_data();
         adm
     }
@@ -531,7 +536,7 @@ impl<'a> OnlineLearner<'a> {
     /// `y`'s state part before the next call.
     ///
     /// When the weight rates do not read the state ([`Self::weight_rates_state_free`], the
-    /// least-squares default) the state part is held (`dy[..n] = 0`) and only the weight
+    /// least-squares default) the state part is held (`ẋ = 0`) and only the weight
     /// rates are evaluated at the stages: the model's prediction of `x` over the period
     /// (eq. 13 under the policies and the probe) would only be discarded. The weights, `u`
     /// and `d` are then exactly those of [`Self::inputs_and_step`], at the cost of one
