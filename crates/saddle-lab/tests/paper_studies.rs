@@ -59,11 +59,29 @@ fn every_study_runs_end_to_end_short() {
             .count(),
         5
     );
+    // The sweep studies: every vehicle with every controller, and every mismatch case with
+    // and without the adversary for every controller.
+    for (study, n) in [
+        (saddle_lab::report::Study::Vehicles, 4 * 5),
+        (saddle_lab::report::Study::Mismatch, 8 * 2 * 5),
+    ] {
+        assert_eq!(
+            s.runs.iter().filter(|r| r.study == study).count(),
+            n,
+            "{study}"
+        );
+    }
     for r in &s.runs {
         assert!(r.error.is_none(), "{} not flown: {:?}", r.name, r.error);
         assert!(r.sim_time_s > 0.0, "{}", r.name);
-        assert!(
+        // The sweep studies' files say `output.log = false` (100 runs).
+        let sweep = matches!(
+            r.study,
+            saddle_lab::report::Study::Vehicles | saddle_lab::report::Study::Mismatch
+        );
+        assert_eq!(
             dir.join("logs").join(format!("{}.csv", r.name)).is_file(),
+            !sweep,
             "log of {}",
             r.name
         );
@@ -111,7 +129,7 @@ fn every_study_runs_end_to_end_short() {
             .unwrap()
             .with_duration(2.0)
             .unwrap();
-        if s.controller.after.is_some() {
+        if s.controller.after.is_some() || s.sweep.is_some() {
             continue;
         }
         let f = scenario::fly::fly(&s, Some(&alone)).unwrap_or_else(|e| panic!("{e}"));
@@ -123,7 +141,8 @@ fn every_study_runs_end_to_end_short() {
         );
         compared += 1;
     }
-    assert_eq!(compared, RUNS.len() - 1);
+    // Less the attenuation test and the two sweep files (`saddle sweep` flies those).
+    assert_eq!(compared, RUNS.len() - 3);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -161,9 +180,10 @@ fn paper_files_are_exactly_the_paper_runs() {
             s.description
         );
     }
-    // 17 files, 16 leaders: the attenuation test is flown after the main run.
+    // Every file is one leader, but the attenuation test (flown after the main run) and the
+    // two sweep files, which are their points: 20 vehicle runs and 80 mismatch runs.
     let specs = studies(&PaperConfig::default()).unwrap();
-    assert_eq!(specs.len(), RUNS.len() - 1);
+    assert_eq!(specs.len(), RUNS.len() - 3 + 20 + 80);
     let main = specs.iter().find(|r| r.name == "main").unwrap();
     assert_eq!(main.chain().len(), 2);
     assert_eq!(main.chain()[1].name, "attenuation");

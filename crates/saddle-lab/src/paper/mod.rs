@@ -2,7 +2,8 @@
 //! runs, flown in parallel, written as logs, figures, `summary.json` and `report.md`.
 //!
 //! Every run is a shipped scenario file under `scenarios/paper/` ([`RUNS`], embedded with
-//! `include_str!` so the binary works from any folder): the main mission (Figs 2-7), the
+//! `include_str!` so the binary works from any folder), or a point of a shipped sweep file
+//! (the vehicles and model-mismatch studies: `saddle sweep` flies the same file): the main mission (Figs 2-7), the
 //! noise study (Figs 8-10: the main run and five measurement-noise levels, two low and three
 //! high), the buffer study (Figs 11-13: no data, a small, the original and a large history
 //! stack), the paper-literal configuration, the baselines on the same mission and adversary,
@@ -37,6 +38,9 @@ pub enum Label {
     Text(&'static str),
     /// `noise σ = <position noise> m`, read from the file.
     NoiseSigma,
+    /// The file is a sweep (`[sweep]`): one run per point, each labelled with its
+    /// parameters' values (`crazyflie · learned`).
+    SweepValues,
 }
 
 /// One shipped file of the paper and how the report presents it.
@@ -65,7 +69,7 @@ macro_rules! paper_run {
 
 /// Every run of `saddle paper`, in report order. A file whose `controller.after` names
 /// another is flown right after it, with its controller (the attenuation test).
-pub const RUNS: [PaperRun; 39] = [
+pub const RUNS: [PaperRun; 21] = [
     paper_run!("main.toml", Study::Main, Label::Text("main")),
     paper_run!(
         "attenuation.toml",
@@ -105,106 +109,8 @@ pub const RUNS: [PaperRun; 39] = [
         Study::Integral,
         Label::Text("integral action")
     ),
-    paper_run!(
-        "vehicles_bebop2_learned.toml",
-        Study::Vehicles,
-        Label::Text("bebop2 · learned")
-    ),
-    paper_run!(
-        "vehicles_bebop2_lqr.toml",
-        Study::Vehicles,
-        Label::Text("bebop2 · lqr")
-    ),
-    paper_run!(
-        "vehicles_bebop2_hinf.toml",
-        Study::Vehicles,
-        Label::Text("bebop2 · hinf")
-    ),
-    paper_run!(
-        "vehicles_bebop2_se3.toml",
-        Study::Vehicles,
-        Label::Text("bebop2 · se3")
-    ),
-    paper_run!(
-        "vehicles_bebop2_pid.toml",
-        Study::Vehicles,
-        Label::Text("bebop2 · pid")
-    ),
-    paper_run!(
-        "vehicles_bebop2_limited_learned.toml",
-        Study::Vehicles,
-        Label::Text("bebop2_limited · learned")
-    ),
-    paper_run!(
-        "vehicles_bebop2_limited_lqr.toml",
-        Study::Vehicles,
-        Label::Text("bebop2_limited · lqr")
-    ),
-    paper_run!(
-        "vehicles_bebop2_limited_hinf.toml",
-        Study::Vehicles,
-        Label::Text("bebop2_limited · hinf")
-    ),
-    paper_run!(
-        "vehicles_bebop2_limited_se3.toml",
-        Study::Vehicles,
-        Label::Text("bebop2_limited · se3")
-    ),
-    paper_run!(
-        "vehicles_bebop2_limited_pid.toml",
-        Study::Vehicles,
-        Label::Text("bebop2_limited · pid")
-    ),
-    paper_run!(
-        "vehicles_crazyflie_learned.toml",
-        Study::Vehicles,
-        Label::Text("crazyflie · learned")
-    ),
-    paper_run!(
-        "vehicles_crazyflie_lqr.toml",
-        Study::Vehicles,
-        Label::Text("crazyflie · lqr")
-    ),
-    paper_run!(
-        "vehicles_crazyflie_hinf.toml",
-        Study::Vehicles,
-        Label::Text("crazyflie · hinf")
-    ),
-    paper_run!(
-        "vehicles_crazyflie_se3.toml",
-        Study::Vehicles,
-        Label::Text("crazyflie · se3")
-    ),
-    paper_run!(
-        "vehicles_crazyflie_pid.toml",
-        Study::Vehicles,
-        Label::Text("crazyflie · pid")
-    ),
-    paper_run!(
-        "vehicles_hummingbird_learned.toml",
-        Study::Vehicles,
-        Label::Text("hummingbird · learned")
-    ),
-    paper_run!(
-        "vehicles_hummingbird_lqr.toml",
-        Study::Vehicles,
-        Label::Text("hummingbird · lqr")
-    ),
-    paper_run!(
-        "vehicles_hummingbird_hinf.toml",
-        Study::Vehicles,
-        Label::Text("hummingbird · hinf")
-    ),
-    paper_run!(
-        "vehicles_hummingbird_se3.toml",
-        Study::Vehicles,
-        Label::Text("hummingbird · se3")
-    ),
-    paper_run!(
-        "vehicles_hummingbird_pid.toml",
-        Study::Vehicles,
-        Label::Text("hummingbird · pid")
-    ),
+    paper_run!("vehicles.toml", Study::Vehicles, Label::SweepValues),
+    paper_run!("mismatch.toml", Study::Mismatch, Label::SweepValues),
 ];
 
 /// The controller's name in logs and tables: the kind, `learned-paper-literal` for the
@@ -326,11 +232,38 @@ pub fn studies(cfg: &PaperConfig) -> Result<Vec<RunSpec>, PaperError> {
     let mut specs: Vec<(String, RunSpec)> = Vec::new();
     for run in &RUNS {
         let s = read_run(run, cfg)?;
+        if s.sweep.is_some() {
+            for p in crate::sweep::expand(&s)? {
+                let label = match run.label {
+                    Label::SweepValues => sweep_label(&p.params),
+                    Label::Text(t) => t.to_string(),
+                    Label::NoiseSigma => crate::sweep::describe(&p.params),
+                };
+                specs.push((
+                    run.file.to_string(),
+                    RunSpec {
+                        name: p.scenario.name.clone(),
+                        study: run.study,
+                        description: format!(
+                            "{} ({})",
+                            s.description,
+                            crate::sweep::describe(&p.params)
+                        ),
+                        label,
+                        controller: controller_name(&p.scenario.controller),
+                        scenario: p.scenario,
+                        then: None,
+                    },
+                ));
+            }
+            continue;
+        }
         let label = match run.label {
             Label::Text(t) => t.to_string(),
             Label::NoiseSigma => {
                 format!("noise σ = {} m", s.perturbations.measurement.noise.position)
             }
+            Label::SweepValues => s.name.clone(),
         };
         specs.push((
             run.file.to_string(),
@@ -373,6 +306,18 @@ pub fn studies(cfg: &PaperConfig) -> Result<Vec<RunSpec>, PaperError> {
         )));
     }
     Ok(out)
+}
+
+/// A sweep point's legend: its parameters' values joined by ` · ` (strings unquoted).
+fn sweep_label(params: &[(String, toml::Value)]) -> String {
+    params
+        .iter()
+        .map(|(_, v)| match v {
+            toml::Value::String(s) => s.clone(),
+            other => other.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join(" · ")
 }
 
 /// What a [`Backend`] returns for one flown mission.
@@ -542,6 +487,18 @@ pub fn study_infos(runs: &[RunSpec]) -> Vec<StudyInfo> {
                  the RMS errors rank tracking, not robustness to model error."
                 .into(),
             figures: f(figure_stems(Study::Vehicles)),
+        },
+        StudyInfo {
+            key: Study::Mismatch,
+            title: "Model mismatch: the plant is not the model".into(),
+            description: "Every controller and the feed-forward are designed on the nominal Bebop 2 \
+                 and flown on a plant that differs (`[truth]`): mass +15 %, inertia ±20 %, \
+                 rotational drag 17×/9× the model's, a 30 ms motor lag, 1 cm position noise, and \
+                 the model without drag; the first case is the exact model. Each without an \
+                 adversary and with the baselines study's. This table, not the nominal one, ranks \
+                 the controllers: only here does a controller gain or lose by what it does not know."
+                .into(),
+            figures: f(figure_stems(Study::Mismatch)),
         },
     ]
 }

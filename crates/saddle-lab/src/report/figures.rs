@@ -684,7 +684,7 @@ pub fn figure_stems(study: Study) -> &'static [&'static str] {
         Study::Buffer => &BUFFER_FIGURES,
         Study::Attenuation => &ATTENUATION_FIGURES,
         Study::Baselines => &BASELINE_FIGURES,
-        Study::PaperLiteral | Study::Integral | Study::Vehicles => &[],
+        Study::PaperLiteral | Study::Integral | Study::Vehicles | Study::Mismatch => &[],
     }
 }
 

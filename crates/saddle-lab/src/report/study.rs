@@ -25,6 +25,8 @@ pub enum Study {
     Integral,
     /// Every controller on every shipped vehicle, motor lag on.
     Vehicles,
+    /// Every controller on a plant that differs from its model.
+    Mismatch,
 }
 
 impl Study {
@@ -39,6 +41,7 @@ impl Study {
             Study::Baselines => "baselines",
             Study::Integral => "integral",
             Study::Vehicles => "vehicles",
+            Study::Mismatch => "mismatch",
         }
     }
 }
@@ -64,6 +67,7 @@ mod tests {
             Study::Baselines,
             Study::Integral,
             Study::Vehicles,
+            Study::Mismatch,
         ] {
             assert_eq!(
                 serde_json::to_string(&s).unwrap(),

@@ -459,7 +459,13 @@ pub fn error_clip_bound(game: &HoverGame) -> f64 {
 
 fn build(s: &Scenario, log_dir: Option<&Path>) -> Result<Built, FlyError> {
     let o = s.origin.as_str();
+    // The model every controller and the feed-forward are built on; the simulation flies
+    // the truth when the file gives one.
     let plant = Plant::new(s.vehicle, s.plant).map_err(|e| failed(o, "plant", e))?;
+    let true_plant = match &s.truth {
+        Some(t) => Plant::new(t.vehicle, t.plant).map_err(|e| failed(o, "true plant", e))?,
+        None => plant,
+    };
     let reference = s.reference.build(o)?;
     // The hover linearization is taken at the reference's heading at t = 0.
     let yaw = reference.flat(0.0).yaw;
@@ -529,7 +535,7 @@ fn build(s: &Scenario, log_dir: Option<&Path>) -> Result<Built, FlyError> {
             config.perturb.max_norm = Some(error_clip_bound(g));
         }
     }
-    let sim = Sim::new(plant, ff, config).map_err(|e| match e {
+    let sim = Sim::new(true_plant, ff, config).map_err(|e| match e {
         crate::sim::SimError::Config { .. } => FlyError::Input(super::sim_error(e, o)),
         other => failed(o, "simulation", other),
     })?;

@@ -51,13 +51,14 @@ use error::join;
 pub const SCHEMA_VERSION: i64 = 1;
 
 /// The keys a scenario file may hold at its top level.
-pub const TOP_LEVEL_KEYS: [&str; 13] = [
+pub const TOP_LEVEL_KEYS: [&str; 14] = [
     "schema_version",
     "name",
     "description",
     "seed",
     "vehicle",
     "plant",
+    "truth",
     "reference",
     "controller",
     "adversary",
@@ -85,6 +86,10 @@ pub struct Scenario {
     pub vehicle: Vehicle,
     /// Which plant terms are on. Default [`PlantConfig::default`].
     pub plant: PlantConfig,
+    /// The plant the simulation flies, when it differs from the model `vehicle` and `plant`
+    /// that every controller and the feed-forward are designed on ([`Truth`]). Default none:
+    /// the model is exact.
+    pub truth: Option<Truth>,
     /// The trajectory to track. Default the paper's circle.
     pub reference: ReferenceSpec,
     /// The controller. Default the learned one at γ = 4, Q = I₁₂, R = I₄, 40° tilt.
@@ -244,18 +249,9 @@ pub fn from_table(
         .map(|v| de::read::<u64>(v, "seed", origin))
         .unwrap_or(Ok(0))?;
 
-    let vehicle = read_vehicle(&doc, origin)?;
-    let plant: PlantConfig = de::read(
-        &toml::Value::Table(de::section(&doc, "plant", origin)?),
-        "plant",
-        origin,
-    )?;
-    plant.validate().map_err(|e| match e {
-        saddle_quad::dynamics::PlantError::Config { field, problem } => {
-            ScenarioError::invalid(origin, join("plant", field), problem)
-        }
-        other => ScenarioError::invalid(origin, "plant", other.to_string()),
-    })?;
+    let vehicle = read_vehicle(&vehicle_table(&doc, origin)?, origin, "vehicle")?;
+    let plant = read_plant(&de::section(&doc, "plant", origin)?, origin, "plant")?;
+    let truth = read_truth(&doc, origin)?;
     let reference = read_reference(&de::section(&doc, "reference", origin)?, origin)?;
     reference.validate(origin)?;
     // Build once so construction-only checks (polynomial fits) surface as input errors.
@@ -300,6 +296,7 @@ pub fn from_table(
         seed,
         vehicle,
         plant,
+        truth,
         reference,
         controller,
         adversary,
@@ -453,29 +450,108 @@ pub fn sim_error(e: SimError, origin: &str) -> ScenarioError {
     }
 }
 
-fn read_vehicle(doc: &toml::Table, origin: &str) -> Result<Vehicle, ScenarioError> {
-    use crate::vehicle_file::VehicleFileError as E;
+/// The simulated plant when it is not the model (`[truth]`): the model's `[vehicle]` and
+/// `[plant]` tables with the keys of `[truth.vehicle]` and `[truth.plant]` laid over them
+/// (nested tables such as `drag` merged key by key). Every controller, its game and the
+/// feed-forward are built on the model; only the simulation flies the truth. A comparison
+/// in which every controller knows the plant exactly ranks nothing (DESIGN.md §9).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Truth {
+    /// The true vehicle.
+    pub vehicle: Vehicle,
+    /// The true plant terms.
+    pub plant: PlantConfig,
+}
+
+/// The `[vehicle]` table, the Bebop 2 preset when it is empty.
+fn vehicle_table(doc: &toml::Table, origin: &str) -> Result<toml::Table, ScenarioError> {
     let mut table = de::section(doc, "vehicle", origin)?;
     if table.is_empty() {
         table.insert("preset".into(), toml::Value::String("bebop2".into()));
     }
-    crate::vehicle_file::vehicle_from_table(&table, origin).map_err(|e| match e {
+    Ok(table)
+}
+
+fn read_plant(table: &toml::Table, origin: &str, at: &str) -> Result<PlantConfig, ScenarioError> {
+    let plant: PlantConfig = de::read(&toml::Value::Table(table.clone()), at, origin)?;
+    plant.validate().map_err(|e| match e {
+        saddle_quad::dynamics::PlantError::Config { field, problem } => {
+            ScenarioError::invalid(origin, join(at, field), problem)
+        }
+        other => ScenarioError::invalid(origin, at, other.to_string()),
+    })?;
+    Ok(plant)
+}
+
+/// Lays the keys of `over` on `base`, merging tables present in both.
+fn overlay(base: &mut toml::Table, over: &toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => overlay(b, o),
+            _ => {
+                base.insert(k.clone(), v.clone());
+            }
+        }
+    }
+}
+
+fn read_truth(doc: &toml::Table, origin: &str) -> Result<Option<Truth>, ScenarioError> {
+    if !doc.contains_key("truth") {
+        return Ok(None);
+    }
+    let truth = de::section(doc, "truth", origin)?;
+    const KEYS: [&str; 2] = ["vehicle", "plant"];
+    if let Some(k) = truth.keys().find(|k| !KEYS.contains(&k.as_str())) {
+        let hint = error::did_you_mean(k, KEYS)
+            .map(|s| format!("; did you mean `{s}`?"))
+            .unwrap_or_default();
+        return Err(ScenarioError::new(
+            ErrorKind::UnknownKey,
+            origin,
+            join("truth", k),
+            format!("unknown key (known: vehicle, plant){hint}"),
+        ));
+    }
+    let part = |key: &str| match truth.get(key) {
+        None => Ok(toml::Table::new()),
+        Some(toml::Value::Table(t)) => Ok(t.clone()),
+        Some(other) => Err(ScenarioError::new(
+            ErrorKind::Type,
+            origin,
+            join("truth", key),
+            format!("expected a table, found {}", other.type_str()),
+        )),
+    };
+    let mut vehicle = vehicle_table(doc, origin)?;
+    overlay(&mut vehicle, &part("vehicle")?);
+    let mut plant = de::section(doc, "plant", origin)?;
+    overlay(&mut plant, &part("plant")?);
+    Ok(Some(Truth {
+        vehicle: read_vehicle(&vehicle, origin, "truth.vehicle")?,
+        plant: read_plant(&plant, origin, "truth.plant")?,
+    }))
+}
+
+/// The vehicle of a `[vehicle]`-like table; errors name `at` (`vehicle`, `truth.vehicle`).
+fn read_vehicle(table: &toml::Table, origin: &str, at: &str) -> Result<Vehicle, ScenarioError> {
+    use crate::vehicle_file::VehicleFileError as E;
+    crate::vehicle_file::vehicle_from_table(table, origin).map_err(|e| match e {
         E::Invalid { source, .. } => {
             use saddle_quad::vehicle::VehicleError;
             match source {
                 VehicleError::Field(e) => {
-                    let field = format!("vehicle.{}", e.field);
+                    let field = format!("{at}.{}", e.field);
                     ScenarioError::field(origin, e.renamed(field))
                 }
                 other @ VehicleError::CannotHover { .. } => {
-                    ScenarioError::invalid(origin, "vehicle", other.to_string())
+                    ScenarioError::invalid(origin, at, other.to_string())
                 }
             }
         }
         E::UnknownPreset { name, .. } => ScenarioError::new(
             ErrorKind::Type,
             origin,
-            "vehicle.preset",
+            join(at, "preset"),
             format!(
                 "unknown preset `{name}` (known: {}){}",
                 Vehicle::PRESETS.join(", "),
@@ -489,16 +565,20 @@ fn read_vehicle(doc: &toml::Table, origin: &str) -> Result<Vehicle, ScenarioErro
             // "missing field `vehicle.inertia` (...)": recover the field for the path.
             let m = message.trim_start_matches("[vehicle]: ").to_string();
             let (kind, field) = if let Some((_, given, _)) = error::parse_unknown(&m) {
-                (ErrorKind::UnknownKey, join("vehicle", &given))
+                (ErrorKind::UnknownKey, join(at, &given))
             } else if let Some(rest) = m.strip_prefix("missing field `") {
-                let f = rest.split('`').next().unwrap_or("vehicle").to_string();
+                let f = rest.split('`').next().unwrap_or("vehicle");
+                let f = match f.strip_prefix("vehicle") {
+                    Some(rest) => format!("{at}{rest}"),
+                    None => f.to_string(),
+                };
                 (ErrorKind::Missing, f)
             } else {
-                (ErrorKind::Type, "vehicle".to_string())
+                (ErrorKind::Type, at.to_string())
             };
             ScenarioError::new(kind, origin, field, error::with_suggestion(&m))
         }
-        other => ScenarioError::invalid(origin, "vehicle", other.to_string()),
+        other => ScenarioError::invalid(origin, at, other.to_string()),
     })
 }
 
