@@ -76,6 +76,8 @@ pub fn run(args: &PaperArgs) -> Result<(), Failure> {
             "not flown"
         } else if r.diverged {
             "diverged"
+        } else if r.crash.is_some() {
+            "crashed"
         } else {
             "ok"
         };

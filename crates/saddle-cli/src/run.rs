@@ -147,7 +147,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         m.rms_position_error_m,
         m.max_tilt_deg
     );
-    if status == FlightStatus::Diverged {
+    if matches!(status, FlightStatus::Diverged | FlightStatus::Crashed) {
         outln!("  {}", result.diagnostic);
     }
     outln!("  wrote {}", out.display());

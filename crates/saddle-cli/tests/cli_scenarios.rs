@@ -206,3 +206,59 @@ fn a_megabyte_input_is_not_echoed_whole() {
     );
     assert!(e.contains("more characters)"), "{e}");
 }
+
+/// All four rotors off at 1 s in a hover 2 m up: the vehicle falls 2 m from rest and meets
+/// the ground at sqrt(2 g h) = 6.26 m/s (less the little the H-inf loop slowed it in the
+/// first instant of the fault). `run` and `sweep` report it as `crashed`, exit 0 (a result),
+/// and a mission into the ground is refused at load time (exit 2).
+#[test]
+fn a_flight_into_the_ground_is_crashed_and_a_reference_below_it_is_refused() {
+    let d = tmp("ground");
+    let f = d.join("off.toml");
+    let mut text = String::from(
+        "schema_version = 1\n[reference]\nkind = \"hover\"\nposition = [0.0, 0.0, -2.0]\n\
+         [controller]\nkind = \"hinf\"\n[adversary]\nkind = \"none\"\n\
+         [sim]\nduration = 5.0\nmetrics_window = 4.0\ninitial = { on_reference = true }\n",
+    );
+    for rotor in 1..=4 {
+        text += &format!(
+            "[[perturbations.faults]]\nkind = \"rotor_loss\"\nrotor = {rotor}\nfraction = 1.0\ntime = 1.0\n"
+        );
+    }
+    text += "[sweep]\nlist = [{ \"sim.ground\" = 0.0 }, { \"sim.ground\" = \"none\" }]\n";
+    std::fs::write(&f, &text).unwrap();
+    let o = saddle(&["run", f.to_str().unwrap(), "--out", "o"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("off: crashed ("), "{out}");
+    assert!(out.contains("hit the ground at t = "), "{out}");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("o/result.json")).unwrap()).unwrap();
+    assert_eq!(r["status"], "crashed");
+    // Free fall from 2 m takes 0.64 s after the fault at 1 s.
+    let t = r["metrics"]["sim_time_s"].as_f64().unwrap();
+    assert!((1.6..1.7).contains(&t), "crashed at {t} s");
+
+    let o = saddle(&["sweep", f.to_str().unwrap(), "--out", "s"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(d.join("s/results.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 2, "{csv}");
+    assert!(rows[0].contains(",crashed,"), "{csv}");
+    // Free flight: the same fall is no crash (it falls 78 m in the 4 s left).
+    assert!(!rows[1].contains(",crashed,"), "{csv}");
+
+    let bad = d.join("under.toml");
+    std::fs::write(
+        &bad,
+        "schema_version = 1\n[reference]\ncenter = [0.0, 0.0, 24.0]\n",
+    )
+    .unwrap();
+    let o = saddle(&["run", bad.to_str().unwrap()], &d);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("under.toml: field `reference.center[2]`"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -251,6 +251,7 @@ impl Backend for Synthetic {
         let flown = Flown {
             trace: tr,
             divergence: (spec.name == "cmp_pid").then(|| "t = 1 s: synthetic".to_string()),
+            crash: None,
             critic_rel_error: None,
             critic_updates_skipped: None,
             critic_learned: None,

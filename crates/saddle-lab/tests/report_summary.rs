@@ -292,3 +292,50 @@ fn attack_check_fails_plainly_when_the_learned_gain_exceeds_gamma() {
     let back: Summary = serde_json::from_str(&s.to_json().unwrap()).unwrap();
     assert_eq!(back, s);
 }
+
+#[test]
+fn a_crashed_run_says_so_in_summary_and_report() {
+    let tr = known(1.0, 1.0, 1.0, 0.1, 35.0);
+    let facts = |crash: Option<&str>| RunFacts {
+        study: saddle_lab::report::Study::Main,
+        controller: "learned".into(),
+        crash: crash.map(str::to_string),
+        gamma: 4.0,
+        wall_time_s: 1.0,
+        ..Default::default()
+    };
+    let mut crashed = RunSummary::from_trace(&tr, facts(Some("t = 1.64 s at 6.15 m/s")), 30.0);
+    crashed.name = "main".into();
+    let mut flown = RunSummary::from_trace(&tr, facts(None), 30.0);
+    flown.name = "noise1".into();
+    let summary = Summary {
+        schema_version: SUMMARY_SCHEMA_VERSION,
+        settings: settings(),
+        total_wall_time_s: 2.0,
+        threads: 2,
+        runs: vec![crashed, flown],
+        attack: None,
+    };
+    let json: Value = serde_json::from_str(&summary.to_json().unwrap()).unwrap();
+    assert_eq!(json["runs"][0]["crash"], "t = 1.64 s at 6.15 m/s");
+    // Absent, not null, where nothing crashed: the summaries of flights that did not crash keep
+    // their bytes.
+    assert!(json["runs"][1].get("crash").is_none());
+    let back: Summary = serde_json::from_value(json).unwrap();
+    assert_eq!(back.runs[0].crash, summary.runs[0].crash);
+    let studies = [StudyInfo {
+        key: saddle_lab::report::Study::Main,
+        title: "Main mission".into(),
+        description: "d".into(),
+        figures: vec![],
+    }];
+    let md = render_report(&summary, &studies, &[]);
+    assert!(md.contains("**crashed** (t = 1.64 s at 6.15 m/s)"), "{md}");
+    let checks = saddle_lab::report::markdown::checks(&summary);
+    let c = checks
+        .iter()
+        .find(|c| c.what.contains("does not diverge"))
+        .unwrap();
+    assert_eq!(c.pass, Some(false));
+    assert!(c.detail.contains("main (crashed)"), "{}", c.detail);
+}

@@ -693,3 +693,70 @@ fn events_and_bands_the_run_cannot_have_are_errors() {
         "above 200 m/s",
     );
 }
+
+#[test]
+fn references_and_starts_below_the_ground_name_their_key() {
+    use ErrorKind::Invalid as I;
+    // NED: altitude h is z = -h, so `z = +24` is 24 m underground (the likely sign mistake).
+    check(
+        "[reference]\ncenter = [0.0, 0.0, 24.0]",
+        "reference.center[2]",
+        I,
+        "altitude -24 m, below the ground at 0 m",
+    );
+    check(
+        "[reference]\nkind = \"figure8\"\ncenter = [0.0, 0.0, 1.0]",
+        "reference.center[2]",
+        I,
+        "below the ground",
+    );
+    check(
+        "[reference]\nkind = \"hover\"\nposition = [0.0, 0.0, 3.0]",
+        "reference.position[2]",
+        I,
+        "below the ground",
+    );
+    // A helix from 2 m up sinking at 0.5 m/s meets the ground at 4 s, inside a 10 s run.
+    check(
+        "[reference]\nkind = \"helix\"\ncenter = [0.0, 0.0, -2.0]\nvertical_speed = 0.5\n\
+         [sim]\nduration = 10.0\nmetrics_window = 5.0",
+        "reference.vertical_speed",
+        I,
+        "below the ground at t = 4.002 s",
+    );
+    check(
+        "[reference]\nkind = \"waypoints\"\npoints = [{ time = 0.0, position = [0.0, 0.0, -1.0] }, \
+         { time = 5.0, position = [0.0, 0.0, 2.0] }]\n[sim]\nduration = 5.0\nmetrics_window = 5.0",
+        "reference.points[1].position[2]",
+        I,
+        "below the ground",
+    );
+    // A raised ground: 24 m up is fine, 30 m is not.
+    check(
+        "[sim]\nground = 30.0",
+        "reference.center[2]",
+        I,
+        "altitude 24 m, below the ground at 30 m",
+    );
+    check(
+        "[sim.initial]\nposition = [0.0, 0.0, 0.5]",
+        "sim.initial.position[2]",
+        I,
+        "the start is below the ground",
+    );
+    check(
+        "[sim]\nground = \"nowhere\"",
+        "sim.ground",
+        ErrorKind::Type,
+        "\"none\"",
+    );
+    check("[sim]\ntouchdown_speed = 0.0", "sim.touchdown_speed", I, "");
+    check("[sim]\nground = nan", "sim.ground", I, "");
+    // Free flight has no ground to be below.
+    let free = doc(
+        "[reference]\ncenter = [0.0, 0.0, 24.0]\n[sim]\nground = \"none\"\n\
+                    [sim.initial]\nposition = [0.0, 0.0, 24.0]",
+    );
+    let s = scenario::parse(&free, "free.toml").unwrap();
+    assert_eq!(s.sim.ground, saddle_lab::sim::Ground::None);
+}

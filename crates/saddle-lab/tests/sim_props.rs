@@ -92,7 +92,7 @@ proptest! {
         prop_assert!(!rows.is_empty());
         let mut last = (-1.0, 0.0, 0.0);
         for (k, row) in rows.iter().enumerate() {
-            if k + 1 < rows.len() || !r.status.diverged() {
+            if k + 1 < rows.len() || r.status.stopped_at().is_none() {
                 // 100 Hz grid; times are k * 2 ms products, exact to an ulp of t.
                 prop_assert!((row.t - k as f64 * 0.01).abs() < 1e-12, "t {} at {k}", row.t);
             }
@@ -102,7 +102,9 @@ proptest! {
         }
         match &r.status {
             SimStatus::Completed => prop_assert_eq!(rows.last().unwrap().t, 0.3),
-            SimStatus::Diverged { t, .. } => prop_assert_eq!(rows.last().unwrap().t, *t),
+            SimStatus::Diverged { t, .. } | SimStatus::Crashed { t, .. } => {
+                prop_assert_eq!(rows.last().unwrap().t, *t)
+            }
         }
         let again = sim.run(&mut Pd::for_vehicle(&v));
         prop_assert_eq!(&again.log, &r.log);

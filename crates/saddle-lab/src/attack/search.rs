@@ -164,7 +164,7 @@ pub struct Evaluation {
     pub gain: f64,
     /// Largest tilt (degrees).
     pub max_tilt_deg: f64,
-    /// Time (s) at which the flight diverged, if it did: the attack broke the loop.
+    /// Time (s) at which the flight diverged or crashed, if it did: the attack broke the loop.
     pub diverged_at_s: Option<f64>,
 }
 
@@ -183,10 +183,8 @@ pub fn evaluate(prepared: &Prepared, rows: Vec<Vec<f64>>) -> Result<Evaluation, 
         ratio,
         gain: ratio.sqrt(),
         max_tilt_deg: r.stats.max_tilt.to_degrees(),
-        diverged_at_s: match r.status {
-            crate::sim::SimStatus::Diverged { t, .. } => Some(t),
-            crate::sim::SimStatus::Completed => None,
-        },
+        // A crash ends the flight as a divergence does: the attack broke the loop.
+        diverged_at_s: r.status.stopped_at(),
     })
 }
 

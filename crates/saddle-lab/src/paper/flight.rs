@@ -41,8 +41,17 @@ pub fn trace_of(log: &Log, name: &str, label: &str) -> Trace {
 
 fn divergence(status: &SimStatus) -> Option<String> {
     match status {
-        SimStatus::Completed => None,
         SimStatus::Diverged { t, check, .. } => Some(format!("t = {t:.2} s: {check:?}")),
+        SimStatus::Completed | SimStatus::Crashed { .. } => None,
+    }
+}
+
+fn crash(status: &SimStatus) -> Option<String> {
+    match status {
+        SimStatus::Crashed {
+            t, contact_speed, ..
+        } => Some(format!("t = {t:.2} s at {contact_speed:.2} m/s")),
+        SimStatus::Completed | SimStatus::Diverged { .. } => None,
     }
 }
 
@@ -99,6 +108,7 @@ impl Backend for ScenarioBackend {
             .map(|(run, f)| Flown {
                 trace: trace_of(&f.result.log, &run.name, &run.label),
                 divergence: divergence(&f.result.status),
+                crash: crash(&f.result.status),
                 critic_rel_error: f.critic_rel_error,
                 critic_updates_skipped: f.stack.map(|s| (s.held_updates, s.rejected_targets)),
                 critic_learned: f.stack.map(|s| s.learning() == Learning::Learned),

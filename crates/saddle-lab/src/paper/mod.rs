@@ -282,6 +282,8 @@ pub struct Flown {
     pub trace: Trace,
     /// Divergence diagnostic, `None` if completed.
     pub divergence: Option<String>,
+    /// Crash diagnostic (time and contact speed), `None` unless it hit the ground.
+    pub crash: Option<String>,
     /// Critic error vs the hover GARE weights at the start and the end (learned runs).
     pub critic_rel_error: Option<(f64, f64)>,
     /// Learned runs: least-squares updates held (stack could not identify the critic) and
@@ -490,6 +492,7 @@ pub fn run_paper(
                     let continues = run.continues();
                     let facts = RunFacts {
                         divergence: f.divergence.clone(),
+                        crash: f.crash.clone(),
                         critic_rel_error_vs_gare: f.critic_rel_error.map(|c| c.1),
                         critic_rel_error_vs_gare_initial: f.critic_rel_error.map(|c| c.0),
                         critic_held_updates: f.critic_updates_skipped.map(|c| c.0),

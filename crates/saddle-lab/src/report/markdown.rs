@@ -57,6 +57,9 @@ fn row(r: &RunSummary) -> String {
     let status = match (&r.error, &r.divergence) {
         (Some(e), _) => format!("**not flown** ({e})"),
         (None, Some(d)) => format!("**diverged** ({d})"),
+        (None, None) if r.crash.is_some() => {
+            format!("**crashed** ({})", r.crash.as_deref().unwrap_or_default())
+        }
         (None, None) if r.critic_learned == Some(false) => "completed, **not learned**".into(),
         (None, None) => "completed".into(),
     };
@@ -112,10 +115,14 @@ pub fn checks(s: &Summary) -> Vec<Check> {
         .iter()
         .filter(|r| paper.contains(&r.study))
         .collect();
-    let diverged: Vec<&str> = paper_runs
+    // A crash stops a run as surely as a divergence does.
+    let diverged: Vec<String> = paper_runs
         .iter()
-        .filter(|r| r.diverged)
-        .map(|r| r.name.as_str())
+        .filter(|r| r.diverged || r.crash.is_some())
+        .map(|r| match r.crash {
+            Some(_) => format!("{} (crashed)", r.name),
+            None => r.name.clone(),
+        })
         .collect();
     out.push(Check {
         what: "default learned controller does not diverge in any of the paper's runs".into(),

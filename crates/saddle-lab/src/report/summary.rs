@@ -32,6 +32,10 @@ pub struct RunSummary {
     pub diverged: bool,
     /// The divergence diagnostic (time, check, state), if it diverged.
     pub divergence: Option<String>,
+    /// The crash (time, contact speed), if the run hit the ground faster than the touchdown
+    /// speed; absent otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crash: Option<String>,
     /// Why the run could not be flown at all (set-up failure), if so.
     pub error: Option<String>,
     /// RMS of `|ξ − ξ_d|` over the last `window_s` seconds, m.
@@ -96,6 +100,8 @@ pub struct RunFacts {
     pub description: String,
     /// Divergence diagnostic, `None` if the run completed.
     pub divergence: Option<String>,
+    /// Crash diagnostic, `None` unless the run hit the ground.
+    pub crash: Option<String>,
     /// Set-up failure, `None` if the run was flown.
     pub error: Option<String>,
     /// γ of the design.
@@ -154,6 +160,7 @@ impl RunSummary {
             description: facts.description,
             diverged: facts.divergence.is_some(),
             divergence: facts.divergence,
+            crash: facts.crash,
             error: facts.error,
             rms_position_error_m: finite(stats.map(|s| s.rms)),
             max_position_error_m: finite(stats.map(|s| s.max)),

@@ -122,7 +122,7 @@ pub const METRICS: [MetricColumn; 12] = [
         name: "diverged_at_s",
         value: |f| match &f.result.status {
             SimStatus::Diverged { t, .. } => *t,
-            SimStatus::Completed => f64::NAN,
+            SimStatus::Completed | SimStatus::Crashed { .. } => f64::NAN,
         },
     },
     MetricColumn {
@@ -160,15 +160,10 @@ impl Flight {
         METRICS.iter().map(|c| (c.value)(self)).collect()
     }
 
-    /// Empty when completed; else which check fired, when, and the state.
+    /// Empty when completed; else what stopped the run (the divergence check, or the ground
+    /// and the contact speed), when, and the state.
     pub fn diagnostic(&self) -> String {
-        match &self.result.status {
-            SimStatus::Completed => String::new(),
-            SimStatus::Diverged { t, check, state } => {
-                let state: Vec<String> = state.iter().map(|x| format!("{x}")).collect();
-                format!("{check:?} at t = {t} s; state [{}]", state.join(" "))
-            }
-        }
+        self.result.status.diagnostic()
     }
 }
 
@@ -180,14 +175,27 @@ pub enum FlightStatus {
     Completed,
     /// A divergence check stopped it ([`RunResult::diagnostic`] says which).
     Diverged,
+    /// It hit the ground faster than the touchdown speed ([`RunResult::diagnostic`] says
+    /// when and how fast).
+    Crashed,
 }
 
 impl FlightStatus {
+    /// The status word of the loop's `status`.
+    pub fn of(status: &SimStatus) -> Self {
+        match status {
+            SimStatus::Completed => Self::Completed,
+            SimStatus::Diverged { .. } => Self::Diverged,
+            SimStatus::Crashed { .. } => Self::Crashed,
+        }
+    }
+
     /// The word `saddle run` prints and result.json holds.
     pub fn as_str(self) -> &'static str {
         match self {
             Self::Completed => "completed",
             Self::Diverged => "diverged",
+            Self::Crashed => "crashed",
         }
     }
 }
@@ -281,11 +289,7 @@ impl RunResult {
             name: s.name.clone(),
             scenario: s.origin.clone(),
             seed: s.seed,
-            status: if flight.result.status.diverged() {
-                FlightStatus::Diverged
-            } else {
-                FlightStatus::Completed
-            },
+            status: FlightStatus::of(&flight.result.status),
         }
     }
 

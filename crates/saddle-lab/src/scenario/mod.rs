@@ -12,7 +12,8 @@
 //!                             # (se3: attitude_priority = true | false)
 //! [adversary]                 # kind = learned | worst_case_gare | none; map, signals, max_norm
 //! [perturbations]             # measurement (noise, bias, ramps, dropouts), gust, faults, disturbance
-//! [sim]                       # duration, control_period, plant_step, initial, divergence
+//! [sim]                       # duration, control_period, plant_step, initial, divergence,
+//!                             # ground (altitude m | "none"), touchdown_speed
 //! [output]                    # log, rate_hz, measured
 //! [sweep]                     # seeds, grid, list (only for `saddle sweep`)
 //! ```
@@ -259,7 +260,7 @@ pub fn from_table(
     let reference = read_reference(&de::section(&doc, "reference", origin)?, origin)?;
     reference.validate(origin)?;
     // Build once so construction-only checks (polynomial fits) surface as input errors.
-    reference.build(origin)?;
+    let built = reference.build(origin)?;
     let section = |key: &str| -> Result<toml::Value, ScenarioError> {
         Ok(toml::Value::Table(de::section(&doc, key, origin)?))
     };
@@ -286,6 +287,7 @@ pub fn from_table(
         &perturbations,
         &output,
     )?;
+    check_ground(&reference, &built, &sim, origin)?;
     let sweep = match doc.get("sweep") {
         None => None,
         Some(_) => Some(crate::sweep::SweepSpec::from_table(
@@ -396,6 +398,80 @@ fn sim_config(
         ));
     }
     Ok(sim)
+}
+
+/// A mission into the ground, or a start below it, is refused when the file is read, naming
+/// the key: with NED axes altitude `h` is `z = -h`, and `z = +24` for 24 m up is the likely
+/// mistake. The reference is checked on the loop's control grid over the whole run.
+fn check_ground(
+    reference: &ReferenceSpec,
+    built: &saddle_quad::reference::AnyReference,
+    sim: &SimConfig,
+    origin: &str,
+) -> Result<(), ScenarioError> {
+    use saddle_quad::reference::FlatReference;
+    let Some(ground) = sim.ground.altitude() else {
+        return Ok(());
+    };
+    let under = |z: f64| {
+        format!(
+            "z = {z} m is altitude {} m, below the ground at {ground} m (sim.ground; NED: z is \
+             down, altitude h is z = -h)",
+            -z
+        )
+    };
+    if let Some((t, altitude, _)) =
+        crate::sim::reference_below_ground(built, sim.ground, sim.duration, sim.control_period)
+    {
+        let z = -altitude;
+        let (field, problem) = match reference {
+            ReferenceSpec::Circle(c) => ("reference.center[2]".to_string(), under(c.center[2])),
+            ReferenceSpec::Figure8(f) => ("reference.center[2]".to_string(), under(f.center[2])),
+            ReferenceSpec::Hover(h) => ("reference.position[2]".to_string(), under(h.position[2])),
+            ReferenceSpec::Helix(h) if sim.ground.below(h.center[2]) => {
+                ("reference.center[2]".to_string(), under(h.center[2]))
+            }
+            ReferenceSpec::Helix(h) => (
+                "reference.vertical_speed".to_string(),
+                format!(
+                    "{} m/s (NED: positive sinks) takes the helix below the ground at t = {t} s: {}",
+                    h.vertical_speed,
+                    under(z)
+                ),
+            ),
+            ReferenceSpec::Waypoints(w) => match w
+                .points
+                .iter()
+                .position(|p| sim.ground.below(p.position[2]))
+            {
+                Some(i) => (
+                    format!("reference.points[{i}].position[2]"),
+                    under(w.points[i].position[2]),
+                ),
+                None => (
+                    "reference.points".to_string(),
+                    format!(
+                        "the polynomial between the waypoints dips below the ground at t = {t} s: {}",
+                        under(z)
+                    ),
+                ),
+            },
+        };
+        return Err(ScenarioError::invalid(origin, field, problem));
+    }
+    let start = if sim.initial.on_reference {
+        built.flat(0.0).position.z + sim.initial.position[2]
+    } else {
+        sim.initial.position[2]
+    };
+    if sim.ground.below(start) {
+        return Err(ScenarioError::invalid(
+            origin,
+            "sim.initial.position[2]",
+            format!("the start is below the ground: {}", under(start)),
+        ));
+    }
+    Ok(())
 }
 
 /// The diagonal of a weight the simulation's cost integral uses (it takes diagonal Q, R).

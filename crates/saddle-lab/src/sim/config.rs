@@ -5,7 +5,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use saddle_core::check::{finite_all, non_negative, positive, positive_bound as bound, FieldError};
+use saddle_core::check::{
+    finite, finite_all, non_negative, positive, positive_bound as bound, FieldError,
+};
 
 use crate::perturb::PerturbConfig;
 
@@ -32,6 +34,20 @@ pub enum SimError {
         /// Why.
         #[source]
         source: saddle_quad::flatness::FlatnessError,
+    },
+    /// The reference passes below the ground plane: a mission into the ground (with NED,
+    /// a positive `z` is below the origin's altitude; altitude `h` is `z = -h`).
+    #[error(
+        "reference below the ground at t = {t} s: altitude {altitude} m under the ground at {ground} m \
+         (NED: altitude h is z = -h)"
+    )]
+    ReferenceBelowGround {
+        /// First time on the control grid below the ground.
+        t: f64,
+        /// The reference's altitude there (m, `-z_d`).
+        altitude: f64,
+        /// The ground's altitude (m).
+        ground: f64,
     },
 }
 
@@ -124,6 +140,91 @@ impl DivergenceBounds {
             .into());
         }
         Ok(())
+    }
+}
+
+/// The ground: a horizontal plane at an altitude (m, up; NED `z = -altitude`), or none for
+/// free flight. The loop has no contact model: the plane is a stop, not a force. Below it while
+/// descending faster than [`SimConfig::touchdown_speed`] the run ends as
+/// [`crate::sim::SimStatus::Crashed`]; slower, the vehicle is taken as resting on the plane or
+/// leaving it (the paper's mission starts on the ground at rest and takes off).
+///
+/// In a file: a number (the altitude) or `"none"`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Ground {
+    /// A plane at this altitude (m, up from the inertial origin).
+    Altitude(f64),
+    /// No ground: free flight (an airborne start, or a study of the controller alone).
+    None,
+}
+
+impl Default for Ground {
+    /// The plane through the origin, where the paper's vehicle starts at rest.
+    fn default() -> Self {
+        Ground::Altitude(0.0)
+    }
+}
+
+impl Ground {
+    /// The string that names [`Ground::None`].
+    pub const NONE: &'static str = "none";
+
+    /// The altitude of the plane, `None` for free flight.
+    pub fn altitude(self) -> Option<f64> {
+        match self {
+            Ground::Altitude(a) => Some(a),
+            Ground::None => None,
+        }
+    }
+
+    /// True when NED position `z` is strictly below the plane (altitude `-z` under it).
+    #[inline]
+    pub fn below(self, z: f64) -> bool {
+        match self {
+            Ground::Altitude(a) => -z < a,
+            Ground::None => false,
+        }
+    }
+}
+
+impl Serialize for Ground {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Ground::Altitude(a) => s.serialize_f64(*a),
+            Ground::None => s.serialize_str(Self::NONE),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Ground {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = Ground;
+            fn expecting(&self, f: &mut core::fmt::Formatter) -> core::fmt::Result {
+                write!(f, "an altitude in m or \"{}\"", Ground::NONE)
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Ground, E> {
+                Ok(Ground::Altitude(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Ground, E> {
+                Ok(Ground::Altitude(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Ground, E> {
+                Ok(Ground::Altitude(v as f64))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Ground, E> {
+                if v == Ground::NONE {
+                    Ok(Ground::None)
+                } else {
+                    Err(E::custom(format!(
+                        "expected an altitude in m or \"{}\", found \"{v}\"",
+                        Ground::NONE
+                    )))
+                }
+            }
+        }
+        d.deserialize_any(V)
     }
 }
 
@@ -224,6 +325,12 @@ pub struct SimConfig {
     pub cost: CostConfig,
     /// Window (s) at the end of the run for the RMS and max position error. Default 30 s.
     pub metrics_window: f64,
+    /// The ground plane. Default altitude 0, the paper's start.
+    pub ground: Ground,
+    /// Fastest descent (m/s, `> 0`) at which meeting the ground is a touchdown, not a crash.
+    /// Default 1 m/s: the speed of a 5 cm drop, a firm landing for a small quadrotor's legs,
+    /// and far below the 20 m/s a vehicle reaches after 2 s without thrust.
+    pub touchdown_speed: f64,
     /// Adversary, exogenous signals, gusts, measurement attacks and faults.
     pub perturb: PerturbConfig,
 }
@@ -240,6 +347,8 @@ impl Default for SimConfig {
             log: LogConfig::default(),
             cost: CostConfig::default(),
             metrics_window: 30.0,
+            ground: Ground::default(),
+            touchdown_speed: 1.0,
             perturb: PerturbConfig::default(),
         }
     }
@@ -309,6 +418,10 @@ impl SimConfig {
         }
         self.cost.validate()?;
         positive("metrics_window", self.metrics_window)?;
+        if let Ground::Altitude(a) = self.ground {
+            finite("ground", a)?;
+        }
+        positive("touchdown_speed", self.touchdown_speed)?;
         self.perturb.validate(self.duration, self.control_period)?;
         Ok(())
     }

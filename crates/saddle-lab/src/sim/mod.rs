@@ -8,6 +8,7 @@
 //!   X_d, V_d, u_d      <- FeedForward::desired(t_k)                     (eq. 11)
 //!   e                  <- [X - X_d; V - V_d] of the true state           (eq. 12)
 //!   stop if diverged   (non-finite, position error, speed, rate, tilt)
+//!   stop if crashed    (below the ground, descending faster than the touchdown speed)
 //!   y                  <- measurement attacks / dropouts of the true state
 //!   u, û_a, V̂          <- controller.control(t_k, Δ, y, desired)
 //!   u_a                <- adversary (learned û_a / GARE γ⁻² kᵀPe / none) + signals, clipped
@@ -69,7 +70,7 @@ use saddle_quad::flatness::FeedForward;
 use saddle_quad::reference::FlatReference;
 
 pub use config::{
-    CostConfig, DivergenceBounds, InitialState, LogConfig, SimConfig, SimError, MAX_PERIODS,
+    CostConfig, DivergenceBounds, Ground, InitialState, LogConfig, SimConfig, SimError, MAX_PERIODS,
 };
 pub use divergence::DivergenceCheck;
 pub use log::{CsvWriter, Fanout, Log, LogRow, Observer};
@@ -92,12 +93,58 @@ pub enum SimStatus {
         /// step).
         state: [f64; 16],
     },
+    /// The vehicle went below the ground ([`SimConfig::ground`]) descending faster than
+    /// [`SimConfig::touchdown_speed`]: a flight no vehicle survives, whatever the loop's
+    /// runaway bounds say.
+    Crashed {
+        /// The first control instant below the ground (s).
+        t: f64,
+        /// The descent speed `ż` there (m/s, NED: positive down).
+        contact_speed: f64,
+        /// The 16-state plant vector `[X; V; ω]` at `t`.
+        state: [f64; 16],
+    },
 }
 
 impl SimStatus {
     /// True for [`SimStatus::Diverged`].
     pub fn diverged(&self) -> bool {
         matches!(self, SimStatus::Diverged { .. })
+    }
+
+    /// True for [`SimStatus::Crashed`].
+    pub fn crashed(&self) -> bool {
+        matches!(self, SimStatus::Crashed { .. })
+    }
+
+    /// When the run stopped before its duration (diverged or crashed), `None` if it completed.
+    pub fn stopped_at(&self) -> Option<f64> {
+        match self {
+            SimStatus::Completed => None,
+            SimStatus::Diverged { t, .. } | SimStatus::Crashed { t, .. } => Some(*t),
+        }
+    }
+
+    /// Empty when completed; else what stopped the run, when, and the state.
+    pub fn diagnostic(&self) -> String {
+        let state = |s: &[f64; 16]| -> String {
+            let s: Vec<String> = s.iter().map(|x| format!("{x}")).collect();
+            s.join(" ")
+        };
+        match self {
+            SimStatus::Completed => String::new(),
+            SimStatus::Diverged { t, check, state: s } => {
+                format!("{check:?} at t = {t} s; state [{}]", state(s))
+            }
+            SimStatus::Crashed {
+                t,
+                contact_speed,
+                state: s,
+            } => format!(
+                "hit the ground at t = {t} s descending at {contact_speed} m/s; state [{}]",
+                state(s)
+            ),
+        }
     }
 }
 
@@ -160,6 +207,25 @@ impl SimResult {
     }
 }
 
+/// The first control instant `t = k Δ` in `[0, duration]` at which `reference` is below
+/// `ground`, with its altitude and the ground's, or `None` (always `None` without ground).
+/// The control grid is where the loop reads the reference, so it is where a mission into the
+/// ground would be flown.
+pub fn reference_below_ground<R: FlatReference>(
+    reference: &R,
+    ground: Ground,
+    duration: f64,
+    control_period: f64,
+) -> Option<(f64, f64, f64)> {
+    let g = ground.altitude()?;
+    let n = (duration / control_period).round() as usize;
+    (0..=n).find_map(|k| {
+        let t = k as f64 * control_period;
+        let z = reference.flat(t).position.z;
+        ground.below(z).then_some((t, -z, g))
+    })
+}
+
 /// A configured simulation: plant, reference and settings, validated once; run it with any
 /// number of controllers.
 #[derive(Clone, Debug)]
@@ -184,12 +250,39 @@ impl<R: FlatReference> Sim<R> {
         {
             return Err(SimError::Reference { t, source });
         }
+        if let Some((t, altitude, ground)) = reference_below_ground(
+            reference.reference(),
+            config.ground,
+            config.duration,
+            config.control_period,
+        ) {
+            return Err(SimError::ReferenceBelowGround {
+                t,
+                altitude,
+                ground,
+            });
+        }
         let sim = Self {
             plant,
             reference,
             config,
             timing: false,
         };
+        let z0 = run::initial_state(&sim)[saddle_quad::dynamics::state::POS + 2];
+        if let Some(g) = sim
+            .config
+            .ground
+            .altitude()
+            .filter(|_| sim.config.ground.below(z0))
+        {
+            return Err(SimError::config(
+                "initial.position[2]",
+                format!(
+                    "the start is at altitude {} m, below the ground at {g} m (NED: altitude h is z = -h)",
+                    -z0
+                ),
+            ));
+        }
         let theta = run::initial_state(&sim)[saddle_quad::dynamics::state::THETA];
         let limit = sim.plant.config().pitch_limit;
         if theta.abs() > limit {

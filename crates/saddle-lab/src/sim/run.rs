@@ -216,6 +216,18 @@ pub(super) fn run<R: FlatReference, W: Stopwatch>(
             };
             break;
         }
+        let descent = rigid[state::VEL + 2];
+        if cfg.ground.below(rigid[state::POS + 2]) && descent > cfg.touchdown_speed {
+            let r = row(t, &rigid, &desired, &e, &held, &stats, tilt);
+            obs.call(|o| o.sample(&r));
+            log.rows.push(r);
+            status = SimStatus::Crashed {
+                t,
+                contact_speed: descent,
+                state: arr(&s),
+            };
+            break;
+        }
         if k == n {
             if k % dec == 0 {
                 let r = row(t, &rigid, &desired, &e, &held, &stats, tilt);

@@ -3,7 +3,7 @@
 //! Runs are independent and seeded by their own scenario, so running them on a rayon pool of
 //! any size gives the same rows in the same order (results are collected by index). A run
 //! that panics becomes a `failed` row with the panic message; a diverging run is a
-//! `diverged` row. Either way the sweep carries on. A [`Cancel`] flag stops it between runs:
+//! `diverged` row and one into the ground a `crashed` row. Either way the sweep carries on. A [`Cancel`] flag stops it between runs:
 //! no run starts once it is set, and the runs in flight finish.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -15,6 +15,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::PlannedRun;
+use crate::sim::SimStatus;
 
 /// How a run ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -23,16 +24,20 @@ pub enum RunStatus {
     Completed,
     /// A divergence check fired (the diagnostic says which, when and where).
     Diverged,
+    /// The vehicle hit the ground faster than the touchdown speed (the diagnostic says when
+    /// and how fast).
+    Crashed,
     /// It could not run (a build error at run time, or a panic).
     Failed,
 }
 
 impl RunStatus {
-    /// `completed`, `diverged` or `failed`, as in the results table.
+    /// `completed`, `diverged`, `crashed` or `failed`, as in the results table.
     pub fn as_str(&self) -> &'static str {
         match self {
             RunStatus::Completed => "completed",
             RunStatus::Diverged => "diverged",
+            RunStatus::Crashed => "crashed",
             RunStatus::Failed => "failed",
         }
     }
@@ -42,6 +47,7 @@ impl RunStatus {
         match s {
             "completed" => Some(RunStatus::Completed),
             "diverged" => Some(RunStatus::Diverged),
+            "crashed" => Some(RunStatus::Crashed),
             "failed" => Some(RunStatus::Failed),
             _ => None,
         }
@@ -200,10 +206,10 @@ impl RunOne for FlightRunner {
         let n = crate::scenario::fly::METRIC_COLUMNS.len();
         match crate::scenario::fly::fly(&run.scenario, ctx.log_dir.as_deref()) {
             Ok(f) => RunOutcome {
-                status: if f.result.status.diverged() {
-                    RunStatus::Diverged
-                } else {
-                    RunStatus::Completed
+                status: match f.result.status {
+                    SimStatus::Completed => RunStatus::Completed,
+                    SimStatus::Diverged { .. } => RunStatus::Diverged,
+                    SimStatus::Crashed { .. } => RunStatus::Crashed,
                 },
                 diagnostic: f.diagnostic(),
                 metrics: f.metric_values(),

@@ -113,13 +113,15 @@ pub fn params(plant: &Plant) -> FlatnessParams {
         .unwrap()
 }
 
-/// Bebop 2 (default switches) holding the origin.
+/// Bebop 2 (default switches) holding the origin, in free flight.
 pub fn hover_sim(config: SimConfig) -> Sim<AnyReference> {
     hover_sim_with(PlantConfig::default(), config)
 }
 
-/// Bebop 2 with `plant_config` holding the origin.
-pub fn hover_sim_with(plant_config: PlantConfig, config: SimConfig) -> Sim<AnyReference> {
+/// Bebop 2 with `plant_config` holding the origin, in free flight: the origin stands for a
+/// point in the air (these tests start below and around it), so the run has no ground.
+pub fn hover_sim_with(plant_config: PlantConfig, mut config: SimConfig) -> Sim<AnyReference> {
+    config.ground = saddle_lab::sim::Ground::None;
     let plant = Plant::new(Vehicle::bebop2(), plant_config).unwrap();
     let ff = FeedForward::new(
         AnyReference::from(Hover::new(Vector3::zeros(), 0.0).unwrap()),
