@@ -147,6 +147,11 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         m.rms_position_error_m,
         m.max_tilt_deg
     );
+    if let (Some(onset), Some(rms), Some(max)) =
+        (m.fault_time_s, m.rms_after_fault_m, m.max_after_fault_m)
+    {
+        outln!("  after the fault at {onset} s: RMS position error {rms:.4} m, max {max:.4} m");
+    }
     if matches!(status, FlightStatus::Diverged | FlightStatus::Crashed) {
         outln!("  {}", result.diagnostic);
     }

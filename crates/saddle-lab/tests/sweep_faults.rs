@@ -99,3 +99,65 @@ fn shipped_fault_study_shows_each_fault() {
     assert!(faulted[1] > 5.0 * base, "{faulted:?} vs {base}");
     assert!(faulted[2] > base, "{faulted:?} vs {base}");
 }
+
+/// RMS of the logged position error over the samples with `t >= from`, computed here from the
+/// log itself.
+fn rms_from(log: &saddle_lab::sim::Log, from: f64) -> f64 {
+    let rows: Vec<_> = log.rows.iter().filter(|r| r.t >= from).collect();
+    let sum: f64 = rows
+        .iter()
+        .map(|r| r.error[..3].iter().map(|e| e * e).sum::<f64>())
+        .sum();
+    (sum / rows.len() as f64).sqrt()
+}
+
+/// A fault run reports the position error from the fault onset on, whatever its final window:
+/// with the shipped study's window widened to the whole 8 s run (the window that hid its faults
+/// behind the take-off), `rms_after_fault_m` still shows each fault, and it is the RMS of the
+/// logged errors from t = 4 s. A run without faults has none of these metrics (absent from
+/// result.json, `NaN` in the table).
+#[test]
+fn fault_runs_report_the_error_after_the_fault() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/faults.toml");
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("metrics_window = 4.0", "metrics_window = 8.0");
+    let s = scenario::parse(&text, "faults-whole.toml").unwrap();
+    let runs = sweep::expand(&s).unwrap();
+    let names = FlightRunner.metric_names();
+    let col = names.iter().position(|c| c == "rms_after_fault_m").unwrap();
+    let mut whole = Vec::new();
+    let mut after = Vec::new();
+    for run in &runs {
+        let f = scenario::fly::fly(&run.scenario, None).unwrap();
+        assert_eq!(f.metrics.fault_time_s, Some(4.0));
+        let got = f.metrics.rms_after_fault_m.unwrap();
+        let direct = rms_from(&f.result.log, 4.0);
+        // The same sum in the same order: equal to round-off.
+        assert!((got - direct).abs() <= 1e-12 * direct, "{got} vs {direct}");
+        assert_eq!(f.metric_values()[col], got);
+        whole.push(f.metrics.rms_position_error_m);
+        after.push(got);
+    }
+    let clean_text = text.split("[[perturbations.faults]]").next().unwrap();
+    let clean = scenario::parse(clean_text, "faults-clean.toml").unwrap();
+    let f = scenario::fly::fly(&clean, None).unwrap();
+    assert!(f.metrics.rms_after_fault_m.is_none() && f.metrics.fault_time_s.is_none());
+    assert!(f.metric_values()[col].is_nan());
+    let json = serde_json::to_value(&f.metrics).unwrap();
+    assert!(json.get("rms_after_fault_m").is_none(), "{json}");
+    // Over the whole run the take-off dominates: each fault is within 10 % of the clean hover.
+    // After the fault the rotor faults are several times the clean error over the same 4 s,
+    // and the dropout is above it.
+    let whole_clean = f.metrics.rms_position_error_m;
+    for w in &whole {
+        assert!(
+            (w / whole_clean - 1.0).abs() < 0.1,
+            "{whole:?} vs {whole_clean}"
+        );
+    }
+    let clean_after = rms_from(&f.result.log, 4.0);
+    assert!(after[0] > 5.0 * clean_after, "{after:?} vs {clean_after}");
+    assert!(after[1] > 5.0 * clean_after, "{after:?} vs {clean_after}");
+    assert!(after[2] > clean_after, "{after:?} vs {clean_after}");
+}

@@ -46,6 +46,14 @@ pub enum Fault {
 }
 
 impl Fault {
+    /// When the fault strikes (s): a rotor fault's `time`, a dropout's `start`.
+    pub fn onset(&self) -> f64 {
+        match *self {
+            Fault::RotorLoss { time, .. } | Fault::StuckRotor { time, .. } => time,
+            Fault::SensorDropout { start, .. } => start,
+        }
+    }
+
     /// Checks rotor numbers, fractions and times (`time <= duration`).
     pub fn validate(&self, field: &str, duration: f64) -> Result<(), FieldError> {
         let rotor_ok = |r: usize| {

@@ -95,6 +95,15 @@ impl ConstantDisturbance {
 }
 
 impl PerturbConfig {
+    /// The earliest onset of [`PerturbConfig::faults`] (s), `None` without faults: where a
+    /// fault run's after-fault metrics start.
+    pub fn first_fault(&self) -> Option<f64> {
+        self.faults
+            .iter()
+            .map(faults::Fault::onset)
+            .reduce(f64::min)
+    }
+
     /// Checks every field against the run's `duration` and `control_period` (s): events
     /// after the end of the run, and noise above the Nyquist frequency of the control
     /// period (where it is sampled), are errors rather than silently without effect.

@@ -81,11 +81,12 @@ pub struct MetricColumn {
 
 /// The metric columns a flight reports in a sweep's results table, in order, each name beside
 /// its value. Wall time and the real-time factor are machine-dependent and go to
-/// `timings.csv` instead. The last three are the learned controller's skipped least-squares
+/// `timings.csv` instead. `rms_after_fault_m` is the RMS position error from the first fault's
+/// onset to the end (`NaN` without faults). The last three are the learned controller's skipped least-squares
 /// updates (held while its stack could not identify the critic; rejected by the value-sign
 /// guard) and whether it learned (1, or 0 for [`Learning::NotLearned`]), `NaN` for other
 /// controllers.
-pub const METRICS: [MetricColumn; 12] = [
+pub const METRICS: [MetricColumn; 13] = [
     MetricColumn {
         name: "rms_position_error_m",
         value: |f| f.metrics.rms_position_error_m,
@@ -124,6 +125,10 @@ pub const METRICS: [MetricColumn; 12] = [
             SimStatus::Diverged { t, .. } => *t,
             SimStatus::Completed | SimStatus::Crashed { .. } => f64::NAN,
         },
+    },
+    MetricColumn {
+        name: "rms_after_fault_m",
+        value: |f| f.metrics.rms_after_fault_m.unwrap_or(f64::NAN),
     },
     MetricColumn {
         name: "critic_held_updates",
@@ -634,6 +639,10 @@ fn flight(
         Some(e.dot(&(g.p() * &e)))
     });
     let metrics = result.metrics(s.sim.metrics_window, s.controller.gamma);
+    let metrics = match s.sim.perturb.first_fault() {
+        Some(onset) => metrics.after_fault(&result.log, onset),
+        None => metrics,
+    };
     Flight {
         result,
         metrics,

@@ -10,7 +10,11 @@
 //!   initial-state term, eq. 60), `>= 0` where the controller is the saddle-point policy of
 //!   its `V̂` (`crate::report::dissipation` checks it from the entry into that region);
 //!   `None` when the controller reports no value;
-//! - `sim_time_s`, `wall_time_s`, `real_time_factor = sim / wall`.
+//! - `sim_time_s`, `wall_time_s`, `real_time_factor = sim / wall`;
+//! - for a run with faults, `fault_time_s` (the earliest onset) and `rms_after_fault_m`,
+//!   `max_after_fault_m` over the samples from it to the end: a final window that starts
+//!   before the fault dilutes it with the flight before, and one that ends before a divergence
+//!   or crash cannot exist, so the fault's effect gets a figure of its own ([`Metrics::after_fault`]).
 
 use serde::{Deserialize, Serialize};
 
@@ -46,6 +50,33 @@ pub struct Metrics {
     pub wall_time_s: f64,
     /// `sim_time_s / wall_time_s`.
     pub real_time_factor: f64,
+    /// Earliest fault onset (s); absent for a run without faults.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fault_time_s: Option<f64>,
+    /// RMS position error from the fault onset to the end of the run (m); absent without
+    /// faults or when the run stopped before the fault.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rms_after_fault_m: Option<f64>,
+    /// Largest position error over the same samples (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_after_fault_m: Option<f64>,
+}
+
+/// `(rms, max, first t)` of the position error over the samples with `t >= from` (less 1e-9 s
+/// for the rounding of `k Δ`), `None` when there is none.
+fn position_error_from(log: &Log, from: f64) -> Option<(f64, f64, f64)> {
+    let mut n = 0usize;
+    let mut sum = 0.0;
+    let mut max = 0.0_f64;
+    let mut first = f64::INFINITY;
+    for r in log.rows.iter().filter(|r| r.t >= from - 1e-9) {
+        let e2 = r.error[0] * r.error[0] + r.error[1] * r.error[1] + r.error[2] * r.error[2];
+        sum += e2;
+        max = max.max(e2.sqrt());
+        n += 1;
+        first = first.min(r.t);
+    }
+    (n > 0).then(|| ((sum / n as f64).sqrt(), max, first))
 }
 
 /// `(rms, max, window used)` of the position error over the samples with
@@ -54,19 +85,10 @@ pub fn position_error(log: &Log, window: f64) -> (f64, f64, f64) {
     let Some(last) = log.rows.last() else {
         return (f64::NAN, f64::NAN, 0.0);
     };
-    let t0 = last.t - window;
-    let mut n = 0usize;
-    let mut sum = 0.0;
-    let mut max = 0.0_f64;
-    let mut first = last.t;
-    for r in log.rows.iter().filter(|r| r.t >= t0 - 1e-9) {
-        let e2 = r.error[0] * r.error[0] + r.error[1] * r.error[1] + r.error[2] * r.error[2];
-        sum += e2;
-        max = max.max(e2.sqrt());
-        n += 1;
-        first = first.min(r.t);
+    match position_error_from(log, last.t - window) {
+        Some((rms, max, first)) => (rms, max, last.t - first),
+        None => (f64::NAN, f64::NAN, 0.0),
     }
-    ((sum / n as f64).sqrt(), max, last.t - first)
 }
 
 /// `cost / energy`, `None` when `energy` is not positive.
@@ -113,6 +135,19 @@ impl Metrics {
             } else {
                 f64::INFINITY
             },
+            fault_time_s: None,
+            rms_after_fault_m: None,
+            max_after_fault_m: None,
         }
+    }
+
+    /// These metrics with the position error from the fault onset `onset` (s) to the end of
+    /// `log`'s run: the fault's effect, undiluted by the flight before it.
+    pub fn after_fault(mut self, log: &Log, onset: f64) -> Self {
+        let after = position_error_from(log, onset);
+        self.fault_time_s = Some(onset);
+        self.rms_after_fault_m = after.map(|a| a.0);
+        self.max_after_fault_m = after.map(|a| a.1);
+        self
     }
 }
