@@ -3,7 +3,7 @@
 //! derivatives agree with finite differences.
 
 use proptest::prelude::*;
-use saddle_lab::expr::{BinOp, Expr, Func, Node, Program};
+use saddle_lab::expr::{BinOp, Expr, ExprErrorKind, Func, Node, Program};
 
 const NAMES: [&str; 3] = ["x1", "x2", "x3"];
 
@@ -80,6 +80,17 @@ fn smooth_tree() -> impl Strategy<Value = Node> {
     })
 }
 
+/// Whether some subtree without variables evaluates to a non-finite value (leaves here are
+/// finite, so only operations can).
+fn non_finite_constant(n: &Node) -> bool {
+    let children = match n {
+        Node::Const(_) | Node::Var(_) => return false,
+        Node::Neg(a) | Node::Call(_, a) => non_finite_constant(a),
+        Node::Bin(_, a, b) => non_finite_constant(a) || non_finite_constant(b),
+    };
+    children || (n.is_constant() && !n.eval(&[]).is_finite())
+}
+
 fn same(a: f64, b: f64) -> bool {
     a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
 }
@@ -110,12 +121,21 @@ proptest! {
     }
 
     /// Printing a tree and parsing the text gives an expression with the same value
-    /// (bit-for-bit: the printer parenthesises fully and prints constants exactly).
+    /// (bit-for-bit: the printer parenthesises fully and prints constants exactly), unless a
+    /// constant subexpression of it is non-finite: then the parse refuses it, naming that.
     #[test]
     fn print_parse_round_trip(tree in any_tree(), x in proptest::array::uniform3(-3.0f64..3.0)) {
         let text = tree.display(&names()).to_string();
-        let parsed = Expr::parse(&text, &NAMES).unwrap();
-        prop_assert!(same(parsed.tree().eval(&x), tree.eval(&x)), "{text}");
+        match Expr::parse(&text, &NAMES) {
+            Ok(parsed) => {
+                prop_assert!(!non_finite_constant(&tree), "{text} accepted");
+                prop_assert!(same(parsed.tree().eval(&x), tree.eval(&x)), "{text}");
+            }
+            Err(e) => {
+                prop_assert!(non_finite_constant(&tree), "{text}: {e}");
+                prop_assert!(matches!(e.kind, ExprErrorKind::NonFiniteConstant(_)), "{e}");
+            }
+        }
     }
 
     /// The compiled stack program computes exactly what the tree walk computes.

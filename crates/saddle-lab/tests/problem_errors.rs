@@ -500,3 +500,42 @@ fn counts_that_would_exhaust_memory_are_refused() {
         );
     }
 }
+
+/// A constant subexpression outside the domain of its operation is refused at load time,
+/// naming the key and the column of the operation, even where simplification would have
+/// folded it away (`0/0`, `0 * (1/0)` are 0 after folding).
+#[test]
+fn constant_subexpressions_outside_their_domain_are_refused() {
+    for (f0, col, value) in [
+        ("x1 + 1/0", "column 7", "inf"),
+        ("0/0 + x2", "column 2", "NaN"),
+        ("x1 * 10^400", "column 8", "inf"),
+        ("exp(1000) * x1", "column 1", "inf"),
+        ("x1 + ln(-1)", "column 6", "NaN"),
+        ("sqrt(-1) * x2", "column 1", "NaN"),
+        ("x1 + 0 * (1/0)", "column 12", "inf"),
+    ] {
+        let text = edit(NONLINEAR, "f", &format!("f = [\"{f0}\", \"x2\"]"));
+        let e = fails(&text);
+        assert_eq!(e.field(), Some("problem.f[0]"), "{f0}: {e}");
+        assert!(matches!(e.reason(), Some(Reason::Expression { .. })), "{e}");
+        let msg = e.to_string();
+        assert!(msg.contains(col), "{f0}: {msg}");
+        assert!(
+            msg.contains(&format!("constant subexpression evaluates to {value}")),
+            "{f0}: {msg}"
+        );
+    }
+    // In g, k, Q and the basis too.
+    let e = fails(&edit(NONLINEAR, "Q", "Q = \"x1^2 + ln(0)\""));
+    assert_eq!(e.field(), Some("problem.Q"), "{e}");
+    let e = fails(&edit(NONLINEAR, "g", "g = [[\"0\"], [\"1/(1 - 1)\"]]"));
+    assert_eq!(e.field(), Some("problem.g[1][0]"), "{e}");
+    // Large but finite constants, and non-finite values only at some states, stay accepted.
+    let ok = edit(
+        NONLINEAR,
+        "f",
+        "f = [\"-x1 + 1e300 * 1e-300 * x2\", \"x2/(1 + x1^2)\"]",
+    );
+    Problem::from_toml(&ok, "ok.toml").unwrap();
+}

@@ -36,6 +36,9 @@ pub enum ExprErrorKind {
     MissingArgument(String),
     /// The expression tree is deeper than [`crate::expr::MAX_DEPTH`].
     TooDeep,
+    /// A subexpression without variables evaluates to this non-finite value (a division by
+    /// zero, an overflow, a function outside its domain).
+    NonFiniteConstant(f64),
 }
 
 /// An expression that does not parse, with the 0-based character position of the problem.
@@ -75,6 +78,11 @@ impl fmt::Display for ExprErrorKind {
             Self::MissingArgument(name) => {
                 write!(f, "function `{name}` needs an argument in parentheses")
             }
+            Self::NonFiniteConstant(v) => write!(
+                f,
+                "this constant subexpression evaluates to {v} (division by zero, overflow, or a \
+                 function outside its domain)"
+            ),
             Self::TooDeep => write!(
                 f,
                 "expression nested deeper than {} levels",

@@ -151,10 +151,19 @@ impl Parser<'_> {
         // Depth grows by one per node; checking at every construction keeps all later
         // recursive passes (simplify, diff, compile) bounded.
         if node.depth() > MAX_DEPTH {
-            Err(err(pos, ExprErrorKind::TooDeep))
-        } else {
-            Ok(node)
+            return Err(err(pos, ExprErrorKind::TooDeep));
         }
+        // A constant subexpression is evaluated here, before simplification can hide it
+        // (`0 * (1/0)` and `0/0` fold to 0): a non-finite value means the file asks for
+        // something outside the domain of an operation (1/0, ln(-1), 10^400), which no state
+        // can make meaningful. Checked at its innermost node, whose operator `pos` names.
+        if node.is_constant() {
+            let v = node.eval(&[]);
+            if !v.is_finite() {
+                return Err(err(pos, ExprErrorKind::NonFiniteConstant(v)));
+            }
+        }
+        Ok(node)
     }
 
     fn expr(&mut self, level: usize) -> Result<Node, ExprError> {
