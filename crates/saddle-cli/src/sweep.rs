@@ -1,4 +1,4 @@
-//! `saddle sweep FILE [--out DIR] [--shard I/N] [--threads T] [--format csv|parquet|both]
+//! `saddle sweep FILE [--out DIR] [--shard I/N | N | auto] [--threads T] [--format csv|parquet|both]
 //! [--resume | --force]` and `saddle merge DIR...`.
 
 use std::collections::BTreeMap;
@@ -9,7 +9,7 @@ use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use saddle_lab::sweep::{
     self, folder, Cancel, FlightRunner, FolderState, JournalWriter, Manifest, RunContext, RunOne,
-    RunStatus, Shard, SweepError, SweepInfo, TableFormat,
+    RunStatus, Shard, ShardRequest, SweepError, SweepInfo, TableFormat,
 };
 
 use crate::Failure;
@@ -22,9 +22,12 @@ pub struct SweepArgs {
     /// Output folder (default `./out/<name>`, or `./out/<name>/shard-I-of-N` for a shard).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Run only part I of N (0-based): the runs whose index is I modulo N.
-    #[arg(long, value_name = "I/N")]
-    pub shard: Option<Shard>,
+    /// Run only part I of N (0-based): the runs whose index is I modulo N. `N` alone takes I
+    /// from the scheduler (`SLURM_ARRAY_TASK_ID` less `SLURM_ARRAY_TASK_MIN`, or Kubernetes'
+    /// `JOB_COMPLETION_INDEX`); `auto` takes I and N from a SLURM array (with
+    /// `SLURM_ARRAY_TASK_COUNT`). The command says which variables it used.
+    #[arg(long, value_name = "I/N | N | auto")]
+    pub shard: Option<ShardRequest>,
     /// Worker threads (default: one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -89,14 +92,12 @@ fn check_format(format: TableFormat) -> Result<(), Failure> {
 }
 
 /// The command that finishes the sweep in `out`, for messages.
-fn resume_command(args: &SweepArgs, out: &Path) -> String {
+fn resume_command(args: &SweepArgs, shard: Option<Shard>, out: &Path) -> String {
     format!(
         "saddle sweep {} --out {}{} --resume",
         args.file,
         out.display(),
-        args.shard
-            .map(|s| format!(" --shard {s}"))
-            .unwrap_or_default()
+        shard.map(|s| format!(" --shard {s}")).unwrap_or_default()
     )
 }
 
@@ -201,18 +202,30 @@ pub fn sweep(args: &SweepArgs, cancel: &Cancel) -> Result<(), Failure> {
     if let Some(f) = args.format {
         check_format(f.into())?;
     }
+    let chosen = match args.shard {
+        Some(req) => {
+            let (shard, note) = req
+                .resolve(|k| std::env::var(k).ok())
+                .map_err(|e| Failure::Input(anyhow!("--shard: {e}")))?;
+            if let Some(note) = note {
+                eprintln!("note: shard {shard} from {note}");
+            }
+            Some(shard)
+        }
+        None => None,
+    };
     let s = crate::run::load(&args.file)?;
     let all = sweep::expand(&s).map_err(|e| Failure::Input(anyhow!(e)))?;
     let total = all.len();
-    let info = SweepInfo::new(&s, &all, args.shard);
-    let shard = args.shard.unwrap_or(Shard::ALL);
+    let info = SweepInfo::new(&s, &all, chosen);
+    let shard = chosen.unwrap_or(Shard::ALL);
     let runs: Vec<_> = all
         .into_iter()
         .filter(|r| shard.contains(r.index))
         .collect();
     let out = args.out.clone().unwrap_or_else(|| {
         let base = PathBuf::from("out").join(&s.name);
-        match args.shard {
+        match chosen {
             Some(sh) => base.join(format!("shard-{}-of-{}", sh.index, sh.count)),
             None => base,
         }
@@ -334,9 +347,7 @@ pub fn sweep(args: &SweepArgs, cancel: &Cancel) -> Result<(), Failure> {
         s.name,
         records.len(),
         total,
-        args.shard
-            .map(|s| format!(" (shard {s})"))
-            .unwrap_or_default(),
+        chosen.map(|s| format!(" (shard {s})")).unwrap_or_default(),
         manifest.status_counts,
         wall,
         if from_journal > 0 {
@@ -354,7 +365,7 @@ pub fn sweep(args: &SweepArgs, cancel: &Cancel) -> Result<(), Failure> {
             "{e}: stopped the sweep; the tables hold the {} runs that finished; once the \
              journal can be written, `{}` flies the rest",
             records.len(),
-            resume_command(args, &out)
+            resume_command(args, chosen, &out)
         )));
     }
     if records.len() < runs.len() {
@@ -364,7 +375,7 @@ pub fn sweep(args: &SweepArgs, cancel: &Cancel) -> Result<(), Failure> {
             records.len(),
             runs.len(),
             out.display(),
-            resume_command(args, &out),
+            resume_command(args, chosen, &out),
             runs.len() - records.len()
         )));
     }

@@ -262,3 +262,119 @@ fn a_flight_into_the_ground_is_crashed_and_a_reference_below_it_is_refused() {
         stderr(&o)
     );
 }
+
+/// `saddle` with extra environment variables (the scheduler's), none inherited of theirs.
+fn saddle_env(args: &[&str], cwd: &Path, vars: &[(&str, &str)]) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_saddle"));
+    c.args(args)
+        .current_dir(cwd)
+        .env("SADDLE_SCENARIOS", repo().join("scenarios"));
+    for v in [
+        "SLURM_ARRAY_TASK_ID",
+        "SLURM_ARRAY_TASK_MIN",
+        "SLURM_ARRAY_TASK_COUNT",
+        "JOB_COMPLETION_INDEX",
+    ] {
+        c.env_remove(v);
+    }
+    c.envs(vars.iter().copied()).output().unwrap()
+}
+
+/// A SLURM array `--array=3-5` (three tasks) and a Kubernetes indexed Job of three completions
+/// shard the sweep from their environment alone, say which variables they used, and merge to
+/// the unsharded sweep; a missing or inconsistent environment is a usage error (exit 2).
+#[test]
+fn shards_come_from_the_scheduler_environment() {
+    let d = tmp("sched");
+    let o = saddle(&["sweep", "faults", "--out", "all", "--threads", "1"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    for (task, shard) in [("3", "0"), ("4", "1"), ("5", "2")] {
+        let out = format!("slurm{task}");
+        let o = saddle_env(
+            &[
+                "sweep",
+                "faults",
+                "--shard",
+                "auto",
+                "--out",
+                &out,
+                "--threads",
+                "1",
+            ],
+            &d,
+            &[
+                ("SLURM_ARRAY_TASK_ID", task),
+                ("SLURM_ARRAY_TASK_MIN", "3"),
+                ("SLURM_ARRAY_TASK_COUNT", "3"),
+            ],
+        );
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains(&format!(
+                "note: shard {shard}/3 from SLURM_ARRAY_TASK_ID={task} - SLURM_ARRAY_TASK_MIN=3, SLURM_ARRAY_TASK_COUNT=3"
+            )),
+            "{}",
+            stderr(&o)
+        );
+        let out = format!("k8s{shard}");
+        let o = saddle_env(
+            &[
+                "sweep",
+                "faults",
+                "--shard",
+                "3",
+                "--out",
+                &out,
+                "--threads",
+                "1",
+            ],
+            &d,
+            &[("JOB_COMPLETION_INDEX", shard)],
+        );
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains(&format!(
+                "note: shard {shard}/3 from JOB_COMPLETION_INDEX={shard}"
+            )),
+            "{}",
+            stderr(&o)
+        );
+    }
+    let read = |p: &str| std::fs::read(d.join(p)).unwrap();
+    for parts in [["slurm3", "slurm4", "slurm5"], ["k8s0", "k8s1", "k8s2"]] {
+        let merged = format!("merged-{}", parts[0]);
+        let mut args = vec!["merge"];
+        args.extend(parts);
+        args.extend(["--out", &merged]);
+        let o = saddle(&args, &d);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        assert_eq!(
+            read("all/results.csv"),
+            read(&format!("{merged}/results.csv"))
+        );
+    }
+    for (args, vars, says) in [
+        (vec!["--shard", "auto"], vec![], "none is set"),
+        (
+            vec!["--shard", "auto"],
+            vec![("JOB_COMPLETION_INDEX", "1")],
+            "--shard N",
+        ),
+        (vec!["--shard", "2"], vec![], "neither is set"),
+        (
+            vec!["--shard", "2"],
+            vec![
+                ("SLURM_ARRAY_TASK_ID", "1"),
+                ("SLURM_ARRAY_TASK_MIN", "0"),
+                ("SLURM_ARRAY_TASK_COUNT", "3"),
+            ],
+            "SLURM_ARRAY_TASK_COUNT=3",
+        ),
+    ] {
+        let mut a = vec!["sweep", "faults", "--out", "bad"];
+        a.extend(args);
+        let o = saddle_env(&a, &d, &vars);
+        assert_eq!(o.status.code(), Some(2), "{a:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{a:?}: {}", stderr(&o));
+    }
+}

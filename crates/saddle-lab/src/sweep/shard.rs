@@ -62,9 +62,190 @@ impl FromStr for Shard {
     }
 }
 
+/// `--shard` as given: the whole shard `I/N`, only the count `N` (the index from the
+/// scheduler), or `auto` (both from the scheduler).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ShardRequest {
+    /// `I/N`.
+    Given(Shard),
+    /// `N`: the index is the scheduler's (`SLURM_ARRAY_TASK_ID` less `SLURM_ARRAY_TASK_MIN`,
+    /// or `JOB_COMPLETION_INDEX`).
+    Count(usize),
+    /// `auto`: index and count from a SLURM job array (`SLURM_ARRAY_TASK_ID` less
+    /// `SLURM_ARRAY_TASK_MIN`, and `SLURM_ARRAY_TASK_COUNT`). A Kubernetes indexed Job does
+    /// not export its completion count, so it needs `N`.
+    Scheduler,
+}
+
+impl FromStr for ShardRequest {
+    type Err = String;
+
+    /// Parses `I/N`, `N` or `auto`.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s.trim() == "auto" {
+            return Ok(ShardRequest::Scheduler);
+        }
+        if s.contains('/') {
+            return s.parse().map(ShardRequest::Given);
+        }
+        match s.trim().parse::<usize>() {
+            Ok(n) if n > 0 => Ok(ShardRequest::Count(n)),
+            _ => Err(format!(
+                "`{s}` is neither I/N (e.g. 0/4), a shard count N (the index from \
+                 SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX) nor `auto`"
+            )),
+        }
+    }
+}
+
+/// The SLURM array variables, and Kubernetes' index of an indexed Job.
+const SLURM_ID: &str = "SLURM_ARRAY_TASK_ID";
+const SLURM_MIN: &str = "SLURM_ARRAY_TASK_MIN";
+const SLURM_COUNT: &str = "SLURM_ARRAY_TASK_COUNT";
+const K8S_INDEX: &str = "JOB_COMPLETION_INDEX";
+
+impl ShardRequest {
+    /// The shard, reading what is not given from the scheduler's environment through `env`
+    /// (`std::env::var` in the CLI), with a note saying which variables it used (`None` for
+    /// `I/N`). An array of `N` tasks must be contiguous (`--array=M-(M+N-1)`), so that task
+    /// `ID` is shard `ID - M`.
+    pub fn resolve(
+        self,
+        env: impl Fn(&str) -> Option<String>,
+    ) -> Result<(Shard, Option<String>), String> {
+        let int = |name: &str| -> Result<Option<usize>, String> {
+            env(name)
+                .map(|v| {
+                    v.trim()
+                        .parse::<usize>()
+                        .map_err(|_| format!("{name}={v} is not a non-negative integer"))
+                })
+                .transpose()
+        };
+        let slurm = || -> Result<Option<(usize, String)>, String> {
+            let Some(id) = int(SLURM_ID)? else {
+                return Ok(None);
+            };
+            let min = int(SLURM_MIN)?
+                .ok_or_else(|| format!("{SLURM_ID} is set but {SLURM_MIN} is not"))?;
+            let index = id
+                .checked_sub(min)
+                .ok_or_else(|| format!("{SLURM_ID}={id} is below {SLURM_MIN}={min}"))?;
+            Ok(Some((
+                index,
+                format!("{SLURM_ID}={id} - {SLURM_MIN}={min}"),
+            )))
+        };
+        let shard = |index: usize, count: usize, note: String| {
+            if index < count {
+                Ok((Shard { index, count }, Some(note)))
+            } else {
+                Err(format!(
+                    "{note} gives shard index {index}, not below the count {count} (the array \
+                     must number its {count} tasks contiguously, e.g. --array=0-{})",
+                    count - 1
+                ))
+            }
+        };
+        match self {
+            ShardRequest::Given(s) => Ok((s, None)),
+            ShardRequest::Scheduler => match slurm()? {
+                Some((index, from)) => {
+                    let count = int(SLURM_COUNT)?
+                        .filter(|&n| n > 0)
+                        .ok_or_else(|| format!("{SLURM_ID} is set but {SLURM_COUNT} is not"))?;
+                    shard(index, count, format!("{from}, {SLURM_COUNT}={count}"))
+                }
+                None if env(K8S_INDEX).is_some() => Err(format!(
+                    "{K8S_INDEX} gives the index but not the count: give --shard N, N the \
+                     Job's completions"
+                )),
+                None => Err(format!(
+                    "--shard auto needs a SLURM job array ({SLURM_ID}, {SLURM_MIN}, \
+                     {SLURM_COUNT}); none is set: give --shard I/N"
+                )),
+            },
+            ShardRequest::Count(count) => {
+                if let Some((index, from)) = slurm()? {
+                    if let Some(n) = int(SLURM_COUNT)?.filter(|&n| n != count) {
+                        return Err(format!(
+                            "--shard {count} but the job array has {SLURM_COUNT}={n} tasks"
+                        ));
+                    }
+                    return shard(index, count, from);
+                }
+                match int(K8S_INDEX)? {
+                    Some(index) => shard(index, count, format!("{K8S_INDEX}={index}")),
+                    None => Err(format!(
+                        "--shard {count} takes its index from {SLURM_ID} or {K8S_INDEX}; \
+                         neither is set: give --shard I/{count}"
+                    )),
+                }
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn scheduler_indices() {
+        let env = |vars: &'static [(&'static str, &'static str)]| {
+            move |k: &str| {
+                vars.iter()
+                    .find(|(name, _)| *name == k)
+                    .map(|(_, v)| v.to_string())
+            }
+        };
+        let slurm: &[(&str, &str)] = &[
+            ("SLURM_ARRAY_TASK_ID", "5"),
+            ("SLURM_ARRAY_TASK_MIN", "3"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+        ];
+        let (s, note) = ShardRequest::Scheduler.resolve(env(slurm)).unwrap();
+        assert_eq!(s, Shard { index: 2, count: 4 });
+        assert!(note
+            .unwrap()
+            .contains("SLURM_ARRAY_TASK_ID=5 - SLURM_ARRAY_TASK_MIN=3"));
+        assert_eq!(ShardRequest::Count(4).resolve(env(slurm)).unwrap().0, s);
+        assert!(ShardRequest::Count(3).resolve(env(slurm)).is_err());
+        let k8s: &[(&str, &str)] = &[("JOB_COMPLETION_INDEX", "1")];
+        let (s, note) = ShardRequest::Count(3).resolve(env(k8s)).unwrap();
+        assert_eq!(s, Shard { index: 1, count: 3 });
+        assert_eq!(note.as_deref(), Some("JOB_COMPLETION_INDEX=1"));
+        assert!(ShardRequest::Scheduler
+            .resolve(env(k8s))
+            .unwrap_err()
+            .contains("--shard N"));
+        assert!(
+            ShardRequest::Count(1).resolve(env(k8s)).is_err(),
+            "index 1 of 1"
+        );
+        assert!(ShardRequest::Scheduler.resolve(env(&[])).is_err());
+        assert!(ShardRequest::Count(2).resolve(env(&[])).is_err());
+        let below: &[(&str, &str)] = &[
+            ("SLURM_ARRAY_TASK_ID", "1"),
+            ("SLURM_ARRAY_TASK_MIN", "3"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+        ];
+        assert!(ShardRequest::Scheduler.resolve(env(below)).is_err());
+        // A given shard ignores the environment.
+        let (s, note) = ShardRequest::Given(Shard { index: 0, count: 2 })
+            .resolve(env(slurm))
+            .unwrap();
+        assert_eq!((s, note), (Shard { index: 0, count: 2 }, None));
+        assert_eq!("auto".parse(), Ok(ShardRequest::Scheduler));
+        assert_eq!("4".parse(), Ok(ShardRequest::Count(4)));
+        assert_eq!(
+            "1/4".parse(),
+            Ok(ShardRequest::Given(Shard { index: 1, count: 4 }))
+        );
+        for bad in ["0", "x", "4/4", ""] {
+            assert!(bad.parse::<ShardRequest>().is_err(), "{bad}");
+        }
+    }
 
     #[test]
     fn parse_and_partition() {
