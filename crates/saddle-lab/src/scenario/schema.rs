@@ -689,35 +689,12 @@ impl Serialize for NormBound {
 
 impl<'de> Deserialize<'de> for NormBound {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct V;
-        impl serde::de::Visitor<'_> for V {
-            type Value = NormBound;
-            fn expecting(&self, f: &mut core::fmt::Formatter) -> core::fmt::Result {
-                write!(f, "a number or \"{}\"", NormBound::ERROR_CLIP)
-            }
-            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<NormBound, E> {
-                Ok(NormBound::Value(v))
-            }
-            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<NormBound, E> {
-                Ok(NormBound::Value(v as f64))
-            }
-            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<NormBound, E> {
-                Ok(NormBound::Value(v as f64))
-            }
-            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<NormBound, E> {
-                if v == NormBound::ERROR_CLIP {
-                    return Ok(NormBound::ErrorClip);
-                }
-                let hint = super::error::did_you_mean(v, [NormBound::ERROR_CLIP])
-                    .map(|s| format!("; did you mean `{s}`?"))
-                    .unwrap_or_default();
-                Err(E::custom(format!(
-                    "expected a number or \"{}\", found \"{v}\"{hint}",
-                    NormBound::ERROR_CLIP
-                )))
-            }
-        }
-        d.deserialize_any(V)
+        let v = crate::sim::config::number_or_word(d, "a number", NormBound::ERROR_CLIP, |v| {
+            super::error::did_you_mean(v, [NormBound::ERROR_CLIP])
+                .map(|s| format!("; did you mean `{s}`?"))
+                .unwrap_or_default()
+        })?;
+        Ok(v.map_or(NormBound::ErrorClip, NormBound::Value))
     }
 }
 

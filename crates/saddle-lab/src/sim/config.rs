@@ -198,34 +198,52 @@ impl Serialize for Ground {
 
 impl<'de> Deserialize<'de> for Ground {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct V;
-        impl serde::de::Visitor<'_> for V {
-            type Value = Ground;
-            fn expecting(&self, f: &mut core::fmt::Formatter) -> core::fmt::Result {
-                write!(f, "an altitude in m or \"{}\"", Ground::NONE)
-            }
-            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Ground, E> {
-                Ok(Ground::Altitude(v))
-            }
-            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Ground, E> {
-                Ok(Ground::Altitude(v as f64))
-            }
-            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Ground, E> {
-                Ok(Ground::Altitude(v as f64))
-            }
-            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Ground, E> {
-                if v == Ground::NONE {
-                    Ok(Ground::None)
-                } else {
-                    Err(E::custom(format!(
-                        "expected an altitude in m or \"{}\", found \"{v}\"",
-                        Ground::NONE
-                    )))
-                }
-            }
-        }
-        d.deserialize_any(V)
+        let v = number_or_word(d, "an altitude in m", Ground::NONE, |_| String::new())?;
+        Ok(v.map_or(Ground::None, Ground::Altitude))
     }
+}
+
+/// Reads a value that is a number or the string `word` (`None`), for keys such as
+/// `sim.ground = 0.0 | "none"`. Another string is an error saying what was expected, with
+/// `hint(found)` appended (a "did you mean", or nothing).
+pub(crate) fn number_or_word<'de, D: serde::Deserializer<'de>>(
+    d: D,
+    number: &'static str,
+    word: &'static str,
+    hint: fn(&str) -> String,
+) -> Result<Option<f64>, D::Error> {
+    struct V {
+        number: &'static str,
+        word: &'static str,
+        hint: fn(&str) -> String,
+    }
+    impl serde::de::Visitor<'_> for V {
+        type Value = Option<f64>;
+        fn expecting(&self, f: &mut core::fmt::Formatter) -> core::fmt::Result {
+            write!(f, "{} or \"{}\"", self.number, self.word)
+        }
+        fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Option<f64>, E> {
+            Ok(Some(v))
+        }
+        fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Option<f64>, E> {
+            Ok(Some(v as f64))
+        }
+        fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Option<f64>, E> {
+            Ok(Some(v as f64))
+        }
+        fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Option<f64>, E> {
+            if v == self.word {
+                return Ok(None);
+            }
+            Err(E::custom(format!(
+                "expected {} or \"{}\", found \"{v}\"{}",
+                self.number,
+                self.word,
+                (self.hint)(v)
+            )))
+        }
+    }
+    d.deserialize_any(V { number, word, hint })
 }
 
 /// What the log records and how often.
