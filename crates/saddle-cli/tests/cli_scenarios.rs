@@ -206,3 +206,175 @@ fn a_megabyte_input_is_not_echoed_whole() {
     );
     assert!(e.contains("more characters)"), "{e}");
 }
+
+/// All four rotors off at 1 s in a hover 2 m up: the vehicle falls 2 m from rest and meets
+/// the ground at sqrt(2 g h) = 6.26 m/s (less the little the H-inf loop slowed it in the
+/// first instant of the fault). `run` and `sweep` report it as `crashed`, exit 0 (a result),
+/// and a mission into the ground is refused at load time (exit 2).
+#[test]
+fn a_flight_into_the_ground_is_crashed_and_a_reference_below_it_is_refused() {
+    let d = tmp("ground");
+    let f = d.join("off.toml");
+    let mut text = String::from(
+        "schema_version = 1\n[reference]\nkind = \"hover\"\nposition = [0.0, 0.0, -2.0]\n\
+         [controller]\nkind = \"hinf\"\n[adversary]\nkind = \"none\"\n\
+         [sim]\nduration = 5.0\nmetrics_window = 4.0\ninitial = { on_reference = true }\n",
+    );
+    for rotor in 1..=4 {
+        text += &format!(
+            "[[perturbations.faults]]\nkind = \"rotor_loss\"\nrotor = {rotor}\nfraction = 1.0\ntime = 1.0\n"
+        );
+    }
+    text += "[sweep]\nlist = [{ \"sim.ground\" = 0.0 }, { \"sim.ground\" = \"none\" }]\n";
+    std::fs::write(&f, &text).unwrap();
+    let o = saddle(&["run", f.to_str().unwrap(), "--out", "o"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("off: crashed ("), "{out}");
+    assert!(out.contains("hit the ground at t = "), "{out}");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("o/result.json")).unwrap()).unwrap();
+    assert_eq!(r["status"], "crashed");
+    // Free fall from 2 m takes 0.64 s after the fault at 1 s.
+    let t = r["metrics"]["sim_time_s"].as_f64().unwrap();
+    assert!((1.6..1.7).contains(&t), "crashed at {t} s");
+
+    let o = saddle(&["sweep", f.to_str().unwrap(), "--out", "s"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(d.join("s/results.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 2, "{csv}");
+    assert!(rows[0].contains(",crashed,"), "{csv}");
+    // Free flight: the same fall is no crash (it falls 78 m in the 4 s left).
+    assert!(!rows[1].contains(",crashed,"), "{csv}");
+
+    let bad = d.join("under.toml");
+    std::fs::write(
+        &bad,
+        "schema_version = 1\n[reference]\ncenter = [0.0, 0.0, 24.0]\n",
+    )
+    .unwrap();
+    let o = saddle(&["run", bad.to_str().unwrap()], &d);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("under.toml: field `reference.center[2]`"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+/// `saddle` with extra environment variables (the scheduler's), none inherited of theirs.
+fn saddle_env(args: &[&str], cwd: &Path, vars: &[(&str, &str)]) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_saddle"));
+    c.args(args)
+        .current_dir(cwd)
+        .env("SADDLE_SCENARIOS", repo().join("scenarios"));
+    for v in [
+        "SLURM_ARRAY_TASK_ID",
+        "SLURM_ARRAY_TASK_MIN",
+        "SLURM_ARRAY_TASK_COUNT",
+        "JOB_COMPLETION_INDEX",
+    ] {
+        c.env_remove(v);
+    }
+    c.envs(vars.iter().copied()).output().unwrap()
+}
+
+/// A SLURM array `--array=3-5` (three tasks) and a Kubernetes indexed Job of three completions
+/// shard the sweep from their environment alone, say which variables they used, and merge to
+/// the unsharded sweep; a missing or inconsistent environment is a usage error (exit 2).
+#[test]
+fn shards_come_from_the_scheduler_environment() {
+    let d = tmp("sched");
+    let o = saddle(&["sweep", "faults", "--out", "all", "--threads", "1"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    for (task, shard) in [("3", "0"), ("4", "1"), ("5", "2")] {
+        let out = format!("slurm{task}");
+        let o = saddle_env(
+            &[
+                "sweep",
+                "faults",
+                "--shard",
+                "auto",
+                "--out",
+                &out,
+                "--threads",
+                "1",
+            ],
+            &d,
+            &[
+                ("SLURM_ARRAY_TASK_ID", task),
+                ("SLURM_ARRAY_TASK_MIN", "3"),
+                ("SLURM_ARRAY_TASK_COUNT", "3"),
+            ],
+        );
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains(&format!(
+                "note: shard {shard}/3 from SLURM_ARRAY_TASK_ID={task} - SLURM_ARRAY_TASK_MIN=3, SLURM_ARRAY_TASK_COUNT=3"
+            )),
+            "{}",
+            stderr(&o)
+        );
+        let out = format!("k8s{shard}");
+        let o = saddle_env(
+            &[
+                "sweep",
+                "faults",
+                "--shard",
+                "3",
+                "--out",
+                &out,
+                "--threads",
+                "1",
+            ],
+            &d,
+            &[("JOB_COMPLETION_INDEX", shard)],
+        );
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains(&format!(
+                "note: shard {shard}/3 from JOB_COMPLETION_INDEX={shard}"
+            )),
+            "{}",
+            stderr(&o)
+        );
+    }
+    let read = |p: &str| std::fs::read(d.join(p)).unwrap();
+    for parts in [["slurm3", "slurm4", "slurm5"], ["k8s0", "k8s1", "k8s2"]] {
+        let merged = format!("merged-{}", parts[0]);
+        let mut args = vec!["merge"];
+        args.extend(parts);
+        args.extend(["--out", &merged]);
+        let o = saddle(&args, &d);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        assert_eq!(
+            read("all/results.csv"),
+            read(&format!("{merged}/results.csv"))
+        );
+    }
+    for (args, vars, says) in [
+        (vec!["--shard", "auto"], vec![], "none is set"),
+        (
+            vec!["--shard", "auto"],
+            vec![("JOB_COMPLETION_INDEX", "1")],
+            "--shard N",
+        ),
+        (vec!["--shard", "2"], vec![], "neither is set"),
+        (
+            vec!["--shard", "2"],
+            vec![
+                ("SLURM_ARRAY_TASK_ID", "1"),
+                ("SLURM_ARRAY_TASK_MIN", "0"),
+                ("SLURM_ARRAY_TASK_COUNT", "3"),
+            ],
+            "SLURM_ARRAY_TASK_COUNT=3",
+        ),
+    ] {
+        let mut a = vec!["sweep", "faults", "--out", "bad"];
+        a.extend(args);
+        let o = saddle_env(&a, &d, &vars);
+        assert_eq!(o.status.code(), Some(2), "{a:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{a:?}: {}", stderr(&o));
+    }
+}

@@ -82,11 +82,12 @@ pub struct MetricColumn {
 
 /// The metric columns a flight reports in a sweep's results table, in order, each name beside
 /// its value. Wall time and the real-time factor are machine-dependent and go to
-/// `timings.csv` instead. The last three are the learned controller's skipped least-squares
+/// `timings.csv` instead. `rms_after_fault_m` is the RMS position error from the first fault's
+/// onset to the end (`NaN` without faults). The last three are the learned controller's skipped least-squares
 /// updates (held while its stack could not identify the critic; rejected by the value-sign
 /// guard) and whether it learned (1, or 0 for [`Learning::NotLearned`]), `NaN` for other
 /// controllers.
-pub const METRICS: [MetricColumn; 12] = [
+pub const METRICS: [MetricColumn; 13] = [
     MetricColumn {
         name: "rms_position_error_m",
         value: |f| f.metrics.rms_position_error_m,
@@ -123,8 +124,12 @@ pub const METRICS: [MetricColumn; 12] = [
         name: "diverged_at_s",
         value: |f| match &f.result.status {
             SimStatus::Diverged { t, .. } => *t,
-            SimStatus::Completed => f64::NAN,
+            SimStatus::Completed | SimStatus::Crashed { .. } => f64::NAN,
         },
+    },
+    MetricColumn {
+        name: "rms_after_fault_m",
+        value: |f| f.metrics.rms_after_fault_m.unwrap_or(f64::NAN),
     },
     MetricColumn {
         name: "critic_held_updates",
@@ -161,15 +166,10 @@ impl Flight {
         METRICS.iter().map(|c| (c.value)(self)).collect()
     }
 
-    /// Empty when completed; else which check fired, when, and the state.
+    /// Empty when completed; else what stopped the run (the divergence check, or the ground
+    /// and the contact speed), when, and the state.
     pub fn diagnostic(&self) -> String {
-        match &self.result.status {
-            SimStatus::Completed => String::new(),
-            SimStatus::Diverged { t, check, state } => {
-                let state: Vec<String> = state.iter().map(|x| format!("{x}")).collect();
-                format!("{check:?} at t = {t} s; state [{}]", state.join(" "))
-            }
-        }
+        self.result.status.diagnostic()
     }
 }
 
@@ -181,14 +181,27 @@ pub enum FlightStatus {
     Completed,
     /// A divergence check stopped it ([`RunResult::diagnostic`] says which).
     Diverged,
+    /// It hit the ground faster than the touchdown speed ([`RunResult::diagnostic`] says
+    /// when and how fast).
+    Crashed,
 }
 
 impl FlightStatus {
+    /// The status word of the loop's `status`.
+    pub fn of(status: &SimStatus) -> Self {
+        match status {
+            SimStatus::Completed => Self::Completed,
+            SimStatus::Diverged { .. } => Self::Diverged,
+            SimStatus::Crashed { .. } => Self::Crashed,
+        }
+    }
+
     /// The word `saddle run` prints and result.json holds.
     pub fn as_str(self) -> &'static str {
         match self {
             Self::Completed => "completed",
             Self::Diverged => "diverged",
+            Self::Crashed => "crashed",
         }
     }
 }
@@ -282,11 +295,7 @@ impl RunResult {
             name: s.name.clone(),
             scenario: s.origin.clone(),
             seed: s.seed,
-            status: if flight.result.status.diverged() {
-                FlightStatus::Diverged
-            } else {
-                FlightStatus::Completed
-            },
+            status: FlightStatus::of(&flight.result.status),
         }
     }
 
@@ -650,6 +659,10 @@ fn flight(
         Some(e.dot(&(g.p() * &e)))
     });
     let metrics = result.metrics(s.sim.metrics_window, s.controller.gamma);
+    let metrics = match s.sim.perturb.first_fault() {
+        Some(onset) => metrics.after_fault(&result.log, onset),
+        None => metrics,
+    };
     Flight {
         result,
         metrics,

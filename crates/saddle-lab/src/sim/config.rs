@@ -5,7 +5,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use saddle_core::check::{finite_all, non_negative, positive, positive_bound as bound, FieldError};
+use saddle_core::check::{
+    finite, finite_all, non_negative, positive, positive_bound as bound, FieldError,
+};
 
 use crate::perturb::PerturbConfig;
 
@@ -32,6 +34,20 @@ pub enum SimError {
         /// Why.
         #[source]
         source: saddle_quad::flatness::FlatnessError,
+    },
+    /// The reference passes below the ground plane: a mission into the ground (with NED,
+    /// a positive `z` is below the origin's altitude; altitude `h` is `z = -h`).
+    #[error(
+        "reference below the ground at t = {t} s: altitude {altitude} m under the ground at {ground} m \
+         (NED: altitude h is z = -h)"
+    )]
+    ReferenceBelowGround {
+        /// First time on the control grid below the ground.
+        t: f64,
+        /// The reference's altitude there (m, `-z_d`).
+        altitude: f64,
+        /// The ground's altitude (m).
+        ground: f64,
     },
 }
 
@@ -125,6 +141,109 @@ impl DivergenceBounds {
         }
         Ok(())
     }
+}
+
+/// The ground: a horizontal plane at an altitude (m, up; NED `z = -altitude`), or none for
+/// free flight. The loop has no contact model: the plane is a stop, not a force. Below it while
+/// descending faster than [`SimConfig::touchdown_speed`] the run ends as
+/// [`crate::sim::SimStatus::Crashed`]; slower, the vehicle is taken as resting on the plane or
+/// leaving it (the paper's mission starts on the ground at rest and takes off).
+///
+/// In a file: a number (the altitude) or `"none"`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Ground {
+    /// A plane at this altitude (m, up from the inertial origin).
+    Altitude(f64),
+    /// No ground: free flight (an airborne start, or a study of the controller alone).
+    None,
+}
+
+impl Default for Ground {
+    /// The plane through the origin, where the paper's vehicle starts at rest.
+    fn default() -> Self {
+        Ground::Altitude(0.0)
+    }
+}
+
+impl Ground {
+    /// The string that names [`Ground::None`].
+    pub const NONE: &'static str = "none";
+
+    /// The altitude of the plane, `None` for free flight.
+    pub fn altitude(self) -> Option<f64> {
+        match self {
+            Ground::Altitude(a) => Some(a),
+            Ground::None => None,
+        }
+    }
+
+    /// True when NED position `z` is strictly below the plane (altitude `-z` under it).
+    #[inline]
+    pub fn below(self, z: f64) -> bool {
+        match self {
+            Ground::Altitude(a) => -z < a,
+            Ground::None => false,
+        }
+    }
+}
+
+impl Serialize for Ground {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Ground::Altitude(a) => s.serialize_f64(*a),
+            Ground::None => s.serialize_str(Self::NONE),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Ground {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = number_or_word(d, "an altitude in m", Ground::NONE, |_| String::new())?;
+        Ok(v.map_or(Ground::None, Ground::Altitude))
+    }
+}
+
+/// Reads a value that is a number or the string `word` (`None`), for keys such as
+/// `sim.ground = 0.0 | "none"`. Another string is an error saying what was expected, with
+/// `hint(found)` appended (a "did you mean", or nothing).
+pub(crate) fn number_or_word<'de, D: serde::Deserializer<'de>>(
+    d: D,
+    number: &'static str,
+    word: &'static str,
+    hint: fn(&str) -> String,
+) -> Result<Option<f64>, D::Error> {
+    struct V {
+        number: &'static str,
+        word: &'static str,
+        hint: fn(&str) -> String,
+    }
+    impl serde::de::Visitor<'_> for V {
+        type Value = Option<f64>;
+        fn expecting(&self, f: &mut core::fmt::Formatter) -> core::fmt::Result {
+            write!(f, "{} or \"{}\"", self.number, self.word)
+        }
+        fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Option<f64>, E> {
+            Ok(Some(v))
+        }
+        fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Option<f64>, E> {
+            Ok(Some(v as f64))
+        }
+        fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Option<f64>, E> {
+            Ok(Some(v as f64))
+        }
+        fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Option<f64>, E> {
+            if v == self.word {
+                return Ok(None);
+            }
+            Err(E::custom(format!(
+                "expected {} or \"{}\", found \"{v}\"{}",
+                self.number,
+                self.word,
+                (self.hint)(v)
+            )))
+        }
+    }
+    d.deserialize_any(V { number, word, hint })
 }
 
 /// What the log records and how often.
@@ -238,6 +357,12 @@ pub struct SimConfig {
     pub cost: CostConfig,
     /// Window (s) at the end of the run for the RMS and max position error. Default 30 s.
     pub metrics_window: f64,
+    /// The ground plane. Default altitude 0, the paper's start.
+    pub ground: Ground,
+    /// Fastest descent (m/s, `> 0`) at which meeting the ground is a touchdown, not a crash.
+    /// Default 1 m/s: the speed of a 5 cm drop, a firm landing for a small quadrotor's legs,
+    /// and far below the 20 m/s a vehicle reaches after 2 s without thrust.
+    pub touchdown_speed: f64,
     /// Adversary, exogenous signals, gusts, measurement attacks and faults.
     pub perturb: PerturbConfig,
 }
@@ -254,6 +379,8 @@ impl Default for SimConfig {
             log: LogConfig::default(),
             cost: CostConfig::default(),
             metrics_window: 30.0,
+            ground: Ground::default(),
+            touchdown_speed: 1.0,
             perturb: PerturbConfig::default(),
         }
     }
@@ -323,6 +450,10 @@ impl SimConfig {
         }
         self.cost.validate()?;
         positive("metrics_window", self.metrics_window)?;
+        if let Ground::Altitude(a) = self.ground {
+            finite("ground", a)?;
+        }
+        positive("touchdown_speed", self.touchdown_speed)?;
         self.perturb.validate(self.duration, self.control_period)?;
         Ok(())
     }
