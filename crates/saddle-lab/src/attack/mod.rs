@@ -66,7 +66,7 @@ pub fn linear_bound(s: &Scenario, prepared: &Prepared) -> Option<Result<HinfNorm
             let p = quadratic_form(w);
             r.clone().try_inverse()? * b.transpose() * p
         }
-        ControllerKind::Se3 | ControllerKind::Pid => return None,
+        ControllerKind::Se3 | ControllerKind::Pid | ControllerKind::OpenLoop => return None,
     };
     let qd: Vec<f64> = q.diagonal().iter().copied().collect();
     let rd: Vec<f64> = r.diagonal().iter().copied().collect();

@@ -124,6 +124,7 @@ pub fn controller_name(c: &scenario::ControllerSpec) -> String {
         (ControllerKind::Hinf, _) => "hinf".into(),
         (ControllerKind::Se3, _) => "se3".into(),
         (ControllerKind::Pid, _) => "pid".into(),
+        (ControllerKind::OpenLoop, _) => "open_loop".into(),
     }
 }
 

@@ -682,6 +682,7 @@ fn baseline_kind(kind: ControllerKind) -> Option<BaselineKind> {
         ControllerKind::Hinf => Some(BaselineKind::Hinf),
         ControllerKind::Se3 => Some(BaselineKind::Se3),
         ControllerKind::Pid => Some(BaselineKind::Pid),
+        ControllerKind::OpenLoop => None,
     }
 }
 
@@ -722,6 +723,13 @@ pub fn fly_chain_with(
     }
     let o = first.origin.as_str();
     let c = &first.controller;
+    if let Some(ol) = &c.open_loop {
+        // `kind = "open_loop"` (a chain of more than one is learned throughout).
+        let b = &built[0];
+        let mut ctl = ol.build(b.plant.vehicle(), o)?;
+        let result = run_one(first, b, &mut ctl)?;
+        return Ok(vec![flight(first, b, result, None, None, None)]);
+    }
     if let Some(bk) = baseline_kind(c.kind) {
         // A chain of more than one is learned throughout (`check_continues`).
         let b = &built[0];
@@ -818,6 +826,8 @@ pub fn learner_config(
 enum PreparedController {
     /// A baseline, cloned fresh for each flight.
     Baseline(Box<Baseline>),
+    /// An open-loop table, the same for each flight.
+    OpenLoop(Box<saddle_quad::controllers::open_loop::OpenLoop>),
     /// The learned controller's settings with the critic weights it starts from; each flight
     /// builds its game and controller anew and freezes it. Not one shared game: the
     /// controller moves its game's reference point (`set_desired`, atomics), so flights in
@@ -856,7 +866,9 @@ impl Prepared {
         let o = s.origin.as_str();
         let built = build(s, None)?;
         let c = &s.controller;
-        let controller = if let Some(bk) = baseline_kind(c.kind) {
+        let controller = if let Some(ol) = &c.open_loop {
+            PreparedController::OpenLoop(Box::new(ol.build(built.plant.vehicle(), o)?))
+        } else if let Some(bk) = baseline_kind(c.kind) {
             let opts = GainOptions {
                 q: built.q.clone(),
                 r: built.r.clone(),
@@ -930,7 +942,7 @@ impl Prepared {
                 saddle_core::learner::InitialWeights::WarmStart { w0, .. } => Some(w0),
                 _ => None,
             },
-            PreparedController::Baseline(_) => None,
+            PreparedController::Baseline(_) | PreparedController::OpenLoop(_) => None,
         }
     }
 
@@ -949,6 +961,10 @@ impl Prepared {
         Ok(match &self.controller {
             PreparedController::Baseline(b) => {
                 let mut ctl = (**b).clone();
+                sim.run(&mut ctl)
+            }
+            PreparedController::OpenLoop(c) => {
+                let mut ctl = (**c).clone();
                 sim.run(&mut ctl)
             }
             PreparedController::Learned { settings } => {

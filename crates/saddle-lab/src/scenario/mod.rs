@@ -260,8 +260,24 @@ pub fn from_table(
     let section = |key: &str| -> Result<toml::Value, ScenarioError> {
         Ok(toml::Value::Table(de::section(&doc, key, origin)?))
     };
-    let controller: ControllerSpec = de::read(&section("controller")?, "controller", origin)?;
+    let mut controller: ControllerSpec = de::read(&section("controller")?, "controller", origin)?;
     controller.validate(origin)?;
+    if let Some(ol) = controller.open_loop.as_mut() {
+        if let Some(file) = &ol.file {
+            let path = Path::new(origin)
+                .parent()
+                .unwrap_or(Path::new(""))
+                .join(file);
+            let bad =
+                |why: String| ScenarioError::invalid(origin, "controller.open_loop.file", why);
+            let text = std::fs::read_to_string(&path)
+                .map_err(|e| bad(format!("cannot read `{}`: {e}", path.display())))?;
+            ol.table = parse_open_loop_csv(&text)
+                .map_err(|why| bad(format!("`{}`: {why}", path.display())))?;
+        }
+        // The rows against this vehicle's rotor limit, now rather than when the run starts.
+        ol.build(&vehicle, origin)?;
+    }
     if let Some(t) = &controller.learner {
         // Key names and types now; the learned controller lays them over its own defaults
         // when it is built (see `fly`), and the learner validates the values.

@@ -431,7 +431,7 @@ impl WeightSpec {
 // [controller]
 
 /// The controller kinds a `[controller]` table may name with `kind`.
-pub const CONTROLLER_KINDS: [&str; 5] = ["learned", "lqr", "hinf", "se3", "pid"];
+pub const CONTROLLER_KINDS: [&str; 6] = ["learned", "lqr", "hinf", "se3", "pid", "open_loop"];
 
 /// `[controller]`: which controller flies, and its settings. The weights and the tilt limit
 /// are shared by every kind so baselines and the learned controller solve the same problem.
@@ -480,6 +480,109 @@ pub struct ControllerSpec {
     /// collective give way when the rotors cannot produce it; `Mixer::prioritize_attitude`).
     /// Absent: the controller's default (on); `false`: the plain per-rotor clamp.
     pub attitude_priority: Option<bool>,
+    /// `kind = "open_loop"` only, and required there: the command table it plays.
+    pub open_loop: Option<OpenLoopSpec>,
+}
+
+/// `[controller.open_loop]`: the commands an open-loop run plays
+/// (`saddle_quad::controllers::open_loop`), as rows `[t, c₁, c₂, c₃, c₄]` in `table` or in a
+/// CSV `file` (relative to the scenario's folder; `#` comments and one header line allowed).
+/// A file is read when the scenario is loaded, into `table`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OpenLoopSpec {
+    /// `"rotor_speeds"` (rad/s, default) or `"wrench"` (N, N m).
+    pub command: OpenLoopCommand,
+    /// `"hold"` (default) or `"linear"`.
+    pub interpolation: OpenLoopInterpolation,
+    /// The rows.
+    pub table: Vec<[f64; 5]>,
+    /// A CSV file of the rows instead of `table`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub file: Option<String>,
+}
+
+/// `[controller.open_loop] command`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OpenLoopCommand {
+    /// Rotor speeds, rad/s.
+    #[default]
+    RotorSpeeds,
+    /// The wrench `[T, τ_φ, τ_θ, τ_ψ]`.
+    Wrench,
+}
+
+/// `[controller.open_loop] interpolation`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OpenLoopInterpolation {
+    /// Zero-order hold.
+    #[default]
+    Hold,
+    /// Linear between rows.
+    Linear,
+}
+
+impl OpenLoopSpec {
+    /// The controller for `vehicle` (errors name `controller.open_loop.table[i][j]`).
+    pub fn build(
+        &self,
+        vehicle: &saddle_quad::vehicle::Vehicle,
+        origin: &str,
+    ) -> Result<saddle_quad::controllers::open_loop::OpenLoop, ScenarioError> {
+        use saddle_quad::controllers::open_loop::{Command, Interpolation, OpenLoop};
+        let command = match self.command {
+            OpenLoopCommand::RotorSpeeds => Command::RotorSpeeds,
+            OpenLoopCommand::Wrench => Command::Wrench,
+        };
+        let interpolation = match self.interpolation {
+            OpenLoopInterpolation::Hold => Interpolation::Hold,
+            OpenLoopInterpolation::Linear => Interpolation::Linear,
+        };
+        OpenLoop::new(vehicle, command, interpolation, &self.table).map_err(|e| {
+            let field = format!("controller.open_loop.{}", e.field);
+            ScenarioError::field(origin, e.renamed(field))
+        })
+    }
+}
+
+/// Most rows an open-loop table may hold (a million rows is 2000 s at 500 Hz).
+pub const MAX_OPEN_LOOP_ROWS: usize = 1_000_000;
+
+/// The rows of an open-loop CSV file's text: five numbers per line, `#` comments and blank
+/// lines skipped, and a first line that is not numeric taken as a header. Errors name the
+/// line.
+pub fn parse_open_loop_csv(text: &str) -> Result<Vec<[f64; 5]>, String> {
+    let mut rows = Vec::new();
+    let mut first = true;
+    for (n, line) in text.lines().enumerate() {
+        let line = line.split('#').next().unwrap_or("").trim();
+        if line.is_empty() {
+            continue;
+        }
+        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        let parsed: Result<Vec<f64>, _> = cells.iter().map(|c| c.parse::<f64>()).collect();
+        match parsed {
+            Err(_) if first => {}
+            Err(_) => return Err(format!("line {}: not five numbers: `{line}`", n + 1)),
+            Ok(v) if v.len() != 5 => {
+                return Err(format!(
+                    "line {}: {} columns, expected 5 (t and four commands)",
+                    n + 1,
+                    v.len()
+                ))
+            }
+            Ok(v) => {
+                if rows.len() == MAX_OPEN_LOOP_ROWS {
+                    return Err(format!("more than {MAX_OPEN_LOOP_ROWS} rows"));
+                }
+                rows.push([v[0], v[1], v[2], v[3], v[4]]);
+            }
+        }
+        first = false;
+    }
+    Ok(rows)
 }
 
 /// `[controller] input_scale`: the units of the game's inputs.
@@ -631,6 +734,8 @@ pub enum ControllerKind {
     Se3,
     /// Cascaded PID.
     Pid,
+    /// A table of rotor speeds or wrenches played against time (`[controller.open_loop]`).
+    OpenLoop,
 }
 
 impl Default for ControllerSpec {
@@ -649,6 +754,7 @@ impl Default for ControllerSpec {
             freeze: false,
             integral: None,
             attitude_priority: None,
+            open_loop: None,
         }
     }
 }
@@ -695,6 +801,40 @@ impl ControllerSpec {
                     "only for kind = \"learned\"",
                 ));
             }
+        }
+        match (&self.open_loop, self.kind == ControllerKind::OpenLoop) {
+            (Some(_), false) => {
+                return Err(ScenarioError::invalid(
+                    origin,
+                    "controller.open_loop",
+                    "only for kind = \"open_loop\"",
+                ))
+            }
+            (None, true) => {
+                return Err(ScenarioError::new(
+                    super::ErrorKind::Missing,
+                    origin,
+                    "controller.open_loop",
+                    "kind = \"open_loop\" needs a table or a file of commands",
+                ))
+            }
+            (Some(ol), true) => {
+                if ol.file.is_some() != ol.table.is_empty() {
+                    return Err(ScenarioError::invalid(
+                        origin,
+                        "controller.open_loop",
+                        "give exactly one of `table` and `file`",
+                    ));
+                }
+                if ol.table.len() > MAX_OPEN_LOOP_ROWS {
+                    return Err(ScenarioError::invalid(
+                        origin,
+                        "controller.open_loop.table",
+                        format!("more than {MAX_OPEN_LOOP_ROWS} rows"),
+                    ));
+                }
+            }
+            (None, false) => {}
         }
         if self.kind != ControllerKind::Se3 && self.attitude_priority.is_some() {
             return Err(ScenarioError::invalid(

@@ -5,6 +5,7 @@
 
 pub mod learned;
 pub mod linear;
+pub mod open_loop;
 pub mod pid;
 pub mod se3;
 pub mod shaping;
