@@ -164,11 +164,7 @@ fn to_gain(sol: &RiccatiSolution, scale: &InputScale) -> SMatrix<f64, 4, 12> {
 /// `(A, B S)` of the hover linearization in the options' input units.
 fn scaled_ab(plant: &Plant, opts: &GainOptions) -> (DMatrix<f64>, DMatrix<f64>) {
     let (a, mut b) = hover_ab(plant, opts.yaw);
-    if !opts.input_scale.is_si() {
-        for (j, s) in opts.input_scale.0.iter().enumerate() {
-            b.column_mut(j).scale_mut(*s);
-        }
-    }
+    opts.input_scale.scale_columns(&mut b);
     (a, b)
 }
 

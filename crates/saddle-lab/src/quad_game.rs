@@ -163,13 +163,9 @@ fn scale_inputs(
     map: AdversaryMap,
     scale: &InputScale,
 ) -> (DMatrix<f64>, DMatrix<f64>) {
-    if !scale.is_si() {
-        for (j, s) in scale.0.iter().enumerate() {
-            b.column_mut(j).scale_mut(*s);
-            if map == AdversaryMap::Matched {
-                d.column_mut(j).scale_mut(*s);
-            }
-        }
+    scale.scale_columns(&mut b);
+    if map == AdversaryMap::Matched {
+        scale.scale_columns(&mut d);
     }
     (b, d)
 }

@@ -434,11 +434,7 @@ impl TrackingError {
         let n = N + ni;
         let e = RigidState::from_column_slice(&x[..N]);
         let (fe, mut gm) = self.drift_and_input_map(&e);
-        if !scale.is_si() {
-            for (j, s) in scale.0.iter().enumerate() {
-                gm.column_mut(j).scale_mut(*s);
-            }
-        }
+        scale.scale_columns(&mut gm);
         f[..N].copy_from_slice(fe.as_slice());
         if ni == 0 {
             // The 12-state game: fixed-size copies (no per-column loop).

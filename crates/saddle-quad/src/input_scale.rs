@@ -36,6 +36,7 @@
 //! torques 7 times cheaper on the Crazyflie, and the faster attitude loop diverges against
 //! its 72 ms motor lag at 8.6 s for all four seeds.
 
+use nalgebra::{Dim, Matrix, StorageMut};
 use saddle_core::check::{positive, FieldError};
 
 use crate::vehicle::Vehicle;
@@ -86,6 +87,21 @@ impl InputScale {
     #[inline]
     pub fn from_wrench(&self, u: &[f64; 4]) -> [f64; 4] {
         core::array::from_fn(|j| u[j] / self.0[j])
+    }
+
+    /// `M S`: the first four columns of an input map (`B`, `g`, a matched `D`) times the
+    /// scales, so it takes game inputs `ũ`. Untouched in SI units, so the SI game is
+    /// bit-identical to the unscaled one.
+    pub fn scale_columns<R: Dim, C: Dim, St: StorageMut<f64, R, C>>(
+        &self,
+        m: &mut Matrix<f64, R, C, St>,
+    ) {
+        if self.is_si() {
+            return;
+        }
+        for (j, s) in self.0.iter().enumerate() {
+            m.column_mut(j).scale_mut(*s);
+        }
     }
 
     /// Checks that every scale is positive and finite (errors name `field[j]`).

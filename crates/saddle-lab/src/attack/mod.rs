@@ -50,11 +50,7 @@ pub fn linear_bound(s: &Scenario, prepared: &Prepared) -> Option<Result<HinfNorm
     // The loop in the game's inputs ũ = S⁻¹ u (B S; the gains below act on ũ), so the norm
     // is the one γ bounds.
     let (a, mut b) = hover_ab(plant, opts.yaw);
-    for (j, sc) in opts.input_scale.0.iter().enumerate() {
-        if *sc != 1.0 {
-            b.column_mut(j).scale_mut(*sc);
-        }
-    }
+    opts.input_scale.scale_columns(&mut b);
     let k = match s.controller.kind {
         ControllerKind::Lqr => lqr_solution(plant, &opts).ok()?.k,
         ControllerKind::Hinf => hinf_solution(plant, &opts).ok()?.k,
