@@ -142,7 +142,8 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         "{}: {}{learning} ({} s simulated in {:.2} s wall); RMS position error {:.4} m, max tilt {:.2} deg",
         s.name,
         status.as_str(),
-        m.sim_time_s,
+        // Periods times the control period, to the microsecond (7.664, not 7.664000000000001).
+        (m.sim_time_s * 1e6).round() / 1e6,
         m.wall_time_s,
         m.rms_position_error_m,
         m.max_tilt_deg
