@@ -63,7 +63,7 @@ fn every_study_runs_end_to_end_short() {
     // and without the adversary for every controller.
     for (study, n) in [
         (saddle_lab::report::Study::Vehicles, 4 * 5),
-        (saddle_lab::report::Study::Mismatch, 8 * 2 * 5),
+        (saddle_lab::report::Study::Mismatch, 8 * 2 * 6),
     ] {
         assert_eq!(
             s.runs.iter().filter(|r| r.study == study).count(),
@@ -74,7 +74,7 @@ fn every_study_runs_end_to_end_short() {
     for r in &s.runs {
         assert!(r.error.is_none(), "{} not flown: {:?}", r.name, r.error);
         assert!(r.sim_time_s > 0.0, "{}", r.name);
-        // The sweep studies' files say `output.log = false` (100 runs).
+        // The sweep studies' files say `output.log = false` (116 runs).
         let sweep = matches!(
             r.study,
             saddle_lab::report::Study::Vehicles | saddle_lab::report::Study::Mismatch
@@ -181,9 +181,9 @@ fn paper_files_are_exactly_the_paper_runs() {
         );
     }
     // Every file is one leader, but the attenuation test (flown after the main run) and the
-    // two sweep files, which are their points: 20 vehicle runs and 80 mismatch runs.
+    // two sweep files, which are their points: 20 vehicle runs and 96 mismatch runs.
     let specs = studies(&PaperConfig::default()).unwrap();
-    assert_eq!(specs.len(), RUNS.len() - 3 + 20 + 80);
+    assert_eq!(specs.len(), RUNS.len() - 3 + 20 + 96);
     let main = specs.iter().find(|r| r.name == "main").unwrap();
     assert_eq!(main.chain().len(), 2);
     assert_eq!(main.chain()[1].name, "attenuation");

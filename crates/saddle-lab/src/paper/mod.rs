@@ -498,7 +498,8 @@ pub fn study_infos(runs: &[RunSpec]) -> Vec<StudyInfo> {
                  and flown on a plant that differs (`[truth]`): mass +15 %, inertia ±20 %, \
                  rotational drag 17×/9× the model's, a 30 ms motor lag, 1 cm position noise, and \
                  the model without drag; the first case is the exact model. Each without an \
-                 adversary and with the baselines study's. This table, not the nominal one, ranks \
+                 adversary and with the baselines study's, for the learned controller without and \
+                 with integral action and the four baselines. This table, not the nominal one, ranks \
                  the controllers: only here does a controller gain or lose by what it does not know."
                 .into(),
             figures: f(figure_stems(Study::Mismatch)),
