@@ -64,6 +64,7 @@ fn every_study_runs_end_to_end_short() {
     for (study, n) in [
         (saddle_lab::report::Study::Vehicles, 4 * 5),
         (saddle_lab::report::Study::Mismatch, 8 * 2 * 6),
+        (saddle_lab::report::Study::Gamma, 5),
     ] {
         assert_eq!(
             s.runs.iter().filter(|r| r.study == study).count(),
@@ -74,10 +75,12 @@ fn every_study_runs_end_to_end_short() {
     for r in &s.runs {
         assert!(r.error.is_none(), "{} not flown: {:?}", r.name, r.error);
         assert!(r.sim_time_s > 0.0, "{}", r.name);
-        // The sweep studies' files say `output.log = false` (116 runs).
+        // The sweep studies' files say `output.log = false` (121 runs).
         let sweep = matches!(
             r.study,
-            saddle_lab::report::Study::Vehicles | saddle_lab::report::Study::Mismatch
+            saddle_lab::report::Study::Vehicles
+                | saddle_lab::report::Study::Mismatch
+                | saddle_lab::report::Study::Gamma
         );
         assert_eq!(
             dir.join("logs").join(format!("{}.csv", r.name)).is_file(),
@@ -141,8 +144,8 @@ fn every_study_runs_end_to_end_short() {
         );
         compared += 1;
     }
-    // Less the attenuation test and the two sweep files (`saddle sweep` flies those).
-    assert_eq!(compared, RUNS.len() - 3);
+    // Less the attenuation test and the three sweep files (`saddle sweep` flies those).
+    assert_eq!(compared, RUNS.len() - 4);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -181,9 +184,10 @@ fn paper_files_are_exactly_the_paper_runs() {
         );
     }
     // Every file is one leader, but the attenuation test (flown after the main run) and the
-    // two sweep files, which are their points: 20 vehicle runs and 96 mismatch runs.
+    // three sweep files, which are their points: 20 vehicle runs, 96 mismatch runs and 5 γ
+    // levels.
     let specs = studies(&PaperConfig::default()).unwrap();
-    assert_eq!(specs.len(), RUNS.len() - 3 + 20 + 96);
+    assert_eq!(specs.len(), RUNS.len() - 4 + 20 + 96 + 5);
     let main = specs.iter().find(|r| r.name == "main").unwrap();
     assert_eq!(main.chain().len(), 2);
     assert_eq!(main.chain()[1].name, "attenuation");

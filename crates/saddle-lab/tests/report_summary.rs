@@ -138,6 +138,7 @@ fn summary_json_has_the_issue_keys_with_their_types() {
         threads: 2,
         runs: vec![learned, diverged],
         attack: None,
+        gamma_attack: None,
     };
     let json: Value = serde_json::from_str(&summary.to_json().unwrap()).unwrap();
     let runs = json["runs"].as_array().expect("runs array");
@@ -269,6 +270,7 @@ fn attack_check_fails_plainly_when_the_learned_gain_exceeds_gamma() {
             tail_s: 10.0,
             rows: vec![row(gain)],
         }),
+        gamma_attack: None,
     };
     let find = |s: &Summary| {
         checks(s)
@@ -293,6 +295,106 @@ fn attack_check_fails_plainly_when_the_learned_gain_exceeds_gamma() {
     assert_eq!(back, s);
 }
 
+/// The γ study's two checks: convergence at every level (the critic against the GARE at that
+/// level's γ) and the empirical gain below each γ, each naming the levels that fail; and the
+/// section's table, one row per γ in increasing order.
+#[test]
+fn gamma_checks_name_each_level_that_fails() {
+    use saddle_lab::report::markdown::{checks, render_report};
+    use saddle_lab::report::{AttackRow, AttackStudy, Study};
+    let tr = known(1.0, 1.0, 1.0, 0.1, 35.0);
+    let run = |i: usize, gamma: f64, critic: f64| {
+        let mut r = RunSummary::from_trace(
+            &tr,
+            RunFacts {
+                study: Study::Gamma,
+                controller: "learned".into(),
+                gamma,
+                critic_rel_error_vs_gare: Some(critic),
+                critic_rel_error_vs_gare_initial: Some(0.3),
+                critic_learned: Some(true),
+                wall_time_s: 1.0,
+                ..Default::default()
+            },
+            30.0,
+        );
+        r.name = format!("gamma-{i}");
+        r
+    };
+    let row = |i: usize, gamma: f64, gain: f64, diverged: Option<f64>| AttackRow {
+        run: format!("gamma-{i}"),
+        controller: "learned".into(),
+        gamma,
+        linear_bound: Some(gamma.min(1.47)),
+        linear_peak_rad_s: Some(0.8),
+        sinusoid_start_gain: 1.0,
+        sinusoid_best_gain: 1.0,
+        pulse: Some([4.0, -2.449, 0.05]),
+        pulse_gain: Some(gain),
+        gain,
+        diverged_at_s: diverged,
+        max_tilt_deg: 1.0,
+        flights: 63,
+        wall_time_s: 1.0,
+    };
+    let summary = |critic_at_105: f64, rows: Vec<AttackRow>| Summary {
+        schema_version: SUMMARY_SCHEMA_VERSION,
+        settings: settings(),
+        total_wall_time_s: 1.5,
+        threads: 2,
+        runs: vec![run(0, 4.0, 0.02), run(1, 1.05, critic_at_105)],
+        attack: None,
+        gamma_attack: Some(AttackStudy {
+            energy: 0.3,
+            budget: 63,
+            seed: 0,
+            window_s: 20.0,
+            tail_s: 10.0,
+            rows,
+        }),
+    };
+    let find = |s: &Summary, w: &str| {
+        checks(s)
+            .into_iter()
+            .find(|c| c.what.starts_with(w))
+            .unwrap()
+    };
+    let good = summary(0.04, vec![row(0, 4.0, 3.9, None), row(1, 1.05, 1.0, None)]);
+    assert_eq!(find(&good, "γ study: the online").pass, Some(true));
+    assert_eq!(find(&good, "γ study: the empirical").pass, Some(true));
+    // Just over the 5 % tolerance at γ = 1.05; a gain above γ = 4 and a divergence at 1.05.
+    let bad = summary(
+        0.051,
+        vec![row(0, 4.0, 6.16, None), row(1, 1.05, 0.5, Some(2.1))],
+    );
+    let conv = find(&bad, "γ study: the online");
+    assert_eq!(conv.pass, Some(false));
+    assert_eq!(conv.detail, "not converged: γ = 1.05");
+    let gain = find(&bad, "γ study: the empirical");
+    assert_eq!(gain.pass, Some(false));
+    assert!(
+        gain.detail.contains("γ = 4 (gain 6.160)"),
+        "{}",
+        gain.detail
+    );
+    assert!(
+        gain.detail
+            .contains("γ = 1.05 (gain ∞, diverged at 2.100 s)"),
+        "{}",
+        gain.detail
+    );
+    let md = render_report(&bad, &[], &[]);
+    let at = |needle: &str| {
+        md.find(needle)
+            .unwrap_or_else(|| panic!("{needle} in\n{md}"))
+    };
+    assert!(at("| 1.05 | learned | 5.1 % |") < at("| 4 | learned | 2.0 % |"));
+    // The γ table round-trips through summary.json (the runs' floats are written shortest,
+    // which serde_json's default parser may read back one ulp off).
+    let back: Summary = serde_json::from_str(&bad.to_json().unwrap()).unwrap();
+    assert_eq!(back.gamma_attack, bad.gamma_attack);
+}
+
 #[test]
 fn a_crashed_run_says_so_in_summary_and_report() {
     let tr = known(1.0, 1.0, 1.0, 0.1, 35.0);
@@ -315,6 +417,7 @@ fn a_crashed_run_says_so_in_summary_and_report() {
         threads: 2,
         runs: vec![crashed, flown],
         attack: None,
+        gamma_attack: None,
     };
     let json: Value = serde_json::from_str(&summary.to_json().unwrap()).unwrap();
     assert_eq!(json["runs"][0]["crash"], "t = 1.64 s at 6.15 m/s");

@@ -3,7 +3,7 @@
 //!
 //! Every run is a shipped scenario file under `scenarios/paper/` ([`RUNS`], embedded with
 //! `include_str!` so the binary works from any folder), or a point of a shipped sweep file
-//! (the vehicles and model-mismatch studies: `saddle sweep` flies the same file): the main mission (Figs 2-7), the
+//! (the vehicles, model-mismatch and γ studies: `saddle sweep` flies the same file): the main mission (Figs 2-7), the
 //! noise study (Figs 8-10: the main run and five measurement-noise levels, two low and three
 //! high), the buffer study (Figs 11-13: no data, a small, the original and a large history
 //! stack), the paper-literal configuration, the baselines on the same mission and adversary,
@@ -69,7 +69,7 @@ macro_rules! paper_run {
 
 /// Every run of `saddle paper`, in report order. A file whose `controller.after` names
 /// another is flown right after it, with its controller (the attenuation test).
-pub const RUNS: [PaperRun; 21] = [
+pub const RUNS: [PaperRun; 22] = [
     paper_run!("main.toml", Study::Main, Label::Text("main")),
     paper_run!(
         "attenuation.toml",
@@ -111,6 +111,7 @@ pub const RUNS: [PaperRun; 21] = [
     ),
     paper_run!("vehicles.toml", Study::Vehicles, Label::SweepValues),
     paper_run!("mismatch.toml", Study::Mismatch, Label::SweepValues),
+    paper_run!("gamma.toml", Study::Gamma, Label::SweepValues),
 ];
 
 /// The controller's name in logs and tables: the kind, `learned-paper-literal` for the
@@ -504,6 +505,19 @@ pub fn study_infos(runs: &[RunSpec]) -> Vec<StudyInfo> {
                 .into(),
             figures: f(figure_stems(Study::Mismatch)),
         },
+        StudyInfo {
+            key: Study::Gamma,
+            title: "γ study: how close to γ* the claim holds".into(),
+            description: "The main mission learned at γ = 4 (the paper's), 2, 1.5, 1.2 and 1.05, \
+                 each against its own learned adversary; the hover game's γ* is 1.000, below \
+                 which no saddle point exists. The critic error is against the hover GARE at each \
+                 run's own γ, so it says whether the online learner still converges as γ \
+                 approaches γ*. The attack search then runs on each frozen controller (the γ \
+                 attack table below): the empirical gain must stay ≤ γ for the claim of eq. (62) \
+                 to hold at that γ."
+                .into(),
+            figures: f(figure_stems(Study::Gamma)),
+        },
     ]
 }
 
@@ -624,13 +638,19 @@ pub fn run_paper(
             .map_or(f64::NAN, RunSpec::gamma),
         comparison: of_study(Study::Baselines),
     };
-    let attack = match cfg.attack_budget {
-        Some(budget) => Some(pool.install(|| attack_study(&specs, budget))?),
-        None => None,
+    let (attack, gamma_attack) = match cfg.attack_budget {
+        Some(budget) => pool.install(|| -> Result<_, PaperError> {
+            let of = |study| attack_study(&specs, budget, study);
+            Ok((of(Study::Baselines)?, of(Study::Gamma)?))
+        })?,
+        None => (None, None),
     };
     let mut figures = write_paper_figures(&figs_dir, &figs)?;
     if let Some(a) = &attack {
         figures.push(crate::report::figures::attack_gains(&figs_dir, a)?);
+    }
+    if let Some(a) = &gamma_attack {
+        figures.push(crate::report::figures::gamma_gains(&figs_dir, a)?);
     }
     let summary = Summary {
         schema_version: SUMMARY_SCHEMA_VERSION,
@@ -639,6 +659,7 @@ pub fn run_paper(
         threads,
         runs: summaries,
         attack,
+        gamma_attack,
     };
     summary.write(&out.join("summary.json"))?;
     write_report(
@@ -654,20 +675,22 @@ pub fn run_paper(
     })
 }
 
-/// The attack study: [`crate::attack::search`] on every run of the comparison (the same
-/// energy, window, channels and seed for all), each from its file as the comparison flies it
-/// (the learned controller frozen at the end of its comparison flight).
+/// An attack study: [`crate::attack::search`] on every run of `study` (the comparison, or the
+/// γ study) with the same energy, window, channels and seed for all, each from its file as the
+/// study flies it (a learned controller frozen at the end of its flight). `None` when the
+/// study has no runs.
 fn attack_study(
     specs: &[RunSpec],
     budget: usize,
-) -> Result<crate::report::AttackStudy, PaperError> {
+    study: Study,
+) -> Result<Option<crate::report::AttackStudy>, PaperError> {
     use crate::attack::{attacked_scenario, linear_bound, search, AttackConfig};
     let acfg = AttackConfig {
         budget,
         ..AttackConfig::default()
     };
     let mut rows = Vec::new();
-    for spec in specs.iter().filter(|r| r.study == Study::Baselines) {
+    for spec in specs.iter().filter(|r| r.study == study) {
         let t0 = Instant::now();
         let s = &spec.scenario;
         let a = attacked_scenario(s, &acfg, &s.origin)?;
@@ -702,14 +725,17 @@ fn attack_study(
             wall_time_s: t0.elapsed().as_secs_f64(),
         });
     }
-    Ok(crate::report::AttackStudy {
+    if rows.is_empty() {
+        return Ok(None);
+    }
+    Ok(Some(crate::report::AttackStudy {
         energy: acfg.energy,
         budget,
         seed: acfg.seed,
         window_s: acfg.window,
         tail_s: acfg.tail,
         rows,
-    })
+    }))
 }
 
 pub mod flight;

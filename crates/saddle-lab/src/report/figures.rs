@@ -684,7 +684,11 @@ pub fn figure_stems(study: Study) -> &'static [&'static str] {
         Study::Buffer => &BUFFER_FIGURES,
         Study::Attenuation => &ATTENUATION_FIGURES,
         Study::Baselines => &BASELINE_FIGURES,
-        Study::PaperLiteral | Study::Integral | Study::Vehicles | Study::Mismatch => &[],
+        Study::PaperLiteral
+        | Study::Integral
+        | Study::Vehicles
+        | Study::Mismatch
+        | Study::Gamma => &[],
     }
 }
 
@@ -829,6 +833,140 @@ pub fn attack_gains(
         title: format!(
             "Attack study: the worst attack's empirical gain per controller (bars), the linear \
              bound (black) and γ (dashed), ∫|u_a|² = {}",
+            study.energy
+        ),
+        files,
+    })
+}
+
+/// The γ study's figure, drawn from its attack table.
+pub const GAMMA_FIGURES: [&str; 1] = ["gam01_gain_vs_gamma"];
+
+/// Empirical gain and linear bound against γ (log-log): the claim of eq. (62) holds where
+/// the gain lies below the diagonal `gain = γ`.
+struct GammaGains<'a> {
+    study: &'a crate::report::AttackStudy,
+}
+
+impl Figure for GammaGains<'_> {
+    fn size(&self) -> (u32, u32) {
+        (900, 560)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Plot {
+        root.fill(&WHITE).map_err(pe)?;
+        let title = format!(
+            "Worst attack found against γ (∫|u_a|² = {}, {} flights each)",
+            self.study.energy, self.study.budget
+        );
+        let root = root.titled(&title, (FAMILY, 22)).map_err(pe)?;
+        let mut rows: Vec<&crate::report::AttackRow> = self.study.rows.iter().collect();
+        rows.sort_by(|a, b| a.gamma.total_cmp(&b.gamma));
+        let positive = |v: &f64| v.is_finite() && *v > 0.0;
+        let (glo, ghi) = rows
+            .iter()
+            .map(|r| r.gamma)
+            .filter(positive)
+            .fold((f64::INFINITY, 0.0_f64), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            });
+        let (xlo, xhi) = if glo.is_finite() {
+            (glo / 1.2, ghi * 1.2)
+        } else {
+            (0.5, 8.0)
+        };
+        let (lo, hi) = rows
+            .iter()
+            .filter(|r| r.diverged_at_s.is_none())
+            .map(|r| r.gain)
+            .chain(rows.iter().filter_map(|r| r.linear_bound))
+            .chain([xlo, xhi])
+            .filter(positive)
+            .fold((f64::INFINITY, 0.0_f64), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            });
+        let (lo, hi) = (lo / 1.5, hi * 2.0);
+        let mut chart = ChartBuilder::on(&root)
+            .margin(10)
+            .margin_right(30)
+            .x_label_area_size(45)
+            .y_label_area_size(80)
+            .build_cartesian_2d((xlo..xhi).log_scale(), (lo..hi).log_scale())
+            .map_err(pe)?;
+        chart
+            .configure_mesh()
+            .x_desc("γ")
+            .y_desc("gain")
+            .label_style((FAMILY, 14))
+            .axis_desc_style((FAMILY, 16))
+            .draw()
+            .map_err(pe)?;
+        let claim = PALETTE[3].stroke_width(2);
+        chart
+            .draw_series(DashedLineSeries::new([(xlo, xlo), (xhi, xhi)], 8, 5, claim))
+            .map_err(pe)?
+            .label("gain = γ (the claim holds below)")
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], claim));
+        let linear: Vec<(f64, f64)> = rows
+            .iter()
+            .filter_map(|r| r.linear_bound.map(|b| (r.gamma, b)))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(linear.clone(), BLACK.stroke_width(2)))
+            .map_err(pe)?
+            .label("linear bound (hover linearisation)")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+        chart
+            .draw_series(linear.iter().map(|&p| Circle::new(p, 4, BLACK.filled())))
+            .map_err(pe)?;
+        let colour = PALETTE[0];
+        let finite: Vec<(f64, f64)> = rows
+            .iter()
+            .filter(|r| r.diverged_at_s.is_none())
+            .map(|r| (r.gamma, r.gain))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(finite.clone(), colour.stroke_width(3)))
+            .map_err(pe)?
+            .label("empirical gain (a lower bound on the true gain)")
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(3)));
+        chart
+            .draw_series(finite.iter().map(|&p| Circle::new(p, 5, colour.filled())))
+            .map_err(pe)?;
+        for r in rows.iter().filter(|r| r.diverged_at_s.is_some()) {
+            let top = hi / 1.3;
+            chart
+                .draw_series([TriangleMarker::new((r.gamma, top), 7, colour.filled())])
+                .map_err(pe)?;
+            chart
+                .draw_series([Text::new(
+                    format!("diverged at {:.2} s", r.diverged_at_s.unwrap_or_default()),
+                    (r.gamma, top / 1.25),
+                    (FAMILY, 13),
+                )])
+                .map_err(pe)?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK.mix(0.3))
+            .label_font((FAMILY, 13))
+            .draw()
+            .map_err(pe)?;
+        Ok(())
+    }
+}
+
+/// Writes the γ study's figure into `dir`.
+pub fn gamma_gains(dir: &Path, study: &crate::report::AttackStudy) -> Result<Written, ReportError> {
+    let stem = GAMMA_FIGURES[0];
+    let files = save(&GammaGains { study }, dir, stem)?;
+    Ok(Written {
+        stem: stem.into(),
+        title: format!(
+            "γ study: the worst attack's empirical gain and the linear bound against γ, with \
+             the claim's boundary gain = γ (dashed), ∫|u_a|² = {}",
             study.energy
         ),
         files,

@@ -260,6 +260,57 @@ pub fn checks(s: &Summary) -> Vec<Check> {
             format!("failing: {}", failing.join(", "))
         },
     });
+    let gamma_runs: Vec<&RunSummary> = s.runs.iter().filter(|r| r.study == Study::Gamma).collect();
+    let unlearned: Vec<String> = gamma_runs
+        .iter()
+        .filter(|r| {
+            r.error.is_some()
+                || r.diverged
+                || r.crash.is_some()
+                || !r
+                    .critic_rel_error_vs_gare
+                    .is_some_and(|e| e <= GAMMA_CRITIC_TOLERANCE)
+        })
+        .map(|r| format!("γ = {}", r.gamma))
+        .collect();
+    out.push(Check {
+        what: format!(
+            "γ study: the online learner converges at every γ (critic within {} % of the hover \
+             GARE at that γ)",
+            100.0 * GAMMA_CRITIC_TOLERANCE
+        ),
+        pass: (!gamma_runs.is_empty()).then_some(unlearned.is_empty()),
+        detail: if unlearned.is_empty() {
+            let worst = gamma_runs
+                .iter()
+                .filter_map(|r| r.critic_rel_error_vs_gare)
+                .fold(0.0, f64::max);
+            format!(
+                "{} levels; largest error {:.1} %",
+                gamma_runs.len(),
+                100.0 * worst
+            )
+        } else {
+            format!("not converged: {}", unlearned.join(", "))
+        },
+    });
+    if let Some(a) = &s.gamma_attack {
+        let broken: Vec<String> = a
+            .rows
+            .iter()
+            .filter(|r| !(r.diverged_at_s.is_none() && r.gain <= r.gamma))
+            .map(|r| format!("γ = {} (gain {})", r.gamma, gain_text(r)))
+            .collect();
+        out.push(Check {
+            what: "γ study: the empirical gain ≤ γ at every γ (eq. 62)".into(),
+            pass: Some(broken.is_empty()),
+            detail: if broken.is_empty() {
+                format!("{} levels, ∫|u_a|² = {}", a.rows.len(), a.energy)
+            } else {
+                format!("the claim fails at {}", broken.join(", "))
+            },
+        });
+    }
     if let Some(a) = &s.attack {
         let row = a.rows.iter().find(|r| r.controller == "learned");
         out.push(Check {
@@ -293,6 +344,87 @@ pub fn checks(s: &Summary) -> Vec<Check> {
         });
     }
     out
+}
+
+/// The γ study's convergence bound on the critic's relative error against the hover GARE at
+/// each run's γ: the main mission's check (5 %), applied at every level.
+pub const GAMMA_CRITIC_TOLERANCE: f64 = 0.05;
+
+/// A row's gain as the tables print it (a diverged flight has none).
+fn gain_text(r: &crate::report::AttackRow) -> String {
+    match r.diverged_at_s {
+        Some(t) => format!("∞, diverged at {t:.3} s"),
+        None => num(Some(r.gain), 3),
+    }
+}
+
+/// The γ study's attack section: per γ, whether the learner converged and whether the worst
+/// attack found stays below γ.
+fn gamma_section(
+    md: &mut String,
+    s: &Summary,
+    a: &crate::report::AttackStudy,
+    figures: &[Written],
+) {
+    let _ = writeln!(md, "## γ study: the worst attack at each γ\n");
+    let _ = writeln!(
+        md,
+        "The attack search of the attack study (∫\\|u_a\\|² = {}, {} flights, seed {}) on each \
+         run of the γ study, frozen at the end of its 60 s mission. The claim of eq. (62) holds \
+         at a γ when the empirical gain, a lower bound on the true gain, stays ≤ γ; the linear \
+         bound is the hover-linearised loop's H∞ norm, which the game bounds by γ when the \
+         critic is the GARE's.\n",
+        a.energy, a.budget, a.seed
+    );
+    let _ = writeln!(
+        md,
+        "| γ | status | critic err vs GARE(γ) | RMS (m) | linear bound (peak rad/s) | best pulse (channel, value, s) | empirical gain | gain ≤ γ |\n|---|---|---|---|---|---|---|---|"
+    );
+    let mut rows: Vec<&crate::report::AttackRow> = a.rows.iter().collect();
+    rows.sort_by(|x, y| x.gamma.total_cmp(&y.gamma));
+    for r in rows {
+        let flown = s.runs.iter().find(|f| f.name == r.run);
+        let status = flown.map_or("–".to_string(), |f| match (&f.error, &f.divergence) {
+            (Some(_), _) => "not flown".into(),
+            (None, Some(_)) => "diverged".into(),
+            _ if f.crash.is_some() => "crashed".into(),
+            _ if f.critic_learned == Some(false) => "not learned".into(),
+            _ => "learned".into(),
+        });
+        let lin = match (r.linear_bound, r.linear_peak_rad_s) {
+            (Some(b), Some(w)) => format!("{b:.4} ({w:.3})"),
+            _ => "–".into(),
+        };
+        let pulse = match r.pulse {
+            Some(p) => format!("{}, {:+.3}, {}", p[0], p[1], p[2]),
+            None => "–".into(),
+        };
+        let holds = r.diverged_at_s.is_none() && r.gain <= r.gamma;
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {} |",
+            r.gamma,
+            status,
+            flown
+                .and_then(|f| f.critic_rel_error_vs_gare)
+                .map_or("–".into(), |e| format!("{:.1} %", 100.0 * e)),
+            num(flown.and_then(|f| f.rms_position_error_m), 3),
+            lin,
+            pulse,
+            gain_text(r),
+            if holds { "yes" } else { "**no**" }
+        );
+    }
+    md.push('\n');
+    for stem in crate::report::figures::GAMMA_FIGURES {
+        if let Some(f) = figures.iter().find(|f| f.stem == stem) {
+            let _ = writeln!(
+                md,
+                "![{}](figures/{}.png)\n\n*{}* ([SVG](figures/{}.svg))\n",
+                f.title, f.stem, f.title, f.stem
+            );
+        }
+    }
 }
 
 /// The attack study's section: the table and what each number assumes.
@@ -467,6 +599,9 @@ pub fn render_report(summary: &Summary, studies: &[StudyInfo], figures: &[Writte
     }
     if let Some(a) = &summary.attack {
         attack_section(&mut md, a, figures);
+    }
+    if let Some(a) = &summary.gamma_attack {
+        gamma_section(&mut md, summary, a, figures);
     }
     md
 }

@@ -27,6 +27,8 @@ pub enum Study {
     Vehicles,
     /// Every controller on a plant that differs from its model.
     Mismatch,
+    /// The main mission learned at several γ down towards γ*, each attacked.
+    Gamma,
 }
 
 impl Study {
@@ -42,6 +44,7 @@ impl Study {
             Study::Integral => "integral",
             Study::Vehicles => "vehicles",
             Study::Mismatch => "mismatch",
+            Study::Gamma => "gamma",
         }
     }
 }
@@ -68,6 +71,7 @@ mod tests {
             Study::Integral,
             Study::Vehicles,
             Study::Mismatch,
+            Study::Gamma,
         ] {
             assert_eq!(
                 serde_json::to_string(&s).unwrap(),

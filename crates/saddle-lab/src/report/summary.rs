@@ -241,6 +241,9 @@ pub struct Summary {
     /// The attack study (absent when it was not run).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub attack: Option<AttackStudy>,
+    /// The same search on each run of the γ study (absent when it was not run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gamma_attack: Option<AttackStudy>,
 }
 
 /// The attack study: the worst finite-energy attack found on each controller of the
