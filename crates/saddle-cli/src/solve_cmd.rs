@@ -29,10 +29,12 @@ fn parse_method(s: &str) -> Result<Method, String> {
 pub fn run(args: &SolveArgs) -> Result<(), Failure> {
     let problem = Problem::from_file(&args.file).map_err(|e| Failure::Input(e.into()))?;
     let sol = solve(&problem, args.method, &SolveOptions { seed: args.seed }).map_err(|e| {
+        // The method's message names the key or the state; the file says where.
+        let named = anyhow!("{}: {e}", args.file.display());
         if e.is_input_error() {
-            Failure::Input(e.into())
+            Failure::Input(named)
         } else {
-            Failure::Runtime(e.into())
+            Failure::Runtime(named)
         }
     })?;
     if args.json {

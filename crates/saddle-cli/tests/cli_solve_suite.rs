@@ -126,6 +126,28 @@ fn solver_failure_exits_1() {
     );
 }
 
+/// A model undefined on states the method visits is the input's defect: exit 2, naming the
+/// file, the entry, its expression and the state.
+#[test]
+fn a_model_outside_its_domain_exits_2_naming_file_entry_and_state() {
+    let text = std::fs::read_to_string(problem("vl2010_nonlinear.toml"))
+        .unwrap()
+        .replace(r#"["cos(2*x1) + 2"]]"#, r#"["sqrt(x1 + 0.5)"]]"#);
+    let f = temp_file("undefined-g.toml", &text);
+    let out = saddle(&["solve", &f, "-m", "online"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.starts_with(&format!("error: {f}: method `online`: ")),
+        "{err}"
+    );
+    assert!(
+        err.contains("the model evaluated to NaN at x = [")
+            && err.contains("g[2][1] = `sqrt(x1 + 0.5)`"),
+        "{err}"
+    );
+}
+
 #[test]
 fn suite_json_rows() {
     let out = saddle(&[

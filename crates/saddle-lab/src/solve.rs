@@ -173,6 +173,18 @@ pub enum SolveError {
         /// What is wrong.
         message: String,
     },
+    /// The problem's model is not finite at a state the method visited: its expressions
+    /// leave their domain there (an input error: the file's model, box or start).
+    #[error(
+        "method `{method}`: {model}; the expression is undefined there: extend its domain, \
+         or keep the samples and the start inside it ([pi] / [online] sample_box, x0)"
+    )]
+    ModelNotFinite {
+        /// Method.
+        method: Method,
+        /// Where and what.
+        model: crate::problem::NonFiniteModel,
+    },
     /// The solver failed (no stabilizing solution, ...): a run-time failure.
     #[error("method `{method}` failed: {message}")]
     Failed {
@@ -186,7 +198,10 @@ pub enum SolveError {
 impl SolveError {
     /// True for errors caused by the input (exit code 2), false for run-time failures.
     pub fn is_input_error(&self) -> bool {
-        matches!(self, Self::NotApplicable { .. } | Self::BadSettings { .. })
+        matches!(
+            self,
+            Self::NotApplicable { .. } | Self::BadSettings { .. } | Self::ModelNotFinite { .. }
+        )
     }
 }
 
@@ -316,11 +331,20 @@ pub fn solve(
         });
     }
     let start = Instant::now();
+    // A copy watches this solve's evaluations alone (parallel solves of one problem do not
+    // see each other's records). A non-finite model value explains whatever the method then
+    // reported (a divergence, an unstable policy, NaN weights), so it takes precedence.
+    let problem = &problem.clone();
+    let not_finite = |model| SolveError::ModelNotFinite { method, model };
     let raw = match method {
-        Method::Riccati => riccati(problem)?,
-        Method::Pi => pi(problem)?,
-        Method::Online | Method::OnlinePaper => online(problem, method, opts.seed)?,
+        Method::Riccati => riccati(problem),
+        Method::Pi => pi(problem),
+        Method::Online | Method::OnlinePaper => online(problem, method, opts.seed),
     };
+    if let Some(model) = problem.non_finite() {
+        return Err(not_finite(model));
+    }
+    let raw = raw?;
     let wall_time_s = start.elapsed().as_secs_f64();
     let answer = problem.answer.as_ref().map(|a| &a.weights);
     let gamma_star = match (&problem.kind, raw.gamma_star) {
@@ -330,11 +354,15 @@ pub fn solve(
         }
         _ => None,
     };
+    let hji = hji_residual(problem, &raw.weights);
+    if let Some(model) = problem.non_finite() {
+        return Err(not_finite(model));
+    }
     Ok(Solution {
         problem: problem.name.clone(),
         method,
         basis: problem.basis_names(),
-        hji_residual: hji_residual(problem, &raw.weights),
+        hji_residual: hji,
         rel_error: answer.map(|a| rel_error(&raw.weights, a)),
         initial_rel_error: answer
             .zip(raw.initial_weights.as_ref())

@@ -30,7 +30,7 @@ pub mod settings;
 
 pub use error::{ProblemError, Reason};
 pub use linear::LinearProblem;
-pub use nonlinear::{ExprSystem, NonlinearProblem, StateCost};
+pub use nonlinear::{ExprSystem, NonFiniteModel, NonFiniteWatch, NonlinearProblem, StateCost};
 pub use settings::{Answer, OnlineIntegrator, OnlineSettings, OnlineStop, PiSettings};
 
 use error::FieldError;
@@ -213,6 +213,19 @@ impl Problem {
         match &self.kind {
             ProblemKind::Linear(p) => p.x0.as_ref(),
             ProblemKind::Nonlinear(p) => p.x0.as_ref(),
+        }
+    }
+
+    /// A non-finite value of `f`, `g`, `k` or `Q` at a finite state evaluated since the last
+    /// call (the system's first, then the cost's), clearing the records; `None` for a linear
+    /// problem, whose model is finite everywhere.
+    pub fn non_finite(&self) -> Option<NonFiniteModel> {
+        match &self.kind {
+            ProblemKind::Linear(_) => None,
+            ProblemKind::Nonlinear(p) => {
+                let (s, q) = (p.system.non_finite(), p.q.non_finite());
+                s.or(q)
+            }
         }
     }
 

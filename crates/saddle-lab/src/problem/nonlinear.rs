@@ -10,9 +10,94 @@ use rand::{RngExt, SeedableRng};
 use saddle_core::basis::{Basis, MonomialBasis};
 use saddle_core::system::DynSystem;
 
+/// A model value that is not finite at a finite state: where the problem's expressions leave
+/// their domain (`sqrt` of a negative, `log` of 0, a division by 0) on a state a method
+/// visited. Reported instead of what the NaN would otherwise become downstream (a
+/// divergence, an "unstable" policy, a residual of NaN).
+#[derive(Clone, Debug, PartialEq)]
+pub struct NonFiniteModel {
+    /// Which entry: `f[i]`, `g[i][j]`, `k[i][j]` (1-based row and column) or `Q`.
+    pub entry: String,
+    /// Its expression as written in the problem file.
+    pub expression: String,
+    /// The state it was evaluated at.
+    pub x: Vec<f64>,
+    /// The value (NaN or ±∞).
+    pub value: f64,
+}
+
+impl core::fmt::Display for NonFiniteModel {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "the model evaluated to {} at x = {:?}: {} = `{}`",
+            self.value, self.x, self.entry, self.expression
+        )
+    }
+}
+
+/// Records the non-finite model values seen at finite states, keeping the one at the
+/// lexicographically smallest state (by `f64::total_cmp`), so evaluations in any order and on
+/// any number of threads report the same one. Only a non-finite value takes the lock.
+#[derive(Debug, Default)]
+pub struct NonFiniteWatch(std::sync::Mutex<Option<NonFiniteModel>>);
+
+impl NonFiniteWatch {
+    fn record(&self, entry: impl FnOnce() -> (String, String), x: &[f64], value: f64) {
+        if !x.iter().all(|v| v.is_finite()) {
+            // A diverged state: the method reports the divergence itself.
+            return;
+        }
+        let mut slot = self
+            .0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let earlier = slot.as_ref().is_some_and(|old| {
+            old.x
+                .iter()
+                .zip(x)
+                .map(|(a, b)| a.total_cmp(b))
+                .find(|o| o.is_ne())
+                .is_none_or(|o| o.is_lt())
+        });
+        if !earlier {
+            let (entry, expression) = entry();
+            *slot = Some(NonFiniteModel {
+                entry,
+                expression,
+                x: x.to_vec(),
+                value,
+            });
+        }
+    }
+
+    /// The recorded value, clearing the record.
+    pub fn take(&self) -> Option<NonFiniteModel> {
+        self.0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .take()
+    }
+}
+
+impl Clone for NonFiniteWatch {
+    /// A new, empty record: a copy of a model watches its own evaluations.
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl PartialEq for NonFiniteWatch {
+    /// Records are not part of a model's value.
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
 /// A control-affine system whose `f`, `g`, `k` are compiled expressions.
 ///
 /// Evaluation is allocation-free and the type is `Sync`, so one system serves parallel runs.
+/// A non-finite output at a finite state is recorded ([`ExprSystem::non_finite`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ExprSystem {
     n: usize,
@@ -25,6 +110,7 @@ pub struct ExprSystem {
     k: Vec<Expr>,
     /// All of `f`, `g`, `k` (in that order) as one program with shared subexpressions.
     program: Program,
+    watch: NonFiniteWatch,
 }
 
 impl ExprSystem {
@@ -59,7 +145,31 @@ impl ExprSystem {
             g,
             k,
             f,
+            watch: NonFiniteWatch::default(),
         }
+    }
+
+    /// The non-finite output at the smallest finite state evaluated since the last call
+    /// ([`NonFiniteWatch`]), clearing it.
+    pub fn non_finite(&self) -> Option<NonFiniteModel> {
+        self.watch.take()
+    }
+
+    /// The entry name and expression of output `j` of the program (`f`, then `g` and `k`
+    /// column-major).
+    fn entry(&self, j: usize) -> (String, String) {
+        let (n, ng) = (self.n, self.n * self.m);
+        let (name, e, i) = if j < n {
+            return (format!("f[{}]", j + 1), self.f[j].source().to_string());
+        } else if j < n + ng {
+            ("g", &self.g[j - n], j - n)
+        } else {
+            ("k", &self.k[j - n - ng], j - n - ng)
+        };
+        (
+            format!("{name}[{}][{}]", i % n + 1, i / n + 1),
+            e.source().to_string(),
+        )
     }
 
     /// The drift expressions.
@@ -81,6 +191,9 @@ impl DynSystem for ExprSystem {
     fn eval(&self, x: &[f64], f: &mut [f64], g: &mut [f64], k: &mut [f64]) {
         let (n, ng) = (self.n, self.n * self.m);
         self.program.eval_into(x, &mut |j, v| {
+            if !v.is_finite() {
+                self.watch.record(|| self.entry(j), x, v);
+            }
             if j < n {
                 f[j] = v;
             } else if j < n + ng {
@@ -101,8 +214,9 @@ impl DynSystem for ExprSystem {
 pub enum StateCost {
     /// `xᵀ Q x`
     Quadratic(DMatrix<f64>),
-    /// An expression, checked nonnegative on samples at load time.
-    Expr(Expr),
+    /// An expression, checked nonnegative on samples at load time; its non-finite values at
+    /// finite states are recorded ([`StateCost::non_finite`]).
+    Expr(Expr, NonFiniteWatch),
 }
 
 impl StateCost {
@@ -119,7 +233,22 @@ impl StateCost {
                 }
                 s
             }
-            Self::Expr(e) => e.eval(x),
+            Self::Expr(e, watch) => {
+                let v = e.eval(x);
+                if !v.is_finite() {
+                    watch.record(|| ("Q".into(), e.source().to_string()), x, v);
+                }
+                v
+            }
+        }
+    }
+
+    /// The non-finite value at the smallest finite state evaluated since the last call,
+    /// clearing it (always `None` for a quadratic form).
+    pub fn non_finite(&self) -> Option<NonFiniteModel> {
+        match self {
+            Self::Quadratic(_) => None,
+            Self::Expr(_, watch) => watch.take(),
         }
     }
 }
@@ -325,7 +454,7 @@ pub(super) fn validate(raw: &RawProblem) -> Result<NonlinearProblem, FieldError>
         RawCost::Expr(src) => {
             let e = parse_expr("problem.Q", src, &vars)?;
             check_nonnegative(&e, &vars, sample_box(x0.as_ref()))?;
-            StateCost::Expr(e)
+            StateCost::Expr(e, NonFiniteWatch::default())
         }
     };
 
