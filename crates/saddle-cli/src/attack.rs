@@ -78,20 +78,20 @@ pub fn run(args: &AttackArgs) -> Result<(), Failure> {
         .build()
         .map_err(|e| Failure::Runtime(anyhow!("thread pool: {e}")))?;
     let prepared = Prepared::new(&a).map_err(fly_failure)?;
-    let linear = match attack::linear_bound(&a, &prepared) {
-        Some(Ok(h)) => Some(h),
-        Some(Err(e)) => {
+    let bound = pool.install(|| attack::hover_bound(&s, &a, &prepared, &source));
+    let (linear, how) = match bound {
+        Ok((h, how)) => (Some(h), Some(how)),
+        Err(e) => {
             eprintln!("warning: no linear bound: {e}");
-            None
+            (None, None)
         }
-        None => None,
     };
     let bar = ProgressBar::with_draw_target(Some(cfg.budget as u64), ProgressDrawTarget::stderr());
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} flights, {elapsed} elapsed, ETA {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    // The hover loops' peak (0.82 rad/s on the Bebop 2) when this controller has no linear model.
+    // The hover loops' peak (0.82 rad/s on the Bebop 2) when this loop has no bound.
     let fallback = 0.82;
     let result = pool.install(|| {
         attack::search(&prepared, linear.as_ref(), fallback, &cfg, &|d, _| {
@@ -132,6 +132,7 @@ pub fn run(args: &AttackArgs) -> Result<(), Failure> {
         "scenario": s.origin,
         "controller": saddle_lab::paper::controller_name(&s.controller),
         "gamma": s.controller.gamma,
+        "linear_bound_source": how,
         "outcome": outcome,
     });
     write(
@@ -140,14 +141,15 @@ pub fn run(args: &AttackArgs) -> Result<(), Failure> {
             .map_err(|e| Failure::Runtime(anyhow!(e)))?
             .as_bytes(),
     )?;
-    match &outcome.linear {
-        Some(l) => outln!(
-            "linear bound (hover linearisation): {:.4} at {:.3} rad/s, direction {:?}",
+    match (&outcome.linear, how) {
+        (Some(l), Some(how)) => outln!(
+            "linear bound ({}): {:.4} at {:.3} rad/s, direction {:?}",
+            how.as_str(),
             l.gain,
             l.frequency,
             l.direction
         ),
-        None => outln!("linear bound: none for this controller (no linear model)"),
+        _ => outln!("linear bound: none for this loop (see the warning above)"),
     }
     if let Some((p, e)) = &outcome.pulse {
         outln!(

@@ -9,10 +9,12 @@
 //!   nonlinear loop, a lower bound on the true gain.
 
 pub mod cmaes;
+pub mod identified;
 pub mod linear;
 pub mod param;
 pub mod search;
 
+pub use identified::{identified_bound, IdentifyConfig, IdentifyError};
 pub use linear::{hinf_norm, state_feedback_loop, HinfNorm, NormError};
 
 use nalgebra::DMatrix;
@@ -68,6 +70,48 @@ pub fn linear_bound(s: &Scenario, prepared: &Prepared) -> Option<Result<HinfNorm
     let rd: Vec<f64> = r.diagonal().iter().copied().collect();
     let (acl, d, c) = state_feedback_loop(&a, &b, &b, &k, &qd, &rd);
     Some(hinf_norm(&acl, &d, &c))
+}
+
+/// How a hover bound was found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundSource {
+    /// From the controller's linear model ([`linear_bound`]).
+    Analytic,
+    /// From the loop's impulse responses ([`identified_bound`]).
+    Identified,
+}
+
+impl BoundSource {
+    /// How the reports name it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Analytic => "hover linearisation",
+            Self::Identified => "identified from impulse responses at hover",
+        }
+    }
+}
+
+/// The hover bound of the loop `prepared` flies (the attacked flight `attacked` of `s`, read
+/// from `source`): analytic where the controller has a linear model here, identified from
+/// impulse responses otherwise (SE(3), PID, a non-quadratic critic). `Err` says why there is
+/// none (an unstable hover loop, a force/torque adversary map, a response that does not decay).
+pub fn hover_bound(
+    s: &Scenario,
+    attacked: &Scenario,
+    prepared: &Prepared,
+    source: &str,
+) -> Result<(HinfNorm, BoundSource), String> {
+    match linear_bound(attacked, prepared) {
+        Some(Ok(h)) => Ok((h, BoundSource::Analytic)),
+        Some(Err(e)) => Err(e.to_string()),
+        None if attacked.adversary.map != crate::perturb::AdversaryMap::Matched => {
+            Err("the adversary map is not the actuator-matched one".into())
+        }
+        None => identified_bound(s, prepared.yaw(), source, &IdentifyConfig::default())
+            .map(|h| (h, BoundSource::Identified))
+            .map_err(|e| e.to_string()),
+    }
 }
 
 /// `P` of 78 quadratic critic weights (DESIGN.md §2: `P_ii = w`, `P_ij = P_ji = w/2`).

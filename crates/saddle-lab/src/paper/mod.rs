@@ -684,7 +684,7 @@ fn attack_study(
     budget: usize,
     study: Study,
 ) -> Result<Option<crate::report::AttackStudy>, PaperError> {
-    use crate::attack::{attacked_scenario, linear_bound, search, AttackConfig};
+    use crate::attack::{attacked_scenario, hover_bound, search, AttackConfig};
     let acfg = AttackConfig {
         budget,
         ..AttackConfig::default()
@@ -701,8 +701,9 @@ fn attack_study(
             crate::scenario::fly::Prepared::new(&a)
         }
         .map_err(failed)?;
-        let linear = linear_bound(&a, &prepared).and_then(Result::ok);
-        // The hover loops' peak (0.82 rad/s) for a controller without a linear model.
+        let bound = hover_bound(s, &a, &prepared, &s.origin).ok();
+        let linear = bound.as_ref().map(|b| b.0.clone());
+        // The hover loops' peak (0.82 rad/s) for a loop without a bound.
         let out = search(&prepared, linear.as_ref(), 0.82, &acfg, &|_, _| {})
             .map_err(|e| PaperError::Attack(e.to_string()))?;
         rows.push(crate::report::AttackRow {
@@ -711,6 +712,7 @@ fn attack_study(
             gamma: spec.gamma(),
             linear_bound: linear.as_ref().map(|h| h.gain),
             linear_peak_rad_s: linear.as_ref().map(|h| h.frequency),
+            linear_bound_source: bound.as_ref().map(|b| b.1),
             sinusoid_start_gain: out.start.gain,
             sinusoid_best_gain: out.sinusoid_best.gain,
             pulse: out

@@ -1,5 +1,6 @@
 //! `report.md`: the defaults stated, a table per study, the figures embedded.
 
+use crate::attack::BoundSource;
 use crate::report::figures::Written;
 use crate::report::summary::{RunSummary, Summary};
 use crate::report::{ReportError, Study};
@@ -442,7 +443,10 @@ fn attack_section(md: &mut String, a: &crate::report::AttackStudy, figures: &[Wr
          command before the rotor clamp; {} s window and {} s tail; {} flights per controller \
          (a scan of 48 rectangular pulses, then CMA-ES over three windowed sinusoids from the \
          linear bound's worst one, seed {}). The linear bound is the H∞ norm of the loop \
-         linearised at hover (no saturation, no rotor clamp, no tilt limit); the empirical gain \
+         linearised at hover (no saturation, no rotor clamp, no tilt limit): from the \
+         controller's gain where it has a linear model, else identified from the loop's impulse \
+         responses at hover (SE(3), PID; within 2e-4 of the analytic bound on the LQR and H∞ \
+         loops); the empirical gain \
          sqrt(∫(Q + R_s)/∫\\|u_a\\|²) is a lower bound on the true gain, from a finite search at \
          one energy. A diverged flight has no finite gain.\n",
         a.energy, a.window_s, a.tail_s, a.budget, a.seed
@@ -453,8 +457,11 @@ fn attack_section(md: &mut String, a: &crate::report::AttackStudy, figures: &[Wr
     );
     for r in &a.rows {
         let lin = match (r.linear_bound, r.linear_peak_rad_s) {
+            (Some(b), Some(w)) if r.linear_bound_source == Some(BoundSource::Identified) => {
+                format!("{b:.4} ({w:.3}, identified)")
+            }
             (Some(b), Some(w)) => format!("{b:.4} ({w:.3})"),
-            _ => "– (no linear model)".into(),
+            _ => "–".into(),
         };
         let pulse = match (r.pulse, r.pulse_gain) {
             (Some(p), Some(g)) => format!("{}, {:+.3}, {}: {}", p[0], p[1], p[2], num(Some(g), 3)),

@@ -275,10 +275,13 @@ pub struct AttackRow {
     pub controller: String,
     /// Its attenuation level γ.
     pub gamma: f64,
-    /// H∞ norm of the hover-linearised loop (`None`: no linear model).
+    /// H∞ norm of the hover-linearised loop (`None`: none could be found).
     pub linear_bound: Option<f64>,
     /// Its peak frequency, rad/s.
     pub linear_peak_rad_s: Option<f64>,
+    /// How the bound was found (absent with no bound).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub linear_bound_source: Option<crate::attack::BoundSource>,
     /// Empirical gain of the starting sinusoid.
     pub sinusoid_start_gain: f64,
     /// Best empirical gain of CMA-ES over the sinusoids.
