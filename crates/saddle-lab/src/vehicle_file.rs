@@ -5,16 +5,17 @@
 //! preset = "bebop2"          # optional: "bebop2", "crazyflie" or "hummingbird"
 //! mass = 0.55                # any field of saddle_quad::vehicle::Vehicle overrides it
 //! drag = { quadratic = [0.01, 0.01, 0.02] }   # nested tables merge key by key
+//! aero = { translational_lift = 0.0 }          # RotorPy-form rotor/airframe aerodynamics
 //! ```
 //!
-//! Without `preset` every field is required except `drag` (omitted groups are zero) and
-//! `gravity` (9.81). Unknown keys are errors. The vehicle is validated
+//! Without `preset` every field is required except `drag`, `aero` (omitted coefficients are
+//! zero) and `gravity` (9.81). Unknown keys are errors. The vehicle is validated
 //! ([`Vehicle::validate`]) before it is returned. Every error names the file (or `<string>`)
 //! and the field. Examples for the presets live in `vehicles/*.toml` at the repository root.
 
 use std::path::Path;
 
-use saddle_quad::vehicle::{Drag, Vehicle, VehicleError};
+use saddle_quad::vehicle::{Aero, Drag, Vehicle, VehicleError};
 
 /// Why a vehicle file could not be used.
 #[derive(Debug, thiserror::Error)]
@@ -75,6 +76,7 @@ struct VehicleSpec {
     max_rotor_speed: Option<f64>,
     rotor_inertia: Option<f64>,
     drag: Option<DragSpec>,
+    aero: Option<AeroSpec>,
     gravity: Option<f64>,
 }
 
@@ -85,6 +87,14 @@ struct DragSpec {
     quadratic: Option<[f64; 3]>,
     angular_linear: Option<[f64; 3]>,
     angular_quadratic: Option<[f64; 3]>,
+}
+
+#[derive(Debug, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AeroSpec {
+    rotor_drag: Option<[f64; 3]>,
+    translational_lift: Option<f64>,
+    body_drag: Option<[f64; 3]>,
 }
 
 /// A vehicle document: one `[vehicle]` table and nothing else.
@@ -169,6 +179,8 @@ fn build(spec: VehicleSpec, origin: &str) -> Result<Vehicle, VehicleFileError> {
     }
     let base_drag = base.map(|b| b.drag).unwrap_or(Drag::ZERO);
     let d = spec.drag.unwrap_or_default();
+    let base_aero = base.map(|b| b.aero).unwrap_or(Aero::ZERO);
+    let a = spec.aero.unwrap_or_default();
     let vehicle = Vehicle {
         mass: field!(mass),
         inertia: field!(inertia),
@@ -183,6 +195,11 @@ fn build(spec: VehicleSpec, origin: &str) -> Result<Vehicle, VehicleFileError> {
             quadratic: d.quadratic.unwrap_or(base_drag.quadratic),
             angular_linear: d.angular_linear.unwrap_or(base_drag.angular_linear),
             angular_quadratic: d.angular_quadratic.unwrap_or(base_drag.angular_quadratic),
+        },
+        aero: Aero {
+            rotor_drag: a.rotor_drag.unwrap_or(base_aero.rotor_drag),
+            translational_lift: a.translational_lift.unwrap_or(base_aero.translational_lift),
+            body_drag: a.body_drag.unwrap_or(base_aero.body_drag),
         },
         gravity: spec
             .gravity
@@ -240,6 +257,7 @@ mod tests {
             preset = "hummingbird"
             mass = 0.6
             drag = { quadratic = [0.0, 0.0, 0.0] }
+            aero = { translational_lift = 1e-3 }
             "#,
         )
         .unwrap();
@@ -248,6 +266,9 @@ mod tests {
         assert_eq!(v.drag.quadratic, [0.0; 3]);
         assert_eq!(v.drag.linear, h.drag.linear);
         assert_eq!(v.inertia, h.inertia);
+        assert_eq!(v.aero.translational_lift, 1e-3);
+        assert_eq!(v.aero.rotor_drag, h.aero.rotor_drag);
+        assert_eq!(v.aero.body_drag, h.aero.body_drag);
     }
 
     #[test]
@@ -268,12 +289,25 @@ mod tests {
         .unwrap();
         assert_eq!(v.gravity, 9.81);
         assert_eq!(v.drag, saddle_quad::vehicle::Drag::ZERO);
+        assert_eq!(v.aero, Aero::ZERO);
         assert_eq!(v.max_rotor_speed, 1200.0);
     }
 
     #[test]
     fn errors_name_the_origin_and_the_field() {
-        let cases: [(&str, &[&str]); 8] = [
+        let cases: [(&str, &[&str]); 11] = [
+            (
+                "[vehicle]\npreset = \"bebop2\"\naero = { rotor_drag = [1e-4, -1e-4, 0] }\n",
+                &["<string>", "aero.rotor_drag[1]", "non-negative"],
+            ),
+            (
+                "[vehicle]\npreset = \"bebop2\"\naero = { translational_lift = nan }\n",
+                &["aero.translational_lift", "finite"],
+            ),
+            (
+                "[vehicle]\npreset = \"bebop2\"\naero = { k_h = 1e-3 }\n",
+                &["<string>", "k_h"],
+            ),
             (
                 "[vehicle]\npreset = \"bebop2\"\nmas = 1.0\n",
                 &["<string>", "mas"],

@@ -49,6 +49,49 @@ impl Drag {
     };
 }
 
+/// Rotor and airframe aerodynamics beyond eqs (6)-(7), in the form of RotorPy's
+/// `Multirotor.compute_body_wrench` (`rotorpy/vehicles/multirotor.py`, RotorPy 3.0.0), used by
+/// the plant switches `rotor_drag`, `translational_lift` and `body_drag` of
+/// [`crate::dynamics::PlantConfig`]. All act on the airspeed in the body frame; with no wind
+/// that is `v_b = Rᵀ v`, and at hub `i` (position `r_i` in the body frame) it is
+/// `v_i = v_b + Ω × r_i`.
+///
+/// In a vehicle file an omitted coefficient is zero.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(deny_unknown_fields, default)
+)]
+pub struct Aero {
+    /// Diagonal `(k_d, k_d, k_z)` of RotorPy's rotor drag matrix (N/(m/s)/(rad/s)): rotor `i`
+    /// at speed `ω_i` feels the hub force ("H force") `H_i = -ω_i diag(k_d, k_d, k_z) v_i`
+    /// (`k_d` in the rotor plane, `k_z` the induced-inflow term along the rotor axis).
+    pub rotor_drag: [f64; 3],
+    /// Translational lift coefficient `k_h` (N/(m/s)²): each rotor's thrust grows by
+    /// `k_h (v_ix² + v_iy²)` with the in-plane airspeed at its hub.
+    pub translational_lift: f64,
+    /// Diagonal `C_D` of RotorPy's parasitic drag (N/(m/s)²), the force
+    /// `-‖v_b‖ C_D v_b` at the centre of mass, in the body frame.
+    pub body_drag: [f64; 3],
+}
+
+impl Default for Aero {
+    /// No rotor or airframe aerodynamics.
+    fn default() -> Self {
+        Self::ZERO
+    }
+}
+
+impl Aero {
+    /// All coefficients zero.
+    pub const ZERO: Aero = Aero {
+        rotor_drag: [0.0; 3],
+        translational_lift: 0.0,
+        body_drag: [0.0; 3],
+    };
+}
+
 /// Physical parameters of a quadrotor in the X configuration of eq. (8).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(
@@ -76,6 +119,10 @@ pub struct Vehicle {
     /// Drag coefficients of `N1`, `N2` (zero when omitted from a vehicle file).
     #[cfg_attr(feature = "serde", serde(default))]
     pub drag: Drag,
+    /// Rotor and airframe aerodynamics of the RotorPy-form switches (zero when omitted from a
+    /// vehicle file).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub aero: Aero,
     /// Gravitational acceleration `ḡ` (m/s²); the paper's 9.81 when omitted from a file.
     #[cfg_attr(feature = "serde", serde(default = "paper_gravity"))]
     pub gravity: f64,
@@ -112,6 +159,13 @@ impl Vehicle {
     /// the RotorPy Hummingbird's parasitic drag (a vehicle of the same mass); rotational drag
     /// `D2 = 𝕀 / 10 s` (rates decay in about 10 s without control), `D2q = 0`; rotor inertia
     /// `J_r = 1e-5` kg m² (a 5 g, 75 mm-radius propeller as a thin rod, plus the motor bell).
+    ///
+    /// Aerodynamics of the RotorPy-form switches ([`Aero`]): in-plane rotor drag
+    /// `k_d = 8.06428e-5` (BebopS's coefficient), `k_z = 0` (RotorS applies rotor drag
+    /// perpendicular to the rotor axis only). Assumptions: translational lift
+    /// `k_h = 1.907e-3` N/(m/s)², the Hummingbird's 3.39e-3 scaled by the disc area ratio
+    /// (75 mm / 100 mm rotor radius)²; parasitic drag `C_D = (0.005, 0.005, 0.01)` N/(m/s)²,
+    /// the same numbers as `D1q`.
     pub fn bebop2() -> Self {
         let (mass, gravity, thrust_coeff) = (0.5, 9.81, 8.54858e-6);
         let inertia = [0.00389, 0.00389, 0.0078];
@@ -130,6 +184,11 @@ impl Vehicle {
                 quadratic: [0.005, 0.005, 0.01],
                 angular_linear: [inertia[0] / 10.0, inertia[1] / 10.0, inertia[2] / 10.0],
                 angular_quadratic: [0.0; 3],
+            },
+            aero: Aero {
+                rotor_drag: [8.06428e-5, 8.06428e-5, 0.0],
+                translational_lift: 1.907e-3,
+                body_drag: [0.005, 0.005, 0.01],
             },
             gravity,
         }
@@ -156,6 +215,8 @@ impl Vehicle {
     /// `D1 = diag(4 k_d ω_h, 4 k_d ω_h, 4 k_z ω_h)`; RotorPy's parasitic drag is 0, so
     /// `D1q = 0`. Assumptions: `D2 = 𝕀 / 10 s`, `D2q = 0`, `J_r = 4e-8` kg m² (a 0.2 g,
     /// 23 mm-radius propeller plus the coreless motor's rotor).
+    ///
+    /// Aerodynamics ([`Aero`]), RotorPy's: rotor drag `(k_d, k_d, k_z)`, `k_h = 0`, `C_D = 0`.
     pub fn crazyflie() -> Self {
         let (mass, gravity, thrust_coeff) = (0.03, 9.81, 2.3e-8);
         let inertia = [1.43e-5, 1.43e-5, 2.89e-5];
@@ -179,6 +240,11 @@ impl Vehicle {
                 angular_linear: [inertia[0] / 10.0, inertia[1] / 10.0, inertia[2] / 10.0],
                 angular_quadratic: [0.0; 3],
             },
+            aero: Aero {
+                rotor_drag: [1.02506e-6, 1.02506e-6, 7.553e-7],
+                translational_lift: 0.0,
+                body_drag: [0.0; 3],
+            },
             gravity,
         }
     }
@@ -192,6 +258,9 @@ impl Vehicle {
     /// `D1q` (RotorPy applies it in the body frame; here it acts on the inertial velocity).
     /// Assumptions: `D2 = 𝕀 / 10 s`, `D2q = 0`, `J_r = 3e-5` kg m² (a 9 g, 0.1 m-radius rotor
     /// as a thin rod, RotorS's Hummingbird rotor mass and radius).
+    ///
+    /// Aerodynamics ([`Aero`]), RotorPy's: rotor drag `(k_d, k_d, k_z)`, `k_h = 3.39e-3`
+    /// N/(m/s)², `C_D = (0.005, 0.005, 0.01)` N/(m/s)² in the body frame.
     pub fn hummingbird() -> Self {
         let (mass, gravity, thrust_coeff) = (0.5, 9.81, 5.57e-6);
         let inertia = [3.65e-3, 3.68e-3, 7.03e-3];
@@ -210,6 +279,11 @@ impl Vehicle {
                 quadratic: [0.005, 0.005, 0.01],
                 angular_linear: [inertia[0] / 10.0, inertia[1] / 10.0, inertia[2] / 10.0],
                 angular_quadratic: [0.0; 3],
+            },
+            aero: Aero {
+                rotor_drag: [1.19e-4, 1.19e-4, 2.32e-4],
+                translational_lift: 3.39e-3,
+                body_drag: [0.005, 0.005, 0.01],
             },
             gravity,
         }
@@ -268,7 +342,7 @@ impl Vehicle {
     }
 
     /// Checks every field: positive where physics requires (mass, inertia, arm, coefficients,
-    /// time constant, rotor speed, gravity), non-negative for rotor inertia and drag, finite
+    /// time constant, rotor speed, gravity), non-negative for rotor inertia, drag and aerodynamics, finite
     /// everywhere, and enough thrust to hover. (The triangle inequality of principal moments is
     /// not checked: the published Bebop 2 and Crazyflie sets violate it by 0.3 % and 1 %.)
     pub fn validate(&self) -> Result<(), VehicleError> {
@@ -298,6 +372,16 @@ impl Vehicle {
                 non_negative(name, v).map_err(|e| e.renamed(alloc::format!("{name}[{i}]")))?;
             }
         }
+        let a = &self.aero;
+        for (name, vals) in [
+            ("aero.rotor_drag", a.rotor_drag),
+            ("aero.body_drag", a.body_drag),
+        ] {
+            for (i, v) in vals.into_iter().enumerate() {
+                non_negative(name, v).map_err(|e| e.renamed(alloc::format!("{name}[{i}]")))?;
+            }
+        }
+        non_negative("aero.translational_lift", a.translational_lift)?;
         positive("gravity", self.gravity)?;
         let twr = self.thrust_to_weight();
         // All inputs are positive and finite here, so `twr` is too.

@@ -4,7 +4,11 @@
 //!
 //! They give the hover linearization `e' = A e + B u + D δ` used by the LQR / H-infinity
 //! baselines and the reference GARE weights. Drag and gyroscopic terms are differentiated when
-//! they are on. Derivations:
+//! they are on. The RotorPy-form aerodynamics (`rotor_drag`, `translational_lift`,
+//! `body_drag`) and the spin-up torque are not part of the rigid model and so not of these
+//! Jacobians: the spin-up torque needs the rotor speeds as states, lift and parasitic drag are
+//! quadratic in the airspeed (zero Jacobian at hover), and the rotor drag's hover Jacobian is
+//! the linear `D1` (tested in `tests/plant_aero.rs`). Derivations:
 //! - `∂(R e3)/∂[ψ θ φ]` and the Euler-rate map: [`crate::kinematics::EulerTrig`];
 //! - `∂(-Ω × 𝕀Ω)/∂Ω = sk(𝕀Ω) - sk(Ω) 𝕀`;
 //! - `G_a = J_r σ sk(e3) Ω` with `σ = ω1 - ω2 + ω3 - ω4`, so `∂G_a/∂Ω = J_r σ sk(e3)` and

@@ -19,9 +19,28 @@
 //! - gyroscopic torque `G_a = -J_r Ω × e3 (ω1 - ω2 + ω3 - ω4)`: rotors 1 and 3 spin about
 //!   `+e3` (the `-C_M` entries of eq. 8 are their reaction torques), so the rotors' angular
 //!   momentum is `J_r (ω1 - ω2 + ω3 - ω4) e3` and Euler's equation with it adds `-Ω × h`
-//!   (the reaction `-h'` of accelerating rotors is neglected: the paper leaves `G_a` open);
+//!   (the paper leaves `G_a` open; the reaction `-h'` of accelerating rotors is the separate
+//!   `spin_up_torque` switch below);
 //! - bounded disturbances `δ1` (acceleration) and `δ2` (torque), optionally clipped to
-//!   `‖δ_i‖ <= δ_M`.
+//!   `‖δ_i‖ <= δ_M`;
+//! - RotorPy's rotor and airframe aerodynamics ([`aero`], off by default): rotor drag
+//!   `H_i = -ω_i diag(k_d, k_d, k_z) v_i` at each hub, translational lift
+//!   `k_h (v_ix² + v_iy²)` on each rotor's thrust, and the body-frame parasitic drag
+//!   `-‖v_b‖ C_D v_b` (an alternative to the inertial `D1q |v|∘v`), entering eq. (6) as
+//!   `R F_b / m` and eq. (7) as `τ_b`;
+//! - the rotors' spin-up reaction torque `-J_r σ' e3` (off by default), the `-h'` part of
+//!   Euler's equation for body plus rotors (`h = J_r σ e3`), which with `G_a = -Ω × h` keeps
+//!   the total angular momentum `R (𝕀Ω + h)` constant when no external torque acts. It needs
+//!   the motor lag: without it the rotor speeds jump with the command, `σ'` is an impulse the
+//!   step cannot represent, and [`PlantConfig::validate`] refuses the combination rather than
+//!   drop the torque silently.
+//!
+//! The 12-state rigid-body model ([`Plant::rigid_model`]), its Jacobians and so the hover
+//! linearization and the tracking-error system omit the RotorPy-form terms and the spin-up
+//! torque: the spin-up torque needs the rotor speeds as states; lift and parasitic drag are
+//! quadratic in the airspeed, so their Jacobian vanishes at the hover point; and the rotor
+//! drag's hover Jacobian, `-4 ω_h diag(k_d, k_d, k_z)` on the velocity, is what the linear
+//! `D1` of the presets already is (rotor drag folded in at the hover rotor speed).
 //!
 //! ```
 //! use saddle_core::integrate::Rk4;
@@ -42,6 +61,7 @@
 //! assert!(state::position(&s)[2] < -24.0);
 //! ```
 
+pub mod aero;
 mod affine;
 mod jacobian;
 pub mod state;
@@ -73,6 +93,26 @@ pub struct PlantConfig {
     pub gyroscopic: bool,
     /// First-order motor lag on rotor speed (otherwise thrust follows the command instantly).
     pub motor_lag: bool,
+    /// Rotor drag ("H force") `H_i = -ω_i diag(k_d, k_d, k_z) v_i` at each hub, with the
+    /// local airspeed `v_i = v_b + Ω × r_i` and each rotor's own speed (RotorPy's
+    /// `Multirotor.compute_body_wrench`, `multirotor.py`); coefficients [`Vehicle::aero`].
+    /// With it on, `D1` of the presets counts the same drag a second time: switch
+    /// `linear_drag` off to fly RotorPy's model.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub rotor_drag: bool,
+    /// Translational lift `k_h (v_ix² + v_iy²)` added to each rotor's thrust at its hub
+    /// (RotorPy's `compute_body_wrench`).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub translational_lift: bool,
+    /// Parasitic drag `-‖v_b‖ C_D v_b` in the body frame at the centre of mass (RotorPy's
+    /// `compute_body_wrench`), an alternative to `quadratic_drag`'s inertial per-axis
+    /// `D1q |v|∘v`: switch that off to fly RotorPy's model.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub body_drag: bool,
+    /// Spin-up reaction torque `-J_r σ' e3`, `σ = ω1 - ω2 + ω3 - ω4`: the body's share of the
+    /// rotors' angular momentum change. Requires `motor_lag` ([`PlantConfig::validate`]).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub spin_up_torque: bool,
     /// Per-rotor thrust limits `[0, T_max]`. Off gives an ideal actuator (commanded wrench =
     /// actual wrench) when the motor lag is also off; with the lag on the rotor speeds are
     /// always kept in `[0, ω_max]`.
@@ -85,14 +125,18 @@ pub struct PlantConfig {
 }
 
 impl Default for PlantConfig {
-    /// Drag and gyroscopic torque on, motor lag off, rotor limits on, no disturbance bound,
-    /// pitch limit 85°.
+    /// Drag and gyroscopic torque on, motor lag off, rotor limits on, the RotorPy-form
+    /// aerodynamics and the spin-up torque off, no disturbance bound, pitch limit 85°.
     fn default() -> Self {
         Self {
             linear_drag: true,
             quadratic_drag: true,
             gyroscopic: true,
             motor_lag: false,
+            rotor_drag: false,
+            translational_lift: false,
+            body_drag: false,
+            spin_up_torque: false,
             rotor_limits: true,
             disturbance_bound: None,
             pitch_limit: 85.0_f64.to_radians(),
@@ -101,7 +145,8 @@ impl Default for PlantConfig {
 }
 
 impl PlantConfig {
-    /// Rigid body only: no drag, no gyroscopic torque, no lag, no rotor limits.
+    /// Rigid body only: no drag, no aerodynamics, no gyroscopic or spin-up torque, no lag, no
+    /// rotor limits.
     pub fn ideal() -> Self {
         Self {
             linear_drag: false,
@@ -113,8 +158,40 @@ impl PlantConfig {
         }
     }
 
-    /// Checks the pitch limit (in `(0, 90°)`) and the disturbance bound (finite, `>= 0`).
+    /// The RotorPy model (`Multirotor` with `aero = True`): rotor drag, translational lift,
+    /// body-frame parasitic drag and the motor lag on; the per-axis drags `D1`, `D1q`, `D2`,
+    /// `D2q` and the rotor inertia terms off (RotorPy has neither); rotor limits on.
+    pub fn rotorpy() -> Self {
+        Self {
+            linear_drag: false,
+            quadratic_drag: false,
+            gyroscopic: false,
+            motor_lag: true,
+            rotor_drag: true,
+            translational_lift: true,
+            body_drag: true,
+            spin_up_torque: false,
+            ..Self::default()
+        }
+    }
+
+    /// True when a term of the [`aero`] module or the spin-up torque is on (the plant then
+    /// adds body-frame loads to the rigid-body derivative).
+    #[inline]
+    fn extra_loads(&self) -> bool {
+        self.rotor_drag || self.translational_lift || self.body_drag || self.spin_up_torque
+    }
+
+    /// Checks the pitch limit (in `(0, 90°)`), the disturbance bound (finite, `>= 0`), and
+    /// that the spin-up torque comes with the motor lag.
     pub fn validate(&self) -> Result<(), PlantError> {
+        if self.spin_up_torque && !self.motor_lag {
+            return Err(PlantError::Config {
+                field: "spin_up_torque",
+                problem: "needs motor_lag = true (without the lag the rotor speeds jump with \
+                          the command and their rate is undefined)",
+            });
+        }
         let half_pi = core::f64::consts::FRAC_PI_2;
         if !(self.pitch_limit > 0.0 && self.pitch_limit < half_pi) {
             return Err(PlantError::Config {
@@ -239,6 +316,7 @@ pub struct Plant {
     mixer: Mixer,
     motors: Motors,
     inv_inertia: Vector3<f64>,
+    hubs: [Vector3<f64>; 4],
 }
 
 impl Plant {
@@ -253,6 +331,7 @@ impl Plant {
             mixer: Mixer::new(&vehicle),
             motors: Motors::new(&vehicle),
             inv_inertia: Vector3::new(1.0 / i[0], 1.0 / i[1], 1.0 / i[2]),
+            hubs: aero::hub_positions(vehicle.moment_arm()),
         })
     }
 
@@ -350,7 +429,9 @@ impl Plant {
         self.derivative_actuated(s, &act, &d)
     }
 
-    /// Actual wrench `[T, τ_φ, τ_θ, τ_ψ]` and `ω1 - ω2 + ω3 - ω4` at state `s` under `act`.
+    /// Actual wrench `[T, τ_φ, τ_θ, τ_ψ]` of the rotor thrusts `k_f ω_i²` (eq. 8) and
+    /// `ω1 - ω2 + ω3 - ω4` at state `s` under `act`. The loads of the [`aero`] terms and the
+    /// spin-up torque are not part of it.
     #[inline]
     pub fn actual_wrench(&self, s: &PlantState, act: &Actuation) -> (Vector4<f64>, f64) {
         if self.config.motor_lag {
@@ -363,6 +444,17 @@ impl Plant {
         }
     }
 
+    /// Rotor speeds acting at state `s` under `act`: the lagged speeds clamped to
+    /// `[0, ω_max]` with the motor lag, the commanded ones without.
+    #[inline]
+    pub fn actual_speeds(&self, s: &PlantState, act: &Actuation) -> Vector4<f64> {
+        if self.config.motor_lag {
+            state::rotor_speeds(s).map(|w| w.clamp(0.0, self.motors.max_speed))
+        } else {
+            act.speed_cmd
+        }
+    }
+
     /// The derivative given a precomputed command path and an already clipped disturbance.
     #[inline]
     fn derivative_actuated(
@@ -372,14 +464,47 @@ impl Plant {
         dist: &Disturbance,
     ) -> PlantState {
         let (wrench, spin) = self.actual_wrench(s, act);
-        let rigid = self.rigid_body(&state::rigid(s), &wrench, spin, dist);
         let rotor_rates = if self.config.motor_lag {
             self.motors
                 .speed_rates(&state::rotor_speeds(s), &act.speed_cmd)
         } else {
             Vector4::zeros()
         };
+        let r = state::rigid(s);
+        let rigid = if self.config.extra_loads() {
+            let trig = EulerTrig::new(&state::euler(&r));
+            let loads = self.body_loads(&trig, &r, &self.actual_speeds(s, act), &rotor_rates);
+            self.rigid_body_loaded(&trig, &r, &wrench, spin, dist, Some(&loads))
+        } else {
+            self.rigid_body(&r, &wrench, spin, dist)
+        };
         state::plant_state(&rigid, &rotor_rates)
+    }
+
+    /// Body-frame force and torque `(F_b, τ_b)` of the [`aero`] terms that are on at rigid
+    /// state `r` (Euler trig `trig`) and rotor speeds `speeds`, plus the spin-up torque
+    /// `-J_r σ' e3` from the rotor accelerations `rotor_rates`.
+    pub fn body_loads(
+        &self,
+        trig: &EulerTrig,
+        r: &RigidState,
+        speeds: &Vector4<f64>,
+        rotor_rates: &Vector4<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let cfg = &self.config;
+        let terms = aero::AeroTerms {
+            rotor_drag: cfg.rotor_drag,
+            translational_lift: cfg.translational_lift,
+            body_drag: cfg.body_drag,
+        };
+        let om = state::body_rates(r);
+        let vb = trig.rotation().transpose() * state::velocity(r);
+        let (force, mut torque) =
+            aero::body_loads(&self.vehicle.aero, terms, &self.hubs, &vb, &om, speeds);
+        if cfg.spin_up_torque {
+            torque[2] -= self.vehicle.rotor_inertia * spin_sum(rotor_rates);
+        }
+        (force, torque)
     }
 
     /// Rigid-body derivative `[X'; V']` for the actual wrench and `spin = ω1 - ω2 + ω3 - ω4`
@@ -406,6 +531,21 @@ impl Plant {
         spin: f64,
         dist: &Disturbance,
     ) -> RigidState {
+        self.rigid_body_loaded(trig, s, wrench, spin, dist, None)
+    }
+
+    /// [`Plant::rigid_body_with`] plus body-frame loads `(F_b, τ_b)` ([`Plant::body_loads`]):
+    /// `R F_b / m` in eq. (6), `τ_b` in eq. (7).
+    #[inline]
+    fn rigid_body_loaded(
+        &self,
+        trig: &EulerTrig,
+        s: &RigidState,
+        wrench: &Vector4<f64>,
+        spin: f64,
+        dist: &Disturbance,
+        loads: Option<&(Vector3<f64>, Vector3<f64>)>,
+    ) -> RigidState {
         let veh = &self.vehicle;
         let cfg = &self.config;
         let v = state::velocity(s);
@@ -424,6 +564,9 @@ impl Plant {
                 drag += veh.drag.quadratic[i] * v[i].abs() * v[i];
             }
             vdot[i] += dist.accel[i] - drag * inv_m;
+        }
+        if let Some((force, _)) = loads {
+            vdot += trig.rotation() * force * inv_m;
         }
 
         // eq. (7)
@@ -448,6 +591,9 @@ impl Plant {
                 drag += veh.drag.angular_quadratic[i] * om[i].abs() * om[i];
             }
             torque[i] += dist.torque[i] - drag;
+        }
+        if let Some((_, tau)) = loads {
+            torque += tau;
         }
         let omdot = torque.component_mul(&self.inv_inertia);
 
