@@ -10,7 +10,8 @@
 //!
 //! saddle flies [`PlantConfig::rotorpy`] (rotor drag, translational lift, body-frame parasitic
 //! drag, motor lag; no `D1`/`D2`, no rotor inertia, which RotorPy lacks) from each fixture's
-//! first row, with each row's command held for 20 ms, and is compared with every later row
+//! first row, each row's rotor speeds played for 20 ms by the open-loop controller
+//! ([`OpenLoop`], zero-order hold), and is compared with every later row
 //! without resetting, so errors accumulate over the 1.6 s.
 //!
 //! Tolerance. RotorPy integrates each 20 ms interval with DOP853 at rtol = atol = 1e-12 on its
@@ -29,6 +30,7 @@
 
 use saddle_core::integrate::Rk4;
 use saddle_core::math::{Vector3, Vector4};
+use saddle_quad::controllers::open_loop::{Command, Interpolation, OpenLoop};
 use saddle_quad::dynamics::state::{self, PlantState};
 use saddle_quad::dynamics::{Disturbance, Plant, PlantConfig};
 use saddle_quad::vehicle::Vehicle;
@@ -94,10 +96,29 @@ impl Mismatch {
     }
 }
 
-/// Flies the fixture's commands through `plant` (commands permuted by `order`: saddle rotor
-/// `i` gets the fixture's command `order[i]`) and returns the largest differences.
+/// Flies the fixture's commands through `plant`, played by the open-loop controller (rotor
+/// speeds, zero-order hold; permuted by `order`: saddle rotor `i` gets the fixture's command
+/// `order[i]`), and returns the largest differences.
 fn fly(rows: &[Row], plant: &Plant, order: [usize; 4]) -> Mismatch {
-    let kf = plant.vehicle().thrust_coeff;
+    let table: Vec<[f64; 5]> = rows[..rows.len() - 1]
+        .iter()
+        .map(|r| {
+            [
+                r.t,
+                r.cmd[order[0]],
+                r.cmd[order[1]],
+                r.cmd[order[2]],
+                r.cmd[order[3]],
+            ]
+        })
+        .collect();
+    let player = OpenLoop::new(
+        plant.vehicle(),
+        Command::RotorSpeeds,
+        Interpolation::Hold,
+        &table,
+    )
+    .unwrap();
     let mut s = rows[0].s;
     let mut rk4 = Rk4::new(&s);
     let h = DT / SUBSTEPS as f64;
@@ -109,8 +130,7 @@ fn fly(rows: &[Row], plant: &Plant, order: [usize; 4]) -> Mismatch {
         rotor_rel: 0.0,
     };
     for k in 0..rows.len() - 1 {
-        let cmd = Vector4::from_fn(|i, _| rows[k].cmd[order[i]]);
-        let u = plant.mixer().wrench(&cmd.map(|w| kf * w * w));
+        let u = player.wrench_at(rows[k].t);
         for j in 0..SUBSTEPS {
             let t = rows[k].t + j as f64 * h;
             plant
