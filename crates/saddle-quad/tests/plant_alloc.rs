@@ -1,6 +1,6 @@
 //! The plant's hot path never touches the heap: a counting global allocator sees zero
 //! allocations across many RK4 steps (motor lag on and off, limits binding, disturbances
-//! clipped), derivative and Jacobian evaluations.
+//! clipped, the RotorPy-form aerodynamics and the spin-up torque on), derivative and Jacobian evaluations.
 //!
 //! This binary holds a single test so no other test allocates concurrently.
 
@@ -27,10 +27,20 @@ fn plant_steps_do_not_allocate() {
             },
         )
         .unwrap(),
+        Plant::new(
+            Vehicle::hummingbird(),
+            PlantConfig {
+                gyroscopic: true,
+                spin_up_torque: true,
+                ..PlantConfig::rotorpy()
+            },
+        )
+        .unwrap(),
     ];
     let mut states = [
         plants[0].hover_state(&Vector3::zeros(), 0.1),
         plants[1].hover_state(&Vector3::zeros(), -0.2),
+        plants[2].hover_state(&Vector3::zeros(), 0.3),
     ];
     let mut rk4 = Rk4::new(&states[0]);
     let mut clamped = 0usize;
