@@ -98,20 +98,16 @@ pub struct PlantConfig {
     /// `Multirotor.compute_body_wrench`, `multirotor.py`); coefficients [`Vehicle::aero`].
     /// With it on, `D1` of the presets counts the same drag a second time: switch
     /// `linear_drag` off to fly RotorPy's model.
-    #[cfg_attr(feature = "serde", serde(default))]
     pub rotor_drag: bool,
     /// Translational lift `k_h (v_ix² + v_iy²)` added to each rotor's thrust at its hub
     /// (RotorPy's `compute_body_wrench`).
-    #[cfg_attr(feature = "serde", serde(default))]
     pub translational_lift: bool,
     /// Parasitic drag `-‖v_b‖ C_D v_b` in the body frame at the centre of mass (RotorPy's
     /// `compute_body_wrench`), an alternative to `quadratic_drag`'s inertial per-axis
     /// `D1q |v|∘v`: switch that off to fly RotorPy's model.
-    #[cfg_attr(feature = "serde", serde(default))]
     pub body_drag: bool,
     /// Spin-up reaction torque `-J_r σ' e3`, `σ = ω1 - ω2 + ω3 - ω4`: the body's share of the
     /// rotors' angular momentum change. Requires `motor_lag` ([`PlantConfig::validate`]).
-    #[cfg_attr(feature = "serde", serde(default))]
     pub spin_up_torque: bool,
     /// Per-rotor thrust limits `[0, T_max]`. Off gives an ideal actuator (commanded wrench =
     /// actual wrench) when the motor lag is also off; with the lag on the rotor speeds are
