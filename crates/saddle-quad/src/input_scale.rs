@@ -16,6 +16,12 @@
 //! `γ² |S⁻¹ u_a|²`: Bryson's rule (each input measured against its largest value) for both
 //! players.
 //!
+//! `Q` needs no such scale: the error states are positions, angles and their rates, in
+//! units that mean the same on every vehicle (a metre of tracking error is a metre on a
+//! 30 g and a 1.5 kg vehicle), so `Q` states one tracking specification for all. Bryson's
+//! rule for `Q` (each state against its largest acceptable error) is that specification's
+//! choice, not the vehicle's; only the inputs' magnitudes scale with the vehicle.
+//!
 //! [`InputScale::of_vehicle`] measures each channel against a reference magnitude of the
 //! vehicle's own ([`InputScale::reference_wrench`]), relative to the Bebop 2's:
 //! `S_j = ū_j(vehicle) / ū_j(Bebop 2)`. It is exactly 1 on the Bebop 2, so the paper's
