@@ -2,7 +2,7 @@
 //! controllers with no linear model here (SE(3), PID, whose dynamic states the `Controller`
 //! trait does not expose), and as an independent check of the analytic bounds.
 //!
-//! The loop is flown as the attacked flight of [`super::search`] (its plant, controller and
+//! The loop is flown as the attacked flight of [`mod@super::search`] (its plant, controller and
 //! cost, no game adversary, no other perturbation) on a hover reference at the mission's
 //! heading, started on it: an equilibrium. One control period of `±a` on input channel `j`
 //! (in the game's units `ũ = S⁻¹ u`) at `t = 0`, held as the loop holds every input, and the
