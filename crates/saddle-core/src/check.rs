@@ -29,6 +29,47 @@ pub enum Problem {
     /// A bound that may be infinite (switched off) but must be > 0.
     #[error("must be > 0, or inf to switch it off, got {0}")]
     NotPositiveBound(Real),
+    /// A count of zero (or an empty list) where at least one is needed.
+    #[error("must be at least 1")]
+    Zero,
+    /// A count above the limit buffers are sized for (a typo such as `1e15` would otherwise
+    /// abort the process when they are allocated).
+    #[error("is {value}, above the limit {limit}")]
+    TooLarge {
+        /// The count given.
+        value: usize,
+        /// The largest accepted.
+        limit: usize,
+    },
+    /// A value outside its open interval `(lower, upper)`.
+    #[error("must be in the open interval ({lower}, {upper}), got {value}")]
+    OutOfRange {
+        /// Lower end (excluded).
+        lower: Real,
+        /// Upper end (excluded).
+        upper: Real,
+        /// Offending value.
+        value: Real,
+    },
+    /// An upper bound below the lower bound it pairs with.
+    #[error("must be at least its lower bound {lower}, got {value}")]
+    BelowLower {
+        /// The lower bound.
+        lower: Real,
+        /// Offending value.
+        value: Real,
+    },
+    /// A vector or matrix of the wrong size.
+    #[error("has dimension {got}, expected {expected}")]
+    Dimension {
+        /// Expected dimension.
+        expected: usize,
+        /// Actual dimension.
+        got: usize,
+    },
+    /// A matrix that must be symmetric positive definite is not.
+    #[error("must be symmetric positive definite")]
+    NotPositiveDefinite,
     /// Any other requirement, in words.
     #[error("{0}")]
     Invalid(Cow<'static, str>),
@@ -114,6 +155,32 @@ pub fn positive_bound(field: &str, v: Real) -> Result<Real, FieldError> {
     }
 }
 
+/// `Ok(n)` if `n` is at least 1 and at most `limit`.
+pub fn count(field: &str, n: usize, limit: usize) -> Result<usize, FieldError> {
+    if n == 0 {
+        Err(FieldError::new(String::from(field), Problem::Zero))
+    } else if n > limit {
+        Err(FieldError::new(
+            String::from(field),
+            Problem::TooLarge { value: n, limit },
+        ))
+    } else {
+        Ok(n)
+    }
+}
+
+/// `Ok(())` if `got == expected`.
+pub fn dimension(field: &str, got: usize, expected: usize) -> Result<(), FieldError> {
+    if got == expected {
+        Ok(())
+    } else {
+        Err(FieldError::new(
+            String::from(field),
+            Problem::Dimension { expected, got },
+        ))
+    }
+}
+
 /// `Ok(())` if every entry is finite; the error names the entry, `field[i]`.
 pub fn finite_all(field: &str, xs: &[Real]) -> Result<(), FieldError> {
     match xs.iter().position(|x| !x.is_finite()) {
@@ -155,5 +222,19 @@ mod tests {
             "field `q[2]`: must be finite, got -inf"
         );
         assert_eq!(e.renamed("controller.q[2]").field, "controller.q[2]");
+        assert_eq!(count("terms", 3, 10), Ok(3));
+        assert_eq!(count("terms", 0, 10).unwrap_err().problem, Problem::Zero);
+        assert_eq!(
+            count("terms", 11, 10).unwrap_err().problem,
+            Problem::TooLarge {
+                value: 11,
+                limit: 10
+            }
+        );
+        assert!(dimension("x0", 2, 2).is_ok());
+        assert_eq!(
+            alloc::string::ToString::to_string(&dimension("x0", 3, 2).unwrap_err()),
+            "field `x0`: has dimension 3, expected 2"
+        );
     }
 }

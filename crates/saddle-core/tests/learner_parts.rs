@@ -6,12 +6,13 @@
 
 use proptest::prelude::*;
 use saddle_core::basis::QuadraticBasis;
+use saddle_core::check::{FieldError, Problem as FieldProblem};
 use saddle_core::learner::critic::StackSums;
 use saddle_core::learner::stack::EIGEN_RESOLUTION;
 use saddle_core::learner::{
-    ActorKind, Admission, ConfigError, CriticLaw, HistoryStack, InitialWeights, LearnerConfig,
-    OnlineLearner, OnlineRun, Problem, QuadraticInput, QuadraticState, Replay, Robustify,
-    RunStatus,
+    ActorKind, Admission, CriticLaw, HistoryStack, InitialWeights, LearnerConfig, OnlineLearner,
+    OnlineRun, Problem, QuadraticInput, QuadraticState, Replay, Robustify, RunStatus,
+    MAX_STACK_POINTS,
 };
 use saddle_core::math::{DMatrix, Real};
 use saddle_core::saturation::{SaturatedCost, Saturation};
@@ -377,50 +378,52 @@ proptest! {
 
 #[test]
 fn config_errors_name_the_field() {
-    let mut c = LearnerConfig::default();
-    c.alpha = -1.0;
+    let fails = |edit: &dyn Fn(&mut LearnerConfig)| {
+        let mut c = LearnerConfig::default();
+        edit(&mut c);
+        c.validate().unwrap_err()
+    };
     assert_eq!(
-        c.validate(),
-        Err(ConfigError::NotPositive {
-            field: "alpha",
-            value: -1.0
-        })
+        fails(&|c| c.alpha = -1.0),
+        FieldError::new("alpha", FieldProblem::NotPositive(-1.0))
     );
-    let mut c = LearnerConfig::default();
-    c.exploration.freq_max = 0.1;
-    assert!(matches!(
-        c.validate(),
-        Err(ConfigError::Order {
-            field: "exploration.freq_max",
-            ..
-        })
-    ));
-    let mut c = LearnerConfig::default();
-    c.stack.capacity = Some(0);
     assert_eq!(
-        c.validate(),
-        Err(ConfigError::Zero {
-            field: "stack.capacity"
-        })
+        fails(&|c| c.exploration.freq_max = 0.1),
+        FieldError::new(
+            "exploration.freq_max",
+            FieldProblem::BelowLower {
+                lower: 0.5,
+                value: 0.1
+            }
+        )
     );
-    let mut c = LearnerConfig::default();
-    c.critic = CriticLaw::LeastSquares { period: Real::NAN };
-    assert!(matches!(
-        c.validate(),
-        Err(ConfigError::NotPositive {
-            field: "critic.period",
-            ..
-        })
-    ));
-    let mut c = LearnerConfig::default();
-    c.stack.rank_tol = 1.0;
-    assert!(matches!(
-        c.validate(),
-        Err(ConfigError::OutOfRange {
-            field: "stack.rank_tol",
-            ..
-        })
-    ));
+    assert_eq!(
+        fails(&|c| c.stack.capacity = Some(0)),
+        FieldError::new("stack.capacity", FieldProblem::Zero)
+    );
+    assert_eq!(
+        fails(&|c| c.stack.capacity = Some(MAX_STACK_POINTS + 1)).problem,
+        FieldProblem::TooLarge {
+            value: MAX_STACK_POINTS + 1,
+            limit: MAX_STACK_POINTS
+        }
+    );
+    let e = fails(&|c| c.critic = CriticLaw::LeastSquares { period: Real::NAN });
+    assert_eq!(e.field, "critic.least_squares.period");
+    assert!(matches!(e.problem, FieldProblem::NotPositive(_)));
+    let e = fails(&|c| c.stack.rank_tol = 1.0);
+    assert_eq!(e.field, "stack.rank_tol");
+    assert_eq!(
+        e.to_string(),
+        "field `stack.rank_tol`: must be in the open interval (0, 1), got 1"
+    );
+    let e = fails(&|c| {
+        c.init = InitialWeights::WarmStart {
+            w0: vec![0.0, Real::NAN],
+            perturbation: 0.0,
+        }
+    });
+    assert_eq!(e.field, "init.warm_start.w0[1]");
     assert!(LearnerConfig::default().validate().is_ok());
     assert!(LearnerConfig::paper().validate().is_ok());
 
@@ -437,11 +440,13 @@ fn config_errors_name_the_field() {
     };
     assert!(matches!(
         OnlineLearner::new(pb, LearnerConfig::default()).err(),
-        Some(ConfigError::Dimension {
-            field: "basis.dim",
-            expected: 3,
-            got: 2
-        })
+        Some(FieldError {
+            field,
+            problem: FieldProblem::Dimension {
+                expected: 3,
+                got: 2
+            }
+        }) if field == "basis.dim"
     ));
     let basis = QuadraticBasis::new(3);
     let pb = Problem {
@@ -451,7 +456,10 @@ fn config_errors_name_the_field() {
     };
     assert!(matches!(
         OnlineLearner::new(pb, LearnerConfig::default()).err(),
-        Some(ConfigError::NotPositive { field: "gamma", .. })
+        Some(FieldError {
+            field,
+            problem: FieldProblem::NotPositive(_)
+        }) if field == "gamma"
     ));
     let pb = Problem { gamma: GAMMA, ..pb };
     let mut c = LearnerConfig::default();
@@ -461,20 +469,25 @@ fn config_errors_name_the_field() {
     };
     assert!(matches!(
         OnlineLearner::new(pb, c).err(),
-        Some(ConfigError::Dimension {
-            field: "init.w0",
-            expected: 6,
-            got: 5
-        })
+        Some(FieldError {
+            field,
+            problem: FieldProblem::Dimension {
+                expected: 6,
+                got: 5
+            }
+        }) if field == "init.warm_start.w0"
     ));
     let mut l = OnlineLearner::new(pb, LearnerConfig::default()).unwrap();
     assert!(matches!(
         l.initial_state(&[1.0]),
-        Err(ConfigError::Dimension { field: "x0", .. })
+        Err(FieldError { field, problem: FieldProblem::Dimension { .. } }) if field == "x0"
     ));
     assert!(matches!(
         QuadraticInput::new(DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0])),
-        Err(ConfigError::NotPositiveDefinite { field: "R" })
+        Err(FieldError {
+            field,
+            problem: FieldProblem::NotPositiveDefinite
+        }) if field == "R"
     ));
 }
 

@@ -184,7 +184,9 @@ fn integral_settings_are_validated() {
     let wrong = LearnedSettings::policy_iteration(vec![0.0; 78], 0.0)
         .with_integral(IntegralAction::default());
     match LearnedController::new(&game, wrong) {
-        Err(LearnedError::Config(e)) => assert!(format!("{e}").contains("init.w0"), "{e}"),
+        Err(LearnedError::Config(e)) => {
+            assert!(format!("{e}").contains("init.warm_start.w0"), "{e}")
+        }
         other => panic!("{:?}", other.map(|_| ())),
     }
     // Yaw too: 16 states, 136 weights; the game builds and so does the hover game.

@@ -3,6 +3,7 @@
 
 use alloc::vec::Vec;
 
+use crate::check::{count, finite_all, non_negative, positive, FieldError, Problem};
 use crate::math::Real;
 
 /// Largest history stack (capacity or off-trajectory count) a configuration may ask for.
@@ -345,188 +346,89 @@ impl LearnerConfig {
         c
     }
 
-    /// Checks every field; the error names the field and the problem.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        let at_most = |field: &'static str, value: usize, limit: usize| {
-            if value <= limit {
-                Ok(())
-            } else {
-                Err(ConfigError::TooLarge {
-                    field,
-                    value,
-                    limit,
-                })
-            }
-        };
-        let pos = |field: &'static str, v: Real| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(ConfigError::NotPositive { field, value: v })
-            }
-        };
-        let nonneg = |field: &'static str, v: Real| {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(ConfigError::Negative { field, value: v })
-            }
-        };
+    /// Checks every field; the error names the field by its dotted path and the problem.
+    pub fn validate(&self) -> Result<(), FieldError> {
         if let CriticLaw::LeastSquares { period } = self.critic {
-            pos("critic.period", period)?;
+            positive("critic.least_squares.period", period)?;
         }
-        pos("alpha", self.alpha)?;
-        pos("alpha_uo", self.alpha_uo)?;
-        pos("alpha_ua", self.alpha_ua)?;
+        positive("alpha", self.alpha)?;
+        positive("alpha_uo", self.alpha_uo)?;
+        positive("alpha_ua", self.alpha_ua)?;
         if let Some(r) = &self.robustify {
-            pos("robustify.a", r.a)?;
-            nonneg("robustify.b", r.b)?;
-            nonneg("robustify.d", r.d)?;
+            positive("robustify.a", r.a)?;
+            non_negative("robustify.b", r.b)?;
+            non_negative("robustify.d", r.d)?;
         }
         let e = &self.exploration;
-        nonneg("exploration.amplitude", e.amplitude)?;
-        if e.terms == 0 {
-            return Err(ConfigError::Zero {
-                field: "exploration.terms",
-            });
-        }
-        at_most("exploration.terms", e.terms, MAX_EXPLORATION_TERMS)?;
-        nonneg("exploration.freq_min", e.freq_min)?;
-        nonneg("exploration.freq_max", e.freq_max)?;
+        non_negative("exploration.amplitude", e.amplitude)?;
+        count("exploration.terms", e.terms, MAX_EXPLORATION_TERMS)?;
+        non_negative("exploration.freq_min", e.freq_min)?;
+        non_negative("exploration.freq_max", e.freq_max)?;
         if e.freq_max < e.freq_min {
-            return Err(ConfigError::Order {
-                field: "exploration.freq_max",
-                lower: e.freq_min,
-                value: e.freq_max,
-            });
+            return Err(FieldError::new(
+                "exploration.freq_max",
+                Problem::BelowLower {
+                    lower: e.freq_min,
+                    value: e.freq_max,
+                },
+            ));
         }
-        nonneg("exploration.until", e.until)?;
+        non_negative("exploration.until", e.until)?;
         if let InitialWeights::WarmStart { w0, perturbation } = &self.init {
-            nonneg("init.perturbation", *perturbation)?;
-            if let Some(i) = w0.iter().position(|w| !w.is_finite()) {
-                return Err(ConfigError::NonFinite {
-                    field: "init.w0",
-                    index: i,
-                });
-            }
+            non_negative("init.warm_start.perturbation", *perturbation)?;
+            finite_all("init.warm_start.w0", w0)?;
         }
         let s = &self.stack;
-        if s.capacity == Some(0) {
-            return Err(ConfigError::Zero {
-                field: "stack.capacity",
-            });
-        }
         if let Some(c) = s.capacity {
-            at_most("stack.capacity", c, MAX_STACK_POINTS)?;
+            count("stack.capacity", c, MAX_STACK_POINTS)?;
         }
-        pos("stack.period", s.period)?;
+        positive("stack.period", s.period)?;
         if !(s.rank_tol > 0.0 && s.rank_tol < 1.0) {
-            return Err(ConfigError::OutOfRange {
-                field: "stack.rank_tol",
-                value: s.rank_tol,
-            });
+            return Err(FieldError::new(
+                "stack.rank_tol",
+                Problem::OutOfRange {
+                    lower: 0.0,
+                    upper: 1.0,
+                    value: s.rank_tol,
+                },
+            ));
         }
         if let Some(o) = &s.off_trajectory {
-            if let Some(c) = o.count {
-                at_most("stack.off_trajectory.count", c, MAX_STACK_POINTS)?;
+            // Zero is allowed: a stack of trajectory points only.
+            if let Some(c) = o.count.filter(|&c| c > MAX_STACK_POINTS) {
+                return Err(FieldError::new(
+                    "stack.off_trajectory.count",
+                    Problem::TooLarge {
+                        value: c,
+                        limit: MAX_STACK_POINTS,
+                    },
+                ));
             }
             if o.half_width.is_empty() {
-                return Err(ConfigError::Zero {
-                    field: "stack.off_trajectory.half_width",
-                });
+                return Err(FieldError::new(
+                    "stack.off_trajectory.half_width",
+                    Problem::Zero,
+                ));
             }
-            for &w in &o.half_width {
-                nonneg("stack.off_trajectory.half_width", w)?;
+            if let Some(i) = o
+                .half_width
+                .iter()
+                .position(|w| !(w.is_finite() && *w >= 0.0))
+            {
+                return Err(FieldError::new(
+                    alloc::format!("stack.off_trajectory.half_width[{i}]"),
+                    Problem::Negative(o.half_width[i]),
+                ));
             }
         }
         let c = &self.criteria;
-        pos("criteria.window", c.window)?;
-        pos("criteria.settle_tol", c.settle_tol)?;
-        pos("criteria.residual_tol", c.residual_tol)?;
-        pos("criteria.state_limit", c.state_limit)?;
-        pos("criteria.weight_limit", c.weight_limit)?;
-        pos("run.step", self.run.step)?;
-        pos("run.duration", self.run.duration)?;
+        positive("criteria.window", c.window)?;
+        positive("criteria.settle_tol", c.settle_tol)?;
+        positive("criteria.residual_tol", c.residual_tol)?;
+        positive("criteria.state_limit", c.state_limit)?;
+        positive("criteria.weight_limit", c.weight_limit)?;
+        positive("run.step", self.run.step)?;
+        positive("run.duration", self.run.duration)?;
         Ok(())
     }
-}
-
-/// A configuration or problem field that cannot be used.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum ConfigError {
-    /// A field that must be finite and positive is not.
-    #[error("`{field}` must be finite and > 0, got {value}")]
-    NotPositive {
-        /// Field name.
-        field: &'static str,
-        /// Offending value.
-        value: Real,
-    },
-    /// A field that must be finite and non-negative is not.
-    #[error("`{field}` must be finite and >= 0, got {value}")]
-    Negative {
-        /// Field name.
-        field: &'static str,
-        /// Offending value.
-        value: Real,
-    },
-    /// A count is above the limit this crate sizes buffers for (a typo such as `1e15`
-    /// would otherwise abort the process when the buffers are allocated).
-    #[error("`{field}` = {value} is above the limit {limit}")]
-    TooLarge {
-        /// Field name.
-        field: &'static str,
-        /// The count given.
-        value: usize,
-        /// The largest accepted.
-        limit: usize,
-    },
-    /// A count that must be at least one is zero (or a list is empty).
-    #[error("`{field}` must be at least 1")]
-    Zero {
-        /// Field name.
-        field: &'static str,
-    },
-    /// A value outside its open interval.
-    #[error("`{field}` out of range, got {value}")]
-    OutOfRange {
-        /// Field name.
-        field: &'static str,
-        /// Offending value.
-        value: Real,
-    },
-    /// An upper bound below its lower bound.
-    #[error("`{field}` = {value} is below its lower bound {lower}")]
-    Order {
-        /// Field name.
-        field: &'static str,
-        /// The lower bound.
-        lower: Real,
-        /// Offending value.
-        value: Real,
-    },
-    /// A non-finite entry in a vector.
-    #[error("`{field}[{index}]` is not finite")]
-    NonFinite {
-        /// Field name.
-        field: &'static str,
-        /// Entry index.
-        index: usize,
-    },
-    /// Two dimensions that must agree do not.
-    #[error("`{field}` has dimension {got}, expected {expected}")]
-    Dimension {
-        /// Field name.
-        field: &'static str,
-        /// Expected dimension.
-        expected: usize,
-        /// Actual dimension.
-        got: usize,
-    },
-    /// A matrix that must be symmetric positive definite is not.
-    #[error("`{field}` must be symmetric positive definite")]
-    NotPositiveDefinite {
-        /// Field name.
-        field: &'static str,
-    },
 }

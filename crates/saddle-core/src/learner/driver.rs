@@ -62,11 +62,11 @@
 
 use alloc::vec::Vec;
 
-use super::config::ConfigError;
 use super::online::{runaway, DivergenceReason, OnlineLearner};
 use super::problem::Problem;
 use super::stack::Admission;
 use super::LearnerConfig;
+use crate::check::FieldError;
 use crate::integrate::{Dopri5, Dopri5Report, Rk4};
 use crate::math::{DVector, Real};
 
@@ -112,7 +112,7 @@ pub struct LearnerDriver<'a> {
 impl<'a> LearnerDriver<'a> {
     /// Builds the learner, draws the initial weights (seeded) and fills the off-trajectory
     /// stack around `x0`.
-    pub fn new(pb: Problem<'a>, cfg: LearnerConfig, x0: &[Real]) -> Result<Self, ConfigError> {
+    pub fn new(pb: Problem<'a>, cfg: LearnerConfig, x0: &[Real]) -> Result<Self, FieldError> {
         let sample_period = cfg.stack.period;
         let mut learner = OnlineLearner::new(pb, cfg)?;
         let target_period = learner.target_period();
@@ -135,7 +135,7 @@ impl<'a> LearnerDriver<'a> {
 
     /// Rebuilds the learner with the same problem, configuration and seed (the same initial
     /// weights and off-trajectory stack) and restarts the schedule at `t = 0`.
-    pub fn restart(&mut self, x0: &[Real]) -> Result<(), ConfigError> {
+    pub fn restart(&mut self, x0: &[Real]) -> Result<(), FieldError> {
         let mut learner =
             OnlineLearner::new(*self.learner.problem(), self.learner.config().clone())?;
         let y = learner.initial_state(x0)?;

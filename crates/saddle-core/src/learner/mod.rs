@@ -110,9 +110,8 @@ pub mod robust;
 pub mod stack;
 
 pub use config::{
-    ActorKind, ConfigError, Criteria, CriticLaw, Exploration, InitialWeights, LearnerConfig,
-    OffTrajectory, Replay, Robustify, RunConfig, StackConfig, MAX_EXPLORATION_TERMS,
-    MAX_STACK_POINTS,
+    ActorKind, Criteria, CriticLaw, Exploration, InitialWeights, LearnerConfig, OffTrajectory,
+    Replay, Robustify, RunConfig, StackConfig, MAX_EXPLORATION_TERMS, MAX_STACK_POINTS,
 };
 pub use driver::{LearnerDriver, ScheduleCounts, Scheduled};
 pub use least_squares::LsCounts;

@@ -3,9 +3,9 @@
 use alloc::vec;
 use alloc::vec::Vec;
 
-use super::config::ConfigError;
 use super::linalg;
 use crate::basis::Basis;
+use crate::check::{self, FieldError, Problem as FieldProblem};
 use crate::math::{dot, DMatrix, Real};
 use crate::system::DynSystem;
 
@@ -90,15 +90,9 @@ pub struct QuadraticInput {
 
 impl QuadraticInput {
     /// Validates `R` (square, symmetric positive definite) and stores `R⁻¹`.
-    pub fn new(r: DMatrix<Real>) -> Result<Self, ConfigError> {
+    pub fn new(r: DMatrix<Real>) -> Result<Self, FieldError> {
         let m = r.nrows();
-        if r.ncols() != m {
-            return Err(ConfigError::Dimension {
-                field: "R (columns)",
-                expected: m,
-                got: r.ncols(),
-            });
-        }
+        check::dimension("R (columns)", r.ncols(), m)?;
         let sym = (0..m).all(|i| {
             (0..m).all(|j| {
                 (r[(i, j)] - r[(j, i)]).abs() <= 1e-12 * (r[(i, j)].abs() + r[(j, i)].abs())
@@ -107,7 +101,7 @@ impl QuadraticInput {
         let mut chol = r.as_slice().to_vec();
         let mut r_inv = DMatrix::zeros(m, m);
         if !sym || !linalg::cholesky_in_place(&mut chol, m) {
-            return Err(ConfigError::NotPositiveDefinite { field: "R" });
+            return Err(FieldError::new("R", FieldProblem::NotPositiveDefinite));
         }
         let mut col = vec![0.0; m];
         for j in 0..m {
@@ -122,7 +116,7 @@ impl QuadraticInput {
     }
 
     /// A scalar `R = r I_m`.
-    pub fn scalar(m: usize, r: Real) -> Result<Self, ConfigError> {
+    pub fn scalar(m: usize, r: Real) -> Result<Self, FieldError> {
         Self::new(DMatrix::from_diagonal_element(m, m, r))
     }
 }
@@ -178,30 +172,15 @@ pub struct Problem<'a> {
 
 impl Problem<'_> {
     /// Checks that the dimensions agree and `γ` is usable.
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         let n = self.system.n();
-        if self.basis.dim() != n {
-            return Err(ConfigError::Dimension {
-                field: "basis.dim",
-                expected: n,
-                got: self.basis.dim(),
-            });
-        }
+        check::dimension("basis.dim", self.basis.dim(), n)?;
         if self.basis.is_empty() {
-            return Err(ConfigError::Zero { field: "basis.len" });
+            return Err(FieldError::new("basis.len", FieldProblem::Zero));
         }
-        if self.input_cost.m() != self.system.m() {
-            return Err(ConfigError::Dimension {
-                field: "input_cost.m",
-                expected: self.system.m(),
-                got: self.input_cost.m(),
-            });
-        }
-        if self.system.p() > 0 && !(self.gamma.is_finite() && self.gamma > 0.0) {
-            return Err(ConfigError::NotPositive {
-                field: "gamma",
-                value: self.gamma,
-            });
+        check::dimension("input_cost.m", self.input_cost.m(), self.system.m())?;
+        if self.system.p() > 0 {
+            check::positive("gamma", self.gamma)?;
         }
         Ok(())
     }

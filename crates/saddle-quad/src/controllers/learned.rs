@@ -89,8 +89,8 @@ use nalgebra::{Vector4, Vector6};
 use saddle_core::basis::{Basis, BasisError, NetworkDims, QuadraticBasis, QuadraticNetworkBasis};
 use saddle_core::check::{positive, positive_bound, FieldError};
 use saddle_core::learner::{
-    ActorKind, ConfigError, CriticLaw, Exploration, InitialWeights, LearnerConfig, LearnerDriver,
-    LsCounts, OffTrajectory, OnlineLearner, Problem, QuadraticState, Replay, StackConfig,
+    ActorKind, CriticLaw, Exploration, InitialWeights, LearnerConfig, LearnerDriver, LsCounts,
+    OffTrajectory, OnlineLearner, Problem, QuadraticState, Replay, StackConfig,
 };
 use saddle_core::math::{DMatrix, Real};
 use saddle_core::saturation::{SaturatedCost, Saturation, SaturationError};
@@ -174,7 +174,7 @@ impl IntegralAction {
 pub enum LearnedError {
     /// The learner configuration is unusable (the field is named).
     #[error("learner configuration: {0}")]
-    Config(#[from] ConfigError),
+    Config(FieldError),
     /// The input saturation / cost is unusable.
     #[error("input cost: {0}")]
     Saturation(#[from] SaturationError),
@@ -731,7 +731,8 @@ impl<'a> LearnedController<'a> {
             )
             .into());
         }
-        let driver = LearnerDriver::new(game.problem(), settings.learner_config(), &vec![0.0; n])?;
+        let driver = LearnerDriver::new(game.problem(), settings.learner_config(), &vec![0.0; n])
+            .map_err(LearnedError::Config)?;
         let l = driver.learner().layout().l;
         let p = game.adversary_channels();
         Ok(Self {

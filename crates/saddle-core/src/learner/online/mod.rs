@@ -22,7 +22,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::actor::{actor_rates, actor_sizes, greedy, policy};
-use super::config::{ActorKind, ConfigError, InitialWeights, LearnerConfig, Replay};
+use super::config::{ActorKind, InitialWeights, LearnerConfig, Replay};
 use super::critic::{bellman_point, bellman_point_with_q, eval_point, state_rate};
 use super::exploration::Probe;
 use super::least_squares::LsCounts;
@@ -31,6 +31,7 @@ use super::point_cache::PointCache;
 use super::problem::{Layout, Problem};
 use super::robust;
 use super::stack::{Admission, HistoryStack};
+use crate::check::{self, FieldError, Problem as FieldProblem};
 use crate::integrate::Rk4;
 use crate::math::{dot, DVector, Real};
 
@@ -172,26 +173,25 @@ pub struct OnlineLearner<'a> {
 
 impl<'a> OnlineLearner<'a> {
     /// Validates the problem and configuration and sizes every buffer.
-    pub fn new(pb: Problem<'a>, cfg: LearnerConfig) -> Result<Self, ConfigError> {
+    pub fn new(pb: Problem<'a>, cfg: LearnerConfig) -> Result<Self, FieldError> {
         pb.validate()?;
         cfg.validate()?;
         let (n, m, p, l) = (pb.system.n(), pb.system.m(), pb.system.p(), pb.basis.len());
         if let InitialWeights::WarmStart { w0, .. } = &cfg.init {
-            if w0.len() != l {
-                return Err(ConfigError::Dimension {
-                    field: "init.w0",
-                    expected: l,
-                    got: w0.len(),
-                });
-            }
+            check::dimension("init.warm_start.w0", w0.len(), l)?;
         }
         if let Some(o) = &cfg.stack.off_trajectory {
             if o.half_width.len() != 1 && o.half_width.len() != n {
-                return Err(ConfigError::Dimension {
-                    field: "stack.off_trajectory.half_width",
-                    expected: n,
-                    got: o.half_width.len(),
-                });
+                return Err(FieldError::new(
+                    "stack.off_trajectory.half_width",
+                    FieldProblem::Invalid(
+                        alloc::format!(
+                            "has {} entries, expected 1 (every state) or {n} (one per state)",
+                            o.half_width.len()
+                        )
+                        .into(),
+                    ),
+                ));
             }
         }
         let (nu, nd) = actor_sizes(cfg.actor, n, m, p, l);
@@ -248,21 +248,10 @@ impl<'a> OnlineLearner<'a> {
 
     /// Draws the initial weights (seeded), offers the off-trajectory samples to the stack
     /// and returns the augmented initial state `[x0; W_c; W_u; W_d]`.
-    pub fn initial_state(&mut self, x0: &[Real]) -> Result<DVector<Real>, ConfigError> {
+    pub fn initial_state(&mut self, x0: &[Real]) -> Result<DVector<Real>, FieldError> {
         let lay = self.cx.lay;
-        if x0.len() != lay.n {
-            return Err(ConfigError::Dimension {
-                field: "x0",
-                expected: lay.n,
-                got: x0.len(),
-            });
-        }
-        if let Some(i) = x0.iter().position(|v| !v.is_finite()) {
-            return Err(ConfigError::NonFinite {
-                field: "x0",
-                index: i,
-            });
-        }
+        check::dimension("x0", x0.len(), lay.n)?;
+        check::finite_all("x0", x0)?;
         let mut y = DVector::zeros(lay.len());
         let s = lay.split_mut(y.as_mut_slice());
         s.x.copy_from_slice(x0);

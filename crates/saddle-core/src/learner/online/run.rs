@@ -7,10 +7,11 @@
 
 use alloc::vec::Vec;
 
-use super::super::config::{ConfigError, LearnerConfig};
+use super::super::config::LearnerConfig;
 use super::super::driver::LearnerDriver;
 use super::super::problem::Problem;
 use super::OnlineLearner;
+use crate::check::FieldError;
 use crate::integrate::Dopri5Settings;
 use crate::math::{DVector, Real};
 
@@ -183,7 +184,7 @@ impl<'a> OnlineRun<'a> {
     /// Builds the learner, draws the initial weights and fills the off-trajectory stack.
     /// Fixed-step RK4 to the horizon; see [`with_integration`](Self::with_integration) and
     /// [`with_stop`](Self::with_stop).
-    pub fn new(pb: Problem<'a>, cfg: LearnerConfig, x0: &[Real]) -> Result<Self, ConfigError> {
+    pub fn new(pb: Problem<'a>, cfg: LearnerConfig, x0: &[Real]) -> Result<Self, FieldError> {
         Ok(Self {
             driver: LearnerDriver::new(pb, cfg, x0)?,
             integration: Integration::Rk4,
