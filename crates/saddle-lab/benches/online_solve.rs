@@ -63,12 +63,12 @@ fn main() {
         for (label, online, reps) in [
             (
                 "horizon, dopri5",
-                format!("duration = {horizon}\nstop = \"horizon\""),
+                format!("run.duration = {horizon}\nstop = \"horizon\""),
                 21,
             ),
             (
                 "horizon, rk4 5 ms",
-                format!("duration = {horizon}\nstop = \"horizon\"\nintegrator = \"rk4\""),
+                format!("run.duration = {horizon}\nstop = \"horizon\"\nintegrator = \"rk4\""),
                 5,
             ),
         ] {

@@ -7,7 +7,7 @@
 //! period at which the learner's convergence criteria hold ([`Stop::Converged`]);
 //! `online-paper` runs the paper's fixed-step RK4 to the horizon (its laws never meet the
 //! criteria, and their blow-ups are stiff, so an adaptive step would crawl into them).
-//! `[online] integrator = "rk4" | "dopri5"` (a `step` alone means RK4) and
+//! `[online] integrator = "rk4" | "dopri5"` (a `run.step` alone means RK4) and
 //! `stop = "converged" | "horizon"` override either default. Every solution carries the same
 //! independent check, [`hji_residual`], computed here from the problem's own expressions,
 //! whatever the method.
@@ -17,8 +17,7 @@ use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
 use saddle_core::learner::online::{Integration, Stop};
 use saddle_core::learner::{
-    InitialWeights, InputCost, LearnerConfig, OnlineRun, Problem as LearnerProblem, QuadraticInput,
-    RunStatus,
+    InputCost, LearnerConfig, OnlineRun, Problem as LearnerProblem, QuadraticInput, RunStatus,
 };
 use saddle_core::saturation::{SaturatedCost, Saturation};
 use serde::Serialize;
@@ -222,13 +221,13 @@ pub fn input_cost(
 pub const HJI_SAMPLES: usize = 256;
 
 /// Half-widths of the box in which [`hji_residual`] samples: `[pi] sample_box`, else
-/// `[online] sample_box`, else `max(1, |x0|_∞)` in every direction.
+/// `[online] stack.off_trajectory.half_width`, else `max(1, |x0|_∞)` in every direction.
 pub fn check_box(problem: &Problem) -> Vec<f64> {
     problem
         .pi
         .sample_box
         .clone()
-        .or_else(|| problem.online.sample_box.clone())
+        .or_else(|| problem.online.sample_box(problem.n()))
         .unwrap_or_else(|| {
             let s = problem.x0().map_or(1.0, |x| x.amax().max(1.0));
             vec![s; problem.n()]
@@ -315,6 +314,7 @@ pub fn solve(
             reason,
         });
     }
+    check_keys(problem, method)?;
     let start = Instant::now();
     let raw = match method {
         Method::Riccati => riccati(problem)?,
@@ -642,71 +642,92 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
     }
 }
 
-/// The learner configuration of `method`, with the problem's `[online]` settings applied.
+/// Learner keys that `online-paper` uses: the run's length and step, when it counts as
+/// converged or diverged, the probing signal and the stack's size and sampling. The others
+/// (laws, gains, actors, start, off-trajectory samples, the stack's fill and replacement
+/// rules) are the paper's.
+pub const PAPER_KEYS: [&str; 15] = [
+    "run.duration",
+    "run.step",
+    "criteria.window",
+    "criteria.settle_tol",
+    "criteria.residual_tol",
+    "criteria.state_limit",
+    "criteria.weight_limit",
+    "exploration.amplitude",
+    "exploration.terms",
+    "exploration.freq_min",
+    "exploration.freq_max",
+    "exploration.until",
+    "stack.capacity",
+    "stack.period",
+    "stack.rank_tol",
+];
+
+/// An error for the first key of the problem file that `method` does not use
+/// ([`SolveError::BadSettings`]): a silently ignored key would make a user believe the run
+/// used it.
 ///
-/// Shared by both methods: `duration`, `step`, `stack_capacity`, `explore_time`,
-/// `explore_amplitude`. Only for `online`: `alpha`, `sample_box` (the off-trajectory box),
-/// `initial_weights` with `perturbation` (a warm start instead of the paper's `U[0,1]`).
-/// `online-paper` is the paper's laws, gains and start, so setting one of those four keys
-/// with it is an error that names the key ([`SolveError::BadSettings`]): a silently ignored
-/// key would make a user believe the run used it.
+/// `riccati` and `pi` use no `[online]` key; `online-paper` uses only [`PAPER_KEYS`] of the
+/// learner's; `seed` is `--seed`'s; a key the finished configuration ignores
+/// ([`saddle_core::learner::LearnerOverrides::check_used`]) is named too. (`[pi]` sets
+/// policy iteration and, with `sample_box`, every method's residual check ([`check_box`]);
+/// the shipped files give it for `pi` beside the other methods.)
+pub fn check_keys(problem: &Problem, method: Method) -> Result<(), SolveError> {
+    let bad = |message: String| Err(SolveError::BadSettings { method, message });
+    let online = problem.online.keys();
+    match method {
+        Method::Riccati | Method::Pi => {
+            if let Some(key) = online.first() {
+                return bad(format!(
+                    "`online.{key}` is not used by --method {method} (the [online] table \
+                     sets the online learner); remove it, or use --method online"
+                ));
+            }
+        }
+        Method::OnlinePaper => {
+            if let Some(key) = online
+                .iter()
+                .find(|k| k.as_str() != "integrator" && k.as_str() != "stop")
+                .filter(|k| !PAPER_KEYS.contains(&k.as_str()))
+            {
+                return bad(format!(
+                    "`online.{key}` is not used by online-paper (the paper's laws, gains, \
+                     stack rule and U[0,1] start); remove it, or use --method online"
+                ));
+            }
+        }
+        Method::Online => {}
+    }
+    if method.is_seeded() && problem.online.learner.seed.is_some() {
+        return bad(
+            "`online.seed` is not used: the online methods take their seed from --seed".into(),
+        );
+    }
+    Ok(())
+}
+
+/// The learner configuration of `method` (`online`: [`LearnerConfig::default`];
+/// `online-paper`: [`LearnerConfig::paper`]) with the problem's `[online]` learner keys laid
+/// over it, after [`check_keys`].
 pub fn learner_config(
     problem: &Problem,
     method: Method,
     seed: u64,
 ) -> Result<LearnerConfig, SolveError> {
-    let o = &problem.online;
-    let mut c = match method {
+    check_keys(problem, method)?;
+    let bad = |e: saddle_core::check::FieldError| SolveError::BadSettings {
+        method,
+        message: format!("field `online.{}`: {}", e.field, e.problem),
+    };
+    let mut base = match method {
         Method::OnlinePaper => LearnerConfig::paper(),
         _ => LearnerConfig::default(),
     };
-    c.seed = seed;
-    if let Some(d) = o.duration {
-        c.run.duration = d;
-    }
-    if let Some(h) = o.step {
-        c.run.step = h;
-    }
-    if let Some(k) = o.stack_capacity {
-        c.stack.capacity = Some(k);
-    }
-    if let Some(t) = o.explore_time {
-        c.exploration.until = t;
-    }
-    if let Some(a) = o.explore_amplitude {
-        c.exploration.amplitude = a;
-    }
-    if method == Method::OnlinePaper {
-        let unused = [
-            ("alpha", o.alpha.is_some()),
-            ("sample_box", o.sample_box.is_some()),
-            ("initial_weights", o.initial_weights.is_some()),
-            ("perturbation", o.perturbation.is_some()),
-        ];
-        if let Some((key, _)) = unused.iter().find(|(_, set)| *set) {
-            return Err(SolveError::BadSettings {
-                method,
-                message: format!(
-                    "`online.{key}` is not used by online-paper (the paper's laws, gains and \
-                     U[0,1] start); remove it, or use --method online"
-                ),
-            });
-        }
-    }
-    if method == Method::Online {
-        if let Some(a) = o.alpha {
-            c.alpha = a;
-        }
-        if let (Some(b), Some(off)) = (&o.sample_box, c.stack.off_trajectory.as_mut()) {
-            off.half_width = b.clone();
-        }
-        if let Some(w0) = &o.initial_weights {
-            c.init = InitialWeights::WarmStart {
-                w0: w0.iter().copied().collect(),
-                perturbation: o.perturbation.unwrap_or(0.1),
-            };
-        }
-    }
+    base.seed = seed;
+    let o = &problem.online.learner;
+    let c = o.apply(&base).map_err(bad)?;
+    o.check_used(&c).map_err(bad)?;
     Ok(c)
 }
 
@@ -793,10 +814,14 @@ fn online(problem: &Problem, method: Method, seed: u64) -> Result<Raw, SolveErro
     })
 }
 
-/// `[online] integrator`, else RK4 when the file gives a `step` or the method is
+/// `[online] integrator`, else RK4 when the file gives a `run.step` or the method is
 /// `online-paper`, else Dopri5.
 pub fn online_integrator(problem: &Problem, method: Method) -> OnlineIntegrator {
-    match (problem.online.integrator, problem.online.step, method) {
+    match (
+        problem.online.integrator,
+        problem.online.learner.run.step,
+        method,
+    ) {
         (Some(i), _, _) => i,
         (None, Some(_), _) | (None, None, Method::OnlinePaper) => OnlineIntegrator::Rk4,
         (None, None, _) => OnlineIntegrator::Dopri5,

@@ -138,12 +138,12 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
     })
 }
 
-/// The suite's run of `problem`: online methods run to the horizon with RK4 unless the file
+/// The suite's run of `problem` by an online method: it runs to the horizon with RK4 unless the file
 /// says otherwise (module docs).
 fn to_horizon(problem: &Problem) -> Problem {
     let mut to_horizon = problem.clone();
     to_horizon.online.stop.get_or_insert(OnlineStop::Horizon);
-    if to_horizon.online.step.is_none() {
+    if to_horizon.online.learner.run.step.is_none() {
         to_horizon
             .online
             .integrator
@@ -171,7 +171,11 @@ fn one_run(problem: &Problem, method: Method, seed: u64) -> Result<Solution, Str
 pub fn run_row(problem: &Problem, method: Method, opts: &SuiteOptions) -> SuiteRow {
     let start = Instant::now();
     let seeds = if method.is_seeded() { opts.seeds } else { 1 };
-    let problem = &to_horizon(problem);
+    let problem = &if method.is_seeded() {
+        to_horizon(problem)
+    } else {
+        problem.clone()
+    };
     let results: Vec<Result<Solution, String>> = (0..seeds)
         .into_par_iter()
         .map(|seed| one_run(problem, method, seed))
@@ -191,7 +195,13 @@ pub fn run_family_row(
     let results: Vec<Result<Solution, String>> = problems
         .par_iter()
         .enumerate()
-        .map(|(i, p)| one_run(&to_horizon(p), method, i as u64))
+        .map(|(i, p)| {
+            if method.is_seeded() {
+                one_run(&to_horizon(p), method, i as u64)
+            } else {
+                one_run(p, method, i as u64)
+            }
+        })
         .collect();
     summarize(name, method, results, start, opts)
 }

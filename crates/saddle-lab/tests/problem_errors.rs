@@ -153,8 +153,8 @@ fn dimensions() {
         "answer.weights",
     );
     dim(
-        format!("{NONLINEAR}\n[online]\nsample_box = [1.0]\n"),
-        "online.sample_box",
+        format!("{NONLINEAR}\n[online]\nstack.off_trajectory.half_width = [1.0, 1.0, 1.0]\n"),
+        "online.stack.off_trajectory.half_width",
     );
     dim(
         format!("{LINEAR}\n[pi]\ninitial_gain = [[1.0]]\n"),
@@ -395,12 +395,13 @@ fn integrator_and_stop_keys_are_checked() {
         );
     }
     let e = field_error(
-        &format!("{LINEAR}\n[online]\nintegrator = \"dopri5\"\nstep = 0.01\n"),
-        "online.step",
+        &format!("{LINEAR}\n[online]\nintegrator = \"dopri5\"\nrun.step = 0.01\n"),
+        "online.run.step",
     );
     assert!(matches!(e, Reason::Invalid(_)));
     let plain = Problem::from_toml(LINEAR, "t").unwrap();
-    let stepped = Problem::from_toml(&format!("{LINEAR}\n[online]\nstep = 0.01\n"), "t").unwrap();
+    let stepped =
+        Problem::from_toml(&format!("{LINEAR}\n[online]\nrun.step = 0.01\n"), "t").unwrap();
     assert_eq!(
         online_integrator(&plain, Method::Online),
         OnlineIntegrator::Dopri5
@@ -417,14 +418,17 @@ fn integrator_and_stop_keys_are_checked() {
 
 #[test]
 fn settings_are_checked() {
-    let e = field_error(&format!("{LINEAR}\n[online]\nstep = -0.1\n"), "online.step");
+    let e = field_error(
+        &format!("{LINEAR}\n[online]\nrun.step = -0.1\n"),
+        "online.run.step",
+    );
     assert!(matches!(
         e,
         Reason::Value(saddle_core::check::Problem::NotPositive(_))
     ));
     let e = field_error(
-        &format!("{LINEAR}\n[online]\nduration = 1.0\nstep = 2.0\n"),
-        "online.step",
+        &format!("{LINEAR}\n[online]\nrun = {{ duration = 1.0, step = 2.0 }}\n"),
+        "online.run.step",
     );
     assert!(matches!(e, Reason::Invalid(_)));
     let e = field_error(
@@ -489,16 +493,26 @@ mod fuzz {
 
 #[test]
 fn counts_that_would_exhaust_memory_are_refused() {
-    for (table, key) in [("online", "stack_capacity"), ("pi", "samples")] {
-        let e = field_error(
-            &format!("{LINEAR}\n[{table}]\n{key} = 1000000000000000\n"),
-            &format!("{table}.{key}"),
-        );
-        assert!(
-            matches!(&e, Reason::Invalid(m) if m.contains("above the limit")),
-            "{e:?}"
-        );
-    }
+    let e = field_error(
+        &format!("{LINEAR}\n[pi]\nsamples = 1000000000000000\n"),
+        "pi.samples",
+    );
+    assert!(
+        matches!(&e, Reason::Invalid(m) if m.contains("above the limit")),
+        "{e:?}"
+    );
+    let e = field_error(
+        &format!("{LINEAR}\n[online]\nstack.capacity = 1000000000000000\n"),
+        "online.stack.capacity",
+    );
+    assert!(
+        matches!(
+            &e,
+            Reason::Value(saddle_core::check::Problem::TooLarge { limit, .. })
+                if *limit == saddle_core::learner::MAX_STACK_POINTS
+        ),
+        "{e:?}"
+    );
 }
 
 /// A constant subexpression outside the domain of its operation is refused at load time,
@@ -538,4 +552,84 @@ fn constant_subexpressions_outside_their_domain_are_refused() {
         "f = [\"-x1 + 1e300 * 1e-300 * x2\", \"x2/(1 + x1^2)\"]",
     );
     Problem::from_toml(&ok, "ok.toml").unwrap();
+}
+
+/// `[online]` speaks the learner's own key names (a scenario's `[controller.learner]`
+/// vocabulary): a flat key of the other spelling is an error that names the right key, and
+/// a key the chosen method does not use is an error at solve time that names it and the
+/// method.
+#[test]
+fn online_keys_are_the_learner_keys_and_each_is_used() {
+    use saddle_lab::solve::{solve, Method, SolveOptions};
+    for (old, new) in [
+        ("duration = 1.0", "run.duration"),
+        ("explore_time = 1.0", "exploration.until"),
+        ("sample_box = [1.0, 1.0]", "stack.off_trajectory.half_width"),
+    ] {
+        let key = old.split(' ').next().unwrap();
+        let e = field_error(
+            &format!("{LINEAR}\n[online]\n{old}\n"),
+            &format!("online.{key}"),
+        );
+        assert!(matches!(&e, Reason::Invalid(m) if m.contains(new)), "{e:?}");
+    }
+    // Unknown nested keys are named with their path.
+    let e = fails(&format!("{LINEAR}\n[online]\nexploration.untill = 1.0\n"));
+    assert!(
+        e.field()
+            .is_some_and(|f| f.starts_with("online.exploration")),
+        "{e}"
+    );
+    assert!(e.to_string().contains("untill"), "{e}");
+    // Values are checked at load time, under the learner's own path.
+    let e = field_error(
+        &format!("{LINEAR}\n[online]\nstack.rank_tol = 2.0\n"),
+        "online.stack.rank_tol",
+    );
+    assert!(
+        matches!(
+            e,
+            Reason::Value(saddle_core::check::Problem::OutOfRange { .. })
+        ),
+        "{e:?}"
+    );
+    let solve_err = |online: &str, method: Method| {
+        let p = Problem::from_toml(&format!("{LINEAR}\n[online]\n{online}\n"), "t").unwrap();
+        let e = solve(&p, method, &SolveOptions::default()).unwrap_err();
+        assert!(e.is_input_error(), "{e}");
+        e.to_string()
+    };
+    let e = solve_err("alpha = 3.0", Method::Pi);
+    assert!(
+        e.contains("`online.alpha` is not used by --method pi"),
+        "{e}"
+    );
+    let e = solve_err("run.duration = 3.0", Method::Riccati);
+    assert!(
+        e.contains("`online.run.duration` is not used by --method riccati"),
+        "{e}"
+    );
+    let e = solve_err("stack.off_trajectory.count = 3", Method::OnlinePaper);
+    assert!(
+        e.contains("`online.stack.off_trajectory.count` is not used by online-paper"),
+        "{e}"
+    );
+    // The default method's greedy actors have no actor gains; its value-iteration critic
+    // has no least-squares target to guard.
+    let e = solve_err("alpha_uo = 1.0", Method::Online);
+    assert!(
+        e.contains("`online.alpha_uo`") && e.contains("greedy"),
+        "{e}"
+    );
+    let e = solve_err("reject_negative_targets = false", Method::Online);
+    assert!(e.contains("`online.reject_negative_targets`"), "{e}");
+    let e = solve_err("seed = 3", Method::Online);
+    assert!(e.contains("--seed"), "{e}");
+    // A key the method uses is accepted.
+    let p = Problem::from_toml(
+        &format!("{LINEAR}\n[online]\nrun.duration = 2.0\nstop = \"horizon\"\n"),
+        "t",
+    )
+    .unwrap();
+    assert!(solve(&p, Method::OnlinePaper, &SolveOptions::default()).is_ok());
 }

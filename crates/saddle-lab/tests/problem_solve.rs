@@ -234,7 +234,7 @@ fn online_settings_map_onto_the_learner_config() {
         .unwrap()
         .1;
     let with = format!(
-        "{text}\n[online]\nduration = 4.0\nstep = 0.01\nalpha = 3.0\nexplore_time = 1.0\ninitial_weights = [0.6, 0.1, 0.9]\nperturbation = 0.05\n"
+        "{text}\n[online]\nalpha = 3.0\nrun = {{ duration = 4.0, step = 0.01 }}\nexploration.until = 1.0\ninit.warm_start = {{ w0 = [0.6, 0.1, 0.9], perturbation = 0.05 }}\n"
     );
     let p = Problem::from_toml(&with, "o.toml").unwrap();
     let c = learner_config(&p, Method::Online, 9).unwrap();
@@ -255,7 +255,16 @@ fn online_settings_map_onto_the_learner_config() {
     let e = learner_config(&p, Method::OnlinePaper, 9).unwrap_err();
     assert!(e.is_input_error());
     assert!(e.to_string().contains("`online.alpha`"), "{e}");
-    let shared = format!("{text}\n[online]\nduration = 4.0\nstep = 0.01\nexplore_time = 1.0\n");
+    // Policy iteration uses no [online] key at all.
+    let e = solve(&p, Method::Pi, &SolveOptions { seed: 0 }).unwrap_err();
+    assert!(e.is_input_error());
+    assert!(
+        e.to_string()
+            .contains("`online.alpha` is not used by --method pi"),
+        "{e}"
+    );
+    let shared =
+        format!("{text}\n[online]\nrun.duration = 4.0\nrun.step = 0.01\nexploration.until = 1.0\n");
     let p_shared = Problem::from_toml(&shared, "o.toml").unwrap();
     let c = learner_config(&p_shared, Method::OnlinePaper, 9).unwrap();
     assert_eq!(c.critic, CriticLaw::Gradient);

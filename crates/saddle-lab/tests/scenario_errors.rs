@@ -360,9 +360,23 @@ fn learner_settings_are_read_strictly_over_the_defaults() {
     );
     check(
         "[controller.learner]\nalpha = -1.0",
-        "controller.learner",
+        "controller.learner.alpha",
         ErrorKind::Invalid,
-        "alpha",
+        "> 0",
+    );
+    // Keys the learned controller does not use, or that the finished configuration
+    // ignores, are errors that say so.
+    check(
+        "[controller.learner.run]\nduration = 3.0",
+        "controller.learner.run.duration",
+        ErrorKind::Invalid,
+        "not used by the learned controller",
+    );
+    check(
+        "[controller.learner]\nalpha_uo = 3.0",
+        "controller.learner.alpha_uo",
+        ErrorKind::Invalid,
+        "greedy",
     );
     check(
         "[controller.learner.exploration]\nuntill = 3.0",
@@ -391,7 +405,7 @@ fn learner_settings_are_read_strictly_over_the_defaults() {
 #[test]
 fn empty_learner_overrides_round_trip() {
     use saddle_quad::controllers::learned::LearnedSettings;
-    let empty = toml::Table::new();
+    let empty = saddle_core::learner::LearnerOverrides::default();
     for base in [
         saddle_core::learner::LearnerConfig::default(),
         saddle_core::learner::LearnerConfig::paper(),
@@ -486,8 +500,8 @@ fn paper_keys_name_the_field() {
     check(
         "[controller]\npreset = \"paper_literal\"\n[controller.learner.stack.off_trajectory]\ncount = 3",
         "controller.learner.stack.off_trajectory.half_width",
-        ErrorKind::Missing,
-        "half_width",
+        ErrorKind::Invalid,
+        "missing",
     );
     let s = scenario::parse(
         &doc("[adversary]\nkind = \"worst_case_gare\"\nmax_norm = \"error_clip\"\n[controller.learner.stack.off_trajectory]\ncount = 3"),

@@ -104,6 +104,7 @@ pub mod exploration;
 pub mod least_squares;
 pub mod linalg;
 pub mod online;
+pub mod overrides;
 mod point_cache;
 pub mod problem;
 pub mod robust;
@@ -119,5 +120,6 @@ pub use online::{
     AugmentedState, AugmentedStateMut, Diagnostics, DivergenceReason, OnlineLearner, OnlineRun,
     RunReport, RunStatus,
 };
+pub use overrides::LearnerOverrides;
 pub use problem::{InputCost, Layout, Problem, QuadraticInput, QuadraticState, StateCost};
 pub use stack::{Admission, HistoryStack};

@@ -13,9 +13,9 @@ pub type Rows = Vec<Vec<f64>>;
 pub struct RawFile {
     /// `[problem]`
     pub problem: RawProblem,
-    /// `[online]`
+    /// `[online]`: read by `settings::online` (learner keys and the solve's own two).
     #[serde(default)]
-    pub online: Option<RawOnline>,
+    pub online: Option<toml::Table>,
     /// `[pi]`
     #[serde(default)]
     pub pi: Option<RawPi>,
@@ -74,24 +74,6 @@ impl<'de> Deserialize<'de> for RawCost {
         }
         d.deserialize_any(V)
     }
-}
-
-/// `[online]`: settings of the online learner (every key optional, defaults documented on
-/// [`super::OnlineSettings`]).
-#[derive(Clone, Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawOnline {
-    pub duration: Option<f64>,
-    pub step: Option<f64>,
-    pub alpha: Option<f64>,
-    pub stack_capacity: Option<usize>,
-    pub explore_time: Option<f64>,
-    pub explore_amplitude: Option<f64>,
-    pub sample_box: Option<Vec<f64>>,
-    pub initial_weights: Option<Vec<f64>>,
-    pub perturbation: Option<f64>,
-    pub integrator: Option<String>,
-    pub stop: Option<String>,
 }
 
 /// `[pi]`: settings of offline policy iteration.

@@ -6,35 +6,77 @@
 
 use super::error::{FieldError, Reason};
 use super::matrix;
-use super::schema::{RawAnswer, RawOnline, RawPi};
+use super::schema::{RawAnswer, RawPi};
 use nalgebra::{DMatrix, DVector};
+use saddle_core::learner::overrides::InitOverride;
+use saddle_core::learner::{LearnerConfig, LearnerOverrides};
 
 /// `[online]`: settings of an online learning run.
+///
+/// The learner's keys are [`LearnerOverrides`]: the names of
+/// [`saddle_core::learner::LearnerConfig`]'s fields (`alpha`, `run.duration`, `run.step`,
+/// `stack.capacity`, `exploration.until`, `exploration.amplitude`,
+/// `stack.off_trajectory.half_width`, `init.warm_start.w0`, ...), the same keys as a
+/// scenario's `[controller.learner]`, laid over the method's configuration. `integrator` and
+/// `stop` choose how `saddle solve` integrates and ends the run.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct OnlineSettings {
-    /// Simulated duration (s).
-    pub duration: Option<f64>,
-    /// Integration step `h` (s).
-    pub step: Option<f64>,
-    /// Critic learning rate `α` (eq. 35).
-    pub alpha: Option<f64>,
-    /// History-stack capacity.
-    pub stack_capacity: Option<usize>,
-    /// Exploration window `[0, explore_time)` (s).
-    pub explore_time: Option<f64>,
-    /// Exploration amplitude.
-    pub explore_amplitude: Option<f64>,
-    /// Half-widths (one per state) of the box of off-trajectory stack samples.
-    pub sample_box: Option<Vec<f64>>,
-    /// Warm-start critic weights (one per basis term); not the answer.
-    pub initial_weights: Option<DVector<f64>>,
-    /// Relative size of the seeded random perturbation of the initial weights.
-    pub perturbation: Option<f64>,
-    /// Integrator (`"dopri5"` or `"rk4"`); absent: RK4 when `step` is given, else Dopri5.
+    /// The learner keys given.
+    pub learner: LearnerOverrides,
+    /// Integrator (`"dopri5"` or `"rk4"`); absent: RK4 when `run.step` is given, else Dopri5.
     pub integrator: Option<OnlineIntegrator>,
     /// When the run ends (`"converged"` or `"horizon"`); absent: at convergence.
     pub stop: Option<OnlineStop>,
 }
+
+impl OnlineSettings {
+    /// The dotted keys given (`online.` omitted), learner keys first.
+    pub fn keys(&self) -> Vec<String> {
+        let mut keys: Vec<String> = self
+            .learner
+            .keys()
+            .into_iter()
+            .map(|k| k.into_owned())
+            .collect();
+        if self.integrator.is_some() {
+            keys.push("integrator".into());
+        }
+        if self.stop.is_some() {
+            keys.push("stop".into());
+        }
+        keys
+    }
+
+    /// `stack.off_trajectory.half_width`, one entry per state (a single value is every
+    /// state's).
+    pub fn sample_box(&self, n: usize) -> Option<Vec<f64>> {
+        let h = self
+            .learner
+            .stack
+            .off_trajectory
+            .as_ref()?
+            .half_width
+            .as_ref()?;
+        Some(if h.len() == 1 {
+            vec![h[0]; n]
+        } else {
+            h.clone()
+        })
+    }
+}
+
+/// Flat `[online]` keys of an older vocabulary with the learner key that sets the same
+/// field: a file that uses one gets the right name in the error.
+const RENAMED: [(&str, &str); 8] = [
+    ("duration", "run.duration"),
+    ("step", "run.step"),
+    ("stack_capacity", "stack.capacity"),
+    ("explore_time", "exploration.until"),
+    ("explore_amplitude", "exploration.amplitude"),
+    ("sample_box", "stack.off_trajectory.half_width"),
+    ("initial_weights", "init.warm_start.w0"),
+    ("perturbation", "init.warm_start.perturbation"),
+];
 
 /// `online.integrator`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -141,52 +183,75 @@ fn box_opt(field: &str, v: &Option<Vec<f64>>, n: usize) -> Result<Option<Vec<f64
     Ok(Some(v.clone()))
 }
 
-pub(super) fn online(raw: &RawOnline, n: usize, l: usize) -> Result<OnlineSettings, FieldError> {
+/// Reads and checks `[online]` for a problem of `n` states and `l` basis terms: key names
+/// and types, then every value over the default learner configuration (the method's own
+/// base is applied, and the keys it ignores rejected, by `solve`).
+pub(super) fn online(
+    table: &toml::Table,
+    n: usize,
+    l: usize,
+) -> Result<OnlineSettings, FieldError> {
+    let mut table = table.clone();
+    for (old, new) in RENAMED {
+        if table.contains_key(old) {
+            return Err(FieldError::new(
+                format!("online.{old}"),
+                Reason::Invalid(format!(
+                    "is not a key: [online] uses the learner's own names (as a scenario's \
+                     [controller.learner] does); write `{new}`"
+                )),
+            ));
+        }
+    }
+    let text = |v: toml::Value| v.as_str().map(str::to_string).ok_or(v);
+    let string = |key: &str, v: Option<toml::Value>| -> Result<Option<String>, FieldError> {
+        v.map(text).transpose().map_err(|v| {
+            FieldError::new(
+                format!("online.{key}"),
+                Reason::Invalid(format!("must be a string, got {v}")),
+            )
+        })
+    };
+    let integrator = string("integrator", table.remove("integrator"))?;
+    let stop = string("stop", table.remove("stop"))?;
+    let learner: LearnerOverrides = serde_path_to_error::deserialize(toml::Value::Table(table))
+        .map_err(|e| {
+            let path = e.path().to_string();
+            let field = if path == "." {
+                "online".to_string()
+            } else {
+                format!("online.{path}")
+            };
+            FieldError::new(field, Reason::Invalid(e.inner().to_string()))
+        })?;
+    let under = |e: saddle_core::check::FieldError| {
+        FieldError::new(format!("online.{}", e.field), Reason::Value(e.problem))
+    };
+    let cfg = learner.apply(&LearnerConfig::default()).map_err(under)?;
+    cfg.validate().map_err(under)?;
+    if let Some(h) = learner
+        .stack
+        .off_trajectory
+        .as_ref()
+        .and_then(|o| o.half_width.as_ref())
+    {
+        if h.len() != 1 {
+            matrix::vector(
+                "online.stack.off_trajectory.half_width",
+                h,
+                n,
+                "one half-width for every state, or one per state",
+            )?;
+        }
+    }
+    if let Some(InitOverride::WarmStart { w0: Some(w), .. }) = &learner.init {
+        matrix::vector("online.init.warm_start.w0", w, l, "one per basis term")?;
+    }
     let s = OnlineSettings {
-        duration: pos_opt("online.duration", raw.duration)?,
-        step: pos_opt("online.step", raw.step)?,
-        alpha: pos_opt("online.alpha", raw.alpha)?,
-        stack_capacity: at_most(
-            "online.stack_capacity",
-            count_opt("online.stack_capacity", raw.stack_capacity)?,
-            saddle_core::learner::MAX_STACK_POINTS,
-        )?,
-        explore_time: match raw.explore_time {
-            Some(t) if !(t >= 0.0 && t.is_finite()) => {
-                return Err(FieldError::new(
-                    "online.explore_time",
-                    Reason::Invalid(format!("must be finite and >= 0, got {t}")),
-                ))
-            }
-            t => t,
-        },
-        explore_amplitude: match raw.explore_amplitude {
-            Some(a) if !(a >= 0.0 && a.is_finite()) => {
-                return Err(FieldError::new(
-                    "online.explore_amplitude",
-                    Reason::Invalid(format!("must be finite and >= 0, got {a}")),
-                ))
-            }
-            a => a,
-        },
-        sample_box: box_opt("online.sample_box", &raw.sample_box, n)?,
-        initial_weights: raw
-            .initial_weights
-            .as_ref()
-            .map(|w| matrix::vector("online.initial_weights", w, l, "one per basis term"))
-            .transpose()?,
-        perturbation: match raw.perturbation {
-            Some(a) if !(a >= 0.0 && a.is_finite()) => {
-                return Err(FieldError::new(
-                    "online.perturbation",
-                    Reason::Invalid(format!("must be finite and >= 0, got {a}")),
-                ))
-            }
-            a => a,
-        },
+        learner,
         integrator: choice(
             "online.integrator",
-            &raw.integrator,
+            &integrator,
             &[
                 ("dopri5", OnlineIntegrator::Dopri5),
                 ("rk4", OnlineIntegrator::Rk4),
@@ -194,26 +259,27 @@ pub(super) fn online(raw: &RawOnline, n: usize, l: usize) -> Result<OnlineSettin
         )?,
         stop: choice(
             "online.stop",
-            &raw.stop,
+            &stop,
             &[
                 ("converged", OnlineStop::Converged),
                 ("horizon", OnlineStop::Horizon),
             ],
         )?,
     };
-    if s.integrator == Some(OnlineIntegrator::Dopri5) && s.step.is_some() {
+    let run = s.learner.run;
+    if s.integrator == Some(OnlineIntegrator::Dopri5) && run.step.is_some() {
         return Err(FieldError::new(
-            "online.step",
+            "online.run.step",
             Reason::Invalid(
                 "is the RK4 step, and online.integrator = \"dopri5\" chooses its own steps; remove one of them"
                     .into(),
             ),
         ));
     }
-    if let (Some(d), Some(h)) = (s.duration, s.step) {
+    if let (Some(d), Some(h)) = (run.duration, run.step) {
         if h > d {
             return Err(FieldError::new(
-                "online.step",
+                "online.run.step",
                 Reason::Invalid(format!("step {h} is longer than the duration {d}")),
             ));
         }

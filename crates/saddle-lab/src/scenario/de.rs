@@ -18,18 +18,6 @@ pub fn read<T: DeserializeOwned>(
         .map_err(|e| located(&e.path().to_string(), e.inner().message(), path, origin))
 }
 
-/// Reads a JSON `value` (found at dotted `path` of `origin`) as a `T`. JSON keeps `None` as
-/// `null`, so a configuration serialized and read back keeps its absent options (TOML has
-/// no null: an omitted option would come back as the field's default).
-pub fn read_json<T: DeserializeOwned>(
-    value: &serde_json::Value,
-    path: &str,
-    origin: &str,
-) -> Result<T, ScenarioError> {
-    serde_path_to_error::deserialize::<_, T>(value.clone())
-        .map_err(|e| located(&e.path().to_string(), &e.inner().to_string(), path, origin))
-}
-
 /// The error at `inner_path` (serde_path_to_error's form) below `path`, with `message`.
 fn located(inner_path: &str, message: &str, path: &str, origin: &str) -> ScenarioError {
     {

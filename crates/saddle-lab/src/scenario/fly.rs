@@ -9,7 +9,7 @@
 
 use std::path::{Path, PathBuf};
 
-use saddle_core::learner::LearnerConfig;
+use saddle_core::learner::{LearnerConfig, LearnerOverrides};
 use saddle_quad::controllers::learned::{
     LearnedController, LearnedGame, LearnedSettings, Learning, StackDiagnostics, CRITIC_LEN,
     ERROR_CLIP,
@@ -20,7 +20,7 @@ use saddle_quad::flatness::{FeedForward, FlatnessParams};
 use saddle_quad::input_scale::InputScale;
 use saddle_quad::reference::FlatReference;
 
-use super::{de, ControllerKind, LearnedPreset, NormBound, Scenario, ScenarioError};
+use super::{ControllerKind, LearnedPreset, NormBound, Scenario, ScenarioError};
 use crate::baselines::{self, Baseline, BaselineKind, GainOptions};
 use crate::perturb::{AdversaryKind, AdversaryMap};
 use crate::quad_game::{GameSettings, HoverGame, WarmStart};
@@ -781,45 +781,46 @@ pub fn fly_chain_with(
     Ok(flights)
 }
 
-/// The learner configuration `base` with the keys of a `[controller.learner]` table laid
-/// over it (tables merge key by key), read strictly: unknown keys are errors naming
-/// `controller.learner.<key>`.
+/// Keys of the learner that the learned controller does not use: the simulation sets the
+/// step and the duration, and its own runaway check ends a diverging flight (only
+/// `criteria.weight_limit` applies, as the controller's runaway threshold).
+const UNUSED_BY_CONTROLLER: [&str; 6] = [
+    "run.step",
+    "run.duration",
+    "criteria.window",
+    "criteria.settle_tol",
+    "criteria.residual_tol",
+    "criteria.state_limit",
+];
+
+/// `overrides` (the file's `[controller.learner]`) laid over `base` (the preset's), checked:
+/// a key the learned controller or the finished configuration ignores is an error that says
+/// so, and the result is validated. Every error names the key under `controller.learner`.
 pub fn learner_config(
     base: &LearnerConfig,
-    overrides: &toml::Table,
+    overrides: &LearnerOverrides,
     origin: &str,
 ) -> Result<LearnerConfig, ScenarioError> {
-    let mut value = serde_json::to_value(base).map_err(|e| {
-        ScenarioError::invalid(
+    let under = |e: saddle_core::check::FieldError| {
+        let field = format!("controller.learner.{}", e.field);
+        ScenarioError::field(origin, e.renamed(field))
+    };
+    if let Some(key) = overrides
+        .keys()
+        .into_iter()
+        .find(|k| UNUSED_BY_CONTROLLER.contains(&k.as_ref()))
+    {
+        return Err(ScenarioError::invalid(
             origin,
-            "controller.learner",
-            format!("cannot represent: {e}"),
-        )
-    })?;
-    let over = serde_json::to_value(overrides).map_err(|e| {
-        ScenarioError::invalid(
-            origin,
-            "controller.learner",
-            format!("cannot represent: {e}"),
-        )
-    })?;
-    fn lay(dst: &mut serde_json::Value, src: &serde_json::Value) {
-        match (dst, src) {
-            (serde_json::Value::Object(d), serde_json::Value::Object(s)) => {
-                for (k, v) in s {
-                    match d.get_mut(k) {
-                        Some(dv) if dv.is_object() && v.is_object() => lay(dv, v),
-                        _ => {
-                            d.insert(k.clone(), v.clone());
-                        }
-                    }
-                }
-            }
-            (d, s) => *d = s.clone(),
-        }
+            format!("controller.learner.{key}"),
+            "is not used by the learned controller (the simulation sets its step and \
+             duration, and its runaway check ends a diverging flight); remove it",
+        ));
     }
-    lay(&mut value, &over);
-    de::read_json(&value, "controller.learner", origin)
+    let cfg = overrides.apply(base).map_err(under)?;
+    overrides.check_used(&cfg).map_err(under)?;
+    cfg.validate().map_err(under)?;
+    Ok(cfg)
 }
 
 /// The controller of a [`Prepared`] run, as it starts every flight.

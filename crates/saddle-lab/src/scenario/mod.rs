@@ -279,12 +279,10 @@ pub fn from_table(
         ol.build(&vehicle, origin)?;
     }
     if let Some(t) = &controller.learner {
-        // Key names and types now; the learned controller lays them over its own defaults
-        // when it is built (see `fly`), and the learner validates the values.
+        // Checked over the preset's configuration now; the run lays them over the same base
+        // (with the warm start's weights) when it is built.
         let base = fly::preset_settings(controller.preset, None).learner;
-        let cfg = fly::learner_config(&base, t, origin)?;
-        cfg.validate()
-            .map_err(|e| ScenarioError::invalid(origin, "controller.learner", e.to_string()))?;
+        fly::learner_config(&base, t, origin)?;
     }
     let adversary: AdversarySpec = de::read(&section("adversary")?, "adversary", origin)?;
     let perturbations: PerturbationSpec =

@@ -460,9 +460,10 @@ pub struct ControllerSpec {
     /// Saturation bounds ū on the deviation `u_o` per channel `[T, τ_φ, τ_θ, τ_ψ]` (N, N m),
     /// each `> 0`; absent: derived from the vehicle's rotor limits by the controller.
     pub input_bound: Option<[f64; 4]>,
-    /// Learner settings for `kind = "learned"` (`saddle_core::learner::LearnerConfig`
-    /// fields), laid over the preset's; checked by the learned controller when it is built.
-    pub learner: Option<toml::Table>,
+    /// Learner settings for `kind = "learned"` (`saddle_core::learner::LearnerOverrides`:
+    /// the `LearnerConfig` keys, the same as a problem file's `[online]`), laid over the
+    /// preset's.
+    pub learner: Option<saddle_core::learner::LearnerOverrides>,
     /// The learned controller's configuration before `learner` is laid over it (`kind =
     /// "learned"`): `"policy_iteration"` (default, converging) or `"paper_literal"`.
     pub preset: LearnedPreset,
