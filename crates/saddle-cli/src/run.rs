@@ -97,7 +97,8 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     } else {
         None
     };
-    if let Some(w) = &s.sweep {
+    let sweep = saddle_lab::sweep::SweepSpec::of(&s).map_err(|e| Failure::Input(anyhow!(e)))?;
+    if let Some(w) = &sweep {
         eprintln!(
             "note: {} has a [sweep] of {} runs; `saddle run` flies the base scenario only (use `saddle sweep`)",
             s.origin,
@@ -247,7 +248,13 @@ pub fn scenarios(args: &ScenariosArgs) -> Result<(), Failure> {
         let stem = scenario::shipped_name(&f);
         match scenario::load(&f) {
             Ok(s) => {
-                let runs = s.sweep.as_ref().map_or(1, |w| w.len());
+                let runs = match saddle_lab::sweep::SweepSpec::of(&s) {
+                    Ok(w) => w.map_or(1, |w| w.len()),
+                    Err(e) => {
+                        outln!("  {stem:<28} INVALID: {e}");
+                        continue;
+                    }
+                };
                 let mut kind = if runs > 1 {
                     format!("sweep of {runs} runs")
                 } else {

@@ -231,7 +231,9 @@ pub fn sweep(args: &SweepArgs, cancel: &Cancel) -> Result<(), Failure> {
         }
     });
     crate::run::writable_out(&out)?;
-    let spec = s.sweep.clone().unwrap_or_default();
+    let spec = saddle_lab::sweep::SweepSpec::of(&s)
+        .map_err(|e| Failure::Input(anyhow!(e)))?
+        .unwrap_or_default();
     let runner = FlightRunner;
     let metric_names = runner.metric_names();
     let runtime = |e: SweepError| Failure::Runtime(anyhow!(e));

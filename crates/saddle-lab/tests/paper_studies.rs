@@ -129,7 +129,7 @@ fn every_study_runs_end_to_end_short() {
             .unwrap()
             .with_duration(2.0)
             .unwrap();
-        if s.controller.after.is_some() || s.sweep.is_some() {
+        if s.controller.after.is_some() || s.document.contains_key("sweep") {
             continue;
         }
         let f = scenario::fly::fly(&s, Some(&alone)).unwrap_or_else(|e| panic!("{e}"));

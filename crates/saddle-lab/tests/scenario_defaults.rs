@@ -16,7 +16,7 @@ fn defaults_file_spells_out_exactly_the_built_in_defaults() {
     assert_eq!(full.sim, minimal.sim);
     assert_eq!(full.output, minimal.output);
     assert_eq!(full.seed, minimal.seed);
-    assert_eq!(full.sweep, None);
+    assert!(!full.document.contains_key("sweep"));
     // And they are the paper's mission (Section VI): the circle, gamma = 4, 40 degrees, Bebop 2.
     assert_eq!(
         full.reference.build("d").unwrap(),

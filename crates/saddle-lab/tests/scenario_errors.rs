@@ -9,8 +9,12 @@ fn doc(body: &str) -> String {
 }
 
 #[track_caller]
+/// Parses `body` as `saddle run` and `saddle sweep` read a file: the scenario, then its
+/// `[sweep]` table.
 fn check(body: &str, field: &str, kind: ErrorKind, reason_has: &str) {
-    let e = scenario::parse(&doc(body), "bad.toml").unwrap_err();
+    let e = scenario::parse(&doc(body), "bad.toml")
+        .and_then(|s| saddle_lab::sweep::SweepSpec::of(&s).map(|_| s))
+        .unwrap_err();
     assert_eq!(e.field, field, "{body}\n=> {e}");
     assert_eq!(e.kind, kind, "{body}\n=> {e}");
     assert!(
@@ -391,7 +395,7 @@ fn learner_settings_are_read_strictly_over_the_defaults() {
     .unwrap();
     let base = saddle_core::learner::LearnerConfig::paper();
     let t = s.controller.learner.as_ref().unwrap();
-    let cfg = scenario::fly::learner_config(&base, t, "ok.toml").unwrap();
+    let cfg = scenario::learner::learner_config(&base, t, "ok.toml").unwrap();
     assert_eq!(cfg.alpha, 5.0);
     assert_eq!(cfg.exploration.until, 3.0);
     // Everything not given is the base's, nested tables merged key by key.
@@ -412,7 +416,7 @@ fn empty_learner_overrides_round_trip() {
         LearnedSettings::policy_iteration(vec![0.5; 78], 0.1).learner,
         LearnedSettings::paper().learner,
     ] {
-        let got = scenario::fly::learner_config(&base, &empty, "x").unwrap();
+        let got = scenario::learner::learner_config(&base, &empty, "x").unwrap();
         assert_eq!(got, base);
     }
 }

@@ -46,7 +46,10 @@ fn run_into(
     sweep::write_outputs(
         out,
         &info,
-        &s.sweep.as_ref().unwrap().columns(),
+        &saddle_lab::sweep::SweepSpec::of(s)
+            .unwrap()
+            .unwrap()
+            .columns(),
         &FlightRunner.metric_names(),
         &records,
     )

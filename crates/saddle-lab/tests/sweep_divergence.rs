@@ -88,7 +88,10 @@ fn a_diverging_run_keeps_its_partial_log_and_the_sweep_carries_on() {
     let m = sweep::write_outputs(
         &dir,
         &sweep::SweepInfo::new(&s, &runs, None),
-        &s.sweep.as_ref().unwrap().columns(),
+        &saddle_lab::sweep::SweepSpec::of(&s)
+            .unwrap()
+            .unwrap()
+            .columns(),
         &names,
         &records,
     )

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use saddle_lab::scenario;
 use saddle_lab::sweep::{
-    self, PlannedRun, RunContext, RunOne, RunOutcome, RunStatus, Shard, TableFormat,
+    self, PlannedRun, RunContext, RunOne, RunOutcome, RunStatus, Shard, SweepSpec, TableFormat,
 };
 
 /// Every parameter kind: numbers (integers and floats mixed), booleans, strings, a column
@@ -82,7 +82,7 @@ fn write(
     sweep::write_sweep_outputs(
         out,
         &info,
-        s.sweep.as_ref().unwrap(),
+        &SweepSpec::of(s).unwrap().unwrap(),
         &Toy.metric_names(),
         &records,
         format,

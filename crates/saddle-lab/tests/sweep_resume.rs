@@ -75,7 +75,7 @@ fn a_cancelled_runner_starts_no_run_and_the_journal_gives_the_same_tables() {
     let runs = sweep::expand(&s).unwrap();
     let info = SweepInfo::new(&s, &runs, None);
     let ctx = RunContext { log_dir: None };
-    let spec = s.sweep.clone().unwrap();
+    let spec = saddle_lab::sweep::SweepSpec::of(&s).unwrap().unwrap();
     let names = Toy.metric_names();
     // Parquet stores the NaN's bits: the journal must keep them.
     let format = if sweep::PARQUET_SUPPORTED {

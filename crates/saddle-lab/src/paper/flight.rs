@@ -4,7 +4,8 @@
 
 use super::{Backend, Flown, RunSpec};
 use crate::report::{Settings, Study, Trace};
-use crate::scenario::fly::{self, preset_settings};
+use crate::scenario::fly;
+use crate::scenario::learner::preset_settings;
 use crate::scenario::{ControllerKind, LearnedPreset, Scenario};
 use crate::sim::{Log, SimStatus};
 use saddle_quad::controllers::learned::{Learning, ERROR_CLIP};

@@ -233,7 +233,7 @@ pub fn studies(cfg: &PaperConfig) -> Result<Vec<RunSpec>, PaperError> {
     let mut specs: Vec<(String, RunSpec)> = Vec::new();
     for run in &RUNS {
         let s = read_run(run, cfg)?;
-        if s.sweep.is_some() {
+        if s.document.contains_key("sweep") {
             for p in crate::sweep::expand(&s)? {
                 let label = match run.label {
                     Label::SweepValues => sweep_label(&p.params),

@@ -9,10 +9,8 @@
 
 use std::path::{Path, PathBuf};
 
-use saddle_core::learner::{LearnerConfig, LearnerOverrides};
 use saddle_quad::controllers::learned::{
-    LearnedController, LearnedGame, LearnedSettings, Learning, StackDiagnostics, CRITIC_LEN,
-    ERROR_CLIP,
+    LearnedController, LearnedGame, LearnedSettings, Learning, StackDiagnostics, ERROR_CLIP,
 };
 use saddle_quad::controllers::se3::{Se3Controller, Se3Gains};
 use saddle_quad::dynamics::Plant;
@@ -20,6 +18,7 @@ use saddle_quad::flatness::{FeedForward, FlatnessParams};
 use saddle_quad::input_scale::InputScale;
 use saddle_quad::reference::FlatReference;
 
+use super::learner::{learner_config, preset_settings};
 use super::{ControllerKind, LearnedPreset, NormBound, Scenario, ScenarioError};
 use crate::baselines::{self, Baseline, BaselineKind, GainOptions};
 use crate::perturb::{AdversaryKind, AdversaryMap};
@@ -430,18 +429,6 @@ struct Built {
     log_path: Option<PathBuf>,
 }
 
-/// The learned controller's settings of a preset before the file's keys are laid over
-/// them; `warm` is the policy-iteration preset's warm start (`None`: zeros, for validating
-/// keys only).
-pub fn preset_settings(preset: LearnedPreset, warm: Option<Vec<f64>>) -> LearnedSettings {
-    match preset {
-        LearnedPreset::PolicyIteration => {
-            LearnedSettings::policy_iteration(warm.unwrap_or_else(|| vec![0.0; CRITIC_LEN]), 0.0)
-        }
-        LearnedPreset::PaperLiteral => LearnedSettings::paper(),
-    }
-}
-
 /// The bound `adversary.max_norm = "error_clip"` stands for: the norm of the hover-GARE worst
 /// case `γ⁻² kᵀ P e` at the corner of the learned controller's error clip (angles and rates
 /// 0). Unbounded, `γ⁻² kᵀ P e` on the mission's 24 m initial error asks for several times the
@@ -779,48 +766,6 @@ pub fn fly_chain_with(
         ));
     }
     Ok(flights)
-}
-
-/// Keys of the learner that the learned controller does not use: the simulation sets the
-/// step and the duration, and its own runaway check ends a diverging flight (only
-/// `criteria.weight_limit` applies, as the controller's runaway threshold).
-const UNUSED_BY_CONTROLLER: [&str; 6] = [
-    "run.step",
-    "run.duration",
-    "criteria.window",
-    "criteria.settle_tol",
-    "criteria.residual_tol",
-    "criteria.state_limit",
-];
-
-/// `overrides` (the file's `[controller.learner]`) laid over `base` (the preset's), checked:
-/// a key the learned controller or the finished configuration ignores is an error that says
-/// so, and the result is validated. Every error names the key under `controller.learner`.
-pub fn learner_config(
-    base: &LearnerConfig,
-    overrides: &LearnerOverrides,
-    origin: &str,
-) -> Result<LearnerConfig, ScenarioError> {
-    let under = |e: saddle_core::check::FieldError| {
-        let field = format!("controller.learner.{}", e.field);
-        ScenarioError::field(origin, e.renamed(field))
-    };
-    if let Some(key) = overrides
-        .keys()
-        .into_iter()
-        .find(|k| UNUSED_BY_CONTROLLER.contains(&k.as_ref()))
-    {
-        return Err(ScenarioError::invalid(
-            origin,
-            format!("controller.learner.{key}"),
-            "is not used by the learned controller (the simulation sets its step and \
-             duration, and its runaway check ends a diverging flight); remove it",
-        ));
-    }
-    let cfg = overrides.apply(base).map_err(under)?;
-    overrides.check_used(&cfg).map_err(under)?;
-    cfg.validate().map_err(under)?;
-    Ok(cfg)
 }
 
 /// The controller of a [`Prepared`] run, as it starts every flight.

@@ -31,6 +31,7 @@
 pub mod de;
 pub mod error;
 pub mod fly;
+pub mod learner;
 pub mod schema;
 
 use std::path::{Path, PathBuf};
@@ -106,9 +107,8 @@ pub struct Scenario {
     pub sim: SimConfig,
     /// What the run writes.
     pub output: OutputSpec,
-    /// The sweep, if the file has a `[sweep]` table.
-    pub sweep: Option<crate::sweep::SweepSpec>,
-    /// The document as read (the source of sweep overrides).
+    /// The document as read (the source of sweep overrides; its `[sweep]` table is read by
+    /// the sweep module, one layer up).
     pub document: toml::Table,
 }
 
@@ -281,8 +281,8 @@ pub fn from_table(
     if let Some(t) = &controller.learner {
         // Checked over the preset's configuration now; the run lays them over the same base
         // (with the warm start's weights) when it is built.
-        let base = fly::preset_settings(controller.preset, None).learner;
-        fly::learner_config(&base, t, origin)?;
+        let base = learner::preset_settings(controller.preset, None).learner;
+        learner::learner_config(&base, t, origin)?;
     }
     let adversary: AdversarySpec = de::read(&section("adversary")?, "adversary", origin)?;
     let perturbations: PerturbationSpec =
@@ -298,13 +298,6 @@ pub fn from_table(
         &output,
     )?;
     check_ground(&reference, &built, &sim, origin)?;
-    let sweep = match doc.get("sweep") {
-        None => None,
-        Some(_) => Some(crate::sweep::SweepSpec::from_table(
-            &de::section(&doc, "sweep", origin)?,
-            origin,
-        )?),
-    };
     Ok(Scenario {
         origin: origin.to_string(),
         name,
@@ -319,7 +312,6 @@ pub fn from_table(
         perturbations,
         sim,
         output,
-        sweep,
         document: doc,
     })
 }

@@ -813,7 +813,7 @@ impl ControllerSpec {
             }
             (None, true) => {
                 return Err(ScenarioError::new(
-                    super::ErrorKind::Missing,
+                    super::error::ErrorKind::Missing,
                     origin,
                     "controller.open_loop",
                     "kind = \"open_loop\" needs a table or a file of commands",

@@ -79,6 +79,17 @@ pub struct PlannedRun {
 }
 
 impl SweepSpec {
+    /// The `[sweep]` table of `s`'s document, read and checked; `None` without one.
+    pub fn of(s: &Scenario) -> Result<Option<Self>, ScenarioError> {
+        match s.document.get("sweep") {
+            None => Ok(None),
+            Some(_) => {
+                let table = de::section(&s.document, "sweep", &s.origin)?;
+                Self::from_table(&table, &s.origin).map(Some)
+            }
+        }
+    }
+
     /// Reads a `[sweep]` table, naming `sweep.*` fields in errors.
     pub fn from_table(t: &toml::Table, origin: &str) -> Result<Self, ScenarioError> {
         let mut spec = SweepSpec::default();
@@ -248,7 +259,7 @@ fn check_path(path: &str, origin: &str, field: &str) -> Result<(), ScenarioError
 /// Every run of the sweep of `base` (a single run if it has no `[sweep]` table), each
 /// validated. The first invalid run's error names the field and the run's parameters.
 pub fn expand(base: &Scenario) -> Result<Vec<PlannedRun>, ScenarioError> {
-    let spec = base.sweep.clone().unwrap_or_default();
+    let spec = SweepSpec::of(base)?.unwrap_or_default();
     let mut doc = base.document.clone();
     doc.remove("sweep");
     let lists: Vec<Vec<(String, toml::Value)>> = if spec.list.is_empty() {
