@@ -38,3 +38,4 @@ pub mod learner;
 pub mod math;
 pub mod saturation;
 pub mod system;
+pub mod test_models;

@@ -587,14 +587,7 @@ fn recorded_replay_is_measured() {
         observed,
         1 + (cfg.run.duration / cfg.run.step).round() as usize
     );
-    let p = DMatrix::from_row_slice(
-        3,
-        3,
-        &[
-            1.657267, 1.395437, -0.166065, 1.395437, 1.657339, -0.180362, -0.166065, -0.180362,
-            0.437060,
-        ],
-    );
+    let p = saddle_core::test_models::vl2012_zero_sum().1.p.unwrap();
     let w_star = basis.weights_from_p(&p).unwrap();
     eprintln!(
         "[ls recorded] zero-sum: status {:?}, error {:.2e}",

@@ -125,3 +125,96 @@ fn nonlinear_answers_solve_their_hji_equations() {
     }
     assert_eq!(checked, 2);
 }
+
+fn shipped_file(stem: &str) -> Problem {
+    Problem::from_file(root().join(format!("{stem}.toml"))).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Each shipped file states the problem and the answer of its model in
+/// `saddle_core::test_models`, the one copy the core's learner tests and the Riccati tests
+/// use: the same matrices, γ and start exactly (they are the same decimal literals), the
+/// same published answer exactly; for the nonlinear files the same dynamics, cost and basis
+/// at sample states (to 1e-12 relative: the expression evaluator and the Rust code round
+/// differently, by a few ulps).
+#[test]
+fn shipped_files_are_the_test_models() {
+    use saddle_core::system::DynSystem;
+    use saddle_core::test_models;
+    let mut seen = Vec::new();
+    for (model, answer) in test_models::linear() {
+        let p = shipped_file(model.file);
+        let ProblemKind::Linear(lp) = &p.kind else {
+            panic!("{} is not linear", model.file)
+        };
+        assert_eq!(lp.system.a, model.system.a, "{} A", model.file);
+        assert_eq!(lp.system.b, model.system.b, "{} B", model.file);
+        assert_eq!(lp.system.d, model.system.d, "{} D", model.file);
+        assert_eq!(lp.q, model.q, "{} Q", model.file);
+        assert_eq!(lp.r, model.r, "{} R", model.file);
+        assert_eq!(lp.gamma, model.gamma, "{} gamma", model.file);
+        assert_eq!(lp.x0.as_ref().unwrap().as_slice(), &model.x0[..]);
+        let a = p.answer.as_ref().unwrap();
+        assert_eq!(a.p, answer.p, "{} answer.P", model.file);
+        assert_eq!(a.weights.as_slice(), &answer.weights[..], "{}", model.file);
+        assert_eq!(a.gamma_star, answer.gamma_star, "{}", model.file);
+        assert_eq!(a.source.as_deref(), Some(answer.source));
+        seen.push(model.file);
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    for (model, answer) in test_models::nonlinear() {
+        let p = shipped_file(model.file());
+        let ProblemKind::Nonlinear(np) = &p.kind else {
+            panic!("{} is not nonlinear", model.file())
+        };
+        assert_eq!(np.gamma, model.gamma());
+        assert_eq!(np.r, model.r());
+        assert_eq!((p.n(), p.m(), p.p()), (model.n(), model.m(), model.p()));
+        let names: Vec<String> = model
+            .basis()
+            .iter()
+            .map(|&(i, j)| match (i, j) {
+                (i, 0) => mono("x1", i),
+                (0, j) => mono("x2", j),
+                (i, j) => format!("{}*{}", mono("x1", i), mono("x2", j)),
+            })
+            .collect();
+        assert_eq!(p.basis_names(), names, "{}", model.file());
+        let a = p.answer.as_ref().unwrap();
+        assert_eq!(
+            a.weights.as_slice(),
+            &answer.weights[..],
+            "{}",
+            model.file()
+        );
+        assert_eq!(a.source.as_deref(), Some(answer.source));
+        let (n, m, q) = (2, 1, model.p());
+        let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * x.abs().max(y.abs()).max(1.0);
+        for _ in 0..64 {
+            let x = [rng.random_range(-2.0..2.0), rng.random_range(-2.0..2.0)];
+            let (mut f1, mut g1, mut k1) = (vec![0.0; n], vec![0.0; n * m], vec![0.0; n * q]);
+            let (mut f2, mut g2, mut k2) = (f1.clone(), g1.clone(), k1.clone());
+            p.system().eval(&x, &mut f1, &mut g1, &mut k1);
+            model.eval(&x, &mut f2, &mut g2, &mut k2);
+            for (u, v) in f1
+                .iter()
+                .chain(&g1)
+                .chain(&k1)
+                .zip(f2.iter().chain(&g2).chain(&k2))
+            {
+                assert!(close(*u, *v), "{} at {x:?}: {u} vs {v}", model.file());
+            }
+            assert!(close(p.state_cost(&x), model.state_cost(&x)));
+        }
+        seen.push(model.file());
+    }
+    // Every shipped file is one of the models.
+    assert_eq!(seen.len(), shipped().len());
+}
+
+fn mono(var: &str, power: u32) -> String {
+    if power == 1 {
+        var.to_string()
+    } else {
+        format!("{var}^{power}")
+    }
+}

@@ -47,8 +47,12 @@ fn riccati_matches_the_linear_answers() {
     }
     let s = run("vl2012-zero-sum", Method::Riccati);
     // DESIGN.md §5: gamma* = 3.464686 (7 digits), bisection to 1e-7 relative.
+    let published = saddle_core::test_models::vl2012_zero_sum()
+        .1
+        .gamma_star
+        .unwrap();
     assert!(
-        (s.gamma_star.unwrap() - 3.464686).abs() < 1e-5,
+        (s.gamma_star.unwrap() - published).abs() < 1e-5,
         "{:?}",
         s.gamma_star
     );

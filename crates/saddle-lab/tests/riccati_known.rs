@@ -1,6 +1,7 @@
 //! Riccati, Lyapunov and γ* solvers against independently known answers (DESIGN.md §5).
 
 use nalgebra::{DMatrix, DVector};
+use saddle_core::test_models;
 use saddle_lab::riccati::{
     care, gamma_star, gare, is_hurwitz, lyapunov, riccati_residual, sign::matrix_sign,
 };
@@ -24,20 +25,16 @@ fn max_abs_diff(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
     (a - b).amax()
 }
 
-/// Problem 1 (Vamvoudakis-Lewis 2010). The reference is printed with 6 decimals, so it is
-/// exact to ±5e-7; 1e-6 is the tightest tolerance that reference supports.
+/// Problem 1 (Vamvoudakis-Lewis 2010, `saddle_core::test_models`). The reference is printed
+/// with 6 decimals, so it is exact to ±5e-7; 1e-6 is the tightest tolerance that reference
+/// supports.
 #[test]
 fn care_problem_1_matches_published_p() {
-    let b = mat(3, 1, &[0.0, 0.0, 1.0]);
-    let sol = care(&vl_a(), &b, &DMatrix::identity(3, 3), &mat(1, 1, &[1.0])).unwrap();
-    let p_ref = mat(
-        3,
-        3,
-        &[
-            1.424522, 1.168193, -0.135232, 1.168193, 1.434940, -0.150103, -0.135232, -0.150103,
-            0.432928,
-        ],
-    );
+    let (m, answer) = test_models::vl2010_linear();
+    assert_eq!(m.system.a, vl_a());
+    let b = m.system.b.clone();
+    let sol = care(&m.system.a, &b, &m.q, &m.r).unwrap();
+    let p_ref = answer.p.unwrap();
     assert!(max_abs_diff(&sol.p, &p_ref) <= 1e-6, "P = {}", sol.p);
     // Backward error at rounding level: a few hundred ulps at most for a 3x3 problem.
     assert!(sol.relative_residual < 1e-13, "{}", sol.relative_residual);
@@ -60,12 +57,11 @@ fn care_problem_1_matches_published_p() {
 /// bisection to 1e-15.
 #[test]
 fn care_problem_4_matches_matlab_and_closed_form() {
-    let a = mat(2, 2, &[-3.0, 2.0, 1.0, 1.0]);
-    let b = mat(2, 1, &[0.0, 1.0]);
+    let (m, answer) = test_models::matlab_care();
     let c = mat(1, 2, &[1.0, -1.0]);
-    let q = c.transpose() * &c;
-    let sol = care(&a, &b, &q, &mat(1, 1, &[3.0])).unwrap();
-    let p_matlab = mat(2, 2, &[0.5895, 1.8216, 1.8216, 8.8188]);
+    assert_eq!(m.q, c.transpose() * &c);
+    let sol = care(&m.system.a, &m.system.b, &m.q, &m.r).unwrap();
+    let p_matlab = answer.p.unwrap();
     assert!(max_abs_diff(&sol.p, &p_matlab) <= 5e-5, "P = {}", sol.p);
 
     // (2,2): p22²/3 - 2 p22 - 4 p12 - 1 = 0  ->  p22 = 3 + sqrt(12 + 12 p12)   (p22 > 0)
@@ -103,25 +99,10 @@ fn care_problem_4_matches_matlab_and_closed_form() {
 /// Problem 2 (Vamvoudakis-Lewis 2012), γ = 5; reference to 6 decimals -> 1e-6.
 #[test]
 fn gare_problem_2_matches_published_p() {
-    let b = mat(3, 1, &[0.0, 0.0, 1.0]);
-    let d = mat(3, 1, &[1.0, 0.0, 0.0]);
-    let sol = gare(
-        &vl_a(),
-        &b,
-        &d,
-        &DMatrix::identity(3, 3),
-        &mat(1, 1, &[1.0]),
-        5.0,
-    )
-    .unwrap();
-    let p_ref = mat(
-        3,
-        3,
-        &[
-            1.657267, 1.395437, -0.166065, 1.395437, 1.657339, -0.180362, -0.166065, -0.180362,
-            0.437060,
-        ],
-    );
+    let (m, answer) = test_models::vl2012_zero_sum();
+    let (b, d) = (&m.system.b, &m.system.d);
+    let sol = gare(&m.system.a, b, d, &m.q, &m.r, m.gamma.unwrap()).unwrap();
+    let p_ref = answer.p.unwrap();
     assert!(max_abs_diff(&sol.p, &p_ref) <= 1e-6, "P = {}", sol.p);
     assert!(sol.relative_residual < 1e-13, "{}", sol.relative_residual);
     assert!(is_hurwitz(&sol.closed_loop));
@@ -139,12 +120,11 @@ fn gare_problem_2_matches_published_p() {
 /// a bracket of 1e-7 relative (3.5e-7), so 1e-5 holds with more than a decade to spare.
 #[test]
 fn gamma_star_problem_2() {
-    let b = mat(3, 1, &[0.0, 0.0, 1.0]);
-    let d = mat(3, 1, &[1.0, 0.0, 0.0]);
-    let q = DMatrix::identity(3, 3);
-    let r = mat(1, 1, &[1.0]);
+    let (m, answer) = test_models::vl2012_zero_sum();
+    let (b, d, q, r) = (m.system.b, m.system.d, m.q, m.r);
     let g = gamma_star(&vl_a(), &b, &d, &q, &r).unwrap();
-    assert!((g.gamma - 3.464686).abs() <= 1e-5, "γ* = {}", g.gamma);
+    let published = answer.gamma_star.unwrap();
+    assert!((g.gamma - published).abs() <= 1e-5, "γ* = {}", g.gamma);
     assert!(g.gamma - g.lower <= 1e-7 * g.gamma);
     assert!(g.iterations > 10 && g.iterations < 60, "{}", g.iterations);
     println!(
@@ -170,7 +150,8 @@ fn gamma_star_without_adversary_is_zero() {
     )
     .unwrap();
     assert_eq!(g.gamma, 0.0);
-    assert!((g.solution.p[(0, 0)] - 1.424522).abs() <= 1e-6);
+    let p1 = test_models::vl2010_linear().1.p.unwrap();
+    assert!((g.solution.p[(0, 0)] - p1[(0, 0)]).abs() <= 1e-6);
 }
 
 /// Lyapunov with diagonal A has the closed form X_ij = -Q_ij / (a_i + a_j).

@@ -9,60 +9,8 @@ use saddle_core::learner::{
     StateCost,
 };
 use saddle_core::math::{DMatrix, Real};
-use saddle_core::system::{DynSystem, LinearSystem};
-
-/// Vamvoudakis-Lewis 2010/2012 third-order plant.
-pub fn vl_a() -> DMatrix<Real> {
-    DMatrix::from_row_slice(
-        3,
-        3,
-        &[
-            -1.01887, 0.90506, -0.00215, 0.82225, -1.07741, -0.17555, 0.0, 0.0, -1.0,
-        ],
-    )
-}
-
-pub fn sym(n: usize, upper: &[Real]) -> DMatrix<Real> {
-    let mut p = DMatrix::zeros(n, n);
-    let mut k = 0;
-    for i in 0..n {
-        for j in i..n {
-            p[(i, j)] = upper[k];
-            p[(j, i)] = upper[k];
-            k += 1;
-        }
-    }
-    p
-}
-
-/// Nonlinear problem 3: `f = [-x1 + x2, -x1/2 - x2/2 (1 - (cos 2x1 + 2)²)]`, `g = [0, cos 2x1 + 2]`.
-pub struct Nonlinear;
-
-impl DynSystem for Nonlinear {
-    fn n(&self) -> usize {
-        2
-    }
-    fn m(&self) -> usize {
-        1
-    }
-    fn p(&self) -> usize {
-        0
-    }
-    fn autonomous(&self) -> bool {
-        true
-    }
-    fn eval(&self, x: &[Real], f: &mut [Real], g: &mut [Real], _k: &mut [Real]) {
-        let c = (2.0 * x[0]).cos() + 2.0;
-        f[0] = -x[0] + x[1];
-        f[1] = -0.5 * x[0] - 0.5 * x[1] * (1.0 - c * c);
-        g[0] = 0.0;
-        g[1] = c;
-    }
-}
-
-pub fn b_vl() -> DMatrix<Real> {
-    DMatrix::from_column_slice(3, 1, &[0.0, 0.0, 1.0])
-}
+use saddle_core::system::DynSystem;
+use saddle_core::test_models;
 
 /// Kleinman iteration for the CARE `AᵀP + PA + Q - P B R⁻¹ Bᵀ P = 0` (scalar `R`), each
 /// Lyapunov equation solved through its Kronecker form. Only used to build warm starts.
@@ -134,104 +82,72 @@ impl Bench {
     }
 }
 
+/// DESIGN.md §5 problems 1-4, built from `saddle_core::test_models` (the one copy of their
+/// data and answers), with the start states the learner tests use.
 pub fn benches() -> Vec<Bench> {
-    let b3 = QuadraticBasis::new(3);
-    let b2 = QuadraticBasis::new(2);
-    let w =
-        |b: &QuadraticBasis, p: DMatrix<Real>| b.weights_from_p(&p).unwrap().as_slice().to_vec();
+    let linear = |(m, a): (test_models::LinearModel, test_models::KnownAnswer),
+                  name: &'static str,
+                  x0: Vec<Real>,
+                  warm: LinearData| Bench {
+        name,
+        basis: QuadraticBasis::new(m.system.a.nrows()),
+        q: Box::new(QuadraticState(m.q.clone())),
+        r: QuadraticInput::new(m.r.clone()).unwrap(),
+        gamma: m.gamma.unwrap_or(1.0),
+        w_star: a.weights,
+        x0,
+        linear: Some(warm),
+        system: Box::new(m.system),
+    };
+    let (p1, _) = test_models::vl2010_linear();
+    // Problem 2 warm-starts without the adversary (the single-player CARE of problem 1).
+    let care1: LinearData = (
+        p1.system.a.clone(),
+        p1.system.b.clone(),
+        p1.q.clone(),
+        p1.r[(0, 0)],
+        DMatrix::zeros(1, 3),
+    );
+    let (p4, _) = test_models::matlab_care();
+    // A is unstable: Kleinman needs a stabilising K0 (A - B K0 has trace -7, det 10).
+    let care4: LinearData = (
+        p4.system.a.clone(),
+        p4.system.b.clone(),
+        p4.q.clone(),
+        p4.r[(0, 0)],
+        DMatrix::from_row_slice(1, 2, &[0.0, 5.0]),
+    );
+    let (nl, nl_answer) = test_models::vl2010_nonlinear();
     vec![
-        Bench {
-            name: "1 linear single player",
-            system: Box::new(LinearSystem {
-                a: vl_a(),
-                b: DMatrix::from_column_slice(3, 1, &[0.0, 0.0, 1.0]),
-                d: DMatrix::zeros(3, 0),
-            }),
-            basis: b3,
-            q: Box::new(QuadraticState(DMatrix::identity(3, 3))),
-            r: QuadraticInput::scalar(1, 1.0).unwrap(),
-            gamma: 1.0,
-            w_star: w(
-                &b3,
-                sym(
-                    3,
-                    &[1.424522, 1.168193, -0.135232, 1.434940, -0.150103, 0.432928],
-                ),
-            ),
-            x0: vec![1.0, 1.0, 1.0],
-            linear: Some((
-                vl_a(),
-                b_vl(),
-                DMatrix::identity(3, 3),
-                1.0,
-                DMatrix::zeros(1, 3),
-            )),
-        },
-        Bench {
-            name: "2 linear zero-sum",
-            system: Box::new(LinearSystem {
-                a: vl_a(),
-                b: DMatrix::from_column_slice(3, 1, &[0.0, 0.0, 1.0]),
-                d: DMatrix::from_column_slice(3, 1, &[1.0, 0.0, 0.0]),
-            }),
-            basis: b3,
-            q: Box::new(QuadraticState(DMatrix::identity(3, 3))),
-            r: QuadraticInput::scalar(1, 1.0).unwrap(),
-            gamma: 5.0,
-            w_star: w(
-                &b3,
-                sym(
-                    3,
-                    &[1.657267, 1.395437, -0.166065, 1.657339, -0.180362, 0.437060],
-                ),
-            ),
-            x0: vec![1.0, 1.0, 1.0],
-            // Warm start without the adversary (the single-player CARE), as the brief suggests.
-            linear: Some((
-                vl_a(),
-                b_vl(),
-                DMatrix::identity(3, 3),
-                1.0,
-                DMatrix::zeros(1, 3),
-            )),
-        },
+        linear(
+            test_models::vl2010_linear(),
+            "1 linear single player",
+            vec![1.0, 1.0, 1.0],
+            care1.clone(),
+        ),
+        linear(
+            test_models::vl2012_zero_sum(),
+            "2 linear zero-sum",
+            vec![1.0, 1.0, 1.0],
+            care1,
+        ),
         Bench {
             name: "3 nonlinear",
-            system: Box::new(Nonlinear),
-            basis: b2,
-            q: Box::new(|x: &[Real]| x[0] * x[0] + x[1] * x[1]),
-            r: QuadraticInput::scalar(1, 1.0).unwrap(),
+            system: Box::new(nl),
+            basis: QuadraticBasis::new(2),
+            q: Box::new(move |x: &[Real]| nl.state_cost(x)),
+            r: QuadraticInput::new(nl.r()).unwrap(),
             gamma: 1.0,
-            w_star: vec![0.5, 0.0, 1.0],
+            w_star: nl_answer.weights,
             x0: vec![1.0, 1.0],
             linear: None,
         },
-        Bench {
-            name: "4 MATLAB care",
-            system: Box::new(LinearSystem {
-                a: DMatrix::from_row_slice(2, 2, &[-3.0, 2.0, 1.0, 1.0]),
-                b: DMatrix::from_column_slice(2, 1, &[0.0, 1.0]),
-                d: DMatrix::zeros(2, 0),
-            }),
-            basis: b2,
-            q: Box::new(QuadraticState(DMatrix::from_row_slice(
-                2,
-                2,
-                &[1.0, -1.0, -1.0, 1.0],
-            ))),
-            r: QuadraticInput::scalar(1, 3.0).unwrap(),
-            gamma: 1.0,
-            w_star: w(&b2, sym(2, &[0.5895, 1.8216, 8.8188])),
-            x0: vec![1.0, 1.0],
-            // A is unstable: Kleinman needs a stabilising K0 (A - B K0 has trace -7, det 10).
-            linear: Some((
-                DMatrix::from_row_slice(2, 2, &[-3.0, 2.0, 1.0, 1.0]),
-                DMatrix::from_column_slice(2, 1, &[0.0, 1.0]),
-                DMatrix::from_row_slice(2, 2, &[1.0, -1.0, -1.0, 1.0]),
-                3.0,
-                DMatrix::from_row_slice(1, 2, &[0.0, 5.0]),
-            )),
-        },
+        linear(
+            test_models::matlab_care(),
+            "4 MATLAB care",
+            vec![1.0, 1.0],
+            care4,
+        ),
     ]
 }
 
