@@ -1,9 +1,14 @@
 //! Alternatives to the default on the benchmark problems, measured for the choice of the
-//! default: each runs 10 seeds of 10 s (half the default's acceptance sweep, to keep CI
-//! short), prints its outcome (`--nocapture`) and asserts the success counts that the module
-//! docs of `saddle_core::learner` publish, to within one run per problem (the runs are
-//! seeded and bit-reproducible; the margin lets a rounding-level change of a kernel move a
-//! run that sits on the 1 % line without rewriting the table).
+//! default. Each prints its outcome (`--nocapture`) and asserts the success counts (runs
+//! within 1 % relative weight error) that the module docs of `saddle_core::learner` publish
+//! for 10 seeds of 10 s.
+//!
+//! The default test run is the fast version: seeds 0-2 of each problem, and a count within
+//! one run of the published rate scaled to three seeds (`9/10` allows 2 or 3 of 3). With
+//! `SADDLE_FULL_ABLATION=1` every test runs the published 10 seeds and holds each count to
+//! within one run of the table. The runs are seeded and bit-reproducible; the margin of one
+//! run lets a rounding-level change of a kernel move a run that sits on the 1 % line
+//! without rewriting the table.
 
 // Tests read best as "the default, with this one change".
 #![allow(clippy::field_reassign_with_default)]
@@ -13,21 +18,36 @@ mod common;
 use common::*;
 use saddle_core::learner::{ActorKind, CriticLaw, LearnerConfig, Replay, RunStatus};
 
-/// Runs `cfg` on the four benchmark problems and checks the published runs within 1 %
-/// (out of 10 per problem) to within one run.
+/// Seeds per problem in the published table.
+const PUBLISHED_SEEDS: usize = 10;
+
+/// Seeds per problem of this run: 3 (fast), or the published 10 with `SADDLE_FULL_ABLATION`.
+fn seeds() -> usize {
+    if std::env::var_os("SADDLE_FULL_ABLATION").is_some_and(|v| v != "0") {
+        PUBLISHED_SEEDS
+    } else {
+        3
+    }
+}
+
+/// Runs `cfg` for 10 s on the four benchmark problems over [`seeds`] seeds and checks the
+/// runs within 1 % against `published` (out of 10 per problem) scaled to the seeds run,
+/// to within one run.
 fn measure(label: &str, mut cfg: LearnerConfig, published: [usize; 4]) {
     cfg.run.duration = 10.0;
+    let n = seeds();
     for (b, want) in benches().iter().zip(published) {
-        let (e0, e1, reps) = sweep_n(b, &cfg, 10);
+        let (e0, e1, reps) = sweep_n(b, &cfg, n as u64);
         let within = summary(label, b, &e0, &e1, &reps);
         for rep in &reps {
             if let RunStatus::Diverged { t, .. } = rep.status {
                 assert!(t > 0.0 && t <= cfg.run.duration + 1e-9);
             }
         }
+        let expected = (want * n) as f64 / PUBLISHED_SEEDS as f64;
         assert!(
-            within.abs_diff(want) <= 1,
-            "[{label}] {}: {within}/10 within 1 %, the docs publish {want}/10",
+            (within as f64 - expected).abs() <= 1.0,
+            "[{label}] {}: {within}/{n} within 1 %, the docs publish {want}/{PUBLISHED_SEEDS}",
             b.name
         );
     }

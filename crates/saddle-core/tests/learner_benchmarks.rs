@@ -83,17 +83,29 @@ fn default_problem4_matlab_care() {
     }
 }
 
-/// The paper-literal configuration on the same problems: outcomes are measured and printed;
-/// the test only requires a status (no panic), and that a Diverged status is honest.
+/// The paper-literal configuration on the same problems, as the learner docs and DESIGN.md
+/// publish it: no seed within 1 % on any problem, and problems 3 and 4 diverge on every
+/// seed (a margin of one seed for the divergence count; none for the 0/20, which is a
+/// statement about the laws, not a rate near a threshold). A Diverged status is honest.
 #[test]
-fn paper_literal_reports_a_status() {
-    for b in &benches() {
+fn paper_literal_never_converges() {
+    for (i, b) in benches().iter().enumerate() {
         let (e0, e1, reps) = sweep(b, &LearnerConfig::paper());
-        summary("paper", b, &e0, &e1, &reps);
+        let within = summary("paper", b, &e0, &e1, &reps);
+        assert_eq!(within, 0, "{}: {within}/20 within 1 %", b.name);
+        let mut diverged = 0;
         for rep in &reps {
             if let RunStatus::Diverged { t, .. } = rep.status {
                 assert!(t > 0.0 && t <= 15.0 + 1e-9);
+                diverged += 1;
             }
+        }
+        if i >= 2 {
+            assert!(
+                diverged >= reps.len() - 1,
+                "{}: {diverged} diverged",
+                b.name
+            );
         }
     }
 }

@@ -19,7 +19,11 @@
 //! [`LearnerConfig::default`] is: value-iteration critic flow (`α = 5`), re-evaluated
 //! replay, greedy actors, off-trajectory samples, `U[0,1]` initial weights. Measured on the
 //! benchmark problems of DESIGN.md §5 (runs within 1 % relative weight error, over 20 seeds
-//! of 15 s in `tests/learner_benchmarks.rs`, 10 seeds of 10 s in `tests/learner_ablation.rs`):
+//! of 15 s in `tests/learner_benchmarks.rs`, 10 seeds of 10 s in `tests/learner_ablation.rs`).
+//! Both files assert these counts: the default and paper-literal rows exactly, the others to
+//! within one run of 10. `cargo test` runs the ablation's fast version (seeds 0-2, held to
+//! within one run of the rate scaled to 3 seeds, 4.6 s); `SADDLE_FULL_ABLATION=1 cargo
+//! test -p saddle-core --test learner_ablation` runs the 10 seeds of the table (9.6 s):
 //!
 //! | configuration                                 | P1    | P2    | P3    | P4    |
 //! |-----------------------------------------------|-------|-------|-------|-------|
