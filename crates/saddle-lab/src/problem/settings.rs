@@ -65,8 +65,8 @@ impl OnlineSettings {
     }
 }
 
-/// Flat `[online]` keys of an older vocabulary with the learner key that sets the same
-/// field: a file that uses one gets the right name in the error.
+/// Flat `[online]` spellings that are not learner keys, with the learner key that sets the
+/// same field: a file that uses one gets the right name in the error.
 const RENAMED: [(&str, &str); 8] = [
     ("duration", "run.duration"),
     ("step", "run.step"),

@@ -279,8 +279,8 @@ pub fn from_table(
         ol.build(&vehicle, origin)?;
     }
     if let Some(t) = &controller.learner {
-        // Checked over the preset's configuration now; the run lays them over the same base
-        // (with the warm start's weights) when it is built.
+        // Checked at parse time over the preset's configuration; the builder lays them over
+        // the same base (with the run's warm-start weights).
         let base = learner::preset_settings(controller.preset, None).learner;
         learner::learner_config(&base, t, origin)?;
     }
