@@ -9,8 +9,12 @@ fn doc(body: &str) -> String {
 }
 
 #[track_caller]
+/// Parses `body` as `saddle run` and `saddle sweep` read a file: the scenario, then its
+/// `[sweep]` table.
 fn check(body: &str, field: &str, kind: ErrorKind, reason_has: &str) {
-    let e = scenario::parse(&doc(body), "bad.toml").unwrap_err();
+    let e = scenario::parse(&doc(body), "bad.toml")
+        .and_then(|s| saddle_lab::sweep::SweepSpec::of(&s).map(|_| s))
+        .unwrap_err();
     assert_eq!(e.field, field, "{body}\n=> {e}");
     assert_eq!(e.kind, kind, "{body}\n=> {e}");
     assert!(
@@ -360,9 +364,23 @@ fn learner_settings_are_read_strictly_over_the_defaults() {
     );
     check(
         "[controller.learner]\nalpha = -1.0",
-        "controller.learner",
+        "controller.learner.alpha",
         ErrorKind::Invalid,
-        "alpha",
+        "> 0",
+    );
+    // Keys the learned controller does not use, or that the finished configuration
+    // ignores, are errors that say so.
+    check(
+        "[controller.learner.run]\nduration = 3.0",
+        "controller.learner.run.duration",
+        ErrorKind::Invalid,
+        "not used by the learned controller",
+    );
+    check(
+        "[controller.learner]\nalpha_uo = 3.0",
+        "controller.learner.alpha_uo",
+        ErrorKind::Invalid,
+        "greedy",
     );
     check(
         "[controller.learner.exploration]\nuntill = 3.0",
@@ -377,7 +395,7 @@ fn learner_settings_are_read_strictly_over_the_defaults() {
     .unwrap();
     let base = saddle_core::learner::LearnerConfig::paper();
     let t = s.controller.learner.as_ref().unwrap();
-    let cfg = scenario::fly::learner_config(&base, t, "ok.toml").unwrap();
+    let cfg = scenario::learner::learner_config(&base, t, "ok.toml").unwrap();
     assert_eq!(cfg.alpha, 5.0);
     assert_eq!(cfg.exploration.until, 3.0);
     // Everything not given is the base's, nested tables merged key by key.
@@ -391,14 +409,14 @@ fn learner_settings_are_read_strictly_over_the_defaults() {
 #[test]
 fn empty_learner_overrides_round_trip() {
     use saddle_quad::controllers::learned::LearnedSettings;
-    let empty = toml::Table::new();
+    let empty = saddle_core::learner::LearnerOverrides::default();
     for base in [
         saddle_core::learner::LearnerConfig::default(),
         saddle_core::learner::LearnerConfig::paper(),
         LearnedSettings::policy_iteration(vec![0.5; 78], 0.1).learner,
         LearnedSettings::paper().learner,
     ] {
-        let got = scenario::fly::learner_config(&base, &empty, "x").unwrap();
+        let got = scenario::learner::learner_config(&base, &empty, "x").unwrap();
         assert_eq!(got, base);
     }
 }
@@ -486,8 +504,8 @@ fn paper_keys_name_the_field() {
     check(
         "[controller]\npreset = \"paper_literal\"\n[controller.learner.stack.off_trajectory]\ncount = 3",
         "controller.learner.stack.off_trajectory.half_width",
-        ErrorKind::Missing,
-        "half_width",
+        ErrorKind::Invalid,
+        "missing",
     );
     let s = scenario::parse(
         &doc("[adversary]\nkind = \"worst_case_gare\"\nmax_norm = \"error_clip\"\n[controller.learner.stack.off_trajectory]\ncount = 3"),

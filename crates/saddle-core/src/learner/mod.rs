@@ -19,7 +19,11 @@
 //! [`LearnerConfig::default`] is: value-iteration critic flow (`α = 5`), re-evaluated
 //! replay, greedy actors, off-trajectory samples, `U[0,1]` initial weights. Measured on the
 //! benchmark problems of DESIGN.md §5 (runs within 1 % relative weight error, over 20 seeds
-//! of 15 s in `tests/learner_benchmarks.rs`, 10 seeds of 10 s in `tests/learner_ablation.rs`):
+//! of 15 s in `tests/learner_benchmarks.rs`, 10 seeds of 10 s in `tests/learner_ablation.rs`).
+//! Both files assert these counts: the default and paper-literal rows exactly, the others to
+//! within one run of 10. `cargo test` runs the ablation's fast version (seeds 0-2, held to
+//! within one run of the rate scaled to 3 seeds, 4.6 s); `SADDLE_FULL_ABLATION=1 cargo
+//! test -p saddle-core --test learner_ablation` runs the 10 seeds of the table (9.6 s):
 //!
 //! | configuration                                 | P1    | P2    | P3    | P4    |
 //! |-----------------------------------------------|-------|-------|-------|-------|
@@ -104,15 +108,15 @@ pub mod exploration;
 pub mod least_squares;
 pub mod linalg;
 pub mod online;
+pub mod overrides;
 mod point_cache;
 pub mod problem;
 pub mod robust;
 pub mod stack;
 
 pub use config::{
-    ActorKind, ConfigError, Criteria, CriticLaw, Exploration, InitialWeights, LearnerConfig,
-    OffTrajectory, Replay, Robustify, RunConfig, StackConfig, MAX_EXPLORATION_TERMS,
-    MAX_STACK_POINTS,
+    ActorKind, Criteria, CriticLaw, Exploration, InitialWeights, LearnerConfig, OffTrajectory,
+    Replay, Robustify, RunConfig, StackConfig, MAX_EXPLORATION_TERMS, MAX_STACK_POINTS,
 };
 pub use driver::{LearnerDriver, ScheduleCounts, Scheduled};
 pub use least_squares::LsCounts;
@@ -120,5 +124,6 @@ pub use online::{
     AugmentedState, AugmentedStateMut, Diagnostics, DivergenceReason, OnlineLearner, OnlineRun,
     RunReport, RunStatus,
 };
+pub use overrides::LearnerOverrides;
 pub use problem::{InputCost, Layout, Problem, QuadraticInput, QuadraticState, StateCost};
 pub use stack::{Admission, HistoryStack};

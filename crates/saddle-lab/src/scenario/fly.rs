@@ -9,10 +9,8 @@
 
 use std::path::{Path, PathBuf};
 
-use saddle_core::learner::LearnerConfig;
 use saddle_quad::controllers::learned::{
-    LearnedController, LearnedGame, LearnedSettings, Learning, StackDiagnostics, CRITIC_LEN,
-    ERROR_CLIP,
+    LearnedController, LearnedGame, LearnedSettings, Learning, StackDiagnostics, ERROR_CLIP,
 };
 use saddle_quad::controllers::se3::{Se3Controller, Se3Gains};
 use saddle_quad::dynamics::Plant;
@@ -20,7 +18,8 @@ use saddle_quad::flatness::{FeedForward, FlatnessParams};
 use saddle_quad::input_scale::InputScale;
 use saddle_quad::reference::FlatReference;
 
-use super::{de, ControllerKind, LearnedPreset, NormBound, Scenario, ScenarioError};
+use super::learner::{learner_config, preset_settings};
+use super::{ControllerKind, LearnedPreset, NormBound, Scenario, ScenarioError};
 use crate::baselines::{self, Baseline, BaselineKind, GainOptions};
 use crate::perturb::{AdversaryKind, AdversaryMap};
 use crate::quad_game::{GameSettings, HoverGame, WarmStart};
@@ -430,18 +429,6 @@ struct Built {
     log_path: Option<PathBuf>,
 }
 
-/// The learned controller's settings of a preset before the file's keys are laid over
-/// them; `warm` is the policy-iteration preset's warm start (`None`: zeros, for validating
-/// keys only).
-pub fn preset_settings(preset: LearnedPreset, warm: Option<Vec<f64>>) -> LearnedSettings {
-    match preset {
-        LearnedPreset::PolicyIteration => {
-            LearnedSettings::policy_iteration(warm.unwrap_or_else(|| vec![0.0; CRITIC_LEN]), 0.0)
-        }
-        LearnedPreset::PaperLiteral => LearnedSettings::paper(),
-    }
-}
-
 /// The bound `adversary.max_norm = "error_clip"` stands for: the norm of the hover-GARE worst
 /// case `γ⁻² kᵀ P e` at the corner of the learned controller's error clip (angles and rates
 /// 0). Unbounded, `γ⁻² kᵀ P e` on the mission's 24 m initial error asks for several times the
@@ -779,47 +766,6 @@ pub fn fly_chain_with(
         ));
     }
     Ok(flights)
-}
-
-/// The learner configuration `base` with the keys of a `[controller.learner]` table laid
-/// over it (tables merge key by key), read strictly: unknown keys are errors naming
-/// `controller.learner.<key>`.
-pub fn learner_config(
-    base: &LearnerConfig,
-    overrides: &toml::Table,
-    origin: &str,
-) -> Result<LearnerConfig, ScenarioError> {
-    let mut value = serde_json::to_value(base).map_err(|e| {
-        ScenarioError::invalid(
-            origin,
-            "controller.learner",
-            format!("cannot represent: {e}"),
-        )
-    })?;
-    let over = serde_json::to_value(overrides).map_err(|e| {
-        ScenarioError::invalid(
-            origin,
-            "controller.learner",
-            format!("cannot represent: {e}"),
-        )
-    })?;
-    fn lay(dst: &mut serde_json::Value, src: &serde_json::Value) {
-        match (dst, src) {
-            (serde_json::Value::Object(d), serde_json::Value::Object(s)) => {
-                for (k, v) in s {
-                    match d.get_mut(k) {
-                        Some(dv) if dv.is_object() && v.is_object() => lay(dv, v),
-                        _ => {
-                            d.insert(k.clone(), v.clone());
-                        }
-                    }
-                }
-            }
-            (d, s) => *d = s.clone(),
-        }
-    }
-    lay(&mut value, &over);
-    de::read_json(&value, "controller.learner", origin)
 }
 
 /// The controller of a [`Prepared`] run, as it starts every flight.
