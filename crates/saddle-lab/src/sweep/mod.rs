@@ -26,6 +26,7 @@
 //! are missing and ends with the tables an uninterrupted sweep writes ([`folder`] tells what
 //! an output folder holds).
 
+pub mod columns;
 pub mod folder;
 pub mod journal;
 #[cfg(feature = "parquet")]

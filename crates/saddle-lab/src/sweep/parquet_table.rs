@@ -41,7 +41,7 @@ use ::parquet::file::writer::SerializedFileWriter;
 use ::parquet::record::Field;
 use ::parquet::schema::types::Type;
 
-use super::table::{ParamKind, SweepError};
+use super::columns::{ParamKind, SweepError};
 use super::RunRecord;
 
 /// The type of a column of `results.parquet`.
@@ -128,7 +128,7 @@ fn format_err(path: &Path, reason: String) -> SweepError {
     }
 }
 
-/// The table of `records` with the columns of [`super::table::columns`]; `path` names the
+/// The table of `records` with the CSV table's columns ([`super::table`]); `path` names the
 /// file in errors (a seed or index beyond `INT64`, a parameter value its kind cannot hold).
 pub(crate) fn table_of(
     param_columns: &[String],

@@ -21,16 +21,13 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+pub use super::columns::{ParamKind, SweepError, PARQUET_BUILD_HINT};
 use super::journal::{self, Entry};
 use super::{PlannedRun, RunRecord, Scenario, Shard, SweepSpec};
 use crate::output::{write_atomic, AtomicFile};
 
 /// Whether this build can write and read `results.parquet` (cargo feature `parquet`).
 pub const PARQUET_SUPPORTED: bool = cfg!(feature = "parquet");
-
-/// How to get a build that can: quoted in every error about a missing `parquet` feature.
-pub const PARQUET_BUILD_HINT: &str =
-    "rebuild with `cargo build --release -p saddle-cli --features parquet`";
 
 /// Which files hold a sweep's results table.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -85,22 +82,6 @@ impl TableFormat {
     }
 }
 
-/// How a parameter column is typed in `results.parquet`. It is decided from every value the
-/// sweep file gives that path (grid and list), not from the runs a shard holds, so all
-/// shards of a sweep have the same schema and merge into the unsharded file.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ParamKind {
-    /// Only integers and floats: `DOUBLE` (integers above 2^53 in magnitude would round).
-    Number,
-    /// Only booleans: `BOOLEAN`.
-    Bool,
-    /// Only strings: UTF-8, the string itself (the CSV cell is its TOML literal, quoted).
-    Text,
-    /// Anything else (arrays, tables, dates, or a mix of kinds): UTF-8 holding the TOML
-    /// literal, exactly the CSV cell.
-    Literal,
-}
-
 /// The [`ParamKind`] of each of `spec.columns()`, in that order.
 pub fn param_kinds(spec: &SweepSpec) -> Vec<ParamKind> {
     spec.columns()
@@ -133,38 +114,6 @@ fn kind_of<'a>(values: impl Iterator<Item = &'a toml::Value>) -> ParamKind {
         }
     }
     kind.unwrap_or(ParamKind::Literal)
-}
-
-/// Why a results folder could not be written or merged.
-#[derive(Debug, thiserror::Error)]
-pub enum SweepError {
-    /// Reading or writing a file failed.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The I/O error.
-        #[source]
-        source: std::io::Error,
-    },
-    /// A file's content is not what a sweep writes.
-    #[error("{path}: {reason}")]
-    Format {
-        /// The file.
-        path: PathBuf,
-        /// What is wrong.
-        reason: String,
-    },
-    /// The folders hold parts of different sweeps, or overlapping parts.
-    #[error("cannot merge: {0}")]
-    Mismatch(String),
-    /// Parquet was asked for (or is the only table there is) but this build has no Parquet
-    /// support.
-    #[error("{path}: this binary was built without the `parquet` feature; {hint}", hint = PARQUET_BUILD_HINT)]
-    NoParquet {
-        /// The Parquet file that would be written or read.
-        path: PathBuf,
-    },
 }
 
 /// The manifest `sweep.json` of a results folder. Written before the first run (with no
