@@ -64,7 +64,7 @@ impl NonlinearModel {
     pub fn state_cost(self, x: &[Real]) -> Real {
         match self {
             Self::Vl2010 => x[0] * x[0] + x[1] * x[1],
-            Self::ConverseHji => x[0].powi(4) + 0.5 * x[1] * x[1],
+            Self::ConverseHji => x[0] * x[0] * x[0] * x[0] + 0.5 * x[1] * x[1],
         }
     }
 
@@ -117,7 +117,7 @@ impl DynSystem for NonlinearModel {
             Self::ConverseHji => {
                 let s = libm::sin(4.0 * x[0] * x[0]) + 2.0;
                 let gamma = 8.0;
-                f[1] = -x[0].powi(3) - 0.5 * x[1] + 0.25 * c * c * x[1]
+                f[1] = -x[0] * x[0] * x[0] - 0.5 * x[1] + 0.25 * c * c * x[1]
                     - 0.25 * s * s * x[1] / (gamma * gamma);
                 k[0] = 0.0;
                 k[1] = s;
