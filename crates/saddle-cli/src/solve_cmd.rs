@@ -11,7 +11,7 @@ use std::path::PathBuf;
 pub struct SolveArgs {
     /// Problem file (TOML).
     file: PathBuf,
-    /// riccati | pi | online | online-paper
+    /// riccati | pi | online | online-paper | online-sync
     #[arg(long, short, value_parser = parse_method)]
     method: Method,
     /// Seed of the online methods.

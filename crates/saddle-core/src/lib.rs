@@ -19,7 +19,9 @@
 //! - [`check`]: input checks that name the field, the one error type of every validator;
 //! - [`saturation`]: tanh saturation and the non-quadratic input cost `R_s` (eq. 16);
 //! - [`integrate`]: fixed-step RK4 and adaptive Dormand-Prince 5(4), allocation-free;
-//! - [`learner`]: the online critic / operator / adversary learner (Algorithm 2, eqs 26-55).
+//! - [`learner`]: the online critic / operator / adversary learner (Algorithm 2, eqs 26-55);
+//! - [`synchronous`]: the synchronous actor-critic of Vamvoudakis & Lewis (2010, 2012), the
+//!   authors' own online algorithm, kept beside the learner for comparison.
 //!
 //! Allocation: constructors may allocate (the `alloc` crate) to size buffers once; the
 //! control step and every learner update never touch the heap.
@@ -37,4 +39,5 @@ pub mod integrate;
 pub mod learner;
 pub mod math;
 pub mod saturation;
+pub mod synchronous;
 pub mod system;

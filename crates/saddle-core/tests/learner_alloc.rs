@@ -110,6 +110,38 @@ fn stack_offers_do_not_allocate() {
     assert!(replaced > 0, "no replacement exercised");
 }
 
+/// The synchronous actor-critic's right-hand side (its RK4 steps call nothing else) never
+/// allocates, probe on, zero-sum form (the most work per call).
+fn synchronous_derivative_does_not_allocate() {
+    use saddle_core::synchronous::{SyncLearner, SyncProblem, SyncSettings};
+    let sys = LinearSystem {
+        a: DMatrix::from_row_slice(3, 3, &[-1.0, 0.9, 0.0, 0.8, -1.0, -0.2, 0.0, 0.0, -1.0]),
+        b: DMatrix::from_column_slice(3, 1, &[0.0, 0.0, 1.0]),
+        d: DMatrix::from_column_slice(3, 1, &[1.0, 0.0, 0.0]),
+    };
+    let basis = QuadraticBasis::new(3);
+    let q = QuadraticState(DMatrix::identity(3, 3));
+    let r = DMatrix::from_element(1, 1, 1.0);
+    let pb = SyncProblem {
+        system: &sys,
+        basis: &basis,
+        state_cost: &q,
+        r: &r,
+        gamma: 5.0,
+    };
+    let mut l = SyncLearner::new(pb, SyncSettings::default(), &[1.0, -1.0, 0.5]).unwrap();
+    let mut y = l.initial_state().clone();
+    let mut dy = y.clone();
+    let info = allocations(|| {
+        for k in 0..50 {
+            let t = k as f64 * 0.01;
+            l.derivative(t, y.as_slice(), dy.as_mut_slice());
+            y.axpy(0.01, &dy, 1.0);
+        }
+    });
+    assert_eq!(info, 0, "synchronous derivative allocated");
+}
+
 /// Runs without the libtest harness (`harness = false` in Cargo.toml): the harness's main
 /// thread allocates while a test starts (spawning it, recording it as running), and on a
 /// loaded machine that lands inside the process-wide count (seen once: 4 allocations).
@@ -118,4 +150,6 @@ fn main() {
     println!("learner_alloc: update_step_does_not_allocate ok");
     stack_offers_do_not_allocate();
     println!("learner_alloc: stack_offers_do_not_allocate ok");
+    synchronous_derivative_does_not_allocate();
+    println!("learner_alloc: synchronous_derivative_does_not_allocate ok");
 }

@@ -1,8 +1,10 @@
 //! `saddle solve`: one problem, one method, one JSON-serialisable [`Solution`].
 //!
 //! Methods: `riccati` (CARE/GARE, linear problems), `pi` (offline policy iteration,
-//! Algorithm 1), `online` (the online learner with its default configuration) and
-//! `online-paper` (the paper-literal configuration). `online` integrates with adaptive
+//! Algorithm 1), `online` (the online learner with its default configuration),
+//! `online-paper` (the paper-literal configuration) and `online-sync` (the synchronous
+//! actor-critic of Vamvoudakis & Lewis 2010, [`saddle_core::synchronous`], in
+//! `solve/online_sync.rs`). `online` integrates with adaptive
 //! Dormand-Prince 5(4) between the learner's schedule instants and stops at the first stack
 //! period at which the learner's convergence criteria hold ([`Stop::Converged`]);
 //! `online-paper` runs the paper's fixed-step RK4 to the horizon (its laws never meet the
@@ -25,6 +27,8 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::time::Instant;
 
+mod online_sync;
+
 /// A solution method.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -37,15 +41,18 @@ pub enum Method {
     Online,
     /// The online learner, the paper's laws as printed.
     OnlinePaper,
+    /// The synchronous actor-critic of Vamvoudakis & Lewis (2010; 2012 for zero-sum).
+    OnlineSync,
 }
 
 impl Method {
     /// Every method, in suite order.
-    pub const ALL: [Method; 4] = [
+    pub const ALL: [Method; 5] = [
         Method::Riccati,
         Method::Pi,
         Method::Online,
         Method::OnlinePaper,
+        Method::OnlineSync,
     ];
 
     /// The name used on the command line and in JSON.
@@ -55,12 +62,13 @@ impl Method {
             Self::Pi => "pi",
             Self::Online => "online",
             Self::OnlinePaper => "online-paper",
+            Self::OnlineSync => "online-sync",
         }
     }
 
     /// True for the seeded (online) methods.
     pub fn is_seeded(self) -> bool {
-        matches!(self, Self::Online | Self::OnlinePaper)
+        matches!(self, Self::Online | Self::OnlinePaper | Self::OnlineSync)
     }
 
     /// Why this method does not apply to `problem`, if it does not.
@@ -69,6 +77,7 @@ impl Method {
             (Self::Riccati, ProblemKind::Nonlinear(_)) => {
                 Some("the Riccati equation solves linear problems only; use --method pi or online")
             }
+            (Self::OnlineSync, _) => online_sync::not_applicable(problem),
             _ => None,
         }
     }
@@ -87,7 +96,7 @@ impl core::str::FromStr for Method {
             .into_iter()
             .find(|m| m.name() == s)
             .ok_or_else(|| {
-                format!("unknown method `{s}` (expected riccati, pi, online or online-paper)")
+                format!("unknown method `{s}` (expected riccati, pi, online, online-paper or online-sync)")
             })
     }
 }
@@ -340,6 +349,7 @@ pub fn solve(
         Method::Riccati => riccati(problem),
         Method::Pi => pi(problem),
         Method::Online | Method::OnlinePaper => online(problem, method, opts.seed),
+        Method::OnlineSync => online_sync::online_sync(problem, opts.seed),
     };
     if let Some(model) = problem.non_finite() {
         return Err(not_finite(model));

@@ -295,3 +295,54 @@ fn online_solve_stops_at_convergence_by_default() {
         Some("rk4")
     );
 }
+
+/// `online-sync` (Vamvoudakis-Lewis 2010) reaches the nonlinear example's `W* = [½, 0, 1]`
+/// within 1 % from some `U[0,1]` starts (the authors' Octave runs: 4 of 10), reports every
+/// run with a status, and every run it calls converged is within 1 %.
+#[test]
+fn online_sync_converges_on_the_nonlinear_example_for_some_seeds() {
+    let p = problem("vl2010-nonlinear");
+    let mut within = 0;
+    for seed in 0..10 {
+        let s = solve(&p, Method::OnlineSync, &SolveOptions { seed }).unwrap();
+        assert_eq!(s.seed, Some(seed));
+        assert!(s.initial_rel_error.unwrap() > 0.05, "started at the answer");
+        let e = s.rel_error.unwrap();
+        if s.converged {
+            assert!(e <= 0.01, "seed {seed}: converged with error {e}");
+            assert!(s.hji_residual < 1e-2, "seed {seed}: {}", s.hji_residual);
+            within += 1;
+        } else {
+            assert!(
+                s.status.starts_with("diverged") || s.status.starts_with("not converged"),
+                "{}",
+                s.status
+            );
+        }
+    }
+    assert!(within >= 1, "no seed converged");
+}
+
+/// Same seed, bit-identical weights; the method refuses bounded inputs by name.
+#[test]
+fn online_sync_is_deterministic_and_refuses_bounds() {
+    let p = problem("vl2010-nonlinear");
+    let a = solve(&p, Method::OnlineSync, &SolveOptions { seed: 7 }).unwrap();
+    let b = solve(&p, Method::OnlineSync, &SolveOptions { seed: 7 }).unwrap();
+    let bits = |w: &[f64]| w.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&a.weights), bits(&b.weights));
+    assert_eq!(a.status, b.status);
+    let text = saddle_lab::suite::BUILTIN
+        .iter()
+        .find(|(f, _)| f.contains("vl2010_nonlinear"))
+        .unwrap()
+        .1;
+    let bounded = Problem::from_toml(
+        &text.replace("R = [[1.0]]", "R = [[1.0]]\nbounds = [1.0]"),
+        "b",
+    )
+    .unwrap();
+    let e = solve(&bounded, Method::OnlineSync, &SolveOptions { seed: 0 }).unwrap_err();
+    assert!(matches!(e, SolveError::NotApplicable { .. }), "{e}");
+    assert!(e.is_input_error());
+}

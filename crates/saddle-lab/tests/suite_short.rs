@@ -11,8 +11,8 @@ fn short_suite_runs_every_applicable_method() {
         ..SuiteOptions::default()
     };
     let rows = run_suite(&problems, &opts);
-    // 3 linear problems x 4 methods + 2 nonlinear x 3 (no riccati).
-    assert_eq!(rows.len(), 3 * 4 + 2 * 3);
+    // 3 linear problems x 5 methods + 2 nonlinear x 4 (no riccati).
+    assert_eq!(rows.len(), 3 * 5 + 2 * 4);
     for r in &rows {
         let expect = if r.method.is_seeded() { 2 } else { 1 };
         assert_eq!(r.seeds, expect, "{} {}", r.problem, r.method);
