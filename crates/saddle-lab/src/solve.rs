@@ -715,7 +715,7 @@ pub fn check_keys(problem: &Problem, method: Method) -> Result<(), SolveError> {
     let bad = |message: String| Err(SolveError::BadSettings { method, message });
     let online = problem.online.keys();
     match method {
-        Method::Riccati | Method::Pi => {
+        Method::Riccati | Method::Pi | Method::OnlineSync => {
             if let Some(key) = online.first() {
                 return bad(format!(
                     "`online.{key}` is not used by --method {method} (the [online] table \

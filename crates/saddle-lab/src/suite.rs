@@ -171,7 +171,9 @@ fn one_run(problem: &Problem, method: Method, seed: u64) -> Result<Solution, Str
 pub fn run_row(problem: &Problem, method: Method, opts: &SuiteOptions) -> SuiteRow {
     let start = Instant::now();
     let seeds = if method.is_seeded() { opts.seeds } else { 1 };
-    let problem = &if method.is_seeded() {
+    // The [online] table's integrator and stop are the online learners' (online-sync has
+    // its own fixed horizon and refuses [online] keys).
+    let problem = &if matches!(method, Method::Online | Method::OnlinePaper) {
         to_horizon(problem)
     } else {
         problem.clone()
