@@ -2,7 +2,7 @@
 //! actor-critic algorithm to solve the continuous-time infinite horizon optimal control
 //! problem", Automatica 46 (2010) 878-888 (Theorem 2), with the disturbance network of
 //! Vamvoudakis & Lewis, "Online solution of nonlinear two-player zero-sum games using
-//! synchronous policy iteration", Int. J. Robust Nonlinear Control 22 (2012) 1460-1483.
+//! synchronous policy iteration", Int. J. Robust Nonlinear Control (2012).
 //!
 //! Unlike the [`learner`](crate::learner) (least-squares or value-iteration critic over a
 //! replay stack, greedy actors), this is gradient descent at the current state only, with
@@ -31,7 +31,8 @@
 //!   `F2 = f2·I`, as recalled. Nothing in it carries the direction of `W1`: measured on the
 //!   2010 examples, `W2` decays to 0 and no seed converges (0/10 on both);
 //! - [`ActorLaw::Tracking`] (the default), `T2 = F2 W2 - F1 W1` with `F1 = f1·I`, the
-//!   reading in which the actor follows the critic, as the papers' simulations show it do.
+//!   reading in which the actor can follow the critic (the papers' figures, as recalled,
+//!   show actor and critic weights converging together).
 //!
 //! `T3` is the same with `f3, f4`. The residual uses the actor's own input `u` (without the
 //! probe) in `σ` and `r`, so that `W1` is tuned toward the value of the current actor at
