@@ -193,8 +193,8 @@ pub fn evaluate(prepared: &Prepared, rows: Vec<Vec<f64>>) -> Result<Evaluation, 
 pub struct AttackOutcome {
     /// The search's settings.
     pub config: AttackConfig,
-    /// The linear bound the search started from (`None`: no linear model of this controller;
-    /// the start is then `start_frequency` on the thrust channel).
+    /// The hover bound the search started from (`None`: no bound for this loop, analytic or
+    /// identified; the start is then `start_frequency` on the thrust channel).
     pub linear: Option<LinearBound>,
     /// Frequency of the starting sinusoid (rad/s).
     pub start_frequency: f64,
