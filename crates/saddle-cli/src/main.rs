@@ -44,6 +44,7 @@ pub(crate) fn report_line(args: std::fmt::Arguments<'_>, newline: bool) {
 }
 
 mod attack;
+mod limits;
 mod paper;
 mod pretrain;
 mod run;

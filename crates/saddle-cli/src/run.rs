@@ -29,6 +29,8 @@ pub struct RunArgs {
     /// The scenario `--timing` compares with (file or shipped name).
     #[arg(long, default_value = "paper/cmp_lqr", requires = "timing")]
     pub baseline: String,
+    #[command(flatten)]
+    pub limits: crate::limits::LimitArgs,
 }
 
 /// Arguments of `saddle scenarios`.
@@ -97,6 +99,9 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     } else {
         None
     };
+    let flights: Vec<&scenario::Scenario> = std::iter::once(&s).chain(&baseline).collect();
+    let estimate = saddle_lab::resources::flights(&flights, 1, "sim.duration");
+    args.limits.check(&s.origin, &estimate)?;
     let sweep = saddle_lab::sweep::SweepSpec::of(&s).map_err(|e| Failure::Input(anyhow!(e)))?;
     if let Some(w) = &sweep {
         eprintln!(

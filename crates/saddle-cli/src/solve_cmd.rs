@@ -20,6 +20,8 @@ pub struct SolveArgs {
     /// Print one JSON object instead of a summary.
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    limits: crate::limits::LimitArgs,
 }
 
 fn parse_method(s: &str) -> Result<Method, String> {
@@ -28,6 +30,10 @@ fn parse_method(s: &str) -> Result<Method, String> {
 
 pub fn run(args: &SolveArgs) -> Result<(), Failure> {
     let problem = Problem::from_file(&args.file).map_err(|e| Failure::Input(e.into()))?;
+    let origin = args.file.display().to_string();
+    let estimate = saddle_lab::resources::solve(&problem, args.method)
+        .map_err(|e| Failure::Input(anyhow!("{origin}: {e}")))?;
+    args.limits.check(&origin, &estimate)?;
     let sol = solve(&problem, args.method, &SolveOptions { seed: args.seed }).map_err(|e| {
         // The method's message names the key or the state; the file says where.
         let named = anyhow!("{}: {e}", args.file.display());

@@ -45,6 +45,8 @@ pub struct SweepArgs {
     /// sweep's are kept.
     #[arg(long)]
     pub force: bool,
+    #[command(flatten)]
+    pub limits: crate::limits::LimitArgs,
 }
 
 /// The `--format` of `saddle sweep`.
@@ -223,6 +225,14 @@ pub fn sweep(args: &SweepArgs, cancel: &Cancel) -> Result<(), Failure> {
         .into_iter()
         .filter(|r| shard.contains(r.index))
         .collect();
+    // The shard's runs on the threads that will fly them, checked before anything is written.
+    let threads = match args.threads {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        t => t,
+    };
+    let planned: Vec<&saddle_lab::scenario::Scenario> = runs.iter().map(|r| &r.scenario).collect();
+    let need = saddle_lab::resources::flights(&planned, threads, "sweep");
+    args.limits.check(&s.origin, &need)?;
     let out = args.out.clone().unwrap_or_else(|| {
         let base = PathBuf::from("out").join(&s.name);
         match chosen {

@@ -378,3 +378,55 @@ fn shards_come_from_the_scheduler_environment() {
         assert!(stderr(&o).contains(says), "{a:?}: {}", stderr(&o));
     }
 }
+
+#[test]
+fn a_sweep_beyond_the_time_limit_exits_2_and_writes_nothing() {
+    let d = tmp("over-time");
+    std::fs::write(
+        d.join("many.toml"),
+        "schema_version = 1\n[controller]\nkind = \"lqr\"\n[sim]\nduration = 60.0\n\
+         [sweep]\nseeds = 64\n",
+    )
+    .unwrap();
+    let o = saddle(
+        &[
+            "sweep",
+            "many.toml",
+            "--out",
+            "res",
+            "--threads",
+            "2",
+            "--max-time",
+            "1s",
+        ],
+        &d,
+    );
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("many.toml: field `sweep`: needs an estimated wall time of")
+            && err.contains("64 runs on 2 threads")
+            && err.contains("--shard"),
+        "{err}"
+    );
+    assert!(
+        !d.join("res").exists(),
+        "the refused sweep wrote its folder"
+    );
+    // The same request within the limit flies (one shard of 16 keeps it short).
+    let o = saddle(
+        &[
+            "sweep",
+            "many.toml",
+            "--out",
+            "res",
+            "--shard",
+            "0/16",
+            "--max-time",
+            "1h",
+        ],
+        &d,
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&d);
+}

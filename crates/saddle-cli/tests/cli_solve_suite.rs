@@ -184,3 +184,67 @@ fn suite_json_rows() {
     }
     assert_eq!(rows[1]["seeds"], 2);
 }
+
+/// A 200-state linear problem: the online learner's stack would be tens of gigabytes.
+fn big_problem() -> String {
+    let n = 200;
+    let rows = |f: &dyn Fn(usize, usize) -> f64, cols: usize| {
+        let r: Vec<String> = (0..n)
+            .map(|i| {
+                let v: Vec<String> = (0..cols).map(|j| format!("{:?}", f(i, j))).collect();
+                format!("[{}]", v.join(","))
+            })
+            .collect();
+        format!("[{}]", r.join(","))
+    };
+    let eye = |i: usize, j: usize| if i == j { 1.0 } else { 0.0 };
+    temp_file(
+        "big200.toml",
+        &format!(
+            "[problem]\nkind = \"linear\"\nR = [[1.0]]\nA = {}\nB = {}\nQ = {}\n",
+            rows(&|i, j| -2.0 * eye(i, j), n),
+            rows(&|i, _| eye(i, 0), 1),
+            rows(&eye, n)
+        ),
+    )
+}
+
+#[test]
+fn a_request_beyond_the_memory_or_time_limit_exits_2_before_it_starts() {
+    let big = big_problem();
+    let out = saddle(&["solve", &big, "--method", "online"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("big200.toml: field `problem.A`: needs an estimated memory of")
+            && err.contains("--max-memory"),
+        "{err}"
+    );
+    // The limit is the user's to raise or lower.
+    let small = problem("vl2010_nonlinear.toml");
+    let out = saddle(&[
+        "solve",
+        &small,
+        "--method",
+        "online",
+        "--max-memory",
+        "1KiB",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = saddle(&["solve", &small, "--method", "online", "--max-time", "1e-9s"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("wall time") && err.contains("--max-time"),
+        "{err}"
+    );
+    let out = saddle(&[
+        "solve",
+        &small,
+        "--method",
+        "online",
+        "--max-memory",
+        "lots",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+}

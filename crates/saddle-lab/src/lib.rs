@@ -16,6 +16,7 @@ pub mod pretrain;
 pub mod problem;
 pub mod quad_game;
 pub mod report;
+pub mod resources;
 pub mod riccati;
 pub mod scenario;
 pub mod sim;

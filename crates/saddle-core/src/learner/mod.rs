@@ -121,8 +121,8 @@ pub use config::{
 pub use driver::{LearnerDriver, ScheduleCounts, Scheduled};
 pub use least_squares::LsCounts;
 pub use online::{
-    AugmentedState, AugmentedStateMut, Diagnostics, DivergenceReason, OnlineLearner, OnlineRun,
-    RunReport, RunStatus,
+    footprint, AugmentedState, AugmentedStateMut, Diagnostics, DivergenceReason, Footprint,
+    OnlineLearner, OnlineRun, RunReport, RunStatus, Sizes,
 };
 pub use overrides::LearnerOverrides;
 pub use problem::{InputCost, Layout, Problem, QuadraticInput, QuadraticState, StateCost};

@@ -98,7 +98,30 @@ pub struct Log {
     pub rows: Vec<LogRow>,
 }
 
+/// Rows a run's log reserves before its first sample: 65 536 (655 s at 100 Hz, about
+/// 40 MB). A longer log grows by doubling as it fills.
+pub const RESERVED_ROWS: usize = 1 << 16;
+
 impl Log {
+    /// Rows reserved for a run of `rows` samples: all of them, up to [`RESERVED_ROWS`].
+    pub fn reserved_rows(rows: usize) -> usize {
+        rows.min(RESERVED_ROWS)
+    }
+
+    /// Peak heap bytes of the log of a run of `rows` samples: the reserved rows, and for a
+    /// longer run the doubled vector with the one it is copied from while it grows.
+    pub fn peak_bytes(rows: usize) -> u64 {
+        let row = core::mem::size_of::<LogRow>() as u64;
+        let mut cap = Self::reserved_rows(rows) as u64;
+        if (rows as u64) <= cap {
+            return cap.saturating_mul(row);
+        }
+        while cap < rows as u64 {
+            cap = cap.saturating_mul(2);
+        }
+        (cap + cap / 2).saturating_mul(row)
+    }
+
     /// An empty log with room for `capacity` rows.
     pub fn with_capacity(capacity: usize, with_measured: bool) -> Self {
         Self {

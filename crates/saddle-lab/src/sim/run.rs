@@ -138,9 +138,9 @@ pub(super) fn run<R: FlatReference, W: Stopwatch>(
     });
     let mut faults = RotorFaults::new(&pcfg.faults);
     let with_measured = cfg.log.measured.unwrap_or(attacked);
-    // Sized for the whole run up to 65 536 rows (655 s at 100 Hz, about 40 MB); a longer
-    // log grows as it fills (the only allocation inside the loop, and only for such runs).
-    let mut log = Log::with_capacity((n / dec + 2).min(1 << 16), with_measured);
+    // Sized for the whole run up to RESERVED_ROWS; a longer log grows as it fills (the only
+    // allocation inside the loop, and only for such runs).
+    let mut log = Log::with_capacity(Log::reserved_rows(n / dec + 2), with_measured);
     let mut obs = Obs {
         inner: observer,
         error: None,

@@ -36,6 +36,7 @@ use crate::integrate::Rk4;
 use crate::math::{dot, DVector, Real};
 
 mod critic_law;
+mod footprint;
 pub mod run;
 mod stack_model;
 pub mod state;
@@ -44,6 +45,7 @@ mod tests;
 mod workspace;
 
 use critic_law::{CriticTuning, Selection};
+pub use footprint::{footprint, Footprint, Sizes};
 pub(crate) use run::runaway;
 pub use run::{Diagnostics, DivergenceReason, Integration, OnlineRun, RunReport, RunStatus, Stop};
 pub use state::{AugmentedState, AugmentedStateMut};
@@ -198,7 +200,7 @@ impl<'a> OnlineLearner<'a> {
         let lay = Layout { n, m, p, l, nu, nd };
         let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
         let probe = Probe::new(&cfg.exploration, m, &mut rng);
-        let cap = cfg.stack.capacity.unwrap_or((3 * l).max(60));
+        let cap = footprint::stack_capacity(&cfg, l);
         let cx = Context {
             stack: HistoryStack::new(n, l, cap, cfg.stack.rank_tol)
                 .with_rules(cfg.stack.fill_after_full_rank, cfg.stack.replace_when_full),

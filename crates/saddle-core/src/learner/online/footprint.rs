@@ -1,0 +1,170 @@
+//! The heap a learner will take, known before any of it is allocated.
+//!
+//! A problem with a few hundred states and the quadratic basis has `L = n(n+1)/2` weights in
+//! the tens of thousands and a default stack of `3L` points: the stack's regressor rows alone
+//! are then gigabytes, and the `L x L` Gram matrices and decompositions as many again. Sizing
+//! them is what aborts such a run, so a caller that wants to refuse it (with the field at
+//! fault and the figure) asks here first.
+//!
+//! The count follows the buffers [`OnlineLearner::new`](super::OnlineLearner::new) and the
+//! driver size, term by term. It is an upper bound: small per-point scratch is counted
+//! generously, and the point cache at its largest. A test in `tests/learner_footprint.rs`
+//! measures the peak heap of real runs and holds the bound within 1.5x of it.
+
+use super::super::actor::actor_sizes;
+use super::super::config::ActorKind;
+use super::super::config::{CriticLaw, LearnerConfig, Replay};
+use super::super::point_cache::MAX_CACHE_REALS;
+use super::super::problem::Problem;
+
+/// Bytes of one real.
+const REAL: usize = core::mem::size_of::<crate::math::Real>();
+
+/// Where a learner's heap goes, in bytes: the parts that grow with the stack and with `L²`
+/// are the ones a large problem runs out of memory on.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Footprint {
+    /// History-stack storage that grows with the number of points times `L` (regressors,
+    /// their coordinates, the least-squares rows, the stack model's rows).
+    pub stack: usize,
+    /// Buffers of `L x L` reals (Gram matrices, eigen-decompositions, factorisations).
+    pub gram: usize,
+    /// The cache of `f, g, k, Q` at the stored states (at most 32 MiB).
+    pub cache: usize,
+    /// Everything else: per-point scratch, exploration terms, the integrator's stages.
+    pub other: usize,
+}
+
+impl Footprint {
+    /// Total bytes.
+    pub fn total(&self) -> usize {
+        self.stack
+            .saturating_add(self.gram)
+            .saturating_add(self.cache)
+            .saturating_add(self.other)
+    }
+}
+
+/// Stack capacity the learner uses: `stack.capacity`, else `max(60, 3L)`.
+pub(crate) fn stack_capacity(cfg: &LearnerConfig, l: usize) -> usize {
+    cfg.stack
+        .capacity
+        .unwrap_or_else(|| l.saturating_mul(3).max(60))
+}
+
+/// `a * b` in reals, as bytes, saturating (a footprint beyond `usize` is refused anyway).
+fn reals(a: usize, b: usize) -> usize {
+    a.saturating_mul(b).saturating_mul(REAL)
+}
+
+/// What the footprint of a learner depends on: its problem's sizes and two properties.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Sizes {
+    /// States `n`.
+    pub n: usize,
+    /// Operator inputs `m`.
+    pub m: usize,
+    /// Adversary inputs `p`.
+    pub p: usize,
+    /// Critic weights `L`.
+    pub l: usize,
+    /// The basis's Jacobian scratch ([`Basis::scratch_len`](crate::basis::Basis::scratch_len)).
+    pub basis_scratch: usize,
+    /// The system is autonomous (the point cache and the stack model apply).
+    pub autonomous: bool,
+    /// The input cost is quadratic (the stack model's closed-form sums apply).
+    pub quadratic_cost: bool,
+}
+
+impl Sizes {
+    /// The sizes of `pb`.
+    pub fn of(pb: &Problem<'_>) -> Self {
+        Self {
+            n: pb.system.n(),
+            m: pb.system.m(),
+            p: pb.system.p(),
+            l: pb.basis.len(),
+            basis_scratch: pb.basis.scratch_len(),
+            autonomous: pb.system.autonomous(),
+            quadratic_cost: pb.input_cost.quadratic_inverse().is_some(),
+        }
+    }
+}
+
+/// Heap bytes a learner of `sizes` with `cfg` allocates, driver and integrator included, as
+/// an upper bound (see the module docs). Allocates nothing itself, so a caller can ask it of
+/// a problem far too large to build.
+pub fn footprint(sizes: Sizes, cfg: &LearnerConfig) -> Footprint {
+    let Sizes {
+        n,
+        m,
+        p,
+        l,
+        basis_scratch,
+        autonomous,
+        quadratic_cost,
+    } = sizes;
+    let cap = stack_capacity(cfg, l);
+    let (nu, nd) = actor_sizes(cfg.actor, n, m, p, l);
+    let y = n + l + nu + nd;
+
+    // History stack: x, rho, psi, coords and r, candidates; least-squares rows (cap + 1).
+    let mut stack = reals(cap, n)
+        .saturating_add(reals(cap, 3 * l))
+        .saturating_add(reals(cap, 2))
+        .saturating_add(reals(cap + 1, l + 1));
+    // Stack: basis, gram, two spectra, work. Workspace: the n x n quadratic form.
+    let mut gram = reals(l, 5 * l).saturating_add(reals(n, n));
+    match cfg.critic {
+        CriticLaw::Gradient => {
+            // StackSums' packed upper triangle, padded to blocks of four.
+            let lp = l.div_ceil(4) * 4;
+            gram = gram.saturating_add(reals(lp, lp / 2 + 8));
+        }
+        CriticLaw::LeastSquares { .. } => {
+            // Its Gram and factor, and the target's per-row buffer.
+            gram = gram.saturating_add(reals(l, 2 * l));
+            stack = stack.saturating_add(reals(cap + 1, 1));
+        }
+        CriticLaw::ValueIteration => {
+            gram = gram.saturating_add(reals(l, l));
+            if cfg.replay == Replay::Reevaluated && cfg.actor == ActorKind::Greedy && autonomous {
+                stack = stack
+                    .saturating_add(reals(cap, n + 1))
+                    .saturating_add(reals(cap, l * (1 + m + p)));
+                let pairs = l * (l + 1) / 2;
+                if quadratic_cost && pairs + l <= cap * (2 + m + p) {
+                    gram = gram
+                        .saturating_add(reals(l, 2 * l))
+                        .saturating_add(reals(l, pairs + 1));
+                }
+            }
+        }
+    }
+    let cache = if cfg.replay == Replay::Reevaluated && autonomous {
+        let stride = n + n * (1 + m + p) + 1;
+        if cap.saturating_mul(stride) <= MAX_CACHE_REALS {
+            reals(cap, stride + 1)
+        } else {
+            0
+        }
+    } else {
+        0
+    };
+    // Two point scratches (f, g, k, the basis's Jacobian scratch, ρ, φ), the exploration
+    // terms, the RK4 or Dopri5 stages and the settle history's checkpoints of the weights,
+    // counted at twelve copies of the augmented state, and 64 KiB for the rest.
+    let scratch = n * (4 + m + p) + 2 * l + m + p + basis_scratch;
+    let checkpoints = 2 + (cfg.criteria.window / cfg.stack.period).min(1e6) as usize;
+    let other = reals(2, scratch)
+        .saturating_add(reals(2 * m, cfg.exploration.terms))
+        .saturating_add(reals(12, y))
+        .saturating_add(reals(checkpoints, l + 4))
+        .saturating_add(64 << 10);
+    Footprint {
+        stack,
+        gram,
+        cache,
+        other,
+    }
+}
