@@ -10,7 +10,8 @@
 //! **Memory** is the peak heap the request sizes: the online learner's buffers counted by
 //! [`saddle_core::learner::footprint`] (held within 1.5x of the measured peak by a test),
 //! the in-memory flight log ([`Log::peak_bytes`]), and the dense
-//! workspaces of the Riccati and policy-iteration solvers, for every run that flies at once.
+//! workspaces of the Riccati and policy-iteration solvers (counted generously, not measured
+//! by a test), for every run that flies at once.
 //!
 //! **Time** is wall time on the threads asked for, from operation counts at the rates
 //! measured on this project's 2-core machine (README, Performance), rounded up:
@@ -293,10 +294,15 @@ pub fn solve(problem: &Problem, method: Method) -> Result<Estimate, SolveError> 
         ProblemKind::Linear(_) => "problem.A",
         ProblemKind::Nonlinear(_) => "problem.f",
     };
-    // The problem's own matrices and the dense n x n (2n x 2n Hamiltonian) workspaces of the
-    // Riccati, γ* and Kleinman solvers, counted at 24 matrices of 2n x 2n.
-    let dense = real_bytes(24 * 4 * n, n);
-    let dense_flops = 60.0 * (2.0 * n as f64).powi(3);
+    // The problem's own matrices and the dense workspaces of the Riccati, γ* and Kleinman
+    // solvers, counted at 48 matrices of 2n x 2n (a 100-state game's Riccati solve measured
+    // 7.5 MB of resident memory above the process's own, against 15 MB counted).
+    let dense = real_bytes(48 * 4 * n, n);
+    // One real Schur decomposition of the 2n x 2n Hamiltonian, 25 (2n)³ flops (a 200-state
+    // CARE measured 1.6 s, the count at FLOP_RATE 1.6 s), and γ*'s bisection about 40 more
+    // when there is an adversary.
+    let schur = 25.0 * (2.0 * n as f64).powi(3);
+    let solves = if p > 0 { 41.0 } else { 1.0 };
     Ok(match method {
         Method::Riccati => Estimate {
             memory: Need {
@@ -305,7 +311,7 @@ pub fn solve(problem: &Problem, method: Method) -> Result<Estimate, SolveError> 
                 detail: format!("dense Riccati workspaces of {n} states"),
             },
             time: Need {
-                amount: 64.0 * dense_flops / FLOP_RATE,
+                amount: solves * schur / FLOP_RATE,
                 field: states.into(),
                 detail: format!("Schur decompositions of the {0} x {0} Hamiltonian", 2 * n),
             },
@@ -320,7 +326,7 @@ pub fn solve(problem: &Problem, method: Method) -> Result<Estimate, SolveError> 
                         detail: format!("dense policy-iteration workspaces of {n} states"),
                     },
                     time: Need {
-                        amount: (64.0 + iterations) * dense_flops / FLOP_RATE,
+                        amount: (solves + iterations) * schur / FLOP_RATE,
                         field: states.into(),
                         detail: format!("{iterations} Lyapunov solves of {n} states"),
                     },
@@ -381,9 +387,14 @@ pub fn solve(problem: &Problem, method: Method) -> Result<Estimate, SolveError> 
                 Replay::Reevaluated => 2 * l * n + 2 * n * (1 + m + p),
                 Replay::Recorded => 2 * l,
             };
+            // A least-squares target re-evaluates the stack's rows and solves by conjugate
+            // gradients (at most PCG_MAX_STEPS); about one in ten forms and factors the Gram
+            // afresh (36 of 601 measured on the paper's mission).
             let targets = duration / cfg.stack.period;
+            let pcg = saddle_core::learner::least_squares::PCG_MAX_STEPS;
             let flops = evaluations * (cap * per_point + 2 * l * n) as f64
-                + targets * 2.0 * (cap * l * l) as f64;
+                + targets * (2 * cap * l * (2 + pcg)) as f64
+                + targets / 10.0 * (2 * cap * l * l + l * l * l / 3) as f64;
             Estimate {
                 memory,
                 time: Need {

@@ -50,7 +50,7 @@ fn a_200_state_problem_is_refused_for_the_online_learner_naming_its_states() {
         msg.contains("--max-memory") && msg.contains("60300"),
         "{msg}"
     );
-    // The Riccati solution of the same problem is small: 24 dense 400 x 400 matrices.
+    // The Riccati solution of the same problem is small: 48 dense 400 x 400 matrices.
     let ric = resources::solve(&p, Method::Riccati).unwrap();
     assert!(ric.memory.amount < 100 << 20, "{}", ric.memory.amount);
     ric.check(&Limits::default()).unwrap();
@@ -74,8 +74,8 @@ fn the_online_estimate_is_the_core_footprint_and_names_a_capacity_it_comes_from(
         },
         &cfg,
     );
-    // The estimate adds the dense workspaces (24 matrices of 20 x 20) to the footprint.
-    assert_eq!(est.memory.amount, print.total() as u64 + 24 * 400 * 8);
+    // The estimate adds the dense workspaces (48 matrices of 20 x 20) to the footprint.
+    assert_eq!(est.memory.amount, print.total() as u64 + 48 * 400 * 8);
     assert_eq!(est.memory.field, "online.stack.capacity");
     let tight = Limits {
         memory: est.memory.amount - 1,
