@@ -18,8 +18,8 @@
 //! [`FLOP_RATE`] for the solvers' arithmetic; per control period of a flight
 //! [`PERIOD_SECONDS`] (reference, controller, adversary, logging) and
 //! [`PLANT_STEP_SECONDS`] per plant step, plus the learned controller's
-//! [`LEARNED_PERIOD_SECONDS`] and its least-squares targets at [`TARGET_POINT_SECONDS`] per
-//! stack point. It is an
+//! [`LEARNED_PERIOD_SECONDS`], its least-squares targets at [`TARGET_POINT_SECONDS`] per
+//! stack point and its stack offers at [`OFFER_SECONDS`] (scaled to the stack's size). It is an
 //! order of magnitude, not a prediction: it exists to refuse what is out of reach by
 //! factors of ten or more, and the default limits leave room for that.
 //!
@@ -55,6 +55,10 @@ pub const PLANT_STEP_SECONDS: f64 = 5e-7;
 /// Extra wall time of one control period of the learned controller, s (its steady call,
 /// 1.5 µs measured, and the stack offers between targets).
 pub const LEARNED_PERIOD_SECONDS: f64 = 3e-6;
+
+/// Wall time of one offer into a full stack of 234 points of 78 weights (the exact
+/// replacement scan), s: 25-29 µs measured (README Performance, kernels).
+pub const OFFER_SECONDS: f64 = 3e-5;
 
 /// Wall time per stack point of one least-squares target of the learned controller, s
 /// (0.174 s for 600 targets over 234 points measured: 1.24 µs).
@@ -474,12 +478,19 @@ pub fn flight(s: &Scenario) -> Estimate {
         };
         learner = footprint(sizes, &cfg).total() as u64;
         cap = cfg.stack.capacity.unwrap_or((3 * l).max(60));
+        // The controller schedules at most one offer and one target per control period.
+        let dt = s.sim.control_period;
         let target_period = match cfg.critic {
             CriticLaw::LeastSquares { period } => period,
             _ => cfg.stack.period,
-        };
+        }
+        .max(dt);
+        let offer_period = cfg.stack.period.max(dt);
+        // An offer into a full stack scans it: its cost grows as the points times L².
+        let scan = cap as f64 * (l * l) as f64 / (234.0 * 78.0 * 78.0);
         seconds += periods * LEARNED_PERIOD_SECONDS
-            + s.sim.duration / target_period * cap as f64 * TARGET_POINT_SECONDS;
+            + s.sim.duration / target_period * cap as f64 * TARGET_POINT_SECONDS
+            + s.sim.duration / offer_period * scan * OFFER_SECONDS;
     }
     Estimate {
         memory: Need {

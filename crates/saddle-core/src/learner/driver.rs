@@ -109,6 +109,36 @@ pub struct LearnerDriver<'a> {
     counts: ScheduleCounts,
 }
 
+/// Moves `next` along its grid of `period` to the first grid time after `t`.
+///
+/// A schedule called every control period is one or two periods behind, and the sum is
+/// taken period by period, as the schedule has always been computed. A period much shorter
+/// than the calls (`stack.period = 1e-6` under a 2 ms control period) would take millions of
+/// additions per call, and one below the resolution of `t` would never get past it: then
+/// the grid is jumped over in one step, and at worst `next` is the float just above `t`.
+fn advance_past(next: &mut Real, period: Real, t: Real) {
+    for _ in 0..4 {
+        if *next > t {
+            return;
+        }
+        *next += period;
+    }
+    if *next > t {
+        return;
+    }
+    let jumped = *next + (libm::floor((t - *next) / period) + 1.0) * period;
+    // Else the next float above t (t is finite: the schedule's clock).
+    *next = if jumped > t {
+        jumped
+    } else if t == 0.0 {
+        Real::from_bits(1)
+    } else if t > 0.0 {
+        Real::from_bits(t.to_bits() + 1)
+    } else {
+        Real::from_bits(t.to_bits() - 1)
+    };
+}
+
 impl<'a> LearnerDriver<'a> {
     /// Builds the learner, draws the initial weights (seeded) and fills the off-trajectory
     /// stack around `x0`.
@@ -200,18 +230,14 @@ impl<'a> LearnerDriver<'a> {
                 }
                 done.offered = Some(adm);
             }
-            while self.next_sample <= t + eps {
-                self.next_sample += self.sample_period;
-            }
+            advance_past(&mut self.next_sample, self.sample_period, t + eps);
         }
         if let Some(p) = self.target_period {
             if t >= self.next_target - eps {
                 self.learner.update_targets(t, self.y.as_slice());
                 self.counts.target_updates += 1;
                 done.target_updated = true;
-                while self.next_target <= t + eps {
-                    self.next_target += p;
-                }
+                advance_past(&mut self.next_target, p, t + eps);
             }
         }
         done
@@ -312,5 +338,50 @@ fn derivative(
         learner.derivative_with_model(t, y, dy);
     } else {
         learner.derivative(t, y, dy);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::advance_past;
+
+    /// The period-by-period sum of the schedule, for comparison.
+    fn by_sum(mut next: f64, period: f64, t: f64) -> f64 {
+        while next <= t {
+            next += period;
+        }
+        next
+    }
+
+    #[test]
+    fn a_schedule_a_few_periods_behind_advances_as_the_sum_does() {
+        for (next, period, t) in [
+            (0.0, 0.1, 0.0),
+            (0.1, 0.1, 0.1),
+            (0.2, 0.1, 0.45),
+            (0.0, 0.002, 0.0069),
+        ] {
+            let mut n = next;
+            advance_past(&mut n, period, t);
+            assert_eq!(
+                n.to_bits(),
+                by_sum(next, period, t).to_bits(),
+                "{next} {period} {t}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_schedule_far_behind_jumps_to_the_grid_after_t() {
+        // 1e6 periods behind: the first grid time after t, to rounding of the product.
+        let mut n = 0.0;
+        advance_past(&mut n, 1e-6, 1.0);
+        assert!(n > 1.0 && n <= 1.0 + 1e-6 + 1e-15, "{n}");
+        // A period below the resolution of t (0.4 + 1e-300 == 0.4) still gets past it.
+        for t in [0.4, 0.0, -0.25, 1e300] {
+            let mut n = t - 1.0e-3;
+            advance_past(&mut n, 1e-300, t);
+            assert!(n > t, "{t}: {n}");
+        }
     }
 }
