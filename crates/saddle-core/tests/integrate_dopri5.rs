@@ -1,6 +1,7 @@
 //! Dormand-Prince 5(4): accuracy on known solutions, settings validation, status values and
 //! the work accounting.
 
+use saddle_core::check::Problem;
 use saddle_core::integrate::{Dopri5, Dopri5Settings, Dopri5Status, OdeState};
 use saddle_core::math::{DVector, Real, SVector};
 
@@ -301,6 +302,21 @@ fn dopri5_settings_validation() {
         ..Default::default()
     };
     assert_eq!(s.validate().unwrap_err().field, "max_steps");
+    // A subnormal tolerance is refused (the scaled error would overflow), with the shared
+    // message shape of `saddle_core::check`.
+    let tiny = Dopri5Settings {
+        atol: 1e-320,
+        ..Default::default()
+    };
+    let e = tiny.validate().unwrap_err();
+    assert!(matches!(e.problem, Problem::Subnormal(_)), "{e:?}");
+    assert_eq!(
+        Dopri5Settings::with_tolerances(-1.0, 1e-9)
+            .validate()
+            .unwrap_err()
+            .to_string(),
+        "field `rtol`: must be finite and positive (> 0), got -1"
+    );
 }
 
 proptest::proptest! {

@@ -20,6 +20,7 @@
 //! construction; [`Dopri5::integrate`] never allocates.
 
 use super::OdeState;
+use crate::check::{self, FieldError, Problem};
 use crate::math::Real;
 
 /// Butcher tableau of Dormand & Prince (1980), as in Hairer's `dopri5.f`.
@@ -57,18 +58,6 @@ mod tableau {
     pub const E5: Real = -17253.0 / 339200.0;
     pub const E6: Real = 22.0 / 525.0;
     pub const E7: Real = -1.0 / 40.0;
-}
-
-/// A setting that fails validation: the field, its value and what it must satisfy.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("Dopri5Settings.{field} = {value} is invalid: must be {requirement}")]
-pub struct SettingsError {
-    /// The field's name.
-    pub field: &'static str,
-    /// The rejected value.
-    pub value: Real,
-    /// What the field must satisfy.
-    pub requirement: &'static str,
 }
 
 /// Tolerances and step-control parameters of [`Dopri5`].
@@ -138,43 +127,56 @@ impl Dopri5Settings {
         }
     }
 
-    /// Checks every field; the error names the first offending one.
-    pub fn validate(&self) -> Result<(), SettingsError> {
-        let bad = |field, value, requirement| {
-            Err(SettingsError {
-                field,
-                value,
-                requirement,
-            })
-        };
+    /// Checks every field; the error names the first offending one (by its field name,
+    /// `rtol`, `fac_min`, ...).
+    pub fn validate(&self) -> Result<(), FieldError> {
+        // A subnormal tolerance is refused with the other non-positive ones: the scaled
+        // error `|e| / (atol + rtol |y|)` would overflow.
+        check::positive("rtol", self.rtol)?;
+        check::positive("atol", self.atol)?;
+        check::non_negative("h_init", self.h_init)?;
+        check::positive_bound("h_max", self.h_max)?;
         // Comparisons are written so that NaN fails them.
-        let positive_finite = |v: Real| v.is_finite() && v > 0.0;
-        if !positive_finite(self.rtol) {
-            return bad("rtol", self.rtol, "finite and > 0");
-        }
-        if !positive_finite(self.atol) {
-            return bad("atol", self.atol, "finite and > 0");
-        }
-        if !(self.h_init.is_finite() && self.h_init >= 0.0) {
-            return bad("h_init", self.h_init, "finite and >= 0 (0 = automatic)");
-        }
-        if self.h_max.is_nan() || self.h_max <= 0.0 {
-            return bad("h_max", self.h_max, "> 0 (may be +inf)");
-        }
-        if !(self.safety > 0.0 && self.safety <= 1.0) {
-            return bad("safety", self.safety, "in (0, 1]");
-        }
+        let interval = |field: &'static str, value: Real, ok: bool, interval: &str| {
+            if ok {
+                Ok(())
+            } else {
+                Err(FieldError::invalid(
+                    field,
+                    alloc::format!("must be in {interval}, got {value}"),
+                ))
+            }
+        };
+        interval(
+            "safety",
+            self.safety,
+            self.safety > 0.0 && self.safety <= 1.0,
+            "(0, 1]",
+        )?;
         if !(self.fac_min > 0.0 && self.fac_min < 1.0) {
-            return bad("fac_min", self.fac_min, "in (0, 1)");
+            return Err(FieldError::new(
+                "fac_min",
+                Problem::OutOfRange {
+                    lower: 0.0,
+                    upper: 1.0,
+                    value: self.fac_min,
+                },
+            ));
         }
-        if !(self.fac_max.is_finite() && self.fac_max > 1.0) {
-            return bad("fac_max", self.fac_max, "finite and > 1");
-        }
-        if !(self.beta >= 0.0 && self.beta < 0.2) {
-            return bad("beta", self.beta, "in [0, 0.2)");
-        }
+        interval(
+            "fac_max",
+            self.fac_max,
+            self.fac_max.is_finite() && self.fac_max > 1.0,
+            "(1, inf)",
+        )?;
+        interval(
+            "beta",
+            self.beta,
+            self.beta >= 0.0 && self.beta < 0.2,
+            "[0, 0.2) (so that alpha = 0.2 - 0.75 beta > 0)",
+        )?;
         if self.max_steps == 0 {
-            return bad("max_steps", 0.0, ">= 1");
+            return Err(FieldError::new("max_steps", Problem::Zero));
         }
         Ok(())
     }
@@ -260,7 +262,7 @@ pub struct Dopri5<S> {
 
 impl<S: OdeState> Dopri5<S> {
     /// Validates `settings` and sizes the buffers from `template` (its values are irrelevant).
-    pub fn new(template: &S, settings: Dopri5Settings) -> Result<Self, SettingsError> {
+    pub fn new(template: &S, settings: Dopri5Settings) -> Result<Self, FieldError> {
         settings.validate()?;
         Ok(Self {
             settings,

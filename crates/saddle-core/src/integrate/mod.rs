@@ -9,7 +9,7 @@
 mod dopri5;
 mod rk4;
 
-pub use dopri5::{Dopri5, Dopri5Report, Dopri5Settings, Dopri5Stats, Dopri5Status, SettingsError};
+pub use dopri5::{Dopri5, Dopri5Report, Dopri5Settings, Dopri5Stats, Dopri5Status};
 pub use rk4::Rk4;
 
 use crate::math::{DVector, Real, SVector};

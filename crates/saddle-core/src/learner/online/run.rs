@@ -193,10 +193,7 @@ impl<'a> OnlineRun<'a> {
     }
 
     /// Chooses the integrator; an invalid [`Dopri5Settings`] is an error naming its field.
-    pub fn with_integration(
-        mut self,
-        integration: Integration,
-    ) -> Result<Self, crate::integrate::SettingsError> {
+    pub fn with_integration(mut self, integration: Integration) -> Result<Self, FieldError> {
         if let Integration::Dopri5(s) = &integration {
             s.validate()?;
         }

@@ -504,5 +504,5 @@ fn adaptive_run_stops_at_convergence() {
     // Invalid settings are an error naming the field.
     let bad = Integration::Dopri5(Dopri5Settings::with_tolerances(-1.0, 1e-9));
     let e = OnlineRun::new(pb, cfg, &x0).unwrap().with_integration(bad);
-    assert_eq!(e.err().map(|e| e.field), Some("rtol"));
+    assert_eq!(e.err().map(|e| e.field), Some("rtol".into()));
 }
