@@ -192,6 +192,18 @@ pub fn finite_all(field: &str, xs: &[Real]) -> Result<(), FieldError> {
     }
 }
 
+/// `Ok(())` if every entry of a matrix with `rows` rows, stored column by column (nalgebra's
+/// `as_slice()`), is finite; the error names the entry as `field[(row, column)]`.
+pub fn finite_matrix(field: &str, rows: usize, entries: &[Real]) -> Result<(), FieldError> {
+    match entries.iter().position(|x| !x.is_finite()) {
+        None => Ok(()),
+        Some(i) => Err(FieldError::new(
+            alloc::format!("{field}[({}, {})]", i % rows.max(1), i / rows.max(1)),
+            Problem::NotFinite(entries[i]),
+        )),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -222,6 +234,13 @@ mod tests {
             "field `q[2]`: must be finite, got -inf"
         );
         assert_eq!(e.renamed("controller.q[2]").field, "controller.q[2]");
+        // Column-major 2x3: entry 3 is row 1, column 1; entry 4 is row 0, column 2.
+        let mut m = [0.0; 6];
+        assert!(finite_matrix("k", 2, &m).is_ok());
+        m[4] = Real::NAN;
+        assert_eq!(finite_matrix("k", 2, &m).unwrap_err().field, "k[(0, 2)]");
+        m[3] = Real::INFINITY;
+        assert_eq!(finite_matrix("k", 2, &m).unwrap_err().field, "k[(1, 1)]");
         assert_eq!(count("terms", 3, 10), Ok(3));
         assert_eq!(count("terms", 0, 10).unwrap_err().problem, Problem::Zero);
         assert_eq!(
