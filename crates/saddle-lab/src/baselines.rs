@@ -21,11 +21,11 @@
 //! ```
 
 use nalgebra::{DMatrix, SMatrix};
+use saddle_core::check::{self, FieldError};
 use saddle_quad::control::{ControlInput, ControlOutput, Controller};
 use saddle_quad::controllers::linear::{LinearConfig, LinearFeedback};
 use saddle_quad::controllers::pid::{PidController, PidGains};
 use saddle_quad::controllers::se3::{Se3Controller, Se3Gains};
-use saddle_quad::controllers::shaping::ShapingError;
 use saddle_quad::dynamics::Plant;
 use saddle_quad::input_scale::InputScale;
 
@@ -43,17 +43,12 @@ pub enum BaselineError {
         #[source]
         source: RiccatiError,
     },
-    /// A controller parameter is invalid.
-    #[error(transparent)]
-    Parameter(#[from] ShapingError),
-    /// An option is invalid.
-    #[error("option `{field}` {problem}")]
-    Option {
-        /// Field name.
-        field: &'static str,
-        /// What is wrong.
-        problem: &'static str,
-    },
+    /// A controller parameter is invalid (named by its field, `k_p[0]`, `gain[(1, 3)]`).
+    #[error("baseline {0}")]
+    Parameter(#[from] FieldError),
+    /// A [`GainOptions`] field is invalid, or the kind does not fit the builder.
+    #[error("baseline option {0}")]
+    Option(FieldError),
 }
 
 /// The four baselines.
@@ -119,31 +114,24 @@ impl GainOptions {
     }
 
     fn validate(&self) -> Result<(), BaselineError> {
-        if self.q.shape() != (12, 12) {
-            return Err(BaselineError::Option {
-                field: "q",
-                problem: "must be 12x12",
-            });
-        }
-        if self.r.shape() != (4, 4) {
-            return Err(BaselineError::Option {
-                field: "r",
-                problem: "must be 4x4",
-            });
-        }
-        if !self.yaw.is_finite() {
-            return Err(BaselineError::Option {
-                field: "yaw",
-                problem: "must be finite",
-            });
-        }
-        if !self.input_scale.0.iter().all(|s| s.is_normal() && *s > 0.0) {
-            return Err(BaselineError::Option {
-                field: "input_scale",
-                problem: "must be four positive normal numbers",
-            });
-        }
-        Ok(())
+        self.check().map_err(BaselineError::Option)
+    }
+
+    fn check(&self) -> Result<(), FieldError> {
+        let shape = |field: &'static str, m: &DMatrix<f64>, n: usize| {
+            if m.shape() == (n, n) {
+                Ok(())
+            } else {
+                Err(FieldError::invalid(
+                    field,
+                    format!("must be {n}x{n}, got {}x{}", m.nrows(), m.ncols()),
+                ))
+            }
+        };
+        shape("q", &self.q, 12)?;
+        shape("r", &self.r, 4)?;
+        check::finite("yaw", self.yaw)?;
+        self.input_scale.validate("input_scale")
     }
 }
 
@@ -212,11 +200,14 @@ pub fn linear(
     let (name, k) = match kind {
         BaselineKind::Lqr => ("lqr", lqr_gain(plant, opts)?),
         BaselineKind::Hinf => ("hinf", hinf_gain(plant, opts)?),
-        _ => {
-            return Err(BaselineError::Option {
-                field: "kind",
-                problem: "must be lqr or hinf for a linear baseline",
-            })
+        BaselineKind::Se3 | BaselineKind::Pid => {
+            return Err(BaselineError::Option(FieldError::invalid(
+                "kind",
+                format!(
+                    "must be lqr or hinf for a linear baseline, got {}",
+                    kind.name()
+                ),
+            )))
         }
     };
     Ok(LinearFeedback::new(name, k, &config)?)
@@ -292,7 +283,14 @@ mod tests {
         o.q = DMatrix::identity(6, 6);
         assert!(matches!(
             lqr_gain(&p, &o),
-            Err(BaselineError::Option { field: "q", .. })
+            Err(BaselineError::Option(ref e)) if e.field == "q"
+        ));
+        let mut o = GainOptions::paper();
+        o.input_scale.0[2] = 1e-320;
+        assert!(matches!(
+            lqr_gain(&p, &o),
+            Err(BaselineError::Option(FieldError { ref field, problem: check::Problem::Subnormal(_) }))
+                if field == "input_scale[2]"
         ));
         let mut o = GainOptions::paper();
         o.gamma = -1.0;

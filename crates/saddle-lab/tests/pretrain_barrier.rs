@@ -106,4 +106,12 @@ fn bad_parameters_are_named() {
         let err = TiltBarrierCost::new(q, rho, limit).unwrap_err().to_string();
         assert!(err.contains(&format!("`{field}`")), "{err}");
     }
+    // Through the pre-training configuration the error names the configuration's key.
+    let mut game =
+        saddle_lab::pretrain::PretrainGame::paper(&saddle_quad::dynamics::Plant::bebop2());
+    game.barrier_rho = -1.0;
+    assert_eq!(game.state_cost().unwrap_err().field, "game.barrier_rho");
+    game.barrier_rho = 1.0;
+    game.tilt_limit = 2.0;
+    assert_eq!(game.state_cost().unwrap_err().field, "game.tilt_limit");
 }

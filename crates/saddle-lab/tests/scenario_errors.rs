@@ -220,6 +220,18 @@ fn out_of_range_values_name_the_field() {
     check("[output]\nrate_hz = 0.0", "output.rate_hz", I, ">= 100");
     check("[plant]\npitch_limit = 2.0", "plant.pitch_limit", I, "pi/2");
     check(
+        "[plant]\ndisturbance_bound = -1.0",
+        "plant.disturbance_bound",
+        I,
+        "must be finite and non-negative (>= 0), got -1",
+    );
+    check(
+        "[plant]\nspin_up_torque = true",
+        "plant.spin_up_torque",
+        I,
+        "needs motor_lag = true",
+    );
+    check(
         "[reference]\nradius = 0.0",
         "reference.radius",
         I,

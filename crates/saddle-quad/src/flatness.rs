@@ -45,9 +45,11 @@
 //! angles are singular at `θ = ±90°`; both are rejected as typed errors, as is a tilt
 //! `acos(b3 · e3)` beyond the caller's limit (DESIGN.md section 3: 40° by default).
 
+use crate::controllers::shaping::tilt_out_of_range;
 use crate::kinematics::EulerTrig;
 use crate::reference::{FlatOutput, FlatReference};
 use crate::vehicle::{Drag, Vehicle};
+use saddle_core::check::{self, FieldError};
 use saddle_core::math::{Matrix3, Real, SVector, Vector3, Vector4};
 
 /// Default tilt limit: 40° (DESIGN.md section 3).
@@ -56,22 +58,13 @@ pub const DEFAULT_MAX_TILT: Real = 40.0 * core::f64::consts::PI / 180.0;
 /// Why a desired state could not be computed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum FlatnessError {
-    /// A vehicle or limit parameter is unusable.
-    #[error("{field} = {value}: {reason}")]
-    InvalidParameter {
-        /// Name of the parameter.
-        field: &'static str,
-        /// The offending value (for a matrix: the entry or eigenvalue at fault).
-        value: Real,
-        /// What is wrong with it.
-        reason: &'static str,
-    },
-    /// The flat output holds a NaN or infinite value.
-    #[error("flat output {field} is not finite")]
-    NonFiniteFlatOutput {
-        /// Which field.
-        field: &'static str,
-    },
+    /// A vehicle or limit parameter is unusable (named by its parameter, `mass`,
+    /// `inertia[(0, 1)]`, `drag.linear[2]`, ...).
+    #[error("flatness parameter {0}")]
+    InvalidParameter(#[from] FieldError),
+    /// The flat output holds a NaN or infinite value (the entry is named, `jerk[1]`).
+    #[error("flat output {0}")]
+    NonFiniteFlatOutput(FieldError),
     /// The required specific thrust `f = g e3 - a + N1(v)` vanishes (free fall): attitude
     /// undefined.
     #[error("degenerate thrust direction: |g e3 - a + N1(v)| = {specific_force} m/s² (free fall)")]
@@ -109,33 +102,27 @@ impl FlatnessParams {
         gravity: Real,
         max_tilt: Real,
     ) -> Result<Self, FlatnessError> {
-        let bad = |field, value, reason| FlatnessError::InvalidParameter {
-            field,
-            value,
-            reason,
-        };
-        if !mass.is_finite() || mass <= 0.0 {
-            return Err(bad("mass", mass, "must be finite and positive"));
-        }
-        if let Some(v) = inertia.iter().find(|v| !v.is_finite()) {
-            return Err(bad("inertia", *v, "entries must be finite"));
-        }
+        check::positive("mass", mass)?;
+        check::finite_matrix("inertia", 3, inertia.as_slice())?;
         let asym = (inertia - inertia.transpose()).amax();
         if asym > 1e-12 * inertia.amax() {
-            return Err(bad("inertia", asym, "must be symmetric"));
+            return Err(FieldError::invalid(
+                "inertia",
+                alloc::format!("must be symmetric, largest |J - Jᵀ| entry {asym:.6e}"),
+            )
+            .into());
         }
         if inertia.cholesky().is_none() {
-            return Err(bad(
+            let min = inertia.symmetric_eigenvalues().min();
+            return Err(FieldError::invalid(
                 "inertia",
-                inertia.symmetric_eigenvalues().min(),
-                "must be positive definite",
-            ));
+                alloc::format!("must be positive definite, smallest eigenvalue {min:.6e}"),
+            )
+            .into());
         }
-        if !gravity.is_finite() || gravity < 0.0 {
-            return Err(bad("gravity", gravity, "must be finite and >= 0"));
-        }
-        if !max_tilt.is_finite() || max_tilt <= 0.0 || max_tilt >= core::f64::consts::FRAC_PI_2 {
-            return Err(bad("max_tilt", max_tilt, "must lie in (0, π/2) rad"));
+        check::non_negative("gravity", gravity)?;
+        if !(max_tilt > 0.0 && max_tilt < core::f64::consts::FRAC_PI_2) {
+            return Err(tilt_out_of_range("max_tilt", max_tilt).into());
         }
         Ok(Self {
             mass,
@@ -157,12 +144,9 @@ impl FlatnessParams {
             ("drag.angular_quadratic", drag.angular_quadratic),
         ];
         for (field, values) in groups {
-            if let Some(v) = values.iter().find(|v| !v.is_finite() || **v < 0.0) {
-                return Err(FlatnessError::InvalidParameter {
-                    field,
-                    value: *v,
-                    reason: "drag coefficients must be finite and >= 0",
-                });
+            for (i, v) in values.iter().enumerate() {
+                check::non_negative("", *v)
+                    .map_err(|e| e.renamed(alloc::format!("{field}[{i}]")))?;
             }
         }
         self.drag = *drag;
@@ -300,9 +284,7 @@ fn check_finite(flat: &FlatOutput) -> Result<(), FlatnessError> {
         ("snap", &flat.snap),
     ];
     for (field, v) in vectors {
-        if !v.iter().all(|x| x.is_finite()) {
-            return Err(FlatnessError::NonFiniteFlatOutput { field });
-        }
+        check::finite_all(field, v.as_slice()).map_err(FlatnessError::NonFiniteFlatOutput)?;
     }
     let scalars = [
         ("yaw", flat.yaw),
@@ -310,16 +292,14 @@ fn check_finite(flat: &FlatOutput) -> Result<(), FlatnessError> {
         ("yaw_acceleration", flat.yaw_acceleration),
     ];
     for (field, x) in scalars {
-        if !x.is_finite() {
-            return Err(FlatnessError::NonFiniteFlatOutput { field });
-        }
+        check::finite(field, x).map_err(FlatnessError::NonFiniteFlatOutput)?;
     }
     Ok(())
 }
 
 /// The desired state, its derivative and `u_d` for one flat output (see the module docs).
 ///
-/// Allocation-free. Errors: non-finite input, free fall, tilt beyond `params.max_tilt()`.
+/// Allocation-free when it succeeds (an error names its field). Errors: non-finite input, free fall, tilt beyond `params.max_tilt()`.
 pub fn desired(flat: &FlatOutput, params: &FlatnessParams) -> Result<Desired, FlatnessError> {
     check_finite(flat)?;
     let g = params.gravity;

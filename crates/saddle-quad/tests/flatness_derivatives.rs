@@ -6,8 +6,9 @@ mod reference_util;
 use nalgebra::{Matrix3, Vector1, Vector3};
 use proptest::prelude::*;
 use reference_util::{assert_fd, fd_with_bound, FdEstimate};
+use saddle_core::check::Problem;
 use saddle_quad::flatness::{
-    desired, FeedForward, FlatnessError, FlatnessParams, DEFAULT_MAX_TILT,
+    desired, Desired, FeedForward, FlatnessError, FlatnessParams, DEFAULT_MAX_TILT,
 };
 use saddle_quad::kinematics::rotation;
 use saddle_quad::reference::{
@@ -421,25 +422,28 @@ fn tilt_beyond_the_limit_is_rejected_with_the_tilt() {
 fn non_finite_flat_output_is_rejected() {
     let mut f = Circle::paper().flat(0.0);
     f.jerk.y = f64::NAN;
-    assert_eq!(
-        desired(&f, &bebop()),
-        Err(FlatnessError::NonFiniteFlatOutput { field: "jerk" })
-    );
+    assert_eq!(non_finite(desired(&f, &bebop())), "jerk[1]");
     let mut f = Circle::paper().flat(0.0);
     f.yaw_acceleration = f64::INFINITY;
-    assert_eq!(
-        desired(&f, &bebop()),
-        Err(FlatnessError::NonFiniteFlatOutput {
-            field: "yaw_acceleration"
-        })
-    );
+    assert_eq!(non_finite(desired(&f, &bebop())), "yaw_acceleration");
+}
+
+/// The entry a non-finite flat output is refused for; panics on any other outcome.
+fn non_finite(r: Result<Desired, FlatnessError>) -> String {
+    match r {
+        Err(FlatnessError::NonFiniteFlatOutput(e)) => {
+            assert!(matches!(e.problem, Problem::NotFinite(_)), "{e}");
+            e.field.into_owned()
+        }
+        other => panic!("expected a non-finite flat output, got {other:?}"),
+    }
 }
 
 #[test]
 fn bad_parameters_are_named() {
     let i = Matrix3::from_diagonal(&Vector3::new(0.01, 0.01, 0.02));
     let field = |r: Result<FlatnessParams, FlatnessError>| match r {
-        Err(FlatnessError::InvalidParameter { field, .. }) => field,
+        Err(FlatnessError::InvalidParameter(e)) => e.field.into_owned(),
         other => panic!("expected InvalidParameter, got {other:?}"),
     };
     assert_eq!(field(FlatnessParams::new(0.0, &i, G, 0.5)), "mass");
@@ -456,25 +460,29 @@ fn bad_parameters_are_named() {
     assert_eq!(field(FlatnessParams::new(1.0, &asym, G, 0.5)), "inertia");
     let indefinite = Matrix3::from_diagonal(&Vector3::new(0.01, -0.01, 0.02));
     match FlatnessParams::new(1.0, &indefinite, G, 0.5) {
-        Err(FlatnessError::InvalidParameter { field, value, .. }) => {
-            assert_eq!(field, "inertia");
+        Err(FlatnessError::InvalidParameter(e)) => {
+            assert_eq!(e.field, "inertia");
+            // The smallest eigenvalue, -0.01, printed to 7 digits.
             assert!(
-                (value + 0.01).abs() < 1e-15,
-                "smallest eigenvalue reported: {value}"
+                e.to_string().contains("smallest eigenvalue -1.000000e-2"),
+                "{e}"
             );
         }
         other => panic!("{other:?}"),
     }
     let mut nan = i;
     nan[(2, 2)] = f64::NAN;
-    assert_eq!(field(FlatnessParams::new(1.0, &nan, G, 0.5)), "inertia");
+    assert_eq!(
+        field(FlatnessParams::new(1.0, &nan, G, 0.5)),
+        "inertia[(2, 2)]"
+    );
     // Accessors return what was validated.
     let p = FlatnessParams::new(1.0, &i, G, 0.5).unwrap();
     assert_eq!((p.mass(), p.gravity(), p.max_tilt()), (1.0, G, 0.5));
     assert_eq!(p.inertia(), &i);
     let mut bad_drag = Drag::ZERO;
     bad_drag.angular_quadratic[1] = -1.0;
-    assert_eq!(field(p.with_drag(&bad_drag)), "drag.angular_quadratic");
+    assert_eq!(field(p.with_drag(&bad_drag)), "drag.angular_quadratic[1]");
     assert_eq!(p.drag(), &Drag::ZERO);
     // From a vehicle preset: mass, diagonal inertia and gravity carried over.
     let v = saddle_quad::vehicle::Vehicle::bebop2();

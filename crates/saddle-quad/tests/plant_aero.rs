@@ -147,7 +147,7 @@ fn spin_up_torque_needs_the_motor_lag() {
         ..PlantConfig::default()
     };
     match Plant::new(Vehicle::bebop2(), cfg) {
-        Err(PlantError::Config { field, .. }) => assert_eq!(field, "spin_up_torque"),
+        Err(PlantError::Config(e)) => assert_eq!(e.field, "spin_up_torque"),
         other => panic!("{other:?}"),
     }
     let lagged = PlantConfig {

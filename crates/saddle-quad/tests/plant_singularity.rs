@@ -142,10 +142,7 @@ fn invalid_configs_name_the_field() {
         };
         assert!(matches!(
             Plant::new(Vehicle::bebop2(), cfg),
-            Err(PlantError::Config {
-                field: "pitch_limit",
-                ..
-            })
+            Err(PlantError::Config(ref e)) if e.field == "pitch_limit"
         ));
     }
     let cfg = PlantConfig {

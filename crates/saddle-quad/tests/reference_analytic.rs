@@ -156,7 +156,7 @@ fn constructors_name_the_bad_field() {
         (field(Circle::new(c0, 0.0, 0.1, 0.0)), "radius", "positive"),
         (
             field(Circle::new(Vector3::new(f64::NAN, 0.0, 0.0), 1.0, 0.1, 0.0)),
-            "center.x",
+            "center[0]",
             "finite",
         ),
         (

@@ -6,6 +6,7 @@ mod reference_util;
 use nalgebra::{Vector1, Vector3};
 use proptest::prelude::*;
 use reference_util::{assert_fd, fd_with_bound, integrate};
+use saddle_core::check::Problem;
 use saddle_quad::reference::{
     FlatReference, PolynomialTrajectory, ReferenceError, Smoothness, Waypoint,
 };
@@ -413,34 +414,36 @@ fn rejects_bad_waypoints_naming_the_problem() {
         wp(0.0, 0.0, 0.0, 0.0, 0.0),
         wp(1.0, 0.0, f64::NAN, 0.0, 0.0),
     ];
-    assert!(matches!(
-        PolynomialTrajectory::new(&nan, s),
-        Err(ReferenceError::NonFiniteWaypoint {
-            index: 1,
-            field: "position.y",
-            ..
-        })
-    ));
+    assert_eq!(
+        non_finite_field(PolynomialTrajectory::new(&nan, s)),
+        "waypoints[1].position[1]"
+    );
     let inf_t = [
         wp(f64::NEG_INFINITY, 0.0, 0.0, 0.0, 0.0),
         wp(1.0, 0.0, 0.0, 0.0, 0.0),
     ];
-    assert!(matches!(
-        PolynomialTrajectory::new(&inf_t, s),
-        Err(ReferenceError::NonFiniteWaypoint {
-            index: 0,
-            field: "time",
-            ..
-        })
-    ));
+    assert_eq!(
+        non_finite_field(PolynomialTrajectory::new(&inf_t, s)),
+        "waypoints[0].time"
+    );
     let inf_yaw = [
         wp(0.0, 0.0, 0.0, 0.0, 0.0),
         wp(1.0, 0.0, 0.0, 0.0, f64::INFINITY),
     ];
-    assert!(matches!(
-        PolynomialTrajectory::new(&inf_yaw, s),
-        Err(ReferenceError::NonFiniteWaypoint { field: "yaw", .. })
-    ));
+    assert_eq!(
+        non_finite_field(PolynomialTrajectory::new(&inf_yaw, s)),
+        "waypoints[1].yaw"
+    );
+}
+
+/// The path of a non-finite waypoint entry; panics on any other outcome.
+fn non_finite_field(r: Result<PolynomialTrajectory, ReferenceError>) -> String {
+    match r {
+        Err(ReferenceError::Field(e)) if matches!(e.problem, Problem::NotFinite(_)) => {
+            e.field.into_owned()
+        }
+        other => panic!("expected a non-finite field error, got {other:?}"),
+    }
 }
 
 /// Waypoints with segment durations log-uniform in `[lo, hi]` (deterministic LCG).

@@ -40,7 +40,7 @@ use saddle_core::learner::StateCost;
 use saddle_core::saturation::{SaturatedCost, Saturation, SaturationError};
 use saddle_core::system::DynSystem;
 use saddle_quad::controllers::linear::default_bounds;
-use saddle_quad::controllers::tilt_barrier::{TiltBarrierCost, TiltBarrierError};
+use saddle_quad::controllers::tilt_barrier::TiltBarrierCost;
 use saddle_quad::dynamics::Plant;
 use saddle_quad::error_system::{AdversaryMap, TrackingGame};
 use saddle_quad::flatness::{Desired, DEFAULT_MAX_TILT};
@@ -64,9 +64,6 @@ pub enum PretrainError {
     /// The saturation bounds or `R` are unusable.
     #[error("pretrain input cost: {0}")]
     Saturation(#[from] SaturationError),
-    /// The tilt barrier's parameters are unusable.
-    #[error("pretrain barrier: {0}")]
-    Barrier(#[from] TiltBarrierError),
     /// The hover GARE (the first stage's start) has no stabilizing solution.
     #[error("pretrain hover game: {0}")]
     Game(#[from] QuadGameError),
@@ -149,9 +146,18 @@ impl PretrainGame {
         }
     }
 
-    /// The state cost `Q(e)`.
-    pub fn state_cost(&self) -> Result<TiltBarrierCost, TiltBarrierError> {
-        TiltBarrierCost::new(self.q, self.barrier_rho, self.tilt_limit)
+    /// The state cost `Q(e)`; an error names the key of the configuration (`game.q`,
+    /// `game.barrier_rho`, `game.tilt_limit`).
+    pub fn state_cost(&self) -> Result<TiltBarrierCost, FieldError> {
+        TiltBarrierCost::new(self.q, self.barrier_rho, self.tilt_limit).map_err(|e| {
+            let key = match &*e.field {
+                "q" => "game.q",
+                "rho" => "game.barrier_rho",
+                "limit" => "game.tilt_limit",
+                _ => return e,
+            };
+            e.renamed(key)
+        })
     }
 
     /// `R_s` with the bounds and `R = r I`.

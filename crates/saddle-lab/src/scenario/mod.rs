@@ -557,8 +557,9 @@ fn vehicle_table(doc: &toml::Table, origin: &str) -> Result<toml::Table, Scenari
 fn read_plant(table: &toml::Table, origin: &str, at: &str) -> Result<PlantConfig, ScenarioError> {
     let plant: PlantConfig = de::read(&toml::Value::Table(table.clone()), at, origin)?;
     plant.validate().map_err(|e| match e {
-        saddle_quad::dynamics::PlantError::Config { field, problem } => {
-            ScenarioError::invalid(origin, join(at, field), problem)
+        saddle_quad::dynamics::PlantError::Config(e) => {
+            let field = join(at, &e.field);
+            ScenarioError::field(origin, e.renamed(field))
         }
         other => ScenarioError::invalid(origin, at, other.to_string()),
     })?;

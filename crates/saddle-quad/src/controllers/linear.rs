@@ -13,10 +13,11 @@
 //! `u_d` (eq. 11), either `ū_i tanh(v_i / ū_i)` (the smooth bound of eq. 20) or a clamp to
 //! `[-ū_i, ū_i]`.
 
-use super::shaping::{ErrorBounds, ShapingError, ShapingInfo, StateFeedbackShaping, TiltLimit};
+use super::shaping::{ErrorBounds, ShapingInfo, StateFeedbackShaping, TiltLimit};
 use crate::control::{ControlInput, ControlOutput, Controller};
 use crate::vehicle::Vehicle;
 use nalgebra::{SMatrix, Vector4};
+use saddle_core::check::{self, FieldError};
 
 /// The per-channel bound applied to `-K e`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -107,20 +108,11 @@ impl LinearFeedback {
         name: &'static str,
         k: SMatrix<f64, 4, 12>,
         config: &LinearConfig,
-    ) -> Result<Self, ShapingError> {
-        if let Some(v) = k.iter().find(|v| !v.is_finite()) {
-            return Err(ShapingError::InvalidParameter {
-                field: "gain",
-                value: *v,
-                reason: "entries must be finite",
-            });
-        }
-        if let Some(b) = config.bounds.iter().find(|b| !(b.is_finite() && **b > 0.0)) {
-            return Err(ShapingError::InvalidParameter {
-                field: "bounds",
-                value: *b,
-                reason: "per-channel bounds must be finite and positive",
-            });
+    ) -> Result<Self, FieldError> {
+        check::finite_matrix("gain", 4, k.as_slice())?;
+        for (i, b) in config.bounds.iter().enumerate() {
+            // The path is built only when the bound fails.
+            check::positive("", *b).map_err(|e| e.renamed(alloc::format!("bounds[{i}]")))?;
         }
         config.error_bounds.validate()?;
         let shaping = match config.guard {
@@ -220,13 +212,10 @@ mod tests {
         assert!(LinearFeedback::new("x", k, &LinearConfig::for_vehicle(&v)).is_ok());
         let mut cfg = LinearConfig::for_vehicle(&v);
         cfg.bounds[2] = 0.0;
-        assert!(matches!(
-            LinearFeedback::new("x", k, &cfg),
-            Err(ShapingError::InvalidParameter {
-                field: "bounds",
-                ..
-            })
-        ));
+        assert_eq!(
+            LinearFeedback::new("x", k, &cfg).unwrap_err().field,
+            "bounds[2]"
+        );
         k[(0, 0)] = f64::NAN;
         assert!(LinearFeedback::new("x", k, &LinearConfig::for_vehicle(&v)).is_err());
     }

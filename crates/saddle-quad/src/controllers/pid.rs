@@ -17,12 +17,13 @@
 //! integrator is frozen while its loop's output is limited — the position loop while the tilt
 //! or thrust cap binds — unless the error drives it back).
 
-use super::shaping::{attitude_from_thrust, ErrorBounds, ShapingError, TiltLimit};
+use super::shaping::{attitude_from_thrust, ErrorBounds, TiltLimit};
 use crate::control::{wrap_angle, ControlInput, ControlOutput, Controller};
 use crate::dynamics::state::{self, RigidState};
 use crate::kinematics::EulerTrig;
 use crate::vehicle::Vehicle;
 use nalgebra::{Vector3, Vector4};
+use saddle_core::check::{self, FieldError};
 
 /// Gains and limits of the cascaded PID (per axis where vectors).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -102,7 +103,7 @@ impl PidGains {
     }
 
     /// Checks gains are finite and non-negative, and limits finite and positive.
-    pub fn validate(&self) -> Result<(), ShapingError> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         let vecs = [
             ("k_p", self.k_p),
             ("k_i", self.k_i),
@@ -114,12 +115,10 @@ impl PidGains {
             ("k_rate_d", self.k_rate_d),
         ];
         for (field, v) in vecs {
-            if let Some(x) = v.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
-                return Err(ShapingError::InvalidParameter {
-                    field,
-                    value: *x,
-                    reason: "gains must be finite and non-negative",
-                });
+            for (i, x) in v.iter().enumerate() {
+                // The path is built only when the gain fails.
+                check::non_negative("", *x)
+                    .map_err(|e| e.renamed(alloc::format!("{field}[{i}]")))?;
             }
         }
         let limits = [
@@ -131,13 +130,7 @@ impl PidGains {
             ("max_rate", self.max_rate),
         ];
         for (field, v) in limits {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(ShapingError::InvalidParameter {
-                    field,
-                    value: v,
-                    reason: "must be finite and positive",
-                });
-            }
+            check::positive(field, v)?;
         }
         self.error_bounds.validate()
     }
@@ -186,7 +179,7 @@ pub struct PidController {
 
 impl PidController {
     /// The controller for `vehicle` (mass, inertia, rotational drag) with `gains`.
-    pub fn new(vehicle: &Vehicle, gains: PidGains) -> Result<Self, ShapingError> {
+    pub fn new(vehicle: &Vehicle, gains: PidGains) -> Result<Self, FieldError> {
         gains.validate()?;
         Ok(Self {
             gains,

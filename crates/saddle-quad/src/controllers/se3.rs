@@ -48,13 +48,14 @@
 //! never acts). The cost is a larger altitude overshoot from the paper's start under the
 //! adversary (6.2 m to 9.9 m), since the raised collective brakes the climb less.
 
-use super::shaping::{attitude_from_thrust, ShapingError, TiltLimit};
+use super::shaping::{attitude_from_thrust, TiltLimit};
 use crate::control::{ControlInput, ControlOutput, Controller};
 use crate::dynamics::state;
 use crate::kinematics::{rotation, skew};
 use crate::mixer::Mixer;
 use crate::vehicle::Vehicle;
 use nalgebra::{Matrix3, Vector3, Vector4};
+use saddle_core::check::{self, FieldError};
 
 /// Gains and limits of the SE(3) controller.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -118,7 +119,7 @@ impl Se3Gains {
     }
 
     /// Checks every gain and the thrust bound are finite and positive.
-    pub fn validate(&self) -> Result<(), ShapingError> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         let fields = [
             ("k_x", self.k_x),
             ("k_v", self.k_v),
@@ -127,20 +128,17 @@ impl Se3Gains {
             ("max_thrust", self.max_thrust),
         ];
         for (field, v) in fields {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(ShapingError::InvalidParameter {
-                    field,
-                    value: v,
-                    reason: "must be finite and positive",
-                });
-            }
+            check::positive(field, v)?;
         }
         if !(self.min_thrust >= 0.0 && self.min_thrust < self.max_thrust) {
-            return Err(ShapingError::InvalidParameter {
-                field: "min_thrust",
-                value: self.min_thrust,
-                reason: "must lie in [0, max_thrust)",
-            });
+            return Err(FieldError::invalid(
+                "min_thrust",
+                alloc::format!(
+                    "must lie in [0, max_thrust) = [0, {}), got {}",
+                    self.max_thrust,
+                    self.min_thrust
+                ),
+            ));
         }
         Ok(())
     }
@@ -194,7 +192,7 @@ pub struct Se3Controller {
 
 impl Se3Controller {
     /// The controller for `vehicle` (mass, inertia, rotational drag) with `gains`.
-    pub fn new(vehicle: &Vehicle, gains: Se3Gains) -> Result<Self, ShapingError> {
+    pub fn new(vehicle: &Vehicle, gains: Se3Gains) -> Result<Self, FieldError> {
         gains.validate()?;
         Ok(Self {
             gains,

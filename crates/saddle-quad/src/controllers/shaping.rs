@@ -26,28 +26,14 @@
 
 use crate::dynamics::state::{self, RigidState};
 use nalgebra::{Matrix3, SMatrix, Vector3};
+use saddle_core::check::{self, FieldError};
 
-/// Why a shaping parameter is unusable.
-#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
-pub enum ShapingError {
-    /// A parameter is out of range.
-    #[error("{field} = {value}: {reason}")]
-    InvalidParameter {
-        /// Name of the parameter.
-        field: &'static str,
-        /// The offending value.
-        value: f64,
-        /// What is wrong with it.
-        reason: &'static str,
-    },
-}
-
-fn bad(field: &'static str, value: f64, reason: &'static str) -> ShapingError {
-    ShapingError::InvalidParameter {
+/// The error of a tilt limit outside `(0, π/2)`, naming `field`.
+pub(crate) fn tilt_out_of_range(field: &'static str, max_tilt: f64) -> FieldError {
+    FieldError::invalid(
         field,
-        value,
-        reason,
-    }
+        alloc::format!("must lie in (0, π/2) rad, got {max_tilt}"),
+    )
 }
 
 /// Tilt `acos(cos θ cos φ)` (rad) of a ZYX attitude with pitch `theta` and roll `phi`: the
@@ -80,9 +66,9 @@ impl Default for TiltLimit {
 
 impl TiltLimit {
     /// A limit `max_tilt` (rad) in `(0, π/2)`.
-    pub fn new(max_tilt: f64) -> Result<Self, ShapingError> {
+    pub fn new(max_tilt: f64) -> Result<Self, FieldError> {
         if !(max_tilt > 0.0 && max_tilt < core::f64::consts::FRAC_PI_2) {
-            return Err(bad("max_tilt", max_tilt, "must lie in (0, π/2) rad"));
+            return Err(tilt_out_of_range("max_tilt", max_tilt));
         }
         Ok(Self {
             max_tilt,
@@ -199,7 +185,7 @@ impl ErrorBounds {
     };
 
     /// Checks every bound present is finite and positive.
-    pub fn validate(&self) -> Result<(), ShapingError> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         let fields = [
             ("horizontal_position", self.horizontal_position),
             ("horizontal_velocity", self.horizontal_velocity),
@@ -208,9 +194,7 @@ impl ErrorBounds {
         ];
         for (field, v) in fields {
             if let Some(v) = v {
-                if !(v.is_finite() && v > 0.0) {
-                    return Err(bad(field, v, "error bound must be finite and positive"));
-                }
+                check::positive(field, v)?;
             }
         }
         Ok(())
@@ -267,16 +251,16 @@ impl TiltGuard {
     /// in the error order of eq. 12) and the limit the target attitude must respect. Fails if
     /// the torque-by-angle block `K_τa` (rows 1-3, columns `ψ, θ, φ`) is singular or `K` is
     /// not finite.
-    pub fn from_gain(k: &SMatrix<f64, 4, 12>, limit: TiltLimit) -> Result<Self, ShapingError> {
-        if let Some(v) = k.iter().find(|v| !v.is_finite()) {
-            return Err(bad("gain", *v, "entries must be finite"));
-        }
+    pub fn from_gain(k: &SMatrix<f64, 4, 12>, limit: TiltLimit) -> Result<Self, FieldError> {
+        check::finite_matrix("gain", 4, k.as_slice())?;
         let kta = Matrix3::from_fn(|i, j| k[(1 + i, state::EULER + j)]);
         let inv = kta.try_inverse().ok_or_else(|| {
-            bad(
+            FieldError::invalid(
                 "gain",
-                kta.determinant(),
-                "torque-by-angle block K[1..4, 3..6] must be invertible (its determinant is shown)",
+                alloc::format!(
+                    "torque-by-angle block K[1..4, 3..6] must be invertible, its determinant is {:e}",
+                    kta.determinant()
+                ),
             )
         })?;
         let kh = SMatrix::<f64, 3, 4>::from_fn(|i, j| k[(1 + i, HORIZONTAL[j])]);
@@ -377,7 +361,7 @@ impl StateFeedbackShaping {
         k: &SMatrix<f64, 4, 12>,
         bounds: ErrorBounds,
         limit: TiltLimit,
-    ) -> Result<Self, ShapingError> {
+    ) -> Result<Self, FieldError> {
         bounds.validate()?;
         Ok(Self {
             bounds,

@@ -23,26 +23,13 @@
 //! Outside the limit (`|a| >= k`) the cost is `+∞`: the constrained game has no finite value
 //! there. Everything here is allocation-free and `no_std`.
 
+use saddle_core::check::{self, FieldError};
 use saddle_core::learner::StateCost;
 use saddle_core::math::Real;
 
+use super::shaping::tilt_out_of_range;
 use crate::dynamics::state;
 use crate::flatness::DEFAULT_MAX_TILT;
-
-/// Why a barrier parameter is unusable.
-#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
-pub enum TiltBarrierError {
-    /// A parameter is out of range.
-    #[error("tilt barrier `{field}` = {value}: {reason}")]
-    InvalidParameter {
-        /// Name of the parameter.
-        field: &'static str,
-        /// The offending value.
-        value: Real,
-        /// What is wrong with it.
-        reason: &'static str,
-    },
-}
 
 /// `Q(e) = q eᵀe + ρ Σ_{a ∈ {e_θ, e_φ}} (-ln(1 - a²/k²) - a²/k²)` (module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -62,24 +49,14 @@ impl TiltBarrierCost {
     /// adds 0.38 (negligible, the hover game is unchanged).
     pub const DEFAULT_RHO: Real = 10.0;
 
-    /// `q I` plus the barrier at `limit` with weight `rho`; rejects `q <= 0`, `rho < 0`, a
-    /// non-finite value and a limit outside `(0, π/2)`.
-    pub fn new(q: Real, rho: Real, limit: Real) -> Result<Self, TiltBarrierError> {
-        let bad = |field, value, reason| {
-            Err(TiltBarrierError::InvalidParameter {
-                field,
-                value,
-                reason,
-            })
-        };
-        if !(q.is_finite() && q > 0.0) {
-            return bad("q", q, "must be finite and positive");
-        }
-        if !(rho.is_finite() && rho >= 0.0) {
-            return bad("rho", rho, "must be finite and non-negative");
-        }
-        if !(limit.is_finite() && limit > 0.0 && limit < core::f64::consts::FRAC_PI_2) {
-            return bad("limit", limit, "must be in (0, pi/2) rad");
+    /// `q I` plus the barrier at `limit` with weight `rho`; rejects `q <= 0` (or subnormal),
+    /// `rho < 0`, a non-finite value and a limit outside `(0, π/2)`, naming the argument
+    /// (`q`, `rho`, `limit`).
+    pub fn new(q: Real, rho: Real, limit: Real) -> Result<Self, FieldError> {
+        check::positive("q", q)?;
+        check::non_negative("rho", rho)?;
+        if !(limit > 0.0 && limit < core::f64::consts::FRAC_PI_2) {
+            return Err(tilt_out_of_range("limit", limit));
         }
         Ok(Self { q, rho, limit })
     }

@@ -66,6 +66,7 @@ mod affine;
 mod jacobian;
 pub mod state;
 
+use saddle_core::check::{self, FieldError};
 use saddle_core::integrate::Rk4;
 use saddle_core::math::{Vector3, Vector4};
 
@@ -182,26 +183,23 @@ impl PlantConfig {
     /// that the spin-up torque comes with the motor lag.
     pub fn validate(&self) -> Result<(), PlantError> {
         if self.spin_up_torque && !self.motor_lag {
-            return Err(PlantError::Config {
-                field: "spin_up_torque",
-                problem: "needs motor_lag = true (without the lag the rotor speeds jump with \
-                          the command and their rate is undefined)",
-            });
+            return Err(FieldError::invalid(
+                "spin_up_torque",
+                "needs motor_lag = true (without the lag the rotor speeds jump with the \
+                 command and their rate is undefined)",
+            )
+            .into());
         }
         let half_pi = core::f64::consts::FRAC_PI_2;
         if !(self.pitch_limit > 0.0 && self.pitch_limit < half_pi) {
-            return Err(PlantError::Config {
-                field: "pitch_limit",
-                problem: "must lie in (0, pi/2) rad",
-            });
+            return Err(FieldError::invalid(
+                "pitch_limit",
+                alloc::format!("must lie in (0, pi/2) rad, got {}", self.pitch_limit),
+            )
+            .into());
         }
         if let Some(b) = self.disturbance_bound {
-            if !(b.is_finite() && b >= 0.0) {
-                return Err(PlantError::Config {
-                    field: "disturbance_bound",
-                    problem: "must be finite and non-negative",
-                });
-            }
+            check::non_negative("disturbance_bound", b)?;
         }
         Ok(())
     }
@@ -294,14 +292,9 @@ pub enum PlantError {
     /// The vehicle parameters are invalid.
     #[error(transparent)]
     Vehicle(#[from] VehicleError),
-    /// A [`PlantConfig`] field is invalid.
-    #[error("plant config field `{field}` {problem}")]
-    Config {
-        /// Field name.
-        field: &'static str,
-        /// What is wrong.
-        problem: &'static str,
-    },
+    /// A [`PlantConfig`] field is invalid (named by its field, `pitch_limit`, ...).
+    #[error("plant config {0}")]
+    Config(#[from] FieldError),
 }
 
 /// The quadrotor plant: a validated vehicle, the switches, and derived constants.

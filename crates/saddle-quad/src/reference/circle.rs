@@ -1,8 +1,8 @@
 //! Horizontal circle at constant speed: the paper's reference (Section VI).
 
-use super::error::{finite, finite3, positive};
 use super::harmonic::{cos_derivatives, sin_derivatives};
 use super::{FlatOutput, FlatReference, ReferenceError, YawProfile};
+use saddle_core::check::{finite, finite_all, positive};
 use saddle_core::math::{Real, Vector3};
 
 /// `ξ_d(t) = c + r [cos(ω t + φ₀), sin(ω t + φ₀), 0]`, `ψ_d(t) = ψ₀ + ψ' t`.
@@ -74,7 +74,7 @@ impl Circle {
 
     /// Checks every field: finite, and a positive radius.
     pub fn validate(&self) -> Result<(), ReferenceError> {
-        finite3(["center.x", "center.y", "center.z"], &self.center)?;
+        finite_all("center", self.center.as_slice())?;
         positive("radius", self.radius)?;
         finite("angular_rate", self.angular_rate)?;
         finite("phase", self.phase)?;

@@ -1,8 +1,8 @@
 //! Figure eight: a (scaled) lemniscate of Gerono in a horizontal plane.
 
-use super::error::{finite, finite3, positive};
 use super::harmonic::sin_derivatives;
 use super::{FlatOutput, FlatReference, ReferenceError, YawProfile};
+use saddle_core::check::{finite, finite_all, positive};
 use saddle_core::math::{Real, Vector3};
 
 /// `x = c_x + a_x sin s`, `y = c_y + a_y sin 2s`, `z = c_z`, with `s = ω t + φ₀`.
@@ -49,7 +49,7 @@ impl FigureEight {
 
     /// Checks every field: finite, positive amplitudes.
     pub fn validate(&self) -> Result<(), ReferenceError> {
-        finite3(["center.x", "center.y", "center.z"], &self.center)?;
+        finite_all("center", self.center.as_slice())?;
         positive("amplitude_x", self.amplitude_x)?;
         positive("amplitude_y", self.amplitude_y)?;
         finite("angular_rate", self.angular_rate)?;

@@ -1,7 +1,7 @@
 //! Helix: the circle with a constant vertical speed.
 
-use super::error::finite;
 use super::{Circle, FlatOutput, FlatReference, ReferenceError};
+use saddle_core::check::finite;
 use saddle_core::math::Real;
 
 /// `ξ_d(t) = circle(t) + [0, 0, v_z t]`.
@@ -29,7 +29,8 @@ impl Helix {
     /// Checks the circle and the vertical speed.
     pub fn validate(&self) -> Result<(), ReferenceError> {
         self.circle.validate()?;
-        finite("vertical_speed", self.vertical_speed)
+        finite("vertical_speed", self.vertical_speed)?;
+        Ok(())
     }
 }
 

@@ -1,7 +1,7 @@
 //! A fixed point: the trim condition around which the hover linearisation is taken.
 
-use super::error::{finite, finite3};
 use super::{FlatOutput, FlatReference, ReferenceError};
+use saddle_core::check::{finite, finite_all};
 use saddle_core::math::{Real, Vector3};
 
 /// Hold `position` with heading `yaw`; every derivative is zero.
@@ -23,8 +23,9 @@ impl Hover {
 
     /// Checks that every field is finite.
     pub fn validate(&self) -> Result<(), ReferenceError> {
-        finite3(["position.x", "position.y", "position.z"], &self.position)?;
-        finite("yaw", self.yaw)
+        finite_all("position", self.position.as_slice())?;
+        finite("yaw", self.yaw)?;
+        Ok(())
     }
 }
 

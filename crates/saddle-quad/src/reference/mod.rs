@@ -52,6 +52,7 @@ pub use hover::Hover;
 pub use polynomial::{PolynomialTrajectory, Smoothness, Waypoint};
 
 use alloc::boxed::Box;
+use saddle_core::check;
 use saddle_core::math::{Real, Vector3};
 
 /// Flat outputs at one instant: position `ξ_d` with derivatives up to snap, yaw `ψ_d` with
@@ -197,8 +198,9 @@ impl YawProfile {
 
     /// Checks that both fields are finite.
     pub fn validate(&self) -> Result<(), ReferenceError> {
-        error::finite("yaw.initial", self.initial)?;
-        error::finite("yaw.rate", self.rate)
+        check::finite("yaw.initial", self.initial)?;
+        check::finite("yaw.rate", self.rate)?;
+        Ok(())
     }
 
     /// `(ψ, ψ', ψ'')` at time `t`.

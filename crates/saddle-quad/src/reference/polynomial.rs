@@ -18,9 +18,9 @@
 //! (accepted only with a backward error below 1e-10 and the waypoints met to 1e-8 of the data
 //! scale). Dense LU: cost `O((2kn)³)`, about 1.3 ms for 20 minimum-snap segments.
 
-use super::error::finite;
 use super::{FlatOutput, FlatReference, ReferenceError};
 use alloc::vec::Vec;
+use saddle_core::check::{finite, finite_all, FieldError};
 use saddle_core::math::{DMatrix, Real, Vector3};
 
 /// Largest number of coefficients per segment (degree 7).
@@ -343,18 +343,15 @@ fn validate_waypoints(waypoints: &[Waypoint]) -> Result<(), ReferenceError> {
             count: waypoints.len(),
         });
     }
-    const FIELDS: [&str; 5] = ["time", "position.x", "position.y", "position.z", "yaw"];
     for (index, w) in waypoints.iter().enumerate() {
-        let vals = [w.time, w.position.x, w.position.y, w.position.z, w.yaw];
-        for (field, value) in FIELDS.iter().zip(vals) {
-            if finite(field, value).is_err() {
-                return Err(ReferenceError::NonFiniteWaypoint {
-                    index,
-                    field,
-                    value,
-                });
-            }
-        }
+        // The path is built only when a check fails.
+        let under = |e: FieldError| {
+            let path = alloc::format!("waypoints[{index}].{}", e.field);
+            e.renamed(path)
+        };
+        finite("time", w.time).map_err(under)?;
+        finite_all("position", w.position.as_slice()).map_err(under)?;
+        finite("yaw", w.yaw).map_err(under)?;
         if index > 0 {
             let previous = waypoints[index - 1].time;
             if w.time <= previous {
