@@ -687,7 +687,7 @@ fn constructors_reject_bad_arguments() {
             expected: 3
         })
     );
-    for bad in [0.0, -1.0, Real::NAN, Real::INFINITY] {
+    for bad in [0.0, -1.0, Real::NAN, Real::INFINITY, 1e-320] {
         assert_eq!(
             QuadraticNetworkBasis::random(d(3, 4, 4), &[1.0, bad, 1.0], 0),
             Err(BasisError::InputScale { index: 1 })

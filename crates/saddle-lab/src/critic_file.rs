@@ -178,16 +178,6 @@ pub struct CriticFile {
     pub training: TrainingRecord,
 }
 
-fn check_finite(key: &str, v: &[f64]) -> Result<(), FieldError> {
-    match v.iter().position(|x| !x.is_finite()) {
-        Some(i) => Err(FieldError::new(
-            format!("{key}[{i}]"),
-            saddle_core::check::Problem::NotFinite(v[i]),
-        )),
-        None => Ok(()),
-    }
-}
-
 fn check_len(key: &'static str, got: usize, expected: usize) -> Result<(), FieldError> {
     if got == expected {
         Ok(())
@@ -281,15 +271,15 @@ impl CriticFile {
         check_len("input_scales", self.input_scales.len(), dims.n)?;
         check_len("theta", self.theta.len(), dims.param_len())?;
         check_len("weights", self.weights.len(), dims.basis_len())?;
-        check_finite("input_scales", &self.input_scales)?;
+        saddle_core::check::finite_all("input_scales", &self.input_scales)?;
         if let Some(i) = self.input_scales.iter().position(|c| *c <= 0.0) {
             return Err(FieldError::new(
                 format!("input_scales[{i}]"),
                 saddle_core::check::Problem::NotPositive(self.input_scales[i]),
             ));
         }
-        check_finite("theta", &self.theta)?;
-        check_finite("weights", &self.weights)?;
+        saddle_core::check::finite_all("theta", &self.theta)?;
+        saddle_core::check::finite_all("weights", &self.weights)?;
         let g = &self.game;
         for (key, v) in [
             ("game.yaw", g.yaw),
@@ -301,7 +291,7 @@ impl CriticFile {
         ] {
             saddle_core::check::finite(key, v)?;
         }
-        check_finite("game.input_bound", &g.input_bound)?;
+        saddle_core::check::finite_all("game.input_bound", &g.input_bound)?;
         Ok(())
     }
 

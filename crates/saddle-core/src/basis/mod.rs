@@ -83,8 +83,9 @@ pub enum BasisError {
         /// The largest width supported ([`MAX_WIDTH`]).
         max: usize,
     },
-    /// Input scale `c[index]` is not finite and positive (the network divides by it).
-    #[error("input scale c[{index}] must be finite and > 0")]
+    /// Input scale `c[index]` is not a finite, positive normal number (the network divides
+    /// by it).
+    #[error("input scale c[{index}] must be finite and > 0, and at least 2.2e-308")]
     InputScale {
         /// Index of the state.
         index: usize,

@@ -272,7 +272,8 @@ impl QuadraticNetworkBasis {
                 expected: n,
             });
         }
-        if let Some(index) = scales.iter().position(|c| !(c.is_finite() && *c > 0.0)) {
+        // A subnormal scale is refused too: its inverse overflows to infinity.
+        if let Some(index) = scales.iter().position(|c| !(c.is_normal() && *c > 0.0)) {
             return Err(BasisError::InputScale { index });
         }
         let inv: Vec<Real> = scales.iter().map(|c| 1.0 / c).collect();

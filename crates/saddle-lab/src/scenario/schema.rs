@@ -28,10 +28,7 @@ pub(crate) fn positive(origin: &str, field: &str, v: f64) -> Result<(), Scenario
 }
 
 fn finite_all(origin: &str, field: &str, v: &[f64]) -> Result<(), ScenarioError> {
-    for (i, x) in v.iter().enumerate() {
-        finite(origin, &format!("{field}[{i}]"), *x)?;
-    }
-    Ok(())
+    check::finite_all(field, v).map_err(|e| ScenarioError::field(origin, e))
 }
 
 // ---------------------------------------------------------------------------------------------
