@@ -181,6 +181,19 @@ pub enum SolveError {
         /// What is wrong.
         message: String,
     },
+    /// A setting the method checks is out of range; the field error names it (under
+    /// `online.` for a problem file's `[online]` key).
+    #[error("method `{method}`: {}{source}", context_prefix(.context))]
+    Setting {
+        /// Method.
+        method: Method,
+        /// Which part of the method's setup refused it (`learner configuration`,
+        /// `integrator`), when the path alone does not say.
+        context: Option<&'static str>,
+        /// The failed check.
+        #[source]
+        source: saddle_core::check::FieldError,
+    },
     /// The problem's model is not finite at a state the method visited: its expressions
     /// leave their domain there (an input error: the file's model, box or start).
     #[error(
@@ -208,9 +221,17 @@ impl SolveError {
     pub fn is_input_error(&self) -> bool {
         matches!(
             self,
-            Self::NotApplicable { .. } | Self::BadSettings { .. } | Self::ModelNotFinite { .. }
+            Self::NotApplicable { .. }
+                | Self::BadSettings { .. }
+                | Self::Setting { .. }
+                | Self::ModelNotFinite { .. }
         )
     }
+}
+
+/// `"<context>: "`, or nothing.
+fn context_prefix(context: &Option<&'static str>) -> String {
+    context.map(|c| format!("{c}: ")).unwrap_or_default()
 }
 
 /// Relative error `‖w - w*‖ / ‖w*‖` (absolute when `w* = 0`).
@@ -754,9 +775,13 @@ pub fn learner_config(
     seed: u64,
 ) -> Result<LearnerConfig, SolveError> {
     check_keys(problem, method)?;
-    let bad = |e: saddle_core::check::FieldError| SolveError::BadSettings {
-        method,
-        message: format!("field `online.{}`: {}", e.field, e.problem),
+    let bad = |e: saddle_core::check::FieldError| {
+        let field = format!("online.{}", e.field);
+        SolveError::Setting {
+            method,
+            context: None,
+            source: e.renamed(field),
+        }
     };
     let mut base = match method {
         Method::OnlinePaper => LearnerConfig::paper(),
@@ -809,9 +834,17 @@ fn online(problem: &Problem, method: Method, seed: u64) -> Result<Raw, SolveErro
         OnlineStop::Horizon => (Stop::Horizon, "horizon"),
     };
     let run = OnlineRun::new(pb, cfg, &x0)
-        .map_err(|e| bad(format!("learner configuration: {e}")))?
+        .map_err(|source| SolveError::Setting {
+            method,
+            context: Some("learner configuration"),
+            source,
+        })?
         .with_integration(integration)
-        .map_err(|e| bad(format!("integrator: {e}")))?
+        .map_err(|source| SolveError::Setting {
+            method,
+            context: Some("integrator"),
+            source,
+        })?
         .with_stop(stop);
     let report = run.run();
     let d = &report.diagnostics;

@@ -621,6 +621,14 @@ fn online_keys_are_the_learner_keys_and_each_is_used() {
         e.contains("`online.alpha_uo`") && e.contains("greedy"),
         "{e}"
     );
+    // The error keeps the field check as its source, named by the file's key.
+    let p = Problem::from_toml(&format!("{LINEAR}\n[online]\nalpha_uo = 1.0\n"), "t").unwrap();
+    match solve(&p, Method::Online, &SolveOptions::default()) {
+        Err(saddle_lab::solve::SolveError::Setting { source, .. }) => {
+            assert_eq!(source.field, "online.alpha_uo")
+        }
+        other => panic!("expected a setting error, got {other:?}"),
+    }
     let e = solve_err("reject_negative_targets = false", Method::Online);
     assert!(e.contains("`online.reject_negative_targets`"), "{e}");
     let e = solve_err("seed = 3", Method::Online);
