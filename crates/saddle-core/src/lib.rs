@@ -26,6 +26,7 @@
 //! Allocation: constructors may allocate (the `alloc` crate) to size buffers once; the
 //! control step and every learner update never touch the heap.
 #![no_std]
+#![deny(missing_docs)]
 #![cfg_attr(docsrs, feature(doc_cfg))]
 #![warn(clippy::std_instead_of_core, clippy::std_instead_of_alloc)]
 

@@ -3,6 +3,7 @@
 //! The std laboratory above the `no_std` core: solvers that need dense linear algebra
 //! (Riccati, H-infinity, offline policy iteration), problem files, the benchmark suite,
 //! simulations, baselines, metrics, logs and figures.
+#![deny(missing_docs)]
 
 pub mod attack;
 pub mod baselines;

@@ -9,6 +9,7 @@
 //! angles, configuration `X = [x, y, z, ψ, θ, φ]`, velocities `V = [v (inertial), Ω (body)]`,
 //! input `u = [T, τ_φ, τ_θ, τ_ψ]`, SI units, radians.
 #![no_std]
+#![deny(missing_docs)]
 #![warn(clippy::std_instead_of_core, clippy::std_instead_of_alloc)]
 
 extern crate alloc;

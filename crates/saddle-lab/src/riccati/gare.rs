@@ -125,7 +125,7 @@ pub fn solve_riccati(
     // Newton polishing in defect-correction form: with R(P) = A'P + PA + Q - PSP,
     // (A - SP_k)' Δ + Δ (A - SP_k) + R(P_k) = 0, P_{k+1} = P_k + Δ. Mathematically the same
     // step as Kleinman's (A - SP_k)'P_{k+1} + P_{k+1}(A - SP_k) + Q + P_k S P_k = 0, but the
-    // Lyapunov solve's relative error now hits the small correction Δ rather than all of P,
+    // Lyapunov solve's relative error in this form hits the small correction Δ, not all of P,
     // so the residual goes down to rounding level even for ill-conditioned closed loops.
     let mut res = riccati_residual(a, &s, &q, &p);
     let mut newton_steps = 0;

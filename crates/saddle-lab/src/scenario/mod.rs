@@ -673,7 +673,17 @@ fn read_reference(table: &toml::Table, origin: &str) -> Result<ReferenceSpec, Sc
         "hover" => ReferenceSpec::Hover(de::read(&rest, p, origin)?),
         "figure8" => ReferenceSpec::Figure8(de::read(&rest, p, origin)?),
         "helix" => ReferenceSpec::Helix(de::read(&rest, p, origin)?),
-        _ => ReferenceSpec::Waypoints(de::read(&rest, p, origin)?),
+        "waypoints" => ReferenceSpec::Waypoints(de::read(&rest, p, origin)?),
+        other => {
+            return Err(ScenarioError::invalid(
+                origin,
+                "reference.kind",
+                format!(
+                    "`{other}` has no reader (known: {})",
+                    REFERENCE_KINDS.join(", ")
+                ),
+            ))
+        }
     })
 }
 

@@ -337,12 +337,13 @@ pub struct SimConfig {
     /// metrics window is the last 30 s).
     pub duration: f64,
     /// Control period (s): the controller runs once per period and its command is held
-    /// (zero-order hold). Default 2 ms: the rate loop's closed-loop modes sit near
-    /// `-1/J ≈ -120 s⁻¹` on a 0.5 kg vehicle (DESIGN.md §4), so 500 Hz samples them four times
-    /// per time constant, as flight controllers do (400-1000 Hz rate loops).
+    /// (zero-order hold). Default 2 ms: the rate loop's closed-loop pole sits near
+    /// `-1/J ≈ -257 s⁻¹` on the Bebop 2 (`J_xx = 0.00389 kg m²`), and a held command needs
+    /// `dt · 257 < 2`; 2 ms gives 0.51 (DESIGN.md §10), a 500 Hz rate loop as flight
+    /// controllers run (400-1000 Hz).
     pub control_period: f64,
     /// Plant RK4 step (s), dividing the control period. Default 1 ms: RK4 is stable for
-    /// `h |λ| < 2.78`, i.e. `h < 23 ms` at `λ ≈ -120`, and the 12.5 ms motor lag of the Bebop 2
+    /// `h |λ| < 2.78`, i.e. `h < 10.8 ms` at `λ ≈ -257`, and the 12.5 ms motor lag of the Bebop 2
     /// is resolved with 12 steps per time constant (error ~(h/τ)⁴ ≈ 4e-5 per step).
     pub plant_step: f64,
     /// Seed of the run's ChaCha8 streams (noise, gusts, attacks). Default 0.

@@ -79,7 +79,13 @@ impl DivergenceCheck {
                 DivergenceCheck::PitchSingularity { theta, limit }
             }
             PlantError::NonFinite { what: "command" } => DivergenceCheck::NonFiniteCommand,
-            _ => DivergenceCheck::NonFiniteState,
+            // A non-finite state, disturbance or result; the loop validates the step size,
+            // the vehicle and the configuration before it steps, so the others do not arise
+            // there.
+            PlantError::NonFinite { .. }
+            | PlantError::InvalidStep { .. }
+            | PlantError::Vehicle(_)
+            | PlantError::Config(_) => DivergenceCheck::NonFiniteState,
         }
     }
 }

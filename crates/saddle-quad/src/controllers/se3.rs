@@ -40,9 +40,9 @@
 //! `f_min = 2 k_R (40° - 36°) / l` ([`Se3Gains::for_vehicle`]).
 //!
 //! Attitude-priority allocation ([`Se3Gains::attitude_priority`], on by default): with the
-//! floor the peak was still 38.6°, because at 1.9-2.1 s the commanded wrench asked rotor 3
-//! for negative thrust and the plant's per-rotor clamp distorted the roll/pitch torques. The
-//! output is now passed through [`Mixer::prioritize_attitude`], which raises the collective
+//! floor alone the peak is 38.6°, because at 1.9-2.1 s the commanded wrench asks rotor 3
+//! for negative thrust and the plant's per-rotor clamp distorts the roll/pitch torques. The
+//! output therefore passes through [`Mixer::prioritize_attitude`], which raises the collective
 //! (and gives up yaw only when the thrust spread cannot hold it) so that the rotors produce
 //! the roll/pitch torques exactly: 31.0° under the same adversary, 30.3° without (where it
 //! never acts). The cost is a larger altitude overshoot from the paper's start under the
