@@ -128,16 +128,17 @@ pub fn run(args: &AttackArgs) -> Result<(), Failure> {
             .map_err(|e| Failure::Runtime(anyhow!("{}: {e}", out.join(name).display())))
     };
     write("attack.toml", text.as_bytes())?;
-    let json = serde_json::json!({
-        "scenario": s.origin,
-        "controller": saddle_lab::paper::controller_name(&s.controller),
-        "gamma": s.controller.gamma,
-        "linear_bound_source": how,
-        "outcome": outcome,
-    });
+    let record = attack::AttackRecord {
+        scenario: &s.origin,
+        controller: saddle_lab::paper::controller_name(&s.controller),
+        gamma: s.controller.gamma,
+        linear_bound_source: how,
+        outcome: &outcome,
+    };
     write(
         "attack.json",
-        serde_json::to_string_pretty(&json)
+        record
+            .to_json()
             .map_err(|e| Failure::Runtime(anyhow!(e)))?
             .as_bytes(),
     )?;

@@ -92,25 +92,62 @@ impl BoundSource {
     }
 }
 
+/// `attack.json` of `saddle attack`: what the search found, with what it ran on.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct AttackRecord<'a> {
+    /// The scenario file.
+    pub scenario: &'a str,
+    /// The controller's report name ([`crate::paper::controller_name`]).
+    pub controller: String,
+    /// The controller's attenuation level `γ`.
+    pub gamma: f64,
+    /// How the hover bound was found; `None` when the loop has none.
+    pub linear_bound_source: Option<BoundSource>,
+    /// What the search found.
+    pub outcome: &'a AttackOutcome,
+}
+
+impl AttackRecord<'_> {
+    /// Pretty JSON with every object's keys in alphabetical order.
+    pub fn to_json(&self) -> serde_json::Result<String> {
+        serde_json::to_value(self).and_then(|v| serde_json::to_string_pretty(&v))
+    }
+}
+
+/// Why a loop has no hover bound.
+#[derive(Debug, thiserror::Error)]
+pub enum BoundError {
+    /// The controller's linear model has no finite H∞ norm (an unstable hover loop, ...).
+    #[error(transparent)]
+    Linear(#[from] NormError),
+    /// Without a linear model only the actuator-matched adversary is identified.
+    #[error("the adversary map is not the actuator-matched one")]
+    AdversaryMap,
+    /// The impulse responses give no bound (a response that does not decay, ...).
+    #[error(transparent)]
+    Identified(#[from] IdentifyError),
+}
+
 /// The hover bound of the loop `prepared` flies (the attacked flight `attacked` of `s`, read
 /// from `source`): analytic where the controller has a linear model here, identified from
-/// impulse responses otherwise (SE(3), PID, a non-quadratic critic). `Err` says why there is
-/// none (an unstable hover loop, a force/torque adversary map, a response that does not decay).
+/// impulse responses otherwise (SE(3), PID, a non-quadratic critic). The error says why there
+/// is none.
 pub fn hover_bound(
     s: &Scenario,
     attacked: &Scenario,
     prepared: &Prepared,
     source: &str,
-) -> Result<(HinfNorm, BoundSource), String> {
+) -> Result<(HinfNorm, BoundSource), BoundError> {
     match linear_bound(attacked, prepared) {
         Some(Ok(h)) => Ok((h, BoundSource::Analytic)),
-        Some(Err(e)) => Err(e.to_string()),
+        Some(Err(e)) => Err(e.into()),
         None if attacked.adversary.map != crate::perturb::AdversaryMap::Matched => {
-            Err("the adversary map is not the actuator-matched one".into())
+            Err(BoundError::AdversaryMap)
         }
-        None => identified_bound(s, prepared.yaw(), source, &IdentifyConfig::default())
-            .map(|h| (h, BoundSource::Identified))
-            .map_err(|e| e.to_string()),
+        None => Ok((
+            identified_bound(s, prepared.yaw(), source, &IdentifyConfig::default())?,
+            BoundSource::Identified,
+        )),
     }
 }
 
