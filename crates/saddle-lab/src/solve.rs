@@ -194,6 +194,15 @@ pub enum SolveError {
         #[source]
         source: saddle_core::check::FieldError,
     },
+    /// The synchronous learner refuses its settings or the problem's dimensions.
+    #[error("method `{method}`: {source}")]
+    Sync {
+        /// Method.
+        method: Method,
+        /// The learner's error.
+        #[source]
+        source: saddle_core::synchronous::SyncError,
+    },
     /// The problem's model is not finite at a state the method visited: its expressions
     /// leave their domain there (an input error: the file's model, box or start).
     #[error(
@@ -224,6 +233,7 @@ impl SolveError {
             Self::NotApplicable { .. }
                 | Self::BadSettings { .. }
                 | Self::Setting { .. }
+                | Self::Sync { .. }
                 | Self::ModelNotFinite { .. }
         )
     }

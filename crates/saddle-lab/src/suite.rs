@@ -152,19 +152,36 @@ fn to_horizon(problem: &Problem) -> Problem {
     to_horizon
 }
 
+/// Why one run of a row has no solution; a row lists each distinct message once.
+#[derive(Debug, thiserror::Error)]
+enum RunError {
+    /// The solver panicked (a solver bug).
+    #[error("seed {seed}: internal error (panic): {message}")]
+    Panic {
+        /// The run's seed.
+        seed: u64,
+        /// The panic's message.
+        message: String,
+    },
+    /// The solve refused the input or failed.
+    #[error(transparent)]
+    Solve(#[from] SolveError),
+}
+
 /// One solve; a panic (a solver bug) is recorded as that run's error instead of taking the
 /// whole suite down: a benchmark harness must report every row.
-fn one_run(problem: &Problem, method: Method, seed: u64) -> Result<Solution, String> {
-    std::panic::catch_unwind(|| solve(problem, method, &SolveOptions { seed }))
-        .map_err(|p| {
-            let msg = p
+fn one_run(problem: &Problem, method: Method, seed: u64) -> Result<Solution, RunError> {
+    match std::panic::catch_unwind(|| solve(problem, method, &SolveOptions { seed })) {
+        Ok(r) => Ok(r?),
+        Err(p) => Err(RunError::Panic {
+            seed,
+            message: p
                 .downcast_ref::<&str>()
                 .map(|s| s.to_string())
                 .or_else(|| p.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown panic".into());
-            format!("seed {seed}: internal error (panic): {msg}")
-        })
-        .and_then(|r| r.map_err(|e: SolveError| e.to_string()))
+                .unwrap_or_else(|| "unknown panic".into()),
+        }),
+    }
 }
 
 /// Runs one problem with one method over the seeds and summarises.
@@ -178,7 +195,7 @@ pub fn run_row(problem: &Problem, method: Method, opts: &SuiteOptions) -> SuiteR
     } else {
         problem.clone()
     };
-    let results: Vec<Result<Solution, String>> = (0..seeds)
+    let results: Vec<Result<Solution, RunError>> = (0..seeds)
         .into_par_iter()
         .map(|seed| one_run(problem, method, seed))
         .collect();
@@ -194,7 +211,7 @@ pub fn run_family_row(
     opts: &SuiteOptions,
 ) -> SuiteRow {
     let start = Instant::now();
-    let results: Vec<Result<Solution, String>> = problems
+    let results: Vec<Result<Solution, RunError>> = problems
         .par_iter()
         .enumerate()
         .map(|(i, p)| {
@@ -211,7 +228,7 @@ pub fn run_family_row(
 fn summarize(
     name: &str,
     method: Method,
-    results: Vec<Result<Solution, String>>,
+    results: Vec<Result<Solution, RunError>>,
     start: Instant,
     opts: &SuiteOptions,
 ) -> SuiteRow {
@@ -221,7 +238,8 @@ fn summarize(
     for r in results {
         match r {
             Ok(s) => sols.push(s),
-            Err(msg) => {
+            Err(e) => {
+                let msg = e.to_string();
                 if !errors.contains(&msg) {
                     errors.push(msg);
                 }

@@ -19,7 +19,7 @@
 
 use nalgebra::DMatrix;
 
-use super::PiError;
+use super::{Inadmissible, PiError};
 use crate::riccati::{care, gamma_star, gare, solve_riccati, spectral_abscissa, RiccatiOptions};
 
 /// Where the initial gain of [`admissible_initial_gain`] came from.
@@ -93,26 +93,21 @@ pub fn admissible_initial_gain(
             return Ok((lqr.k, InitialGain::Lqr));
         }
     }
-    let star = gamma_star(a, b, d, q, r).map_err(|e| PiError::NoAdmissibleInitialGain {
-        reason: format!("γ* not found: {e}"),
-    })?;
+    let none = |reason| PiError::NoAdmissibleInitialGain { reason };
+    let star = gamma_star(a, b, d, q, r).map_err(|e| none(Inadmissible::GammaStar(e)))?;
     if gamma.is_nan() || gamma <= star.gamma {
-        return Err(PiError::NoAdmissibleInitialGain {
-            reason: format!("γ = {gamma} is not above γ* = {:.6e}", star.gamma),
-        });
+        return Err(none(Inadmissible::GammaNotAboveStar {
+            gamma,
+            star: star.gamma,
+        }));
     }
     let gamma_c = 0.5 * (star.gamma + gamma);
-    let central = gare(a, b, d, q, r, gamma_c).map_err(|e| PiError::NoAdmissibleInitialGain {
-        reason: format!("GARE at γ_c = {gamma_c:.6e}: {e}"),
-    })?;
+    let central = gare(a, b, d, q, r, gamma_c)
+        .map_err(|source| none(Inadmissible::CentralGare { gamma_c, source }))?;
     if is_admissible(a, b, d, q, r, gamma, &central.k) {
         Ok((central.k, InitialGain::CentralHinf { gamma: gamma_c }))
     } else {
-        Err(PiError::NoAdmissibleInitialGain {
-            reason: format!(
-                "the central H∞ gain at γ_c = {gamma_c:.6e} does not attenuate below γ = {gamma}"
-            ),
-        })
+        Err(none(Inadmissible::CentralNotAttenuating { gamma_c, gamma }))
     }
 }
 

@@ -90,6 +90,39 @@ pub enum PiStatus {
     },
 }
 
+/// Why [`admissible_initial_gain`] found no gain.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum Inadmissible {
+    /// The smallest attainable attenuation `γ*` could not be computed.
+    #[error("γ* not found: {0}")]
+    GammaStar(#[source] crate::riccati::RiccatiError),
+    /// `γ` does not exceed `γ*`: no gain attenuates below it.
+    #[error("γ = {gamma} is not above γ* = {star:.6e}")]
+    GammaNotAboveStar {
+        /// The requested level.
+        gamma: f64,
+        /// The smallest attainable one.
+        star: f64,
+    },
+    /// The central H∞ gain's GARE at `γ_c = (γ* + γ)/2` has no stabilizing solution.
+    #[error("GARE at γ_c = {gamma_c:.6e}: {source}")]
+    CentralGare {
+        /// The level it was solved at.
+        gamma_c: f64,
+        /// The solver's error.
+        #[source]
+        source: crate::riccati::RiccatiError,
+    },
+    /// The central H∞ gain does not attenuate below `γ`.
+    #[error("the central H∞ gain at γ_c = {gamma_c:.6e} does not attenuate below γ = {gamma}")]
+    CentralNotAttenuating {
+        /// The level the gain was computed at.
+        gamma_c: f64,
+        /// The requested level.
+        gamma: f64,
+    },
+}
+
 /// Misuse of a policy iteration, or an initial policy that does not stabilize.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum PiError {
@@ -107,7 +140,8 @@ pub enum PiError {
     #[error("no admissible initial gain: {reason}")]
     NoAdmissibleInitialGain {
         /// Why (γ not above γ*, or a Riccati solver's error).
-        reason: String,
+        #[source]
+        reason: Inadmissible,
     },
     /// The initial policy does not stabilize: a closed-loop trajectory from a sample did not
     /// decay (see [`StabilityCheck`]).

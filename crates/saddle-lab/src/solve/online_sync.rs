@@ -43,10 +43,8 @@ pub(super) fn online_sync(problem: &Problem, seed: u64) -> Result<Raw, SolveErro
         .x0()
         .map_or_else(|| vec![1.0; problem.n()], |x| x.iter().copied().collect());
     let s = settings(seed);
-    let learner = SyncLearner::new(pb, s.clone(), &x0).map_err(|e| SolveError::BadSettings {
-        method,
-        message: e.to_string(),
-    })?;
+    let learner = SyncLearner::new(pb, s.clone(), &x0)
+        .map_err(|source| SolveError::Sync { method, source })?;
     let rep = learner.run();
     let (converged, status) = match rep.status {
         SyncStatus::Converged => (true, "converged".to_string()),
