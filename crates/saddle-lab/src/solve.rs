@@ -194,6 +194,15 @@ pub enum SolveError {
         #[source]
         source: saddle_core::check::FieldError,
     },
+    /// Policy iteration refused its input (bad options, an initial policy that does not
+    /// stabilize: fix the `[pi]` table) or failed (rank-deficient samples, no admissible
+    /// initial gain).
+    #[error("method `pi`{}: {source}", if pi_failed(source) { " failed" } else { "" })]
+    Pi {
+        /// The policy iteration's error.
+        #[source]
+        source: crate::policy_iteration::PiError,
+    },
     /// The synchronous learner refuses its settings or the problem's dimensions.
     #[error("method `{method}`: {source}")]
     Sync {
@@ -228,6 +237,9 @@ pub enum SolveError {
 impl SolveError {
     /// True for errors caused by the input (exit code 2), false for run-time failures.
     pub fn is_input_error(&self) -> bool {
+        if let Self::Pi { source } = self {
+            return !pi_failed(source);
+        }
         matches!(
             self,
             Self::NotApplicable { .. }
@@ -505,21 +517,17 @@ fn riccati(problem: &Problem) -> Result<Raw, SolveError> {
     })
 }
 
-fn pi_error(e: crate::policy_iteration::PiError) -> SolveError {
-    use crate::policy_iteration::PiError;
-    match e {
-        PiError::RankDeficient { .. } | PiError::NoAdmissibleInitialGain { .. } => {
-            SolveError::Failed {
-                method: Method::Pi,
-                message: e.to_string(),
-            }
-        }
-        // Bad options or an initial policy that does not stabilize: fix the [pi] table.
-        e => SolveError::BadSettings {
-            method: Method::Pi,
-            message: e.to_string(),
-        },
-    }
+fn pi_error(source: crate::policy_iteration::PiError) -> SolveError {
+    SolveError::Pi { source }
+}
+
+/// A run-time failure of policy iteration (exit 1), not an input error (exit 2).
+fn pi_failed(e: &crate::policy_iteration::PiError) -> bool {
+    matches!(
+        e,
+        crate::policy_iteration::PiError::RankDeficient { .. }
+            | crate::policy_iteration::PiError::NoAdmissibleInitialGain { .. }
+    )
 }
 
 fn pi_status(status: &crate::policy_iteration::PiStatus) -> (bool, String) {

@@ -158,6 +158,29 @@ fn gamma_below_gamma_star_is_a_runtime_failure() {
         matches!(e, SolveError::Failed { .. }) && !e.is_input_error(),
         "{e}"
     );
+    // Policy iteration finds no admissible initial gain there, and says why.
+    let e = solve(&p, Method::Pi, &SolveOptions::default()).unwrap_err();
+    assert!(!e.is_input_error(), "{e}");
+    assert!(
+        matches!(
+            e,
+            SolveError::Pi {
+                source: saddle_lab::policy_iteration::PiError::NoAdmissibleInitialGain {
+                    reason: saddle_lab::policy_iteration::Inadmissible::GammaNotAboveStar {
+                        gamma: 2.0,
+                        ..
+                    }
+                }
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(
+        e.to_string().starts_with(
+            "method `pi` failed: no admissible initial gain: γ = 2 is not above γ* = "
+        ),
+        "{e}"
+    );
 }
 
 #[test]
