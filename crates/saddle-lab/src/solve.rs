@@ -181,6 +181,37 @@ pub enum SolveError {
         /// What is wrong.
         message: String,
     },
+    /// A setting the method checks is out of range; the field error names it (under
+    /// `online.` for a problem file's `[online]` key).
+    #[error("method `{method}`: {}{source}", context_prefix(.context))]
+    Setting {
+        /// Method.
+        method: Method,
+        /// Which part of the method's setup refused it (`learner configuration`,
+        /// `integrator`), when the path alone does not say.
+        context: Option<&'static str>,
+        /// The failed check.
+        #[source]
+        source: saddle_core::check::FieldError,
+    },
+    /// Policy iteration refused its input (bad options, an initial policy that does not
+    /// stabilize: fix the `[pi]` table) or failed (rank-deficient samples, no admissible
+    /// initial gain).
+    #[error("method `pi`{}: {source}", if pi_failed(source) { " failed" } else { "" })]
+    Pi {
+        /// The policy iteration's error.
+        #[source]
+        source: crate::policy_iteration::PiError,
+    },
+    /// The synchronous learner refuses its settings or the problem's dimensions.
+    #[error("method `{method}`: {source}")]
+    Sync {
+        /// Method.
+        method: Method,
+        /// The learner's error.
+        #[source]
+        source: saddle_core::synchronous::SyncError,
+    },
     /// The problem's model is not finite at a state the method visited: its expressions
     /// leave their domain there (an input error: the file's model, box or start).
     #[error(
@@ -206,11 +237,23 @@ pub enum SolveError {
 impl SolveError {
     /// True for errors caused by the input (exit code 2), false for run-time failures.
     pub fn is_input_error(&self) -> bool {
+        if let Self::Pi { source } = self {
+            return !pi_failed(source);
+        }
         matches!(
             self,
-            Self::NotApplicable { .. } | Self::BadSettings { .. } | Self::ModelNotFinite { .. }
+            Self::NotApplicable { .. }
+                | Self::BadSettings { .. }
+                | Self::Setting { .. }
+                | Self::Sync { .. }
+                | Self::ModelNotFinite { .. }
         )
     }
+}
+
+/// `"<context>: "`, or nothing.
+fn context_prefix(context: &Option<&'static str>) -> String {
+    context.map(|c| format!("{c}: ")).unwrap_or_default()
 }
 
 /// Relative error `‖w - w*‖ / ‖w*‖` (absolute when `w* = 0`).
@@ -474,21 +517,17 @@ fn riccati(problem: &Problem) -> Result<Raw, SolveError> {
     })
 }
 
-fn pi_error(e: crate::policy_iteration::PiError) -> SolveError {
-    use crate::policy_iteration::PiError;
-    match e {
-        PiError::RankDeficient { .. } | PiError::NoAdmissibleInitialGain { .. } => {
-            SolveError::Failed {
-                method: Method::Pi,
-                message: e.to_string(),
-            }
-        }
-        // Bad options or an initial policy that does not stabilize: fix the [pi] table.
-        e => SolveError::BadSettings {
-            method: Method::Pi,
-            message: e.to_string(),
-        },
-    }
+fn pi_error(source: crate::policy_iteration::PiError) -> SolveError {
+    SolveError::Pi { source }
+}
+
+/// A run-time failure of policy iteration (exit 1), not an input error (exit 2).
+fn pi_failed(e: &crate::policy_iteration::PiError) -> bool {
+    matches!(
+        e,
+        crate::policy_iteration::PiError::RankDeficient { .. }
+            | crate::policy_iteration::PiError::NoAdmissibleInitialGain { .. }
+    )
 }
 
 fn pi_status(status: &crate::policy_iteration::PiStatus) -> (bool, String) {
@@ -754,9 +793,13 @@ pub fn learner_config(
     seed: u64,
 ) -> Result<LearnerConfig, SolveError> {
     check_keys(problem, method)?;
-    let bad = |e: saddle_core::check::FieldError| SolveError::BadSettings {
-        method,
-        message: format!("field `online.{}`: {}", e.field, e.problem),
+    let bad = |e: saddle_core::check::FieldError| {
+        let field = format!("online.{}", e.field);
+        SolveError::Setting {
+            method,
+            context: None,
+            source: e.renamed(field),
+        }
     };
     let mut base = match method {
         Method::OnlinePaper => LearnerConfig::paper(),
@@ -809,9 +852,17 @@ fn online(problem: &Problem, method: Method, seed: u64) -> Result<Raw, SolveErro
         OnlineStop::Horizon => (Stop::Horizon, "horizon"),
     };
     let run = OnlineRun::new(pb, cfg, &x0)
-        .map_err(|e| bad(format!("learner configuration: {e}")))?
+        .map_err(|source| SolveError::Setting {
+            method,
+            context: Some("learner configuration"),
+            source,
+        })?
         .with_integration(integration)
-        .map_err(|e| bad(format!("integrator: {e}")))?
+        .map_err(|source| SolveError::Setting {
+            method,
+            context: Some("integrator"),
+            source,
+        })?
         .with_stop(stop);
     let report = run.run();
     let d = &report.diagnostics;
