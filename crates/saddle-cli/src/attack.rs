@@ -72,7 +72,7 @@ pub fn run(args: &AttackArgs) -> Result<(), Failure> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(&a.name));
-    crate::run::writable_out(&out)?;
+    let _lock = crate::run::writable_out(&out)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads)
         .build()

@@ -5,8 +5,9 @@
 //! a run that could not be built or flown, an output that failed while being written), 2
 //! usage or input error (bad arguments, an invalid problem or scenario file, a method that
 //! does not apply, an `--out` folder that cannot be written or that holds other outputs,
-//! found before anything flies), 130 a sweep stopped by Ctrl-C (its finished runs are kept
-//! and `--resume` flies the rest).
+//! found before anything flies, or an `--out` folder that another `saddle` is writing into),
+//! 130 a sweep stopped by SIGINT (Ctrl-C) and 143 one stopped by SIGTERM (`scancel`, a
+//! Kubernetes eviction, `kill`): its finished runs are kept and `--resume` flies the rest.
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -88,29 +89,85 @@ pub(crate) enum Failure {
     Input(anyhow::Error),
     /// Exit code 1.
     Runtime(anyhow::Error),
-    /// Exit code 130 (128 + SIGINT, the shell's code for a command stopped by Ctrl-C): the
-    /// message says what was kept and how to go on.
+    /// Exit code 128 + the signal that stopped the sweep (130 for SIGINT, 143 for SIGTERM):
+    /// the message says what was kept and how to go on.
     Interrupted(anyhow::Error),
 }
 
-/// Makes the first Ctrl-C stop a sweep cleanly (no run starts, the runs in flight finish, the
-/// tables are written) and a second one stop the process at once: the journal already holds
-/// every finished run, so nothing is lost but the runs in flight.
-fn cancel_on_ctrl_c() -> saddle_lab::sweep::Cancel {
+/// The signal that stopped a sweep (0: none yet), for its exit code 128 + signal.
+static STOP_SIGNAL: std::sync::atomic::AtomicI32 = std::sync::atomic::AtomicI32::new(0);
+
+/// SIGINT's number (2 on every unix and in Windows' C runtime), the signal of a Ctrl-C.
+const SIGINT: i32 = 2;
+
+/// SIGTERM's number (15 on every unix and in Windows' C runtime).
+const SIGTERM: i32 = 15;
+
+/// The exit code of a sweep stopped by signal `sig`: 128 + its number, the shell's code for
+/// a command ended by it (130 for SIGINT, 143 for SIGTERM), so a scheduler's accounting tells
+/// a stopped task from a failed one.
+fn stop_code(sig: i32) -> u8 {
+    u8::try_from(128 + sig).unwrap_or(u8::MAX)
+}
+
+/// The signal's name for messages.
+fn signal_name(sig: i32) -> &'static str {
+    match sig {
+        SIGINT => "SIGINT (Ctrl-C)",
+        SIGTERM => "SIGTERM",
+        _ => "a signal",
+    }
+}
+
+/// Stops the sweep behind `cancel` on the first signal `sig` (no run starts, the runs in
+/// flight finish, the tables are written) and the process at once on the second: the
+/// journal already holds every finished run, so nothing is lost but the runs in flight.
+fn on_stop_signal(cancel: &saddle_lab::sweep::Cancel, sig: i32) {
+    use std::sync::atomic::Ordering;
+    if cancel.is_cancelled() {
+        eprintln!(
+            "\n{} again: stopping now; the journal keeps every finished run",
+            signal_name(sig)
+        );
+        std::process::exit(i32::from(stop_code(sig)));
+    }
+    STOP_SIGNAL.store(sig, Ordering::SeqCst);
+    cancel.cancel();
+    eprintln!(
+        "\n{}: no new run starts; the runs in flight finish, then the tables are written (a \
+         second signal stops at once)",
+        signal_name(sig)
+    );
+}
+
+/// Makes SIGINT (Ctrl-C) and SIGTERM (what `scancel`, Kubernetes and `kill` send before
+/// SIGKILL) stop a sweep cleanly, each with its own exit code. A thread reads the signals,
+/// so the handler itself only records them.
+#[cfg(unix)]
+fn cancel_on_signals() -> saddle_lab::sweep::Cancel {
     let cancel = saddle_lab::sweep::Cancel::new();
     let flag = cancel.clone();
-    let installed = ctrlc::set_handler(move || {
-        if flag.is_cancelled() {
-            eprintln!("\ninterrupted again: stopping now; the journal keeps every finished run");
-            std::process::exit(130);
-        }
-        flag.cancel();
-        eprintln!(
-            "\ninterrupt: no new run starts; the runs in flight finish, then the tables are \
-             written (Ctrl-C again stops at once)"
-        );
+    let spawned = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]).and_then(|mut signals| {
+        std::thread::Builder::new()
+            .name("signals".into())
+            .spawn(move || {
+                for sig in signals.forever() {
+                    on_stop_signal(&flag, sig);
+                }
+            })
     });
-    if let Err(e) = installed {
+    if let Err(e) = spawned {
+        eprintln!("warning: SIGINT and SIGTERM will stop the sweep at once (no handler: {e})");
+    }
+    cancel
+}
+
+/// Ctrl-C only, where there are no unix signals.
+#[cfg(not(unix))]
+fn cancel_on_signals() -> saddle_lab::sweep::Cancel {
+    let cancel = saddle_lab::sweep::Cancel::new();
+    let flag = cancel.clone();
+    if let Err(e) = ctrlc::set_handler(move || on_stop_signal(&flag, SIGINT)) {
         eprintln!("warning: Ctrl-C will stop the sweep at once (no handler: {e})");
     }
     cancel
@@ -145,7 +202,7 @@ fn main() -> ExitCode {
         Command::Suite(args) => suite_cmd::run(&args),
         Command::Paper(args) => paper::run(&args),
         Command::Run(args) => run::run(&args),
-        Command::Sweep(args) => sweep::sweep(&args, &cancel_on_ctrl_c()),
+        Command::Sweep(args) => sweep::sweep(&args, &cancel_on_signals()),
         Command::Merge(args) => sweep::merge(&args),
         Command::Scenarios(args) => run::scenarios(&args),
         Command::Pretrain(args) => pretrain::run(&args),
@@ -163,14 +220,25 @@ fn main() -> ExitCode {
         }
         Err(Failure::Interrupted(e)) => {
             eprintln!("{e}");
-            ExitCode::from(130)
+            let sig = STOP_SIGNAL.load(std::sync::atomic::Ordering::SeqCst);
+            ExitCode::from(stop_code(if sig == 0 { SIGINT } else { sig }))
         }
     }
 }
 
 #[cfg(test)]
 mod tests {
-    use super::{abbreviated, MAX_MESSAGE_LINE};
+    use super::{abbreviated, stop_code, MAX_MESSAGE_LINE, SIGINT, SIGTERM};
+
+    #[test]
+    fn signal_numbers_and_exit_codes_are_the_platforms() {
+        #[cfg(unix)]
+        assert_eq!(
+            (SIGINT, SIGTERM),
+            (signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM)
+        );
+        assert_eq!((stop_code(SIGINT), stop_code(SIGTERM)), (130, 143));
+    }
 
     #[test]
     fn long_lines_keep_their_head_and_say_what_was_cut() {

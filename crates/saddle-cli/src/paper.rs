@@ -3,6 +3,7 @@
 use crate::Failure;
 use anyhow::anyhow;
 use saddle_lab::paper::{run_paper, PaperConfig, PaperError, ScenarioBackend};
+use saddle_lab::sweep::LockError;
 use std::path::PathBuf;
 
 /// Arguments of `saddle paper`. Every run is a shipped scenario file (`scenarios/paper/`,
@@ -54,6 +55,17 @@ pub fn run(args: &PaperArgs) -> Result<(), Failure> {
         threads: args.threads,
         seed: args.seed,
         attack_budget: (args.attack_budget > 0).then_some(args.attack_budget),
+    };
+    // One writer per folder; a folder that cannot be created is run_paper's to report.
+    let _lock = match crate::run::claim_out(&args.out) {
+        Ok(lock) => Some(lock),
+        Err(e @ LockError::Held { .. }) => {
+            return Err(Failure::Input(anyhow!(
+                "--out {}: {e}; nothing was run: wait for it to end, or give another --out",
+                args.out.display()
+            )))
+        }
+        Err(LockError::Io { .. }) => None,
     };
     let outcome = run_paper(&cfg, &ScenarioBackend, &args.out).map_err(|e| match e {
         PaperError::Output { .. } | PaperError::Scenario(_) => Failure::Input(anyhow!(e)),

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::anyhow;
 use saddle_lab::scenario::fly::{fly_with, Flight, FlightStatus, FlyError, FlyOptions, RunResult};
 use saddle_lab::scenario::{self};
+use saddle_lab::sweep::{FolderLock, LockError};
 use saddle_quad::controllers::learned::Learning;
 
 use crate::Failure;
@@ -72,14 +73,44 @@ fn load_for_run(file: &str, duration: Option<f64>) -> Result<scenario::Scenario,
     Ok(s)
 }
 
-/// `--out` is usable, checked before anything flies (exit 2 otherwise).
-pub(crate) fn writable_out(out: &std::path::Path) -> Result<(), Failure> {
+/// Claims `--out` for this process and checks that it is usable, before anything flies
+/// (exit 2 otherwise): the folder is created, locked against other `saddle` writers (whose
+/// pid and command line the refusal names) and written to once. The lock lasts as long as
+/// the value returned.
+pub(crate) fn writable_out(out: &std::path::Path) -> Result<FolderLock, Failure> {
+    let lock = claim_out(out).map_err(|e| match e {
+        LockError::Held { .. } => Failure::Input(anyhow!(
+            "--out {}: {e}; nothing was flown: wait for it to end, or give another --out",
+            out.display()
+        )),
+        LockError::Io { .. } => Failure::Input(anyhow!(
+            "--out {}: cannot write there ({e}); nothing was flown",
+            out.display()
+        )),
+    })?;
     saddle_lab::output::ensure_writable_dir(out).map_err(|e| {
         Failure::Input(anyhow!(
             "--out {}: cannot write there ({e}); nothing was flown",
             out.display()
         ))
-    })
+    })?;
+    Ok(lock)
+}
+
+/// Takes the lock of `out` in this process's name (its pid and command line), warning when
+/// the file system has no locks.
+pub(crate) fn claim_out(out: &std::path::Path) -> Result<FolderLock, LockError> {
+    let command: Vec<String> = std::env::args().collect();
+    let holder = format!("pid {}: {}", std::process::id(), command.join(" "));
+    let lock = FolderLock::acquire(out, &holder)?;
+    if let Some(e) = lock.unsupported() {
+        eprintln!(
+            "warning: {}: cannot lock the folder ({e}); another writer into it would not be \
+             refused",
+            out.display()
+        );
+    }
+    Ok(lock)
 }
 
 fn fly_failure(e: FlyError) -> Failure {
@@ -109,7 +140,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(&s.name));
-    writable_out(&out)?;
+    let _lock = writable_out(&out)?;
     let opts = FlyOptions {
         timing: args.timing,
     };

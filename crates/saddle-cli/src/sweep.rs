@@ -8,8 +8,8 @@ use std::sync::Mutex;
 use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use saddle_lab::sweep::{
-    self, folder, Cancel, FlightRunner, FolderState, JournalWriter, Manifest, RunContext, RunOne,
-    RunStatus, Shard, ShardRequest, SweepError, SweepInfo, TableFormat,
+    self, folder, Cancel, FlightRunner, FolderState, JournalWriter, LockError, Manifest,
+    RunContext, RunOne, RunStatus, Shard, ShardRequest, SweepError, SweepInfo, TableFormat,
 };
 
 use crate::Failure;
@@ -230,7 +230,7 @@ pub fn sweep(args: &SweepArgs, cancel: &Cancel) -> Result<(), Failure> {
             None => base,
         }
     });
-    crate::run::writable_out(&out)?;
+    let _lock = crate::run::writable_out(&out)?;
     let spec = saddle_lab::sweep::SweepSpec::of(&s)
         .map_err(|e| Failure::Input(anyhow!(e)))?
         .unwrap_or_default();
@@ -409,6 +409,10 @@ pub fn merge(args: &MergeArgs) -> Result<(), Failure> {
             d.display()
         )));
     }
+    let _lock = crate::run::claim_out(&out).map_err(|e| match e {
+        e @ LockError::Held { .. } => Failure::Input(anyhow!("--out {}: {e}", out.display())),
+        e @ LockError::Io { .. } => Failure::Runtime(anyhow!("--out {}: {e}", out.display())),
+    })?;
     let report = sweep::merge(&args.dirs, &out).map_err(|e| match e {
         SweepError::Io { .. } => Failure::Runtime(anyhow!(e)),
         other => Failure::Input(anyhow!(other)),

@@ -1,7 +1,7 @@
-//! Sweeps survive interruption: a sweep killed (SIGKILL) or interrupted (SIGINT) at any
+//! Sweeps survive interruption: a sweep killed (SIGKILL) or stopped (SIGINT, SIGTERM) at any
 //! point resumes to exactly the tables and logs of an uninterrupted sweep; a folder of
-//! another sweep is refused unless `--force`; a merge of unfinished shards names the missing
-//! runs. Kill points are chosen by watching the journal fill, never by sleeping.
+//! another sweep is refused unless `--force`, and a folder another process is writing into
+//! is refused outright; a merge of unfinished shards names the missing runs. Kill points are chosen by watching the journal fill, never by sleeping.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -90,9 +90,10 @@ fn wait_for(child: &mut Child, out: &Path, k: usize) {
     }
 }
 
-fn sigint(child: &Child) {
+/// Sends `signal` (`INT`, `TERM`, `STOP`, ...) to the child.
+fn signal(child: &Child, signal: &str) {
     let s = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([&format!("-{signal}"), &child.id().to_string()])
         .status()
         .unwrap();
     assert!(s.success());
@@ -184,19 +185,25 @@ fn a_sweep_killed_at_any_point_resumes_to_the_uninterrupted_tables() {
     }
 }
 
-#[test]
-fn ctrl_c_finishes_the_runs_in_flight_writes_the_tables_and_exits_130() {
-    let d = tmp("sigint");
+/// Stops a sweep with `sig` once two runs are in its journal and checks the clean stop: exit
+/// code `code`, a message naming the signal and `--resume`, tables holding exactly the
+/// finished runs as the whole sweep has them; then `--resume` ends in the uninterrupted
+/// sweep's bytes.
+fn stopped_by_signal_resumes(sig: &str, code: i32, named: &str) {
+    let d = tmp(&format!("sig{sig}"));
     let reference = reference(&d);
     let out = d.join("int");
     let args = ["sweep", "dur.toml", "--out", "int", "--threads", "2"];
     let mut child = spawn(&args, &d);
     wait_for(&mut child, &out, 2);
-    sigint(&child);
+    signal(&child, sig);
     let o = child.wait_with_output().unwrap();
-    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    assert_eq!(o.status.code(), Some(code), "{}", stderr(&o));
     let e = stderr(&o);
-    assert!(e.contains("interrupted") && e.contains("--resume"), "{e}");
+    assert!(
+        e.contains(named) && e.contains("interrupted") && e.contains("--resume"),
+        "{e}"
+    );
     // The tables hold exactly the finished runs, in index order, each as the whole sweep has
     // it; every one has its whole log.
     let held = journal_rows(&out);
@@ -218,6 +225,60 @@ fn ctrl_c_finishes_the_runs_in_flight_writes_the_tables_and_exits_130() {
     }
     let m: serde_json::Value = serde_json::from_slice(&read(&out.join("sweep.json"))).unwrap();
     assert_eq!(m["indices"].as_array().unwrap().len(), held);
+    let o = saddle(&[&args[..], &["--resume"]].concat(), &d);
+    ok(&o);
+    assert_same_sweep(&reference, &out);
+}
+
+#[test]
+fn ctrl_c_finishes_the_runs_in_flight_writes_the_tables_and_exits_130() {
+    stopped_by_signal_resumes("INT", 130, "SIGINT");
+}
+
+/// What `scancel`, a job's time limit or a Kubernetes eviction sends before SIGKILL.
+#[test]
+fn sigterm_finishes_the_runs_in_flight_writes_the_tables_and_exits_143() {
+    stopped_by_signal_resumes("TERM", 143, "SIGTERM");
+}
+
+/// A second writer into a folder being written is refused before it changes anything, naming
+/// the folder and the holder's pid; the lock dies with a SIGKILLed holder, so `--resume`
+/// then finishes the sweep to the uninterrupted bytes.
+#[test]
+fn a_second_writer_is_refused_and_a_killed_writer_does_not_block_the_resume() {
+    let d = tmp("lock");
+    let reference = reference(&d);
+    let out = d.join("busy");
+    let args = ["sweep", "dur.toml", "--out", "busy", "--threads", "1"];
+    let mut first = spawn(&args, &d);
+    wait_for(&mut first, &out, 1);
+    // Stopped (SIGSTOP), the first writer holds the folder for as long as the checks take.
+    signal(&first, "STOP");
+    let held = journal_rows(&out);
+    let pid = format!("pid {}", first.id());
+    for second in [
+        &args[..],
+        &[&args[..], &["--resume"]].concat(),
+        &[&args[..], &["--force"]].concat(),
+        &["run", "dur.toml", "--out", "busy"],
+        &["paper", "--out", "busy"],
+        &["merge", "ref", "--out", "busy"],
+    ] {
+        let o = saddle(second, &d);
+        assert_eq!(o.status.code(), Some(2), "{second:?}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(
+            e.contains("another saddle process is writing into busy")
+                && e.contains(&pid)
+                && e.contains("saddle sweep dur.toml --out busy"),
+            "{second:?}: {e}"
+        );
+    }
+    // Nothing of the refused writers reached the folder.
+    assert_eq!(journal_rows(&out), held);
+    assert!(!out.join("result.json").exists() && !out.join("summary.json").exists());
+    first.kill().unwrap();
+    first.wait().unwrap();
     let o = saddle(&[&args[..], &["--resume"]].concat(), &d);
     ok(&o);
     assert_same_sweep(&reference, &out);

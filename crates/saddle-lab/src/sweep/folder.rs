@@ -8,6 +8,7 @@
 use std::path::{Path, PathBuf};
 
 use super::journal::{self, Contents};
+use super::lock::LOCK_FILE;
 use super::table::{read_manifest, Manifest, SweepError};
 use crate::output::TEMP_MARKER;
 
@@ -23,8 +24,8 @@ pub const OUTPUT_FILES: [&str; 5] = [
 /// What an output folder holds.
 #[derive(Debug)]
 pub enum FolderState {
-    /// Nothing: the folder is missing or empty (a temporary file of a killed writer does not
-    /// count).
+    /// Nothing: the folder is missing or empty (a temporary file of a killed writer, and the
+    /// folder's lock file, do not count).
     Empty,
     /// A sweep's outputs.
     Sweep {
@@ -70,7 +71,8 @@ pub fn inspect(dir: &Path) -> Result<FolderState, SweepError> {
     let mut names = Vec::new();
     for e in entries {
         let name = e.map_err(io)?.file_name().to_string_lossy().into_owned();
-        if !(name.starts_with('.') && name.contains(TEMP_MARKER)) {
+        let temporary = name.starts_with('.') && name.contains(TEMP_MARKER);
+        if !temporary && name != LOCK_FILE {
             names.push(name);
         }
     }

@@ -24,11 +24,12 @@
 //! appended to a journal as it finishes ([`journal`]), and the ordered tables are written
 //! from the journal at the end, so a sweep stopped at any point resumes with the runs that
 //! are missing and ends with the tables an uninterrupted sweep writes ([`folder`] tells what
-//! an output folder holds).
+//! an output folder holds). One process at a time writes into a folder ([`lock`]).
 
 pub mod columns;
 pub mod folder;
 pub mod journal;
+pub mod lock;
 #[cfg(feature = "parquet")]
 pub mod parquet_table;
 pub mod runner;
@@ -37,6 +38,7 @@ pub mod table;
 
 pub use folder::{FolderState, OUTPUT_FILES};
 pub use journal::{Entry, JournalWriter, JOURNAL_FILE};
+pub use lock::{FolderLock, LockError, LOCK_FILE};
 pub use runner::{
     run_all, run_until, Cancel, FlightRunner, RunContext, RunOne, RunOutcome, RunRecord, RunStatus,
 };
