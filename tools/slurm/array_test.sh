@@ -9,8 +9,8 @@
 #
 # Usage: tools/slurm/array_test.sh [SADDLE_BINARY]   (default: `saddle` on PATH)
 #
-# It installs Debian's `slurmctld slurmd slurm-client munge` when they are missing (root and
-# apt-get needed) and runs munged, slurmctld and slurmd from a temporary folder with their own
+# It installs Debian's `slurm-wlm` (slurmctld, slurmd, slurm-client) and `munge` when they are
+# missing (root and apt-get needed) and runs munged, slurmctld and slurmd from a temporary folder with their own
 # key, socket, ports, state and logs; nothing under /etc is changed, and every daemon it
 # started is stopped on exit, however it exits.
 #
@@ -44,10 +44,10 @@ have_slurm() {
 if ! have_slurm; then
     [ "$(id -u)" = 0 ] || skip "slurm-wlm and munge are not installed and this is not root"
     command -v apt-get >/dev/null || skip "slurm-wlm and munge are not installed and there is no apt-get"
-    say "installing slurmctld slurmd slurm-client munge from Debian's packages"
+    say "installing slurm-wlm (slurmctld, slurmd, slurm-client) and munge from Debian's packages"
     export DEBIAN_FRONTEND=noninteractive
     apt_opts=(-y -qq -o DPkg::Lock::Timeout=120 --no-install-recommends)
-    if ! { apt-get update -qq && apt-get install "${apt_opts[@]}" slurmctld slurmd slurm-client munge; } \
+    if ! { apt-get update -qq && apt-get install "${apt_opts[@]}" slurm-wlm munge; } \
         >/tmp/saddle-slurm-apt.log 2>&1; then
         tail -5 /tmp/saddle-slurm-apt.log >&2
         skip "apt-get could not install slurm-wlm and munge (log: /tmp/saddle-slurm-apt.log)"
@@ -70,8 +70,10 @@ cleanup() {
         scancel "$job" 2>/dev/null
         for _ in $(seq 100); do squeue -h 2>/dev/null | grep -q . || break; sleep 0.1; done
     fi
-    for p in "${pids[@]}"; do kill "$p" 2>/dev/null; done
-    for p in "${pids[@]}"; do
+    # slurmd, slurmctld, munged: the reverse of their start.
+    for ((i = ${#pids[@]} - 1; i >= 0; i--)); do
+        p=${pids[i]}
+        kill "$p" 2>/dev/null
         for _ in $(seq 50); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
         kill -9 "$p" 2>/dev/null
     done
