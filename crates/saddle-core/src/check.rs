@@ -134,6 +134,27 @@ pub fn positive(field: &str, v: Real) -> Result<Real, FieldError> {
     }
 }
 
+/// `Ok(v)` if `v` is finite and either zero or a normal number: for the entries of weights
+/// and matrices, where 0 means something but a subnormal (below 2.2e-308) means nothing and
+/// stalls what factorises it (an SVD of `1e-320 I` never converges).
+pub fn finite_normal(field: &str, v: Real) -> Result<Real, FieldError> {
+    if v == 0.0 || v.is_normal() {
+        Ok(v)
+    } else if v.is_finite() {
+        Err(FieldError::new(String::from(field), Problem::Subnormal(v)))
+    } else {
+        Err(FieldError::new(String::from(field), Problem::NotFinite(v)))
+    }
+}
+
+/// [`finite_normal`] of every entry; the error names the entry, `field[i]`.
+pub fn finite_normal_all(field: &str, xs: &[Real]) -> Result<(), FieldError> {
+    for (i, &x) in xs.iter().enumerate() {
+        finite_normal("", x).map_err(|e| e.renamed(alloc::format!("{field}[{i}]")))?;
+    }
+    Ok(())
+}
+
 /// `Ok(v)` if `v` is finite and `>= 0`.
 pub fn non_negative(field: &str, v: Real) -> Result<Real, FieldError> {
     if v.is_finite() && v >= 0.0 {
@@ -219,6 +240,17 @@ mod tests {
         let e = positive("mass", 1e-320).unwrap_err();
         assert!(matches!(e.problem, Problem::Subnormal(_)));
         assert_eq!(positive("mass", Real::MIN_POSITIVE), Ok(Real::MIN_POSITIVE));
+        for ok in [0.0, -0.0, -3.0, Real::MIN_POSITIVE, 1e300] {
+            assert_eq!(finite_normal("q", ok), Ok(ok));
+        }
+        let e = finite_normal("q", -1e-320).unwrap_err();
+        assert!(matches!(e.problem, Problem::Subnormal(_)));
+        assert!(matches!(
+            finite_normal("q", Real::NAN).unwrap_err().problem,
+            Problem::NotFinite(_)
+        ));
+        let e = finite_normal_all("r", &[1.0, 0.0, 5e-324]).unwrap_err();
+        assert_eq!(e.field, "r[2]");
         assert_eq!(non_negative("drag", 0.0), Ok(0.0));
         assert!(non_negative("drag", -1e-300).is_err());
         assert!(non_negative("drag", Real::INFINITY).is_err());

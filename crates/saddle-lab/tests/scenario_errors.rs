@@ -278,6 +278,20 @@ fn out_of_range_values_name_the_field() {
 #[test]
 fn weights_must_be_symmetric_positive_definite_and_sized() {
     use ErrorKind::Invalid as I;
+    // A subnormal weight is positive definite to Cholesky, and the H-infinity baseline's SVD
+    // of it never returned; it is refused at its entry.
+    check(
+        "[controller]\nkind = \"hinf\"\nq = 1e-320",
+        "controller.q",
+        I,
+        "normal number",
+    );
+    check(
+        "[controller]\nr = [1.0, 1e-310, 1.0, 1.0]",
+        "controller.r[1]",
+        I,
+        "normal number",
+    );
     check(
         "[controller]\nq = 0.0",
         "controller.q",

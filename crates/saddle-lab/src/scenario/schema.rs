@@ -366,7 +366,8 @@ pub enum WeightSpec {
 }
 
 impl WeightSpec {
-    /// The matrix of size `n`, checked symmetric positive definite (Cholesky), naming `field`.
+    /// The matrix of size `n`, checked symmetric positive definite (Cholesky), naming `field`;
+    /// each entry finite and zero or a normal number ([`check::finite_normal`]).
     pub fn matrix(
         &self,
         n: usize,
@@ -375,7 +376,7 @@ impl WeightSpec {
     ) -> Result<nalgebra::DMatrix<f64>, ScenarioError> {
         let m = match self {
             WeightSpec::Scalar(s) => {
-                finite(origin, field, *s)?;
+                check::finite_normal(field, *s).map_err(|e| ScenarioError::field(origin, e))?;
                 nalgebra::DMatrix::identity(n, n) * *s
             }
             WeightSpec::Diagonal(d) => {
@@ -386,7 +387,7 @@ impl WeightSpec {
                         format!("a diagonal needs {n} entries, got {}", d.len()),
                     ));
                 }
-                finite_all(origin, field, d)?;
+                check::finite_normal_all(field, d).map_err(|e| ScenarioError::field(origin, e))?;
                 nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(d))
             }
             WeightSpec::Full(rows) => {
@@ -398,7 +399,8 @@ impl WeightSpec {
                     ));
                 }
                 for (i, r) in rows.iter().enumerate() {
-                    finite_all(origin, &format!("{field}[{i}]"), r)?;
+                    check::finite_normal_all(&format!("{field}[{i}]"), r)
+                        .map_err(|e| ScenarioError::field(origin, e))?;
                 }
                 nalgebra::DMatrix::from_fn(n, n, |i, j| rows[i][j])
             }
