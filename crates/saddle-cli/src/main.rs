@@ -5,7 +5,8 @@
 //! a run that could not be built or flown, an output that failed while being written), 2
 //! usage or input error (bad arguments, an invalid problem or scenario file, a method that
 //! does not apply, an `--out` folder that cannot be written or that holds other outputs,
-//! found before anything flies, or an `--out` folder that another `saddle` is writing into),
+//! found before anything flies, an `--out` folder that another `saddle` is writing into, or
+//! a request whose estimated memory or time is above `--max-memory` or `--max-time`),
 //! 130 a sweep stopped by SIGINT (Ctrl-C) and 143 one stopped by SIGTERM (`scancel`, a
 //! Kubernetes eviction, `kill`): its finished runs are kept and `--resume` flies the rest.
 
