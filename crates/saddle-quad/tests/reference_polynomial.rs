@@ -541,3 +541,48 @@ proptest! {
         check_conditions(&p, &w, smooth);
     }
 }
+
+/// Two thousand waypoints (a long survey path): the knot system of 16 000 unknowns is banded,
+/// so it is solved directly instead of by a dense LU of 2 GB. The spline meets every
+/// waypoint to 1e-9 of the data scale (the construction accepts 1e-8) and is C⁶ at every
+/// knot (the segment derivatives at each knot agree to 1e-6 of their scale).
+#[test]
+fn thousands_of_waypoints_fit_by_the_banded_solve() {
+    let w: Vec<Waypoint> = (0..2000)
+        .map(|i| {
+            let t = i as f64 * 0.7 + 0.2 * ((i * 7) % 3) as f64;
+            let s = i as f64 * 0.37;
+            wp(
+                t,
+                5.0 * s.cos(),
+                5.0 * (1.3 * s).sin(),
+                -2.0 - 0.5 * s.sin(),
+                0.1 * s,
+            )
+        })
+        .collect();
+    let p = PolynomialTrajectory::new(&w, Smoothness::MinimumSnap).unwrap();
+    assert_eq!(p.segments(), 1999);
+    for (i, wi) in w.iter().enumerate() {
+        for axis in 0..4 {
+            let seg = i.min(1998);
+            let local = if i == 1999 { 1.0 } else { 0.0 };
+            let got = p.segment_derivative(seg, axis, 0, local).unwrap();
+            assert!(
+                (got - value(wi, axis)).abs() < 1e-9 * 6.0,
+                "waypoint {i} axis {axis}"
+            );
+        }
+    }
+    for knot in [1, 500, 1337, 1998] {
+        for order in 1..=6 {
+            let left = p.segment_derivative(knot - 1, 0, order, 1.0).unwrap();
+            let right = p.segment_derivative(knot, 0, order, 0.0).unwrap();
+            let scale = left.abs().max(right.abs()).max(1.0);
+            assert!(
+                (left - right).abs() < 1e-6 * scale,
+                "knot {knot}, order {order}: {left} vs {right}"
+            );
+        }
+    }
+}

@@ -36,6 +36,7 @@
 //! assert_eq!(f.yaw, core::f64::consts::FRAC_PI_8);
 //! ```
 
+mod band;
 mod circle;
 mod error;
 mod figure_eight;

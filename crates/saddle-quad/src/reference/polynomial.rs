@@ -7,8 +7,9 @@
 //! interior knot (the Euler-Lagrange equation `y^(2k) = 0` on each segment, with the natural
 //! conditions at the free interior derivatives; de Boor, *A Practical Guide to Splines*,
 //! ch. XIII). So minimum snap is a degree-7 spline, `C^6` at the knots; minimum jerk a
-//! degree-5 spline, `C^4`. The 2k coefficients of each segment are found by one dense LU
-//! solve at construction (all four outputs share the matrix); evaluation is allocation-free.
+//! degree-5 spline, `C^4`. The 2k coefficients of each segment are found by one banded LU
+//! solve at construction (all four outputs share the matrix; ordered knot by knot, each
+//! condition couples two neighbouring segments); evaluation is allocation-free.
 //!
 //! Outside `[t_first, t_last]` the trajectory holds the end waypoint at rest.
 //!
@@ -16,12 +17,14 @@
 //! durations to the 6th power. Ratios up to ~1e3 build fine; beyond, construction returns
 //! [`ReferenceError::SingularKnots`] rather than a trajectory that misses its waypoints
 //! (accepted only with a backward error below 1e-10 and the waypoints met to 1e-8 of the data
-//! scale). Dense LU: cost `O((2kn)³)`, about 1.3 ms for 20 minimum-snap segments.
+//! scale). Banded LU with partial pivoting: cost linear in the number of segments.
 
+use super::band::Band;
 use super::{FlatOutput, FlatReference, ReferenceError};
+use alloc::vec;
 use alloc::vec::Vec;
 use saddle_core::check::{finite, finite_all, FieldError};
-use saddle_core::math::{DMatrix, Real, Vector3};
+use saddle_core::math::{Real, Vector3};
 
 /// Largest number of coefficients per segment (degree 7).
 const MAX_COEFFS: usize = 8;
@@ -130,7 +133,7 @@ fn falling(j: usize, r: usize) -> Real {
 
 impl PolynomialTrajectory {
     /// Builds the trajectory through `waypoints` (at least 2, strictly increasing times,
-    /// finite values). Allocates; solves one `2kn x 2kn` dense system for `n` segments.
+    /// finite values). Allocates; solves one banded `2kn x 2kn` system for `n` segments.
     pub fn new(waypoints: &[Waypoint], smoothness: Smoothness) -> Result<Self, ReferenceError> {
         validate_waypoints(waypoints)?;
         let k = smoothness.minimised_derivative();
@@ -142,71 +145,87 @@ impl PolynomialTrajectory {
             .map(|w| w[1].time - w[0].time)
             .collect();
 
-        let mut a = DMatrix::<Real>::zeros(size, size);
-        let mut b = DMatrix::<Real>::zeros(size, AXES);
+        // The conditions, knot by knot, so that each row couples at most two neighbouring
+        // segments and the matrix is banded: at each knot the interpolation of the segment
+        // ending there, the continuity rows, the interpolation of the segment starting there;
+        // at the ends, the rest conditions.
         let values = |w: &Waypoint| [w.position.x, w.position.y, w.position.z, w.yaw];
-        let mut row = 0;
-        // Interpolation: each segment starts and ends at its waypoints.
-        for i in 0..n {
-            a[(row, i * nc)] = 1.0;
-            for (ax, v) in values(&waypoints[i]).iter().enumerate() {
-                b[(row, ax)] = *v;
-            }
-            row += 1;
-            for j in 0..nc {
-                a[(row, i * nc + j)] = 1.0;
-            }
-            for (ax, v) in values(&waypoints[i + 1]).iter().enumerate() {
-                b[(row, ax)] = *v;
-            }
-            row += 1;
-        }
-        // Continuity of derivatives 1 .. 2k-2 at interior knots. In local time,
-        // y_i^(r)(1) / h_{i-1}^r = y_{i}^(r)(0) / h_i^r; multiplied through by h_{i-1}^r.
-        for i in 1..n {
-            let ratio = h[i - 1] / h[i];
-            for r in 1..=smoothness.continuity() {
-                for j in r..nc {
-                    a[(row, (i - 1) * nc + j)] = falling(j, r);
-                }
-                a[(row, i * nc + r)] -= falling(r, r) * libm::pow(ratio, r as Real);
-                normalise_row(&mut a, row);
-                row += 1;
-            }
-        }
+        let mut rows: Vec<Row> = Vec::with_capacity(size);
+        let start_of = |i: usize| Row::interpolation(vec![(i * nc, 1.0)], values(&waypoints[i]));
+        let end_of = |i: usize| {
+            Row::interpolation(
+                (0..nc).map(|j| (i * nc + j, 1.0)).collect(),
+                values(&waypoints[i + 1]),
+            )
+        };
+        rows.push(start_of(0));
         // Rest at both ends: derivatives 1 .. k-1 vanish (the scale 1/h^r drops out).
         for r in 1..k {
-            a[(row, r)] = falling(r, r);
-            row += 1;
-            for j in r..nc {
-                a[(row, (n - 1) * nc + j)] = falling(j, r);
-            }
-            row += 1;
+            rows.push(Row::condition(vec![(r, falling(r, r))]));
         }
-        debug_assert_eq!(row, size);
+        for i in 1..n {
+            rows.push(end_of(i - 1));
+            // Continuity of derivatives 1 .. 2k-2 at knot i. In local time,
+            // y_{i-1}^(r)(1) / h_{i-1}^r = y_i^(r)(0) / h_i^r; multiplied through by
+            // h_{i-1}^r and scaled to unit max-norm for conditioning.
+            let ratio = h[i - 1] / h[i];
+            for r in 1..=smoothness.continuity() {
+                let mut entries: Vec<(usize, Real)> =
+                    (r..nc).map(|j| ((i - 1) * nc + j, falling(j, r))).collect();
+                entries.push((i * nc + r, -falling(r, r) * libm::pow(ratio, r as Real)));
+                rows.push(Row::condition(entries).normalised());
+            }
+            rows.push(start_of(i));
+        }
+        rows.push(end_of(n - 1));
+        for r in 1..k {
+            rows.push(Row::condition(
+                (r..nc).map(|j| ((n - 1) * nc + j, falling(j, r))).collect(),
+            ));
+        }
+        debug_assert_eq!(rows.len(), size);
+
+        let (mut kl, mut ku) = (0, 0);
+        for (i, row) in rows.iter().enumerate() {
+            for &(j, _) in &row.entries {
+                kl = kl.max(i.saturating_sub(j));
+                ku = ku.max(j.saturating_sub(i));
+            }
+        }
+        let mut a = Band::zeros(size, kl, ku);
+        let mut b = vec![0.0; size * AXES];
+        for (i, row) in rows.iter().enumerate() {
+            for &(j, v) in &row.entries {
+                a.set(i, j, v);
+            }
+            b[i * AXES..(i + 1) * AXES].copy_from_slice(&row.rhs);
+        }
 
         let singular = || {
             let shortest = h.iter().copied().fold(Real::INFINITY, Real::min);
             let longest = h.iter().copied().fold(0.0, Real::max);
             ReferenceError::SingularKnots { shortest, longest }
         };
-        let x = a.clone().lu().solve(&b).ok_or_else(singular)?;
+        let x = a.solve(&b, AXES).ok_or_else(singular)?;
         // A numerically singular LU can still return garbage: accept the solve only if its
         // normwise backward error |A x - b| / (|A| |x| + |b|) (infinity norms) is at the
         // level of a backward-stable LU (~n ε, 1e-13 for 50 segments); 1e-10 leaves margin.
-        // Besides, the waypoints must be met in data units (rows 0 .. 2n are the
-        // interpolation conditions): 1e-8 of the data scale. A small backward error alone
-        // does not ensure it when the coefficients are huge: segment durations differing by
-        // ~1e4 make the exact minimum-snap coefficients grow like that ratio to the 6th power.
-        let r = &a * &x - &b;
-        let a_norm = (0..size)
-            .map(|i| a.row(i).iter().map(|v| v.abs()).sum::<Real>())
+        // Besides, the waypoints must be met in data units (the interpolation rows): 1e-8 of
+        // the data scale. A small backward error alone does not ensure it when the
+        // coefficients are huge: segment durations differing by ~1e4 make the exact
+        // minimum-snap coefficients grow like that ratio to the 6th power.
+        let amax = |v: &[Real]| v.iter().fold(0.0, |m: Real, x| m.max(x.abs()));
+        let r = a.residual(&x, &b, AXES);
+        let backward = amax(&r) / (a.norm_inf() * amax(&x) + amax(&b)).max(Real::MIN_POSITIVE);
+        let interpolation = rows
+            .iter()
+            .enumerate()
+            .filter(|(_, row)| row.interpolation)
+            .map(|(i, _)| amax(&r[i * AXES..(i + 1) * AXES]))
             .fold(0.0, Real::max);
-        let backward = r.amax() / (a_norm * x.amax() + b.amax()).max(Real::MIN_POSITIVE);
-        let interpolation = r.rows(0, 2 * n).amax();
         if !x.iter().all(|v| v.is_finite())
             || backward > 1e-10
-            || interpolation > 1e-8 * (1.0 + b.amax())
+            || interpolation > 1e-8 * (1.0 + amax(&b))
         {
             return Err(singular());
         }
@@ -216,7 +235,7 @@ impl PolynomialTrajectory {
             let mut seg = [[0.0; MAX_COEFFS]; AXES];
             for (ax, c) in seg.iter_mut().enumerate() {
                 for (j, cj) in c.iter_mut().take(nc).enumerate() {
-                    *cj = x[(i * nc + j, ax)];
+                    *cj = x[(i * nc + j) * AXES + ax];
                 }
             }
             coeffs.push(seg);
@@ -329,11 +348,41 @@ fn inv_pow(h: Real, r: usize) -> Real {
     p
 }
 
-/// Scales a row to unit max-norm (its right-hand side is zero), for conditioning.
-fn normalise_row(a: &mut DMatrix<Real>, row: usize) {
-    let m = a.row(row).amax();
-    if m > 0.0 {
-        a.row_mut(row).scale_mut(1.0 / m);
+/// One condition on the coefficients: its non-zero entries, its right-hand side for the four
+/// outputs, and whether it makes a segment meet a waypoint.
+struct Row {
+    entries: Vec<(usize, Real)>,
+    rhs: [Real; AXES],
+    interpolation: bool,
+}
+
+impl Row {
+    fn interpolation(entries: Vec<(usize, Real)>, rhs: [Real; AXES]) -> Self {
+        Self {
+            entries,
+            rhs,
+            interpolation: true,
+        }
+    }
+
+    /// A homogeneous condition (continuity or rest).
+    fn condition(entries: Vec<(usize, Real)>) -> Self {
+        Self {
+            entries,
+            rhs: [0.0; AXES],
+            interpolation: false,
+        }
+    }
+
+    /// Scaled to unit max-norm (its right-hand side is zero), for conditioning.
+    fn normalised(mut self) -> Self {
+        let m = self.entries.iter().fold(0.0, |m: Real, e| m.max(e.1.abs()));
+        if m > 0.0 {
+            for e in &mut self.entries {
+                e.1 /= m;
+            }
+        }
+        self
     }
 }
 
