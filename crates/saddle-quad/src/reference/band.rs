@@ -3,8 +3,8 @@
 //!
 //! The knot conditions of a piecewise polynomial couple each segment only with its
 //! neighbours, so ordered knot by knot their matrix is banded with a bandwidth of a few
-//! segments' coefficients, whatever the number of waypoints. A dense LU of it costs
-//! `O(N³)` (seconds for a few hundred waypoints, minutes for thousands); this is LAPACK's
+//! segments' coefficients, whatever the number of waypoints. A dense LU of it costs `O(N³)`
+//! work and `N²` storage (2 GB for 2000 minimum-snap waypoints); this is LAPACK's
 //! `gbsv` scheme (Golub and Van Loan, *Matrix Computations*, 4th ed., §4.3.5): row
 //! interchanges within the `kl` rows below the pivot widen the upper band to `kl + ku`.
 
