@@ -299,3 +299,30 @@ fn the_keys_cover_the_schema() {
         );
     }
 }
+
+/// Cases the search found, kept: each once hung the process.
+#[test]
+fn the_cases_that_hung_end() {
+    let keys = numeric_keys();
+    let at = |name: &str| keys.iter().position(|(k, _)| k == name).expect("a key");
+    let value = |v: &str| VALUES.iter().position(|x| *x == v).expect("a value");
+    let one = |key: &str, v: &str| Edit {
+        key: at(key),
+        value: value(v),
+        element: None,
+        len: 1,
+    };
+    // The learner's schedule added 1e-300 to 0.4 forever: it flies.
+    let text = scenario_text(
+        0,
+        &[one("controller.learner.stack.period", "1e-300")],
+        &keys,
+    );
+    assert!(matches!(case(text), Ok(Outcome::Flown)));
+    // 2e297 plant steps per control period: over the time limit, refused before it flies.
+    let text = scenario_text(1, &[one("sim.plant_step", "1e-300")], &keys);
+    assert!(matches!(case(text), Ok(Outcome::OverLimit)));
+    // A subnormal weight stalled the H-infinity gain's SVD: refused at its key.
+    let text = scenario_text(2, &[one("controller.q", "1e-320")], &keys);
+    assert!(matches!(case(text), Ok(Outcome::Refused)));
+}
