@@ -130,8 +130,9 @@ pub struct Solution {
     pub hji_residual: f64,
     /// Whether the method reports convergence.
     pub converged: bool,
-    /// Status text (`converged`, `not converged: ...`, `diverged at t = ...: ...`).
-    pub status: String,
+    /// How the method ended; written as its status line (`converged`, `not converged: ...`,
+    /// `diverged at t = ...: ...`).
+    pub status: SolveStatus,
     /// Iterations (riccati: Newton steps; pi: outer iterations), when meaningful.
     pub iterations: Option<usize>,
     /// Seed (online methods).
@@ -158,6 +159,114 @@ pub struct Solution {
     /// initial_gain`), or found and checked admissible: `zero` (the open loop), `lqr`,
     /// `central_hinf` (`policy_iteration::admissible`).
     pub initial_policy: Option<&'static str>,
+}
+
+/// How a solve ended: typed, so a caller matches on it; written (`Display`, and as a string in
+/// `--json`) as the status line `saddle solve` prints.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SolveStatus {
+    /// The method's own convergence test passed.
+    Converged,
+    /// The online learner ran to its horizon without settling.
+    NotConverged {
+        /// The stack's HJI residual at the end.
+        hji_residual: f64,
+        /// The relative weight change over the last criteria window.
+        weight_change: f64,
+    },
+    /// The synchronous actor-critic ran to its horizon without settling or agreeing.
+    SyncNotConverged {
+        /// The relative critic change over the last probing window.
+        critic_change: f64,
+        /// That window, s.
+        window: f64,
+        /// The relative gap between the actor's and the critic's weights.
+        actor_gap: f64,
+    },
+    /// Policy iteration reached its iteration limit.
+    IterationLimit {
+        /// The last change of the value.
+        last_change: f64,
+    },
+    /// Policy iteration lost closed-loop stability.
+    LostStability {
+        /// Outer iteration.
+        outer: usize,
+        /// Inner iteration.
+        inner: usize,
+        /// The diagnostic that failed (the horizon test's value).
+        diagnostic: f64,
+    },
+    /// An online method blew up at time `t`.
+    Diverged {
+        /// Time, s.
+        t: f64,
+        /// Why.
+        reason: Divergence,
+    },
+}
+
+/// Why an online method diverged, in its learner's own terms.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Divergence {
+    /// The online learner of Algorithm 2.
+    Learner(saddle_core::learner::DivergenceReason),
+    /// The synchronous actor-critic.
+    Sync(saddle_core::synchronous::SyncDivergence),
+}
+
+impl SolveStatus {
+    /// Whether the method reports convergence.
+    pub fn is_converged(&self) -> bool {
+        matches!(self, Self::Converged)
+    }
+}
+
+impl std::fmt::Display for SolveStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Converged => write!(f, "converged"),
+            Self::NotConverged {
+                hji_residual,
+                weight_change,
+            } => write!(
+                f,
+                "not converged: HJI residual {hji_residual:.3e}, weight change \
+                 {weight_change:.3e} over the last window"
+            ),
+            Self::SyncNotConverged {
+                critic_change,
+                window,
+                actor_gap,
+            } => write!(
+                f,
+                "not converged: critic change {critic_change:.3e} over the last {window} s of \
+                 probing, actor-critic gap {actor_gap:.3e}"
+            ),
+            Self::IterationLimit { last_change } => write!(
+                f,
+                "not converged: iteration limit (last change {last_change:.3e})"
+            ),
+            Self::LostStability {
+                outer,
+                inner,
+                diagnostic,
+            } => write!(
+                f,
+                "lost stability at outer {outer}, inner {inner} (diagnostic {diagnostic:.3e})"
+            ),
+            Self::Diverged { t, reason } => match reason {
+                Divergence::Learner(r) => write!(f, "diverged at t = {t:.3} s: {r:?}"),
+                Divergence::Sync(r) => write!(f, "diverged at t = {t:.3} s: {r:?}"),
+            },
+        }
+    }
+}
+
+impl Serialize for SolveStatus {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
 }
 
 /// Why a solve could not run.
@@ -430,7 +539,7 @@ pub fn solve(
         weights: raw.weights,
         gamma_star,
         residual: raw.residual,
-        converged: raw.converged,
+        converged: raw.status.is_converged(),
         status: raw.status,
         iterations: raw.iterations,
         seed: method.is_seeded().then_some(opts.seed),
@@ -448,8 +557,7 @@ struct Raw {
     diagnostics: BTreeMap<&'static str, f64>,
     weights: Vec<f64>,
     residual: f64,
-    converged: bool,
-    status: String,
+    status: SolveStatus,
     iterations: Option<usize>,
     gamma_star: Option<f64>,
     initial_weights: Option<Vec<f64>>,
@@ -506,8 +614,7 @@ fn riccati(problem: &Problem) -> Result<Raw, SolveError> {
             .copied()
             .collect(),
         residual: sol.relative_residual,
-        converged: true,
-        status: "converged".into(),
+        status: SolveStatus::Converged,
         iterations: Some(sol.newton_steps),
         gamma_star,
         initial_weights: None,
@@ -530,22 +637,20 @@ fn pi_failed(e: &crate::policy_iteration::PiError) -> bool {
     )
 }
 
-fn pi_status(status: &crate::policy_iteration::PiStatus) -> (bool, String) {
+fn pi_status(status: &crate::policy_iteration::PiStatus) -> SolveStatus {
     use crate::policy_iteration::PiStatus;
-    match status {
-        PiStatus::Converged => (true, "converged".into()),
-        PiStatus::MaxIterations { last_change } => (
-            false,
-            format!("not converged: iteration limit (last change {last_change:.3e})"),
-        ),
+    match *status {
+        PiStatus::Converged => SolveStatus::Converged,
+        PiStatus::MaxIterations { last_change } => SolveStatus::IterationLimit { last_change },
         PiStatus::LostStability {
             outer,
             inner,
             diagnostic,
-        } => (
-            false,
-            format!("lost stability at outer {outer}, inner {inner} (diagnostic {diagnostic:.3e})"),
-        ),
+        } => SolveStatus::LostStability {
+            outer,
+            inner,
+            diagnostic,
+        },
     }
 }
 
@@ -588,7 +693,7 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
             let res =
                 pi::linear_policy_iteration(&s.a, &s.b, &s.d, &lp.q, &lp.r, gamma, &k0, &opts)
                     .map_err(pi_error)?;
-            let (converged, status) = pi_status(&res.status);
+            let status = pi_status(&res.status);
             let rinv =
                 lp.r.clone()
                     .try_inverse()
@@ -617,7 +722,6 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
                     .copied()
                     .collect(),
                 residual: crate::riccati::riccati_residual(&s.a, &sm, &lp.q, &res.p),
-                converged,
                 status,
                 iterations: Some(res.outer_iterations),
                 gamma_star: None,
@@ -689,7 +793,7 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
             }
             let res = pi::nonlinear_policy_iteration(&prob, initial, &samples, &opts)
                 .map_err(pi_error)?;
-            let (converged, status) = pi_status(&res.status);
+            let status = pi_status(&res.status);
             Ok(Raw {
                 diagnostics: BTreeMap::from([
                     ("outer_iterations", res.outer_iterations as f64),
@@ -706,7 +810,6 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
                 ]),
                 weights: res.weights,
                 residual: res.bellman_rms,
-                converged,
                 status,
                 iterations: Some(res.outer_iterations),
                 gamma_star: None,
@@ -866,18 +969,16 @@ fn online(problem: &Problem, method: Method, seed: u64) -> Result<Raw, SolveErro
         .with_stop(stop);
     let report = run.run();
     let d = &report.diagnostics;
-    let (converged, status) = match report.status {
-        RunStatus::Converged => (true, "converged".to_string()),
-        RunStatus::NotConverged => (
-            false,
-            format!(
-                "not converged: HJI residual {:.3e}, weight change {:.3e} over the last window",
-                d.hji_residual, d.weight_change
-            ),
-        ),
-        RunStatus::Diverged { t, reason } => {
-            (false, format!("diverged at t = {t:.3} s: {reason:?}"))
-        }
+    let status = match report.status {
+        RunStatus::Converged => SolveStatus::Converged,
+        RunStatus::NotConverged => SolveStatus::NotConverged {
+            hji_residual: d.hji_residual,
+            weight_change: d.weight_change,
+        },
+        RunStatus::Diverged { t, reason } => SolveStatus::Diverged {
+            t,
+            reason: Divergence::Learner(reason),
+        },
     };
     Ok(Raw {
         diagnostics: BTreeMap::from([
@@ -892,7 +993,6 @@ fn online(problem: &Problem, method: Method, seed: u64) -> Result<Raw, SolveErro
         ]),
         weights: report.critic,
         residual: d.hji_residual,
-        converged,
         status,
         iterations: None,
         gamma_star: None,

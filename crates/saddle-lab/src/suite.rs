@@ -283,7 +283,7 @@ fn summarize(
             .take(3)
             .map(|s| match s.seed {
                 Some(seed) => format!("seed {seed}: {}", s.status),
-                None => s.status.clone(),
+                None => s.status.to_string(),
             })
             .collect(),
     }

@@ -2,7 +2,9 @@
 //! error classes, and the JSON shape.
 
 use saddle_lab::problem::Problem;
-use saddle_lab::solve::{hji_residual, rel_error, solve, Method, SolveError, SolveOptions};
+use saddle_lab::solve::{
+    hji_residual, rel_error, solve, Method, SolveError, SolveOptions, SolveStatus,
+};
 use saddle_lab::suite::builtin_problems;
 
 fn problem(name: &str) -> Problem {
@@ -93,7 +95,9 @@ fn online_default_converges_on_the_nonlinear_problem() {
 #[test]
 fn paper_literal_returns_a_status() {
     let s = run("vl2010-linear", Method::OnlinePaper);
-    assert!(!s.status.is_empty());
+    // Whatever it is, the status agrees with the converged flag and prints as a line.
+    assert_eq!(s.converged, s.status.is_converged());
+    assert!(!s.status.to_string().is_empty());
     assert_eq!(s.weights.len(), 6);
 }
 
@@ -350,7 +354,10 @@ fn online_sync_converges_on_the_nonlinear_example_for_some_seeds() {
             within += 1;
         } else {
             assert!(
-                s.status.starts_with("diverged") || s.status.starts_with("not converged"),
+                matches!(
+                    s.status,
+                    SolveStatus::Diverged { .. } | SolveStatus::SyncNotConverged { .. }
+                ),
                 "{}",
                 s.status
             );

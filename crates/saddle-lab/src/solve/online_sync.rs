@@ -4,7 +4,7 @@
 //! the problem's `x0` (1 in every state without one). It has no problem-file keys: its gains,
 //! probe and horizon are the core's defaults.
 
-use super::{Method, Raw, SolveError};
+use super::{Divergence, Method, Raw, SolveError, SolveStatus};
 use crate::problem::Problem;
 use saddle_core::synchronous::{SyncLearner, SyncProblem, SyncSettings, SyncStatus};
 use std::collections::BTreeMap;
@@ -46,19 +46,17 @@ pub(super) fn online_sync(problem: &Problem, seed: u64) -> Result<Raw, SolveErro
     let learner = SyncLearner::new(pb, s.clone(), &x0)
         .map_err(|source| SolveError::Sync { method, source })?;
     let rep = learner.run();
-    let (converged, status) = match rep.status {
-        SyncStatus::Converged => (true, "converged".to_string()),
-        SyncStatus::NotConverged => (
-            false,
-            format!(
-                "not converged: critic change {:.3e} over the last {} s of probing, \
-                 actor-critic gap {:.3e}",
-                rep.weight_change, s.window, rep.actor_gap
-            ),
-        ),
-        SyncStatus::Diverged { t, reason } => {
-            (false, format!("diverged at t = {t:.3} s: {reason:?}"))
-        }
+    let status = match rep.status {
+        SyncStatus::Converged => SolveStatus::Converged,
+        SyncStatus::NotConverged => SolveStatus::SyncNotConverged {
+            critic_change: rep.weight_change,
+            window: s.window,
+            actor_gap: rep.actor_gap,
+        },
+        SyncStatus::Diverged { t, reason } => SolveStatus::Diverged {
+            t,
+            reason: Divergence::Sync(reason),
+        },
     };
     let state_norm = rep.state.iter().map(|v| v * v).sum::<f64>().sqrt();
     Ok(Raw {
@@ -70,7 +68,6 @@ pub(super) fn online_sync(problem: &Problem, seed: u64) -> Result<Raw, SolveErro
         ]),
         residual: rep.actor_gap,
         weights: rep.critic,
-        converged,
         status,
         iterations: None,
         gamma_star: None,
