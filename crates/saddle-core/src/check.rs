@@ -76,30 +76,26 @@ pub enum Problem {
 }
 
 /// A value that fails a check, with the dotted path of its field.
+///
+/// `P` is what is wrong with it: the numeric checks' [`Problem`] by default; a reader with
+/// reasons of its own (a problem file's missing keys, unparsable expressions) uses the same
+/// type with its own reason enum, so every field error of the workspace has one shape.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("field `{field}`: {problem}")]
-pub struct FieldError {
+pub struct FieldError<P = Problem> {
     /// Dotted path of the field (`"mass"`, `"perturb.faults[0].time"`).
     pub field: Cow<'static, str>,
     /// What is wrong with it.
-    pub problem: Problem,
+    pub problem: P,
 }
 
-impl FieldError {
+impl<P> FieldError<P> {
     /// The error for `field` with `problem`.
-    pub fn new(field: impl Into<Cow<'static, str>>, problem: Problem) -> Self {
+    pub fn new(field: impl Into<Cow<'static, str>>, problem: P) -> Self {
         Self {
             field: field.into(),
             problem,
         }
-    }
-
-    /// A requirement that is not one of the numeric checks, in words.
-    pub fn invalid(
-        field: impl Into<Cow<'static, str>>,
-        problem: impl Into<Cow<'static, str>>,
-    ) -> Self {
-        Self::new(field, Problem::Invalid(problem.into()))
     }
 
     /// The same error under another path (e.g. the key a file sets it by).
@@ -108,6 +104,16 @@ impl FieldError {
             field: field.into(),
             problem: self.problem,
         }
+    }
+}
+
+impl FieldError {
+    /// A requirement that is not one of the numeric checks, in words.
+    pub fn invalid(
+        field: impl Into<Cow<'static, str>>,
+        problem: impl Into<Cow<'static, str>>,
+    ) -> Self {
+        Self::new(field, Problem::Invalid(problem.into()))
     }
 }
 

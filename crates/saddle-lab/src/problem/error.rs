@@ -1,7 +1,6 @@
 //! Problem-file errors: every one names the file, the field and the reason.
 
 use crate::expr::ExprError;
-use core::fmt;
 
 /// Why a field was rejected.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -109,32 +108,27 @@ impl ProblemError {
     }
 }
 
-/// A field error before the file name is attached.
-#[derive(Clone, Debug, PartialEq)]
-pub(crate) struct FieldError {
-    pub field: String,
-    pub reason: Reason,
+/// A field error of a problem file before the file name is attached: the workspace's one
+/// field-error type with the problem file's own reasons.
+pub(crate) type FieldError = saddle_core::check::FieldError<Reason>;
+
+/// The error for `field` (any string, copied) with `reason`.
+pub(crate) fn field_error(field: impl Into<String>, reason: Reason) -> FieldError {
+    FieldError::new(field.into(), reason)
 }
 
-impl FieldError {
-    pub fn new(field: impl Into<String>, reason: Reason) -> Self {
-        Self {
-            field: field.into(),
-            reason,
-        }
-    }
+/// Attaches the file name.
+pub(crate) trait InFile {
+    /// The error as [`ProblemError::Field`] of `file`.
+    fn in_file(self, file: &str) -> ProblemError;
+}
 
-    pub fn in_file(self, file: &str) -> ProblemError {
+impl InFile for FieldError {
+    fn in_file(self, file: &str) -> ProblemError {
         ProblemError::Field {
             file: file.to_string(),
-            field: self.field,
-            reason: Box::new(self.reason),
+            field: self.field.into_owned(),
+            reason: Box::new(self.problem),
         }
-    }
-}
-
-impl fmt::Display for FieldError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "field `{}`: {}", self.field, self.reason)
     }
 }

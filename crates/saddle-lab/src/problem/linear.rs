@@ -1,6 +1,6 @@
 //! Linear problems `x' = A x + B u + D d`, cost `x'Qx + u'Ru - γ²|d|²`.
 
-use super::error::{FieldError, Reason};
+use super::error::{field_error, FieldError, Reason};
 use super::matrix;
 use super::schema::RawProblem;
 use crate::expr::ExprBasis;
@@ -116,7 +116,7 @@ pub fn p_from_weights(n: usize, w: &DVector<f64>) -> DMatrix<f64> {
 pub(super) fn validate(raw: &RawProblem) -> Result<LinearProblem, FieldError> {
     const KIND: &str = "linear";
     let not_here = |field: &str, hint: &'static str| {
-        FieldError::new(
+        field_error(
             format!("problem.{field}"),
             Reason::NotApplicable { kind: KIND, hint },
         )
@@ -143,9 +143,9 @@ pub(super) fn validate(raw: &RawProblem) -> Result<LinearProblem, FieldError> {
 
     let a = matrix::from_rows(
         "problem.A",
-        raw.A.as_ref().ok_or_else(|| {
-            FieldError::new("problem.A", Reason::Missing("for kind = \"linear\""))
-        })?,
+        raw.A
+            .as_ref()
+            .ok_or_else(|| field_error("problem.A", Reason::Missing("for kind = \"linear\"")))?,
     )?;
     let n = a.nrows();
     matrix::shape("problem.A", &a, n, Some(n), "A must be square")?;
@@ -155,9 +155,9 @@ pub(super) fn validate(raw: &RawProblem) -> Result<LinearProblem, FieldError> {
     };
     let b = matrix::from_rows(
         "problem.B",
-        raw.B.as_ref().ok_or_else(|| {
-            FieldError::new("problem.B", Reason::Missing("for kind = \"linear\""))
-        })?,
+        raw.B
+            .as_ref()
+            .ok_or_else(|| field_error("problem.B", Reason::Missing("for kind = \"linear\"")))?,
     )?;
     matrix::shape("problem.B", &b, n, None, "B needs one row per state, as A")?;
     let m = b.ncols();
@@ -172,7 +172,7 @@ pub(super) fn validate(raw: &RawProblem) -> Result<LinearProblem, FieldError> {
     let q = match &raw.Q {
         Some(super::schema::RawCost::Matrix(rows)) => matrix::from_rows("problem.Q", rows)?,
         Some(super::schema::RawCost::Expr(_)) => {
-            return Err(FieldError::new(
+            return Err(field_error(
                 "problem.Q",
                 Reason::Invalid(
                     "a linear problem needs Q as an n x n matrix (an expression needs kind = \"nonlinear\")"
@@ -180,7 +180,7 @@ pub(super) fn validate(raw: &RawProblem) -> Result<LinearProblem, FieldError> {
                 ),
             ))
         }
-        None => return Err(FieldError::new("problem.Q", Reason::Missing("for kind = \"linear\""))),
+        None => return Err(field_error("problem.Q", Reason::Missing("for kind = \"linear\""))),
     };
     matrix::shape(
         "problem.Q",
@@ -192,9 +192,9 @@ pub(super) fn validate(raw: &RawProblem) -> Result<LinearProblem, FieldError> {
     matrix::positive_semidefinite("problem.Q", &q)?;
     let r = matrix::from_rows(
         "problem.R",
-        raw.R.as_ref().ok_or_else(|| {
-            FieldError::new("problem.R", Reason::Missing("for kind = \"linear\""))
-        })?,
+        raw.R
+            .as_ref()
+            .ok_or_else(|| field_error("problem.R", Reason::Missing("for kind = \"linear\"")))?,
     )?;
     matrix::shape(
         "problem.R",

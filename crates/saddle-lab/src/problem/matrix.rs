@@ -1,6 +1,6 @@
 //! Checks on matrices read from a file: shape, finiteness, symmetry, definiteness.
 
-use super::error::{FieldError, Reason};
+use super::error::{field_error, FieldError, Reason};
 use super::schema::Rows;
 use nalgebra::DMatrix;
 
@@ -18,14 +18,14 @@ pub fn from_rows(field: &str, rows: &Rows) -> R<DMatrix<f64>> {
     let nr = rows.len();
     let nc = rows.first().map_or(0, Vec::len);
     if nr == 0 || nc == 0 {
-        return Err(FieldError::new(
+        return Err(field_error(
             field,
             Reason::Dimension("is empty (need at least one row and one column)".into()),
         ));
     }
     for (i, row) in rows.iter().enumerate() {
         if row.len() != nc {
-            return Err(FieldError::new(
+            return Err(field_error(
                 field,
                 Reason::Dimension(format!(
                     "row {} has {} entries but row 1 has {nc} (rows must have equal length)",
@@ -35,7 +35,7 @@ pub fn from_rows(field: &str, rows: &Rows) -> R<DMatrix<f64>> {
             ));
         }
         if let Some(j) = row.iter().position(|v| !v.is_finite()) {
-            return Err(FieldError::new(
+            return Err(field_error(
                 field,
                 Reason::NotFinite(format!("[{}][{}] = {}", i + 1, j + 1, row[j])),
             ));
@@ -54,7 +54,7 @@ pub fn shape(field: &str, m: &DMatrix<f64>, rows: usize, cols: Option<usize>, wh
         Some(c) => format!("{rows} x {c}"),
         None => format!("{rows} rows"),
     };
-    Err(FieldError::new(
+    Err(field_error(
         field,
         Reason::Dimension(format!(
             "is {} x {} but must be {want} ({what})",
@@ -67,7 +67,7 @@ pub fn shape(field: &str, m: &DMatrix<f64>, rows: usize, cols: Option<usize>, wh
 /// Requires a finite vector of length `n`.
 pub fn vector(field: &str, v: &[f64], n: usize, what: &str) -> R<nalgebra::DVector<f64>> {
     if v.len() != n {
-        return Err(FieldError::new(
+        return Err(field_error(
             field,
             Reason::Dimension(format!(
                 "has {} entries but must have {n} ({what})",
@@ -76,7 +76,7 @@ pub fn vector(field: &str, v: &[f64], n: usize, what: &str) -> R<nalgebra::DVect
         ));
     }
     if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-        return Err(FieldError::new(
+        return Err(field_error(
             field,
             Reason::NotFinite(format!("[{}] = {}", i + 1, v[i])),
         ));
@@ -92,7 +92,7 @@ fn scale(m: &DMatrix<f64>) -> f64 {
 fn min_eigenvalue(field: &str, m: &DMatrix<f64>) -> R<f64> {
     let asym = (m - m.transpose()).amax();
     if asym > SYM_TOL * scale(m) {
-        return Err(FieldError::new(field, Reason::NotSymmetric(asym)));
+        return Err(field_error(field, Reason::NotSymmetric(asym)));
     }
     let sym = (m + m.transpose()) * 0.5;
     Ok(sym.symmetric_eigenvalues().min())
@@ -102,7 +102,7 @@ fn min_eigenvalue(field: &str, m: &DMatrix<f64>) -> R<f64> {
 pub fn positive_definite(field: &str, m: &DMatrix<f64>) -> R<()> {
     let min = min_eigenvalue(field, m)?;
     if min <= EIG_TOL * scale(m) {
-        return Err(FieldError::new(field, Reason::NotPositiveDefinite(min)));
+        return Err(field_error(field, Reason::NotPositiveDefinite(min)));
     }
     Ok(())
 }
@@ -111,7 +111,7 @@ pub fn positive_definite(field: &str, m: &DMatrix<f64>) -> R<()> {
 pub fn positive_semidefinite(field: &str, m: &DMatrix<f64>) -> R<()> {
     let min = min_eigenvalue(field, m)?;
     if min < -EIG_TOL * scale(m) {
-        return Err(FieldError::new(
+        return Err(field_error(
             field,
             Reason::NotPositiveSemidefinite(format!("smallest eigenvalue {min:.6e}")),
         ));
@@ -124,5 +124,5 @@ pub fn positive(field: &str, v: f64) -> R<f64> {
     use saddle_core::check;
     check::finite(field, v)
         .and_then(|v| check::positive(field, v))
-        .map_err(|e| FieldError::new(field, Reason::Value(e.problem)))
+        .map_err(|e| field_error(field, Reason::Value(e.problem)))
 }

@@ -33,7 +33,7 @@ pub use linear::LinearProblem;
 pub use nonlinear::{ExprSystem, NonFiniteModel, NonFiniteWatch, NonlinearProblem, StateCost};
 pub use settings::{Answer, OnlineIntegrator, OnlineSettings, OnlineStop, PiSettings};
 
-use error::FieldError;
+use error::{field_error, FieldError, InFile};
 use nalgebra::DVector;
 use saddle_core::basis::Basis;
 use saddle_core::system::DynSystem;
@@ -104,7 +104,7 @@ impl Problem {
 
     fn validate(raw: schema::RawFile, default_name: &str) -> Result<Problem, FieldError> {
         let kind_str = raw.problem.kind.as_deref().ok_or_else(|| {
-            FieldError::new(
+            field_error(
                 "problem.kind",
                 Reason::Missing("(\"linear\" or \"nonlinear\")"),
             )
@@ -113,7 +113,7 @@ impl Problem {
             "linear" => ProblemKind::Linear(linear::validate(&raw.problem)?),
             "nonlinear" => ProblemKind::Nonlinear(nonlinear::validate(&raw.problem)?),
             other => {
-                return Err(FieldError::new(
+                return Err(field_error(
                     "problem.kind",
                     Reason::UnknownKind(other.to_string()),
                 ))
@@ -266,11 +266,11 @@ pub(crate) fn validate_states(
 ) -> Result<Vec<String>, FieldError> {
     let field = "problem.states";
     if names.is_empty() {
-        return Err(FieldError::new(field, Reason::Dimension("is empty".into())));
+        return Err(field_error(field, Reason::Dimension("is empty".into())));
     }
     if let Some(n) = n {
         if names.len() != n {
-            return Err(FieldError::new(
+            return Err(field_error(
                 field,
                 Reason::Dimension(format!("has {} names but A is {n} x {n}", names.len())),
             ));
@@ -278,7 +278,7 @@ pub(crate) fn validate_states(
     }
     for (i, s) in names.iter().enumerate() {
         if !crate::expr::parser::is_identifier(s) {
-            return Err(FieldError::new(
+            return Err(field_error(
                 format!("{field}[{i}]"),
                 Reason::BadName(format!(
                     "`{s}` is not a name (letters, digits, `_`; not starting with a digit)"
@@ -286,13 +286,13 @@ pub(crate) fn validate_states(
             ));
         }
         if crate::expr::parser::is_reserved(s) {
-            return Err(FieldError::new(
+            return Err(field_error(
                 format!("{field}[{i}]"),
                 Reason::BadName(format!("`{s}` is reserved (a function or constant)")),
             ));
         }
         if names[..i].contains(s) {
-            return Err(FieldError::new(
+            return Err(field_error(
                 format!("{field}[{i}]"),
                 Reason::BadName(format!("`{s}` appears twice")),
             ));
@@ -309,7 +309,7 @@ pub(crate) fn validate_gamma(
 ) -> Result<Option<f64>, FieldError> {
     match (gamma, has_adversary) {
         (Some(g), true) => matrix::positive("problem.gamma", g).map(Some),
-        (None, true) => Err(FieldError::new(
+        (None, true) => Err(field_error(
             "problem.gamma",
             Reason::Missing(if adversary == "D" {
                 "when D is given"
@@ -317,7 +317,7 @@ pub(crate) fn validate_gamma(
                 "when k is given"
             }),
         )),
-        (Some(_), false) => Err(FieldError::new(
+        (Some(_), false) => Err(field_error(
             "problem.gamma",
             Reason::Invalid(format!(
                 "given but there is no adversary (add {adversary} or remove gamma)"

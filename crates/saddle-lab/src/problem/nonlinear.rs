@@ -1,7 +1,7 @@
 //! Nonlinear problems given by expressions: `x' = f(x) + g(x) u + k(x) d` (eq. 13), cost
 //! `Q(x) + R_s(u) - γ²|d|²` (eqs 14, 16) with optional tanh saturation bounds.
 
-use super::error::{FieldError, Reason};
+use super::error::{field_error, FieldError, Reason};
 use super::matrix;
 use super::schema::{RawCost, RawProblem};
 use crate::expr::{Expr, ExprBasis, Program};
@@ -296,7 +296,7 @@ fn sample_box(x0: Option<&DVector<f64>>) -> f64 {
 
 fn parse_expr(field: &str, src: &str, vars: &[&str]) -> Result<Expr, FieldError> {
     Expr::parse(src, vars).map_err(|error| {
-        FieldError::new(
+        field_error(
             field,
             Reason::Expression {
                 source_text: src.to_string(),
@@ -314,7 +314,7 @@ fn parse_rows(
 ) -> Result<Vec<Vec<Expr>>, FieldError> {
     let field = format!("problem.{name}");
     if rows.len() != n {
-        return Err(FieldError::new(
+        return Err(field_error(
             field,
             Reason::Dimension(format!(
                 "has {} rows but must have {n} (one per state)",
@@ -324,7 +324,7 @@ fn parse_rows(
     }
     let cols = rows[0].len();
     if cols == 0 {
-        return Err(FieldError::new(
+        return Err(field_error(
             field,
             Reason::Dimension("rows are empty (need at least one input channel)".into()),
         ));
@@ -333,7 +333,7 @@ fn parse_rows(
         .enumerate()
         .map(|(i, row)| {
             if row.len() != cols {
-                return Err(FieldError::new(
+                return Err(field_error(
                     field.clone(),
                     Reason::Dimension(format!(
                         "row {} has {} entries but row 1 has {cols}",
@@ -358,14 +358,14 @@ pub(super) fn validate(raw: &RawProblem) -> Result<NonlinearProblem, FieldError>
         (raw.D.is_some(), "D", "; a nonlinear problem gives k"),
     ] {
         if set {
-            return Err(FieldError::new(
+            return Err(field_error(
                 format!("problem.{field}"),
                 Reason::NotApplicable { kind: KIND, hint },
             ));
         }
     }
     let missing = |f: &str| {
-        FieldError::new(
+        field_error(
             format!("problem.{f}"),
             Reason::Missing("for kind = \"nonlinear\""),
         )
@@ -382,7 +382,7 @@ pub(super) fn validate(raw: &RawProblem) -> Result<NonlinearProblem, FieldError>
 
     let f_src = raw.f.as_ref().ok_or_else(|| missing("f"))?;
     if f_src.len() != n {
-        return Err(FieldError::new(
+        return Err(field_error(
             "problem.f",
             Reason::Dimension(format!(
                 "has {} entries but must have {n} (one per state)",
@@ -415,7 +415,7 @@ pub(super) fn validate(raw: &RawProblem) -> Result<NonlinearProblem, FieldError>
     let bounds = match &raw.bounds {
         Some(b) => {
             if b.len() != m {
-                return Err(FieldError::new(
+                return Err(field_error(
                     "problem.bounds",
                     Reason::Dimension(format!(
                         "has {} entries but must have {m} (one per column of g)",
@@ -431,7 +431,7 @@ pub(super) fn validate(raw: &RawProblem) -> Result<NonlinearProblem, FieldError>
                 .flat_map(|i| (0..m).map(move |j| (i, j)))
                 .any(|(i, j)| i != j && r[(i, j)] != 0.0);
             if off {
-                return Err(FieldError::new(
+                return Err(field_error(
                     "problem.R",
                     Reason::NotDiagonal(
                         "when bounds are given (the saturated cost R_s of eq. 16 needs diagonal R)",
@@ -460,7 +460,7 @@ pub(super) fn validate(raw: &RawProblem) -> Result<NonlinearProblem, FieldError>
 
     let basis_src = raw.basis.as_ref().ok_or_else(|| missing("basis"))?;
     if basis_src.is_empty() {
-        return Err(FieldError::new(
+        return Err(field_error(
             "problem.basis",
             Reason::Dimension("is empty (need at least one term)".into()),
         ));
@@ -534,7 +534,7 @@ fn check_nonnegative(q: &Expr, vars: &[&str], half: f64) -> Result<(), FieldErro
         let v = q.eval(&x);
         if v.is_nan() || v < -1e-12 {
             let at: Vec<String> = x.iter().map(|v| format!("{v:.4}")).collect();
-            return Err(FieldError::new(
+            return Err(field_error(
                 "problem.Q",
                 Reason::NotPositiveSemidefinite(format!(
                     "Q({}) = {v:.6e} < 0 (checked on {SAMPLES} samples in [-{half}, {half}]^{n})",
@@ -557,7 +557,7 @@ fn check_independent(basis: &ExprBasis, half: f64) -> Result<(), FieldError> {
         basis.eval(&x, &mut phi);
         if let Some(i) = phi.iter().position(|v| !v.is_finite()) {
             let at: Vec<String> = x.iter().map(|v| format!("{v:.4}")).collect();
-            return Err(FieldError::new(
+            return Err(field_error(
                 format!("problem.basis[{i}]"),
                 Reason::NotFinite(format!("value at ({})", at.join(", "))),
             ));
@@ -577,7 +577,7 @@ fn check_independent(basis: &ExprBasis, half: f64) -> Result<(), FieldError> {
     let sv = m.svd(false, false).singular_values;
     let (max, min) = (sv.max(), sv.min());
     if min.is_nan() || min <= 1e-9 * max {
-        return Err(FieldError::new(
+        return Err(field_error(
             "problem.basis",
             Reason::Dependent(format!(
                 "terms are linearly dependent (or one is zero): singular value ratio {:.2e} on {count} samples",

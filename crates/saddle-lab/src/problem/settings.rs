@@ -4,7 +4,7 @@
 //! Every setting is optional; an absent one means "the solver's documented default", so
 //! defaults live in one place (the solvers), not in every file.
 
-use super::error::{FieldError, Reason};
+use super::error::{field_error, FieldError, Reason};
 use super::matrix;
 use super::schema::{RawAnswer, RawPi};
 use nalgebra::{DMatrix, DVector};
@@ -107,7 +107,7 @@ fn choice<T: Copy>(
         Some((_, t)) => Ok(Some(*t)),
         None => {
             let names: Vec<String> = choices.iter().map(|(n, _)| format!("`{n}`")).collect();
-            Err(FieldError::new(
+            Err(field_error(
                 field,
                 Reason::Invalid(format!("`{v}` is not one of {}", names.join(", "))),
             ))
@@ -156,7 +156,7 @@ pub const MAX_PI_SAMPLES: usize = 10_000_000;
 /// `v` if it is at most `limit` (a count that would exhaust memory is a typo).
 fn at_most(field: &str, v: Option<usize>, limit: usize) -> Result<Option<usize>, FieldError> {
     match v {
-        Some(n) if n > limit => Err(FieldError::new(
+        Some(n) if n > limit => Err(field_error(
             field,
             Reason::Invalid(format!("{n} is above the limit of {limit}")),
         )),
@@ -166,7 +166,7 @@ fn at_most(field: &str, v: Option<usize>, limit: usize) -> Result<Option<usize>,
 
 fn count_opt(field: &str, v: Option<usize>) -> Result<Option<usize>, FieldError> {
     match v {
-        Some(0) => Err(FieldError::new(
+        Some(0) => Err(field_error(
             field,
             Reason::Value(saddle_core::check::Problem::NotPositive(0.0)),
         )),
@@ -194,7 +194,7 @@ pub(super) fn online(
     let mut table = table.clone();
     for (old, new) in RENAMED {
         if table.contains_key(old) {
-            return Err(FieldError::new(
+            return Err(field_error(
                 format!("online.{old}"),
                 Reason::Invalid(format!(
                     "is not a key: [online] uses the learner's own names (as a scenario's \
@@ -206,7 +206,7 @@ pub(super) fn online(
     let text = |v: toml::Value| v.as_str().map(str::to_string).ok_or(v);
     let string = |key: &str, v: Option<toml::Value>| -> Result<Option<String>, FieldError> {
         v.map(text).transpose().map_err(|v| {
-            FieldError::new(
+            field_error(
                 format!("online.{key}"),
                 Reason::Invalid(format!("must be a string, got {v}")),
             )
@@ -222,10 +222,10 @@ pub(super) fn online(
             } else {
                 format!("online.{path}")
             };
-            FieldError::new(field, Reason::Invalid(e.inner().to_string()))
+            field_error(field, Reason::Invalid(e.inner().to_string()))
         })?;
     let under = |e: saddle_core::check::FieldError| {
-        FieldError::new(format!("online.{}", e.field), Reason::Value(e.problem))
+        field_error(format!("online.{}", e.field), Reason::Value(e.problem))
     };
     let cfg = learner.apply(&LearnerConfig::default()).map_err(under)?;
     cfg.validate().map_err(under)?;
@@ -268,7 +268,7 @@ pub(super) fn online(
     };
     let run = s.learner.run;
     if s.integrator == Some(OnlineIntegrator::Dopri5) && run.step.is_some() {
-        return Err(FieldError::new(
+        return Err(field_error(
             "online.run.step",
             Reason::Invalid(
                 "is the RK4 step, and online.integrator = \"dopri5\" chooses its own steps; remove one of them"
@@ -278,7 +278,7 @@ pub(super) fn online(
     }
     if let (Some(d), Some(h)) = (run.duration, run.step) {
         if h > d {
-            return Err(FieldError::new(
+            return Err(field_error(
                 "online.run.step",
                 Reason::Invalid(format!("step {h} is longer than the duration {d}")),
             ));
@@ -323,7 +323,7 @@ pub(super) fn answer(
 ) -> Result<Answer, FieldError> {
     let p = match &raw.P {
         Some(_) if !linear => {
-            return Err(FieldError::new(
+            return Err(field_error(
                 "answer.P",
                 Reason::NotApplicable {
                     kind: "nonlinear",
@@ -346,7 +346,7 @@ pub(super) fn answer(
                 let from_p = super::linear::weights_from_p(p);
                 let diff = (&w - &from_p).amax();
                 if diff > 1e-9 * from_p.amax().max(1.0) {
-                    return Err(FieldError::new(
+                    return Err(field_error(
                         "answer.weights",
                         Reason::Invalid(format!(
                             "disagree with answer.P (largest difference {diff:.3e}; weight of x_i^2 is P_ii, of x_i*x_j is 2 P_ij)"
@@ -358,7 +358,7 @@ pub(super) fn answer(
         }
         (None, Some(p)) => super::linear::weights_from_p(p),
         (None, None) => {
-            return Err(FieldError::new(
+            return Err(field_error(
                 "answer",
                 Reason::Missing("key: answer.weights or answer.P"),
             ))
