@@ -1,5 +1,6 @@
-//! `--max-memory` and `--max-time`: the resource limits a request is checked against before
-//! anything is allocated or flown (`saddle_lab::resources`).
+//! Checks of command-line values: `--max-memory` and `--max-time`, the resource limits a
+//! request is checked against before anything is allocated or flown
+//! (`saddle_lab::resources`), and the numeric flags, through the workspace's field checks.
 
 use anyhow::anyhow;
 use saddle_lab::resources::{self, Estimate, Limits};
@@ -34,4 +35,16 @@ impl LimitArgs {
             .check(&self.limits())
             .map_err(|e| Failure::Input(anyhow!("{origin}: {e}")))
     }
+}
+
+/// `v` if it is finite and positive (a normal number), else an input error naming `flag`.
+pub fn positive(flag: &'static str, v: f64) -> Result<f64, Failure> {
+    saddle_core::check::positive(flag, v)
+        .map_err(|e| Failure::Input(anyhow!("{flag} {}", e.problem)))
+}
+
+/// `v` if it is finite and `>= 0`, else an input error naming `flag`.
+pub fn non_negative(flag: &'static str, v: f64) -> Result<f64, Failure> {
+    saddle_core::check::non_negative(flag, v)
+        .map_err(|e| Failure::Input(anyhow!("{flag} {}", e.problem)))
 }

@@ -42,11 +42,7 @@ pub fn run(args: &PaperArgs) -> Result<(), Failure> {
         ("--attenuation-duration", args.attenuation_duration),
     ] {
         if let Some(v) = v {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(Failure::Input(anyhow!(
-                    "{name} must be a positive number of seconds, got {v}"
-                )));
-            }
+            crate::limits::positive(name, v)?;
         }
     }
     let cfg = PaperConfig {

@@ -105,12 +105,7 @@ fn check_args(args: &PretrainArgs) -> Result<(), Failure> {
             args.samples
         ));
     }
-    if !(args.network_from >= 0.0 && args.network_from.is_finite()) {
-        return input(format!(
-            "--network-from must be a finite fraction >= 0, got {}",
-            args.network_from
-        ));
-    }
+    crate::limits::non_negative("--network-from", args.network_from)?;
     if args.bound_scale.is_nan() || args.bound_scale <= 0.0 {
         return input(format!(
             "--bound-scale must be > 0 (inf: unbounded), got {}",

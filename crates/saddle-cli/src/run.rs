@@ -65,11 +65,7 @@ pub(crate) fn load(file: &str) -> Result<scenario::Scenario, Failure> {
 fn load_for_run(file: &str, duration: Option<f64>) -> Result<scenario::Scenario, Failure> {
     let mut s = load(file)?;
     if let Some(d) = duration {
-        if !(d.is_finite() && d > 0.0) {
-            return Err(Failure::Input(anyhow!(
-                "--duration must be a positive number of seconds, got {d}"
-            )));
-        }
+        crate::limits::positive("--duration", d)?;
         s = s.with_duration(d).map_err(|e| Failure::Input(anyhow!(e)))?;
     }
     Ok(s)

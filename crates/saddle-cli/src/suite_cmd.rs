@@ -31,11 +31,7 @@ pub fn run(args: &SuiteArgs) -> Result<(), Failure> {
     if args.seeds == 0 {
         return Err(Failure::Input(anyhow!("--seeds must be at least 1")));
     }
-    if !(args.tolerance > 0.0 && args.tolerance.is_finite()) {
-        return Err(Failure::Input(anyhow!(
-            "--tolerance must be a positive number"
-        )));
-    }
+    crate::limits::positive("--tolerance", args.tolerance)?;
     let mut problems = builtin_problems();
     let selected = |name: &str| {
         args.problems.is_empty() || args.problems.iter().any(|s| name.contains(s.as_str()))
