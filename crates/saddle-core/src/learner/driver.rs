@@ -16,8 +16,8 @@
 //!    for 3 and 4 together, which predicts the state only where the weights' rates read it.
 //!
 //! [`advance`](LearnerDriver::advance) is 2 and 4 together. Due times are kept as running
-//! sums of the period and caught up when a caller's period is longer than the schedule's,
-//! so a due event happens at most once per call. [`OnlineRun`](super::OnlineRun) and the
+//! sums of the period and caught up when a caller's period is longer than the schedule's
+//! (in one jump when they are far behind), so a due event happens at most once per call. [`OnlineRun`](super::OnlineRun) and the
 //! quadrotor's learned controller are both written on it, and so can any other loop.
 //!
 //! # Example: a nonlinear system, period by period
