@@ -6,7 +6,7 @@
 //!
 //! Where no cluster can be had (not root, no apt-get, a daemon that does not start) the script
 //! exits 77 with a `SKIPPED: reason` line, and this test prints that line to standard error
-//! (`cargo test -- --nocapture` shows it) and passes; with `SADDLE_REQUIRE_SLURM=1` it fails
+//! (`cargo test -- --nocapture` shows it; `.ci/run` prints it after the tests) and passes; with `SADDLE_REQUIRE_SLURM=1` it fails
 //! instead, for a machine that must run the cluster.
 
 use std::path::Path;
@@ -15,6 +15,17 @@ use std::time::Instant;
 
 /// The script's exit code for "no cluster here" (the automake convention for a skipped test).
 const SKIPPED: i32 = 77;
+
+/// Prints the outcome to standard error and keeps it in `target/tmp/slurm-array-test.txt`,
+/// which `.ci/run` prints after the tests: a passing test's output is hidden by the harness,
+/// and a skip must be seen.
+fn record(line: &str) {
+    eprintln!("{line}");
+    let _ = std::fs::write(
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join("slurm-array-test.txt"),
+        format!("{line}\n"),
+    );
+}
 
 #[test]
 fn slurm_array_cancelled_and_requeued_merges_to_the_unsharded_sweep_or_says_skipped() {
@@ -32,7 +43,7 @@ fn slurm_array_cancelled_and_requeued_merges_to_the_unsharded_sweep_or_says_skip
     match o.status.code() {
         Some(0) => {
             assert!(stdout.contains("PASSED"), "{stdout}\n{stderr}");
-            eprintln!("SLURM array test passed in {secs:.1} s");
+            record(&format!("SLURM array test passed in {secs:.1} s"));
         }
         Some(SKIPPED) => {
             let reason = stdout
@@ -43,7 +54,7 @@ fn slurm_array_cancelled_and_requeued_merges_to_the_unsharded_sweep_or_says_skip
                 std::env::var("SADDLE_REQUIRE_SLURM").as_deref() != Ok("1"),
                 "SADDLE_REQUIRE_SLURM=1, but the SLURM test could not run: {reason}\n{stderr}"
             );
-            eprintln!("cli_slurm: {reason}");
+            record(&format!("SLURM array test {reason}"));
         }
         code => {
             panic!("the SLURM array test failed (exit {code:?}, {secs:.1} s):\n{stdout}\n{stderr}")
