@@ -24,7 +24,7 @@ pub struct SolveArgs {
     limits: crate::limits::LimitArgs,
 }
 
-fn parse_method(s: &str) -> Result<Method, String> {
+fn parse_method(s: &str) -> Result<Method, saddle_lab::solve::UnknownMethod> {
     s.parse()
 }
 

@@ -88,15 +88,18 @@ impl core::fmt::Display for Method {
     }
 }
 
+/// A method name that is not one of [`Method::ALL`].
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown method `{0}` (expected riccati, pi, online, online-paper or online-sync)")]
+pub struct UnknownMethod(pub String);
+
 impl core::str::FromStr for Method {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = UnknownMethod;
+    fn from_str(s: &str) -> Result<Self, UnknownMethod> {
         Method::ALL
             .into_iter()
             .find(|m| m.name() == s)
-            .ok_or_else(|| {
-                format!("unknown method `{s}` (expected riccati, pi, online, online-paper or online-sync)")
-            })
+            .ok_or_else(|| UnknownMethod(s.to_string()))
     }
 }
 

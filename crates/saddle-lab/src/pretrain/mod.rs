@@ -301,6 +301,39 @@ impl PretrainConfig {
     }
 }
 
+/// How one stage's policy iteration ended; written as its snake-case name (`converged`,
+/// `max_iterations`, `lost_stability`, `not_stabilizing`, `rank_deficient`, `error`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StageStatus {
+    /// The outer iteration converged.
+    Converged,
+    /// It reached its iteration limit.
+    MaxIterations,
+    /// A policy lost closed-loop stability on the samples.
+    LostStability,
+    /// The stage's initial policy was not stabilizing.
+    NotStabilizing,
+    /// The samples do not determine the weights.
+    RankDeficient,
+    /// Another failure of policy iteration (its settings), or the stage did not run.
+    #[default]
+    Error,
+}
+
+impl std::fmt::Display for StageStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Converged => "converged",
+            Self::MaxIterations => "max_iterations",
+            Self::LostStability => "lost_stability",
+            Self::NotStabilizing => "not_stabilizing",
+            Self::RankDeficient => "rank_deficient",
+            Self::Error => "error",
+        })
+    }
+}
+
 /// What one stage did.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StageRecord {
@@ -308,9 +341,8 @@ pub struct StageRecord {
     pub fraction: f64,
     /// Samples used.
     pub samples: usize,
-    /// `converged`, `max_iterations`, `lost_stability`, `not_stabilizing`, `rank_deficient`
-    /// or `error`.
-    pub status: String,
+    /// How the stage's policy iteration ended.
+    pub status: StageStatus,
     /// Whether its weights were kept (the growth stops at the first stage that is not).
     pub accepted: bool,
     /// Outer iterations run.
@@ -537,7 +569,7 @@ pub fn pretrain(
         let mut record = StageRecord {
             fraction,
             samples: cfg.samples,
-            status: String::new(),
+            status: StageStatus::Error,
             accepted: false,
             outer_iterations: 0,
             last_change: None,
@@ -550,11 +582,10 @@ pub fn pretrain(
                 record.last_change = r.changes.last().copied().filter(|v| v.is_finite());
                 record.bellman_rms = Some(r.bellman_rms).filter(|v| v.is_finite());
                 record.status = match r.status {
-                    PiStatus::Converged => "converged",
-                    PiStatus::MaxIterations { .. } => "max_iterations",
-                    PiStatus::LostStability { .. } => "lost_stability",
-                }
-                .into();
+                    PiStatus::Converged => StageStatus::Converged,
+                    PiStatus::MaxIterations { .. } => StageStatus::MaxIterations,
+                    PiStatus::LostStability { .. } => StageStatus::LostStability,
+                };
                 let ok = !matches!(r.status, PiStatus::LostStability { .. })
                     && r.weights.iter().all(|v| v.is_finite());
                 if ok {
@@ -581,11 +612,10 @@ pub fn pretrain(
             }
             Err(e) => {
                 record.status = match e {
-                    PiError::InitialPolicyNotStabilizing { .. } => "not_stabilizing",
-                    PiError::RankDeficient { .. } => "rank_deficient",
-                    _ => "error",
-                }
-                .into();
+                    PiError::InitialPolicyNotStabilizing { .. } => StageStatus::NotStabilizing,
+                    PiError::RankDeficient { .. } => StageStatus::RankDeficient,
+                    _ => StageStatus::Error,
+                };
             }
         }
         let accepted = record.accepted;
