@@ -52,10 +52,33 @@ struct Line {
     run_id: String,
     seed: u64,
     params: Vec<(String, String)>,
-    status: String,
+    status: StatusField,
     diagnostic: String,
     metrics: Vec<String>,
     wall_time_s: String,
+}
+
+/// A line's status: a [`RunStatus`] (written as its word), or, read back, a word that is
+/// none, kept so that the error names it as this module says it rather than as serde does.
+#[derive(Serialize, Deserialize)]
+#[serde(untagged)]
+enum StatusField {
+    Known(RunStatus),
+    Unknown(String),
+}
+
+/// Why a whole journal line is not an entry.
+#[derive(Debug, thiserror::Error)]
+pub enum LineError {
+    /// Not a JSON object of a [`Line`]'s fields.
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+    /// A status that is no [`RunStatus`].
+    #[error("unknown status `{0}`")]
+    UnknownStatus(String),
+    /// A float field that [`decode_float`] cannot read.
+    #[error("`{0}` is not a number")]
+    NotANumber(String),
 }
 
 /// A float as the journal writes it: [`format_float`], except that a NaN other than
@@ -193,7 +216,7 @@ impl Entry {
             run_id: self.id.clone(),
             seed: self.seed,
             params: self.params.clone(),
-            status: self.outcome.status.as_str().into(),
+            status: StatusField::Known(self.outcome.status),
             diagnostic: self.outcome.diagnostic.clone(),
             metrics: self
                 .outcome
@@ -209,11 +232,13 @@ impl Entry {
         s
     }
 
-    fn parse_line(text: &str) -> Result<Entry, String> {
-        let l: Line = serde_json::from_str(text).map_err(|e| e.to_string())?;
-        let status =
-            RunStatus::parse(&l.status).ok_or_else(|| format!("unknown status `{}`", l.status))?;
-        let num = |s: &String| decode_float(s).ok_or_else(|| format!("`{s}` is not a number"));
+    fn parse_line(text: &str) -> Result<Entry, LineError> {
+        let l: Line = serde_json::from_str(text)?;
+        let status = match l.status {
+            StatusField::Known(s) => s,
+            StatusField::Unknown(word) => return Err(LineError::UnknownStatus(word)),
+        };
+        let num = |s: &String| decode_float(s).ok_or_else(|| LineError::NotANumber(s.clone()));
         Ok(Entry {
             index: l.index,
             id: l.run_id,
@@ -273,7 +298,7 @@ pub fn read(dir: &Path) -> Result<Option<Contents>, SweepError> {
             reason: format!("line {}: {reason}", n + 1),
         };
         let text = std::str::from_utf8(line).map_err(|e| bad(e.to_string()))?;
-        let e = Entry::parse_line(text).map_err(bad)?;
+        let e = Entry::parse_line(text).map_err(|e| bad(e.to_string()))?;
         match seen.get(&e.index) {
             Some(&k) => {
                 let prev: &Entry = &entries[k];
@@ -433,6 +458,16 @@ mod tests {
         w.append(&record(1, vec![2.0, 3.0, 5.0])).unwrap();
         let err = read(&dir).unwrap_err().to_string();
         assert!(err.contains("line 4") && err.contains("twice"), "{err}");
+        let unknown =
+            String::from_utf8(whole.clone())
+                .unwrap()
+                .replacen("\"diverged\"", "\"finished\"", 1);
+        std::fs::write(&path, unknown).unwrap();
+        let err = read(&dir).unwrap_err().to_string();
+        assert!(
+            err.ends_with("runs.jsonl: line 1: unknown status `finished`"),
+            "{err}"
+        );
         std::fs::write(&path, "not json\n").unwrap();
         let err = read(&dir).unwrap_err().to_string();
         assert!(err.contains("runs.jsonl: line 1"), "{err}");

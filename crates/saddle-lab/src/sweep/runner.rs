@@ -17,8 +17,9 @@ use rayon::prelude::*;
 use super::PlannedRun;
 use crate::sim::SimStatus;
 
-/// How a run ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// How a run ended; serialized (in the journal) as [`RunStatus::as_str`] spells it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum RunStatus {
     /// It ran to its end time.
     Completed,
@@ -51,6 +52,12 @@ impl RunStatus {
             "failed" => Some(RunStatus::Failed),
             _ => None,
         }
+    }
+}
+
+impl std::fmt::Display for RunStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
     }
 }
 

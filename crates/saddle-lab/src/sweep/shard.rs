@@ -34,29 +34,52 @@ impl fmt::Display for Shard {
     }
 }
 
+/// Why a text is not a shard `I/N`.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ShardError {
+    /// No `/`.
+    #[error("`{0}` is not of the form I/N (e.g. 0/4)")]
+    NotIOverN(String),
+    /// `I` is not an integer `>= 0`.
+    #[error("shard index `{0}` is not a non-negative integer")]
+    BadIndex(String),
+    /// `N` is not an integer.
+    #[error("shard count `{0}` is not a positive integer")]
+    BadCount(String),
+    /// `N = 0`.
+    #[error("shard count must be positive")]
+    ZeroCount,
+    /// `I >= N`.
+    #[error("shard index {index} must be below the count {count} (indices are 0-based)")]
+    IndexNotBelowCount {
+        /// `I`.
+        index: usize,
+        /// `N`.
+        count: usize,
+    },
+}
+
 impl FromStr for Shard {
-    type Err = String;
+    type Err = ShardError;
 
     /// Parses `I/N` with `0 <= I < N`.
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let (i, n) = s
             .split_once('/')
-            .ok_or_else(|| format!("`{s}` is not of the form I/N (e.g. 0/4)"))?;
+            .ok_or_else(|| ShardError::NotIOverN(s.into()))?;
         let index: usize = i
             .trim()
             .parse()
-            .map_err(|_| format!("shard index `{i}` is not a non-negative integer"))?;
+            .map_err(|_| ShardError::BadIndex(i.into()))?;
         let count: usize = n
             .trim()
             .parse()
-            .map_err(|_| format!("shard count `{n}` is not a positive integer"))?;
+            .map_err(|_| ShardError::BadCount(n.into()))?;
         if count == 0 {
-            return Err("shard count must be positive".into());
+            return Err(ShardError::ZeroCount);
         }
         if index >= count {
-            return Err(format!(
-                "shard index {index} must be below the count {count} (indices are 0-based)"
-            ));
+            return Err(ShardError::IndexNotBelowCount { index, count });
         }
         Ok(Shard { index, count })
     }
@@ -86,7 +109,10 @@ impl FromStr for ShardRequest {
             return Ok(ShardRequest::Scheduler);
         }
         if s.contains('/') {
-            return s.parse().map(ShardRequest::Given);
+            return s
+                .parse()
+                .map(ShardRequest::Given)
+                .map_err(|e: ShardError| e.to_string());
         }
         match s.trim().parse::<usize>() {
             Ok(n) if n > 0 => Ok(ShardRequest::Count(n)),

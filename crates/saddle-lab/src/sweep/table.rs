@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 
 pub use super::columns::{ParamKind, SweepError, PARQUET_BUILD_HINT};
 use super::journal::{self, Entry};
-use super::{PlannedRun, RunRecord, Scenario, Shard, SweepSpec};
+use super::{PlannedRun, RunRecord, Scenario, Shard, ShardError, SweepSpec};
 use crate::output::{write_atomic, AtomicFile};
 
 /// Whether this build can write and read `results.parquet` (cargo feature `parquet`).
@@ -147,7 +147,7 @@ pub struct Manifest {
 
 impl Manifest {
     /// The shard the folder holds (the whole sweep for `None`).
-    pub fn shard(&self) -> Result<Shard, String> {
+    pub fn shard(&self) -> Result<Shard, ShardError> {
         match &self.shard {
             None => Ok(Shard::ALL),
             Some(s) => s.parse(),
