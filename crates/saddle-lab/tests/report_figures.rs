@@ -2,7 +2,7 @@
 //! non-trivial, and bad traces are typed errors, not panics.
 
 use saddle_lab::report::figures::{time_panels, Run, POSITION_ERRORS};
-use saddle_lab::report::{write_paper_figures, PaperFigures, ReportError, Trace};
+use saddle_lab::report::{write_paper_figures, PaperFigures, ReportError, Trace, TraceProblem};
 use std::path::PathBuf;
 
 /// A synthetic run: the paper's circle (NED, 24 m up), a decaying tracking error of size
@@ -123,9 +123,12 @@ fn inconsistent_trace_is_a_typed_error() {
     std::fs::create_dir_all(&dir).unwrap();
     let err = time_panels(&dir, "x", "x", &POSITION_ERRORS, &[Run::main(&tr)]).unwrap_err();
     match err {
-        ReportError::Trace { run, reason } => {
+        ReportError::Trace { run, source } => {
             assert_eq!(run, "bad");
-            assert!(reason.contains("u_a"), "{reason}");
+            assert!(
+                matches!(source, TraceProblem::ColumnLength { field: "u_a", .. }),
+                "{source}"
+            );
         }
         other => panic!("wrong error {other}"),
     }

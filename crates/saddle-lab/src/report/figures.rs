@@ -7,7 +7,7 @@
 //! [`MAX_POINTS`] samples per line, invisible at print size, so a figure renders in milliseconds.
 
 use crate::report::trace::{decimate, Trace};
-use crate::report::{ReportError, Study};
+use crate::report::{ReportError, Study, TraceProblem};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -31,10 +31,23 @@ fn register_font() {
     });
 }
 
-type Plot = Result<(), String>;
+/// Why plotters could not draw or write a figure. plotters' error type is generic over the
+/// drawing backend (an I/O error for SVG, an image error for PNG), so what is kept is its
+/// message, which is what the report prints.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum PlotError {
+    /// Drawing onto the backend failed.
+    #[error("{0}")]
+    Draw(String),
+    /// Writing the drawn figure to its file failed.
+    #[error("{0}")]
+    Present(String),
+}
 
-fn pe<E: std::fmt::Display>(e: E) -> String {
-    e.to_string()
+type Plot = Result<(), PlotError>;
+
+fn pe<E: std::fmt::Display>(e: E) -> PlotError {
+    PlotError::Draw(e.to_string())
 }
 
 /// A figure that can be drawn onto any plotters backend.
@@ -48,19 +61,21 @@ fn save<F: Figure>(fig: &F, dir: &Path, stem: &str) -> Result<Vec<PathBuf>, Repo
     register_font();
     let svg = dir.join(format!("{stem}.svg"));
     let png = dir.join(format!("{stem}.png"));
-    let fail = |path: &Path, reason: String| ReportError::Figure {
+    let fail = |path: &Path, source: PlotError| ReportError::Figure {
         path: path.to_owned(),
-        reason,
+        source,
     };
     {
         let root = SVGBackend::new(&svg, fig.size()).into_drawing_area();
         fig.draw(&root).map_err(|r| fail(&svg, r))?;
-        root.present().map_err(|e| fail(&svg, e.to_string()))?;
+        root.present()
+            .map_err(|e| fail(&svg, PlotError::Present(e.to_string())))?;
     }
     {
         let root = BitMapBackend::new(&png, fig.size()).into_drawing_area();
         fig.draw(&root).map_err(|r| fail(&png, r))?;
-        root.present().map_err(|e| fail(&png, e.to_string()))?;
+        root.present()
+            .map_err(|e| fail(&png, PlotError::Present(e.to_string())))?;
     }
     Ok(vec![svg, png])
 }
@@ -365,7 +380,7 @@ fn check_runs(runs: &[Run<'_>]) -> Result<(), ReportError> {
     if runs.is_empty() {
         return Err(ReportError::Trace {
             run: String::new(),
-            reason: "a figure needs at least one run".into(),
+            source: TraceProblem::NoRuns,
         });
     }
     for r in runs {
@@ -373,7 +388,7 @@ fn check_runs(runs: &[Run<'_>]) -> Result<(), ReportError> {
         if r.trace.is_empty() {
             return Err(ReportError::Trace {
                 run: r.trace.name.clone(),
-                reason: "no samples".into(),
+                source: TraceProblem::NoSamples,
             });
         }
     }

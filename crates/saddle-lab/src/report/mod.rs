@@ -31,22 +31,48 @@ pub enum ReportError {
         source: std::io::Error,
     },
     /// A trace is inconsistent (column lengths, times).
-    #[error("run `{run}`: {reason}")]
+    #[error("run `{run}`: {source}")]
     Trace {
         /// Run name.
         run: String,
         /// What is wrong.
-        reason: String,
+        #[source]
+        source: TraceProblem,
     },
     /// plotters failed on a figure.
-    #[error("figure `{path}`: {reason}")]
+    #[error("figure `{path}`: {source}")]
     Figure {
         /// The file being drawn.
         path: PathBuf,
-        /// plotters' message.
-        reason: String,
+        /// What plotters reported.
+        #[source]
+        source: figures::PlotError,
     },
     /// JSON serialisation failed.
     #[error("summary.json: {0}")]
-    Json(String),
+    Json(#[source] serde_json::Error),
+}
+
+/// What is wrong with a trace, or with the runs given to a figure.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum TraceProblem {
+    /// A column's length differs from the time column's.
+    #[error("column `{field}` has {len} samples, `t` has {n}")]
+    ColumnLength {
+        /// The column.
+        field: &'static str,
+        /// Its length.
+        len: usize,
+        /// Length of `t`.
+        n: usize,
+    },
+    /// The times are not strictly increasing.
+    #[error("`t` does not increase at sample {0}")]
+    TimeNotIncreasing(usize),
+    /// A figure was given no run.
+    #[error("a figure needs at least one run")]
+    NoRuns,
+    /// A run has no samples.
+    #[error("no samples")]
+    NoSamples,
 }

@@ -305,7 +305,7 @@ pub struct AttackRow {
 impl Summary {
     /// Pretty JSON text.
     pub fn to_json(&self) -> Result<String, ReportError> {
-        serde_json::to_string_pretty(self).map_err(|e| ReportError::Json(e.to_string()))
+        serde_json::to_string_pretty(self).map_err(ReportError::Json)
     }
 
     /// Writes `path` (pretty JSON, trailing newline), atomically.

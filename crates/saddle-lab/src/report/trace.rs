@@ -7,7 +7,7 @@
 //! nothing of the simulation loop, so figures and reports can be tested on synthetic data and
 //! fed from any log (the `sim` loop, a CSV file, a flight log).
 
-use crate::report::ReportError;
+use crate::report::{ReportError, TraceProblem};
 
 /// Number of rigid-body states `[X; V]`.
 pub const N_STATE: usize = 12;
@@ -100,7 +100,7 @@ impl Trace {
             if len != n {
                 return Err(ReportError::Trace {
                     run: self.name.clone(),
-                    reason: format!("column `{field}` has {len} samples, `t` has {n}"),
+                    source: TraceProblem::ColumnLength { field, len, n },
                 });
             }
         }
@@ -111,7 +111,7 @@ impl Trace {
         {
             return Err(ReportError::Trace {
                 run: self.name.clone(),
-                reason: format!("`t` does not increase at sample {}", k + 1),
+                source: TraceProblem::TimeNotIncreasing(k + 1),
             });
         }
         Ok(())
