@@ -9,6 +9,7 @@ use saddle_lab::paper::{
 };
 use saddle_lab::report::{Settings, Trace};
 use saddle_lab::scenario;
+use saddle_lab::scenario::fly::FlyError;
 use std::path::{Path, PathBuf};
 
 fn out_dir(name: &str) -> PathBuf {
@@ -263,9 +264,13 @@ impl Backend for Synthetic {
         }
     }
 
-    fn fly(&self, spec: &RunSpec, _log: &Path) -> Result<Vec<Flown>, String> {
+    fn fly(&self, spec: &RunSpec, _log: &Path) -> Result<Vec<Flown>, FlyError> {
         if spec.name == "noise3" {
-            return Err("synthetic set-up failure".into());
+            return Err(FlyError::Failed {
+                origin: "synthetic".into(),
+                what: "set-up",
+                source: "failure".into(),
+            });
         }
         let mut tr = Trace::new(spec.name.clone(), spec.label.clone());
         for k in 0..=100 {
@@ -308,7 +313,7 @@ fn failed_and_diverged_runs_are_reported_not_fatal() {
         "every spec plus the attenuation test"
     );
     let failed = runs.iter().find(|r| r.name == "noise3").unwrap();
-    assert_eq!(failed.error.as_deref(), Some("synthetic set-up failure"));
+    assert_eq!(failed.error.as_deref(), Some("synthetic: set-up: failure"));
     assert!(!failed.diverged);
     let pid = runs.iter().find(|r| r.name == "cmp_pid").unwrap();
     assert!(pid.diverged && pid.error.is_none());
@@ -316,7 +321,7 @@ fn failed_and_diverged_runs_are_reported_not_fatal() {
     let main = runs.iter().find(|r| r.name == "main").unwrap();
     assert!((main.attenuation_ratio.unwrap() - 25.0).abs() < 1e-9);
     let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
-    assert!(md.contains("**not flown** (synthetic set-up failure)"));
+    assert!(md.contains("**not flown** (synthetic: set-up: failure)"));
     assert!(md.contains("**diverged** (t = 1 s: synthetic)"));
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -114,7 +114,7 @@ pub fn hover_scenario(
     doc.insert("reference".into(), toml::Value::Table(reference));
     let rate = 1.0 / a.sim.control_period;
     crate::scenario::set_path(&mut doc, "output.rate_hz", rate.into())
-        .map_err(|r| ScenarioError::invalid(&s.origin, "output.rate_hz", r))?;
+        .map_err(|r| ScenarioError::invalid(&s.origin, "output.rate_hz", r.to_string()))?;
     crate::scenario::from_table(doc, &s.origin, &format!("{}_hover", s.name))
 }
 

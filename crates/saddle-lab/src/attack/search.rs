@@ -144,9 +144,9 @@ pub fn attacked_scenario(
     doc.insert("sim".into(), toml::Value::Table(sim));
     if s.controller.kind == ControllerKind::Learned {
         crate::scenario::set_path(&mut doc, "controller.after", source.into())
-            .map_err(|r| ScenarioError::invalid(&s.origin, "controller.after", r))?;
+            .map_err(|r| ScenarioError::invalid(&s.origin, "controller.after", r.to_string()))?;
         crate::scenario::set_path(&mut doc, "controller.freeze", true.into())
-            .map_err(|r| ScenarioError::invalid(&s.origin, "controller.freeze", r))?;
+            .map_err(|r| ScenarioError::invalid(&s.origin, "controller.freeze", r.to_string()))?;
     }
     crate::scenario::from_table(doc, &s.origin, &format!("{}_attack", s.name))
 }

@@ -4,7 +4,7 @@
 
 use super::{Backend, Flown, RunSpec};
 use crate::report::{Settings, Study, Trace};
-use crate::scenario::fly;
+use crate::scenario::fly::{self, FlyError};
 use crate::scenario::learner::preset_settings;
 use crate::scenario::{ControllerKind, LearnedPreset, Scenario};
 use crate::sim::{Log, SimStatus};
@@ -99,10 +99,10 @@ impl Backend for ScenarioBackend {
         }
     }
 
-    fn fly(&self, spec: &RunSpec, log_dir: &Path) -> Result<Vec<Flown>, String> {
+    fn fly(&self, spec: &RunSpec, log_dir: &Path) -> Result<Vec<Flown>, FlyError> {
         let runs = spec.chain();
         let chain: Vec<Scenario> = runs.iter().map(|r| r.scenario.clone()).collect();
-        let flights = fly::fly_chain(&chain, Some(log_dir)).map_err(|e| e.to_string())?;
+        let flights = fly::fly_chain(&chain, Some(log_dir))?;
         Ok(runs
             .iter()
             .zip(flights)

@@ -23,6 +23,7 @@ use crate::report::{
     write_paper_figures, write_report, PaperFigures, ReportError, RunFacts, RunSummary, Settings,
     Study, StudyInfo, Summary, Trace,
 };
+use crate::scenario::fly::FlyError;
 use crate::scenario::{self, ControllerKind, LearnedPreset, Scenario, ScenarioError};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -357,7 +358,7 @@ pub trait Backend: Sync {
     fn settings(&self, runs: &[RunSpec]) -> Settings;
     /// Flies `spec` and then the runs that continue it ([`RunSpec::chain`]), one [`Flown`]
     /// each in that order. An `Err` is a chain that could not be set up or flown.
-    fn fly(&self, spec: &RunSpec, log_dir: &Path) -> Result<Vec<Flown>, String>;
+    fn fly(&self, spec: &RunSpec, log_dir: &Path) -> Result<Vec<Flown>, FlyError>;
 }
 
 /// Why `saddle paper` could not write its outputs (a diverged run is not an error).
@@ -380,10 +381,13 @@ pub enum PaperError {
     Scenario(#[from] ScenarioError),
     /// The thread pool could not be built.
     #[error("thread pool: {0}")]
-    Threads(String),
-    /// The attack study could not fly (building or flying an attacked scenario failed).
+    Threads(#[source] rayon::ThreadPoolBuildError),
+    /// The attack study could not build an attacked scenario's loop.
     #[error("attack study: {0}")]
-    Attack(String),
+    AttackSetUp(#[source] FlyError),
+    /// The attack study's search failed.
+    #[error("attack study: {0}")]
+    AttackSearch(#[source] crate::attack::AttackError),
 }
 
 /// What `saddle paper` produced.
@@ -546,9 +550,9 @@ pub fn run_paper(
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(cfg.threads)
         .build()
-        .map_err(|e| PaperError::Threads(e.to_string()))?;
+        .map_err(PaperError::Threads)?;
     let threads = pool.current_num_threads();
-    let results: Vec<(Result<Vec<Flown>, String>, f64)> = pool.install(|| {
+    let results: Vec<(Result<Vec<Flown>, FlyError>, f64)> = pool.install(|| {
         specs
             .par_iter()
             .map(|spec| {
@@ -603,7 +607,8 @@ pub fn run_paper(
                     traces.push((f.trace.name.clone(), run.study, f.trace));
                 }
             }
-            Err(reason) => {
+            Err(e) => {
+                let reason = e.to_string();
                 for run in &chain {
                     summaries.push(RunSummary::from_trace(
                         &Trace::new(run.name.clone(), run.label.clone()),
@@ -694,18 +699,17 @@ fn attack_study(
         let t0 = Instant::now();
         let s = &spec.scenario;
         let a = attacked_scenario(s, &acfg, &s.origin)?;
-        let failed = |e: crate::scenario::fly::FlyError| PaperError::Attack(e.to_string());
         let prepared = if s.controller.kind == scenario::ControllerKind::Learned {
             crate::scenario::fly::Prepared::with_chain(&a, std::slice::from_ref(s))
         } else {
             crate::scenario::fly::Prepared::new(&a)
         }
-        .map_err(failed)?;
+        .map_err(PaperError::AttackSetUp)?;
         let bound = hover_bound(s, &a, &prepared, &s.origin).ok();
         let linear = bound.as_ref().map(|b| b.0.clone());
         // The hover loops' peak (0.82 rad/s) for a loop without a bound.
         let out = search(&prepared, linear.as_ref(), 0.82, &acfg, &|_, _| {})
-            .map_err(|e| PaperError::Attack(e.to_string()))?;
+            .map_err(PaperError::AttackSearch)?;
         rows.push(crate::report::AttackRow {
             run: spec.name.clone(),
             controller: spec.controller.clone(),

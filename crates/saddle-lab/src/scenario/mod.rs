@@ -147,7 +147,7 @@ impl Scenario {
         let mut doc = self.document.clone();
         for (path, value) in values {
             set_path(&mut doc, path, value.clone())
-                .map_err(|reason| ScenarioError::invalid(&self.origin, *path, reason))?;
+                .map_err(|e| ScenarioError::invalid(&self.origin, *path, e.to_string()))?;
         }
         from_table(doc, &self.origin, &self.name)
     }
@@ -687,12 +687,40 @@ fn read_reference(table: &toml::Table, origin: &str) -> Result<ReferenceSpec, Sc
     })
 }
 
+/// Why a value cannot be set at a dotted path of a document; each names the path (or the
+/// part of it) that fails.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum SetPathError {
+    /// An empty segment (`a..b`, a leading or trailing dot, or an empty path).
+    #[error("`{0}` is not a dotted path")]
+    NotDotted(String),
+    /// `key[i]` whose `i` is not an index.
+    #[error("`{0}` has no valid index")]
+    BadIndex(String),
+    /// A segment followed by more of the path holds something other than a table.
+    #[error("`{0}` is not a table")]
+    NotATable(String),
+    /// `key[i]` where `key` is not an array.
+    #[error("`{0}` is not an array")]
+    NotAnArray(String),
+    /// `key[i]` past the array's end.
+    #[error("`{path}`: index {index} out of range (length {len})")]
+    IndexOutOfRange {
+        /// The path up to and including `key[i]`.
+        path: String,
+        /// `i`.
+        index: usize,
+        /// The array's length.
+        len: usize,
+    },
+}
+
 /// Sets the value at a dotted `path` (`controller.gamma`, `perturbations.faults[0].time`) of
 /// a document, creating missing tables on the way. Errors say why the path cannot be set.
-pub fn set_path(doc: &mut toml::Table, path: &str, value: toml::Value) -> Result<(), String> {
+pub fn set_path(doc: &mut toml::Table, path: &str, value: toml::Value) -> Result<(), SetPathError> {
     let segments: Vec<&str> = path.split('.').collect();
     if segments.iter().any(|s| s.is_empty()) {
-        return Err(format!("`{path}` is not a dotted path"));
+        return Err(SetPathError::NotDotted(path.into()));
     }
     let mut table = doc;
     for (i, seg) in segments.iter().enumerate() {
@@ -701,7 +729,7 @@ pub fn set_path(doc: &mut toml::Table, path: &str, value: toml::Value) -> Result
             Some(b) if seg.ends_with(']') => {
                 let idx: usize = seg[b + 1..seg.len() - 1]
                     .parse()
-                    .map_err(|_| format!("`{seg}` has no valid index"))?;
+                    .map_err(|_| SetPathError::BadIndex((*seg).into()))?;
                 (&seg[..b], Some(idx))
             }
             _ => (*seg, None),
@@ -718,7 +746,7 @@ pub fn set_path(doc: &mut toml::Table, path: &str, value: toml::Value) -> Result
                     .or_insert_with(|| toml::Value::Table(toml::Table::new()));
                 table = entry
                     .as_table_mut()
-                    .ok_or_else(|| format!("`{here}` is not a table"))?;
+                    .ok_or_else(|| SetPathError::NotATable(here.clone()))?;
             }
             Some(idx) => {
                 let arr = table
@@ -726,19 +754,23 @@ pub fn set_path(doc: &mut toml::Table, path: &str, value: toml::Value) -> Result
                     .and_then(toml::Value::as_array_mut)
                     .ok_or_else(|| {
                         let parent = segments[..i].join(".");
-                        format!("`{}` is not an array", join(&parent, key))
+                        SetPathError::NotAnArray(join(&parent, key))
                     })?;
                 let len = arr.len();
                 let slot = arr
                     .get_mut(idx)
-                    .ok_or_else(|| format!("`{here}`: index {idx} out of range (length {len})"))?;
+                    .ok_or_else(|| SetPathError::IndexOutOfRange {
+                        path: here.clone(),
+                        index: idx,
+                        len,
+                    })?;
                 if last {
                     *slot = value;
                     return Ok(());
                 }
                 table = slot
                     .as_table_mut()
-                    .ok_or_else(|| format!("`{here}` is not a table"))?;
+                    .ok_or_else(|| SetPathError::NotATable(here.clone()))?;
             }
         }
     }

@@ -293,13 +293,13 @@ pub fn expand(base: &Scenario) -> Result<Vec<PlannedRun>, ScenarioError> {
                 let id = run_id(&base.name, index, total);
                 let mut d = doc.clone();
                 for (path, value) in &params {
-                    scenario::set_path(&mut d, path, value.clone()).map_err(|reason| {
+                    scenario::set_path(&mut d, path, value.clone()).map_err(|e| {
                         let section = if spec.grid.iter().any(|(p, _)| p == path) {
                             "sweep.grid"
                         } else {
                             "sweep.list"
                         };
-                        ScenarioError::invalid(&base.origin, join(section, path), reason)
+                        ScenarioError::invalid(&base.origin, join(section, path), e.to_string())
                     })?;
                 }
                 d.insert("seed".into(), toml::Value::Integer(seed as i64));
