@@ -170,9 +170,9 @@ fn decide(args: &SweepArgs, info: &SweepInfo, out: &Path) -> Result<Start, Failu
         FolderState::Sweep { manifest, journal } => {
             let (held, planned) = (journal.entries.len(), manifest.planned().len());
             let part =
-                |s: Option<String>| s.map_or("the whole sweep".into(), |s| format!("shard {s}"));
-            let theirs = part(manifest.shard.clone());
-            let ours = part(info.shard.map(|s| s.to_string()));
+                |s: Option<Shard>| s.map_or("the whole sweep".into(), |s| format!("shard {s}"));
+            let theirs = part(manifest.shard);
+            let ours = part(info.shard);
             let other = if manifest.fingerprint != info.fingerprint {
                 Some(another_sweep(&manifest, held, planned, &info.fingerprint))
             } else if theirs != ours {
@@ -256,7 +256,7 @@ pub fn sweep(args: &SweepArgs, cancel: &Cancel) -> Result<(), Failure> {
         Start::Continue(m) => {
             let format = match args.format {
                 Some(f) => f.into(),
-                None => TableFormat::parse(&m.format).unwrap_or_default(),
+                None => m.format,
             };
             if format.parquet() && !sweep::PARQUET_SUPPORTED {
                 return Err(Failure::Input(anyhow!(

@@ -19,6 +19,7 @@ use std::sync::Mutex;
 
 use serde::{Deserialize, Serialize};
 
+use super::columns::{FormatProblem, JournalProblem, LineError};
 use super::table::{format_float, SweepError};
 use super::{RunOutcome, RunRecord, RunStatus};
 
@@ -65,20 +66,6 @@ struct Line {
 enum StatusField {
     Known(RunStatus),
     Unknown(String),
-}
-
-/// Why a whole journal line is not an entry.
-#[derive(Debug, thiserror::Error)]
-pub enum LineError {
-    /// Not a JSON object of a [`Line`]'s fields.
-    #[error(transparent)]
-    Json(#[from] serde_json::Error),
-    /// A status that is no [`RunStatus`].
-    #[error("unknown status `{0}`")]
-    UnknownStatus(String),
-    /// A float field that [`decode_float`] cannot read.
-    #[error("`{0}` is not a number")]
-    NotANumber(String),
 }
 
 /// A float as the journal writes it: [`format_float`], except that a NaN other than
@@ -147,34 +134,42 @@ impl Entry {
         wall_time_s: f64,
         path: &Path,
     ) -> Result<Entry, SweepError> {
-        let bad = |reason: String| SweepError::Format {
-            path: path.to_path_buf(),
-            reason,
-        };
+        let bad = |problem: FormatProblem| SweepError::format(path, problem);
         let status_col = columns
             .iter()
             .position(|c| c == "status")
             .filter(|&s| s >= 3 && s + 1 < columns.len() && columns[s + 1] == "diagnostic")
-            .ok_or_else(|| bad("the header has no `status, diagnostic` columns".into()))?;
+            .ok_or_else(|| bad(FormatProblem::NoStatusColumns))?;
         if row.len() != columns.len() {
-            return Err(bad(format!(
-                "a row has {} cells, the header {}",
-                row.len(),
-                columns.len()
-            )));
+            return Err(bad(FormatProblem::RowLength {
+                cells: row.len(),
+                header: columns.len(),
+            }));
         }
         let index = row[0]
             .parse()
-            .map_err(|_| bad(format!("run index `{}` is not an integer", row[0])))?;
-        let seed = row[2]
-            .parse()
-            .map_err(|_| bad(format!("run {index}: seed `{}` is not an integer", row[2])))?;
-        let status = RunStatus::parse(&row[status_col])
-            .ok_or_else(|| bad(format!("run {index}: unknown status `{}`", row[status_col])))?;
+            .map_err(|_| bad(FormatProblem::BadRunIndex(row[0].clone())))?;
+        let seed = row[2].parse().map_err(|_| {
+            bad(FormatProblem::BadSeed {
+                index,
+                seed: row[2].clone(),
+            })
+        })?;
+        let status = RunStatus::parse(&row[status_col]).ok_or_else(|| {
+            bad(FormatProblem::UnknownStatus {
+                index,
+                status: row[status_col].clone(),
+            })
+        })?;
         let metrics = row[status_col + 2..]
             .iter()
             .map(|s| {
-                decode_float(s).ok_or_else(|| bad(format!("run {index}: `{s}` is not a number")))
+                decode_float(s).ok_or_else(|| {
+                    bad(FormatProblem::NotANumber {
+                        index,
+                        value: s.clone(),
+                    })
+                })
             })
             .collect::<Result<_, _>>()?;
         Ok(Entry {
@@ -293,20 +288,16 @@ pub fn read(dir: &Path) -> Result<Option<Contents>, SweepError> {
         if line.is_empty() {
             continue;
         }
-        let bad = |reason: String| SweepError::Format {
-            path: path.clone(),
-            reason: format!("line {}: {reason}", n + 1),
+        let bad = |problem: JournalProblem| {
+            SweepError::format(&path, FormatProblem::JournalLine { line: n + 1, problem })
         };
-        let text = std::str::from_utf8(line).map_err(|e| bad(e.to_string()))?;
-        let e = Entry::parse_line(text).map_err(|e| bad(e.to_string()))?;
+        let text = std::str::from_utf8(line).map_err(|e| bad(e.into()))?;
+        let e = Entry::parse_line(text).map_err(|e| bad(e.into()))?;
         match seen.get(&e.index) {
             Some(&k) => {
                 let prev: &Entry = &entries[k];
                 if prev.csv_row(&[]) != e.csv_row(&[]) || prev.params != e.params {
-                    return Err(bad(format!(
-                        "run {} is written twice with different results",
-                        e.index
-                    )));
+                    return Err(bad(JournalProblem::WrittenTwice(e.index)));
                 }
             }
             None => {

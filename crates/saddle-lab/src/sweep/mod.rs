@@ -42,7 +42,7 @@ pub use lock::{FolderLock, LockError, LOCK_FILE};
 pub use runner::{
     run_all, run_until, Cancel, FlightRunner, RunContext, RunOne, RunOutcome, RunRecord, RunStatus,
 };
-pub use shard::{Shard, ShardError, ShardRequest};
+pub use shard::{SchedulerError, Shard, ShardError, ShardRequest, ShardRequestError};
 pub use table::{
     merge, param_kinds, read_manifest, write_manifest, write_outputs, write_sweep_outputs,
     Manifest, MergeReport, ParamKind, PartReport, SweepError, SweepInfo, TableFormat,

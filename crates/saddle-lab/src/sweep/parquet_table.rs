@@ -41,7 +41,7 @@ use ::parquet::file::writer::SerializedFileWriter;
 use ::parquet::record::Field;
 use ::parquet::schema::types::Type;
 
-use super::columns::{ParamKind, SweepError};
+use super::columns::{FormatProblem, MergeMismatch, ParamKind, SweepError};
 use super::RunRecord;
 
 /// The type of a column of `results.parquet`.
@@ -115,17 +115,7 @@ impl ParquetTable {
 }
 
 fn pq_err(path: &Path) -> impl Fn(ParquetError) -> SweepError + '_ {
-    move |e| SweepError::Format {
-        path: path.to_path_buf(),
-        reason: format!("parquet: {e}"),
-    }
-}
-
-fn format_err(path: &Path, reason: String) -> SweepError {
-    SweepError::Format {
-        path: path.to_path_buf(),
-        reason,
-    }
+    move |e| SweepError::format(path, FormatProblem::Parquet(Box::new(e)))
 }
 
 /// The table of `records` with the CSV table's columns ([`super::table`]); `path` names the
@@ -162,8 +152,9 @@ pub(crate) fn table_of(
             .iter()
             .map(|m| col(m, ColumnType::Number, false)),
     );
-    let int = |x: u64, what: &str| {
-        i64::try_from(x).map_err(|_| format_err(path, format!("{what} {x} exceeds INT64")))
+    let int = |x: u64, what: &'static str| {
+        i64::try_from(x)
+            .map_err(|_| SweepError::format(path, FormatProblem::ExceedsInt64 { what, value: x }))
     };
     let mut rows = Vec::with_capacity(records.len());
     for r in records {
@@ -183,9 +174,14 @@ pub(crate) fn table_of(
                 (ParamKind::Text, Some(toml::Value::String(s))) => Value::Text(s.clone()),
                 (ParamKind::Literal, Some(v)) => Value::Text(v.to_string()),
                 (k, Some(v)) => {
-                    return Err(format_err(
+                    return Err(SweepError::format(
                         path,
-                        format!("run {}: `{name}` = {v} is not a {k:?} value", r.index),
+                        FormatProblem::ParamKind {
+                            index: r.index,
+                            name: name.clone(),
+                            value: v.to_string(),
+                            kind: *k,
+                        },
                     ))
                 }
             });
@@ -194,14 +190,13 @@ pub(crate) fn table_of(
         row.push(Value::Text(r.outcome.diagnostic.clone()));
         row.extend(r.outcome.metrics.iter().map(|x| Value::Number(*x)));
         if row.len() != columns.len() {
-            return Err(format_err(
+            return Err(SweepError::format(
                 path,
-                format!(
-                    "run {} has {} cells for {} columns",
-                    r.index,
-                    row.len(),
-                    columns.len()
-                ),
+                FormatProblem::CellCount {
+                    index: r.index,
+                    cells: row.len(),
+                    columns: columns.len(),
+                },
             ));
         }
         rows.push(row);
@@ -229,16 +224,24 @@ fn column_values<T>(
                     defs.push(1);
                 }
                 None => {
-                    return Err(format_err(
+                    return Err(SweepError::format(
                         path,
-                        format!("row {i}, column `{}`: {v:?} is not {:?}", c.name, c.ty),
+                        FormatProblem::CellType {
+                            row: i,
+                            column: c.name.clone(),
+                            value: format!("{v:?}"),
+                            expected: format!("{:?}", c.ty),
+                        },
                     ))
                 }
             },
             None => {
-                return Err(format_err(
+                return Err(SweepError::format(
                     path,
-                    format!("row {i} has no column `{}`", c.name),
+                    FormatProblem::MissingCell {
+                        row: i,
+                        column: c.name.clone(),
+                    },
                 ))
             }
         }
@@ -290,9 +293,9 @@ pub fn write_parquet(path: &Path, table: &ParquetTable) -> Result<(), SweepError
         let mut j = 0;
         while let Some(mut col) = group.next_column().map_err(&err)? {
             if j >= table.columns.len() {
-                return Err(format_err(path, "more columns than the schema".into()));
+                return Err(SweepError::format(path, FormatProblem::ExtraColumn));
             }
-            let mismatch = || format_err(path, format!("column {j}: writer of another type"));
+            let mismatch = || SweepError::format(path, FormatProblem::WriterType(j));
             let ty = table.columns[j].ty;
             match (col.untyped(), ty) {
                 (ColumnWriter::Int64ColumnWriter(w), ColumnType::Int) => {
@@ -346,9 +349,9 @@ pub fn read_parquet(path: &Path) -> Result<ParquetTable, SweepError> {
     let mut columns = Vec::new();
     for c in descr.columns() {
         if c.path().parts().len() != 1 || c.max_rep_level() != 0 {
-            return Err(format_err(
+            return Err(SweepError::format(
                 path,
-                format!("column `{}` is nested; a results table is flat", c.path()),
+                FormatProblem::Nested(c.path().to_string()),
             ));
         }
         let ty = match c.physical_type() {
@@ -357,12 +360,12 @@ pub fn read_parquet(path: &Path) -> Result<ParquetTable, SweepError> {
             Physical::BOOLEAN => ColumnType::Bool,
             Physical::BYTE_ARRAY => ColumnType::Text,
             other => {
-                return Err(format_err(
+                return Err(SweepError::format(
                     path,
-                    format!(
-                        "column `{}` has type {other}, not one a results table uses",
-                        c.name()
-                    ),
+                    FormatProblem::ColumnType {
+                        column: c.name().to_string(),
+                        physical: other.to_string(),
+                    },
                 ))
             }
         };
@@ -384,9 +387,12 @@ pub fn read_parquet(path: &Path) -> Result<ParquetTable, SweepError> {
                 Field::Bool(b) => Value::Bool(*b),
                 Field::Str(s) => Value::Text(s.clone()),
                 other => {
-                    return Err(format_err(
+                    return Err(SweepError::format(
                         path,
-                        format!("column `{name}`: unexpected value {other}"),
+                        FormatProblem::UnexpectedValue {
+                            column: name.to_string(),
+                            value: other.to_string(),
+                        },
                     ))
                 }
             });
@@ -409,18 +415,14 @@ pub(crate) fn merge(
         let path = dir.join("results.parquet");
         let t = read_parquet(&path)?;
         if t.names() != columns {
-            return Err(format_err(
-                &path,
-                "columns differ from sweep.json's columns".into(),
-            ));
+            return Err(SweepError::format(&path, FormatProblem::ColumnsDiffer));
         }
         if let Some(s) = &schema {
             if *s != t.columns {
-                return Err(SweepError::Mismatch(format!(
-                    "{} and {} have different Parquet schemas",
-                    dirs[0].join("results.parquet").display(),
-                    path.display()
-                )));
+                return Err(SweepError::Mismatch(MergeMismatch::DifferentParquetSchemas {
+                    first: dirs[0].join("results.parquet"),
+                    other: path.clone(),
+                }));
             }
         }
         for row in t.rows {
@@ -428,13 +430,15 @@ pub(crate) fn merge(
                 Some(Value::Int(i)) => usize::try_from(*i).ok(),
                 _ => None,
             }
-            .ok_or_else(|| format_err(&path, format!("row without a run index: {row:?}")))?;
+            .ok_or_else(|| {
+                SweepError::format(&path, FormatProblem::RowWithoutIndex(format!("{row:?}")))
+            })?;
             if let Some(prev) = rows.get(&i) {
                 if *prev != row {
-                    return Err(SweepError::Mismatch(format!(
-                        "run {i} appears twice with different results (last in {})",
-                        path.display()
-                    )));
+                    return Err(SweepError::Mismatch(MergeMismatch::RunTwice {
+                        index: i,
+                        last: path.clone(),
+                    }));
                 }
             }
             rows.insert(i, row);

@@ -59,6 +59,20 @@ pub enum ShardError {
     },
 }
 
+/// A shard is written `"I/N"` in `sweep.json`.
+impl serde::Serialize for Shard {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Shard {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let text = String::deserialize(d)?;
+        text.parse().map_err(serde::de::Error::custom)
+    }
+}
+
 impl FromStr for Shard {
     type Err = ShardError;
 
@@ -100,8 +114,22 @@ pub enum ShardRequest {
     Scheduler,
 }
 
+/// Why a `--shard` text is not a shard request.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ShardRequestError {
+    /// It has a `/` but is not a shard `I/N`.
+    #[error(transparent)]
+    Shard(#[from] ShardError),
+    /// Neither `I/N`, a positive count, nor `auto`.
+    #[error(
+        "`{0}` is neither I/N (e.g. 0/4), a shard count N (the index from SLURM_ARRAY_TASK_ID \
+         or JOB_COMPLETION_INDEX) nor `auto`"
+    )]
+    Unrecognised(String),
+}
+
 impl FromStr for ShardRequest {
-    type Err = String;
+    type Err = ShardRequestError;
 
     /// Parses `I/N`, `N` or `auto`.
     fn from_str(s: &str) -> Result<Self, Self::Err> {
@@ -109,17 +137,11 @@ impl FromStr for ShardRequest {
             return Ok(ShardRequest::Scheduler);
         }
         if s.contains('/') {
-            return s
-                .parse()
-                .map(ShardRequest::Given)
-                .map_err(|e: ShardError| e.to_string());
+            return Ok(ShardRequest::Given(s.parse()?));
         }
         match s.trim().parse::<usize>() {
             Ok(n) if n > 0 => Ok(ShardRequest::Count(n)),
-            _ => Err(format!(
-                "`{s}` is neither I/N (e.g. 0/4), a shard count N (the index from \
-                 SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX) nor `auto`"
-            )),
+            _ => Err(ShardRequestError::Unrecognised(s.into())),
         }
     }
 }
@@ -130,6 +152,74 @@ const SLURM_MIN: &str = "SLURM_ARRAY_TASK_MIN";
 const SLURM_COUNT: &str = "SLURM_ARRAY_TASK_COUNT";
 const K8S_INDEX: &str = "JOB_COMPLETION_INDEX";
 
+/// Why the scheduler's environment gives no shard for a `--shard N` or `--shard auto`.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum SchedulerError {
+    /// A variable that should hold an index or count holds something else.
+    #[error("{name}={value} is not a non-negative integer")]
+    NotAnInteger {
+        /// The variable.
+        name: &'static str,
+        /// Its value.
+        value: String,
+    },
+    /// One array variable is set without another it needs.
+    #[error("{set} is set but {missing} is not")]
+    Missing {
+        /// The variable that is set.
+        set: &'static str,
+        /// The variable that is not.
+        missing: &'static str,
+    },
+    /// `SLURM_ARRAY_TASK_ID` below `SLURM_ARRAY_TASK_MIN`.
+    #[error("{SLURM_ID}={id} is below {SLURM_MIN}={min}")]
+    IdBelowMin {
+        /// The task id.
+        id: usize,
+        /// The array's first id.
+        min: usize,
+    },
+    /// The variables give an index at or beyond the count.
+    #[error(
+        "{from} gives shard index {index}, not below the count {count} (the array must number \
+         its {count} tasks contiguously, e.g. --array=0-{last})",
+        last = count - 1
+    )]
+    IndexNotBelowCount {
+        /// Which variables gave the index.
+        from: String,
+        /// The index.
+        index: usize,
+        /// The count.
+        count: usize,
+    },
+    /// `--shard auto` inside a Kubernetes indexed Job, which does not export its count.
+    #[error(
+        "{K8S_INDEX} gives the index but not the count: give --shard N, N the Job's completions"
+    )]
+    NoCount,
+    /// `--shard auto` outside a SLURM job array.
+    #[error(
+        "--shard auto needs a SLURM job array ({SLURM_ID}, {SLURM_MIN}, {SLURM_COUNT}); none is \
+         set: give --shard I/N"
+    )]
+    NoArray,
+    /// `--shard N` inside an array of another size.
+    #[error("--shard {given} but the job array has {SLURM_COUNT}={array} tasks")]
+    CountDiffers {
+        /// `N`.
+        given: usize,
+        /// The array's task count.
+        array: usize,
+    },
+    /// `--shard N` with no scheduler index set.
+    #[error(
+        "--shard {0} takes its index from {SLURM_ID} or {K8S_INDEX}; neither is set: give \
+         --shard I/{0}"
+    )]
+    NoIndex(usize),
+}
+
 impl ShardRequest {
     /// The shard, reading what is not given from the scheduler's environment through `env`
     /// (`std::env::var` in the CLI), with a note saying which variables it used (`None` for
@@ -138,39 +228,37 @@ impl ShardRequest {
     pub fn resolve(
         self,
         env: impl Fn(&str) -> Option<String>,
-    ) -> Result<(Shard, Option<String>), String> {
-        let int = |name: &str| -> Result<Option<usize>, String> {
+    ) -> Result<(Shard, Option<String>), SchedulerError> {
+        let int = |name: &'static str| -> Result<Option<usize>, SchedulerError> {
             env(name)
                 .map(|v| {
                     v.trim()
                         .parse::<usize>()
-                        .map_err(|_| format!("{name}={v} is not a non-negative integer"))
+                        .map_err(|_| SchedulerError::NotAnInteger { name, value: v })
                 })
                 .transpose()
         };
-        let slurm = || -> Result<Option<(usize, String)>, String> {
+        let slurm = || -> Result<Option<(usize, String)>, SchedulerError> {
             let Some(id) = int(SLURM_ID)? else {
                 return Ok(None);
             };
-            let min = int(SLURM_MIN)?
-                .ok_or_else(|| format!("{SLURM_ID} is set but {SLURM_MIN} is not"))?;
+            let min = int(SLURM_MIN)?.ok_or(SchedulerError::Missing {
+                set: SLURM_ID,
+                missing: SLURM_MIN,
+            })?;
             let index = id
                 .checked_sub(min)
-                .ok_or_else(|| format!("{SLURM_ID}={id} is below {SLURM_MIN}={min}"))?;
+                .ok_or(SchedulerError::IdBelowMin { id, min })?;
             Ok(Some((
                 index,
                 format!("{SLURM_ID}={id} - {SLURM_MIN}={min}"),
             )))
         };
-        let shard = |index: usize, count: usize, note: String| {
+        let shard = |index: usize, count: usize, from: String| {
             if index < count {
-                Ok((Shard { index, count }, Some(note)))
+                Ok((Shard { index, count }, Some(from)))
             } else {
-                Err(format!(
-                    "{note} gives shard index {index}, not below the count {count} (the array \
-                     must number its {count} tasks contiguously, e.g. --array=0-{})",
-                    count - 1
-                ))
+                Err(SchedulerError::IndexNotBelowCount { from, index, count })
             }
         };
         match self {
@@ -179,33 +267,28 @@ impl ShardRequest {
                 Some((index, from)) => {
                     let count = int(SLURM_COUNT)?
                         .filter(|&n| n > 0)
-                        .ok_or_else(|| format!("{SLURM_ID} is set but {SLURM_COUNT} is not"))?;
+                        .ok_or(SchedulerError::Missing {
+                            set: SLURM_ID,
+                            missing: SLURM_COUNT,
+                        })?;
                     shard(index, count, format!("{from}, {SLURM_COUNT}={count}"))
                 }
-                None if env(K8S_INDEX).is_some() => Err(format!(
-                    "{K8S_INDEX} gives the index but not the count: give --shard N, N the \
-                     Job's completions"
-                )),
-                None => Err(format!(
-                    "--shard auto needs a SLURM job array ({SLURM_ID}, {SLURM_MIN}, \
-                     {SLURM_COUNT}); none is set: give --shard I/N"
-                )),
+                None if env(K8S_INDEX).is_some() => Err(SchedulerError::NoCount),
+                None => Err(SchedulerError::NoArray),
             },
             ShardRequest::Count(count) => {
                 if let Some((index, from)) = slurm()? {
                     if let Some(n) = int(SLURM_COUNT)?.filter(|&n| n != count) {
-                        return Err(format!(
-                            "--shard {count} but the job array has {SLURM_COUNT}={n} tasks"
-                        ));
+                        return Err(SchedulerError::CountDiffers {
+                            given: count,
+                            array: n,
+                        });
                     }
                     return shard(index, count, from);
                 }
                 match int(K8S_INDEX)? {
                     Some(index) => shard(index, count, format!("{K8S_INDEX}={index}")),
-                    None => Err(format!(
-                        "--shard {count} takes its index from {SLURM_ID} or {K8S_INDEX}; \
-                         neither is set: give --shard I/{count}"
-                    )),
+                    None => Err(SchedulerError::NoIndex(count)),
                 }
             }
         }
@@ -236,27 +319,45 @@ mod tests {
             .unwrap()
             .contains("SLURM_ARRAY_TASK_ID=5 - SLURM_ARRAY_TASK_MIN=3"));
         assert_eq!(ShardRequest::Count(4).resolve(env(slurm)).unwrap().0, s);
-        assert!(ShardRequest::Count(3).resolve(env(slurm)).is_err());
+        assert_eq!(
+            ShardRequest::Count(3).resolve(env(slurm)),
+            Err(SchedulerError::CountDiffers { given: 3, array: 4 })
+        );
         let k8s: &[(&str, &str)] = &[("JOB_COMPLETION_INDEX", "1")];
         let (s, note) = ShardRequest::Count(3).resolve(env(k8s)).unwrap();
         assert_eq!(s, Shard { index: 1, count: 3 });
         assert_eq!(note.as_deref(), Some("JOB_COMPLETION_INDEX=1"));
-        assert!(ShardRequest::Scheduler
-            .resolve(env(k8s))
-            .unwrap_err()
-            .contains("--shard N"));
+        let no_count = ShardRequest::Scheduler.resolve(env(k8s)).unwrap_err();
+        assert_eq!(no_count, SchedulerError::NoCount);
+        assert!(no_count.to_string().contains("--shard N"));
         assert!(
-            ShardRequest::Count(1).resolve(env(k8s)).is_err(),
+            matches!(
+                ShardRequest::Count(1).resolve(env(k8s)),
+                Err(SchedulerError::IndexNotBelowCount {
+                    index: 1,
+                    count: 1,
+                    ..
+                })
+            ),
             "index 1 of 1"
         );
-        assert!(ShardRequest::Scheduler.resolve(env(&[])).is_err());
-        assert!(ShardRequest::Count(2).resolve(env(&[])).is_err());
+        assert_eq!(
+            ShardRequest::Scheduler.resolve(env(&[])),
+            Err(SchedulerError::NoArray)
+        );
+        assert_eq!(
+            ShardRequest::Count(2).resolve(env(&[])),
+            Err(SchedulerError::NoIndex(2))
+        );
         let below: &[(&str, &str)] = &[
             ("SLURM_ARRAY_TASK_ID", "1"),
             ("SLURM_ARRAY_TASK_MIN", "3"),
             ("SLURM_ARRAY_TASK_COUNT", "4"),
         ];
-        assert!(ShardRequest::Scheduler.resolve(env(below)).is_err());
+        assert_eq!(
+            ShardRequest::Scheduler.resolve(env(below)),
+            Err(SchedulerError::IdBelowMin { id: 1, min: 3 })
+        );
         // A given shard ignores the environment.
         let (s, note) = ShardRequest::Given(Shard { index: 0, count: 2 })
             .resolve(env(slurm))

@@ -21,16 +21,20 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-pub use super::columns::{ParamKind, SweepError, PARQUET_BUILD_HINT};
+pub use super::columns::{
+    FormatProblem, JournalProblem, LineError, MergeMismatch, ParamKind, PartIdentity, SweepError,
+    PARQUET_BUILD_HINT,
+};
 use super::journal::{self, Entry};
-use super::{PlannedRun, RunRecord, Scenario, Shard, ShardError, SweepSpec};
+use super::{PlannedRun, RunRecord, Scenario, Shard, SweepSpec};
 use crate::output::{write_atomic, AtomicFile};
 
 /// Whether this build can write and read `results.parquet` (cargo feature `parquet`).
 pub const PARQUET_SUPPORTED: bool = cfg!(feature = "parquet");
 
 /// Which files hold a sweep's results table.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum TableFormat {
     /// `results.csv` only (the default: needs no optional dependency).
     #[default]
@@ -132,10 +136,10 @@ pub struct Manifest {
     pub saddle_version: String,
     /// Runs in the full sweep.
     pub total_runs: usize,
-    /// `"I/N"` for a shard, `None` for a whole or merged sweep.
-    pub shard: Option<String>,
-    /// The tables the folder holds: `csv`, `parquet` or `both`.
-    pub format: String,
+    /// The shard (written `"I/N"`), `None` for a whole or merged sweep.
+    pub shard: Option<Shard>,
+    /// The tables the folder holds (written `csv`, `parquet` or `both`).
+    pub format: TableFormat,
     /// Indices of the runs the tables hold, ascending (the journal may hold more, if the
     /// sweep was killed before it wrote them).
     pub indices: Vec<usize>,
@@ -147,16 +151,23 @@ pub struct Manifest {
 
 impl Manifest {
     /// The shard the folder holds (the whole sweep for `None`).
-    pub fn shard(&self) -> Result<Shard, ShardError> {
-        match &self.shard {
-            None => Ok(Shard::ALL),
-            Some(s) => s.parse(),
+    pub fn shard(&self) -> Shard {
+        self.shard.unwrap_or(Shard::ALL)
+    }
+
+    /// Which sweep the folder `dir` holding this manifest belongs to.
+    pub fn identity(&self, dir: &Path) -> PartIdentity {
+        PartIdentity {
+            dir: dir.to_path_buf(),
+            fingerprint: self.fingerprint.clone(),
+            total_runs: self.total_runs,
+            saddle_version: self.saddle_version.clone(),
         }
     }
 
     /// The indices of the runs the folder is meant to hold: its shard's, ascending.
     pub fn planned(&self) -> Vec<usize> {
-        let shard = self.shard().unwrap_or(Shard::ALL);
+        let shard = self.shard();
         (0..self.total_runs)
             .filter(|&i| shard.contains(i))
             .collect()
@@ -220,8 +231,8 @@ impl SweepInfo {
             fingerprint: self.fingerprint.clone(),
             saddle_version: super::SADDLE_VERSION.to_string(),
             total_runs: self.total_runs,
-            shard: self.shard.map(|s| s.to_string()),
-            format: format.as_str().to_string(),
+            shard: self.shard,
+            format,
             indices,
             columns,
             status_counts,
@@ -237,10 +248,7 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
 }
 
 fn csv_err(path: &Path) -> impl FnOnce(csv::Error) -> SweepError + '_ {
-    move |e| SweepError::Format {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
-    }
+    move |e| SweepError::format(path, e)
 }
 
 /// A float as the table writes it: shortest round-trip decimal, `NaN`, `inf`, `-inf`.
@@ -429,10 +437,8 @@ fn remove_stale(path: &Path) -> Result<(), SweepError> {
 
 fn store_manifest(out: &Path, m: &Manifest) -> Result<(), SweepError> {
     let path = out.join("sweep.json");
-    let text = serde_json::to_string_pretty(m).map_err(|e| SweepError::Format {
-        path: path.clone(),
-        reason: e.to_string(),
-    })?;
+    let text = serde_json::to_string_pretty(m)
+        .map_err(|e| SweepError::format(&path, FormatProblem::Json(e)))?;
     write_atomic(&path, (text + "\n").as_bytes()).map_err(io(&path))
 }
 
@@ -440,10 +446,7 @@ fn store_manifest(out: &Path, m: &Manifest) -> Result<(), SweepError> {
 pub fn read_manifest(dir: &Path) -> Result<Manifest, SweepError> {
     let path = dir.join("sweep.json");
     let text = std::fs::read_to_string(&path).map_err(io(&path))?;
-    serde_json::from_str(&text).map_err(|e| SweepError::Format {
-        path,
-        reason: format!("not a manifest this saddle writes ({e})"),
-    })
+    serde_json::from_str(&text).map_err(|e| SweepError::format(path, FormatProblem::NotAManifest(e)))
 }
 
 /// A CSV header and its rows, each with its run index.
@@ -466,9 +469,8 @@ fn read_rows(path: &Path) -> Result<Rows, SweepError> {
             fields
                 .first()
                 .and_then(|s| s.parse().ok())
-                .ok_or_else(|| SweepError::Format {
-                    path: path.to_path_buf(),
-                    reason: format!("row without a run index: {fields:?}"),
+                .ok_or_else(|| {
+                    SweepError::format(path, FormatProblem::RowWithoutIndex(format!("{fields:?}")))
                 })?;
         rows.push((index, fields));
     }
@@ -560,14 +562,7 @@ struct Part {
 /// `results.csv`'s, with their wall times from `timings.csv`.
 fn read_part(dir: &Path) -> Result<Part, SweepError> {
     let manifest = read_manifest(dir)?;
-    let format = TableFormat::parse(&manifest.format).ok_or_else(|| SweepError::Format {
-        path: dir.join("sweep.json"),
-        reason: format!("unknown table format `{}`", manifest.format),
-    })?;
-    manifest.shard().map_err(|reason| SweepError::Format {
-        path: dir.join("sweep.json"),
-        reason: format!("field `shard`: {reason}"),
-    })?;
+    let format = manifest.format;
     if let Some(c) = journal::read(dir)? {
         let tables_current = c.indices() == manifest.indices;
         return Ok(Part {
@@ -579,20 +574,16 @@ fn read_part(dir: &Path) -> Result<Part, SweepError> {
     }
     let rpath = dir.join("results.csv");
     if !rpath.is_file() {
-        return Err(SweepError::Format {
-            path: dir.to_path_buf(),
-            reason: format!(
-                "no {} (the journal of finished runs) and no results.csv",
-                journal::JOURNAL_FILE
-            ),
-        });
+        return Err(SweepError::format(
+            dir,
+            FormatProblem::NoRuns {
+                journal: journal::JOURNAL_FILE,
+            },
+        ));
     }
     let (header, rows) = read_rows(&rpath)?;
     if header != manifest.columns {
-        return Err(SweepError::Format {
-            path: rpath,
-            reason: "header differs from sweep.json's columns".into(),
-        });
+        return Err(SweepError::format(rpath, FormatProblem::HeaderDiffers));
     }
     let tpath = dir.join("timings.csv");
     let mut wall = BTreeMap::new();
@@ -635,7 +626,7 @@ fn read_part(dir: &Path) -> Result<Part, SweepError> {
 /// [`MergeReport::notes`]; no format merged is an error.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> {
     if dirs.is_empty() {
-        return Err(SweepError::Mismatch("no folders given".into()));
+        return Err(SweepError::Mismatch(MergeMismatch::NoFolders));
     }
     let parts = dirs
         .iter()
@@ -645,24 +636,16 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> {
     for (dir, p) in dirs.iter().zip(&parts).skip(1) {
         let m = &p.manifest;
         if first.fingerprint != m.fingerprint || first.total_runs != m.total_runs {
-            return Err(SweepError::Mismatch(format!(
-                "{} holds sweep {} ({} runs, saddle {}) but {} holds sweep {} ({} runs, saddle {})",
-                dirs[0].display(),
-                first.fingerprint,
-                first.total_runs,
-                first.saddle_version,
-                dir.display(),
-                m.fingerprint,
-                m.total_runs,
-                m.saddle_version
-            )));
+            return Err(SweepError::Mismatch(MergeMismatch::DifferentSweeps {
+                first: Box::new(first.identity(&dirs[0])),
+                other: Box::new(m.identity(dir)),
+            }));
         }
         if first.columns != m.columns {
-            return Err(SweepError::Mismatch(format!(
-                "{} and {} have different columns",
-                dirs[0].display(),
-                dir.display()
-            )));
+            return Err(SweepError::Mismatch(MergeMismatch::DifferentColumns {
+                first: dirs[0].to_path_buf(),
+                other: dir.to_path_buf(),
+            }));
         }
     }
     let mut notes = Vec::new();
@@ -692,45 +675,38 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> {
     }
     if parquet {
         if let Some((dir, _)) = dirs.iter().zip(&parts).find(|(_, p)| !p.tables_current) {
-            let msg = format!(
-                "results.parquet not merged: {}'s table does not hold every finished run (the \
-                 sweep was stopped before it wrote its tables; `saddle sweep --resume` writes them)",
-                dir.display()
-            );
+            let stale = MergeMismatch::StaleParquet {
+                dir: dir.to_path_buf(),
+            };
             if !csv {
-                return Err(SweepError::Mismatch(msg));
+                return Err(SweepError::Mismatch(stale));
             }
-            notes.push(msg);
+            notes.push(stale.to_string());
             parquet = false;
         }
     }
     if !csv && !parquet {
-        return Err(SweepError::Mismatch(
-            "the folders share no results table (every one needs a results.csv, or every one a \
-             results.parquet)"
-                .into(),
-        ));
+        return Err(SweepError::Mismatch(MergeMismatch::NoSharedTable));
     }
     let param_columns = first.param_columns().to_vec();
     let mut runs: BTreeMap<usize, Entry> = BTreeMap::new();
     for (dir, p) in dirs.iter().zip(&parts) {
         for e in &p.entries {
             if e.index >= first.total_runs {
-                return Err(SweepError::Format {
-                    path: dir.to_path_buf(),
-                    reason: format!(
-                        "run {} is beyond the sweep's {} runs",
-                        e.index, first.total_runs
-                    ),
-                });
+                return Err(SweepError::format(
+                    dir,
+                    FormatProblem::RunBeyondSweep {
+                        index: e.index,
+                        total: first.total_runs,
+                    },
+                ));
             }
             if let Some(prev) = runs.get(&e.index) {
                 if prev.csv_row(&param_columns) != e.csv_row(&param_columns) {
-                    return Err(SweepError::Mismatch(format!(
-                        "run {} appears twice with different results (last in {})",
-                        e.index,
-                        dir.display()
-                    )));
+                    return Err(SweepError::Mismatch(MergeMismatch::RunTwice {
+                        index: e.index,
+                        last: dir.to_path_buf(),
+                    }));
                 }
             }
             runs.insert(e.index, e.clone());
@@ -758,9 +734,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> {
             if indices.len() != entries.len()
                 || indices.iter().zip(&entries).any(|(i, e)| *i != e.index)
             {
-                return Err(SweepError::Mismatch(
-                    "the folders' journals and results.parquet hold different runs".into(),
-                ));
+                return Err(SweepError::Mismatch(MergeMismatch::JournalsAndParquetDiffer));
             }
             tables.push("results.parquet");
         }
@@ -775,7 +749,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> {
     let format = TableFormat::of(csv, parquet).unwrap_or_default();
     let manifest = Manifest {
         shard: None,
-        format: format.as_str().to_string(),
+        format,
         indices: entries.iter().map(|e| e.index).collect(),
         status_counts: status_counts(&entries),
         ..first.clone()
@@ -789,7 +763,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> {
         .zip(&parts)
         .map(|(dir, p)| PartReport {
             dir: dir.clone(),
-            shard: p.manifest.shard().unwrap_or(Shard::ALL),
+            shard: p.manifest.shard(),
             held: p.entries.len(),
             planned: p.manifest.planned().len(),
             tables_current: p.tables_current,
