@@ -10,6 +10,8 @@
 //! 130 a sweep stopped by SIGINT (Ctrl-C) and 143 one stopped by SIGTERM (`scancel`, a
 //! Kubernetes eviction, `kill`): its finished runs are kept and `--resume` flies the rest.
 
+#![deny(missing_docs)]
+
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 

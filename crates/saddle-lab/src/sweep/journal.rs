@@ -289,7 +289,13 @@ pub fn read(dir: &Path) -> Result<Option<Contents>, SweepError> {
             continue;
         }
         let bad = |problem: JournalProblem| {
-            SweepError::format(&path, FormatProblem::JournalLine { line: n + 1, problem })
+            SweepError::format(
+                &path,
+                FormatProblem::JournalLine {
+                    line: n + 1,
+                    problem,
+                },
+            )
         };
         let text = std::str::from_utf8(line).map_err(|e| bad(e.into()))?;
         let e = Entry::parse_line(text).map_err(|e| bad(e.into()))?;

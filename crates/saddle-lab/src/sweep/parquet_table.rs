@@ -419,10 +419,12 @@ pub(crate) fn merge(
         }
         if let Some(s) = &schema {
             if *s != t.columns {
-                return Err(SweepError::Mismatch(MergeMismatch::DifferentParquetSchemas {
-                    first: dirs[0].join("results.parquet"),
-                    other: path.clone(),
-                }));
+                return Err(SweepError::Mismatch(
+                    MergeMismatch::DifferentParquetSchemas {
+                        first: dirs[0].join("results.parquet"),
+                        other: path.clone(),
+                    },
+                ));
             }
         }
         for row in t.rows {

@@ -265,12 +265,13 @@ impl ShardRequest {
             ShardRequest::Given(s) => Ok((s, None)),
             ShardRequest::Scheduler => match slurm()? {
                 Some((index, from)) => {
-                    let count = int(SLURM_COUNT)?
-                        .filter(|&n| n > 0)
-                        .ok_or(SchedulerError::Missing {
-                            set: SLURM_ID,
-                            missing: SLURM_COUNT,
-                        })?;
+                    let count =
+                        int(SLURM_COUNT)?
+                            .filter(|&n| n > 0)
+                            .ok_or(SchedulerError::Missing {
+                                set: SLURM_ID,
+                                missing: SLURM_COUNT,
+                            })?;
                     shard(index, count, format!("{from}, {SLURM_COUNT}={count}"))
                 }
                 None if env(K8S_INDEX).is_some() => Err(SchedulerError::NoCount),

@@ -446,7 +446,8 @@ fn store_manifest(out: &Path, m: &Manifest) -> Result<(), SweepError> {
 pub fn read_manifest(dir: &Path) -> Result<Manifest, SweepError> {
     let path = dir.join("sweep.json");
     let text = std::fs::read_to_string(&path).map_err(io(&path))?;
-    serde_json::from_str(&text).map_err(|e| SweepError::format(path, FormatProblem::NotAManifest(e)))
+    serde_json::from_str(&text)
+        .map_err(|e| SweepError::format(path, FormatProblem::NotAManifest(e)))
 }
 
 /// A CSV header and its rows, each with its run index.
@@ -465,13 +466,9 @@ fn read_rows(path: &Path) -> Result<Rows, SweepError> {
     for rec in r.records() {
         let rec = rec.map_err(csv_err(path))?;
         let fields: Vec<String> = rec.iter().map(str::to_string).collect();
-        let index =
-            fields
-                .first()
-                .and_then(|s| s.parse().ok())
-                .ok_or_else(|| {
-                    SweepError::format(path, FormatProblem::RowWithoutIndex(format!("{fields:?}")))
-                })?;
+        let index = fields.first().and_then(|s| s.parse().ok()).ok_or_else(|| {
+            SweepError::format(path, FormatProblem::RowWithoutIndex(format!("{fields:?}")))
+        })?;
         rows.push((index, fields));
     }
     Ok((header, rows))
@@ -734,7 +731,9 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> {
             if indices.len() != entries.len()
                 || indices.iter().zip(&entries).any(|(i, e)| *i != e.index)
             {
-                return Err(SweepError::Mismatch(MergeMismatch::JournalsAndParquetDiffer));
+                return Err(SweepError::Mismatch(
+                    MergeMismatch::JournalsAndParquetDiffer,
+                ));
             }
             tables.push("results.parquet");
         }
