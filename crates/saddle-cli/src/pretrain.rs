@@ -8,7 +8,8 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use saddle_core::basis::QuadraticBasis;
 use saddle_lab::critic_file::CriticFile;
 use saddle_lab::pretrain::measure::{
-    held_out_points, hessian_error, value_errors, RolloutGame, RolloutSettings, ValueErrors,
+    held_out_points, hessian_error, saturation_onset, value_errors, RolloutGame, RolloutSettings,
+    ValueErrors,
 };
 use saddle_lab::pretrain::{pretrain, PretrainConfig};
 use saddle_quad::dynamics::Plant;
@@ -184,6 +185,19 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
         );
     }
     outln!("  reached envelope fraction {:.4}", res.reached_fraction);
+    let hover = cfg
+        .game
+        .hover_game(&plant)
+        .map_err(|e| Failure::Input(anyhow!("{e}")))?;
+    let onset = saturation_onset(&hover, &cfg.game.input_bound, &cfg.envelope);
+    outln!(
+        "  the GARE policy meets the bounds at envelope fraction: T {:.4}, τφ {:.4}, τθ {:.4}, \
+         τψ {:.4}",
+        onset[0],
+        onset[1],
+        onset[2],
+        onset[3]
+    );
     let file = CriticFile::from_pretrain(&cfg, &res);
     file.save(&args.out)
         .map_err(|e| Failure::Runtime(anyhow!("{e}")))?;

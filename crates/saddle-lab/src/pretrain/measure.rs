@@ -232,3 +232,25 @@ pub fn hessian_error(basis: &QuadraticNetworkBasis, w: &[f64], gare_p: &[f64]) -
     }
     (d / r).sqrt()
 }
+
+/// Where the hover GARE policy meets the operator's bounds: for each input channel `j`, the
+/// envelope fraction `F_j` at whose box the linear policy `u = -Ke` (eq. 20) first asks for
+/// `|u_j| = ū_j`, at the box's worst corner, `F_j = ū_j / Σ_i |K_ji| h_i` (`K = R⁻¹BᵀP`,
+/// `h` the envelope's half-widths).
+///
+/// It bounds the region where the value can be the GARE quadratic: beyond `min_j F_j` the
+/// saturated greedy policy (eq. 25) differs from the linear one somewhere in the box, and
+/// the value of the saturated game (eq. 22 with `R_s`) is no longer quadratic there, so the
+/// features other than the 78 quadratic terms must carry it.
+pub fn saturation_onset(
+    hover: &crate::quad_game::HoverGame,
+    bounds: &[f64; 4],
+    envelope: &Envelope,
+) -> [f64; 4] {
+    let k = &hover.solution.k;
+    let hw = envelope.half_widths();
+    core::array::from_fn(|j| {
+        let reach: f64 = (0..12).map(|i| k[(j, i)].abs() * hw[i]).sum();
+        bounds[j] / reach
+    })
+}
