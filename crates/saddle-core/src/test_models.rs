@@ -41,6 +41,13 @@ pub enum NonlinearModel {
     /// `k = [0, s]`, `s = sin 4x1² + 2`, `Q = x1⁴ + x2²/2`, `R = 1`, `γ = 8`;
     /// `V* = x1⁴/4 + x2²/2` (`problems/vl2012_nonlinear_zero_sum.toml` derives it).
     ConverseHji,
+    /// Converse HJI game with an unstable oscillatory open loop: with `a = 2 - cos x2`,
+    /// `b = 3 + sin x1`, `w = 2 + x1²`, `f = [-x1 - a² x1/9 + w x2, -x2/2 + b² x2/4 - w x1]`,
+    /// `g = [0, b]`, `k = [a, 0]`, `Q = x1² + x2²/2`, `R = 1`, `γ = 3/2`;
+    /// `V* = (x1² + x2²)/2`. The rotation `w (x2, -x1)` is orthogonal to `∇V* = x`, so it
+    /// leaves the HJI equation alone and makes the linearisation an unstable focus
+    /// (`problems/converse_hji_oscillator.toml` derives it).
+    ConverseOscillator,
 }
 
 impl NonlinearModel {
@@ -49,6 +56,7 @@ impl NonlinearModel {
         match self {
             Self::Vl2010 => "vl2010_nonlinear",
             Self::ConverseHji => "vl2012_nonlinear_zero_sum",
+            Self::ConverseOscillator => "converse_hji_oscillator",
         }
     }
 
@@ -57,6 +65,7 @@ impl NonlinearModel {
         match self {
             Self::Vl2010 => None,
             Self::ConverseHji => Some(8.0),
+            Self::ConverseOscillator => Some(1.5),
         }
     }
 
@@ -65,6 +74,7 @@ impl NonlinearModel {
         match self {
             Self::Vl2010 => x[0] * x[0] + x[1] * x[1],
             Self::ConverseHji => x[0] * x[0] * x[0] * x[0] + 0.5 * x[1] * x[1],
+            Self::ConverseOscillator => x[0] * x[0] + 0.5 * x[1] * x[1],
         }
     }
 
@@ -77,7 +87,7 @@ impl NonlinearModel {
     pub fn basis(self) -> Vec<(u32, u32)> {
         match self {
             Self::Vl2010 => vec![(2, 0), (1, 1), (0, 2)],
-            Self::ConverseHji => vec![
+            Self::ConverseHji | Self::ConverseOscillator => vec![
                 (2, 0),
                 (1, 1),
                 (0, 2),
@@ -101,26 +111,40 @@ impl DynSystem for NonlinearModel {
     fn p(&self) -> usize {
         match self {
             Self::Vl2010 => 0,
-            Self::ConverseHji => 1,
+            Self::ConverseHji | Self::ConverseOscillator => 1,
         }
     }
     fn autonomous(&self) -> bool {
         true
     }
     fn eval(&self, x: &[Real], f: &mut [Real], g: &mut [Real], k: &mut [Real]) {
-        let c = libm::cos(2.0 * x[0]) + 2.0;
-        f[0] = -x[0] + x[1];
-        g[0] = 0.0;
-        g[1] = c;
         match self {
-            Self::Vl2010 => f[1] = -0.5 * x[0] - 0.5 * x[1] * (1.0 - c * c),
-            Self::ConverseHji => {
-                let s = libm::sin(4.0 * x[0] * x[0]) + 2.0;
-                let gamma = 8.0;
-                f[1] = -x[0] * x[0] * x[0] - 0.5 * x[1] + 0.25 * c * c * x[1]
-                    - 0.25 * s * s * x[1] / (gamma * gamma);
-                k[0] = 0.0;
-                k[1] = s;
+            Self::Vl2010 | Self::ConverseHji => {
+                let c = libm::cos(2.0 * x[0]) + 2.0;
+                f[0] = -x[0] + x[1];
+                g[0] = 0.0;
+                g[1] = c;
+                if *self == Self::Vl2010 {
+                    f[1] = -0.5 * x[0] - 0.5 * x[1] * (1.0 - c * c);
+                } else {
+                    let s = libm::sin(4.0 * x[0] * x[0]) + 2.0;
+                    let gamma = 8.0;
+                    f[1] = -x[0] * x[0] * x[0] - 0.5 * x[1] + 0.25 * c * c * x[1]
+                        - 0.25 * s * s * x[1] / (gamma * gamma);
+                    k[0] = 0.0;
+                    k[1] = s;
+                }
+            }
+            Self::ConverseOscillator => {
+                let a = 2.0 - libm::cos(x[1]);
+                let b = 3.0 + libm::sin(x[0]);
+                let w = 2.0 + x[0] * x[0];
+                f[0] = -x[0] - a * a * x[0] / 9.0 + w * x[1];
+                f[1] = -0.5 * x[1] + 0.25 * b * b * x[1] - w * x[0];
+                g[0] = 0.0;
+                g[1] = b;
+                k[0] = a;
+                k[1] = 0.0;
             }
         }
     }
@@ -297,12 +321,101 @@ pub fn converse_hji() -> (NonlinearModel, KnownAnswer) {
     )
 }
 
+/// The converse-HJI game with an unstable oscillatory open loop, exact `V* = (x1² + x2²)/2`.
+pub fn converse_oscillator() -> (NonlinearModel, KnownAnswer) {
+    (
+        NonlinearModel::ConverseOscillator,
+        KnownAnswer {
+            weights: vec![0.5, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0],
+            p: None,
+            gamma_star: None,
+            digits: 0.0,
+            source: "converse HJI construction (Vamvoudakis & Lewis 2012 style); exact",
+        },
+    )
+}
+
 /// The three linear models, in DESIGN.md §5 order (problems 1, 2, 4).
 pub fn linear() -> [(LinearModel, KnownAnswer); 3] {
     [vl2010_linear(), vl2012_zero_sum(), matlab_care()]
 }
 
-/// The two nonlinear models.
-pub fn nonlinear() -> [(NonlinearModel, KnownAnswer); 2] {
-    [vl2010_nonlinear(), converse_hji()]
+/// The three nonlinear models.
+pub fn nonlinear() -> [(NonlinearModel, KnownAnswer); 3] {
+    [vl2010_nonlinear(), converse_hji(), converse_oscillator()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `∇V*` of each model's analytic value, by hand: `V* = x1²/2 + x2²`, `x1⁴/4 + x2²/2`,
+    /// `(x1² + x2²)/2`.
+    fn grad_v(model: NonlinearModel, x: &[Real]) -> [Real; 2] {
+        match model {
+            NonlinearModel::Vl2010 => [x[0], 2.0 * x[1]],
+            NonlinearModel::ConverseHji => [x[0] * x[0] * x[0], x[1]],
+            NonlinearModel::ConverseOscillator => [x[0], x[1]],
+        }
+    }
+
+    /// Every analytic value solves its HJB/HJI equation (22) with its greedy players,
+    /// `Q + ∇V'f - |g'∇V|²/4 + |k'∇V|²/(4γ²) = 0` (`R = 1`), on a grid of `[-2, 2]²`, by
+    /// the Rust models alone (the shipped files' expressions are checked in saddle-lab).
+    /// The terms are at most ~1e2 there, so only rounding (1e-13) remains; the tolerance
+    /// 1e-11 · (1 + Q) fails a value off by one part in 1e3 by orders of magnitude.
+    #[test]
+    fn analytic_values_solve_their_hji_equations() {
+        for (model, answer) in nonlinear() {
+            assert_eq!(answer.digits, 0.0);
+            let mut worst: Real = 0.0;
+            for i in 0..=40 {
+                for j in 0..=40 {
+                    let x = [-2.0 + 0.1 * i as Real, -2.0 + 0.1 * j as Real];
+                    let (mut f, mut g, mut k) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+                    model.eval(&x, &mut f, &mut g, &mut k);
+                    let dv = grad_v(model, &x);
+                    let dot = |a: &[Real], b: &[Real]| a[0] * b[0] + a[1] * b[1];
+                    let (gv, kv) = (dot(&g, &dv), dot(&k, &dv));
+                    let mut h = model.state_cost(&x) + dot(&dv, &f) - gv * gv / 4.0;
+                    if let Some(gamma) = model.gamma() {
+                        h += kv * kv / (4.0 * gamma * gamma);
+                    }
+                    worst = worst.max(h.abs() / (1.0 + model.state_cost(&x)));
+                }
+            }
+            assert!(worst < 1e-11, "{}: HJI residual {worst:e}", model.file());
+        }
+    }
+
+    /// The oscillator's open loop is unstable at the origin: its Jacobian there, by finite
+    /// differences of the model, is the hand-derived `A = [[-10/9, 2], [-2, 7/4]]` (to the
+    /// O(h²) = 1e-10 truncation of h = 1e-5), whose eigenvalues `0.319 ± 1.405i` have
+    /// trace/2 = 23/72 > 0.
+    #[test]
+    fn oscillator_open_loop_is_an_unstable_focus() {
+        let model = NonlinearModel::ConverseOscillator;
+        let h = 1e-5;
+        let mut a = [[0.0; 2]; 2];
+        for j in 0..2 {
+            let (mut fp, mut fm, mut g, mut k) = ([0.0; 2], [0.0; 2], [0.0; 2], [0.0; 2]);
+            let mut x = [0.0; 2];
+            x[j] = h;
+            model.eval(&x, &mut fp, &mut g, &mut k);
+            x[j] = -h;
+            model.eval(&x, &mut fm, &mut g, &mut k);
+            for i in 0..2 {
+                a[i][j] = (fp[i] - fm[i]) / (2.0 * h);
+            }
+        }
+        let expect = [[-10.0 / 9.0, 2.0], [-2.0, 1.75]];
+        for i in 0..2 {
+            for j in 0..2 {
+                assert!((a[i][j] - expect[i][j]).abs() < 1e-8, "A = {a:?}");
+            }
+        }
+        let (tr, det) = (a[0][0] + a[1][1], a[0][0] * a[1][1] - a[0][1] * a[1][0]);
+        assert!(tr > 0.0 && tr * tr < 4.0 * det, "trace {tr}, det {det}");
+        assert!((tr / 2.0 - 23.0 / 72.0).abs() < 1e-8);
+    }
 }

@@ -158,10 +158,51 @@ pub struct Solution {
     /// When the online run was set to end (`converged` or `horizon`); the time it ended is
     /// `diagnostics.t_end`.
     pub stop: Option<&'static str>,
-    /// Where linear policy iteration's initial gain came from: `given` (`[pi]
-    /// initial_gain`), or found and checked admissible: `zero` (the open loop), `lqr`,
-    /// `central_hinf` (`policy_iteration::admissible`).
-    pub initial_policy: Option<&'static str>,
+    /// Where policy iteration's initial policy came from (written `given`, `zero`, `lqr`
+    /// or `central_hinf`).
+    pub initial_policy: Option<InitialPolicySource>,
+}
+
+/// Where policy iteration's initial operator policy came from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum InitialPolicySource {
+    /// The problem file's `[pi] initial_gain` (linear) or `initial_weights` (nonlinear).
+    Given,
+    /// A gain found and checked admissible for the linear game
+    /// ([`admissible_initial_gain`](crate::policy_iteration::admissible_initial_gain)).
+    Found(crate::policy_iteration::InitialGain),
+    /// The same, for the nonlinear game linearised at the origin, used as `u₀ = -K₀x`
+    /// (saturated on bounded channels) and checked on the nonlinear system by the horizon
+    /// test.
+    Linearised(crate::policy_iteration::InitialGain),
+}
+
+impl InitialPolicySource {
+    /// `"given"`, or the gain's name (`"zero"`, `"lqr"`, `"central_hinf"`), as `--json`
+    /// writes it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Given => "given",
+            Self::Found(g) | Self::Linearised(g) => g.as_str(),
+        }
+    }
+}
+
+/// The status line's words: `given`, `lqr`, `lqr gain of the linearisation at the origin`.
+impl std::fmt::Display for InitialPolicySource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Given => f.write_str("given"),
+            Self::Found(g) => write!(f, "{g}"),
+            Self::Linearised(g) => write!(f, "{g} gain of the linearisation at the origin"),
+        }
+    }
+}
+
+impl Serialize for InitialPolicySource {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.as_str())
+    }
 }
 
 /// How a solve ended: typed, so a caller matches on it; written (`Display`, and as a string in
@@ -308,7 +349,8 @@ pub enum SolveError {
     },
     /// Policy iteration refused its input (bad options, an initial policy that does not
     /// stabilize: fix the `[pi]` table) or failed (rank-deficient samples, no admissible
-    /// initial gain).
+    /// initial gain, or a gain of the linearised game that does not stabilize the nonlinear
+    /// system: give `[pi] initial_weights`).
     #[error("method `pi`{}: {source}", if pi_failed(source) { " failed" } else { "" })]
     Pi {
         /// The policy iteration's error.
@@ -566,7 +608,7 @@ struct Raw {
     initial_weights: Option<Vec<f64>>,
     integrator: Option<&'static str>,
     stop: Option<&'static str>,
-    initial_policy: Option<&'static str>,
+    initial_policy: Option<InitialPolicySource>,
 }
 
 /// γ* of a linear zero-sum problem (`None` for other problems or when bisection fails).
@@ -637,6 +679,7 @@ fn pi_failed(e: &crate::policy_iteration::PiError) -> bool {
         e,
         crate::policy_iteration::PiError::RankDeficient { .. }
             | crate::policy_iteration::PiError::NoAdmissibleInitialGain { .. }
+            | crate::policy_iteration::PiError::LinearisedGainNotStabilizing { .. }
     )
 }
 
@@ -678,12 +721,12 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
                 DMatrix::zeros(n, 0)
             };
             let (k0, initial_policy) = match &problem.pi.initial_gain {
-                Some(k) => (k.clone(), "given"),
+                Some(k) => (k.clone(), InitialPolicySource::Given),
                 None => {
                     let (k, from) =
                         pi::admissible_initial_gain(&s.a, &s.b, &d_game, &lp.q, &lp.r, gamma)
                             .map_err(pi_error)?;
-                    (k, from.as_str())
+                    (k, InitialPolicySource::Found(from))
                 }
             };
             let mut opts = pi::LinearPiOptions::default();
@@ -749,11 +792,15 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
                 cost: &cost,
                 gamma,
             };
-            // Without initial weights: the admissible gain of the linearised game at the
-            // origin (policy_iteration::admissible), clamped inside the saturation bounds;
-            // PI's horizon test then checks it on the nonlinear system.
-            let (k0, initial_policy) = match &problem.pi.initial_weights {
-                Some(_) => (DMatrix::zeros(0, 0), "given"),
+            // Without initial weights: the admissible gain of the game linearised at the
+            // origin (policy_iteration::admissible), as u₀ = -K₀x through the game's
+            // saturation; PI's horizon test then checks it on the nonlinear system.
+            let found: (DMatrix<f64>, pi::InitialGain);
+            let (initial, initial_policy) = match &problem.pi.initial_weights {
+                Some(w) => (
+                    pi::InitialPolicy::Weights(w.as_slice()),
+                    InitialPolicySource::Given,
+                ),
                 None => {
                     let (a, b, d, ql) = pi::linearise(&np.system, &q);
                     let d = if np.gamma.is_some() {
@@ -761,24 +808,16 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
                     } else {
                         DMatrix::zeros(a.nrows(), 0)
                     };
-                    let (k, from) = pi::admissible_initial_gain(&a, &b, &d, &ql, &np.r, gamma)
+                    found = pi::admissible_initial_gain(&a, &b, &d, &ql, &np.r, gamma)
                         .map_err(pi_error)?;
-                    (k, from.as_str())
+                    (
+                        pi::InitialPolicy::Gain {
+                            k: &found.0,
+                            source: found.1,
+                        },
+                        InitialPolicySource::Linearised(found.1),
+                    )
                 }
-            };
-            let bounds = np.bounds.clone();
-            let linear_feedback = |x: &[f64], u: &mut [f64]| {
-                for (i, ui) in u.iter_mut().enumerate() {
-                    let v = -(0..x.len()).map(|j| k0[(i, j)] * x[j]).sum::<f64>();
-                    *ui = match &bounds {
-                        Some(b) => v.clamp(-0.999 * b[i], 0.999 * b[i]),
-                        None => v,
-                    };
-                }
-            };
-            let initial = match &problem.pi.initial_weights {
-                Some(w) => pi::InitialPolicy::Weights(w.as_slice()),
-                None => pi::InitialPolicy::Feedback(&linear_feedback),
             };
             let half = check_box(problem);
             let samples = pi::Samples::Box {
@@ -787,7 +826,13 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
                 count: pi_samples(problem, np.basis.terms().len()),
                 seed: 0,
             };
-            let mut opts = pi::NonlinearPiOptions::default();
+            // Each policy pair is checked by simulating its closed loop: the sign of a fitted
+            // value is not a stability test when Q is only semidefinite to second order
+            // (the converse-HJI game's x1⁴ + x2²/2; policy_iteration::PolicyCheck).
+            let mut opts = pi::NonlinearPiOptions {
+                policy_check: pi::PolicyCheck::Horizon(pi::StabilityCheck::default()),
+                ..Default::default()
+            };
             if let Some(t) = problem.pi.tolerance {
                 opts.tolerance = t;
             }

@@ -24,7 +24,7 @@ use serde::Serialize;
 use std::time::Instant;
 
 /// The shipped problem files (repository folder `problems/`), embedded at compile time.
-pub const BUILTIN: [(&str, &str); 5] = [
+pub const BUILTIN: [(&str, &str); 6] = [
     (
         "problems/vl2010_linear.toml",
         include_str!("../../../problems/vl2010_linear.toml"),
@@ -44,6 +44,10 @@ pub const BUILTIN: [(&str, &str); 5] = [
     (
         "problems/vl2012_nonlinear_zero_sum.toml",
         include_str!("../../../problems/vl2012_nonlinear_zero_sum.toml"),
+    ),
+    (
+        "problems/converse_hji_oscillator.toml",
+        include_str!("../../../problems/converse_hji_oscillator.toml"),
     ),
 ];
 

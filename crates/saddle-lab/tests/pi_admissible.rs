@@ -165,7 +165,7 @@ fn nonlinear_pi_starts_from_the_linearisation() {
     assert!((&q - DMatrix::<f64>::identity(2, 2)).amax() < 1e-6, "{q}");
     assert_eq!(d.ncols(), 0);
     let r = saddle_lab::solve::solve(&p, Method::Pi, &Default::default()).unwrap();
-    assert_eq!(r.initial_policy, Some("lqr"));
+    assert_eq!(r.initial_policy.map(|s| s.as_str()), Some("lqr"));
     assert!(r.converged, "{}", r.status);
     assert!(r.rel_error.unwrap() < 1e-8, "{:?}", r.rel_error);
 }

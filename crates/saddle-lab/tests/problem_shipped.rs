@@ -123,7 +123,7 @@ fn nonlinear_answers_solve_their_hji_equations() {
         assert!(h.abs() > 1e-3, "{}: residual test has no power", p.name);
         checked += 1;
     }
-    assert_eq!(checked, 2);
+    assert_eq!(checked, 3);
 }
 
 fn shipped_file(stem: &str) -> Problem {

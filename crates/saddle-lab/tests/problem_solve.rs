@@ -126,7 +126,7 @@ fn inapplicable_and_bad_settings_are_input_errors() {
     let p = Problem::from_toml(&text[..cut], "m.toml").unwrap();
     let r = solve(&p, Method::Pi, &SolveOptions::default()).unwrap();
     let exact = solve(&p, Method::Riccati, &SolveOptions::default()).unwrap();
-    assert_eq!(r.initial_policy, Some("lqr"));
+    assert_eq!(r.initial_policy.map(|s| s.as_str()), Some("lqr"));
     assert!(r.converged, "{}", r.status);
     let err = r
         .weights

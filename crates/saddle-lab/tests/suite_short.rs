@@ -11,19 +11,17 @@ fn short_suite_runs_every_applicable_method() {
         ..SuiteOptions::default()
     };
     let rows = run_suite(&problems, &opts);
-    // 3 linear problems x 5 methods + 2 nonlinear x 4 (no riccati).
-    assert_eq!(rows.len(), 3 * 5 + 2 * 4);
+    // 3 linear problems x 5 methods + 3 nonlinear x 4 (no riccati).
+    assert_eq!(rows.len(), 3 * 5 + 3 * 4);
     for r in &rows {
         let expect = if r.method.is_seeded() { 2 } else { 1 };
         assert_eq!(r.seeds, expect, "{} {}", r.problem, r.method);
         assert!(r.errors.is_empty() || r.method == Method::Pi, "{r:?}");
         assert!((0.0..=1.0).contains(&r.success_rate));
         match r.method {
-            // Exact solvers on problems whose answers they reach: all succeed.
-            Method::Riccati => assert_eq!(r.success_rate, 1.0, "{r:?}"),
-            Method::Pi if r.problem != "vl2012-nonlinear-zero-sum" => {
-                assert_eq!(r.success_rate, 1.0, "{r:?}")
-            }
+            // Exact solvers on problems whose answers they reach: all succeed (PI on the
+            // nonlinear games without initial weights too, tests/nlpi.rs).
+            Method::Riccati | Method::Pi => assert_eq!(r.success_rate, 1.0, "{r:?}"),
             // The default learner is measured to converge from every seed (learner tests).
             Method::Online => {
                 assert_eq!(r.success_rate, 1.0, "{r:?}");

@@ -47,6 +47,16 @@ impl InitialGain {
     }
 }
 
+/// The name, and for the central gain its design level: `central_hinf (γ_c = 4.5)`.
+impl core::fmt::Display for InitialGain {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::CentralHinf { gamma } => write!(f, "{} (γ_c = {gamma:.6})", self.as_str()),
+            _ => f.write_str(self.as_str()),
+        }
+    }
+}
+
 /// True when `u = -Kx` is admissible for the game at `gamma`: `A - BK` Hurwitz and its H∞
 /// norm from `d` to `(Q + KᵀRK)^{1/2} x` below `gamma` (bounded-real lemma; module docs).
 /// Without an adversary (`D` has no columns or is zero) stability alone.

@@ -59,7 +59,7 @@ pub use admissible::{admissible_initial_gain, is_admissible, linearise, InitialG
 pub use linear::{linear_policy_iteration, LinearPiOptions, LinearPiResult};
 pub use nonlinear::{
     nonlinear_policy_iteration, InitialPolicy, NonlinearPiOptions, NonlinearPiProblem,
-    NonlinearPiResult, Samples, StabilityCheck,
+    NonlinearPiResult, PolicyCheck, Samples, StabilityCheck,
 };
 
 use crate::riccati::InputError;
@@ -85,7 +85,9 @@ pub enum PiStatus {
         /// Inner iteration `i` at which it happened.
         inner: usize,
         /// Diagnostic: for the linear PI the closed-loop spectral abscissa; for the nonlinear
-        /// PI the smallest value `C(x)/|x|²` over the samples (not positive).
+        /// PI the smallest value `C(x)/|x|²` over the samples (not positive) under
+        /// [`PolicyCheck::PositiveValue`], or the failing trajectory's `|x(T)|/|x(0)|`
+        /// (above the test's ratio) under [`PolicyCheck::Horizon`].
         diagnostic: f64,
     },
 }
@@ -147,6 +149,20 @@ pub enum PiError {
     /// decay (see [`StabilityCheck`]).
     #[error("initial policy is not stabilizing: from sample {sample} the state norm went from {initial_norm:e} to {final_norm:e} over the check horizon")]
     InitialPolicyNotStabilizing {
+        /// Index of the sample whose trajectory failed.
+        sample: usize,
+        /// `|x(0)|`.
+        initial_norm: f64,
+        /// `|x(T)|` (infinite or NaN if the trajectory blew up).
+        final_norm: f64,
+    },
+    /// The gain found for the game linearised at the origin ([`InitialPolicy::Gain`]) is
+    /// admissible there but does not stabilize the nonlinear system on the samples: its
+    /// region of attraction does not hold the sample box.
+    #[error("the {candidate} gain of the game linearised at the origin does not stabilize the nonlinear system: from sample {sample} the state norm went from {initial_norm:e} to {final_norm:e} over the check horizon")]
+    LinearisedGainNotStabilizing {
+        /// The candidate (`zero`, `lqr` or `central_hinf`).
+        candidate: InitialGain,
         /// Index of the sample whose trajectory failed.
         sample: usize,
         /// `|x(0)|`.

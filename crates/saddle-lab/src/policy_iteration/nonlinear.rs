@@ -15,11 +15,14 @@
 //! **Stabilizing start (checked two ways).** Before iterating, the closed loop
 //! `x' = f + g u_o⁽⁰⁾(x)` is integrated (RK4) from a subset of the samples over a horizon;
 //! every trajectory must shrink by the factor [`StabilityCheck::max_ratio`], else
-//! [`PiError::InitialPolicyNotStabilizing`]. This is the direct test of the property
-//! Algorithm 1 needs; it is a finite-horizon check on the samples, not a proof. During the
-//! iteration, each evaluated value must be positive on the samples (`C(x) > 0` for `x ≠ 0`,
-//! true for the value of any stabilizing policy when `Q > 0`); a violation ends the run with
-//! [`PiStatus::LostStability`] and the last good weights.
+//! [`PiError::InitialPolicyNotStabilizing`] (or, for a gain of the linearised game,
+//! [`PiError::LinearisedGainNotStabilizing`], which names the candidate). This is the direct
+//! test of the property Algorithm 1 needs; it is a finite-horizon check on the samples, not a
+//! proof. During the iteration, [`NonlinearPiOptions::policy_check`] says how each policy pair
+//! is checked: by the sign of its evaluated value ([`PolicyCheck::PositiveValue`]) or by the
+//! same horizon test on the pair's closed loop `x' = f + g u_o + k u_a`
+//! ([`PolicyCheck::Horizon`]); a violation ends the run with [`PiStatus::LostStability`] and
+//! the last good weights.
 
 use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
@@ -29,7 +32,7 @@ use saddle_core::integrate::Rk4;
 use saddle_core::saturation::SaturatedCost;
 use saddle_core::system::DynSystem;
 
-use super::{PiError, PiStatus};
+use super::{InitialGain, PiError, PiStatus};
 use crate::riccati::validate::check_tolerance;
 use crate::riccati::InputError;
 
@@ -57,6 +60,18 @@ pub enum InitialPolicy<'a> {
     /// Any state feedback `u = π(x)`, written into the `m`-slice; it must respect the
     /// saturation bounds (where `R_s` is finite).
     Feedback(&'a dyn Fn(&[f64], &mut [f64])),
+    /// The linear feedback `u = -K₀x` of a gain found for the game linearised at the origin
+    /// ([`admissible_initial_gain`](super::admissible_initial_gain) on
+    /// [`linearise`](super::linearise)), passed through the game's saturation
+    /// `ū tanh(v/ū)` on bounded channels: the same map as the greedy policy (25), so the
+    /// start has the gain `K₀` at the origin and stays inside the bounds. A horizon-test
+    /// failure is [`PiError::LinearisedGainNotStabilizing`] and names `source`.
+    Gain {
+        /// `K₀` (`m x n`).
+        k: &'a DMatrix<f64>,
+        /// Which candidate it is.
+        source: InitialGain,
+    },
 }
 
 /// Where the Bellman equation (23) is enforced.
@@ -108,6 +123,23 @@ impl Samples {
     }
 }
 
+/// How each policy pair is checked during the iteration (module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PolicyCheck {
+    /// Each evaluated value must be positive on the samples, `C(x)/|x|² > 0`: the value of
+    /// a stabilizing pair is positive away from the origin. Cheap (no simulation), and
+    /// sound when that value is positive definite to second order, e.g. `Q > 0` near the
+    /// origin. A state cost that is only semidefinite there (`x1⁴ + x2²/2`) gives values
+    /// that grow like `x1⁴` along an axis, and a least-squares fit of a value outside the
+    /// basis crosses zero there although the pair is stable.
+    PositiveValue,
+    /// Before each evaluation (23) the pair's closed loop `x' = f + g u_o + k u_a` must pass
+    /// this horizon test from the samples: the nonlinear analogue of the linear PI's
+    /// Hurwitz test of `A - BK + DL`, at one simulation per inner iteration. The diagnostic
+    /// of a failure is the failing trajectory's `|x(T)| / |x(0)|`.
+    Horizon(StabilityCheck),
+}
+
 /// Finite-horizon check that the initial policy stabilizes (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StabilityCheck {
@@ -146,6 +178,9 @@ pub struct NonlinearPiOptions {
     pub max_inner: usize,
     /// The initial-policy check; `None` skips it (the caller vouches for the policy).
     pub stability_check: Option<StabilityCheck>,
+    /// The check of each policy pair during the iteration (default
+    /// [`PolicyCheck::PositiveValue`]).
+    pub policy_check: PolicyCheck,
     /// Least squares with reciprocal condition below this are rejected (default `1e-12`).
     pub min_rcond: f64,
 }
@@ -158,6 +193,7 @@ impl Default for NonlinearPiOptions {
             max_outer: 50,
             max_inner: 100,
             stability_check: Some(StabilityCheck::default()),
+            policy_check: PolicyCheck::PositiveValue,
             min_rcond: 1e-12,
         }
     }
@@ -350,10 +386,14 @@ fn validate(
     if p > 0 && !(prob.gamma.is_finite() && prob.gamma > 0.0) {
         return Err(InputError::InvalidGamma { gamma: prob.gamma });
     }
-    if let InitialPolicy::Weights(w) = initial {
-        if w.len() != prob.basis.len() {
+    match initial {
+        InitialPolicy::Weights(w) if w.len() != prob.basis.len() => {
             return Err(dimension("initial weights", w.len(), prob.basis.len()));
         }
+        InitialPolicy::Gain { k, .. } => {
+            crate::riccati::validate::check_shape("K0", k, m, n)?;
+        }
+        _ => {}
     }
     check_tolerance("tolerance", opts.tolerance)?;
     check_tolerance("inner_tolerance", opts.inner_tolerance)?;
@@ -368,6 +408,11 @@ fn validate(
         check_tolerance("stability_check.horizon", c.horizon)?;
         check_tolerance("stability_check.step", c.step)?;
         check_tolerance("stability_check.max_ratio", c.max_ratio)?;
+    }
+    if let PolicyCheck::Horizon(c) = &opts.policy_check {
+        check_tolerance("policy_check.horizon", c.horizon)?;
+        check_tolerance("policy_check.step", c.step)?;
+        check_tolerance("policy_check.max_ratio", c.max_ratio)?;
     }
     Ok(())
 }
@@ -399,6 +444,17 @@ impl OperatorPolicy<'_> {
                 self.cost.greedy(gtv, u);
             }
             InitialPolicy::Feedback(fb) => fb(x, u),
+            InitialPolicy::Gain { k, .. } => {
+                let sat = self.cost.saturation();
+                for (c, uc) in u.iter_mut().enumerate() {
+                    let v = -(0..self.n).map(|j| k[(c, j)] * x[j]).sum::<f64>();
+                    let bound = sat.bounds()[c];
+                    // tanh rounds to ±1 for |v| above ~19 ū; the start must stay strictly
+                    // inside the box, where R_s (eq. 16) has a finite gradient.
+                    let inside = bound * (1.0 - f64::EPSILON);
+                    *uc = sat.sat_channel(c, v).clamp(-inside, inside);
+                }
+            }
         }
     }
 }
@@ -451,12 +507,26 @@ pub fn nonlinear_policy_iteration(
         }
     }
     if let Some(check) = &opts.stability_check {
-        check_initial_stability(prob, &op, &initial, &data, check)?;
+        if let Err(e) = horizon_test(prob, &op, &initial, None, &data, check) {
+            return Err(match initial {
+                InitialPolicy::Gain { source, .. } => PiError::LinearisedGainNotStabilizing {
+                    candidate: source,
+                    sample: e.sample,
+                    initial_norm: e.initial_norm,
+                    final_norm: e.final_norm,
+                },
+                _ => PiError::InitialPolicyNotStabilizing {
+                    sample: e.sample,
+                    initial_norm: e.initial_norm,
+                    final_norm: e.final_norm,
+                },
+            });
+        }
     }
 
     let mut w_outer: Option<Vec<f64>> = match initial {
         InitialPolicy::Weights(w) => Some(w.to_vec()),
-        InitialPolicy::Feedback(_) => None,
+        InitialPolicy::Feedback(_) | InitialPolicy::Gain { .. } => None,
     };
     let mut last_good = w_outer.clone();
     let mut inner_iterations = Vec::new();
@@ -482,6 +552,28 @@ pub fn nonlinear_policy_iteration(
         let mut inner_change = f64::INFINITY;
         for i in 0..opts.max_inner {
             inner = i + 1;
+            // The pair (u_o⁽ʲ⁾, u_a⁽ⁱ⁾) must be stabilizing for its value (23) to exist; the
+            // first pair is the initial policy with u_a = 0, checked above.
+            if let PolicyCheck::Horizon(check) = &opts.policy_check {
+                if j > 0 || i > 0 {
+                    let (mut agrad, mut ascratch) = (vec![0.0; n], scratch.clone());
+                    let mut adversary = |x: &[f64], k: &[f64], ua: &mut [f64]| {
+                        let w = w_inner.as_deref();
+                        greedy_adversary(prob.basis, w, x, k, g2, ua, &mut agrad, &mut ascratch)
+                    };
+                    let adversary: &mut AdversaryPolicy<'_> = &mut adversary;
+                    if let Err(e) = horizon_test(prob, &op, &policy, Some(adversary), &data, check)
+                    {
+                        status = PiStatus::LostStability {
+                            outer: j,
+                            inner: i,
+                            diagnostic: e.final_norm / e.initial_norm,
+                        };
+                        inner_iterations.push(inner);
+                        break 'outer;
+                    }
+                }
+            }
             for s in 0..ns {
                 let x = data.x(s);
                 op.eval(
@@ -532,24 +624,26 @@ pub fn nonlinear_policy_iteration(
             bellman_rms = (resid.norm_squared() / ns as f64).sqrt();
             let w: Vec<f64> = w.iter().copied().collect();
             // The value of a stabilizing policy pair is positive away from the origin.
-            let mut min_ratio = f64::INFINITY;
-            for s in 0..ns {
-                let x = data.x(s);
-                let x2: f64 = x.iter().map(|v| v * v).sum();
-                if x2 > 0.0 {
-                    prob.basis.eval(x, &mut phi);
-                    let c: f64 = phi.iter().zip(&w).map(|(a, b)| a * b).sum();
-                    min_ratio = min_ratio.min(c / x2);
+            if opts.policy_check == PolicyCheck::PositiveValue {
+                let mut min_ratio = f64::INFINITY;
+                for s in 0..ns {
+                    let x = data.x(s);
+                    let x2: f64 = x.iter().map(|v| v * v).sum();
+                    if x2 > 0.0 {
+                        prob.basis.eval(x, &mut phi);
+                        let c: f64 = phi.iter().zip(&w).map(|(a, b)| a * b).sum();
+                        min_ratio = min_ratio.min(c / x2);
+                    }
                 }
-            }
-            if min_ratio.is_nan() || min_ratio <= 0.0 {
-                status = PiStatus::LostStability {
-                    outer: j,
-                    inner: i,
-                    diagnostic: min_ratio,
-                };
-                inner_iterations.push(inner);
-                break 'outer;
+                if min_ratio.is_nan() || min_ratio <= 0.0 {
+                    status = PiStatus::LostStability {
+                        outer: j,
+                        inner: i,
+                        diagnostic: min_ratio,
+                    };
+                    inner_iterations.push(inner);
+                    break 'outer;
+                }
             }
             let change = w_inner
                 .as_ref()
@@ -602,15 +696,49 @@ fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Integrates `x' = f + g u_o⁽⁰⁾(x)` (no adversary) from the first samples and requires each
-/// trajectory to shrink by `max_ratio` within the horizon.
-fn check_initial_stability(
+/// The greedy adversary (24) of critic weights `w` at `x` (`k` column-major `n x p`); zero
+/// without weights (`u_a⁽⁰⁾ = 0`). `grad` (length `n`) and `scratch` are workspace.
+#[allow(clippy::too_many_arguments)]
+fn greedy_adversary(
+    basis: &dyn Basis,
+    w: Option<&[f64]>,
+    x: &[f64],
+    k: &[f64],
+    g2: f64,
+    ua: &mut [f64],
+    grad: &mut [f64],
+    scratch: &mut [f64],
+) {
+    let Some(w) = w.filter(|_| !ua.is_empty()) else {
+        ua.fill(0.0);
+        return;
+    };
+    basis.jacobian_tr_mul(x, w, grad, scratch);
+    mat_tr_vec(k, x.len(), grad, ua);
+    ua.iter_mut().for_each(|v| *v /= 2.0 * g2);
+}
+
+/// The adversary's input `u_a(x)` given `x` and `k(x)`, written into the `p`-slice.
+type AdversaryPolicy<'a> = dyn FnMut(&[f64], &[f64], &mut [f64]) + 'a;
+
+/// A trajectory of the horizon test that did not shrink.
+struct HorizonFailure {
+    sample: usize,
+    initial_norm: f64,
+    final_norm: f64,
+}
+
+/// Integrates `x' = f + g u_o(x) + k u_a(x)` from the first samples and requires each
+/// trajectory to shrink by `max_ratio` within the horizon. `adversary(x, k(x), u_a)`
+/// writes the adversary's input; `None` for the initial-policy check (no adversary).
+fn horizon_test(
     prob: &NonlinearPiProblem<'_>,
     op: &OperatorPolicy<'_>,
-    initial: &InitialPolicy<'_>,
+    operator: &InitialPolicy<'_>,
+    mut adversary: Option<&mut AdversaryPolicy<'_>>,
     data: &SampleData,
     check: &StabilityCheck,
-) -> Result<(), PiError> {
+) -> Result<(), HorizonFailure> {
     let (n, m, p) = (data.n, data.m, data.p);
     let sys = prob.system;
     let steps = (check.horizon / check.step).ceil() as usize;
@@ -618,6 +746,7 @@ fn check_initial_stability(
     let mut g = vec![0.0; n * m];
     let mut k = vec![0.0; n * p];
     let mut u = vec![0.0; m];
+    let mut ua = vec![0.0; p];
     let mut grad = vec![0.0; n];
     let mut gtv = vec![0.0; m];
     let mut scratch = vec![0.0; prob.basis.scratch_len()];
@@ -633,9 +762,13 @@ fn check_initial_stability(
         let mut rhs = |_t: f64, y: &DVector<f64>, dy: &mut DVector<f64>| {
             let x = y.as_slice();
             sys.eval(x, &mut f, &mut g, &mut k);
-            op.eval(initial, x, &g, &mut u, &mut grad, &mut gtv, &mut scratch);
+            op.eval(operator, x, &g, &mut u, &mut grad, &mut gtv, &mut scratch);
             dy.as_mut_slice().copy_from_slice(&f);
             mat_vec_add(&g, n, &u, dy.as_mut_slice());
+            if let Some(adversary) = adversary.as_mut() {
+                adversary(x, &k, &mut ua);
+                mat_vec_add(&k, n, &ua, dy.as_mut_slice());
+            }
         };
         let mut final_norm = n0;
         for step in 0..steps {
@@ -646,7 +779,7 @@ fn check_initial_stability(
             }
         }
         if final_norm.is_nan() || final_norm > check.max_ratio * n0 {
-            return Err(PiError::InitialPolicyNotStabilizing {
+            return Err(HorizonFailure {
                 sample: s,
                 initial_norm: n0,
                 final_norm,

@@ -48,7 +48,7 @@ use saddle_quad::input_scale::InputScale;
 
 use crate::policy_iteration::{
     nonlinear_policy_iteration, InitialPolicy, NonlinearPiOptions, NonlinearPiProblem, PiError,
-    PiStatus, Samples, StabilityCheck,
+    PiStatus, PolicyCheck, Samples, StabilityCheck,
 };
 use crate::quad_game::{GameSettings, HoverGame, QuadGameError};
 
@@ -513,6 +513,9 @@ pub fn pretrain(
             max_ratio: 0.5,
             max_trajectories: 16,
         }),
+        // The value-sign test: a 12-state horizon simulation per inner iteration would
+        // dominate a stage (PolicyCheck).
+        policy_check: PolicyCheck::PositiveValue,
         min_rcond: 1e-13,
     };
     let fractions: Vec<f64> = (0..cfg.stages).map(|i| cfg.fraction(i)).collect();
