@@ -70,7 +70,7 @@ enum StatusField {
 /// Why a whole journal line is not an entry.
 #[derive(Debug, thiserror::Error)]
 pub enum LineError {
-    /// Not a JSON object of a [`Line`]'s fields.
+    /// Not a JSON object of a `Line`'s fields.
     #[error(transparent)]
     Json(#[from] serde_json::Error),
     /// A status that is no [`RunStatus`].
