@@ -27,6 +27,7 @@
 
 use saddle_core::learner::{footprint, CriticLaw, LearnerConfig, Replay, Sizes};
 
+use crate::policy_iteration as pi;
 use crate::problem::{OnlineIntegrator, Problem, ProblemKind};
 use crate::scenario::learner::preset_settings;
 use crate::scenario::{ControllerKind, Scenario};
@@ -338,6 +339,15 @@ pub fn solve(problem: &Problem, method: Method) -> Result<Estimate, SolveError> 
                 ProblemKind::Nonlinear(_) => {
                     let samples = problem.pi.samples.unwrap_or((20 * l).max(200));
                     let per = 2 * n + n * (m + p) + 2 + 2 * l;
+                    // Each evaluated pair's horizon test (policy_iteration::PolicyCheck):
+                    // 32 trajectories of 2000 RK4 steps, each stage two basis-gradient
+                    // products and the model, counted at 4ln + 2n(m + p) + 20n flops. The
+                    // converse-HJI games' 24-27 tests measured 1.5-2.2 s at load 7, the count
+                    // at FLOP_RATE 0.7 s for their 24-27 (1.4 s for 50).
+                    let check = pi::StabilityCheck::default();
+                    let steps = (check.horizon / check.step).ceil();
+                    let stage = (4 * l * n + 2 * n * (m + p) + 20 * n) as f64;
+                    let horizon = check.max_trajectories as f64 * steps * 4.0 * stage;
                     Estimate {
                         memory: Need {
                             amount: real_bytes(samples, per).saturating_add(real_bytes(4 * l, l)),
@@ -345,11 +355,14 @@ pub fn solve(problem: &Problem, method: Method) -> Result<Estimate, SolveError> 
                             detail: format!("{samples} samples of {l} basis terms"),
                         },
                         time: Need {
-                            amount: iterations * samples as f64 * (2.0 * (l * (n + l)) as f64)
+                            amount: iterations
+                                * (samples as f64 * (2.0 * (l * (n + l)) as f64) + horizon)
                                 / FLOP_RATE,
                             field: "pi.samples".into(),
                             detail: format!(
-                                "{iterations} least-squares evaluations over {samples} samples"
+                                "{iterations} least-squares evaluations over {samples} samples, \
+                                 each pair's closed loop simulated from {} of them",
+                                check.max_trajectories
                             ),
                         },
                     }
