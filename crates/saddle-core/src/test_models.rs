@@ -390,8 +390,8 @@ mod tests {
 
     /// The oscillator's open loop is unstable at the origin: its Jacobian there, by finite
     /// differences of the model, is the hand-derived `A = [[-10/9, 2], [-2, 7/4]]` (to the
-    /// O(h²) = 1e-10 truncation of h = 1e-5), whose eigenvalues `0.319 ± 1.405i` have
-    /// trace/2 = 23/72 > 0.
+    /// O(h²) = 1e-10 truncation of h = 1e-5), whose eigenvalues `0.319 ± 1.398i` have
+    /// real part trace/2 = 23/72 > 0.
     #[test]
     fn oscillator_open_loop_is_an_unstable_focus() {
         let model = NonlinearModel::ConverseOscillator;
@@ -417,5 +417,7 @@ mod tests {
         let (tr, det) = (a[0][0] + a[1][1], a[0][0] * a[1][1] - a[0][1] * a[1][0]);
         assert!(tr > 0.0 && tr * tr < 4.0 * det, "trace {tr}, det {det}");
         assert!((tr / 2.0 - 23.0 / 72.0).abs() < 1e-8);
+        // det = 37/18: imaginary parts ±√(37/18 - (23/72)²) = ±1.397681.
+        assert!((libm::sqrt(det - tr * tr / 4.0) - 1.397681).abs() < 1e-6);
     }
 }

@@ -30,7 +30,7 @@ fn without_initial_weights(p: &Problem) -> Problem {
 
 /// Every nonlinear suite problem, from no initial weights: the start is a gain of the
 /// linearisation (the open loops are unstable at the origin, so not `zero`), and PI reaches
-/// the analytic value. The issue asks for 1 % in `‖W - W*‖₂ / ‖W*‖₂`; each basis contains V*,
+/// the analytic value. The requirement is 1 % in `‖W - W*‖₂ / ‖W*‖₂`; each basis contains V*,
 /// so V* is a fixed point of the least-squares iteration and is reached to round-off, and
 /// 1e-8 (least-squares conditioning ~1e2 times the stop ε₀ = 1e-10) is asserted.
 #[test]
@@ -108,7 +108,7 @@ fn a_user_start_and_the_self_start_agree() {
 /// truncation h² |f'''| / 6 ~ 1e-8) against its hand-derived Jacobian:
 /// `A = [[-1 - a(0)²/9, w(0)], [-w(0), -1/2 + b(0)²/4]] = [[-10/9, 2], [-2, 7/4]]`,
 /// `B = g(0) = [0, 3]`, `D = k(0) = [1, 0]`, `Q = ½ ∇²(x1² + x2²/2) = diag(1, 1/2)`; and its
-/// open loop is unstable (a focus with real part 23/72).
+/// open loop is unstable: a focus `23/72 ± i √(37/18 - (23/72)²) = 0.319 ± 1.398i`.
 #[test]
 fn the_oscillator_linearises_to_its_hand_derived_jacobian() {
     let p = builtin_problems()
@@ -129,7 +129,7 @@ fn the_oscillator_linearises_to_its_hand_derived_jacobian() {
     let eig = a.complex_eigenvalues();
     assert!(
         eig.iter()
-            .all(|l| (l.re - 23.0 / 72.0).abs() < 1e-6 && l.im.abs() > 1.0),
+            .all(|l| (l.re - 23.0 / 72.0).abs() < 1e-6 && (l.im.abs() - 1.397681).abs() < 1e-6),
         "{eig}"
     );
 }
@@ -254,8 +254,16 @@ fn a_saturated_game_starts_from_the_saturated_gain() {
         k: &k,
         source: from,
     };
-    // Out-of-bounds inputs would be an error before the first evaluation.
-    assert!(pi::nonlinear_policy_iteration(&prob, start, &far, &opts).is_ok());
+    // Out-of-bounds inputs are an error before the first evaluation: the unsaturated -Kx
+    // is refused on this box, the saturated start is not.
+    let res = pi::nonlinear_policy_iteration(&prob, start, &far, &opts);
+    assert!(res.is_ok(), "{res:?}");
+    let linear = |x: &[f64], u: &mut [f64]| u[0] = -(k[(0, 0)] * x[0] + k[(0, 1)] * x[1]);
+    let res = pi::nonlinear_policy_iteration(&prob, InitialPolicy::Feedback(&linear), &far, &opts);
+    assert!(
+        matches!(res, Err(PiError::InitialPolicyOutOfBounds { .. })),
+        "{res:?}"
+    );
 }
 
 fn without_initial_weights_text(text: &str) -> Problem {
@@ -271,7 +279,7 @@ fn without_initial_weights_text(text: &str) -> Problem {
 /// semidefinite to second order) the value of the stabilizing start `u₀ = -c x2` grows like
 /// `x1⁴` along the x1 axis, and its least-squares fit is negative near it, so the value-sign
 /// test calls it unstable at once; the horizon test on the pairs' closed loops lets the
-/// iteration reach V* (to 1e-8 as above). Both from the file's former user start `V0 = x2²`.
+/// iteration reach V* (to 1e-8 as above). Both from the user start `V0 = x2²`.
 #[test]
 fn the_value_sign_test_fails_where_the_horizon_test_does_not() {
     let p = builtin_problems()
