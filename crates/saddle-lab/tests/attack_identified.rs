@@ -3,7 +3,8 @@
 //! sinusoid flown at the identified peak through the nonlinear loop.
 
 use saddle_lab::attack::{
-    attacked_scenario, evaluate, identified_bound, linear_bound, AttackConfig, IdentifyConfig,
+    attacked_scenario, evaluate, hover_bound, identified_bound, linear_bound, AttackConfig,
+    BoundSource, IdentifyConfig,
 };
 use saddle_lab::scenario::{self, fly::Prepared};
 use std::path::Path;
@@ -23,7 +24,10 @@ fn shipped(name: &str) -> scenario::Scenario {
 #[test]
 fn identified_matches_the_analytic_bound_of_the_lqr_and_hinf_loops() {
     for name in ["cmp_lqr", "cmp_hinf"] {
-        let s = shipped(name);
+        // The analytic bound is the rigid model's: the plant without the motor lag.
+        let s = shipped(name)
+            .with_overrides(&[("plant.motor_lag", toml::Value::Boolean(false))])
+            .unwrap();
         let prepared = Prepared::new(&s).unwrap();
         let analytic = linear_bound(&s, &prepared).unwrap().unwrap();
         let id = identified_bound(&s, prepared.yaw(), &s.origin, &IdentifyConfig::default())
@@ -53,10 +57,36 @@ fn identified_matches_the_analytic_bound_of_the_lqr_and_hinf_loops() {
     }
 }
 
+/// With the motor lag on (the default plant, 12.5 ms on the Bebop 2) the rigid model's bound
+/// is not the loop's: no analytic bound is offered and the hover bound is identified. The
+/// lag raises the LQR loop's gain from 1.50 to 3.87 (measured); a factor 1.5 separates the
+/// two with room on both sides, so a bound that ignored the lag fails.
+#[test]
+fn with_the_motor_lag_the_hover_bound_is_identified() {
+    let s = shipped("cmp_lqr");
+    assert!(s.plant.motor_lag);
+    let prepared = Prepared::new(&s).unwrap();
+    assert!(linear_bound(&s, &prepared).is_none());
+    let (lagged, source) = hover_bound(&s, &s, &prepared, &s.origin).unwrap();
+    assert_eq!(source, BoundSource::Identified);
+    let free = s
+        .with_overrides(&[("plant.motor_lag", toml::Value::Boolean(false))])
+        .unwrap();
+    let rigid = linear_bound(&free, &Prepared::new(&free).unwrap())
+        .unwrap()
+        .unwrap();
+    assert!(
+        lagged.gain > 1.5 * rigid.gain,
+        "lagged {} vs rigid {}",
+        lagged.gain,
+        rigid.gain
+    );
+}
+
 /// A sinusoid of tiny energy at the identified peak frequency and direction, flown through
 /// the full nonlinear loop from the mission's start on the reference, has an empirical gain
-/// just below the identified norm: measured 7.2958 against 7.2966 (SE(3), 16.07 rad/s) and
-/// 7.2278 against 7.2286 (PID, 13.71 rad/s). Not above it by more than 1e-3 (the norm bounds
+/// just below the identified norm: with the default motor lag, measured 8.4525 against 8.4528
+/// (SE(3), 25.63 rad/s) and 8.0140 against 8.0143 (PID, 22.31 rad/s). Not above it by more than 1e-3 (the norm bounds
 /// every input in the linear regime; the margin is the amplitude's O(a²) and the sum's
 /// truncation), and not 1 % below (the identified peak is real; the taper and the start-up
 /// transient of a 20 s window cost 1e-4 here).

@@ -28,6 +28,14 @@ fn paper(file: &str) -> scenario::Scenario {
     scenario::load(&path).unwrap()
 }
 
+/// A paper file on the lag-free plant, whose loop the rigid model's analytic bound describes
+/// (with the motor lag `linear_bound` offers none).
+fn lag_free(file: &str) -> scenario::Scenario {
+    paper(file)
+        .with_overrides(&[("plant.motor_lag", toml::Value::Boolean(false))])
+        .unwrap()
+}
+
 #[test]
 fn quadratic_form_inverts_the_critic_weights() {
     let p0 = nalgebra::DMatrix::<f64>::from_fn(12, 12, |i, j| 1.0 / (1.0 + i as f64 + j as f64));
@@ -38,7 +46,7 @@ fn quadratic_form_inverts_the_critic_weights() {
 
 #[test]
 fn lqr_search_is_deterministic_and_never_worse_than_its_start() {
-    let s = paper("cmp_lqr.toml");
+    let s = lag_free("cmp_lqr.toml");
     let cfg = short();
     let a = attacked_scenario(&s, &cfg, &s.origin).unwrap();
     let prep = Prepared::new(&a).unwrap();
@@ -132,7 +140,7 @@ fn pulse_scan_finds_what_the_sinusoids_miss_on_the_learned_controller() {
     // smooth attack and its loop is nearly linear, so no sinusoid beats the hover one (gain
     // within 1 % of the linear bound, below γ). A short torque pulse of the same energy
     // exceeds the rotor authority and is not cancelled.
-    let s = paper("cmp_learned.toml");
+    let s = lag_free("cmp_learned.toml");
     let cfg = AttackConfig {
         budget: 1 + 4 * 2 * PULSE_DURATIONS.len(),
         ..AttackConfig::default()

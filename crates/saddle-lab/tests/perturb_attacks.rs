@@ -2,9 +2,10 @@
 
 mod common;
 
-use common::{hover_sim, Pd};
+use common::{hover_sim, hover_sim_with, Pd};
 use saddle_lab::perturb::{Fault, GroupLevels, MeasurementConfig, PerturbConfig, Ramp, Window};
 use saddle_lab::sim::{SimConfig, SimStatus};
+use saddle_quad::dynamics::PlantConfig;
 
 fn run(duration: f64, perturb: PerturbConfig, offset: bool) -> saddle_lab::sim::SimResult {
     let mut cfg = SimConfig {
@@ -173,11 +174,18 @@ fn rotor_loss_and_stuck_rotor_change_exactly_their_rotor() {
         ],
         ..Default::default()
     };
-    let sim = hover_sim(SimConfig {
-        duration: 3.0,
-        perturb: p,
-        ..SimConfig::default()
-    });
+    let lag_free = PlantConfig {
+        motor_lag: false,
+        ..PlantConfig::default()
+    };
+    let sim = hover_sim_with(
+        lag_free,
+        SimConfig {
+            duration: 3.0,
+            perturb: p,
+            ..SimConfig::default()
+        },
+    );
     let mut pd = Pd::for_vehicle(sim.plant().vehicle());
     let r = sim.run(&mut pd);
     assert_eq!(r.status, SimStatus::Completed);

@@ -226,7 +226,7 @@ fn out_of_range_values_name_the_field() {
         "must be finite and non-negative (>= 0), got -1",
     );
     check(
-        "[plant]\nspin_up_torque = true",
+        "[plant]\nspin_up_torque = true\nmotor_lag = false",
         "plant.spin_up_torque",
         I,
         "needs motor_lag = true",

@@ -13,7 +13,7 @@ fn doc(body: &str) -> String {
 #[test]
 fn the_truth_is_the_model_with_its_keys_replaced() {
     let s = scenario::parse(
-        &doc("[truth.vehicle]\nmass = 0.575\ndrag = { angular_linear = [0.1, 0.1, 0.2] }\n[truth.plant]\nmotor_lag = true"),
+        &doc("[truth.vehicle]\nmass = 0.575\ndrag = { angular_linear = [0.1, 0.1, 0.2] }\n[truth.plant]\nmotor_lag = false"),
         "t.toml",
     )
     .unwrap();
@@ -24,7 +24,7 @@ fn the_truth_is_the_model_with_its_keys_replaced() {
     assert_eq!(t.vehicle.drag.angular_linear, [0.1, 0.1, 0.2]);
     // The nested drag table is merged, not replaced.
     assert_eq!(t.vehicle.drag.linear, s.vehicle.drag.linear);
-    assert!(t.plant.motor_lag && !s.plant.motor_lag);
+    assert!(!t.plant.motor_lag && s.plant.motor_lag);
     assert_eq!(t.plant.linear_drag, s.plant.linear_drag);
     assert!(scenario::parse(&doc(""), "t.toml").unwrap().truth.is_none());
 }

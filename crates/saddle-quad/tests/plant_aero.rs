@@ -144,6 +144,7 @@ fn terms_are_off_by_default_and_vanish_at_hover() {
 fn spin_up_torque_needs_the_motor_lag() {
     let cfg = PlantConfig {
         spin_up_torque: true,
+        motor_lag: false,
         ..PlantConfig::default()
     };
     match Plant::new(Vehicle::bebop2(), cfg) {

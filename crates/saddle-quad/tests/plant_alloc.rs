@@ -17,7 +17,14 @@ static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
 fn plant_steps_do_not_allocate() {
     let plants = [
-        Plant::new(Vehicle::bebop2(), PlantConfig::default()).unwrap(),
+        Plant::new(
+            Vehicle::bebop2(),
+            PlantConfig {
+                motor_lag: false,
+                ..PlantConfig::default()
+            },
+        )
+        .unwrap(),
         Plant::new(
             Vehicle::crazyflie(),
             PlantConfig {

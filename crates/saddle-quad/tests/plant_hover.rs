@@ -6,15 +6,16 @@ use saddle_quad::dynamics::state::{self, PlantState};
 use saddle_quad::dynamics::{Disturbance, Plant, PlantConfig};
 use saddle_quad::vehicle::Vehicle;
 
+/// The default terms with the motor lag off (thrust follows the command at once).
+fn lag_free() -> PlantConfig {
+    PlantConfig {
+        motor_lag: false,
+        ..PlantConfig::default()
+    }
+}
+
 fn all_configs() -> [PlantConfig; 3] {
-    [
-        PlantConfig::default(),
-        PlantConfig::ideal(),
-        PlantConfig {
-            motor_lag: true,
-            ..PlantConfig::default()
-        },
-    ]
+    [PlantConfig::default(), PlantConfig::ideal(), lag_free()]
 }
 
 /// Hover is an exact equilibrium: for m = 0.5 kg (Bebop 2, Hummingbird) `(m g)/m == g` in
@@ -23,7 +24,7 @@ fn all_configs() -> [PlantConfig; 3] {
 #[test]
 fn hover_derivative_is_exactly_zero_without_lag() {
     for veh in [Vehicle::bebop2(), Vehicle::hummingbird()] {
-        for cfg in [PlantConfig::default(), PlantConfig::ideal()] {
+        for cfg in [lag_free(), PlantConfig::ideal()] {
             let plant = Plant::new(veh, cfg).unwrap();
             for yaw in [0.0, 0.3, -2.0, core::f64::consts::FRAC_PI_8] {
                 let s = plant.hover_state(&Vector3::new(1.0, -2.0, -24.0), yaw);

@@ -113,7 +113,11 @@ fn rotor_speeds_respect_the_limits() {
 #[test]
 fn without_lag_thrust_follows_the_command_instantly() {
     let veh = Vehicle::bebop2();
-    let plant = Plant::new(veh, PlantConfig::default()).unwrap();
+    let lag_free = PlantConfig {
+        motor_lag: false,
+        ..PlantConfig::default()
+    };
+    let plant = Plant::new(veh, lag_free).unwrap();
     let s0 = plant.hover_state(&Vector3::zeros(), 0.0);
     let mut s = s0;
     let mut rk4 = Rk4::new(&s);

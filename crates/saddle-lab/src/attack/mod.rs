@@ -33,9 +33,17 @@ pub use search::{
 /// learned controller `K = R⁻¹ Bᵀ P̂` of its critic `e'P̂e` (the greedy actor of eq. 20 at the
 /// saturation's unit slope), the adversary entering through `B` (actuator-matched) and
 /// `z = [Q^{1/2} e; R^{1/2} u_o]`. `None` for SE(3) and PID (no linear model here), for the
-/// force/torque map, and for a non-quadratic critic.
+/// force/torque map, for a non-quadratic critic, and when the plant flown has the motor lag:
+/// the rigid model has no rotor states, and the lag raises the loop's gain well above this
+/// model's (the Bebop 2's LQR loop, 12.5 ms lag:
+/// identified 3.87 against 1.50 without it, `tests/attack_identified.rs`), so the loop is
+/// identified instead ([`hover_bound`]).
 pub fn linear_bound(s: &Scenario, prepared: &Prepared) -> Option<Result<HinfNorm, NormError>> {
     if s.adversary.map != crate::perturb::AdversaryMap::Matched {
+        return None;
+    }
+    let flown = s.truth.as_ref().map_or(&s.plant, |t| &t.plant);
+    if flown.motor_lag {
         return None;
     }
     let o = s.origin.as_str();
@@ -129,9 +137,9 @@ pub enum BoundError {
 }
 
 /// The hover bound of the loop `prepared` flies (the attacked flight `attacked` of `s`, read
-/// from `source`): analytic where the controller has a linear model here, identified from
-/// impulse responses otherwise (SE(3), PID, a non-quadratic critic). The error says why there
-/// is none.
+/// from `source`): analytic where the controller has a linear model here and the plant no
+/// motor lag, identified from impulse responses otherwise (SE(3), PID, a non-quadratic
+/// critic, a lagged plant). The error says why there is none.
 pub fn hover_bound(
     s: &Scenario,
     attacked: &Scenario,

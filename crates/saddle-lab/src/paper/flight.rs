@@ -74,7 +74,7 @@ impl Backend for ScenarioBackend {
         };
         let learner = preset_settings(LearnedPreset::PolicyIteration, None).learner;
         Settings {
-            vehicle: "Parrot Bebop 2 (BebopS parameters), drag on".into(),
+            vehicle: "Parrot Bebop 2 (BebopS parameters), drag and motor lag on".into(),
             tilt_limit_deg: c.tilt_limit_deg,
             u_bar: c.input_bound,
             tilt_mechanism: format!(

@@ -92,7 +92,9 @@ pub struct PlantConfig {
     pub quadratic_drag: bool,
     /// Gyroscopic torque `G_a` of the spinning rotors.
     pub gyroscopic: bool,
-    /// First-order motor lag on rotor speed (otherwise thrust follows the command instantly).
+    /// First-order motor lag on rotor speed, `ω̇_i = (ω_c,i − ω_i) / τ_m` with the vehicle's
+    /// [`Vehicle::motor_time_constant`] (on by default: every real rotor has it; off, thrust
+    /// follows the command instantly).
     pub motor_lag: bool,
     /// Rotor drag ("H force") `H_i = -ω_i diag(k_d, k_d, k_z) v_i` at each hub, with the
     /// local airspeed `v_i = v_b + Ω × r_i` and each rotor's own speed (RotorPy's
@@ -122,14 +124,14 @@ pub struct PlantConfig {
 }
 
 impl Default for PlantConfig {
-    /// Drag and gyroscopic torque on, motor lag off, rotor limits on, the RotorPy-form
+    /// Drag, gyroscopic torque and the motor lag on, rotor limits on, the RotorPy-form
     /// aerodynamics and the spin-up torque off, no disturbance bound, pitch limit 85°.
     fn default() -> Self {
         Self {
             linear_drag: true,
             quadratic_drag: true,
             gyroscopic: true,
-            motor_lag: false,
+            motor_lag: true,
             rotor_drag: false,
             translational_lift: false,
             body_drag: false,
