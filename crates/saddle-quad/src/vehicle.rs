@@ -330,6 +330,35 @@ impl Vehicle {
         ]
     }
 
+    /// The largest deviation `ū` of each wrench channel `[T, τ_φ, τ_θ, τ_ψ]` from the hover
+    /// wrench `[m ḡ, 0, 0, 0]` that the rotors can give in both directions, one channel at a
+    /// time, through the mixer of eq. (8) with every rotor in `[0, T_max]` (N, N m):
+    ///
+    /// ```text
+    ///   a = min(T_h, T_max − T_h),   T_h = m ḡ / 4
+    ///   ū = 4 a [1, l, l, C_M]
+    /// ```
+    ///
+    /// A deviation `δ` of one channel moves every rotor by `δ / 4` (thrust) or `δ / (4 l)`,
+    /// `δ / (4 C_M)` (torques) from its hover share `T_h` (the inverse mixer,
+    /// [`crate::mixer::Mixer::thrusts`]); the rotor moving down reaches 0 after `T_h`, the
+    /// one moving up `T_max` after `T_max − T_h`. The saturation of eq. (16) is symmetric
+    /// (`ū tanh(·)`), so each channel gets the smaller of the two: on a vehicle with a
+    /// thrust-to-weight above 2 that is the hover share (`ū_T = m ḡ`, the rotors cannot
+    /// pull), below 2 the headroom to `T_max`. Channels at their bounds together can still
+    /// reach the rotor clamp, which the plant applies.
+    pub fn hover_authority(&self) -> [f64; 4] {
+        let hover_share = 0.25 * self.hover_thrust();
+        let a = hover_share.min(self.max_rotor_thrust() - hover_share);
+        let l = self.moment_arm();
+        [
+            4.0 * a,
+            4.0 * l * a,
+            4.0 * l * a,
+            4.0 * self.moment_coeff * a,
+        ]
+    }
+
     /// Hover thrust `m ḡ` (N).
     #[inline]
     pub fn hover_thrust(&self) -> f64 {

@@ -457,7 +457,10 @@ pub struct ControllerSpec {
     /// Largest commanded tilt |φ|, |θ| (degrees), in (0, 90). Default 40.
     pub tilt_limit_deg: f64,
     /// Saturation bounds ū on the deviation `u_o` per channel `[T, τ_φ, τ_θ, τ_ψ]` (N, N m),
-    /// each `> 0`; absent: derived from the vehicle's rotor limits by the controller.
+    /// each `> 0` (eq. 16, for the learned controller and the run's cost `R_s`); absent: an
+    /// unbounded operator (the quadratic `uᵀRu`), the plant's rotor clamp alone limiting it.
+    /// `saddle_quad::vehicle::Vehicle::hover_authority` gives the rotors' symmetric authority
+    /// about hover (DESIGN.md §10 on why it is not the default).
     pub input_bound: Option<[f64; 4]>,
     /// Learner settings for `kind = "learned"` (`saddle_core::learner::LearnerOverrides`:
     /// the `LearnerConfig` keys, the same as a problem file's `[online]`), laid over the
