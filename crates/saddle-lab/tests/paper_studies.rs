@@ -121,6 +121,14 @@ fn every_study_runs_end_to_end_short() {
     let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert!(md.contains("figures/fig02_trajectory_3d.png"));
     assert!(md.contains("## Baselines"));
+    // The mismatch study's figures, drawn from its 96 runs and shown under its table.
+    for stem in saddle_lab::report::figures::MISMATCH_FIGURES {
+        assert!(
+            dir.join("figures").join(format!("{stem}.png")).is_file(),
+            "{stem}"
+        );
+        assert!(md.contains(&format!("figures/{stem}.png")), "{stem}");
+    }
 
     // Every run that does not continue another, flown alone from its file on disk with the
     // same duration (what `saddle run scenarios/paper/X.toml --duration 2` does), writes the

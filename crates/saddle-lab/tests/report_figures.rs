@@ -149,3 +149,41 @@ fn diverging_values_do_not_break_a_figure() {
         .expect("non-finite samples are skipped");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The mismatch figures render from 2 cases × 2 adversaries × 2 controllers, one run not
+/// completed: both figures in SVG and PNG, a panel per adversary, the cases spelled out in
+/// the legend; no runs give no figure.
+#[test]
+fn mismatch_figures_draw_a_bar_per_run_and_a_cross_for_a_failed_one() {
+    use saddle_lab::report::figures::{mismatch, MismatchRun, MISMATCH_FIGURES};
+    let dir = out_dir("mismatch");
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut runs = Vec::new();
+    for (k, case) in ["truth.vehicle.mass = 0.5", "truth.vehicle.mass = 0.575"]
+        .iter()
+        .enumerate()
+    {
+        for adversary in ["none", "worst_case_gare"] {
+            for (c, controller) in ["learned", "pid"].iter().enumerate() {
+                runs.push(MismatchRun {
+                    case: case.to_string(),
+                    adversary: adversary.into(),
+                    controller: controller.to_string(),
+                    rms_m: Some(10f64.powi(-(k as i32) - c as i32 - 2)),
+                    max_tilt_deg: 8.0 + c as f64,
+                    completed: true,
+                });
+            }
+        }
+    }
+    runs[7].completed = false;
+    let written = mismatch(&dir, &runs).unwrap();
+    let stems: Vec<&str> = written.iter().map(|w| w.stem.as_str()).collect();
+    assert_eq!(stems, MISMATCH_FIGURES);
+    let svg = std::fs::read_to_string(&written[0].files[0]).unwrap();
+    assert!(svg.contains("truth.vehicle.mass = 0.575"));
+    assert!(svg.contains("adversary: worst_case_gare"));
+    assert!(written[0].files[1].is_file());
+    assert!(mismatch(&dir, &[]).unwrap().is_empty());
+    let _ = std::fs::remove_dir_all(&dir);
+}

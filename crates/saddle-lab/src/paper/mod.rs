@@ -17,7 +17,7 @@
 //! Who flies a run is a [`Backend`]: the orchestration here knows nothing of the loop or the
 //! controllers, so it is tested with synthetic backends; [`ScenarioBackend`] is the real one.
 
-use crate::report::figures::{figure_stems, Written};
+use crate::report::figures::{figure_stems, MismatchRun, Written};
 use crate::report::summary::SUMMARY_SCHEMA_VERSION;
 use crate::report::{
     write_paper_figures, write_report, PaperFigures, ReportError, RunFacts, RunSummary, Settings,
@@ -145,6 +145,9 @@ pub struct RunSpec {
     pub controller: String,
     /// The scenario flown.
     pub scenario: Scenario,
+    /// The sweep point's parameters (path, value) for a run of a sweep file, in the sweep's
+    /// order (the `list` entry's, then the grid's); empty for a file flown as written.
+    pub params: Vec<(String, toml::Value)>,
     /// The run that continues this one (its `controller.after` names this file), flown
     /// right after it with the same controller.
     pub then: Option<Box<RunSpec>>,
@@ -255,6 +258,7 @@ pub fn studies(cfg: &PaperConfig) -> Result<Vec<RunSpec>, PaperError> {
                         label,
                         controller: controller_name(&p.scenario.controller),
                         scenario: p.scenario,
+                        params: p.params,
                         then: None,
                     },
                 ));
@@ -277,6 +281,7 @@ pub fn studies(cfg: &PaperConfig) -> Result<Vec<RunSpec>, PaperError> {
                 description: s.description.clone(),
                 controller: controller_name(&s.controller),
                 scenario: s,
+                params: Vec::new(),
                 then: None,
             },
         ));
@@ -657,6 +662,10 @@ pub fn run_paper(
     if let Some(a) = &gamma_attack {
         figures.push(crate::report::figures::gamma_gains(&figs_dir, a)?);
     }
+    figures.extend(crate::report::figures::mismatch(
+        &figs_dir,
+        &mismatch_runs(&specs, &summaries),
+    )?);
     let summary = Summary {
         schema_version: SUMMARY_SCHEMA_VERSION,
         settings: backend.settings(&specs),
@@ -678,6 +687,43 @@ pub fn run_paper(
         figures,
         out: out.to_owned(),
     })
+}
+
+/// The model-mismatch study's runs as its figures draw them: the case is the sweep point's
+/// parameters other than the controller and the adversary (the study's grid), the adversary
+/// its `adversary.kind`.
+fn mismatch_runs(specs: &[RunSpec], summaries: &[RunSummary]) -> Vec<MismatchRun> {
+    specs
+        .iter()
+        .flat_map(RunSpec::chain)
+        .filter(|r| r.study == Study::Mismatch)
+        .filter_map(|r| {
+            let s = summaries.iter().find(|s| s.name == r.name)?;
+            let case: Vec<(String, toml::Value)> = r
+                .params
+                .iter()
+                .filter(|(p, _)| p != "controller" && p != "adversary.kind")
+                .cloned()
+                .collect();
+            Some(MismatchRun {
+                case: if case.is_empty() {
+                    String::new()
+                } else {
+                    crate::sweep::describe(&case)
+                },
+                adversary: match r.scenario.adversary.kind {
+                    scenario::AdversaryChoice::None => "none",
+                    scenario::AdversaryChoice::Learned => "learned",
+                    scenario::AdversaryChoice::WorstCaseGare => "worst_case_gare",
+                }
+                .to_string(),
+                controller: r.controller.clone(),
+                rms_m: s.rms_position_error_m,
+                max_tilt_deg: s.max_tilt_deg,
+                completed: s.error.is_none() && !s.diverged && s.crash.is_none(),
+            })
+        })
+        .collect()
 }
 
 /// An attack study: [`crate::attack::search`] on every run of `study` (the comparison, or the

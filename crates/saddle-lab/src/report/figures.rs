@@ -699,12 +699,277 @@ pub fn figure_stems(study: Study) -> &'static [&'static str] {
         Study::Buffer => &BUFFER_FIGURES,
         Study::Attenuation => &ATTENUATION_FIGURES,
         Study::Baselines => &BASELINE_FIGURES,
-        Study::PaperLiteral
-        | Study::Integral
-        | Study::Vehicles
-        | Study::Mismatch
-        | Study::Gamma => &[],
+        Study::Mismatch => &MISMATCH_FIGURES,
+        Study::PaperLiteral | Study::Integral | Study::Vehicles | Study::Gamma => &[],
     }
+}
+
+/// The model-mismatch study's figures: RMS position error and largest tilt per controller
+/// and plant difference, one panel per adversary.
+pub const MISMATCH_FIGURES: [&str; 2] = ["mis01_mismatch_rms", "mis02_mismatch_tilt"];
+
+/// One run of the model-mismatch study, as its figures draw it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MismatchRun {
+    /// How the plant differs from the model (the sweep point's case, e.g.
+    /// `truth.vehicle.mass = 0.575`; empty for the exact model).
+    pub case: String,
+    /// The adversary (`none`, `worst_case_gare`).
+    pub adversary: String,
+    /// The controller's name.
+    pub controller: String,
+    /// RMS position error over the last window, m (`None` if not flown).
+    pub rms_m: Option<f64>,
+    /// Largest tilt, degrees.
+    pub max_tilt_deg: f64,
+    /// Whether the run completed (neither diverged, crashed nor failed to start).
+    pub completed: bool,
+}
+
+/// Which number of a [`MismatchRun`] a mismatch figure shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum MismatchMetric {
+    /// RMS position error, log scale.
+    Rms,
+    /// Largest tilt, linear scale.
+    Tilt,
+}
+
+/// Grouped bars: one group per plant difference, one bar per controller, one panel per
+/// adversary; a run that did not complete is a red cross at the top of its slot. The cases
+/// are numbered on the axis and spelled out below the panels.
+struct MismatchBars<'a> {
+    title: String,
+    metric: MismatchMetric,
+    runs: &'a [MismatchRun],
+}
+
+/// The distinct values of `f` over `runs`, in order of first appearance.
+fn distinct<'a>(runs: &'a [MismatchRun], f: impl Fn(&'a MismatchRun) -> &'a str) -> Vec<&'a str> {
+    let mut out: Vec<&str> = Vec::new();
+    for r in runs {
+        let v = f(r);
+        if !out.contains(&v) {
+            out.push(v);
+        }
+    }
+    out
+}
+
+impl MismatchBars<'_> {
+    fn value(&self, r: &MismatchRun) -> Option<f64> {
+        let v = match self.metric {
+            MismatchMetric::Rms => r.rms_m?,
+            MismatchMetric::Tilt => r.max_tilt_deg,
+        };
+        (r.completed && v.is_finite() && (self.metric == MismatchMetric::Tilt || v > 0.0))
+            .then_some(v)
+    }
+}
+
+impl Figure for MismatchBars<'_> {
+    fn size(&self) -> (u32, u32) {
+        let cases = distinct(self.runs, |r| r.case.as_str()).len() as u32;
+        let panels = distinct(self.runs, |r| r.adversary.as_str()).len().max(1) as u32;
+        (1300, 90 + 330 * panels + 22 * (cases + 1))
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Plot {
+        root.fill(&WHITE).map_err(pe)?;
+        let root = root.titled(&self.title, (FAMILY, 22)).map_err(pe)?;
+        let cases = distinct(self.runs, |r| r.case.as_str());
+        let adversaries = distinct(self.runs, |r| r.adversary.as_str());
+        let controllers = distinct(self.runs, |r| r.controller.as_str());
+        let legend_h = 22 * (cases.len() as u32 + 1);
+        let (_, h) = root.dim_in_pixel();
+        let (plots, legend) = root.split_vertically(h.saturating_sub(legend_h));
+        let panels = plots.split_evenly((adversaries.len().max(1), 1));
+        let values: Vec<f64> = self.runs.iter().filter_map(|r| self.value(r)).collect();
+        let (lo, hi) = match self.metric {
+            MismatchMetric::Rms => {
+                let (lo, hi) = values.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), v| {
+                    (lo.min(*v), hi.max(*v))
+                });
+                if lo.is_finite() {
+                    (lo / 3.0, hi * 5.0)
+                } else {
+                    (1e-3, 1.0)
+                }
+            }
+            MismatchMetric::Tilt => (0.0, values.iter().fold(1.0_f64, |a, v| a.max(*v)) * 1.15),
+        };
+        let n = cases.len().max(1) as f64;
+        let width = 0.8 / controllers.len().max(1) as f64;
+        for (panel, adversary) in panels.iter().zip(&adversaries) {
+            let caption = format!("adversary: {adversary}");
+            let y_desc = match self.metric {
+                MismatchMetric::Rms => "RMS |ξ − ξ_d|, last window (m)",
+                MismatchMetric::Tilt => "largest tilt (deg)",
+            };
+            macro_rules! bars {
+                ($chart:expr, $top:expr, $bottom:expr) => {{
+                    let mut chart = $chart;
+                    chart
+                        .configure_mesh()
+                        .x_labels(cases.len() * 2 + 1)
+                        .x_label_formatter(&|x| {
+                            let i = x.floor() as usize;
+                            if (x - i as f64 - 0.5).abs() < 0.26 && i < cases.len() {
+                                format!("case {}", i + 1)
+                            } else {
+                                String::new()
+                            }
+                        })
+                        .y_label_formatter(&|v: &f64| match self.metric {
+                            MismatchMetric::Rms => format!("{v:.0e}"),
+                            MismatchMetric::Tilt => format!("{v:.0}"),
+                        })
+                        .y_desc(y_desc)
+                        .label_style((FAMILY, 14))
+                        .axis_desc_style((FAMILY, 15))
+                        .light_line_style(WHITE.mix(0.0))
+                        .draw()
+                        .map_err(pe)?;
+                    for (ci, controller) in controllers.iter().enumerate() {
+                        let colour = PALETTE[ci % PALETTE.len()];
+                        let mut first = true;
+                        for (k, case) in cases.iter().enumerate() {
+                            let Some(r) = self.runs.iter().find(|r| {
+                                r.case == *case
+                                    && r.adversary == *adversary
+                                    && r.controller == *controller
+                            }) else {
+                                continue;
+                            };
+                            let x0 = k as f64 + 0.1 + ci as f64 * width;
+                            let series = match self.value(r) {
+                                Some(v) => chart
+                                    .draw_series([Rectangle::new(
+                                        [(x0, $bottom), (x0 + width * 0.9, v)],
+                                        colour.mix(0.8).filled(),
+                                    )])
+                                    .map_err(pe)?,
+                                None => chart
+                                    .draw_series([Cross::new(
+                                        (x0 + width * 0.45, $top),
+                                        6,
+                                        RED.stroke_width(2),
+                                    )])
+                                    .map_err(pe)?,
+                            };
+                            if first {
+                                series.label(controller.to_string()).legend(move |(x, y)| {
+                                    Rectangle::new([(x, y - 5), (x + 14, y + 5)], colour.filled())
+                                });
+                                first = false;
+                            }
+                        }
+                    }
+                    chart
+                        .configure_series_labels()
+                        .position(SeriesLabelPosition::UpperLeft)
+                        .background_style(WHITE.mix(0.85))
+                        .border_style(BLACK.mix(0.3))
+                        .label_font((FAMILY, 13))
+                        .draw()
+                        .map_err(pe)?;
+                }};
+            }
+            match self.metric {
+                MismatchMetric::Rms => {
+                    let top = hi / 1.5;
+                    bars!(
+                        panel_builder(panel, &caption)
+                            .build_cartesian_2d(0.0..n, (lo..hi).log_scale())
+                            .map_err(pe)?,
+                        top,
+                        lo
+                    )
+                }
+                MismatchMetric::Tilt => {
+                    let top = hi * 0.95;
+                    bars!(
+                        panel_builder(panel, &caption)
+                            .build_cartesian_2d(0.0..n, lo..hi)
+                            .map_err(pe)?,
+                        top,
+                        lo
+                    )
+                }
+            }
+        }
+        let mut y = 4;
+        legend
+            .draw(&Text::new(
+                "cases (× in red: the run did not complete):".to_string(),
+                (90, y),
+                (FAMILY, 14),
+            ))
+            .map_err(pe)?;
+        for (k, case) in cases.iter().enumerate() {
+            y += 22;
+            let text = if case.is_empty() {
+                "the exact model".to_string()
+            } else {
+                (*case).to_string()
+            };
+            legend
+                .draw(&Text::new(
+                    format!("case {}: {text}", k + 1),
+                    (90, y),
+                    (FAMILY, 14),
+                ))
+                .map_err(pe)?;
+        }
+        Ok(())
+    }
+}
+
+/// A captioned chart on one panel of a mismatch figure.
+fn panel_builder<'a, 'b, DB: DrawingBackend>(
+    panel: &'a DrawingArea<DB, Shift>,
+    caption: &str,
+) -> ChartBuilder<'a, 'b, DB> {
+    let mut b = ChartBuilder::on(panel);
+    b.caption(caption, (FAMILY, 16))
+        .margin(8)
+        .margin_right(20)
+        .x_label_area_size(30)
+        .y_label_area_size(90);
+    b
+}
+
+/// Writes the model-mismatch study's figures into `dir` (none without runs).
+pub fn mismatch(dir: &Path, runs: &[MismatchRun]) -> Result<Vec<Written>, ReportError> {
+    if runs.is_empty() {
+        return Ok(Vec::new());
+    }
+    let mut out = Vec::new();
+    for (stem, metric, title) in [
+        (
+            MISMATCH_FIGURES[0],
+            MismatchMetric::Rms,
+            "Model mismatch: RMS position error over the last window per controller and plant difference",
+        ),
+        (
+            MISMATCH_FIGURES[1],
+            MismatchMetric::Tilt,
+            "Model mismatch: largest tilt per controller and plant difference",
+        ),
+    ] {
+        let fig = MismatchBars {
+            title: title.into(),
+            metric,
+            runs,
+        };
+        let files = save(&fig, dir, stem)?;
+        out.push(Written {
+            stem: stem.into(),
+            title: title.into(),
+            files,
+        });
+    }
+    Ok(out)
 }
 
 /// The attack study's figure.
@@ -821,7 +1086,7 @@ impl Figure for AttackGains<'_> {
             chart
                 .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
                 .map_err(pe)?
-                .label("linear bound (hover linearisation)")
+                .label("hover bound (linearisation, or identified)")
                 .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.stroke_width(3)));
             chart
                 .configure_series_labels()
@@ -929,7 +1194,7 @@ impl Figure for GammaGains<'_> {
         chart
             .draw_series(LineSeries::new(linear.clone(), BLACK.stroke_width(2)))
             .map_err(pe)?
-            .label("linear bound (hover linearisation)")
+            .label("hover bound (linearisation, or identified)")
             .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.stroke_width(2)));
         chart
             .draw_series(linear.iter().map(|&p| Circle::new(p, 4, BLACK.filled())))

@@ -374,7 +374,8 @@ fn gamma_section(
          run of the γ study, frozen at the end of its 60 s mission. The claim of eq. (62) holds \
          at a γ when the empirical gain, a lower bound on the true gain, stays ≤ γ; the linear \
          bound is the hover-linearised loop's H∞ norm, which the game bounds by γ when the \
-         critic is the GARE's.\n",
+         critic is the GARE's and the plant is the rigid model (with the motor lag it is \
+         identified from impulse responses, and the game's bound does not apply).\n",
         a.energy, a.budget, a.seed
     );
     let _ = writeln!(
@@ -444,9 +445,10 @@ fn attack_section(md: &mut String, a: &crate::report::AttackStudy, figures: &[Wr
          (a scan of 48 rectangular pulses, then CMA-ES over three windowed sinusoids from the \
          linear bound's worst one, seed {}). The linear bound is the H∞ norm of the loop \
          linearised at hover (no saturation, no rotor clamp, no tilt limit): from the \
-         controller's gain where it has a linear model, else identified from the loop's impulse \
-         responses at hover (SE(3), PID; within 2e-4 of the analytic bound on the LQR and H∞ \
-         loops); the empirical gain \
+         controller's gain where it has a linear model and the plant no motor lag, else \
+         identified from the loop's impulse responses at hover (SE(3), PID, every loop of a \
+         lagged plant; within 2e-4 of the analytic bound on the lag-free LQR and H∞ loops; the \
+         table marks an identified one); the empirical gain \
          sqrt(∫(Q + R_s)/∫\\|u_a\\|²) is a lower bound on the true gain, from a finite search at \
          one energy. A diverged flight has no finite gain.\n",
         a.energy, a.window_s, a.tail_s, a.budget, a.seed
@@ -522,7 +524,7 @@ pub fn render_report(summary: &Summary, studies: &[StudyInfo], figures: &[Writte
         Some(u) => {
             let _ = writeln!(
                 md,
-                "| operator bounds ū = [T, τ_φ, τ_θ, τ_ψ] around u_d | [{} N, {} N m, {} N m, {} N m] |",
+                "| operator bounds ū = [T, τ_φ, τ_θ, τ_ψ] around u_d (eq. 16) | [{:.4} N, {:.4} N m, {:.4} N m, {:.4} N m] |",
                 u[0], u[1], u[2], u[3]
             );
         }
