@@ -1111,7 +1111,7 @@ pub fn attack_gains(
     Ok(Written {
         stem: stem.into(),
         title: format!(
-            "Attack study: the worst attack's empirical gain per controller (bars), the linear \
+            "Attack study: the worst attack's empirical gain per controller (bars), the hover \
              bound (black) and γ (dashed), ∫|u_a|² = {}",
             study.energy
         ),
@@ -1245,7 +1245,7 @@ pub fn gamma_gains(dir: &Path, study: &crate::report::AttackStudy) -> Result<Wri
     Ok(Written {
         stem: stem.into(),
         title: format!(
-            "γ study: the worst attack's empirical gain and the linear bound against γ, with \
+            "γ study: the worst attack's empirical gain and the hover bound against γ, with \
              the claim's boundary gain = γ (dashed), ∫|u_a|² = {}",
             study.energy
         ),
