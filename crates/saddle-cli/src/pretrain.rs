@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use saddle_core::basis::QuadraticBasis;
+use saddle_core::basis::{Basis, QuadraticBasis, Stacked};
 use saddle_lab::critic_file::CriticFile;
 use saddle_lab::pretrain::measure::{
     held_out_points, hessian_error, saturation_onset, value_errors, RolloutGame, RolloutSettings,
@@ -59,6 +59,10 @@ pub struct PretrainArgs {
     /// unbounded, quadratic input cost).
     #[arg(long, default_value_t = 1.0)]
     bound_scale: f64,
+    /// Add one saturation-scale feature per input channel, ū_j²(ln cosh s_j - s_j²/2) with
+    /// s_j = K_j e/ū_j (K the hover GARE gain), to every stage's basis (needs finite bounds).
+    #[arg(long)]
+    saturation_features: bool,
     /// Where to write the critic file.
     #[arg(long, default_value = "critic.json")]
     out: PathBuf,
@@ -150,6 +154,7 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
     cfg.max_outer = args.max_outer;
     cfg.max_inner = args.max_inner;
     cfg.network_from = args.network_from;
+    cfg.saturation_features = args.saturation_features;
     for b in &mut cfg.game.input_bound {
         *b *= args.bound_scale;
     }
@@ -240,14 +245,17 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
         args.check_fraction
     );
     let pb = bar(2 * points.len(), "rollouts");
-    let deep = value_errors(
-        &game,
-        &res.basis,
-        &res.weights,
-        &points,
-        &settings,
-        &mut |_| pb.inc(1),
-    );
+    let stacked = res
+        .saturation
+        .as_ref()
+        .and_then(|f| Stacked::new(&res.basis, f));
+    let critic: &dyn Basis = match &stacked {
+        Some(s) => s,
+        None => &res.basis,
+    };
+    let deep = value_errors(&game, critic, &res.weights, &points, &settings, &mut |_| {
+        pb.inc(1)
+    });
     let quad = QuadraticBasis::new(12);
     let w_gare = saddle_lab::quad_game::weights(&res.gare_p);
     let gare = value_errors(

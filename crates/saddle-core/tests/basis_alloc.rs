@@ -1,8 +1,9 @@
 //! The learner's inner-loop operations never allocate: basis evaluation and Jacobian
-//! products, the saturated cost, its gradient and the greedy policy. A counting global
-//! allocator watches them.
+//! products (also of the saturation-scale features stacked after the quadratic basis), the
+//! saturated cost, its gradient and the greedy policy. A counting global allocator watches
+//! them.
 
-use saddle_core::basis::{Basis, MonomialBasis, QuadraticBasis};
+use saddle_core::basis::{Basis, MonomialBasis, QuadraticBasis, SaturationFeatures, Stacked};
 use saddle_core::math::Real;
 use saddle_core::saturation::{SaturatedCost, Saturation};
 mod counting_alloc;
@@ -27,6 +28,13 @@ fn inner_loop_does_not_allocate() {
     let mut jac = vec![0.0; 78 * 12];
     let mut scratch = vec![0.0; 78 * 12];
     let (mut u, mut g) = ([0.0; 4], [0.0; 4]);
+    let gain: Vec<Real> = (0..48).map(|i| 0.05 * i as Real - 1.0).collect();
+    let sat = SaturationFeatures::new(12, &gain, &[2.0, 0.5, 0.5, 0.1]).unwrap();
+    let stacked = Stacked::new(&q, &sat).unwrap();
+    let ws = vec![0.5; 82];
+    let (mut phis, mut rhos, mut jacs) = (vec![0.0; 82], vec![0.0; 82], vec![0.0; 82 * 12]);
+    let mut scratch_s = vec![0.0; stacked.scratch_len()];
+    let mut hess = vec![0.0; 144];
 
     let mut c = 0.0;
     let info = allocations(|| {
@@ -58,6 +66,11 @@ fn inner_loop_does_not_allocate() {
         }
         Plain(&q).jacobian_tr_mul(&x, &w, &mut grad, &mut scratch);
         Plain(&q).jacobian_mul(&x, &x, &mut rho, &mut scratch);
+        stacked.eval(&x, &mut phis);
+        stacked.jacobian(&x, &mut jacs);
+        stacked.jacobian_tr_mul(&x, &ws, &mut grad, &mut scratch_s);
+        stacked.jacobian_mul(&x, &x, &mut rhos, &mut scratch_s);
+        sat.hessian_add(&x, &ws[78..], &mut hess);
         c = cost.cost(&[0.3, -0.2, 0.1, 4.0]);
         cost.gradient(&[0.3, -0.2, 0.1, 4.0], &mut g);
         cost.greedy(&[1.0, -3.0, 0.2, 5.0], &mut u);

@@ -10,7 +10,9 @@
 //!   "dims": { "n": 12, "h1": 32, "h2": 32 },
 //!   "input_scales": [ ... n ... ],      // c: the network sees e ⊘ c
 //!   "theta": [ ... ],                   // [W1 (h1 x n), b1, W2 (h2 x h1), b2], row-major
-//!   "weights": [ ... ],                 // n(n+1)/2 quadratic weights (DESIGN.md §2), then h2
+//!   "weights": [ ... ],                 // n(n+1)/2 quadratic weights (DESIGN.md §2), then h2,
+//!                                       // then one per saturation feature
+//!   "saturation": { "gain": [m x n], "bounds": [m] },   // optional: SaturationFeatures
 //!   "game": { "vehicle", "yaw", "gamma", "q", "r", "input_bound": [4],
 //!             "adversary": "matched", "barrier": { "form", "rho", "limit" } },
 //!   "training": { "seed", "h1", "h2", "stages", "first_fraction", "samples", "max_outer",
@@ -33,7 +35,7 @@
 use std::io::Write;
 use std::path::Path;
 
-use saddle_core::basis::{BasisError, NetworkDims, QuadraticNetworkBasis};
+use saddle_core::basis::{BasisError, NetworkDims, QuadraticNetworkBasis, SaturationFeatures};
 use saddle_core::check::FieldError;
 
 use crate::pretrain::{Envelope, PretrainConfig, PretrainGame, PretrainResult, StageRecord};
@@ -154,6 +156,17 @@ pub struct TrainingRecord {
     pub reached_fraction: f64,
 }
 
+/// The saturation-scale features of a critic (`saddle_core::basis::SaturationFeatures`):
+/// the gain `K` (row-major `m x n`) and the bounds `ū` their arguments `K_j e/ū_j` use.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SaturationRecord {
+    /// `K`, row-major `m x n`.
+    pub gain: Vec<f64>,
+    /// `ū` (length `m`).
+    pub bounds: Vec<f64>,
+}
+
 /// A critic file (module docs).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -172,6 +185,9 @@ pub struct CriticFile {
     pub theta: Vec<f64>,
     /// Critic weights `W`.
     pub weights: Vec<f64>,
+    /// The saturation-scale features after the network's, if the critic has them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub saturation: Option<SaturationRecord>,
     /// The game.
     pub game: GameRecord,
     /// The training.
@@ -206,6 +222,10 @@ impl CriticFile {
             input_scales: res.basis.input_scales().to_vec(),
             theta: res.basis.params().to_vec(),
             weights: res.weights.clone(),
+            saturation: res.saturation.as_ref().map(|f| SaturationRecord {
+                gain: f.gain().to_vec(),
+                bounds: f.bounds().to_vec(),
+            }),
             game: GameRecord {
                 vehicle: "bebop2".into(),
                 yaw: g.yaw,
@@ -270,7 +290,22 @@ impl CriticFile {
         }
         check_len("input_scales", self.input_scales.len(), dims.n)?;
         check_len("theta", self.theta.len(), dims.param_len())?;
-        check_len("weights", self.weights.len(), dims.basis_len())?;
+        let n_sat = match &self.saturation {
+            Some(sat) => {
+                let m = sat.bounds.len();
+                if m == 0 {
+                    return Err(FieldError::invalid("saturation.bounds", "is empty"));
+                }
+                check_len("saturation.gain", sat.gain.len(), m * dims.n)?;
+                saddle_core::check::finite_all("saturation.gain", &sat.gain)?;
+                for (i, &b) in sat.bounds.iter().enumerate() {
+                    saddle_core::check::positive(&format!("saturation.bounds[{i}]"), b)?;
+                }
+                m
+            }
+            None => 0,
+        };
+        check_len("weights", self.weights.len(), dims.basis_len() + n_sat)?;
         saddle_core::check::finite_all("input_scales", &self.input_scales)?;
         if let Some(i) = self.input_scales.iter().position(|c| *c <= 0.0) {
             return Err(FieldError::new(
@@ -377,6 +412,15 @@ impl CriticFile {
     /// The critic basis: the frozen network of `theta` with `input_scales`.
     pub fn basis(&self) -> Result<QuadraticNetworkBasis, BasisError> {
         QuadraticNetworkBasis::from_params(self.network_dims(), &self.input_scales, &self.theta)
+    }
+
+    /// The saturation-scale features that follow the network basis, if any; the critic is
+    /// then `saddle_core::basis::Stacked` of [`Self::basis`] and these.
+    pub fn saturation_features(&self) -> Result<Option<SaturationFeatures>, BasisError> {
+        self.saturation
+            .as_ref()
+            .map(|s| SaturationFeatures::new(self.dims.n, &s.gain, &s.bounds))
+            .transpose()
     }
 
     /// The critic weights `W`.

@@ -15,17 +15,23 @@
 //! Bases: [`QuadraticBasis`] (all `xᵢxⱼ`, `i <= j`, the LQR-exact critic),
 //! [`MonomialBasis`] (arbitrary polynomial terms) and [`QuadraticNetworkBasis`] (the
 //! quadratic terms plus the centred units of a frozen tanh network, for a critic valid far
-//! from the reference).
+//! from the reference). [`SaturationFeatures`] are one feature per saturated input channel,
+//! at the scale where the greedy policy meets its bound, to be added to one of these with
+//! [`Stacked`].
 
 mod monomial;
 mod network;
 mod quadratic;
+mod saturation_features;
+mod stacked;
 
 pub use monomial::MonomialBasis;
 pub use network::{
     NetworkDims, QuadraticNetworkBasis, INIT_BIAS_HALF_WIDTH, MAX_WIDTH, QUADROTOR_INPUT_SCALES,
 };
 pub use quadratic::QuadraticBasis;
+pub use saturation_features::SaturationFeatures;
+pub use stacked::Stacked;
 
 use crate::math::Real;
 
@@ -88,6 +94,13 @@ pub enum BasisError {
     #[error("input scale c[{index}] must be finite and > 0, and at least 2.2e-308")]
     InputScale {
         /// Index of the state.
+        index: usize,
+    },
+    /// A saturation bound `ū[index]` is not a finite, positive normal number (the features
+    /// divide by it).
+    #[error("saturation bound ū[{index}] must be finite and > 0, and at least 2.2e-308")]
+    SaturationBound {
+        /// Index of the input channel.
         index: usize,
     },
     /// A network parameter is NaN or infinite.

@@ -219,7 +219,8 @@ pub fn value_errors(
 }
 
 /// `‖∇²V̂(0) - 2P‖_F / ‖2P‖_F` for `V̂ = wᵀφ` and the GARE `P` (column-major; symmetric,
-/// so the row-major Hessian compares entry by entry).
+/// so the row-major Hessian compares entry by entry). Saturation-scale features after the
+/// network's (`w` longer than the basis) have a zero Hessian at 0 and are left out.
 pub fn hessian_error(basis: &QuadraticNetworkBasis, w: &[f64], gare_p: &[f64]) -> f64 {
     let n = basis.dims().n;
     let mut h = vec![0.0; n * n];

@@ -34,7 +34,10 @@ pub mod measure;
 use nalgebra::DMatrix;
 use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use saddle_core::basis::{Basis, BasisError, NetworkDims, QuadraticBasis, QuadraticNetworkBasis};
+use saddle_core::basis::{
+    Basis, BasisError, NetworkDims, QuadraticBasis, QuadraticNetworkBasis, SaturationFeatures,
+    Stacked,
+};
 use saddle_core::check::FieldError;
 use saddle_core::learner::StateCost;
 use saddle_core::saturation::{SaturatedCost, Saturation, SaturationError};
@@ -225,6 +228,10 @@ pub struct PretrainConfig {
     /// Taylor term plus `O(|e ⊘ c|³)`, so it is nearly in the span of the quadratic terms and
     /// the least squares would trade huge cancelling weights between the two.
     pub network_from: f64,
+    /// Add one saturation-scale feature per input channel to every stage's basis
+    /// ([`SaturationFeatures`] of the hover GARE gain and the game's bounds, DESIGN.md §13):
+    /// the critic is `[quadratic; network; saturation]`. Needs finite bounds.
+    pub saturation_features: bool,
     /// The envelope.
     pub envelope: Envelope,
     /// The game.
@@ -245,6 +252,7 @@ impl PretrainConfig {
             max_outer: 5,
             max_inner: 3,
             network_from: 0.005,
+            saturation_features: false,
             envelope: Envelope::mission(),
             game: PretrainGame::paper(plant),
         }
@@ -268,11 +276,13 @@ impl PretrainConfig {
         if self.first_fraction > 1.0 {
             return Err(FieldError::invalid("first_fraction", "must be at most 1"));
         }
-        let len = 78 + self.h2;
+        let len = 78 + self.h2 + if self.saturation_features { 4 } else { 0 };
         if self.samples < len {
             return Err(FieldError::invalid(
                 "samples",
-                format!("must be at least the basis length 78 + h2 = {len}"),
+                format!(
+                    "must be at least the basis length {len} (78 + h2, + 4 saturation features)"
+                ),
             ));
         }
         if self.max_outer == 0 || self.max_inner == 0 {
@@ -361,7 +371,11 @@ pub struct StageRecord {
 pub struct PretrainResult {
     /// The basis (frozen network).
     pub basis: QuadraticNetworkBasis,
-    /// Critic weights `W` (length `78 + H2`) of the last accepted stage.
+    /// The saturation-scale features after it, with
+    /// [`PretrainConfig::saturation_features`].
+    pub saturation: Option<SaturationFeatures>,
+    /// Critic weights `W` of the last accepted stage: `78 + H2` for [`Self::basis`], then
+    /// one per saturation feature.
     pub weights: Vec<f64>,
     /// One record per stage run (stages after the first rejected one are not run).
     pub stages: Vec<StageRecord>,
@@ -484,6 +498,22 @@ pub fn network_of(cfg: &PretrainConfig) -> Result<QuadraticNetworkBasis, BasisEr
     )
 }
 
+/// `first` followed by the saturation features, if any.
+fn stacked<'a>(
+    first: &'a dyn Basis,
+    saturation: Option<&'a SaturationFeatures>,
+) -> Result<Option<Stacked<'a>>, BasisError> {
+    saturation
+        .map(|f| {
+            Stacked::new(first, f).ok_or(BasisError::Dimension {
+                what: "saturation features",
+                got: f.dim(),
+                expected: first.dim(),
+            })
+        })
+        .transpose()
+}
+
 /// Runs the staged policy iteration (module docs). `progress` is called after each stage.
 pub fn pretrain(
     plant: &Plant,
@@ -498,7 +528,30 @@ pub fn pretrain(
     let sys = cfg.game.system(plant);
     let q_fn = |x: &[f64]| qcost.q(x);
     let quad = QuadraticBasis::new(12);
-    let mut weights = vec![0.0; basis.len()];
+    let saturation = if cfg.saturation_features {
+        // K row-major 4 x 12, in the game's (SI) inputs like the bounds.
+        let k = &hover.solution.k;
+        let gain: Vec<f64> = (0..k.nrows())
+            .flat_map(|r| (0..k.ncols()).map(move |c| k[(r, c)]))
+            .collect();
+        Some(SaturationFeatures::new(12, &gain, &cfg.game.input_bound)?)
+    } else {
+        None
+    };
+    // The critic of each kind of stage, and where its weights sit in the full vector
+    // `[quadratic; network; saturation]`.
+    let sat = saturation.as_ref();
+    let (full_stack, quad_stack) = (stacked(&basis, sat)?, stacked(&quad, sat)?);
+    let (full_basis, quad_basis): (&dyn Basis, &dyn Basis) = match (&full_stack, &quad_stack) {
+        (Some(full), Some(q)) => (full, q),
+        _ => (&basis, &quad),
+    };
+    let n_sat = saturation.as_ref().map_or(0, |f| f.len());
+    let slots = |network: bool| -> Vec<usize> {
+        let first = if network { basis.len() } else { 78 };
+        (0..first).chain(basis.len()..basis.len() + n_sat).collect()
+    };
+    let mut weights = vec![0.0; basis.len() + n_sat];
     weights[..78].copy_from_slice(hover.critic.as_slice());
     let opts = NonlinearPiOptions {
         tolerance: 1e-9,
@@ -531,7 +584,8 @@ pub fn pretrain(
             })
             .collect();
         let network = fraction >= cfg.network_from;
-        let stage_basis: &dyn Basis = if network { &basis } else { &quad };
+        let stage_basis = if network { full_basis } else { quad_basis };
+        let stage_slots = slots(network);
         let prob = NonlinearPiProblem {
             system: &sys,
             basis: stage_basis,
@@ -541,7 +595,7 @@ pub fn pretrain(
         };
         // The previous greedy policy, kept strictly inside the bounds: ū tanh(v/ū) rounds to
         // ±ū far out, which the PI's start check rejects (R_s's gradient is infinite there).
-        let w_start = weights[..stage_basis.len()].to_vec();
+        let w_start: Vec<f64> = stage_slots.iter().map(|&k| weights[k]).collect();
         let start = |x: &[f64], u: &mut [f64]| {
             let mut f = [0.0; 12];
             let mut g = [0.0; 48];
@@ -609,7 +663,9 @@ pub fn pretrain(
                         .collect();
                     record.hji_median = Some(median(&mut rel)).filter(|v| v.is_finite());
                     record.accepted = true;
-                    weights[..r.weights.len()].copy_from_slice(&r.weights);
+                    for (&k, &v) in stage_slots.iter().zip(&r.weights) {
+                        weights[k] = v;
+                    }
                     reached = fraction;
                 }
             }
@@ -630,6 +686,7 @@ pub fn pretrain(
     }
     Ok(PretrainResult {
         basis,
+        saturation,
         weights,
         stages,
         reached_fraction: reached,

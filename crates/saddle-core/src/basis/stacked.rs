@@ -1,0 +1,78 @@
+//! Two bases side by side: `φ = [φ₁; φ₂]`, for a critic that adds features to another basis
+//! (the saturation-scale features to the quadratic or the network basis) without a new type
+//! per combination.
+
+use super::Basis;
+use crate::math::Real;
+
+/// `φ(x) = [φ₁(x); φ₂(x)]` of two bases of the same state; the weights are `[w₁; w₂]`.
+#[derive(Clone, Copy)]
+pub struct Stacked<'a> {
+    first: &'a dyn Basis,
+    second: &'a dyn Basis,
+}
+
+impl<'a> Stacked<'a> {
+    /// `first` then `second`; `None` when their state dimensions differ.
+    pub fn new(first: &'a dyn Basis, second: &'a dyn Basis) -> Option<Self> {
+        (first.dim() == second.dim()).then_some(Self { first, second })
+    }
+}
+
+impl Basis for Stacked<'_> {
+    fn dim(&self) -> usize {
+        self.first.dim()
+    }
+
+    fn len(&self) -> usize {
+        self.first.len() + self.second.len()
+    }
+
+    fn eval(&self, x: &[Real], phi: &mut [Real]) {
+        let (a, b) = phi[..self.len()].split_at_mut(self.first.len());
+        self.first.eval(x, a);
+        self.second.eval(x, b);
+    }
+
+    fn jacobian(&self, x: &[Real], jac: &mut [Real]) {
+        let n = self.dim();
+        let (a, b) = jac[..self.len() * n].split_at_mut(self.first.len() * n);
+        self.first.jacobian(x, a);
+        self.second.jacobian(x, b);
+    }
+
+    fn write_name(&self, i: usize, out: &mut dyn core::fmt::Write) -> core::fmt::Result {
+        match i.checked_sub(self.first.len()) {
+            None => self.first.write_name(i, out),
+            Some(j) => self.second.write_name(j, out),
+        }
+    }
+
+    /// The larger of the two scratch lengths, plus `n` for the second gradient.
+    fn scratch_len(&self) -> usize {
+        self.first.scratch_len().max(self.second.scratch_len()) + self.dim()
+    }
+
+    /// Only when the second basis's weights are all zero: then `P` is the first's.
+    fn quadratic_form(&self, w: &[Real], p: &mut [Real]) -> bool {
+        let l1 = self.first.len();
+        w[l1..self.len()].iter().all(|&v| v == 0.0) && self.first.quadratic_form(&w[..l1], p)
+    }
+
+    fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], scratch: &mut [Real]) {
+        let (n, l1) = (self.dim(), self.first.len());
+        let (grad2, rest) = scratch.split_at_mut(n);
+        self.first.jacobian_tr_mul(x, &w[..l1], out, rest);
+        self.second
+            .jacobian_tr_mul(x, &w[l1..self.len()], grad2, rest);
+        for (o, g) in out[..n].iter_mut().zip(grad2.iter()) {
+            *o += g;
+        }
+    }
+
+    fn jacobian_mul(&self, x: &[Real], v: &[Real], out: &mut [Real], scratch: &mut [Real]) {
+        let (a, b) = out[..self.len()].split_at_mut(self.first.len());
+        self.first.jacobian_mul(x, v, a, scratch);
+        self.second.jacobian_mul(x, v, b, scratch);
+    }
+}
