@@ -340,12 +340,15 @@ pub fn solve(problem: &Problem, method: Method) -> Result<Estimate, SolveError> 
                     let samples = problem.pi.samples.unwrap_or((20 * l).max(200));
                     let per = 2 * n + n * (m + p) + 2 + 2 * l;
                     // Each evaluated pair's horizon test (policy_iteration::PolicyCheck):
-                    // 32 trajectories of 2000 RK4 steps, each stage two basis-gradient
-                    // products and the model, counted at 4ln + 2n(m + p) + 20n flops. The
-                    // converse-HJI games' 24-27 tests measured 1.5-2.2 s at load 7, the count
-                    // at FLOP_RATE 0.7 s for their 24-27 (1.4 s for 50).
+                    // 32 trajectories, each stage two basis-gradient products and the model,
+                    // counted at 4ln + 2n(m + p) + 20n flops, with as many stage evaluations
+                    // as RK4 at 10 ms would take (2000 steps of 4): an adaptive step takes
+                    // far fewer on the shipped games, so this bounds the time from above.
                     let check = pi::StabilityCheck::default();
-                    let steps = (check.horizon / check.step).ceil();
+                    let steps = match check.integrator {
+                        pi::HorizonIntegrator::Rk4 { step } => (check.horizon / step).ceil(),
+                        pi::HorizonIntegrator::Dopri5 { .. } => (check.horizon / 0.01).ceil(),
+                    };
                     let stage = (4 * l * n + 2 * n * (m + p) + 20 * n) as f64;
                     let horizon = check.max_trajectories as f64 * steps * 4.0 * stage;
                     Estimate {

@@ -13,7 +13,7 @@
 //! policy (24) of the previous inner critic, starting from `u_a = 0`.
 //!
 //! **Stabilizing start (checked two ways).** Before iterating, the closed loop
-//! `x' = f + g u_o⁽⁰⁾(x)` is integrated (RK4) from a subset of the samples over a horizon;
+//! `x' = f + g u_o⁽⁰⁾(x)` is integrated (RK4 at a fixed step, or Dopri5 with error control: [`HorizonIntegrator`]) from a subset of the samples over a horizon;
 //! every trajectory must shrink by the factor [`StabilityCheck::max_ratio`], else
 //! [`PiError::InitialPolicyNotStabilizing`] (or, for a gain of the linearised game,
 //! [`PiError::LinearisedGainNotStabilizing`], which names the candidate). This is the direct
@@ -28,7 +28,7 @@ use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use saddle_core::basis::Basis;
-use saddle_core::integrate::Rk4;
+use saddle_core::integrate::{Dopri5, Dopri5Settings, Dopri5Status, Rk4};
 use saddle_core::saturation::SaturatedCost;
 use saddle_core::system::DynSystem;
 
@@ -145,8 +145,9 @@ pub enum PolicyCheck {
 pub struct StabilityCheck {
     /// Simulated time (default 20).
     pub horizon: f64,
-    /// RK4 step (default 0.01).
-    pub step: f64,
+    /// How the trajectories are integrated (default Dopri5 at a relative tolerance of
+    /// 1e-6).
+    pub integrator: HorizonIntegrator,
     /// Required `|x(T)| / |x(0)|` at most this (default 0.5).
     pub max_ratio: f64,
     /// Trajectories simulated, from the first samples (default 32).
@@ -157,11 +158,31 @@ impl Default for StabilityCheck {
     fn default() -> Self {
         Self {
             horizon: 20.0,
-            step: 0.01,
+            integrator: HorizonIntegrator::Dopri5 { rtol: 1e-6 },
             max_ratio: 0.5,
             max_trajectories: 32,
         }
     }
+}
+
+/// The integrator of a horizon test. The test asks only whether `|x(T)|` ends below
+/// `max_ratio |x(0)|`, so it needs the trajectory's size, not its digits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum HorizonIntegrator {
+    /// Classic RK4 at a fixed step (s), the divergence bound checked after every step: for
+    /// a stiff loop (the quadrotor's rate poles near -257 s⁻¹) whose fastest pole an
+    /// explicit error-controlled step would have to resolve anyway.
+    Rk4 {
+        /// The step (s).
+        step: f64,
+    },
+    /// Dormand-Prince 5(4) with error control (`rtol`, and an absolute tolerance of
+    /// `1e-8 |x(0)|`), the divergence bound checked every second: a smooth loop that
+    /// settles in a few seconds takes tens of steps where RK4 at 10 ms takes 2000.
+    Dopri5 {
+        /// Relative tolerance.
+        rtol: f64,
+    },
 }
 
 /// Tuning of [`nonlinear_policy_iteration`].
@@ -405,14 +426,22 @@ fn validate(
         });
     }
     if let Some(c) = &opts.stability_check {
-        check_tolerance("stability_check.horizon", c.horizon)?;
-        check_tolerance("stability_check.step", c.step)?;
-        check_tolerance("stability_check.max_ratio", c.max_ratio)?;
+        let names = [
+            "stability_check.horizon",
+            "stability_check.step",
+            "stability_check.rtol",
+            "stability_check.max_ratio",
+        ];
+        check_horizon(c, names)?;
     }
     if let PolicyCheck::Horizon(c) = &opts.policy_check {
-        check_tolerance("policy_check.horizon", c.horizon)?;
-        check_tolerance("policy_check.step", c.step)?;
-        check_tolerance("policy_check.max_ratio", c.max_ratio)?;
+        let names = [
+            "policy_check.horizon",
+            "policy_check.step",
+            "policy_check.rtol",
+            "policy_check.max_ratio",
+        ];
+        check_horizon(c, names)?;
     }
     Ok(())
 }
@@ -689,6 +718,17 @@ pub fn nonlinear_policy_iteration(
     })
 }
 
+/// The horizon, the integrator's step or tolerance and the ratio of a horizon test, each
+/// finite and positive; `names` are their keys (`horizon`, `step`, `rtol`, `max_ratio`).
+fn check_horizon(c: &StabilityCheck, names: [&'static str; 4]) -> Result<(), InputError> {
+    check_tolerance(names[0], c.horizon)?;
+    match c.integrator {
+        HorizonIntegrator::Rk4 { step } => check_tolerance(names[1], step)?,
+        HorizonIntegrator::Dopri5 { rtol } => check_tolerance(names[2], rtol)?,
+    }
+    check_tolerance(names[3], c.max_ratio)
+}
+
 fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
     a.iter()
         .zip(b)
@@ -741,7 +781,6 @@ fn horizon_test(
 ) -> Result<(), HorizonFailure> {
     let (n, m, p) = (data.n, data.m, data.p);
     let sys = prob.system;
-    let steps = (check.horizon / check.step).ceil() as usize;
     let mut f = vec![0.0; n];
     let mut g = vec![0.0; n * m];
     let mut k = vec![0.0; n * p];
@@ -771,11 +810,46 @@ fn horizon_test(
             }
         };
         let mut final_norm = n0;
-        for step in 0..steps {
-            rk4.step(&mut rhs, step as f64 * check.step, &mut y, check.step);
-            final_norm = y.norm();
-            if !final_norm.is_finite() || final_norm > 1e6 * n0 {
-                break;
+        match check.integrator {
+            HorizonIntegrator::Rk4 { step } => {
+                let steps = (check.horizon / step).ceil() as usize;
+                for i in 0..steps {
+                    rk4.step(&mut rhs, i as f64 * step, &mut y, step);
+                    final_norm = y.norm();
+                    if !final_norm.is_finite() || final_norm > 1e6 * n0 {
+                        break;
+                    }
+                }
+            }
+            HorizonIntegrator::Dopri5 { rtol } => {
+                let settings = Dopri5Settings {
+                    rtol,
+                    atol: 1e-8 * n0,
+                    warm_start: true,
+                    ..Dopri5Settings::default()
+                };
+                let mut dopri = match Dopri5::new(&template, settings) {
+                    Ok(d) => d,
+                    // Tolerances out of range (a subnormal |x(0)|): the trajectory is at
+                    // the origin already.
+                    Err(_) => continue,
+                };
+                let chunks = check.horizon.ceil().max(1.0) as usize;
+                let dt = check.horizon / chunks as f64;
+                for i in 0..chunks {
+                    let t0 = i as f64 * dt;
+                    let report = dopri.integrate(&mut rhs, t0, &mut y, t0 + dt);
+                    final_norm = y.norm();
+                    if report.status != Dopri5Status::Success {
+                        // A non-finite state or the step limit within one second: the loop
+                        // is leaving, or too stiff to tell; either fails the test.
+                        final_norm = f64::INFINITY;
+                        break;
+                    }
+                    if !final_norm.is_finite() || final_norm > 1e6 * n0 {
+                        break;
+                    }
+                }
             }
         }
         if final_norm.is_nan() || final_norm > check.max_ratio * n0 {

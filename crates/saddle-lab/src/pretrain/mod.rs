@@ -50,8 +50,8 @@ use saddle_quad::flatness::{Desired, DEFAULT_MAX_TILT};
 use saddle_quad::input_scale::InputScale;
 
 use crate::policy_iteration::{
-    nonlinear_policy_iteration, InitialPolicy, NonlinearPiOptions, NonlinearPiProblem, PiError,
-    PiStatus, PolicyCheck, Samples, StabilityCheck,
+    nonlinear_policy_iteration, HorizonIntegrator, InitialPolicy, NonlinearPiOptions,
+    NonlinearPiProblem, PiError, PiStatus, PolicyCheck, Samples, StabilityCheck,
 };
 use crate::quad_game::{GameSettings, HoverGame, QuadGameError};
 
@@ -562,7 +562,7 @@ pub fn pretrain(
         // 2.8/257 s; 16 trajectories keep the check to a few percent of a stage.
         stability_check: Some(StabilityCheck {
             horizon: 15.0,
-            step: 0.004,
+            integrator: HorizonIntegrator::Rk4 { step: 0.004 },
             max_ratio: 0.5,
             max_trajectories: 16,
         }),
