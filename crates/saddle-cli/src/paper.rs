@@ -32,8 +32,10 @@ pub struct PaperArgs {
 }
 
 /// The attack study's default budget: the start sinusoid, the 48-pulse scan and one CMA-ES
-/// generation (14 flights) per controller, which keeps the whole command near 10 s on 2
-/// threads (README, "Reproducing the paper"); `--attack-budget 200` searches longer (23 s).
+/// generation (14 flights) per controller. With it the attack and γ studies' searches are
+/// about half of the command's wall time (39 s, against 19 s with `--attack-budget 0`, on 2
+/// threads with the default motor lag; README, "The paper's experiments"); a larger budget
+/// searches longer.
 pub const PAPER_ATTACK_BUDGET: usize = 63;
 
 pub fn run(args: &PaperArgs) -> Result<(), Failure> {
