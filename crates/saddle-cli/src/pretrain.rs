@@ -63,6 +63,10 @@ pub struct PretrainArgs {
     /// s_j = K_j e/ū_j (K the hover GARE gain), to every stage's basis (needs finite bounds).
     #[arg(long)]
     saturation_features: bool,
+    /// Rollouts of each stage's greedy pair from seeded points of its box before the stage
+    /// is accepted (0: no such check).
+    #[arg(long, default_value_t = 16)]
+    acceptance_rollouts: usize,
     /// Where to write the critic file.
     #[arg(long, default_value = "critic.json")]
     out: PathBuf,
@@ -155,6 +159,7 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
     cfg.max_inner = args.max_inner;
     cfg.network_from = args.network_from;
     cfg.saturation_features = args.saturation_features;
+    cfg.acceptance_rollouts = args.acceptance_rollouts;
     for b in &mut cfg.game.input_bound {
         *b *= args.bound_scale;
     }

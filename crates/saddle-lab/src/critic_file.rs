@@ -16,7 +16,8 @@
 //!   "game": { "vehicle", "yaw", "gamma", "q", "r", "input_bound": [4],
 //!             "adversary": "matched", "barrier": { "form", "rho", "limit" } },
 //!   "training": { "seed", "h1", "h2", "stages", "first_fraction", "samples", "max_outer",
-//!                 "max_inner", "network_from", "envelope": {...}, "records": [ {fraction, samples, status,
+//!                 "max_inner", "network_from", "acceptance_rollouts" (absent: 16),
+//!                 "envelope": {...}, "records": [ {fraction, samples, status,
 //!                 accepted, outer_iterations, last_change, bellman_rms, hji_median} ],
 //!                 "reached_fraction" }
 //! }
@@ -148,12 +149,29 @@ pub struct TrainingRecord {
     pub max_inner: usize,
     /// Envelope fraction from which stages fit the network weights too.
     pub network_from: f64,
+    /// Rollouts of each stage's greedy pair before it was accepted; absent: the default, 16.
+    #[serde(
+        default = "default_acceptance_rollouts",
+        skip_serializing_if = "is_default_acceptance_rollouts"
+    )]
+    pub acceptance_rollouts: usize,
     /// The envelope's half-widths.
     pub envelope: Envelope,
     /// One record per stage run.
     pub records: Vec<StageRecord>,
     /// Envelope fraction of the last accepted stage.
     pub reached_fraction: f64,
+}
+
+/// [`PretrainConfig::acceptance_rollouts`]'s default, assumed when a file does not say.
+pub const DEFAULT_ACCEPTANCE_ROLLOUTS: usize = 16;
+
+fn default_acceptance_rollouts() -> usize {
+    DEFAULT_ACCEPTANCE_ROLLOUTS
+}
+
+fn is_default_acceptance_rollouts(n: &usize) -> bool {
+    *n == DEFAULT_ACCEPTANCE_ROLLOUTS
 }
 
 /// The saturation-scale features of a critic (`saddle_core::basis::SaturationFeatures`):
@@ -248,6 +266,7 @@ impl CriticFile {
                 max_outer: cfg.max_outer,
                 max_inner: cfg.max_inner,
                 network_from: cfg.network_from,
+                acceptance_rollouts: cfg.acceptance_rollouts,
                 envelope: cfg.envelope,
                 records: res.stages.clone(),
                 reached_fraction: res.reached_fraction,

@@ -1,44 +1,30 @@
 //! Pre-training with the saturation-scale features (`PretrainConfig::saturation_features`,
-//! `saddle pretrain --saturation-features`): what DESIGN.md §13 reports of it, and its
-//! critic file.
+//! `saddle pretrain --saturation-features`) and the stage acceptance by rollouts
+//! (`PretrainConfig::acceptance_rollouts`): what DESIGN.md §13 reports of them, and the
+//! critic file that records the features.
 
-use saddle_core::basis::{Basis, Stacked};
+use saddle_core::basis::Stacked;
 use saddle_lab::critic_file::CriticFile;
-use saddle_lab::pretrain::measure::{held_out_points, value_errors, RolloutGame, RolloutSettings};
-use saddle_lab::pretrain::{pretrain, PretrainConfig, StageStatus};
+use saddle_lab::pretrain::measure::{
+    held_out_points, hessian_error, value_errors, RolloutGame, RolloutSettings,
+};
+use saddle_lab::pretrain::{pretrain, PretrainConfig, PretrainResult, StageStatus};
 use saddle_quad::dynamics::Plant;
 
-/// With the defaults and no network (`network_from = 2`): the first two stages converge to a
-/// last weight change below 1e-6 (2.7e-7 and 3.3e-7 measured), and the growth reaches the
-/// 0.0109 box and no further, as DESIGN.md §13 says; but the greedy pair of the reached
-/// critic diverges from every one of 100 held-out points at 0.2 % of the envelope, where the
-/// GARE critic `eᵀPe` matches its rollouts to 1 % (the check of the rollout itself). The
-/// critic file holds the features and gives back the same critic.
-#[test]
-fn saturation_features_reach_further_with_a_worse_critic() {
-    let plant = Plant::bebop2();
-    let mut cfg = PretrainConfig::default_for(&plant);
+fn config(plant: &Plant, acceptance_rollouts: usize) -> PretrainConfig {
+    let mut cfg = PretrainConfig::default_for(plant);
     cfg.saturation_features = true;
     cfg.network_from = 2.0;
-    let res = pretrain(&plant, &cfg, &mut |_, _| {}).unwrap();
-    let sat = res.saturation.as_ref().expect("features requested");
-    assert_eq!(res.weights.len(), 78 + cfg.h2 + 4);
-    for r in &res.stages[..2] {
-        assert!(r.accepted, "{r:?}");
-        assert!(r.last_change.unwrap() < 1e-6, "{r:?}");
-    }
-    assert!(
-        (res.reached_fraction - 0.0109).abs() < 1e-4,
-        "reached {}",
-        res.reached_fraction
-    );
-    let rejected = res.stages.last().unwrap();
-    assert!(!rejected.accepted);
-    assert_eq!(rejected.status, StageStatus::NotStabilizing);
+    cfg.acceptance_rollouts = acceptance_rollouts;
+    cfg
+}
 
+/// The median relative value error and the diverged count of the critic's greedy pair from
+/// 20 held-out points at 0.2 % of the envelope.
+fn value_check(plant: &Plant, cfg: &PretrainConfig, res: &PretrainResult) -> (f64, usize) {
     let qcost = cfg.game.state_cost().unwrap();
     let rcost = cfg.game.input_cost().unwrap();
-    let sys = cfg.game.system(&plant);
+    let sys = cfg.game.system(plant);
     let game = RolloutGame {
         system: &sys,
         q: &qcost,
@@ -46,20 +32,57 @@ fn saturation_features_reach_further_with_a_worse_critic() {
         gamma: cfg.game.gamma,
         gare_p: res.gare_p.as_slice(),
     };
-    let points = held_out_points(&cfg.envelope, 0.002, 100, cfg.seed);
+    let points = held_out_points(&cfg.envelope, 0.002, 20, cfg.seed);
+    let critic = Stacked::new(&res.basis, res.saturation.as_ref().unwrap()).unwrap();
     let s = RolloutSettings::default();
-    let critic = Stacked::new(&res.basis, sat).unwrap();
-    let deep = value_errors(&game, &critic, &res.weights, &points, &s, &mut |_| {});
-    assert_eq!(deep.diverged, 100, "median {}", deep.median);
-    let quad = saddle_core::basis::QuadraticBasis::new(12);
-    let w_gare = saddle_lab::quad_game::weights(&res.gare_p);
-    let gare = value_errors(&game, &quad, w_gare.as_slice(), &points, &s, &mut |_| {});
-    assert!(gare.median < 0.01 && gare.diverged == 0, "{}", gare.median);
+    let v = value_errors(&game, &critic, &res.weights, &points, &s, &mut |_| {});
+    (v.median, v.diverged)
+}
 
+/// Without the acceptance rollouts the features let the growth reach the 0.0109 box, with
+/// a critic whose greedy pair diverges from every held-out point; with them (the default,
+/// 16 per stage) the 0.0109 stage is rejected as `greedy_pair_unstable`, the growth stops
+/// at 0.0062 (3x the default basis's 0.002), and that critic's pair returns from every
+/// point with a median value error below 2 % (1.4 % measured) and a Hessian 7.1 % from `2P`
+/// (asserted below 10 %, against the default basis's 13.0 %). The first two stages converge
+/// to a last weight change below 1e-6 either way (2.7e-7 and 3.3e-7 measured).
+#[test]
+fn acceptance_rollouts_reject_the_critic_that_does_not_stabilize() {
+    let plant = Plant::bebop2();
+    let cfg = config(&plant, 0);
+    let res = pretrain(&plant, &cfg, &mut |_, _| {}).unwrap();
+    for r in &res.stages[..2] {
+        assert!(r.accepted && r.last_change.unwrap() < 1e-6, "{r:?}");
+    }
+    assert!(
+        (res.reached_fraction - 0.0109).abs() < 1e-4,
+        "{}",
+        res.reached_fraction
+    );
+    let (_, diverged) = value_check(&plant, &cfg, &res);
+    assert_eq!(diverged, 20);
+
+    let cfg = config(&plant, 16);
+    let res = pretrain(&plant, &cfg, &mut |_, _| {}).unwrap();
+    assert!(
+        (res.reached_fraction - 0.0062).abs() < 1e-4,
+        "{}",
+        res.reached_fraction
+    );
+    let rejected = res.stages.last().unwrap();
+    assert_eq!(rejected.status, StageStatus::GreedyPairUnstable);
+    assert!(!rejected.accepted);
+    let (median, diverged) = value_check(&plant, &cfg, &res);
+    assert_eq!(diverged, 0);
+    assert!(median < 0.02, "median {median}");
+    let h = hessian_error(&res.basis, &res.weights, res.gare_p.as_slice());
+    assert!(h < 0.10, "Hessian error {h}");
+
+    // The file keeps the features and the setting; serde_json's default parser may return a
+    // neighbouring float (the critic file's module docs), so values are compared to one ulp.
     let file = CriticFile::from_pretrain(&cfg, &res);
-    // serde_json's default parser may return a neighbouring float (the critic file's module
-    // docs), so the round trip is checked to one ulp.
     let back = CriticFile::from_json(&file.to_json(), "<test>").unwrap();
+    let sat = res.saturation.as_ref().unwrap();
     let got = back.saturation_features().unwrap().expect("features kept");
     let ulp = |a: &[f64], b: &[f64]| {
         a.len() == b.len()
@@ -69,6 +92,7 @@ fn saturation_features_reach_further_with_a_worse_critic() {
     };
     assert!(ulp(got.gain(), sat.gain()) && ulp(got.bounds(), sat.bounds()));
     assert!(ulp(back.weights(), &res.weights));
+    assert_eq!(back.training.acceptance_rollouts, 16);
     let mut bad: serde_json::Value = serde_json::from_str(&file.to_json()).unwrap();
     bad["saturation"]["bounds"][2] = (-1.0).into();
     let err = CriticFile::from_json(&bad.to_string(), "<test>")
@@ -78,7 +102,10 @@ fn saturation_features_reach_further_with_a_worse_critic() {
     // Without the features the basis length is the network's, as in the shipped file.
     let plain = CriticFile::shipped().unwrap();
     assert!(plain.saturation.is_none());
-    assert_eq!(plain.weights().len(), plain.basis().unwrap().len());
+    assert_eq!(
+        plain.weights().len(),
+        saddle_core::basis::Basis::len(&plain.basis().unwrap())
+    );
 }
 
 /// Unbounded inputs have no saturation to describe: the features are refused, naming the

@@ -11,8 +11,10 @@
 //! network weights 0) is stabilizing and nearly optimal, and each later stage enlarges the
 //! box geometrically to the full envelope, starting its iteration from the previous stage's
 //! weights: their greedy policy has already been improved over most of the new box. A stage
-//! whose start is not stabilizing, whose least squares is rank-deficient or whose value
-//! turns non-positive on its samples ends the growth; the weights of the last accepted
+//! whose start is not stabilizing, whose least squares is rank-deficient, whose value
+//! turns non-positive on its samples, or whose critic's greedy pair does not bring the loop
+//! back from seeded points of its box ([`PretrainConfig::acceptance_rollouts`]) ends the
+//! growth; the weights of the last accepted
 //! stage are the result and [`PretrainResult::reached_fraction`] says how far it got.
 //!
 //! **Samples.** Stage `i` draws each sample uniform in the box of a stage `j` drawn uniform
@@ -232,6 +234,12 @@ pub struct PretrainConfig {
     /// ([`SaturationFeatures`] of the hover GARE gain and the game's bounds, DESIGN.md §13):
     /// the critic is `[quadratic; network; saturation]`. Needs finite bounds.
     pub saturation_features: bool,
+    /// Rollouts of a stage's greedy pair from this many seeded points of its box
+    /// ([`measure::rollout`], 60 s at 4 ms) before the stage is accepted; one that does not
+    /// return to the reference rejects it (`greedy_pair_unstable`). The value-sign and rank
+    /// tests look only at the samples and cannot see a critic whose own policy is not
+    /// stabilizing. 0 skips the check. Default 16.
+    pub acceptance_rollouts: usize,
     /// The envelope.
     pub envelope: Envelope,
     /// The game.
@@ -253,6 +261,7 @@ impl PretrainConfig {
             max_inner: 3,
             network_from: 0.005,
             saturation_features: false,
+            acceptance_rollouts: crate::critic_file::DEFAULT_ACCEPTANCE_ROLLOUTS,
             envelope: Envelope::mission(),
             game: PretrainGame::paper(plant),
         }
@@ -326,6 +335,10 @@ pub enum StageStatus {
     NotStabilizing,
     /// The samples do not determine the weights.
     RankDeficient,
+    /// The iteration ended, but the greedy pair (eqs 24-25) of its critic did not bring the
+    /// loop back from one of the stage's acceptance points
+    /// ([`PretrainConfig::acceptance_rollouts`]).
+    GreedyPairUnstable,
     /// Another failure of policy iteration (its settings), or the stage did not run.
     #[default]
     Error,
@@ -339,6 +352,7 @@ impl std::fmt::Display for StageStatus {
             Self::LostStability => "lost_stability",
             Self::NotStabilizing => "not_stabilizing",
             Self::RankDeficient => "rank_deficient",
+            Self::GreedyPairUnstable => "greedy_pair_unstable",
             Self::Error => "error",
         })
     }
@@ -397,6 +411,29 @@ pub(crate) fn stream_seed(seed: u64, tag: u64) -> u64 {
 const NETWORK_STREAM: u64 = 1;
 /// Stream tag of stage `i`'s samples is `STAGE_STREAM + i`.
 const STAGE_STREAM: u64 = 100;
+/// Stream tag of stage `i`'s acceptance points is `ACCEPTANCE_STREAM + i`.
+const ACCEPTANCE_STREAM: u64 = 20_000;
+
+/// Whether the greedy pair of `V̂ = wᵀφ` returns to the reference from each of
+/// [`PretrainConfig::acceptance_rollouts`] seeded points of stage `stage`'s box.
+fn greedy_pair_returns(
+    game: &measure::RolloutGame<'_>,
+    basis: &dyn Basis,
+    w: &[f64],
+    cfg: &PretrainConfig,
+    stage: usize,
+    fraction: f64,
+) -> bool {
+    let mut rng =
+        ChaCha8Rng::seed_from_u64(stream_seed(cfg.seed, ACCEPTANCE_STREAM + stage as u64));
+    let settings = measure::RolloutSettings::default();
+    (0..cfg.acceptance_rollouts).all(|_| {
+        let e0 = cfg.envelope.sample(fraction, &mut rng);
+        measure::rollout(game, basis, w, &e0, &settings)
+            .actual
+            .is_finite()
+    })
+}
 
 /// Greedy operator (eq. 25) of `w` at `x` (with `g` column-major), written into `u`.
 #[allow(clippy::too_many_arguments)]
@@ -575,6 +612,13 @@ pub fn pretrain(
     let mut stages = Vec::new();
     let mut reached = 0.0;
     let bounds = rcost.saturation().bounds().to_vec();
+    let game = measure::RolloutGame {
+        system: &sys,
+        q: &qcost,
+        cost: &rcost,
+        gamma: cfg.game.gamma,
+        gare_p: hover.p().as_slice(),
+    };
     for (i, &fraction) in fractions.iter().enumerate() {
         let mut rng = ChaCha8Rng::seed_from_u64(stream_seed(cfg.seed, STAGE_STREAM + i as u64));
         let points: Vec<Vec<f64>> = (0..cfg.samples)
@@ -643,8 +687,12 @@ pub fn pretrain(
                     PiStatus::MaxIterations { .. } => StageStatus::MaxIterations,
                     PiStatus::LostStability { .. } => StageStatus::LostStability,
                 };
-                let ok = !matches!(r.status, PiStatus::LostStability { .. })
+                let mut ok = !matches!(r.status, PiStatus::LostStability { .. })
                     && r.weights.iter().all(|v| v.is_finite());
+                if ok && !greedy_pair_returns(&game, stage_basis, &r.weights, cfg, i, fraction) {
+                    record.status = StageStatus::GreedyPairUnstable;
+                    ok = false;
+                }
                 if ok {
                     let mut rel: Vec<f64> = points
                         .iter()
