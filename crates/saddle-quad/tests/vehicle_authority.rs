@@ -1,5 +1,6 @@
-//! `Vehicle::hover_authority`: the learned controller's default operator bounds, the largest
-//! symmetric deviation per channel from the hover wrench that the rotors can give.
+//! `Vehicle::hover_authority`: the largest symmetric deviation per channel from the hover
+//! wrench that the rotors can give, the operator bound a scenario may give the learned
+//! controller (`controller.input_bound`; DESIGN.md §10 on why it is not the default).
 
 use saddle_core::math::Vector4;
 use saddle_quad::mixer::Mixer;
