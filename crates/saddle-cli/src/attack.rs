@@ -50,7 +50,7 @@ fn fly_failure(e: FlyError) -> Failure {
 
 /// Runs `saddle attack`.
 pub fn run(args: &AttackArgs) -> Result<(), Failure> {
-    let path = crate::run::resolve(&args.file);
+    let path = saddle_lab::scenario::resolve(&args.file);
     let s = crate::run::load(&args.file)?;
     let cfg = AttackConfig {
         budget: args.budget,

@@ -2,7 +2,7 @@
 
 use crate::Failure;
 use anyhow::anyhow;
-use saddle_lab::paper::{run_paper, PaperConfig, PaperError, ScenarioBackend};
+use saddle_lab::paper::{run_paper, PaperConfig, PaperError, ScenarioBackend, PAPER_ATTACK_BUDGET};
 use saddle_lab::sweep::LockError;
 use std::path::PathBuf;
 
@@ -30,13 +30,6 @@ pub struct PaperArgs {
     #[arg(long, default_value_t = PAPER_ATTACK_BUDGET)]
     attack_budget: usize,
 }
-
-/// The attack study's default budget: the start sinusoid, the 48-pulse scan and one CMA-ES
-/// generation (14 flights) per controller. With it the attack and γ studies' searches are
-/// about half of the command's wall time (39 s, against 19 s with `--attack-budget 0`, on 2
-/// threads with the default motor lag; README, "The paper's experiments"); a larger budget
-/// searches longer.
-pub const PAPER_ATTACK_BUDGET: usize = 63;
 
 pub fn run(args: &PaperArgs) -> Result<(), Failure> {
     for (name, v) in [

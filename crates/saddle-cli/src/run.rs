@@ -42,23 +42,8 @@ pub struct ScenariosArgs {
     pub defaults: bool,
 }
 
-/// A file path, or a shipped scenario's name (`hover-hinf` for `scenarios/hover-hinf.toml`,
-/// `paper/main` for `scenarios/paper/main.toml`).
-pub(crate) fn resolve(file: &str) -> PathBuf {
-    let p = PathBuf::from(file);
-    if p.is_file() || file.ends_with(".toml") {
-        return p;
-    }
-    let shipped = scenario::shipped_dir().join(format!("{file}.toml"));
-    if shipped.is_file() {
-        shipped
-    } else {
-        p
-    }
-}
-
 pub(crate) fn load(file: &str) -> Result<scenario::Scenario, Failure> {
-    scenario::load(resolve(file)).map_err(|e| Failure::Input(anyhow!(e)))
+    scenario::load(scenario::resolve(file)).map_err(|e| Failure::Input(anyhow!(e)))
 }
 
 /// Loads `file` with the `--duration` override.
@@ -72,35 +57,20 @@ fn load_for_run(file: &str, duration: Option<f64>) -> Result<scenario::Scenario,
 }
 
 /// Claims `--out` for this process and checks that it is usable, before anything flies
-/// (exit 2 otherwise): the folder is created, locked against other `saddle` writers (whose
-/// pid and command line the refusal names) and written to once. The lock lasts as long as
+/// (exit 2 otherwise; `saddle_lab::sweep::command::writable_out`). The lock lasts as long as
 /// the value returned.
 pub(crate) fn writable_out(out: &std::path::Path) -> Result<FolderLock, Failure> {
-    let lock = claim_out(out).map_err(|e| match e {
-        LockError::Held { .. } => Failure::Input(anyhow!(
-            "--out {}: {e}; nothing was flown: wait for it to end, or give another --out",
-            out.display()
-        )),
-        LockError::Io { .. } => Failure::Input(anyhow!(
-            "--out {}: cannot write there ({e}); nothing was flown",
-            out.display()
-        )),
-    })?;
-    saddle_lab::output::ensure_writable_dir(out).map_err(|e| {
-        Failure::Input(anyhow!(
-            "--out {}: cannot write there ({e}); nothing was flown",
-            out.display()
-        ))
-    })?;
-    Ok(lock)
+    let hooks = crate::sweep::Terminal {
+        limits: None,
+        bar: indicatif::ProgressBar::hidden(),
+    };
+    saddle_lab::sweep::command::writable_out(out, &hooks).map_err(crate::sweep::failure)
 }
 
 /// Takes the lock of `out` in this process's name (its pid and command line), warning when
 /// the file system has no locks.
 pub(crate) fn claim_out(out: &std::path::Path) -> Result<FolderLock, LockError> {
-    let command: Vec<String> = std::env::args().collect();
-    let holder = format!("pid {}: {}", std::process::id(), command.join(" "));
-    let lock = FolderLock::acquire(out, &holder)?;
+    let lock = saddle_lab::sweep::command::claim(out)?;
     if let Some(e) = lock.unsupported() {
         eprintln!(
             "warning: {}: cannot lock the folder ({e}); another writer into it would not be \

@@ -179,6 +179,13 @@ impl RunSpec {
     }
 }
 
+/// The attack study's default budget: the start sinusoid, the 48-pulse scan and one CMA-ES
+/// generation (14 flights) per controller. With it the attack and γ studies' searches are
+/// about half of the command's wall time (39 s, against 19 s with `--attack-budget 0`, on 2
+/// threads with the default motor lag; README, "The paper's experiments"); a larger budget
+/// searches longer.
+pub const PAPER_ATTACK_BUDGET: usize = 63;
+
 /// Overrides of the files' settings (the command's options); `None` keeps the file's.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct PaperConfig {

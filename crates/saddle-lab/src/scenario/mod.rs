@@ -790,6 +790,23 @@ pub fn shipped_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios")
 }
 
+/// A scenario argument as a file: `file` itself when it is a file or ends in `.toml`, else
+/// the shipped scenario of that name when there is one (`hover-hinf` for
+/// `scenarios/hover-hinf.toml`, `paper/main` for `scenarios/paper/main.toml`, under
+/// [`shipped_dir`]), else `file` (whose loading then names it as missing).
+pub fn resolve(file: &str) -> PathBuf {
+    let p = PathBuf::from(file);
+    if p.is_file() || file.ends_with(".toml") {
+        return p;
+    }
+    let shipped = shipped_dir().join(format!("{file}.toml"));
+    if shipped.is_file() {
+        shipped
+    } else {
+        p
+    }
+}
+
 /// The shipped scenario files (`*.toml` in [`shipped_dir`] and its subfolders, such as
 /// `paper/`), sorted by path.
 pub fn shipped() -> std::io::Result<Vec<PathBuf>> {

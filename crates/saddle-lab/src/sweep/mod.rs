@@ -27,6 +27,7 @@
 //! an output folder holds). One process at a time writes into a folder ([`lock`]).
 
 pub mod columns;
+pub mod command;
 pub mod folder;
 pub mod journal;
 pub mod lock;
