@@ -528,6 +528,53 @@ pub fn solve(
     method: Method,
     opts: &SolveOptions,
 ) -> Result<Solution, SolveError> {
+    solve_observed(problem, method, opts, &mut |_, _| {})
+}
+
+/// The time history of an online run: at every step of the integrator (RK4) or interval
+/// between the schedule's instants (Dopri5), and at `t = 0`, the plant state `x` and the
+/// critic and actor weights of Algorithm 2's augmented state.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct OnlineTrace {
+    /// Times, s.
+    pub t: Vec<f64>,
+    /// States `x(t)`, one row per time (`n` entries).
+    pub state: Vec<Vec<f64>>,
+    /// Critic weights `W_c(t)` (`L` entries).
+    pub critic: Vec<Vec<f64>>,
+    /// Operator actor weights (empty rows for greedy actors).
+    pub operator: Vec<Vec<f64>>,
+    /// Adversary actor weights (empty rows for greedy actors or no adversary).
+    pub adversary: Vec<Vec<f64>>,
+}
+
+/// [`solve`] recording the online run's [`OnlineTrace`] (`online`, `online-paper`); the
+/// trace of the other methods is empty. The solution is the one [`solve`] returns, the
+/// observer changing nothing of the run.
+pub fn solve_traced(
+    problem: &Problem,
+    method: Method,
+    opts: &SolveOptions,
+) -> Result<(Solution, OnlineTrace), SolveError> {
+    let mut trace = OnlineTrace::default();
+    let sol = solve_observed(problem, method, opts, &mut |t, y| {
+        trace.t.push(t);
+        trace.state.push(y.x.to_vec());
+        trace.critic.push(y.wc.to_vec());
+        trace.operator.push(y.wu.to_vec());
+        trace.adversary.push(y.wd.to_vec());
+    })?;
+    Ok((sol, trace))
+}
+
+/// [`solve`], calling `observe(t, y)` with the online run's augmented state split in its
+/// parts as [`OnlineRun::run_observed`] sees it.
+fn solve_observed(
+    problem: &Problem,
+    method: Method,
+    opts: &SolveOptions,
+    observe: &mut dyn FnMut(f64, saddle_core::learner::online::AugmentedState<'_>),
+) -> Result<Solution, SolveError> {
     if let Some(reason) = method.not_applicable(problem) {
         return Err(SolveError::NotApplicable {
             method,
@@ -545,7 +592,7 @@ pub fn solve(
     let raw = match method {
         Method::Riccati => riccati(problem),
         Method::Pi => pi(problem),
-        Method::Online | Method::OnlinePaper => online(problem, method, opts.seed),
+        Method::Online | Method::OnlinePaper => online(problem, method, opts.seed, observe),
         Method::OnlineSync => online_sync::online_sync(problem, opts.seed),
     };
     if let Some(model) = problem.non_finite() {
@@ -963,7 +1010,12 @@ pub fn learner_config(
     Ok(c)
 }
 
-fn online(problem: &Problem, method: Method, seed: u64) -> Result<Raw, SolveError> {
+fn online(
+    problem: &Problem,
+    method: Method,
+    seed: u64,
+    observe: &mut dyn FnMut(f64, saddle_core::learner::online::AugmentedState<'_>),
+) -> Result<Raw, SolveError> {
     let bad = |message: String| SolveError::BadSettings { method, message };
     // Without bounds R_s(u) = uᵀRu: the quadratic cost tells the learner so
     // (`InputCost::quadratic_inverse`), and its stack sums are then a quadratic form.
@@ -1015,7 +1067,8 @@ fn online(problem: &Problem, method: Method, seed: u64) -> Result<Raw, SolveErro
             source,
         })?
         .with_stop(stop);
-    let report = run.run();
+    let lay = run.learner().layout();
+    let report = run.run_observed(|t, y| observe(t, lay.split(y)));
     let d = &report.diagnostics;
     let status = match report.status {
         RunStatus::Converged => SolveStatus::Converged,

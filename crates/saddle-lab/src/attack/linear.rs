@@ -28,6 +28,12 @@ pub enum NormError {
         /// Largest real part of the eigenvalues of `A` (NaN if they were not computable).
         spectral_abscissa: f64,
     },
+    /// The relative tolerance of [`hinf_norm_precise`] is not in `[1e-15, 1e-3]`.
+    #[error("rtol = {rtol:e}: the relative tolerance must be in [1e-15, 1e-3]")]
+    Tolerance {
+        /// The tolerance given.
+        rtol: f64,
+    },
     /// No feasible γ below `1e12` times the grid's lower bound (numerically not bounded).
     #[error("no attenuation level up to {tried:e} is feasible")]
     NoUpperBound {
@@ -169,12 +175,12 @@ pub(crate) fn refine_peak(sigma: impl Fn(f64) -> f64, grid: &[f64]) -> (f64, f64
     }
 }
 
-/// `‖C (sI − A)⁻¹ B‖∞` for Hurwitz `A` (module docs).
-pub fn hinf_norm(
+/// Checks that `(A, B, C)` fit together, are finite, and that `A` is Hurwitz.
+fn check_stable_system(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
     c: &DMatrix<f64>,
-) -> Result<HinfNorm, NormError> {
+) -> Result<(), NormError> {
     let n = a.nrows();
     if a.ncols() != n || b.nrows() != n || c.ncols() != n || n == 0 {
         return Err(NormError::Shape(format!(
@@ -200,7 +206,12 @@ pub fn hinf_norm(
             spectral_abscissa: abscissa,
         });
     }
-    // Frequencies spanning the system's own time scales: |λ| from the slowest to the fastest mode.
+    Ok(())
+}
+
+/// The frequency grid of the norm searches, spanning the system's own time scales: `|λ|`
+/// of its modes from the slowest to the fastest, two decades beyond each end.
+fn system_grid(a: &DMatrix<f64>) -> Vec<f64> {
     let mags: Vec<f64> = crate::riccati::eigenvalues(a)
         .unwrap_or_default()
         .iter()
@@ -209,7 +220,17 @@ pub fn hinf_norm(
         .collect();
     let wmin = mags.iter().copied().fold(f64::INFINITY, f64::min).min(1.0) * 1e-2;
     let wmax = mags.iter().copied().fold(0.0, f64::max).max(1.0) * 1e2;
-    let g = grid(wmin, wmax, 400);
+    grid(wmin, wmax, 400)
+}
+
+/// `‖C (sI − A)⁻¹ B‖∞` for Hurwitz `A` (module docs).
+pub fn hinf_norm(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+) -> Result<HinfNorm, NormError> {
+    check_stable_system(a, b, c)?;
+    let g = system_grid(a);
     let sigma = |w: f64| frequency_response(a, b, c, w).0;
     let (w_peak, s_peak) = refine_peak(sigma, &g);
     let q = c.transpose() * c;
@@ -249,6 +270,102 @@ pub fn hinf_norm(
         lower: lo,
         frequency: w_peak,
         peak_sigma: s_peak,
+        direction,
+        phase,
+    })
+}
+
+/// Hamiltonian eigenvalues with `|Re λ| <= IMAGINARY_AXIS · ‖H‖₁` count as on the axis in
+/// [`hinf_norm_precise`]. Rounding moves the near-double imaginary pair of `H(γ)` at a γ
+/// just below the norm off the axis by about `√eps · ‖H‖` (1.5e-8): the threshold sits
+/// above that, and below the `≈ √(2·rtol)` relative distance from the axis of the
+/// eigenvalues at `(1 + 2 rtol)` times the norm.
+const IMAGINARY_AXIS: f64 = 1e-7;
+
+/// `‖C (sI − A)⁻¹ B‖∞` for Hurwitz `A` to relative accuracy `rtol` (`1e-15 <= rtol <=
+/// 1e-3`), by the two-step iteration of Bruinsma and Steinbuch (1990; Boyd, Balakrishnan
+/// and Kabamba 1989): `γ` has a singular value of `G(jω)` equal to it exactly at the
+/// imaginary-axis eigenvalues `jω` of the Hamiltonian
+///
+/// ```text
+///   H(γ) = [[A, γ⁻² B B'], [−C'C, −A']],
+/// ```
+///
+/// so from a lower bound `γ_lo` (the peak of `σ_max` on the frequency grid, refined by
+/// golden section) the test at `γ = (1 + 2 rtol) γ_lo` either finds no imaginary
+/// eigenvalue (`γ` is an upper bound: done) or intervals `[ω_i, ω_{i+1}]` on which
+/// `σ_max > γ`, whose midpoints give a larger lower bound; the iteration converges
+/// quadratically. [`HinfNorm::gain`] is the upper end `γ`, [`HinfNorm::lower`] the peak
+/// `σ_max` found (at [`HinfNorm::frequency`]). The bisection of [`hinf_norm`] decides
+/// feasibility by a Riccati solve, whose sign iteration stalls within about `1e-9` of the
+/// norm; the eigenvalue test resolves the bracket to rounding.
+pub fn hinf_norm_precise(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    rtol: f64,
+) -> Result<HinfNorm, NormError> {
+    // Written so that NaN fails too.
+    if !((1e-15..=1e-3).contains(&rtol)) {
+        return Err(NormError::Tolerance { rtol });
+    }
+    check_stable_system(a, b, c)?;
+    let n = a.nrows();
+    let sigma = |w: f64| frequency_response(a, b, c, w).0;
+    let (mut w_lo, mut lo) = refine_peak(sigma, &system_grid(a));
+    let bbt = b * b.transpose();
+    let ctc = c.transpose() * c;
+    let mut h = DMatrix::<f64>::zeros(2 * n, 2 * n);
+    h.view_mut((0, 0), (n, n)).copy_from(a);
+    h.view_mut((n, 0), (n, n)).copy_from(&(-&ctc));
+    h.view_mut((n, n), (n, n)).copy_from(&(-a.transpose()));
+    // Quadratic convergence needs a handful of steps; the cap only bounds a pathological
+    // case, whose result is still the bracket [lo, (1 + 2 rtol) lo].
+    for _ in 0..100 {
+        if lo == 0.0 {
+            // G = 0 (B or C zero): the norm is 0.
+            break;
+        }
+        let gamma = (1.0 + 2.0 * rtol) * lo;
+        h.view_mut((0, n), (n, n))
+            .copy_from(&(&bbt * (1.0 / (gamma * gamma))));
+        let scale = crate::riccati::sign::norm1(&h);
+        let Some(ev) = crate::riccati::eigenvalues(&h) else {
+            break;
+        };
+        let mut omegas: Vec<f64> = ev
+            .iter()
+            .filter(|l| l.re.abs() <= IMAGINARY_AXIS * scale)
+            .map(|l| l.im.abs())
+            .collect();
+        if omegas.is_empty() {
+            break;
+        }
+        omegas.sort_by(f64::total_cmp);
+        omegas.dedup_by(|x, y| (*x - *y).abs() <= f64::EPSILON * scale);
+        // Midpoints of consecutive crossings, and a lone crossing itself.
+        let probes: Vec<f64> = if omegas.len() == 1 {
+            omegas.clone()
+        } else {
+            omegas.windows(2).map(|w| 0.5 * (w[0] + w[1])).collect()
+        };
+        let (w_best, s_best) = probes
+            .iter()
+            .map(|&w| (w, sigma(w)))
+            .fold((w_lo, lo), |b, x| if x.1 > b.1 { x } else { b });
+        if s_best <= lo {
+            // The crossings are rounding's: no frequency beats the lower bound.
+            break;
+        }
+        (w_lo, lo) = (w_best, s_best);
+    }
+    let (_, v) = frequency_response(a, b, c, w_lo);
+    let (direction, phase) = polar(&v);
+    Ok(HinfNorm {
+        gain: (1.0 + 2.0 * rtol) * lo,
+        lower: lo,
+        frequency: w_lo,
+        peak_sigma: lo,
         direction,
         phase,
     })
@@ -319,6 +436,59 @@ mod tests {
             );
             assert!((h.peak_sigma - peak).abs() < 1e-9 * peak);
         }
+    }
+
+    #[test]
+    fn precise_norm_of_a_resonance_is_the_closed_form() {
+        // The closed form of `resonant_second_order_matches_the_closed_form`, to 1e-12: the
+        // bracket [lower, gain] is 2e-12 wide and holds the peak up to its rounding.
+        for (wn, zeta) in [(0.8, 0.1), (3.0, 0.3), (20.0, 0.05), (5.0, 0.01)] {
+            let a = m(2, 2, &[0.0, 1.0, -wn * wn, -2.0 * zeta * wn]);
+            let b = m(2, 1, &[0.0, wn * wn]);
+            let c = m(1, 2, &[1.0, 0.0]);
+            let h = hinf_norm_precise(&a, &b, &c, 1e-12).unwrap();
+            let peak = 1.0 / (2.0 * zeta * (1.0 - zeta * zeta).sqrt());
+            assert!(h.lower <= peak * (1.0 + 1e-14), "{} vs {peak}", h.lower);
+            assert!(h.gain >= peak * (1.0 - 1e-14), "{} vs {peak}", h.gain);
+            assert!(h.gain - h.lower <= 2.1e-12 * h.lower);
+            let wp = wn * (1.0 - 2.0 * zeta * zeta).sqrt();
+            // σ is flat at the peak: ω to about the square root of the rounding of σ.
+            assert!((h.frequency - wp).abs() < 1e-6 * wp, "{} vs {wp}", h.frequency);
+        }
+    }
+
+    #[test]
+    fn precise_norm_lies_in_the_bisections_bracket() {
+        // Two algorithms, one norm: the Riccati bisection's bracket (1e-7 wide, its upper
+        // end feasible) holds the eigenvalue iteration's value.
+        let a = m(
+            3,
+            3,
+            &[-1.0, 2.0, 0.0, -2.0, -1.0, 0.5, 0.0, 0.3, -0.2],
+        );
+        let b = m(3, 2, &[1.0, 0.0, 0.0, 1.0, 0.5, -0.3]);
+        let c = m(2, 3, &[1.0, 0.0, 1.0, 0.0, 2.0, 0.0]);
+        let coarse = hinf_norm(&a, &b, &c).unwrap();
+        let fine = hinf_norm_precise(&a, &b, &c, 1e-13).unwrap();
+        assert!(fine.gain <= coarse.gain * (1.0 + 1e-12));
+        assert!(fine.gain >= coarse.lower * (1.0 - 1e-12));
+        // And σ_max at the reported frequency is the norm: the peak is attained there.
+        let (s, _) = frequency_response(&a, &b, &c, fine.frequency);
+        assert!((s - fine.lower).abs() <= 1e-14 * s);
+    }
+
+    #[test]
+    fn precise_norm_refuses_a_bad_tolerance_and_an_unstable_system() {
+        let (a, b, c) = (m(1, 1, &[-1.0]), m(1, 1, &[1.0]), m(1, 1, &[1.0]));
+        for rtol in [0.0, 1e-16, 0.1, f64::NAN] {
+            let e = hinf_norm_precise(&a, &b, &c, rtol).unwrap_err();
+            assert!(matches!(e, NormError::Tolerance { .. }), "{rtol}");
+        }
+        let e = hinf_norm_precise(&m(1, 1, &[0.1]), &b, &c, 1e-12).unwrap_err();
+        assert!(matches!(e, NormError::Unstable { .. }));
+        // 1/(s + 1): the norm 1 at DC.
+        let h = hinf_norm_precise(&a, &b, &c, 1e-12).unwrap();
+        assert!((h.gain - 1.0).abs() <= 3e-12 && h.frequency < 1e-6);
     }
 
     #[test]

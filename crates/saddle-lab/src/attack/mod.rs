@@ -15,7 +15,7 @@ pub mod param;
 pub mod search;
 
 pub use identified::{identified_bound, IdentifyConfig, IdentifyError};
-pub use linear::{hinf_norm, state_feedback_loop, HinfNorm, NormError};
+pub use linear::{hinf_norm, hinf_norm_precise, state_feedback_loop, HinfNorm, NormError};
 
 use nalgebra::DMatrix;
 
