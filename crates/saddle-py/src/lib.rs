@@ -8,7 +8,11 @@
 //! that did not converge or that diverged is a result, never an exception.
 
 mod convert;
+mod document;
 mod errors;
+mod flights;
+mod learner;
+mod problems;
 mod solvers;
 
 use pyo3::prelude::*;
@@ -19,5 +23,8 @@ fn _saddle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     errors::register(m)?;
     solvers::register(m)?;
+    problems::register(m)?;
+    flights::register(m)?;
+    learner::register(m)?;
     Ok(())
 }

@@ -1,0 +1,74 @@
+"""Typed stubs of the extension module ``saddle._saddle`` (crates/saddle-py/src). The
+documented entry points are the wrappers in ``saddle/__init__.py``; these take float64
+arrays of the right rank and plain values."""
+
+import os
+from typing import Any, Optional, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+PAPER_ATTACK_BUDGET: int
+
+Matrix = npt.NDArray[np.float64]
+Eigenvalues = npt.NDArray[np.complex128]
+PathLike = Union[str, "os.PathLike[str]"]
+
+class NoSolution(ArithmeticError):
+    """No solution of the kind asked for: no stabilizing Riccati solution, gamma below
+    gamma*, an unstable system's H-infinity norm. Bad input is a ValueError instead."""
+
+def _care(a: Matrix, b: Matrix, q: Matrix, r: Matrix) -> Tuple[Matrix, Eigenvalues, Matrix]:
+    """(X, L, G): CARE solution, closed-loop eigenvalues, gain."""
+
+def _lqr(a: Matrix, b: Matrix, q: Matrix, r: Matrix) -> Tuple[Matrix, Matrix, Eigenvalues]:
+    """(K, S, E): gain, CARE solution, closed-loop eigenvalues."""
+
+def _gare(
+    a: Matrix, b: Matrix, d: Matrix, q: Matrix, r: Matrix, gamma: float
+) -> Tuple[Matrix, Eigenvalues, Matrix, Matrix]:
+    """(X, L, G, F): GARE solution, closed-loop eigenvalues, operator and adversary gains."""
+
+def _gamma_star(
+    a: Matrix, b: Matrix, d: Matrix, q: Matrix, r: Matrix, rtol: float
+) -> Tuple[float, float, Matrix]:
+    """(gamma*, the bracket's unsolvable end, the GARE solution at gamma*)."""
+
+def _hinf_norm(a: Matrix, b: Matrix, c: Matrix, rtol: float) -> Tuple[float, float]:
+    """(H-infinity norm, peak frequency in rad/s) of a stable (A, B, C)."""
+
+def _solve(problem: Union[PathLike, dict], method: str, seed: int) -> dict[str, Any]:
+    """The object `saddle solve --json` prints."""
+
+def _fly(
+    scenario: Union[PathLike, dict], duration: Optional[float] = None
+) -> Tuple[list[str], Matrix, dict[str, Any]]:
+    """(log columns, samples x columns, result.json's object)."""
+
+def _sweep(
+    file: Union[PathLike, dict],
+    out: Optional[PathLike],
+    threads: int,
+    shard: Optional[str],
+    format: Optional[str],
+    resume: bool,
+    force: bool,
+) -> dict[str, Any]:
+    """out, total, planned, flown, from_journal, summary, manifest."""
+
+def _paper(
+    out: PathLike,
+    duration: Optional[float],
+    attenuation_duration: Optional[float],
+    threads: int,
+    seed: Optional[int],
+    attack_budget: int,
+) -> dict[str, Any]:
+    """summary.json's object with the figures written under "figures"."""
+
+def _learn(
+    problem: Union[PathLike, dict], online: Optional[dict], method: str, seed: int
+) -> Tuple[dict[str, Any], dict[str, npt.NDArray[np.float64]]]:
+    """(the fields of `saddle solve --json`, the trace: t, state, critic, operator,
+    adversary)."""
