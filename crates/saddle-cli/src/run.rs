@@ -60,11 +60,8 @@ fn load_for_run(file: &str, duration: Option<f64>) -> Result<scenario::Scenario,
 /// (exit 2 otherwise; `saddle_lab::sweep::command::writable_out`). The lock lasts as long as
 /// the value returned.
 pub(crate) fn writable_out(out: &std::path::Path) -> Result<FolderLock, Failure> {
-    let hooks = crate::sweep::Terminal {
-        limits: None,
-        bar: indicatif::ProgressBar::hidden(),
-    };
-    saddle_lab::sweep::command::writable_out(out, &hooks).map_err(crate::sweep::failure)
+    saddle_lab::sweep::command::writable_out(out, &crate::sweep::Stderr)
+        .map_err(crate::sweep::failure)
 }
 
 /// Takes the lock of `out` in this process's name (its pid and command line), warning when

@@ -121,7 +121,7 @@ pub fn sweep(args: &SweepArgs, cancel: &Cancel) -> Result<(), Failure> {
         force: args.force,
     };
     let hooks = Terminal {
-        limits: Some(&args.limits),
+        limits: &args.limits,
         bar: ProgressBar::hidden(),
     };
     let outcome = run_sweep(&req, cancel, &hooks).map_err(failure)?;
@@ -141,14 +141,24 @@ pub(crate) fn failure(f: SweepFailure) -> Failure {
     }
 }
 
+/// Notes on standard error, and nothing else: the hooks of a command that claims an output
+/// folder without flying a sweep.
+pub(crate) struct Stderr;
+
+impl SweepHooks for Stderr {
+    fn note(&self, message: &str) {
+        eprintln!("{message}");
+    }
+}
+
 /// The terminal's view of a sweep: `--max-memory` / `--max-time`, notes on standard error,
 /// and a progress bar with ETA on a terminal (hidden, drawing nothing, when stderr is not
 /// one).
-pub(crate) struct Terminal<'a> {
-    /// The command's resource limits, if it has them.
-    pub(crate) limits: Option<&'a crate::limits::LimitArgs>,
+struct Terminal<'a> {
+    /// The command's resource limits.
+    limits: &'a crate::limits::LimitArgs,
     /// The progress bar (drawn once the runs start).
-    pub(crate) bar: ProgressBar,
+    bar: ProgressBar,
 }
 
 impl SweepHooks for Terminal<'_> {
@@ -157,12 +167,8 @@ impl SweepHooks for Terminal<'_> {
         origin: &str,
         need: &saddle_lab::resources::Estimate,
     ) -> Result<(), SweepFailure> {
-        match self.limits {
-            Some(l) => need
-                .check(&l.limits())
-                .map_err(|e| SweepFailure::Input(format!("{origin}: {e}"))),
-            None => Ok(()),
-        }
+        need.check(&self.limits.limits())
+            .map_err(|e| SweepFailure::Input(format!("{origin}: {e}")))
     }
 
     fn note(&self, message: &str) {

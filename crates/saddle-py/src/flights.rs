@@ -132,9 +132,28 @@ fn sweep<'py>(
         resume,
         force,
     };
-    let outcome = py
-        .detach(|| run_sweep(&req, &Cancel::new(), &Quiet))
+    // The sweep flies on a worker thread while this one, the GIL released between looks,
+    // watches for Ctrl-C: a KeyboardInterrupt stops it between runs, as SIGINT stops
+    // `saddle sweep`, and is raised once the finished runs' tables are written.
+    let cancel = Cancel::new();
+    let mut interrupt: Option<PyErr> = None;
+    let result = std::thread::scope(|scope| {
+        let worker = scope.spawn(|| run_sweep(&req, &cancel, &Quiet));
+        while !worker.is_finished() {
+            py.detach(|| std::thread::sleep(std::time::Duration::from_millis(20)));
+            if let Err(e) = py.check_signals() {
+                cancel.cancel();
+                interrupt.get_or_insert(e);
+            }
+        }
+        worker.join()
+    });
+    let outcome = result
+        .map_err(|_| PyRuntimeError::new_err("the sweep's thread panicked"))?
         .map_err(sweep_failure)?;
+    if let Some(e) = interrupt {
+        return Err(e);
+    }
     if let Some(f) = outcome.failure.clone() {
         return Err(sweep_failure(f));
     }

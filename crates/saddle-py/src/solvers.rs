@@ -3,11 +3,24 @@
 use numpy::PyReadonlyArray2;
 use pyo3::prelude::*;
 
+use nalgebra::Complex;
 use saddle_lab::attack::hinf_norm_precise;
-use saddle_lab::riccati;
+use saddle_lab::riccati::{self, RiccatiError, RiccatiSolution};
 
 use crate::convert::{array2, complex1, matrix};
 use crate::errors;
+
+/// A solution with the eigenvalues of its closed loop, of the balanced matrix
+/// (`riccati::eigenvalues_balanced`, as LAPACK's `dgeev` balances): a loop whose rows and
+/// columns differ in scale keeps the digits the solver's own (unbalanced) check loses.
+fn with_eigenvalues(
+    sol: Result<RiccatiSolution, RiccatiError>,
+) -> Result<(RiccatiSolution, Vec<Complex<f64>>), RiccatiError> {
+    let sol = sol?;
+    let ev =
+        riccati::eigenvalues_balanced(&sol.closed_loop).ok_or(RiccatiError::EigenvalueFailure)?;
+    Ok((sol, ev))
+}
 
 /// Adds the solver functions to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -32,14 +45,10 @@ fn care<'py>(
     r: PyReadonlyArray2<'py, f64>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let (a, b, q, r) = (matrix(&a), matrix(&b), matrix(&q), matrix(&r));
-    let sol = py
-        .detach(|| riccati::care(&a, &b, &q, &r))
+    let (sol, ev) = py
+        .detach(|| with_eigenvalues(riccati::care(&a, &b, &q, &r)))
         .map_err(errors::riccati)?;
-    let out = (
-        array2(py, &sol.p),
-        complex1(py, &sol.closed_loop_eigenvalues),
-        array2(py, &sol.k),
-    );
+    let out = (array2(py, &sol.p), complex1(py, &ev), array2(py, &sol.k));
     Ok(out.into_pyobject(py)?.into_any())
 }
 
@@ -56,14 +65,10 @@ fn lqr<'py>(
     r: PyReadonlyArray2<'py, f64>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let (a, b, q, r) = (matrix(&a), matrix(&b), matrix(&q), matrix(&r));
-    let sol = py
-        .detach(|| riccati::care(&a, &b, &q, &r))
+    let (sol, ev) = py
+        .detach(|| with_eigenvalues(riccati::care(&a, &b, &q, &r)))
         .map_err(errors::riccati)?;
-    let out = (
-        array2(py, &sol.k),
-        array2(py, &sol.p),
-        complex1(py, &sol.closed_loop_eigenvalues),
-    );
+    let out = (array2(py, &sol.k), array2(py, &sol.p), complex1(py, &ev));
     Ok(out.into_pyobject(py)?.into_any())
 }
 
@@ -85,12 +90,12 @@ fn gare<'py>(
     gamma: f64,
 ) -> PyResult<Bound<'py, PyAny>> {
     let (a, b, d, q, r) = (matrix(&a), matrix(&b), matrix(&d), matrix(&q), matrix(&r));
-    let sol = py
-        .detach(|| riccati::gare(&a, &b, &d, &q, &r, gamma))
+    let (sol, ev) = py
+        .detach(|| with_eigenvalues(riccati::gare(&a, &b, &d, &q, &r, gamma)))
         .map_err(errors::riccati)?;
     let out = (
         array2(py, &sol.p),
-        complex1(py, &sol.closed_loop_eigenvalues),
+        complex1(py, &ev),
         array2(py, &sol.k),
         array2(py, &sol.l),
     );

@@ -330,7 +330,7 @@ pub fn hinf_norm_precise(
         h.view_mut((0, n), (n, n))
             .copy_from(&(&bbt * (1.0 / (gamma * gamma))));
         let scale = crate::riccati::sign::norm1(&h);
-        let Some(ev) = crate::riccati::eigenvalues(&h) else {
+        let Some(ev) = crate::riccati::eigenvalues_balanced(&h) else {
             break;
         };
         let mut omegas: Vec<f64> = ev
@@ -453,7 +453,11 @@ mod tests {
             assert!(h.gain - h.lower <= 2.1e-12 * h.lower);
             let wp = wn * (1.0 - 2.0 * zeta * zeta).sqrt();
             // σ is flat at the peak: ω to about the square root of the rounding of σ.
-            assert!((h.frequency - wp).abs() < 1e-6 * wp, "{} vs {wp}", h.frequency);
+            assert!(
+                (h.frequency - wp).abs() < 1e-6 * wp,
+                "{} vs {wp}",
+                h.frequency
+            );
         }
     }
 
@@ -461,11 +465,7 @@ mod tests {
     fn precise_norm_lies_in_the_bisections_bracket() {
         // Two algorithms, one norm: the Riccati bisection's bracket (1e-7 wide, its upper
         // end feasible) holds the eigenvalue iteration's value.
-        let a = m(
-            3,
-            3,
-            &[-1.0, 2.0, 0.0, -2.0, -1.0, 0.5, 0.0, 0.3, -0.2],
-        );
+        let a = m(3, 3, &[-1.0, 2.0, 0.0, -2.0, -1.0, 0.5, 0.0, 0.3, -0.2]);
         let b = m(3, 2, &[1.0, 0.0, 0.0, 1.0, 0.5, -0.3]);
         let c = m(2, 3, &[1.0, 0.0, 1.0, 0.0, 2.0, 0.0]);
         let coarse = hinf_norm(&a, &b, &c).unwrap();

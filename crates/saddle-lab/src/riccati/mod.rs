@@ -55,7 +55,7 @@ pub use care::{care, care_with};
 pub use gamma::{gamma_star, gamma_star_with, GammaOptions, GammaStar};
 pub use gare::{gare, gare_with, riccati_residual, solve_riccati};
 pub use lyapunov::{lyapunov, lyapunov_kronecker, LyapunovError};
-pub use spectrum::{eigenvalues, is_hurwitz, spectral_abscissa};
+pub use spectrum::{eigenvalues, eigenvalues_balanced, is_hurwitz, spectral_abscissa};
 pub use validate::InputError;
 
 /// Why a Riccati equation has no (computable) stabilizing solution, or why the input is bad.

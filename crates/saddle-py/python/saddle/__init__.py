@@ -311,7 +311,10 @@ def sweep(
     shard), ``flown``, ``from_journal``, ``summary`` (the command's last line) and
     ``manifest`` (``sweep.json``'s object). Diverged runs are statuses in the table.
     Raises ``ValueError`` when the command would exit 2 (bad file, unusable folder) and
-    ``RuntimeError`` when it would exit 1 (a failed run, an unwritable journal).
+    ``RuntimeError`` when it would exit 1 (a failed run, an unwritable journal). Ctrl-C stops
+    it as it stops the command: no run starts after it, the runs in flight finish, the tables
+    of the finished runs are written, then ``KeyboardInterrupt`` is raised (``resume=True``
+    flies the rest).
     """
     return _saddle._sweep(
         file,

@@ -121,3 +121,24 @@ def test_gamma_below_gamma_star_is_no_solution():
     d["problem"]["gamma"] = 3.0
     with pytest.raises(saddle.NoSolution, match="<dict>: method `riccati` failed"):
         saddle.solve(d, method="riccati")
+
+
+def test_numpy_scalars_and_tuples_are_toml_values():
+    d = zero_sum_dict()
+    d["problem"]["gamma"] = np.float64(5.0)
+    d["problem"]["x0"] = (np.int64(1), -1.0, np.float32(1.0))
+    d["online"] = {"stack": {"capacity": np.int64(40)}}
+    s = saddle.solve(d, method="online")
+    assert s.status == "converged"
+
+
+def test_a_key_that_is_not_a_string_is_named():
+    d = zero_sum_dict()
+    d["problem"][3] = 1.0
+    with pytest.raises(ValueError, match=r"field `problem`: key 3 is not a string"):
+        saddle.solve(d)
+
+
+def test_not_a_problem():
+    with pytest.raises(TypeError, match="problem"):
+        saddle.solve(42)

@@ -58,9 +58,9 @@ def test_lqr_matches_python_control(seed):
     kc, sc, ec = control.lqr(a, b, q, r, method="scipy")
     assert rel(k, kc) < 1e-9
     assert rel(s, sc) < 1e-9
-    # saddle-lab's eigenvalues come from an unbalanced real Schur form, LAPACK's from a
-    # balanced one: on closed loops with |A - BK| ~ 1e3 and eigenvalue condition numbers
-    # ~3e3 (seed 3) that is 2e-9 relative, within eps * |A - BK| * cond * 25 (n^2).
+    # The eigenvalues come from nalgebra's real Schur form, python-control's from LAPACK's:
+    # on seed 3's closed loop (|A - BK| ~ 1e3, eigenvalue condition numbers ~3e3) they
+    # differ by 2.1e-9 relative, within eps * |A - BK| * cond * n^2 (1.7e-8).
     assert rel(np.sort_complex(e), np.sort_complex(ec)) < 1e-8
 
 

@@ -103,3 +103,31 @@ def test_paper_writes_its_outputs(tmp_path):
 def test_paper_bad_duration(tmp_path):
     with pytest.raises(ValueError, match="duration"):
         saddle.paper(out=tmp_path / "p", duration=0.0)
+
+
+def test_ctrl_c_stops_between_runs_and_resume_finishes(tmp_path):
+    import signal
+    import sys
+    import time
+
+    out = tmp_path / "seeds"
+    # 64 learned runs of 3 s on one thread: seconds of work, stopped after the first run.
+    code = (
+        "import saddle, sys\n"
+        "saddle.sweep('sweep-seeds', out=sys.argv[1], threads=1)\n"
+    )
+    p = subprocess.Popen([sys.executable, "-c", code, str(out)], stderr=subprocess.PIPE)
+    journal = out / "runs.jsonl"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and p.poll() is None:
+        if journal.is_file() and journal.read_text().count("\n") >= 1:
+            break
+        time.sleep(0.01)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode != 0 and b"KeyboardInterrupt" in err
+    held = journal.read_text().count("\n")
+    assert 1 <= held < 64
+    assert (out / "results.csv").read_text().count("\n") == held + 1
+    r = saddle.sweep("sweep-seeds", out=out, threads=2, resume=True)
+    assert (r["from_journal"], r["flown"]) == (held, 64 - held)
