@@ -75,6 +75,7 @@ pub use config::{
 pub use divergence::DivergenceCheck;
 pub use log::{CsvWriter, Fanout, Log, LogRow, Observer};
 pub use metrics::Metrics;
+pub use run::Observation;
 pub use timing::LoopTiming;
 
 /// How a run ended.
@@ -360,5 +361,73 @@ impl<R: FlatReference> Sim<R> {
         observer: &mut dyn Observer,
     ) -> SimResult {
         self.run_with(controller, Some(observer))
+    }
+}
+
+/// A flight driven from outside, a control period at a time: the loop of [`Sim::run`] split
+/// at the controller call, for callers that compute the command themselves between periods
+/// (a reinforcement-learning environment, a hardware-in-the-loop bridge). Driving it with
+/// [`observe`](Self::observe) and [`act`](Self::act) until `observe` returns `false` flies
+/// exactly what [`Sim::run`] flies, bit for bit (the same code runs).
+pub struct Stepper<R> {
+    sim: Sim<R>,
+    flight: run::Flight<'static, timing::NoStopwatch>,
+}
+
+impl<R: FlatReference> Stepper<R> {
+    /// A fresh flight of `sim` from its initial state. `keep_log` keeps the log rows in
+    /// memory for [`finish`](Self::finish); without it a period allocates nothing.
+    pub fn new(sim: Sim<R>, keep_log: bool) -> Self {
+        let flight = run::Flight::new(&sim, None, timing::NoStopwatch, keep_log);
+        Self { sim, flight }
+    }
+
+    /// Starts the next control period: reads the reference and the state at `t_k`, books the
+    /// cost of the period just flown, and runs the divergence and ground checks. `true` if
+    /// the flight goes on and [`act`](Self::act) is to fly the period; `false` once it has
+    /// stopped ([`status`](Self::status)).
+    pub fn observe(&mut self) -> bool {
+        self.flight.observe(&self.sim)
+    }
+
+    /// Flies the period [`observe`](Self::observe) opened with `controller`'s command (a
+    /// no-op once stopped).
+    pub fn act(&mut self, controller: &mut dyn Controller) {
+        self.flight.act(&self.sim, controller);
+    }
+
+    /// What the last [`observe`](Self::observe) saw (`None` before the first).
+    pub fn observation(&self) -> Option<&Observation> {
+        self.flight.current()
+    }
+
+    /// How the flight stopped, `None` while it goes on.
+    pub fn status(&self) -> Option<&SimStatus> {
+        self.flight.status()
+    }
+
+    /// The counters and integrals so far (`cost_integral`, `ua_energy`, ...).
+    pub fn stats(&self) -> &RunStats {
+        self.flight.stats()
+    }
+
+    /// The last log row (`None` without `keep_log`).
+    pub fn last_row(&self) -> Option<&LogRow> {
+        self.flight.last_row()
+    }
+
+    /// The 16-state plant vector `[X; V; ω]` now.
+    pub fn plant_state(&self) -> &saddle_quad::dynamics::PlantState {
+        self.flight.plant_state()
+    }
+
+    /// The simulation flown.
+    pub fn sim(&self) -> &Sim<R> {
+        &self.sim
+    }
+
+    /// The result so far (status `Completed` if the flight has not stopped).
+    pub fn finish(self, controller: &str) -> SimResult {
+        self.flight.finish(controller)
     }
 }

@@ -83,201 +83,334 @@ pub(super) fn initial_state<R: FlatReference>(sim: &Sim<R>) -> PlantState {
     state::plant_state(&rigid, &state::rotor_speeds(&hover))
 }
 
-pub(super) fn run<R: FlatReference, W: Stopwatch>(
-    sim: &Sim<R>,
-    controller: &mut dyn Controller,
-    observer: Option<&mut dyn Observer>,
-    mut watch: W,
-) -> SimResult {
-    let wall = Instant::now();
-    let cfg = &sim.config;
-    let plant = &sim.plant;
-    let pcfg = &cfg.perturb;
-    let map = pcfg.map;
-    let dt = cfg.control_period;
-    let h = cfg.plant_step;
-    let sub = cfg.substeps();
-    let n = cfg.periods();
-    let dec = cfg.log_decimation();
-    let mass = plant.vehicle().mass;
+/// The time, true state, reference and error at a control instant: what the loop observes
+/// before it asks the controller.
+#[derive(Clone, Copy, Debug)]
+pub struct Observation {
+    /// `t_k = k Δ` (s).
+    pub t: f64,
+    /// The true rigid-body state `[X; V]` (12).
+    pub rigid: RigidState,
+    /// The reference and its feed-forward at `t_k` (eq. 11).
+    pub desired: Desired,
+    /// The tracking error `e = [X - X_d; V - V_d]` (eq. 12), yaw wrapped.
+    pub error: RigidState,
+    /// Tilt from upright (rad).
+    pub tilt: f64,
+}
 
-    // Set-up (allocates; the loop below only pushes into the pre-sized log).
-    let scale = InputScale(cfg.cost.input_scale);
-    let ubar = scale.from_wrench(&cfg.cost.ubar.unwrap_or([f64::INFINITY; 4]));
-    let cost =
-        SaturatedCost::diagonal(Saturation::new(&ubar).expect("ubar validated"), &cfg.cost.r)
-            .expect("r validated");
-    let q = cfg.cost.q;
-    let yaw0 = sim.reference.reference().flat(0.0).yaw;
-    let adversary = AdversaryRun::new(&pcfg.adversary, map, plant, yaw0, &scale);
-    let mut signals: Vec<SignalRun> = pcfg
-        .signals
-        .iter()
-        .enumerate()
-        .map(|(i, s)| SignalRun::new(s, dt, rng(cfg.seed, stream::SIGNAL + i as u64)))
-        .collect();
-    let mut gust = pcfg
-        .gust
-        .as_ref()
-        .map(|g| DrydenGust::new(g, dt, rng(cfg.seed, stream::GUST)));
-    let dropout_faults: Vec<Window> = pcfg
-        .faults
-        .iter()
-        .filter_map(|f| match *f {
-            Fault::SensorDropout { start, end } => Some(Window { start, end }),
-            _ => None,
-        })
-        .collect();
-    let attacked = pcfg.attacks_measurement();
-    let mut attack = attacked.then(|| {
-        MeasurementAttack::new(
-            &pcfg.measurement,
-            dropout_faults,
-            rng(cfg.seed, stream::MEASUREMENT),
-        )
-    });
-    let mut faults = RotorFaults::new(&pcfg.faults);
-    let with_measured = cfg.log.measured.unwrap_or(attacked);
-    // Sized for the whole run up to RESERVED_ROWS; a longer log grows as it fills (the only
-    // allocation inside the loop, and only for such runs).
-    let mut log = Log::with_capacity(Log::reserved_rows(n / dec + 2), with_measured);
-    let mut obs = Obs {
-        inner: observer,
-        error: None,
-    };
-    obs.call(|o| o.begin(with_measured));
+/// One flight of the loop, a control period at a time: [`observe`](Self::observe) reads the
+/// reference and checks the state at `t_k`, [`act`](Self::act) asks the controller and flies
+/// the period. [`run`] alternates the two to the end; a caller that supplies the commands
+/// itself (an environment for reinforcement learning) does the same through
+/// [`crate::sim::Session`]. Everything the flight owns is its own: the simulation it flies
+/// is passed to each call, always the one it was made from.
+pub(super) struct Flight<'o, W> {
+    cost: SaturatedCost,
+    scale: InputScale,
+    q: [f64; 12],
+    adversary: AdversaryRun,
+    signals: Vec<SignalRun>,
+    gust: Option<DrydenGust>,
+    attack: Option<MeasurementAttack>,
+    faults: RotorFaults,
+    with_measured: bool,
+    keep_log: bool,
+    log: Log,
+    obs: Obs<'o>,
+    s: PlantState,
+    rk4: Rk4<PlantState>,
+    stats: RunStats,
+    held: Held,
+    q_prev: f64,
+    /// The control period about to be flown.
+    k: usize,
+    /// How the flight stopped, once it has.
+    status: Option<SimStatus>,
+    /// What [`observe`](Self::observe) saw at `t_k`, for [`act`](Self::act).
+    current: Option<Observation>,
+    watch: W,
+    wall: Instant,
+}
 
-    let mut s = initial_state(sim);
-    let mut rk4 = Rk4::new(&s);
-    let mut stats = RunStats::default();
-    let mut held = Held::default();
-    let mut q_prev = 0.0;
-    let mut status = SimStatus::Completed;
+impl<'o, W: Stopwatch> Flight<'o, W> {
+    /// Set-up (allocates; the periods only push into the pre-sized log, and only when
+    /// `keep_log`).
+    pub(super) fn new<R: FlatReference>(
+        sim: &Sim<R>,
+        observer: Option<&'o mut dyn Observer>,
+        watch: W,
+        keep_log: bool,
+    ) -> Self {
+        let wall = Instant::now();
+        let cfg = &sim.config;
+        let plant = &sim.plant;
+        let pcfg = &cfg.perturb;
+        let dt = cfg.control_period;
+        let scale = InputScale(cfg.cost.input_scale);
+        let ubar = scale.from_wrench(&cfg.cost.ubar.unwrap_or([f64::INFINITY; 4]));
+        let cost =
+            SaturatedCost::diagonal(Saturation::new(&ubar).expect("ubar validated"), &cfg.cost.r)
+                .expect("r validated");
+        let yaw0 = sim.reference.reference().flat(0.0).yaw;
+        let adversary = AdversaryRun::new(&pcfg.adversary, pcfg.map, plant, yaw0, &scale);
+        let signals: Vec<SignalRun> = pcfg
+            .signals
+            .iter()
+            .enumerate()
+            .map(|(i, s)| SignalRun::new(s, dt, rng(cfg.seed, stream::SIGNAL + i as u64)))
+            .collect();
+        let gust = pcfg
+            .gust
+            .as_ref()
+            .map(|g| DrydenGust::new(g, dt, rng(cfg.seed, stream::GUST)));
+        let dropout_faults: Vec<Window> = pcfg
+            .faults
+            .iter()
+            .filter_map(|f| match *f {
+                Fault::SensorDropout { start, end } => Some(Window { start, end }),
+                _ => None,
+            })
+            .collect();
+        let attacked = pcfg.attacks_measurement();
+        let attack = attacked.then(|| {
+            MeasurementAttack::new(
+                &pcfg.measurement,
+                dropout_faults,
+                rng(cfg.seed, stream::MEASUREMENT),
+            )
+        });
+        let faults = RotorFaults::new(&pcfg.faults);
+        let with_measured = cfg.log.measured.unwrap_or(attacked);
+        // Sized for the whole run up to RESERVED_ROWS; a longer log grows as it fills (the only
+        // allocation inside the loop, and only for such runs).
+        let rows = if keep_log {
+            Log::reserved_rows(cfg.periods() / cfg.log_decimation() + 2)
+        } else {
+            0
+        };
+        let log = Log::with_capacity(rows, with_measured);
+        let mut obs = Obs {
+            inner: observer,
+            error: None,
+        };
+        obs.call(|o| o.begin(with_measured));
+        let s = initial_state(sim);
+        let rk4 = Rk4::new(&s);
+        Self {
+            cost,
+            scale,
+            q: cfg.cost.q,
+            adversary,
+            signals,
+            gust,
+            attack,
+            faults,
+            with_measured,
+            keep_log,
+            log,
+            obs,
+            s,
+            rk4,
+            stats: RunStats::default(),
+            held: Held::default(),
+            q_prev: 0.0,
+            k: 0,
+            status: None,
+            current: None,
+            watch,
+            wall,
+        }
+    }
 
-    let row = |t: f64,
-               rigid: &RigidState,
-               desired: &Desired,
-               e: &RigidState,
-               held: &Held,
-               stats: &RunStats,
-               tilt: f64| LogRow {
-        t,
-        state: arr(rigid),
-        desired: arr(&desired.x),
-        error: arr(e),
-        u: held.u,
-        u_d: arr(&desired.u),
-        u_o: held.u_o,
-        u_a: held.u_a,
-        thrusts: held.thrusts,
-        tilt,
-        value: held.value,
-        cost_integral: stats.cost_integral,
-        ua_energy: stats.ua_energy,
-        measured: if with_measured { held.measured } else { None },
-    };
+    /// How the flight stopped, or `None` while it goes on.
+    pub(super) fn status(&self) -> Option<&SimStatus> {
+        self.status.as_ref()
+    }
 
-    watch.start();
-    'periods: for k in 0..=n {
+    /// The counters and integrals so far.
+    pub(super) fn stats(&self) -> &RunStats {
+        &self.stats
+    }
+
+    /// The last observation (`None` before the first [`observe`](Self::observe)).
+    pub(super) fn current(&self) -> Option<&Observation> {
+        self.current.as_ref()
+    }
+
+    /// The last log row written (with its held inputs).
+    pub(super) fn last_row(&self) -> Option<&LogRow> {
+        self.log.rows.last()
+    }
+
+    /// The 16-state plant vector `[X; V; ω]`.
+    pub(super) fn plant_state(&self) -> &PlantState {
+        &self.s
+    }
+
+    fn row(&self, o: &Observation) -> LogRow {
+        let held = &self.held;
+        LogRow {
+            t: o.t,
+            state: arr(&o.rigid),
+            desired: arr(&o.desired.x),
+            error: arr(&o.error),
+            u: held.u,
+            u_d: arr(&o.desired.u),
+            u_o: held.u_o,
+            u_a: held.u_a,
+            thrusts: held.thrusts,
+            tilt: o.tilt,
+            value: held.value,
+            cost_integral: self.stats.cost_integral,
+            ua_energy: self.stats.ua_energy,
+            measured: if self.with_measured {
+                held.measured
+            } else {
+                None
+            },
+        }
+    }
+
+    fn push(&mut self, o: &Observation) {
+        let r = self.row(o);
+        self.obs.call(|ob| ob.sample(&r));
+        if self.keep_log {
+            self.log.rows.push(r);
+        }
+    }
+
+    /// The start of period `k`: the reference, the error, the cost of the period just flown,
+    /// the divergence and ground checks, and at `k = n` the end. Returns whether the flight
+    /// goes on (the controller is to be asked).
+    pub(super) fn observe<R: FlatReference>(&mut self, sim: &Sim<R>) -> bool {
+        if self.status.is_some() {
+            return false;
+        }
+        let cfg = &sim.config;
+        let dt = cfg.control_period;
+        let k = self.k;
         let t = k as f64 * dt;
         let desired = match sim.reference.desired(t) {
             Ok(d) => d,
             Err(e) => {
-                status = SimStatus::Diverged {
+                self.status = Some(SimStatus::Diverged {
                     t,
                     check: DivergenceCheck::Reference {
                         message: e.to_string(),
                     },
-                    state: arr(&s),
-                };
-                break;
+                    state: arr(&self.s),
+                });
+                return false;
             }
         };
-        let rigid = state::rigid(&s);
+        let rigid = state::rigid(&self.s);
         let e = error(&rigid, &desired);
+        let q = &self.q;
         let qe: f64 = (0..12).map(|i| q[i] * e[i] * e[i]).sum();
         if k > 0 {
             // Q over the period just flown, trapezoid rule.
-            stats.cost_integral += 0.5 * dt * (q_prev + qe);
+            self.stats.cost_integral += 0.5 * dt * (self.q_prev + qe);
         }
-        q_prev = qe;
-        stats.sim_time = t;
+        self.q_prev = qe;
+        self.stats.sim_time = t;
         let tilt = divergence::tilt(&rigid);
         if tilt.is_finite() {
-            stats.max_tilt = stats.max_tilt.max(tilt);
+            self.stats.max_tilt = self.stats.max_tilt.max(tilt);
         }
-        watch.lap(Part::Reference);
+        let o = Observation {
+            t,
+            rigid,
+            desired,
+            error: e,
+            tilt,
+        };
+        self.current = Some(o);
+        self.watch.lap(Part::Reference);
         if let Some(check) = divergence::check(&cfg.divergence, &rigid, &e) {
-            let r = row(t, &rigid, &desired, &e, &held, &stats, tilt);
-            obs.call(|o| o.sample(&r));
-            log.rows.push(r);
-            status = SimStatus::Diverged {
+            self.push(&o);
+            self.status = Some(SimStatus::Diverged {
                 t,
                 check,
-                state: arr(&s),
-            };
-            break;
+                state: arr(&self.s),
+            });
+            return false;
         }
         let descent = rigid[state::VEL + 2];
         if cfg.ground.below(rigid[state::POS + 2]) && descent > cfg.touchdown_speed {
-            let r = row(t, &rigid, &desired, &e, &held, &stats, tilt);
-            obs.call(|o| o.sample(&r));
-            log.rows.push(r);
-            status = SimStatus::Crashed {
+            self.push(&o);
+            self.status = Some(SimStatus::Crashed {
                 t,
                 contact_speed: descent,
-                state: arr(&s),
-            };
-            break;
+                state: arr(&self.s),
+            });
+            return false;
         }
-        if k == n {
-            if k % dec == 0 {
-                let r = row(t, &rigid, &desired, &e, &held, &stats, tilt);
-                obs.call(|o| o.sample(&r));
-                log.rows.push(r);
+        if k == cfg.periods() {
+            if k % cfg.log_decimation() == 0 {
+                self.push(&o);
             }
-            break;
+            self.status = Some(SimStatus::Completed);
+            return false;
         }
+        true
+    }
 
-        // What the controller sees.
-        let measured = match attack.as_mut() {
+    /// The rest of period `k` after [`observe`](Self::observe) returned `true`: what the
+    /// controller sees, its command, the adversary and the exogenous inputs, the log row, the
+    /// exact `R_s` and `‖u_a‖²` of the held period, and the plant's RK4 steps.
+    pub(super) fn act<R: FlatReference>(&mut self, sim: &Sim<R>, controller: &mut dyn Controller) {
+        let Some(o) = self.current.filter(|_| self.status.is_none()) else {
+            return;
+        };
+        let cfg = &sim.config;
+        let plant = &sim.plant;
+        let pcfg = &cfg.perturb;
+        let map = pcfg.map;
+        let dt = cfg.control_period;
+        let h = cfg.plant_step;
+        let mass = plant.vehicle().mass;
+        let (k, t, rigid, desired) = (self.k, o.t, o.rigid, o.desired);
+        let e = o.error;
+
+        let measured = match self.attack.as_mut() {
             Some(a) => {
                 let (m, dropped) = a.measure(t, &rigid);
-                stats.dropped_measurements += dropped as usize;
+                self.stats.dropped_measurements += dropped as usize;
                 m
             }
             None => rigid,
         };
-        watch.lap(Part::Perturbation);
-        watch.before_controller(controller);
+        self.watch.lap(Part::Perturbation);
+        self.watch.before_controller(controller);
         let out = controller.control(&ControlInput {
             t,
             dt,
             measured: &measured,
             desired: &desired,
         });
-        watch.after_controller(controller);
+        self.watch.after_controller(controller);
         if !out.u.iter().all(|x| x.is_finite()) {
-            let r = row(t, &rigid, &desired, &e, &held, &stats, tilt);
-            obs.call(|o| o.sample(&r));
-            log.rows.push(r);
-            status = SimStatus::Diverged {
+            self.push(&o);
+            self.status = Some(SimStatus::Diverged {
                 t,
                 check: DivergenceCheck::NonFiniteCommand,
-                state: arr(&s),
-            };
-            break;
+                state: arr(&self.s),
+            });
+            return;
         }
         if k == 0 {
-            stats.initial_value = out.value;
+            self.stats.initial_value = out.value;
         }
         let u_o: Vector4<f64> = out.u - desired.u;
 
         // The adversary and the exogenous signals, in the map's channels.
         let trig = EulerTrig::new(&state::euler(&rigid));
-        let (mut ua, missing) = adversary.input(map, &e, out.adversary.as_ref(), &trig.body_z());
-        stats.missing_learned_adversary += missing as usize;
-        for sig in signals.iter_mut() {
+        let (mut ua, missing) =
+            self.adversary
+                .input(map, &e, out.adversary.as_ref(), &trig.body_z());
+        self.stats.missing_learned_adversary += missing as usize;
+        for sig in self.signals.iter_mut() {
             ua += sig.sample(t);
         }
         if let Some(b) = pcfg.max_norm {
@@ -292,21 +425,21 @@ pub(super) fn run<R: FlatReference, W: Stopwatch>(
             dist.accel += Vector3::from(c.accel);
             dist.torque += Vector3::from(c.torque);
         }
-        if let Some(g) = gust.as_mut() {
+        if let Some(g) = self.gust.as_mut() {
             let wind = g.mean_wind() + g.sample();
             dist.accel += wind_acceleration(plant, &state::velocity(&rigid), &wind);
         }
-        let u_cmd = if faults.is_empty() {
+        let u_cmd = if self.faults.is_empty() {
             u_cmd
         } else {
-            faults.apply(plant, t, &u_cmd)
+            self.faults.apply(plant, t, &u_cmd)
         };
         let act = plant.actuation(&u_cmd);
         if act.clamp.any() {
-            stats.rotor_clamped_periods += 1;
+            self.stats.rotor_clamped_periods += 1;
         }
-        let (wrench, _) = plant.actual_wrench(&s, &act);
-        held = Held {
+        let (wrench, _) = plant.actual_wrench(&self.s, &act);
+        self.held = Held {
             u: arr(&out.u),
             u_o: arr(&u_o),
             u_a: arr(&ua),
@@ -314,58 +447,72 @@ pub(super) fn run<R: FlatReference, W: Stopwatch>(
             value: out.value,
             measured: Some(arr(&measured)),
         };
-        watch.lap(Part::Perturbation);
-        if k % dec == 0 {
-            let r = row(t, &rigid, &desired, &e, &held, &stats, tilt);
-            obs.call(|o| o.sample(&r));
-            log.rows.push(r);
+        self.watch.lap(Part::Perturbation);
+        if k % cfg.log_decimation() == 0 {
+            self.push(&o);
         }
-        watch.lap(Part::Logging);
+        self.watch.lap(Part::Logging);
 
         // R_s and ‖u_a‖² are constant over the period (zero-order hold): exact.
-        stats.cost_integral += dt * cost.cost(&scale.from_wrench(&arr(&u_o)));
-        stats.ua_energy += dt * adversary_energy(&ua, map, &scale);
-        stats.periods = k + 1;
+        self.stats.cost_integral += dt * self.cost.cost(&self.scale.from_wrench(&arr(&u_o)));
+        self.stats.ua_energy += dt * adversary_energy(&ua, map, &self.scale);
+        self.stats.periods = k + 1;
 
-        for j in 0..sub {
+        for j in 0..cfg.substeps() {
             let tj = t + j as f64 * h;
-            if let Err(err) = plant.step_rk4(&mut rk4, tj, &mut s, &u_cmd, &dist, h) {
-                let rigid = state::rigid(&s);
+            if let Err(err) = plant.step_rk4(&mut self.rk4, tj, &mut self.s, &u_cmd, &dist, h) {
+                let rigid = state::rigid(&self.s);
                 let desired = sim.reference.desired(tj).unwrap_or(desired);
                 let e = error(&rigid, &desired);
-                stats.sim_time = tj;
-                let r = row(
-                    tj,
-                    &rigid,
-                    &desired,
-                    &e,
-                    &held,
-                    &stats,
-                    divergence::tilt(&rigid),
-                );
-                obs.call(|o| o.sample(&r));
-                log.rows.push(r);
-                status = SimStatus::Diverged {
+                self.stats.sim_time = tj;
+                let at = Observation {
+                    t: tj,
+                    rigid,
+                    desired,
+                    error: e,
+                    tilt: divergence::tilt(&rigid),
+                };
+                self.push(&at);
+                self.status = Some(SimStatus::Diverged {
                     t: tj,
                     check: DivergenceCheck::from_plant(&err),
-                    state: arr(&s),
-                };
-                break 'periods;
+                    state: arr(&self.s),
+                });
+                return;
             }
         }
-        watch.lap(Part::Plant);
+        self.watch.lap(Part::Plant);
+        self.k += 1;
     }
 
-    obs.call(|o| o.end(&status));
-    stats.wall_time = wall.elapsed().as_secs_f64();
-    SimResult {
-        controller: controller.name().to_string(),
-        status,
-        log,
-        stats,
-        observer_error: obs.error,
-        timing: watch.timing(),
+    /// The result, the observer ended.
+    pub(super) fn finish(mut self, controller: &str) -> SimResult {
+        let status = self.status.take().unwrap_or(SimStatus::Completed);
+        self.obs.call(|o| o.end(&status));
+        self.stats.wall_time = self.wall.elapsed().as_secs_f64();
+        SimResult {
+            controller: controller.to_string(),
+            status,
+            log: self.log,
+            stats: self.stats,
+            observer_error: self.obs.error,
+            timing: self.watch.timing(),
+        }
     }
+}
+
+pub(super) fn run<R: FlatReference, W: Stopwatch>(
+    sim: &Sim<R>,
+    controller: &mut dyn Controller,
+    observer: Option<&mut dyn Observer>,
+    watch: W,
+) -> SimResult {
+    let mut flight = Flight::new(sim, observer, watch, true);
+    flight.watch.start();
+    while flight.observe(sim) {
+        flight.act(sim, controller);
+    }
+    flight.finish(controller.name())
 }
 
 /// `|u_a|²` in the game's units: `|S⁻¹ u_a|²` on the actuator-matched map's 4 wrench
