@@ -8,6 +8,7 @@
 pub mod attack;
 pub mod baselines;
 pub mod critic_file;
+pub mod environment;
 pub mod expr;
 pub mod output;
 pub mod paper;

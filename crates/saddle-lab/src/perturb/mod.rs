@@ -160,6 +160,9 @@ pub mod stream {
     pub const GUST: u64 = 1 << 32;
     /// Measurement noise and random dropouts.
     pub const MEASUREMENT: u64 = 2 << 32;
+    /// A reinforcement-learning environment's start draws and episode seeds
+    /// ([`crate::environment`]).
+    pub const ENVIRONMENT: u64 = 3 << 32;
 }
 
 /// The ChaCha8 generator of a run with `seed` for the source on `stream` (see [`stream`]).

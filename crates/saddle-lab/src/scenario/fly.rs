@@ -662,6 +662,88 @@ fn flight(
 }
 
 /// The baseline a controller kind names; `None` for the learned controller.
+/// The baseline controller `s` names, with its gains designed on the built model.
+fn baseline(s: &Scenario, b: &Built, kind: BaselineKind) -> Result<Baseline, FlyError> {
+    let o = s.origin.as_str();
+    let c = &s.controller;
+    let opts = GainOptions {
+        q: b.q.clone(),
+        r: b.r.clone(),
+        gamma: c.gamma,
+        yaw: b.yaw,
+        input_scale: b.input_scale,
+    };
+    let mut ctl = baselines::build(kind, &b.plant, &opts).map_err(|e| failed(o, "baseline", e))?;
+    if let (Some(on), Baseline::Se3(se3)) = (c.attitude_priority, &mut ctl) {
+        let v = b.plant.vehicle();
+        let gains = Se3Gains {
+            attitude_priority: on,
+            ..*se3.gains()
+        };
+        *se3 = Se3Controller::new(v, gains).map_err(|e| failed(o, "baseline", e))?;
+    }
+    Ok(ctl)
+}
+
+/// A scenario built for a caller that drives the loop itself, a period at a time
+/// ([`crate::sim::Stepper`]): the simulation and a fresh controller, as [`fly`] builds
+/// them.
+pub struct Stepping {
+    /// The simulation (the true plant, the reference, the file's settings).
+    pub sim: Sim<AnyReference>,
+    /// The file's controller, fresh (a learned one learns as the file says, frozen with
+    /// `controller.freeze`).
+    pub controller: Box<dyn saddle_quad::control::Controller + Send>,
+    /// The model the controllers are designed on (the vehicle before `[truth]`).
+    pub model: Plant,
+}
+
+/// Builds `s` for stepping. A file that continues another (`controller.after`) is refused:
+/// its controller is the product of a flight, not of the file.
+///
+/// A learned controller borrows its game (`LearnedGame`, the hover linearisation and the
+/// critic basis); for a controller that can be kept and moved, each call keeps one game
+/// alive until the process ends. Build once and [`reset`](saddle_quad::control::Controller::reset)
+/// the controller between flights, as [`crate::environment`] does.
+pub fn stepping(s: &Scenario) -> Result<Stepping, FlyError> {
+    let o = s.origin.as_str();
+    let c = &s.controller;
+    if c.after.is_some() {
+        return Err(ScenarioError::invalid(
+            o,
+            "controller.after",
+            "a stepped flight starts from the file's own controller; fly the file it continues \
+             with `fly` instead",
+        )
+        .into());
+    }
+    let b = build(s, None)?;
+    let controller: Box<dyn saddle_quad::control::Controller + Send> = if let Some(ol) =
+        &c.open_loop
+    {
+        Box::new(ol.build(b.plant.vehicle(), o)?)
+    } else if let Some(bk) = baseline_kind(c.kind) {
+        Box::new(baseline(s, &b, bk)?)
+    } else {
+        let settings = learned_settings(s, &b)?;
+        let lg = LearnedGame::new(b.plant, &settings).map_err(|e| failed(o, "learned game", e))?;
+        // The controller borrows its game; a boxed controller that outlives this call
+        // needs a game that lives as long as the process (one per call, a few kB).
+        let lg: &'static LearnedGame = Box::leak(Box::new(lg));
+        let mut ctl =
+            LearnedController::new(lg, settings).map_err(|e| failed(o, "learned controller", e))?;
+        if c.freeze {
+            ctl.freeze();
+        }
+        Box::new(ctl)
+    };
+    Ok(Stepping {
+        sim: b.sim,
+        controller,
+        model: b.plant,
+    })
+}
+
 fn baseline_kind(kind: ControllerKind) -> Option<BaselineKind> {
     match kind {
         ControllerKind::Learned => None,
@@ -720,23 +802,7 @@ pub fn fly_chain_with(
     if let Some(bk) = baseline_kind(c.kind) {
         // A chain of more than one is learned throughout (`check_continues`).
         let b = &built[0];
-        let opts = GainOptions {
-            q: b.q.clone(),
-            r: b.r.clone(),
-            gamma: c.gamma,
-            yaw: b.yaw,
-            input_scale: b.input_scale,
-        };
-        let mut ctl =
-            baselines::build(bk, &b.plant, &opts).map_err(|e| failed(o, "baseline", e))?;
-        if let (Some(on), Baseline::Se3(se3)) = (c.attitude_priority, &mut ctl) {
-            let v = b.plant.vehicle();
-            let gains = Se3Gains {
-                attitude_priority: on,
-                ..*se3.gains()
-            };
-            *se3 = Se3Controller::new(v, gains).map_err(|e| failed(o, "baseline", e))?;
-        }
+        let mut ctl = baseline(first, b, bk)?;
         let result = run_one(first, b, &mut ctl)?;
         return Ok(vec![flight(first, b, result, None, None, None)]);
     }
@@ -815,24 +881,7 @@ impl Prepared {
         let controller = if let Some(ol) = &c.open_loop {
             PreparedController::OpenLoop(Box::new(ol.build(built.plant.vehicle(), o)?))
         } else if let Some(bk) = baseline_kind(c.kind) {
-            let opts = GainOptions {
-                q: built.q.clone(),
-                r: built.r.clone(),
-                gamma: c.gamma,
-                yaw: built.yaw,
-                input_scale: built.input_scale,
-            };
-            let mut ctl =
-                baselines::build(bk, &built.plant, &opts).map_err(|e| failed(o, "baseline", e))?;
-            if let (Some(on), Baseline::Se3(se3)) = (c.attitude_priority, &mut ctl) {
-                let v = built.plant.vehicle();
-                let gains = Se3Gains {
-                    attitude_priority: on,
-                    ..*se3.gains()
-                };
-                *se3 = Se3Controller::new(v, gains).map_err(|e| failed(o, "baseline", e))?;
-            }
-            PreparedController::Baseline(Box::new(ctl))
+            PreparedController::Baseline(Box::new(baseline(s, &built, bk)?))
         } else {
             let mut settings = learned_settings(s, &built)?;
             if settings.learner.actor != saddle_core::learner::ActorKind::Greedy {

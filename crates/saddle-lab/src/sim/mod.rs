@@ -269,6 +269,13 @@ impl<R: FlatReference> Sim<R> {
             config,
             timing: false,
         };
+        sim.check_start()?;
+        Ok(sim)
+    }
+
+    /// The start is above the ground and within the plant's pitch limit.
+    fn check_start(&self) -> Result<(), SimError> {
+        let sim = self;
         let z0 = run::initial_state(&sim)[saddle_quad::dynamics::state::POS + 2];
         if let Some(g) = sim
             .config
@@ -292,7 +299,27 @@ impl<R: FlatReference> Sim<R> {
                 format!("initial pitch {theta} rad is beyond the plant's pitch limit {limit} rad"),
             ));
         }
+        Ok(())
+    }
+
+    /// This simulation with another seed and start (the reference was checked once; the
+    /// start is checked as [`Sim::new`] checks it).
+    pub fn with_start(&self, seed: u64, initial: InitialState) -> Result<Self, SimError>
+    where
+        R: Clone,
+    {
+        let mut sim = self.clone();
+        sim.config.seed = seed;
+        sim.config.initial = initial;
+        sim.check_start()?;
         Ok(sim)
+    }
+
+    /// The adversary and the exogenous inputs, for the crate's own rewiring of a built
+    /// simulation (an environment's agent adversary); validated settings stay valid as long
+    /// as only the adversary kind changes.
+    pub(crate) fn perturb_mut(&mut self) -> &mut crate::perturb::PerturbConfig {
+        &mut self.config.perturb
     }
 
     /// The plant.
@@ -411,9 +438,10 @@ impl<R: FlatReference> Stepper<R> {
         self.flight.stats()
     }
 
-    /// The last log row (`None` without `keep_log`).
-    pub fn last_row(&self) -> Option<&LogRow> {
-        self.flight.last_row()
+    /// The command `u` (N, N m) and adversary input `u_a` (the map's channels, zero-padded
+    /// to 6) held over the last period flown (`None` before the first).
+    pub fn last_held(&self) -> Option<([f64; 4], [f64; 6])> {
+        self.flight.last_held()
     }
 
     /// The 16-state plant vector `[X; V; ω]` now.

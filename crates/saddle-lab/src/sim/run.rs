@@ -97,6 +97,9 @@ pub struct Observation {
     pub error: RigidState,
     /// Tilt from upright (rad).
     pub tilt: f64,
+    /// What the controller sees: the true state through the measurement attacks and
+    /// dropouts (the true state without them; equal to `rigid` where the flight stopped).
+    pub measured: RigidState,
 }
 
 /// One flight of the loop, a control period at a time: [`observe`](Self::observe) reads the
@@ -238,9 +241,10 @@ impl<'o, W: Stopwatch> Flight<'o, W> {
         self.current.as_ref()
     }
 
-    /// The last log row written (with its held inputs).
-    pub(super) fn last_row(&self) -> Option<&LogRow> {
-        self.log.rows.last()
+    /// The command `u` and adversary input `u_a` held over the last period flown (`None`
+    /// before the first).
+    pub(super) fn last_held(&self) -> Option<([f64; 4], [f64; 6])> {
+        (self.stats.periods > 0).then_some((self.held.u, self.held.u_a))
     }
 
     /// The 16-state plant vector `[X; V; ω]`.
@@ -281,8 +285,9 @@ impl<'o, W: Stopwatch> Flight<'o, W> {
     }
 
     /// The start of period `k`: the reference, the error, the cost of the period just flown,
-    /// the divergence and ground checks, and at `k = n` the end. Returns whether the flight
-    /// goes on (the controller is to be asked).
+    /// the divergence and ground checks, at `k = n` the end, and what the controller will
+    /// see (the measurement attacks). Returns whether the flight goes on (the controller is to
+    /// be asked).
     pub(super) fn observe<R: FlatReference>(&mut self, sim: &Sim<R>) -> bool {
         if self.status.is_some() {
             return false;
@@ -318,12 +323,13 @@ impl<'o, W: Stopwatch> Flight<'o, W> {
         if tilt.is_finite() {
             self.stats.max_tilt = self.stats.max_tilt.max(tilt);
         }
-        let o = Observation {
+        let mut o = Observation {
             t,
             rigid,
             desired,
             error: e,
             tilt,
+            measured: rigid,
         };
         self.current = Some(o);
         self.watch.lap(Part::Reference);
@@ -353,11 +359,18 @@ impl<'o, W: Stopwatch> Flight<'o, W> {
             self.status = Some(SimStatus::Completed);
             return false;
         }
+        if let Some(a) = self.attack.as_mut() {
+            let (m, dropped) = a.measure(t, &rigid);
+            self.stats.dropped_measurements += dropped as usize;
+            o.measured = m;
+            self.current = Some(o);
+        }
+        self.watch.lap(Part::Perturbation);
         true
     }
 
-    /// The rest of period `k` after [`observe`](Self::observe) returned `true`: what the
-    /// controller sees, its command, the adversary and the exogenous inputs, the log row, the
+    /// The rest of period `k` after [`observe`](Self::observe) returned `true`: the
+    /// controller's command on what it sees, the adversary and the exogenous inputs, the log row, the
     /// exact `R_s` and `‖u_a‖²` of the held period, and the plant's RK4 steps.
     pub(super) fn act<R: FlatReference>(&mut self, sim: &Sim<R>, controller: &mut dyn Controller) {
         let Some(o) = self.current.filter(|_| self.status.is_none()) else {
@@ -371,17 +384,7 @@ impl<'o, W: Stopwatch> Flight<'o, W> {
         let h = cfg.plant_step;
         let mass = plant.vehicle().mass;
         let (k, t, rigid, desired) = (self.k, o.t, o.rigid, o.desired);
-        let e = o.error;
-
-        let measured = match self.attack.as_mut() {
-            Some(a) => {
-                let (m, dropped) = a.measure(t, &rigid);
-                self.stats.dropped_measurements += dropped as usize;
-                m
-            }
-            None => rigid,
-        };
-        self.watch.lap(Part::Perturbation);
+        let (e, measured) = (o.error, o.measured);
         self.watch.before_controller(controller);
         let out = controller.control(&ControlInput {
             t,
@@ -471,6 +474,7 @@ impl<'o, W: Stopwatch> Flight<'o, W> {
                     desired,
                     error: e,
                     tilt: divergence::tilt(&rigid),
+                    measured: rigid,
                 };
                 self.push(&at);
                 self.status = Some(SimStatus::Diverged {
