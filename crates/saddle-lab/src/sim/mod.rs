@@ -276,7 +276,7 @@ impl<R: FlatReference> Sim<R> {
     /// The start is above the ground and within the plant's pitch limit.
     fn check_start(&self) -> Result<(), SimError> {
         let sim = self;
-        let z0 = run::initial_state(&sim)[saddle_quad::dynamics::state::POS + 2];
+        let z0 = run::initial_state(sim)[saddle_quad::dynamics::state::POS + 2];
         if let Some(g) = sim
             .config
             .ground
@@ -291,7 +291,7 @@ impl<R: FlatReference> Sim<R> {
                 ),
             ));
         }
-        let theta = run::initial_state(&sim)[saddle_quad::dynamics::state::THETA];
+        let theta = run::initial_state(sim)[saddle_quad::dynamics::state::THETA];
         let limit = sim.plant.config().pitch_limit;
         if theta.abs() > limit {
             return Err(SimError::config(
