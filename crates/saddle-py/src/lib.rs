@@ -8,6 +8,8 @@
 //! that did not converge or that diverged is a result, never an exception.
 
 mod convert;
+mod document;
+mod env;
 mod errors;
 mod solvers;
 
@@ -19,5 +21,6 @@ fn _saddle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     errors::register(m)?;
     solvers::register(m)?;
+    env::register(m)?;
     Ok(())
 }

@@ -154,7 +154,7 @@ impl Log {
     }
 
     /// Writes the whole log as CSV (header and rows) to `w`.
-    pub fn write_csv<W: Write>(&self, w: W) -> io::Result<()> {
+    pub fn write_csv<W: Write + Send>(&self, w: W) -> io::Result<()> {
         let mut csv = CsvWriter::new(w, self.with_measured);
         csv.start()?;
         for r in &self.rows {
@@ -189,7 +189,7 @@ pub fn flatten(r: &LogRow, with_measured: bool) -> Vec<f64> {
 /// Sees every sample of a run as it is taken (argmin-style observers: logs, progress, live
 /// metrics). I/O errors are reported in [`super::SimResult::observer_error`] and stop further
 /// calls to that observer; the run itself carries on.
-pub trait Observer {
+pub trait Observer: Send {
     /// Called once before the first sample with whether rows carry the measured state.
     fn begin(&mut self, _with_measured: bool) -> io::Result<()> {
         Ok(())
@@ -255,7 +255,7 @@ impl<W: Write> CsvWriter<W> {
     }
 }
 
-impl<W: Write> Observer for CsvWriter<W> {
+impl<W: Write + Send> Observer for CsvWriter<W> {
     fn begin(&mut self, with_measured: bool) -> io::Result<()> {
         self.with_measured = with_measured;
         self.start()

@@ -42,3 +42,13 @@ def care(A, B, Q, R):
     return _saddle._care(
         _as_matrix("A", A), _as_matrix("B", B), _as_matrix("Q", Q), _as_matrix("R", R)
     )
+
+
+try:  # The Gymnasium environments, registered when gymnasium is installed.
+    import gymnasium as _gymnasium  # noqa: F401
+except ImportError:  # pragma: no cover - exercised only without gymnasium
+    pass
+else:
+    from . import envs as envs
+
+    envs.register()
