@@ -20,8 +20,10 @@
 //!   integrand of the game's value (eqs 14-16) as the loop books it: `Q` by the trapezoid
 //!   rule, `R_s` and `‖u_a‖²` exact under the zero-order hold. The adversary's reward is its
 //!   negative (zero sum).
-//! - **Episode end:** terminated when the loop's divergence checks fire (non-finite state,
-//!   position error, speed, body rate, tilt) or the vehicle crashes; truncated at the
+//! - **Episode end:** terminated when the tilt exceeds the scenario's
+//!   `controller.tilt_limit_deg` (the mission's limit, 40° in the paper, which the loop itself
+//!   only records), when the loop's divergence checks fire (non-finite state, position error,
+//!   speed, body rate, the 80° tilt bound) or when the vehicle crashes; truncated at the
 //!   scenario's duration.
 //!
 //! Deterministic: an episode's randomness (the scenario's noise streams and the start drawn
@@ -150,6 +152,10 @@ pub struct TrackingEnv {
     booked: (f64, f64),
     /// The episode has ended (or none has begun): `step` needs a `reset`.
     done: bool,
+    /// The mission's tilt limit (rad).
+    tilt_limit: f64,
+    /// The episode ended at the tilt limit.
+    over_tilt: bool,
     last: Last,
 }
 
@@ -212,6 +218,8 @@ impl TrackingEnv {
             seed,
             booked: (0.0, 0.0),
             done: true,
+            tilt_limit: scenario.controller.tilt_limit_deg.to_radians(),
+            over_tilt: false,
             last: Last::default(),
         })
     }
@@ -299,6 +307,8 @@ impl TrackingEnv {
         self.booked = (0.0, 0.0);
         self.stepper = Some(stepper);
         self.write_obs(obs);
+        self.over_tilt = self.last.tilt > self.tilt_limit;
+        self.done |= self.over_tilt;
         Ok(())
     }
 
@@ -369,13 +379,16 @@ impl TrackingEnv {
         let (cost, energy) = (stats.cost_integral, stats.ua_energy);
         let reward = -((cost - self.booked.0) - self.gamma * self.gamma * (energy - self.booked.1));
         self.booked = (cost, energy);
-        let (terminated, truncated) = match stepper.status() {
+        let (mut terminated, mut truncated) = match stepper.status() {
             None => (false, false),
             Some(SimStatus::Completed) => (false, true),
             Some(_) => (true, false),
         };
-        self.done = terminated || truncated;
         self.write_obs(obs);
+        if !terminated && self.last.tilt > self.tilt_limit {
+            (terminated, truncated, self.over_tilt) = (true, false, true);
+        }
+        self.done = terminated || truncated;
         Ok(StepOutcome {
             reward,
             terminated,
@@ -389,9 +402,15 @@ impl TrackingEnv {
         self.stepper.as_ref().map(|s| s.stats())
     }
 
-    /// How the episode ended (`None` while it goes on or before the first reset).
+    /// How the loop ended the episode (`None` while it goes on, before the first reset, or
+    /// when the episode ended at the tilt limit: [`over_tilt_limit`](Self::over_tilt_limit)).
     pub fn status(&self) -> Option<&SimStatus> {
         self.stepper.as_ref().and_then(|s| s.status())
+    }
+
+    /// The episode ended because the tilt exceeded the mission's limit.
+    pub fn over_tilt_limit(&self) -> bool {
+        self.over_tilt
     }
 
     /// The time of the last observation (s).

@@ -212,7 +212,7 @@ fn bad_calls_are_typed_errors_naming_the_argument() {
 }
 
 #[test]
-fn a_flipping_policy_terminates_with_the_divergence() {
+fn a_flipping_policy_terminates_at_the_mission_tilt_limit() {
     let s = shipped("paper/cmp_lqr", 5.0);
     let none = with(&s, "adversary.kind", toml::Value::String("none".into()));
     let mut env = TrackingEnv::new(&none, EnvOptions::default()).expect("env");
@@ -229,9 +229,13 @@ fn a_flipping_policy_terminates_with_the_divergence() {
             break;
         }
     }
-    let (_, out) = ended.expect("the episode ended");
+    let (k, out) = ended.expect("the episode ended");
     assert!(out.terminated && !out.truncated);
-    assert!(matches!(env.status(), Some(SimStatus::Diverged { .. })));
+    // The mission's 40° limit ends it, before the loop's own 80° divergence bound would.
+    assert!(env.over_tilt_limit() && env.status().is_none());
+    let limit = s.controller.tilt_limit_deg.to_radians();
+    assert!(env.tilt() > limit && env.tilt() < limit + 0.05, "{}", env.tilt());
+    assert!(k > 10, "{k}");
     assert!(matches!(
         env.step(&[0.0; 4], None, &mut obs),
         Err(EnvError::NeedsReset)

@@ -58,8 +58,11 @@ fn adjusted(s: Scenario, adversary: Option<String>, duration: Option<f64>) -> Py
     }
 }
 
-fn status_name(s: Option<&SimStatus>) -> &'static str {
-    match s {
+fn status_name(env: &TrackingEnv) -> &'static str {
+    if env.over_tilt_limit() {
+        return "tilt_limit";
+    }
+    match env.status() {
         None => "running",
         Some(SimStatus::Completed) => "completed",
         Some(SimStatus::Diverged { .. }) => "diverged",
@@ -208,7 +211,7 @@ impl Env {
     }
 
     /// What the episode has done: time `t` (s), `tilt` (rad), `status` ("running",
-    /// "completed", "diverged", "crashed"), the episode's `seed`, the integrals
+    /// "completed", "tilt_limit", "diverged", "crashed"), the episode's `seed`, the integrals
     /// `cost_integral` and `ua_energy` and `periods` flown, and the last command `u`
     /// (N, N m) and adversary input `u_a`.
     fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
@@ -217,7 +220,7 @@ impl Env {
         let d = PyDict::new(py);
         d.set_item("t", env.time())?;
         d.set_item("tilt", env.tilt())?;
-        d.set_item("status", status_name(env.status()))?;
+        d.set_item("status", status_name(env))?;
         d.set_item("seed", env.episode_seed())?;
         if let Some(s) = env.stats() {
             d.set_item("cost_integral", s.cost_integral)?;

@@ -17,8 +17,10 @@ comparison, one control period (2 ms) per step, truncated at the scenario's dura
   file), or the caller's in the two-agent :class:`QuadTrackParallelEnv`.
 - Reward: ``-(Q(e) + R_s(u_o) - gamma^2 |u_a|^2) dt`` integrated over the period, the game's
   integrand (eqs 14-16).
-- Terminated when the loop's divergence checks fire (tilt, speed, rates, position error,
-  non-finite state) or the vehicle crashes; truncated at the horizon.
+- Terminated when the tilt exceeds the scenario's ``controller.tilt_limit_deg`` (40 degrees),
+  when the loop's divergence checks fire (speed, rates, position error, non-finite state) or
+  when the vehicle crashes (``info["status"]``: "tilt_limit", "diverged", "crashed");
+  truncated at the horizon ("completed").
 - ``reset(seed=s)`` is deterministic: the scenario's noise streams and the start drawn within
   ``initial_spread`` come from ``s``.
 """

@@ -71,7 +71,8 @@ def test_a_residual_zero_action_flies_the_scenario_controller():
         _, _, term, trunc, info = env.step(np.array([0.0, 1.0, 0.0, 0.0]))
         if term or trunc:
             break
-    assert term and info["status"] == "diverged"
+    assert term and info["status"] == "tilt_limit"
+    assert info["tilt"] > np.radians(40.0)
 
 
 def test_bad_actions_name_the_argument():
@@ -137,3 +138,20 @@ def test_the_vector_env_steps_copies_as_single_envs_do():
     )
     o, _ = made.reset(seed=0)
     assert o.shape == (2, 12)
+
+
+def test_the_example_flies_both_policies(tmp_path):
+    import pathlib
+    import subprocess
+    import sys
+
+    example = pathlib.Path(__file__).parents[2] / "examples" / "fly_env.py"
+    out = subprocess.run(
+        [sys.executable, str(example), "--duration", "2", "--out", str(tmp_path / "f.png")],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    lines = out.splitlines()
+    assert lines[0].startswith("learned controller") and " completed " in lines[0]
+    assert lines[1].startswith("random policy") and " tilt_limit " in lines[1]
