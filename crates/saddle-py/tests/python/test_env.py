@@ -38,7 +38,8 @@ def test_seeded_episodes_are_identical():
 
 
 def test_rewards_sum_to_the_game_integrand_and_the_episode_truncates():
-    env = QuadTrackEnv(duration=SHORT)
+    # The learned controller flies (residual, a = 0) against the hover-GARE adversary.
+    env = QuadTrackEnv(duration=SHORT, residual=True)
     env.reset(seed=1)
     total, steps = 0.0, 0
     while True:
@@ -50,6 +51,7 @@ def test_rewards_sum_to_the_game_integrand_and_the_episode_truncates():
             break
     assert steps == round(SHORT / env.dt)
     assert info["status"] == "completed"
+    assert info["ua_energy"] > 0
     want = -(info["cost_integral"] - env.gamma**2 * info["ua_energy"])
     # 100 terms of a telescoping sum: rounding only.
     assert abs(total - want) <= 1e-12 * abs(want)
