@@ -234,7 +234,11 @@ fn a_flipping_policy_terminates_at_the_mission_tilt_limit() {
     // The mission's 40° limit ends it, before the loop's own 80° divergence bound would.
     assert!(env.over_tilt_limit() && env.status().is_none());
     let limit = s.controller.tilt_limit_deg.to_radians();
-    assert!(env.tilt() > limit && env.tilt() < limit + 0.05, "{}", env.tilt());
+    assert!(
+        env.tilt() > limit && env.tilt() < limit + 0.05,
+        "{}",
+        env.tilt()
+    );
     assert!(k > 10, "{k}");
     assert!(matches!(
         env.step(&[0.0; 4], None, &mut obs),

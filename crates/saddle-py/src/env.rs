@@ -172,16 +172,17 @@ impl Env {
         action: PyReadonlyArray1<'py, f64>,
         adversary: Option<PyReadonlyArray1<'py, f64>>,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, bool, bool)> {
-        let a = action.as_slice()?;
+        // Copied out of the numpy buffers, which Python may change once the GIL is released.
+        let a = action.as_slice()?.to_vec();
         let ua = match &adversary {
-            Some(x) => Some(x.as_slice()?),
+            Some(x) => Some(x.as_slice()?.to_vec()),
             None => None,
         };
         let mut st = lock(&self.inner);
         let EnvState { env, obs } = &mut *st;
-        // One period is a few microseconds: the GIL stays held (releasing and taking it
-        // again would cost a sizeable share of that).
-        let out = env.step(a, ua, obs).map_err(env_error)?;
+        let out = py
+            .detach(|| env.step(a.as_slice(), ua.as_ref().map(|u| u.as_slice()), obs))
+            .map_err(env_error)?;
         Ok((
             PyArray1::from_slice(py, obs),
             out.reward,
@@ -334,21 +335,21 @@ impl VecEnv {
         Bound<'py, PyArray1<bool>>,
         Bound<'py, PyArray1<bool>>,
     )> {
-        let a = actions.as_slice()?;
+        // Copied out of the numpy buffers, which Python may change once the GIL is released.
+        let a = actions.as_slice()?.to_vec();
         let ua = match &adversary {
-            Some(x) => Some(x.as_slice()?),
+            Some(x) => Some(x.as_slice()?.to_vec()),
             None => None,
         };
         let mut inner = lock(&self.inner);
         let (n, d) = (inner.envs().len(), inner.envs()[0].observation_len());
         let mut obs = vec![0.0; n * d];
         let (mut rewards, mut term, mut trunc) = (vec![0.0; n], vec![false; n], vec![false; n]);
-        // The slices borrow numpy buffers, which only the GIL keeps alive: the batch runs
-        // with it held.
-        inner
-            .step(
-                a,
-                ua,
+        let v: &mut VecTrackingEnv = &mut inner;
+        py.detach(|| {
+            v.step(
+                &a,
+                ua.as_deref(),
                 VecStepOut {
                     obs: &mut obs,
                     rewards: &mut rewards,
@@ -356,7 +357,8 @@ impl VecEnv {
                     truncated: &mut trunc,
                 },
             )
-            .map_err(env_error)?;
+        })
+        .map_err(env_error)?;
         Ok((
             PyArray1::from_vec(py, obs).reshape([n, d])?,
             PyArray1::from_vec(py, rewards),
