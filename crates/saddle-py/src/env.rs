@@ -181,7 +181,7 @@ impl Env {
         let mut st = lock(&self.inner);
         let EnvState { env, obs } = &mut *st;
         let out = py
-            .detach(|| env.step(a.as_slice(), ua.as_ref().map(|u| u.as_slice()), obs))
+            .detach(|| env.step(a.as_slice(), ua.as_deref(), obs))
             .map_err(env_error)?;
         Ok((
             PyArray1::from_slice(py, obs),
