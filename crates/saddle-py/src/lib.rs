@@ -9,6 +9,7 @@
 
 mod convert;
 mod document;
+mod env;
 mod errors;
 mod flights;
 mod learner;
@@ -26,5 +27,6 @@ fn _saddle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     problems::register(m)?;
     flights::register(m)?;
     learner::register(m)?;
+    env::register(m)?;
     Ok(())
 }

@@ -75,6 +75,7 @@ pub use config::{
 pub use divergence::DivergenceCheck;
 pub use log::{CsvWriter, Fanout, Log, LogRow, Observer};
 pub use metrics::Metrics;
+pub use run::Observation;
 pub use timing::LoopTiming;
 
 /// How a run ended.
@@ -268,7 +269,14 @@ impl<R: FlatReference> Sim<R> {
             config,
             timing: false,
         };
-        let z0 = run::initial_state(&sim)[saddle_quad::dynamics::state::POS + 2];
+        sim.check_start()?;
+        Ok(sim)
+    }
+
+    /// The start is above the ground and within the plant's pitch limit.
+    fn check_start(&self) -> Result<(), SimError> {
+        let sim = self;
+        let z0 = run::initial_state(sim)[saddle_quad::dynamics::state::POS + 2];
         if let Some(g) = sim
             .config
             .ground
@@ -283,7 +291,7 @@ impl<R: FlatReference> Sim<R> {
                 ),
             ));
         }
-        let theta = run::initial_state(&sim)[saddle_quad::dynamics::state::THETA];
+        let theta = run::initial_state(sim)[saddle_quad::dynamics::state::THETA];
         let limit = sim.plant.config().pitch_limit;
         if theta.abs() > limit {
             return Err(SimError::config(
@@ -291,7 +299,27 @@ impl<R: FlatReference> Sim<R> {
                 format!("initial pitch {theta} rad is beyond the plant's pitch limit {limit} rad"),
             ));
         }
+        Ok(())
+    }
+
+    /// This simulation with another seed and start (the reference was checked once; the
+    /// start is checked as [`Sim::new`] checks it).
+    pub fn with_start(&self, seed: u64, initial: InitialState) -> Result<Self, SimError>
+    where
+        R: Clone,
+    {
+        let mut sim = self.clone();
+        sim.config.seed = seed;
+        sim.config.initial = initial;
+        sim.check_start()?;
         Ok(sim)
+    }
+
+    /// The adversary and the exogenous inputs, for the crate's own rewiring of a built
+    /// simulation (an environment's agent adversary); validated settings stay valid as long
+    /// as only the adversary kind changes.
+    pub(crate) fn perturb_mut(&mut self) -> &mut crate::perturb::PerturbConfig {
+        &mut self.config.perturb
     }
 
     /// The plant.
@@ -360,5 +388,74 @@ impl<R: FlatReference> Sim<R> {
         observer: &mut dyn Observer,
     ) -> SimResult {
         self.run_with(controller, Some(observer))
+    }
+}
+
+/// A flight driven from outside, a control period at a time: the loop of [`Sim::run`] split
+/// at the controller call, for callers that compute the command themselves between periods
+/// (a reinforcement-learning environment, a hardware-in-the-loop bridge). Driving it with
+/// [`observe`](Self::observe) and [`act`](Self::act) until `observe` returns `false` flies
+/// exactly what [`Sim::run`] flies, bit for bit (the same code runs).
+pub struct Stepper<R> {
+    sim: Sim<R>,
+    flight: run::Flight<'static, timing::NoStopwatch>,
+}
+
+impl<R: FlatReference> Stepper<R> {
+    /// A fresh flight of `sim` from its initial state. `keep_log` keeps the log rows in
+    /// memory for [`finish`](Self::finish); without it a period allocates nothing.
+    pub fn new(sim: Sim<R>, keep_log: bool) -> Self {
+        let flight = run::Flight::new(&sim, None, timing::NoStopwatch, keep_log);
+        Self { sim, flight }
+    }
+
+    /// Starts the next control period: reads the reference and the state at `t_k`, books the
+    /// cost of the period just flown, and runs the divergence and ground checks. `true` if
+    /// the flight goes on and [`act`](Self::act) is to fly the period; `false` once it has
+    /// stopped ([`status`](Self::status)).
+    pub fn observe(&mut self) -> bool {
+        self.flight.observe(&self.sim)
+    }
+
+    /// Flies the period [`observe`](Self::observe) opened with `controller`'s command (a
+    /// no-op once stopped).
+    pub fn act(&mut self, controller: &mut dyn Controller) {
+        self.flight.act(&self.sim, controller);
+    }
+
+    /// What the last [`observe`](Self::observe) saw (`None` before the first).
+    pub fn observation(&self) -> Option<&Observation> {
+        self.flight.current()
+    }
+
+    /// How the flight stopped, `None` while it goes on.
+    pub fn status(&self) -> Option<&SimStatus> {
+        self.flight.status()
+    }
+
+    /// The counters and integrals so far (`cost_integral`, `ua_energy`, ...).
+    pub fn stats(&self) -> &RunStats {
+        self.flight.stats()
+    }
+
+    /// The command `u` (N, N m) and adversary input `u_a` (the map's channels, zero-padded
+    /// to 6) held over the last period flown (`None` before the first).
+    pub fn last_held(&self) -> Option<([f64; 4], [f64; 6])> {
+        self.flight.last_held()
+    }
+
+    /// The 16-state plant vector `[X; V; ω]` now.
+    pub fn plant_state(&self) -> &saddle_quad::dynamics::PlantState {
+        self.flight.plant_state()
+    }
+
+    /// The simulation flown.
+    pub fn sim(&self) -> &Sim<R> {
+        &self.sim
+    }
+
+    /// The result so far (status `Completed` if the flight has not stopped).
+    pub fn finish(self, controller: &str) -> SimResult {
+        self.flight.finish(controller)
     }
 }

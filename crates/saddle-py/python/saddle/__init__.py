@@ -445,3 +445,13 @@ def learn(
         raise ValueError("learn: give a problem or matrices, not both")
     fields, trace = _saddle._learn(problem, learner, str(method), int(seed))
     return Learned(fields, trace)
+
+
+try:  # The Gymnasium environments, registered when gymnasium is installed.
+    import gymnasium as _gymnasium  # noqa: F401
+except ImportError:  # pragma: no cover - exercised only without gymnasium
+    pass
+else:
+    from . import envs as envs
+
+    envs.register()

@@ -72,3 +72,77 @@ def _learn(
 ) -> Tuple[dict[str, Any], dict[str, npt.NDArray[np.float64]]]:
     """(the fields of `saddle solve --json`, the trace: t, state, critic, operator,
     adversary)."""
+
+class _Env:
+    """One vehicle of the tracking game, stepped a control period at a time
+    (``saddle.envs.QuadTrackEnv`` wraps it; DESIGN.md §17)."""
+
+    def __init__(
+        self,
+        scenario: Union[PathLike, dict],
+        observe_reference: bool = False,
+        residual: bool = False,
+        agent_adversary: bool = False,
+        initial_spread: Tuple[float, float] = (0.0, 0.0),
+        adversary: Optional[str] = None,
+        duration: Optional[float] = None,
+    ) -> None: ...
+    @property
+    def observation_len(self) -> int: ...
+    @property
+    def adversary_len(self) -> int: ...
+    @property
+    def input_bound(self) -> list[float]: ...
+    @property
+    def gamma(self) -> float: ...
+    @property
+    def dt(self) -> float: ...
+    @property
+    def duration(self) -> float: ...
+    def reset(self, seed: Optional[int] = None) -> npt.NDArray[np.float64]: ...
+    def step(
+        self,
+        action: npt.NDArray[np.float64],
+        adversary: Optional[npt.NDArray[np.float64]] = None,
+    ) -> Tuple[npt.NDArray[np.float64], float, bool, bool]: ...
+    def repeat(self, action: list[float], n: int) -> Tuple[float, int]: ...
+    def info(self) -> dict[str, Any]: ...
+
+class _VecEnv:
+    """``num_envs`` vehicles stepped in one call, with next-step autoreset
+    (``saddle.envs.QuadTrackVectorEnv`` wraps it)."""
+
+    def __init__(
+        self,
+        scenario: Union[PathLike, dict],
+        num_envs: int,
+        observe_reference: bool = False,
+        residual: bool = False,
+        agent_adversary: bool = False,
+        initial_spread: Tuple[float, float] = (0.0, 0.0),
+        adversary: Optional[str] = None,
+        duration: Optional[float] = None,
+    ) -> None: ...
+    @property
+    def num_envs(self) -> int: ...
+    @property
+    def observation_len(self) -> int: ...
+    @property
+    def adversary_len(self) -> int: ...
+    @property
+    def input_bound(self) -> list[float]: ...
+    @property
+    def gamma(self) -> float: ...
+    @property
+    def dt(self) -> float: ...
+    def reset(self, seed: Optional[int] = None) -> Matrix: ...
+    def step(
+        self,
+        actions: Matrix,
+        adversary: Optional[Matrix] = None,
+    ) -> Tuple[
+        Matrix,
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+    ]: ...
