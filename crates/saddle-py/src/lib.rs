@@ -4,7 +4,7 @@
 //!
 //! Errors cross the boundary by kind: bad input (the message names the field, as on the
 //! command line) is `ValueError`; a problem without a solution (no stabilizing Riccati
-//! solution, γ below γ*) is [`NoSolution`](errors::NoSolution), an `ArithmeticError`; a run
+//! solution, γ below γ*) is `saddle.NoSolution`, an `ArithmeticError`; a run
 //! that did not converge or that diverged is a result, never an exception.
 
 mod convert;
