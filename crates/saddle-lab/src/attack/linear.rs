@@ -297,7 +297,7 @@ const IMAGINARY_AXIS: f64 = 1e-7;
 /// `σ_max > γ`, whose midpoints give a larger lower bound; the iteration converges
 /// quadratically. [`HinfNorm::gain`] is the upper end `γ`, [`HinfNorm::lower`] the peak
 /// `σ_max` found (at [`HinfNorm::frequency`]). The bisection of [`hinf_norm`] decides
-/// feasibility by a Riccati solve, whose sign iteration stalls within about `1e-9` of the
+/// feasibility by a Riccati solve, whose sign iteration stalls 1e-9 to 3e-9 above the
 /// norm; the eigenvalue test resolves the bracket to rounding.
 pub fn hinf_norm_precise(
     a: &DMatrix<f64>,

@@ -52,7 +52,9 @@ def _as_matrix(name: str, x) -> _np.ndarray:
     return a
 
 
-def care(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike) -> Tuple[_np.ndarray, _np.ndarray, _np.ndarray]:
+def care(
+    A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike
+) -> Tuple[_np.ndarray, _np.ndarray, _np.ndarray]:
     """The continuous algebraic Riccati equation of LQR, python-control's ``care`` order.
 
     Solves ``A'X + XA - X B R^-1 B' X + Q = 0`` for the stabilizing ``X``.
@@ -68,7 +70,9 @@ def care(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike) -> Tuple[_np.nd
     )
 
 
-def lqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike) -> Tuple[_np.ndarray, _np.ndarray, _np.ndarray]:
+def lqr(
+    A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike
+) -> Tuple[_np.ndarray, _np.ndarray, _np.ndarray]:
     """The linear quadratic regulator, python-control's ``lqr`` signature and order.
 
     Minimises ``integral of x'Qx + u'Ru dt`` over ``x' = Ax + Bu`` with ``u = -Kx``.
@@ -115,7 +119,12 @@ def gare(
 
 
 def gamma_star(
-    A: ArrayLike, B: ArrayLike, D: Optional[ArrayLike], Q: ArrayLike, R: ArrayLike, rtol: float = 1e-7
+    A: ArrayLike,
+    B: ArrayLike,
+    D: Optional[ArrayLike],
+    Q: ArrayLike,
+    R: ArrayLike,
+    rtol: float = 1e-7,
 ) -> Tuple[float, float, _np.ndarray]:
     """The optimal attenuation level gamma*: the smallest ``gamma`` for which :func:`gare` has
     a stabilizing solution ``X >= 0`` (the H-infinity gain of the paper's Section III).
@@ -138,7 +147,9 @@ def gamma_star(
     )
 
 
-def hinf_norm(A: ArrayLike, B: ArrayLike, C: ArrayLike, rtol: float = 1e-12) -> Tuple[float, float]:
+def hinf_norm(
+    A: ArrayLike, B: ArrayLike, C: ArrayLike, rtol: float = 1e-12
+) -> Tuple[float, float]:
     """The H-infinity norm ``sup_w sigma_max(C (jwI - A)^-1 B)`` of a stable system
     ``x' = Ax + Bw, z = Cx`` (no feed-through), the largest gain ``|z|_2 / |w|_2`` over
     finite-energy inputs.
