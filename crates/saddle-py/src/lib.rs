@@ -4,13 +4,16 @@
 //!
 //! Errors cross the boundary by kind: bad input (the message names the field, as on the
 //! command line) is `ValueError`; a problem without a solution (no stabilizing Riccati
-//! solution, γ below γ*) is [`NoSolution`](errors::NoSolution), an `ArithmeticError`; a run
+//! solution, γ below γ*) is `saddle.NoSolution`, an `ArithmeticError`; a run
 //! that did not converge or that diverged is a result, never an exception.
 
 mod convert;
 mod document;
 mod env;
 mod errors;
+mod flights;
+mod learner;
+mod problems;
 mod solvers;
 
 use pyo3::prelude::*;
@@ -21,6 +24,9 @@ fn _saddle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     errors::register(m)?;
     solvers::register(m)?;
+    problems::register(m)?;
+    flights::register(m)?;
+    learner::register(m)?;
     env::register(m)?;
     Ok(())
 }
