@@ -1,8 +1,8 @@
 //! The Python tests (`tests/python`, pytest) against the extension module this `cargo test`
 //! built, so the workspace's one test command covers the package too.
 //!
-//! The module is the cdylib cargo just built (`lib_saddle.so` beside this test's binary),
-//! staged with the package's Python sources under `target/python/stage-<profile>/saddle`. The
+//! The module is the cdylib (`lib_saddle.so` beside this test's binary), which the test has
+//! cargo build for its own profile first, staged with the package's Python sources under `target/python/stage-<profile>/saddle`. The
 //! tests' packages (`requirements-test.txt`, pinned) are installed from the package index into
 //! the virtual environment `target/python/venv` by `python3 -m venv` and pip, once per
 //! version of that file. The interpreter is `$PYO3_PYTHON`, else `python3`.
@@ -35,9 +35,25 @@ fn profile_dir() -> PathBuf {
         .to_path_buf()
 }
 
-/// The extension module cargo built for this test run.
+/// The extension module, built for this test's profile by the cargo running the test
+/// (`cargo test` builds no cdylib for an integration test, so it would be missing or stale).
 fn extension_module() -> PathBuf {
     let dir = profile_dir();
+    let profile = match dir.file_name().and_then(|n| n.to_str()) {
+        Some("debug") => "dev".to_string(),
+        Some(other) => other.to_string(),
+        None => panic!("no profile folder above {}", dir.display()),
+    };
+    let target = dir.parent().expect("target folder");
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR")).join("Cargo.toml");
+    run(
+        Command::new(env!("CARGO"))
+            .args(["build", "--quiet", "-p", "saddle-py", "--profile", &profile])
+            .arg("--manifest-path")
+            .arg(&manifest)
+            .env("CARGO_TARGET_DIR", target),
+        "building the extension module",
+    );
     let name = if cfg!(target_os = "windows") {
         "_saddle.dll"
     } else if cfg!(target_os = "macos") {
@@ -48,7 +64,7 @@ fn extension_module() -> PathBuf {
     let so = dir.join(name);
     assert!(
         so.is_file(),
-        "{} is missing: cargo builds it with this crate's tests",
+        "{} is missing after cargo built it",
         so.display()
     );
     so
