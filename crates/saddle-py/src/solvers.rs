@@ -25,7 +25,6 @@ fn with_eigenvalues(
 /// Adds the solver functions to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(care, m)?)?;
-    m.add_function(wrap_pyfunction!(lqr, m)?)?;
     m.add_function(wrap_pyfunction!(gare, m)?)?;
     m.add_function(wrap_pyfunction!(gamma_star, m)?)?;
     m.add_function(wrap_pyfunction!(hinf_norm, m)?)?;
@@ -49,26 +48,6 @@ fn care<'py>(
         .detach(|| with_eigenvalues(riccati::care(&a, &b, &q, &r)))
         .map_err(errors::riccati)?;
     let out = (array2(py, &sol.p), complex1(py, &ev), array2(py, &sol.k));
-    Ok(out.into_pyobject(py)?.into_any())
-}
-
-/// `lqr(A, B, Q, R) -> (K, S, E)`: the gain `K = R⁻¹B'S` of `u = -Kx`, the stabilizing CARE
-/// solution `S`, and the closed-loop eigenvalues `E` of `A - BK` (python-control's `lqr`
-/// order; the same solve as [`care`]).
-#[pyfunction]
-#[pyo3(name = "_lqr")]
-fn lqr<'py>(
-    py: Python<'py>,
-    a: PyReadonlyArray2<'py, f64>,
-    b: PyReadonlyArray2<'py, f64>,
-    q: PyReadonlyArray2<'py, f64>,
-    r: PyReadonlyArray2<'py, f64>,
-) -> PyResult<Bound<'py, PyAny>> {
-    let (a, b, q, r) = (matrix(&a), matrix(&b), matrix(&q), matrix(&r));
-    let (sol, ev) = py
-        .detach(|| with_eigenvalues(riccati::care(&a, &b, &q, &r)))
-        .map_err(errors::riccati)?;
-    let out = (array2(py, &sol.k), array2(py, &sol.p), complex1(py, &ev));
     Ok(out.into_pyobject(py)?.into_any())
 }
 

@@ -84,9 +84,10 @@ def lqr(
     Raises ``ValueError`` for bad input and :class:`NoSolution` when no stabilizing solution
     exists.
     """
-    return _saddle._lqr(
+    X, L, G = _saddle._care(
         _as_matrix("A", A), _as_matrix("B", B), _as_matrix("Q", Q), _as_matrix("R", R)
     )
+    return G, X, L
 
 
 def gare(

@@ -22,9 +22,6 @@ class NoSolution(ArithmeticError):
 def _care(a: Matrix, b: Matrix, q: Matrix, r: Matrix) -> Tuple[Matrix, Eigenvalues, Matrix]:
     """(X, L, G): CARE solution, closed-loop eigenvalues, gain."""
 
-def _lqr(a: Matrix, b: Matrix, q: Matrix, r: Matrix) -> Tuple[Matrix, Matrix, Eigenvalues]:
-    """(K, S, E): gain, CARE solution, closed-loop eigenvalues."""
-
 def _gare(
     a: Matrix, b: Matrix, d: Matrix, q: Matrix, r: Matrix, gamma: float
 ) -> Tuple[Matrix, Eigenvalues, Matrix, Matrix]:
