@@ -53,17 +53,33 @@ pub(crate) fn bellman_point_with_q(
 pub(crate) fn state_rate(lay: &Layout, u: &[Real], d: &[Real], sc: &mut PointScratch) {
     let (n, m, p) = (lay.n, lay.m, lay.p);
     let xdot = &mut sc.xdot[..n];
-    xdot.copy_from_slice(&sc.f[..n]);
-    // Column by column (contiguous in the column-major g, k): each ẋ_i adds its terms in
-    // the order g_i1 u_1, …, g_im u_m, k_i1 d_1, …, k_ip d_p.
+    // Each ẋ_i adds its terms to f_i in the order g_i1 u_1, …, g_im u_m, k_i1 d_1, …,
+    // k_ip d_p. Four rows at a time are summed in registers over all the columns (contiguous
+    // in the column-major g, k): a column-by-column update of `ẋ` in memory would make every
+    // addition wait for the store of the one before it.
     let columns = sc.g[..n * m]
         .chunks_exact(n)
         .zip(&u[..m])
         .chain(sc.k[..n * p].chunks_exact(n).zip(&d[..p]));
-    for (col, v) in columns {
-        for (xd, c) in xdot.iter_mut().zip(col) {
-            *xd += c * v;
+    let f = &sc.f[..n];
+    let mut i0 = 0;
+    while i0 + 4 <= n {
+        let mut acc = [f[i0], f[i0 + 1], f[i0 + 2], f[i0 + 3]];
+        for (col, v) in columns.clone() {
+            let c = &col[i0..i0 + 4];
+            for t in 0..4 {
+                acc[t] += c[t] * v;
+            }
         }
+        xdot[i0..i0 + 4].copy_from_slice(&acc);
+        i0 += 4;
+    }
+    for i in i0..n {
+        let mut acc = f[i];
+        for (col, v) in columns.clone() {
+            acc += col[i] * v;
+        }
+        xdot[i] = acc;
     }
 }
 
@@ -297,6 +313,38 @@ mod tests {
                 .fold(1.0, Real::max);
             for a in 0..l {
                 prop_assert!((out[a] - want[a]).abs() <= 1e-13 * alpha * scale, "row {a}");
+            }
+        }
+    }
+
+    proptest! {
+        /// The register-blocked state rate is bit-identical to summing each `ẋ_i` in the
+        /// order `f_i + g_i1 u_1 + … + k_ip d_p`, for state sizes with and without a partial
+        /// block of four and for systems with no adversary.
+        #[test]
+        fn state_rate_is_bit_identical_to_the_ordered_sum(
+            n in 1usize..15,
+            m in 1usize..5,
+            p in 0usize..5,
+            data in proptest::collection::vec(-3.0f64..3.0, 15 * 9),
+            inputs in proptest::collection::vec(-2.0f64..2.0, 8),
+        ) {
+            let lay = Layout { n, m, p, l: 1, nu: 0, nd: 0 };
+            let mut sc = PointScratch::new(n, m, p, 1, 0);
+            sc.f.copy_from_slice(&data[..n]);
+            sc.g.copy_from_slice(&data[n..n + n * m]);
+            sc.k.copy_from_slice(&data[n + n * m..n + n * (m + p)]);
+            let (u, d) = (&inputs[..m], &inputs[4..4 + p]);
+            state_rate(&lay, u, d, &mut sc);
+            for i in 0..n {
+                let mut want = sc.f[i];
+                for a in 0..m {
+                    want += sc.g[a * n + i] * u[a];
+                }
+                for b in 0..p {
+                    want += sc.k[b * n + i] * d[b];
+                }
+                prop_assert_eq!(sc.xdot[i].to_bits(), want.to_bits(), "xdot[{}]", i);
             }
         }
     }

@@ -174,10 +174,7 @@ impl SequentialLeastSquares {
         let k = rhs.len();
         let q = &mut self.q[..k];
         // r = Φᵀ (y - Φ w)
-        for ((qi, row), yi) in q.iter_mut().zip(rows.chunks_exact(l)).zip(rhs) {
-            *qi = yi - dot(row, &self.last);
-        }
-        transpose_mul(rows, l, q, &mut self.r);
+        normal_pass(rows, l, &self.last, Some(rhs), q, &mut self.r);
         self.z.copy_from_slice(&self.r);
         self.solver.solve(&mut self.z);
         let mut rz = dot(&self.r, &self.z);
@@ -187,9 +184,8 @@ impl SequentialLeastSquares {
         }
         self.p.copy_from_slice(&self.z);
         for step in 1..=PCG_MAX_STEPS {
-            for (qi, row) in q.iter_mut().zip(rows.chunks_exact(l)) {
-                *qi = dot(row, &self.p);
-            }
+            // q = Φ p and, in the same pass, Φᵀ q into z (scratch until r is updated).
+            normal_pass(rows, l, &self.p, None, q, &mut self.z);
             let qq = dot(q, q);
             if !(qq > 0.0 && qq.is_finite() && rz.is_finite()) {
                 return None;
@@ -198,8 +194,7 @@ impl SequentialLeastSquares {
             for (wi, pi) in self.last.iter_mut().zip(&self.p) {
                 *wi += alpha * pi;
             }
-            // r -= α Φᵀ q, accumulated into z as scratch first.
-            transpose_mul(rows, l, q, &mut self.z);
+            // r -= α Φᵀ q.
             for (ri, si) in self.r.iter_mut().zip(&self.z) {
                 *ri -= alpha * si;
             }
@@ -229,12 +224,129 @@ impl SequentialLeastSquares {
     }
 }
 
-/// `out = Φᵀ q` for the row-major `k x l` matrix `rows` (`k = q.len()`).
-fn transpose_mul(rows: &[Real], l: usize, q: &[Real], out: &mut [Real]) {
+/// Rows of `Φ` per block of [`normal_pass`].
+const ROW_BLOCK: usize = 4;
+
+/// One pass over the row-major `k x l` matrix `rows` (`k = q.len()`) for both products of a
+/// conjugate-gradient step on the normal equations: `q_i = ρ_iᵀ v` (or `y_i - ρ_iᵀ v` when
+/// `y` is given) and `out = Φᵀ q`.
+///
+/// Each `ρ_iᵀ v` is a serial chain of additions ([`dot`]'s four partial sums), and one chain
+/// at a time leaves the adders idle most of the time; so the rows are taken in blocks of
+/// [`ROW_BLOCK`], whose chains are independent and advance together, and the block's rows
+/// are added into `out` while they are in the L1 cache. Every `q_i` is summed exactly as
+/// [`dot`] sums it and every `out_j` adds its terms `q_i ρ_ij` in ascending row order, so
+/// the results are bit-identical to the `k` dot products followed by the `k` row updates.
+fn normal_pass(
+    rows: &[Real],
+    l: usize,
+    v: &[Real],
+    y: Option<&[Real]>,
+    q: &mut [Real],
+    out: &mut [Real],
+) {
+    let k = q.len();
+    let (rows, v, out) = (&rows[..k * l], &v[..l], &mut out[..l]);
     out.fill(0.0);
-    for (row, c) in rows.chunks_exact(l).zip(q) {
-        for (o, v) in out.iter_mut().zip(row) {
-            *o += c * v;
+    let q_of = |i: usize, d: Real| match y {
+        Some(y) => y[i] - d,
+        None => d,
+    };
+    let blocks = k / ROW_BLOCK;
+    for b in 0..blocks {
+        let i0 = b * ROW_BLOCK;
+        let block = &rows[i0 * l..(i0 + ROW_BLOCK) * l];
+        let r: [&[Real]; ROW_BLOCK] = core::array::from_fn(|j| &block[j * l..(j + 1) * l]);
+        let d = dot_rows(r, v);
+        let c: [Real; ROW_BLOCK] = core::array::from_fn(|j| q_of(i0 + j, d[j]));
+        q[i0..i0 + ROW_BLOCK].copy_from_slice(&c);
+        for (j, o) in out.iter_mut().enumerate() {
+            let mut s = *o;
+            s += c[0] * r[0][j];
+            s += c[1] * r[1][j];
+            s += c[2] * r[2][j];
+            s += c[3] * r[3][j];
+            *o = s;
+        }
+    }
+    for i in blocks * ROW_BLOCK..k {
+        let row = &rows[i * l..(i + 1) * l];
+        let c = q_of(i, dot(row, v));
+        q[i] = c;
+        for (o, r) in out.iter_mut().zip(row) {
+            *o += c * r;
+        }
+    }
+}
+
+/// `[dot(r_0, v), …, dot(r_{R-1}, v)]`, each summed exactly as [`dot`] sums it (four partial
+/// sums over blocks of four, `(s0 + s1) + (s2 + s3)`, then the tail in order), the `R`
+/// chains interleaved.
+#[inline(always)]
+fn dot_rows<const R: usize>(r: [&[Real]; R], v: &[Real]) -> [Real; R] {
+    let n = v.len();
+    let full = n - n % 4;
+    let mut s = [[0.0; 4]; R];
+    let mut c = 0;
+    while c < full {
+        let vc = &v[c..c + 4];
+        for (sj, rj) in s.iter_mut().zip(&r) {
+            let rc = &rj[c..c + 4];
+            for t in 0..4 {
+                sj[t] += rc[t] * vc[t];
+            }
+        }
+        c += 4;
+    }
+    core::array::from_fn(|j| {
+        let sj = &s[j];
+        let mut total = (sj[0] + sj[1]) + (sj[2] + sj[3]);
+        for (a, b) in r[j][full..n].iter().zip(&v[full..n]) {
+            total += a * b;
+        }
+        total
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The blocked pass is bit-identical to `k` dot products then `k` row updates (the
+        /// unblocked order), for every number of rows (full blocks and a partial one) and
+        /// every row length (a multiple of four or with a tail).
+        #[test]
+        fn normal_pass_is_bit_identical_to_the_row_by_row_products(
+            k in 0usize..11,
+            l in 1usize..14,
+            data in proptest::collection::vec(-3.0f64..3.0, 11 * 14),
+            v in proptest::collection::vec(-2.0f64..2.0, 14),
+            y in proptest::collection::vec(-2.0f64..2.0, 11),
+            with_rhs in any::<bool>(),
+        ) {
+            let rows = &data[..k * l];
+            let (v, y) = (&v[..l], &y[..k]);
+            let mut want_q = vec![0.0; k];
+            let mut want = vec![0.0; l];
+            for (i, row) in rows.chunks_exact(l).enumerate() {
+                let d = dot(row, v);
+                want_q[i] = if with_rhs { y[i] - d } else { d };
+            }
+            for (row, c) in rows.chunks_exact(l).zip(&want_q) {
+                for (o, r) in want.iter_mut().zip(row) {
+                    *o += c * r;
+                }
+            }
+            let (mut q, mut out) = (vec![f64::NAN; k], vec![f64::NAN; l]);
+            normal_pass(rows, l, v, with_rhs.then_some(y), &mut q, &mut out);
+            for i in 0..k {
+                prop_assert_eq!(q[i].to_bits(), want_q[i].to_bits(), "q[{}]", i);
+            }
+            for j in 0..l {
+                prop_assert_eq!(out[j].to_bits(), want[j].to_bits(), "out[{}]", j);
+            }
         }
     }
 }

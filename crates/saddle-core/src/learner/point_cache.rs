@@ -7,11 +7,12 @@
 //! `ρ` and `R_s` move with the weights. Those are computed once per stored point and copied
 //! afterwards.
 //!
-//! The cache is used only for systems that declare themselves
+//! The maps `f, g, k` are cached only for systems that declare themselves
 //! [`autonomous`](crate::system::DynSystem::autonomous), whose `eval` is a function of `x`
-//! alone; the quadrotor's tracking error moves with its reference and is evaluated afresh.
-//! The state cost [`StateCost::q`](super::problem::StateCost::q) is a function of `x`. So a
-//! cached entry is valid exactly while its slot holds the same state; each entry keeps that
+//! alone; the quadrotor's tracking error moves with its reference, so its maps are evaluated
+//! afresh and only `Q(x_i)` is kept. The state cost
+//! [`StateCost::q`](super::problem::StateCost::q) is a function of `x` for every system. So
+//! a cached entry is valid exactly while its slot holds the same state; each entry keeps that
 //! state and is recomputed when the slot's state differs in any bit.
 
 use alloc::vec;
@@ -25,12 +26,15 @@ use crate::math::Real;
 /// the points are evaluated afresh each time, as without a cache.
 pub const MAX_CACHE_REALS: usize = 1 << 22;
 
-/// Per-slot `x_i, f(x_i), g(x_i), k(x_i), Q(x_i)`.
+/// Per-slot `x_i, f(x_i), g(x_i), k(x_i), Q(x_i)`, or `x_i, Q(x_i)` when the maps are not
+/// functions of the state alone.
 #[derive(Clone, Debug)]
 pub(crate) struct PointCache {
     n: usize,
     m: usize,
     p: usize,
+    /// `f, g, k` are kept (an autonomous system).
+    maps: bool,
     fgk: usize,
     stride: usize,
     data: Vec<Real>,
@@ -39,9 +43,10 @@ pub(crate) struct PointCache {
 
 impl PointCache {
     /// A cache for `slots` points of the `n`-state system with `m` operator and `p`
-    /// adversary inputs; empty (always recomputing) if that exceeds [`MAX_CACHE_REALS`].
-    pub fn new(slots: usize, n: usize, m: usize, p: usize) -> Self {
-        let fgk = n * (1 + m + p);
+    /// adversary inputs, keeping `f, g, k` if `maps` (else `Q` alone); empty (always
+    /// recomputing) if that exceeds [`MAX_CACHE_REALS`].
+    pub fn new(slots: usize, n: usize, m: usize, p: usize, maps: bool) -> Self {
+        let fgk = if maps { n * (1 + m + p) } else { 0 };
         let stride = n + fgk + 1;
         let slots = if slots.saturating_mul(stride) <= MAX_CACHE_REALS {
             slots
@@ -52,6 +57,7 @@ impl PointCache {
             n,
             m,
             p,
+            maps,
             fgk,
             stride,
             data: vec![0.0; slots * stride],
@@ -82,9 +88,18 @@ impl PointCache {
         let entry = &mut self.data[slot * self.stride..(slot + 1) * self.stride];
         let (xs, rest) = entry.split_at_mut(n);
         let (fgk, q) = rest.split_at_mut(self.fgk);
+        let same = self.valid[slot] && xs.iter().zip(x).all(|(a, b)| a.to_bits() == b.to_bits());
+        if !self.maps {
+            eval_point(pb, x, sc);
+            if !same {
+                xs.copy_from_slice(x);
+                q[0] = pb.state_cost.q(x);
+                self.valid[slot] = true;
+            }
+            return q[0];
+        }
         let (f, gk) = fgk.split_at_mut(n);
         let (g, k) = gk.split_at_mut(n * m);
-        let same = self.valid[slot] && xs.iter().zip(x).all(|(a, b)| a.to_bits() == b.to_bits());
         if !same {
             eval_point(pb, x, sc);
             xs.copy_from_slice(x);

@@ -40,7 +40,7 @@ use alloc::vec;
 use alloc::vec::Vec;
 use core::cell::RefCell;
 
-use super::linalg::{symmetric_eigen, symmetric_eigenvalues};
+use super::linalg::{cholesky_in_place, symmetric_eigen, symmetric_eigenvalues};
 use crate::math::{dot, Real};
 
 /// Multiple of `ε λ_max` below which a rise of `λ_min` is not resolved (module docs).
@@ -71,6 +71,9 @@ struct Spectrum {
     /// Unit eigenvectors, one per row (`l x l`).
     vectors: Vec<Real>,
     offdiag: Vec<Real>,
+    /// The condition certificate of [`HistoryStack::condition_at_most`] for the current
+    /// Gram: `None` until tried, then whether `G - θ‖G‖_∞ I` factored.
+    certificate: Option<bool>,
 }
 
 impl Spectrum {
@@ -82,6 +85,7 @@ impl Spectrum {
             values: vec![0.0; l],
             vectors: vec![0.0; l * l],
             offdiag: vec![0.0; l],
+            certificate: None,
         }
     }
 
@@ -120,6 +124,33 @@ impl Spectrum {
             _ => (0.0, 0.0),
         }
     }
+}
+
+/// Multiple of `L² ε` in the shift of [`HistoryStack::condition_at_most`]'s certificate: a
+/// factor 2 over the rounding of the factorisation and of the eigenvalues it stands in for
+/// (`L² ε` each), and 2 more for the square roots and the product of the comparison.
+pub const CERTIFICATE_ROUNDING: Real = 8.0;
+
+/// True when a Cholesky factorisation (in `scratch`, `l x l`) shows `σ_max <= c σ_min` for
+/// the Gram `gram` ([`HistoryStack::condition_at_most`]); false when it cannot tell.
+fn certify_condition(gram: &[Real], l: usize, c: Real, scratch: &mut [Real]) -> bool {
+    let gram = &gram[..l * l];
+    let b = gram
+        .chunks_exact(l)
+        .map(|row| row.iter().map(|v| v.abs()).sum::<Real>())
+        .fold(0.0, Real::max);
+    let lf = l as Real;
+    let theta = 2.0 / (c * c) + CERTIFICATE_ROUNDING * lf * lf * Real::EPSILON;
+    let shift = theta * b;
+    if !(b > 0.0 && b.is_finite() && shift.is_finite() && theta < 1.0) {
+        return false;
+    }
+    let a = &mut scratch[..l * l];
+    a.copy_from_slice(gram);
+    for i in 0..l {
+        a[i * l + i] -= shift;
+    }
+    cholesky_in_place(a, l)
 }
 
 /// Fixed-capacity history stack; all buffers allocated at construction.
@@ -222,6 +253,41 @@ impl HistoryStack {
     pub fn sigma_max(&self) -> Real {
         libm::sqrt(self.eigen_extremes().1.max(0.0))
     }
+    /// `σ_max <= c σ_min` for the stack matrix, i.e. the comparison
+    /// `sigma_max() <= c * sigma_min()`, answered without the eigenvalues when a Cholesky
+    /// factorisation proves it (`O(L³/3)` instead of the `O(4L³/3)` tridiagonal reduction
+    /// and its QL iterations).
+    ///
+    /// The certificate: with `b = ‖G‖_∞ >= λ_max` and `θ = 2/c² + 8 L² ε`
+    /// ([`CERTIFICATE_ROUNDING`] is the 8), a Cholesky factorisation of `G - θ b I` that
+    /// succeeds shows `λ_min(G) >= θ b - L² ε b` (the factorisation's backward error is at
+    /// most about `L² ε ‖G‖`). The eigenvalues the comparison would otherwise read are exact
+    /// for a matrix within `L² ε ‖G‖` of `G` (a bound well above that of the Householder
+    /// tridiagonalisation and QL), so they would satisfy
+    /// `λ̂_max <= b (1 + L² ε) <= c² (θ b - 2 L² ε b) <= c² λ̂_min`: the comparison is true
+    /// and the certificate returns the answer it would give. When the factorisation fails
+    /// (the condition is within `θ`'s margin of `c`, or above it) the eigenvalues decide.
+    /// The certificate is kept until the Gram changes.
+    pub fn condition_at_most(&self, c: Real) -> bool {
+        let l = self.l;
+        let mut sp = self.spectrum.borrow_mut();
+        if !sp.fresh && l > 0 {
+            let certified = match sp.certificate {
+                Some(ok) => ok,
+                None => {
+                    let ok = certify_condition(&self.gram, l, c, &mut sp.vectors);
+                    sp.certificate = Some(ok);
+                    ok
+                }
+            };
+            if certified {
+                return true;
+            }
+        }
+        sp.refresh_values(&self.gram, l);
+        let (lo, hi) = sp.extremes();
+        libm::sqrt(hi.max(0.0)) <= c * libm::sqrt(lo.max(0.0))
+    }
     /// Smallest and largest eigenvalue of `Σ ψψᵀ`.
     pub fn eigen_extremes(&self) -> (Real, Real) {
         let mut sp = self.spectrum.borrow_mut();
@@ -259,7 +325,9 @@ impl HistoryStack {
 
     /// Marks the decomposition and the coordinates as stale.
     fn gram_changed(&mut self) {
-        self.spectrum.get_mut().fresh = false;
+        let sp = self.spectrum.get_mut();
+        sp.fresh = false;
+        sp.certificate = None;
         self.coords_fresh = false;
     }
 
@@ -599,5 +667,75 @@ mod tests {
             Admission::Added(2)
         );
         assert_eq!(s.len(), 3);
+    }
+
+    /// A stack of the scaled unit vectors `s_i e_i`: its Gram is `diag(s_i²)`, so
+    /// `σ_max / σ_min = max s / min s` exactly.
+    fn diagonal_stack(scales: &[Real]) -> HistoryStack {
+        let l = scales.len();
+        let mut st = HistoryStack::new(1, l, l, 1e-9);
+        for (i, si) in scales.iter().enumerate() {
+            let mut psi = vec![0.0; l];
+            psi[i] = *si;
+            assert_eq!(st.offer(&[0.0], &psi, 0.0, &psi), Admission::Added(i));
+        }
+        st
+    }
+
+    /// The certificate against the known condition of diagonal Grams (78 terms, the
+    /// quadrotor's critic): it answers alone far inside the bound, defers to the eigenvalues
+    /// within its margin (`θ ≈ 1.1e-11` of `‖G‖` against `λ_min / λ_max = 1e-14` here), and
+    /// every answer is the comparison of the exact singular values.
+    #[test]
+    fn condition_certificate_agrees_with_the_known_condition() {
+        let c = 6.7e7;
+        for (ratio, certified, within) in [
+            (1.0, true, true),
+            (1e4, true, true),
+            (1e5, true, true),
+            (1e7, false, true),
+            (1e8, false, false),
+        ] {
+            let scales: Vec<Real> = (0..78)
+                .map(|i| libm::pow(ratio, i as Real / 77.0) * 0.01)
+                .collect();
+            let st = diagonal_stack(&scales);
+            let mut scratch = vec![0.0; 78 * 78];
+            assert_eq!(
+                certify_condition(st.gram(), 78, c, &mut scratch),
+                certified,
+                "certificate at condition {ratio:e}"
+            );
+            assert_eq!(st.condition_at_most(c), within, "condition {ratio:e}");
+            // The answer is kept until the Gram changes, and the eigenvalues asked for
+            // afterwards are those of the Gram.
+            assert_eq!(st.condition_at_most(c), within);
+            let (lo, hi) = st.eigen_extremes();
+            assert!((lo - scales[0] * scales[0]).abs() <= 1e-12 * hi);
+        }
+    }
+
+    proptest::proptest! {
+        /// Whenever the certificate answers, the eigenvalue comparison gives the same answer,
+        /// on random Grams whose condition spans the certificate's margin (regressors of
+        /// random directions with magnitudes over up to 12 decades).
+        #[test]
+        fn certified_conditions_are_confirmed_by_the_eigenvalues(
+            l in 2usize..12,
+            decades in 0.0f64..12.0,
+            dirs in proptest::collection::vec(-1.0f64..1.0, 40 * 12),
+            c in proptest::prop_oneof![proptest::strategy::Just(6.7e7), 1.0f64..1e6],
+        ) {
+            let mut st = HistoryStack::new(1, l, 40, 1e-12);
+            for (j, d) in dirs.chunks_exact(12).enumerate() {
+                let scale = libm::pow(10.0, -decades * (j % l) as Real / l as Real);
+                let psi: Vec<Real> = d[..l].iter().map(|v| v * scale).collect();
+                st.offer(&[0.0], &psi, 0.0, &psi);
+            }
+            let mut scratch = vec![0.0; l * l];
+            if certify_condition(st.gram(), l, c, &mut scratch) {
+                proptest::prop_assert!(st.sigma_max() <= c * st.sigma_min());
+            }
+        }
     }
 }

@@ -29,7 +29,8 @@ pub struct Footprint {
     pub stack: usize,
     /// Buffers of `L x L` reals (Gram matrices, eigen-decompositions, factorisations).
     pub gram: usize,
-    /// The cache of `f, g, k, Q` at the stored states (at most 32 MiB).
+    /// The cache of `f, g, k, Q` (autonomous systems) or `Q` alone at the stored states
+    /// (at most 32 MiB).
     pub cache: usize,
     /// Everything else: per-point scratch, exploration terms, the integrator's stages.
     pub other: usize,
@@ -70,7 +71,7 @@ pub struct Sizes {
     pub l: usize,
     /// The basis's Jacobian scratch ([`Basis::scratch_len`](crate::basis::Basis::scratch_len)).
     pub basis_scratch: usize,
-    /// The system is autonomous (the point cache and the stack model apply).
+    /// The system is autonomous (the point cache keeps its maps, the stack model applies).
     pub autonomous: bool,
     /// The input cost is quadratic (the stack model's closed-form sums apply).
     pub quadratic_cost: bool,
@@ -141,8 +142,10 @@ pub fn footprint(sizes: Sizes, cfg: &LearnerConfig) -> Footprint {
             }
         }
     }
-    let cache = if cfg.replay == Replay::Reevaluated && autonomous {
-        let stride = n + n * (1 + m + p) + 1;
+    let cache = if cfg.replay == Replay::Reevaluated {
+        // `x, f, g, k, Q` per slot for an autonomous system, `x, Q` otherwise.
+        let maps = if autonomous { n * (1 + m + p) } else { 0 };
+        let stride = n + maps + 1;
         if cap.saturating_mul(stride) <= MAX_CACHE_REALS {
             reals(cap, stride + 1)
         } else {

@@ -156,7 +156,7 @@ impl Context<'_> {
     /// the critic identifiable from the stack.
     fn persistently_exciting(&self) -> bool {
         let st = &self.stack;
-        st.rank() == self.lay.l && st.sigma_max() <= MAX_STACK_CONDITION * st.sigma_min()
+        st.rank() == self.lay.l && st.condition_at_most(MAX_STACK_CONDITION)
     }
 }
 
@@ -205,7 +205,7 @@ impl<'a> OnlineLearner<'a> {
             stack: HistoryStack::new(n, l, cap, cfg.stack.rank_tol)
                 .with_rules(cfg.stack.fill_after_full_rank, cfg.stack.replace_when_full),
             cache: PointCache::new(
-                if cfg.replay == Replay::Reevaluated && pb.system.autonomous() {
+                if cfg.replay == Replay::Reevaluated {
                     cap
                 } else {
                     0
@@ -213,6 +213,7 @@ impl<'a> OnlineLearner<'a> {
                 n,
                 m,
                 p,
+                pb.system.autonomous(),
             ),
             probe,
             pb,
