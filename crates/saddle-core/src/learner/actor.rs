@@ -8,10 +8,29 @@ use super::problem::{Layout, PointScratch, Problem};
 use crate::math::Real;
 
 /// `out = Mᵀ v` for a column-major `n x cols` matrix `M` (the `gᵀ∇V`, `kᵀ∇V` of (20)-(21)).
+///
+/// Each output is a serial chain of `n` additions in row order (as `Iterator::sum`, from
+/// `-0.0`); four columns' chains are advanced together so that they overlap instead of each
+/// waiting for its own additions. The same additions in the same order: bit-identical to
+/// one column at a time.
 #[inline]
 pub(crate) fn tr_mul(mat: &[Real], n: usize, cols: usize, v: &[Real], out: &mut [Real]) {
-    for (a, o) in out[..cols].iter_mut().enumerate() {
-        *o = mat[a * n..(a + 1) * n]
+    let v = &v[..n];
+    let mut a = 0;
+    while a + 4 <= cols {
+        let c: [&[Real]; 4] = core::array::from_fn(|j| &mat[(a + j) * n..(a + j + 1) * n]);
+        let mut s = [-0.0; 4];
+        for (i, vi) in v.iter().enumerate() {
+            for (sj, cj) in s.iter_mut().zip(&c) {
+                *sj += cj[i] * vi;
+            }
+        }
+        out[a..a + 4].copy_from_slice(&s);
+        a += 4;
+    }
+    for (b, o) in out[a..cols].iter_mut().enumerate() {
+        let col = a + b;
+        *o = mat[col * n..(col + 1) * n]
             .iter()
             .zip(v)
             .map(|(m, x)| m * x)
@@ -151,6 +170,34 @@ pub(crate) fn actor_rates(
                 for i in 0..n {
                     dy.wd[b * n + i] = -alpha_ua * x[i] * e;
                 }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use alloc::vec;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Four columns at a time are bit-identical to one `Iterator::sum` per column, for
+        /// column counts with and without a partial block, zero entries (signed zeros) included.
+        #[test]
+        fn blocked_transpose_product_is_bit_identical_to_column_sums(
+            n in 1usize..14,
+            cols in 0usize..10,
+            data in proptest::collection::vec(
+                prop_oneof![Just(0.0f64), Just(-0.0f64), -3.0f64..3.0], 14 * 10),
+            v in proptest::collection::vec(prop_oneof![Just(0.0f64), -2.0f64..2.0], 14),
+        ) {
+            let mat = &data[..n * cols];
+            let mut out = vec![f64::NAN; cols];
+            tr_mul(mat, n, cols, &v[..n], &mut out);
+            for a in 0..cols {
+                let want: Real = mat[a * n..(a + 1) * n].iter().zip(&v[..n]).map(|(m, x)| m * x).sum();
+                prop_assert_eq!(out[a].to_bits(), want.to_bits(), "column {}", a);
             }
         }
     }
