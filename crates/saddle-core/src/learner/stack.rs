@@ -72,8 +72,9 @@ struct Spectrum {
     vectors: Vec<Real>,
     offdiag: Vec<Real>,
     /// The condition certificate of [`HistoryStack::condition_at_most`] for the current
-    /// Gram: `None` until tried, then whether `G - θ‖G‖_∞ I` factored.
-    certificate: Option<bool>,
+    /// Gram: `None` until tried, then the bound `c` it was tried for and whether
+    /// `G - θ‖G‖_∞ I` factored. Read only while `fresh` is false (reset with it).
+    certificate: Option<(Real, bool)>,
 }
 
 impl Spectrum {
@@ -273,10 +274,10 @@ impl HistoryStack {
         let mut sp = self.spectrum.borrow_mut();
         if !sp.fresh && l > 0 {
             let certified = match sp.certificate {
-                Some(ok) => ok,
-                None => {
+                Some((tried, ok)) if tried.to_bits() == c.to_bits() => ok,
+                _ => {
                     let ok = certify_condition(&self.gram, l, c, &mut sp.vectors);
-                    sp.certificate = Some(ok);
+                    sp.certificate = Some((c, ok));
                     ok
                 }
             };
@@ -490,6 +491,8 @@ impl HistoryStack {
     fn commit_replacement(&mut self, j: usize, x: &[Real], rho: &[Real], r: Real, psi: &[Real]) {
         core::mem::swap(&mut self.gram, &mut self.work);
         core::mem::swap(self.spectrum.get_mut(), &mut self.trial);
+        // The trial's decomposition is fresh; a certificate it carries belongs to an older Gram.
+        self.spectrum.get_mut().certificate = None;
         self.coords_fresh = false;
         self.store(j, x, rho, r, psi);
         self.refresh_coords();
@@ -707,8 +710,13 @@ mod tests {
                 "certificate at condition {ratio:e}"
             );
             assert_eq!(st.condition_at_most(c), within, "condition {ratio:e}");
-            // The answer is kept until the Gram changes, and the eigenvalues asked for
-            // afterwards are those of the Gram.
+            // The answer is kept until the Gram changes (for the same bound only), and the
+            // eigenvalues asked for afterwards are those of the Gram.
+            assert_eq!(st.condition_at_most(c), within);
+            assert!(
+                !st.condition_at_most(0.5 * ratio),
+                "condition {ratio:e} against half"
+            );
             assert_eq!(st.condition_at_most(c), within);
             let (lo, hi) = st.eigen_extremes();
             assert!((lo - scales[0] * scales[0]).abs() <= 1e-12 * hi);
