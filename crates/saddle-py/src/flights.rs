@@ -12,11 +12,11 @@ use pyo3::types::PyDict;
 use saddle_lab::paper::{run_paper, PaperConfig, PaperError, ScenarioBackend};
 use saddle_lab::scenario::fly::{fly, RunResult};
 use saddle_lab::sim::log::flatten;
-use saddle_lab::sweep::command::{self, run_sweep, Quiet, SweepFailure, SweepRequest};
+use saddle_lab::sweep::command::{self, run_sweep, SweepFailure, SweepRequest};
 use saddle_lab::sweep::{Cancel, LockError, ShardRequest, TableFormat};
 
 use crate::problems::serialised;
-use crate::{document, errors};
+use crate::{document, errors, limits};
 
 /// Adds the flight functions to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -40,12 +40,15 @@ fn positive(name: &'static str, v: f64) -> PyResult<f64> {
 /// `_fly(scenario, duration) -> (columns, data, result)`: the log's column names, its
 /// samples (rows × columns, float64, `value` NaN where absent), and `result.json`'s object.
 #[pyfunction]
-#[pyo3(name = "_fly", signature = (scenario, duration=None))]
+#[pyo3(name = "_fly", signature = (scenario, duration=None, max_memory=None, max_time=None))]
 fn fly_scenario<'py>(
     py: Python<'py>,
     scenario: &Bound<'py, PyAny>,
     duration: Option<f64>,
+    max_memory: Option<&Bound<'py, PyAny>>,
+    max_time: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let limits = limits::limits(max_memory, max_time)?;
     let mut s = document::scenario(scenario)?;
     if let Some(d) = duration {
         positive("duration", d)?;
@@ -53,6 +56,8 @@ fn fly_scenario<'py>(
             .with_duration(d)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
     }
+    let need = saddle_lab::resources::flights(&[&s], 1, "sim.duration");
+    limits::check(&s.origin, &need, &limits)?;
     let flight = py.detach(|| fly(&s, None)).map_err(errors::fly)?;
     let result = RunResult::new(&s, &flight);
     let log = &flight.result.log;
@@ -70,7 +75,7 @@ fn fly_scenario<'py>(
 /// `_sweep(file, out, threads, shard, format, resume, force) -> dict`: the sweep's folder,
 /// counts, manifest (`sweep.json`) and the line `saddle sweep` prints.
 #[pyfunction]
-#[pyo3(name = "_sweep")]
+#[pyo3(name = "_sweep", signature = (file, out, threads, shard, format, resume, force, max_memory=None, max_time=None))]
 #[allow(clippy::too_many_arguments)]
 fn sweep<'py>(
     py: Python<'py>,
@@ -81,7 +86,10 @@ fn sweep<'py>(
     format: Option<&str>,
     resume: bool,
     force: bool,
+    max_memory: Option<&Bound<'py, PyAny>>,
+    max_time: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let hooks = limits::Limited(limits::limits(max_memory, max_time)?);
     if resume && force {
         return Err(PyValueError::new_err(
             "resume and force: give one of them (--resume continues the folder's sweep, \
@@ -138,7 +146,7 @@ fn sweep<'py>(
     let cancel = Cancel::new();
     let mut interrupt: Option<PyErr> = None;
     let result = std::thread::scope(|scope| {
-        let worker = scope.spawn(|| run_sweep(&req, &cancel, &Quiet));
+        let worker = scope.spawn(|| run_sweep(&req, &cancel, &hooks));
         while !worker.is_finished() {
             py.detach(|| std::thread::sleep(std::time::Duration::from_millis(20)));
             if let Err(e) = py.check_signals() {

@@ -28,14 +28,17 @@ fn rows2<'py>(py: Python<'py>, rows: &[Vec<f64>]) -> Bound<'py, PyArray2<f64>> {
 /// --json` and the run's trace (`t`, `state`, `critic`, `operator`, `adversary` arrays, one
 /// row per recorded time).
 #[pyfunction]
-#[pyo3(name = "_learn")]
+#[pyo3(name = "_learn", signature = (problem, online, method, seed, max_memory=None, max_time=None))]
 fn learn<'py>(
     py: Python<'py>,
     problem: &Bound<'py, PyAny>,
     online: Option<&Bound<'py, PyDict>>,
     method: &str,
     seed: u64,
+    max_memory: Option<&Bound<'py, PyAny>>,
+    max_time: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let limits = crate::limits::limits(max_memory, max_time)?;
     let method = parse_method(method)?;
     if !matches!(method, Method::Online | Method::OnlinePaper) {
         return Err(pyo3::exceptions::PyValueError::new_err(format!(
@@ -44,7 +47,7 @@ fn learn<'py>(
         )));
     }
     let problem = document::problem_with_online(problem, online)?;
-    check(&problem, method)?;
+    check(&problem, method, &limits)?;
     let (sol, trace) = py
         .detach(|| solve::solve_traced(&problem, method, &SolveOptions { seed }))
         .map_err(|e| errors::solve(&problem.file, e))?;

@@ -13,6 +13,7 @@ mod env;
 mod errors;
 mod flights;
 mod learner;
+mod limits;
 mod problems;
 mod solvers;
 

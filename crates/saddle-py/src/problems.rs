@@ -7,6 +7,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use saddle_lab::problem::Problem;
+use saddle_lab::resources::Limits;
 use saddle_lab::solve::{self, Method, SolveOptions};
 
 use crate::{document, errors};
@@ -65,26 +66,28 @@ pub fn method(name: &str) -> PyResult<Method> {
 }
 
 /// Checks `problem` and `method` as `saddle solve` does before solving: the method applies,
-/// its keys are the problem's, and the resource estimate can be made (its limits are the
-/// command line's own and not applied here).
-pub fn check(problem: &Problem, method: Method) -> PyResult<()> {
-    saddle_lab::resources::solve(problem, method)
-        .map(|_| ())
-        .map_err(|e| PyValueError::new_err(format!("{}: {e}", problem.file)))
+/// its keys are the problem's, and the estimated memory and time are within `limits`.
+pub fn check(problem: &Problem, method: Method, limits: &Limits) -> PyResult<()> {
+    let need = saddle_lab::resources::solve(problem, method)
+        .map_err(|e| PyValueError::new_err(format!("{}: {e}", problem.file)))?;
+    crate::limits::check(&problem.file, &need, limits)
 }
 
 /// `_solve(problem, method, seed) -> dict`: the fields of `saddle solve --json`.
 #[pyfunction]
-#[pyo3(name = "_solve")]
+#[pyo3(name = "_solve", signature = (problem, method, seed, max_memory=None, max_time=None))]
 fn solve_problem<'py>(
     py: Python<'py>,
     problem: &Bound<'py, PyAny>,
     method: &str,
     seed: u64,
+    max_memory: Option<&Bound<'py, PyAny>>,
+    max_time: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let limits = crate::limits::limits(max_memory, max_time)?;
     let problem = document::problem(problem)?;
     let method = self::method(method)?;
-    check(&problem, method)?;
+    check(&problem, method, &limits)?;
     let sol = py
         .detach(|| solve::solve(&problem, method, &SolveOptions { seed }))
         .map_err(|e| errors::solve(&problem.file, e))?;

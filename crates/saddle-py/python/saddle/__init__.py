@@ -39,6 +39,10 @@ __all__ = [
 ]
 
 
+#: A resource limit: bytes or seconds as a number, or a size / duration as text.
+Limit = Union[int, float, str]
+
+
 def _as_matrix(name: str, x) -> _np.ndarray:
     """``x`` as a 2-D float64 array; a scalar or 1-D input becomes a 1 x n row, as in
     python-control."""
@@ -220,7 +224,14 @@ class Solution:
         )
 
 
-def solve(problem: Union[PathLike, dict], method: str = "riccati", seed: int = 0) -> Solution:
+def solve(
+    problem: Union[PathLike, dict],
+    method: str = "riccati",
+    seed: int = 0,
+    *,
+    max_memory: Limit = "8GiB",
+    max_time: Limit = "24h",
+) -> Solution:
     """Solves a problem as ``saddle solve FILE --method M --seed S`` does.
 
     ``problem`` is a path to a problem file or a dict in the problem-file schema
@@ -233,8 +244,13 @@ def solve(problem: Union[PathLike, dict], method: str = "riccati", seed: int = 0
     Raises ``ValueError`` with the command line's message (file, dotted field, reason) for
     bad input or a method that does not apply, :class:`NoSolution` when the solver finds no
     solution, and ``RuntimeError`` for another failure of the method.
+
+    ``max_memory`` (bytes, or a size such as ``"16GiB"``) and ``max_time`` (seconds, or a
+    duration such as ``"30min"`` or ``"inf"``) are the command line's ``--max-memory`` and
+    ``--max-time``: a request estimated above them is refused with a ``ValueError`` naming
+    the key that drives it, before anything is allocated.
     """
-    return Solution(_saddle._solve(problem, str(method), int(seed)))
+    return Solution(_saddle._solve(problem, str(method), int(seed), max_memory, max_time))
 
 
 class Flight:
@@ -281,7 +297,12 @@ def _log_format(log: str) -> str:
 
 
 def fly(
-    scenario: Union[PathLike, dict], duration: Optional[float] = None, log: str = "auto"
+    scenario: Union[PathLike, dict],
+    duration: Optional[float] = None,
+    log: str = "auto",
+    *,
+    max_memory: Limit = "8GiB",
+    max_time: Limit = "24h",
 ) -> Flight:
     """Flies one scenario as ``saddle run`` does, keeping the log in memory.
 
@@ -296,10 +317,15 @@ def fly(
     Raises ``ValueError`` for an invalid scenario (the command line's message naming the
     dotted field) and ``RuntimeError`` when the flight cannot be built (a Riccati solve, an
     infeasible reference).
+
+    ``max_memory`` (bytes, or a size such as ``"16GiB"``) and ``max_time`` (seconds, or a
+    duration such as ``"30min"`` or ``"inf"``) are the command line's ``--max-memory`` and
+    ``--max-time``: a request estimated above them is refused with a ``ValueError`` naming
+    the key that drives it, before anything is allocated.
     """
     fmt = _log_format(log)
     d = None if duration is None else float(duration)
-    columns, data, result = _saddle._fly(scenario, d)
+    columns, data, result = _saddle._fly(scenario, d, max_memory, max_time)
     return Flight(columns, data, result, fmt)
 
 
@@ -311,6 +337,9 @@ def sweep(
     format: Optional[str] = None,
     resume: bool = False,
     force: bool = False,
+    *,
+    max_memory: Limit = "8GiB",
+    max_time: Limit = "24h",
 ) -> Dict[str, Any]:
     """Flies every run of a scenario's ``[sweep]`` as ``saddle sweep`` does, writing the
     same folder (``results.csv`` or ``.parquet``, ``timings.csv``, ``sweep.json``, the
@@ -327,6 +356,11 @@ def sweep(
     it as it stops the command: no run starts after it, the runs in flight finish, the tables
     of the finished runs are written, then ``KeyboardInterrupt`` is raised (``resume=True``
     flies the rest).
+
+    ``max_memory`` (bytes, or a size such as ``"16GiB"``) and ``max_time`` (seconds, or a
+    duration such as ``"30min"`` or ``"inf"``) are the command line's ``--max-memory`` and
+    ``--max-time``: a request estimated above them is refused with a ``ValueError`` naming
+    the key that drives it, before anything is allocated.
     """
     return _saddle._sweep(
         file,
@@ -336,6 +370,8 @@ def sweep(
         None if format is None else str(format),
         bool(resume),
         bool(force),
+        max_memory,
+        max_time,
     )
 
 
@@ -432,6 +468,8 @@ def learn(
     x0: Optional[ArrayLike] = None,
     method: str = "online",
     seed: int = 0,
+    max_memory: Limit = "8GiB",
+    max_time: Limit = "24h",
     **learner: Any,
 ) -> Learned:
     """Learns a game online (the paper's Algorithm 2) and reads back the weights, the
@@ -448,6 +486,11 @@ def learn(
 
     Returns a :class:`Learned`. Non-convergence and divergence are statuses. Raises
     ``ValueError`` for bad input, naming the field (``online.run.duration``, ...).
+
+    ``max_memory`` (bytes, or a size such as ``"16GiB"``) and ``max_time`` (seconds, or a
+    duration such as ``"30min"`` or ``"inf"``) are the command line's ``--max-memory`` and
+    ``--max-time``: a request estimated above them is refused with a ``ValueError`` naming
+    the key that drives it, before anything is allocated.
     """
     if problem is None:
         if A is None or B is None or Q is None or R is None:
@@ -455,7 +498,9 @@ def learn(
         problem = linear_game(A, B, Q, R, D=D, gamma=gamma, x0=x0)
     elif any(v is not None for v in (A, B, Q, R, D, gamma, x0)):
         raise ValueError("learn: give a problem or matrices, not both")
-    fields, trace = _saddle._learn(problem, learner, str(method), int(seed))
+    fields, trace = _saddle._learn(
+        problem, learner, str(method), int(seed), max_memory, max_time
+    )
     return Learned(fields, trace)
 
 

@@ -14,6 +14,7 @@ PAPER_ATTACK_BUDGET: int
 Matrix = npt.NDArray[np.float64]
 Eigenvalues = npt.NDArray[np.complex128]
 PathLike = Union[str, "os.PathLike[str]"]
+Limit = Union[int, float, str]
 
 class NoSolution(ArithmeticError):
     """No solution of the kind asked for: no stabilizing Riccati solution, gamma below
@@ -35,11 +36,20 @@ def _gamma_star(
 def _hinf_norm(a: Matrix, b: Matrix, c: Matrix, rtol: float) -> Tuple[float, float]:
     """(H-infinity norm, peak frequency in rad/s) of a stable (A, B, C)."""
 
-def _solve(problem: Union[PathLike, dict], method: str, seed: int) -> dict[str, Any]:
+def _solve(
+    problem: Union[PathLike, dict],
+    method: str,
+    seed: int,
+    max_memory: Optional[Limit] = None,
+    max_time: Optional[Limit] = None,
+) -> dict[str, Any]:
     """The object `saddle solve --json` prints."""
 
 def _fly(
-    scenario: Union[PathLike, dict], duration: Optional[float] = None
+    scenario: Union[PathLike, dict],
+    duration: Optional[float] = None,
+    max_memory: Optional[Limit] = None,
+    max_time: Optional[Limit] = None,
 ) -> Tuple[list[str], Matrix, dict[str, Any]]:
     """(log columns, samples x columns, result.json's object)."""
 
@@ -51,6 +61,8 @@ def _sweep(
     format: Optional[str],
     resume: bool,
     force: bool,
+    max_memory: Optional[Limit] = None,
+    max_time: Optional[Limit] = None,
 ) -> dict[str, Any]:
     """out, total, planned, flown, from_journal, summary, manifest."""
 
@@ -65,7 +77,12 @@ def _paper(
     """summary.json's object with the figures written under "figures"."""
 
 def _learn(
-    problem: Union[PathLike, dict], online: Optional[dict], method: str, seed: int
+    problem: Union[PathLike, dict],
+    online: Optional[dict],
+    method: str,
+    seed: int,
+    max_memory: Optional[Limit] = None,
+    max_time: Optional[Limit] = None,
 ) -> Tuple[dict[str, Any], dict[str, npt.NDArray[np.float64]]]:
     """(the fields of `saddle solve --json`, the trace: t, state, critic, operator,
     adversary)."""

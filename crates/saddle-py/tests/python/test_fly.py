@@ -117,3 +117,26 @@ def test_unknown_shipped_name():
 def test_bad_log_keyword():
     with pytest.raises(ValueError, match="log"):
         saddle.fly("hover-hinf", duration=0.1, log="arrow")
+
+
+def test_requests_above_the_limits_are_refused_naming_the_key():
+    # A 5 x 10^4 s flight logs 5 x 10^6 rows, gigabytes: above a 1 GiB limit, refused
+    # before anything is allocated.
+    with pytest.raises(ValueError, match=r"sim.duration.*max_memory="):
+        saddle.fly("hover-hinf", duration=5.0e4, max_memory="1GiB")
+    with pytest.raises(ValueError, match=r"max_time="):
+        saddle.fly("hover-hinf", max_time=1e-6)
+    with pytest.raises(ValueError, match="max_memory"):
+        saddle.fly("hover-hinf", max_memory="lots")
+    with pytest.raises(ValueError, match="max_time"):
+        saddle.fly("hover-hinf", max_time=-1.0)
+    # The command line's defaults let the shipped hover fly; "inf" switches the time off.
+    assert saddle.fly("hover-hinf", duration=0.1, max_time="inf").status == "completed"
+
+
+def test_a_learner_too_large_is_refused():
+    n = 200
+    a = -np.eye(n)
+    b = np.eye(n)[:, :1]
+    with pytest.raises(ValueError, match=r"max_memory="):
+        saddle.learn(A=a, B=b, Q=np.eye(n), R=np.eye(1))
