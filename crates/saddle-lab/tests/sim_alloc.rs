@@ -1,6 +1,7 @@
 //! The loop allocates only at set-up: a run of 5 s makes exactly as many heap allocations as
 //! a run of 0.5 s, with every perturbation on and the CSV observer attached (the log is
-//! pre-sized, the CSV writer formats fields straight into its buffer).
+//! pre-sized, the CSV writer formats fields straight into its buffer). A flight stepped
+//! from outside without a log (`sim::Stepper`) allocates nothing at all after its set-up.
 //!
 //! This binary holds a single test so no other test allocates concurrently.
 
@@ -10,7 +11,7 @@ use common::{hover_sim, Pd};
 use saddle_lab::perturb::{
     AdversaryKind, DrydenConfig, Fault, GroupLevels, MeasurementConfig, PerturbConfig, Signal,
 };
-use saddle_lab::sim::{CsvWriter, SimConfig, SimStatus};
+use saddle_lab::sim::{CsvWriter, SimConfig, SimStatus, Stepper};
 use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
 use std::alloc::System;
 
@@ -79,10 +80,34 @@ fn run_allocations_do_not_grow_with_duration() {
     assert_eq!(short, long, "per-period allocations: {short} vs {long}");
 }
 
+fn stepped_periods_allocate_nothing() {
+    let sim = hover_sim(config(2.0));
+    let mut pd = Pd::for_vehicle(sim.plant().vehicle());
+    let counts = (0..3)
+        .map(|_| {
+            let mut stepper = Stepper::new(sim.clone(), false);
+            let region = Region::new(GLOBAL);
+            let mut periods = 0;
+            while stepper.observe() {
+                stepper.act(&mut pd);
+                periods += 1;
+            }
+            let stats = region.change();
+            assert_eq!(stepper.status(), Some(&SimStatus::Completed));
+            assert_eq!(periods, 1000);
+            stats.allocations + stats.reallocations
+        })
+        .min()
+        .unwrap();
+    assert_eq!(counts, 0, "allocations over 1000 stepped periods");
+}
+
 /// Runs without the libtest harness (`harness = false` in Cargo.toml): the harness's main
 /// thread allocates while a test starts (spawning it, recording it as running), and on a
 /// loaded machine that lands inside the process-wide count (seen once: 4 allocations).
 fn main() {
     run_allocations_do_not_grow_with_duration();
     println!("sim_alloc: run_allocations_do_not_grow_with_duration ok");
+    stepped_periods_allocate_nothing();
+    println!("sim_alloc: stepped_periods_allocate_nothing ok");
 }

@@ -106,7 +106,7 @@ pub struct Observation {
 /// reference and checks the state at `t_k`, [`act`](Self::act) asks the controller and flies
 /// the period. [`run`] alternates the two to the end; a caller that supplies the commands
 /// itself (an environment for reinforcement learning) does the same through
-/// [`crate::sim::Session`]. Everything the flight owns is its own: the simulation it flies
+/// [`crate::sim::Stepper`]. Everything the flight owns is its own: the simulation it flies
 /// is passed to each call, always the one it was made from.
 pub(super) struct Flight<'o, W> {
     cost: SaturatedCost,
