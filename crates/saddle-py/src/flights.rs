@@ -9,7 +9,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use saddle_lab::paper::{run_paper, PaperConfig, PaperError, ScenarioBackend};
+use saddle_lab::paper::{run_paper_with, PaperConfig, PaperError, ScenarioBackend};
 use saddle_lab::scenario::fly::{fly, RunResult};
 use saddle_lab::sim::log::flatten;
 use saddle_lab::sweep::command::{self, run_sweep, SweepFailure, SweepRequest};
@@ -223,14 +223,29 @@ fn paper<'py>(
         }
         Err(LockError::Io { .. }) => None,
     };
-    let outcome = py
-        .detach(|| run_paper(&cfg, &ScenarioBackend, &out))
-        .map_err(|e| match e {
-            PaperError::Output { .. } | PaperError::Scenario(_) => {
-                PyValueError::new_err(e.to_string())
+    // As for a sweep: the paper flies on a worker thread while this one watches for Ctrl-C,
+    // which stops it between runs; KeyboardInterrupt is raised once the runs in flight end.
+    let cancel = Cancel::new();
+    let mut interrupt: Option<PyErr> = None;
+    let result = std::thread::scope(|scope| {
+        let worker = scope.spawn(|| run_paper_with(&cfg, &ScenarioBackend, &out, &cancel));
+        while !worker.is_finished() {
+            py.detach(|| std::thread::sleep(std::time::Duration::from_millis(20)));
+            if let Err(e) = py.check_signals() {
+                cancel.cancel();
+                interrupt.get_or_insert(e);
             }
-            other => PyRuntimeError::new_err(other.to_string()),
-        })?;
+        }
+        worker.join()
+    });
+    let result = result.map_err(|_| PyRuntimeError::new_err("the paper's thread panicked"))?;
+    if let Some(e) = interrupt {
+        return Err(e);
+    }
+    let outcome = result.map_err(|e| match e {
+        PaperError::Output { .. } | PaperError::Scenario(_) => PyValueError::new_err(e.to_string()),
+        other => PyRuntimeError::new_err(other.to_string()),
+    })?;
     let summary = serialised(py, &outcome.summary)?;
     let figures: Vec<String> = outcome
         .figures

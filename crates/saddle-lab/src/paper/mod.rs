@@ -25,6 +25,7 @@ use crate::report::{
 };
 use crate::scenario::fly::FlyError;
 use crate::scenario::{self, ControllerKind, LearnedPreset, Scenario, ScenarioError};
+use crate::sweep::Cancel;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -400,6 +401,14 @@ pub enum PaperError {
     /// The attack study's search failed.
     #[error("attack study: {0}")]
     AttackSearch(#[source] crate::attack::AttackError),
+    /// Stopped by a cancellation ([`run_paper_with`]) before the outputs were written.
+    #[error("interrupted after {flown} of {total} runs: no figure, summary or report written")]
+    Interrupted {
+        /// Runs flown (their logs are written).
+        flown: usize,
+        /// Runs of the paper.
+        total: usize,
+    },
 }
 
 /// What `saddle paper` produced.
@@ -552,6 +561,18 @@ pub fn run_paper(
     backend: &dyn Backend,
     out: &Path,
 ) -> Result<PaperOutcome, PaperError> {
+    run_paper_with(cfg, backend, out, &Cancel::new())
+}
+
+/// [`run_paper`] that stops when `cancel` is set: no run starts after it, the runs in flight
+/// finish (their logs are written), neither attack study starts, and the result is
+/// [`PaperError::Interrupted`] with no figure, summary or report written.
+pub fn run_paper_with(
+    cfg: &PaperConfig,
+    backend: &dyn Backend,
+    out: &Path,
+    cancel: &Cancel,
+) -> Result<PaperOutcome, PaperError> {
     let start = Instant::now();
     let logs = out.join("logs");
     let figs_dir = out.join("figures");
@@ -564,16 +585,29 @@ pub fn run_paper(
         .build()
         .map_err(PaperError::Threads)?;
     let threads = pool.current_num_threads();
-    let results: Vec<(Result<Vec<Flown>, FlyError>, f64)> = pool.install(|| {
+    // Each spec's flights and wall time, `None` for one not started after a cancellation.
+    type Flights = Option<(Result<Vec<Flown>, FlyError>, f64)>;
+    let results: Vec<Flights> = pool.install(|| {
         specs
             .par_iter()
             .map(|spec| {
+                if cancel.is_cancelled() {
+                    return None;
+                }
                 let t0 = Instant::now();
                 let r = backend.fly(spec, &logs);
-                (r, t0.elapsed().as_secs_f64())
+                Some((r, t0.elapsed().as_secs_f64()))
             })
             .collect()
     });
+    let interrupted = |flown: usize| PaperError::Interrupted {
+        flown,
+        total: specs.len(),
+    };
+    if cancel.is_cancelled() {
+        return Err(interrupted(results.iter().flatten().count()));
+    }
+    let results = results.into_iter().flatten();
 
     let mut summaries = Vec::new();
     let mut traces: Vec<(String, Study, Trace)> = Vec::new();
@@ -657,7 +691,12 @@ pub fn run_paper(
     };
     let (attack, gamma_attack) = match cfg.attack_budget {
         Some(budget) => pool.install(|| -> Result<_, PaperError> {
-            let of = |study| attack_study(&specs, budget, study);
+            let of = |study| {
+                if cancel.is_cancelled() {
+                    return Err(interrupted(specs.len()));
+                }
+                attack_study(&specs, budget, study)
+            };
             Ok((of(Study::Baselines)?, of(Study::Gamma)?))
         })?,
         None => (None, None),

@@ -389,7 +389,9 @@ def paper(
     ``duration`` (s) of every mission (the files': 60 s), ``attenuation_duration`` (s) of the
     attenuation test (30 s), ``threads`` (0: one per core), ``seed`` (the files': 2026) and
     ``attack_budget`` (flights of the attack study per controller; 0: none). Returns
-    ``summary.json``'s object, with the paths written under ``"figures"``.
+    ``summary.json``'s object, with the paths written under ``"figures"``. Ctrl-C stops it
+    between runs: the runs in flight finish (their logs are kept), nothing else is written,
+    and ``KeyboardInterrupt`` is raised.
     """
     return _saddle._paper(
         str(out),

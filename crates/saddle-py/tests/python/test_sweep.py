@@ -131,3 +131,30 @@ def test_ctrl_c_stops_between_runs_and_resume_finishes(tmp_path):
     assert (out / "results.csv").read_text().count("\n") == held + 1
     r = saddle.sweep("sweep-seeds", out=out, threads=2, resume=True)
     assert (r["from_journal"], r["flown"]) == (held, 64 - held)
+
+
+def test_ctrl_c_stops_the_paper_between_runs(tmp_path):
+    import signal
+    import sys
+    import time
+
+    out = tmp_path / "paper"
+    code = (
+        "import saddle, sys\n"
+        "saddle.paper(out=sys.argv[1], duration=2.0, attenuation_duration=1.0, threads=1, "
+        "attack_budget=0)\n"
+    )
+    p = subprocess.Popen([sys.executable, "-c", code, str(out)], stderr=subprocess.PIPE)
+    logs = out / "logs"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and p.poll() is None:
+        if logs.is_dir() and any(logs.iterdir()):
+            break
+        time.sleep(0.01)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode != 0 and b"KeyboardInterrupt" in err
+    # Stopped between runs: some logs, not all of them, and no summary or report.
+    flown = len(list(logs.iterdir()))
+    assert 1 <= flown < 100
+    assert not (out / "summary.json").exists() and not (out / "report.md").exists()
