@@ -140,28 +140,8 @@ fn sweep<'py>(
         resume,
         force,
     };
-    // The sweep flies on a worker thread while this one, the GIL released between looks,
-    // watches for Ctrl-C: a KeyboardInterrupt stops it between runs, as SIGINT stops
-    // `saddle sweep`, and is raised once the finished runs' tables are written.
-    let cancel = Cancel::new();
-    let mut interrupt: Option<PyErr> = None;
-    let result = std::thread::scope(|scope| {
-        let worker = scope.spawn(|| run_sweep(&req, &cancel, &hooks));
-        while !worker.is_finished() {
-            py.detach(|| std::thread::sleep(std::time::Duration::from_millis(20)));
-            if let Err(e) = py.check_signals() {
-                cancel.cancel();
-                interrupt.get_or_insert(e);
-            }
-        }
-        worker.join()
-    });
-    let outcome = result
-        .map_err(|_| PyRuntimeError::new_err("the sweep's thread panicked"))?
+    let outcome = interruptible(py, "sweep", |cancel| run_sweep(&req, cancel, &hooks))?
         .map_err(sweep_failure)?;
-    if let Some(e) = interrupt {
-        return Err(e);
-    }
     if let Some(f) = outcome.failure.clone() {
         return Err(sweep_failure(f));
     }
@@ -174,6 +154,35 @@ fn sweep<'py>(
     d.set_item("summary", outcome.summary())?;
     d.set_item("manifest", serialised(py, &outcome.manifest)?)?;
     Ok(d.into_any())
+}
+
+/// Runs `work` on a worker thread while this one, the GIL released between looks, watches
+/// for Ctrl-C: a `KeyboardInterrupt` sets the cancellation `work` is given (it stops between
+/// runs, as SIGINT stops the command) and is raised once `work` has returned.
+fn interruptible<T: Send>(
+    py: Python<'_>,
+    what: &str,
+    work: impl FnOnce(&Cancel) -> T + Send,
+) -> PyResult<T> {
+    let cancel = Cancel::new();
+    let mut interrupt: Option<PyErr> = None;
+    let result = std::thread::scope(|scope| {
+        let worker = scope.spawn(|| work(&cancel));
+        while !worker.is_finished() {
+            py.detach(|| std::thread::sleep(std::time::Duration::from_millis(20)));
+            if let Err(e) = py.check_signals() {
+                cancel.cancel();
+                interrupt.get_or_insert(e);
+            }
+        }
+        worker.join()
+    });
+    let result =
+        result.map_err(|_| PyRuntimeError::new_err(format!("the {what}'s thread panicked")))?;
+    match interrupt {
+        Some(e) => Err(e),
+        None => Ok(result),
+    }
 }
 
 /// A sweep's refusal as a `ValueError`, its failure as a `RuntimeError`.
@@ -223,25 +232,9 @@ fn paper<'py>(
         }
         Err(LockError::Io { .. }) => None,
     };
-    // As for a sweep: the paper flies on a worker thread while this one watches for Ctrl-C,
-    // which stops it between runs; KeyboardInterrupt is raised once the runs in flight end.
-    let cancel = Cancel::new();
-    let mut interrupt: Option<PyErr> = None;
-    let result = std::thread::scope(|scope| {
-        let worker = scope.spawn(|| run_paper_with(&cfg, &ScenarioBackend, &out, &cancel));
-        while !worker.is_finished() {
-            py.detach(|| std::thread::sleep(std::time::Duration::from_millis(20)));
-            if let Err(e) = py.check_signals() {
-                cancel.cancel();
-                interrupt.get_or_insert(e);
-            }
-        }
-        worker.join()
-    });
-    let result = result.map_err(|_| PyRuntimeError::new_err("the paper's thread panicked"))?;
-    if let Some(e) = interrupt {
-        return Err(e);
-    }
+    let result = interruptible(py, "paper", |cancel| {
+        run_paper_with(&cfg, &ScenarioBackend, &out, cancel)
+    })?;
     let outcome = result.map_err(|e| match e {
         PaperError::Output { .. } | PaperError::Scenario(_) => PyValueError::new_err(e.to_string()),
         other => PyRuntimeError::new_err(other.to_string()),
