@@ -150,20 +150,10 @@ pub struct TrackingEnv {
     seeds: ChaCha8Rng,
     seed: u64,
     booked: (f64, f64),
-    /// The episode has ended (or none has begun): `step` needs a `reset`.
-    done: bool,
     /// The mission's tilt limit (rad).
     tilt_limit: f64,
     /// The episode ended at the tilt limit.
     over_tilt: bool,
-    last: Last,
-}
-
-/// What the last observation saw besides the observed vector.
-#[derive(Clone, Copy, Debug, Default)]
-struct Last {
-    t: f64,
-    tilt: f64,
 }
 
 impl TrackingEnv {
@@ -198,8 +188,7 @@ impl TrackingEnv {
             .input_bound
             .unwrap_or_else(|| built.model.vehicle().hover_authority());
         let seed = scenario.seed;
-        let initial_z0 = Stepper::new(template.clone(), false).plant_state()
-            [saddle_quad::dynamics::state::POS + 2];
+        let initial_z0 = template.initial_state()[saddle_quad::dynamics::state::POS + 2];
         Ok(Self {
             initial_z0,
             initial: template.config().initial,
@@ -217,10 +206,8 @@ impl TrackingEnv {
             seeds: ChaCha8Rng::seed_from_u64(seed),
             seed,
             booked: (0.0, 0.0),
-            done: true,
             tilt_limit: scenario.controller.tilt_limit_deg.to_radians(),
             over_tilt: false,
-            last: Last::default(),
         })
     }
 
@@ -302,13 +289,13 @@ impl TrackingEnv {
         self.agent.u_o = Vector4::zeros();
         self.agent.adversary = None;
         let mut stepper = Stepper::new(sim, false);
-        // A start the divergence checks already reject is an episode of no steps.
-        self.done = !stepper.observe();
+        // A start the divergence checks or the tilt limit already reject is an episode of
+        // no steps.
+        stepper.observe();
         self.booked = (0.0, 0.0);
         self.stepper = Some(stepper);
         self.write_obs(obs);
-        self.over_tilt = self.last.tilt > self.tilt_limit;
-        self.done |= self.over_tilt;
+        self.over_tilt = self.tilt() > self.tilt_limit;
         Ok(())
     }
 
@@ -368,7 +355,10 @@ impl TrackingEnv {
             }
             (false, None) => None,
         };
-        let Some(stepper) = self.stepper.as_mut().filter(|_| !self.done) else {
+        if self.done() {
+            return Err(EnvError::NeedsReset);
+        }
+        let Some(stepper) = self.stepper.as_mut() else {
             return Err(EnvError::NeedsReset);
         };
         self.agent.u_o = Vector4::from_fn(|i, _| self.bound[i] * action[i].clamp(-1.0, 1.0));
@@ -385,10 +375,9 @@ impl TrackingEnv {
             Some(_) => (true, false),
         };
         self.write_obs(obs);
-        if !terminated && self.last.tilt > self.tilt_limit {
+        if !terminated && self.tilt() > self.tilt_limit {
             (terminated, truncated, self.over_tilt) = (true, false, true);
         }
-        self.done = terminated || truncated;
         Ok(StepOutcome {
             reward,
             terminated,
@@ -413,14 +402,24 @@ impl TrackingEnv {
         self.over_tilt
     }
 
-    /// The time of the last observation (s).
-    pub fn time(&self) -> f64 {
-        self.last.t
+    /// The episode has ended, or none has begun: [`step`](Self::step) needs a
+    /// [`reset`](Self::reset).
+    pub fn done(&self) -> bool {
+        self.over_tilt || self.stepper.as_ref().is_none_or(|s| s.status().is_some())
     }
 
-    /// The tilt at the last observation (rad).
+    /// The time of the last observation (s; 0 before the first reset).
+    pub fn time(&self) -> f64 {
+        self.observation().map_or(0.0, |o| o.t)
+    }
+
+    /// The tilt at the last observation (rad; 0 before the first reset).
     pub fn tilt(&self) -> f64 {
-        self.last.tilt
+        self.observation().map_or(0.0, |o| o.tilt)
+    }
+
+    fn observation(&self) -> Option<&crate::sim::Observation> {
+        self.stepper.as_ref().and_then(|s| s.observation())
     }
 
     /// The last command sent (wrench `u`, N and N m) and adversary input `u_a` (the map's
@@ -443,8 +442,8 @@ impl TrackingEnv {
         Ok(())
     }
 
-    fn write_obs(&mut self, obs: &mut [f64]) {
-        let Some(o) = self.stepper.as_ref().and_then(|s| s.observation()) else {
+    fn write_obs(&self, obs: &mut [f64]) {
+        let Some(o) = self.observation() else {
             return;
         };
         let mut e = o.measured - o.desired.x;
@@ -454,10 +453,6 @@ impl TrackingEnv {
         if self.options.observe_reference {
             obs[12..].copy_from_slice(o.desired.x.as_slice());
         }
-        self.last = Last {
-            t: o.t,
-            tilt: o.tilt,
-        };
     }
 }
 
@@ -500,7 +495,7 @@ impl VecTrackingEnv {
         }
         self.needs_reset.fill(false);
         for (flag, env) in self.needs_reset.iter_mut().zip(&self.envs) {
-            *flag = env.done;
+            *flag = env.done();
         }
         Ok(())
     }
@@ -530,7 +525,7 @@ impl VecTrackingEnv {
                 out.rewards[i] = 0.0;
                 out.terminated[i] = false;
                 out.truncated[i] = false;
-                self.needs_reset[i] = env.done;
+                self.needs_reset[i] = env.done();
                 continue;
             }
             let ua = adversary.map(|a| &a[i * p..(i + 1) * p]);

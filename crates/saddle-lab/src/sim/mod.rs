@@ -273,10 +273,16 @@ impl<R: FlatReference> Sim<R> {
         Ok(sim)
     }
 
+    /// The 16-state plant vector `[X; V; ω]` a flight starts from: the configured start
+    /// (absolute, or offsets from the reference at 0), the rotors at the hover command.
+    pub fn initial_state(&self) -> saddle_quad::dynamics::PlantState {
+        run::initial_state(self)
+    }
+
     /// The start is above the ground and within the plant's pitch limit.
     fn check_start(&self) -> Result<(), SimError> {
         let sim = self;
-        let z0 = run::initial_state(sim)[saddle_quad::dynamics::state::POS + 2];
+        let z0 = sim.initial_state()[saddle_quad::dynamics::state::POS + 2];
         if let Some(g) = sim
             .config
             .ground
@@ -291,7 +297,7 @@ impl<R: FlatReference> Sim<R> {
                 ),
             ));
         }
-        let theta = run::initial_state(sim)[saddle_quad::dynamics::state::THETA];
+        let theta = sim.initial_state()[saddle_quad::dynamics::state::THETA];
         let limit = sim.plant.config().pitch_limit;
         if theta.abs() > limit {
             return Err(SimError::config(
