@@ -79,6 +79,7 @@ fn benches(c: &mut Criterion) {
         state_cost: &q,
         input_cost: &r,
         gamma: 5.0,
+        adversary_bound: None,
     };
     let x0 = [0.1; N];
 

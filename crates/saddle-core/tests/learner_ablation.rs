@@ -153,6 +153,7 @@ fn quadrotor_hover_needs_a_zero_start() {
         state_cost: &q,
         input_cost: &r,
         gamma,
+        adversary_bound: None,
     };
     for (alpha, zero_start) in [(5.0, false), (1.0, true)] {
         let mut cfg = LearnerConfig::default();

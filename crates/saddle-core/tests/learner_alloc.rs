@@ -34,6 +34,7 @@ fn update_step_does_not_allocate() {
         state_cost: &q,
         input_cost: &r,
         gamma: 5.0,
+        adversary_bound: None,
     };
     let laws = [
         CriticLaw::ValueIteration,

@@ -186,6 +186,7 @@ fn default_scales_to_twelve_states() {
         state_cost: &q,
         input_cost: &r,
         gamma,
+        adversary_bound: None,
     };
     let mut cfg = LearnerConfig::default();
     cfg.run.step = 1e-2;

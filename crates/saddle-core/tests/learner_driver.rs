@@ -40,6 +40,7 @@ fn events_fall_on_their_periods_and_the_gate_skips_offers_only() {
         state_cost: &q,
         input_cost: &r,
         gamma: 5.0,
+        adversary_bound: None,
     };
     let cfg = config();
     let period = cfg.stack.period;

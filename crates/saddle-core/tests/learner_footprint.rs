@@ -154,6 +154,7 @@ fn check(case: &Case) -> Result<(), String> {
         state_cost: &q,
         input_cost: if case.saturated { &sat } else { &quad },
         gamma: 5.0,
+        adversary_bound: None,
     };
     let predicted = footprint(Sizes::of(&pb), &case.cfg);
     let x0 = vec![0.5; case.n];

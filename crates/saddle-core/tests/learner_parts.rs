@@ -72,6 +72,7 @@ fn value_iteration_rate_is_the_riccati_flow() {
         state_cost: &q,
         input_cost: &r,
         gamma: GAMMA,
+        adversary_bound: None,
     };
     let cfg = quiet(LearnerConfig::default());
     let alpha = cfg.alpha;
@@ -107,6 +108,7 @@ fn least_squares_target_is_policy_evaluation() {
         state_cost: &q,
         input_cost: &r,
         gamma: GAMMA,
+        adversary_bound: None,
     };
     let mut cfg = quiet(LearnerConfig::default());
     cfg.critic = CriticLaw::LeastSquares { period: 0.1 };
@@ -185,6 +187,7 @@ fn paper_actor_laws_match_finite_differences() {
         state_cost: &q,
         input_cost: &r,
         gamma: GAMMA,
+        adversary_bound: None,
     };
     let cfg = quiet(LearnerConfig::paper());
     let (auo, aua) = (cfg.alpha_uo, cfg.alpha_ua);
@@ -437,6 +440,7 @@ fn config_errors_name_the_field() {
         state_cost: &q,
         input_cost: &r,
         gamma: GAMMA,
+        adversary_bound: None,
     };
     assert!(matches!(
         OnlineLearner::new(pb, LearnerConfig::default()).err(),
@@ -527,6 +531,7 @@ fn saturated_operator_runs_and_respects_bounds() {
             state_cost: &q,
             input_cost: &cost,
             gamma: 1.0,
+            adversary_bound: None,
         };
         let mut paper = LearnerConfig::paper();
         paper.robustify = Some(Robustify {
@@ -570,6 +575,7 @@ fn recorded_replay_is_measured() {
         state_cost: &q,
         input_cost: &r,
         gamma: GAMMA,
+        adversary_bound: None,
     };
     let mut cfg = LearnerConfig::default();
     cfg.critic = CriticLaw::LeastSquares { period: 0.05 };
@@ -638,6 +644,7 @@ fn learner_is_send() {
         state_cost: &q,
         input_cost: &r,
         gamma: GAMMA,
+        adversary_bound: None,
     };
     let l = OnlineLearner::new(pb, LearnerConfig::default()).unwrap();
     assert_send(&l);
@@ -676,7 +683,7 @@ proptest! {
         let basis = QuadraticBasis::new(3);
         let q = QuadraticState(DMatrix::identity(3, 3));
         let r = QuadraticInput::scalar(1, 1.0).unwrap();
-        let pb = Problem { system: &sys, basis: &basis, state_cost: &q, input_cost: &r, gamma: GAMMA };
+        let pb = Problem { system: &sys, basis: &basis, state_cost: &q, input_cost: &r, gamma: GAMMA, adversary_bound: None };
         let mut c = if law == 2 { LearnerConfig::paper() } else { LearnerConfig::default() };
         if law == 1 {
             c.critic = CriticLaw::LeastSquares { period: 0.05 };
@@ -721,6 +728,7 @@ fn first_target(
         state_cost: &q,
         input_cost: &r,
         gamma: 5.0,
+        adversary_bound: None,
     };
     let mut cfg = LearnerConfig::default();
     cfg.critic = CriticLaw::LeastSquares { period: 0.1 };

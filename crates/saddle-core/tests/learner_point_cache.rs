@@ -69,6 +69,7 @@ fn run(system: &(dyn DynSystem + Sync), critic: &CriticLaw) -> (Vec<Real>, Vec<R
         state_cost: &q,
         input_cost: &r,
         gamma: 8.0,
+        adversary_bound: None,
     };
     let cfg = LearnerConfig {
         critic: critic.clone(),

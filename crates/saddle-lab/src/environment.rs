@@ -15,7 +15,8 @@
 //!   worst case, signals, gusts, measurement attacks, faults), or in the two-agent form
 //!   ([`EnvOptions::agent_adversary`]) `u_a` from the caller in SI units in the map's channels
 //!   (4 wrench channels, N and N m, or 6 force/torque channels), plus the scenario's signals;
-//!   the scenario's `adversary.max_norm` bounds it.
+//!   the scenario's `adversary.max_norm` bounds it, and the game's box
+//!   (`controller.adversary_bound`, by default half of `ū` on the actuator map) clamps it.
 //! - **Reward:** `r_k = -(∫ Q(e) + R_s(u_o) dt - γ² ∫ ‖u_a‖² dt)` over the period, the
 //!   integrand of the game's value (eqs 14-16) as the loop books it: `Q` by the trapezoid
 //!   rule, `R_s` and `‖u_a‖²` exact under the zero-order hold. The adversary's reward is its

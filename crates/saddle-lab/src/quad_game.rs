@@ -288,6 +288,38 @@ impl HoverGame {
         Ok(weights(&sol.p))
     }
 
+    /// The largest factor `s <= 1` by which the box of half-widths `h` (the first 12 error
+    /// states) may be scaled so that the GARE saddle point stays inside both players'
+    /// bounds at every point of it: `|(K e)_j| <= ū_j` and `|(L e)_j| <= ā_j` for
+    /// `|e_i| <= s h_i` (`K = R⁻¹BᵀP`, `L = γ⁻²DᵀP`, eqs 20-21 at hover). At a box corner
+    /// `|(K e)_j| = Σ_i |K_ji| h_i`, so `s = min(1, min_j ū_j / Σ_i |K_ji| h_i, …)`.
+    ///
+    /// Inside it the linear saddle point is admissible, so the Bellman equation (eq. 31) at
+    /// a sample there is the unconstrained game's, which the quadratic critic fits: the
+    /// learner's stack samples belong there. Bounds are physical (N, N m) and are put into
+    /// game units with the game's input scale; infinite bounds never bind.
+    pub fn unsaturated_scale(
+        &self,
+        h: &[f64; 12],
+        input_bound: &[f64; 4],
+        adversary_bound: &[f64; 4],
+    ) -> f64 {
+        let scale = &self.settings.input_scale;
+        let reach = |g: &DMatrix<f64>, j: usize| -> f64 {
+            (0..12).map(|i| g[(j, i)].abs() * h[i]).sum::<f64>()
+        };
+        let mut s: f64 = 1.0;
+        for (j, ub) in scale.from_wrench(input_bound).iter().enumerate() {
+            s = s.min(ub / reach(&self.solution.k, j));
+        }
+        if self.settings.adversary == AdversaryMap::Matched {
+            for (j, ab) in scale.from_wrench(adversary_bound).iter().enumerate() {
+                s = s.min(ab / reach(&self.solution.l, j));
+            }
+        }
+        s
+    }
+
     /// Relative error `‖W - W*‖ / ‖W*‖` of critic weights against the GARE weights.
     pub fn critic_rel_error(&self, w: &[f64]) -> f64 {
         rel_error(w, self.critic.as_slice())

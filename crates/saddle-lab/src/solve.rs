@@ -1036,6 +1036,7 @@ fn online(
         state_cost: &q,
         input_cost: &*cost,
         gamma: problem.gamma().unwrap_or(1.0),
+        adversary_bound: None,
     };
     // Without x0 the run starts at 1 in every state (off-trajectory samples do the rest).
     let x0: Vec<f64> = problem

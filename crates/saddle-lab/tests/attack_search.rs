@@ -115,7 +115,7 @@ fn frozen_learned_controller_flies_as_the_continuation_does() {
 #[test]
 fn pulses_cover_every_channel_and_sign_at_the_budgeted_energy() {
     let (period, energy) = (0.002, 0.3);
-    let ps = pulses(4, 20.0, period, energy);
+    let ps = pulses(4, 20.0, period, energy, &[f64::INFINITY; 4]);
     assert_eq!(ps.len(), 4 * 2 * PULSE_DURATIONS.len());
     for (p, rows) in &ps {
         assert_eq!(rows.len(), 10_000);
@@ -134,13 +134,29 @@ fn pulses_cover_every_channel_and_sign_at_the_budgeted_energy() {
     }
 }
 
+/// A paper file in the classical unbounded game (`controller.input_bound = inf`), written
+/// to a file of its own: the attacked flight continues the file it names on disk, whose
+/// `[controller]` must be the same.
+fn unbounded_game(file: &str) -> scenario::Scenario {
+    let inf = toml::Value::Array(vec![toml::Value::Float(f64::INFINITY); 4]);
+    let s = lag_free(file)
+        .with_overrides(&[("controller.input_bound", inf)])
+        .unwrap();
+    let dir = std::env::temp_dir().join(format!("saddle-unbounded-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(file);
+    std::fs::write(&path, toml::to_string(&s.document).unwrap()).unwrap();
+    scenario::load(&path).unwrap()
+}
+
 #[test]
 fn pulse_scan_finds_what_the_sinusoids_miss_on_the_learned_controller() {
-    // The learned controller has no bound on u_o: within the rotors' authority it cancels a
+    // In the classical unbounded game (`input_bound = inf`, so no adversary box either) the
+    // learned controller has no bound on u_o: within the rotors' authority it cancels a
     // smooth attack and its loop is nearly linear, so no sinusoid beats the hover one (gain
     // within 1 % of the linear bound, below γ). A short torque pulse of the same energy
     // exceeds the rotor authority and is not cancelled.
-    let s = lag_free("cmp_learned.toml");
+    let s = unbounded_game("cmp_learned.toml");
     let cfg = AttackConfig {
         budget: 1 + 4 * 2 * PULSE_DURATIONS.len(),
         ..AttackConfig::default()
@@ -174,4 +190,52 @@ fn pulse_scan_finds_what_the_sinusoids_miss_on_the_learned_controller() {
     // The reported rows are the pulse's, and fly to the same flight.
     let again = evaluate(&prep, out.best_rows.clone()).unwrap();
     assert_eq!(again, e);
+}
+
+#[test]
+fn attacks_stay_in_the_games_box_and_count_the_energy_applied() {
+    // With the default bounds the box is half the Bebop 2's authority about hover; every
+    // attack the search flies is clamped into it, the pulses are lengthened to stay in it,
+    // and the applied energy is what the gain divides by.
+    let s = lag_free("cmp_lqr.toml");
+    let cfg = AttackConfig {
+        budget: 1 + 4 * 2 * PULSE_DURATIONS.len(),
+        ..AttackConfig::default()
+    };
+    let a = attacked_scenario(&s, &cfg, &s.origin).unwrap();
+    let prep = Prepared::new(&a).unwrap();
+    let bound = prep.adversary_bound();
+    let authority = s.vehicle.hover_authority();
+    for (b, u) in bound.iter().zip(authority) {
+        assert_eq!(*b, 0.5 * u);
+    }
+    let period = prep.sim().config().control_period;
+    let ps = pulses(4, cfg.window, period, cfg.energy, &bound);
+    for (p, rows) in &ps {
+        assert!(p.amplitude.abs() <= bound[p.channel], "{p:?}");
+        let e: f64 = rows.iter().flatten().map(|v| v * v).sum::<f64>() * period;
+        // Energy E exactly unless the window cut the pulse (then amplitude = the bound).
+        let cut = p.amplitude.abs() == bound[p.channel];
+        assert!(
+            (e - cfg.energy).abs() < 1e-9 || (cut && e < cfg.energy),
+            "{p:?}: {e}"
+        );
+    }
+    // Roll torque: 0.3 / 0.2238² s is 5.99 s, longer than every scanned duration, so one
+    // pulse per sign remains.
+    assert_eq!(ps.iter().filter(|(p, _)| p.channel == 1).count(), 2);
+    // A constant attack far outside the box flies as the box.
+    let outside = evaluate(&prep, vec![vec![10.0, 10.0, -10.0, 10.0]; 500]).unwrap();
+    let inside = evaluate(
+        &prep,
+        vec![vec![bound[0], bound[1], -bound[2], bound[3]]; 500],
+    )
+    .unwrap();
+    assert_eq!(outside, inside);
+    let applied: f64 = bound.iter().map(|b| b * b).sum::<f64>() * 500.0 * period;
+    assert!(
+        (inside.energy - applied).abs() < 1e-9 * applied,
+        "{} {applied}",
+        inside.energy
+    );
 }

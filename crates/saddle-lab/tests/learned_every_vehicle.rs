@@ -55,25 +55,23 @@ fn in_si_units_the_crazyflie_does_not_fly() {
     );
 }
 
-/// Without `controller.input_bound` the operator is unbounded (the quadratic `uᵀRu`, the
-/// rotor clamp alone limiting it); a file's bound is the one flown. The vehicle's authority
-/// about hover (`Vehicle::hover_authority`, ū_T = m ḡ = 4.905 N on the Bebop 2) as the file's
-/// bound keeps the thrust deviation of the climb from the origin within it plus the
-/// exploration signal's 0.02 N (first 10 s): measured 4.891 N, against 15.81 N without a
-/// bound.
+/// Without `controller.input_bound` the operator's bound is the vehicle's authority about
+/// hover (`Vehicle::hover_authority`, ū_T = m ḡ = 4.905 N on the Bebop 2): the thrust
+/// deviation of the climb from the origin stays within it plus the exploration signal's
+/// 0.02 N (first 10 s). `input_bound = [inf, inf, inf, inf]` is the unbounded operator of
+/// the classical game, which asks for more (measured 4.891 N against 15.81 N).
 #[test]
-fn a_file_input_bound_is_flown_and_the_default_is_unbounded() {
+fn the_default_input_bound_is_the_vehicles_authority_and_inf_is_unbounded() {
     let short = |s: scenario::Scenario| s.with_duration(3.0).unwrap();
     let default = short(mission("bebop2", "\"vehicle\""));
     assert_eq!(default.controller.input_bound, None);
     let authority = default.vehicle.hover_authority();
-    let own = default
+    let unbounded = default
         .with_overrides(&[(
             "controller.input_bound",
-            toml::Value::Array(authority.iter().map(|b| toml::Value::Float(*b)).collect()),
+            toml::Value::Array(vec![toml::Value::Float(f64::INFINITY); 4]),
         )])
         .unwrap();
-    assert_eq!(own.controller.input_bound, Some(authority));
     let largest_thrust_deviation = |s: &scenario::Scenario| {
         let f = fly::fly(s, None).unwrap();
         assert!(!f.metrics.diverged, "{:?}", f.result.status);
@@ -85,7 +83,7 @@ fn a_file_input_bound_is_flown_and_the_default_is_unbounded() {
             .fold(0.0_f64, f64::max)
     };
     let d = largest_thrust_deviation(&default);
-    let o = largest_thrust_deviation(&own);
-    assert!(d > authority[0] + 0.02, "default {d}");
-    assert!(o <= authority[0] + 0.02, "own {o}");
+    let u = largest_thrust_deviation(&unbounded);
+    assert!(d <= authority[0] + 0.02, "default {d}");
+    assert!(u > authority[0] + 0.02, "unbounded {u}");
 }

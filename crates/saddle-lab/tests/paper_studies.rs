@@ -258,6 +258,7 @@ impl Backend for Synthetic {
             vehicle: "synthetic".into(),
             tilt_limit_deg: 40.0,
             u_bar: None,
+            adversary_bound: None,
             tilt_mechanism: "none".into(),
             gamma: 4.0,
             learning_rates: [10.0, 2.0, 2.0],

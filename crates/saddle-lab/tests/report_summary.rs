@@ -29,6 +29,7 @@ fn settings() -> Settings {
         vehicle: "bebop2".into(),
         tilt_limit_deg: 40.0,
         u_bar: Some([4.0, 0.3, 0.3, 0.1]),
+        adversary_bound: Some([2.0, 0.15, 0.15, 0.05]),
         tilt_mechanism: "error clip".into(),
         gamma: 4.0,
         learning_rates: [10.0, 2.0, 2.0],

@@ -525,6 +525,31 @@ fn paper_keys_name_the_field() {
         ErrorKind::Invalid,
         "> 0",
     );
+    check(
+        "[controller]\nadversary_bound = [1.0, -0.1, 1.0, 1.0]",
+        "controller.adversary_bound[1]",
+        ErrorKind::Invalid,
+        "> 0",
+    );
+    check(
+        "[controller]\ninput_bound = [1.0, 1.0, nan, 1.0]",
+        "controller.input_bound[2]",
+        ErrorKind::Invalid,
+        "> 0",
+    );
+    check(
+        "[controller]\nadversary_bound = [1.0, 1.0, 1.0, 1.0]\n[adversary]\nmap = \"force_torque\"",
+        "controller.adversary_bound",
+        ErrorKind::Invalid,
+        "force_torque",
+    );
+    // `inf` leaves a channel unbounded (the classical game's).
+    let open = scenario::parse(
+        &doc("[controller]\ninput_bound = [inf, inf, inf, inf]\nadversary_bound = [inf, 1.0, inf, inf]"),
+        "ok.toml",
+    )
+    .unwrap();
+    assert_eq!(open.controller.input_bound, Some([f64::INFINITY; 4]));
     // The preset's learner is the base the file's learner keys are checked against: the
     // paper-literal preset has no off-trajectory sampler, so a count alone is incomplete.
     check(

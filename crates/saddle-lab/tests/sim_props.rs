@@ -1,6 +1,6 @@
 //! Invariants of the loop over random valid perturbation settings: no panic, a status, log
-//! times on the sample grid, running integrals non-negative and non-decreasing, and
-//! bit-identical reruns.
+//! times on the sample grid, running integrals non-negative and non-decreasing, the applied
+//! adversary inside its box, and bit-identical reruns.
 
 mod common;
 
@@ -52,6 +52,13 @@ fn perturb() -> impl Strategy<Value = (PerturbConfig, u64)> {
                         },
                     ],
                     max_norm,
+                    // The box only on the actuator map (the loop refuses it on the other).
+                    channel_bound: (!force_torque && amp > 1.0).then_some([
+                        0.5 * amp,
+                        0.01,
+                        0.01,
+                        0.005,
+                    ]),
                     gust: gust.then(DrydenConfig::default),
                     measurement: MeasurementConfig {
                         noise: GroupLevels {
@@ -83,6 +90,7 @@ proptest! {
 
     #[test]
     fn runs_are_well_formed_and_reproducible((p, seed) in perturb()) {
+        let p_bound = p.channel_bound;
         let cfg = SimConfig { duration: 0.3, seed, perturb: p, ..SimConfig::default() };
         prop_assert!(cfg.validate().is_ok());
         let sim = hover_sim(cfg);
@@ -98,6 +106,11 @@ proptest! {
             }
             prop_assert!(row.t > last.0);
             prop_assert!(row.cost_integral >= last.1 && row.ua_energy >= last.2);
+            if let Some(b) = &p_bound {
+                for (v, bj) in row.u_a.iter().zip(b) {
+                    prop_assert!(v.abs() <= *bj, "u_a {v} outside the box {bj}");
+                }
+            }
             last = (row.t, row.cost_integral, row.ua_energy);
         }
         match &r.status {

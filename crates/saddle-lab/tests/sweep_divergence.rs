@@ -9,6 +9,8 @@ use saddle_lab::sweep::{
 /// Three hover runs; the middle one is deliberately unstable: a 40 N step on the thrust
 /// channel from 0.5 s (about 8 g on a 0.5 kg Bebop 2) drives the position error past the
 /// 3 m divergence bound within a second, whatever the controller does with its 4 rotors.
+/// The adversary box is opened (`adversary_bound = inf`): the default would clamp the step
+/// to half the rotors' authority, which the controller rejects.
 const SWEEP: &str = r#"
 schema_version = 1
 name = "div"
@@ -17,6 +19,7 @@ kind = "hover"
 position = [0.0, 0.0, -1.0]
 [controller]
 kind = "hinf"
+adversary_bound = [inf, inf, inf, inf]
 [adversary]
 kind = "none"
 [plant]

@@ -39,7 +39,7 @@ pub(crate) fn tr_mul(mat: &[Real], n: usize, cols: usize, v: &[Real], out: &mut 
 }
 
 /// The greedy pair (20)-(21) of critic-like weights: `u = -sat(½R⁻¹gᵀ∇φᵀw_u)`,
-/// `d = (1/2γ²) kᵀ∇φᵀw_d`. Needs `sc.g`, `sc.k` evaluated at `x`. With one weight vector
+/// `d = (1/2γ²) kᵀ∇φᵀw_d`, clamped into the adversary's box if the game has one. Needs `sc.g`, `sc.k` evaluated at `x`. With one weight vector
 /// and a matched adversary ([`DynSystem::adversary_matched`](crate::system::DynSystem),
 /// `k = g`) `kᵀ∇V` is `gᵀ∇V`, already formed for `u`.
 #[allow(clippy::too_many_arguments)]
@@ -69,6 +69,7 @@ pub(crate) fn greedy(
         for (di, ci) in d.iter_mut().zip(&sc.c[..p]) {
             *di = kg * ci;
         }
+        pb.clamp_adversary(d);
     }
 }
 
@@ -105,6 +106,7 @@ pub(crate) fn policy(
             linear(y.wu, x, u);
             pb.input_cost.make_admissible(u);
             linear(y.wd, x, d);
+            pb.clamp_adversary(d);
         }
     }
 }

@@ -45,7 +45,9 @@
 //! let basis = QuadraticBasis::new(2);
 //! let q = |x: &[f64]| x[0] * x[0] + x[1] * x[1];
 //! let r = QuadraticInput::scalar(1, 1.0).unwrap();
-//! let pb = Problem { system: &Plant, basis: &basis, state_cost: &q, input_cost: &r, gamma: 1.0 };
+//! let pb = Problem {
+//!     system: &Plant, basis: &basis, state_cost: &q, input_cost: &r, gamma: 1.0, adversary_bound: None,
+//! };
 //! let mut driver = LearnerDriver::new(pb, LearnerConfig::default(), &[1.0, 1.0]).unwrap();
 //! let (dt, mut u) = (0.005, [0.0]);
 //! for k in 0..3000 {

@@ -78,7 +78,9 @@
 //! let basis = QuadraticBasis::new(1);
 //! let (q, r) = (QuadraticState(one), QuadraticInput::scalar(1, 1.0).unwrap());
 //! let gamma = 2.0;
-//! let pb = Problem { system: &sys, basis: &basis, state_cost: &q, input_cost: &r, gamma };
+//! let pb = Problem {
+//!     system: &sys, basis: &basis, state_cost: &q, input_cost: &r, gamma, adversary_bound: None,
+//! };
 //! let report = OnlineRun::new(pb, LearnerConfig::default(), &[1.0]).unwrap().run();
 //! // GARE 2p + 1 - p²(1 - 1/γ²) = 0  =>  p = (1 + sqrt(1 + (1 - 1/γ²))) / (1 - 1/γ²).
 //! let s = 1.0 - 1.0 / (gamma * gamma);

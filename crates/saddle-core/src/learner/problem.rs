@@ -168,6 +168,14 @@ pub struct Problem<'a> {
     pub input_cost: &'a (dyn InputCost + Sync),
     /// Attenuation level `γ` (only used when the system has adversary inputs).
     pub gamma: Real,
+    /// The adversary's admissible box `|d_j| <= d̄_j` (`p` entries, each `> 0`, `INFINITY`
+    /// for an unbounded channel); `None`: unbounded, the classical game. An attack through
+    /// the operator's own actuators cannot exceed their authority, and an unbounded
+    /// adversary overpowers a saturated operator, so a game with input bounds `ū` needs
+    /// one to stay well posed. The penalty stays `γ²|d|²`; the maximiser of the separable
+    /// concave Hamiltonian over the box is the clamp of eq. (21)'s
+    /// `(1/2γ²) kᵀ∇V` ([`Problem::clamp_adversary`]).
+    pub adversary_bound: Option<&'a [Real]>,
 }
 
 impl Problem<'_> {
@@ -182,7 +190,25 @@ impl Problem<'_> {
         if self.system.p() > 0 {
             check::positive("gamma", self.gamma)?;
         }
+        if let Some(b) = self.adversary_bound {
+            check::dimension("adversary_bound.len", b.len(), self.system.p())?;
+            for (i, v) in b.iter().enumerate() {
+                check::positive_bound(&alloc::format!("adversary_bound[{i}]"), *v)?;
+            }
+        }
         Ok(())
+    }
+
+    /// Clamps an adversary input into the admissible box: with `d = (1/2γ²) kᵀ∇V`
+    /// unconstrained, `clamp(d, ±d̄)` maximises `(kᵀ∇V)ᵀd - γ²|d|²` over the box, channel
+    /// by channel (eq. 21 with the box constraint). No bound: unchanged.
+    #[inline]
+    pub fn clamp_adversary(&self, d: &mut [Real]) {
+        if let Some(b) = self.adversary_bound {
+            for (di, bi) in d.iter_mut().zip(b) {
+                *di = di.clamp(-bi, *bi);
+            }
+        }
     }
 
     /// `1/(2γ²)` of eq. (21), zero for a single-player problem.

@@ -69,6 +69,7 @@ impl Bench {
             state_cost: self.q.as_ref(),
             input_cost: &self.r,
             gamma: self.gamma,
+            adversary_bound: None,
         }
     }
     pub fn rel_err(&self, w: &[Real]) -> Real {

@@ -168,8 +168,24 @@ pub struct Evaluation {
     pub diverged_at_s: Option<f64>,
 }
 
-/// Flies the attack `rows` (one per control period from `t = 0`) on `prepared`.
-pub fn evaluate(prepared: &Prepared, rows: Vec<Vec<f64>>) -> Result<Evaluation, FlyError> {
+/// Clamps each sample of an attack into the game's admissible box
+/// ([`Prepared::adversary_bound`]): the attenuation claim (eq. 62) is made for the
+/// adversaries the game admits, so the search looks for the worst among them. The energy
+/// that counts is what is applied after the clamp. Channels beyond the box's four (the
+/// force/torque map, unbounded) are left as they are.
+pub fn admissible(prepared: &Prepared, rows: &mut [Vec<f64>]) {
+    let bound = prepared.adversary_bound();
+    for row in rows {
+        for (v, b) in row.iter_mut().zip(bound) {
+            *v = v.clamp(-b, b);
+        }
+    }
+}
+
+/// Flies the attack `rows` (one per control period from `t = 0`) on `prepared`, clamped
+/// into the admissible box first ([`admissible`]).
+pub fn evaluate(prepared: &Prepared, mut rows: Vec<Vec<f64>>) -> Result<Evaluation, FlyError> {
+    admissible(prepared, &mut rows);
     let period = prepared.sim().config().control_period;
     let r = prepared.fly(vec![Signal::PiecewiseConstant {
         period,
@@ -253,28 +269,43 @@ pub struct Pulse {
     pub sign: f64,
     /// Duration `d` (s), a whole number of control periods.
     pub duration: f64,
-    /// Its value `±√(E/d)`.
+    /// Its value `±√(E/d)`, or `±b` where the window cut an admissible pulse short.
     pub amplitude: f64,
 }
 
-/// The pulse scan of `channels` channels at energy `energy`: every channel, both signs,
-/// [`PULSE_DURATIONS`] (rounded to whole control periods, at least one), in that order;
-/// each pulse's rows have energy `Σ Δ|u_k|² = E` exactly up to rounding.
+/// The pulse scan of `channels` channels at energy `energy` inside the admissible box
+/// `bound` (one entry per channel, `INFINITY` for none; missing entries are unbounded):
+/// every channel, both signs, [`PULSE_DURATIONS`] (rounded to whole control periods, at
+/// least one), in that order. A duration too short for the box at energy `E` is lengthened
+/// to the shortest admissible one, `E / b²` rounded up to whole periods (at most the rest
+/// of the window, where the pulse then carries less than `E`), and a duration met twice on
+/// a channel and sign is flown once. Each pulse's rows have energy `Σ Δ|u_k|² = E` up to
+/// rounding, unless the window cut it.
 pub fn pulses(
     channels: usize,
     window: f64,
     period: f64,
     energy: f64,
+    bound: &[f64],
 ) -> Vec<(Pulse, Vec<Vec<f64>>)> {
     let n = (window / period).round() as usize;
     let first = ((0.1 * window) / period).round() as usize;
+    let room = n.saturating_sub(first).max(1);
     let mut out = Vec::new();
     for channel in 0..channels {
+        let b = bound.get(channel).copied().unwrap_or(f64::INFINITY);
+        // The fewest periods whose pulse of energy E stays within |u| <= b.
+        let shortest = (energy / (b * b * period)).ceil();
         for sign in [1.0, -1.0] {
+            let mut flown: Vec<usize> = Vec::new();
             for d in PULSE_DURATIONS {
-                let k = ((d / period).round() as usize).clamp(1, n.saturating_sub(first).max(1));
+                let k = ((d / period).round().max(shortest) as usize).clamp(1, room);
+                if flown.contains(&k) {
+                    continue;
+                }
+                flown.push(k);
                 let duration = k as f64 * period;
-                let amplitude = sign * (energy / duration).sqrt();
+                let amplitude = sign * (energy / duration).sqrt().min(b);
                 let mut rows = vec![vec![0.0; channels]; n.max(first + k)];
                 for row in &mut rows[first..first + k] {
                     row[channel] = amplitude;
@@ -348,7 +379,13 @@ pub fn search(
     let mut scanned = 0;
     let mut pulse: Option<(Pulse, Evaluation, Vec<Vec<f64>>)> = None;
     if cfg.pulse_scan {
-        let mut ps = pulses(channels, cfg.window, par.period, cfg.energy);
+        let mut ps = pulses(
+            channels,
+            cfg.window,
+            par.period,
+            cfg.energy,
+            &prepared.adversary_bound(),
+        );
         ps.truncate(cfg.budget.saturating_sub(1));
         let evals: Vec<Result<Evaluation, FlyError>> = ps
             .par_iter()
@@ -408,13 +445,14 @@ pub fn search(
     }
     let sinusoid_best = best.2;
     // The pulse wins only if strictly better (ties keep the sinusoid).
-    let (best, best_rows) = match &pulse {
+    let (best, mut best_rows) = match &pulse {
         Some((_, e, rows)) if objective(&Some(e.clone())) < best.0 => (e.clone(), rows.clone()),
         _ => (
             sinusoid_best.clone(),
             par.samples(&best.1).expect("the best has energy"),
         ),
     };
+    admissible(prepared, &mut best_rows);
     Ok(AttackOutcome {
         config: *cfg,
         linear: linear.map(LinearBound::from),

@@ -73,10 +73,12 @@ impl Backend for ScenarioBackend {
             None => Default::default(),
         };
         let learner = preset_settings(LearnedPreset::PolicyIteration, None).learner;
+        let bounds = main.map(|r| crate::scenario::fly::resolved_bounds(&r.scenario));
         Settings {
             vehicle: "Parrot Bebop 2 (BebopS parameters), drag and motor lag on".into(),
             tilt_limit_deg: c.tilt_limit_deg,
-            u_bar: c.input_bound,
+            u_bar: bounds.map(|b| b.0),
+            adversary_bound: bounds.map(|b| b.1),
             tilt_mechanism: format!(
                 "learned: error fed to the policy clipped to {:?} (horizontal position, vertical, \
                  horizontal velocity, vertical velocity); baselines: thrust-vector cap at the tilt limit",

@@ -7,7 +7,8 @@
 //!   GARE `u_a = γ⁻² kᵀ P e` (eq. 21 with `C = eᵀPe`), or none ([`adversary`]);
 //! - **exogenous signals** added to `u_a` in the same channels: sinusoids, steps, a decaying
 //!   sinusoid (finite energy, for the attenuation test), band-limited noise ([`signals`]);
-//!   `u_a` is then clipped to [`PerturbConfig::max_norm`];
+//!   `u_a` is then clipped to [`PerturbConfig::max_norm`] and into
+//!   [`PerturbConfig::channel_bound`];
 //! - **Dryden turbulence** gusts acting as forces through the vehicle's drag ([`dryden`]);
 //! - **measurement attacks** on what the controller sees: noise per state group, bias,
 //!   spoofing ramps, dropouts that hold the last value ([`measurement`]);
@@ -52,6 +53,12 @@ pub struct PerturbConfig {
     /// Overall bound on `‖u_a‖` (adversary plus signals); a larger one is scaled down to it.
     /// Default `None` (unbounded).
     pub max_norm: Option<f64>,
+    /// The game's admissible box on the actuator map's `u_a` (adversary plus signals),
+    /// `|u_a,j| <= b_j` on `[T, τ_φ, τ_θ, τ_ψ]` (N, N m), applied after
+    /// [`PerturbConfig::max_norm`]: an attack through the rotors cannot exceed their
+    /// authority, and the attenuation claim (eq. 62) is made for the adversaries the game
+    /// admits. Default `None` (unbounded); not with the force/torque map.
+    pub channel_bound: Option<[f64; 4]>,
     /// Dryden turbulence. Default none.
     pub gust: Option<DrydenConfig>,
     /// Attacks on the measured state. Default none.
@@ -117,6 +124,17 @@ impl PerturbConfig {
         }
         if let Some(b) = self.max_norm {
             saddle_core::check::positive("perturb.max_norm", b)?;
+        }
+        if let Some(b) = &self.channel_bound {
+            if self.map != AdversaryMap::Matched {
+                return Err(FieldError::invalid(
+                    "perturb.channel_bound",
+                    "bounds the actuator map's channels; the force/torque map acts beside the rotors",
+                ));
+            }
+            for (i, v) in b.iter().enumerate() {
+                saddle_core::check::positive_bound(&format!("perturb.channel_bound[{i}]"), *v)?;
+            }
         }
         if let Some(g) = &self.gust {
             g.validate("perturb.gust")?;

@@ -520,18 +520,23 @@ pub fn render_report(summary: &Summary, studies: &[StudyInfo], figures: &[Writte
         "| tilt limit (\\|θ\\|, \\|φ\\|) | {}° |",
         s.tilt_limit_deg
     );
-    match s.u_bar {
-        Some(u) => {
-            let _ = writeln!(
-                md,
-                "| operator bounds ū = [T, τ_φ, τ_θ, τ_ψ] around u_d (eq. 16) | [{:.4} N, {:.4} N m, {:.4} N m, {:.4} N m] |",
-                u[0], u[1], u[2], u[3]
-            );
-        }
-        None => {
-            let _ = writeln!(md, "| operator bounds ū around u_d | none (quadratic R) |");
-        }
-    }
+    let bound = |b: Option<[f64; 4]>, none: &str| match b {
+        Some(u) if u.iter().any(|v| v.is_finite()) => format!(
+            "[{:.4} N, {:.4} N m, {:.4} N m, {:.4} N m]",
+            u[0], u[1], u[2], u[3]
+        ),
+        _ => none.to_string(),
+    };
+    let _ = writeln!(
+        md,
+        "| learned operator bounds ū = [T, τ_φ, τ_θ, τ_ψ] around u_d (eq. 16) | {} |",
+        bound(s.u_bar, "none (quadratic R)")
+    );
+    let _ = writeln!(
+        md,
+        "| adversary's admissible box (every applied u_a) | {} |",
+        bound(s.adversary_bound, "none")
+    );
     let _ = writeln!(md, "| tilt-limit mechanism | {} |", s.tilt_mechanism);
     let _ = writeln!(md, "| γ | {} |", s.gamma);
     let _ = writeln!(

@@ -197,9 +197,13 @@ pub struct Settings {
     pub vehicle: String,
     /// Tilt limit on |θ| and |φ|, degrees.
     pub tilt_limit_deg: f64,
-    /// Operator bounds `ū` per channel `[T (N), τ_φ, τ_θ, τ_ψ (N m)]` around `u_d` (eq. 16);
-    /// `None`: unbounded (quadratic `R`), the tilt held by `tilt_mechanism`.
+    /// The learned controller's operator bounds `ū` per channel `[T (N), τ_φ, τ_θ, τ_ψ (N m)]`
+    /// around `u_d` (eq. 16; the vehicle's authority unless the file sets them); `None`: no
+    /// main run to read them from.
     pub u_bar: Option<[f64; 4]>,
+    /// The game's admissible box for the adversary, same channels (the learned adversary is
+    /// clamped into it, and the loop clamps every applied `u_a`).
+    pub adversary_bound: Option<[f64; 4]>,
     /// How the tilt limit is enforced.
     pub tilt_mechanism: String,
     /// Attenuation level γ.

@@ -10,7 +10,8 @@
 use std::path::{Path, PathBuf};
 
 use saddle_quad::controllers::learned::{
-    LearnedController, LearnedGame, LearnedSettings, Learning, StackDiagnostics, ERROR_CLIP,
+    LearnedController, LearnedGame, LearnedSettings, Learning, StackDiagnostics, ADVERSARY_SHARE,
+    ERROR_CLIP, SAMPLE_BOX,
 };
 use saddle_quad::controllers::se3::{Se3Controller, Se3Gains};
 use saddle_quad::dynamics::Plant;
@@ -423,6 +424,12 @@ struct Built {
     integral_game: Option<HoverGame>,
     game_map: AdversaryMap,
     input_scale: InputScale,
+    /// The operator's bounds `ū` (N, N m): `controller.input_bound`, else the model
+    /// vehicle's authority about hover ([`resolved_bounds`]).
+    input_bound: [f64; 4],
+    /// The learned adversary's box: `controller.adversary_bound`, else
+    /// [`ADVERSARY_SHARE`]` · ū` for the matched map (unbounded otherwise).
+    adversary_bound: [f64; 4],
     q: nalgebra::DMatrix<f64>,
     r: nalgebra::DMatrix<f64>,
     yaw: f64,
@@ -515,8 +522,12 @@ fn build(s: &Scenario, log_dir: Option<&Path>) -> Result<Built, FlyError> {
         .map(|settings| HoverGame::new(&plant, settings))
         .transpose()
         .map_err(|e| failed(o, "hover game", e))?;
+    let (input_bound, adversary_bound) = resolved_bounds(s);
     let mut config = s.sim.clone();
     config.cost.input_scale = input_scale.0;
+    if adversary_bound.iter().any(|b| b.is_finite()) {
+        config.perturb.channel_bound = Some(adversary_bound);
+    }
     if let Some(g) = &game {
         if s.adversary.kind == super::AdversaryChoice::WorstCaseGare {
             let p = g.p();
@@ -546,11 +557,42 @@ fn build(s: &Scenario, log_dir: Option<&Path>) -> Result<Built, FlyError> {
         integral_game,
         game_map,
         input_scale,
+        input_bound,
+        adversary_bound,
         q,
         r,
         yaw,
         log_path,
     })
+}
+
+/// The share of each player's bound that the hover saddle point may ask for at the corners
+/// of the learner's sample box ([`HoverGame::unsaturated_scale`]). Below one, because the
+/// policies the learner evaluates on its way are not the answer: the warm start (the CARE
+/// with `R` ×10) asks for 2.0-2.7 times the torque bounds at the full box's corners, the
+/// GARE at γ = 4 for 0.65-0.86 of them. Measured on the main mission with the vehicle's
+/// bounds: at one, every target was rejected at γ = 1.5 and 1.05 (the quadratic fits of
+/// saturated samples are indefinite); at one half, all five γ of the γ study learn.
+const SAMPLE_BOUND_FRACTION: f64 = 0.5;
+
+/// The operator's bounds `ū` and the learned adversary's box of scenario `s`, in physical
+/// units (N, N m).
+///
+/// `ū` is `controller.input_bound`, else the model vehicle's symmetric authority about hover
+/// ([`saddle_quad::vehicle::Vehicle::hover_authority`]: the rotor limits through the
+/// mixer), so the saturation of eq. (16) is the vehicle's own. The adversary's box is
+/// `controller.adversary_bound`, else [`ADVERSARY_SHARE`]` · ū` on the matched map (an
+/// attack through the same rotors), and unbounded on the force/torque map, which acts
+/// beside the rotors. `input_bound = [inf, inf, inf, inf]` gives the classical unbounded
+/// game of the GARE.
+pub(crate) fn resolved_bounds(s: &Scenario) -> ([f64; 4], [f64; 4]) {
+    let c = &s.controller;
+    let input_bound = c.input_bound.unwrap_or_else(|| s.vehicle.hover_authority());
+    let adversary_bound = c.adversary_bound.unwrap_or_else(|| match s.adversary.map {
+        AdversaryMap::Matched => input_bound.map(|b| ADVERSARY_SHARE * b),
+        AdversaryMap::ForceTorque => [f64::INFINITY; 4],
+    });
+    (input_bound, adversary_bound)
 }
 
 impl Built {
@@ -593,6 +635,22 @@ fn learned_settings(s: &Scenario, b: &Built) -> Result<LearnedSettings, FlyError
     };
     let mut settings = preset_settings(c.preset, warm);
     settings.learner.seed = s.seed;
+    // The stack's samples where the saddle point is unsaturated (`unsaturated_scale`): the
+    // trajectory box, and the off-trajectory box unless the file gives its own.
+    let hover = b.game.as_ref().unwrap_or(game);
+    let box_scale = hover.unsaturated_scale(
+        &SAMPLE_BOX,
+        &b.input_bound.map(|u| SAMPLE_BOUND_FRACTION * u),
+        &b.adversary_bound.map(|a| SAMPLE_BOUND_FRACTION * a),
+    );
+    for h in settings.sample_box.iter_mut() {
+        *h *= box_scale;
+    }
+    if let Some(off) = settings.learner.stack.off_trajectory.as_mut() {
+        for h in off.half_width.iter_mut() {
+            *h *= box_scale;
+        }
+    }
     if let Some(t) = &c.learner {
         settings.learner = learner_config(&settings.learner, t, o)?;
     }
@@ -602,9 +660,8 @@ fn learned_settings(s: &Scenario, b: &Built) -> Result<LearnedSettings, FlyError
     let rd = b.r.diagonal();
     settings.r = [rd[0], rd[1], rd[2], rd[3]];
     settings.input_scale = b.input_scale;
-    if let Some(ub) = c.input_bound {
-        settings.input_bound = ub;
-    }
+    settings.input_bound = b.input_bound;
+    settings.adversary_bound = b.adversary_bound;
     if let Some(i) = &c.integral {
         settings = settings.with_integral(i.action());
     }
@@ -944,6 +1001,14 @@ impl Prepared {
     /// The simulation as the scenario configures it.
     pub fn sim(&self) -> &Sim<AnyReference> {
         &self.built.sim
+    }
+
+    /// The game's admissible box for the adversary on the actuator channels `[T, τ]`
+    /// (N, N m; [`resolved_bounds`]), the same for every controller of a scenario: what an
+    /// attack through the rotors can apply, and where the game's attenuation claim holds.
+    /// Unbounded (`INFINITY`) on the force/torque map or when `ū` is.
+    pub fn adversary_bound(&self) -> [f64; 4] {
+        self.built.adversary_bound
     }
 
     /// Flies the run once with `signals` in place of the scenario's exogenous signals.

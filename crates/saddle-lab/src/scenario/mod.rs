@@ -371,11 +371,24 @@ fn sim_config(
             Some(NormBound::Value(v)) => Some(v),
             Some(NormBound::ErrorClip) | None => None,
         },
+        // The game's box needs the vehicle; it is set when the run is built (`fly::build`).
+        channel_bound: None,
         gust: perturbations.gust.clone(),
         measurement: perturbations.measurement.clone(),
         faults: perturbations.faults.clone(),
         disturbance: perturbations.disturbance,
     };
+    if adversary.map == crate::perturb::AdversaryMap::ForceTorque
+        && controller
+            .adversary_bound
+            .is_some_and(|b| b.iter().any(|v| v.is_finite()))
+    {
+        return Err(ScenarioError::invalid(
+            origin,
+            "controller.adversary_bound",
+            "bounds the actuator map's channels [T, τ]; adversary.map = \"force_torque\" acts beside the rotors",
+        ));
+    }
     sim.validate().map_err(|e| sim_error(e, origin))?;
     if controller.tilt_limit_deg.to_radians() >= sim.divergence.tilt {
         // The controller may then command a tilt at which the loop already declares the
@@ -507,11 +520,12 @@ pub fn sim_error(e: SimError, origin: &str) -> ScenarioError {
     match e {
         SimError::Config(FieldError { field, problem }) => {
             let problem = problem.to_string();
-            const HOMES: [(&str, &str); 13] = [
+            const HOMES: [(&str, &str); 14] = [
                 ("perturb.adversary", "adversary"),
                 ("perturb.map", "adversary.map"),
                 ("perturb.signals", "adversary.signals"),
                 ("perturb.max_norm", "adversary.max_norm"),
+                ("perturb.channel_bound", "controller.adversary_bound"),
                 ("perturb.measurement", "perturbations.measurement"),
                 ("perturb.gust", "perturbations.gust"),
                 ("perturb.faults", "perturbations.faults"),

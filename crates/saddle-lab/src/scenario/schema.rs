@@ -27,6 +27,13 @@ pub(crate) fn positive(origin: &str, field: &str, v: f64) -> Result<(), Scenario
         .map_err(|e| ScenarioError::field(origin, e))
 }
 
+/// Checks that `v > 0`, `+inf` included (a channel left unbounded), naming `field`.
+fn positive_bound(origin: &str, field: &str, v: f64) -> Result<(), ScenarioError> {
+    check::positive_bound(field, v)
+        .map(drop)
+        .map_err(|e| ScenarioError::field(origin, e))
+}
+
 fn finite_all(origin: &str, field: &str, v: &[f64]) -> Result<(), ScenarioError> {
     check::finite_all(field, v).map_err(|e| ScenarioError::field(origin, e))
 }
@@ -457,11 +464,19 @@ pub struct ControllerSpec {
     /// Largest commanded tilt |φ|, |θ| (degrees), in (0, 90). Default 40.
     pub tilt_limit_deg: f64,
     /// Saturation bounds ū on the deviation `u_o` per channel `[T, τ_φ, τ_θ, τ_ψ]` (N, N m),
-    /// each `> 0` (eq. 16, for the learned controller and the run's cost `R_s`); absent: an
-    /// unbounded operator (the quadratic `uᵀRu`), the plant's rotor clamp alone limiting it.
-    /// `saddle_quad::vehicle::Vehicle::hover_authority` gives the rotors' symmetric authority
-    /// about hover (DESIGN.md §10 on why it is not the default).
+    /// each `> 0` (eq. 16, for the learned controller and the run's cost `R_s`; `inf` leaves
+    /// a channel unbounded, with the quadratic `uᵀRu`). Absent: the vehicle's own rotor
+    /// authority about hover (`saddle_quad::vehicle::Vehicle::hover_authority`, the rotor
+    /// limits through the mixer). `[inf, inf, inf, inf]` is the classical unbounded game.
     pub input_bound: Option<[f64; 4]>,
+    /// The game's admissible box for the adversary, `|u_a,j| <= b_j` on
+    /// `[T, τ_φ, τ_θ, τ_ψ]` (N, N m), each `> 0` (`inf` for an unbounded channel): the
+    /// learned worst case (eq. 21) is clamped into it in the game the learner solves, and
+    /// everything the actuator map applies (adversary plus `[adversary] signals`) is clamped
+    /// into it in the loop, for every controller (`perturb.channel_bound`). Absent: half of
+    /// `ū` on the actuator map (`scenario::fly::resolved_bounds`), none on the force/torque
+    /// map.
+    pub adversary_bound: Option<[f64; 4]>,
     /// Learner settings for `kind = "learned"` (`saddle_core::learner::LearnerOverrides`:
     /// the `LearnerConfig` keys, the same as a problem file's `[online]`), laid over the
     /// preset's.
@@ -751,6 +766,7 @@ impl Default for ControllerSpec {
             input_scale: InputUnits::Vehicle,
             tilt_limit_deg: 40.0,
             input_bound: None,
+            adversary_bound: None,
             learner: None,
             preset: LearnedPreset::PolicyIteration,
             after: None,
@@ -778,7 +794,12 @@ impl ControllerSpec {
         }
         if let Some(b) = &self.input_bound {
             for (i, x) in b.iter().enumerate() {
-                positive(origin, &format!("controller.input_bound[{i}]"), *x)?;
+                positive_bound(origin, &format!("controller.input_bound[{i}]"), *x)?;
+            }
+        }
+        if let Some(b) = &self.adversary_bound {
+            for (i, x) in b.iter().enumerate() {
+                positive_bound(origin, &format!("controller.adversary_bound[{i}]"), *x)?;
             }
         }
         if let InputUnits::Scale(v) = &self.input_scale {

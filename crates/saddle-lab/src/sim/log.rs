@@ -13,7 +13,7 @@
 //! | `u_T u_tau_phi u_tau_theta u_tau_psi` | controller command `u` (N, N m) |
 //! | `ud_T ... ud_tau_psi` | feed-forward `u_d` (eq. 11) |
 //! | `uo_T ... uo_tau_psi` | operator deviation `u_o = u - u_d` (eq. 13) |
-//! | `ua_1 ... ua_6` | applied adversary `u_a` in the map's channels (actuator: 1-4 = `[T, τ]`, 5-6 = 0; force/torque: `[F (N, NED); τ (N m, body)]`), signals included, after the `max_norm` clip and before the rotor limits |
+//! | `ua_1 ... ua_6` | applied adversary `u_a` in the map's channels (actuator: 1-4 = `[T, τ]`, 5-6 = 0; force/torque: `[F (N, NED); τ (N m, body)]`), signals included, after the `max_norm` clip and the `channel_bound` box, before the rotor limits |
 //! | `thrust_1 ... thrust_4` | rotor thrusts at the sample (N), after limits, lag and faults |
 //! | `tilt_deg` | tilt `acos(cos θ cos φ)` (deg) |
 //! | `value` | controller's value estimate `V̂(e)` (eq. 30), empty if it has none |

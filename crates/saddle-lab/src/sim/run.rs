@@ -422,6 +422,11 @@ impl<'o, W: Stopwatch> Flight<'o, W> {
                 ua *= b / nrm;
             }
         }
+        if let Some(b) = &pcfg.channel_bound {
+            for (v, bj) in ua.iter_mut().zip(b) {
+                *v = v.clamp(-bj, *bj);
+            }
+        }
         let ua: AdversaryVector = ua;
         let (u_cmd, mut dist) = map.apply(&ua, &out.u, mass);
         if let Some(c) = &pcfg.disturbance {

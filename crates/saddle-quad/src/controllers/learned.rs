@@ -209,6 +209,13 @@ pub struct LearnedSettings {
     /// `R_s`, applied to `ũ_o` as `ū / S`); `INFINITY` is unbounded (quadratic `uᵀRu`, the
     /// GARE's cost). Default: all unbounded.
     pub input_bound: [Real; 4],
+    /// The adversary's admissible box on the physical `u_a` of the actuator map (N, N m;
+    /// [`Problem::adversary_bound`]): its worst case is clamped into `|u_a,j| <= b_j`. An
+    /// attack through the rotors cannot exceed their authority, and with the operator
+    /// bounded by `ū` an unbounded adversary overpowers it wherever `γ⁻²kᵀ∇V` exceeds `ū`
+    /// (near γ* from the first instant), so bounded operators need a bounded adversary.
+    /// `INFINITY` is unbounded (the classical game, the GARE's). Default: all unbounded.
+    pub adversary_bound: [Real; 4],
     /// Per-component bound of the error fed to the learner (the tilt-limit mechanism, module
     /// docs); `INFINITY` disables a component's clip.
     pub error_clip: [Real; 12],
@@ -249,6 +256,13 @@ pub struct NetworkCritic {
     /// The flat parameters `θ = [W1 | b1 | W2 | b2]`.
     pub theta: Vec<Real>,
 }
+
+/// The adversary's share of the operator's authority when a game's adversary bound is not
+/// given: `ā = ½ ū`. An attack through the rotors cannot exceed their authority; below
+/// `ū` the operator can always cancel the strongest admissible attack in its own channel
+/// (matched, `k = g`), and at one half it keeps half its authority for tracking while it
+/// does. An unbounded operator gets an unbounded adversary (the classical game).
+pub const ADVERSARY_SHARE: Real = 0.5;
 
 /// The half-widths of the off-trajectory box (DESIGN.md §4: about
 /// `0.05 x [1 m, 0.3 rad, 1 m/s, 1 rad/s]`, small enough that the quadratic basis fits the
@@ -326,6 +340,7 @@ impl LearnedSettings {
             r: [1.0; 4],
             input_scale: InputScale::SI,
             input_bound: [Real::INFINITY; 4],
+            adversary_bound: [Real::INFINITY; 4],
             error_clip: ERROR_CLIP,
             sample_box: SAMPLE_BOX,
             integral: None,
@@ -392,6 +407,7 @@ impl LearnedSettings {
             r: [1.0; 4],
             input_scale: InputScale::SI,
             input_bound: [Real::INFINITY; 4],
+            adversary_bound: [Real::INFINITY; 4],
             error_clip: ERROR_CLIP,
             sample_box: [Real::INFINITY; 12],
             integral: None,
@@ -407,6 +423,18 @@ impl LearnedSettings {
             positive(&format!("r[{i}]"), *r)?;
         }
         self.input_scale.validate("input_scale")?;
+        for (i, b) in self.adversary_bound.iter().enumerate() {
+            positive_bound(&format!("adversary_bound[{i}]"), *b)?;
+        }
+        if self.adversary != AdversaryMap::Matched
+            && self.adversary_bound.iter().any(|b| b.is_finite())
+        {
+            return Err(FieldError::invalid(
+                "adversary_bound",
+                "bounds the actuator (matched) adversary's wrench; the force/torque map has no rotor authority to bound it by",
+            )
+            .into());
+        }
         for (i, c) in self.error_clip.iter().enumerate() {
             positive_bound(&format!("error_clip[{i}]"), *c)?;
         }
@@ -510,6 +538,9 @@ pub struct LearnedGame {
     cost: SaturatedCost,
     gamma: Real,
     scale: InputScale,
+    /// The adversary's box in game units (`S⁻¹` of the physical bound), if any entry is
+    /// finite.
+    adversary_box: Option<[Real; 4]>,
 }
 
 impl LearnedGame {
@@ -548,6 +579,11 @@ impl LearnedGame {
             cost,
             gamma: settings.gamma,
             scale: settings.input_scale,
+            adversary_box: settings
+                .adversary_bound
+                .iter()
+                .any(|b| b.is_finite())
+                .then(|| settings.input_scale.from_wrench(&settings.adversary_bound)),
         })
     }
 
@@ -594,6 +630,7 @@ impl LearnedGame {
             state_cost: &self.q,
             input_cost: &self.cost,
             gamma: self.gamma,
+            adversary_bound: self.adversary_box.as_ref().map(|b| &b[..]),
         }
     }
 }

@@ -31,7 +31,8 @@ use crate::math::{dot, Real};
 /// input cost's own greedy map and cost (any `R_s`, saturated or not), where re-evaluating
 /// `f, g, k, ∇φ` and `Q` costs tens of times more on an expression-defined problem.
 ///
-/// With a quadratic input cost ([`InputCost::quadratic_inverse`](crate::learner::InputCost::quadratic_inverse)),
+/// With a quadratic input cost ([`InputCost::quadratic_inverse`](crate::learner::InputCost::quadratic_inverse))
+/// and an unbounded adversary,
 /// `c_iᵀu + R_s(u) = -¼ c_iᵀR⁻¹c_i` and `c_d,iᵀd - γ²|d|² = |c_d,i|²/(4γ²)`, so
 /// `e_i(W) = Q_i + a_iᵀW + WᵀM_iW` with `M_i = -¼ (∇φ g) R⁻¹ (∇φ g)ᵀ + (∇φ k)(∇φ k)ᵀ/(4γ²)`,
 /// and the flow's right-hand side `Σ ψ_i e_i(W)` is `c + A W + T(W, W)` with
@@ -213,9 +214,13 @@ impl StackModel {
                 pb.input_cost.greedy(&self.c, &mut self.u);
                 let mut e = dot(a, w) + self.q[i] + pb.input_cost.cost(&self.u);
                 e += dot(&self.c, &self.u);
-                for (d, col) in self.d.iter_mut().zip(bk.chunks_exact(l)) {
+                for (j, (d, col)) in self.d.iter_mut().zip(bk.chunks_exact(l)).enumerate() {
                     let cd = dot(col, w);
                     *d = kg * cd;
+                    if let Some(b) = pb.adversary_bound {
+                        let bj = b[j];
+                        *d = d.clamp(-bj, bj);
+                    }
                     // ρ's adversary part c_dᵀd and r's -γ²|d|².
                     e += cd * *d - g2 * *d * *d;
                 }
@@ -234,6 +239,10 @@ impl QuadraticSums {
     fn new(pb: &Problem<'_>, lay: &Layout, cap: usize) -> Option<Self> {
         let (m, l) = (lay.m, lay.l);
         let r_inv = pb.input_cost.quadratic_inverse()?;
+        // A bounded adversary's clamp is not a quadratic form in the weights.
+        if pb.adversary_bound.is_some() {
+            return None;
+        }
         let pairs = l * (l + 1) / 2;
         if pairs + l > cap * (2 + m + lay.p) || r_inv.nrows() != m || r_inv.ncols() != m {
             return None;

@@ -30,6 +30,7 @@ fn run(critic: CriticLaw, capacity: usize, off: usize) -> (RunReport, Vec<Real>)
         state_cost: &q,
         input_cost: &r,
         gamma: 5.0,
+        adversary_bound: None,
     };
     let mut cfg = LearnerConfig {
         critic,
@@ -111,6 +112,7 @@ fn scalar_pi_with(a: Real, q: Real, w0: Real, guard: bool) -> (Real, usize) {
         state_cost: &q,
         input_cost: &r,
         gamma: 5.0,
+        adversary_bound: None,
     };
     let cfg = LearnerConfig {
         critic: CriticLaw::LeastSquares { period: 0.1 },
@@ -228,6 +230,7 @@ fn inputs_and_step_is_bit_identical_to_separate_calls() {
             state_cost: &q,
             input_cost: &r,
             gamma: 3.0,
+            adversary_bound: None,
         };
         let x0 = [0.4, -0.3, 0.2];
         let mut a = OnlineLearner::new(pb, explored_config()).unwrap();
@@ -294,6 +297,7 @@ fn weight_step_matches_the_full_step_in_inputs_and_weights() {
         state_cost: &q,
         input_cost: &r,
         gamma: 3.0,
+        adversary_bound: None,
     };
     let gradient = LearnerConfig {
         critic: CriticLaw::Gradient,
@@ -351,6 +355,12 @@ fn weight_step_matches_the_full_step_in_inputs_and_weights() {
 /// the learner's trajectory.
 #[test]
 fn matched_adversary_shortcut_is_exact() {
+    for bound in [None, Some(&[0.05, 0.02][..])] {
+        matched_adversary_shortcut_is_exact_with(bound);
+    }
+}
+
+fn matched_adversary_shortcut_is_exact_with(bound: Option<&[Real]>) {
     let run = |matched: bool| {
         let sys = matched_linear(matched);
         let basis = QuadraticBasis::new(3);
@@ -362,6 +372,7 @@ fn matched_adversary_shortcut_is_exact() {
             state_cost: &q,
             input_cost: &r,
             gamma: 3.0,
+            adversary_bound: bound,
         };
         let mut l = OnlineLearner::new(pb, explored_config()).unwrap();
         let mut y = l.initial_state(&[0.4, -0.3, 0.2]).unwrap();
@@ -402,11 +413,13 @@ impl crate::learner::InputCost for OpaqueCost {
     }
 }
 
-/// The stack model's rates (both its quadratic form and its per-point sum) equal the
-/// re-evaluated rates of `derivative` at random weights and states, after stack
-/// changes. Same algebra, other summation order: the terms are O(1) to O(10) over 60
-/// points, so rounding stays below 1e-13 of the rate's scale; 1e-11 leaves margin and
-/// still fails on any wrong term (they are O(1)).
+/// The stack model's rates (its quadratic form, its per-point sum, and the per-point sum
+/// with a bounded adversary, which has no quadratic form) equal the re-evaluated rates of
+/// `derivative` at random weights and states, after stack changes. Same algebra, other
+/// summation order: the terms are O(1) to O(10) over 60 points, so rounding stays below
+/// 1e-13 of the rate's scale; 1e-11 leaves margin and still fails on any wrong term (they
+/// are O(1)). The box `[0.02, 0.02]` binds at these weights (`d = kᵀ∇V/(2γ²)` is O(0.05)),
+/// checked by the rates differing from the unbounded game's.
 #[test]
 fn stack_model_rates_equal_the_reevaluated_rates() {
     use crate::learner::InputCost;
@@ -415,9 +428,11 @@ fn stack_model_rates_equal_the_reevaluated_rates() {
     let q = QuadraticState(DMatrix::identity(3, 3));
     let quad = QuadraticInput::scalar(2, 1.5).unwrap();
     let opaque = OpaqueCost(QuadraticInput::scalar(2, 1.5).unwrap());
-    for (cost, quadratic) in [
-        (&quad as &(dyn InputCost + Sync), true),
-        (&opaque as &(dyn InputCost + Sync), false),
+    let bound = [0.02, 0.02];
+    for (cost, quadratic, adversary_bound) in [
+        (&quad as &(dyn InputCost + Sync), true, None),
+        (&opaque as &(dyn InputCost + Sync), false, None),
+        (&quad as &(dyn InputCost + Sync), false, Some(&bound[..])),
     ] {
         let pb = Problem {
             system: &sys,
@@ -425,7 +440,16 @@ fn stack_model_rates_equal_the_reevaluated_rates() {
             state_cost: &q,
             input_cost: cost,
             gamma: 3.0,
+            adversary_bound,
         };
+        let unbounded = Problem {
+            adversary_bound: None,
+            ..pb
+        };
+        let mut free = OnlineLearner::new(unbounded, LearnerConfig::default()).unwrap();
+        free.initial_state(&[0.4, -0.3, 0.2]).unwrap();
+        let mut d_free = vec![0.0; free.layout().len()];
+        let mut clamped = 0;
         let cfg = LearnerConfig::default();
         let mut l = OnlineLearner::new(pb, cfg).unwrap();
         let mut y = l.initial_state(&[0.4, -0.3, 0.2]).unwrap();
@@ -450,7 +474,57 @@ fn stack_model_rates_equal_the_reevaluated_rates() {
                 );
             }
             assert!(d_ref[3..].iter().any(|v| v.abs() > 1e-3), "weights move");
+            free.sample(t, y.as_slice());
+            free.derivative(t, y.as_slice(), &mut d_free);
+            if d_free
+                .iter()
+                .zip(&d_ref)
+                .any(|(a, b)| (a - b).abs() > 1e-6 * scale)
+            {
+                clamped += 1;
+            }
         }
+        match adversary_bound {
+            None => assert_eq!(clamped, 0),
+            Some(_) => assert!(clamped > 0, "the box never bound"),
+        }
+    }
+}
+
+/// The clamp into the box is the maximiser of the adversary's part of the Hamiltonian,
+/// `c d - γ² d²` per channel, over `|d| <= b` (eq. 21 with the box): checked against a
+/// grid of 2001 points of each box, which it must match or beat.
+#[test]
+fn clamped_adversary_maximises_the_hamiltonian_over_the_box() {
+    let sys = matched_linear(false);
+    let basis = QuadraticBasis::new(3);
+    let q = QuadraticState(DMatrix::identity(3, 3));
+    let r = QuadraticInput::scalar(2, 1.0).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    for _ in 0..200 {
+        let gamma: Real = rng.random_range(0.5..4.0);
+        let bound = [rng.random_range(0.01..2.0), Real::INFINITY];
+        let pb = Problem {
+            system: &sys,
+            basis: &basis,
+            state_cost: &q,
+            input_cost: &r,
+            gamma,
+            adversary_bound: Some(&bound),
+        };
+        let c: Real = rng.random_range(-20.0..20.0);
+        let h = |d: Real| c * d - gamma * gamma * d * d;
+        let mut d = [c / (2.0 * gamma * gamma), c / (2.0 * gamma * gamma)];
+        pb.clamp_adversary(&mut d);
+        let b = bound[0];
+        let best_grid = (0..=2000)
+            .map(|i| -b + 2.0 * b * i as Real / 2000.0)
+            .map(h)
+            .fold(Real::NEG_INFINITY, Real::max);
+        assert!(d[0].abs() <= b);
+        assert!(h(d[0]) >= best_grid - 1e-12 * best_grid.abs().max(1.0));
+        // The unbounded channel keeps the unconstrained maximiser.
+        assert_eq!(d[1], c / (2.0 * gamma * gamma));
     }
 }
 
@@ -470,6 +544,7 @@ fn adaptive_run_stops_at_convergence() {
         state_cost: &q,
         input_cost: &r,
         gamma: 3.0,
+        adversary_bound: None,
     };
     let x0 = [0.4, -0.3, 0.2];
     let cfg = LearnerConfig::default();

@@ -1,0 +1,54 @@
+//! The game with the vehicle's bounds (DESIGN.md §10): the operator saturates at the rotors'
+//! authority about hover, and the adversary is held to a box of half of it. Near γ* this is
+//! what keeps the game well posed: the same mission with the box opened (an unbounded
+//! adversary against the bounded operator) diverges within a second.
+
+use saddle_lab::scenario::{self, fly};
+use saddle_quad::controllers::learned::Learning;
+
+fn main_at(gamma: f64, extra: &str) -> scenario::Scenario {
+    let path = scenario::shipped_dir().join("paper").join("main.toml");
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("gamma = 4.0", &format!("gamma = {gamma}\n{extra}"));
+    scenario::parse(&text, "main.toml").unwrap()
+}
+
+/// At γ = 1.05 (γ* = 1.000) with the default bounds the main mission completes, learns
+/// (the critic ends within 5 % of the hover GARE at that γ: the value near the reference,
+/// where neither player saturates, is the GARE quadratic), and every applied adversary
+/// input stays in the box.
+#[test]
+fn near_gamma_star_the_bounded_game_learns_and_the_adversary_stays_in_its_box() {
+    let s = main_at(1.05, "");
+    let f = fly::fly(&s, None).unwrap();
+    assert!(!f.metrics.diverged, "{:?}", f.result.status);
+    assert_eq!(f.stack.map(|d| d.learning()), Some(Learning::Learned));
+    let (_, end) = f.critic_rel_error.unwrap();
+    assert!(end < 0.05, "critic {end}");
+    let bound = s.vehicle.hover_authority().map(|b| 0.5 * b);
+    for row in &f.result.log.rows {
+        for (v, b) in row.u_a.iter().zip(bound) {
+            assert!(v.abs() <= b, "t = {}: {v} outside {b}", row.t);
+        }
+    }
+    // The box binds: the learned worst case asks for more at the start (24 m away).
+    assert!(f
+        .result
+        .log
+        .rows
+        .iter()
+        .any(|r| (r.u_a[1].abs() - bound[1]).abs() < 1e-12));
+}
+
+/// The same mission with the adversary's box opened diverges within a second (measured
+/// 0.49 s): its worst case `γ⁻²kᵀ∇V` asks for many times the operator's torque bound.
+#[test]
+fn an_unbounded_adversary_beats_the_bounded_operator_near_gamma_star() {
+    let s = main_at(1.05, "adversary_bound = [inf, inf, inf, inf]")
+        .with_duration(2.0)
+        .unwrap();
+    let f = fly::fly(&s, None).unwrap();
+    let t = f.result.status.stopped_at().expect("diverges");
+    assert!(t < 1.0, "diverged at {t}");
+}
