@@ -300,7 +300,8 @@ impl LearnedSettings {
     ///   [`SAMPLE_BOX`], trajectory points offered only inside that box;
     /// - exploration: amplitude 0.02 (N, N m) per channel for the first 10 s (Section VI),
     ///   4 sinusoids in 0.5-10 rad/s: about a degree of attitude excitation;
-    /// - `γ = 4`, `Q = I₁₂`, `R = I₄`, unbounded operator, [`ERROR_CLIP`].
+    /// - `γ = 4`, `Q = I₁₂`, `R = I₄`, unbounded operator and adversary (a scenario sets
+    ///   the vehicle's bounds, `saddle-lab`'s `scenario::fly`), [`ERROR_CLIP`].
     pub fn policy_iteration(w0: Vec<Real>, perturbation: Real) -> Self {
         let learner = LearnerConfig {
             critic: CriticLaw::LeastSquares { period: 0.1 },
