@@ -1004,9 +1004,10 @@ impl Prepared {
     }
 
     /// The game's admissible box for the adversary on the actuator channels `[T, τ]`
-    /// (N, N m; [`resolved_bounds`]), the same for every controller of a scenario: what an
-    /// attack through the rotors can apply, and where the game's attenuation claim holds.
-    /// Unbounded (`INFINITY`) on the force/torque map or when `ū` is.
+    /// (N, N m; `controller.adversary_bound`, else half of `ū`), the same for every
+    /// controller of a scenario: what an attack through the rotors can apply, and where the
+    /// game's attenuation claim holds. Unbounded (`INFINITY`) on the force/torque map or
+    /// when `ū` is.
     pub fn adversary_bound(&self) -> [f64; 4] {
         self.built.adversary_bound
     }
