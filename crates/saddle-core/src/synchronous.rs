@@ -18,9 +18,21 @@
 //!   Ẇ3 = -a3 { T3 + (1/4γ²) E1 W3 (σ̄ᵀ/m_s) W1 }            (2012, E1 = ∇φ k kᵀ ∇φᵀ)
 //! ```
 //!
-//! integrated together with the plant as one ODE `[x; W1; W2; W3]` by fixed-step RK4, while
-//! a seeded sum of sinusoids (the learner's `Probe`) is added to the applied input for
-//! persistence of excitation and switched off at [`SyncSettings::probe`]`.until`.
+//! integrated together with the plant as one ODE `[x; W1; W2; W3]` (adaptive Dopri5 by
+//! default, fixed-step RK4 selectable: [`SyncIntegrator`]), while a probing signal
+//! ([`SyncProbeForm`]) is added to the applied input for persistence of excitation and
+//! switched off at [`SyncSettings::probe`]`.until`.
+//!
+//! # Persistence of excitation
+//! The critic law is normalised gradient descent on the linear regression `e = σᵀW1 + r`,
+//! so near the answer its error decays at a rate set by `a1` times the smallest eigenvalue
+//! of `∫ σσᵀ/m_s² dt` over a window ([`SyncLearner::regressor`] gives `σ` and `m_s`). The
+//! normalisation makes that level depend on the probe's amplitude, not only on its
+//! spectrum: `|σ|²/m_s²` is largest at `|σ| = 1`, so the instants that count move with the
+//! amplitude. On the F-16 example (one input entering the actuator state `x3`, `x1, x2`
+//! driven only through it) the level is what limits the method; measured over amplitudes
+//! 1, 3, 10, 20 and 37 of the [`SyncProbeForm::PowerSines`] probe it is highest at 20
+//! (DESIGN.md §16 gives the levels of each probe tried).
 //!
 //! # What was used, and where it is ours
 //! The papers' text was not at hand when this module was written; the laws above are the
@@ -28,21 +40,27 @@
 //! robustifying term and the `D1` cross term. The robustifying term `T2` comes in two
 //! readings ([`ActorLaw`]):
 //! - [`ActorLaw::Printed`], `T2 = F2 W2 - F1 σ̄ᵀW1` with `F1` an `L`-vector (`f1·1`) and
-//!   `F2 = f2·I`, as recalled. Nothing in it carries the direction of `W1`: measured on the
-//!   2010 examples, `W2` decays to 0 and no seed converges (0/10 on both);
+//!   `F2 = f2·I`, as recalled. Nothing in it carries the direction of `W1`: measured with
+//!   the defaults otherwise, no seed of either 2010 example converges (0/10 on both: on
+//!   the F-16 example `W2` ends about 0, an actor-critic gap of 1; the nonlinear runs
+//!   diverge within 8 s);
 //! - [`ActorLaw::Tracking`] (the default), `T2 = F2 W2 - F1 W1` with `F1 = f1·I`, the
 //!   reading in which the actor can follow the critic (the papers' figures, as recalled,
-//!   show actor and critic weights converging together).
+//!   show actor and critic weights converging together). A public MATLAB re-implementation
+//!   of the 2010 examples remarks that the authors' code tunes the actor with
+//!   `F2 W2 - F2 W1`, this reading with `f1 = f2`.
 //!
 //! `T3` is the same with `f3, f4`. The residual uses the actor's own input `u` (without the
 //! probe) in `σ` and `r`, so that `W1` is tuned toward the value of the current actor at
 //! whatever state the probed trajectory visits: at `W1 = W2 = W*` the critic is at rest
 //! exactly. The `D1` term does not vanish there; the tracking gain keeps the actor's offset
-//! it causes at `O(1/f2)`. The default gains, probe and horizon ([`SyncSettings::default`])
-//! are ours, chosen by measurement, and documented there.
+//! it causes at `O(1/f2)`. The default gains, probe amplitude and horizon
+//! ([`SyncSettings::default`]) are ours, chosen by measurement, and documented there; the
+//! probe's waveform ([`SyncProbeForm::PowerSines`]) is the one of the Vamvoudakis-Lewis
+//! simulations as recalled.
 //!
 //! Allocation: [`SyncLearner::new`] sizes every buffer; [`SyncLearner::derivative`] and
-//! the RK4 steps of [`SyncLearner::run`] never touch the heap.
+//! the integrator steps of [`SyncLearner::run`] never touch the heap.
 
 // Index loops mirror the subscripts of the equations they implement.
 #![allow(clippy::needless_range_loop)]
@@ -55,7 +73,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::basis::Basis;
 use crate::check::{self, FieldError};
-use crate::integrate::Rk4;
+use crate::integrate::{Dopri5, Dopri5Settings, Dopri5Status, Rk4};
 use crate::learner::exploration::Probe;
 use crate::learner::{Exploration, StateCost};
 use crate::math::{DMatrix, DVector, Real};
@@ -80,11 +98,17 @@ pub struct SyncSettings {
     pub f4: Real,
     /// Which robustifying term the actor (and disturbance) laws use.
     pub actor: ActorLaw,
-    /// Probing signal added to the applied input, seeded, off from `probe.until`.
+    /// Probing signal added to the applied input, off from `probe.until`: its amplitude and
+    /// switch-off time, and (for [`SyncProbeForm::Sines`]) its seeded terms.
     pub probe: Exploration,
+    /// The waveform of the probe.
+    pub probe_form: SyncProbeForm,
     /// Horizon (s).
     pub duration: Real,
-    /// RK4 step (s).
+    /// How `[x; W1; W2; W3]` is integrated.
+    pub integrator: SyncIntegrator,
+    /// RK4 step (s); with [`SyncIntegrator::Dopri5`], the interval at which the run is
+    /// checked for divergence (the adaptive steps are not bounded by it).
     pub step: Real,
     /// Initial weights `W1, W2, W3` are drawn from `U[init_low, init_high]`.
     pub init_low: Real,
@@ -103,16 +127,18 @@ pub struct SyncSettings {
 }
 
 impl Default for SyncSettings {
-    /// Ours, not the papers' (module docs), measured on the 2010 examples over seeds 0-9
-    /// (README): `a1 = 250`, `a2 = a3 = 1` (actor slower than critic), the tracking term
-    /// ([`ActorLaw::Tracking`]) with `f1 = f2 = f3 = f4 = 10`; a probe of 8 sinusoids in
-    /// 0.1-3 rad/s with amplitude 1 for 250 s (0.5-10 rad/s gave 0/10 on the nonlinear
-    /// example), a 300 s horizon at a 20 ms step (the critic's fastest rate is
-    /// `a1 max(σᵀσ/m_s²) = a1/4`, so RK4 needs `a1 h / 4 < 2.78`; here 1.25), `U[0,1]`
-    /// starts (as the authors' code draws them), a 20 s settle window.
+    /// Ours, chosen by measurement on the 2010 examples (DESIGN.md §16 lists what was tried
+    /// and what each setting reached): the tracking term ([`ActorLaw::Tracking`]) with
+    /// `f1 = f2 = f3 = f4 = 10`, `a2 = a3 = 1` (actor slower than critic), `a1 = 1000`;
+    /// the Vamvoudakis-Lewis probe form ([`SyncProbeForm::PowerSines`]) at amplitude 20
+    /// for 500 s (on the F-16 example it maximised the excitation level over amplitudes
+    /// 1-37), a 550 s horizon; Dopri5 at `rtol = 1e-6`, `atol = 1e-9`, checked every
+    /// 0.1 s (RK4 at 20 ms needs `a1 h / 4 < 2.78`, i.e. `a1 < 556`, and diverges at
+    /// `a1 = 1000`); `U[0,1]` starts (as the authors' code draws them); a 20 s settle
+    /// window.
     fn default() -> Self {
         Self {
-            a1: 250.0,
+            a1: 1000.0,
             a2: 1.0,
             a3: 1.0,
             f1: 10.0,
@@ -121,14 +147,19 @@ impl Default for SyncSettings {
             f4: 10.0,
             actor: ActorLaw::Tracking,
             probe: Exploration {
-                amplitude: 1.0,
+                amplitude: 20.0,
                 terms: 8,
                 freq_min: 0.1,
                 freq_max: 3.0,
-                until: 250.0,
+                until: 500.0,
             },
-            duration: 300.0,
-            step: 0.02,
+            probe_form: SyncProbeForm::PowerSines,
+            duration: 550.0,
+            integrator: SyncIntegrator::Dopri5 {
+                rtol: 1e-6,
+                atol: 1e-9,
+            },
+            step: 0.1,
             init_low: 0.0,
             init_high: 1.0,
             window: 20.0,
@@ -167,6 +198,10 @@ impl SyncSettings {
         }
         check::non_negative("probe.until", self.probe.until)?;
         check::positive("duration", self.duration)?;
+        if let SyncIntegrator::Dopri5 { rtol, atol } = self.integrator {
+            check::positive("integrator.rtol", rtol)?;
+            check::positive("integrator.atol", atol)?;
+        }
         check::positive("step", self.step)?;
         if self.step > self.duration {
             return Err(FieldError::invalid("step", "must not exceed duration"));
@@ -183,6 +218,68 @@ impl SyncSettings {
         Ok(())
     }
 }
+
+/// The waveform of the probing signal `n(t)` added to the applied input.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SyncProbeForm {
+    /// `(amplitude/terms) Σ sin(ω_q t + φ_q)` per channel, frequencies and phases drawn from
+    /// the seed (the learner's [`Probe`]): zero mean, `|n| <= amplitude`.
+    Sines,
+    /// `amplitude · s(t)` on every channel, with the sum of powers of sinusoids used in the
+    /// Vamvoudakis-Lewis simulations (as recalled):
+    ///
+    /// ```text
+    ///   s(t) = sin²(t)cos(t) + sin²(2t)cos(0.1t) + sin²(-1.2t)cos(0.5t) + sin⁵(t)
+    ///        + sin²(1.12t) + cos(2.4t)sin³(2.4t)
+    /// ```
+    ///
+    /// Its products of harmonics put lines from 0.1 to 9.6 rad/s, with a mean of ½ (from
+    /// `sin²(1.12t)`) and slow lines at 0.1 and 0.5 rad/s; `|s| <= 6`. Deterministic (no
+    /// draw): seeds differ only in the initial weights.
+    PowerSines,
+}
+
+impl SyncProbeForm {
+    /// `s(t)` of [`SyncProbeForm::PowerSines`].
+    pub fn power_sines(t: Real) -> Real {
+        let (s1, s2, s12, s24) = (
+            libm::sin(t),
+            libm::sin(2.0 * t),
+            libm::sin(-1.2 * t),
+            libm::sin(2.4 * t),
+        );
+        let s112 = libm::sin(1.12 * t);
+        s1 * s1 * libm::cos(t)
+            + s2 * s2 * libm::cos(0.1 * t)
+            + s12 * s12 * libm::cos(0.5 * t)
+            + s1 * s1 * s1 * s1 * s1
+            + s112 * s112
+            + libm::cos(2.4 * t) * s24 * s24 * s24
+    }
+}
+
+/// The integrator of the augmented ODE `[x; W1; W2; W3]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SyncIntegrator {
+    /// Fixed-step RK4 at [`SyncSettings::step`]: stable for the critic's fastest rate
+    /// `a1 max(σᵀσ/m_s²) = a1/4` only while `a1 h / 4 < 2.78`.
+    Rk4,
+    /// Adaptive Dormand-Prince 5(4) ([`Dopri5`]) with these tolerances, the kind of solver
+    /// (`ode45`) the authors' code integrates with; it takes any `a1` at the cost of steps,
+    /// at most [`DOPRI5_MAX_STEPS`] per check interval [`SyncSettings::step`].
+    Dopri5 {
+        /// Relative tolerance.
+        rtol: Real,
+        /// Absolute tolerance.
+        atol: Real,
+    },
+}
+
+/// Attempted Dopri5 steps allowed per check interval ([`SyncSettings::step`]) before the
+/// run ends as [`SyncDivergence::Stalled`]: the critic's stiffness `a1/4` asks for steps of
+/// about `2.8 / (a1/4)`, ten per 0.1 s at the default `a1`; ten thousand per interval is a
+/// flow blowing up or too stiff to resolve in reasonable time.
+pub const DOPRI5_MAX_STEPS: usize = 10_000;
 
 /// The robustifying term of the actor law.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -236,6 +333,9 @@ pub enum SyncDivergence {
     NonFinite,
     /// A state or weight exceeded [`SyncSettings::divergence_bound`].
     Bound,
+    /// The adaptive integrator could not advance (its step collapsed or its step budget
+    /// ran out): the flow is too stiff for the tolerances.
+    Stalled,
 }
 
 /// The outcome of a run: a value, not an error.
@@ -435,6 +535,16 @@ impl<'a> SyncLearner<'a> {
         }
     }
 
+    /// The critic's regressor `σ = ∇φ (f + g u + k d)` at time `t` and augmented state `y`,
+    /// written to `sigma` (length `L`), with the right-hand side to `dy`; returns
+    /// `m_s = σᵀσ + 1`. The critic law's persistence of excitation over a window is the
+    /// smallest eigenvalue of `∫ σσᵀ/m_s² dt` over it. Allocation-free.
+    pub fn regressor(&mut self, t: Real, y: &[Real], dy: &mut [Real], sigma: &mut [Real]) -> Real {
+        self.derivative(t, y, dy);
+        sigma[..self.l].copy_from_slice(&self.sigma);
+        1.0 + self.sigma.iter().map(|v| v * v).sum::<Real>()
+    }
+
     /// The right-hand side of `[x; W1; W2; W3]` at time `t` (module docs); allocation-free.
     pub fn derivative(&mut self, t: Real, y: &[Real], dy: &mut [Real]) {
         let (n, m, p, l) = (self.n, self.m, self.p, self.l);
@@ -495,7 +605,15 @@ impl<'a> SyncLearner<'a> {
         let s = &self.settings;
         // Plant, driven by the probed input u + n(t).
         self.applied.copy_from_slice(&self.u);
-        self.probe.add(t, &mut self.applied);
+        match s.probe_form {
+            SyncProbeForm::Sines => self.probe.add(t, &mut self.applied),
+            SyncProbeForm::PowerSines => {
+                if s.probe.amplitude > 0.0 && t < s.probe.until {
+                    let v = s.probe.amplitude * SyncProbeForm::power_sines(t);
+                    self.applied.iter_mut().for_each(|a| *a += v);
+                }
+            }
+        }
         for i in 0..n {
             let mut v = self.f[i];
             for c in 0..m {
@@ -540,12 +658,25 @@ impl<'a> SyncLearner<'a> {
         }
     }
 
-    /// Integrates to the horizon with RK4 and classifies the outcome ([`SyncStatus`]).
+    /// Integrates to the horizon ([`SyncSettings::integrator`]) and classifies the outcome
+    /// ([`SyncStatus`]).
     pub fn run(mut self) -> SyncReport {
         let (n, l, p) = (self.n, self.l, self.p);
         let s = self.settings.clone();
         let mut y = self.initial.clone();
         let mut rk4 = Rk4::new(&y);
+        let mut dopri = match s.integrator {
+            SyncIntegrator::Rk4 => None,
+            SyncIntegrator::Dopri5 { rtol, atol } => Dopri5::new(
+                &y,
+                Dopri5Settings {
+                    warm_start: true,
+                    max_steps: DOPRI5_MAX_STEPS,
+                    ..Dopri5Settings::with_tolerances(rtol, atol)
+                },
+            )
+            .ok(),
+        };
         let steps = libm::ceil(s.duration / s.step) as usize;
         let h = s.duration / steps as Real;
         // The settle window ends when the probe stops (nothing is excited afterwards), or
@@ -566,15 +697,23 @@ impl<'a> SyncLearner<'a> {
                 w_end.copy_from_slice(&y.as_slice()[n..n + l]);
             }
             let t = i as Real * h;
-            rk4.step(
-                |t, y: &DVector<Real>, dy: &mut DVector<Real>| {
-                    self.derivative(t, y.as_slice(), dy.as_mut_slice())
+            let rhs = |t, y: &DVector<Real>, dy: &mut DVector<Real>| {
+                self.derivative(t, y.as_slice(), dy.as_mut_slice())
+            };
+            let failed = match dopri.as_mut() {
+                None => {
+                    rk4.step(rhs, t, &mut y, h);
+                    None
+                }
+                Some(dp) => match dp.integrate(rhs, t, &mut y, t + h).status {
+                    Dopri5Status::Success => None,
+                    Dopri5Status::NonFinite => Some(SyncDivergence::NonFinite),
+                    Dopri5Status::MaxSteps | Dopri5Status::StepTooSmall => {
+                        Some(SyncDivergence::Stalled)
+                    }
                 },
-                t,
-                &mut y,
-                h,
-            );
-            if let Some(reason) = blown(y.as_slice(), s.divergence_bound) {
+            };
+            if let Some(reason) = failed.or_else(|| blown(y.as_slice(), s.divergence_bound)) {
                 t_end = t + h;
                 status = Some(SyncStatus::Diverged { t: t_end, reason });
                 break;

@@ -9,7 +9,7 @@ use saddle_core::learner::{
     ActorKind, Admission, CriticLaw, HistoryStack, LearnerConfig, OnlineLearner, Problem,
     QuadraticInput, QuadraticState, Replay,
 };
-use saddle_core::math::DMatrix;
+use saddle_core::math::{DMatrix, DVector};
 use saddle_core::system::LinearSystem;
 mod counting_alloc;
 use counting_alloc::allocations;
@@ -110,10 +110,12 @@ fn stack_offers_do_not_allocate() {
     assert!(replaced > 0, "no replacement exercised");
 }
 
-/// The synchronous actor-critic's right-hand side (its RK4 steps call nothing else) never
-/// allocates, probe on, zero-sum form (the most work per call).
+/// The synchronous actor-critic's right-hand side never allocates, probe on, zero-sum form
+/// (the most work per call), with either probe form; nor do the Dopri5 steps over it (the
+/// default integrator of its run).
 fn synchronous_derivative_does_not_allocate() {
-    use saddle_core::synchronous::{SyncLearner, SyncProblem, SyncSettings};
+    use saddle_core::integrate::{Dopri5, Dopri5Settings};
+    use saddle_core::synchronous::{SyncLearner, SyncProbeForm, SyncProblem, SyncSettings};
     let sys = LinearSystem {
         a: DMatrix::from_row_slice(3, 3, &[-1.0, 0.9, 0.0, 0.8, -1.0, -0.2, 0.0, 0.0, -1.0]),
         b: DMatrix::from_column_slice(3, 1, &[0.0, 0.0, 1.0]),
@@ -129,17 +131,33 @@ fn synchronous_derivative_does_not_allocate() {
         r: &r,
         gamma: 5.0,
     };
-    let mut l = SyncLearner::new(pb, SyncSettings::default(), &[1.0, -1.0, 0.5]).unwrap();
-    let mut y = l.initial_state().clone();
-    let mut dy = y.clone();
-    let info = allocations(|| {
-        for k in 0..50 {
-            let t = k as f64 * 0.01;
-            l.derivative(t, y.as_slice(), dy.as_mut_slice());
-            y.axpy(0.01, &dy, 1.0);
-        }
-    });
-    assert_eq!(info, 0, "synchronous derivative allocated");
+    for form in [SyncProbeForm::PowerSines, SyncProbeForm::Sines] {
+        let s = SyncSettings {
+            probe_form: form,
+            ..SyncSettings::default()
+        };
+        let mut l = SyncLearner::new(pb, s, &[1.0, -1.0, 0.5]).unwrap();
+        let mut y = l.initial_state().clone();
+        let mut dy = y.clone();
+        let mut dp = Dopri5::new(&y, Dopri5Settings::with_tolerances(1e-6, 1e-9)).unwrap();
+        let info = allocations(|| {
+            for k in 0..50 {
+                let t = k as f64 * 0.01;
+                l.derivative(t, y.as_slice(), dy.as_mut_slice());
+                y.axpy(0.01, &dy, 1.0);
+            }
+            let report = dp.integrate(
+                |t, y: &DVector<f64>, dy: &mut DVector<f64>| {
+                    l.derivative(t, y.as_slice(), dy.as_mut_slice())
+                },
+                0.5,
+                &mut y,
+                1.5,
+            );
+            assert!(report.is_success());
+        });
+        assert_eq!(info, 0, "synchronous derivative allocated ({form:?})");
+    }
 }
 
 /// Runs without the libtest harness (`harness = false` in Cargo.toml): the harness's main

@@ -8,7 +8,9 @@ use rand_chacha::ChaCha8Rng;
 use saddle_core::basis::{Basis, MonomialBasis, QuadraticBasis};
 use saddle_core::learner::QuadraticState;
 use saddle_core::math::{DMatrix, DVector, Real, SMatrix, SVector};
-use saddle_core::synchronous::{ActorLaw, SyncLearner, SyncProblem, SyncSettings, SyncStatus};
+use saddle_core::synchronous::{
+    ActorLaw, SyncIntegrator, SyncLearner, SyncProbeForm, SyncProblem, SyncSettings, SyncStatus,
+};
 use saddle_core::system::{AsDyn, ControlAffine, DynSystem, LinearSystem};
 
 /// Vamvoudakis & Lewis (2010), nonlinear example (converse HJB): `V* = ½x1² + x2²`.
@@ -405,7 +407,137 @@ fn bad_settings_name_the_field() {
     };
     let e = SyncLearner::new(pb, s, &[0.0, 0.0]).err().unwrap();
     assert!(e.to_string().contains("`a1`"), "{e}");
+    let s = SyncSettings {
+        integrator: SyncIntegrator::Dopri5 {
+            rtol: 1e-6,
+            atol: 0.0,
+        },
+        ..SyncSettings::default()
+    };
+    let e = SyncLearner::new(pb, s, &[0.0, 0.0]).err().unwrap();
+    assert!(e.to_string().contains("`integrator.atol`"), "{e}");
     let bad_r = DMatrix::from_element(1, 1, -1.0);
     let pb = SyncProblem { r: &bad_r, ..pb };
     assert!(SyncLearner::new(pb, SyncSettings::default(), &[0.0, 0.0]).is_err());
+}
+
+/// The Vamvoudakis-Lewis probe: `sin²(1.12t)` is its only term with a mean (½), every other
+/// one is a sum of harmonics with zero mean, so its time average over `[0, T]` is ½ up to
+/// the slowest line's `O(1/(0.1·T))` (over 5000 s, a few 1e-3; trapezoid at 10 ms is far
+/// finer than its fastest line, 9.6 rad/s); and it is bounded by the sum of its terms'
+/// bounds, 6. Checked against closed-form values at `t = π/2`.
+#[test]
+fn power_sines_probe_mean_bound_and_values() {
+    let (h, t_end) = (0.01, 5000.0);
+    let steps = (t_end / h) as usize;
+    let mut sum = 0.0;
+    for i in 0..=steps {
+        let v = SyncProbeForm::power_sines(i as Real * h);
+        assert!(v.abs() <= 6.0);
+        sum += if i == 0 || i == steps { 0.5 * v } else { v };
+    }
+    let mean = sum * h / t_end;
+    assert!((mean - 0.5).abs() < 5e-3, "mean {mean}");
+    let t = std::f64::consts::FRAC_PI_2;
+    let want = (0.6 * std::f64::consts::PI).sin().powi(2) * (std::f64::consts::FRAC_PI_4).cos()
+        + 1.0
+        + (0.56 * std::f64::consts::PI).sin().powi(2)
+        + (1.2 * std::f64::consts::PI).cos() * (1.2 * std::f64::consts::PI).sin().powi(3);
+    assert!((SyncProbeForm::power_sines(t) - want).abs() < 1e-14);
+}
+
+/// The probe enters the plant only: with it on, the state rows of the right-hand side
+/// differ from the probe-free ones by exactly `g · amplitude · s(t)` and the weight rows
+/// not at all (the residual uses the actor's own input). F-16 example, where `g = e3`.
+#[test]
+fn the_probe_drives_the_plant_and_not_the_laws() {
+    let sys = f16(false);
+    let basis = QuadraticBasis::new(3);
+    let qm = QuadraticState(DMatrix::identity(3, 3));
+    let r = DMatrix::from_element(1, 1, 1.0);
+    let pb = SyncProblem {
+        system: &sys,
+        basis: &basis,
+        state_cost: &qm,
+        r: &r,
+        gamma: 1.0,
+    };
+    let on = SyncSettings::default();
+    let amplitude = on.probe.amplitude;
+    let mut with = SyncLearner::new(pb, on.clone(), &[1.0, -1.0, 1.0]).unwrap();
+    let mut without = SyncLearner::new(pb, no_probe(on), &[1.0, -1.0, 1.0]).unwrap();
+    let y: Vec<Real> = with.initial_state().iter().copied().collect();
+    for t in [0.3, 1.7, 42.0, 499.9] {
+        let (mut a, mut b) = (vec![0.0; y.len()], vec![0.0; y.len()]);
+        with.derivative(t, &y, &mut a);
+        without.derivative(t, &y, &mut b);
+        let n = amplitude * SyncProbeForm::power_sines(t);
+        let want = [0.0, 0.0, n];
+        for i in 0..3 {
+            assert!(
+                (a[i] - b[i] - want[i]).abs() <= 1e-12 * n.abs().max(1.0),
+                "t = {t}, x{i}"
+            );
+        }
+        assert_eq!(a[3..], b[3..], "t = {t}: the probe reached the weight laws");
+    }
+    // Off from probe.until.
+    let (mut a, mut b) = (vec![0.0; y.len()], vec![0.0; y.len()]);
+    with.derivative(500.0, &y, &mut a);
+    without.derivative(500.0, &y, &mut b);
+    assert_eq!(a, b);
+}
+
+/// The two integrators solve the same flow: Dopri5 at `rtol = 1e-10` and RK4 at 5 ms (local
+/// error O(h⁵) with rates up to `a1/4 = 25` per second: `(25·0.005)⁵ ≈ 3e-5` per unit
+/// stiffness, far less on the smooth part) end 30 s of the F-16 run, probe on, within 1e-6
+/// relative of each other in every state and weight.
+#[test]
+fn dopri5_and_rk4_agree() {
+    let sys = f16(false);
+    let basis = QuadraticBasis::new(3);
+    let qm = QuadraticState(DMatrix::identity(3, 3));
+    let r = DMatrix::from_element(1, 1, 1.0);
+    let pb = SyncProblem {
+        system: &sys,
+        basis: &basis,
+        state_cost: &qm,
+        r: &r,
+        gamma: 1.0,
+    };
+    let base = SyncSettings {
+        a1: 100.0,
+        duration: 30.0,
+        seed: 2,
+        ..SyncSettings::default()
+    };
+    let rk4 = SyncSettings {
+        integrator: SyncIntegrator::Rk4,
+        step: 0.005,
+        ..base.clone()
+    };
+    let dp = SyncSettings {
+        integrator: SyncIntegrator::Dopri5 {
+            rtol: 1e-10,
+            atol: 1e-12,
+        },
+        ..base
+    };
+    let a = SyncLearner::new(pb, rk4, &[1.0, -1.0, 1.0]).unwrap().run();
+    let b = SyncLearner::new(pb, dp, &[1.0, -1.0, 1.0]).unwrap().run();
+    let pairs = a
+        .state
+        .iter()
+        .zip(&b.state)
+        .chain(a.critic.iter().zip(&b.critic))
+        .chain(a.actor.iter().zip(&b.actor));
+    for (u, v) in pairs {
+        assert!((u - v).abs() <= 1e-6 * v.abs().max(1.0), "{u} vs {v}");
+    }
+    // The critic moved (the comparison is not of two starts).
+    assert!(a
+        .critic
+        .iter()
+        .zip(&a.initial_critic)
+        .any(|(w, w0)| (w - w0).abs() > 1e-2));
 }

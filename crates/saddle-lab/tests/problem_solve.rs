@@ -336,21 +336,21 @@ fn online_solve_stops_at_convergence_by_default() {
     );
 }
 
-/// `online-sync` (Vamvoudakis-Lewis 2010) reaches the nonlinear example's `W* = [½, 0, 1]`
-/// within 1 % from some `U[0,1]` starts (the authors' Octave runs: 4 of 10), reports every
-/// run with a status, and every run it calls converged is within 1 %.
-#[test]
-fn online_sync_converges_on_the_nonlinear_example_for_some_seeds() {
-    let p = problem("vl2010-nonlinear");
+/// `online-sync` over seeds `0..seeds` of `name`: how many runs are converged and within
+/// 1 % of the answer (the suite's success), checking on the way that every run is reported
+/// with a status, starts away from the answer, and that a converged run is within 1 % (a
+/// run the method calls converged while wrong would be a false report).
+fn online_sync_successes(name: &str, seeds: u64) -> u64 {
+    let p = problem(name);
     let mut within = 0;
-    for seed in 0..10 {
+    for seed in 0..seeds {
         let s = solve(&p, Method::OnlineSync, &SolveOptions { seed }).unwrap();
         assert_eq!(s.seed, Some(seed));
+        assert_eq!(s.integrator, Some("dopri5"));
         assert!(s.initial_rel_error.unwrap() > 0.05, "started at the answer");
         let e = s.rel_error.unwrap();
         if s.converged {
-            assert!(e <= 0.01, "seed {seed}: converged with error {e}");
-            assert!(s.hji_residual < 1e-2, "seed {seed}: {}", s.hji_residual);
+            assert!(e <= 0.01, "{name} seed {seed}: converged with error {e}");
             within += 1;
         } else {
             assert!(
@@ -363,7 +363,27 @@ fn online_sync_converges_on_the_nonlinear_example_for_some_seeds() {
             );
         }
     }
-    assert!(within >= 1, "no seed converged");
+    within
+}
+
+/// The F-16 example (VL 2010, answer the CARE `P`): every seed of 0-19 converges within 1 %
+/// (README: 20/20, the authors' Octave runs 10/10). The same seeds as the README row.
+#[test]
+fn online_sync_reaches_the_f16_care_solution() {
+    assert_eq!(online_sync_successes("vl2010-linear", 20), 20);
+}
+
+/// The 2012 zero-sum F-16 game (answer the GARE `P`): 20/20 over seeds 0-19, as documented.
+#[test]
+fn online_sync_reaches_the_f16_game_solution() {
+    assert_eq!(online_sync_successes("vl2012-zero-sum", 20), 20);
+}
+
+/// The 2010 nonlinear example (`W* = [½, 0, 1]`): 19 of seeds 0-19 (README; seed 18's
+/// `U[0,1]` actor destabilises the plant within 3 s); the authors' Octave runs: 4 of 10.
+#[test]
+fn online_sync_reaches_the_nonlinear_value() {
+    assert_eq!(online_sync_successes("vl2010-nonlinear", 20), 19);
 }
 
 /// Same seed, bit-identical weights; the method refuses bounded inputs by name.

@@ -2,11 +2,13 @@
 //! 2010, Theorem 2; zero-sum games with the disturbance network of IJRNC 2012), run by
 //! [`saddle_core::synchronous`] with its default settings ([`SyncSettings::default`]) and
 //! the problem's `x0` (1 in every state without one). It has no problem-file keys: its gains,
-//! probe and horizon are the core's defaults.
+//! probe, integrator and horizon are the core's defaults, the same for every problem.
 
 use super::{Divergence, Method, Raw, SolveError, SolveStatus};
 use crate::problem::Problem;
-use saddle_core::synchronous::{SyncLearner, SyncProblem, SyncSettings, SyncStatus};
+use saddle_core::synchronous::{
+    SyncIntegrator, SyncLearner, SyncProblem, SyncSettings, SyncStatus,
+};
 use std::collections::BTreeMap;
 
 /// Why `online-sync` does not apply to `problem`, if it does not: the papers' laws assume
@@ -72,7 +74,10 @@ pub(super) fn online_sync(problem: &Problem, seed: u64) -> Result<Raw, SolveErro
         iterations: None,
         gamma_star: None,
         initial_weights: Some(rep.initial_critic),
-        integrator: Some("rk4"),
+        integrator: Some(match s.integrator {
+            SyncIntegrator::Rk4 => "rk4",
+            SyncIntegrator::Dopri5 { .. } => "dopri5",
+        }),
         stop: Some("horizon"),
         initial_policy: None,
     })
