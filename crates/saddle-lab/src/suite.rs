@@ -219,7 +219,9 @@ pub fn run_family_row(
         .par_iter()
         .enumerate()
         .map(|(i, p)| {
-            if method.is_seeded() {
+            // As in run_row: the horizon keys are the online learners' (online-sync refuses
+            // [online] keys).
+            if matches!(method, Method::Online | Method::OnlinePaper) {
                 one_run(&to_horizon(p), method, i as u64)
             } else {
                 one_run(p, method, i as u64)

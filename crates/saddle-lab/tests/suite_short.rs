@@ -67,3 +67,19 @@ fn rows_are_reproducible() {
         assert_eq!(x.successes, y.successes);
     }
 }
+
+/// The random-games row runs every seeded method on the games as generated: online-sync,
+/// which refuses `[online]` keys, gets each game without the horizon keys the online
+/// learners' rows add, so every run ends with a status, not a refusal.
+#[test]
+fn random_games_row_runs_online_sync() {
+    let games = saddle_lab::suite::random_games(3);
+    let row = saddle_lab::suite::run_family_row(
+        "random-games",
+        &games,
+        Method::OnlineSync,
+        &SuiteOptions::default(),
+    );
+    assert_eq!(row.seeds, games.len() as u64);
+    assert!(row.errors.is_empty(), "{:?}", row.errors);
+}
