@@ -199,8 +199,10 @@ impl SyncSettings {
         check::non_negative("probe.until", self.probe.until)?;
         check::positive("duration", self.duration)?;
         if let SyncIntegrator::Dopri5 { rtol, atol } = self.integrator {
-            check::positive("integrator.rtol", rtol)?;
-            check::positive("integrator.atol", atol)?;
+            dopri5_settings(rtol, atol).validate().map_err(|e| {
+                let field = alloc::format!("integrator.{}", e.field);
+                e.renamed(field)
+            })?;
         }
         check::positive("step", self.step)?;
         if self.step > self.duration {
@@ -280,6 +282,16 @@ pub enum SyncIntegrator {
 /// about `2.8 / (a1/4)`, ten per 0.1 s at the default `a1`; ten thousand per interval is a
 /// flow blowing up or too stiff to resolve in reasonable time.
 pub const DOPRI5_MAX_STEPS: usize = 10_000;
+
+/// The Dopri5 settings of a run: the tolerances, [`DOPRI5_MAX_STEPS`], and each check
+/// interval starting from the step the previous one proposed.
+fn dopri5_settings(rtol: Real, atol: Real) -> Dopri5Settings {
+    Dopri5Settings {
+        warm_start: true,
+        max_steps: DOPRI5_MAX_STEPS,
+        ..Dopri5Settings::with_tolerances(rtol, atol)
+    }
+}
 
 /// The robustifying term of the actor law.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -404,6 +416,8 @@ pub struct SyncLearner<'a> {
     jg: Vec<Real>,
     jk: Vec<Real>,
     initial: DVector<Real>,
+    /// The adaptive integrator's buffers, sized here ([`SyncIntegrator::Dopri5`]).
+    dopri: Option<Dopri5<DVector<Real>>>,
 }
 
 impl<'a> SyncLearner<'a> {
@@ -469,6 +483,13 @@ impl<'a> SyncLearner<'a> {
             *v = draw(&mut rng);
         }
         let probe = Probe::new(&settings.probe, m, &mut rng);
+        let dopri = match settings.integrator {
+            SyncIntegrator::Rk4 => None,
+            // The settings were validated with the rest (validate, above).
+            SyncIntegrator::Dopri5 { rtol, atol } => {
+                Some(Dopri5::new(&initial, dopri5_settings(rtol, atol))?)
+            }
+        };
         Ok(Self {
             problem,
             settings,
@@ -492,6 +513,7 @@ impl<'a> SyncLearner<'a> {
             jg: vec![0.0; l * m],
             jk: vec![0.0; l * p],
             initial,
+            dopri,
         })
     }
 
@@ -665,18 +687,7 @@ impl<'a> SyncLearner<'a> {
         let s = self.settings.clone();
         let mut y = self.initial.clone();
         let mut rk4 = Rk4::new(&y);
-        let mut dopri = match s.integrator {
-            SyncIntegrator::Rk4 => None,
-            SyncIntegrator::Dopri5 { rtol, atol } => Dopri5::new(
-                &y,
-                Dopri5Settings {
-                    warm_start: true,
-                    max_steps: DOPRI5_MAX_STEPS,
-                    ..Dopri5Settings::with_tolerances(rtol, atol)
-                },
-            )
-            .ok(),
-        };
+        let mut dopri = self.dopri.take();
         let steps = libm::ceil(s.duration / s.step) as usize;
         let h = s.duration / steps as Real;
         // The settle window ends when the probe stops (nothing is excited afterwards), or
