@@ -379,8 +379,8 @@ fn online_sync_reaches_the_f16_game_solution() {
     assert_eq!(online_sync_successes("vl2012-zero-sum", 20), 20);
 }
 
-/// The 2010 nonlinear example (`W* = [½, 0, 1]`): 19 of seeds 0-19 (README; seed 18's
-/// `U[0,1]` actor destabilises the plant within 3 s); the authors' Octave runs: 4 of 10.
+/// The 2010 nonlinear example (`W* = [½, 0, 1]`): 19 of seeds 0-19 (README; seed 18
+/// diverges at 2.8 s); the authors' Octave runs: 4 of 10.
 #[test]
 fn online_sync_reaches_the_nonlinear_value() {
     assert_eq!(online_sync_successes("vl2010-nonlinear", 20), 19);
