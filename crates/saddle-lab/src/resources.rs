@@ -428,14 +428,21 @@ pub fn solve(problem: &Problem, method: Method) -> Result<Estimate, SolveError> 
             }
         }
         Method::OnlineSync => {
-            let cfg = LearnerConfig::default();
-            let duration = problem
-                .online
-                .learner
-                .run
-                .duration
-                .unwrap_or(cfg.run.duration);
-            let step = problem.online.learner.run.step.unwrap_or(cfg.run.step);
+            // The method's own settings (the problem file has no keys for them): a horizon
+            // of `duration`, checked every `step`, with at most DOPRI5_MAX_STEPS steps of
+            // seven stages per check (more is a `Stalled` divergence), or one RK4 step of
+            // four stages per `step`. The bound, not the typical count (hundreds of steps
+            // per simulated second on the shipped problems).
+            use saddle_core::synchronous::{SyncIntegrator, SyncSettings, DOPRI5_MAX_STEPS};
+            let cfg = SyncSettings::default();
+            let checks = (cfg.duration / cfg.step).ceil();
+            let (evaluations, what) = match cfg.integrator {
+                SyncIntegrator::Rk4 => (4.0 * checks, "RK4 steps"),
+                SyncIntegrator::Dopri5 { .. } => (
+                    7.0 * checks * DOPRI5_MAX_STEPS as f64,
+                    "checks of at most 10 000 Dopri5 steps",
+                ),
+            };
             Estimate {
                 memory: Need {
                     amount: real_bytes(8 * l, l + n).saturating_add(dense),
@@ -443,9 +450,9 @@ pub fn solve(problem: &Problem, method: Method) -> Result<Estimate, SolveError> 
                     detail: format!("the synchronous learner's buffers of {l} weights"),
                 },
                 time: Need {
-                    amount: 4.0 * duration / step * (8 * l * (n + m + p)) as f64 / FLOP_RATE,
-                    field: "online.run.duration".into(),
-                    detail: format!("{:.3e} RK4 steps", duration / step),
+                    amount: evaluations * (8 * l * (n + m + p)) as f64 / FLOP_RATE,
+                    field: "method".into(),
+                    detail: format!("{checks:.3e} {what} over its {} s horizon", cfg.duration),
                 },
             }
         }
