@@ -122,9 +122,21 @@ fn every_shipped_problem_and_method_is_within_the_default_limits() {
                 continue;
             }
             let est = resources::solve(&p, method).unwrap();
-            // Each solves in under a second here; the estimates are far below the limits.
             assert!(
-                est.memory.amount < 64 << 20 && est.time.amount < 60.0,
+                est.check(&Limits::default()).is_ok(),
+                "{} / {method}: {est:?}",
+                p.name
+            );
+            // Each solves in under a second here; the estimates are far below the limits.
+            // online-sync's is its integrator's worst case (every check at Dopri5's step cap),
+            // about a minute on these problems.
+            let time_cap = if method == Method::OnlineSync {
+                600.0
+            } else {
+                60.0
+            };
+            assert!(
+                est.memory.amount < 64 << 20 && est.time.amount < time_cap,
                 "{} / {method}: {est:?}",
                 p.name
             );
