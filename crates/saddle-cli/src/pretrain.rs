@@ -67,6 +67,13 @@ pub struct PretrainArgs {
     /// is accepted (0: no such check).
     #[arg(long, default_value_t = 16)]
     acceptance_rollouts: usize,
+    /// Fit the integral (interval) Bellman equation along each sample's closed-loop
+    /// trajectory of this length, s (0: the differential form at the samples).
+    #[arg(long, default_value_t = 0.0)]
+    interval: f64,
+    /// RK4 step of the interval trajectories, s.
+    #[arg(long, default_value_t = 0.004)]
+    interval_step: f64,
     /// Where to write the critic file.
     #[arg(long, default_value = "critic.json")]
     out: PathBuf,
@@ -160,6 +167,12 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
     cfg.network_from = args.network_from;
     cfg.saturation_features = args.saturation_features;
     cfg.acceptance_rollouts = args.acceptance_rollouts;
+    if args.interval != 0.0 {
+        cfg.bellman = saddle_lab::policy_iteration::BellmanForm::Interval {
+            horizon: args.interval,
+            step: args.interval_step,
+        };
+    }
     for b in &mut cfg.game.input_bound {
         *b *= args.bound_scale;
     }

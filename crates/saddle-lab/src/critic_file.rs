@@ -17,6 +17,7 @@
 //!             "adversary": "matched", "barrier": { "form", "rho", "limit" } },
 //!   "training": { "seed", "h1", "h2", "stages", "first_fraction", "samples", "max_outer",
 //!                 "max_inner", "network_from", "acceptance_rollouts" (absent: 16),
+//!                 "bellman_interval": [T, step] (absent: the differential form),
 //!                 "envelope": {...}, "records": [ {fraction, samples, status,
 //!                 accepted, outer_iterations, last_change, bellman_rms, hji_median} ],
 //!                 "reached_fraction" }
@@ -155,6 +156,11 @@ pub struct TrainingRecord {
         skip_serializing_if = "is_default_acceptance_rollouts"
     )]
     pub acceptance_rollouts: usize,
+    /// `[T, step]` (s) of the interval Bellman rows the evaluations fitted
+    /// ([`BellmanForm::Interval`](crate::policy_iteration::BellmanForm)); absent: the
+    /// differential form at the samples.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bellman_interval: Option<[f64; 2]>,
     /// The envelope's half-widths.
     pub envelope: Envelope,
     /// One record per stage run.
@@ -267,6 +273,12 @@ impl CriticFile {
                 max_inner: cfg.max_inner,
                 network_from: cfg.network_from,
                 acceptance_rollouts: cfg.acceptance_rollouts,
+                bellman_interval: match cfg.bellman {
+                    crate::policy_iteration::BellmanForm::Pointwise => None,
+                    crate::policy_iteration::BellmanForm::Interval { horizon, step } => {
+                        Some([horizon, step])
+                    }
+                },
                 envelope: cfg.envelope,
                 records: res.stages.clone(),
                 reached_fraction: res.reached_fraction,

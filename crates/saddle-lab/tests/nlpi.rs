@@ -5,8 +5,8 @@
 
 use nalgebra::DMatrix;
 use saddle_lab::policy_iteration::{
-    self as pi, InitialGain, InitialPolicy, NonlinearPiOptions, NonlinearPiProblem, PiError,
-    PiStatus, PolicyCheck, Samples, StabilityCheck,
+    self as pi, BellmanForm, InitialGain, InitialPolicy, NonlinearPiOptions, NonlinearPiProblem,
+    PiError, PiStatus, PolicyCheck, Samples, StabilityCheck,
 };
 use saddle_lab::problem::{Problem, ProblemKind};
 use saddle_lab::solve::{
@@ -382,4 +382,83 @@ initial_weights = [0.0]
         "{} vs {p_gare}",
         s.weights[0]
     );
+}
+
+/// The integral (interval) form of the Bellman equation (`BellmanForm::Interval`) reaches the
+/// same analytic values as the differential form, on the 2010 nonlinear example
+/// (`V* = ½x1² + x2²`, from its file's start) and the 2012 zero-sum game (from `V0 = x2²`),
+/// each pair checked by the horizon test. Its rows integrate the closed loop by RK4, so the error is the
+/// integrator's: RK4's local error at a 1 ms step is O(h⁵) of these O(1)-rate loops. Measured
+/// 6.7e-12 and 1.5e-12 in `‖W - W*‖₂ / ‖W*‖₂`; 1e-9 is asserted, room for the least
+/// squares' conditioning and the stop at ε₀ = 1e-9.
+#[test]
+fn the_interval_bellman_form_reaches_the_analytic_values() {
+    for name in ["vl2010-nonlinear", "vl2012-nonlinear-zero-sum"] {
+        let p = builtin_problems()
+            .into_iter()
+            .find(|p| p.name == name)
+            .unwrap();
+        let ProblemKind::Nonlinear(np) = &p.kind else {
+            panic!()
+        };
+        let cost = input_cost(&p).unwrap();
+        let q = |x: &[f64]| np.q.eval(x);
+        let basis = p.basis();
+        let prob = NonlinearPiProblem {
+            system: &np.system,
+            basis: &*basis,
+            q: &q,
+            cost: &cost,
+            gamma: np.gamma.unwrap_or(1.0),
+        };
+        let half = check_box(&p);
+        let samples = Samples::Box {
+            lower: half.iter().map(|h| -h).collect(),
+            upper: half.clone(),
+            count: 200,
+            seed: 0,
+        };
+        // The 2010 file's start, and for the 2012 game `V0 = x2²` as above.
+        let w0 = p.pi.initial_weights.clone().map_or_else(
+            || vec![0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            |w| w.as_slice().to_vec(),
+        );
+        let opts = NonlinearPiOptions {
+            policy_check: PolicyCheck::Horizon(StabilityCheck::default()),
+            bellman: BellmanForm::Interval {
+                horizon: 0.5,
+                step: 1e-3,
+            },
+            tolerance: 1e-9,
+            inner_tolerance: 1e-10,
+            ..Default::default()
+        };
+        let r = pi::nonlinear_policy_iteration(
+            &prob,
+            InitialPolicy::Weights(w0.as_slice()),
+            &samples,
+            &opts,
+        )
+        .unwrap();
+        assert_eq!(r.status, PiStatus::Converged, "{name}");
+        let err = saddle_lab::solve::rel_error(&r.weights, &p.answer.as_ref().unwrap().weights);
+        assert!(err < 1e-9, "{name}: {err:e}");
+        println!("{name}: interval form, error {err:.3e}");
+        // A step longer than the interval is named.
+        let bad = NonlinearPiOptions {
+            bellman: BellmanForm::Interval {
+                horizon: 0.5,
+                step: 1.0,
+            },
+            ..opts
+        };
+        let e = pi::nonlinear_policy_iteration(
+            &prob,
+            InitialPolicy::Weights(w0.as_slice()),
+            &samples,
+            &bad,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("bellman.step"), "{e}");
+    }
 }

@@ -58,7 +58,7 @@ pub mod nonlinear;
 pub use admissible::{admissible_initial_gain, is_admissible, linearise, InitialGain};
 pub use linear::{linear_policy_iteration, LinearPiOptions, LinearPiResult};
 pub use nonlinear::{
-    nonlinear_policy_iteration, HorizonIntegrator, InitialPolicy, NonlinearPiOptions,
+    nonlinear_policy_iteration, BellmanForm, HorizonIntegrator, InitialPolicy, NonlinearPiOptions,
     NonlinearPiProblem, NonlinearPiResult, PolicyCheck, Samples, StabilityCheck,
 };
 

@@ -185,6 +185,29 @@ pub enum HorizonIntegrator {
     },
 }
 
+/// Which form of the Bellman equation (23) each policy evaluation fits at the samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum BellmanForm {
+    /// The differential form at each sample `x`: `Wᵀ∇φ(x)(f + g u_o + k u_a) = -r(x)`
+    /// (eq. 23), one evaluation of the system per sample.
+    #[default]
+    Pointwise,
+    /// The integral (interval) form along the pair's closed-loop trajectory from each
+    /// sample: `Wᵀ(φ(x(0)) − φ(x(T))) = ∫₀ᵀ r dt`, the interval Bellman equation of
+    /// integral reinforcement learning (Vrabie & Lewis, Neural Networks 22 (2009)),
+    /// integrated by RK4 at `step` over `horizon`. Where the closed loop mixes fast and slow
+    /// modes the differential form's rows barely see the slow directions of `W` (the
+    /// Lyapunov operator of `A_cl` has condition about `|λ_fast / λ_slow|`); an interval as
+    /// long as the slow modes makes the rows the value's own increments, well conditioned in
+    /// every direction, at the cost of `horizon / step` RK4 steps per sample.
+    Interval {
+        /// `T` (s, > 0).
+        horizon: f64,
+        /// RK4 step (s, > 0, at most `horizon`).
+        step: f64,
+    },
+}
+
 /// Tuning of [`nonlinear_policy_iteration`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NonlinearPiOptions {
@@ -204,6 +227,8 @@ pub struct NonlinearPiOptions {
     pub policy_check: PolicyCheck,
     /// Least squares with reciprocal condition below this are rejected (default `1e-12`).
     pub min_rcond: f64,
+    /// The form of the Bellman equation fitted (default [`BellmanForm::Pointwise`]).
+    pub bellman: BellmanForm,
 }
 
 impl Default for NonlinearPiOptions {
@@ -216,6 +241,7 @@ impl Default for NonlinearPiOptions {
             stability_check: Some(StabilityCheck::default()),
             policy_check: PolicyCheck::PositiveValue,
             min_rcond: 1e-12,
+            bellman: BellmanForm::Pointwise,
         }
     }
 }
@@ -419,6 +445,16 @@ fn validate(
     check_tolerance("tolerance", opts.tolerance)?;
     check_tolerance("inner_tolerance", opts.inner_tolerance)?;
     check_tolerance("min_rcond", opts.min_rcond)?;
+    if let BellmanForm::Interval { horizon, step } = opts.bellman {
+        check_tolerance("bellman.horizon", horizon)?;
+        check_tolerance("bellman.step", step)?;
+        if step > horizon {
+            return Err(InputError::InvalidOption {
+                name: "bellman.step",
+                problem: "must be at most bellman.horizon",
+            });
+        }
+    }
     if opts.max_outer == 0 || opts.max_inner == 0 {
         return Err(InputError::InvalidOption {
             name: "max_outer/max_inner",
@@ -569,6 +605,7 @@ pub fn nonlinear_policy_iteration(
     let mut xdot = vec![0.0; n];
     let mut row = vec![0.0; l_len];
     let mut phi = vec![0.0; l_len];
+    let mut interval = IntervalWork::new(n, m, p, prob.basis.scratch_len(), l_len);
 
     'outer: for j in 0..opts.max_outer {
         let policy_w = w_outer.clone();
@@ -623,15 +660,40 @@ pub fn nonlinear_policy_iteration(
                     }
                     _ => ua.fill(0.0),
                 }
-                xdot.copy_from_slice(data.f(s));
-                mat_vec_add(data.g(s), n, &u, &mut xdot);
-                mat_vec_add(data.k(s), n, &ua, &mut xdot);
-                prob.basis.jacobian_mul(x, &xdot, &mut row, &mut scratch);
+                match opts.bellman {
+                    BellmanForm::Pointwise => {
+                        xdot.copy_from_slice(data.f(s));
+                        mat_vec_add(data.g(s), n, &u, &mut xdot);
+                        mat_vec_add(data.k(s), n, &ua, &mut xdot);
+                        prob.basis.jacobian_mul(x, &xdot, &mut row, &mut scratch);
+                        let ua2: f64 = ua.iter().map(|v| v * v).sum();
+                        rhs[s] = -(data.q[s] + prob.cost.cost(&u) - g2 * ua2);
+                    }
+                    BellmanForm::Interval { horizon, step } => {
+                        rhs[s] = interval.row(
+                            prob,
+                            &op,
+                            &policy,
+                            w_inner.as_deref(),
+                            x,
+                            (horizon, step),
+                            &mut row,
+                        );
+                    }
+                }
                 for (c, v) in row.iter().enumerate() {
                     phi_mat[(s, c)] = *v;
                 }
-                let ua2: f64 = ua.iter().map(|v| v * v).sum();
-                rhs[s] = -(data.q[s] + prob.cost.cost(&u) - g2 * ua2);
+            }
+            if !(phi_mat.iter().all(|v| v.is_finite()) && rhs.iter().all(|v| v.is_finite())) {
+                // An interval trajectory left: the pair does not stabilise from a sample.
+                status = PiStatus::LostStability {
+                    outer: j,
+                    inner: i,
+                    diagnostic: f64::INFINITY,
+                };
+                inner_iterations.push(inner);
+                break 'outer;
             }
             let svd = phi_mat.clone().svd(true, true);
             let smax = svd.singular_values.max();
@@ -756,6 +818,141 @@ fn greedy_adversary(
     basis.jacobian_tr_mul(x, w, grad, scratch);
     mat_tr_vec(k, x.len(), grad, ua);
     ua.iter_mut().for_each(|v| *v /= 2.0 * g2);
+}
+
+/// Workspace of the interval Bellman rows ([`BellmanForm::Interval`]): the augmented state
+/// `[x; J]` with `J' = r = Q(x) + R_s(u_o) − γ²|u_a|²` and its RK4 stages.
+struct IntervalWork {
+    n: usize,
+    f: Vec<f64>,
+    g: Vec<f64>,
+    k: Vec<f64>,
+    u: Vec<f64>,
+    ua: Vec<f64>,
+    grad: Vec<f64>,
+    gtv: Vec<f64>,
+    scratch: Vec<f64>,
+    y: Vec<f64>,
+    stages: [Vec<f64>; 5],
+    phi: Vec<f64>,
+}
+
+impl IntervalWork {
+    fn new(n: usize, m: usize, p: usize, scratch: usize, l: usize) -> Self {
+        Self {
+            n,
+            f: vec![0.0; n],
+            g: vec![0.0; n * m],
+            k: vec![0.0; n * p],
+            u: vec![0.0; m],
+            ua: vec![0.0; p],
+            grad: vec![0.0; n],
+            gtv: vec![0.0; m],
+            scratch: vec![0.0; scratch],
+            y: vec![0.0; n + 1],
+            stages: core::array::from_fn(|_| vec![0.0; n + 1]),
+            phi: vec![0.0; l],
+        }
+    }
+
+    /// `d[x; J]/dt` at `y` under the operator `policy` and the greedy adversary of `w_d`.
+    #[allow(clippy::too_many_arguments)]
+    fn rate(
+        &mut self,
+        prob: &NonlinearPiProblem<'_>,
+        op: &OperatorPolicy<'_>,
+        policy: &InitialPolicy<'_>,
+        w_d: Option<&[f64]>,
+        g2: f64,
+        y: &[f64],
+        dy: &mut [f64],
+    ) {
+        let n = self.n;
+        let x = &y[..n];
+        prob.system.eval(x, &mut self.f, &mut self.g, &mut self.k);
+        op.eval(
+            policy,
+            x,
+            &self.g,
+            &mut self.u,
+            &mut self.grad,
+            &mut self.gtv,
+            &mut self.scratch,
+        );
+        greedy_adversary(
+            prob.basis,
+            w_d,
+            x,
+            &self.k,
+            g2,
+            &mut self.ua,
+            &mut self.grad,
+            &mut self.scratch,
+        );
+        dy[..n].copy_from_slice(&self.f);
+        mat_vec_add(&self.g, n, &self.u, &mut dy[..n]);
+        mat_vec_add(&self.k, n, &self.ua, &mut dy[..n]);
+        let ua2: f64 = self.ua.iter().map(|v| v * v).sum();
+        dy[n] = (prob.q)(x) + prob.cost.cost(&self.u) - g2 * ua2;
+    }
+
+    /// Writes `φ(x0) − φ(x(T))` into `row` and returns `∫₀ᵀ r dt` (RK4 at `step`, the last
+    /// step shortened to end at `T`); non-finite if the trajectory left.
+    #[allow(clippy::too_many_arguments)]
+    fn row(
+        &mut self,
+        prob: &NonlinearPiProblem<'_>,
+        op: &OperatorPolicy<'_>,
+        policy: &InitialPolicy<'_>,
+        w_d: Option<&[f64]>,
+        x0: &[f64],
+        (horizon, step): (f64, f64),
+        row: &mut [f64],
+    ) -> f64 {
+        let n = self.n;
+        let g2 = if self.ua.is_empty() {
+            1.0
+        } else {
+            prob.gamma * prob.gamma
+        };
+        let mut y = core::mem::take(&mut self.y);
+        let mut st = core::mem::take(&mut self.stages);
+        y[..n].copy_from_slice(x0);
+        y[n] = 0.0;
+        let steps = (horizon / step).ceil() as usize;
+        for i in 0..steps {
+            let h = step.min(horizon - i as f64 * step);
+            let [k1, k2, k3, k4, tmp] = &mut st;
+            self.rate(prob, op, policy, w_d, g2, &y, k1);
+            for ((t, a), b) in tmp.iter_mut().zip(&y).zip(k1.iter()) {
+                *t = a + 0.5 * h * b;
+            }
+            self.rate(prob, op, policy, w_d, g2, tmp, k2);
+            for ((t, a), b) in tmp.iter_mut().zip(&y).zip(k2.iter()) {
+                *t = a + 0.5 * h * b;
+            }
+            self.rate(prob, op, policy, w_d, g2, tmp, k3);
+            for ((t, a), b) in tmp.iter_mut().zip(&y).zip(k3.iter()) {
+                *t = a + h * b;
+            }
+            self.rate(prob, op, policy, w_d, g2, tmp, k4);
+            for (j, v) in y.iter_mut().enumerate() {
+                *v += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+            }
+            if !y.iter().all(|v| v.is_finite()) {
+                break;
+            }
+        }
+        prob.basis.eval(x0, row);
+        prob.basis.eval(&y[..n], &mut self.phi);
+        for (r, p) in row.iter_mut().zip(&self.phi) {
+            *r -= p;
+        }
+        let integral = y[n];
+        self.y = y;
+        self.stages = st;
+        integral
+    }
 }
 
 /// The adversary's input `u_a(x)` given `x` and `k(x)`, written into the `p`-slice.

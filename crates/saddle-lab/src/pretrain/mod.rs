@@ -52,7 +52,7 @@ use saddle_quad::flatness::{Desired, DEFAULT_MAX_TILT};
 use saddle_quad::input_scale::InputScale;
 
 use crate::policy_iteration::{
-    nonlinear_policy_iteration, HorizonIntegrator, InitialPolicy, NonlinearPiOptions,
+    nonlinear_policy_iteration, BellmanForm, HorizonIntegrator, InitialPolicy, NonlinearPiOptions,
     NonlinearPiProblem, PiError, PiStatus, PolicyCheck, Samples, StabilityCheck,
 };
 use crate::quad_game::{GameSettings, HoverGame, QuadGameError};
@@ -240,6 +240,9 @@ pub struct PretrainConfig {
     /// tests look only at the samples and cannot see a critic whose own policy is not
     /// stabilizing. 0 skips the check. Default 16.
     pub acceptance_rollouts: usize,
+    /// The form of the Bellman equation each policy evaluation fits
+    /// ([`BellmanForm`]; default the differential form at the samples).
+    pub bellman: BellmanForm,
     /// The envelope.
     pub envelope: Envelope,
     /// The game.
@@ -262,6 +265,7 @@ impl PretrainConfig {
             network_from: 0.005,
             saturation_features: false,
             acceptance_rollouts: crate::critic_file::DEFAULT_ACCEPTANCE_ROLLOUTS,
+            bellman: BellmanForm::Pointwise,
             envelope: Envelope::mission(),
             game: PretrainGame::paper(plant),
         }
@@ -607,6 +611,7 @@ pub fn pretrain(
         // dominate a stage (PolicyCheck).
         policy_check: PolicyCheck::PositiveValue,
         min_rcond: 1e-13,
+        bellman: cfg.bellman,
     };
     let fractions: Vec<f64> = (0..cfg.stages).map(|i| cfg.fraction(i)).collect();
     let mut stages = Vec::new();
