@@ -67,13 +67,19 @@ pub struct PretrainArgs {
     /// is accepted (0: no such check).
     #[arg(long, default_value_t = 16)]
     acceptance_rollouts: usize,
-    /// Fit the integral (interval) Bellman equation along each sample's closed-loop
-    /// trajectory of this length, s (0: the differential form at the samples).
+    /// Add to each sample's differential Bellman row the integral (interval) one along its
+    /// closed-loop trajectory of this length, s (0: the differential rows alone).
     #[arg(long, default_value_t = 0.0)]
     interval: f64,
     /// RK4 step of the interval trajectories, s.
     #[arg(long, default_value_t = 0.004)]
     interval_step: f64,
+    /// Weight of the interval rows (each divided by its length) beside the differential ones.
+    #[arg(long, default_value_t = 100.0)]
+    interval_weight: f64,
+    /// Fit the interval rows alone, without the differential ones.
+    #[arg(long)]
+    interval_only: bool,
     /// Where to write the critic file.
     #[arg(long, default_value = "critic.json")]
     out: PathBuf,
@@ -168,9 +174,18 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
     cfg.saturation_features = args.saturation_features;
     cfg.acceptance_rollouts = args.acceptance_rollouts;
     if args.interval != 0.0 {
-        cfg.bellman = saddle_lab::policy_iteration::BellmanForm::Interval {
-            horizon: args.interval,
-            step: args.interval_step,
+        use saddle_lab::policy_iteration::BellmanForm;
+        cfg.bellman = if args.interval_only {
+            BellmanForm::Interval {
+                horizon: args.interval,
+                step: args.interval_step,
+            }
+        } else {
+            BellmanForm::Joint {
+                horizon: args.interval,
+                step: args.interval_step,
+                weight: args.interval_weight,
+            }
         };
     }
     for b in &mut cfg.game.input_bound {

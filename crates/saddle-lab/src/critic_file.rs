@@ -17,7 +17,8 @@
 //!             "adversary": "matched", "barrier": { "form", "rho", "limit" } },
 //!   "training": { "seed", "h1", "h2", "stages", "first_fraction", "samples", "max_outer",
 //!                 "max_inner", "network_from", "acceptance_rollouts" (absent: 16),
-//!                 "bellman_interval": [T, step] (absent: the differential form),
+//!                 "bellman_interval": { "horizon", "step", "weight" (absent: interval
+//!                 rows only) } (absent: the differential form),
 //!                 "envelope": {...}, "records": [ {fraction, samples, status,
 //!                 accepted, outer_iterations, last_change, bellman_rms, hji_median} ],
 //!                 "reached_fraction" }
@@ -40,6 +41,7 @@ use std::path::Path;
 use saddle_core::basis::{BasisError, NetworkDims, QuadraticNetworkBasis, SaturationFeatures};
 use saddle_core::check::FieldError;
 
+use crate::policy_iteration::BellmanForm;
 use crate::pretrain::{Envelope, PretrainConfig, PretrainGame, PretrainResult, StageRecord};
 
 /// The `format` tag.
@@ -156,17 +158,31 @@ pub struct TrainingRecord {
         skip_serializing_if = "is_default_acceptance_rollouts"
     )]
     pub acceptance_rollouts: usize,
-    /// `[T, step]` (s) of the interval Bellman rows the evaluations fitted
-    /// ([`BellmanForm::Interval`](crate::policy_iteration::BellmanForm)); absent: the
-    /// differential form at the samples.
+    /// The interval Bellman rows the evaluations fitted
+    /// ([`BellmanForm`]); absent: the differential
+    /// form at the samples alone.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub bellman_interval: Option<[f64; 2]>,
+    pub bellman_interval: Option<IntervalRecord>,
     /// The envelope's half-widths.
     pub envelope: Envelope,
     /// One record per stage run.
     pub records: Vec<StageRecord>,
     /// Envelope fraction of the last accepted stage.
     pub reached_fraction: f64,
+}
+
+/// `training.bellman_interval`: the interval rows of [`BellmanForm::Interval`] (no `weight`)
+/// or [`BellmanForm::Joint`] (with the differential rows, their weight).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntervalRecord {
+    /// `T` (s).
+    pub horizon: f64,
+    /// RK4 step (s).
+    pub step: f64,
+    /// Weight of the interval rows beside the differential ones; absent: interval rows only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weight: Option<f64>,
 }
 
 /// [`PretrainConfig::acceptance_rollouts`]'s default, assumed when a file does not say.
@@ -274,10 +290,21 @@ impl CriticFile {
                 network_from: cfg.network_from,
                 acceptance_rollouts: cfg.acceptance_rollouts,
                 bellman_interval: match cfg.bellman {
-                    crate::policy_iteration::BellmanForm::Pointwise => None,
-                    crate::policy_iteration::BellmanForm::Interval { horizon, step } => {
-                        Some([horizon, step])
-                    }
+                    BellmanForm::Pointwise => None,
+                    BellmanForm::Interval { horizon, step } => Some(IntervalRecord {
+                        horizon,
+                        step,
+                        weight: None,
+                    }),
+                    BellmanForm::Joint {
+                        horizon,
+                        step,
+                        weight,
+                    } => Some(IntervalRecord {
+                        horizon,
+                        step,
+                        weight: Some(weight),
+                    }),
                 },
                 envelope: cfg.envelope,
                 records: res.stages.clone(),

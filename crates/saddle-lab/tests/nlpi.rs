@@ -384,12 +384,13 @@ initial_weights = [0.0]
     );
 }
 
-/// The integral (interval) form of the Bellman equation (`BellmanForm::Interval`) reaches the
-/// same analytic values as the differential form, on the 2010 nonlinear example
+/// The integral (interval) form of the Bellman equation (`BellmanForm::Interval`), alone and
+/// beside the differential rows (`BellmanForm::Joint`), reaches the same analytic values as
+/// the differential form, on the 2010 nonlinear example
 /// (`V* = ½x1² + x2²`, from its file's start) and the 2012 zero-sum game (from `V0 = x2²`),
 /// each pair checked by the horizon test. Its rows integrate the closed loop by RK4, so the error is the
 /// integrator's: RK4's local error at a 1 ms step is O(h⁵) of these O(1)-rate loops. Measured
-/// 6.7e-12 and 1.5e-12 in `‖W - W*‖₂ / ‖W*‖₂`; 1e-9 is asserted, room for the least
+/// 6.7e-12 and 1.5e-12 in `‖W - W*‖₂ / ‖W*‖₂` (interval rows alone); 1e-9 is asserted, room for the least
 /// squares' conditioning and the stop at ε₀ = 1e-9.
 #[test]
 fn the_interval_bellman_form_reaches_the_analytic_values() {
@@ -423,42 +424,64 @@ fn the_interval_bellman_form_reaches_the_analytic_values() {
             || vec![0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
             |w| w.as_slice().to_vec(),
         );
-        let opts = NonlinearPiOptions {
-            policy_check: PolicyCheck::Horizon(StabilityCheck::default()),
-            bellman: BellmanForm::Interval {
+        let forms = [
+            BellmanForm::Interval {
                 horizon: 0.5,
                 step: 1e-3,
             },
+            BellmanForm::Joint {
+                horizon: 0.5,
+                step: 1e-3,
+                weight: 100.0,
+            },
+        ];
+        let opts = NonlinearPiOptions {
+            policy_check: PolicyCheck::Horizon(StabilityCheck::default()),
             tolerance: 1e-9,
             inner_tolerance: 1e-10,
             ..Default::default()
         };
-        let r = pi::nonlinear_policy_iteration(
-            &prob,
-            InitialPolicy::Weights(w0.as_slice()),
-            &samples,
-            &opts,
-        )
-        .unwrap();
-        assert_eq!(r.status, PiStatus::Converged, "{name}");
-        let err = saddle_lab::solve::rel_error(&r.weights, &p.answer.as_ref().unwrap().weights);
-        assert!(err < 1e-9, "{name}: {err:e}");
-        println!("{name}: interval form, error {err:.3e}");
+        for bellman in forms {
+            let opts = NonlinearPiOptions { bellman, ..opts };
+            let r = pi::nonlinear_policy_iteration(
+                &prob,
+                InitialPolicy::Weights(w0.as_slice()),
+                &samples,
+                &opts,
+            )
+            .unwrap();
+            assert_eq!(r.status, PiStatus::Converged, "{name} {bellman:?}");
+            let err = saddle_lab::solve::rel_error(&r.weights, &p.answer.as_ref().unwrap().weights);
+            assert!(err < 1e-9, "{name} {bellman:?}: {err:e}");
+            println!("{name}: {bellman:?}, error {err:.3e}");
+        }
         // A step longer than the interval is named.
-        let bad = NonlinearPiOptions {
-            bellman: BellmanForm::Interval {
-                horizon: 0.5,
-                step: 1.0,
-            },
-            ..opts
-        };
-        let e = pi::nonlinear_policy_iteration(
-            &prob,
-            InitialPolicy::Weights(w0.as_slice()),
-            &samples,
-            &bad,
-        )
-        .unwrap_err();
-        assert!(e.to_string().contains("bellman.step"), "{e}");
+        for (bellman, field) in [
+            (
+                BellmanForm::Interval {
+                    horizon: 0.5,
+                    step: 1.0,
+                },
+                "bellman.step",
+            ),
+            (
+                BellmanForm::Joint {
+                    horizon: 0.5,
+                    step: 0.1,
+                    weight: -1.0,
+                },
+                "bellman.weight",
+            ),
+        ] {
+            let bad = NonlinearPiOptions { bellman, ..opts };
+            let e = pi::nonlinear_policy_iteration(
+                &prob,
+                InitialPolicy::Weights(w0.as_slice()),
+                &samples,
+                &bad,
+            )
+            .unwrap_err();
+            assert!(e.to_string().contains(field), "{e}");
+        }
     }
 }

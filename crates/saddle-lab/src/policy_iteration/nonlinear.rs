@@ -206,6 +206,31 @@ pub enum BellmanForm {
         /// RK4 step (s, > 0, at most `horizon`).
         step: f64,
     },
+    /// Both in one least squares: each sample's differential row and its interval row,
+    /// the latter divided by `T` (an average rate, in the differential row's units) and
+    /// multiplied by `weight`. The differential rows fix `∇V` along the flow, which the greedy
+    /// policy needs, and the interval rows the value's slow directions, which the
+    /// differential rows leave loose (DESIGN.md §13 has the measurements).
+    Joint {
+        /// `T` (s, > 0).
+        horizon: f64,
+        /// RK4 step (s, > 0, at most `horizon`).
+        step: f64,
+        /// Weight of the interval rows (> 0).
+        weight: f64,
+    },
+}
+
+impl BellmanForm {
+    /// The interval `(T, step)` of the interval rows, if the form has them.
+    fn interval(&self) -> Option<(f64, f64)> {
+        match *self {
+            BellmanForm::Pointwise => None,
+            BellmanForm::Interval { horizon, step } | BellmanForm::Joint { horizon, step, .. } => {
+                Some((horizon, step))
+            }
+        }
+    }
 }
 
 /// Tuning of [`nonlinear_policy_iteration`].
@@ -445,7 +470,10 @@ fn validate(
     check_tolerance("tolerance", opts.tolerance)?;
     check_tolerance("inner_tolerance", opts.inner_tolerance)?;
     check_tolerance("min_rcond", opts.min_rcond)?;
-    if let BellmanForm::Interval { horizon, step } = opts.bellman {
+    if let BellmanForm::Joint { weight, .. } = opts.bellman {
+        check_tolerance("bellman.weight", weight)?;
+    }
+    if let Some((horizon, step)) = opts.bellman.interval() {
         check_tolerance("bellman.horizon", horizon)?;
         check_tolerance("bellman.step", step)?;
         if step > horizon {
@@ -600,8 +628,13 @@ pub fn nonlinear_policy_iteration(
     let mut status = PiStatus::MaxIterations {
         last_change: f64::INFINITY,
     };
-    let mut phi_mat = DMatrix::<f64>::zeros(ns, l_len);
-    let mut rhs = DVector::<f64>::zeros(ns);
+    // The joint form stacks each sample's interval row below the differential rows.
+    let rows = match opts.bellman {
+        BellmanForm::Joint { .. } => 2 * ns,
+        _ => ns,
+    };
+    let mut phi_mat = DMatrix::<f64>::zeros(rows, l_len);
+    let mut rhs = DVector::<f64>::zeros(rows);
     let mut xdot = vec![0.0; n];
     let mut row = vec![0.0; l_len];
     let mut phi = vec![0.0; l_len];
@@ -660,29 +693,37 @@ pub fn nonlinear_policy_iteration(
                     }
                     _ => ua.fill(0.0),
                 }
-                match opts.bellman {
-                    BellmanForm::Pointwise => {
-                        xdot.copy_from_slice(data.f(s));
-                        mat_vec_add(data.g(s), n, &u, &mut xdot);
-                        mat_vec_add(data.k(s), n, &ua, &mut xdot);
-                        prob.basis.jacobian_mul(x, &xdot, &mut row, &mut scratch);
-                        let ua2: f64 = ua.iter().map(|v| v * v).sum();
-                        rhs[s] = -(data.q[s] + prob.cost.cost(&u) - g2 * ua2);
-                    }
-                    BellmanForm::Interval { horizon, step } => {
-                        rhs[s] = interval.row(
-                            prob,
-                            &op,
-                            &policy,
-                            w_inner.as_deref(),
-                            x,
-                            (horizon, step),
-                            &mut row,
-                        );
+                if !matches!(opts.bellman, BellmanForm::Interval { .. }) {
+                    xdot.copy_from_slice(data.f(s));
+                    mat_vec_add(data.g(s), n, &u, &mut xdot);
+                    mat_vec_add(data.k(s), n, &ua, &mut xdot);
+                    prob.basis.jacobian_mul(x, &xdot, &mut row, &mut scratch);
+                    let ua2: f64 = ua.iter().map(|v| v * v).sum();
+                    rhs[s] = -(data.q[s] + prob.cost.cost(&u) - g2 * ua2);
+                    for (c, v) in row.iter().enumerate() {
+                        phi_mat[(s, c)] = *v;
                     }
                 }
-                for (c, v) in row.iter().enumerate() {
-                    phi_mat[(s, c)] = *v;
+                if let Some(interval_of) = opts.bellman.interval() {
+                    let (at, scale) = match opts.bellman {
+                        BellmanForm::Joint {
+                            weight, horizon, ..
+                        } => (ns + s, weight / horizon),
+                        _ => (s, 1.0),
+                    };
+                    let j_int = interval.row(
+                        prob,
+                        &op,
+                        &policy,
+                        w_inner.as_deref(),
+                        x,
+                        interval_of,
+                        &mut row,
+                    );
+                    rhs[at] = scale * j_int;
+                    for (c, v) in row.iter().enumerate() {
+                        phi_mat[(at, c)] = scale * v;
+                    }
                 }
             }
             if !(phi_mat.iter().all(|v| v.is_finite()) && rhs.iter().all(|v| v.is_finite())) {
@@ -712,7 +753,7 @@ pub fn nonlinear_policy_iteration(
                 terms: l_len,
             })?;
             let resid = &phi_mat * &w - &rhs;
-            bellman_rms = (resid.norm_squared() / ns as f64).sqrt();
+            bellman_rms = (resid.norm_squared() / rows as f64).sqrt();
             let w: Vec<f64> = w.iter().copied().collect();
             // The value of a stabilizing policy pair is positive away from the origin.
             if opts.policy_check == PolicyCheck::PositiveValue {
