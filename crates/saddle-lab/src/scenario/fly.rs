@@ -571,8 +571,8 @@ fn build(s: &Scenario, log_dir: Option<&Path>) -> Result<Built, FlyError> {
 /// policies the learner evaluates on its way are not the answer: the warm start (the CARE
 /// with `R` ×10) asks for 2.0-2.7 times the torque bounds at the full box's corners, the
 /// GARE at γ = 4 for 0.65-0.86 of them. Measured on the main mission with the vehicle's
-/// bounds: at one, every target was rejected at γ = 1.5 and 1.05 (the quadratic fits of
-/// saturated samples are indefinite); at one half, all five γ of the γ study learn.
+/// bounds: at one, 601 and 599 of 601 targets were rejected at γ = 1.5 and 1.05 (the fits of
+/// saturated samples are indefinite quadratics); at one half, all five γ of the γ study learn.
 const SAMPLE_BOUND_FRACTION: f64 = 0.5;
 
 /// The operator's bounds `ū` and the learned adversary's box of scenario `s`, in physical
