@@ -727,7 +727,9 @@ pub fn nonlinear_policy_iteration(
                 }
             }
             if !(phi_mat.iter().all(|v| v.is_finite()) && rhs.iter().all(|v| v.is_finite())) {
-                // An interval trajectory left: the pair does not stabilise from a sample.
+                // An interval trajectory left, or its cost became infinite (a state cost's
+                // barrier, such as the tilt barrier of the quadrotor game): the pair is not
+                // admissible from that sample.
                 status = PiStatus::LostStability {
                     outer: j,
                     inner: i,
