@@ -454,6 +454,21 @@ fn the_interval_bellman_form_reaches_the_analytic_values() {
             let err = saddle_lab::solve::rel_error(&r.weights, &p.answer.as_ref().unwrap().weights);
             assert!(err < 1e-9, "{name} {bellman:?}: {err:e}");
             println!("{name}: {bellman:?}, error {err:.3e}");
+            // The interval rows are integrated in parallel: one thread gives the same bits.
+            let one = rayon::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .build()
+                .unwrap()
+                .install(|| {
+                    pi::nonlinear_policy_iteration(
+                        &prob,
+                        InitialPolicy::Weights(w0.as_slice()),
+                        &samples,
+                        &opts,
+                    )
+                    .unwrap()
+                });
+            assert_eq!(one, r, "{name} {bellman:?}");
         }
         // A step longer than the interval is named.
         for (bellman, field) in [

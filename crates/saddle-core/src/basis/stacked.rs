@@ -8,13 +8,13 @@ use crate::math::Real;
 /// `φ(x) = [φ₁(x); φ₂(x)]` of two bases of the same state; the weights are `[w₁; w₂]`.
 #[derive(Clone, Copy)]
 pub struct Stacked<'a> {
-    first: &'a dyn Basis,
-    second: &'a dyn Basis,
+    first: &'a (dyn Basis + Sync),
+    second: &'a (dyn Basis + Sync),
 }
 
 impl<'a> Stacked<'a> {
     /// `first` then `second`; `None` when their state dimensions differ.
-    pub fn new(first: &'a dyn Basis, second: &'a dyn Basis) -> Option<Self> {
+    pub fn new(first: &'a (dyn Basis + Sync), second: &'a (dyn Basis + Sync)) -> Option<Self> {
         (first.dim() == second.dim()).then_some(Self { first, second })
     }
 }

@@ -27,6 +27,7 @@
 use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use saddle_core::basis::Basis;
 use saddle_core::integrate::{Dopri5, Dopri5Settings, Dopri5Status, Rk4};
 use saddle_core::saturation::SaturatedCost;
@@ -41,11 +42,11 @@ use crate::riccati::InputError;
 #[derive(Clone, Copy)]
 pub struct NonlinearPiProblem<'a> {
     /// The control-affine system `x' = f + g u + k d` (column-major `g`, `k`).
-    pub system: &'a dyn DynSystem,
+    pub system: &'a (dyn DynSystem + Sync),
     /// Critic basis `φ` (dimension `n` of the system).
-    pub basis: &'a dyn Basis,
+    pub basis: &'a (dyn Basis + Sync),
     /// State cost `Q(x) >= 0`.
-    pub q: &'a dyn Fn(&[f64]) -> f64,
+    pub q: &'a (dyn Fn(&[f64]) -> f64 + Sync),
     /// Input cost `R_s` and saturation of the operator (`m` channels).
     pub cost: &'a SaturatedCost,
     /// Attenuation level γ (unused when the system has no adversary, `p = 0`).
@@ -59,7 +60,7 @@ pub enum InitialPolicy<'a> {
     Weights(&'a [f64]),
     /// Any state feedback `u = π(x)`, written into the `m`-slice; it must respect the
     /// saturation bounds (where `R_s` is finite).
-    Feedback(&'a dyn Fn(&[f64], &mut [f64])),
+    Feedback(&'a (dyn Fn(&[f64], &mut [f64]) + Sync)),
     /// The linear feedback `u = -K₀x` of a gain found for the game linearised at the origin
     /// ([`admissible_initial_gain`](super::admissible_initial_gain) on
     /// [`linearise`](super::linearise)), passed through the game's saturation
@@ -513,7 +514,7 @@ fn validate(
 /// Evaluates an operator policy at `x`: the greedy policy (25) of critic weights `w`, or
 /// the user feedback. `grad` (length `n`), `gtv` (length `m`), `scratch` are workspace.
 struct OperatorPolicy<'a> {
-    basis: &'a dyn Basis,
+    basis: &'a (dyn Basis + Sync),
     cost: &'a SaturatedCost,
     n: usize,
 }
@@ -638,7 +639,6 @@ pub fn nonlinear_policy_iteration(
     let mut xdot = vec![0.0; n];
     let mut row = vec![0.0; l_len];
     let mut phi = vec![0.0; l_len];
-    let mut interval = IntervalWork::new(n, m, p, prob.basis.scratch_len(), l_len);
 
     'outer: for j in 0..opts.max_outer {
         let policy_w = w_outer.clone();
@@ -673,6 +673,31 @@ pub fn nonlinear_policy_iteration(
                     }
                 }
             }
+            // The interval rows integrate one trajectory per sample, the costly part of an
+            // evaluation: they run in parallel, each with its own workspace, and every row
+            // is the same arithmetic whatever the thread count.
+            let interval_rows: Vec<(Vec<f64>, f64)> = match opts.bellman.interval() {
+                None => Vec::new(),
+                Some(interval_of) => (0..ns)
+                    .into_par_iter()
+                    .map_init(
+                        || IntervalWork::new(n, m, p, prob.basis.scratch_len(), l_len),
+                        |work, s| {
+                            let mut r = vec![0.0; l_len];
+                            let integral = work.row(
+                                prob,
+                                &op,
+                                &policy,
+                                w_inner.as_deref(),
+                                data.x(s),
+                                interval_of,
+                                &mut r,
+                            );
+                            (r, integral)
+                        },
+                    )
+                    .collect(),
+            };
             for s in 0..ns {
                 let x = data.x(s);
                 op.eval(
@@ -704,24 +729,15 @@ pub fn nonlinear_policy_iteration(
                         phi_mat[(s, c)] = *v;
                     }
                 }
-                if let Some(interval_of) = opts.bellman.interval() {
+                if let Some((irow, integral)) = interval_rows.get(s) {
                     let (at, scale) = match opts.bellman {
                         BellmanForm::Joint {
                             weight, horizon, ..
                         } => (ns + s, weight / horizon),
                         _ => (s, 1.0),
                     };
-                    let j_int = interval.row(
-                        prob,
-                        &op,
-                        &policy,
-                        w_inner.as_deref(),
-                        x,
-                        interval_of,
-                        &mut row,
-                    );
-                    rhs[at] = scale * j_int;
-                    for (c, v) in row.iter().enumerate() {
+                    rhs[at] = scale * integral;
+                    for (c, v) in irow.iter().enumerate() {
                         phi_mat[(at, c)] = scale * v;
                     }
                 }

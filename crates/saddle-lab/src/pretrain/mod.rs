@@ -541,7 +541,7 @@ pub fn network_of(cfg: &PretrainConfig) -> Result<QuadraticNetworkBasis, BasisEr
 
 /// `first` followed by the saturation features, if any.
 fn stacked<'a>(
-    first: &'a dyn Basis,
+    first: &'a (dyn Basis + Sync),
     saturation: Option<&'a SaturationFeatures>,
 ) -> Result<Option<Stacked<'a>>, BasisError> {
     saturation
@@ -583,10 +583,11 @@ pub fn pretrain(
     // `[quadratic; network; saturation]`.
     let sat = saturation.as_ref();
     let (full_stack, quad_stack) = (stacked(&basis, sat)?, stacked(&quad, sat)?);
-    let (full_basis, quad_basis): (&dyn Basis, &dyn Basis) = match (&full_stack, &quad_stack) {
-        (Some(full), Some(q)) => (full, q),
-        _ => (&basis, &quad),
-    };
+    let (full_basis, quad_basis): (&(dyn Basis + Sync), &(dyn Basis + Sync)) =
+        match (&full_stack, &quad_stack) {
+            (Some(full), Some(q)) => (full, q),
+            _ => (&basis, &quad),
+        };
     let n_sat = saturation.as_ref().map_or(0, |f| f.len());
     let slots = |network: bool| -> Vec<usize> {
         let first = if network { basis.len() } else { 78 };
