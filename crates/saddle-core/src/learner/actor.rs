@@ -39,9 +39,10 @@ pub(crate) fn tr_mul(mat: &[Real], n: usize, cols: usize, v: &[Real], out: &mut 
 }
 
 /// The greedy pair (20)-(21) of critic-like weights: `u = -sat(½R⁻¹gᵀ∇φᵀw_u)`,
-/// `d = (1/2γ²) kᵀ∇φᵀw_d`, clamped into the adversary's box if the game has one. Needs `sc.g`, `sc.k` evaluated at `x`. With one weight vector
-/// and a matched adversary ([`DynSystem::adversary_matched`](crate::system::DynSystem),
-/// `k = g`) `kᵀ∇V` is `gᵀ∇V`, already formed for `u`.
+/// `d = (1/2γ²) kᵀ∇φᵀw_d`, clamped into the adversary's box if the game has one. Needs
+/// `sc.g`, `sc.k` evaluated at `x`. With one weight vector and a matched adversary
+/// ([`DynSystem::adversary_matched`](crate::system::DynSystem), `k = g`) `kᵀ∇V` is `gᵀ∇V`,
+/// already formed for `u`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn greedy(
     pb: &Problem<'_>,
