@@ -52,3 +52,50 @@ fn an_unbounded_adversary_beats_the_bounded_operator_near_gamma_star() {
     let t = f.result.status.stopped_at().expect("diverges");
     assert!(t < 1.0, "diverged at {t}");
 }
+
+/// `HoverGame::unsaturated_scale`: at the scaled box's worst corner for each channel (the
+/// signs of that channel's gain row) the GARE saddle point asks for at most each bound, and
+/// exactly the bound on the binding channel; infinite bounds leave the box as it is. The
+/// identity is `|(K e)_j| = Σ_i |K_ji| s h_i` at that corner, so round-off (1e-12) is the
+/// tolerance.
+#[test]
+fn the_unsaturated_scale_puts_the_saddle_point_on_the_binding_bound() {
+    use saddle_lab::quad_game::{GameSettings, HoverGame};
+    use saddle_quad::controllers::learned::SAMPLE_BOX;
+    let plant = saddle_quad::dynamics::Plant::bebop2();
+    let ub = plant.vehicle().hover_authority();
+    let ab = ub.map(|b| 0.5 * b);
+    for gamma in [1.05, 1.5, 4.0] {
+        let g = HoverGame::new(
+            &plant,
+            GameSettings {
+                gamma,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let s = g.unsaturated_scale(&SAMPLE_BOX, &ub, &ab);
+        assert!(s > 0.0 && s <= 1.0, "{s}");
+        let mut binding: f64 = 0.0;
+        for (gain, bounds) in [(&g.solution.k, &ub), (&g.solution.l, &ab)] {
+            for (j, b) in bounds.iter().enumerate() {
+                let corner: Vec<f64> = (0..12)
+                    .map(|i| gain[(j, i)].signum() * s * SAMPLE_BOX[i])
+                    .collect();
+                let v: f64 = (0..12).map(|i| gain[(j, i)] * corner[i]).sum();
+                assert!(
+                    v.abs() <= b * (1.0 + 1e-12),
+                    "γ {gamma} channel {j}: {v} > {b}"
+                );
+                binding = binding.max(v.abs() / b);
+            }
+        }
+        if s < 1.0 {
+            assert!((binding - 1.0).abs() < 1e-12, "γ {gamma}: {binding}");
+        }
+        assert_eq!(
+            g.unsaturated_scale(&SAMPLE_BOX, &[f64::INFINITY; 4], &[f64::INFINITY; 4]),
+            1.0
+        );
+    }
+}
