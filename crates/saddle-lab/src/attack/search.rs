@@ -169,10 +169,11 @@ pub struct Evaluation {
 }
 
 /// Clamps each sample of an attack into the game's admissible box
-/// ([`Prepared::adversary_bound`]): the attenuation claim (eq. 62) is made for the
-/// adversaries the game admits, so the search looks for the worst among them. The energy
-/// that counts is what is applied after the clamp. Channels beyond the box's four (the
-/// force/torque map, unbounded) are left as they are.
+/// ([`Prepared::adversary_bound`]): the rows as the loop applies them (it clamps every
+/// `u_a` into the same box, `PerturbConfig::channel_bound`), for reporting the attack
+/// flown. The attenuation claim (eq. 62) is made for the adversaries the game admits, so the
+/// search looks for the worst among them, and the energy that counts is the applied one.
+/// Channels beyond the box's four (the force/torque map, unbounded) are left as they are.
 pub fn admissible(prepared: &Prepared, rows: &mut [Vec<f64>]) {
     let bound = prepared.adversary_bound();
     for row in rows {
@@ -182,10 +183,9 @@ pub fn admissible(prepared: &Prepared, rows: &mut [Vec<f64>]) {
     }
 }
 
-/// Flies the attack `rows` (one per control period from `t = 0`) on `prepared`, clamped
-/// into the admissible box first ([`admissible`]).
-pub fn evaluate(prepared: &Prepared, mut rows: Vec<Vec<f64>>) -> Result<Evaluation, FlyError> {
-    admissible(prepared, &mut rows);
+/// Flies the attack `rows` (one per control period from `t = 0`) on `prepared`; the loop
+/// clamps them into the game's box ([`admissible`] gives them as applied).
+pub fn evaluate(prepared: &Prepared, rows: Vec<Vec<f64>>) -> Result<Evaluation, FlyError> {
     let period = prepared.sim().config().control_period;
     let r = prepared.fly(vec![Signal::PiecewiseConstant {
         period,

@@ -464,10 +464,12 @@ pub struct ControllerSpec {
     /// Largest commanded tilt |φ|, |θ| (degrees), in (0, 90). Default 40.
     pub tilt_limit_deg: f64,
     /// Saturation bounds ū on the deviation `u_o` per channel `[T, τ_φ, τ_θ, τ_ψ]` (N, N m),
-    /// each `> 0` (eq. 16, for the learned controller and the run's cost `R_s`; `inf` leaves
-    /// a channel unbounded, with the quadratic `uᵀRu`). Absent: the vehicle's own rotor
-    /// authority about hover (`saddle_quad::vehicle::Vehicle::hover_authority`, the rotor
-    /// limits through the mixer). `[inf, inf, inf, inf]` is the classical unbounded game.
+    /// each `> 0` (eq. 16, for the learned controller and, when given, the run's cost `R_s`;
+    /// `inf` leaves a channel unbounded, with the quadratic `uᵀRu`). Absent: the learned
+    /// controller saturates at the vehicle's own rotor authority about hover
+    /// (`saddle_quad::vehicle::Vehicle::hover_authority`, the rotor limits through the
+    /// mixer), and the run's cost is the quadratic `uᵀRu` for every controller (DESIGN.md
+    /// §10). `[inf, inf, inf, inf]` is the classical unbounded game.
     pub input_bound: Option<[f64; 4]>,
     /// The game's admissible box for the adversary, `|u_a,j| <= b_j` on
     /// `[T, τ_φ, τ_θ, τ_ψ]` (N, N m), each `> 0` (`inf` for an unbounded channel): the
