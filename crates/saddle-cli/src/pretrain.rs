@@ -8,8 +8,8 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use saddle_core::basis::{Basis, QuadraticBasis, Stacked};
 use saddle_lab::critic_file::CriticFile;
 use saddle_lab::pretrain::measure::{
-    held_out_points, hessian_error, saturation_onset, value_errors, RolloutGame, RolloutSettings,
-    ValueErrors,
+    held_out_points, hessian_error, linearised_pair, saturation_onset, value_errors, RolloutGame,
+    RolloutSettings, ValueErrors,
 };
 use saddle_lab::pretrain::{pretrain, PretrainConfig};
 use saddle_quad::dynamics::Plant;
@@ -21,8 +21,9 @@ use crate::Failure;
 #[command(
     long_about = "Pre-train the deep critic (quadratic terms + frozen random tanh-network \
 features) over the mission envelope by nested policy iteration (Algorithm 1) on the Bebop 2 \
-hover tracking-error game with saturated inputs (eq. 16) and the tilt barrier in Q, growing \
-the sample box from hover to the full envelope. Writes a critic file, then compares V(e0) \
+hover tracking-error game the learned controller flies (the operator saturated at the \
+rotors' authority, eq. 16, the adversary in a box of half of it) with the tilt barrier in Q, \
+growing the sample box from hover to the full envelope. Writes a critic file, then compares V(e0) \
 with the rollout return of the critic's own greedy pair at held-out points. The defaults \
 reproduce crates/saddle-lab/data/critic_default.json."
 )]
@@ -55,10 +56,14 @@ pub struct PretrainArgs {
     /// never use the network).
     #[arg(long, default_value_t = 0.005)]
     network_from: f64,
-    /// Factor on the operator bounds [m g, l m g/2, l m g/2, C_M m g/2] of R_s (inf:
-    /// unbounded, quadratic input cost).
+    /// Factor on the operator bounds of R_s, the rotors' authority about hover (Bebop 2:
+    /// [4.905 N, 0.448, 0.448, 0.0785 N m]; inf: unbounded, quadratic input cost).
     #[arg(long, default_value_t = 1.0)]
     bound_scale: f64,
+    /// The adversary's box as a share of the operator bounds (the flight's default; inf: an
+    /// unbounded adversary).
+    #[arg(long, default_value_t = 0.5)]
+    adversary_share: f64,
     /// Add one saturation-scale feature per input channel, ū_j²(ln cosh s_j - s_j²/2) with
     /// s_j = K_j e/ū_j (K the hover GARE gain), to every stage's basis (needs finite bounds).
     #[arg(long)]
@@ -134,6 +139,12 @@ fn check_args(args: &PretrainArgs) -> Result<(), Failure> {
             args.bound_scale
         ));
     }
+    if args.adversary_share.is_nan() || args.adversary_share <= 0.0 {
+        return input(format!(
+            "--adversary-share must be > 0 (inf: unbounded), got {}",
+            args.adversary_share
+        ));
+    }
     if args.max_outer == 0 {
         return input("--max-outer must be at least 1".into());
     }
@@ -191,6 +202,9 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
     for b in &mut cfg.game.input_bound {
         *b *= args.bound_scale;
     }
+    let share = args.adversary_share;
+    cfg.game.adversary_bound =
+        Some(cfg.game.input_bound.map(|b| share * b)).filter(|d| d.iter().all(|v| v.is_finite()));
 
     let started = std::time::Instant::now();
     let pb = bar(cfg.stages, "stages");
@@ -246,6 +260,14 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
         "  Hessian at 0 vs 2P (GARE): relative error {:.4}",
         hessian_error(&res.basis, &res.weights, p)
     );
+    let lin = linearised_pair(&res.basis, &res.weights, &hover);
+    outln!(
+        "  greedy pair at 0: gain vs GARE K relative error {:.4}, closed-loop abscissa {:.4} \
+         (GARE pair {:.4})",
+        lin.gain_error,
+        lin.pair_abscissa,
+        lin.gare_abscissa
+    );
     if args.check_points == 0 {
         return Ok(());
     }
@@ -263,6 +285,7 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
         q: &qcost,
         cost: &rcost,
         gamma: cfg.game.gamma,
+        adversary_bound: cfg.game.adversary_box(),
         gare_p: p,
     };
     let points = held_out_points(

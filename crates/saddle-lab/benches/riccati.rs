@@ -118,6 +118,7 @@ fn bench(c: &mut Criterion) {
         q: &qf,
         cost: &cost,
         gamma: 0.0,
+        adversary_bound: None,
     };
     let samples = Samples::Box {
         lower: vec![-1.0; 2],

@@ -14,7 +14,8 @@
 //!                                       // then one per saturation feature
 //!   "saturation": { "gain": [m x n], "bounds": [m] },   // optional: SaturationFeatures
 //!   "game": { "vehicle", "yaw", "gamma", "q", "r", "input_bound": [4],
-//!             "adversary": "matched", "barrier": { "form", "rho", "limit" } },
+//!             "adversary": "matched", "adversary_bound": [4] (absent: unbounded),
+//!             "barrier": { "form", "rho", "limit" } },
 //!   "training": { "seed", "h1", "h2", "stages", "first_fraction", "samples", "max_outer",
 //!                 "max_inner", "network_from", "acceptance_rollouts" (absent: 16),
 //!                 "bellman_interval": { "horizon", "step", "weight" (absent: interval
@@ -130,6 +131,9 @@ pub struct GameRecord {
     pub input_bound: [f64; 4],
     /// `matched` (`k = g`).
     pub adversary: String,
+    /// The adversary's box (`None`, absent from the file: unbounded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adversary_bound: Option<[f64; 4]>,
     /// The tilt barrier.
     pub barrier: BarrierRecord,
 }
@@ -274,6 +278,7 @@ impl CriticFile {
                 r: g.r,
                 input_bound: g.input_bound,
                 adversary: "matched".into(),
+                adversary_bound: g.adversary_bound,
                 barrier: BarrierRecord {
                     form: "log_flat4".into(),
                     rho: g.barrier_rho,
@@ -385,6 +390,11 @@ impl CriticFile {
             saddle_core::check::finite(key, v)?;
         }
         saddle_core::check::finite_all("game.input_bound", &g.input_bound)?;
+        if let Some(b) = &g.adversary_bound {
+            for (i, &v) in b.iter().enumerate() {
+                saddle_core::check::positive(&format!("game.adversary_bound[{i}]"), v)?;
+            }
+        }
         Ok(())
     }
 

@@ -838,6 +838,7 @@ fn pi(problem: &Problem) -> Result<Raw, SolveError> {
                 q: &q,
                 cost: &cost,
                 gamma,
+                adversary_bound: None,
             };
             // Without initial weights: the admissible gain of the game linearised at the
             // origin (policy_iteration::admissible), as u₀ = -K₀x through the game's

@@ -237,6 +237,7 @@ fn a_saturated_game_starts_from_the_saturated_gain() {
         q: &q,
         cost: &cost,
         gamma: 1.0,
+        adversary_bound: None,
     };
     let far = Samples::Box {
         lower: vec![-5.0; 2],
@@ -298,6 +299,7 @@ fn the_value_sign_test_fails_where_the_horizon_test_does_not() {
         q: &q,
         cost: &cost,
         gamma: np.gamma.unwrap(),
+        adversary_bound: None,
     };
     let half = check_box(&p);
     let samples = Samples::Box {
@@ -411,6 +413,7 @@ fn the_interval_bellman_form_reaches_the_analytic_values() {
             q: &q,
             cost: &cost,
             gamma: np.gamma.unwrap_or(1.0),
+            adversary_bound: None,
         };
         let half = check_box(&p);
         let samples = Samples::Box {

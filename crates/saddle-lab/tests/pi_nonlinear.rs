@@ -66,6 +66,7 @@ fn problem_3_reaches_known_weights_from_every_start() {
         q: &q_identity,
         cost: &cost,
         gamma: 0.0,
+        adversary_bound: None,
     };
     let starts: [[f64; 3]; 4] = [
         [0.0, 0.0, 1.5],
@@ -112,6 +113,7 @@ fn problem_3_on_a_grid() {
         q: &q_identity,
         cost: &cost,
         gamma: 0.0,
+        adversary_bound: None,
     };
     let res = nonlinear_policy_iteration(
         &prob,
@@ -147,6 +149,7 @@ fn problem_3_feedback_start_and_quartic_basis() {
         q: &q_identity,
         cost: &cost,
         gamma: 0.0,
+        adversary_bound: None,
     };
     let feedback = |x: &[f64], u: &mut [f64]| u[0] = -3.0 * x[1];
     let res = nonlinear_policy_iteration(
@@ -190,6 +193,7 @@ fn nonlinear_pi_with_adversary_matches_gare_weights() {
         q: &q_identity,
         cost: &cost,
         gamma: 5.0,
+        adversary_bound: None,
     };
     let w0 = vec![0.0; basis.len()]; // u = 0: A is Hurwitz
     let res = nonlinear_policy_iteration(
@@ -220,6 +224,72 @@ fn nonlinear_pi_with_adversary_matches_gare_weights() {
         "nonlinear PI with adversary: |W - W_GARE| = {err:e}, outer {}, inner {:?}",
         res.outer_iterations, res.inner_iterations
     );
+}
+
+/// The adversary's box, at its two limits on the linear game above: a box that never binds
+/// (1e6, on samples in the unit box) leaves every operation as without one, so the weights are bit-identical to the unbounded GARE run's; a box of 1e-9 leaves the
+/// adversary nothing (its inputs and `γ²|d|²` are 1e-9 and 1e-18 beside costs of order 1), so
+/// the game is the regulator problem and PI reaches the CARE `P` (to 1e-7, 9.3e-9 measured:
+/// the GARE test's 1e-8, plus what the adversary's 1e-9 inputs still move).
+/// A box of the wrong length, or with a non-positive bound, is refused, naming the field.
+#[test]
+fn the_adversary_box_spans_the_gare_and_the_regulator() {
+    let a = DMatrix::from_row_slice(
+        3,
+        3,
+        &[
+            -1.01887, 0.90506, -0.00215, 0.82225, -1.07741, -0.17555, 0.0, 0.0, -1.0,
+        ],
+    );
+    let b = DMatrix::from_row_slice(3, 1, &[0.0, 0.0, 1.0]);
+    let d = DMatrix::from_row_slice(3, 1, &[1.0, 0.0, 0.0]);
+    let sys = LinearSystem {
+        a: a.clone(),
+        b: b.clone(),
+        d,
+    };
+    let basis = QuadraticBasis::new(3);
+    let cost = SaturatedCost::diagonal(Saturation::unbounded(1), &[1.0]).unwrap();
+    let solve = |bound: Option<&[f64]>| {
+        let prob = NonlinearPiProblem {
+            system: &sys,
+            basis: &basis,
+            q: &q_identity,
+            cost: &cost,
+            gamma: 5.0,
+            adversary_bound: bound,
+        };
+        let w0 = vec![0.0; basis.len()];
+        nonlinear_policy_iteration(
+            &prob,
+            InitialPolicy::Weights(&w0),
+            &unit_box(3, 200, 42),
+            &NonlinearPiOptions::default(),
+        )
+    };
+    let unbounded = solve(None).unwrap();
+    let wide = solve(Some(&[1e6])).unwrap();
+    assert_eq!(wide.weights, unbounded.weights);
+
+    let tight = solve(Some(&[1e-9])).unwrap();
+    assert_eq!(tight.status, PiStatus::Converged);
+    let lqr = saddle_lab::riccati::care(&a, &b, &DMatrix::identity(3, 3), &DMatrix::identity(1, 1))
+        .unwrap();
+    let w_lqr = basis.weights_from_p(&lqr.p).unwrap();
+    let err = max_abs_diff(&tight.weights, w_lqr.as_slice());
+    assert!(err <= 1e-7, "W = {:?}, CARE = {:?}", tight.weights, w_lqr);
+    println!("adversary box 1e-9: |W - W_CARE| = {err:e}");
+    // The regulator's value is below the game's wherever the adversary can act.
+    assert!(max_abs_diff(&unbounded.weights, w_lqr.as_slice()) > 1e-3);
+
+    for (bound, needle) in [
+        (&[1.0, 1.0][..], "adversary_bound (adversary channels)"),
+        (&[0.0][..], "adversary_bound"),
+        (&[f64::NAN][..], "adversary_bound"),
+    ] {
+        let err = solve(Some(bound)).unwrap_err().to_string();
+        assert!(err.contains(needle), "{err}");
+    }
 }
 
 /// A nonlinear game with a nonlinear adversary map and a known HJI solution, built by the
@@ -278,6 +348,7 @@ fn nonlinear_game_with_known_hji_solution() {
         q: &q,
         cost: &cost,
         gamma: 8.0,
+        adversary_bound: None,
     };
     let mut w0 = vec![0.0; 8];
     w0[2] = 1.0; // u0 = -c x2: stabilizing (the open loop is unstable at the origin)
@@ -314,6 +385,7 @@ fn loose_saturation_recovers_unsaturated_answer() {
         q: &q_identity,
         cost: &cost,
         gamma: 0.0,
+        adversary_bound: None,
     };
     let res = nonlinear_policy_iteration(
         &prob,
@@ -344,6 +416,7 @@ fn tight_saturation_raises_the_value() {
         q: &q_identity,
         cost: &cost,
         gamma: 0.0,
+        adversary_bound: None,
     };
     let half_box = Samples::Box {
         lower: vec![-0.5; 2],
@@ -398,6 +471,7 @@ fn non_stabilizing_start_is_rejected() {
         q: &q_identity,
         cost: &cost,
         gamma: 0.0,
+        adversary_bound: None,
     };
     let err = nonlinear_policy_iteration(
         &prob,
@@ -428,6 +502,7 @@ fn degenerate_samples_are_rank_deficient() {
         q: &q_identity,
         cost: &cost,
         gamma: 0.0,
+        adversary_bound: None,
     };
     let pts: Vec<Vec<f64>> = (1..=10).map(|i| vec![0.1 * i as f64, 0.0]).collect();
     let err = nonlinear_policy_iteration(
@@ -453,6 +528,7 @@ fn bad_inputs_are_named() {
         q: &q_identity,
         cost: &cost,
         gamma: 0.0,
+        adversary_bound: None,
     };
     let err = nonlinear_policy_iteration(
         &prob,

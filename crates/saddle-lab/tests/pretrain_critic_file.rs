@@ -4,7 +4,9 @@
 
 use saddle_core::basis::Basis;
 use saddle_lab::critic_file::CriticFile;
-use saddle_lab::pretrain::measure::{held_out_points, value_errors, RolloutGame, RolloutSettings};
+use saddle_lab::pretrain::measure::{
+    held_out_points, linearised_pair, value_errors, RolloutGame, RolloutSettings,
+};
 use saddle_lab::pretrain::{pretrain, PretrainConfig};
 use saddle_quad::dynamics::Plant;
 
@@ -80,6 +82,10 @@ fn bad_files_name_the_key() {
         ),
         (edited(|v| v["game"]["gamma"] = "four".into()), "game.gamma"),
         (
+            edited(|v| v["game"]["adversary_bound"][1] = (-0.2).into()),
+            "game.adversary_bound[1]",
+        ),
+        (
             saddle_lab::critic_file::SHIPPED.replacen(
                 "\"weights\": [\n    ",
                 "\"weights\": [\n    1e999, ",
@@ -140,6 +146,7 @@ fn value_matches_rollouts_inside_the_reached_box() {
         q: &qcost,
         cost: &rcost,
         gamma: cfg.game.gamma,
+        adversary_bound: cfg.game.adversary_box(),
         gare_p: hover.p().as_slice(),
     };
     let points = held_out_points(&cfg.envelope, reached, 20, cfg.seed);
@@ -160,4 +167,53 @@ fn value_matches_rollouts_inside_the_reached_box() {
         "GARE median {}",
         gare.median
     );
+}
+
+/// The shipped file states the game the learned controller flies by default: the operator's
+/// bounds are the Bebop 2's authority about hover and the adversary's box half of it, and a
+/// bad bound in the configuration is refused, naming it.
+#[test]
+fn the_pretrained_game_is_the_flown_game() {
+    let plant = Plant::bebop2();
+    let f = CriticFile::shipped().unwrap();
+    // serde_json's default parser may return a neighbouring float (the module docs).
+    let ulp = |a: &[f64; 4], b: &[f64; 4]| {
+        a.iter()
+            .zip(b)
+            .all(|(x, y)| (x - y).abs() <= 2.3e-16 * x.abs().max(y.abs()))
+    };
+    let authority = plant.vehicle().hover_authority();
+    assert!(ulp(&f.game.input_bound, &authority), "{:?}", f.game);
+    let half = authority.map(|b| saddle_quad::controllers::learned::ADVERSARY_SHARE * b);
+    let box_ = f.game.adversary_bound.expect("the adversary is bounded");
+    assert!(ulp(&box_, &half), "{:?}", f.game);
+
+    let mut cfg = PretrainConfig::default_for(&plant);
+    cfg.game.adversary_bound = Some([1.0, 1.0, 0.0, 1.0]);
+    let err = pretrain(&plant, &cfg, &mut |_, _| {})
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("game.adversary_bound[2]"), "{err}");
+}
+
+/// The linearisation of a critic's greedy pair: for the GARE critic `eᵀPe` itself (network
+/// weights 0) it is the GARE pair, so the gain error is rounding (below 1e-12) and the two
+/// abscissas agree to rounding; for the shipped critic the pair is locally stabilizing.
+#[test]
+fn the_linearised_greedy_pair_of_the_gare_critic_is_the_gare_pair() {
+    let plant = Plant::bebop2();
+    let cfg = PretrainConfig::default_for(&plant);
+    let hover = cfg.game.hover_game(&plant).unwrap();
+    let f = CriticFile::shipped().unwrap();
+    let basis = f.basis().unwrap();
+    let mut w = vec![0.0; basis.len()];
+    w[..78].copy_from_slice(hover.critic.as_slice());
+    let lin = linearised_pair(&basis, &w, &hover);
+    assert!(lin.gain_error < 1e-12, "{lin:?}");
+    assert!(
+        (lin.pair_abscissa - lin.gare_abscissa).abs() < 1e-9 && lin.gare_abscissa < 0.0,
+        "{lin:?}"
+    );
+    let shipped = linearised_pair(&basis, f.weights(), &hover);
+    assert!(shipped.pair_abscissa < 0.0, "{shipped:?}");
 }

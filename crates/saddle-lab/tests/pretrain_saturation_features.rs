@@ -30,6 +30,7 @@ fn value_check(plant: &Plant, cfg: &PretrainConfig, res: &PretrainResult) -> (f6
         q: &qcost,
         cost: &rcost,
         gamma: cfg.game.gamma,
+        adversary_bound: cfg.game.adversary_box(),
         gare_p: res.gare_p.as_slice(),
     };
     let points = held_out_points(&cfg.envelope, 0.002, 20, cfg.seed);
@@ -39,13 +40,13 @@ fn value_check(plant: &Plant, cfg: &PretrainConfig, res: &PretrainResult) -> (f6
     (v.median, v.diverged)
 }
 
-/// Without the acceptance rollouts the features let the growth reach the 0.0109 box, with
+/// Without the acceptance rollouts the features let the growth reach the 0.0192 box, with
 /// a critic whose greedy pair diverges from every held-out point; with them (the default,
-/// 16 per stage) the 0.0109 stage is rejected as `greedy_pair_unstable`, the growth stops
-/// at 0.0062 (3x the default basis's 0.002), and that critic's pair returns from every
-/// point with a median value error below 2 % (1.4 % measured) and a Hessian 7.1 % from `2P`
-/// (asserted below 10 %, against the default basis's 13.0 %). The first two stages converge
-/// to a last weight change below 1e-6 either way (2.7e-7 and 3.3e-7 measured).
+/// 16 per stage) the 0.0192 stage is rejected as `greedy_pair_unstable`, the growth stops
+/// at 0.0109 (3x the default basis's 0.0035), and that critic's pair returns from every
+/// point. The reach costs accuracy near hover: a median value error of 4.7 % (asserted below
+/// 6 %) and a Hessian 29 % from `2P` (asserted below 35 %, against the default basis's
+/// 9.6 %). The first two stages converge to a last weight change below 1e-6 either way.
 #[test]
 fn acceptance_rollouts_reject_the_critic_that_does_not_stabilize() {
     let plant = Plant::bebop2();
@@ -55,7 +56,7 @@ fn acceptance_rollouts_reject_the_critic_that_does_not_stabilize() {
         assert!(r.accepted && r.last_change.unwrap() < 1e-6, "{r:?}");
     }
     assert!(
-        (res.reached_fraction - 0.0109).abs() < 1e-4,
+        (res.reached_fraction - 0.0192).abs() < 1e-4,
         "{}",
         res.reached_fraction
     );
@@ -65,7 +66,7 @@ fn acceptance_rollouts_reject_the_critic_that_does_not_stabilize() {
     let cfg = config(&plant, 16);
     let res = pretrain(&plant, &cfg, &mut |_, _| {}).unwrap();
     assert!(
-        (res.reached_fraction - 0.0062).abs() < 1e-4,
+        (res.reached_fraction - 0.0109).abs() < 1e-4,
         "{}",
         res.reached_fraction
     );
@@ -74,9 +75,9 @@ fn acceptance_rollouts_reject_the_critic_that_does_not_stabilize() {
     assert!(!rejected.accepted);
     let (median, diverged) = value_check(&plant, &cfg, &res);
     assert_eq!(diverged, 0);
-    assert!(median < 0.02, "median {median}");
+    assert!(median < 0.06, "median {median}");
     let h = hessian_error(&res.basis, &res.weights, res.gare_p.as_slice());
-    assert!(h < 0.10, "Hessian error {h}");
+    assert!(h < 0.35, "Hessian error {h}");
 
     // The file keeps the features and the setting; serde_json's default parser may return a
     // neighbouring float (the critic file's module docs), so values are compared to one ulp.

@@ -39,7 +39,7 @@
 //! let basis = QuadraticBasis::new(2);
 //! let cost = SaturatedCost::diagonal(Saturation::unbounded(1), &[1.0]).unwrap();
 //! let q = |x: &[f64]| x[0] * x[0] + x[1] * x[1];
-//! let prob = NonlinearPiProblem { system: &Vl2010, basis: &basis, q: &q, cost: &cost, gamma: 0.0 };
+//! let prob = NonlinearPiProblem { system: &Vl2010, basis: &basis, q: &q, cost: &cost, gamma: 0.0, adversary_bound: None };
 //! let samples = Samples::Box { lower: vec![-1.0; 2], upper: vec![1.0; 2], count: 100, seed: 0 };
 //! let res = nonlinear_policy_iteration(
 //!     &prob, InitialPolicy::Weights(&[0.0, 0.0, 1.5]), &samples, &NonlinearPiOptions::default())?;

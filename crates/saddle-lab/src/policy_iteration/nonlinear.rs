@@ -51,6 +51,11 @@ pub struct NonlinearPiProblem<'a> {
     pub cost: &'a SaturatedCost,
     /// Attenuation level γ (unused when the system has no adversary, `p = 0`).
     pub gamma: f64,
+    /// The adversary's admissible box `|u_a,i| ≤ d̄_i` (`p` positive bounds, `+∞` allowed);
+    /// `None`: unbounded. Its greedy policy (24) is then clamped into the box, the exact
+    /// maximiser of the Hamiltonian, which is separable and concave in `u_a`: the bounded
+    /// game the learned controller flies (DESIGN.md §10).
+    pub adversary_bound: Option<&'a [f64]>,
 }
 
 /// The stabilizing operator policy `u_o⁽⁰⁾` that starts Algorithm 1.
@@ -459,6 +464,21 @@ fn validate(
     if p > 0 && !(prob.gamma.is_finite() && prob.gamma > 0.0) {
         return Err(InputError::InvalidGamma { gamma: prob.gamma });
     }
+    if let Some(b) = prob.adversary_bound {
+        if b.len() != p {
+            return Err(dimension(
+                "adversary_bound (adversary channels)",
+                b.len(),
+                p,
+            ));
+        }
+        if !b.iter().all(|v| *v > 0.0) {
+            return Err(InputError::InvalidOption {
+                name: "adversary_bound",
+                problem: "every bound must be positive (inf: that channel unbounded)",
+            });
+        }
+    }
     match initial {
         InitialPolicy::Weights(w) if w.len() != prob.basis.len() => {
             return Err(dimension("initial weights", w.len(), prob.basis.len()));
@@ -658,7 +678,8 @@ pub fn nonlinear_policy_iteration(
                     let (mut agrad, mut ascratch) = (vec![0.0; n], scratch.clone());
                     let mut adversary = |x: &[f64], k: &[f64], ua: &mut [f64]| {
                         let w = w_inner.as_deref();
-                        greedy_adversary(prob.basis, w, x, k, g2, ua, &mut agrad, &mut ascratch)
+                        let b = prob.adversary_bound;
+                        greedy_adversary(prob.basis, b, w, x, k, g2, ua, &mut agrad, &mut ascratch)
                     };
                     let adversary: &mut AdversaryPolicy<'_> = &mut adversary;
                     if let Err(e) = horizon_test(prob, &op, &policy, Some(adversary), &data, check)
@@ -710,14 +731,17 @@ pub fn nonlinear_policy_iteration(
                     &mut scratch,
                 );
                 // eq. (24) from the previous inner critic; u_a⁽⁰⁾ = 0.
-                match &w_inner {
-                    Some(w) if p > 0 => {
-                        prob.basis.jacobian_tr_mul(x, w, &mut grad, &mut scratch);
-                        mat_tr_vec(data.k(s), n, &grad, &mut ua);
-                        ua.iter_mut().for_each(|v| *v /= 2.0 * g2);
-                    }
-                    _ => ua.fill(0.0),
-                }
+                greedy_adversary(
+                    prob.basis,
+                    prob.adversary_bound,
+                    w_inner.as_deref(),
+                    x,
+                    data.k(s),
+                    g2,
+                    &mut ua,
+                    &mut grad,
+                    &mut scratch,
+                );
                 if !matches!(opts.bellman, BellmanForm::Interval { .. }) {
                     xdot.copy_from_slice(data.f(s));
                     mat_vec_add(data.g(s), n, &u, &mut xdot);
@@ -857,11 +881,13 @@ fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// The greedy adversary (24) of critic weights `w` at `x` (`k` column-major `n x p`); zero
-/// without weights (`u_a⁽⁰⁾ = 0`). `grad` (length `n`) and `scratch` are workspace.
+/// The greedy adversary (24) of critic weights `w` at `x` (`k` column-major `n x p`),
+/// clamped into `bound` if any; zero without weights (`u_a⁽⁰⁾ = 0`). `grad` (length `n`) and
+/// `scratch` are workspace.
 #[allow(clippy::too_many_arguments)]
 fn greedy_adversary(
     basis: &dyn Basis,
+    bound: Option<&[f64]>,
     w: Option<&[f64]>,
     x: &[f64],
     k: &[f64],
@@ -875,8 +901,26 @@ fn greedy_adversary(
         return;
     };
     basis.jacobian_tr_mul(x, w, grad, scratch);
-    mat_tr_vec(k, x.len(), grad, ua);
+    adversary_of_gradient(k, grad, g2, bound, ua);
+}
+
+/// The greedy adversary (24) given the critic's gradient `∇V̂` at `x`: `u_a = kᵀ∇V̂ / (2γ²)`
+/// (`k` column-major `n x p`, `g2 = γ²`), clamped into `bound` if any (the maximiser of the
+/// Hamiltonian over the box).
+pub(crate) fn adversary_of_gradient(
+    k: &[f64],
+    grad: &[f64],
+    g2: f64,
+    bound: Option<&[f64]>,
+    ua: &mut [f64],
+) {
+    mat_tr_vec(k, grad.len(), grad, ua);
     ua.iter_mut().for_each(|v| *v /= 2.0 * g2);
+    if let Some(b) = bound {
+        for (v, b) in ua.iter_mut().zip(b) {
+            *v = v.clamp(-b, *b);
+        }
+    }
 }
 
 /// Workspace of the interval Bellman rows ([`BellmanForm::Interval`]): the augmented state
@@ -940,6 +984,7 @@ impl IntervalWork {
         );
         greedy_adversary(
             prob.basis,
+            prob.adversary_bound,
             w_d,
             x,
             &self.k,

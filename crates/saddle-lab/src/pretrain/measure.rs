@@ -16,6 +16,7 @@ use saddle_core::saturation::SaturatedCost;
 use saddle_core::system::DynSystem;
 
 use super::{greedy_operator, median, stream_seed, Envelope};
+use crate::policy_iteration::nonlinear::adversary_of_gradient;
 
 /// Stream tag of the held-out points (distinct from the training streams).
 const HELD_OUT_STREAM: u64 = 10_000;
@@ -103,6 +104,8 @@ pub struct RolloutGame<'a> {
     pub cost: &'a SaturatedCost,
     /// Attenuation level γ.
     pub gamma: f64,
+    /// The adversary's box (`None`: unbounded); its greedy policy is clamped into it.
+    pub adversary_bound: Option<&'a [f64]>,
     /// The hover GARE `P` (column-major).
     pub gare_p: &'a [f64],
 }
@@ -144,14 +147,7 @@ pub fn rollout(
         let x = &y[..12];
         sys.eval(x, &mut f, &mut g, &mut k);
         greedy_operator(basis, game.cost, w, x, &g, &mut grad, &mut scratch, &mut u);
-        for (c, a) in ua.iter_mut().enumerate() {
-            *a = k[c * n..(c + 1) * n]
-                .iter()
-                .zip(&grad)
-                .map(|(a, b)| a * b)
-                .sum::<f64>()
-                / (2.0 * g2);
-        }
+        adversary_of_gradient(&k, &grad, g2, game.adversary_bound, &mut ua);
         dy[..12].copy_from_slice(&f);
         for (c, uc) in u.iter().enumerate() {
             for (o, a) in dy[..12].iter_mut().zip(&g[c * n..(c + 1) * n]) {
@@ -254,4 +250,55 @@ pub fn saturation_onset(
         let reach: f64 = (0..12).map(|i| k[(j, i)].abs() * hw[i]).sum();
         bounds[j] / reach
     })
+}
+
+/// The linearisation at the reference of a critic's greedy pair (eqs 24-25): with
+/// `P̂ = ∇²V̂(0)/2`, the operator's gain `K̂ = R⁻¹BᵀP̂` and the adversary's `L̂ = γ⁻²DᵀP̂`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinearisedPair {
+    /// `‖K̂ - K‖_F / ‖K‖_F` against the hover GARE gain `K`.
+    pub gain_error: f64,
+    /// Spectral abscissa (largest real part of an eigenvalue) of `A - BK̂ + DL̂`: negative when
+    /// the pair is locally stabilizing (NaN if the Schur iteration failed).
+    pub pair_abscissa: f64,
+    /// Spectral abscissa of the GARE pair's `A - BK + DL`, for comparison.
+    pub gare_abscissa: f64,
+}
+
+/// [`LinearisedPair`] of `V̂ = wᵀφ` in the hover game `hover` (its `A`, `B`, `D`, `R`, `γ`).
+///
+/// The Hessian error of [`hessian_error`] weighs `P̂`'s entries by their size, and the large
+/// ones are the position terms; the greedy policy multiplies `P̂` by `B`, whose torque rows
+/// are the inverse inertias (hundreds), so a small error in the rate terms can be a large
+/// error in the gain. This measures the quantity the next policy evaluation depends on.
+pub fn linearised_pair(
+    basis: &QuadraticNetworkBasis,
+    w: &[f64],
+    hover: &crate::quad_game::HoverGame,
+) -> LinearisedPair {
+    let n = basis.dims().n;
+    let mut h = vec![0.0; n * n];
+    let mut scratch = vec![0.0; basis.hessian_scratch_len()];
+    basis.hessian(&vec![0.0; n], w, &mut h, &mut scratch);
+    let p_hat = nalgebra::DMatrix::from_row_slice(n, n, &h) * 0.5;
+    let g2 = hover.settings.gamma * hover.settings.gamma;
+    let r_inv = hover
+        .r
+        .clone()
+        .try_inverse()
+        .unwrap_or_else(|| nalgebra::DMatrix::from_element(1, 1, f64::NAN));
+    let abscissa = |p: &nalgebra::DMatrix<f64>| {
+        let k = &r_inv * hover.b.transpose() * p;
+        let l = hover.d.transpose() * p / g2;
+        let closed = &hover.a - &hover.b * &k + &hover.d * &l;
+        let abscissa = crate::riccati::spectrum::spectral_abscissa(&closed).unwrap_or(f64::NAN);
+        (k, abscissa)
+    };
+    let (k_hat, pair_abscissa) = abscissa(&p_hat);
+    let (k, gare_abscissa) = abscissa(hover.p());
+    LinearisedPair {
+        gain_error: (&k_hat - &k).norm() / k.norm(),
+        pair_abscissa,
+        gare_abscissa,
+    }
 }

@@ -22,10 +22,11 @@
 //! without the inner boxes the fit near hover (where the learner flies most of the time and
 //! where the value's Hessian must stay the GARE's) would be left to extrapolation.
 //!
-//! **Saturation.** `R_s` needs finite bounds to differ from `uᵀRu`; the learned controller
-//! flies unbounded and the paper gives only the tilt limit, so the bounds are the baselines'
-//! ([`default_bounds`]: `[m ḡ, l m ḡ/2, l m ḡ/2, C_M m ḡ/2]`, on the Bebop 2
-//! `[4.905, 0.224, 0.224, 0.039]`), which keep every rotor's thrust non-negative.
+//! **Saturation.** The game is the one the learned controller flies by default (DESIGN.md
+//! §10): the operator's bounds `ū` of `R_s` are the rotors' authority about hover
+//! (`Vehicle::hover_authority`, on the Bebop 2 `[4.905 N, 0.448, 0.448, 0.0785 N m]`), and the
+//! adversary acts through the same rotors inside a box of half of it, its greedy policy
+//! clamped into the box.
 //!
 //! Deterministic given [`PretrainConfig::seed`]: the network, the stage samples and the
 //! held-out points of [`measure`] all come from ChaCha8 generators seeded from it; the
@@ -44,13 +45,14 @@ use saddle_core::check::FieldError;
 use saddle_core::learner::StateCost;
 use saddle_core::saturation::{SaturatedCost, Saturation, SaturationError};
 use saddle_core::system::DynSystem;
-use saddle_quad::controllers::linear::default_bounds;
+use saddle_quad::controllers::learned::ADVERSARY_SHARE;
 use saddle_quad::controllers::tilt_barrier::TiltBarrierCost;
 use saddle_quad::dynamics::Plant;
 use saddle_quad::error_system::{AdversaryMap, TrackingGame};
 use saddle_quad::flatness::{Desired, DEFAULT_MAX_TILT};
 use saddle_quad::input_scale::InputScale;
 
+use crate::policy_iteration::nonlinear::adversary_of_gradient;
 use crate::policy_iteration::{
     nonlinear_policy_iteration, BellmanForm, HorizonIntegrator, InitialPolicy, NonlinearPiOptions,
     NonlinearPiProblem, PiError, PiStatus, PolicyCheck, Samples, StabilityCheck,
@@ -129,6 +131,9 @@ pub struct PretrainGame {
     pub r: f64,
     /// Operator bounds `ū` of `R_s` (eq. 16).
     pub input_bound: [f64; 4],
+    /// The adversary's box `|u_a,i| ≤ d̄_i` (`None`: unbounded); its greedy policy (eq. 24)
+    /// is clamped into it, as in the bounded game the learned controller flies.
+    pub adversary_bound: Option<[f64; 4]>,
     /// Barrier weight `ρ` ([`TiltBarrierCost`]).
     pub barrier_rho: f64,
     /// Tilt limit of the barrier (rad).
@@ -136,16 +141,19 @@ pub struct PretrainGame {
 }
 
 impl PretrainGame {
-    /// Section VI: `ψ_d = π/8`, `γ = 4`, `q = 1`, `R = I`, the baselines' bounds of `plant`
-    /// (module docs), the barrier at 40° with [`TiltBarrierCost::DEFAULT_RHO`].
+    /// Section VI: `ψ_d = π/8`, `γ = 4`, `q = 1`, `R = I`, the barrier at 40° with
+    /// [`TiltBarrierCost::DEFAULT_RHO`], and the bounds the learned controller flies with
+    /// by default (module docs): the operator's are the rotors' authority about hover
+    /// (`Vehicle::hover_authority`), the adversary's [`ADVERSARY_SHARE`] of them.
     pub fn paper(plant: &Plant) -> Self {
-        let b = default_bounds(plant.vehicle());
+        let b = plant.vehicle().hover_authority();
         Self {
             yaw: core::f64::consts::FRAC_PI_8,
             gamma: 4.0,
             q: 1.0,
             r: 1.0,
-            input_bound: [b[0], b[1], b[2], b[3]],
+            input_bound: b,
+            adversary_bound: Some(b.map(|v| ADVERSARY_SHARE * v)),
             barrier_rho: TiltBarrierCost::DEFAULT_RHO,
             tilt_limit: DEFAULT_MAX_TILT,
         }
@@ -163,6 +171,11 @@ impl PretrainGame {
             };
             e.renamed(key)
         })
+    }
+
+    /// [`Self::adversary_bound`] as the slice the policy iteration and the rollouts take.
+    pub fn adversary_box(&self) -> Option<&[f64]> {
+        self.adversary_bound.as_ref().map(|b| &b[..])
     }
 
     /// `R_s` with the bounds and `R = r I`.
@@ -314,6 +327,16 @@ impl PretrainConfig {
         ] {
             positive(name, v)?;
         }
+        if let Some(b) = &self.game.adversary_bound {
+            for (i, v) in b.iter().enumerate() {
+                if !(v.is_finite() && *v > 0.0) {
+                    return Err(FieldError::invalid(
+                        format!("game.adversary_bound[{i}]"),
+                        format!("must be finite and positive (got {v}; None: unbounded)"),
+                    ));
+                }
+            }
+        }
         if e.tilt >= self.game.tilt_limit {
             return Err(FieldError::invalid(
                 "envelope.tilt",
@@ -464,14 +487,17 @@ pub(crate) fn greedy_operator(
     cost.greedy(&gtv[..u.len()], u);
 }
 
-/// The HJI residual (eq. 22) of `V̂ = wᵀφ` at `x` with its greedy pair (eqs 24-25), and
-/// the scale `Q + R_s + γ²|u_a|²` it is compared with.
+/// The HJI residual (eq. 22) of `V̂ = wᵀφ` at `x` with its greedy pair (eqs 24-25, the
+/// adversary clamped into `adversary_bound`), and the scale `Q + R_s + γ²|u_a|²` it is
+/// compared with.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn hji_residual(
     sys: &dyn DynSystem,
     basis: &dyn Basis,
     q: &dyn StateCost,
     cost: &SaturatedCost,
     gamma: f64,
+    adversary_bound: Option<&[f64]>,
     w: &[f64],
     x: &[f64],
 ) -> (f64, f64) {
@@ -485,16 +511,8 @@ pub(crate) fn hji_residual(
     let mut u = vec![0.0; m];
     greedy_operator(basis, cost, w, x, &g, &mut grad, &mut scratch, &mut u);
     let g2 = gamma * gamma;
-    let ua: Vec<f64> = (0..p)
-        .map(|c| {
-            k[c * n..(c + 1) * n]
-                .iter()
-                .zip(&grad)
-                .map(|(a, b)| a * b)
-                .sum::<f64>()
-                / (2.0 * g2)
-        })
-        .collect();
+    let mut ua = vec![0.0; p];
+    adversary_of_gradient(&k, &grad, g2, adversary_bound, &mut ua);
     let mut xdot = f.clone();
     for (c, uc) in u.iter().enumerate() {
         for (o, a) in xdot.iter_mut().zip(&g[c * n..(c + 1) * n]) {
@@ -614,6 +632,7 @@ pub fn pretrain(
         min_rcond: 1e-13,
         bellman: cfg.bellman,
     };
+    let adversary_bound = cfg.game.adversary_box();
     let fractions: Vec<f64> = (0..cfg.stages).map(|i| cfg.fraction(i)).collect();
     let mut stages = Vec::new();
     let mut reached = 0.0;
@@ -623,6 +642,7 @@ pub fn pretrain(
         q: &qcost,
         cost: &rcost,
         gamma: cfg.game.gamma,
+        adversary_bound,
         gare_p: hover.p().as_slice(),
     };
     for (i, &fraction) in fractions.iter().enumerate() {
@@ -642,6 +662,7 @@ pub fn pretrain(
             q: &q_fn,
             cost: &rcost,
             gamma: cfg.game.gamma,
+            adversary_bound,
         };
         // The previous greedy policy, kept strictly inside the bounds: ū tanh(v/ū) rounds to
         // ±ū far out, which the PI's start check rejects (R_s's gradient is infinite there).
@@ -709,6 +730,7 @@ pub fn pretrain(
                                 &qcost,
                                 &rcost,
                                 cfg.game.gamma,
+                                adversary_bound,
                                 &r.weights,
                                 x,
                             );
