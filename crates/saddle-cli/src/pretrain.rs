@@ -82,6 +82,11 @@ pub struct PretrainArgs {
     /// Weight of the interval rows (each divided by its length) beside the differential ones.
     #[arg(long, default_value_t = 100.0)]
     interval_weight: f64,
+    /// From the second stage on, draw half of the samples along the previous critic's closed
+    /// loop: the state its greedy pair reaches from the box point after a time uniform in
+    /// [0, T], s (0: the box points alone).
+    #[arg(long, default_value_t = 0.0)]
+    along_trajectories: f64,
     /// Fit the interval rows alone, without the differential ones.
     #[arg(long)]
     interval_only: bool,
@@ -139,6 +144,13 @@ fn check_args(args: &PretrainArgs) -> Result<(), Failure> {
             args.bound_scale
         ));
     }
+    crate::limits::non_negative("--along-trajectories", args.along_trajectories)?;
+    if !args.along_trajectories.is_finite() {
+        return input(format!(
+            "--along-trajectories must be finite, got {}",
+            args.along_trajectories
+        ));
+    }
     if args.adversary_share.is_nan() || args.adversary_share <= 0.0 {
         return input(format!(
             "--adversary-share must be > 0 (inf: unbounded), got {}",
@@ -184,6 +196,7 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
     cfg.network_from = args.network_from;
     cfg.saturation_features = args.saturation_features;
     cfg.acceptance_rollouts = args.acceptance_rollouts;
+    cfg.along_trajectories = Some(args.along_trajectories).filter(|t| *t > 0.0);
     if args.interval != 0.0 {
         use saddle_lab::policy_iteration::BellmanForm;
         cfg.bellman = if args.interval_only {

@@ -18,6 +18,7 @@
 //!             "barrier": { "form", "rho", "limit" } },
 //!   "training": { "seed", "h1", "h2", "stages", "first_fraction", "samples", "max_outer",
 //!                 "max_inner", "network_from", "acceptance_rollouts" (absent: 16),
+//!                 "along_trajectories" (absent: the box points),
 //!                 "bellman_interval": { "horizon", "step", "weight" (absent: interval
 //!                 rows only) } (absent: the differential form),
 //!                 "envelope": {...}, "records": [ {fraction, samples, status,
@@ -162,6 +163,9 @@ pub struct TrainingRecord {
         skip_serializing_if = "is_default_acceptance_rollouts"
     )]
     pub acceptance_rollouts: usize,
+    /// [`PretrainConfig::along_trajectories`] (absent: the box points).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub along_trajectories: Option<f64>,
     /// The interval Bellman rows the evaluations fitted
     /// ([`BellmanForm`]); absent: the differential
     /// form at the samples alone.
@@ -294,6 +298,7 @@ impl CriticFile {
                 max_inner: cfg.max_inner,
                 network_from: cfg.network_from,
                 acceptance_rollouts: cfg.acceptance_rollouts,
+                along_trajectories: cfg.along_trajectories,
                 bellman_interval: match cfg.bellman {
                     BellmanForm::Pointwise => None,
                     BellmanForm::Interval { horizon, step } => Some(IntervalRecord {

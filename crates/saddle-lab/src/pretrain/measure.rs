@@ -120,6 +120,76 @@ fn quad_form(p: &[f64], e: &[f64]) -> f64 {
     s
 }
 
+/// The closed loop of a critic's greedy pair (eqs 24-25) with its workspace.
+struct PairLoop<'a> {
+    game: &'a RolloutGame<'a>,
+    basis: &'a dyn Basis,
+    w: &'a [f64],
+    f: Vec<f64>,
+    g: Vec<f64>,
+    k: Vec<f64>,
+    grad: Vec<f64>,
+    scratch: Vec<f64>,
+    u: Vec<f64>,
+    ua: Vec<f64>,
+}
+
+impl<'a> PairLoop<'a> {
+    fn new(game: &'a RolloutGame<'a>, basis: &'a dyn Basis, w: &'a [f64]) -> Self {
+        let sys = game.system;
+        let (n, m, p) = (sys.n(), sys.m(), sys.p());
+        Self {
+            game,
+            basis,
+            w,
+            f: vec![0.0; n],
+            g: vec![0.0; n * m],
+            k: vec![0.0; n * p],
+            grad: vec![0.0; n],
+            scratch: vec![0.0; basis.scratch_len()],
+            u: vec![0.0; m],
+            ua: vec![0.0; p],
+        }
+    }
+
+    /// Writes `ẋ` at `x` into `dx` and returns the running cost `Q + R_s(u_o) - γ²|u_a|²`.
+    fn rate(&mut self, x: &[f64], dx: &mut [f64]) -> f64 {
+        let game = self.game;
+        let n = x.len();
+        let g2 = game.gamma * game.gamma;
+        game.system.eval(x, &mut self.f, &mut self.g, &mut self.k);
+        greedy_operator(
+            self.basis,
+            game.cost,
+            self.w,
+            x,
+            &self.g,
+            &mut self.grad,
+            &mut self.scratch,
+            &mut self.u,
+        );
+        adversary_of_gradient(&self.k, &self.grad, g2, game.adversary_bound, &mut self.ua);
+        dx.copy_from_slice(&self.f);
+        for (c, uc) in self.u.iter().enumerate() {
+            for (o, a) in dx.iter_mut().zip(&self.g[c * n..(c + 1) * n]) {
+                *o += a * uc;
+            }
+        }
+        for (c, uc) in self.ua.iter().enumerate() {
+            for (o, a) in dx.iter_mut().zip(&self.k[c * n..(c + 1) * n]) {
+                *o += a * uc;
+            }
+        }
+        let ua2: f64 = self.ua.iter().map(|v| v * v).sum();
+        game.q.q(x) + game.cost.cost(&self.u) - g2 * ua2
+    }
+}
+
+/// Whether a rollout state has left the game's domain (non-finite, or `|e|² > 1e8`).
+fn left(y: &[f64]) -> bool {
+    !y.iter().all(|v| v.is_finite()) || y[..12].iter().map(|v| v * v).sum::<f64>() > 1e8
+}
+
 /// Rolls the greedy pair of `V̂ = wᵀφ` out from `e0` (module docs).
 pub fn rollout(
     game: &RolloutGame<'_>,
@@ -128,45 +198,20 @@ pub fn rollout(
     e0: &[f64; 12],
     settings: &RolloutSettings,
 ) -> Rollout {
-    let sys = game.system;
-    let (n, m, p) = (sys.n(), sys.m(), sys.p());
     let mut phi = vec![0.0; basis.len()];
     basis.eval(e0, &mut phi);
     let predicted: f64 = phi.iter().zip(w).map(|(a, b)| a * b).sum();
-    let mut f = vec![0.0; n];
-    let mut g = vec![0.0; n * m];
-    let mut k = vec![0.0; n * p];
-    let mut grad = vec![0.0; n];
-    let mut scratch = vec![0.0; basis.scratch_len()];
-    let mut u = vec![0.0; m];
-    let mut ua = vec![0.0; p];
-    let g2 = game.gamma * game.gamma;
+    let mut lp = PairLoop::new(game, basis, w);
     let mut y = [0.0; 13];
     y[..12].copy_from_slice(e0);
     let mut rhs = |_t: f64, y: &[f64; 13], dy: &mut [f64; 13]| {
-        let x = &y[..12];
-        sys.eval(x, &mut f, &mut g, &mut k);
-        greedy_operator(basis, game.cost, w, x, &g, &mut grad, &mut scratch, &mut u);
-        adversary_of_gradient(&k, &grad, g2, game.adversary_bound, &mut ua);
-        dy[..12].copy_from_slice(&f);
-        for (c, uc) in u.iter().enumerate() {
-            for (o, a) in dy[..12].iter_mut().zip(&g[c * n..(c + 1) * n]) {
-                *o += a * uc;
-            }
-        }
-        for (c, uc) in ua.iter().enumerate() {
-            for (o, a) in dy[..12].iter_mut().zip(&k[c * n..(c + 1) * n]) {
-                *o += a * uc;
-            }
-        }
-        let ua2: f64 = ua.iter().map(|v| v * v).sum();
-        dy[12] = game.q.q(x) + game.cost.cost(&u) - g2 * ua2;
+        dy[12] = lp.rate(&y[..12], &mut dy[..12]);
     };
     let mut rk4 = Rk4::new(&y);
     let steps = (settings.horizon / settings.step).ceil() as usize;
     for s in 0..steps {
         rk4.step(&mut rhs, s as f64 * settings.step, &mut y, settings.step);
-        if !y.iter().all(|v| v.is_finite()) || y[..12].iter().map(|v| v * v).sum::<f64>() > 1e8 {
+        if left(&y) {
             return Rollout {
                 predicted,
                 actual: f64::INFINITY,
@@ -184,6 +229,38 @@ pub fn rollout(
         predicted,
         actual: f64::INFINITY,
     }
+}
+
+/// The state the greedy pair of `V̂ = wᵀφ` reaches from `e0` after `duration` (RK4 at
+/// `step`, the last step shortened), and the largest roll or pitch error `max(|e_θ|, |e_φ|)`
+/// on the way; `None` if the loop left the game's domain (as in [`rollout`]).
+pub fn flow(
+    game: &RolloutGame<'_>,
+    basis: &dyn Basis,
+    w: &[f64],
+    e0: &[f64; 12],
+    duration: f64,
+    step: f64,
+) -> Option<([f64; 12], f64)> {
+    let mut lp = PairLoop::new(game, basis, w);
+    let mut y = [0.0; 13];
+    y[..12].copy_from_slice(e0);
+    let mut rhs = |_t: f64, y: &[f64; 13], dy: &mut [f64; 13]| {
+        dy[12] = lp.rate(&y[..12], &mut dy[..12]);
+    };
+    let mut rk4 = Rk4::new(&y);
+    let tilt = |y: &[f64]| y[4].abs().max(y[5].abs());
+    let mut max_tilt = tilt(&y);
+    let steps = (duration / step).ceil() as usize;
+    for s in 0..steps {
+        let h = step.min(duration - s as f64 * step);
+        rk4.step(&mut rhs, s as f64 * step, &mut y, h);
+        if left(&y) {
+            return None;
+        }
+        max_tilt = max_tilt.max(tilt(&y));
+    }
+    Some((core::array::from_fn(|i| y[i]), max_tilt))
 }
 
 /// [`rollout`] from every point, summarised.

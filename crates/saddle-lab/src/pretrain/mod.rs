@@ -256,6 +256,15 @@ pub struct PretrainConfig {
     /// The form of the Bellman equation each policy evaluation fits
     /// ([`BellmanForm`]; default the differential form at the samples).
     pub bellman: BellmanForm,
+    /// Samples along the closed loop (`Some(T)`, seconds): from the second stage on, half of
+    /// each stage's samples (a fair coin per sample) are not its box point `e₀` but the state
+    /// the previous accepted critic's greedy pair reaches from `e₀` after a time uniform in
+    /// `[0, T]` (RK4 at 4 ms; `e₀` itself if the loop leaves). The box is not the set the
+    /// closed loop visits: from a box of half-width 0.39° in roll and pitch the hover GARE
+    /// pair tilts the vehicle by a median 1.6° within 5 s, so uniform samples leave the
+    /// critic extrapolated where its policy flies (DESIGN.md §13). `None` (default): the box
+    /// points.
+    pub along_trajectories: Option<f64>,
     /// The envelope.
     pub envelope: Envelope,
     /// The game.
@@ -279,6 +288,7 @@ impl PretrainConfig {
             saturation_features: false,
             acceptance_rollouts: crate::critic_file::DEFAULT_ACCEPTANCE_ROLLOUTS,
             bellman: BellmanForm::Pointwise,
+            along_trajectories: None,
             envelope: Envelope::mission(),
             game: PretrainGame::paper(plant),
         }
@@ -326,6 +336,12 @@ impl PretrainConfig {
             ("envelope.rate", e.rate),
         ] {
             positive(name, v)?;
+        }
+        if let Some(t) = self.along_trajectories {
+            positive("along_trajectories", t)?;
+            if !t.is_finite() {
+                return Err(FieldError::invalid("along_trajectories", "must be finite"));
+            }
         }
         if let Some(b) = &self.game.adversary_bound {
             for (i, v) in b.iter().enumerate() {
@@ -647,10 +663,21 @@ pub fn pretrain(
     };
     for (i, &fraction) in fractions.iter().enumerate() {
         let mut rng = ChaCha8Rng::seed_from_u64(stream_seed(cfg.seed, STAGE_STREAM + i as u64));
+        let along = cfg.along_trajectories.filter(|_| reached > 0.0);
         let points: Vec<Vec<f64>> = (0..cfg.samples)
             .map(|_| {
                 let j = rng.random_range(0..=i);
-                cfg.envelope.sample(fractions[j], &mut rng).to_vec()
+                let e0 = cfg.envelope.sample(fractions[j], &mut rng);
+                let Some(horizon) = along else {
+                    return e0.to_vec();
+                };
+                if !rng.random_bool(0.5) {
+                    return e0.to_vec();
+                }
+                let t = horizon * rng.random_range(0.0..1.0);
+                measure::flow(&game, full_basis, &weights, &e0, t, 0.004)
+                    .map_or(e0, |(x, _)| x)
+                    .to_vec()
             })
             .collect();
         let network = fraction >= cfg.network_from;
