@@ -165,21 +165,20 @@ fn problem_3_feedback_start_and_quartic_basis() {
     assert!(err <= 1e-7, "W = {:?}", res.weights);
 }
 
+/// `(A, B, D)` of the linear problem 2 (DESIGN.md §5), from its one copy in
+/// `saddle_core::test_models`.
+fn problem_2_game() -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+    let (m, _) = saddle_core::test_models::vl2012_zero_sum();
+    (m.system.a, m.system.b, m.system.d)
+}
+
 /// With an adversary on the linear problem 2 the quadratic basis is exact, so the nested PI
 /// must return the GARE solution's weights (P_ii, 2 P_ij). Tolerance 1e-8: the PI stops at
 /// weight changes of 1e-10 and the least squares over 200 samples in [-1, 1]³ has
 /// condition ~1e2.
 #[test]
 fn nonlinear_pi_with_adversary_matches_gare_weights() {
-    let a = DMatrix::from_row_slice(
-        3,
-        3,
-        &[
-            -1.01887, 0.90506, -0.00215, 0.82225, -1.07741, -0.17555, 0.0, 0.0, -1.0,
-        ],
-    );
-    let b = DMatrix::from_row_slice(3, 1, &[0.0, 0.0, 1.0]);
-    let d = DMatrix::from_row_slice(3, 1, &[1.0, 0.0, 0.0]);
+    let (a, b, d) = problem_2_game();
     let sys = LinearSystem {
         a: a.clone(),
         b: b.clone(),
@@ -234,15 +233,7 @@ fn nonlinear_pi_with_adversary_matches_gare_weights() {
 /// A box of the wrong length, or with a non-positive bound, is refused, naming the field.
 #[test]
 fn the_adversary_box_spans_the_gare_and_the_regulator() {
-    let a = DMatrix::from_row_slice(
-        3,
-        3,
-        &[
-            -1.01887, 0.90506, -0.00215, 0.82225, -1.07741, -0.17555, 0.0, 0.0, -1.0,
-        ],
-    );
-    let b = DMatrix::from_row_slice(3, 1, &[0.0, 0.0, 1.0]);
-    let d = DMatrix::from_row_slice(3, 1, &[1.0, 0.0, 0.0]);
+    let (a, b, d) = problem_2_game();
     let sys = LinearSystem {
         a: a.clone(),
         b: b.clone(),
