@@ -52,6 +52,10 @@ pub struct PretrainArgs {
     /// Inner (adversary) iterations per outer iteration.
     #[arg(long, default_value_t = 3)]
     max_inner: usize,
+    /// Factor on the network's input scales (the envelope's half-widths, with 0.7 rad of
+    /// tilt): the network sees e ⊘ (f c), so its units bend at f of the envelope.
+    #[arg(long, default_value_t = 1.0)]
+    input_scale: f64,
     /// Stages with a box below this envelope fraction fit the quadratic terms only (> 1:
     /// never use the network).
     #[arg(long, default_value_t = 0.005)]
@@ -144,6 +148,12 @@ fn check_args(args: &PretrainArgs) -> Result<(), Failure> {
             args.bound_scale
         ));
     }
+    if !(args.input_scale.is_finite() && args.input_scale > 0.0) {
+        return input(format!(
+            "--input-scale must be finite and > 0, got {}",
+            args.input_scale
+        ));
+    }
     crate::limits::non_negative("--along-trajectories", args.along_trajectories)?;
     if !args.along_trajectories.is_finite() {
         return input(format!(
@@ -194,6 +204,9 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
     cfg.max_outer = args.max_outer;
     cfg.max_inner = args.max_inner;
     cfg.network_from = args.network_from;
+    for c in &mut cfg.input_scales {
+        *c *= args.input_scale;
+    }
     cfg.saturation_features = args.saturation_features;
     cfg.acceptance_rollouts = args.acceptance_rollouts;
     cfg.along_trajectories = Some(args.along_trajectories).filter(|t| *t > 0.0);

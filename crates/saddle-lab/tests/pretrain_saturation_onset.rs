@@ -8,8 +8,9 @@ use saddle_quad::dynamics::Plant;
 /// At the worst corner of the box of fraction `F_j`, the linear policy `-R⁻¹BᵀP e`, formed
 /// here from `B`, `R` and `P` rather than the solver's gain, asks for exactly the bound `ū_j`
 /// (1e-9 relative: the solver's gain and this product round differently). On the default
-/// configuration roll and pitch saturate first, at 0.45 % of the envelope (0.0045 to 2
-/// digits, as DESIGN.md §13 says), yaw at 0.62 % and thrust at 14.8 %.
+/// configuration (the rotors' authority about hover) roll and pitch saturate first, at
+/// 0.91 % of the envelope (0.0091 to 2 digits, as DESIGN.md §13 says), yaw at 1.23 % and
+/// thrust at 14.8 %.
 #[test]
 fn gare_policy_meets_the_bounds_where_documented() {
     let plant = Plant::bebop2();
@@ -28,8 +29,8 @@ fn gare_policy_meets_the_bounds_where_documented() {
         );
     }
     let round = |x: f64, digits: i32| (x * 10f64.powi(digits)).round() / 10f64.powi(digits);
-    assert_eq!(round(onset[1], 4), 0.0045, "roll torque {}", onset[1]);
-    assert_eq!(round(onset[2], 4), 0.0045, "pitch torque {}", onset[2]);
-    assert_eq!(round(onset[3], 4), 0.0062, "yaw torque {}", onset[3]);
+    assert_eq!(round(onset[1], 4), 0.0091, "roll torque {}", onset[1]);
+    assert_eq!(round(onset[2], 4), 0.0091, "pitch torque {}", onset[2]);
+    assert_eq!(round(onset[3], 4), 0.0123, "yaw torque {}", onset[3]);
     assert_eq!(round(onset[0], 3), 0.148, "thrust {}", onset[0]);
 }
