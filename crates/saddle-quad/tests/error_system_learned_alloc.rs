@@ -2,7 +2,7 @@
 //! zero allocations over many periods that include stack admissions and replacements,
 //! least-squares target updates, exploration, and the frozen policy; for the default
 //! (policy-iteration) and the paper-literal configurations, the default with integral
-//! action, and the default with the network critic.
+//! action, and the default with the network critic and the tilt barrier.
 //!
 //! This binary holds a single test so no other test allocates concurrently. The initial
 //! weights here are U[0,1] (the warm start needs a Riccati solver, in saddle-lab):
@@ -13,6 +13,7 @@ use saddle_core::learner::InitialWeights;
 use saddle_quad::control::{ControlInput, Controller};
 use saddle_quad::controllers::learned::{
     CriticBasis, IntegralAction, LearnedController, LearnedGame, LearnedSettings, NetworkCritic,
+    TiltBarrier,
 };
 use saddle_quad::dynamics::{state, Plant};
 use saddle_quad::flatness::{FeedForward, FlatnessParams, DEFAULT_MAX_TILT};
@@ -57,6 +58,11 @@ fn control_does_not_allocate() {
     let net = QuadraticNetworkBasis::random(dims, &QUADROTOR_INPUT_SCALES, 3).unwrap();
     let mut deep = LearnedSettings::policy_iteration(vec![0.0; 94], 0.0);
     deep.learner.init = InitialWeights::Uniform01;
+    // With the tilt barrier in Q, the game a pre-trained critic solves.
+    deep.tilt_barrier = Some(TiltBarrier {
+        rho: 10.0,
+        limit: DEFAULT_MAX_TILT,
+    });
     deep.learner.stack.capacity = Some(105);
     deep.learner.stack.off_trajectory.as_mut().unwrap().count = Some(100);
     deep.sample_box = [f64::INFINITY; 12];

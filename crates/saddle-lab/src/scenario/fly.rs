@@ -10,8 +10,8 @@
 use std::path::{Path, PathBuf};
 
 use saddle_quad::controllers::learned::{
-    LearnedController, LearnedGame, LearnedSettings, Learning, StackDiagnostics, ADVERSARY_SHARE,
-    ERROR_CLIP, SAMPLE_BOX,
+    CriticBasis, LearnedController, LearnedGame, LearnedSettings, Learning, NetworkCritic,
+    StackDiagnostics, TiltBarrier, ADVERSARY_SHARE, ERROR_CLIP, SAMPLE_BOX,
 };
 use saddle_quad::controllers::se3::{Se3Controller, Se3Gains};
 use saddle_quad::dynamics::Plant;
@@ -624,16 +624,33 @@ fn learned_settings(s: &Scenario, b: &Built) -> Result<LearnedSettings, FlyError
     let o = s.origin.as_str();
     let c = &s.controller;
     let game = b.learned_game();
-    let warm = match c.preset {
-        LearnedPreset::PolicyIteration => Some(
+    let warm = match (c.preset, &s.critic) {
+        // A pre-trained critic starts from its own weights (checked against this game when
+        // the scenario was read).
+        (_, Some(file)) => Some(file.weights().to_vec()),
+        (LearnedPreset::PolicyIteration, None) => Some(
             game.warm_start(WarmStart::CareScaledR(10.0))
                 .map_err(|e| failed(o, "warm start", e))?
                 .as_slice()
                 .to_vec(),
         ),
-        LearnedPreset::PaperLiteral => None,
+        (LearnedPreset::PaperLiteral, None) => None,
     };
     let mut settings = preset_settings(c.preset, warm);
+    if let Some(file) = &s.critic {
+        settings.critic = CriticBasis::Network(NetworkCritic {
+            dims: file
+                .basis()
+                .map_err(|e| failed(o, "critic file", e))?
+                .dims(),
+            input_scales: file.input_scales.clone(),
+            theta: file.theta.clone(),
+        });
+        settings.tilt_barrier = Some(TiltBarrier {
+            rho: file.game.barrier.rho,
+            limit: file.game.barrier.limit,
+        });
+    }
     settings.learner.seed = s.seed;
     // The stack's samples where the saddle point is unsaturated (`unsaturated_scale`): the
     // trajectory box, and the off-trajectory box unless the file gives its own.
@@ -662,6 +679,7 @@ fn learned_settings(s: &Scenario, b: &Built) -> Result<LearnedSettings, FlyError
     settings.input_scale = b.input_scale;
     settings.input_bound = b.input_bound;
     settings.adversary_bound = b.adversary_bound;
+    settings.error_clip = c.error_clip.widths();
     if let Some(i) = &c.integral {
         settings = settings.with_integral(i.action());
     }

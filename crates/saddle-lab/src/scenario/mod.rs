@@ -44,6 +44,8 @@ use crate::perturb::{AdversaryKind, PerturbConfig};
 use crate::sim::{CostConfig, LogConfig, SimConfig, SimError};
 use saddle_quad::vehicle::Vehicle;
 
+use crate::critic_file::CriticFile;
+
 pub use error::{ErrorKind, ScenarioError};
 pub use schema::*;
 
@@ -110,6 +112,9 @@ pub struct Scenario {
     /// The document as read (the source of sweep overrides; its `[sweep]` table is read by
     /// the sweep module, one layer up).
     pub document: toml::Table,
+    /// The critic file `controller.critic_file` names, as read and checked against the
+    /// scenario's game ([`read_critic`]).
+    pub critic: Option<CriticFile>,
 }
 
 /// Reads and validates the scenario file at `path`.
@@ -298,7 +303,7 @@ pub fn from_table(
         &output,
     )?;
     check_ground(&reference, &built, &sim, origin)?;
-    Ok(Scenario {
+    let mut scenario = Scenario {
         origin: origin.to_string(),
         name,
         description,
@@ -313,7 +318,105 @@ pub fn from_table(
         sim,
         output,
         document: doc,
-    })
+        critic: None,
+    };
+    scenario.critic = read_critic(&scenario)?;
+    Ok(scenario)
+}
+
+/// The critic file of `controller.critic_file`, read and checked against the scenario's
+/// game: a critic is the value of one game, and flown in another it is neither that game's
+/// value nor a stabilizing warm start. Every mismatch is an error naming the key and both
+/// values.
+fn read_critic(s: &Scenario) -> Result<Option<CriticFile>, ScenarioError> {
+    let c = &s.controller;
+    let Some(name) = &c.critic_file else {
+        return Ok(None);
+    };
+    let o = s.origin.as_str();
+    let bad = |why: String| {
+        ScenarioError::invalid(o, "controller.critic_file", format!("`{name}`: {why}"))
+    };
+    if c.preset != LearnedPreset::PolicyIteration {
+        return Err(bad("the file's weights warm-start the policy_iteration preset; controller.preset is not it".into()));
+    }
+    if c.integral.is_some() {
+        return Err(bad(
+            "the file's critic is defined on the 12-state game; controller.integral adds states"
+                .into(),
+        ));
+    }
+    let file = if name == "shipped" {
+        CriticFile::shipped()
+    } else {
+        let path = Path::new(o).parent().unwrap_or(Path::new("")).join(name);
+        CriticFile::load(&path)
+    }
+    .map_err(|e| bad(e.to_string()))?;
+    let g = &file.game;
+    if file.saturation.is_some() {
+        return Err(bad("it has saturation-scale features, which the learned controller's critic does not take (pre-train without --saturation-features)".into()));
+    }
+    if g.vehicle != "bebop2" || s.vehicle != Vehicle::bebop2() {
+        return Err(bad(format!(
+            "it is a value of the {} game; this scenario's vehicle is not the bebop2 preset",
+            g.vehicle
+        )));
+    }
+    if g.adversary != "matched" || s.adversary.map != crate::perturb::AdversaryMap::Matched {
+        return Err(bad("it is a value of the game with the matched (actuator) adversary; adversary.map differs".into()));
+    }
+    if c.input_scale.scale(&s.vehicle) != saddle_quad::input_scale::InputScale::SI {
+        return Err(bad(
+            "its game is stated in SI inputs (N, N m); controller.input_scale gives other units"
+                .into(),
+        ));
+    }
+    // The file's numbers went through JSON (one ulp, the critic file's module docs).
+    let same = |a: f64, b: f64| a == b || (a - b).abs() <= 1e-12 * a.abs().max(b.abs());
+    let q = c.q.matrix(12, o, "controller.q")?;
+    let r = c.r.matrix(4, o, "controller.r")?;
+    let scalar = |m: &nalgebra::DMatrix<f64>, v: f64| {
+        (0..m.nrows())
+            .all(|i| (0..m.ncols()).all(|j| same(m[(i, j)], if i == j { v } else { 0.0 })))
+    };
+    for (key, ok, file_value) in [
+        (
+            "controller.gamma",
+            same(c.gamma, g.gamma),
+            format!("γ = {}", g.gamma),
+        ),
+        ("controller.q", scalar(&q, g.q), format!("Q = {} I", g.q)),
+        ("controller.r", scalar(&r, g.r), format!("R = {} I", g.r)),
+    ] {
+        if !ok {
+            return Err(bad(format!(
+                "it is a value of the game with {file_value}; {key} differs"
+            )));
+        }
+    }
+    let (input_bound, adversary_bound) = fly::resolved_bounds(s);
+    if !input_bound
+        .iter()
+        .zip(&g.input_bound)
+        .all(|(a, b)| same(*a, *b))
+    {
+        return Err(bad(format!(
+            "its operator bounds are {:?}; this scenario's controller.input_bound (or the vehicle's authority) is {input_bound:?}",
+            g.input_bound
+        )));
+    }
+    let file_box = g.adversary_bound.unwrap_or([f64::INFINITY; 4]);
+    if !adversary_bound
+        .iter()
+        .zip(&file_box)
+        .all(|(a, b)| same(*a, *b))
+    {
+        return Err(bad(format!(
+            "its adversary's box is {file_box:?}; this scenario's controller.adversary_bound (or half of ū) is {adversary_bound:?}"
+        )));
+    }
+    Ok(Some(file))
 }
 
 /// Keys of `SimConfig` that a scenario sets elsewhere, and where.

@@ -496,6 +496,17 @@ pub struct ControllerSpec {
     /// Integral action for the learned controller (the position error's integral as extra
     /// game states, DESIGN.md §10); absent: none.
     pub integral: Option<IntegralSpec>,
+    /// A pre-trained critic for the learned controller (`saddle pretrain`'s output, relative
+    /// to this file's folder, or `"shipped"` for the repository's default file): its critic is
+    /// then the file's quadratic terms plus frozen network, warm-started from the file's
+    /// weights, in the game with the file's tilt barrier in `Q` (DESIGN.md §13). The file's
+    /// game must be this scenario's (vehicle, γ, Q, R, input units, `ū` and the adversary's
+    /// box), which is checked when the scenario is read. Absent: the quadratic critic.
+    pub critic_file: Option<String>,
+    /// The learned controller's error clip, a reference governor outside the game: `true`
+    /// (default), `false` (off) or twelve half-widths ([`ErrorClipSpec`]).
+    #[serde(skip_serializing_if = "ErrorClipSpec::is_default")]
+    pub error_clip: ErrorClipSpec,
     /// SE(3) only: allocate its wrench with attitude priority (roll/pitch torque kept, yaw and
     /// collective give way when the rotors cannot produce it; `Mixer::prioritize_attitude`).
     /// Absent: the controller's default (on); `false`: the plain per-rotor clamp.
@@ -686,6 +697,79 @@ impl<'de> Deserialize<'de> for InputUnits {
     }
 }
 
+/// `[controller] error_clip`: the learned controller's reference governor, which clips the
+/// tracking error it acts on (`saddle_quad::controllers::learned::ERROR_CLIP`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum ErrorClipSpec {
+    /// `true` (default): `ERROR_CLIP` (1 m horizontally, 5 m vertically, 1.5 and 3 m/s).
+    #[default]
+    On,
+    /// `false`: no clip; the critic sees the whole error (the deep critic's test).
+    Off,
+    /// Twelve half-widths in the error's order, each `> 0` (`inf`: that state unclipped).
+    Widths([f64; 12]),
+}
+
+impl ErrorClipSpec {
+    fn is_default(&self) -> bool {
+        *self == Self::On
+    }
+
+    /// The half-widths the controller clips to.
+    pub fn widths(&self) -> [f64; 12] {
+        match self {
+            Self::On => saddle_quad::controllers::learned::ERROR_CLIP,
+            Self::Off => [f64::INFINITY; 12],
+            Self::Widths(w) => *w,
+        }
+    }
+}
+
+impl Serialize for ErrorClipSpec {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Self::On => s.serialize_bool(true),
+            Self::Off => s.serialize_bool(false),
+            Self::Widths(w) => w.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for ErrorClipSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = ErrorClipSpec;
+            fn expecting(&self, f: &mut core::fmt::Formatter) -> core::fmt::Result {
+                write!(f, "true, false or twelve positive half-widths")
+            }
+            fn visit_bool<E: serde::de::Error>(self, v: bool) -> Result<ErrorClipSpec, E> {
+                Ok(if v {
+                    ErrorClipSpec::On
+                } else {
+                    ErrorClipSpec::Off
+                })
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut a: A,
+            ) -> Result<ErrorClipSpec, A::Error> {
+                let mut w = [0.0; 12];
+                for (i, slot) in w.iter_mut().enumerate() {
+                    *slot = a.next_element::<f64>()?.ok_or_else(|| {
+                        serde::de::Error::invalid_length(i, &"twelve half-widths")
+                    })?;
+                }
+                if a.next_element::<f64>()?.is_some() {
+                    return Err(serde::de::Error::invalid_length(13, &"twelve half-widths"));
+                }
+                Ok(ErrorClipSpec::Widths(w))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
 /// `[controller.integral]`: integral action of the learned controller
 /// (`saddle_quad::controllers::learned::IntegralAction`, whose docs give the defaults' reasons).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -774,6 +858,8 @@ impl Default for ControllerSpec {
             after: None,
             freeze: false,
             integral: None,
+            critic_file: None,
+            error_clip: ErrorClipSpec::On,
             attitude_priority: None,
             open_loop: None,
         }
@@ -804,6 +890,11 @@ impl ControllerSpec {
                 positive_bound(origin, &format!("controller.adversary_bound[{i}]"), *x)?;
             }
         }
+        if let ErrorClipSpec::Widths(w) = &self.error_clip {
+            for (i, x) in w.iter().enumerate() {
+                positive_bound(origin, &format!("controller.error_clip[{i}]"), *x)?;
+            }
+        }
         if let InputUnits::Scale(v) = &self.input_scale {
             for (i, x) in v.iter().enumerate() {
                 positive(origin, &format!("controller.input_scale[{i}]"), *x)?;
@@ -818,6 +909,8 @@ impl ControllerSpec {
             ("controller.after", self.after.is_some()),
             ("controller.freeze", self.freeze),
             ("controller.integral", self.integral.is_some()),
+            ("controller.critic_file", self.critic_file.is_some()),
+            ("controller.error_clip", !self.error_clip.is_default()),
         ];
         if self.kind != ControllerKind::Learned {
             if let Some((field, _)) = learned_only.iter().find(|(_, set)| *set) {

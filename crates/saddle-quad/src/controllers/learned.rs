@@ -90,12 +90,13 @@ use saddle_core::basis::{Basis, BasisError, NetworkDims, QuadraticBasis, Quadrat
 use saddle_core::check::{positive, positive_bound, FieldError};
 use saddle_core::learner::{
     ActorKind, CriticLaw, Exploration, InitialWeights, LearnerConfig, LearnerDriver, LsCounts,
-    OffTrajectory, OnlineLearner, Problem, QuadraticState, Replay, StackConfig,
+    OffTrajectory, OnlineLearner, Problem, QuadraticState, Replay, StackConfig, StateCost,
 };
 use saddle_core::math::{DMatrix, Real};
 use saddle_core::saturation::{SaturatedCost, Saturation, SaturationError};
 use saddle_core::system::DynSystem;
 
+use super::tilt_barrier::TiltBarrierCost;
 use crate::control::{AdversaryInput, ControlInput, ControlOutput, Controller, WorkDone};
 use crate::dynamics::Plant;
 use crate::error_system::{AdversaryMap, IntegralTrackingError, TrackingError, TrackingGame};
@@ -230,6 +231,20 @@ pub struct LearnedSettings {
     /// The critic's basis: the quadratic `eᵀPe` (default), or quadratic plus the features of
     /// a frozen tanh network, valid farther from the reference ([`NetworkCritic`]).
     pub critic: CriticBasis,
+    /// The tilt limit in the game (12-state game only): `Q(e) = q eᵀe + B(e)` with the
+    /// barrier of [`TiltBarrierCost`] on the roll and pitch errors, the game a pre-trained
+    /// critic solves (DESIGN.md §13). `None` (default): `Q = q I`. The barrier is flat to
+    /// fourth order at the reference, so the hover GARE is the same either way.
+    pub tilt_barrier: Option<TiltBarrier>,
+}
+
+/// The barrier term of [`LearnedSettings::tilt_barrier`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TiltBarrier {
+    /// Weight `ρ >= 0` ([`TiltBarrierCost::DEFAULT_RHO`] is the pre-training's).
+    pub rho: Real,
+    /// Tilt limit `k` (rad), in `(0, π/2)`; the cost is infinite at it.
+    pub limit: Real,
 }
 
 /// Which basis the critic `V̂ = Wᵀφ(e)` (eq. 30) uses.
@@ -346,6 +361,7 @@ impl LearnedSettings {
             sample_box: SAMPLE_BOX,
             integral: None,
             critic: CriticBasis::Quadratic,
+            tilt_barrier: None,
         }
     }
 
@@ -413,7 +429,21 @@ impl LearnedSettings {
             sample_box: [Real::INFINITY; 12],
             integral: None,
             critic: CriticBasis::Quadratic,
+            tilt_barrier: None,
         }
+    }
+
+    /// `q eᵀe` plus the barrier `b`; an error names `tilt_barrier.rho` or
+    /// `tilt_barrier.limit`.
+    fn barrier_cost(&self, b: &TiltBarrier) -> Result<TiltBarrierCost, FieldError> {
+        TiltBarrierCost::new(self.q, b.rho, b.limit).map_err(|e| {
+            let key = match &*e.field {
+                "rho" => "tilt_barrier.rho",
+                "limit" => "tilt_barrier.limit",
+                _ => return e,
+            };
+            e.renamed(key)
+        })
     }
 
     /// Checks the controller's own fields (the learner checks its configuration).
@@ -444,6 +474,16 @@ impl LearnedSettings {
         }
         if let Some(ia) = &self.integral {
             ia.validate()?;
+        }
+        if let Some(b) = &self.tilt_barrier {
+            if self.integral.is_some() {
+                return Err(FieldError::invalid(
+                    "tilt_barrier",
+                    "the barrier is defined on the 12-state game; integral action needs Q = q I",
+                )
+                .into());
+            }
+            self.barrier_cost(b)?;
         }
         if let CriticBasis::Network(net) = &self.critic {
             if self.integral.is_some() {
@@ -527,6 +567,23 @@ impl Basis for GameBasis {
     }
 }
 
+/// The game's state cost: `Q(e) = eᵀQe`, or `q eᵀe` plus the tilt barrier
+/// ([`LearnedSettings::tilt_barrier`]).
+#[derive(Clone, Debug)]
+enum GameStateCost {
+    Quadratic(QuadraticState),
+    Barrier(TiltBarrierCost),
+}
+
+impl StateCost for GameStateCost {
+    fn q(&self, x: &[Real]) -> Real {
+        match self {
+            Self::Quadratic(c) => c.q(x),
+            Self::Barrier(c) => c.q(x),
+        }
+    }
+}
+
 /// What the learner borrows: the error system, the critic basis (the 78-term quadratic one
 /// by default), `Q(e) = q eᵀe` and `R_s` (eq. 16); with integral action the 15-state
 /// augmented system, the 120-term basis and `Q = diag(q I₁₂, q_i I₃)`. Build it once, then
@@ -535,7 +592,7 @@ impl Basis for GameBasis {
 pub struct LearnedGame {
     system: GameSystem,
     basis: GameBasis,
-    q: QuadraticState,
+    q: GameStateCost,
     cost: SaturatedCost,
     gamma: Real,
     scale: InputScale,
@@ -573,10 +630,14 @@ impl LearnedGame {
                     QuadraticNetworkBasis::from_params(net.dims, &net.input_scales, &net.theta)?,
                 ),
             };
+        let q = match &settings.tilt_barrier {
+            None => GameStateCost::Quadratic(QuadraticState(q)),
+            Some(b) => GameStateCost::Barrier(settings.barrier_cost(b)?),
+        };
         Ok(Self {
             system,
             basis,
-            q: QuadraticState(q),
+            q,
             cost,
             gamma: settings.gamma,
             scale: settings.input_scale,
