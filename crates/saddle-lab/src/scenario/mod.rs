@@ -112,8 +112,8 @@ pub struct Scenario {
     /// The document as read (the source of sweep overrides; its `[sweep]` table is read by
     /// the sweep module, one layer up).
     pub document: toml::Table,
-    /// The critic file `controller.critic_file` names, as read and checked against the
-    /// scenario's game ([`read_critic`]).
+    /// The critic file `controller.critic_file` names, read with the scenario and checked
+    /// against its game.
     pub critic: Option<CriticFile>,
 }
 
