@@ -78,7 +78,7 @@ pub struct PretrainArgs {
     acceptance_rollouts: usize,
     /// Add to each sample's differential Bellman row the integral (interval) one along its
     /// closed-loop trajectory of this length, s (0: the differential rows alone).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 5.0)]
     interval: f64,
     /// RK4 step of the interval trajectories, s.
     #[arg(long, default_value_t = 0.004)]
@@ -89,7 +89,7 @@ pub struct PretrainArgs {
     /// From the second stage on, draw half of the samples along the previous critic's closed
     /// loop: the state its greedy pair reaches from the box point after a time uniform in
     /// [0, T], s (0: the box points alone).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 2.0)]
     along_trajectories: f64,
     /// Fit the interval rows alone, without the differential ones.
     #[arg(long)]
@@ -154,13 +154,35 @@ fn check_args(args: &PretrainArgs) -> Result<(), Failure> {
             args.input_scale
         ));
     }
-    crate::limits::non_negative("--along-trajectories", args.along_trajectories)?;
-    if !args.along_trajectories.is_finite() {
+    crate::limits::non_negative("--interval", args.interval)?;
+    for (flag, v) in [
+        ("--interval", args.interval),
+        ("--interval-step", args.interval_step),
+        ("--interval-weight", args.interval_weight),
+        ("--along-trajectories", args.along_trajectories),
+    ] {
+        if !v.is_finite() {
+            return input(format!("{flag} must be finite, got {v}"));
+        }
+    }
+    for (flag, v) in [
+        ("--interval-step", args.interval_step),
+        ("--interval-weight", args.interval_weight),
+    ] {
+        if v <= 0.0 {
+            return input(format!("{flag} must be > 0, got {v}"));
+        }
+    }
+    if args.interval_only && args.interval == 0.0 {
+        return input("--interval-only needs --interval > 0 (the interval rows' length)".into());
+    }
+    if args.interval > 0.0 && args.interval_step > args.interval {
         return input(format!(
-            "--along-trajectories must be finite, got {}",
-            args.along_trajectories
+            "--interval-step {} must be at most --interval {}",
+            args.interval_step, args.interval
         ));
     }
+    crate::limits::non_negative("--along-trajectories", args.along_trajectories)?;
     if args.adversary_share.is_nan() || args.adversary_share <= 0.0 {
         return input(format!(
             "--adversary-share must be > 0 (inf: unbounded), got {}",
@@ -210,9 +232,11 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
     cfg.saturation_features = args.saturation_features;
     cfg.acceptance_rollouts = args.acceptance_rollouts;
     cfg.along_trajectories = Some(args.along_trajectories).filter(|t| *t > 0.0);
-    if args.interval != 0.0 {
+    {
         use saddle_lab::policy_iteration::BellmanForm;
-        cfg.bellman = if args.interval_only {
+        cfg.bellman = if args.interval == 0.0 {
+            BellmanForm::Pointwise
+        } else if args.interval_only {
             BellmanForm::Interval {
                 horizon: args.interval,
                 step: args.interval_step,

@@ -37,14 +37,20 @@ fn save_load_round_trip_is_exact() {
         .map(|e| e.unwrap().file_name())
         .collect();
     assert_eq!(names.len(), 1, "{names:?}");
-    // The interval rows a file was trained with round-trip too (absent in the shipped one).
-    assert_eq!(f.training.bellman_interval, None);
+    // The shipped file records its training's interval rows and samples along the loop, and
+    // a file trained without them (both keys absent) round-trips too.
+    assert_eq!(
+        f.training.bellman_interval,
+        Some(saddle_lab::critic_file::IntervalRecord {
+            horizon: 5.0,
+            step: 0.004,
+            weight: Some(100.0),
+        })
+    );
+    assert_eq!(f.training.along_trajectories, Some(2.0));
     let mut g = f.clone();
-    g.training.bellman_interval = Some(saddle_lab::critic_file::IntervalRecord {
-        horizon: 5.0,
-        step: 0.004,
-        weight: Some(100.0),
-    });
+    g.training.bellman_interval = None;
+    g.training.along_trajectories = None;
     g.save(&path).unwrap();
     assert_eq!(CriticFile::load(&path).unwrap(), g);
     std::fs::remove_dir_all(&dir).unwrap();

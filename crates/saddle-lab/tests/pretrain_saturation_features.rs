@@ -5,6 +5,7 @@
 
 use saddle_core::basis::Stacked;
 use saddle_lab::critic_file::CriticFile;
+use saddle_lab::policy_iteration::BellmanForm;
 use saddle_lab::pretrain::measure::{
     held_out_points, hessian_error, value_errors, RolloutGame, RolloutSettings,
 };
@@ -13,6 +14,10 @@ use saddle_quad::dynamics::Plant;
 
 fn config(plant: &Plant, acceptance_rollouts: usize) -> PretrainConfig {
     let mut cfg = PretrainConfig::default_for(plant);
+    // The differential rows at the box points, the configuration the figures below were
+    // measured in.
+    cfg.bellman = BellmanForm::Pointwise;
+    cfg.along_trajectories = None;
     cfg.saturation_features = true;
     cfg.network_from = 2.0;
     cfg.acceptance_rollouts = acceptance_rollouts;
@@ -46,7 +51,7 @@ fn value_check(plant: &Plant, cfg: &PretrainConfig, res: &PretrainResult) -> (f6
 /// at 0.0109 (3x the default basis's 0.0035), and that critic's pair returns from every
 /// point. The reach costs accuracy near hover: a median value error of 4.7 % (asserted below
 /// 6 %) and a Hessian 29 % from `2P` (asserted below 35 %, against the default basis's
-/// 9.6 %). The first two stages converge to a last weight change below 1e-6 either way.
+/// 9.6 % in the same configuration). The first two stages converge to a last weight change below 1e-6 either way.
 #[test]
 fn acceptance_rollouts_reject_the_critic_that_does_not_stabilize() {
     let plant = Plant::bebop2();

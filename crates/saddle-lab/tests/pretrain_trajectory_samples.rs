@@ -51,15 +51,17 @@ fn the_flow_of_the_gare_pair_is_the_linear_closed_loop_near_hover() {
     assert_eq!((e, tilt), ([0.0; 12], 0.0));
 }
 
-/// With the quadratic terms alone (no network), samples along the closed loop take the
-/// growth past the torque bounds' onset (0.91 % of the envelope): to the 1.09 % box, against
-/// 0.35 % from the box points. The first stage is the same either way (it has no previous
+/// With the differential rows and the quadratic terms alone (no network), samples along the
+/// closed loop take the growth past the torque bounds' onset (0.91 % of the envelope): to the
+/// 1.09 % box, against 0.35 % from the box points. The first stage is the same either way (it has no previous
 /// critic to fly), the later ones are not, the file records the setting, and a bad one is
 /// refused, naming it.
 #[test]
 fn samples_along_the_closed_loop_reach_past_the_saturation_onset() {
     let plant = Plant::bebop2();
     let mut cfg = PretrainConfig::default_for(&plant);
+    cfg.bellman = saddle_lab::policy_iteration::BellmanForm::Pointwise;
+    cfg.along_trajectories = None;
     cfg.network_from = 2.0;
     let boxed = pretrain(&plant, &cfg, &mut |_, _| {}).unwrap();
     cfg.along_trajectories = Some(2.0);

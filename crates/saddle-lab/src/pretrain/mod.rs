@@ -21,6 +21,10 @@
 //! in `0..=i`: a uniform 12-dimensional box puts almost all of its mass near its faces, so
 //! without the inner boxes the fit near hover (where the learner flies most of the time and
 //! where the value's Hessian must stay the GARE's) would be left to extrapolation.
+//! By default half of each later stage's samples are then moved along the previous critic's
+//! closed loop ([`PretrainConfig::along_trajectories`]), where its policy flies, and each
+//! evaluation fits both the differential and the interval Bellman rows
+//! ([`PretrainConfig::bellman`]).
 //!
 //! **Saturation.** The game is the one the learned controller flies by default (DESIGN.md
 //! §10): the operator's bounds `ū` of `R_s` are the rotors' authority about hover
@@ -253,8 +257,9 @@ pub struct PretrainConfig {
     /// tests look only at the samples and cannot see a critic whose own policy is not
     /// stabilizing. 0 skips the check. Default 16.
     pub acceptance_rollouts: usize,
-    /// The form of the Bellman equation each policy evaluation fits
-    /// ([`BellmanForm`]; default the differential form at the samples).
+    /// The form of the Bellman equation each policy evaluation fits ([`BellmanForm`]; default
+    /// both rows, the interval ones along 5 s at 4 ms and weighted 100: of the measured
+    /// forms, the one whose critic is closest to the GARE's near hover, DESIGN.md §13).
     pub bellman: BellmanForm,
     /// Samples along the closed loop (`Some(T)`, seconds): from the second stage on, half of
     /// each stage's samples (a fair coin per sample) are not its box point `e₀` but the state
@@ -262,8 +267,8 @@ pub struct PretrainConfig {
     /// `[0, T]` (RK4 at 4 ms; `e₀` itself if the loop leaves). The box is not the set the
     /// closed loop visits: from a box of half-width 0.39° in roll and pitch the hover GARE
     /// pair tilts the vehicle by a median 1.6° within 5 s, so uniform samples leave the
-    /// critic extrapolated where its policy flies (DESIGN.md §13). `None` (default): the box
-    /// points.
+    /// critic extrapolated where its policy flies (DESIGN.md §13). Default `Some(2.0)`;
+    /// `None`: the box points.
     pub along_trajectories: Option<f64>,
     /// The envelope.
     pub envelope: Envelope,
@@ -287,8 +292,12 @@ impl PretrainConfig {
             network_from: 0.005,
             saturation_features: false,
             acceptance_rollouts: crate::critic_file::DEFAULT_ACCEPTANCE_ROLLOUTS,
-            bellman: BellmanForm::Pointwise,
-            along_trajectories: None,
+            bellman: BellmanForm::Joint {
+                horizon: 5.0,
+                step: 0.004,
+                weight: 100.0,
+            },
+            along_trajectories: Some(2.0),
             envelope: Envelope::mission(),
             game: PretrainGame::paper(plant),
         }
