@@ -395,6 +395,24 @@ impl CriticFile {
             saddle_core::check::finite(key, v)?;
         }
         saddle_core::check::finite_all("game.input_bound", &g.input_bound)?;
+        if g.barrier.form != "log_flat4" {
+            return Err(FieldError::invalid(
+                "game.barrier.form",
+                format!(
+                    "unknown barrier `{}` (this reader knows log_flat4)",
+                    g.barrier.form
+                ),
+            ));
+        }
+        if g.adversary != "matched" {
+            return Err(FieldError::invalid(
+                "game.adversary",
+                format!(
+                    "unknown adversary map `{}` (this reader knows matched)",
+                    g.adversary
+                ),
+            ));
+        }
         if let Some(b) = &g.adversary_bound {
             for (i, &v) in b.iter().enumerate() {
                 saddle_core::check::positive(&format!("game.adversary_bound[{i}]"), v)?;

@@ -92,6 +92,14 @@ fn bad_files_name_the_key() {
             "game.adversary_bound[1]",
         ),
         (
+            edited(|v| v["game"]["barrier"]["form"] = "log".into()),
+            "game.barrier.form",
+        ),
+        (
+            edited(|v| v["game"]["adversary"] = "force_torque".into()),
+            "game.adversary",
+        ),
+        (
             saddle_lab::critic_file::SHIPPED.replacen(
                 "\"weights\": [\n    ",
                 "\"weights\": [\n    1e999, ",
