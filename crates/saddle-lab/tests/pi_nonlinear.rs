@@ -165,11 +165,10 @@ fn problem_3_feedback_start_and_quartic_basis() {
     assert!(err <= 1e-7, "W = {:?}", res.weights);
 }
 
-/// `(A, B, D)` of the linear problem 2 (DESIGN.md §5), from its one copy in
+/// The linear problem 2 (DESIGN.md §5), `ẋ = Ax + Bu + Dd`, from its one copy in
 /// `saddle_core::test_models`.
-fn problem_2_game() -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
-    let (m, _) = saddle_core::test_models::vl2012_zero_sum();
-    (m.system.a, m.system.b, m.system.d)
+fn problem_2_game() -> LinearSystem {
+    saddle_core::test_models::vl2012_zero_sum().0.system
 }
 
 /// With an adversary on the linear problem 2 the quadratic basis is exact, so the nested PI
@@ -178,12 +177,8 @@ fn problem_2_game() -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
 /// condition ~1e2.
 #[test]
 fn nonlinear_pi_with_adversary_matches_gare_weights() {
-    let (a, b, d) = problem_2_game();
-    let sys = LinearSystem {
-        a: a.clone(),
-        b: b.clone(),
-        d: d.clone(),
-    };
+    let sys = problem_2_game();
+    let (a, b, d) = (sys.a.clone(), sys.b.clone(), sys.d.clone());
     let basis = QuadraticBasis::new(3);
     let cost = SaturatedCost::diagonal(Saturation::unbounded(1), &[1.0]).unwrap();
     let prob = NonlinearPiProblem {
@@ -225,20 +220,17 @@ fn nonlinear_pi_with_adversary_matches_gare_weights() {
     );
 }
 
-/// The adversary's box, at its two limits on the linear game above: a box that never binds
-/// (1e6, on samples in the unit box) leaves every operation as without one, so the weights are bit-identical to the unbounded GARE run's; a box of 1e-9 leaves the
-/// adversary nothing (its inputs and `γ²|d|²` are 1e-9 and 1e-18 beside costs of order 1), so
-/// the game is the regulator problem and PI reaches the CARE `P` (to 1e-7, 9.3e-9 measured:
-/// the GARE test's 1e-8, plus what the adversary's 1e-9 inputs still move).
-/// A box of the wrong length, or with a non-positive bound, is refused, naming the field.
+/// The adversary's box, at its two limits on the linear game above. A box that never binds
+/// (1e6, on samples in the unit box) leaves every operation as without one, so the weights
+/// are bit-identical to the unbounded GARE run's. A box of 1e-9 leaves the adversary nothing
+/// (its inputs and `γ²|d|²` are 1e-9 and 1e-18 beside costs of order 1), so the game is the
+/// regulator problem and PI reaches the CARE `P` (to 1e-7, 9.3e-9 measured: the GARE test's
+/// 1e-8, plus what the adversary's 1e-9 inputs still move). A box of the wrong length, or
+/// with a non-positive bound, is refused, naming the field.
 #[test]
 fn the_adversary_box_spans_the_gare_and_the_regulator() {
-    let (a, b, d) = problem_2_game();
-    let sys = LinearSystem {
-        a: a.clone(),
-        b: b.clone(),
-        d,
-    };
+    let sys = problem_2_game();
+    let (a, b) = (sys.a.clone(), sys.b.clone());
     let basis = QuadraticBasis::new(3);
     let cost = SaturatedCost::diagonal(Saturation::unbounded(1), &[1.0]).unwrap();
     let solve = |bound: Option<&[f64]>| {
