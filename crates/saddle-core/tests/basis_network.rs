@@ -344,6 +344,51 @@ proptest! {
         }
     }
 
+    /// The forward pass kept in the scratch changes no result, bit for bit: `∇φ v` right
+    /// after `∇φᵀw` at the same `x` (a cache hit), after a call at another point, and after
+    /// the same call of another network with the same shape at the same `x`, all equal the
+    /// products computed with a fresh scratch; so does `∇φᵀw` after `∇φ v` and after the
+    /// Hessian wrote over the same buffer.
+    #[test]
+    fn the_forward_pass_kept_in_the_scratch_changes_nothing(c in case(), seed in any::<u64>()) {
+        let (b, x, w, v) = (&c.b, &c.x, &c.w, &c.v);
+        let NetworkDims { n, .. } = b.dims();
+        let l = b.len();
+        let fresh_mul = |basis: &QuadraticNetworkBasis| {
+            let mut r = vec![0.0; l];
+            basis.jacobian_mul(x, v, &mut r, &mut vec![0.0; basis.scratch_len()]);
+            r
+        };
+        let fresh_tr = |basis: &QuadraticNetworkBasis| {
+            let mut g = vec![0.0; n];
+            basis.jacobian_tr_mul(x, w, &mut g, &mut vec![0.0; basis.scratch_len()]);
+            g
+        };
+        let bits = |a: &[Real]| a.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        let mut scratch = vec![0.0; b.scratch_len().max(b.hessian_scratch_len())];
+        let (mut g, mut r) = (vec![0.0; n], vec![0.0; l]);
+        b.jacobian_tr_mul(x, w, &mut g, &mut scratch);
+        prop_assert_eq!(bits(&g), bits(&fresh_tr(b)));
+        b.jacobian_mul(x, v, &mut r, &mut scratch);
+        prop_assert_eq!(bits(&r), bits(&fresh_mul(b)));
+        // Another point, then back.
+        let y: Vec<Real> = x.iter().map(|v| 0.5 * v + 0.01).collect();
+        b.jacobian_tr_mul(&y, w, &mut g, &mut scratch);
+        b.jacobian_mul(x, v, &mut r, &mut scratch);
+        prop_assert_eq!(bits(&r), bits(&fresh_mul(b)));
+        // Another network of the same shape at the same x.
+        let other = QuadraticNetworkBasis::random(b.dims(), b.input_scales(), seed ^ 0x5eed).unwrap();
+        other.jacobian_tr_mul(x, w, &mut g, &mut scratch);
+        b.jacobian_mul(x, v, &mut r, &mut scratch);
+        prop_assert_eq!(bits(&r), bits(&fresh_mul(b)));
+        // The Hessian over the same buffer.
+        let mut h = vec![0.0; n * n];
+        b.jacobian_mul(x, v, &mut r, &mut scratch);
+        b.hessian(&y, w, &mut h, &mut scratch);
+        b.jacobian_tr_mul(x, w, &mut g, &mut scratch);
+        prop_assert_eq!(bits(&g), bits(&fresh_tr(b)));
+    }
+
     /// Hessian == central differences of the gradient `∇φᵀw` with `h = 2e-5`. Truncation:
     /// `(h²/6) sup|∂³∇V̂|`, the quadratic part contributing nothing and each feature at most
     /// `|w_k| F4` (uniform rate); rounding: twice the gradient's rounding over `2h`.
@@ -590,7 +635,8 @@ fn flat_layout_is_pinned() {
         (&w1[..], &b1[..], &w2[..], &b2[..])
     );
     assert_eq!(b.len(), 3 + 2);
-    assert_eq!(b.scratch_len(), 2 * 3 + 2);
+    // Work H1 + H2, then the forward-pass cache: the tag, x, both layers.
+    assert_eq!(b.scratch_len(), (3 + 2) + (1 + 2 + 3 + 2));
     assert_eq!(b.hessian_scratch_len(), 2 * 3 + 2 + 2 * 2);
     // Unit 1 of layer 1 sees 3 x1/2 + 4 x2/4 + 0.2; feature 2 is tanh(-4 a1 - 5 a2 - 6 a3 - 0.5).
     let x = [0.6, -0.8];

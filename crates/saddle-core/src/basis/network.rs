@@ -125,9 +125,11 @@ impl NetworkDims {
 ///
 /// **Cost.** `∇V̂ = ∇φᵀw` ([`Basis::jacobian_tr_mul`], the policies' hot path) is one forward
 /// and one reverse pass, `O(n H1 + H1 H2 + n H2)`; `∇φ v` ([`Basis::jacobian_mul`], the
-/// regressor (32)) is one forward pass and one tangent pass of the same order. Both keep
-/// `2 H1 + H2` activations in the caller's scratch ([`Basis::scratch_len`]); no method
-/// allocates after construction.
+/// regressor (32)) is one forward pass and one tangent pass of the same order. Both work in
+/// the caller's scratch ([`Basis::scratch_len`]), which also keeps the last forward pass
+/// (`x` and both layers' activations, tagged with this network): a call at the same `x`
+/// skips it, the tanh units being most of the cost, and the learner's regressor always
+/// follows its greedy pair at the same state. No method allocates after construction.
 ///
 /// **Quadratic form.** [`Basis::quadratic_form`] reports `V̂ = eᵀPe` only when every feature
 /// weight is exactly zero: then `V̂` *is* the quadratic part's form for every `e` (the
@@ -165,6 +167,10 @@ pub struct QuadraticNetworkBasis {
     h0: Vec<Real>,
     /// `∇h(0)` (row-major `H2 x n`).
     g0: Vec<Real>,
+    /// The bits of the tag that marks this network's forward pass in a caller's scratch
+    /// (`forward`): a quiet NaN whose payload hashes `θ` and `c`, so that no value a
+    /// computation writes there can equal it, and equal networks share it.
+    cache_tag: u64,
 }
 
 impl QuadraticNetworkBasis {
@@ -281,6 +287,13 @@ impl QuadraticNetworkBasis {
             .chunks_exact(n)
             .flat_map(|row| row.iter().zip(&inv).map(|(w, s)| w * s))
             .collect();
+        // FNV-1a over the parameters' and the scales' bits.
+        let hash = params
+            .iter()
+            .chain(scales)
+            .fold(0xcbf2_9ce4_8422_2325_u64, |h, v| {
+                (h ^ v.to_bits()).wrapping_mul(0x0000_0100_0000_01b3)
+            });
         let mut basis = Self {
             dims,
             quad: QuadraticBasis::new(n),
@@ -289,6 +302,7 @@ impl QuadraticNetworkBasis {
             a,
             h0: vec![0.0; h2],
             g0: vec![0.0; h2 * n],
+            cache_tag: 0x7ff8_0000_0000_0000 | (hash & 0x0007_ffff_ffff_ffff) | 1,
         };
         // With h(0) = 0 and ∇h(0) = 0 stored, eval and jacobian at 0 return h(0) and ∇h(0)
         // exactly (x - 0 = x, and every product with e = 0 is zero).
@@ -459,6 +473,38 @@ impl QuadraticNetworkBasis {
             *a = activation(dot(row, x) + b);
         }
     }
+
+    /// Length of the forward-pass cache at the end of the scratch: the tag, `x`, `σ(z1)` and
+    /// `σ(z2)`.
+    fn cache_len(&self) -> usize {
+        1 + self.dims.n + self.dims.h1 + self.dims.h2
+    }
+
+    /// The activations `(σ(z1), σ(z2))` of both layers at `x`, kept in `cache`
+    /// ([`Self::cache_len`] entries) and computed only when `cache` does not already hold
+    /// them for this network at this `x` (bit for bit). The learner forms each point's
+    /// regressor (eq. 32, [`Basis::jacobian_mul`]) right after its greedy pair (eqs 20-21,
+    /// [`Basis::jacobian_tr_mul`]) at the same state with the same scratch, and the tanh
+    /// units are most of either's cost, so the second pass reuses the first's. The values
+    /// are the ones the pass would compute, so results do not depend on a hit.
+    fn forward<'s>(&self, x: &[Real], cache: &'s mut [Real]) -> (&'s [Real], &'s [Real]) {
+        let NetworkDims { n, h1, h2 } = self.dims;
+        let (tag, rest) = cache.split_at_mut(1);
+        let (xs, rest) = rest.split_at_mut(n);
+        let (a1, rest) = rest.split_at_mut(h1);
+        let a2 = &mut rest[..h2];
+        let hit = tag[0].to_bits() == self.cache_tag
+            && xs.iter().zip(x).all(|(a, b)| a.to_bits() == b.to_bits());
+        if !hit {
+            self.hidden1(x, a1);
+            for (a, (row, &b)) in a2.iter_mut().zip(self.w2().chunks_exact(h1).zip(self.b2())) {
+                *a = activation(dot(row, a1) + b);
+            }
+            xs.copy_from_slice(x);
+            tag[0] = Real::from_bits(self.cache_tag);
+        }
+        (a1, a2)
+    }
 }
 
 impl Basis for QuadraticNetworkBasis {
@@ -535,10 +581,13 @@ impl Basis for QuadraticNetworkBasis {
         }
     }
 
-    /// `2 H1 + H2`: the first layer's activations, its back-propagated (or tangent) vector,
-    /// and the second layer's.
+    /// `H1 + H2` of work (the back-propagated or tangent vector of the first layer, the
+    /// second layer's), then the cache of the last forward pass (`1 + n + H1 + H2`: its tag,
+    /// `x` and both layers' activations; the type's docs). Any buffer of this length will do;
+    /// one kept across calls (and written only by this basis) lets a call reuse the last
+    /// forward pass.
     fn scratch_len(&self) -> usize {
-        2 * self.dims.h1 + self.dims.h2
+        self.dims.h1 + self.dims.h2 + self.cache_len()
     }
 
     /// True only when every feature weight is exactly zero (see the type's docs); then `P`
@@ -560,14 +609,10 @@ impl Basis for QuadraticNetworkBasis {
         let (x, out) = (&x[..n], &mut out[..n]);
         let wh = &w[q..q + h2];
         self.quad.jacobian_tr_mul(x, &w[..q], out, &mut []);
-        let (a1, rest) = scratch[..2 * h1 + h2].split_at_mut(h1);
-        let (d1, g2) = rest.split_at_mut(h1);
-        self.hidden1(x, a1);
-        for (g, (row, (&b, &wk))) in g2
-            .iter_mut()
-            .zip(self.w2().chunks_exact(h1).zip(self.b2().iter().zip(wh)))
-        {
-            let a = activation(dot(row, a1) + b);
+        let (work, cache) = scratch[..self.scratch_len()].split_at_mut(h1 + h2);
+        let (d1, g2) = work.split_at_mut(h1);
+        let (a1, a2) = self.forward(x, cache);
+        for (g, (&a, &wk)) in g2.iter_mut().zip(a2.iter().zip(wh)) {
             *g = wk * (1.0 - a * a);
         }
         d1.fill(0.0);
@@ -598,21 +643,17 @@ impl Basis for QuadraticNetworkBasis {
         let q = self.quad.len();
         let (x, v) = (&x[..n], &v[..n]);
         self.quad.jacobian_mul(x, v, &mut out[..q], &mut []);
-        let (a1, rest) = scratch[..2 * h1 + h2].split_at_mut(h1);
-        let (t1, z2) = rest.split_at_mut(h1);
-        self.hidden1(x, a1);
-        for (z, (row, &b)) in z2.iter_mut().zip(self.w2().chunks_exact(h1).zip(self.b2())) {
-            *z = dot(row, a1) + b;
-        }
+        let (work, cache) = scratch[..self.scratch_len()].split_at_mut(h1 + h2);
+        let t1 = &mut work[..h1];
+        let (a1, a2) = self.forward(x, cache);
         for ((t, &a), arow) in t1.iter_mut().zip(a1.iter()).zip(self.a.chunks_exact(n)) {
             *t = (1.0 - a * a) * dot(arow, v);
         }
-        for (o, ((&z, row), g0row)) in out[q..q + h2].iter_mut().zip(
-            z2.iter()
+        for (o, ((&a, row), g0row)) in out[q..q + h2].iter_mut().zip(
+            a2.iter()
                 .zip(self.w2().chunks_exact(h1))
                 .zip(self.g0.chunks_exact(n)),
         ) {
-            let a = activation(z);
             *o = (1.0 - a * a) * dot(row, t1) - dot(g0row, v);
         }
     }
