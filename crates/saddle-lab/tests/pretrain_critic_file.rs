@@ -117,9 +117,9 @@ fn bad_files_name_the_key() {
 }
 
 /// The shipped file equals a fresh run of the default configuration (deterministic given the
-/// seed; the training is single-threaded and every draw is seeded ChaCha8), compared as whole
-/// file texts, so θ, W and the stage records must print identically. About 2 s in the dev
-/// profile, so it is not ignored.
+/// seed: every draw is seeded ChaCha8, and the parallel interval rows do not depend on the
+/// thread count), compared as whole file texts, so θ, W and the stage records must print
+/// identically. About a minute in the dev profile on 2 threads.
 #[test]
 fn shipped_file_is_the_default_run() {
     let plant = Plant::bebop2();

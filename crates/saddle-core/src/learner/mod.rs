@@ -127,5 +127,7 @@ pub use online::{
     OnlineLearner, OnlineRun, RunReport, RunStatus, Sizes,
 };
 pub use overrides::LearnerOverrides;
-pub use problem::{InputCost, Layout, Problem, QuadraticInput, QuadraticState, StateCost};
+pub use problem::{
+    clamp_adversary, InputCost, Layout, Problem, QuadraticInput, QuadraticState, StateCost,
+};
 pub use stack::{Admission, HistoryStack};

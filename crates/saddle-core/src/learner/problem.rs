@@ -204,11 +204,7 @@ impl Problem<'_> {
     /// by channel (eq. 21 with the box constraint). No bound: unchanged.
     #[inline]
     pub fn clamp_adversary(&self, d: &mut [Real]) {
-        if let Some(b) = self.adversary_bound {
-            for (di, bi) in d.iter_mut().zip(b) {
-                *di = di.clamp(-bi, *bi);
-            }
-        }
+        clamp_adversary(d, self.adversary_bound);
     }
 
     /// `1/(2γ²)` of eq. (21), zero for a single-player problem.
@@ -285,6 +281,18 @@ impl PointScratch {
             xdot: vec![0.0; n],
             rho: vec![0.0; l],
             phi: vec![0.0; l],
+        }
+    }
+}
+
+/// [`Problem::clamp_adversary`] for a box given on its own (`None`: unchanged): the
+/// maximiser of the separable concave Hamiltonian over `|d_i| <= d̄_i`, for solvers that
+/// state the game without a [`Problem`] (such as the offline policy iteration).
+#[inline]
+pub fn clamp_adversary(d: &mut [Real], bound: Option<&[Real]>) {
+    if let Some(b) = bound {
+        for (di, bi) in d.iter_mut().zip(b) {
+            *di = di.clamp(-bi, *bi);
         }
     }
 }

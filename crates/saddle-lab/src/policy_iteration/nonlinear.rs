@@ -916,11 +916,7 @@ pub(crate) fn adversary_of_gradient(
 ) {
     mat_tr_vec(k, grad.len(), grad, ua);
     ua.iter_mut().for_each(|v| *v /= 2.0 * g2);
-    if let Some(b) = bound {
-        for (v, b) in ua.iter_mut().zip(b) {
-            *v = v.clamp(-b, *b);
-        }
-    }
+    saddle_core::learner::clamp_adversary(ua, bound);
 }
 
 /// Workspace of the interval Bellman rows ([`BellmanForm::Interval`]): the augmented state

@@ -33,8 +33,8 @@
 //! clamped into the box.
 //!
 //! Deterministic given [`PretrainConfig::seed`]: the network, the stage samples and the
-//! held-out points of [`measure`] all come from ChaCha8 generators seeded from it; the
-//! iteration is single-threaded.
+//! held-out points of [`measure`] all come from ChaCha8 generators seeded from it, and the
+//! interval rows, integrated in parallel, are the same arithmetic whatever the thread count.
 
 pub mod measure;
 

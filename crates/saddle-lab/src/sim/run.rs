@@ -422,11 +422,9 @@ impl<'o, W: Stopwatch> Flight<'o, W> {
                 ua *= b / nrm;
             }
         }
-        if let Some(b) = &pcfg.channel_bound {
-            for (v, bj) in ua.iter_mut().zip(b) {
-                *v = v.clamp(-bj, *bj);
-            }
-        }
+        // The game's admissible box, the same clamp as the learned worst case's.
+        let bound = pcfg.channel_bound.as_ref().map(|b| &b[..]);
+        saddle_core::learner::clamp_adversary(ua.as_mut_slice(), bound);
         let ua: AdversaryVector = ua;
         let (u_cmd, mut dist) = map.apply(&ua, &out.u, mass);
         if let Some(c) = &pcfg.disturbance {
