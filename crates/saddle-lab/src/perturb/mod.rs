@@ -181,6 +181,8 @@ pub mod stream {
     /// A reinforcement-learning environment's start draws and episode seeds
     /// ([`crate::environment`]).
     pub const ENVIRONMENT: u64 = 3 << 32;
+    /// The draw of a random start (`sim.initial.spread`).
+    pub const INITIAL: u64 = 4 << 32;
 }
 
 /// The ChaCha8 generator of a run with `seed` for the source on `stream` (see [`stream`]).

@@ -427,6 +427,31 @@ const SIM_KEYS_ELSEWHERE: [(&str, &str); 4] = [
     ("log", "`[output]`"),
 ];
 
+/// `sim.initial.spread = "envelope"`: the pre-training's mission envelope
+/// ([`crate::pretrain::Envelope::mission`]), so random starts cover the states the deep
+/// critic was trained on; any other word is an error naming the key.
+fn envelope_spread(sim: &mut toml::Table, origin: &str) -> Result<(), ScenarioError> {
+    let Some(toml::Value::Table(initial)) = sim.get_mut("initial") else {
+        return Ok(());
+    };
+    let Some(toml::Value::String(word)) = initial.get("spread") else {
+        return Ok(());
+    };
+    if word != "envelope" {
+        return Err(ScenarioError::invalid(
+            origin,
+            "sim.initial.spread",
+            format!("`{word}` is not a spread: 12 half-widths or \"envelope\""),
+        ));
+    }
+    let hw = crate::pretrain::Envelope::mission().half_widths();
+    initial.insert(
+        "spread".into(),
+        toml::Value::Array(hw.iter().map(|&w| toml::Value::Float(w)).collect()),
+    );
+    Ok(())
+}
+
 /// Assembles and validates the simulation settings (see [`Scenario::sim`]).
 fn sim_config(
     doc: &toml::Table,
@@ -448,6 +473,8 @@ fn sim_config(
             ));
         }
     }
+    let mut table = table;
+    envelope_spread(&mut table, origin)?;
     let mut sim: SimConfig = de::read(&toml::Value::Table(table), "sim", origin)?;
     sim.seed = seed;
     sim.cost = CostConfig {
@@ -591,6 +618,21 @@ fn check_ground(
             "sim.initial.position[2]",
             format!("the start is below the ground: {}", under(start)),
         ));
+    }
+    // Every draw of the spread must start above the ground, not only this seed's.
+    if let Some(hw) = &sim.initial.spread {
+        let lowest = start + hw[2];
+        if sim.ground.below(lowest) {
+            return Err(ScenarioError::invalid(
+                origin,
+                "sim.initial.spread[2]",
+                format!(
+                    "a start drawn {} m below the nominal one is below the ground: {}",
+                    hw[2],
+                    under(lowest)
+                ),
+            ));
+        }
     }
     Ok(())
 }

@@ -62,7 +62,8 @@ impl SimError {
 /// in equilibrium for hover). Default: the paper's start, at the origin, level, at rest.
 ///
 /// With `on_reference = true` the fields are offsets from the reference's desired state at
-/// `t = 0` instead (all zero: `e(0) = 0`, the start of the attenuation test).
+/// `t = 0` instead (all zero: `e(0) = 0`, the start of the attenuation test). With `spread`,
+/// a uniform draw from the run's seed is added to them: seeded random starts, one per seed.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct InitialState {
@@ -77,6 +78,11 @@ pub struct InitialState {
     pub velocity: [f64; 3],
     /// Body rates `Ω` (rad/s). Default 0.
     pub body_rates: [f64; 3],
+    /// Half-widths of a uniform draw added to the start, in the error's order
+    /// `[x, y, z, ψ, θ, φ, v, Ω]` (m, rad, m/s, rad/s; each `≥ 0`, finite), drawn once per
+    /// flight from the run's seed on its own stream ([`crate::perturb::stream::INITIAL`]), so
+    /// the same seed gives the same start and another seed another. Default none.
+    pub spread: Option<[f64; 12]>,
 }
 
 impl Default for InitialState {
@@ -87,6 +93,22 @@ impl Default for InitialState {
             euler: [0.0; 3],
             velocity: [0.0; 3],
             body_rates: [0.0; 3],
+            spread: None,
+        }
+    }
+}
+
+impl InitialState {
+    /// The offsets of the draw of `spread` for `seed` (zero without a spread), in the
+    /// error's order; the loop adds them to the start.
+    pub fn drawn_offset(&self, seed: u64) -> [f64; 12] {
+        use rand::RngExt;
+        match &self.spread {
+            None => [0.0; 12],
+            Some(hw) => {
+                let mut rng = crate::perturb::stream_rng(seed, crate::perturb::stream::INITIAL);
+                core::array::from_fn(|i| hw[i] * rng.random_range(-1.0..1.0))
+            }
         }
     }
 }
@@ -433,6 +455,16 @@ impl SimConfig {
         finite_all("initial.euler", &self.initial.euler)?;
         finite_all("initial.velocity", &self.initial.velocity)?;
         finite_all("initial.body_rates", &self.initial.body_rates)?;
+        if let Some(hw) = &self.initial.spread {
+            for (i, w) in hw.iter().enumerate() {
+                if !(w.is_finite() && *w >= 0.0) {
+                    return Err(SimError::config(
+                        format!("initial.spread[{i}]"),
+                        format!("must be finite and >= 0 (got {w})"),
+                    ));
+                }
+            }
+        }
         self.divergence.validate()?;
         if !(self.log.rate_hz.is_finite() && self.log.rate_hz >= 100.0) {
             return Err(SimError::config(

@@ -63,16 +63,17 @@ fn error(rigid: &RigidState, desired: &Desired) -> RigidState {
 }
 
 /// The initial plant state: `[X; V]` from the configuration (absolute, or offsets from the
-/// reference at 0), rotors at the hover command. The reference is feasible at 0 (checked by
-/// `Sim::new`).
+/// reference at 0) plus the seeded draw of its spread, rotors at the hover command. The
+/// reference is feasible at 0 (checked by `Sim::new`).
 pub(super) fn initial_state<R: FlatReference>(sim: &Sim<R>) -> PlantState {
     let ini = &sim.config.initial;
+    let d = ini.drawn_offset(sim.config.seed);
     let mut rigid = RigidState::zeros();
     for i in 0..3 {
-        rigid[state::POS + i] = ini.position[i];
-        rigid[state::EULER + i] = ini.euler[i];
-        rigid[state::VEL + i] = ini.velocity[i];
-        rigid[state::OMEGA + i] = ini.body_rates[i];
+        rigid[state::POS + i] = ini.position[i] + d[i];
+        rigid[state::EULER + i] = ini.euler[i] + d[3 + i];
+        rigid[state::VEL + i] = ini.velocity[i] + d[6 + i];
+        rigid[state::OMEGA + i] = ini.body_rates[i] + d[9 + i];
     }
     if ini.on_reference {
         if let Ok(d) = sim.reference.desired(0.0) {
