@@ -804,3 +804,39 @@ fn constructors_reject_bad_arguments() {
         "b1[3] is not finite"
     );
 }
+
+/// The value-sign guard's far-field form: with nonzero feature weights the network basis is
+/// not a quadratic form, but `eᵀPe` with the quadratic part's `P` dominates far out, as
+/// `Basis::leading_quadratic_form` claims. Along a ray `t v` the features grow at most
+/// linearly (`|h̃_k(tv)| ≤ 2 + t |∇h_k(0) v|`), so `V̂(tv)/t² − vᵀPv = O(1/t)`: at `t = 10⁴`
+/// within `10⁻³` of `vᵀPv` for these unit-scale weights (measured about 10⁻⁴), and ten
+/// times closer at `t = 10⁵`.
+#[test]
+fn the_leading_quadratic_form_dominates_far_out() {
+    let dims = NetworkDims { n: 3, h1: 8, h2: 5 };
+    let b = QuadraticNetworkBasis::random(dims, &[1.0, 2.0, 0.5], 11).unwrap();
+    let q = q_len(&b);
+    let w: Vec<Real> = (0..b.len())
+        .map(|i| 0.3 + 0.1 * (i as Real).sin())
+        .collect();
+    assert!(!b.quadratic_form(&w, &mut [0.0; 9]), "not a quadratic form");
+    let mut p = [0.0; 9];
+    assert!(b.leading_quadratic_form(&w, &mut p));
+    let mut pq = [0.0; 9];
+    assert!(QuadraticBasis::new(3).quadratic_form(&w[..q], &mut pq));
+    assert_eq!(p, pq, "the quadratic part's P");
+    let v = [0.6, -0.48, 0.64];
+    let vpv: Real = (0..3)
+        .map(|i| (0..3).map(|j| v[i] * p[i * 3 + j] * v[j]).sum::<Real>())
+        .sum();
+    let gap = |t: Real| {
+        let x: Vec<Real> = v.iter().map(|vi| t * vi).collect();
+        let mut phi = vec![0.0; b.len()];
+        b.eval(&x, &mut phi);
+        let value: Real = phi.iter().zip(&w).map(|(f, wi)| f * wi).sum();
+        (value / (t * t) - vpv).abs()
+    };
+    let (g4, g5) = (gap(1e4), gap(1e5));
+    assert!(g4 < 1e-3, "{g4}");
+    assert!(g5 < 0.2 * g4, "O(1/t): {g4} then {g5}");
+}

@@ -127,6 +127,77 @@ fn least_squares_target_is_policy_evaluation() {
     assert!(rel(l.ls_target(), want.as_slice()) < 1e-10);
 }
 
+/// The caller's gate on the current point ([`OnlineLearner::update_targets_gated`]): without
+/// it the target is the stack's fit alone, the same whatever the current state, and on
+/// an exact basis still the policy evaluation; with it a far current point moves the fit of
+/// a basis with model error (the diagonal monomials cannot represent the Lyapunov solution's
+/// cross terms), which is what the gate keeps out.
+#[test]
+fn the_gated_target_is_the_stack_fit_alone() {
+    let sys = zero_sum();
+    let q = QuadraticState(DMatrix::identity(3, 3));
+    let r = QuadraticInput::scalar(1, 1.0).unwrap();
+    let mut cfg = quiet(LearnerConfig::default());
+    cfg.critic = CriticLaw::LeastSquares { period: 0.1 };
+    let target =
+        |basis: &(dyn saddle_core::basis::Basis + Sync), w0: &[Real], x0: &[Real], gate: bool| {
+            let pb = Problem {
+                system: &sys,
+                basis,
+                state_cost: &q,
+                input_cost: &r,
+                gamma: GAMMA,
+                adversary_bound: None,
+            };
+            let mut cfg = cfg.clone();
+            cfg.init = InitialWeights::WarmStart {
+                w0: w0.to_vec(),
+                perturbation: 0.0,
+            };
+            let mut l = OnlineLearner::new(pb, cfg).unwrap();
+            let y = l.initial_state(x0).unwrap();
+            l.update_targets_gated(0.0, y.as_slice(), gate);
+            l.ls_target().to_vec()
+        };
+    let (near, far) = ([0.3, -0.2, 0.1], [30.0, -20.0, 10.0]);
+    let diagonal = saddle_core::basis::MonomialBasis::new(
+        3,
+        vec![vec![2, 0, 0], vec![0, 2, 0], vec![0, 0, 2]],
+        None,
+    )
+    .unwrap();
+    let w0 = [1.0, 1.0, 1.0];
+    // Each solve starts its conjugate gradients from `initial_state`'s own (ungated) target,
+    // so the two agree to rounding, not bit for bit (measured: one ulp).
+    let (g_near, g_far) = (
+        target(&diagonal, &w0, &near, false),
+        target(&diagonal, &w0, &far, false),
+    );
+    assert!(
+        rel(&g_near, &g_far) < 1e-12,
+        "gated off, the current state is not in the fit: {g_near:?} vs {g_far:?}"
+    );
+    let (a, b) = (
+        target(&diagonal, &w0, &near, true),
+        target(&diagonal, &w0, &far, true),
+    );
+    assert!(
+        rel(&a, &b) > 1e-3,
+        "a far current point moves the fit: {a:?} vs {b:?}"
+    );
+    // On the exact basis the stack alone is still one policy-iteration step (the test above).
+    let quad = QuadraticBasis::new(3);
+    let w = [0.3, -0.2, 0.1, 0.5, 0.05, 0.4];
+    let got = target(&quad, &w, &far, false);
+    let p = quad.p_from_weights(&w).unwrap();
+    let k = sys.b.transpose() * &p;
+    let lg = sys.d.transpose() * &p / (GAMMA * GAMMA);
+    let ac = &sys.a - &sys.b * &k + &sys.d * &lg;
+    let c = DMatrix::identity(3, 3) + k.transpose() * &k - lg.transpose() * &lg * (GAMMA * GAMMA);
+    let want = quad.weights_from_p(&lyapunov(&ac, &c)).unwrap();
+    assert!(rel(&got, want.as_slice()) < 1e-10, "{got:?} vs {want:?}");
+}
+
 /// Law (35) over recorded data is `-α ∂E/∂W` of eq. (34): central differences of the
 /// quadratic `E` are exact up to rounding.
 #[test]

@@ -3,12 +3,15 @@
 //! of exactly L = 78 points, all 78 off-trajectory samples (trajectory points are offered only
 //! inside the sample box, which the vehicle reaches late, so the stack stays at those 78).
 //!
-//! The exactly determined fit interpolates the basis's model error: its first target has `P`
-//! eigenvalues down to -12 (against a largest of 10) while it is positive at all 78 points,
-//! and the greedy actors that follow it tilt the vehicle past 80° (diverged at 3.54 s,
-//! measured). The guard rejects every such target, the critic keeps its stabilising warm
-//! start, and the mission completes. Both runs are flown here, so the test fails if the guard
-//! stops rejecting or if the unguarded fit stops being the failure it guards against.
+//! The exactly determined fit interpolates the basis's model error: its targets are positive
+//! at all 78 points while their `P` is indefinite, so they are not value functions. The guard
+//! rejects every such target, the critic keeps its stabilising warm start, and the mission
+//! completes. Without the guard the critic follows them: at 6 s its `P` has a negative
+//! eigenvalue (measured −0.110, largest 9.2). The vehicle survives that only because the
+//! current point, far outside the sample box, is kept out of the fit as the stack's samples
+//! are (`LearnerDriver::schedule`'s gate); with it in the fit the same targets tilted the
+//! vehicle past 80° within 4 s. Both runs are flown here, so the test fails if the guard
+//! stops rejecting or if the unguarded fit stops being the non-value it guards against.
 
 use saddle_lab::scenario;
 use saddle_lab::sim::SimStatus;
@@ -59,7 +62,7 @@ fn guard_rejects_the_exactly_determined_fit_and_the_mission_completes() {
 }
 
 #[test]
-fn without_the_guard_the_same_fit_diverges() {
+fn without_the_guard_the_critic_is_not_a_value() {
     let s = exactly_determined("reject_negative_targets = false");
     let f = scenario::fly::fly(&s, None).unwrap_or_else(|e| panic!("{e}"));
     let st = f.stack.expect("learned controller");
@@ -69,6 +72,17 @@ fn without_the_guard_the_same_fit_diverges() {
         f.result.stats.max_tilt.to_degrees(),
         st.rejected_targets
     );
-    assert!(f.result.status.diverged(), "{:?}", f.result.status);
+    let w = f.critic_weights.as_ref().expect("learned controller");
+    let p = saddle_core::basis::QuadraticBasis::new(12)
+        .p_from_weights(&w[..78])
+        .unwrap();
+    let eig = p.symmetric_eigenvalues();
+    println!(
+        "unguarded P eigenvalues in [{:.3}, {:.3}]",
+        eig.min(),
+        eig.max()
+    );
     assert_eq!(st.rejected_targets, 0);
+    // Measured −0.110: a tenth of it is far above the rounding of a 12 x 12 eigensolve.
+    assert!(eig.min() < -0.01, "P is indefinite: {}", eig.min());
 }

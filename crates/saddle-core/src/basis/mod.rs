@@ -165,6 +165,15 @@ pub trait Basis {
         false
     }
 
+    /// When `φ(x)ᵀ w = xᵀ P x + o(|x|²)` as `|x| → ∞` (a quadratic part dominates far out),
+    /// writes that `P` as [`quadratic_form`](Basis::quadratic_form) does and returns true;
+    /// otherwise returns false and leaves `p` alone. The default is the exact form. A
+    /// nonnegative `V̂` needs `P ⪰ 0` (along `t v` with `vᵀPv < 0` it tends to `-∞`), so the
+    /// learner's value-sign guard tests it for bases that are not quadratic.
+    fn leading_quadratic_form(&self, w: &[Real], p: &mut [Real]) -> bool {
+        self.quadratic_form(w, p)
+    }
+
     /// Writes `out = ∇φ(x) v` (length `L`): with `v = ẋ` this is the regressor `ρ` (eq. 32).
     ///
     /// `scratch` must hold at least [`scratch_len`](Basis::scratch_len) entries.
@@ -209,6 +218,9 @@ macro_rules! forward_basis {
             }
             fn quadratic_form(&self, w: &[Real], p: &mut [Real]) -> bool {
                 (**self).quadratic_form(w, p)
+            }
+            fn leading_quadratic_form(&self, w: &[Real], p: &mut [Real]) -> bool {
+                (**self).leading_quadratic_form(w, p)
             }
         }
     )*};

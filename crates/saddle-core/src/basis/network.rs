@@ -601,6 +601,12 @@ impl Basis for QuadraticNetworkBasis {
         }
     }
 
+    /// Always the quadratic part's `P`: each centred feature `h̃_k` grows at most linearly
+    /// (`h_k` is bounded, `∇h_k(0) e` linear), so `eᵀPe` dominates far out.
+    fn leading_quadratic_form(&self, w: &[Real], p: &mut [Real]) -> bool {
+        self.quad.quadratic_form(&w[..self.quad.len()], p)
+    }
+
     /// Reverse mode: `∇V̂ = ∇(w_qᵀq) + Aᵀ(σ'(z1) ∘ W2ᵀ(w_h ∘ σ'(z2))) - ∇h(0)ᵀ w_h` (eq. 27),
     /// `O(n H1 + H1 H2 + n H2)`.
     fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], scratch: &mut [Real]) {

@@ -219,7 +219,9 @@ impl<'a> LearnerDriver<'a> {
     /// Algorithm 2 lines 8-11 at `t` for a period `dt`: offers the current point to the
     /// history stack if a stack period is due and `offer` allows it (a caller may gate the
     /// samples, e.g. to a region where the critic's basis is accurate), and recomputes the
-    /// least-squares target if its period is due. A due time within `10⁻⁹ dt` of `t` is due.
+    /// least-squares target if its period is due, with the current point among its rows
+    /// under the same gate ([`OnlineLearner::update_targets_gated`]). A due time within
+    /// `10⁻⁹ dt` of `t` is due.
     pub fn schedule(&mut self, t: Real, dt: Real, offer: bool) -> Scheduled {
         let eps = 1e-9 * dt.max(1e-12);
         let mut done = Scheduled::default();
@@ -236,7 +238,8 @@ impl<'a> LearnerDriver<'a> {
         }
         if let Some(p) = self.target_period {
             if t >= self.next_target - eps {
-                self.learner.update_targets(t, self.y.as_slice());
+                self.learner
+                    .update_targets_gated(t, self.y.as_slice(), offer);
                 self.counts.target_updates += 1;
                 done.target_updated = true;
                 advance_past(&mut self.next_target, p, t + eps);

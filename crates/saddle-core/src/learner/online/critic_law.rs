@@ -122,13 +122,15 @@ pub(crate) trait CriticTuning: Send + Sync {
         None
     }
 
-    /// Recomputes the law's target at time `t` (Algorithm 2's policy evaluation).
+    /// Recomputes the law's target at time `t` (Algorithm 2's policy evaluation), with the
+    /// current point among its rows when `with_current`.
     fn update_target(
         &mut self,
         _cx: &mut Context<'_>,
         _ws: &mut Workspace,
         _t: Real,
         _y: AugmentedState<'_>,
+        _with_current: bool,
     ) {
     }
 
@@ -316,14 +318,15 @@ impl CriticTuning for LeastSquaresLaw {
         Some(self.period)
     }
 
-    /// The weighted fit over the stack and the current point
-    /// ([`OnlineLearner::update_targets`](super::OnlineLearner::update_targets)).
+    /// The weighted fit over the stack and, when `with_current`, the current point
+    /// ([`OnlineLearner::update_targets_gated`](super::OnlineLearner::update_targets_gated)).
     fn update_target(
         &mut self,
         cx: &mut Context<'_>,
         ws: &mut Workspace,
         t: Real,
         y: AugmentedState<'_>,
+        with_current: bool,
     ) {
         let l = cx.lay.l;
         self.status.targets += 1;
@@ -355,6 +358,10 @@ impl CriticTuning for LeastSquaresLaw {
         // The current point (eq. 34's first term): with the inputs actually applied for
         // recorded replay; under the policy for re-evaluated replay, whose Bellman equation
         // the probe would otherwise bias.
+        if !with_current {
+            self.solve_target(cx, ws, y, k);
+            return;
+        }
         let r = match self.replay {
             Replay::Recorded => cx.applied_point(ws, t, y),
             Replay::Reevaluated => {
@@ -368,15 +375,7 @@ impl CriticTuning for LeastSquaresLaw {
             *o = sw * rho;
         }
         ws.rhs[k] = -sw * r;
-        if let LsSolve::Factored(info) = self.ls.solve(&ws.rows, k + 1, &ws.rhs, &mut self.w_ls) {
-            self.status.factor = info;
-        }
-        self.status.target_rejected =
-            self.reject_negative && !value_is_nonnegative(cx, ws, &self.w_ls, y.x);
-        if self.status.target_rejected {
-            self.w_ls.copy_from_slice(y.wc);
-            self.status.rejected_targets += 1;
-        }
+        self.solve_target(cx, ws, y, k + 1);
     }
 
     fn status(&self) -> CriticStatus {
@@ -389,6 +388,28 @@ impl CriticTuning for LeastSquaresLaw {
 
     fn ls_counts(&self) -> LsCounts {
         self.ls.counts()
+    }
+}
+
+impl LeastSquaresLaw {
+    /// Solves the fit over the first `rows` rows of `ws.rows` and applies the value-sign
+    /// guard to it.
+    fn solve_target(
+        &mut self,
+        cx: &mut Context<'_>,
+        ws: &mut Workspace,
+        y: AugmentedState<'_>,
+        rows: usize,
+    ) {
+        if let LsSolve::Factored(info) = self.ls.solve(&ws.rows, rows, &ws.rhs, &mut self.w_ls) {
+            self.status.factor = info;
+        }
+        self.status.target_rejected =
+            self.reject_negative && !value_is_nonnegative(cx, ws, &self.w_ls, y.x);
+        if self.status.target_rejected {
+            self.w_ls.copy_from_slice(y.wc);
+            self.status.rejected_targets += 1;
+        }
     }
 }
 
@@ -408,15 +429,21 @@ impl CriticTuning for LeastSquaresLaw {
 /// state, with `P` eigenvalues down to -12.
 fn value_is_nonnegative(cx: &Context<'_>, ws: &mut Workspace, w: &[Real], x: &[Real]) -> bool {
     let n = cx.lay.n;
-    if cx.pb.basis.quadratic_form(w, &mut ws.pform) {
-        let scale = ws.pform.iter().fold(0.0, |m: Real, p| m.max(p.abs()));
+    let semidefinite = |p: &mut [Real]| {
+        let scale = p.iter().fold(0.0, |m: Real, v| m.max(v.abs()));
         if scale == 0.0 {
-            return true; // V̂ = 0
+            return true; // P = 0
         }
         for i in 0..n {
-            ws.pform[i * n + i] += VALUE_SIGN_TOL * scale;
+            p[i * n + i] += VALUE_SIGN_TOL * scale;
         }
-        return cholesky_in_place(&mut ws.pform, n);
+        cholesky_in_place(p, n)
+    };
+    if cx.pb.basis.quadratic_form(w, &mut ws.pform) {
+        return semidefinite(&mut ws.pform);
+    }
+    if cx.pb.basis.leading_quadratic_form(w, &mut ws.pform) && !semidefinite(&mut ws.pform) {
+        return false;
     }
     let nonneg = |basis: &(dyn Basis + Sync), x: &[Real], phi: &mut [Real]| {
         basis.eval(x, phi);

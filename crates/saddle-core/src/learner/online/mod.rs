@@ -418,7 +418,8 @@ impl<'a> OnlineLearner<'a> {
     }
 
     /// Recomputes the least-squares target `W_ls` of [`CriticLaw::LeastSquares`] (policy
-    /// evaluation by least squares) from the stack and the current point at time `t`; call
+    /// evaluation by least squares) from the stack and the current point at time `t` (eq. 34's
+    /// two terms); call
     /// every target period (no-op for other laws).
     ///
     /// The weighted fit `min Σ w (ρᵀW + r)²` is solved by
@@ -434,8 +435,21 @@ impl<'a> OnlineLearner<'a> {
     ///
     /// [`CriticLaw::LeastSquares`]: super::CriticLaw::LeastSquares
     pub fn update_targets(&mut self, t: Real, y: &[Real]) {
+        self.update_targets_gated(t, y, true);
+    }
+
+    /// [`update_targets`](Self::update_targets) with the current point in the fit only when
+    /// `with_current`: a caller that gates the stack's samples to a region where the basis
+    /// is accurate ([`LearnerDriver::schedule`](crate::learner::LearnerDriver::schedule)'s
+    /// `offer`) gates the current point the same way. Outside that region one Bellman row
+    /// at a far state can decide the directions that the stack excites only weakly, as the
+    /// network features of [`QuadraticNetworkBasis`](crate::basis::QuadraticNetworkBasis)
+    /// are near the reference (where they are almost quadratic forms); the fit is then the
+    /// stack's alone.
+    pub fn update_targets_gated(&mut self, t: Real, y: &[Real], with_current: bool) {
         let s = self.cx.lay.split(y);
-        self.critic.update_target(&mut self.cx, &mut self.ws, t, s);
+        self.critic
+            .update_target(&mut self.cx, &mut self.ws, t, s, with_current);
     }
 
     /// How the least-squares targets so far were solved: by a fresh factorisation or by
