@@ -198,6 +198,55 @@ fn the_gated_target_is_the_stack_fit_alone() {
     assert!(rel(&got, want.as_slice()) < 1e-10, "{got:?} vs {want:?}");
 }
 
+/// The prior (`LearnerConfig::prior_weight`) at its two limits, each known independently:
+/// a weight far above the stack's Gram (its eigenvalues are below `k/4` for `k` rows of
+/// norm `<= 1/2`) returns the prior itself, to `k / (4 λ)` relative; a weight far below its
+/// smallest eigenvalue returns the unregularised fit, the policy evaluation. In between
+/// the target lies between the two.
+#[test]
+fn the_prior_weight_moves_the_target_from_the_fit_to_the_prior() {
+    let sys = zero_sum();
+    let basis = QuadraticBasis::new(3);
+    let q = QuadraticState(DMatrix::identity(3, 3));
+    let r = QuadraticInput::scalar(1, 1.0).unwrap();
+    let pb = Problem {
+        system: &sys,
+        basis: &basis,
+        state_cost: &q,
+        input_cost: &r,
+        gamma: GAMMA,
+        adversary_bound: None,
+    };
+    let w0 = vec![0.3, -0.2, 0.1, 0.5, 0.05, 0.4];
+    let target = |lambda: Real| {
+        let mut cfg = quiet(LearnerConfig::default());
+        cfg.critic = CriticLaw::LeastSquares { period: 0.1 };
+        cfg.init = InitialWeights::WarmStart {
+            w0: w0.clone(),
+            perturbation: 0.0,
+        };
+        cfg.prior_weight = lambda;
+        let mut l = OnlineLearner::new(pb, cfg).unwrap();
+        let y = l.initial_state(&[0.3, -0.2, 0.1]).unwrap();
+        l.update_targets(0.0, y.as_slice());
+        (l.ls_target().to_vec(), l.stack().len())
+    };
+    let (plain, k) = target(0.0);
+    let (strong, _) = target(1e9);
+    assert!(
+        rel(&strong, &w0) < k as Real / (4.0 * 1e9),
+        "{strong:?} against the prior {w0:?}"
+    );
+    let (weak, _) = target(1e-12);
+    assert!(rel(&weak, &plain) < 1e-8, "{weak:?} against {plain:?}");
+    let (mid, _) = target(1.0);
+    let (to_fit, to_prior) = (rel(&mid, &plain), rel(&mid, &w0));
+    assert!(
+        to_fit > 1e-6 && to_prior < rel(&plain, &w0),
+        "between the two: {to_fit:.2e} from the fit, {to_prior:.2e} from the prior"
+    );
+}
+
 /// Law (35) over recorded data is `-α ∂E/∂W` of eq. (34): central differences of the
 /// quadratic `E` are exact up to rounding.
 #[test]
@@ -498,6 +547,18 @@ fn config_errors_name_the_field() {
         }
     });
     assert_eq!(e.field, "init.warm_start.w0[1]");
+    let e = fails(&|c| c.prior_weight = -1.0);
+    assert_eq!(e.field, "prior_weight");
+    // A prior needs the law that fits targets and a warm start to be the prior.
+    let e = fails(&|c| c.prior_weight = 1e-3);
+    assert_eq!(e.field, "prior_weight");
+    assert!(e.to_string().contains("least-squares"), "{e}");
+    let e = fails(&|c| {
+        c.prior_weight = 1e-3;
+        c.critic = CriticLaw::LeastSquares { period: 0.1 };
+    });
+    assert_eq!(e.field, "prior_weight");
+    assert!(e.to_string().contains("warm start"), "{e}");
     assert!(LearnerConfig::default().validate().is_ok());
     assert!(LearnerConfig::paper().validate().is_ok());
 

@@ -167,6 +167,49 @@ fn non_finite_data_are_answered_and_forgotten() {
     assert!(rel_err(&w, &direct(&rows, k, l, &rhs)) <= TOL);
 }
 
+/// The problem with `λ |w|²` written as `l` more rows `√λ e_j` with right-hand side 0: an
+/// independent construction of the Tikhonov fit for [`direct`].
+fn augmented(rows: &[Real], rhs: &[Real], k: usize, l: usize, lambda: Real) -> Vec<Real> {
+    let mut r = rows[..k * l].to_vec();
+    let mut y = rhs[..k].to_vec();
+    for j in 0..l {
+        let mut row = vec![0.0; l];
+        row[j] = lambda.sqrt();
+        r.extend_from_slice(&row);
+        y.push(0.0);
+    }
+    direct(&r, k + l, l, &y)
+}
+
+/// With a Tikhonov weight every answer of a drifting sequence, factored or iterative, is
+/// the fit of the augmented problem (to [`TOL`]); and a problem with fewer rows than
+/// unknowns needs no ridge, so it too is answered iteratively after its first solve.
+#[test]
+fn the_tikhonov_fit_is_the_augmented_least_squares_fit() {
+    for (k, l, lambda) in [(120, 30, 1e-3), (120, 30, 0.5), (8, 12, 1e-2)] {
+        let seq = Sequence::new(11, k, l);
+        let mut ls = SequentialLeastSquares::new(l, k, 1e-12).with_tikhonov(lambda);
+        let mut w = vec![0.0; l];
+        for step in 0..60 {
+            let (rows, rhs) = seq.at(1e-4 * step as Real);
+            if let LsSolve::Factored(info) = ls.solve(&rows, k, &rhs, &mut w) {
+                assert_eq!(info.ridge, 0.0, "λ I makes the normal matrix definite");
+            }
+            let e = rel_err(&w, &augmented(&rows, &rhs, k, l, lambda));
+            assert!(
+                e <= TOL,
+                "k {k}, λ {lambda}, step {step}: relative error {e:.2e}"
+            );
+        }
+        let c = ls.counts();
+        assert!(
+            c.iterative >= 40,
+            "k {k}: only {} of 60 iterative",
+            c.iterative
+        );
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
     /// For any seed, size and drift rate up to 1e-2 per step, every answer is within

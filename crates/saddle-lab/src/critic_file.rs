@@ -56,6 +56,17 @@ pub const BASIS_KIND: &str = "quadratic_network";
 /// The shipped default file's text.
 pub const SHIPPED: &str = include_str!("../data/critic_default.json");
 
+/// The online learner's prior weight on a critic file's weights
+/// ([`saddle_core::learner::LearnerConfig::prior_weight`]) when a scenario flies one: the
+/// stack lies in a small box about the reference, where the network features are almost
+/// quadratic forms and so only weakly excited; without a prior, policy iteration on that
+/// stack moves their weights freely, and with them the value far out (DESIGN.md §13).
+/// Measured on the shipped file: every value from 1e-5 to 1 flies all 20 envelope starts
+/// of `scenarios/global-starts.toml` with the error clip, 0 leaves 15 of them diverging;
+/// 1e-3 is the middle of that range, and it flies the main mission without the clip. A scenario sets another with
+/// `[controller.learner] prior_weight`.
+pub const CRITIC_FILE_PRIOR_WEIGHT: f64 = 1e-3;
+
 /// Why a critic file could not be read, used or written.
 #[derive(Debug, thiserror::Error)]
 pub enum CriticFileError {

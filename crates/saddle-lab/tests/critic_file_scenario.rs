@@ -121,3 +121,41 @@ fn the_error_clip_is_a_key() {
         saddle_quad::controllers::learned::ERROR_CLIP
     );
 }
+
+/// The main mission without the reference governor (`error_clip = false`, 60 s from the
+/// origin, 24 m below the circle), the learned adversary acting throughout. With the prior
+/// on its weights (`CRITIC_FILE_PRIOR_WEIGHT`, the default for a critic file) the shipped
+/// critic completes it within the 40° tilt limit and tracks the last 30 s to the quadratic
+/// critic's RMS or better (both are at the 1e-8 m of the loop's exact model: measured
+/// 9.54e-9 and 9.56e-9 m, so 1 % of slack for rounding); without the prior
+/// (`prior_weight = 0`) the same flight tilts past 80° within a second.
+#[test]
+fn with_its_prior_the_shipped_critic_flies_the_mission_without_the_clip() {
+    let mission = |controller: &str| {
+        let text = format!(
+            "schema_version = 1\nseed = 2026\n[controller]\nkind = \"learned\"\n\
+             error_clip = false\n{controller}\n[sim]\nduration = 60.0\nmetrics_window = 30.0\n"
+        );
+        let s = scenario::parse(&text, "no-clip.toml").unwrap();
+        fly::fly(&s, None).unwrap()
+    };
+    let deep = mission("critic_file = \"shipped\"");
+    assert!(!deep.metrics.diverged, "{:?}", deep.result.status);
+    let tilt = deep.result.stats.max_tilt.to_degrees();
+    assert!(tilt <= 40.0, "max tilt {tilt}°");
+    let quadratic = mission("");
+    assert!(!quadratic.metrics.diverged, "{:?}", quadratic.result.status);
+    assert!(
+        deep.metrics.rms_position_error_m <= 1.01 * quadratic.metrics.rms_position_error_m,
+        "RMS {} against the quadratic's {}",
+        deep.metrics.rms_position_error_m,
+        quadratic.metrics.rms_position_error_m
+    );
+    let without = mission("critic_file = \"shipped\"\n[controller.learner]\nprior_weight = 0.0");
+    assert!(without.metrics.diverged, "{:?}", without.result.status);
+    assert!(
+        without.result.stats.sim_time < 1.0,
+        "{}",
+        without.result.stats.sim_time
+    );
+}

@@ -234,6 +234,15 @@ pub struct LearnerConfig {
     /// nonnegative for `Q, R >= 0`, so such a fit is no value function (DESIGN.md §4).
     /// Default `true`; other critic laws ignore it.
     pub reject_negative_targets: bool,
+    /// Tikhonov weight `λ >= 0` of the least-squares critic towards the warm start's
+    /// weights `w0` (a prior): each target minimises `Σ w (ρᵀW + r)² + λ |W − w0|²`, so the
+    /// directions the stack excites weakly (Gram eigenvalues well below `λ`) stay at `w0`
+    /// while the well-excited ones follow the data. It is for a pre-trained critic, whose
+    /// weights hold where the stack has no samples; the rows are normalised (each
+    /// `|√w ρ| <= 1/2`), so `λ` compares with the eigenvalues of the stack's Gram.
+    /// Default 0 (plain least squares); `> 0` needs `critic = least_squares` and
+    /// `init = warm_start`.
+    pub prior_weight: Real,
 }
 
 impl Default for Exploration {
@@ -319,6 +328,7 @@ impl Default for LearnerConfig {
             run: RunConfig::default(),
             seed: 0,
             reject_negative_targets: true,
+            prior_weight: 0.0,
         }
     }
 }
@@ -429,6 +439,23 @@ impl LearnerConfig {
         positive("criteria.weight_limit", c.weight_limit)?;
         positive("run.step", self.run.step)?;
         positive("run.duration", self.run.duration)?;
+        non_negative("prior_weight", self.prior_weight)?;
+        if self.prior_weight > 0.0 {
+            if !matches!(self.critic, CriticLaw::LeastSquares { .. }) {
+                return Err(FieldError::invalid(
+                    "prior_weight",
+                    "is only used by the least-squares critic (critic = { least_squares = \
+                     { ... } }); set it to 0 or choose that critic",
+                ));
+            }
+            if !matches!(self.init, InitialWeights::WarmStart { .. }) {
+                return Err(FieldError::invalid(
+                    "prior_weight",
+                    "needs a warm start (init = { warm_start = { w0 = [...] } }): its w0 is \
+                     the prior the fit is drawn towards",
+                ));
+            }
+        }
         Ok(())
     }
 }

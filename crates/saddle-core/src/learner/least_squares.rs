@@ -18,6 +18,10 @@
 //! The error estimate is `z = M⁻¹ r` (`r` the normal-equations residual, `M` the lagged
 //! Gram): with `M ≈ ΦᵀΦ` it is the error `w* - w` to within the drift, and it is what
 //! preconditioned CG computes anyway.
+//!
+//! With a Tikhonov weight `λ > 0` ([`SequentialLeastSquares::with_tikhonov`]) every solve is
+//! `min |Φ w - y|² + λ |w|²`: the normal matrix is `ΦᵀΦ + λ I` in the factorisation and in
+//! each conjugate-gradient step, at `O(L)` per step.
 
 use alloc::vec;
 use alloc::vec::Vec;
@@ -86,6 +90,8 @@ pub struct SequentialLeastSquares {
     /// Solves since the last factorisation, that one included.
     cycle_solves: usize,
     counts: LsCounts,
+    /// Tikhonov weight `λ >= 0` added to the normal matrix.
+    tikhonov: Real,
 }
 
 impl SequentialLeastSquares {
@@ -109,7 +115,15 @@ impl SequentialLeastSquares {
             cycle_cost: 0.0,
             cycle_solves: 0,
             counts: LsCounts::default(),
+            tikhonov: 0.0,
         }
+    }
+
+    /// The same solver for `min |Φ w - y|² + λ |w|²` (`λ >= 0`, finite; 0 is plain least
+    /// squares): a fit whose poorly excited directions stay near zero.
+    pub fn with_tikhonov(mut self, lambda: Real) -> Self {
+        self.tikhonov = lambda;
+        self
     }
 
     /// Forgets the preconditioner and the warm start: the next solve is direct, as for a
@@ -122,8 +136,9 @@ impl SequentialLeastSquares {
         self.counts = LsCounts::default();
     }
 
-    /// Solves `min |Φ w - y|` for the `k` rows of the row-major `k x L` matrix `rows` and
-    /// `y = rhs[..k]` into `w` (length `L`). Panics if `k` exceeds the capacity.
+    /// Solves `min |Φ w - y|` (plus `λ |w|²` with a Tikhonov weight) for the `k` rows of
+    /// the row-major `k x L` matrix `rows` and `y = rhs[..k]` into `w` (length `L`). Panics
+    /// if `k` exceeds the capacity.
     pub fn solve(&mut self, rows: &[Real], k: usize, rhs: &[Real], w: &mut [Real]) -> LsSolve {
         let l = self.l;
         let (rows, rhs, w) = (&rows[..k * l], &rhs[..k], &mut w[..l]);
@@ -150,6 +165,9 @@ impl SequentialLeastSquares {
             }
         }
         gram_of_rows(rows, k, l, &mut self.gram);
+        for i in 0..l {
+            self.gram[i * l + i] += self.tikhonov;
+        }
         w.fill(0.0);
         for (row, c) in rows.chunks_exact(l).zip(rhs) {
             for (b, v) in w.iter_mut().zip(row) {
@@ -173,8 +191,14 @@ impl SequentialLeastSquares {
         let l = self.l;
         let k = rhs.len();
         let q = &mut self.q[..k];
-        // r = Φᵀ (y - Φ w)
+        let lambda = self.tikhonov;
+        // r = Φᵀ (y - Φ w) - λ w
         normal_pass(rows, l, &self.last, Some(rhs), q, &mut self.r);
+        if lambda > 0.0 {
+            for (ri, wi) in self.r.iter_mut().zip(&self.last) {
+                *ri -= lambda * wi;
+            }
+        }
         self.z.copy_from_slice(&self.r);
         self.solver.solve(&mut self.z);
         let mut rz = dot(&self.r, &self.z);
@@ -184,9 +208,16 @@ impl SequentialLeastSquares {
         }
         self.p.copy_from_slice(&self.z);
         for step in 1..=PCG_MAX_STEPS {
-            // q = Φ p and, in the same pass, Φᵀ q into z (scratch until r is updated).
+            // q = Φ p and, in the same pass, (ΦᵀΦ + λ I) p into z (scratch until r is
+            // updated); qq = pᵀ(ΦᵀΦ + λ I)p.
             normal_pass(rows, l, &self.p, None, q, &mut self.z);
-            let qq = dot(q, q);
+            let mut qq = dot(q, q);
+            if lambda > 0.0 {
+                for (zi, pi) in self.z.iter_mut().zip(&self.p) {
+                    *zi += lambda * pi;
+                }
+                qq += lambda * dot(&self.p, &self.p);
+            }
             if !(qq > 0.0 && qq.is_finite() && rz.is_finite()) {
                 return None;
             }
@@ -194,7 +225,7 @@ impl SequentialLeastSquares {
             for (wi, pi) in self.last.iter_mut().zip(&self.p) {
                 *wi += alpha * pi;
             }
-            // r -= α Φᵀ q.
+            // r -= α (ΦᵀΦ + λ I) p.
             for (ri, si) in self.r.iter_mut().zip(&self.z) {
                 *ri -= alpha * si;
             }

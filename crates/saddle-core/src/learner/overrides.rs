@@ -49,6 +49,8 @@ pub struct LearnerOverrides {
     pub seed: Option<u64>,
     /// [`LearnerConfig::reject_negative_targets`].
     pub reject_negative_targets: Option<bool>,
+    /// [`LearnerConfig::prior_weight`].
+    pub prior_weight: Option<Real>,
 }
 
 /// `exploration`: the keys of [`super::Exploration`].
@@ -228,6 +230,7 @@ impl LearnerOverrides {
             &mut c.reject_negative_targets,
             &self.reject_negative_targets,
         );
+        set(&mut c.prior_weight, &self.prior_weight);
         Ok(c)
     }
 
@@ -285,6 +288,7 @@ impl LearnerOverrides {
             self.reject_negative_targets.is_some(),
             "reject_negative_targets",
         );
+        push(self.prior_weight.is_some(), "prior_weight");
         keys
     }
 }

@@ -650,6 +650,7 @@ fn learned_settings(s: &Scenario, b: &Built) -> Result<LearnedSettings, FlyError
             rho: file.game.barrier.rho,
             limit: file.game.barrier.limit,
         });
+        settings.learner.prior_weight = crate::critic_file::CRITIC_FILE_PRIOR_WEIGHT;
     }
     settings.learner.seed = s.seed;
     // The stack's samples where the saddle point is unsaturated (`unsaturated_scale`): the

@@ -13,7 +13,7 @@ use alloc::boxed::Box;
 use alloc::vec;
 use alloc::vec::Vec;
 
-use super::super::config::{ActorKind, CriticLaw, LearnerConfig, Replay};
+use super::super::config::{ActorKind, CriticLaw, InitialWeights, LearnerConfig, Replay};
 use super::super::critic::{weight, StackSums};
 use super::super::least_squares::{LsCounts, LsSolve, SequentialLeastSquares};
 use super::super::linalg::{cholesky_in_place, FactorInfo, SpdSolver};
@@ -183,7 +183,11 @@ pub(crate) fn build(cx: &Context<'_>, cap: usize) -> Box<dyn CriticTuning> {
             replay: cfg.replay,
             period,
             reject_negative: cfg.reject_negative_targets,
-            ls: SequentialLeastSquares::new(l, cap + 1, RIDGE_REL),
+            ls: SequentialLeastSquares::new(l, cap + 1, RIDGE_REL).with_tikhonov(cfg.prior_weight),
+            prior: match &cfg.init {
+                InitialWeights::WarmStart { w0, .. } if cfg.prior_weight > 0.0 => w0.clone(),
+                _ => Vec::new(),
+            },
             w_ls: vec![0.0; l],
             status: CriticStatus::default().restarted(),
         }),
@@ -288,6 +292,9 @@ struct LeastSquaresLaw {
     ls: SequentialLeastSquares,
     /// The target `W_ls` in force.
     w_ls: Vec<Real>,
+    /// The prior `w0` of [`LearnerConfig::prior_weight`](crate::learner::LearnerConfig)
+    /// (empty without one): the solver fits `W - w0` with its Tikhonov weight.
+    prior: Vec<Real>,
     status: CriticStatus,
 }
 
@@ -394,6 +401,10 @@ impl CriticTuning for LeastSquaresLaw {
 impl LeastSquaresLaw {
     /// Solves the fit over the first `rows` rows of `ws.rows` and applies the value-sign
     /// guard to it.
+    ///
+    /// With a prior `w0` the unknown is `δ = W − w0`: the right-hand side becomes
+    /// `y − Φ w0`, the solver's Tikhonov term `λ|δ|²` is `λ|W − w0|²`, and `W = w0 + δ`.
+    /// The conjugate gradients' warm start stays in `δ`, consistently, since `w0` is fixed.
     fn solve_target(
         &mut self,
         cx: &mut Context<'_>,
@@ -401,8 +412,17 @@ impl LeastSquaresLaw {
         y: AugmentedState<'_>,
         rows: usize,
     ) {
+        let l = self.w_ls.len();
+        if !self.prior.is_empty() {
+            for (row, b) in ws.rows[..rows * l].chunks_exact(l).zip(&mut ws.rhs[..rows]) {
+                *b -= dot(row, &self.prior);
+            }
+        }
         if let LsSolve::Factored(info) = self.ls.solve(&ws.rows, rows, &ws.rhs, &mut self.w_ls) {
             self.status.factor = info;
+        }
+        for (w, p) in self.w_ls.iter_mut().zip(&self.prior) {
+            *w += p;
         }
         self.status.target_rejected =
             self.reject_negative && !value_is_nonnegative(cx, ws, &self.w_ls, y.x);
