@@ -66,6 +66,7 @@ fn every_study_runs_end_to_end_short() {
         (saddle_lab::report::Study::Vehicles, 4 * 5),
         (saddle_lab::report::Study::Mismatch, 8 * 2 * 6),
         (saddle_lab::report::Study::Gamma, 5),
+        (saddle_lab::report::Study::Global, 4 + 20 * 4),
     ] {
         assert_eq!(
             s.runs.iter().filter(|r| r.study == study).count(),
@@ -76,13 +77,14 @@ fn every_study_runs_end_to_end_short() {
     for r in &s.runs {
         assert!(r.error.is_none(), "{} not flown: {:?}", r.name, r.error);
         assert!(r.sim_time_s > 0.0, "{}", r.name);
-        // The sweep studies' files say `output.log = false` (121 runs).
+        // The sweep studies' files say `output.log = false` (201 runs); the global study's
+        // main mission keeps its four logs.
         let sweep = matches!(
             r.study,
             saddle_lab::report::Study::Vehicles
                 | saddle_lab::report::Study::Mismatch
                 | saddle_lab::report::Study::Gamma
-        );
+        ) || r.name.starts_with("global_starts");
         assert_eq!(
             dir.join("logs").join(format!("{}.csv", r.name)).is_file(),
             !sweep,
@@ -153,8 +155,8 @@ fn every_study_runs_end_to_end_short() {
         );
         compared += 1;
     }
-    // Less the attenuation test and the three sweep files (`saddle sweep` flies those).
-    assert_eq!(compared, RUNS.len() - 4);
+    // Less the attenuation test and the five sweep files (`saddle sweep` flies those).
+    assert_eq!(compared, RUNS.len() - 6);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -193,10 +195,10 @@ fn paper_files_are_exactly_the_paper_runs() {
         );
     }
     // Every file is one leader, but the attenuation test (flown after the main run) and the
-    // three sweep files, which are their points: 20 vehicle runs, 96 mismatch runs and 5 γ
-    // levels.
+    // five sweep files, which are their points: 20 vehicle runs, 96 mismatch runs, 5 γ
+    // levels, and the global study's 4 main missions and 80 random starts.
     let specs = studies(&PaperConfig::default()).unwrap();
-    assert_eq!(specs.len(), RUNS.len() - 4 + 20 + 96 + 5);
+    assert_eq!(specs.len(), RUNS.len() - 6 + 20 + 96 + 5 + 4 + 80);
     let main = specs.iter().find(|r| r.name == "main").unwrap();
     assert_eq!(main.chain().len(), 2);
     assert_eq!(main.chain()[1].name, "attenuation");

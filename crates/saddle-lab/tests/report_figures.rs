@@ -61,9 +61,11 @@ fn every_paper_figure_renders_svg_and_png() {
         attenuation: vec![&att],
         gamma: 4.0,
         comparison: vec![&main, &buffer[0]],
+        global: vec![&main, &buffer[1]],
     };
     let written = write_paper_figures(&dir, &figs).expect("figures");
     let stems: Vec<&str> = written.iter().map(|w| w.stem.as_str()).collect();
+    assert!(stems.contains(&"glo01_main_error_tilt"), "{stems:?}");
     for nn in 2..=14 {
         let prefix = format!("fig{nn:02}_");
         assert!(

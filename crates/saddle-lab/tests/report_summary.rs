@@ -94,6 +94,35 @@ fn metrics_match_known_answers() {
     // An unbounded region is entered at t = 0, where V̂ = 7: the slack from e(0) again.
     assert_eq!(region.policy_region_entry_s, Some(0.0));
     assert!((region.l2_gain_slack_in_region.unwrap() - slack).abs() < 1e-9);
+    // The running minimum from t = 0 needs V̂(e(0)) (a run that starts its own game). With
+    // the supply γ²d² − c = +1 per second the slack only grows: the minimum is V̂(e(0)) = 7
+    // at t = 0 (relative 1). With c = 5 it falls at 1 per second to 7 − 40 at the end.
+    assert!(region.l2_gain_slack_from_start_min.is_none(), "no V̂(e(0))");
+    let from_start = |c: f64| {
+        let mut tr = known(a, omega, c, d, 40.0);
+        tr.value = vec![7.0; tr.len()];
+        let facts = RunFacts {
+            gamma: 4.0,
+            value_at_start: Some(7.0),
+            ..Default::default()
+        };
+        let s = RunSummary::from_trace(&tr, facts, 30.0);
+        (
+            s.l2_gain_slack_from_start_min.unwrap(),
+            s.l2_gain_slack_from_start_min_relative.unwrap(),
+        )
+    };
+    let (m, r) = from_start(3.0);
+    assert!(
+        (m - 7.0).abs() < 1e-12 && (r - 1.0).abs() < 1e-12,
+        "{m} {r}"
+    );
+    let (m, r) = from_start(5.0);
+    // Exact linear ramps summed over 40 000 samples: 1e-9.
+    assert!(
+        (m + 33.0).abs() < 1e-9 && (r + 33.0 / 7.0).abs() < 1e-9,
+        "{m} {r}"
+    );
     // max |θ| = 0.1 rad exactly at t = 0.
     assert!((s.max_tilt_deg - 0.1f64.to_degrees()).abs() < 1e-12);
     assert!((s.sim_time_s - 40.0).abs() < 1e-9);

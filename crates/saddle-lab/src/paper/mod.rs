@@ -71,7 +71,7 @@ macro_rules! paper_run {
 
 /// Every run of `saddle paper`, in report order. A file whose `controller.after` names
 /// another is flown right after it, with its controller (the attenuation test).
-pub const RUNS: [PaperRun; 22] = [
+pub const RUNS: [PaperRun; 24] = [
     paper_run!("main.toml", Study::Main, Label::Text("main")),
     paper_run!(
         "attenuation.toml",
@@ -114,15 +114,26 @@ pub const RUNS: [PaperRun; 22] = [
     paper_run!("vehicles.toml", Study::Vehicles, Label::SweepValues),
     paper_run!("mismatch.toml", Study::Mismatch, Label::SweepValues),
     paper_run!("gamma.toml", Study::Gamma, Label::SweepValues),
+    paper_run!("global_main.toml", Study::Global, Label::SweepValues),
+    paper_run!("global_starts.toml", Study::Global, Label::SweepValues),
 ];
 
 /// The controller's name in logs and tables: the kind, `learned-paper-literal` for the
-/// paper-literal preset.
+/// paper-literal preset, `learned-integral` with integral action, then `-deep` for a
+/// pre-trained critic file and `-noclip` without the error clip.
 pub fn controller_name(c: &scenario::ControllerSpec) -> String {
+    let learned = |base: &str| {
+        let deep = if c.critic_file.is_some() { "-deep" } else { "" };
+        let clip = match c.error_clip {
+            scenario::ErrorClipSpec::Off => "-noclip",
+            _ => "",
+        };
+        format!("{base}{deep}{clip}")
+    };
     match (c.kind, c.preset) {
-        (ControllerKind::Learned, LearnedPreset::PaperLiteral) => "learned-paper-literal".into(),
-        (ControllerKind::Learned, _) if c.integral.is_some() => "learned-integral".into(),
-        (ControllerKind::Learned, _) => "learned".into(),
+        (ControllerKind::Learned, LearnedPreset::PaperLiteral) => learned("learned-paper-literal"),
+        (ControllerKind::Learned, _) if c.integral.is_some() => learned("learned-integral"),
+        (ControllerKind::Learned, _) => learned("learned"),
         (ControllerKind::Lqr, _) => "lqr".into(),
         (ControllerKind::Hinf, _) => "hinf".into(),
         (ControllerKind::Se3, _) => "se3".into(),
@@ -543,6 +554,22 @@ pub fn study_infos(runs: &[RunSpec]) -> Vec<StudyInfo> {
                 .into(),
             figures: f(figure_stems(Study::Gamma)),
         },
+        StudyInfo {
+            key: Study::Global,
+            title: "Global study: a critic for the whole mission, without the reference governor"
+                .into(),
+            description: "Beyond the paper. The quadratic critic (`learned`) and the shipped \
+                 pre-trained critic (`learned-deep`: quadratic terms plus a frozen tanh network, \
+                 `saddle pretrain`'s file, learned online with a prior on its weights), each with \
+                 the error clip and without it (`-noclip`), against the learned adversary: the \
+                 main mission from the origin (`global_main-*`), then 20 seeded random starts \
+                 over the pre-training envelope (25 m, π of yaw, 36° of tilt, 5 m/s, 3 rad/s \
+                 about the circle, 40 m up; `global_starts-*`, 30 s each). The dissipation \
+                 inequality from t = 0 is `l2_gain_slack_from_start_min` in summary.json. The \
+                 checks above say which targets hold."
+                .into(),
+            figures: f(figure_stems(Study::Global)),
+        },
     ]
 }
 
@@ -688,6 +715,11 @@ pub fn run_paper_with(
             .find(|r| r.study == Study::Main)
             .map_or(f64::NAN, RunSpec::gamma),
         comparison: of_study(Study::Baselines),
+        global: traces
+            .iter()
+            .filter(|t| t.1 == Study::Global && t.0.starts_with("global_main"))
+            .map(|t| &t.2)
+            .collect(),
     };
     let (attack, gamma_attack) = match cfg.attack_budget {
         Some(budget) => pool.install(|| -> Result<_, PaperError> {

@@ -658,6 +658,9 @@ pub struct PaperFigures<'a> {
     pub gamma: f64,
     /// Controllers compared on the same mission (learned first, then the baselines).
     pub comparison: Vec<&'a Trace>,
+    /// The global study's main missions (the quadratic and the pre-trained critic, with
+    /// and without the error clip).
+    pub global: Vec<&'a Trace>,
 }
 
 /// The figure stems of each study, in the report's order: the one list that
@@ -691,6 +694,10 @@ pub const BASELINE_FIGURES: [&str; 3] = [
     "cmp03_baselines_operator",
 ];
 
+/// The global study's figure: the main mission's position error and tilt with each critic,
+/// with and without the error clip.
+pub const GLOBAL_FIGURES: [&str; 1] = ["glo01_main_error_tilt"];
+
 /// The figures of `study` (none for the studies shown as tables only).
 pub fn figure_stems(study: Study) -> &'static [&'static str] {
     match study {
@@ -700,6 +707,7 @@ pub fn figure_stems(study: Study) -> &'static [&'static str] {
         Study::Attenuation => &ATTENUATION_FIGURES,
         Study::Baselines => &BASELINE_FIGURES,
         Study::Mismatch => &MISMATCH_FIGURES,
+        Study::Global => &GLOBAL_FIGURES,
         Study::PaperLiteral | Study::Integral | Study::Vehicles | Study::Gamma => &[],
     }
 }
@@ -1403,6 +1411,18 @@ pub fn write_paper_figures(
             stem,
             title,
             time_panels(dir, stem, title, &OPERATOR, &runs)?,
+        );
+    }
+    if !figs.global.is_empty() {
+        let runs: Vec<Run<'_>> = figs.global.iter().map(|t| Run::normal(t)).collect();
+        let (stem, title) = (
+            GLOBAL_FIGURES[0],
+            "Main mission: quadratic and pre-trained critics, error clip on and off",
+        );
+        put(
+            stem,
+            title,
+            time_panels(dir, stem, title, &ERROR_AND_TILT, &runs)?,
         );
     }
     Ok(out)

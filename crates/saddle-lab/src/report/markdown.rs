@@ -110,10 +110,12 @@ fn run<'a>(s: &'a Summary, name: &str) -> Option<&'a RunSummary> {
 pub fn checks(s: &Summary) -> Vec<Check> {
     let mut out = Vec::new();
     let tilt = s.settings.tilt_limit_deg;
+    // The global study's random starts begin at up to 36° of tilt and 3 rad/s; its own
+    // checks (`global_checks`) judge them.
     let learned: Vec<&RunSummary> = s
         .runs
         .iter()
-        .filter(|r| r.controller == "learned" && r.error.is_none())
+        .filter(|r| r.controller == "learned" && r.error.is_none() && r.study != Study::Global)
         .collect();
     let paper = [Study::Main, Study::Noise, Study::Buffer];
     let paper_runs: Vec<&&RunSummary> = learned
@@ -342,6 +344,104 @@ pub fn checks(s: &Summary) -> Vec<Check> {
                     r.flights
                 )
             }),
+        });
+    }
+    out.extend(global_checks(s));
+    out
+}
+
+/// The dissipation inequality's allowance from `t = 0` against the worst-case adversary,
+/// for which it is an equality up to the critic's error: `min_t s(0, t) >= −5 % V̂(e(0))`.
+pub const GLOBAL_DISSIPATION_TOLERANCE: f64 = 0.05;
+
+/// The global study's checks: the pre-trained critic without the error clip on the main
+/// mission and from every random start, against the quadratic critic with and without it.
+fn global_checks(s: &Summary) -> Vec<Check> {
+    let tilt = s.settings.tilt_limit_deg;
+    let of = |prefix: &str, controller: &str| -> Vec<&RunSummary> {
+        s.runs
+            .iter()
+            .filter(|r| {
+                r.study == Study::Global && r.name.starts_with(prefix) && r.controller == controller
+            })
+            .collect()
+    };
+    let flies = |r: &RunSummary| {
+        r.error.is_none() && !r.diverged && r.crash.is_none() && r.max_tilt_deg <= tilt
+    };
+    let deep = "learned-deep-noclip";
+    let mut out = Vec::new();
+    let (main_deep, main_quad) = (of("global_main", deep), of("global_main", "learned"));
+    if let (Some(d), Some(q)) = (main_deep.first(), main_quad.first()) {
+        let rms = d.rms_position_error_m.zip(q.rms_position_error_m);
+        out.push(Check {
+            what: format!(
+                "global study: the pre-trained critic flies the main mission without the error \
+                 clip, within {tilt}° and to the RMS of the quadratic critic with its clip or \
+                 better"
+            ),
+            pass: Some(flies(d) && rms.is_some_and(|(a, b)| a <= b)),
+            detail: format!(
+                "{}, max tilt {}°, RMS {} m against {} m",
+                if flies(d) { "flies" } else { "does not fly it" },
+                num(Some(d.max_tilt_deg), 1),
+                num(d.rms_position_error_m, 3),
+                num(q.rms_position_error_m, 3)
+            ),
+        });
+    }
+    let starts = of("global_starts", deep);
+    if !starts.is_empty() {
+        let count = |c: &str| of("global_starts", c).iter().filter(|r| flies(r)).count();
+        let n = starts.len();
+        out.push(Check {
+            what: format!(
+                "global study: from every random start over the envelope the pre-trained critic \
+                 without the error clip completes within {tilt}°"
+            ),
+            pass: Some(count(deep) == n),
+            detail: format!(
+                "{} of {n}; the quadratic critic with the clip {}, without it {}; the \
+                 pre-trained critic with it {}",
+                count(deep),
+                count("learned"),
+                count("learned-noclip"),
+                count("learned-deep")
+            ),
+        });
+    }
+    let flown: Vec<&RunSummary> = main_deep.into_iter().chain(starts).collect();
+    if !flown.is_empty() {
+        // A run that diverged proves nothing by its slack up to the divergence.
+        let rel: Vec<Option<f64>> = flown
+            .iter()
+            .filter(|r| flies(r))
+            .map(|r| r.l2_gain_slack_from_start_min_relative)
+            .collect();
+        let worst = rel.iter().flatten().fold(f64::INFINITY, |a, &b| a.min(b));
+        let holds = rel
+            .iter()
+            .filter(|v| v.is_some_and(|v| v >= -GLOBAL_DISSIPATION_TOLERANCE))
+            .count();
+        out.push(Check {
+            what: format!(
+                "global study: the pre-trained critic without the clip keeps the dissipation \
+                 inequality from t = 0, min s(0, t) ≥ −{} % of V̂(e(0)) against the learned \
+                 adversary (main mission and every random start)",
+                100.0 * GLOBAL_DISSIPATION_TOLERANCE
+            ),
+            pass: Some(holds == flown.len()),
+            detail: format!(
+                "holds in {holds} of {} runs ({} completed within the tilt limit); worst over \
+                 those {}",
+                flown.len(),
+                rel.len(),
+                if worst.is_finite() {
+                    format!("{:.1} % of V̂(e(0))", 100.0 * worst)
+                } else {
+                    "–".into()
+                }
+            ),
         });
     }
     out

@@ -29,6 +29,9 @@ pub enum Study {
     Mismatch,
     /// The main mission learned at several γ down towards γ*, each attacked.
     Gamma,
+    /// Beyond the paper: the quadratic and the pre-trained critic with and without the
+    /// error clip, on the main mission and from seeded random starts over the envelope.
+    Global,
 }
 
 impl Study {
@@ -45,6 +48,7 @@ impl Study {
             Study::Vehicles => "vehicles",
             Study::Mismatch => "mismatch",
             Study::Gamma => "gamma",
+            Study::Global => "global",
         }
     }
 }
@@ -72,6 +76,7 @@ mod tests {
             Study::Vehicles,
             Study::Mismatch,
             Study::Gamma,
+            Study::Global,
         ] {
             assert_eq!(
                 serde_json::to_string(&s).unwrap(),

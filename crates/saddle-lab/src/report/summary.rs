@@ -81,6 +81,16 @@ pub struct RunSummary {
     /// The worst slack from any start inside the region (the critic's approximation level
     /// when the adversary is the worst case, for which the inequality is an equality).
     pub l2_gain_slack_in_region_worst_start: Option<f64>,
+    /// `min_t s(0, t)`: the running minimum over the whole run of the slack from `t = 0`
+    /// with `V̂(e(0))` (learned runs that start their own game; [`Self::l2_gain_slack`] is
+    /// its final value). The dissipation inequality from the start must stay `≥ 0`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub l2_gain_slack_from_start_min: Option<f64>,
+    /// [`Self::l2_gain_slack_from_start_min`] over `V̂(e(0))` (against the worst-case
+    /// adversary, for which the inequality is an equality, a fraction of the storage it
+    /// starts with).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub l2_gain_slack_from_start_min_relative: Option<f64>,
     /// Simulated time, s.
     pub sim_time_s: f64,
     /// Wall-clock time of the run, s (not deterministic).
@@ -153,6 +163,11 @@ impl RunSummary {
         let region = facts
             .policy_region
             .and_then(|b| dissipation(trace, facts.gamma, &b));
+        // From t = 0 with the run's own V̂(e(0)): only for a run that starts its own game.
+        let from_start = facts
+            .value_at_start
+            .and_then(|_| dissipation(trace, facts.gamma, &[f64::INFINITY; N_STATE]))
+            .filter(|d| d.from_s == trace.t[0]);
         Self {
             name: trace.name.clone(),
             study: facts.study,
@@ -178,6 +193,12 @@ impl RunSummary {
             l2_gain_slack_in_region: finite(region.map(|d| d.slack)),
             l2_gain_slack_in_region_min: finite(region.map(|d| d.min_running_slack)),
             l2_gain_slack_in_region_worst_start: finite(region.map(|d| d.worst_start)),
+            l2_gain_slack_from_start_min: finite(from_start.map(|d| d.min_running_slack)),
+            l2_gain_slack_from_start_min_relative: finite(
+                from_start
+                    .filter(|d| d.storage_at_entry > 0.0)
+                    .map(|d| d.min_running_slack / d.storage_at_entry),
+            ),
             sim_time_s,
             wall_time_s: facts.wall_time_s,
             real_time_factor: if facts.wall_time_s > 0.0 {
