@@ -5,11 +5,9 @@ use std::path::PathBuf;
 
 use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use saddle_core::basis::{Basis, QuadraticBasis, Stacked};
 use saddle_lab::critic_file::CriticFile;
 use saddle_lab::pretrain::measure::{
-    held_out_points, hessian_error, linearised_pair, saturation_onset, value_errors, RolloutGame,
-    RolloutSettings, ValueErrors,
+    check_file, hessian_error, linearised_pair, saturation_onset, RolloutSettings, ValueErrors,
 };
 use saddle_lab::pretrain::{pretrain, PretrainConfig};
 use saddle_quad::dynamics::Plant;
@@ -321,58 +319,19 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
     if args.check_points == 0 {
         return Ok(());
     }
-    let qcost = cfg
-        .game
-        .state_cost()
-        .map_err(|e| Failure::Input(anyhow!("{e}")))?;
-    let rcost = cfg
-        .game
-        .input_cost()
-        .map_err(|e| Failure::Input(anyhow!("{e}")))?;
-    let sys = cfg.game.system(&plant);
-    let game = RolloutGame {
-        system: &sys,
-        q: &qcost,
-        cost: &rcost,
-        gamma: cfg.game.gamma,
-        adversary_bound: cfg.game.adversary_box(),
-        gare_p: p,
-    };
-    let points = held_out_points(
-        &cfg.envelope,
-        args.check_fraction,
-        args.check_points,
-        cfg.seed,
-    );
-    let settings = RolloutSettings::default();
     outln!(
         "value check: {} held-out points, envelope fraction {}, rollouts of each critic's greedy pair",
-        points.len(),
+        args.check_points,
         args.check_fraction
     );
-    let pb = bar(2 * points.len(), "rollouts");
-    let stacked = res
-        .saturation
-        .as_ref()
-        .and_then(|f| Stacked::new(&res.basis, f));
-    let critic: &dyn Basis = match &stacked {
-        Some(s) => s,
-        None => &res.basis,
-    };
-    let deep = value_errors(&game, critic, &res.weights, &points, &settings, &mut |_| {
-        pb.inc(1)
-    });
-    let quad = QuadraticBasis::new(12);
-    let w_gare = saddle_lab::quad_game::weights(&res.gare_p);
-    let gare = value_errors(
-        &game,
-        &quad,
-        w_gare.as_slice(),
-        &points,
-        &settings,
-        &mut |_| pb.inc(1),
-    );
-    pb.finish_and_clear();
+    let check = check_file(
+        &file,
+        args.check_fraction,
+        args.check_points,
+        &RolloutSettings::default(),
+    )
+    .map_err(|e| Failure::Input(anyhow!("{e}")))?;
+    let (deep, gare) = (check.critic, check.gare);
     report("pre-trained critic", &deep);
     report("GARE critic e'Pe", &gare);
     Ok(())

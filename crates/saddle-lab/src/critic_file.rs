@@ -529,4 +529,20 @@ impl CriticFile {
     pub fn weights(&self) -> &[f64] {
         &self.weights
     }
+
+    /// The game the file's critic is a value of, as the pre-training states it (its
+    /// `game` table).
+    pub fn pretrain_game(&self) -> PretrainGame {
+        let g = &self.game;
+        PretrainGame {
+            yaw: g.yaw,
+            gamma: g.gamma,
+            q: g.q,
+            r: g.r,
+            input_bound: g.input_bound,
+            adversary_bound: g.adversary_bound,
+            barrier_rho: g.barrier.rho,
+            tilt_limit: g.barrier.limit,
+        }
+    }
 }

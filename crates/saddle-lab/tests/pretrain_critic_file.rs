@@ -181,6 +181,22 @@ fn value_matches_rollouts_inside_the_reached_box() {
         "GARE median {}",
         gare.median
     );
+    // `check_file` (the global study's and `saddle pretrain`'s check) states the game from
+    // the file's record, the default configuration's up to the file's decimal rounding (its
+    // adversary box is one ulp off the recomputed one), and rolls out in parallel: the same
+    // points and the same rollouts as the sequential ones above, to 1e-9 relative.
+    let c = saddle_lab::pretrain::measure::check_file(&f, reached, 20, &s).unwrap();
+    assert_eq!(c.points, points);
+    for (got, want) in [(&c.critic, &deep), (&c.gare, &gare)] {
+        assert_eq!(got.diverged, want.diverged);
+        for (a, b) in got.rollouts.iter().zip(&want.rollouts) {
+            assert_eq!(a.predicted, b.predicted);
+            assert!(
+                (a.actual - b.actual).abs() <= 1e-9 * b.actual,
+                "{a:?} vs {b:?}"
+            );
+        }
+    }
 }
 
 /// The shipped file states the game the learned controller flies by default: the operator's

@@ -101,6 +101,42 @@ fn every_paper_figure_renders_svg_and_png() {
     }
 }
 
+/// The global study's value figure from synthetic data: a scatter on the diagonal and two
+/// quadratic slices, written as SVG and PNG with points and cells drawn.
+#[test]
+fn the_value_figure_draws_its_three_panels() {
+    use saddle_lab::report::figures::value_check;
+    use saddle_lab::report::ValueFigure;
+    let n = 11;
+    let slice: Vec<f64> = (0..n * n)
+        .map(|k| {
+            let (i, j) = ((k / n) as f64 - 5.0, (k % n) as f64 - 5.0);
+            i * i + 2.0 * j * j
+        })
+        .collect();
+    let data = ValueFigure {
+        fraction: 0.1,
+        critic: (1..30).map(|k| (k as f64, 1.01 * k as f64)).collect(),
+        gare: (1..30).map(|k| (k as f64, 0.99 * k as f64)).collect(),
+        diverged: (1, 0),
+        extent: 25.0,
+        n,
+        slice_critic: slice.clone(),
+        slice_gare: slice.iter().map(|v| 1.5 * v).collect(),
+    };
+    let dir = out_dir("value");
+    std::fs::create_dir_all(&dir).unwrap();
+    let w = value_check(&dir, &data).unwrap();
+    assert_eq!(w.stem, "glo02_value_check");
+    assert_eq!(w.files.len(), 2);
+    let svg = std::fs::read_to_string(&w.files[0]).unwrap();
+    // 58 scatter points, 2 x 121 slice cells.
+    assert!(svg.matches("<circle").count() >= 58, "points");
+    assert!(svg.matches("<rect").count() >= 2 * n * n, "cells");
+    assert!(std::fs::metadata(&w.files[1]).unwrap().len() > 10_000);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn missing_studies_skip_their_figures() {
     let main = synthetic("main", 1.0, 5.0);

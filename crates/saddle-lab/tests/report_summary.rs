@@ -169,6 +169,7 @@ fn summary_json_has_the_issue_keys_with_their_types() {
         runs: vec![learned, diverged],
         attack: None,
         gamma_attack: None,
+        value_check: None,
     };
     let json: Value = serde_json::from_str(&summary.to_json().unwrap()).unwrap();
     let runs = json["runs"].as_array().expect("runs array");
@@ -302,6 +303,7 @@ fn attack_check_fails_plainly_when_the_learned_gain_exceeds_gamma() {
             rows: vec![row(gain)],
         }),
         gamma_attack: None,
+        value_check: None,
     };
     let find = |s: &Summary| {
         checks(s)
@@ -384,6 +386,7 @@ fn gamma_checks_name_each_level_that_fails() {
             tail_s: 10.0,
             rows,
         }),
+        value_check: None,
     };
     let find = |s: &Summary, w: &str| {
         checks(s)
@@ -450,6 +453,7 @@ fn a_crashed_run_says_so_in_summary_and_report() {
         runs: vec![crashed, flown],
         attack: None,
         gamma_attack: None,
+        value_check: None,
     };
     let json: Value = serde_json::from_str(&summary.to_json().unwrap()).unwrap();
     assert_eq!(json["runs"][0]["crash"], "t = 1.64 s at 6.15 m/s");

@@ -2,12 +2,14 @@
 //! [`crate::scenario::fly::fly_chain`], the path `saddle run` takes, so a paper run and
 //! `saddle run scenarios/paper/<run>.toml` give the same log bytes.
 
-use super::{Backend, Flown, RunSpec};
-use crate::report::{Settings, Study, Trace};
+use super::{Backend, Flown, RunSpec, ValueCheck};
+use crate::pretrain::measure::{check_file, FileCheck, RolloutSettings};
+use crate::report::{Settings, Study, Trace, ValueCheckRow, ValueFigure};
 use crate::scenario::fly::{self, FlyError};
 use crate::scenario::learner::preset_settings;
 use crate::scenario::{ControllerKind, LearnedPreset, Scenario};
 use crate::sim::{Log, SimStatus};
+use rayon::prelude::*;
 use saddle_quad::controllers::learned::{Learning, ERROR_CLIP};
 use std::path::Path;
 
@@ -118,10 +120,107 @@ impl Backend for ScenarioBackend {
                 value_at_start: f.result.stats.initial_value,
                 gare_value_at_start: f.gare_value_at_start,
                 max_tilt_deg: Some(f.result.stats.max_tilt.to_degrees()),
-                // The learned controller is the game's policy inside its error clip.
+                // The learned controller is the game's policy inside its error clip (all of
+                // the state without it).
                 policy_region: (run.scenario.controller.kind == ControllerKind::Learned)
-                    .then_some(ERROR_CLIP),
+                    .then(|| run.scenario.controller.error_clip.widths()),
             })
             .collect())
     }
+
+    /// The pre-trained critic of the first global-study run that flies one, checked at
+    /// [`VALUE_CHECK_POINTS`] held-out points of each of [`VALUE_CHECK_FRACTIONS`] (the two
+    /// fractions in parallel), and its value and the hover GARE quadratic's over the
+    /// `(e_x, e_z)` slice of the figure.
+    fn value_check(&self, specs: &[RunSpec]) -> Option<ValueCheck> {
+        let file = specs
+            .iter()
+            .filter(|r| r.study == Study::Global)
+            .find_map(|r| r.scenario.critic.as_ref())?;
+        let settings = RolloutSettings {
+            tail_tolerance: VALUE_CHECK_TAIL,
+            ..RolloutSettings::default()
+        };
+        let checks: Vec<FileCheck> = VALUE_CHECK_FRACTIONS
+            .par_iter()
+            .map(|&f| check_file(file, f, VALUE_CHECK_POINTS, &settings))
+            .collect::<Result<_, _>>()
+            .ok()?;
+        let row = |c: &FileCheck| {
+            let finite = |v: f64| v.is_finite().then_some(v);
+            ValueCheckRow {
+                fraction: c.fraction,
+                points: c.points.len(),
+                critic_median: finite(c.critic.median),
+                critic_worst: finite(c.critic.worst),
+                critic_diverged: c.critic.diverged,
+                gare_median: finite(c.gare.median),
+                gare_worst: finite(c.gare.worst),
+                gare_diverged: c.gare.diverged,
+            }
+        };
+        let first = checks.first()?;
+        let returned = |v: &crate::pretrain::measure::ValueErrors| {
+            v.rollouts
+                .iter()
+                .filter(|r| r.actual.is_finite())
+                .map(|r| (r.actual, r.predicted))
+                .collect::<Vec<_>>()
+        };
+        let basis = file.basis().ok()?;
+        let quad = saddle_core::basis::QuadraticBasis::new(12);
+        let hover = file
+            .pretrain_game()
+            .hover_game(&saddle_quad::dynamics::Plant::bebop2())
+            .ok()?;
+        let w_gare = crate::quad_game::weights(hover.p());
+        let (n, extent) = (SLICE_POINTS, file.training.envelope.position);
+        let value = |b: &dyn saddle_core::basis::Basis, w: &[f64], e: &[f64; 12]| {
+            let mut phi = vec![0.0; b.len()];
+            b.eval(e, &mut phi);
+            phi.iter().zip(w).map(|(p, w)| p * w).sum::<f64>()
+        };
+        let mut slice_critic = Vec::with_capacity(n * n);
+        let mut slice_gare = Vec::with_capacity(n * n);
+        let h = 2.0 * extent / (n - 1) as f64;
+        for i in 0..n {
+            for j in 0..n {
+                let mut e = [0.0; 12];
+                e[0] = -extent + j as f64 * h;
+                e[2] = -extent + i as f64 * h;
+                slice_critic.push(value(&basis, file.weights(), &e));
+                slice_gare.push(value(&quad, w_gare.as_slice(), &e));
+            }
+        }
+        Some(ValueCheck {
+            rows: checks.iter().map(row).collect(),
+            figure: ValueFigure {
+                fraction: first.fraction,
+                critic: returned(&first.critic),
+                gare: returned(&first.gare),
+                diverged: (first.critic.diverged, first.gare.diverged),
+                extent,
+                n,
+                slice_critic,
+                slice_gare,
+            },
+        })
+    }
 }
+
+/// Held-out points per fraction of the value check (the 100).
+pub const VALUE_CHECK_POINTS: usize = 100;
+
+/// Envelope fractions of the value check: a tenth of the envelope, where the hover
+/// quadratic is still a value (DESIGN.md §13), and all of it.
+pub const VALUE_CHECK_FRACTIONS: [f64; 2] = [0.1, 1.0];
+
+/// The rollouts stop once the GARE estimate of the remaining value is below this fraction
+/// of the return so far (and add it): the return is then exact to well under this, a
+/// hundredth of the 1 % errors the check resolves (the default, 1e-6, gives the same
+/// medians and worst errors to the two decimals the report prints, and 48 s instead of
+/// 42 s for the whole `saddle paper` on 2 threads, measured).
+const VALUE_CHECK_TAIL: f64 = 1e-4;
+
+/// Points per side of the value figure's `(e_x, e_z)` slice.
+const SLICE_POINTS: usize = 41;

@@ -383,6 +383,21 @@ pub trait Backend: Sync {
     /// Flies `spec` and then the runs that continue it ([`RunSpec::chain`]), one [`Flown`]
     /// each in that order. An `Err` is a chain that could not be set up or flown.
     fn fly(&self, spec: &RunSpec, log_dir: &Path) -> Result<Vec<Flown>, FlyError>;
+    /// The global study's value check of the pre-trained critic its runs fly, if the
+    /// backend has one (default: none).
+    fn value_check(&self, specs: &[RunSpec]) -> Option<ValueCheck> {
+        let _ = specs;
+        None
+    }
+}
+
+/// The global study's value check: one row per envelope fraction, and the figure's data.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ValueCheck {
+    /// The rows of `summary.json`.
+    pub rows: Vec<crate::report::ValueCheckRow>,
+    /// The figure's data (held-out points of the first row).
+    pub figure: crate::report::ValueFigure,
 }
 
 /// Why `saddle paper` could not write its outputs (a diverged run is not an error).
@@ -733,7 +748,11 @@ pub fn run_paper_with(
         })?,
         None => (None, None),
     };
+    let value = pool.install(|| backend.value_check(&specs));
     let mut figures = write_paper_figures(&figs_dir, &figs)?;
+    if let Some(v) = &value {
+        figures.push(crate::report::figures::value_check(&figs_dir, &v.figure)?);
+    }
     if let Some(a) = &attack {
         figures.push(crate::report::figures::attack_gains(&figs_dir, a)?);
     }
@@ -752,6 +771,7 @@ pub fn run_paper_with(
         runs: summaries,
         attack,
         gamma_attack,
+        value_check: value.map(|v| v.rows),
     };
     summary.write(&out.join("summary.json"))?;
     write_report(

@@ -281,14 +281,96 @@ pub fn value_errors(
             r
         })
         .collect();
-    let mut rel: Vec<f64> = rollouts.iter().map(Rollout::relative_error).collect();
-    let worst = rel.iter().copied().fold(0.0, f64::max);
-    ValueErrors {
-        median: median(&mut rel),
-        worst,
-        diverged: rollouts.iter().filter(|r| !r.actual.is_finite()).count(),
-        rollouts,
+    ValueErrors::of(rollouts)
+}
+
+impl ValueErrors {
+    /// The summary of `rollouts` (in the order of their points).
+    pub fn of(rollouts: Vec<Rollout>) -> Self {
+        let mut rel: Vec<f64> = rollouts.iter().map(Rollout::relative_error).collect();
+        let worst = rel.iter().copied().fold(0.0, f64::max);
+        ValueErrors {
+            median: median(&mut rel),
+            worst,
+            diverged: rollouts.iter().filter(|r| !r.actual.is_finite()).count(),
+            rollouts,
+        }
     }
+}
+
+/// A critic file's value check ([`check_file`]): the held-out points, and the rollouts of
+/// the file's critic and of the hover GARE quadratic `eᵀPe`, each with its own greedy pair.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FileCheck {
+    /// Envelope fraction the points are drawn from.
+    pub fraction: f64,
+    /// The held-out points ([`held_out_points`] with the file's seed).
+    pub points: Vec<[f64; 12]>,
+    /// The file's critic.
+    pub critic: ValueErrors,
+    /// The hover GARE quadratic.
+    pub gare: ValueErrors,
+}
+
+/// Rolls the critic of `file` and the hover GARE quadratic out from `count` held-out points
+/// of `fraction` of the file's envelope (the file's seed, the held-out stream), in the game
+/// the file records on the Bebop 2 plant the pre-training uses (a scenario that flies the
+/// file checks its vehicle is that one). The rollouts run in parallel on rayon's pool, each
+/// task on its own copy of the game; the result does not depend on the thread count.
+pub fn check_file(
+    file: &crate::critic_file::CriticFile,
+    fraction: f64,
+    count: usize,
+    settings: &RolloutSettings,
+) -> Result<FileCheck, super::PretrainError> {
+    use rayon::prelude::*;
+    let plant = saddle_quad::dynamics::Plant::bebop2();
+    let g = file.pretrain_game();
+    let hover = g.hover_game(&plant)?;
+    let (basis, features) = (file.basis()?, file.saturation_features()?);
+    // Fail here, not in the tasks, on costs the file cannot have.
+    let (_, _) = (g.state_cost()?, g.input_cost()?);
+    let points = held_out_points(&file.training.envelope, fraction, count, file.training.seed);
+    let w_gare = crate::quad_game::weights(hover.p());
+    let quad = saddle_core::basis::QuadraticBasis::new(12);
+    // One task per (critic, point): each builds the system and costs it rolls out in.
+    let roll = |deep: bool, e0: &[f64; 12]| -> Result<Rollout, super::PretrainError> {
+        let (q, cost) = (g.state_cost()?, g.input_cost()?);
+        let sys = g.system(&plant);
+        let game = RolloutGame {
+            system: &sys,
+            q: &q,
+            cost: &cost,
+            gamma: g.gamma,
+            adversary_bound: g.adversary_box(),
+            gare_p: hover.p().as_slice(),
+        };
+        Ok(if deep {
+            let stacked = features
+                .as_ref()
+                .and_then(|f| saddle_core::basis::Stacked::new(&basis, f));
+            let critic: &dyn Basis = match &stacked {
+                Some(s) => s,
+                None => &basis,
+            };
+            rollout(&game, critic, file.weights(), e0, settings)
+        } else {
+            rollout(&game, &quad, w_gare.as_slice(), e0, settings)
+        })
+    };
+    let of = |deep: bool| -> Result<ValueErrors, super::PretrainError> {
+        let rollouts = points
+            .par_iter()
+            .map(|e0| roll(deep, e0))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(ValueErrors::of(rollouts))
+    };
+    Ok(FileCheck {
+        fraction,
+        critic: of(true)?,
+        gare: of(false)?,
+        points,
+    })
 }
 
 /// `‖∇²V̂(0) - 2P‖_F / ‖2P‖_F` for `V̂ = wᵀφ` and the GARE `P` (column-major; symmetric,

@@ -1427,3 +1427,211 @@ pub fn write_paper_figures(
     }
     Ok(out)
 }
+
+/// The global study's value figure: `V̂(e₀)` against the rollout return of each critic's own
+/// greedy pair at held-out points, and slices of both values over `(e_x, e_z)`.
+pub const VALUE_FIGURES: [&str; 1] = ["glo02_value_check"];
+
+/// The numbers behind [`VALUE_FIGURES`]: plain data, so the figure knows no critic.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ValueFigure {
+    /// Envelope fraction of the held-out points.
+    pub fraction: f64,
+    /// `(return, V̂(e₀))` of the pre-trained critic's rollouts that returned.
+    pub critic: Vec<(f64, f64)>,
+    /// The same for the hover GARE quadratic.
+    pub gare: Vec<(f64, f64)>,
+    /// Rollouts that left the game's domain: pre-trained critic, GARE quadratic.
+    pub diverged: (usize, usize),
+    /// Half-width of the slices in `e_x` and `e_z` (m).
+    pub extent: f64,
+    /// Points per side of the slices.
+    pub n: usize,
+    /// `V̂` of the pre-trained critic on the slice, row `i` at `e_z` index `i`, column `j`
+    /// at `e_x` index `j` (both from `-extent` to `extent`).
+    pub slice_critic: Vec<f64>,
+    /// The hover GARE quadratic on the same slice.
+    pub slice_gare: Vec<f64>,
+}
+
+/// Dark blue through teal and green to yellow, for `t` in `[0, 1]`.
+fn colour_ramp(t: f64) -> RGBColor {
+    const STOPS: [(f64, [f64; 3]); 4] = [
+        (0.0, [68.0, 1.0, 84.0]),
+        (0.35, [49.0, 104.0, 142.0]),
+        (0.7, [53.0, 183.0, 121.0]),
+        (1.0, [253.0, 231.0, 37.0]),
+    ];
+    let t = t.clamp(0.0, 1.0);
+    let k = STOPS.iter().rposition(|s| s.0 <= t).unwrap_or(0).min(2);
+    let (a, b) = (STOPS[k], STOPS[k + 1]);
+    let u = (t - a.0) / (b.0 - a.0);
+    let c = |i: usize| (a.1[i] + u * (b.1[i] - a.1[i])).round() as u8;
+    RGBColor(c(0), c(1), c(2))
+}
+
+struct ValuePanels<'a> {
+    data: &'a ValueFigure,
+}
+
+impl ValuePanels<'_> {
+    fn scatter<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Plot {
+        let d = self.data;
+        let all = d.critic.iter().chain(&d.gare).flat_map(|&(a, b)| [a, b]);
+        let (lo, hi) = all
+            .filter(|v| v.is_finite() && *v > 0.0)
+            .fold((f64::INFINITY, 0.0_f64), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            });
+        let (lo, hi) = if lo.is_finite() {
+            (lo / 2.0, hi * 2.0)
+        } else {
+            (1e-3, 1.0)
+        };
+        let caption = format!(
+            "{} held-out points, {} % of the envelope (diverged: {} and {})",
+            d.critic.len() + d.diverged.0,
+            100.0 * d.fraction,
+            d.diverged.0,
+            d.diverged.1
+        );
+        let mut chart = ChartBuilder::on(area)
+            .caption(caption, (FAMILY, 16))
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d((lo..hi).log_scale(), (lo..hi).log_scale())
+            .map_err(pe)?;
+        chart
+            .configure_mesh()
+            .x_desc("rollout return of the critic's greedy pair")
+            .y_desc("V̂(e₀)")
+            .label_style((FAMILY, 13))
+            .axis_desc_style((FAMILY, 15))
+            .draw()
+            .map_err(pe)?;
+        chart
+            .draw_series(LineSeries::new([(lo, lo), (hi, hi)], BLACK.mix(0.5)))
+            .map_err(pe)?;
+        // The GARE's smaller dots on top, so that both show where they coincide.
+        for (pts, colour, size, label) in [
+            (&d.critic, PALETTE[0], 5, "pre-trained critic"),
+            (&d.gare, PALETTE[1], 2, "hover GARE quadratic"),
+        ] {
+            chart
+                .draw_series(
+                    pts.iter()
+                        .map(|&(a, b)| Circle::new((a, b), size, colour.filled())),
+                )
+                .map_err(pe)?
+                .label(label)
+                .legend(move |(x, y)| Circle::new((x + 10, y), size, colour.filled()));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font((FAMILY, 14))
+            .draw()
+            .map_err(pe)?;
+        Ok(())
+    }
+
+    fn slice<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        values: &[f64],
+        title: &str,
+        range: (f64, f64),
+    ) -> Plot {
+        let d = self.data;
+        let e = d.extent;
+        let (lo, hi) = range;
+        let mut chart = ChartBuilder::on(area)
+            .caption(
+                format!("{title}: log10 V̂ over (e_x, e_z), {lo:.1} (dark) to {hi:.1}"),
+                (FAMILY, 16),
+            )
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d(-e..e, -e..e)
+            .map_err(pe)?;
+        chart
+            .configure_mesh()
+            .x_desc("e_x (m)")
+            .y_desc("e_z (m)")
+            .label_style((FAMILY, 13))
+            .axis_desc_style((FAMILY, 15))
+            .disable_mesh()
+            .draw()
+            .map_err(pe)?;
+        let n = d.n.max(2);
+        let h = 2.0 * e / (n - 1) as f64;
+        let cells = (0..n).flat_map(|i| (0..n).map(move |j| (i, j)));
+        chart
+            .draw_series(cells.filter_map(|(i, j)| {
+                let v = *values.get(i * n + j)?;
+                let (x, z) = (-e + j as f64 * h, -e + i as f64 * h);
+                let t = if v > 0.0 && v.is_finite() {
+                    (v.log10() - lo) / (hi - lo)
+                } else {
+                    0.0
+                };
+                Some(Rectangle::new(
+                    [(x - h / 2.0, z - h / 2.0), (x + h / 2.0, z + h / 2.0)],
+                    colour_ramp(t).filled(),
+                ))
+            }))
+            .map_err(pe)?;
+        Ok(())
+    }
+}
+
+impl Figure for ValuePanels<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1500, 560)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Plot {
+        root.fill(&WHITE).map_err(pe)?;
+        let root = root
+            .titled(
+                "Is the value the value? V̂(e₀) against the return, and V̂ far from the reference",
+                (FAMILY, 22),
+            )
+            .map_err(pe)?;
+        let panels = root.split_evenly((1, 3));
+        self.scatter(&panels[0])?;
+        // One colour scale for both slices: log10 V̂ over their positive values.
+        let d = self.data;
+        let logs = d
+            .slice_critic
+            .iter()
+            .chain(&d.slice_gare)
+            .filter(|v| **v > 0.0 && v.is_finite())
+            .map(|v| v.log10());
+        let (lo, hi) = logs.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+        let range = if lo < hi { (lo, hi) } else { (0.0, 1.0) };
+        self.slice(&panels[1], &d.slice_critic, "pre-trained critic", range)?;
+        self.slice(&panels[2], &d.slice_gare, "hover GARE quadratic", range)?;
+        Ok(())
+    }
+}
+
+/// Writes the global study's value figure ([`VALUE_FIGURES`]).
+pub fn value_check(dir: &Path, data: &ValueFigure) -> Result<Written, ReportError> {
+    let (stem, title) = (
+        VALUE_FIGURES[0],
+        "Global study: V̂(e₀) against the rollout return at held-out points, and log10 V̂ over (e_x, e_z)",
+    );
+    let files = save(&ValuePanels { data }, dir, stem)?;
+    Ok(Written {
+        stem: stem.into(),
+        title: title.into(),
+        files,
+    })
+}

@@ -350,6 +350,10 @@ pub fn checks(s: &Summary) -> Vec<Check> {
     out
 }
 
+/// The value check's bound on the median relative error of `V̂(e₀)` against the rollout
+/// return over the whole envelope.
+pub const GLOBAL_VALUE_TOLERANCE: f64 = 0.1;
+
 /// The dissipation inequality's allowance from `t = 0` against the worst-case adversary,
 /// for which it is an equality up to the critic's error: `min_t s(0, t) >= −5 % V̂(e(0))`.
 pub const GLOBAL_DISSIPATION_TOLERANCE: f64 = 0.05;
@@ -408,6 +412,37 @@ fn global_checks(s: &Summary) -> Vec<Check> {
                 count("learned-noclip"),
                 count("learned-deep")
             ),
+        });
+    }
+    if let Some(rows) = &s.value_check {
+        let pct = |v: Option<f64>| v.map_or("∞".to_string(), |v| format!("{:.2} %", 100.0 * v));
+        let whole = rows.iter().find(|r| r.fraction == 1.0);
+        out.push(Check {
+            what: format!(
+                "global study: the value is the value, median |V̂(e₀) − J|/J ≤ {} % at the \
+                 held-out points of the whole envelope (J the return of the pre-trained \
+                 critic's own greedy pair against its own worst case)",
+                100.0 * GLOBAL_VALUE_TOLERANCE
+            ),
+            pass: whole.map(|r| r.critic_median.is_some_and(|m| m <= GLOBAL_VALUE_TOLERANCE)),
+            detail: rows
+                .iter()
+                .map(|r| {
+                    format!(
+                        "{} % of the envelope, {} points: median {}, worst {}, {} diverged \
+                         (GARE quadratic: {}, {}, {})",
+                        100.0 * r.fraction,
+                        r.points,
+                        pct(r.critic_median),
+                        pct(r.critic_worst),
+                        r.critic_diverged,
+                        pct(r.gare_median),
+                        pct(r.gare_worst),
+                        r.gare_diverged
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join("; "),
         });
     }
     let flown: Vec<&RunSummary> = main_deep.into_iter().chain(starts).collect();

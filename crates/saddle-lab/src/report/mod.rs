@@ -10,10 +10,10 @@ pub mod study;
 pub mod summary;
 pub mod trace;
 
-pub use figures::{write_paper_figures, PaperFigures, Written};
+pub use figures::{write_paper_figures, PaperFigures, ValueFigure, Written};
 pub use markdown::{write_report, StudyInfo};
 pub use study::Study;
-pub use summary::{AttackRow, AttackStudy, RunFacts, RunSummary, Settings, Summary};
+pub use summary::{AttackRow, AttackStudy, RunFacts, RunSummary, Settings, Summary, ValueCheckRow};
 pub use trace::Trace;
 
 use std::path::PathBuf;

@@ -269,6 +269,34 @@ pub struct Summary {
     /// The same search on each run of the γ study (absent when it was not run).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gamma_attack: Option<AttackStudy>,
+    /// The global study's value check: the pre-trained critic's `V̂(e₀)` against the
+    /// rollout return of its own greedy pair at held-out points, beside the hover GARE
+    /// quadratic's (absent when the study was not run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub value_check: Option<Vec<ValueCheckRow>>,
+}
+
+/// One envelope fraction of the value check (`pretrain::measure::check_file`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ValueCheckRow {
+    /// Envelope fraction the held-out points are drawn from.
+    pub fraction: f64,
+    /// Held-out points.
+    pub points: usize,
+    /// Median `|V̂(e₀) − J| / J` of the pre-trained critic (`None`: infinite, more than
+    /// half of its rollouts diverged).
+    pub critic_median: Option<f64>,
+    /// Its largest (`None`: a rollout diverged).
+    pub critic_worst: Option<f64>,
+    /// Its rollouts that left the game's domain.
+    pub critic_diverged: usize,
+    /// The same three for the hover GARE quadratic `eᵀPe`.
+    pub gare_median: Option<f64>,
+    /// See [`Self::gare_median`].
+    pub gare_worst: Option<f64>,
+    /// See [`Self::gare_median`].
+    pub gare_diverged: usize,
 }
 
 /// The attack study: the worst finite-energy attack found on each controller of the
