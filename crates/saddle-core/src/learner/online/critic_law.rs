@@ -437,7 +437,10 @@ impl LeastSquaresLaw {
 /// a quadratic basis ([`Basis::quadratic_form`]) that is checked everywhere, as `P + δ I`
 /// positive definite (Cholesky) with `δ` = [`VALUE_SIGN_TOL`] times the largest `|P_ij|`
 /// (`P = 0` passes); for other bases at every stack point and the current state `x`, as
-/// `φ(x)ᵀw >= -`[`VALUE_SIGN_TOL`]` Σ |φ_j w_j|`.
+/// `φ(x)ᵀw >= -`[`VALUE_SIGN_TOL`]` Σ |φ_j w_j|`, and, when the basis knows the quadratic
+/// form that dominates far out ([`Basis::leading_quadratic_form`]), with that form
+/// semidefinite by the same Cholesky test (a necessary condition: `V̂ → -∞` along a
+/// direction where it is negative).
 ///
 /// With `Q, R >= 0` the game's value is nonnegative wherever it exists (the operator's
 /// best reply to `d = 0` already costs `>= 0`, and the adversary can only raise it), so a
