@@ -382,6 +382,7 @@ pub fn solve(problem: &Problem, method: Method) -> Result<Estimate, SolveError> 
                 basis_scratch: basis.scratch_len(),
                 autonomous: problem.system().autonomous(),
                 quadratic_cost: problem.bounds().is_none(),
+                quadratic_basis: saddle_core::learner::is_quadratic_form(&*basis),
             };
             let print = footprint(sizes, &cfg);
             let cap = cfg.stack.capacity.unwrap_or((3 * l).max(60));
@@ -498,6 +499,8 @@ pub fn flight(s: &Scenario) -> Estimate {
             basis_scratch: 0,
             autonomous: true,
             quadratic_cost: false,
+            // The hover game's quadratic critic (a critic file's network is not counted).
+            quadratic_basis: true,
         };
         learner = footprint(sizes, &cfg).total() as u64;
         cap = cfg.stack.capacity.unwrap_or((3 * l).max(60));

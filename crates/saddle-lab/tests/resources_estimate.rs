@@ -71,6 +71,7 @@ fn the_online_estimate_is_the_core_footprint_and_names_a_capacity_it_comes_from(
             basis_scratch: 0,
             autonomous: true,
             quadratic_cost: true,
+            quadratic_basis: true,
         },
         &cfg,
     );

@@ -123,8 +123,8 @@ pub use config::{
 pub use driver::{LearnerDriver, ScheduleCounts, Scheduled};
 pub use least_squares::LsCounts;
 pub use online::{
-    footprint, AugmentedState, AugmentedStateMut, Diagnostics, DivergenceReason, Footprint,
-    OnlineLearner, OnlineRun, RunReport, RunStatus, Sizes,
+    footprint, is_quadratic_form, AugmentedState, AugmentedStateMut, Diagnostics, DivergenceReason,
+    Footprint, OnlineLearner, OnlineRun, RunReport, RunStatus, Sizes,
 };
 pub use overrides::LearnerOverrides;
 pub use problem::{

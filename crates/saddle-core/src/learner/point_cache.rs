@@ -7,6 +7,12 @@
 //! `ρ` and `R_s` move with the weights. Those are computed once per stored point and copied
 //! afterwards.
 //!
+//! The features `φ(x_i)` are a function of the stored state too (the basis is fixed), and
+//! the least-squares critic's value-sign guard evaluates `V̂ = φᵀW` at every stored point
+//! for every target; for a basis that is not a quadratic form (the guard's other test) they
+//! are kept per slot as well ([`PointCache::phi`]), which for the network basis spares a
+//! forward pass through its tanh units per point and target.
+//!
 //! The maps `f, g, k` are cached only for systems that declare themselves
 //! [`autonomous`](crate::system::DynSystem::autonomous), whose `eval` is a function of `x`
 //! alone; the quadrotor's tracking error moves with its reference, so its maps are evaluated
@@ -20,6 +26,7 @@ use alloc::vec::Vec;
 
 use super::critic::eval_point;
 use super::problem::{PointScratch, Problem};
+use crate::basis::Basis;
 use crate::math::Real;
 
 /// Reals the cache may hold (32 MiB): beyond it (a very large state with a large stack)
@@ -39,20 +46,27 @@ pub(crate) struct PointCache {
     stride: usize,
     data: Vec<Real>,
     valid: Vec<bool>,
+    /// Features per slot (0: not kept), each entry `x_i, φ(x_i)`.
+    phi_len: usize,
+    phi_data: Vec<Real>,
+    phi_valid: Vec<bool>,
 }
 
 impl PointCache {
     /// A cache for `slots` points of the `n`-state system with `m` operator and `p`
-    /// adversary inputs, keeping `f, g, k` if `maps` (else `Q` alone); empty (always
-    /// recomputing) if that exceeds [`MAX_CACHE_REALS`].
-    pub fn new(slots: usize, n: usize, m: usize, p: usize, maps: bool) -> Self {
+    /// adversary inputs, keeping `f, g, k` if `maps` (else `Q` alone), and `phi_len`
+    /// features per point (0: none); empty (always recomputing) if that exceeds
+    /// [`MAX_CACHE_REALS`].
+    pub fn new(slots: usize, n: usize, m: usize, p: usize, maps: bool, phi_len: usize) -> Self {
         let fgk = if maps { n * (1 + m + p) } else { 0 };
         let stride = n + fgk + 1;
-        let slots = if slots.saturating_mul(stride) <= MAX_CACHE_REALS {
+        let phi_stride = if phi_len > 0 { n + phi_len } else { 0 };
+        let slots = if slots.saturating_mul(stride + phi_stride) <= MAX_CACHE_REALS {
             slots
         } else {
             0
         };
+        let phi_slots = if phi_len > 0 { slots } else { 0 };
         Self {
             n,
             m,
@@ -62,12 +76,38 @@ impl PointCache {
             stride,
             data: vec![0.0; slots * stride],
             valid: vec![false; slots],
+            phi_len,
+            phi_data: vec![0.0; phi_slots * phi_stride],
+            phi_valid: vec![false; phi_slots],
         }
     }
 
     /// Forgets every entry.
     pub fn clear(&mut self) {
         self.valid.fill(false);
+        self.phi_valid.fill(false);
+    }
+
+    /// Writes `φ(x)` (the state of slot `slot`) into `out`, from the cache when the slot's
+    /// entry was made at the same state (every bit), else evaluated by `basis` and kept.
+    /// Without kept features it is `basis.eval`.
+    pub fn phi(&mut self, basis: &dyn Basis, slot: usize, x: &[Real], out: &mut [Real]) {
+        let (n, l) = (self.n, self.phi_len);
+        let x = &x[..n];
+        if slot >= self.phi_valid.len() {
+            basis.eval(x, out);
+            return;
+        }
+        let entry = &mut self.phi_data[slot * (n + l)..(slot + 1) * (n + l)];
+        let (xs, phi) = entry.split_at_mut(n);
+        let same =
+            self.phi_valid[slot] && xs.iter().zip(x).all(|(a, b)| a.to_bits() == b.to_bits());
+        if !same {
+            basis.eval(x, phi);
+            xs.copy_from_slice(x);
+            self.phi_valid[slot] = true;
+        }
+        out[..l].copy_from_slice(phi);
     }
 
     /// Writes `f, g, k` at `x` (the state of slot `slot`) into `sc` and returns `Q(x)`,
@@ -114,5 +154,67 @@ impl PointCache {
             sc.k[..n * p].copy_from_slice(k);
         }
         q[0]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::basis::{NetworkDims, QuadraticNetworkBasis};
+    use core::cell::Cell;
+
+    /// A basis that counts its evaluations.
+    struct Counting<'a>(&'a QuadraticNetworkBasis, Cell<usize>);
+
+    impl Basis for Counting<'_> {
+        fn dim(&self) -> usize {
+            self.0.dim()
+        }
+        fn len(&self) -> usize {
+            self.0.len()
+        }
+        fn eval(&self, x: &[Real], phi: &mut [Real]) {
+            self.1.set(self.1.get() + 1);
+            self.0.eval(x, phi)
+        }
+        fn jacobian(&self, x: &[Real], jac: &mut [Real]) {
+            self.0.jacobian(x, jac)
+        }
+        fn write_name(&self, i: usize, out: &mut dyn core::fmt::Write) -> core::fmt::Result {
+            self.0.write_name(i, out)
+        }
+    }
+
+    /// The kept features are the basis's, bit for bit; a slot is evaluated once per state,
+    /// again when its state changes in any bit, and again after `clear`; a slot beyond the
+    /// cache, or a cache that keeps no features, evaluates every time.
+    #[test]
+    fn kept_features_are_the_basis_features_once_per_state() {
+        let dims = NetworkDims { n: 3, h1: 6, h2: 4 };
+        let net = QuadraticNetworkBasis::random(dims, &[1.0, 2.0, 0.5], 3).unwrap();
+        let b = Counting(&net, Cell::new(0));
+        let l = b.len();
+        let mut cache = PointCache::new(2, 3, 1, 1, false, l);
+        let (x1, mut x2): ([Real; 3], [Real; 3]) = ([0.3, -0.2, 0.7], [0.3, -0.2, 0.7]);
+        x2[2] = f64::from_bits(x2[2].to_bits() + 1);
+        let mut want = vec![0.0; l];
+        let mut got = vec![0.0; l];
+        let bits = |v: &[Real]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for (x, evals) in [(x1, 1), (x1, 1), (x2, 2), (x2, 2)] {
+            cache.phi(&b, 0, &x, &mut got);
+            net.eval(&x, &mut want);
+            assert_eq!(bits(&got), bits(&want));
+            assert_eq!(b.1.get(), evals, "evaluations after {x:?}");
+        }
+        cache.clear();
+        cache.phi(&b, 0, &x2, &mut got);
+        assert_eq!(b.1.get(), 3, "cleared");
+        cache.phi(&b, 5, &x2, &mut got);
+        cache.phi(&b, 5, &x2, &mut got);
+        assert_eq!(b.1.get(), 5, "beyond the slots");
+        let mut none = PointCache::new(2, 3, 1, 1, false, 0);
+        none.phi(&b, 0, &x1, &mut got);
+        none.phi(&b, 0, &x1, &mut got);
+        assert_eq!(b.1.get(), 7, "no kept features");
     }
 }

@@ -43,6 +43,9 @@ pub enum Label {
     /// The file is a sweep (`[sweep]`): one run per point, each labelled with its
     /// parameters' values (`crazyflie · learned`).
     SweepValues,
+    /// The file is a sweep whose points differ in the controller: each labelled with its
+    /// controller's name ([`controller_name`]: `learned-deep-noclip`).
+    SweepController,
 }
 
 /// One shipped file of the paper and how the report presents it.
@@ -114,8 +117,8 @@ pub const RUNS: [PaperRun; 24] = [
     paper_run!("vehicles.toml", Study::Vehicles, Label::SweepValues),
     paper_run!("mismatch.toml", Study::Mismatch, Label::SweepValues),
     paper_run!("gamma.toml", Study::Gamma, Label::SweepValues),
-    paper_run!("global_main.toml", Study::Global, Label::SweepValues),
-    paper_run!("global_starts.toml", Study::Global, Label::SweepValues),
+    paper_run!("global_main.toml", Study::Global, Label::SweepController),
+    paper_run!("global_starts.toml", Study::Global, Label::SweepController),
 ];
 
 /// The controller's name in logs and tables: the kind, `learned-paper-literal` for the
@@ -261,6 +264,7 @@ pub fn studies(cfg: &PaperConfig) -> Result<Vec<RunSpec>, PaperError> {
             for p in crate::sweep::expand(&s)? {
                 let label = match run.label {
                     Label::SweepValues => sweep_label(&p.params),
+                    Label::SweepController => controller_name(&p.scenario.controller),
                     Label::Text(t) => t.to_string(),
                     Label::NoiseSigma => crate::sweep::describe(&p.params),
                 };
@@ -290,6 +294,7 @@ pub fn studies(cfg: &PaperConfig) -> Result<Vec<RunSpec>, PaperError> {
                 format!("noise σ = {} m", s.perturbations.measurement.noise.position)
             }
             Label::SweepValues => s.name.clone(),
+            Label::SweepController => controller_name(&s.controller),
         };
         specs.push((
             run.file.to_string(),

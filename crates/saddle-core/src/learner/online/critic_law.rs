@@ -21,7 +21,6 @@ use super::stack_model::StackModel;
 use super::state::AugmentedState;
 use super::workspace::Workspace;
 use super::{Context, RIDGE_REL, VALUE_SIGN_TOL};
-use crate::basis::Basis;
 use crate::math::{dot, Real};
 
 /// What the learner stores for the stack admission test: `ψ_i` of the stack matrix.
@@ -434,11 +433,11 @@ impl LeastSquaresLaw {
 }
 
 /// The value-sign guard on a least-squares target `w`: `V̂ = φᵀw` must be nonnegative. For
-/// a quadratic basis ([`Basis::quadratic_form`]) that is checked everywhere, as `P + δ I`
+/// a quadratic basis ([`Basis::quadratic_form`](crate::basis::Basis::quadratic_form)) that is checked everywhere, as `P + δ I`
 /// positive definite (Cholesky) with `δ` = [`VALUE_SIGN_TOL`] times the largest `|P_ij|`
 /// (`P = 0` passes); for other bases at every stack point and the current state `x`, as
 /// `φ(x)ᵀw >= -`[`VALUE_SIGN_TOL`]` Σ |φ_j w_j|`, and, when the basis knows the quadratic
-/// form that dominates far out ([`Basis::leading_quadratic_form`]), with that form
+/// form that dominates far out ([`Basis::leading_quadratic_form`](crate::basis::Basis::leading_quadratic_form)), with that form
 /// semidefinite by the same Cholesky test (a necessary condition: `V̂ → -∞` along a
 /// direction where it is negative).
 ///
@@ -450,7 +449,7 @@ impl LeastSquaresLaw {
 /// rejected, the critic keeps its weights. Sampled points alone are too weak for
 /// quadratics: the 78-point stack's first fit is positive at all 78 points and the current
 /// state, with `P` eigenvalues down to -12.
-fn value_is_nonnegative(cx: &Context<'_>, ws: &mut Workspace, w: &[Real], x: &[Real]) -> bool {
+fn value_is_nonnegative(cx: &mut Context<'_>, ws: &mut Workspace, w: &[Real], x: &[Real]) -> bool {
     let n = cx.lay.n;
     let semidefinite = |p: &mut [Real]| {
         let scale = p.iter().fold(0.0, |m: Real, v| m.max(v.abs()));
@@ -468,18 +467,26 @@ fn value_is_nonnegative(cx: &Context<'_>, ws: &mut Workspace, w: &[Real], x: &[R
     if cx.pb.basis.leading_quadratic_form(w, &mut ws.pform) && !semidefinite(&mut ws.pform) {
         return false;
     }
-    let nonneg = |basis: &(dyn Basis + Sync), x: &[Real], phi: &mut [Real]| {
-        basis.eval(x, phi);
+    let nonneg = |phi: &[Real]| {
         let (v, mag) = phi
             .iter()
             .zip(w)
             .fold((0.0, 0.0), |(v, m), (p, w)| (v + p * w, m + (p * w).abs()));
         v >= -VALUE_SIGN_TOL * mag
     };
-    if !nonneg(cx.pb.basis, x, &mut ws.sp.phi) {
+    cx.pb.basis.eval(x, &mut ws.sp.phi);
+    if !nonneg(&ws.sp.phi) {
         return false;
     }
-    (0..cx.stack.len()).all(|i| nonneg(cx.pb.basis, cx.stack.x(i), &mut ws.sp.phi))
+    // The stored points' features from the point cache (a fixed basis: a function of the
+    // state alone).
+    let Context {
+        stack, cache, pb, ..
+    } = cx;
+    (0..stack.len()).all(|i| {
+        cache.phi(pb.basis, i, stack.x(i), &mut ws.sp.phi);
+        nonneg(&ws.sp.phi)
+    })
 }
 
 /// The value-iteration flow `Ẇ_c = α (Σ φ_i φ_iᵀ)⁻¹ Σ φ_i e_i(W_c)`: the Galerkin projection

@@ -75,6 +75,26 @@ pub struct Sizes {
     pub autonomous: bool,
     /// The input cost is quadratic (the stack model's closed-form sums apply).
     pub quadratic_cost: bool,
+    /// The basis spans exactly the quadratic forms ([`is_quadratic_form`]): the value-sign
+    /// guard tests its targets by Cholesky, so the point cache keeps no features.
+    pub quadratic_basis: bool,
+}
+
+/// Whether `basis` reports its value as a quadratic form
+/// ([`Basis::quadratic_form`](crate::basis::Basis::quadratic_form)) for weights that are
+/// all one (every weight nonzero, so a basis with extra features says no).
+pub fn is_quadratic_form(basis: &dyn crate::basis::Basis) -> bool {
+    let (n, l) = (basis.dim(), basis.len());
+    basis.quadratic_form(&alloc::vec![1.0; l], &mut alloc::vec![0.0; n * n])
+}
+
+/// Whether a learner with `cfg` keeps `φ(x_i)` per stack slot: the least-squares critic's
+/// value-sign guard evaluates the value at every stored point for a basis that is not a
+/// quadratic form ([`crate::learner::point_cache`]).
+pub(crate) fn caches_features(cfg: &LearnerConfig, quadratic_basis: bool) -> bool {
+    matches!(cfg.critic, CriticLaw::LeastSquares { .. })
+        && cfg.reject_negative_targets
+        && !quadratic_basis
 }
 
 impl Sizes {
@@ -88,6 +108,7 @@ impl Sizes {
             basis_scratch: pb.basis.scratch_len(),
             autonomous: pb.system.autonomous(),
             quadratic_cost: pb.input_cost.quadratic_inverse().is_some(),
+            quadratic_basis: is_quadratic_form(pb.basis),
         }
     }
 }
@@ -104,6 +125,7 @@ pub fn footprint(sizes: Sizes, cfg: &LearnerConfig) -> Footprint {
         basis_scratch,
         autonomous,
         quadratic_cost,
+        quadratic_basis,
     } = sizes;
     let cap = stack_capacity(cfg, l);
     let (nu, nd) = actor_sizes(cfg.actor, n, m, p, l);
@@ -143,11 +165,18 @@ pub fn footprint(sizes: Sizes, cfg: &LearnerConfig) -> Footprint {
         }
     }
     let cache = if cfg.replay == Replay::Reevaluated {
-        // `x, f, g, k, Q` per slot for an autonomous system, `x, Q` otherwise.
+        // `x, f, g, k, Q` per slot for an autonomous system, `x, Q` otherwise; `x, φ` more
+        // when the features are kept.
         let maps = if autonomous { n * (1 + m + p) } else { 0 };
+        let features = if caches_features(cfg, quadratic_basis) {
+            n + l
+        } else {
+            0
+        };
         let stride = n + maps + 1;
-        if cap.saturating_mul(stride) <= MAX_CACHE_REALS {
-            reals(cap, stride + 1)
+        if cap.saturating_mul(stride + features) <= MAX_CACHE_REALS {
+            // A validity flag per slot and table, counted as a real each.
+            reals(cap, stride + 1 + features + 1)
         } else {
             0
         }

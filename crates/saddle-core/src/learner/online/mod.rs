@@ -45,7 +45,7 @@ mod tests;
 mod workspace;
 
 use critic_law::{CriticTuning, Selection};
-pub use footprint::{footprint, Footprint, Sizes};
+pub use footprint::{footprint, is_quadratic_form, Footprint, Sizes};
 pub(crate) use run::runaway;
 pub use run::{Diagnostics, DivergenceReason, Integration, OnlineRun, RunReport, RunStatus, Stop};
 pub use state::{AugmentedState, AugmentedStateMut};
@@ -214,6 +214,11 @@ impl<'a> OnlineLearner<'a> {
                 m,
                 p,
                 pb.system.autonomous(),
+                if footprint::caches_features(&cfg, footprint::is_quadratic_form(pb.basis)) {
+                    l
+                } else {
+                    0
+                },
             ),
             probe,
             pb,
