@@ -208,7 +208,7 @@ impl Backend for ScenarioBackend {
     }
 }
 
-/// Held-out points per fraction of the value check (the 100).
+/// Held-out points per fraction of the value check.
 pub const VALUE_CHECK_POINTS: usize = 100;
 
 /// Envelope fractions of the value check: a tenth of the envelope, where the hover
