@@ -175,9 +175,11 @@ impl Backend for ScenarioBackend {
             .ok()?;
         let w_gare = crate::quad_game::weights(hover.p());
         let (n, extent) = (SLICE_POINTS, file.training.envelope.position);
-        let value = |b: &dyn saddle_core::basis::Basis, w: &[f64], e: &[f64; 12]| {
-            let mut phi = vec![0.0; b.len()];
-            b.eval(e, &mut phi);
+        use saddle_core::basis::Basis;
+        let mut phi = vec![0.0; basis.len().max(quad.len())];
+        let mut value = |b: &dyn Basis, w: &[f64], e: &[f64; 12]| {
+            let phi = &mut phi[..b.len()];
+            b.eval(e, phi);
             phi.iter().zip(w).map(|(p, w)| p * w).sum::<f64>()
         };
         let mut slice_critic = Vec::with_capacity(n * n);

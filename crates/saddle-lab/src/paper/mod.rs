@@ -376,7 +376,7 @@ pub struct Flown {
     /// the log rate the trace is sampled at).
     pub max_tilt_deg: Option<f64>,
     /// The error box where the controller's policy is the game's (the learned controller's
-    /// error clip), for the L2-gain check of [`crate::report::dissipation`].
+    /// error clip, unbounded without it), for the L2-gain check of [`crate::report::dissipation`].
     pub policy_region: Option<[f64; 12]>,
 }
 

@@ -316,7 +316,7 @@ pub struct FileCheck {
 /// of `fraction` of the file's envelope (the file's seed, the held-out stream), in the game
 /// the file records on the Bebop 2 plant the pre-training uses (a scenario that flies the
 /// file checks its vehicle is that one). The rollouts run in parallel on rayon's pool, each
-/// task on its own copy of the game; the result does not depend on the thread count.
+/// task on its own copy of the error system; the result does not depend on the thread count.
 pub fn check_file(
     file: &crate::critic_file::CriticFile,
     fraction: f64,
@@ -328,14 +328,19 @@ pub fn check_file(
     let g = file.pretrain_game();
     let hover = g.hover_game(&plant)?;
     let (basis, features) = (file.basis()?, file.saturation_features()?);
-    // Fail here, not in the tasks, on costs the file cannot have.
-    let (_, _) = (g.state_cost()?, g.input_cost()?);
+    let stacked = features
+        .as_ref()
+        .and_then(|f| saddle_core::basis::Stacked::new(&basis, f));
+    let critic: &(dyn Basis + Sync) = match &stacked {
+        Some(s) => s,
+        None => &basis,
+    };
+    let (q, cost) = (g.state_cost()?, g.input_cost()?);
     let points = held_out_points(&file.training.envelope, fraction, count, file.training.seed);
     let w_gare = crate::quad_game::weights(hover.p());
     let quad = saddle_core::basis::QuadraticBasis::new(12);
-    // One task per (critic, point): each builds the system and costs it rolls out in.
-    let roll = |deep: bool, e0: &[f64; 12]| -> Result<Rollout, super::PretrainError> {
-        let (q, cost) = (g.state_cost()?, g.input_cost()?);
+    // One task per (critic, point), each on its own copy of the error system.
+    let roll = |deep: bool, e0: &[f64; 12]| -> Rollout {
         let sys = g.system(&plant);
         let game = RolloutGame {
             system: &sys,
@@ -345,30 +350,17 @@ pub fn check_file(
             adversary_bound: g.adversary_box(),
             gare_p: hover.p().as_slice(),
         };
-        Ok(if deep {
-            let stacked = features
-                .as_ref()
-                .and_then(|f| saddle_core::basis::Stacked::new(&basis, f));
-            let critic: &dyn Basis = match &stacked {
-                Some(s) => s,
-                None => &basis,
-            };
+        if deep {
             rollout(&game, critic, file.weights(), e0, settings)
         } else {
             rollout(&game, &quad, w_gare.as_slice(), e0, settings)
-        })
+        }
     };
-    let of = |deep: bool| -> Result<ValueErrors, super::PretrainError> {
-        let rollouts = points
-            .par_iter()
-            .map(|e0| roll(deep, e0))
-            .collect::<Result<Vec<_>, _>>()?;
-        Ok(ValueErrors::of(rollouts))
-    };
+    let of = |deep: bool| ValueErrors::of(points.par_iter().map(|e0| roll(deep, e0)).collect());
     Ok(FileCheck {
         fraction,
-        critic: of(true)?,
-        gare: of(false)?,
+        critic: of(true),
+        gare: of(false),
         points,
     })
 }

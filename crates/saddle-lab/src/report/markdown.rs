@@ -702,8 +702,9 @@ pub fn render_report(summary: &Summary, studies: &[StudyInfo], figures: &[Writte
          estimate V̂ (learned runs; the learned controller values its clipped game state, so V̂(e(0)) \
          is far below the value of the true 24 m initial error) and with the hover-GARE value \
          e(0)ᵀPe(0); the running minimum of the same slack from the entry t₀ into the region \
-         where the learned policy is the game's (its error clip), with V̂(e(t₀)) (the inequality \
-         holds there, as an equality against the worst-case adversary); simulated time (s); \
+         where the learned policy is the game's (its error clip; all of the state without \
+         it), with V̂(e(t₀)) (the inequality holds there, as an equality against the \
+         worst-case adversary); simulated time (s); \
          real-time factor.\n",
         s.gamma * s.gamma
     );

@@ -131,7 +131,8 @@ pub struct RunFacts {
     /// The hover-GARE value `e(0)ᵀ P e(0)` of the true initial error.
     pub gare_value_at_start: Option<f64>,
     /// Half-widths of the error box inside which the controller's policy is the saddle-point
-    /// policy of its value estimate (the learned controller: its error clip); `None` for a
+    /// policy of its value estimate (the learned controller: its error clip, unbounded
+    /// without it); `None` for a
     /// controller without a value. Needs [`Trace::value`].
     pub policy_region: Option<[f64; N_STATE]>,
     /// Wall-clock time of the run, s.
