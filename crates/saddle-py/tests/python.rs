@@ -128,6 +128,7 @@ fn venv(target: &Path, crate_dir: &Path) -> PathBuf {
                 "install",
                 "--quiet",
                 "--disable-pip-version-check",
+                "--no-cache-dir",
                 "-r",
             ])
             .arg(&reqs),
