@@ -17,11 +17,13 @@
 //! quadratic terms plus the centred units of a frozen tanh network, for a critic valid far
 //! from the reference). [`SaturationFeatures`] are one feature per saturated input channel,
 //! at the scale where the greedy policy meets its bound, to be added to one of these with
-//! [`Stacked`].
+//! [`Stacked`]. [`SaturatedCoordinates`] evaluates any of them at `σ(x)`, a smooth
+//! saturation of chosen states, for a critic whose gradient stays bounded in them.
 
 mod monomial;
 mod network;
 mod quadratic;
+mod saturated_coordinates;
 mod saturation_features;
 mod stacked;
 
@@ -30,6 +32,7 @@ pub use network::{
     NetworkDims, QuadraticNetworkBasis, INIT_BIAS_HALF_WIDTH, MAX_WIDTH, QUADROTOR_INPUT_SCALES,
 };
 pub use quadratic::QuadraticBasis;
+pub use saturated_coordinates::{SaturatedCoordinates, MAX_SATURATED_DIM};
 pub use saturation_features::SaturationFeatures;
 pub use stacked::Stacked;
 
@@ -101,6 +104,13 @@ pub enum BasisError {
     #[error("saturation bound ū[{index}] must be finite and > 0, and at least 2.2e-308")]
     SaturationBound {
         /// Index of the input channel.
+        index: usize,
+    },
+    /// A saturated-coordinate width `c[index]` is NaN, not positive, or subnormal (`σ`
+    /// divides by it; `INFINITY` leaves the state unsaturated).
+    #[error("saturation width c[{index}] must be > 0 (inf: unsaturated), and at least 2.2e-308")]
+    SaturationWidth {
+        /// Index of the state.
         index: usize,
     },
     /// A network parameter is NaN or infinite.

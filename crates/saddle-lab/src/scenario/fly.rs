@@ -681,6 +681,7 @@ fn learned_settings(s: &Scenario, b: &Built) -> Result<LearnedSettings, FlyError
     settings.input_bound = b.input_bound;
     settings.adversary_bound = b.adversary_bound;
     settings.error_clip = c.error_clip.widths();
+    settings.critic_saturation = c.critic_saturation;
     if let Some(i) = &c.integral {
         settings = settings.with_integral(i.action());
     }

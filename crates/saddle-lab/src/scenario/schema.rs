@@ -507,6 +507,12 @@ pub struct ControllerSpec {
     /// (default), `false` (off) or twelve half-widths ([`ErrorClipSpec`]).
     #[serde(skip_serializing_if = "ErrorClipSpec::is_default")]
     pub error_clip: ErrorClipSpec,
+    /// The learned controller's critic in saturated coordinates: twelve widths `c` in the
+    /// error's order (`inf`: that state as it is), the critic then `V̂(e) = Wᵀφ(σ(e))` with
+    /// `σ_i = c_i tanh(e_i / c_i)` (`saddle_core::basis::SaturatedCoordinates`): its gradient,
+    /// and the operator's demand, stay bounded in the saturated errors, and its Hessian at
+    /// the reference is the plain critic's. Part of the value, unlike the clip. Absent: none.
+    pub critic_saturation: Option<[f64; 12]>,
     /// SE(3) only: allocate its wrench with attitude priority (roll/pitch torque kept, yaw and
     /// collective give way when the rotors cannot produce it; `Mixer::prioritize_attitude`).
     /// Absent: the controller's default (on); `false`: the plain per-rotor clamp.
@@ -860,6 +866,7 @@ impl Default for ControllerSpec {
             integral: None,
             critic_file: None,
             error_clip: ErrorClipSpec::On,
+            critic_saturation: None,
             attitude_priority: None,
             open_loop: None,
         }
@@ -895,6 +902,11 @@ impl ControllerSpec {
                 positive_bound(origin, &format!("controller.error_clip[{i}]"), *x)?;
             }
         }
+        if let Some(w) = &self.critic_saturation {
+            for (i, x) in w.iter().enumerate() {
+                positive_bound(origin, &format!("controller.critic_saturation[{i}]"), *x)?;
+            }
+        }
         if let InputUnits::Scale(v) = &self.input_scale {
             for (i, x) in v.iter().enumerate() {
                 positive(origin, &format!("controller.input_scale[{i}]"), *x)?;
@@ -911,6 +923,10 @@ impl ControllerSpec {
             ("controller.integral", self.integral.is_some()),
             ("controller.critic_file", self.critic_file.is_some()),
             ("controller.error_clip", !self.error_clip.is_default()),
+            (
+                "controller.critic_saturation",
+                self.critic_saturation.is_some(),
+            ),
         ];
         if self.kind != ControllerKind::Learned {
             if let Some((field, _)) = learned_only.iter().find(|(_, set)| *set) {

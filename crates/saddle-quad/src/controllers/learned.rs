@@ -86,7 +86,9 @@ use alloc::vec;
 use alloc::vec::Vec;
 
 use nalgebra::{Vector4, Vector6};
-use saddle_core::basis::{Basis, BasisError, NetworkDims, QuadraticBasis, QuadraticNetworkBasis};
+use saddle_core::basis::{
+    Basis, BasisError, NetworkDims, QuadraticBasis, QuadraticNetworkBasis, SaturatedCoordinates,
+};
 use saddle_core::check::{positive, positive_bound, FieldError};
 use saddle_core::learner::{
     ActorKind, CriticLaw, Exploration, InitialWeights, LearnerConfig, LearnerDriver, LsCounts,
@@ -231,6 +233,12 @@ pub struct LearnedSettings {
     /// The critic's basis: the quadratic `eᵀPe` (default), or quadratic plus the features of
     /// a frozen tanh network, valid farther from the reference ([`NetworkCritic`]).
     pub critic: CriticBasis,
+    /// The critic in saturated coordinates (12-state game only): `V̂(e) = Wᵀφ(σ(e))` with
+    /// `σ_i(e_i) = c_i tanh(e_i / c_i)` for these twelve widths `c` (`INFINITY`: state `i`
+    /// as it is; [`SaturatedCoordinates`]), so the critic's gradient, and with it the
+    /// operator's demand, stays bounded in the saturated errors while the Hessian at the
+    /// reference is unchanged. `None` (default): the basis at `e`.
+    pub critic_saturation: Option<[Real; 12]>,
     /// The tilt limit in the game (12-state game only): `Q(e) = q eᵀe + B(e)` with the
     /// barrier of [`TiltBarrierCost`] on the roll and pitch errors, the game a pre-trained
     /// critic solves (DESIGN.md §13). `None` (default): `Q = q I`. The barrier is flat to
@@ -361,6 +369,7 @@ impl LearnedSettings {
             sample_box: SAMPLE_BOX,
             integral: None,
             critic: CriticBasis::Quadratic,
+            critic_saturation: None,
             tilt_barrier: None,
         }
     }
@@ -429,6 +438,7 @@ impl LearnedSettings {
             sample_box: [Real::INFINITY; 12],
             integral: None,
             critic: CriticBasis::Quadratic,
+            critic_saturation: None,
             tilt_barrier: None,
         }
     }
@@ -485,6 +495,18 @@ impl LearnedSettings {
             }
             self.barrier_cost(b)?;
         }
+        if let Some(c) = &self.critic_saturation {
+            if self.integral.is_some() {
+                return Err(FieldError::invalid(
+                    "critic_saturation",
+                    "saturated coordinates are defined on the 12-state game; integral action needs the plain critic",
+                )
+                .into());
+            }
+            for (i, w) in c.iter().enumerate() {
+                positive_bound(&format!("critic_saturation[{i}]"), *w)?;
+            }
+        }
         if let CriticBasis::Network(net) = &self.critic {
             if self.integral.is_some() {
                 return Err(FieldError::invalid(
@@ -524,6 +546,10 @@ pub enum GameBasis {
     Quadratic(QuadraticBasis),
     /// [`CriticBasis::Network`].
     Network(QuadraticNetworkBasis),
+    /// [`CriticBasis::Quadratic`] with [`LearnedSettings::critic_saturation`].
+    SaturatedQuadratic(SaturatedCoordinates<QuadraticBasis>),
+    /// [`CriticBasis::Network`] with [`LearnedSettings::critic_saturation`].
+    SaturatedNetwork(SaturatedCoordinates<QuadraticNetworkBasis>),
 }
 
 impl GameBasis {
@@ -531,6 +557,8 @@ impl GameBasis {
         match self {
             GameBasis::Quadratic(b) => b,
             GameBasis::Network(b) => b,
+            GameBasis::SaturatedQuadratic(b) => b,
+            GameBasis::SaturatedNetwork(b) => b,
         }
     }
 }
@@ -564,6 +592,9 @@ impl Basis for GameBasis {
     }
     fn quadratic_form(&self, w: &[Real], p: &mut [Real]) -> bool {
         self.get().quadratic_form(w, p)
+    }
+    fn leading_quadratic_form(&self, w: &[Real], p: &mut [Real]) -> bool {
+        self.get().leading_quadratic_form(w, p)
     }
 }
 
@@ -623,13 +654,20 @@ impl LearnedGame {
         }
         let sat = Saturation::new(&settings.input_scale.from_wrench(&settings.input_bound))?;
         let cost = SaturatedCost::diagonal(sat, &settings.r)?;
-        let basis =
-            match &settings.critic {
-                CriticBasis::Quadratic => GameBasis::Quadratic(QuadraticBasis::new(n)),
-                CriticBasis::Network(net) => GameBasis::Network(
-                    QuadraticNetworkBasis::from_params(net.dims, &net.input_scales, &net.theta)?,
-                ),
-            };
+        let basis = match (&settings.critic, &settings.critic_saturation) {
+            (CriticBasis::Quadratic, None) => GameBasis::Quadratic(QuadraticBasis::new(n)),
+            (CriticBasis::Quadratic, Some(c)) => {
+                GameBasis::SaturatedQuadratic(SaturatedCoordinates::new(QuadraticBasis::new(n), c)?)
+            }
+            (CriticBasis::Network(net), c) => {
+                let b =
+                    QuadraticNetworkBasis::from_params(net.dims, &net.input_scales, &net.theta)?;
+                match c {
+                    None => GameBasis::Network(b),
+                    Some(c) => GameBasis::SaturatedNetwork(SaturatedCoordinates::new(b, c)?),
+                }
+            }
+        };
         let q = match &settings.tilt_barrier {
             None => GameStateCost::Quadratic(QuadraticState(q)),
             Some(b) => GameStateCost::Barrier(settings.barrier_cost(b)?),
