@@ -66,7 +66,7 @@ fn every_study_runs_end_to_end_short() {
         (saddle_lab::report::Study::Vehicles, 4 * 5),
         (saddle_lab::report::Study::Mismatch, 8 * 2 * 6),
         (saddle_lab::report::Study::Gamma, 5),
-        (saddle_lab::report::Study::Global, 4 + 20 * 4),
+        (saddle_lab::report::Study::Global, 6 + 20 * 6),
     ] {
         assert_eq!(
             s.runs.iter().filter(|r| r.study == study).count(),
@@ -77,8 +77,8 @@ fn every_study_runs_end_to_end_short() {
     for r in &s.runs {
         assert!(r.error.is_none(), "{} not flown: {:?}", r.name, r.error);
         assert!(r.sim_time_s > 0.0, "{}", r.name);
-        // The sweep studies' files say `output.log = false` (201 runs); the global study's
-        // main mission keeps its four logs.
+        // The sweep studies' files say `output.log = false` (241 runs); the global study's
+        // main mission keeps its six logs.
         let sweep = matches!(
             r.study,
             saddle_lab::report::Study::Vehicles
@@ -196,9 +196,9 @@ fn paper_files_are_exactly_the_paper_runs() {
     }
     // Every file is one leader, but the attenuation test (flown after the main run) and the
     // five sweep files, which are their points: 20 vehicle runs, 96 mismatch runs, 5 γ
-    // levels, and the global study's 4 main missions and 80 random starts.
+    // levels, and the global study's 6 main missions and 120 random starts.
     let specs = studies(&PaperConfig::default()).unwrap();
-    assert_eq!(specs.len(), RUNS.len() - 6 + 20 + 96 + 5 + 4 + 80);
+    assert_eq!(specs.len(), RUNS.len() - 6 + 20 + 96 + 5 + 6 + 120);
     let main = specs.iter().find(|r| r.name == "main").unwrap();
     assert_eq!(main.chain().len(), 2);
     assert_eq!(main.chain()[1].name, "attenuation");

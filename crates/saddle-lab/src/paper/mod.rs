@@ -123,15 +123,21 @@ pub const RUNS: [PaperRun; 24] = [
 
 /// The controller's name in logs and tables: the kind, `learned-paper-literal` for the
 /// paper-literal preset, `learned-integral` with integral action, then `-deep` for a
-/// pre-trained critic file and `-noclip` without the error clip.
+/// pre-trained critic file, `-sat` for a critic in saturated coordinates and `-noclip`
+/// without the error clip.
 pub fn controller_name(c: &scenario::ControllerSpec) -> String {
     let learned = |base: &str| {
         let deep = if c.critic_file.is_some() { "-deep" } else { "" };
+        let sat = if c.critic_saturation.is_some() {
+            "-sat"
+        } else {
+            ""
+        };
         let clip = match c.error_clip {
             scenario::ErrorClipSpec::Off => "-noclip",
             _ => "",
         };
-        format!("{base}{deep}{clip}")
+        format!("{base}{deep}{sat}{clip}")
     };
     match (c.kind, c.preset) {
         (ControllerKind::Learned, LearnedPreset::PaperLiteral) => learned("learned-paper-literal"),
@@ -581,7 +587,10 @@ pub fn study_infos(runs: &[RunSpec]) -> Vec<StudyInfo> {
             description: "Beyond the paper. The quadratic critic (`learned`) and the shipped \
                  pre-trained critic (`learned-deep`: quadratic terms plus a frozen tanh network, \
                  `saddle pretrain`'s file, learned online with a prior on its weights), each with \
-                 the error clip and without it (`-noclip`), against the learned adversary: the \
+                 the error clip and without it (`-noclip`), and without it in saturated \
+                 coordinates (`-sat-noclip`: `controller.critic_saturation`, the critic at \
+                 `c tanh(e/c)` with 1 m across, 5 m vertically, 1 m/s across and 3 m/s \
+                 vertically), against the learned adversary: the \
                  main mission from the origin (`global_main-*`), then 20 seeded random starts \
                  over the pre-training envelope (25 m, π of yaw, 36° of tilt, 5 m/s, 3 rad/s \
                  about the circle, 40 m up; `global_starts-*`, 30 s each). The dissipation \

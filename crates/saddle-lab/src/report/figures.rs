@@ -659,7 +659,7 @@ pub struct PaperFigures<'a> {
     /// Controllers compared on the same mission (learned first, then the baselines).
     pub comparison: Vec<&'a Trace>,
     /// The global study's main missions (the quadratic and the pre-trained critic, with
-    /// and without the error clip).
+    /// and without the error clip, and in saturated coordinates without it).
     pub global: Vec<&'a Trace>,
 }
 
@@ -695,7 +695,7 @@ pub const BASELINE_FIGURES: [&str; 3] = [
 ];
 
 /// The global study's figure: the main mission's position error and tilt with each critic,
-/// with and without the error clip.
+/// with and without the error clip, and in saturated coordinates without it.
 pub const GLOBAL_FIGURES: [&str; 1] = ["glo01_main_error_tilt"];
 
 /// The figures of `study` (none for the studies shown as tables only).
@@ -1417,7 +1417,7 @@ pub fn write_paper_figures(
         let runs: Vec<Run<'_>> = figs.global.iter().map(|t| Run::normal(t)).collect();
         let (stem, title) = (
             GLOBAL_FIGURES[0],
-            "Main mission: quadratic and pre-trained critics, error clip on and off",
+            "Main mission: quadratic and pre-trained critics, error clip on and off, saturated coordinates",
         );
         put(
             stem,

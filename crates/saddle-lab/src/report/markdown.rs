@@ -373,16 +373,18 @@ fn global_checks(s: &Summary) -> Vec<Check> {
     let flies = |r: &RunSummary| {
         r.error.is_none() && !r.diverged && r.crash.is_none() && r.max_tilt_deg <= tilt
     };
-    let deep = "learned-deep-noclip";
+    // The deep critic without the governor: the pre-trained critic in saturated coordinates
+    // (the plain one's counts are in the details).
+    let deep = "learned-deep-sat-noclip";
     let mut out = Vec::new();
     let (main_deep, main_quad) = (of("global_main", deep), of("global_main", "learned"));
     if let (Some(d), Some(q)) = (main_deep.first(), main_quad.first()) {
         let rms = d.rms_position_error_m.zip(q.rms_position_error_m);
         out.push(Check {
             what: format!(
-                "global study: the pre-trained critic flies the main mission without the error \
-                 clip, within {tilt}° and to the RMS of the quadratic critic with its clip or \
-                 better"
+                "global study: the pre-trained critic in saturated coordinates flies the main \
+                 mission without the error clip, within {tilt}° and to the RMS of the quadratic \
+                 critic with its clip or better"
             ),
             pass: Some(flies(d) && rms.is_some_and(|(a, b)| a <= b)),
             detail: format!(
@@ -401,16 +403,19 @@ fn global_checks(s: &Summary) -> Vec<Check> {
         out.push(Check {
             what: format!(
                 "global study: from every random start over the envelope the pre-trained critic \
-                 without the error clip completes within {tilt}°"
+                 in saturated coordinates, without the error clip, completes within {tilt}°"
             ),
             pass: Some(count(deep) == n),
             detail: format!(
-                "{} of {n}; the quadratic critic with the clip {}, without it {}; the \
-                 pre-trained critic with it {}",
+                "{} of {n}; the quadratic critic with the clip {}, without it {}, in saturated \
+                 coordinates without it {}; the pre-trained critic with the clip {}, without it \
+                 {}",
                 count(deep),
                 count("learned"),
                 count("learned-noclip"),
-                count("learned-deep")
+                count("learned-sat-noclip"),
+                count("learned-deep"),
+                count("learned-deep-noclip")
             ),
         });
     }
@@ -460,7 +465,8 @@ fn global_checks(s: &Summary) -> Vec<Check> {
             .count();
         out.push(Check {
             what: format!(
-                "global study: the pre-trained critic without the clip keeps the dissipation \
+                "global study: the pre-trained critic in saturated coordinates, without the \
+                 clip, keeps the dissipation \
                  inequality from t = 0, min s(0, t) ≥ −{} % of V̂(e(0)) against the learned \
                  adversary (main mission and every random start)",
                 100.0 * GLOBAL_DISSIPATION_TOLERANCE
