@@ -1,9 +1,12 @@
 //! Re-evaluated replay reuses `f, g, k, Q` at the stored states of an autonomous system
 //! ([`DynSystem::autonomous`]). The reuse must be invisible: the same run with the same
 //! system declared non-autonomous (evaluated afresh every time) gives the same bits, for
-//! every critic law that re-evaluates the stack.
+//! every critic law that re-evaluates the stack. A basis that keeps its last pass in its
+//! scratch gets one scratch per stored point, invisibly too.
 
-use saddle_core::basis::QuadraticBasis;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use saddle_core::basis::{Basis, NetworkDims, QuadraticBasis, QuadraticNetworkBasis};
 use saddle_core::learner::{
     ActorKind, CriticLaw, LearnerConfig, OnlineRun, Problem, QuadraticInput, QuadraticState,
     Replay, RunConfig,
@@ -103,4 +106,121 @@ fn cached_and_fresh_evaluations_give_the_same_bits() {
         assert_eq!(bits(&x), bits(&xf), "{critic:?}: states differ");
         assert!(wc.iter().all(|w| w.is_finite()), "{critic:?}: {wc:?}");
     }
+}
+
+/// A network basis that keeps its own tag after the network's scratch: `x` and a hit flag,
+/// so that the products can tell whether the scratch they were handed still held their
+/// pass at this `x` (a hit) and count the misses. `keeps` is what it reports as
+/// [`Basis::scratch_keeps_pass`].
+struct Tagged<'a> {
+    net: &'a QuadraticNetworkBasis,
+    keeps: bool,
+    misses: AtomicUsize,
+}
+
+impl Tagged<'_> {
+    fn note(&self, x: &[Real], scratch: &mut [Real]) {
+        let (n, s) = (self.net.dim(), self.net.scratch_len());
+        let tag = &mut scratch[s..s + n + 1];
+        let hit = tag[n] == 1.0
+            && tag[..n]
+                .iter()
+                .zip(x)
+                .all(|(a, b)| a.to_bits() == b.to_bits());
+        if !hit {
+            self.misses.fetch_add(1, Ordering::Relaxed);
+            tag[..n].copy_from_slice(&x[..n]);
+            tag[n] = 1.0;
+        }
+    }
+}
+
+impl Basis for Tagged<'_> {
+    fn dim(&self) -> usize {
+        self.net.dim()
+    }
+    fn len(&self) -> usize {
+        self.net.len()
+    }
+    fn eval(&self, x: &[Real], phi: &mut [Real]) {
+        self.net.eval(x, phi)
+    }
+    fn jacobian(&self, x: &[Real], jac: &mut [Real]) {
+        self.net.jacobian(x, jac)
+    }
+    fn write_name(&self, i: usize, out: &mut dyn core::fmt::Write) -> core::fmt::Result {
+        self.net.write_name(i, out)
+    }
+    fn scratch_len(&self) -> usize {
+        self.net.scratch_len() + self.net.dim() + 1
+    }
+    fn scratch_keeps_pass(&self) -> bool {
+        self.keeps
+    }
+    fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], scratch: &mut [Real]) {
+        self.note(x, scratch);
+        self.net.jacobian_tr_mul(x, w, out, scratch)
+    }
+    fn jacobian_mul(&self, x: &[Real], v: &[Real], out: &mut [Real], scratch: &mut [Real]) {
+        self.note(x, scratch);
+        self.net.jacobian_mul(x, v, out, scratch)
+    }
+    fn leading_quadratic_form(&self, w: &[Real], p: &mut [Real]) -> bool {
+        self.net.leading_quadratic_form(w, p)
+    }
+}
+
+/// For a basis that keeps its pass in its scratch, the learner keeps one scratch per stack
+/// slot, so a stored point's pass is computed once per stored state, not at every target:
+/// with it the products miss at most a third as often as with one scratch for the whole
+/// stack (the stack holds its points for many of the 60 targets), and the run's critic and
+/// state are the same bits either way.
+#[test]
+fn a_basis_that_keeps_its_pass_finds_it_in_its_slot_at_every_target() {
+    let sys = AsDyn::<Vl2012, 2, 1, 1>(Vl2012);
+    let net =
+        QuadraticNetworkBasis::random(NetworkDims { n: 2, h1: 8, h2: 4 }, &[1.0, 1.0], 5).unwrap();
+    let q = QuadraticState(DMatrix::identity(2, 2));
+    let r = QuadraticInput::scalar(1, 1.0).unwrap();
+    let fly = |keeps: bool| {
+        let basis = Tagged {
+            net: &net,
+            keeps,
+            misses: AtomicUsize::new(0),
+        };
+        let pb = Problem {
+            system: &sys,
+            basis: &basis,
+            state_cost: &q,
+            input_cost: &r,
+            gamma: 8.0,
+            adversary_bound: None,
+        };
+        let cfg = LearnerConfig {
+            critic: CriticLaw::LeastSquares { period: 0.05 },
+            replay: Replay::Reevaluated,
+            actor: ActorKind::Greedy,
+            run: RunConfig {
+                step: 0.01,
+                duration: 3.0,
+            },
+            ..LearnerConfig::default()
+        };
+        let report = OnlineRun::new(pb, cfg, &[0.8, -0.6]).unwrap().run();
+        (
+            report.critic,
+            report.state,
+            basis.misses.load(Ordering::Relaxed),
+        )
+    };
+    let (wk, xk, kept) = fly(true);
+    let (ws, xs, shared) = fly(false);
+    let bits = |v: &[Real]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&wk), bits(&ws), "critic weights differ");
+    assert_eq!(bits(&xk), bits(&xs), "states differ");
+    assert!(wk.iter().all(|w| w.is_finite()), "{wk:?}");
+    assert!(
+        3 * kept <= shared,
+        "misses with a scratch per slot {kept}, with one scratch {shared}"
+    );
 }

@@ -380,6 +380,7 @@ pub fn solve(problem: &Problem, method: Method) -> Result<Estimate, SolveError> 
                 p,
                 l,
                 basis_scratch: basis.scratch_len(),
+                basis_keeps_pass: basis.scratch_keeps_pass(),
                 autonomous: problem.system().autonomous(),
                 quadratic_cost: problem.bounds().is_none(),
                 quadratic_basis: saddle_core::learner::is_quadratic_form(&*basis),
@@ -497,6 +498,7 @@ pub fn flight(s: &Scenario) -> Estimate {
             p: 6,
             l,
             basis_scratch: 0,
+            basis_keeps_pass: false,
             autonomous: true,
             quadratic_cost: false,
             // The hover game's quadratic critic (a critic file's network is not counted).

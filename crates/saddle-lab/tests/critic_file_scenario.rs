@@ -127,8 +127,10 @@ fn the_error_clip_is_a_key() {
 /// on its weights (`CRITIC_FILE_PRIOR_WEIGHT`, the default for a critic file) the shipped
 /// critic completes it within the 40° tilt limit and tracks the last 30 s to the quadratic
 /// critic's RMS or better (both are at the 1e-8 m of the loop's exact model: measured
-/// 9.54e-9 and 9.56e-9 m, so 1 % of slack for rounding); without the prior
-/// (`prior_weight = 0`) the same flight tilts past 80° within a second.
+/// 9.54e-9 and 9.56e-9 m, so 1 % of slack for rounding), and the value-sign guard rejects
+/// none of its targets. Without the prior (`prior_weight = 0`) every target the stack gives
+/// is rejected (measured 601 of 601: their leading quadratic form is indefinite), so the
+/// critic does not learn and flies the file's weights.
 #[test]
 fn with_its_prior_the_shipped_critic_flies_the_mission_without_the_clip() {
     let mission = |controller: &str| {
@@ -151,11 +153,12 @@ fn with_its_prior_the_shipped_critic_flies_the_mission_without_the_clip() {
         deep.metrics.rms_position_error_m,
         quadratic.metrics.rms_position_error_m
     );
+    let rejected = |f: &fly::Flight| f.stack.map(|s| s.rejected_targets);
+    assert_eq!(rejected(&deep), Some(0));
     let without = mission("critic_file = \"shipped\"\n[controller.learner]\nprior_weight = 0.0");
-    assert!(without.metrics.diverged, "{:?}", without.result.status);
+    let st = without.stack.expect("a learned flight's stack diagnostics");
     assert!(
-        without.result.stats.sim_time < 1.0,
-        "{}",
-        without.result.stats.sim_time
+        st.rejected_targets > 0 && st.rejected_targets + st.held_updates == st.target_updates,
+        "{st:?}"
     );
 }

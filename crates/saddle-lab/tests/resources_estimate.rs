@@ -69,6 +69,7 @@ fn the_online_estimate_is_the_core_footprint_and_names_a_capacity_it_comes_from(
             p: 0,
             l,
             basis_scratch: 0,
+            basis_keeps_pass: false,
             autonomous: true,
             quadratic_cost: true,
             quadratic_basis: true,

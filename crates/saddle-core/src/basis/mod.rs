@@ -151,6 +151,16 @@ pub trait Basis {
         self.len() * self.dim()
     }
 
+    /// True when [`jacobian_tr_mul`](Basis::jacobian_tr_mul) and
+    /// [`jacobian_mul`](Basis::jacobian_mul) keep their pass at the last `x` in `scratch` and
+    /// reuse it for a call at the same `x` (every bit), as the network basis does with its
+    /// tanh units. A caller that evaluates the same points again and again (the learner's
+    /// stored points, at every target) then gains by keeping one scratch per point. False
+    /// (the default) for a basis whose products start afresh.
+    fn scratch_keeps_pass(&self) -> bool {
+        false
+    }
+
     /// Writes `out = ∇φ(x)ᵀ w` (length `n`): the critic gradient `∇V` for weights `w` (eq. 27).
     ///
     /// `scratch` must hold at least [`scratch_len`](Basis::scratch_len) entries.
@@ -219,6 +229,9 @@ macro_rules! forward_basis {
             }
             fn scratch_len(&self) -> usize {
                 (**self).scratch_len()
+            }
+            fn scratch_keeps_pass(&self) -> bool {
+                (**self).scratch_keeps_pass()
             }
             fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], scratch: &mut [Real]) {
                 (**self).jacobian_tr_mul(x, w, out, scratch)

@@ -590,6 +590,11 @@ impl Basis for QuadraticNetworkBasis {
         self.dims.h1 + self.dims.h2 + self.cache_len()
     }
 
+    /// The forward pass at the last `x` stays at the end of the scratch (`forward`).
+    fn scratch_keeps_pass(&self) -> bool {
+        true
+    }
+
     /// True only when every feature weight is exactly zero (see the type's docs); then `P`
     /// is the quadratic part's.
     fn quadratic_form(&self, w: &[Real], p: &mut [Real]) -> bool {

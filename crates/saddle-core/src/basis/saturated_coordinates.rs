@@ -142,6 +142,11 @@ impl<B: Basis> Basis for SaturatedCoordinates<B> {
         self.inner.scratch_len()
     }
 
+    /// The inner basis's, which sees `σ(x)`, the same bits at the same `x`.
+    fn scratch_keeps_pass(&self) -> bool {
+        self.inner.scratch_keeps_pass()
+    }
+
     /// `diag(σ'(x)) ∇φ(σ(x))ᵀ w`, through the inner basis's own product.
     fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], scratch: &mut [Real]) {
         let n = self.dim();

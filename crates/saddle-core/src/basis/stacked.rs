@@ -53,6 +53,12 @@ impl Basis for Stacked<'_> {
         self.first.scratch_len().max(self.second.scratch_len()) + self.dim()
     }
 
+    /// Either's: both work in the same scratch, so two bases that keep passes evict each
+    /// other's, which costs a recomputation and changes no value.
+    fn scratch_keeps_pass(&self) -> bool {
+        self.first.scratch_keeps_pass() || self.second.scratch_keeps_pass()
+    }
+
     /// Only when the second basis's weights are all zero: then `P` is the first's.
     fn quadratic_form(&self, w: &[Real], p: &mut [Real]) -> bool {
         let l1 = self.first.len();

@@ -13,6 +13,14 @@
 //! are kept per slot as well ([`PointCache::phi`]), which for the network basis spares a
 //! forward pass through its tanh units per point and target.
 //!
+//! A basis may keep its last forward pass in the caller's scratch (the network basis keeps
+//! its tanh units' activations there, tagged with the state), so that the regressor at a
+//! point reuses what its greedy pair just computed. With one scratch for the whole stack that
+//! reuse lasts one point; the cache can instead keep one basis scratch per slot
+//! ([`PointCache::swap_scratch`]), so a stored point's activations are computed once per
+//! stored state rather than once per target. The values are the ones the pass would
+//! compute, so results do not depend on it.
+//!
 //! The maps `f, g, k` are cached only for systems that declare themselves
 //! [`autonomous`](crate::system::DynSystem::autonomous), whose `eval` is a function of `x`
 //! alone; the quadrotor's tracking error moves with its reference, so its maps are evaluated
@@ -50,23 +58,36 @@ pub(crate) struct PointCache {
     phi_len: usize,
     phi_data: Vec<Real>,
     phi_valid: Vec<bool>,
+    /// The basis's scratch per slot (empty: not kept), swapped in around a slot's
+    /// re-evaluation.
+    scratch: Vec<Vec<Real>>,
 }
 
 impl PointCache {
     /// A cache for `slots` points of the `n`-state system with `m` operator and `p`
-    /// adversary inputs, keeping `f, g, k` if `maps` (else `Q` alone), and `phi_len`
-    /// features per point (0: none); empty (always recomputing) if that exceeds
-    /// [`MAX_CACHE_REALS`].
-    pub fn new(slots: usize, n: usize, m: usize, p: usize, maps: bool, phi_len: usize) -> Self {
+    /// adversary inputs, keeping `f, g, k` if `maps` (else `Q` alone), `phi_len` features
+    /// per point (0: none) and a basis scratch of `scratch_len` reals per point (0: none);
+    /// empty (always recomputing) if that exceeds [`MAX_CACHE_REALS`].
+    pub fn new(
+        slots: usize,
+        n: usize,
+        m: usize,
+        p: usize,
+        maps: bool,
+        phi_len: usize,
+        scratch_len: usize,
+    ) -> Self {
         let fgk = if maps { n * (1 + m + p) } else { 0 };
         let stride = n + fgk + 1;
         let phi_stride = if phi_len > 0 { n + phi_len } else { 0 };
-        let slots = if slots.saturating_mul(stride + phi_stride) <= MAX_CACHE_REALS {
+        let per_slot = stride + phi_stride + scratch_len;
+        let slots = if slots.saturating_mul(per_slot) <= MAX_CACHE_REALS {
             slots
         } else {
             0
         };
         let phi_slots = if phi_len > 0 { slots } else { 0 };
+        let scratch_slots = if scratch_len > 0 { slots } else { 0 };
         Self {
             n,
             m,
@@ -79,6 +100,19 @@ impl PointCache {
             phi_len,
             phi_data: vec![0.0; phi_slots * phi_stride],
             phi_valid: vec![false; phi_slots],
+            scratch: vec![vec![0.0; scratch_len]; scratch_slots],
+        }
+    }
+
+    /// Swaps `scratch` with the basis scratch kept for slot `slot` (of the same length), or
+    /// does nothing when none is kept for it; a second call with the same arguments swaps
+    /// back. Around a stored point's re-evaluation, it gives the basis that slot's own
+    /// scratch, where its last pass at the slot's state may still be. Moves two pointers;
+    /// allocates nothing.
+    pub fn swap_scratch(&mut self, slot: usize, scratch: &mut Vec<Real>) {
+        if let Some(kept) = self.scratch.get_mut(slot) {
+            debug_assert_eq!(kept.len(), scratch.len());
+            core::mem::swap(kept, scratch);
         }
     }
 
@@ -194,7 +228,7 @@ mod tests {
         let net = QuadraticNetworkBasis::random(dims, &[1.0, 2.0, 0.5], 3).unwrap();
         let b = Counting(&net, Cell::new(0));
         let l = b.len();
-        let mut cache = PointCache::new(2, 3, 1, 1, false, l);
+        let mut cache = PointCache::new(2, 3, 1, 1, false, l, 0);
         let (x1, mut x2): ([Real; 3], [Real; 3]) = ([0.3, -0.2, 0.7], [0.3, -0.2, 0.7]);
         x2[2] = f64::from_bits(x2[2].to_bits() + 1);
         let mut want = vec![0.0; l];
@@ -212,7 +246,7 @@ mod tests {
         cache.phi(&b, 5, &x2, &mut got);
         cache.phi(&b, 5, &x2, &mut got);
         assert_eq!(b.1.get(), 5, "beyond the slots");
-        let mut none = PointCache::new(2, 3, 1, 1, false, 0);
+        let mut none = PointCache::new(2, 3, 1, 1, false, 0, 0);
         none.phi(&b, 0, &x1, &mut got);
         none.phi(&b, 0, &x1, &mut got);
         assert_eq!(b.1.get(), 7, "no kept features");

@@ -584,6 +584,9 @@ impl Basis for GameBasis {
     fn scratch_len(&self) -> usize {
         self.get().scratch_len()
     }
+    fn scratch_keeps_pass(&self) -> bool {
+        self.get().scratch_keeps_pass()
+    }
     fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], scratch: &mut [Real]) {
         self.get().jacobian_tr_mul(x, w, out, scratch)
     }

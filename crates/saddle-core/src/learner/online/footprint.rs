@@ -71,6 +71,10 @@ pub struct Sizes {
     pub l: usize,
     /// The basis's Jacobian scratch ([`Basis::scratch_len`](crate::basis::Basis::scratch_len)).
     pub basis_scratch: usize,
+    /// The basis keeps its pass in that scratch
+    /// ([`Basis::scratch_keeps_pass`](crate::basis::Basis::scratch_keeps_pass)): the point
+    /// cache keeps one scratch per slot.
+    pub basis_keeps_pass: bool,
     /// The system is autonomous (the point cache keeps its maps, the stack model applies).
     pub autonomous: bool,
     /// The input cost is quadratic (the stack model's closed-form sums apply).
@@ -97,6 +101,17 @@ pub(crate) fn caches_features(cfg: &LearnerConfig, quadratic_basis: bool) -> boo
         && !quadratic_basis
 }
 
+/// Reals of basis scratch the point cache keeps per stack slot: the basis's whole scratch
+/// when it keeps its pass there ([`Basis::scratch_keeps_pass`](crate::basis::Basis::scratch_keeps_pass)),
+/// none otherwise ([`crate::learner::point_cache`]).
+pub(crate) fn kept_basis_scratch(keeps_pass: bool, scratch_len: usize) -> usize {
+    if keeps_pass {
+        scratch_len
+    } else {
+        0
+    }
+}
+
 impl Sizes {
     /// The sizes of `pb`.
     pub fn of(pb: &Problem<'_>) -> Self {
@@ -106,6 +121,7 @@ impl Sizes {
             p: pb.system.p(),
             l: pb.basis.len(),
             basis_scratch: pb.basis.scratch_len(),
+            basis_keeps_pass: pb.basis.scratch_keeps_pass(),
             autonomous: pb.system.autonomous(),
             quadratic_cost: pb.input_cost.quadratic_inverse().is_some(),
             quadratic_basis: is_quadratic_form(pb.basis),
@@ -123,6 +139,7 @@ pub fn footprint(sizes: Sizes, cfg: &LearnerConfig) -> Footprint {
         p,
         l,
         basis_scratch,
+        basis_keeps_pass,
         autonomous,
         quadratic_cost,
         quadratic_basis,
@@ -166,17 +183,20 @@ pub fn footprint(sizes: Sizes, cfg: &LearnerConfig) -> Footprint {
     }
     let cache = if cfg.replay == Replay::Reevaluated {
         // `x, f, g, k, Q` per slot for an autonomous system, `x, Q` otherwise; `x, φ` more
-        // when the features are kept.
+        // when the features are kept, and the basis's scratch when it keeps its pass there.
         let maps = if autonomous { n * (1 + m + p) } else { 0 };
         let features = if caches_features(cfg, quadratic_basis) {
             n + l
         } else {
             0
         };
+        let kept = kept_basis_scratch(basis_keeps_pass, basis_scratch);
         let stride = n + maps + 1;
-        if cap.saturating_mul(stride + features) <= MAX_CACHE_REALS {
-            // A validity flag per slot and table, counted as a real each.
-            reals(cap, stride + 1 + features + 1)
+        if cap.saturating_mul(stride + features + kept) <= MAX_CACHE_REALS {
+            // A validity flag per slot and table, counted as a real each, and each kept
+            // scratch's vector header as three.
+            let headers = if kept > 0 { 3 } else { 0 };
+            reals(cap, stride + 1 + features + 1 + kept + headers)
         } else {
             0
         }

@@ -137,6 +137,7 @@ impl Context<'_> {
     fn reevaluate_stored(&mut self, ws: &mut Workspace, y: AugmentedState<'_>, i: usize) -> Real {
         let x = self.stack.x(i);
         let q = self.cache.eval(&self.pb, i, x, &mut ws.sp);
+        self.cache.swap_scratch(i, &mut ws.sp.jac);
         policy(
             self.cfg.actor,
             &self.pb,
@@ -147,7 +148,9 @@ impl Context<'_> {
             &mut ws.ui,
             &mut ws.di,
         );
-        bellman_point_with_q(&self.pb, &self.lay, x, &ws.ui, &ws.di, q, &mut ws.sp)
+        let r = bellman_point_with_q(&self.pb, &self.lay, x, &ws.ui, &ws.di, q, &mut ws.sp);
+        self.cache.swap_scratch(i, &mut ws.sp.jac);
+        r
     }
 
     /// Persistence of excitation as Theorem 1 / Algorithm 2 lines 8-11 need it: the stack's
@@ -219,6 +222,10 @@ impl<'a> OnlineLearner<'a> {
                 } else {
                     0
                 },
+                footprint::kept_basis_scratch(
+                    pb.basis.scratch_keeps_pass(),
+                    pb.basis.scratch_len(),
+                ),
             ),
             probe,
             pb,
@@ -656,10 +663,12 @@ impl<'a> OnlineLearner<'a> {
         for i in 0..k {
             let x = cx.stack.x(i);
             let q = cx.cache.eval(&cx.pb, i, x, &mut ws.sp);
+            cx.cache.swap_scratch(i, &mut ws.sp.jac);
             greedy(
                 &cx.pb, &cx.lay, x, &mut ws.sp, wc, wc, &mut ws.ui, &mut ws.di,
             );
             let r = bellman_point_with_q(&cx.pb, &cx.lay, x, &ws.ui, &ws.di, q, &mut ws.sp);
+            cx.cache.swap_scratch(i, &mut ws.sp.jac);
             let e = dot(&ws.sp.rho, wc) + r;
             let nr = 1.0 + dot(&ws.sp.rho, &ws.sp.rho);
             s += (e / nr) * (e / nr);
