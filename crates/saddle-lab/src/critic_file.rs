@@ -62,7 +62,7 @@ pub const SHIPPED: &str = include_str!("../data/critic_default.json");
 /// quadratic forms and so only weakly excited; without a prior, policy iteration on that
 /// stack moves their weights freely, and with them the value far out (DESIGN.md §13).
 /// Measured on the shipped file: every value from 1e-5 to 1 flies all 20 envelope starts
-/// of `scenarios/paper/global_starts.toml` with the error clip, 0 leaves 2 of them diverging;
+/// of `scenarios/paper/global_starts.toml` with the error clip, 0 leaves 15 of them diverging;
 /// 1e-3 is the middle of that range, and it flies the main mission without the clip. A scenario sets another with
 /// `[controller.learner] prior_weight`.
 pub const CRITIC_FILE_PRIOR_WEIGHT: f64 = 1e-3;

@@ -234,6 +234,14 @@ pub struct LearnerConfig {
     /// nonnegative for `Q, R >= 0`, so such a fit is no value function (DESIGN.md §4).
     /// Default `true`; other critic laws ignore it.
     pub reject_negative_targets: bool,
+    /// Whether the value-sign guard also tests the value far out, where the basis knows
+    /// the quadratic form that dominates there
+    /// ([`Basis::leading_quadratic_form`](crate::basis::Basis::leading_quadratic_form)): that
+    /// form must be positive semi-definite. Default `true`. A caller whose policy only ever
+    /// evaluates the critic inside a bounded region of the state (the quadrotor's learned
+    /// controller with its error clip) sets it false: a target that is negative only beyond
+    /// that region is never acted on, and the stack points' test covers the region.
+    pub value_sign_far_field: bool,
     /// Tikhonov weight `λ >= 0` of the least-squares critic towards the warm start's
     /// weights `w0` (a prior): each target minimises `Σ w (ρᵀW + r)² + λ |W − w0|²`, so the
     /// directions the stack excites weakly (Gram eigenvalues well below `λ`) stay at `w0`
@@ -328,6 +336,7 @@ impl Default for LearnerConfig {
             run: RunConfig::default(),
             seed: 0,
             reject_negative_targets: true,
+            value_sign_far_field: true,
             prior_weight: 0.0,
         }
     }

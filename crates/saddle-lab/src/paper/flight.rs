@@ -3,7 +3,7 @@
 //! `saddle run scenarios/paper/<run>.toml` give the same log bytes.
 
 use super::{Backend, Flown, RunSpec, ValueCheck};
-use crate::pretrain::measure::{check_file, FileCheck, RolloutSettings};
+use crate::pretrain::measure::{check_file, check_file_saturated, FileCheck, RolloutSettings};
 use crate::report::{Settings, Study, Trace, ValueCheckRow, ValueFigure};
 use crate::scenario::fly::{self, FlyError};
 use crate::scenario::learner::preset_settings;
@@ -129,27 +129,41 @@ impl Backend for ScenarioBackend {
     }
 
     /// The pre-trained critic of the first global-study run that flies one, checked at
-    /// [`VALUE_CHECK_POINTS`] held-out points of each of [`VALUE_CHECK_FRACTIONS`] (the two
-    /// fractions in parallel), and its value and the hover GARE quadratic's over the
-    /// `(e_x, e_z)` slice of the figure.
+    /// [`VALUE_CHECK_POINTS`] held-out points of each of [`VALUE_CHECK_FRACTIONS`], and over
+    /// the whole envelope in the saturated coordinates of the first global-study run that
+    /// flies the file in them (the checks in parallel); and its value and the hover GARE
+    /// quadratic's over the `(e_x, e_z)` slice of the figure.
     fn value_check(&self, specs: &[RunSpec]) -> Option<ValueCheck> {
-        let file = specs
-            .iter()
-            .filter(|r| r.study == Study::Global)
-            .find_map(|r| r.scenario.critic.as_ref())?;
+        let global = || specs.iter().filter(|r| r.study == Study::Global);
+        let file = global().find_map(|r| r.scenario.critic.as_ref())?;
+        let widths = global()
+            .filter(|r| r.scenario.critic.is_some())
+            .find_map(|r| r.scenario.controller.critic_saturation);
         let settings = RolloutSettings {
             tail_tolerance: VALUE_CHECK_TAIL,
             ..RolloutSettings::default()
         };
-        let checks: Vec<FileCheck> = VALUE_CHECK_FRACTIONS
+        let cases: Vec<(f64, Option<[f64; 12]>)> = VALUE_CHECK_FRACTIONS
+            .iter()
+            .map(|&f| (f, None))
+            .chain(widths.map(|w| (1.0, Some(w))))
+            .collect();
+        let checks: Vec<(FileCheck, bool)> = cases
             .par_iter()
-            .map(|&f| check_file(file, f, VALUE_CHECK_POINTS, &settings))
+            .map(|(f, w)| {
+                let c = match w {
+                    Some(w) => check_file_saturated(file, *f, VALUE_CHECK_POINTS, &settings, w),
+                    None => check_file(file, *f, VALUE_CHECK_POINTS, &settings),
+                };
+                c.map(|c| (c, w.is_some()))
+            })
             .collect::<Result<_, _>>()
             .ok()?;
-        let row = |c: &FileCheck| {
+        let row = |(c, saturated): &(FileCheck, bool)| {
             let finite = |v: f64| v.is_finite().then_some(v);
             ValueCheckRow {
                 fraction: c.fraction,
+                saturated: *saturated,
                 points: c.points.len(),
                 critic_median: finite(c.critic.median),
                 critic_worst: finite(c.critic.worst),
@@ -159,7 +173,7 @@ impl Backend for ScenarioBackend {
                 gare_diverged: c.gare.diverged,
             }
         };
-        let first = checks.first()?;
+        let first = &checks.first()?.0;
         let returned = |v: &crate::pretrain::measure::ValueErrors| {
             v.rollouts
                 .iter()

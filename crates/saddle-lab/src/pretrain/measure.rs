@@ -323,7 +323,32 @@ pub fn check_file(
     count: usize,
     settings: &RolloutSettings,
 ) -> Result<FileCheck, super::PretrainError> {
+    check(file, fraction, count, settings, None)
+}
+
+/// [`check_file`] with both critics in saturated coordinates of widths `widths`
+/// ([`saddle_core::basis::SaturatedCoordinates`]: `V̂(σ(e))`, the critic a scenario flies with
+/// `controller.critic_saturation`), each rolled out with its own greedy pair there. Rejects
+/// widths that coordinates refuse.
+pub fn check_file_saturated(
+    file: &crate::critic_file::CriticFile,
+    fraction: f64,
+    count: usize,
+    settings: &RolloutSettings,
+    widths: &[f64; 12],
+) -> Result<FileCheck, super::PretrainError> {
+    check(file, fraction, count, settings, Some(widths))
+}
+
+fn check(
+    file: &crate::critic_file::CriticFile,
+    fraction: f64,
+    count: usize,
+    settings: &RolloutSettings,
+    widths: Option<&[f64; 12]>,
+) -> Result<FileCheck, super::PretrainError> {
     use rayon::prelude::*;
+    use saddle_core::basis::SaturatedCoordinates;
     let plant = saddle_quad::dynamics::Plant::bebop2();
     let g = file.pretrain_game();
     let hover = g.hover_game(&plant)?;
@@ -338,7 +363,18 @@ pub fn check_file(
     let (q, cost) = (g.state_cost()?, g.input_cost()?);
     let points = held_out_points(&file.training.envelope, fraction, count, file.training.seed);
     let w_gare = crate::quad_game::weights(hover.p());
-    let quad = saddle_core::basis::QuadraticBasis::new(12);
+    let plain_quad = saddle_core::basis::QuadraticBasis::new(12);
+    let saturated = match widths {
+        Some(c) => Some((
+            SaturatedCoordinates::new(critic, c)?,
+            SaturatedCoordinates::new(&plain_quad, c)?,
+        )),
+        None => None,
+    };
+    let (critic, quad): (&(dyn Basis + Sync), &(dyn Basis + Sync)) = match &saturated {
+        Some((c, q)) => (c, q),
+        None => (critic, &plain_quad),
+    };
     // One task per (critic, point), each on its own copy of the error system.
     let roll = |deep: bool, e0: &[f64; 12]| -> Rollout {
         let sys = g.system(&plant);
@@ -353,7 +389,7 @@ pub fn check_file(
         if deep {
             rollout(&game, critic, file.weights(), e0, settings)
         } else {
-            rollout(&game, &quad, w_gare.as_slice(), e0, settings)
+            rollout(&game, quad, w_gare.as_slice(), e0, settings)
         }
     };
     let of = |deep: bool| ValueErrors::of(points.par_iter().map(|e0| roll(deep, e0)).collect());

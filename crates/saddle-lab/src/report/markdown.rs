@@ -421,12 +421,21 @@ fn global_checks(s: &Summary) -> Vec<Check> {
     }
     if let Some(rows) = &s.value_check {
         let pct = |v: Option<f64>| v.map_or("∞".to_string(), |v| format!("{:.2} %", 100.0 * v));
-        let whole = rows.iter().find(|r| r.fraction == 1.0);
+        // The critic the other checks are of: in saturated coordinates when checked so.
+        let whole = rows
+            .iter()
+            .filter(|r| r.fraction == 1.0)
+            .max_by_key(|r| r.saturated);
+        let coordinates = if whole.is_some_and(|r| r.saturated) {
+            " in saturated coordinates"
+        } else {
+            ""
+        };
         out.push(Check {
             what: format!(
                 "global study: the value is the value, median |V̂(e₀) − J|/J ≤ {} % at the \
                  held-out points of the whole envelope (J the return of the pre-trained \
-                 critic's own greedy pair against its own worst case)",
+                 critic's own greedy pair against its own worst case{coordinates})",
                 100.0 * GLOBAL_VALUE_TOLERANCE
             ),
             pass: whole.map(|r| r.critic_median.is_some_and(|m| m <= GLOBAL_VALUE_TOLERANCE)),
@@ -434,9 +443,14 @@ fn global_checks(s: &Summary) -> Vec<Check> {
                 .iter()
                 .map(|r| {
                     format!(
-                        "{} % of the envelope, {} points: median {}, worst {}, {} diverged \
+                        "{} % of the envelope{}, {} points: median {}, worst {}, {} diverged \
                          (GARE quadratic: {}, {}, {})",
                         100.0 * r.fraction,
+                        if r.saturated {
+                            " in saturated coordinates"
+                        } else {
+                            ""
+                        },
                         r.points,
                         pct(r.critic_median),
                         pct(r.critic_worst),

@@ -283,6 +283,10 @@ pub struct Summary {
 pub struct ValueCheckRow {
     /// Envelope fraction the held-out points are drawn from.
     pub fraction: f64,
+    /// Both critics in the saturated coordinates the global study flies the file in
+    /// (`controller.critic_saturation`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub saturated: bool,
     /// Held-out points.
     pub points: usize,
     /// Median `|V̂(e₀) − J| / J` of the pre-trained critic (`None`: infinite, more than

@@ -390,9 +390,18 @@ impl LearnedSettings {
     /// The learner configuration actually used: [`Self::learner`], with a 12-entry
     /// off-trajectory half-width extended by the integral's [`IntegralAction::sample_box`]
     /// when integral action is on (any other length is passed through, and the learner
-    /// checks it against the state dimension).
+    /// checks it against the state dimension), and the value-sign guard's far-field test
+    /// ([`LearnerConfig::value_sign_far_field`]) off while the error clip is on (any
+    /// component finite).
     pub fn learner_config(&self) -> LearnerConfig {
         let mut cfg = self.learner.clone();
+        // With the error clip on, the policy evaluates the critic only at clipped errors,
+        // where the position and velocity errors, whose quadratic terms dominate far out,
+        // are bounded: the value-sign guard's far-field test would reject targets for
+        // errors the policy never acts on.
+        if self.error_clip.iter().any(|c| c.is_finite()) {
+            cfg.value_sign_far_field = false;
+        }
         if let (Some(ia), Some(o)) = (self.integral, cfg.stack.off_trajectory.as_mut()) {
             if o.half_width.len() == 12 {
                 o.half_width

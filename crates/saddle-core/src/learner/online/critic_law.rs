@@ -182,6 +182,7 @@ pub(crate) fn build(cx: &Context<'_>, cap: usize) -> Box<dyn CriticTuning> {
             replay: cfg.replay,
             period,
             reject_negative: cfg.reject_negative_targets,
+            far_field: cfg.value_sign_far_field,
             ls: SequentialLeastSquares::new(l, cap + 1, RIDGE_REL).with_tikhonov(cfg.prior_weight),
             prior: match &cfg.init {
                 InitialWeights::WarmStart { w0, .. } if cfg.prior_weight > 0.0 => w0.clone(),
@@ -287,6 +288,8 @@ struct LeastSquaresLaw {
     replay: Replay,
     period: Real,
     reject_negative: bool,
+    /// [`LearnerConfig::value_sign_far_field`].
+    far_field: bool,
     /// The target's solver (lagged-preconditioned conjugate gradients).
     ls: SequentialLeastSquares,
     /// The target `W_ls` in force.
@@ -424,7 +427,7 @@ impl LeastSquaresLaw {
             *w += p;
         }
         self.status.target_rejected =
-            self.reject_negative && !value_is_nonnegative(cx, ws, &self.w_ls, y.x);
+            self.reject_negative && !value_is_nonnegative(cx, ws, &self.w_ls, y.x, self.far_field);
         if self.status.target_rejected {
             self.w_ls.copy_from_slice(y.wc);
             self.status.rejected_targets += 1;
@@ -437,9 +440,9 @@ impl LeastSquaresLaw {
 /// positive definite (Cholesky) with `δ` = [`VALUE_SIGN_TOL`] times the largest `|P_ij|`
 /// (`P = 0` passes); for other bases at every stack point and the current state `x`, as
 /// `φ(x)ᵀw >= -`[`VALUE_SIGN_TOL`]` Σ |φ_j w_j|`, and, when the basis knows the quadratic
-/// form that dominates far out ([`Basis::leading_quadratic_form`](crate::basis::Basis::leading_quadratic_form)), with that form
-/// semidefinite by the same Cholesky test (a necessary condition: `V̂ → -∞` along a
-/// direction where it is negative).
+/// form that dominates far out ([`Basis::leading_quadratic_form`](crate::basis::Basis::leading_quadratic_form)) and `far_field`
+/// ([`LearnerConfig::value_sign_far_field`]), with that form semidefinite by the same
+/// Cholesky test (a necessary condition: `V̂ → -∞` along a direction where it is negative).
 ///
 /// With `Q, R >= 0` the game's value is nonnegative wherever it exists (the operator's
 /// best reply to `d = 0` already costs `>= 0`, and the adversary can only raise it), so a
@@ -449,7 +452,13 @@ impl LeastSquaresLaw {
 /// rejected, the critic keeps its weights. Sampled points alone are too weak for
 /// quadratics: the 78-point stack's first fit is positive at all 78 points and the current
 /// state, with `P` eigenvalues down to -12.
-fn value_is_nonnegative(cx: &mut Context<'_>, ws: &mut Workspace, w: &[Real], x: &[Real]) -> bool {
+fn value_is_nonnegative(
+    cx: &mut Context<'_>,
+    ws: &mut Workspace,
+    w: &[Real],
+    x: &[Real],
+    far_field: bool,
+) -> bool {
     let n = cx.lay.n;
     let semidefinite = |p: &mut [Real]| {
         let scale = p.iter().fold(0.0, |m: Real, v| m.max(v.abs()));
@@ -464,7 +473,10 @@ fn value_is_nonnegative(cx: &mut Context<'_>, ws: &mut Workspace, w: &[Real], x:
     if cx.pb.basis.quadratic_form(w, &mut ws.pform) {
         return semidefinite(&mut ws.pform);
     }
-    if cx.pb.basis.leading_quadratic_form(w, &mut ws.pform) && !semidefinite(&mut ws.pform) {
+    if far_field
+        && cx.pb.basis.leading_quadratic_form(w, &mut ws.pform)
+        && !semidefinite(&mut ws.pform)
+    {
         return false;
     }
     let nonneg = |phi: &[Real]| {

@@ -4,7 +4,7 @@
 use super::run::relative_change;
 use super::stack_model::StackModel;
 use super::*;
-use crate::basis::QuadraticBasis;
+use crate::basis::{Basis, QuadraticBasis};
 use crate::integrate::Dopri5Settings;
 use crate::learner::config::{OffTrajectory, RunConfig};
 use crate::learner::problem::{QuadraticInput, QuadraticState};
@@ -387,6 +387,78 @@ fn matched_adversary_shortcut_is_exact_with(bound: Option<&[Real]>) {
         out
     };
     assert_eq!(run(true), run(false));
+}
+
+/// The scalar plant's `x²` basis, but claiming a value that is negative far out (leading
+/// form `-1`) and knowing no exact form, so that only the far-field test can reject.
+struct NegativeFarOut(QuadraticBasis);
+
+impl Basis for NegativeFarOut {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn len(&self) -> usize {
+        1
+    }
+    fn eval(&self, x: &[Real], phi: &mut [Real]) {
+        self.0.eval(x, phi)
+    }
+    fn jacobian(&self, x: &[Real], jac: &mut [Real]) {
+        self.0.jacobian(x, jac)
+    }
+    fn write_name(&self, i: usize, out: &mut dyn core::fmt::Write) -> core::fmt::Result {
+        self.0.write_name(i, out)
+    }
+    fn leading_quadratic_form(&self, _w: &[Real], p: &mut [Real]) -> bool {
+        p[0] = -1.0;
+        true
+    }
+}
+
+/// The far-field test rejects every target whose leading form is indefinite, however
+/// positive the value is at the stack points; without it (`value_sign_far_field = false`)
+/// the same stabilising start reaches the Riccati root `1 + √2` with nothing rejected.
+#[test]
+fn the_far_field_test_is_the_one_the_config_turns_off() {
+    let sys = LinearSystem {
+        a: DMatrix::from_row_slice(1, 1, &[1.0]),
+        b: DMatrix::from_row_slice(1, 1, &[1.0]),
+        d: DMatrix::zeros(1, 0),
+    };
+    let basis = NegativeFarOut(QuadraticBasis::new(1));
+    let q = QuadraticState(DMatrix::from_row_slice(1, 1, &[1.0]));
+    let r = QuadraticInput::scalar(1, 1.0).unwrap();
+    let run = |far_field: bool| {
+        let pb = Problem {
+            system: &sys,
+            basis: &basis,
+            state_cost: &q,
+            input_cost: &r,
+            gamma: 5.0,
+            adversary_bound: None,
+        };
+        let cfg = LearnerConfig {
+            critic: CriticLaw::LeastSquares { period: 0.1 },
+            init: InitialWeights::WarmStart {
+                w0: vec![3.0],
+                perturbation: 0.0,
+            },
+            run: RunConfig {
+                step: 0.01,
+                duration: 4.0,
+            },
+            value_sign_far_field: far_field,
+            ..LearnerConfig::default()
+        };
+        let rep = OnlineRun::new(pb, cfg, &[0.1]).unwrap().run();
+        (rep.critic[0], rep.diagnostics.rejected_targets)
+    };
+    let (w, rejected) = run(true);
+    assert!(rejected > 30, "{rejected}");
+    assert_eq!(w, 3.0);
+    let (w, rejected) = run(false);
+    assert_eq!(rejected, 0);
+    assert!((w - (1.0 + libm::sqrt(2.0))).abs() < 1e-3, "{w}");
 }
 
 /// A zero value is nonnegative: with no state cost and `u = 0` on a stable plant every
