@@ -55,6 +55,15 @@ impl DynSystem for Fresh<'_> {
 }
 
 fn run(system: &(dyn DynSystem + Sync), critic: &CriticLaw) -> (Vec<Real>, Vec<Real>) {
+    run_on(system, &QuadraticBasis::new(2), critic)
+}
+
+/// [`run`] with the critic basis `basis` (of the two states).
+fn run_on(
+    system: &(dyn DynSystem + Sync),
+    basis: &(dyn Basis + Sync),
+    critic: &CriticLaw,
+) -> (Vec<Real>, Vec<Real>) {
     // Value iteration with greedy actors on an autonomous system takes the stack model
     // instead (`f, g, k` folded into its sums); gradient-structured actors keep both runs on
     // the per-point re-evaluation that the cache serves.
@@ -63,12 +72,11 @@ fn run(system: &(dyn DynSystem + Sync), critic: &CriticLaw) -> (Vec<Real>, Vec<R
     } else {
         ActorKind::Greedy
     };
-    let basis = QuadraticBasis::new(2);
     let q = QuadraticState(DMatrix::identity(2, 2));
     let r = QuadraticInput::scalar(1, 1.0).unwrap();
     let pb = Problem {
         system,
-        basis: &basis,
+        basis,
         state_cost: &q,
         input_cost: &r,
         gamma: 8.0,
@@ -180,38 +188,14 @@ fn a_basis_that_keeps_its_pass_finds_it_in_its_slot_at_every_target() {
     let sys = AsDyn::<Vl2012, 2, 1, 1>(Vl2012);
     let net =
         QuadraticNetworkBasis::random(NetworkDims { n: 2, h1: 8, h2: 4 }, &[1.0, 1.0], 5).unwrap();
-    let q = QuadraticState(DMatrix::identity(2, 2));
-    let r = QuadraticInput::scalar(1, 1.0).unwrap();
     let fly = |keeps: bool| {
         let basis = Tagged {
             net: &net,
             keeps,
             misses: AtomicUsize::new(0),
         };
-        let pb = Problem {
-            system: &sys,
-            basis: &basis,
-            state_cost: &q,
-            input_cost: &r,
-            gamma: 8.0,
-            adversary_bound: None,
-        };
-        let cfg = LearnerConfig {
-            critic: CriticLaw::LeastSquares { period: 0.05 },
-            replay: Replay::Reevaluated,
-            actor: ActorKind::Greedy,
-            run: RunConfig {
-                step: 0.01,
-                duration: 3.0,
-            },
-            ..LearnerConfig::default()
-        };
-        let report = OnlineRun::new(pb, cfg, &[0.8, -0.6]).unwrap().run();
-        (
-            report.critic,
-            report.state,
-            basis.misses.load(Ordering::Relaxed),
-        )
+        let (w, x) = run_on(&sys, &basis, &CriticLaw::LeastSquares { period: 0.05 });
+        (w, x, basis.misses.load(Ordering::Relaxed))
     };
     let (wk, xk, kept) = fly(true);
     let (ws, xs, shared) = fly(false);

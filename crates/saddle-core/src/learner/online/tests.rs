@@ -98,17 +98,29 @@ fn scalar_pi(w0: Real, guard: bool) -> (Real, usize) {
 
 /// [`scalar_pi`] for `ẋ = a x + u` with state cost `q x²`.
 fn scalar_pi_with(a: Real, q: Real, w0: Real, guard: bool) -> (Real, usize) {
+    scalar_pi_on(&QuadraticBasis::new(1), a, q, w0, guard, true)
+}
+
+/// [`scalar_pi_with`] on `basis` (of the one state), with the far-field test of the guard
+/// on or off ([`LearnerConfig::value_sign_far_field`]).
+fn scalar_pi_on(
+    basis: &(dyn Basis + Sync),
+    a: Real,
+    q: Real,
+    w0: Real,
+    guard: bool,
+    far_field: bool,
+) -> (Real, usize) {
     let sys = LinearSystem {
         a: DMatrix::from_row_slice(1, 1, &[a]),
         b: DMatrix::from_row_slice(1, 1, &[1.0]),
         d: DMatrix::zeros(1, 0),
     };
-    let basis = QuadraticBasis::new(1);
     let q = QuadraticState(DMatrix::from_row_slice(1, 1, &[q]));
     let r = QuadraticInput::scalar(1, 1.0).unwrap();
     let pb = Problem {
         system: &sys,
-        basis: &basis,
+        basis,
         state_cost: &q,
         input_cost: &r,
         gamma: 5.0,
@@ -125,6 +137,7 @@ fn scalar_pi_with(a: Real, q: Real, w0: Real, guard: bool) -> (Real, usize) {
             duration: 4.0,
         },
         reject_negative_targets: guard,
+        value_sign_far_field: far_field,
         ..LearnerConfig::default()
     };
     let rep = OnlineRun::new(pb, cfg, &[0.1]).unwrap().run();
@@ -420,43 +433,11 @@ impl Basis for NegativeFarOut {
 /// the same stabilising start reaches the Riccati root `1 + √2` with nothing rejected.
 #[test]
 fn the_far_field_test_is_the_one_the_config_turns_off() {
-    let sys = LinearSystem {
-        a: DMatrix::from_row_slice(1, 1, &[1.0]),
-        b: DMatrix::from_row_slice(1, 1, &[1.0]),
-        d: DMatrix::zeros(1, 0),
-    };
     let basis = NegativeFarOut(QuadraticBasis::new(1));
-    let q = QuadraticState(DMatrix::from_row_slice(1, 1, &[1.0]));
-    let r = QuadraticInput::scalar(1, 1.0).unwrap();
-    let run = |far_field: bool| {
-        let pb = Problem {
-            system: &sys,
-            basis: &basis,
-            state_cost: &q,
-            input_cost: &r,
-            gamma: 5.0,
-            adversary_bound: None,
-        };
-        let cfg = LearnerConfig {
-            critic: CriticLaw::LeastSquares { period: 0.1 },
-            init: InitialWeights::WarmStart {
-                w0: vec![3.0],
-                perturbation: 0.0,
-            },
-            run: RunConfig {
-                step: 0.01,
-                duration: 4.0,
-            },
-            value_sign_far_field: far_field,
-            ..LearnerConfig::default()
-        };
-        let rep = OnlineRun::new(pb, cfg, &[0.1]).unwrap().run();
-        (rep.critic[0], rep.diagnostics.rejected_targets)
-    };
-    let (w, rejected) = run(true);
+    let (w, rejected) = scalar_pi_on(&basis, 1.0, 1.0, 3.0, true, true);
     assert!(rejected > 30, "{rejected}");
     assert_eq!(w, 3.0);
-    let (w, rejected) = run(false);
+    let (w, rejected) = scalar_pi_on(&basis, 1.0, 1.0, 3.0, true, false);
     assert_eq!(rejected, 0);
     assert!((w - (1.0 + libm::sqrt(2.0))).abs() < 1e-3, "{w}");
 }
