@@ -66,7 +66,7 @@ fn every_study_runs_end_to_end_short() {
         (saddle_lab::report::Study::Vehicles, 4 * 5),
         (saddle_lab::report::Study::Mismatch, 8 * 2 * 6),
         (saddle_lab::report::Study::Gamma, 5),
-        (saddle_lab::report::Study::Global, 6 + 20 * 6),
+        (saddle_lab::report::Study::Global, 6 + 20 * 6 + 2),
     ] {
         assert_eq!(
             s.runs.iter().filter(|r| r.study == study).count(),
@@ -155,8 +155,8 @@ fn every_study_runs_end_to_end_short() {
         );
         compared += 1;
     }
-    // Less the attenuation test and the five sweep files (`saddle sweep` flies those).
-    assert_eq!(compared, RUNS.len() - 6);
+    // Less the attenuation test and the six sweep files (`saddle sweep` flies those).
+    assert_eq!(compared, RUNS.len() - 7);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -195,10 +195,11 @@ fn paper_files_are_exactly_the_paper_runs() {
         );
     }
     // Every file is one leader, but the attenuation test (flown after the main run) and the
-    // five sweep files, which are their points: 20 vehicle runs, 96 mismatch runs, 5 γ
-    // levels, and the global study's 6 main missions and 120 random starts.
+    // six sweep files, which are their points: 20 vehicle runs, 96 mismatch runs, 5 γ
+    // levels, and the global study's 6 main missions, 120 random starts and 2 attenuation
+    // tests.
     let specs = studies(&PaperConfig::default()).unwrap();
-    assert_eq!(specs.len(), RUNS.len() - 6 + 20 + 96 + 5 + 6 + 120);
+    assert_eq!(specs.len(), RUNS.len() - 7 + 20 + 96 + 5 + 6 + 120 + 2);
     let main = specs.iter().find(|r| r.name == "main").unwrap();
     assert_eq!(main.chain().len(), 2);
     assert_eq!(main.chain()[1].name, "attenuation");

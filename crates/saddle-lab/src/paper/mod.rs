@@ -74,7 +74,7 @@ macro_rules! paper_run {
 
 /// Every run of `saddle paper`, in report order. A file whose `controller.after` names
 /// another is flown right after it, with its controller (the attenuation test).
-pub const RUNS: [PaperRun; 24] = [
+pub const RUNS: [PaperRun; 25] = [
     paper_run!("main.toml", Study::Main, Label::Text("main")),
     paper_run!(
         "attenuation.toml",
@@ -119,6 +119,11 @@ pub const RUNS: [PaperRun; 24] = [
     paper_run!("gamma.toml", Study::Gamma, Label::SweepValues),
     paper_run!("global_main.toml", Study::Global, Label::SweepController),
     paper_run!("global_starts.toml", Study::Global, Label::SweepController),
+    paper_run!(
+        "global_attenuation.toml",
+        Study::Global,
+        Label::SweepController
+    ),
 ];
 
 /// The controller's name in logs and tables: the kind, `learned-paper-literal` for the
@@ -593,7 +598,9 @@ pub fn study_infos(runs: &[RunSpec]) -> Vec<StudyInfo> {
                  vertically), against the learned adversary: the \
                  main mission from the origin (`global_main-*`), then 20 seeded random starts \
                  over the pre-training envelope (25 m, π of yaw, 36° of tilt, 5 m/s, 3 rad/s \
-                 about the circle, 40 m up; `global_starts-*`, 30 s each). The dissipation \
+                 about the circle, 40 m up; `global_starts-*`, 30 s each); and the attenuation \
+                 test from e(0) = 0 with the file's weights frozen, plain and in saturated \
+                 coordinates (`global_attenuation-*`). The dissipation \
                  inequality from t = 0 is `l2_gain_slack_from_start_min` in summary.json. The \
                  checks above say which targets hold."
                 .into(),

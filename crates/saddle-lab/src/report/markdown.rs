@@ -499,6 +499,29 @@ fn global_checks(s: &Summary) -> Vec<Check> {
             ),
         });
     }
+    // The attenuation test from e(0) = 0 (V̂(e(0)) = 0) with the file's weights frozen.
+    if let Some(r) = of("global_attenuation", deep).first() {
+        let min = r.l2_gain_slack_from_start_min;
+        let plain = of("global_attenuation", "learned-deep-noclip")
+            .first()
+            .and_then(|p| p.l2_gain_slack_from_start_min);
+        out.push(Check {
+            what: "global study: the pre-trained critic in saturated coordinates, frozen, \
+                   keeps the dissipation inequality from t = 0, min s(0, t) ≥ 0, against the \
+                   attenuation test's exogenous adversary (e(0) = 0)"
+                .into(),
+            pass: Some(flies(r) && min.is_some_and(|m| m >= 0.0)),
+            detail: format!(
+                "running minimum {} (never below its value at t = 0), final {}, attenuation \
+                 ratio {} (γ² = {}); the plain file's minimum {}",
+                num(min, 4),
+                num(r.l2_gain_slack, 3),
+                num(r.attenuation_ratio, 3),
+                num(Some(r.gamma * r.gamma), 3),
+                num(plain, 4)
+            ),
+        });
+    }
     out
 }
 
