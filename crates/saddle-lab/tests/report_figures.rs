@@ -123,6 +123,7 @@ fn the_value_figure_draws_its_three_panels() {
         n,
         slice_critic: slice.clone(),
         slice_gare: slice.iter().map(|v| 1.5 * v).collect(),
+        saturated: false,
     };
     let dir = out_dir("value");
     std::fs::create_dir_all(&dir).unwrap();
@@ -134,6 +135,17 @@ fn the_value_figure_draws_its_three_panels() {
     assert!(svg.matches("<circle").count() >= 58, "points");
     assert!(svg.matches("<rect").count() >= 2 * n * n, "cells");
     assert!(std::fs::metadata(&w.files[1]).unwrap().len() > 10_000);
+    // The same data marked as of saturated coordinates is the second figure.
+    let sat = value_check(
+        &dir,
+        &ValueFigure {
+            saturated: true,
+            ..data
+        },
+    )
+    .unwrap();
+    assert_eq!(sat.stem, "glo03_value_check_saturated");
+    assert!(sat.title.contains("saturated"), "{}", sat.title);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

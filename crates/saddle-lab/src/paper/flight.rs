@@ -173,7 +173,6 @@ impl Backend for ScenarioBackend {
                 gare_diverged: c.gare.diverged,
             }
         };
-        let first = &checks.first()?.0;
         let returned = |v: &crate::pretrain::measure::ValueErrors| {
             v.rollouts
                 .iter()
@@ -189,37 +188,59 @@ impl Backend for ScenarioBackend {
             .ok()?;
         let w_gare = crate::quad_game::weights(hover.p());
         let (n, extent) = (SLICE_POINTS, file.training.envelope.position);
-        use saddle_core::basis::Basis;
-        let mut phi = vec![0.0; basis.len().max(quad.len())];
-        let mut value = |b: &dyn Basis, w: &[f64], e: &[f64; 12]| {
-            let phi = &mut phi[..b.len()];
-            b.eval(e, phi);
-            phi.iter().zip(w).map(|(p, w)| p * w).sum::<f64>()
-        };
-        let mut slice_critic = Vec::with_capacity(n * n);
-        let mut slice_gare = Vec::with_capacity(n * n);
-        let h = 2.0 * extent / (n - 1) as f64;
-        for i in 0..n {
-            for j in 0..n {
-                let mut e = [0.0; 12];
-                e[0] = -extent + j as f64 * h;
-                e[2] = -extent + i as f64 * h;
-                slice_critic.push(value(&basis, file.weights(), &e));
-                slice_gare.push(value(&quad, w_gare.as_slice(), &e));
+        use saddle_core::basis::{Basis, SaturatedCoordinates};
+        // The figure of a check: its rollouts, and both values over the (e_x, e_z) slice in
+        // the check's coordinates.
+        let figure = |c: &FileCheck, widths: Option<&[f64; 12]>| -> Option<ValueFigure> {
+            let saturated = match widths {
+                Some(w) => Some((
+                    SaturatedCoordinates::new(&basis, w).ok()?,
+                    SaturatedCoordinates::new(&quad, w).ok()?,
+                )),
+                None => None,
+            };
+            let (critic, gare): (&dyn Basis, &dyn Basis) = match &saturated {
+                Some((c, q)) => (c, q),
+                None => (&basis, &quad),
+            };
+            let mut phi = vec![0.0; critic.len().max(gare.len())];
+            let mut value = |b: &dyn Basis, w: &[f64], e: &[f64; 12]| {
+                let phi = &mut phi[..b.len()];
+                b.eval(e, phi);
+                phi.iter().zip(w).map(|(p, w)| p * w).sum::<f64>()
+            };
+            let mut slice_critic = Vec::with_capacity(n * n);
+            let mut slice_gare = Vec::with_capacity(n * n);
+            let h = 2.0 * extent / (n - 1) as f64;
+            for i in 0..n {
+                for j in 0..n {
+                    let mut e = [0.0; 12];
+                    e[0] = -extent + j as f64 * h;
+                    e[2] = -extent + i as f64 * h;
+                    slice_critic.push(value(critic, file.weights(), &e));
+                    slice_gare.push(value(gare, w_gare.as_slice(), &e));
+                }
             }
-        }
-        Some(ValueCheck {
-            rows: checks.iter().map(row).collect(),
-            figure: ValueFigure {
-                fraction: first.fraction,
-                critic: returned(&first.critic),
-                gare: returned(&first.gare),
-                diverged: (first.critic.diverged, first.gare.diverged),
+            Some(ValueFigure {
+                fraction: c.fraction,
+                critic: returned(&c.critic),
+                gare: returned(&c.gare),
+                diverged: (c.critic.diverged, c.gare.diverged),
                 extent,
                 n,
                 slice_critic,
                 slice_gare,
-            },
+                saturated: widths.is_some(),
+            })
+        };
+        // The first (plain) check's figure, and the saturated one's.
+        let mut figures = vec![figure(&checks.first()?.0, None)?];
+        if let (Some((c, true)), Some(w)) = (checks.last(), widths.as_ref()) {
+            figures.push(figure(c, Some(w))?);
+        }
+        Some(ValueCheck {
+            rows: checks.iter().map(row).collect(),
+            figures,
         })
     }
 }

@@ -412,8 +412,9 @@ pub trait Backend: Sync {
 pub struct ValueCheck {
     /// The rows of `summary.json`.
     pub rows: Vec<crate::report::ValueCheckRow>,
-    /// The figure's data (held-out points of the first row).
-    pub figure: crate::report::ValueFigure,
+    /// The figures' data: the held-out points of the first row, then of the saturated
+    /// row when there is one.
+    pub figures: Vec<crate::report::ValueFigure>,
 }
 
 /// Why `saddle paper` could not write its outputs (a diverged run is not an error).
@@ -771,8 +772,8 @@ pub fn run_paper_with(
     };
     let value = pool.install(|| backend.value_check(&specs));
     let mut figures = write_paper_figures(&figs_dir, &figs)?;
-    if let Some(v) = &value {
-        figures.push(crate::report::figures::value_check(&figs_dir, &v.figure)?);
+    for f in value.iter().flat_map(|v| &v.figures) {
+        figures.push(crate::report::figures::value_check(&figs_dir, f)?);
     }
     if let Some(a) = &attack {
         figures.push(crate::report::figures::attack_gains(&figs_dir, a)?);

@@ -698,6 +698,10 @@ pub const BASELINE_FIGURES: [&str; 3] = [
 /// with and without the error clip, and in saturated coordinates without it.
 pub const GLOBAL_FIGURES: [&str; 1] = ["glo01_main_error_tilt"];
 
+/// Every figure the global study's section shows: the main missions, then the value checks
+/// ([`VALUE_FIGURES`], written when the study checks a critic file).
+const GLOBAL_STUDY_FIGURES: [&str; 3] = [GLOBAL_FIGURES[0], VALUE_FIGURES[0], VALUE_FIGURES[1]];
+
 /// The figures of `study` (none for the studies shown as tables only).
 pub fn figure_stems(study: Study) -> &'static [&'static str] {
     match study {
@@ -707,7 +711,7 @@ pub fn figure_stems(study: Study) -> &'static [&'static str] {
         Study::Attenuation => &ATTENUATION_FIGURES,
         Study::Baselines => &BASELINE_FIGURES,
         Study::Mismatch => &MISMATCH_FIGURES,
-        Study::Global => &GLOBAL_FIGURES,
+        Study::Global => &GLOBAL_STUDY_FIGURES,
         Study::PaperLiteral | Study::Integral | Study::Vehicles | Study::Gamma => &[],
     }
 }
@@ -1428,9 +1432,10 @@ pub fn write_paper_figures(
     Ok(out)
 }
 
-/// The global study's value figure: `V̂(e₀)` against the rollout return of each critic's own
-/// greedy pair at held-out points, and slices of both values over `(e_x, e_z)`.
-pub const VALUE_FIGURES: [&str; 1] = ["glo02_value_check"];
+/// The global study's value figures: `V̂(e₀)` against the rollout return of each critic's
+/// own greedy pair at held-out points, and slices of both values over `(e_x, e_z)`; the
+/// plain critics, then both in the study's saturated coordinates.
+pub const VALUE_FIGURES: [&str; 2] = ["glo02_value_check", "glo03_value_check_saturated"];
 
 /// The numbers behind [`VALUE_FIGURES`]: plain data, so the figure knows no critic.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -1452,6 +1457,9 @@ pub struct ValueFigure {
     pub slice_critic: Vec<f64>,
     /// The hover GARE quadratic on the same slice.
     pub slice_gare: Vec<f64>,
+    /// Both critics in saturated coordinates (`controller.critic_saturation`): the values,
+    /// returns and slices are of `V̂(σ(e))`.
+    pub saturated: bool,
 }
 
 /// Dark blue through teal and green to yellow, for `t` in `[0, 1]`.
@@ -1616,18 +1624,31 @@ impl Figure for ValuePanels<'_> {
             (lo.min(v), hi.max(v))
         });
         let range = if lo < hi { (lo, hi) } else { (0.0, 1.0) };
-        self.slice(&panels[1], &d.slice_critic, "pre-trained critic", range)?;
-        self.slice(&panels[2], &d.slice_gare, "hover GARE quadratic", range)?;
+        let (critic, gare) = if d.saturated {
+            ("pre-trained critic at σ(e)", "hover GARE quadratic at σ(e)")
+        } else {
+            ("pre-trained critic", "hover GARE quadratic")
+        };
+        self.slice(&panels[1], &d.slice_critic, critic, range)?;
+        self.slice(&panels[2], &d.slice_gare, gare, range)?;
         Ok(())
     }
 }
 
-/// Writes the global study's value figure ([`VALUE_FIGURES`]).
+/// Writes one of the global study's value figures ([`VALUE_FIGURES`]: the second when
+/// `data` is of saturated coordinates).
 pub fn value_check(dir: &Path, data: &ValueFigure) -> Result<Written, ReportError> {
-    let (stem, title) = (
-        VALUE_FIGURES[0],
-        "Global study: V̂(e₀) against the rollout return at held-out points, and log10 V̂ over (e_x, e_z)",
-    );
+    let (stem, title) = if data.saturated {
+        (
+            VALUE_FIGURES[1],
+            "Global study, saturated coordinates: V̂(σ(e₀)) against the rollout return at held-out points, and log10 V̂(σ(e)) over (e_x, e_z)",
+        )
+    } else {
+        (
+            VALUE_FIGURES[0],
+            "Global study: V̂(e₀) against the rollout return at held-out points, and log10 V̂ over (e_x, e_z)",
+        )
+    };
     let files = save(&ValuePanels { data }, dir, stem)?;
     Ok(Written {
         stem: stem.into(),
