@@ -296,6 +296,7 @@ impl Backend for Synthetic {
             critic_rel_error: None,
             critic_updates_skipped: None,
             critic_learned: None,
+            critic_hessian_rel_error: None,
             value_at_start: Some(0.0),
             gare_value_at_start: None,
             max_tilt_deg: None,

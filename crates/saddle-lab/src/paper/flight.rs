@@ -117,6 +117,12 @@ impl Backend for ScenarioBackend {
                 critic_rel_error: f.critic_rel_error,
                 critic_updates_skipped: f.stack.map(|s| (s.held_updates, s.rejected_targets)),
                 critic_learned: f.stack.map(|s| s.learning() == Learning::Learned),
+                critic_hessian_rel_error: run
+                    .scenario
+                    .critic
+                    .as_ref()
+                    .zip(f.critic_weights.as_deref())
+                    .and_then(|(file, w)| hessian_at_reference(file, w)),
                 value_at_start: f.result.stats.initial_value,
                 gare_value_at_start: f.gare_value_at_start,
                 max_tilt_deg: Some(f.result.stats.max_tilt.to_degrees()),
@@ -243,6 +249,23 @@ impl Backend for ScenarioBackend {
             figures,
         })
     }
+}
+
+/// `‖∇²V̂(0) − 2P‖_F / ‖2P‖_F` of `file`'s basis with weights `w` against the hover GARE of
+/// the file's game on the Bebop 2 (the plant the file's game is checked against); saturated
+/// coordinates leave the Hessian at the reference unchanged (`σ(e) = e + O(e³)`), so this is
+/// also that critic's. `None` if the basis or the game cannot be built.
+fn hessian_at_reference(file: &crate::critic_file::CriticFile, w: &[f64]) -> Option<f64> {
+    let basis = file.basis().ok()?;
+    let hover = file
+        .pretrain_game()
+        .hover_game(&saddle_quad::dynamics::Plant::bebop2())
+        .ok()?;
+    Some(crate::pretrain::measure::hessian_error(
+        &basis,
+        w,
+        hover.p().as_slice(),
+    ))
 }
 
 /// Held-out points per fraction of the value check.

@@ -379,6 +379,9 @@ pub struct Flown {
     pub critic_updates_skipped: Option<(usize, usize)>,
     /// Learned runs: whether the critic learned from its data.
     pub critic_learned: Option<bool>,
+    /// Runs that fly a pre-trained critic file: `‖∇²V̂(0) − 2P‖_F / ‖2P‖_F` of the end
+    /// weights against the hover GARE's `P` (`pretrain::measure::hessian_error`).
+    pub critic_hessian_rel_error: Option<f64>,
     /// `V̂(e(0))` for the L2-gain slack.
     pub value_at_start: Option<f64>,
     /// The hover-GARE value `e(0)ᵀ P e(0)` of the true initial error.
@@ -699,6 +702,7 @@ pub fn run_paper_with(
                         critic_held_updates: f.critic_updates_skipped.map(|c| c.0),
                         critic_rejected_targets: f.critic_updates_skipped.map(|c| c.1),
                         critic_learned: f.critic_learned,
+                        critic_hessian_rel_error_vs_gare: f.critic_hessian_rel_error,
                         value_at_start: if continues { None } else { f.value_at_start },
                         gare_value_at_start: if continues {
                             None

@@ -358,6 +358,11 @@ pub const GLOBAL_VALUE_TOLERANCE: f64 = 0.1;
 /// for which it is an equality up to the critic's error: `min_t s(0, t) >= −5 % V̂(e(0))`.
 pub const GLOBAL_DISSIPATION_TOLERANCE: f64 = 0.05;
 
+/// The bound on the flown value's Hessian at the reference against the hover GARE's `2P`
+/// (relative, Frobenius): the near-reference game must survive the pre-training, to within
+/// about twice the 1.7 % the quadratic critic reaches on the main mission.
+pub const GLOBAL_HESSIAN_TOLERANCE: f64 = 0.03;
+
 /// The global study's checks: the pre-trained critic without the error clip on the main
 /// mission and from every random start, against the quadratic critic with and without it.
 fn global_checks(s: &Summary) -> Vec<Check> {
@@ -496,6 +501,31 @@ fn global_checks(s: &Summary) -> Vec<Check> {
                 } else {
                     "–".into()
                 }
+            ),
+        });
+    }
+    // Near the reference nothing is lost: the curvature of the flown value at e = 0.
+    if let Some(d) = of("global_main", deep).first() {
+        let pct = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{:.2} %", 100.0 * v));
+        let file = of("global_attenuation", deep)
+            .first()
+            .and_then(|r| r.critic_hessian_rel_error_vs_gare);
+        out.push(Check {
+            what: format!(
+                "global study: near the reference nothing is lost, the Hessian of V̂ at e = 0 \
+                 within {} % of the hover GARE's 2P at the end of the main mission (pre-trained \
+                 critic in saturated coordinates, without the clip)",
+                100.0 * GLOBAL_HESSIAN_TOLERANCE
+            ),
+            pass: d
+                .critic_hessian_rel_error_vs_gare
+                .map(|h| flies(d) && h <= GLOBAL_HESSIAN_TOLERANCE),
+            detail: format!(
+                "{} (the file's weights: {}); quadratic terms {} → {} from the GARE's",
+                pct(d.critic_hessian_rel_error_vs_gare),
+                pct(file),
+                pct(d.critic_rel_error_vs_gare_initial),
+                pct(d.critic_rel_error_vs_gare)
             ),
         });
     }

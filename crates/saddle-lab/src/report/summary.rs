@@ -64,6 +64,11 @@ pub struct RunSummary {
     /// identified it by the end or more than half of its targets were held or rejected
     /// (`saddle_quad::controllers::learned::Learning`).
     pub critic_learned: Option<bool>,
+    /// Runs that fly a pre-trained critic file: `‖∇²V̂(0) − 2P‖_F / ‖2P‖_F` of the end
+    /// weights against the hover GARE's `P`, the value's curvature at the reference (the
+    /// weight error above compares the quadratic terms only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub critic_hessian_rel_error_vs_gare: Option<f64>,
     /// `γ² ∫|u_a|² + V̂(e(0)) − ∫ Q + R_s` (eq. 62 with its initial-state term), with the
     /// controller's own value estimate `V̂(e(0))` (learned runs).
     pub l2_gain_slack: Option<f64>,
@@ -126,6 +131,8 @@ pub struct RunFacts {
     pub critic_rejected_targets: Option<usize>,
     /// Whether the critic learned (learned runs).
     pub critic_learned: Option<bool>,
+    /// See [`RunSummary::critic_hessian_rel_error_vs_gare`].
+    pub critic_hessian_rel_error_vs_gare: Option<f64>,
     /// The controller's value estimate `V̂(e(0))`, for the L2-gain slack (main run).
     pub value_at_start: Option<f64>,
     /// The hover-GARE value `e(0)ᵀ P e(0)` of the true initial error.
@@ -188,6 +195,7 @@ impl RunSummary {
             critic_held_updates: facts.critic_held_updates,
             critic_rejected_targets: facts.critic_rejected_targets,
             critic_learned: facts.critic_learned,
+            critic_hessian_rel_error_vs_gare: finite(facts.critic_hessian_rel_error_vs_gare),
             l2_gain_slack,
             l2_gain_slack_gare_value,
             policy_region_entry_s: region.map(|d| d.from_s),
