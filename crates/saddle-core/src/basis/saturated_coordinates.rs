@@ -179,7 +179,8 @@ impl<B: Basis> Basis for SaturatedCoordinates<B> {
     /// every `x` exactly when `P ⪰ 0` (`σ` maps onto a box about the origin, and a quadratic
     /// form that is nonnegative on a neighbourhood of 0 is nonnegative everywhere), which is
     /// what the value-sign guard tests of the returned form. For other inner bases: the
-    /// inner basis's answer when no state is saturated, else none.
+    /// inner basis's leading form when no state is saturated, else its exact form when it
+    /// has one (a network basis with zero feature weights), else none.
     fn leading_quadratic_form(&self, w: &[Real], p: &mut [Real]) -> bool {
         if self.widths().iter().all(|&c| c == Real::INFINITY) {
             return self.inner.leading_quadratic_form(w, p);

@@ -363,8 +363,10 @@ pub const GLOBAL_DISSIPATION_TOLERANCE: f64 = 0.05;
 /// about twice the 1.7 % the quadratic critic reaches on the main mission.
 pub const GLOBAL_HESSIAN_TOLERANCE: f64 = 0.03;
 
-/// The global study's checks: the pre-trained critic without the error clip on the main
-/// mission and from every random start, against the quadratic critic with and without it.
+/// The global study's checks, of the pre-trained critic in saturated coordinates without the
+/// error clip: the main mission and every random start (against the quadratic critic with
+/// and without the clip), the value at held-out points, the dissipation inequality from
+/// `t = 0` against the learned and the exogenous adversary, and the Hessian at the reference.
 fn global_checks(s: &Summary) -> Vec<Check> {
     let tilt = s.settings.tilt_limit_deg;
     let of = |prefix: &str, controller: &str| -> Vec<&RunSummary> {
@@ -469,7 +471,7 @@ fn global_checks(s: &Summary) -> Vec<Check> {
                 .join("; "),
         });
     }
-    let flown: Vec<&RunSummary> = main_deep.into_iter().chain(starts).collect();
+    let flown: Vec<&RunSummary> = main_deep.iter().copied().chain(starts).collect();
     if !flown.is_empty() {
         // A run that diverged proves nothing by its slack up to the divergence.
         let rel: Vec<Option<f64>> = flown
@@ -504,10 +506,11 @@ fn global_checks(s: &Summary) -> Vec<Check> {
             ),
         });
     }
+    let attenuation = of("global_attenuation", deep);
     // Near the reference nothing is lost: the curvature of the flown value at e = 0.
-    if let Some(d) = of("global_main", deep).first() {
+    if let Some(d) = main_deep.first() {
         let pct = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{:.2} %", 100.0 * v));
-        let file = of("global_attenuation", deep)
+        let file = attenuation
             .first()
             .and_then(|r| r.critic_hessian_rel_error_vs_gare);
         out.push(Check {
@@ -530,7 +533,7 @@ fn global_checks(s: &Summary) -> Vec<Check> {
         });
     }
     // The attenuation test from e(0) = 0 (V̂(e(0)) = 0) with the file's weights frozen.
-    if let Some(r) = of("global_attenuation", deep).first() {
+    if let Some(r) = attenuation.first() {
         let min = r.l2_gain_slack_from_start_min;
         let plain = of("global_attenuation", "learned-deep-noclip")
             .first()
