@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use saddle_lab::critic_file::CriticFile;
+use saddle_lab::pretrain::kinematic::{fit_kinematic_value, KinematicFitConfig};
 use saddle_lab::pretrain::measure::{
     check_file, hessian_error, linearised_pair, saturation_onset, RolloutSettings, ValueErrors,
 };
@@ -21,9 +22,11 @@ use crate::Failure;
 features) over the mission envelope by nested policy iteration (Algorithm 1) on the Bebop 2 \
 hover tracking-error game the learned controller flies (the operator saturated at the \
 rotors' authority, eq. 16, the adversary in a box of half of it) with the tilt barrier in Q, \
-growing the sample box from hover to the full envelope. Writes a critic file, then compares V(e0) \
-with the rollout return of the critic's own greedy pair at held-out points. The defaults \
-reproduce crates/saddle-lab/data/critic_default.json."
+growing the sample box from hover to the full envelope; then fits the kinematic value term, a \
+function of the position and attitude errors that leaves the critic's greedy pair unchanged, to \
+that pair's returns over the whole envelope with the critic in saturated coordinates. Writes a \
+critic file, then compares V(e0) with the rollout return of the critic's own greedy pair at \
+held-out points. The defaults reproduce crates/saddle-lab/data/critic_default.json."
 )]
 pub struct PretrainArgs {
     /// Seed of the network, the samples and the held-out points.
@@ -92,6 +95,24 @@ pub struct PretrainArgs {
     /// Fit the interval rows alone, without the differential ones.
     #[arg(long)]
     interval_only: bool,
+    /// After the stages, fit the kinematic value term (position and attitude errors, which
+    /// leave the greedy pair unchanged) to the returns of the critic's greedy pair from this
+    /// many points of the envelope (0: no term).
+    #[arg(long, default_value_t = 1600)]
+    kinematic_points: usize,
+    /// The saturated coordinates (12 widths, comma-separated; inf: unsaturated) the critic is
+    /// rolled out in for that fit, and must fly in for the term to hold.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        num_args = 12,
+        default_value = "1,1,5,inf,inf,inf,1,1,3,inf,inf,inf"
+    )]
+    kinematic_widths: Vec<f64>,
+    /// The term's gate radius in the envelope's scaled units (it is off within about this of
+    /// the reference).
+    #[arg(long, default_value_t = 0.04)]
+    kinematic_gate: f64,
     /// Where to write the critic file.
     #[arg(long, default_value = "critic.json")]
     out: PathBuf,
@@ -190,6 +211,35 @@ fn check_args(args: &PretrainArgs) -> Result<(), Failure> {
     if args.max_outer == 0 {
         return input("--max-outer must be at least 1".into());
     }
+    let least = 4 * saddle_core::basis::kinematic_coefficients(6);
+    if args.kinematic_points != 0 && args.kinematic_points < least {
+        return input(format!(
+            "--kinematic-points must be 0 (no term) or at least {least}, got {}",
+            args.kinematic_points
+        ));
+    }
+    if args.kinematic_widths.len() != 12 {
+        return input(format!(
+            "--kinematic-widths needs 12 widths, got {}",
+            args.kinematic_widths.len()
+        ));
+    }
+    if let Some((i, w)) = args
+        .kinematic_widths
+        .iter()
+        .enumerate()
+        .find(|(_, w)| w.is_nan() || **w < f64::MIN_POSITIVE)
+    {
+        return input(format!(
+            "--kinematic-widths[{i}] must be > 0 (inf: unsaturated), got {w}"
+        ));
+    }
+    if !(args.kinematic_gate.is_finite() && args.kinematic_gate > 0.0) {
+        return input(format!(
+            "--kinematic-gate must be finite and > 0, got {}",
+            args.kinematic_gate
+        ));
+    }
     if args.max_inner == 0 {
         return input("--max-inner must be at least 1".into());
     }
@@ -250,6 +300,12 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
     for b in &mut cfg.game.input_bound {
         *b *= args.bound_scale;
     }
+    cfg.kinematic_value = (args.kinematic_points > 0).then(|| KinematicFitConfig {
+        widths: core::array::from_fn(|i| args.kinematic_widths[i]),
+        points: args.kinematic_points,
+        gate: args.kinematic_gate,
+        ..KinematicFitConfig::default()
+    });
     let share = args.adversary_share;
     cfg.game.adversary_bound =
         Some(cfg.game.input_bound.map(|b| share * b)).filter(|d| d.iter().all(|v| v.is_finite()));
@@ -298,7 +354,31 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
         onset[2],
         onset[3]
     );
-    let file = CriticFile::from_pretrain(&cfg, &res);
+    let kinematic = match cfg.kinematic_value {
+        None => None,
+        Some(k) => {
+            let started = std::time::Instant::now();
+            let pb = bar(k.points, "rollouts for the kinematic value term");
+            let fit = fit_kinematic_value(&plant, &cfg, &res, &|i| pb.set_position(i as u64))
+                .map_err(|e| Failure::Input(anyhow!("{e}")))?;
+            pb.finish_and_clear();
+            if let Some(f) = &fit {
+                outln!(
+                    "  kinematic value term: {} returns of {} points ({} did not return), \
+                     critic in saturated coordinates plus the term against them: median \
+                     {:.4}, worst {:.4} ({:.1} s)",
+                    f.rows,
+                    k.points,
+                    f.diverged,
+                    f.median_error,
+                    f.worst_error,
+                    started.elapsed().as_secs_f64()
+                );
+            }
+            fit
+        }
+    };
+    let file = CriticFile::from_pretrain(&cfg, &res, kinematic.as_ref());
     file.save(&args.out)
         .map_err(|e| Failure::Runtime(anyhow!("{e}")))?;
     outln!("  wrote {}", args.out.display());

@@ -13,6 +13,11 @@
 //!   "weights": [ ... ],                 // n(n+1)/2 quadratic weights (DESIGN.md §2), then h2,
 //!                                       // then one per saturation feature
 //!   "saturation": { "gain": [m x n], "bounds": [m] },   // optional: SaturationFeatures
+//!   "kinematic_value": {                // optional: KinematicValue, weight 1 after `weights`
+//!     "saturation_widths": [12],        // the coordinates it was fitted in (null: unsaturated)
+//!     "scales": [k], "radial", "gate", "coefficients": [2 + k + k(k+1)/2],
+//!     "fit": { "points", "tail_tolerance", "rows", "diverged", "median_error",
+//!              "worst_error" } },
 //!   "game": { "vehicle", "yaw", "gamma", "q", "r", "input_bound": [4],
 //!             "adversary": "matched", "adversary_bound": [4] (absent: unbounded),
 //!             "barrier": { "form", "rho", "limit" } },
@@ -40,7 +45,9 @@
 use std::io::Write;
 use std::path::Path;
 
-use saddle_core::basis::{BasisError, NetworkDims, QuadraticNetworkBasis, SaturationFeatures};
+use saddle_core::basis::{
+    BasisError, KinematicValue, NetworkDims, QuadraticNetworkBasis, SaturationFeatures,
+};
 use saddle_core::check::FieldError;
 
 use crate::policy_iteration::BellmanForm;
@@ -226,6 +233,135 @@ pub struct SaturationRecord {
     pub bounds: Vec<f64>,
 }
 
+/// The kinematic value term of a critic ([`saddle_core::basis::KinematicValue`]) and the fit
+/// that gave it ([`crate::pretrain::kinematic`]). It is the value correction of the critic in
+/// the saturated coordinates it was fitted in; its weight is 1, after [`CriticFile::weights`].
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KinematicValueRecord {
+    /// The saturated coordinates' widths (`null`: the state unsaturated).
+    pub saturation_widths: Vec<Option<f64>>,
+    /// Scales `ℓ` of the kinematic states it reads.
+    pub scales: Vec<f64>,
+    /// Number of radial (position) states.
+    pub radial: usize,
+    /// Gate radius `δ` (scaled units).
+    pub gate: f64,
+    /// Exponent coefficients `[c, b, A (upper, by rows), a]`.
+    pub coefficients: Vec<f64>,
+    /// How it was fitted.
+    pub fit: KinematicFitRecord,
+}
+
+/// `kinematic_value.fit`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KinematicFitRecord {
+    /// Rollouts (points uniform in the envelope, from the training seed's own stream).
+    pub points: usize,
+    /// The rollouts' tail tolerance.
+    pub tail_tolerance: f64,
+    /// Returns the fit used.
+    pub rows: usize,
+    /// Rollouts that did not return.
+    pub diverged: usize,
+    /// Median relative error of the critic plus the term against the returns.
+    pub median_error: f64,
+    /// The largest.
+    pub worst_error: f64,
+}
+
+impl KinematicValueRecord {
+    fn of(fit: &crate::pretrain::kinematic::KinematicFit) -> Self {
+        let t = &fit.term;
+        Self {
+            saturation_widths: fit
+                .config
+                .widths
+                .iter()
+                .map(|w| w.is_finite().then_some(*w))
+                .collect(),
+            scales: t.scales().to_vec(),
+            radial: t.radial(),
+            gate: t.gate(),
+            coefficients: t.coefficients().to_vec(),
+            fit: KinematicFitRecord {
+                points: fit.config.points,
+                tail_tolerance: fit.config.tail_tolerance,
+                rows: fit.rows,
+                diverged: fit.diverged,
+                median_error: fit.median_error,
+                worst_error: fit.worst_error,
+            },
+        }
+    }
+
+    /// The widths as the coordinates take them (`INFINITY` for `null`).
+    pub fn widths(&self) -> [f64; 12] {
+        core::array::from_fn(|i| {
+            self.saturation_widths
+                .get(i)
+                .copied()
+                .flatten()
+                .unwrap_or(f64::INFINITY)
+        })
+    }
+
+    /// The term on the 12-state error.
+    pub fn term(&self) -> Result<KinematicValue, BasisError> {
+        KinematicValue::new(12, &self.scales, self.radial, self.gate, &self.coefficients)
+    }
+
+    fn validate(&self) -> Result<(), FieldError> {
+        check_len(
+            "kinematic_value.saturation_widths",
+            self.saturation_widths.len(),
+            12,
+        )?;
+        for (i, w) in self.saturation_widths.iter().enumerate() {
+            if let Some(w) = w {
+                saddle_core::check::positive(
+                    &format!("kinematic_value.saturation_widths[{i}]"),
+                    *w,
+                )?;
+            }
+        }
+        let k = self.scales.len();
+        if k == 0 || k > saddle_core::basis::MAX_KINEMATIC {
+            return Err(FieldError::invalid(
+                "kinematic_value.scales",
+                format!(
+                    "has {k} entries, expected 1..={}",
+                    saddle_core::basis::MAX_KINEMATIC
+                ),
+            ));
+        }
+        check_len(
+            "kinematic_value.coefficients",
+            self.coefficients.len(),
+            saddle_core::basis::kinematic_coefficients(k),
+        )?;
+        if self.radial == 0 || self.radial > k {
+            return Err(FieldError::invalid(
+                "kinematic_value.radial",
+                format!("must be in 1..={k}, got {}", self.radial),
+            ));
+        }
+        match self.term() {
+            Ok(_) => Ok(()),
+            Err(BasisError::KinematicParameter { what, index }) => Err(FieldError::invalid(
+                match what {
+                    "scale" => format!("kinematic_value.scales[{index}]"),
+                    "gate radius" => "kinematic_value.gate".into(),
+                    _ => format!("kinematic_value.coefficients[{index}]"),
+                },
+                "must be finite (scales and gate: and > 0)",
+            )),
+            Err(e) => Err(FieldError::invalid("kinematic_value", e.to_string())),
+        }
+    }
+}
+
 /// A critic file (module docs).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -247,6 +383,9 @@ pub struct CriticFile {
     /// The saturation-scale features after the network's, if the critic has them.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub saturation: Option<SaturationRecord>,
+    /// The kinematic value term, if the file has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kinematic_value: Option<KinematicValueRecord>,
     /// The game.
     pub game: GameRecord,
     /// The training.
@@ -265,8 +404,13 @@ fn check_len(key: &'static str, got: usize, expected: usize) -> Result<(), Field
 }
 
 impl CriticFile {
-    /// The file of a pre-training run with configuration `cfg`.
-    pub fn from_pretrain(cfg: &PretrainConfig, res: &PretrainResult) -> Self {
+    /// The file of a pre-training run with configuration `cfg`, and the kinematic value
+    /// term fitted after it, if any ([`crate::pretrain::kinematic::fit_kinematic_value`]).
+    pub fn from_pretrain(
+        cfg: &PretrainConfig,
+        res: &PretrainResult,
+        kinematic: Option<&crate::pretrain::kinematic::KinematicFit>,
+    ) -> Self {
         let d = res.basis.dims();
         let g: &PretrainGame = &cfg.game;
         Self {
@@ -285,6 +429,7 @@ impl CriticFile {
                 gain: f.gain().to_vec(),
                 bounds: f.bounds().to_vec(),
             }),
+            kinematic_value: kinematic.map(KinematicValueRecord::of),
             game: GameRecord {
                 vehicle: "bebop2".into(),
                 yaw: g.yaw,
@@ -394,6 +539,9 @@ impl CriticFile {
         }
         saddle_core::check::finite_all("theta", &self.theta)?;
         saddle_core::check::finite_all("weights", &self.weights)?;
+        if let Some(k) = &self.kinematic_value {
+            k.validate()?;
+        }
         let g = &self.game;
         for (key, v) in [
             ("game.yaw", g.yaw),

@@ -66,7 +66,7 @@ fn every_study_runs_end_to_end_short() {
         (saddle_lab::report::Study::Vehicles, 4 * 5),
         (saddle_lab::report::Study::Mismatch, 8 * 2 * 6),
         (saddle_lab::report::Study::Gamma, 5),
-        (saddle_lab::report::Study::Global, 6 + 20 * 6 + 2),
+        (saddle_lab::report::Study::Global, 7 + 20 * 7 + 3),
     ] {
         assert_eq!(
             s.runs.iter().filter(|r| r.study == study).count(),
@@ -78,7 +78,7 @@ fn every_study_runs_end_to_end_short() {
         assert!(r.error.is_none(), "{} not flown: {:?}", r.name, r.error);
         assert!(r.sim_time_s > 0.0, "{}", r.name);
         // The sweep studies' files say `output.log = false` (241 runs); the global study's
-        // main mission keeps its six logs.
+        // main mission keeps its seven logs.
         let sweep = matches!(
             r.study,
             saddle_lab::report::Study::Vehicles
@@ -196,10 +196,10 @@ fn paper_files_are_exactly_the_paper_runs() {
     }
     // Every file is one leader, but the attenuation test (flown after the main run) and the
     // six sweep files, which are their points: 20 vehicle runs, 96 mismatch runs, 5 γ
-    // levels, and the global study's 6 main missions, 120 random starts and 2 attenuation
+    // levels, and the global study's 7 main missions, 140 random starts and 3 attenuation
     // tests.
     let specs = studies(&PaperConfig::default()).unwrap();
-    assert_eq!(specs.len(), RUNS.len() - 7 + 20 + 96 + 5 + 6 + 120 + 2);
+    assert_eq!(specs.len(), RUNS.len() - 7 + 20 + 96 + 5 + 7 + 140 + 3);
     let main = specs.iter().find(|r| r.name == "main").unwrap();
     assert_eq!(main.chain().len(), 2);
     assert_eq!(main.chain()[1].name, "attenuation");

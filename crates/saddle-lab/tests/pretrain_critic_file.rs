@@ -4,6 +4,7 @@
 
 use saddle_core::basis::Basis;
 use saddle_lab::critic_file::CriticFile;
+use saddle_lab::pretrain::kinematic::fit_kinematic_value;
 use saddle_lab::pretrain::measure::{
     held_out_points, linearised_pair, value_errors, RolloutGame, RolloutSettings,
 };
@@ -88,6 +89,31 @@ fn bad_files_name_the_key() {
         ),
         (edited(|v| v["game"]["gamma"] = "four".into()), "game.gamma"),
         (
+            edited(|v| v["kinematic_value"]["scales"][2] = 0.0.into()),
+            "kinematic_value.scales[2]",
+        ),
+        (
+            edited(|v| v["kinematic_value"]["gate"] = (-1.0).into()),
+            "kinematic_value.gate",
+        ),
+        (
+            edited(|v| {
+                v["kinematic_value"]["coefficients"]
+                    .as_array_mut()
+                    .unwrap()
+                    .pop();
+            }),
+            "kinematic_value.coefficients",
+        ),
+        (
+            edited(|v| v["kinematic_value"]["radial"] = 7.into()),
+            "kinematic_value.radial",
+        ),
+        (
+            edited(|v| v["kinematic_value"]["saturation_widths"][6] = (-1.0).into()),
+            "kinematic_value.saturation_widths[6]",
+        ),
+        (
             edited(|v| v["game"]["adversary_bound"][1] = (-0.2).into()),
             "game.adversary_bound[1]",
         ),
@@ -116,16 +142,19 @@ fn bad_files_name_the_key() {
     }
 }
 
-/// The shipped file equals a fresh run of the default configuration (deterministic given the
-/// seed: every draw is seeded ChaCha8, and the parallel interval rows do not depend on the
-/// thread count), compared as whole file texts, so θ, W and the stage records must print
-/// identically. About a minute in the dev profile on 2 threads.
+/// The shipped file equals a fresh run of the default configuration, the stages and then
+/// the kinematic value fit (deterministic given the seed: every draw is seeded ChaCha8, and
+/// the parallel interval rows and rollouts do not depend on the thread count), compared as
+/// whole file texts, so θ, W, the stage records and the term must print identically. A
+/// couple of minutes in the dev profile on 2 threads.
 #[test]
 fn shipped_file_is_the_default_run() {
     let plant = Plant::bebop2();
     let cfg = PretrainConfig::default_for(&plant);
     let res = pretrain(&plant, &cfg, &mut |_, _| {}).unwrap();
-    let fresh = CriticFile::from_pretrain(&cfg, &res);
+    let kinematic = fit_kinematic_value(&plant, &cfg, &res, &|_| {}).unwrap();
+    assert!(kinematic.is_some());
+    let fresh = CriticFile::from_pretrain(&cfg, &res, kinematic.as_ref());
     // Compared as text: serde_json's default parser may round a written number to a
     // neighbouring float, so the file's text, not its parse, is what the run must reproduce.
     if fresh.to_json() != saddle_lab::critic_file::SHIPPED {

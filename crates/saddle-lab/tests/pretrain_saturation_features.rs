@@ -86,7 +86,7 @@ fn acceptance_rollouts_reject_the_critic_that_does_not_stabilize() {
 
     // The file keeps the features and the setting; serde_json's default parser may return a
     // neighbouring float (the critic file's module docs), so values are compared to one ulp.
-    let file = CriticFile::from_pretrain(&cfg, &res);
+    let file = CriticFile::from_pretrain(&cfg, &res, None);
     let back = CriticFile::from_json(&file.to_json(), "<test>").unwrap();
     let sat = res.saturation.as_ref().unwrap();
     let got = back.saturation_features().unwrap().expect("features kept");

@@ -79,7 +79,7 @@ fn samples_along_the_closed_loop_reach_past_the_saturation_onset() {
     assert_eq!(boxed.stages[0], along.stages[0]);
     assert_ne!(boxed.stages[1], along.stages[1]);
 
-    let file = CriticFile::from_pretrain(&cfg, &along);
+    let file = CriticFile::from_pretrain(&cfg, &along, None);
     assert_eq!(file.training.along_trajectories, Some(2.0));
     for bad in [0.0, -1.0, f64::INFINITY] {
         cfg.along_trajectories = Some(bad);

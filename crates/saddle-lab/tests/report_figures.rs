@@ -124,6 +124,7 @@ fn the_value_figure_draws_its_three_panels() {
         slice_critic: slice.clone(),
         slice_gare: slice.iter().map(|v| 1.5 * v).collect(),
         saturated: false,
+        kinematic_value: false,
     };
     let dir = out_dir("value");
     std::fs::create_dir_all(&dir).unwrap();

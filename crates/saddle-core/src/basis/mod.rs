@@ -19,7 +19,10 @@
 //! at the scale where the greedy policy meets its bound, to be added to one of these with
 //! [`Stacked`]. [`SaturatedCoordinates`] evaluates any of them at `σ(x)`, a smooth
 //! saturation of chosen states, for a critic whose gradient stays bounded in them.
+//! [`KinematicValue`] is one feature in the kinematic states (position and attitude errors),
+//! where the inputs do not enter, so it changes the value far out and not the greedy pair.
 
+mod kinematic_value;
 mod monomial;
 mod network;
 mod quadratic;
@@ -27,6 +30,7 @@ mod saturated_coordinates;
 mod saturation_features;
 mod stacked;
 
+pub use kinematic_value::{kinematic_coefficients, KinematicValue, MAX_KINEMATIC};
 pub use monomial::MonomialBasis;
 pub use network::{
     NetworkDims, QuadraticNetworkBasis, INIT_BIAS_HALF_WIDTH, MAX_WIDTH, QUADROTOR_INPUT_SCALES,
@@ -111,6 +115,15 @@ pub enum BasisError {
     #[error("saturation width c[{index}] must be > 0 (inf: unsaturated), and at least 2.2e-308")]
     SaturationWidth {
         /// Index of the state.
+        index: usize,
+    },
+    /// A parameter of a [`KinematicValue`] is out of range: a scale or the gate radius that
+    /// is not finite and `> 0`, or an exponent coefficient that is not finite.
+    #[error("kinematic value {what}[{index}] must be finite (scales and gate radius: and > 0)")]
+    KinematicParameter {
+        /// Which parameter.
+        what: &'static str,
+        /// Index of the entry within it.
         index: usize,
     },
     /// A network parameter is NaN or infinite.

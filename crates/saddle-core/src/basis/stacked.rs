@@ -6,20 +6,31 @@ use super::Basis;
 use crate::math::Real;
 
 /// `φ(x) = [φ₁(x); φ₂(x)]` of two bases of the same state; the weights are `[w₁; w₂]`.
-#[derive(Clone, Copy)]
-pub struct Stacked<'a> {
-    first: &'a (dyn Basis + Sync),
-    second: &'a (dyn Basis + Sync),
+/// Either basis may be owned or borrowed (`&B` is a basis too).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stacked<A, B> {
+    first: A,
+    second: B,
 }
 
-impl<'a> Stacked<'a> {
+impl<A: Basis, B: Basis> Stacked<A, B> {
     /// `first` then `second`; `None` when their state dimensions differ.
-    pub fn new(first: &'a (dyn Basis + Sync), second: &'a (dyn Basis + Sync)) -> Option<Self> {
+    pub fn new(first: A, second: B) -> Option<Self> {
         (first.dim() == second.dim()).then_some(Self { first, second })
+    }
+
+    /// The first basis.
+    pub fn first(&self) -> &A {
+        &self.first
+    }
+
+    /// The second basis.
+    pub fn second(&self) -> &B {
+        &self.second
     }
 }
 
-impl Basis for Stacked<'_> {
+impl<A: Basis, B: Basis> Basis for Stacked<A, B> {
     fn dim(&self) -> usize {
         self.first.dim()
     }

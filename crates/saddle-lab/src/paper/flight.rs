@@ -149,16 +149,20 @@ impl Backend for ScenarioBackend {
             tail_tolerance: VALUE_CHECK_TAIL,
             ..RolloutSettings::default()
         };
-        let cases: Vec<(f64, Option<[f64; 12]>)> = VALUE_CHECK_FRACTIONS
+        // The term is checked when a study run flies it (in the coordinates it was fitted in,
+        // which reading the scenario checked).
+        let kinematic = global().any(|r| r.scenario.controller.critic_kinematic_value);
+        let cases: Vec<(f64, Option<[f64; 12]>, bool)> = VALUE_CHECK_FRACTIONS
             .iter()
-            .map(|&f| (f, None))
-            .chain(widths.map(|w| (1.0, Some(w))))
+            .map(|&f| (f, None, false))
+            .chain(widths.map(|w| (1.0, Some(w), false)))
+            .chain(widths.filter(|_| kinematic).map(|w| (1.0, Some(w), true)))
             .collect();
         let checks: Vec<(FileCheck, bool)> = cases
             .par_iter()
-            .map(|(f, w)| {
+            .map(|(f, w, k)| {
                 let c = match w {
-                    Some(w) => check_file_saturated(file, *f, VALUE_CHECK_POINTS, &settings, w),
+                    Some(w) => check_file_saturated(file, *f, VALUE_CHECK_POINTS, &settings, w, *k),
                     None => check_file(file, *f, VALUE_CHECK_POINTS, &settings),
                 };
                 c.map(|c| (c, w.is_some()))
@@ -170,6 +174,7 @@ impl Backend for ScenarioBackend {
             ValueCheckRow {
                 fraction: c.fraction,
                 saturated: *saturated,
+                kinematic_value: c.kinematic_value,
                 points: c.points.len(),
                 critic_median: finite(c.critic.median),
                 critic_worst: finite(c.critic.worst),
@@ -194,6 +199,7 @@ impl Backend for ScenarioBackend {
             .ok()?;
         let w_gare = crate::quad_game::weights(hover.p());
         let (n, extent) = (SLICE_POINTS, file.training.envelope.position);
+        let term = file.kinematic_value.as_ref().and_then(|k| k.term().ok());
         use saddle_core::basis::{Basis, SaturatedCoordinates};
         // The figure of a check: its rollouts, and both values over the (e_x, e_z) slice in
         // the check's coordinates.
@@ -215,6 +221,15 @@ impl Backend for ScenarioBackend {
                 b.eval(e, phi);
                 phi.iter().zip(w).map(|(p, w)| p * w).sum::<f64>()
             };
+            // The term's value where the check included it.
+            let psi = |e: &[f64; 12]| match (&term, c.kinematic_value) {
+                (Some(t), true) => {
+                    let mut p = [0.0];
+                    t.eval(e, &mut p);
+                    p[0]
+                }
+                _ => 0.0,
+            };
             let mut slice_critic = Vec::with_capacity(n * n);
             let mut slice_gare = Vec::with_capacity(n * n);
             let h = 2.0 * extent / (n - 1) as f64;
@@ -223,7 +238,7 @@ impl Backend for ScenarioBackend {
                     let mut e = [0.0; 12];
                     e[0] = -extent + j as f64 * h;
                     e[2] = -extent + i as f64 * h;
-                    slice_critic.push(value(critic, file.weights(), &e));
+                    slice_critic.push(value(critic, file.weights(), &e) + psi(&e));
                     slice_gare.push(value(gare, w_gare.as_slice(), &e));
                 }
             }
@@ -237,9 +252,11 @@ impl Backend for ScenarioBackend {
                 slice_critic,
                 slice_gare,
                 saturated: widths.is_some(),
+                kinematic_value: c.kinematic_value,
             })
         };
-        // The first (plain) check's figure, and the saturated one's.
+        // The first (plain) check's figure, and the last saturated one's (with the term when
+        // it was checked).
         let mut figures = vec![figure(&checks.first()?.0, None)?];
         if let (Some((c, true)), Some(w)) = (checks.last(), widths.as_ref()) {
             figures.push(figure(c, Some(w))?);

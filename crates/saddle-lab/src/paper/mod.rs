@@ -128,8 +128,8 @@ pub const RUNS: [PaperRun; 25] = [
 
 /// The controller's name in logs and tables: the kind, `learned-paper-literal` for the
 /// paper-literal preset, `learned-integral` with integral action, then `-deep` for a
-/// pre-trained critic file, `-sat` for a critic in saturated coordinates and `-noclip`
-/// without the error clip.
+/// pre-trained critic file, `-sat` for a critic in saturated coordinates, `-kv` with the
+/// file's kinematic value term and `-noclip` without the error clip.
 pub fn controller_name(c: &scenario::ControllerSpec) -> String {
     let learned = |base: &str| {
         let deep = if c.critic_file.is_some() { "-deep" } else { "" };
@@ -138,11 +138,12 @@ pub fn controller_name(c: &scenario::ControllerSpec) -> String {
         } else {
             ""
         };
+        let kv = if c.critic_kinematic_value { "-kv" } else { "" };
         let clip = match c.error_clip {
             scenario::ErrorClipSpec::Off => "-noclip",
             _ => "",
         };
-        format!("{base}{deep}{sat}{clip}")
+        format!("{base}{deep}{sat}{kv}{clip}")
     };
     match (c.kind, c.preset) {
         (ControllerKind::Learned, LearnedPreset::PaperLiteral) => learned("learned-paper-literal"),
@@ -599,7 +600,10 @@ pub fn study_infos(runs: &[RunSpec]) -> Vec<StudyInfo> {
                  the error clip and without it (`-noclip`), and without it in saturated \
                  coordinates (`-sat-noclip`: `controller.critic_saturation`, the critic at \
                  `c tanh(e/c)` with 1 m across, 5 m vertically, 1 m/s across and 3 m/s \
-                 vertically), against the learned adversary: the \
+                 vertically), the pre-trained one there also with the file's kinematic value \
+                 term (`-sat-kv-noclip`: `controller.critic_kinematic_value`, a term of the \
+                 position and attitude errors fitted to the returns of that critic's greedy \
+                 pair, which it leaves unchanged), against the learned adversary: the \
                  main mission from the origin (`global_main-*`), then 20 seeded random starts \
                  over the pre-training envelope (25 m, π of yaw, 36° of tilt, 5 m/s, 3 rad/s \
                  about the circle, 40 m up; `global_starts-*`, 30 s each); and the attenuation \

@@ -310,6 +310,8 @@ pub struct FileCheck {
     pub critic: ValueErrors,
     /// The hover GARE quadratic.
     pub gare: ValueErrors,
+    /// Whether the file's critic included its kinematic value term.
+    pub kinematic_value: bool,
 }
 
 /// Rolls the critic of `file` and the hover GARE quadratic out from `count` held-out points
@@ -323,21 +325,42 @@ pub fn check_file(
     count: usize,
     settings: &RolloutSettings,
 ) -> Result<FileCheck, super::PretrainError> {
-    check(file, fraction, count, settings, None)
+    check(file, fraction, count, settings, None, None)
 }
 
 /// [`check_file`] with both critics in saturated coordinates of widths `widths`
 /// ([`saddle_core::basis::SaturatedCoordinates`]: `V̂(σ(e))`, the critic a scenario flies with
-/// `controller.critic_saturation`), each rolled out with its own greedy pair there. Rejects
-/// widths that coordinates refuse.
+/// `controller.critic_saturation`), each rolled out with its own greedy pair there; with
+/// `kinematic_value`, the file's critic with its kinematic value term (`V̂(σ(e)) + ψ(e)`,
+/// whose greedy pair is `V̂(σ(e))`'s). Rejects widths that coordinates refuse, and
+/// `kinematic_value` when the file has no term fitted in these coordinates.
 pub fn check_file_saturated(
     file: &crate::critic_file::CriticFile,
     fraction: f64,
     count: usize,
     settings: &RolloutSettings,
     widths: &[f64; 12],
+    kinematic_value: bool,
 ) -> Result<FileCheck, super::PretrainError> {
-    check(file, fraction, count, settings, Some(widths))
+    let term = match &file.kinematic_value {
+        Some(k) if k.widths() == *widths => Some(k.term()?),
+        _ => None,
+    };
+    if kinematic_value && term.is_none() {
+        return Err(saddle_core::check::FieldError::invalid(
+            "kinematic_value",
+            "the critic file has no kinematic value term fitted in these saturated coordinates",
+        )
+        .into());
+    }
+    check(
+        file,
+        fraction,
+        count,
+        settings,
+        Some(widths),
+        term.filter(|_| kinematic_value).as_ref(),
+    )
 }
 
 fn check(
@@ -346,6 +369,7 @@ fn check(
     count: usize,
     settings: &RolloutSettings,
     widths: Option<&[f64; 12]>,
+    term: Option<&saddle_core::basis::KinematicValue>,
 ) -> Result<FileCheck, super::PretrainError> {
     use rayon::prelude::*;
     use saddle_core::basis::SaturatedCoordinates;
@@ -375,6 +399,13 @@ fn check(
         Some((c, q)) => (c, q),
         None => (critic, &plain_quad),
     };
+    // The kinematic value term after the critic, with its weight 1.
+    let with_term =
+        term.and_then(|t| saddle_core::basis::Stacked::new(critic, t as &(dyn Basis + Sync)));
+    let (critic, w_critic): (&(dyn Basis + Sync), Vec<f64>) = match &with_term {
+        Some(s) => (s, file.weights().iter().copied().chain([1.0]).collect()),
+        None => (critic, file.weights().to_vec()),
+    };
     // One task per (critic, point), each on its own copy of the error system.
     let roll = |deep: bool, e0: &[f64; 12]| -> Rollout {
         let sys = g.system(&plant);
@@ -387,7 +418,7 @@ fn check(
             gare_p: hover.p().as_slice(),
         };
         if deep {
-            rollout(&game, critic, file.weights(), e0, settings)
+            rollout(&game, critic, &w_critic, e0, settings)
         } else {
             rollout(&game, quad, w_gare.as_slice(), e0, settings)
         }
@@ -398,6 +429,7 @@ fn check(
         critic: of(true),
         gare: of(false),
         points,
+        kinematic_value: with_term.is_some(),
     })
 }
 

@@ -36,6 +36,7 @@
 //! held-out points of [`measure`] all come from ChaCha8 generators seeded from it, and the
 //! interval rows, integrated in parallel, are the same arithmetic whatever the thread count.
 
+pub mod kinematic;
 pub mod measure;
 
 use nalgebra::DMatrix;
@@ -78,6 +79,18 @@ pub enum PretrainError {
     /// The hover GARE (the first stage's start) has no stabilizing solution.
     #[error("pretrain hover game: {0}")]
     Game(#[from] QuadGameError),
+    /// Too few of the kinematic value fit's rollouts returned with a return above the
+    /// critic's value to determine the term.
+    #[error(
+        "kinematic value fit: {rows} usable returns ({diverged} rollouts did not return), \
+         too few for the exponent's coefficients"
+    )]
+    KinematicFit {
+        /// Usable rows.
+        rows: usize,
+        /// Rollouts that did not return.
+        diverged: usize,
+    },
 }
 
 /// Half-widths of the mission envelope, per group of the 12-state error.
@@ -274,6 +287,10 @@ pub struct PretrainConfig {
     pub envelope: Envelope,
     /// The game.
     pub game: PretrainGame,
+    /// After the stages, fit the kinematic value term to the returns of the critic's greedy
+    /// pair in these saturated coordinates ([`kinematic::fit_kinematic_value`]). Default
+    /// `Some` with the study's coordinates; `None`: no term.
+    pub kinematic_value: Option<kinematic::KinematicFitConfig>,
 }
 
 impl PretrainConfig {
@@ -300,6 +317,7 @@ impl PretrainConfig {
             along_trajectories: Some(2.0),
             envelope: Envelope::mission(),
             game: PretrainGame::paper(plant),
+            kinematic_value: Some(kinematic::KinematicFitConfig::default()),
         }
     }
 
@@ -361,6 +379,9 @@ impl PretrainConfig {
                     ));
                 }
             }
+        }
+        if let Some(k) = &self.kinematic_value {
+            k.validate()?;
         }
         if e.tilt >= self.game.tilt_limit {
             return Err(FieldError::invalid(
@@ -586,7 +607,7 @@ pub fn network_of(cfg: &PretrainConfig) -> Result<QuadraticNetworkBasis, BasisEr
 fn stacked<'a>(
     first: &'a (dyn Basis + Sync),
     saturation: Option<&'a SaturationFeatures>,
-) -> Result<Option<Stacked<'a>>, BasisError> {
+) -> Result<Option<Stacked<&'a (dyn Basis + Sync), &'a SaturationFeatures>>, BasisError> {
     saturation
         .map(|f| {
             Stacked::new(first, f).ok_or(BasisError::Dimension {

@@ -1460,6 +1460,9 @@ pub struct ValueFigure {
     /// Both critics in saturated coordinates (`controller.critic_saturation`): the values,
     /// returns and slices are of `V̂(σ(e))`.
     pub saturated: bool,
+    /// The pre-trained critic with its kinematic value term: its values and slice are of
+    /// `V̂(σ(e)) + ψ(e)` (the GARE quadratic's stay `V̂(σ(e))`).
+    pub kinematic_value: bool,
 }
 
 /// Dark blue through teal and green to yellow, for `t` in `[0, 1]`.
@@ -1522,8 +1525,13 @@ impl ValuePanels<'_> {
             .draw_series(LineSeries::new([(lo, lo), (hi, hi)], BLACK.mix(0.5)))
             .map_err(pe)?;
         // The GARE's smaller dots on top, so that both show where they coincide.
+        let critic = if d.kinematic_value {
+            "pre-trained critic + kinematic term"
+        } else {
+            "pre-trained critic"
+        };
         for (pts, colour, size, label) in [
-            (&d.critic, PALETTE[0], 5, "pre-trained critic"),
+            (&d.critic, PALETTE[0], 5, critic),
             (&d.gare, PALETTE[1], 2, "hover GARE quadratic"),
         ] {
             chart
@@ -1624,7 +1632,12 @@ impl Figure for ValuePanels<'_> {
             (lo.min(v), hi.max(v))
         });
         let range = if lo < hi { (lo, hi) } else { (0.0, 1.0) };
-        let (critic, gare) = if d.saturated {
+        let (critic, gare) = if d.saturated && d.kinematic_value {
+            (
+                "pre-trained critic at σ(e) + ψ(e)",
+                "hover GARE quadratic at σ(e)",
+            )
+        } else if d.saturated {
             ("pre-trained critic at σ(e)", "hover GARE quadratic at σ(e)")
         } else {
             ("pre-trained critic", "hover GARE quadratic")
@@ -1638,7 +1651,12 @@ impl Figure for ValuePanels<'_> {
 /// Writes one of the global study's value figures ([`VALUE_FIGURES`]: the second when
 /// `data` is of saturated coordinates).
 pub fn value_check(dir: &Path, data: &ValueFigure) -> Result<Written, ReportError> {
-    let (stem, title) = if data.saturated {
+    let (stem, title) = if data.saturated && data.kinematic_value {
+        (
+            VALUE_FIGURES[1],
+            "Global study, saturated coordinates with the kinematic value term: V̂(σ(e₀)) + ψ(e₀) against the rollout return at held-out points, and log10 of it over (e_x, e_z)",
+        )
+    } else if data.saturated {
         (
             VALUE_FIGURES[1],
             "Global study, saturated coordinates: V̂(σ(e₀)) against the rollout return at held-out points, and log10 V̂(σ(e)) over (e_x, e_z)",

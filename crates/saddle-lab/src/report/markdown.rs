@@ -363,10 +363,11 @@ pub const GLOBAL_DISSIPATION_TOLERANCE: f64 = 0.05;
 /// about twice the 1.7 % the quadratic critic reaches on the main mission.
 pub const GLOBAL_HESSIAN_TOLERANCE: f64 = 0.03;
 
-/// The global study's checks, of the pre-trained critic in saturated coordinates without the
-/// error clip: the main mission and every random start (against the quadratic critic with
-/// and without the clip), the value at held-out points, the dissipation inequality from
-/// `t = 0` against the learned and the exogenous adversary, and the Hessian at the reference.
+/// The global study's checks, of the pre-trained critic in saturated coordinates with its
+/// kinematic value term, without the error clip: the main mission and every random start
+/// (against the quadratic critic with and without the clip), the value at held-out points,
+/// the dissipation inequality from `t = 0` against the learned and the exogenous adversary,
+/// and the Hessian at the reference.
 fn global_checks(s: &Summary) -> Vec<Check> {
     let tilt = s.settings.tilt_limit_deg;
     let of = |prefix: &str, controller: &str| -> Vec<&RunSummary> {
@@ -381,17 +382,17 @@ fn global_checks(s: &Summary) -> Vec<Check> {
         r.error.is_none() && !r.diverged && r.crash.is_none() && r.max_tilt_deg <= tilt
     };
     // The deep critic without the governor: the pre-trained critic in saturated coordinates
-    // (the plain one's counts are in the details).
-    let deep = "learned-deep-sat-noclip";
+    // with its kinematic value term (the others' counts are in the details).
+    let (deep, no_term) = ("learned-deep-sat-kv-noclip", "learned-deep-sat-noclip");
+    let named = "the pre-trained critic in saturated coordinates with its kinematic value term";
     let mut out = Vec::new();
     let (main_deep, main_quad) = (of("global_main", deep), of("global_main", "learned"));
     if let (Some(d), Some(q)) = (main_deep.first(), main_quad.first()) {
         let rms = d.rms_position_error_m.zip(q.rms_position_error_m);
         out.push(Check {
             what: format!(
-                "global study: the pre-trained critic in saturated coordinates flies the main \
-                 mission without the error clip, within {tilt}° and to the RMS of the quadratic \
-                 critic with its clip or better"
+                "global study: {named} flies the main mission without the error clip, within \
+                 {tilt}° and to the RMS of the quadratic critic with its clip or better"
             ),
             pass: Some(flies(d) && rms.is_some_and(|(a, b)| a <= b)),
             detail: format!(
@@ -409,34 +410,38 @@ fn global_checks(s: &Summary) -> Vec<Check> {
         let n = starts.len();
         out.push(Check {
             what: format!(
-                "global study: from every random start over the envelope the pre-trained critic \
-                 in saturated coordinates, without the error clip, completes within {tilt}°"
+                "global study: from every random start over the envelope {named}, without the \
+                 error clip, completes within {tilt}°"
             ),
             pass: Some(count(deep) == n),
             detail: format!(
                 "{} of {n}; the quadratic critic with the clip {}, without it {}, in saturated \
                  coordinates without it {}; the pre-trained critic with the clip {}, without it \
-                 {}",
+                 {}, in saturated coordinates without the term {}",
                 count(deep),
                 count("learned"),
                 count("learned-noclip"),
                 count("learned-sat-noclip"),
                 count("learned-deep"),
-                count("learned-deep-noclip")
+                count("learned-deep-noclip"),
+                count(no_term)
             ),
         });
     }
     if let Some(rows) = &s.value_check {
         let pct = |v: Option<f64>| v.map_or("∞".to_string(), |v| format!("{:.2} %", 100.0 * v));
-        // The critic the other checks are of: in saturated coordinates when checked so.
+        // The critic the other checks are of: in saturated coordinates with the term when
+        // checked so.
         let whole = rows
             .iter()
             .filter(|r| r.fraction == 1.0)
-            .max_by_key(|r| r.saturated);
-        let coordinates = if whole.is_some_and(|r| r.saturated) {
-            " in saturated coordinates"
-        } else {
-            ""
+            .max_by_key(|r| (r.saturated, r.kinematic_value));
+        let coordinates = match whole {
+            Some(r) if r.kinematic_value => {
+                " in saturated coordinates, with its kinematic value term"
+            }
+            Some(r) if r.saturated => " in saturated coordinates",
+            _ => "",
         };
         out.push(Check {
             what: format!(
@@ -453,10 +458,13 @@ fn global_checks(s: &Summary) -> Vec<Check> {
                         "{} % of the envelope{}, {} points: median {}, worst {}, {} diverged \
                          (GARE quadratic: {}, {}, {})",
                         100.0 * r.fraction,
-                        if r.saturated {
-                            " in saturated coordinates"
-                        } else {
-                            ""
+                        match (r.saturated, r.kinematic_value) {
+                            (true, true) => {
+                                " in saturated coordinates, the pre-trained critic with its \
+                                 kinematic value term"
+                            }
+                            (true, false) => " in saturated coordinates",
+                            _ => "",
                         },
                         r.points,
                         pct(r.critic_median),
@@ -471,38 +479,55 @@ fn global_checks(s: &Summary) -> Vec<Check> {
                 .join("; "),
         });
     }
-    let flown: Vec<&RunSummary> = main_deep.iter().copied().chain(starts).collect();
-    if !flown.is_empty() {
-        // A run that diverged proves nothing by its slack up to the divergence.
-        let rel: Vec<Option<f64>> = flown
-            .iter()
+    // A run that diverged proves nothing by its slack up to the divergence.
+    let slack = |runs: &[&RunSummary]| -> Vec<Option<f64>> {
+        runs.iter()
             .filter(|r| flies(r))
             .map(|r| r.l2_gain_slack_from_start_min_relative)
+            .collect()
+    };
+    let lowest = |rel: &[Option<f64>]| rel.iter().flatten().fold(f64::INFINITY, |a, &b| a.min(b));
+    let pct_of_v0 = |v: f64| {
+        if v.is_finite() {
+            format!("{:.1} % of V̂(e(0))", 100.0 * v)
+        } else {
+            "–".into()
+        }
+    };
+    let flown: Vec<&RunSummary> = main_deep.iter().copied().chain(starts).collect();
+    if !flown.is_empty() {
+        let rel = slack(&flown);
+        let worst = lowest(&rel);
+        let without: Vec<&RunSummary> = of("global_main", no_term)
+            .into_iter()
+            .chain(of("global_starts", no_term))
             .collect();
-        let worst = rel.iter().flatten().fold(f64::INFINITY, |a, &b| a.min(b));
         let holds = rel
             .iter()
             .filter(|v| v.is_some_and(|v| v >= -GLOBAL_DISSIPATION_TOLERANCE))
             .count();
         out.push(Check {
             what: format!(
-                "global study: the pre-trained critic in saturated coordinates, without the \
-                 clip, keeps the dissipation \
-                 inequality from t = 0, min s(0, t) ≥ −{} % of V̂(e(0)) against the learned \
-                 adversary (main mission and every random start)",
+                "global study: {named}, without the clip, keeps the dissipation inequality \
+                 from t = 0, min s(0, t) ≥ −{} % of V̂(e(0)) against the learned adversary \
+                 (main mission and every random start)",
                 100.0 * GLOBAL_DISSIPATION_TOLERANCE
             ),
             pass: Some(holds == flown.len()),
             detail: format!(
                 "holds in {holds} of {} runs ({} completed within the tilt limit); worst over \
-                 those {}",
+                 those {}, main mission {}; without the term worst {}",
                 flown.len(),
                 rel.len(),
-                if worst.is_finite() {
-                    format!("{:.1} % of V̂(e(0))", 100.0 * worst)
-                } else {
-                    "–".into()
-                }
+                pct_of_v0(worst),
+                pct_of_v0(
+                    main_deep
+                        .first()
+                        .filter(|r| flies(r))
+                        .and_then(|r| r.l2_gain_slack_from_start_min_relative)
+                        .unwrap_or(f64::NAN)
+                ),
+                pct_of_v0(lowest(&slack(&without)))
             ),
         });
     }
@@ -516,8 +541,8 @@ fn global_checks(s: &Summary) -> Vec<Check> {
         out.push(Check {
             what: format!(
                 "global study: near the reference nothing is lost, the Hessian of V̂ at e = 0 \
-                 within {} % of the hover GARE's 2P at the end of the main mission (pre-trained \
-                 critic in saturated coordinates, without the clip)",
+                 within {} % of the hover GARE's 2P at the end of the main mission ({named}, \
+                 without the clip)",
                 100.0 * GLOBAL_HESSIAN_TOLERANCE
             ),
             pass: d
@@ -539,10 +564,10 @@ fn global_checks(s: &Summary) -> Vec<Check> {
             .first()
             .and_then(|p| p.l2_gain_slack_from_start_min);
         out.push(Check {
-            what: "global study: the pre-trained critic in saturated coordinates, frozen, \
-                   keeps the dissipation inequality from t = 0, min s(0, t) ≥ 0, against the \
-                   attenuation test's exogenous adversary (e(0) = 0)"
-                .into(),
+            what: format!(
+                "global study: {named}, frozen, keeps the dissipation inequality from t = 0, \
+                 min s(0, t) ≥ 0, against the attenuation test's exogenous adversary (e(0) = 0)"
+            ),
             pass: Some(flies(r) && min.is_some_and(|m| m >= 0.0)),
             detail: format!(
                 "running minimum {} (never below its value at t = 0), final {}, attenuation \

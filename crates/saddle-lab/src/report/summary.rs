@@ -295,6 +295,10 @@ pub struct ValueCheckRow {
     /// (`controller.critic_saturation`).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub saturated: bool,
+    /// The pre-trained critic with its kinematic value term (`V̂(σ(e)) + ψ(e)`, the study's
+    /// `critic_kinematic_value` runs).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub kinematic_value: bool,
     /// Held-out points.
     pub points: usize,
     /// Median `|V̂(e₀) − J| / J` of the pre-trained critic (`None`: infinite, more than

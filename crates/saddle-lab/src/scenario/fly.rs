@@ -627,7 +627,13 @@ fn learned_settings(s: &Scenario, b: &Built) -> Result<LearnedSettings, FlyError
     let warm = match (c.preset, &s.critic) {
         // A pre-trained critic starts from its own weights (checked against this game when
         // the scenario was read).
-        (_, Some(file)) => Some(file.weights().to_vec()),
+        (_, Some(file)) => Some(
+            file.weights()
+                .iter()
+                .copied()
+                .chain(c.critic_kinematic_value.then_some(1.0))
+                .collect(),
+        ),
         (LearnedPreset::PolicyIteration, None) => Some(
             game.warm_start(WarmStart::CareScaledR(10.0))
                 .map_err(|e| failed(o, "warm start", e))?
@@ -651,6 +657,13 @@ fn learned_settings(s: &Scenario, b: &Built) -> Result<LearnedSettings, FlyError
             limit: file.game.barrier.limit,
         });
         settings.learner.prior_weight = crate::critic_file::CRITIC_FILE_PRIOR_WEIGHT;
+        if c.critic_kinematic_value {
+            // Checked present when the scenario was read.
+            let k = file.kinematic_value.as_ref().map(|k| k.term());
+            settings.critic_kinematic_value = k
+                .transpose()
+                .map_err(|e| failed(o, "critic file's kinematic value term", e))?;
+        }
     }
     settings.learner.seed = s.seed;
     // The stack's samples where the saddle point is unsaturated (`unsaturated_scale`): the

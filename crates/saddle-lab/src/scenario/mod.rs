@@ -331,6 +331,13 @@ pub fn from_table(
 fn read_critic(s: &Scenario) -> Result<Option<CriticFile>, ScenarioError> {
     let c = &s.controller;
     let Some(name) = &c.critic_file else {
+        if c.critic_kinematic_value {
+            return Err(ScenarioError::invalid(
+                s.origin.as_str(),
+                "controller.critic_kinematic_value",
+                "the term is a critic file's; controller.critic_file is not set",
+            ));
+        }
         return Ok(None);
     };
     let o = s.origin.as_str();
@@ -353,6 +360,27 @@ fn read_critic(s: &Scenario) -> Result<Option<CriticFile>, ScenarioError> {
         CriticFile::load(&path)
     }
     .map_err(|e| bad(e.to_string()))?;
+    if c.critic_kinematic_value {
+        let kv = "controller.critic_kinematic_value";
+        let Some(k) = &file.kinematic_value else {
+            return Err(ScenarioError::invalid(
+                o,
+                kv,
+                format!("the critic file `{name}` has no kinematic value term"),
+            ));
+        };
+        if c.critic_saturation != Some(k.widths()) {
+            return Err(ScenarioError::invalid(
+                o,
+                kv,
+                format!(
+                    "the term was fitted with the critic in saturated coordinates {:?}; \
+                     controller.critic_saturation must be those",
+                    k.widths()
+                ),
+            ));
+        }
+    }
     let g = &file.game;
     if file.saturation.is_some() {
         return Err(bad("it has saturation-scale features, which the learned controller's critic does not take (pre-train without --saturation-features)".into()));

@@ -513,6 +513,13 @@ pub struct ControllerSpec {
     /// and the operator's demand, stay bounded in the saturated errors, and its Hessian at
     /// the reference is the plain critic's. Part of the value, unlike the clip. Absent: none.
     pub critic_saturation: Option<[f64; 12]>,
+    /// Add the critic file's kinematic value term after its critic (`true`): a term of the
+    /// position and attitude errors fitted to the returns of the critic's greedy pair over
+    /// the envelope, which changes the value far from the reference and not that pair
+    /// (`saddle_core::basis::KinematicValue`, DESIGN.md §13). Needs `critic_file` with such a
+    /// term and `critic_saturation` equal to the coordinates it was fitted in. Default false.
+    #[serde(skip_serializing_if = "core::ops::Not::not")]
+    pub critic_kinematic_value: bool,
     /// SE(3) only: allocate its wrench with attitude priority (roll/pitch torque kept, yaw and
     /// collective give way when the rotors cannot produce it; `Mixer::prioritize_attitude`).
     /// Absent: the controller's default (on); `false`: the plain per-rotor clamp.
@@ -867,6 +874,7 @@ impl Default for ControllerSpec {
             critic_file: None,
             error_clip: ErrorClipSpec::On,
             critic_saturation: None,
+            critic_kinematic_value: false,
             attitude_priority: None,
             open_loop: None,
         }
@@ -926,6 +934,10 @@ impl ControllerSpec {
             (
                 "controller.critic_saturation",
                 self.critic_saturation.is_some(),
+            ),
+            (
+                "controller.critic_kinematic_value",
+                self.critic_kinematic_value,
             ),
         ];
         if self.kind != ControllerKind::Learned {

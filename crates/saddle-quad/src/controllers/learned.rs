@@ -81,13 +81,15 @@
 //! life because the learner holds references to them; the game's reference point is moved
 //! through interior mutability (relaxed atomics, [`crate::error_system`]).
 
+use alloc::boxed::Box;
 use alloc::format;
 use alloc::vec;
 use alloc::vec::Vec;
 
 use nalgebra::{Vector4, Vector6};
 use saddle_core::basis::{
-    Basis, BasisError, NetworkDims, QuadraticBasis, QuadraticNetworkBasis, SaturatedCoordinates,
+    Basis, BasisError, KinematicValue, NetworkDims, QuadraticBasis, QuadraticNetworkBasis,
+    SaturatedCoordinates, Stacked,
 };
 use saddle_core::check::{positive, positive_bound, FieldError};
 use saddle_core::learner::{
@@ -239,6 +241,11 @@ pub struct LearnedSettings {
     /// operator's demand, stays bounded in the saturated errors while the Hessian at the
     /// reference is unchanged. `None` (default): the basis at `e`.
     pub critic_saturation: Option<[Real; 12]>,
+    /// A value term in the kinematic states after the critic's features, its weight last in
+    /// `W` (12-state game only; [`KinematicValue`]): it reads the position and attitude
+    /// errors, where `g` and `k` have no rows, so it changes `V̂` far from the reference and
+    /// not the greedy pair. `None` (default): none.
+    pub critic_kinematic_value: Option<KinematicValue>,
     /// The tilt limit in the game (12-state game only): `Q(e) = q eᵀe + B(e)` with the
     /// barrier of [`TiltBarrierCost`] on the roll and pitch errors, the game a pre-trained
     /// critic solves (DESIGN.md §13). `None` (default): `Q = q I`. The barrier is flat to
@@ -370,6 +377,7 @@ impl LearnedSettings {
             integral: None,
             critic: CriticBasis::Quadratic,
             critic_saturation: None,
+            critic_kinematic_value: None,
             tilt_barrier: None,
         }
     }
@@ -448,6 +456,7 @@ impl LearnedSettings {
             integral: None,
             critic: CriticBasis::Quadratic,
             critic_saturation: None,
+            critic_kinematic_value: None,
             tilt_barrier: None,
         }
     }
@@ -516,6 +525,15 @@ impl LearnedSettings {
                 positive_bound(&format!("critic_saturation[{i}]"), *w)?;
             }
         }
+        if let Some(k) = &self.critic_kinematic_value {
+            if self.integral.is_some() || k.dim() != 12 {
+                return Err(FieldError::invalid(
+                    "critic_kinematic_value",
+                    "the kinematic value term is defined on the 12-state game",
+                )
+                .into());
+            }
+        }
         if let CriticBasis::Network(net) = &self.critic {
             if self.integral.is_some() {
                 return Err(FieldError::invalid(
@@ -559,6 +577,8 @@ pub enum GameBasis {
     SaturatedQuadratic(SaturatedCoordinates<QuadraticBasis>),
     /// [`CriticBasis::Network`] with [`LearnedSettings::critic_saturation`].
     SaturatedNetwork(SaturatedCoordinates<QuadraticNetworkBasis>),
+    /// Any of the above with [`LearnedSettings::critic_kinematic_value`] after its features.
+    WithKinematicValue(Box<Stacked<GameBasis, KinematicValue>>),
 }
 
 impl GameBasis {
@@ -568,6 +588,7 @@ impl GameBasis {
             GameBasis::Network(b) => b,
             GameBasis::SaturatedQuadratic(b) => b,
             GameBasis::SaturatedNetwork(b) => b,
+            GameBasis::WithKinematicValue(b) => &**b,
         }
     }
 }
@@ -679,6 +700,16 @@ impl LearnedGame {
                     Some(c) => GameBasis::SaturatedNetwork(SaturatedCoordinates::new(b, c)?),
                 }
             }
+        };
+        let basis = match &settings.critic_kinematic_value {
+            None => basis,
+            Some(k) => GameBasis::WithKinematicValue(Box::new(
+                Stacked::new(basis, k.clone()).ok_or(BasisError::Dimension {
+                    what: "the kinematic value term's state",
+                    got: k.dim(),
+                    expected: n,
+                })?,
+            )),
         };
         let q = match &settings.tilt_barrier {
             None => GameStateCost::Quadratic(QuadraticState(q)),
