@@ -11,6 +11,10 @@
 //!   offered again and again would fill the stack with copies and hold the critic);
 //! - `steady_network_critic`: the steady call with the network critic (quadratic plus a
 //!   seeded, frozen 12-32-32 tanh network's 32 units, 110 weights);
+//! - `steady_network_critic_saturated_kinematic_value`: the same network critic in the global
+//!   study's saturated coordinates with a kinematic value term after it (111 weights), the
+//!   critic that study flies (measured 3.39 µs against 2.54 µs without either and 0.76 µs for
+//!   the quadratic critic, one run);
 //! - `frozen`: the policy alone (learning stopped).
 //!
 //! Run with `cargo bench -p saddle-quad --bench learned_step`. Measured (release, 2-core
@@ -23,7 +27,10 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use saddle_core::basis::{NetworkDims, QuadraticNetworkBasis, QUADROTOR_INPUT_SCALES};
+use saddle_core::basis::{
+    kinematic_coefficients, KinematicValue, NetworkDims, QuadraticNetworkBasis,
+    QUADROTOR_INPUT_SCALES,
+};
 use saddle_core::learner::InitialWeights;
 use saddle_quad::control::{ControlInput, Controller};
 use saddle_quad::controllers::learned::{
@@ -142,7 +149,7 @@ fn bench(c: &mut Criterion) {
         theta: net.params().to_vec(),
     });
     let deep_game = LearnedGame::new(plant, &deep).unwrap();
-    let mut ctl = LearnedController::new(&deep_game, deep).unwrap();
+    let mut ctl = LearnedController::new(&deep_game, deep.clone()).unwrap();
     let _ = ctl.control(&ControlInput {
         t: 0.0,
         dt,
@@ -150,6 +157,43 @@ fn bench(c: &mut Criterion) {
         desired: &d,
     });
     group.bench_function("steady_network_critic", |b| {
+        b.iter(|| {
+            black_box(ctl.control(&ControlInput {
+                t: 0.05,
+                dt,
+                measured: black_box(&s),
+                desired: &d,
+            }))
+        })
+    });
+    // The network critic in the global study's saturated coordinates with a kinematic value
+    // term after it (the study's flown critic; the term's coefficients are of the shipped
+    // file's size, their values do not change the cost).
+    let inf = f64::INFINITY;
+    let mut kv = deep.clone();
+    kv.critic_saturation = Some([1.0, 1.0, 5.0, inf, inf, inf, 1.0, 1.0, 3.0, inf, inf, inf]);
+    let mut c = vec![0.01; kinematic_coefficients(6)];
+    c[0] = 7.7;
+    kv.critic_kinematic_value = Some(
+        KinematicValue::new(
+            12,
+            &[25.0, 25.0, 25.0, core::f64::consts::PI, 0.63, 0.63],
+            3,
+            0.04,
+            &c,
+        )
+        .unwrap(),
+    );
+    kv.learner.stack.capacity = Some(3 * (78 + dims.h2 + 1));
+    let kv_game = LearnedGame::new(plant, &kv).unwrap();
+    let mut ctl = LearnedController::new(&kv_game, kv).unwrap();
+    let _ = ctl.control(&ControlInput {
+        t: 0.0,
+        dt,
+        measured: &s,
+        desired: &d,
+    });
+    group.bench_function("steady_network_critic_saturated_kinematic_value", |b| {
         b.iter(|| {
             black_box(ctl.control(&ControlInput {
                 t: 0.05,

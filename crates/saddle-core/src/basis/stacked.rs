@@ -59,13 +59,13 @@ impl<A: Basis, B: Basis> Basis for Stacked<A, B> {
         }
     }
 
-    /// The larger of the two scratch lengths, plus `n` for the second gradient.
+    /// `n` for the second gradient, then each basis's own scratch, so that each finds the
+    /// pass it kept in the same place in both products and neither evicts the other's.
     fn scratch_len(&self) -> usize {
-        self.first.scratch_len().max(self.second.scratch_len()) + self.dim()
+        self.dim() + self.first.scratch_len() + self.second.scratch_len()
     }
 
-    /// Either's: both work in the same scratch, so two bases that keep passes evict each
-    /// other's, which costs a recomputation and changes no value.
+    /// Either's (each keeps its pass in its own part of the scratch).
     fn scratch_keeps_pass(&self) -> bool {
         self.first.scratch_keeps_pass() || self.second.scratch_keeps_pass()
     }
@@ -78,10 +78,10 @@ impl<A: Basis, B: Basis> Basis for Stacked<A, B> {
 
     fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], scratch: &mut [Real]) {
         let (n, l1) = (self.dim(), self.first.len());
-        let (grad2, rest) = scratch.split_at_mut(n);
-        self.first.jacobian_tr_mul(x, &w[..l1], out, rest);
+        let (grad2, s1, s2) = self.split(scratch);
+        self.first.jacobian_tr_mul(x, &w[..l1], out, s1);
         self.second
-            .jacobian_tr_mul(x, &w[l1..self.len()], grad2, rest);
+            .jacobian_tr_mul(x, &w[l1..self.len()], grad2, s2);
         for (o, g) in out[..n].iter_mut().zip(grad2.iter()) {
             *o += g;
         }
@@ -89,7 +89,21 @@ impl<A: Basis, B: Basis> Basis for Stacked<A, B> {
 
     fn jacobian_mul(&self, x: &[Real], v: &[Real], out: &mut [Real], scratch: &mut [Real]) {
         let (a, b) = out[..self.len()].split_at_mut(self.first.len());
-        self.first.jacobian_mul(x, v, a, scratch);
-        self.second.jacobian_mul(x, v, b, scratch);
+        let (_, s1, s2) = self.split(scratch);
+        self.first.jacobian_mul(x, v, a, s1);
+        self.second.jacobian_mul(x, v, b, s2);
+    }
+}
+
+impl<A: Basis, B: Basis> Stacked<A, B> {
+    /// The scratch's three parts of [`Basis::scratch_len`]: the second gradient, the first
+    /// basis's scratch, the second's.
+    fn split<'s>(
+        &self,
+        scratch: &'s mut [Real],
+    ) -> (&'s mut [Real], &'s mut [Real], &'s mut [Real]) {
+        let (grad2, rest) = scratch.split_at_mut(self.dim());
+        let (s1, rest) = rest.split_at_mut(self.first.scratch_len());
+        (grad2, s1, &mut rest[..self.second.scratch_len()])
     }
 }
