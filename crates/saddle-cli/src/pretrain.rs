@@ -105,7 +105,6 @@ pub struct PretrainArgs {
     #[arg(
         long,
         value_delimiter = ',',
-        num_args = 12,
         default_value = "1,1,5,inf,inf,inf,1,1,3,inf,inf,inf"
     )]
     kinematic_widths: Vec<f64>,
