@@ -8,7 +8,8 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use saddle_lab::critic_file::CriticFile;
 use saddle_lab::pretrain::kinematic::{fit_kinematic_value, KinematicFitConfig};
 use saddle_lab::pretrain::measure::{
-    check_file, hessian_error, linearised_pair, saturation_onset, RolloutSettings, ValueErrors,
+    check_file, check_file_saturated, hessian_error, linearised_pair, saturation_onset,
+    RolloutSettings, ValueErrors,
 };
 use saddle_lab::pretrain::{pretrain, PretrainConfig};
 use saddle_quad::dynamics::Plant;
@@ -26,7 +27,8 @@ growing the sample box from hover to the full envelope; then fits the kinematic 
 function of the position and attitude errors that leaves the critic's greedy pair unchanged, to \
 that pair's returns over the whole envelope with the critic in saturated coordinates. Writes a \
 critic file, then compares V(e0) with the rollout return of the critic's own greedy pair at \
-held-out points. The defaults reproduce crates/saddle-lab/data/critic_default.json."
+held-out points, plainly and, with the term, in its saturated coordinates. The defaults \
+reproduce crates/saddle-lab/data/critic_default.json."
 )]
 pub struct PretrainArgs {
     /// Seed of the network, the samples and the held-out points.
@@ -413,5 +415,20 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
     let (deep, gare) = (check.critic, check.gare);
     report("pre-trained critic", &deep);
     report("GARE critic e'Pe", &gare);
+    if let Some(k) = &file.kinematic_value {
+        // The critic the term belongs to: in its saturated coordinates, with the term.
+        let check = check_file_saturated(
+            &file,
+            args.check_fraction,
+            args.check_points,
+            &RolloutSettings::default(),
+            &k.widths(),
+            true,
+        )
+        .map_err(|e| Failure::Input(anyhow!("{e}")))?;
+        outln!("  in the kinematic value term's saturated coordinates:");
+        report("critic at σ(e) + term", &check.critic);
+        report("GARE critic at σ(e)", &check.gare);
+    }
     Ok(())
 }
