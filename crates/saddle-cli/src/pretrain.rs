@@ -368,11 +368,11 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
                     "  kinematic value term: {} returns of {} points ({} did not return), \
                      critic in saturated coordinates plus the term against them: median \
                      {:.4}, worst {:.4} ({:.1} s)",
-                    f.rows,
+                    f.stats.rows,
                     k.points,
-                    f.diverged,
-                    f.median_error,
-                    f.worst_error,
+                    f.stats.diverged,
+                    f.stats.median_error,
+                    f.stats.worst_error,
                     started.elapsed().as_secs_f64()
                 );
             }

@@ -288,10 +288,10 @@ impl KinematicValueRecord {
             fit: KinematicFitRecord {
                 points: fit.config.points,
                 tail_tolerance: fit.config.tail_tolerance,
-                rows: fit.rows,
-                diverged: fit.diverged,
-                median_error: fit.median_error,
-                worst_error: fit.worst_error,
+                rows: fit.stats.rows,
+                diverged: fit.stats.diverged,
+                median_error: fit.stats.median_error,
+                worst_error: fit.stats.worst_error,
             },
         }
     }

@@ -116,14 +116,8 @@ pub struct KinematicFit {
     pub term: KinematicValue,
     /// Its settings.
     pub config: KinematicFitConfig,
-    /// Rollouts that returned with `J > V̂` (the fit's rows).
-    pub rows: usize,
-    /// Rollouts that did not return.
-    pub diverged: usize,
-    /// Median relative error `|V̂ + ψ - J|/J` over the returning points.
-    pub median_error: f64,
-    /// The largest.
-    pub worst_error: f64,
+    /// The fit against the returns.
+    pub stats: FitStats,
 }
 
 /// Fits the term to the returns of `res`'s critic, in `cfg.kinematic_value`'s saturated
@@ -167,10 +161,7 @@ pub fn fit_kinematic_value(
     Ok(Some(KinematicFit {
         term,
         config: kc,
-        rows: stats.rows,
-        diverged: stats.diverged,
-        median_error: stats.median_error,
-        worst_error: stats.worst_error,
+        stats,
     }))
 }
 
