@@ -1,7 +1,8 @@
 //! The kinematic value term (`pretrain::kinematic`, `controller.critic_kinematic_value`): the
 //! fit recovers a known exponent, the input maps have no kinematic rows at any reference (so
 //! the term cannot move the greedy pair), the pair's closed loop is the same to the bit with
-//! and without the term, and the scenario keys are checked with the field named.
+//! and without the term, the scenario keys are checked with the field named, and with the
+//! term the global study's main mission keeps the dissipation inequality from t = 0.
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -188,4 +189,32 @@ fn the_scenario_key_is_checked() {
     let text = "schema_version = 1\n[controller]\nkind = \"lqr\"\ncritic_kinematic_value = true\n";
     let err = scenario::parse(text, "lqr.toml").unwrap_err().to_string();
     assert!(err.contains("controller.critic_kinematic_value"), "{err}");
+}
+
+/// The global study's main mission (`scenarios/paper/global_main.toml`, the pre-trained
+/// critic in saturated coordinates without the clip, 60 s against the learned adversary):
+/// with the term the dissipation inequality from t = 0 holds within the study's −5 % of
+/// `V̂(e(0))` (measured +6.0 %), and without it it fails by far (measured −42.8 `V̂(e(0))`,
+/// asserted below −10): the term is the cost of the 24 m transfer that `V̂(σ(e))` leaves out.
+#[test]
+fn with_the_term_the_main_mission_keeps_the_dissipation_inequality() {
+    use saddle_lab::report::dissipation::dissipation;
+    let relative = |term: bool| {
+        let text = format!(
+            "schema_version = 1\nseed = 2026\n[controller]\nkind = \"learned\"\ngamma = 4.0\n\
+             tilt_limit_deg = 40.0\nq = 1.0\nr = 1.0\ncritic_file = \"shipped\"\n\
+             error_clip = false\ncritic_saturation = {WIDTHS}\ncritic_kinematic_value = {term}\n\
+             [adversary]\nkind = \"learned\"\n[sim]\nduration = 60.0\nmetrics_window = 30.0\n"
+        );
+        let s = scenario::parse(&text, "main.toml").unwrap();
+        let flight = saddle_lab::scenario::fly::fly(&s, None).unwrap();
+        assert!(!flight.metrics.diverged, "term {term}");
+        let trace = saddle_lab::paper::flight::trace_of(&flight.result.log, "main", "main");
+        let d = dissipation(&trace, 4.0, &[f64::INFINITY; 12]).unwrap();
+        assert_eq!(d.from_s, trace.t[0]);
+        d.min_running_slack / d.storage_at_entry
+    };
+    let (with, without) = (relative(true), relative(false));
+    assert!(with >= -0.05, "with the term: {with}");
+    assert!(without < -10.0, "without the term: {without}");
 }
