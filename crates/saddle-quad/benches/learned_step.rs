@@ -26,7 +26,8 @@
 
 use std::hint::black_box;
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::measurement::WallTime;
+use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion};
 use saddle_core::basis::{
     kinematic_coefficients, KinematicValue, NetworkDims, QuadraticNetworkBasis,
     QUADROTOR_INPUT_SCALES,
@@ -36,9 +37,39 @@ use saddle_quad::control::{ControlInput, Controller};
 use saddle_quad::controllers::learned::{
     CriticBasis, LearnedController, LearnedGame, LearnedSettings, NetworkCritic,
 };
+use saddle_quad::dynamics::state::RigidState;
 use saddle_quad::dynamics::Plant;
-use saddle_quad::flatness::{FeedForward, FlatnessParams, DEFAULT_MAX_TILT};
+use saddle_quad::flatness::{Desired, FeedForward, FlatnessParams, DEFAULT_MAX_TILT};
 use saddle_quad::reference::Circle;
+
+/// The steady call of `ctl`: one call at t = 0 first, so that its admission and LS update
+/// are done; then every call in the loop runs at the same t (no admission / LS update is
+/// due within the period).
+fn bench_steady(
+    group: &mut BenchmarkGroup<'_, WallTime>,
+    name: &str,
+    ctl: &mut LearnedController<'_>,
+    s: &RigidState,
+    d: &Desired,
+    dt: f64,
+) {
+    let _ = ctl.control(&ControlInput {
+        t: 0.0,
+        dt,
+        measured: s,
+        desired: d,
+    });
+    group.bench_function(name, |b| {
+        b.iter(|| {
+            black_box(ctl.control(&ControlInput {
+                t: 0.05,
+                dt,
+                measured: black_box(s),
+                desired: d,
+            }))
+        })
+    });
+}
 
 fn bench(c: &mut Criterion) {
     let plant = Plant::bebop2();
@@ -61,24 +92,7 @@ fn bench(c: &mut Criterion) {
 
     let mut group = c.benchmark_group("learned_control");
     let mut ctl = LearnedController::new(&game, settings.clone()).unwrap();
-    // Past t = 0 so the first call's admission and LS update are done; then every call in
-    // the loop runs at the same t (no admission / LS update is due within the period).
-    let _ = ctl.control(&ControlInput {
-        t: 0.0,
-        dt,
-        measured: &s,
-        desired: &d,
-    });
-    group.bench_function("steady", |b| {
-        b.iter(|| {
-            black_box(ctl.control(&ControlInput {
-                t: 0.05,
-                dt,
-                measured: black_box(&s),
-                desired: &d,
-            }))
-        })
-    });
+    bench_steady(&mut group, "steady", &mut ctl, &s, &d, dt);
     let mut quiet = settings.clone();
     // A box no state is inside: no trajectory point is offered to the stack.
     quiet.sample_box = [1e-300; 12];
@@ -150,22 +164,7 @@ fn bench(c: &mut Criterion) {
     });
     let deep_game = LearnedGame::new(plant, &deep).unwrap();
     let mut ctl = LearnedController::new(&deep_game, deep.clone()).unwrap();
-    let _ = ctl.control(&ControlInput {
-        t: 0.0,
-        dt,
-        measured: &s,
-        desired: &d,
-    });
-    group.bench_function("steady_network_critic", |b| {
-        b.iter(|| {
-            black_box(ctl.control(&ControlInput {
-                t: 0.05,
-                dt,
-                measured: black_box(&s),
-                desired: &d,
-            }))
-        })
-    });
+    bench_steady(&mut group, "steady_network_critic", &mut ctl, &s, &d, dt);
     // The network critic in the global study's saturated coordinates with a kinematic value
     // term after it (the study's flown critic; the term's coefficients are of the shipped
     // file's size, their values do not change the cost).
@@ -187,22 +186,14 @@ fn bench(c: &mut Criterion) {
     kv.learner.stack.capacity = Some(3 * (78 + dims.h2 + 1));
     let kv_game = LearnedGame::new(plant, &kv).unwrap();
     let mut ctl = LearnedController::new(&kv_game, kv).unwrap();
-    let _ = ctl.control(&ControlInput {
-        t: 0.0,
+    bench_steady(
+        &mut group,
+        "steady_network_critic_saturated_kinematic_value",
+        &mut ctl,
+        &s,
+        &d,
         dt,
-        measured: &s,
-        desired: &d,
-    });
-    group.bench_function("steady_network_critic_saturated_kinematic_value", |b| {
-        b.iter(|| {
-            black_box(ctl.control(&ControlInput {
-                t: 0.05,
-                dt,
-                measured: black_box(&s),
-                desired: &d,
-            }))
-        })
-    });
+    );
     let mut ctl = LearnedController::new(&game, settings).unwrap();
     ctl.freeze();
     group.bench_function("frozen", |b| {

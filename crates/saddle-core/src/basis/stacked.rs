@@ -1,6 +1,6 @@
 //! Two bases side by side: `φ = [φ₁; φ₂]`, for a critic that adds features to another basis
-//! (the saturation-scale features to the quadratic or the network basis) without a new type
-//! per combination.
+//! (the saturation-scale features to the quadratic or the network basis, the kinematic value
+//! term to a critic in saturated coordinates) without a new type per combination.
 
 use super::Basis;
 use crate::math::Real;
