@@ -137,8 +137,9 @@ impl Backend for ScenarioBackend {
     /// The pre-trained critic of the first global-study run that flies one, checked at
     /// [`VALUE_CHECK_POINTS`] held-out points of each of [`VALUE_CHECK_FRACTIONS`], and over
     /// the whole envelope in the saturated coordinates of the first global-study run that
-    /// flies the file in them (the checks in parallel); and its value and the hover GARE
-    /// quadratic's over the `(e_x, e_z)` slice of the figure.
+    /// flies the file in them, there also with the file's kinematic value term when a study
+    /// run flies it (the checks in parallel); and its value and the hover GARE quadratic's
+    /// over the `(e_x, e_z)` slice of each figure.
     fn value_check(&self, specs: &[RunSpec]) -> Option<ValueCheck> {
         let global = || specs.iter().filter(|r| r.study == Study::Global);
         let file = global().find_map(|r| r.scenario.critic.as_ref())?;

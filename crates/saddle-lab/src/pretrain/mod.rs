@@ -287,9 +287,10 @@ pub struct PretrainConfig {
     pub envelope: Envelope,
     /// The game.
     pub game: PretrainGame,
-    /// After the stages, fit the kinematic value term to the returns of the critic's greedy
-    /// pair in these saturated coordinates ([`kinematic::fit_kinematic_value`]). Default
-    /// `Some` with the study's coordinates; `None`: no term.
+    /// The kinematic value term's fit, which [`kinematic::fit_kinematic_value`] runs on the
+    /// result of [`pretrain`] (`saddle pretrain` does, after the stages): the returns of the
+    /// critic's greedy pair in these saturated coordinates. Default `Some` with the study's
+    /// coordinates; `None`: no term.
     pub kinematic_value: Option<kinematic::KinematicFitConfig>,
 }
 
