@@ -1,6 +1,7 @@
 //! The network critic basis on the quadrotor's 12-state error (12 -> 32 -> 32 and
-//! 12 -> 64 -> 64): `eval` and the policies' hot path `∇φᵀw`, with the quadratic basis's
-//! `∇φᵀw` timed in the same process as the reference. Run:
+//! 12 -> 64 -> 64): `eval` and the policies' hot path `∇φᵀw`, the regressor's `∇φ v`, both
+//! also at a stored point (a marked scratch, from the kept Jacobian), with the quadratic
+//! basis's `∇φᵀw` timed in the same process as the reference. Run:
 //! `cargo bench -p saddle-core --bench basis_network`.
 
 use std::hint::black_box;
@@ -63,6 +64,24 @@ fn bench_network(c: &mut Criterion) {
                     black_box(&mut rho),
                     &mut scratch,
                 )
+            })
+        });
+        // A stored point's own scratch: the products from the kept features' Jacobian.
+        let mut kept = vec![0.0; b.kept_scratch_len()];
+        b.mark_kept(&mut kept);
+        g.bench_function(format!("{width}x{width}/kept/grad_phi_t_w"), |bch| {
+            bch.iter(|| {
+                b.jacobian_tr_mul(
+                    black_box(&x),
+                    black_box(&w),
+                    black_box(&mut grad),
+                    &mut kept,
+                )
+            })
+        });
+        g.bench_function(format!("{width}x{width}/kept/grad_phi_v"), |bch| {
+            bch.iter(|| {
+                b.jacobian_mul(black_box(&x), black_box(&v), black_box(&mut rho), &mut kept)
             })
         });
         g.bench_function(format!("{width}x{width}/hessian"), |bch| {

@@ -2,7 +2,8 @@
 //! ([`DynSystem::autonomous`]). The reuse must be invisible: the same run with the same
 //! system declared non-autonomous (evaluated afresh every time) gives the same bits, for
 //! every critic law that re-evaluates the stack. A basis that keeps its last pass in its
-//! scratch gets one scratch per stored point, invisibly too.
+//! scratch gets one scratch per stored point, invisibly too; marked as the point's own, the
+//! network basis keeps its Jacobian there, which changes the run by rounding only.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -207,4 +208,72 @@ fn a_basis_that_keeps_its_pass_finds_it_in_its_slot_at_every_target() {
         3 * kept <= shared,
         "misses with a scratch per slot {kept}, with one scratch {shared}"
     );
+}
+
+/// The network basis with every product plain: the learner keeps no scratch per slot.
+struct Unkept<'a>(&'a QuadraticNetworkBasis);
+
+impl Basis for Unkept<'_> {
+    fn dim(&self) -> usize {
+        self.0.dim()
+    }
+    fn len(&self) -> usize {
+        self.0.len()
+    }
+    fn eval(&self, x: &[Real], phi: &mut [Real]) {
+        self.0.eval(x, phi)
+    }
+    fn jacobian(&self, x: &[Real], jac: &mut [Real]) {
+        self.0.jacobian(x, jac)
+    }
+    fn write_name(&self, i: usize, out: &mut dyn core::fmt::Write) -> core::fmt::Result {
+        self.0.write_name(i, out)
+    }
+    fn scratch_len(&self) -> usize {
+        self.0.scratch_len()
+    }
+    fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], scratch: &mut [Real]) {
+        self.0.jacobian_tr_mul(x, w, out, scratch)
+    }
+    fn jacobian_mul(&self, x: &[Real], v: &[Real], out: &mut [Real], scratch: &mut [Real]) {
+        self.0.jacobian_mul(x, v, out, scratch)
+    }
+    fn leading_quadratic_form(&self, w: &[Real], p: &mut [Real]) -> bool {
+        self.0.leading_quadratic_form(w, p)
+    }
+}
+
+/// The slot scratches are marked as the stored points' own, so the network basis answers
+/// their products from its kept Jacobian: the run differs from the one without kept
+/// scratches by rounding only. Each product differs by a few ulps of its terms' sum
+/// (tests/basis_kept_scratch.rs); the least-squares targets amplify that by at most the
+/// stack's condition number, which the learner keeps below `MAX_STACK_CONDITION` (6.7e7:
+/// about 1e-8 relative), and the critic feeds back into the state over 300 steps; 1e-6
+/// relative to the largest weight leaves room for that feedback in this contracting run
+/// (measured: 2.4e-14).
+#[test]
+fn kept_linearisations_change_the_run_by_rounding_only() {
+    let sys = AsDyn::<Vl2012, 2, 1, 1>(Vl2012);
+    let net =
+        QuadraticNetworkBasis::random(NetworkDims { n: 2, h1: 8, h2: 4 }, &[1.0, 1.0], 5).unwrap();
+    let critic = CriticLaw::LeastSquares { period: 0.05 };
+    let (wk, xk) = run_on(&sys, &net, &critic);
+    let (wp, xp) = run_on(&sys, &Unkept(&net), &critic);
+    let scale = wp.iter().map(|w| w.abs()).fold(0.0, Real::max);
+    let worst = wk
+        .iter()
+        .zip(&wp)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, Real::max);
+    assert!(
+        worst <= 1e-6 * scale,
+        "critic weights {wk:?} against {wp:?}"
+    );
+    let worst_x = xk
+        .iter()
+        .zip(&xp)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, Real::max);
+    assert!(worst_x <= 1e-6, "states {xk:?} against {xp:?}");
+    assert!(wk != wp, "the kept Jacobian was not used");
 }

@@ -379,7 +379,7 @@ pub fn solve(problem: &Problem, method: Method) -> Result<Estimate, SolveError> 
                 m,
                 p,
                 l,
-                basis_scratch: basis.scratch_len(),
+                basis_scratch: basis.kept_scratch_len(),
                 basis_keeps_pass: basis.scratch_keeps_pass(),
                 autonomous: problem.system().autonomous(),
                 quadratic_cost: problem.bounds().is_none(),

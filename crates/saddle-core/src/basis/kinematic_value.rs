@@ -25,7 +25,7 @@
 //! fitted model of a box: far outside it a positive-definite `A` grows without bound, and
 //! `ψ` overflows to `+∞` once the exponent passes about 709.
 
-use super::{Basis, BasisError};
+use super::{is_kept_mark, Basis, BasisError, KEPT_MARK};
 use crate::math::Real;
 
 /// Most kinematic coordinates a [`KinematicValue`] reads.
@@ -197,6 +197,33 @@ impl KinematicValue {
         q + c[o] * libm::log(self.rho2(z) + self.gate * self.gate)
     }
 
+    /// `∇ψ(x)`, from a marked stored point's scratch ([`Basis::mark_kept`]) when it holds
+    /// the same kinematic coordinates (every bit), else computed (and kept, when marked).
+    /// The kept gradient is the computed one, so the products agree bit for bit.
+    fn gradient_kept(&self, x: &[Real], scratch: &mut [Real]) -> [Real; MAX_KINEMATIC] {
+        let k = self.k;
+        let kept = match scratch.get_mut(..2 + 2 * k) {
+            Some(kept) if is_kept_mark(kept[0]) => kept,
+            _ => return self.value_and_gradient(x).1,
+        };
+        let (flags, rest) = kept.split_at_mut(2);
+        let (xs, gs) = rest.split_at_mut(k);
+        let same = is_kept_mark(flags[1])
+            && xs
+                .iter()
+                .zip(&x[..k])
+                .all(|(a, b)| a.to_bits() == b.to_bits());
+        if !same {
+            let (_, grad) = self.value_and_gradient(x);
+            gs.copy_from_slice(&grad[..k]);
+            xs.copy_from_slice(&x[..k]);
+            flags[1] = KEPT_MARK;
+        }
+        let mut grad = [0.0; MAX_KINEMATIC];
+        grad[..k].copy_from_slice(gs);
+        grad
+    }
+
     /// `ψ(x)` and `∂ψ/∂xᵢ` for the `k` kinematic coordinates (the rest are zero).
     fn value_and_gradient(&self, x: &[Real]) -> (Real, [Real; MAX_KINEMATIC]) {
         let z = self.scaled(x);
@@ -259,16 +286,27 @@ impl Basis for KinematicValue {
         0
     }
 
-    fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], _scratch: &mut [Real]) {
-        let (_, grad) = self.value_and_gradient(x);
+    /// The mark, whether the rest is current, the `k` kinematic coordinates and `∇ψ` there:
+    /// at a stored point the products then need no `exp` or `log`.
+    fn kept_scratch_len(&self) -> usize {
+        2 + 2 * self.k
+    }
+
+    fn mark_kept(&self, scratch: &mut [Real]) {
+        scratch[0] = KEPT_MARK;
+        scratch[1] = 0.0;
+    }
+
+    fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], scratch: &mut [Real]) {
+        let grad = self.gradient_kept(x, scratch);
         out[..self.n].fill(0.0);
         for (o, g) in out[..self.k].iter_mut().zip(&grad) {
             *o = w[0] * g;
         }
     }
 
-    fn jacobian_mul(&self, x: &[Real], v: &[Real], out: &mut [Real], _scratch: &mut [Real]) {
-        let (_, grad) = self.value_and_gradient(x);
+    fn jacobian_mul(&self, x: &[Real], v: &[Real], out: &mut [Real], scratch: &mut [Real]) {
+        let grad = self.gradient_kept(x, scratch);
         out[0] = grad[..self.k].iter().zip(v).map(|(g, vi)| g * vi).sum();
     }
 }

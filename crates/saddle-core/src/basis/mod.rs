@@ -136,6 +136,16 @@ pub enum BasisError {
     },
 }
 
+/// The entry with which [`Basis::mark_kept`] marks a stored point's scratch, and a basis
+/// its kept part as current: a quiet NaN with a payload that no arithmetic produces, so that
+/// a scratch some other product wrote into is never taken for a marked one.
+pub(crate) const KEPT_MARK: Real = Real::from_bits(0x7ffc_5ca1_ab1e_0001);
+
+/// Whether `v` is [`KEPT_MARK`] (bit for bit: the mark is a NaN).
+pub(crate) fn is_kept_mark(v: Real) -> bool {
+    v.to_bits() == KEPT_MARK.to_bits()
+}
+
 /// A basis of `len()` scalar functions of an `dim()`-dimensional state.
 ///
 /// All slices are caller-owned and no method allocates. Slices shorter than the lengths
@@ -172,6 +182,26 @@ pub trait Basis {
     /// (the default) for a basis whose products start afresh.
     fn scratch_keeps_pass(&self) -> bool {
         false
+    }
+
+    /// Length of a scratch that belongs to one stored point ([`mark_kept`](Basis::mark_kept)),
+    /// at least [`scratch_len`](Basis::scratch_len): the extra entries, after the first
+    /// `scratch_len`, hold what the products need at that point that depends on `x` alone
+    /// (the network basis: its features' Jacobian), so that each product at a point
+    /// evaluated again and again costs `O(L n)` whatever the basis's internal size. The
+    /// default is `scratch_len()`: nothing more is kept.
+    fn kept_scratch_len(&self) -> usize {
+        self.scratch_len()
+    }
+
+    /// Marks `scratch` (at least [`kept_scratch_len`](Basis::kept_scratch_len) entries, all
+    /// zero or marked by this basis before) as one stored point's own. The products then keep
+    /// in it their linearisation at the last `x` and answer from it while `x` stays the same
+    /// (every bit); they agree with the products of an unmarked scratch to rounding, not bit
+    /// for bit, since the sums are taken in another order. An unmarked scratch (a fresh zero
+    /// buffer of any length) keeps nothing beyond the pass. The default marks nothing.
+    fn mark_kept(&self, scratch: &mut [Real]) {
+        let _ = scratch;
     }
 
     /// Writes `out = ∇φ(x)ᵀ w` (length `n`): the critic gradient `∇V` for weights `w` (eq. 27).
@@ -245,6 +275,12 @@ macro_rules! forward_basis {
             }
             fn scratch_keeps_pass(&self) -> bool {
                 (**self).scratch_keeps_pass()
+            }
+            fn kept_scratch_len(&self) -> usize {
+                (**self).kept_scratch_len()
+            }
+            fn mark_kept(&self, scratch: &mut [Real]) {
+                (**self).mark_kept(scratch)
             }
             fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], scratch: &mut [Real]) {
                 (**self).jacobian_tr_mul(x, w, out, scratch)

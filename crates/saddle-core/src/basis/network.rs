@@ -7,7 +7,7 @@ use alloc::vec::Vec;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::{Basis, BasisError, QuadraticBasis};
+use super::{is_kept_mark, Basis, BasisError, QuadraticBasis, KEPT_MARK};
 use crate::math::{dot, Real};
 
 /// Largest width of either hidden layer.
@@ -487,7 +487,7 @@ impl QuadraticNetworkBasis {
     /// [`Basis::jacobian_tr_mul`]) at the same state with the same scratch, and the tanh
     /// units are most of either's cost, so the second pass reuses the first's. The values
     /// are the ones the pass would compute, so results do not depend on a hit.
-    fn forward<'s>(&self, x: &[Real], cache: &'s mut [Real]) -> (&'s [Real], &'s [Real]) {
+    fn forward<'s>(&self, x: &[Real], cache: &'s mut [Real]) -> (&'s [Real], &'s [Real], bool) {
         let NetworkDims { n, h1, h2 } = self.dims;
         let (tag, rest) = cache.split_at_mut(1);
         let (xs, rest) = rest.split_at_mut(n);
@@ -503,7 +503,69 @@ impl QuadraticNetworkBasis {
             xs.copy_from_slice(x);
             tag[0] = Real::from_bits(self.cache_tag);
         }
-        (a1, a2)
+        (a1, a2, hit)
+    }
+
+    /// Length of the kept part of a stored point's scratch, after [`Basis::scratch_len`]:
+    /// its mark, whether the Jacobian below is that of the cached pass, and the network
+    /// features' Jacobian `∂h̃/∂x` (`H2 x n`, row-major).
+    fn kept_len(&self) -> usize {
+        2 + self.dims.h2 * self.dims.n
+    }
+
+    /// The network features' Jacobian rows at the pass `(a1, a2)` into `jh` (`H2 x n`):
+    /// `∂h̃_k/∂x = σ'(z2_k) Σ_i (W2)_ki σ'(z1_i) A_i - ∇h_k(0)`, `O(H2 H1 n)`.
+    fn feature_jacobian(&self, a1: &[Real], a2: &[Real], jh: &mut [Real]) {
+        let NetworkDims { n, h1, .. } = self.dims;
+        for ((jrow, w2row), (&a, g0row)) in jh
+            .chunks_exact_mut(n)
+            .zip(self.w2().chunks_exact(h1))
+            .zip(a2.iter().zip(self.g0.chunks_exact(n)))
+        {
+            jrow.fill(0.0);
+            for ((&wki, &ai), arow) in w2row.iter().zip(a1).zip(self.a.chunks_exact(n)) {
+                let c = wki * (1.0 - ai * ai);
+                for (o, &aij) in jrow.iter_mut().zip(arow) {
+                    *o += c * aij;
+                }
+            }
+            let s = 1.0 - a * a;
+            for (o, &g) in jrow.iter_mut().zip(g0row) {
+                *o = s * *o - g;
+            }
+        }
+    }
+
+    /// The parts of a scratch: the work vectors, the pass's cache, and the kept part when
+    /// the scratch is a marked stored point's ([`Basis::mark_kept`]).
+    fn split_scratch<'s>(
+        &self,
+        scratch: &'s mut [Real],
+    ) -> (&'s mut [Real], &'s mut [Real], Option<&'s mut [Real]>) {
+        let (h1, h2) = (self.dims.h1, self.dims.h2);
+        let (plain, rest) = scratch.split_at_mut(self.scratch_len());
+        let (work, cache) = plain.split_at_mut(h1 + h2);
+        let kept = rest
+            .get_mut(..self.kept_len())
+            .filter(|k| is_kept_mark(k[0]));
+        (work, cache, kept)
+    }
+
+    /// The kept Jacobian at `x` (computing the pass and the Jacobian if the scratch holds
+    /// another state's), for a marked scratch.
+    fn kept_jacobian<'s>(
+        &self,
+        x: &[Real],
+        cache: &mut [Real],
+        kept: &'s mut [Real],
+    ) -> &'s [Real] {
+        let (a1, a2, hit) = self.forward(x, cache);
+        let (flags, jh) = kept.split_at_mut(2);
+        if !hit || !is_kept_mark(flags[1]) {
+            self.feature_jacobian(a1, a2, jh);
+            flags[1] = KEPT_MARK;
+        }
+        jh
     }
 }
 
@@ -542,32 +604,12 @@ impl Basis for QuadraticNetworkBasis {
         let (jq, jh) = jac[..(q + h2) * n].split_at_mut(q * n);
         self.quad.jacobian(x, jq);
         let (mut buf1, mut buf2) = ([0.0; MAX_WIDTH], [0.0; MAX_WIDTH]);
-        let (a1, s2) = (&mut buf1[..h1], &mut buf2[..h2]);
+        let (a1, a2) = (&mut buf1[..h1], &mut buf2[..h2]);
         self.hidden1(x, a1);
-        for (s, (row, &b)) in s2.iter_mut().zip(self.w2().chunks_exact(h1).zip(self.b2())) {
-            let a = activation(dot(row, a1) + b);
-            *s = 1.0 - a * a;
+        for (a, (row, &b)) in a2.iter_mut().zip(self.w2().chunks_exact(h1).zip(self.b2())) {
+            *a = activation(dot(row, a1) + b);
         }
-        for a in a1.iter_mut() {
-            *a = 1.0 - *a * *a;
-        }
-        let s1 = &*a1;
-        for ((jrow, w2row), (&s, g0row)) in jh
-            .chunks_exact_mut(n)
-            .zip(self.w2().chunks_exact(h1))
-            .zip(s2.iter().zip(self.g0.chunks_exact(n)))
-        {
-            jrow.fill(0.0);
-            for ((&wki, &si), arow) in w2row.iter().zip(s1).zip(self.a.chunks_exact(n)) {
-                let c = wki * si;
-                for (o, &aij) in jrow.iter_mut().zip(arow) {
-                    *o += c * aij;
-                }
-            }
-            for (o, &g) in jrow.iter_mut().zip(g0row) {
-                *o = s * *o - g;
-            }
-        }
+        self.feature_jacobian(a1, a2, jh);
     }
 
     fn write_name(&self, i: usize, out: &mut dyn core::fmt::Write) -> core::fmt::Result {
@@ -595,6 +637,18 @@ impl Basis for QuadraticNetworkBasis {
         true
     }
 
+    /// [`Basis::scratch_len`], then the mark, a flag and the features' Jacobian (`H2 n`):
+    /// at a stored point each product is then `O(L n)` rather than `O(H1 H2)`.
+    fn kept_scratch_len(&self) -> usize {
+        self.scratch_len() + self.kept_len()
+    }
+
+    fn mark_kept(&self, scratch: &mut [Real]) {
+        let kept = &mut scratch[self.scratch_len()..self.kept_scratch_len()];
+        kept[0] = KEPT_MARK;
+        kept[1] = 0.0;
+    }
+
     /// True only when every feature weight is exactly zero (see the type's docs); then `P`
     /// is the quadratic part's.
     fn quadratic_form(&self, w: &[Real], p: &mut [Real]) -> bool {
@@ -620,9 +674,18 @@ impl Basis for QuadraticNetworkBasis {
         let (x, out) = (&x[..n], &mut out[..n]);
         let wh = &w[q..q + h2];
         self.quad.jacobian_tr_mul(x, &w[..q], out, &mut []);
-        let (work, cache) = scratch[..self.scratch_len()].split_at_mut(h1 + h2);
+        let (work, cache, kept) = self.split_scratch(scratch);
+        if let Some(kept) = kept {
+            let jh = self.kept_jacobian(x, cache, kept);
+            for (&wk, jrow) in wh.iter().zip(jh.chunks_exact(n)) {
+                for (o, &d) in out.iter_mut().zip(jrow) {
+                    *o += wk * d;
+                }
+            }
+            return;
+        }
         let (d1, g2) = work.split_at_mut(h1);
-        let (a1, a2) = self.forward(x, cache);
+        let (a1, a2, _) = self.forward(x, cache);
         for (g, (&a, &wk)) in g2.iter_mut().zip(a2.iter().zip(wh)) {
             *g = wk * (1.0 - a * a);
         }
@@ -654,9 +717,16 @@ impl Basis for QuadraticNetworkBasis {
         let q = self.quad.len();
         let (x, v) = (&x[..n], &v[..n]);
         self.quad.jacobian_mul(x, v, &mut out[..q], &mut []);
-        let (work, cache) = scratch[..self.scratch_len()].split_at_mut(h1 + h2);
+        let (work, cache, kept) = self.split_scratch(scratch);
+        if let Some(kept) = kept {
+            let jh = self.kept_jacobian(x, cache, kept);
+            for (o, jrow) in out[q..q + h2].iter_mut().zip(jh.chunks_exact(n)) {
+                *o = dot(jrow, v);
+            }
+            return;
+        }
         let t1 = &mut work[..h1];
-        let (a1, a2) = self.forward(x, cache);
+        let (a1, a2, _) = self.forward(x, cache);
         for ((t, &a), arow) in t1.iter_mut().zip(a1.iter()).zip(self.a.chunks_exact(n)) {
             *t = (1.0 - a * a) * dot(arow, v);
         }

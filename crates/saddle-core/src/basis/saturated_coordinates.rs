@@ -24,7 +24,7 @@
 //! it converges to near the reference, or the sampled stack in a small box about it (there
 //! `σᵢ(xᵢ) = xᵢ (1 - xᵢ²/3cᵢ² + …)`). A width `cᵢ = ∞` leaves state `i` as it is.
 
-use super::{Basis, BasisError};
+use super::{is_kept_mark, Basis, BasisError, KEPT_MARK};
 use crate::math::Real;
 
 /// The largest state dimension of [`SaturatedCoordinates`]: its `σ(x)` and `σ'(x)` live in
@@ -101,6 +101,49 @@ impl<B: Basis> SaturatedCoordinates<B> {
         let mut dz = [0.0; MAX_SATURATED_DIM];
         self.coordinates(x, z, &mut dz);
     }
+
+    /// Length of this basis's kept part of a stored point's scratch, after the inner
+    /// basis's kept scratch: the mark, whether the rest is current, then `x`, `σ(x)` and
+    /// `σ'(x)`.
+    fn kept_len(&self) -> usize {
+        2 + 3 * self.inner.dim()
+    }
+
+    /// `σ(x)` and `σ'(x)` into `z`, `dz`, and the inner basis's part of `scratch`: from
+    /// the kept part when `scratch` is a marked stored point's and holds this `x` (every
+    /// bit), else computed (and kept, for a marked scratch).
+    fn coordinates_kept<'s>(
+        &self,
+        x: &[Real],
+        z: &mut [Real],
+        dz: &mut [Real],
+        scratch: &'s mut [Real],
+    ) -> &'s mut [Real] {
+        let n = self.inner.dim();
+        let inner_len = self.inner.kept_scratch_len();
+        if scratch.len() < inner_len + self.kept_len() || !is_kept_mark(scratch[inner_len]) {
+            self.coordinates(x, z, dz);
+            return scratch;
+        }
+        let (inner, kept) = scratch.split_at_mut(inner_len);
+        let (flags, rest) = kept.split_at_mut(2);
+        let (xs, rest) = rest.split_at_mut(n);
+        let (zs, rest) = rest.split_at_mut(n);
+        let dzs = &mut rest[..n];
+        let same = is_kept_mark(flags[1])
+            && xs
+                .iter()
+                .zip(&x[..n])
+                .all(|(a, b)| a.to_bits() == b.to_bits());
+        if !same {
+            self.coordinates(x, zs, dzs);
+            xs.copy_from_slice(&x[..n]);
+            flags[1] = KEPT_MARK;
+        }
+        z[..n].copy_from_slice(zs);
+        dz[..n].copy_from_slice(dzs);
+        inner
+    }
 }
 
 impl<B: Basis> Basis for SaturatedCoordinates<B> {
@@ -147,11 +190,24 @@ impl<B: Basis> Basis for SaturatedCoordinates<B> {
         self.inner.scratch_keeps_pass()
     }
 
+    /// The inner basis's kept scratch, then `σ(x)` and `σ'(x)` at the stored point, so that
+    /// its products there need no `tanh`.
+    fn kept_scratch_len(&self) -> usize {
+        self.inner.kept_scratch_len() + self.kept_len()
+    }
+
+    fn mark_kept(&self, scratch: &mut [Real]) {
+        let inner_len = self.inner.kept_scratch_len();
+        self.inner.mark_kept(&mut scratch[..inner_len]);
+        scratch[inner_len] = KEPT_MARK;
+        scratch[inner_len + 1] = 0.0;
+    }
+
     /// `diag(σ'(x)) ∇φ(σ(x))ᵀ w`, through the inner basis's own product.
     fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], scratch: &mut [Real]) {
         let n = self.dim();
         let (mut z, mut dz) = ([0.0; MAX_SATURATED_DIM], [0.0; MAX_SATURATED_DIM]);
-        self.coordinates(x, &mut z, &mut dz);
+        let scratch = self.coordinates_kept(x, &mut z, &mut dz, scratch);
         self.inner.jacobian_tr_mul(&z, w, out, scratch);
         for (o, s) in out[..n].iter_mut().zip(&dz[..n]) {
             *o *= s;
@@ -162,7 +218,7 @@ impl<B: Basis> Basis for SaturatedCoordinates<B> {
     fn jacobian_mul(&self, x: &[Real], v: &[Real], out: &mut [Real], scratch: &mut [Real]) {
         let n = self.dim();
         let (mut z, mut dz) = ([0.0; MAX_SATURATED_DIM], [0.0; MAX_SATURATED_DIM]);
-        self.coordinates(x, &mut z, &mut dz);
+        let scratch = self.coordinates_kept(x, &mut z, &mut dz, scratch);
         for (d, vi) in dz[..n].iter_mut().zip(&v[..n]) {
             *d *= vi;
         }

@@ -70,6 +70,17 @@ impl<A: Basis, B: Basis> Basis for Stacked<A, B> {
         self.first.scratch_keeps_pass() || self.second.scratch_keeps_pass()
     }
 
+    /// `n`, then each basis's own kept scratch.
+    fn kept_scratch_len(&self) -> usize {
+        self.dim() + self.first.kept_scratch_len() + self.second.kept_scratch_len()
+    }
+
+    fn mark_kept(&self, scratch: &mut [Real]) {
+        let (_, s1, s2) = self.split_as(scratch, true);
+        self.first.mark_kept(s1);
+        self.second.mark_kept(s2);
+    }
+
     /// Only when the second basis's weights are all zero: then `P` is the first's.
     fn quadratic_form(&self, w: &[Real], p: &mut [Real]) -> bool {
         let l1 = self.first.len();
@@ -96,14 +107,32 @@ impl<A: Basis, B: Basis> Basis for Stacked<A, B> {
 }
 
 impl<A: Basis, B: Basis> Stacked<A, B> {
-    /// The scratch's three parts of [`Basis::scratch_len`]: the second gradient, the first
-    /// basis's scratch, the second's.
+    /// The scratch's three parts: the second gradient, the first basis's scratch, the
+    /// second's; each basis's kept scratch when `scratch` is long enough to be a stored
+    /// point's ([`Basis::kept_scratch_len`]), else each one's plain scratch.
     fn split<'s>(
         &self,
         scratch: &'s mut [Real],
     ) -> (&'s mut [Real], &'s mut [Real], &'s mut [Real]) {
+        let kept = scratch.len() >= self.kept_scratch_len();
+        self.split_as(scratch, kept)
+    }
+
+    fn split_as<'s>(
+        &self,
+        scratch: &'s mut [Real],
+        kept: bool,
+    ) -> (&'s mut [Real], &'s mut [Real], &'s mut [Real]) {
+        let (l1, l2) = if kept {
+            (
+                self.first.kept_scratch_len(),
+                self.second.kept_scratch_len(),
+            )
+        } else {
+            (self.first.scratch_len(), self.second.scratch_len())
+        };
         let (grad2, rest) = scratch.split_at_mut(self.dim());
-        let (s1, rest) = rest.split_at_mut(self.first.scratch_len());
-        (grad2, s1, &mut rest[..self.second.scratch_len()])
+        let (s1, rest) = rest.split_at_mut(l1);
+        (grad2, s1, &mut rest[..l2])
     }
 }

@@ -18,8 +18,10 @@
 //! point reuses what its greedy pair just computed. With one scratch for the whole stack that
 //! reuse lasts one point; the cache can instead keep one basis scratch per slot
 //! ([`PointCache::swap_scratch`]), so a stored point's activations are computed once per
-//! stored state rather than once per target. The values are the ones the pass would
-//! compute, so results do not depend on it.
+//! stored state rather than once per target. Each kept scratch is marked as its slot's own
+//! ([`Basis::mark_kept`]), so the basis keeps there its linearisation at the stored state
+//! as well (the network basis its features' Jacobian): the products at a stored point,
+//! two per point and target, then cost `O(L n)`.
 //!
 //! The maps `f, g, k` are cached only for systems that declare themselves
 //! [`autonomous`](crate::system::DynSystem::autonomous), whose `eval` is a function of `x`
@@ -101,6 +103,15 @@ impl PointCache {
             phi_data: vec![0.0; phi_slots * phi_stride],
             phi_valid: vec![false; phi_slots],
             scratch: vec![vec![0.0; scratch_len]; scratch_slots],
+        }
+    }
+
+    /// Marks every kept basis scratch as its slot's own ([`Basis::mark_kept`]), so that the
+    /// basis keeps there, besides its pass, its linearisation at the slot's state. The
+    /// scratches must be `basis.kept_scratch_len()` long.
+    pub fn mark_scratches(&mut self, basis: &dyn Basis) {
+        for kept in &mut self.scratch {
+            basis.mark_kept(kept);
         }
     }
 

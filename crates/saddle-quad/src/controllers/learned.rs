@@ -617,6 +617,12 @@ impl Basis for GameBasis {
     fn scratch_keeps_pass(&self) -> bool {
         self.get().scratch_keeps_pass()
     }
+    fn kept_scratch_len(&self) -> usize {
+        self.get().kept_scratch_len()
+    }
+    fn mark_kept(&self, scratch: &mut [Real]) {
+        self.get().mark_kept(scratch)
+    }
     fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], scratch: &mut [Real]) {
         self.get().jacobian_tr_mul(x, w, out, scratch)
     }

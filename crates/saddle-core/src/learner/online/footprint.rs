@@ -69,7 +69,8 @@ pub struct Sizes {
     pub p: usize,
     /// Critic weights `L`.
     pub l: usize,
-    /// The basis's Jacobian scratch ([`Basis::scratch_len`](crate::basis::Basis::scratch_len)).
+    /// The basis's Jacobian scratch, as long as a stored point's
+    /// ([`Basis::kept_scratch_len`](crate::basis::Basis::kept_scratch_len)).
     pub basis_scratch: usize,
     /// The basis keeps its pass in that scratch
     /// ([`Basis::scratch_keeps_pass`](crate::basis::Basis::scratch_keeps_pass)): the point
@@ -120,7 +121,7 @@ impl Sizes {
             m: pb.system.m(),
             p: pb.system.p(),
             l: pb.basis.len(),
-            basis_scratch: pb.basis.scratch_len(),
+            basis_scratch: pb.basis.kept_scratch_len(),
             basis_keeps_pass: pb.basis.scratch_keeps_pass(),
             autonomous: pb.system.autonomous(),
             quadratic_cost: pb.input_cost.quadratic_inverse().is_some(),

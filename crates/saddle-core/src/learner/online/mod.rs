@@ -204,7 +204,7 @@ impl<'a> OnlineLearner<'a> {
         let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
         let probe = Probe::new(&cfg.exploration, m, &mut rng);
         let cap = footprint::stack_capacity(&cfg, l);
-        let cx = Context {
+        let mut cx = Context {
             stack: HistoryStack::new(n, l, cap, cfg.stack.rank_tol)
                 .with_rules(cfg.stack.fill_after_full_rank, cfg.stack.replace_when_full),
             cache: PointCache::new(
@@ -224,7 +224,7 @@ impl<'a> OnlineLearner<'a> {
                 },
                 footprint::kept_basis_scratch(
                     pb.basis.scratch_keeps_pass(),
-                    pb.basis.scratch_len(),
+                    pb.basis.kept_scratch_len(),
                 ),
             ),
             probe,
@@ -232,9 +232,10 @@ impl<'a> OnlineLearner<'a> {
             cfg,
             lay,
         };
+        cx.cache.mark_scratches(cx.pb.basis);
         Ok(Self {
             critic: critic_law::build(&cx, cap),
-            ws: Workspace::new(&lay, cap, pb.basis.scratch_len()),
+            ws: Workspace::new(&lay, cap, pb.basis.kept_scratch_len()),
             rng,
             stack_changed: true,
             cx,
