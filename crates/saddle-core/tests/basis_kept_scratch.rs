@@ -3,7 +3,8 @@
 //! changes (the kept part is recomputed, not reused) and back; a scratch that is merely long
 //! enough, or full of another product's numbers, keeps nothing and gives the plain bits.
 //! For the network basis alone, in saturated coordinates, the kinematic value term, and the
-//! critic the global study flies (the network in saturated coordinates with the term).
+//! critic the global study flies (the network in saturated coordinates with the term). And
+//! `eval_reusing`, which leaves the pass in the scratch for the products: `eval`'s bits.
 //!
 //! Tolerance of the network's products: the kept path sums the same products
 //! `w_k σ'(z2_k) W2_ki σ'(z1_i) A_ij` as reverse and forward mode, grouped differently, so
@@ -197,5 +198,46 @@ fn an_unmarked_scratch_keeps_nothing() {
         unmarked_is_plain(&flown, &x, &w, &v, fill, len);
         unmarked_is_plain(flown.first(), &x, &w[..110], &v, fill, len);
         unmarked_is_plain(flown.second(), &x, &w[110..], &v, fill, len);
+    }
+}
+
+/// `eval_reusing` is `eval` bit for bit, for the flown critic and its parts, with a fresh or
+/// a used scratch; it leaves its pass in the scratch (which it writes), and the products
+/// that follow at the same state are the plain products' bits.
+#[test]
+fn eval_reusing_is_eval_and_leaves_its_pass() {
+    let raw: Vec<Real> = (0..kinematic_coefficients(6))
+        .map(|i| ((i * 53 % 13) as Real - 6.0) / 6.0)
+        .collect();
+    let flown = Stacked::new(
+        SaturatedCoordinates::new(network(3), &WIDTHS).unwrap(),
+        term(&raw),
+    )
+    .unwrap();
+    let bits = |v: &[Real]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let w: Vec<Real> = (0..flown.len()).map(|i| (i as Real * 0.29).cos()).collect();
+    let (l, n) = (flown.len(), flown.dim());
+    let mut used = vec![0.0; flown.scratch_len()];
+    for u in [
+        [
+            0.3, -0.5, 0.2, 0.9, -0.4, 0.1, 0.6, -0.2, 0.8, -0.7, 0.5, 0.05,
+        ],
+        [
+            -0.1, 0.4, -0.6, 0.2, 0.3, -0.2, -0.5, 0.1, 0.0, 0.3, -0.4, 0.6,
+        ],
+    ] {
+        let x = point(&u, 0.8);
+        let (mut want, mut got) = (vec![0.0; l], vec![0.0; l]);
+        flown.eval(&x, &mut want);
+        let mut fresh = vec![0.0; flown.scratch_len()];
+        flown.eval_reusing(&x, &mut got, &mut fresh);
+        assert_eq!(bits(&got), bits(&want));
+        assert!(fresh.iter().any(|&v| v != 0.0), "no pass was kept");
+        flown.eval_reusing(&x, &mut got, &mut used);
+        assert_eq!(bits(&got), bits(&want));
+        let (mut g0, mut g1) = (vec![0.0; n], vec![0.0; n]);
+        flown.jacobian_tr_mul(&x, &w, &mut g0, &mut vec![0.0; flown.scratch_len()]);
+        flown.jacobian_tr_mul(&x, &w, &mut g1, &mut used);
+        assert_eq!(bits(&g0), bits(&g1));
     }
 }

@@ -204,6 +204,17 @@ pub trait Basis {
         let _ = scratch;
     }
 
+    /// Writes `φ(x)` as [`eval`](Basis::eval) does, bit for bit, with the products' scratch
+    /// (at least [`scratch_len`](Basis::scratch_len) entries): a basis that keeps its pass
+    /// there ([`scratch_keeps_pass`](Basis::scratch_keeps_pass)) computes it into the scratch
+    /// or finds it there, so that a product at the same `x` next (the greedy pair at the
+    /// state whose value a controller just logged) does not compute it again. The default is
+    /// `eval`.
+    fn eval_reusing(&self, x: &[Real], phi: &mut [Real], scratch: &mut [Real]) {
+        let _ = scratch;
+        self.eval(x, phi)
+    }
+
     /// Writes `out = ∇φ(x)ᵀ w` (length `n`): the critic gradient `∇V` for weights `w` (eq. 27).
     ///
     /// `scratch` must hold at least [`scratch_len`](Basis::scratch_len) entries.
@@ -281,6 +292,9 @@ macro_rules! forward_basis {
             }
             fn mark_kept(&self, scratch: &mut [Real]) {
                 (**self).mark_kept(scratch)
+            }
+            fn eval_reusing(&self, x: &[Real], phi: &mut [Real], scratch: &mut [Real]) {
+                (**self).eval_reusing(x, phi, scratch)
             }
             fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], scratch: &mut [Real]) {
                 (**self).jacobian_tr_mul(x, w, out, scratch)

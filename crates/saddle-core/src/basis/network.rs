@@ -596,6 +596,23 @@ impl Basis for QuadraticNetworkBasis {
         }
     }
 
+    /// Through the pass kept in `scratch` (computed there on a miss), so that the greedy pair
+    /// at the same `x` next reuses it; the same arithmetic as [`Basis::eval`].
+    fn eval_reusing(&self, x: &[Real], phi: &mut [Real], scratch: &mut [Real]) {
+        let NetworkDims { n, h2, .. } = self.dims;
+        let q = self.quad.len();
+        let x = &x[..n];
+        self.quad.eval(x, &mut phi[..q]);
+        let (_, cache, _) = self.split_scratch(scratch);
+        let (_, a2, _) = self.forward(x, cache);
+        for (p, (&a, (&h0, g0))) in phi[q..q + h2]
+            .iter_mut()
+            .zip(a2.iter().zip(self.h0.iter().zip(self.g0.chunks_exact(n))))
+        {
+            *p = (a - h0) - dot(g0, x);
+        }
+    }
+
     /// Network rows: `∂h̃_k/∂x = σ'(z2_k) Σ_i (W2)_ki σ'(z1_i) A_i - ∇h_k(0)`.
     fn jacobian(&self, x: &[Real], jac: &mut [Real]) {
         let NetworkDims { n, h1, h2 } = self.dims;

@@ -161,6 +161,13 @@ impl<B: Basis> Basis for SaturatedCoordinates<B> {
         self.inner.eval(&z, phi);
     }
 
+    /// The inner basis's at `σ(x)`, through its own scratch.
+    fn eval_reusing(&self, x: &[Real], phi: &mut [Real], scratch: &mut [Real]) {
+        let (mut z, mut dz) = ([0.0; MAX_SATURATED_DIM], [0.0; MAX_SATURATED_DIM]);
+        let scratch = self.coordinates_kept(x, &mut z, &mut dz, scratch);
+        self.inner.eval_reusing(&z, phi, scratch);
+    }
+
     /// `∇φ(σ(x)) diag(σ'(x))`: the inner Jacobian with column `j` scaled by `σ'_j`.
     fn jacobian(&self, x: &[Real], jac: &mut [Real]) {
         let n = self.dim();

@@ -75,6 +75,13 @@ impl<A: Basis, B: Basis> Basis for Stacked<A, B> {
         self.dim() + self.first.kept_scratch_len() + self.second.kept_scratch_len()
     }
 
+    fn eval_reusing(&self, x: &[Real], phi: &mut [Real], scratch: &mut [Real]) {
+        let (a, b) = phi[..self.len()].split_at_mut(self.first.len());
+        let (_, s1, s2) = self.split(scratch);
+        self.first.eval_reusing(x, a, s1);
+        self.second.eval_reusing(x, b, s2);
+    }
+
     fn mark_kept(&self, scratch: &mut [Real]) {
         let (_, s1, s2) = self.split_as(scratch, true);
         self.first.mark_kept(s1);

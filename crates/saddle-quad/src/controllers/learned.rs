@@ -623,6 +623,9 @@ impl Basis for GameBasis {
     fn mark_kept(&self, scratch: &mut [Real]) {
         self.get().mark_kept(scratch)
     }
+    fn eval_reusing(&self, x: &[Real], phi: &mut [Real], scratch: &mut [Real]) {
+        self.get().eval_reusing(x, phi, scratch)
+    }
     fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], scratch: &mut [Real]) {
         self.get().jacobian_tr_mul(x, w, out, scratch)
     }
@@ -896,7 +899,6 @@ pub struct LearnedController<'a> {
     settings: LearnedSettings,
     /// Algorithm 2's schedule and weight flow around the learner.
     driver: LearnerDriver<'a>,
-    phi: Vec<Real>,
     ua: Vec<Real>,
     uo: [Real; 4],
     /// `ξ`, the integral states (zero-length without integral action).
@@ -919,12 +921,10 @@ impl<'a> LearnedController<'a> {
         }
         let driver = LearnerDriver::new(game.problem(), settings.learner_config(), &vec![0.0; n])
             .map_err(LearnedError::Config)?;
-        let l = driver.learner().layout().l;
         let p = game.adversary_channels();
         Ok(Self {
             game,
             driver,
-            phi: vec![0.0; l],
             ua: vec![0.0; p],
             uo: [0.0; 4],
             xi: [0.0; 4],
@@ -1005,11 +1005,11 @@ impl<'a> LearnedController<'a> {
         learner.hji_residual(y)
     }
 
-    /// `V̂(e) = Wᵀφ(e)` of the current critic at game state `e` (the clipped error).
+    /// `V̂(e) = Wᵀφ(e)` of the current critic at game state `e` (the clipped error), through
+    /// the learner's scratch so that the inputs at `e` next reuse the critic's pass.
     fn value(&mut self) -> Real {
-        let y = self.driver.learner().layout().split(self.driver.state());
-        self.game.basis().eval(y.x, &mut self.phi);
-        y.wc.iter().zip(&self.phi).map(|(a, b)| a * b).sum()
+        let (learner, y) = self.driver.learner_and_state();
+        learner.critic_value(y)
     }
 
     fn inside_sample_box(&self) -> bool {

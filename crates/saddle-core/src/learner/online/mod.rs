@@ -650,6 +650,17 @@ impl<'a> OnlineLearner<'a> {
             .modelled_critic_rate(&mut self.cx, ws, s.wc, rates.wc);
     }
 
+    /// The critic's value `V̂(x) = W_cᵀφ(x)` at the state of `y`, through the scratch of the
+    /// applied inputs: a basis that keeps its pass there leaves it for the greedy pair at the
+    /// same state ([`Self::inputs`] next), so that logging the value costs no second pass.
+    /// The same bits as `φ(x)ᵀW_c` by [`Basis::eval`](crate::basis::Basis::eval).
+    pub fn critic_value(&mut self, y: &[Real]) -> Real {
+        let s = self.cx.lay.split(y);
+        let sc = &mut self.ws.sc;
+        self.cx.pb.basis.eval_reusing(s.x, &mut sc.phi, &mut sc.jac);
+        s.wc.iter().zip(&sc.phi).map(|(a, b)| a * b).sum()
+    }
+
     /// RMS over the stack of the normalised Bellman residual `e_H / (1 + ρᵀρ)` of the greedy
     /// pair (20)-(21) of the critic in `y` (eq. 22 evaluated model-based), i.e. of the HJI
     /// equation's residual: zero exactly at a saddle-point critic that the basis represents.
