@@ -129,7 +129,10 @@ impl NetworkDims {
 /// the caller's scratch ([`Basis::scratch_len`]), which also keeps the last forward pass
 /// (`x` and both layers' activations, tagged with this network): a call at the same `x`
 /// skips it, the tanh units being most of the cost, and the learner's regressor always
-/// follows its greedy pair at the same state. No method allocates after construction.
+/// follows its greedy pair at the same state. A stored point's own scratch
+/// ([`Basis::mark_kept`], [`Basis::kept_scratch_len`]) also keeps the features' Jacobian at
+/// its state (`H2 n`, computed once per state in `O(H2 H1 n)`), and both products there are
+/// `O(L n)`. No method allocates after construction.
 ///
 /// **Quadratic form.** [`Basis::quadratic_form`] reports `V̂ = eᵀPe` only when every feature
 /// weight is exactly zero: then `V̂` *is* the quadratic part's form for every `e` (the
