@@ -30,9 +30,18 @@ pub struct RunArgs {
     /// The scenario `--timing` compares with (file or shipped name).
     #[arg(long, default_value = "paper/cmp_lqr", requires = "timing")]
     pub baseline: String,
+    /// With `--timing`: fly the pair this many times (1-1000), alternating, and print the
+    /// median and the best of each one's real-time factor and of the ratio, so that a
+    /// shared, noisy machine still gives a figure (the budget table is the first pair's;
+    /// every pair writes its logs, the same bits, since the logging is part of the loop).
+    #[arg(long, default_value_t = 1, requires = "timing")]
+    pub repeat: usize,
     #[command(flatten)]
     pub limits: crate::limits::LimitArgs,
 }
+
+/// Most timed pairs `--repeat` flies.
+const MAX_REPEAT: usize = 1000;
 
 /// Arguments of `saddle scenarios`.
 #[derive(Debug, clap::Args)]
@@ -87,6 +96,12 @@ fn fly_failure(e: FlyError) -> Failure {
 
 /// `saddle run`.
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
+    if !(1..=MAX_REPEAT).contains(&args.repeat) {
+        return Err(Failure::Input(anyhow!(
+            "--repeat must be 1 to {MAX_REPEAT}, got {}",
+            args.repeat
+        )));
+    }
     let s = load_for_run(&args.file, args.duration)?;
     let baseline = if args.timing {
         Some(load_for_run(&args.baseline, args.duration)?)
@@ -160,6 +175,17 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     if let Some(b) = baseline {
         let other = fly_with(&b, Some(&out.join("logs")), opts).map_err(fly_failure)?;
         print_timing(&[(&s.name, &flight), (&b.name, &other)]);
+        if args.repeat > 1 {
+            let mut pairs = vec![pair_of(&flight, &other)];
+            for _ in 1..args.repeat {
+                // Logged like the first pair (the logging is part of the loop timed); the
+                // logs are the same bits, so writing them again changes nothing.
+                let a = fly_with(&s, Some(&out.join("logs")), opts).map_err(fly_failure)?;
+                let c = fly_with(&b, Some(&out.join("logs")), opts).map_err(fly_failure)?;
+                pairs.push(pair_of(&a, &c));
+            }
+            print_repeats(&s.name, &b.name, &pairs);
+        }
     }
     Ok(())
 }
@@ -231,6 +257,48 @@ fn print_timing(flights: &[(&str, &Flight)]) {
     if let [(a, _, ta), (b, _, tb), ..] = timings.as_slice() {
         outln!("{a} / {b} wall time: {:.2}", ta.total() / tb.total());
     }
+}
+
+/// One timed pair: each flight's real-time factor (simulated over loop wall time) and the
+/// ratio of the loop wall times, as [`print_timing`]'s last line.
+fn pair_of(a: &Flight, b: &Flight) -> [f64; 3] {
+    let total = |f: &Flight| f.result.timing.as_ref().map_or(f64::NAN, |t| t.total());
+    let (ta, tb) = (total(a), total(b));
+    [
+        a.result.stats.sim_time / ta,
+        b.result.stats.sim_time / tb,
+        ta / tb,
+    ]
+}
+
+/// `(median, smallest, largest)` of the finite values of `v` (NaN when there are none).
+fn summary(v: impl Iterator<Item = f64>) -> (f64, f64, f64) {
+    let mut v: Vec<f64> = v.filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    v.sort_by(f64::total_cmp);
+    let k = v.len();
+    let median = if k % 2 == 1 {
+        v[k / 2]
+    } else {
+        0.5 * (v[k / 2 - 1] + v[k / 2])
+    };
+    (median, v[0], v[k - 1])
+}
+
+/// The repeated pairs: the median and the best of each real-time factor and of the ratio
+/// (the best: the largest factor, the smallest ratio; on a shared machine other load only
+/// ever slows a flight down).
+fn print_repeats(a: &str, b: &str, pairs: &[[f64; 3]]) {
+    let (ma, _, ba) = summary(pairs.iter().map(|p| p[0]));
+    let (mb, _, bb) = summary(pairs.iter().map(|p| p[1]));
+    let (mr, br, wr) = summary(pairs.iter().map(|p| p[2]));
+    outln!(
+        "over {} alternating pairs: {a} {ma:.0}x real time (median; best {ba:.0}x), {b} {mb:.0}x \
+         (best {bb:.0}x); {a} / {b} wall time {mr:.2} (median; {br:.2}-{wr:.2})",
+        pairs.len()
+    );
 }
 
 /// `saddle scenarios`.

@@ -120,6 +120,59 @@ fn run_timing_flies_both_and_prints_the_budget() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `--repeat N` flies N alternating pairs and summarises them in one line; the logs are the
+/// single pair's bits. Out of range, or without `--timing`, it exits 2 naming the flag.
+#[test]
+fn run_timing_repeats_alternating_pairs() {
+    let dir = fresh_dir("saddle_cli_timing_repeat");
+    let run = |args: &[&str]| saddle_in(&dir, args);
+    let timed = |out: &str, repeat: &str| {
+        run(&[
+            "run",
+            "paper/main",
+            "--out",
+            out,
+            "--duration",
+            "0.5",
+            "--timing",
+            "--repeat",
+            repeat,
+        ])
+    };
+    let o = timed("three", "3");
+    assert_eq!(o.status.code(), Some(0), "{o:?}");
+    let text = String::from_utf8_lossy(&o.stdout);
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("over 3 alternating pairs: main "))
+        .unwrap_or_else(|| panic!("no summary line:\n{text}"));
+    assert!(
+        line.contains("x real time (median; best ") && line.contains("main / cmp_lqr wall time"),
+        "{line}"
+    );
+    let o = timed("one", "1");
+    assert_eq!(o.status.code(), Some(0), "{o:?}");
+    assert!(!String::from_utf8_lossy(&o.stdout).contains("alternating pairs"));
+    for log in ["main.csv", "cmp_lqr.csv"] {
+        assert_eq!(
+            std::fs::read(dir.join("three/logs").join(log)).unwrap(),
+            std::fs::read(dir.join("one/logs").join(log)).unwrap(),
+            "{log}"
+        );
+    }
+    for bad in ["0", "1001"] {
+        let o = timed("bad", bad);
+        assert_eq!(o.status.code(), Some(2), "{o:?}");
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("--repeat"),
+            "{o:?}"
+        );
+    }
+    let o = run(&["run", "paper/main", "--repeat", "2"]);
+    assert_eq!(o.status.code(), Some(2), "{o:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// A reader that goes away (`saddle suite | head -1`) is not a failure: no panic, exit 0.
 #[test]
 fn closed_standard_output_is_not_a_panic() {
