@@ -108,7 +108,10 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     } else {
         None
     };
-    let flights: Vec<&scenario::Scenario> = std::iter::once(&s).chain(&baseline).collect();
+    // Every pair `--repeat` flies counts against `--max-time`, one at a time.
+    let flights: Vec<&scenario::Scenario> = (0..args.repeat)
+        .flat_map(|_| std::iter::once(&s).chain(&baseline))
+        .collect();
     let estimate = saddle_lab::resources::flights(&flights, 1, "sim.duration");
     args.limits.check(&s.origin, &estimate)?;
     let sweep = saddle_lab::sweep::SweepSpec::of(&s).map_err(|e| Failure::Input(anyhow!(e)))?;

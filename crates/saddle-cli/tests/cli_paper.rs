@@ -170,6 +170,24 @@ fn run_timing_repeats_alternating_pairs() {
     }
     let o = run(&["run", "paper/main", "--repeat", "2"]);
     assert_eq!(o.status.code(), Some(2), "{o:?}");
+    // The repeats count against --max-time: one timed pair of the 60 s mission fits in
+    // 60 s, a thousand do not (the estimate is refused before anything flies).
+    let limited = |repeat: &str| {
+        run(&[
+            "run",
+            "paper/main",
+            "--out",
+            "limited",
+            "--timing",
+            "--repeat",
+            repeat,
+            "--max-time",
+            "60s",
+        ])
+    };
+    let o = limited("1000");
+    assert_eq!(o.status.code(), Some(2), "{o:?}");
+    assert!(!dir.join("limited").exists(), "wrote before refusing");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
