@@ -112,7 +112,17 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let flights: Vec<&scenario::Scenario> = (0..args.repeat)
         .flat_map(|_| std::iter::once(&s).chain(&baseline))
         .collect();
-    let estimate = saddle_lab::resources::flights(&flights, 1, "sim.duration");
+    let mut estimate = saddle_lab::resources::flights(&flights, 1, "sim.duration");
+    if flights.len() > 1 {
+        // `saddle run` flies them one after another (no --shard here).
+        estimate.time.detail = format!(
+            "{} timed pair{} of {} and {}, one flight after another",
+            args.repeat,
+            if args.repeat == 1 { "" } else { "s" },
+            s.name,
+            baseline.as_ref().map_or("", |b| b.name.as_str())
+        );
+    }
     args.limits.check(&s.origin, &estimate)?;
     let sweep = saddle_lab::sweep::SweepSpec::of(&s).map_err(|e| Failure::Input(anyhow!(e)))?;
     if let Some(w) = &sweep {

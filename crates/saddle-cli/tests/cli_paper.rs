@@ -187,6 +187,13 @@ fn run_timing_repeats_alternating_pairs() {
     };
     let o = limited("1000");
     assert_eq!(o.status.code(), Some(2), "{o:?}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("sim.duration")
+            && err.contains("1000 timed pairs")
+            && !err.contains("--shard"),
+        "{err}"
+    );
     assert!(!dir.join("limited").exists(), "wrote before refusing");
     let _ = std::fs::remove_dir_all(&dir);
 }
