@@ -34,6 +34,13 @@ pub fn dot(a: &[Real], b: &[Real]) -> Real {
     total
 }
 
+/// `a` and `b` equal bit for bit, entry by entry over the shorter (a cache's key: `-0.0` is
+/// not `0.0`, and a NaN equals itself only with the same payload).
+#[inline]
+pub fn same_bits(a: &[Real], b: &[Real]) -> bool {
+    a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -51,5 +58,17 @@ mod tests {
                 dot(&a[..n.saturating_sub(1)], &b)
             );
         }
+    }
+
+    /// Bits, not values: `-0.0` differs from `0.0`, a NaN matches only its own payload, and
+    /// only the shorter slice's length is compared.
+    #[test]
+    fn same_bits_compares_bits_over_the_shorter() {
+        let nan = Real::from_bits(0x7ff8_0000_0000_0001);
+        assert!(same_bits(&[1.0, nan], &[1.0, nan]));
+        assert!(!same_bits(&[0.0], &[-0.0]));
+        assert!(!same_bits(&[nan], &[Real::NAN]));
+        assert!(same_bits(&[1.0, 2.0], &[1.0]));
+        assert!(!same_bits(&[1.0, 2.0], &[1.0, 2.0000000000000004]));
     }
 }

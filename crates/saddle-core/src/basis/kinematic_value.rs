@@ -26,7 +26,7 @@
 //! `ψ` overflows to `+∞` once the exponent passes about 709.
 
 use super::{is_kept_mark, Basis, BasisError, KEPT_MARK};
-use crate::math::Real;
+use crate::math::{same_bits, Real};
 
 /// Most kinematic coordinates a [`KinematicValue`] reads.
 pub const MAX_KINEMATIC: usize = 8;
@@ -208,11 +208,7 @@ impl KinematicValue {
         };
         let (flags, rest) = kept.split_at_mut(2);
         let (xs, gs) = rest.split_at_mut(k);
-        let same = is_kept_mark(flags[1])
-            && xs
-                .iter()
-                .zip(&x[..k])
-                .all(|(a, b)| a.to_bits() == b.to_bits());
+        let same = is_kept_mark(flags[1]) && same_bits(xs, &x[..k]);
         if !same {
             let (_, grad) = self.value_and_gradient(x);
             gs.copy_from_slice(&grad[..k]);

@@ -8,7 +8,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::{is_kept_mark, Basis, BasisError, QuadraticBasis, KEPT_MARK};
-use crate::math::{dot, Real};
+use crate::math::{dot, same_bits, Real};
 
 /// Largest width of either hidden layer.
 ///
@@ -496,8 +496,7 @@ impl QuadraticNetworkBasis {
         let (xs, rest) = rest.split_at_mut(n);
         let (a1, rest) = rest.split_at_mut(h1);
         let a2 = &mut rest[..h2];
-        let hit = tag[0].to_bits() == self.cache_tag
-            && xs.iter().zip(x).all(|(a, b)| a.to_bits() == b.to_bits());
+        let hit = tag[0].to_bits() == self.cache_tag && same_bits(xs, x);
         if !hit {
             self.hidden1(x, a1);
             for (a, (row, &b)) in a2.iter_mut().zip(self.w2().chunks_exact(h1).zip(self.b2())) {

@@ -25,7 +25,7 @@
 //! `σᵢ(xᵢ) = xᵢ (1 - xᵢ²/3cᵢ² + …)`). A width `cᵢ = ∞` leaves state `i` as it is.
 
 use super::{is_kept_mark, Basis, BasisError, KEPT_MARK};
-use crate::math::Real;
+use crate::math::{same_bits, Real};
 
 /// The largest state dimension of [`SaturatedCoordinates`]: its `σ(x)` and `σ'(x)` live in
 /// stack arrays of this size, so that evaluations need no caller scratch beyond the inner
@@ -130,11 +130,7 @@ impl<B: Basis> SaturatedCoordinates<B> {
         let (xs, rest) = rest.split_at_mut(n);
         let (zs, rest) = rest.split_at_mut(n);
         let dzs = &mut rest[..n];
-        let same = is_kept_mark(flags[1])
-            && xs
-                .iter()
-                .zip(&x[..n])
-                .all(|(a, b)| a.to_bits() == b.to_bits());
+        let same = is_kept_mark(flags[1]) && same_bits(xs, &x[..n]);
         if !same {
             self.coordinates(x, zs, dzs);
             xs.copy_from_slice(&x[..n]);

@@ -37,7 +37,7 @@ use alloc::vec::Vec;
 use super::critic::eval_point;
 use super::problem::{PointScratch, Problem};
 use crate::basis::Basis;
-use crate::math::Real;
+use crate::math::{same_bits, Real};
 
 /// Reals the cache may hold (32 MiB): beyond it (a very large state with a large stack)
 /// the points are evaluated afresh each time, as without a cache.
@@ -145,8 +145,7 @@ impl PointCache {
         }
         let entry = &mut self.phi_data[slot * (n + l)..(slot + 1) * (n + l)];
         let (xs, phi) = entry.split_at_mut(n);
-        let same =
-            self.phi_valid[slot] && xs.iter().zip(x).all(|(a, b)| a.to_bits() == b.to_bits());
+        let same = self.phi_valid[slot] && same_bits(xs, x);
         if !same {
             basis.eval(x, phi);
             xs.copy_from_slice(x);
@@ -173,7 +172,7 @@ impl PointCache {
         let entry = &mut self.data[slot * self.stride..(slot + 1) * self.stride];
         let (xs, rest) = entry.split_at_mut(n);
         let (fgk, q) = rest.split_at_mut(self.fgk);
-        let same = self.valid[slot] && xs.iter().zip(x).all(|(a, b)| a.to_bits() == b.to_bits());
+        let same = self.valid[slot] && same_bits(xs, x);
         if !self.maps {
             eval_point(pb, x, sc);
             if !same {

@@ -12,7 +12,7 @@ use alloc::vec::Vec;
 use super::super::critic::eval_point;
 use super::super::problem::{Layout, PointScratch, Problem};
 use super::super::stack::HistoryStack;
-use crate::math::{dot, Real};
+use crate::math::{dot, same_bits, Real};
 
 /// The weight-free parts of the re-evaluated Bellman residual at every stack point, kept
 /// between stack changes so that the value-iteration flow reads no model function at the
@@ -114,7 +114,7 @@ impl StackModel {
         for i in 0..k {
             let xi = stack.x(i);
             let slot = &mut self.x[i * n..(i + 1) * n];
-            if i < self.len && slot.iter().zip(xi).all(|(a, b)| a.to_bits() == b.to_bits()) {
+            if i < self.len && same_bits(slot, xi) {
                 continue;
             }
             slot.copy_from_slice(xi);
