@@ -25,8 +25,8 @@
 //! fitted model of a box: far outside it a positive-definite `A` grows without bound, and
 //! `ψ` overflows to `+∞` once the exponent passes about 709.
 
-use super::{is_kept_mark, Basis, BasisError, KEPT_MARK};
-use crate::math::{same_bits, Real};
+use super::{is_kept_part, kept_part, mark_part, Basis, BasisError};
+use crate::math::Real;
 
 /// Most kinematic coordinates a [`KinematicValue`] reads.
 pub const MAX_KINEMATIC: usize = 8;
@@ -202,18 +202,12 @@ impl KinematicValue {
     /// The kept gradient is the computed one, so the products agree bit for bit.
     fn gradient_kept(&self, x: &[Real], scratch: &mut [Real]) -> [Real; MAX_KINEMATIC] {
         let k = self.k;
-        let kept = match scratch.get_mut(..2 + 2 * k) {
-            Some(kept) if is_kept_mark(kept[0]) => kept,
-            _ => return self.value_and_gradient(x).1,
-        };
-        let (flags, rest) = kept.split_at_mut(2);
-        let (xs, gs) = rest.split_at_mut(k);
-        let same = is_kept_mark(flags[1]) && same_bits(xs, &x[..k]);
-        if !same {
-            let (_, grad) = self.value_and_gradient(x);
-            gs.copy_from_slice(&grad[..k]);
-            xs.copy_from_slice(&x[..k]);
-            flags[1] = KEPT_MARK;
+        if !is_kept_part(scratch, 2 + 2 * k) {
+            return self.value_and_gradient(x).1;
+        }
+        let (gs, current) = kept_part(scratch, &x[..k], k);
+        if !current {
+            gs.copy_from_slice(&self.value_and_gradient(x).1[..k]);
         }
         let mut grad = [0.0; MAX_KINEMATIC];
         grad[..k].copy_from_slice(gs);
@@ -289,8 +283,7 @@ impl Basis for KinematicValue {
     }
 
     fn mark_kept(&self, scratch: &mut [Real]) {
-        scratch[0] = KEPT_MARK;
-        scratch[1] = 0.0;
+        mark_part(scratch);
     }
 
     fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], scratch: &mut [Real]) {

@@ -7,7 +7,7 @@ use alloc::vec::Vec;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::{is_kept_mark, Basis, BasisError, QuadraticBasis, KEPT_MARK};
+use super::{is_kept_mark, mark_part, Basis, BasisError, QuadraticBasis, KEPT_MARK};
 use crate::math::{dot, same_bits, Real};
 
 /// Largest width of either hidden layer.
@@ -663,9 +663,7 @@ impl Basis for QuadraticNetworkBasis {
     }
 
     fn mark_kept(&self, scratch: &mut [Real]) {
-        let kept = &mut scratch[self.scratch_len()..self.kept_scratch_len()];
-        kept[0] = KEPT_MARK;
-        kept[1] = 0.0;
+        mark_part(&mut scratch[self.scratch_len()..self.kept_scratch_len()]);
     }
 
     /// True only when every feature weight is exactly zero (see the type's docs); then `P`

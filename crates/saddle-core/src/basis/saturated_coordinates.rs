@@ -24,8 +24,8 @@
 //! it converges to near the reference, or the sampled stack in a small box about it (there
 //! `σᵢ(xᵢ) = xᵢ (1 - xᵢ²/3cᵢ² + …)`). A width `cᵢ = ∞` leaves state `i` as it is.
 
-use super::{is_kept_mark, Basis, BasisError, KEPT_MARK};
-use crate::math::{same_bits, Real};
+use super::{is_kept_part, kept_part, mark_part, Basis, BasisError};
+use crate::math::Real;
 
 /// The largest state dimension of [`SaturatedCoordinates`]: its `σ(x)` and `σ'(x)` live in
 /// stack arrays of this size, so that evaluations need no caller scratch beyond the inner
@@ -121,20 +121,18 @@ impl<B: Basis> SaturatedCoordinates<B> {
     ) -> &'s mut [Real] {
         let n = self.inner.dim();
         let inner_len = self.inner.kept_scratch_len();
-        if scratch.len() < inner_len + self.kept_len() || !is_kept_mark(scratch[inner_len]) {
+        let marked = scratch
+            .get(inner_len..)
+            .is_some_and(|part| is_kept_part(part, self.kept_len()));
+        if !marked {
             self.coordinates(x, z, dz);
             return scratch;
         }
-        let (inner, kept) = scratch.split_at_mut(inner_len);
-        let (flags, rest) = kept.split_at_mut(2);
-        let (xs, rest) = rest.split_at_mut(n);
-        let (zs, rest) = rest.split_at_mut(n);
-        let dzs = &mut rest[..n];
-        let same = is_kept_mark(flags[1]) && same_bits(xs, &x[..n]);
-        if !same {
+        let (inner, part) = scratch.split_at_mut(inner_len);
+        let (data, current) = kept_part(part, &x[..n], 2 * n);
+        let (zs, dzs) = data.split_at_mut(n);
+        if !current {
             self.coordinates(x, zs, dzs);
-            xs.copy_from_slice(&x[..n]);
-            flags[1] = KEPT_MARK;
         }
         z[..n].copy_from_slice(zs);
         dz[..n].copy_from_slice(dzs);
@@ -202,8 +200,7 @@ impl<B: Basis> Basis for SaturatedCoordinates<B> {
     fn mark_kept(&self, scratch: &mut [Real]) {
         let inner_len = self.inner.kept_scratch_len();
         self.inner.mark_kept(&mut scratch[..inner_len]);
-        scratch[inner_len] = KEPT_MARK;
-        scratch[inner_len + 1] = 0.0;
+        mark_part(&mut scratch[inner_len..]);
     }
 
     /// `diag(σ'(x)) ∇φ(σ(x))ᵀ w`, through the inner basis's own product.
