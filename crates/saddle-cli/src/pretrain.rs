@@ -110,6 +110,12 @@ pub struct PretrainArgs {
         default_value = "1,1,5,inf,inf,inf,1,1,3,inf,inf,inf"
     )]
     kinematic_widths: Vec<f64>,
+    /// A position cost that saturates: three pseudo-Huber widths (m) on x, y, z
+    /// (comma-separated; inf: that axis quadratic), q 2c²(√(1 + (e/c)²) − 1) in place of
+    /// q e², the same to second order at the reference. Absent: the paper's quadratic cost.
+    /// A file trained with it is flown with the same controller.position_cost.
+    #[arg(long, value_delimiter = ',')]
+    position_cost: Option<Vec<f64>>,
     /// The term's gate radius in the envelope's scaled units (it is off within about this of
     /// the reference).
     #[arg(long, default_value_t = 0.04)]
@@ -235,6 +241,23 @@ fn check_args(args: &PretrainArgs) -> Result<(), Failure> {
             "--kinematic-widths[{i}] must be > 0 (inf: unsaturated), got {w}"
         ));
     }
+    if let Some(w) = &args.position_cost {
+        if w.len() != 3 {
+            return input(format!(
+                "--position-cost needs 3 widths (x, y, z), got {}",
+                w.len()
+            ));
+        }
+        if let Some((i, w)) = w
+            .iter()
+            .enumerate()
+            .find(|(_, w)| w.is_nan() || **w < f64::MIN_POSITIVE)
+        {
+            return input(format!(
+                "--position-cost[{i}] must be > 0 (inf: quadratic), got {w}"
+            ));
+        }
+    }
     if !(args.kinematic_gate.is_finite() && args.kinematic_gate > 0.0) {
         return input(format!(
             "--kinematic-gate must be finite and > 0, got {}",
@@ -307,6 +330,11 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
         gate: args.kinematic_gate,
         ..KinematicFitConfig::default()
     });
+    cfg.game.position_cost = args
+        .position_cost
+        .as_ref()
+        .map(|w| [w[0], w[1], w[2]])
+        .filter(|w| w.iter().any(|c| c.is_finite()));
     let share = args.adversary_share;
     cfg.game.adversary_bound =
         Some(cfg.game.input_bound.map(|b| share * b)).filter(|d| d.iter().all(|v| v.is_finite()));

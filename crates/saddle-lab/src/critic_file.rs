@@ -20,7 +20,9 @@
 //!              "worst_error" } },
 //!   "game": { "vehicle", "yaw", "gamma", "q", "r", "input_bound": [4],
 //!             "adversary": "matched", "adversary_bound": [4] (absent: unbounded),
-//!             "barrier": { "form", "rho", "limit" } },
+//!             "barrier": { "form", "rho", "limit" },
+//!             "position_cost": { "form": "pseudo_huber", "widths": [3] (null: quadratic) }
+//!             (absent: the quadratic position cost) },
 //!   "training": { "seed", "h1", "h2", "stages", "first_fraction", "samples", "max_outer",
 //!                 "max_inner", "network_from", "acceptance_rollouts" (absent: 16),
 //!                 "along_trajectories" (absent: the box points),
@@ -155,6 +157,35 @@ pub struct GameRecord {
     pub adversary_bound: Option<[f64; 4]>,
     /// The tilt barrier.
     pub barrier: BarrierRecord,
+    /// The position cost that saturates (absent from the file: the quadratic `q e_ξᵀe_ξ`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position_cost: Option<PositionCostRecord>,
+}
+
+/// The position part of the game's state cost
+/// (`saddle_quad::controllers::position_cost`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PositionCostRecord {
+    /// `pseudo_huber`: `q 2c² (√(1 + (e/c)²) - 1)` per axis.
+    pub form: String,
+    /// The widths `c` (m) of `x, y, z` (`null`: that axis quadratic).
+    pub widths: [Option<f64>; 3],
+}
+
+impl PositionCostRecord {
+    /// The record of `widths` (`INFINITY` is `null`), `None` when every axis is quadratic.
+    pub fn of(widths: [f64; 3]) -> Option<Self> {
+        widths.iter().any(|w| w.is_finite()).then(|| Self {
+            form: "pseudo_huber".into(),
+            widths: widths.map(|w| w.is_finite().then_some(w)),
+        })
+    }
+
+    /// The widths as the cost takes them (`INFINITY` for `null`).
+    pub fn widths(&self) -> [f64; 3] {
+        self.widths.map(|w| w.unwrap_or(f64::INFINITY))
+    }
 }
 
 /// The `training` table: how to reproduce the file and what each stage did.
@@ -444,6 +475,7 @@ impl CriticFile {
                     rho: g.barrier_rho,
                     limit: g.tilt_limit,
                 },
+                position_cost: g.position_cost.and_then(PositionCostRecord::of),
             },
             training: TrainingRecord {
                 seed: cfg.seed,
@@ -562,6 +594,22 @@ impl CriticFile {
                     g.barrier.form
                 ),
             ));
+        }
+        if let Some(p) = &g.position_cost {
+            if p.form != "pseudo_huber" {
+                return Err(FieldError::invalid(
+                    "game.position_cost.form",
+                    format!(
+                        "unknown position cost `{}` (this reader knows pseudo_huber)",
+                        p.form
+                    ),
+                ));
+            }
+            for (i, w) in p.widths.iter().enumerate() {
+                if let Some(w) = w {
+                    saddle_core::check::positive(&format!("game.position_cost.widths[{i}]"), *w)?;
+                }
+            }
         }
         if g.adversary != "matched" {
             return Err(FieldError::invalid(
@@ -691,6 +739,7 @@ impl CriticFile {
             adversary_bound: g.adversary_bound,
             barrier_rho: g.barrier.rho,
             tilt_limit: g.barrier.limit,
+            position_cost: g.position_cost.as_ref().map(PositionCostRecord::widths),
         }
     }
 }

@@ -72,6 +72,11 @@ fn a_critic_file_of_another_game_is_refused() {
             "",
             "no_such_critic.json",
         ),
+        (
+            format!("{file}\nposition_cost = [1.0, 1.0, 5.0]"),
+            "",
+            "controller.position_cost",
+        ),
     ];
     for (controller, extra, needle) in cases {
         let err = scenario_with(&controller, extra).unwrap_err();

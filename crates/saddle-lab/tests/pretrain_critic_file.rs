@@ -57,6 +57,35 @@ fn save_load_round_trip_is_exact() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A game with a saturating position cost is recorded as `game.position_cost` (`null` for a
+/// quadratic axis) and read back as the same widths, into the same state cost; the
+/// quadratic cost is no key at all, so the shipped file's text is the default run's.
+#[test]
+fn the_position_cost_round_trips() {
+    let mut file = CriticFile::shipped().unwrap();
+    assert!(file.game.position_cost.is_none());
+    assert!(!file.to_json().contains("position_cost"));
+    let widths = [1.0, 1.0, f64::INFINITY];
+    file.game.position_cost = saddle_lab::critic_file::PositionCostRecord::of(widths);
+    let text = file.to_json();
+    assert!(text.contains("\"form\": \"pseudo_huber\"") && text.contains("null"));
+    let back = CriticFile::from_json(&text, "<test>").unwrap();
+    assert_eq!(back, file);
+    let game = back.pretrain_game();
+    assert_eq!(game.position_cost, Some(widths));
+    let mut e = [0.0; 12];
+    e[0] = 10.0;
+    e[2] = 10.0;
+    use saddle_core::learner::StateCost;
+    let q = game.state_cost().unwrap().q(&e);
+    // x saturates (2 (√101 − 1) = 18.1), z does not (100).
+    assert!(
+        (q - (2.0 * (101f64.sqrt() - 1.0) + 100.0)).abs() < 1e-12 * q,
+        "{q}"
+    );
+    assert!(saddle_lab::critic_file::PositionCostRecord::of([f64::INFINITY; 3]).is_none());
+}
+
 fn edited(edit: impl FnOnce(&mut serde_json::Value)) -> String {
     let mut v: serde_json::Value = serde_json::from_str(saddle_lab::critic_file::SHIPPED).unwrap();
     edit(&mut v);
@@ -124,6 +153,20 @@ fn bad_files_name_the_key() {
         (
             edited(|v| v["game"]["adversary"] = "force_torque".into()),
             "game.adversary",
+        ),
+        (
+            edited(|v| {
+                v["game"]["position_cost"] =
+                    serde_json::json!({"form": "huber", "widths": [1.0, 1.0, 5.0]})
+            }),
+            "game.position_cost.form",
+        ),
+        (
+            edited(|v| {
+                v["game"]["position_cost"] =
+                    serde_json::json!({"form": "pseudo_huber", "widths": [1.0, 0.0, null]})
+            }),
+            "game.position_cost.widths[1]",
         ),
         (
             saddle_lab::critic_file::SHIPPED.replacen(

@@ -155,3 +155,70 @@ fn vertical_loop_ratio_error(dt: f64) -> f64 {
     assert!(metrics.real_time_factor > 0.0 && metrics.sim_time_s == 80.0);
     ratio / want - 1.0
 }
+
+/// The run's cost integral with a saturating position cost (`CostConfig::position_cost`):
+/// the same flight (the PD does not read the cost) flown with and without it, the difference
+/// of the two integrals is the trapezoid rule of `Σ q_i (e_i² − h_c(e_i))` over the logged
+/// errors at every control period (the loop's own rule on the same samples; 1e-9 relative
+/// allows the two summation orders), and the saturating cost is the smaller.
+#[test]
+fn the_cost_integral_takes_the_position_cost() {
+    let widths = [0.5, 1.0, f64::INFINITY];
+    let fly = |position_cost: Option<[f64; 3]>| {
+        let cfg = SimConfig {
+            duration: 4.0,
+            cost: CostConfig {
+                position_cost,
+                ..Default::default()
+            },
+            log: saddle_lab::sim::LogConfig {
+                rate_hz: 500.0,
+                measured: None,
+            },
+            initial: saddle_lab::sim::InitialState {
+                position: [1.5, -1.0, 0.5],
+                ..Default::default()
+            },
+            ..SimConfig::default()
+        };
+        let sim = hover_sim_with(PlantConfig::ideal(), cfg);
+        let mut pd = Pd::for_vehicle(sim.plant().vehicle());
+        let r = sim.run(&mut pd);
+        assert_eq!(r.status, SimStatus::Completed);
+        r
+    };
+    let (plain, moderate) = (fly(None), fly(Some(widths)));
+    let rows = &plain.log.rows;
+    assert_eq!(rows.len(), moderate.log.rows.len());
+    let gap = |e: &[f64; 12]| -> f64 {
+        (0..3)
+            .map(|i| {
+                e[i] * e[i] - saddle_quad::controllers::position_cost::pseudo_huber(e[i], widths[i])
+            })
+            .sum()
+    };
+    let mut want = 0.0;
+    for k in 1..rows.len() {
+        assert_eq!(rows[k].error, moderate.log.rows[k].error, "the same flight");
+        want += 0.5 * (rows[k].t - rows[k - 1].t) * (gap(&rows[k - 1].error) + gap(&rows[k].error));
+    }
+    let last = rows.len() - 1;
+    let got = rows[last].cost_integral - moderate.log.rows[last].cost_integral;
+    assert!(want > 0.1, "the start is far enough out to matter: {want}");
+    assert!((got - want).abs() <= 1e-9 * want, "{got} vs {want}");
+}
+
+/// A position width that is not positive is named where a scenario's `[controller]` would
+/// set it through the simulation's settings (`cost.position_cost[i]`).
+#[test]
+fn a_bad_position_width_is_named() {
+    let cfg = SimConfig {
+        cost: CostConfig {
+            position_cost: Some([1.0, 0.0, 1.0]),
+            ..Default::default()
+        },
+        ..SimConfig::default()
+    };
+    let err = cfg.validate().unwrap_err().to_string();
+    assert!(err.contains("cost.position_cost[1]"), "{err}");
+}

@@ -51,6 +51,7 @@ use saddle_core::learner::StateCost;
 use saddle_core::saturation::{SaturatedCost, Saturation, SaturationError};
 use saddle_core::system::DynSystem;
 use saddle_quad::controllers::learned::ADVERSARY_SHARE;
+use saddle_quad::controllers::position_cost::PositionCost;
 use saddle_quad::controllers::tilt_barrier::TiltBarrierCost;
 use saddle_quad::dynamics::Plant;
 use saddle_quad::error_system::{AdversaryMap, TrackingGame};
@@ -155,6 +156,10 @@ pub struct PretrainGame {
     pub barrier_rho: f64,
     /// Tilt limit of the barrier (rad).
     pub tilt_limit: f64,
+    /// Pseudo-Huber widths (m) of the position cost (`saddle_quad::controllers::position_cost`;
+    /// `INFINITY`: that axis quadratic); `None`: the paper's quadratic `q e_ξᵀe_ξ`.
+    #[serde(default)]
+    pub position_cost: Option<[f64; 3]>,
 }
 
 impl PretrainGame {
@@ -173,21 +178,31 @@ impl PretrainGame {
             adversary_bound: Some(b.map(|v| ADVERSARY_SHARE * v)),
             barrier_rho: TiltBarrierCost::DEFAULT_RHO,
             tilt_limit: DEFAULT_MAX_TILT,
+            position_cost: None,
         }
     }
 
     /// The state cost `Q(e)`; an error names the key of the configuration (`game.q`,
-    /// `game.barrier_rho`, `game.tilt_limit`).
+    /// `game.barrier_rho`, `game.tilt_limit`, `game.position_cost[i]`).
     pub fn state_cost(&self) -> Result<TiltBarrierCost, FieldError> {
-        TiltBarrierCost::new(self.q, self.barrier_rho, self.tilt_limit).map_err(|e| {
-            let key = match &*e.field {
-                "q" => "game.q",
-                "rho" => "game.barrier_rho",
-                "limit" => "game.tilt_limit",
-                _ => return e,
-            };
-            e.renamed(key)
-        })
+        let position = match self.position_cost {
+            None => PositionCost::QUADRATIC,
+            Some(w) => PositionCost::new(w).map_err(|e| {
+                let key = format!("game.position_cost{}", &e.field["widths".len()..]);
+                e.renamed(key)
+            })?,
+        };
+        let cost =
+            TiltBarrierCost::new(self.q, self.barrier_rho, self.tilt_limit).map_err(|e| {
+                let key = match &*e.field {
+                    "q" => "game.q",
+                    "rho" => "game.barrier_rho",
+                    "limit" => "game.tilt_limit",
+                    _ => return e,
+                };
+                e.renamed(key)
+            })?;
+        Ok(cost.with_position(position))
     }
 
     /// [`Self::adversary_bound`] as the slice the policy iteration and the rollouts take.

@@ -13,6 +13,7 @@ use saddle_quad::controllers::learned::{
     CriticBasis, LearnedController, LearnedGame, LearnedSettings, Learning, NetworkCritic,
     StackDiagnostics, TiltBarrier, ADVERSARY_SHARE, ERROR_CLIP, SAMPLE_BOX,
 };
+use saddle_quad::controllers::position_cost::PositionCost;
 use saddle_quad::controllers::se3::{Se3Controller, Se3Gains};
 use saddle_quad::dynamics::Plant;
 use saddle_quad::flatness::{FeedForward, FlatnessParams};
@@ -695,6 +696,9 @@ fn learned_settings(s: &Scenario, b: &Built) -> Result<LearnedSettings, FlyError
     settings.adversary_bound = b.adversary_bound;
     settings.error_clip = c.error_clip.widths();
     settings.critic_saturation = c.critic_saturation;
+    if let Some(w) = c.position_cost {
+        settings.position_cost = PositionCost { widths: w };
+    }
     if let Some(i) = &c.integral {
         settings = settings.with_integral(i.action());
     }

@@ -44,7 +44,7 @@ use crate::perturb::{AdversaryKind, PerturbConfig};
 use crate::sim::{CostConfig, LogConfig, SimConfig, SimError};
 use saddle_quad::vehicle::Vehicle;
 
-use crate::critic_file::CriticFile;
+use crate::critic_file::{CriticFile, PositionCostRecord};
 
 pub use error::{ErrorKind, ScenarioError};
 pub use schema::*;
@@ -423,6 +423,20 @@ fn read_critic(s: &Scenario) -> Result<Option<CriticFile>, ScenarioError> {
             )));
         }
     }
+    let file_position = g.position_cost.as_ref().map(PositionCostRecord::widths);
+    // Every width infinite is the quadratic cost, as the file records it (absent).
+    let own_position = c.position_cost.filter(|w| w.iter().any(|x| x.is_finite()));
+    let position_agrees = match (own_position, file_position) {
+        (None, None) => true,
+        (Some(a), Some(b)) => a.iter().zip(&b).all(|(x, y)| same(*x, *y)),
+        _ => false,
+    };
+    if !position_agrees {
+        return Err(bad(match file_position {
+            Some(w) => format!("it is a value of the game with the position cost of widths {w:?} m; controller.position_cost must be those"),
+            None => "it is a value of the game with the quadratic position cost; controller.position_cost must be absent".into(),
+        }));
+    }
     let (input_bound, adversary_bound) = fly::resolved_bounds(s);
     if !input_bound
         .iter()
@@ -512,6 +526,7 @@ fn sim_config(
         gamma: controller.gamma,
         // The vehicle's input scales are set when the run is built (`fly::build`).
         input_scale: [1.0; 4],
+        position_cost: controller.position_cost,
     };
     sim.log = LogConfig {
         rate_hz: output.rate_hz,

@@ -520,6 +520,15 @@ pub struct ControllerSpec {
     /// term and `critic_saturation` equal to the coordinates it was fitted in. Default false.
     #[serde(skip_serializing_if = "core::ops::Not::not")]
     pub critic_kinematic_value: bool,
+    /// A position cost that saturates far from the reference: three pseudo-Huber widths `c`
+    /// (m) on `[x, y, z]`, each `> 0` (`inf`: that axis quadratic), so that the game's cost
+    /// `q h_c(e_i)` grows like the distance beyond `c` and is `q e_i²` to second order
+    /// (`saddle_quad::controllers::position_cost`, DESIGN.md §13). It is part of the game
+    /// the learned controller solves and of every run's cost integral (the dissipation and
+    /// attenuation checks), as `q` is. A critic file trained in such a game must be flown
+    /// with its widths. Not with `integral`. Absent: the paper's quadratic cost.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position_cost: Option<[f64; 3]>,
     /// SE(3) only: allocate its wrench with attitude priority (roll/pitch torque kept, yaw and
     /// collective give way when the rotors cannot produce it; `Mixer::prioritize_attitude`).
     /// Absent: the controller's default (on); `false`: the plain per-rotor clamp.
@@ -875,6 +884,7 @@ impl Default for ControllerSpec {
             error_clip: ErrorClipSpec::On,
             critic_saturation: None,
             critic_kinematic_value: false,
+            position_cost: None,
             attitude_priority: None,
             open_loop: None,
         }
@@ -918,6 +928,22 @@ impl ControllerSpec {
         if let InputUnits::Scale(v) = &self.input_scale {
             for (i, x) in v.iter().enumerate() {
                 positive(origin, &format!("controller.input_scale[{i}]"), *x)?;
+            }
+        }
+        if let Some(w) = &self.position_cost {
+            for (i, x) in w.iter().enumerate() {
+                let key = format!("controller.position_cost[{i}]");
+                positive_bound(origin, &key, *x)?;
+                if x.is_finite() {
+                    positive(origin, &key, *x)?;
+                }
+            }
+            if self.integral.is_some() {
+                return Err(ScenarioError::invalid(
+                    origin,
+                    "controller.position_cost",
+                    "the saturating position cost is defined on the 12-state game; controller.integral adds states",
+                ));
             }
         }
         let learned_only = [

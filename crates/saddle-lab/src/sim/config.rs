@@ -311,6 +311,11 @@ pub struct CostConfig {
     /// ones (SI).
     #[serde(skip_serializing_if = "is_si")]
     pub input_scale: [f64; 4],
+    /// Pseudo-Huber widths `c` (m) of the position error's cost: `q_i h_c(e_i)` in place of
+    /// `q_i e_i²` for `x, y, z` (`saddle_quad::controllers::position_cost`; `inf`: that
+    /// axis quadratic). Default `None`: `eᵀQe`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position_cost: Option<[f64; 3]>,
 }
 
 fn is_si(s: &[f64; 4]) -> bool {
@@ -325,13 +330,21 @@ impl Default for CostConfig {
             ubar: None,
             gamma: 4.0,
             input_scale: [1.0; 4],
+            position_cost: None,
         }
     }
 }
 
 impl CostConfig {
-    /// `q >= 0`, `r > 0`, `ubar > 0` (inf allowed), `γ > 0`.
+    /// `q >= 0`, `r > 0`, `ubar > 0` (inf allowed), `γ > 0`, position widths `> 0` (inf
+    /// allowed).
     pub fn validate(&self) -> Result<(), SimError> {
+        if let Some(w) = &self.position_cost {
+            saddle_quad::controllers::position_cost::PositionCost::new(*w).map_err(|e| {
+                let key = format!("cost.position_cost{}", &e.field["widths".len()..]);
+                e.renamed(key)
+            })?;
+        }
         for (i, &q) in self.q.iter().enumerate() {
             non_negative(&format!("cost.q[{i}]"), q)?;
         }

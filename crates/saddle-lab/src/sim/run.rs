@@ -7,6 +7,7 @@ use nalgebra::{Vector3, Vector4};
 use saddle_core::integrate::Rk4;
 use saddle_core::saturation::{SaturatedCost, Saturation};
 use saddle_quad::control::{wrap_angle, ControlInput, Controller};
+use saddle_quad::controllers::position_cost::pseudo_huber;
 use saddle_quad::dynamics::{state, PlantState, RigidState};
 use saddle_quad::flatness::Desired;
 use saddle_quad::input_scale::InputScale;
@@ -127,6 +128,8 @@ pub(super) struct Flight<'o, W> {
     stats: RunStats,
     held: Held,
     q_prev: f64,
+    /// Pseudo-Huber widths of the position error's cost (`CostConfig::position_cost`).
+    position_cost: Option<[f64; 3]>,
     /// The control period about to be flown.
     k: usize,
     /// How the flight stopped, once it has.
@@ -205,6 +208,7 @@ impl<'o, W: Stopwatch> Flight<'o, W> {
             cost,
             scale,
             q: cfg.cost.q,
+            position_cost: cfg.cost.position_cost,
             adversary,
             signals,
             gust,
@@ -312,8 +316,13 @@ impl<'o, W: Stopwatch> Flight<'o, W> {
         };
         let rigid = state::rigid(&self.s);
         let e = error(&rigid, &desired);
-        let q = &self.q;
-        let qe: f64 = (0..12).map(|i| q[i] * e[i] * e[i]).sum();
+        let (q, widths) = (&self.q, &self.position_cost);
+        let qe: f64 = (0..12)
+            .map(|i| match widths {
+                Some(c) if i < 3 => q[i] * pseudo_huber(e[i], c[i]),
+                _ => q[i] * e[i] * e[i],
+            })
+            .sum();
         if k > 0 {
             // Q over the period just flown, trapezoid rule.
             self.stats.cost_integral += 0.5 * dt * (self.q_prev + qe);

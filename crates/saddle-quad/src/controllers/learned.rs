@@ -100,6 +100,7 @@ use saddle_core::math::{DMatrix, Real};
 use saddle_core::saturation::{SaturatedCost, Saturation, SaturationError};
 use saddle_core::system::DynSystem;
 
+use super::position_cost::PositionCost;
 use super::tilt_barrier::TiltBarrierCost;
 use crate::control::{AdversaryInput, ControlInput, ControlOutput, Controller, WorkDone};
 use crate::dynamics::Plant;
@@ -251,6 +252,12 @@ pub struct LearnedSettings {
     /// critic solves (DESIGN.md §13). `None` (default): `Q = q I`. The barrier is flat to
     /// fourth order at the reference, so the hover GARE is the same either way.
     pub tilt_barrier: Option<TiltBarrier>,
+    /// The position part of the game's `q eᵀe` (12-state game only): the pseudo-Huber cost
+    /// of [`PositionCost`], linear in the distance far out and the same to second order at
+    /// the reference (so the hover GARE is unchanged), the game a critic pre-trained with
+    /// `saddle pretrain --position-cost` solves. [`PositionCost::QUADRATIC`] (default): the
+    /// paper's `q e_ξᵀe_ξ`.
+    pub position_cost: PositionCost,
 }
 
 /// The barrier term of [`LearnedSettings::tilt_barrier`].
@@ -379,6 +386,7 @@ impl LearnedSettings {
             critic_saturation: None,
             critic_kinematic_value: None,
             tilt_barrier: None,
+            position_cost: PositionCost::QUADRATIC,
         }
     }
 
@@ -458,19 +466,36 @@ impl LearnedSettings {
             critic_saturation: None,
             critic_kinematic_value: None,
             tilt_barrier: None,
+            position_cost: PositionCost::QUADRATIC,
         }
     }
 
-    /// `q eᵀe` plus the barrier `b`; an error names `tilt_barrier.rho` or
-    /// `tilt_barrier.limit`.
+    /// `q eᵀe` (its position part through [`Self::position_cost`]) plus the barrier `b`; an
+    /// error names `tilt_barrier.rho`, `tilt_barrier.limit` or `position_cost.widths[i]`.
     fn barrier_cost(&self, b: &TiltBarrier) -> Result<TiltBarrierCost, FieldError> {
-        TiltBarrierCost::new(self.q, b.rho, b.limit).map_err(|e| {
+        let position = PositionCost::new(self.position_cost.widths).map_err(|e| {
+            let key = format!("position_cost.{}", e.field);
+            e.renamed(key)
+        })?;
+        let cost = TiltBarrierCost::new(self.q, b.rho, b.limit).map_err(|e| {
             let key = match &*e.field {
                 "rho" => "tilt_barrier.rho",
                 "limit" => "tilt_barrier.limit",
                 _ => return e,
             };
             e.renamed(key)
+        })?;
+        Ok(cost.with_position(position))
+    }
+
+    /// The barrier the state cost is built with: the settings' own, or none (`ρ = 0`) when
+    /// only the position cost departs from `q eᵀe`.
+    fn barrier(&self) -> Option<TiltBarrier> {
+        self.tilt_barrier.or_else(|| {
+            (!self.position_cost.is_quadratic()).then_some(TiltBarrier {
+                rho: 0.0,
+                limit: crate::flatness::DEFAULT_MAX_TILT,
+            })
         })
     }
 
@@ -503,15 +528,22 @@ impl LearnedSettings {
         if let Some(ia) = &self.integral {
             ia.validate()?;
         }
-        if let Some(b) = &self.tilt_barrier {
-            if self.integral.is_some() {
-                return Err(FieldError::invalid(
-                    "tilt_barrier",
-                    "the barrier is defined on the 12-state game; integral action needs Q = q I",
-                )
-                .into());
-            }
-            self.barrier_cost(b)?;
+        if self.integral.is_some() && !self.position_cost.is_quadratic() {
+            return Err(FieldError::invalid(
+                "position_cost",
+                "the saturating position cost is defined on the 12-state game; integral action needs Q = q I",
+            )
+            .into());
+        }
+        if self.tilt_barrier.is_some() && self.integral.is_some() {
+            return Err(FieldError::invalid(
+                "tilt_barrier",
+                "the barrier is defined on the 12-state game; integral action needs Q = q I",
+            )
+            .into());
+        }
+        if let Some(b) = self.barrier() {
+            self.barrier_cost(&b)?;
         }
         if let Some(c) = &self.critic_saturation {
             if self.integral.is_some() {
@@ -720,7 +752,7 @@ impl LearnedGame {
                 })?,
             )),
         };
-        let q = match &settings.tilt_barrier {
+        let q = match &settings.barrier() {
             None => GameStateCost::Quadratic(QuadraticState(q)),
             Some(b) => GameStateCost::Barrier(settings.barrier_cost(b)?),
         };

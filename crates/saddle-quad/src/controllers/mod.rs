@@ -7,6 +7,7 @@ pub mod learned;
 pub mod linear;
 pub mod open_loop;
 pub mod pid;
+pub mod position_cost;
 pub mod se3;
 pub mod shaping;
 pub mod tilt_barrier;

@@ -21,17 +21,24 @@
 //! paper's circle, those are the vehicle's pitch and roll.
 //!
 //! Outside the limit (`|a| >= k`) the cost is `+∞`: the constrained game has no finite value
-//! there. Everything here is allocation-free and `no_std`.
+//! there.
+//!
+//! The position part of `q eᵀe` may saturate far out ([`PositionCost`], the pseudo-Huber
+//! function per axis, quadratic to second order): `Q(e) = q (Σ_ξ h_c(e_ξ) + Σ_rest e_i²) +
+//! B(e)`, the paper's `q eᵀe + B(e)` when every width is infinite (the default). Everything
+//! here is allocation-free and `no_std`.
 
 use saddle_core::check::{self, FieldError};
 use saddle_core::learner::StateCost;
 use saddle_core::math::Real;
 
+use super::position_cost::{pseudo_huber, PositionCost};
 use super::shaping::tilt_out_of_range;
 use crate::dynamics::state;
 use crate::flatness::DEFAULT_MAX_TILT;
 
-/// `Q(e) = q eᵀe + ρ Σ_{a ∈ {e_θ, e_φ}} (-ln(1 - a²/k²) - a²/k²)` (module docs).
+/// `Q(e) = q eᵀe + ρ Σ_{a ∈ {e_θ, e_φ}} (-ln(1 - a²/k²) - a²/k²)`, with the position part
+/// of `eᵀe` through [`PositionCost`] (module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TiltBarrierCost {
     /// Quadratic weight `q` of `q eᵀe` (the paper's `Q = I` is `q = 1`).
@@ -40,6 +47,8 @@ pub struct TiltBarrierCost {
     pub rho: Real,
     /// Tilt limit `k` (rad) on the roll and pitch errors, in `(0, π/2)`.
     pub limit: Real,
+    /// The position part of `eᵀe` ([`PositionCost::QUADRATIC`]: the paper's `e_ξᵀe_ξ`).
+    pub position: PositionCost,
 }
 
 impl TiltBarrierCost {
@@ -58,7 +67,17 @@ impl TiltBarrierCost {
         if !(limit > 0.0 && limit < core::f64::consts::FRAC_PI_2) {
             return Err(tilt_out_of_range("limit", limit));
         }
-        Ok(Self { q, rho, limit })
+        Ok(Self {
+            q,
+            rho,
+            limit,
+            position: PositionCost::QUADRATIC,
+        })
+    }
+
+    /// The same cost with the position part of `eᵀe` through `position`.
+    pub fn with_position(self, position: PositionCost) -> Self {
+        Self { position, ..self }
     }
 
     /// The paper's `Q = I₁₂` with the barrier at the 40° tilt limit
@@ -68,6 +87,7 @@ impl TiltBarrierCost {
             q: 1.0,
             rho: Self::DEFAULT_RHO,
             limit: DEFAULT_MAX_TILT,
+            position: PositionCost::QUADRATIC,
         }
     }
 
@@ -96,11 +116,15 @@ impl TiltBarrierCost {
         self.barrier(e[state::THETA]) + self.barrier(e[state::PHI])
     }
 
-    /// `∇Q(e) = 2 q e + ∇B(e)` into `out` (length `e.len()`), for pre-trainings whose loss
-    /// differentiates the HJI residual (eq. 22) in `e`.
+    /// `∇Q(e) = q (h_c'(e_ξ), 2 e_rest) + ∇B(e)` into `out` (length `e.len()`), for
+    /// pre-trainings whose loss differentiates the HJI residual (eq. 22) in `e`.
     pub fn gradient(&self, e: &[Real], out: &mut [Real]) {
         for (o, v) in out.iter_mut().zip(e) {
-            *o = 2.0 * self.q * v;
+            *o = 2.0 * v;
+        }
+        self.position.gradient(e, out);
+        for o in out.iter_mut() {
+            *o *= self.q;
         }
         for i in [state::THETA, state::PHI] {
             out[i] += self.barrier_derivative(e[i]);
@@ -109,9 +133,19 @@ impl TiltBarrierCost {
 }
 
 impl StateCost for TiltBarrierCost {
-    /// `q eᵀe + B(e)` (eq. 14's state cost with the tilt constraint).
+    /// `q eᵀe + B(e)` (eq. 14's state cost with the tilt constraint), the position part of
+    /// `eᵀe` through [`PositionCost`].
     fn q(&self, x: &[Real]) -> Real {
-        let quad: Real = x.iter().map(|v| v * v).sum();
-        self.q * quad + self.barrier_of(x)
+        // One running sum in the states' order (the quadratic case then has the bits of
+        // `Σ e_i²`).
+        let mut sum = 0.0;
+        for (i, v) in x.iter().enumerate() {
+            sum += if i < 3 {
+                pseudo_huber(*v, self.position.widths[i])
+            } else {
+                v * v
+            };
+        }
+        self.q * sum + self.barrier_of(x)
     }
 }
