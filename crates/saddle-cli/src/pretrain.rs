@@ -110,6 +110,12 @@ pub struct PretrainArgs {
         default_value = "1,1,5,inf,inf,inf,1,1,3,inf,inf,inf"
     )]
     kinematic_widths: Vec<f64>,
+    /// After the kinematic value term, fit the unactuated value term to the same returns: a
+    /// function of the position and attitude errors and of the velocity error across the
+    /// thrust axis, which in the hover game leaves the greedy pair unchanged too (its cubic
+    /// terms at the envelope's position half-width, 25 m).
+    #[arg(long)]
+    unactuated_value: bool,
     /// A position cost that saturates: three pseudo-Huber widths (m) on x, y, z
     /// (comma-separated; inf: that axis quadratic), q 2c²(√(1 + (e/c)²) − 1) in place of
     /// q e², the same to second order at the reference. Absent: the paper's quadratic cost.
@@ -217,6 +223,12 @@ fn check_args(args: &PretrainArgs) -> Result<(), Failure> {
     }
     if args.max_outer == 0 {
         return input("--max-outer must be at least 1".into());
+    }
+    if args.unactuated_value && args.kinematic_points == 0 {
+        return input(
+            "--unactuated-value is fitted after the kinematic value term; --kinematic-points must not be 0"
+                .into(),
+        );
     }
     let least = 4 * saddle_core::basis::kinematic_coefficients(6);
     if args.kinematic_points != 0 && args.kinematic_points < least {
@@ -328,6 +340,9 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
         widths: core::array::from_fn(|i| args.kinematic_widths[i]),
         points: args.kinematic_points,
         gate: args.kinematic_gate,
+        unactuated_length: args
+            .unactuated_value
+            .then_some(cfg.envelope.half_widths()[0]),
         ..KinematicFitConfig::default()
     });
     cfg.game.position_cost = args
@@ -403,6 +418,14 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
                     f.stats.worst_error,
                     started.elapsed().as_secs_f64()
                 );
+                if let Some(u) = &f.unactuated {
+                    outln!(
+                        "  unactuated value term after it, on the same returns: median {:.4}, \
+                         worst {:.4}",
+                        u.stats.median_error,
+                        u.stats.worst_error
+                    );
+                }
             }
             fit
         }
@@ -455,7 +478,11 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
         )
         .map_err(|e| Failure::Input(anyhow!("{e}")))?;
         outln!("  in the kinematic value term's saturated coordinates:");
-        report("critic at σ(e) + term", &check.critic);
+        if k.unactuated.is_some() {
+            report("critic at σ(e) + terms", &check.critic);
+        } else {
+            report("critic at σ(e) + term", &check.critic);
+        }
         report("GARE critic at σ(e)", &check.gare);
     }
     Ok(())

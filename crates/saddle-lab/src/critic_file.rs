@@ -17,7 +17,10 @@
 //!     "saturation_widths": [12],        // the coordinates it was fitted in (null: unsaturated)
 //!     "scales": [k], "radial", "gate", "coefficients": [2 + k + k(k+1)/2],
 //!     "fit": { "points", "tail_tolerance", "rows", "diverged", "median_error",
-//!              "worst_error" } },
+//!              "worst_error" },
+//!     "unactuated": { "yaw", "scales": [6], "gate", "length", "coefficients": [34],
+//!                     "rows", "median_error", "worst_error" } (optional: UnactuatedValue,
+//!                     weight 1 after the kinematic term's) },
 //!   "game": { "vehicle", "yaw", "gamma", "q", "r", "input_bound": [4],
 //!             "adversary": "matched", "adversary_bound": [4] (absent: unbounded),
 //!             "barrier": { "form", "rho", "limit" },
@@ -51,6 +54,7 @@ use saddle_core::basis::{
     BasisError, KinematicValue, NetworkDims, QuadraticNetworkBasis, SaturationFeatures,
 };
 use saddle_core::check::FieldError;
+use saddle_quad::unactuated_value::{UnactuatedValue, UNACTUATED_FEATURES};
 
 use crate::policy_iteration::BellmanForm;
 use crate::pretrain::{Envelope, PretrainConfig, PretrainGame, PretrainResult, StageRecord};
@@ -282,6 +286,84 @@ pub struct KinematicValueRecord {
     pub coefficients: Vec<f64>,
     /// How it was fitted.
     pub fit: KinematicFitRecord,
+    /// The unactuated value term fitted after it, on the same returns (its weight 1 after
+    /// this term's); absent: none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub unactuated: Option<UnactuatedValueRecord>,
+}
+
+/// `kinematic_value.unactuated`: the term of `saddle_quad::unactuated_value`, and its fit.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UnactuatedValueRecord {
+    /// The reference yaw `ψ_ref` (rad) whose thrust axis it reads across.
+    pub yaw: f64,
+    /// The gate's scales `ℓ` of the position and attitude errors.
+    pub scales: [f64; 6],
+    /// Gate radius `δ` (scaled units).
+    pub gate: f64,
+    /// Length `L` (m) of the cubic terms.
+    pub length: f64,
+    /// The coefficients of its features.
+    pub coefficients: Vec<f64>,
+    /// Returns the fit used.
+    pub rows: usize,
+    /// Median relative error of the critic plus both terms against the returns.
+    pub median_error: f64,
+    /// The largest.
+    pub worst_error: f64,
+}
+
+impl UnactuatedValueRecord {
+    fn of(fit: &crate::pretrain::kinematic::UnactuatedFit) -> Self {
+        let t = &fit.term;
+        Self {
+            yaw: t.yaw(),
+            scales: *t.scales(),
+            gate: t.gate(),
+            length: t.length(),
+            coefficients: t.coefficients().to_vec(),
+            rows: fit.stats.rows,
+            median_error: fit.stats.median_error,
+            worst_error: fit.stats.worst_error,
+        }
+    }
+
+    /// The term on the 12-state error.
+    pub fn term(&self) -> Result<UnactuatedValue, BasisError> {
+        UnactuatedValue::new(
+            self.yaw,
+            &self.scales,
+            self.gate,
+            self.length,
+            &self.coefficients,
+        )
+    }
+
+    fn validate(&self) -> Result<(), FieldError> {
+        check_len(
+            "kinematic_value.unactuated.coefficients",
+            self.coefficients.len(),
+            UNACTUATED_FEATURES,
+        )?;
+        match self.term() {
+            Ok(_) => Ok(()),
+            Err(BasisError::KinematicParameter { what, index }) => Err(FieldError::invalid(
+                match what {
+                    "scale" => format!("kinematic_value.unactuated.scales[{index}]"),
+                    "gate radius" => "kinematic_value.unactuated.gate".into(),
+                    "length" => "kinematic_value.unactuated.length".into(),
+                    "reference yaw" => "kinematic_value.unactuated.yaw".into(),
+                    _ => format!("kinematic_value.unactuated.coefficients[{index}]"),
+                },
+                "must be finite (scales, gate and length: and > 0)",
+            )),
+            Err(e) => Err(FieldError::invalid(
+                "kinematic_value.unactuated",
+                e.to_string(),
+            )),
+        }
+    }
 }
 
 /// `kinematic_value.fit`.
@@ -324,6 +406,7 @@ impl KinematicValueRecord {
                 median_error: fit.stats.median_error,
                 worst_error: fit.stats.worst_error,
             },
+            unactuated: fit.unactuated.as_ref().map(UnactuatedValueRecord::of),
         }
     }
 
@@ -377,6 +460,9 @@ impl KinematicValueRecord {
                 "kinematic_value.radial",
                 format!("must be in 1..={k}, got {}", self.radial),
             ));
+        }
+        if let Some(u) = &self.unactuated {
+            u.validate()?;
         }
         match self.term() {
             Ok(_) => Ok(()),

@@ -6,7 +6,7 @@ use saddle_core::basis::Basis;
 use saddle_lab::critic_file::CriticFile;
 use saddle_lab::pretrain::kinematic::fit_kinematic_value;
 use saddle_lab::pretrain::measure::{
-    held_out_points, linearised_pair, value_errors, RolloutGame, RolloutSettings,
+    held_out_points, linearised_pair, value_errors, GameCosts, RolloutSettings,
 };
 use saddle_lab::pretrain::{pretrain, PretrainConfig};
 use saddle_quad::dynamics::Plant;
@@ -223,18 +223,10 @@ fn value_matches_rollouts_inside_the_reached_box() {
     let basis = f.basis().unwrap();
     let reached = f.training.reached_fraction;
     assert!(reached > 0.0, "no stage was accepted");
-    let qcost = cfg.game.state_cost().unwrap();
-    let rcost = cfg.game.input_cost().unwrap();
-    let hover = cfg.game.hover_game(&plant).unwrap();
+    let costs = GameCosts::new(&cfg.game, &plant).unwrap();
+    let hover = &costs.hover;
     let sys = cfg.game.system(&plant);
-    let game = RolloutGame {
-        system: &sys,
-        q: &qcost,
-        cost: &rcost,
-        gamma: cfg.game.gamma,
-        adversary_bound: cfg.game.adversary_box(),
-        gare_p: hover.p().as_slice(),
-    };
+    let game = costs.rollout_game(&sys);
     let points = held_out_points(&cfg.envelope, reached, 20, cfg.seed);
     let s = RolloutSettings::default();
     let deep = value_errors(&game, &basis, f.weights(), &points, &s, &mut |_| {});

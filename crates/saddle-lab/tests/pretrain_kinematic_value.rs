@@ -12,7 +12,7 @@ use saddle_core::basis::{
 use saddle_core::system::DynSystem;
 use saddle_lab::critic_file::CriticFile;
 use saddle_lab::pretrain::kinematic::{fit_to_returns, KINEMATIC_STATES, RADIAL_STATES};
-use saddle_lab::pretrain::measure::{flow, Rollout, RolloutGame};
+use saddle_lab::pretrain::measure::{flow, GameCosts, Rollout};
 use saddle_lab::pretrain::Envelope;
 use saddle_lab::scenario;
 use saddle_quad::dynamics::Plant;
@@ -124,16 +124,8 @@ fn the_term_leaves_the_closed_loop_unchanged() {
     let w: Vec<f64> = file.weights().to_vec();
     let w_with: Vec<f64> = w.iter().copied().chain([1.0]).collect();
     let sys = g.system(&plant);
-    let (q, cost) = (g.state_cost().unwrap(), g.input_cost().unwrap());
-    let hover = g.hover_game(&plant).unwrap();
-    let game = RolloutGame {
-        system: &sys,
-        q: &q,
-        cost: &cost,
-        gamma: g.gamma,
-        adversary_bound: g.adversary_box(),
-        gare_p: hover.p().as_slice(),
-    };
+    let costs = GameCosts::new(&g, &plant).unwrap();
+    let game = costs.rollout_game(&sys);
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     for _ in 0..4 {
         let e0 = file.training.envelope.sample(1.0, &mut rng);

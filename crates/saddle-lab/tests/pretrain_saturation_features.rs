@@ -7,7 +7,7 @@ use saddle_core::basis::Stacked;
 use saddle_lab::critic_file::CriticFile;
 use saddle_lab::policy_iteration::BellmanForm;
 use saddle_lab::pretrain::measure::{
-    held_out_points, hessian_error, value_errors, RolloutGame, RolloutSettings,
+    held_out_points, hessian_error, value_errors, GameCosts, RolloutSettings,
 };
 use saddle_lab::pretrain::{pretrain, PretrainConfig, PretrainResult, StageStatus};
 use saddle_quad::dynamics::Plant;
@@ -27,17 +27,9 @@ fn config(plant: &Plant, acceptance_rollouts: usize) -> PretrainConfig {
 /// The median relative value error and the diverged count of the critic's greedy pair from
 /// 20 held-out points at 0.2 % of the envelope.
 fn value_check(plant: &Plant, cfg: &PretrainConfig, res: &PretrainResult) -> (f64, usize) {
-    let qcost = cfg.game.state_cost().unwrap();
-    let rcost = cfg.game.input_cost().unwrap();
+    let costs = GameCosts::new(&cfg.game, plant).unwrap();
     let sys = cfg.game.system(plant);
-    let game = RolloutGame {
-        system: &sys,
-        q: &qcost,
-        cost: &rcost,
-        gamma: cfg.game.gamma,
-        adversary_bound: cfg.game.adversary_box(),
-        gare_p: res.gare_p.as_slice(),
-    };
+    let game = costs.rollout_game(&sys);
     let points = held_out_points(&cfg.envelope, 0.002, 20, cfg.seed);
     let critic = Stacked::new(&res.basis, res.saturation.as_ref().unwrap()).unwrap();
     let s = RolloutSettings::default();

@@ -5,7 +5,7 @@ use nalgebra::{DMatrix, DVector};
 use rand::SeedableRng;
 use saddle_core::basis::QuadraticBasis;
 use saddle_lab::critic_file::CriticFile;
-use saddle_lab::pretrain::measure::{flow, RolloutGame};
+use saddle_lab::pretrain::measure::{flow, GameCosts};
 use saddle_lab::pretrain::{pretrain, PretrainConfig};
 use saddle_quad::dynamics::Plant;
 
@@ -18,18 +18,10 @@ use saddle_quad::dynamics::Plant;
 fn the_flow_of_the_gare_pair_is_the_linear_closed_loop_near_hover() {
     let plant = Plant::bebop2();
     let cfg = PretrainConfig::default_for(&plant);
-    let q = cfg.game.state_cost().unwrap();
-    let r = cfg.game.input_cost().unwrap();
-    let hover = cfg.game.hover_game(&plant).unwrap();
+    let costs = GameCosts::new(&cfg.game, &plant).unwrap();
+    let hover = &costs.hover;
     let sys = cfg.game.system(&plant);
-    let game = RolloutGame {
-        system: &sys,
-        q: &q,
-        cost: &r,
-        gamma: cfg.game.gamma,
-        adversary_bound: cfg.game.adversary_box(),
-        gare_p: hover.p().as_slice(),
-    };
+    let game = costs.rollout_game(&sys);
     let quad = QuadraticBasis::new(12);
     let p = hover.p();
     let g2 = cfg.game.gamma * cfg.game.gamma;

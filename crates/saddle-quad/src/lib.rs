@@ -26,4 +26,5 @@ pub mod kinematics;
 pub mod mixer;
 pub mod motor;
 pub mod reference;
+pub mod unactuated_value;
 pub mod vehicle;

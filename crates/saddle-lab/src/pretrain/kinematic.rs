@@ -18,7 +18,6 @@
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use nalgebra::{DMatrix, DVector};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -27,8 +26,10 @@ use saddle_core::basis::{
 };
 use saddle_core::check::FieldError;
 use saddle_quad::dynamics::Plant;
+use saddle_quad::unactuated_value::{UnactuatedValue, UNACTUATED_FEATURES};
 
-use super::measure::{rollout, Rollout, RolloutGame, RolloutSettings};
+use super::measure::{rollout, GameCosts, Rollout, RolloutSettings};
+use super::normal_equations::NormalEquations;
 use super::{median, stream_seed, PretrainConfig, PretrainError, PretrainResult};
 
 /// Stream tag of the fit's points (distinct from the stages' and the held-out points').
@@ -61,6 +62,9 @@ pub struct KinematicFitConfig {
     pub gate: f64,
     /// The rollouts' tail tolerance ([`RolloutSettings::tail_tolerance`]).
     pub tail_tolerance: f64,
+    /// Fit the unactuated value term after the kinematic one, on the same returns, with
+    /// this length `L` (m) of its cubic terms ([`super::unactuated`]); `None`: no such term.
+    pub unactuated_length: Option<f64>,
 }
 
 impl Default for KinematicFitConfig {
@@ -72,6 +76,7 @@ impl Default for KinematicFitConfig {
             points: 1600,
             gate: 0.04,
             tail_tolerance: 1e-4,
+            unactuated_length: None,
         }
     }
 }
@@ -99,6 +104,14 @@ impl KinematicFitConfig {
                 "must be finite and > 0",
             ));
         }
+        if let Some(l) = self.unactuated_length {
+            if !(l.is_finite() && l > 0.0) {
+                return Err(FieldError::invalid(
+                    "kinematic_value.unactuated_length",
+                    "must be finite and > 0",
+                ));
+            }
+        }
         if !(self.tail_tolerance > 0.0 && self.tail_tolerance < 1.0) {
             return Err(FieldError::invalid(
                 "kinematic_value.tail_tolerance",
@@ -116,6 +129,18 @@ pub struct KinematicFit {
     pub term: KinematicValue,
     /// Its settings.
     pub config: KinematicFitConfig,
+    /// The fit against the returns.
+    pub stats: FitStats,
+    /// The unactuated value term fitted after it, if asked for
+    /// ([`KinematicFitConfig::unactuated_length`]).
+    pub unactuated: Option<UnactuatedFit>,
+}
+
+/// The unactuated value term and how well `V̂ + ψ_kin + ψ_act` matches the returns.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UnactuatedFit {
+    /// The term.
+    pub term: UnactuatedValue,
     /// The fit against the returns.
     pub stats: FitStats,
 }
@@ -158,10 +183,27 @@ pub fn fit_kinematic_value(
     let critic = SaturatedCoordinates::new(inner, &kc.widths)?;
     let rollouts = returns(plant, cfg, &critic, &res.weights, &points, &kc, progress)?;
     let (term, stats) = fit_to_returns(&template, &points, &rollouts)?;
+    let unactuated = match kc.unactuated_length {
+        None => None,
+        Some(length) => {
+            let hw6: [f64; 6] = core::array::from_fn(|i| hw[i]);
+            let template = UnactuatedValue::new(
+                cfg.game.yaw,
+                &hw6,
+                kc.gate,
+                length,
+                &[0.0; UNACTUATED_FEATURES],
+            )?;
+            let (term, stats) =
+                super::unactuated::fit_to_residuals(&template, &term, &points, &rollouts)?;
+            Some(UnactuatedFit { term, stats })
+        }
+    };
     Ok(Some(KinematicFit {
         term,
         config: kc,
         stats,
+        unactuated,
     }))
 }
 
@@ -188,9 +230,8 @@ pub fn fit_to_returns(
     rollouts: &[Rollout],
 ) -> Result<(KinematicValue, FitStats), PretrainError> {
     let nc = template.coefficients().len();
-    let (mut ata, mut atb) = (DMatrix::<f64>::zeros(nc, nc), DVector::<f64>::zeros(nc));
+    let mut normal = NormalEquations::new(nc);
     let mut r = vec![0.0; nc];
-    let mut rows = 0;
     for (e0, ro) in points.iter().zip(rollouts) {
         let (v, j) = (ro.predicted, ro.actual);
         if !(j.is_finite() && j > v) {
@@ -201,29 +242,16 @@ pub fn fit_to_returns(
             continue;
         }
         let (y, w) = (((j - v) / gate).ln(), (j - v) / j);
-        let w2 = w * w;
-        for a in 0..nc {
-            atb[a] += w2 * r[a] * y;
-            for b in 0..nc {
-                ata[(a, b)] += w2 * r[a] * r[b];
-            }
-        }
-        rows += 1;
+        normal.add(&r, y, w * w);
     }
+    let rows = normal.rows();
     let diverged = rollouts.iter().filter(|r| !r.actual.is_finite()).count();
     if rows < nc {
         return Err(PretrainError::KinematicFit { rows, diverged });
     }
-    // A ridge of 1e-10 of the mean diagonal: far below the rows' scale, only there to keep
-    // the factorisation defined if the points leave a direction unexcited.
-    let ridge = 1e-10 * ata.trace() / nc as f64;
-    for a in 0..nc {
-        ata[(a, a)] += ridge;
-    }
-    let c = ata
-        .cholesky()
-        .ok_or(PretrainError::KinematicFit { rows, diverged })?
-        .solve(&atb);
+    let c = normal
+        .solve()
+        .ok_or(PretrainError::KinematicFit { rows, diverged })?;
     let term = KinematicValue::new(
         template.dim(),
         template.scales(),
@@ -262,8 +290,7 @@ fn returns(
     kc: &KinematicFitConfig,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Vec<Rollout>, PretrainError> {
-    let (q, cost) = (cfg.game.state_cost()?, cfg.game.input_cost()?);
-    let hover = cfg.game.hover_game(plant)?;
+    let costs = GameCosts::new(&cfg.game, plant)?;
     let settings = RolloutSettings {
         tail_tolerance: kc.tail_tolerance,
         ..RolloutSettings::default()
@@ -273,15 +300,7 @@ fn returns(
         .par_iter()
         .map(|e0| {
             let sys = cfg.game.system(plant);
-            let game = RolloutGame {
-                system: &sys,
-                q: &q,
-                cost: &cost,
-                gamma: cfg.game.gamma,
-                adversary_bound: cfg.game.adversary_box(),
-                gare_p: hover.p().as_slice(),
-            };
-            let r = rollout(&game, critic, w, e0, &settings);
+            let r = rollout(&costs.rollout_game(&sys), critic, w, e0, &settings);
             progress(done.fetch_add(1, Ordering::Relaxed) + 1);
             r
         })

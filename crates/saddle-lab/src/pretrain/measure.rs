@@ -110,6 +110,49 @@ pub struct RolloutGame<'a> {
     pub gare_p: &'a [f64],
 }
 
+/// What a rollout in a pre-training game borrows besides its error system, built once: the
+/// state cost `Q(e)`, `R_s` with its bounds, the hover GARE (for the tail), γ and the
+/// adversary's box. Each parallel task keeps its own error system
+/// ([`super::PretrainGame::system`]) and borrows these.
+pub struct GameCosts {
+    /// `Q(e)` ([`super::PretrainGame::state_cost`]).
+    pub q: saddle_quad::controllers::tilt_barrier::TiltBarrierCost,
+    /// `R_s` ([`super::PretrainGame::input_cost`]).
+    pub cost: SaturatedCost,
+    /// The hover game's GARE.
+    pub hover: crate::quad_game::HoverGame,
+    gamma: f64,
+    adversary_bound: Option<[f64; 4]>,
+}
+
+impl GameCosts {
+    /// The costs of `game` on `plant`.
+    pub fn new(
+        game: &super::PretrainGame,
+        plant: &saddle_quad::dynamics::Plant,
+    ) -> Result<Self, super::PretrainError> {
+        Ok(Self {
+            q: game.state_cost()?,
+            cost: game.input_cost()?,
+            hover: game.hover_game(plant)?,
+            gamma: game.gamma,
+            adversary_bound: game.adversary_bound,
+        })
+    }
+
+    /// The rollout game on `system` with these costs.
+    pub fn rollout_game<'a>(&'a self, system: &'a dyn DynSystem) -> RolloutGame<'a> {
+        RolloutGame {
+            system,
+            q: &self.q,
+            cost: &self.cost,
+            gamma: self.gamma,
+            adversary_bound: self.adversary_bound.as_ref().map(|b| &b[..]),
+            gare_p: self.hover.p().as_slice(),
+        }
+    }
+}
+
 fn quad_form(p: &[f64], e: &[f64]) -> f64 {
     let n = e.len();
     let mut s = 0.0;
@@ -325,14 +368,15 @@ pub fn check_file(
     count: usize,
     settings: &RolloutSettings,
 ) -> Result<FileCheck, super::PretrainError> {
-    check(file, fraction, count, settings, None, None)
+    check(file, fraction, count, settings, None, None, None)
 }
 
 /// [`check_file`] with both critics in saturated coordinates of widths `widths`
 /// ([`saddle_core::basis::SaturatedCoordinates`]: `V̂(σ(e))`, the critic a scenario flies with
 /// `controller.critic_saturation`), each rolled out with its own greedy pair there; with
 /// `kinematic_value`, the file's critic with its kinematic value term (`V̂(σ(e)) + ψ(e)`,
-/// whose greedy pair is `V̂(σ(e))`'s). Rejects widths that coordinates refuse, and
+/// whose greedy pair is `V̂(σ(e))`'s) and, when the file has one, the unactuated value term
+/// after it (the same pair in the hover game). Rejects widths that coordinates refuse, and
 /// `kinematic_value` when the file has no term fitted in these coordinates.
 pub fn check_file_saturated(
     file: &crate::critic_file::CriticFile,
@@ -344,6 +388,12 @@ pub fn check_file_saturated(
 ) -> Result<FileCheck, super::PretrainError> {
     let term = match &file.kinematic_value {
         Some(k) if k.widths() == *widths => Some(k.term()?),
+        _ => None,
+    };
+    let unactuated = match &file.kinematic_value {
+        Some(k) if kinematic_value && k.widths() == *widths => {
+            k.unactuated.as_ref().map(|u| u.term()).transpose()?
+        }
         _ => None,
     };
     if kinematic_value && term.is_none() {
@@ -360,6 +410,7 @@ pub fn check_file_saturated(
         settings,
         Some(widths),
         term.filter(|_| kinematic_value).as_ref(),
+        unactuated.as_ref(),
     )
 }
 
@@ -370,12 +421,13 @@ fn check(
     settings: &RolloutSettings,
     widths: Option<&[f64; 12]>,
     term: Option<&saddle_core::basis::KinematicValue>,
+    unactuated: Option<&saddle_quad::unactuated_value::UnactuatedValue>,
 ) -> Result<FileCheck, super::PretrainError> {
     use rayon::prelude::*;
     use saddle_core::basis::SaturatedCoordinates;
     let plant = saddle_quad::dynamics::Plant::bebop2();
     let g = file.pretrain_game();
-    let hover = g.hover_game(&plant)?;
+    let costs = GameCosts::new(&g, &plant)?;
     let (basis, features) = (file.basis()?, file.saturation_features()?);
     let stacked = features
         .as_ref()
@@ -384,9 +436,8 @@ fn check(
         Some(s) => s,
         None => &basis,
     };
-    let (q, cost) = (g.state_cost()?, g.input_cost()?);
     let points = held_out_points(&file.training.envelope, fraction, count, file.training.seed);
-    let w_gare = crate::quad_game::weights(hover.p());
+    let w_gare = crate::quad_game::weights(costs.hover.p());
     let plain_quad = saddle_core::basis::QuadraticBasis::new(12);
     let saturated = match widths {
         Some(c) => Some((
@@ -406,17 +457,18 @@ fn check(
         Some(s) => (s, file.weights().iter().copied().chain([1.0]).collect()),
         None => (critic, file.weights().to_vec()),
     };
+    // And the unactuated term after it, its weight 1 too.
+    let with_both = unactuated
+        .filter(|_| with_term.is_some())
+        .and_then(|u| saddle_core::basis::Stacked::new(critic, u as &(dyn Basis + Sync)));
+    let (critic, w_critic): (&(dyn Basis + Sync), Vec<f64>) = match &with_both {
+        Some(s) => (s, w_critic.iter().copied().chain([1.0]).collect()),
+        None => (critic, w_critic),
+    };
     // One task per (critic, point), each on its own copy of the error system.
     let roll = |deep: bool, e0: &[f64; 12]| -> Rollout {
         let sys = g.system(&plant);
-        let game = RolloutGame {
-            system: &sys,
-            q: &q,
-            cost: &cost,
-            gamma: g.gamma,
-            adversary_bound: g.adversary_box(),
-            gare_p: hover.p().as_slice(),
-        };
+        let game = costs.rollout_game(&sys);
         if deep {
             rollout(&game, critic, &w_critic, e0, settings)
         } else {

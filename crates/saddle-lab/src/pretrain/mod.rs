@@ -38,6 +38,8 @@
 
 pub mod kinematic;
 pub mod measure;
+mod normal_equations;
+pub mod unactuated;
 
 use nalgebra::DMatrix;
 use rand::{Rng, RngExt, SeedableRng};

@@ -633,6 +633,7 @@ fn learned_settings(s: &Scenario, b: &Built) -> Result<LearnedSettings, FlyError
                 .iter()
                 .copied()
                 .chain(c.critic_kinematic_value.then_some(1.0))
+                .chain(c.critic_unactuated_value.then_some(1.0))
                 .collect(),
         ),
         (LearnedPreset::PolicyIteration, None) => Some(
@@ -664,6 +665,17 @@ fn learned_settings(s: &Scenario, b: &Built) -> Result<LearnedSettings, FlyError
             settings.critic_kinematic_value = k
                 .transpose()
                 .map_err(|e| failed(o, "critic file's kinematic value term", e))?;
+        }
+        if c.critic_unactuated_value {
+            // Checked present when the scenario was read.
+            let u = file
+                .kinematic_value
+                .as_ref()
+                .and_then(|k| k.unactuated.as_ref())
+                .map(|u| u.term());
+            settings.critic_unactuated_value = u
+                .transpose()
+                .map_err(|e| failed(o, "critic file's unactuated value term", e))?;
         }
     }
     settings.learner.seed = s.seed;

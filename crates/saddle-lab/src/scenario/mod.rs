@@ -331,12 +331,23 @@ pub fn from_table(
 fn read_critic(s: &Scenario) -> Result<Option<CriticFile>, ScenarioError> {
     let c = &s.controller;
     let Some(name) = &c.critic_file else {
-        if c.critic_kinematic_value {
-            return Err(ScenarioError::invalid(
-                s.origin.as_str(),
+        for (key, set) in [
+            (
                 "controller.critic_kinematic_value",
-                "the term is a critic file's; controller.critic_file is not set",
-            ));
+                c.critic_kinematic_value,
+            ),
+            (
+                "controller.critic_unactuated_value",
+                c.critic_unactuated_value,
+            ),
+        ] {
+            if set {
+                return Err(ScenarioError::invalid(
+                    s.origin.as_str(),
+                    key,
+                    "the term is a critic file's; controller.critic_file is not set",
+                ));
+            }
         }
         return Ok(None);
     };
@@ -360,6 +371,27 @@ fn read_critic(s: &Scenario) -> Result<Option<CriticFile>, ScenarioError> {
         CriticFile::load(&path)
     }
     .map_err(|e| bad(e.to_string()))?;
+    if c.critic_unactuated_value {
+        let key = "controller.critic_unactuated_value";
+        if !c.critic_kinematic_value {
+            return Err(ScenarioError::invalid(
+                o,
+                key,
+                "the term is fitted after the kinematic one; set controller.critic_kinematic_value too",
+            ));
+        }
+        if file
+            .kinematic_value
+            .as_ref()
+            .is_none_or(|k| k.unactuated.is_none())
+        {
+            return Err(ScenarioError::invalid(
+                o,
+                key,
+                format!("the critic file `{name}` has no unactuated value term"),
+            ));
+        }
+    }
     if c.critic_kinematic_value {
         let kv = "controller.critic_kinematic_value";
         let Some(k) = &file.kinematic_value else {

@@ -520,6 +520,14 @@ pub struct ControllerSpec {
     /// term and `critic_saturation` equal to the coordinates it was fitted in. Default false.
     #[serde(skip_serializing_if = "core::ops::Not::not")]
     pub critic_kinematic_value: bool,
+    /// Add the critic file's unactuated value term after the kinematic one (`true`): a term
+    /// of the position and attitude errors and of the velocity error across the thrust axis,
+    /// fitted to what the critic and the kinematic term still miss of the same returns,
+    /// which in the hover game leaves that pair unchanged too
+    /// (`saddle_quad::unactuated_value`, DESIGN.md §13). Needs `critic_kinematic_value` and
+    /// a file with such a term. Default false.
+    #[serde(skip_serializing_if = "core::ops::Not::not")]
+    pub critic_unactuated_value: bool,
     /// A position cost that saturates far from the reference: three pseudo-Huber widths `c`
     /// (m) on `[x, y, z]`, each `> 0` (`inf`: that axis quadratic), so that the game's cost
     /// `q h_c(e_i)` grows like the distance beyond `c` and is `q e_i²` to second order
@@ -884,6 +892,7 @@ impl Default for ControllerSpec {
             error_clip: ErrorClipSpec::On,
             critic_saturation: None,
             critic_kinematic_value: false,
+            critic_unactuated_value: false,
             position_cost: None,
             attitude_priority: None,
             open_loop: None,
@@ -964,6 +973,10 @@ impl ControllerSpec {
             (
                 "controller.critic_kinematic_value",
                 self.critic_kinematic_value,
+            ),
+            (
+                "controller.critic_unactuated_value",
+                self.critic_unactuated_value,
             ),
         ];
         if self.kind != ControllerKind::Learned {

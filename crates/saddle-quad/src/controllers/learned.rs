@@ -106,6 +106,7 @@ use crate::control::{AdversaryInput, ControlInput, ControlOutput, Controller, Wo
 use crate::dynamics::Plant;
 use crate::error_system::{AdversaryMap, IntegralTrackingError, TrackingError, TrackingGame};
 use crate::input_scale::InputScale;
+use crate::unactuated_value::UnactuatedValue;
 
 /// Number of critic weights of the full quadratic basis on 12 states.
 pub const CRITIC_LEN: usize = 78;
@@ -247,6 +248,12 @@ pub struct LearnedSettings {
     /// errors, where `g` and `k` have no rows, so it changes `V̂` far from the reference and
     /// not the greedy pair. `None` (default): none.
     pub critic_kinematic_value: Option<KinematicValue>,
+    /// A value term in the directions the inputs do not reach, after the kinematic one (or
+    /// after the critic's features without it), its weight last in `W` (12-state game only;
+    /// [`UnactuatedValue`]): it reads the position and attitude errors and the velocity error
+    /// across the thrust axis, so in the hover game it changes `V̂` far out and not the
+    /// greedy pair. `None` (default): none.
+    pub critic_unactuated_value: Option<UnactuatedValue>,
     /// The tilt limit in the game (12-state game only): `Q(e) = q eᵀe + B(e)` with the
     /// barrier of [`TiltBarrierCost`] on the roll and pitch errors, the game a pre-trained
     /// critic solves (DESIGN.md §13). `None` (default): `Q = q I`. The barrier is flat to
@@ -385,6 +392,7 @@ impl LearnedSettings {
             critic: CriticBasis::Quadratic,
             critic_saturation: None,
             critic_kinematic_value: None,
+            critic_unactuated_value: None,
             tilt_barrier: None,
             position_cost: PositionCost::QUADRATIC,
         }
@@ -465,6 +473,7 @@ impl LearnedSettings {
             critic: CriticBasis::Quadratic,
             critic_saturation: None,
             critic_kinematic_value: None,
+            critic_unactuated_value: None,
             tilt_barrier: None,
             position_cost: PositionCost::QUADRATIC,
         }
@@ -566,6 +575,13 @@ impl LearnedSettings {
                 .into());
             }
         }
+        if self.critic_unactuated_value.is_some() && self.integral.is_some() {
+            return Err(FieldError::invalid(
+                "critic_unactuated_value",
+                "the unactuated value term is defined on the 12-state game",
+            )
+            .into());
+        }
         if let CriticBasis::Network(net) = &self.critic {
             if self.integral.is_some() {
                 return Err(FieldError::invalid(
@@ -611,6 +627,8 @@ pub enum GameBasis {
     SaturatedNetwork(SaturatedCoordinates<QuadraticNetworkBasis>),
     /// Any of the above with [`LearnedSettings::critic_kinematic_value`] after its features.
     WithKinematicValue(Box<Stacked<GameBasis, KinematicValue>>),
+    /// Any of the above with [`LearnedSettings::critic_unactuated_value`] after its features.
+    WithUnactuatedValue(Box<Stacked<GameBasis, UnactuatedValue>>),
 }
 
 impl GameBasis {
@@ -621,6 +639,7 @@ impl GameBasis {
             GameBasis::SaturatedQuadratic(b) => b,
             GameBasis::SaturatedNetwork(b) => b,
             GameBasis::WithKinematicValue(b) => &**b,
+            GameBasis::WithUnactuatedValue(b) => &**b,
         }
     }
 }
@@ -748,6 +767,16 @@ impl LearnedGame {
                 Stacked::new(basis, k.clone()).ok_or(BasisError::Dimension {
                     what: "the kinematic value term's state",
                     got: k.dim(),
+                    expected: n,
+                })?,
+            )),
+        };
+        let basis = match &settings.critic_unactuated_value {
+            None => basis,
+            Some(u) => GameBasis::WithUnactuatedValue(Box::new(
+                Stacked::new(basis, u.clone()).ok_or(BasisError::Dimension {
+                    what: "the unactuated value term's state",
+                    got: u.dim(),
                     expected: n,
                 })?,
             )),
