@@ -38,7 +38,7 @@
 //! Everything here is `no_std` and allocation-free; the gradient is analytic (tested against
 //! central differences).
 
-use saddle_core::basis::{Basis, BasisError};
+use saddle_core::basis::{is_kept_part, kept_part, mark_part, Basis, BasisError};
 use saddle_core::math::{Real, Vector3};
 
 use crate::dynamics::state;
@@ -47,6 +47,10 @@ use crate::kinematics::EulerTrig;
 /// Number of features `f_k` (and coefficients): the constant, eight per axis, six in the
 /// attitude and three joint ones.
 pub const UNACTUATED_FEATURES: usize = 34;
+
+/// A stored point's kept part: the mark, whether the rest is current, the 12-state key and
+/// `∇ψ` there.
+const KEPT_LEN: usize = 2 + 12 + 12;
 
 /// The inputs of the features: the position errors, the velocity across the thrust, the
 /// yaw, pitch and roll errors.
@@ -262,6 +266,22 @@ impl UnactuatedValue {
         (f, across)
     }
 
+    /// `∇ψ(e)`, from a marked stored point's scratch ([`Basis::mark_kept`]) when it holds the
+    /// same `e` (every bit), else computed (and kept, when marked). The kept gradient is the
+    /// computed one, so the products agree bit for bit.
+    fn gradient_kept(&self, e: &[Real], scratch: &mut [Real]) -> [Real; 12] {
+        if !is_kept_part(scratch, KEPT_LEN) {
+            return self.value_and_gradient(e).1;
+        }
+        let (kept, current) = kept_part(scratch, &e[..12], 12);
+        if !current {
+            kept.copy_from_slice(&self.value_and_gradient(e).1);
+        }
+        let mut grad = [0.0; 12];
+        grad.copy_from_slice(kept);
+        grad
+    }
+
     /// `ψ(e)` and `∇ψ(e)` (12 entries).
     pub fn value_and_gradient(&self, e: &[Real]) -> (Real, [Real; 12]) {
         let (f, across) = self.features(e);
@@ -368,15 +388,25 @@ impl Basis for UnactuatedValue {
         0
     }
 
-    fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], _scratch: &mut [Real]) {
-        let (_, grad) = self.value_and_gradient(x);
+    /// The mark, whether the rest is current, the state and `∇ψ` there: at a stored point
+    /// the products then need no features.
+    fn kept_scratch_len(&self) -> usize {
+        KEPT_LEN
+    }
+
+    fn mark_kept(&self, scratch: &mut [Real]) {
+        mark_part(scratch);
+    }
+
+    fn jacobian_tr_mul(&self, x: &[Real], w: &[Real], out: &mut [Real], scratch: &mut [Real]) {
+        let grad = self.gradient_kept(x, scratch);
         for (o, g) in out[..12].iter_mut().zip(&grad) {
             *o = w[0] * g;
         }
     }
 
-    fn jacobian_mul(&self, x: &[Real], v: &[Real], out: &mut [Real], _scratch: &mut [Real]) {
-        let (_, grad) = self.value_and_gradient(x);
+    fn jacobian_mul(&self, x: &[Real], v: &[Real], out: &mut [Real], scratch: &mut [Real]) {
+        let grad = self.gradient_kept(x, scratch);
         out[0] = grad.iter().zip(&v[..12]).map(|(g, vi)| g * vi).sum();
     }
 }

@@ -179,3 +179,30 @@ fn bad_parameters_are_rejected() {
     bad[7] = f64::NAN;
     assert!(UnactuatedValue::new(YAW, &SCALES, 0.04, 25.0, &bad).is_err());
 }
+
+/// A stored point's marked scratch keeps `∇ψ` there: both products from it have the bits of
+/// the products from an unmarked scratch, at the point it was filled at and, refilled, at
+/// another one; an unmarked scratch of any length keeps nothing.
+#[test]
+fn a_kept_gradient_gives_the_same_bits() {
+    let t = term();
+    let a = scaled([
+        0.3, -0.5, 0.2, 0.4, 0.5, -0.3, 0.1, 0.2, -0.1, 0.3, -0.2, 0.1,
+    ]);
+    let b = scaled([
+        -0.7, 0.1, 0.6, -0.2, 0.1, 0.4, -0.5, 0.3, 0.2, 0.0, 0.1, -0.3,
+    ]);
+    let v: Vec<f64> = (0..12).map(|i| 0.1 * i as f64 - 0.5).collect();
+    let mut kept = vec![0.0; t.kept_scratch_len()];
+    t.mark_kept(&mut kept);
+    for x in [&a, &a, &b, &b, &a] {
+        let (mut g1, mut g2) = ([0.0; 12], [0.0; 12]);
+        t.jacobian_tr_mul(x, &[1.7], &mut g1, &mut kept);
+        t.jacobian_tr_mul(x, &[1.7], &mut g2, &mut [0.0; 3]);
+        assert_eq!(g1.map(f64::to_bits), g2.map(f64::to_bits));
+        let (mut r1, mut r2) = ([0.0], [0.0]);
+        t.jacobian_mul(x, &v, &mut r1, &mut kept);
+        t.jacobian_mul(x, &v, &mut r2, &mut []);
+        assert_eq!(r1[0].to_bits(), r2[0].to_bits());
+    }
+}

@@ -147,25 +147,23 @@ pub(crate) fn is_kept_mark(v: Real) -> bool {
 }
 
 /// A basis's kept part of a stored point's scratch is `[mark, current, key…, data…]`: this
-/// marks one (`part` at least two entries) as kept and not yet current.
-pub(crate) fn mark_part(part: &mut [Real]) {
+/// marks one (`part` at least two entries) as kept and not yet current. With
+/// [`is_kept_part`] and [`kept_part`] it is the protocol a basis outside this crate keeps
+/// its linearisation at a stored point by ([`Basis::mark_kept`]).
+pub fn mark_part(part: &mut [Real]) {
     part[0] = KEPT_MARK;
     part[1] = 0.0;
 }
 
 /// Whether `part` holds a kept part of `len` entries ([`mark_part`]).
-pub(crate) fn is_kept_part(part: &[Real], len: usize) -> bool {
+pub fn is_kept_part(part: &[Real], len: usize) -> bool {
     part.len() >= len && is_kept_mark(part[0])
 }
 
 /// The data of a kept part ([`is_kept_part`] of `2 + key.len() + data` entries) after its
 /// key, with whether they are already those at `key` (every bit); on a miss `key` is stored
 /// and the part taken as current, for the caller to fill the data.
-pub(crate) fn kept_part<'s>(
-    part: &'s mut [Real],
-    key: &[Real],
-    data: usize,
-) -> (&'s mut [Real], bool) {
+pub fn kept_part<'s>(part: &'s mut [Real], key: &[Real], data: usize) -> (&'s mut [Real], bool) {
     let (flags, rest) = part.split_at_mut(2);
     let (stored, rest) = rest.split_at_mut(key.len());
     let current = is_kept_mark(flags[1]) && crate::math::same_bits(stored, key);
