@@ -8,8 +8,8 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use saddle_lab::critic_file::CriticFile;
 use saddle_lab::pretrain::kinematic::{fit_kinematic_value, KinematicFitConfig};
 use saddle_lab::pretrain::measure::{
-    check_file, check_file_saturated, hessian_error, linearised_pair, saturation_onset,
-    RolloutSettings, ValueErrors,
+    check_file, check_file_saturated, check_file_unactuated, hessian_error, linearised_pair,
+    saturation_onset, RolloutSettings, ValueErrors,
 };
 use saddle_lab::pretrain::{pretrain, PretrainConfig};
 use saddle_quad::dynamics::Plant;
@@ -110,10 +110,11 @@ pub struct PretrainArgs {
         default_value = "1,1,5,inf,inf,inf,1,1,3,inf,inf,inf"
     )]
     kinematic_widths: Vec<f64>,
-    /// After the kinematic value term, fit the unactuated value term to the same returns: a
-    /// function of the position and attitude errors and of the velocity error across the
-    /// thrust axis, which in the hover game leaves the greedy pair unchanged too (its cubic
-    /// terms at the envelope's position half-width, 25 m).
+    /// Also fit the unactuated value term to the kinematic term's returns, to be flown in its
+    /// place: a function of the position and attitude errors and of the velocity error across
+    /// the thrust axis, which in the hover game leaves the greedy pair unchanged too (least
+    /// absolute relative deviations; its cubic terms at the envelope's position half-width,
+    /// 25 m).
     #[arg(long)]
     unactuated_value: bool,
     /// A position cost that saturates: three pseudo-Huber widths (m) on x, y, z
@@ -226,7 +227,7 @@ fn check_args(args: &PretrainArgs) -> Result<(), Failure> {
     }
     if args.unactuated_value && args.kinematic_points == 0 {
         return input(
-            "--unactuated-value is fitted after the kinematic value term; --kinematic-points must not be 0"
+            "--unactuated-value is fitted to the kinematic value term's returns; --kinematic-points must not be 0"
                 .into(),
         );
     }
@@ -420,7 +421,7 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
                 );
                 if let Some(u) = &f.unactuated {
                     outln!(
-                        "  unactuated value term after it, on the same returns: median {:.4}, \
+                        "  unactuated value term in its place, on the same returns: median {:.4}, \
                          worst {:.4}",
                         u.stats.median_error,
                         u.stats.worst_error
@@ -478,12 +479,18 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
         )
         .map_err(|e| Failure::Input(anyhow!("{e}")))?;
         outln!("  in the kinematic value term's saturated coordinates:");
-        if k.unactuated.is_some() {
-            report("critic at σ(e) + terms", &check.critic);
-        } else {
-            report("critic at σ(e) + term", &check.critic);
-        }
+        report("critic at σ(e) + term", &check.critic);
         report("GARE critic at σ(e)", &check.gare);
+        if k.unactuated.is_some() {
+            let check = check_file_unactuated(
+                &file,
+                args.check_fraction,
+                args.check_points,
+                &RolloutSettings::default(),
+            )
+            .map_err(|e| Failure::Input(anyhow!("{e}")))?;
+            report("σ(e) + unactuated term", &check.critic);
+        }
     }
     Ok(())
 }

@@ -20,7 +20,7 @@
 //!              "worst_error" },
 //!     "unactuated": { "yaw", "scales": [6], "gate", "length", "coefficients": [34],
 //!                     "rows", "median_error", "worst_error" } (optional: UnactuatedValue,
-//!                     weight 1 after the kinematic term's) },
+//!                     fitted to the same returns, flown in place of the kinematic term) },
 //!   "game": { "vehicle", "yaw", "gamma", "q", "r", "input_bound": [4],
 //!             "adversary": "matched", "adversary_bound": [4] (absent: unbounded),
 //!             "barrier": { "form", "rho", "limit" },
@@ -286,8 +286,8 @@ pub struct KinematicValueRecord {
     pub coefficients: Vec<f64>,
     /// How it was fitted.
     pub fit: KinematicFitRecord,
-    /// The unactuated value term fitted after it, on the same returns (its weight 1 after
-    /// this term's); absent: none.
+    /// The unactuated value term fitted to the same returns in the same coordinates, flown in
+    /// place of this one (its weight 1 after [`CriticFile::weights`]); absent: none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub unactuated: Option<UnactuatedValueRecord>,
 }
@@ -308,7 +308,7 @@ pub struct UnactuatedValueRecord {
     pub coefficients: Vec<f64>,
     /// Returns the fit used.
     pub rows: usize,
-    /// Median relative error of the critic plus both terms against the returns.
+    /// Median relative error of the critic plus this term against the returns.
     pub median_error: f64,
     /// The largest.
     pub worst_error: f64,

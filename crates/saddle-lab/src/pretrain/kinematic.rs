@@ -62,8 +62,9 @@ pub struct KinematicFitConfig {
     pub gate: f64,
     /// The rollouts' tail tolerance ([`RolloutSettings::tail_tolerance`]).
     pub tail_tolerance: f64,
-    /// Fit the unactuated value term after the kinematic one, on the same returns, with
-    /// this length `L` (m) of its cubic terms ([`super::unactuated`]); `None`: no such term.
+    /// Fit the unactuated value term too, in place of the kinematic one and on the same
+    /// returns, with this length `L` (m) of its cubic terms ([`super::unactuated`]); `None`:
+    /// no such term.
     pub unactuated_length: Option<f64>,
 }
 
@@ -131,12 +132,12 @@ pub struct KinematicFit {
     pub config: KinematicFitConfig,
     /// The fit against the returns.
     pub stats: FitStats,
-    /// The unactuated value term fitted after it, if asked for
+    /// The unactuated value term fitted to the same returns in its place, if asked for
     /// ([`KinematicFitConfig::unactuated_length`]).
     pub unactuated: Option<UnactuatedFit>,
 }
 
-/// The unactuated value term and how well `V̂ + ψ_kin + ψ_act` matches the returns.
+/// The unactuated value term and how well `V̂ + ψ_act` matches the returns.
 #[derive(Clone, Debug, PartialEq)]
 pub struct UnactuatedFit {
     /// The term.
@@ -194,8 +195,7 @@ pub fn fit_kinematic_value(
                 length,
                 &[0.0; UNACTUATED_FEATURES],
             )?;
-            let (term, stats) =
-                super::unactuated::fit_to_residuals(&template, &term, &points, &rollouts)?;
+            let (term, stats) = super::unactuated::fit_to_returns(&template, &points, &rollouts)?;
             Some(UnactuatedFit { term, stats })
         }
     };

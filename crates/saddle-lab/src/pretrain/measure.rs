@@ -353,7 +353,8 @@ pub struct FileCheck {
     pub critic: ValueErrors,
     /// The hover GARE quadratic.
     pub gare: ValueErrors,
-    /// Whether the file's critic included its kinematic value term.
+    /// Whether the file's critic included a value term after its features (the kinematic
+    /// one, or the unactuated one in its place).
     pub kinematic_value: bool,
 }
 
@@ -368,15 +369,14 @@ pub fn check_file(
     count: usize,
     settings: &RolloutSettings,
 ) -> Result<FileCheck, super::PretrainError> {
-    check(file, fraction, count, settings, None, None, None)
+    check(file, fraction, count, settings, None, None)
 }
 
 /// [`check_file`] with both critics in saturated coordinates of widths `widths`
 /// ([`saddle_core::basis::SaturatedCoordinates`]: `V̂(σ(e))`, the critic a scenario flies with
 /// `controller.critic_saturation`), each rolled out with its own greedy pair there; with
 /// `kinematic_value`, the file's critic with its kinematic value term (`V̂(σ(e)) + ψ(e)`,
-/// whose greedy pair is `V̂(σ(e))`'s) and, when the file has one, the unactuated value term
-/// after it (the same pair in the hover game). Rejects widths that coordinates refuse, and
+/// whose greedy pair is `V̂(σ(e))`'s). Rejects widths that coordinates refuse, and
 /// `kinematic_value` when the file has no term fitted in these coordinates.
 pub fn check_file_saturated(
     file: &crate::critic_file::CriticFile,
@@ -390,12 +390,6 @@ pub fn check_file_saturated(
         Some(k) if k.widths() == *widths => Some(k.term()?),
         _ => None,
     };
-    let unactuated = match &file.kinematic_value {
-        Some(k) if kinematic_value && k.widths() == *widths => {
-            k.unactuated.as_ref().map(|u| u.term()).transpose()?
-        }
-        _ => None,
-    };
     if kinematic_value && term.is_none() {
         return Err(saddle_core::check::FieldError::invalid(
             "kinematic_value",
@@ -403,14 +397,45 @@ pub fn check_file_saturated(
         )
         .into());
     }
+    let term = term.filter(|_| kinematic_value);
     check(
         file,
         fraction,
         count,
         settings,
         Some(widths),
-        term.filter(|_| kinematic_value).as_ref(),
-        unactuated.as_ref(),
+        term.as_ref().map(|t| t as &(dyn Basis + Sync)),
+    )
+}
+
+/// [`check_file_saturated`] in the coordinates the file's unactuated value term was fitted
+/// in, with that term in place of the kinematic one (`V̂(σ(e)) + ψ_act(e)`, whose greedy pair
+/// is `V̂(σ(e))`'s in the hover game). Rejects a file without the term.
+pub fn check_file_unactuated(
+    file: &crate::critic_file::CriticFile,
+    fraction: f64,
+    count: usize,
+    settings: &RolloutSettings,
+) -> Result<FileCheck, super::PretrainError> {
+    let Some((widths, term)) = file
+        .kinematic_value
+        .as_ref()
+        .and_then(|k| Some((k.widths(), k.unactuated.as_ref()?)))
+    else {
+        return Err(saddle_core::check::FieldError::invalid(
+            "kinematic_value.unactuated",
+            "the critic file has no unactuated value term",
+        )
+        .into());
+    };
+    let term = term.term()?;
+    check(
+        file,
+        fraction,
+        count,
+        settings,
+        Some(&widths),
+        Some(&term as &(dyn Basis + Sync)),
     )
 }
 
@@ -420,8 +445,7 @@ fn check(
     count: usize,
     settings: &RolloutSettings,
     widths: Option<&[f64; 12]>,
-    term: Option<&saddle_core::basis::KinematicValue>,
-    unactuated: Option<&saddle_quad::unactuated_value::UnactuatedValue>,
+    term: Option<&(dyn Basis + Sync)>,
 ) -> Result<FileCheck, super::PretrainError> {
     use rayon::prelude::*;
     use saddle_core::basis::SaturatedCoordinates;
@@ -450,20 +474,11 @@ fn check(
         Some((c, q)) => (c, q),
         None => (critic, &plain_quad),
     };
-    // The kinematic value term after the critic, with its weight 1.
-    let with_term =
-        term.and_then(|t| saddle_core::basis::Stacked::new(critic, t as &(dyn Basis + Sync)));
+    // The value term after the critic, with its weight 1.
+    let with_term = term.and_then(|t| saddle_core::basis::Stacked::new(critic, t));
     let (critic, w_critic): (&(dyn Basis + Sync), Vec<f64>) = match &with_term {
         Some(s) => (s, file.weights().iter().copied().chain([1.0]).collect()),
         None => (critic, file.weights().to_vec()),
-    };
-    // And the unactuated term after it, its weight 1 too.
-    let with_both = unactuated
-        .filter(|_| with_term.is_some())
-        .and_then(|u| saddle_core::basis::Stacked::new(critic, u as &(dyn Basis + Sync)));
-    let (critic, w_critic): (&(dyn Basis + Sync), Vec<f64>) = match &with_both {
-        Some(s) => (s, w_critic.iter().copied().chain([1.0]).collect()),
-        None => (critic, w_critic),
     };
     // One task per (critic, point), each on its own copy of the error system.
     let roll = |deep: bool, e0: &[f64; 12]| -> Rollout {

@@ -373,22 +373,34 @@ fn read_critic(s: &Scenario) -> Result<Option<CriticFile>, ScenarioError> {
     .map_err(|e| bad(e.to_string()))?;
     if c.critic_unactuated_value {
         let key = "controller.critic_unactuated_value";
-        if !c.critic_kinematic_value {
+        if c.critic_kinematic_value {
             return Err(ScenarioError::invalid(
                 o,
                 key,
-                "the term is fitted after the kinematic one; set controller.critic_kinematic_value too",
+                "the term is fitted in place of the kinematic one, to the same returns; \
+                 set controller.critic_kinematic_value = false",
             ));
         }
-        if file
+        let Some(k) = file
             .kinematic_value
             .as_ref()
-            .is_none_or(|k| k.unactuated.is_none())
-        {
+            .filter(|k| k.unactuated.is_some())
+        else {
             return Err(ScenarioError::invalid(
                 o,
                 key,
                 format!("the critic file `{name}` has no unactuated value term"),
+            ));
+        };
+        if c.critic_saturation != Some(k.widths()) {
+            return Err(ScenarioError::invalid(
+                o,
+                key,
+                format!(
+                    "the term was fitted with the critic in saturated coordinates {:?}; \
+                     controller.critic_saturation must be those",
+                    k.widths()
+                ),
             ));
         }
     }

@@ -520,12 +520,12 @@ pub struct ControllerSpec {
     /// term and `critic_saturation` equal to the coordinates it was fitted in. Default false.
     #[serde(skip_serializing_if = "core::ops::Not::not")]
     pub critic_kinematic_value: bool,
-    /// Add the critic file's unactuated value term after the kinematic one (`true`): a term
-    /// of the position and attitude errors and of the velocity error across the thrust axis,
-    /// fitted to what the critic and the kinematic term still miss of the same returns,
-    /// which in the hover game leaves that pair unchanged too
-    /// (`saddle_quad::unactuated_value`, DESIGN.md §13). Needs `critic_kinematic_value` and
-    /// a file with such a term. Default false.
+    /// Add the critic file's unactuated value term after its critic (`true`), in place of the
+    /// kinematic one: a term of the position and attitude errors and of the velocity error
+    /// across the thrust axis, fitted to the same returns of the critic's greedy pair, which
+    /// in the hover game it leaves unchanged too (`saddle_quad::unactuated_value`, DESIGN.md
+    /// §13). Needs a file with such a term, `critic_saturation` equal to the coordinates it
+    /// was fitted in, and `critic_kinematic_value` false. Default false.
     #[serde(skip_serializing_if = "core::ops::Not::not")]
     pub critic_unactuated_value: bool,
     /// A position cost that saturates far from the reference: three pseudo-Huber widths `c`

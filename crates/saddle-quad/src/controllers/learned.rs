@@ -248,9 +248,9 @@ pub struct LearnedSettings {
     /// errors, where `g` and `k` have no rows, so it changes `V̂` far from the reference and
     /// not the greedy pair. `None` (default): none.
     pub critic_kinematic_value: Option<KinematicValue>,
-    /// A value term in the directions the inputs do not reach, after the kinematic one (or
-    /// after the critic's features without it), its weight last in `W` (12-state game only;
-    /// [`UnactuatedValue`]): it reads the position and attitude errors and the velocity error
+    /// A value term in the directions the inputs do not reach, after the critic's features
+    /// (and after the kinematic term, if both are given), its weight last in `W` (12-state
+    /// game only; [`UnactuatedValue`]): it reads the position and attitude errors and the velocity error
     /// across the thrust axis, so in the hover game it changes `V̂` far out and not the
     /// greedy pair. `None` (default): none.
     pub critic_unactuated_value: Option<UnactuatedValue>,
