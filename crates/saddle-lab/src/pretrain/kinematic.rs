@@ -220,6 +220,37 @@ pub struct FitStats {
     pub worst_error: f64,
 }
 
+impl FitStats {
+    /// The errors `|V̂ + ψ - J|/J` of the critic (the rollouts' [`Rollout::predicted`]) plus
+    /// the one-feature term `term` (weight 1) at the returning points, with the fit's row and
+    /// divergence counts.
+    pub(super) fn of(
+        term: &dyn Basis,
+        points: &[[f64; 12]],
+        rollouts: &[Rollout],
+        rows: usize,
+        diverged: usize,
+    ) -> Self {
+        let mut rel: Vec<f64> = points
+            .iter()
+            .zip(rollouts)
+            .filter(|(_, ro)| ro.actual.is_finite() && ro.actual > 0.0)
+            .map(|(e0, ro)| {
+                let mut psi = [0.0];
+                term.eval(e0, &mut psi);
+                (ro.predicted + psi[0] - ro.actual).abs() / ro.actual
+            })
+            .collect();
+        let worst_error = rel.iter().copied().fold(0.0, f64::max);
+        Self {
+            rows,
+            diverged,
+            median_error: median(&mut rel),
+            worst_error,
+        }
+    }
+}
+
 /// The least squares of the module docs: the term with `template`'s scales, radial states
 /// and gate whose exponent fits the returns `rollouts` (with the critic's values at the
 /// points as [`Rollout::predicted`]) at `points`. Errors when fewer usable returns than
@@ -259,23 +290,7 @@ pub fn fit_to_returns(
         template.gate(),
         c.as_slice(),
     )?;
-    let mut rel: Vec<f64> = points
-        .iter()
-        .zip(rollouts)
-        .filter(|(_, ro)| ro.actual.is_finite() && ro.actual > 0.0)
-        .map(|(e0, ro)| {
-            let mut psi = [0.0];
-            term.eval(e0, &mut psi);
-            (ro.predicted + psi[0] - ro.actual).abs() / ro.actual
-        })
-        .collect();
-    let worst_error = rel.iter().copied().fold(0.0, f64::max);
-    let stats = FitStats {
-        rows,
-        diverged,
-        median_error: median(&mut rel),
-        worst_error,
-    };
+    let stats = FitStats::of(&term, points, rollouts, rows, diverged);
     Ok((term, stats))
 }
 

@@ -14,13 +14,12 @@
 //! minimises a quadratic that majorises the absolute value (smoothed below the floor) at the
 //! previous residuals, so the loss does not increase from pass to pass.
 
-use saddle_core::basis::Basis;
 use saddle_quad::unactuated_value::{UnactuatedValue, UNACTUATED_FEATURES};
 
 use super::kinematic::FitStats;
 use super::measure::Rollout;
 use super::normal_equations::NormalEquations;
-use super::{median, PretrainError};
+use super::PretrainError;
 
 /// Reweighted least-squares passes of the least absolute deviations.
 pub const LAD_ITERATIONS: usize = 40;
@@ -81,22 +80,6 @@ pub fn fit_to_returns(
         template.length(),
         c.as_slice(),
     )?;
-    let mut rel: Vec<f64> = points
-        .iter()
-        .zip(rollouts)
-        .filter(|(_, ro)| ro.actual.is_finite() && ro.actual > 0.0)
-        .map(|(e0, ro)| {
-            let mut psi = [0.0];
-            term.eval(e0, &mut psi);
-            (ro.predicted + psi[0] - ro.actual).abs() / ro.actual
-        })
-        .collect();
-    let worst_error = rel.iter().copied().fold(0.0, f64::max);
-    let stats = FitStats {
-        rows: n,
-        diverged,
-        median_error: median(&mut rel),
-        worst_error,
-    };
+    let stats = FitStats::of(&term, points, rollouts, n, diverged);
     Ok((term, stats))
 }
