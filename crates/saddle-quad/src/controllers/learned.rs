@@ -250,9 +250,9 @@ pub struct LearnedSettings {
     pub critic_kinematic_value: Option<KinematicValue>,
     /// A value term in the directions the inputs do not reach, after the critic's features
     /// (and after the kinematic term, if both are given), its weight last in `W` (12-state
-    /// game only; [`UnactuatedValue`]): it reads the position and attitude errors and the velocity error
-    /// across the thrust axis, so in the hover game it changes `V̂` far out and not the
-    /// greedy pair. `None` (default): none.
+    /// game only; [`UnactuatedValue`]): it reads the position and attitude errors and the
+    /// velocity error across the thrust axis, so in the hover game it changes `V̂` far out
+    /// and not the greedy pair. `None` (default): none.
     pub critic_unactuated_value: Option<UnactuatedValue>,
     /// The tilt limit in the game (12-state game only): `Q(e) = q eᵀe + B(e)` with the
     /// barrier of [`TiltBarrierCost`] on the roll and pitch errors, the game a pre-trained
