@@ -27,6 +27,13 @@ fn bad_flags_exit_2_naming_the_flag_and_write_nothing() {
         (vec!["--kinematic-widths", widths11], "--kinematic-widths"),
         (vec!["--kinematic-gate", "0"], "--kinematic-gate"),
         (vec!["--kinematic-gate", "nan"], "--kinematic-gate"),
+        (vec!["--position-cost", "1,1"], "--position-cost"),
+        (vec!["--position-cost", "1,-1,5"], "--position-cost[1]"),
+        (vec!["--position-cost", "1,1,nan"], "--position-cost[2]"),
+        (
+            vec!["--unactuated-value", "--kinematic-points", "0"],
+            "--unactuated-value",
+        ),
     ] {
         let o = Command::new(env!("CARGO_BIN_EXE_saddle"))
             .arg("pretrain")
