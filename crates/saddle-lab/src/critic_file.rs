@@ -691,11 +691,10 @@ impl CriticFile {
                     ),
                 ));
             }
-            for (i, w) in p.widths.iter().enumerate() {
-                if let Some(w) = w {
-                    saddle_core::check::positive(&format!("game.position_cost.widths[{i}]"), *w)?;
-                }
-            }
+            saddle_quad::controllers::position_cost::PositionCost::named(
+                p.widths(),
+                "game.position_cost.widths",
+            )?;
         }
         if g.adversary != "matched" {
             return Err(FieldError::invalid(

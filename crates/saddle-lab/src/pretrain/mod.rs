@@ -189,10 +189,7 @@ impl PretrainGame {
     pub fn state_cost(&self) -> Result<TiltBarrierCost, FieldError> {
         let position = match self.position_cost {
             None => PositionCost::QUADRATIC,
-            Some(w) => PositionCost::new(w).map_err(|e| {
-                let key = format!("game.position_cost{}", &e.field["widths".len()..]);
-                e.renamed(key)
-            })?,
+            Some(w) => PositionCost::named(w, "game.position_cost")?,
         };
         let cost =
             TiltBarrierCost::new(self.q, self.barrier_rho, self.tilt_limit).map_err(|e| {

@@ -940,13 +940,11 @@ impl ControllerSpec {
             }
         }
         if let Some(w) = &self.position_cost {
-            for (i, x) in w.iter().enumerate() {
-                let key = format!("controller.position_cost[{i}]");
-                positive_bound(origin, &key, *x)?;
-                if x.is_finite() {
-                    positive(origin, &key, *x)?;
-                }
-            }
+            saddle_quad::controllers::position_cost::PositionCost::named(
+                *w,
+                "controller.position_cost",
+            )
+            .map_err(|e| ScenarioError::field(origin, e))?;
             if self.integral.is_some() {
                 return Err(ScenarioError::invalid(
                     origin,

@@ -340,10 +340,7 @@ impl CostConfig {
     /// allowed).
     pub fn validate(&self) -> Result<(), SimError> {
         if let Some(w) = &self.position_cost {
-            saddle_quad::controllers::position_cost::PositionCost::new(*w).map_err(|e| {
-                let key = format!("cost.position_cost{}", &e.field["widths".len()..]);
-                e.renamed(key)
-            })?;
+            saddle_quad::controllers::position_cost::PositionCost::named(*w, "cost.position_cost")?;
         }
         for (i, &q) in self.q.iter().enumerate() {
             non_negative(&format!("cost.q[{i}]"), q)?;

@@ -482,10 +482,7 @@ impl LearnedSettings {
     /// `q eᵀe` (its position part through [`Self::position_cost`]) plus the barrier `b`; an
     /// error names `tilt_barrier.rho`, `tilt_barrier.limit` or `position_cost.widths[i]`.
     fn barrier_cost(&self, b: &TiltBarrier) -> Result<TiltBarrierCost, FieldError> {
-        let position = PositionCost::new(self.position_cost.widths).map_err(|e| {
-            let key = format!("position_cost.{}", e.field);
-            e.renamed(key)
-        })?;
+        let position = PositionCost::named(self.position_cost.widths, "position_cost.widths")?;
         let cost = TiltBarrierCost::new(self.q, b.rho, b.limit).map_err(|e| {
             let key = match &*e.field {
                 "rho" => "tilt_barrier.rho",

@@ -22,6 +22,8 @@
 //! `c = ∞` is the quadratic `x²` (the second form of `h_c` evaluates it exactly). Everything
 //! here is `no_std` and allocation-free.
 
+use alloc::format;
+
 use saddle_core::check::{self, FieldError};
 use saddle_core::math::Real;
 
@@ -41,11 +43,17 @@ impl PositionCost {
 
     /// The widths `c`; each must be `> 0` and normal, or `∞`, or the error names `widths[i]`.
     pub fn new(widths: [Real; 3]) -> Result<Self, FieldError> {
+        Self::named(widths, "widths")
+    }
+
+    /// [`Self::new`] with the error naming `key[i]`, for a reader that knows where the widths
+    /// were set (`controller.position_cost`, `game.position_cost`, …).
+    pub fn named(widths: [Real; 3], key: &str) -> Result<Self, FieldError> {
         for (i, &c) in widths.iter().enumerate() {
-            let key = ["widths[0]", "widths[1]", "widths[2]"][i];
-            check::positive_bound(key, c)?;
+            let entry = format!("{key}[{i}]");
+            check::positive_bound(&entry, c)?;
             if c.is_finite() {
-                check::positive(key, c)?;
+                check::positive(&entry, c)?;
             }
         }
         Ok(Self { widths })
@@ -54,11 +62,6 @@ impl PositionCost {
     /// Whether every axis is quadratic.
     pub fn is_quadratic(&self) -> bool {
         self.widths.iter().all(|c| c.is_infinite())
-    }
-
-    /// `Σ_i h_{c_i}(e_i)` over the first three entries of `e` (the position error).
-    pub fn value(&self, e: &[Real]) -> Real {
-        (0..3).map(|i| pseudo_huber(e[i], self.widths[i])).sum()
     }
 
     /// `h_{c_i}'(e_i)` for the three position entries, into `out[..3]`.
