@@ -298,10 +298,9 @@ fn report(name: &str, e: &ValueErrors) {
     );
 }
 
-pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
-    check_args(args)?;
-    let plant = Plant::bebop2();
-    let mut cfg = PretrainConfig::default_for(&plant);
+/// The pre-training configuration `args` ask for (checked by [`check_args`]).
+fn config(args: &PretrainArgs, plant: &Plant) -> PretrainConfig {
+    let mut cfg = PretrainConfig::default_for(plant);
     cfg.seed = args.seed;
     cfg.h1 = args.h1;
     cfg.h2 = args.h2;
@@ -354,6 +353,13 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
     let share = args.adversary_share;
     cfg.game.adversary_bound =
         Some(cfg.game.input_bound.map(|b| share * b)).filter(|d| d.iter().all(|v| v.is_finite()));
+    cfg
+}
+
+pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
+    check_args(args)?;
+    let plant = Plant::bebop2();
+    let cfg = config(args, &plant);
 
     let started = std::time::Instant::now();
     let pb = bar(cfg.stages, "stages");
@@ -493,4 +499,38 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{config, PretrainArgs};
+    use clap::{Args, FromArgMatches};
+    use saddle_lab::pretrain::PretrainConfig;
+    use saddle_quad::dynamics::Plant;
+
+    fn parsed(flags: &[&str]) -> PretrainArgs {
+        let cmd = PretrainArgs::augment_args(clap::Command::new("pretrain"));
+        let m = cmd.try_get_matches_from(flags).unwrap();
+        PretrainArgs::from_arg_matches(&m).unwrap()
+    }
+
+    /// The commands the shipped files' docs give reproduce them: they ask for the library's
+    /// recipes, which the reproduction tests run.
+    #[test]
+    fn the_documented_commands_ask_for_the_shipped_files_recipes() {
+        let plant = Plant::bebop2();
+        assert_eq!(
+            config(&parsed(&["pretrain"]), &plant),
+            PretrainConfig::default_for(&plant)
+        );
+        let huber = parsed(&[
+            "pretrain",
+            "--position-cost",
+            "0.5,0.5,2.5",
+            "--unactuated-value",
+            "--kinematic-points",
+            "2000",
+        ]);
+        assert_eq!(config(&huber, &plant), PretrainConfig::huber_for(&plant));
+    }
 }

@@ -44,8 +44,14 @@
 //! writes a temporary file in the target's folder and renames it over the target, so a reader
 //! never sees half a file.
 //!
-//! The shipped default (`crates/saddle-lab/data/critic_default.json`, [`CriticFile::shipped`])
-//! is the output of `saddle pretrain` with its default settings.
+//! Two files ship ([`SHIPPED_FILES`], named in a scenario by keyword). The default
+//! (`crates/saddle-lab/data/critic_default.json`, [`CriticFile::shipped`], `"shipped"`) is the
+//! output of `saddle pretrain` with its default settings, in the paper's quadratic game. The
+//! second (`crates/saddle-lab/data/critic_huber.json`, `"shipped-huber"`) is of the game whose
+//! position cost saturates (pseudo-Huber widths 0.5, 0.5, 2.5 m), with the unactuated value
+//! term fitted to the returns from 2000 points: `saddle pretrain --position-cost 0.5,0.5,2.5
+//! --unactuated-value --kinematic-points 2000` ([`HUBER_POSITION_WIDTHS`],
+//! [`HUBER_KINEMATIC_POINTS`]).
 
 use std::io::Write;
 use std::path::Path;
@@ -68,6 +74,29 @@ pub const BASIS_KIND: &str = "quadratic_network";
 
 /// The shipped default file's text.
 pub const SHIPPED: &str = include_str!("../data/critic_default.json");
+
+/// The shipped file of the game with a saturating position cost: its text.
+pub const SHIPPED_HUBER: &str = include_str!("../data/critic_huber.json");
+
+/// The pseudo-Huber position widths (m) of [`SHIPPED_HUBER`]'s game: of the two tried with
+/// the unactuated value term (DESIGN.md §13; the other 1, 1, 5 m), the one whose value is
+/// the closer to the rollout returns.
+pub const HUBER_POSITION_WIDTHS: [f64; 3] = [0.5, 0.5, 2.5];
+
+/// The envelope points whose returns [`SHIPPED_HUBER`]'s value terms are fitted to: twice
+/// as many gave the same value check (DESIGN.md §13) for half again the training time.
+pub const HUBER_KINEMATIC_POINTS: usize = 2000;
+
+/// The shipped files by the keyword a scenario's `controller.critic_file` names them with,
+/// and each file's name for messages.
+pub const SHIPPED_FILES: [(&str, &str, &str); 2] = [
+    ("shipped", "critic_default.json (shipped)", SHIPPED),
+    (
+        "shipped-huber",
+        "critic_huber.json (shipped)",
+        SHIPPED_HUBER,
+    ),
+];
 
 /// The online learner's prior weight on a critic file's weights
 /// ([`saddle_core::learner::LearnerConfig::prior_weight`]) when a scenario flies one: the
@@ -751,7 +780,15 @@ impl CriticFile {
 
     /// The shipped default ([`SHIPPED`]).
     pub fn shipped() -> Result<Self, CriticFileError> {
-        Self::from_json(SHIPPED, "critic_default.json (shipped)")
+        Self::from_json(SHIPPED, SHIPPED_FILES[0].1)
+    }
+
+    /// The shipped file a keyword of [`SHIPPED_FILES`] names, `None` for another name.
+    pub fn shipped_named(keyword: &str) -> Option<Result<Self, CriticFileError>> {
+        SHIPPED_FILES
+            .iter()
+            .find(|f| f.0 == keyword)
+            .map(|(_, origin, text)| Self::from_json(text, origin))
     }
 
     /// The file as pretty JSON text (with a final newline).

@@ -99,3 +99,40 @@ fn a_critic_file_of_the_moderate_game_needs_its_widths() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The shipped file of that game (`"shipped-huber"`) is read with its widths, its
+/// unactuated value term flown in its coordinates; without the widths it is refused as any
+/// file of another game is.
+#[test]
+fn the_shipped_huber_file_flies_with_its_widths() {
+    let widths = saddle_lab::critic_file::HUBER_POSITION_WIDTHS;
+    let text = |extra: &str| {
+        format!(
+            "schema_version = 1\nseed = 2026\n[controller]\ncritic_file = \"shipped-huber\"\n\
+             error_clip = false\n{extra}\n[sim]\nduration = 4.0\nmetrics_window = 2.0\n"
+        )
+    };
+    let flown = format!(
+        "position_cost = {widths:?}\ncritic_unactuated_value = true\n\
+         critic_saturation = [1.0, 1.0, 5.0, inf, inf, inf, 1.0, 1.0, 3.0, inf, inf, inf]"
+    );
+    let s = scenario::parse(&text(&flown), "s.toml").unwrap();
+    let file = s.critic.as_ref().unwrap();
+    assert_eq!(
+        file.game.position_cost.as_ref().map(|p| p.widths()),
+        Some(widths)
+    );
+    assert!(file
+        .kinematic_value
+        .as_ref()
+        .is_some_and(|k| k.unactuated.is_some()));
+    let f = scenario::fly::fly(&s, None).unwrap();
+    assert!(!f.metrics.diverged, "{:?}", f.result.status);
+    let err = scenario::parse(&text(""), "s.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("controller.critic_file") && err.contains("controller.position_cost"),
+        "{err}"
+    );
+}

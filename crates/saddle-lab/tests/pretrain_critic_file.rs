@@ -1,6 +1,6 @@
-//! The critic file: the shipped default loads and validates, saves round-trip bit-exactly,
-//! bad files are errors naming the key, and the shipped file is what `saddle pretrain`
-//! produces with its documented defaults.
+//! The critic file: the shipped files load and validate, save round-trip bit-exactly, bad
+//! files are errors naming the key, and each shipped file is what `saddle pretrain`
+//! produces with its documented settings.
 
 use saddle_core::basis::Basis;
 use saddle_lab::critic_file::CriticFile;
@@ -14,13 +14,18 @@ use saddle_quad::dynamics::Plant;
 /// The shipped file parses, validates, and builds a basis of the declared length whose value
 /// and gradient vanish at the reference (the centring holds for the stored θ).
 #[test]
-fn shipped_file_loads_and_validates() {
-    let f = CriticFile::shipped().expect("shipped file is valid");
-    let basis = f.basis().expect("basis builds");
-    assert_eq!(basis.len(), f.weights().len());
-    let mut phi = vec![1.0; basis.len()];
-    basis.eval(&[0.0; 12], &mut phi);
-    assert!(phi.iter().all(|v| *v == 0.0));
+fn shipped_files_load_and_validate() {
+    for (keyword, origin, _) in saddle_lab::critic_file::SHIPPED_FILES {
+        let f = CriticFile::shipped_named(keyword)
+            .unwrap()
+            .unwrap_or_else(|e| panic!("{origin}: {e}"));
+        let basis = f.basis().expect("basis builds");
+        assert_eq!(basis.len(), f.weights().len());
+        let mut phi = vec![1.0; basis.len()];
+        basis.eval(&[0.0; 12], &mut phi);
+        assert!(phi.iter().all(|v| *v == 0.0), "{origin}");
+    }
+    assert!(CriticFile::shipped_named("critic.json").is_none());
 }
 
 /// Save then load gives an equal file (the same text parses to the same floats), through the atomic
@@ -185,6 +190,26 @@ fn bad_files_name_the_key() {
     }
 }
 
+/// A fresh run of `cfg` (the stages, then the value terms' fits), whose file text must be
+/// `shipped`; on a difference the fresh file is left in the temporary folder as `name`.
+/// Compared as text: serde_json's default parser may round a written number to a
+/// neighbouring float, so the file's text, not its parse, is what the run must reproduce.
+fn assert_reproduces(cfg: &PretrainConfig, shipped: &str, name: &str) -> CriticFile {
+    let plant = Plant::bebop2();
+    let res = pretrain(&plant, cfg, &mut |_, _| {}).unwrap();
+    let kinematic = fit_kinematic_value(&plant, cfg, &res, &|_| {}).unwrap();
+    let fresh = CriticFile::from_pretrain(cfg, &res, kinematic.as_ref());
+    if fresh.to_json() != shipped {
+        let path = std::env::temp_dir().join(name);
+        fresh.save(&path).unwrap();
+        panic!(
+            "the run differs from the shipped file; it is in {}",
+            path.display()
+        );
+    }
+    fresh
+}
+
 /// The shipped file equals a fresh run of the default configuration, the stages and then
 /// the kinematic value fit (deterministic given the seed: every draw is seeded ChaCha8, and
 /// the parallel interval rows and rollouts do not depend on the thread count), compared as
@@ -192,22 +217,30 @@ fn bad_files_name_the_key() {
 /// couple of minutes in the dev profile on 2 threads.
 #[test]
 fn shipped_file_is_the_default_run() {
-    let plant = Plant::bebop2();
-    let cfg = PretrainConfig::default_for(&plant);
-    let res = pretrain(&plant, &cfg, &mut |_, _| {}).unwrap();
-    let kinematic = fit_kinematic_value(&plant, &cfg, &res, &|_| {}).unwrap();
-    assert!(kinematic.is_some());
-    let fresh = CriticFile::from_pretrain(&cfg, &res, kinematic.as_ref());
-    // Compared as text: serde_json's default parser may round a written number to a
-    // neighbouring float, so the file's text, not its parse, is what the run must reproduce.
-    if fresh.to_json() != saddle_lab::critic_file::SHIPPED {
-        let path = std::env::temp_dir().join("saddle-critic-fresh.json");
-        fresh.save(&path).unwrap();
-        panic!(
-            "the default run differs from the shipped file; it is in {}",
-            path.display()
-        );
-    }
+    let cfg = PretrainConfig::default_for(&Plant::bebop2());
+    let fresh = assert_reproduces(
+        &cfg,
+        saddle_lab::critic_file::SHIPPED,
+        "saddle-critic-fresh.json",
+    );
+    assert!(fresh.kinematic_value.is_some());
+}
+
+/// The shipped file of the game with a saturating position cost equals a fresh run of its
+/// recipe ([`PretrainConfig::huber_for`], the stages and then both value terms' fits),
+/// compared as whole file texts as above. About two minutes in the dev profile on 2
+/// threads, most of it the 2000 rollouts the terms are fitted to.
+#[test]
+fn shipped_huber_file_is_its_run() {
+    let cfg = PretrainConfig::huber_for(&Plant::bebop2());
+    let fresh = assert_reproduces(
+        &cfg,
+        saddle_lab::critic_file::SHIPPED_HUBER,
+        "saddle-critic-huber-fresh.json",
+    );
+    assert!(fresh
+        .kinematic_value
+        .is_some_and(|k| k.unactuated.is_some()));
 }
 
 /// Inside the box the pre-training reached, the critic's value at 20 held-out points agrees

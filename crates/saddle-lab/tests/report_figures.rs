@@ -125,6 +125,8 @@ fn the_value_figure_draws_its_three_panels() {
         slice_gare: slice.iter().map(|v| 1.5 * v).collect(),
         saturated: false,
         kinematic_value: false,
+        unactuated_value: false,
+        position_cost: None,
     };
     let dir = out_dir("value");
     std::fs::create_dir_all(&dir).unwrap();
@@ -141,12 +143,31 @@ fn the_value_figure_draws_its_three_panels() {
         &dir,
         &ValueFigure {
             saturated: true,
-            ..data
+            ..data.clone()
         },
     )
     .unwrap();
     assert_eq!(sat.stem, "glo03_value_check_saturated");
     assert!(sat.title.contains("saturated"), "{}", sat.title);
+    // With the unactuated term it is the third, titled with its game.
+    let ua = value_check(
+        &dir,
+        &ValueFigure {
+            saturated: true,
+            unactuated_value: true,
+            position_cost: Some([0.5, 0.5, 2.5]),
+            ..data
+        },
+    )
+    .unwrap();
+    assert_eq!(ua.stem, "glo04_value_check_unactuated");
+    assert!(
+        ua.title
+            .contains("pseudo-Huber position widths 0.5, 0.5, 2.5 m")
+            && ua.title.contains("unactuated"),
+        "{}",
+        ua.title
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -3,7 +3,9 @@
 //! `saddle run scenarios/paper/<run>.toml` give the same log bytes.
 
 use super::{Backend, Flown, RunSpec, ValueCheck};
-use crate::pretrain::measure::{check_file, check_file_saturated, FileCheck, RolloutSettings};
+use crate::pretrain::measure::{
+    check_file, check_file_saturated, check_file_unactuated, FileCheck, RolloutSettings,
+};
 use crate::report::{Settings, Study, Trace, ValueCheckRow, ValueFigure};
 use crate::scenario::fly::{self, FlyError};
 use crate::scenario::learner::preset_settings;
@@ -137,9 +139,10 @@ impl Backend for ScenarioBackend {
     /// The pre-trained critic of the first global-study run that flies one, checked at
     /// [`VALUE_CHECK_POINTS`] held-out points of each of [`VALUE_CHECK_FRACTIONS`], and over
     /// the whole envelope in the saturated coordinates of the first global-study run that
-    /// flies the file in them, there also with the file's kinematic value term when a study
-    /// run flies it (the checks in parallel); and its value and the hover GARE quadratic's
-    /// over the `(e_x, e_z)` slice of each figure.
+    /// flies the file in them, there with the file's kinematic value term when a study run
+    /// flies it; then the file of the first run that flies an unactuated value term, with
+    /// it, in its own game (the checks in parallel); and each figure's values, the critic's
+    /// and the hover GARE quadratic's, over the `(e_x, e_z)` slice.
     fn value_check(&self, specs: &[RunSpec]) -> Option<ValueCheck> {
         let global = || specs.iter().filter(|r| r.study == Study::Global);
         let file = global().find_map(|r| r.scenario.critic.as_ref())?;
@@ -150,32 +153,42 @@ impl Backend for ScenarioBackend {
             tail_tolerance: VALUE_CHECK_TAIL,
             ..RolloutSettings::default()
         };
-        // The term is checked when a study run flies it (in the coordinates it was fitted in,
-        // which reading the scenario checked).
+        // The terms are checked when a study run flies them (in the coordinates they were
+        // fitted in, which reading the scenario checked).
         let kinematic = global().any(|r| r.scenario.controller.critic_kinematic_value);
-        let cases: Vec<(f64, Option<[f64; 12]>, bool)> = VALUE_CHECK_FRACTIONS
+        let unactuated = global()
+            .filter(|r| r.scenario.controller.critic_unactuated_value)
+            .find_map(|r| r.scenario.critic.as_ref());
+        let cases: Vec<Case<'_>> = VALUE_CHECK_FRACTIONS
             .iter()
-            .map(|&f| (f, None, false))
-            .chain(widths.map(|w| (1.0, Some(w), false)))
-            .chain(widths.filter(|_| kinematic).map(|w| (1.0, Some(w), true)))
+            .map(|&f| Case::Plain(file, f))
+            .chain(widths.map(|w| Case::Saturated(file, w, kinematic)))
+            .chain(unactuated.map(Case::Unactuated))
             .collect();
-        let checks: Vec<(FileCheck, bool)> = cases
+        let checks: Vec<FileCheck> = cases
             .par_iter()
-            .map(|(f, w, k)| {
-                let c = match w {
-                    Some(w) => check_file_saturated(file, *f, VALUE_CHECK_POINTS, &settings, w, *k),
-                    None => check_file(file, *f, VALUE_CHECK_POINTS, &settings),
-                };
-                c.map(|c| (c, w.is_some()))
+            .map(|case| match *case {
+                Case::Plain(f, fraction) => check_file(f, fraction, VALUE_CHECK_POINTS, &settings),
+                Case::Saturated(f, w, k) => {
+                    check_file_saturated(f, 1.0, VALUE_CHECK_POINTS, &settings, &w, k)
+                }
+                Case::Unactuated(f) => check_file_unactuated(f, 1.0, VALUE_CHECK_POINTS, &settings),
             })
             .collect::<Result<_, _>>()
             .ok()?;
-        let row = |(c, saturated): &(FileCheck, bool)| {
+        let row = |(case, c): (&Case<'_>, &FileCheck)| {
             let finite = |v: f64| v.is_finite().then_some(v);
             ValueCheckRow {
                 fraction: c.fraction,
-                saturated: *saturated,
-                kinematic_value: c.kinematic_value,
+                saturated: !matches!(case, Case::Plain(..)),
+                kinematic_value: matches!(case, Case::Saturated(_, _, true)),
+                unactuated_value: matches!(case, Case::Unactuated(_)),
+                position_cost: case
+                    .file()
+                    .game
+                    .position_cost
+                    .as_ref()
+                    .map(|p| p.widths().map(|c| c.is_finite().then_some(c))),
                 points: c.points.len(),
                 critic_median: finite(c.critic.median),
                 critic_worst: finite(c.critic.worst),
@@ -185,88 +198,118 @@ impl Backend for ScenarioBackend {
                 gare_diverged: c.gare.diverged,
             }
         };
-        let returned = |v: &crate::pretrain::measure::ValueErrors| {
-            v.rollouts
-                .iter()
-                .filter(|r| r.actual.is_finite())
-                .map(|r| (r.actual, r.predicted))
-                .collect::<Vec<_>>()
-        };
-        let basis = file.basis().ok()?;
-        let quad = saddle_core::basis::QuadraticBasis::new(12);
-        let hover = file
-            .pretrain_game()
-            .hover_game(&saddle_quad::dynamics::Plant::bebop2())
-            .ok()?;
-        let w_gare = crate::quad_game::weights(hover.p());
-        let (n, extent) = (SLICE_POINTS, file.training.envelope.position);
-        let term = file.kinematic_value.as_ref().and_then(|k| k.term().ok());
-        use saddle_core::basis::{Basis, SaturatedCoordinates};
-        // The figure of a check: its rollouts, and both values over the (e_x, e_z) slice in
-        // the check's coordinates.
-        let figure = |c: &FileCheck, widths: Option<&[f64; 12]>| -> Option<ValueFigure> {
-            let saturated = match widths {
-                Some(w) => Some((
-                    SaturatedCoordinates::new(&basis, w).ok()?,
-                    SaturatedCoordinates::new(&quad, w).ok()?,
-                )),
-                None => None,
-            };
-            let (critic, gare): (&dyn Basis, &dyn Basis) = match &saturated {
-                Some((c, q)) => (c, q),
-                None => (&basis, &quad),
-            };
-            let mut phi = vec![0.0; critic.len().max(gare.len())];
-            let mut value = |b: &dyn Basis, w: &[f64], e: &[f64; 12]| {
-                let phi = &mut phi[..b.len()];
-                b.eval(e, phi);
-                phi.iter().zip(w).map(|(p, w)| p * w).sum::<f64>()
-            };
-            // The term's value where the check included it.
-            let psi = |e: &[f64; 12]| match (&term, c.kinematic_value) {
-                (Some(t), true) => {
-                    let mut p = [0.0];
-                    t.eval(e, &mut p);
-                    p[0]
-                }
-                _ => 0.0,
-            };
-            let mut slice_critic = Vec::with_capacity(n * n);
-            let mut slice_gare = Vec::with_capacity(n * n);
-            let h = 2.0 * extent / (n - 1) as f64;
-            for i in 0..n {
-                for j in 0..n {
-                    let mut e = [0.0; 12];
-                    e[0] = -extent + j as f64 * h;
-                    e[2] = -extent + i as f64 * h;
-                    slice_critic.push(value(critic, file.weights(), &e) + psi(&e));
-                    slice_gare.push(value(gare, w_gare.as_slice(), &e));
-                }
+        // The first (plain) check's figure, then the saturated ones'.
+        let mut figures = vec![value_figure(&cases[0], &checks[0])?];
+        for (case, check) in cases.iter().zip(&checks) {
+            if !matches!(case, Case::Plain(..)) {
+                figures.push(value_figure(case, check)?);
             }
-            Some(ValueFigure {
-                fraction: c.fraction,
-                critic: returned(&c.critic),
-                gare: returned(&c.gare),
-                diverged: (c.critic.diverged, c.gare.diverged),
-                extent,
-                n,
-                slice_critic,
-                slice_gare,
-                saturated: widths.is_some(),
-                kinematic_value: c.kinematic_value,
-            })
-        };
-        // The first (plain) check's figure, and the last saturated one's (with the term when
-        // it was checked).
-        let mut figures = vec![figure(&checks.first()?.0, None)?];
-        if let (Some((c, true)), Some(w)) = (checks.last(), widths.as_ref()) {
-            figures.push(figure(c, Some(w))?);
         }
         Some(ValueCheck {
-            rows: checks.iter().map(row).collect(),
+            rows: cases.iter().zip(&checks).map(row).collect(),
             figures,
         })
     }
+}
+
+/// One value check of the global study: a file's critic plainly at an envelope fraction, in
+/// saturated coordinates over the whole envelope (with the kinematic term or without), or
+/// there with its unactuated term in place of the kinematic one.
+enum Case<'a> {
+    Plain(&'a crate::critic_file::CriticFile, f64),
+    Saturated(&'a crate::critic_file::CriticFile, [f64; 12], bool),
+    Unactuated(&'a crate::critic_file::CriticFile),
+}
+
+impl Case<'_> {
+    fn file(&self) -> &crate::critic_file::CriticFile {
+        match *self {
+            Case::Plain(f, _) | Case::Saturated(f, _, _) | Case::Unactuated(f) => f,
+        }
+    }
+}
+
+/// The figure of a check: its rollouts, and the critic's value (with the term the check
+/// included) and the hover GARE quadratic's over the `(e_x, e_z)` slice, both in the
+/// check's coordinates. `None` if the file's basis, game or term cannot be built.
+fn value_figure(case: &Case<'_>, c: &FileCheck) -> Option<ValueFigure> {
+    use saddle_core::basis::{Basis, SaturatedCoordinates};
+    let file = case.file();
+    let basis = file.basis().ok()?;
+    let quad = saddle_core::basis::QuadraticBasis::new(12);
+    let hover = file
+        .pretrain_game()
+        .hover_game(&saddle_quad::dynamics::Plant::bebop2())
+        .ok()?;
+    let w_gare = crate::quad_game::weights(hover.p());
+    let (n, extent) = (SLICE_POINTS, file.training.envelope.position);
+    let k = file.kinematic_value.as_ref();
+    let (widths, term): (Option<[f64; 12]>, Option<Box<dyn Basis>>) = match *case {
+        Case::Plain(..) => (None, None),
+        Case::Saturated(_, w, false) => (Some(w), None),
+        Case::Saturated(_, w, true) => (Some(w), Some(Box::new(k?.term().ok()?))),
+        Case::Unactuated(_) => (
+            Some(k?.widths()),
+            Some(Box::new(k?.unactuated.as_ref()?.term().ok()?)),
+        ),
+    };
+    let saturated = match &widths {
+        Some(w) => Some((
+            SaturatedCoordinates::new(&basis, w).ok()?,
+            SaturatedCoordinates::new(&quad, w).ok()?,
+        )),
+        None => None,
+    };
+    let (critic, gare): (&dyn Basis, &dyn Basis) = match &saturated {
+        Some((c, q)) => (c, q),
+        None => (&basis, &quad),
+    };
+    let mut phi = vec![0.0; critic.len().max(gare.len())];
+    let mut value = |b: &dyn Basis, w: &[f64], e: &[f64; 12]| {
+        let phi = &mut phi[..b.len()];
+        b.eval(e, phi);
+        phi.iter().zip(w).map(|(p, w)| p * w).sum::<f64>()
+    };
+    let psi = |e: &[f64; 12]| {
+        term.as_ref().map_or(0.0, |t| {
+            let mut p = [0.0];
+            t.eval(e, &mut p);
+            p[0]
+        })
+    };
+    let mut slice_critic = Vec::with_capacity(n * n);
+    let mut slice_gare = Vec::with_capacity(n * n);
+    let h = 2.0 * extent / (n - 1) as f64;
+    for i in 0..n {
+        for j in 0..n {
+            let mut e = [0.0; 12];
+            e[0] = -extent + j as f64 * h;
+            e[2] = -extent + i as f64 * h;
+            slice_critic.push(value(critic, file.weights(), &e) + psi(&e));
+            slice_gare.push(value(gare, w_gare.as_slice(), &e));
+        }
+    }
+    let returned = |v: &crate::pretrain::measure::ValueErrors| {
+        v.rollouts
+            .iter()
+            .filter(|r| r.actual.is_finite())
+            .map(|r| (r.actual, r.predicted))
+            .collect::<Vec<_>>()
+    };
+    Some(ValueFigure {
+        fraction: c.fraction,
+        critic: returned(&c.critic),
+        gare: returned(&c.gare),
+        diverged: (c.critic.diverged, c.gare.diverged),
+        extent,
+        n,
+        slice_critic,
+        slice_gare,
+        saturated: widths.is_some(),
+        kinematic_value: matches!(case, Case::Saturated(_, _, true)),
+        unactuated_value: matches!(case, Case::Unactuated(_)),
+        position_cost: file.game.position_cost.as_ref().map(|p| p.widths()),
+    })
 }
 
 /// `‖∇²V̂(0) − 2P‖_F / ‖2P‖_F` of `file`'s basis with weights `w` against the hover GARE of

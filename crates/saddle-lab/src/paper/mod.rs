@@ -128,22 +128,29 @@ pub const RUNS: [PaperRun; 25] = [
 
 /// The controller's name in logs and tables: the kind, `learned-paper-literal` for the
 /// paper-literal preset, `learned-integral` with integral action, then `-deep` for a
-/// pre-trained critic file, `-sat` for a critic in saturated coordinates, `-kv` with the
-/// file's kinematic value term and `-noclip` without the error clip.
+/// pre-trained critic file, `-huber` in the game with a saturating position cost, `-sat` for
+/// a critic in saturated coordinates, `-kv` with the file's kinematic value term, `-ua` with
+/// its unactuated value term and `-noclip` without the error clip.
 pub fn controller_name(c: &scenario::ControllerSpec) -> String {
     let learned = |base: &str| {
         let deep = if c.critic_file.is_some() { "-deep" } else { "" };
+        let huber = if c.position_cost.is_some() {
+            "-huber"
+        } else {
+            ""
+        };
         let sat = if c.critic_saturation.is_some() {
             "-sat"
         } else {
             ""
         };
         let kv = if c.critic_kinematic_value { "-kv" } else { "" };
+        let ua = if c.critic_unactuated_value { "-ua" } else { "" };
         let clip = match c.error_clip {
             scenario::ErrorClipSpec::Off => "-noclip",
             _ => "",
         };
-        format!("{base}{deep}{sat}{kv}{clip}")
+        format!("{base}{deep}{huber}{sat}{kv}{ua}{clip}")
     };
     match (c.kind, c.preset) {
         (ControllerKind::Learned, LearnedPreset::PaperLiteral) => learned("learned-paper-literal"),
@@ -595,22 +602,29 @@ pub fn study_infos(runs: &[RunSpec]) -> Vec<StudyInfo> {
             title: "Global study: a critic for the whole mission, without the reference governor"
                 .into(),
             description: "Beyond the paper. The quadratic critic (`learned`) and the shipped \
-                 pre-trained critic (`learned-deep`: quadratic terms plus a frozen tanh network, \
-                 `saddle pretrain`'s file, learned online with a prior on its weights), each with \
-                 the error clip and without it (`-noclip`), and without it in saturated \
-                 coordinates (`-sat-noclip`: `controller.critic_saturation`, the critic at \
-                 `c tanh(e/c)` with 1 m across, 5 m vertically, 1 m/s across and 3 m/s \
-                 vertically), the pre-trained one there also with the file's kinematic value \
-                 term (`-sat-kv-noclip`: `controller.critic_kinematic_value`, a term of the \
-                 position and attitude errors fitted to the returns of that critic's greedy \
-                 pair, which it leaves unchanged), against the learned adversary: the \
-                 main mission from the origin (`global_main-*`), then 20 seeded random starts \
-                 over the pre-training envelope (25 m, π of yaw, 36° of tilt, 5 m/s, 3 rad/s \
-                 about the circle, 40 m up; `global_starts-*`, 30 s each); and the attenuation \
-                 test from e(0) = 0 with the file's weights frozen, plain and in saturated \
-                 coordinates (`global_attenuation-*`). The dissipation \
-                 inequality from t = 0 is `l2_gain_slack_from_start_min` in summary.json. The \
-                 checks above say which targets hold."
+                 pre-trained critic of the paper's quadratic game (`learned-deep`: quadratic \
+                 terms plus a frozen tanh network, `saddle pretrain`'s default file, learned \
+                 online with a prior on its weights), each with the error clip and without it \
+                 (`-noclip`), and without it in saturated coordinates (`-sat-noclip`: \
+                 `controller.critic_saturation`, the critic at `c tanh(e/c)` with 1 m across, \
+                 5 m vertically, 1 m/s across and 3 m/s vertically), the pre-trained one there \
+                 with the file's kinematic value term (`-sat-kv-noclip`: \
+                 `controller.critic_kinematic_value`, a term of the position and attitude \
+                 errors fitted to the returns of that critic's greedy pair, which it leaves \
+                 unchanged); and the flown deep critic, the second shipped file's, of the game \
+                 whose position cost saturates (`-huber`: `controller.position_cost`, \
+                 pseudo-Huber widths 0.5, 0.5, 2.5 m, the paper's cost to second order), in \
+                 the same coordinates with its unactuated value term (`-ua`: \
+                 `controller.critic_unactuated_value`, a term of the position and attitude \
+                 errors and the velocity error across the thrust axis, fitted to the returns \
+                 in place of the kinematic one), without the clip. Against the learned \
+                 adversary: the main mission from the origin (`global_main-*`), then 20 seeded \
+                 random starts over the pre-training envelope (25 m, π of yaw, 36° of tilt, \
+                 5 m/s, 3 rad/s about the circle, 40 m up; `global_starts-*`, 30 s each); and \
+                 the attenuation test from e(0) = 0 with the files' weights frozen \
+                 (`global_attenuation-*`). Each run's cost integral is of its own game. The \
+                 dissipation inequality from t = 0 is `l2_gain_slack_from_start_min` in \
+                 summary.json. The checks above say which targets hold."
                 .into(),
             figures: f(figure_stems(Study::Global)),
         },

@@ -336,6 +336,24 @@ impl PretrainConfig {
         }
     }
 
+    /// The settings of the shipped file of the game with a saturating position cost
+    /// ([`crate::critic_file::SHIPPED_HUBER`]): the defaults, with the pseudo-Huber position
+    /// cost of [`crate::critic_file::HUBER_POSITION_WIDTHS`] in the game, and the kinematic
+    /// and unactuated value terms fitted to the returns from
+    /// [`crate::critic_file::HUBER_KINEMATIC_POINTS`] points (the unactuated term's cubic
+    /// terms at the envelope's position half-width).
+    pub fn huber_for(plant: &Plant) -> Self {
+        let mut cfg = Self::default_for(plant);
+        cfg.game.position_cost = Some(crate::critic_file::HUBER_POSITION_WIDTHS);
+        let length = cfg.envelope.half_widths()[0];
+        cfg.kinematic_value = cfg.kinematic_value.map(|k| kinematic::KinematicFitConfig {
+            points: crate::critic_file::HUBER_KINEMATIC_POINTS,
+            unactuated_length: Some(length),
+            ..k
+        });
+        cfg
+    }
+
     /// Fraction of the envelope of stage `i` (geometric from `first_fraction` to 1).
     pub fn fraction(&self, i: usize) -> f64 {
         if self.stages <= 1 {

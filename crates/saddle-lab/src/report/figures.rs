@@ -700,7 +700,12 @@ pub const GLOBAL_FIGURES: [&str; 1] = ["glo01_main_error_tilt"];
 
 /// Every figure the global study's section shows: the main missions, then the value checks
 /// ([`VALUE_FIGURES`], written when the study checks a critic file).
-const GLOBAL_STUDY_FIGURES: [&str; 3] = [GLOBAL_FIGURES[0], VALUE_FIGURES[0], VALUE_FIGURES[1]];
+const GLOBAL_STUDY_FIGURES: [&str; 4] = [
+    GLOBAL_FIGURES[0],
+    VALUE_FIGURES[0],
+    VALUE_FIGURES[1],
+    VALUE_FIGURES[2],
+];
 
 /// The figures of `study` (none for the studies shown as tables only).
 pub fn figure_stems(study: Study) -> &'static [&'static str] {
@@ -1434,8 +1439,13 @@ pub fn write_paper_figures(
 
 /// The global study's value figures: `V̂(e₀)` against the rollout return of each critic's
 /// own greedy pair at held-out points, and slices of both values over `(e_x, e_z)`; the
-/// plain critics, then both in the study's saturated coordinates.
-pub const VALUE_FIGURES: [&str; 2] = ["glo02_value_check", "glo03_value_check_saturated"];
+/// plain critics, then both in the study's saturated coordinates, then the file with the
+/// unactuated value term in its own game.
+pub const VALUE_FIGURES: [&str; 3] = [
+    "glo02_value_check",
+    "glo03_value_check_saturated",
+    "glo04_value_check_unactuated",
+];
 
 /// The numbers behind [`VALUE_FIGURES`]: plain data, so the figure knows no critic.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -1463,6 +1473,12 @@ pub struct ValueFigure {
     /// The pre-trained critic with its kinematic value term: its values and slice are of
     /// `V̂(σ(e)) + ψ(e)` (the GARE quadratic's stay `V̂(σ(e))`).
     pub kinematic_value: bool,
+    /// The pre-trained critic with its unactuated value term in place of the kinematic one:
+    /// its values and slice are of `V̂(σ(e)) + ψ_act(e)`.
+    pub unactuated_value: bool,
+    /// The pseudo-Huber position widths of the file's game, m (`inf`: that axis quadratic;
+    /// `None`: the quadratic position cost); the returns are of that game.
+    pub position_cost: Option<[f64; 3]>,
 }
 
 /// Dark blue through teal and green to yellow, for `t` in `[0, 1]`.
@@ -1525,7 +1541,9 @@ impl ValuePanels<'_> {
             .draw_series(LineSeries::new([(lo, lo), (hi, hi)], BLACK.mix(0.5)))
             .map_err(pe)?;
         // The GARE's smaller dots on top, so that both show where they coincide.
-        let critic = if d.kinematic_value {
+        let critic = if d.unactuated_value {
+            "pre-trained critic + unactuated term"
+        } else if d.kinematic_value {
             "pre-trained critic + kinematic term"
         } else {
             "pre-trained critic"
@@ -1632,7 +1650,12 @@ impl Figure for ValuePanels<'_> {
             (lo.min(v), hi.max(v))
         });
         let range = if lo < hi { (lo, hi) } else { (0.0, 1.0) };
-        let (critic, gare) = if d.saturated && d.kinematic_value {
+        let (critic, gare) = if d.unactuated_value {
+            (
+                "pre-trained critic at σ(e) + ψ_act(e)",
+                "hover GARE quadratic at σ(e)",
+            )
+        } else if d.saturated && d.kinematic_value {
             (
                 "pre-trained critic at σ(e) + ψ(e)",
                 "hover GARE quadratic at σ(e)",
@@ -1649,28 +1672,44 @@ impl Figure for ValuePanels<'_> {
 }
 
 /// Writes one of the global study's value figures ([`VALUE_FIGURES`]: the second when
-/// `data` is of saturated coordinates).
+/// `data` is of saturated coordinates, the third with the unactuated term).
 pub fn value_check(dir: &Path, data: &ValueFigure) -> Result<Written, ReportError> {
-    let (stem, title) = if data.saturated && data.kinematic_value {
+    let (stem, title) = if data.unactuated_value {
+        let game = match data.position_cost {
+            Some(w) => format!(
+                "the game with pseudo-Huber position widths {} m",
+                w.map(|c| c.to_string()).join(", ")
+            ),
+            None => "the quadratic game".to_string(),
+        };
+        (
+            VALUE_FIGURES[2],
+            format!(
+                "Global study, {game}, saturated coordinates with the unactuated value term: \
+                 V̂(σ(e₀)) + ψ_act(e₀) against the rollout return at held-out points, and log10 \
+                 of it over (e_x, e_z)"
+            ),
+        )
+    } else if data.saturated && data.kinematic_value {
         (
             VALUE_FIGURES[1],
-            "Global study, saturated coordinates with the kinematic value term: V̂(σ(e₀)) + ψ(e₀) against the rollout return at held-out points, and log10 of it over (e_x, e_z)",
+            "Global study, saturated coordinates with the kinematic value term: V̂(σ(e₀)) + ψ(e₀) against the rollout return at held-out points, and log10 of it over (e_x, e_z)".to_string(),
         )
     } else if data.saturated {
         (
             VALUE_FIGURES[1],
-            "Global study, saturated coordinates: V̂(σ(e₀)) against the rollout return at held-out points, and log10 V̂(σ(e)) over (e_x, e_z)",
+            "Global study, saturated coordinates: V̂(σ(e₀)) against the rollout return at held-out points, and log10 V̂(σ(e)) over (e_x, e_z)".to_string(),
         )
     } else {
         (
             VALUE_FIGURES[0],
-            "Global study: V̂(e₀) against the rollout return at held-out points, and log10 V̂ over (e_x, e_z)",
+            "Global study: V̂(e₀) against the rollout return at held-out points, and log10 V̂ over (e_x, e_z)".to_string(),
         )
     };
     let files = save(&ValuePanels { data }, dir, stem)?;
     Ok(Written {
         stem: stem.into(),
-        title: title.into(),
+        title,
         files,
     })
 }

@@ -363,11 +363,12 @@ pub const GLOBAL_DISSIPATION_TOLERANCE: f64 = 0.05;
 /// about twice the 1.7 % the quadratic critic reaches on the main mission.
 pub const GLOBAL_HESSIAN_TOLERANCE: f64 = 0.03;
 
-/// The global study's checks, of the pre-trained critic in saturated coordinates with its
-/// kinematic value term, without the error clip: the main mission and every random start
-/// (against the quadratic critic with and without the clip), the value at held-out points,
-/// the dissipation inequality from `t = 0` against the learned and the exogenous adversary,
-/// and the Hessian at the reference.
+/// The global study's checks, of the pre-trained critic of the game with a saturating
+/// position cost, in saturated coordinates with its unactuated value term, without the error
+/// clip: the main mission and every random start (against the quadratic critic with and
+/// without the clip, and the other critics), the value at held-out points, the dissipation
+/// inequality from `t = 0` against the learned and the exogenous adversary, and the Hessian
+/// at the reference. Each run's cost integral and each return is of its own game.
 fn global_checks(s: &Summary) -> Vec<Check> {
     let tilt = s.settings.tilt_limit_deg;
     let of = |prefix: &str, controller: &str| -> Vec<&RunSummary> {
@@ -381,10 +382,15 @@ fn global_checks(s: &Summary) -> Vec<Check> {
     let flies = |r: &RunSummary| {
         r.error.is_none() && !r.diverged && r.crash.is_none() && r.max_tilt_deg <= tilt
     };
-    // The deep critic without the governor: the pre-trained critic in saturated coordinates
-    // with its kinematic value term (the others' counts are in the details).
-    let (deep, no_term) = ("learned-deep-sat-kv-noclip", "learned-deep-sat-noclip");
-    let named = "the pre-trained critic in saturated coordinates with its kinematic value term";
+    // The deep critic without the governor: the saturating-position-cost game's file in
+    // saturated coordinates with its unactuated value term; beside it the quadratic game's
+    // file there with its kinematic term (the others' counts are in the details).
+    let (deep, quadratic_game) = (
+        "learned-deep-huber-sat-ua-noclip",
+        "learned-deep-sat-kv-noclip",
+    );
+    let named = "the pre-trained critic of the saturating-position-cost game in saturated \
+                 coordinates with its unactuated value term";
     let mut out = Vec::new();
     let (main_deep, main_quad) = (of("global_main", deep), of("global_main", "learned"));
     if let (Some(d), Some(q)) = (main_deep.first(), main_quad.first()) {
@@ -416,27 +422,31 @@ fn global_checks(s: &Summary) -> Vec<Check> {
             pass: Some(count(deep) == n),
             detail: format!(
                 "{} of {n}; the quadratic critic with the clip {}, without it {}, in saturated \
-                 coordinates without it {}; the pre-trained critic with the clip {}, without it \
-                 {}, in saturated coordinates without the term {}",
+                 coordinates without it {}; the quadratic game's pre-trained critic with the \
+                 clip {}, without it {}, in saturated coordinates without it with its kinematic \
+                 value term {}",
                 count(deep),
                 count("learned"),
                 count("learned-noclip"),
                 count("learned-sat-noclip"),
                 count("learned-deep"),
                 count("learned-deep-noclip"),
-                count(no_term)
+                count(quadratic_game)
             ),
         });
     }
     if let Some(rows) = &s.value_check {
         let pct = |v: Option<f64>| v.map_or("∞".to_string(), |v| format!("{:.2} %", 100.0 * v));
-        // The critic the other checks are of: in saturated coordinates with the term when
-        // checked so.
+        // The critic the other checks are of: with the unactuated term when checked so,
+        // else in saturated coordinates with the kinematic term when checked so.
         let whole = rows
             .iter()
             .filter(|r| r.fraction == 1.0)
-            .max_by_key(|r| (r.saturated, r.kinematic_value));
+            .max_by_key(|r| (r.unactuated_value, r.saturated, r.kinematic_value));
         let coordinates = match whole {
+            Some(r) if r.unactuated_value => {
+                " in its game, in saturated coordinates, with its unactuated value term"
+            }
             Some(r) if r.kinematic_value => {
                 " in saturated coordinates, with its kinematic value term"
             }
@@ -458,12 +468,17 @@ fn global_checks(s: &Summary) -> Vec<Check> {
                         "{} % of the envelope{}, {} points: median {}, worst {}, {} diverged \
                          (GARE quadratic: {}, {}, {})",
                         100.0 * r.fraction,
-                        match (r.saturated, r.kinematic_value) {
-                            (true, true) => {
+                        match (r.unactuated_value, r.saturated, r.kinematic_value) {
+                            (true, _, _) => {
+                                " in the saturating-position-cost game, in saturated \
+                                 coordinates, its pre-trained critic with its unactuated value \
+                                 term"
+                            }
+                            (_, true, true) => {
                                 " in saturated coordinates, the pre-trained critic with its \
                                  kinematic value term"
                             }
-                            (true, false) => " in saturated coordinates",
+                            (_, true, false) => " in saturated coordinates",
                             _ => "",
                         },
                         r.points,
@@ -498,14 +513,17 @@ fn global_checks(s: &Summary) -> Vec<Check> {
     if !flown.is_empty() {
         let rel = slack(&flown);
         let worst = lowest(&rel);
-        let without: Vec<&RunSummary> = of("global_main", no_term)
+        let other: Vec<&RunSummary> = of("global_main", quadratic_game)
             .into_iter()
-            .chain(of("global_starts", no_term))
+            .chain(of("global_starts", quadratic_game))
             .collect();
-        let holds = rel
-            .iter()
-            .filter(|v| v.is_some_and(|v| v >= -GLOBAL_DISSIPATION_TOLERANCE))
-            .count();
+        let within = |rel: &[Option<f64>]| {
+            rel.iter()
+                .filter(|v| v.is_some_and(|v| v >= -GLOBAL_DISSIPATION_TOLERANCE))
+                .count()
+        };
+        let holds = within(&rel);
+        let other_rel = slack(&other);
         out.push(Check {
             what: format!(
                 "global study: {named}, without the clip, keeps the dissipation inequality \
@@ -516,7 +534,8 @@ fn global_checks(s: &Summary) -> Vec<Check> {
             pass: Some(holds == flown.len()),
             detail: format!(
                 "holds in {holds} of {} runs ({} completed within the tilt limit); worst over \
-                 those {}, main mission {}; without the term worst {}",
+                 those {}, main mission {}; the quadratic game's file with its kinematic value \
+                 term holds in {} of {}, worst {}",
                 flown.len(),
                 rel.len(),
                 pct_of_v0(worst),
@@ -527,7 +546,9 @@ fn global_checks(s: &Summary) -> Vec<Check> {
                         .and_then(|r| r.l2_gain_slack_from_start_min_relative)
                         .unwrap_or(f64::NAN)
                 ),
-                pct_of_v0(lowest(&slack(&without)))
+                within(&other_rel),
+                other.len(),
+                pct_of_v0(lowest(&other_rel))
             ),
         });
     }
@@ -560,7 +581,7 @@ fn global_checks(s: &Summary) -> Vec<Check> {
     // The attenuation test from e(0) = 0 (V̂(e(0)) = 0) with the file's weights frozen.
     if let Some(r) = attenuation.first() {
         let min = r.l2_gain_slack_from_start_min;
-        let plain = of("global_attenuation", "learned-deep-noclip")
+        let other = of("global_attenuation", quadratic_game)
             .first()
             .and_then(|p| p.l2_gain_slack_from_start_min);
         out.push(Check {
@@ -571,12 +592,13 @@ fn global_checks(s: &Summary) -> Vec<Check> {
             pass: Some(flies(r) && min.is_some_and(|m| m >= 0.0)),
             detail: format!(
                 "running minimum {} (never below its value at t = 0), final {}, attenuation \
-                 ratio {} (γ² = {}); the plain file's minimum {}",
+                 ratio {} (γ² = {}); the quadratic game's file with its kinematic value term: \
+                 minimum {}",
                 num(min, 4),
                 num(r.l2_gain_slack, 3),
                 num(r.attenuation_ratio, 3),
                 num(Some(r.gamma * r.gamma), 3),
-                num(plain, 4)
+                num(other, 4)
             ),
         });
     }

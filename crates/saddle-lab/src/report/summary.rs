@@ -299,6 +299,15 @@ pub struct ValueCheckRow {
     /// `critic_kinematic_value` runs).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub kinematic_value: bool,
+    /// The file's critic with its unactuated value term in place of the kinematic one, in
+    /// the coordinates both were fitted in (`V̂(σ(e)) + ψ_act(e)`, the study's
+    /// `critic_unactuated_value` runs).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub unactuated_value: bool,
+    /// The pseudo-Huber position widths of the checked file's game, m (`null`: that axis
+    /// quadratic; absent: the paper's quadratic position cost). The returns are of that game.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position_cost: Option<[Option<f64>; 3]>,
     /// Held-out points.
     pub points: usize,
     /// Median `|V̂(e₀) − J| / J` of the pre-trained critic (`None`: infinite, more than

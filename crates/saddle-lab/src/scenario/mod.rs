@@ -364,13 +364,12 @@ fn read_critic(s: &Scenario) -> Result<Option<CriticFile>, ScenarioError> {
                 .into(),
         ));
     }
-    let file = if name == "shipped" {
-        CriticFile::shipped()
-    } else {
-        let path = Path::new(o).parent().unwrap_or(Path::new("")).join(name);
-        CriticFile::load(&path)
-    }
-    .map_err(|e| bad(e.to_string()))?;
+    let file = CriticFile::shipped_named(name)
+        .unwrap_or_else(|| {
+            let path = Path::new(o).parent().unwrap_or(Path::new("")).join(name);
+            CriticFile::load(&path)
+        })
+        .map_err(|e| bad(e.to_string()))?;
     if c.critic_unactuated_value {
         let key = "controller.critic_unactuated_value";
         if c.critic_kinematic_value {

@@ -497,7 +497,8 @@ pub struct ControllerSpec {
     /// game states, DESIGN.md §10); absent: none.
     pub integral: Option<IntegralSpec>,
     /// A pre-trained critic for the learned controller (`saddle pretrain`'s output, relative
-    /// to this file's folder, or `"shipped"` for the repository's default file): its critic is
+    /// to this file's folder, or a shipped file's keyword: `"shipped"` for the default,
+    /// `"shipped-huber"` for the game with a saturating position cost): its critic is
     /// then the file's quadratic terms plus frozen network, warm-started from the file's
     /// weights, in the game with the file's tilt barrier in `Q` (DESIGN.md §13). The file's
     /// game must be this scenario's (vehicle, γ, Q, R, input units, `ū` and the adversary's
