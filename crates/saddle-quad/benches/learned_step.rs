@@ -15,6 +15,9 @@
 //!   study's saturated coordinates with a kinematic value term after it (111 weights), the
 //!   critic that study flies (measured 3.39 µs against 2.54 µs without either and 0.76 µs for
 //!   the quadratic critic, one run);
+//! - `steady_network_critic_huber_saturated_unactuated_value`: the global study's flown deep
+//!   critic, the network in those coordinates with the unactuated value term after it, in
+//!   the game with a saturating position cost;
 //! - `frozen`: the policy alone (learning stopped).
 //!
 //! Run with `cargo bench -p saddle-quad --bench learned_step`. Measured (release, 2-core
@@ -37,10 +40,12 @@ use saddle_quad::control::{ControlInput, Controller};
 use saddle_quad::controllers::learned::{
     CriticBasis, LearnedController, LearnedGame, LearnedSettings, NetworkCritic,
 };
+use saddle_quad::controllers::position_cost::PositionCost;
 use saddle_quad::dynamics::state::RigidState;
 use saddle_quad::dynamics::Plant;
 use saddle_quad::flatness::{Desired, FeedForward, FlatnessParams, DEFAULT_MAX_TILT};
 use saddle_quad::reference::Circle;
+use saddle_quad::unactuated_value::{UnactuatedValue, UNACTUATED_FEATURES};
 
 /// The steady call of `ctl`: one call at t = 0 first, so that its admission and LS update
 /// are done; then every call in the loop runs at the same t (no admission / LS update is
@@ -185,10 +190,39 @@ fn bench(c: &mut Criterion) {
     );
     kv.learner.stack.capacity = Some(3 * (78 + dims.h2 + 1));
     let kv_game = LearnedGame::new(plant, &kv).unwrap();
+    let kv_settings = kv.clone();
     let mut ctl = LearnedController::new(&kv_game, kv).unwrap();
     bench_steady(
         &mut group,
         "steady_network_critic_saturated_kinematic_value",
+        &mut ctl,
+        &s,
+        &d,
+        dt,
+    );
+    // The global study's flown deep critic: the network in the same coordinates with the
+    // unactuated value term after it, in the game with the saturating position cost (the
+    // shipped file's widths and term size; the coefficients' values do not change the cost).
+    let mut ua = kv_settings;
+    ua.critic_kinematic_value = None;
+    ua.position_cost = PositionCost::new([0.5, 0.5, 2.5]).unwrap();
+    let mut c = vec![0.01; UNACTUATED_FEATURES];
+    c[0] = 1.0;
+    ua.critic_unactuated_value = Some(
+        UnactuatedValue::new(
+            core::f64::consts::FRAC_PI_8,
+            &[25.0, 25.0, 25.0, core::f64::consts::PI, 0.63, 0.63],
+            0.04,
+            25.0,
+            &c,
+        )
+        .unwrap(),
+    );
+    let ua_game = LearnedGame::new(plant, &ua).unwrap();
+    let mut ctl = LearnedController::new(&ua_game, ua).unwrap();
+    bench_steady(
+        &mut group,
+        "steady_network_critic_huber_saturated_unactuated_value",
         &mut ctl,
         &s,
         &d,
