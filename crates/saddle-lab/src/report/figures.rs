@@ -1652,7 +1652,7 @@ impl Figure for ValuePanels<'_> {
         let range = if lo < hi { (lo, hi) } else { (0.0, 1.0) };
         let (critic, gare) = if d.unactuated_value {
             (
-                "pre-trained critic at σ(e) + ψ_act(e)",
+                "the critic at σ(e) + ψ_act(e)",
                 "hover GARE quadratic at σ(e)",
             )
         } else if d.saturated && d.kinematic_value {
