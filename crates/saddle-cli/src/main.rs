@@ -81,6 +81,7 @@ enum Command {
     /// List the shipped scenario files (or print every key with its default).
     Scenarios(run::ScenariosArgs),
     /// Pre-train the deep critic over the mission envelope and write a critic file.
+    #[command(long_about = pretrain::LONG_ABOUT)]
     Pretrain(pretrain::PretrainArgs),
     /// Search the worst finite-energy attack on one scenario's closed loop, beside its
     /// linear (hover) H-infinity bound; writes the attack as a replayable scenario.

@@ -16,10 +16,10 @@ use saddle_quad::dynamics::Plant;
 
 use crate::Failure;
 
-/// Arguments of `saddle pretrain`.
-#[derive(Debug, clap::Args)]
-#[command(
-    long_about = "Pre-train the deep critic (quadratic terms + frozen random tanh-network \
+/// The long help of `saddle pretrain` (`--help`): what it fits and which settings
+/// reproduce the shipped files.
+pub const LONG_ABOUT: &str =
+    "Pre-train the deep critic (quadratic terms + frozen random tanh-network \
 features) over the mission envelope by nested policy iteration (Algorithm 1) on the Bebop 2 \
 hover tracking-error game the learned controller flies (the operator saturated at the \
 rotors' authority, eq. 16, the adversary in a box of half of it) with the tilt barrier in Q, \
@@ -28,8 +28,11 @@ function of the position and attitude errors that leaves the critic's greedy pai
 that pair's returns over the whole envelope with the critic in saturated coordinates. Writes a \
 critic file, then compares V(e0) with the rollout return of the critic's own greedy pair at \
 held-out points, plainly and, with the term, in its saturated coordinates. The defaults \
-reproduce crates/saddle-lab/data/critic_default.json."
-)]
+reproduce crates/saddle-lab/data/critic_default.json; --position-cost 0.5,0.5,2.5 \
+--unactuated-value --kinematic-points 2000 reproduces crates/saddle-lab/data/critic_huber.json.";
+
+/// Arguments of `saddle pretrain`.
+#[derive(Debug, clap::Args)]
 pub struct PretrainArgs {
     /// Seed of the network, the samples and the held-out points.
     #[arg(long, default_value_t = 1)]

@@ -1,5 +1,5 @@
 //! `saddle pretrain`'s argument checks: each bad value exits 2 with a message naming the
-//! flag, before any training, and writes no file.
+//! flag, before any training, and writes no file; and its long help.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -46,5 +46,24 @@ fn bad_flags_exit_2_naming_the_flag_and_write_nothing() {
         assert!(err.contains(flag), "{args:?}: {err}");
         assert!(!err.contains("panicked"), "{err}");
         assert!(!out.exists(), "{args:?} wrote a file");
+    }
+}
+
+/// `saddle pretrain --help` says which settings reproduce each shipped file (the settings
+/// themselves are checked against the library's recipes by the command's unit test).
+#[test]
+fn long_help_names_the_shipped_files_recipes() {
+    let o = Command::new(env!("CARGO_BIN_EXE_saddle"))
+        .args(["pretrain", "--help"])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let help = String::from_utf8(o.stdout).unwrap();
+    for want in [
+        "The defaults reproduce crates/saddle-lab/data/critic_default.json",
+        "--position-cost 0.5,0.5,2.5 --unactuated-value --kinematic-points 2000 reproduces \
+         crates/saddle-lab/data/critic_huber.json",
+    ] {
+        assert!(help.contains(want), "{want}: {help}");
     }
 }
