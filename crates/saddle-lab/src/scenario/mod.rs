@@ -370,6 +370,21 @@ fn read_critic(s: &Scenario) -> Result<Option<CriticFile>, ScenarioError> {
             CriticFile::load(&path)
         })
         .map_err(|e| bad(e.to_string()))?;
+    // A value term holds only in the saturated coordinates it was fitted in.
+    let fitted_coordinates = |key: &str, k: &crate::critic_file::KinematicValueRecord| {
+        if c.critic_saturation == Some(k.widths()) {
+            return Ok(());
+        }
+        Err(ScenarioError::invalid(
+            o,
+            key,
+            format!(
+                "the term was fitted with the critic in saturated coordinates {:?}; \
+                 controller.critic_saturation must be those",
+                k.widths()
+            ),
+        ))
+    };
     if c.critic_unactuated_value {
         let key = "controller.critic_unactuated_value";
         if c.critic_kinematic_value {
@@ -391,17 +406,7 @@ fn read_critic(s: &Scenario) -> Result<Option<CriticFile>, ScenarioError> {
                 format!("the critic file `{name}` has no unactuated value term"),
             ));
         };
-        if c.critic_saturation != Some(k.widths()) {
-            return Err(ScenarioError::invalid(
-                o,
-                key,
-                format!(
-                    "the term was fitted with the critic in saturated coordinates {:?}; \
-                     controller.critic_saturation must be those",
-                    k.widths()
-                ),
-            ));
-        }
+        fitted_coordinates(key, k)?;
     }
     if c.critic_kinematic_value {
         let kv = "controller.critic_kinematic_value";
@@ -412,17 +417,7 @@ fn read_critic(s: &Scenario) -> Result<Option<CriticFile>, ScenarioError> {
                 format!("the critic file `{name}` has no kinematic value term"),
             ));
         };
-        if c.critic_saturation != Some(k.widths()) {
-            return Err(ScenarioError::invalid(
-                o,
-                kv,
-                format!(
-                    "the term was fitted with the critic in saturated coordinates {:?}; \
-                     controller.critic_saturation must be those",
-                    k.widths()
-                ),
-            ));
-        }
+        fitted_coordinates(kv, k)?;
     }
     let g = &file.game;
     if file.saturation.is_some() {
