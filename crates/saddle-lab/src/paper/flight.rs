@@ -193,6 +193,9 @@ impl Backend for ScenarioBackend {
                 critic_median: finite(c.critic.median),
                 critic_worst: finite(c.critic.worst),
                 critic_diverged: c.critic.diverged,
+                critic_under: c
+                    .critic
+                    .under(crate::report::markdown::GLOBAL_DISSIPATION_TOLERANCE),
                 gare_median: finite(c.gare.median),
                 gare_worst: finite(c.gare.worst),
                 gare_diverged: c.gare.diverged,

@@ -339,6 +339,17 @@ impl ValueErrors {
             rollouts,
         }
     }
+
+    /// Points with a finite return `J` and `(1 + tolerance) V̂(e₀) < J`: from each of them
+    /// the dissipation inequality from `t = 0` along the critic's own pair,
+    /// `V̂(e₀) − ∫₀ᵗ(Q + R_s − γ²|u_a|²) ≥ −tolerance V̂(e₀)` for every `t`, fails, since the
+    /// integral over the whole rollout is `J`.
+    pub fn under(&self, tolerance: f64) -> usize {
+        self.rollouts
+            .iter()
+            .filter(|r| r.actual.is_finite() && (1.0 + tolerance) * r.predicted < r.actual)
+            .count()
+    }
 }
 
 /// A critic file's value check ([`check_file`]): the held-out points, and the rollouts of
@@ -586,5 +597,28 @@ pub fn linearised_pair(
         gain_error: (&k_hat - &k).norm() / k.norm(),
         pair_abscissa,
         gare_abscissa,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `under` counts a point exactly when the final slack `V̂ − J` is below `−tol V̂`, and
+    /// never a diverged rollout.
+    #[test]
+    fn under_counts_the_points_whose_final_slack_fails() {
+        let r = |predicted: f64, actual: f64| Rollout { predicted, actual };
+        let errors = ValueErrors::of(vec![
+            r(100.0, 104.0), // slack −4 % of V̂: holds
+            r(100.0, 106.0), // −6 %: fails
+            r(100.0, 80.0),  // over-predicts: holds
+            r(100.0, f64::INFINITY),
+            r(1.0, 1.05 + 1e-9), // just past the bound
+            r(1.0, 1.05 - 1e-9), // just inside it
+        ]);
+        assert_eq!(errors.under(0.05), 2);
+        assert_eq!(errors.under(0.0), 4);
+        assert_eq!(errors.under(f64::INFINITY), 0);
     }
 }

@@ -465,8 +465,8 @@ fn global_checks(s: &Summary) -> Vec<Check> {
                 .iter()
                 .map(|r| {
                     format!(
-                        "{} % of the envelope{}, {} points: median {}, worst {}, {} diverged \
-                         (GARE quadratic: {}, {}, {})",
+                        "{} % of the envelope{}, {} points: median {}, worst {}, {} diverged, \
+                         {} under (GARE quadratic: {}, {}, {})",
                         100.0 * r.fraction,
                         match (r.unactuated_value, r.saturated, r.kinematic_value) {
                             (true, _, _) => {
@@ -485,11 +485,17 @@ fn global_checks(s: &Summary) -> Vec<Check> {
                         pct(r.critic_median),
                         pct(r.critic_worst),
                         r.critic_diverged,
+                        r.critic_under,
                         pct(r.gare_median),
                         pct(r.gare_worst),
                         r.gare_diverged
                     )
                 })
+                .chain([format!(
+                    "\"under\": (1 + {} %) V̂(e₀) < J, so that from there the dissipation \
+                     inequality from t = 0 along the critic's own pair fails its allowance",
+                    100.0 * GLOBAL_DISSIPATION_TOLERANCE
+                )])
                 .collect::<Vec<_>>()
                 .join("; "),
         });

@@ -323,6 +323,12 @@ pub struct ValueCheckRow {
     pub gare_worst: Option<f64>,
     /// See [`Self::gare_median`].
     pub gare_diverged: usize,
+    /// The pre-trained critic's points with `(1 + 5 %) V̂(e₀) < J`
+    /// (`pretrain::measure::ValueErrors::under`): from each, the dissipation inequality from
+    /// `t = 0` along its own pair, over the whole return, fails the global study's
+    /// allowance.
+    #[serde(default)]
+    pub critic_under: usize,
 }
 
 /// The attack study: the worst finite-energy attack found on each controller of the
