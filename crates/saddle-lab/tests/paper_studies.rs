@@ -350,3 +350,56 @@ fn unwritable_output_is_a_typed_error() {
     assert!(err.to_string().contains("not_a_dir"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// [`Synthetic`] that sets the cancellation flag from its fifth flight on, as Ctrl-C does.
+struct CancelledMidway {
+    cancel: saddle_lab::sweep::Cancel,
+    flights: std::sync::atomic::AtomicUsize,
+}
+
+impl Backend for CancelledMidway {
+    fn settings(&self, runs: &[RunSpec]) -> Settings {
+        Synthetic.settings(runs)
+    }
+
+    fn fly(&self, spec: &RunSpec, log: &Path) -> Result<Vec<Flown>, FlyError> {
+        if self
+            .flights
+            .fetch_add(1, std::sync::atomic::Ordering::SeqCst)
+            >= 4
+        {
+            self.cancel.cancel();
+        }
+        Synthetic.fly(spec, log)
+    }
+}
+
+#[test]
+fn a_cancellation_during_the_flights_writes_no_summary() {
+    // With the attack study on: it shares the pool with the flights, and a cancellation
+    // must stop the command the same way whichever of them is running.
+    let cfg = PaperConfig {
+        attack_budget: Some(6),
+        threads: 2,
+        ..PaperConfig::quick(1.0)
+    };
+    let dir = out_dir("cancelled");
+    let backend = CancelledMidway {
+        cancel: saddle_lab::sweep::Cancel::new(),
+        flights: Default::default(),
+    };
+    let err = saddle_lab::paper::run_paper_with(&cfg, &backend, &dir, &backend.cancel)
+        .expect_err("a cancelled run writes no outputs");
+    let total = studies(&cfg).unwrap().len();
+    match err {
+        PaperError::Interrupted { flown, total: t } => {
+            assert_eq!(t, total);
+            // The flight that set the flag, and one the other thread began before it saw it.
+            assert!((5..=6).contains(&flown), "{flown} of {total} flown");
+        }
+        e => panic!("not an interruption: {e}"),
+    }
+    assert!(!dir.join("summary.json").exists());
+    assert!(!dir.join("report.md").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

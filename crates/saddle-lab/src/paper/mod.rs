@@ -672,7 +672,7 @@ pub fn run_paper_with(
     let threads = pool.current_num_threads();
     // Each spec's flights and wall time, `None` for one not started after a cancellation.
     type Flights = Option<(Result<Vec<Flown>, FlyError>, f64)>;
-    let results: Vec<Flights> = pool.install(|| {
+    let fly_all = || -> Vec<Flights> {
         specs
             .par_iter()
             .map(|spec| {
@@ -684,6 +684,33 @@ pub fn run_paper_with(
                 Some((r, t0.elapsed().as_secs_f64()))
             })
             .collect()
+    };
+    // The attack study and the value check read the scenarios, not the flights, so they
+    // share the pool with the flights instead of waiting for the slowest of them: the
+    // same results (each is deterministic on any pool), in less wall time.
+    type Attacks = Result<
+        (
+            Option<crate::report::AttackStudy>,
+            Option<crate::report::AttackStudy>,
+        ),
+        PaperError,
+    >;
+    let attacks = || -> Attacks {
+        let Some(budget) = cfg.attack_budget else {
+            return Ok((None, None));
+        };
+        let of = |study| {
+            if cancel.is_cancelled() {
+                return Ok(None);
+            }
+            attack_study(&specs, budget, study)
+        };
+        Ok((of(Study::Baselines)?, of(Study::Gamma)?))
+    };
+    let (results, (attack, value)) = pool.install(|| {
+        rayon::join(fly_all, || {
+            rayon::join(attacks, || backend.value_check(&specs))
+        })
     });
     let interrupted = |flown: usize| PaperError::Interrupted {
         flown,
@@ -780,19 +807,7 @@ pub fn run_paper_with(
             .map(|t| &t.2)
             .collect(),
     };
-    let (attack, gamma_attack) = match cfg.attack_budget {
-        Some(budget) => pool.install(|| -> Result<_, PaperError> {
-            let of = |study| {
-                if cancel.is_cancelled() {
-                    return Err(interrupted(specs.len()));
-                }
-                attack_study(&specs, budget, study)
-            };
-            Ok((of(Study::Baselines)?, of(Study::Gamma)?))
-        })?,
-        None => (None, None),
-    };
-    let value = pool.install(|| backend.value_check(&specs));
+    let (attack, gamma_attack) = attack?;
     let mut figures = write_paper_figures(&figs_dir, &figs)?;
     for f in value.iter().flat_map(|v| &v.figures) {
         figures.push(crate::report::figures::value_check(&figs_dir, f)?);
