@@ -178,6 +178,7 @@ impl Backend for ScenarioBackend {
             .ok()?;
         let row = |(case, c): (&Case<'_>, &FileCheck)| {
             let finite = |v: f64| v.is_finite().then_some(v);
+            let interval = c.critic.median_interval(VALUE_CHECK_LEVEL);
             ValueCheckRow {
                 fraction: c.fraction,
                 saturated: !matches!(case, Case::Plain(..)),
@@ -196,6 +197,8 @@ impl Backend for ScenarioBackend {
                 critic_under: c
                     .critic
                     .under(crate::report::markdown::GLOBAL_DISSIPATION_TOLERANCE),
+                critic_median_low: interval.and_then(|[lo, _]| finite(lo)),
+                critic_median_high: interval.and_then(|[_, hi]| finite(hi)),
                 gare_median: finite(c.gare.median),
                 gare_worst: finite(c.gare.worst),
                 gare_diverged: c.gare.diverged,
@@ -345,6 +348,9 @@ pub const VALUE_CHECK_FRACTIONS: [f64; 2] = [0.1, 1.0];
 /// medians and worst errors to the two decimals the report prints, and 48 s instead of
 /// 42 s for the whole `saddle paper` on 2 threads, measured).
 const VALUE_CHECK_TAIL: f64 = 1e-4;
+
+/// Level of the value check's interval for the median error over the envelope.
+pub const VALUE_CHECK_LEVEL: f64 = 0.95;
 
 /// Points per side of the value figure's `(e_x, e_z)` slice.
 const SLICE_POINTS: usize = 41;

@@ -340,6 +340,21 @@ impl ValueErrors {
         }
     }
 
+    /// A distribution-free confidence interval for the median relative error over the
+    /// envelope the points sample, of level at least `level` (the order-statistic interval):
+    /// with `n` points and the errors sorted, `[x₍ₖ₎, x₍ₙ₊₁₋ₖ₎]` for the largest rank `k` with
+    /// `P(B ≤ k − 1) ≤ (1 − level)/2`, `B ~ Binomial(n, ½)`, since the number of points
+    /// below the true median is such a `B` whatever the errors' distribution. It says how far
+    /// the check's median may be from the envelope's: with 100 points the 95 % interval is
+    /// from the 40th to the 61st error. `None` with too few points for that level
+    /// (fewer than 6 at 95 %); a diverged rollout's error is `+∞`.
+    pub fn median_interval(&self, level: f64) -> Option<[f64; 2]> {
+        let mut rel: Vec<f64> = self.rollouts.iter().map(Rollout::relative_error).collect();
+        rel.sort_by(|a, b| a.total_cmp(b));
+        let k = median_rank(rel.len(), level)?;
+        Some([rel[k - 1], rel[rel.len() - k]])
+    }
+
     /// Points with a finite return `J` and `(1 + tolerance) V̂(e₀) < J`: from each of them
     /// the dissipation inequality from `t = 0` along the critic's own pair,
     /// `V̂(e₀) − ∫₀ᵗ(Q + R_s − γ²|u_a|²) ≥ −tolerance V̂(e₀)` for every `t`, fails, since the
@@ -350,6 +365,29 @@ impl ValueErrors {
             .filter(|r| r.actual.is_finite() && (1.0 + tolerance) * r.predicted < r.actual)
             .count()
     }
+}
+
+/// The lower rank `k` (1-based) of [`ValueErrors::median_interval`] for `n` points: the
+/// largest `k ≤ n/2` with `P(B ≤ k − 1) ≤ (1 − level)/2` for `B ~ Binomial(n, ½)` (`None`
+/// if not even `k = 1` is). The binomial terms are summed in logarithms, so any `n` works.
+pub fn median_rank(n: usize, level: f64) -> Option<usize> {
+    let tail = 0.5 * (1.0 - level);
+    let nf = n as f64;
+    // ln P(B = 0) = −n ln 2, then the ratio P(B = j)/P(B = j − 1) = (n − j + 1)/j.
+    let (mut ln_pmf, mut cdf) = (-nf * core::f64::consts::LN_2, 0.0);
+    let mut k = None;
+    for j in 0..n / 2 {
+        if j > 0 {
+            ln_pmf += ((nf - j as f64 + 1.0) / j as f64).ln();
+        }
+        cdf += ln_pmf.exp();
+        // cdf = P(B ≤ j), the tail below rank j + 1.
+        if cdf > tail {
+            break;
+        }
+        k = Some(j + 1);
+    }
+    k
 }
 
 /// A critic file's value check ([`check_file`]): the held-out points, and the rollouts of
@@ -603,6 +641,69 @@ pub fn linearised_pair(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The ranks from exact binomial sums at 95 %: n = 10, `P(B ≤ 1) = 11/1024 ≤ 2.5 % <
+    /// P(B ≤ 2) = 56/1024`, so 2 (and 9); n = 100, `P(B ≤ 39) = 0.0176 ≤ 2.5 % < P(B ≤ 40)
+    /// = 0.0284`, so 40 (and 61); n = 6, `P(B = 0) = 1/64`, so 1; none for n = 5, whose
+    /// smallest tail `P(B = 0) = 1/32` is over 2.5 %.
+    #[test]
+    fn median_rank_is_the_binomial_order_statistic() {
+        assert_eq!(median_rank(10, 0.95), Some(2));
+        assert_eq!(median_rank(100, 0.95), Some(40));
+        assert_eq!(median_rank(6, 0.95), Some(1));
+        assert_eq!(median_rank(5, 0.95), None);
+        assert_eq!(median_rank(0, 0.95), None);
+        // Large n by the normal approximation: k ≈ n/2 − 1.96 √n / 2 (n = 10⁴: 4902).
+        let k = median_rank(10_000, 0.95).unwrap();
+        assert!((4900..=4903).contains(&k), "{k}");
+    }
+
+    /// The interval covers the true median at least as often as its level says: 4000
+    /// samples of 100 uniform errors (median 0.5), seeded. The exact coverage of ranks 40
+    /// and 61 is `1 − 2 P(B ≤ 39) = 0.9648`; the tolerance is four standard errors of a
+    /// 4000-trial proportion (0.0029 each).
+    #[test]
+    fn median_interval_covers_the_median_at_its_level() {
+        use rand::RngExt;
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let trials = 4000;
+        let mut covered = 0;
+        for _ in 0..trials {
+            let rollouts = (0..100)
+                .map(|_| Rollout {
+                    predicted: 1.0 + rng.random_range(0.0..1.0),
+                    actual: 1.0,
+                })
+                .collect();
+            let [lo, hi] = ValueErrors::of(rollouts).median_interval(0.95).unwrap();
+            assert!(lo <= hi);
+            covered += usize::from(lo <= 0.5 && 0.5 <= hi);
+        }
+        let coverage = covered as f64 / trials as f64;
+        assert!((coverage - 0.9648).abs() < 4.0 * 0.0029, "{coverage}");
+    }
+
+    /// Diverged rollouts sort last (`+∞`), and the interval brackets the median.
+    #[test]
+    fn median_interval_brackets_the_median() {
+        let r = |predicted: f64| Rollout {
+            predicted,
+            actual: 1.0,
+        };
+        let mut rollouts: Vec<Rollout> = (1..=9).map(|i| r(1.0 + 0.01 * i as f64)).collect();
+        rollouts.push(Rollout {
+            predicted: 1.0,
+            actual: f64::INFINITY,
+        });
+        let e = ValueErrors::of(rollouts);
+        let [lo, hi] = e.median_interval(0.95).unwrap();
+        assert!(lo <= e.median && e.median <= hi);
+        assert!((lo - 0.02).abs() < 1e-12, "{lo}");
+        assert!((hi - 0.09).abs() < 1e-12, "{hi}");
+        assert!(ValueErrors::of(vec![r(1.5)])
+            .median_interval(0.95)
+            .is_none());
+    }
 
     /// `under` counts a point exactly when the final slack `V̂ − J` is below `−tol V̂`, and
     /// never a diverged rollout.

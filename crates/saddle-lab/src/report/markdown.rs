@@ -465,8 +465,8 @@ fn global_checks(s: &Summary) -> Vec<Check> {
                 .iter()
                 .map(|r| {
                     format!(
-                        "{} % of the envelope{}, {} points: median {}, worst {}, {} diverged, \
-                         {} under (GARE quadratic: {}, {}, {})",
+                        "{} % of the envelope{}, {} points: median {}{}, worst {}, {} \
+                         diverged, {} under (GARE quadratic: {}, {}, {})",
                         100.0 * r.fraction,
                         match (r.unactuated_value, r.saturated, r.kinematic_value) {
                             (true, _, _) => {
@@ -483,6 +483,14 @@ fn global_checks(s: &Summary) -> Vec<Check> {
                         },
                         r.points,
                         pct(r.critic_median),
+                        match (r.critic_median_low, r.critic_median_high) {
+                            (Some(lo), hi) => format!(
+                                " (95 % interval over the envelope {}–{})",
+                                pct(Some(lo)),
+                                pct(hi)
+                            ),
+                            _ => String::new(),
+                        },
                         pct(r.critic_worst),
                         r.critic_diverged,
                         r.critic_under,

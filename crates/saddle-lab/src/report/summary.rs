@@ -329,6 +329,14 @@ pub struct ValueCheckRow {
     /// allowance.
     #[serde(default)]
     pub critic_under: usize,
+    /// The 95 % distribution-free interval of the pre-trained critic's median error over
+    /// the envelope the points sample (`pretrain::measure::ValueErrors::median_interval`;
+    /// `None`: too few points, or that end infinite).
+    #[serde(default)]
+    pub critic_median_low: Option<f64>,
+    /// See [`Self::critic_median_low`].
+    #[serde(default)]
+    pub critic_median_high: Option<f64>,
 }
 
 /// The attack study: the worst finite-energy attack found on each controller of the
