@@ -190,6 +190,9 @@ fn pulse_scan_finds_what_the_sinusoids_miss_on_the_learned_controller() {
     // The reported rows are the pulse's, and fly to the same flight.
     let again = evaluate(&prep, out.best_rows.clone()).unwrap();
     assert_eq!(again, e);
+    if let Some(dir) = std::path::Path::new(&s.origin).parent() {
+        let _ = std::fs::remove_dir_all(dir);
+    }
 }
 
 #[test]
