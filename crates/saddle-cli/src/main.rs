@@ -55,6 +55,7 @@ mod run;
 mod solve_cmd;
 mod suite_cmd;
 mod sweep;
+mod value_check;
 
 /// Online zero-sum-game (H-infinity) learning control with saturated actuators.
 #[derive(Debug, Parser)]
@@ -83,6 +84,10 @@ enum Command {
     /// Pre-train the deep critic over the mission envelope and write a critic file.
     #[command(long_about = pretrain::LONG_ABOUT)]
     Pretrain(pretrain::PretrainArgs),
+    /// Compare a critic file's value with the rollout return of its own greedy pair at
+    /// held-out envelope points (median with its interval over the envelope, worst, the
+    /// points under the return).
+    ValueCheck(value_check::ValueCheckArgs),
     /// Search the worst finite-energy attack on one scenario's closed loop, beside its
     /// linear (hover) H-infinity bound; writes the attack as a replayable scenario.
     Attack(attack::AttackArgs),
@@ -211,6 +216,7 @@ fn main() -> ExitCode {
         Command::Merge(args) => sweep::merge(&args),
         Command::Scenarios(args) => run::scenarios(&args),
         Command::Pretrain(args) => pretrain::run(&args),
+        Command::ValueCheck(args) => value_check::run(&args),
         Command::Attack(args) => attack::run(&args),
     };
     match result {

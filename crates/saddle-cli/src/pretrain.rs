@@ -8,8 +8,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use saddle_lab::critic_file::CriticFile;
 use saddle_lab::pretrain::kinematic::{fit_kinematic_value, KinematicFitConfig};
 use saddle_lab::pretrain::measure::{
-    check_file, check_file_saturated, check_file_unactuated, hessian_error, linearised_pair,
-    saturation_onset, RolloutSettings, ValueErrors,
+    hessian_error, linearised_pair, saturation_onset, CheckedCritic,
 };
 use saddle_lab::pretrain::{pretrain, PretrainConfig};
 use saddle_quad::dynamics::Plant;
@@ -27,7 +26,7 @@ growing the sample box from hover to the full envelope; then fits the kinematic 
 function of the position and attitude errors that leaves the critic's greedy pair unchanged, to \
 that pair's returns over the whole envelope with the critic in saturated coordinates. Writes a \
 critic file, then compares V(e0) with the rollout return of the critic's own greedy pair at \
-held-out points, plainly and, with the term, in its saturated coordinates. The defaults \
+held-out points, plainly and, with the term, in its saturated coordinates (saddle value-check repeats that check on any critic file). The defaults \
 reproduce crates/saddle-lab/data/critic_default.json; --position-cost 0.5,0.5,2.5 \
 --unactuated-value --kinematic-points 2000 reproduces crates/saddle-lab/data/critic_huber.json.";
 
@@ -141,7 +140,8 @@ pub struct PretrainArgs {
     check_fraction: f64,
 }
 
-fn bar(len: usize, what: &str) -> ProgressBar {
+/// A progress bar on standard error over `len` steps of `what`.
+pub(crate) fn bar(len: usize, what: &str) -> ProgressBar {
     let bar = ProgressBar::with_draw_target(Some(len as u64), ProgressDrawTarget::stderr());
     bar.set_style(
         ProgressStyle::with_template(&format!(
@@ -289,16 +289,6 @@ fn check_args(args: &PretrainArgs) -> Result<(), Failure> {
         }
         _ => Ok(()),
     }
-}
-
-fn report(name: &str, e: &ValueErrors) {
-    outln!(
-        "  {name:<22} median {:.4}  worst {:.4}  diverged {}/{}",
-        e.median,
-        e.worst,
-        e.diverged,
-        e.rollouts.len()
-    );
 }
 
 /// The pre-training configuration `args` ask for (checked by [`check_args`]).
@@ -458,48 +448,15 @@ pub fn run(args: &PretrainArgs) -> Result<(), Failure> {
         lin.pair_abscissa,
         lin.gare_abscissa
     );
-    if args.check_points == 0 {
-        return Ok(());
-    }
-    outln!(
-        "value check: {} held-out points, envelope fraction {}, rollouts of each critic's greedy pair",
-        args.check_points,
-        args.check_fraction
-    );
-    let check = check_file(
-        &file,
-        args.check_fraction,
-        args.check_points,
-        &RolloutSettings::default(),
-    )
-    .map_err(|e| Failure::Input(anyhow!("{e}")))?;
-    let (deep, gare) = (check.critic, check.gare);
-    report("pre-trained critic", &deep);
-    report("GARE critic e'Pe", &gare);
-    if let Some(k) = &file.kinematic_value {
-        // The critic the term belongs to: in its saturated coordinates, with the term.
-        let check = check_file_saturated(
+    if args.check_points > 0 {
+        crate::value_check::check_and_report(
             &file,
+            &CheckedCritic::of_file(&file),
             args.check_fraction,
             args.check_points,
-            &RolloutSettings::default(),
-            &k.widths(),
-            true,
-        )
-        .map_err(|e| Failure::Input(anyhow!("{e}")))?;
-        outln!("  in the kinematic value term's saturated coordinates:");
-        report("critic at σ(e) + term", &check.critic);
-        report("GARE critic at σ(e)", &check.gare);
-        if k.unactuated.is_some() {
-            let check = check_file_unactuated(
-                &file,
-                args.check_fraction,
-                args.check_points,
-                &RolloutSettings::default(),
-            )
-            .map_err(|e| Failure::Input(anyhow!("{e}")))?;
-            report("σ(e) + unactuated term", &check.critic);
-        }
+            saddle_lab::paper::flight::VALUE_CHECK_LEVEL,
+            &saddle_lab::pretrain::measure::RolloutSettings::default(),
+        )?;
     }
     Ok(())
 }

@@ -791,6 +791,12 @@ impl CriticFile {
             .map(|(_, origin, text)| Self::from_json(text, origin))
     }
 
+    /// The shipped file `name` names as a keyword of [`SHIPPED_FILES`], else the file at the
+    /// path `name` (relative to the working folder).
+    pub fn named(name: &str) -> Result<Self, CriticFileError> {
+        Self::shipped_named(name).unwrap_or_else(|| Self::load(Path::new(name)))
+    }
+
     /// The file as pretty JSON text (with a final newline).
     pub fn to_json(&self) -> String {
         let mut s = serde_json::to_string_pretty(self).expect("plain data serializes");

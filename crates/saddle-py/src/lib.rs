@@ -8,6 +8,7 @@
 //! that did not converge or that diverged is a result, never an exception.
 
 mod convert;
+mod critics;
 mod document;
 mod env;
 mod errors;
@@ -29,5 +30,6 @@ fn _saddle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     flights::register(m)?;
     learner::register(m)?;
     env::register(m)?;
+    critics::register(m)?;
     Ok(())
 }

@@ -418,7 +418,118 @@ pub fn check_file(
     count: usize,
     settings: &RolloutSettings,
 ) -> Result<FileCheck, super::PretrainError> {
-    check(file, fraction, count, settings, None, None)
+    let draw = Draw::quiet(fraction, count, settings);
+    check(file, &draw, None, None)
+}
+
+/// What a check draws and how it rolls out: `count` held-out points of `fraction` of the
+/// envelope, the rollouts' settings, and a call after each rollout.
+struct Draw<'a> {
+    fraction: f64,
+    count: usize,
+    settings: &'a RolloutSettings,
+    progress: &'a (dyn Fn() + Sync),
+}
+
+impl<'a> Draw<'a> {
+    fn quiet(fraction: f64, count: usize, settings: &'a RolloutSettings) -> Self {
+        Draw {
+            fraction,
+            count,
+            settings,
+            progress: &|| {},
+        }
+    }
+}
+
+/// The critics of a file a value check can roll out: the coordinates and value term a
+/// scenario flies the file with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CheckedCritic {
+    /// `V̂(e)`, the file's features and weights on the plain errors ([`check_file`]).
+    Plain,
+    /// `V̂(σ(e)) + ψ_kin(e)`, in the saturated coordinates the kinematic value term was fitted
+    /// in ([`check_file_saturated`] with the term).
+    Kinematic,
+    /// `V̂(σ(e)) + ψ_act(e)`, the unactuated value term in the kinematic one's place
+    /// ([`check_file_unactuated`]).
+    Unactuated,
+}
+
+impl CheckedCritic {
+    /// The critics `file` holds, in the order above: every file has the plain one.
+    pub fn of_file(file: &crate::critic_file::CriticFile) -> Vec<CheckedCritic> {
+        let k = file.kinematic_value.as_ref();
+        let mut v = vec![CheckedCritic::Plain];
+        if k.is_some() {
+            v.push(CheckedCritic::Kinematic);
+        }
+        if k.is_some_and(|k| k.unactuated.is_some()) {
+            v.push(CheckedCritic::Unactuated);
+        }
+        v
+    }
+
+    /// Every kind, in the order above.
+    pub const ALL: [CheckedCritic; 3] = [
+        CheckedCritic::Plain,
+        CheckedCritic::Kinematic,
+        CheckedCritic::Unactuated,
+    ];
+
+    /// The kind's name: `plain`, `kinematic` or `unactuated`.
+    pub fn name(self) -> &'static str {
+        match self {
+            CheckedCritic::Plain => "plain",
+            CheckedCritic::Kinematic => "kinematic",
+            CheckedCritic::Unactuated => "unactuated",
+        }
+    }
+
+    /// The kind [`Self::name`] gives `name`, if any.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|c| c.name() == name)
+    }
+
+    /// The critic and the GARE quadratic it is compared with, for messages.
+    pub fn describe(self) -> (&'static str, &'static str) {
+        match self {
+            CheckedCritic::Plain => ("critic V(e)", "GARE quadratic e'Pe"),
+            CheckedCritic::Kinematic => ("V(σ(e)) + kinematic term", "GARE quadratic at σ(e)"),
+            CheckedCritic::Unactuated => ("V(σ(e)) + unactuated term", "GARE quadratic at σ(e)"),
+        }
+    }
+}
+
+/// The value check of one of `file`'s critics ([`check_file`], [`check_file_saturated`] with
+/// the term, or [`check_file_unactuated`]), calling `progress` after each of its `2 count`
+/// rollouts (from rayon's threads, in no set order). Rejects a critic the file does not hold.
+pub fn check_critic(
+    file: &crate::critic_file::CriticFile,
+    critic: CheckedCritic,
+    fraction: f64,
+    count: usize,
+    settings: &RolloutSettings,
+    progress: &(dyn Fn() + Sync),
+) -> Result<FileCheck, super::PretrainError> {
+    let draw = Draw {
+        fraction,
+        count,
+        settings,
+        progress,
+    };
+    match critic {
+        CheckedCritic::Plain => check(file, &draw, None, None),
+        CheckedCritic::Kinematic => {
+            // A file without the term has no widths; any rejects it alike.
+            let widths = file
+                .kinematic_value
+                .as_ref()
+                .map_or([f64::INFINITY; 12], |k| k.widths());
+            saturated(file, &draw, &widths, true)
+        }
+        CheckedCritic::Unactuated => unactuated(file, &draw),
+    }
 }
 
 /// [`check_file`] with both critics in saturated coordinates of widths `widths`
@@ -432,6 +543,16 @@ pub fn check_file_saturated(
     fraction: f64,
     count: usize,
     settings: &RolloutSettings,
+    widths: &[f64; 12],
+    kinematic_value: bool,
+) -> Result<FileCheck, super::PretrainError> {
+    let draw = Draw::quiet(fraction, count, settings);
+    saturated(file, &draw, widths, kinematic_value)
+}
+
+fn saturated(
+    file: &crate::critic_file::CriticFile,
+    draw: &Draw<'_>,
     widths: &[f64; 12],
     kinematic_value: bool,
 ) -> Result<FileCheck, super::PretrainError> {
@@ -449,9 +570,7 @@ pub fn check_file_saturated(
     let term = term.filter(|_| kinematic_value);
     check(
         file,
-        fraction,
-        count,
-        settings,
+        draw,
         Some(widths),
         term.as_ref().map(|t| t as &(dyn Basis + Sync)),
     )
@@ -465,6 +584,13 @@ pub fn check_file_unactuated(
     fraction: f64,
     count: usize,
     settings: &RolloutSettings,
+) -> Result<FileCheck, super::PretrainError> {
+    unactuated(file, &Draw::quiet(fraction, count, settings))
+}
+
+fn unactuated(
+    file: &crate::critic_file::CriticFile,
+    draw: &Draw<'_>,
 ) -> Result<FileCheck, super::PretrainError> {
     let Some((widths, term)) = file
         .kinematic_value
@@ -480,9 +606,7 @@ pub fn check_file_unactuated(
     let term = term.term()?;
     check(
         file,
-        fraction,
-        count,
-        settings,
+        draw,
         Some(&widths),
         Some(&term as &(dyn Basis + Sync)),
     )
@@ -490,12 +614,16 @@ pub fn check_file_unactuated(
 
 fn check(
     file: &crate::critic_file::CriticFile,
-    fraction: f64,
-    count: usize,
-    settings: &RolloutSettings,
+    draw: &Draw<'_>,
     widths: Option<&[f64; 12]>,
     term: Option<&(dyn Basis + Sync)>,
 ) -> Result<FileCheck, super::PretrainError> {
+    let &Draw {
+        fraction,
+        count,
+        settings,
+        progress,
+    } = draw;
     use rayon::prelude::*;
     use saddle_core::basis::SaturatedCoordinates;
     let plant = saddle_quad::dynamics::Plant::bebop2();
@@ -533,11 +661,13 @@ fn check(
     let roll = |deep: bool, e0: &[f64; 12]| -> Rollout {
         let sys = g.system(&plant);
         let game = costs.rollout_game(&sys);
-        if deep {
+        let r = if deep {
             rollout(&game, critic, &w_critic, e0, settings)
         } else {
             rollout(&game, quad, w_gare.as_slice(), e0, settings)
-        }
+        };
+        progress();
+        r
     };
     let of = |deep: bool| ValueErrors::of(points.par_iter().map(|e0| roll(deep, e0)).collect());
     Ok(FileCheck {
@@ -681,6 +811,42 @@ mod tests {
         }
         let coverage = covered as f64 / trials as f64;
         assert!((coverage - 0.9648).abs() < 4.0 * 0.0029, "{coverage}");
+    }
+
+    /// Each shipped file holds the critics its docs say (the default the kinematic term, the
+    /// second the unactuated one too), names read back, and a critic a file does not hold is
+    /// an error naming the file's key, before any rollout.
+    #[test]
+    fn the_checked_critics_are_the_files_own() {
+        use crate::critic_file::CriticFile;
+        use CheckedCritic::*;
+        let default = CriticFile::named("shipped").unwrap();
+        assert_eq!(CheckedCritic::of_file(&default), [Plain, Kinematic]);
+        let huber = CriticFile::named("shipped-huber").unwrap();
+        assert_eq!(
+            CheckedCritic::of_file(&huber),
+            [Plain, Kinematic, Unactuated]
+        );
+        for c in CheckedCritic::ALL {
+            assert_eq!(CheckedCritic::from_name(c.name()), Some(c));
+        }
+        assert_eq!(CheckedCritic::from_name("deep"), None);
+        let called = std::sync::atomic::AtomicUsize::new(0);
+        let progress = || {
+            called.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        };
+        let settings = RolloutSettings::default();
+        let e = check_critic(&default, Unactuated, 1.0, 4, &settings, &progress).unwrap_err();
+        assert!(e.to_string().contains("kinematic_value.unactuated"), "{e}");
+        let mut bare = default.clone();
+        bare.kinematic_value = None;
+        let e = check_critic(&bare, Kinematic, 1.0, 4, &settings, &progress).unwrap_err();
+        assert!(e.to_string().contains("kinematic_value"), "{e}");
+        assert_eq!(called.load(std::sync::atomic::Ordering::Relaxed), 0);
+        // A check calls back once a rollout, for the file's critic and the GARE quadratic.
+        let c = check_critic(&default, Plain, 0.1, 3, &settings, &progress).unwrap();
+        assert_eq!(called.load(std::sync::atomic::Ordering::Relaxed), 6);
+        assert_eq!(c, check_file(&default, 0.1, 3, &settings).unwrap());
     }
 
     /// Diverged rollouts sort last (`+∞`), and the interval brackets the median.

@@ -36,6 +36,7 @@ __all__ = [
     "paper",
     "solve",
     "sweep",
+    "value_check",
 ]
 
 
@@ -400,6 +401,43 @@ def paper(
         int(threads),
         None if seed is None else int(seed),
         int(attack_budget),
+    )
+
+
+def value_check(
+    critic_file: PathLike = "shipped",
+    points: int = 100,
+    fraction: float = 1.0,
+    critic: Optional[Union[str, list]] = None,
+    level: float = 0.95,
+    tail_tolerance: float = 1e-6,
+) -> Dict[str, Dict[str, Any]]:
+    """Compares a critic file's value with the rollout return of its own greedy pair at
+    held-out points of the mission envelope, as ``saddle value-check`` does.
+
+    ``critic_file``: a path, or a shipped file's keyword (``"shipped"``, ``"shipped-huber"``).
+    ``points`` held-out points (the file's seed's held-out stream; the first 100 are those
+    ``saddle paper`` checks) of ``fraction`` of the envelope. ``critic``: ``"plain"``,
+    ``"kinematic"``, ``"unactuated"`` or a list of them (default: every one the file holds).
+    ``tail_tolerance``: a rollout stops once the remaining value, estimated by the GARE form,
+    is below this fraction of its return so far (``saddle paper``'s study uses ``1e-4``).
+    Returns a dict keyed by critic, each a dict: ``points`` (points x 12), ``predicted``
+    (``V(e0)``) and ``returned`` (the return, ``inf`` where the rollout left the game's domain),
+    ``median`` and ``worst`` relative errors, ``interval`` (the ``level`` distribution-free
+    interval of the median over the envelope, or ``None`` with too few points), ``diverged``
+    and ``under`` (points where ``(1 + 5 %) V(e0) < J``), then the same keys prefixed ``gare_``
+    for the hover GARE quadratic rolled out with its own pair. Raises ``ValueError`` for a bad
+    value, an unreadable file, or a critic the file does not hold.
+    """
+    if isinstance(critic, str):
+        critic = [critic]
+    return _saddle._value_check(
+        os.fspath(critic_file),
+        int(points),
+        float(fraction),
+        None if critic is None else [str(c) for c in critic],
+        float(level),
+        float(tail_tolerance),
     )
 
 

@@ -36,6 +36,17 @@ def _gamma_star(
 def _hinf_norm(a: Matrix, b: Matrix, c: Matrix, rtol: float) -> Tuple[float, float]:
     """(H-infinity norm, peak frequency in rad/s) of a stable (A, B, C)."""
 
+def _value_check(
+    critic_file: str,
+    points: int,
+    fraction: float,
+    critics: Optional[list[str]],
+    level: float,
+    tail_tolerance: float,
+) -> dict[str, dict[str, Any]]:
+    """Per critic: points, predicted, returned, median, interval, worst, diverged, under, and
+    the same with a gare_ prefix."""
+
 def _solve(
     problem: Union[PathLike, dict],
     method: str,
