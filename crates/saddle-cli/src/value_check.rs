@@ -59,6 +59,8 @@ pub struct ValueCheckArgs {
     /// study, for speed: 1e-4).
     #[arg(long, default_value_t = RolloutSettings::default().tail_tolerance)]
     tail_tolerance: f64,
+    #[command(flatten)]
+    limits: crate::limits::LimitArgs,
     /// Also write every rollout (point, critic, V̂(e₀), return) to this CSV file.
     #[arg(long)]
     csv: Option<PathBuf>,
@@ -110,6 +112,13 @@ pub fn run(args: &ValueCheckArgs) -> Result<(), Failure> {
         }
         asked
     };
+    let need = saddle_lab::resources::value_check(
+        args.points,
+        critics.len(),
+        rayon::current_num_threads(),
+        "--points",
+    );
+    args.limits.check(&args.critic_file, &need)?;
     let settings = RolloutSettings {
         tail_tolerance: args.tail_tolerance,
         ..RolloutSettings::default()

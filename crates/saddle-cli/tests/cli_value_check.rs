@@ -40,6 +40,15 @@ fn bad_values_exit_2_naming_the_flag_and_write_nothing() {
         (vec!["shipped", "--critic", "unactuated"], "--critic"),
         (vec!["shipped", "--csv", missing], "--csv"),
         (vec!["no-such-critic.json"], "no-such-critic.json"),
+        // Refused before the points are drawn: a terabyte of them, then a year of rollouts.
+        (
+            vec!["shipped", "--points", "1000000000"],
+            "field `--points`: needs an estimated memory",
+        ),
+        (
+            vec!["shipped", "--points", "1000000"],
+            "field `--points`: needs an estimated wall time",
+        ),
     ] {
         let mut args = args;
         if !args.contains(&"--csv") {

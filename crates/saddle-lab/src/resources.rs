@@ -19,7 +19,8 @@
 //! [`PERIOD_SECONDS`] (reference, controller, adversary, logging) and
 //! [`PLANT_STEP_SECONDS`] per plant step, plus the learned controller's
 //! [`LEARNED_PERIOD_SECONDS`], its least-squares targets at [`TARGET_POINT_SECONDS`] per
-//! stack point and its stack offers at [`OFFER_SECONDS`] (scaled to the stack's size). It is an
+//! stack point and its stack offers at [`OFFER_SECONDS`] (scaled to the stack's size); a value
+//! check's rollouts at [`ROLLOUT_SECONDS`] each. It is an
 //! order of magnitude, not a prediction: it exists to refuse what is out of reach by
 //! factors of ten or more, and the default limits leave room for that.
 //!
@@ -64,6 +65,15 @@ pub const OFFER_SECONDS: f64 = 3e-5;
 /// Wall time per stack point of one least-squares target of the learned controller, s
 /// (0.174 s for 600 targets over 234 points measured: 1.24 µs).
 pub const TARGET_POINT_SECONDS: f64 = 1.5e-6;
+
+/// Wall time of one rollout of a value check on one thread, s (`pretrain::measure`): the
+/// flown deep critic's 16 000 rollouts, its own pair's and the GARE quadratic's, from 8000
+/// points of the whole envelope took 413 s on 2 threads, 52 ms each.
+pub const ROLLOUT_SECONDS: f64 = 0.06;
+
+/// Heap per point and critic of a value check, bytes: the point (96), its two rollouts (32),
+/// the sorted errors (16) and the two lines of `--csv` text (about 750), rounded up.
+const VALUE_CHECK_POINT_BYTES: u64 = 1024;
 
 /// The limits a request is checked against.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -544,6 +554,28 @@ pub fn flight(s: &Scenario) -> Estimate {
                 "{periods:.3e} control periods of {} s, {substeps} plant steps each",
                 s.sim.control_period
             ),
+        },
+    }
+}
+
+/// What a value check of `critics` of a file's critics at `points` held-out points needs
+/// on `threads` threads: two rollouts a point and critic (the file's critic's and the GARE
+/// quadratic's), and the points, rollouts and CSV text of each. `field` names the flag or
+/// key that sets the points.
+pub fn value_check(points: usize, critics: usize, threads: usize, field: &str) -> Estimate {
+    let rollouts = 2.0 * points as f64 * critics as f64;
+    Estimate {
+        memory: Need {
+            amount: (points as u64)
+                .saturating_mul(critics as u64)
+                .saturating_mul(VALUE_CHECK_POINT_BYTES),
+            field: field.into(),
+            detail: format!("{points} points for {critics} critics"),
+        },
+        time: Need {
+            amount: rollouts * ROLLOUT_SECONDS / threads.max(1) as f64,
+            field: field.into(),
+            detail: format!("{rollouts:.3e} rollouts on {} threads", threads.max(1)),
         },
     }
 }

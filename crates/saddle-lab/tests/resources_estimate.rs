@@ -232,3 +232,25 @@ fn limits_read_from_the_command_line() {
         assert!(parse_duration(bad).is_err(), "{bad}");
     }
 }
+
+/// A value check's estimate: the study's check (100 points, the flown file's critic) is well
+/// within the defaults, its time is shared by the threads, and an absurd point count is
+/// refused for its memory without overflowing.
+#[test]
+fn a_value_check_needs_its_rollouts_and_its_points() {
+    let defaults = Limits::default();
+    let study = resources::value_check(100, 1, 2, "--points");
+    study.check(&defaults).unwrap();
+    // The 8000-point check of one critic measured 413 s on 2 threads: the estimate is of
+    // that order.
+    let big = resources::value_check(8000, 1, 2, "--points");
+    assert!((200.0..2000.0).contains(&big.time.amount), "{:?}", big.time);
+    let one = resources::value_check(8000, 1, 1, "--points");
+    assert!((one.time.amount - 2.0 * big.time.amount).abs() < 1e-9);
+    let huge = resources::value_check(usize::MAX, 3, 2, "--points");
+    assert_eq!(huge.memory.amount, u64::MAX);
+    match huge.check(&defaults) {
+        Err(ResourceError::Memory { field, .. }) => assert_eq!(field, "--points"),
+        other => panic!("{other:?}"),
+    }
+}

@@ -17,11 +17,13 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
-/// `_value_check(critic_file, points, fraction, critics, level, tail_tolerance) -> dict`: for each critic
+/// `_value_check(critic_file, points, fraction, critics, level, tail_tolerance, max_memory,
+/// max_time) -> dict`: for each critic
 /// (`plain`, `kinematic`, `unactuated`; `None`: every one the file holds) a dict of the held-out
 /// points, the file's critic's and the GARE quadratic's rollouts and summaries.
 #[pyfunction]
-#[pyo3(name = "_value_check", signature = (critic_file, points, fraction, critics, level, tail_tolerance))]
+#[pyo3(name = "_value_check", signature = (critic_file, points, fraction, critics, level, tail_tolerance, max_memory=None, max_time=None))]
+#[allow(clippy::too_many_arguments)]
 fn value_check<'py>(
     py: Python<'py>,
     critic_file: &str,
@@ -30,7 +32,10 @@ fn value_check<'py>(
     critics: Option<Vec<String>>,
     level: f64,
     tail_tolerance: f64,
+    max_memory: Option<&Bound<'py, PyAny>>,
+    max_time: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let limits = crate::limits::limits(max_memory, max_time)?;
     let value = |m: String| PyValueError::new_err(m);
     if points == 0 {
         return Err(value("points must be at least 1".into()));
@@ -70,6 +75,13 @@ fn value_check<'py>(
             })
             .collect::<PyResult<Vec<_>>>()?,
     };
+    let need = saddle_lab::resources::value_check(
+        points,
+        critics.len(),
+        rayon::current_num_threads(),
+        "points",
+    );
+    crate::limits::check(critic_file, &need, &limits)?;
     let out = PyDict::new(py);
     for critic in critics {
         let check = py

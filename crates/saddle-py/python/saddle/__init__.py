@@ -411,6 +411,9 @@ def value_check(
     critic: Optional[Union[str, list]] = None,
     level: float = 0.95,
     tail_tolerance: float = 1e-6,
+    *,
+    max_memory: Limit = "8GiB",
+    max_time: Limit = "24h",
 ) -> Dict[str, Dict[str, Any]]:
     """Compares a critic file's value with the rollout return of its own greedy pair at
     held-out points of the mission envelope, as ``saddle value-check`` does.
@@ -427,7 +430,8 @@ def value_check(
     interval of the median over the envelope, or ``None`` with too few points), ``diverged``
     and ``under`` (points where ``(1 + 5 %) V(e0) < J``), then the same keys prefixed ``gare_``
     for the hover GARE quadratic rolled out with its own pair. Raises ``ValueError`` for a bad
-    value, an unreadable file, or a critic the file does not hold.
+    value, an unreadable file, or a critic the file does not hold, and for a check whose
+    estimated memory or time is above ``max_memory`` or ``max_time`` (as :func:`fly`).
     """
     if isinstance(critic, str):
         critic = [critic]
@@ -438,6 +442,8 @@ def value_check(
         None if critic is None else [str(c) for c in critic],
         float(level),
         float(tail_tolerance),
+        max_memory,
+        max_time,
     )
 
 

@@ -43,6 +43,8 @@ def _value_check(
     critics: Optional[list[str]],
     level: float,
     tail_tolerance: float,
+    max_memory: Optional[Limit] = None,
+    max_time: Optional[Limit] = None,
 ) -> dict[str, dict[str, Any]]:
     """Per critic: points, predicted, returned, median, interval, worst, diverged, under, and
     the same with a gare_ prefix."""

@@ -53,6 +53,8 @@ def test_every_critic_the_file_holds_and_bad_values():
         (dict(critic="unactuated"), "critic"),
         (dict(critic="deep"), "critic"),
         (dict(critic_file="no-such-critic.json"), "no-such-critic.json"),
+        (dict(points=10**9), "field `points`: needs an estimated memory"),
+        (dict(points=100, max_time="1s"), "field `points`: needs an estimated wall time"),
     ]:
         kwargs.setdefault("critic_file", "shipped")
         with pytest.raises(ValueError, match=field):
