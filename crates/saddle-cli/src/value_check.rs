@@ -160,12 +160,19 @@ pub fn check_and_report(
     let mut out = Vec::with_capacity(critics.len());
     for &critic in critics {
         let (name, baseline) = critic.describe();
+        let started = std::time::Instant::now();
         let pb = crate::pretrain::bar(2 * points, &format!("rollouts of {name}"));
         let check = check_critic(file, critic, fraction, points, settings, &|| pb.inc(1))
             .map_err(|e| Failure::Input(anyhow!("{e}")))?;
         pb.finish_and_clear();
         report(name, &check.critic, level);
         report(baseline, &check.gare, level);
+        outln!(
+            "  ({} rollouts in {:.1} s on {} threads)",
+            2 * points,
+            started.elapsed().as_secs_f64(),
+            rayon::current_num_threads()
+        );
         out.push((critic, check));
     }
     Ok(out)
