@@ -86,6 +86,9 @@ fn check_args(args: &ValueCheckArgs) -> Result<(), Failure> {
             args.tail_tolerance
         ));
     }
+    if let Some(p) = args.csv.as_ref().filter(|p| p.is_dir()) {
+        return input(format!("--csv: {} is a folder, not a file", p.display()));
+    }
     if let Some(d) = args.csv.as_ref().and_then(|p| p.parent()) {
         if !d.as_os_str().is_empty() && !d.is_dir() {
             return input(format!("--csv: folder {} does not exist", d.display()));
@@ -101,7 +104,12 @@ pub fn run(args: &ValueCheckArgs) -> Result<(), Failure> {
     let critics: Vec<CheckedCritic> = if args.critic.is_empty() {
         held
     } else {
-        let asked: Vec<CheckedCritic> = args.critic.iter().map(|&c| c.into()).collect();
+        let mut asked: Vec<CheckedCritic> = Vec::new();
+        for c in args.critic.iter().map(|&c| CheckedCritic::from(c)) {
+            if !asked.contains(&c) {
+                asked.push(c);
+            }
+        }
         if let Some(c) = asked.iter().find(|c| !held.contains(c)) {
             return Err(Failure::Input(anyhow!(
                 "--critic: {} has no {} critic (it holds {})",

@@ -39,6 +39,7 @@ fn bad_values_exit_2_naming_the_flag_and_write_nothing() {
         // The default file has the kinematic term but not the unactuated one.
         (vec!["shipped", "--critic", "unactuated"], "--critic"),
         (vec!["shipped", "--csv", missing], "--csv"),
+        (vec!["shipped", "--csv", d.to_str().unwrap()], "is a folder"),
         (vec!["no-such-critic.json"], "no-such-critic.json"),
         // Refused before the points are drawn: a terabyte of them, then a year of rollouts.
         (
@@ -77,7 +78,7 @@ fn the_check_writes_the_librarys_rollouts() {
         "--fraction",
         "0.1",
         "--critic",
-        "plain",
+        "plain,plain",
         "--csv",
         csv.to_str().unwrap(),
     ]);

@@ -75,6 +75,13 @@ fn value_check<'py>(
             })
             .collect::<PyResult<Vec<_>>>()?,
     };
+    // Each critic once, in the order asked.
+    let critics: Vec<CheckedCritic> = critics
+        .iter()
+        .enumerate()
+        .filter(|(i, c)| !critics[..*i].contains(c))
+        .map(|(_, c)| *c)
+        .collect();
     let need = saddle_lab::resources::value_check(
         points,
         critics.len(),

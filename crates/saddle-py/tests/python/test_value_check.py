@@ -20,7 +20,7 @@ def test_the_rollouts_equal_the_command_lines_to_the_bit(cli, tmp_path):
     )
     with out.open() as f:
         rows = list(csv.DictReader(f))
-    got = saddle.value_check("shipped", points=8, fraction=0.1, critic="plain")
+    got = saddle.value_check("shipped", points=8, fraction=0.1, critic=["plain", "plain"])
     assert list(got) == ["plain"]
     c = got["plain"]
     assert c["points"].shape == (8, 12)
