@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use anyhow::anyhow;
 use saddle_lab::critic_file::CriticFile;
 use saddle_lab::pretrain::measure::{
-    check_critic, CheckedCritic, FileCheck, RolloutSettings, ValueErrors,
+    check_critics, rollouts, CheckedCritic, FileCheck, RolloutSettings, ValueErrors,
 };
 use saddle_lab::report::markdown::GLOBAL_DISSIPATION_TOLERANCE;
 
@@ -100,26 +100,9 @@ fn check_args(args: &ValueCheckArgs) -> Result<(), Failure> {
 pub fn run(args: &ValueCheckArgs) -> Result<(), Failure> {
     check_args(args)?;
     let file = CriticFile::named(&args.critic_file).map_err(|e| Failure::Input(anyhow!("{e}")))?;
-    let held = CheckedCritic::of_file(&file);
-    let critics: Vec<CheckedCritic> = if args.critic.is_empty() {
-        held
-    } else {
-        let mut asked: Vec<CheckedCritic> = Vec::new();
-        for c in args.critic.iter().map(|&c| CheckedCritic::from(c)) {
-            if !asked.contains(&c) {
-                asked.push(c);
-            }
-        }
-        if let Some(c) = asked.iter().find(|c| !held.contains(c)) {
-            return Err(Failure::Input(anyhow!(
-                "--critic: {} has no {} critic (it holds {})",
-                args.critic_file,
-                c.name(),
-                held.iter().map(|c| c.name()).collect::<Vec<_>>().join(", ")
-            )));
-        }
-        asked
-    };
+    let asked: Vec<CheckedCritic> = args.critic.iter().map(|&c| c.into()).collect();
+    let critics = CheckedCritic::select(&file, &asked)
+        .map_err(|e| Failure::Input(anyhow!("--critic: {} {e}", args.critic_file)))?;
     let need = saddle_lab::resources::value_check(
         args.points,
         critics.len(),
@@ -165,24 +148,22 @@ pub fn check_and_report(
         100.0 * level,
         100.0 * GLOBAL_DISSIPATION_TOLERANCE
     );
-    let mut out = Vec::with_capacity(critics.len());
-    for &critic in critics {
+    let started = std::time::Instant::now();
+    let total = rollouts(critics, points);
+    let pb = crate::pretrain::bar(total, "rollouts");
+    let out = check_critics(file, critics, fraction, points, settings, &|| pb.inc(1))
+        .map_err(|e| Failure::Input(anyhow!("{e}")))?;
+    pb.finish_and_clear();
+    for (critic, check) in &out {
         let (name, baseline) = critic.describe();
-        let started = std::time::Instant::now();
-        let pb = crate::pretrain::bar(2 * points, &format!("rollouts of {name}"));
-        let check = check_critic(file, critic, fraction, points, settings, &|| pb.inc(1))
-            .map_err(|e| Failure::Input(anyhow!("{e}")))?;
-        pb.finish_and_clear();
         report(name, &check.critic, level);
         report(baseline, &check.gare, level);
-        outln!(
-            "  ({} rollouts in {:.1} s on {} threads)",
-            2 * points,
-            started.elapsed().as_secs_f64(),
-            rayon::current_num_threads()
-        );
-        out.push((critic, check));
     }
+    outln!(
+        "  ({total} rollouts in {:.1} s on {} threads)",
+        started.elapsed().as_secs_f64(),
+        rayon::current_num_threads()
+    );
     Ok(out)
 }
 

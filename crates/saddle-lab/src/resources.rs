@@ -559,8 +559,8 @@ pub fn flight(s: &Scenario) -> Estimate {
 }
 
 /// What a value check of `critics` of a file's critics at `points` held-out points needs
-/// on `threads` threads: two rollouts a point and critic (the file's critic's and the GARE
-/// quadratic's), and the points, rollouts and CSV text of each. `field` names the flag or
+/// on `threads` threads: at most two rollouts a point and critic (the file's critic's and
+/// the GARE quadratic's), and the points, rollouts and CSV text of each. `field` names the flag or
 /// key that sets the points.
 pub fn value_check(points: usize, critics: usize, threads: usize, field: &str) -> Estimate {
     let rollouts = 2.0 * points as f64 * critics as f64;

@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use saddle_lab::critic_file::CriticFile;
-use saddle_lab::pretrain::measure::{check_critic, CheckedCritic, RolloutSettings, ValueErrors};
+use saddle_lab::pretrain::measure::{check_critics, CheckedCritic, RolloutSettings, ValueErrors};
 use saddle_lab::report::markdown::GLOBAL_DISSIPATION_TOLERANCE;
 
 /// Adds the critic-file functions to the module.
@@ -58,30 +58,19 @@ fn value_check<'py>(
     let file = py
         .detach(|| CriticFile::named(critic_file))
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
-    let held = CheckedCritic::of_file(&file);
-    let critics = match critics {
-        None => held,
-        Some(names) => names
-            .iter()
-            .map(|n| match CheckedCritic::from_name(n) {
-                Some(c) if held.contains(&c) => Ok(c),
-                Some(_) => Err(value(format!(
-                    "critic: {critic_file} has no {n} critic (it holds {})",
-                    held.iter().map(|c| c.name()).collect::<Vec<_>>().join(", ")
-                ))),
-                None => Err(value(format!(
-                    "critic: unknown critic `{n}` (expected plain, kinematic or unactuated)"
-                ))),
-            })
-            .collect::<PyResult<Vec<_>>>()?,
-    };
-    // Each critic once, in the order asked.
-    let critics: Vec<CheckedCritic> = critics
+    let asked = critics
+        .unwrap_or_default()
         .iter()
-        .enumerate()
-        .filter(|(i, c)| !critics[..*i].contains(c))
-        .map(|(_, c)| *c)
-        .collect();
+        .map(|n| {
+            CheckedCritic::from_name(n).ok_or_else(|| {
+                value(format!(
+                    "critic: unknown critic `{n}` (expected plain, kinematic or unactuated)"
+                ))
+            })
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    let critics = CheckedCritic::select(&file, &asked)
+        .map_err(|e| value(format!("critic: {critic_file} {e}")))?;
     let need = saddle_lab::resources::value_check(
         points,
         critics.len(),
@@ -89,11 +78,11 @@ fn value_check<'py>(
         "points",
     );
     crate::limits::check(critic_file, &need, &limits)?;
+    let checks = py
+        .detach(|| check_critics(&file, &critics, fraction, points, &settings, &|| {}))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
     let out = PyDict::new(py);
-    for critic in critics {
-        let check = py
-            .detach(|| check_critic(&file, critic, fraction, points, &settings, &|| {}))
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    for (critic, check) in checks {
         let d = PyDict::new(py);
         let n = check.points.len();
         let e0 = Array2::from_shape_fn((n, 12), |(i, j)| check.points[i][j]);

@@ -423,12 +423,14 @@ pub fn check_file(
 }
 
 /// What a check draws and how it rolls out: `count` held-out points of `fraction` of the
-/// envelope, the rollouts' settings, and a call after each rollout.
+/// envelope, the rollouts' settings, a call after each rollout, and the GARE quadratic's
+/// rollouts from an earlier check of the same points in the same coordinates, if any.
 struct Draw<'a> {
     fraction: f64,
     count: usize,
     settings: &'a RolloutSettings,
     progress: &'a (dyn Fn() + Sync),
+    baseline: Option<&'a ValueErrors>,
 }
 
 impl<'a> Draw<'a> {
@@ -438,6 +440,7 @@ impl<'a> Draw<'a> {
             count,
             settings,
             progress: &|| {},
+            baseline: None,
         }
     }
 }
@@ -491,6 +494,40 @@ impl CheckedCritic {
         Self::ALL.into_iter().find(|c| c.name() == name)
     }
 
+    /// `asked` in order, each once, or every critic `file` holds when `asked` is empty; the
+    /// error says which asked critic the file does not hold, and which it does.
+    pub fn select(
+        file: &crate::critic_file::CriticFile,
+        asked: &[CheckedCritic],
+    ) -> Result<Vec<CheckedCritic>, String> {
+        let held = Self::of_file(file);
+        if asked.is_empty() {
+            return Ok(held);
+        }
+        let mut out = Vec::new();
+        for &c in asked {
+            if !held.contains(&c) {
+                let names: Vec<&str> = held.iter().map(|c| c.name()).collect();
+                return Err(format!(
+                    "has no {} critic (it holds {})",
+                    c.name(),
+                    names.join(", ")
+                ));
+            }
+            if !out.contains(&c) {
+                out.push(c);
+            }
+        }
+        Ok(out)
+    }
+
+    /// Whether the critic is flown in the file's saturated coordinates (the kinematic term's
+    /// widths, which the unactuated term shares), where the GARE quadratic's rollouts are
+    /// the same for both.
+    fn saturated(self) -> bool {
+        !matches!(self, CheckedCritic::Plain)
+    }
+
     /// The critic and the GARE quadratic it is compared with, for messages.
     pub fn describe(self) -> (&'static str, &'static str) {
         match self {
@@ -501,35 +538,54 @@ impl CheckedCritic {
     }
 }
 
-/// The value check of one of `file`'s critics ([`check_file`], [`check_file_saturated`] with
-/// the term, or [`check_file_unactuated`]), calling `progress` after each of its `2 count`
-/// rollouts (from rayon's threads, in no set order). Rejects a critic the file does not hold.
-pub fn check_critic(
+/// The value check of each of `critics` of `file` ([`check_file`], [`check_file_saturated`]
+/// with the term, or [`check_file_unactuated`]) at the same held-out points, calling
+/// `progress` after each of its [`rollouts`] rollouts (from rayon's threads, in no set
+/// order). The GARE quadratic's rollouts in the saturated coordinates are rolled out once
+/// and shared by the critics there. Rejects a critic the file does not hold.
+pub fn check_critics(
     file: &crate::critic_file::CriticFile,
-    critic: CheckedCritic,
+    critics: &[CheckedCritic],
     fraction: f64,
     count: usize,
     settings: &RolloutSettings,
     progress: &(dyn Fn() + Sync),
-) -> Result<FileCheck, super::PretrainError> {
-    let draw = Draw {
-        fraction,
-        count,
-        settings,
-        progress,
-    };
-    match critic {
-        CheckedCritic::Plain => check(file, &draw, None, None),
-        CheckedCritic::Kinematic => {
-            // A file without the term has no widths; any rejects it alike.
-            let widths = file
-                .kinematic_value
-                .as_ref()
-                .map_or([f64::INFINITY; 12], |k| k.widths());
-            saturated(file, &draw, &widths, true)
-        }
-        CheckedCritic::Unactuated => unactuated(file, &draw),
+) -> Result<Vec<(CheckedCritic, FileCheck)>, super::PretrainError> {
+    let mut out: Vec<(CheckedCritic, FileCheck)> = Vec::with_capacity(critics.len());
+    for &critic in critics {
+        let baseline = out
+            .iter()
+            .find(|(c, _)| c.saturated() && critic.saturated())
+            .map(|(_, f)| &f.gare);
+        let draw = Draw {
+            fraction,
+            count,
+            settings,
+            progress,
+            baseline,
+        };
+        let check = match critic {
+            CheckedCritic::Plain => check(file, &draw, None, None),
+            CheckedCritic::Kinematic => {
+                // A file without the term has no widths; any rejects it alike.
+                let widths = file
+                    .kinematic_value
+                    .as_ref()
+                    .map_or([f64::INFINITY; 12], |k| k.widths());
+                saturated(file, &draw, &widths, true)
+            }
+            CheckedCritic::Unactuated => unactuated(file, &draw),
+        }?;
+        out.push((critic, check));
     }
+    Ok(out)
+}
+
+/// The rollouts [`check_critics`] runs for `critics` at `count` points: the critic's and the
+/// GARE quadratic's for each, but the GARE quadratic's once in the saturated coordinates.
+pub fn rollouts(critics: &[CheckedCritic], count: usize) -> usize {
+    let saturated = critics.iter().filter(|c| c.saturated()).count();
+    count * (critics.len() + (critics.len() - saturated) + usize::from(saturated > 0))
 }
 
 /// [`check_file`] with both critics in saturated coordinates of widths `widths`
@@ -623,6 +679,7 @@ fn check(
         count,
         settings,
         progress,
+        baseline,
     } = draw;
     use rayon::prelude::*;
     use saddle_core::basis::SaturatedCoordinates;
@@ -673,7 +730,7 @@ fn check(
     Ok(FileCheck {
         fraction,
         critic: of(true),
-        gare: of(false),
+        gare: baseline.cloned().unwrap_or_else(|| of(false)),
         points,
         kinematic_value: with_term.is_some(),
     })
@@ -836,17 +893,47 @@ mod tests {
             called.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         };
         let settings = RolloutSettings::default();
-        let e = check_critic(&default, Unactuated, 1.0, 4, &settings, &progress).unwrap_err();
+        let e = check_critics(&default, &[Unactuated], 1.0, 4, &settings, &progress).unwrap_err();
         assert!(e.to_string().contains("kinematic_value.unactuated"), "{e}");
         let mut bare = default.clone();
         bare.kinematic_value = None;
-        let e = check_critic(&bare, Kinematic, 1.0, 4, &settings, &progress).unwrap_err();
+        let e = check_critics(&bare, &[Kinematic], 1.0, 4, &settings, &progress).unwrap_err();
         assert!(e.to_string().contains("kinematic_value"), "{e}");
         assert_eq!(called.load(std::sync::atomic::Ordering::Relaxed), 0);
+        assert_eq!(
+            CheckedCritic::select(&default, &[Unactuated]).unwrap_err(),
+            "has no unactuated critic (it holds plain, kinematic)"
+        );
+        assert_eq!(
+            CheckedCritic::select(&huber, &[Unactuated, Plain, Unactuated]).unwrap(),
+            [Unactuated, Plain]
+        );
+        assert_eq!(
+            CheckedCritic::select(&huber, &[]).unwrap(),
+            CheckedCritic::of_file(&huber)
+        );
         // A check calls back once a rollout, for the file's critic and the GARE quadratic.
-        let c = check_critic(&default, Plain, 0.1, 3, &settings, &progress).unwrap();
+        let c = check_critics(&default, &[Plain], 0.1, 3, &settings, &progress).unwrap();
         assert_eq!(called.load(std::sync::atomic::Ordering::Relaxed), 6);
-        assert_eq!(c, check_file(&default, 0.1, 3, &settings).unwrap());
+        assert_eq!(rollouts(&[Plain], 3), 6);
+        assert_eq!(
+            c,
+            [(Plain, check_file(&default, 0.1, 3, &settings).unwrap())]
+        );
+        // The saturated critics share the GARE quadratic's rollouts: five sets for three
+        // critics, the same rows as the checks one by one.
+        called.store(0, std::sync::atomic::Ordering::Relaxed);
+        let all = check_critics(&huber, &CheckedCritic::ALL, 0.1, 2, &settings, &progress).unwrap();
+        assert_eq!(called.load(std::sync::atomic::Ordering::Relaxed), 10);
+        assert_eq!(rollouts(&CheckedCritic::ALL, 2), 10);
+        assert_eq!(all[0].1, check_file(&huber, 0.1, 2, &settings).unwrap());
+        let widths = huber.kinematic_value.as_ref().unwrap().widths();
+        let kin = check_file_saturated(&huber, 0.1, 2, &settings, &widths, true).unwrap();
+        assert_eq!(all[1].1, kin);
+        assert_eq!(
+            all[2].1,
+            check_file_unactuated(&huber, 0.1, 2, &settings).unwrap()
+        );
     }
 
     /// Diverged rollouts sort last (`+∞`), and the interval brackets the median.
